@@ -1,0 +1,100 @@
+//! The one error type of the core: a small `Copy` enum that names the bad
+//! parameter. No strings are built in hot code; `Display` writes the message.
+use core::fmt;
+
+/// What was wrong with a parameter or an input. The `&'static str` names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Error {
+    /// A value (or an element of an array) is NaN or infinite.
+    NonFinite(&'static str),
+    /// An array that must hold at least one element is empty.
+    Empty(&'static str),
+    /// A value that must be >= 0 is negative.
+    Negative(&'static str),
+    /// A value that must be > 0 is zero or negative.
+    NotPositive(&'static str),
+    /// A value that must be non-zero is zero.
+    Zero(&'static str),
+    /// An array that must be strictly increasing is not.
+    NotIncreasing(&'static str),
+    /// Two arrays (or an array and a count) that must match in length do not.
+    LengthMismatch(&'static str),
+    /// A value lies outside its allowed range.
+    OutOfRange(&'static str),
+    /// An array or count is larger than allowed.
+    TooLarge(&'static str),
+    /// The operator has no inverse; the string says which condition fails.
+    NoInverse(&'static str),
+    /// A state vector does not belong to this operator (wrong length or content).
+    BadState(&'static str),
+    /// A structural condition (stability, shape, ...) fails; the string says which.
+    Invalid(&'static str),
+}
+
+impl Error {
+    /// The name of the parameter (or condition) the error is about.
+    pub fn parameter(&self) -> &'static str {
+        match *self {
+            Error::NonFinite(p)
+            | Error::Empty(p)
+            | Error::Negative(p)
+            | Error::NotPositive(p)
+            | Error::Zero(p)
+            | Error::NotIncreasing(p)
+            | Error::LengthMismatch(p)
+            | Error::OutOfRange(p)
+            | Error::TooLarge(p)
+            | Error::NoInverse(p)
+            | Error::BadState(p)
+            | Error::Invalid(p) => p,
+        }
+    }
+
+    /// A short phrase saying what was expected.
+    pub fn expected(&self) -> &'static str {
+        match *self {
+            Error::NonFinite(_) => "expected finite numbers (no NaN or inf)",
+            Error::Empty(_) => "expected at least one element",
+            Error::Negative(_) => "expected a value >= 0",
+            Error::NotPositive(_) => "expected a value > 0",
+            Error::Zero(_) => "expected a non-zero value",
+            Error::NotIncreasing(_) => "expected strictly increasing values",
+            Error::LengthMismatch(_) => "expected matching lengths",
+            Error::OutOfRange(_) => "value outside its allowed range",
+            Error::TooLarge(_) => "larger than allowed",
+            Error::NoInverse(_) => "the operator has no inverse",
+            Error::BadState(_) => "state does not belong to this operator",
+            Error::Invalid(_) => "invalid",
+        }
+    }
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.parameter(), self.expected())
+    }
+}
+
+#[cfg(feature = "std")]
+impl std::error::Error for Error {}
+
+/// Result alias of the core.
+pub type Result<T> = core::result::Result<T, Error>;
+
+/// Check that every value is finite.
+pub fn check_finite(name: &'static str, xs: &[f64]) -> Result<()> {
+    if xs.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::NonFinite(name))
+    }
+}
+
+/// Check that one value is finite.
+pub fn check_finite1(name: &'static str, x: f64) -> Result<()> {
+    if x.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::NonFinite(name))
+    }
+}

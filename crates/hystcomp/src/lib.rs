@@ -1,0 +1,18 @@
+//! hystcomp core: rate-independent hysteresis operators (play, Prandtl-Ishlinskii,
+//! inverse-play, Preisach), linear systems and controllers for piezo positioners.
+//!
+//! Every operator keeps its parameters (validated once, immutable) apart from its
+//! state (small, `Copy` where possible). `step(&self, &mut state, x)` never
+//! allocates, never panics and never re-validates.
+#![cfg_attr(not(feature = "std"), no_std)]
+
+#[cfg(feature = "alloc")]
+extern crate alloc;
+
+pub mod error;
+pub mod play;
+
+pub use error::Error;
+pub mod operator;
+
+pub use operator::Operator;

@@ -1,0 +1,36 @@
+//! The interface every rate-independent operator of the core implements.
+//!
+//! Parameters are immutable and validated once at construction; the state is a
+//! flat `[f64]` slice owned by the caller, of length [`Operator::state_len`].
+//! A flat state maps directly onto C structs, numpy arrays and JSON.
+
+/// A discrete-time operator with caller-owned state.
+pub trait Operator {
+    /// Number of `f64` values in the state.
+    fn state_len(&self) -> usize;
+
+    /// Write the operator's initial state into `state` (length `state_len()`).
+    fn init_state(&self, state: &mut [f64]);
+
+    /// Advance one sample: consume input `x`, update `state`, return the output.
+    /// Never allocates and never panics; `state` must come from `init_state` or
+    /// from earlier steps of the same operator.
+    fn step(&self, state: &mut [f64], x: f64) -> f64;
+
+    /// Advance over a block. `output` must be as long as `input`; extra elements
+    /// of the longer slice are left alone.
+    fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+        for (y, &x) in output.iter_mut().zip(input) {
+            *y = self.step(state, x);
+        }
+    }
+
+    /// Check that a state vector could belong to this operator (length and
+    /// finiteness; operators with more structure check more).
+    fn check_state(&self, state: &[f64]) -> crate::error::Result<()> {
+        if state.len() != self.state_len() {
+            return Err(crate::Error::BadState("state"));
+        }
+        crate::error::check_finite("state", state)
+    }
+}

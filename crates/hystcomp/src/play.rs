@@ -1,0 +1,129 @@
+//! The play (backlash) operator, seed 002 eq. (8)-(9):
+//! `y_k = max(x_k - r, min(x_k + r, y_{k-1}))`.
+use crate::error::{check_finite1, Error, Result};
+use crate::operator::Operator;
+
+/// One play step: the output that follows input `x` from previous output `y`.
+#[inline(always)]
+pub fn play(r: f64, x: f64, y: f64) -> f64 {
+    (x - r).max((x + r).min(y))
+}
+
+/// The play operator with threshold `r >= 0` and an initial output.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Play {
+    r: f64,
+    initial: f64,
+}
+
+impl Play {
+    /// Build a play operator. `r` must be finite and >= 0, `initial` finite.
+    pub fn new(r: f64, initial: f64) -> Result<Self> {
+        check_finite1("r", r)?;
+        check_finite1("initial", initial)?;
+        if r < 0.0 {
+            return Err(Error::Negative("r"));
+        }
+        Ok(Play { r, initial })
+    }
+
+    /// The threshold.
+    pub fn r(&self) -> f64 {
+        self.r
+    }
+
+    /// The output before the first sample.
+    pub fn initial(&self) -> f64 {
+        self.initial
+    }
+}
+
+impl Operator for Play {
+    fn state_len(&self) -> usize {
+        1
+    }
+
+    fn init_state(&self, state: &mut [f64]) {
+        if let Some(s) = state.first_mut() {
+            *s = self.initial;
+        }
+    }
+
+    #[inline]
+    fn step(&self, state: &mut [f64], x: f64) -> f64 {
+        match state.first_mut() {
+            Some(y) => {
+                *y = play(self.r, x, *y);
+                *y
+            }
+            None => f64::NAN,
+        }
+    }
+
+    fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+        let Some(s) = state.first_mut() else { return };
+        let mut y = *s;
+        for (o, &x) in output.iter_mut().zip(input) {
+            y = play(self.r, x, y);
+            *o = y;
+        }
+        *s = y;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn run(p: &Play, u: &[f64]) -> Vec<f64> {
+        let mut s = [0.0];
+        p.init_state(&mut s);
+        let mut y = vec![0.0; u.len()];
+        p.step_block(&mut s, u, &mut y);
+        y
+    }
+
+    #[test]
+    fn hand_worked_values() {
+        // r = 1, y0 = 0: the output stays until the input leaves the band [y-1, y+1].
+        let p = Play::new(1.0, 0.0).unwrap();
+        let u = [0.5, 2.0, 3.0, 2.5, 1.5, 0.0, -1.0, 0.0];
+        let want = [0.0, 1.0, 2.0, 2.0, 2.0, 1.0, 0.0, 0.0];
+        assert_eq!(run(&p, &u), want);
+    }
+
+    #[test]
+    fn zero_threshold_is_identity() {
+        let p = Play::new(0.0, 5.0).unwrap();
+        let u = [1.0, -2.0, 3.5];
+        assert_eq!(run(&p, &u), u);
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        assert_eq!(Play::new(-1.0, 0.0), Err(Error::Negative("r")));
+        assert_eq!(Play::new(f64::NAN, 0.0), Err(Error::NonFinite("r")));
+        assert_eq!(Play::new(1.0, f64::INFINITY), Err(Error::NonFinite("initial")));
+    }
+
+    proptest! {
+        #[test]
+        fn output_within_band(r in 0.0f64..5.0, u in prop::collection::vec(-10.0f64..10.0, 1..50)) {
+            let p = Play::new(r, 0.0).unwrap();
+            let y = run(&p, &u);
+            for (x, y) in u.iter().zip(&y) {
+                prop_assert!((x - y).abs() <= r + 1e-12);
+            }
+        }
+
+        #[test]
+        fn block_equals_steps(r in 0.0f64..5.0, u in prop::collection::vec(-10.0f64..10.0, 1..50)) {
+            let p = Play::new(r, 0.3).unwrap();
+            let mut s = [0.0];
+            p.init_state(&mut s);
+            let stepped: Vec<f64> = u.iter().map(|&x| p.step(&mut s, x)).collect();
+            prop_assert_eq!(stepped, run(&p, &u));
+        }
+    }
+}
