@@ -29,6 +29,11 @@ pub enum Error {
     BadState(&'static str),
     /// A structural condition (stability, shape, ...) fails; the string says which.
     Invalid(&'static str),
+    /// A linear system that must be strictly proper (no direct feedthrough,
+    /// `num[0] = 0`) is not; the string names the system.
+    NotStrictlyProper(&'static str),
+    /// A simulation left its bound or produced NaN/inf; the string names the signal.
+    Diverged(&'static str),
 }
 
 impl Error {
@@ -46,7 +51,9 @@ impl Error {
             | Error::TooLarge(p)
             | Error::NoInverse(p)
             | Error::BadState(p)
-            | Error::Invalid(p) => p,
+            | Error::Invalid(p)
+            | Error::NotStrictlyProper(p)
+            | Error::Diverged(p) => p,
         }
     }
 
@@ -65,6 +72,10 @@ impl Error {
             Error::NoInverse(_) => "the operator has no inverse",
             Error::BadState(_) => "state does not belong to this operator",
             Error::Invalid(_) => "invalid",
+            Error::NotStrictlyProper(_) => {
+                "expected a strictly proper system (num[0] = 0, no direct feedthrough)"
+            }
+            Error::Diverged(_) => "the simulation diverged (left its bound or became non-finite)",
         }
     }
 }

@@ -9,8 +9,12 @@
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
+pub mod closed_loop;
+pub mod discrete_tf;
 pub mod error;
+pub mod pid;
 pub mod play;
+pub mod repetitive;
 
 pub use error::Error;
 pub mod operator;

@@ -1,0 +1,493 @@
+//! The closed loop of seed 002 Fig. 2(b), simulated sample by sample:
+//!
+//! ```text
+//!  r ─►(+)─ e ─►(+)──► PID ─ u_c ─► feedforward ─ u ─► H ─► G ─┬─► y
+//!       ▲-       │ ▲                (e.g. H^-1)        (plant)  │
+//!       │        └─► RC ─┘                                      │
+//!       └──────────────── y + noise ◄───────────────────────────┘
+//! ```
+//!
+//! At sample `k`: the plant output `y_k` (it depends only on inputs before `k`,
+//! since `G` must be strictly proper), the measured error
+//! `e_k = r_k - (y_k + noise_k)`, the RC output `c_k` (strictly causal in `e`),
+//! the controller output `u_c = PID(e_k + c_k)`, the actuator command
+//! `u_k = feedforward(u_c)` and finally `G` advanced with input `H(u_k)`.
+//! The feedforward and the hysteresis are optional [`Operator`]s; without them
+//! and without noise the loop is linear and its error is `E/R` of seed 002
+//! eq. (4).
+#![cfg(feature = "alloc")]
+
+use alloc::vec::Vec;
+
+use crate::discrete_tf::DiscreteTF;
+use crate::error::{Error, Result};
+use crate::operator::Operator;
+use crate::pid::{Pid, PidState};
+use crate::repetitive::RepetitiveControl;
+
+/// The pieces of the loop, borrowed. Build with [`ClosedLoop::new`] and the
+/// `with_*` methods; run with [`ClosedLoop::simulate`].
+#[derive(Clone, Copy)]
+pub struct ClosedLoop<'a> {
+    plant: &'a DiscreteTF,
+    pid: &'a Pid,
+    rc: Option<&'a RepetitiveControl>,
+    feedforward: Option<&'a dyn Operator>,
+    hysteresis: Option<&'a dyn Operator>,
+    bound: f64,
+}
+
+/// The arrays a simulation writes, each as long as the reference.
+pub struct LoopSignals<'b> {
+    /// Plant output `y` (noise-free).
+    pub y: &'b mut [f64],
+    /// Actuator command `u` (after the feedforward, before the hysteresis).
+    pub u: &'b mut [f64],
+    /// Measured tracking error `e = r - (y + noise)`.
+    pub e: &'b mut [f64],
+}
+
+impl<'a> ClosedLoop<'a> {
+    /// A PID loop around the linear plant `G`, which must be strictly proper
+    /// (`NotStrictlyProper("plant")`), so there is no algebraic loop.
+    pub fn new(plant: &'a DiscreteTF, pid: &'a Pid) -> Result<Self> {
+        if !plant.is_strictly_proper() {
+            return Err(Error::NotStrictlyProper("plant"));
+        }
+        Ok(ClosedLoop {
+            plant,
+            pid,
+            rc: None,
+            feedforward: None,
+            hysteresis: None,
+            bound: f64::INFINITY,
+        })
+    }
+
+    /// Plug in a repetitive controller.
+    pub fn with_rc(self, rc: &'a RepetitiveControl) -> Self {
+        ClosedLoop {
+            rc: Some(rc),
+            ..self
+        }
+    }
+
+    /// Put an operator between the controller and the plant (e.g. `H^-1`).
+    pub fn with_feedforward(self, ff: &'a dyn Operator) -> Self {
+        ClosedLoop {
+            feedforward: Some(ff),
+            ..self
+        }
+    }
+
+    /// Put a hysteresis operator `H` in front of `G` (the cascade of Fig. 2(a)).
+    pub fn with_hysteresis(self, h: &'a dyn Operator) -> Self {
+        ClosedLoop {
+            hysteresis: Some(h),
+            ..self
+        }
+    }
+
+    /// Stop the simulation as diverged when `|y|` or `|u|` exceeds `bound`
+    /// (default: infinity, i.e. stop only on NaN/inf). `bound` must be > 0
+    /// (NaN is refused).
+    pub fn with_bound(self, bound: f64) -> Result<Self> {
+        if bound.is_nan() {
+            return Err(Error::NonFinite("bound"));
+        }
+        if bound <= 0.0 {
+            return Err(Error::NotPositive("bound"));
+        }
+        Ok(ClosedLoop { bound, ..self })
+    }
+
+    /// Simulate from rest (all states initial) over the reference `r`.
+    ///
+    /// `noise`, when given, is added to the measured output and must be as long
+    /// as `r`, like every array of `out` (`LengthMismatch` naming the array).
+    /// States are allocated once here; the per-sample loop does not allocate.
+    ///
+    /// When `|y|` or `|u|` exceeds the bound or a signal stops being finite at
+    /// sample `k`, the outputs from `k` on are set to NaN and
+    /// `Err(Diverged("y"))` is returned: the first NaN in `out.y` marks the
+    /// divergence.
+    pub fn simulate(&self, r: &[f64], noise: Option<&[f64]>, out: LoopSignals<'_>) -> Result<()> {
+        let n = r.len();
+        if let Some(w) = noise {
+            if w.len() != n {
+                return Err(Error::LengthMismatch("noise"));
+            }
+            crate::error::check_finite("noise", w)?;
+        }
+        crate::error::check_finite("reference", r)?;
+        if out.y.len() != n {
+            return Err(Error::LengthMismatch("y"));
+        }
+        if out.u.len() != n {
+            return Err(Error::LengthMismatch("u"));
+        }
+        if out.e.len() != n {
+            return Err(Error::LengthMismatch("e"));
+        }
+
+        let mut g_state: Vec<f64> = alloc::vec![0.0; self.plant.state_len()];
+        let mut pid_state = PidState::default();
+        let mut rc_state = self.rc.map(|rc| rc.state());
+        let mut ff_state: Vec<f64> = Vec::new();
+        if let Some(ff) = self.feedforward {
+            ff_state.resize(ff.state_len(), 0.0);
+            ff.init_state(&mut ff_state);
+        }
+        let mut h_state: Vec<f64> = Vec::new();
+        if let Some(h) = self.hysteresis {
+            h_state.resize(h.state_len(), 0.0);
+            h.init_state(&mut h_state);
+        }
+
+        for k in 0..n {
+            // Strictly proper: the output does not depend on this sample's input.
+            let yk = self.plant.peek(&g_state, 0.0);
+            let meas = match noise {
+                Some(w) => yk + w[k],
+                None => yk,
+            };
+            let ek = r[k] - meas;
+            let ck = match (self.rc, rc_state.as_mut()) {
+                (Some(rc), Some(s)) => rc.step(s, ek),
+                _ => 0.0,
+            };
+            let uc = self.pid.step(&mut pid_state, ek + ck);
+            let uk = match self.feedforward {
+                Some(ff) => ff.step(&mut ff_state, uc),
+                None => uc,
+            };
+            let hk = match self.hysteresis {
+                Some(h) => h.step(&mut h_state, uk),
+                None => uk,
+            };
+            if !(yk.abs() <= self.bound && uk.abs() <= self.bound && hk.is_finite()) {
+                for v in out.y[k..].iter_mut() {
+                    *v = f64::NAN;
+                }
+                for v in out.u[k..].iter_mut() {
+                    *v = f64::NAN;
+                }
+                for v in out.e[k..].iter_mut() {
+                    *v = f64::NAN;
+                }
+                return Err(Error::Diverged("y"));
+            }
+            self.plant.step(&mut g_state, hk);
+            out.y[k] = yk;
+            out.u[k] = uk;
+            out.e[k] = ek;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::play::Play;
+    use crate::repetitive::q_from_cutoff;
+    use proptest::prelude::*;
+
+    // Polynomials in z^-1, lowest power first.
+    fn conv(p: &[f64], q: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; p.len() + q.len() - 1];
+        for (i, &a) in p.iter().enumerate() {
+            for (j, &b) in q.iter().enumerate() {
+                out[i + j] += a * b;
+            }
+        }
+        out
+    }
+
+    fn add(p: &[f64], q: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; p.len().max(q.len())];
+        for (i, &a) in p.iter().enumerate() {
+            out[i] += a;
+        }
+        for (i, &b) in q.iter().enumerate() {
+            out[i] += b;
+        }
+        out
+    }
+
+    fn scale(p: &[f64], k: f64) -> Vec<f64> {
+        p.iter().map(|x| x * k).collect()
+    }
+
+    fn delay(p: &[f64], d: usize) -> Vec<f64> {
+        let mut out = vec![0.0; d];
+        out.extend_from_slice(p);
+        out
+    }
+
+    /// Direct form I, independent of `DiscreteTF`.
+    fn filter(num: &[f64], den: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        for k in 0..x.len() {
+            let mut acc = 0.0;
+            for (j, &b) in num.iter().enumerate().take(k + 1) {
+                acc += b * x[k - j];
+            }
+            for (j, &a) in den.iter().enumerate().skip(1).take(k) {
+                acc -= a * y[k - j];
+            }
+            y[k] = acc / den[0];
+        }
+        y
+    }
+
+    /// E/R of seed 002 eq. (4), built by polynomial algebra in z^-1:
+    /// G = Bg/Ag, Gc = Bc/Ac, F = Q z^m1 z^-N = a z^-L/(1 + b z^-1) = Fn/Fd,
+    /// P2 F = a z^-(L-m2)/Fd = Pn/Fd, L = N - m1 + 1;
+    /// E/R = (1 - F) S / (1 - F + k P2 F T) =
+    ///   (Fd - Fn) Ac Ag / [ (Fd - Fn)(Ac Ag + Bc Bg) + k Pn Bc Bg ].
+    fn error_tf(
+        bg: &[f64],
+        ag: &[f64],
+        pid: &Pid,
+        rc: Option<&RepetitiveControl>,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (kp, ki, kd) = (pid.kp(), pid.ki(), pid.kd());
+        // Gc = Kp + Ki / (1 - z^-1) + Kd (1 - z^-1), over Ac = 1 - z^-1.
+        let ac = vec![1.0, -1.0];
+        let bc = add(&add(&scale(&ac, kp), &[ki]), &scale(&conv(&ac, &ac), kd));
+        let acag = conv(&ac, ag);
+        let bcbg = conv(&bc, bg);
+        let char_poly = add(&acag, &bcbg);
+        match rc {
+            None => (acag, char_poly),
+            Some(rc) => {
+                let (a, b) = rc.q();
+                let l = rc.period() - rc.m1() + 1;
+                let fd = vec![1.0, b];
+                let fn_ = delay(&[a], l);
+                let pn = delay(&[a], l - rc.m2());
+                let one_minus_f = add(&fd, &scale(&fn_, -1.0));
+                let num = conv(&one_minus_f, &acag);
+                let den = add(
+                    &conv(&one_minus_f, &char_poly),
+                    &scale(&conv(&pn, &bcbg), rc.k_rc()),
+                );
+                (num, den)
+            }
+        }
+    }
+
+    fn triangle(n: usize, period: usize) -> Vec<f64> {
+        (0..n)
+            .map(|k| {
+                let ph = (k % period) as f64 / period as f64;
+                if ph < 0.5 {
+                    4.0 * ph - 1.0
+                } else {
+                    3.0 - 4.0 * ph
+                }
+            })
+            .collect()
+    }
+
+    fn run(
+        lp: &ClosedLoop<'_>,
+        r: &[f64],
+        noise: Option<&[f64]>,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let n = r.len();
+        let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        lp.simulate(
+            r,
+            noise,
+            LoopSignals {
+                y: &mut y,
+                u: &mut u,
+                e: &mut e,
+            },
+        )
+        .unwrap();
+        (y, u, e)
+    }
+
+    #[test]
+    fn hand_worked_proportional_loop() {
+        // G = z^-1 (y_k = u_{k-1}), Kp = 0.5: e_k = r - y_k, y_{k+1} = 0.5 e_k.
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
+        let pid = Pid::new(0.5, 0.0, 0.0).unwrap();
+        let lp = ClosedLoop::new(&g, &pid).unwrap();
+        let (y, u, e) = run(&lp, &[1.0; 4], None);
+        assert_eq!(y, vec![0.0, 0.5, 0.25, 0.375]);
+        assert_eq!(e, vec![1.0, 0.5, 0.75, 0.625]);
+        assert_eq!(u, vec![0.5, 0.25, 0.375, 0.3125]);
+    }
+
+    #[test]
+    fn noise_enters_the_measurement_only() {
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
+        let pid = Pid::new(0.5, 0.0, 0.0).unwrap();
+        let lp = ClosedLoop::new(&g, &pid).unwrap();
+        let (y, _, e) = run(&lp, &[0.0; 3], Some(&[0.2, 0.0, 0.0]));
+        // e_0 = -(0 + 0.2); y_1 = 0.5 e_0 = -0.1; e_1 = 0.1
+        assert_eq!(y, vec![0.0, -0.1, 0.05]);
+        assert_eq!(e, vec![-0.2, 0.1, -0.05]);
+    }
+
+    #[test]
+    fn pid_rc_error_equals_eq4_on_a_flexure() {
+        // A second-order plant at 10 kHz (poles 0.9 e^{+-0.2j}) with seed 002's
+        // RC settings (m1 = 6, 250 Hz cut-off) and m2 = 1; 25 Hz triangle
+        // (N = 400). Here max |Q| |1 - k z T| = 0.74 < 1: eq. (5) holds.
+        let (zr, th) = (0.9f64, 0.2f64);
+        let ag = [1.0, -2.0 * zr * th.cos(), zr * zr];
+        let dc = ag.iter().sum::<f64>();
+        let bg = [0.0, 0.5 * dc, 0.5 * dc];
+        let g = DiscreteTF::new(&bg, &ag).unwrap();
+        let pid = Pid::new(0.3, 0.05, 0.0).unwrap();
+        let q = q_from_cutoff(250.0, 1e-4).unwrap();
+        let rc = RepetitiveControl::new(400, 0.5, q, 6, 1).unwrap();
+        let r = triangle(4000, 400);
+        let lp = ClosedLoop::new(&g, &pid).unwrap().with_rc(&rc);
+        let (_, _, e) = run(&lp, &r, None);
+        let (num, den) = error_tf(&bg, &ag, &pid, Some(&rc));
+        let want = filter(&num, &den, &r);
+        for (k, (g, w)) in e.iter().zip(&want).enumerate() {
+            assert!((g - w).abs() < 1e-9, "k = {k}: {g} vs {w}");
+        }
+        // The RC learns: after ten periods its error is well below PID alone's
+        // and still shrinking.
+        let peak = |s: &[f64]| s.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let pid_only = ClosedLoop::new(&g, &pid).unwrap();
+        let (_, _, e_pid) = run(&pid_only, &r, None);
+        let (with, without) = (peak(&e[3600..]), peak(&e_pid[3600..]));
+        assert!(with < 0.35 * without, "{with} vs {without}");
+        let peaks: Vec<f64> = (1..10).map(|p| peak(&e[p * 400..(p + 1) * 400])).collect();
+        assert!(
+            peaks.windows(2).all(|w| w[1] < w[0]),
+            "still converging: {peaks:?}"
+        );
+    }
+
+    #[test]
+    fn identity_feedforward_pair_is_transparent() {
+        // Play(0) is the identity: feedforward + hysteresis change nothing.
+        let g = DiscreteTF::new(&[0.0, 0.2], &[1.0, -0.8]).unwrap();
+        let pid = Pid::new(1.0, 0.1, 0.2).unwrap();
+        let id = Play::new(0.0, 0.0).unwrap();
+        let plain = ClosedLoop::new(&g, &pid).unwrap();
+        let wrapped = plain.with_feedforward(&id).with_hysteresis(&id);
+        let r = triangle(500, 100);
+        assert_eq!(run(&plain, &r, None), run(&wrapped, &r, None));
+        // A real play in front of G changes the response.
+        let h = Play::new(0.3, 0.0).unwrap();
+        let hyst = plain.with_hysteresis(&h);
+        assert_ne!(run(&plain, &r, None).2, run(&hyst, &r, None).2);
+    }
+
+    #[test]
+    fn divergence_stops_with_an_error() {
+        // Kp = 3 around z^-1: y_{k+1} = 3 (1 - y_k) grows without bound.
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
+        let pid = Pid::new(3.0, 0.0, 0.0).unwrap();
+        let lp = ClosedLoop::new(&g, &pid).unwrap().with_bound(1e3).unwrap();
+        let n = 50;
+        let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let res = lp.simulate(
+            &vec![1.0; n],
+            None,
+            LoopSignals {
+                y: &mut y,
+                u: &mut u,
+                e: &mut e,
+            },
+        );
+        assert_eq!(res, Err(Error::Diverged("y")));
+        let first_nan = y.iter().position(|v| v.is_nan()).unwrap();
+        assert!(first_nan > 3 && first_nan < n);
+        assert!(y[..first_nan].iter().all(|v| v.abs() <= 1e3));
+        assert!(u[first_nan..].iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn rejects_bad_inputs() {
+        let biproper = DiscreteTF::new(&[1.0, 0.5], &[1.0, -0.5]).unwrap();
+        let pid = Pid::new(1.0, 0.0, 0.0).unwrap();
+        assert!(matches!(
+            ClosedLoop::new(&biproper, &pid),
+            Err(Error::NotStrictlyProper("plant"))
+        ));
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0, -0.5]).unwrap();
+        let lp = ClosedLoop::new(&g, &pid).unwrap();
+        assert!(matches!(
+            lp.with_bound(0.0),
+            Err(Error::NotPositive("bound"))
+        ));
+        let (mut y, mut u, mut e) = (vec![0.0; 3], vec![0.0; 3], vec![0.0; 2]);
+        let res = lp.simulate(
+            &[1.0; 3],
+            None,
+            LoopSignals {
+                y: &mut y,
+                u: &mut u,
+                e: &mut e,
+            },
+        );
+        assert_eq!(res, Err(Error::LengthMismatch("e")));
+        let mut e3 = vec![0.0; 3];
+        let res = lp.simulate(
+            &[1.0; 3],
+            Some(&[0.0; 2]),
+            LoopSignals {
+                y: &mut y,
+                u: &mut u,
+                e: &mut e3,
+            },
+        );
+        assert_eq!(res, Err(Error::LengthMismatch("noise")));
+        let res = lp.simulate(
+            &[1.0, f64::NAN, 0.0],
+            None,
+            LoopSignals {
+                y: &mut y,
+                u: &mut u,
+                e: &mut e3,
+            },
+        );
+        assert_eq!(res, Err(Error::NonFinite("reference")));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn linear_error_equals_eq4(
+            zr in 0.3f64..0.95, th in 0.05f64..1.0, b2 in -0.5f64..0.5,
+            kp in 0.0f64..0.3, ki in 0.0f64..0.05, kd in 0.0f64..0.2,
+            with_rc in any::<bool>(),
+            n in 8usize..60, m1 in 0usize..6, m2 in 0usize..4,
+            p in 0.3f64..0.9, k_rc in 0.0f64..1.0,
+            periods in 2usize..6,
+        ) {
+            prop_assume!(n >= m1 + m2 + 2);
+            let ag = [1.0, -2.0 * zr * th.cos(), zr * zr];
+            let dc = ag.iter().sum::<f64>();
+            let bg = [0.0, dc / (1.0 + b2), dc * b2 / (1.0 + b2)];
+            let g = DiscreteTF::new(&bg, &ag).unwrap();
+            let pid = Pid::new(kp, ki, kd).unwrap();
+            let rc = RepetitiveControl::new(n, k_rc, (1.0 - p, -p), m1, m2).unwrap();
+            let rc_opt = if with_rc { Some(&rc) } else { None };
+            let mut lp = ClosedLoop::new(&g, &pid).unwrap();
+            if with_rc {
+                lp = lp.with_rc(&rc);
+            }
+            let r = triangle(n * periods, n);
+            let (_, _, e) = run(&lp, &r, None);
+            let (num, den) = error_tf(&bg, &ag, &pid, rc_opt);
+            let want = filter(&num, &den, &r);
+            let scale_ = want.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+            for (g, w) in e.iter().zip(&want) {
+                prop_assert!((g - w).abs() <= 1e-9 * scale_, "{} vs {}", g, w);
+            }
+        }
+    }
+}

@@ -1,0 +1,301 @@
+//! A discrete-time transfer function in powers of `z^-1`, as `scipy.signal`
+//! writes them:
+//!
+//! ```text
+//!         num[0] + num[1] z^-1 + ... + num[n] z^-n
+//! H(z) = ------------------------------------------
+//!         den[0] + den[1] z^-1 + ... + den[n] z^-n
+//! ```
+//!
+//! run in direct form II transposed (the form of `scipy.signal.lfilter`, so a
+//! state here is the `zi` of `lfilter`). The state is a flat `[f64]` owned by the
+//! caller, of length `max(len(num), len(den)) - 1`; `step` never allocates.
+#![cfg(feature = "alloc")]
+
+use alloc::vec::Vec;
+
+use crate::error::{check_finite, Error, Result};
+
+/// A discrete transfer function with coefficients normalised so `den[0] = 1`
+/// and both polynomials padded with zeros to a common length `n + 1`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiscreteTF {
+    b: Vec<f64>,
+    a: Vec<f64>,
+}
+
+impl DiscreteTF {
+    /// Build from numerator and denominator coefficients in powers of `z^-1`.
+    ///
+    /// Errors: `Empty("num"|"den")`, `NonFinite("num"|"den")`, `Zero("den[0]")`.
+    pub fn new(num: &[f64], den: &[f64]) -> Result<Self> {
+        if num.is_empty() {
+            return Err(Error::Empty("num"));
+        }
+        if den.is_empty() {
+            return Err(Error::Empty("den"));
+        }
+        check_finite("num", num)?;
+        check_finite("den", den)?;
+        let a0 = den[0];
+        if a0 == 0.0 {
+            return Err(Error::Zero("den[0]"));
+        }
+        let n = num.len().max(den.len());
+        let mut b = alloc::vec![0.0; n];
+        let mut a = alloc::vec![0.0; n];
+        for (dst, &x) in b.iter_mut().zip(num) {
+            *dst = x / a0;
+        }
+        for (dst, &x) in a.iter_mut().zip(den) {
+            *dst = x / a0;
+        }
+        a[0] = 1.0;
+        // Dividing by a tiny den[0] can overflow.
+        check_finite("num", &b)?;
+        check_finite("den", &a)?;
+        Ok(DiscreteTF { b, a })
+    }
+
+    /// A pure gain `k` (no state).
+    pub fn gain(k: f64) -> Result<Self> {
+        Self::new(&[k], &[1.0])
+    }
+
+    /// The normalised numerator (length `order() + 1`).
+    pub fn num(&self) -> &[f64] {
+        &self.b
+    }
+
+    /// The normalised denominator, `den[0] = 1` (length `order() + 1`).
+    pub fn den(&self) -> &[f64] {
+        &self.a
+    }
+
+    /// The order `n`: the number of state variables.
+    pub fn order(&self) -> usize {
+        self.b.len() - 1
+    }
+
+    /// Length of the state vector (= `order()`).
+    pub fn state_len(&self) -> usize {
+        self.order()
+    }
+
+    /// `true` when there is no direct feedthrough (`num[0] = 0`): the output at
+    /// sample `k` depends only on inputs before `k`.
+    pub fn is_strictly_proper(&self) -> bool {
+        self.b[0] == 0.0
+    }
+
+    /// `H(1)`, the gain at DC: `sum(num) / sum(den)` (infinite or NaN when the
+    /// system has a pole at `z = 1`).
+    pub fn dc_gain(&self) -> f64 {
+        let sb: f64 = self.b.iter().sum();
+        let sa: f64 = self.a.iter().sum();
+        sb / sa
+    }
+
+    /// Write the zero (rest) state.
+    pub fn init_state(&self, state: &mut [f64]) {
+        state.iter_mut().for_each(|s| *s = 0.0);
+    }
+
+    /// Check that `state` could belong to this system (length, finiteness).
+    pub fn check_state(&self, state: &[f64]) -> Result<()> {
+        if state.len() != self.state_len() {
+            return Err(Error::BadState("state"));
+        }
+        check_finite("state", state)
+    }
+
+    /// The output the next `step` will return for input `x`, without changing
+    /// the state. For a strictly proper system it does not depend on `x`.
+    #[inline]
+    pub fn peek(&self, state: &[f64], x: f64) -> f64 {
+        self.b[0] * x + state.first().copied().unwrap_or(0.0)
+    }
+
+    /// One sample of direct form II transposed:
+    /// `y = b0 x + s0`, `s_i = b_{i+1} x - a_{i+1} y + s_{i+1}` (with `s_n = 0`).
+    /// Returns NaN (and leaves `state` alone) when `state` has the wrong length.
+    #[inline]
+    pub fn step(&self, state: &mut [f64], x: f64) -> f64 {
+        let n = self.b.len() - 1;
+        if state.len() != n {
+            return f64::NAN;
+        }
+        let y = self.b[0] * x + state.first().copied().unwrap_or(0.0);
+        // b[1..], a[1..] and state all have length n.
+        let bs = &self.b[1..];
+        let as_ = &self.a[1..];
+        for i in 0..n {
+            let next = if i + 1 < n { state[i + 1] } else { 0.0 };
+            state[i] = bs[i] * x - as_[i] * y + next;
+        }
+        y
+    }
+
+    /// Run over a block; `output` must be as long as `input` (extra elements of
+    /// the longer slice are left alone).
+    pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+        for (y, &x) in output.iter_mut().zip(input) {
+            *y = self.step(state, x);
+        }
+    }
+
+    /// Filter a whole sequence from rest into `output` (as `lfilter(num, den, x)`).
+    /// Allocates the state once.
+    pub fn simulate(&self, input: &[f64], output: &mut [f64]) -> Result<()> {
+        if input.len() != output.len() {
+            return Err(Error::LengthMismatch("output"));
+        }
+        let mut state = alloc::vec![0.0; self.state_len()];
+        self.step_block(&mut state, input, output);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Direct form I written out from the difference equation, independent of
+    /// the DF-II-T code: `sum_j den[j] y[k-j] = sum_j num[j] x[k-j]`.
+    fn direct_form_1(num: &[f64], den: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        for k in 0..x.len() {
+            let mut acc = 0.0;
+            for (j, &bj) in num.iter().enumerate() {
+                if j <= k {
+                    acc += bj * x[k - j];
+                }
+            }
+            for (j, &aj) in den.iter().enumerate().skip(1) {
+                if j <= k {
+                    acc -= aj * y[k - j];
+                }
+            }
+            y[k] = acc / den[0];
+        }
+        y
+    }
+
+    fn run(tf: &DiscreteTF, x: &[f64]) -> Vec<f64> {
+        let mut y = vec![0.0; x.len()];
+        tf.simulate(x, &mut y).unwrap();
+        y
+    }
+
+    #[test]
+    fn hand_worked_first_order() {
+        // (1 + 0.5 z^-1) / (2 - z^-1):  y_k = 0.5 y_{k-1} + 0.5 x_k + 0.25 x_{k-1}.
+        let tf = DiscreteTF::new(&[1.0, 0.5], &[2.0, -1.0]).unwrap();
+        assert_eq!(tf.num(), &[0.5, 0.25]);
+        assert_eq!(tf.den(), &[1.0, -0.5]);
+        let y = run(&tf, &[1.0, 0.0, 0.0, 0.0, 2.0]);
+        // impulse: 0.5, 0.25 + 0.25, 0.25, 0.125, then 0.0625 + 2 * 0.5
+        assert_eq!(y, vec![0.5, 0.5, 0.25, 0.125, 1.0625]);
+        assert_eq!(tf.dc_gain(), 1.5);
+    }
+
+    #[test]
+    fn hand_worked_pure_delay_and_second_order() {
+        // z^-2: the input two samples late.
+        let d = DiscreteTF::new(&[0.0, 0.0, 1.0], &[1.0]).unwrap();
+        assert_eq!(d.state_len(), 2);
+        assert!(d.is_strictly_proper());
+        assert_eq!(run(&d, &[1.0, 2.0, 3.0, 4.0]), vec![0.0, 0.0, 1.0, 2.0]);
+        // y_k = x_{k-1} + y_{k-1} - 0.5 y_{k-2}: step response 0, 1, 2, 2.5, 2.5, 2.25
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0, -1.0, 0.5]).unwrap();
+        assert_eq!(run(&g, &[1.0; 6]), vec![0.0, 1.0, 2.0, 2.5, 2.5, 2.25]);
+        assert_eq!(g.dc_gain(), 2.0);
+    }
+
+    #[test]
+    fn peek_matches_step_for_strictly_proper() {
+        let g = DiscreteTF::new(&[0.0, 0.3, 0.1], &[1.0, -1.2, 0.5]).unwrap();
+        let mut s = vec![0.0; 2];
+        for k in 0..20 {
+            let x = (k as f64 * 0.7).sin();
+            let p = g.peek(&s, 123.0);
+            assert_eq!(p, g.step(&mut s, x));
+        }
+    }
+
+    #[test]
+    fn wrong_state_length_gives_nan() {
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0, -0.5]).unwrap();
+        let mut s = [0.0; 3];
+        assert!(g.step(&mut s, 1.0).is_nan());
+        assert_eq!(s, [0.0; 3]);
+        assert_eq!(g.check_state(&s), Err(Error::BadState("state")));
+    }
+
+    #[test]
+    fn rejects_bad_coefficients() {
+        assert_eq!(DiscreteTF::new(&[], &[1.0]), Err(Error::Empty("num")));
+        assert_eq!(DiscreteTF::new(&[1.0], &[]), Err(Error::Empty("den")));
+        assert_eq!(
+            DiscreteTF::new(&[1.0], &[0.0, 1.0]),
+            Err(Error::Zero("den[0]"))
+        );
+        assert_eq!(
+            DiscreteTF::new(&[f64::NAN], &[1.0]),
+            Err(Error::NonFinite("num"))
+        );
+        assert_eq!(
+            DiscreteTF::new(&[1.0], &[1.0, f64::INFINITY]),
+            Err(Error::NonFinite("den"))
+        );
+        assert_eq!(
+            DiscreteTF::new(&[1e300], &[1e-300]),
+            Err(Error::NonFinite("num"))
+        );
+        let g = DiscreteTF::gain(2.0).unwrap();
+        let mut y = [0.0; 2];
+        assert_eq!(
+            g.simulate(&[1.0], &mut y),
+            Err(Error::LengthMismatch("output"))
+        );
+    }
+
+    fn coeffs(max_len: usize) -> impl Strategy<Value = Vec<f64>> {
+        prop::collection::vec(-1.0f64..1.0, 1..max_len)
+    }
+
+    proptest! {
+        #[test]
+        fn df2t_equals_direct_form_1(
+            num in coeffs(6),
+            den_tail in prop::collection::vec(-0.3f64..0.3, 0..5),
+            a0 in 0.5f64..2.0,
+            x in prop::collection::vec(-5.0f64..5.0, 1..80),
+        ) {
+            let mut den = vec![a0];
+            den.extend(den_tail);
+            let tf = DiscreteTF::new(&num, &den).unwrap();
+            prop_assert_eq!(tf.state_len(), num.len().max(den.len()) - 1);
+            let got = run(&tf, &x);
+            let want = direct_form_1(&num, &den, &x);
+            for (g, w) in got.iter().zip(&want) {
+                prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
+            }
+        }
+
+        #[test]
+        fn block_equals_steps(
+            num in coeffs(5),
+            den_tail in prop::collection::vec(-0.3f64..0.3, 0..4),
+            x in prop::collection::vec(-5.0f64..5.0, 1..60),
+        ) {
+            let mut den = vec![1.0];
+            den.extend(den_tail);
+            let tf = DiscreteTF::new(&num, &den).unwrap();
+            let mut s = vec![0.0; tf.state_len()];
+            let stepped: Vec<f64> = x.iter().map(|&v| tf.step(&mut s, v)).collect();
+            prop_assert_eq!(stepped, run(&tf, &x));
+        }
+    }
+}

@@ -1,0 +1,408 @@
+//! The plug-in repetitive controller (RC) of seed 002 Fig. 1(a).
+//!
+//! With the period `N` in samples, the robustness filter `Q(z) = a/(z + b)`,
+//! the leads `P1 = z^m1` (inside the loop) and `P2 = z^m2` (on the output) and
+//! the gain `k_rc`, the signal generator is
+//!
+//! ```text
+//! A/E = Q z^m1 z^-N / (1 - Q z^m1 z^-N)          (seed 002 eq. (1), read as a lead)
+//! ```
+//!
+//! and the RC adds `k_rc z^m2 A` to the error entering the feedback controller.
+//! The paper prints the exponent as `-(N + m1)`; its text ("the modified delay
+//! z^(-N+m1) is causal") and its choice `m1 = 6` make it a lead, so the loop
+//! delay here is `N - m1` samples (see DESIGN.md).
+//!
+//! # Causal implementation
+//!
+//! Let `D = N - m1` and `W = E + A`, the signal that enters the delay line.
+//! `Q = a z^-1 / (1 + b z^-1)` holds one more delay, so
+//!
+//! ```text
+//! A_k       = -b A_{k-1}      + a W_{k-D-1}
+//! A_{k+m2}  = -b A_{k+m2-1}   + a W_{k-D-1+m2}
+//! ```
+//!
+//! The delay line is a ring buffer of the last `D + 1` values of `W`. Two
+//! first-order `Q` sections read it at two taps: the oldest value (giving `A_k`,
+//! which closes the loop `W_k = E_k + A_k`) and the value `m2` samples younger
+//! (giving `A_{k+m2}`, the lead `z^m2` applied to `A`). Both run the same
+//! recursion on the same numbers `m2` samples apart, so the second is the first
+//! advanced by exactly `m2` samples. The output `k_rc A_{k+m2}` depends on errors
+//! up to `E_{k-(N-m1-m2)-1}` only, so the RC is strictly causal and adds no
+//! algebraic loop. Validation asks for `N >= m1 + m2 + 2`, which keeps at least
+//! two samples of delay between the error and the RC output besides `Q`'s own.
+use crate::error::{check_finite1, Error, Result};
+
+#[cfg(feature = "alloc")]
+use alloc::vec::Vec;
+
+/// The largest period accepted (samples): the ring buffer is allocated up front.
+pub const MAX_PERIOD: usize = 1 << 26;
+
+/// Parameters of the plug-in repetitive controller (immutable once built).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RepetitiveControl {
+    period: usize,
+    k_rc: f64,
+    a: f64,
+    b: f64,
+    m1: usize,
+    m2: usize,
+}
+
+/// The state of a [`RepetitiveControl`]: the delay line (allocated once by
+/// [`RepetitiveControl::state`]) and the two `Q` sections.
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct RcState {
+    ring: Vec<f64>,
+    head: usize,
+    a_lag: f64,
+    a_lead: f64,
+}
+
+#[cfg(feature = "alloc")]
+impl RcState {
+    /// The delay line, oldest value first (allocates; for inspection and tests).
+    pub fn delay_line(&self) -> Vec<f64> {
+        let mut v = Vec::with_capacity(self.ring.len());
+        v.extend_from_slice(&self.ring[self.head..]);
+        v.extend_from_slice(&self.ring[..self.head]);
+        v
+    }
+}
+
+impl RepetitiveControl {
+    /// Build the RC.
+    ///
+    /// * `period` (N, samples) must satisfy `N >= m1 + m2 + 2`
+    ///   (`OutOfRange("period")`) and `N <= MAX_PERIOD` (`TooLarge("period")`);
+    /// * `k_rc` finite and `>= 0` (`NonFinite`/`Negative("k_rc")`);
+    /// * `q = (a, b)` finite with `|a| + |b| <= 1` and `|b| < 1`
+    ///   (`NonFinite("q")`, `OutOfRange("q")`), so `|Q(e^jw)| <= 1` and `Q` is stable.
+    pub fn new(period: usize, k_rc: f64, q: (f64, f64), m1: usize, m2: usize) -> Result<Self> {
+        let (a, b) = q;
+        check_finite1("k_rc", k_rc)?;
+        if k_rc < 0.0 {
+            return Err(Error::Negative("k_rc"));
+        }
+        check_finite1("q", a)?;
+        check_finite1("q", b)?;
+        if a.abs() + b.abs() > 1.0 + 1e-12 || b.abs() >= 1.0 {
+            return Err(Error::OutOfRange("q"));
+        }
+        if period > MAX_PERIOD {
+            return Err(Error::TooLarge("period"));
+        }
+        // m1, m2 <= MAX_PERIOD is implied below; compare without overflow.
+        if m1 > period || m2 > period || period - m1 < m2 + 2 {
+            return Err(Error::OutOfRange("period"));
+        }
+        Ok(RepetitiveControl {
+            period,
+            k_rc,
+            a,
+            b,
+            m1,
+            m2,
+        })
+    }
+
+    /// The period N in samples.
+    pub fn period(&self) -> usize {
+        self.period
+    }
+    /// The RC gain.
+    pub fn k_rc(&self) -> f64 {
+        self.k_rc
+    }
+    /// `Q(z) = a / (z + b)` as `(a, b)`.
+    pub fn q(&self) -> (f64, f64) {
+        (self.a, self.b)
+    }
+    /// The lead inside the loop, `P1 = z^m1`.
+    pub fn m1(&self) -> usize {
+        self.m1
+    }
+    /// The lead on the output, `P2 = z^m2`.
+    pub fn m2(&self) -> usize {
+        self.m2
+    }
+    /// The same RC with another gain (for gain sweeps).
+    pub fn with_k_rc(self, k_rc: f64) -> Result<Self> {
+        Self::new(self.period, k_rc, (self.a, self.b), self.m1, self.m2)
+    }
+
+    /// Length of the delay line: `N - m1 + 1`.
+    pub fn ring_len(&self) -> usize {
+        self.period - self.m1 + 1
+    }
+
+    /// A fresh (zero) state; allocates the delay line once.
+    #[cfg(feature = "alloc")]
+    pub fn state(&self) -> RcState {
+        RcState {
+            ring: alloc::vec![0.0; self.ring_len()],
+            head: 0,
+            a_lag: 0.0,
+            a_lead: 0.0,
+        }
+    }
+
+    /// Zero a state in place (no allocation when it already has the right size).
+    #[cfg(feature = "alloc")]
+    pub fn reset(&self, s: &mut RcState) {
+        s.ring.clear();
+        s.ring.resize(self.ring_len(), 0.0);
+        s.head = 0;
+        s.a_lag = 0.0;
+        s.a_lead = 0.0;
+    }
+
+    /// One sample: consume the tracking error `e_k`, return the RC output
+    /// `k_rc (z^m2 A)_k` to add to the error entering the feedback controller.
+    /// Returns NaN (state unchanged) for a state of another RC.
+    #[cfg(feature = "alloc")]
+    #[inline]
+    pub fn step(&self, s: &mut RcState, e: f64) -> f64 {
+        let len = s.ring.len();
+        let h = s.head;
+        if len != self.ring_len() || h >= len {
+            return f64::NAN;
+        }
+        // m2 <= len - 3 by construction, so the lead tap is a valid index.
+        let mut j = h + self.m2;
+        if j >= len {
+            j -= len;
+        }
+        let w_old = s.ring[h];
+        let w_lead = s.ring[j];
+        s.a_lag = self.a * w_old - self.b * s.a_lag;
+        s.a_lead = self.a * w_lead - self.b * s.a_lead;
+        s.ring[h] = e + s.a_lag;
+        s.head = if h + 1 == len { 0 } else { h + 1 };
+        self.k_rc * s.a_lead
+    }
+
+    /// Run over a block; `output` must be as long as `input` (extra elements of
+    /// the longer slice are left alone).
+    #[cfg(feature = "alloc")]
+    pub fn step_block(&self, s: &mut RcState, input: &[f64], output: &mut [f64]) {
+        for (o, &e) in output.iter_mut().zip(input) {
+            *o = self.step(s, e);
+        }
+    }
+}
+
+/// `(a, b)` of `Q(z) = a/(z + b)` with unit DC gain, `|a| + |b| = 1` and a -3 dB
+/// frequency of `cutoff_hz` at sample time `dt`.
+///
+/// With `b = -p`, `a = 1 - p` (`0 <= p < 1`), `Q(1) = 1` and
+/// `|Q(e^jw)|^2 = (1 - p)^2 / (1 - 2 p cos w + p^2)`. Setting this to 1/2 at
+/// `w_c = 2 pi cutoff_hz dt` gives `p^2 - 2 (2 - c) p + 1 = 0`, `c = cos w_c`,
+/// whose root inside the unit circle is
+///
+/// ```text
+/// p = (2 - c) - sqrt((2 - c)^2 - 1).
+/// ```
+///
+/// A -3 dB point exists for `0 < cutoff_hz < 1 / (2 dt)` (Nyquist); otherwise
+/// `OutOfRange("cutoff")`. For seed 002's 250 Hz at 10 kHz: `p = 0.85492`.
+pub fn q_from_cutoff(cutoff_hz: f64, dt: f64) -> Result<(f64, f64)> {
+    check_finite1("cutoff", cutoff_hz)?;
+    check_finite1("dt", dt)?;
+    if dt <= 0.0 {
+        return Err(Error::NotPositive("dt"));
+    }
+    if cutoff_hz <= 0.0 {
+        return Err(Error::NotPositive("cutoff"));
+    }
+    let wc = 2.0 * core::f64::consts::PI * cutoff_hz * dt;
+    if wc >= core::f64::consts::PI {
+        return Err(Error::OutOfRange("cutoff"));
+    }
+    let c = libm::cos(wc);
+    let g = 2.0 - c;
+    let p = g - libm::sqrt(g * g - 1.0);
+    Ok((1.0 - p, -p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn run(rc: &RepetitiveControl, e: &[f64]) -> Vec<f64> {
+        let mut s = rc.state();
+        let mut o = vec![0.0; e.len()];
+        rc.step_block(&mut s, e, &mut o);
+        o
+    }
+
+    /// The RC as a transfer function from e to its output, expanded by a slow
+    /// explicit recursion with delays, independent of the ring buffer:
+    /// `k z^m2 F / (1 - F)`, `F = Q z^m1 z^-N = a z^-L / (1 + b z^-1)`,
+    /// `L = N - m1 + 1`, i.e.
+    /// `o_k = -b o_{k-1} + a o_{k-L} + k a x_{k-L+m2}`.
+    fn reference(rc: &RepetitiveControl, x: &[f64]) -> Vec<f64> {
+        let (a, b) = rc.q();
+        let k = rc.k_rc();
+        let l = rc.period() - rc.m1() + 1;
+        let lag_in = l - rc.m2();
+        let mut o = vec![0.0; x.len()];
+        for i in 0..x.len() {
+            let mut v = 0.0;
+            if i >= 1 {
+                v -= b * o[i - 1];
+            }
+            if i >= l {
+                v += a * o[i - l];
+            }
+            if i >= lag_in {
+                v += k * a * x[i - lag_in];
+            }
+            o[i] = v;
+        }
+        o
+    }
+
+    #[test]
+    fn ideal_generator_repeats_every_period() {
+        // Q = z^-1 (a = 1, b = 0) and m1 = 1 cancel: A/E = z^-N / (1 - z^-N).
+        // An impulse comes back every N samples, m2 early, with gain k_rc.
+        let rc = RepetitiveControl::new(10, 0.5, (1.0, 0.0), 1, 3).unwrap();
+        let mut e = vec![0.0; 40];
+        e[0] = 1.0;
+        let o = run(&rc, &e);
+        for (k, &v) in o.iter().enumerate() {
+            let want = if k >= 7 && (k - 7) % 10 == 0 {
+                0.5
+            } else {
+                0.0
+            };
+            assert_eq!(v, want, "sample {k}");
+        }
+    }
+
+    #[test]
+    fn impulse_response_equals_series_expansion() {
+        let (a, b) = q_from_cutoff(250.0, 1e-4).unwrap();
+        let rc = RepetitiveControl::new(400, 1.5, (a, b), 6, 2).unwrap();
+        let mut e = vec![0.0; 2000];
+        e[0] = 1.0;
+        let got = run(&rc, &e);
+        let want = reference(&rc, &e);
+        // The first non-zero sample: N - m1 - m2 + 1 samples after the impulse.
+        assert!(got[..393].iter().all(|&v| v == 0.0));
+        assert!((got[393] - 1.5 * a).abs() < 1e-15);
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-12, "{g} vs {w}");
+        }
+    }
+
+    #[test]
+    fn q_helper_meets_its_specification() {
+        let (a, b) = q_from_cutoff(250.0, 1e-4).unwrap();
+        assert!((a + b.abs() - 1.0).abs() < 1e-15);
+        assert!((a / (1.0 + b) - 1.0).abs() < 1e-12, "unit DC gain");
+        assert!((b + 0.854_92).abs() < 1e-5);
+        // |Q(e^jw)|^2 at the cut-off is one half.
+        let w = 2.0 * core::f64::consts::PI * 250.0 * 1e-4;
+        let (re, im) = (libm::cos(w) + b, libm::sin(w));
+        let mag2 = a * a / (re * re + im * im);
+        assert!((mag2 - 0.5).abs() < 1e-12);
+        assert_eq!(
+            q_from_cutoff(5000.0, 1e-4),
+            Err(Error::OutOfRange("cutoff"))
+        );
+        assert_eq!(q_from_cutoff(0.0, 1e-4), Err(Error::NotPositive("cutoff")));
+        assert_eq!(q_from_cutoff(10.0, 0.0), Err(Error::NotPositive("dt")));
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        let q = (0.2, -0.8);
+        assert_eq!(
+            RepetitiveControl::new(7, 1.0, q, 6, 0),
+            Err(Error::OutOfRange("period"))
+        );
+        assert!(RepetitiveControl::new(8, 1.0, q, 6, 0).is_ok());
+        assert_eq!(
+            RepetitiveControl::new(10, 1.0, q, 6, 3),
+            Err(Error::OutOfRange("period"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(10, 1.0, q, 20, 0),
+            Err(Error::OutOfRange("period"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(10, 1.0, (0.5, 0.6), 0, 0),
+            Err(Error::OutOfRange("q"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(10, 1.0, (0.0, 1.0), 0, 0),
+            Err(Error::OutOfRange("q"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(10, 1.0, (f64::NAN, 0.0), 0, 0),
+            Err(Error::NonFinite("q"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(10, -1.0, q, 0, 0),
+            Err(Error::Negative("k_rc"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(10, f64::INFINITY, q, 0, 0),
+            Err(Error::NonFinite("k_rc"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(MAX_PERIOD + 1, 1.0, q, 0, 0),
+            Err(Error::TooLarge("period"))
+        );
+        assert_eq!(
+            RepetitiveControl::new(usize::MAX, 1.0, q, usize::MAX, usize::MAX),
+            Err(Error::TooLarge("period"))
+        );
+    }
+
+    #[test]
+    fn foreign_state_gives_nan() {
+        let a = RepetitiveControl::new(20, 1.0, (0.2, -0.8), 2, 0).unwrap();
+        let b = RepetitiveControl::new(30, 1.0, (0.2, -0.8), 2, 0).unwrap();
+        let mut s = b.state();
+        assert!(a.step(&mut s, 1.0).is_nan());
+        a.reset(&mut s);
+        assert_eq!(s, a.state());
+        assert!(a.step(&mut s, 1.0).is_finite());
+    }
+
+    proptest! {
+        #[test]
+        fn response_equals_series_expansion(
+            n in 3usize..60, m1 in 0usize..8, m2 in 0usize..8,
+            p in 0.0f64..0.95, k in 0.0f64..2.0,
+            x in prop::collection::vec(-1.0f64..1.0, 1..300),
+        ) {
+            prop_assume!(n >= m1 + m2 + 2);
+            let rc = RepetitiveControl::new(n, k, (1.0 - p, -p), m1, m2).unwrap();
+            let got = run(&rc, &x);
+            let want = reference(&rc, &x);
+            for (g, w) in got.iter().zip(&want) {
+                prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
+            }
+        }
+
+        #[test]
+        fn block_equals_steps(
+            n in 3usize..40, m1 in 0usize..4, m2 in 0usize..4,
+            x in prop::collection::vec(-1.0f64..1.0, 1..120),
+        ) {
+            prop_assume!(n >= m1 + m2 + 2);
+            let rc = RepetitiveControl::new(n, 1.3, (0.3, -0.7), m1, m2).unwrap();
+            let mut s = rc.state();
+            let stepped: Vec<f64> = x.iter().map(|&v| rc.step(&mut s, v)).collect();
+            prop_assert_eq!(stepped, run(&rc, &x));
+        }
+    }
+}
