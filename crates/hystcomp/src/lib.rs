@@ -16,3 +16,12 @@ pub use error::Error;
 pub mod operator;
 
 pub use operator::Operator;
+pub mod inverse_play;
+pub mod prandtl_ishlinskii;
+
+pub use inverse_play::InversePlay;
+pub use play::Play;
+pub use prandtl_ishlinskii::PrandtlIshlinskii;
+pub mod any_operator;
+
+pub use any_operator::AnyOperator;

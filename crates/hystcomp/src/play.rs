@@ -104,7 +104,10 @@ mod tests {
     fn rejects_bad_parameters() {
         assert_eq!(Play::new(-1.0, 0.0), Err(Error::Negative("r")));
         assert_eq!(Play::new(f64::NAN, 0.0), Err(Error::NonFinite("r")));
-        assert_eq!(Play::new(1.0, f64::INFINITY), Err(Error::NonFinite("initial")));
+        assert_eq!(
+            Play::new(1.0, f64::INFINITY),
+            Err(Error::NonFinite("initial"))
+        );
     }
 
     proptest! {

@@ -1,0 +1,200 @@
+//! Rate-independent operators: one Python class over the core's `AnyOperator`,
+//! and a stepper that owns a state vector.
+use std::sync::Arc;
+
+use hystcomp::{AnyOperator, InversePlay, Operator, Play, PrandtlIshlinskii};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+
+use crate::arrays::{slice, to_vec};
+use crate::errors::{IntoPy, StateError};
+
+/// Inputs at least this long are simulated with the GIL released.
+const DETACH_LEN: usize = 4096;
+
+/// An operator of the core (immutable, shareable between threads and steppers).
+#[pyclass(frozen, module = "hystcomp._core", name = "Operator")]
+pub struct PyOperator {
+    pub op: Arc<AnyOperator>,
+}
+
+impl PyOperator {
+    fn wrap(op: AnyOperator) -> Self {
+        PyOperator { op: Arc::new(op) }
+    }
+}
+
+/// Run `op` over `input` from `state`, with the GIL released for long inputs.
+fn run<'py>(
+    py: Python<'py>,
+    op: &AnyOperator,
+    state: &mut [f64],
+    input: &[f64],
+) -> Bound<'py, PyArray1<f64>> {
+    let mut out = vec![0.0; input.len()];
+    if input.len() >= DETACH_LEN {
+        py.detach(|| op.step_block(state, input, &mut out));
+    } else {
+        op.step_block(state, input, &mut out);
+    }
+    out.into_pyarray(py)
+}
+
+#[pymethods]
+impl PyOperator {
+    /// The play operator with threshold `r` and initial output.
+    #[staticmethod]
+    fn play(r: f64, initial: f64) -> PyResult<Self> {
+        Ok(Self::wrap(AnyOperator::Play(Play::new(r, initial).py()?)))
+    }
+
+    /// A Prandtl-Ishlinskii operator.
+    #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
+    fn prandtl_ishlinskii(
+        thresholds: PyReadonlyArray1<'_, f64>,
+        weights: PyReadonlyArray1<'_, f64>,
+        k: f64,
+        g0: f64,
+        g1: f64,
+        offset: f64,
+        initial: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Self> {
+        let op = PrandtlIshlinskii::with_initial(
+            to_vec("thresholds", &thresholds)?,
+            to_vec("weights", &weights)?,
+            k,
+            g0,
+            g1,
+            offset,
+            to_vec("initial", &initial)?,
+        )
+        .py()?;
+        Ok(Self::wrap(AnyOperator::PrandtlIshlinskii(op)))
+    }
+
+    /// An inverse-play model (seed 002 eq. (11)-(12)).
+    #[staticmethod]
+    fn inverse_play(
+        thresholds: PyReadonlyArray1<'_, f64>,
+        weights: PyReadonlyArray1<'_, f64>,
+        k: f64,
+        g0: f64,
+        g1: f64,
+    ) -> PyResult<Self> {
+        let op = InversePlay::new(
+            to_vec("thresholds", &thresholds)?,
+            to_vec("weights", &weights)?,
+            k,
+            g0,
+            g1,
+        )
+        .py()?;
+        Ok(Self::wrap(AnyOperator::InversePlay(op)))
+    }
+
+    /// Parameters of the exact inverse of a P-I or inverse-play operator, as
+    /// (thresholds, weights, k, g0, g1, offset).
+    #[allow(clippy::type_complexity)]
+    fn pi_inverse_parameters(&self) -> PyResult<(Vec<f64>, Vec<f64>, f64, f64, f64, f64)> {
+        let inv = match &*self.op {
+            AnyOperator::PrandtlIshlinskii(p) => p.inverse().py()?,
+            AnyOperator::InversePlay(p) => p.inverse().py()?,
+            AnyOperator::Play(_) => {
+                return Err(crate::errors::NoInverseError::new_err(
+                    "Play: the play operator is not invertible (its output is constant inside the dead band)",
+                ))
+            }
+        };
+        Ok((
+            inv.thresholds().to_vec(),
+            inv.weights().to_vec(),
+            inv.k(),
+            inv.g0(),
+            inv.g1(),
+            inv.offset(),
+        ))
+    }
+
+    /// The number of values in the state vector.
+    #[getter]
+    fn state_len(&self) -> usize {
+        self.op.state_len()
+    }
+
+    /// The initial state vector.
+    fn initial_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let mut s = vec![0.0; self.op.state_len()];
+        self.op.init_state(&mut s);
+        s.into_pyarray(py)
+    }
+
+    /// Simulate `u` from the initial state; returns the output array.
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        u: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let input = slice("u", &u)?;
+        let mut s = vec![0.0; self.op.state_len()];
+        self.op.init_state(&mut s);
+        Ok(run(py, &self.op, &mut s, input))
+    }
+
+    /// A new stepper at the initial state.
+    fn stepper(&self) -> PyStepper {
+        let mut state = vec![0.0; self.op.state_len()];
+        self.op.init_state(&mut state);
+        PyStepper {
+            op: Arc::clone(&self.op),
+            state,
+        }
+    }
+}
+
+/// A stateful runner of an operator: `step`, `simulate` (continuing), `reset`.
+#[pyclass(module = "hystcomp._core", name = "Stepper")]
+pub struct PyStepper {
+    op: Arc<AnyOperator>,
+    state: Vec<f64>,
+}
+
+#[pymethods]
+impl PyStepper {
+    /// One sample.
+    fn step(&mut self, x: f64) -> f64 {
+        self.op.step(&mut self.state, x)
+    }
+
+    /// A block of samples, continuing from the current state.
+    fn simulate<'py>(
+        &mut self,
+        py: Python<'py>,
+        u: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let input = slice("u", &u)?;
+        Ok(run(py, &self.op, &mut self.state, input))
+    }
+
+    /// Back to the operator's initial state.
+    fn reset(&mut self) {
+        self.op.init_state(&mut self.state);
+    }
+
+    /// A copy of the state vector.
+    #[getter]
+    fn get_state<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        self.state.clone().into_pyarray(py)
+    }
+
+    /// Restore a state vector (checked against the operator).
+    #[setter]
+    fn set_state(&mut self, state: PyReadonlyArray1<'_, f64>) -> PyResult<()> {
+        let s = slice("state", &state)?;
+        self.op
+            .check_state(s)
+            .map_err(|e| StateError::new_err(e.to_string()))?;
+        self.state.copy_from_slice(s);
+        Ok(())
+    }
+}

@@ -1,0 +1,476 @@
+//! The Prandtl-Ishlinskii operator of seed 002 eq. (10), in its discrete form
+//!
+//! ```text
+//! v = offset + k f + sum_j w_j P_{r_j}[f],     f = g0 u + g1,
+//! ```
+//!
+//! and its exact analytic inverse, itself a P-I operator.
+//!
+//! The state is the vector of play outputs `p_j` (length `n`); each play starts at
+//! its initial output (zero by default, the "virgin" state of seed 002 eq. (8)).
+//!
+//! # The exact inverse
+//! From the virgin state, a monotone increasing `f` from 0 traces the initial
+//! loading curve `phi(f) = k f + sum_j w_j max(f - r_j, 0)`, piecewise linear with
+//! slope `a_i = k + w_0 + ... + w_i` on `[r_i, r_{i+1}]` (slope `k` on `[0, r_0]`).
+//! When every slope is positive, `phi` is invertible and the inverse operator is
+//! the P-I operator with thresholds `r'_i = phi(r_i)` and weights
+//! `k' = 1/k`, `w'_i = 1/a_i - 1/a_{i-1}` (`a_{-1} = k`), started from its virgin
+//! state (Brokate & Sprekels 1996, sec. 2.3; Kuhnen 2003). A play with
+//! `r_0 = 0` is the identity and is folded into `k` first. The input and output
+//! affine maps are inverted around it: `u = (f - g1)/g0` and `f` is fed
+//! `v - offset`; a negative `g0` is moved into the inverse's input map with the
+//! plays' odd symmetry `P_r[-x] = -P_r[x]` (from the virgin state), so the inverse
+//! keeps positive `k'`.
+use crate::error::{check_finite, check_finite1, Error, Result};
+use crate::operator::Operator;
+use crate::play::play;
+
+#[cfg(feature = "alloc")]
+use alloc::vec::Vec;
+
+/// Largest number of plays accepted (a guard against hostile model files).
+pub const MAX_PLAYS: usize = 1 << 16;
+
+/// Parameters of a Prandtl-Ishlinskii operator.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PrandtlIshlinskii {
+    thresholds: Vec<f64>,
+    weights: Vec<f64>,
+    initial: Vec<f64>,
+    k: f64,
+    g0: f64,
+    g1: f64,
+    offset: f64,
+}
+
+impl PrandtlIshlinskii {
+    /// Build from thresholds (finite, >= 0, strictly increasing), weights (same
+    /// length, finite), `k`, `g0` (non-zero), `g1` and the output `offset`.
+    /// The plays start at zero.
+    pub fn new(
+        thresholds: Vec<f64>,
+        weights: Vec<f64>,
+        k: f64,
+        g0: f64,
+        g1: f64,
+        offset: f64,
+    ) -> Result<Self> {
+        let n = thresholds.len();
+        Self::with_initial(thresholds, weights, k, g0, g1, offset, alloc::vec![0.0; n])
+    }
+
+    /// As [`PrandtlIshlinskii::new`], with the plays' initial outputs given.
+    pub fn with_initial(
+        thresholds: Vec<f64>,
+        weights: Vec<f64>,
+        k: f64,
+        g0: f64,
+        g1: f64,
+        offset: f64,
+        initial: Vec<f64>,
+    ) -> Result<Self> {
+        check_finite("thresholds", &thresholds)?;
+        check_finite("weights", &weights)?;
+        check_finite("initial", &initial)?;
+        check_finite1("k", k)?;
+        check_finite1("g0", g0)?;
+        check_finite1("g1", g1)?;
+        check_finite1("offset", offset)?;
+        if thresholds.len() > MAX_PLAYS {
+            return Err(Error::TooLarge("thresholds"));
+        }
+        if weights.len() != thresholds.len() {
+            return Err(Error::LengthMismatch("weights"));
+        }
+        if initial.len() != thresholds.len() {
+            return Err(Error::LengthMismatch("initial"));
+        }
+        if thresholds.iter().any(|&r| r < 0.0) {
+            return Err(Error::Negative("thresholds"));
+        }
+        if thresholds.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(Error::NotIncreasing("thresholds"));
+        }
+        if g0 == 0.0 {
+            return Err(Error::Zero("g0"));
+        }
+        Ok(PrandtlIshlinskii {
+            thresholds,
+            weights,
+            initial,
+            k,
+            g0,
+            g1,
+            offset,
+        })
+    }
+
+    /// Seed 002's exponential form: `r_j = rho j` for `j = 1..n` and
+    /// `w_j = lam exp(-delta r_j) rho` (`rho` is the quadrature step of eq. (10)).
+    #[allow(clippy::too_many_arguments)]
+    pub fn exponential(
+        n: usize,
+        rho: f64,
+        lam: f64,
+        delta: f64,
+        k: f64,
+        g0: f64,
+        g1: f64,
+        offset: f64,
+    ) -> Result<Self> {
+        let (thresholds, weights) = exponential_density(n, rho, lam, delta)?;
+        Self::new(thresholds, weights, k, g0, g1, offset)
+    }
+
+    /// Thresholds `r_j`.
+    pub fn thresholds(&self) -> &[f64] {
+        &self.thresholds
+    }
+    /// Weights `w_j`.
+    pub fn weights(&self) -> &[f64] {
+        &self.weights
+    }
+    /// Initial play outputs.
+    pub fn initial(&self) -> &[f64] {
+        &self.initial
+    }
+    /// Linear gain `k`.
+    pub fn k(&self) -> f64 {
+        self.k
+    }
+    /// Input gain `g0`.
+    pub fn g0(&self) -> f64 {
+        self.g0
+    }
+    /// Input offset `g1`.
+    pub fn g1(&self) -> f64 {
+        self.g1
+    }
+    /// Output offset.
+    pub fn offset(&self) -> f64 {
+        self.offset
+    }
+
+    /// The exact inverse operator (see the module documentation). Fails with
+    /// [`Error::NoInverse`] when the initial loading curve is not strictly
+    /// increasing (`"slopes"`), or when the plays do not start at zero
+    /// (`"initial"`).
+    pub fn inverse(&self) -> Result<PrandtlIshlinskii> {
+        if self.initial.iter().any(|&p| p != 0.0) {
+            return Err(Error::NoInverse("initial"));
+        }
+        // Fold a zero-threshold play (the identity) into k.
+        let (mut k, thr, wts) = match (self.thresholds.split_first(), self.weights.split_first()) {
+            (Some((&0.0, thr)), Some((&w0, wts))) => (self.k + w0, thr, wts),
+            _ => (self.k, &self.thresholds[..], &self.weights[..]),
+        };
+        if k <= 0.0 {
+            return Err(Error::NoInverse("slopes"));
+        }
+        let n = thr.len();
+        let mut new_thr = Vec::with_capacity(n);
+        let mut new_w = Vec::with_capacity(n);
+        let mut slope_prev = k;
+        let mut phi = 0.0; // phi(r_{i-1})
+        let mut r_prev = 0.0;
+        for (&r, &w) in thr.iter().zip(wts) {
+            phi += slope_prev * (r - r_prev);
+            let slope = slope_prev + w;
+            if slope <= 0.0 || !slope.is_finite() {
+                return Err(Error::NoInverse("slopes"));
+            }
+            new_thr.push(phi);
+            new_w.push(1.0 / slope - 1.0 / slope_prev);
+            slope_prev = slope;
+            r_prev = r;
+        }
+        // Thresholds must stay strictly increasing in floating point.
+        if new_thr.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(Error::NoInverse("thresholds"));
+        }
+        let mut k_inv = 1.0 / k;
+        let s = 1.0 / self.g0.abs();
+        let sign = self.g0.signum();
+        k_inv *= s;
+        for w in new_w.iter_mut() {
+            *w *= s;
+        }
+        k = k_inv;
+        // Inverse: u = (F[v - offset] - g1)/g0 where F is the inverse loading P-I.
+        // With g0 < 0: (F[x])/g0 = F[-x]/|g0| by odd symmetry, so the input map
+        // becomes -(v - offset).
+        PrandtlIshlinskii::new(
+            new_thr,
+            new_w,
+            k,
+            sign,
+            -sign * self.offset,
+            -self.g1 / self.g0,
+        )
+    }
+}
+
+/// Thresholds and weights of seed 002's exponential density (see
+/// [`PrandtlIshlinskii::exponential`]).
+pub fn exponential_density(
+    n: usize,
+    rho: f64,
+    lam: f64,
+    delta: f64,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    check_finite1("rho", rho)?;
+    check_finite1("lam", lam)?;
+    check_finite1("delta", delta)?;
+    if n == 0 {
+        return Err(Error::Empty("n"));
+    }
+    if n > MAX_PLAYS {
+        return Err(Error::TooLarge("n"));
+    }
+    if rho <= 0.0 {
+        return Err(Error::NotPositive("rho"));
+    }
+    let thresholds: Vec<f64> = (1..=n).map(|j| rho * j as f64).collect();
+    let weights: Vec<f64> = thresholds
+        .iter()
+        .map(|&r| lam * libm::exp(-delta * r) * rho)
+        .collect();
+    if !weights.iter().all(|w| w.is_finite()) {
+        return Err(Error::NonFinite("delta"));
+    }
+    Ok((thresholds, weights))
+}
+
+impl Operator for PrandtlIshlinskii {
+    fn state_len(&self) -> usize {
+        self.thresholds.len()
+    }
+
+    fn init_state(&self, state: &mut [f64]) {
+        for (s, &p) in state.iter_mut().zip(&self.initial) {
+            *s = p;
+        }
+    }
+
+    #[inline]
+    fn step(&self, state: &mut [f64], u: f64) -> f64 {
+        let f = self.g0 * u + self.g1;
+        let mut v = self.offset + self.k * f;
+        for ((p, &r), &w) in state.iter_mut().zip(&self.thresholds).zip(&self.weights) {
+            *p = play(r, f, *p);
+            v += w * *p;
+        }
+        v
+    }
+
+    fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+        if let (Ok(s), Ok(r), Ok(w)) = (
+            <&mut [f64; 8]>::try_from(&mut *state),
+            <&[f64; 8]>::try_from(&self.thresholds[..]),
+            <&[f64; 8]>::try_from(&self.weights[..]),
+        ) {
+            // The common n = 8 case with fixed-size arrays, which the compiler
+            // keeps in registers and vectorises across the plays.
+            block_fixed(
+                s,
+                r,
+                w,
+                self.k,
+                self.g0,
+                self.g1,
+                self.offset,
+                input,
+                output,
+            );
+        } else {
+            for (y, &x) in output.iter_mut().zip(input) {
+                *y = self.step(state, x);
+            }
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn block_fixed<const N: usize>(
+    state: &mut [f64; N],
+    r: &[f64; N],
+    w: &[f64; N],
+    k: f64,
+    g0: f64,
+    g1: f64,
+    offset: f64,
+    input: &[f64],
+    output: &mut [f64],
+) {
+    let mut p = *state;
+    for (y, &u) in output.iter_mut().zip(input) {
+        let f = g0 * u + g1;
+        let mut acc = [0.0; N];
+        for j in 0..N {
+            p[j] = play(r[j], f, p[j]);
+            acc[j] = w[j] * p[j];
+        }
+        *y = offset + k * f + acc.iter().sum::<f64>();
+    }
+    *state = p;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn run(op: &PrandtlIshlinskii, u: &[f64]) -> Vec<f64> {
+        let mut s = alloc::vec![0.0; op.state_len()];
+        op.init_state(&mut s);
+        let mut y = alloc::vec![0.0; u.len()];
+        op.step_block(&mut s, u, &mut y);
+        y
+    }
+
+    #[test]
+    fn hand_worked_two_plays() {
+        // v = 0.5 f + 1*P_1[f] + 2*P_2[f], f = u.
+        let op =
+            PrandtlIshlinskii::new(vec![1.0, 2.0], vec![1.0, 2.0], 0.5, 1.0, 0.0, 0.0).unwrap();
+        let u = [0.5, 3.0, 1.5, -1.0];
+        // P_1: 0, 2, 2, 0;  P_2: 0, 1, 1, 1
+        let want = [0.25, 1.5 + 2.0 + 2.0, 0.75 + 2.0 + 2.0, -0.5 + 0.0 + 2.0];
+        assert_eq!(run(&op, &u), want);
+    }
+
+    #[test]
+    fn inverse_of_hand_example() {
+        // k = 1, one play r = 1 with w = 1: phi has slope 1 on [0,1], 2 beyond.
+        let op = PrandtlIshlinskii::new(vec![1.0], vec![1.0], 1.0, 1.0, 0.0, 0.0).unwrap();
+        let inv = op.inverse().unwrap();
+        assert_eq!(inv.thresholds(), &[1.0]);
+        assert_eq!(inv.weights(), &[-0.5]);
+        assert_eq!(inv.k(), 1.0);
+    }
+
+    #[test]
+    fn inverse_conditions() {
+        let op =
+            PrandtlIshlinskii::new(vec![1.0, 2.0], vec![-0.6, 0.1], 0.5, 1.0, 0.0, 0.0).unwrap();
+        assert_eq!(op.inverse(), Err(Error::NoInverse("slopes")));
+        let op = PrandtlIshlinskii::new(vec![1.0], vec![1.0], 0.0, 1.0, 0.0, 0.0).unwrap();
+        assert_eq!(op.inverse(), Err(Error::NoInverse("slopes")));
+        let op =
+            PrandtlIshlinskii::with_initial(vec![1.0], vec![1.0], 1.0, 1.0, 0.0, 0.0, vec![0.5])
+                .unwrap();
+        assert_eq!(op.inverse(), Err(Error::NoInverse("initial")));
+    }
+
+    #[test]
+    fn rejects_bad_parameters() {
+        let e = |t: Vec<f64>, w: Vec<f64>| {
+            PrandtlIshlinskii::new(t, w, 1.0, 1.0, 0.0, 0.0).unwrap_err()
+        };
+        assert_eq!(
+            e(vec![1.0, 1.0], vec![1.0, 1.0]),
+            Error::NotIncreasing("thresholds")
+        );
+        assert_eq!(e(vec![-1.0], vec![1.0]), Error::Negative("thresholds"));
+        assert_eq!(
+            e(vec![1.0], vec![1.0, 2.0]),
+            Error::LengthMismatch("weights")
+        );
+        assert_eq!(e(vec![f64::NAN], vec![1.0]), Error::NonFinite("thresholds"));
+        assert_eq!(
+            PrandtlIshlinskii::new(vec![1.0], vec![1.0], 1.0, 0.0, 0.0, 0.0).unwrap_err(),
+            Error::Zero("g0")
+        );
+        assert_eq!(
+            exponential_density(8, 0.0, 1.0, 1.0).unwrap_err(),
+            Error::NotPositive("rho")
+        );
+        assert_eq!(
+            exponential_density(0, 0.1, 1.0, 1.0).unwrap_err(),
+            Error::Empty("n")
+        );
+    }
+
+    fn arb_op() -> impl Strategy<Value = PrandtlIshlinskii> {
+        (
+            1usize..10,
+            0.1f64..2.0,
+            -1.0f64..1.0,
+            0.0f64..0.5,
+            0.2f64..3.0,
+            -0.5f64..0.5,
+            -1.0f64..1.0,
+        )
+            .prop_flat_map(|(n, k, g1, r0, g0, off, sgn)| {
+                (
+                    prop::collection::vec(0.01f64..1.0, n),
+                    prop::collection::vec(0.0f64..1.0, n),
+                    Just((k, g1, r0, if sgn < 0.0 { -g0 } else { g0 }, off)),
+                )
+            })
+            .prop_map(|(gaps, w, (k, g1, r0, g0, off))| {
+                let mut r = r0;
+                let thr: Vec<f64> = gaps
+                    .iter()
+                    .map(|g| {
+                        let t = r;
+                        r += g;
+                        t
+                    })
+                    .collect();
+                PrandtlIshlinskii::new(thr, w, k, g0, g1, off).unwrap()
+            })
+    }
+
+    proptest! {
+        #[test]
+        fn inverse_round_trip(op in arb_op(), u in prop::collection::vec(-3.0f64..3.0, 1..80)) {
+            let inv = op.inverse().unwrap();
+            let v = run(&op, &u);
+            let back = run(&inv, &v);
+            let range = v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+            let scale = range.max(1.0);
+            for (a, b) in u.iter().zip(&back) {
+                prop_assert!((a - b).abs() <= 1e-9 * scale, "u {} back {}", a, b);
+            }
+            // And forward(inverse(x)) = x.
+            let x = run(&inv, &u);
+            let fwd = run(&op, &x);
+            for (a, b) in u.iter().zip(&fwd) {
+                prop_assert!((a - b).abs() <= 1e-9 * scale);
+            }
+        }
+
+        #[test]
+        fn block_equals_steps(op in arb_op(), u in prop::collection::vec(-3.0f64..3.0, 1..50)) {
+            let mut s = alloc::vec![0.0; op.state_len()];
+            op.init_state(&mut s);
+            let stepped: Vec<f64> = u.iter().map(|&x| op.step(&mut s, x)).collect();
+            let block = run(&op, &u);
+            for (a, b) in stepped.iter().zip(&block) {
+                prop_assert!((a - b).abs() <= 1e-12 * (1.0 + a.abs()));
+            }
+        }
+
+        #[test]
+        fn rate_independent(op in arb_op(), u in prop::collection::vec(-3.0f64..3.0, 2..40), m in 1usize..5) {
+            // Insert m extra samples on each segment between samples (monotone there).
+            let mut dense = alloc::vec![u[0]];
+            let mut idx = alloc::vec![0usize];
+            for w in u.windows(2) {
+                for i in 1..=m {
+                    dense.push(w[0] + (w[1] - w[0]) * i as f64 / (m + 1) as f64);
+                }
+                dense.push(w[1]);
+                idx.push(dense.len() - 1);
+            }
+            let a = run(&op, &u);
+            let b = run(&op, &dense);
+            for (i, &j) in idx.iter().enumerate() {
+                prop_assert!((a[i] - b[j]).abs() <= 1e-12 * (1.0 + a[i].abs()));
+            }
+        }
+    }
+}

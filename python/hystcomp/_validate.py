@@ -1,0 +1,59 @@
+"""Input conversion shared by every wrapper: convert once, name what is wrong."""
+
+from __future__ import annotations
+
+import math
+import numbers
+
+import numpy as np
+
+from ._errors import ParameterError
+
+
+def as_1d(name: str, x, *, allow_empty: bool = False) -> np.ndarray:
+    """Return ``x`` as a contiguous 1-D float64 array of finite values.
+
+    The array is not copied when it already is one.
+    """
+    if isinstance(x, (str, bytes)):
+        raise ParameterError(f"{name}: expected a 1-D array of numbers, got a string")
+    try:
+        a = np.ascontiguousarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name}: expected a 1-D array of numbers ({exc})") from None
+    if a.ndim != 1:
+        raise ParameterError(f"{name}: expected a 1-D array, got shape {a.shape}")
+    if a.size == 0 and not allow_empty:
+        raise ParameterError(f"{name}: expected at least one element, got an empty array")
+    if not np.isfinite(a).all():
+        bad = int(np.flatnonzero(~np.isfinite(a))[0])
+        raise ParameterError(f"{name}: expected finite numbers, element {bad} is {a[bad]}")
+    return a
+
+
+def as_float(name: str, x) -> float:
+    """Return ``x`` as a finite Python float."""
+    if isinstance(x, bool) or not isinstance(x, numbers.Real | np.ndarray):
+        raise ParameterError(f"{name}: expected a real number, got {type(x).__name__}")
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name}: expected a real number, got {x!r}") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name}: expected a finite number, got {v}")
+    return v
+
+
+def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """Return ``x`` as an int within the given bounds."""
+    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
+        if isinstance(x, numbers.Real) and float(x).is_integer():
+            x = int(x)
+        else:
+            raise ParameterError(f"{name}: expected an integer, got {x!r}")
+    v = int(x)
+    if minimum is not None and v < minimum:
+        raise ParameterError(f"{name}: expected an integer >= {minimum}, got {v}")
+    if maximum is not None and v > maximum:
+        raise ParameterError(f"{name}: expected an integer <= {maximum}, got {v}")
+    return v
