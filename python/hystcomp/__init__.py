@@ -11,7 +11,9 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
+from ._controllers import PID, RepetitiveControl, q_from_cutoff
 from ._errors import (
+    DivergenceError,
     HystcompError,
     ModelFileError,
     NoInverseError,
@@ -19,6 +21,8 @@ from ._errors import (
     StateError,
 )
 from ._io import load, loads, save
+from ._linear import Cascade, DiscreteTF
+from ._loop import LoopResult, convergence_time, error_envelope, simulate_loop
 from ._model import SCHEMA, Model
 from ._operators import (
     InversePlay,
@@ -27,6 +31,7 @@ from ._operators import (
     RateIndependentOperator,
     Stepper,
 )
+from ._stability import RcStability, rc_stability
 
 try:
     __version__ = _version("hystcomp")
@@ -34,9 +39,14 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     from ._core import __version__
 
 __all__ = [
+    "PID",
     "SCHEMA",
+    "Cascade",
+    "DiscreteTF",
+    "DivergenceError",
     "HystcompError",
     "InversePlay",
+    "LoopResult",
     "Model",
     "ModelFileError",
     "NoInverseError",
@@ -44,10 +54,17 @@ __all__ = [
     "Play",
     "PrandtlIshlinskii",
     "RateIndependentOperator",
+    "RcStability",
+    "RepetitiveControl",
     "StateError",
     "Stepper",
     "__version__",
+    "convergence_time",
+    "error_envelope",
     "load",
     "loads",
+    "q_from_cutoff",
+    "rc_stability",
     "save",
+    "simulate_loop",
 ]

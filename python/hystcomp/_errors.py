@@ -27,7 +27,18 @@ class ModelFileError(HystcompError, ValueError):
     """A model file is malformed, of the wrong schema, or not hystcomp's."""
 
 
+class DivergenceError(HystcompError, ArithmeticError):
+    """A simulation diverged (its output left the bound or became non-finite).
+
+    ``sample`` is the first sample past the bound and ``result`` the partial
+    result (arrays NaN from ``sample`` on)."""
+
+    sample: int
+    result: object
+
+
 __all__ = [
+    "DivergenceError",
     "HystcompError",
     "ModelFileError",
     "NoInverseError",

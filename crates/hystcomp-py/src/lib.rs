@@ -5,6 +5,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod errors;
+mod feedback;
 mod operators;
 
 #[pymodule]
@@ -12,5 +13,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<operators::PyOperator>()?;
     m.add_class::<operators::PyStepper>()?;
+    m.add_class::<feedback::PyDiscreteTF>()?;
+    m.add_class::<feedback::PyPid>()?;
+    m.add_class::<feedback::PyRepetitive>()?;
+    m.add_function(wrap_pyfunction!(feedback::py_q_from_cutoff, m)?)?;
+    m.add_function(wrap_pyfunction!(feedback::py_simulate_loop, m)?)?;
     Ok(())
 }

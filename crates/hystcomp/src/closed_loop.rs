@@ -88,9 +88,11 @@ impl<'a> ClosedLoop<'a> {
         }
     }
 
-    /// Stop the simulation as diverged when `|y|` or `|u|` exceeds `bound`
-    /// (default: infinity, i.e. stop only on NaN/inf). `bound` must be > 0
-    /// (NaN is refused).
+    /// Stop the simulation as diverged when `|y|` exceeds `bound` (default:
+    /// infinity, i.e. stop only when a signal becomes NaN/inf). `bound` must be
+    /// > 0 (NaN is refused). The command `u` is only checked for finiteness: its
+    /// scale is the plant's inverse gain times the output's, which the loop
+    /// cannot know.
     pub fn with_bound(self, bound: f64) -> Result<Self> {
         if bound.is_nan() {
             return Err(Error::NonFinite("bound"));
@@ -107,7 +109,7 @@ impl<'a> ClosedLoop<'a> {
     /// as `r`, like every array of `out` (`LengthMismatch` naming the array).
     /// States are allocated once here; the per-sample loop does not allocate.
     ///
-    /// When `|y|` or `|u|` exceeds the bound or a signal stops being finite at
+    /// When `|y|` exceeds the bound or a signal stops being finite at
     /// sample `k`, the outputs from `k` on are set to NaN and
     /// `Err(Diverged("y"))` is returned: the first NaN in `out.y` marks the
     /// divergence.
@@ -165,7 +167,7 @@ impl<'a> ClosedLoop<'a> {
                 Some(h) => h.step(&mut h_state, uk),
                 None => uk,
             };
-            if !(yk.abs() <= self.bound && uk.abs() <= self.bound && hk.is_finite()) {
+            if !(yk.abs() <= self.bound && uk.is_finite() && hk.is_finite()) {
                 for v in out.y[k..].iter_mut() {
                     *v = f64::NAN;
                 }

@@ -1,0 +1,196 @@
+//! Linear systems, controllers and the closed loop: convert, call the core, raise.
+use hystcomp::closed_loop::{ClosedLoop, LoopSignals};
+use hystcomp::discrete_tf::DiscreteTF;
+use hystcomp::pid::{Pid, PidState};
+use hystcomp::repetitive::{q_from_cutoff, RepetitiveControl};
+use hystcomp::{AnyOperator, Error};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
+
+use crate::arrays::slice;
+use crate::errors::IntoPy;
+use crate::operators::PyOperator;
+
+/// Inputs at least this long run with the GIL released.
+const DETACH_LEN: usize = 4096;
+
+type F64Array<'py> = Bound<'py, PyArray1<f64>>;
+
+fn maybe_detach<T: Send>(py: Python<'_>, n: usize, f: impl FnOnce() -> T + Send) -> T {
+    if n >= DETACH_LEN {
+        py.detach(f)
+    } else {
+        f()
+    }
+}
+
+/// A discrete transfer function in powers of z^-1 (scipy.signal convention).
+#[pyclass(frozen, module = "hystcomp._core", name = "DiscreteTF")]
+pub struct PyDiscreteTF {
+    tf: DiscreteTF,
+}
+
+#[pymethods]
+impl PyDiscreteTF {
+    #[new]
+    fn new(num: PyReadonlyArray1<'_, f64>, den: PyReadonlyArray1<'_, f64>) -> PyResult<Self> {
+        let tf = DiscreteTF::new(slice("num", &num)?, slice("den", &den)?).py()?;
+        Ok(PyDiscreteTF { tf })
+    }
+
+    /// Normalised numerator (den[0] = 1), padded to the common length.
+    #[getter]
+    fn num<'py>(&self, py: Python<'py>) -> F64Array<'py> {
+        self.tf.num().to_vec().into_pyarray(py)
+    }
+
+    /// Normalised denominator, padded to the common length.
+    #[getter]
+    fn den<'py>(&self, py: Python<'py>) -> F64Array<'py> {
+        self.tf.den().to_vec().into_pyarray(py)
+    }
+
+    /// Filter `u` from rest (as `lfilter(num, den, u)`).
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        u: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<F64Array<'py>> {
+        let x = slice("u", &u)?;
+        let mut y = vec![0.0; x.len()];
+        let tf = &self.tf;
+        maybe_detach(py, x.len(), || tf.simulate(x, &mut y)).py()?;
+        Ok(y.into_pyarray(py))
+    }
+}
+
+/// The PID of seed 002 with optional output limits.
+#[pyclass(frozen, module = "hystcomp._core", name = "Pid")]
+pub struct PyPid {
+    pid: Pid,
+}
+
+#[pymethods]
+impl PyPid {
+    #[new]
+    fn new(kp: f64, ki: f64, kd: f64, lo: f64, hi: f64) -> PyResult<Self> {
+        let mut pid = Pid::new(kp, ki, kd).py()?;
+        if lo.is_finite() || hi.is_finite() || lo.is_nan() || hi.is_nan() {
+            pid = pid.with_limits(lo, hi).py()?;
+        }
+        Ok(PyPid { pid })
+    }
+
+    /// The controller output for the error sequence `e`, from rest.
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        e: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<F64Array<'py>> {
+        let x = slice("e", &e)?;
+        let mut u = vec![0.0; x.len()];
+        let mut s = PidState::default();
+        self.pid.step_block(&mut s, x, &mut u);
+        Ok(u.into_pyarray(py))
+    }
+}
+
+/// The plug-in repetitive controller of seed 002 Fig. 1(a).
+#[pyclass(frozen, module = "hystcomp._core", name = "Repetitive")]
+pub struct PyRepetitive {
+    rc: RepetitiveControl,
+}
+
+#[pymethods]
+impl PyRepetitive {
+    #[new]
+    fn new(period: usize, k_rc: f64, a: f64, b: f64, m1: usize, m2: usize) -> PyResult<Self> {
+        let rc = RepetitiveControl::new(period, k_rc, (a, b), m1, m2).py()?;
+        Ok(PyRepetitive { rc })
+    }
+
+    /// The RC output for the error sequence `e`, from rest.
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        e: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<F64Array<'py>> {
+        let x = slice("e", &e)?;
+        let mut o = vec![0.0; x.len()];
+        let rc = &self.rc;
+        maybe_detach(py, x.len(), || {
+            let mut s = rc.state();
+            rc.step_block(&mut s, x, &mut o);
+        });
+        Ok(o.into_pyarray(py))
+    }
+}
+
+/// `(a, b)` of Q(z) = a/(z+b): unit DC gain, |a|+|b| = 1, -3 dB at `cutoff_hz`.
+#[pyfunction(name = "q_from_cutoff")]
+pub fn py_q_from_cutoff(cutoff_hz: f64, dt: f64) -> PyResult<(f64, f64)> {
+    q_from_cutoff(cutoff_hz, dt).py()
+}
+
+/// Simulate the loop of seed 002 Fig. 2(b). Returns `(y, u, e, diverged_at)`;
+/// `diverged_at` is the first sample past the bound (outputs NaN from there),
+/// or None.
+#[pyfunction(name = "simulate_loop")]
+#[pyo3(signature = (plant, pid, reference, rc=None, feedforward=None, hysteresis=None, noise=None, bound=f64::INFINITY))]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+pub fn py_simulate_loop<'py>(
+    py: Python<'py>,
+    plant: PyRef<'py, PyDiscreteTF>,
+    pid: PyRef<'py, PyPid>,
+    reference: PyReadonlyArray1<'py, f64>,
+    rc: Option<PyRef<'py, PyRepetitive>>,
+    feedforward: Option<PyRef<'py, PyOperator>>,
+    hysteresis: Option<PyRef<'py, PyOperator>>,
+    noise: Option<PyReadonlyArray1<'py, f64>>,
+    bound: f64,
+) -> PyResult<(F64Array<'py>, F64Array<'py>, F64Array<'py>, Option<usize>)> {
+    let r = slice("reference", &reference)?;
+    let w = match &noise {
+        Some(a) => Some(slice("noise", a)?),
+        None => None,
+    };
+    let n = r.len();
+    let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let g: &DiscreteTF = &plant.tf;
+    let c: &Pid = &pid.pid;
+    let rc: Option<&RepetitiveControl> = rc.as_ref().map(|r| &r.rc);
+    let ff: Option<&AnyOperator> = feedforward.as_ref().map(|o| &*o.op);
+    let h: Option<&AnyOperator> = hysteresis.as_ref().map(|o| &*o.op);
+    let outcome = maybe_detach(py, n, || {
+        let mut lp = ClosedLoop::new(g, c)?.with_bound(bound)?;
+        if let Some(rc) = rc {
+            lp = lp.with_rc(rc);
+        }
+        if let Some(ff) = ff {
+            lp = lp.with_feedforward(ff);
+        }
+        if let Some(h) = h {
+            lp = lp.with_hysteresis(h);
+        }
+        lp.simulate(
+            r,
+            w,
+            LoopSignals {
+                y: &mut y,
+                u: &mut u,
+                e: &mut e,
+            },
+        )
+    });
+    let diverged_at = match outcome {
+        Ok(()) => None,
+        Err(Error::Diverged(_)) => Some(y.iter().position(|v| v.is_nan()).unwrap_or(n)),
+        Err(err) => return Err(crate::errors::to_py(err)),
+    };
+    Ok((
+        y.into_pyarray(py),
+        u.into_pyarray(py),
+        e.into_pyarray(py),
+        diverged_at,
+    ))
+}

@@ -1,0 +1,210 @@
+"""Feedback controllers of seed 002: the discrete PID and the plug-in repetitive
+controller (RC) with its low-pass ``Q(z) = a/(z + b)`` and phase leads.
+
+Per-sample computation runs in the Rust core; see docs/feedback.md for the
+equations and the conventions chosen.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from . import _core
+from ._errors import ParameterError
+from ._linear import DiscreteTF, as_dt
+from ._model import Model, register
+from ._validate import as_1d, as_float, as_int
+
+
+def _limit(name: str, v) -> float | None:
+    if v is None:
+        return None
+    x = float(v) if isinstance(v, int | float | np.floating | np.integer) else None
+    if x is None or math.isnan(x):
+        raise ParameterError(f"{name}: expected a number or None, got {v!r}")
+    return None if math.isinf(x) else x
+
+
+@register
+class PID(Model):
+    """The discrete PID of seed 002 section IV-D,
+
+    ``Gc(z) = kp + ki z/(z - 1) + kd (z - 1)/z``
+
+    i.e. ``I_k = I_{k-1} + e_k``, ``D_k = e_k - e_{k-1}``,
+    ``u_k = kp e_k + ki I_k + kd D_k`` (gains per sample, as in the paper; ``dt``
+    is the sample time the controller runs at and is checked against the plant's).
+
+    ``limits=(lo, hi)`` clamps the output (``None`` for an open side) with
+    conditional-integration anti-windup: at a sample where the unclamped output
+    is beyond a limit and the error would drive it further out, the integral is
+    held. Without limits the controller is exactly ``Gc(z)``.
+    """
+
+    kind = "PID"
+    _PARAMS = {"kp": True, "ki": True, "kd": True, "dt": True, "limits": False}
+
+    def __init__(self, kp: float, ki: float, kd: float, dt: float, limits=None):
+        self.kp = as_float("kp", kp)
+        self.ki = as_float("ki", ki)
+        self.kd = as_float("kd", kd)
+        self.dt = as_dt("dt", dt)
+        if limits is None:
+            self.limits = None
+        else:
+            try:
+                lo, hi = limits
+            except (TypeError, ValueError):
+                raise ParameterError(f"limits: expected (lo, hi) or None, got {limits!r}") from None
+            lo, hi = _limit("limits", lo), _limit("limits", hi)
+            if lo is not None and hi is not None and not lo < hi:
+                raise ParameterError(f"limits: expected lo < hi, got ({lo}, {hi})")
+            self.limits = None if lo is None and hi is None else (lo, hi)
+        lo_, hi_ = self.limits if self.limits is not None else (None, None)
+        self._core = _core.Pid(
+            self.kp,
+            self.ki,
+            self.kd,
+            -math.inf if lo_ is None else lo_,
+            math.inf if hi_ is None else hi_,
+        )
+
+    def params(self) -> dict[str, Any]:
+        p: dict[str, Any] = {"kp": self.kp, "ki": self.ki, "kd": self.kd, "dt": self.dt}
+        if self.limits is not None:
+            p["limits"] = list(self.limits)
+        return p
+
+    def simulate(self, e) -> np.ndarray:
+        """The controller output for the error sequence ``e``, from rest (Rust)."""
+        return self._core.simulate(as_1d("e", e))
+
+    def tf(self) -> DiscreteTF:
+        """``Gc(z)`` as a :class:`DiscreteTF` (the controller without limits):
+        ``[kp + ki + kd, -kp - 2 kd, kd] / [1, -1, 0]`` in powers of ``z^-1``."""
+        return DiscreteTF(
+            [self.kp + self.ki + self.kd, -self.kp - 2 * self.kd, self.kd],
+            [1.0, -1.0, 0.0],
+            self.dt,
+        )
+
+    def freqresp(self, omega=None, n: int = 512):
+        """``(omega, Gc(e^{j omega dt}))``, ``omega`` in rad/s."""
+        return self.tf().freqresp(omega, n)
+
+
+def q_from_cutoff(cutoff_hz: float, dt: float) -> tuple[float, float]:
+    """``(a, b)`` of ``Q(z) = a/(z + b)`` with unit DC gain (``a = 1 + b``),
+    ``|a| + |b| = 1`` and ``|Q| = 1/sqrt(2)`` (-3 dB) at ``cutoff_hz``.
+
+    With ``b = -p``: ``p = (2 - c) - sqrt((2 - c)^2 - 1)``, ``c = cos(2 pi
+    cutoff_hz dt)``; needs ``0 < cutoff_hz < 1/(2 dt)``. Seed 002's 250 Hz at
+    10 kHz gives ``(0.14508, -0.85492)``.
+    """
+    c = as_float("cutoff_hz", cutoff_hz)
+    dt = as_dt("dt", dt)
+    if not 0 < c < 0.5 / dt:
+        raise ParameterError(
+            f"cutoff_hz: expected 0 < cutoff_hz < Nyquist = {0.5 / dt:g} Hz, got {c:g}"
+        )
+    return _core.q_from_cutoff(c, dt)
+
+
+@register
+class RepetitiveControl(Model):
+    """The plug-in repetitive controller of seed 002 Fig. 1(a).
+
+    ``period`` is N (samples), ``q = (a, b)`` gives ``Q(z) = a/(z + b)`` with
+    ``|a| + |b| <= 1``, ``m1`` is the lead ``z^m1`` inside the loop and ``m2`` the
+    lead ``z^m2`` on the output. The signal generator is
+
+    ``A/E = Q z^m1 z^-N / (1 - Q z^m1 z^-N)``  (loop delay N - m1; DESIGN.md)
+
+    and the RC adds ``k_rc z^m2 A`` to the error entering the feedback controller.
+    Causality of the leads needs ``N >= m1 + m2 + 2``. ``dt`` (optional) is the
+    sample time the RC was designed for; when given it is checked against the
+    plant's.
+    """
+
+    kind = "RepetitiveControl"
+    _PARAMS = {"period": True, "k_rc": True, "q": True, "m1": False, "m2": False, "dt": False}
+
+    def __init__(self, period: int, k_rc: float, q, m1: int = 0, m2: int = 0, dt=None):
+        self.m1 = as_int("m1", m1, minimum=0)
+        self.m2 = as_int("m2", m2, minimum=0)
+        need = self.m1 + self.m2 + 2
+        self.period = as_int("period", period, minimum=1, maximum=1 << 26)
+        if self.period < need:
+            raise ParameterError(
+                f"period: expected N >= m1 + m2 + 2 = {need} samples (the leads z^m1, z^m2 "
+                f"must stay causal), got {self.period}"
+            )
+        self.k_rc = as_float("k_rc", k_rc)
+        if self.k_rc < 0:
+            raise ParameterError(f"k_rc: expected a gain >= 0, got {self.k_rc}")
+        try:
+            a, b = q
+        except (TypeError, ValueError):
+            raise ParameterError(f"q: expected (a, b) of Q(z) = a/(z + b), got {q!r}") from None
+        a, b = as_float("q", a), as_float("q", b)
+        if abs(a) + abs(b) > 1 + 1e-12 or abs(b) >= 1:
+            raise ParameterError(
+                f"q: expected |a| + |b| <= 1 and |b| < 1 (so |Q| <= 1 and Q is stable), "
+                f"got a = {a}, b = {b}"
+            )
+        self.q = (a, b)
+        self.dt = None if dt is None else as_dt("dt", dt)
+        self._core = _core.Repetitive(self.period, self.k_rc, a, b, self.m1, self.m2)
+
+    @classmethod
+    def with_cutoff(
+        cls,
+        period: int,
+        k_rc: float,
+        cutoff_hz: float,
+        dt: float,
+        m1: int = 0,
+        m2: int = 0,
+    ) -> RepetitiveControl:
+        """The RC with ``Q`` from :func:`q_from_cutoff` (and ``dt`` recorded)."""
+        return cls(period, k_rc, q_from_cutoff(cutoff_hz, dt), m1, m2, dt=dt)
+
+    def params(self) -> dict[str, Any]:
+        p: dict[str, Any] = {
+            "period": self.period,
+            "k_rc": self.k_rc,
+            "q": list(self.q),
+            "m1": self.m1,
+            "m2": self.m2,
+        }
+        if self.dt is not None:
+            p["dt"] = self.dt
+        return p
+
+    def simulate(self, e) -> np.ndarray:
+        """The RC output ``k_rc z^m2 A`` for the error sequence ``e``, from rest (Rust)."""
+        return self._core.simulate(as_1d("e", e))
+
+    def Q(self, z):
+        """``Q(z) = a/(z + b)`` at complex ``z``."""
+        a, b = self.q
+        return a / (np.asarray(z, dtype=complex) + b)
+
+    def tf(self, dt: float | None = None) -> DiscreteTF:
+        """The RC from ``e`` to its output as a :class:`DiscreteTF` (order
+        ``N - m1 + 1``; for analysis, the simulation uses a ring buffer):
+        ``k_rc a z^-(N-m1-m2+1) / (1 + b z^-1 - a z^-(N-m1+1))``."""
+        dt = self.dt if dt is None else as_dt("dt", dt)
+        if dt is None:
+            raise ParameterError("dt: the RC has no sample time; pass dt")
+        a, b = self.q
+        L = self.period - self.m1 + 1
+        num = np.zeros(L - self.m2 + 1)
+        num[-1] = self.k_rc * a
+        den = np.zeros(L + 1)
+        den[0], den[1] = 1.0, b
+        den[L] -= a
+        return DiscreteTF(num, den, dt)

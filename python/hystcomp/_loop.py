@@ -1,0 +1,258 @@
+"""The closed loop of seed 002 Fig. 2(b): ``simulate_loop`` and its result.
+
+``r -> e = r - (y + noise) -> e + RC(e) -> PID -> u_c -> feedforward -> u ->
+[H] -> G -> y``, sample by sample in the Rust core. See docs/feedback.md.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _core
+from ._errors import DivergenceError, ParameterError
+from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
+from ._validate import as_1d, as_float
+
+DIVERGENCE_FACTOR = 1e6
+"""A simulation is stopped as diverged when ``|y|`` exceeds this factor times
+``max(|r|)`` (or times 1 for an all-zero reference)."""
+
+SETTLE_FRACTION = 0.05
+"""Convergence: the error envelope has covered all but this fraction of its decay."""
+
+
+def _metrics(e: np.ndarray, span: float) -> tuple[float, float]:
+    if e.size == 0 or span == 0:
+        return math.nan, math.nan
+    return (
+        float(np.max(np.abs(e)) / span * 100.0),
+        float(np.sqrt(np.mean(e**2)) / span * 100.0),
+    )
+
+
+def error_envelope(e, period: int) -> np.ndarray:
+    """``max |e|`` over each complete period of ``period`` samples."""
+    e = np.asarray(e, dtype=float)
+    p = e.size // int(period)
+    if p == 0:
+        return np.zeros(0)
+    return np.abs(e[: p * period]).reshape(p, period).max(axis=1)
+
+
+def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTION) -> float:
+    """The time the error envelope takes to settle, in seconds.
+
+    The envelope ``env[p]`` is ``max |e|`` over period ``p``. With ``final`` the
+    last period's value and ``peak`` the largest, the loop has converged at the
+    start of the first period ``p`` from which every ``env[q] - final <=
+    fraction * (peak - final)`` (``q >= p``): ``(1 - fraction)`` of the
+    envelope's decay is done. Returns ``p * period * dt`` (0 when the envelope
+    never decays, NaN with fewer than two complete periods).
+    """
+    env = error_envelope(e, period)
+    if env.size < 2:
+        return math.nan
+    final, peak = env[-1], env.max()
+    if peak <= final:
+        return 0.0
+    outside = np.flatnonzero(env - final > fraction * (peak - final))
+    p = 0 if outside.size == 0 else int(outside[-1]) + 1
+    return p * int(period) * dt
+
+
+class LoopResult:
+    """What :func:`simulate_loop` returns.
+
+    Arrays ``t`` (s), ``r``, ``y`` (plant output, noise-free), ``u`` (actuator
+    command: after the feedforward, before the hysteresis), ``e`` (measured
+    error ``r - (y + noise)``, what the controller sees), ``noise``.
+
+    ``e_max``, ``e_rms``: percent of the reference's range (``max r - min r``),
+    over ``window`` — the last complete period when the period is known (from
+    the RC, or the ``period`` argument), else the whole record. ``envelope``:
+    ``max |e|`` per period; ``convergence_time``: see :func:`convergence_time`.
+    ``stability``: the :func:`~hystcomp.rc_stability` verdict when an RC is in
+    the loop (for the linear part of the plant), else ``None``.
+    """
+
+    def __init__(self, t, r, y, u, e, noise, dt, period, stability):
+        self.t, self.r, self.y, self.u, self.e, self.noise = t, r, y, u, e, noise
+        self.dt = dt
+        self.period = period
+        self.stability = stability
+        self.range = float(np.ptp(r)) if r.size else 0.0
+        n = r.size
+        if period is not None and n >= period:
+            stop = (n // period) * period
+            self.window = (stop - period, stop)
+        else:
+            self.window = (0, n)
+        self.e_max, self.e_rms = self.metrics(*self.window)
+        if period is not None:
+            self.envelope = error_envelope(e, period)
+            self.convergence_time = convergence_time(e, period, dt)
+        else:
+            self.envelope = np.zeros(0)
+            self.convergence_time = math.nan
+
+    def metrics(self, start: int | None = None, stop: int | None = None) -> tuple[float, float]:
+        """``(e_max, e_rms)`` in percent of the reference's range over ``e[start:stop]``."""
+        return _metrics(self.e[start:stop], self.range)
+
+    def __repr__(self) -> str:
+        return (
+            f"LoopResult(n={self.t.size}, dt={self.dt:g}, e_max={self.e_max:.4g} %, "
+            f"e_rms={self.e_rms:.4g} %, convergence_time={self.convergence_time:.4g} s)"
+        )
+
+    def plot(self, ax=None):
+        """Reference/output and error against time (matplotlib, imported here).
+        Returns the two axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
+        ax0, ax1 = ax
+        ax0.plot(self.t, self.r, "k--", lw=1, label="r")
+        ax0.plot(self.t, self.y, lw=1, label="y")
+        ax0.set_ylabel("position")
+        ax0.legend(loc="upper right")
+        ax1.plot(self.t, self.e / self.range * 100 if self.range else self.e, lw=0.8)
+        if self.envelope.size:
+            te = (np.arange(self.envelope.size) + 0.5) * self.period * self.dt
+            env = self.envelope / self.range * 100 if self.range else self.envelope
+            ax1.plot(te, env, "r.-", lw=1, label="envelope")
+            ax1.legend(loc="upper right")
+        ax1.set_ylabel("error (% of range)" if self.range else "error")
+        ax1.set_xlabel("time (s)")
+        return ax0, ax1
+
+
+def _operator_core(name: str, op):
+    from ._operators import RateIndependentOperator
+
+    if not isinstance(op, RateIndependentOperator):
+        raise ParameterError(
+            f"{name}: expected a hystcomp hysteresis operator (e.g. H.inverse()), "
+            f"got {type(op).__name__}"
+        )
+    return op._core
+
+
+def simulate_loop(
+    plant,
+    reference,
+    pid,
+    rc=None,
+    feedforward=None,
+    noise=None,
+    seed=None,
+    *,
+    period: int | None = None,
+    divergence_bound: float | None = None,
+) -> LoopResult:
+    """Simulate the feedback loop of seed 002 Fig. 2(b) from rest.
+
+    ``plant``: a strictly proper :class:`DiscreteTF` (or discrete python-control
+    system) or a :class:`Cascade` ``(H, G)``. ``pid``: :class:`PID`; ``rc``:
+    optional :class:`RepetitiveControl`, its output added to the error entering
+    the PID; ``feedforward``: optional operator between controller and plant
+    (e.g. ``H.inverse()``). ``noise``: ``None``, an array added to the measured
+    output, or a standard deviation for white Gaussian noise drawn from
+    ``numpy.random.default_rng(seed)`` (``seed`` is used only then).
+    ``period``: the reference period in samples for the metrics (defaults to
+    ``rc.period``).
+
+    An RC that violates the stability conditions is allowed (the result's
+    ``stability`` says so); a simulation whose output leaves
+    ``divergence_bound`` (default ``1e6 * max |r|``) or stops being finite
+    raises :class:`~hystcomp.DivergenceError` carrying the partial result.
+    """
+    from ._controllers import PID, RepetitiveControl
+    from ._stability import rc_stability
+
+    if isinstance(plant, Cascade):
+        G, H = plant.G, plant.H
+    else:
+        G, H = as_discrete("plant", plant), None
+    if not isinstance(G, DiscreteTF):  # pragma: no cover - as_discrete guarantees it
+        raise ParameterError("plant: expected a DiscreteTF")
+    if not G.is_strictly_proper:
+        raise ParameterError(
+            f"plant: expected a strictly proper G (num[0] = 0, no direct feedthrough, so the "
+            f"loop has no algebraic loop), got num[0] = {G.num[0]:g}"
+        )
+    if not isinstance(pid, PID):
+        raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
+    same_dt("pid", pid.dt, G.dt)
+    r = as_1d("reference", reference)
+    n = r.size
+    if rc is not None:
+        if not isinstance(rc, RepetitiveControl):
+            raise ParameterError(
+                f"rc: expected a hystcomp.RepetitiveControl, got {type(rc).__name__}"
+            )
+        if rc.dt is not None:
+            same_dt("rc", rc.dt, G.dt)
+        if n < 2 * rc.period:
+            raise ParameterError(
+                f"reference: expected at least two RC periods (2 x {rc.period} samples) "
+                f"so the RC can act, got {n} samples"
+            )
+    if period is None:
+        period = rc.period if rc is not None else None
+    elif isinstance(period, bool) or not isinstance(period, int | np.integer) or period < 1:
+        raise ParameterError(f"period: expected a positive number of samples, got {period!r}")
+    else:
+        period = int(period)
+
+    if noise is None:
+        w = None
+    elif np.ndim(noise) == 0:
+        std = as_float("noise", noise)
+        if std < 0:
+            raise ParameterError(f"noise: expected a standard deviation >= 0, got {std}")
+        w = np.random.default_rng(seed).normal(0.0, std, n) if std > 0 else None
+    else:
+        w = as_1d("noise", noise)
+        if w.size != n:
+            raise ParameterError(
+                f"noise: expected one value per reference sample ({n}), got {w.size}"
+            )
+
+    if divergence_bound is None:
+        scale = float(np.abs(r).max())
+        bound = DIVERGENCE_FACTOR * (scale if scale > 0 else 1.0)
+    else:
+        bound = as_float("divergence_bound", divergence_bound)
+        if bound <= 0:
+            raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
+
+    ff_core = None if feedforward is None else _operator_core("feedforward", feedforward)
+    h_core = None if H is None else _operator_core("plant.H", H)
+    y, u, e, diverged_at = _core.simulate_loop(
+        G._core,
+        pid._core,
+        r,
+        rc=None if rc is None else rc._core,
+        feedforward=ff_core,
+        hysteresis=h_core,
+        noise=w,
+        bound=bound,
+    )
+    stability = None if rc is None else rc_stability(G, pid, rc)
+    t = np.arange(n) * G.dt
+    noise_arr = np.zeros(n) if w is None else w
+    if diverged_at is not None:
+        partial = LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
+        verdict = f"; {stability}" if stability is not None else ""
+        err = DivergenceError(
+            f"simulate_loop: the loop diverged at t = {diverged_at * G.dt:.6g} s "
+            f"(sample {diverged_at}): |y| left {bound:.3g} or became non-finite{verdict}"
+        )
+        err.sample = diverged_at
+        err.result = partial
+        raise err
+    return LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)

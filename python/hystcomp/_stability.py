@@ -1,0 +1,144 @@
+"""Stability of the plug-in repetitive controller, seed 002 Theorem 1 and the
+small-gain condition of its proof (eq. (5)), on a dense frequency grid.
+
+With ``T = Gc G / (1 + Gc G)`` (the loop without RC) and ``c(w) = e^{j m2 w Ts}
+T(e^{j w Ts})``, eq. (5) reads ``|Q| |1 - k c| < 1``; it is quadratic in ``k``:
+
+``k^2 |c|^2 - 2 k Re c + 1 - 1/|Q|^2 < 0``,
+
+so at each frequency the admissible gains are an interval around 0 whose upper
+end is ``k_hi(w) = (Re c + sqrt(Re(c)^2 + |c|^2 (1/|Q|^2 - 1))) / |c|^2``, and
+``k_rc_max = min_w k_hi(w)``. Theorem 1 sets ``|Q| = 1``: ``k_hi = 2 Re c/|c|^2
+= 2 cos(theta_T + theta_2) / A`` (eq. (2)), negative wherever the phase
+condition (3) fails.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._errors import ParameterError
+from ._linear import DiscreteTF, as_discrete, same_dt
+
+
+@dataclass(frozen=True)
+class RcStability:
+    """The verdict of :func:`rc_stability` (fields as DESIGN.md names them).
+
+    ``k_rc_max``: the largest gain for which eq. (5) holds with ``|Q|`` kept
+    (``inf`` when no frequency binds). ``k_rc_max_theorem1``: eq. (2), ``|Q|``
+    taken as 1 (negative where the phase condition fails). ``phase_ok``:
+    condition (3) on the whole grid. ``binding_frequency``: where ``k_rc_max``
+    binds, in Hz. ``stable_without_rc``: Assumption 2, every root of
+    ``1 + Gc G`` strictly inside the unit circle. ``ok``: ``0 < k_rc < k_rc_max``
+    and ``stable_without_rc``. Also: the configured ``k_rc``, ``small_gain``
+    (``max_w |Q| |1 - k_rc c|``, < 1 iff eq. (5) holds at ``k_rc``) and
+    ``spectral_radius`` (largest ``|root|`` of ``1 + Gc G``).
+    """
+
+    k_rc_max: float
+    k_rc_max_theorem1: float
+    phase_ok: bool
+    binding_frequency: float
+    stable_without_rc: bool
+    ok: bool
+    k_rc: float
+    small_gain: float
+    spectral_radius: float
+    frequency_hz: np.ndarray = field(repr=False, compare=False)
+    k_max_per_frequency: np.ndarray = field(repr=False, compare=False)
+
+    def __str__(self) -> str:
+        verdict = "ok" if self.ok else "NOT ok"
+        return (
+            f"RC stability {verdict}: k_rc = {self.k_rc:g}, k_rc_max = {self.k_rc_max:.4g} "
+            f"(eq. 5, binds at {self.binding_frequency:.4g} Hz), Theorem 1 bound "
+            f"{self.k_rc_max_theorem1:.4g}, phase condition (3) "
+            f"{'holds' if self.phase_ok else 'fails'}, loop without RC "
+            f"{'stable' if self.stable_without_rc else 'UNSTABLE'} "
+            f"(spectral radius {self.spectral_radius:.6f})"
+        )
+
+
+def _linear_part(plant) -> DiscreteTF:
+    from ._linear import Cascade
+
+    if isinstance(plant, Cascade):
+        return plant.G
+    return as_discrete("plant", plant)
+
+
+def closed_loop_polynomial(G: DiscreteTF, pid) -> np.ndarray:
+    """Coefficients (powers of z^-1) of ``Ac Ag + Bc Bg``, the characteristic
+    polynomial of ``1 + Gc G`` with ``Gc = Bc/Ac`` and ``G = Bg/Ag``."""
+    bc = np.array([pid.kp + pid.ki + pid.kd, -pid.kp - 2 * pid.kd, pid.kd])
+    ac = np.array([1.0, -1.0])
+    p1 = np.convolve(ac, G.den)
+    p2 = np.convolve(bc, G.num)
+    out = np.zeros(max(p1.size, p2.size))
+    out[: p1.size] += p1
+    out[: p2.size] += p2
+    return out
+
+
+def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
+    """Check a plug-in RC design against seed 002's stability conditions.
+
+    ``plant`` is the linear model G (a :class:`DiscreteTF`, a discrete
+    python-control system, or a :class:`Cascade`, whose ``G`` is used: the
+    theorem is for the linear loop), ``pid`` a :class:`PID` and ``rc`` a
+    :class:`RepetitiveControl`. The frequency grid has ``n`` points evenly
+    spaced inside ``(0, pi/Ts)``.
+    """
+    from ._controllers import PID, RepetitiveControl
+
+    G = _linear_part(plant)
+    if not isinstance(pid, PID):
+        raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
+    if not isinstance(rc, RepetitiveControl):
+        raise ParameterError(f"rc: expected a hystcomp.RepetitiveControl, got {type(rc).__name__}")
+    same_dt("pid", pid.dt, G.dt)
+    if rc.dt is not None:
+        same_dt("rc", rc.dt, G.dt)
+    n = int(n)
+    if n < 16:
+        raise ParameterError(f"n: expected at least 16 grid points, got {n}")
+    dt = G.dt
+    w = np.linspace(0.0, math.pi, n + 2)[1:-1]  # rad/sample, open interval
+    z = np.exp(1j * w)
+    gz = G(z)
+    _, gcz = pid.freqresp(w / dt)
+    gc_g = gcz * gz
+    with np.errstate(divide="ignore", invalid="ignore"):
+        T = gc_g / (1.0 + gc_g)
+    c = np.exp(1j * rc.m2 * w) * T
+    qmag = np.abs(rc.Q(z))
+    re, c2 = c.real, np.abs(c) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho2m1 = 1.0 / qmag**2 - 1.0  # >= 0 since |Q| <= 1
+        s = np.sqrt(re**2 + c2 * np.maximum(rho2m1, 0.0))
+        k_hi = np.where(re >= 0, (re + s) / c2, rho2m1 / (s - re))
+        k_hi = np.where(c2 == 0, np.inf, k_hi)
+        k_t1 = np.where(c2 == 0, np.inf, 2.0 * re / c2)
+    i = int(np.argmin(k_hi))
+    k_max = float(k_hi[i])
+    roots = np.roots(closed_loop_polynomial(G, pid))
+    radius = float(np.abs(roots).max()) if roots.size else 0.0
+    stable = bool(radius < 1.0)
+    small_gain = float(np.max(qmag * np.abs(1.0 - rc.k_rc * c)))
+    return RcStability(
+        k_rc_max=k_max,
+        k_rc_max_theorem1=float(np.min(k_t1)),
+        phase_ok=bool(np.all(re > 0)),
+        binding_frequency=float(w[i] / (2 * math.pi * dt)),
+        stable_without_rc=stable,
+        ok=bool(stable and 0 < rc.k_rc < k_max),
+        k_rc=rc.k_rc,
+        small_gain=small_gain,
+        spectral_radius=radius,
+        frequency_hz=w / (2 * math.pi * dt),
+        k_max_per_frequency=k_hi,
+    )
