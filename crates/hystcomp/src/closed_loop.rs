@@ -90,9 +90,9 @@ impl<'a> ClosedLoop<'a> {
 
     /// Stop the simulation as diverged when `|y|` exceeds `bound` (default:
     /// infinity, i.e. stop only when a signal becomes NaN/inf). `bound` must be
-    /// > 0 (NaN is refused). The command `u` is only checked for finiteness: its
-    /// scale is the plant's inverse gain times the output's, which the loop
-    /// cannot know.
+    /// positive (NaN is refused). The command `u` is only checked for
+    /// finiteness: its scale is the plant's inverse gain times the output's,
+    /// which the loop cannot know.
     pub fn with_bound(self, bound: f64) -> Result<Self> {
         if bound.is_nan() {
             return Err(Error::NonFinite("bound"));
