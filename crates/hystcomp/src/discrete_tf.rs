@@ -121,18 +121,20 @@ impl DiscreteTF {
     /// Returns NaN (and leaves `state` alone) when `state` has the wrong length.
     #[inline]
     pub fn step(&self, state: &mut [f64], x: f64) -> f64 {
-        let n = self.b.len() - 1;
-        if state.len() != n {
+        let n = state.len();
+        let (b, a) = (&self.b[..], &self.a[..]);
+        // Both checks let the compiler drop the bounds checks below.
+        if b.len() != n + 1 || a.len() != n + 1 {
             return f64::NAN;
         }
-        let y = self.b[0] * x + state.first().copied().unwrap_or(0.0);
-        // b[1..], a[1..] and state all have length n.
-        let bs = &self.b[1..];
-        let as_ = &self.a[1..];
-        for i in 0..n {
-            let next = if i + 1 < n { state[i + 1] } else { 0.0 };
-            state[i] = bs[i] * x - as_[i] * y + next;
+        if n == 0 {
+            return b[0] * x;
         }
+        let y = b[0] * x + state[0];
+        for i in 1..n {
+            state[i - 1] = state[i] + b[i] * x - a[i] * y;
+        }
+        state[n - 1] = b[n] * x - a[n] * y;
         y
     }
 
