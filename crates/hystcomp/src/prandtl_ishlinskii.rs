@@ -17,7 +17,8 @@
 //! the P-I operator with thresholds `r'_i = phi(r_i)` and weights
 //! `k' = 1/k`, `w'_i = 1/a_i - 1/a_{i-1}` (`a_{-1} = k`), started from its virgin
 //! state (Brokate & Sprekels 1996, sec. 2.3; Kuhnen 2003). A play with
-//! `r_0 = 0` is the identity and is folded into `k` first. The input and output
+//! `r_0 = 0` is the identity and is folded into `k` first (the inverse keeps a
+//! zero-weight play at threshold 0 in its place, so both have `n` plays). The input and output
 //! affine maps are inverted around it: `u = (f - g1)/g0` and `f` is fed
 //! `v - offset`; a negative `g0` is moved into the inverse's input map with the
 //! plays' odd symmetry `P_r[-x] = -P_r[x]` (from the virgin state), so the inverse
@@ -168,9 +169,13 @@ impl PrandtlIshlinskii {
         if k <= 0.0 {
             return Err(Error::NoInverse("slopes"));
         }
-        let n = thr.len();
-        let mut new_thr = Vec::with_capacity(n);
-        let mut new_w = Vec::with_capacity(n);
+        let mut new_thr = Vec::with_capacity(self.thresholds.len());
+        let mut new_w = Vec::with_capacity(self.thresholds.len());
+        if thr.len() < self.thresholds.len() {
+            // Keep the play count: the folded identity play becomes a zero-weight play.
+            new_thr.push(0.0);
+            new_w.push(0.0);
+        }
         let mut slope_prev = k;
         let mut phi = 0.0; // phi(r_{i-1})
         let mut r_prev = 0.0;
@@ -256,12 +261,13 @@ impl Operator for PrandtlIshlinskii {
     #[inline]
     fn step(&self, state: &mut [f64], u: f64) -> f64 {
         let f = self.g0 * u + self.g1;
-        let mut v = self.offset + self.k * f;
+        // Same summation order as the block paths, so step and block agree bit for bit.
+        let mut acc = 0.0;
         for ((p, &r), &w) in state.iter_mut().zip(&self.thresholds).zip(&self.weights) {
             *p = play(r, f, *p);
-            v += w * *p;
+            acc += w * *p;
         }
-        v
+        self.offset + self.k * f + acc
     }
 
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
@@ -312,7 +318,7 @@ fn block_fixed<const N: usize>(
             p[j] = play(r[j], f, p[j]);
             acc[j] = w[j] * p[j];
         }
-        *y = offset + k * f + acc.iter().sum::<f64>();
+        *y = offset + k * f + acc.iter().fold(0.0, |a, &b| a + b);
     }
     *state = p;
 }
