@@ -9,6 +9,8 @@ import math
 import control
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from scipy import signal
 
 import hystcomp as hc
@@ -463,11 +465,17 @@ def test_plot_draws_the_signals():
         (lambda: hc.RepetitiveControl(2**40, 1.0, (0.2, -0.8)), "period"),
         (lambda: hc.q_from_cutoff(6000.0, DT), "cutoff_hz"),
         (lambda: hc.q_from_cutoff(100.0, 0.0), "dt"),
+        (lambda: hc.PID(1.0, 1.0, 0.0, DT, limits=(np.inf, None)), "limits"),
+        (lambda: hc.PID(1.0, 1.0, 0.0, DT, limits="ab"), "limits"),
+        (lambda: flexure().freqresp(n=0), "n"),
+        (lambda: hc.DiscreteTF.from_continuous(([1.0, 0.0, 0.0], [1.0, 1.0]), DT), "system"),
+        (lambda: hc.DiscreteTF.from_control(flexure()), "sys"),
     ],
 )
 def test_bad_parameters_raise_parameter_error(make, name):
-    with pytest.raises(ParameterError, match=name):
+    with pytest.raises(ParameterError) as info:
         make()
+    assert str(info.value).startswith(name + ":"), str(info.value)
 
 
 def test_bad_loop_inputs_raise_parameter_error():
@@ -490,8 +498,9 @@ def test_bad_loop_inputs_raise_parameter_error():
     ]
     for override, name in cases:
         kw = dict(plant=G, reference=r, pid=pid) | override
-        with pytest.raises(ParameterError, match=name):
+        with pytest.raises(ParameterError) as info:
             hc.simulate_loop(**kw)
+        assert str(info.value).startswith(name + ":"), str(info.value)
     with pytest.raises(ParameterError, match="pid"):
         hc.rc_stability(G, hc.PID(1, 1, 1, 2 * DT), rc)
 
@@ -517,3 +526,74 @@ def test_core_refusals_surface_as_parameter_errors():
             np.zeros(3),
             noise=np.zeros(2),
         )
+
+
+junk = st.one_of(
+    st.none(),
+    st.booleans(),
+    st.integers(-(2**70), 2**70),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=3),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=4),
+    st.tuples(st.floats(-2, 2), st.floats(-2, 2)),
+)
+
+
+@given(junk, junk, junk, junk)
+def test_no_panic_reaches_python(a, b, c, d):
+    """Junk through every feedback constructor and the loop: only hystcomp errors."""
+    G = flexure()
+    pid = hc.PID(0.3, 0.05, 0.0, DT)
+    calls = (
+        lambda: hc.DiscreteTF(a, b, c),
+        lambda: hc.DiscreteTF([0.0, 1.0], [1.0], DT).simulate(a),
+        lambda: hc.PID(a, 0.0, 0.0, DT, limits=b),
+        lambda: hc.RepetitiveControl(a, 1.0, b, m1=c, m2=d),
+        lambda: hc.RepetitiveControl(50, a, (0.2, -0.8), m1=c),
+        lambda: hc.q_from_cutoff(a, b),
+        lambda: hc.simulate_loop(G, a, pid, noise=b, seed=None),
+        lambda: hc.simulate_loop(
+            G,
+            np.zeros(300),
+            pid,
+            hc.RepetitiveControl(100, 1.0, (0.2, -0.8)),
+            noise=a,
+            divergence_bound=b,
+        ),
+        lambda: hc.rc_stability(G, pid, hc.RepetitiveControl(100, 1.0, (0.2, -0.8)), n=a),
+    )
+    for call in calls:
+        try:
+            call()
+        except hc.HystcompError:
+            pass
+        except BaseException as exc:  # noqa: BLE001 - anything else is a bug
+            assert type(exc).__name__ != "PanicException", exc
+            raise
+
+
+def test_docs_example():
+    """docs/feedback.md's example runs and gives the numbers the page quotes."""
+    import contextlib
+    import io
+    import re
+
+    from conftest import REPO
+
+    text = (REPO / "docs" / "feedback.md").read_text()
+    (code,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    env: dict = {}
+    with contextlib.redirect_stdout(io.StringIO()):
+        exec(compile(code, "docs/feedback.md", "exec"), env)
+    st_, res = hc.rc_stability(env["G"], env["pid"], env["rc"]), env["res"]
+    assert st_.ok and not st_.phase_ok
+    assert st_.k_rc_max == pytest.approx(1.663, abs=5e-4)
+    assert st_.binding_frequency == pytest.approx(1532, abs=1)
+    assert st_.k_rc_max_theorem1 == pytest.approx(-6350, rel=1e-3)
+    assert (res.e_max, res.e_rms) == pytest.approx((1.52, 0.38), abs=0.005)
+    assert res.convergence_time == pytest.approx(0.24)
+    assert hc.simulate_loop(env["G"], env["r"], env["pid"], period=400).e_max == pytest.approx(
+        10.0, abs=0.05
+    )
+    rc2 = hc.RepetitiveControl.with_cutoff(400, 1.5, 250.0, 1e-4, m1=6, m2=2)
+    assert hc.rc_stability(env["G"], env["pid"], rc2).k_rc_max == pytest.approx(2.0, abs=5e-4)

@@ -19,12 +19,15 @@ from ._model import Model, register
 from ._validate import as_1d, as_float, as_int
 
 
-def _limit(name: str, v) -> float | None:
+def _limit(v, side: int) -> float | None:
+    """One output limit: a number, or None (or -inf/+inf on its own side) for none."""
     if v is None:
         return None
-    x = float(v) if isinstance(v, int | float | np.floating | np.integer) else None
-    if x is None or math.isnan(x):
-        raise ParameterError(f"{name}: expected a number or None, got {v!r}")
+    if isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer):
+        raise ParameterError(f"limits: expected numbers or None, got {v!r}")
+    x = float(v)
+    if math.isnan(x) or x == side * math.inf:
+        raise ParameterError(f"limits: expected (lo, hi) with lo < hi, got {v!r} as a limit")
     return None if math.isinf(x) else x
 
 
@@ -59,7 +62,7 @@ class PID(Model):
                 lo, hi = limits
             except (TypeError, ValueError):
                 raise ParameterError(f"limits: expected (lo, hi) or None, got {limits!r}") from None
-            lo, hi = _limit("limits", lo), _limit("limits", hi)
+            lo, hi = _limit(lo, +1), _limit(hi, -1)
             if lo is not None and hi is not None and not lo < hi:
                 raise ParameterError(f"limits: expected lo < hi, got ({lo}, {hi})")
             self.limits = None if lo is None and hi is None else (lo, hi)

@@ -16,7 +16,7 @@ import numpy as np
 from . import _core
 from ._errors import ParameterError
 from ._model import Model, register
-from ._validate import as_1d, as_float
+from ._validate import as_1d, as_float, as_int
 
 
 def as_dt(name: str, dt) -> float:
@@ -97,7 +97,8 @@ class DiscreteTF(Model):
         ``scipy.signal.freqz`` spaces them.
         """
         if omega is None:
-            omega = np.arange(int(n)) * (math.pi / self.dt / int(n))
+            n = as_int("n", n, minimum=1)
+            omega = np.arange(n) * (math.pi / self.dt / n)
         else:
             omega = as_1d("omega", omega)
         return omega, self(np.exp(1j * omega * self.dt))

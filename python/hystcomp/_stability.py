@@ -22,6 +22,7 @@ import numpy as np
 
 from ._errors import ParameterError
 from ._linear import DiscreteTF, as_discrete, same_dt
+from ._validate import as_int
 
 
 @dataclass(frozen=True)
@@ -103,9 +104,7 @@ def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
     same_dt("pid", pid.dt, G.dt)
     if rc.dt is not None:
         same_dt("rc", rc.dt, G.dt)
-    n = int(n)
-    if n < 16:
-        raise ParameterError(f"n: expected at least 16 grid points, got {n}")
+    n = as_int("n", n, minimum=16, maximum=1 << 24)
     dt = G.dt
     w = np.linspace(0.0, math.pi, n + 2)[1:-1]  # rad/sample, open interval
     z = np.exp(1j * w)
