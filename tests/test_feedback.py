@@ -5,6 +5,7 @@ python-control, or the paper's equations written out here)."""
 from __future__ import annotations
 
 import math
+import pickle
 
 import control
 import numpy as np
@@ -284,6 +285,19 @@ def test_cascade_with_exact_inverse_behaves_like_g():
     assert hc.Cascade(H, G).simulate(r[:50]) == pytest.approx(G.simulate(H.simulate(r[:50])))
 
 
+def test_python_control_plant_and_unstable_pid_message():
+    G = flexure()
+    pid = hc.PID(0.3, 0.05, 0.0, DT)
+    r = triangle(100, 4)
+    a = hc.simulate_loop(G, r, pid)
+    b = hc.simulate_loop(G.to_control(), r, pid)
+    np.testing.assert_allclose(b.e, a.e, atol=1e-12)
+    # Seed 002's Ziegler-Nichols gains on a lightly damped G: the PID loop itself
+    # is unstable, and the error says so.
+    with pytest.raises(hc.DivergenceError, match="UNSTABLE"):
+        hc.simulate_loop(flexure(0.98, 0.05), triangle(400, 10), hc.PID(8.5, 1.0, 4.0, DT))
+
+
 def test_noise_enters_the_measurement_and_is_seeded():
     G = flexure()
     pid = hc.PID(0.3, 0.05, 0.0, DT)
@@ -428,6 +442,7 @@ def test_models_save_and_load(tmp_path):
         path = hc.save(obj, tmp_path / f"m{i}.json")
         back = hc.load(path)
         assert back == obj and type(back) is type(obj)
+        assert pickle.loads(pickle.dumps(obj)) == obj
     e = np.random.default_rng(0).normal(size=50)
     np.testing.assert_array_equal(hc.load(tmp_path / "m2.json").simulate(e), objs[2].simulate(e))
 

@@ -133,12 +133,13 @@ class LoopResult:
 def _operator_core(name: str, op):
     from ._operators import RateIndependentOperator
 
-    if not isinstance(op, RateIndependentOperator):
+    core = getattr(op, "_core", None)
+    if not isinstance(op, RateIndependentOperator) or not isinstance(core, _core.Operator):
         raise ParameterError(
-            f"{name}: expected a hystcomp hysteresis operator (e.g. H.inverse()), "
-            f"got {type(op).__name__}"
+            f"{name}: expected a hystcomp hysteresis operator that runs in the core loop "
+            f"(e.g. H.inverse()), got {type(op).__name__}"
         )
-    return op._core
+    return core
 
 
 def simulate_loop(
@@ -247,7 +248,16 @@ def simulate_loop(
     noise_arr = np.zeros(n) if w is None else w
     if diverged_at is not None:
         partial = LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
-        verdict = f"; {stability}" if stability is not None else ""
+        if stability is not None:
+            verdict = f"; {stability}"
+        else:
+            from ._stability import closed_loop_polynomial
+
+            radius = float(np.abs(np.roots(closed_loop_polynomial(G, pid))).max())
+            verdict = (
+                f"; the linear loop 1 + Gc G has spectral radius {radius:.6f} "
+                f"({'stable' if radius < 1 else 'UNSTABLE'})"
+            )
         err = DivergenceError(
             f"simulate_loop: the loop diverged at t = {diverged_at * G.dt:.6g} s "
             f"(sample {diverged_at}): |y| left {bound:.3g} or became non-finite{verdict}"
