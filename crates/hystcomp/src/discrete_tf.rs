@@ -232,6 +232,10 @@ mod tests {
         let mut s = [0.0; 3];
         assert!(g.step(&mut s, 1.0).is_nan());
         assert_eq!(s, [0.0; 3]);
+        let mut y = [0.0; 2];
+        g.step_block(&mut s, &[1.0, 2.0], &mut y);
+        assert!(y.iter().all(|v| v.is_nan()));
+        assert_eq!(s, [0.0; 3]);
         assert_eq!(g.check_state(&s), Err(Error::BadState("state")));
     }
 
@@ -270,8 +274,8 @@ mod tests {
     proptest! {
         #[test]
         fn df2t_equals_direct_form_1(
-            num in coeffs(6),
-            den_tail in prop::collection::vec(-0.3f64..0.3, 0..5),
+            num in coeffs(12),
+            den_tail in prop::collection::vec(-0.1f64..0.1, 0..11),
             a0 in 0.5f64..2.0,
             x in prop::collection::vec(-5.0f64..5.0, 1..80),
         ) {
@@ -288,8 +292,8 @@ mod tests {
 
         #[test]
         fn block_equals_steps(
-            num in coeffs(5),
-            den_tail in prop::collection::vec(-0.3f64..0.3, 0..4),
+            num in coeffs(12),
+            den_tail in prop::collection::vec(-0.1f64..0.1, 0..11),
             x in prop::collection::vec(-5.0f64..5.0, 1..60),
         ) {
             let mut den = vec![1.0];
