@@ -133,6 +133,14 @@ def test_pid_equals_seed002_transfer_function(kp, ki, kd):
     # Impulse response by hand: Kp + Ki + Kd, Ki - Kd, Ki, Ki, ...
     np.testing.assert_allclose(pid.simulate([1, 0, 0, 0]), [kp + ki + kd, ki - kd, ki, ki])
     np.testing.assert_allclose(pid.tf().simulate(e), want, rtol=1e-9, atol=1e-9)
+    # And scipy's impulse response of the same Gc in positive powers of z:
+    # ((Kp + Ki + Kd) z^2 - (Kp + 2 Kd) z + Kd) / (z^2 - z).
+    _, (h,) = signal.dimpulse(([kp + ki + kd, -kp - 2 * kd, kd], [1.0, -1.0, 0.0], DT), n=50)
+    h = np.squeeze(h)  # (scipy may return one sample fewer than asked: float time grid)
+    imp = np.zeros(h.size)
+    imp[0] = 1.0
+    assert h.size >= 40
+    np.testing.assert_allclose(pid.simulate(imp), h, rtol=1e-12, atol=1e-12)
 
 
 def test_pid_limits_and_anti_windup():
