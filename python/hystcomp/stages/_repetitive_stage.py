@@ -1,0 +1,102 @@
+"""The built-in stage of seed 002's repetitive-control study.
+
+Every number and where it comes from (docs/repetitive.md says why):
+
+- Hysteresis ``H``: seed 002 section IV-B's fitted P-I model, exactly —
+  n = 8, g0 = 0.7938, g1 = 0.0295, lam = 0.0211, delta = -6.2904,
+  rho = 0.0919, k = 1, with DESIGN.md's quadrature convention. Input in volts,
+  output in the model's own units (about +-2 for +-2 V).
+- Dynamics ``G``: not published by the paper, so chosen here: a flexure mode
+  at 800 Hz with damping ratio 0.1 (a plausible first mode of a 10 um x 10 um
+  serial-kinematic scanner), zero-order hold at 10 kHz, one sample of
+  computation delay (the target computer writes its output at the next tick),
+  and a static gain of 2.5 um per unit of H so that +-2 V spans about 10 um
+  (section IV-B: "the range of motion was approximately 10 um").
+- Sensor gain 0.015 V/um: the paper's PID gains (Kp = 1, Ki = 1, Kd = 4) act on
+  a sensor signal whose scaling it does not state; with this gain they give PID
+  errors within 10 % of Table I's PID row on this G (measured:
+  docs/repetitive.md), so the study uses ``paper_pid()`` = the paper's gains
+  times 0.015.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._linear import Cascade, DiscreteTF
+from .._operators import PrandtlIshlinskii
+
+DT = 1e-4
+"""Sample time of seed 002's loop (10 kHz, section IV-E)."""
+
+SEED002_PI = dict(n=8, rho=0.0919, lam=0.0211, delta=-6.2904, k=1.0, g0=0.7938, g1=0.0295)
+"""Seed 002 section IV-B's fitted P-I parameters."""
+
+
+def seed002_hysteresis() -> PrandtlIshlinskii:
+    """Seed 002's fitted P-I model (section IV-B)."""
+    return PrandtlIshlinskii.exponential(**SEED002_PI)
+
+
+def flexure(
+    f_n: float = 800.0, zeta: float = 0.1, gain: float = 2.5, delay: int = 1, dt: float = DT
+) -> DiscreteTF:
+    """A second-order flexure mode ``gain wn^2/(s^2 + 2 zeta wn s + wn^2)``,
+    zero-order hold at ``dt``, times ``z^-delay`` (computation delay)."""
+    wn = 2 * np.pi * f_n
+    G = DiscreteTF.from_continuous(([gain * wn**2], [1.0, 2 * zeta * wn, wn**2]), dt)
+    num = np.concatenate([np.zeros(delay), G.num])
+    den = np.concatenate([G.den, np.zeros(delay)])
+    return DiscreteTF(num, den, dt)
+
+
+@dataclass(frozen=True)
+class RepetitiveStage:
+    """Seed 002's positioner as a cascade ``Cascade(H, G)`` (Fig. 2(a)).
+
+    ``H``: hysteresis (V -> model units), ``G``: linear dynamics (model units ->
+    um), ``sensor_gain`` (V/um) scales the paper's controller gains,
+    ``noise_rms`` (um) the sensor noise used by the studies when asked for.
+    """
+
+    H: PrandtlIshlinskii = field(default_factory=seed002_hysteresis)
+    G: DiscreteTF = field(default_factory=flexure)
+    sensor_gain: float = 0.015
+    noise_rms: float = 0.0
+    units: str = "um"
+
+    @property
+    def dt(self) -> float:
+        return self.G.dt
+
+    @property
+    def plant(self) -> Cascade:
+        """The cascade ``H`` then ``G``."""
+        return Cascade(self.H, self.G)
+
+    def paper_pid(self, kp: float = 1.0, ki: float = 1.0, kd: float = 4.0):
+        """Seed 002's PID gains (section IV-E: Kp = 1, Ki = 1, Kd = 4) acting on
+        the sensor signal: each gain times ``sensor_gain``."""
+        from .._controllers import PID
+
+        s = self.sensor_gain
+        return PID(kp * s, ki * s, kd * s, self.dt)
+
+    def simulate(self, u) -> np.ndarray:
+        """Open-loop output (um) for a voltage sequence, from rest."""
+        return self.plant.simulate(u)
+
+    def record(self, u, seed: int = 0, noise_rms: float | None = None) -> np.ndarray:
+        """A simulated measurement: open-loop output plus seeded sensor noise."""
+        y = self.simulate(u)
+        sd = self.noise_rms if noise_rms is None else noise_rms
+        if sd > 0:
+            y = y + np.random.default_rng(seed).normal(0.0, sd, y.size)
+        return y
+
+
+def repetitive_stage(**overrides) -> RepetitiveStage:
+    """The default stage of the repetitive-control study (fields can be overridden)."""
+    return RepetitiveStage(**overrides)

@@ -1,0 +1,12 @@
+"""The papers' experiments on the built-in stages.
+
+- :func:`repetitive`: seed 002 Table I (PID, PID+H^-1, PID+RC, PID+RC+H^-1 at
+  5, 10, 25 Hz), returning ``.rows``;
+- :func:`stability`: seed 002 Fig. 10 (hysteresis and the PID's margin).
+"""
+
+from __future__ import annotations
+
+from ._repetitive import TABLE_I, RepetitiveStudy, StabilityStudy, repetitive, stability
+
+__all__ = ["TABLE_I", "RepetitiveStudy", "StabilityStudy", "repetitive", "stability"]

@@ -1,0 +1,222 @@
+"""Seed 002's studies on the built-in stage: Table I (four controllers at three
+scan rates) and the closed-loop stability study of Fig. 10."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._controllers import PID, RepetitiveControl
+from .._errors import DivergenceError
+from .._loop import simulate_loop
+from .._stability import closed_loop_polynomial, rc_stability
+from ..stages._repetitive_stage import RepetitiveStage, repetitive_stage
+
+TABLE_I = {
+    # controller: {frequency: (e_max, e_rms)}, percent of range, seed 002 Table I
+    "PID": {5: (3.54, 2.67), 10: (6.63, 5.43), 25: (14.89, 14.29)},
+    "PID+H^-1": {5: (2.28, 1.61), 10: (4.07, 3.25), 25: (9.17, 8.38)},
+    "PID+RC": {5: (0.46, 0.14), 10: (0.73, 0.23), 25: (2.19, 0.79)},
+    "PID+RC+H^-1": {5: (0.42, 0.13), 10: (0.62, 0.22), 25: (1.72, 0.68)},
+}
+"""Seed 002's Table I."""
+
+CONTROLLERS = ("PID", "PID+H^-1", "PID+RC", "PID+RC+H^-1")
+
+
+def triangle(frequency_hz: float, amplitude: float, dt: float, periods: int) -> np.ndarray:
+    """A triangle scan from 0 (rising first), a whole number of periods long."""
+    n_per = int(round(1.0 / (frequency_hz * dt)))
+    t = np.arange(n_per * periods) * dt
+    return amplitude * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * frequency_hz * t))
+
+
+@dataclass
+class RepetitiveStudy:
+    """Result of :func:`repetitive`: ``rows`` (one dict per controller and
+    frequency: controller, frequency_hz, e_max, e_rms, converge_s, and the
+    paper's paper_e_max, paper_e_rms), the loop results in ``loops`` keyed by
+    (controller, frequency), and the RC's stability verdict per frequency."""
+
+    rows: list[dict] = field(default_factory=list)
+    loops: dict = field(default_factory=dict)
+    stability: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
+
+    def row(self, controller: str, frequency_hz: float) -> dict:
+        for r in self.rows:
+            if r["controller"] == controller and r["frequency_hz"] == frequency_hz:
+                return r
+        raise KeyError((controller, frequency_hz))
+
+    def table(self) -> str:
+        """The table as text, this run beside the paper."""
+        lines = [
+            f"{'controller':<13}{'Hz':>4}  {'e_max':>7} {'paper':>6}  {'e_rms':>7} "
+            f"{'paper':>6}  {'conv. s':>7}"
+        ]
+        for r in self.rows:
+            lines.append(
+                f"{r['controller']:<13}{r['frequency_hz']:>4g}  {r['e_max']:7.2f} "
+                f"{r['paper_e_max']:6.2f}  {r['e_rms']:7.2f} {r['paper_e_rms']:6.2f}  "
+                f"{r['converge_s']:7.2f}"
+            )
+        return "\n".join(lines)
+
+
+def repetitive(
+    stage: RepetitiveStage | None = None,
+    frequencies=(5, 10, 25),
+    amplitude: float = 4.0,
+    duration: float = 3.0,
+    k_rc: float = 1.5,
+    m1: int = 6,
+    m2: int = 0,
+    cutoff_hz: float = 250.0,
+    noise_rms: float = 0.0,
+    seed: int = 0,
+) -> RepetitiveStudy:
+    """Seed 002's Table I on the built-in stage.
+
+    Triangles of ``amplitude`` um (8 um peak to peak, inside seed 002's +-4 um
+    validation range) at each frequency for ``duration`` seconds; PID = the
+    paper's gains on the stage's sensor (:meth:`RepetitiveStage.paper_pid`); RC
+    with the paper's settings (k_rc = 1.5, m1 = 6, m2 = 0, Q cut-off 250 Hz);
+    H^-1 the exact inverse of the stage's P-I model. Errors are steady state:
+    over the last period. ``converge_s`` is the convergence time of the error
+    envelope (:func:`hystcomp.convergence_time`).
+    """
+    stage = stage or repetitive_stage()
+    dt = stage.dt
+    pid = stage.paper_pid()
+    Hinv = stage.H.inverse()
+    out = RepetitiveStudy(
+        settings=dict(
+            amplitude=amplitude,
+            duration=duration,
+            k_rc=k_rc,
+            m1=m1,
+            m2=m2,
+            cutoff_hz=cutoff_hz,
+            noise_rms=noise_rms,
+            pid=pid.params(),
+        )
+    )
+    for f in frequencies:
+        n_per = int(round(1.0 / (f * dt)))
+        r = triangle(f, amplitude, dt, max(2, int(round(duration * f))))
+        rc = RepetitiveControl.with_cutoff(n_per, k_rc, cutoff_hz, dt, m1=m1, m2=m2)
+        out.stability[f] = rc_stability(stage.plant, pid, rc)
+        for name in CONTROLLERS:
+            kw = {}
+            if "RC" in name:
+                kw["rc"] = rc
+            if "H^-1" in name:
+                kw["feedforward"] = Hinv
+            res = simulate_loop(
+                stage.plant, r, pid, period=n_per, noise=noise_rms or None, seed=seed, **kw
+            )
+            out.loops[(name, f)] = res
+            paper = TABLE_I[name].get(f, (np.nan, np.nan))
+            out.rows.append(
+                dict(
+                    controller=name,
+                    frequency_hz=f,
+                    e_max=res.e_max,
+                    e_rms=res.e_rms,
+                    converge_s=res.convergence_time,
+                    paper_e_max=paper[0],
+                    paper_e_rms=paper[1],
+                )
+            )
+    return out
+
+
+def gain_margin(G, pid: PID, hi: float = 100.0) -> float:
+    """Largest factor by which the loop gain of ``pid`` on ``G`` can grow before
+    ``1 + g Gc G`` has a root outside the unit circle (bisection on g)."""
+
+    def stable(g: float) -> bool:
+        scaled = PID(pid.kp * g, pid.ki * g, pid.kd * g, pid.dt)
+        return np.abs(np.roots(closed_loop_polynomial(G, scaled))).max() < 1.0
+
+    if not stable(1.0):
+        return 0.0
+    lo = 1.0
+    if stable(hi):
+        return hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+@dataclass
+class StabilityStudy:
+    """Result of :func:`stability`: the PID used, its gain margin on G alone,
+    and for each case ("G", "H+G", "H^-1+H+G") the loop result (or the
+    divergence), the peak error in the first and last 0.2 s, and whether it
+    diverged."""
+
+    pid: PID
+    margin: float
+    cases: dict = field(default_factory=dict)
+
+
+def stability(
+    stage: RepetitiveStage | None = None,
+    frequency_hz: float = 25.0,
+    amplitude: float = 4.0,
+    duration: float = 1.0,
+    margin: float = 1.08,
+) -> StabilityStudy:
+    """Seed 002 Fig. 10: hysteresis eats the margin of a PID tuned on G alone.
+
+    The paper's Ziegler-Nichols gains (Kp = 8.5, Ki = 1, Kd = 4) left a small
+    margin on its G; on this stage's G the equivalent is the proportional gain
+    that leaves a gain margin of ``margin`` (1.08) with Ki = 1, Kd = 4 on the
+    sensor (:meth:`RepetitiveStage.paper_pid`). The P-I model's incremental gain
+    reaches g0 (k + sum w) = 1.15 near the scan's turning points, beyond that
+    margin, so the loop with hysteresis oscillates and grows; with H^-1 in front
+    it behaves exactly like G alone.
+    """
+    stage = stage or repetitive_stage()
+    G, dt = stage.G, stage.dt
+    base = stage.paper_pid()
+
+    def margin_of(kp: float) -> float:
+        return gain_margin(G, PID(kp, base.ki, base.kd, dt))
+
+    lo, hi = base.kp, base.kp
+    while margin_of(hi) > margin:
+        hi *= 2
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if margin_of(mid) > margin else (lo, mid)
+    pid = PID(lo, base.ki, base.kd, dt)
+    study = StabilityStudy(pid=pid, margin=margin_of(lo))
+    r = triangle(frequency_hz, amplitude, dt, max(2, int(round(duration * frequency_hz))))
+    n_per = int(round(1.0 / (frequency_hz * dt)))
+    span = np.ptp(r)
+    k02 = int(round(0.2 / dt))
+    for name, plant, ff in (
+        ("G", G, None),
+        ("H+G", stage.plant, None),
+        ("H^-1+H+G", stage.plant, stage.H.inverse()),
+    ):
+        try:
+            res = simulate_loop(
+                plant, r, pid, feedforward=ff, period=n_per, divergence_bound=100 * amplitude
+            )
+            diverged = False
+        except DivergenceError as exc:
+            res, diverged = exc.result, True
+        e = res.e[np.isfinite(res.e)]  # a diverged run is NaN from the divergence on
+        study.cases[name] = dict(
+            result=res,
+            diverged=diverged,
+            first=100 * float(np.abs(e[:k02]).max()) / span,
+            last=100 * float(np.abs(e[-k02:]).max()) / span,
+        )
+    return study
