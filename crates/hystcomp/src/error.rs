@@ -29,6 +29,9 @@ pub enum Error {
     BadState(&'static str),
     /// A structural condition (stability, shape, ...) fails; the string says which.
     Invalid(&'static str),
+    /// A square grid that must be lower-triangular has a non-zero entry above
+    /// its diagonal.
+    NotLowerTriangular(&'static str),
 }
 
 impl Error {
@@ -46,7 +49,8 @@ impl Error {
             | Error::TooLarge(p)
             | Error::NoInverse(p)
             | Error::BadState(p)
-            | Error::Invalid(p) => p,
+            | Error::Invalid(p)
+            | Error::NotLowerTriangular(p) => p,
         }
     }
 
@@ -65,6 +69,9 @@ impl Error {
             Error::NoInverse(_) => "the operator has no inverse",
             Error::BadState(_) => "state does not belong to this operator",
             Error::Invalid(_) => "invalid",
+            Error::NotLowerTriangular(_) => {
+                "expected a square lower-triangular grid (zeros above the diagonal)"
+            }
         }
     }
 }

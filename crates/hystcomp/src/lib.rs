@@ -18,10 +18,12 @@ pub mod operator;
 pub use operator::Operator;
 pub mod inverse_play;
 pub mod prandtl_ishlinskii;
+pub mod preisach;
 
 pub use inverse_play::InversePlay;
 pub use play::Play;
 pub use prandtl_ishlinskii::PrandtlIshlinskii;
+pub use preisach::{Preisach, PreisachInverse};
 pub mod any_operator;
 
 pub use any_operator::AnyOperator;

@@ -1,0 +1,505 @@
+//! The weight grid over the Preisach plane and its Everett table.
+//!
+//! The plane `u_min <= beta <= alpha <= u_max` is cut into an `L x L` grid of
+//! cells of side `d = (u_max - u_min) / L`; cell `(i, j)` (row `i` in alpha,
+//! column `j` in beta, `i >= j`) covers `alpha in [g_i, g_{i+1}]`,
+//! `beta in [g_j, g_{j+1}]` with grid lines `g_k = u_min + k d`, and its relay
+//! sits at the centre, `alpha_i = u_min + (i + 0.5) d`, `beta_j = u_min + (j + 0.5) d`.
+//!
+//! Everything the simulation needs from the weights is one function,
+//! `G(a, b)` = the weight of the relays with `alpha` below `a` and `beta` above
+//! `b` (zero unless `a > b`), evaluated in O(1) from a 2-D prefix-sum table:
+//!
+//! * `Relay`: `G(a, b) = sum { w_ij : alpha_i < a, beta_j > b }`, a table lookup.
+//! * `Cell`: `G(a, b) = integral of mu over { alpha <= a, beta >= b, alpha >= beta }`
+//!   with each off-diagonal cell's weight spread uniformly (density `w / d^2`)
+//!   and each diagonal cell's weight spread uniformly over its upper-left half
+//!   `alpha >= beta` (density `2 w / d^2`). The off-diagonal part is separable in
+//!   each cell, so it is exactly the bilinear interpolation of the prefix table;
+//!   a diagonal cell contributes `w (X - Y)^2` for the local coordinates
+//!   `X, Y in [0, 1]` of `a` and `b` in it (`X >= Y`).
+use alloc::vec::Vec;
+
+use crate::error::{Error, Result};
+
+/// Largest grid accepted (`levels`): the tables hold `(L + 1)^2` values.
+pub const MAX_LEVELS: usize = 4096;
+
+/// How the weight of a grid cell is spread over the Preisach plane.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Density {
+    /// Uniformly over the cell (over its upper-left half on the diagonal):
+    /// continuous output, piecewise quadratic in `u` on monotone stretches.
+    Cell,
+    /// On the cell's centre relay: exactly `sum w_ij R_ij`, a staircase in `u`.
+    Relay,
+}
+
+/// Validated weights and the tables derived from them.
+#[derive(Clone, PartialEq)]
+pub(crate) struct Grid {
+    pub levels: usize,
+    pub u_min: f64,
+    pub u_max: f64,
+    pub d: f64,
+    pub inv_d: f64,
+    /// `L x L` row-major, row = alpha index, zero above the diagonal.
+    pub weights: Vec<f64>,
+    /// `w_ii`.
+    pub diag: Vec<f64>,
+    /// `D[r] = sum_{i < r} w_ii`, length `L + 1`.
+    pub diag_prefix: Vec<f64>,
+    /// `P[r][c] = sum_{i < r, c <= j < i} w_ij` (off-diagonal only), `(L+1)^2` row-major.
+    pub prefix: Vec<f64>,
+    /// Relay thresholds `c_k = u_min + (k + 0.5) d` (alpha_k = beta_k = c_k).
+    pub thresholds: Vec<f64>,
+    /// Sum of all weights (the output is `-total` in negative saturation).
+    pub total: f64,
+}
+
+impl Grid {
+    /// Validate an `L x L` row-major lower-triangular grid and build the tables.
+    pub fn new(weights: &[f64], levels: usize, u_min: f64, u_max: f64) -> Result<Self> {
+        crate::error::check_finite1("u_min", u_min)?;
+        crate::error::check_finite1("u_max", u_max)?;
+        if u_min >= u_max {
+            return Err(Error::NotIncreasing("u_max"));
+        }
+        if levels == 0 || weights.is_empty() {
+            return Err(Error::Empty("weights"));
+        }
+        if levels > MAX_LEVELS {
+            return Err(Error::TooLarge("weights"));
+        }
+        if weights.len() != levels * levels {
+            return Err(Error::LengthMismatch("weights"));
+        }
+        crate::error::check_finite("weights", weights)?;
+        if weights.iter().any(|&w| w < 0.0) {
+            return Err(Error::Negative("weights"));
+        }
+        for i in 0..levels {
+            if weights[i * levels + i + 1..(i + 1) * levels]
+                .iter()
+                .any(|&w| w != 0.0)
+            {
+                return Err(Error::NotLowerTriangular("weights"));
+            }
+        }
+        let span = u_max - u_min;
+        if !span.is_finite() {
+            return Err(Error::NonFinite("u_max"));
+        }
+        let l = levels;
+        let d = span / l as f64;
+        let n = l + 1;
+        let mut prefix = alloc::vec![0.0; n * n];
+        for r in 0..l {
+            // row r+1 = row r + suffix sums of the off-diagonal part of weight row r
+            let mut acc = 0.0;
+            for c in (0..n).rev() {
+                if c < r {
+                    acc += weights[r * l + c];
+                }
+                prefix[(r + 1) * n + c] = prefix[r * n + c] + acc;
+            }
+        }
+        let diag: Vec<f64> = (0..l).map(|i| weights[i * l + i]).collect();
+        let mut diag_prefix = alloc::vec![0.0; n];
+        for i in 0..l {
+            diag_prefix[i + 1] = diag_prefix[i] + diag[i];
+        }
+        let total = prefix[l * n] + diag_prefix[l];
+        if !total.is_finite() {
+            return Err(Error::NonFinite("weights"));
+        }
+        let thresholds = (0..l).map(|k| u_min + (k as f64 + 0.5) * d).collect();
+        Ok(Grid {
+            levels: l,
+            u_min,
+            u_max,
+            d,
+            inv_d: l as f64 / span,
+            weights: weights.to_vec(),
+            diag,
+            diag_prefix,
+            prefix,
+            thresholds,
+            total,
+        })
+    }
+
+    /// Grid coordinate of `x`: cell index in `0..L` and local position in `[0, 1]`.
+    #[inline(always)]
+    pub fn coord(&self, x: f64) -> (usize, f64) {
+        let p = (x - self.u_min) * self.inv_d;
+        let lf = self.levels as f64;
+        let p = if p > 0.0 { p } else { 0.0 };
+        let p = if p < lf { p } else { lf };
+        let mut i = p as usize;
+        if i >= self.levels {
+            i = self.levels - 1;
+        }
+        (i, p - i as f64)
+    }
+
+    /// The grid line `g_k`.
+    #[inline(always)]
+    pub fn line(&self, k: usize) -> f64 {
+        if k >= self.levels {
+            self.u_max
+        } else {
+            self.u_min + k as f64 * self.d
+        }
+    }
+
+    #[inline(always)]
+    fn p(&self, r: usize, c: usize) -> f64 {
+        // r, c <= L by construction of the callers; `get` keeps this panic-free.
+        *self.prefix.get(r * (self.levels + 1) + c).unwrap_or(&0.0)
+    }
+
+    #[inline(always)]
+    fn dp(&self, r: usize) -> f64 {
+        *self.diag_prefix.get(r).unwrap_or(&0.0)
+    }
+
+    #[inline(always)]
+    fn dg(&self, i: usize) -> f64 {
+        *self.diag.get(i).unwrap_or(&0.0)
+    }
+
+    /// `G(a, b)` for the uniform-cell density.
+    #[inline(always)]
+    pub fn g_cell(&self, a: f64, b: f64) -> f64 {
+        if !(a > b) {
+            return 0.0;
+        }
+        let (ip, fp) = self.coord(a);
+        let (jq, fq) = self.coord(b);
+        if ip < jq {
+            return 0.0;
+        }
+        let p00 = self.p(ip, jq);
+        let p10 = self.p(ip + 1, jq);
+        let p01 = self.p(ip, jq + 1);
+        let p11 = self.p(ip + 1, jq + 1);
+        let off = p00 + fp * (p10 - p00) + fq * (p01 - p00) + fp * fq * (p11 - p10 - p01 + p00);
+        let diag = if ip > jq {
+            let gq = 1.0 - fq;
+            self.dp(ip) - self.dp(jq + 1) + self.dg(ip) * fp * fp + self.dg(jq) * gq * gq
+        } else {
+            let t = fp - fq;
+            if t > 0.0 {
+                self.dg(ip) * t * t
+            } else {
+                0.0
+            }
+        };
+        off + diag
+    }
+
+    /// Number of relay thresholds strictly below `a`.
+    #[inline(always)]
+    pub fn count_lt(&self, a: f64) -> usize {
+        let l = self.levels;
+        let t = (a - self.u_min) * self.inv_d - 0.5;
+        let mut k = if t >= l as f64 {
+            l
+        } else if t > 0.0 {
+            (t as usize + 1).min(l)
+        } else {
+            0
+        };
+        while k > 0 && !(self.thresholds[k - 1] < a) {
+            k -= 1;
+        }
+        while k < l && self.thresholds[k] < a {
+            k += 1;
+        }
+        k
+    }
+
+    /// Number of relay thresholds at or below `b`.
+    #[inline(always)]
+    pub fn count_le(&self, b: f64) -> usize {
+        let l = self.levels;
+        let t = (b - self.u_min) * self.inv_d + 0.5;
+        let mut k = if t >= l as f64 {
+            l
+        } else if t > 0.0 {
+            (t as usize).min(l)
+        } else {
+            0
+        };
+        while k > 0 && !(self.thresholds[k - 1] <= b) {
+            k -= 1;
+        }
+        while k < l && self.thresholds[k] <= b {
+            k += 1;
+        }
+        k
+    }
+
+    /// `G` from the relay class counts: relays `i < ia`, `j >= jb`.
+    #[inline(always)]
+    pub fn g_relay_counts(&self, ia: usize, jb: usize) -> f64 {
+        let off = self.p(ia, jb);
+        if ia > jb {
+            off + self.dp(ia) - self.dp(jb)
+        } else {
+            off
+        }
+    }
+
+    /// `G(a, b)` for the relay density.
+    #[inline(always)]
+    pub fn g_relay(&self, a: f64, b: f64) -> f64 {
+        if !(a > b) {
+            return 0.0;
+        }
+        self.g_relay_counts(self.count_lt(a), self.count_le(b))
+    }
+
+    /// `G` for a density.
+    #[inline(always)]
+    pub fn g(&self, density: Density, a: f64, b: f64) -> f64 {
+        match density {
+            Density::Cell => self.g_cell(a, b),
+            Density::Relay => self.g_relay(a, b),
+        }
+    }
+
+    /// Coefficients `(a, b, c)` of `G(x, lo) = a + b t + c t^2` for `x` in cell
+    /// `ic` at local position `t` (cell density, `lo` fixed, `x >= lo`).
+    pub fn quad_in_alpha(&self, ic: usize, lo: f64) -> (f64, f64, f64) {
+        let (jq, fq) = self.coord(lo);
+        let p00 = self.p(ic, jq);
+        let p10 = self.p(ic + 1, jq);
+        let p01 = self.p(ic, jq + 1);
+        let p11 = self.p(ic + 1, jq + 1);
+        let a_off = (1.0 - fq) * p00 + fq * p01;
+        let b_off = (1.0 - fq) * (p10 - p00) + fq * (p11 - p01);
+        if ic > jq {
+            let gq = 1.0 - fq;
+            let a_d = self.dp(ic) - self.dp(jq + 1) + self.dg(jq) * gq * gq;
+            (a_off + a_d, b_off, self.dg(ic))
+        } else {
+            let w = self.dg(ic);
+            (a_off + w * fq * fq, b_off - 2.0 * w * fq, w)
+        }
+    }
+
+    /// Coefficients `(a, b, c)` of `G(hi, x) = a + b t + c t^2` for `x` in cell
+    /// `ic` at local position `t` (cell density, `hi` fixed, `x <= hi`).
+    pub fn quad_in_beta(&self, ic: usize, hi: f64) -> (f64, f64, f64) {
+        let (ip, fp) = self.coord(hi);
+        let p00 = self.p(ip, ic);
+        let p10 = self.p(ip + 1, ic);
+        let p01 = self.p(ip, ic + 1);
+        let p11 = self.p(ip + 1, ic + 1);
+        let a0 = (1.0 - fp) * p00 + fp * p10;
+        let a1 = (1.0 - fp) * p01 + fp * p11;
+        if ip > ic {
+            let w = self.dg(ic);
+            let a_d = self.dp(ip) - self.dp(ic + 1) + self.dg(ip) * fp * fp + w;
+            (a0 + a_d, a1 - a0 - 2.0 * w, w)
+        } else {
+            let w = self.dg(ic);
+            (a0 + w * fp * fp, a1 - a0 - 2.0 * w * fp, w)
+        }
+    }
+
+    /// Bounds of the density over the plane, per unit area of `(alpha, beta)`:
+    /// `w / d^2` on off-diagonal cells, `2 w / d^2` on diagonal cells.
+    pub fn mu_bounds(&self) -> (f64, f64) {
+        let l = self.levels;
+        let a = self.d * self.d;
+        let mut lo = f64::INFINITY;
+        let mut hi = 0.0f64;
+        for i in 0..l {
+            for j in 0..=i {
+                let w = self.weights[i * l + j];
+                let mu = if i == j { 2.0 * w / a } else { w / a };
+                lo = lo.min(mu);
+                hi = hi.max(mu);
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Largest vertical width of the major loop, `max_u 2 M(u)`, where `M(u)` is
+    /// the weight of the relays with `beta <= u <= alpha` (the ones in which the
+    /// ascending branch from negative saturation and the descending branch from
+    /// positive saturation differ). Returns `(width, u at the maximum)`.
+    pub fn major_loop_width(&self, density: Density) -> (f64, f64) {
+        let m =
+            |u: f64| self.total - self.g(density, self.u_max, u) - self.g(density, u, self.u_min);
+        let mut best = (f64::NEG_INFINITY, self.u_min);
+        let mut consider = |u: f64, val: f64| {
+            if val > best.0 {
+                best = (val, u);
+            }
+        };
+        match density {
+            Density::Cell => {
+                // M is exactly quadratic on each cell: fit it from three values.
+                for k in 0..self.levels {
+                    let x0 = self.line(k);
+                    let x1 = self.line(k + 1);
+                    let xh = 0.5 * (x0 + x1);
+                    let (m0, mh, m1) = (m(x0), m(xh), m(x1));
+                    consider(x0, m0);
+                    consider(x1, m1);
+                    let c = 2.0 * (m0 + m1 - 2.0 * mh);
+                    let b = m1 - m0 - c;
+                    if c < 0.0 {
+                        let t = -b / (2.0 * c);
+                        if t > 0.0 && t < 1.0 {
+                            let x = x0 + t * (x1 - x0);
+                            consider(x, m(x));
+                        }
+                    }
+                }
+            }
+            Density::Relay => {
+                for k in 0..=self.levels {
+                    let x = self.line(k);
+                    consider(x, m(x));
+                }
+                for k in 0..self.levels {
+                    let x = self.thresholds[k];
+                    consider(x, m(x));
+                }
+            }
+        }
+        (2.0 * best.0, best.1)
+    }
+}
+
+impl core::fmt::Debug for Grid {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("Grid")
+            .field("levels", &self.levels)
+            .field("u_min", &self.u_min)
+            .field("u_max", &self.u_max)
+            .field("total", &self.total)
+            .finish_non_exhaustive()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid3() -> Grid {
+        // L = 3 on [0, 3]: d = 1, thresholds 0.5, 1.5, 2.5.
+        #[rustfmt::skip]
+        let w = [
+            1.0, 0.0, 0.0,
+            2.0, 3.0, 0.0,
+            4.0, 5.0, 6.0,
+        ];
+        Grid::new(&w, 3, 0.0, 3.0).unwrap()
+    }
+
+    #[test]
+    fn hand_computed_everett() {
+        let g = grid3();
+        assert_eq!(g.total, 21.0);
+        // relay: alpha < a and beta > b
+        assert_eq!(g.g_relay(3.0, 0.0), 21.0);
+        assert_eq!(g.g_relay(1.0, 0.0), 1.0);
+        assert_eq!(g.g_relay(2.0, 0.0), 1.0 + 2.0 + 3.0);
+        assert_eq!(g.g_relay(3.0, 1.0), 3.0 + 5.0 + 6.0);
+        assert_eq!(g.g_relay(2.6, 1.6), 6.0);
+        assert_eq!(g.g_relay(2.5, 1.6), 0.0); // alpha = 2.5 is not < 2.5
+        assert_eq!(g.g_relay(2.6, 1.5), 6.0 + 0.0); // beta = 1.5 not > 1.5
+                                                    // cell: full cells and partial ones
+        assert_eq!(g.g_cell(3.0, 0.0), 21.0);
+        assert!((g.g_cell(1.0, 0.0) - 1.0).abs() < 1e-15);
+        // a = 0.5 in the first diagonal cell: w00 * 0.5^2
+        assert!((g.g_cell(0.5, 0.0) - 0.25).abs() < 1e-15);
+        // a = 1.5, b = 0: cell (0,0) full 1, cell (1,0) half 1, diagonal (1,1) 3*0.25
+        assert!((g.g_cell(1.5, 0.0) - 2.75).abs() < 1e-15);
+        // a = 2.5, b = 0.5: (0,0): (1-0.5)^2*1 = 0.25; (1,0): 1*0.5*2 = 1; (1,1): 3;
+        // (2,0): 0.5*0.5*4 = 1; (2,1): 0.5*5 = 2.5; (2,2): 0.25*6 = 1.5
+        assert!((g.g_cell(2.5, 0.5) - (0.25 + 1.0 + 3.0 + 1.0 + 2.5 + 1.5)).abs() < 1e-14);
+        // within one diagonal cell: w (X - Y)^2
+        assert!((g.g_cell(1.75, 1.25) - 3.0 * 0.25).abs() < 1e-15);
+        assert_eq!(g.g_cell(1.0, 2.0), 0.0);
+    }
+
+    #[test]
+    fn quadratic_coefficients_match() {
+        let g = grid3();
+        for &lo in &[0.0, 0.3, 1.2, 1.9] {
+            for ic in 0..3 {
+                let (a, b, c) = g.quad_in_alpha(ic, lo);
+                for k in 0..=10 {
+                    let t = k as f64 / 10.0;
+                    let x = ic as f64 + t;
+                    if x < lo {
+                        continue;
+                    }
+                    let want = g.g_cell(x, lo);
+                    assert!(
+                        (a + b * t + c * t * t - want).abs() < 1e-12,
+                        "{lo} {ic} {t}"
+                    );
+                }
+            }
+        }
+        for &hi in &[3.0, 2.7, 1.2, 0.9] {
+            for ic in 0..3 {
+                let (a, b, c) = g.quad_in_beta(ic, hi);
+                for k in 0..=10 {
+                    let t = k as f64 / 10.0;
+                    let x = ic as f64 + t;
+                    if x > hi {
+                        continue;
+                    }
+                    let want = g.g_cell(hi, x);
+                    assert!(
+                        (a + b * t + c * t * t - want).abs() < 1e-12,
+                        "{hi} {ic} {t}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn rejects_bad_grids() {
+        let ok = [1.0, 0.0, 1.0, 1.0];
+        assert!(Grid::new(&ok, 2, 0.0, 1.0).is_ok());
+        assert_eq!(
+            Grid::new(&[1.0, 0.5, 1.0, 1.0], 2, 0.0, 1.0).unwrap_err(),
+            Error::NotLowerTriangular("weights")
+        );
+        assert_eq!(
+            Grid::new(&[1.0, 0.0, -1.0, 1.0], 2, 0.0, 1.0).unwrap_err(),
+            Error::Negative("weights")
+        );
+        assert_eq!(
+            Grid::new(&[1.0, 0.0, f64::NAN, 1.0], 2, 0.0, 1.0).unwrap_err(),
+            Error::NonFinite("weights")
+        );
+        assert_eq!(
+            Grid::new(&ok[..3], 2, 0.0, 1.0).unwrap_err(),
+            Error::LengthMismatch("weights")
+        );
+        assert_eq!(
+            Grid::new(&[], 0, 0.0, 1.0).unwrap_err(),
+            Error::Empty("weights")
+        );
+        assert_eq!(
+            Grid::new(&ok, 2, 1.0, 1.0).unwrap_err(),
+            Error::NotIncreasing("u_max")
+        );
+        assert_eq!(
+            Grid::new(&ok, 2, f64::NAN, 1.0).unwrap_err(),
+            Error::NonFinite("u_min")
+        );
+    }
+}

@@ -1,0 +1,429 @@
+//! The numerical inverse of a Preisach model.
+//!
+//! Given a desired output `v` and the forward state, the input that produces
+//! `v` from that state: the output is monotone along the branch from the current
+//! state (seed 000 Property 2), and that branch is known piecewise in closed
+//! form: it passes the stored extrema at the stored outputs `B_k`, and between
+//! two of them it is `B + 2 G(x, e)` (rising) or `B - 2 G(e, x)` (falling). So
+//!
+//! 1. the stretch that holds `v` is found by bisection over the stack,
+//! 2. the grid cell that holds it by bisection over the grid lines,
+//! 3. the input inside the cell from the quadratic the "cell" density gives
+//!    there (closed form, a numerically stable root in the bracket).
+//!
+//! Cost per sample: `O(log capacity + log L)` plus one forward step; no
+//! iteration limit is needed. The result is accurate to rounding (the round trip
+//! `H[H^-1[v]] = v` holds to ~1e-15 of the range, tested to 1e-9) except inside
+//! the forward model's reversal band (`tolerance`), where the forward model holds
+//! its output, an error of at most `mu_max tolerance^2`.
+//!
+//! For "relay" the output takes finitely many values: the inverse returns the
+//! grid line (or stored extremum) on the branch whose output is nearest `v`.
+//!
+//! Outputs outside the reachable set `[-W, W]` saturate at `u_min` / `u_max`
+//! and the result says so ([`Saturation`]).
+use super::grid::Density;
+use super::model::{Preisach, HEADER};
+use crate::error::{check_finite, Error, Result};
+use crate::operator::Operator;
+
+/// Where an inverse step saturated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Saturation {
+    /// The desired output was reachable.
+    None,
+    /// The desired output was below `-W`: the input is `u_min`.
+    Lower,
+    /// The desired output was above `+W`: the input is `u_max`.
+    Upper,
+}
+
+impl Saturation {
+    /// -1, 0, +1.
+    pub fn code(self) -> f64 {
+        match self {
+            Saturation::None => 0.0,
+            Saturation::Lower => -1.0,
+            Saturation::Upper => 1.0,
+        }
+    }
+}
+
+/// One inverse sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InverseStep {
+    /// The input the inverse chose (and fed to the forward state).
+    pub input: f64,
+    /// The forward output at that input.
+    pub output: f64,
+    /// Whether (and where) the desired output was out of reach.
+    pub saturation: Saturation,
+}
+
+/// The numerical inverse operator of a [`Preisach`] model. Its state is the
+/// forward state followed by one slot holding the last [`Saturation`] code.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PreisachInverse {
+    forward: Preisach,
+}
+
+impl Preisach {
+    /// The numerical inverse (clones the parameters).
+    pub fn inverse(&self) -> PreisachInverse {
+        PreisachInverse {
+            forward: self.clone(),
+        }
+    }
+}
+
+#[inline(always)]
+fn e(st: &[f64], k: usize) -> f64 {
+    st[HEADER + 2 * k]
+}
+#[inline(always)]
+fn b(st: &[f64], k: usize) -> f64 {
+    st[HEADER + 2 * k + 1]
+}
+
+impl PreisachInverse {
+    /// The forward model.
+    pub fn forward(&self) -> &Preisach {
+        &self.forward
+    }
+
+    /// The last saturation recorded in an inverse state.
+    pub fn saturation(state: &[f64]) -> Saturation {
+        match state.last() {
+            Some(&c) if c > 0.5 => Saturation::Upper,
+            Some(&c) if c < -0.5 => Saturation::Lower,
+            _ => Saturation::None,
+        }
+    }
+
+    /// The input that takes the forward state `fwd` (forward layout) to output
+    /// `v`, without changing it.
+    pub fn solve(&self, fwd: &[f64], v: f64) -> (f64, Saturation) {
+        let p = &self.forward;
+        if fwd.len() != p.state_len() || v.is_nan() {
+            return (f64::NAN, Saturation::None);
+        }
+        let mf = fwd[0];
+        if !(mf >= 1.0 && mf <= p.capacity() as f64) {
+            return (f64::NAN, Saturation::None);
+        }
+        let m = mf as usize;
+        let w = p.total_weight();
+        let (lo, hi) = (p.u_min(), p.u_max());
+        if v > w {
+            return (hi, Saturation::Upper);
+        }
+        if v < -w {
+            return (lo, Saturation::Lower);
+        }
+        let s = fwd[1];
+        let u = fwd[2];
+        let vn = fwd[3];
+        if v == vn {
+            return (u, Saturation::None);
+        }
+        let up = v > vn;
+        // Chain of the stored extrema the branch passes, nearest first: indices
+        // k0, k0 - 2, ... (maxima when rising, minima when falling). The stretch
+        // below chain element j starts at stack index k0 - 2j + 1 (or at the
+        // current point, "virtual" index m, when the move reverses).
+        let dir = if up { 1.0 } else { -1.0 };
+        let k0: isize = if s == dir {
+            m as isize - 2
+        } else {
+            m as isize - 1
+        };
+        let count = if k0 >= 0 { (k0 / 2 + 1) as usize } else { 0 };
+        let reached = |j: usize| {
+            let k = (k0 - 2 * j as isize) as usize;
+            if up {
+                b(fwd, k) >= v
+            } else {
+                b(fwd, k) <= v
+            }
+        };
+        // first j in 0..count with reached(j) (monotone), else count
+        let (mut a, mut z) = (0usize, count);
+        while a < z {
+            let mid = (a + z) / 2;
+            if reached(mid) {
+                z = mid;
+            } else {
+                a = mid + 1;
+            }
+        }
+        let j = a;
+        let start_idx = k0 - 2 * j as isize + 1; // stack index of the stretch's start
+        let (from, base) = if start_idx as usize >= m {
+            (u, vn)
+        } else {
+            let k = start_idx as usize;
+            (e(fwd, k), b(fwd, k))
+        };
+        let end = if j < count {
+            e(fwd, (k0 - 2 * j as isize) as usize)
+        } else if up {
+            hi
+        } else {
+            lo
+        };
+        let begin = if j == 0 {
+            u
+        } else {
+            e(fwd, (k0 - 2 * (j as isize - 1)) as usize)
+        };
+        let x = match (p.density(), up) {
+            (Density::Cell, true) => self.solve_cell_up(from, base, v, begin, end),
+            (Density::Cell, false) => self.solve_cell_down(from, base, v, end, begin),
+            (Density::Relay, true) => self.solve_relay(from, base, v, begin, end, true),
+            (Density::Relay, false) => self.solve_relay(from, base, v, begin, end, false),
+        };
+        (x, Saturation::None)
+    }
+
+    /// Rising stretch from minimum `from` with output `base + 2 G(x, from)`;
+    /// root in `[xa, xb]`.
+    fn solve_cell_up(&self, from: f64, base: f64, v: f64, xa: f64, xb: f64) -> f64 {
+        let g = &self.forward.grid;
+        if !(xb > xa) {
+            return xb;
+        }
+        let need = 0.5 * (v - base);
+        let (ka, _) = g.coord(xa);
+        let (kb, _) = g.coord(xb);
+        // last cell k in [ka, kb] whose lower grid line has G <= need
+        let (mut a, mut z) = (ka, kb);
+        while a < z {
+            let mid = (a + z).div_ceil(2);
+            if g.g_cell(g.line(mid), from) <= need {
+                a = mid;
+            } else {
+                z = mid - 1;
+            }
+        }
+        let ic = a;
+        let (qa, qb, qc) = g.quad_in_alpha(ic, from);
+        let pos = |x: f64| ((x - g.u_min) * g.inv_d - ic as f64).clamp(0.0, 1.0);
+        let mut t0 = pos(xa);
+        let t1 = pos(xb);
+        let (jq, fq) = g.coord(from);
+        if jq == ic && t0 < fq {
+            t0 = fq;
+        }
+        let t = t0 + rise(qa, qb, qc, t0, t1, need);
+        let x = g.u_min + (ic as f64 + t) * g.d;
+        x.clamp(xa, xb)
+    }
+
+    /// Falling stretch from maximum `from` with output `base - 2 G(from, x)`;
+    /// root in `[xa, xb]`.
+    fn solve_cell_down(&self, from: f64, base: f64, v: f64, xa: f64, xb: f64) -> f64 {
+        let g = &self.forward.grid;
+        if !(xb > xa) {
+            return xa;
+        }
+        let need = 0.5 * (base - v);
+        let (ka, _) = g.coord(xa);
+        let (kb, _) = g.coord(xb);
+        // last cell k in [ka, kb] whose lower grid line has G >= need
+        let (mut a, mut z) = (ka, kb);
+        while a < z {
+            let mid = (a + z).div_ceil(2);
+            if g.g_cell(from, g.line(mid)) >= need {
+                a = mid;
+            } else {
+                z = mid - 1;
+            }
+        }
+        let ic = a;
+        let (qa, qb, qc) = g.quad_in_beta(ic, from);
+        let pos = |x: f64| ((x - g.u_min) * g.inv_d - ic as f64).clamp(0.0, 1.0);
+        let t0 = pos(xa);
+        let mut t1 = pos(xb);
+        let (ip, fp) = g.coord(from);
+        if ip == ic && t1 > fp {
+            t1 = fp;
+        }
+        // G(t) decreasing in t: substitute tau = t1 - t
+        let a2 = qa + qb * t1 + qc * t1 * t1;
+        let b2 = -(qb + 2.0 * qc * t1);
+        let tau = rise(a2, b2, qc, 0.0, t1 - t0, need);
+        let x = g.u_min + (ic as f64 + t1 - tau) * g.d;
+        x.clamp(xa, xb)
+    }
+
+    /// Relay density: among the grid lines strictly inside the bracket and its
+    /// ends, the point whose output is nearest `v`.
+    fn solve_relay(&self, from: f64, base: f64, v: f64, begin: f64, end: f64, up: bool) -> f64 {
+        let p = &self.forward;
+        let g = &p.grid;
+        let f = |x: f64| {
+            if up {
+                base + 2.0 * g.g_relay(x, from)
+            } else {
+                base - 2.0 * g.g_relay(from, x)
+            }
+        };
+        // candidates in order of travel: begin, grid lines between, end
+        let (lo, hi) = if up { (begin, end) } else { (end, begin) };
+        let first = {
+            let (k, t) = g.coord(lo);
+            if t > 0.0 || g.line(k) <= lo {
+                k + 1
+            } else {
+                k
+            }
+        };
+        let last = {
+            let (k, t) = g.coord(hi);
+            let k = if t >= 1.0 { k + 1 } else { k };
+            if g.line(k) >= hi {
+                k.saturating_sub(1)
+            } else {
+                k
+            }
+        };
+        let n_lines = if last >= first && first <= g.levels {
+            last - first + 1
+        } else {
+            0
+        };
+        // candidate i: 0 = begin, 1..=n_lines grid lines in travel order, n+1 = end
+        let cand = |i: usize| -> f64 {
+            if i == 0 {
+                begin
+            } else if i > n_lines {
+                end
+            } else if up {
+                g.line(first + i - 1)
+            } else {
+                g.line(last + 1 - i)
+            }
+        };
+        let past = |i: usize| {
+            let y = f(cand(i));
+            if up {
+                y >= v
+            } else {
+                y <= v
+            }
+        };
+        let (mut a, mut z) = (1usize, n_lines + 1);
+        while a < z {
+            let mid = (a + z) / 2;
+            if past(mid) {
+                z = mid;
+            } else {
+                a = mid + 1;
+            }
+        }
+        let x1 = cand(a);
+        let x0 = cand(a - 1);
+        let (y0, y1) = (f(x0), f(x1));
+        if (y1 - v).abs() < (y0 - v).abs() {
+            x1
+        } else {
+            x0
+        }
+    }
+
+    /// One inverse sample with its details; advances the forward state.
+    pub fn step_full(&self, state: &mut [f64], v: f64) -> InverseStep {
+        let n = self.forward.state_len();
+        if state.len() != n + 1 {
+            return InverseStep {
+                input: f64::NAN,
+                output: f64::NAN,
+                saturation: Saturation::None,
+            };
+        }
+        let (x, sat) = self.solve(&state[..n], v);
+        if x.is_nan() {
+            return InverseStep {
+                input: f64::NAN,
+                output: f64::NAN,
+                saturation: Saturation::None,
+            };
+        }
+        let y = self.forward.step(&mut state[..n], x);
+        state[n] = sat.code();
+        InverseStep {
+            input: x,
+            output: y,
+            saturation: sat,
+        }
+    }
+
+    /// Invert a block with validation (finite targets, matching lengths).
+    pub fn run(&self, state: &mut [f64], targets: &[f64], inputs: &mut [f64]) -> Result<()> {
+        if state.len() != self.state_len() {
+            return Err(Error::BadState("state"));
+        }
+        if inputs.len() != targets.len() {
+            return Err(Error::LengthMismatch("output"));
+        }
+        check_finite("v", targets)?;
+        self.step_block(state, targets, inputs);
+        Ok(())
+    }
+}
+
+/// Smallest `tau` in `[0, t1 - t0]` with `a + b tau + c tau^2 = need` for the
+/// quadratic re-expanded at `t0` (`a`, `b`, `c` given at `t = 0`), clamped.
+/// With `t0 = 0` the arguments are the re-expanded coefficients themselves.
+#[inline]
+fn rise(a: f64, b: f64, c: f64, t0: f64, t1: f64, need: f64) -> f64 {
+    let a0 = a + b * t0 + c * t0 * t0;
+    let b0 = (b + 2.0 * c * t0).max(0.0);
+    let span = (t1 - t0).max(0.0);
+    let r = need - a0;
+    if !(r > 0.0) {
+        return 0.0;
+    }
+    let disc = b0 * b0 + 4.0 * c * r;
+    let den = b0 + if disc > 0.0 { libm::sqrt(disc) } else { 0.0 };
+    if !(den > 0.0) {
+        return span;
+    }
+    let tau = 2.0 * r / den;
+    if tau < span {
+        tau
+    } else {
+        span
+    }
+}
+
+impl Operator for PreisachInverse {
+    fn state_len(&self) -> usize {
+        self.forward.state_len() + 1
+    }
+
+    fn init_state(&self, state: &mut [f64]) {
+        let n = self.forward.state_len();
+        if state.len() == n + 1 {
+            self.forward.init_state(&mut state[..n]);
+            state[n] = 0.0;
+        }
+    }
+
+    #[inline]
+    fn step(&self, state: &mut [f64], v: f64) -> f64 {
+        self.step_full(state, v).input
+    }
+
+    fn check_state(&self, state: &[f64]) -> Result<()> {
+        let n = self.forward.state_len();
+        if state.len() != n + 1 {
+            return Err(Error::BadState("state"));
+        }
+        let c = state[n];
+        if c != 0.0 && c != 1.0 && c != -1.0 {
+            return Err(Error::BadState("state"));
+        }
+        self.forward.check_state(&state[..n])
+    }
+}
