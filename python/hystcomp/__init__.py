@@ -27,6 +27,7 @@ from ._operators import (
     RateIndependentOperator,
     Stepper,
 )
+from ._preisach import Preisach, PreisachInverse, PreisachInverseStepper, PreisachStepper
 
 try:
     __version__ = _version("hystcomp")
@@ -43,6 +44,10 @@ __all__ = [
     "ParameterError",
     "Play",
     "PrandtlIshlinskii",
+    "Preisach",
+    "PreisachInverse",
+    "PreisachInverseStepper",
+    "PreisachStepper",
     "RateIndependentOperator",
     "StateError",
     "Stepper",

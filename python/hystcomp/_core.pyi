@@ -30,3 +30,30 @@ class Stepper:
     def simulate(self, u: _F) -> _F: ...
     def reset(self) -> None: ...
     state: _F
+
+def preisach(
+    weights: _F,
+    levels: int,
+    u_min: float,
+    u_max: float,
+    density_name: str,
+    initial_name: str,
+    capacity: int | None,
+    tolerance: float | None,
+    strict: bool,
+    state: _F | None = None,
+) -> Operator: ...
+def preisach_inverse(op: Operator) -> Operator: ...
+def preisach_properties(op: Operator) -> tuple[float, float, float, int, float, float, float]: ...
+def preisach_everett(op: Operator, alpha: _F, beta: _F) -> _F: ...
+def preisach_gaussian_weights(
+    levels: int,
+    u_min: float,
+    u_max: float,
+    output_range: float,
+    hysteresis_percent: float,
+    density_name: str,
+    center: float | None = None,
+    center_spread: float | None = None,
+) -> _F: ...
+def inverse_saturation(stepper: Stepper) -> int: ...

@@ -6,11 +6,13 @@ use pyo3::prelude::*;
 mod arrays;
 mod errors;
 mod operators;
+mod preisach;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<operators::PyOperator>()?;
     m.add_class::<operators::PyStepper>()?;
+    preisach::register(m)?;
     Ok(())
 }

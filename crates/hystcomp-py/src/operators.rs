@@ -19,7 +19,7 @@ pub struct PyOperator {
 }
 
 impl PyOperator {
-    fn wrap(op: AnyOperator) -> Self {
+    pub(crate) fn wrap(op: AnyOperator) -> Self {
         PyOperator { op: Arc::new(op) }
     }
 }
@@ -105,6 +105,11 @@ impl PyOperator {
                     "Play: the play operator is not invertible (its output is constant inside the dead band)",
                 ))
             }
+            AnyOperator::Preisach(_) | AnyOperator::PreisachInverse(_) => {
+                return Err(crate::errors::NoInverseError::new_err(
+                    "Preisach: no exact P-I inverse; use the numerical inverse",
+                ))
+            }
         };
         Ok((
             inv.thresholds().to_vec(),
@@ -155,8 +160,8 @@ impl PyOperator {
 /// A stateful runner of an operator: `step`, `simulate` (continuing), `reset`.
 #[pyclass(module = "hystcomp._core", name = "Stepper")]
 pub struct PyStepper {
-    op: Arc<AnyOperator>,
-    state: Vec<f64>,
+    pub(crate) op: Arc<AnyOperator>,
+    pub(crate) state: Vec<f64>,
 }
 
 #[pymethods]

@@ -4,6 +4,7 @@ use crate::inverse_play::InversePlay;
 use crate::operator::Operator;
 use crate::play::Play;
 use crate::prandtl_ishlinskii::PrandtlIshlinskii;
+use crate::preisach::{Preisach, PreisachInverse};
 
 /// Any operator of the core. Dispatch costs one `match` per call; the block
 /// form dispatches once per block.
@@ -15,6 +16,10 @@ pub enum AnyOperator {
     PrandtlIshlinskii(PrandtlIshlinskii),
     /// The inverse-play model of seed 002.
     InversePlay(InversePlay),
+    /// A Preisach model (seed 000).
+    Preisach(Preisach),
+    /// The numerical inverse of a Preisach model.
+    PreisachInverse(PreisachInverse),
 }
 
 macro_rules! dispatch {
@@ -23,6 +28,8 @@ macro_rules! dispatch {
             AnyOperator::Play($op) => $e,
             AnyOperator::PrandtlIshlinskii($op) => $e,
             AnyOperator::InversePlay($op) => $e,
+            AnyOperator::Preisach($op) => $e,
+            AnyOperator::PreisachInverse($op) => $e,
         }
     };
 }

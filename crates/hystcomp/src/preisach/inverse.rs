@@ -68,7 +68,7 @@ pub struct PreisachInverse {
 }
 
 impl Preisach {
-    /// The numerical inverse (clones the parameters).
+    /// The numerical inverse (shares the tables).
     pub fn inverse(&self) -> PreisachInverse {
         PreisachInverse {
             forward: self.clone(),

@@ -45,6 +45,7 @@
 //! so the clamped input gives the same output). `strict = true` makes
 //! [`Preisach::run`] return an error for such inputs instead; `step` always
 //! clamps. A NaN input leaves the state unchanged and returns NaN.
+use alloc::sync::Arc;
 use alloc::vec::Vec;
 
 use super::grid::{Density, Grid};
@@ -116,7 +117,7 @@ impl Default for PreisachConfig {
 /// A Preisach model: validated weights, tables, options and initial state.
 #[derive(Clone, PartialEq)]
 pub struct Preisach {
-    pub(crate) grid: Grid,
+    pub(crate) grid: Arc<Grid>,
     density: Density,
     capacity: usize,
     tolerance: f64,
@@ -161,7 +162,7 @@ impl Preisach {
         u_max: f64,
         config: PreisachConfig,
     ) -> Result<Self> {
-        let grid = Grid::new(weights, levels, u_min, u_max)?;
+        let grid = Arc::new(Grid::new(weights, levels, u_min, u_max)?);
         let capacity = match config.capacity {
             Some(c) => c,
             None => match config.density {
