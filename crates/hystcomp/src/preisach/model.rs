@@ -36,8 +36,10 @@
 //!   would exceed it, the adjacent pair of extrema whose removal changes the
 //!   output least is merged (removed); the change is the weight of one rectangle
 //!   of the plane, `2 |integral of mu|` over it, at most
-//!   `2 mu_max (2 (u_max - u_min) / (capacity - 2))^2`; it persists until the
-//!   input wipes the region out. Default: `4 L + 40` ("cell"), `2 L + 4` ("relay",
+//!   `2 mu_max (2 (u_max - u_min) / (capacity - 1))^2` (the rectangles' sides are
+//!   decrements between successive extrema of one kind, which add up to at most
+//!   `2 (u_max - u_min)`); it persists until the input wipes the region out, and
+//!   several merges can add up meanwhile. Default: `4 L + 40` ("cell"), `2 L + 4` ("relay",
 //!   never reached). The state vector has `4 + 2 (capacity + 1)` values.
 //!
 //! # Saturation

@@ -598,8 +598,21 @@ fn merged_errors_are_transient_and_bounded() {
         .zip(&b)
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max);
-    // one merge costs at most 2 mu_max (2 R / (cap - 2))^2; a handful stack up
-    let one = 2.0 * small.mu_max() * (2.0 / (cap - 2) as f64).powi(2);
+    // one merge costs at most 2 mu_max (2 R / (cap - 1))^2; a handful stack up
+    let one = 2.0 * small.mu_max() * (2.0 / (cap - 1) as f64).powi(2);
+    // the first merge: the first sample where the stacks differ in length
+    let mut sa = alloc::vec![0.0; exact.state_len()];
+    let mut sb = alloc::vec![0.0; small.state_len()];
+    exact.init_state(&mut sa);
+    small.init_state(&mut sb);
+    for &x in &u {
+        let (ya, yb) = (exact.step(&mut sa, x), small.step(&mut sb, x));
+        if Preisach::stack_len(&sa) != Preisach::stack_len(&sb) {
+            assert!((ya - yb).abs() <= one, "{} > {one}", (ya - yb).abs());
+            break;
+        }
+        assert_eq!(ya, yb);
+    }
     assert!(worst < 0.05 * small.output_range(), "{worst}");
     assert!(worst > 0.0 && worst < 10.0 * one, "{worst} {one}");
     // after u_max wipes everything the two agree exactly again
