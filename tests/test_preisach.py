@@ -309,3 +309,18 @@ def test_no_panics_on_garbage_states(garbage, xs):
         raise
     for x in xs:
         assert np.isfinite(s.step(x))
+
+
+def test_docs_example_runs():
+    import contextlib
+    import io
+    import re
+
+    from conftest import REPO
+
+    text = (REPO / "docs" / "preisach.md").read_text()
+    (code,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "docs/preisach.md", "exec"), {})
+    assert float(out.getvalue().split()[-1]) < 1e-9
