@@ -29,6 +29,11 @@ pub enum Error {
     BadState(&'static str),
     /// A structural condition (stability, shape, ...) fails; the string says which.
     Invalid(&'static str),
+    /// A linear system that must be strictly proper (no direct feedthrough,
+    /// `num[0] = 0`) is not; the string names the system.
+    NotStrictlyProper(&'static str),
+    /// A simulation left its bound or produced NaN/inf; the string names the signal.
+    Diverged(&'static str),
     /// A square grid that must be lower-triangular has a non-zero entry above
     /// its diagonal.
     NotLowerTriangular(&'static str),
@@ -50,6 +55,8 @@ impl Error {
             | Error::NoInverse(p)
             | Error::BadState(p)
             | Error::Invalid(p)
+            | Error::NotStrictlyProper(p)
+            | Error::Diverged(p)
             | Error::NotLowerTriangular(p) => p,
         }
     }
@@ -69,6 +76,10 @@ impl Error {
             Error::NoInverse(_) => "the operator has no inverse",
             Error::BadState(_) => "state does not belong to this operator",
             Error::Invalid(_) => "invalid",
+            Error::NotStrictlyProper(_) => {
+                "expected a strictly proper system (num[0] = 0, no direct feedthrough)"
+            }
+            Error::Diverged(_) => "the simulation diverged (left its bound or became non-finite)",
             Error::NotLowerTriangular(_) => {
                 "expected a square lower-triangular grid (zeros above the diagonal)"
             }
