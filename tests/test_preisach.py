@@ -324,3 +324,15 @@ def test_docs_example_runs():
     with contextlib.redirect_stdout(out):
         exec(compile(code, "docs/preisach.md", "exec"), {})
     assert float(out.getvalue().split()[-1]) < 1e-9
+
+
+def test_inverse_as_feedforward_in_the_loop():
+    # seed 002 Fig. 2(b) with a Preisach stage: the numerical inverse placed
+    # between the PID and the stage removes most of the hysteresis error
+    H = Preisach.gaussian(30, -1.0, 1.0, 2.0, 12.0, initial="demagnetized")
+    G = hystcomp.DiscreteTF([0, 0.5], [1, -0.5], 1e-4)
+    pid = hystcomp.PID(0.2, 0.05, 0.0, 1e-4)
+    r = 0.8 * np.sin(2 * np.pi * 5 * np.arange(4000) * 1e-4)
+    plain = hystcomp.simulate_loop(hystcomp.Cascade(H, G), r, pid)
+    comp = hystcomp.simulate_loop(hystcomp.Cascade(H, G), r, pid, feedforward=H.inverse())
+    assert comp.e_max < 0.8 * plain.e_max
