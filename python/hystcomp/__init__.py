@@ -31,6 +31,7 @@ from ._operators import (
     RateIndependentOperator,
     Stepper,
 )
+from ._preisach import Preisach, PreisachInverse, PreisachInverseStepper, PreisachStepper
 from ._stability import RcStability, rc_stability
 
 try:
@@ -53,6 +54,10 @@ __all__ = [
     "ParameterError",
     "Play",
     "PrandtlIshlinskii",
+    "Preisach",
+    "PreisachInverse",
+    "PreisachInverseStepper",
+    "PreisachStepper",
     "RateIndependentOperator",
     "RcStability",
     "RepetitiveControl",

@@ -34,6 +34,9 @@ pub enum Error {
     NotStrictlyProper(&'static str),
     /// A simulation left its bound or produced NaN/inf; the string names the signal.
     Diverged(&'static str),
+    /// A square grid that must be lower-triangular has a non-zero entry above
+    /// its diagonal.
+    NotLowerTriangular(&'static str),
 }
 
 impl Error {
@@ -53,7 +56,8 @@ impl Error {
             | Error::BadState(p)
             | Error::Invalid(p)
             | Error::NotStrictlyProper(p)
-            | Error::Diverged(p) => p,
+            | Error::Diverged(p)
+            | Error::NotLowerTriangular(p) => p,
         }
     }
 
@@ -76,6 +80,9 @@ impl Error {
                 "expected a strictly proper system (num[0] = 0, no direct feedthrough)"
             }
             Error::Diverged(_) => "the simulation diverged (left its bound or became non-finite)",
+            Error::NotLowerTriangular(_) => {
+                "expected a square lower-triangular grid (zeros above the diagonal)"
+            }
         }
     }
 }
