@@ -22,7 +22,7 @@ from ._errors import (
 )
 from ._io import load, loads, save
 from ._linear import Cascade, DiscreteTF
-from ._loop import LoopResult, convergence_time, error_envelope, simulate_loop
+from ._loop import LoopResult, LoopStepper, convergence_time, error_envelope, simulate_loop
 from ._model import SCHEMA, Model
 from ._operators import (
     InversePlay,
@@ -48,6 +48,7 @@ __all__ = [
     "HystcompError",
     "InversePlay",
     "LoopResult",
+    "LoopStepper",
     "Model",
     "ModelFileError",
     "NoInverseError",

@@ -25,7 +25,10 @@ def _limit(v, side: int) -> float | None:
         return None
     if isinstance(v, bool) or not isinstance(v, int | float | np.floating | np.integer):
         raise ParameterError(f"limits: expected numbers or None, got {v!r}")
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:  # an int beyond float range
+        raise ParameterError(f"limits: expected finite numbers or None, got {v!r:.40}") from None
     if math.isnan(x) or x == side * math.inf:
         raise ParameterError(f"limits: expected (lo, hi) with lo < hi, got {v!r} as a limit")
     return None if math.isinf(x) else x

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -61,43 +62,65 @@ def _no_constants(name: str):
     raise ModelFileError(f"non-finite number {name} is not allowed in a model file")
 
 
-def _depth(x: Any, limit: int) -> None:
-    stack = [(x, 1)]
-    while stack:
-        v, d = stack.pop()
-        if d > limit:
-            raise ModelFileError(f"nesting deeper than {limit} levels")
-        if isinstance(v, dict):
-            stack.extend((c, d + 1) for c in v.values())
-        elif isinstance(v, list):
-            stack.extend((c, d + 1) for c in v if isinstance(c, dict | list))
+MAX_STRUCTURES = 100_000
+"""Most arrays, objects and keys (``[``, ``{`` and ``:`` together) a model file
+may hold. The largest model (a 4096-level Preisach grid) needs about 4 100;
+the limit stops files of millions of tiny containers, which the JSON parser
+would turn into gigabytes of Python objects."""
+
+_BRACKETS = re.compile(r"[\[\]{}]")
+_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
+
+
+def _precheck(text: str) -> None:
+    """Refuse pathological structure before the parser builds anything: too many
+    containers or keys, or nesting deeper than MAX_DEPTH.
+
+    Strings are blanked first with the JSON string grammar, so the brackets
+    left are exactly the structure of a valid document (an invalid one fails in
+    the parser, whose recursion is guarded too). Regex scans only: no Python
+    loop over characters.
+    """
+    bare = _STRING.sub('""', text) if '"' in text else text
+    n = bare.count("[") + bare.count("{") + bare.count(":")
+    if n > MAX_STRUCTURES:
+        raise ModelFileError(
+            f"more than {MAX_STRUCTURES} arrays, objects and keys ({n}); not a hystcomp model file"
+        )
+    depth = 0
+    for m in _BRACKETS.finditer(bare):  # at most ~2 MAX_STRUCTURES matches
+        if m.group() in "[{":
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise ModelFileError(f"nesting deeper than {MAX_DEPTH} levels")
+        else:
+            depth -= 1
 
 
 def loads(text: str | bytes) -> Model:
     """Rebuild a model from the text of a model file (see :func:`load`)."""
-    if len(text) > MAX_FILE_BYTES:
-        raise ModelFileError(f"model file larger than {MAX_FILE_BYTES} bytes")
+    if isinstance(text, bytearray | memoryview):
+        text = bytes(text)
+    if not isinstance(text, str | bytes):
+        raise ModelFileError(f"text: expected str or bytes, got {type(text).__name__}")
+    # A str counts characters: a non-ASCII one may be up to 4 bytes each.
+    size = len(text) if isinstance(text, bytes) or text.isascii() else len(text.encode())
+    if size > MAX_FILE_BYTES:
+        raise ModelFileError(f"model file larger than {MAX_FILE_BYTES} bytes ({size})")
     if isinstance(text, bytes):
         try:
             text = text.decode("utf-8")
         except UnicodeDecodeError as exc:
             raise ModelFileError(f"not UTF-8 text: {exc}") from None
-    # Cheap pre-check against pathological nesting before the recursive parser runs.
-    depth = 0
-    for ch in text[:1_000_000] if len(text) < 1_000_000 else text:
-        if ch in "[{":
-            depth += 1
-            if depth > MAX_DEPTH:
-                raise ModelFileError(f"nesting deeper than {MAX_DEPTH} levels")
-        elif ch in "]}":
-            depth -= 1
+    _precheck(text)
     try:
         d = json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_no_constants)
     except json.JSONDecodeError as exc:
         raise ModelFileError(f"not valid JSON: {exc}") from None
     except RecursionError:
         raise ModelFileError(f"nesting deeper than {MAX_DEPTH} levels") from None
-    _depth(d, MAX_DEPTH)
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise ModelFileError(f"not a valid model file: {exc}") from None
     return Model.from_dict(d)
 
 
@@ -106,7 +129,9 @@ def load(path) -> Model:
 
     Files are untrusted input: anything but a well-formed hystcomp model of the
     current schema raises :class:`~hystcomp.ModelFileError` (a ValueError) with
-    the reason; a missing file raises FileNotFoundError (an OSError).
+    the reason; a missing file raises FileNotFoundError (an OSError). At most
+    :data:`MAX_FILE_BYTES` + 1 bytes are ever read, so a file that grows while
+    it is read, a pipe or a device (``/dev/zero``) is refused, not slurped.
     """
     path = Path(path)
     size = path.stat().st_size  # FileNotFoundError for a missing file
@@ -114,7 +139,11 @@ def load(path) -> Model:
         raise ModelFileError(
             f"{path}: model file is {size} bytes, more than the {MAX_FILE_BYTES} allowed"
         )
+    with open(path, "rb") as f:
+        data = f.read(MAX_FILE_BYTES + 1)
+    if len(data) > MAX_FILE_BYTES:
+        raise ModelFileError(f"{path}: model file is more than {MAX_FILE_BYTES} bytes")
     try:
-        return loads(path.read_bytes())
+        return loads(data)
     except ModelFileError as exc:
         raise ModelFileError(f"{path}: {exc}") from None

@@ -13,7 +13,7 @@ import numpy as np
 from . import _core
 from ._errors import DivergenceError, ParameterError
 from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
-from ._validate import as_1d, as_float
+from ._validate import as_1d, as_float, as_int
 
 DIVERGENCE_FACTOR = 1e6
 """A simulation is stopped as diverged when ``|y|`` exceeds this factor times
@@ -34,8 +34,12 @@ def _metrics(e: np.ndarray, span: float) -> tuple[float, float]:
 
 def error_envelope(e, period: int) -> np.ndarray:
     """``max |e|`` over each complete period of ``period`` samples."""
-    e = np.asarray(e, dtype=float)
-    p = e.size // int(period)
+    period = as_int("period", period, minimum=1)
+    try:
+        e = np.asarray(e, dtype=float).ravel()  # NaN allowed: partial results of a divergence
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ParameterError(f"e: expected an array of numbers ({exc})") from None
+    p = e.size // period
     if p == 0:
         return np.zeros(0)
     return np.abs(e[: p * period]).reshape(p, period).max(axis=1)
@@ -51,6 +55,9 @@ def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTIO
     envelope's decay is done. Returns ``p * period * dt`` (0 when the envelope
     never decays, NaN with fewer than two complete periods).
     """
+    period = as_int("period", period, minimum=1)
+    dt = as_float("dt", dt)
+    fraction = as_float("fraction", fraction)
     env = error_envelope(e, period)
     if env.size < 2:
         return math.nan
@@ -59,7 +66,7 @@ def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTIO
         return 0.0
     outside = np.flatnonzero(env - final > fraction * (peak - final))
     p = 0 if outside.size == 0 else int(outside[-1]) + 1
-    return p * int(period) * dt
+    return p * period * dt
 
 
 class LoopResult:
@@ -142,6 +149,34 @@ def _operator_core(name: str, op):
     return core
 
 
+def _check_parts(plant, pid, rc):
+    """Validate the loop's pieces; returns ``(G, H)`` (``H`` None for a linear plant)."""
+    from ._controllers import PID, RepetitiveControl
+
+    if isinstance(plant, Cascade):
+        G, H = plant.G, plant.H
+    else:
+        G, H = as_discrete("plant", plant), None
+    if not isinstance(G, DiscreteTF):  # pragma: no cover - as_discrete guarantees it
+        raise ParameterError("plant: expected a DiscreteTF")
+    if not G.is_strictly_proper:
+        raise ParameterError(
+            f"plant: expected a strictly proper G (num[0] = 0, no direct feedthrough, so the "
+            f"loop has no algebraic loop), got num[0] = {G.num[0]:g}"
+        )
+    if not isinstance(pid, PID):
+        raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
+    same_dt("pid", pid.dt, G.dt)
+    if rc is not None:
+        if not isinstance(rc, RepetitiveControl):
+            raise ParameterError(
+                f"rc: expected a hystcomp.RepetitiveControl, got {type(rc).__name__}"
+            )
+        if rc.dt is not None:
+            same_dt("rc", rc.dt, G.dt)
+    return G, H
+
+
 def simulate_loop(
     plant,
     reference,
@@ -171,32 +206,12 @@ def simulate_loop(
     ``divergence_bound`` (default ``1e6 * max |r|``) or stops being finite
     raises :class:`~hystcomp.DivergenceError` carrying the partial result.
     """
-    from ._controllers import PID, RepetitiveControl
     from ._stability import rc_stability
 
-    if isinstance(plant, Cascade):
-        G, H = plant.G, plant.H
-    else:
-        G, H = as_discrete("plant", plant), None
-    if not isinstance(G, DiscreteTF):  # pragma: no cover - as_discrete guarantees it
-        raise ParameterError("plant: expected a DiscreteTF")
-    if not G.is_strictly_proper:
-        raise ParameterError(
-            f"plant: expected a strictly proper G (num[0] = 0, no direct feedthrough, so the "
-            f"loop has no algebraic loop), got num[0] = {G.num[0]:g}"
-        )
-    if not isinstance(pid, PID):
-        raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
-    same_dt("pid", pid.dt, G.dt)
+    G, H = _check_parts(plant, pid, rc)
     r = as_1d("reference", reference)
     n = r.size
     if rc is not None:
-        if not isinstance(rc, RepetitiveControl):
-            raise ParameterError(
-                f"rc: expected a hystcomp.RepetitiveControl, got {type(rc).__name__}"
-            )
-        if rc.dt is not None:
-            same_dt("rc", rc.dt, G.dt)
         if n < 2 * rc.period:
             raise ParameterError(
                 f"reference: expected at least two RC periods (2 x {rc.period} samples) "
@@ -266,3 +281,89 @@ def simulate_loop(
         err.result = partial
         raise err
     return LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
+
+
+class LoopStepper:
+    """The loop of :func:`simulate_loop`, run block by block: each
+    :meth:`run` continues from where the last one stopped, and the blocks
+    together give exactly (bit for bit) what one :func:`simulate_loop` over
+    the concatenated reference and noise gives. For references too long to hold
+    in memory (hours at 10 kHz) and for soak tests.
+
+    ``plant``, ``pid``, ``rc``, ``feedforward`` as in :func:`simulate_loop`.
+    ``divergence_bound``: stop when ``|y|`` exceeds it (default: only when a
+    signal stops being finite). A block that diverges raises
+    :class:`~hystcomp.DivergenceError` (``sample`` counts from rest, ``result``
+    is the block's ``(y, u, e)``, NaN from the divergence on); every later block
+    raises too, until :meth:`reset`.
+    """
+
+    def __init__(self, plant, pid, rc=None, feedforward=None, *, divergence_bound=None):
+        G, H = _check_parts(plant, pid, rc)
+        if divergence_bound is None:
+            bound = math.inf
+        else:
+            bound = as_float("divergence_bound", divergence_bound)
+            if bound <= 0:
+                raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
+        self.plant, self.pid, self.rc, self.feedforward = plant, pid, rc, feedforward
+        self.dt = G.dt
+        ff_core = None if feedforward is None else _operator_core("feedforward", feedforward)
+        h_core = None if H is None else _operator_core("plant.H", H)
+        self._s = _core.LoopStepper(
+            G._core,
+            pid._core,
+            rc=None if rc is None else rc._core,
+            feedforward=ff_core,
+            hysteresis=h_core,
+            bound=bound,
+        )
+
+    @property
+    def samples(self) -> int:
+        """Samples run since rest."""
+        return int(self._s.samples)
+
+    @property
+    def diverged(self) -> bool:
+        """Whether the loop has diverged."""
+        return bool(self._s.diverged)
+
+    def states(self) -> dict:
+        """Copies of the blocks' states: ``plant``, ``feedforward`` and
+        ``hysteresis`` vectors and the PID's ``(integral, previous error)``."""
+        g, ff, h, p = self._s.states()
+        return {
+            "plant": np.array(g),
+            "feedforward": np.array(ff),
+            "hysteresis": np.array(h),
+            "pid": p,
+        }
+
+    def reset(self) -> None:
+        """Back to rest (every state initial)."""
+        self._s.reset()
+
+    def run(self, reference, noise=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The next block: ``(y, u, e)`` for this stretch of the reference
+        (``noise``: ``None`` or an array as long, added to the measurement)."""
+        r = as_1d("reference", reference, allow_empty=True)
+        w = None
+        if noise is not None:
+            w = as_1d("noise", noise, allow_empty=True)
+            if w.size != r.size:
+                raise ParameterError(
+                    f"noise: expected one value per reference sample ({r.size}), got {w.size}"
+                )
+        start = self.samples
+        y, u, e, at = self._s.run(r, w)
+        if at is not None:
+            err = DivergenceError(
+                f"LoopStepper.run: the loop diverged at sample {start + at} "
+                f"(t = {(start + at) * self.dt:.6g} s): |y| left the bound or a signal "
+                "became non-finite"
+            )
+            err.sample = start + at
+            err.result = (y, u, e)
+            raise err
+        return y, u, e

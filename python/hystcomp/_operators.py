@@ -7,7 +7,6 @@ python-control conventions.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -35,10 +34,7 @@ class Stepper:
 
     def step(self, x: float) -> float:
         """Advance one sample and return the output."""
-        x = float(x)
-        if not math.isfinite(x):
-            raise ParameterError(f"x: expected a finite number, got {x}")
-        return self._s.step(x)
+        return self._s.step(as_float("x", x))
 
     def simulate(self, u) -> np.ndarray:
         """Advance over ``u`` from the current state; returns the outputs."""

@@ -7,7 +7,6 @@ weight grid once and carry the model-file conventions. See docs/preisach.md.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -27,9 +26,14 @@ SATURATION = {-1: "lower", 0: "none", 1: "upper"}
 def _weights(weights) -> np.ndarray:
     if isinstance(weights, str | bytes):
         raise ParameterError("weights: expected an L x L array of numbers, got a string")
+    # Refuse an oversized grid from its row count before converting it: a model
+    # file can declare many rows cheaply, and the float64 grid is L^2 values.
+    rows = len(weights) if isinstance(weights, list | tuple) else None
+    if rows is not None and rows > MAX_LEVELS:
+        raise ParameterError(f"weights: expected at most {MAX_LEVELS} levels, got {rows} rows")
     try:
         w = np.array(weights, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ParameterError(f"weights: expected an L x L array of numbers ({exc})") from None
     if w.ndim != 2 or w.shape[0] != w.shape[1]:
         raise ParameterError(f"weights: expected a square L x L array, got shape {w.shape}")
@@ -67,10 +71,10 @@ class PreisachStepper(Stepper):
     __slots__ = ()
 
     def step(self, x: float) -> float:
-        x = float(x)
-        if self.operator.strict and math.isfinite(x):
+        x = as_float("x", x)
+        if self.operator.strict:
             self.operator._check_range(np.array([x]), "x")
-        return super().step(x)
+        return self._s.step(x)
 
     def simulate(self, u) -> np.ndarray:
         u = as_1d("u", u)

@@ -19,7 +19,7 @@ def as_1d(name: str, x, *, allow_empty: bool = False) -> np.ndarray:
         raise ParameterError(f"{name}: expected a 1-D array of numbers, got a string")
     try:
         a = np.ascontiguousarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ParameterError(f"{name}: expected a 1-D array of numbers ({exc})") from None
     if a.ndim != 1:
         raise ParameterError(f"{name}: expected a 1-D array, got shape {a.shape}")
@@ -37,6 +37,10 @@ def as_float(name: str, x) -> float:
         raise ParameterError(f"{name}: expected a real number, got {type(x).__name__}")
     try:
         v = float(x)
+    except OverflowError:  # an int too large for a float (e.g. 10**400 in a file)
+        raise ParameterError(
+            f"{name}: expected a finite number, got an integer beyond float range"
+        ) from None
     except (TypeError, ValueError):
         raise ParameterError(f"{name}: expected a real number, got {x!r}") from None
     if not math.isfinite(v):
@@ -47,7 +51,7 @@ def as_float(name: str, x) -> float:
 def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = None) -> int:
     """Return ``x`` as an int within the given bounds."""
     if isinstance(x, bool) or not isinstance(x, numbers.Integral):
-        if isinstance(x, numbers.Real) and float(x).is_integer():
+        if isinstance(x, numbers.Real) and math.isfinite(x) and float(x).is_integer():
             x = int(x)
         else:
             raise ParameterError(f"{name}: expected an integer, got {x!r}")

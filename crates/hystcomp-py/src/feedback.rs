@@ -1,5 +1,7 @@
 //! Linear systems, controllers and the closed loop: convert, call the core, raise.
-use hystcomp::closed_loop::{ClosedLoop, LoopSignals};
+use std::sync::Arc;
+
+use hystcomp::closed_loop::{ClosedLoop, LoopSignals, LoopState};
 use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::pid::{Pid, PidState};
 use hystcomp::repetitive::{q_from_cutoff, RepetitiveControl};
@@ -193,4 +195,144 @@ pub fn py_simulate_loop<'py>(
         e.into_pyarray(py),
         diverged_at,
     ))
+}
+
+/// A closed loop that keeps its state between blocks: `run(r, noise)` continues
+/// where the last block stopped (bit for bit what one `simulate_loop` over the
+/// concatenated reference gives). The pieces are copied in (parameters are
+/// immutable); operators are shared.
+#[pyclass(module = "hystcomp._core", name = "LoopStepper")]
+pub struct PyLoopStepper {
+    plant: DiscreteTF,
+    pid: Pid,
+    rc: Option<RepetitiveControl>,
+    ff: Option<Arc<AnyOperator>>,
+    h: Option<Arc<AnyOperator>>,
+    bound: f64,
+    state: LoopState,
+}
+
+impl PyLoopStepper {
+    fn with_loop<T>(&self, f: impl FnOnce(&ClosedLoop<'_>) -> T) -> hystcomp::error::Result<T> {
+        let mut lp = ClosedLoop::new(&self.plant, &self.pid)?.with_bound(self.bound)?;
+        if let Some(rc) = &self.rc {
+            lp = lp.with_rc(rc);
+        }
+        if let Some(ff) = &self.ff {
+            lp = lp.with_feedforward(&**ff);
+        }
+        if let Some(h) = &self.h {
+            lp = lp.with_hysteresis(&**h);
+        }
+        Ok(f(&lp))
+    }
+}
+
+#[pymethods]
+impl PyLoopStepper {
+    #[new]
+    #[pyo3(signature = (plant, pid, rc=None, feedforward=None, hysteresis=None, bound=f64::INFINITY))]
+    fn new(
+        plant: PyRef<'_, PyDiscreteTF>,
+        pid: PyRef<'_, PyPid>,
+        rc: Option<PyRef<'_, PyRepetitive>>,
+        feedforward: Option<PyRef<'_, PyOperator>>,
+        hysteresis: Option<PyRef<'_, PyOperator>>,
+        bound: f64,
+    ) -> PyResult<Self> {
+        let mut me = PyLoopStepper {
+            plant: plant.tf.clone(),
+            pid: pid.pid,
+            rc: rc.as_ref().map(|r| r.rc),
+            ff: feedforward.as_ref().map(|o| Arc::clone(&o.op)),
+            h: hysteresis.as_ref().map(|o| Arc::clone(&o.op)),
+            bound,
+            state: LoopState::default(),
+        };
+        me.state = me.with_loop(|lp| lp.state()).py()?;
+        Ok(me)
+    }
+
+    /// The next block: `(y, u, e, diverged_at)` as `simulate_loop` returns them
+    /// (`diverged_at` indexes this block).
+    #[pyo3(signature = (reference, noise=None))]
+    #[allow(clippy::type_complexity)]
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        reference: PyReadonlyArray1<'py, f64>,
+        noise: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<(F64Array<'py>, F64Array<'py>, F64Array<'py>, Option<usize>)> {
+        let r = slice("reference", &reference)?;
+        let w = match &noise {
+            Some(a) => Some(slice("noise", a)?),
+            None => None,
+        };
+        let n = r.len();
+        let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut state = core::mem::take(&mut self.state);
+        let outcome = {
+            let me = &*self;
+            maybe_detach(py, n, || {
+                me.with_loop(|lp| {
+                    lp.run(
+                        &mut state,
+                        r,
+                        w,
+                        LoopSignals {
+                            y: &mut y,
+                            u: &mut u,
+                            e: &mut e,
+                        },
+                    )
+                })
+                .and_then(|x| x)
+            })
+        };
+        self.state = state;
+        let diverged_at = match outcome {
+            Ok(()) => None,
+            Err(Error::Diverged(_)) => Some(y.iter().position(|v| v.is_nan()).unwrap_or(n)),
+            Err(err) => return Err(crate::errors::to_py(err)),
+        };
+        Ok((
+            y.into_pyarray(py),
+            u.into_pyarray(py),
+            e.into_pyarray(py),
+            diverged_at,
+        ))
+    }
+
+    /// Back to rest.
+    fn reset(&mut self) -> PyResult<()> {
+        let mut state = core::mem::take(&mut self.state);
+        let res = self.with_loop(|lp| lp.reset(&mut state));
+        self.state = state;
+        res.py()
+    }
+
+    /// Samples run since rest.
+    #[getter]
+    fn samples(&self) -> u64 {
+        self.state.samples()
+    }
+
+    /// Whether the loop has diverged (every later block is NaN until reset).
+    #[getter]
+    fn diverged(&self) -> bool {
+        self.state.diverged()
+    }
+
+    /// Copies of the state vectors of the plant, the feedforward and the
+    /// hysteresis operator, and the PID's `(integral, previous error)`.
+    #[allow(clippy::type_complexity)]
+    fn states(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>, (f64, f64)) {
+        let p = self.state.pid();
+        (
+            self.state.plant().to_vec(),
+            self.state.feedforward().to_vec(),
+            self.state.hysteresis().to_vec(),
+            (p.integral, p.prev_error),
+        )
+    }
 }

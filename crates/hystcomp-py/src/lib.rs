@@ -17,6 +17,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<feedback::PyDiscreteTF>()?;
     m.add_class::<feedback::PyPid>()?;
     m.add_class::<feedback::PyRepetitive>()?;
+    m.add_class::<feedback::PyLoopStepper>()?;
     m.add_function(wrap_pyfunction!(feedback::py_q_from_cutoff, m)?)?;
     m.add_function(wrap_pyfunction!(feedback::py_simulate_loop, m)?)?;
     preisach::register(m)?;

@@ -23,7 +23,7 @@ use crate::discrete_tf::DiscreteTF;
 use crate::error::{Error, Result};
 use crate::operator::Operator;
 use crate::pid::{Pid, PidState};
-use crate::repetitive::RepetitiveControl;
+use crate::repetitive::{RcState, RepetitiveControl};
 
 /// The pieces of the loop, borrowed. Build with [`ClosedLoop::new`] and the
 /// `with_*` methods; run with [`ClosedLoop::simulate`].
@@ -103,6 +103,41 @@ impl<'a> ClosedLoop<'a> {
         Ok(ClosedLoop { bound, ..self })
     }
 
+    /// The states of every block at rest, allocated once (the RC's delay line,
+    /// the plant's, the operators' state vectors). Continue a simulation across
+    /// calls with [`ClosedLoop::run`].
+    pub fn state(&self) -> LoopState {
+        let mut s = LoopState {
+            g: alloc::vec![0.0; self.plant.state_len()],
+            pid: PidState::default(),
+            rc: self.rc.map(|rc| rc.state()),
+            ff: alloc::vec![0.0; self.feedforward.map_or(0, |f| f.state_len())],
+            h: alloc::vec![0.0; self.hysteresis.map_or(0, |h| h.state_len())],
+            samples: 0,
+            diverged: false,
+        };
+        self.reset(&mut s);
+        s
+    }
+
+    /// Return a state to rest (no allocation when it belongs to this loop).
+    pub fn reset(&self, s: &mut LoopState) {
+        s.g.clear();
+        s.g.resize(self.plant.state_len(), 0.0);
+        s.pid = PidState::default();
+        s.rc = self.rc.map(|rc| rc.state());
+        s.ff.resize(self.feedforward.map_or(0, |f| f.state_len()), 0.0);
+        if let Some(ff) = self.feedforward {
+            ff.init_state(&mut s.ff);
+        }
+        s.h.resize(self.hysteresis.map_or(0, |h| h.state_len()), 0.0);
+        if let Some(h) = self.hysteresis {
+            h.init_state(&mut s.h);
+        }
+        s.samples = 0;
+        s.diverged = false;
+    }
+
     /// Simulate from rest (all states initial) over the reference `r`.
     ///
     /// `noise`, when given, is added to the measured output and must be as long
@@ -114,6 +149,25 @@ impl<'a> ClosedLoop<'a> {
     /// `Err(Diverged("y"))` is returned: the first NaN in `out.y` marks the
     /// divergence.
     pub fn simulate(&self, r: &[f64], noise: Option<&[f64]>, out: LoopSignals<'_>) -> Result<()> {
+        let mut s = self.state();
+        self.run(&mut s, r, noise, out)
+    }
+
+    /// Continue the loop from `s` over the next block of the reference: running
+    /// a reference in blocks gives exactly the outputs of one [`simulate`]
+    /// over the whole of it (bit for bit). Arguments and divergence as in
+    /// [`simulate`]; once a state has diverged every later block is NaN and
+    /// `Err(Diverged("y"))` (until [`ClosedLoop::reset`]). A state of another
+    /// loop (other orders or operators) is refused with `BadState("loop state")`.
+    ///
+    /// [`simulate`]: ClosedLoop::simulate
+    pub fn run(
+        &self,
+        s: &mut LoopState,
+        r: &[f64],
+        noise: Option<&[f64]>,
+        out: LoopSignals<'_>,
+    ) -> Result<()> {
         let n = r.len();
         if let Some(w) = noise {
             if w.len() != n {
@@ -131,40 +185,48 @@ impl<'a> ClosedLoop<'a> {
         if out.e.len() != n {
             return Err(Error::LengthMismatch("e"));
         }
-
-        let mut g_state: Vec<f64> = alloc::vec![0.0; self.plant.state_len()];
-        let mut pid_state = PidState::default();
-        let mut rc_state = self.rc.map(|rc| rc.state());
-        let mut ff_state: Vec<f64> = Vec::new();
-        if let Some(ff) = self.feedforward {
-            ff_state.resize(ff.state_len(), 0.0);
-            ff.init_state(&mut ff_state);
+        let rc_ok = match (self.rc, s.rc.as_ref()) {
+            (Some(rc), Some(st)) => st.ring_len() == rc.ring_len(),
+            (None, None) => true,
+            _ => false,
+        };
+        if !rc_ok
+            || s.g.len() != self.plant.state_len()
+            || s.ff.len() != self.feedforward.map_or(0, |f| f.state_len())
+            || s.h.len() != self.hysteresis.map_or(0, |h| h.state_len())
+        {
+            return Err(Error::BadState("loop state"));
         }
-        let mut h_state: Vec<f64> = Vec::new();
-        if let Some(h) = self.hysteresis {
-            h_state.resize(h.state_len(), 0.0);
-            h.init_state(&mut h_state);
+        if s.diverged {
+            out.y.iter_mut().for_each(|v| *v = f64::NAN);
+            out.u.iter_mut().for_each(|v| *v = f64::NAN);
+            out.e.iter_mut().for_each(|v| *v = f64::NAN);
+            return if n == 0 {
+                Ok(())
+            } else {
+                Err(Error::Diverged("y"))
+            };
         }
 
         for k in 0..n {
             // Strictly proper: the output does not depend on this sample's input.
-            let yk = self.plant.peek(&g_state, 0.0);
+            let yk = self.plant.peek(&s.g, 0.0);
             let meas = match noise {
                 Some(w) => yk + w[k],
                 None => yk,
             };
             let ek = r[k] - meas;
-            let ck = match (self.rc, rc_state.as_mut()) {
-                (Some(rc), Some(s)) => rc.step(s, ek),
+            let ck = match (self.rc, s.rc.as_mut()) {
+                (Some(rc), Some(st)) => rc.step(st, ek),
                 _ => 0.0,
             };
-            let uc = self.pid.step(&mut pid_state, ek + ck);
+            let uc = self.pid.step(&mut s.pid, ek + ck);
             let uk = match self.feedforward {
-                Some(ff) => ff.step(&mut ff_state, uc),
+                Some(ff) => ff.step(&mut s.ff, uc),
                 None => uc,
             };
             let hk = match self.hysteresis {
-                Some(h) => h.step(&mut h_state, uk),
+                Some(h) => h.step(&mut s.h, uk),
                 None => uk,
             };
             if !(yk.abs() <= self.bound && uk.is_finite() && hk.is_finite()) {
@@ -177,14 +239,63 @@ impl<'a> ClosedLoop<'a> {
                 for v in out.e[k..].iter_mut() {
                     *v = f64::NAN;
                 }
+                s.diverged = true;
+                s.samples += k as u64;
                 return Err(Error::Diverged("y"));
             }
-            self.plant.step(&mut g_state, hk);
+            self.plant.step(&mut s.g, hk);
             out.y[k] = yk;
             out.u[k] = uk;
             out.e[k] = ek;
         }
+        s.samples += n as u64;
         Ok(())
+    }
+}
+
+/// The states of a [`ClosedLoop`]'s blocks (plant, PID, RC, feedforward,
+/// hysteresis), owned; made by [`ClosedLoop::state`], advanced by
+/// [`ClosedLoop::run`]. The default is an empty state that fits no loop.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LoopState {
+    g: Vec<f64>,
+    pid: PidState,
+    rc: Option<RcState>,
+    ff: Vec<f64>,
+    h: Vec<f64>,
+    samples: u64,
+    diverged: bool,
+}
+
+impl LoopState {
+    /// Samples run since rest (up to the divergence, if any).
+    pub fn samples(&self) -> u64 {
+        self.samples
+    }
+
+    /// Whether the loop diverged (every later block is NaN until a reset).
+    pub fn diverged(&self) -> bool {
+        self.diverged
+    }
+
+    /// The plant's state vector.
+    pub fn plant(&self) -> &[f64] {
+        &self.g
+    }
+
+    /// The feedforward operator's state vector (empty without one).
+    pub fn feedforward(&self) -> &[f64] {
+        &self.ff
+    }
+
+    /// The hysteresis operator's state vector (empty without one).
+    pub fn hysteresis(&self) -> &[f64] {
+        &self.h
+    }
+
+    /// The PID's state.
+    pub fn pid(&self) -> PidState {
+        self.pid
     }
 }
 
@@ -409,6 +520,90 @@ mod tests {
         assert!(first_nan > 3 && first_nan < n);
         assert!(y[..first_nan].iter().all(|v| v.abs() <= 1e3));
         assert!(u[first_nan..].iter().all(|v| v.is_nan()));
+    }
+
+    #[test]
+    fn blocks_continue_bit_for_bit() {
+        // PID + RC + H^-1 + H + G, run in uneven blocks, equals one simulate.
+        let g = DiscreteTF::new(&[0.0, 0.1, 0.05], &[1.0, -1.2, 0.45]).unwrap();
+        let pid = Pid::new(0.2, 0.05, 0.1).unwrap();
+        let q = q_from_cutoff(250.0, 1e-4).unwrap();
+        let rc = RepetitiveControl::new(100, 0.5, q, 3, 1).unwrap();
+        let h = Play::new(0.05, 0.0).unwrap();
+        let ff = Play::new(0.02, 0.0).unwrap();
+        let lp = ClosedLoop::new(&g, &pid)
+            .unwrap()
+            .with_rc(&rc)
+            .with_feedforward(&ff)
+            .with_hysteresis(&h);
+        let r = triangle(1000, 100);
+        let noise: Vec<f64> = (0..1000).map(|k| 1e-3 * ((k * 7919) % 13) as f64).collect();
+        let whole = run(&lp, &r, Some(&noise));
+        let mut s = lp.state();
+        let (mut y, mut u, mut e) = (vec![0.0; 1000], vec![0.0; 1000], vec![0.0; 1000]);
+        let mut at = 0;
+        for len in [1usize, 0, 99, 250, 7, 643] {
+            let end = at + len;
+            lp.run(
+                &mut s,
+                &r[at..end],
+                Some(&noise[at..end]),
+                LoopSignals {
+                    y: &mut y[at..end],
+                    u: &mut u[at..end],
+                    e: &mut e[at..end],
+                },
+            )
+            .unwrap();
+            at = end;
+        }
+        assert_eq!(at, 1000);
+        assert_eq!(s.samples(), 1000);
+        assert_eq!((y, u, e), whole);
+        // reset returns to rest: the same blocks again give the same outputs.
+        lp.reset(&mut s);
+        assert_eq!(s, lp.state());
+        // A state of another loop is refused, not indexed out of bounds.
+        let other = ClosedLoop::new(&g, &pid).unwrap();
+        let mut foreign = other.state();
+        let (mut y1, mut u1, mut e1) = ([0.0; 1], [0.0; 1], [0.0; 1]);
+        let res = lp.run(
+            &mut foreign,
+            &[1.0],
+            None,
+            LoopSignals {
+                y: &mut y1,
+                u: &mut u1,
+                e: &mut e1,
+            },
+        );
+        assert_eq!(res, Err(Error::BadState("loop state")));
+    }
+
+    #[test]
+    fn a_diverged_state_stays_diverged() {
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
+        let pid = Pid::new(3.0, 0.0, 0.0).unwrap();
+        let lp = ClosedLoop::new(&g, &pid).unwrap().with_bound(1e3).unwrap();
+        let mut s = lp.state();
+        let (mut y, mut u, mut e) = (vec![0.0; 50], vec![0.0; 50], vec![0.0; 50]);
+        let mut block = |s: &mut LoopState| {
+            lp.run(
+                s,
+                &[1.0; 50],
+                None,
+                LoopSignals {
+                    y: &mut y,
+                    u: &mut u,
+                    e: &mut e,
+                },
+            )
+        };
+        assert_eq!(block(&mut s), Err(Error::Diverged("y")));
+        assert!(s.diverged() && s.samples() < 50);
+        assert_eq!(block(&mut s), Err(Error::Diverged("y")));
+        lp.reset(&mut s);
+        assert!(!s.diverged());
     }
 
     #[test]

@@ -64,6 +64,11 @@ pub struct RcState {
 
 #[cfg(feature = "alloc")]
 impl RcState {
+    /// Length of the delay line (`N - m1 + 1` of the RC it was made for).
+    pub fn ring_len(&self) -> usize {
+        self.ring.len()
+    }
+
     /// The delay line, oldest value first (allocates; for inspection and tests).
     pub fn delay_line(&self) -> Vec<f64> {
         let mut v = Vec::with_capacity(self.ring.len());
