@@ -4,6 +4,7 @@ written atomically."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import tempfile
@@ -56,6 +57,15 @@ def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
             raise ModelFileError(f"duplicated key {k!r}")
         d[k] = v
     return d
+
+
+def _finite_float(text: str) -> float:
+    v = float(text)
+    if math.isinf(v):  # 1e999 and the like: as non-finite as Infinity
+        raise ModelFileError(
+            f"number {text[:40]} is beyond float range (not allowed in a model file)"
+        )
+    return v
 
 
 def _no_constants(name: str):
@@ -114,11 +124,18 @@ def loads(text: str | bytes) -> Model:
             raise ModelFileError(f"not UTF-8 text: {exc}") from None
     _precheck(text)
     try:
-        d = json.loads(text, object_pairs_hook=_no_duplicates, parse_constant=_no_constants)
+        d = json.loads(
+            text,
+            object_pairs_hook=_no_duplicates,
+            parse_constant=_no_constants,
+            parse_float=_finite_float,
+        )
     except json.JSONDecodeError as exc:
         raise ModelFileError(f"not valid JSON: {exc}") from None
     except RecursionError:
         raise ModelFileError(f"nesting deeper than {MAX_DEPTH} levels") from None
+    except ModelFileError:  # duplicated key, NaN/Infinity: raised by the hooks
+        raise
     except ValueError as exc:  # e.g. an integer of more than 4300 digits
         raise ModelFileError(f"not a valid model file: {exc}") from None
     return Model.from_dict(d)

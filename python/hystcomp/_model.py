@@ -12,7 +12,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ._errors import ModelFileError, ParameterError
+from ._errors import HystcompError, ModelFileError
 
 SCHEMA = 1
 """Version of the model-file schema this hystcomp writes and reads."""
@@ -100,7 +100,9 @@ class Model:
             raise ModelFileError(f"params: missing field(s) {missing} for {kind}")
         try:
             return target._from_params(params)
-        except ParameterError as exc:
+        except ModelFileError:
+            raise
+        except HystcompError as exc:  # ParameterError, StateError, ... from the constructor
             raise ModelFileError(f"{kind}: {exc}") from None
 
     @classmethod

@@ -130,8 +130,14 @@ class Play(RateIndependentOperator):
         )
 
 
+MAX_PLAYS = 1 << 16
+"""Most plays a P-I or inverse-play operator may have (the core's limit)."""
+
+
 def _pi_arrays(thresholds, weights, initial):
     thr = as_1d("thresholds", thresholds)
+    if thr.size > MAX_PLAYS:
+        raise ParameterError(f"thresholds: expected at most {MAX_PLAYS} plays, got {thr.size}")
     w = as_1d("weights", weights)
     if w.size != thr.size:
         raise ParameterError(

@@ -1,0 +1,188 @@
+"""Regenerate tests/corpus/model_files: valid seeds of every model kind plus the
+hostile cases. Run from the repository root: ``python tests/corpus/generate.py``.
+
+Naming: ``valid_*.json`` must load and survive save/load unchanged; every other
+file must raise hystcomp.ModelFileError. Cases found by the fuzz harness are
+added by hand as ``found_*.json`` (kept even after the fix, as regressions).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+import hystcomp
+from hystcomp.stages import repetitive_stage
+
+OUT = Path(__file__).parent / "model_files"
+
+
+def seeds() -> dict[str, hystcomp.Model]:
+    st = repetitive_stage()
+    pre = hystcomp.Preisach.gaussian(6, 0.0, 10.0, output_range=50.0, hysteresis_percent=12.0)
+    recorded = pre.stepper()
+    recorded.simulate([3.0, 8.0, 5.0, 7.0])
+    return {
+        "play": hystcomp.Play(0.25, initial=0.1),
+        "pi_seed002": st.H,
+        "pi_offset_initial": hystcomp.PrandtlIshlinskii(
+            [0.0, 0.5, 1.0],
+            [0.3, 0.2, 0.1],
+            k=0.8,
+            g0=-1.5,
+            g1=0.2,
+            offset=0.4,
+            initial=[0.0, 0.1, -0.2],
+        ),
+        "inverse_play": hystcomp.InversePlay.exponential(5, 0.2, 0.05, 0.5, k=1.1, g0=0.9),
+        "preisach_cell": pre,
+        "preisach_relay_positive": hystcomp.Preisach(
+            np.tril(np.ones((4, 4))), -1.0, 1.0, density="relay", initial="positive", strict=True
+        ),
+        "preisach_recorded_state": hystcomp.Preisach(
+            pre.weights, 0.0, 10.0, initial=recorded.state, capacity=64, tolerance=1e-3
+        ),
+        "preisach_inverse": pre.inverse(),
+        "discrete_tf": st.G,
+        "pid": st.paper_pid(),
+        "pid_limits": hystcomp.PID(0.1, 0.01, 0.0, 1e-4, limits=(None, 5.0)),
+        "rc": hystcomp.RepetitiveControl.with_cutoff(400, 1.5, 250.0, 1e-4, m1=6, m2=1),
+        "cascade": st.plant,
+        "cascade_preisach": hystcomp.Cascade(pre, st.G),
+    }
+
+
+def _doc(kind: str, **params) -> dict:
+    return {"schema": 1, "kind": kind, "params": params}
+
+
+def hostile() -> dict[str, str | bytes]:
+    play = json.dumps(_doc("Play", r=0.1))
+    pi = hystcomp.PrandtlIshlinskii([0.1, 0.2], [0.5, 0.5]).to_dict()
+    cases: dict[str, str | bytes] = {
+        "empty": "",
+        "whitespace": " \n\t ",
+        "not_json": "this is not a model file",
+        "bom": "\ufeff" + play,
+        "utf16": play.encode("utf-16"),
+        "invalid_utf8": b'{"schema": 1, "kind": "Pl\xffay", "params": {"r": 0.1}}',
+        "nul_byte": play[:20] + "\x00" + play[20:],
+        "truncated_half": play[: len(play) // 2],
+        "truncated_one_byte": play[:-1],
+        "trailing_garbage": play + "x",
+        "two_documents": play + play,
+        "top_list": "[" + play + "]",
+        "top_string": json.dumps(play),
+        "top_number": "1",
+        "top_null": "null",
+        "deep_arrays": "[" * 3000 + "]" * 3000,
+        "deep_objects": '{"a":' * 3000 + "1" + "}" * 3000,
+        "deep_unclosed": "[" * 5000,
+        "deep_33": "[" * 33 + "]" * 33,
+        "deep_in_params": json.dumps(_doc("Play", r=0.1)).replace(
+            "0.1", "[" * 40 + "0.1" + "]" * 40
+        ),
+        "nan": play.replace("0.1", "NaN"),
+        "infinity": play.replace("0.1", "Infinity"),
+        "minus_infinity": play.replace("0.1", "-Infinity"),
+        "overflow_float": play.replace("0.1", "1e999"),
+        "overflow_int": play.replace("0.1", "1" + "0" * 400),
+        "int_5000_digits": play.replace("0.1", "7" * 5000),
+        "duplicate_top_key": play.replace('"schema": 1', '"schema": 1, "schema": 1'),
+        "duplicate_param": play.replace('"r": 0.1', '"r": 0.1, "r": 0.2'),
+        "duplicate_nested": json.dumps(repetitive_stage().plant.to_dict()).replace(
+            '"kind": "DiscreteTF"', '"kind": "DiscreteTF", "kind": "DiscreteTF"'
+        ),
+        "schema_0": play.replace('"schema": 1', '"schema": 0'),
+        "schema_2": play.replace('"schema": 1', '"schema": 2'),
+        "schema_string": play.replace('"schema": 1', '"schema": "1"'),
+        "schema_float": play.replace('"schema": 1', '"schema": 1.0'),
+        "schema_true": play.replace('"schema": 1', '"schema": true'),
+        "schema_missing": play.replace('"schema": 1, ', ""),
+        "kind_unknown": play.replace('"Play"', '"Backlash"'),
+        "kind_lowercase": play.replace('"Play"', '"play"'),
+        "kind_base_class": play.replace('"Play"', '"Model"'),
+        "kind_number": play.replace('"Play"', "3"),
+        "kind_null": play.replace('"Play"', "null"),
+        "kind_list": play.replace('"Play"', '["Play"]'),
+        "params_list": json.dumps({"schema": 1, "kind": "Play", "params": [0.1]}),
+        "params_null": json.dumps({"schema": 1, "kind": "Play", "params": None}),
+        "params_missing": json.dumps({"schema": 1, "kind": "Play"}),
+        "param_unknown": json.dumps(_doc("Play", r=0.1, colour="red")),
+        "param_missing": json.dumps(_doc("Play")),
+        "extra_top_key": json.dumps({**json.loads(play), "comment": "hi"}),
+        "play_negative_r": json.dumps(_doc("Play", r=-1.0)),
+        "play_r_string": json.dumps(_doc("Play", r="0.1")),
+        "play_r_bool": json.dumps(_doc("Play", r=True)),
+        "pi_unsorted": json.dumps({**pi, "params": {**pi["params"], "thresholds": [0.2, 0.1]}}),
+        "pi_length_mismatch": json.dumps({**pi, "params": {**pi["params"], "weights": [1.0]}}),
+        "pi_empty": json.dumps({**pi, "params": {**pi["params"], "thresholds": [], "weights": []}}),
+        "pi_2d_thresholds": json.dumps(
+            {**pi, "params": {**pi["params"], "thresholds": [[0.1, 0.2]]}}
+        ),
+        "pi_g0_zero": json.dumps({**pi, "params": {**pi["params"], "g0": 0}}),
+        "pi_bad_initial": json.dumps({**pi, "params": {**pi["params"], "initial": [0.0]}}),
+        "pi_object_in_array": json.dumps({**pi, "params": {**pi["params"], "weights": [{}, 1]}}),
+        "preisach_not_square": json.dumps(
+            _doc("Preisach", weights=[[1, 0, 0], [1, 1, 0]], u_min=0, u_max=1)
+        ),
+        "preisach_ragged": json.dumps(_doc("Preisach", weights=[[1], [1, 1, 0]], u_min=0, u_max=1)),
+        "preisach_upper_triangle": json.dumps(
+            _doc("Preisach", weights=[[1, 1], [1, 1]], u_min=0, u_max=1)
+        ),
+        "preisach_negative_weight": json.dumps(
+            _doc("Preisach", weights=[[1, 0], [-1, 1]], u_min=0, u_max=1)
+        ),
+        "preisach_3d": json.dumps(_doc("Preisach", weights=[[[1]]], u_min=0, u_max=1)),
+        "preisach_range_reversed": json.dumps(_doc("Preisach", weights=[[1]], u_min=1, u_max=0)),
+        "preisach_capacity_huge": json.dumps(
+            _doc("Preisach", weights=[[1]], u_min=0, u_max=1, capacity=10**12)
+        ),
+        "preisach_bad_density": json.dumps(
+            _doc("Preisach", weights=[[1]], u_min=0, u_max=1, density="smooth")
+        ),
+        "preisach_bad_initial_state": json.dumps(
+            _doc("Preisach", weights=[[1]], u_min=0, u_max=1, initial=[1, 2, 3])
+        ),
+        "preisach_strict_int": json.dumps(
+            _doc("Preisach", weights=[[1]], u_min=0, u_max=1, strict=1)
+        ),
+        "preisach_inverse_of_play": json.dumps(_doc("PreisachInverse", forward=json.loads(play))),
+        "preisach_inverse_of_number": json.dumps(_doc("PreisachInverse", forward=3)),
+        "tf_den0_zero": json.dumps(_doc("DiscreteTF", num=[0, 1], den=[0, 1], dt=1e-4)),
+        "tf_dt_negative": json.dumps(_doc("DiscreteTF", num=[0, 1], den=[1], dt=-1)),
+        "pid_limits_reversed": json.dumps(_doc("PID", kp=1, ki=0, kd=0, dt=1e-4, limits=[1, 0])),
+        "pid_limits_scalar": json.dumps(_doc("PID", kp=1, ki=0, kd=0, dt=1e-4, limits=5)),
+        "pid_limits_strings": json.dumps(_doc("PID", kp=1, ki=0, kd=0, dt=1e-4, limits=["a", "b"])),
+        "rc_period_too_large": json.dumps(
+            _doc("RepetitiveControl", period=2**40, k_rc=1, q=[0.5, -0.5])
+        ),
+        "rc_period_float": json.dumps(
+            _doc("RepetitiveControl", period=100.5, k_rc=1, q=[0.5, -0.5])
+        ),
+        "rc_q_unstable": json.dumps(_doc("RepetitiveControl", period=100, k_rc=1, q=[0.5, -1.0])),
+        "rc_q_three": json.dumps(_doc("RepetitiveControl", period=100, k_rc=1, q=[0.5, -0.5, 0])),
+        "cascade_h_linear": json.dumps(
+            _doc("Cascade", H=repetitive_stage().G.to_dict(), G=repetitive_stage().G.to_dict())
+        ),
+        "cascade_g_string": json.dumps(_doc("Cascade", H=json.loads(play), G="G")),
+        "cascade_nested": json.dumps(
+            _doc("Cascade", H=repetitive_stage().plant.to_dict(), G=repetitive_stage().G.to_dict())
+        ),
+    }
+    return cases
+
+
+def main() -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    for name, model in seeds().items():
+        hystcomp.save(model, OUT / f"valid_{name}.json")
+    for name, text in hostile().items():
+        data = text if isinstance(text, bytes) else text.encode("utf-8")
+        (OUT / f"bad_{name}.json").write_bytes(data)
+
+
+if __name__ == "__main__":
+    main()
