@@ -13,7 +13,7 @@ import numpy as np
 from . import _core
 from ._errors import DivergenceError, ParameterError
 from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
-from ._validate import as_1d, as_float, as_int
+from ._validate import as_1d, as_float, as_int, to_float_array
 
 DIVERGENCE_FACTOR = 1e6
 """A simulation is stopped as diverged when ``|y|`` exceeds this factor times
@@ -35,10 +35,8 @@ def _metrics(e: np.ndarray, span: float) -> tuple[float, float]:
 def error_envelope(e, period: int) -> np.ndarray:
     """``max |e|`` over each complete period of ``period`` samples."""
     period = as_int("period", period, minimum=1)
-    try:
-        e = np.asarray(e, dtype=float).ravel()  # NaN allowed: partial results of a divergence
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise ParameterError(f"e: expected an array of numbers ({exc})") from None
+    # NaN allowed: partial results of a divergence
+    e = to_float_array("e", e, "a 1-D array of numbers", ndim=1)
     p = e.size // period
     if p == 0:
         return np.zeros(0)

@@ -14,7 +14,7 @@ import numpy as np
 from . import _core
 from ._errors import ParameterError
 from ._model import Model, register
-from ._validate import as_1d, as_float, as_int
+from ._validate import as_1d, as_float, as_int, to_float_array
 
 
 class Stepper:
@@ -87,16 +87,19 @@ class RateIndependentOperator(Model):
         period; the next period is projected onto sin and cos. Works for scalars
         and arrays of amplitudes ``A > 0``.
         """
-        num_points = as_int("num_points", num_points, minimum=16)
-        amps = np.atleast_1d(np.asarray(A, dtype=float))
-        if not np.isfinite(amps).all() or (amps <= 0).any():
-            raise ParameterError("A: expected finite amplitudes > 0")
+        num_points = as_int("num_points", num_points, minimum=16, maximum=1 << 20)
+        amps = np.atleast_1d(to_float_array("A", A, "amplitudes"))
+        if not np.isfinite(amps).all() or (amps <= 0).any() or (amps > 1e150).any():
+            raise ParameterError("A: expected finite amplitudes > 0 (and <= 1e150)")
         theta = np.linspace(0.0, 2 * np.pi, num_points, endpoint=False)
         s, c = np.sin(theta), np.cos(theta)
-        out = np.empty(amps.shape, dtype=complex)
-        for i, a in enumerate(amps):
-            y = self.simulate(a * np.concatenate([s, s]))[num_points:]
-            out[i] = (y @ s + 1j * (y @ c)) * (2.0 / num_points) / a
+        out = np.empty(amps.size, dtype=complex)
+        with np.errstate(over="ignore", invalid="ignore"):
+            for i, a in enumerate(amps.ravel()):
+                y = self.simulate(a * np.concatenate([s, s]))[num_points:]
+                out[i] = (y @ s + 1j * (y @ c)) * (2.0 / num_points) / a
+        if not np.isfinite(out).all():
+            raise ParameterError("A: the response to this amplitude overflows")
         return out[0] if np.ndim(A) == 0 else out.reshape(np.shape(A))
 
 

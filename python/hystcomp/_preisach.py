@@ -15,7 +15,7 @@ from . import _core
 from ._errors import ParameterError
 from ._model import register
 from ._operators import RateIndependentOperator, Stepper
-from ._validate import as_1d, as_float, as_int
+from ._validate import as_1d, as_float, as_int, to_float_array
 
 DENSITIES = ("cell", "relay")
 INITIAL_STATES = ("negative", "positive", "demagnetized")
@@ -31,10 +31,7 @@ def _weights(weights) -> np.ndarray:
     rows = len(weights) if isinstance(weights, list | tuple) else None
     if rows is not None and rows > MAX_LEVELS:
         raise ParameterError(f"weights: expected at most {MAX_LEVELS} levels, got {rows} rows")
-    try:
-        w = np.array(weights, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise ParameterError(f"weights: expected an L x L array of numbers ({exc})") from None
+    w = to_float_array("weights", weights, "an L x L array of numbers").copy()
     if w.ndim != 2 or w.shape[0] != w.shape[1]:
         raise ParameterError(f"weights: expected a square L x L array, got shape {w.shape}")
     if w.shape[0] == 0:
@@ -260,9 +257,14 @@ class Preisach(RateIndependentOperator):
         """The Everett function ``E(alpha, beta)``: the weight of the triangle
         ``beta <= beta' <= alpha' <= alpha`` of the plane (zero if ``alpha <= beta``;
         arguments clamped to the input range). Works on scalars and arrays."""
-        a = np.asarray(alpha, dtype=float)
-        b = np.asarray(beta, dtype=float)
-        a, b = np.broadcast_arrays(a, b)
+        a = to_float_array("alpha", alpha, "numbers")
+        b = to_float_array("beta", beta, "numbers")
+        try:
+            a, b = np.broadcast_arrays(a, b)
+        except ValueError:
+            raise ParameterError(
+                f"beta: expected a shape that broadcasts with alpha's {a.shape}, got {b.shape}"
+            ) from None
         fa = as_1d("alpha", a.ravel(), allow_empty=True)
         fb = as_1d("beta", b.ravel(), allow_empty=True)
         out = _core.preisach_everett(self._core, fa, fb).reshape(a.shape)

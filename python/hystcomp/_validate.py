@@ -10,6 +10,24 @@ import numpy as np
 from ._errors import ParameterError
 
 
+def to_float_array(name: str, x, what: str, ndim: int | None = None) -> np.ndarray:
+    """``x`` as a contiguous float64 array (no copy when it already is one);
+    complex values are refused rather than silently cut to their real part, and
+    with ``ndim`` the shape is checked before anything is converted (a scalar
+    is not a 1-D array)."""
+    try:
+        a = np.asarray(x)
+        if a.dtype.kind == "c":
+            raise ParameterError(f"{name}: expected {what}, got complex values")
+        if ndim is not None and a.ndim != ndim:
+            raise ParameterError(f"{name}: expected {what}, got shape {a.shape}")
+        return np.ascontiguousarray(a, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        raise ParameterError(f"{name}: expected {what} ({exc})") from None
+
+
 def as_1d(name: str, x, *, allow_empty: bool = False) -> np.ndarray:
     """Return ``x`` as a contiguous 1-D float64 array of finite values.
 
@@ -17,12 +35,7 @@ def as_1d(name: str, x, *, allow_empty: bool = False) -> np.ndarray:
     """
     if isinstance(x, (str, bytes)):
         raise ParameterError(f"{name}: expected a 1-D array of numbers, got a string")
-    try:
-        a = np.ascontiguousarray(x, dtype=np.float64)
-    except (TypeError, ValueError, OverflowError) as exc:
-        raise ParameterError(f"{name}: expected a 1-D array of numbers ({exc})") from None
-    if a.ndim != 1:
-        raise ParameterError(f"{name}: expected a 1-D array, got shape {a.shape}")
+    a = to_float_array(name, x, "a 1-D array of numbers", ndim=1)
     if a.size == 0 and not allow_empty:
         raise ParameterError(f"{name}: expected at least one element, got an empty array")
     if not np.isfinite(a).all():

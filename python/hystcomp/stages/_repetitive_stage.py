@@ -25,8 +25,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._linear import Cascade, DiscreteTF
+from .._errors import ParameterError
+from .._linear import Cascade, DiscreteTF, as_dt
 from .._operators import PrandtlIshlinskii
+from .._validate import as_float, as_int
 
 DT = 1e-4
 """Sample time of seed 002's loop (10 kHz, section IV-E)."""
@@ -45,6 +47,13 @@ def flexure(
 ) -> DiscreteTF:
     """A second-order flexure mode ``gain wn^2/(s^2 + 2 zeta wn s + wn^2)``,
     zero-order hold at ``dt``, times ``z^-delay`` (computation delay)."""
+    f_n, zeta, gain = as_float("f_n", f_n), as_float("zeta", zeta), as_float("gain", gain)
+    delay = as_int("delay", delay, minimum=0, maximum=1 << 16)
+    dt = as_dt("dt", dt)
+    if not 0 < f_n < 0.5 / dt:
+        raise ParameterError(f"f_n: expected 0 < f_n < Nyquist = {0.5 / dt:g} Hz, got {f_n:g}")
+    if zeta < 0:
+        raise ParameterError(f"zeta: expected a damping ratio >= 0, got {zeta:g}")
     wn = 2 * np.pi * f_n
     G = DiscreteTF.from_continuous(([gain * wn**2], [1.0, 2 * zeta * wn, wn**2]), dt)
     num = np.concatenate([np.zeros(delay), G.num])
