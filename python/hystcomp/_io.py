@@ -21,25 +21,65 @@ MAX_DEPTH = 32
 """Deepest JSON nesting :func:`load` accepts."""
 
 
+def _new_file_mode() -> int:
+    """The mode an ordinary write gives a new file: 0o666 less the umask."""
+    try:
+        with open("/proc/self/status") as f:  # Linux: read the umask without changing it
+            for line in f:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: the classic read-and-restore
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write(path, data: str | bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder and
-    an atomic rename, so an interrupted write never leaves a half-written file."""
-    path = Path(path)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent or ".")
+    an atomic rename, so an interrupted write never leaves a half-written file.
+
+    Whatever interrupts it (an exception, a full disk, Ctrl-C), ``path`` holds
+    either its old content or the new one, and the temporary file is removed
+    (only a killed process can leave one: ``.NAME.*.tmp`` beside the target).
+    The data is fsynced before the rename and the folder after it. The file gets
+    the mode an ordinary write would give it (an existing file's mode, else
+    0o666 less the umask), and a symbolic link is written through, not replaced.
+    Returns ``path``.
+    """
+    given = Path(path)
+    target = Path(os.path.realpath(given))
+    folder = target.parent
     try:
-        with os.fdopen(fd, mode, **({} if mode == "wb" else {"encoding": "utf-8"})) as f:
-            f.write(data)
+        mode = target.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        mode = _new_file_mode()
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            if hasattr(os, "fchmod"):  # not on Windows
+                os.fchmod(f.fileno(), mode)
+            f.write(data if isinstance(data, bytes) else data.encode("utf-8"))
             f.flush()
             os.fsync(f.fileno())
-        os.replace(tmp, path)
+        os.replace(tmp, target)
     except BaseException:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
         raise
-    return path
+    try:  # make the rename itself durable (POSIX; not possible everywhere)
+        dfd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return given
+    try:
+        os.fsync(dfd)
+    except OSError:
+        pass
+    finally:
+        os.close(dfd)
+    return given
 
 
 def save(obj: Model, path) -> Path:

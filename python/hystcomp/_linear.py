@@ -9,6 +9,7 @@ positive powers of ``z``; :meth:`DiscreteTF.from_control` and
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Any
 
 import numpy as np
@@ -97,7 +98,7 @@ class DiscreteTF(Model):
         ``scipy.signal.freqz`` spaces them.
         """
         if omega is None:
-            n = as_int("n", n, minimum=1)
+            n = as_int("n", n, minimum=1, maximum=1 << 24)
             omega = np.arange(n) * (math.pi / self.dt / n)
         else:
             omega = as_1d("omega", omega)
@@ -186,12 +187,23 @@ class DiscreteTF(Model):
                 f"system: expected a proper continuous model (numerator degree {num.size - 1} "
                 f"<= denominator degree {den.size - 1})"
             )
+        if not isinstance(method, str):
+            raise ParameterError(f"method: expected a name such as 'zoh', got {method!r}")
         try:
-            numd, dend, _ = signal.cont2discrete((num, den), dt, method=method)
-        except ValueError as exc:
+            # Ill-conditioned models (coefficients near 1e-300) make scipy warn and
+            # overflow; the result is checked below instead.
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                numd, dend, _ = signal.cont2discrete((num, den), dt, method=method)
+        except (ValueError, np.linalg.LinAlgError) as exc:
             raise ParameterError(f"method: {exc}") from None
         numd = np.atleast_1d(np.squeeze(numd)).astype(float)
         dend = np.atleast_1d(np.asarray(dend, dtype=float))
+        if not (np.isfinite(numd).all() and np.isfinite(dend).all()):
+            raise ParameterError(
+                "system: the discretised model is not finite (the continuous model is too "
+                "ill-conditioned for this dt; rescale its coefficients)"
+            )
         if num.size < den.size and method == "zoh":
             numd[0] = 0.0  # a strictly proper model stays strictly proper under ZOH
         # Equal lengths: positive powers of z and powers of z^-1 coincide.
