@@ -70,31 +70,15 @@ impl PrandtlIshlinskii {
         offset: f64,
         initial: Vec<f64>,
     ) -> Result<Self> {
-        check_finite("thresholds", &thresholds)?;
-        check_finite("weights", &weights)?;
-        check_finite("initial", &initial)?;
-        check_finite1("k", k)?;
-        check_finite1("g0", g0)?;
-        check_finite1("g1", g1)?;
-        check_finite1("offset", offset)?;
-        if thresholds.len() > MAX_PLAYS {
-            return Err(Error::TooLarge("thresholds"));
+        PrandtlIshlinskiiRef {
+            thresholds: &thresholds,
+            weights: &weights,
+            k,
+            g0,
+            g1,
+            offset,
         }
-        if weights.len() != thresholds.len() {
-            return Err(Error::LengthMismatch("weights"));
-        }
-        if initial.len() != thresholds.len() {
-            return Err(Error::LengthMismatch("initial"));
-        }
-        if thresholds.iter().any(|&r| r < 0.0) {
-            return Err(Error::Negative("thresholds"));
-        }
-        if thresholds.windows(2).any(|w| w[1] <= w[0]) {
-            return Err(Error::NotIncreasing("thresholds"));
-        }
-        if g0 == 0.0 {
-            return Err(Error::Zero("g0"));
-        }
+        .validate(&initial)?;
         Ok(PrandtlIshlinskii {
             thresholds,
             weights,
@@ -157,57 +141,196 @@ impl PrandtlIshlinskii {
     /// increasing (`"slopes"`), or when the plays do not start at zero
     /// (`"initial"`).
     pub fn inverse(&self) -> Result<PrandtlIshlinskii> {
-        if self.initial.iter().any(|&p| p != 0.0) {
+        let n = self.thresholds.len();
+        let mut thr = alloc::vec![0.0; n];
+        let mut w = alloc::vec![0.0; n];
+        let inv = self.as_ref().inverse_into(&self.initial, &mut thr, &mut w)?;
+        thr.truncate(inv.n);
+        w.truncate(inv.n);
+        PrandtlIshlinskii::new(thr, w, inv.k, inv.g0, inv.g1, inv.offset)
+    }
+
+    /// The parameters as a borrowed [`PrandtlIshlinskiiRef`].
+    pub fn as_ref(&self) -> PrandtlIshlinskiiRef<'_> {
+        PrandtlIshlinskiiRef {
+            thresholds: &self.thresholds,
+            weights: &self.weights,
+            k: self.k,
+            g0: self.g0,
+            g1: self.g1,
+            offset: self.offset,
+        }
+    }
+}
+
+/// The scalar parameters of an exact inverse written by
+/// [`PrandtlIshlinskiiRef::inverse_into`]; its thresholds and weights are the first
+/// `n` elements of the output slices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InverseParts {
+    /// Number of plays of the inverse (`n` or `n - 1` when a zero threshold was
+    /// folded into `k`).
+    pub n: usize,
+    /// Linear gain `k'`.
+    pub k: f64,
+    /// Input gain `g0'` (+1 or -1).
+    pub g0: f64,
+    /// Input offset `g1'`.
+    pub g1: f64,
+    /// Output offset.
+    pub offset: f64,
+}
+
+/// P-I parameters borrowed from storage the caller owns (a C struct, fixed-size
+/// arrays): the same validation, step, block and exact inverse as
+/// [`PrandtlIshlinskii`], without allocation. Construct it from parameters that
+/// passed [`PrandtlIshlinskiiRef::validate`]; invalid parameters give meaningless
+/// outputs (never undefined behaviour).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PrandtlIshlinskiiRef<'a> {
+    /// Thresholds `r_j` (finite, >= 0, strictly increasing).
+    pub thresholds: &'a [f64],
+    /// Weights `w_j`, one per threshold.
+    pub weights: &'a [f64],
+    /// Linear gain `k`.
+    pub k: f64,
+    /// Input gain `g0` (non-zero).
+    pub g0: f64,
+    /// Input offset `g1`.
+    pub g1: f64,
+    /// Output offset.
+    pub offset: f64,
+}
+
+impl PrandtlIshlinskiiRef<'_> {
+    /// The checks of [`PrandtlIshlinskii::with_initial`], with `initial` the
+    /// plays' initial outputs.
+    pub fn validate(&self, initial: &[f64]) -> Result<()> {
+        let thresholds = self.thresholds;
+        check_finite("thresholds", thresholds)?;
+        check_finite("weights", self.weights)?;
+        check_finite("initial", initial)?;
+        check_finite1("k", self.k)?;
+        check_finite1("g0", self.g0)?;
+        check_finite1("g1", self.g1)?;
+        check_finite1("offset", self.offset)?;
+        if thresholds.len() > MAX_PLAYS {
+            return Err(Error::TooLarge("thresholds"));
+        }
+        if self.weights.len() != thresholds.len() {
+            return Err(Error::LengthMismatch("weights"));
+        }
+        if initial.len() != thresholds.len() {
+            return Err(Error::LengthMismatch("initial"));
+        }
+        if thresholds.iter().any(|&r| r < 0.0) {
+            return Err(Error::Negative("thresholds"));
+        }
+        if thresholds.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(Error::NotIncreasing("thresholds"));
+        }
+        if self.g0 == 0.0 {
+            return Err(Error::Zero("g0"));
+        }
+        Ok(())
+    }
+
+    /// The exact inverse (see the module documentation) written into
+    /// `thresholds_out` and `weights_out` (each at least `n` long); returns its
+    /// scalars and play count. Fails as [`PrandtlIshlinskii::inverse`] does, and
+    /// with [`Error::TooLarge`] when an output slice is too short.
+    pub fn inverse_into(
+        &self,
+        initial: &[f64],
+        thresholds_out: &mut [f64],
+        weights_out: &mut [f64],
+    ) -> Result<InverseParts> {
+        if initial.iter().any(|&p| p != 0.0) {
             return Err(Error::NoInverse("initial"));
         }
         // Fold a zero-threshold play (the identity) into k.
-        let (mut k, thr, wts) = match (self.thresholds.split_first(), self.weights.split_first()) {
+        let (k, thr, wts) = match (self.thresholds.split_first(), self.weights.split_first()) {
             (Some((&0.0, thr)), Some((&w0, wts))) => (self.k + w0, thr, wts),
-            _ => (self.k, &self.thresholds[..], &self.weights[..]),
+            _ => (self.k, self.thresholds, self.weights),
         };
         if k <= 0.0 {
             return Err(Error::NoInverse("slopes"));
         }
         let n = thr.len();
-        let mut new_thr = Vec::with_capacity(n);
-        let mut new_w = Vec::with_capacity(n);
+        if thresholds_out.len() < n || weights_out.len() < n {
+            return Err(Error::TooLarge("thresholds"));
+        }
+        let s = 1.0 / self.g0.abs();
+        let sign = self.g0.signum();
         let mut slope_prev = k;
         let mut phi = 0.0; // phi(r_{i-1})
         let mut r_prev = 0.0;
-        for (&r, &w) in thr.iter().zip(wts) {
+        for (i, (&r, &w)) in thr.iter().zip(wts).enumerate() {
             phi += slope_prev * (r - r_prev);
             let slope = slope_prev + w;
             if slope <= 0.0 || !slope.is_finite() {
                 return Err(Error::NoInverse("slopes"));
             }
-            new_thr.push(phi);
-            new_w.push(1.0 / slope - 1.0 / slope_prev);
+            thresholds_out[i] = phi;
+            weights_out[i] = (1.0 / slope - 1.0 / slope_prev) * s;
             slope_prev = slope;
             r_prev = r;
         }
         // Thresholds must stay strictly increasing in floating point.
-        if new_thr.windows(2).any(|w| w[1] <= w[0]) {
+        if thresholds_out[..n].windows(2).any(|w| w[1] <= w[0]) {
             return Err(Error::NoInverse("thresholds"));
         }
-        let mut k_inv = 1.0 / k;
-        let s = 1.0 / self.g0.abs();
-        let sign = self.g0.signum();
-        k_inv *= s;
-        for w in new_w.iter_mut() {
-            *w *= s;
-        }
-        k = k_inv;
         // Inverse: u = (F[v - offset] - g1)/g0 where F is the inverse loading P-I.
         // With g0 < 0: (F[x])/g0 = F[-x]/|g0| by odd symmetry, so the input map
         // becomes -(v - offset).
-        PrandtlIshlinskii::new(
-            new_thr,
-            new_w,
-            k,
-            sign,
-            -sign * self.offset,
-            -self.g1 / self.g0,
-        )
+        Ok(InverseParts {
+            n,
+            k: (1.0 / k) * s,
+            g0: sign,
+            g1: -sign * self.offset,
+            offset: -self.g1 / self.g0,
+        })
+    }
+
+    /// One sample (as [`Operator::step`]); `state` holds one play output per
+    /// threshold.
+    #[inline]
+    pub fn step(&self, state: &mut [f64], u: f64) -> f64 {
+        let f = self.g0 * u + self.g1;
+        let mut v = self.offset + self.k * f;
+        for ((p, &r), &w) in state.iter_mut().zip(self.thresholds).zip(self.weights) {
+            *p = play(r, f, *p);
+            v += w * *p;
+        }
+        v
+    }
+
+    /// A block of samples (as [`Operator::step_block`]), with a fixed-size fast
+    /// path for `n = 8`.
+    pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+        if let (Ok(s), Ok(r), Ok(w)) = (
+            <&mut [f64; 8]>::try_from(&mut *state),
+            <&[f64; 8]>::try_from(self.thresholds),
+            <&[f64; 8]>::try_from(self.weights),
+        ) {
+            // The common n = 8 case with fixed-size arrays, which the compiler
+            // keeps in registers and vectorises across the plays.
+            block_fixed(
+                s,
+                r,
+                w,
+                self.k,
+                self.g0,
+                self.g1,
+                self.offset,
+                input,
+                output,
+            );
+        } else {
+            for (y, &x) in output.iter_mut().zip(input) {
+                *y = self.step(state, x);
+            }
+        }
     }
 }
 
@@ -255,39 +378,11 @@ impl Operator for PrandtlIshlinskii {
 
     #[inline]
     fn step(&self, state: &mut [f64], u: f64) -> f64 {
-        let f = self.g0 * u + self.g1;
-        let mut v = self.offset + self.k * f;
-        for ((p, &r), &w) in state.iter_mut().zip(&self.thresholds).zip(&self.weights) {
-            *p = play(r, f, *p);
-            v += w * *p;
-        }
-        v
+        self.as_ref().step(state, u)
     }
 
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
-        if let (Ok(s), Ok(r), Ok(w)) = (
-            <&mut [f64; 8]>::try_from(&mut *state),
-            <&[f64; 8]>::try_from(&self.thresholds[..]),
-            <&[f64; 8]>::try_from(&self.weights[..]),
-        ) {
-            // The common n = 8 case with fixed-size arrays, which the compiler
-            // keeps in registers and vectorises across the plays.
-            block_fixed(
-                s,
-                r,
-                w,
-                self.k,
-                self.g0,
-                self.g1,
-                self.offset,
-                input,
-                output,
-            );
-        } else {
-            for (y, &x) in output.iter_mut().zip(input) {
-                *y = self.step(state, x);
-            }
-        }
+        self.as_ref().step_block(state, input, output)
     }
 }
 
