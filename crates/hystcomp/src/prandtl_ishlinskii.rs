@@ -386,6 +386,22 @@ impl Operator for PrandtlIshlinskii {
     }
 }
 
+/// The play step of [`play`] as one `minsd` and one `maxsd`: `f64::min`/`max`
+/// carry NaN handling that x86 turns into extra instructions on the loop-carried
+/// path. Inputs are finite here (validated parameters, finite state), where both
+/// give the same value (up to the sign of a zero).
+#[inline(always)]
+fn play_fast(r: f64, x: f64, y: f64) -> f64 {
+    let hi = x + r;
+    let lo = x - r;
+    let t = if y < hi { y } else { hi };
+    if t > lo {
+        t
+    } else {
+        lo
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn block_fixed<const N: usize>(
@@ -404,10 +420,22 @@ fn block_fixed<const N: usize>(
         let f = g0 * u + g1;
         let mut acc = [0.0; N];
         for j in 0..N {
-            p[j] = play(r[j], f, p[j]);
+            p[j] = play_fast(r[j], f, p[j]);
             acc[j] = w[j] * p[j];
         }
-        *y = offset + k * f + acc.iter().sum::<f64>();
+        // Pairwise sum: a short dependency chain that stays in vector registers.
+        let mut m = N;
+        while m > 1 {
+            let half = m / 2;
+            for j in 0..half {
+                acc[j] += acc[j + half];
+            }
+            if m % 2 == 1 {
+                acc[0] += acc[m - 1];
+            }
+            m = half;
+        }
+        *y = offset + k * f + if N > 0 { acc[0] } else { 0.0 };
     }
     *state = p;
 }
