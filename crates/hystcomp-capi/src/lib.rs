@@ -1,0 +1,29 @@
+//! The C ABI of hystcomp: the compensators and controllers of the core for
+//! real-time loops written in C or C++, with no Python and no allocation.
+//!
+//! The header `include/hystcomp.h` is generated from this crate by cbindgen
+//! (`make header`) and committed; `tests/header.rs` fails when it is stale.
+//!
+//! Design (after rustls-ffi):
+//! - Parameters and state are `#[repr(C)]` structs the caller allocates; the
+//!   P-I family uses fixed arrays of [`HYSTCOMP_PI_MAX_PLAYS`] so that no heap
+//!   is needed anywhere. The library never keeps a pointer past a call.
+//! - `*_init` and `*_load_*` validate once; `*_step` (one sample, returns the
+//!   output) and `*_block` (arrays) never allocate and never re-validate.
+//! - Every fallible function returns a numbered [`hystcomp_result`]; the
+//!   parameter at fault and a message are kept per thread
+//!   ([`hystcomp_last_error_parameter`], [`hystcomp_last_error_message`]).
+//! - Every entry point runs behind `catch_unwind`: no panic crosses into C.
+#![allow(non_camel_case_types)]
+
+mod ptr;
+
+pub mod model;
+pub mod play;
+pub mod prandtl_ishlinskii;
+pub mod result;
+
+pub use model::*;
+pub use play::*;
+pub use prandtl_ishlinskii::*;
+pub use result::*;
