@@ -208,10 +208,7 @@ impl ModelFile {
         Failure::new(
             hystcomp_result::WrongKind,
             "kind",
-            Message::Owned(format!(
-                "kind: expected {expected}, got {:?}",
-                self.kind
-            )),
+            Message::Owned(format!("kind: expected {expected}, got {:?}", self.kind)),
         )
     }
 
@@ -427,4 +424,3 @@ pub unsafe extern "C" fn hystcomp_play_load_path(
         Ok(())
     })
 }
-

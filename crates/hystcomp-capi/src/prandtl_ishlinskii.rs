@@ -159,9 +159,11 @@ impl hystcomp_pi_params {
     pub(crate) fn inverse(&self) -> Result<Self, Failure> {
         self.validate()?;
         let mut inv = Self::ZERO;
-        let parts =
-            self.view()
-                .inverse_into(&self.initial[..self.n], &mut inv.thresholds, &mut inv.weights)?;
+        let parts = self.view().inverse_into(
+            &self.initial[..self.n],
+            &mut inv.thresholds,
+            &mut inv.weights,
+        )?;
         inv.n = parts.n;
         inv.k = parts.k;
         inv.g0 = parts.g0;

@@ -223,9 +223,9 @@ pub extern "C" fn hystcomp_result_name(result: hystcomp_result) -> *const c_char
 pub extern "C" fn hystcomp_last_error_parameter() -> *const c_char {
     LAST.try_with(|last| match last.try_borrow() {
         Ok(l) => l.param.as_ptr().cast(),
-        Err(_) => b"\0".as_ptr().cast(),
+        Err(_) => c"".as_ptr(),
     })
-    .unwrap_or(b"\0".as_ptr().cast())
+    .unwrap_or(c"".as_ptr())
 }
 
 /// The message of the last failed call on this thread (what was wrong and what
@@ -236,9 +236,9 @@ pub extern "C" fn hystcomp_last_error_parameter() -> *const c_char {
 pub extern "C" fn hystcomp_last_error_message() -> *const c_char {
     LAST.try_with(|last| match last.try_borrow() {
         Ok(l) => l.message.as_ptr().cast(),
-        Err(_) => b"\0".as_ptr().cast(),
+        Err(_) => c"".as_ptr(),
     })
-    .unwrap_or(b"\0".as_ptr().cast())
+    .unwrap_or(c"".as_ptr())
 }
 
 /// The library version ("0.1.0"), a static NUL-terminated string.
@@ -257,7 +257,10 @@ mod tests {
         let mut b = [0u8; 6];
         fill(&mut b, format_args!("ab\u{e9}\u{e9}"));
         // "ab" + one 2-byte char fits in 5 bytes; the second would not.
-        assert_eq!(CStr::from_bytes_until_nul(&b).unwrap().to_str().unwrap(), "ab\u{e9}");
+        assert_eq!(
+            CStr::from_bytes_until_nul(&b).unwrap().to_str().unwrap(),
+            "ab\u{e9}"
+        );
     }
 
     #[test]

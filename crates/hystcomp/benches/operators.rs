@@ -59,7 +59,13 @@ fn operators(c: &mut Criterion) {
     };
     block(c, "play", "r=0.5", &Play::new(0.5, 0.0).unwrap(), &u);
     block(c, "prandtl_ishlinskii", "n=8", &pi, &u);
-    block(c, "prandtl_ishlinskii", "inverse n=8", &pi.inverse().unwrap(), &v);
+    block(
+        c,
+        "prandtl_ishlinskii",
+        "inverse n=8",
+        &pi.inverse().unwrap(),
+        &v,
+    );
     let ip = InversePlay::exponential(8, 0.0919, 0.0211, 6.2904, 1.0, 1.26, 0.0).unwrap();
     block(c, "inverse_play", "n=8", &ip, &v);
     let pi32 =

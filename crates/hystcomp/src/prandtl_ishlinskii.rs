@@ -144,7 +144,9 @@ impl PrandtlIshlinskii {
         let n = self.thresholds.len();
         let mut thr = alloc::vec![0.0; n];
         let mut w = alloc::vec![0.0; n];
-        let inv = self.as_ref().inverse_into(&self.initial, &mut thr, &mut w)?;
+        let inv = self
+            .as_ref()
+            .inverse_into(&self.initial, &mut thr, &mut w)?;
         thr.truncate(inv.n);
         w.truncate(inv.n);
         PrandtlIshlinskii::new(thr, w, inv.k, inv.g0, inv.g1, inv.offset)

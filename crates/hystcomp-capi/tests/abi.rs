@@ -1,0 +1,591 @@
+//! The C ABI called as C calls it: through raw pointers, checking result codes,
+//! last-error parameters and agreement with the core.
+use hystcomp::{Operator, PrandtlIshlinskii};
+use hystcomp_capi::*;
+use std::ffi::CStr;
+use std::mem::MaybeUninit;
+use std::ptr;
+
+fn last_param() -> String {
+    unsafe { CStr::from_ptr(hystcomp_last_error_parameter()) }
+        .to_str()
+        .unwrap()
+        .to_owned()
+}
+
+fn last_message() -> String {
+    unsafe { CStr::from_ptr(hystcomp_last_error_message()) }
+        .to_str()
+        .unwrap()
+        .to_owned()
+}
+
+fn seed_pi() -> PrandtlIshlinskii {
+    PrandtlIshlinskii::exponential(8, 0.0919, 0.0211, -6.2904, 1.0, 0.7938, 0.0295, 0.0).unwrap()
+}
+
+fn c_params(op: &PrandtlIshlinskii) -> hystcomp_pi_params {
+    let mut p = MaybeUninit::<hystcomp_pi_params>::uninit();
+    let r = unsafe {
+        hystcomp_pi_init(
+            p.as_mut_ptr(),
+            op.thresholds().as_ptr(),
+            op.weights().as_ptr(),
+            ptr::null(),
+            op.thresholds().len(),
+            op.k(),
+            op.g0(),
+            op.g1(),
+            op.offset(),
+        )
+    };
+    assert_eq!(r, hystcomp_result::Ok);
+    unsafe { p.assume_init() }
+}
+
+fn input(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| {
+            let t = i as f64 / n as f64;
+            2.0 * (1.0 - t) * (40.0 * t).sin()
+        })
+        .collect()
+}
+
+fn core_run(op: &PrandtlIshlinskii, u: &[f64]) -> Vec<f64> {
+    let mut s = vec![0.0; op.state_len()];
+    op.init_state(&mut s);
+    u.iter().map(|&x| op.step(&mut s, x)).collect()
+}
+
+#[test]
+fn pi_step_and_block_match_the_core() {
+    for n in [1usize, 3, 8, 13, 32] {
+        let op = PrandtlIshlinskii::exponential(n, 0.7 / n as f64, 0.5, 1.1, 0.8, 0.9, 0.02, 0.1)
+            .unwrap();
+        let p = c_params(&op);
+        let u = input(3000);
+        let want = core_run(&op, &u);
+        let mut s = MaybeUninit::<hystcomp_pi_state>::uninit();
+        assert_eq!(
+            unsafe { hystcomp_pi_state_init(&p, s.as_mut_ptr()) },
+            hystcomp_result::Ok
+        );
+        let mut s = unsafe { s.assume_init() };
+        let stepped: Vec<f64> = u
+            .iter()
+            .map(|&x| unsafe { hystcomp_pi_step(&p, &mut s, x) })
+            .collect();
+        let mut blocked = vec![0.0; u.len()];
+        unsafe { hystcomp_pi_state_init(&p, &mut s) };
+        let r = unsafe { hystcomp_pi_block(&p, &mut s, u.as_ptr(), blocked.as_mut_ptr(), u.len()) };
+        assert_eq!(r, hystcomp_result::Ok);
+        // In place, through the chunked path (3000 > one chunk).
+        let mut inplace = u.clone();
+        unsafe { hystcomp_pi_state_init(&p, &mut s) };
+        let r = unsafe {
+            hystcomp_pi_block(&p, &mut s, inplace.as_ptr(), inplace.as_mut_ptr(), u.len())
+        };
+        assert_eq!(r, hystcomp_result::Ok);
+        for i in 0..u.len() {
+            let tol = 1e-12 * (1.0 + want[i].abs());
+            assert!((stepped[i] - want[i]).abs() <= tol, "n={n} step {i}");
+            assert!((blocked[i] - want[i]).abs() <= tol, "n={n} block {i}");
+            assert_eq!(inplace[i], blocked[i], "n={n} in place {i}");
+        }
+    }
+}
+
+#[test]
+fn pi_inverse_matches_the_core_and_inverts() {
+    let op = seed_pi();
+    let p = c_params(&op);
+    let mut inv = MaybeUninit::<hystcomp_pi_params>::uninit();
+    assert_eq!(
+        unsafe { hystcomp_pi_inverse(&p, inv.as_mut_ptr()) },
+        hystcomp_result::Ok
+    );
+    let inv = unsafe { inv.assume_init() };
+    let core_inv = op.inverse().unwrap();
+    assert_eq!(inv.n, core_inv.thresholds().len());
+    assert_eq!(&inv.thresholds[..inv.n], core_inv.thresholds());
+    assert_eq!(&inv.weights[..inv.n], core_inv.weights());
+    assert_eq!(
+        (inv.k, inv.g0, inv.g1, inv.offset),
+        (
+            core_inv.k(),
+            core_inv.g0(),
+            core_inv.g1(),
+            core_inv.offset()
+        )
+    );
+    // In place: forward and inverse the same struct.
+    let mut same = p;
+    assert_eq!(
+        unsafe { hystcomp_pi_inverse(&same, &mut same) },
+        hystcomp_result::Ok
+    );
+    assert_eq!(same, inv);
+    // inverse(forward(u)) = u.
+    let u = input(2000);
+    let mut v = vec![0.0; u.len()];
+    let mut back = vec![0.0; u.len()];
+    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    unsafe {
+        hystcomp_pi_state_init(&p, &mut s);
+        hystcomp_pi_block(&p, &mut s, u.as_ptr(), v.as_mut_ptr(), u.len());
+        hystcomp_pi_state_init(&inv, &mut s);
+        hystcomp_pi_block(&inv, &mut s, v.as_ptr(), back.as_mut_ptr(), u.len());
+    }
+    for (a, b) in u.iter().zip(&back) {
+        assert!((a - b).abs() < 1e-12, "{a} {b}");
+    }
+}
+
+#[test]
+fn errors_name_the_parameter() {
+    let mut p = MaybeUninit::<hystcomp_pi_params>::uninit();
+    let thr = [0.1, 0.1];
+    let w = [1.0, 1.0];
+    let r = unsafe {
+        hystcomp_pi_init(
+            p.as_mut_ptr(),
+            thr.as_ptr(),
+            w.as_ptr(),
+            ptr::null(),
+            2,
+            1.0,
+            1.0,
+            0.0,
+            0.0,
+        )
+    };
+    assert_eq!(r, hystcomp_result::InvalidParameter);
+    assert_eq!(last_param(), "thresholds");
+    assert!(
+        last_message().contains("strictly increasing"),
+        "{}",
+        last_message()
+    );
+
+    let r = unsafe {
+        hystcomp_pi_init(
+            p.as_mut_ptr(),
+            thr.as_ptr(),
+            w.as_ptr(),
+            ptr::null(),
+            33,
+            1.0,
+            1.0,
+            0.0,
+            0.0,
+        )
+    };
+    assert_eq!(r, hystcomp_result::TooLarge);
+    assert_eq!(last_param(), "n");
+
+    let r = unsafe {
+        hystcomp_pi_init(
+            p.as_mut_ptr(),
+            ptr::null(),
+            w.as_ptr(),
+            ptr::null(),
+            2,
+            1.0,
+            1.0,
+            0.0,
+            0.0,
+        )
+    };
+    assert_eq!(r, hystcomp_result::NullPointer);
+    assert_eq!(last_param(), "thresholds");
+
+    let thr = [0.1, 0.2];
+    let r = unsafe {
+        hystcomp_pi_init(
+            p.as_mut_ptr(),
+            thr.as_ptr(),
+            w.as_ptr(),
+            ptr::null(),
+            2,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+        )
+    };
+    assert_eq!(r, hystcomp_result::InvalidParameter);
+    assert_eq!(last_param(), "g0");
+
+    let r = unsafe {
+        hystcomp_pi_init(
+            p.as_mut_ptr(),
+            thr.as_ptr(),
+            w.as_ptr(),
+            ptr::null(),
+            2,
+            f64::NAN,
+            1.0,
+            0.0,
+            0.0,
+        )
+    };
+    assert_eq!(r, hystcomp_result::InvalidParameter);
+    assert_eq!(last_param(), "k");
+
+    // No inverse: a falling loading curve.
+    let w = [-2.0, 0.5];
+    let r = unsafe {
+        hystcomp_pi_init(
+            p.as_mut_ptr(),
+            thr.as_ptr(),
+            w.as_ptr(),
+            ptr::null(),
+            2,
+            1.0,
+            1.0,
+            0.0,
+            0.0,
+        )
+    };
+    assert_eq!(r, hystcomp_result::Ok);
+    let p = unsafe { p.assume_init() };
+    let mut inv = p;
+    assert_eq!(
+        unsafe { hystcomp_pi_inverse(&p, &mut inv) },
+        hystcomp_result::NoInverse
+    );
+    assert_eq!(last_param(), "slopes");
+    assert_eq!(inv, p, "output untouched on failure");
+
+    // Null pointers into step: NaN, no crash.
+    assert!(unsafe { hystcomp_pi_step(ptr::null(), ptr::null_mut(), 1.0) }.is_nan());
+    assert_eq!(last_param(), "params");
+
+    // Bad state.
+    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let vals = [0.0, f64::INFINITY];
+    assert_eq!(
+        unsafe { hystcomp_pi_state_set(&p, &mut s, vals.as_ptr(), 2) },
+        hystcomp_result::BadState
+    );
+    assert_eq!(
+        unsafe { hystcomp_pi_state_set(&p, &mut s, vals.as_ptr(), 1) },
+        hystcomp_result::BadState
+    );
+    let name = unsafe { CStr::from_ptr(hystcomp_result_name(hystcomp_result::BadState)) };
+    assert_eq!(name.to_str().unwrap(), "HYSTCOMP_RESULT_BAD_STATE");
+}
+
+#[test]
+fn edited_params_cannot_overflow() {
+    let mut p = c_params(&seed_pi());
+    p.n = 1000; // a caller scribbling over the struct
+    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let y = unsafe { hystcomp_pi_step(&p, &mut s, 0.5) };
+    assert!(y.is_finite());
+    assert_eq!(
+        unsafe { hystcomp_pi_validate(&p) },
+        hystcomp_result::TooLarge
+    );
+}
+
+#[test]
+fn partly_overlapping_block_is_refused() {
+    let p = c_params(&seed_pi());
+    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let mut buf = vec![0.0; 100];
+    let r = unsafe { hystcomp_pi_block(&p, &mut s, buf.as_ptr(), buf.as_mut_ptr().add(1), 50) };
+    assert_eq!(r, hystcomp_result::InvalidParameter);
+    assert_eq!(last_param(), "output");
+}
+
+#[test]
+fn play_matches_the_core() {
+    let mut p = MaybeUninit::uninit();
+    assert_eq!(
+        unsafe { hystcomp_play_init(p.as_mut_ptr(), 0.5, 0.25) },
+        hystcomp_result::Ok
+    );
+    let p = unsafe { p.assume_init() };
+    let op = hystcomp::Play::new(0.5, 0.25).unwrap();
+    let u = input(500);
+    let mut cs = hystcomp_play_state { y: 0.0 };
+    unsafe { hystcomp_play_state_init(&p, &mut cs) };
+    let mut s = [0.0];
+    op.init_state(&mut s);
+    for &x in &u {
+        assert_eq!(
+            unsafe { hystcomp_play_step(&p, &mut cs, x) },
+            op.step(&mut s, x)
+        );
+    }
+    let mut out = vec![0.0; u.len()];
+    unsafe { hystcomp_play_state_init(&p, &mut cs) };
+    unsafe { hystcomp_play_block(&p, &mut cs, u.as_ptr(), out.as_mut_ptr(), u.len()) };
+    op.init_state(&mut s);
+    let mut want = vec![0.0; u.len()];
+    op.step_block(&mut s, &u, &mut want);
+    assert_eq!(out, want);
+    assert_eq!(
+        unsafe { hystcomp_play_init(&mut cs as *mut _ as *mut hystcomp_play_params, -1.0, 0.0) },
+        hystcomp_result::InvalidParameter
+    );
+    assert_eq!(last_param(), "r");
+}
+
+#[test]
+fn inverse_play_is_the_pi_with_negated_weights() {
+    let thr = [0.1, 0.3, 0.6];
+    let w = [0.2, 0.1, 0.05];
+    let mut p = MaybeUninit::uninit();
+    let r = unsafe {
+        hystcomp_inverse_play_init(p.as_mut_ptr(), thr.as_ptr(), w.as_ptr(), 3, 1.2, 0.8, 0.1)
+    };
+    assert_eq!(r, hystcomp_result::Ok);
+    let p: hystcomp_pi_params = unsafe { p.assume_init() };
+    let core = hystcomp::InversePlay::new(thr.to_vec(), w.to_vec(), 1.2, 0.8, 0.1).unwrap();
+    let u = input(400);
+    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let mut cs = vec![0.0; 3];
+    for &x in &u {
+        let a = unsafe { hystcomp_pi_step(&p, &mut s, x) };
+        let b = core.step(&mut cs, x);
+        assert!((a - b).abs() < 1e-14);
+    }
+}
+
+fn load_pi(text: &str) -> (hystcomp_result, hystcomp_pi_params) {
+    let mut p = hystcomp_pi_params {
+        n: 0,
+        k: 0.0,
+        g0: 0.0,
+        g1: 0.0,
+        offset: 0.0,
+        thresholds: [0.0; 32],
+        weights: [0.0; 32],
+        initial: [0.0; 32],
+    };
+    let r = unsafe { hystcomp_pi_load_buffer(text.as_ptr(), text.len(), &mut p) };
+    (r, p)
+}
+
+#[test]
+fn loader_reads_python_model_files() {
+    let text = r#"{
+ "schema": 1,
+ "kind": "PrandtlIshlinskii",
+ "params": {"thresholds": [0.1, 0.2, 0.4], "weights": [0.5, 0.25, 0.125],
+            "k": 1.5, "g0": 0.8, "g1": 0.03, "offset": 0.1}
+}"#;
+    let (r, p) = load_pi(text);
+    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!(p.n, 3);
+    assert_eq!(&p.thresholds[..3], &[0.1, 0.2, 0.4]);
+    assert_eq!(&p.weights[..3], &[0.5, 0.25, 0.125]);
+    assert_eq!((p.k, p.g0, p.g1, p.offset), (1.5, 0.8, 0.03, 0.1));
+    // Defaults and integers for floats.
+    let (r, p) = load_pi(
+        r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0,1],"weights":[1,2]}}"#,
+    );
+    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!((p.k, p.g0, p.g1, p.offset), (1.0, 1.0, 0.0, 0.0));
+    // InversePlay loads as its P-I equivalent.
+    let (r, p) = load_pi(
+        r#"{"schema":1,"kind":"InversePlay","params":{"thresholds":[0.1],"weights":[0.5],"k":2.0}}"#,
+    );
+    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!((p.weights[0], p.k), (-0.5, 2.0));
+    // Exact decimal round trip of 17-digit numbers.
+    let x = 0.1f64 + 0.2;
+    let (r, p) = load_pi(&format!(
+        r#"{{"schema":1,"kind":"PrandtlIshlinskii","params":{{"thresholds":[{x:?}],"weights":[1e-300]}}}}"#
+    ));
+    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!((p.thresholds[0], p.weights[0]), (x, 1e-300));
+
+    let mut k = hystcomp_model_kind::Other;
+    assert_eq!(
+        unsafe { hystcomp_model_kind_buffer(text.as_ptr(), text.len(), &mut k) },
+        hystcomp_result::Ok
+    );
+    assert_eq!(k, hystcomp_model_kind::PrandtlIshlinskii);
+    let other = r#"{"schema":1,"kind":"Preisach","params":{}}"#;
+    assert_eq!(
+        unsafe { hystcomp_model_kind_buffer(other.as_ptr(), other.len(), &mut k) },
+        hystcomp_result::Ok
+    );
+    assert_eq!(k, hystcomp_model_kind::Other);
+}
+
+#[test]
+fn loader_is_strict() {
+    let cases: &[(&str, hystcomp_result, &str)] = &[
+        ("not json", hystcomp_result::ParseError, "json"),
+        ("", hystcomp_result::ParseError, "json"),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"k":1,"k":2}}"#,
+            hystcomp_result::ParseError,
+            "json",
+        ),
+        (
+            r#"{"schema":1,"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "json",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"extra":0}}"#,
+            hystcomp_result::ParseError,
+            "params",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]},"x":0}"#,
+            hystcomp_result::ParseError,
+            "model",
+        ),
+        (
+            r#"{"schema":2,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "schema",
+        ),
+        (
+            r#"{"schema":1.0,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "model",
+        ),
+        (
+            r#"{"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "model",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "params",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[NaN],"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "json",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[1e400],"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "json",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":["0.1"],"weights":[1]}}"#,
+            hystcomp_result::ParseError,
+            "params",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"k":true}}"#,
+            hystcomp_result::ParseError,
+            "params",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[],"weights":[]}}"#,
+            hystcomp_result::InvalidParameter,
+            "thresholds",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.2,0.1],"weights":[1,1]}}"#,
+            hystcomp_result::InvalidParameter,
+            "thresholds",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1,2]}}"#,
+            hystcomp_result::InvalidParameter,
+            "weights",
+        ),
+        (
+            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"g0":0}}"#,
+            hystcomp_result::InvalidParameter,
+            "g0",
+        ),
+        (
+            r#"{"schema":1,"kind":"Play","params":{"r":0.1}}"#,
+            hystcomp_result::WrongKind,
+            "kind",
+        ),
+        (
+            r#"{"schema":1,"kind":"Nope","params":{}}"#,
+            hystcomp_result::WrongKind,
+            "kind",
+        ),
+        (r#"[1,2]"#, hystcomp_result::ParseError, "model"),
+    ];
+    for &(text, code, param) in cases {
+        let (r, p) = load_pi(text);
+        assert_eq!(r, code, "{text}: {}", last_message());
+        assert_eq!(last_param(), param, "{text}: {}", last_message());
+        assert_eq!(p.n, 0, "untouched on failure");
+    }
+    // Duplicates are reported with their name and position.
+    load_pi(
+        r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"k":1,"k":2}}"#,
+    );
+    assert!(
+        last_message().contains("duplicated key \"k\""),
+        "{}",
+        last_message()
+    );
+    assert!(last_message().contains("column"), "{}", last_message());
+    // More plays than the fixed structs hold.
+    let thr: Vec<String> = (1..=33).map(|i| format!("{}", i as f64 * 0.1)).collect();
+    let text = format!(
+        r#"{{"schema":1,"kind":"PrandtlIshlinskii","params":{{"thresholds":[{0}],"weights":[{0}]}}}}"#,
+        thr.join(",")
+    );
+    assert_eq!(load_pi(&text).0, hystcomp_result::TooLarge);
+    // Deep nesting.
+    let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
+    assert_eq!(load_pi(&deep).0, hystcomp_result::ParseError);
+    // Oversized buffers are refused before reading.
+    let mut p = load_pi("").1;
+    let r = unsafe { hystcomp_pi_load_buffer(ptr::null(), HYSTCOMP_MAX_MODEL_BYTES + 1, &mut p) };
+    assert_eq!(r, hystcomp_result::TooLarge);
+    let r = unsafe { hystcomp_pi_load_buffer(ptr::null(), 3, &mut p) };
+    assert_eq!(r, hystcomp_result::NullPointer);
+}
+
+#[test]
+fn loader_reads_files() {
+    let dir = std::env::temp_dir().join(format!("hystcomp-capi-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("play.json");
+    std::fs::write(
+        &f,
+        r#"{"schema": 1, "kind": "Play", "params": {"r": 0.25, "initial": -0.5}}"#,
+    )
+    .unwrap();
+    let c = std::ffi::CString::new(f.to_str().unwrap()).unwrap();
+    let mut p = hystcomp_play_params {
+        r: 0.0,
+        initial: 0.0,
+    };
+    assert_eq!(
+        unsafe { hystcomp_play_load_path(c.as_ptr(), &mut p) },
+        hystcomp_result::Ok,
+        "{}",
+        last_message()
+    );
+    assert_eq!((p.r, p.initial), (0.25, -0.5));
+    let mut k = hystcomp_model_kind::Other;
+    assert_eq!(
+        unsafe { hystcomp_model_kind_path(c.as_ptr(), &mut k) },
+        hystcomp_result::Ok
+    );
+    assert_eq!(k, hystcomp_model_kind::Play);
+    let missing = std::ffi::CString::new(dir.join("missing.json").to_str().unwrap()).unwrap();
+    assert_eq!(
+        unsafe { hystcomp_play_load_path(missing.as_ptr(), &mut p) },
+        hystcomp_result::IoError
+    );
+    assert!(
+        last_message().contains("missing.json"),
+        "{}",
+        last_message()
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -1,0 +1,119 @@
+//! No step or block function allocates: a counting global allocator watches
+//! every call of the C ABI's real-time path (on this thread only, so that the
+//! test harness's own threads do not count).
+use hystcomp_capi::*;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::ptr;
+
+struct Counting;
+
+thread_local! {
+    static WATCH: Cell<bool> = const { Cell::new(false) };
+    static COUNT: Cell<usize> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if WATCH.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        System.alloc(layout)
+    }
+    unsafe fn dealloc(&self, p: *mut u8, layout: Layout) {
+        System.dealloc(p, layout)
+    }
+    unsafe fn realloc(&self, p: *mut u8, layout: Layout, size: usize) -> *mut u8 {
+        if WATCH.with(Cell::get) {
+            COUNT.with(|c| c.set(c.get() + 1));
+        }
+        System.realloc(p, layout, size)
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    COUNT.with(|c| c.set(0));
+    WATCH.with(|w| w.set(true));
+    f();
+    WATCH.with(|w| w.set(false));
+    COUNT.with(Cell::get)
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    assert!(allocations(|| drop(std::hint::black_box(vec![1u8; 10]))) >= 1);
+}
+
+#[test]
+fn step_and_block_never_allocate() {
+    let u: Vec<f64> = (0..5000).map(|i| (i as f64 * 0.01).sin() * 2.0).collect();
+    let mut out = vec![0.0; u.len()];
+    let mut inplace = u.clone();
+    for n in [8usize, 5, 32] {
+        let thr: Vec<f64> = (1..=n).map(|j| 0.06 * j as f64).collect();
+        let w: Vec<f64> = (0..n).map(|j| 0.3 / (1.0 + j as f64)).collect();
+        let mut p = hystcomp_pi_params {
+            n: 0,
+            k: 0.0,
+            g0: 0.0,
+            g1: 0.0,
+            offset: 0.0,
+            thresholds: [0.0; 32],
+            weights: [0.0; 32],
+            initial: [0.0; 32],
+        };
+        let mut inv = p;
+        let mut s = hystcomp_pi_state { p: [0.0; 32] };
+        unsafe {
+            assert_eq!(
+                hystcomp_pi_init(
+                    &mut p,
+                    thr.as_ptr(),
+                    w.as_ptr(),
+                    ptr::null(),
+                    n,
+                    1.0,
+                    0.8,
+                    0.0,
+                    0.0
+                ),
+                hystcomp_result::Ok
+            );
+        }
+        let count = allocations(|| unsafe {
+            // Setup without a heap too: inverse and state init.
+            assert_eq!(hystcomp_pi_inverse(&p, &mut inv), hystcomp_result::Ok);
+            hystcomp_pi_state_init(&p, &mut s);
+            for &x in &u {
+                std::hint::black_box(hystcomp_pi_step(&p, &mut s, x));
+            }
+            hystcomp_pi_block(&p, &mut s, u.as_ptr(), out.as_mut_ptr(), u.len());
+            hystcomp_pi_block(&p, &mut s, inplace.as_ptr(), inplace.as_mut_ptr(), u.len());
+            hystcomp_pi_state_init(&inv, &mut s);
+            for &x in &u {
+                std::hint::black_box(hystcomp_pi_step(&inv, &mut s, x));
+            }
+            hystcomp_pi_block(&inv, &mut s, u.as_ptr(), out.as_mut_ptr(), u.len());
+            // A failing step (NULL) records its error without allocating.
+            assert!(hystcomp_pi_step(ptr::null(), &mut s, 1.0).is_nan());
+        });
+        assert_eq!(count, 0, "n = {n}");
+    }
+    let mut pp = hystcomp_play_params {
+        r: 0.0,
+        initial: 0.0,
+    };
+    let mut ps = hystcomp_play_state { y: 0.0 };
+    unsafe { hystcomp_play_init(&mut pp, 0.3, 0.0) };
+    let count = allocations(|| unsafe {
+        hystcomp_play_state_init(&pp, &mut ps);
+        for &x in &u {
+            std::hint::black_box(hystcomp_play_step(&pp, &mut ps, x));
+        }
+        hystcomp_play_block(&pp, &mut ps, u.as_ptr(), out.as_mut_ptr(), u.len());
+    });
+    assert_eq!(count, 0, "play");
+}
