@@ -1,0 +1,89 @@
+/*
+ * compensate: feedforward hysteresis compensation from C.
+ *
+ *   compensate MODEL.json [TRAJECTORY]
+ *
+ * Loads a Prandtl-Ishlinskii model saved by Python (hystcomp.save), computes
+ * its exact inverse with the C API, and feeds a desired trajectory (one number
+ * per line, from TRAJECTORY or standard input; blank lines and lines starting
+ * with '#' are skipped) through it sample by sample, as a real-time loop
+ * would. Prints the compensated input, one sample per line, with %.17g so
+ * that no digit is lost. Exits 1 with a one-line message on any error.
+ *
+ * Build (see tests/test_capi.py or `make examples`):
+ *   cc -O2 -Icrates/hystcomp-capi/include examples/c/compensate.c \
+ *      target/release/libhystcomp_capi.a -lpthread -ldl -lm -o compensate
+ */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "hystcomp.h"
+
+static int fail(const char *what, hystcomp_result r)
+{
+    fprintf(stderr, "compensate: %s: %s (%s: %s)\n", what, hystcomp_result_name(r),
+            hystcomp_last_error_parameter(), hystcomp_last_error_message());
+    return 1;
+}
+
+int main(int argc, char **argv)
+{
+    if (argc < 2 || argc > 3) {
+        fprintf(stderr, "usage: compensate MODEL.json [TRAJECTORY]\n");
+        return 2;
+    }
+
+    /* Parameters and state are plain structs: here on the stack. */
+    hystcomp_pi_params model, inverse;
+    hystcomp_pi_state state;
+    hystcomp_result r = hystcomp_pi_load_path(argv[1], &model);
+    if (r != HYSTCOMP_RESULT_OK)
+        return fail(argv[1], r);
+    r = hystcomp_pi_inverse(&model, &inverse);
+    if (r != HYSTCOMP_RESULT_OK)
+        return fail("exact inverse", r);
+    r = hystcomp_pi_state_init(&inverse, &state);
+    if (r != HYSTCOMP_RESULT_OK)
+        return fail("state", r);
+
+    FILE *in = stdin;
+    if (argc == 3 && strcmp(argv[2], "-") != 0) {
+        in = fopen(argv[2], "r");
+        if (!in) {
+            fprintf(stderr, "compensate: %s: %s\n", argv[2], strerror(errno));
+            return 1;
+        }
+    }
+
+    char line[256];
+    unsigned long lineno = 0;
+    while (fgets(line, sizeof line, in)) {
+        lineno++;
+        char *p = line;
+        while (*p == ' ' || *p == '\t')
+            p++;
+        if (*p == '\n' || *p == '\r' || *p == '\0' || *p == '#')
+            continue;
+        char *end;
+        errno = 0;
+        double v = strtod(p, &end);
+        while (*end == ' ' || *end == '\t' || *end == '\r' || *end == '\n')
+            end++;
+        if (end == p || *end != '\0' || errno == ERANGE) {
+            fprintf(stderr, "compensate: line %lu: expected one number\n", lineno);
+            return 1;
+        }
+        /* The real-time part: one call per sample, no allocation. */
+        double u = hystcomp_pi_step(&inverse, &state, v);
+        printf("%.17g\n", u);
+    }
+    if (ferror(in)) {
+        fprintf(stderr, "compensate: read error\n");
+        return 1;
+    }
+    if (in != stdin)
+        fclose(in);
+    return 0;
+}
