@@ -1,0 +1,382 @@
+"""The benchmark suite: ``python -m hystcomp.bench``.
+
+Prints two tables, all measured in the same run on the same input:
+
+1. Throughput (samples per second) of every operator through the Python API
+   (the Rust core) and through the C block function, as a fraction of a
+   memory-streaming baseline (``np.multiply(a, 2.0, out=b)`` over an array of
+   the same length: one read and one write of a double per sample, the least a
+   block operator must move), and the same work done by the alternatives a user
+   would otherwise write — a numpy loop over samples vectorised over the plays,
+   a pure-Python loop, numba (when installed) and python-control's
+   ``friction_backlash_nonlinearity`` (the play; a P-I operator is a weighted
+   sum of them) — given as ratios (hystcomp / alternative, so 100x means
+   hystcomp is 100 times faster). Slow alternatives run on a shorter input;
+   every alternative's output is checked against hystcomp's.
+2. Per-step latency (median and 99.9th percentile) of the C step functions,
+   measured by ``examples/c/bench_step.c`` with ``clock_gettime`` over batches;
+   the program is built with cargo and the system C compiler (source checkouts
+   only; otherwise the table is skipped with a note).
+
+Every time is the best of several repeats (the least-disturbed run, as
+``timeit`` advises). Options: ``--quick`` (short inputs, for tests),
+``--no-c`` (skip the C build), ``--json PATH`` (also write the numbers).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+import hystcomp
+
+SEED_PI = dict(n=8, rho=0.0919, lam=0.0211, delta=-6.2904, g0=0.7938, g1=0.0295)
+"""Seed 002's forward P-I model (n = 8), the model of every P-I row."""
+
+
+def _input(n: int) -> np.ndarray:
+    """A decaying sine of a few periods in volts: every play switches often."""
+    t = np.arange(n) / n
+    return 2.0 * (1.0 - 0.5 * t) * np.sin(2 * np.pi * 37.0 * t)
+
+
+def _best_time(fn: Callable[[], object], repeats: int) -> float:
+    fn()  # warm up (and compile, for numba)
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _rate(fn: Callable[[], object], samples: int, repeats: int) -> float:
+    return samples / _best_time(fn, repeats)
+
+
+# --- the alternatives -------------------------------------------------------
+
+
+def _pi_numpy(thr, w, k, g0, g1, offset, u):
+    """Loop over samples in Python, each step vectorised over the plays."""
+    p = np.zeros_like(thr)
+    out = np.empty_like(u)
+    for i, x in enumerate(u):
+        f = g0 * x + g1
+        np.maximum(f - thr, np.minimum(f + thr, p), out=p)
+        out[i] = offset + k * f + w @ p
+    return out
+
+
+def _pi_python(thr, w, k, g0, g1, offset, u):
+    """Pure Python: floats and lists."""
+    thr, w = list(map(float, thr)), list(map(float, w))
+    p = [0.0] * len(thr)
+    n = len(thr)
+    out = []
+    for x in u.tolist():
+        f = g0 * x + g1
+        v = offset + k * f
+        for j in range(n):
+            r = thr[j]
+            q = p[j]
+            if q > f + r:
+                q = f + r
+            if q < f - r:
+                q = f - r
+            p[j] = q
+            v += w[j] * q
+        out.append(v)
+    return np.array(out)
+
+
+def _pi_control(thr, w, k, g0, g1, offset, u):
+    """python-control: one friction_backlash_nonlinearity (a play) per threshold."""
+    import control
+
+    plays = [control.friction_backlash_nonlinearity(2.0 * r) for r in thr]
+    wl = list(map(float, w))
+    out = []
+    for x in u.tolist():
+        f = g0 * x + g1
+        out.append(offset + k * f + sum(wj * pl(f) for wj, pl in zip(wl, plays, strict=True)))
+    return np.array(out)
+
+
+def _numba_pi():
+    try:
+        import numba
+    except ImportError:
+        return None
+
+    @numba.njit(cache=False, fastmath=False)
+    def pi(thr, w, k, g0, g1, offset, u):
+        n = thr.shape[0]
+        p = np.zeros(n)
+        out = np.empty_like(u)
+        for i in range(u.shape[0]):
+            f = g0 * u[i] + g1
+            v = offset + k * f
+            for j in range(n):
+                q = min(f + thr[j], p[j])
+                q = max(f - thr[j], q)
+                p[j] = q
+                v += w[j] * q
+            out[i] = v
+        return out
+
+    return pi
+
+
+# --- the cases --------------------------------------------------------------
+
+
+@dataclass
+class Case:
+    """One row: a hystcomp operator and the same work done other ways."""
+
+    name: str
+    c_name: str | None
+    run: Callable[[np.ndarray], np.ndarray]
+    input: np.ndarray
+    # name -> (function of an input array, how many samples it gets)
+    peers: dict[str, tuple[Callable[[np.ndarray], np.ndarray], int]] = field(default_factory=dict)
+    notes: dict[str, str] = field(default_factory=dict)
+
+
+def _pi_like(name, c_name, op, u, short, numba_pi, control_ok):
+    thr, w = np.asarray(op.thresholds), np.asarray(op.weights)
+    args = (thr, w, op.k, op.g0, op.g1, getattr(op, "offset", 0.0))
+    case = Case(name, c_name, op.simulate, u)
+    case.peers["numpy"] = (lambda x: _pi_numpy(*args, x), short)
+    case.peers["python"] = (lambda x: _pi_python(*args, x), short)
+    if numba_pi is not None:
+        case.peers["numba"] = (lambda x: numba_pi(*args, x), u.size)
+    if control_ok:
+        case.peers["python-control"] = (lambda x: _pi_control(*args, x), short)
+    return case
+
+
+def cases(n: int, short: int) -> list[Case]:
+    """Every benchmarked operator present in this hystcomp."""
+    u = _input(n)
+    numba_pi = _numba_pi()
+    try:
+        import control  # noqa: F401
+
+        control_ok = True
+    except ImportError:
+        control_ok = False
+    out: list[Case] = []
+
+    play = hystcomp.Play(0.5)
+    as_pi = (np.array([0.5]), np.array([1.0]), 0.0, 1.0, 0.0, 0.0)
+    c = Case("play r=0.5", "play", play.simulate, u)
+    c.peers["python"] = (lambda x: _pi_python(*as_pi, x), short)
+    if numba_pi is not None:
+        c.peers["numba"] = (lambda x: numba_pi(*as_pi, x), n)
+    if control_ok:
+        c.peers["python-control"] = (lambda x: _pi_control(*as_pi, x), short)
+    c.notes["numpy"] = "one play: nothing to vectorise"
+    out.append(c)
+
+    pi = hystcomp.PrandtlIshlinskii.exponential(**SEED_PI)
+    v = pi.simulate(u)
+    out.append(_pi_like("P-I n=8", "pi_n8", pi, u, short, numba_pi, control_ok))
+    out.append(
+        _pi_like("P-I exact inverse n=8", "pi_inverse_n8", pi.inverse(), v, short, numba_pi,
+                 control_ok)
+    )
+    ip = hystcomp.InversePlay.exponential(
+        n=8, rho=SEED_PI["rho"], lam=SEED_PI["lam"], delta=SEED_PI["delta"], k=1.26
+    )
+    out.append(
+        _pi_like("inverse-play n=8", "inverse_play_n8", ip.as_prandtl_ishlinskii(), v, short,
+                 numba_pi, control_ok)
+    )
+    out[-1].run = ip.simulate
+    return out
+
+
+# --- the C latency program --------------------------------------------------
+
+
+def _repo_root() -> Path | None:
+    root = Path(hystcomp.__file__).resolve().parents[2]
+    if (root / "examples" / "c" / "bench_step.c").is_file() and (root / "Cargo.toml").is_file():
+        return root
+    return None
+
+
+def c_bench(quick: bool) -> tuple[dict[str, tuple[float, float, float]], str]:
+    """Build and run examples/c/bench_step.c: name -> (median ns, p99.9 ns,
+    block samples/s), or ({}, reason) when it cannot be built here."""
+    root = _repo_root()
+    if root is None:
+        return {}, "C latency skipped: not a source checkout (examples/c/bench_step.c missing)"
+    cc = next((shutil.which(c) for c in (os.environ.get("CC"), "cc", "gcc", "clang")
+               if c and shutil.which(c)), None)
+    if cc is None:
+        return {}, "C latency skipped: no C compiler ($CC, cc, gcc, clang)"
+    if shutil.which("cargo") is None:
+        return {}, "C latency skipped: cargo not found"
+    target = Path(os.environ.get("CARGO_TARGET_DIR", root / "target"))
+    subprocess.run(["cargo", "build", "--release", "-q", "-p", "hystcomp-capi"], cwd=root,
+                   check=True)
+    exe = target / "c" / "bench_step"
+    exe.parent.mkdir(parents=True, exist_ok=True)
+    subprocess.run(
+        [cc, "-std=c99", "-O2", f"-I{root / 'crates' / 'hystcomp-capi' / 'include'}",
+         str(root / "examples" / "c" / "bench_step.c"),
+         str(target / "release" / "libhystcomp_capi.a"), "-lpthread", "-ldl", "-lm",
+         "-o", str(exe)],
+        check=True,
+    )
+    args = [str(exe)] + (["2000"] if quick else [])
+    proc = subprocess.run(args, capture_output=True, text=True, check=True)
+    res = {}
+    for line in proc.stdout.splitlines()[1:]:
+        name, med, p999, blk = line.split("\t")
+        res[name] = (float(med), float(p999), float(blk))
+    return res, f"C: {cc}, -O2, linked against the release static library"
+
+
+# --- the report -------------------------------------------------------------
+
+
+def _fmt_rate(x: float) -> str:
+    return f"{x / 1e6:,.1f} M" if x >= 1e6 else f"{x / 1e3:,.1f} k"
+
+
+def _machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} logical CPUs, Python {platform.python_version()}"
+
+
+def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) -> dict:
+    """Run the suite; returns the numbers (and prints nothing)."""
+    n = 1 << 14 if quick else 1 << 20
+    short = 1000 if quick else 20000
+    repeats = repeats or (3 if quick else 7)
+    a = _input(n)
+    b = np.empty_like(a)
+    stream = _rate(lambda: np.multiply(a, 2.0, out=b), n, repeats * 3)
+    rows = []
+    for case in cases(n, short):
+        want = case.run(case.input)
+        row = {"name": case.name, "c_name": case.c_name,
+               "hystcomp": _rate(lambda c=case: c.run(c.input), n, repeats), "peers": {},
+               "notes": dict(case.notes)}
+        for peer, (fn, m) in case.peers.items():
+            x = case.input[:m]
+            got = fn(x)
+            if not np.allclose(got, want[:m], rtol=0, atol=1e-9):
+                raise AssertionError(f"{case.name}: {peer} disagrees with hystcomp")
+            r = repeats if m == n else max(1, repeats // 3)
+            row["peers"][peer] = _rate(lambda f=fn, x=x: f(x), m, r)
+        rows.append(row)
+    c_res, c_note = c_bench(quick) if with_c else ({}, "C latency skipped (--no-c)")
+    try:
+        import numba  # noqa: F401
+
+        numba_note = None
+    except ImportError:
+        numba_note = "numba not installed: its column is empty (pip install numba)"
+    return {"machine": _machine(), "samples": n, "short_samples": short, "repeats": repeats,
+            "streaming": stream, "rows": rows, "c": c_res, "c_note": c_note,
+            "numba_note": numba_note}
+
+
+PEERS = ("numpy", "python", "numba", "python-control")
+
+
+def report(res: dict) -> str:
+    """The tables as Markdown-compatible text."""
+    lines = []
+    n, stream = res["samples"], res["streaming"]
+    lines.append(f"hystcomp {hystcomp.__version__} benchmark — {res['machine']}")
+    lines.append(
+        f"input: {n:,} samples (alternatives marked * on {res['short_samples']:,}); "
+        f"best of {res['repeats']} runs"
+    )
+    lines.append(
+        f"streaming baseline np.multiply(a, 2.0, out=b): {_fmt_rate(stream)}samples/s "
+        f"({stream * 16 / 1e9:.1f} GB/s read+write)"
+    )
+    lines.append("")
+    head = ["operator", "hystcomp (Python)", "of stream", "C block", "of stream"]
+    head += [f"vs {p}" for p in PEERS]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "|".join("---" for _ in head) + "|")
+    for row in res["rows"]:
+        h = row["hystcomp"]
+        cblk = res["c"].get(row["c_name"] or "", (None, None, None))[2]
+        cells = [row["name"], f"{_fmt_rate(h)}/s", f"{h / stream:.2f}",
+                 f"{_fmt_rate(cblk)}/s" if cblk else "—",
+                 f"{cblk / stream:.2f}" if cblk else "—"]
+        for p in PEERS:
+            if p in row["peers"]:
+                star = "*" if p != "numba" else ""
+                ratio = h / row["peers"][p]
+                cells.append(f"{ratio:,.0f}x{star}" if ratio >= 10 else f"{ratio:.2f}x{star}")
+            else:
+                cells.append("—")
+        lines.append("| " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append("Alternatives' own throughput (samples/s): " + "; ".join(
+        f"{row['name']}: " + ", ".join(f"{p} {_fmt_rate(r)}" for p, r in row["peers"].items())
+        for row in res["rows"]))
+    for row in res["rows"]:
+        for p, note in row["notes"].items():
+            lines.append(f"{row['name']}, {p}: {note}")
+    if res["numba_note"]:
+        lines.append(res["numba_note"])
+    lines.append("")
+    if res["c"]:
+        lines.append("C step latency (examples/c/bench_step.c; batches of 64 steps timed with "
+                     "clock_gettime)")
+        lines.append("")
+        lines.append("| step function | median | p99.9 |")
+        lines.append("|---|---|---|")
+        for name, (med, p999, _) in res["c"].items():
+            lines.append(f"| {name} | {med:.1f} ns | {p999:.1f} ns |")
+    lines.append(res["c_note"])
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hystcomp.bench", description=__doc__.split(
+        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="short inputs (a smoke run)")
+    ap.add_argument("--no-c", action="store_true", help="skip building and timing the C ABI")
+    ap.add_argument("--repeats", type=int, default=None, help="runs per measurement (best kept)")
+    ap.add_argument("--json", metavar="PATH", help="also write the numbers as JSON")
+    args = ap.parse_args(argv)
+    res = run(quick=args.quick, with_c=not args.no_c, repeats=args.repeats)
+    print(report(res))
+    if args.json:
+        Path(args.json).write_text(json.dumps(res, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
