@@ -1,42 +1,50 @@
 # hystcomp developer targets. `make help` lists them.
-CARGO_TARGET_DIR ?= $(CURDIR)/target
-export CARGO_TARGET_DIR
-PYTHON ?= python
+PY ?= python
 CC ?= cc
-CAPI_INCLUDE := crates/hystcomp-capi/include
-CAPI_LIB := $(CARGO_TARGET_DIR)/release/libhystcomp_capi.a
-C_LIBS := -lpthread -ldl -lm
+TARGET := $(or $(CARGO_TARGET_DIR),target)
 
-.PHONY: help build test lint header capi examples bench bench-rust
+.PHONY: help build dev test lint fmt bench bench-rust header capi examples clean
 
 help: ## list the targets
-	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | sed 's/:.*## /\t/'
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
 
-build: ## build and install the Python package (Rust core included) in the active environment
-	$(PYTHON) -m pip install -e .
+build: ## build and install hystcomp (Rust core + Python package) into the active environment
+	$(PY) -m pip install ".[test]"
 
-test: ## run the Rust and Python test suites
-	cargo test --workspace
-	$(PYTHON) -m pytest
+dev: ## editable install for development (rebuild after Rust changes)
+	$(PY) -m pip install -e ".[test]"
 
-lint: ## cargo fmt --check, clippy with warnings as errors, ruff
-	cargo fmt --all -- --check
+test: ## run every test: Python, the Rust suite, fmt, clippy and ruff (same as `pytest`)
+	$(PY) -m pytest
+
+lint: ## cargo fmt --check, clippy -D warnings, ruff
+	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	$(PYTHON) -m ruff check python tests
+	ruff check python tests
+	ruff format --check python tests
 
-header: ## regenerate the committed C header crates/hystcomp-capi/include/hystcomp.h
-	HYSTCOMP_BLESS_HEADER=1 cargo test -q -p hystcomp-capi --test header
+fmt: ## format Rust and Python sources
+	cargo fmt --all
+	ruff format python tests
+	ruff check --fix python tests
 
-capi: ## build the C library (static and shared) in release mode
-	cargo build --release -p hystcomp-capi
-
-examples: capi ## build the C examples into $(CARGO_TARGET_DIR)/c
-	mkdir -p $(CARGO_TARGET_DIR)/c
-	$(CC) -std=c99 -O2 -Wall -Wextra -I$(CAPI_INCLUDE) examples/c/compensate.c $(CAPI_LIB) $(C_LIBS) -o $(CARGO_TARGET_DIR)/c/compensate
-	$(CC) -std=c99 -O2 -Wall -Wextra -I$(CAPI_INCLUDE) examples/c/bench_step.c $(CAPI_LIB) $(C_LIBS) -o $(CARGO_TARGET_DIR)/c/bench_step
-
-bench: ## the benchmark suite: throughput table, ratios to numpy/numba/python-control, C step latency
-	$(PYTHON) -m hystcomp.bench
+bench: ## benchmark suite: throughput vs streaming/numpy/numba/python-control, C step latency (docs/performance.md)
+	$(PY) -m hystcomp.bench
 
 bench-rust: ## criterion benchmarks of the Rust core
 	cargo bench -p hystcomp --bench operators
+
+capi: ## build the C library (static and shared, release) for crates/hystcomp-capi/include/hystcomp.h
+	cargo build --release -p hystcomp-capi
+
+examples: capi ## build the C examples into $(CARGO_TARGET_DIR)/c (default target/c)
+	mkdir -p $(TARGET)/c
+	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/compensate.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/compensate
+	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/bench_step.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/bench_step
+
+header: ## regenerate the committed C header with cbindgen
+	cargo test -p hystcomp-capi --test header -- --ignored regenerate
+
+clean: ## remove build products
+	cargo clean
+	rm -rf build dist .pytest_cache .ruff_cache .hypothesis

@@ -1,11 +1,10 @@
 //! The committed C header must equal a fresh cbindgen generation.
 //!
-//! `HYSTCOMP_BLESS_HEADER=1 cargo test -p hystcomp-capi --test header`
-//! (`make header`) rewrites it.
-use std::path::Path;
+//! `make header` (`cargo test -p hystcomp-capi --test header -- --ignored
+//! regenerate`) rewrites it.
+use std::path::{Path, PathBuf};
 
-#[test]
-fn committed_header_is_fresh() {
+fn generate() -> Vec<u8> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
     let config = cbindgen::Config::from_file(dir.join("cbindgen.toml")).expect("cbindgen.toml");
     let bindings = cbindgen::Builder::new()
@@ -15,14 +14,25 @@ fn committed_header_is_fresh() {
         .expect("cbindgen could not generate the header");
     let mut fresh = Vec::new();
     bindings.write(&mut fresh);
-    let path = dir.join("include/hystcomp.h");
-    if std::env::var_os("HYSTCOMP_BLESS_HEADER").is_some() {
-        std::fs::write(&path, &fresh).expect("write include/hystcomp.h");
-        return;
-    }
-    let committed = std::fs::read(&path).unwrap_or_default();
+    fresh
+}
+
+fn header_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("include/hystcomp.h")
+}
+
+#[test]
+fn committed_header_is_fresh() {
+    let committed = std::fs::read(header_path()).unwrap_or_default();
     assert!(
-        committed == fresh,
+        committed == generate(),
         "include/hystcomp.h is stale: run `make header` and commit the result"
     );
+}
+
+/// Not a check: rewrites the committed header (`make header`).
+#[test]
+#[ignore]
+fn regenerate() {
+    std::fs::write(header_path(), generate()).expect("write include/hystcomp.h");
 }

@@ -17,7 +17,8 @@
 //! the P-I operator with thresholds `r'_i = phi(r_i)` and weights
 //! `k' = 1/k`, `w'_i = 1/a_i - 1/a_{i-1}` (`a_{-1} = k`), started from its virgin
 //! state (Brokate & Sprekels 1996, sec. 2.3; Kuhnen 2003). A play with
-//! `r_0 = 0` is the identity and is folded into `k` first. The input and output
+//! `r_0 = 0` is the identity and is folded into `k` first (the inverse keeps a
+//! zero-weight play at threshold 0 in its place, so both have `n` plays). The input and output
 //! affine maps are inverted around it: `u = (f - g1)/g0` and `f` is fed
 //! `v - offset`; a negative `g0` is moved into the inverse's input map with the
 //! plays' odd symmetry `P_r[-x] = -P_r[x]` (from the virgin state), so the inverse
@@ -170,8 +171,8 @@ impl PrandtlIshlinskii {
 /// `n` elements of the output slices.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InverseParts {
-    /// Number of plays of the inverse (`n` or `n - 1` when a zero threshold was
-    /// folded into `k`).
+    /// Number of plays of the inverse: `n`, as the forward operator (a folded
+    /// zero-threshold play leaves a zero-weight play at threshold 0).
     pub n: usize,
     /// Linear gain `k'`.
     pub k: f64,
@@ -258,16 +259,22 @@ impl PrandtlIshlinskiiRef<'_> {
         if k <= 0.0 {
             return Err(Error::NoInverse("slopes"));
         }
-        let n = thr.len();
+        let n = self.thresholds.len();
         if thresholds_out.len() < n || weights_out.len() < n {
             return Err(Error::TooLarge("thresholds"));
+        }
+        // Keep the play count: the folded identity play becomes a zero-weight play.
+        let first = n - thr.len();
+        if first == 1 {
+            thresholds_out[0] = 0.0;
+            weights_out[0] = 0.0;
         }
         let s = 1.0 / self.g0.abs();
         let sign = self.g0.signum();
         let mut slope_prev = k;
         let mut phi = 0.0; // phi(r_{i-1})
         let mut r_prev = 0.0;
-        for (i, (&r, &w)) in thr.iter().zip(wts).enumerate() {
+        for (i, (&r, &w)) in (first..).zip(thr.iter().zip(wts)) {
             phi += slope_prev * (r - r_prev);
             let slope = slope_prev + w;
             if slope <= 0.0 || !slope.is_finite() {
@@ -299,12 +306,13 @@ impl PrandtlIshlinskiiRef<'_> {
     #[inline]
     pub fn step(&self, state: &mut [f64], u: f64) -> f64 {
         let f = self.g0 * u + self.g1;
-        let mut v = self.offset + self.k * f;
+        // Same summation order as the block paths, so step and block agree bit for bit.
+        let mut acc = 0.0;
         for ((p, &r), &w) in state.iter_mut().zip(self.thresholds).zip(self.weights) {
             *p = play(r, f, *p);
-            v += w * *p;
+            acc += w * *p;
         }
-        v
+        self.offset + self.k * f + acc
     }
 
     /// A block of samples (as [`Operator::step_block`]), with a fixed-size fast
@@ -425,19 +433,8 @@ fn block_fixed<const N: usize>(
             p[j] = play_fast(r[j], f, p[j]);
             acc[j] = w[j] * p[j];
         }
-        // Pairwise sum: a short dependency chain that stays in vector registers.
-        let mut m = N;
-        while m > 1 {
-            let half = m / 2;
-            for j in 0..half {
-                acc[j] += acc[j + half];
-            }
-            if m % 2 == 1 {
-                acc[0] += acc[m - 1];
-            }
-            m = half;
-        }
-        *y = offset + k * f + if N > 0 { acc[0] } else { 0.0 };
+        // Sequential sum, as step(): step and block agree bit for bit.
+        *y = offset + k * f + acc.iter().fold(0.0, |a, &b| a + b);
     }
     *state = p;
 }
