@@ -305,8 +305,18 @@ impl PrandtlIshlinskiiRef<'_> {
     /// threshold.
     #[inline]
     pub fn step(&self, state: &mut [f64], u: f64) -> f64 {
+        if let (Ok(s), Ok(r), Ok(w)) = (
+            <&mut [f64; 8]>::try_from(&mut *state),
+            <&[f64; 8]>::try_from(self.thresholds),
+            <&[f64; 8]>::try_from(self.weights),
+        ) {
+            // n = 8 runs the block path's code, so step and block agree bit for bit.
+            let mut y = [0.0];
+            block_fixed(s, r, w, self.k, self.g0, self.g1, self.offset, &[u], &mut y);
+            return y[0];
+        }
         let f = self.g0 * u + self.g1;
-        // Same summation order as the block paths, so step and block agree bit for bit.
+        // Same summation order as the block path for n != 8 (which calls this).
         let mut acc = 0.0;
         for ((p, &r), &w) in state.iter_mut().zip(self.thresholds).zip(self.weights) {
             *p = play(r, f, *p);
@@ -433,8 +443,20 @@ fn block_fixed<const N: usize>(
             p[j] = play_fast(r[j], f, p[j]);
             acc[j] = w[j] * p[j];
         }
-        // Sequential sum, as step(): step and block agree bit for bit.
-        *y = offset + k * f + acc.iter().fold(0.0, |a, &b| a + b);
+        // Pairwise sum: a short dependency chain that stays in vector registers
+        // (step() runs this same code for n = 8, so the two agree bit for bit).
+        let mut m = N;
+        while m > 1 {
+            let half = m / 2;
+            for j in 0..half {
+                acc[j] += acc[j + half];
+            }
+            if m % 2 == 1 {
+                acc[0] += acc[m - 1];
+            }
+            m = half;
+        }
+        *y = offset + k * f + if N > 0 { acc[0] } else { 0.0 };
     }
     *state = p;
 }
@@ -563,6 +585,18 @@ mod tests {
             for (a, b) in u.iter().zip(&fwd) {
                 prop_assert!((a - b).abs() <= 1e-9 * scale);
             }
+        }
+
+        #[test]
+        fn block_equals_steps_bitwise_n8(gaps in prop::collection::vec(0.01f64..1.0, 8),
+                                         w in prop::collection::vec(-0.2f64..1.0, 8),
+                                         u in prop::collection::vec(-3.0f64..3.0, 1..200)) {
+            let thr: Vec<f64> = gaps.iter().scan(0.0, |r, g| { *r += g; Some(*r) }).collect();
+            let op = PrandtlIshlinskii::new(thr, w, 0.7, 1.1, 0.05, -0.2).unwrap();
+            let mut s = alloc::vec![0.0; 8];
+            let stepped: Vec<f64> = u.iter().map(|&x| op.step(&mut s, x)).collect();
+            let block = run(&op, &u);
+            prop_assert_eq!(stepped, block);
         }
 
         #[test]
