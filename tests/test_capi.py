@@ -57,8 +57,22 @@ def capi_lib() -> Path:
 
 
 def build_c(cc: str, lib: Path, source: Path, out: Path) -> Path:
-    cmd = [cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{INCLUDE}",
-           str(source), str(lib), "-lpthread", "-ldl", "-lm", "-o", str(out)]
+    cmd = [
+        cc,
+        "-std=c99",
+        "-O2",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        f"-I{INCLUDE}",
+        str(source),
+        str(lib),
+        "-lpthread",
+        "-ldl",
+        "-lm",
+        "-o",
+        str(out),
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
     return out
@@ -86,16 +100,25 @@ def run(exe: Path, model: Path, v: np.ndarray, tmp_path: Path, via_stdin: bool =
 
 
 def seed_models():
-    yield "seed002_n8", hystcomp.PrandtlIshlinskii.exponential(
-        n=8, rho=0.0919, lam=0.0211, delta=-6.2904, g0=0.7938, g1=0.0295
+    yield (
+        "seed002_n8",
+        hystcomp.PrandtlIshlinskii.exponential(
+            n=8, rho=0.0919, lam=0.0211, delta=-6.2904, g0=0.7938, g1=0.0295
+        ),
     )
     rng = np.random.default_rng(7)
     thr = np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 0.3, 4))])
-    yield "free_n5_negative_g0", hystcomp.PrandtlIshlinskii(
-        thr, rng.uniform(0.05, 0.6, 5), k=0.7, g0=-1.3, g1=0.1, offset=-0.25
+    yield (
+        "free_n5_negative_g0",
+        hystcomp.PrandtlIshlinskii(
+            thr, rng.uniform(0.05, 0.6, 5), k=0.7, g0=-1.3, g1=0.1, offset=-0.25
+        ),
     )
-    yield "n32", hystcomp.PrandtlIshlinskii.exponential(
-        n=32, rho=0.05, lam=0.3, delta=1.0, k=0.9, g0=1.1, g1=-0.05
+    yield (
+        "n32",
+        hystcomp.PrandtlIshlinskii.exponential(
+            n=32, rho=0.05, lam=0.3, delta=1.0, k=0.9, g0=1.1, g1=-0.05
+        ),
     )
 
 
@@ -131,8 +154,10 @@ def test_compensate_reports_errors(compensate, tmp_path):
     assert "HYSTCOMP_RESULT_NO_INVERSE" in proc.stderr and "slopes" in proc.stderr
     # A duplicated key is refused, not silently resolved.
     dup = tmp_path / "dup.json"
-    dup.write_text('{"schema": 1, "kind": "PrandtlIshlinskii", "params": '
-                   '{"thresholds": [0.1], "weights": [1.0], "k": 1.0, "k": 2.0}}')
+    dup.write_text(
+        '{"schema": 1, "kind": "PrandtlIshlinskii", "params": '
+        '{"thresholds": [0.1], "weights": [1.0], "k": 1.0, "k": 2.0}}'
+    )
     proc = run(compensate, dup, [0.1], tmp_path)
     assert proc.returncode == 1
     assert "HYSTCOMP_RESULT_PARSE_ERROR" in proc.stderr and "duplicated key" in proc.stderr
@@ -142,8 +167,9 @@ def test_compensate_reports_errors(compensate, tmp_path):
     assert proc.returncode == 1 and "HYSTCOMP_RESULT_WRONG_KIND" in proc.stderr
     # Garbage in the trajectory.
     good = hystcomp.save(hystcomp.PrandtlIshlinskii([0.1], [0.5]), tmp_path / "good.json")
-    proc = subprocess.run([str(compensate), str(good)], input="0.5\nabc\n",
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [str(compensate), str(good)], input="0.5\nabc\n", capture_output=True, text=True
+    )
     assert proc.returncode == 1 and "line 2" in proc.stderr
 
 
@@ -155,21 +181,45 @@ def test_header_compiles_cleanly(cc, lang, tmp_path):
     src = tmp_path / ("h.c" if lang == "c" else "h.cpp")
     src.write_text('#include "hystcomp.h"\nint main(void) { return HYSTCOMP_RESULT_OK; }\n')
     std = "-std=c99" if lang == "c" else "-std=c++11"
-    proc = subprocess.run([compiler, std, "-Wall", "-Wextra", "-pedantic", "-Werror",
-                           f"-I{INCLUDE}", "-fsyntax-only", str(src)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            compiler,
+            std,
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            f"-I{INCLUDE}",
+            "-fsyntax-only",
+            str(src),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr
 
 
-@pytest.mark.skipif(sys.platform != "linux" or shutil.which("valgrind") is None,
-                    reason="valgrind is only used on Linux when installed")
+@pytest.mark.skipif(
+    sys.platform != "linux" or shutil.which("valgrind") is None,
+    reason="valgrind is only used on Linux when installed",
+)
 def test_compensate_is_clean_under_valgrind(compensate, tmp_path):
     model = hystcomp.PrandtlIshlinskii.exponential(n=8, rho=0.1, lam=0.2, delta=1.0)
     path = hystcomp.save(model, tmp_path / "m.json")
     traj = tmp_path / "t.txt"
     traj.write_text("\n".join(repr(float(x)) for x in trajectory(200)) + "\n")
-    proc = subprocess.run(["valgrind", "--error-exitcode=3", "--leak-check=full",
-                           "--errors-for-leak-kinds=definite", "-q",
-                           str(compensate), str(path), str(traj)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            "valgrind",
+            "--error-exitcode=3",
+            "--leak-check=full",
+            "--errors-for-leak-kinds=definite",
+            "-q",
+            str(compensate),
+            str(path),
+            str(traj),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 0, proc.stderr

@@ -196,15 +196,23 @@ def cases(n: int, short: int) -> list[Case]:
     v = pi.simulate(u)
     out.append(_pi_like("P-I n=8", "pi_n8", pi, u, short, numba_pi, control_ok))
     out.append(
-        _pi_like("P-I exact inverse n=8", "pi_inverse_n8", pi.inverse(), v, short, numba_pi,
-                 control_ok)
+        _pi_like(
+            "P-I exact inverse n=8", "pi_inverse_n8", pi.inverse(), v, short, numba_pi, control_ok
+        )
     )
     ip = hystcomp.InversePlay.exponential(
         n=8, rho=SEED_PI["rho"], lam=SEED_PI["lam"], delta=SEED_PI["delta"], k=1.26
     )
     out.append(
-        _pi_like("inverse-play n=8", "inverse_play_n8", ip.as_prandtl_ishlinskii(), v, short,
-                 numba_pi, control_ok)
+        _pi_like(
+            "inverse-play n=8",
+            "inverse_play_n8",
+            ip.as_prandtl_ishlinskii(),
+            v,
+            short,
+            numba_pi,
+            control_ok,
+        )
     )
     out[-1].run = ip.simulate
     return out
@@ -226,22 +234,38 @@ def c_bench(quick: bool) -> tuple[dict[str, tuple[float, float, float]], str]:
     root = _repo_root()
     if root is None:
         return {}, "C latency skipped: not a source checkout (examples/c/bench_step.c missing)"
-    cc = next((shutil.which(c) for c in (os.environ.get("CC"), "cc", "gcc", "clang")
-               if c and shutil.which(c)), None)
+    cc = next(
+        (
+            shutil.which(c)
+            for c in (os.environ.get("CC"), "cc", "gcc", "clang")
+            if c and shutil.which(c)
+        ),
+        None,
+    )
     if cc is None:
         return {}, "C latency skipped: no C compiler ($CC, cc, gcc, clang)"
     if shutil.which("cargo") is None:
         return {}, "C latency skipped: cargo not found"
     target = Path(os.environ.get("CARGO_TARGET_DIR", root / "target"))
-    subprocess.run(["cargo", "build", "--release", "-q", "-p", "hystcomp-capi"], cwd=root,
-                   check=True)
+    subprocess.run(
+        ["cargo", "build", "--release", "-q", "-p", "hystcomp-capi"], cwd=root, check=True
+    )
     exe = target / "c" / "bench_step"
     exe.parent.mkdir(parents=True, exist_ok=True)
     subprocess.run(
-        [cc, "-std=c99", "-O2", f"-I{root / 'crates' / 'hystcomp-capi' / 'include'}",
-         str(root / "examples" / "c" / "bench_step.c"),
-         str(target / "release" / "libhystcomp_capi.a"), "-lpthread", "-ldl", "-lm",
-         "-o", str(exe)],
+        [
+            cc,
+            "-std=c99",
+            "-O2",
+            f"-I{root / 'crates' / 'hystcomp-capi' / 'include'}",
+            str(root / "examples" / "c" / "bench_step.c"),
+            str(target / "release" / "libhystcomp_capi.a"),
+            "-lpthread",
+            "-ldl",
+            "-lm",
+            "-o",
+            str(exe),
+        ],
         check=True,
     )
     args = [str(exe)] + (["2000"] if quick else [])
@@ -283,9 +307,13 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
     rows = []
     for case in cases(n, short):
         want = case.run(case.input)
-        row = {"name": case.name, "c_name": case.c_name,
-               "hystcomp": _rate(lambda c=case: c.run(c.input), n, repeats), "peers": {},
-               "notes": dict(case.notes)}
+        row = {
+            "name": case.name,
+            "c_name": case.c_name,
+            "hystcomp": _rate(lambda c=case: c.run(c.input), n, repeats),
+            "peers": {},
+            "notes": dict(case.notes),
+        }
         for peer, (fn, m) in case.peers.items():
             x = case.input[:m]
             got = fn(x)
@@ -301,9 +329,17 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
         numba_note = None
     except ImportError:
         numba_note = "numba not installed: its column is empty (pip install numba)"
-    return {"machine": _machine(), "samples": n, "short_samples": short, "repeats": repeats,
-            "streaming": stream, "rows": rows, "c": c_res, "c_note": c_note,
-            "numba_note": numba_note}
+    return {
+        "machine": _machine(),
+        "samples": n,
+        "short_samples": short,
+        "repeats": repeats,
+        "streaming": stream,
+        "rows": rows,
+        "c": c_res,
+        "c_note": c_note,
+        "numba_note": numba_note,
+    }
 
 
 PEERS = ("numpy", "python", "numba", "python-control")
@@ -330,9 +366,13 @@ def report(res: dict) -> str:
     for row in res["rows"]:
         h = row["hystcomp"]
         cblk = res["c"].get(row["c_name"] or "", (None, None, None))[2]
-        cells = [row["name"], f"{_fmt_rate(h)}/s", f"{h / stream:.2f}",
-                 f"{_fmt_rate(cblk)}/s" if cblk else "—",
-                 f"{cblk / stream:.2f}" if cblk else "—"]
+        cells = [
+            row["name"],
+            f"{_fmt_rate(h)}/s",
+            f"{h / stream:.2f}",
+            f"{_fmt_rate(cblk)}/s" if cblk else "—",
+            f"{cblk / stream:.2f}" if cblk else "—",
+        ]
         for p in PEERS:
             if p in row["peers"]:
                 star = "*" if p != "numba" else ""
@@ -342,9 +382,13 @@ def report(res: dict) -> str:
                 cells.append("—")
         lines.append("| " + " | ".join(cells) + " |")
     lines.append("")
-    lines.append("Alternatives' own throughput (samples/s): " + "; ".join(
-        f"{row['name']}: " + ", ".join(f"{p} {_fmt_rate(r)}" for p, r in row["peers"].items())
-        for row in res["rows"]))
+    lines.append(
+        "Alternatives' own throughput (samples/s): "
+        + "; ".join(
+            f"{row['name']}: " + ", ".join(f"{p} {_fmt_rate(r)}" for p, r in row["peers"].items())
+            for row in res["rows"]
+        )
+    )
     for row in res["rows"]:
         for p, note in row["notes"].items():
             lines.append(f"{row['name']}, {p}: {note}")
@@ -352,8 +396,9 @@ def report(res: dict) -> str:
         lines.append(res["numba_note"])
     lines.append("")
     if res["c"]:
-        lines.append("C step latency (examples/c/bench_step.c; batches of 64 steps timed with "
-                     "clock_gettime)")
+        lines.append(
+            "C step latency (examples/c/bench_step.c; batches of 64 steps timed with clock_gettime)"
+        )
         lines.append("")
         lines.append("| step function | median | p99.9 |")
         lines.append("|---|---|---|")
@@ -364,8 +409,11 @@ def report(res: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m hystcomp.bench", description=__doc__.split(
-        "\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(
+        prog="python -m hystcomp.bench",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ap.add_argument("--quick", action="store_true", help="short inputs (a smoke run)")
     ap.add_argument("--no-c", action="store_true", help="skip building and timing the C ABI")
     ap.add_argument("--repeats", type=int, default=None, help="runs per measurement (best kept)")
