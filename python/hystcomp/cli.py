@@ -1,12 +1,13 @@
 """The ``hystcomp`` command line: thin commands over the library's functions.
 
 Every command has ``--help``; bad arguments or unreadable files exit with code 2
-and a one-line message on stderr.
+and a one-line message on stderr. ``--json`` prints machine-readable output.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 
 import numpy as np
@@ -20,8 +21,56 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _cmd_example(args: argparse.Namespace) -> int:
-    """Simulate seed 002's P-I model over a decaying triangle and invert it."""
+class CliError(Exception):
+    """A bad argument found after parsing (exit code 2, one line)."""
+
+
+def _read_signal(path: str, column) -> np.ndarray:
+    """One column of a CSV / text / .mat / .npz file (see hystcomp.load_recording)."""
+    from .identify import load_recording
+
+    col = int(column) if isinstance(column, str) and column.isdigit() else column
+    return load_recording(path, u=col, y=col).u
+
+
+def _write_csv(path: str | None, header: list[str], cols: list[np.ndarray]) -> None:
+    from ._io import atomic_write
+
+    lines = [",".join(header)]
+    lines += [",".join(repr(float(v)) for v in row) for row in zip(*cols, strict=True)]
+    text = "\n".join(lines) + "\n"
+    if path in (None, "-"):
+        sys.stdout.write(text)
+    else:
+        atomic_write(path, text)
+
+
+def _emit(args, data: dict, text: str) -> None:
+    if getattr(args, "json", False):
+        print(json.dumps(data, indent=1, default=float))
+    else:
+        print(text)
+
+
+def _load_model(path: str):
+    from ._io import load
+
+    return load(path)
+
+
+def _cmd_demo(args) -> int:
+    from ._demo import run_demo
+
+    path, _ = run_demo(args.out, quick=args.quick, quiet=args.json)
+    _emit(
+        args,
+        {"report": str(path), "markdown": str(path.with_suffix(".md"))},
+        f"report written to {path} (and {path.with_suffix('.md')})",
+    )
+    return 0
+
+
+def _cmd_example(args) -> int:
     from ._operators import PrandtlIshlinskii
 
     H = PrandtlIshlinskii.exponential(
@@ -36,20 +85,277 @@ def _cmd_example(args: argparse.Namespace) -> int:
     n = cycle.size
     up, down = v[n : n + 501], v[n + 500 : n + 1001][::-1]  # 2nd cycle: rise to +a, fall to 0
     span = v.max() - v.min()
-    print(f"hystcomp {__version__}: seed 002 P-I model, n = {H.n} plays, triangle +-{a:g} V")
-    print(f"  output {v.min():+.4f} .. {v.max():+.4f} (range {span:.4f})")
-    print(f"  loop width at equal input: {100 * np.abs(down - up).max() / span:.2f} % of range")
-    print(f"  exact inverse: max |H^-1[H[u]] - u| = {np.abs(back - u).max():.2e} V")
+    width = 100 * np.abs(down - up).max() / span
+    err = float(np.abs(back - u).max())
+    _emit(
+        args,
+        {"range": float(span), "loop_width_percent": float(width), "inverse_error": err},
+        f"hystcomp {__version__}: seed 002 P-I model, n = {H.n} plays, triangle +-{a:g} V\n"
+        f"  output {v.min():+.4f} .. {v.max():+.4f} (range {span:.4f})\n"
+        f"  loop width at equal input: {width:.2f} % of range\n"
+        f"  exact inverse: max |H^-1[H[u]] - u| = {err:.2e} V",
+    )
     return 0
 
 
+def _cmd_simulate(args) -> int:
+    model = _load_model(args.model)
+    if not hasattr(model, "simulate"):
+        raise CliError(f"MODEL: {args.model} holds a {model.kind}, which cannot simulate")
+    u = _read_signal(args.input, args.column)
+    y = model.simulate(u)
+    if args.json:
+        _emit(args, {"kind": model.kind, "u": u.tolist(), "y": y.tolist()}, "")
+    else:
+        _write_csv(args.output, ["u", "y"], [u, y])
+    return 0
+
+
+def _cmd_compensate(args) -> int:
+    model = _load_model(args.model)
+    if not hasattr(model, "inverse"):
+        raise CliError(f"MODEL: {args.model} holds a {model.kind}, which has no inverse")
+    r = _read_signal(args.reference, args.column)
+    inv = model.inverse()
+    u = inv.simulate(r)
+    pred = model.simulate(u)
+    e = pred - r
+    span = float(np.ptp(r)) or 1.0
+    e_max, e_rms = 100 * np.abs(e).max() / span, 100 * np.sqrt(np.mean(e**2)) / span
+    if args.output:
+        _write_csv(args.output, ["reference", "u", "predicted"], [r, u, pred])
+    data = {
+        "kind": model.kind,
+        "inverse": type(inv).__name__,
+        "e_max": e_max,
+        "e_rms": e_rms,
+        "u_min": float(u.min()),
+        "u_max": float(u.max()),
+    }
+    if args.json and not args.output:
+        data["u"] = u.tolist()
+    text = (
+        f"feedforward input for {r.size} samples: u in [{u.min():.6g}, {u.max():.6g}]\n"
+        f"predicted error: e_max {e_max:.3g} %, e_rms {e_rms:.3g} % of the reference range"
+    )
+    if not args.output and not args.json:
+        _write_csv(None, ["reference", "u", "predicted"], [r, u, pred])
+        print(text, file=sys.stderr)
+        return 0
+    _emit(args, data, text)
+    return 0
+
+
+def _cmd_ilc(args) -> int:
+    from ._ilc import IterativeControl
+    from .stages import HystereticStage, iterative_stage
+    from .studies import desired_trajectories
+
+    if args.model:
+        model = _load_model(args.model)
+        stage = (
+            model
+            if isinstance(model, HystereticStage)
+            else HystereticStage(model, dt=args.dt, noise_rms=args.noise)
+        )
+    else:
+        stage = iterative_stage()
+    if args.trajectory in ("ramp", "sine"):
+        v_d = desired_trajectories(n=args.samples)[args.trajectory]
+    else:
+        v_d = _read_signal(args.trajectory, args.column)
+    rho = args.rho if args.rho is not None else stage.rho_max
+    if rho is None:
+        raise CliError("--rho: the model gives no mu_max; give the learning gain")
+    res = IterativeControl(rho).run(
+        stage, v_d, args.iterations, tol=args.tol, progress=not args.json
+    )
+    if args.output:
+        _write_csv(args.output, ["v_d", "u", "v"], [v_d, res.u, res.v])
+    data = {
+        "rho": rho,
+        "iterations": int(len(res.e_max)),
+        "e_max": list(map(float, res.e_max)),
+        "e_rms": list(map(float, res.e_rms)),
+    }
+    text = "\n".join(
+        [f"iterative control, rho = {rho:.4g}, {len(res.e_max)} trials"]
+        + [
+            f"  trial {k:3d}: e_max {a:7.3f} %  e_rms {b:7.3f} %"
+            for k, (a, b) in enumerate(zip(res.e_max, res.e_rms, strict=True))
+            if k < 3 or k == len(res.e_max) - 1 or k % 10 == 0
+        ]
+    )
+    _emit(args, data, text)
+    return 0
+
+
+def _plant_from_args(args):
+    from ._linear import DiscreteTF
+
+    if args.plant:
+        G = _load_model(args.plant)
+        if hasattr(G, "G"):
+            return G
+        if not isinstance(G, DiscreteTF):
+            raise CliError(f"--plant: expected a DiscreteTF or Cascade model file, got {G.kind}")
+        return G
+    if args.num is None or args.den is None:
+        from .stages import repetitive_stage
+
+        return repetitive_stage().plant
+    return DiscreteTF(args.num, args.den, args.dt)
+
+
+def _cmd_rc(args) -> int:
+    from ._controllers import PID, RepetitiveControl
+    from ._loop import simulate_loop
+    from ._stability import rc_stability
+    from .studies._repetitive import triangle
+
+    plant = _plant_from_args(args)
+    dt = plant.dt
+    pid = PID(args.kp, args.ki, args.kd, dt)
+    period = int(round(1.0 / (args.frequency * dt)))
+    rc = RepetitiveControl.with_cutoff(period, args.k_rc, args.cutoff, dt, m1=args.m1, m2=args.m2)
+    st = rc_stability(plant, pid, rc)
+    r = triangle(args.frequency, args.amplitude, dt, args.periods)
+    res = simulate_loop(plant, r, pid, rc=rc)
+    data = {
+        "k_rc": args.k_rc,
+        "k_rc_max": st.k_rc_max,
+        "k_rc_max_theorem1": st.k_rc_max_theorem1,
+        "phase_ok": bool(st.phase_ok),
+        "binding_frequency": st.binding_frequency,
+        "stable_without_rc": bool(st.stable_without_rc),
+        "ok": bool(st.ok),
+        "e_max": res.e_max,
+        "e_rms": res.e_rms,
+        "convergence_time": res.convergence_time,
+    }
+    text = (
+        f"{st}\n"
+        f"simulation: {args.periods} periods of a {args.frequency:g} Hz triangle: "
+        f"e_max {res.e_max:.3f} %, e_rms {res.e_rms:.3f} %, "
+        f"converged after {res.convergence_time:.3f} s"
+    )
+    _emit(args, data, text)
+    return 0 if st.ok else 1
+
+
+def _cmd_fit(args) -> int:
+    from . import identify
+    from ._io import save
+
+    rec = identify.load_recording(args.recording, u=args.u, y=args.y, dt=args.dt)
+    kind = args.kind
+    if kind == "pi":
+        fit = identify.fit_pi(rec.u, rec.y, n=args.n, form=args.form, validation=args.validation)
+    elif kind == "inverse-play":
+        fit = identify.fit_inverse_play(rec.u, rec.y, n=args.n, validation=args.validation)
+    elif kind == "preisach":
+        fit = identify.fit_preisach(rec.u, rec.y, levels=args.levels, validation=args.validation)
+    else:
+        if rec.dt is None:
+            raise CliError("--dt: the recording has no time column; give the sample time")
+        fit = identify.fit_dynamics(
+            rec.u, rec.y, rec.dt, order=args.order, validation=args.validation
+        )
+    if args.out:
+        save(fit.model, args.out)
+    data = {
+        "kind": fit.model.kind,
+        "e_max": fit.e_max,
+        "e_rms": fit.e_rms,
+        "val_e_max": fit.val_e_max,
+        "val_e_rms": fit.val_e_rms,
+        "delay": fit.delay,
+        "warmup": fit.warmup,
+        "model": fit.model.to_dict(),
+        "saved": str(args.out) if args.out else None,
+    }
+    _emit(args, data, fit.summary() + (f"\nmodel saved to {args.out}" if args.out else ""))
+    return 0
+
+
+def _int_or_name(s: str):
+    return int(s) if s.lstrip("-").isdigit() else s
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="hystcomp", description=__doc__.splitlines()[0])
+    p = _Parser(prog="hystcomp", description="hysteresis compensation for piezo positioners")
     p.add_argument("--version", action="version", version=f"hystcomp {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    ex = sub.add_parser("example", help="simulate seed 002's P-I model and its exact inverse")
-    ex.add_argument("--amplitude", type=float, default=2.0, help="triangle amplitude in V")
-    ex.set_defaults(func=_cmd_example)
+
+    def cmd(name, func, help):
+        c = sub.add_parser(name, help=help, description=help)
+        c.add_argument("--json", action="store_true", help="machine-readable output")
+        c.set_defaults(func=func)
+        return c
+
+    c = cmd("demo", _cmd_demo, "both papers' studies end to end; writes report.html/.md")
+    c.add_argument("--out", default="hystcomp-demo", help="report folder (default hystcomp-demo)")
+    c.add_argument("--quick", action="store_true", help="shorter runs (under 15 s)")
+
+    c = cmd("example", _cmd_example, "seed 002's P-I model and its exact inverse")
+    c.add_argument("--amplitude", type=float, default=2.0, help="triangle amplitude in V")
+
+    c = cmd("simulate", _cmd_simulate, "run a saved model over an input signal; CSV out")
+    c.add_argument("model", help="model file written by hystcomp.save")
+    c.add_argument("input", help="input signal: CSV, text, .mat or .npz")
+    c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
+    c.add_argument("--output", "-o", help="CSV file to write (default: stdout)")
+
+    c = cmd(
+        "compensate",
+        _cmd_compensate,
+        "feedforward input for a desired trajectory (the model's inverse) and the predicted error",
+    )
+    c.add_argument("model", help="model file written by hystcomp.save")
+    c.add_argument("reference", help="desired trajectory: CSV, text, .mat or .npz")
+    c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
+    c.add_argument("--output", "-o", help="CSV file for reference, u, predicted output")
+
+    c = cmd("ilc", _cmd_ilc, "iterative control (seed 000) on the built-in stage or a model")
+    c.add_argument("--model", help="hysteresis model or stage file (default: built-in stage)")
+    c.add_argument("--trajectory", default="ramp", help="ramp, sine, or a CSV/text file")
+    c.add_argument("--column", type=_int_or_name, default=0, help="column of the trajectory file")
+    c.add_argument("--samples", type=int, default=10_000, help="samples of ramp/sine")
+    c.add_argument("--iterations", type=int, default=30, help="trials (default 30)")
+    c.add_argument("--rho", type=float, help="learning gain (default: eq. (6)'s largest)")
+    c.add_argument("--tol", type=float, help="stop when e_max (%%) falls below this")
+    c.add_argument("--dt", type=float, default=2e-4, help="sample time of a model's stage")
+    c.add_argument("--noise", type=float, default=0.0, help="sensor noise rms for a model")
+    c.add_argument("--output", "-o", help="CSV file for v_d, u, v of the last trial")
+
+    c = cmd("rc", _cmd_rc, "repetitive-control stability report and simulation")
+    c.add_argument("--plant", help="DiscreteTF or Cascade model file (default: built-in stage)")
+    c.add_argument("--num", type=float, nargs="+", help="G numerator in powers of z^-1")
+    c.add_argument("--den", type=float, nargs="+", help="G denominator in powers of z^-1")
+    c.add_argument("--dt", type=float, default=1e-4, help="sample time with --num/--den")
+    c.add_argument("--kp", type=float, default=0.015)
+    c.add_argument("--ki", type=float, default=0.015)
+    c.add_argument("--kd", type=float, default=0.06)
+    c.add_argument("--k-rc", type=float, default=1.5, help="RC gain")
+    c.add_argument("--cutoff", type=float, default=250.0, help="Q cut-off in Hz")
+    c.add_argument("--m1", type=int, default=6)
+    c.add_argument("--m2", type=int, default=0)
+    c.add_argument("--frequency", type=float, default=25.0, help="triangle frequency in Hz")
+    c.add_argument("--amplitude", type=float, default=4.0)
+    c.add_argument("--periods", type=int, default=40)
+
+    c = cmd("fit", _cmd_fit, "fit a model to a recording (hystcomp.identify)")
+    c.add_argument("recording", help="CSV, text, .mat or .npz recording")
+    c.add_argument("--kind", choices=["pi", "inverse-play", "preisach", "dynamics"], default="pi")
+    c.add_argument("--u", type=_int_or_name, default=None, help="input column or variable")
+    c.add_argument("--y", type=_int_or_name, default=None, help="output column or variable")
+    c.add_argument("--dt", type=float, help="sample time (s)")
+    c.add_argument("--n", type=int, default=8, help="plays (pi, inverse-play)")
+    c.add_argument("--form", choices=["exponential", "free"], default="exponential")
+    c.add_argument("--levels", type=int, default=20, help="Preisach grid levels")
+    c.add_argument("--order", type=int, default=2, help="dynamics order")
+    c.add_argument("--validation", type=float, help="fraction held out for validation")
+    c.add_argument("--out", "-o", help="model file to write")
     return p
 
 
@@ -61,8 +367,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args) or 0)
-    except (HystcompError, OSError, ValueError) as exc:
-        print(f"hystcomp {args.command}: error: {exc}", file=sys.stderr)
+    except (HystcompError, CliError, OSError, ValueError) as exc:
+        msg = " ".join(str(exc).split())
+        print(f"hystcomp {args.command}: error: {msg}", file=sys.stderr)
         return 2
 
 
