@@ -9,8 +9,12 @@
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
+pub mod closed_loop;
+pub mod discrete_tf;
 pub mod error;
+pub mod pid;
 pub mod play;
+pub mod repetitive;
 
 pub use error::Error;
 pub mod operator;
@@ -18,10 +22,12 @@ pub mod operator;
 pub use operator::Operator;
 pub mod inverse_play;
 pub mod prandtl_ishlinskii;
+pub mod preisach;
 
 pub use inverse_play::InversePlay;
 pub use play::Play;
 pub use prandtl_ishlinskii::PrandtlIshlinskii;
+pub use preisach::{Preisach, PreisachInverse};
 pub mod any_operator;
 
 pub use any_operator::AnyOperator;
