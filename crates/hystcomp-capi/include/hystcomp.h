@@ -121,7 +121,89 @@ typedef enum hystcomp_model_kind {
    * equivalent P-I operator).
    */
   HYSTCOMP_MODEL_KIND_INVERSE_PLAY = 3,
+  /**
+   * "Preisach": load with hystcomp_preisach_load_path()/_buffer().
+   */
+  HYSTCOMP_MODEL_KIND_PREISACH = 4,
+  /**
+   * "PreisachInverse": hystcomp_preisach_load_path()/_buffer() load its
+   * forward model; invert it with hystcomp_preisach_inverse_new().
+   */
+  HYSTCOMP_MODEL_KIND_PREISACH_INVERSE = 5,
+  /**
+   * "DiscreteTF": load with hystcomp_tf_load_path()/_buffer().
+   */
+  HYSTCOMP_MODEL_KIND_DISCRETE_TF = 6,
+  /**
+   * "PID": load with hystcomp_pid_load_path()/_buffer().
+   */
+  HYSTCOMP_MODEL_KIND_PID = 7,
+  /**
+   * "RepetitiveControl": load with hystcomp_rc_load_path()/_buffer().
+   */
+  HYSTCOMP_MODEL_KIND_REPETITIVE_CONTROL = 8,
 } hystcomp_model_kind;
+
+/**
+ * How each grid cell's weight is spread (see docs/preisach.md).
+ */
+typedef enum hystcomp_preisach_density {
+  /**
+   * Uniformly over the cell: continuous output ("cell").
+   */
+  HYSTCOMP_PREISACH_DENSITY_CELL = 0,
+  /**
+   * On the cell's centre relay: a staircase ("relay").
+   */
+  HYSTCOMP_PREISACH_DENSITY_RELAY = 1,
+} hystcomp_preisach_density;
+
+/**
+ * The state a Preisach model starts from.
+ */
+typedef enum hystcomp_preisach_initial {
+  /**
+   * All relays at -1.
+   */
+  HYSTCOMP_PREISACH_INITIAL_NEGATIVE = 0,
+  /**
+   * All relays at +1.
+   */
+  HYSTCOMP_PREISACH_INITIAL_POSITIVE = 1,
+  /**
+   * The state a decaying sinusoid leaves (seed 000 section VI).
+   */
+  HYSTCOMP_PREISACH_INITIAL_DEMAGNETIZED = 2,
+} hystcomp_preisach_initial;
+
+/**
+ * A Preisach model and its state (one channel). Opaque: create with
+ * hystcomp_preisach_new() or hystcomp_preisach_load_path()/_buffer(),
+ * release with hystcomp_preisach_free(). Not thread-safe: one thread at a
+ * time per handle.
+ */
+typedef struct hystcomp_preisach hystcomp_preisach;
+
+/**
+ * The numerical inverse of a Preisach model and its state. Opaque: create
+ * with hystcomp_preisach_inverse_new(), release with
+ * hystcomp_preisach_inverse_free().
+ */
+typedef struct hystcomp_preisach_inverse hystcomp_preisach_inverse;
+
+/**
+ * A repetitive controller and its state (one channel). Opaque: create with
+ * hystcomp_rc_new() or hystcomp_rc_load_path()/_buffer(), release with
+ * hystcomp_rc_free(). Not thread-safe: one thread at a time per handle.
+ */
+typedef struct hystcomp_rc hystcomp_rc;
+
+/**
+ * A transfer function and its state (one channel). Opaque: create with
+ * hystcomp_tf_new() or hystcomp_tf_load_path()/_buffer(), release with
+ * hystcomp_tf_free(). Not thread-safe: one thread at a time per handle.
+ */
+typedef struct hystcomp_tf hystcomp_tf;
 
 /**
  * Parameters of a Prandtl-Ishlinskii operator
@@ -188,6 +270,53 @@ typedef struct hystcomp_play_params {
 } hystcomp_play_params;
 
 /**
+ * Parameters of a PID. Caller-allocated; fill with hystcomp_pid_init() or
+ * hystcomp_pid_load_path()/_buffer(). Gains are per sample (as in the paper);
+ * `dt` is the sample time it was designed for (informational).
+ */
+typedef struct hystcomp_pid_params {
+  /**
+   * Proportional gain.
+   */
+  double kp;
+  /**
+   * Integral gain (per sample).
+   */
+  double ki;
+  /**
+   * Derivative gain (per sample).
+   */
+  double kd;
+  /**
+   * Lower output limit (-INFINITY: none).
+   */
+  double lo;
+  /**
+   * Upper output limit (INFINITY: none).
+   */
+  double hi;
+  /**
+   * Sample time in seconds (not used by the step).
+   */
+  double dt;
+} hystcomp_pid_params;
+
+/**
+ * State of a PID: the running sum of the errors and the previous error.
+ * Caller-allocated; zero it with hystcomp_pid_state_init().
+ */
+typedef struct hystcomp_pid_state {
+  /**
+   * I_{k-1}.
+   */
+  double integral;
+  /**
+   * e_{k-1}.
+   */
+  double prev_error;
+} hystcomp_pid_state;
+
+/**
  * State of a play operator: its last output. Caller-allocated; set with
  * hystcomp_play_state_init().
  */
@@ -213,6 +342,74 @@ typedef struct hystcomp_pi_state {
 #ifdef __cplusplus
 extern "C" {
 #endif // __cplusplus
+
+/**
+ * Create a transfer function from `num_len` numerator and `den_len`
+ * denominator coefficients (powers of z^-1, den[0] != 0) and the sample time
+ * `dt > 0`, at rest. Writes the new handle to `*out`; the caller owns it and
+ * must release it with hystcomp_tf_free().
+ *
+ * # Safety
+ * `num`/`den` hold `num_len`/`den_len` doubles; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_tf_new(const double *num,
+                                     size_t num_len,
+                                     const double *den,
+                                     size_t den_len,
+                                     double dt,
+                                     struct hystcomp_tf **out);
+
+/**
+ * Release a handle from hystcomp_tf_new() or hystcomp_tf_load_*(); NULL is
+ * ignored.
+ *
+ * # Safety
+ * `tf` is NULL or a live handle, not used after this call.
+ */
+void hystcomp_tf_free(struct hystcomp_tf *tf);
+
+/**
+ * The order (number of state variables) of the transfer function; 0 for NULL.
+ *
+ * # Safety
+ * `tf` is NULL or a live handle.
+ */
+size_t hystcomp_tf_order(const struct hystcomp_tf *tf);
+
+/**
+ * Return to rest (zero state).
+ *
+ * # Safety
+ * `tf` is NULL or a live handle.
+ */
+enum hystcomp_result hystcomp_tf_reset(struct hystcomp_tf *tf);
+
+/**
+ * One sample: consume `x`, return the output. Never allocates; NaN for NULL.
+ *
+ * # Safety
+ * `tf` is NULL or a live handle.
+ */
+double hystcomp_tf_step(struct hystcomp_tf *tf, double x);
+
+/**
+ * Run over `len` samples (in place allowed). Never allocates.
+ *
+ * # Safety
+ * `tf` is NULL or a live handle; `input`/`output` hold `len` doubles.
+ */
+enum hystcomp_result hystcomp_tf_block(struct hystcomp_tf *tf,
+                                       const double *input,
+                                       double *output,
+                                       size_t len);
+
+/**
+ * The sample time the transfer function was made for (NaN for NULL).
+ *
+ * # Safety
+ * `tf` is NULL or a live handle.
+ */
+double hystcomp_tf_dt(const struct hystcomp_tf *tf);
 
 /**
  * The kind of model held by a model-file buffer of `len` bytes (UTF-8 JSON,
@@ -276,6 +473,129 @@ enum hystcomp_result hystcomp_play_load_buffer(const uint8_t *buf,
  * `path` is NULL or NUL-terminated; `params` is NULL or writable.
  */
 enum hystcomp_result hystcomp_play_load_path(const char *path, struct hystcomp_play_params *params);
+
+/**
+ * Load a "Preisach" model (or the forward model of a "PreisachInverse") from
+ * a buffer of `len` bytes into a new handle at the model's initial state.
+ * The caller owns `*out` and releases it with hystcomp_preisach_free().
+ *
+ * # Safety
+ * `buf` is NULL or points to `len` readable bytes; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_preisach_load_buffer(const uint8_t *buf,
+                                                   size_t len,
+                                                   struct hystcomp_preisach **out);
+
+/**
+ * As hystcomp_preisach_load_buffer(), reading the file at `path`.
+ *
+ * # Safety
+ * `path` is NULL or NUL-terminated; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_preisach_load_path(const char *path, struct hystcomp_preisach **out);
+
+/**
+ * Load a "PID" model (limits given as null are open) from a buffer.
+ *
+ * # Safety
+ * `buf` is NULL or points to `len` readable bytes; `params` is NULL or
+ * writable.
+ */
+enum hystcomp_result hystcomp_pid_load_buffer(const uint8_t *buf,
+                                              size_t len,
+                                              struct hystcomp_pid_params *params);
+
+/**
+ * As hystcomp_pid_load_buffer(), reading the file at `path`.
+ *
+ * # Safety
+ * `path` is NULL or NUL-terminated; `params` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_pid_load_path(const char *path, struct hystcomp_pid_params *params);
+
+/**
+ * Load a "DiscreteTF" model from a buffer into a new handle at rest. The
+ * caller owns `*out` and releases it with hystcomp_tf_free().
+ *
+ * # Safety
+ * `buf` is NULL or points to `len` readable bytes; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_tf_load_buffer(const uint8_t *buf,
+                                             size_t len,
+                                             struct hystcomp_tf **out);
+
+/**
+ * As hystcomp_tf_load_buffer(), reading the file at `path`.
+ *
+ * # Safety
+ * `path` is NULL or NUL-terminated; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_tf_load_path(const char *path, struct hystcomp_tf **out);
+
+/**
+ * Load a "RepetitiveControl" model from a buffer into a new handle at rest.
+ * The caller owns `*out` and releases it with hystcomp_rc_free().
+ *
+ * # Safety
+ * `buf` is NULL or points to `len` readable bytes; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_rc_load_buffer(const uint8_t *buf,
+                                             size_t len,
+                                             struct hystcomp_rc **out);
+
+/**
+ * As hystcomp_rc_load_buffer(), reading the file at `path`.
+ *
+ * # Safety
+ * `path` is NULL or NUL-terminated; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_rc_load_path(const char *path, struct hystcomp_rc **out);
+
+/**
+ * Validate and fill `*params`. `lo`/`hi` are the output limits (`lo < hi`;
+ * -INFINITY / INFINITY for an open side); `dt > 0` the sample time.
+ *
+ * # Safety
+ * `params` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_pid_init(struct hystcomp_pid_params *params,
+                                       double kp,
+                                       double ki,
+                                       double kd,
+                                       double lo,
+                                       double hi,
+                                       double dt);
+
+/**
+ * Zero `*state` (the controller at rest).
+ *
+ * # Safety
+ * `state` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_pid_state_init(struct hystcomp_pid_state *state);
+
+/**
+ * One sample: consume the error `e`, return the control output. Never
+ * allocates; NaN if a pointer is NULL or the parameters are invalid.
+ *
+ * # Safety
+ * `params` and `state` are NULL or point to valid structs.
+ */
+double hystcomp_pid_step(const struct hystcomp_pid_params *params,
+                         struct hystcomp_pid_state *state,
+                         double e);
+
+/**
+ * Run over `len` errors (in place allowed, see hystcomp_pi_block()).
+ *
+ * # Safety
+ * As hystcomp_pid_step(); `input`/`output` hold `len` doubles.
+ */
+enum hystcomp_result hystcomp_pid_block(const struct hystcomp_pid_params *params,
+                                        struct hystcomp_pid_state *state,
+                                        const double *input,
+                                        double *output,
+                                        size_t len);
 
 /**
  * Validate `r` (finite, >= 0) and `initial` (finite) and write them to
@@ -431,6 +751,163 @@ double hystcomp_pi_step(const struct hystcomp_pi_params *params,
  */
 enum hystcomp_result hystcomp_pi_block(const struct hystcomp_pi_params *params,
                                        struct hystcomp_pi_state *state,
+                                       const double *input,
+                                       double *output,
+                                       size_t len);
+
+/**
+ * Create a Preisach model from an `levels x levels` row-major lower-triangular
+ * weight grid (`levels * levels` doubles; weights[i * levels + j] for
+ * i >= j), the input range `u_min < u_max`, the density and the initial
+ * state, with the default stack capacity and tolerance. The caller owns
+ * `*out` and releases it with hystcomp_preisach_free().
+ *
+ * # Safety
+ * `weights` holds `levels * levels` doubles; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_preisach_new(const double *weights,
+                                           size_t levels,
+                                           double u_min,
+                                           double u_max,
+                                           enum hystcomp_preisach_density density,
+                                           enum hystcomp_preisach_initial initial,
+                                           struct hystcomp_preisach **out);
+
+/**
+ * Release a handle; NULL is ignored.
+ *
+ * # Safety
+ * `p` is NULL or a live handle, not used after this call.
+ */
+void hystcomp_preisach_free(struct hystcomp_preisach *p);
+
+/**
+ * Return to the model's initial state, without allocating.
+ *
+ * # Safety
+ * `p` is NULL or a live handle.
+ */
+enum hystcomp_result hystcomp_preisach_reset(struct hystcomp_preisach *p);
+
+/**
+ * One sample: consume input `u` (saturated to [u_min, u_max]), return the
+ * output. Never allocates; NaN for NULL.
+ *
+ * # Safety
+ * `p` is NULL or a live handle.
+ */
+double hystcomp_preisach_step(struct hystcomp_preisach *p, double u);
+
+/**
+ * Run over `len` samples (in place allowed). Never allocates.
+ *
+ * # Safety
+ * `p` is NULL or a live handle; `input`/`output` hold `len` doubles.
+ */
+enum hystcomp_result hystcomp_preisach_block(struct hystcomp_preisach *p,
+                                             const double *input,
+                                             double *output,
+                                             size_t len);
+
+/**
+ * Create the numerical inverse of a Preisach model (a copy: `forward` stays
+ * usable and may be freed independently), started at the forward model's
+ * initial state. The caller owns `*out` and releases it with
+ * hystcomp_preisach_inverse_free().
+ *
+ * # Safety
+ * `forward` is NULL or a live handle; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_preisach_inverse_new(const struct hystcomp_preisach *forward,
+                                                   struct hystcomp_preisach_inverse **out);
+
+/**
+ * Release a handle; NULL is ignored.
+ *
+ * # Safety
+ * `p` is NULL or a live handle, not used after this call.
+ */
+void hystcomp_preisach_inverse_free(struct hystcomp_preisach_inverse *p);
+
+/**
+ * Return to the forward model's initial state, without allocating.
+ *
+ * # Safety
+ * `p` is NULL or a live handle.
+ */
+enum hystcomp_result hystcomp_preisach_inverse_reset(struct hystcomp_preisach_inverse *p);
+
+/**
+ * One sample: the input that makes the model's output `v` (saturated at the
+ * ends of the reachable range), advancing the model with it. Never
+ * allocates; NaN for NULL.
+ *
+ * # Safety
+ * `p` is NULL or a live handle.
+ */
+double hystcomp_preisach_inverse_step(struct hystcomp_preisach_inverse *p, double v);
+
+/**
+ * Run over `len` desired outputs (in place allowed). Never allocates.
+ *
+ * # Safety
+ * `p` is NULL or a live handle; `input`/`output` hold `len` doubles.
+ */
+enum hystcomp_result hystcomp_preisach_inverse_block(struct hystcomp_preisach_inverse *p,
+                                                     const double *input,
+                                                     double *output,
+                                                     size_t len);
+
+/**
+ * Create a repetitive controller: period N (samples, N >= m1 + m2 + 2),
+ * gain `k_rc >= 0`, `Q(z) = a/(z + b)` (|a| + |b| <= 1, |b| < 1), leads
+ * `P1 = z^m1`, `P2 = z^m2`; at rest. Allocates the delay line here (never
+ * later). The caller owns `*out` and releases it with hystcomp_rc_free().
+ *
+ * # Safety
+ * `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_rc_new(size_t period,
+                                     double k_rc,
+                                     double a,
+                                     double b,
+                                     size_t m1,
+                                     size_t m2,
+                                     struct hystcomp_rc **out);
+
+/**
+ * Release a handle; NULL is ignored.
+ *
+ * # Safety
+ * `rc` is NULL or a live handle, not used after this call.
+ */
+void hystcomp_rc_free(struct hystcomp_rc *rc);
+
+/**
+ * Return to rest (zero delay line), without allocating.
+ *
+ * # Safety
+ * `rc` is NULL or a live handle.
+ */
+enum hystcomp_result hystcomp_rc_reset(struct hystcomp_rc *rc);
+
+/**
+ * One sample: consume the tracking error `e`, return the RC output to add
+ * to the error entering the feedback controller. Never allocates; NaN for
+ * NULL.
+ *
+ * # Safety
+ * `rc` is NULL or a live handle.
+ */
+double hystcomp_rc_step(struct hystcomp_rc *rc, double e);
+
+/**
+ * Run over `len` errors (in place allowed). Never allocates.
+ *
+ * # Safety
+ * `rc` is NULL or a live handle; `input`/`output` hold `len` doubles.
+ */
+enum hystcomp_result hystcomp_rc_block(struct hystcomp_rc *rc,
                                        const double *input,
                                        double *output,
                                        size_t len);

@@ -16,14 +16,23 @@
 //! - Every entry point runs behind `catch_unwind`: no panic crosses into C.
 #![allow(non_camel_case_types)]
 
+mod handle;
 mod ptr;
 
+pub mod discrete_tf;
 pub mod model;
+pub mod pid;
 pub mod play;
 pub mod prandtl_ishlinskii;
+pub mod preisach;
+pub mod repetitive;
 pub mod result;
 
+pub use discrete_tf::*;
 pub use model::*;
+pub use pid::*;
 pub use play::*;
 pub use prandtl_ishlinskii::*;
+pub use preisach::*;
+pub use repetitive::*;
 pub use result::*;

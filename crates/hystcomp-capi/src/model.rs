@@ -9,10 +9,16 @@
 //! beyond the range of a double are refused, so every loaded value is finite.
 //! Nesting deeper than serde_json's limit (128) is refused; a valid model is
 //! three levels deep.
+use crate::discrete_tf::hystcomp_tf;
+use crate::handle;
+use crate::pid::hystcomp_pid_params;
 use crate::play::hystcomp_play_params;
 use crate::prandtl_ishlinskii::hystcomp_pi_params;
+use crate::preisach::{config, hystcomp_preisach};
 use crate::ptr::by_mut;
+use crate::repetitive::hystcomp_rc;
 use crate::result::{guard, hystcomp_result, Failure, Message};
+use hystcomp::preisach::{Density, Initial, Preisach, PreisachConfig};
 use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
 use serde_json::{Map, Value};
 use std::ffi::{c_char, CStr};
@@ -40,6 +46,17 @@ pub enum hystcomp_model_kind {
     /// "InversePlay": load with hystcomp_pi_load_path()/_buffer() (as its
     /// equivalent P-I operator).
     InversePlay = 3,
+    /// "Preisach": load with hystcomp_preisach_load_path()/_buffer().
+    Preisach = 4,
+    /// "PreisachInverse": hystcomp_preisach_load_path()/_buffer() load its
+    /// forward model; invert it with hystcomp_preisach_inverse_new().
+    PreisachInverse = 5,
+    /// "DiscreteTF": load with hystcomp_tf_load_path()/_buffer().
+    DiscreteTf = 6,
+    /// "PID": load with hystcomp_pid_load_path()/_buffer().
+    Pid = 7,
+    /// "RepetitiveControl": load with hystcomp_rc_load_path()/_buffer().
+    RepetitiveControl = 8,
 }
 
 /// A JSON value parsed with duplicate keys refused (serde_json alone keeps
@@ -153,6 +170,71 @@ struct InversePlayJson {
     g1: f64,
 }
 
+#[derive(serde::Deserialize)]
+#[serde(untagged)]
+enum PreisachInitialJson {
+    Named(String),
+    State(Vec<f64>),
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PreisachJson {
+    weights: Vec<Vec<f64>>,
+    u_min: f64,
+    u_max: f64,
+    #[serde(default)]
+    density: Option<String>,
+    #[serde(default)]
+    initial: Option<PreisachInitialJson>,
+    #[serde(default)]
+    capacity: Option<usize>,
+    #[serde(default)]
+    tolerance: Option<f64>,
+    #[serde(default)]
+    strict: Option<bool>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PreisachInverseJson {
+    forward: Value,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PidJson {
+    kp: f64,
+    ki: f64,
+    kd: f64,
+    dt: f64,
+    #[serde(default)]
+    limits: Option<[Option<f64>; 2]>,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TfJson {
+    num: Vec<f64>,
+    den: Vec<f64>,
+    dt: f64,
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RcJson {
+    period: usize,
+    k_rc: f64,
+    q: [f64; 2],
+    #[serde(default)]
+    m1: usize,
+    #[serde(default)]
+    m2: usize,
+    #[serde(default)]
+    #[allow(dead_code)]
+    dt: Option<f64>,
+}
+
 fn parse_error(param: &'static str, e: impl fmt::Display) -> Failure {
     Failure::new(
         hystcomp_result::ParseError,
@@ -194,6 +276,11 @@ impl ModelFile {
             "Play" => hystcomp_model_kind::Play,
             "PrandtlIshlinskii" => hystcomp_model_kind::PrandtlIshlinskii,
             "InversePlay" => hystcomp_model_kind::InversePlay,
+            "Preisach" => hystcomp_model_kind::Preisach,
+            "PreisachInverse" => hystcomp_model_kind::PreisachInverse,
+            "DiscreteTF" => hystcomp_model_kind::DiscreteTf,
+            "PID" => hystcomp_model_kind::Pid,
+            "RepetitiveControl" => hystcomp_model_kind::RepetitiveControl,
             _ => hystcomp_model_kind::Other,
         }
     }
@@ -244,6 +331,100 @@ impl ModelFile {
             }
             _ => Err(self.wrong_kind("\"PrandtlIshlinskii\" or \"InversePlay\"")),
         }
+    }
+}
+
+impl ModelFile {
+    pub(crate) fn preisach(self) -> Result<hystcomp_preisach, Failure> {
+        match self.kind() {
+            hystcomp_model_kind::Preisach => {}
+            hystcomp_model_kind::PreisachInverse => {
+                let j: PreisachInverseJson = self.typed()?;
+                let env: Envelope = serde_json::from_value(j.forward)
+                    .map_err(|e| parse_error("forward", format_args!("forward: {e}")))?;
+                let inner = ModelFile {
+                    kind: env.kind,
+                    params: env.params,
+                };
+                if env.schema != u64::from(HYSTCOMP_MODEL_SCHEMA)
+                    || inner.kind() != hystcomp_model_kind::Preisach
+                {
+                    return Err(parse_error(
+                        "forward",
+                        "forward: expected a schema-1 Preisach model",
+                    ));
+                }
+                return inner.preisach();
+            }
+            _ => return Err(self.wrong_kind("\"Preisach\" or \"PreisachInverse\"")),
+        }
+        let j: PreisachJson = self.typed()?;
+        let levels = j.weights.len();
+        if levels > hystcomp::preisach::MAX_LEVELS {
+            return Err(hystcomp::Error::TooLarge("weights").into());
+        }
+        if j.weights.iter().any(|row| row.len() != levels) {
+            return Err(hystcomp::Error::LengthMismatch("weights").into());
+        }
+        let flat: Vec<f64> = j.weights.into_iter().flatten().collect();
+        let density = match j.density.as_deref() {
+            None | Some("cell") => Density::Cell,
+            Some("relay") => Density::Relay,
+            Some(_) => return Err(hystcomp::Error::Invalid("density").into()),
+        };
+        let (initial, state) = match j.initial {
+            None => (Initial::Negative, None),
+            Some(PreisachInitialJson::Named(n)) => match n.as_str() {
+                "negative" => (Initial::Negative, None),
+                "positive" => (Initial::Positive, None),
+                "demagnetized" => (Initial::Demagnetized, None),
+                _ => return Err(hystcomp::Error::Invalid("initial").into()),
+            },
+            Some(PreisachInitialJson::State(s)) => (Initial::Negative, Some(s)),
+        };
+        let cfg = PreisachConfig {
+            capacity: j.capacity,
+            tolerance: j.tolerance,
+            strict: j.strict.unwrap_or(false),
+            ..config(density, initial)
+        };
+        let mut model = Preisach::new(&flat, levels, j.u_min, j.u_max, cfg)?;
+        if let Some(s) = state {
+            model = model.with_initial_state(&s)?;
+        }
+        Ok(hystcomp_preisach::from_model(model))
+    }
+
+    pub(crate) fn pid(self) -> Result<hystcomp_pid_params, Failure> {
+        if self.kind() != hystcomp_model_kind::Pid {
+            return Err(self.wrong_kind("\"PID\""));
+        }
+        let j: PidJson = self.typed()?;
+        let [lo, hi] = j.limits.unwrap_or([None, None]);
+        hystcomp_pid_params::build(
+            j.kp,
+            j.ki,
+            j.kd,
+            lo.unwrap_or(f64::NEG_INFINITY),
+            hi.unwrap_or(f64::INFINITY),
+            j.dt,
+        )
+    }
+
+    pub(crate) fn tf(self) -> Result<hystcomp_tf, Failure> {
+        if self.kind() != hystcomp_model_kind::DiscreteTf {
+            return Err(self.wrong_kind("\"DiscreteTF\""));
+        }
+        let j: TfJson = self.typed()?;
+        hystcomp_tf::build(&j.num, &j.den, j.dt)
+    }
+
+    pub(crate) fn rc(self) -> Result<hystcomp_rc, Failure> {
+        if self.kind() != hystcomp_model_kind::RepetitiveControl {
+            return Err(self.wrong_kind("\"RepetitiveControl\""));
+        }
+        let j: RcJson = self.typed()?;
+        hystcomp_rc::build(j.period, j.k_rc, j.q[0], j.q[1], j.m1, j.m2)
     }
 }
 
@@ -422,5 +603,136 @@ pub unsafe extern "C" fn hystcomp_play_load_path(
         let out = by_mut(params, "params")?;
         *out = ModelFile::parse(&read_file(path)?)?.play()?;
         Ok(())
+    })
+}
+
+/// Load a "Preisach" model (or the forward model of a "PreisachInverse") from
+/// a buffer of `len` bytes into a new handle at the model's initial state.
+/// The caller owns `*out` and releases it with hystcomp_preisach_free().
+///
+/// # Safety
+/// `buf` is NULL or points to `len` readable bytes; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_load_buffer(
+    buf: *const u8,
+    len: usize,
+    out: *mut *mut hystcomp_preisach,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        handle::publish(out, ModelFile::parse(buffer(buf, len)?)?.preisach()?)
+    })
+}
+
+/// As hystcomp_preisach_load_buffer(), reading the file at `path`.
+///
+/// # Safety
+/// `path` is NULL or NUL-terminated; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_load_path(
+    path: *const c_char,
+    out: *mut *mut hystcomp_preisach,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        handle::publish(out, ModelFile::parse(&read_file(path)?)?.preisach()?)
+    })
+}
+
+/// Load a "PID" model (limits given as null are open) from a buffer.
+///
+/// # Safety
+/// `buf` is NULL or points to `len` readable bytes; `params` is NULL or
+/// writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_pid_load_buffer(
+    buf: *const u8,
+    len: usize,
+    params: *mut hystcomp_pid_params,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(params, "params")?;
+        *out = ModelFile::parse(buffer(buf, len)?)?.pid()?;
+        Ok(())
+    })
+}
+
+/// As hystcomp_pid_load_buffer(), reading the file at `path`.
+///
+/// # Safety
+/// `path` is NULL or NUL-terminated; `params` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_pid_load_path(
+    path: *const c_char,
+    params: *mut hystcomp_pid_params,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(params, "params")?;
+        *out = ModelFile::parse(&read_file(path)?)?.pid()?;
+        Ok(())
+    })
+}
+
+/// Load a "DiscreteTF" model from a buffer into a new handle at rest. The
+/// caller owns `*out` and releases it with hystcomp_tf_free().
+///
+/// # Safety
+/// `buf` is NULL or points to `len` readable bytes; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_tf_load_buffer(
+    buf: *const u8,
+    len: usize,
+    out: *mut *mut hystcomp_tf,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        handle::publish(out, ModelFile::parse(buffer(buf, len)?)?.tf()?)
+    })
+}
+
+/// As hystcomp_tf_load_buffer(), reading the file at `path`.
+///
+/// # Safety
+/// `path` is NULL or NUL-terminated; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_tf_load_path(
+    path: *const c_char,
+    out: *mut *mut hystcomp_tf,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        handle::publish(out, ModelFile::parse(&read_file(path)?)?.tf()?)
+    })
+}
+
+/// Load a "RepetitiveControl" model from a buffer into a new handle at rest.
+/// The caller owns `*out` and releases it with hystcomp_rc_free().
+///
+/// # Safety
+/// `buf` is NULL or points to `len` readable bytes; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_rc_load_buffer(
+    buf: *const u8,
+    len: usize,
+    out: *mut *mut hystcomp_rc,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        handle::publish(out, ModelFile::parse(buffer(buf, len)?)?.rc()?)
+    })
+}
+
+/// As hystcomp_rc_load_buffer(), reading the file at `path`.
+///
+/// # Safety
+/// `path` is NULL or NUL-terminated; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_rc_load_path(
+    path: *const c_char,
+    out: *mut *mut hystcomp_rc,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        handle::publish(out, ModelFile::parse(&read_file(path)?)?.rc()?)
     })
 }

@@ -1,0 +1,244 @@
+//! The Preisach model (memory-curve simulation over an L x L weight grid) and
+//! its numerical inverse, behind opaque handles: the grid and its Everett
+//! tables live on the heap, allocated once at creation with the state.
+use crate::handle;
+use crate::ptr::{by_mut, by_ref, slice, with_blocks};
+use crate::result::{guard, guard_f64, hystcomp_result, Failure};
+use hystcomp::preisach::{Density, Initial, Preisach, PreisachConfig, PreisachInverse};
+use hystcomp::Operator;
+
+/// How each grid cell's weight is spread (see docs/preisach.md).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum hystcomp_preisach_density {
+    /// Uniformly over the cell: continuous output ("cell").
+    Cell = 0,
+    /// On the cell's centre relay: a staircase ("relay").
+    Relay = 1,
+}
+
+/// The state a Preisach model starts from.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum hystcomp_preisach_initial {
+    /// All relays at -1.
+    Negative = 0,
+    /// All relays at +1.
+    Positive = 1,
+    /// The state a decaying sinusoid leaves (seed 000 section VI).
+    Demagnetized = 2,
+}
+
+/// A Preisach model and its state (one channel). Opaque: create with
+/// hystcomp_preisach_new() or hystcomp_preisach_load_path()/_buffer(),
+/// release with hystcomp_preisach_free(). Not thread-safe: one thread at a
+/// time per handle.
+pub struct hystcomp_preisach {
+    pub(crate) model: Preisach,
+    pub(crate) state: Vec<f64>,
+}
+
+/// The numerical inverse of a Preisach model and its state. Opaque: create
+/// with hystcomp_preisach_inverse_new(), release with
+/// hystcomp_preisach_inverse_free().
+pub struct hystcomp_preisach_inverse {
+    pub(crate) inverse: PreisachInverse,
+    pub(crate) state: Vec<f64>,
+}
+
+impl hystcomp_preisach {
+    pub(crate) fn from_model(model: Preisach) -> Self {
+        let mut state = vec![0.0; model.state_len()];
+        model.init_state(&mut state);
+        hystcomp_preisach { model, state }
+    }
+}
+
+pub(crate) fn config(density: Density, initial: Initial) -> PreisachConfig {
+    PreisachConfig {
+        density,
+        initial,
+        ..PreisachConfig::default()
+    }
+}
+
+/// Create a Preisach model from an `levels x levels` row-major lower-triangular
+/// weight grid (`levels * levels` doubles; weights[i * levels + j] for
+/// i >= j), the input range `u_min < u_max`, the density and the initial
+/// state, with the default stack capacity and tolerance. The caller owns
+/// `*out` and releases it with hystcomp_preisach_free().
+///
+/// # Safety
+/// `weights` holds `levels * levels` doubles; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_new(
+    weights: *const f64,
+    levels: usize,
+    u_min: f64,
+    u_max: f64,
+    density: hystcomp_preisach_density,
+    initial: hystcomp_preisach_initial,
+    out: *mut *mut hystcomp_preisach,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        let cells = levels
+            .checked_mul(levels)
+            .ok_or(Failure::too_large("levels", "levels * levels overflows"))?;
+        if levels > hystcomp::preisach::MAX_LEVELS {
+            return Err(hystcomp::Error::TooLarge("levels").into());
+        }
+        let w = slice(weights, cells, "weights")?;
+        let d = match density {
+            hystcomp_preisach_density::Cell => Density::Cell,
+            hystcomp_preisach_density::Relay => Density::Relay,
+        };
+        let i = match initial {
+            hystcomp_preisach_initial::Negative => Initial::Negative,
+            hystcomp_preisach_initial::Positive => Initial::Positive,
+            hystcomp_preisach_initial::Demagnetized => Initial::Demagnetized,
+        };
+        let model = Preisach::new(w, levels, u_min, u_max, config(d, i))?;
+        handle::publish(out, hystcomp_preisach::from_model(model))
+    })
+}
+
+/// Release a handle; NULL is ignored.
+///
+/// # Safety
+/// `p` is NULL or a live handle, not used after this call.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_free(p: *mut hystcomp_preisach) {
+    let _ = guard(|| {
+        handle::free(p);
+        Ok(())
+    });
+}
+
+/// Return to the model's initial state, without allocating.
+///
+/// # Safety
+/// `p` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_reset(p: *mut hystcomp_preisach) -> hystcomp_result {
+    guard(|| {
+        let h = by_mut(p, "preisach")?;
+        h.model.init_state(&mut h.state);
+        Ok(())
+    })
+}
+
+/// One sample: consume input `u` (saturated to [u_min, u_max]), return the
+/// output. Never allocates; NaN for NULL.
+///
+/// # Safety
+/// `p` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_step(p: *mut hystcomp_preisach, u: f64) -> f64 {
+    guard_f64(|| {
+        let h = by_mut(p, "preisach")?;
+        Ok(h.model.step(&mut h.state, u))
+    })
+}
+
+/// Run over `len` samples (in place allowed). Never allocates.
+///
+/// # Safety
+/// `p` is NULL or a live handle; `input`/`output` hold `len` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_block(
+    p: *mut hystcomp_preisach,
+    input: *const f64,
+    output: *mut f64,
+    len: usize,
+) -> hystcomp_result {
+    guard(|| {
+        let h = by_mut(p, "preisach")?;
+        let (m, s) = (&h.model, &mut h.state);
+        with_blocks(input, output, len, |i, o| m.step_block(s, i, o))
+    })
+}
+
+/// Create the numerical inverse of a Preisach model (a copy: `forward` stays
+/// usable and may be freed independently), started at the forward model's
+/// initial state. The caller owns `*out` and releases it with
+/// hystcomp_preisach_inverse_free().
+///
+/// # Safety
+/// `forward` is NULL or a live handle; `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_inverse_new(
+    forward: *const hystcomp_preisach,
+    out: *mut *mut hystcomp_preisach_inverse,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        let f = by_ref(forward, "forward")?;
+        let inverse = f.model.inverse();
+        let mut state = vec![0.0; inverse.state_len()];
+        inverse.init_state(&mut state);
+        handle::publish(out, hystcomp_preisach_inverse { inverse, state })
+    })
+}
+
+/// Release a handle; NULL is ignored.
+///
+/// # Safety
+/// `p` is NULL or a live handle, not used after this call.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_inverse_free(p: *mut hystcomp_preisach_inverse) {
+    let _ = guard(|| {
+        handle::free(p);
+        Ok(())
+    });
+}
+
+/// Return to the forward model's initial state, without allocating.
+///
+/// # Safety
+/// `p` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_inverse_reset(
+    p: *mut hystcomp_preisach_inverse,
+) -> hystcomp_result {
+    guard(|| {
+        let h = by_mut(p, "inverse")?;
+        h.inverse.init_state(&mut h.state);
+        Ok(())
+    })
+}
+
+/// One sample: the input that makes the model's output `v` (saturated at the
+/// ends of the reachable range), advancing the model with it. Never
+/// allocates; NaN for NULL.
+///
+/// # Safety
+/// `p` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_inverse_step(
+    p: *mut hystcomp_preisach_inverse,
+    v: f64,
+) -> f64 {
+    guard_f64(|| {
+        let h = by_mut(p, "inverse")?;
+        Ok(h.inverse.step(&mut h.state, v))
+    })
+}
+
+/// Run over `len` desired outputs (in place allowed). Never allocates.
+///
+/// # Safety
+/// `p` is NULL or a live handle; `input`/`output` hold `len` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_preisach_inverse_block(
+    p: *mut hystcomp_preisach_inverse,
+    input: *const f64,
+    output: *mut f64,
+    len: usize,
+) -> hystcomp_result {
+    guard(|| {
+        let h = by_mut(p, "inverse")?;
+        let (m, s) = (&h.inverse, &mut h.state);
+        with_blocks(input, output, len, |i, o| m.step_block(s, i, o))
+    })
+}

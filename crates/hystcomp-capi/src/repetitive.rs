@@ -1,0 +1,109 @@
+//! The plug-in repetitive controller of seed 002 Fig. 1(a) behind an opaque
+//! handle: its delay line of N - m1 + 1 samples is allocated once, at creation.
+use crate::handle;
+use crate::ptr::{by_mut, with_blocks};
+use crate::result::{guard, guard_f64, hystcomp_result, Failure};
+use hystcomp::repetitive::{RcState, RepetitiveControl};
+
+/// A repetitive controller and its state (one channel). Opaque: create with
+/// hystcomp_rc_new() or hystcomp_rc_load_path()/_buffer(), release with
+/// hystcomp_rc_free(). Not thread-safe: one thread at a time per handle.
+pub struct hystcomp_rc {
+    pub(crate) rc: RepetitiveControl,
+    pub(crate) state: RcState,
+}
+
+impl hystcomp_rc {
+    pub(crate) fn build(
+        period: usize,
+        k_rc: f64,
+        a: f64,
+        b: f64,
+        m1: usize,
+        m2: usize,
+    ) -> Result<Self, Failure> {
+        let rc = RepetitiveControl::new(period, k_rc, (a, b), m1, m2)?;
+        let state = rc.state();
+        Ok(hystcomp_rc { rc, state })
+    }
+}
+
+/// Create a repetitive controller: period N (samples, N >= m1 + m2 + 2),
+/// gain `k_rc >= 0`, `Q(z) = a/(z + b)` (|a| + |b| <= 1, |b| < 1), leads
+/// `P1 = z^m1`, `P2 = z^m2`; at rest. Allocates the delay line here (never
+/// later). The caller owns `*out` and releases it with hystcomp_rc_free().
+///
+/// # Safety
+/// `out` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_rc_new(
+    period: usize,
+    k_rc: f64,
+    a: f64,
+    b: f64,
+    m1: usize,
+    m2: usize,
+    out: *mut *mut hystcomp_rc,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, "out")?;
+        handle::publish(out, hystcomp_rc::build(period, k_rc, a, b, m1, m2)?)
+    })
+}
+
+/// Release a handle; NULL is ignored.
+///
+/// # Safety
+/// `rc` is NULL or a live handle, not used after this call.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_rc_free(rc: *mut hystcomp_rc) {
+    let _ = guard(|| {
+        handle::free(rc);
+        Ok(())
+    });
+}
+
+/// Return to rest (zero delay line), without allocating.
+///
+/// # Safety
+/// `rc` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_rc_reset(rc: *mut hystcomp_rc) -> hystcomp_result {
+    guard(|| {
+        let h = by_mut(rc, "rc")?;
+        h.rc.reset(&mut h.state);
+        Ok(())
+    })
+}
+
+/// One sample: consume the tracking error `e`, return the RC output to add
+/// to the error entering the feedback controller. Never allocates; NaN for
+/// NULL.
+///
+/// # Safety
+/// `rc` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_rc_step(rc: *mut hystcomp_rc, e: f64) -> f64 {
+    guard_f64(|| {
+        let h = by_mut(rc, "rc")?;
+        Ok(h.rc.step(&mut h.state, e))
+    })
+}
+
+/// Run over `len` errors (in place allowed). Never allocates.
+///
+/// # Safety
+/// `rc` is NULL or a live handle; `input`/`output` hold `len` doubles.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_rc_block(
+    rc: *mut hystcomp_rc,
+    input: *const f64,
+    output: *mut f64,
+    len: usize,
+) -> hystcomp_result {
+    guard(|| {
+        let h = by_mut(rc, "rc")?;
+        let (r, s) = (&h.rc, &mut h.state);
+        with_blocks(input, output, len, |i, o| r.step_block(s, i, o))
+    })
+}
