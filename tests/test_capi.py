@@ -223,3 +223,141 @@ def test_compensate_is_clean_under_valgrind(compensate, tmp_path):
         text=True,
     )
     assert proc.returncode == 0, proc.stderr
+
+
+# --- every model kind through the shared library (ctypes), against Python ----
+
+
+@pytest.fixture(scope="session")
+def capi_so(capi_lib):
+    import ctypes
+
+    so = capi_lib.with_suffix(".so")
+    if sys.platform != "linux" or not so.is_file():
+        pytest.skip("the ctypes checks load the Linux shared library")
+    return ctypes.CDLL(str(so))
+
+
+def _c_block(lib, fn, handle, x):
+    import ctypes
+
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    out = np.empty_like(x)
+    dp = ctypes.POINTER(ctypes.c_double)
+    f = getattr(lib, fn)
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.c_void_p, dp, dp, ctypes.c_size_t]
+    r = f(handle, x.ctypes.data_as(dp), out.ctypes.data_as(dp), x.size)
+    assert r == 0, fn
+    return out
+
+
+def _c_load(lib, fn, path):
+    import ctypes
+
+    h = ctypes.c_void_p()
+    f = getattr(lib, fn)
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_void_p)]
+    r = f(str(path).encode(), ctypes.byref(h))
+    if r != 0:
+        lib.hystcomp_last_error_message.restype = ctypes.c_char_p
+        raise AssertionError(f"{fn}: {r}: {lib.hystcomp_last_error_message().decode()}")
+    return h
+
+
+def test_c_preisach_and_inverse_match_python(capi_so, tmp_path):
+    import ctypes
+
+    lib = capi_so
+    P = hystcomp.Preisach.gaussian(
+        levels=24, u_min=-1.0, u_max=1.0, output_range=2.0, hysteresis_percent=12.0
+    )
+    path = hystcomp.save(P, tmp_path / "p.json")
+    u = trajectory(3000) * 0.5
+    h = _c_load(lib, "hystcomp_preisach_load_path", path)
+    try:
+        np.testing.assert_allclose(
+            _c_block(lib, "hystcomp_preisach_block", h, u), P.simulate(u), rtol=0, atol=1e-12
+        )
+        inv = ctypes.c_void_p()
+        lib.hystcomp_preisach_inverse_new.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        assert lib.hystcomp_preisach_inverse_new(h, ctypes.byref(inv)) == 0
+        v = P.simulate(u) * 0.8
+        got = _c_block(lib, "hystcomp_preisach_inverse_block", inv, v)
+        np.testing.assert_allclose(got, P.inverse().simulate(v), rtol=0, atol=1e-12)
+        lib.hystcomp_preisach_inverse_free.argtypes = [ctypes.c_void_p]
+        lib.hystcomp_preisach_inverse_free(inv)
+    finally:
+        lib.hystcomp_preisach_free.argtypes = [ctypes.c_void_p]
+        lib.hystcomp_preisach_free(h)
+    # A PreisachInverse file loads its forward model.
+    ipath = hystcomp.save(P.inverse(), tmp_path / "pi.json")
+    h = _c_load(lib, "hystcomp_preisach_load_path", ipath)
+    np.testing.assert_allclose(
+        _c_block(lib, "hystcomp_preisach_block", h, u), P.simulate(u), rtol=0, atol=1e-12
+    )
+    lib.hystcomp_preisach_free(h)
+
+
+def test_c_controllers_match_python(capi_so, tmp_path):
+    import ctypes
+
+    lib = capi_so
+    rng = np.random.default_rng(3)
+    e = rng.normal(size=2500)
+    tf = hystcomp.DiscreteTF([0.0, 0.02, 0.01], [1.0, -1.6, 0.64], dt=1e-4)
+    h = _c_load(lib, "hystcomp_tf_load_path", hystcomp.save(tf, tmp_path / "tf.json"))
+    np.testing.assert_allclose(
+        _c_block(lib, "hystcomp_tf_block", h, e), tf.simulate(e), rtol=0, atol=1e-12
+    )
+    lib.hystcomp_tf_free.argtypes = [ctypes.c_void_p]
+    lib.hystcomp_tf_free(h)
+
+    rc = hystcomp.RepetitiveControl(period=100, k_rc=0.5, q=(0.2, -0.8), m1=6, m2=3, dt=1e-4)
+    h = _c_load(lib, "hystcomp_rc_load_path", hystcomp.save(rc, tmp_path / "rc.json"))
+    np.testing.assert_allclose(
+        _c_block(lib, "hystcomp_rc_block", h, e), rc.simulate(e), rtol=0, atol=1e-12
+    )
+    lib.hystcomp_rc_free.argtypes = [ctypes.c_void_p]
+    lib.hystcomp_rc_free(h)
+
+    class PidParams(ctypes.Structure):
+        _fields_ = [(n, ctypes.c_double) for n in ("kp", "ki", "kd", "lo", "hi", "dt")]
+
+    class PidState(ctypes.Structure):
+        _fields_ = [("integral", ctypes.c_double), ("prev_error", ctypes.c_double)]
+
+    for limits in (None, (-1.0, 1.5), (None, 0.5)):
+        pid = hystcomp.PID(0.3, 0.05, 0.1, dt=1e-4, limits=limits)
+        p, s = PidParams(), PidState()
+        lib.hystcomp_pid_load_path.argtypes = [ctypes.c_char_p, ctypes.POINTER(PidParams)]
+        path = hystcomp.save(pid, tmp_path / "pid.json")
+        assert lib.hystcomp_pid_load_path(str(path).encode(), ctypes.byref(p)) == 0
+        dp = ctypes.POINTER(ctypes.c_double)
+        lib.hystcomp_pid_block.argtypes = [ctypes.POINTER(PidParams), ctypes.POINTER(PidState),
+                                           dp, dp, ctypes.c_size_t]
+        out = np.empty_like(e)
+        assert lib.hystcomp_pid_block(ctypes.byref(p), ctypes.byref(s), e.ctypes.data_as(dp),
+                                      out.ctypes.data_as(dp), e.size) == 0
+        np.testing.assert_allclose(out, pid.simulate(e), rtol=0, atol=1e-12)
+
+
+def test_c_loader_reports_kinds(capi_so, tmp_path):
+    import ctypes
+
+    lib = capi_so
+    lib.hystcomp_model_kind_path.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_int)]
+    models = {
+        1: hystcomp.Play(0.1),
+        2: hystcomp.PrandtlIshlinskii([0.1], [0.5]),
+        3: hystcomp.InversePlay([0.1], [0.5]),
+        6: hystcomp.DiscreteTF([1.0], [1.0, -0.5], dt=0.1),
+        7: hystcomp.PID(1.0, 0.0, 0.0, dt=0.1),
+        8: hystcomp.RepetitiveControl(period=10, k_rc=0.1, q=(0.5, 0.0)),
+    }
+    for code, m in models.items():
+        k = ctypes.c_int(-1)
+        path = hystcomp.save(m, tmp_path / f"{code}.json")
+        assert lib.hystcomp_model_kind_path(str(path).encode(), ctypes.byref(k)) == 0
+        assert k.value == code, m.kind

@@ -117,3 +117,90 @@ fn step_and_block_never_allocate() {
     });
     assert_eq!(count, 0, "play");
 }
+
+#[test]
+fn controllers_and_preisach_never_allocate_after_creation() {
+    let e: Vec<f64> = (0..5000).map(|i| (i as f64 * 0.013).sin() * 0.9).collect();
+    let mut out = vec![0.0; e.len()];
+    unsafe {
+        let mut pid = hystcomp_pid_params {
+            kp: 0.0,
+            ki: 0.0,
+            kd: 0.0,
+            lo: 0.0,
+            hi: 0.0,
+            dt: 0.0,
+        };
+        assert_eq!(
+            hystcomp_pid_init(&mut pid, 0.3, 0.05, 0.1, -1.0, 1.0, 1e-4),
+            hystcomp_result::Ok
+        );
+        let mut ps = hystcomp_pid_state {
+            integral: 0.0,
+            prev_error: 0.0,
+        };
+        let mut tf = ptr::null_mut();
+        let (num, den) = ([0.0, 0.02, 0.01], [1.0, -1.6, 0.64]);
+        assert_eq!(
+            hystcomp_tf_new(num.as_ptr(), 3, den.as_ptr(), 3, 1e-4, &mut tf),
+            hystcomp_result::Ok
+        );
+        let mut rc = ptr::null_mut();
+        assert_eq!(
+            hystcomp_rc_new(200, 0.5, 0.2, -0.8, 6, 3, &mut rc),
+            hystcomp_result::Ok
+        );
+        let levels = 16;
+        let w: Vec<f64> = (0..levels * levels)
+            .map(|k| {
+                if k / levels >= k % levels {
+                    1.0 / (1.0 + k as f64)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut pre = ptr::null_mut();
+        assert_eq!(
+            hystcomp_preisach_new(
+                w.as_ptr(),
+                levels,
+                -1.0,
+                1.0,
+                hystcomp_preisach_density::Cell,
+                hystcomp_preisach_initial::Demagnetized,
+                &mut pre
+            ),
+            hystcomp_result::Ok
+        );
+        let mut inv = ptr::null_mut();
+        assert_eq!(
+            hystcomp_preisach_inverse_new(pre, &mut inv),
+            hystcomp_result::Ok
+        );
+        let count = allocations(|| {
+            hystcomp_pid_state_init(&mut ps);
+            hystcomp_tf_reset(tf);
+            hystcomp_rc_reset(rc);
+            hystcomp_preisach_reset(pre);
+            hystcomp_preisach_inverse_reset(inv);
+            for &x in &e {
+                std::hint::black_box(hystcomp_pid_step(&pid, &mut ps, x));
+                std::hint::black_box(hystcomp_tf_step(tf, x));
+                std::hint::black_box(hystcomp_rc_step(rc, x));
+                std::hint::black_box(hystcomp_preisach_step(pre, x));
+                std::hint::black_box(hystcomp_preisach_inverse_step(inv, 0.1 * x));
+            }
+            hystcomp_pid_block(&pid, &mut ps, e.as_ptr(), out.as_mut_ptr(), e.len());
+            hystcomp_tf_block(tf, e.as_ptr(), out.as_mut_ptr(), e.len());
+            hystcomp_rc_block(rc, e.as_ptr(), out.as_mut_ptr(), e.len());
+            hystcomp_preisach_block(pre, e.as_ptr(), out.as_mut_ptr(), e.len());
+            hystcomp_preisach_inverse_block(inv, e.as_ptr(), out.as_mut_ptr(), e.len());
+        });
+        assert_eq!(count, 0);
+        hystcomp_preisach_inverse_free(inv);
+        hystcomp_preisach_free(pre);
+        hystcomp_rc_free(rc);
+        hystcomp_tf_free(tf);
+    }
+}
