@@ -335,11 +335,24 @@ def test_c_controllers_match_python(capi_so, tmp_path):
         path = hystcomp.save(pid, tmp_path / "pid.json")
         assert lib.hystcomp_pid_load_path(str(path).encode(), ctypes.byref(p)) == 0
         dp = ctypes.POINTER(ctypes.c_double)
-        lib.hystcomp_pid_block.argtypes = [ctypes.POINTER(PidParams), ctypes.POINTER(PidState),
-                                           dp, dp, ctypes.c_size_t]
+        lib.hystcomp_pid_block.argtypes = [
+            ctypes.POINTER(PidParams),
+            ctypes.POINTER(PidState),
+            dp,
+            dp,
+            ctypes.c_size_t,
+        ]
         out = np.empty_like(e)
-        assert lib.hystcomp_pid_block(ctypes.byref(p), ctypes.byref(s), e.ctypes.data_as(dp),
-                                      out.ctypes.data_as(dp), e.size) == 0
+        assert (
+            lib.hystcomp_pid_block(
+                ctypes.byref(p),
+                ctypes.byref(s),
+                e.ctypes.data_as(dp),
+                out.ctypes.data_as(dp),
+                e.size,
+            )
+            == 0
+        )
         np.testing.assert_allclose(out, pid.simulate(e), rtol=0, atol=1e-12)
 
 

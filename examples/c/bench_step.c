@@ -1,7 +1,10 @@
 /*
  * bench_step: per-step latency of the C step functions, and C block throughput.
  *
- *   bench_step [BATCHES [BATCH]]      (defaults 20000 batches of 64 steps)
+ *   bench_step [BATCHES [BATCH [PREISACH.json]]]
+ *
+ * (defaults: 20000 batches of 64 steps; with a Preisach model file, its
+ * forward and inverse steps are timed too).
  *
  * Each step function runs BATCHES batches of BATCH consecutive samples of a
  * decaying sine; each batch is timed with clock_gettime(CLOCK_MONOTONIC), and
@@ -133,6 +136,53 @@ static void pi_reset(void *c)
     hystcomp_pi_state_init(&x->p, &x->s);
 }
 
+/* PID (caller-allocated). */
+typedef struct {
+    hystcomp_pid_params p;
+    hystcomp_pid_state s;
+} pid_ctx;
+static double pid_step(void *c, double e)
+{
+    pid_ctx *x = c;
+    return hystcomp_pid_step(&x->p, &x->s, e);
+}
+static void pid_block(void *c, const double *in, double *out, size_t len)
+{
+    pid_ctx *x = c;
+    hystcomp_pid_block(&x->p, &x->s, in, out, len);
+}
+static void pid_reset(void *c)
+{
+    pid_ctx *x = c;
+    hystcomp_pid_state_init(&x->s);
+}
+
+/* Handles: transfer function, repetitive control, Preisach and its inverse. */
+static double tf_step(void *c, double x) { return hystcomp_tf_step(c, x); }
+static void tf_block(void *c, const double *in, double *out, size_t len)
+{
+    hystcomp_tf_block(c, in, out, len);
+}
+static void tf_reset(void *c) { hystcomp_tf_reset(c); }
+static double rc_step(void *c, double x) { return hystcomp_rc_step(c, x); }
+static void rc_block(void *c, const double *in, double *out, size_t len)
+{
+    hystcomp_rc_block(c, in, out, len);
+}
+static void rc_reset(void *c) { hystcomp_rc_reset(c); }
+static double pr_step(void *c, double x) { return hystcomp_preisach_step(c, x); }
+static void pr_block(void *c, const double *in, double *out, size_t len)
+{
+    hystcomp_preisach_block(c, in, out, len);
+}
+static void pr_reset(void *c) { hystcomp_preisach_reset(c); }
+static double pri_step(void *c, double x) { return hystcomp_preisach_inverse_step(c, x); }
+static void pri_block(void *c, const double *in, double *out, size_t len)
+{
+    hystcomp_preisach_inverse_block(c, in, out, len);
+}
+static void pri_reset(void *c) { hystcomp_preisach_inverse_reset(c); }
+
 static void check(hystcomp_result r, const char *what)
 {
     if (r != HYSTCOMP_RESULT_OK) {
@@ -185,5 +235,35 @@ int main(int argc, char **argv)
 
     check(hystcomp_inverse_play_init(&ip.p, thr, w, N, 1.26, 1.0, 0.0), "inverse-play");
     report("inverse_play_n8", &ip, pi_step, pi_block, pi_reset, v, LEN, batches, batch);
+
+    pid_ctx pid;
+    check(hystcomp_pid_init(&pid.p, 0.3, 0.05, 0.1, -10.0, 10.0, 1e-4), "pid");
+    report("pid", &pid, pid_step, pid_block, pid_reset, u, LEN, batches, batch);
+
+    const double num[3] = {0.0, 0.02, 0.01}, den[3] = {1.0, -1.6, 0.64};
+    hystcomp_tf *tf;
+    check(hystcomp_tf_new(num, 3, den, 3, 1e-4, &tf), "tf");
+    report("discrete_tf_order2", tf, tf_step, tf_block, tf_reset, u, LEN, batches, batch);
+    hystcomp_tf_free(tf);
+
+    /* A 10 Hz scan at 10 kHz: N = 1000, seed 002's m1 = 6. */
+    hystcomp_rc *rc;
+    check(hystcomp_rc_new(1000, 0.5, 1.0 - 0.85492, -0.85492, 6, 3, &rc), "rc");
+    report("repetitive_n1000", rc, rc_step, rc_block, rc_reset, u, LEN, batches, batch);
+    hystcomp_rc_free(rc);
+
+    if (argc > 3) {
+        hystcomp_preisach *pr;
+        hystcomp_preisach_inverse *pri;
+        check(hystcomp_preisach_load_path(argv[3], &pr), argv[3]);
+        check(hystcomp_preisach_inverse_new(pr, &pri), "preisach inverse");
+        report("preisach", pr, pr_step, pr_block, pr_reset, u, LEN, batches, batch);
+        /* The inverse is driven by the forward model's output. */
+        pr_reset(pr);
+        hystcomp_preisach_block(pr, u, v, LEN);
+        report("preisach_inverse", pri, pri_step, pri_block, pri_reset, v, LEN, batches, batch);
+        hystcomp_preisach_inverse_free(pri);
+        hystcomp_preisach_free(pr);
+    }
     return 0;
 }

@@ -140,6 +140,76 @@ def _numba_pi():
     return pi
 
 
+def _preisach_numpy(alpha, beta, w, u):
+    """The relay sum ``v = sum w_ij R_ij`` over the grid's relays, vectorised
+    over the relays, one Python iteration per sample (all relays start at -1)."""
+    R = -np.ones_like(w)
+    out = np.empty_like(u)
+    for i, x in enumerate(u):
+        R[x > alpha] = 1.0
+        R[x < beta] = -1.0
+        out[i] = w @ R
+    return out
+
+
+def _numba_preisach():
+    try:
+        import numba
+    except ImportError:
+        return None
+
+    @numba.njit(cache=False)
+    def relays(alpha, beta, w, u):
+        R = -np.ones_like(w)
+        out = np.empty_like(u)
+        for i in range(u.shape[0]):
+            x = u[i]
+            v = 0.0
+            for k in range(w.shape[0]):
+                if x > alpha[k]:
+                    R[k] = 1.0
+                elif x < beta[k]:
+                    R[k] = -1.0
+                v += w[k] * R[k]
+            out[i] = v
+        return out
+
+    return relays
+
+
+def _loop_python(G, pid, r):
+    """The linear loop e = r - y, u = PID(e), y = G(u) (G strictly proper,
+    direct form II transposed), in pure Python."""
+    b, a = list(map(float, G.num)), list(map(float, G.den))
+    n = len(b) - 1
+    s = [0.0] * n
+    kp, ki, kd = pid.kp, pid.ki, pid.kd
+    integral = prev = 0.0
+    out = []
+    for x in r.tolist():
+        y = s[0]  # b[0] = 0: no feedthrough
+        e = x - y
+        integral += e
+        u = kp * e + ki * integral + kd * (e - prev)
+        prev = e
+        for i in range(1, n):
+            s[i - 1] = s[i] + b[i] * u - a[i] * y
+        s[n - 1] = b[n] * u - a[n] * y
+        out.append(y)
+    return np.array(out)
+
+
+def _loop_control(G, pid, r):
+    """python-control: the closed loop Gc G / (1 + Gc G) by forced_response."""
+    import control
+
+    Gc = pid.tf()
+    C = control.tf(np.asarray(Gc.num), np.asarray(Gc.den), G.dt)
+    P = control.tf(np.asarray(G.num), np.asarray(G.den), G.dt)
+    T = control.feedback(C * P, 1)
+    return control.forced_response(T, U=r).outputs
+
+
 # --- the cases --------------------------------------------------------------
 
 
@@ -154,6 +224,8 @@ class Case:
     # name -> (function of an input array, how many samples it gets)
     peers: dict[str, tuple[Callable[[np.ndarray], np.ndarray], int]] = field(default_factory=dict)
     notes: dict[str, str] = field(default_factory=dict)
+    # What the alternatives must reproduce (default: ``run``).
+    reference: Callable[[np.ndarray], np.ndarray] | None = None
 
 
 def _pi_like(name, c_name, op, u, short, numba_pi, control_ok):
@@ -215,7 +287,157 @@ def cases(n: int, short: int) -> list[Case]:
         )
     )
     out[-1].run = ip.simulate
+
+    if hasattr(hystcomp, "Preisach"):
+        out.extend(_preisach_cases(u, short))
+    if hasattr(hystcomp, "simulate_loop"):
+        out.extend(_loop_cases(n, short, control_ok))
     return out
+
+
+PREISACH = dict(u_min=-2.5, u_max=2.5, output_range=50.0, hysteresis_percent=12.0)
+"""The Preisach rows' models: Gaussian grids of 12 % hysteresis (seed 000's stage)."""
+
+PREISACH_LEVELS = (50, 100, 400, 1000)
+
+
+def preisach_model(levels: int = 100, density: str = "cell"):
+    """A Preisach model of the benchmark (L = 100 is also timed from C by bench_step)."""
+    return hystcomp.Preisach.gaussian(levels=levels, **PREISACH, density=density)
+
+
+def _preisach_cases(u, short) -> list[Case]:
+    rows = []
+    nb = _numba_preisach()
+    for L in PREISACH_LEVELS:
+        cell = preisach_model(L, "cell")
+        relay = preisach_model(L, "relay")
+        d = (relay.u_max - relay.u_min) / L
+        i, j = np.tril_indices(L)
+        alpha = relay.u_min + (i + 0.5) * d
+        beta = relay.u_min + (j + 0.5) * d
+        w = np.ascontiguousarray(relay.weights[i, j])
+        c = Case(f"Preisach L={L} cell", "preisach" if L == 100 else None, cell.simulate, u)
+        # The relay grid computes the "relay" density; it is checked against that.
+        c.reference = relay.simulate
+        m = max(50, min(short, int(2e7 / (L * L))))
+        c.peers["numpy"] = (lambda x, a=alpha, b=beta, w=w: _preisach_numpy(a, b, w, x), m)
+        if nb is not None:
+            c.peers["numba"] = (lambda x, a=alpha, b=beta, w=w: nb(a, b, w, x), 4 * m)
+        rows.append(c)
+        if L == 100:
+            v = 0.9 * cell.simulate(u)
+            inv = Case(
+                f"Preisach inverse L={L} cell", "preisach_inverse", cell.inverse().simulate, v
+            )
+            inv.notes["alternatives"] = "no plain numpy/numba inverse to compare with"
+            rows.append(inv)
+    return rows
+
+
+def _loop_python_full(G, pid, rc, H, Hinv, r):
+    """The loop PID + RC + H^-1 + (H, G) in pure Python, in the core's order."""
+    b, a = list(map(float, G.num)), list(map(float, G.den))
+    n = len(b) - 1
+    s = [0.0] * n
+    kp, ki, kd = pid.kp, pid.ki, pid.kd
+    integral = prev = 0.0
+    N, k_rc, (qa, qb), m1, m2 = rc.period, rc.k_rc, rc.q, rc.m1, rc.m2
+    ring = [0.0] * (N - m1 + 1)
+    head, a_lag, a_lead = 0, 0.0, 0.0
+
+    def pi_maker(op):
+        thr, w = list(map(float, op.thresholds)), list(map(float, op.weights))
+        k, g0, g1, off = op.k, op.g0, op.g1, op.offset
+        p = [0.0] * len(thr)
+
+        def step(x):
+            f = g0 * x + g1
+            acc = 0.0
+            for j, rj in enumerate(thr):
+                q = p[j]
+                q = f + rj if q > f + rj else q
+                q = f - rj if q < f - rj else q
+                p[j] = q
+                acc += w[j] * q
+            return off + k * f + acc
+
+        return step
+
+    ff, hy = pi_maker(Hinv), pi_maker(H)
+    out = []
+    L = len(ring)
+    for x in r.tolist():
+        y = s[0]
+        e = x - y
+        jj = head + m2
+        if jj >= L:
+            jj -= L
+        a_lag = qa * ring[head] - qb * a_lag
+        a_lead = qa * ring[jj] - qb * a_lead
+        ring[head] = e + a_lag
+        head = 0 if head + 1 == L else head + 1
+        c = k_rc * a_lead
+        ec = e + c
+        integral += ec
+        uc = kp * ec + ki * integral + kd * (ec - prev)
+        prev = ec
+        h = hy(ff(uc))
+        for i in range(1, n):
+            s[i - 1] = s[i] + b[i] * h - a[i] * y
+        s[n - 1] = b[n] * h - a[n] * y
+        out.append(y)
+    return np.array(out)
+
+
+def _loop_cases(n, short, control_ok) -> list[Case]:
+    from hystcomp._loop import _operator_core
+    from hystcomp.stages import repetitive_stage
+
+    stage = repetitive_stage()
+    pid = stage.paper_pid()
+    G, H = stage.G, stage.H
+    Hinv = H.inverse()
+    dt = G.dt
+    # A 10 Hz triangle of +-5 um at 10 kHz, and seed 002's RC for it.
+    t = np.arange(n) * dt
+    r = 5.0 * (2.0 * np.abs(2.0 * ((t * 10.0) % 1.0) - 1.0) - 1.0)
+    rc = hystcomp.RepetitiveControl.with_cutoff(1000, 1.5, 250.0, dt, m1=6, m2=0)
+    rows = []
+    lin = Case("loop PID + G (linear)", None, lambda x: hystcomp.simulate_loop(G, x, pid).y, r)
+    lin.peers["python"] = (lambda x: _loop_python_full_linear(G, pid, x), short)
+    if control_ok:
+        lin.peers["python-control"] = (lambda x: _loop_control(G, pid, x), short)
+    rows.append(lin)
+    cores = (G._core, pid._core, rc._core, _operator_core("ff", Hinv), _operator_core("H", H))
+
+    def full(x):
+        # The core loop itself; hystcomp.simulate_loop adds rc_stability's
+        # frequency-grid analysis (a fixed cost per call) on top.
+        y, _, _, _ = hystcomp._core.simulate_loop(
+            cores[0],
+            cores[1],
+            x,
+            rc=cores[2],
+            feedforward=cores[3],
+            hysteresis=cores[4],
+            noise=None,
+            bound=1e9,
+        )
+        return y
+
+    f = Case(f"loop PID + RC + H^-1 + (H, G order {G.order})", None, full, r)
+    f.peers["python"] = (lambda x: _loop_python_full(G, pid, rc, H, Hinv, x), short)
+    f.notes["python-control"] = (
+        "not run: input_output_response would carry the RC delay line (1000 values) and "
+        "16 plays as its state vector"
+    )
+    rows.append(f)
+    return rows
+
+
+def _loop_python_full_linear(G, pid, r):
+    return _loop_python(G, pid, r)
 
 
 # --- the C latency program --------------------------------------------------
@@ -268,7 +490,9 @@ def c_bench(quick: bool) -> tuple[dict[str, tuple[float, float, float]], str]:
         ],
         check=True,
     )
-    args = [str(exe)] + (["2000"] if quick else [])
+    model = target / "c" / "bench_preisach.json"
+    hystcomp.save(preisach_model(100, "cell"), model)
+    args = [str(exe), "2000" if quick else "20000", "64", str(model)]
     proc = subprocess.run(args, capture_output=True, text=True, check=True)
     res = {}
     for line in proc.stdout.splitlines()[1:]:
@@ -306,7 +530,7 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
     stream = _rate(lambda: np.multiply(a, 2.0, out=b), n, repeats * 3)
     rows = []
     for case in cases(n, short):
-        want = case.run(case.input)
+        want = (case.reference or case.run)(case.input)
         row = {
             "name": case.name,
             "c_name": case.c_name,

@@ -1,0 +1,26 @@
+"""The benchmark suite runs end to end (quick mode) and reports every operator;
+its alternatives are checked against hystcomp inside the run (a disagreement
+raises), so a passing run also cross-checks numpy, numba and python-control."""
+
+from __future__ import annotations
+
+import hystcomp
+from hystcomp import bench
+
+
+def test_quick_bench_reports_every_operator():
+    res = bench.run(quick=True, with_c=False, repeats=1)
+    names = [row["name"] for row in res["rows"]]
+    for want in ("play", "P-I n=8", "P-I exact inverse n=8", "inverse-play n=8"):
+        assert any(n.startswith(want) for n in names), want
+    if hasattr(hystcomp, "Preisach"):
+        assert any(n.startswith("Preisach L=1000") for n in names)
+    if hasattr(hystcomp, "simulate_loop"):
+        assert any(n.startswith("loop PID + RC") for n in names)
+    assert res["streaming"] > 0
+    for row in res["rows"]:
+        assert row["hystcomp"] > 0
+        assert all(r > 0 for r in row["peers"].values())
+    text = bench.report(res)
+    assert "| P-I n=8 |" in text and "streaming baseline" in text
+    assert "C latency skipped (--no-c)" in text
