@@ -11,8 +11,13 @@ Prints two tables, all measured in the same run on the same input:
    a pure-Python loop, numba (when installed) and python-control's
    ``friction_backlash_nonlinearity`` (the play; a P-I operator is a weighted
    sum of them) — given as ratios (hystcomp / alternative, so 100x means
-   hystcomp is 100 times faster). Slow alternatives run on a shorter input;
-   every alternative's output is checked against hystcomp's.
+   hystcomp is 100 times faster). The Preisach rows (L = 50, 100, 400, 1000)
+   compare with the naive relay grid (numpy vectorised over the relays, and
+   numba), the closed-loop rows (PID + G; PID + RC + H^-1 + (H, G) on seed 002's
+   built-in stage) with the same loop in pure Python and, for the linear loop,
+   python-control's ``forced_response``. Slow alternatives run on a shorter
+   input; every alternative's output is checked against hystcomp's (a
+   disagreement stops the run).
 2. Per-step latency (median and 99.9th percentile) of the C step functions,
    measured by ``examples/c/bench_step.c`` with ``clock_gettime`` over batches;
    the program is built with cargo and the system C compiler (source checkouts
@@ -21,6 +26,7 @@ Prints two tables, all measured in the same run on the same input:
 Every time is the best of several repeats (the least-disturbed run, as
 ``timeit`` advises). Options: ``--quick`` (short inputs, for tests),
 ``--no-c`` (skip the C build), ``--json PATH`` (also write the numbers).
+For one-core numbers run ``OPENBLAS_NUM_THREADS=1 python -m hystcomp.bench``.
 """
 
 from __future__ import annotations
@@ -553,6 +559,13 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
         numba_note = None
     except ImportError:
         numba_note = "numba not installed: its column is empty (pip install numba)"
+    blas = os.environ.get("OPENBLAS_NUM_THREADS") or os.environ.get("OMP_NUM_THREADS")
+    blas_note = (
+        None
+        if blas == "1"
+        else "numpy's BLAS may use several threads here: run with OPENBLAS_NUM_THREADS=1 "
+        "for one-core numbers"
+    )
     return {
         "machine": _machine(),
         "samples": n,
@@ -563,6 +576,7 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
         "c": c_res,
         "c_note": c_note,
         "numba_note": numba_note,
+        "blas_note": blas_note,
     }
 
 
@@ -618,6 +632,8 @@ def report(res: dict) -> str:
             lines.append(f"{row['name']}, {p}: {note}")
     if res["numba_note"]:
         lines.append(res["numba_note"])
+    if res.get("blas_note"):
+        lines.append(res["blas_note"])
     lines.append("")
     if res["c"]:
         lines.append(
