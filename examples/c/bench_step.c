@@ -14,7 +14,7 @@
  *   name  median_ns  p99.9_ns  block_samples_per_s
  *
  * where the last column times the block function over 2^20 samples (best of
- * 5). `python -m hystcomp.bench` builds and runs this program.
+ * 15). `python -m hystcomp.bench` builds and runs this program.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -77,7 +77,7 @@ static void report(const char *name, void *ctx, step_fn step, block_fn block, re
     for (size_t i = 0; i < BLOCK_LEN; i++)
         in[i] = input[i % input_len];
     double best = 1e300;
-    for (int r = 0; r < 5; r++) {
+    for (int r = 0; r < 15; r++) {
         reset(ctx);
         double t0 = now_ns();
         block(ctx, in, out, BLOCK_LEN);

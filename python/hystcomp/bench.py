@@ -530,7 +530,7 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
     """Run the suite; returns the numbers (and prints nothing)."""
     n = 1 << 14 if quick else 1 << 20
     short = 1000 if quick else 20000
-    repeats = repeats or (3 if quick else 7)
+    repeats = repeats or (3 if quick else 9)
     a = _input(n)
     b = np.empty_like(a)
     stream = _rate(lambda: np.multiply(a, 2.0, out=b), n, repeats * 3)

@@ -410,7 +410,7 @@ fn loader_reads_python_model_files() {
         hystcomp_result::Ok
     );
     assert_eq!(k, hystcomp_model_kind::PrandtlIshlinskii);
-    let other = r#"{"schema":1,"kind":"Preisach","params":{}}"#;
+    let other = r#"{"schema":1,"kind":"Cascade","params":{}}"#;
     assert_eq!(
         unsafe { hystcomp_model_kind_buffer(other.as_ptr(), other.len(), &mut k) },
         hystcomp_result::Ok
@@ -588,4 +588,101 @@ fn loader_reads_files() {
         last_message()
     );
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn loaders_of_controllers_and_preisach() {
+    // PID with one open limit.
+    let text = r#"{"schema":1,"kind":"PID","params":{"kp":1.0,"ki":0.5,"kd":0.1,"dt":1e-4,"limits":[null,2.0]}}"#;
+    let mut p = hystcomp_pid_params {
+        kp: 0.0,
+        ki: 0.0,
+        kd: 0.0,
+        lo: 0.0,
+        hi: 0.0,
+        dt: 0.0,
+    };
+    assert_eq!(
+        unsafe { hystcomp_pid_load_buffer(text.as_ptr(), text.len(), &mut p) },
+        hystcomp_result::Ok,
+        "{}",
+        last_message()
+    );
+    assert_eq!((p.lo, p.hi, p.dt), (f64::NEG_INFINITY, 2.0, 1e-4));
+    let bad = r#"{"schema":1,"kind":"PID","params":{"kp":1.0,"ki":0.5,"kd":0.1,"dt":0.0}}"#;
+    assert_eq!(
+        unsafe { hystcomp_pid_load_buffer(bad.as_ptr(), bad.len(), &mut p) },
+        hystcomp_result::InvalidParameter
+    );
+    assert_eq!(last_param(), "dt");
+    // A transfer function and a repetitive controller.
+    let tf =
+        r#"{"schema":1,"kind":"DiscreteTF","params":{"num":[0.0,0.5],"den":[1.0,-0.5],"dt":0.1}}"#;
+    let mut h = ptr::null_mut();
+    assert_eq!(
+        unsafe { hystcomp_tf_load_buffer(tf.as_ptr(), tf.len(), &mut h) },
+        hystcomp_result::Ok
+    );
+    assert_eq!(unsafe { hystcomp_tf_order(h) }, 1);
+    let ys: Vec<f64> = [1.0, 0.0, 0.0]
+        .iter()
+        .map(|&x| unsafe { hystcomp_tf_step(h, x) })
+        .collect();
+    assert_eq!(ys, vec![0.0, 0.5, 0.25]);
+    unsafe { hystcomp_tf_free(h) };
+    let rc = r#"{"schema":1,"kind":"RepetitiveControl","params":{"period":10,"k_rc":0.5,"q":[0.5,0.0],"m1":1,"m2":1,"dt":0.1}}"#;
+    let mut r = ptr::null_mut();
+    assert_eq!(
+        unsafe { hystcomp_rc_load_buffer(rc.as_ptr(), rc.len(), &mut r) },
+        hystcomp_result::Ok
+    );
+    unsafe { hystcomp_rc_free(r) };
+    let rc_bad = r#"{"schema":1,"kind":"RepetitiveControl","params":{"period":3,"k_rc":0.5,"q":[0.5,0.0],"m1":1,"m2":1}}"#;
+    assert_eq!(
+        unsafe { hystcomp_rc_load_buffer(rc_bad.as_ptr(), rc_bad.len(), &mut r) },
+        hystcomp_result::InvalidParameter
+    );
+    assert_eq!(last_param(), "period");
+    // Preisach: a 2 x 2 grid, named and recorded initial states, strictness.
+    let pre = r#"{"schema":1,"kind":"Preisach","params":{"weights":[[1.0,0.0],[0.5,1.0]],"u_min":-1.0,"u_max":1.0,"density":"relay","initial":"positive"}}"#;
+    let mut m = ptr::null_mut();
+    assert_eq!(
+        unsafe { hystcomp_preisach_load_buffer(pre.as_ptr(), pre.len(), &mut m) },
+        hystcomp_result::Ok,
+        "{}",
+        last_message()
+    );
+    // All relays up: the output is the total weight.
+    let first = unsafe { hystcomp_preisach_step(m, 1.0) };
+    assert_eq!(first, 2.5);
+    unsafe { hystcomp_preisach_free(m) };
+    for (text, param) in [
+        (
+            r#"{"schema":1,"kind":"Preisach","params":{"weights":[[1.0,0.0]],"u_min":-1.0,"u_max":1.0}}"#,
+            "weights",
+        ),
+        (
+            r#"{"schema":1,"kind":"Preisach","params":{"weights":[[1.0]],"u_min":-1.0,"u_max":1.0,"density":"dense"}}"#,
+            "density",
+        ),
+        (
+            r#"{"schema":1,"kind":"Preisach","params":{"weights":[[1.0]],"u_min":-1.0,"u_max":1.0,"initial":"sideways"}}"#,
+            "initial",
+        ),
+    ] {
+        let r = unsafe { hystcomp_preisach_load_buffer(text.as_ptr(), text.len(), &mut m) };
+        assert_eq!(
+            r,
+            hystcomp_result::InvalidParameter,
+            "{text}: {}",
+            last_message()
+        );
+        assert_eq!(last_param(), param);
+    }
+    let inv = r#"{"schema":1,"kind":"PreisachInverse","params":{"forward":{"schema":1,"kind":"Play","params":{"r":1.0}}}}"#;
+    assert_eq!(
+        unsafe { hystcomp_preisach_load_buffer(inv.as_ptr(), inv.len(), &mut m) },
+        hystcomp_result::ParseError
+    );
+    assert_eq!(last_param(), "forward");
 }
