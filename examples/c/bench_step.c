@@ -14,7 +14,9 @@
  *   name  median_ns  p99.9_ns  block_samples_per_s
  *
  * where the last column times the block function over 2^20 samples (best of
- * 15). `python -m hystcomp.bench` builds and runs this program.
+ * 15, in CPU time of the thread, CLOCK_THREAD_CPUTIME_ID, so that other
+ * processes on a shared machine do not count; the step latencies are wall
+ * time, CLOCK_MONOTONIC, as a real-time loop sees them). `python -m hystcomp.bench` builds and runs this program.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -31,6 +33,15 @@ static double now_ns(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
+}
+
+/* CPU time of this thread: what a block costs, without the time other
+   processes on a shared machine took the core away. */
+static double cpu_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
 }
 
@@ -79,9 +90,9 @@ static void report(const char *name, void *ctx, step_fn step, block_fn block, re
     double best = 1e300;
     for (int r = 0; r < 15; r++) {
         reset(ctx);
-        double t0 = now_ns();
+        double t0 = cpu_ns();
         block(ctx, in, out, BLOCK_LEN);
-        double t1 = now_ns();
+        double t1 = cpu_ns();
         if (t1 - t0 < best)
             best = t1 - t0;
         acc += out[BLOCK_LEN - 1];

@@ -24,7 +24,9 @@ Prints two tables, all measured in the same run on the same input:
    only; otherwise the table is skipped with a note).
 
 Every time is the best of several repeats (the least-disturbed run, as
-``timeit`` advises). Options: ``--quick`` (short inputs, for tests),
+``timeit`` advises), in CPU time of the calling thread (``time.thread_time``:
+on a shared machine, time other processes take the core away does not count;
+the C latencies are wall time). Options: ``--quick`` (short inputs, for tests),
 ``--no-c`` (skip the C build), ``--json PATH`` (also write the numbers).
 For one-core numbers run ``OPENBLAS_NUM_THREADS=1 python -m hystcomp.bench``.
 """
@@ -58,13 +60,27 @@ def _input(n: int) -> np.ndarray:
     return 2.0 * (1.0 - 0.5 * t) * np.sin(2 * np.pi * 37.0 * t)
 
 
+def _clock() -> Callable[[], float]:
+    """CPU time of this thread where the platform has it (every computation
+    here runs on the calling thread, the Rust core included), so that other
+    processes sharing the machine do not count; wall time otherwise."""
+    try:
+        time.thread_time()
+        return time.thread_time
+    except (AttributeError, OSError):  # pragma: no cover - platforms without it
+        return time.perf_counter
+
+
+_CLOCK = _clock()
+
+
 def _best_time(fn: Callable[[], object], repeats: int) -> float:
     fn()  # warm up (and compile, for numba)
     best = math.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = _CLOCK()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, _CLOCK() - t0)
     return best
 
 
@@ -590,7 +606,7 @@ def report(res: dict) -> str:
     lines.append(f"hystcomp {hystcomp.__version__} benchmark — {res['machine']}")
     lines.append(
         f"input: {n:,} samples (alternatives marked * on {res['short_samples']:,}); "
-        f"best of {res['repeats']} runs"
+        f"best of {res['repeats']} runs, CPU time of the thread"
     )
     lines.append(
         f"streaming baseline np.multiply(a, 2.0, out=b): {_fmt_rate(stream)}samples/s "
