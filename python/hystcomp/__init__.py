@@ -17,7 +17,10 @@ from ._errors import (
     NoInverseError,
     ParameterError,
     StateError,
+    TrialError,
 )
+from ._ilc import IterativeControl, IterativeResult, SectionReport
+from ._ilc_bound import IlcBound, ilc_bound
 from ._io import load, loads, save
 from ._model import SCHEMA, Model
 from ._operators import (
@@ -27,6 +30,7 @@ from ._operators import (
     RateIndependentOperator,
     Stepper,
 )
+from ._partition import monotone_partition
 
 try:
     __version__ = _version("hystcomp")
@@ -36,7 +40,10 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
 __all__ = [
     "SCHEMA",
     "HystcompError",
+    "IlcBound",
     "InversePlay",
+    "IterativeControl",
+    "IterativeResult",
     "Model",
     "ModelFileError",
     "NoInverseError",
@@ -44,10 +51,14 @@ __all__ = [
     "Play",
     "PrandtlIshlinskii",
     "RateIndependentOperator",
+    "SectionReport",
     "StateError",
     "Stepper",
+    "TrialError",
     "__version__",
+    "ilc_bound",
     "load",
     "loads",
+    "monotone_partition",
     "save",
 ]

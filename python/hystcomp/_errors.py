@@ -33,4 +33,24 @@ __all__ = [
     "NoInverseError",
     "ParameterError",
     "StateError",
+    "TrialError",
 ]
+
+
+class TrialError(HystcompError, ValueError):
+    """A learning trial failed (the plant returned the wrong length or non-finite
+    values, or raised). ``trial`` is the index of the failed trial and
+    ``result`` the :class:`~hystcomp.IterativeResult` of the trials completed
+    before it."""
+
+    def __init__(self, message: str, *, trial: int, result=None):
+        super().__init__(message)
+        self.trial = trial
+        self.result = result
+
+    def __reduce__(self):
+        return (_trial_error, (str(self), self.trial, self.result))
+
+
+def _trial_error(message, trial, result):
+    return TrialError(message, trial=trial, result=result)

@@ -1,0 +1,510 @@
+"""The iterative control algorithm of seed 000: ``u_{k+1} = u_k + rho (v_d - v_k)``.
+
+See docs/iterative.md for the equations, the plant contract (simulated stages
+and real hardware) and the conventions chosen.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ._errors import ParameterError, TrialError
+from ._model import Model, register
+from ._partition import monotone_partition
+from ._validate import as_1d, as_float, as_int
+
+
+@dataclass(frozen=True)
+class SectionReport:
+    """One monotone section of a ``sections="auto"`` run (Proposition 2).
+
+    ``start``/``stop`` are the section's first and last sample (inclusive; the
+    section shares ``start`` with the one before it), ``iterations`` the updates
+    of eq. (3) applied to it, ``trials`` the trials run while learning it (the
+    first section's first trial included), ``converged`` whether its measured
+    e_max reached ``tol``, ``e_max`` its final measured max error (percent of
+    the range of the whole ``v_d``).
+    """
+
+    index: int
+    start: int
+    stop: int
+    iterations: int
+    trials: int
+    converged: bool
+    e_max: float
+
+
+@dataclass
+class IterativeResult:
+    """Outcome of :meth:`IterativeControl.run`.
+
+    Per-trial arrays (one entry per trial; trial ``k`` used ``u_k``, trial 0 the
+    start ``u_0``), in percent of the range ``max(v_d) - min(v_d)``:
+    ``e_max = max|e| / range * 100``, ``e_rms = sqrt(mean(e^2)) / range * 100``
+    over the whole trajectory, from the measured output; ``true_e_max`` and
+    ``true_e_rms`` from the noise-free output when the plant provides one
+    (``plant.trial_true``), else ``None``.
+
+    ``u`` and ``v`` are the input of the last trial and its measured output
+    (``v_true`` its noise-free output, or ``None``); ``e = v_d - v``.
+    ``iterations`` counts the updates of eq. (3) applied, ``trials`` the trials
+    run (``len(e_max)``). ``stopped`` says why the run ended: ``"iterations"``,
+    ``"tol"`` or ``"callback"``; ``converged`` is true when ``tol`` was given
+    and every section reached it. ``rho_admissible`` compares ``rho`` with the
+    plant's ``rho_max`` (eq. (6)) when the plant reports one, else ``None``.
+    ``cuts`` are the section boundaries (``[0, n-1]`` without sections),
+    ``sections`` a :class:`SectionReport` per section, ``section_of_trial`` the
+    section each trial was learning. ``u_history`` (trials x samples) when
+    ``keep_history=True``.
+    """
+
+    v_d: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    v_true: np.ndarray | None
+    e_max: np.ndarray
+    e_rms: np.ndarray
+    true_e_max: np.ndarray | None
+    true_e_rms: np.ndarray | None
+    iterations: int
+    trials: int
+    converged: bool
+    stopped: str
+    rho: float
+    rho_max: float | None
+    rho_admissible: bool | None
+    cuts: np.ndarray
+    sections: list[SectionReport]
+    section_of_trial: np.ndarray
+    u_history: np.ndarray | None = None
+    dt: float | None = None
+    _extra: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def e(self) -> np.ndarray:
+        """The last trial's measured error ``v_d - v``."""
+        return self.v_d - self.v
+
+    @property
+    def iterations_per_section(self) -> list[int]:
+        """Updates applied to each section."""
+        return [s.iterations for s in self.sections]
+
+    def against_bound(self, bound) -> dict[str, Any]:
+        """Compare the iterations used with an :func:`~hystcomp.ilc_bound` result:
+        per-section counts against ``K`` (eq. (39)) and the total against
+        ``K*`` (eq. (42))."""
+        return {
+            "iterations_per_section": self.iterations_per_section,
+            "iterations_total": self.iterations,
+            "K": bound.K,
+            "K_star": bound.K_star,
+            "within_bound": bool(self.iterations <= bound.iterations_total),
+        }
+
+    def plot(self, fig=None):
+        """Seed 000 Fig. 7: output and input against time, ``e_max`` and ``e_rms``
+        against the trial number (log scale). Returns the matplotlib figure."""
+        import matplotlib.pyplot as plt
+
+        if fig is None:
+            fig = plt.figure(figsize=(9, 6))
+        axs = fig.subplots(2, 2)
+        n = self.v_d.size
+        if self.dt is None:
+            t, tlabel = np.arange(n), "sample"
+        else:
+            t, tlabel = np.arange(n) * self.dt, "time [s]"
+        axs[0, 0].plot(t, self.v_d, "k--", label="desired $v_d$")
+        axs[0, 0].plot(t, self.v, label=f"measured, trial {self.trials - 1}")
+        axs[0, 0].set(xlabel=tlabel, ylabel="output", title="(a) output")
+        axs[0, 0].legend()
+        axs[0, 1].plot(t, self.u)
+        axs[0, 1].set(xlabel=tlabel, ylabel="input", title="(b) learned input")
+        k = np.arange(self.trials)
+        for ax, name in ((axs[1, 0], "e_max"), (axs[1, 1], "e_rms")):
+            ax.semilogy(k, getattr(self, name), label="measured")
+            true = getattr(self, "true_" + name)
+            if true is not None:
+                ax.semilogy(k, true, label="true (noise-free)")
+            ax.set(
+                xlabel="trial k",
+                ylabel=f"{name} [% of range]",
+                title=f"({'cd'[name == 'e_rms']}) {name}",
+            )
+            ax.legend()
+        fig.tight_layout()
+        return fig
+
+
+def _percent(e: np.ndarray, span: float) -> tuple[float, float]:
+    return (
+        float(np.max(np.abs(e)) / span * 100.0),
+        float(np.sqrt(np.mean(e * e)) / span * 100.0),
+    )
+
+
+def _check_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
+    try:
+        a = np.asarray(y, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TrialError(
+            f"trial {trial}: {name} returned something that is not an array of numbers ({exc})",
+            trial=trial,
+            result=partial(),
+        ) from None
+    if a.shape != (n,):
+        raise TrialError(
+            f"trial {trial}: {name} returned shape {a.shape}; expected ({n},), one output "
+            "sample per input sample",
+            trial=trial,
+            result=partial(),
+        )
+    if not np.isfinite(a).all():
+        i = int(np.flatnonzero(~np.isfinite(a))[0])
+        raise TrialError(
+            f"trial {trial}: {name} returned a non-finite value ({a[i]}) at sample {i}",
+            trial=trial,
+            result=partial(),
+        )
+    return a
+
+
+def _resolve_plant(plant):
+    if hasattr(plant, "trial") and callable(plant.trial):
+        truth = getattr(plant, "trial_true", None)
+        return plant.trial, (truth if callable(truth) else None), "plant.trial"
+    if callable(plant):
+        return plant, None, "plant"
+    raise ParameterError(
+        "plant: expected a simulated stage (an object with trial(u) -> v) or a callable "
+        f"u -> v that runs one trial, got {type(plant).__name__}"
+    )
+
+
+def _use_progress(progress) -> bool:
+    if progress is None:
+        try:
+            return sys.stderr is not None and sys.stderr.isatty()
+        except (AttributeError, ValueError):
+            return False
+    return bool(progress)
+
+
+@register
+class IterativeControl(Model):
+    """Seed 000's iterative control algorithm (ICA), eq. (3):
+
+    ``u_{k+1}(t) = u_k(t) + rho_k (v_d(t) - v_k(t))``
+
+    ``rho`` is the learning gain (input units per output unit, e.g. V/um). Seed
+    000 proves convergence for ``0 < rho <= 1/eta_2`` (eq. (6)) on a monotone
+    ``v_d`` and, section by section, on any ``v_d`` (Proposition 2); see
+    :func:`~hystcomp.ilc_bound` for the guaranteed rate and iteration count.
+
+    ``decay_from`` (beyond the paper): from update ``k = decay_from`` on, the
+    gain falls harmonically, ``rho_k = rho * decay_from / k`` (a Robbins-Monro
+    schedule). With a constant gain the sensor noise of each trial enters the
+    input and the true error settles at a floor of about
+    ``sqrt(g / (2 - g))`` times the noise (``g = rho`` times the local slope);
+    the harmonic tail averages the noise of all trials since ``decay_from``, so
+    the true error keeps falling below the noise, about as ``1 / sqrt(k)``.
+
+    ``input_range = (lo, hi)`` clips every learned input (the amplifier's
+    limits); by default the plant's ``input_range`` attribute is used when it
+    has one, else the input is not clipped.
+
+    Settings are a plain value: ``to_dict``/``from_dict``, pickling, equality.
+    """
+
+    kind = "IterativeControl"
+    _PARAMS = {"rho": True, "decay_from": False, "input_range": False}
+
+    def __init__(self, rho: float, *, decay_from: int | None = None, input_range=None):
+        self.rho = as_float("rho", rho)
+        if self.rho <= 0:
+            raise ParameterError(f"rho: expected a learning gain > 0, got {self.rho}")
+        self.decay_from = (
+            None if decay_from is None else as_int("decay_from", decay_from, minimum=1)
+        )
+        if input_range is None:
+            self.input_range = None
+        else:
+            r = as_1d("input_range", input_range)
+            if r.size != 2 or not r[0] < r[1]:
+                raise ParameterError(
+                    f"input_range: expected (lo, hi) with lo < hi, got {r.tolist()}"
+                )
+            self.input_range = (float(r[0]), float(r[1]))
+
+    def params(self) -> dict[str, Any]:
+        p: dict[str, Any] = {"rho": self.rho}
+        if self.decay_from is not None:
+            p["decay_from"] = self.decay_from
+        if self.input_range is not None:
+            p["input_range"] = list(self.input_range)
+        return p
+
+    def gain(self, k: int) -> float:
+        """The gain ``rho_k`` of the update after trial ``k`` (``u_k -> u_{k+1}``)."""
+        if self.decay_from is None or k < self.decay_from:
+            return self.rho
+        return self.rho * self.decay_from / k
+
+    def run(
+        self,
+        plant,
+        v_d,
+        iterations: int,
+        u0=None,
+        sections=None,
+        tol: float | None = None,
+        callback=None,
+        *,
+        progress: bool | None = None,
+        keep_history: bool = False,
+    ) -> IterativeResult:
+        """Learn the input that makes ``plant`` track ``v_d``.
+
+        ``plant`` is a simulated stage (an object with ``trial(u) -> v``, and
+        optionally ``trial_true(u) -> v_true``, ``input_range``, ``reachable``,
+        ``rho_max`` and ``dt``; see :mod:`hystcomp.stages`) or a plain callable
+        ``u -> v`` that runs one trial on hardware. Each call must initialise
+        the plant to the same state (seed 000 uses a decaying sinusoid, see
+        :func:`hystcomp.stages.decaying_sinusoid`), apply the input ``u`` at the
+        sample times of ``v_d`` and return the measured output at the same
+        samples (same length). The plant is called exactly once per trial.
+
+        ``iterations`` is the number of updates of eq. (3): without sections,
+        ``iterations + 1`` trials ``u_0 .. u_iterations`` run (fewer when
+        ``tol`` or ``callback`` stops the run). ``u0`` is the first input (zeros
+        by default: seed 000 starts at ``u_0 = u(t_0) = 0``).
+
+        ``sections="auto"`` applies Proposition 2: ``v_d`` is cut at its
+        extrema (:func:`~hystcomp.monotone_partition`; or pass the cut indices)
+        and the sections are learned one after the other, each for up to
+        ``iterations`` updates. The plant always receives the full-length input
+        (prefix + section): the samples before the section hold the input
+        learned for the earlier sections, so the memory state (Preisach memory
+        curve) at the section's start is the one that input reaches — the
+        proof's carrying-over of the memory curve, on hardware as on a
+        simulation; the samples after it hold the section's last input value
+        (or ``u0`` when given), which is Lemma 3's constant start ``u(t_0)`` of
+        the next section.
+
+        ``tol`` (percent of range): a section stops learning once its measured
+        ``e_max`` is at most ``tol``. ``callback(k, u, v)`` is called after
+        every trial ``k`` with its input and measured output; returning
+        ``False`` stops the run. ``progress`` shows a tqdm bar (default: only
+        when stderr is a terminal).
+
+        Raises :class:`~hystcomp.ParameterError` for bad arguments and
+        :class:`~hystcomp.TrialError` (with ``.trial`` and ``.result``, the
+        trials done so far) when the plant fails or returns the wrong length or
+        non-finite values.
+        """
+        v_d = as_1d("v_d", v_d)
+        n = v_d.size
+        iterations = as_int("iterations", iterations, minimum=0)
+        span = float(np.max(v_d) - np.min(v_d))
+        if span == 0.0:
+            raise ParameterError(
+                "v_d: expected a trajectory with a non-zero range (errors are reported in "
+                "percent of max(v_d) - min(v_d)); got a constant"
+            )
+        if u0 is None:
+            u = np.zeros(n)
+            u0_given = False
+        else:
+            u = as_1d("u0", u0).copy()
+            if u.size != n:
+                raise ParameterError(f"u0: expected {n} samples (the length of v_d), got {u.size}")
+            u0_given = True
+        if tol is not None:
+            tol = as_float("tol", tol)
+            if tol < 0:
+                raise ParameterError(
+                    f"tol: expected a tolerance >= 0 (percent of range), got {tol}"
+                )
+        if callback is not None and not callable(callback):
+            raise ParameterError(f"callback: expected a callable (k, u, v), got {callback!r}")
+        measure, truth, mname = _resolve_plant(plant)
+
+        reach = getattr(plant, "reachable", None)
+        if reach is not None:
+            lo, hi = (float(x) for x in reach)
+            if v_d.min() < lo or v_d.max() > hi:
+                raise ParameterError(
+                    f"v_d: spans [{v_d.min():.6g}, {v_d.max():.6g}], outside what the plant can "
+                    f"reach from its initial state, [{lo:.6g}, {hi:.6g}]"
+                )
+        limits = self.input_range or getattr(plant, "input_range", None)
+        if limits is not None:
+            limits = (float(limits[0]), float(limits[1]))
+            np.clip(u, limits[0], limits[1], out=u)
+        rho_max = getattr(plant, "rho_max", None)
+        rho_max = None if rho_max is None else float(rho_max)
+        admissible = None if rho_max is None else bool(self.rho <= rho_max)
+        dt = getattr(plant, "dt", None)
+
+        if sections is None:
+            cuts = np.array([0, n - 1], dtype=np.intp)
+            sectioned = False
+        else:
+            sectioned = True
+            if isinstance(sections, str):
+                if sections != "auto":
+                    raise ParameterError(
+                        f"sections: expected None, 'auto' or cut indices, got {sections!r}"
+                    )
+                cuts = monotone_partition(v_d)
+            else:
+                cuts = np.asarray(sections)
+                if (
+                    cuts.ndim != 1
+                    or cuts.size < 2
+                    or not np.issubdtype(cuts.dtype, np.integer)
+                    or cuts[0] != 0
+                    or cuts[-1] != n - 1
+                    or (np.diff(cuts) <= 0).any()
+                ):
+                    raise ParameterError(
+                        "sections: expected increasing integer cut indices from 0 to "
+                        f"len(v_d) - 1 = {n - 1}"
+                    )
+                cuts = cuts.astype(np.intp)
+            if cuts.size < 2:  # a single sample
+                cuts = np.array([0, n - 1], dtype=np.intp)
+
+        rec_emax: list[float] = []
+        rec_erms: list[float] = []
+        rec_temax: list[float] = []
+        rec_terms: list[float] = []
+        rec_sec: list[int] = []
+        history: list[np.ndarray] = []
+        reports: list[SectionReport] = []
+        last: dict[str, Any] = {"u": u.copy(), "v": None, "vt": None}
+        state = {"updates": 0, "stopped": "iterations"}
+
+        def partial(converged=False) -> IterativeResult:
+            v_last = last["v"] if last["v"] is not None else np.full(n, np.nan)
+            return IterativeResult(
+                v_d=v_d,
+                u=last["u"],
+                v=v_last,
+                v_true=last["vt"],
+                e_max=np.array(rec_emax),
+                e_rms=np.array(rec_erms),
+                true_e_max=np.array(rec_temax) if truth is not None else None,
+                true_e_rms=np.array(rec_terms) if truth is not None else None,
+                iterations=state["updates"],
+                trials=len(rec_emax),
+                converged=converged,
+                stopped=state["stopped"],
+                rho=self.rho,
+                rho_max=rho_max,
+                rho_admissible=admissible,
+                cuts=cuts,
+                sections=list(reports),
+                section_of_trial=np.array(rec_sec, dtype=np.intp),
+                u_history=np.array(history) if keep_history else None,
+                dt=None if dt is None else float(dt),
+            )
+
+        total = (iterations + 1) if not sectioned else (cuts.size - 1) * iterations + 1
+        bar = None
+        if _use_progress(progress):
+            from tqdm.auto import tqdm
+
+            bar = tqdm(total=total, desc="ILC", unit="trial", file=sys.stderr, leave=False)
+
+        def run_trial(sec: int) -> None:
+            k = len(rec_emax)
+            try:
+                y = measure(u.copy())
+            except Exception as exc:
+                raise TrialError(
+                    f"trial {k}: {mname} raised {type(exc).__name__}: {exc}",
+                    trial=k,
+                    result=partial(),
+                ) from exc
+            v = _check_output(mname, y, n, k, partial)
+            vt = None
+            if truth is not None:
+                vt = _check_output("plant.trial_true", truth(u.copy()), n, k, partial)
+            em, er = _percent(v_d - v, span)
+            rec_emax.append(em)
+            rec_erms.append(er)
+            if vt is not None:
+                tm, tr = _percent(v_d - vt, span)
+                rec_temax.append(tm)
+                rec_terms.append(tr)
+            rec_sec.append(sec)
+            if keep_history:
+                history.append(u.copy())
+            last["u"], last["v"], last["vt"] = u.copy(), v, vt
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(e_max=f"{em:.3g}%", section=sec)
+
+        all_converged = True
+        try:
+            stop_all = False
+            for s in range(cuts.size - 1):
+                a, b = int(cuts[s]), int(cuts[s + 1])
+                lo_i = a if s == 0 else a + 1
+                k = 0
+                trials0 = len(rec_emax)
+                sec_conv = False
+                while True:
+                    if last["v"] is None:
+                        run_trial(s)
+                        if (
+                            callback is not None
+                            and callback(len(rec_emax) - 1, u.copy(), last["v"]) is False
+                        ):
+                            state["stopped"] = "callback"
+                            stop_all = True
+                    e = v_d - last["v"]
+                    sec_emax = float(np.max(np.abs(e[a : b + 1])) / span * 100.0)
+                    if tol is not None and sec_emax <= tol:
+                        sec_conv = True
+                        if state["stopped"] != "callback":
+                            state["stopped"] = "tol"
+                        break
+                    if stop_all or k >= iterations:
+                        break
+                    u[lo_i : b + 1] += self.gain(k) * e[lo_i : b + 1]
+                    if sectioned and not u0_given:
+                        u[b + 1 :] = u[b]
+                    if limits is not None:
+                        np.clip(u, limits[0], limits[1], out=u)
+                    last["v"] = last["vt"] = None
+                    k += 1
+                    state["updates"] += 1
+                reports.append(
+                    SectionReport(
+                        index=s,
+                        start=a,
+                        stop=b,
+                        iterations=k,
+                        trials=len(rec_emax) - trials0,
+                        converged=sec_conv,
+                        e_max=sec_emax,
+                    )
+                )
+                all_converged = all_converged and sec_conv
+                if stop_all:
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+        if state["stopped"] == "tol" and not all_converged:
+            state["stopped"] = "iterations"
+        converged = tol is not None and all_converged and len(reports) == cuts.size - 1
+        return partial(converged)
