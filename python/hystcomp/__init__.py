@@ -11,6 +11,7 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
+from . import stages, studies  # noqa: E402  (subpackages)
 from ._errors import (
     HystcompError,
     ModelFileError,
@@ -61,4 +62,6 @@ __all__ = [
     "loads",
     "monotone_partition",
     "save",
+    "stages",
+    "studies",
 ]

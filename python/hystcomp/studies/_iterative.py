@@ -1,0 +1,292 @@
+"""Seed 000's iterative-control experiment (section VI, Figs. 7 and 8) on the
+built-in Preisach stage, and two additions beyond the paper: a model-based
+start ``u_0 = H^-1[v_d]`` and a decaying learning gain."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._errors import ParameterError
+from .._ilc import IterativeControl
+from .._operators import PrandtlIshlinskii
+from .._validate import as_float, as_int
+
+SENSOR_V_PER_UM = 2.70e-3 / 0.055
+"""Seed 000's sensor sensitivity: e_max = 0.22 % = 55 nm reads 2.70 mV, i.e.
+49.1 mV/um."""
+
+RHO_PAPER = 0.30
+"""Seed 000's learning gain, input volts per sensor volt."""
+
+RHO = RHO_PAPER * SENSOR_V_PER_UM
+"""The paper's gain on a stage whose output is in um: 0.30 V/V x 49.1 mV/um =
+0.01473 V/um."""
+
+
+def desired_trajectories(n: int = 10_000, dt: float = 2e-4) -> dict[str, np.ndarray]:
+    """Seed 000 section VI's desired outputs (um), ``n`` samples of ``dt`` s:
+
+    - ``"ramp"``: monotonically increasing from 0 to 25 um, linear in time;
+    - ``"sine"``: 25 um amplitude at 0.5 Hz, ``25 sin(2 pi 0.5 t)``, one period
+      when ``n dt = 2 s`` (the default: 10,000 samples at 5 kHz); it starts at
+      ``v(t_0) = 0`` and spans the paper's 50 um "total displacement range".
+    """
+    n = as_int("n", n, minimum=2)
+    dt = as_float("dt", dt)
+    t = np.arange(n) * dt
+    return {
+        "ramp": 25.0 * np.arange(n) / (n - 1),
+        "sine": 25.0 * np.sin(2.0 * np.pi * 0.5 * t),
+    }
+
+
+def identification_input(amplitude: float = 5.0, n: int = 4000) -> np.ndarray:
+    """The input of the one recorded trial the model-based start is fitted to:
+    a triangle from 0 with the reversal levels ``+-amplitude`` times 1, 0.8, 0.6,
+    0.4, 0.2 (first-order reversal curves of several sizes)."""
+    levels = amplitude * np.array([1.0, -1.0, 0.8, -0.8, 0.6, -0.6, 0.4, -0.4, 0.2, -0.2, 0.0])
+    knots = np.concatenate([[0.0], levels])
+    seg = np.abs(np.diff(knots))
+    counts = np.maximum(2, np.round(n * seg / seg.sum()).astype(int))
+    parts = [
+        np.linspace(a, b, c, endpoint=False)
+        for a, b, c in zip(knots[:-1], knots[1:], counts, strict=True)
+    ]
+    return np.concatenate(parts + [[0.0]])
+
+
+def fit_pi(u: np.ndarray, v: np.ndarray, n: int = 24, r_max: float | None = None):
+    """Least-squares Prandtl-Ishlinskii model ``v ~ k u + sum_j w_j P_{r_j}[u]``
+    with ``k, w_j >= 0`` (``scipy.optimize.nnls``), thresholds ``r_j = r_max j /
+    n`` for ``j = 1..n``, every play starting at 0 (the demagnetised stage at
+    ``u(t_0) = 0``). Non-negative weights keep the loading curve increasing, so
+    the model has its exact inverse. A small, self-contained fit for the
+    study's model-based start; ``hystcomp.identify`` has the general fits."""
+    from scipy.optimize import nnls
+
+    if r_max is None:
+        r_max = float(np.max(np.abs(u)))
+    thr = r_max * np.arange(1, n + 1) / n
+    cols = [u] + [PrandtlIshlinskii([r], [1.0], k=0.0).simulate(u) for r in thr]
+    A = np.column_stack(cols)
+    coef, _ = nnls(A, v)
+    k = max(float(coef[0]), 1e-9 * float(coef.sum()) + 1e-12)
+    return PrandtlIshlinskii(thr, coef[1:], k=k)
+
+
+def loop_width_percent(u: np.ndarray, v_d: np.ndarray) -> float:
+    """Largest vertical width of the curve ``v_d`` against the learned input
+    ``u`` (seed 000 Fig. 8(b)), in percent of the range of ``v_d``: the
+    descending branches minus the ascending ones at the same input, compared
+    where both are defined (linear interpolation in ``u``)."""
+    from .._partition import monotone_partition
+
+    cuts = monotone_partition(v_d)
+    up, down = [], []
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        seg_u, seg_v = u[a : b + 1], v_d[a : b + 1]
+        (up if seg_v[-1] > seg_v[0] else down).append((seg_u, seg_v))
+    if not up or not down:
+        return 0.0
+    grid = np.linspace(u.min(), u.max(), 2001)
+
+    def branch(parts):
+        out = np.full(grid.size, np.nan)
+        for su, sv in parts:
+            order = np.argsort(su)
+            su, sv = su[order], sv[order]
+            inside = (grid >= su[0]) & (grid <= su[-1])
+            out[inside] = np.interp(grid[inside], su, sv)
+        return out
+
+    w = branch(down) - branch(up)
+    span = float(np.ptp(v_d))
+    return float(np.nanmax(np.abs(w)) / span * 100.0) if np.isfinite(w).any() else 0.0
+
+
+@dataclass
+class IterativeStudy:
+    """Result of :func:`iterative`.
+
+    ``runs``: one dict per run with ``trajectory`` ("ramp", "sine"), ``u0``
+    ("zero", "model"), ``gain`` ("constant", or "harmonic" for the decaying
+    gain), ``rho``, and per-trial arrays ``e_max``, ``e_rms`` (measured, sensor
+    noise included) and ``true_e_max``, ``true_e_rms`` (noise-free), all in
+    percent of the range of ``v_d``; also ``u`` (the last learned input),
+    ``v_d`` and ``result`` (the :class:`~hystcomp.IterativeResult`).
+    ``hysteresis_percent``: Fig. 8(b) — the width of ``v_d`` against the
+    sine's learned input (seed 000: 12.26 % of 50 um). ``model_fit_e_max``: the
+    P-I model's fit error on its identification trial (percent).
+    """
+
+    runs: list[dict[str, Any]]
+    stage: Any
+    settings: dict[str, Any]
+    hysteresis_percent: float | None = None
+    model_fit_e_max: float | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def run(self, trajectory: str, u0: str = "zero", gain: str = "constant") -> dict[str, Any]:
+        """The run with these labels."""
+        for r in self.runs:
+            if (r["trajectory"], r["u0"], r["gain"]) == (trajectory, u0, gain):
+                return r
+        raise KeyError((trajectory, u0, gain))
+
+    def table(self, at=(0, 10, 70, 100)) -> str:
+        """A markdown table: measured and true e_max / e_rms at the given trials."""
+        head = "| trajectory | u0 | gain | k | e_max % | e_rms % | true e_max % | true e_rms % |"
+        lines = [head, "|" + "---|" * 8]
+        for r in self.runs:
+            for k in at:
+                if k >= len(r["e_max"]):
+                    continue
+                lines.append(
+                    f"| {r['trajectory']} | {r['u0']} | {r['gain']} | {k} | "
+                    f"{r['e_max'][k]:.3f} | {r['e_rms'][k]:.3f} | "
+                    f"{r['true_e_max'][k]:.3f} | {r['true_e_rms'][k]:.3f} |"
+                )
+        return "\n".join(lines)
+
+    def plot(self, fig=None):
+        """Seed 000 Fig. 7(c)-(d) for every run, and Fig. 8(b)."""
+        import matplotlib.pyplot as plt
+
+        if fig is None:
+            fig = plt.figure(figsize=(12, 4))
+        axs = fig.subplots(1, 3)
+        for r in self.runs:
+            label = f"{r['trajectory']}, u0 {r['u0']}, {r['gain']}"
+            (line,) = axs[0].semilogy(r["e_max"], label=label)
+            axs[0].semilogy(r["true_e_max"], "--", color=line.get_color())
+            axs[1].semilogy(r["e_rms"], color=line.get_color())
+            axs[1].semilogy(r["true_e_rms"], "--", color=line.get_color())
+        axs[0].set(xlabel="trial k", ylabel="e_max [%] (dashed: true)", title="(c) e_max")
+        axs[1].set(xlabel="trial k", ylabel="e_rms [%] (dashed: true)", title="(d) e_rms")
+        axs[0].legend(fontsize="small")
+        try:
+            s = self.run("sine")
+            axs[2].plot(s["u"], s["v_d"])
+            axs[2].set(
+                xlabel="learned input u [V]",
+                ylabel="desired output v_d [um]",
+                title=f"Fig. 8(b): hysteresis {self.hysteresis_percent:.2f} %",
+            )
+        except KeyError:
+            axs[2].set_visible(False)
+        fig.tight_layout()
+        return fig
+
+
+def iterative(
+    stage=None,
+    iterations: int = 100,
+    rho: float = RHO,
+    trajectories: tuple[str, ...] = ("ramp", "sine"),
+    starts: tuple[str, ...] = ("zero", "model"),
+    decay_from: int | None = 30,
+    seed: int = 0,
+    progress: bool | None = False,
+) -> IterativeStudy:
+    """Seed 000 section VI on the built-in Preisach stage.
+
+    For each trajectory (``"ramp"``: 0 to 25 um; ``"sine"``: 25 um amplitude,
+    0.5 Hz, one period; 10,000 samples each) and each start (``"zero"``:
+    ``u_0 = 0`` as in the paper; ``"model"``: ``u_0 = H^-1[v_d]`` with ``H`` a
+    P-I model fitted to one recorded trial of :func:`identification_input`,
+    inverted exactly), run :class:`~hystcomp.IterativeControl` with the paper's
+    gain ``rho`` (0.30 V/V scaled by the sensor's 49.1 mV/um, see :data:`RHO`)
+    for ``iterations`` updates. With ``decay_from`` set, the ramp from zero is
+    also run with the harmonically decaying gain (``gain="harmonic"``), which
+    takes the true error below the sensor noise.
+
+    ``stage`` defaults to :func:`hystcomp.stages.iterative_stage` with ``seed``;
+    each run gets a fresh copy (noise stream restarted at trial 0). Pure: the
+    same arguments give the same numbers.
+    """
+    from ..stages import iterative_stage
+
+    if stage is None:
+        stage = iterative_stage(seed=seed)
+    iterations = as_int("iterations", iterations, minimum=0)
+    rho = as_float("rho", rho)
+    paths = desired_trajectories(dt=stage.dt)
+    for name in trajectories:
+        if name not in paths:
+            raise ParameterError(f"trajectories: unknown trajectory {name!r}; known: ramp, sine")
+    for s in starts:
+        if s not in ("zero", "model"):
+            raise ParameterError(f"starts: unknown start {s!r}; known: zero, model")
+
+    fit = None
+    fit_err = None
+    if "model" in starts:
+        u_id = identification_input(max(abs(x) for x in stage.input_range))
+        rec = _fresh(stage, seed_offset=10_000).trial(u_id)
+        fit = fit_pi(u_id, rec)
+        fit_err = float(np.max(np.abs(fit.simulate(u_id) - stage.trial_true(u_id))) / np.ptp(rec))
+        fit_err *= 100.0
+        inv = fit.inverse()
+
+    plan = []
+    for name in trajectories:
+        for s in starts:
+            plan.append((name, s, None))
+    if decay_from is not None and "ramp" in trajectories:
+        plan.append(("ramp", "zero", int(decay_from)))
+
+    runs = []
+    for name, s, decay in plan:
+        v_d = paths[name]
+        u0 = None
+        if s == "model":
+            lo, hi = stage.input_range
+            u0 = np.clip(inv.simulate(v_d), lo, hi)
+        ctl = IterativeControl(rho, decay_from=decay)
+        res = ctl.run(_fresh(stage), v_d, iterations, u0=u0, progress=progress)
+        runs.append(
+            {
+                "trajectory": name,
+                "u0": s,
+                "gain": "constant" if decay is None else "harmonic",
+                "rho": rho,
+                "decay_from": decay,
+                "e_max": res.e_max,
+                "e_rms": res.e_rms,
+                "true_e_max": res.true_e_max,
+                "true_e_rms": res.true_e_rms,
+                "u": res.u,
+                "v_d": v_d,
+                "result": res,
+            }
+        )
+    width = None
+    for r in runs:
+        if r["trajectory"] == "sine" and r["u0"] == "zero":
+            width = loop_width_percent(r["u"], r["v_d"])
+    return IterativeStudy(
+        runs=runs,
+        stage=stage,
+        settings={
+            "iterations": iterations,
+            "rho": rho,
+            "rho_paper_v_per_v": RHO_PAPER,
+            "sensor_v_per_um": SENSOR_V_PER_UM,
+            "decay_from": decay_from,
+            "seed": seed,
+        },
+        hysteresis_percent=width,
+        model_fit_e_max=fit_err,
+        extra={"model": fit},
+    )
+
+
+def _fresh(stage, seed_offset: int = 0):
+    """A copy of ``stage`` with its trial count at 0 (and, for the
+    identification trial, a different noise stream)."""
+    d = stage.to_dict()
+    d["params"]["seed"] = int(stage.seed) + seed_offset
+    return type(stage).from_dict(d)
