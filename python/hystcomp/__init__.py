@@ -11,7 +11,7 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
-from . import stages, studies  # noqa: E402  (subpackages)
+from . import stages, studies
 from ._errors import (
     HystcompError,
     ModelFileError,
