@@ -218,6 +218,18 @@ class HystereticStage(Model):
         return (float(self.hysteresis_output([lo])[0]), float(self.hysteresis_output([hi])[0]))
 
     @property
+    def eps(self) -> float:
+        """Seed 000 Assumption 4's ``eps`` for this stage: how far ``u(t_0)``
+        (the initialisation's last sample) lies from the initialisation's last
+        turn-around point (input units)."""
+        from .._partition import monotone_partition
+
+        cuts = monotone_partition(self.initialization)
+        if cuts.size < 3:
+            return float(abs(self.initialization[-1] - self.initialization[0]))
+        return float(abs(self.initialization[-1] - self.initialization[cuts[-2]]))
+
+    @property
     def rho_max(self) -> float | None:
         """``1 / eta_2 = 1 / (2 mu_max (u_max - u_min))`` of seed 000 eqs. (6), (31)
         when the hysteresis model reports ``mu_max``, else ``None``."""
