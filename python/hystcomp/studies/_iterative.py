@@ -11,7 +11,6 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._ilc import IterativeControl
-from .._operators import PrandtlIshlinskii
 from .._validate import as_float, as_int
 
 SENSOR_V_PER_UM = 2.70e-3 / 0.055
@@ -43,38 +42,94 @@ def desired_trajectories(n: int = 10_000, dt: float = 2e-4) -> dict[str, np.ndar
     }
 
 
-def identification_input(amplitude: float = 5.0, n: int = 4000) -> np.ndarray:
-    """The input of the one recorded trial the model-based start is fitted to:
-    a triangle from 0 with the reversal levels ``+-amplitude`` times 1, 0.8, 0.6,
-    0.4, 0.2 (first-order reversal curves of several sizes)."""
-    levels = amplitude * np.array([1.0, -1.0, 0.8, -0.8, 0.6, -0.6, 0.4, -0.4, 0.2, -0.2, 0.0])
-    knots = np.concatenate([[0.0], levels])
+def identification_input(amplitude: float = 5.0, steps: int = 25, n: int = 10_000) -> np.ndarray:
+    """The input of the one recorded trial the model-based start is fitted to: a
+    triangle from 0 whose reversals ``+a_m, -a_m`` shrink linearly,
+    ``a_m = amplitude (1 - m / steps)`` for ``m = 0 .. steps - 1``, back to 0
+    (first-order reversal curves at every level of a ``steps``-level grid)."""
+    a = amplitude * (1.0 - np.arange(steps) / steps)
+    knots = np.concatenate([[0.0], np.ravel(np.column_stack([a, -a])), [0.0]])
     seg = np.abs(np.diff(knots))
     counts = np.maximum(2, np.round(n * seg / seg.sum()).astype(int))
     parts = [
-        np.linspace(a, b, c, endpoint=False)
-        for a, b, c in zip(knots[:-1], knots[1:], counts, strict=True)
+        np.linspace(x, y, c, endpoint=False)
+        for x, y, c in zip(knots[:-1], knots[1:], counts, strict=True)
     ]
     return np.concatenate(parts + [[0.0]])
 
 
-def fit_pi(u: np.ndarray, v: np.ndarray, n: int = 24, r_max: float | None = None):
-    """Least-squares Prandtl-Ishlinskii model ``v ~ k u + sum_j w_j P_{r_j}[u]``
-    with ``k, w_j >= 0`` (``scipy.optimize.nnls``), thresholds ``r_j = r_max j /
-    n`` for ``j = 1..n``, every play starting at 0 (the demagnetised stage at
-    ``u(t_0) = 0``). Non-negative weights keep the loading curve increasing, so
-    the model has its exact inverse. A small, self-contained fit for the
-    study's model-based start; ``hystcomp.identify`` has the general fits."""
+@dataclass(frozen=True)
+class PreisachFit:
+    """A Preisach model fitted to one recorded trial (see :func:`fit_preisach`).
+
+    ``model`` starts in negative saturation; ``initial_state`` is its state
+    after the stage's initialisation and ``offset`` its output there, so that
+    ``inverse(v_d)`` is the input that the model says makes the stage (with
+    ``v(t_0) = 0``) follow ``v_d``.
+    """
+
+    model: Any
+    initial_state: np.ndarray
+    offset: float
+    e_max: float
+
+    def predict(self, u) -> np.ndarray:
+        """The model's output for a trial with input ``u`` (``v(t_0) = 0``)."""
+        from .._preisach import Preisach
+
+        m = Preisach(
+            self.model.weights, self.model.u_min, self.model.u_max, initial=self.initial_state
+        )
+        return m.simulate(u) - self.offset
+
+    def inverse(self, v_d) -> np.ndarray:
+        """``H^-1[v_d]`` from the state at ``t_0`` (the Preisach numerical
+        inverse), clipped to the input range."""
+        from .._preisach import Preisach
+
+        m = Preisach(
+            self.model.weights, self.model.u_min, self.model.u_max, initial=self.initial_state
+        )
+        u = m.inverse().simulate(np.asarray(v_d, dtype=float) + self.offset)
+        return np.clip(u, self.model.u_min, self.model.u_max)
+
+
+def fit_preisach(stage, u, v, levels: int = 25) -> PreisachFit:
+    """Least-squares Preisach weights (``scipy.optimize.nnls``, weights >= 0) on
+    a ``levels``-level grid over the stage's input range, from one recorded
+    trial: input ``u`` (applied after the stage's initialisation) and measured
+    output ``v``. Each column of the regression is the trial output of a model
+    with one unit cell weight, initialisation included, so the fitted model
+    starts from the same memory state as the stage. A small, self-contained fit
+    for the study's model-based start (``hystcomp.identify`` has the general
+    fits)."""
     from scipy.optimize import nnls
 
-    if r_max is None:
-        r_max = float(np.max(np.abs(u)))
-    thr = r_max * np.arange(1, n + 1) / n
-    cols = [u] + [PrandtlIshlinskii([r], [1.0], k=0.0).simulate(u) for r in thr]
+    from .._preisach import Preisach
+
+    lo, hi = stage.input_range
+    init = stage.initialization
+    full = np.concatenate([init, u])
+    cols, cells = [], []
+    for i in range(levels):
+        for j in range(i + 1):
+            w = np.zeros((levels, levels))
+            w[i, j] = 1.0
+            y = Preisach(w, lo, hi).simulate(full)
+            cols.append(y[init.size :] - y[init.size - 1])
+            cells.append((i, j))
     A = np.column_stack(cols)
     coef, _ = nnls(A, v)
-    k = max(float(coef[0]), 1e-9 * float(coef.sum()) + 1e-12)
-    return PrandtlIshlinskii(thr, coef[1:], k=k)
+    W = np.zeros((levels, levels))
+    for (i, j), c in zip(cells, coef, strict=True):
+        W[i, j] = c
+    model = Preisach(W, lo, hi)
+    st = model.stepper()
+    y0 = st.simulate(init)
+    e_max = float(np.max(np.abs(A @ coef - v)) / np.ptp(v) * 100.0)
+    return PreisachFit(
+        model=model, initial_state=np.asarray(st.state), offset=float(y0[-1]), e_max=e_max
+    )
 
 
 def loop_width_percent(u: np.ndarray, v_d: np.ndarray) -> float:
@@ -112,14 +167,15 @@ class IterativeStudy:
     """Result of :func:`iterative`.
 
     ``runs``: one dict per run with ``trajectory`` ("ramp", "sine"), ``u0``
-    ("zero", "model"), ``gain`` ("constant", or "harmonic" for the decaying
-    gain), ``rho``, and per-trial arrays ``e_max``, ``e_rms`` (measured, sensor
+    ("zero", "model"), ``gain`` ("eq6", "paper" or "harmonic", see
+    :func:`iterative`), ``rho``, and per-trial arrays ``e_max``, ``e_rms`` (measured, sensor
     noise included) and ``true_e_max``, ``true_e_rms`` (noise-free), all in
     percent of the range of ``v_d``; also ``u`` (the last learned input),
     ``v_d`` and ``result`` (the :class:`~hystcomp.IterativeResult`).
     ``hysteresis_percent``: Fig. 8(b) — the width of ``v_d`` against the
     sine's learned input (seed 000: 12.26 % of 50 um). ``model_fit_e_max``: the
-    P-I model's fit error on its identification trial (percent).
+    fitted Preisach model's max error on its (noisy) identification trial,
+    percent of its range.
     """
 
     runs: list[dict[str, Any]]
@@ -129,7 +185,7 @@ class IterativeStudy:
     model_fit_e_max: float | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
-    def run(self, trajectory: str, u0: str = "zero", gain: str = "constant") -> dict[str, Any]:
+    def run(self, trajectory: str, u0: str = "zero", gain: str = "eq6") -> dict[str, Any]:
         """The run with these labels."""
         for r in self.runs:
             if (r["trajectory"], r["u0"], r["gain"]) == (trajectory, u0, gain):
@@ -184,35 +240,44 @@ class IterativeStudy:
 def iterative(
     stage=None,
     iterations: int = 100,
-    rho: float = RHO,
     trajectories: tuple[str, ...] = ("ramp", "sine"),
     starts: tuple[str, ...] = ("zero", "model"),
-    decay_from: int | None = 30,
+    paper_gain: bool = True,
+    decay_from: int | None = 10,
     seed: int = 0,
     progress: bool | None = False,
 ) -> IterativeStudy:
     """Seed 000 section VI on the built-in Preisach stage.
 
-    For each trajectory (``"ramp"``: 0 to 25 um; ``"sine"``: 25 um amplitude,
-    0.5 Hz, one period; 10,000 samples each) and each start (``"zero"``:
-    ``u_0 = 0`` as in the paper; ``"model"``: ``u_0 = H^-1[v_d]`` with ``H`` a
-    P-I model fitted to one recorded trial of :func:`identification_input`,
-    inverted exactly), run :class:`~hystcomp.IterativeControl` with the paper's
-    gain ``rho`` (0.30 V/V scaled by the sensor's 49.1 mV/um, see :data:`RHO`)
-    for ``iterations`` updates. With ``decay_from`` set, the ramp from zero is
-    also run with the harmonically decaying gain (``gain="harmonic"``), which
-    takes the true error below the sensor noise.
+    Trajectories (10,000 samples each, :func:`desired_trajectories`): ``"ramp"``,
+    0 to 25 um; ``"sine"``, 25 um amplitude at 0.5 Hz, one period. Starts:
+    ``"zero"``, ``u_0 = 0`` as in the paper; ``"model"``, ``u_0 = H^-1[v_d]``
+    with ``H`` a Preisach model fitted to one recorded (noisy) trial of
+    :func:`identification_input` and inverted numerically (:func:`fit_preisach`).
+
+    Gains (the runs' ``gain`` key):
+
+    - ``"eq6"``: ``rho = 1 / eta_2 = 1 / (2 mu_max (u_max - u_min))``, the
+      largest gain seed 000 eq. (6) admits on this stage (0.0242 V/um), for
+      every trajectory and start;
+    - ``"paper"`` (``paper_gain=True``): the paper's ``rho = 0.30`` read as input
+      volts per sensor volt and scaled by its sensor's 49.1 mV/um (2.70 mV for
+      55 nm), 0.0147 V/um, from ``u_0 = 0`` on both trajectories;
+    - ``"harmonic"`` (``decay_from`` not ``None``): the ramp from the model-based
+      start with the ``"eq6"`` gain decaying as ``rho decay_from / k`` after
+      ``decay_from`` updates, which takes the true error further below the
+      sensor noise.
 
     ``stage`` defaults to :func:`hystcomp.stages.iterative_stage` with ``seed``;
-    each run gets a fresh copy (noise stream restarted at trial 0). Pure: the
-    same arguments give the same numbers.
+    each run gets a fresh copy (noise stream restarted at trial 0), the
+    identification trial its own noise stream. Pure: the same arguments give
+    the same numbers.
     """
     from ..stages import iterative_stage
 
     if stage is None:
         stage = iterative_stage(seed=seed)
     iterations = as_int("iterations", iterations, minimum=0)
-    rho = as_float("rho", rho)
     paths = desired_trajectories(dt=stage.dt)
     for name in trajectories:
         if name not in paths:
@@ -220,38 +285,32 @@ def iterative(
     for s in starts:
         if s not in ("zero", "model"):
             raise ParameterError(f"starts: unknown start {s!r}; known: zero, model")
+    rho_eq6 = stage.rho_max
+    if rho_eq6 is None:
+        raise ParameterError("stage: expected a stage whose hysteresis model reports mu_max")
 
     fit = None
-    fit_err = None
-    if "model" in starts:
+    if "model" in starts or decay_from is not None:
         u_id = identification_input(max(abs(x) for x in stage.input_range))
-        rec = _fresh(stage, seed_offset=10_000).trial(u_id)
-        fit = fit_pi(u_id, rec)
-        fit_err = float(np.max(np.abs(fit.simulate(u_id) - stage.trial_true(u_id))) / np.ptp(rec))
-        fit_err *= 100.0
-        inv = fit.inverse()
+        fit = fit_preisach(stage, u_id, _fresh(stage, seed_offset=10_000).trial(u_id))
 
-    plan = []
-    for name in trajectories:
-        for s in starts:
-            plan.append((name, s, None))
+    plan = [(name, s, "eq6", rho_eq6, None) for name in trajectories for s in starts]
+    if paper_gain:
+        plan += [(name, "zero", "paper", RHO, None) for name in trajectories]
     if decay_from is not None and "ramp" in trajectories:
-        plan.append(("ramp", "zero", int(decay_from)))
+        plan.append(("ramp", "model", "harmonic", rho_eq6, int(decay_from)))
 
     runs = []
-    for name, s, decay in plan:
+    for name, s, gain, rho, decay in plan:
         v_d = paths[name]
-        u0 = None
-        if s == "model":
-            lo, hi = stage.input_range
-            u0 = np.clip(inv.simulate(v_d), lo, hi)
+        u0 = fit.inverse(v_d) if s == "model" else None
         ctl = IterativeControl(rho, decay_from=decay)
         res = ctl.run(_fresh(stage), v_d, iterations, u0=u0, progress=progress)
         runs.append(
             {
                 "trajectory": name,
                 "u0": s,
-                "gain": "constant" if decay is None else "harmonic",
+                "gain": gain,
                 "rho": rho,
                 "decay_from": decay,
                 "e_max": res.e_max,
@@ -265,22 +324,23 @@ def iterative(
         )
     width = None
     for r in runs:
-        if r["trajectory"] == "sine" and r["u0"] == "zero":
+        if (r["trajectory"], r["u0"], r["gain"]) == ("sine", "zero", "eq6"):
             width = loop_width_percent(r["u"], r["v_d"])
     return IterativeStudy(
         runs=runs,
         stage=stage,
         settings={
             "iterations": iterations,
-            "rho": rho,
+            "rho_eq6": rho_eq6,
+            "rho_paper": RHO,
             "rho_paper_v_per_v": RHO_PAPER,
             "sensor_v_per_um": SENSOR_V_PER_UM,
             "decay_from": decay_from,
             "seed": seed,
         },
         hysteresis_percent=width,
-        model_fit_e_max=fit_err,
-        extra={"model": fit},
+        model_fit_e_max=None if fit is None else fit.e_max,
+        extra={"fit": fit},
     )
 
 
