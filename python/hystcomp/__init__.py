@@ -12,7 +12,9 @@ from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
 from . import stages, studies
+from ._controllers import PID, RepetitiveControl, q_from_cutoff
 from ._errors import (
+    DivergenceError,
     HystcompError,
     ModelFileError,
     NoInverseError,
@@ -23,6 +25,8 @@ from ._errors import (
 from ._ilc import IterativeControl, IterativeResult, SectionReport
 from ._ilc_bound import IlcBound, ilc_bound
 from ._io import load, loads, save
+from ._linear import Cascade, DiscreteTF
+from ._loop import LoopResult, convergence_time, error_envelope, simulate_loop
 from ._model import SCHEMA, Model
 from ._operators import (
     InversePlay,
@@ -32,6 +36,7 @@ from ._operators import (
     Stepper,
 )
 from ._partition import monotone_partition
+from ._stability import RcStability, rc_stability
 
 try:
     __version__ = _version("hystcomp")
@@ -39,29 +44,41 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree
     from ._core import __version__
 
 __all__ = [
-    "SCHEMA",
+    "Cascade",
+    "DiscreteTF",
+    "DivergenceError",
     "HystcompError",
     "IlcBound",
     "InversePlay",
     "IterativeControl",
     "IterativeResult",
+    "LoopResult",
     "Model",
     "ModelFileError",
     "NoInverseError",
+    "PID",
     "ParameterError",
     "Play",
     "PrandtlIshlinskii",
     "RateIndependentOperator",
+    "RcStability",
+    "RepetitiveControl",
+    "SCHEMA",
     "SectionReport",
     "StateError",
     "Stepper",
     "TrialError",
     "__version__",
+    "convergence_time",
+    "error_envelope",
     "ilc_bound",
     "load",
     "loads",
     "monotone_partition",
+    "q_from_cutoff",
+    "rc_stability",
     "save",
+    "simulate_loop",
     "stages",
     "studies",
 ]
