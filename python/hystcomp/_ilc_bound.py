@@ -149,14 +149,18 @@ def ilc_bound(
         K = it = K_star = total = nan
     else:
         k1 = 1.0 / span  # eq. (40)
-        k2 = 1.0 - 2.0 * rho * mu_min * eps  # eq. (40), equal to gamma
+        step = 2.0 * rho * mu_min * eps  # K2 = 1 - step, eq. (40), equal to gamma
         if k1 * delta >= 1.0:
             K = 0.0
-        elif k2 <= 0.0:
+        elif step >= 1.0:
             K = 0.0  # gamma = 0: one update reaches u_d
+        elif step == 0.0:
+            K = math.inf  # rho eta_1 underflows: no finite guarantee
         else:
-            K = math.log(k1 * delta) / math.log(k2)  # eq. (39)
-        it = float(math.floor(K) + 1)  # smallest integer k > K
+            # eq. (39); log1p keeps ln(K2) accurate when rho eta_1 is tiny (a
+            # Gaussian Preisach density has mu_min ~ 1e-12 in its corners)
+            K = math.log(k1 * delta) / math.log1p(-step)
+        it = float(math.floor(K) + 1) if math.isfinite(K) else math.inf  # smallest k > K
         K_star = sections * K  # eq. (42)
         total = sections * it
     return IlcBound(
