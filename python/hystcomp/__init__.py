@@ -36,6 +36,7 @@ from ._operators import (
     Stepper,
 )
 from ._partition import monotone_partition
+from ._preisach import Preisach, PreisachInverse, PreisachInverseStepper, PreisachStepper
 from ._stability import RcStability, rc_stability
 
 try:
@@ -60,6 +61,10 @@ __all__ = [
     "ParameterError",
     "Play",
     "PrandtlIshlinskii",
+    "Preisach",
+    "PreisachInverse",
+    "PreisachInverseStepper",
+    "PreisachStepper",
     "RateIndependentOperator",
     "RcStability",
     "RepetitiveControl",
