@@ -57,7 +57,7 @@ def main() -> None:
     )
     print(
         f"| IterativeControl.run on iterative_stage (noise, true error) | {trials} | "
-        f"{v_d.size} (+ cached init) | {t_ilc:.3f} | {trials * v_d.size * 2 / t_ilc / 1e6:.1f} "
+        f"{v_d.size} (+ cached init) | {t_ilc:.3f} | {trials * v_d.size / t_ilc / 1e6:.1f} "
         f"| {t_ilc / t_base:.2f} |"
     )
     print(f"\ntarget: 100 iterations in < 0.5 s -> {'met' if t_ilc < 0.5 else 'NOT met'}")

@@ -206,3 +206,36 @@ def test_study_is_pure():
     b = studies.iterative(iterations=3, trajectories=("ramp",), paper_gain=False, decay_from=None)
     for x, y in zip(a.runs, b.runs, strict=True):
         np.testing.assert_array_equal(x["e_max"], y["e_max"])
+
+
+# -- docs and plots ---------------------------------------------------------------
+
+
+def test_docs_example_runs():
+    import contextlib
+    import io
+    import re
+
+    from conftest import REPO
+
+    text = (REPO / "docs" / "iterative.md").read_text()
+    code = re.findall(r"```python\n(.*?)```", text, flags=re.S)[0]
+    code = code.replace("res.plot()", "pass")
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "docs/iterative.md", "exec"), {})
+    e_max, e_rms, true_e_max = (float(x) for x in out.getvalue().split())
+    assert e_rms <= 0.1 and true_e_max <= 0.25 and e_max < 0.5
+
+
+def test_plots_draw(study):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig = study.run("ramp", "zero")["result"].plot()
+    assert len(fig.axes) == 4
+    fig2 = study.plot()
+    assert len(fig2.axes) == 3
+    plt.close("all")
