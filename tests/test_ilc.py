@@ -358,3 +358,26 @@ def test_plant_exception_becomes_a_trial_error():
         hc.IterativeControl(0.1).run(broken, np.linspace(0, 1, 10), 10)
     assert e.value.trial == 0 and isinstance(e.value.__cause__, RuntimeError)
     assert e.value.result.trials == 0
+
+
+def test_stage_with_optional_dynamics():
+    G = hc.DiscreteTF([0.5], [1, -0.5], 1e-3)  # unit DC gain, starts at rest
+    H = hc.PrandtlIshlinskii.exponential(n=8, rho=0.5, lam=1.0, delta=0.3, k=5.0)
+    stage = stages.HystereticStage(H, dt=1e-3, dynamics=G)
+    u = np.linspace(0, 2, 50)
+    np.testing.assert_allclose(stage.trial(u), G.simulate(stage.hysteresis_output(u)))
+    assert hc.loads(__import__("json").dumps(stage.to_dict())) == stage
+    with pytest.raises(hc.ParameterError, match="dynamics"):
+        stages.HystereticStage(H, dt=1e-3, dynamics=3)
+
+
+def test_decaying_sinusoid_shape_and_bad_input():
+    s = stages.decaying_sinusoid(5.0, cycles=10, samples_per_cycle=40)
+    assert s.size == 401 and s[0] == 0 and s[-1] == 0
+    assert s[10] == 5.0 and s[30] == -5.0  # first cycle at full amplitude
+    peaks = np.abs(s[hc.monotone_partition(s)[1:-1]])
+    assert (np.diff(peaks[1:]) < 0).all()  # then strictly shrinking swings
+    with pytest.raises(hc.ParameterError, match="samples_per_cycle"):
+        stages.decaying_sinusoid(samples_per_cycle=30)
+    with pytest.raises(hc.ParameterError, match="amplitude"):
+        stages.decaying_sinusoid(amplitude=-1)

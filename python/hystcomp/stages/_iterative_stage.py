@@ -1,6 +1,7 @@
 """The default stage of seed 000's iterative-control study: a Preisach stage.
 
-Every number, and where it comes from (docs/iterative.md repeats them):
+Every number is in ITERATIVE_STAGE below with where it comes from; docs/iterative.md
+repeats them in a table.
 """
 
 from __future__ import annotations
