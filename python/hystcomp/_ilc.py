@@ -7,7 +7,7 @@ and real hardware) and the conventions chosen.
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -83,7 +83,6 @@ class IterativeResult:
     section_of_trial: np.ndarray
     u_history: np.ndarray | None = None
     dt: float | None = None
-    _extra: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
     def e(self) -> np.ndarray:
