@@ -26,10 +26,12 @@ SETTLE_FRACTION = 0.05
 def _metrics(e: np.ndarray, span: float) -> tuple[float, float]:
     if e.size == 0 or span == 0:
         return math.nan, math.nan
-    return (
-        float(np.max(np.abs(e)) / span * 100.0),
-        float(np.sqrt(np.mean(e**2)) / span * 100.0),
-    )
+    peak = float(np.max(np.abs(e)))
+    if peak == 0 or not math.isfinite(peak):
+        return peak / span * 100.0, peak / span * 100.0
+    # Scaled by the peak so that squaring cannot overflow for huge errors.
+    rms = peak * float(np.sqrt(np.mean((e / peak) ** 2)))
+    return peak / span * 100.0, rms / span * 100.0
 
 
 def error_envelope(e, period: int) -> np.ndarray:
