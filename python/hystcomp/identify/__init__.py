@@ -1,0 +1,28 @@
+"""System identification from recordings: hysteresis models and linear dynamics.
+
+``fit_pi`` (seed 002 section IV-B, exponential or free form), ``fit_inverse_play``
+(section IV-C), ``fit_preisach`` and ``fit_dynamics`` each return a :class:`Fit`
+with ``.model``, ``.predict(u)``, ``.e_max`` and ``.e_rms`` in percent of output
+range (validation errors separately when a split is used). ``load_recording``
+reads CSV, whitespace text, MATLAB .mat and .npz recordings. Conventions and
+measured figures: docs/identification.md.
+"""
+
+from __future__ import annotations
+
+from ._common import Fit, auto_warmup, errors
+from ._dynamics import DynamicsModel, fit_dynamics
+from ._pi import fit_inverse_play, fit_pi
+from ._recording import Recording, load_recording
+
+__all__ = [
+    "DynamicsModel",
+    "Fit",
+    "Recording",
+    "auto_warmup",
+    "errors",
+    "fit_dynamics",
+    "fit_inverse_play",
+    "fit_pi",
+    "load_recording",
+]

@@ -1,0 +1,226 @@
+"""Pieces every fit shares: the fit result, error metrics, input checks,
+warm-up, delay and train/validation split."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._errors import ParameterError
+from .._validate import as_1d, as_int
+
+
+def errors(pred: np.ndarray, meas: np.ndarray) -> tuple[float, float]:
+    """``(e_max, e_rms)`` of ``pred - meas`` in percent of the range of ``meas``
+    (the definition both seeds use)."""
+    span = float(np.max(meas) - np.min(meas))
+    if span <= 0:
+        return float("nan"), float("nan")
+    e = pred - meas
+    return (
+        float(np.max(np.abs(e)) / span * 100.0),
+        float(np.sqrt(np.mean(e * e)) / span * 100.0),
+    )
+
+
+def check_pair(u, y, *, minimum: int, names=("u", "y")) -> tuple[np.ndarray, np.ndarray]:
+    """Both arrays 1-D, finite, of equal length >= ``minimum``; ``u`` not constant."""
+    u = as_1d(names[0], u)
+    y = as_1d(names[1], y)
+    if u.size != y.size:
+        raise ParameterError(
+            f"{names[1]}: expected as many samples as {names[0]} ({u.size}), got {y.size}"
+        )
+    if u.size < minimum:
+        raise ParameterError(
+            f"{names[0]}: expected at least {minimum} samples for this fit, got {u.size}"
+        )
+    if np.ptp(u) == 0:
+        raise ParameterError(f"{names[0]}: the input is constant; nothing can be identified")
+    if np.ptp(y) == 0:
+        raise ParameterError(f"{names[1]}: the output is constant; nothing can be identified")
+    return u, y
+
+
+def shift(u: np.ndarray, delay: int) -> np.ndarray:
+    """``u`` delayed by ``delay`` samples, the first value held before the start."""
+    if delay == 0:
+        return u
+    return np.concatenate([np.full(delay, u[0]), u[:-delay]])
+
+
+def auto_warmup(u: np.ndarray, tol: float = 0.02) -> int:
+    """Samples until the input has visited both its maximum and its minimum
+    (within ``tol`` of its range).
+
+    After that, the state of every play (and every Preisach relay) with a
+    threshold inside the visited range is fixed by the input alone (wiping out),
+    whatever state the stage was in when the recording started.
+    """
+    lo, hi = float(np.min(u)), float(np.max(u))
+    t = tol * (hi - lo)
+    i_hi = int(np.argmax(u >= hi - t))
+    i_lo = int(np.argmax(u <= lo + t))
+    return max(i_hi, i_lo) + 1
+
+
+def resolve_warmup(warmup, u: np.ndarray) -> int:
+    if isinstance(warmup, str):
+        if warmup != "auto":
+            raise ParameterError(f"warmup: expected 'auto' or a sample count, got {warmup!r}")
+        return auto_warmup(u)
+    return as_int("warmup", warmup, minimum=0, maximum=u.size - 2)
+
+
+def resolve_split(validation, n: int):
+    """``(n_train, val)``: ``val`` is None, or ``("tail", None)`` for a fraction
+    kept at the end of the record, or ``("pair", (u, y))`` for a separate record."""
+    if validation is None:
+        return n, None
+    if isinstance(validation, tuple | list) and len(validation) == 2:
+        return n, ("pair", validation)
+    try:
+        frac = float(validation)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            "validation: expected None, a fraction in (0, 1) kept at the end of the "
+            f"record, or a pair (u_val, y_val); got {type(validation).__name__}"
+        ) from None
+    if not 0.0 < frac < 1.0:
+        raise ParameterError(f"validation: expected a fraction in (0, 1), got {frac}")
+    n_train = int(round(n * (1.0 - frac)))
+    return n_train, ("tail", None)
+
+
+@dataclass(eq=False)
+class Fit:
+    """The result of a fit.
+
+    Attributes
+    ----------
+    model
+        The fitted model (a hystcomp operator or linear system), in recorded
+        units: input as recorded, output with the recording's offset and sign.
+    e_max, e_rms
+        Training errors of :meth:`predict` against the recorded output, in
+        percent of the recorded output range, over the samples after the
+        warm-up.
+    val_e_max, val_e_rms
+        The same on the validation data (``None`` without a split).
+    delay
+        The sensor delay in samples that was estimated or given.
+    warmup
+        Samples at the start of the training record that the cost ignored
+        (their initial state is unknown).
+    drift
+        Output drift in output units per sample (0 unless ``detrend="linear"``).
+    result
+        The scipy result (``OptimizeResult`` of ``least_squares``/``lsq_linear``).
+    success
+        Whether the optimiser reported convergence; ``message`` says why not.
+    info
+        Further figures the fit reports (e.g. the delay scan).
+    """
+
+    method: str
+    model: Any
+    e_max: float
+    e_rms: float
+    val_e_max: float | None = None
+    val_e_rms: float | None = None
+    delay: int = 0
+    warmup: int = 0
+    drift: float = 0.0
+    result: Any = None
+    success: bool = True
+    message: str = ""
+    n_train: int = 0
+    info: dict[str, Any] = field(default_factory=dict)
+    # what predict() runs: output = gain * sim.simulate(shift(u, delay)) + bias + drift k
+    _sim: Any = None
+    _gain: float = 1.0
+    _bias: float = 0.0
+
+    def predict(self, u) -> np.ndarray:
+        """The recorded output the fitted model predicts for the input ``u``.
+
+        ``u`` is taken to start at the same instant (and the same state of the
+        stage) as the training record: the delay, offset, sign, drift and
+        initial state of the fit are all applied.
+        """
+        u = as_1d("u", u)
+        out = self._sim.simulate(shift(u, self.delay))
+        if self._gain != 1.0:
+            out = self._gain * out
+        if self._bias != 0.0:
+            out = out + self._bias
+        if self.drift != 0.0:
+            out = out + self.drift * np.arange(u.size)
+        return out
+
+    @property
+    def validation(self) -> dict[str, float] | None:
+        """``{"e_max": ..., "e_rms": ...}`` on the validation data, or ``None``."""
+        if self.val_e_max is None:
+            return None
+        return {"e_max": self.val_e_max, "e_rms": self.val_e_rms}
+
+    def summary(self) -> str:
+        """A few lines: method, errors, delay, warm-up, convergence."""
+        lines = [f"{self.method} fit: {self.n_train} training samples"]
+        lines.append(f"  train      e_max {self.e_max:7.3f} %   e_rms {self.e_rms:7.3f} %")
+        if self.val_e_max is not None:
+            lines.append(
+                f"  validation e_max {self.val_e_max:7.3f} %   e_rms {self.val_e_rms:7.3f} %"
+            )
+        lines.append(f"  delay {self.delay} samples, warm-up {self.warmup} samples")
+        if self.drift:
+            lines.append(f"  drift {self.drift:.4g} per sample")
+        for k, v in self.info.items():
+            if isinstance(v, float | int | str):
+                lines.append(f"  {k}: {v:.6g}" if isinstance(v, float) else f"  {k}: {v}")
+        if not self.success:
+            lines.append(f"  NOT CONVERGED: {self.message}")
+        lines.append(f"  model: {self.model!r}")
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+    def __repr__(self) -> str:
+        val = "" if self.val_e_max is None else f", val_e_max={self.val_e_max:.3g}"
+        return f"Fit({self.method}, e_max={self.e_max:.3g}, e_rms={self.e_rms:.3g}{val})"
+
+
+def finish(
+    fit: Fit,
+    u_all: np.ndarray,
+    y_all: np.ndarray,
+    n_train: int,
+    start: int,
+    val,
+    val_warmup="auto",
+) -> Fit:
+    """Fill in the training and validation errors of ``fit`` from its predictions."""
+    pred = fit.predict(u_all)
+    fit.e_max, fit.e_rms = errors(pred[start:n_train], y_all[start:n_train])
+    fit.n_train = n_train
+    if val is None:
+        return fit
+    kind, pair = val
+    if kind == "tail":
+        fit.val_e_max, fit.val_e_rms = errors(pred[n_train:], y_all[n_train:])
+        fit.info["validation_samples"] = int(u_all.size - n_train)
+    else:
+        uv, yv = check_pair(pair[0], pair[1], minimum=3, names=("u_val", "y_val"))
+        w = resolve_warmup(val_warmup, uv)
+        w = max(w, fit.delay)
+        pv = fit.predict(uv)
+        fit.val_e_max, fit.val_e_rms = errors(pv[w:], yv[w:])
+        # reported, not removed: a re-zeroed sensor shows up here
+        fit.info["validation_mean_error"] = float(np.mean(pv[w:] - yv[w:]))
+        fit.info["validation_samples"] = int(uv.size - w)
+        fit.info["validation_warmup"] = int(w)
+    return fit

@@ -1,0 +1,223 @@
+"""Linear dynamics ``G(z)`` from input/output data: ARX (linear least squares)
+and output error (nonlinear least squares, started from ARX), for the cascade of
+seed 002 Fig. 2(a).
+
+Transfer functions are in powers of ``z^-1`` as scipy.signal has them:
+``G(z) = (b0 + b1 z^-1 + ...) / (1 + a1 z^-1 + ...)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal
+from scipy.optimize import least_squares
+
+from .._errors import ParameterError
+from .._validate import as_1d, as_float, as_int
+from ._common import Fit, check_pair, finish, resolve_split
+
+
+class DynamicsModel:
+    """A discrete transfer function ``num(z^-1)/den(z^-1)`` with sample time ``dt``.
+
+    ``simulate(u)`` runs ``scipy.signal.lfilter`` from rest. Used by
+    :func:`fit_dynamics` when ``hystcomp.DiscreteTF`` is not available;
+    ``to_discrete_tf()`` and ``to_control()`` convert.
+    """
+
+    def __init__(self, num, den, dt: float):
+        self.num = as_1d("num", num)
+        self.den = as_1d("den", den)
+        self.dt = as_float("dt", dt)
+        if self.den[0] == 0:
+            raise ParameterError("den: the leading coefficient must be non-zero")
+        if self.dt <= 0:
+            raise ParameterError(f"dt: expected a sample time > 0, got {self.dt}")
+
+    def simulate(self, u) -> np.ndarray:
+        """Output for input ``u`` from rest (zero initial state)."""
+        return signal.lfilter(self.num, self.den, as_1d("u", u))
+
+    def poles(self) -> np.ndarray:
+        """Poles in the z-plane."""
+        return np.roots(self.den)
+
+    def dcgain(self) -> float:
+        """Gain at z = 1."""
+        return float(self.num.sum() / self.den.sum())
+
+    def freqresp(self, freqs_hz) -> np.ndarray:
+        """Complex response at the frequencies ``freqs_hz`` (Hz)."""
+        w = 2 * np.pi * np.asarray(freqs_hz, float) * self.dt
+        return signal.freqz(self.num, self.den, worN=w)[1]
+
+    def to_control(self):
+        """A python-control ``TransferFunction`` (needs the ``control`` package)."""
+        import control
+
+        num, den = _to_positive_powers(self.num, self.den)
+        return control.tf(num, den, self.dt)
+
+    def to_discrete_tf(self):
+        """A ``hystcomp.DiscreteTF`` (when the installed hystcomp has one)."""
+        import hystcomp
+
+        return hystcomp.DiscreteTF(self.num, self.den, self.dt)
+
+    def __repr__(self) -> str:
+        return f"DynamicsModel(num={self.num.tolist()}, den={self.den.tolist()}, dt={self.dt})"
+
+
+def _to_positive_powers(num, den):
+    """Pad ``z^-1`` coefficient lists to equal length: the same lists are then
+    coefficients in descending powers of ``z``."""
+    m = max(num.size, den.size)
+    return np.pad(num, (0, m - num.size)), np.pad(den, (0, m - den.size))
+
+
+def _model(num, den, dt):
+    try:
+        import hystcomp
+
+        tf = getattr(hystcomp, "DiscreteTF", None)
+    except ImportError:  # pragma: no cover
+        tf = None
+    if tf is not None:
+        return tf(num, den, dt)
+    return DynamicsModel(num, den, dt)
+
+
+def _orders(order):
+    if isinstance(order, tuple | list):
+        if len(order) != 2:
+            raise ParameterError(f"order: expected an int or a pair (na, nb), got {order!r}")
+        na = as_int("order", order[0], minimum=0, maximum=100)
+        nb = as_int("order", order[1], minimum=1, maximum=100)
+    else:
+        na = as_int("order", order, minimum=1, maximum=100)
+        nb = na
+    return na, nb
+
+
+def _arx(u, y, na, nb, nk, start, offset):
+    """Rows k >= start of ``y[k] = -sum a_i y[k-i] + sum b_j u[k-nk-j] (+ c)``."""
+    n = u.size
+    cols = [-y[start - i : n - i] for i in range(1, na + 1)]
+    cols += [u[start - nk - j : n - nk - j] for j in range(nb)]
+    if offset:
+        cols.append(np.ones(n - start))
+    A = np.column_stack(cols)
+    x, *_ = np.linalg.lstsq(A, y[start:], rcond=None)
+    a = x[:na]
+    b = x[na : na + nb]
+    c = float(x[-1]) if offset else 0.0
+    den = np.concatenate([[1.0], a])
+    num = np.concatenate([np.zeros(nk), b])
+    # steady output offset: y_off (1 + sum a) = c
+    y_off = c / den.sum() if offset else 0.0
+    return num, den, y_off
+
+
+def fit_dynamics(
+    u,
+    y,
+    dt: float,
+    order=2,
+    method: str = "arx",
+    *,
+    nk: int = 1,
+    offset: bool = True,
+    validation=None,
+    warmup: int = 0,
+    **options,
+) -> Fit:
+    """Fit a linear ``G(z) = B(z^-1) / A(z^-1)`` to a recording.
+
+    Parameters
+    ----------
+    u, y
+        Input and output (1-D, same length).
+    dt
+        Sample time in seconds.
+    order
+        ``n`` (``na = nb = n``) or a pair ``(na, nb)``: poles, and numerator
+        coefficients after the input delay.
+    method
+        ``"arx"``: the equation error ``A y - B u`` is minimised by linear least
+        squares (fast; biased when the noise is at the output).
+        ``"oe"``: the output error ``y - B/A u`` (simulated from rest) is
+        minimised by ``scipy.optimize.least_squares``, started from the ARX fit
+        (unbiased for output noise). ``options`` go to ``least_squares``.
+    nk
+        Input delay in samples (``nk >= 1``: strictly proper, no algebraic loop).
+    offset
+        Fit a constant output offset (``predict`` adds it).
+    validation
+        As in :func:`fit_pi`.
+
+    Returns
+    -------
+    Fit
+        ``.model`` a ``hystcomp.DiscreteTF`` (or :class:`DynamicsModel` where that
+        class is missing), with ``num``/``den`` in powers of ``z^-1``.
+    """
+    if method not in ("arx", "oe"):
+        raise ParameterError(f"method: expected 'arx' or 'oe', got {method!r}")
+    dt = as_float("dt", dt)
+    if dt <= 0:
+        raise ParameterError(f"dt: expected a sample time > 0, got {dt}")
+    na, nb = _orders(order)
+    nk = as_int("nk", nk, minimum=0, maximum=1000)
+    n_params = na + nb + int(offset)
+    u_all, y_all = check_pair(u, y, minimum=max(n_params + na + nb + nk, 2 * n_params + 3))
+    n_train, val = resolve_split(validation, u_all.size)
+    ut, yt = u_all[:n_train], y_all[:n_train]
+    warmup = as_int("warmup", warmup, minimum=0, maximum=n_train - 1)
+    start = max(na, nb + nk - 1, warmup)
+    if n_train - start < n_params + 1:
+        raise ParameterError(
+            f"u: {n_train - start} usable training samples, fewer than the "
+            f"{n_params + 1} this fit needs"
+        )
+    num, den, y_off = _arx(ut, yt, na, nb, nk, start, offset)
+    result, success, message = None, True, "linear least squares"
+    if method == "oe":
+
+        def resid(q):
+            a, b = q[:na], q[na : na + nb]
+            off = q[-1] if offset else 0.0
+            out = signal.lfilter(np.concatenate([np.zeros(nk), b]), np.concatenate([[1.0], a]), ut)
+            r = (out + off - yt)[warmup:]
+            if not np.isfinite(r).all():
+                return np.full(r.size, 1e6)
+            return r
+
+        q0 = np.concatenate([den[1:], num[nk:], [y_off] if offset else []])
+        opts = {"x_scale": "jac"}
+        opts.update(options)
+        result = least_squares(resid, q0, **opts)
+        a, b = result.x[:na], result.x[na : na + nb]
+        den = np.concatenate([[1.0], a])
+        num = np.concatenate([np.zeros(nk), b])
+        y_off = float(result.x[-1]) if offset else 0.0
+        success, message = bool(result.success and result.status > 0), str(result.message)
+    poles = np.roots(den)
+    stable = bool((np.abs(poles) < 1).all()) if poles.size else True
+    if not stable:
+        success = False
+        message = f"{message}; the fitted G(z) is unstable (max |pole| {np.abs(poles).max():.4g})"
+    model = _model(num, den, dt)
+    fit = Fit(
+        method=f"G(z) {method} (na={na}, nb={nb}, nk={nk})",
+        model=model,
+        e_max=np.nan,
+        e_rms=np.nan,
+        warmup=warmup,
+        result=result,
+        success=success,
+        message=message,
+        info={"num": num, "den": den, "dt": dt, "output_offset": y_off, "stable": stable},
+        _sim=DynamicsModel(num, den, dt),
+        _bias=y_off,
+    )
+    return finish(fit, u_all, y_all, n_train, warmup, val)

@@ -1,0 +1,573 @@
+"""Prandtl-Ishlinskii and inverse-play fits (seed 002 sections IV-B and IV-C).
+
+Every model evaluation runs in the Rust core: the regression columns of the
+free form are play outputs (``Play(r).simulate``), and the residual of the
+exponential form simulates a ``PrandtlIshlinskii``/``InversePlay`` per call.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares, lsq_linear
+
+from .._errors import ParameterError
+from .._operators import InversePlay, Play, PrandtlIshlinskii
+from .._validate import as_1d, as_float, as_int
+from ._common import (
+    Fit,
+    check_pair,
+    errors,
+    finish,
+    resolve_split,
+    resolve_warmup,
+    shift,
+)
+
+_FORMS = ("exponential", "free")
+
+
+def _check_options(n, form, detrend):
+    n = as_int("n", n, minimum=1, maximum=512)
+    if form not in _FORMS:
+        raise ParameterError(f"form: expected one of {_FORMS}, got {form!r}")
+    if detrend not in (None, "linear"):
+        raise ParameterError(f"detrend: expected None or 'linear', got {detrend!r}")
+    return n
+
+
+def _plays(f: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """Columns ``P_r[f]`` for every threshold, each play from zero (Rust core)."""
+    return np.column_stack([Play(float(r)).simulate(f) for r in thresholds])
+
+
+def _default_thresholds(n: int, half_range: float) -> np.ndarray:
+    """``n`` thresholds spread evenly over the play-input half range:
+    ``r_j = R (j - 1/2) / n``, j = 1..n."""
+    return half_range * (np.arange(1, n + 1) - 0.5) / n
+
+
+def _sign(u, y) -> float:
+    """+1 if the output rises with the input (least-squares slope), else -1."""
+    uc = u - u.mean()
+    return 1.0 if float(uc @ (y - y.mean())) >= 0 else -1.0
+
+
+class _Problem:
+    """The training data of one fit, prepared once."""
+
+    def __init__(self, u, y, n_params, validation, warmup, delay, max_delay):
+        self.u_all, self.y_all = check_pair(u, y, minimum=n_params + 3)
+        self.n_train, self.val = resolve_split(validation, self.u_all.size)
+        if self.n_train < n_params + 3:
+            raise ParameterError(
+                f"validation: leaves {self.n_train} training samples, fewer than the "
+                f"{n_params + 3} this fit needs"
+            )
+        self.u = self.u_all[: self.n_train]
+        self.y = self.y_all[: self.n_train]
+        if np.ptp(self.u) == 0:
+            raise ParameterError("u: the input is constant over the training part")
+        self.warmup = resolve_warmup(warmup, self.u)
+        self.max_delay = as_int("max_delay", max_delay, minimum=0, maximum=1000)
+        if delay == "auto":
+            self.delay = None
+        else:
+            self.delay = as_int("delay", delay, minimum=0, maximum=self.u.size // 2)
+        if self.n_train - max(self.warmup, self.max_delay) < n_params + 3:
+            raise ParameterError(
+                f"warmup: leaves {self.n_train - self.warmup} samples after the warm-up, "
+                f"fewer than the {n_params + 3} this fit needs"
+            )
+
+    def rows(self, delay: int) -> slice:
+        return slice(max(self.warmup, delay), self.n_train)
+
+
+# ---------------------------------------------------------------- free form
+
+
+def _free_solve(f, y, thresholds, rows, *, offset, detrend, k_min, scale, extra):
+    """Non-negative linear least squares for ``y = c + k f + sum w_j P_j[f] (+ t)``.
+
+    ``extra(f, plays)`` returns the model-specific columns; bounds keep every
+    play weight >= 0 and the linear gain >= ``k_min``.
+    """
+    plays = _plays(f, thresholds)
+    A, lb = extra(f, plays)
+    cols, lower = [A], [lb]
+    n = f.size
+    if offset:
+        cols.append(np.ones((n, 1)))
+        lower.append([-np.inf])
+    if detrend == "linear":
+        cols.append((np.arange(n) / n)[:, None])
+        lower.append([-np.inf])
+    M = np.hstack(cols)[rows]
+    lb = np.concatenate([np.asarray(x, float) for x in lower])
+    # scale columns so the solver sees comparable magnitudes
+    norms = np.linalg.norm(M, axis=0)
+    norms[norms == 0] = 1.0
+    res = lsq_linear(M / norms, y[rows], bounds=(lb * norms, np.inf), method="bvls")
+    x = res.x / norms
+    return x, res
+
+
+def _forward_columns(k_min):
+    def extra(f, plays):
+        return np.column_stack([f, plays]), [k_min] + [0.0] * plays.shape[1]
+
+    return extra
+
+
+def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay):
+    s = _sign(p.u, p.y)
+    u_c = 0.5 * (p.u.max() + p.u.min()) if offset else 0.0
+    g0, g1 = s, -s * u_c
+    half = 0.5 * np.ptp(p.u)
+    thr = _default_thresholds(n, half) if thresholds is None else thresholds
+    k_lo = k_min * np.ptp(p.y) / np.ptp(p.u)
+    f = g0 * shift(p.u, delay) + g1
+    x, res = _free_solve(
+        f,
+        p.y,
+        thr,
+        p.rows(delay),
+        offset=offset,
+        detrend=detrend,
+        k_min=k_lo,
+        scale=1.0,
+        extra=_forward_columns(k_lo),
+    )
+    k, w = float(x[0]), x[1 : 1 + thr.size]
+    i = 1 + thr.size
+    c = float(x[i]) if offset else 0.0
+    drift = float(x[i + offset]) / p.u.size if detrend == "linear" else 0.0
+    model = PrandtlIshlinskii(thr, w, k=k, g0=g0, g1=g1, offset=c)
+    return model, drift, res
+
+
+def _scan_delay(p: _Problem, n, *, offset, detrend, k_min):
+    """Integer delay with the least free-form cost over 0..max_delay (same rows)."""
+    rows = slice(max(p.warmup, p.max_delay), p.n_train)
+    costs = []
+    for d in range(p.max_delay + 1):
+        model, drift, _ = _fit_free(
+            p, n, None, offset=offset, detrend=detrend, k_min=k_min, delay=d
+        )
+        pred = model.simulate(shift(p.u, d)) + drift * np.arange(p.u.size)
+        e = (pred - p.y)[rows]
+        costs.append(float(e @ e))
+    return int(np.argmin(costs)), costs
+
+
+# --------------------------------------------------------- exponential form
+
+
+def _exp_fit(x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, starts, options):
+    """Nonlinear least squares of seed 002's exponential form with k = 1, in
+    normalised units (``x`` and ``z`` already scaled to about [-1, 1]).
+
+    Parameters: g0, [g1], lam, delta, rho, [c], [drift]. ``family`` picks
+    P-I (``z = c + f + sum w P[f]``) or inverse-play (``z = h - sum w P[h]``).
+    """
+    tn = np.arange(x.size) / x.size
+    zr = z[rows]
+    big = 1e3 * np.sqrt(zr.size)
+
+    def unpack(q):
+        i = 0
+        g0 = q[i]
+        i += 1
+        g1 = 0.0
+        if fit_g1:
+            g1 = q[i]
+            i += 1
+        lam, delta, rho = q[i : i + 3]
+        i += 3
+        c = c_fixed
+        if fit_c:
+            c = q[i]
+            i += 1
+        dr = q[i] if detrend == "linear" else 0.0
+        return g0, g1, lam, delta, rho, c, dr
+
+    def build(q):
+        g0, g1, lam, delta, rho, c, dr = unpack(q)
+        if family == "pi":
+            return PrandtlIshlinskii.exponential(n, rho, lam, delta, 1.0, g0, g1, offset=c), dr
+        return InversePlay.exponential(n, rho, lam, delta, 1.0, g0, g1), dr
+
+    def resid(q):
+        try:
+            H, dr = build(q)
+        except ParameterError:
+            return np.full(zr.size, big / np.sqrt(zr.size))
+        out = H.simulate(x)
+        if dr:
+            out = out + dr * tn
+        return (out - z)[rows]
+
+    lo, hi = [], []
+    if sign > 0:
+        lo.append(1e-3)
+        hi.append(50.0)
+    else:
+        lo.append(-50.0)
+        hi.append(-1e-3)
+    if fit_g1:
+        lo.append(-10.0)
+        hi.append(10.0)
+    lo += [0.0, -500.0, 1e-5]
+    hi += [1e6, 500.0, 4.0 / n]
+    if fit_c:
+        lo.append(-np.inf)
+        hi.append(np.inf)
+    if detrend == "linear":
+        lo.append(-np.inf)
+        hi.append(np.inf)
+    lo, hi = np.array(lo), np.array(hi)
+
+    if starts is None:
+        starts = []
+        for W0 in (0.3,):
+            g0 = sign / (1.0 + W0)
+            rho = 0.8 * abs(g0) / n
+            j = np.arange(1, n + 1)
+            for spread in (0.0, -2.0, 2.0):
+                delta = spread / (n * rho)
+                lam = W0 / (rho * np.exp(-delta * rho * j).sum())
+                q = [g0]
+                if fit_g1:
+                    q.append(0.0)
+                q += [lam, delta, rho]
+                if fit_c:
+                    q.append(0.0)
+                if detrend == "linear":
+                    q.append(0.0)
+                starts.append(np.clip(q, lo + 1e-12, hi - 1e-12))
+    opts = {"x_scale": "jac", "xtol": 1e-10, "ftol": 1e-10, "max_nfev": 400}
+    opts.update(options)
+    best, tried = None, []
+    for q0 in starts:
+        r = least_squares(resid, np.asarray(q0, float), bounds=(lo, hi), **opts)
+        tried.append(float(2 * r.cost))
+        if best is None or r.cost < best.cost:
+            best = r
+    g0, g1, lam, delta, rho, c, dr = unpack(best.x)
+    return (g0, g1, lam, delta, rho, c, dr), best, tried
+
+
+def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options):
+    u_c = 0.5 * (p.u.max() + p.u.min())
+    a = 0.5 * np.ptp(p.u)
+    y_c = 0.5 * (p.y.max() + p.y.min())
+    b = 0.5 * np.ptp(p.y)
+    if not offset:
+        u_c = 0.0
+    x = (shift(p.u, delay) - u_c) / a
+    z = (p.y - y_c) / b
+    (g0n, g1n, lam, delta, rho, c, dr), res, tried = _exp_fit(
+        x,
+        z,
+        p.rows(delay),
+        n,
+        family="pi",
+        sign=_sign(p.u, p.y),
+        fit_g1=not offset,
+        fit_c=offset,
+        c_fixed=-y_c / b,
+        detrend=detrend,
+        starts=starts,
+        options=options,
+    )
+    # back to recorded units; k stays 1 by scaling f and the thresholds by b
+    model = PrandtlIshlinskii.exponential(
+        n,
+        rho * b,
+        lam / b,
+        delta / b,
+        1.0,
+        b * g0n / a,
+        b * (g1n - g0n * u_c / a),
+        offset=float(y_c + b * c) if offset else 0.0,
+    )
+    params = {
+        "g0": b * g0n / a,
+        "g1": b * (g1n - g0n * u_c / a),
+        "lam": lam / b,
+        "delta": delta / b,
+        "rho": rho * b,
+        "k": 1.0,
+    }
+    return model, b * dr / p.u.size, res, params, tried
+
+
+# ----------------------------------------------------------------- public
+
+
+def fit_pi(
+    u,
+    y,
+    n: int = 8,
+    form: str = "exponential",
+    *,
+    thresholds=None,
+    offset: bool = True,
+    delay="auto",
+    max_delay: int = 5,
+    warmup="auto",
+    detrend: str | None = None,
+    validation=None,
+    k_min: float = 1e-3,
+    starts=None,
+    **options,
+) -> Fit:
+    """Fit a Prandtl-Ishlinskii model ``y = offset + k f + sum_j w_j P_{r_j}[f]``,
+    ``f = g0 u + g1``, to a recording.
+
+    Parameters
+    ----------
+    u, y
+        Recorded input and output (1-D, same length, finite).
+    n
+        Number of plays.
+    form
+        ``"exponential"``: seed 002 section IV-B, ``r_j = rho j``,
+        ``w_j = lam exp(-delta r_j) rho``, fitted by
+        ``scipy.optimize.least_squares`` over (g0, g1, lam, delta, rho) with
+        ``k = 1`` fixed. The form has a scaling redundancy (scaling ``f``, the
+        thresholds and the weights together leaves the output unchanged);
+        fixing ``k`` removes it, as the paper does. Three starts (flat,
+        rising, falling weights) are tried, the best kept.
+        ``"free"``: thresholds fixed (``thresholds`` or ``n`` spread evenly
+        over the input half range, ``R (j - 1/2)/n``), and ``k``, ``w_j`` and
+        the offset found by bounded linear least squares
+        (``scipy.optimize.lsq_linear``) with ``w_j >= 0`` and
+        ``k >= k_min * range(y)/range(u)``, so the exact inverse exists.
+    offset
+        Fit an output offset (a recorded sensor's zero is arbitrary). With an
+        offset, ``g1`` is fixed so that ``f = 0`` at the middle of the input
+        range (the two are otherwise redundant once the warm-up is dropped);
+        without one, ``g1`` is fitted (seed 002's form).
+    delay
+        Sensor delay in samples, or ``"auto"``: every integer delay in
+        ``0..max_delay`` is tried with the free form and the best kept.
+    warmup
+        Samples at the start to leave out of the cost, or ``"auto"``: until
+        the input has reached both its maximum and its minimum, after which the
+        plays' state no longer depends on the unknown initial state. The model
+        itself starts with every play at zero (``f = 0``).
+    detrend
+        ``"linear"`` adds an output drift ``drift * k`` (sample index ``k``) to
+        the fit, for slow sensor drift or creep; ``predict`` includes it.
+    validation
+        ``None``; a fraction in (0, 1): the end of the record is held out and
+        predicted by simulating the model over the whole record; or a pair
+        ``(u_val, y_val)`` of a separate record (with its own warm-up).
+    options
+        Passed to ``scipy.optimize.least_squares`` (exponential form).
+
+    The sign of the output (a sensor that decreases with extension) is found
+    from the data and carried by ``g0 < 0``; the model is in recorded units.
+
+    Returns
+    -------
+    Fit
+        ``.model`` a :class:`~hystcomp.PrandtlIshlinskii`; ``.info["params"]``
+        the exponential parameters; ``.e_max``/``.e_rms`` (training) and
+        ``.val_e_max``/``.val_e_rms`` in percent of output range.
+    """
+    n = _check_options(n, form, detrend)
+    if thresholds is not None:
+        if form != "free":
+            raise ParameterError("thresholds: only the free form takes fixed thresholds")
+        thresholds = as_1d("thresholds", thresholds)
+        n = thresholds.size
+    n_params = (n + 2) if form == "free" else 6
+    k_min = as_float("k_min", k_min)
+    p = _Problem(u, y, n_params, validation, warmup, delay, max_delay)
+    info = {}
+    if p.delay is None:
+        d, costs = _scan_delay(p, n, offset=offset, detrend=detrend, k_min=k_min)
+        info["delay_costs"] = costs
+    else:
+        d = p.delay
+    if form == "free":
+        model, drift, res = _fit_free(
+            p, n, thresholds, offset=offset, detrend=detrend, k_min=k_min, delay=d
+        )
+        success, message = bool(res.success), str(res.message)
+    else:
+        model, drift, res, params, tried = _fit_exponential(
+            p, n, offset=offset, detrend=detrend, delay=d, starts=starts, options=options
+        )
+        info["params"] = params
+        info["start_costs"] = tried
+        success, message = bool(res.success and res.status > 0), str(res.message)
+    fit = Fit(
+        method=f"P-I {form} (n={n})",
+        model=model,
+        e_max=np.nan,
+        e_rms=np.nan,
+        delay=d,
+        warmup=p.warmup,
+        drift=drift,
+        result=res,
+        success=success,
+        message=message,
+        info=info,
+        _sim=model,
+    )
+    return finish(fit, p.u_all, p.y_all, p.n_train, p.rows(d).start, p.val)
+
+
+def _inverse_free(h, z, thresholds, rows, *, k_min):
+    """Inverse-play free form ``z = c + q0 h + sum w_j (h - P_j[h])``: ``q0``
+    is the final slope ``k - sum w`` (>= ``k_min``) and ``w_j >= 0``, so the
+    model's own exact inverse exists."""
+
+    def extra(f, plays):
+        return np.column_stack([f, f[:, None] - plays]), [k_min] + [0.0] * plays.shape[1]
+
+    x, res = _free_solve(
+        h, z, thresholds, rows, offset=True, detrend=None, k_min=k_min, scale=1.0, extra=extra
+    )
+    q0, w, c = float(x[0]), x[1:-1], float(x[-1])
+    return q0 + w.sum(), w, c, q0, res
+
+
+def fit_inverse_play(
+    u,
+    y,
+    n: int = 8,
+    form: str = "exponential",
+    *,
+    delay="auto",
+    max_delay: int = 5,
+    warmup="auto",
+    validation=None,
+    k_min: float = 1e-3,
+    **options,
+) -> Fit:
+    """Fit the inverse-play model of seed 002 section IV-C directly: it maps the
+    measured output ``y`` to the input ``u`` that produced it,
+
+    ``u = k h + sum_j w_j Pinv_{r_j}[h]``, ``h = g0 y + g1``.
+
+    The delay is estimated by a forward :func:`fit_pi` (same ``form``, ``n``),
+    and the pair aligned (``y[k + d]`` with ``u[k]``). ``form="exponential"``
+    fits (g0, g1, lam, delta, rho) with ``k = 1``; ``"free"`` fits the weights
+    on fixed thresholds by bounded linear least squares with ``w_j >= 0`` and
+    final slope ``k - sum w_j >= k_min``, so the model stays invertible. The
+    input offset is carried by ``g1`` (the inverse-play has no output offset).
+
+    The result's errors are in percent of the input range, predicting ``u``
+    from ``y``; ``info["comparison"]`` puts them beside those of the exact
+    inverse of the forward fit (``info["forward"]``) on the same samples.
+    ``predict(y)`` takes the aligned output (``y`` shifted back by the delay).
+    """
+    n = _check_options(n, form, None)
+    fwd = fit_pi(
+        u,
+        y,
+        n,
+        form,
+        delay=delay,
+        max_delay=max_delay,
+        warmup=warmup,
+        validation=validation,
+        k_min=k_min,
+        **options,
+    )
+    d = fwd.delay
+    u_all, y_all = check_pair(u, y, minimum=8)
+    n_train, val = resolve_split(validation, u_all.size)
+    # aligned pair: output sample k + d answers input sample k
+    yin = y_all[d:] if d else y_all
+    uout = u_all[: u_all.size - d]
+    n_train_a = n_train - d
+    w0 = max(fwd.warmup - d, 0)
+    w_in = max(w0, resolve_warmup("auto", yin[:n_train_a]))
+    rows = slice(w_in, n_train_a)
+    yt, ut = yin[:n_train_a], uout[:n_train_a]
+    info: dict = {"alignment_delay": d}
+    if form == "free":
+        s = _sign(yt, ut)
+        y_c = 0.5 * (yt.max() + yt.min())
+        g0 = s
+        h = g0 * (yt - y_c)
+        thr = _default_thresholds(n, 0.5 * np.ptp(yt))
+        k_lo = k_min * np.ptp(ut) / np.ptp(yt)
+        k, w, c, q0, res = _inverse_free(h, ut, thr, rows, k_min=k_lo)
+        # the offset c moves into g1: after the warm-up the plays are translation
+        # equivariant, so u = c + k h - sum w P[h] = k h' - sum w P[h'], h' = h + c/q0
+        model = InversePlay(thr, w, k=k, g0=g0, g1=-g0 * y_c + c / q0)
+        success, message = bool(res.success), str(res.message)
+    else:
+        a = 0.5 * np.ptp(yt)
+        y_c = 0.5 * (yt.max() + yt.min())
+        b = float(np.max(np.abs(ut)))
+        x = (yin - y_c) / a
+        z = uout / b
+        (g0n, g1n, lam, delta, rho, _, _), res, tried = _exp_fit(
+            x[:n_train_a],
+            z[:n_train_a],
+            rows,
+            n,
+            family="inverse",
+            sign=_sign(yt, ut),
+            fit_g1=True,
+            fit_c=False,
+            c_fixed=0.0,
+            detrend=None,
+            starts=None,
+            options=options,
+        )
+        g0 = b * g0n / a
+        g1 = b * (g1n - g0n * y_c / a)
+        model = InversePlay.exponential(n, rho * b, lam / b, delta / b, 1.0, g0, g1)
+        info["params"] = {
+            "g0": g0,
+            "g1": g1,
+            "lam": lam / b,
+            "delta": delta / b,
+            "rho": rho * b,
+            "k": 1.0,
+        }
+        info["start_costs"] = tried
+        success, message = bool(res.success and res.status > 0), str(res.message)
+    fit = Fit(
+        method=f"inverse-play {form} (n={n})",
+        model=model,
+        e_max=np.nan,
+        e_rms=np.nan,
+        delay=0,
+        warmup=w_in,
+        result=res,
+        success=success,
+        message=message,
+        info=info,
+        _sim=model,
+    )
+    val_a = None if val is None else ("tail", None) if val[0] == "tail" else None
+    finish(fit, yin, uout, n_train_a, w_in, val_a)
+    # the exact inverse of the forward fit, on the same samples
+    comparison = {"direct": {"e_max": fit.e_max, "e_rms": fit.e_rms}}
+    try:
+        exact = fwd.model.inverse()
+        y_corr = yin - fwd.drift * np.arange(d, d + yin.size)
+        pu = exact.simulate(y_corr)
+        em, er = errors(pu[rows], ut[rows])
+        comparison["exact_inverse"] = {"e_max": em, "e_rms": er}
+        if val_a is not None:
+            comparison["direct"].update(val_e_max=fit.val_e_max, val_e_rms=fit.val_e_rms)
+            vem, ver = errors(pu[n_train_a:], uout[n_train_a:])
+            comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
+        info["exact_inverse"] = exact
+    except ParameterError as exc:  # NoInverseError is a ValueError, not ParameterError
+        comparison["exact_inverse"] = {"error": str(exc)}
+    except ValueError as exc:
+        comparison["exact_inverse"] = {"error": str(exc)}
+    info["comparison"] = comparison
+    info["forward"] = fwd
+    return fit
