@@ -51,7 +51,7 @@ def shift(u: np.ndarray, delay: int) -> np.ndarray:
     return np.concatenate([np.full(delay, u[0]), u[:-delay]])
 
 
-def auto_warmup(u: np.ndarray, tol: float = 0.02) -> int:
+def auto_warmup(u: np.ndarray, tol: float = 0.05) -> int:
     """Samples until the input has visited both its maximum and its minimum
     (within ``tol`` of its range).
 

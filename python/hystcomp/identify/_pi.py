@@ -171,8 +171,11 @@ def _exp_fit(x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, st
     P-I (``z = c + f + sum w P[f]``) or inverse-play (``z = h - sum w P[h]``).
     """
     tn = np.arange(x.size) / x.size
-    zr = z[rows]
-    big = 1e3 * np.sqrt(zr.size)
+    # the starts search on every m-th row (the simulation still runs over every
+    # sample); the best start is then polished on all rows
+    all_rows = np.arange(x.size)[rows]
+    m = max(1, all_rows.size // 10000)
+    sel = {"rows": all_rows[::m]}
 
     def unpack(q):
         i = 0
@@ -198,14 +201,15 @@ def _exp_fit(x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, st
         return InversePlay.exponential(n, rho, lam, delta, 1.0, g0, g1), dr
 
     def resid(q):
+        r = sel["rows"]
         try:
             H, dr = build(q)
         except ParameterError:
-            return np.full(zr.size, big / np.sqrt(zr.size))
+            return np.full(r.size, 1e3)
         out = H.simulate(x)
         if dr:
             out = out + dr * tn
-        return (out - z)[rows]
+        return (out - z)[r]
 
     lo, hi = [], []
     if sign > 0:
@@ -250,9 +254,12 @@ def _exp_fit(x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, st
     best, tried = None, []
     for q0 in starts:
         r = least_squares(resid, np.asarray(q0, float), bounds=(lo, hi), **opts)
-        tried.append(float(2 * r.cost))
+        tried.append(float(2 * r.cost * m))
         if best is None or r.cost < best.cost:
             best = r
+    if m > 1:
+        sel["rows"] = all_rows
+        best = least_squares(resid, best.x, bounds=(lo, hi), **opts)
     g0, g1, lam, delta, rho, c, dr = unpack(best.x)
     return (g0, g1, lam, delta, rho, c, dr), best, tried
 
