@@ -299,7 +299,9 @@ def test_fit_dynamics_to_control():
 def test_load_csv_with_header_and_time_column(tmp_path):
     p = tmp_path / "rec.csv"
     t = np.arange(5) * 0.01
-    rows = "\n".join(f"{a:.3f},{b},{c}" for a, b, c in zip(t, [1, 2, 3, 4, 5], [5, 4, 3, 2, 1]))
+    rows = "\n".join(
+        f"{a:.3f},{b},{c}" for a, b, c in zip(t, [1, 2, 3, 4, 5], [5, 4, 3, 2, 1], strict=True)
+    )
     p.write_text("time,u,y\n" + rows + "\n")
     r = load_recording(p)
     assert isinstance(r, Recording)

@@ -155,7 +155,9 @@ def _vector(name: str, spec, variables: dict, matrix_name) -> np.ndarray:
             )
         matrix_name = next(iter(mats))
     if matrix_name not in variables:
-        raise ParameterError(f"matrix: no variable {matrix_name!r}; the file holds {sorted(variables)}")
+        raise ParameterError(
+            f"matrix: no variable {matrix_name!r}; the file holds {sorted(variables)}"
+        )
     m = np.asarray(variables[matrix_name], dtype=float)
     return _column(name, spec, m, None)
 
@@ -278,9 +280,7 @@ def load_recording(
         dt = dt_var
     if tt is None and dt is not None:
         tt = np.arange(uu.size) * dt
-    return Recording(
-        np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta
-    )
+    return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
 
 
 def _load_binary(path: Path, format: str) -> dict:
@@ -290,7 +290,9 @@ def _load_binary(path: Path, format: str) -> dict:
         try:
             d = loadmat(str(path))
         except Exception as exc:  # scipy raises ValueError, TypeError, MatReadError...
-            raise ParameterError(f"path: cannot read {path} as a MATLAB .mat file ({exc})") from None
+            raise ParameterError(
+                f"path: cannot read {path} as a MATLAB .mat file ({exc})"
+            ) from None
         return {k: v for k, v in d.items() if not k.startswith("__")}
     try:
         with np.load(path, allow_pickle=False) as z:
