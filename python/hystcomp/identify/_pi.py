@@ -119,7 +119,7 @@ def _forward_columns(k_min):
     return extra
 
 
-def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay):
+def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay, stride=1):
     s = _sign(p.u, p.y)
     u_c = 0.5 * (p.u.max() + p.u.min()) if offset else 0.0
     g0, g1 = s, -s * u_c
@@ -131,7 +131,7 @@ def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay):
         f,
         p.y,
         thr,
-        p.rows(delay),
+        slice(p.rows(delay).start, p.n_train, stride),
         offset=offset,
         detrend=detrend,
         k_min=k_lo,
@@ -146,13 +146,14 @@ def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay):
     return model, drift, res
 
 
-def _scan_delay(p: _Problem, n, *, offset, detrend, k_min):
+def _scan_delay(p: _Problem, n, *, offset, detrend, k_min, max_rows):
     """Integer delay with the least free-form cost over 0..max_delay (same rows)."""
-    rows = slice(max(p.warmup, p.max_delay), p.n_train)
+    stride = max(1, -(-(p.n_train - p.warmup) // max_rows))
+    rows = slice(max(p.warmup, p.max_delay), p.n_train, stride)
     costs = []
     for d in range(p.max_delay + 1):
         model, drift, _ = _fit_free(
-            p, n, None, offset=offset, detrend=detrend, k_min=k_min, delay=d
+            p, n, None, offset=offset, detrend=detrend, k_min=k_min, delay=d, stride=stride
         )
         pred = model.simulate(shift(p.u, d)) + drift * np.arange(p.u.size)
         e = (pred - p.y)[rows]
@@ -163,7 +164,9 @@ def _scan_delay(p: _Problem, n, *, offset, detrend, k_min):
 # --------------------------------------------------------- exponential form
 
 
-def _exp_fit(x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, starts, options):
+def _exp_fit(
+    x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, starts, options, max_rows
+):
     """Nonlinear least squares of seed 002's exponential form with k = 1, in
     normalised units (``x`` and ``z`` already scaled to about [-1, 1]).
 
@@ -171,10 +174,10 @@ def _exp_fit(x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, st
     P-I (``z = c + f + sum w P[f]``) or inverse-play (``z = h - sum w P[h]``).
     """
     tn = np.arange(x.size) / x.size
-    # the starts search on every m-th row (the simulation still runs over every
-    # sample); the best start is then polished on all rows
+    # long records: the cost uses every m-th sample after the warm-up (at most
+    # max_rows of them); the simulation still runs over every sample
     all_rows = np.arange(x.size)[rows]
-    m = max(1, all_rows.size // 10000)
+    m = max(1, -(-all_rows.size // max_rows))
     sel = {"rows": all_rows[::m]}
 
     def unpack(q):
@@ -254,17 +257,14 @@ def _exp_fit(x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, st
     best, tried = None, []
     for q0 in starts:
         r = least_squares(resid, np.asarray(q0, float), bounds=(lo, hi), **opts)
-        tried.append(float(2 * r.cost * m))
+        tried.append(float(2 * r.cost))
         if best is None or r.cost < best.cost:
             best = r
-    if m > 1:
-        sel["rows"] = all_rows
-        best = least_squares(resid, best.x, bounds=(lo, hi), **opts)
     g0, g1, lam, delta, rho, c, dr = unpack(best.x)
     return (g0, g1, lam, delta, rho, c, dr), best, tried
 
 
-def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options):
+def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options, max_rows):
     u_c = 0.5 * (p.u.max() + p.u.min())
     a = 0.5 * np.ptp(p.u)
     y_c = 0.5 * (p.y.max() + p.y.min())
@@ -286,6 +286,7 @@ def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options)
         detrend=detrend,
         starts=starts,
         options=options,
+        max_rows=max_rows,
     )
     # back to recorded units; k stays 1 by scaling f and the thresholds by b
     model = PrandtlIshlinskii.exponential(
@@ -327,6 +328,7 @@ def fit_pi(
     validation=None,
     k_min: float = 1e-3,
     starts=None,
+    max_rows: int = 20000,
     **options,
 ) -> Fit:
     """Fit a Prandtl-Ishlinskii model ``y = offset + k f + sum_j w_j P_{r_j}[f]``,
@@ -371,6 +373,11 @@ def fit_pi(
         ``None``; a fraction in (0, 1): the end of the record is held out and
         predicted by simulating the model over the whole record; or a pair
         ``(u_val, y_val)`` of a separate record (with its own warm-up).
+    max_rows
+        Long records: the exponential form's cost and the delay scan use every
+        m-th sample after the warm-up, at most ``max_rows`` of them (the model
+        is still simulated over every sample; the final free-form fit and the
+        reported errors use every sample).
     options
         Passed to ``scipy.optimize.least_squares`` (exponential form).
 
@@ -392,10 +399,11 @@ def fit_pi(
         n = thresholds.size
     n_params = (n + 2) if form == "free" else 6
     k_min = as_float("k_min", k_min)
+    max_rows = as_int("max_rows", max_rows, minimum=100)
     p = _Problem(u, y, n_params, validation, warmup, delay, max_delay)
     info = {}
     if p.delay is None:
-        d, costs = _scan_delay(p, n, offset=offset, detrend=detrend, k_min=k_min)
+        d, costs = _scan_delay(p, n, offset=offset, detrend=detrend, k_min=k_min, max_rows=max_rows)
         info["delay_costs"] = costs
     else:
         d = p.delay
@@ -406,7 +414,14 @@ def fit_pi(
         success, message = bool(res.success), str(res.message)
     else:
         model, drift, res, params, tried = _fit_exponential(
-            p, n, offset=offset, detrend=detrend, delay=d, starts=starts, options=options
+            p,
+            n,
+            offset=offset,
+            detrend=detrend,
+            delay=d,
+            starts=starts,
+            options=options,
+            max_rows=max_rows,
         )
         info["params"] = params
         info["start_costs"] = tried
@@ -454,6 +469,7 @@ def fit_inverse_play(
     warmup="auto",
     validation=None,
     k_min: float = 1e-3,
+    max_rows: int = 20000,
     **options,
 ) -> Fit:
     """Fit the inverse-play model of seed 002 section IV-C directly: it maps the
@@ -484,6 +500,7 @@ def fit_inverse_play(
         warmup=warmup,
         validation=validation,
         k_min=k_min,
+        max_rows=max_rows,
         **options,
     )
     d = fwd.delay
@@ -529,6 +546,7 @@ def fit_inverse_play(
             detrend=None,
             starts=None,
             options=options,
+            max_rows=max_rows,
         )
         g0 = b * g0n / a
         g1 = b * (g1n - g0n * y_c / a)

@@ -1,0 +1,152 @@
+"""Print the identification figures of docs/identification.md.
+
+    python -m hystcomp.identify [AYE2018_DIR]
+
+Synthetic checks (seed 002's P-I model) always; the real aye2018 recordings when
+their folder is given, or found at ../shared/data/aye2018 (from the working
+directory or the source tree) or in $HYSTCOMP_AYE2018.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .._operators import PrandtlIshlinskii
+from . import errors, fit_inverse_play, fit_pi, load_recording
+
+SEED002 = {"g0": 0.7938, "g1": 0.0295, "lam": 0.0211, "delta": -6.2904, "rho": 0.0919}
+
+
+def _triangle(t):
+    return 2 / np.pi * np.arcsin(np.sin(2 * np.pi * t))
+
+
+def _row(name, fit, extra=""):
+    val = (
+        f"{fit.val_e_max:7.3f} {fit.val_e_rms:7.3f}"
+        if fit.val_e_max is not None
+        else f"{'-':>7} {'-':>7}"
+    )
+    print(
+        f"| {name:<34} | {fit.e_max:7.3f} {fit.e_rms:7.3f} | {val} "
+        f"| {fit.delay:>5} | {fit.warmup:>6} | {extra}"
+    )
+
+
+def _header():
+    print(f"| {'model':<34} | train e_max e_rms | valid e_max e_rms | delay | warmup | notes")
+    print(f"|{'-' * 36}|{'-' * 19}|{'-' * 19}|{'-' * 7}|{'-' * 8}|------")
+
+
+def synthetic() -> None:
+    H = PrandtlIshlinskii.exponential(n=8, k=1.0, **SEED002)
+    fs = 1000
+    t = np.arange(0, 9, 1 / fs)
+    u = np.where(t < 7, 2.0, 2.0 * (9 - t) / 2) * _triangle(t)
+    y = H.simulate(u)
+    fit = fit_pi(u, y, n=8, offset=False, warmup=0, delay=0)
+    print("Seed 002 IV-B parameters from noise-free data (k fixed at 1):")
+    for k, v in SEED002.items():
+        print(f"  {k:<6} true {v:+.6f}  fitted {fit.info['params'][k]:+.6f}")
+    print()
+    print("Synthetic: seed 002 model, 1 Hz triangle 0..2 V at 1 kHz, 10 s, 0.1 % rms noise,")
+    print("last 30 % validation; and the same record starting mid-loop with a 2-sample lag:")
+    _header()
+    t = np.arange(0, 10, 1e-3)
+    u = 1.0 + _triangle(t)
+    rng = np.random.default_rng(3)
+    y = H.simulate(u)
+    y = y + 0.001 * np.ptp(y) * rng.standard_normal(y.size)
+    y_lag = np.concatenate([np.full(2, y[0]), y[:-2]])
+    for form, n in (("exponential", 8), ("free", 8), ("free", 16)):
+        _row(f"P-I {form} n={n}", fit_pi(u, y, n=n, form=form, validation=0.3))
+        _row(
+            "  mid-loop start + 2-sample lag",
+            fit_pi(u[1300:], y_lag[1300:], n=n, form=form, validation=0.3),
+        )
+    print()
+    print("Speed, 100,000 samples (sine, 0.1 % noise, delay scan 0..5 included):")
+    t = np.arange(100_000) / 10_000
+    u = 2 * np.sin(2 * np.pi * t)
+    y = H.simulate(u)
+    y = y + 0.001 * np.ptp(y) * rng.standard_normal(y.size)
+    for form in ("exponential", "free"):
+        t0 = time.perf_counter()
+        fit_pi(u, y, form=form)
+        print(f"  fit_pi form={form:<12} {time.perf_counter() - t0:6.2f} s")
+
+
+def _find_data(arg: str | None) -> Path | None:
+    cands = []
+    if arg:
+        cands.append(Path(arg))
+    if os.environ.get("HYSTCOMP_AYE2018"):
+        cands.append(Path(os.environ["HYSTCOMP_AYE2018"]))
+    here = Path(__file__).resolve()
+    cands += [
+        Path.cwd().parent / "shared/data/aye2018",
+        here.parents[3].parent / "shared/data/aye2018",
+    ]
+    for c in cands:
+        if (c / "Model_Vi_Do.dat").is_file():
+            return c
+    return None
+
+
+def real(folder: Path) -> None:
+    r = load_recording(folder / "Model_Vi_Do.dat", u=0, y=4, dt=1 / 200)
+    v = load_recording(folder / "Test_Vi_Do_Di.dat", u=0, y=4, dt=1 / 200)
+    print(f"aye2018 Model_Vi_Do.dat ({len(r)} samples, 200 Hz): first half fit, second half")
+    print("validation; errors in % of the output range (inverse-play: of the input range):")
+    _header()
+    for form in ("exponential", "free"):
+        for n in (8, 16):
+            for det in (None, "linear"):
+                fit = fit_pi(r.u, r.y, n=n, form=form, validation=0.5, detrend=det)
+                _row(f"P-I {form} n={n}" + (" detrend" if det else ""), fit)
+    for form in ("exponential", "free"):
+        fit = fit_inverse_play(r.u, r.y, n=8, form=form, validation=0.5)
+        ex = fit.info["comparison"]["exact_inverse"]
+        _row(f"inverse-play {form} n=8 (direct)", fit)
+        print(
+            f"| {'  exact inverse of the P-I fit':<34} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
+            f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
+        )
+    try:
+        from . import fit_preisach
+    except ImportError:
+        fit_preisach = None
+    if fit_preisach is not None:
+        for levels in (16, 24):
+            fit = fit_preisach(r.u, r.y, levels=levels, validation=0.5, smooth=1e-3)
+            _row(f"Preisach cell L={levels} smooth=1e-3", fit)
+    print()
+    print(f"Fit on all of Model_Vi_Do.dat, validated on Test_Vi_Do_Di.dat ({len(v)} samples):")
+    _header()
+    for form in ("exponential", "free"):
+        fit = fit_pi(r.u, r.y, n=8, form=form, validation=(v.u, v.y))
+        m = fit.info["validation_mean_error"]
+        w = fit.info["validation_warmup"]
+        em, er = errors(fit.predict(v.u)[w:] - m, v.y[w:])
+        _row(f"P-I {form} n=8", fit, f"mean error {m:+.3f}; without it {em:.3f} / {er:.3f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    synthetic()
+    print()
+    folder = _find_data(argv[0] if argv else None)
+    if folder is None:
+        print("aye2018 recordings not found; pass their folder as the argument")
+        return 0
+    real(folder)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
