@@ -19,6 +19,7 @@ from hystcomp.identify import (
     fit_dynamics,
     fit_inverse_play,
     fit_pi,
+    fit_preisach,
     load_recording,
 )
 
@@ -237,6 +238,61 @@ def test_inverse_play_fit_maps_output_to_input(form):
     # the directly fitted inverse is invertible: its inverse is a forward P-I model
     fwd = fit.model.inverse()
     assert isinstance(fwd, PrandtlIshlinskii)
+
+
+# ------------------------------------------------------------------ Preisach
+
+needs_preisach = pytest.mark.skipif(
+    not hasattr(hystcomp, "Preisach"), reason="hystcomp.Preisach not in this build"
+)
+
+
+def preisach_records():
+    P = hystcomp.Preisach.gaussian(10, 0.0, 2.0, 10.0, 12.0)
+    t = np.arange(0, 12, 1e-3)
+    # a sinusoid decaying from the full range: every cell is switched on its own
+    u = 1 + 0.999 * np.sin(2 * np.pi * t) * np.clip(1 - t / 10, 0, 1)
+    t2 = t[:5000]
+    u2 = 1 + 0.7 * np.sin(2 * np.pi * 1.5 * t2) + 0.2 * np.sin(2 * np.pi * 0.4 * t2)
+    return P, u, P.simulate(u), u2, P.simulate(u2)
+
+
+@needs_preisach
+def test_fit_preisach_recovers_cell_weights_on_the_same_grid():
+    P, u, y, u2, y2 = preisach_records()
+    fit = fit_preisach(u, y, levels=10, u_min=0.0, u_max=2.0, validation=(u2, y2))
+    np.testing.assert_allclose(fit.model.weights, P.weights, atol=1e-9)
+    assert fit.e_max < 1e-8 and fit.val_e_max < 1e-8
+    assert (fit.model.weights >= 0).all()
+
+
+@needs_preisach
+def test_fit_preisach_noise_sign_offset_and_smoothing():
+    P, u, y, u2, y2 = preisach_records()
+    rng = np.random.default_rng(0)
+    yn = 3 - 2 * y + 0.001 * np.ptp(y) * 2 * rng.standard_normal(y.size)
+    fit = fit_preisach(u, yn, levels=10, u_min=0.0, u_max=2.0, validation=(u2, 3 - 2 * y2))
+    assert fit.info["output_gain"] == -1.0
+    assert fit.info["output_offset"] == pytest.approx(3.0, abs=0.05)  # range ~20
+    assert fit.delay == 0
+    # measured: 0.03 % against the noise-free validation record
+    assert fit.val_e_max < 0.1
+    assert fit.e_max < 0.5  # the noise itself
+    rough = fit_preisach(u, yn, levels=10, u_min=0.0, u_max=2.0, smooth=1e-2)
+    d_fit = np.abs(np.diff(fit.model.weights, axis=0)).sum()
+    d_rough = np.abs(np.diff(rough.model.weights, axis=0)).sum()
+    assert d_rough < d_fit  # the penalty smooths the weight surface
+
+
+@needs_preisach
+def test_fit_preisach_bad_input():
+    P, u, y, _, _ = preisach_records()
+    with pytest.raises(ParameterError, match="^levels:"):
+        fit_preisach(u, y, levels=0)
+    with pytest.raises(ParameterError, match="^smooth:"):
+        fit_preisach(u, y, levels=4, smooth=-1.0)
+    with pytest.raises(ParameterError, match="^u: expected at least 213 samples"):
+        fit_preisach(u[:40], y[:40], levels=20)
 
 
 # ------------------------------------------------------------------ dynamics
@@ -488,3 +544,13 @@ def test_aye2018_inverse_play(aye_model):
     assert cmp["direct"]["val_e_rms"] < 1.0
     assert cmp["exact_inverse"]["val_e_rms"] < 1.0
     assert fit.val_e_max < 2.3
+
+
+@needs_aye
+@needs_preisach
+def test_aye2018_preisach(aye_model):
+    fit = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=0.5)
+    # measured: train 1.46 / 0.33 %, validation 1.35 / 0.57 %, delay 1
+    assert fit.val_e_rms < 0.7
+    assert fit.val_e_max < 1.6
+    assert 0 <= fit.delay <= 2

@@ -13,6 +13,7 @@ from __future__ import annotations
 from ._common import Fit, auto_warmup, errors
 from ._dynamics import DynamicsModel, fit_dynamics
 from ._pi import fit_inverse_play, fit_pi
+from ._preisach import fit_preisach
 from ._recording import Recording, load_recording
 
 __all__ = [
@@ -24,5 +25,6 @@ __all__ = [
     "fit_dynamics",
     "fit_inverse_play",
     "fit_pi",
+    "fit_preisach",
     "load_recording",
 ]

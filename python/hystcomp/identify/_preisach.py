@@ -1,0 +1,190 @@
+"""Preisach fit: non-negative least squares on the cell weights.
+
+The Preisach output is linear in its weights for a given input history (the
+memory curve depends on the input alone), so the regression column of cell
+(i, j) is the output of the model whose only weight is that cell, simulated by
+the Rust core; the weights follow from bounded linear least squares with an
+optional smoothness penalty between neighbouring cells.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from .._errors import ParameterError
+from .._validate import as_float, as_int
+from ._common import Fit, check_pair, finish, resolve_split, resolve_warmup
+
+
+def _preisach_class():
+    import hystcomp
+
+    cls = getattr(hystcomp, "Preisach", None)
+    if cls is None:  # pragma: no cover - depends on the installed hystcomp
+        raise NotImplementedError("fit_preisach needs hystcomp.Preisach, missing in this build")
+    return cls
+
+
+def _cells(levels: int):
+    return [(i, j) for i in range(levels) for j in range(i + 1)]
+
+
+def _smooth_rows(levels: int, cells) -> np.ndarray:
+    """One row per pair of neighbouring cells (same alpha or same beta): ``e_a - e_b``."""
+    index = {c: k for k, c in enumerate(cells)}
+    rows = []
+    for i, j in cells:
+        for nb in ((i + 1, j), (i, j + 1)):
+            if nb in index and nb[0] >= nb[1]:
+                r = np.zeros(len(cells))
+                r[index[(i, j)]] = 1.0
+                r[index[nb]] = -1.0
+                rows.append(r)
+    return np.array(rows).reshape(-1, len(cells))
+
+
+def fit_preisach(
+    u,
+    y,
+    levels: int = 16,
+    smooth: float = 0.0,
+    *,
+    density: str = "cell",
+    initial="demagnetized",
+    u_min: float | None = None,
+    u_max: float | None = None,
+    offset: bool = True,
+    delay="auto",
+    max_delay: int = 5,
+    warmup="auto",
+    validation=None,
+    max_rows: int = 20000,
+) -> Fit:
+    """Fit a :class:`~hystcomp.Preisach` model with ``levels`` x ``levels`` cells.
+
+    ``y = c + s * sum_ij w_ij R_ij[u]`` with every ``w_ij >= 0``: ``s = +-1`` is the
+    sign of the output (found from the data), ``c`` an output offset. The
+    regression column of each cell is the output of a single-cell model
+    simulated by the core; ``scipy.optimize.lsq_linear`` solves for the weights.
+
+    Parameters
+    ----------
+    levels
+        Grid levels ``L`` (``L (L + 1) / 2`` weights).
+    smooth
+        Smoothness penalty: ``smooth * S * sum (w_a - w_b)^2`` over neighbouring
+        cells, ``S`` the mean square of the regression columns times the number
+        of fitted samples (so ``smooth`` is dimensionless; 1e-4..1e-2 is mild).
+    density, initial
+        As in :class:`~hystcomp.Preisach`. The initial state matters only over
+        the warm-up.
+    u_min, u_max
+        The input range of the grid; the training input's range by default.
+    delay, max_delay, warmup, validation
+        As in :func:`~hystcomp.identify.fit_pi` (the delay scan uses this model).
+    max_rows
+        The regression uses every m-th sample after the warm-up, at most
+        ``max_rows`` of them; errors use every sample.
+
+    Returns
+    -------
+    Fit
+        ``.model`` the Preisach model in its own units; ``predict`` applies
+        ``info["output_gain"]`` (``s``) and ``info["output_offset"]`` (``c``).
+    """
+    cls = _preisach_class()
+    levels = as_int("levels", levels, minimum=1, maximum=64)
+    smooth = as_float("smooth", smooth)
+    if smooth < 0:
+        raise ParameterError(f"smooth: expected a penalty >= 0, got {smooth}")
+    ncell = levels * (levels + 1) // 2
+    u_all, y_all = check_pair(u, y, minimum=ncell + 3)
+    n_train, val = resolve_split(validation, u_all.size)
+    ut, yt = u_all[:n_train], y_all[:n_train]
+    w0 = resolve_warmup(warmup, ut)
+    max_delay = as_int("max_delay", max_delay, minimum=0, maximum=1000)
+    max_rows = as_int("max_rows", max_rows, minimum=100)
+    lo = float(ut.min()) if u_min is None else as_float("u_min", u_min)
+    hi = float(ut.max()) if u_max is None else as_float("u_max", u_max)
+    if not lo < hi:
+        raise ParameterError(f"u_max: expected u_min < u_max, got {lo}, {hi}")
+    if n_train - max(w0, max_delay) < ncell + 2:
+        raise ParameterError(
+            f"levels: {ncell} weights need more than the {n_train - w0} samples after the warm-up"
+        )
+    cells = _cells(levels)
+    s = 1.0 if float((ut - ut.mean()) @ (yt - yt.mean())) >= 0 else -1.0
+
+    # H[shift(u, d)] = shift(H[u], d) for a rate-independent H (holding the first
+    # input changes nothing), so the columns are simulated once and shifted
+    C = np.empty((n_train, ncell))
+    for k, (i, j) in enumerate(cells):
+        w = np.zeros((levels, levels))
+        w[i, j] = 1.0
+        C[:, k] = cls(w, lo, hi, density=density, initial=initial).simulate(ut)
+
+    def columns(d, rows):
+        out = np.empty((rows.size, ncell + int(offset)))
+        out[:, :ncell] = C[rows - d]
+        if offset:
+            out[:, -1] = 1.0
+        return out
+
+    penalty = _smooth_rows(levels, cells) if smooth > 0 else None
+
+    def solve(d, rows):
+        A = columns(d, rows)
+        A[:, :ncell] *= s
+        b = yt[rows]
+        lb = np.zeros(A.shape[1])
+        if offset:
+            lb[-1] = -np.inf
+        if penalty is not None and penalty.size:
+            scale = np.sqrt(smooth * rows.size * np.mean(A[:, :ncell] ** 2))
+            P = np.zeros((penalty.shape[0], A.shape[1]))
+            P[:, :ncell] = scale * penalty
+            A = np.vstack([A, P])
+            b = np.concatenate([b, np.zeros(P.shape[0])])
+        norms = np.linalg.norm(A, axis=0)
+        norms[norms == 0] = 1.0
+        res = lsq_linear(A / norms, b, bounds=(lb * norms, np.inf), method="bvls")
+        x = res.x / norms
+        e = (A @ x - b)[: rows.size]
+        return x, res, float(e @ e)
+
+    info: dict = {}
+    if delay == "auto":
+        start = max(w0, max_delay)
+        stride = max(1, -(-(n_train - start) // max_rows))
+        rows = np.arange(start, n_train, stride)
+        costs = [solve(d, rows)[2] for d in range(max_delay + 1)]
+        d = int(np.argmin(costs))
+        info["delay_costs"] = costs
+    else:
+        d = as_int("delay", delay, minimum=0, maximum=n_train // 2)
+    start = max(w0, d)
+    stride = max(1, -(-(n_train - start) // max_rows))
+    x, res, _ = solve(d, np.arange(start, n_train, stride))
+    W = np.zeros((levels, levels))
+    for k, (i, j) in enumerate(cells):
+        W[i, j] = x[k]
+    c = float(x[-1]) if offset else 0.0
+    model = cls(W, lo, hi, density=density, initial=initial)
+    info.update(output_gain=s, output_offset=c, levels=levels, smooth=smooth)
+    fit = Fit(
+        method=f"Preisach {density} (L={levels}, smooth={smooth:g})",
+        model=model,
+        e_max=np.nan,
+        e_rms=np.nan,
+        delay=d,
+        warmup=w0,
+        result=res,
+        success=bool(res.success),
+        message=str(res.message),
+        info=info,
+        _sim=model,
+        _gain=s,
+        _bias=c,
+    )
+    return finish(fit, u_all, y_all, n_train, start, val)
