@@ -335,7 +335,8 @@ def test_fit_dynamics_against_scipy_signal():
     np.testing.assert_allclose(den, fit.model.den)
     f = np.array([1.0, 50.0, 200.0])
     _, h = signal.freqz(NUM, DEN, worN=2 * np.pi * f * 1e-3)
-    np.testing.assert_allclose(fit.model.freqresp(f), h, rtol=1e-6)
+    assert isinstance(fit.model, hystcomp.DiscreteTF)
+    np.testing.assert_allclose(fit.model.freqresp(2 * np.pi * f)[1], h, rtol=1e-6)
 
 
 def test_fit_dynamics_to_control():

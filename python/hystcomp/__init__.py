@@ -38,6 +38,18 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     from ._core import __version__
 
+_LAZY = {"load_recording": "identify", "Recording": "identify"}
+
+
+def __getattr__(name: str):
+    # hystcomp.identify pulls in scipy.optimize; load it on first use only
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'hystcomp' has no attribute {name!r}")
+
+
 __all__ = [
     "PID",
     "SCHEMA",
@@ -61,7 +73,9 @@ __all__ = [
     "__version__",
     "convergence_time",
     "error_envelope",
+    "Recording",
     "load",
+    "load_recording",
     "loads",
     "q_from_cutoff",
     "rc_stability",

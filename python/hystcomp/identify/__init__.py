@@ -11,13 +11,12 @@ measured figures: docs/identification.md.
 from __future__ import annotations
 
 from ._common import Fit, auto_warmup, errors
-from ._dynamics import DynamicsModel, fit_dynamics
+from ._dynamics import fit_dynamics
 from ._pi import fit_inverse_play, fit_pi
 from ._preisach import fit_preisach
 from ._recording import Recording, load_recording
 
 __all__ = [
-    "DynamicsModel",
     "Fit",
     "Recording",
     "auto_warmup",

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .._operators import PrandtlIshlinskii
-from . import errors, fit_inverse_play, fit_pi, load_recording
+from . import errors, fit_dynamics, fit_inverse_play, fit_pi, fit_preisach, load_recording
 
 SEED002 = {"g0": 0.7938, "g1": 0.0295, "lam": 0.0211, "delta": -6.2904, "rho": 0.0919}
 
@@ -70,6 +70,21 @@ def synthetic() -> None:
             fit_pi(u[1300:], y_lag[1300:], n=n, form=form, validation=0.3),
         )
     print()
+    print("G(z) = (0.1 z^-1 + 0.05 z^-2) / (1 - 1.5 z^-1 + 0.7 z^-2), white-noise input,")
+    print("6000 samples, output noise 2 % of the output's std:")
+    num, den = [0.0, 0.1, 0.05], [1.0, -1.5, 0.7]
+    from scipy import signal
+
+    rng2 = np.random.default_rng(0)
+    uu = rng2.standard_normal(6000)
+    yy = signal.lfilter(num, den, uu)
+    yy = yy + 0.02 * np.std(yy) * rng2.standard_normal(yy.size)
+    for method in ("arx", "oe"):
+        f = fit_dynamics(uu, yy, dt=1e-4, order=2, method=method, validation=0.3)
+        b = ", ".join(f"{x:+.4f}" for x in f.info["num"][1:])
+        a = ", ".join(f"{x:+.4f}" for x in f.info["den"][1:])
+        print(f"  {method:<3}  b = [{b}]  a = [{a}]  val e_rms {f.val_e_rms:.3f} %")
+    print()
     print("Speed, 100,000 samples (sine, 0.1 % noise, delay scan 0..5 included):")
     t = np.arange(100_000) / 10_000
     u = 2 * np.sin(2 * np.pi * t)
@@ -117,14 +132,14 @@ def real(folder: Path) -> None:
             f"| {'  exact inverse of the P-I fit':<34} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
             f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
         )
-    try:
-        from . import fit_preisach
-    except ImportError:
-        fit_preisach = None
-    if fit_preisach is not None:
-        for levels in (16, 24):
-            fit = fit_preisach(r.u, r.y, levels=levels, validation=0.5, smooth=1e-3)
-            _row(f"Preisach cell L={levels} smooth=1e-3", fit)
+    import hystcomp
+
+    if hasattr(hystcomp, "Preisach"):
+        for levels, smooth in ((8, 0.0), (16, 0.0), (16, 1e-3), (24, 1e-3)):
+            fit = fit_preisach(r.u, r.y, levels=levels, validation=0.5, smooth=smooth)
+            _row(f"Preisach cell L={levels} smooth={smooth:g}", fit)
+    else:
+        print("| Preisach: not in this build of hystcomp")
     print()
     print(f"Fit on all of Model_Vi_Do.dat, validated on Test_Vi_Do_Di.dat ({len(v)} samples):")
     _header()

@@ -9,82 +9,12 @@ Transfer functions are in powers of ``z^-1`` as scipy.signal has them:
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
 from scipy.optimize import least_squares
 
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
+from .._linear import DiscreteTF
+from .._validate import as_float, as_int
 from ._common import Fit, check_pair, finish, resolve_split
-
-
-class DynamicsModel:
-    """A discrete transfer function ``num(z^-1)/den(z^-1)`` with sample time ``dt``.
-
-    ``simulate(u)`` runs ``scipy.signal.lfilter`` from rest. Used by
-    :func:`fit_dynamics` when ``hystcomp.DiscreteTF`` is not available;
-    ``to_discrete_tf()`` and ``to_control()`` convert.
-    """
-
-    def __init__(self, num, den, dt: float):
-        self.num = as_1d("num", num)
-        self.den = as_1d("den", den)
-        self.dt = as_float("dt", dt)
-        if self.den[0] == 0:
-            raise ParameterError("den: the leading coefficient must be non-zero")
-        if self.dt <= 0:
-            raise ParameterError(f"dt: expected a sample time > 0, got {self.dt}")
-
-    def simulate(self, u) -> np.ndarray:
-        """Output for input ``u`` from rest (zero initial state)."""
-        return signal.lfilter(self.num, self.den, as_1d("u", u))
-
-    def poles(self) -> np.ndarray:
-        """Poles in the z-plane."""
-        return np.roots(self.den)
-
-    def dcgain(self) -> float:
-        """Gain at z = 1."""
-        return float(self.num.sum() / self.den.sum())
-
-    def freqresp(self, freqs_hz) -> np.ndarray:
-        """Complex response at the frequencies ``freqs_hz`` (Hz)."""
-        w = 2 * np.pi * np.asarray(freqs_hz, float) * self.dt
-        return signal.freqz(self.num, self.den, worN=w)[1]
-
-    def to_control(self):
-        """A python-control ``TransferFunction`` (needs the ``control`` package)."""
-        import control
-
-        num, den = _to_positive_powers(self.num, self.den)
-        return control.tf(num, den, self.dt)
-
-    def to_discrete_tf(self):
-        """A ``hystcomp.DiscreteTF`` (when the installed hystcomp has one)."""
-        import hystcomp
-
-        return hystcomp.DiscreteTF(self.num, self.den, self.dt)
-
-    def __repr__(self) -> str:
-        return f"DynamicsModel(num={self.num.tolist()}, den={self.den.tolist()}, dt={self.dt})"
-
-
-def _to_positive_powers(num, den):
-    """Pad ``z^-1`` coefficient lists to equal length: the same lists are then
-    coefficients in descending powers of ``z``."""
-    m = max(num.size, den.size)
-    return np.pad(num, (0, m - num.size)), np.pad(den, (0, m - den.size))
-
-
-def _model(num, den, dt):
-    try:
-        import hystcomp
-
-        tf = getattr(hystcomp, "DiscreteTF", None)
-    except ImportError:  # pragma: no cover
-        tf = None
-    if tf is not None:
-        return tf(num, den, dt)
-    return DynamicsModel(num, den, dt)
 
 
 def _orders(order):
@@ -158,8 +88,9 @@ def fit_dynamics(
     Returns
     -------
     Fit
-        ``.model`` a ``hystcomp.DiscreteTF`` (or :class:`DynamicsModel` where that
-        class is missing), with ``num``/``den`` in powers of ``z^-1``.
+        ``.model`` a :class:`hystcomp.DiscreteTF` (``num``/``den`` in powers of
+        ``z^-1``, padded to a common length); ``predict`` adds the output offset
+        ``info["output_offset"]``; ``info["num"]``/``info["den"]`` unpadded.
     """
     if method not in ("arx", "oe"):
         raise ParameterError(f"method: expected 'arx' or 'oe', got {method!r}")
@@ -186,7 +117,9 @@ def fit_dynamics(
         def resid(q):
             a, b = q[:na], q[na : na + nb]
             off = q[-1] if offset else 0.0
-            out = signal.lfilter(np.concatenate([np.zeros(nk), b]), np.concatenate([[1.0], a]), ut)
+            tf = DiscreteTF(np.concatenate([np.zeros(nk), b]), np.concatenate([[1.0], a]), dt)
+            with np.errstate(all="ignore"):
+                out = tf.simulate(ut)
             r = (out + off - yt)[warmup:]
             if not np.isfinite(r).all():
                 return np.full(r.size, 1e6)
@@ -206,7 +139,7 @@ def fit_dynamics(
     if not stable:
         success = False
         message = f"{message}; the fitted G(z) is unstable (max |pole| {np.abs(poles).max():.4g})"
-    model = _model(num, den, dt)
+    model = DiscreteTF(num, den, dt)
     fit = Fit(
         method=f"G(z) {method} (na={na}, nb={nb}, nk={nk})",
         model=model,
@@ -217,7 +150,7 @@ def fit_dynamics(
         success=success,
         message=message,
         info={"num": num, "den": den, "dt": dt, "output_offset": y_off, "stable": stable},
-        _sim=DynamicsModel(num, den, dt),
+        _sim=model,
         _bias=y_off,
     )
     return finish(fit, u_all, y_all, n_train, warmup, val)
