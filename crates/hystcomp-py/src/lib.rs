@@ -7,6 +7,7 @@ mod arrays;
 mod errors;
 mod feedback;
 mod operators;
+mod preisach;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -18,5 +19,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<feedback::PyRepetitive>()?;
     m.add_function(wrap_pyfunction!(feedback::py_q_from_cutoff, m)?)?;
     m.add_function(wrap_pyfunction!(feedback::py_simulate_loop, m)?)?;
+    preisach::register(m)?;
     Ok(())
 }
