@@ -555,3 +555,15 @@ def test_aye2018_preisach(aye_model):
     assert fit.val_e_rms < 0.7
     assert fit.val_e_max < 1.6
     assert 0 <= fit.delay <= 2
+
+
+@needs_aye
+@needs_preisach
+def test_aye2018_preisach_does_not_extrapolate_to_minor_loops(aye_model, aye_test):
+    """The identification run is one full-range sine: only the major loop's
+    boundary of the Preisach plane is identified, so the test runs' smaller
+    swings are predicted worse than by P-I (measured 2.72 % vs 1.74 % rms)."""
+    pre = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=(aye_test.u, aye_test.y))
+    pi = fit_pi(aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y))
+    assert pre.val_e_rms > pi.val_e_rms
+    assert pre.val_e_rms < 3.0

@@ -33,14 +33,14 @@ def _row(name, fit, extra=""):
         else f"{'-':>7} {'-':>7}"
     )
     print(
-        f"| {name:<34} | {fit.e_max:7.3f} {fit.e_rms:7.3f} | {val} "
+        f"| {name:<38} | {fit.e_max:7.3f} {fit.e_rms:7.3f} | {val} "
         f"| {fit.delay:>5} | {fit.warmup:>6} | {extra}"
     )
 
 
 def _header():
-    print(f"| {'model':<34} | train e_max e_rms | valid e_max e_rms | delay | warmup | notes")
-    print(f"|{'-' * 36}|{'-' * 19}|{'-' * 19}|{'-' * 7}|{'-' * 8}|------")
+    print(f"| {'model':<38} | train e_max e_rms | valid e_max e_rms | delay | warmup | notes")
+    print(f"|{'-' * 40}|{'-' * 19}|{'-' * 19}|{'-' * 7}|{'-' * 8}|------")
 
 
 def synthetic() -> None:
@@ -129,7 +129,7 @@ def real(folder: Path) -> None:
         ex = fit.info["comparison"]["exact_inverse"]
         _row(f"inverse-play {form} n=8 (direct)", fit)
         print(
-            f"| {'  exact inverse of the P-I fit':<34} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
+            f"| {'  exact inverse of the P-I fit':<38} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
             f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
         )
     import hystcomp
@@ -149,6 +149,12 @@ def real(folder: Path) -> None:
         w = fit.info["validation_warmup"]
         em, er = errors(fit.predict(v.u)[w:] - m, v.y[w:])
         _row(f"P-I {form} n=8", fit, f"mean error {m:+.3f}; without it {em:.3f} / {er:.3f}")
+    if hasattr(hystcomp, "Preisach"):
+        fit = fit_preisach(r.u, r.y, levels=16, validation=(v.u, v.y))
+        m = fit.info["validation_mean_error"]
+        w = fit.info["validation_warmup"]
+        em, er = errors(fit.predict(v.u)[w:] - m, v.y[w:])
+        _row("Preisach cell L=16", fit, f"mean error {m:+.3f}; without it {em:.3f} / {er:.3f}")
 
 
 def main(argv: list[str] | None = None) -> int:

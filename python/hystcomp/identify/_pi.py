@@ -138,7 +138,8 @@ def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay, stri
         scale=1.0,
         extra=_forward_columns(k_lo),
     )
-    k, w = float(x[0]), x[1 : 1 + thr.size]
+    # bvls can return -1e-18 for a bound-active variable: put it on the bound
+    k, w = max(float(x[0]), k_lo), np.maximum(x[1 : 1 + thr.size], 0.0)
     i = 1 + thr.size
     c = float(x[i]) if offset else 0.0
     drift = float(x[i + offset]) / p.u.size if detrend == "linear" else 0.0
@@ -454,7 +455,7 @@ def _inverse_free(h, z, thresholds, rows, *, k_min):
     x, res = _free_solve(
         h, z, thresholds, rows, offset=True, detrend=None, k_min=k_min, scale=1.0, extra=extra
     )
-    q0, w, c = float(x[0]), x[1:-1], float(x[-1])
+    q0, w, c = max(float(x[0]), k_min), np.maximum(x[1:-1], 0.0), float(x[-1])
     return q0 + w.sum(), w, c, q0, res
 
 

@@ -168,7 +168,7 @@ def fit_preisach(
     x, res, _ = solve(d, np.arange(start, n_train, stride))
     W = np.zeros((levels, levels))
     for k, (i, j) in enumerate(cells):
-        W[i, j] = x[k]
+        W[i, j] = max(x[k], 0.0)  # bvls can return -1e-18 for a bound-active weight
     c = float(x[-1]) if offset else 0.0
     model = cls(W, lo, hi, density=density, initial=initial)
     info.update(output_gain=s, output_offset=c, levels=levels, smooth=smooth)
