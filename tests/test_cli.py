@@ -44,3 +44,83 @@ def test_bad_arguments_exit_2(capsys):
     with pytest.raises(SystemExit) as info:
         main(["no-such-command"])
     assert info.value.code == 2
+
+
+# --- every command: its normal path and one bad input, through main(argv) ---------
+
+import json  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+
+@pytest.fixture
+def files(tmp_path):
+    H = hystcomp.PrandtlIshlinskii.exponential(8, 0.0919, 0.0211, -6.2904, g0=0.7938, g1=0.0295)
+    model = hystcomp.save(H, tmp_path / "pi.json")
+    u = 1.5 * np.sin(np.linspace(0, 4 * np.pi, 400))
+    sig = tmp_path / "u.csv"
+    sig.write_text("u\n" + "\n".join(repr(float(x)) for x in u) + "\n")
+    return H, model, u, sig, tmp_path
+
+
+def test_simulate(files, capsys):
+    H, model, u, sig, tmp = files
+    out = tmp / "y.csv"
+    assert main(["simulate", str(model), str(sig), "-o", str(out)]) == 0
+    data = np.loadtxt(out, delimiter=",", skiprows=1)
+    np.testing.assert_array_equal(data[:, 1], H.simulate(u))
+    assert main(["simulate", str(model), str(tmp / "missing.csv")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "missing.csv" in err[0]
+
+
+def test_compensate(files, capsys):
+    H, model, u, sig, tmp = files
+    assert main(["compensate", str(model), str(sig), "--json", "-o", str(tmp / "c.csv")]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["e_max"] < 1e-9  # the exact inverse: the predicted error vanishes
+    got = np.loadtxt(tmp / "c.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(got[:, 1], H.inverse().simulate(u), rtol=0, atol=0)
+    bad = tmp / "bad.json"
+    bad.write_text('{"schema": 9, "kind": "Play", "params": {"r": 1}}')
+    assert main(["compensate", str(bad), str(sig)]) == 2
+    assert "schema" in capsys.readouterr().err
+
+
+def test_ilc(capsys):
+    assert main(["ilc", "--iterations", "5", "--samples", "500", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert len(data["e_max"]) == 6 and data["e_max"][-1] < data["e_max"][0]
+    assert main(["ilc", "--rho", "-1", "--iterations", "2"]) == 2
+    assert "rho" in capsys.readouterr().err
+
+
+def test_rc(capsys):
+    assert main(["rc", "--periods", "10", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["ok"] and data["k_rc_max"] > 1.5 and data["e_max"] < 5
+    assert main(["rc", "--m1", "-3"]) == 2
+    assert "m1" in capsys.readouterr().err
+
+
+def test_fit(files, capsys):
+    H, model, u, sig, tmp = files
+    rec = tmp / "rec.csv"
+    t = np.linspace(0, 1, 3000)
+    uu = 2 * np.sin(2 * np.pi * 3 * t) * (1 - 0.5 * t)
+    rec.write_text(
+        "u,y\n" + "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(uu, H.simulate(uu), strict=True))
+    )
+    out = tmp / "fit.json"
+    assert main(["fit", str(rec), "--form", "free", "-o", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["e_max"] < 1.0 and hystcomp.load(out).kind == "PrandtlIshlinskii"
+    assert main(["fit", str(rec), "--n", "0"]) == 2
+    assert "n" in capsys.readouterr().err
+
+
+def test_demo_bad_output_folder(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    assert main(["demo", "--quick", "--out", str(blocker / "sub")]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1

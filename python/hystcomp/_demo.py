@@ -104,7 +104,7 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
     )
     report.table(
         ["parameter", "this run", "seed 002"],
-        [[k, float(p[k]) if k in p else None, v] for k, v in paper.items()],
+        [[k, f"{float(p[k]):.4g}" if k in p else "", f"{v:.4g}"] for k, v in paper.items()],
         caption="Fitted exponential P-I parameters beside the paper's",
     )
     # Fig. 6: recorded vs model loops.
