@@ -108,9 +108,8 @@ def test_fit(files, capsys):
     rec = tmp / "rec.csv"
     t = np.linspace(0, 1, 3000)
     uu = 2 * np.sin(2 * np.pi * 3 * t) * (1 - 0.5 * t)
-    rec.write_text(
-        "u,y\n" + "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(uu, H.simulate(uu), strict=True))
-    )
+    rows = zip(uu.tolist(), H.simulate(uu).tolist(), strict=True)
+    rec.write_text("u,y\n" + "\n".join(f"{a!r},{b!r}" for a, b in rows))
     out = tmp / "fit.json"
     assert main(["fit", str(rec), "--form", "free", "-o", str(out), "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
