@@ -11,6 +11,7 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
+from . import stages, studies
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
 from ._errors import (
     DivergenceError,
@@ -19,7 +20,10 @@ from ._errors import (
     NoInverseError,
     ParameterError,
     StateError,
+    TrialError,
 )
+from ._ilc import IterativeControl, IterativeResult, SectionReport
+from ._ilc_bound import IlcBound, ilc_bound
 from ._io import load, loads, save
 from ._linear import Cascade, DiscreteTF
 from ._loop import LoopResult, LoopStepper, convergence_time, error_envelope, simulate_loop
@@ -31,6 +35,7 @@ from ._operators import (
     RateIndependentOperator,
     Stepper,
 )
+from ._partition import monotone_partition
 from ._preisach import Preisach, PreisachInverse, PreisachInverseStepper, PreisachStepper
 from ._stability import RcStability, rc_stability
 
@@ -39,19 +44,33 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree
     from ._core import __version__
 
+_LAZY = {"load_recording": "identify", "Recording": "identify"}
+
+
+def __getattr__(name: str):
+    # hystcomp.identify pulls in scipy.optimize; load it on first use only
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+    raise AttributeError(f"module 'hystcomp' has no attribute {name!r}")
+
+
 __all__ = [
-    "PID",
-    "SCHEMA",
     "Cascade",
     "DiscreteTF",
     "DivergenceError",
     "HystcompError",
+    "IlcBound",
     "InversePlay",
+    "IterativeControl",
+    "IterativeResult",
     "LoopResult",
     "LoopStepper",
     "Model",
     "ModelFileError",
     "NoInverseError",
+    "PID",
     "ParameterError",
     "Play",
     "PrandtlIshlinskii",
@@ -62,15 +81,24 @@ __all__ = [
     "RateIndependentOperator",
     "RcStability",
     "RepetitiveControl",
+    "SCHEMA",
+    "SectionReport",
     "StateError",
     "Stepper",
+    "TrialError",
     "__version__",
     "convergence_time",
     "error_envelope",
+    "Recording",
+    "ilc_bound",
     "load",
+    "load_recording",
     "loads",
+    "monotone_partition",
     "q_from_cutoff",
     "rc_stability",
     "save",
     "simulate_loop",
+    "stages",
+    "studies",
 ]
