@@ -58,7 +58,7 @@ def test_every_writer_in_the_package_goes_through_atomic_write():
     ]
     assert not unexplained, f"writes that bypass atomic_write: {unexplained}"
     # and the writers that exist use it
-    for name in ("_report.py", "reliability.py"):
+    for name in ("_report.py", "reliability.py", "bench.py", "cli.py"):
         assert "atomic_write" in (PACKAGE / name).read_text()
 
 

@@ -18,7 +18,7 @@ def rows():
 
 
 def test_every_case_ran_and_passed(rows):
-    assert len(rows) == 9
+    assert len(rows) == 10
     for r in rows.values():
         assert r.samples == 10**6
         assert r.ok, reliability.table([r])
@@ -42,6 +42,8 @@ def test_preisach_memory_is_bounded_and_used(rows):
     for name in ("Preisach L=50 forward", "Preisach L=50 inverse"):
         stack = rows[name].details["stack_max"]
         assert 10 < stack <= 240, (name, stack)
+    # nested reversals reach the capacity, and it holds
+    assert rows["Preisach L=50, nested bursts"].details["stack_max"] >= 230
 
 
 def test_round_trips_and_loop(rows):

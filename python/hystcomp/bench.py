@@ -678,7 +678,9 @@ def main(argv: list[str] | None = None) -> int:
     res = run(quick=args.quick, with_c=not args.no_c, repeats=args.repeats)
     print(report(res))
     if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=1) + "\n")
+        from ._io import atomic_write
+
+        atomic_write(args.json, json.dumps(res, indent=1) + "\n")
     return 0
 
 

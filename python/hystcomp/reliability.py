@@ -43,6 +43,10 @@ import numpy as np
 
 SEED = 20240509
 
+BURST_SAMPLES = 10**7
+"""Length of the nested-burst Preisach case: at its capacity every sample pays
+an O(capacity) merge scan (~2.4 us at capacity 240), so 10^7 samples."""
+
 
 # ------------------------------------------------------------------- memory
 def _status_kb(key: str) -> int | None:
@@ -94,6 +98,21 @@ def sine_noise(k: int, n: int, lo: float, hi: float, period: float, noise: float
     return np.clip(u, lo, hi, out=u)
 
 
+def nested_bursts(k: int, n: int, lo: float, hi: float, burst: int) -> np.ndarray:
+    """Chunk ``k`` of the worst input for the Preisach memory: bursts of
+    ``burst`` samples alternating about a random centre with an amplitude
+    decaying to zero, so every reversal is nested in the one before and the
+    stack of extrema would grow by one per sample without its capacity; plus
+    small noise. Deterministic in ``(SEED, k)``."""
+    rng = np.random.default_rng([SEED, 3, k])
+    j = np.arange(n) % burst
+    centre = np.repeat(rng.uniform(0.3, 0.7, -(-n // burst)), burst)[:n]
+    amp = 0.3 * (1.0 - j / burst)
+    u = lo + (hi - lo) * (centre + amp * np.where(j % 2 == 0, 1.0, -1.0))
+    u += rng.normal(0.0, 1e-4 * (hi - lo), n)
+    return np.clip(u, lo, hi, out=u)
+
+
 # -------------------------------------------------------------------- cases
 @dataclass
 class Row:
@@ -113,22 +132,28 @@ class Row:
 
 
 class _Meter:
-    """RSS after each chunk and the peak over a case."""
+    """RSS after each chunk and the peak over a case.
+
+    ``growth()``: the largest RSS after the warm-up (the first tenth of the
+    chunks, at least one) minus the RSS at the end of the warm-up. The first
+    chunks step RSS up once (numpy's buffers, and glibc raising its mmap
+    threshold so that later chunk-sized arrays come from the heap); a leak of
+    even one byte per sample would add 90 MB over the rest of a 10^8 run.
+    """
 
     def __init__(self):
         reset_peak()
         self.start = rss_mb()
-        self.first = None
-        self.high = 0.0
+        self.trace: list[float] = []
 
     def chunk_done(self):
-        now = rss_mb()
-        if self.first is None:
-            self.first = now
-        self.high = max(self.high, now)
+        self.trace.append(rss_mb())
 
     def growth(self) -> float:
-        return self.high - (self.first if self.first is not None else self.start)
+        if not self.trace:
+            return 0.0
+        w = max(1, len(self.trace) // 10)
+        return max(self.trace[w - 1 :]) - self.trace[w - 1]
 
 
 def _agree(op, gen: Callable[[int, int], np.ndarray], chunk: int, check: int):
@@ -280,7 +305,7 @@ def soak_loop(samples, chunk, check) -> Row:
         peak,
         diff,
         True,
-        f"e_max {early:.2f} % (period 1) -> {last:.3f} % (last)",
+        f"e_max {after_first:.3f} % after 1 chunk -> {last:.3f} % at the end",
         ok,
         {"e_max_first_period": early, "e_max_after_first_chunk": after_first, "e_max_last": last},
     )
@@ -353,16 +378,20 @@ def cases(samples: int, chunk: int, check: int) -> list[Row]:
     def pre_out(k, n):
         return sine_noise(k, n, -W, W, per, 0.005)
 
+    def bursts(k, n):
+        return nested_bursts(k, n, 0.0, 10.0, 1000)
+
     rows = []
-    for name, op, gen, pre in [
-        ("play r=0.1", Play(0.1), volts, None),
-        ("P-I (seed 002, n=8)", H, volts, None),
-        ("P-I exact inverse", Hinv, pi_out, None),
-        ("inverse-play (n=8)", ip, volts, None),
-        ("Preisach L=50 forward", P, pre_in, P),
-        ("Preisach L=50 inverse", Pinv, pre_out, P),
+    for name, op, gen, pre, n in [
+        ("play r=0.1", Play(0.1), volts, None, samples),
+        ("P-I (seed 002, n=8)", H, volts, None, samples),
+        ("P-I exact inverse", Hinv, pi_out, None, samples),
+        ("inverse-play (n=8)", ip, volts, None, samples),
+        ("Preisach L=50 forward", P, pre_in, P, samples),
+        ("Preisach L=50 inverse", Pinv, pre_out, P, samples),
+        ("Preisach L=50, nested bursts", P, bursts, P, min(samples, BURST_SAMPLES)),
     ]:
-        rows.append(soak_operator(name, op, gen, samples, chunk, check, pre))
+        rows.append(soak_operator(name, op, gen, n, chunk, check, pre))
         _progress(rows[-1])
     rows.append(soak_round_trip("P-I -> exact inverse", H, Hinv, volts, samples, chunk, 4.0, 1e-9))
     _progress(rows[-1])

@@ -108,6 +108,22 @@ def hostile() -> dict[str, str | bytes]:
         "kind_null": play.replace('"Play"', "null"),
         "kind_list": play.replace('"Play"', '["Play"]'),
         "params_list": json.dumps({"schema": 1, "kind": "Play", "params": [0.1]}),
+        "params_list_pi": json.dumps(_doc("Cascade")).replace(
+            '"Cascade", "params": {}', '"PrandtlIshlinskii", "params": [[0.1], [1.0]]'
+        ),
+        "top_tuple": json.dumps([1, "Play", {"r": 0.1}]),
+        "forward_tuple": json.dumps(
+            _doc(
+                "PreisachInverse",
+                forward=[1, "Preisach", {"weights": [[1]], "u_min": 0, "u_max": 1}],
+            )
+        ),
+        "forward_params_list": json.dumps(
+            _doc(
+                "PreisachInverse",
+                forward={"schema": 1, "kind": "Preisach", "params": [[[1]], 0, 1]},
+            )
+        ),
         "params_null": json.dumps({"schema": 1, "kind": "Play", "params": None}),
         "params_missing": json.dumps({"schema": 1, "kind": "Play"}),
         "param_unknown": json.dumps(_doc("Play", r=0.1, colour="red")),

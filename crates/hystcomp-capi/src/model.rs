@@ -235,6 +235,18 @@ struct RcJson {
     dt: Option<f64>,
 }
 
+/// The `{"schema", "kind", "params"}` envelope of a (possibly nested) model:
+/// an object only (a derived struct would also take `[1, "Play", {...}]`).
+fn envelope(v: Value, what: &'static str) -> Result<Envelope, Failure> {
+    if !v.is_object() {
+        return Err(parse_error(
+            what,
+            format_args!("{what}: expected an object with schema, kind and params"),
+        ));
+    }
+    serde_json::from_value(v).map_err(|e| parse_error(what, format_args!("{what}: {e}")))
+}
+
 fn parse_error(param: &'static str, e: impl fmt::Display) -> Failure {
     Failure::new(
         hystcomp_result::ParseError,
@@ -258,7 +270,7 @@ impl ModelFile {
             ));
         }
         let Strict(v) = serde_json::from_slice(bytes).map_err(|e| parse_error("json", e))?;
-        let env: Envelope = serde_json::from_value(v).map_err(|e| parse_error("model", e))?;
+        let env = envelope(v, "model")?;
         if env.schema != u64::from(HYSTCOMP_MODEL_SCHEMA) {
             return Err(parse_error(
                 "schema",
@@ -287,6 +299,14 @@ impl ModelFile {
 
     pub(crate) fn typed<T: serde::de::DeserializeOwned>(self) -> Result<T, Failure> {
         let kind = self.kind;
+        // serde's derived structs also accept a JSON array of the fields in
+        // order; a model file's params are an object, as Python reads them.
+        if !self.params.is_object() {
+            return Err(parse_error(
+                "params",
+                format_args!("{kind} params: expected an object"),
+            ));
+        }
         serde_json::from_value(self.params)
             .map_err(|e| parse_error("params", format_args!("{kind} params: {e}")))
     }
@@ -340,8 +360,7 @@ impl ModelFile {
             hystcomp_model_kind::Preisach => {}
             hystcomp_model_kind::PreisachInverse => {
                 let j: PreisachInverseJson = self.typed()?;
-                let env: Envelope = serde_json::from_value(j.forward)
-                    .map_err(|e| parse_error("forward", format_args!("forward: {e}")))?;
+                let env = envelope(j.forward, "forward")?;
                 let inner = ModelFile {
                     kind: env.kind,
                     params: env.params,
