@@ -412,3 +412,152 @@ def test_stage_constructors(f_n, zeta, gain, delay, dt):
     if G is not None:
         assert np.isfinite(G.simulate(np.ones(10))).all()
     run(lambda: repetitive_stage(noise_rms=zeta))
+
+
+# ------------------------------------------------- learning and identification
+def _small_stage(noise=0.0, dynamics=None):
+    from hystcomp.stages import HystereticStage
+
+    H = hc.Preisach.gaussian(8, -5.0, 5.0, 50.0, 12.0)
+    return HystereticStage(
+        H, 2e-4, noise_rms=noise, seed=1, initialization=[0.0, 5.0, -5.0, 0.0], dynamics=dynamics
+    )
+
+
+@PROPS
+@given(
+    maybe(st.floats(1e-3, 2)),
+    maybe(st.none() | st.integers(1, 10)),
+    maybe(st.none() | st.tuples(st.floats(-6, 0), st.floats(0.1, 6))),
+    maybe(st.lists(st.floats(-20, 20), min_size=2, max_size=40).map(np.array)),
+    maybe(st.integers(0, 4)),
+    maybe(st.none() | st.just("auto") | st.just([0, 5, 10])),
+    maybe(st.none() | st.floats(0, 5)),
+    maybe(st.sampled_from(["stage", "callable", "short", "nan"])),
+)
+def test_iterative_control(rho, decay, rng, v_d, iterations, sections, tol, plant_kind):
+    ilc = run(lambda: hc.IterativeControl(rho, decay_from=decay, input_range=rng))
+    if ilc is None:
+        return
+    stage = _small_stage()
+    plant = (
+        {
+            "stage": stage,
+            "callable": lambda u: 3.0 * np.tanh(np.asarray(u) / 3.0),
+            "short": lambda u: np.zeros(1),  # a plant that answers with the wrong length
+            "nan": lambda u: np.full(len(u), np.nan),  # or with NaN
+        }.get(plant_kind, plant_kind)
+        if isinstance(plant_kind, str)
+        else plant_kind
+    )
+    res = run(lambda: ilc.run(plant, v_d, iterations, sections=sections, tol=tol))
+    if res is not None:
+        assert len(res.e_max) == len(res.e_rms) >= 1
+        assert np.all(np.isfinite(res.u))
+        if ilc.input_range is not None:
+            lo, hi = ilc.input_range
+            assert res.u.min() >= lo - 1e-12 and res.u.max() <= hi + 1e-12
+    again = run(lambda: hc.loads(hc._io.json.dumps(ilc.to_dict())))
+    assert again == ilc
+
+
+@PROPS
+@given(*(maybe(st.none() | st.floats(1e-3, 100)) for _ in range(7)), maybe(st.integers(1, 5)))
+def test_ilc_bound(mu_min, mu_max, eps, u_min, u_max, rho, delta, sections):
+    b = run(lambda: hc.ilc_bound(mu_min, mu_max, eps, u_min, u_max, rho, delta, sections=sections))
+    assert b is None or isinstance(b, hc.IlcBound)
+    run(lambda: hc.ilc_bound(model=mu_min))
+
+
+@PROPS
+@given(
+    maybe(st.lists(st.floats(-10, 10), min_size=1, max_size=80).map(np.array)),
+    maybe(st.floats(0, 1)),
+)
+def test_monotone_partition(v, tol):
+    cuts = run(lambda: hc.monotone_partition(v, tol))
+    if cuts is not None:
+        n = len(v)
+        assert cuts[0] == 0 and cuts[-1] == n - 1 and np.all(np.diff(cuts) > 0 if n > 1 else True)
+
+
+@PROPS
+@given(
+    maybe(st.floats(0.01, 10)),
+    maybe(st.integers(2, 30)),
+    maybe(st.integers(4, 64)),
+    maybe(fin),
+    maybe(st.floats(0, 0.1)),
+    maybe(st.integers(0, 2**40)),
+    maybe(st.lists(st.floats(-6, 6), min_size=1, max_size=30).map(np.array)),
+)
+def test_stages_and_initialisation(amp, cycles, spc, center, noise, seed, u):
+    from hystcomp.stages import HystereticStage, decaying_sinusoid
+
+    s = run(lambda: decaying_sinusoid(amp, cycles, spc, center))
+    if s is not None:
+        assert np.isfinite(s).all() and abs(s[0] - center) < 1e-9 * max(1, abs(center)) + 1e-12
+    stage = run(
+        lambda: HystereticStage(hc.Play(0.2), 1e-3, noise_rms=noise, seed=seed, input_range=(-5, 5))
+    )
+    if stage is not None:
+        v = run(lambda: stage.trial(u))
+        if v is not None:
+            assert v.shape == np.shape(u) and np.isfinite(v).all()
+        run(lambda: stage.trial_true(u))
+        assert run(lambda: hc.loads(hc._io.json.dumps(stage.to_dict()))) == stage
+
+
+@PROPS
+@given(
+    maybe(st.integers(0, 400)),
+    maybe(st.sampled_from(["exponential", "free"])),
+    maybe(st.integers(1, 6)),
+    maybe(st.sampled_from(["sine", "constant", "nan", "short", "mismatch"])),
+    st.sampled_from(["fit_pi", "fit_inverse_play", "fit_preisach", "fit_dynamics"]),
+)
+def test_identify_never_leaks_scipy_errors(n, form, order, data, which):
+    from hystcomp import identify
+
+    t = np.linspace(0, 4 * np.pi, n if isinstance(n, int) and not isinstance(n, bool) else 200)
+    u = 2 * np.sin(t) * np.linspace(1, 0.3, t.size)
+    y = hc.PrandtlIshlinskii.exponential(4, 0.3, 0.2, 0.5).simulate(u) if u.size else u
+    if not isinstance(data, str):
+        u = data  # junk in place of the input
+    elif data == "constant":
+        u = np.ones_like(u)
+        y = np.ones_like(u)
+    elif data == "nan" and y.size:
+        y = y.copy()
+        y[y.size // 2] = np.nan
+    elif data == "short":
+        u, y = u[:3], y[:3]
+    elif data == "mismatch":
+        y = y[:-1]
+    fn = getattr(identify, which)
+    if which == "fit_dynamics":
+        fit = run(lambda: fn(u, y, 1e-3, order=order))
+    elif which == "fit_preisach":
+        levels = order + 2 if isinstance(order, int) else order
+        fit = run(lambda: fn(u, y, levels=levels))
+    else:
+        fit = run(lambda: fn(u, y, n=order, form=form))
+    if fit is not None:
+        assert math.isfinite(fit.e_max) and math.isfinite(fit.e_rms)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@given(
+    st.binary(max_size=300),
+    st.sampled_from([".csv", ".dat", ".mat", ".npz", ".txt"]),
+)
+def test_load_recording_on_garbage_files(tmp_path_factory, data, suffix):
+    """Recordings are files from the outside too: garbage gives a hystcomp
+    error (or OSError), never a parser's own exception."""
+    p = tmp_path_factory.mktemp("rec") / f"garbage{suffix}"
+    p.write_bytes(data)
+    try:
+        run(lambda: hc.load_recording(p))
+    except AssertionError as exc:
+        if "OSError escaped" not in str(exc) and "FileNotFoundError" not in str(exc):
+            raise

@@ -403,7 +403,7 @@ def tree_mutants(draw) -> str:
 
 
 FUZZ = settings(
-    max_examples=int(os.environ.get("HYSTCOMP_FUZZ_EXAMPLES", "400")),
+    max_examples=int(os.environ.get("HYSTCOMP_FUZZ_EXAMPLES", "2500")),
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
 )

@@ -61,8 +61,14 @@ def as_float(name: str, x) -> float:
     return v
 
 
+INT64_MAX = (1 << 63) - 1
+"""Largest integer any parameter takes: integers travel through model files
+and the C ABI as 64-bit values (a 400-digit count is junk, not a setting)."""
+
+
 def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = None) -> int:
-    """Return ``x`` as an int within the given bounds."""
+    """Return ``x`` as an int within the given bounds (at most INT64_MAX)."""
+    maximum = INT64_MAX if maximum is None else min(maximum, INT64_MAX)
     if isinstance(x, bool) or not isinstance(x, numbers.Integral):
         if isinstance(x, numbers.Real) and math.isfinite(x) and float(x).is_integer():
             x = int(x)

@@ -135,10 +135,11 @@ class _Meter:
     """RSS after each chunk and the peak over a case.
 
     ``growth()``: the largest RSS after the warm-up (the first tenth of the
-    chunks, at least one) minus the RSS at the end of the warm-up. The first
-    chunks step RSS up once (numpy's buffers, and glibc raising its mmap
-    threshold so that later chunk-sized arrays come from the heap); a leak of
-    even one byte per sample would add 90 MB over the rest of a 10^8 run.
+    chunks, at least two when there are four or more) minus the RSS at the end
+    of the warm-up. The first chunks step RSS up once (numpy's buffers, and
+    glibc raising its mmap threshold after the first chunk-sized array is freed,
+    so that later ones come from the heap); a leak of even one byte per sample
+    would add 90 MB over the rest of a 10^8 run.
     """
 
     def __init__(self):
@@ -152,7 +153,8 @@ class _Meter:
     def growth(self) -> float:
         if not self.trace:
             return 0.0
-        w = max(1, len(self.trace) // 10)
+        n = len(self.trace)
+        w = max(2 if n >= 4 else 1, n // 10)
         return max(self.trace[w - 1 :]) - self.trace[w - 1]
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import hystcomp
-from hystcomp.stages import repetitive_stage
+from hystcomp.stages import HystereticStage, repetitive_stage
 
 OUT = Path(__file__).parent / "model_files"
 
@@ -51,6 +51,16 @@ def seeds() -> dict[str, hystcomp.Model]:
         "rc": hystcomp.RepetitiveControl.with_cutoff(400, 1.5, 250.0, 1e-4, m1=6, m2=1),
         "cascade": st.plant,
         "cascade_preisach": hystcomp.Cascade(pre, st.G),
+        "stage_hysteretic": HystereticStage(
+            hystcomp.Preisach.gaussian(5, -5.0, 5.0, 50.0, 12.0, initial="demagnetized"),
+            2e-4,
+            noise_rms=0.01,
+            seed=3,
+            input_range=(-5.0, 5.0),
+            initialization=[0.0, 5.0, -4.0, 3.0, 0.0],
+            dynamics=hystcomp.DiscreteTF([0.0, 0.5], [1.0, -0.5], 2e-4),
+        ),
+        "ilc": hystcomp.IterativeControl(0.8, decay_from=20, input_range=(-5.0, 5.0)),
     }
 
 
@@ -184,6 +194,32 @@ def hostile() -> dict[str, str | bytes]:
             _doc("Cascade", H=repetitive_stage().G.to_dict(), G=repetitive_stage().G.to_dict())
         ),
         "cascade_g_string": json.dumps(_doc("Cascade", H=json.loads(play), G="G")),
+        "stage_hysteresis_linear": json.dumps(
+            _doc("HystereticStage", hysteresis=repetitive_stage().G.to_dict(), dt=1e-4)
+        ),
+        "stage_hysteresis_stage": json.dumps(
+            _doc(
+                "HystereticStage",
+                hysteresis=_doc("HystereticStage", hysteresis=json.loads(play), dt=1e-4),
+                dt=1e-4,
+            )
+        ),
+        "stage_init_out_of_range": json.dumps(
+            _doc(
+                "HystereticStage",
+                hysteresis=json.loads(play),
+                dt=1e-4,
+                initialization=[0, 9],
+                input_range=[-5, 5],
+            )
+        ),
+        "stage_dt_zero": json.dumps(_doc("HystereticStage", hysteresis=json.loads(play), dt=0)),
+        "stage_units_number": json.dumps(
+            _doc("HystereticStage", hysteresis=json.loads(play), dt=1, units=3)
+        ),
+        "ilc_rho_negative": json.dumps(_doc("IterativeControl", rho=-0.1)),
+        "ilc_decay_zero": json.dumps(_doc("IterativeControl", rho=0.1, decay_from=0)),
+        "ilc_range_reversed": json.dumps(_doc("IterativeControl", rho=0.1, input_range=[1, 0])),
         "cascade_nested": json.dumps(
             _doc("Cascade", H=repetitive_stage().plant.to_dict(), G=repetitive_stage().G.to_dict())
         ),

@@ -73,7 +73,8 @@ fn loader_of(name: &str) -> Option<usize> {
         b if b.starts_with("pid") => Some(4),
         "discrete_tf" => Some(5),
         "rc" => Some(6),
-        b if b.starts_with("cascade") => None, // not a kind the C library runs
+        // kinds the C library does not run
+        b if b.starts_with("cascade") || b.starts_with("stage") || b == "ilc" => None,
         other => panic!("no loader known for {other}"),
     }
 }
@@ -109,7 +110,7 @@ fn corpus_replays_through_every_loader() {
             }
         }
     }
-    assert_eq!(valid, 14);
+    assert_eq!(valid, 16);
     assert!(
         accepted_hostile.is_empty(),
         "hostile files accepted: {accepted_hostile:?}"
@@ -214,7 +215,7 @@ fn seeds() -> Vec<Vec<u8>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 4000, ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_seeds_never_panic(

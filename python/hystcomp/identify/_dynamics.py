@@ -92,7 +92,7 @@ def fit_dynamics(
         ``z^-1``, padded to a common length); ``predict`` adds the output offset
         ``info["output_offset"]``; ``info["num"]``/``info["den"]`` unpadded.
     """
-    if method not in ("arx", "oe"):
+    if not isinstance(method, str) or method not in ("arx", "oe"):
         raise ParameterError(f"method: expected 'arx' or 'oe', got {method!r}")
     dt = as_float("dt", dt)
     if dt <= 0:

@@ -28,9 +28,9 @@ _FORMS = ("exponential", "free")
 
 def _check_options(n, form, detrend):
     n = as_int("n", n, minimum=1, maximum=512)
-    if form not in _FORMS:
+    if not isinstance(form, str) or form not in _FORMS:
         raise ParameterError(f"form: expected one of {_FORMS}, got {form!r}")
-    if detrend not in (None, "linear"):
+    if not (detrend is None or (isinstance(detrend, str) and detrend == "linear")):
         raise ParameterError(f"detrend: expected None or 'linear', got {detrend!r}")
     return n
 

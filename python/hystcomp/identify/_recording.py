@@ -210,12 +210,12 @@ def load_recording(
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"path: no such recording file: {path}")
-    if nan not in ("raise", "drop"):
+    if not isinstance(nan, str) or nan not in ("raise", "drop"):
         raise ParameterError(f"nan: expected 'raise' or 'drop', got {nan!r}")
     suffix = path.suffix.lower()
     if format is None:
         format = {".csv": "csv", ".mat": "mat", ".npz": "npz"}.get(suffix, "text")
-    if format not in ("csv", "text", "mat", "npz"):
+    if not isinstance(format, str) or format not in ("csv", "text", "mat", "npz"):
         raise ParameterError(f"format: expected csv, text, mat or npz, got {format!r}")
     meta: dict[str, Any] = {"path": str(path), "format": format}
     line_no = None
