@@ -468,8 +468,9 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(soak_file_limits())
     print(table(rows))
     print(
-        f"total {time.perf_counter() - t0:.0f} s; RSS and peak in MB; grow = max RSS after the "
-        "first chunk minus RSS after it"
+        f"total {time.perf_counter() - t0:.0f} s. RSS0/RSS1: resident MB before/after the case; "
+        "peak: VmHWM over it; grow: max RSS after the warm-up (a tenth of the chunks, >= 2) "
+        "minus RSS then; agree: max |chunked - simulate|; M/s includes making the input"
     )
     if a.json:
         from ._io import atomic_write

@@ -172,6 +172,15 @@ def hostile() -> dict[str, str | bytes]:
         "preisach_bad_initial_state": json.dumps(
             _doc("Preisach", weights=[[1]], u_min=0, u_max=1, initial=[1, 2, 3])
         ),
+        "preisach_strict_null": json.dumps(
+            _doc("Preisach", weights=[[1]], u_min=0, u_max=1, strict=None)
+        ),
+        "preisach_density_null": json.dumps(
+            _doc("Preisach", weights=[[1]], u_min=0, u_max=1, density=None)
+        ),
+        "preisach_initial_null": json.dumps(
+            _doc("Preisach", weights=[[1]], u_min=0, u_max=1, initial=None)
+        ),
         "preisach_strict_int": json.dumps(
             _doc("Preisach", weights=[[1]], u_min=0, u_max=1, strict=1)
         ),
@@ -187,6 +196,9 @@ def hostile() -> dict[str, str | bytes]:
         ),
         "rc_period_float": json.dumps(
             _doc("RepetitiveControl", period=100.5, k_rc=1, q=[0.5, -0.5])
+        ),
+        "rc_dt_zero": json.dumps(
+            _doc("RepetitiveControl", period=100, k_rc=1, q=[0.5, -0.5], dt=0.0)
         ),
         "rc_q_unstable": json.dumps(_doc("RepetitiveControl", period=100, k_rc=1, q=[0.5, -1.0])),
         "rc_q_three": json.dumps(_doc("RepetitiveControl", period=100, k_rc=1, q=[0.5, -0.5, 0])),

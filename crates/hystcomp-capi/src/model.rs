@@ -177,21 +177,27 @@ enum PreisachInitialJson {
     State(Vec<f64>),
 }
 
+/// An optional field that may be left out but not written as `null` (Python's
+/// constructor refuses `None` for these, so the C loader does too).
+fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
+    T::deserialize(d).map(Some)
+}
+
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PreisachJson {
     weights: Vec<Vec<f64>>,
     u_min: f64,
     u_max: f64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     density: Option<String>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     initial: Option<PreisachInitialJson>,
     #[serde(default)]
     capacity: Option<usize>,
     #[serde(default)]
     tolerance: Option<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     strict: Option<bool>,
 }
 
@@ -230,8 +236,9 @@ struct RcJson {
     m1: usize,
     #[serde(default)]
     m2: usize,
+    /// Not used by the C RC (it has no sample time), but checked as Python
+    /// checks it, so that both loaders accept the same files.
     #[serde(default)]
-    #[allow(dead_code)]
     dt: Option<f64>,
 }
 
@@ -443,6 +450,11 @@ impl ModelFile {
             return Err(self.wrong_kind("\"RepetitiveControl\""));
         }
         let j: RcJson = self.typed()?;
+        if let Some(dt) = j.dt {
+            if dt.is_nan() || dt <= 0.0 {
+                return Err(hystcomp::Error::NotPositive("dt").into());
+            }
+        }
         hystcomp_rc::build(j.period, j.k_rc, j.q[0], j.q[1], j.m1, j.m2)
     }
 }
