@@ -73,3 +73,23 @@ def test_stability_study_inverse_restores_linear_behaviour():
     g, hg, ihg = (st.cases[k] for k in ("G", "H+G", "H^-1+H+G"))
     np.testing.assert_allclose(ihg["result"].y, g["result"].y, atol=1e-9)
     assert hg["last"] > g["last"]  # hysteresis in the loop costs tracking accuracy
+
+
+def test_describing_margin_of_a_linear_operator_equals_the_root_locus_margin():
+    """Cross-check: for H = c*identity the describing-function margin is the
+    gain margin found from the closed-loop polynomial's roots, divided by c."""
+    from hystcomp import PrandtlIshlinskii
+    from hystcomp.studies._repetitive import describing_margins, gain_margin
+
+    st = repetitive_stage()
+    pid = st.paper_pid(kp=6.0)
+    lin = PrandtlIshlinskii([0.1], [0.0], k=1.0, g0=0.5)
+    (df,) = describing_margins(st.G, pid, lin, [1.0])
+    assert df == pytest.approx(gain_margin(st.G, pid) / 0.5, rel=1e-3)
+
+
+def test_hysteresis_eats_the_margin_and_the_inverse_restores_it():
+    st = studies.stability()
+    assert st.margin > 1.0 > st.margin_with_hysteresis
+    # Small oscillations see only the plays' linear part g0 k < 1: more margin there.
+    assert st.df_margins[0] > st.margin

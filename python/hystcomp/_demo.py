@@ -268,6 +268,14 @@ def _repetitive(report: Report, quick: bool) -> dict:
         rows,
         caption=f"PID with gain margin {st.margin:.2f} on G alone, 25 Hz triangle",
     )
+    report.paragraph(
+        f"Gain margin of this PID on G alone: {st.margin:.2f}. With H in the loop, the "
+        f"describing-function margin (python-control's convention, H's first harmonic) falls "
+        f"to {st.margin_with_hysteresis:.2f} for oscillations of "
+        f"{st.amplitudes[st.df_margins.argmin()]:.1f} V at H's input: the margin is lost. With "
+        "H^-1 in front the loop is G again, sample for sample. In the time simulation the "
+        "hysteresis costs tracking accuracy but the loop does not diverge (docs/repetitive.md)."
+    )
     fig, ax = plt.subplots(figsize=(10, 3.2))
     for k, c in st.cases.items():
         res = c["result"]

@@ -152,16 +152,41 @@ def gain_margin(G, pid: PID, hi: float = 100.0) -> float:
     return lo
 
 
+def describing_margins(G, pid: PID, H, amplitudes, n: int = 1 << 16) -> np.ndarray:
+    """Gain margin of the loop ``N_H(A) Gc G`` for each oscillation amplitude
+    ``A`` at the input of ``H`` (``N_H`` its describing function, python-control's
+    convention): ``1/|N L|`` where the phase of ``N L`` crosses -180 degrees.
+    A margin below 1 predicts a limit cycle of that amplitude."""
+    w = np.linspace(np.pi / n, np.pi, n)
+    z = np.exp(1j * w)
+    L = pid.tf()(z) * G(z)
+    out = []
+    for a in np.atleast_1d(amplitudes):
+        NL = H.describing_function(float(a)) * L
+        cross = np.flatnonzero((np.diff(np.sign(NL.imag)) != 0) & (NL.real[:-1] < 0))
+        out.append(min(1.0 / np.abs(NL[cross])) if cross.size else np.inf)
+    return np.array(out)
+
+
 @dataclass
 class StabilityStudy:
-    """Result of :func:`stability`: the PID used, its gain margin on G alone,
-    and for each case ("G", "H+G", "H^-1+H+G") the loop result (or the
-    divergence), the peak error in the first and last 0.2 s, and whether it
+    """Result of :func:`stability`: the PID used, its gain margin on G alone
+    (``margin``), the describing-function margins with H in the loop over
+    ``amplitudes`` (V at H's input; ``df_margins``, their minimum
+    ``margin_with_hysteresis``; with H^-1 in front the loop is G again, margin
+    ``margin``), and for each case ("G", "H+G", "H^-1+H+G") the loop result (or
+    the divergence), the peak error in the first and last 0.2 s, and whether it
     diverged."""
 
     pid: PID
     margin: float
+    amplitudes: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    df_margins: np.ndarray = field(default_factory=lambda: np.zeros(0))
     cases: dict = field(default_factory=dict)
+
+    @property
+    def margin_with_hysteresis(self) -> float:
+        return float(self.df_margins.min())
 
 
 def stability(
@@ -176,10 +201,11 @@ def stability(
     The paper's Ziegler-Nichols gains (Kp = 8.5, Ki = 1, Kd = 4) left a small
     margin on its G; on this stage's G the equivalent is the proportional gain
     that leaves a gain margin of ``margin`` (1.08) with Ki = 1, Kd = 4 on the
-    sensor (:meth:`RepetitiveStage.paper_pid`). The P-I model's incremental gain
-    reaches g0 (k + sum w) = 1.15 near the scan's turning points, beyond that
-    margin, so the loop with hysteresis oscillates and grows; with H^-1 in front
-    it behaves exactly like G alone.
+    sensor (:meth:`RepetitiveStage.paper_pid`). With H in the loop the
+    describing-function margin falls below 1 for large oscillations (H's first
+    harmonic lags and, past about 1.5 V, its gain exceeds 1): the margin is lost.
+    With H^-1 in front the loop is G again, exactly. The time simulations show
+    the tracking cost; docs/repetitive.md discusses why they do not diverge.
     """
     stage = stage or repetitive_stage()
     G, dt = stage.G, stage.dt
@@ -195,7 +221,13 @@ def stability(
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if margin_of(mid) > margin else (lo, mid)
     pid = PID(lo, base.ki, base.kd, dt)
-    study = StabilityStudy(pid=pid, margin=margin_of(lo))
+    amps = np.linspace(0.05, 2.0, 40)
+    study = StabilityStudy(
+        pid=pid,
+        margin=margin_of(lo),
+        amplitudes=amps,
+        df_margins=describing_margins(G, pid, stage.H, amps),
+    )
     r = triangle(frequency_hz, amplitude, dt, max(2, int(round(duration * frequency_hz))))
     n_per = int(round(1.0 / (frequency_hz * dt)))
     span = np.ptp(r)
