@@ -216,6 +216,68 @@ def test_errors_metric_definition():
     assert e_rms == pytest.approx(np.sqrt(0.16 / 4) / 4 * 100)
 
 
+# ----------------------------------------------------- the built-in stage
+
+
+@pytest.fixture(scope="module")
+def stage_record():
+    """Seed 002's built-in stage (its P-I model, then an 800 Hz flexure with one
+    sample of computation delay, 10 kHz): 1 Hz triangle +-2 V for 6 s, sensor
+    noise 0.1 % of range rms."""
+    from hystcomp.stages import repetitive_stage
+
+    st = repetitive_stage()
+    t = np.arange(0, 6, st.dt)
+    u = 2.0 * triangle(t)
+    y0 = st.simulate(u)
+    y = st.record(u, seed=1, noise_rms=0.001 * np.ptp(y0))
+    return st, u, y, y0
+
+
+@pytest.mark.parametrize(("form", "n"), [("exponential", 8), ("free", 16)])
+def test_builtin_stage_fit_validation_below_half_percent(stage_record, form, n):
+    st, u, y, _ = stage_record
+    fit = fit_pi(u, y, n=n, form=form, validation=0.3)
+    # measured: exponential 0.40 %, free n=16 0.43 % (the noise alone ~0.4 %)
+    assert fit.val_e_max < 0.5
+    assert fit.val_e_rms < 0.12
+    assert fit.delay == 2  # the stage's computation delay plus the flexure's lag
+
+
+def test_builtin_stage_inverse_play(stage_record):
+    st, u, y, y0 = stage_record
+    fit = fit_inverse_play(u, y, n=8, validation=0.3)
+    d = fit.info["alignment_delay"]
+    # the sensor noise enters the inverse model's input: measured 0.50 % on the
+    # noisy validation tail, and against the noise-free output:
+    assert fit.val_e_max < 0.6
+    n_val = fit.info["validation_samples"]
+    u_hat = fit.predict(y0[d:])
+    e_max, _ = errors(u_hat[-n_val:], u[: u.size - d][-n_val:])
+    assert e_max < 0.2
+
+
+def test_builtin_stage_cascade_identification(stage_record):
+    """Seed 002 Fig. 2(a): H from a slow triangle, then G by output error from
+    random steps passed through the fitted H; the cascade predicts a 100 Hz sine."""
+    st, u, y, _ = stage_record
+    H = fit_pi(u, y, validation=0.3).model
+    rng = np.random.default_rng(5)
+    ur = np.repeat(rng.uniform(-2, 2, 4000), 5)
+    yr = st.record(ur, seed=2, noise_rms=0.01)
+    G = fit_dynamics(H.simulate(ur), yr, st.dt, order=(2, 2), nk=2, method="oe").model
+
+    def modes(tf):  # DiscreteTF pads num/den to one length: drop the poles at 0
+        p = tf.poles()
+        return np.sort_complex(p[np.abs(p) > 1e-9])
+
+    np.testing.assert_allclose(modes(G), modes(st.G), atol=2e-3)
+    ts = np.arange(0, 0.1, st.dt)
+    us = 1.5 * np.sin(2 * np.pi * 100 * ts)
+    e_max, _ = errors(hystcomp.Cascade(H, G).simulate(us), st.simulate(us))
+    assert e_max < 1.5  # measured 0.75 %
+
+
 # ------------------------------------------------------------ inverse-play
 
 
