@@ -610,6 +610,18 @@ def test_aye2018_inverse_play(aye_model):
 
 
 @needs_aye
+def test_aye2018_inverse_play_on_the_test_runs(aye_model, aye_test):
+    fit = fit_inverse_play(
+        aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y)
+    )
+    cmp = fit.info["comparison"]
+    assert cmp["direct"]["val_e_rms"] == fit.val_e_rms
+    # measured: direct 1.46 %, exact inverse of the forward fit 1.52 % rms
+    assert fit.val_e_rms < 1.8
+    assert cmp["exact_inverse"]["val_e_rms"] < 1.8
+
+
+@needs_aye
 @needs_preisach
 def test_aye2018_preisach(aye_model):
     fit = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=0.5)
@@ -629,3 +641,17 @@ def test_aye2018_preisach_does_not_extrapolate_to_minor_loops(aye_model, aye_tes
     pi = fit_pi(aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y))
     assert pre.val_e_rms > pi.val_e_rms
     assert pre.val_e_rms < 3.0
+
+
+@needs_aye
+def test_docs_example_runs(monkeypatch, capsys):
+    import re
+
+    repo = Path(__file__).resolve().parents[1]
+    text = (repo / "docs" / "identification.md").read_text()
+    code = re.findall(r"```python\n(.*?)```", text, flags=re.S)[0]
+    monkeypatch.chdir(repo)
+    if not Path("../shared/data/aye2018/Model_Vi_Do.dat").is_file():
+        code = code.replace("../shared/data/aye2018", str(AYE))
+    exec(compile(code, "docs/identification.md", "exec"), {})
+    assert "validation e_max" in capsys.readouterr().out

@@ -149,6 +149,14 @@ def real(folder: Path) -> None:
         w = fit.info["validation_warmup"]
         em, er = errors(fit.predict(v.u)[w:] - m, v.y[w:])
         _row(f"P-I {form} n=8", fit, f"mean error {m:+.3f}; without it {em:.3f} / {er:.3f}")
+    for form in ("exponential", "free"):
+        fit = fit_inverse_play(r.u, r.y, n=8, form=form, validation=(v.u, v.y))
+        ex = fit.info["comparison"]["exact_inverse"]
+        _row(f"inverse-play {form} n=8 (direct)", fit)
+        print(
+            f"| {'  exact inverse of the P-I fit':<38} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
+            f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
+        )
     if hasattr(hystcomp, "Preisach"):
         fit = fit_preisach(r.u, r.y, levels=16, validation=(v.u, v.y))
         m = fit.info["validation_mean_error"]

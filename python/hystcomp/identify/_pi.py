@@ -489,6 +489,8 @@ def fit_inverse_play(
     from ``y``; ``info["comparison"]`` puts them beside those of the exact
     inverse of the forward fit (``info["forward"]``) on the same samples.
     ``predict(y)`` takes the aligned output (``y`` shifted back by the delay).
+    ``validation`` is a fraction or a pair ``(u_val, y_val)``, as in
+    :func:`fit_pi`; both fits are validated on it.
     """
     n = _check_options(n, form, None)
     fwd = fit_pi(
@@ -575,25 +577,32 @@ def fit_inverse_play(
         info=info,
         _sim=model,
     )
-    val_a = None if val is None else ("tail", None) if val[0] == "tail" else None
+    val_a = val
+    if val is not None and val[0] == "pair":
+        uv, yv = check_pair(val[1][0], val[1][1], minimum=d + 3, names=("u_val", "y_val"))
+        val_a = ("pair", (yv[d:] if d else yv, uv[: uv.size - d]))
     finish(fit, yin, uout, n_train_a, w_in, val_a)
     # the exact inverse of the forward fit, on the same samples
     comparison = {"direct": {"e_max": fit.e_max, "e_rms": fit.e_rms}}
+    if val_a is not None:
+        comparison["direct"].update(val_e_max=fit.val_e_max, val_e_rms=fit.val_e_rms)
     try:
         exact = fwd.model.inverse()
-        y_corr = yin - fwd.drift * np.arange(d, d + yin.size)
-        pu = exact.simulate(y_corr)
+    except ValueError as exc:  # NoInverseError: the message says which condition fails
+        comparison["exact_inverse"] = {"error": str(exc)}
+    else:
+        pu = exact.simulate(yin - fwd.drift * np.arange(d, d + yin.size))
         em, er = errors(pu[rows], ut[rows])
         comparison["exact_inverse"] = {"e_max": em, "e_rms": er}
-        if val_a is not None:
-            comparison["direct"].update(val_e_max=fit.val_e_max, val_e_rms=fit.val_e_rms)
+        if val_a is not None and val_a[0] == "tail":
             vem, ver = errors(pu[n_train_a:], uout[n_train_a:])
             comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
+        elif val_a is not None:
+            yv_in, uv_out = val_a[1]
+            wv = fit.info["validation_warmup"]
+            vem, ver = errors(exact.simulate(yv_in)[wv:], uv_out[wv:])
+            comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
         info["exact_inverse"] = exact
-    except ParameterError as exc:  # NoInverseError is a ValueError, not ParameterError
-        comparison["exact_inverse"] = {"error": str(exc)}
-    except ValueError as exc:
-        comparison["exact_inverse"] = {"error": str(exc)}
     info["comparison"] = comparison
     info["forward"] = fwd
     return fit
