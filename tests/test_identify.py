@@ -196,6 +196,23 @@ def test_fit_result_summary_and_pickle():
     np.testing.assert_array_equal(again.predict(u), fit.predict(u))
 
 
+def test_fit_plot_draws_loops_and_error(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    u = seed002_excitation(fs=200)
+    y = seed002().simulate(u)
+    fit = fit_pi(u, y, form="free", delay=0, validation=0.25)
+    fig = fit.plot(dt=1 / 200, path=tmp_path / "fit.png")
+    assert (tmp_path / "fit.png").stat().st_size > 1000
+    loops, err = fig.axes
+    np.testing.assert_allclose(loops.lines[2].get_ydata(), fit.predict(u)[fit.warmup :])
+    assert err.get_xlabel() == "time (s)"
+    plt.close(fig)
+
+
 def test_validation_on_a_separate_record():
     # g1 = 0: with an offset fitted, g1 is fixed at the centre of the input, and
     # the plays a smaller validation swing never moves keep that initial state

@@ -142,6 +142,8 @@ class Fit:
     _sim: Any = None
     _gain: float = 1.0
     _bias: float = 0.0
+    # the record the errors were computed on (for plot()); not copied
+    _data: tuple | None = None
 
     def predict(self, u) -> np.ndarray:
         """The recorded output the fitted model predicts for the input ``u``.
@@ -189,6 +191,49 @@ class Fit:
     def __str__(self) -> str:
         return self.summary()
 
+    def plot(self, u=None, y=None, *, dt: float | None = None, path=None):
+        """Measured and modelled loops (output against input) and the error
+        over time, on the fit's own record (or on ``u``, ``y``). Returns the
+        matplotlib figure; with ``path``, also saves it there.
+
+        The samples before the warm-up are drawn faint; the validation tail of
+        a split record is marked.
+        """
+        import matplotlib.pyplot as plt
+
+        if u is None:
+            if self._data is None:
+                raise ParameterError("u: this fit holds no record; pass u and y")
+            u, y, start = self._data
+            n_train = self.n_train
+        else:
+            u, y = check_pair(u, y, minimum=2)
+            start, n_train = max(self.warmup, self.delay), u.size
+        pred = self.predict(u)
+        t = np.arange(u.size) * (dt or 1.0)
+        fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+        ax1.plot(u[:start], y[:start], color="0.8", lw=0.8)
+        ax1.plot(u[start:], y[start:], lw=1.0, label="measured")
+        ax1.plot(u[start:], pred[start:], lw=1.0, ls="--", label="model")
+        ax1.set_xlabel("input")
+        ax1.set_ylabel("output")
+        ax1.legend()
+        ax1.set_title(self.method)
+        span = float(np.ptp(y[start:])) or 1.0
+        e = (pred - y) / span * 100
+        ax2.plot(t[:start], e[:start], color="0.8", lw=0.8)
+        ax2.plot(t[start:], e[start:], lw=0.8)
+        if n_train < u.size:
+            ax2.axvline(t[n_train], color="k", ls=":", lw=1)
+            ax2.text(t[n_train], ax2.get_ylim()[1], " validation", va="top")
+        ax2.set_xlabel("time (s)" if dt else "sample")
+        ax2.set_ylabel("error (% of range)")
+        ax2.set_title(f"train e_max {self.e_max:.2f} %, e_rms {self.e_rms:.2f} %")
+        fig.tight_layout()
+        if path is not None:
+            fig.savefig(path, dpi=120)
+        return fig
+
     def __repr__(self) -> str:
         val = "" if self.val_e_max is None else f", val_e_max={self.val_e_max:.3g}"
         return f"Fit({self.method}, e_max={self.e_max:.3g}, e_rms={self.e_rms:.3g}{val})"
@@ -207,6 +252,7 @@ def finish(
     pred = fit.predict(u_all)
     fit.e_max, fit.e_rms = errors(pred[start:n_train], y_all[start:n_train])
     fit.n_train = n_train
+    fit._data = (u_all, y_all, start)
     if val is None:
         return fit
     kind, pair = val
