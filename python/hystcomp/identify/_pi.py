@@ -204,16 +204,64 @@ def _exp_fit(
             return PrandtlIshlinskii.exponential(n, rho, lam, delta, 1.0, g0, g1, offset=c), dr
         return InversePlay.exponential(n, rho, lam, delta, 1.0, g0, g1), dr
 
+    cache: dict = {}
+
+    def output(q):
+        """The model output over every sample, or None where it does not exist."""
+        key = q.tobytes()
+        if cache.get("key") != key:
+            try:
+                H, dr = build(q)
+            except ParameterError:
+                out = None
+            else:
+                out = H.simulate(x)
+                if dr:
+                    out = out + dr * tn
+            cache.update(key=key, out=out)
+        return cache["out"]
+
     def resid(q):
+        out = output(q)
         r = sel["rows"]
-        try:
-            H, dr = build(q)
-        except ParameterError:
-            return np.full(r.size, 1e3)
-        out = H.simulate(x)
-        if dr:
-            out = out + dr * tn
-        return (out - z)[r]
+        return np.full(r.size, 1e3) if out is None else (out - z)[r]
+
+    i_lam = 1 + int(fit_g1)
+    i_c = i_lam + 3 if fit_c else None
+    i_dr = i_lam + 3 + int(fit_c) if detrend == "linear" else None
+
+    def jac(q):
+        # analytic columns where the output is linear in a parameter (lam, c,
+        # drift); forward differences through the core for g0, g1, delta, rho
+        r = sel["rows"]
+        base = output(q)
+        J = np.zeros((r.size, q.size))
+        if base is None:
+            return J
+        base = base.copy()
+        g0, g1, lam, _, _, c, dr = unpack(q)
+        for i in range(q.size):
+            if i in (i_c, i_dr) or (i == i_lam and lam > 1e-12):
+                continue
+            h = 1.49e-8 * max(1.0, abs(q[i]))
+            qq = q.copy()
+            qq[i] += h
+            if qq[i] > hi[i]:
+                h = -h
+                qq[i] = q[i] + h
+            o = output(qq)
+            if o is not None:
+                J[:, i] = (o[r] - base[r]) / h
+        if lam > 1e-12:
+            plays = base - (g0 * x + g1) - dr * tn
+            if family == "pi":
+                plays = plays - c
+            J[:, i_lam] = plays[r] / lam
+        if i_c is not None:
+            J[:, i_c] = 1.0
+        if i_dr is not None:
+            J[:, i_dr] = tn[r]
+        return J
 
     lo, hi = [], []
     if sign > 0:
@@ -257,7 +305,7 @@ def _exp_fit(
     opts.update(options)
     best, tried = None, []
     for q0 in starts:
-        r = least_squares(resid, np.asarray(q0, float), bounds=(lo, hi), **opts)
+        r = least_squares(resid, np.asarray(q0, float), jac=jac, bounds=(lo, hi), **opts)
         tried.append(float(2 * r.cost))
         if best is None or r.cost < best.cost:
             best = r
