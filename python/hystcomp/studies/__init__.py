@@ -2,11 +2,23 @@
 
 - :func:`repetitive`: seed 002 Table I (PID, PID+H^-1, PID+RC, PID+RC+H^-1 at
   5, 10, 25 Hz), returning ``.rows``;
-- :func:`stability`: seed 002 Fig. 10 (hysteresis and the PID's margin).
+- :func:`stability`: seed 002 Fig. 10 (hysteresis and the PID's margin);
+- :func:`iterative`: seed 000 section VI (iterative control on the Preisach
+  stage), returning ``.runs``.
 """
 
 from __future__ import annotations
 
+from ._iterative import IterativeStudy, desired_trajectories, iterative
 from ._repetitive import TABLE_I, RepetitiveStudy, StabilityStudy, repetitive, stability
 
-__all__ = ["TABLE_I", "RepetitiveStudy", "StabilityStudy", "repetitive", "stability"]
+__all__ = [
+    "TABLE_I",
+    "IterativeStudy",
+    "RepetitiveStudy",
+    "StabilityStudy",
+    "desired_trajectories",
+    "iterative",
+    "repetitive",
+    "stability",
+]
