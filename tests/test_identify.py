@@ -364,6 +364,26 @@ def test_fit_preisach_noise_sign_offset_and_smoothing():
 
 
 @needs_preisach
+def test_fit_preisach_on_the_iterative_stage():
+    """Seed 000's built-in Preisach stage (L = 100, +-5 V, 55 um): a 20-level fit
+    from a decaying sinusoid with 0.1 % noise predicts a two-tone input."""
+    from hystcomp.stages import iterative_stage
+
+    H = iterative_stage(noise_rms=0).hysteresis
+    k = np.arange(25 * 160)
+    u = 5 * (1 - k / k.size) * np.sin(2 * np.pi * k / 160)
+    y = noisy(H.simulate(u), 0.001, seed=0)
+    t = np.arange(4000) / 2000
+    u2 = 3.5 * np.sin(2 * np.pi * 1.3 * t) + 1.0 * np.sin(2 * np.pi * 3.1 * t)
+    fit = fit_preisach(u, y, levels=20, u_min=-5, u_max=5, validation=(u2, H.simulate(u2)))
+    # measured: train 0.41 % (the noise), validation 0.29 % / 0.084 % (grid of 20
+    # levels against the stage's 100)
+    assert fit.val_e_max < 0.4
+    assert fit.val_e_rms < 0.12
+    assert fit.delay == 0
+
+
+@needs_preisach
 def test_fit_preisach_bad_input():
     P, u, y, _, _ = preisach_records()
     with pytest.raises(ParameterError, match="^levels:"):
