@@ -70,6 +70,8 @@ def synthetic() -> None:
             fit_pi(u[1300:], y_lag[1300:], n=n, form=form, validation=0.3),
         )
     print()
+    stages()
+    print()
     print("G(z) = (0.1 z^-1 + 0.05 z^-2) / (1 - 1.5 z^-1 + 0.7 z^-2), white-noise input,")
     print("6000 samples, output noise 2 % of the output's std:")
     num, den = [0.0, 0.1, 0.05], [1.0, -1.5, 0.7]
@@ -94,6 +96,51 @@ def synthetic() -> None:
         t0 = time.perf_counter()
         fit_pi(u, y, form=form)
         print(f"  fit_pi form={form:<12} {time.perf_counter() - t0:6.2f} s")
+
+
+def stages() -> None:
+    import hystcomp
+    from hystcomp.stages import iterative_stage, repetitive_stage
+
+    st = repetitive_stage()
+    t = np.arange(0, 6, st.dt)
+    u = 2.0 * _triangle(t)
+    y0 = st.simulate(u)
+    y = st.record(u, seed=1, noise_rms=0.001 * np.ptp(y0))
+    print("Built-in stage of seed 002 (P-I, then an 800 Hz flexure and one sample of")
+    print("computation delay, 10 kHz): 1 Hz triangle +-2 V, 6 s, 0.1 % rms noise, last 30 %")
+    print("validation (inverse-play: % of the input range):")
+    _header()
+    _row("P-I exponential n=8", fit_pi(u, y, validation=0.3))
+    _row("P-I free n=16", fit_pi(u, y, n=16, form="free", validation=0.3))
+    inv = fit_inverse_play(u, y, validation=0.3)
+    d, nv = inv.info["alignment_delay"], inv.info["validation_samples"]
+    em, er = errors(inv.predict(y0[d:])[-nv:], u[: u.size - d][-nv:])
+    _row("inverse-play exponential n=8", inv, f"from the noise-free output: {em:.3f} / {er:.3f}")
+    H = fit_pi(u, y, validation=0.3).model
+    rng = np.random.default_rng(5)
+    ur = np.repeat(rng.uniform(-2, 2, 4000), 5)
+    yr = st.record(ur, seed=2, noise_rms=0.01)
+    G = fit_dynamics(H.simulate(ur), yr, st.dt, order=(2, 2), nk=2, method="oe").model
+    ts = np.arange(0, 0.1, st.dt)
+    us = 1.5 * np.sin(2 * np.pi * 100 * ts)
+    em, er = errors(hystcomp.Cascade(H, G).simulate(us), st.simulate(us))
+    print("  cascade H then G (G by output error from random steps), 100 Hz sine 1.5 V:")
+    print(f"  e_max {em:.3f} %, e_rms {er:.3f} %")
+    print()
+    Hp = iterative_stage(noise_rms=0).hysteresis
+    k = np.arange(25 * 160)
+    u = 5 * (1 - k / k.size) * np.sin(2 * np.pi * k / 160)
+    y = Hp.simulate(u)
+    y = y + 0.001 * np.ptp(y) * np.random.default_rng(0).standard_normal(y.size)
+    t = np.arange(4000) / 2000
+    u2 = 3.5 * np.sin(2 * np.pi * 1.3 * t) + 1.0 * np.sin(2 * np.pi * 3.1 * t)
+    print("Built-in Preisach stage of seed 000 (L = 100, +-5 V): decaying sinusoid, 0.1 %")
+    print("noise; validation on a noise-free two-tone record:")
+    _header()
+    for levels in (16, 20):
+        fit = fit_preisach(u, y, levels=levels, u_min=-5, u_max=5, validation=(u2, Hp.simulate(u2)))
+        _row(f"Preisach cell L={levels}", fit)
 
 
 def _find_data(arg: str | None) -> Path | None:
