@@ -86,11 +86,11 @@ class _Problem:
 # ---------------------------------------------------------------- free form
 
 
-def _free_solve(f, y, thresholds, rows, *, offset, detrend, k_min, scale, extra):
+def _free_solve(f, y, thresholds, rows, *, offset, detrend, extra):
     """Non-negative linear least squares for ``y = c + k f + sum w_j P_j[f] (+ t)``.
 
-    ``extra(f, plays)`` returns the model-specific columns; bounds keep every
-    play weight >= 0 and the linear gain >= ``k_min``.
+    ``extra(f, plays)`` returns the model-specific columns and their lower
+    bounds (every play weight >= 0, the linear gain >= a small k_min).
     """
     plays = _plays(f, thresholds)
     A, lb = extra(f, plays)
@@ -134,8 +134,6 @@ def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay, stri
         slice(p.rows(delay).start, p.n_train, stride),
         offset=offset,
         detrend=detrend,
-        k_min=k_lo,
-        scale=1.0,
         extra=_forward_columns(k_lo),
     )
     # bvls can return -1e-18 for a bound-active variable: put it on the bound
@@ -500,9 +498,7 @@ def _inverse_free(h, z, thresholds, rows, *, k_min):
     def extra(f, plays):
         return np.column_stack([f, f[:, None] - plays]), [k_min] + [0.0] * plays.shape[1]
 
-    x, res = _free_solve(
-        h, z, thresholds, rows, offset=True, detrend=None, k_min=k_min, scale=1.0, extra=extra
-    )
+    x, res = _free_solve(h, z, thresholds, rows, offset=True, detrend=None, extra=extra)
     q0, w, c = max(float(x[0]), k_min), np.maximum(x[1:-1], 0.0), float(x[-1])
     return q0 + w.sum(), w, c, q0, res
 
