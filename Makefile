@@ -1,7 +1,9 @@
 # hystcomp developer targets. `make help` lists them.
 PY ?= python
+CC ?= cc
+TARGET := $(or $(CARGO_TARGET_DIR),target)
 
-.PHONY: help build dev test lint fmt bench header clean
+.PHONY: help build dev test lint fmt bench bench-rust header capi examples clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
@@ -26,8 +28,19 @@ fmt: ## format Rust and Python sources
 	ruff format python tests
 	ruff check --fix python tests
 
-bench: ## benchmark suite: throughput table against numpy baselines (docs/performance.md)
+bench: ## benchmark suite: throughput vs streaming/numpy/numba/python-control, C step latency (docs/performance.md)
 	$(PY) -m hystcomp.bench
+
+bench-rust: ## criterion benchmarks of the Rust core
+	cargo bench -p hystcomp --bench operators
+
+capi: ## build the C library (static and shared, release) for crates/hystcomp-capi/include/hystcomp.h
+	cargo build --release -p hystcomp-capi
+
+examples: capi ## build the C examples into $(CARGO_TARGET_DIR)/c (default target/c)
+	mkdir -p $(TARGET)/c
+	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/compensate.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/compensate
+	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/bench_step.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/bench_step
 
 header: ## regenerate the committed C header with cbindgen
 	cargo test -p hystcomp-capi --test header -- --ignored regenerate

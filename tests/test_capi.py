@@ -1,0 +1,376 @@
+"""The C ABI from C: build the library, compile examples/c/compensate.c with the
+system C compiler, run it on models saved by Python and compare with Python.
+
+Needs cargo (the library is built with ``cargo build --release -p hystcomp-capi``
+into ``$CARGO_TARGET_DIR``, default ``<repo>/target``) and a C compiler (``$CC``,
+``cc``, ``gcc`` or ``clang``); without a C compiler the tests are skipped.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hystcomp
+
+ROOT = Path(__file__).resolve().parents[1]
+INCLUDE = ROOT / "crates" / "hystcomp-capi" / "include"
+EXAMPLE = ROOT / "examples" / "c" / "compensate.c"
+
+
+def c_compiler() -> str | None:
+    for cand in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        if cand and shutil.which(cand):
+            return shutil.which(cand)
+    return None
+
+
+def target_dir() -> Path:
+    return Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+
+
+@pytest.fixture(scope="session")
+def cc() -> str:
+    path = c_compiler()
+    if path is None:
+        pytest.skip("no C compiler found ($CC, cc, gcc or clang): the C example cannot be built")
+    return path
+
+
+@pytest.fixture(scope="session")
+def capi_lib() -> Path:
+    """Build the static library once per session and return its path."""
+    subprocess.run(
+        ["cargo", "build", "--release", "-q", "-p", "hystcomp-capi"],
+        cwd=ROOT,
+        check=True,
+    )
+    lib = target_dir() / "release" / "libhystcomp_capi.a"
+    assert lib.is_file(), f"cargo did not produce {lib}"
+    return lib
+
+
+def build_c(cc: str, lib: Path, source: Path, out: Path) -> Path:
+    cmd = [
+        cc,
+        "-std=c99",
+        "-O2",
+        "-Wall",
+        "-Wextra",
+        "-Werror",
+        f"-I{INCLUDE}",
+        str(source),
+        str(lib),
+        "-lpthread",
+        "-ldl",
+        "-lm",
+        "-o",
+        str(out),
+    ]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
+    return out
+
+
+@pytest.fixture(scope="session")
+def compensate(cc, capi_lib, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("capi") / "compensate"
+    return build_c(cc, capi_lib, EXAMPLE, out)
+
+
+def trajectory(n: int = 4000) -> np.ndarray:
+    t = np.linspace(0.0, 1.0, n)
+    # A decaying, offset sine: every play switches, amplitudes shrink and grow.
+    return 1.5 * np.sin(2 * np.pi * 7 * t) * (1.2 - t) + 0.3 * np.sin(2 * np.pi * 31 * t) + 0.2
+
+
+def run(exe: Path, model: Path, v: np.ndarray, tmp_path: Path, via_stdin: bool = False):
+    text = "# desired trajectory\n" + "\n".join(repr(float(x)) for x in v) + "\n"
+    if via_stdin:
+        return subprocess.run([str(exe), str(model)], input=text, capture_output=True, text=True)
+    traj = tmp_path / "trajectory.txt"
+    traj.write_text(text)
+    return subprocess.run([str(exe), str(model), str(traj)], capture_output=True, text=True)
+
+
+def seed_models():
+    yield (
+        "seed002_n8",
+        hystcomp.PrandtlIshlinskii.exponential(
+            n=8, rho=0.0919, lam=0.0211, delta=-6.2904, g0=0.7938, g1=0.0295
+        ),
+    )
+    rng = np.random.default_rng(7)
+    thr = np.concatenate([[0.0], np.cumsum(rng.uniform(0.05, 0.3, 4))])
+    yield (
+        "free_n5_negative_g0",
+        hystcomp.PrandtlIshlinskii(
+            thr, rng.uniform(0.05, 0.6, 5), k=0.7, g0=-1.3, g1=0.1, offset=-0.25
+        ),
+    )
+    yield (
+        "n32",
+        hystcomp.PrandtlIshlinskii.exponential(
+            n=32, rho=0.05, lam=0.3, delta=1.0, k=0.9, g0=1.1, g1=-0.05
+        ),
+    )
+
+
+@pytest.mark.parametrize("name,model", list(seed_models()))
+def test_compensate_matches_python(compensate, tmp_path, name, model):
+    path = hystcomp.save(model, tmp_path / f"{name}.json")
+    v = trajectory()
+    proc = run(compensate, path, v, tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    got = np.array([float(x) for x in proc.stdout.split()])
+    want = model.inverse().simulate(v)
+    assert got.shape == want.shape
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    # And the compensation works: the model driven by it tracks v.
+    np.testing.assert_allclose(model.simulate(got), v, rtol=0, atol=1e-9)
+
+
+def test_compensate_reads_stdin_and_inverse_play(compensate, tmp_path):
+    ip = hystcomp.InversePlay.exponential(n=8, rho=0.1, lam=0.2, delta=2.0, k=1.1, g0=0.9)
+    path = hystcomp.save(ip, tmp_path / "ip.json")
+    v = trajectory(1500)
+    proc = run(compensate, path, v, tmp_path, via_stdin=True)
+    assert proc.returncode == 0, proc.stderr
+    got = np.array([float(x) for x in proc.stdout.split()])
+    np.testing.assert_allclose(got, ip.inverse().simulate(v), rtol=0, atol=1e-12)
+
+
+def test_compensate_reports_errors(compensate, tmp_path):
+    # No exact inverse: the loading curve falls.
+    bad = hystcomp.PrandtlIshlinskii([0.1, 0.2], [-1.5, 0.1], k=1.0)
+    proc = run(compensate, hystcomp.save(bad, tmp_path / "bad.json"), [0.1], tmp_path)
+    assert proc.returncode == 1
+    assert "HYSTCOMP_RESULT_NO_INVERSE" in proc.stderr and "slopes" in proc.stderr
+    # A duplicated key is refused, not silently resolved.
+    dup = tmp_path / "dup.json"
+    dup.write_text(
+        '{"schema": 1, "kind": "PrandtlIshlinskii", "params": '
+        '{"thresholds": [0.1], "weights": [1.0], "k": 1.0, "k": 2.0}}'
+    )
+    proc = run(compensate, dup, [0.1], tmp_path)
+    assert proc.returncode == 1
+    assert "HYSTCOMP_RESULT_PARSE_ERROR" in proc.stderr and "duplicated key" in proc.stderr
+    # A Play model is the wrong kind for a P-I compensator.
+    play = hystcomp.save(hystcomp.Play(0.2), tmp_path / "play.json")
+    proc = run(compensate, play, [0.1], tmp_path)
+    assert proc.returncode == 1 and "HYSTCOMP_RESULT_WRONG_KIND" in proc.stderr
+    # Garbage in the trajectory.
+    good = hystcomp.save(hystcomp.PrandtlIshlinskii([0.1], [0.5]), tmp_path / "good.json")
+    proc = subprocess.run(
+        [str(compensate), str(good)], input="0.5\nabc\n", capture_output=True, text=True
+    )
+    assert proc.returncode == 1 and "line 2" in proc.stderr
+
+
+@pytest.mark.parametrize("lang", ["c", "c++"])
+def test_header_compiles_cleanly(cc, lang, tmp_path):
+    compiler = cc if lang == "c" else (shutil.which("c++") or shutil.which("g++"))
+    if compiler is None:
+        pytest.skip("no C++ compiler found")
+    src = tmp_path / ("h.c" if lang == "c" else "h.cpp")
+    src.write_text('#include "hystcomp.h"\nint main(void) { return HYSTCOMP_RESULT_OK; }\n')
+    std = "-std=c99" if lang == "c" else "-std=c++11"
+    proc = subprocess.run(
+        [
+            compiler,
+            std,
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            f"-I{INCLUDE}",
+            "-fsyntax-only",
+            str(src),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+@pytest.mark.skipif(
+    sys.platform != "linux" or shutil.which("valgrind") is None,
+    reason="valgrind is only used on Linux when installed",
+)
+def test_compensate_is_clean_under_valgrind(compensate, tmp_path):
+    model = hystcomp.PrandtlIshlinskii.exponential(n=8, rho=0.1, lam=0.2, delta=1.0)
+    path = hystcomp.save(model, tmp_path / "m.json")
+    traj = tmp_path / "t.txt"
+    traj.write_text("\n".join(repr(float(x)) for x in trajectory(200)) + "\n")
+    proc = subprocess.run(
+        [
+            "valgrind",
+            "--error-exitcode=3",
+            "--leak-check=full",
+            "--errors-for-leak-kinds=definite",
+            "-q",
+            str(compensate),
+            str(path),
+            str(traj),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+
+
+# --- every model kind through the shared library (ctypes), against Python ----
+
+
+@pytest.fixture(scope="session")
+def capi_so(capi_lib):
+    import ctypes
+
+    so = capi_lib.with_suffix(".so")
+    if sys.platform != "linux" or not so.is_file():
+        pytest.skip("the ctypes checks load the Linux shared library")
+    return ctypes.CDLL(str(so))
+
+
+def _c_block(lib, fn, handle, x):
+    import ctypes
+
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    out = np.empty_like(x)
+    dp = ctypes.POINTER(ctypes.c_double)
+    f = getattr(lib, fn)
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.c_void_p, dp, dp, ctypes.c_size_t]
+    r = f(handle, x.ctypes.data_as(dp), out.ctypes.data_as(dp), x.size)
+    assert r == 0, fn
+    return out
+
+
+def _c_load(lib, fn, path):
+    import ctypes
+
+    h = ctypes.c_void_p()
+    f = getattr(lib, fn)
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_void_p)]
+    r = f(str(path).encode(), ctypes.byref(h))
+    if r != 0:
+        lib.hystcomp_last_error_message.restype = ctypes.c_char_p
+        raise AssertionError(f"{fn}: {r}: {lib.hystcomp_last_error_message().decode()}")
+    return h
+
+
+def test_c_preisach_and_inverse_match_python(capi_so, tmp_path):
+    import ctypes
+
+    lib = capi_so
+    P = hystcomp.Preisach.gaussian(
+        levels=24, u_min=-1.0, u_max=1.0, output_range=2.0, hysteresis_percent=12.0
+    )
+    path = hystcomp.save(P, tmp_path / "p.json")
+    u = trajectory(3000) * 0.5
+    h = _c_load(lib, "hystcomp_preisach_load_path", path)
+    try:
+        np.testing.assert_allclose(
+            _c_block(lib, "hystcomp_preisach_block", h, u), P.simulate(u), rtol=0, atol=1e-12
+        )
+        inv = ctypes.c_void_p()
+        lib.hystcomp_preisach_inverse_new.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        assert lib.hystcomp_preisach_inverse_new(h, ctypes.byref(inv)) == 0
+        v = P.simulate(u) * 0.8
+        got = _c_block(lib, "hystcomp_preisach_inverse_block", inv, v)
+        np.testing.assert_allclose(got, P.inverse().simulate(v), rtol=0, atol=1e-12)
+        lib.hystcomp_preisach_inverse_free.argtypes = [ctypes.c_void_p]
+        lib.hystcomp_preisach_inverse_free(inv)
+    finally:
+        lib.hystcomp_preisach_free.argtypes = [ctypes.c_void_p]
+        lib.hystcomp_preisach_free(h)
+    # A PreisachInverse file loads its forward model.
+    ipath = hystcomp.save(P.inverse(), tmp_path / "pi.json")
+    h = _c_load(lib, "hystcomp_preisach_load_path", ipath)
+    np.testing.assert_allclose(
+        _c_block(lib, "hystcomp_preisach_block", h, u), P.simulate(u), rtol=0, atol=1e-12
+    )
+    lib.hystcomp_preisach_free(h)
+
+
+def test_c_controllers_match_python(capi_so, tmp_path):
+    import ctypes
+
+    lib = capi_so
+    rng = np.random.default_rng(3)
+    e = rng.normal(size=2500)
+    tf = hystcomp.DiscreteTF([0.0, 0.02, 0.01], [1.0, -1.6, 0.64], dt=1e-4)
+    h = _c_load(lib, "hystcomp_tf_load_path", hystcomp.save(tf, tmp_path / "tf.json"))
+    np.testing.assert_allclose(
+        _c_block(lib, "hystcomp_tf_block", h, e), tf.simulate(e), rtol=0, atol=1e-12
+    )
+    lib.hystcomp_tf_free.argtypes = [ctypes.c_void_p]
+    lib.hystcomp_tf_free(h)
+
+    rc = hystcomp.RepetitiveControl(period=100, k_rc=0.5, q=(0.2, -0.8), m1=6, m2=3, dt=1e-4)
+    h = _c_load(lib, "hystcomp_rc_load_path", hystcomp.save(rc, tmp_path / "rc.json"))
+    np.testing.assert_allclose(
+        _c_block(lib, "hystcomp_rc_block", h, e), rc.simulate(e), rtol=0, atol=1e-12
+    )
+    lib.hystcomp_rc_free.argtypes = [ctypes.c_void_p]
+    lib.hystcomp_rc_free(h)
+
+    class PidParams(ctypes.Structure):
+        _fields_ = [(n, ctypes.c_double) for n in ("kp", "ki", "kd", "lo", "hi", "dt")]
+
+    class PidState(ctypes.Structure):
+        _fields_ = [("integral", ctypes.c_double), ("prev_error", ctypes.c_double)]
+
+    for limits in (None, (-1.0, 1.5), (None, 0.5)):
+        pid = hystcomp.PID(0.3, 0.05, 0.1, dt=1e-4, limits=limits)
+        p, s = PidParams(), PidState()
+        lib.hystcomp_pid_load_path.argtypes = [ctypes.c_char_p, ctypes.POINTER(PidParams)]
+        path = hystcomp.save(pid, tmp_path / "pid.json")
+        assert lib.hystcomp_pid_load_path(str(path).encode(), ctypes.byref(p)) == 0
+        dp = ctypes.POINTER(ctypes.c_double)
+        lib.hystcomp_pid_block.argtypes = [
+            ctypes.POINTER(PidParams),
+            ctypes.POINTER(PidState),
+            dp,
+            dp,
+            ctypes.c_size_t,
+        ]
+        out = np.empty_like(e)
+        assert (
+            lib.hystcomp_pid_block(
+                ctypes.byref(p),
+                ctypes.byref(s),
+                e.ctypes.data_as(dp),
+                out.ctypes.data_as(dp),
+                e.size,
+            )
+            == 0
+        )
+        np.testing.assert_allclose(out, pid.simulate(e), rtol=0, atol=1e-12)
+
+
+def test_c_loader_reports_kinds(capi_so, tmp_path):
+    import ctypes
+
+    lib = capi_so
+    lib.hystcomp_model_kind_path.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_int)]
+    models = {
+        1: hystcomp.Play(0.1),
+        2: hystcomp.PrandtlIshlinskii([0.1], [0.5]),
+        3: hystcomp.InversePlay([0.1], [0.5]),
+        6: hystcomp.DiscreteTF([1.0], [1.0, -0.5], dt=0.1),
+        7: hystcomp.PID(1.0, 0.0, 0.0, dt=0.1),
+        8: hystcomp.RepetitiveControl(period=10, k_rc=0.1, q=(0.5, 0.0)),
+    }
+    for code, m in models.items():
+        k = ctypes.c_int(-1)
+        path = hystcomp.save(m, tmp_path / f"{code}.json")
+        assert lib.hystcomp_model_kind_path(str(path).encode(), ctypes.byref(k)) == 0
+        assert k.value == code, m.kind
