@@ -1,0 +1,56 @@
+"""Identification benchmark (issue 6): ``fit_pi`` on 100,000 samples. Targets:
+exponential form under 3 s, free form under 1 s.
+
+Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/identify.py``. Prints a table:
+CPU time of the process (``time.process_time``: every thread of this process,
+none of the others sharing the machine; best of 3) for each fit with the delay
+scan (0..5) and with the delay given, and the ratio against a baseline measured
+in the same run: one simulation of the fitted model over the same record
+(``PrandtlIshlinskii.simulate``), so the fit's cost shows in model evaluations.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+import hystcomp
+from hystcomp.identify import fit_pi
+
+N = 100_000
+TARGET = {"exponential": 3.0, "free": 1.0}
+
+
+def best_of(f, repeat=3):
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        f()
+        times.append(time.process_time() - t0)
+    return min(times)
+
+
+def main() -> None:
+    H = hystcomp.PrandtlIshlinskii.exponential(
+        n=8, rho=0.0919, lam=0.0211, delta=-6.2904, k=1.0, g0=0.7938, g1=0.0295
+    )
+    t = np.arange(N) / 10_000  # 10 s at 10 kHz
+    u = 2 * np.sin(2 * np.pi * t)
+    y = H.simulate(u)
+    y = y + 0.001 * np.ptp(y) * np.random.default_rng(3).standard_normal(N)
+    base = best_of(lambda: H.simulate(u), repeat=20)
+    print(f"fit_pi on {N:,} samples (1 Hz sine, 0.1 % noise); baseline: one simulation")
+    print(f"of the n = 8 model over the record, {base * 1e3:.2f} ms")
+    print()
+    print(f"| {'fit':<28} | {'CPU s':>7} | {'target s':>8} | {'x baseline':>10} |")
+    print(f"|{'-' * 30}|{'-' * 9}|{'-' * 10}|{'-' * 12}|")
+    for form in ("exponential", "free"):
+        for delay, label in (("auto", "delay scan 0..5"), (0, "delay given")):
+            s = best_of(lambda form=form, delay=delay: fit_pi(u, y, form=form, delay=delay))
+            name = f"{form}, {label}"
+            print(f"| {name:<28} | {s:7.3f} | {TARGET[form]:8.1f} | {s / base:10.0f} |")
+
+
+if __name__ == "__main__":
+    main()
