@@ -196,6 +196,23 @@ def test_fit_result_summary_and_pickle():
     np.testing.assert_array_equal(again.predict(u), fit.predict(u))
 
 
+def test_fit_plot_draws_loops_and_error(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    u = seed002_excitation(fs=200)
+    y = seed002().simulate(u)
+    fit = fit_pi(u, y, form="free", delay=0, validation=0.25)
+    fig = fit.plot(dt=1 / 200, path=tmp_path / "fit.png")
+    assert (tmp_path / "fit.png").stat().st_size > 1000
+    loops, err = fig.axes
+    np.testing.assert_allclose(loops.lines[2].get_ydata(), fit.predict(u)[fit.warmup :])
+    assert err.get_xlabel() == "time (s)"
+    plt.close(fig)
+
+
 def test_validation_on_a_separate_record():
     # g1 = 0: with an offset fitted, g1 is fixed at the centre of the input, and
     # the plays a smaller validation swing never moves keep that initial state
@@ -214,6 +231,68 @@ def test_errors_metric_definition():
     e_max, e_rms = errors(pred, meas)
     assert e_max == pytest.approx(10.0)
     assert e_rms == pytest.approx(np.sqrt(0.16 / 4) / 4 * 100)
+
+
+# ----------------------------------------------------- the built-in stage
+
+
+@pytest.fixture(scope="module")
+def stage_record():
+    """Seed 002's built-in stage (its P-I model, then an 800 Hz flexure with one
+    sample of computation delay, 10 kHz): 1 Hz triangle +-2 V for 6 s, sensor
+    noise 0.1 % of range rms."""
+    from hystcomp.stages import repetitive_stage
+
+    st = repetitive_stage()
+    t = np.arange(0, 6, st.dt)
+    u = 2.0 * triangle(t)
+    y0 = st.simulate(u)
+    y = st.record(u, seed=1, noise_rms=0.001 * np.ptp(y0))
+    return st, u, y, y0
+
+
+@pytest.mark.parametrize(("form", "n"), [("exponential", 8), ("free", 16)])
+def test_builtin_stage_fit_validation_below_half_percent(stage_record, form, n):
+    st, u, y, _ = stage_record
+    fit = fit_pi(u, y, n=n, form=form, validation=0.3)
+    # measured: exponential 0.40 %, free n=16 0.43 % (the noise alone ~0.4 %)
+    assert fit.val_e_max < 0.5
+    assert fit.val_e_rms < 0.12
+    assert fit.delay == 2  # the stage's computation delay plus the flexure's lag
+
+
+def test_builtin_stage_inverse_play(stage_record):
+    st, u, y, y0 = stage_record
+    fit = fit_inverse_play(u, y, n=8, validation=0.3)
+    d = fit.info["alignment_delay"]
+    # the sensor noise enters the inverse model's input: measured 0.50 % on the
+    # noisy validation tail, and against the noise-free output:
+    assert fit.val_e_max < 0.6
+    n_val = fit.info["validation_samples"]
+    u_hat = fit.predict(y0[d:])
+    e_max, _ = errors(u_hat[-n_val:], u[: u.size - d][-n_val:])
+    assert e_max < 0.2
+
+
+def test_builtin_stage_cascade_identification(stage_record):
+    """Seed 002 Fig. 2(a): H from a slow triangle, then G by output error from
+    random steps passed through the fitted H; the cascade predicts a 100 Hz sine."""
+    st, u, y, _ = stage_record
+    H = fit_pi(u, y, validation=0.3).model
+    rng = np.random.default_rng(5)
+    ur = np.repeat(rng.uniform(-2, 2, 4000), 5)
+    yr = st.record(ur, seed=2, noise_rms=0.01)
+    G = fit_dynamics(H.simulate(ur), yr, st.dt, order=(2, 2), nk=2, method="oe").model
+
+    def modes(tf):  # DiscreteTF pads num/den to one length: drop the poles at 0
+        p = tf.poles()
+        return np.sort_complex(p[np.abs(p) > 1e-9])
+
+    np.testing.assert_allclose(modes(G), modes(st.G), atol=2e-3)
+    ts = np.arange(0, 0.1, st.dt)
+    us = 1.5 * np.sin(2 * np.pi * 100 * ts)
+    e_max, _ = errors(hystcomp.Cascade(H, G).simulate(us), st.simulate(us))
+    assert e_max < 1.5  # measured 0.75 %
 
 
 # ------------------------------------------------------------ inverse-play
@@ -282,6 +361,26 @@ def test_fit_preisach_noise_sign_offset_and_smoothing():
     d_fit = np.abs(np.diff(fit.model.weights, axis=0)).sum()
     d_rough = np.abs(np.diff(rough.model.weights, axis=0)).sum()
     assert d_rough < d_fit  # the penalty smooths the weight surface
+
+
+@needs_preisach
+def test_fit_preisach_on_the_iterative_stage():
+    """Seed 000's built-in Preisach stage (L = 100, +-5 V, 55 um): a 20-level fit
+    from a decaying sinusoid with 0.1 % noise predicts a two-tone input."""
+    from hystcomp.stages import iterative_stage
+
+    H = iterative_stage(noise_rms=0).hysteresis
+    k = np.arange(25 * 160)
+    u = 5 * (1 - k / k.size) * np.sin(2 * np.pi * k / 160)
+    y = noisy(H.simulate(u), 0.001, seed=0)
+    t = np.arange(4000) / 2000
+    u2 = 3.5 * np.sin(2 * np.pi * 1.3 * t) + 1.0 * np.sin(2 * np.pi * 3.1 * t)
+    fit = fit_preisach(u, y, levels=20, u_min=-5, u_max=5, validation=(u2, H.simulate(u2)))
+    # measured: train 0.41 % (the noise), validation 0.29 % / 0.084 % (grid of 20
+    # levels against the stage's 100)
+    assert fit.val_e_max < 0.4
+    assert fit.val_e_rms < 0.12
+    assert fit.delay == 0
 
 
 @needs_preisach
@@ -548,6 +647,18 @@ def test_aye2018_inverse_play(aye_model):
 
 
 @needs_aye
+def test_aye2018_inverse_play_on_the_test_runs(aye_model, aye_test):
+    fit = fit_inverse_play(
+        aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y)
+    )
+    cmp = fit.info["comparison"]
+    assert cmp["direct"]["val_e_rms"] == fit.val_e_rms
+    # measured: direct 1.46 %, exact inverse of the forward fit 1.52 % rms
+    assert fit.val_e_rms < 1.8
+    assert cmp["exact_inverse"]["val_e_rms"] < 1.8
+
+
+@needs_aye
 @needs_preisach
 def test_aye2018_preisach(aye_model):
     fit = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=0.5)
@@ -567,3 +678,17 @@ def test_aye2018_preisach_does_not_extrapolate_to_minor_loops(aye_model, aye_tes
     pi = fit_pi(aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y))
     assert pre.val_e_rms > pi.val_e_rms
     assert pre.val_e_rms < 3.0
+
+
+@needs_aye
+def test_docs_example_runs(monkeypatch, capsys):
+    import re
+
+    repo = Path(__file__).resolve().parents[1]
+    text = (repo / "docs" / "identification.md").read_text()
+    code = re.findall(r"```python\n(.*?)```", text, flags=re.S)[0]
+    monkeypatch.chdir(repo)
+    if not Path("../shared/data/aye2018/Model_Vi_Do.dat").is_file():
+        code = code.replace("../shared/data/aye2018", str(AYE))
+    exec(compile(code, "docs/identification.md", "exec"), {})
+    assert "validation e_max" in capsys.readouterr().out

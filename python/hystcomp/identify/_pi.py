@@ -86,11 +86,11 @@ class _Problem:
 # ---------------------------------------------------------------- free form
 
 
-def _free_solve(f, y, thresholds, rows, *, offset, detrend, k_min, scale, extra):
+def _free_solve(f, y, thresholds, rows, *, offset, detrend, extra):
     """Non-negative linear least squares for ``y = c + k f + sum w_j P_j[f] (+ t)``.
 
-    ``extra(f, plays)`` returns the model-specific columns; bounds keep every
-    play weight >= 0 and the linear gain >= ``k_min``.
+    ``extra(f, plays)`` returns the model-specific columns and their lower
+    bounds (every play weight >= 0, the linear gain >= a small k_min).
     """
     plays = _plays(f, thresholds)
     A, lb = extra(f, plays)
@@ -134,8 +134,6 @@ def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay, stri
         slice(p.rows(delay).start, p.n_train, stride),
         offset=offset,
         detrend=detrend,
-        k_min=k_lo,
-        scale=1.0,
         extra=_forward_columns(k_lo),
     )
     # bvls can return -1e-18 for a bound-active variable: put it on the bound
@@ -204,16 +202,64 @@ def _exp_fit(
             return PrandtlIshlinskii.exponential(n, rho, lam, delta, 1.0, g0, g1, offset=c), dr
         return InversePlay.exponential(n, rho, lam, delta, 1.0, g0, g1), dr
 
+    cache: dict = {}
+
+    def output(q):
+        """The model output over every sample, or None where it does not exist."""
+        key = q.tobytes()
+        if cache.get("key") != key:
+            try:
+                H, dr = build(q)
+            except ParameterError:
+                out = None
+            else:
+                out = H.simulate(x)
+                if dr:
+                    out = out + dr * tn
+            cache.update(key=key, out=out)
+        return cache["out"]
+
     def resid(q):
+        out = output(q)
         r = sel["rows"]
-        try:
-            H, dr = build(q)
-        except ParameterError:
-            return np.full(r.size, 1e3)
-        out = H.simulate(x)
-        if dr:
-            out = out + dr * tn
-        return (out - z)[r]
+        return np.full(r.size, 1e3) if out is None else (out - z)[r]
+
+    i_lam = 1 + int(fit_g1)
+    i_c = i_lam + 3 if fit_c else None
+    i_dr = i_lam + 3 + int(fit_c) if detrend == "linear" else None
+
+    def jac(q):
+        # analytic columns where the output is linear in a parameter (lam, c,
+        # drift); forward differences through the core for g0, g1, delta, rho
+        r = sel["rows"]
+        base = output(q)
+        J = np.zeros((r.size, q.size))
+        if base is None:
+            return J
+        base = base.copy()
+        g0, g1, lam, _, _, c, dr = unpack(q)
+        for i in range(q.size):
+            if i in (i_c, i_dr) or (i == i_lam and lam > 1e-12):
+                continue
+            h = 1.49e-8 * max(1.0, abs(q[i]))
+            qq = q.copy()
+            qq[i] += h
+            if qq[i] > hi[i]:
+                h = -h
+                qq[i] = q[i] + h
+            o = output(qq)
+            if o is not None:
+                J[:, i] = (o[r] - base[r]) / h
+        if lam > 1e-12:
+            plays = base - (g0 * x + g1) - dr * tn
+            if family == "pi":
+                plays = plays - c
+            J[:, i_lam] = plays[r] / lam
+        if i_c is not None:
+            J[:, i_c] = 1.0
+        if i_dr is not None:
+            J[:, i_dr] = tn[r]
+        return J
 
     lo, hi = [], []
     if sign > 0:
@@ -257,7 +303,7 @@ def _exp_fit(
     opts.update(options)
     best, tried = None, []
     for q0 in starts:
-        r = least_squares(resid, np.asarray(q0, float), bounds=(lo, hi), **opts)
+        r = least_squares(resid, np.asarray(q0, float), jac=jac, bounds=(lo, hi), **opts)
         tried.append(float(2 * r.cost))
         if best is None or r.cost < best.cost:
             best = r
@@ -452,9 +498,7 @@ def _inverse_free(h, z, thresholds, rows, *, k_min):
     def extra(f, plays):
         return np.column_stack([f, f[:, None] - plays]), [k_min] + [0.0] * plays.shape[1]
 
-    x, res = _free_solve(
-        h, z, thresholds, rows, offset=True, detrend=None, k_min=k_min, scale=1.0, extra=extra
-    )
+    x, res = _free_solve(h, z, thresholds, rows, offset=True, detrend=None, extra=extra)
     q0, w, c = max(float(x[0]), k_min), np.maximum(x[1:-1], 0.0), float(x[-1])
     return q0 + w.sum(), w, c, q0, res
 
@@ -489,6 +533,8 @@ def fit_inverse_play(
     from ``y``; ``info["comparison"]`` puts them beside those of the exact
     inverse of the forward fit (``info["forward"]``) on the same samples.
     ``predict(y)`` takes the aligned output (``y`` shifted back by the delay).
+    ``validation`` is a fraction or a pair ``(u_val, y_val)``, as in
+    :func:`fit_pi`; both fits are validated on it.
     """
     n = _check_options(n, form, None)
     fwd = fit_pi(
@@ -575,25 +621,32 @@ def fit_inverse_play(
         info=info,
         _sim=model,
     )
-    val_a = None if val is None else ("tail", None) if val[0] == "tail" else None
+    val_a = val
+    if val is not None and val[0] == "pair":
+        uv, yv = check_pair(val[1][0], val[1][1], minimum=d + 3, names=("u_val", "y_val"))
+        val_a = ("pair", (yv[d:] if d else yv, uv[: uv.size - d]))
     finish(fit, yin, uout, n_train_a, w_in, val_a)
     # the exact inverse of the forward fit, on the same samples
     comparison = {"direct": {"e_max": fit.e_max, "e_rms": fit.e_rms}}
+    if val_a is not None:
+        comparison["direct"].update(val_e_max=fit.val_e_max, val_e_rms=fit.val_e_rms)
     try:
         exact = fwd.model.inverse()
-        y_corr = yin - fwd.drift * np.arange(d, d + yin.size)
-        pu = exact.simulate(y_corr)
+    except ValueError as exc:  # NoInverseError: the message says which condition fails
+        comparison["exact_inverse"] = {"error": str(exc)}
+    else:
+        pu = exact.simulate(yin - fwd.drift * np.arange(d, d + yin.size))
         em, er = errors(pu[rows], ut[rows])
         comparison["exact_inverse"] = {"e_max": em, "e_rms": er}
-        if val_a is not None:
-            comparison["direct"].update(val_e_max=fit.val_e_max, val_e_rms=fit.val_e_rms)
+        if val_a is not None and val_a[0] == "tail":
             vem, ver = errors(pu[n_train_a:], uout[n_train_a:])
             comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
+        elif val_a is not None:
+            yv_in, uv_out = val_a[1]
+            wv = fit.info["validation_warmup"]
+            vem, ver = errors(exact.simulate(yv_in)[wv:], uv_out[wv:])
+            comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
         info["exact_inverse"] = exact
-    except ParameterError as exc:  # NoInverseError is a ValueError, not ParameterError
-        comparison["exact_inverse"] = {"error": str(exc)}
-    except ValueError as exc:
-        comparison["exact_inverse"] = {"error": str(exc)}
     info["comparison"] = comparison
     info["forward"] = fwd
     return fit
