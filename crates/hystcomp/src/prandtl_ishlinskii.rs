@@ -305,18 +305,14 @@ impl PrandtlIshlinskiiRef<'_> {
     /// threshold.
     #[inline]
     pub fn step(&self, state: &mut [f64], u: f64) -> f64 {
-        if let (Ok(s), Ok(r), Ok(w)) = (
-            <&mut [f64; 8]>::try_from(&mut *state),
-            <&[f64; 8]>::try_from(self.thresholds),
-            <&[f64; 8]>::try_from(self.weights),
-        ) {
-            // n = 8 runs the block path's code, so step and block agree bit for bit.
-            let mut y = [0.0];
-            block_fixed(s, r, w, self.k, self.g0, self.g1, self.offset, &[u], &mut y);
+        // n = 8, 16, 32 run the block path's code, so step and block agree bit
+        // for bit.
+        let mut y = [0.0];
+        if self.fixed(state, &[u], &mut y) {
             return y[0];
         }
         let f = self.g0 * u + self.g1;
-        // Same summation order as the block path for n != 8 (which calls this).
+        // The generic path (other n; the block form calls this per sample).
         let mut acc = 0.0;
         for ((p, &r), &w) in state.iter_mut().zip(self.thresholds).zip(self.weights) {
             *p = play(r, f, *p);
@@ -325,32 +321,50 @@ impl PrandtlIshlinskiiRef<'_> {
         self.offset + self.k * f + acc
     }
 
-    /// A block of samples (as [`Operator::step_block`]), with a fixed-size fast
-    /// path for `n = 8`.
+    /// A block of samples (as [`Operator::step_block`]), with fixed-size fast
+    /// paths for `n = 8, 16, 32`.
     pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
-        if let (Ok(s), Ok(r), Ok(w)) = (
-            <&mut [f64; 8]>::try_from(&mut *state),
-            <&[f64; 8]>::try_from(self.thresholds),
-            <&[f64; 8]>::try_from(self.weights),
-        ) {
-            // The common n = 8 case with fixed-size arrays, which the compiler
-            // keeps in registers and vectorises across the plays.
-            block_fixed(
-                s,
-                r,
-                w,
-                self.k,
-                self.g0,
-                self.g1,
-                self.offset,
-                input,
-                output,
-            );
-        } else {
+        if !self.fixed(state, input, output) {
             for (y, &x) in output.iter_mut().zip(input) {
                 *y = self.step(state, x);
             }
         }
+    }
+
+    /// Run the fixed-size path when `n` is 8, 16 or 32 (fixed-size arrays the
+    /// compiler keeps in registers and vectorises across the plays); `false`
+    /// (nothing done) for other `n`.
+    #[inline(always)]
+    fn fixed(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+        macro_rules! try_n {
+            ($n:literal) => {
+                if let (Ok(s), Ok(r), Ok(w)) = (
+                    <&mut [f64; $n]>::try_from(&mut *state),
+                    <&[f64; $n]>::try_from(self.thresholds),
+                    <&[f64; $n]>::try_from(self.weights),
+                ) {
+                    block_fixed(
+                        s,
+                        r,
+                        w,
+                        self.k,
+                        self.g0,
+                        self.g1,
+                        self.offset,
+                        input,
+                        output,
+                    );
+                    return true;
+                }
+            };
+        }
+        match state.len() {
+            8 => try_n!(8),
+            16 => try_n!(16),
+            32 => try_n!(32),
+            _ => {}
+        }
+        false
     }
 }
 
@@ -588,12 +602,14 @@ mod tests {
         }
 
         #[test]
-        fn block_equals_steps_bitwise_n8(gaps in prop::collection::vec(0.01f64..1.0, 8),
-                                         w in prop::collection::vec(-0.2f64..1.0, 8),
-                                         u in prop::collection::vec(-3.0f64..3.0, 1..200)) {
+        fn block_equals_steps_bitwise_fixed_n(n in prop::sample::select(vec![8usize, 16, 32]),
+                                              seed in prop::collection::vec(0.01f64..1.0, 64),
+                                              u in prop::collection::vec(-3.0f64..3.0, 1..200)) {
+            let gaps = &seed[..n];
+            let w: Vec<f64> = seed[32..32 + n].iter().map(|x| 1.2 * x - 0.2).collect();
             let thr: Vec<f64> = gaps.iter().scan(0.0, |r, g| { *r += g; Some(*r) }).collect();
             let op = PrandtlIshlinskii::new(thr, w, 0.7, 1.1, 0.05, -0.2).unwrap();
-            let mut s = alloc::vec![0.0; 8];
+            let mut s = alloc::vec![0.0; n];
             let stepped: Vec<f64> = u.iter().map(|&x| op.step(&mut s, x)).collect();
             let block = run(&op, &u);
             prop_assert_eq!(stepped, block);
