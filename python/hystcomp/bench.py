@@ -641,6 +641,7 @@ def report(res: dict) -> str:
         + "; ".join(
             f"{row['name']}: " + ", ".join(f"{p} {_fmt_rate(r)}" for p, r in row["peers"].items())
             for row in res["rows"]
+            if row["peers"]
         )
     )
     for row in res["rows"]:
