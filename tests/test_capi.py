@@ -374,3 +374,33 @@ def test_c_loader_reports_kinds(capi_so, tmp_path):
         path = hystcomp.save(m, tmp_path / f"{code}.json")
         assert lib.hystcomp_model_kind_path(str(path).encode(), ctypes.byref(k)) == 0
         assert k.value == code, m.kind
+
+
+def test_bench_step_builds_and_reports(cc, capi_lib, tmp_path):
+    """examples/c/bench_step.c (run by ``python -m hystcomp.bench``) builds without
+    warnings and prints one line per step function, Preisach included."""
+    exe = build_c(cc, capi_lib, ROOT / "examples" / "c" / "bench_step.c", tmp_path / "bench")
+    model = hystcomp.save(
+        hystcomp.Preisach.gaussian(
+            levels=20, u_min=-2.5, u_max=2.5, output_range=1.0, hysteresis_percent=10.0
+        ),
+        tmp_path / "p.json",
+    )
+    proc = subprocess.run([str(exe), "20", "4", str(model)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].split("\t") == ["name", "median_ns", "p999_ns", "block_samples_per_s"]
+    rows = {ln.split("\t")[0]: [float(x) for x in ln.split("\t")[1:]] for ln in lines[1:]}
+    assert set(rows) >= {
+        "play",
+        "pi_n8",
+        "pi_inverse_n8",
+        "inverse_play_n8",
+        "pid",
+        "discrete_tf_order2",
+        "repetitive_n1000",
+        "preisach",
+        "preisach_inverse",
+    }
+    for med, p999, blk in rows.values():
+        assert 0 < med <= p999 and blk > 0
