@@ -29,7 +29,7 @@ fmt: ## format Rust and Python sources
 	ruff check --fix python tests
 
 bench: ## benchmark suite: throughput vs streaming/numpy/numba/python-control, C step latency (docs/performance.md)
-	$(PY) -m hystcomp.bench
+	OPENBLAS_NUM_THREADS=1 $(PY) -m hystcomp.bench
 
 bench-rust: ## criterion benchmarks of the Rust core
 	cargo bench -p hystcomp --bench operators
