@@ -111,9 +111,16 @@ def test_fit(files, capsys):
     rows = zip(uu.tolist(), H.simulate(uu).tolist(), strict=True)
     rec.write_text("u,y\n" + "\n".join(f"{a!r},{b!r}" for a, b in rows))
     out = tmp / "fit.json"
-    assert main(["fit", str(rec), "--form", "free", "-o", str(out), "--json"]) == 0
+    png = tmp / "fit.png"
+    args = ["fit", str(rec), "--model", "pi-free", "-o", str(out), "--plot", str(png)]
+    assert main([*args, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert data["e_max"] < 1.0 and hystcomp.load(out).kind == "PrandtlIshlinskii"
+    assert data["e_max"] < 1.0 and data["val_e_max"] < 1.0
+    assert hystcomp.load(out).kind == "PrandtlIshlinskii"
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    assert main(["fit", str(rec), "--columns", "u", "y"]) == 0
+    table = capsys.readouterr().out
+    assert "validation" in table and "e_max %" in table
     assert main(["fit", str(rec), "--n", "0"]) == 2
     assert "n" in capsys.readouterr().err
 

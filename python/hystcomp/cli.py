@@ -247,23 +247,40 @@ def _cmd_fit(args) -> int:
     from . import identify
     from ._io import save
 
-    rec = identify.load_recording(args.recording, u=args.u, y=args.y, dt=args.dt)
-    kind = args.kind
-    if kind == "pi":
-        fit = identify.fit_pi(rec.u, rec.y, n=args.n, form=args.form, validation=args.validation)
+    u_col, y_col = args.columns if args.columns else (None, None)
+    rec = identify.load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
+    val = args.validation if args.validation and args.validation > 0 else None
+    kind = args.model
+    if kind in ("pi", "pi-free"):
+        form = "free" if kind == "pi-free" else "exponential"
+        fit = identify.fit_pi(rec.u, rec.y, n=args.n, form=form, validation=val)
     elif kind == "inverse-play":
-        fit = identify.fit_inverse_play(rec.u, rec.y, n=args.n, validation=args.validation)
+        fit = identify.fit_inverse_play(rec.u, rec.y, n=args.n, validation=val)
     elif kind == "preisach":
-        fit = identify.fit_preisach(rec.u, rec.y, levels=args.levels, validation=args.validation)
+        fit = identify.fit_preisach(rec.u, rec.y, levels=args.levels, validation=val)
     else:
         if rec.dt is None:
             raise CliError("--dt: the recording has no time column; give the sample time")
-        fit = identify.fit_dynamics(
-            rec.u, rec.y, rec.dt, order=args.order, validation=args.validation
-        )
+        fit = identify.fit_dynamics(rec.u, rec.y, rec.dt, order=args.order, validation=val)
     if args.out:
         save(fit.model, args.out)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg", force=True)
+        import io
+
+        import matplotlib.pyplot as plt
+
+        from ._io import atomic_write
+
+        fig = fit.plot(dt=rec.dt)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=120)
+        plt.close(fig)
+        atomic_write(args.plot, buf.getvalue())
     data = {
+        "model": kind,
         "kind": fit.model.kind,
         "e_max": fit.e_max,
         "e_rms": fit.e_rms,
@@ -271,10 +288,29 @@ def _cmd_fit(args) -> int:
         "val_e_rms": fit.val_e_rms,
         "delay": fit.delay,
         "warmup": fit.warmup,
-        "model": fit.model.to_dict(),
+        "converged": bool(fit.success),
+        "params": fit.model.to_dict(),
         "saved": str(args.out) if args.out else None,
+        "plot": str(args.plot) if args.plot else None,
     }
-    _emit(args, data, fit.summary() + (f"\nmodel saved to {args.out}" if args.out else ""))
+
+    def pct(v):
+        return "     -" if v is None else f"{v:6.3f}"
+
+    lines = [
+        f"{kind} fit of {args.recording} ({len(rec)} samples, delay {fit.delay}, "
+        f"warm-up {fit.warmup})",
+        "            e_max %   e_rms %",
+        f"  fit        {pct(fit.e_max)}    {pct(fit.e_rms)}",
+        f"  validation {pct(fit.val_e_max)}    {pct(fit.val_e_rms)}",
+    ]
+    if not fit.success:
+        lines.append(f"  NOT CONVERGED: {fit.message}")
+    if args.out:
+        lines.append(f"model saved to {args.out}")
+    if args.plot:
+        lines.append(f"plot saved to {args.plot}")
+    _emit(args, data, "\n".join(lines))
     return 0
 
 
@@ -344,18 +380,38 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--amplitude", type=float, default=4.0)
     c.add_argument("--periods", type=int, default=40)
 
-    c = cmd("fit", _cmd_fit, "fit a model to a recording (hystcomp.identify)")
+    c = cmd(
+        "fit",
+        _cmd_fit,
+        "fit a model to a recording (hystcomp.identify): prints fit "
+        "and validation errors, writes the model",
+    )
     c.add_argument("recording", help="CSV, text, .mat or .npz recording")
-    c.add_argument("--kind", choices=["pi", "inverse-play", "preisach", "dynamics"], default="pi")
-    c.add_argument("--u", type=_int_or_name, default=None, help="input column or variable")
-    c.add_argument("--y", type=_int_or_name, default=None, help="output column or variable")
+    c.add_argument(
+        "--model",
+        choices=["pi", "pi-free", "inverse-play", "preisach", "dynamics"],
+        default="pi",
+        help="model class (pi: seed 002's exponential P-I)",
+    )
+    c.add_argument(
+        "--columns",
+        nargs=2,
+        type=_int_or_name,
+        metavar=("U", "Y"),
+        help="input and output columns (0-based or header names) or variables",
+    )
     c.add_argument("--dt", type=float, help="sample time (s)")
-    c.add_argument("--n", type=int, default=8, help="plays (pi, inverse-play)")
-    c.add_argument("--form", choices=["exponential", "free"], default="exponential")
+    c.add_argument("--n", type=int, default=8, help="plays (pi, pi-free, inverse-play)")
     c.add_argument("--levels", type=int, default=20, help="Preisach grid levels")
     c.add_argument("--order", type=int, default=2, help="dynamics order")
-    c.add_argument("--validation", type=float, help="fraction held out for validation")
+    c.add_argument(
+        "--validation",
+        type=float,
+        default=0.25,
+        help="fraction of the record held out for validation (0: none)",
+    )
     c.add_argument("--out", "-o", help="model file to write")
+    c.add_argument("--plot", help="PNG: measured and modelled loops and the error over time")
     return p
 
 
