@@ -162,7 +162,7 @@ pub fn py_simulate_loop<'py>(
     let ff: Option<&AnyOperator> = feedforward.as_ref().map(|o| &*o.op);
     let h: Option<&AnyOperator> = hysteresis.as_ref().map(|o| &*o.op);
     let outcome = maybe_detach(py, n, || {
-        let mut lp = ClosedLoop::new(g, c)?.with_bound(bound)?;
+        let mut lp = ClosedLoop::<AnyOperator>::new_typed(g, c)?.with_bound(bound)?;
         if let Some(rc) = rc {
             lp = lp.with_rc(rc);
         }

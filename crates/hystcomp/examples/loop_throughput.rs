@@ -21,7 +21,7 @@ fn main() {
     let n_per = 400;
     let q = q_from_cutoff(250.0, 1e-4).expect("q");
     let rc = RepetitiveControl::new(n_per, 1.5, q, 6, 0).expect("rc");
-    let lp = ClosedLoop::new(&g, &pid)
+    let lp = ClosedLoop::<PrandtlIshlinskii>::new_typed(&g, &pid)
         .expect("loop")
         .with_rc(&rc)
         .with_feedforward(&hinv)
