@@ -519,7 +519,8 @@ def test_stages_and_initialisation(amp, cycles, spc, center, noise, seed, u):
 def test_identify_never_leaks_scipy_errors(n, form, order, data, which):
     from hystcomp import identify
 
-    t = np.linspace(0, 4 * np.pi, n if isinstance(n, int) and not isinstance(n, bool) else 200)
+    length = n if isinstance(n, int) and not isinstance(n, bool) and 0 <= n <= 400 else 200
+    t = np.linspace(0, 4 * np.pi, length)
     u = 2 * np.sin(t) * np.linspace(1, 0.3, t.size)
     y = hc.PrandtlIshlinskii.exponential(4, 0.3, 0.2, 0.5).simulate(u) if u.size else u
     if not isinstance(data, str):

@@ -41,7 +41,10 @@ ALLOWED = {
     # kernel control file the reliability script writes (not a data file).
     ("_io.py", 'os.fdopen(fd, "wb")'),
     ("reliability.py", 'open("/proc/self/clear_refs", "w")'),
-    ("_report.py", 'fig.savefig(buf, format="png"'),  # into memory, then atomic_write
+    # figures rendered into memory, then written with atomic_write
+    ("_report.py", 'fig.savefig(buf, format="png"'),
+    ("cli.py", 'fig.savefig(buf, format="png"'),
+    ("_common.py", "fig.savefig(buf, format="),
 }
 
 
@@ -58,7 +61,7 @@ def test_every_writer_in_the_package_goes_through_atomic_write():
     ]
     assert not unexplained, f"writes that bypass atomic_write: {unexplained}"
     # and the writers that exist use it
-    for name in ("_report.py", "reliability.py", "bench.py", "cli.py"):
+    for name in ("_report.py", "reliability.py", "bench.py", "cli.py", "identify/_common.py"):
         assert "atomic_write" in (PACKAGE / name).read_text()
 
 
@@ -182,6 +185,27 @@ def test_report_files_are_atomic(tmp_path, monkeypatch):
     monkeypatch.undo()
     assert (tmp_path / "rep" / "report.md").read_bytes() == md
     assert _leftovers(tmp_path / "rep") == []
+
+
+def test_fit_plot_file_is_atomic(tmp_path, monkeypatch):
+    """Fit.plot(path) renders in memory and writes through atomic_write: a failed
+    rename leaves an existing figure untouched."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    from hystcomp import identify
+
+    u = 2 * np.sin(np.linspace(0, 6 * np.pi, 600)) * np.linspace(1, 0.3, 600)
+    fit = identify.fit_pi(u, NEW.simulate(u), n=4)
+    png = tmp_path / "fit.png"
+    fit.plot(path=png)
+    before = png.read_bytes()
+    assert before[:8] == b"\x89PNG\r\n\x1a\n"
+    monkeypatch.setattr("os.replace", _fail_replace)
+    with pytest.raises(OSError):
+        fit.plot(path=png)
+    monkeypatch.undo()
+    assert png.read_bytes() == before and _leftovers(tmp_path) == []
 
 
 def test_reliability_json_is_atomic(tmp_path, monkeypatch):

@@ -213,8 +213,14 @@ pub struct PyLoopStepper {
 }
 
 impl PyLoopStepper {
-    fn with_loop<T>(&self, f: impl FnOnce(&ClosedLoop<'_>) -> T) -> hystcomp::error::Result<T> {
-        let mut lp = ClosedLoop::new(&self.plant, &self.pid)?.with_bound(self.bound)?;
+    /// The loop over the stored pieces, typed on `AnyOperator` as in
+    /// `simulate_loop`, so both run the same (inlined) code.
+    fn with_loop<T>(
+        &self,
+        f: impl FnOnce(&ClosedLoop<'_, AnyOperator>) -> T,
+    ) -> hystcomp::error::Result<T> {
+        let mut lp =
+            ClosedLoop::<AnyOperator>::new_typed(&self.plant, &self.pid)?.with_bound(self.bound)?;
         if let Some(rc) = &self.rc {
             lp = lp.with_rc(rc);
         }

@@ -230,8 +230,15 @@ class Fit:
         ax2.set_ylabel("error (% of range)")
         ax2.set_title(f"train e_max {self.e_max:.2f} %, e_rms {self.e_rms:.2f} %")
         fig.tight_layout()
-        if path is not None:
-            fig.savefig(path, dpi=120)
+        if path is not None:  # rendered in memory, then written atomically
+            import io
+            from pathlib import Path
+
+            from .._io import atomic_write
+
+            buf = io.BytesIO()
+            fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
+            atomic_write(path, buf.getvalue())
         return fig
 
     def __repr__(self) -> str:
