@@ -3,7 +3,7 @@ PY ?= python
 CC ?= cc
 TARGET := $(or $(CARGO_TARGET_DIR),target)
 
-.PHONY: help build dev test lint fmt bench bench-rust header capi examples clean
+.PHONY: help build dev test lint fmt bench bench-rust header capi examples soak fuzz corpus clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
@@ -33,6 +33,16 @@ bench: ## benchmark suite: throughput vs streaming/numpy/numba/python-control, C
 
 bench-rust: ## criterion benchmarks of the Rust core
 	cargo bench -p hystcomp --bench operators
+
+soak: ## long runs: 10^8 samples through every operator and the loop, memory measured (docs/reliability.md)
+	$(PY) -m hystcomp.reliability
+
+fuzz: ## the model-file fuzzers and property tests with 10x their test-suite budget
+	HYSTCOMP_FUZZ_EXAMPLES=25000 HYSTCOMP_DIFF_EXAMPLES=6000 HYSTCOMP_PROPERTY_EXAMPLES=1500 \
+	  $(PY) -m pytest -q tests/test_model_files.py tests/test_capi_loader_differential.py tests/test_api_properties.py
+
+corpus: ## regenerate tests/corpus/model_files (valid seeds and hostile cases)
+	$(PY) tests/corpus/generate.py
 
 capi: ## build the C library (static and shared, release) for crates/hystcomp-capi/include/hystcomp.h
 	cargo build --release -p hystcomp-capi

@@ -3,7 +3,7 @@ hostile cases. Run from the repository root: ``python tests/corpus/generate.py``
 
 Naming: ``valid_*.json`` must load and survive save/load unchanged; every other
 file must raise hystcomp.ModelFileError. Cases found by the fuzz harness are
-added by hand as ``found_*.json`` (kept even after the fix, as regressions).
+added by hand as ``bad_found_*.json`` (kept after the fix, as regressions).
 """
 
 from __future__ import annotations
