@@ -19,12 +19,20 @@ from ._errors import ParameterError
 from ._model import Model, register
 from ._validate import as_1d, as_float, as_int
 
+DT_MIN, DT_MAX = 1e-15, 1e9
+"""Sample times accepted (seconds): a femtosecond to 30 years. Outside, the
+frequency grids (pi/dt) overflow or lose every digit: not a sample time."""
+
 
 def as_dt(name: str, dt) -> float:
-    """A sample time: a finite float > 0."""
+    """A sample time: a finite float in [DT_MIN, DT_MAX] seconds."""
     v = as_float(name, dt)
     if v <= 0:
         raise ParameterError(f"{name}: expected a sample time > 0 (seconds), got {v}")
+    if not DT_MIN <= v <= DT_MAX:
+        raise ParameterError(
+            f"{name}: expected a sample time between {DT_MIN:g} and {DT_MAX:g} s, got {v:g}"
+        )
     return v
 
 
