@@ -187,6 +187,8 @@ def hostile() -> dict[str, str | bytes]:
         "preisach_inverse_of_play": json.dumps(_doc("PreisachInverse", forward=json.loads(play))),
         "preisach_inverse_of_number": json.dumps(_doc("PreisachInverse", forward=3)),
         "tf_den0_zero": json.dumps(_doc("DiscreteTF", num=[0, 1], den=[0, 1], dt=1e-4)),
+        "tf_dt_denormal": json.dumps(_doc("DiscreteTF", num=[0, 1], den=[1], dt=5e-324)),
+        "pid_dt_huge": json.dumps(_doc("PID", kp=1, ki=0, kd=0, dt=1e300)),
         "tf_dt_negative": json.dumps(_doc("DiscreteTF", num=[0, 1], den=[1], dt=-1)),
         "pid_limits_reversed": json.dumps(_doc("PID", kp=1, ki=0, kd=0, dt=1e-4, limits=[1, 0])),
         "pid_limits_scalar": json.dumps(_doc("PID", kp=1, ki=0, kd=0, dt=1e-4, limits=5)),

@@ -426,6 +426,7 @@ impl ModelFile {
             return Err(self.wrong_kind("\"PID\""));
         }
         let j: PidJson = self.typed()?;
+        sample_time(j.dt)?;
         let [lo, hi] = j.limits.unwrap_or([None, None]);
         hystcomp_pid_params::build(
             j.kp,
@@ -442,6 +443,7 @@ impl ModelFile {
             return Err(self.wrong_kind("\"DiscreteTF\""));
         }
         let j: TfJson = self.typed()?;
+        sample_time(j.dt)?;
         hystcomp_tf::build(&j.num, &j.den, j.dt)
     }
 
@@ -451,12 +453,22 @@ impl ModelFile {
         }
         let j: RcJson = self.typed()?;
         if let Some(dt) = j.dt {
-            if dt.is_nan() || dt <= 0.0 {
-                return Err(hystcomp::Error::NotPositive("dt").into());
-            }
+            sample_time(dt)?;
         }
         hystcomp_rc::build(j.period, j.k_rc, j.q[0], j.q[1], j.m1, j.m2)
     }
+}
+
+/// Sample times in model files: 1e-15 s to 1e9 s, as the Python loader
+/// accepts them (outside, frequency grids overflow; not a sample time).
+fn sample_time(dt: f64) -> Result<(), Failure> {
+    if dt.is_nan() || dt <= 0.0 {
+        return Err(hystcomp::Error::NotPositive("dt").into());
+    }
+    if !(1e-15..=1e9).contains(&dt) {
+        return Err(hystcomp::Error::OutOfRange("dt").into());
+    }
+    Ok(())
 }
 
 /// Model files always have at least one play (the Python classes require it).
