@@ -273,8 +273,10 @@ def test_concurrent_readers_never_see_a_partial_file(tmp_path):
     seen = set()
 
     def reader():
-        while not stop.is_set():
+        while True:  # at least one load, however the threads are scheduled
             seen.add(type(hystcomp.load(path)).__name__)
+            if stop.is_set():
+                break
 
     t = threading.Thread(target=reader)
     t.start()
