@@ -168,7 +168,7 @@ def _cmd_ilc(args) -> int:
     if rho is None:
         raise CliError("--rho: the model gives no mu_max; give the learning gain")
     res = IterativeControl(rho).run(
-        stage, v_d, args.iterations, tol=args.tol, progress=not args.json
+        stage, v_d, args.iterations, tol=args.tol, progress=False if args.json else None
     )
     if args.output:
         _write_csv(args.output, ["v_d", "u", "v"], [v_d, res.u, res.v])
