@@ -26,7 +26,7 @@ from ._ilc import IterativeControl, IterativeResult, SectionReport
 from ._ilc_bound import IlcBound, ilc_bound
 from ._io import load, loads, save
 from ._linear import Cascade, DiscreteTF
-from ._loop import LoopResult, convergence_time, error_envelope, simulate_loop
+from ._loop import LoopResult, LoopStepper, convergence_time, error_envelope, simulate_loop
 from ._model import SCHEMA, Model
 from ._operators import (
     InversePlay,
@@ -66,6 +66,7 @@ __all__ = [
     "IterativeControl",
     "IterativeResult",
     "LoopResult",
+    "LoopStepper",
     "Model",
     "ModelFileError",
     "NoInverseError",

@@ -7,7 +7,6 @@ python-control conventions.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -15,7 +14,7 @@ import numpy as np
 from . import _core
 from ._errors import ParameterError
 from ._model import Model, register
-from ._validate import as_1d, as_float, as_int
+from ._validate import as_1d, as_float, as_int, to_float_array
 
 
 class Stepper:
@@ -35,10 +34,7 @@ class Stepper:
 
     def step(self, x: float) -> float:
         """Advance one sample and return the output."""
-        x = float(x)
-        if not math.isfinite(x):
-            raise ParameterError(f"x: expected a finite number, got {x}")
-        return self._s.step(x)
+        return self._s.step(as_float("x", x))
 
     def simulate(self, u) -> np.ndarray:
         """Advance over ``u`` from the current state; returns the outputs."""
@@ -91,16 +87,19 @@ class RateIndependentOperator(Model):
         period; the next period is projected onto sin and cos. Works for scalars
         and arrays of amplitudes ``A > 0``.
         """
-        num_points = as_int("num_points", num_points, minimum=16)
-        amps = np.atleast_1d(np.asarray(A, dtype=float))
-        if not np.isfinite(amps).all() or (amps <= 0).any():
-            raise ParameterError("A: expected finite amplitudes > 0")
+        num_points = as_int("num_points", num_points, minimum=16, maximum=1 << 20)
+        amps = np.atleast_1d(to_float_array("A", A, "amplitudes"))
+        if not np.isfinite(amps).all() or (amps <= 0).any() or (amps > 1e150).any():
+            raise ParameterError("A: expected finite amplitudes > 0 (and <= 1e150)")
         theta = np.linspace(0.0, 2 * np.pi, num_points, endpoint=False)
         s, c = np.sin(theta), np.cos(theta)
-        out = np.empty(amps.shape, dtype=complex)
-        for i, a in enumerate(amps):
-            y = self.simulate(a * np.concatenate([s, s]))[num_points:]
-            out[i] = (y @ s + 1j * (y @ c)) * (2.0 / num_points) / a
+        out = np.empty(amps.size, dtype=complex)
+        with np.errstate(over="ignore", invalid="ignore"):
+            for i, a in enumerate(amps.ravel()):
+                y = self.simulate(a * np.concatenate([s, s]))[num_points:]
+                out[i] = (y @ s + 1j * (y @ c)) * (2.0 / num_points) / a
+        if not np.isfinite(out).all():
+            raise ParameterError("A: the response to this amplitude overflows")
         return out[0] if np.ndim(A) == 0 else out.reshape(np.shape(A))
 
 
@@ -134,8 +133,14 @@ class Play(RateIndependentOperator):
         )
 
 
+MAX_PLAYS = 1 << 16
+"""Most plays a P-I or inverse-play operator may have (the core's limit)."""
+
+
 def _pi_arrays(thresholds, weights, initial):
     thr = as_1d("thresholds", thresholds)
+    if thr.size > MAX_PLAYS:
+        raise ParameterError(f"thresholds: expected at most {MAX_PLAYS} plays, got {thr.size}")
     w = as_1d("weights", weights)
     if w.size != thr.size:
         raise ParameterError(

@@ -7,7 +7,6 @@ weight grid once and carry the model-file conventions. See docs/preisach.md.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -16,7 +15,7 @@ from . import _core
 from ._errors import ParameterError
 from ._model import register
 from ._operators import RateIndependentOperator, Stepper
-from ._validate import as_1d, as_float, as_int
+from ._validate import as_1d, as_float, as_int, to_float_array
 
 DENSITIES = ("cell", "relay")
 INITIAL_STATES = ("negative", "positive", "demagnetized")
@@ -27,10 +26,12 @@ SATURATION = {-1: "lower", 0: "none", 1: "upper"}
 def _weights(weights) -> np.ndarray:
     if isinstance(weights, str | bytes):
         raise ParameterError("weights: expected an L x L array of numbers, got a string")
-    try:
-        w = np.array(weights, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"weights: expected an L x L array of numbers ({exc})") from None
+    # Refuse an oversized grid from its row count before converting it: a model
+    # file can declare many rows cheaply, and the float64 grid is L^2 values.
+    rows = len(weights) if isinstance(weights, list | tuple) else None
+    if rows is not None and rows > MAX_LEVELS:
+        raise ParameterError(f"weights: expected at most {MAX_LEVELS} levels, got {rows} rows")
+    w = to_float_array("weights", weights, "an L x L array of numbers").copy()
     if w.ndim != 2 or w.shape[0] != w.shape[1]:
         raise ParameterError(f"weights: expected a square L x L array, got shape {w.shape}")
     if w.shape[0] == 0:
@@ -67,10 +68,10 @@ class PreisachStepper(Stepper):
     __slots__ = ()
 
     def step(self, x: float) -> float:
-        x = float(x)
-        if self.operator.strict and math.isfinite(x):
+        x = as_float("x", x)
+        if self.operator.strict:
             self.operator._check_range(np.array([x]), "x")
-        return super().step(x)
+        return self._s.step(x)
 
     def simulate(self, u) -> np.ndarray:
         u = as_1d("u", u)
@@ -256,9 +257,14 @@ class Preisach(RateIndependentOperator):
         """The Everett function ``E(alpha, beta)``: the weight of the triangle
         ``beta <= beta' <= alpha' <= alpha`` of the plane (zero if ``alpha <= beta``;
         arguments clamped to the input range). Works on scalars and arrays."""
-        a = np.asarray(alpha, dtype=float)
-        b = np.asarray(beta, dtype=float)
-        a, b = np.broadcast_arrays(a, b)
+        a = to_float_array("alpha", alpha, "numbers")
+        b = to_float_array("beta", beta, "numbers")
+        try:
+            a, b = np.broadcast_arrays(a, b)
+        except ValueError:
+            raise ParameterError(
+                f"beta: expected a shape that broadcasts with alpha's {a.shape}, got {b.shape}"
+            ) from None
         fa = as_1d("alpha", a.ravel(), allow_empty=True)
         fb = as_1d("beta", b.ravel(), allow_empty=True)
         out = _core.preisach_everett(self._core, fa, fb).reshape(a.shape)

@@ -10,6 +10,24 @@ import numpy as np
 from ._errors import ParameterError
 
 
+def to_float_array(name: str, x, what: str, ndim: int | None = None) -> np.ndarray:
+    """``x`` as a contiguous float64 array (no copy when it already is one);
+    complex values are refused rather than silently cut to their real part, and
+    with ``ndim`` the shape is checked before anything is converted (a scalar
+    is not a 1-D array)."""
+    try:
+        a = np.asarray(x)
+        if a.dtype.kind == "c":
+            raise ParameterError(f"{name}: expected {what}, got complex values")
+        if ndim is not None and a.ndim != ndim:
+            raise ParameterError(f"{name}: expected {what}, got shape {a.shape}")
+        return np.ascontiguousarray(a, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        raise ParameterError(f"{name}: expected {what} ({exc})") from None
+
+
 def as_1d(name: str, x, *, allow_empty: bool = False) -> np.ndarray:
     """Return ``x`` as a contiguous 1-D float64 array of finite values.
 
@@ -17,12 +35,7 @@ def as_1d(name: str, x, *, allow_empty: bool = False) -> np.ndarray:
     """
     if isinstance(x, (str, bytes)):
         raise ParameterError(f"{name}: expected a 1-D array of numbers, got a string")
-    try:
-        a = np.ascontiguousarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"{name}: expected a 1-D array of numbers ({exc})") from None
-    if a.ndim != 1:
-        raise ParameterError(f"{name}: expected a 1-D array, got shape {a.shape}")
+    a = to_float_array(name, x, "a 1-D array of numbers", ndim=1)
     if a.size == 0 and not allow_empty:
         raise ParameterError(f"{name}: expected at least one element, got an empty array")
     if not np.isfinite(a).all():
@@ -37,6 +50,10 @@ def as_float(name: str, x) -> float:
         raise ParameterError(f"{name}: expected a real number, got {type(x).__name__}")
     try:
         v = float(x)
+    except OverflowError:  # an int too large for a float (e.g. 10**400 in a file)
+        raise ParameterError(
+            f"{name}: expected a finite number, got an integer beyond float range"
+        ) from None
     except (TypeError, ValueError):
         raise ParameterError(f"{name}: expected a real number, got {x!r}") from None
     if not math.isfinite(v):
@@ -44,10 +61,16 @@ def as_float(name: str, x) -> float:
     return v
 
 
+INT64_MAX = (1 << 63) - 1
+"""Largest integer any parameter takes: integers travel through model files
+and the C ABI as 64-bit values (a 400-digit count is junk, not a setting)."""
+
+
 def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = None) -> int:
-    """Return ``x`` as an int within the given bounds."""
+    """Return ``x`` as an int within the given bounds (at most INT64_MAX)."""
+    maximum = INT64_MAX if maximum is None else min(maximum, INT64_MAX)
     if isinstance(x, bool) or not isinstance(x, numbers.Integral):
-        if isinstance(x, numbers.Real) and float(x).is_integer():
+        if isinstance(x, numbers.Real) and math.isfinite(x) and float(x).is_integer():
             x = int(x)
         else:
             raise ParameterError(f"{name}: expected an integer, got {x!r}")

@@ -177,21 +177,27 @@ enum PreisachInitialJson {
     State(Vec<f64>),
 }
 
+/// An optional field that may be left out but not written as `null` (Python's
+/// constructor refuses `None` for these, so the C loader does too).
+fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
+    T::deserialize(d).map(Some)
+}
+
 #[derive(serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 struct PreisachJson {
     weights: Vec<Vec<f64>>,
     u_min: f64,
     u_max: f64,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     density: Option<String>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     initial: Option<PreisachInitialJson>,
     #[serde(default)]
     capacity: Option<usize>,
     #[serde(default)]
     tolerance: Option<f64>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     strict: Option<bool>,
 }
 
@@ -230,9 +236,22 @@ struct RcJson {
     m1: usize,
     #[serde(default)]
     m2: usize,
+    /// Not used by the C RC (it has no sample time), but checked as Python
+    /// checks it, so that both loaders accept the same files.
     #[serde(default)]
-    #[allow(dead_code)]
     dt: Option<f64>,
+}
+
+/// The `{"schema", "kind", "params"}` envelope of a (possibly nested) model:
+/// an object only (a derived struct would also take `[1, "Play", {...}]`).
+fn envelope(v: Value, what: &'static str) -> Result<Envelope, Failure> {
+    if !v.is_object() {
+        return Err(parse_error(
+            what,
+            format_args!("{what}: expected an object with schema, kind and params"),
+        ));
+    }
+    serde_json::from_value(v).map_err(|e| parse_error(what, format_args!("{what}: {e}")))
 }
 
 fn parse_error(param: &'static str, e: impl fmt::Display) -> Failure {
@@ -258,7 +277,7 @@ impl ModelFile {
             ));
         }
         let Strict(v) = serde_json::from_slice(bytes).map_err(|e| parse_error("json", e))?;
-        let env: Envelope = serde_json::from_value(v).map_err(|e| parse_error("model", e))?;
+        let env = envelope(v, "model")?;
         if env.schema != u64::from(HYSTCOMP_MODEL_SCHEMA) {
             return Err(parse_error(
                 "schema",
@@ -287,6 +306,14 @@ impl ModelFile {
 
     pub(crate) fn typed<T: serde::de::DeserializeOwned>(self) -> Result<T, Failure> {
         let kind = self.kind;
+        // serde's derived structs also accept a JSON array of the fields in
+        // order; a model file's params are an object, as Python reads them.
+        if !self.params.is_object() {
+            return Err(parse_error(
+                "params",
+                format_args!("{kind} params: expected an object"),
+            ));
+        }
         serde_json::from_value(self.params)
             .map_err(|e| parse_error("params", format_args!("{kind} params: {e}")))
     }
@@ -340,8 +367,7 @@ impl ModelFile {
             hystcomp_model_kind::Preisach => {}
             hystcomp_model_kind::PreisachInverse => {
                 let j: PreisachInverseJson = self.typed()?;
-                let env: Envelope = serde_json::from_value(j.forward)
-                    .map_err(|e| parse_error("forward", format_args!("forward: {e}")))?;
+                let env = envelope(j.forward, "forward")?;
                 let inner = ModelFile {
                     kind: env.kind,
                     params: env.params,
@@ -400,6 +426,7 @@ impl ModelFile {
             return Err(self.wrong_kind("\"PID\""));
         }
         let j: PidJson = self.typed()?;
+        sample_time(j.dt)?;
         let [lo, hi] = j.limits.unwrap_or([None, None]);
         hystcomp_pid_params::build(
             j.kp,
@@ -416,6 +443,7 @@ impl ModelFile {
             return Err(self.wrong_kind("\"DiscreteTF\""));
         }
         let j: TfJson = self.typed()?;
+        sample_time(j.dt)?;
         hystcomp_tf::build(&j.num, &j.den, j.dt)
     }
 
@@ -424,8 +452,23 @@ impl ModelFile {
             return Err(self.wrong_kind("\"RepetitiveControl\""));
         }
         let j: RcJson = self.typed()?;
+        if let Some(dt) = j.dt {
+            sample_time(dt)?;
+        }
         hystcomp_rc::build(j.period, j.k_rc, j.q[0], j.q[1], j.m1, j.m2)
     }
+}
+
+/// Sample times in model files: 1e-15 s to 1e9 s, as the Python loader
+/// accepts them (outside, frequency grids overflow; not a sample time).
+fn sample_time(dt: f64) -> Result<(), Failure> {
+    if dt.is_nan() || dt <= 0.0 {
+        return Err(hystcomp::Error::NotPositive("dt").into());
+    }
+    if !(1e-15..=1e9).contains(&dt) {
+        return Err(hystcomp::Error::OutOfRange("dt").into());
+    }
+    Ok(())
 }
 
 /// Model files always have at least one play (the Python classes require it).
