@@ -2,29 +2,35 @@
 closed loop in chunks, and check that memory stays flat and that the chunked
 steppers agree with one direct ``simulate``.
 
-``python -m hystcomp.reliability`` runs 10^8 samples per case in chunks of 10^6
-(about two minutes on one core) and prints a table; ``--samples``, ``--chunk``
-and ``--check`` change the lengths, ``--json PATH`` also writes the rows
-(atomically). docs/reliability.md records what it printed.
+``python -m hystcomp.reliability`` (``make soak``) runs 10^8 samples per case in
+chunks of 10^6 (about three minutes on one core) and prints a table; it exits
+with 1 if any case fails its checks. ``--samples``, ``--chunk`` and ``--check``
+change the lengths, ``--no-file`` skips the hostile-file case, ``--json PATH``
+also writes the rows (atomically). docs/reliability.md records what it printed.
 
-For each case:
+The cases: play, seed 002's P-I model, its exact inverse, an inverse-play
+model, a 50-level Preisach model forward and inverse, the same Preisach model
+under nested bursts (the input that fills its memory; 10^7 samples), the round
+trips P-I -> inverse and Preisach inverse -> forward, the loop PID + RC + H^-1 +
+H + G on seed 002's stage (through :class:`hystcomp.LoopStepper`), and the
+memory needed to refuse a hostile 64 MiB model file. For each:
 
 - the input is generated chunk by chunk from ``(seed, chunk index)``: a slow
   sine over 90 % of the operator's range plus Gaussian noise, so nearly every
-  sample reverses and the Preisach memory fills to its capacity;
-- the process's resident memory (``VmRSS``) is read after every chunk; *growth*
-  is its largest value after the first chunk minus its value after the first
-  chunk (the buffers of one chunk are allocated by then), *peak* is ``VmHWM``
-  over the case (reset before each case where the kernel allows);
+  sample reverses;
+- the process's resident memory (``VmRSS``) is read after every chunk; *grow*
+  is its largest value after the warm-up minus its value then (see
+  ``_Meter``), and must stay under two chunk-sized arrays; *peak* is
+  ``VmHWM`` over the case (reset before each case where the kernel allows);
 - *agree*: the first ``--check`` samples are rerun as chunks through a fresh
   stepper and as one ``simulate`` over their concatenation; the largest
-  difference between the two outputs is shown (0 means bit for bit), and the
-  stepper's final state is compared with that of a stepper fed everything in
-  one call;
+  difference between the two outputs is shown (it must be 0: bit for bit), and
+  the stepper's final state is compared with that of a stepper fed everything
+  in one call;
 - *extra*: for the Preisach cases the largest stack of extrema seen at the end
   of a chunk against the capacity; for the round trips the largest error over
-  the whole run in units of the range; for the loop the steady-state ``e_max``
-  (% of range) over the first and the last period.
+  the whole run in units of the range (at most 1e-9); for the loop the
+  steady-state ``e_max`` (% of range) after the first chunk and at the end.
 """
 
 from __future__ import annotations
@@ -45,7 +51,7 @@ SEED = 20240509
 
 BURST_SAMPLES = 10**7
 """Length of the nested-burst Preisach case: at its capacity every sample pays
-an O(capacity) merge scan (~2.4 us at capacity 240), so 10^7 samples."""
+an O(capacity) merge scan (~2.3 us at capacity 240), so 10^7 samples."""
 
 
 # ------------------------------------------------------------------- memory
@@ -158,6 +164,12 @@ class _Meter:
         return max(self.trace[w - 1 :]) - self.trace[w - 1]
 
 
+def _flat(meter: _Meter, chunk: int) -> bool:
+    """Memory counts as flat when RSS after the warm-up grows by less than two
+    chunk-sized arrays (4 MB at least): allocator noise, not a leak."""
+    return meter.growth() <= max(4.0, 2 * chunk * 8 / 2**20)
+
+
 def _agree(op, gen: Callable[[int, int], np.ndarray], chunk: int, check: int):
     """Chunked stepper vs one simulate over the first ``check`` samples."""
     k_max = max(1, check // chunk)
@@ -205,7 +217,7 @@ def soak_operator(name, op, gen, samples, chunk, check, preisach=None) -> Row:
         diff,
         same,
         extra,
-        ok_extra and diff == 0.0 and same,
+        ok_extra and diff == 0.0 and same and _flat(meter, chunk),
         {"stack_max": stack_max} if preisach is not None else {},
     )
 
@@ -236,7 +248,7 @@ def soak_round_trip(name, first, second, gen, samples, chunk, span, tol) -> Row:
         math.nan,
         True,
         f"max error {rel:.1e} of range",
-        rel <= tol,
+        rel <= tol and _flat(meter, chunk),
         {"max_error_of_range": rel},
     )
 
@@ -295,7 +307,12 @@ def soak_loop(samples, chunk, check) -> Row:
     # Steady state holds: the last period's error is no worse than after the
     # first chunk (+ noise), and far below the first period's.
     after_first = emax(whole.e[:chunk]) if k_max else last
-    ok = diff == 0.0 and not loop.diverged and last <= 1.5 * after_first + 0.05
+    ok = (
+        diff == 0.0
+        and not loop.diverged
+        and last <= 1.5 * after_first + 0.05
+        and _flat(meter, chunk)
+    )
     return Row(
         "closed loop PID+RC+H^-1+H+G",
         n_chunks * chunk,
