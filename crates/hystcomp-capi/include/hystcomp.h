@@ -39,6 +39,15 @@
 #define HYSTCOMP_MODEL_SCHEMA 1
 
 /**
+ * Most arrays, objects and keys (`[`, `{` and `:` outside strings, together)
+ * a model file may hold, as the Python loader counts them; more give
+ * HYSTCOMP_RESULT_TOO_LARGE before anything is parsed. The largest model (a
+ * 4096-level Preisach grid) needs about 4 100; the limit stops files of
+ * millions of tiny containers, each of which the parser would allocate.
+ */
+#define HYSTCOMP_MAX_MODEL_STRUCTURES 100000
+
+/**
  * Most plays a hystcomp_pi_params holds. Fixed so that parameters and state
  * are plain structs the caller allocates (32 plays: 3 x 256 bytes of
  * parameters, 256 bytes of state); fitted models use 8-16. Models with more

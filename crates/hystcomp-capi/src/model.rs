@@ -32,6 +32,13 @@ pub const HYSTCOMP_MAX_MODEL_BYTES: usize = 67108864;
 /// The schema version of model files this library reads.
 pub const HYSTCOMP_MODEL_SCHEMA: u32 = 1;
 
+/// Most arrays, objects and keys (`[`, `{` and `:` outside strings, together)
+/// a model file may hold, as the Python loader counts them; more give
+/// HYSTCOMP_RESULT_TOO_LARGE before anything is parsed. The largest model (a
+/// 4096-level Preisach grid) needs about 4 100; the limit stops files of
+/// millions of tiny containers, each of which the parser would allocate.
+pub const HYSTCOMP_MAX_MODEL_STRUCTURES: usize = 100000;
+
 /// The kind of model a file holds (its "kind" field). The numbers are part of
 /// the ABI; new kinds are only appended.
 #[repr(C)]
@@ -242,6 +249,28 @@ struct RcJson {
     dt: Option<f64>,
 }
 
+/// The number of `[`, `{` and `:` outside JSON strings (one pass, no
+/// allocation). For invalid JSON the count may be off; the parser refuses it.
+fn structures(bytes: &[u8]) -> usize {
+    let (mut n, mut in_str, mut esc) = (0usize, false, false);
+    for &b in bytes {
+        if in_str {
+            if esc {
+                esc = false;
+            } else if b == b'\\' {
+                esc = true;
+            } else if b == b'"' {
+                in_str = false;
+            }
+        } else if b == b'"' {
+            in_str = true;
+        } else if b == b'[' || b == b'{' || b == b':' {
+            n += 1;
+        }
+    }
+    n
+}
+
 /// The `{"schema", "kind", "params"}` envelope of a (possibly nested) model:
 /// an object only (a derived struct would also take `[1, "Play", {...}]`).
 fn envelope(v: Value, what: &'static str) -> Result<Envelope, Failure> {
@@ -274,6 +303,12 @@ impl ModelFile {
             return Err(Failure::too_large(
                 "buffer",
                 "model file larger than HYSTCOMP_MAX_MODEL_BYTES (64 MiB)",
+            ));
+        }
+        if structures(bytes) > HYSTCOMP_MAX_MODEL_STRUCTURES {
+            return Err(Failure::too_large(
+                "buffer",
+                "more than HYSTCOMP_MAX_MODEL_STRUCTURES (100000) arrays, objects and keys",
             ));
         }
         let Strict(v) = serde_json::from_slice(bytes).map_err(|e| parse_error("json", e))?;

@@ -144,6 +144,22 @@ fn oversized_and_null_buffers_are_refused_unread() {
     assert_eq!(r, hystcomp_result::TooLarge);
     let r = unsafe { hystcomp_pi_load_buffer(ptr::null(), 1, p.as_mut_ptr()) };
     assert_eq!(r, hystcomp_result::NullPointer);
+    // Millions of tiny containers are refused before the parser allocates any.
+    let many = format!("[{}]", vec!["[]"; HYSTCOMP_MAX_MODEL_STRUCTURES].join(","));
+    let (out, _) = outcomes(many.as_bytes());
+    assert!(
+        out.iter().all(|r| *r == hystcomp_result::TooLarge),
+        "{out:?}"
+    );
+    let keys = format!(
+        "{{\"schema\": 1, \"kind\": \"Play\", \"params\": {{\"r\": 0.1}}, \"x\": \"{}\"}}",
+        "[{:".repeat(200_000)
+    );
+    let (out, _) = outcomes(keys.as_bytes());
+    assert!(
+        out.iter().all(|r| *r == hystcomp_result::ParseError),
+        "brackets inside a string are text, not structure: {out:?}"
+    );
     // Deep nesting stops in the parser (serde_json's recursion limit).
     let deep = "[".repeat(100_000);
     let (out, _) = outcomes(deep.as_bytes());
