@@ -547,22 +547,24 @@ impl Operator for Preisach {
         } else {
             return bad;
         };
-        let mut prev_amp = f64::INFINITY;
+        // Dominant extrema alternate and shrink: each one lies strictly between
+        // the two before it. Positions are compared, not amplitudes, so that a
+        // state the stepper wrote is accepted whatever the rounding of `e_k -
+        // e_{k-1}` (e.g. next to a subnormal u_min).
+        let inside = |x: f64, k: usize, dir: f64| k < 2 || (x - e(k - 2)) * dir < 0.0;
         let mut dir = first_dir;
         for k in 1..m {
             let ek = e(k);
             if !(lo..=hi).contains(&ek) {
                 return bad;
             }
-            let step = ek - e(k - 1);
-            if step * dir <= 0.0 || step.abs() >= prev_amp {
+            if (ek - e(k - 1)) * dir <= 0.0 || !inside(ek, k, dir) {
                 return bad;
             }
             let want = b(k - 1) + 2.0 * seg(&self.grid, self.density, e(k - 1), ek);
             if (want - b(k)).abs() > tol {
                 return bad;
             }
-            prev_amp = step.abs();
             dir = -dir;
         }
         // the current stretch: from e_{m-1} in direction s, not past e_{m-2}
@@ -573,8 +575,7 @@ impl Operator for Preisach {
         if !(lo..=hi).contains(&u) {
             return bad;
         }
-        let du = u - e(m - 1);
-        if du * s < 0.0 || du.abs() >= prev_amp {
+        if (u - e(m - 1)) * s < 0.0 || !inside(u, m, s) {
             return bad;
         }
         let want = b(m - 1) + 2.0 * seg(&self.grid, self.density, e(m - 1), u);

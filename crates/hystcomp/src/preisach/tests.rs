@@ -974,3 +974,17 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn recorded_state_is_accepted_next_to_a_subnormal_u_min() {
+    // Found by hypothesis: u_min = -f64::MIN_POSITIVE made e_1 - e_0 round to the
+    // same amplitude as the current stretch, and check_state refused the state
+    // the stepper itself had written.
+    let cfg = PreisachConfig::default();
+    let p = Preisach::new(&[0.0], 1, -f64::MIN_POSITIVE, 1.0, cfg).unwrap();
+    let mut s = vec![0.0; p.state_len()];
+    p.init_state(&mut s);
+    p.step(&mut s, 1.0);
+    p.step(&mut s, 0.0);
+    assert_eq!(p.check_state(&s), Ok(()));
+}
