@@ -118,8 +118,8 @@ def hostile() -> dict[str, str | bytes]:
         "kind_null": play.replace('"Play"', "null"),
         "kind_list": play.replace('"Play"', '["Play"]'),
         "params_list": json.dumps({"schema": 1, "kind": "Play", "params": [0.1]}),
-        "params_list_pi": json.dumps(_doc("Cascade")).replace(
-            '"Cascade", "params": {}', '"PrandtlIshlinskii", "params": [[0.1], [1.0]]'
+        "params_list_pi": json.dumps(
+            {"schema": 1, "kind": "PrandtlIshlinskii", "params": [[0.1], [1.0]]}
         ),
         "top_tuple": json.dumps([1, "Play", {"r": 0.1}]),
         "forward_tuple": json.dumps(
