@@ -90,7 +90,11 @@ def test_compensate(files, capsys):
 def test_ilc(capsys):
     assert main(["ilc", "--iterations", "5", "--samples", "500", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert len(data["e_max"]) == 6 and data["e_max"][-1] < data["e_max"][0]
+    assert (
+        data["iterations"] == 5
+        and len(data["e_max"]) == data["trials"] == 6
+        and data["e_max"][-1] < data["e_max"][0]
+    )
     assert main(["ilc", "--rho", "-1", "--iterations", "2"]) == 2
     assert "rho" in capsys.readouterr().err
 
@@ -130,3 +134,23 @@ def test_demo_bad_output_folder(tmp_path, capsys):
     blocker.write_text("x")
     assert main(["demo", "--quick", "--out", str(blocker / "sub")]) == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_bad_numbers_name_their_flag(capsys):
+    for argv, flag in (
+        (["rc", "--frequency", "0"], "--frequency"),
+        (["rc", "--frequency", "nan"], "--frequency"),
+        (["rc", "--num", "0", "1"], "--num/--den"),
+        (["rc", "--periods", "100000000"], "--periods"),
+        (["ilc", "--samples", "100000000000"], "--samples"),
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and flag in err[0], (argv, err)
+
+
+def test_output_into_a_missing_folder_names_the_folder(files, capsys):
+    H, model, u, sig, tmp = files
+    assert main(["simulate", str(model), str(sig), "-o", str(tmp / "nope" / "y.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "nope" in err and ".tmp" not in err

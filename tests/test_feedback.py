@@ -620,3 +620,12 @@ def test_docs_example():
     )
     rc2 = hc.RepetitiveControl.with_cutoff(400, 1.5, 250.0, 1e-4, m1=6, m2=2)
     assert hc.rc_stability(env["G"], env["pid"], rc2).k_rc_max == pytest.approx(2.0, abs=5e-4)
+
+
+def test_convergence_time_of_a_flat_envelope_is_zero_despite_rounding():
+    e = np.ones(50)
+    assert hc.convergence_time(e, 10, 1.0) == 0.0
+    e[3] += 1e-15  # rounding noise is not a decay
+    assert hc.convergence_time(e, 10, 1.0) == 0.0
+    e[3] += 0.5  # a real decay from the first period is
+    assert hc.convergence_time(e, 10, 1.0) == 10.0

@@ -54,6 +54,8 @@ def atomic_write(path, data: str | bytes) -> Path:
         mode = target.stat().st_mode & 0o7777
     except FileNotFoundError:
         mode = _new_file_mode()
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{given}: the folder {given.parent} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     try:
         with os.fdopen(fd, "wb") as f:

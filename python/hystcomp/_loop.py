@@ -53,7 +53,8 @@ def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTIO
     start of the first period ``p`` from which every ``env[q] - final <=
     fraction * (peak - final)`` (``q >= p``): ``(1 - fraction)`` of the
     envelope's decay is done. Returns ``p * period * dt`` (0 when the envelope
-    never decays, NaN with fewer than two complete periods).
+    never decays — including a decay below 1e-9 of the peak, which is rounding,
+    not convergence — and NaN with fewer than two complete periods).
     """
     period = as_int("period", period, minimum=1)
     dt = as_float("dt", dt)
@@ -62,7 +63,7 @@ def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTIO
     if env.size < 2:
         return math.nan
     final, peak = env[-1], env.max()
-    if peak <= final:
+    if peak - final <= 1e-9 * abs(peak):
         return 0.0
     outside = np.flatnonzero(env - final > fraction * (peak - final))
     p = 0 if outside.size == 0 else int(outside[-1]) + 1

@@ -21,6 +21,10 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
+MAX_SAMPLES = 50_000_000
+"""Longest signal a command generates (400 MB per float64 array)."""
+
+
 class CliError(Exception):
     """A bad argument found after parsing (exit code 2, one line)."""
 
@@ -161,6 +165,8 @@ def _cmd_ilc(args) -> int:
     else:
         stage = iterative_stage()
     if args.trajectory in ("ramp", "sine"):
+        if not 2 <= args.samples <= MAX_SAMPLES:
+            raise CliError(f"--samples: expected 2 to {MAX_SAMPLES}, got {args.samples}")
         v_d = desired_trajectories(n=args.samples)[args.trajectory]
     else:
         v_d = _read_signal(args.trajectory, args.column)
@@ -174,7 +180,8 @@ def _cmd_ilc(args) -> int:
         _write_csv(args.output, ["v_d", "u", "v"], [v_d, res.u, res.v])
     data = {
         "rho": rho,
-        "iterations": int(len(res.e_max)),
+        "iterations": int(res.iterations),
+        "trials": int(len(res.e_max)),
         "e_max": list(map(float, res.e_max)),
         "e_rms": list(map(float, res.e_rms)),
     }
@@ -200,7 +207,9 @@ def _plant_from_args(args):
         if not isinstance(G, DiscreteTF):
             raise CliError(f"--plant: expected a DiscreteTF or Cascade model file, got {G.kind}")
         return G
-    if args.num is None or args.den is None:
+    if (args.num is None) != (args.den is None):
+        raise CliError("--num/--den: give both the numerator and the denominator of G")
+    if args.num is None:
         from .stages import repetitive_stage
 
         return repetitive_stage().plant
@@ -215,8 +224,19 @@ def _cmd_rc(args) -> int:
 
     plant = _plant_from_args(args)
     dt = plant.dt
+    f = args.frequency
+    if not (np.isfinite(f) and 0 < f < 0.25 / dt):
+        raise CliError(
+            f"--frequency: expected a scan frequency in (0, {0.25 / dt:g}) Hz "
+            f"(a period of at least 4 samples), got {f:g}"
+        )
+    period = int(round(1.0 / (f * dt)))
+    if not 1 <= args.periods or args.periods * period > MAX_SAMPLES:
+        raise CliError(
+            f"--periods: expected 1 to {MAX_SAMPLES // period} periods "
+            f"({MAX_SAMPLES} samples at most), got {args.periods}"
+        )
     pid = PID(args.kp, args.ki, args.kd, dt)
-    period = int(round(1.0 / (args.frequency * dt)))
     rc = RepetitiveControl.with_cutoff(period, args.k_rc, args.cutoff, dt, m1=args.m1, m2=args.m2)
     st = rc_stability(plant, pid, rc)
     r = triangle(args.frequency, args.amplitude, dt, args.periods)
@@ -423,6 +443,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:  # e.g. `hystcomp simulate ... | head`: the reader left
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except (HystcompError, CliError, OSError, ValueError) as exc:
         msg = " ".join(str(exc).split())
         print(f"hystcomp {args.command}: error: {msg}", file=sys.stderr)
