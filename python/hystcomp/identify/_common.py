@@ -148,6 +148,12 @@ class Fit:
     def predict(self, u) -> np.ndarray:
         """The recorded output the fitted model predicts for the input ``u``.
 
+        For :func:`fit_inverse_play` the fitted model is the compensator, which
+        maps the recorded output to the input: its ``predict`` takes the output
+        ``y`` and returns the input, and its ``e_max``/``e_rms`` are in percent
+        of the input range (``info["comparison"]`` puts them beside the exact
+        inverse of the forward fit, ``info["forward"]``).
+
         ``u`` is taken to start at the same instant (and the same state of the
         stage) as the training record: the delay, offset, sign, drift and
         initial state of the fit are all applied.
