@@ -381,3 +381,13 @@ def test_decaying_sinusoid_shape_and_bad_input():
         stages.decaying_sinusoid(samples_per_cycle=30)
     with pytest.raises(hc.ParameterError, match="amplitude"):
         stages.decaying_sinusoid(amplitude=-1)
+
+
+def test_runs_on_the_same_stage_are_reproducible():
+    from hystcomp import IterativeControl, stages
+
+    stage = stages.iterative_stage()
+    v_d = np.linspace(0, 10, 400)
+    a = IterativeControl(stage.rho_max).run(stage, v_d, 4, progress=False)
+    b = IterativeControl(stage.rho_max).run(stage, v_d, 4, progress=False)
+    np.testing.assert_array_equal(a.e_max, b.e_max)

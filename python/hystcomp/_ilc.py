@@ -277,7 +277,9 @@ class IterativeControl(Model):
         the plant to the same state (seed 000 uses a decaying sinusoid, see
         :func:`hystcomp.stages.decaying_sinusoid`), apply the input ``u`` at the
         sample times of ``v_d`` and return the measured output at the same
-        samples (same length). The plant is called exactly once per trial.
+        samples (same length). The plant is called exactly once per trial. A
+        :class:`~hystcomp.stages.HystereticStage` is reset first (its noise
+        restarts at trial 0), so the same arguments give the same numbers.
 
         ``iterations`` is the number of updates of eq. (3): without sections,
         ``iterations + 1`` trials ``u_0 .. u_iterations`` run (fewer when
@@ -333,6 +335,10 @@ class IterativeControl(Model):
         if callback is not None and not callable(callback):
             raise ParameterError(f"callback: expected a callable (k, u, v), got {callback!r}")
         measure, truth, mname = _resolve_plant(plant)
+        from .stages import HystereticStage
+
+        if isinstance(plant, HystereticStage):
+            plant.reset()  # trial noise from trial 0: a run is a pure function of its inputs
 
         reach = getattr(plant, "reachable", None)
         if reach is not None:

@@ -231,6 +231,8 @@ def simulate_loop(
         std = as_float("noise", noise)
         if std < 0:
             raise ParameterError(f"noise: expected a standard deviation >= 0, got {std}")
+        if seed is not None:
+            seed = as_int("seed", seed, minimum=0)
         w = np.random.default_rng(seed).normal(0.0, std, n) if std > 0 else None
     else:
         w = as_1d("noise", noise)

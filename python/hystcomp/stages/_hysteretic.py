@@ -83,9 +83,11 @@ class HystereticStage(Model):
             )
         self.hysteresis = hysteresis
         self.dynamics = dynamics
-        self.dt = as_float("dt", dt)
-        if self.dt <= 0:
-            raise ParameterError(f"dt: expected a sample time > 0, got {self.dt}")
+        from .._linear import as_dt, same_dt
+
+        self.dt = as_dt("dt", dt)
+        if getattr(dynamics, "dt", None) is not None:
+            same_dt("dynamics", float(dynamics.dt), self.dt, "the stage")
         self.noise_rms = as_float("noise_rms", noise_rms)
         if self.noise_rms < 0:
             raise ParameterError(f"noise_rms: expected a standard deviation >= 0, got {noise_rms}")
