@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ._errors import ParameterError, TrialError
+from ._metrics import percent_errors
 from ._model import Model, register
 from ._partition import monotone_partition
 from ._validate import as_1d, as_float, as_int
@@ -139,13 +140,6 @@ class IterativeResult:
             ax.legend()
         fig.tight_layout()
         return fig
-
-
-def _percent(e: np.ndarray, span: float) -> tuple[float, float]:
-    return (
-        float(np.max(np.abs(e)) / span * 100.0),
-        float(np.sqrt(np.mean(e * e)) / span * 100.0),
-    )
 
 
 def _check_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
@@ -442,11 +436,11 @@ class IterativeControl(Model):
             vt = None
             if truth is not None:
                 vt = _check_output("plant.trial_true", truth(u.copy()), n, k, partial)
-            em, er = _percent(v_d - v, span)
+            em, er = percent_errors(v_d - v, span)
             rec_emax.append(em)
             rec_erms.append(er)
             if vt is not None:
-                tm, tr = _percent(v_d - vt, span)
+                tm, tr = percent_errors(v_d - vt, span)
                 rec_temax.append(tm)
                 rec_terms.append(tr)
             rec_sec.append(sec)

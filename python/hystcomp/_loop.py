@@ -13,6 +13,7 @@ import numpy as np
 from . import _core
 from ._errors import DivergenceError, ParameterError
 from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
+from ._metrics import percent_errors
 from ._validate import as_1d, as_float, as_int, to_float_array
 
 DIVERGENCE_FACTOR = 1e6
@@ -21,17 +22,6 @@ DIVERGENCE_FACTOR = 1e6
 
 SETTLE_FRACTION = 0.05
 """Convergence: the error envelope has covered all but this fraction of its decay."""
-
-
-def _metrics(e: np.ndarray, span: float) -> tuple[float, float]:
-    if e.size == 0 or span == 0:
-        return math.nan, math.nan
-    peak = float(np.max(np.abs(e)))
-    if peak == 0 or not math.isfinite(peak):
-        return peak / span * 100.0, peak / span * 100.0
-    # Scaled by the peak so that squaring cannot overflow for huge errors.
-    rms = peak * float(np.sqrt(np.mean((e / peak) ** 2)))
-    return peak / span * 100.0, rms / span * 100.0
 
 
 def error_envelope(e, period: int) -> np.ndarray:
@@ -107,7 +97,7 @@ class LoopResult:
 
     def metrics(self, start: int | None = None, stop: int | None = None) -> tuple[float, float]:
         """``(e_max, e_rms)`` in percent of the reference's range over ``e[start:stop]``."""
-        return _metrics(self.e[start:stop], self.range)
+        return percent_errors(self.e[start:stop], self.range)
 
     def __repr__(self) -> str:
         return (

@@ -9,20 +9,14 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
+from .._metrics import percent_errors
 from .._validate import as_1d, as_int
 
 
 def errors(pred: np.ndarray, meas: np.ndarray) -> tuple[float, float]:
     """``(e_max, e_rms)`` of ``pred - meas`` in percent of the range of ``meas``
     (the definition both seeds use)."""
-    span = float(np.max(meas) - np.min(meas))
-    if span <= 0:
-        return float("nan"), float("nan")
-    e = pred - meas
-    return (
-        float(np.max(np.abs(e)) / span * 100.0),
-        float(np.sqrt(np.mean(e * e)) / span * 100.0),
-    )
+    return percent_errors(pred - meas, float(np.max(meas) - np.min(meas)))
 
 
 def check_pair(u, y, *, minimum: int, names=("u", "y")) -> tuple[np.ndarray, np.ndarray]:
