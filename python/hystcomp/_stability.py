@@ -75,8 +75,8 @@ def _linear_part(plant) -> DiscreteTF:
 def closed_loop_polynomial(G: DiscreteTF, pid) -> np.ndarray:
     """Coefficients (powers of z^-1) of ``Ac Ag + Bc Bg``, the characteristic
     polynomial of ``1 + Gc G`` with ``Gc = Bc/Ac`` and ``G = Bg/Ag``."""
-    bc = np.array([pid.kp + pid.ki + pid.kd, -pid.kp - 2 * pid.kd, pid.kd])
-    ac = np.array([1.0, -1.0])
+    gc = pid.tf()
+    bc, ac = gc.num, gc.den
     p1 = np.convolve(ac, G.den)
     p2 = np.convolve(bc, G.num)
     out = np.zeros(max(p1.size, p2.size))
