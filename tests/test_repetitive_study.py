@@ -93,3 +93,19 @@ def test_hysteresis_eats_the_margin_and_the_inverse_restores_it():
     assert st.margin > 1.0 > st.margin_with_hysteresis
     # Small oscillations see only the plays' linear part g0 k < 1: more margin there.
     assert st.df_margins[0] > st.margin
+
+
+def test_repetitive_stage_is_a_full_stage(tmp_path):
+    """DESIGN: a stage has H, G, dt, seeded noise, an input range and trial(u);
+    it saves and loads like every model."""
+    import hystcomp
+
+    st = repetitive_stage(noise_rms=0.01, seed=3)
+    path = hystcomp.save(st, tmp_path / "stage.json")
+    back = hystcomp.load(path)
+    assert back == st and back.sensor_gain == st.sensor_gain
+    u = np.linspace(0, 1.5, 500)
+    a, b = back.trial(u), st.trial(u)
+    np.testing.assert_array_equal(a, b)  # same seed, same trial number: same noise
+    assert st.input_range == (-5.0, 5.0)
+    np.testing.assert_array_equal(st.simulate(u), st.plant.simulate(u))

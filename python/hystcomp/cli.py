@@ -201,11 +201,15 @@ def _plant_from_args(args):
     from ._linear import DiscreteTF
 
     if args.plant:
+        from ._linear import Cascade
+
         G = _load_model(args.plant)
-        if hasattr(G, "G"):
-            return G
-        if not isinstance(G, DiscreteTF):
-            raise CliError(f"--plant: expected a DiscreteTF or Cascade model file, got {G.kind}")
+        if hasattr(G, "plant"):  # a stage file: its cascade H + G
+            return G.plant
+        if not isinstance(G, DiscreteTF | Cascade):
+            raise CliError(
+                f"--plant: expected a DiscreteTF, Cascade or stage model file, got {G.kind}"
+            )
         return G
     if (args.num is None) != (args.den is None):
         raise CliError("--num/--den: give both the numerator and the denominator of G")

@@ -21,14 +21,16 @@ Every number and where it comes from (docs/repetitive.md says why):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from .._errors import ParameterError
 from .._linear import Cascade, DiscreteTF, as_dt
+from .._model import register
 from .._operators import PrandtlIshlinskii
 from .._validate import as_float, as_int
+from ._hysteretic import HystereticStage
 
 DT = 1e-4
 """Sample time of seed 002's loop (10 kHz, section IV-E)."""
@@ -61,24 +63,75 @@ def flexure(
     return DiscreteTF(num, den, dt)
 
 
-@dataclass(frozen=True)
-class RepetitiveStage:
-    """Seed 002's positioner as a cascade ``Cascade(H, G)`` (Fig. 2(a)).
+@register
+class RepetitiveStage(HystereticStage):
+    """Seed 002's positioner: the cascade ``Cascade(H, G)`` of Fig. 2(a) as a
+    :class:`HystereticStage` (so it also has ``trial(u)``, a seeded noise model,
+    an input range and the decaying-sinusoid initialisation, and saves and
+    loads as a model file).
 
-    ``H``: hysteresis (V -> model units), ``G``: linear dynamics (model units ->
-    um), ``sensor_gain`` (V/um) scales the paper's controller gains,
-    ``noise_rms`` (um) the sensor noise used by the studies when asked for.
+    ``H`` (= ``hysteresis``): V -> model units; ``G`` (= ``dynamics``): model
+    units -> um; ``sensor_gain`` (V/um) scales the paper's controller gains
+    (:meth:`paper_pid`); ``noise_rms`` (um) is the sensor noise of
+    :meth:`record` and :meth:`trial`. ``input_range`` is the amplifier's input
+    range (+-5 V; the paper's P-I model was identified within +-2 V).
     """
 
-    H: PrandtlIshlinskii = field(default_factory=seed002_hysteresis)
-    G: DiscreteTF = field(default_factory=flexure)
-    sensor_gain: float = 0.015
-    noise_rms: float = 0.0
-    units: str = "um"
+    kind = "RepetitiveStage"
+    _PARAMS = {**HystereticStage._PARAMS, "hysteresis": False, "dt": False, "sensor_gain": False}
+
+    def __init__(
+        self,
+        hysteresis=None,
+        dt: float = DT,
+        noise_rms: float = 0.0,
+        seed: int = 0,
+        input_range=(-5.0, 5.0),
+        initialization=None,
+        dynamics=None,
+        units: str = "um",
+        sensor_gain: float = 0.015,
+    ):
+        if hysteresis is None:
+            hysteresis = seed002_hysteresis()
+        if dynamics is None:
+            dynamics = flexure(dt=dt)
+        super().__init__(
+            hysteresis,
+            dt,
+            noise_rms=noise_rms,
+            seed=seed,
+            input_range=input_range,
+            initialization=initialization,
+            dynamics=dynamics,
+            units=units,
+        )
+        if not isinstance(self.dynamics, DiscreteTF):
+            raise ParameterError(
+                f"dynamics: expected a hystcomp.DiscreteTF, got {type(self.dynamics).__name__}"
+            )
+        self.sensor_gain = as_float("sensor_gain", sensor_gain)
+        if self.sensor_gain <= 0:
+            raise ParameterError(f"sensor_gain: expected a gain > 0 (V/um), got {sensor_gain}")
+
+    def params(self) -> dict[str, Any]:
+        return {**super().params(), "sensor_gain": self.sensor_gain}
+
+    def __repr__(self) -> str:
+        return (
+            f"RepetitiveStage(dt={self.dt}, sensor_gain={self.sensor_gain}, "
+            f"noise_rms={self.noise_rms}, seed={self.seed})"
+        )
 
     @property
-    def dt(self) -> float:
-        return self.G.dt
+    def H(self) -> PrandtlIshlinskii:
+        """The hysteresis operator."""
+        return self.hysteresis
+
+    @property
+    def G(self) -> DiscreteTF:
+        """The linear dynamics."""
+        return self.dynamics
 
     @property
     def plant(self) -> Cascade:
@@ -94,13 +147,15 @@ class RepetitiveStage:
         return PID(kp * s, ki * s, kd * s, self.dt)
 
     def simulate(self, u) -> np.ndarray:
-        """Open-loop output (um) for a voltage sequence, from rest."""
+        """Open-loop output (um) for a voltage sequence, from rest (H virgin,
+        G at rest) — the state a closed loop starts from."""
         return self.plant.simulate(u)
 
     def record(self, u, seed: int = 0, noise_rms: float | None = None) -> np.ndarray:
-        """A simulated measurement: open-loop output plus seeded sensor noise."""
+        """A simulated measurement: :meth:`simulate` plus white sensor noise
+        drawn from ``numpy.random.default_rng(seed)``."""
         y = self.simulate(u)
-        sd = self.noise_rms if noise_rms is None else noise_rms
+        sd = self.noise_rms if noise_rms is None else as_float("noise_rms", noise_rms)
         if sd > 0:
             y = y + np.random.default_rng(seed).normal(0.0, sd, y.size)
         return y
