@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ._errors import ParameterError, TrialError
+from ._metrics import percent_errors
 from ._model import Model, register
 from ._partition import monotone_partition
 from ._validate import as_1d, as_float, as_int
@@ -139,13 +140,6 @@ class IterativeResult:
             ax.legend()
         fig.tight_layout()
         return fig
-
-
-def _percent(e: np.ndarray, span: float) -> tuple[float, float]:
-    return (
-        float(np.max(np.abs(e)) / span * 100.0),
-        float(np.sqrt(np.mean(e * e)) / span * 100.0),
-    )
 
 
 def _check_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
@@ -277,7 +271,9 @@ class IterativeControl(Model):
         the plant to the same state (seed 000 uses a decaying sinusoid, see
         :func:`hystcomp.stages.decaying_sinusoid`), apply the input ``u`` at the
         sample times of ``v_d`` and return the measured output at the same
-        samples (same length). The plant is called exactly once per trial.
+        samples (same length). The plant is called exactly once per trial. A
+        :class:`~hystcomp.stages.HystereticStage` is reset first (its noise
+        restarts at trial 0), so the same arguments give the same numbers.
 
         ``iterations`` is the number of updates of eq. (3): without sections,
         ``iterations + 1`` trials ``u_0 .. u_iterations`` run (fewer when
@@ -333,6 +329,10 @@ class IterativeControl(Model):
         if callback is not None and not callable(callback):
             raise ParameterError(f"callback: expected a callable (k, u, v), got {callback!r}")
         measure, truth, mname = _resolve_plant(plant)
+        from .stages import HystereticStage
+
+        if isinstance(plant, HystereticStage):
+            plant.reset()  # trial noise from trial 0: a run is a pure function of its inputs
 
         reach = getattr(plant, "reachable", None)
         if reach is not None:
@@ -436,11 +436,11 @@ class IterativeControl(Model):
             vt = None
             if truth is not None:
                 vt = _check_output("plant.trial_true", truth(u.copy()), n, k, partial)
-            em, er = _percent(v_d - v, span)
+            em, er = percent_errors(v_d - v, span)
             rec_emax.append(em)
             rec_erms.append(er)
             if vt is not None:
-                tm, tr = _percent(v_d - vt, span)
+                tm, tr = percent_errors(v_d - vt, span)
                 rec_temax.append(tm)
                 rec_terms.append(tr)
             rec_sec.append(sec)
