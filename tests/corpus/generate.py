@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 import hystcomp
-from hystcomp.stages import HystereticStage, repetitive_stage
+from hystcomp.stages import HystereticStage, RepetitiveStage, repetitive_stage
 
 OUT = Path(__file__).parent / "model_files"
 
@@ -61,6 +61,9 @@ def seeds() -> dict[str, hystcomp.Model]:
             dynamics=hystcomp.DiscreteTF([0.0, 0.5], [1.0, -0.5], 2e-4),
         ),
         "ilc": hystcomp.IterativeControl(0.8, decay_from=20, input_range=(-5.0, 5.0)),
+        "stage_repetitive": RepetitiveStage(
+            noise_rms=0.001, seed=2, initialization=[0.0, 2.0, -2.0, 1.0, 0.0], sensor_gain=0.02
+        ),
     }
 
 
@@ -231,6 +234,12 @@ def hostile() -> dict[str, str | bytes]:
         "stage_units_number": json.dumps(
             _doc("HystereticStage", hysteresis=json.loads(play), dt=1, units=3)
         ),
+        "stage_repetitive_gain_string": json.dumps(
+            _doc("RepetitiveStage", initialization=[0.0], sensor_gain="0.015")
+        ),
+        "stage_repetitive_gain_nan": json.dumps(
+            _doc("RepetitiveStage", initialization=[0.0], sensor_gain=0.0)
+        ).replace("0.0}", "NaN}"),
         "ilc_rho_negative": json.dumps(_doc("IterativeControl", rho=-0.1)),
         "ilc_decay_zero": json.dumps(_doc("IterativeControl", rho=0.1, decay_from=0)),
         "ilc_range_reversed": json.dumps(_doc("IterativeControl", rho=0.1, input_range=[1, 0])),

@@ -110,7 +110,7 @@ fn corpus_replays_through_every_loader() {
             }
         }
     }
-    assert_eq!(valid, 16);
+    assert_eq!(valid, 17);
     assert!(
         accepted_hostile.is_empty(),
         "hostile files accepted: {accepted_hostile:?}"
