@@ -12,6 +12,17 @@ use hystcomp::prandtl_ishlinskii::PrandtlIshlinskiiRef;
 /// plays are refused with HYSTCOMP_RESULT_TOO_LARGE.
 pub const HYSTCOMP_PI_MAX_PLAYS: usize = 32;
 
+/// `TOO_LARGE` naming `name` when `n` plays do not fit a caller-allocated struct.
+fn check_plays(name: &'static str, n: usize) -> Result<(), Failure> {
+    if n > HYSTCOMP_PI_MAX_PLAYS {
+        return Err(Failure::too_large(
+            name,
+            "more plays than HYSTCOMP_PI_MAX_PLAYS (32)",
+        ));
+    }
+    Ok(())
+}
+
 /// Parameters of a Prandtl-Ishlinskii operator
 /// `v = offset + k f + sum_j weights[j] P_{thresholds[j]}[f]`, `f = g0 u + g1`.
 /// The exact inverse of a P-I operator and the inverse-play model are stored
@@ -92,12 +103,7 @@ impl hystcomp_pi_params {
         scalars: [f64; 4],
     ) -> Result<Self, Failure> {
         let n = thresholds.len();
-        if n > HYSTCOMP_PI_MAX_PLAYS {
-            return Err(Failure::too_large(
-                "thresholds",
-                "more plays than HYSTCOMP_PI_MAX_PLAYS (32)",
-            ));
-        }
+        check_plays("thresholds", n)?;
         let [k, g0, g1, offset] = scalars;
         let zeros = [0.0; HYSTCOMP_PI_MAX_PLAYS];
         let initial = initial.unwrap_or(&zeros[..n]);
@@ -125,12 +131,7 @@ impl hystcomp_pi_params {
     }
 
     pub(crate) fn validate(&self) -> Result<(), Failure> {
-        if self.n > HYSTCOMP_PI_MAX_PLAYS {
-            return Err(Failure::too_large(
-                "n",
-                "more plays than HYSTCOMP_PI_MAX_PLAYS (32)",
-            ));
-        }
+        check_plays("n", self.n)?;
         self.view().validate(&self.initial[..self.n])?;
         Ok(())
     }
@@ -143,12 +144,7 @@ impl hystcomp_pi_params {
         g0: f64,
         g1: f64,
     ) -> Result<Self, Failure> {
-        if weights.len() > HYSTCOMP_PI_MAX_PLAYS {
-            return Err(Failure::too_large(
-                "weights",
-                "more plays than HYSTCOMP_PI_MAX_PLAYS (32)",
-            ));
-        }
+        check_plays("weights", weights.len())?;
         let mut neg = [0.0; HYSTCOMP_PI_MAX_PLAYS];
         for (d, w) in neg.iter_mut().zip(weights) {
             *d = -w;
@@ -197,12 +193,7 @@ pub unsafe extern "C" fn hystcomp_pi_init(
 ) -> hystcomp_result {
     guard(|| {
         let out = by_mut(params, "params")?;
-        if n > HYSTCOMP_PI_MAX_PLAYS {
-            return Err(Failure::too_large(
-                "n",
-                "more plays than HYSTCOMP_PI_MAX_PLAYS (32)",
-            ));
-        }
+        check_plays("n", n)?;
         let t = slice(thresholds, n, "thresholds")?;
         let w = slice(weights, n, "weights")?;
         let i = if initial.is_null() {
@@ -235,12 +226,7 @@ pub unsafe extern "C" fn hystcomp_inverse_play_init(
 ) -> hystcomp_result {
     guard(|| {
         let out = by_mut(params, "params")?;
-        if n > HYSTCOMP_PI_MAX_PLAYS {
-            return Err(Failure::too_large(
-                "n",
-                "more plays than HYSTCOMP_PI_MAX_PLAYS (32)",
-            ));
-        }
+        check_plays("n", n)?;
         let t = slice(thresholds, n, "thresholds")?;
         let w = slice(weights, n, "weights")?;
         *out = hystcomp_pi_params::inverse_play(t, w, k, g0, g1)?;

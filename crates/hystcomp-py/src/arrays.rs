@@ -1,7 +1,7 @@
 //! Borrowing numpy arrays as slices. The Python side hands over contiguous
 //! float64 arrays (`np.ascontiguousarray`); anything else is refused here.
-use numpy::PyReadonlyArray1;
-use pyo3::PyResult;
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::prelude::*;
 
 use crate::errors::ParameterError;
 
@@ -16,4 +16,20 @@ pub fn slice<'a>(name: &str, a: &'a PyReadonlyArray1<'_, f64>) -> PyResult<&'a [
 /// core owns).
 pub fn to_vec(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
     slice(name, a).map(<[f64]>::to_vec)
+}
+
+/// A numpy float64 array returned to Python.
+pub type F64Array<'py> = Bound<'py, PyArray1<f64>>;
+
+/// Inputs at least this long run with the GIL released.
+pub const DETACH_LEN: usize = 4096;
+
+/// Run `f` with the GIL released when the work covers at least `DETACH_LEN`
+/// samples (below that, releasing costs more than it frees).
+pub fn maybe_detach<T: Send>(py: Python<'_>, n: usize, f: impl FnOnce() -> T + Send) -> T {
+    if n >= DETACH_LEN {
+        py.detach(f)
+    } else {
+        f()
+    }
 }

@@ -6,25 +6,12 @@ use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::pid::{Pid, PidState};
 use hystcomp::repetitive::{q_from_cutoff, RepetitiveControl};
 use hystcomp::{AnyOperator, Error};
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::slice;
+use crate::arrays::{maybe_detach, slice, F64Array};
 use crate::errors::IntoPy;
 use crate::operators::PyOperator;
-
-/// Inputs at least this long run with the GIL released.
-const DETACH_LEN: usize = 4096;
-
-type F64Array<'py> = Bound<'py, PyArray1<f64>>;
-
-fn maybe_detach<T: Send>(py: Python<'_>, n: usize, f: impl FnOnce() -> T + Send) -> T {
-    if n >= DETACH_LEN {
-        py.detach(f)
-    } else {
-        f()
-    }
-}
 
 /// A discrete transfer function in powers of z^-1 (scipy.signal convention).
 #[pyclass(frozen, module = "hystcomp._core", name = "DiscreteTF")]
@@ -91,8 +78,10 @@ impl PyPid {
     ) -> PyResult<F64Array<'py>> {
         let x = slice("e", &e)?;
         let mut u = vec![0.0; x.len()];
-        let mut s = PidState::default();
-        self.pid.step_block(&mut s, x, &mut u);
+        let pid = &self.pid;
+        maybe_detach(py, x.len(), || {
+            pid.step_block(&mut PidState::default(), x, &mut u)
+        });
         Ok(u.into_pyarray(py))
     }
 }

@@ -6,11 +6,8 @@ use hystcomp::{AnyOperator, InversePlay, Operator, Play, PrandtlIshlinskii};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{slice, to_vec};
+use crate::arrays::{maybe_detach, slice, to_vec};
 use crate::errors::{IntoPy, StateError};
-
-/// Inputs at least this long are simulated with the GIL released.
-const DETACH_LEN: usize = 4096;
 
 /// An operator of the core (immutable, shareable between threads and steppers).
 #[pyclass(frozen, module = "hystcomp._core", name = "Operator")]
@@ -32,11 +29,7 @@ fn run<'py>(
     input: &[f64],
 ) -> Bound<'py, PyArray1<f64>> {
     let mut out = vec![0.0; input.len()];
-    if input.len() >= DETACH_LEN {
-        py.detach(|| op.step_block(state, input, &mut out));
-    } else {
-        op.step_block(state, input, &mut out);
-    }
+    maybe_detach(py, input.len(), || op.step_block(state, input, &mut out));
     out.into_pyarray(py)
 }
 
