@@ -1,4 +1,4 @@
-"""Identification benchmark (issue 6): ``fit_pi`` on 100,000 samples. Targets:
+"""Identification benchmark: ``fit_pi`` on 100,000 samples. Targets:
 exponential form under 3 s, free form under 1 s.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/identify.py``. Prints a table:

@@ -1,4 +1,4 @@
-"""Iterative-control benchmark (issue 5): 100 iterations on a 10,000-sample
+"""Iterative-control benchmark: 100 iterations on a 10,000-sample
 trajectory on the built-in Preisach stage (L = 100), every trial's
 initialisation included. Target: under 0.5 s.
 

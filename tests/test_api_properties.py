@@ -1,4 +1,4 @@
-"""Property tests over every public constructor and simulate function (issue 9):
+"""Property tests over every public constructor and simulate function:
 random valid and invalid arguments give a result or a hystcomp error — never
 another exception, never a Rust panic (pyo3_runtime.PanicException), never a
 crash — and valid arguments give finite results of the right shape.

@@ -1,4 +1,4 @@
-"""Every file hystcomp writes goes through hystcomp._io.atomic_write (issue 9):
+"""Every file hystcomp writes goes through hystcomp._io.atomic_write:
 an interrupted write — an exception at any step, a full disk, Ctrl-C, a killed
 process — leaves the old file intact and (except for a kill) no temporary file.
 """

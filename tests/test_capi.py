@@ -101,7 +101,7 @@ def run(exe: Path, model: Path, v: np.ndarray, tmp_path: Path, via_stdin: bool =
 
 def seed_models():
     yield (
-        "seed002_n8",
+        "shan_leang_n8",
         hystcomp.PrandtlIshlinskii.exponential(
             n=8, rho=0.0919, lam=0.0211, delta=-6.2904, g0=0.7938, g1=0.0295
         ),

@@ -1,5 +1,5 @@
-"""The C model-file loader against the Python one on the same hostile inputs
-(issue 9), through the shared library with ctypes: the corpus and the fuzz
+"""The C model-file loader against the Python one on the same hostile inputs,
+through the shared library with ctypes: the corpus and the fuzz
 mutants of tests/test_model_files.py. The C loader must never be more lenient:
 whatever it loads, Python loads as the same kind; and it never crashes the
 process or reports a caught panic.

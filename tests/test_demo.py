@@ -40,7 +40,7 @@ def test_report_has_every_figure_and_table(report):
         assert re.search(rf"^\| {re.escape(c)} \|", md, flags=re.M), c
     for paper in ("3.54", "14.89", "0.46", "1.72", "0.68"):
         assert paper in md
-    # Seed 000's figures beside this run's; cascade validation rows; identification table.
+    # Leang & Devasia's figures beside this run's; cascade validation rows; identification table.
     assert "0.22" in md and "0.08" in md
     for scan in ("1 Hz triangle", "10 Hz triangle", "25 Hz triangle", "100 Hz sine"):
         assert scan in md

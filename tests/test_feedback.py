@@ -121,7 +121,7 @@ def test_zero_order_hold_discretisation():
 
 
 @pytest.mark.parametrize("kp,ki,kd", [(8.5, 1.0, 4.0), (1.0, 1.0, 4.0), (0.3, 0.02, -0.1)])
-def test_pid_equals_seed002_transfer_function(kp, ki, kd):
+def test_pid_equals_the_papers_transfer_function(kp, ki, kd):
     # Gc(z) = Kp + Ki z/(z-1) + Kd (z-1)/z built by python-control's algebra.
     z = control.tf([1.0, 0.0], [1.0], DT)
     gc = kp + ki * z / (z - 1) + kd * (z - 1) / z
@@ -198,7 +198,7 @@ def test_rc_alone_equals_its_block_diagram(period, m1, m2, k):
 
 
 def error_over_reference(G, pid, rc=None):
-    """E/R of seed 002 eq. (4) by polynomial algebra in z^-1, written here
+    """E/R of Shan & Leang eq. (4) by polynomial algebra in z^-1, written here
     independently of the package: G = Bg/Ag, Gc = Bc/Ac, F = Q z^m1 z^-N =
     a z^-L / (1 + b z^-1) with L = N - m1 + 1, P2 F = a z^-(L - m2)/(1 + b z^-1);
     E/R = (1 - F) S / (1 - F (1 - k P2 T))."""
@@ -258,7 +258,7 @@ def test_linear_loop_error_equals_eq4_random():
 
 
 def test_paper_rc_settings_learn_the_triangle():
-    # Seed 002's RC settings (m1 = 6, m2 = 0, 250 Hz cut-off, 10 kHz) on a 25 Hz
+    # Shan & Leang's RC settings (m1 = 6, m2 = 0, 250 Hz cut-off, 10 kHz) on a 25 Hz
     # triangle: the error is exactly eq. (4), and it converges.
     G = flexure()
     pid = hc.PID(0.3, 0.05, 0.0, DT)
@@ -300,7 +300,7 @@ def test_python_control_plant_and_unstable_pid_message():
     a = hc.simulate_loop(G, r, pid)
     b = hc.simulate_loop(G.to_control(), r, pid)
     np.testing.assert_allclose(b.e, a.e, atol=1e-12)
-    # Seed 002's Ziegler-Nichols gains on a lightly damped G: the PID loop itself
+    # Shan & Leang's Ziegler-Nichols gains on a lightly damped G: the PID loop itself
     # is unstable, and the error says so.
     with pytest.raises(hc.DivergenceError, match="UNSTABLE"):
         hc.simulate_loop(flexure(0.98, 0.05), triangle(400, 10), hc.PID(8.5, 1.0, 4.0, DT))

@@ -29,7 +29,7 @@ if not AYE.is_dir():  # worktrees sit beside main; the data beside them
     AYE = Path("/work/shared/data/aye2018")
 
 
-def seed002():
+def paper_pi():
     return PrandtlIshlinskii.exponential(n=8, k=1.0, **SEED002)
 
 
@@ -37,8 +37,8 @@ def triangle(t, f=1.0):
     return 2 / np.pi * np.arcsin(np.sin(2 * np.pi * f * t))
 
 
-def seed002_excitation(fs=1000):
-    """Seed 002 IV-B: 1 Hz triangle, 2 V for seven cycles, then decreasing to
+def paper_excitation(fs=1000):
+    """Shan & Leang IV-B: 1 Hz triangle, 2 V for seven cycles, then decreasing to
     zero over two cycles."""
     t = np.arange(0, 9, 1 / fs)
     amp = np.where(t < 7, 2.0, 2.0 * (9 - t) / 2)
@@ -66,9 +66,9 @@ def slow_pi_reference(H: PrandtlIshlinskii, u):
 # ------------------------------------------------------------------ P-I fits
 
 
-def test_exponential_fit_recovers_seed002_parameters():
-    H = seed002()
-    u = seed002_excitation()
+def test_exponential_fit_recovers_the_papers_parameters():
+    H = paper_pi()
+    u = paper_excitation()
     y = H.simulate(u)
     fit = fit_pi(u, y, n=8, offset=False, warmup=0, delay=0)
     assert isinstance(fit, Fit)
@@ -84,8 +84,8 @@ def test_exponential_fit_recovers_seed002_parameters():
 def test_exponential_fit_with_offset_and_negative_sign():
     """A sensor that reads 5 - 2 v: the sign goes into g0, the scale into f and
     the thresholds (k stays 1), the zero into the offset."""
-    H = seed002()
-    u = seed002_excitation()
+    H = paper_pi()
+    u = paper_excitation()
     y = 5.0 - 2.0 * H.simulate(u)
     fit = fit_pi(u, y, n=8, delay=0)
     p = fit.info["params"]
@@ -100,15 +100,15 @@ def test_exponential_fit_with_offset_and_negative_sign():
 
 
 def test_model_evaluation_matches_numpy_reference():
-    u = seed002_excitation(fs=200)
-    y = -3 * seed002().simulate(u) + 1
+    u = paper_excitation(fs=200)
+    y = -3 * paper_pi().simulate(u) + 1
     fit = fit_pi(u, y, form="free", delay=0)
     np.testing.assert_allclose(fit.model.simulate(u), slow_pi_reference(fit.model, u), atol=1e-12)
 
 
 def test_free_form_is_invertible_and_accurate():
-    u = seed002_excitation()
-    y = seed002().simulate(u)
+    u = paper_excitation()
+    y = paper_pi().simulate(u)
     fit = fit_pi(u, y, n=16, form="free", delay=0)
     assert (fit.model.weights >= 0).all()
     assert fit.model.k > 0
@@ -120,7 +120,7 @@ def test_free_form_is_invertible_and_accurate():
 def test_free_form_regression_columns_are_plays():
     """The free form is a linear fit on play outputs: data built from exactly
     those columns is fitted exactly."""
-    u = seed002_excitation(fs=200)
+    u = paper_excitation(fs=200)
     thr = np.array([0.1, 0.4, 0.9])
     w = np.array([0.2, 0.1, 0.3])
     f = u - 0.5 * (u.max() + u.min())
@@ -139,7 +139,7 @@ def test_noise_validation_error_below_half_percent(form, n):
     """0.1 % rms sensor noise, 1 Hz triangle at 1 kHz, last 30 % held out."""
     t = np.arange(0, 10, 1e-3)
     u = 1.0 + triangle(t)
-    y = noisy(seed002().simulate(u), 0.001, seed=3)
+    y = noisy(paper_pi().simulate(u), 0.001, seed=3)
     fit = fit_pi(u, y, n=n, form=form, validation=0.3)
     assert fit.val_e_max < 0.5
     assert fit.val_e_rms < 0.12
@@ -150,7 +150,7 @@ def test_noise_validation_error_below_half_percent(form, n):
 def test_mid_loop_start_and_two_sample_lag_fit_like_a_clean_record(form):
     t = np.arange(0, 10, 1e-3)
     u = triangle(t) * 1.5
-    y = 2.0 - seed002().simulate(u)  # decreasing sensor with an offset
+    y = 2.0 - paper_pi().simulate(u)  # decreasing sensor with an offset
     clean = fit_pi(u, noisy(y, 0.001, 5), form=form, n=12, validation=0.3)
     start = 1300  # a third of the way into the second cycle
     y_lag = np.concatenate([np.full(2, y[0]), y[:-2]])
@@ -168,7 +168,7 @@ def test_detrend_linear_estimates_drift():
     t = np.arange(0, 8, 1e-3)
     u = triangle(t)
     drift = 2e-5  # output units per sample
-    y = seed002().simulate(u) + drift * np.arange(u.size)
+    y = paper_pi().simulate(u) + drift * np.arange(u.size)
     plain = fit_pi(u, y, form="free", delay=0)
     fit = fit_pi(u, y, form="free", delay=0, detrend="linear")
     assert fit.drift == pytest.approx(drift, rel=0.02)
@@ -178,16 +178,16 @@ def test_detrend_linear_estimates_drift():
 
 
 def test_not_converged_is_reported():
-    u = seed002_excitation(fs=200)
-    y = seed002().simulate(u)
+    u = paper_excitation(fs=200)
+    y = paper_pi().simulate(u)
     fit = fit_pi(u, y, delay=0, max_nfev=2)
     assert not fit.success
     assert "NOT CONVERGED" in fit.summary()
 
 
 def test_fit_result_summary_and_pickle():
-    u = seed002_excitation(fs=200)
-    y = seed002().simulate(u)
+    u = paper_excitation(fs=200)
+    y = paper_pi().simulate(u)
     fit = fit_pi(u, y, form="free", delay=0, validation=0.25)
     text = str(fit)
     assert "validation" in text and f"{fit.val_e_rms:7.3f}" in text
@@ -202,8 +202,8 @@ def test_fit_plot_draws_loops_and_error(tmp_path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    u = seed002_excitation(fs=200)
-    y = seed002().simulate(u)
+    u = paper_excitation(fs=200)
+    y = paper_pi().simulate(u)
     fit = fit_pi(u, y, form="free", delay=0, validation=0.25)
     fig = fit.plot(dt=1 / 200, path=tmp_path / "fit.png")
     assert (tmp_path / "fit.png").stat().st_size > 1000
@@ -238,7 +238,7 @@ def test_errors_metric_definition():
 
 @pytest.fixture(scope="module")
 def stage_record():
-    """Seed 002's built-in stage (its P-I model, then an 800 Hz flexure with one
+    """Shan & Leang's built-in stage (its P-I model, then an 800 Hz flexure with one
     sample of computation delay, 10 kHz): 1 Hz triangle +-2 V for 6 s, sensor
     noise 0.1 % of range rms."""
     from hystcomp.stages import repetitive_stage
@@ -275,7 +275,7 @@ def test_builtin_stage_inverse_play(stage_record):
 
 
 def test_builtin_stage_cascade_identification(stage_record):
-    """Seed 002 Fig. 2(a): H from a slow triangle, then G by output error from
+    """Shan & Leang Fig. 2(a): H from a slow triangle, then G by output error from
     random steps passed through the fitted H; the cascade predicts a 100 Hz sine."""
     st, u, y, _ = stage_record
     H = fit_pi(u, y, validation=0.3).model
@@ -302,7 +302,7 @@ def test_builtin_stage_cascade_identification(stage_record):
 def test_inverse_play_fit_maps_output_to_input(form):
     t = np.arange(0, 8, 1e-3)
     u = 1.0 + triangle(t)
-    y = seed002().simulate(u)
+    y = paper_pi().simulate(u)
     fit = fit_inverse_play(u, y, form=form, validation=0.25)
     assert isinstance(fit.model, hystcomp.InversePlay)
     w = fit.warmup
@@ -365,7 +365,7 @@ def test_fit_preisach_noise_sign_offset_and_smoothing():
 
 @needs_preisach
 def test_fit_preisach_on_the_iterative_stage():
-    """Seed 000's built-in Preisach stage (L = 100, +-5 V, 55 um): a 20-level fit
+    """Leang & Devasia's built-in Preisach stage (L = 100, +-5 V, 55 um): a 20-level fit
     from a decaying sinusoid with 0.1 % noise predicts a two-tone input."""
     from hystcomp.stages import iterative_stage
 
@@ -618,7 +618,7 @@ def test_aye2018_recording_reads(aye_model):
 def test_aye2018_first_half_fit_second_half_validation(aye_model, form, rms_max, max_max):
     fit = fit_pi(aye_model.u, aye_model.y, n=8, form=form, validation=0.5)
     assert fit.success, fit.message
-    # issue 6: the free form must reach e_rms <= 1.2 % and e_max <= 3 % on validation
+    # the free form must reach e_rms <= 1.2 % and e_max <= 3 % on validation
     assert fit.val_e_rms <= rms_max
     assert fit.val_e_max <= max_max
     assert fit.e_rms < 0.8

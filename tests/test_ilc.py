@@ -1,4 +1,4 @@
-"""Iterative control (seed 000): the learning law, its rate, monotone
+"""Iterative control (Leang & Devasia): the learning law, its rate, monotone
 partitioning, the convergence bound, the plant contract and bad input."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The built-in Preisach stage of seed 000 and the iterative-control study on it."""
+"""The built-in Preisach stage of Leang & Devasia and the iterative-control study on it."""
 
 from __future__ import annotations
 

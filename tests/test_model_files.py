@@ -1,4 +1,4 @@
-"""Model files are untrusted input (issue 9): every malformed, truncated,
+"""Model files are untrusted input: every malformed, truncated,
 oversized or hostile file raises hystcomp.ModelFileError (a ValueError) and
 nothing else; valid files survive save/load unchanged.
 

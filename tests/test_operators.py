@@ -37,7 +37,7 @@ def test_exponential_form_follows_design_convention():
     r = 0.0919 * np.arange(1, 9)
     np.testing.assert_allclose(H.thresholds, r)
     np.testing.assert_allclose(H.weights, 0.0211 * np.exp(6.2904 * r) * 0.0919)
-    # DESIGN.md: with the quadrature factor rho, the paper's values give a loop
+    # docs/conventions.md: with the quadrature factor rho, the paper's values give a loop
     # about 14 % of range wide for the +-2 V excitation.
     a = np.linspace(0, 2, 401)
     cycle = np.concatenate([a, a[::-1][1:], -a[1:], -a[::-1][1:]])

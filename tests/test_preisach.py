@@ -1,4 +1,4 @@
-"""hystcomp.Preisach against a slow numpy relay grid written from seed 000 eq. (20)-(21)."""
+"""hystcomp.Preisach against a slow numpy relay grid written from Leang & Devasia eq. (20)-(21)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ except ImportError:  # older PyO3 exposes it only through raised instances
 
 
 def relay_ref(weights, u_min, u_max, u, positive=False, refine=1):
-    """The relay sum of DESIGN.md, vectorised over relays, one sample at a time.
+    """The relay sum of docs/preisach.md, vectorised over relays, one sample at a time.
 
     With ``refine = s > 1`` each cell is split into ``s x s`` sub-relays of weight
     ``w / s^2`` (diagonal cells: only the upper-left half, ``alpha >= beta``), the
@@ -327,7 +327,7 @@ def test_docs_example_runs():
 
 
 def test_inverse_as_feedforward_in_the_loop():
-    # seed 002 Fig. 2(b) with a Preisach stage: the numerical inverse placed
+    # Shan & Leang Fig. 2(b) with a Preisach stage: the numerical inverse placed
     # between the PID and the stage removes most of the hysteresis error
     H = Preisach.gaussian(30, -1.0, 1.0, 2.0, 12.0, initial="demagnetized")
     G = hystcomp.DiscreteTF([0, 0.5], [1, -0.5], 1e-4)

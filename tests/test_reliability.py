@@ -1,4 +1,4 @@
-"""The fast version of ``python -m hystcomp.reliability`` (issue 9): 10^6
+"""The fast version of ``python -m hystcomp.reliability``: 10^6
 samples per case in chunks of 10^5 through every operator, two round trips and
 the closed loop. The full 10^8 run and its numbers are in docs/reliability.md."""
 

@@ -1,4 +1,4 @@
-"""Seed 002's studies on the built-in stage, held to Table I."""
+"""Shan & Leang's studies on the built-in stage, held to Table I."""
 
 from __future__ import annotations
 
@@ -96,7 +96,7 @@ def test_hysteresis_eats_the_margin_and_the_inverse_restores_it():
 
 
 def test_repetitive_stage_is_a_full_stage(tmp_path):
-    """DESIGN: a stage has H, G, dt, seeded noise, an input range and trial(u);
+    """A stage has H, G, dt, seeded noise, an input range and trial(u);
     it saves and loads like every model."""
     import hystcomp
 

@@ -1,4 +1,4 @@
-"""Scale invariance (issue 9): the same model written in metres and volts, in
+"""Scale invariance: the same model written in metres and volts, in
 nanometres and millivolts, and at 1e3 V ranges gives the same results relative
 to its range — forward, inverse, Preisach and the closed loop — and the
 inverses stay accurate (1e-9 of range) at the ends of the range and at
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import hystcomp as hc
-from hystcomp.stages import repetitive_stage, seed002_hysteresis
+from hystcomp.stages import repetitive_stage, shan_leang_hysteresis
 
 # (name, input unit a, output unit b, base input range in V, base output scale)
 UNITS = [
@@ -68,8 +68,8 @@ def triangle_with_reversals(lo, hi, n=4001):
 
 @pytest.mark.parametrize(("name", "a", "b", "vrange"), UNITS, ids=[u[0] for u in UNITS])
 def test_prandtl_ishlinskii_and_inverse_scale(name, a, b, vrange):
-    H = seed002_hysteresis()
-    scale_in = vrange / 2.0  # seed 002's model is fitted over +-2 V
+    H = shan_leang_hysteresis()
+    scale_in = vrange / 2.0  # Shan & Leang's model is fitted over +-2 V
     # The 1e3 V case: the same model stretched to +-1e3 V (input and output).
     base = pi_scaled(H, scale_in, scale_in) if scale_in != 1 else H
     Hs = pi_scaled(base, a, b)
@@ -123,7 +123,7 @@ def test_preisach_and_inverse_scale(name, a, b, vrange, density):
 
 @pytest.mark.parametrize(("name", "a", "b", "vrange"), UNITS, ids=[u[0] for u in UNITS])
 def test_closed_loop_scale(name, a, b, vrange):
-    """PID + RC + H^-1 + H + G on seed 002's stage, with the actuator voltage in
+    """PID + RC + H^-1 + H + G on Shan & Leang's stage, with the actuator voltage in
     units ``a`` (and stretched to +-vrange) and the position in units ``b`` (um
     in the base case). With H^-1 in front of H the PID commands H's output, so
     its gains scale by 1/b; H's input scales by a; G's gain by b. The tracking

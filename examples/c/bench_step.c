@@ -212,7 +212,7 @@ int main(int argc, char **argv)
         return 2;
     }
 
-    /* Seed 002's forward P-I model: r_j = rho j, w_j = lam exp(-delta r_j) rho. */
+    /* Shan & Leang's forward P-I model: r_j = rho j, w_j = lam exp(-delta r_j) rho. */
     enum { N = 8 };
     const double rho = 0.0919, lam = 0.0211, delta = -6.2904, g0 = 0.7938, g1 = 0.0295;
     double thr[N], w[N];
@@ -257,7 +257,7 @@ int main(int argc, char **argv)
     report("discrete_tf_order2", tf, tf_step, tf_block, tf_reset, u, LEN, batches, batch);
     hystcomp_tf_free(tf);
 
-    /* A 10 Hz scan at 10 kHz: N = 1000, seed 002's m1 = 6. */
+    /* A 10 Hz scan at 10 kHz: N = 1000, Shan & Leang's m1 = 6. */
     hystcomp_rc *rc;
     check(hystcomp_rc_new(1000, 0.5, 1.0 - 0.85492, -0.85492, 6, 3, &rc), "rc");
     report("repetitive_n1000", rc, rc_step, rc_block, rc_reset, u, LEN, batches, batch);

@@ -1,4 +1,4 @@
-"""Feedback controllers of seed 002: the discrete PID and the plug-in repetitive
+"""Feedback controllers of Shan & Leang: the discrete PID and the plug-in repetitive
 controller (RC) with its low-pass ``Q(z) = a/(z + b)`` and phase leads.
 
 Per-sample computation runs in the Rust core; see docs/feedback.md for the
@@ -36,7 +36,7 @@ def _limit(v, side: int) -> float | None:
 
 @register
 class PID(Model):
-    """The discrete PID of seed 002 section IV-D,
+    """The discrete PID of Shan & Leang section IV-D,
 
     ``Gc(z) = kp + ki z/(z - 1) + kd (z - 1)/z``
 
@@ -107,7 +107,7 @@ def q_from_cutoff(cutoff_hz: float, dt: float) -> tuple[float, float]:
     ``|a| + |b| = 1`` and ``|Q| = 1/sqrt(2)`` (-3 dB) at ``cutoff_hz``.
 
     With ``b = -p``: ``p = (2 - c) - sqrt((2 - c)^2 - 1)``, ``c = cos(2 pi
-    cutoff_hz dt)``; needs ``0 < cutoff_hz < 1/(2 dt)``. Seed 002's 250 Hz at
+    cutoff_hz dt)``; needs ``0 < cutoff_hz < 1/(2 dt)``. Shan & Leang's 250 Hz at
     10 kHz gives ``(0.14508, -0.85492)``.
     """
     c = as_float("cutoff_hz", cutoff_hz)
@@ -121,13 +121,13 @@ def q_from_cutoff(cutoff_hz: float, dt: float) -> tuple[float, float]:
 
 @register
 class RepetitiveControl(Model):
-    """The plug-in repetitive controller of seed 002 Fig. 1(a).
+    """The plug-in repetitive controller of Shan & Leang Fig. 1(a).
 
     ``period`` is N (samples), ``q = (a, b)`` gives ``Q(z) = a/(z + b)`` with
     ``|a| + |b| <= 1``, ``m1`` is the lead ``z^m1`` inside the loop and ``m2`` the
     lead ``z^m2`` on the output. The signal generator is
 
-    ``A/E = Q z^m1 z^-N / (1 - Q z^m1 z^-N)``  (loop delay N - m1; DESIGN.md)
+    ``A/E = Q z^m1 z^-N / (1 - Q z^m1 z^-N)``  (loop delay N - m1; docs/conventions.md)
 
     and the RC adds ``k_rc z^m2 A`` to the error entering the feedback controller.
     Causality of the leads needs ``N >= m1 + m2 + 2``. ``dt`` (optional) is the

@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from ._report import Report
+from .stages import SHAN_LEANG_PI
 
 PAPER_ILC = {"e_max": 0.22, "e_rms": 0.08, "iterations": 70}
-"""Seed 000 section VI: after 70 iterations, e_max 0.22 %, e_rms 0.08 % of range."""
+"""Leang & Devasia section VI: after 70 iterations, e_max 0.22 %, e_rms 0.08 % of range."""
 
 
 class _Progress:
@@ -39,7 +40,7 @@ class _Progress:
 def decaying_triangle(
     dt: float, cycles: int = 7, decay: int = 2, amplitude: float = 2.0, frequency: float = 1.0
 ) -> np.ndarray:
-    """Seed 002 section IV-B's excitation: a 1 Hz triangle of 2 V amplitude for
+    """Shan & Leang section IV-B's excitation: a 1 Hz triangle of 2 V amplitude for
     seven cycles, then decreasing to zero over two cycles (starting at 0)."""
     n = int(round((cycles + decay) / (frequency * dt)))
     t = np.arange(n) * dt
@@ -58,7 +59,7 @@ def _plt():
 
 
 def _identify(report: Report, quick: bool, seed: int) -> dict:
-    """Identify H (P-I, seed 002 IV-B) and G from simulated recordings; validate
+    """Identify H (P-I, Shan & Leang IV-B) and G from simulated recordings; validate
     the cascade at 1, 10, 25 Hz triangles and a 100 Hz sine (Fig. 7)."""
     from . import identify
     from ._linear import Cascade
@@ -91,10 +92,10 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
     model = Cascade(H, G)
 
     p = fit_h.info.get("params", {})
-    paper = {"g0": 0.7938, "g1": 0.0295, "lam": 0.0211, "delta": -6.2904, "rho": 0.0919, "k": 1.0}
-    report.heading("1. Identification of the P-I model and the cascade (seed 002, IV-B)")
+    paper = {k: SHAN_LEANG_PI[k] for k in ("g0", "g1", "lam", "delta", "rho", "k")}
+    report.heading("1. Identification of the P-I model and the cascade (Shan & Leang, IV-B)")
     report.paragraph(
-        "A simulated recording of the repetitive-control stage (seed 002's P-I model, a chosen "
+        "A simulated recording of the repetitive-control stage (Shan & Leang's P-I model, a chosen "
         "800 Hz flexure, 0.005 um rms sensor noise) under the paper's excitation — a 1 Hz "
         "triangle of 2 V amplitude for seven cycles, then decreasing to zero over two — is "
         "fitted by nonlinear least squares (scipy.optimize.least_squares, k = 1 fixed as in "
@@ -103,7 +104,7 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
         "excitation through the fitted H."
     )
     report.table(
-        ["parameter", "this run", "seed 002"],
+        ["parameter", "this run", "Shan & Leang"],
         [[k, f"{float(p[k]):.4g}" if k in p else "", f"{v:.4g}"] for k, v in paper.items()],
         caption="Fitted exponential P-I parameters beside the paper's",
     )
@@ -120,13 +121,13 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
     ax[1].set(xlabel="input (V)", ylabel="displacement (um)", title="hysteresis loops")
     ax[1].legend()
     report.figure(
-        fig, "fig6_hysteresis_loops", "Recorded vs P-I model hysteresis (seed 002 Fig. 6)"
+        fig, "fig6_hysteresis_loops", "Recorded vs P-I model hysteresis (Shan & Leang Fig. 6)"
     )
 
     # Fig. 7: cascade validation.
     rows, curves = [], []
     cases = [("triangle", 1.0), ("triangle", 10.0), ("triangle", 25.0), ("sine", 100.0)]
-    amp_v = 1.6  # about +-4 um, seed 002's validation range
+    amp_v = 1.6  # about +-4 um, Shan & Leang's validation range
     for shape, f in cases:
         periods = 2 if f < 5 else 5
         if shape == "triangle":
@@ -147,7 +148,7 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
         )
         curves.append((f"{f:g} Hz {shape}", np.arange(u.size) * dt, y, ym))
     report.table(
-        ["scan", "e_max (% of range, last period)", "seed 002 Fig. 7"],
+        ["scan", "e_max (% of range, last period)", "Shan & Leang Fig. 7"],
         rows,
         caption="Cascade model H + G against the (simulated) measurement",
     )
@@ -164,7 +165,8 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
     report.figure(
         fig,
         "fig7_cascade_validation",
-        "Cascade model validation at 1, 10, 25 Hz triangles and a 100 Hz sine (seed 002 Fig. 7)",
+        "Cascade model validation at 1, 10, 25 Hz triangles and a 100 Hz sine "
+        "(Shan & Leang Fig. 7)",
     )
 
     # Fig. 8: the inverse and the compensated loop.
@@ -190,7 +192,7 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
     report.figure(
         fig,
         "fig8_inverse_compensation",
-        "The exact inverse of the fitted P-I model and the compensated loop (seed 002 Fig. 8)",
+        "The exact inverse of the fitted P-I model and the compensated loop (Shan & Leang Fig. 8)",
     )
     comp = stage_h.simulate(Hinv.simulate(u_slow))
     lin_err = 100 * np.abs(comp - u_slow).max() / np.ptp(u_slow)
@@ -209,7 +211,7 @@ def _repetitive(report: Report, quick: bool) -> dict:
 
     plt = _plt()
     tab = studies.repetitive(duration=1.5 if quick else 3.0)
-    report.heading("2. Repetitive control with the P-I inverse (seed 002, Table I)")
+    report.heading("2. Repetitive control with the P-I inverse (Shan & Leang, Table I)")
     report.paragraph(
         "PID (the paper's gains on the stage's sensor), plug-in RC (k_rc = 1.5, m1 = 6, "
         "m2 = 0, Q cut-off 250 Hz) and the exact P-I inverse H^-1, tracking 8 um triangles "
@@ -226,14 +228,14 @@ def _repetitive(report: Report, quick: bool) -> dict:
     hdr = ["controller"]
     for f in (5, 10, 25):
         hdr += [f"{f} Hz e_max", "paper", f"{f} Hz e_rms", "paper"]
-    report.table(hdr, rows, caption="Table I: this run beside seed 002")
+    report.table(hdr, rows, caption="Table I: this run beside Shan & Leang")
     conv = [[c, tab.row(c, 25)["converge_s"]] for c in ("PID+RC", "PID+RC+H^-1")]
     conv[0].append(0.35)
     conv[1].append(0.2)
     report.table(
-        ["controller at 25 Hz", "convergence (s)", "seed 002"],
+        ["controller at 25 Hz", "convergence (s)", "Shan & Leang"],
         conv,
-        caption="Convergence of the tracking error (seed 002 Fig. 11(c))",
+        caption="Convergence of the tracking error (Shan & Leang Fig. 11(c))",
     )
     v = tab.stability[25]
     report.paragraph(
@@ -256,10 +258,10 @@ def _repetitive(report: Report, quick: bool) -> dict:
     report.figure(
         fig,
         "fig11_tracking_error_25hz",
-        "Tracking error at 25 Hz for the four controllers (seed 002 Fig. 11)",
+        "Tracking error at 25 Hz for the four controllers (Shan & Leang Fig. 11)",
     )
     st = studies.stability(duration=0.6 if quick else 1.0)
-    report.heading("3. Hysteresis and the PID's margin (seed 002, Fig. 10)", level=3)
+    report.heading("3. Hysteresis and the PID's margin (Shan & Leang, Fig. 10)", level=3)
     rows = [
         [k, "yes" if c["diverged"] else "no", c["first"], c["last"]] for k, c in st.cases.items()
     ]
@@ -285,7 +287,7 @@ def _repetitive(report: Report, quick: bool) -> dict:
     report.figure(
         fig,
         "fig10_stability",
-        "Low-margin PID with and without hysteresis and with H^-1 (seed 002 Fig. 10)",
+        "Low-margin PID with and without hysteresis and with H^-1 (Shan & Leang Fig. 10)",
     )
     return {"table": tab, "stability": st}
 
@@ -301,9 +303,9 @@ def _iterative(report: Report, quick: bool) -> dict:
         paper_gain=not quick,
         decay_from=None if quick else 10,
     )
-    report.heading("4. Iterative control of hysteresis (seed 000, section VI)")
+    report.heading("4. Iterative control of hysteresis (Leang & Devasia, section VI)")
     report.paragraph(
-        "Seed 000's iterative control u_{k+1} = u_k + rho (v_d - v_k) on the built-in "
+        "Leang & Devasia's iterative control u_{k+1} = u_k + rho (v_d - v_k) on the built-in "
         "Preisach stage (about 50 um range, about 12 % hysteresis, 0.08 % rms sensor "
         "noise), each trial initialised by the decaying sinusoid; a 25 um ramp and a 0.5 Hz "
         "sinusoid, from u_0 = 0 and from a model-based start (the inverse of a Preisach "
@@ -339,7 +341,7 @@ def _iterative(report: Report, quick: bool) -> dict:
             "paper e_rms",
         ],
         rows,
-        caption=f"Errors after {k} iterations (% of range); seed 000: 0.22 % and 0.08 % "
+        caption=f"Errors after {k} iterations (% of range); Leang & Devasia: 0.22 % and 0.08 % "
         "after 70 iterations",
     )
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
@@ -353,7 +355,7 @@ def _iterative(report: Report, quick: bool) -> dict:
     axs[1].set(xlabel="iteration", ylabel="e_rms (% of range)", title="(d) e_rms")
     axs[0].legend(fontsize=7)
     report.figure(
-        fig, "fig7cd_ilc_errors", "Tracking error against iteration (seed 000 Fig. 7(c)-(d))"
+        fig, "fig7cd_ilc_errors", "Tracking error against iteration (Leang & Devasia Fig. 7(c)-(d))"
     )
     sine = next(r for r in study.runs if r["trajectory"] == "sine")
     fig, ax = plt.subplots(figsize=(5, 4))
@@ -364,12 +366,14 @@ def _iterative(report: Report, quick: bool) -> dict:
         title="v_d against the learned input",
     )
     report.figure(
-        fig, "fig8b_learned_input", "Desired output against the learned input (seed 000 Fig. 8(b))"
+        fig,
+        "fig8b_learned_input",
+        "Desired output against the learned input (Leang & Devasia Fig. 8(b))",
     )
     if study.hysteresis_percent is not None:
         report.paragraph(
             f"Hysteresis in v_d against the learned input: {study.hysteresis_percent:.2f} % of "
-            "range (seed 000: 12.26 %)."
+            "range (Leang & Devasia: 12.26 %)."
         )
     return {"study": study}
 
@@ -383,8 +387,8 @@ def run_demo(out="hystcomp-demo", quick: bool = False, quiet: bool = False, seed
     report = Report(f"hystcomp {__version__} demo: hysteresis compensation of piezo stages", out)
     report.paragraph(
         "Both papers' studies, end to end, on hystcomp's built-in simulated stages: "
-        "Shan & Leang, repetitive control with a Prandtl-Ishlinskii inverse (seed 002), and "
-        "Leang & Devasia, iterative feedforward compensation of hysteresis (seed 000). "
+        "Shan & Leang, repetitive control with a Prandtl-Ishlinskii inverse (Shan & Leang), and "
+        "Leang & Devasia, iterative feedforward compensation of hysteresis (Leang & Devasia). "
         + ("Quick mode: shorter runs and fewer iterations." if quick else "")
     )
     results = {}
@@ -392,7 +396,7 @@ def run_demo(out="hystcomp-demo", quick: bool = False, quiet: bool = False, seed
     results["identify"] = _identify(report, quick, seed)
     prog("Table I and Fig. 10 studies (repetitive control)")
     results["repetitive"] = _repetitive(report, quick)
-    prog("seed 000's iterative-control study")
+    prog("Leang & Devasia's iterative-control study")
     results["iterative"] = _iterative(report, quick)
     prog("writing the report")
     report.paragraph(

@@ -1,4 +1,4 @@
-"""The iterative control algorithm of seed 000: ``u_{k+1} = u_k + rho (v_d - v_k)``.
+"""The iterative control algorithm of Leang & Devasia: ``u_{k+1} = u_k + rho (v_d - v_k)``.
 
 See docs/iterative.md for the equations, the plant contract (simulated stages
 and real hardware) and the conventions chosen.
@@ -108,7 +108,7 @@ class IterativeResult:
         }
 
     def plot(self, fig=None):
-        """Seed 000 Fig. 7: output and input against time, ``e_max`` and ``e_rms``
+        """Leang & Devasia Fig. 7: output and input against time, ``e_max`` and ``e_rms``
         against the trial number (log scale). Returns the matplotlib figure."""
         import matplotlib.pyplot as plt
 
@@ -191,7 +191,7 @@ def _use_progress(progress) -> bool:
 
 @register
 class IterativeControl(Model):
-    """Seed 000's iterative control algorithm (ICA), eq. (3):
+    """Leang & Devasia's iterative control algorithm (ICA), eq. (3):
 
     ``u_{k+1}(t) = u_k(t) + rho_k (v_d(t) - v_k(t))``
 
@@ -268,7 +268,7 @@ class IterativeControl(Model):
         optionally ``trial_true(u) -> v_true``, ``input_range``, ``reachable``,
         ``rho_max`` and ``dt``; see :mod:`hystcomp.stages`) or a plain callable
         ``u -> v`` that runs one trial on hardware. Each call must initialise
-        the plant to the same state (seed 000 uses a decaying sinusoid, see
+        the plant to the same state (Leang & Devasia uses a decaying sinusoid, see
         :func:`hystcomp.stages.decaying_sinusoid`), apply the input ``u`` at the
         sample times of ``v_d`` and return the measured output at the same
         samples (same length). The plant is called exactly once per trial. A
@@ -278,7 +278,7 @@ class IterativeControl(Model):
         ``iterations`` is the number of updates of eq. (3): without sections,
         ``iterations + 1`` trials ``u_0 .. u_iterations`` run (fewer when
         ``tol`` or ``callback`` stops the run). ``u0`` is the first input (zeros
-        by default: seed 000 starts at ``u_0 = u(t_0) = 0``).
+        by default: Leang & Devasia starts at ``u_0 = u(t_0) = 0``).
 
         ``sections="auto"`` applies Proposition 2: ``v_d`` is cut at its
         extrema (:func:`~hystcomp.monotone_partition`; or pass the cut indices)

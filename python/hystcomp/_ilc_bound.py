@@ -1,5 +1,5 @@
 """Convergence bound and iteration count of the iterative control algorithm
-(seed 000 eqs. (6), (18), (31), (39)-(42))."""
+(Leang & Devasia eqs. (6), (18), (31), (39)-(42))."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from ._validate import as_float, as_int
 
 @dataclass(frozen=True)
 class IlcBound:
-    """What seed 000's analysis guarantees for one set of constants.
+    """What Leang & Devasia's analysis guarantees for one set of constants.
 
     Attributes
     ----------
@@ -75,7 +75,7 @@ def ilc_bound(
     sections: int = 1,
     model=None,
 ) -> IlcBound:
-    """Seed 000's convergence constants and iteration count for the ICA, eq. (3).
+    """Leang & Devasia's convergence constants and iteration count for the ICA, eq. (3).
 
     Parameters (units: input ``u`` in volts, output ``v`` in, say, um)
 

@@ -268,7 +268,7 @@ def as_discrete(name: str, plant) -> DiscreteTF:
 
 @register
 class Cascade(Model):
-    """The cascade model of seed 002 Fig. 2(a): a rate-independent hysteresis
+    """The cascade model of Shan & Leang Fig. 2(a): a rate-independent hysteresis
     operator ``H`` followed by linear dynamics ``G``: ``y = G[H[u]]``."""
 
     kind = "Cascade"

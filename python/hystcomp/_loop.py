@@ -1,4 +1,4 @@
-"""The closed loop of seed 002 Fig. 2(b): ``simulate_loop`` and its result.
+"""The closed loop of Shan & Leang Fig. 2(b): ``simulate_loop`` and its result.
 
 ``r -> e = r - (y + noise) -> e + RC(e) -> PID -> u_c -> feedforward -> u ->
 [H] -> G -> y``, sample by sample in the Rust core. See docs/feedback.md.
@@ -180,7 +180,7 @@ def simulate_loop(
     period: int | None = None,
     divergence_bound: float | None = None,
 ) -> LoopResult:
-    """Simulate the feedback loop of seed 002 Fig. 2(b) from rest.
+    """Simulate the feedback loop of Shan & Leang Fig. 2(b) from rest.
 
     ``plant``: a strictly proper :class:`DiscreteTF` (or discrete python-control
     system) or a :class:`Cascade` ``(H, G)``. ``pid``: :class:`PID`; ``rc``:

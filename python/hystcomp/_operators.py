@@ -105,7 +105,7 @@ class RateIndependentOperator(Model):
 
 @register
 class Play(RateIndependentOperator):
-    """The play (backlash) operator of seed 002 eq. (8)-(9):
+    """The play (backlash) operator of Shan & Leang eq. (8)-(9):
     ``y_k = max(u_k - r, min(u_k + r, y_{k-1}))`` with ``y_{-1} = initial``.
 
     python-control's ``friction_backlash_nonlinearity(2 r)`` is the same operator.
@@ -178,7 +178,7 @@ def _exponential(n, rho, lam, delta):
 
 @register
 class PrandtlIshlinskii(RateIndependentOperator):
-    """The Prandtl-Ishlinskii operator (seed 002 eq. (10), discrete form)
+    """The Prandtl-Ishlinskii operator (Shan & Leang eq. (10), discrete form)
 
     ``v = offset + k f + sum_j weights[j] * P_{thresholds[j]}[f]``, ``f = g0 u + g1``,
 
@@ -233,7 +233,7 @@ class PrandtlIshlinskii(RateIndependentOperator):
         g1: float = 0.0,
         offset: float = 0.0,
     ) -> PrandtlIshlinskii:
-        """Seed 002's form: ``r_j = rho j`` (j = 1..n), ``w_j = lam exp(-delta r_j) rho``.
+        """Shan & Leang's form: ``r_j = rho j`` (j = 1..n), ``w_j = lam exp(-delta r_j) rho``.
 
         The factor ``rho`` is the quadrature step of the integral in eq. (10).
         """
@@ -291,7 +291,7 @@ class PrandtlIshlinskii(RateIndependentOperator):
 
 @register
 class InversePlay(RateIndependentOperator):
-    """The inverse-play model of seed 002 eq. (11)-(12):
+    """The inverse-play model of Shan & Leang eq. (11)-(12):
 
     ``u = k h + sum_j weights[j] * Pinv_{thresholds[j]}[h]``, ``h = g0 v + g1``,
     with ``Pinv_r`` the play driven by ``-h`` (each starting at zero).
@@ -327,7 +327,7 @@ class InversePlay(RateIndependentOperator):
         g0: float = 1.0,
         g1: float = 0.0,
     ) -> InversePlay:
-        """Seed 002 section IV-C's form, thresholds and weights as in
+        """Shan & Leang section IV-C's form, thresholds and weights as in
         :meth:`PrandtlIshlinskii.exponential`."""
         r, w = _exponential(n, rho, lam, delta)
         return cls(r, w, k=k, g0=g0, g1=g1)

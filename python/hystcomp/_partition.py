@@ -1,4 +1,4 @@
-"""Monotonicity partition of a sampled trajectory (seed 000, section V, Fig. 6)."""
+"""Monotonicity partition of a sampled trajectory (Leang & Devasia, section V, Fig. 6)."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from ._validate import as_1d, as_float
 
 
 def monotone_partition(v, tol: float = 0.0) -> np.ndarray:
-    """Cut points of the monotonicity partition of ``v`` (seed 000 Fig. 6).
+    """Cut points of the monotonicity partition of ``v`` (Leang & Devasia Fig. 6).
 
     Returns the sample indices ``[0, c_1, ..., c_{N-1}, len(v) - 1]`` such that
     ``v`` is monotone on every closed section ``v[c_i : c_{i+1} + 1]``; the

@@ -1,4 +1,4 @@
-"""The Preisach model of seed 000 and its numerical inverse.
+"""The Preisach model of Leang & Devasia and its numerical inverse.
 
 Every per-sample computation runs in the Rust core (memory-curve simulation
 with exact Everett tables); these classes validate the parameters, convert the
@@ -82,7 +82,7 @@ class PreisachStepper(Stepper):
 
 @register
 class Preisach(RateIndependentOperator):
-    """The Preisach model of seed 000 eq. (20)-(21) on an ``L x L`` weight grid.
+    """The Preisach model of Leang & Devasia eq. (20)-(21) on an ``L x L`` weight grid.
 
     ``weights[i, j]`` (``i >= j``; zeros above the diagonal) is the weight of the
     relay with ``alpha_i = u_min + (i + 0.5) d`` and ``beta_j = u_min + (j + 0.5) d``,
@@ -96,7 +96,7 @@ class Preisach(RateIndependentOperator):
     extrema with wiping out) and exact Everett tables: O(1) per sample.
 
     ``initial`` is ``"negative"`` or ``"positive"`` saturation, ``"demagnetized"``
-    (the state a sinusoid decaying from the full range to zero leaves, seed 000
+    (the state a sinusoid decaying from the full range to zero leaves, Leang & Devasia
     section VI: ``max(L, 16)`` cycles, centred on the middle of the range) or a
     state vector recorded from a stepper of the same model.
 
@@ -230,7 +230,7 @@ class Preisach(RateIndependentOperator):
     @property
     def mu_min(self) -> float:
         """Smallest density over the Preisach plane (per unit area: ``w / d^2`` off
-        the diagonal, ``2 w / d^2`` on it): seed 000 Assumption 2."""
+        the diagonal, ``2 w / d^2`` on it): Leang & Devasia Assumption 2."""
         return self._mu_min
 
     @property
@@ -335,7 +335,7 @@ class PreisachInverse(RateIndependentOperator):
     """The numerical inverse of a :class:`Preisach` model.
 
     Numerical, not analytic: for each desired output the core finds the input on
-    the branch from the current state (the output is monotone along it, seed 000
+    the branch from the current state (the output is monotone along it, Leang & Devasia
     Property 2) by bisection over the stack of extrema and the grid, then solves
     the quadratic of the "cell" density in closed form, and advances the forward
     state with that input, so ``H[H^-1[v]] = v`` along a whole trajectory (to

@@ -1,4 +1,4 @@
-"""Stability of the plug-in repetitive controller, seed 002 Theorem 1 and the
+"""Stability of the plug-in repetitive controller, Shan & Leang Theorem 1 and the
 small-gain condition of its proof (eq. (5)), on a dense frequency grid.
 
 With ``T = Gc G / (1 + Gc G)`` (the loop without RC) and ``c(w) = e^{j m2 w Ts}
@@ -27,7 +27,7 @@ from ._validate import as_int
 
 @dataclass(frozen=True)
 class RcStability:
-    """The verdict of :func:`rc_stability` (fields as DESIGN.md names them).
+    """The verdict of :func:`rc_stability` (fields as docs/feedback.md names them).
 
     ``k_rc_max``: the largest gain for which eq. (5) holds with ``|Q|`` kept
     (``inf`` when no frequency binds). ``k_rc_max_theorem1``: eq. (2), ``|Q|``
@@ -86,7 +86,7 @@ def closed_loop_polynomial(G: DiscreteTF, pid) -> np.ndarray:
 
 
 def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
-    """Check a plug-in RC design against seed 002's stability conditions.
+    """Check a plug-in RC design against Shan & Leang's stability conditions.
 
     ``plant`` is the linear model G (a :class:`DiscreteTF`, a discrete
     python-control system, or a :class:`Cascade`, whose ``G`` is used: the

@@ -13,7 +13,7 @@ Prints two tables, all measured in the same run on the same input:
    sum of them) — given as ratios (hystcomp / alternative, so 100x means
    hystcomp is 100 times faster). The Preisach rows (L = 50, 100, 400, 1000)
    compare with the naive relay grid (numpy vectorised over the relays, and
-   numba), the closed-loop rows (PID + G; PID + RC + H^-1 + (H, G) on seed 002's
+   numba), the closed-loop rows (PID + G; PID + RC + H^-1 + (H, G) on Shan & Leang's
    built-in stage) with the same loop in pure Python and, for the linear loop,
    python-control's ``forced_response``. Slow alternatives run on a shorter
    input; every alternative's output is checked against hystcomp's (a
@@ -49,9 +49,10 @@ from pathlib import Path
 import numpy as np
 
 import hystcomp
+from hystcomp.stages import SHAN_LEANG_PI
 
-SEED_PI = dict(n=8, rho=0.0919, lam=0.0211, delta=-6.2904, g0=0.7938, g1=0.0295)
-"""Seed 002's forward P-I model (n = 8), the model of every P-I row."""
+SEED_PI = SHAN_LEANG_PI
+"""Shan & Leang's forward P-I model (n = 8), the model of every P-I row."""
 
 
 def _input(n: int) -> np.ndarray:
@@ -318,7 +319,7 @@ def cases(n: int, short: int) -> list[Case]:
 
 
 PREISACH = dict(u_min=-2.5, u_max=2.5, output_range=50.0, hysteresis_percent=12.0)
-"""The Preisach rows' models: Gaussian grids of 12 % hysteresis (seed 000's stage)."""
+"""The Preisach rows' models: Gaussian grids of 12 % hysteresis (Leang & Devasia's stage)."""
 
 PREISACH_LEVELS = (50, 100, 400, 1000)
 
@@ -421,7 +422,7 @@ def _loop_cases(n, short, control_ok) -> list[Case]:
     G, H = stage.G, stage.H
     Hinv = H.inverse()
     dt = G.dt
-    # A 10 Hz triangle of +-5 um at 10 kHz, and seed 002's RC for it.
+    # A 10 Hz triangle of +-5 um at 10 kHz, and Shan & Leang's RC for it.
     t = np.arange(n) * dt
     r = 5.0 * (2.0 * np.abs(2.0 * ((t * 10.0) % 1.0) - 1.0) - 1.0)
     rc = hystcomp.RepetitiveControl.with_cutoff(1000, 1.5, 250.0, dt, m1=6, m2=0)

@@ -75,11 +75,9 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_example(args) -> int:
-    from ._operators import PrandtlIshlinskii
+    from .stages import shan_leang_hysteresis
 
-    H = PrandtlIshlinskii.exponential(
-        n=8, rho=0.0919, lam=0.0211, delta=-6.2904, k=1.0, g0=0.7938, g1=0.0295
-    )
+    H = shan_leang_hysteresis()
     a = args.amplitude
     ramp = np.linspace(0.0, a, 501)
     cycle = np.concatenate([ramp, ramp[::-1][1:], -ramp[1:], -ramp[::-1][1:]])
@@ -94,7 +92,7 @@ def _cmd_example(args) -> int:
     _emit(
         args,
         {"range": float(span), "loop_width_percent": float(width), "inverse_error": err},
-        f"hystcomp {__version__}: seed 002 P-I model, n = {H.n} plays, triangle +-{a:g} V\n"
+        f"hystcomp {__version__}: Shan & Leang P-I model, n = {H.n} plays, triangle +-{a:g} V\n"
         f"  output {v.min():+.4f} .. {v.max():+.4f} (range {span:.4f})\n"
         f"  loop width at equal input: {width:.2f} % of range\n"
         f"  exact inverse: max |H^-1[H[u]] - u| = {err:.2e} V",
@@ -357,7 +355,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="hystcomp-demo", help="report folder (default hystcomp-demo)")
     c.add_argument("--quick", action="store_true", help="shorter runs (under 15 s)")
 
-    c = cmd("example", _cmd_example, "seed 002's P-I model and its exact inverse")
+    c = cmd("example", _cmd_example, "Shan & Leang's P-I model and its exact inverse")
     c.add_argument("--amplitude", type=float, default=2.0, help="triangle amplitude in V")
 
     c = cmd("simulate", _cmd_simulate, "run a saved model over an input signal; CSV out")
@@ -376,7 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
     c.add_argument("--output", "-o", help="CSV file for reference, u, predicted output")
 
-    c = cmd("ilc", _cmd_ilc, "iterative control (seed 000) on the built-in stage or a model")
+    c = cmd("ilc", _cmd_ilc, "iterative control (Leang & Devasia) on the built-in stage or a model")
     c.add_argument("--model", help="hysteresis model or stage file (default: built-in stage)")
     c.add_argument("--trajectory", default="ramp", help="ramp, sine, or a CSV/text file")
     c.add_argument("--column", type=_int_or_name, default=0, help="column of the trajectory file")
@@ -415,7 +413,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--model",
         choices=["pi", "pi-free", "inverse-play", "preisach", "dynamics"],
         default="pi",
-        help="model class (pi: seed 002's exponential P-I)",
+        help="model class (pi: Shan & Leang's exponential P-I)",
     )
     c.add_argument(
         "--columns",

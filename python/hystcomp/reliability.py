@@ -1,4 +1,4 @@
-"""Long runs (issue 9): push many samples through every operator and through the
+"""Long runs: push many samples through every operator and through the
 closed loop in chunks, and check that memory stays flat and that the chunked
 steppers agree with one direct ``simulate``.
 
@@ -8,11 +8,11 @@ with 1 if any case fails its checks. ``--samples``, ``--chunk`` and ``--check``
 change the lengths, ``--no-file`` skips the hostile-file case, ``--json PATH``
 also writes the rows (atomically). docs/reliability.md records what it printed.
 
-The cases: play, seed 002's P-I model, its exact inverse, an inverse-play
+The cases: play, Shan & Leang's P-I model, its exact inverse, an inverse-play
 model, a 50-level Preisach model forward and inverse, the same Preisach model
 under nested bursts (the input that fills its memory; 10^7 samples), the round
 trips P-I -> inverse and Preisach inverse -> forward, the loop PID + RC + H^-1 +
-H + G on seed 002's stage (through :class:`hystcomp.LoopStepper`), and the
+H + G on Shan & Leang's stage (through :class:`hystcomp.LoopStepper`), and the
 memory needed to refuse a hostile 64 MiB model file. For each:
 
 - the input is generated chunk by chunk from ``(seed, chunk index)``: a slow
@@ -254,7 +254,7 @@ def soak_round_trip(name, first, second, gen, samples, chunk, span, tol) -> Row:
 
 
 def soak_loop(samples, chunk, check) -> Row:
-    """PID + RC + H^-1 + H + G on seed 002's stage: a 25 Hz triangle of +-4 um
+    """PID + RC + H^-1 + H + G on Shan & Leang's stage: a 25 Hz triangle of +-4 um
     with 1 nm rms sensor noise, run through a LoopStepper chunk by chunk."""
     from ._controllers import RepetitiveControl
     from ._loop import LoopStepper, simulate_loop
@@ -373,9 +373,9 @@ def soak_file_limits() -> Row:
 def cases(samples: int, chunk: int, check: int) -> list[Row]:
     from ._operators import InversePlay, Play
     from ._preisach import Preisach
-    from .stages import seed002_hysteresis
+    from .stages import shan_leang_hysteresis
 
-    H = seed002_hysteresis()
+    H = shan_leang_hysteresis()
     Hinv = H.inverse()
     ip = InversePlay.exponential(8, 0.25, 0.05, 0.8, k=0.9, g0=1.1)
     P = Preisach.gaussian(
@@ -403,7 +403,7 @@ def cases(samples: int, chunk: int, check: int) -> list[Row]:
     rows = []
     for name, op, gen, pre, n in [
         ("play r=0.1", Play(0.1), volts, None, samples),
-        ("P-I (seed 002, n=8)", H, volts, None, samples),
+        ("P-I (Shan & Leang, n=8)", H, volts, None, samples),
         ("P-I exact inverse", Hinv, pi_out, None, samples),
         ("inverse-play (n=8)", ip, volts, None, samples),
         ("Preisach L=50 forward", P, pre_in, P, samples),

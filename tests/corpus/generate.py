@@ -26,7 +26,7 @@ def seeds() -> dict[str, hystcomp.Model]:
     recorded.simulate([3.0, 8.0, 5.0, 7.0])
     return {
         "play": hystcomp.Play(0.25, initial=0.1),
-        "pi_seed002": st.H,
+        "pi_shan_leang": st.H,
         "pi_offset_initial": hystcomp.PrandtlIshlinskii(
             [0.0, 0.5, 1.0],
             [0.3, 0.2, 0.1],

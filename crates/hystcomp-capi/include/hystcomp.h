@@ -180,7 +180,7 @@ typedef enum hystcomp_preisach_initial {
    */
   HYSTCOMP_PREISACH_INITIAL_POSITIVE = 1,
   /**
-   * The state a decaying sinusoid leaves (seed 000 section VI).
+   * The state a decaying sinusoid leaves (Leang & Devasia section VI).
    */
   HYSTCOMP_PREISACH_INITIAL_DEMAGNETIZED = 2,
 } hystcomp_preisach_initial;
@@ -674,7 +674,7 @@ enum hystcomp_result hystcomp_pi_init(struct hystcomp_pi_params *params,
                                       double offset);
 
 /**
- * Fill `*params` with the inverse-play model of seed 002 eq. (11)-(12),
+ * Fill `*params` with the inverse-play model of Shan & Leang eq. (11)-(12),
  * `u = k h + sum_j weights[j] Pinv_{thresholds[j]}[h]`, `h = g0 v + g1`,
  * stored as its equivalent P-I operator (weights negated, plays from 0: the
  * play is odd), so that the hystcomp_pi_* step, block and inverse functions

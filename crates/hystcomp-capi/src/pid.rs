@@ -1,4 +1,4 @@
-//! The discrete PID of seed 002 section IV-D,
+//! The discrete PID of Shan & Leang section IV-D,
 //! `Gc(z) = Kp + Ki z/(z - 1) + Kd (z - 1)/z`, with optional output limits and
 //! conditional-integration anti-windup (see the core's `pid` module).
 use crate::ptr::{by_mut, by_ref, with_blocks};

@@ -1,4 +1,4 @@
-//! The play (backlash) operator, seed 002 eq. (8)-(9):
+//! The play (backlash) operator, Shan & Leang eq. (8)-(9):
 //! `y_k = max(u_k - r, min(u_k + r, y_{k-1}))`.
 use crate::ptr::{by_mut, by_ref, with_blocks};
 use crate::result::{guard, guard_f64, hystcomp_result};

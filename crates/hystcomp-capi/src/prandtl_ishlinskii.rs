@@ -1,4 +1,4 @@
-//! The Prandtl-Ishlinskii operator (seed 002 eq. (10)), its exact inverse and
+//! The Prandtl-Ishlinskii operator (Shan & Leang eq. (10)), its exact inverse and
 //! the inverse-play model (eq. (11)-(12)), in caller-allocated fixed-size
 //! structs: no heap anywhere, so they can live in static memory of a real-time
 //! task.
@@ -206,7 +206,7 @@ pub unsafe extern "C" fn hystcomp_pi_init(
     })
 }
 
-/// Fill `*params` with the inverse-play model of seed 002 eq. (11)-(12),
+/// Fill `*params` with the inverse-play model of Shan & Leang eq. (11)-(12),
 /// `u = k h + sum_j weights[j] Pinv_{thresholds[j]}[h]`, `h = g0 v + g1`,
 /// stored as its equivalent P-I operator (weights negated, plays from 0: the
 /// play is odd), so that the hystcomp_pi_* step, block and inverse functions

@@ -25,7 +25,7 @@ pub enum hystcomp_preisach_initial {
     Negative = 0,
     /// All relays at +1.
     Positive = 1,
-    /// The state a decaying sinusoid leaves (seed 000 section VI).
+    /// The state a decaying sinusoid leaves (Leang & Devasia section VI).
     Demagnetized = 2,
 }
 

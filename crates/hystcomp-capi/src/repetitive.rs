@@ -1,4 +1,4 @@
-//! The plug-in repetitive controller of seed 002 Fig. 1(a) behind an opaque
+//! The plug-in repetitive controller of Shan & Leang Fig. 1(a) behind an opaque
 //! handle: its delay line of N - m1 + 1 samples is allocated once, at creation.
 use crate::handle;
 use crate::ptr::{by_mut, with_blocks};

@@ -21,7 +21,7 @@ fn last_message() -> String {
 }
 
 fn seed_pi() -> PrandtlIshlinskii {
-    PrandtlIshlinskii::exponential(8, 0.0919, 0.0211, -6.2904, 1.0, 0.7938, 0.0295, 0.0).unwrap()
+    hystcomp::papers::SHAN_LEANG_PI.build().unwrap()
 }
 
 fn c_params(op: &PrandtlIshlinskii) -> hystcomp_pi_params {

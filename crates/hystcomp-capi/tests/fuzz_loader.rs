@@ -1,4 +1,4 @@
-//! The C model-file loader as untrusted input (issue 9), through its C ABI:
+//! The C model-file loader as untrusted input, through its C ABI:
 //! the shared corpus `tests/corpus/model_files` (the Python loader replays the
 //! same files), every prefix of every valid file, and proptest over mutated and
 //! random bytes (bounded cases). Every call returns a result code, never

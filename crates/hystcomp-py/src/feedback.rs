@@ -53,7 +53,7 @@ impl PyDiscreteTF {
     }
 }
 
-/// The PID of seed 002 with optional output limits.
+/// The PID of Shan & Leang with optional output limits.
 #[pyclass(frozen, module = "hystcomp._core", name = "Pid")]
 pub struct PyPid {
     pid: Pid,
@@ -86,7 +86,7 @@ impl PyPid {
     }
 }
 
-/// The plug-in repetitive controller of seed 002 Fig. 1(a).
+/// The plug-in repetitive controller of Shan & Leang Fig. 1(a).
 #[pyclass(frozen, module = "hystcomp._core", name = "Repetitive")]
 pub struct PyRepetitive {
     rc: RepetitiveControl,
@@ -123,7 +123,7 @@ pub fn py_q_from_cutoff(cutoff_hz: f64, dt: f64) -> PyResult<(f64, f64)> {
     q_from_cutoff(cutoff_hz, dt).py()
 }
 
-/// Simulate the loop of seed 002 Fig. 2(b). Returns `(y, u, e, diverged_at)`;
+/// Simulate the loop of Shan & Leang Fig. 2(b). Returns `(y, u, e, diverged_at)`;
 /// `diverged_at` is the first sample past the bound (outputs NaN from there),
 /// or None.
 #[pyfunction(name = "simulate_loop")]

@@ -21,5 +21,26 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(feedback::py_q_from_cutoff, m)?)?;
     m.add_function(wrap_pyfunction!(feedback::py_simulate_loop, m)?)?;
     preisach::register(m)?;
+    m.add(
+        "SHAN_LEANG_PI",
+        papers(m.py(), &hystcomp::papers::SHAN_LEANG_PI)?,
+    )?;
     Ok(())
+}
+
+/// A paper's exponential P-I parameters as a dict of the keyword arguments of
+/// `PrandtlIshlinskii.exponential`.
+fn papers<'py>(
+    py: Python<'py>,
+    p: &hystcomp::papers::ExponentialPi,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("n", p.n)?;
+    d.set_item("rho", p.rho)?;
+    d.set_item("lam", p.lam)?;
+    d.set_item("delta", p.delta)?;
+    d.set_item("k", p.k)?;
+    d.set_item("g0", p.g0)?;
+    d.set_item("g1", p.g1)?;
+    Ok(d)
 }

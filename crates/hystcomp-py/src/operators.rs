@@ -66,7 +66,7 @@ impl PyOperator {
         Ok(Self::wrap(AnyOperator::PrandtlIshlinskii(op)))
     }
 
-    /// An inverse-play model (seed 002 eq. (11)-(12)).
+    /// An inverse-play model (Shan & Leang eq. (11)-(12)).
     #[staticmethod]
     fn inverse_play(
         thresholds: PyReadonlyArray1<'_, f64>,

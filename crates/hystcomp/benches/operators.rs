@@ -19,9 +19,9 @@ fn input() -> Vec<f64> {
         .collect()
 }
 
-/// Seed 002's forward P-I model (n = 8).
+/// Shan & Leang's forward P-I model (n = 8).
 fn seed_pi() -> PrandtlIshlinskii {
-    PrandtlIshlinskii::exponential(8, 0.0919, 0.0211, -6.2904, 1.0, 0.7938, 0.0295, 0.0).unwrap()
+    hystcomp::papers::SHAN_LEANG_PI.build().unwrap()
 }
 
 fn block<O: Operator>(c: &mut Criterion, group: &str, name: &str, op: &O, u: &[f64]) {

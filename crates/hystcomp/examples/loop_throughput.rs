@@ -1,4 +1,4 @@
-//! Nanoseconds per sample of seed 002's full loop (PID + RC + H^-1 + H + G of
+//! Nanoseconds per sample of Shan & Leang's full loop (PID + RC + H^-1 + H + G of
 //! order 4) in the core: `cargo run --release -p hystcomp --example loop_throughput`.
 use hystcomp::closed_loop::{ClosedLoop, LoopSignals};
 use hystcomp::discrete_tf::DiscreteTF;
@@ -8,8 +8,9 @@ use hystcomp::PrandtlIshlinskii;
 use std::time::Instant;
 
 fn main() {
-    let h = PrandtlIshlinskii::exponential(8, 0.0919, 0.0211, -6.2904, 1.0, 0.7938, 0.0295, 0.0)
-        .expect("seed 002 P-I");
+    let h = hystcomp::papers::SHAN_LEANG_PI
+        .build()
+        .expect("Shan & Leang P-I");
     let hinv = h.inverse().expect("inverse");
     // A 4th-order stable plant, strictly proper.
     let g = DiscreteTF::new(

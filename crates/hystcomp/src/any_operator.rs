@@ -14,9 +14,9 @@ pub enum AnyOperator {
     Play(Play),
     /// A Prandtl-Ishlinskii operator (also the exact inverse of one).
     PrandtlIshlinskii(PrandtlIshlinskii),
-    /// The inverse-play model of seed 002.
+    /// The inverse-play model of Shan & Leang.
     InversePlay(InversePlay),
-    /// A Preisach model (seed 000).
+    /// A Preisach model (Leang & Devasia).
     Preisach(Preisach),
     /// The numerical inverse of a Preisach model.
     PreisachInverse(PreisachInverse),

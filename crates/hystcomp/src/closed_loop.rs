@@ -1,4 +1,4 @@
-//! The closed loop of seed 002 Fig. 2(b), simulated sample by sample:
+//! The closed loop of Shan & Leang Fig. 2(b), simulated sample by sample:
 //!
 //! ```text
 //!  r ─►(+)─ e ─►(+)──► PID ─ u_c ─► feedforward ─ u ─► H ─► G ─┬─► y
@@ -13,7 +13,7 @@
 //! the controller output `u_c = PID(e_k + c_k)`, the actuator command
 //! `u_k = feedforward(u_c)` and finally `G` advanced with input `H(u_k)`.
 //! The feedforward and the hysteresis are optional [`Operator`]s; without them
-//! and without noise the loop is linear and its error is `E/R` of seed 002
+//! and without noise the loop is linear and its error is `E/R` of Shan & Leang
 //! eq. (4).
 #![cfg(feature = "alloc")]
 
@@ -375,7 +375,7 @@ mod tests {
         y
     }
 
-    /// E/R of seed 002 eq. (4), built by polynomial algebra in z^-1:
+    /// E/R of Shan & Leang eq. (4), built by polynomial algebra in z^-1:
     /// G = Bg/Ag, Gc = Bc/Ac, F = Q z^m1 z^-N = a z^-L/(1 + b z^-1) = Fn/Fd,
     /// P2 F = a z^-(L-m2)/Fd = Pn/Fd, L = N - m1 + 1;
     /// E/R = (1 - F) S / (1 - F + k P2 F T) =
@@ -470,7 +470,7 @@ mod tests {
 
     #[test]
     fn pid_rc_error_equals_eq4_on_a_flexure() {
-        // A second-order plant at 10 kHz (poles 0.9 e^{+-0.2j}) with seed 002's
+        // A second-order plant at 10 kHz (poles 0.9 e^{+-0.2j}) with Shan & Leang's
         // RC settings (m1 = 6, 250 Hz cut-off) and m2 = 1; 25 Hz triangle
         // (N = 400). Here max |Q| |1 - k z T| = 0.74 < 1: eq. (5) holds.
         let (zr, th) = (0.9f64, 0.2f64);

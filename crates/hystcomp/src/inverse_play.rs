@@ -1,4 +1,4 @@
-//! The inverse-play model of seed 002 eq. (11)-(12):
+//! The inverse-play model of Shan & Leang eq. (11)-(12):
 //!
 //! ```text
 //! u = k h + sum_j w_j Pinv_{r_j}[h],   h = g0 v + g1,
@@ -24,14 +24,14 @@ pub struct InversePlay {
 
 impl InversePlay {
     /// Build from thresholds (>= 0, strictly increasing), weights, `k`, `g0`
-    /// (non-zero) and `g1`, as in seed 002 eq. (12).
+    /// (non-zero) and `g1`, as in Shan & Leang eq. (12).
     pub fn new(thresholds: Vec<f64>, weights: Vec<f64>, k: f64, g0: f64, g1: f64) -> Result<Self> {
         let neg: Vec<f64> = weights.iter().map(|w| -w).collect();
         let inner = PrandtlIshlinskii::new(thresholds, neg, k, g0, g1, 0.0)?;
         Ok(InversePlay { weights, inner })
     }
 
-    /// Seed 002 section IV-C's exponential form, as [`PrandtlIshlinskii::exponential`].
+    /// Shan & Leang section IV-C's exponential form, as [`PrandtlIshlinskii::exponential`].
     pub fn exponential(
         n: usize,
         rho: f64,

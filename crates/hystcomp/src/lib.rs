@@ -18,6 +18,7 @@ pub mod repetitive;
 
 pub use error::Error;
 pub mod operator;
+pub mod papers;
 
 pub use operator::Operator;
 pub mod inverse_play;

@@ -1,4 +1,4 @@
-//! The discrete PID of seed 002 section IV-D, exactly
+//! The discrete PID of Shan & Leang section IV-D, exactly
 //!
 //! ```text
 //! Gc(z) = Kp + Ki z/(z - 1) + Kd (z - 1)/z

@@ -1,4 +1,4 @@
-//! The play (backlash) operator, seed 002 eq. (8)-(9):
+//! The play (backlash) operator, Shan & Leang eq. (8)-(9):
 //! `y_k = max(x_k - r, min(x_k + r, y_{k-1}))`.
 use crate::error::{check_finite1, Error, Result};
 use crate::operator::Operator;

@@ -1,4 +1,4 @@
-//! The Prandtl-Ishlinskii operator of seed 002 eq. (10), in its discrete form
+//! The Prandtl-Ishlinskii operator of Shan & Leang eq. (10), in its discrete form
 //!
 //! ```text
 //! v = offset + k f + sum_j w_j P_{r_j}[f],     f = g0 u + g1,
@@ -7,7 +7,7 @@
 //! and its exact analytic inverse, itself a P-I operator.
 //!
 //! The state is the vector of play outputs `p_j` (length `n`); each play starts at
-//! its initial output (zero by default, the "virgin" state of seed 002 eq. (8)).
+//! its initial output (zero by default, the "virgin" state of Shan & Leang eq. (8)).
 //!
 //! # The exact inverse
 //! From the virgin state, a monotone increasing `f` from 0 traces the initial
@@ -91,7 +91,7 @@ impl PrandtlIshlinskii {
         })
     }
 
-    /// Seed 002's exponential form: `r_j = rho j` for `j = 1..n` and
+    /// Shan & Leang's exponential form: `r_j = rho j` for `j = 1..n` and
     /// `w_j = lam exp(-delta r_j) rho` (`rho` is the quadrature step of eq. (10)).
     #[allow(clippy::too_many_arguments)]
     pub fn exponential(
@@ -368,7 +368,7 @@ impl PrandtlIshlinskiiRef<'_> {
     }
 }
 
-/// Thresholds and weights of seed 002's exponential density (see
+/// Thresholds and weights of Shan & Leang's exponential density (see
 /// [`PrandtlIshlinskii::exponential`]).
 pub fn exponential_density(
     n: usize,

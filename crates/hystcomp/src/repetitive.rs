@@ -1,17 +1,17 @@
-//! The plug-in repetitive controller (RC) of seed 002 Fig. 1(a).
+//! The plug-in repetitive controller (RC) of Shan & Leang Fig. 1(a).
 //!
 //! With the period `N` in samples, the robustness filter `Q(z) = a/(z + b)`,
 //! the leads `P1 = z^m1` (inside the loop) and `P2 = z^m2` (on the output) and
 //! the gain `k_rc`, the signal generator is
 //!
 //! ```text
-//! A/E = Q z^m1 z^-N / (1 - Q z^m1 z^-N)          (seed 002 eq. (1), read as a lead)
+//! A/E = Q z^m1 z^-N / (1 - Q z^m1 z^-N)          (Shan & Leang eq. (1), read as a lead)
 //! ```
 //!
 //! and the RC adds `k_rc z^m2 A` to the error entering the feedback controller.
 //! The paper prints the exponent as `-(N + m1)`; its text ("the modified delay
 //! z^(-N+m1) is causal") and its choice `m1 = 6` make it a lead, so the loop
-//! delay here is `N - m1` samples (see DESIGN.md).
+//! delay here is `N - m1` samples (see docs/conventions.md).
 //!
 //! # Causal implementation
 //!
@@ -213,7 +213,7 @@ impl RepetitiveControl {
 /// ```
 ///
 /// A -3 dB point exists for `0 < cutoff_hz < 1 / (2 dt)` (Nyquist); otherwise
-/// `OutOfRange("cutoff")`. For seed 002's 250 Hz at 10 kHz: `p = 0.85492`.
+/// `OutOfRange("cutoff")`. For Shan & Leang's 250 Hz at 10 kHz: `p = 0.85492`.
 pub fn q_from_cutoff(cutoff_hz: f64, dt: f64) -> Result<(f64, f64)> {
     check_finite1("cutoff", cutoff_hz)?;
     check_finite1("dt", dt)?;

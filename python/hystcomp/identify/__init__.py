@@ -1,6 +1,6 @@
 """System identification from recordings: hysteresis models and linear dynamics.
 
-``fit_pi`` (seed 002 section IV-B, exponential or free form), ``fit_inverse_play``
+``fit_pi`` (Shan & Leang section IV-B, exponential or free form), ``fit_inverse_play``
 (section IV-C), ``fit_preisach`` and ``fit_dynamics`` each return a :class:`Fit`
 with ``.model``, ``.predict(u)``, ``.e_max`` and ``.e_rms`` in percent of output
 range (validation errors separately when a split is used). ``load_recording``

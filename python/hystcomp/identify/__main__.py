@@ -2,7 +2,7 @@
 
     python -m hystcomp.identify [AYE2018_DIR]
 
-Synthetic checks (seed 002's P-I model) always; the real aye2018 recordings when
+Synthetic checks (Shan & Leang's P-I model) always; the real aye2018 recordings when
 their folder is given, or found at ../shared/data/aye2018 (from the working
 directory or the source tree) or in $HYSTCOMP_AYE2018.
 """
@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .._operators import PrandtlIshlinskii
+from ..stages import SHAN_LEANG_PI, shan_leang_hysteresis
 from . import errors, fit_dynamics, fit_inverse_play, fit_pi, fit_preisach, load_recording
 
-SEED002 = {"g0": 0.7938, "g1": 0.0295, "lam": 0.0211, "delta": -6.2904, "rho": 0.0919}
+# the paper's parameters that the fit estimates (k is fixed at 1)
+PAPER = {k: SHAN_LEANG_PI[k] for k in ("g0", "g1", "lam", "delta", "rho")}
 
 
 def _triangle(t):
@@ -44,17 +45,17 @@ def _header():
 
 
 def synthetic() -> None:
-    H = PrandtlIshlinskii.exponential(n=8, k=1.0, **SEED002)
+    H = shan_leang_hysteresis()
     fs = 1000
     t = np.arange(0, 9, 1 / fs)
     u = np.where(t < 7, 2.0, 2.0 * (9 - t) / 2) * _triangle(t)
     y = H.simulate(u)
     fit = fit_pi(u, y, n=8, offset=False, warmup=0, delay=0)
-    print("Seed 002 IV-B parameters from noise-free data (k fixed at 1):")
-    for k, v in SEED002.items():
+    print("Shan & Leang IV-B parameters from noise-free data (k fixed at 1):")
+    for k, v in PAPER.items():
         print(f"  {k:<6} true {v:+.6f}  fitted {fit.info['params'][k]:+.6f}")
     print()
-    print("Synthetic: seed 002 model, 1 Hz triangle 0..2 V at 1 kHz, 10 s, 0.1 % rms noise,")
+    print("Synthetic: Shan & Leang model, 1 Hz triangle 0..2 V at 1 kHz, 10 s, 0.1 % rms noise,")
     print("last 30 % validation; and the same record starting mid-loop with a 2-sample lag:")
     _header()
     t = np.arange(0, 10, 1e-3)
@@ -107,7 +108,7 @@ def stages() -> None:
     u = 2.0 * _triangle(t)
     y0 = st.simulate(u)
     y = st.record(u, seed=1, noise_rms=0.001 * np.ptp(y0))
-    print("Built-in stage of seed 002 (P-I, then an 800 Hz flexure and one sample of")
+    print("Built-in stage of Shan & Leang (P-I, then an 800 Hz flexure and one sample of")
     print("computation delay, 10 kHz): 1 Hz triangle +-2 V, 6 s, 0.1 % rms noise, last 30 %")
     print("validation (inverse-play: % of the input range):")
     _header()
@@ -135,7 +136,7 @@ def stages() -> None:
     y = y + 0.001 * np.ptp(y) * np.random.default_rng(0).standard_normal(y.size)
     t = np.arange(4000) / 2000
     u2 = 3.5 * np.sin(2 * np.pi * 1.3 * t) + 1.0 * np.sin(2 * np.pi * 3.1 * t)
-    print("Built-in Preisach stage of seed 000 (L = 100, +-5 V): decaying sinusoid, 0.1 %")
+    print("Built-in Preisach stage of Leang & Devasia (L = 100, +-5 V): decaying sinusoid, 0.1 %")
     print("noise; validation on a noise-free two-tone record:")
     _header()
     for levels in (16, 20):

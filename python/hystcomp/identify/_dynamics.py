@@ -1,6 +1,6 @@
 """Linear dynamics ``G(z)`` from input/output data: ARX (linear least squares)
 and output error (nonlinear least squares, started from ARX), for the cascade of
-seed 002 Fig. 2(a).
+Shan & Leang Fig. 2(a).
 
 Transfer functions are in powers of ``z^-1`` as scipy.signal has them:
 ``G(z) = (b0 + b1 z^-1 + ...) / (1 + a1 z^-1 + ...)``.

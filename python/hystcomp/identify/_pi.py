@@ -1,4 +1,4 @@
-"""Prandtl-Ishlinskii and inverse-play fits (seed 002 sections IV-B and IV-C).
+"""Prandtl-Ishlinskii and inverse-play fits (Shan & Leang sections IV-B and IV-C).
 
 Every model evaluation runs in the Rust core: the regression columns of the
 free form are play outputs (``Play(r).simulate``), and the residual of the
@@ -166,7 +166,7 @@ def _scan_delay(p: _Problem, n, *, offset, detrend, k_min, max_rows):
 def _exp_fit(
     x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, starts, options, max_rows
 ):
-    """Nonlinear least squares of seed 002's exponential form with k = 1, in
+    """Nonlinear least squares of Shan & Leang's exponential form with k = 1, in
     normalised units (``x`` and ``z`` already scaled to about [-1, 1]).
 
     Parameters: g0, [g1], lam, delta, rho, [c], [drift]. ``family`` picks
@@ -388,7 +388,7 @@ def fit_pi(
     n
         Number of plays.
     form
-        ``"exponential"``: seed 002 section IV-B, ``r_j = rho j``,
+        ``"exponential"``: Shan & Leang section IV-B, ``r_j = rho j``,
         ``w_j = lam exp(-delta r_j) rho``, fitted by
         ``scipy.optimize.least_squares`` over (g0, g1, lam, delta, rho) with
         ``k = 1`` fixed. The form has a scaling redundancy (scaling ``f``, the
@@ -404,7 +404,7 @@ def fit_pi(
         Fit an output offset (a recorded sensor's zero is arbitrary). With an
         offset, ``g1`` is fixed so that ``f = 0`` at the middle of the input
         range (the two are otherwise redundant once the warm-up is dropped);
-        without one, ``g1`` is fitted (seed 002's form).
+        without one, ``g1`` is fitted (Shan & Leang's form).
     delay
         Sensor delay in samples, or ``"auto"``: every integer delay in
         ``0..max_delay`` is tried with the free form and the best kept.
@@ -517,7 +517,7 @@ def fit_inverse_play(
     max_rows: int = 20000,
     **options,
 ) -> Fit:
-    """Fit the inverse-play model of seed 002 section IV-C directly: it maps the
+    """Fit the inverse-play model of Shan & Leang section IV-C directly: it maps the
     measured output ``y`` to the input ``u`` that produced it,
 
     ``u = k h + sum_j w_j Pinv_{r_j}[h]``, ``h = g0 y + g1``.

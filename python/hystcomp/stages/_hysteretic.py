@@ -18,10 +18,10 @@ class HystereticStage(Model):
     """A simulated positioner that stands in for hardware in learning trials.
 
     ``trial(u)`` does what one trial on the real stage does: apply the
-    ``initialization`` input (by default seed 000's decaying sinusoid from
+    ``initialization`` input (by default Leang & Devasia's decaying sinusoid from
     ``max(|u_min|, |u_max|)``), then ``u``, and return the sensor reading during
     ``u``: the ``hysteresis`` output, shifted so that the output at the end of
-    the initialisation is zero (``v(t_0) = 0``, seed 000 section VI), passed
+    the initialisation is zero (``v(t_0) = 0``, Leang & Devasia section VI), passed
     through ``dynamics`` when given (any hystcomp linear model with
     ``simulate``, started at rest; ``None`` = a rate-independent stage, as seed
     000 assumes at its low frequencies), plus white Gaussian sensor noise of
@@ -40,7 +40,7 @@ class HystereticStage(Model):
 
     ``input_range`` is the amplifier's range: inputs outside it are refused.
     ``reachable`` is the output range reachable from the initial state,
-    ``rho_max`` the largest admissible learning gain of seed 000 eq. (6) when
+    ``rho_max`` the largest admissible learning gain of Leang & Devasia eq. (6) when
     the hysteresis model reports ``mu_max``. ``dt`` is the sample time (s),
     ``units`` the output's unit (a label).
     """
@@ -97,7 +97,7 @@ class HystereticStage(Model):
             raise ParameterError(f"input_range: expected (lo, hi) with lo < hi, got {r.tolist()}")
         self.input_range = (float(r[0]), float(r[1]))
         if initialization is None:
-            # seed 000: from max(|u_min|, |u_max|) = 5 V down to u(t_0) = 0 on a
+            # Leang & Devasia: from max(|u_min|, |u_max|) = 5 V down to u(t_0) = 0 on a
             # symmetric range; about the centre of an asymmetric one
             lo, hi = self.input_range
             initialization = decaying_sinusoid((hi - lo) / 2, center=(hi + lo) / 2)
@@ -221,7 +221,7 @@ class HystereticStage(Model):
 
     @property
     def eps(self) -> float:
-        """Seed 000 Assumption 4's ``eps`` for this stage: how far ``u(t_0)``
+        """Leang & Devasia Assumption 4's ``eps`` for this stage: how far ``u(t_0)``
         (the initialisation's last sample) lies from the initialisation's last
         turn-around point (input units)."""
         from .._partition import monotone_partition
@@ -233,7 +233,7 @@ class HystereticStage(Model):
 
     @property
     def rho_max(self) -> float | None:
-        """``1 / eta_2 = 1 / (2 mu_max (u_max - u_min))`` of seed 000 eqs. (6), (31)
+        """``1 / eta_2 = 1 / (2 mu_max (u_max - u_min))`` of Leang & Devasia eqs. (6), (31)
         when the hysteresis model reports ``mu_max``, else ``None``."""
         mu_max = getattr(self.hysteresis, "mu_max", None)
         if mu_max is None:

@@ -1,4 +1,4 @@
-"""The initialisation signal of seed 000 section VI: a sinusoid whose amplitude
+"""The initialisation signal of Leang & Devasia section VI: a sinusoid whose amplitude
 slowly decays to zero, applied before every trial."""
 
 from __future__ import annotations
@@ -23,12 +23,12 @@ def decaying_sinusoid(
     then falling linearly to 0 over the remaining ``cycles - 1`` cycles.
 
     The first cycle reaches ``center +- amplitude`` exactly (``samples_per_cycle``
-    is a multiple of 4): with ``amplitude = max(|u_max|, |u_min|)`` (seed 000:
+    is a multiple of 4): with ``amplitude = max(|u_max|, |u_min|)`` (Leang & Devasia:
     5.0 V) it saturates the stage both ways and so wipes out all earlier memory;
     the decaying swings then leave the stage at ``u(t_0) = center`` in the same,
     nearly demagnetised state after every trial, whatever the trial before did.
     The last turn-around is ``amplitude / (cycles - 1) / 4``-ish away from
-    ``center`` (the ``eps`` of seed 000's Assumption 4 is of that order).
+    ``center`` (the ``eps`` of Leang & Devasia's Assumption 4 is of that order).
 
     On hardware, play it at a rate the stage follows without vibrating: at a
     sample rate ``fs`` and a frequency ``f`` use ``samples_per_cycle = fs / f``

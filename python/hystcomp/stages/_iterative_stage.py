@@ -1,4 +1,4 @@
-"""The default stage of seed 000's iterative-control study: a Preisach stage.
+"""The default stage of Leang & Devasia's iterative-control study: a Preisach stage.
 
 Every number is in ITERATIVE_STAGE below with where it comes from; docs/iterative.md
 repeats them in a table.
@@ -12,11 +12,11 @@ from ._hysteretic import HystereticStage
 from ._initialization import decaying_sinusoid
 
 ITERATIVE_STAGE: dict[str, Any] = {
-    # seed 000 section VI: inputs within max{|u_max|, |u_min|} = 5.0 V
+    # Leang & Devasia section VI: inputs within max{|u_max|, |u_min|} = 5.0 V
     "input_range": (-5.0, 5.0),
     # the issue's benchmark size: L = 100 grid levels (d = 0.1 V)
     "levels": 100,
-    # "cell" density: continuous output, as seed 000's analysis assumes
+    # "cell" density: continuous output, as Leang & Devasia's analysis assumes
     "density": "cell",
     # output swing between the saturations at -5 V and +5 V, um. "About 50 um":
     # the paper's 0.5 Hz sinusoid spans 50 um (+-25 um about v(t_0) = 0), which
@@ -25,7 +25,7 @@ ITERATIVE_STAGE: dict[str, Any] = {
     "output_range": 55.0,
     # width of the major loop, percent of output_range, chosen (by root finding,
     # see docs/iterative.md) so that the curve of the 50 um sinusoid against its
-    # exact input, seed 000 Fig. 8(b), is 12.26 % of 50 um wide, as the paper
+    # exact input, Leang & Devasia Fig. 8(b), is 12.26 % of 50 um wide, as the paper
     # measured
     "hysteresis_percent": 11.15,
     # sensor noise, um rms: 0.08 % of 25 um, the e_rms the paper reaches "at
@@ -43,7 +43,7 @@ ITERATIVE_STAGE: dict[str, Any] = {
 
 
 def iterative_stage(seed: int = 0, noise_rms: float | None = None, **overrides) -> HystereticStage:
-    """The Preisach stage of seed 000's experiment (section VI).
+    """The Preisach stage of Leang & Devasia's experiment (section VI).
 
     A Gaussian-density Preisach model (:meth:`hystcomp.Preisach.gaussian`) on
     ``L = 100`` levels over ``[-5, 5]`` V with a 55 um output swing and an 11.15 %

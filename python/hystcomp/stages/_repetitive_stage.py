@@ -1,10 +1,10 @@
-"""The built-in stage of seed 002's repetitive-control study.
+"""The built-in stage of Shan & Leang's repetitive-control study.
 
 Every number and where it comes from (docs/repetitive.md says why):
 
-- Hysteresis ``H``: seed 002 section IV-B's fitted P-I model, exactly —
+- Hysteresis ``H``: Shan & Leang section IV-B's fitted P-I model, exactly —
   n = 8, g0 = 0.7938, g1 = 0.0295, lam = 0.0211, delta = -6.2904,
-  rho = 0.0919, k = 1, with DESIGN.md's quadrature convention. Input in volts,
+  rho = 0.0919, k = 1, with the quadrature convention of docs/conventions.md. Input in volts,
   output in the model's own units (about +-2 for +-2 V).
 - Dynamics ``G``: not published by the paper, so chosen here: a flexure mode
   at 800 Hz with damping ratio 0.1 (a plausible first mode of a 10 um x 10 um
@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import _core
 from .._errors import ParameterError
 from .._linear import Cascade, DiscreteTF, as_dt
 from .._model import register
@@ -33,15 +34,16 @@ from .._validate import as_float, as_int
 from ._hysteretic import HystereticStage
 
 DT = 1e-4
-"""Sample time of seed 002's loop (10 kHz, section IV-E)."""
+"""Sample time of Shan & Leang's loop (10 kHz, section IV-E)."""
 
-SEED002_PI = dict(n=8, rho=0.0919, lam=0.0211, delta=-6.2904, k=1.0, g0=0.7938, g1=0.0295)
-"""Seed 002 section IV-B's fitted P-I parameters."""
+SHAN_LEANG_PI: dict = dict(_core.SHAN_LEANG_PI)
+"""Shan & Leang section IV-B's fitted P-I parameters, the keyword arguments of
+:meth:`PrandtlIshlinskii.exponential` (defined once, in the core)."""
 
 
-def seed002_hysteresis() -> PrandtlIshlinskii:
-    """Seed 002's fitted P-I model (section IV-B)."""
-    return PrandtlIshlinskii.exponential(**SEED002_PI)
+def shan_leang_hysteresis() -> PrandtlIshlinskii:
+    """Shan & Leang's fitted P-I model (section IV-B)."""
+    return PrandtlIshlinskii.exponential(**SHAN_LEANG_PI)
 
 
 def flexure(
@@ -65,7 +67,7 @@ def flexure(
 
 @register
 class RepetitiveStage(HystereticStage):
-    """Seed 002's positioner: the cascade ``Cascade(H, G)`` of Fig. 2(a) as a
+    """Shan & Leang's positioner: the cascade ``Cascade(H, G)`` of Fig. 2(a) as a
     :class:`HystereticStage` (so it also has ``trial(u)``, a seeded noise model,
     an input range and the decaying-sinusoid initialisation, and saves and
     loads as a model file).
@@ -93,7 +95,7 @@ class RepetitiveStage(HystereticStage):
         sensor_gain: float = 0.015,
     ):
         if hysteresis is None:
-            hysteresis = seed002_hysteresis()
+            hysteresis = shan_leang_hysteresis()
         if dynamics is None:
             dynamics = flexure(dt=dt)
         super().__init__(
@@ -139,7 +141,7 @@ class RepetitiveStage(HystereticStage):
         return Cascade(self.H, self.G)
 
     def paper_pid(self, kp: float = 1.0, ki: float = 1.0, kd: float = 4.0):
-        """Seed 002's PID gains (section IV-E: Kp = 1, Ki = 1, Kd = 4) acting on
+        """Shan & Leang's PID gains (section IV-E: Kp = 1, Ki = 1, Kd = 4) acting on
         the sensor signal: each gain times ``sensor_gain``."""
         from .._controllers import PID
 

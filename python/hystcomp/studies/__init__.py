@@ -1,9 +1,9 @@
 """The papers' experiments on the built-in stages.
 
-- :func:`repetitive`: seed 002 Table I (PID, PID+H^-1, PID+RC, PID+RC+H^-1 at
+- :func:`repetitive`: Shan & Leang Table I (PID, PID+H^-1, PID+RC, PID+RC+H^-1 at
   5, 10, 25 Hz), returning ``.rows``;
-- :func:`stability`: seed 002 Fig. 10 (hysteresis and the PID's margin);
-- :func:`iterative`: seed 000 section VI (iterative control on the Preisach
+- :func:`stability`: Shan & Leang Fig. 10 (hysteresis and the PID's margin);
+- :func:`iterative`: Leang & Devasia section VI (iterative control on the Preisach
   stage), returning ``.runs``.
 """
 

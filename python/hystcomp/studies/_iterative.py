@@ -1,4 +1,4 @@
-"""Seed 000's iterative-control experiment (section VI, Figs. 7 and 8) on the
+"""Leang & Devasia's iterative-control experiment (section VI, Figs. 7 and 8) on the
 built-in Preisach stage, and two additions beyond the paper: a model-based
 start ``u_0 = H^-1[v_d]`` and a decaying learning gain."""
 
@@ -14,11 +14,11 @@ from .._ilc import IterativeControl
 from .._validate import as_float, as_int
 
 SENSOR_V_PER_UM = 2.70e-3 / 0.055
-"""Seed 000's sensor sensitivity: e_max = 0.22 % = 55 nm reads 2.70 mV, i.e.
+"""Leang & Devasia's sensor sensitivity: e_max = 0.22 % = 55 nm reads 2.70 mV, i.e.
 49.1 mV/um."""
 
 RHO_PAPER = 0.30
-"""Seed 000's learning gain, input volts per sensor volt."""
+"""Leang & Devasia's learning gain, input volts per sensor volt."""
 
 RHO = RHO_PAPER * SENSOR_V_PER_UM
 """The paper's gain on a stage whose output is in um: 0.30 V/V x 49.1 mV/um =
@@ -26,7 +26,7 @@ RHO = RHO_PAPER * SENSOR_V_PER_UM
 
 
 def desired_trajectories(n: int = 10_000, dt: float = 2e-4) -> dict[str, np.ndarray]:
-    """Seed 000 section VI's desired outputs (um), ``n`` samples of ``dt`` s:
+    """Leang & Devasia section VI's desired outputs (um), ``n`` samples of ``dt`` s:
 
     - ``"ramp"``: monotonically increasing from 0 to 25 um, linear in time;
     - ``"sine"``: 25 um amplitude at 0.5 Hz, ``25 sin(2 pi 0.5 t)``, one period
@@ -134,7 +134,7 @@ def fit_preisach(stage, u, v, levels: int = 25) -> PreisachFit:
 
 def loop_width_percent(u: np.ndarray, v_d: np.ndarray) -> float:
     """Largest vertical width of the curve ``v_d`` against the learned input
-    ``u`` (seed 000 Fig. 8(b)), in percent of the range of ``v_d``: the
+    ``u`` (Leang & Devasia Fig. 8(b)), in percent of the range of ``v_d``: the
     descending branches minus the ascending ones at the same input, compared
     where both are defined (linear interpolation in ``u``)."""
     from .._partition import monotone_partition
@@ -173,7 +173,7 @@ class IterativeStudy:
     percent of the range of ``v_d``; also ``u`` (the last learned input),
     ``v_d`` and ``result`` (the :class:`~hystcomp.IterativeResult`).
     ``hysteresis_percent``: Fig. 8(b) — the width of ``v_d`` against the
-    sine's learned input (seed 000: 12.26 % of 50 um). ``model_fit_e_max``: the
+    sine's learned input (Leang & Devasia: 12.26 % of 50 um). ``model_fit_e_max``: the
     fitted Preisach model's max error on its (noisy) identification trial,
     percent of its range.
     """
@@ -208,7 +208,7 @@ class IterativeStudy:
         return "\n".join(lines)
 
     def plot(self, fig=None):
-        """Seed 000 Fig. 7(c)-(d) for every run, and Fig. 8(b)."""
+        """Leang & Devasia Fig. 7(c)-(d) for every run, and Fig. 8(b)."""
         import matplotlib.pyplot as plt
 
         if fig is None:
@@ -247,7 +247,7 @@ def iterative(
     seed: int = 0,
     progress: bool | None = False,
 ) -> IterativeStudy:
-    """Seed 000 section VI on the built-in Preisach stage.
+    """Leang & Devasia section VI on the built-in Preisach stage.
 
     Trajectories (10,000 samples each, :func:`desired_trajectories`): ``"ramp"``,
     0 to 25 um; ``"sine"``, 25 um amplitude at 0.5 Hz, one period. Starts:
@@ -258,7 +258,7 @@ def iterative(
     Gains (the runs' ``gain`` key):
 
     - ``"eq6"``: ``rho = 1 / eta_2 = 1 / (2 mu_max (u_max - u_min))``, the
-      largest gain seed 000 eq. (6) admits on this stage (0.0242 V/um), for
+      largest gain Leang & Devasia eq. (6) admits on this stage (0.0242 V/um), for
       every trajectory and start;
     - ``"paper"`` (``paper_gain=True``): the paper's ``rho = 0.30`` read as input
       volts per sensor volt and scaled by its sensor's 49.1 mV/um (2.70 mV for

@@ -1,4 +1,4 @@
-"""Seed 002's studies on the built-in stage: Table I (four controllers at three
+"""Shan & Leang's studies on the built-in stage: Table I (four controllers at three
 scan rates) and the closed-loop stability study of Fig. 10."""
 
 from __future__ import annotations
@@ -14,13 +14,13 @@ from .._stability import closed_loop_polynomial, rc_stability
 from ..stages._repetitive_stage import RepetitiveStage, repetitive_stage
 
 TABLE_I = {
-    # controller: {frequency: (e_max, e_rms)}, percent of range, seed 002 Table I
+    # controller: {frequency: (e_max, e_rms)}, percent of range, Shan & Leang Table I
     "PID": {5: (3.54, 2.67), 10: (6.63, 5.43), 25: (14.89, 14.29)},
     "PID+H^-1": {5: (2.28, 1.61), 10: (4.07, 3.25), 25: (9.17, 8.38)},
     "PID+RC": {5: (0.46, 0.14), 10: (0.73, 0.23), 25: (2.19, 0.79)},
     "PID+RC+H^-1": {5: (0.42, 0.13), 10: (0.62, 0.22), 25: (1.72, 0.68)},
 }
-"""Seed 002's Table I."""
+"""Shan & Leang's Table I."""
 
 CONTROLLERS = ("PID", "PID+H^-1", "PID+RC", "PID+RC+H^-1")
 
@@ -77,9 +77,9 @@ def repetitive(
     noise_rms: float = 0.0,
     seed: int = 0,
 ) -> RepetitiveStudy:
-    """Seed 002's Table I on the built-in stage.
+    """Shan & Leang's Table I on the built-in stage.
 
-    Triangles of ``amplitude`` um (8 um peak to peak, inside seed 002's +-4 um
+    Triangles of ``amplitude`` um (8 um peak to peak, inside Shan & Leang's +-4 um
     validation range) at each frequency for ``duration`` seconds; PID = the
     paper's gains on the stage's sensor (:meth:`RepetitiveStage.paper_pid`); RC
     with the paper's settings (k_rc = 1.5, m1 = 6, m2 = 0, Q cut-off 250 Hz);
@@ -196,7 +196,7 @@ def stability(
     duration: float = 1.0,
     margin: float = 1.08,
 ) -> StabilityStudy:
-    """Seed 002 Fig. 10: hysteresis eats the margin of a PID tuned on G alone.
+    """Shan & Leang Fig. 10: hysteresis eats the margin of a PID tuned on G alone.
 
     The paper's Ziegler-Nichols gains (Kp = 8.5, Ki = 1, Kd = 4) left a small
     margin on its G; on this stage's G the equivalent is the proportional gain

@@ -15,7 +15,7 @@
 //! * `hysteresis_percent` = the largest vertical width of the major loop (the
 //!   descending branch from positive saturation minus the ascending branch from
 //!   negative saturation, at the same input) in percent of `output_range`, as
-//!   seed 000 section VI measures its stage (12.26 %).
+//!   Leang & Devasia section VI measures its stage (12.26 %).
 //!
 //! The width grows with `sigma_r` (more weight on wide relays), from about
 //! `50 / L` % (all weight on the diagonal) to about 50 % (flat in `r`); `sigma_r`

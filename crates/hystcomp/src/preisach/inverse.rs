@@ -2,7 +2,7 @@
 //!
 //! Given a desired output `v` and the forward state, the input that produces
 //! `v` from that state: the output is monotone along the branch from the current
-//! state (seed 000 Property 2), and that branch is known piecewise in closed
+//! state (Leang & Devasia Property 2), and that branch is known piecewise in closed
 //! form: it passes the stored extrema at the stored outputs `B_k`, and between
 //! two of them it is `B + 2 G(x, e)` (rising) or `B - 2 G(e, x)` (falling). So
 //!

@@ -1,4 +1,4 @@
-//! The Preisach model of seed 000 (sections III-IV): a weighted grid of relays
+//! The Preisach model of Leang & Devasia (sections III-IV): a weighted grid of relays
 //! over the Preisach plane, simulated by its memory curve, with a numerical
 //! inverse, initial states, bounded memory and a Gaussian weight constructor.
 //! See `docs/preisach.md` for the equations and conventions.

@@ -1,4 +1,4 @@
-//! The Preisach operator simulated by its memory curve (seed 000 section III).
+//! The Preisach operator simulated by its memory curve (Leang & Devasia section III).
 //!
 //! # Memory curve
 //! The state is the stack of dominant extrema `e_0, e_1, ..., e_{m-1}` of the
@@ -15,10 +15,10 @@
 //! seg(x, y) = +G(y, x) if y > x,  -G(x, y) if y < x,
 //! ```
 //!
-//! (seed 000 eq. (26)-(27)). The stack stores `(e_k, B_k)`; a sample that
+//! (Leang & Devasia eq. (26)-(27)). The stack stores `(e_k, B_k)`; a sample that
 //! continues the current stretch changes only `u`; a reversal pushes the old `u`;
 //! an input that reaches the extremum before last wipes out the last two
-//! (seed 000's wiping-out property). Each sample costs O(1) amortised: every
+//! (Leang & Devasia's wiping-out property). Each sample costs O(1) amortised: every
 //! extremum is pushed once and popped at most once, and `G` is O(1).
 //!
 //! # Bounded memory
@@ -82,7 +82,7 @@ pub enum Initial {
     Negative,
     /// All relays at +1.
     Positive,
-    /// The state a decaying sinusoid leaves (seed 000 section VI): from
+    /// The state a decaying sinusoid leaves (Leang & Devasia section VI): from
     /// positive saturation, `u(t) = c + a(t) cos(2 pi t)` for `t` in `[0, N]` with
     /// `c = (u_min + u_max) / 2`, `a(t) = (u_max - u_min) / 2 * (1 - t / N)`,
     /// `N = max(L, 16)` cycles of 16 samples each, ending at `u = c`.
@@ -311,7 +311,7 @@ impl Preisach {
     }
     /// Smallest value of the density `mu(alpha, beta)` over the Preisach plane
     /// (per unit area: `w / d^2` off the diagonal, `2 w / d^2` on it; for "relay"
-    /// the density of the equivalent "cell" model). Seed 000 Assumption 2.
+    /// the density of the equivalent "cell" model). Leang & Devasia Assumption 2.
     pub fn mu_min(&self) -> f64 {
         self.mu.0
     }

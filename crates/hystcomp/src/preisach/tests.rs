@@ -8,7 +8,7 @@ use super::*;
 use crate::error::Error;
 use crate::operator::Operator;
 
-/// The explicit relay sum of DESIGN.md: relay (i, j), i >= j, at
+/// The explicit relay sum of docs/preisach.md: relay (i, j), i >= j, at
 /// alpha_i = u_min + (i + 0.5) d, beta_j = u_min + (j + 0.5) d.
 struct RelayLoop {
     l: usize,
@@ -301,7 +301,7 @@ fn cell_converges_to_refined_relays() {
 
 #[test]
 fn proposition_1_swept_area() {
-    // Seed 000 eq. (27): a monotone move changes the output by twice the weight
+    // Leang & Devasia eq. (27): a monotone move changes the output by twice the weight
     // of the swept area. The swept sub-relays of a fine grid measure the area.
     let l = 3;
     let w = lower(l, &[1.0, 0.5, 2.0, 0.25, 1.5, 0.75]);
@@ -441,7 +441,7 @@ proptest! {
                 let dv = (v[k] - v[k - 1]) * if up { 1.0 } else { -1.0 };
                 prop_assert!(dv >= -1e-12, "not monotone: {:?}", v);
                 if dens == Density::Cell {
-                    // seed 000 eq. (28), Lemma 2
+                    // Leang & Devasia eq. (28), Lemma 2
                     let du = (ramp[k] - ramp[k - 1]).abs();
                     prop_assert!(dv >= p.mu_min() * du * du - 1e-12);
                     prop_assert!(dv <= 2.0 * p.mu_max() * (p.u_max() - p.u_min()) * du + 1e-12);
