@@ -10,6 +10,7 @@ byte level and at the JSON level for a bounded number of examples.
 
 from __future__ import annotations
 
+import inspect
 import json
 import os
 from pathlib import Path
@@ -121,6 +122,13 @@ JUNK = [
 ]
 
 
+def _optional(cls, key) -> bool:
+    """A key may go missing only where the constructor has a default for it (a key
+    of a nested model is not the outer class's, and the core checked it)."""
+    p = inspect.signature(cls.__init__).parameters.get(key)
+    return p is None or p.default is not inspect.Parameter.empty
+
+
 def _paths(x, path=()):
     """Every node below the top (array elements: first and last only)."""
     if isinstance(x, dict):
@@ -174,7 +182,7 @@ def test_missing_and_extra_fields(name):
             del node[path[-1]]
             m = outcome(json.dumps(trimmed))
             if m is not None:  # only optional parameters may go missing
-                assert path[-1] not in type(m)._PARAMS or not type(m)._PARAMS[path[-1]]
+                assert _optional(type(m), path[-1]), f"{name}: required {path[-1]} went missing"
     extra = json.loads(json.dumps(d))
     extra["params"]["surprise"] = 1
     assert outcome(json.dumps(extra)) is None
@@ -200,8 +208,7 @@ def test_oversized_text_is_refused_unparsed(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the oversized text was parsed")
 
-    monkeypatch.setattr("hystcomp._io._precheck", boom)
-    monkeypatch.setattr("hystcomp._io.json.loads", boom)
+    monkeypatch.setattr("hystcomp._io._core.read_model", boom)
     with pytest.raises(ModelFileError, match="larger than"):
         hystcomp.loads(b" " * (MAX_FILE_BYTES + 1))
     # A str is measured in UTF-8 bytes, not characters.

@@ -11,7 +11,7 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError
 from importlib.metadata import version as _version
 
-from . import stages, studies
+from . import _model, stages, studies
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
 from ._errors import (
     DivergenceError,
@@ -38,6 +38,8 @@ from ._operators import (
 from ._partition import monotone_partition
 from ._preisach import Preisach, PreisachInverse, PreisachInverseStepper, PreisachStepper
 from ._stability import RcStability, rc_stability
+
+_model._check_registry()
 
 try:
     __version__ = _version("hystcomp")

@@ -51,7 +51,6 @@ class PID(Model):
     """
 
     kind = "PID"
-    _PARAMS = {"kp": True, "ki": True, "kd": True, "dt": True, "limits": False}
 
     def __init__(self, kp: float, ki: float, kd: float, dt: float, limits=None):
         self.kp = as_float("kp", kp)
@@ -136,7 +135,6 @@ class RepetitiveControl(Model):
     """
 
     kind = "RepetitiveControl"
-    _PARAMS = {"period": True, "k_rc": True, "q": True, "m1": False, "m2": False, "dt": False}
 
     def __init__(self, period: int, k_rc: float, q, m1: int = 0, m2: int = 0, dt=None):
         self.m1 = as_int("m1", m1, minimum=0)

@@ -4,21 +4,25 @@ written atomically."""
 from __future__ import annotations
 
 import json
-import math
 import os
-import re
 import tempfile
 from pathlib import Path
-from typing import Any
 
+from . import _core
 from ._errors import ModelFileError
 from ._model import Model
 
-MAX_FILE_BYTES = 64 * 1024 * 1024
-"""Largest model file :func:`load` reads (64 MiB); larger files are refused unread."""
+MAX_FILE_BYTES: int = _core.MODEL_MAX_BYTES
+"""Largest model file :func:`load` reads (64 MiB, the core's limit); larger files
+are refused unread."""
 
-MAX_DEPTH = 32
-"""Deepest JSON nesting :func:`load` accepts."""
+MAX_DEPTH: int = _core.MODEL_MAX_DEPTH
+"""Deepest JSON nesting :func:`load` accepts (the core's limit)."""
+
+MAX_STRUCTURES: int = _core.MODEL_MAX_STRUCTURES
+"""Most arrays, objects and keys (``[``, ``{`` and ``:`` together) a model file
+may hold (the core's limit). The largest model (a 4096-level Preisach grid) needs
+about 4 100; the limit stops files of millions of tiny containers."""
 
 
 def _new_file_mode() -> int:
@@ -92,63 +96,6 @@ def save(obj: Model, path) -> Path:
     return atomic_write(path, text + "\n")
 
 
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    d: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in d:
-            raise ModelFileError(f"duplicated key {k!r}")
-        d[k] = v
-    return d
-
-
-def _finite_float(text: str) -> float:
-    v = float(text)
-    if math.isinf(v):  # 1e999 and the like: as non-finite as Infinity
-        raise ModelFileError(
-            f"number {text[:40]} is beyond float range (not allowed in a model file)"
-        )
-    return v
-
-
-def _no_constants(name: str):
-    raise ModelFileError(f"non-finite number {name} is not allowed in a model file")
-
-
-MAX_STRUCTURES = 100_000
-"""Most arrays, objects and keys (``[``, ``{`` and ``:`` together) a model file
-may hold. The largest model (a 4096-level Preisach grid) needs about 4 100;
-the limit stops files of millions of tiny containers, which the JSON parser
-would turn into gigabytes of Python objects."""
-
-_BRACKETS = re.compile(r"[\[\]{}]")
-_STRING = re.compile(r'"(?:[^"\\]|\\.)*"')
-
-
-def _precheck(text: str) -> None:
-    """Refuse pathological structure before the parser builds anything: too many
-    containers or keys, or nesting deeper than MAX_DEPTH.
-
-    Strings are blanked first with the JSON string grammar, so the brackets
-    left are exactly the structure of a valid document (an invalid one fails in
-    the parser, whose recursion is guarded too). Regex scans only: no Python
-    loop over characters.
-    """
-    bare = _STRING.sub('""', text) if '"' in text else text
-    n = bare.count("[") + bare.count("{") + bare.count(":")
-    if n > MAX_STRUCTURES:
-        raise ModelFileError(
-            f"more than {MAX_STRUCTURES} arrays, objects and keys ({n}); not a hystcomp model file"
-        )
-    depth = 0
-    for m in _BRACKETS.finditer(bare):  # at most ~2 MAX_STRUCTURES matches
-        if m.group() in "[{":
-            depth += 1
-            if depth > MAX_DEPTH:
-                raise ModelFileError(f"nesting deeper than {MAX_DEPTH} levels")
-        else:
-            depth -= 1
-
-
 def loads(text: str | bytes) -> Model:
     """Rebuild a model from the text of a model file (see :func:`load`)."""
     if isinstance(text, bytearray | memoryview):
@@ -159,28 +106,13 @@ def loads(text: str | bytes) -> Model:
     size = len(text) if isinstance(text, bytes) or text.isascii() else len(text.encode())
     if size > MAX_FILE_BYTES:
         raise ModelFileError(f"model file larger than {MAX_FILE_BYTES} bytes ({size})")
-    if isinstance(text, bytes):
+    if isinstance(text, str):
         try:
-            text = text.decode("utf-8")
-        except UnicodeDecodeError as exc:
+            text = text.encode("utf-8")
+        except UnicodeEncodeError as exc:  # lone surrogates
             raise ModelFileError(f"not UTF-8 text: {exc}") from None
-    _precheck(text)
-    try:
-        d = json.loads(
-            text,
-            object_pairs_hook=_no_duplicates,
-            parse_constant=_no_constants,
-            parse_float=_finite_float,
-        )
-    except json.JSONDecodeError as exc:
-        raise ModelFileError(f"not valid JSON: {exc}") from None
-    except RecursionError:
-        raise ModelFileError(f"nesting deeper than {MAX_DEPTH} levels") from None
-    except ModelFileError:  # duplicated key, NaN/Infinity: raised by the hooks
-        raise
-    except ValueError as exc:  # e.g. an integer of more than 4300 digits
-        raise ModelFileError(f"not a valid model file: {exc}") from None
-    return Model.from_dict(d)
+    # The core reads it: limits, strict JSON, envelope, typed params (linear time).
+    return Model.from_dict(_core.read_model(text))
 
 
 def load(path) -> Model:

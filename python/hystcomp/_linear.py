@@ -62,7 +62,6 @@ class DiscreteTF(Model):
     """
 
     kind = "DiscreteTF"
-    _PARAMS = {"num": True, "den": True, "dt": True}
 
     def __init__(self, num, den, dt):
         num = as_1d("num", num)

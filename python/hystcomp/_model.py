@@ -1,23 +1,64 @@
 """Models as plain values: parameters in, ``to_dict``/``from_dict``, JSON files.
 
-Every savable class derives from :class:`Model`, lists its parameters in
-``_PARAMS`` (name -> required?) and is registered under its ``kind`` so that
-:func:`hystcomp.load` can rebuild it. Models are immutable, compare by value and
-pickle through their dict, so they travel to worker processes unchanged.
+Every savable class derives from :class:`Model` and is registered under its
+``kind`` so that :func:`hystcomp.load` can rebuild it. The schema of the kinds the
+core runs (their keys, types and defaults) lives in the core, which reads every
+model file and every dict given to :meth:`Model.from_dict`; a composite that only
+Python builds (a stage, iterative-control settings, a cascade) lists its own
+parameters in ``_PARAMS`` (name -> required?), and its nested models are read by
+the core like any other. Models are immutable, compare by value and pickle through
+their dict, so they travel to worker processes unchanged.
 """
 
 from __future__ import annotations
 
+import json
 from typing import Any, ClassVar
 
 import numpy as np
 
+from . import _core
 from ._errors import HystcompError, ModelFileError
 
-SCHEMA = 1
-"""Version of the model-file schema this hystcomp writes and reads."""
+SCHEMA: int = _core.MODEL_SCHEMA
+"""Version of the model-file schema this hystcomp writes and reads (the core's)."""
+
+CORE_KINDS: dict[str, int] = dict(_core.MODEL_KINDS)
+"""The kinds the core runs, by name, with their numbers (the core's registry, which
+the C ABI's ``hystcomp_model_kind`` also comes from)."""
 
 _REGISTRY: dict[str, type[Model]] = {}
+
+
+class Checked(dict):
+    """An envelope ``{"schema", "kind", "params"[, "meta"]}`` read by the core: keys
+    and types checked, params of core kinds typed (arrays as numpy arrays), nested
+    models read likewise. :meth:`Model.from_dict` builds it without reading it
+    again."""
+
+    __slots__ = ()
+
+
+def read_dict(d: Any) -> Checked:
+    """Read a plain dict (``to_dict`` output, or a user's) through the core's
+    model-file reader, exactly as if it had come from a file."""
+    if isinstance(d, Checked):
+        return d
+    if not isinstance(d, dict):
+        raise ModelFileError(
+            f"expected a dict (JSON object) with schema, kind and params, got {type(d).__name__}"
+        )
+    try:
+        text = json.dumps(_jsonable(d), allow_nan=False)
+    except ValueError as exc:  # NaN or infinity
+        raise ModelFileError(
+            f"non-finite number (NaN or infinity) is not allowed in a model file: {exc}"
+        ) from None
+    except TypeError as exc:
+        raise ModelFileError(f"not a JSON value: {exc}") from None
+    except RecursionError:
+        raise ModelFileError(f"nesting deeper than {_core.MODEL_MAX_DEPTH} levels") from None
+    return _core.read_model(text.encode())
 
 
 def register(cls: type[Model]) -> type[Model]:
@@ -48,34 +89,52 @@ class Model:
 
     kind: ClassVar[str] = "Model"
     _PARAMS: ClassVar[dict[str, bool]] = {}
+    """A composite's parameters (name -> required?); empty for core kinds, whose
+    schema is the core's."""
+    _meta: dict[str, Any] | None = None
 
     def params(self) -> dict[str, Any]:
         """The constructor arguments that rebuild this object."""
         raise NotImplementedError
 
+    @property
+    def meta(self) -> dict[str, Any] | None:
+        """The model file's ``meta`` block (units, delay, sample time, provenance),
+        or None. See :meth:`with_meta`."""
+        return None if self._meta is None else json.loads(json.dumps(self._meta))
+
+    def with_meta(self, **fields: Any):
+        """A copy carrying a ``meta`` block: ``input_units``, ``output_units``
+        (strings), ``delay`` (samples), ``dt`` (seconds) and ``provenance`` (a dict
+        of ``source``, ``created``, ``method``, ``software`` (strings), ``samples``
+        and the errors ``e_max``, ``e_rms``, ``val_e_max``, ``val_e_rms`` in percent
+        of output range). Fields given as None are dropped; the block is checked by
+        the core as when it is loaded."""
+        meta = {**(self._meta or {}), **fields}
+        meta = {k: v for k, v in meta.items() if v is not None}
+        d = self.to_dict()
+        d.pop("meta", None)
+        if meta:
+            d["meta"] = meta
+        return type(self).from_dict(d)
+
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict: ``{"schema", "kind", "params"}``."""
-        return {
+        """A JSON-ready dict: ``{"schema", "kind", "params"}`` (and ``"meta"`` when
+        the model carries one)."""
+        d: dict[str, Any] = {
             "schema": SCHEMA,
             "kind": self.kind,
             "params": {k: _jsonable(v) for k, v in self.params().items()},
         }
+        if self._meta is not None:
+            d["meta"] = json.loads(json.dumps(self._meta))
+        return d
 
     @classmethod
     def from_dict(cls, d: Any):
-        """Rebuild from :meth:`to_dict` output; strict about schema, kind and keys."""
-        if not isinstance(d, dict):
-            raise ModelFileError(f"expected a dict with schema/kind/params, got {type(d).__name__}")
-        extra = set(d) - {"schema", "kind", "params"}
-        if extra:
-            raise ModelFileError(
-                f"unknown top-level key(s) {sorted(extra)}; expected schema, kind, params"
-            )
-        for key in ("schema", "kind", "params"):
-            if key not in d:
-                raise ModelFileError(f"missing field {key!r}")
-        if type(d["schema"]) is not int or d["schema"] != SCHEMA:
-            raise ModelFileError(f"schema: expected {SCHEMA}, got {d['schema']!r}")
+        """Rebuild from :meth:`to_dict` output. The dict is read by the core's
+        model-file reader, as strictly as a file (schema, kind, keys, types)."""
+        d = read_dict(d)
         kind = d["kind"]
         target = cls
         if cls is Model or cls.kind != kind:
@@ -87,23 +146,27 @@ class Model:
             if cls is not Model and not issubclass(target, cls):
                 raise ModelFileError(f"kind: expected {cls.kind!r}, got {kind!r}")
         params = d["params"]
-        if not isinstance(params, dict):
-            raise ModelFileError(f"params: expected a dict, got {type(params).__name__}")
-        unknown = set(params) - set(target._PARAMS)
-        if unknown:
-            raise ModelFileError(
-                f"params: unknown key(s) {sorted(unknown)} for {kind}; "
-                f"expected {sorted(target._PARAMS)}"
-            )
-        missing = [k for k, req in target._PARAMS.items() if req and k not in params]
-        if missing:
-            raise ModelFileError(f"params: missing field(s) {missing} for {kind}")
+        if kind not in CORE_KINDS:  # a composite: its schema is Python's
+            unknown = set(params) - set(target._PARAMS)
+            if unknown:
+                raise ModelFileError(
+                    f"params: unknown key(s) {sorted(unknown)} for {kind}; "
+                    f"expected {sorted(target._PARAMS)}"
+                )
+            missing = [k for k, req in target._PARAMS.items() if req and k not in params]
+            if missing:
+                raise ModelFileError(f"params: missing field(s) {missing} for {kind}")
         try:
-            return target._from_params(params)
+            obj = target._from_params(params)
         except ModelFileError:
             raise
         except HystcompError as exc:  # ParameterError, StateError, ... from the constructor
-            raise ModelFileError(f"{kind}: {exc}") from None
+            err = ModelFileError(f"{kind}: {exc}")
+            err.parameter = getattr(exc, "parameter", None)
+            raise err from None
+        if "meta" in d:
+            obj._meta = d["meta"]
+        return obj
 
     @classmethod
     def _from_params(cls, params: dict[str, Any]):
@@ -131,3 +194,11 @@ class Model:
 
 def _rebuild(d: dict[str, Any]) -> Model:
     return Model.from_dict(d)
+
+
+def _check_registry() -> None:
+    """Every kind the core runs has a Python class (called once the classes are
+    registered, by the package's ``__init__``)."""
+    missing = sorted(set(CORE_KINDS) - set(_REGISTRY))
+    if missing:
+        raise ImportError(f"no Python class registered for the core kind(s) {missing}")

@@ -112,7 +112,6 @@ class Play(RateIndependentOperator):
     """
 
     kind = "Play"
-    _PARAMS = {"r": True, "initial": False}
 
     def __init__(self, r: float, initial: float = 0.0):
         self.r = as_float("r", r)
@@ -188,15 +187,6 @@ class PrandtlIshlinskii(RateIndependentOperator):
     """
 
     kind = "PrandtlIshlinskii"
-    _PARAMS = {
-        "thresholds": True,
-        "weights": True,
-        "k": False,
-        "g0": False,
-        "g1": False,
-        "offset": False,
-        "initial": False,
-    }
 
     def __init__(
         self,
@@ -301,7 +291,6 @@ class InversePlay(RateIndependentOperator):
     """
 
     kind = "InversePlay"
-    _PARAMS = {"thresholds": True, "weights": True, "k": False, "g0": False, "g1": False}
 
     def __init__(self, thresholds, weights, k: float = 1.0, g0: float = 1.0, g1: float = 0.0):
         self.thresholds, self.weights, _ = _pi_arrays(thresholds, weights, None)

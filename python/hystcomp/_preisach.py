@@ -109,16 +109,6 @@ class Preisach(RateIndependentOperator):
 
     kind = "Preisach"
     exact_inverse = False
-    _PARAMS = {
-        "weights": True,
-        "u_min": True,
-        "u_max": True,
-        "density": False,
-        "initial": False,
-        "capacity": False,
-        "tolerance": False,
-        "strict": False,
-    }
 
     def __init__(
         self,
@@ -347,7 +337,6 @@ class PreisachInverse(RateIndependentOperator):
 
     kind = "PreisachInverse"
     exact_inverse = False
-    _PARAMS = {"forward": True}
 
     def __init__(self, forward):
         if isinstance(forward, dict):

@@ -28,8 +28,8 @@
 #include <stdbool.h>
 
 /**
- * Largest model file or buffer accepted, in bytes (64 MiB, as the Python
- * loader); larger ones give HYSTCOMP_RESULT_TOO_LARGE without being read.
+ * Largest model file or buffer accepted, in bytes (64 MiB); larger ones give
+ * HYSTCOMP_RESULT_TOO_LARGE without being read.
  */
 #define HYSTCOMP_MAX_MODEL_BYTES 67108864
 
@@ -40,10 +40,8 @@
 
 /**
  * Most arrays, objects and keys (`[`, `{` and `:` outside strings, together)
- * a model file may hold, as the Python loader counts them; more give
- * HYSTCOMP_RESULT_TOO_LARGE before anything is parsed. The largest model (a
- * 4096-level Preisach grid) needs about 4 100; the limit stops files of
- * millions of tiny containers, each of which the parser would allocate.
+ * a model file may hold; more give HYSTCOMP_RESULT_TOO_LARGE before anything
+ * is parsed.
  */
 #define HYSTCOMP_MAX_MODEL_STRUCTURES 100000
 
@@ -109,46 +107,48 @@ typedef enum hystcomp_result {
 } hystcomp_result;
 
 /**
- * The kind of model a file holds (its "kind" field). The numbers are part of
- * the ABI; new kinds are only appended.
+ * The registry of model kinds: a kind the core runs, by its name in model
+ * files and its number (in C, `hystcomp_model_kind`; numbers are part of the
+ * C ABI and new kinds are only appended). `Other` stands for a valid model
+ * file of a kind the core does not run (a composite that a binding builds
+ * from core kinds, such as the Python package's stages).
  */
 typedef enum hystcomp_model_kind {
   /**
-   * A valid hystcomp model file of a kind this C library cannot run.
+   * A valid hystcomp model file of a kind the core does not run.
    */
   HYSTCOMP_MODEL_KIND_OTHER = 0,
   /**
-   * "Play": load with hystcomp_play_load_path()/_buffer().
+   * `"Play"`: the play operator.
    */
   HYSTCOMP_MODEL_KIND_PLAY = 1,
   /**
-   * "PrandtlIshlinskii": load with hystcomp_pi_load_path()/_buffer().
+   * `"PrandtlIshlinskii"`: a P-I operator (also the exact inverse of one).
    */
   HYSTCOMP_MODEL_KIND_PRANDTL_ISHLINSKII = 2,
   /**
-   * "InversePlay": load with hystcomp_pi_load_path()/_buffer() (as its
-   * equivalent P-I operator).
+   * `"InversePlay"`: Shan & Leang's inverse-play model.
    */
   HYSTCOMP_MODEL_KIND_INVERSE_PLAY = 3,
   /**
-   * "Preisach": load with hystcomp_preisach_load_path()/_buffer().
+   * `"Preisach"`: a Preisach model.
    */
   HYSTCOMP_MODEL_KIND_PREISACH = 4,
   /**
-   * "PreisachInverse": hystcomp_preisach_load_path()/_buffer() load its
-   * forward model; invert it with hystcomp_preisach_inverse_new().
+   * `"PreisachInverse"`: the numerical inverse of a Preisach model (the
+   * file holds the forward model).
    */
   HYSTCOMP_MODEL_KIND_PREISACH_INVERSE = 5,
   /**
-   * "DiscreteTF": load with hystcomp_tf_load_path()/_buffer().
+   * `"DiscreteTF"`: a discrete transfer function.
    */
   HYSTCOMP_MODEL_KIND_DISCRETE_TF = 6,
   /**
-   * "PID": load with hystcomp_pid_load_path()/_buffer().
+   * `"PID"`: the discrete PID.
    */
   HYSTCOMP_MODEL_KIND_PID = 7,
   /**
-   * "RepetitiveControl": load with hystcomp_rc_load_path()/_buffer().
+   * `"RepetitiveControl"`: the plug-in repetitive controller.
    */
   HYSTCOMP_MODEL_KIND_REPETITIVE_CONTROL = 8,
 } hystcomp_model_kind;

@@ -1,517 +1,164 @@
 //! Loading the JSON model files that `hystcomp.save` writes:
 //! `{"schema": 1, "kind": "...", "params": {...}}`.
 //!
-//! Files are untrusted input and are read strictly, as the Python loader
-//! reads them: at most [`HYSTCOMP_MAX_MODEL_BYTES`] bytes of UTF-8 JSON;
-//! unknown keys, missing required keys, duplicated keys (at any level), wrong
-//! types and a schema other than 1 are refused with
+//! The reader is the core's (`hystcomp::model_file`), the one the Python
+//! package uses too, so both accept and refuse exactly the same files: at most
+//! [`HYSTCOMP_MAX_MODEL_BYTES`] bytes of UTF-8 JSON and
+//! [`HYSTCOMP_MAX_MODEL_STRUCTURES`] arrays, objects and keys, nesting at most
+//! 32 deep; unknown keys, missing required keys, duplicated keys (at any
+//! level), wrong types and a schema other than 1 are refused with
 //! `HYSTCOMP_RESULT_PARSE_ERROR`. JSON has no NaN or infinity, and numbers
 //! beyond the range of a double are refused, so every loaded value is finite.
-//! Nesting deeper than serde_json's limit (128) is refused; a valid model is
-//! three levels deep.
+//! This file only turns the core's models into the ABI's structs.
 use crate::discrete_tf::hystcomp_tf;
 use crate::handle;
 use crate::pid::hystcomp_pid_params;
 use crate::play::hystcomp_play_params;
 use crate::prandtl_ishlinskii::hystcomp_pi_params;
-use crate::preisach::{config, hystcomp_preisach};
+use crate::preisach::hystcomp_preisach;
 use crate::ptr::by_mut;
 use crate::repetitive::hystcomp_rc;
 use crate::result::{guard, hystcomp_result, Failure, Message};
-use hystcomp::preisach::{Density, Initial, Preisach, PreisachConfig};
-use serde::de::{self, Deserialize, Deserializer, MapAccess, SeqAccess, Visitor};
-use serde_json::{Map, Value};
+use hystcomp::model_file::{FileError, FileErrorCode, Kind, Model, Params};
 use std::ffi::{c_char, CStr};
-use std::fmt;
 use std::io::Read;
 
-/// Largest model file or buffer accepted, in bytes (64 MiB, as the Python
-/// loader); larger ones give HYSTCOMP_RESULT_TOO_LARGE without being read.
+// C needs these as literals; the assertions below tie each to the core's
+// value, so they cannot drift.
+
+/// Largest model file or buffer accepted, in bytes (64 MiB); larger ones give
+/// HYSTCOMP_RESULT_TOO_LARGE without being read.
 pub const HYSTCOMP_MAX_MODEL_BYTES: usize = 67108864;
 
 /// The schema version of model files this library reads.
 pub const HYSTCOMP_MODEL_SCHEMA: u32 = 1;
 
 /// Most arrays, objects and keys (`[`, `{` and `:` outside strings, together)
-/// a model file may hold, as the Python loader counts them; more give
-/// HYSTCOMP_RESULT_TOO_LARGE before anything is parsed. The largest model (a
-/// 4096-level Preisach grid) needs about 4 100; the limit stops files of
-/// millions of tiny containers, each of which the parser would allocate.
+/// a model file may hold; more give HYSTCOMP_RESULT_TOO_LARGE before anything
+/// is parsed.
 pub const HYSTCOMP_MAX_MODEL_STRUCTURES: usize = 100000;
 
-/// The kind of model a file holds (its "kind" field). The numbers are part of
-/// the ABI; new kinds are only appended.
-#[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum hystcomp_model_kind {
-    /// A valid hystcomp model file of a kind this C library cannot run.
-    Other = 0,
-    /// "Play": load with hystcomp_play_load_path()/_buffer().
-    Play = 1,
-    /// "PrandtlIshlinskii": load with hystcomp_pi_load_path()/_buffer().
-    PrandtlIshlinskii = 2,
-    /// "InversePlay": load with hystcomp_pi_load_path()/_buffer() (as its
-    /// equivalent P-I operator).
-    InversePlay = 3,
-    /// "Preisach": load with hystcomp_preisach_load_path()/_buffer().
-    Preisach = 4,
-    /// "PreisachInverse": hystcomp_preisach_load_path()/_buffer() load its
-    /// forward model; invert it with hystcomp_preisach_inverse_new().
-    PreisachInverse = 5,
-    /// "DiscreteTF": load with hystcomp_tf_load_path()/_buffer().
-    DiscreteTf = 6,
-    /// "PID": load with hystcomp_pid_load_path()/_buffer().
-    Pid = 7,
-    /// "RepetitiveControl": load with hystcomp_rc_load_path()/_buffer().
-    RepetitiveControl = 8,
-}
+const _: () = assert!(HYSTCOMP_MAX_MODEL_BYTES == hystcomp::model_file::MAX_BYTES);
+const _: () = assert!(HYSTCOMP_MODEL_SCHEMA as u64 == hystcomp::model_file::SCHEMA);
+const _: () = assert!(HYSTCOMP_MAX_MODEL_STRUCTURES == hystcomp::model_file::MAX_STRUCTURES);
 
-/// A JSON value parsed with duplicate keys refused (serde_json alone keeps
-/// the last duplicate).
-struct Strict(Value);
+/// The kind of model a file holds: the core's registry of kinds
+/// (`hystcomp::model_file::Kind`, which the header names `hystcomp_model_kind`).
+///
+/// cbindgen:ignore
+pub type hystcomp_model_kind = Kind;
 
-impl<'de> Deserialize<'de> for Strict {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(StrictVisitor)
-    }
-}
-
-struct StrictVisitor;
-
-impl<'de> Visitor<'de> for StrictVisitor {
-    type Value = Strict;
-
-    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str("a JSON value")
-    }
-    fn visit_bool<E>(self, v: bool) -> Result<Strict, E> {
-        Ok(Strict(Value::Bool(v)))
-    }
-    fn visit_i64<E>(self, v: i64) -> Result<Strict, E> {
-        Ok(Strict(Value::from(v)))
-    }
-    fn visit_u64<E>(self, v: u64) -> Result<Strict, E> {
-        Ok(Strict(Value::from(v)))
-    }
-    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Strict, E> {
-        serde_json::Number::from_f64(v)
-            .map(|n| Strict(Value::Number(n)))
-            .ok_or_else(|| E::custom("non-finite number"))
-    }
-    fn visit_str<E>(self, v: &str) -> Result<Strict, E> {
-        Ok(Strict(Value::String(v.to_owned())))
-    }
-    fn visit_string<E>(self, v: String) -> Result<Strict, E> {
-        Ok(Strict(Value::String(v)))
-    }
-    fn visit_unit<E>(self) -> Result<Strict, E> {
-        Ok(Strict(Value::Null))
-    }
-    fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Strict, A::Error> {
-        let mut v = Vec::new();
-        while let Some(Strict(x)) = seq.next_element()? {
-            v.push(x);
-        }
-        Ok(Strict(Value::Array(v)))
-    }
-    fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Strict, A::Error> {
-        let mut m = Map::new();
-        while let Some(key) = map.next_key::<String>()? {
-            if m.contains_key(&key) {
-                return Err(de::Error::custom(format_args!("duplicated key {key:?}")));
-            }
-            let Strict(v) = map.next_value()?;
-            m.insert(key, v);
-        }
-        Ok(Strict(Value::Object(m)))
-    }
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Envelope {
-    schema: u64,
-    kind: String,
-    params: Value,
-}
-
-fn one() -> f64 {
-    1.0
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PlayJson {
-    r: f64,
-    #[serde(default)]
-    initial: f64,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PiJson {
-    thresholds: Vec<f64>,
-    weights: Vec<f64>,
-    #[serde(default = "one")]
-    k: f64,
-    #[serde(default = "one")]
-    g0: f64,
-    #[serde(default)]
-    g1: f64,
-    #[serde(default)]
-    offset: f64,
-    #[serde(default)]
-    initial: Option<Vec<f64>>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct InversePlayJson {
-    thresholds: Vec<f64>,
-    weights: Vec<f64>,
-    #[serde(default = "one")]
-    k: f64,
-    #[serde(default = "one")]
-    g0: f64,
-    #[serde(default)]
-    g1: f64,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(untagged)]
-enum PreisachInitialJson {
-    Named(String),
-    State(Vec<f64>),
-}
-
-/// An optional field that may be left out but not written as `null` (Python's
-/// constructor refuses `None` for these, so the C loader does too).
-fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
-    T::deserialize(d).map(Some)
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PreisachJson {
-    weights: Vec<Vec<f64>>,
-    u_min: f64,
-    u_max: f64,
-    #[serde(default, deserialize_with = "present")]
-    density: Option<String>,
-    #[serde(default, deserialize_with = "present")]
-    initial: Option<PreisachInitialJson>,
-    #[serde(default)]
-    capacity: Option<usize>,
-    #[serde(default)]
-    tolerance: Option<f64>,
-    #[serde(default, deserialize_with = "present")]
-    strict: Option<bool>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PreisachInverseJson {
-    forward: Value,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PidJson {
-    kp: f64,
-    ki: f64,
-    kd: f64,
-    dt: f64,
-    #[serde(default)]
-    limits: Option<[Option<f64>; 2]>,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct TfJson {
-    num: Vec<f64>,
-    den: Vec<f64>,
-    dt: f64,
-}
-
-#[derive(serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-struct RcJson {
-    period: usize,
-    k_rc: f64,
-    q: [f64; 2],
-    #[serde(default)]
-    m1: usize,
-    #[serde(default)]
-    m2: usize,
-    /// Not used by the C RC (it has no sample time), but checked as Python
-    /// checks it, so that both loaders accept the same files.
-    #[serde(default)]
-    dt: Option<f64>,
-}
-
-/// The number of `[`, `{` and `:` outside JSON strings (one pass, no
-/// allocation). For invalid JSON the count may be off; the parser refuses it.
-fn structures(bytes: &[u8]) -> usize {
-    let (mut n, mut in_str, mut esc) = (0usize, false, false);
-    for &b in bytes {
-        if in_str {
-            if esc {
-                esc = false;
-            } else if b == b'\\' {
-                esc = true;
-            } else if b == b'"' {
-                in_str = false;
-            }
-        } else if b == b'"' {
-            in_str = true;
-        } else if b == b'[' || b == b'{' || b == b':' {
-            n += 1;
-        }
-    }
-    n
-}
-
-/// The `{"schema", "kind", "params"}` envelope of a (possibly nested) model:
-/// an object only (a derived struct would also take `[1, "Play", {...}]`).
-fn envelope(v: Value, what: &'static str) -> Result<Envelope, Failure> {
-    if !v.is_object() {
-        return Err(parse_error(
-            what,
-            format_args!("{what}: expected an object with schema, kind and params"),
-        ));
-    }
-    serde_json::from_value(v).map_err(|e| parse_error(what, format_args!("{what}: {e}")))
-}
-
-fn parse_error(param: &'static str, e: impl fmt::Display) -> Failure {
-    Failure::new(
-        hystcomp_result::ParseError,
-        param,
-        Message::Owned(e.to_string()),
-    )
-}
-
-/// A parsed model file: its kind and its (not yet typed) params.
+/// A read model file: its kind and (for a kind the core runs) its typed
+/// params, read by the core's one model-file reader
+/// (`hystcomp::model_file`, the same one the Python package uses).
 pub(crate) struct ModelFile {
-    pub kind: String,
-    pub params: Value,
+    name: String,
+    params: Option<Params>,
+}
+
+impl From<FileError> for Failure {
+    fn from(e: FileError) -> Self {
+        let code = match e.code {
+            FileErrorCode::Parse => hystcomp_result::ParseError,
+            FileErrorCode::TooLarge => hystcomp_result::TooLarge,
+            FileErrorCode::WrongKind => hystcomp_result::WrongKind,
+            FileErrorCode::Invalid => hystcomp_result::InvalidParameter,
+            FileErrorCode::NoInverse => hystcomp_result::NoInverse,
+            FileErrorCode::BadState => hystcomp_result::BadState,
+        };
+        Failure::new(code, e.parameter, Message::Owned(e.message))
+    }
 }
 
 impl ModelFile {
     pub(crate) fn parse(bytes: &[u8]) -> Result<Self, Failure> {
-        if bytes.len() > HYSTCOMP_MAX_MODEL_BYTES {
-            return Err(Failure::too_large(
-                "buffer",
-                "model file larger than HYSTCOMP_MAX_MODEL_BYTES (64 MiB)",
-            ));
-        }
-        if structures(bytes) > HYSTCOMP_MAX_MODEL_STRUCTURES {
-            return Err(Failure::too_large(
-                "buffer",
-                "more than HYSTCOMP_MAX_MODEL_STRUCTURES (100000) arrays, objects and keys",
-            ));
-        }
-        let Strict(v) = serde_json::from_slice(bytes).map_err(|e| parse_error("json", e))?;
-        let env = envelope(v, "model")?;
-        if env.schema != u64::from(HYSTCOMP_MODEL_SCHEMA) {
-            return Err(parse_error(
-                "schema",
-                format_args!("schema: expected 1, got {}", env.schema),
-            ));
-        }
+        let doc = hystcomp::model_file::read(bytes)?;
         Ok(ModelFile {
-            kind: env.kind,
-            params: env.params,
+            name: doc.envelope.kind,
+            params: doc.params,
         })
     }
 
     pub(crate) fn kind(&self) -> hystcomp_model_kind {
-        match self.kind.as_str() {
-            "Play" => hystcomp_model_kind::Play,
-            "PrandtlIshlinskii" => hystcomp_model_kind::PrandtlIshlinskii,
-            "InversePlay" => hystcomp_model_kind::InversePlay,
-            "Preisach" => hystcomp_model_kind::Preisach,
-            "PreisachInverse" => hystcomp_model_kind::PreisachInverse,
-            "DiscreteTF" => hystcomp_model_kind::DiscreteTf,
-            "PID" => hystcomp_model_kind::Pid,
-            "RepetitiveControl" => hystcomp_model_kind::RepetitiveControl,
-            _ => hystcomp_model_kind::Other,
-        }
-    }
-
-    pub(crate) fn typed<T: serde::de::DeserializeOwned>(self) -> Result<T, Failure> {
-        let kind = self.kind;
-        // serde's derived structs also accept a JSON array of the fields in
-        // order; a model file's params are an object, as Python reads them.
-        if !self.params.is_object() {
-            return Err(parse_error(
-                "params",
-                format_args!("{kind} params: expected an object"),
-            ));
-        }
-        serde_json::from_value(self.params)
-            .map_err(|e| parse_error("params", format_args!("{kind} params: {e}")))
+        self.params.as_ref().map_or(Kind::Other, Params::kind)
     }
 
     fn wrong_kind(&self, expected: &'static str) -> Failure {
         Failure::new(
             hystcomp_result::WrongKind,
             "kind",
-            Message::Owned(format!("kind: expected {expected}, got {:?}", self.kind)),
+            Message::Owned(format!("kind: expected {expected}, got {:?}", self.name)),
         )
+    }
+
+    /// The model, built and checked by the core, if it is one of `kinds`.
+    fn model(self, kinds: &[Kind], expected: &'static str) -> Result<Model, Failure> {
+        match &self.params {
+            Some(p) if kinds.contains(&p.kind()) => Ok(p.build()?),
+            _ => Err(self.wrong_kind(expected)),
+        }
     }
 
     pub(crate) fn play(self) -> Result<hystcomp_play_params, Failure> {
-        if self.kind() != hystcomp_model_kind::Play {
-            return Err(self.wrong_kind("\"Play\""));
+        match self.model(&[Kind::Play], "\"Play\"")? {
+            Model::Play(p) => Ok(hystcomp_play_params {
+                r: p.r(),
+                initial: p.initial(),
+            }),
+            _ => unreachable!("checked kind"),
         }
-        let j: PlayJson = self.typed()?;
-        let p = hystcomp_play_params {
-            r: j.r,
-            initial: j.initial,
-        };
-        p.core()?;
-        Ok(p)
     }
 
     pub(crate) fn pi(self) -> Result<hystcomp_pi_params, Failure> {
-        match self.kind() {
-            hystcomp_model_kind::PrandtlIshlinskii => {
-                let j: PiJson = self.typed()?;
-                nonempty(&j.thresholds)?;
-                hystcomp_pi_params::build(
-                    &j.thresholds,
-                    &j.weights,
-                    j.initial.as_deref(),
-                    [j.k, j.g0, j.g1, j.offset],
-                )
+        let kinds = [Kind::PrandtlIshlinskii, Kind::InversePlay];
+        match self.model(&kinds, "\"PrandtlIshlinskii\" or \"InversePlay\"")? {
+            Model::PrandtlIshlinskii(p) => hystcomp_pi_params::build(
+                p.thresholds(),
+                p.weights(),
+                Some(p.initial()),
+                [p.k(), p.g0(), p.g1(), p.offset()],
+            ),
+            Model::InversePlay(p) => {
+                hystcomp_pi_params::inverse_play(p.thresholds(), p.weights(), p.k(), p.g0(), p.g1())
             }
-            hystcomp_model_kind::InversePlay => {
-                let j: InversePlayJson = self.typed()?;
-                nonempty(&j.thresholds)?;
-                hystcomp_pi_params::inverse_play(&j.thresholds, &j.weights, j.k, j.g0, j.g1)
-            }
-            _ => Err(self.wrong_kind("\"PrandtlIshlinskii\" or \"InversePlay\"")),
+            _ => unreachable!("checked kind"),
         }
     }
-}
 
-impl ModelFile {
     pub(crate) fn preisach(self) -> Result<hystcomp_preisach, Failure> {
-        match self.kind() {
-            hystcomp_model_kind::Preisach => {}
-            hystcomp_model_kind::PreisachInverse => {
-                let j: PreisachInverseJson = self.typed()?;
-                let env = envelope(j.forward, "forward")?;
-                let inner = ModelFile {
-                    kind: env.kind,
-                    params: env.params,
-                };
-                if env.schema != u64::from(HYSTCOMP_MODEL_SCHEMA)
-                    || inner.kind() != hystcomp_model_kind::Preisach
-                {
-                    return Err(parse_error(
-                        "forward",
-                        "forward: expected a schema-1 Preisach model",
-                    ));
-                }
-                return inner.preisach();
-            }
-            _ => return Err(self.wrong_kind("\"Preisach\" or \"PreisachInverse\"")),
+        let kinds = [Kind::Preisach, Kind::PreisachInverse];
+        match self.model(&kinds, "\"Preisach\" or \"PreisachInverse\"")? {
+            Model::Preisach(p) | Model::PreisachInverse(p) => Ok(hystcomp_preisach::from_model(p)),
+            _ => unreachable!("checked kind"),
         }
-        let j: PreisachJson = self.typed()?;
-        let levels = j.weights.len();
-        if levels > hystcomp::preisach::MAX_LEVELS {
-            return Err(hystcomp::Error::TooLarge("weights").into());
-        }
-        if j.weights.iter().any(|row| row.len() != levels) {
-            return Err(hystcomp::Error::LengthMismatch("weights").into());
-        }
-        let flat: Vec<f64> = j.weights.into_iter().flatten().collect();
-        let density = match j.density.as_deref() {
-            None | Some("cell") => Density::Cell,
-            Some("relay") => Density::Relay,
-            Some(_) => return Err(hystcomp::Error::Invalid("density").into()),
-        };
-        let (initial, state) = match j.initial {
-            None => (Initial::Negative, None),
-            Some(PreisachInitialJson::Named(n)) => match n.as_str() {
-                "negative" => (Initial::Negative, None),
-                "positive" => (Initial::Positive, None),
-                "demagnetized" => (Initial::Demagnetized, None),
-                _ => return Err(hystcomp::Error::Invalid("initial").into()),
-            },
-            Some(PreisachInitialJson::State(s)) => (Initial::Negative, Some(s)),
-        };
-        let cfg = PreisachConfig {
-            capacity: j.capacity,
-            tolerance: j.tolerance,
-            strict: j.strict.unwrap_or(false),
-            ..config(density, initial)
-        };
-        let mut model = Preisach::new(&flat, levels, j.u_min, j.u_max, cfg)?;
-        if let Some(s) = state {
-            model = model.with_initial_state(&s)?;
-        }
-        Ok(hystcomp_preisach::from_model(model))
     }
 
     pub(crate) fn pid(self) -> Result<hystcomp_pid_params, Failure> {
-        if self.kind() != hystcomp_model_kind::Pid {
-            return Err(self.wrong_kind("\"PID\""));
+        match self.model(&[Kind::Pid], "\"PID\"")? {
+            Model::Pid(p, dt) => {
+                let (lo, hi) = p.limits();
+                hystcomp_pid_params::build(p.kp(), p.ki(), p.kd(), lo, hi, dt)
+            }
+            _ => unreachable!("checked kind"),
         }
-        let j: PidJson = self.typed()?;
-        sample_time(j.dt)?;
-        let [lo, hi] = j.limits.unwrap_or([None, None]);
-        hystcomp_pid_params::build(
-            j.kp,
-            j.ki,
-            j.kd,
-            lo.unwrap_or(f64::NEG_INFINITY),
-            hi.unwrap_or(f64::INFINITY),
-            j.dt,
-        )
     }
 
     pub(crate) fn tf(self) -> Result<hystcomp_tf, Failure> {
-        if self.kind() != hystcomp_model_kind::DiscreteTf {
-            return Err(self.wrong_kind("\"DiscreteTF\""));
+        match self.model(&[Kind::DiscreteTf], "\"DiscreteTF\"")? {
+            Model::DiscreteTf(tf, dt) => hystcomp_tf::build(tf.num(), tf.den(), dt),
+            _ => unreachable!("checked kind"),
         }
-        let j: TfJson = self.typed()?;
-        sample_time(j.dt)?;
-        hystcomp_tf::build(&j.num, &j.den, j.dt)
     }
 
     pub(crate) fn rc(self) -> Result<hystcomp_rc, Failure> {
-        if self.kind() != hystcomp_model_kind::RepetitiveControl {
-            return Err(self.wrong_kind("\"RepetitiveControl\""));
+        match self.model(&[Kind::RepetitiveControl], "\"RepetitiveControl\"")? {
+            Model::RepetitiveControl(rc, _) => {
+                let (a, b) = rc.q();
+                hystcomp_rc::build(rc.period(), rc.k_rc(), a, b, rc.m1(), rc.m2())
+            }
+            _ => unreachable!("checked kind"),
         }
-        let j: RcJson = self.typed()?;
-        if let Some(dt) = j.dt {
-            sample_time(dt)?;
-        }
-        hystcomp_rc::build(j.period, j.k_rc, j.q[0], j.q[1], j.m1, j.m2)
     }
-}
-
-/// Sample times in model files: 1e-15 s to 1e9 s, as the Python loader
-/// accepts them (outside, frequency grids overflow; not a sample time).
-fn sample_time(dt: f64) -> Result<(), Failure> {
-    if dt.is_nan() || dt <= 0.0 {
-        return Err(hystcomp::Error::NotPositive("dt").into());
-    }
-    if !(1e-15..=1e9).contains(&dt) {
-        return Err(hystcomp::Error::OutOfRange("dt").into());
-    }
-    Ok(())
-}
-
-/// Model files always have at least one play (the Python classes require it).
-fn nonempty(thresholds: &[f64]) -> Result<(), Failure> {
-    if thresholds.is_empty() {
-        return Err(hystcomp::Error::Empty("thresholds").into());
-    }
-    Ok(())
 }
 
 /// The bytes of a model buffer passed from C.
@@ -546,9 +193,13 @@ pub(crate) unsafe fn read_file(path: *const c_char) -> Result<Vec<u8>, Failure> 
         std::path::Path::new(std::ffi::OsStr::from_bytes(bytes))
     };
     #[cfg(not(unix))]
-    let p = std::path::Path::new(
-        std::str::from_utf8(bytes).map_err(|_| parse_error("path", "path is not UTF-8"))?,
-    );
+    let p = std::path::Path::new(std::str::from_utf8(bytes).map_err(|_| {
+        Failure::new(
+            hystcomp_result::IoError,
+            "path",
+            Message::Static("path is not UTF-8"),
+        )
+    })?);
     let io = |e: std::io::Error| {
         Failure::new(
             hystcomp_result::IoError,
@@ -586,7 +237,7 @@ pub(crate) unsafe fn read_file(path: *const c_char) -> Result<Vec<u8>, Failure> 
 pub unsafe extern "C" fn hystcomp_model_kind_buffer(
     buf: *const u8,
     len: usize,
-    kind: *mut hystcomp_model_kind,
+    kind: *mut Kind,
 ) -> hystcomp_result {
     guard(|| {
         let out = by_mut(kind, "kind")?;
@@ -603,7 +254,7 @@ pub unsafe extern "C" fn hystcomp_model_kind_buffer(
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_model_kind_path(
     path: *const c_char,
-    kind: *mut hystcomp_model_kind,
+    kind: *mut Kind,
 ) -> hystcomp_result {
     guard(|| {
         let out = by_mut(kind, "kind")?;

@@ -451,12 +451,12 @@ fn loader_is_strict() {
         (
             r#"{"schema":1.0,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
             hystcomp_result::ParseError,
-            "model",
+            "schema",
         ),
         (
             r#"{"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
             hystcomp_result::ParseError,
-            "model",
+            "schema",
         ),
         (
             r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"weights":[1]}}"#,
@@ -476,12 +476,12 @@ fn loader_is_strict() {
         (
             r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":["0.1"],"weights":[1]}}"#,
             hystcomp_result::ParseError,
-            "params",
+            "thresholds",
         ),
         (
             r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"k":true}}"#,
             hystcomp_result::ParseError,
-            "params",
+            "k",
         ),
         (
             r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[],"weights":[]}}"#,

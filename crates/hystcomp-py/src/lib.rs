@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod errors;
 mod feedback;
+mod model_file;
 mod operators;
 mod preisach;
 
@@ -21,6 +22,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(feedback::py_q_from_cutoff, m)?)?;
     m.add_function(wrap_pyfunction!(feedback::py_simulate_loop, m)?)?;
     preisach::register(m)?;
+    model_file::register(m)?;
     m.add(
         "SHAN_LEANG_PI",
         papers(m.py(), &hystcomp::papers::SHAN_LEANG_PI)?,

@@ -31,6 +31,8 @@ use crate::repetitive::{RcState, RepetitiveControl};
 /// `O` is the operator type of the feedforward and the hysteresis: `dyn
 /// Operator` by default; a concrete type (e.g. [`crate::AnyOperator`], which the
 /// bindings use) lets the compiler inline both operators' steps into the loop.
+///
+/// cbindgen:ignore
 pub struct ClosedLoop<'a, O: Operator + ?Sized = dyn Operator> {
     plant: &'a DiscreteTF,
     pid: &'a Pid,

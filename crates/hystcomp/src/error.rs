@@ -37,6 +37,9 @@ pub enum Error {
     /// A square grid that must be lower-triangular has a non-zero entry above
     /// its diagonal.
     NotLowerTriangular(&'static str),
+    /// A name that must be one of a fixed set is not; the second string lists
+    /// the set (`"\"cell\" or \"relay\""`).
+    NotOneOf(&'static str, &'static str),
 }
 
 impl Error {
@@ -57,7 +60,8 @@ impl Error {
             | Error::Invalid(p)
             | Error::NotStrictlyProper(p)
             | Error::Diverged(p)
-            | Error::NotLowerTriangular(p) => p,
+            | Error::NotLowerTriangular(p)
+            | Error::NotOneOf(p, _) => p,
         }
     }
 
@@ -83,13 +87,17 @@ impl Error {
             Error::NotLowerTriangular(_) => {
                 "expected a square lower-triangular grid (zeros above the diagonal)"
             }
+            Error::NotOneOf(_, _) => "expected one of",
         }
     }
 }
 
 impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.parameter(), self.expected())
+        match self {
+            Error::NotOneOf(p, set) => write!(f, "{p}: expected one of {set}"),
+            _ => write!(f, "{}: {}", self.parameter(), self.expected()),
+        }
     }
 }
 

@@ -30,5 +30,7 @@ pub use play::Play;
 pub use prandtl_ishlinskii::PrandtlIshlinskii;
 pub use preisach::{Preisach, PreisachInverse};
 pub mod any_operator;
+#[cfg(feature = "serde")]
+pub mod model_file;
 
 pub use any_operator::AnyOperator;

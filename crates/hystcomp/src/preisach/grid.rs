@@ -35,6 +35,28 @@ pub enum Density {
     Relay,
 }
 
+impl Density {
+    /// The names a model file and the bindings use, in order.
+    pub const NAMES: &'static str = "\"cell\" or \"relay\"";
+
+    /// The density named `name` (`"cell"` or `"relay"`).
+    pub fn from_name(name: &str) -> crate::error::Result<Density> {
+        match name {
+            "cell" => Ok(Density::Cell),
+            "relay" => Ok(Density::Relay),
+            _ => Err(crate::Error::NotOneOf("density", Self::NAMES)),
+        }
+    }
+
+    /// The density's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Density::Cell => "cell",
+            Density::Relay => "relay",
+        }
+    }
+}
+
 /// Validated weights and the tables derived from them.
 #[derive(Clone, PartialEq)]
 pub(crate) struct Grid {
@@ -112,6 +134,11 @@ impl Grid {
         let total = prefix[l * n] + diag_prefix[l];
         if !total.is_finite() {
             return Err(Error::NonFinite("weights"));
+        }
+        // The output is formed from sums and differences of Everett values up
+        // to `total` (e.g. `2 E - total`); keep all of them finite.
+        if !(4.0 * total).is_finite() {
+            return Err(Error::TooLarge("weights"));
         }
         let thresholds = (0..l).map(|k| u_min + (k as f64 + 0.5) * d).collect();
         Ok(Grid {

@@ -89,6 +89,22 @@ pub enum Initial {
     Demagnetized,
 }
 
+impl Initial {
+    /// The names a model file and the bindings use.
+    pub const NAMES: &'static str =
+        "\"negative\", \"positive\", \"demagnetized\" or a recorded state";
+
+    /// The initial state named `name`.
+    pub fn from_name(name: &str) -> crate::error::Result<Initial> {
+        match name {
+            "negative" => Ok(Initial::Negative),
+            "positive" => Ok(Initial::Positive),
+            "demagnetized" => Ok(Initial::Demagnetized),
+            _ => Err(crate::Error::NotOneOf("initial", Self::NAMES)),
+        }
+    }
+}
+
 /// Options of a Preisach model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PreisachConfig {

@@ -1,0 +1,140 @@
+//! The optional `"meta"` block of a model file: what a model is of and where
+//! it came from. Files without it load as before; the reader checks its keys
+//! and types like the params'.
+use alloc::format;
+use alloc::string::{String, ToString};
+
+use serde::{Deserialize, Serialize};
+
+use super::error::FileError;
+use super::schema::SampleTime;
+
+/// Longest delay a model file may declare, in samples (2^24, about 28 min at
+/// 10 kHz).
+pub const MAX_DELAY: u64 = 1 << 24;
+
+/// Units, delay, sample time and provenance of a model. Every field is
+/// optional.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    /// Units of the model's input (e.g. "V").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input_units: Option<String>,
+    /// Units of the model's output (e.g. "um").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_units: Option<String>,
+    /// Delay between input and output, in samples (at most [`MAX_DELAY`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<u64>,
+    /// The sample time the model was identified at, in seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt: Option<f64>,
+    /// Where the model came from.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub provenance: Option<Provenance>,
+}
+
+/// What a model was fitted from, when, how, and how well.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// What the model was fitted from (a recording's file name, a stage).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// When (ISO 8601).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub created: Option<String>,
+    /// How (the fit method, e.g. "fit_pi(form='free')").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<String>,
+    /// The tool and version that wrote the file.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub software: Option<String>,
+    /// Samples the model was fitted on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<u64>,
+    /// Fit error on the training data: max |e| in percent of output range.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e_max: Option<f64>,
+    /// Fit error on the training data: rms in percent of output range.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub e_rms: Option<f64>,
+    /// Validation error (held-out data): max |e| in percent of output range.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_e_max: Option<f64>,
+    /// Validation error (held-out data): rms in percent of output range.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub val_e_rms: Option<f64>,
+}
+
+impl Meta {
+    /// Read and check a meta block from raw JSON text.
+    pub fn read(text: &str) -> Result<Meta, FileError> {
+        if !super::envelope::is_object(text) {
+            return Err(FileError::parse(
+                "meta",
+                format!(
+                    "meta: expected a dict (JSON object), got {}",
+                    super::envelope::json_type(text)
+                ),
+            ));
+        }
+        let de = &mut serde_json::Deserializer::from_str(text);
+        let meta: Meta = serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let inner = e
+                .into_inner()
+                .to_string()
+                .replace("unknown field", "unknown key")
+                .replace("duplicate field", "duplicated key");
+            FileError::parse("meta", format!("meta: {path}: {inner}"))
+        })?;
+        meta.check()?;
+        Ok(meta)
+    }
+
+    /// Check the values (delay within [`MAX_DELAY`], a valid sample time,
+    /// errors >= 0).
+    pub fn check(&self) -> Result<(), FileError> {
+        let bad = |m: String| Err(FileError::new(super::FileErrorCode::Invalid, "meta", m));
+        if let Some(d) = self.delay {
+            if d > MAX_DELAY {
+                return bad(format!(
+                    "meta: delay: expected at most {MAX_DELAY} samples, got {d}"
+                ));
+            }
+        }
+        if let Some(dt) = self.dt {
+            if let Err(e) = SampleTime::check("dt", dt) {
+                return bad(format!(
+                    "meta: {e} (seconds, {} to {})",
+                    SampleTime::MIN,
+                    SampleTime::MAX
+                ));
+            }
+        }
+        if let Some(p) = &self.provenance {
+            for (name, v) in [
+                ("e_max", p.e_max),
+                ("e_rms", p.e_rms),
+                ("val_e_max", p.val_e_max),
+                ("val_e_rms", p.val_e_rms),
+            ] {
+                if let Some(v) = v {
+                    if v < 0.0 {
+                        return bad(format!(
+                            "meta: provenance.{name}: expected a value >= 0 (percent), got {v}"
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The block as JSON text (for bindings that hand it on).
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).unwrap_or_else(|_| "{}".to_string())
+    }
+}

@@ -1,0 +1,125 @@
+//! Model files: the one schema every binding reads and writes.
+//!
+//! A model file is UTF-8 JSON, `{"schema": 1, "kind": "...", "params": {...}}`
+//! with an optional `"meta"` block ([`Meta`]). This module is the only reader:
+//! the Python package and the C ABI both load through it, so there is one set
+//! of keys, types, defaults and limits to keep.
+//!
+//! Files are untrusted input and are read strictly and in linear time:
+//! - at most [`MAX_BYTES`] bytes, at most [`MAX_STRUCTURES`] arrays, objects
+//!   and keys together, nesting at most [`MAX_DEPTH`] levels deep (one pass over
+//!   the bytes before anything is parsed, see [`scan`]);
+//! - unknown keys, missing required keys, duplicated keys (at any level) and
+//!   wrong types are refused; JSON has no NaN or infinity, and numbers beyond
+//!   the range of a double are refused, so every value read is finite;
+//! - a schema other than [`SCHEMA`] is refused.
+//!
+//! The kinds the core runs are listed once, in [`Kind`]. Kinds the core does
+//! not run (composites that a binding builds from core parts, such as the
+//! Python package's stages) are read here as far as their envelope, and their
+//! params are handed to the binding, which builds them from the core kinds
+//! nested inside ([`Document`]).
+mod envelope;
+mod error;
+mod kind;
+mod meta;
+mod scan;
+mod schema;
+
+pub use envelope::{envelope, is_object, json_error, members, Envelope, Members};
+pub use error::{FileError, FileErrorCode};
+pub use kind::Kind;
+pub use meta::{Meta, Provenance};
+pub use scan::{scan, Scan};
+pub use schema::{
+    DiscreteTfParams, Field, InversePlayParams, Params, PiParams, PidParams, PlayParams,
+    PreisachInitial, PreisachInverseParams, PreisachParams, RcParams, SampleTime,
+};
+
+/// The schema version of model files this library writes and reads.
+pub const SCHEMA: u64 = 1;
+
+/// Largest model file accepted, in bytes (64 MiB); larger ones are refused
+/// before they are read.
+pub const MAX_BYTES: usize = 64 * 1024 * 1024;
+
+/// Most arrays, objects and keys (`[`, `{` and `:` outside strings, together)
+/// a model file may hold. The largest model (a 4096-level Preisach grid)
+/// needs about 4 100; the limit stops files of millions of tiny containers,
+/// each of which a parser would allocate.
+pub const MAX_STRUCTURES: usize = 100_000;
+
+/// Deepest nesting of arrays and objects accepted (a model nested in a
+/// composite nested in another is seven levels deep).
+pub const MAX_DEPTH: usize = 32;
+
+/// Check the limits of a whole file (size, structures, depth) before parsing.
+pub fn check_limits(bytes: &[u8]) -> Result<(), FileError> {
+    if bytes.len() > MAX_BYTES {
+        return Err(FileError::too_large(
+            "file",
+            format!("model file larger than {MAX_BYTES} bytes ({})", bytes.len()),
+        ));
+    }
+    let s = scan(bytes);
+    if s.structures > MAX_STRUCTURES {
+        return Err(FileError::too_large(
+            "file",
+            format!(
+                "more than {MAX_STRUCTURES} arrays, objects and keys ({}); not a hystcomp model file",
+                s.structures
+            ),
+        ));
+    }
+    if s.depth > MAX_DEPTH {
+        return Err(FileError::parse(
+            "file",
+            format!("nesting deeper than {MAX_DEPTH} levels"),
+        ));
+    }
+    Ok(())
+}
+
+/// A whole model file, read: its envelope, and its params typed when the core
+/// runs its kind.
+#[derive(Debug, Clone)]
+pub struct Document<'a> {
+    /// The envelope (kind, raw params, meta).
+    pub envelope: Envelope<'a>,
+    /// The typed params of a core kind; `None` for a kind the core does not
+    /// run (its raw params are in the envelope).
+    pub params: Option<Params>,
+}
+
+/// Read a model file: limits, strict JSON, envelope, and (for a core kind)
+/// the typed params. Values are not checked here; [`Params::build`] checks
+/// them as the constructors do.
+pub fn read(bytes: &[u8]) -> Result<Document<'_>, FileError> {
+    check_limits(bytes)?;
+    let text = core::str::from_utf8(bytes)
+        .map_err(|e| FileError::parse("file", format!("not UTF-8 text: {e}")))?;
+    let envelope = envelope(text, "model")?;
+    let params = Params::decode(&envelope)?;
+    Ok(Document { envelope, params })
+}
+
+/// Read a model file of a kind the core runs and build it (values checked).
+pub fn load(bytes: &[u8]) -> Result<schema::Model, FileError> {
+    let doc = read(bytes)?;
+    match doc.params {
+        Some(p) => p.build(),
+        None => Err(FileError::wrong_kind(
+            "kind",
+            format!(
+                "kind: {:?} is not a kind the core runs (expected one of {})",
+                doc.envelope.kind,
+                Kind::names()
+            ),
+        )),
+    }
+}
+
+pub use schema::Model;
+
+#[cfg(test)]
+mod tests;
