@@ -169,11 +169,13 @@ impl<'de, 'py> Visitor<'de> for Plain<'py> {
         Ok(self.py.None().into_bound(self.py))
     }
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
-        let list = PyList::empty(self.py);
+        let mut items = Vec::new();
         while let Some(v) = seq.next_element_seed(Plain { py: self.py })? {
-            list.append(v).map_err(py_err)?;
+            items.push(v);
         }
-        Ok(list.into_any())
+        PyList::new(self.py, items)
+            .map(|l| l.into_any())
+            .map_err(py_err)
     }
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
         let d = PyDict::new(self.py);
