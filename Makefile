@@ -3,7 +3,7 @@ PY ?= python
 CC ?= cc
 TARGET := $(or $(CARGO_TARGET_DIR),target)
 
-.PHONY: help build dev test lint fmt bench bench-rust header capi examples soak fuzz corpus clean
+.PHONY: help build dev test lint fmt docs bench bench-rust header capi examples soak fuzz corpus clean
 
 help: ## list the targets
 	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
@@ -27,6 +27,9 @@ fmt: ## format Rust and Python sources
 	cargo fmt --all
 	ruff format python tests
 	ruff check --fix python tests
+
+docs: ## build the documentation site (guides and API reference) into docs/_build/html; warnings are errors
+	$(PY) -m sphinx -W --keep-going -b html docs docs/_build/html
 
 bench: ## benchmark suite: throughput vs streaming/numpy/numba/python-control, C step latency (docs/performance.md)
 	OPENBLAS_NUM_THREADS=1 $(PY) -m hystcomp.bench
@@ -58,4 +61,4 @@ header: ## regenerate the committed C header with cbindgen
 
 clean: ## remove build products
 	cargo clean
-	rm -rf build dist .pytest_cache .ruff_cache .hypothesis
+	rm -rf build dist .pytest_cache .ruff_cache .hypothesis docs/_build
