@@ -61,4 +61,4 @@ header: ## regenerate the committed C header with cbindgen
 
 clean: ## remove build products
 	cargo clean
-	rm -rf build dist .pytest_cache .ruff_cache .hypothesis docs/_build
+	rm -rf build dist .pytest_cache .ruff_cache .hypothesis .mypy_cache docs/_build

@@ -1,12 +1,39 @@
-"""Type stubs of the compiled core (private: use the hystcomp namespace)."""
+"""Type stubs of the compiled core (private: use the hystcomp namespace).
+
+Checked against the built module by ``tests/test_stubs.py`` (``python -m mypy.stubtest
+hystcomp._core``). PyO3 classes are final and construct in ``__new__``.
+"""
+
+from typing import final
 
 import numpy as np
 import numpy.typing as npt
 
+__all__ = [
+    "__version__",
+    "Operator",
+    "Stepper",
+    "DiscreteTF",
+    "Pid",
+    "Repetitive",
+    "LoopStepper",
+    "q_from_cutoff",
+    "simulate_loop",
+    "preisach",
+    "preisach_inverse",
+    "preisach_properties",
+    "preisach_everett",
+    "preisach_gaussian_weights",
+    "inverse_saturation",
+    "SHAN_LEANG_PI",
+]
+
 __version__: str
+SHAN_LEANG_PI: dict[str, float]
 
 _F = npt.NDArray[np.float64]
 
+@final
 class Operator:
     @staticmethod
     def play(r: float, initial: float) -> Operator: ...
@@ -25,38 +52,45 @@ class Operator:
     def simulate(self, u: _F) -> _F: ...
     def stepper(self) -> Stepper: ...
 
+@final
 class Stepper:
     def step(self, x: float) -> float: ...
     def simulate(self, u: _F) -> _F: ...
     def reset(self) -> None: ...
     state: _F
 
+@final
 class DiscreteTF:
-    def __init__(self, num: _F, den: _F) -> None: ...
+    def __new__(cls, num: _F, den: _F) -> DiscreteTF: ...
     @property
     def num(self) -> _F: ...
     @property
     def den(self) -> _F: ...
     def simulate(self, u: _F) -> _F: ...
 
+@final
 class Pid:
-    def __init__(self, kp: float, ki: float, kd: float, lo: float, hi: float) -> None: ...
+    def __new__(cls, kp: float, ki: float, kd: float, lo: float, hi: float) -> Pid: ...
     def simulate(self, e: _F) -> _F: ...
 
+@final
 class Repetitive:
-    def __init__(self, period: int, k_rc: float, a: float, b: float, m1: int, m2: int) -> None: ...
+    def __new__(
+        cls, period: int, k_rc: float, a: float, b: float, m1: int, m2: int
+    ) -> Repetitive: ...
     def simulate(self, e: _F) -> _F: ...
 
+@final
 class LoopStepper:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         plant: DiscreteTF,
         pid: Pid,
         rc: Repetitive | None = None,
         feedforward: Operator | None = None,
         hysteresis: Operator | None = None,
         bound: float = ...,
-    ) -> None: ...
+    ) -> LoopStepper: ...
     def run(self, reference: _F, noise: _F | None = None) -> tuple[_F, _F, _F, int | None]: ...
     def reset(self) -> None: ...
     @property
