@@ -26,10 +26,23 @@ __all__ = [
     "preisach_gaussian_weights",
     "inverse_saturation",
     "SHAN_LEANG_PI",
+    "read_model",
+    "MODEL_SCHEMA",
+    "MODEL_MAX_BYTES",
+    "MODEL_MAX_STRUCTURES",
+    "MODEL_MAX_DEPTH",
+    "MODEL_KINDS",
 ]
 
 __version__: str
 SHAN_LEANG_PI: dict[str, float]
+MODEL_SCHEMA: int
+MODEL_MAX_BYTES: int
+MODEL_MAX_STRUCTURES: int
+MODEL_MAX_DEPTH: int
+MODEL_KINDS: list[tuple[str, int]]
+
+def read_model(data: bytes) -> dict[str, object]: ...
 
 _F = npt.NDArray[np.float64]
 
