@@ -10,6 +10,7 @@ dtypes and layouts), so both the error paths and the deep paths get exercised.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import warnings
@@ -145,7 +146,7 @@ def test_prandtl_ishlinskii_and_inverses(kw, u):
         back = inv.simulate(y)
         span = max(float(np.ptp(np.asarray(u, float))), 1.0)
         assert np.max(np.abs(back - np.asarray(u, float))) <= 1e-6 * span
-    run(lambda: hc.loads(hc._io.json.dumps(H.to_dict())))
+    run(lambda: hc.loads(json.dumps(H.to_dict())))
     ip = run(lambda: hc.InversePlay(kw["thresholds"], kw["weights"], kw["k"], kw["g0"], kw["g1"]))
     if ip is not None:
         run(lambda: ip.simulate(u))
@@ -209,7 +210,7 @@ def test_preisach_forward_inverse_and_helpers(kw, u, a, b):
     si = inv.stepper()
     run(lambda: si.step(a))
     assert si.saturation in ("none", "lower", "upper")
-    again = run(lambda: hc.loads(hc._io.json.dumps(H.to_dict())))
+    again = run(lambda: hc.loads(json.dumps(H.to_dict())))
     assert again is None or again == H
     run(lambda: hc.Preisach(H.weights, H.u_min, H.u_max, initial=u))
 
@@ -292,7 +293,7 @@ def test_pid(kp, ki, kd, dt, lim, e):
             assert lo is None or out.min() >= lo
             assert hi is None or out.max() <= hi
     run(pid.tf)
-    run(lambda: hc.loads(hc._io.json.dumps(pid.to_dict())))
+    run(lambda: hc.loads(json.dumps(pid.to_dict())))
 
 
 @PROPS
@@ -457,7 +458,7 @@ def test_iterative_control(rho, decay, rng, v_d, iterations, sections, tol, plan
         if ilc.input_range is not None:
             lo, hi = ilc.input_range
             assert res.u.min() >= lo - 1e-12 and res.u.max() <= hi + 1e-12
-    again = run(lambda: hc.loads(hc._io.json.dumps(ilc.to_dict())))
+    again = run(lambda: hc.loads(json.dumps(ilc.to_dict())))
     assert again == ilc
 
 
@@ -505,7 +506,7 @@ def test_stages_and_initialisation(amp, cycles, spc, center, noise, seed, u):
         if v is not None:
             assert v.shape == np.shape(u) and np.isfinite(v).all()
         run(lambda: stage.trial_true(u))
-        assert run(lambda: hc.loads(hc._io.json.dumps(stage.to_dict()))) == stage
+        assert run(lambda: hc.loads(json.dumps(stage.to_dict()))) == stage
 
 
 @PROPS

@@ -1,4 +1,4 @@
-"""Every file hystcomp writes goes through hystcomp._io.atomic_write:
+"""Every file hystcomp writes goes through hystcomp.io.atomic_write:
 an interrupted write — an exception at any step, a full disk, Ctrl-C, a killed
 process — leaves the old file intact and (except for a kill) no temporary file.
 """
@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 import hystcomp
-from hystcomp import _io
 from hystcomp._report import Report
+from hystcomp.io import _io
 
 PACKAGE = Path(hystcomp.__file__).parent
 OLD = hystcomp.Play(0.1)
@@ -145,7 +145,7 @@ def test_killed_writer_leaves_the_old_file(old_file):
 import os, sys, time
 import numpy as np
 import hystcomp
-from hystcomp import _io
+from hystcomp.io import _io
 real = os.fdopen
 class Slow:
     def __init__(self, f): self.f = f

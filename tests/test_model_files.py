@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 import hystcomp
 from hystcomp import HystcompError, Model, ModelFileError
-from hystcomp._io import MAX_DEPTH, MAX_FILE_BYTES, MAX_STRUCTURES
+from hystcomp.io._io import MAX_DEPTH, MAX_FILE_BYTES, MAX_STRUCTURES
 
 CORPUS = Path(__file__).parent / "corpus" / "model_files"
 VALID = sorted(CORPUS.glob("valid_*.json"))
@@ -73,7 +73,7 @@ def check_model(m: Model, tmp: Path) -> None:
 def test_corpus_is_complete():
     """Every savable kind has a valid seed; the hostile set is not empty."""
     kinds = {d["kind"] for d in SEED_DICT.values()}
-    assert kinds == set(hystcomp._model.registry()), kinds
+    assert kinds == set(hystcomp.io._model.registry()), kinds
     assert len(OTHERS) >= 80
 
 
@@ -190,8 +190,8 @@ def test_oversized_file_is_refused_unread(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the oversized file was read or parsed")
 
-    monkeypatch.setattr("hystcomp._io.open", boom, raising=False)
-    monkeypatch.setattr("hystcomp._io.loads", boom)
+    monkeypatch.setattr("hystcomp.io._io.open", boom, raising=False)
+    monkeypatch.setattr("hystcomp.io._io.loads", boom)
     with pytest.raises(ModelFileError, match="more than the 67108864 allowed"):
         hystcomp.load(big)
 
@@ -200,8 +200,8 @@ def test_oversized_text_is_refused_unparsed(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the oversized text was parsed")
 
-    monkeypatch.setattr("hystcomp._io._precheck", boom)
-    monkeypatch.setattr("hystcomp._io.json.loads", boom)
+    monkeypatch.setattr("hystcomp.io._io._precheck", boom)
+    monkeypatch.setattr("hystcomp.io._io.json.loads", boom)
     with pytest.raises(ModelFileError, match="larger than"):
         hystcomp.loads(b" " * (MAX_FILE_BYTES + 1))
     # A str is measured in UTF-8 bytes, not characters.

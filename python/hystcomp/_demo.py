@@ -10,8 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
+from . import __version__, identify, studies
 from ._report import Report
-from .stages import SHAN_LEANG_PI
+from .control import Cascade
+from .stages import SHAN_LEANG_PI, repetitive_stage
+from .studies import TABLE_I
+from .studies._repetitive import triangle
 
 PAPER_ILC = {"e_max": 0.22, "e_rms": 0.08, "iterations": 70}
 """Leang & Devasia section VI: after 70 iterations, e_max 0.22 %, e_rms 0.08 % of range."""
@@ -50,10 +54,10 @@ def decaying_triangle(
 
 
 def _plt():
-    import matplotlib
+    import matplotlib  # deferred: matplotlib is optional
 
     matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # deferred: after choosing the backend
 
     return plt
 
@@ -61,11 +65,6 @@ def _plt():
 def _identify(report: Report, quick: bool, seed: int) -> dict:
     """Identify H (P-I, Shan & Leang IV-B) and G from simulated recordings; validate
     the cascade at 1, 10, 25 Hz triangles and a 100 Hz sine (Fig. 7)."""
-    from . import identify
-    from ._linear import Cascade
-    from .stages import repetitive_stage
-    from .studies._repetitive import triangle
-
     plt = _plt()
     stage = repetitive_stage(noise_rms=0.005)
     dt = stage.dt
@@ -206,9 +205,6 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
 
 
 def _repetitive(report: Report, quick: bool) -> dict:
-    from . import studies
-    from .studies import TABLE_I
-
     plt = _plt()
     tab = studies.repetitive(duration=1.5 if quick else 3.0)
     report.heading("2. Repetitive control with the P-I inverse (Shan & Leang, Table I)")
@@ -293,8 +289,6 @@ def _repetitive(report: Report, quick: bool) -> dict:
 
 
 def _iterative(report: Report, quick: bool) -> dict:
-    from . import studies
-
     plt = _plt()
     iters = 30 if quick else 100
     study = studies.iterative(
@@ -380,8 +374,6 @@ def _iterative(report: Report, quick: bool) -> dict:
 
 def run_demo(out="hystcomp-demo", quick: bool = False, quiet: bool = False, seed: int = 0):
     """Run both papers' studies and write the report; returns (path, results)."""
-    from . import __version__
-
     out = Path(out)
     prog = _Progress(4, quiet)
     report = Report(f"hystcomp {__version__} demo: hysteresis compensation of piezo stages", out)

@@ -8,10 +8,11 @@ added.
 from __future__ import annotations
 
 import html
+import io
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ._io import atomic_write
+from .io import atomic_write
 
 _CSS = """
 body { font-family: system-ui, sans-serif; max-width: 60rem; margin: 2rem auto; padding: 0 1rem;
@@ -68,9 +69,7 @@ class Report:
 
     def figure(self, fig, name: str, caption: str) -> str:
         """Save a matplotlib figure as ``name.png`` (atomically) and add it."""
-        import io
-
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")

@@ -414,7 +414,7 @@ def _loop_python_full(G, pid, rc, H, Hinv, r):
 
 
 def _loop_cases(n, short, control_ok) -> list[Case]:
-    from hystcomp._loop import _operator_core
+    from hystcomp.control._loop import _operator_core
     from hystcomp.stages import repetitive_stage
 
     stage = repetitive_stage()
@@ -680,7 +680,7 @@ def main(argv: list[str] | None = None) -> int:
     res = run(quick=args.quick, with_c=not args.no_c, repeats=args.repeats)
     print(report(res))
     if args.json:
-        from ._io import atomic_write
+        from .io import atomic_write
 
         atomic_write(args.json, json.dumps(res, indent=1) + "\n")
     return 0

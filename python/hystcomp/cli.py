@@ -7,13 +7,21 @@ and a one-line message on stderr. ``--json`` prints machine-readable output.
 from __future__ import annotations
 
 import argparse
+import io
 import json
+import os
 import sys
 
 import numpy as np
 
 from . import __version__
 from ._errors import HystcompError
+from .control import PID, Cascade, DiscreteTF, RepetitiveControl, rc_stability, simulate_loop
+from .io import atomic_write, load, load_recording, save
+from .learning import IterativeControl
+from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_leang_hysteresis
+from .studies import desired_trajectories
+from .studies._repetitive import triangle
 
 
 class _Parser(argparse.ArgumentParser):
@@ -31,15 +39,11 @@ class CliError(Exception):
 
 def _read_signal(path: str, column) -> np.ndarray:
     """One column of a CSV / text / .mat / .npz file (see hystcomp.load_recording)."""
-    from .identify import load_recording
-
     col = int(column) if isinstance(column, str) and column.isdigit() else column
     return load_recording(path, u=col, y=col).u
 
 
 def _write_csv(path: str | None, header: list[str], cols: list[np.ndarray]) -> None:
-    from ._io import atomic_write
-
     lines = [",".join(header)]
     lines += [",".join(repr(float(v)) for v in row) for row in zip(*cols, strict=True)]
     text = "\n".join(lines) + "\n"
@@ -57,13 +61,11 @@ def _emit(args, data: dict, text: str) -> None:
 
 
 def _load_model(path: str):
-    from ._io import load
-
     return load(path)
 
 
 def _cmd_demo(args) -> int:
-    from ._demo import run_demo
+    from ._demo import run_demo  # deferred: the demo fits models (scipy.optimize)
 
     path, _ = run_demo(args.out, quick=args.quick, quiet=args.json)
     _emit(
@@ -75,8 +77,6 @@ def _cmd_demo(args) -> int:
 
 
 def _cmd_example(args) -> int:
-    from .stages import shan_leang_hysteresis
-
     H = shan_leang_hysteresis()
     a = args.amplitude
     ramp = np.linspace(0.0, a, 501)
@@ -149,10 +149,6 @@ def _cmd_compensate(args) -> int:
 
 
 def _cmd_ilc(args) -> int:
-    from ._ilc import IterativeControl
-    from .stages import HystereticStage, iterative_stage
-    from .studies import desired_trajectories
-
     if args.model:
         model = _load_model(args.model)
         stage = (
@@ -196,11 +192,7 @@ def _cmd_ilc(args) -> int:
 
 
 def _plant_from_args(args):
-    from ._linear import DiscreteTF
-
     if args.plant:
-        from ._linear import Cascade
-
         G = _load_model(args.plant)
         if hasattr(G, "plant"):  # a stage file: its cascade H + G
             return G.plant
@@ -212,18 +204,11 @@ def _plant_from_args(args):
     if (args.num is None) != (args.den is None):
         raise CliError("--num/--den: give both the numerator and the denominator of G")
     if args.num is None:
-        from .stages import repetitive_stage
-
         return repetitive_stage().plant
     return DiscreteTF(args.num, args.den, args.dt)
 
 
 def _cmd_rc(args) -> int:
-    from ._controllers import PID, RepetitiveControl
-    from ._loop import simulate_loop
-    from ._stability import rc_stability
-    from .studies._repetitive import triangle
-
     plant = _plant_from_args(args)
     dt = plant.dt
     f = args.frequency
@@ -266,8 +251,7 @@ def _cmd_rc(args) -> int:
 
 
 def _cmd_fit(args) -> int:
-    from . import identify
-    from ._io import save
+    from . import identify  # deferred: identify imports scipy.optimize (slow)
 
     u_col, y_col = args.columns if args.columns else (None, None)
     rec = identify.load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
@@ -287,14 +271,10 @@ def _cmd_fit(args) -> int:
     if args.out:
         save(fit.model, args.out)
     if args.plot:
-        import matplotlib
+        import matplotlib  # deferred: matplotlib is optional
 
         matplotlib.use("Agg", force=True)
-        import io
-
-        import matplotlib.pyplot as plt
-
-        from ._io import atomic_write
+        import matplotlib.pyplot as plt  # deferred: after choosing the backend
 
         fig = fit.plot(dt=rec.dt)
         buf = io.BytesIO()
@@ -446,8 +426,6 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except BrokenPipeError:  # e.g. `hystcomp simulate ... | head`: the reader left
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except (HystcompError, CliError, OSError, ValueError) as exc:

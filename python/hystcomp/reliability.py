@@ -256,8 +256,7 @@ def soak_round_trip(name, first, second, gen, samples, chunk, span, tol) -> Row:
 def soak_loop(samples, chunk, check) -> Row:
     """PID + RC + H^-1 + H + G on Shan & Leang's stage: a 25 Hz triangle of +-4 um
     with 1 nm rms sensor noise, run through a LoopStepper chunk by chunk."""
-    from ._controllers import RepetitiveControl
-    from ._loop import LoopStepper, simulate_loop
+    from .control import LoopStepper, RepetitiveControl, simulate_loop
     from .stages import repetitive_stage
 
     stage = repetitive_stage()
@@ -334,8 +333,8 @@ def soak_file_limits() -> Row:
     """Peak memory and time to refuse a hostile model file at the size limit:
     64 MiB of numbers (16.7 M floats) in a P-I file, refused for the play
     count after parsing; the price of the size limit."""
-    from . import _io
     from ._errors import ModelFileError
+    from .io import _io
 
     head = '{"schema": 1, "kind": "PrandtlIshlinskii", "params": {"weights": [0.5], "thresholds": ['
     tail = "]}}"
@@ -371,8 +370,7 @@ def soak_file_limits() -> Row:
 
 
 def cases(samples: int, chunk: int, check: int) -> list[Row]:
-    from ._operators import InversePlay, Play
-    from ._preisach import Preisach
+    from .models import InversePlay, Play, Preisach
     from .stages import shan_leang_hysteresis
 
     H = shan_leang_hysteresis()
@@ -490,7 +488,7 @@ def main(argv: list[str] | None = None) -> int:
         "minus RSS then; agree: max |chunked - simulate|; M/s includes making the input"
     )
     if a.json:
-        from ._io import atomic_write
+        from .io._io import atomic_write
 
         atomic_write(a.json, json.dumps([asdict(r) for r in rows], indent=1) + "\n")
     return 0 if all(r.ok for r in rows) else 1

@@ -15,8 +15,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy import signal
 
-from ..stages import SHAN_LEANG_PI, shan_leang_hysteresis
+import hystcomp
+
+from ..stages import SHAN_LEANG_PI, iterative_stage, repetitive_stage, shan_leang_hysteresis
 from . import errors, fit_dynamics, fit_inverse_play, fit_pi, fit_preisach, load_recording
 
 # the paper's parameters that the fit estimates (k is fixed at 1)
@@ -76,8 +79,6 @@ def synthetic() -> None:
     print("G(z) = (0.1 z^-1 + 0.05 z^-2) / (1 - 1.5 z^-1 + 0.7 z^-2), white-noise input,")
     print("6000 samples, output noise 2 % of the output's std:")
     num, den = [0.0, 0.1, 0.05], [1.0, -1.5, 0.7]
-    from scipy import signal
-
     rng2 = np.random.default_rng(0)
     uu = rng2.standard_normal(6000)
     yy = signal.lfilter(num, den, uu)
@@ -100,9 +101,6 @@ def synthetic() -> None:
 
 
 def stages() -> None:
-    import hystcomp
-    from hystcomp.stages import iterative_stage, repetitive_stage
-
     st = repetitive_stage()
     t = np.arange(0, 6, st.dt)
     u = 2.0 * _triangle(t)
@@ -180,8 +178,6 @@ def real(folder: Path) -> None:
             f"| {'  exact inverse of the P-I fit':<38} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
             f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
         )
-    import hystcomp
-
     if hasattr(hystcomp, "Preisach"):
         for levels, smooth in ((8, 0.0), (16, 0.0), (16, 1e-3), (24, 1e-3)):
             fit = fit_preisach(r.u, r.y, levels=levels, validation=0.5, smooth=smooth)

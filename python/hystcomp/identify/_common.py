@@ -3,7 +3,9 @@ warm-up, delay and train/validation split."""
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,6 +13,7 @@ import numpy as np
 from .._errors import ParameterError
 from .._metrics import percent_errors
 from .._validate import as_1d, as_int
+from ..io import atomic_write
 
 
 def errors(pred: np.ndarray, meas: np.ndarray) -> tuple[float, float]:
@@ -199,7 +202,7 @@ class Fit:
         The samples before the warm-up are drawn faint; the validation tail of
         a split record is marked.
         """
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         if u is None:
             if self._data is None:
@@ -231,11 +234,6 @@ class Fit:
         ax2.set_title(f"train e_max {self.e_max:.2f} %, e_rms {self.e_rms:.2f} %")
         fig.tight_layout()
         if path is not None:  # rendered in memory, then written atomically
-            import io
-            from pathlib import Path
-
-            from .._io import atomic_write
-
             buf = io.BytesIO()
             fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
             atomic_write(path, buf.getvalue())

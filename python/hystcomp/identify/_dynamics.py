@@ -12,8 +12,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .._errors import ParameterError
-from .._linear import DiscreteTF
 from .._validate import as_float, as_int
+from ..control._linear import DiscreteTF
 from ._common import Fit, check_pair, finish, resolve_split
 
 

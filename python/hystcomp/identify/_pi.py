@@ -11,8 +11,8 @@ import numpy as np
 from scipy.optimize import least_squares, lsq_linear
 
 from .._errors import ParameterError
-from .._operators import InversePlay, Play, PrandtlIshlinskii
 from .._validate import as_1d, as_float, as_int
+from ..models._operators import InversePlay, Play, PrandtlIshlinskii
 from ._common import (
     Fit,
     check_pair,

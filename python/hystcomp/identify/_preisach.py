@@ -12,15 +12,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import lsq_linear
 
+from .. import models
 from .._errors import ParameterError
 from .._validate import as_float, as_int
 from ._common import Fit, check_pair, finish, resolve_split, resolve_warmup
 
 
 def _preisach_class():
-    import hystcomp
-
-    cls = getattr(hystcomp, "Preisach", None)
+    cls = getattr(models, "Preisach", None)
     if cls is None:  # pragma: no cover - depends on the installed hystcomp
         raise NotImplementedError("fit_preisach needs hystcomp.Preisach, missing in this build")
     return cls

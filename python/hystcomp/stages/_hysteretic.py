@@ -8,8 +8,10 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._model import Model, register
 from .._validate import as_1d, as_float, as_int
+from ..control._linear import as_dt, same_dt
+from ..io._model import Model, register
+from ..learning._partition import monotone_partition
 from ._initialization import decaying_sinusoid
 
 
@@ -83,8 +85,6 @@ class HystereticStage(Model):
             )
         self.hysteresis = hysteresis
         self.dynamics = dynamics
-        from .._linear import as_dt, same_dt
-
         self.dt = as_dt("dt", dt)
         if getattr(dynamics, "dt", None) is not None:
             same_dt("dynamics", float(dynamics.dt), self.dt, "the stage")
@@ -224,8 +224,6 @@ class HystereticStage(Model):
         """Leang & Devasia Assumption 4's ``eps`` for this stage: how far ``u(t_0)``
         (the initialisation's last sample) lies from the initialisation's last
         turn-around point (input units)."""
-        from .._partition import monotone_partition
-
         cuts = monotone_partition(self.initialization)
         if cuts.size < 3:
             return float(abs(self.initialization[-1] - self.initialization[0]))

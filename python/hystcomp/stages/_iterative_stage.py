@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from .._errors import ParameterError
+from ..models._preisach import Preisach
 from ._hysteretic import HystereticStage
 from ._initialization import decaying_sinusoid
 
@@ -55,9 +57,6 @@ def iterative_stage(seed: int = 0, noise_rms: float | None = None, **overrides) 
     sources; ``overrides`` replace any of them (e.g. ``levels=50``), and
     ``noise_rms=0`` gives the noise-free stage.
     """
-    from .._errors import ParameterError
-    from .._preisach import Preisach
-
     cfg = dict(ITERATIVE_STAGE)
     unknown = set(overrides) - set(cfg)
     if unknown:

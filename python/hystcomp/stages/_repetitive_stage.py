@@ -25,20 +25,17 @@ from typing import Any
 
 import numpy as np
 
-from .. import _core
 from .._errors import ParameterError
-from .._linear import Cascade, DiscreteTF, as_dt
-from .._model import register
-from .._operators import PrandtlIshlinskii
 from .._validate import as_float, as_int
+from ..control._controllers import PID
+from ..control._linear import Cascade, DiscreteTF, as_dt
+from ..io._model import register
+from ..models._operators import PrandtlIshlinskii
+from ..models._papers import SHAN_LEANG_PI
 from ._hysteretic import HystereticStage
 
 DT = 1e-4
 """Sample time of Shan & Leang's loop (10 kHz, section IV-E)."""
-
-SHAN_LEANG_PI: dict = dict(_core.SHAN_LEANG_PI)
-"""Shan & Leang section IV-B's fitted P-I parameters, the keyword arguments of
-:meth:`PrandtlIshlinskii.exponential` (defined once, in the core)."""
 
 
 def shan_leang_hysteresis() -> PrandtlIshlinskii:
@@ -143,8 +140,6 @@ class RepetitiveStage(HystereticStage):
     def paper_pid(self, kp: float = 1.0, ki: float = 1.0, kd: float = 4.0):
         """Shan & Leang's PID gains (section IV-E: Kp = 1, Ki = 1, Kd = 4) acting on
         the sensor signal: each gain times ``sensor_gain``."""
-        from .._controllers import PID
-
         s = self.sensor_gain
         return PID(kp * s, ki * s, kd * s, self.dt)
 

@@ -10,8 +10,11 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._ilc import IterativeControl
 from .._validate import as_float, as_int
+from ..learning._ilc import IterativeControl
+from ..learning._partition import monotone_partition
+from ..models._preisach import Preisach
+from ..stages import iterative_stage
 
 SENSOR_V_PER_UM = 2.70e-3 / 0.055
 """Leang & Devasia's sensor sensitivity: e_max = 0.22 % = 55 nm reads 2.70 mV, i.e.
@@ -75,8 +78,6 @@ class PreisachFit:
 
     def predict(self, u) -> np.ndarray:
         """The model's output for a trial with input ``u`` (``v(t_0) = 0``)."""
-        from .._preisach import Preisach
-
         m = Preisach(
             self.model.weights, self.model.u_min, self.model.u_max, initial=self.initial_state
         )
@@ -85,8 +86,6 @@ class PreisachFit:
     def inverse(self, v_d) -> np.ndarray:
         """``H^-1[v_d]`` from the state at ``t_0`` (the Preisach numerical
         inverse), clipped to the input range."""
-        from .._preisach import Preisach
-
         m = Preisach(
             self.model.weights, self.model.u_min, self.model.u_max, initial=self.initial_state
         )
@@ -103,9 +102,7 @@ def fit_preisach(stage, u, v, levels: int = 25) -> PreisachFit:
     starts from the same memory state as the stage. A small, self-contained fit
     for the study's model-based start (``hystcomp.identify`` has the general
     fits)."""
-    from scipy.optimize import nnls
-
-    from .._preisach import Preisach
+    from scipy.optimize import nnls  # deferred: scipy.optimize is slow to import
 
     lo, hi = stage.input_range
     init = stage.initialization
@@ -137,8 +134,6 @@ def loop_width_percent(u: np.ndarray, v_d: np.ndarray) -> float:
     ``u`` (Leang & Devasia Fig. 8(b)), in percent of the range of ``v_d``: the
     descending branches minus the ascending ones at the same input, compared
     where both are defined (linear interpolation in ``u``)."""
-    from .._partition import monotone_partition
-
     cuts = monotone_partition(v_d)
     up, down = [], []
     for a, b in zip(cuts[:-1], cuts[1:], strict=True):
@@ -209,7 +204,7 @@ class IterativeStudy:
 
     def plot(self, fig=None):
         """Leang & Devasia Fig. 7(c)-(d) for every run, and Fig. 8(b)."""
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         if fig is None:
             fig = plt.figure(figsize=(12, 4))
@@ -273,8 +268,6 @@ def iterative(
     identification trial its own noise stream. Pure: the same arguments give
     the same numbers.
     """
-    from ..stages import iterative_stage
-
     if stage is None:
         stage = iterative_stage(seed=seed)
     iterations = as_int("iterations", iterations, minimum=0)

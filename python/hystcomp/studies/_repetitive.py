@@ -7,10 +7,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._controllers import PID, RepetitiveControl
 from .._errors import DivergenceError
-from .._loop import simulate_loop
-from .._stability import closed_loop_polynomial, rc_stability
+from ..control._controllers import PID, RepetitiveControl
+from ..control._loop import simulate_loop
+from ..control._stability import closed_loop_polynomial, rc_stability
 from ..stages._repetitive_stage import RepetitiveStage, repetitive_stage
 
 TABLE_I = {

@@ -285,7 +285,7 @@ def load_recording(
 
 def _load_binary(path: Path, format: str) -> dict:
     if format == "mat":
-        from scipy.io import loadmat
+        from scipy.io import loadmat  # deferred: only for .mat files (slow import)
 
         try:
             d = loadmat(str(path))

@@ -8,11 +8,12 @@ pickle through their dict, so they travel to worker processes unchanged.
 
 from __future__ import annotations
 
+import importlib
 from typing import Any, ClassVar
 
 import numpy as np
 
-from ._errors import HystcompError, ModelFileError
+from .._errors import HystcompError, ModelFileError
 
 SCHEMA = 1
 """Version of the model-file schema this hystcomp writes and reads."""
@@ -26,8 +27,20 @@ def register(cls: type[Model]) -> type[Model]:
     return cls
 
 
+_KIND_PACKAGES = ("models", "control", "learning", "stages")
+"""The subpackages whose classes register their kinds; ``import hystcomp`` loads
+them on first use, so a model file may name a kind not registered yet."""
+
+
+def _import_kinds() -> None:
+    """Import every subpackage that defines kinds (a no-op once they are loaded)."""
+    for name in _KIND_PACKAGES:
+        importlib.import_module(f"..{name}", __package__)
+
+
 def registry() -> dict[str, type[Model]]:
     """Kinds hystcomp can load, mapped to their classes."""
+    _import_kinds()
     return dict(_REGISTRY)
 
 
@@ -79,6 +92,8 @@ class Model:
         kind = d["kind"]
         target = cls
         if cls is Model or cls.kind != kind:
+            if not isinstance(kind, str) or kind not in _REGISTRY:
+                _import_kinds()
             if not isinstance(kind, str) or kind not in _REGISTRY:
                 raise ModelFileError(
                     f"kind: unknown model kind {kind!r}; known: {sorted(_REGISTRY)}"

@@ -6,8 +6,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ._errors import ParameterError
-from ._validate import as_float, as_int
+from .._errors import ParameterError
+from .._validate import as_float, as_int
 
 
 @dataclass(frozen=True)

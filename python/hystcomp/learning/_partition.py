@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._errors import ParameterError
-from ._validate import as_1d, as_float
+from .._errors import ParameterError
+from .._validate import as_1d, as_float
 
 
 def monotone_partition(v, tol: float = 0.0) -> np.ndarray:

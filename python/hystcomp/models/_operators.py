@@ -11,10 +11,10 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
-from ._errors import ParameterError
-from ._model import Model, register
-from ._validate import as_1d, as_float, as_int, to_float_array
+from .. import _core
+from .._errors import NoInverseError, ParameterError
+from .._validate import as_1d, as_float, as_int, to_float_array
+from ..io._model import Model, register
 
 
 class Stepper:
@@ -125,8 +125,6 @@ class Play(RateIndependentOperator):
         return {"r": self.r, "initial": self.initial}
 
     def inverse(self):
-        from ._errors import NoInverseError
-
         raise NoInverseError(
             "Play.inverse: the play operator has no inverse (its output is constant "
             "while the input moves inside the dead band of width 2 r)"
@@ -269,8 +267,6 @@ class PrandtlIshlinskii(RateIndependentOperator):
         and every partial sum ``k + w_0 + ... + w_i > 0``) and the plays start
         at zero; :class:`~hystcomp.NoInverseError` says which condition fails.
         """
-        from ._errors import NoInverseError
-
         if self.initial.any():
             raise NoInverseError(
                 "PrandtlIshlinskii.inverse: initial: the exact inverse is built for plays "

@@ -10,11 +10,14 @@ import math
 
 import numpy as np
 
-from . import _core
-from ._errors import DivergenceError, ParameterError
+from .. import _core
+from .._errors import DivergenceError, ParameterError
+from .._metrics import percent_errors
+from .._validate import as_1d, as_float, as_int, to_float_array
+from ..models._operators import RateIndependentOperator
+from ._controllers import PID, RepetitiveControl
 from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
-from ._metrics import percent_errors
-from ._validate import as_1d, as_float, as_int, to_float_array
+from ._stability import closed_loop_polynomial, rc_stability
 
 DIVERGENCE_FACTOR = 1e6
 """A simulation is stopped as diverged when ``|y|`` exceeds this factor times
@@ -108,7 +111,7 @@ class LoopResult:
     def plot(self, ax=None):
         """Reference/output and error against time (matplotlib, imported here).
         Returns the two axes."""
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         if ax is None:
             _, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
@@ -129,8 +132,6 @@ class LoopResult:
 
 
 def _operator_core(name: str, op):
-    from ._operators import RateIndependentOperator
-
     core = getattr(op, "_core", None)
     if not isinstance(op, RateIndependentOperator) or not isinstance(core, _core.Operator):
         raise ParameterError(
@@ -142,8 +143,6 @@ def _operator_core(name: str, op):
 
 def _check_parts(plant, pid, rc):
     """Validate the loop's pieces; returns ``(G, H)`` (``H`` None for a linear plant)."""
-    from ._controllers import PID, RepetitiveControl
-
     if isinstance(plant, Cascade):
         G, H = plant.G, plant.H
     else:
@@ -197,8 +196,6 @@ def simulate_loop(
     ``divergence_bound`` (default ``1e6 * max |r|``) or stops being finite
     raises :class:`~hystcomp.DivergenceError` carrying the partial result.
     """
-    from ._stability import rc_stability
-
     G, H = _check_parts(plant, pid, rc)
     r = as_1d("reference", reference)
     n = r.size
@@ -259,8 +256,6 @@ def simulate_loop(
         if stability is not None:
             verdict = f"; {stability}"
         else:
-            from ._stability import closed_loop_polynomial
-
             radius = float(np.abs(np.roots(closed_loop_polynomial(G, pid))).max())
             verdict = (
                 f"; the linear loop 1 + Gc G has spectral radius {radius:.6f} "

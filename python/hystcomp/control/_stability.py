@@ -20,9 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._errors import ParameterError
-from ._linear import DiscreteTF, as_discrete, same_dt
-from ._validate import as_int
+from .._errors import ParameterError
+from .._validate import as_int
+from ._controllers import PID, RepetitiveControl
+from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
 
 
 @dataclass(frozen=True)
@@ -65,8 +66,6 @@ class RcStability:
 
 
 def _linear_part(plant) -> DiscreteTF:
-    from ._linear import Cascade
-
     if isinstance(plant, Cascade):
         return plant.G
     return as_discrete("plant", plant)
@@ -94,8 +93,6 @@ def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
     :class:`RepetitiveControl`. The frequency grid has ``n`` points evenly
     spaced inside ``(0, pi/Ts)``.
     """
-    from ._controllers import PID, RepetitiveControl
-
     G = _linear_part(plant)
     if not isinstance(pid, PID):
         raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")

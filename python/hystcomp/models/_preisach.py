@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
-from ._errors import ParameterError
-from ._model import register
+from .. import _core
+from .._errors import ParameterError
+from .._validate import as_1d, as_float, as_int, to_float_array
+from ..io._model import register
 from ._operators import RateIndependentOperator, Stepper
-from ._validate import as_1d, as_float, as_int, to_float_array
 
 DENSITIES = ("cell", "relay")
 INITIAL_STATES = ("negative", "positive", "demagnetized")

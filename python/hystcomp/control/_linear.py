@@ -14,10 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
-from ._errors import ParameterError
-from ._model import Model, register
-from ._validate import as_1d, as_float, as_int
+from .. import _core
+from .._errors import ParameterError
+from .._validate import as_1d, as_float, as_int
+from ..io._model import Model, register
+from ..models._operators import RateIndependentOperator
 
 DT_MIN, DT_MAX = 1e-15, 1e9
 """Sample times accepted (seconds): a femtosecond to 30 years. Outside, the
@@ -129,13 +130,13 @@ class DiscreteTF(Model):
 
     def to_control(self):
         """A python-control ``TransferFunction`` with the same ``dt``."""
-        import control
+        import control  # deferred: python-control is optional
 
         return control.tf(self.num.tolist(), self.den.tolist(), self.dt)
 
     def to_statespace(self):
         """A python-control ``StateSpace`` realisation (via ``control.tf2ss``)."""
-        import control
+        import control  # deferred: python-control is optional
 
         return control.tf2ss(self.to_control())
 
@@ -143,7 +144,7 @@ class DiscreteTF(Model):
     def from_control(cls, sys) -> DiscreteTF:
         """From a discrete python-control ``TransferFunction`` or ``StateSpace``
         (SISO, with a numeric ``dt > 0``)."""
-        import control
+        import control  # deferred: python-control is optional
 
         if not isinstance(sys, control.TransferFunction | control.StateSpace):
             raise ParameterError(
@@ -186,7 +187,7 @@ class DiscreteTF(Model):
         ``scipy.signal.lti``. ``method`` is passed to
         ``scipy.signal.cont2discrete`` ("zoh", "foh", "bilinear", ...).
         """
-        from scipy import signal
+        from scipy import signal  # deferred: scipy.signal imports scipy.optimize (slow)
 
         dt = as_dt("dt", dt)
         num, den = _continuous_tf(system)
@@ -226,7 +227,7 @@ def _continuous_tf(system) -> tuple[np.ndarray, np.ndarray]:
             raise ParameterError("system den: expected a non-zero denominator")
         return (num if num.size else np.zeros(1)), den
     try:
-        import control
+        import control  # deferred: python-control is optional and slow to import
     except ImportError:  # pragma: no cover - control is optional
         control = None
     if control is not None and isinstance(system, control.TransferFunction | control.StateSpace):
@@ -239,7 +240,7 @@ def _continuous_tf(system) -> tuple[np.ndarray, np.ndarray]:
         if isinstance(system, control.StateSpace):
             system = control.ss2tf(system)
         return _continuous_tf((system.num[0][0], system.den[0][0]))
-    from scipy import signal
+    from scipy import signal  # deferred: scipy.signal imports scipy.optimize (slow)
 
     if isinstance(system, signal.lti):
         tf = system.to_tf()
@@ -255,7 +256,7 @@ def as_discrete(name: str, plant) -> DiscreteTF:
     if isinstance(plant, DiscreteTF):
         return plant
     try:
-        import control
+        import control  # deferred: python-control is optional and slow to import
     except ImportError:  # pragma: no cover - control is optional
         control = None
     if control is not None and isinstance(plant, control.TransferFunction | control.StateSpace):
@@ -275,8 +276,6 @@ class Cascade(Model):
     _PARAMS = {"H": True, "G": True}
 
     def __init__(self, H, G):
-        from ._operators import RateIndependentOperator
-
         if not isinstance(H, RateIndependentOperator):
             raise ParameterError(
                 f"H: expected a hystcomp hysteresis operator, got {type(H).__name__}"

@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import ParameterError, TrialError
-from ._metrics import percent_errors
-from ._model import Model, register
+from .._errors import ParameterError, TrialError
+from .._metrics import percent_errors
+from .._validate import as_1d, as_float, as_int
+from ..io._model import Model, register
 from ._partition import monotone_partition
-from ._validate import as_1d, as_float, as_int
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,7 @@ class IterativeResult:
     def plot(self, fig=None):
         """Leang & Devasia Fig. 7: output and input against time, ``e_max`` and ``e_rms``
         against the trial number (log scale). Returns the matplotlib figure."""
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         if fig is None:
             fig = plt.figure(figsize=(9, 6))
@@ -329,7 +329,7 @@ class IterativeControl(Model):
         if callback is not None and not callable(callback):
             raise ParameterError(f"callback: expected a callable (k, u, v), got {callback!r}")
         measure, truth, mname = _resolve_plant(plant)
-        from .stages import HystereticStage
+        from ..stages import HystereticStage  # deferred: stages import learning (a cycle)
 
         if isinstance(plant, HystereticStage):
             plant.reset()  # trial noise from trial 0: a run is a pure function of its inputs
@@ -418,7 +418,7 @@ class IterativeControl(Model):
         total = (iterations + 1) if not sectioned else (cuts.size - 1) * iterations + 1
         bar = None
         if _use_progress(progress):
-            from tqdm.auto import tqdm
+            from tqdm.auto import tqdm  # deferred: only with a progress bar (slow import)
 
             bar = tqdm(total=total, desc="ILC", unit="trial", file=sys.stderr, leave=False)
 

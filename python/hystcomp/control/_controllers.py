@@ -12,11 +12,11 @@ from typing import Any
 
 import numpy as np
 
-from . import _core
-from ._errors import ParameterError
+from .. import _core
+from .._errors import ParameterError
+from .._validate import as_1d, as_float, as_int
+from ..io._model import Model, register
 from ._linear import DiscreteTF, as_dt
-from ._model import Model, register
-from ._validate import as_1d, as_float, as_int
 
 
 def _limit(v, side: int) -> float | None:

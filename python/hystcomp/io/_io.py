@@ -11,7 +11,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from ._errors import ModelFileError
+from .._errors import ModelFileError
 from ._model import Model
 
 MAX_FILE_BYTES = 64 * 1024 * 1024

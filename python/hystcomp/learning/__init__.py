@@ -1,0 +1,27 @@
+"""Learning control: Leang & Devasia's iterative control of hysteresis.
+
+- :class:`IterativeControl` (the learning law ``u_{k+1} = u_k + rho (v_d - v_k)``,
+  eq. (3)) whose ``run`` returns an :class:`IterativeResult`, with a
+  :class:`SectionReport` per monotone section when run section by section;
+- :func:`ilc_bound` returning :class:`IlcBound`: the convergence bound and
+  iteration count the analysis guarantees (eqs. (6), (18), (31), (39)-(42));
+- :func:`monotone_partition`: the cut points of a trajectory's monotone
+  sections (section V, Fig. 6).
+
+docs/iterative.md has the equations and the trial contract for hardware.
+"""
+
+from __future__ import annotations
+
+from ._ilc import IterativeControl, IterativeResult, SectionReport
+from ._ilc_bound import IlcBound, ilc_bound
+from ._partition import monotone_partition
+
+__all__ = [
+    "IlcBound",
+    "IterativeControl",
+    "IterativeResult",
+    "SectionReport",
+    "ilc_bound",
+    "monotone_partition",
+]
