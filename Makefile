@@ -20,22 +20,22 @@ test: ## run every test: Python, the Rust suite, fmt, clippy and ruff (same as `
 lint: ## cargo fmt --check, clippy -D warnings, ruff
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	ruff check python tests
-	ruff format --check python tests
+	ruff check python tests benchmarks
+	ruff format --check python tests benchmarks
 
 fmt: ## format Rust and Python sources
 	cargo fmt --all
-	ruff format python tests
-	ruff check --fix python tests
+	ruff format python tests benchmarks
+	ruff check --fix python tests benchmarks
 
 bench: ## benchmark suite: throughput vs streaming/numpy/numba/python-control, C step latency (docs/performance.md)
-	OPENBLAS_NUM_THREADS=1 $(PY) -m hystcomp.bench
+	OPENBLAS_NUM_THREADS=1 $(PY) benchmarks/suite.py
 
 bench-rust: ## criterion benchmarks of the Rust core
 	cargo bench -p hystcomp --bench operators
 
 soak: ## long runs: 10^8 samples through every operator and the loop, memory measured (docs/reliability.md)
-	$(PY) -m hystcomp.reliability
+	$(PY) benchmarks/soak.py
 
 fuzz: ## the model-file fuzzers and property tests with 10x their test-suite budget
 	HYPOTHESIS_PROFILE=explore HYSTCOMP_FUZZ_EXAMPLES=25000 HYSTCOMP_DIFF_EXAMPLES=6000 \

@@ -8,7 +8,9 @@ hunting bugs (what it finds goes into the tests as explicit cases).
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import sys
 from pathlib import Path
 
 from hypothesis import HealthCheck, settings
@@ -20,3 +22,20 @@ settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared"
+
+
+def load_script(relpath: str):
+    """Import a script of the repository that is not in the package (e.g.
+    ``benchmarks/suite.py``) as a module, once; later calls return the same module."""
+    path = REPO / relpath
+    name = "_script_" + "_".join(Path(relpath).with_suffix("").parts)
+    if name not in sys.modules:
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module  # before running it: dataclasses look their module up
+        try:
+            spec.loader.exec_module(module)
+        except BaseException:
+            del sys.modules[name]
+            raise
+    return sys.modules[name]

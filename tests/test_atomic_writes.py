@@ -19,10 +19,12 @@ import numpy as np
 import pytest
 
 import hystcomp
+from conftest import REPO, load_script
 from hystcomp._report import Report
 from hystcomp.io import _io
 
 PACKAGE = Path(hystcomp.__file__).parent
+SCRIPTS = REPO / "benchmarks"
 OLD = hystcomp.Play(0.1)
 NEW = hystcomp.PrandtlIshlinskii.exponential(8, 0.1, 0.2, 0.3)
 
@@ -38,9 +40,9 @@ WRITES = re.compile(
 )
 ALLOWED = {
     # (file, what): the one place that really opens files for writing, and the
-    # kernel control file the reliability script writes (not a data file).
+    # kernel control file the soak script writes (not a data file).
     ("_io.py", 'os.fdopen(fd, "wb")'),
-    ("reliability.py", 'open("/proc/self/clear_refs", "w")'),
+    ("soak.py", 'open("/proc/self/clear_refs", "w")'),
     # figures rendered into memory, then written with atomic_write
     ("_report.py", 'fig.savefig(buf, format="png"'),
     ("cli.py", 'fig.savefig(buf, format="png"'),
@@ -49,10 +51,11 @@ ALLOWED = {
 
 
 def test_every_writer_in_the_package_goes_through_atomic_write():
-    """A scan of python/hystcomp for file-writing calls: each is atomic_write or
-    one of the listed exceptions (which this file checks are themselves safe)."""
+    """A scan of python/hystcomp and the benchmark scripts for file-writing
+    calls: each is atomic_write or one of the listed exceptions (which this file
+    checks are themselves safe)."""
     found = []
-    for src in sorted(PACKAGE.rglob("*.py")):
+    for src in sorted(PACKAGE.rglob("*.py")) + sorted(SCRIPTS.glob("*.py")):
         for no, line in enumerate(src.read_text().splitlines(), 1):
             if WRITES.search(line) and not line.lstrip().startswith("#"):
                 found.append((src.name, no, line.strip()))
@@ -61,8 +64,10 @@ def test_every_writer_in_the_package_goes_through_atomic_write():
     ]
     assert not unexplained, f"writes that bypass atomic_write: {unexplained}"
     # and the writers that exist use it
-    for name in ("_report.py", "reliability.py", "bench.py", "cli.py", "identify/_common.py"):
+    for name in ("_report.py", "cli.py", "identify/_common.py"):
         assert "atomic_write" in (PACKAGE / name).read_text()
+    for name in ("suite.py", "soak.py"):
+        assert "atomic_write" in (SCRIPTS / name).read_text()
 
 
 # ------------------------------------------------------------- interruptions
@@ -208,12 +213,11 @@ def test_fit_plot_file_is_atomic(tmp_path, monkeypatch):
     assert png.read_bytes() == before and _leftovers(tmp_path) == []
 
 
-def test_reliability_json_is_atomic(tmp_path, monkeypatch):
-    from hystcomp import reliability
-
+def test_soak_json_is_atomic(tmp_path, monkeypatch):
+    reliability = load_script("benchmarks/soak.py")
     calls = []
     real = _io.atomic_write
-    monkeypatch.setattr(_io, "atomic_write", lambda p, d: calls.append(p) or real(p, d))
+    monkeypatch.setattr(reliability, "atomic_write", lambda p, d: calls.append(p) or real(p, d))
     monkeypatch.setattr(reliability, "cases", lambda *a: [])
     out = tmp_path / "rows.json"
     assert (

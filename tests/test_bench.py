@@ -1,11 +1,14 @@
-"""The benchmark suite runs end to end (quick mode) and reports every operator;
-its alternatives are checked against hystcomp inside the run (a disagreement
-raises), so a passing run also cross-checks numpy, numba and python-control."""
+"""The benchmark suite (benchmarks/suite.py) runs end to end (quick mode) and
+reports every operator; its alternatives are checked against hystcomp inside
+the run (a disagreement raises), so a passing run also cross-checks numpy,
+numba and python-control."""
 
 from __future__ import annotations
 
 import hystcomp
-from hystcomp import bench
+from conftest import load_script
+
+bench = load_script("benchmarks/suite.py")
 
 
 def test_quick_bench_reports_every_operator():

@@ -377,7 +377,7 @@ def test_c_loader_reports_kinds(capi_so, tmp_path):
 
 
 def test_bench_step_builds_and_reports(cc, capi_lib, tmp_path):
-    """examples/c/bench_step.c (run by ``python -m hystcomp.bench``) builds without
+    """examples/c/bench_step.c (run by ``python benchmarks/suite.py``) builds without
     warnings and prints one line per step function, Preisach included."""
     exe = build_c(cc, capi_lib, ROOT / "examples" / "c" / "bench_step.c", tmp_path / "bench")
     model = hystcomp.save(

@@ -1,4 +1,4 @@
-"""The fast version of ``python -m hystcomp.reliability``: 10^6
+"""The fast version of ``python benchmarks/soak.py``: 10^6
 samples per case in chunks of 10^5 through every operator, two round trips and
 the closed loop. The full 10^8 run and its numbers are in docs/reliability.md."""
 
@@ -8,7 +8,9 @@ import math
 
 import pytest
 
-from hystcomp import reliability
+from conftest import load_script
+
+reliability = load_script("benchmarks/soak.py")
 
 
 @pytest.fixture(scope="module")

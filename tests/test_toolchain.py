@@ -50,5 +50,5 @@ def test_cargo_clippy_clean():
     shutil.which("ruff") is None, reason="ruff not installed (pip install '.[test]')"
 )
 def test_ruff_clean():
-    _check(_run("ruff", "check", "python", "tests"))
-    _check(_run("ruff", "format", "--check", "python", "tests"))
+    _check(_run("ruff", "check", "python", "tests", "benchmarks"))
+    _check(_run("ruff", "format", "--check", "python", "tests", "benchmarks"))

@@ -16,7 +16,7 @@
  * where the last column times the block function over 2^20 samples (best of
  * 15, in CPU time of the thread, CLOCK_THREAD_CPUTIME_ID, so that other
  * processes on a shared machine do not count; the step latencies are wall
- * time, CLOCK_MONOTONIC, as a real-time loop sees them). `python -m hystcomp.bench` builds and runs this program.
+ * time, CLOCK_MONOTONIC, as a real-time loop sees them). `python benchmarks/suite.py` builds and runs this program.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>

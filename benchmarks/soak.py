@@ -2,7 +2,7 @@
 closed loop in chunks, and check that memory stays flat and that the chunked
 steppers agree with one direct ``simulate``.
 
-``python -m hystcomp.reliability`` (``make soak``) runs 10^8 samples per case in
+``python benchmarks/soak.py`` (``make soak``) runs 10^8 samples per case in
 chunks of 10^6 (about three minutes on one core) and prints a table; it exits
 with 1 if any case fails its checks. ``--samples``, ``--chunk`` and ``--check``
 change the lengths, ``--no-file`` skips the hostile-file case, ``--json PATH``
@@ -46,6 +46,12 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+
+from hystcomp import ModelFileError
+from hystcomp.control import LoopStepper, RepetitiveControl, simulate_loop
+from hystcomp.io import _io, atomic_write
+from hystcomp.models import InversePlay, Play, Preisach
+from hystcomp.stages import repetitive_stage, shan_leang_hysteresis
 
 SEED = 20240509
 
@@ -256,9 +262,6 @@ def soak_round_trip(name, first, second, gen, samples, chunk, span, tol) -> Row:
 def soak_loop(samples, chunk, check) -> Row:
     """PID + RC + H^-1 + H + G on Shan & Leang's stage: a 25 Hz triangle of +-4 um
     with 1 nm rms sensor noise, run through a LoopStepper chunk by chunk."""
-    from .control import LoopStepper, RepetitiveControl, simulate_loop
-    from .stages import repetitive_stage
-
     stage = repetitive_stage()
     dt, period = stage.dt, 400
     pid = stage.paper_pid()
@@ -333,9 +336,6 @@ def soak_file_limits() -> Row:
     """Peak memory and time to refuse a hostile model file at the size limit:
     64 MiB of numbers (16.7 M floats) in a P-I file, refused for the play
     count after parsing; the price of the size limit."""
-    from ._errors import ModelFileError
-    from .io import _io
-
     head = '{"schema": 1, "kind": "PrandtlIshlinskii", "params": {"weights": [0.5], "thresholds": ['
     tail = "]}}"
     n = (_io.MAX_FILE_BYTES - len(head) - len(tail)) // 4
@@ -370,9 +370,6 @@ def soak_file_limits() -> Row:
 
 
 def cases(samples: int, chunk: int, check: int) -> list[Row]:
-    from .models import InversePlay, Play, Preisach
-    from .stages import shan_leang_hysteresis
-
     H = shan_leang_hysteresis()
     Hinv = H.inverse()
     ip = InversePlay.exponential(8, 0.25, 0.05, 0.8, k=0.9, g0=1.1)
@@ -457,7 +454,7 @@ def table(rows: list[Row]) -> str:
 def main(argv: list[str] | None = None) -> int:
     global _QUIET
     p = argparse.ArgumentParser(
-        prog="python -m hystcomp.reliability", description=__doc__.splitlines()[0]
+        prog="python benchmarks/soak.py", description=__doc__.splitlines()[0]
     )
     p.add_argument("--samples", type=float, default=1e8, help="samples per case (default 1e8)")
     p.add_argument("--chunk", type=float, default=1e6, help="samples per chunk (default 1e6)")
@@ -488,8 +485,6 @@ def main(argv: list[str] | None = None) -> int:
         "minus RSS then; agree: max |chunked - simulate|; M/s includes making the input"
     )
     if a.json:
-        from .io._io import atomic_write
-
         atomic_write(a.json, json.dumps([asdict(r) for r in rows], indent=1) + "\n")
     return 0 if all(r.ok for r in rows) else 1
 

@@ -1,4 +1,4 @@
-"""The benchmark suite: ``python -m hystcomp.bench``.
+"""The benchmark suite: ``python benchmarks/suite.py`` (``make bench``).
 
 Prints two tables, all measured in the same run on the same input:
 
@@ -28,7 +28,7 @@ Every time is the best of several repeats (the least-disturbed run, as
 on a shared machine, time other processes take the core away does not count;
 the C latencies are wall time). Options: ``--quick`` (short inputs, for tests),
 ``--no-c`` (skip the C build), ``--json PATH`` (also write the numbers).
-For one-core numbers run ``OPENBLAS_NUM_THREADS=1 python -m hystcomp.bench``.
+For one-core numbers run ``OPENBLAS_NUM_THREADS=1 python benchmarks/suite.py``.
 """
 
 from __future__ import annotations
@@ -49,7 +49,9 @@ from pathlib import Path
 import numpy as np
 
 import hystcomp
-from hystcomp.stages import SHAN_LEANG_PI
+from hystcomp.control._loop import _operator_core
+from hystcomp.io import atomic_write
+from hystcomp.stages import SHAN_LEANG_PI, repetitive_stage
 
 SEED_PI = SHAN_LEANG_PI
 """Shan & Leang's forward P-I model (n = 8), the model of every P-I row."""
@@ -127,7 +129,7 @@ def _pi_python(thr, w, k, g0, g1, offset, u):
 
 def _pi_control(thr, w, k, g0, g1, offset, u):
     """python-control: one friction_backlash_nonlinearity (a play) per threshold."""
-    import control
+    import control  # deferred: python-control is optional
 
     plays = [control.friction_backlash_nonlinearity(2.0 * r) for r in thr]
     wl = list(map(float, w))
@@ -140,7 +142,7 @@ def _pi_control(thr, w, k, g0, g1, offset, u):
 
 def _numba_pi():
     try:
-        import numba
+        import numba  # deferred: numba is optional
     except ImportError:
         return None
 
@@ -177,7 +179,7 @@ def _preisach_numpy(alpha, beta, w, u):
 
 def _numba_preisach():
     try:
-        import numba
+        import numba  # deferred: numba is optional
     except ImportError:
         return None
 
@@ -224,7 +226,7 @@ def _loop_python(G, pid, r):
 
 def _loop_control(G, pid, r):
     """python-control: the closed loop Gc G / (1 + Gc G) by forced_response."""
-    import control
+    import control  # deferred: python-control is optional
 
     Gc = pid.tf()
     C = control.tf(np.asarray(Gc.num), np.asarray(Gc.den), G.dt)
@@ -269,7 +271,7 @@ def cases(n: int, short: int) -> list[Case]:
     u = _input(n)
     numba_pi = _numba_pi()
     try:
-        import control  # noqa: F401
+        import control  # noqa: F401 (deferred: python-control is optional)
 
         control_ok = True
     except ImportError:
@@ -414,9 +416,6 @@ def _loop_python_full(G, pid, rc, H, Hinv, r):
 
 
 def _loop_cases(n, short, control_ok) -> list[Case]:
-    from hystcomp.control._loop import _operator_core
-    from hystcomp.stages import repetitive_stage
-
     stage = repetitive_stage()
     pid = stage.paper_pid()
     G, H = stage.G, stage.H
@@ -467,7 +466,7 @@ def _loop_python_full_linear(G, pid, r):
 
 
 def _repo_root() -> Path | None:
-    root = Path(hystcomp.__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[1]  # benchmarks/ is in the repository's root
     if (root / "examples" / "c" / "bench_step.c").is_file() and (root / "Cargo.toml").is_file():
         return root
     return None
@@ -571,7 +570,7 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
         rows.append(row)
     c_res, c_note = c_bench(quick) if with_c else ({}, "C latency skipped (--no-c)")
     try:
-        import numba  # noqa: F401
+        import numba  # noqa: F401 (deferred: numba is optional)
 
         numba_note = None
     except ImportError:
@@ -668,7 +667,7 @@ def report(res: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m hystcomp.bench",
+        prog="python benchmarks/suite.py",
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -680,8 +679,6 @@ def main(argv: list[str] | None = None) -> int:
     res = run(quick=args.quick, with_c=not args.no_c, repeats=args.repeats)
     print(report(res))
     if args.json:
-        from .io import atomic_write
-
         atomic_write(args.json, json.dumps(res, indent=1) + "\n")
     return 0
 
