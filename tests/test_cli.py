@@ -132,8 +132,10 @@ def test_fit(files, capsys):
 def test_demo_bad_output_folder(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    assert main(["demo", "--quick", "--out", str(blocker / "sub")]) == 2
-    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+    for flag in ("--out", "-o"):  # like every other command's output flag
+        assert main(["demo", "--quick", flag, str(blocker / "sub")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("hystcomp demo: error:"), err
 
 
 def test_bad_numbers_name_their_flag(capsys):

@@ -332,7 +332,9 @@ def build_parser() -> argparse.ArgumentParser:
         return c
 
     c = cmd("demo", _cmd_demo, "both papers' studies end to end; writes report.html/.md")
-    c.add_argument("--out", default="hystcomp-demo", help="report folder (default hystcomp-demo)")
+    c.add_argument(
+        "--out", "-o", default="hystcomp-demo", help="report folder (default hystcomp-demo)"
+    )
     c.add_argument("--quick", action="store_true", help="shorter runs (under 15 s)")
 
     c = cmd("example", _cmd_example, "Shan & Leang's P-I model and its exact inverse")
