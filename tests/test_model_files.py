@@ -22,7 +22,7 @@ from hypothesis import strategies as st
 
 import hystcomp
 from hystcomp import HystcompError, Model, ModelFileError
-from hystcomp._io import MAX_DEPTH, MAX_FILE_BYTES, MAX_STRUCTURES
+from hystcomp.io._io import MAX_DEPTH, MAX_FILE_BYTES, MAX_STRUCTURES
 
 CORPUS = Path(__file__).parent / "corpus" / "model_files"
 VALID = sorted(CORPUS.glob("valid_*.json"))
@@ -74,8 +74,20 @@ def check_model(m: Model, tmp: Path) -> None:
 def test_corpus_is_complete():
     """Every savable kind has a valid seed; the hostile set is not empty."""
     kinds = {d["kind"] for d in SEED_DICT.values()}
-    assert kinds == set(hystcomp._model.registry()), kinds
+    assert kinds == set(hystcomp.io._model.registry()), kinds
     assert len(OTHERS) >= 80
+
+
+def test_every_core_kind_has_a_python_class():
+    """The core's registry of kinds (also the C header's enum) and the Python
+    classes agree: each core kind loads into a class of that kind, numbered 1..n."""
+    from hystcomp.io._model import CORE_KINDS, registry
+
+    classes = registry()
+    for name, number in CORE_KINDS.items():
+        assert classes[name].kind == name
+        assert number >= 1
+    assert sorted(CORE_KINDS.values()) == list(range(1, len(CORE_KINDS) + 1))
 
 
 @pytest.mark.parametrize("path", VALID, ids=lambda p: p.name)
@@ -198,8 +210,8 @@ def test_oversized_file_is_refused_unread(tmp_path, monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the oversized file was read or parsed")
 
-    monkeypatch.setattr("hystcomp._io.open", boom, raising=False)
-    monkeypatch.setattr("hystcomp._io.loads", boom)
+    monkeypatch.setattr("hystcomp.io._io.open", boom, raising=False)
+    monkeypatch.setattr("hystcomp.io._io.loads", boom)
     with pytest.raises(ModelFileError, match="more than the 67108864 allowed"):
         hystcomp.load(big)
 
@@ -208,7 +220,7 @@ def test_oversized_text_is_refused_unparsed(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("the oversized text was parsed")
 
-    monkeypatch.setattr("hystcomp._io._core.read_model", boom)
+    monkeypatch.setattr("hystcomp.io._io._core.read_model", boom)
     with pytest.raises(ModelFileError, match="larger than"):
         hystcomp.loads(b" " * (MAX_FILE_BYTES + 1))
     # A str is measured in UTF-8 bytes, not characters.

@@ -22,11 +22,11 @@ fn file_error(py: Python<'_>, e: FileError) -> PyErr {
     err
 }
 
-/// The class of envelopes the core has read (`hystcomp._model.Checked`).
+/// The class of envelopes the core has read (`hystcomp.io._model.Checked`).
 fn checked_class(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
-    py.import("hystcomp._model")?
+    py.import("hystcomp.io._model")?
         .getattr("Checked")
-        .map_err(|_| PyAttributeError::new_err("hystcomp._model.Checked is missing"))
+        .map_err(|_| PyAttributeError::new_err("hystcomp.io._model.Checked is missing"))
 }
 
 fn field<'py>(py: Python<'py>, f: Field<'_>) -> PyResult<Bound<'py, PyAny>> {
@@ -191,7 +191,7 @@ impl<'de, 'py> Visitor<'de> for Plain<'py> {
 }
 
 /// Read a model file's bytes with the core's reader (limits, strict JSON,
-/// envelope, typed params of core kinds) into a `hystcomp._model.Checked`
+/// envelope, typed params of core kinds) into a `hystcomp.io._model.Checked`
 /// envelope: params of core kinds as their fields (arrays as numpy arrays),
 /// params of other kinds as Python values with nested models read likewise.
 #[pyfunction]

@@ -12,13 +12,14 @@ their dict, so they travel to worker processes unchanged.
 
 from __future__ import annotations
 
+import importlib
 import json
 from typing import Any, ClassVar
 
 import numpy as np
 
-from . import _core
-from ._errors import HystcompError, ModelFileError
+from .. import _core
+from .._errors import HystcompError, ModelFileError
 
 SCHEMA: int = _core.MODEL_SCHEMA
 """Version of the model-file schema this hystcomp writes and reads (the core's)."""
@@ -67,8 +68,20 @@ def register(cls: type[Model]) -> type[Model]:
     return cls
 
 
+_KIND_PACKAGES = ("models", "control", "learning", "stages")
+"""The subpackages whose classes register their kinds; ``import hystcomp`` loads
+them on first use, so a model file may name a kind not registered yet."""
+
+
+def _import_kinds() -> None:
+    """Import every subpackage that defines kinds (a no-op once they are loaded)."""
+    for name in _KIND_PACKAGES:
+        importlib.import_module(f"..{name}", __package__)
+
+
 def registry() -> dict[str, type[Model]]:
     """Kinds hystcomp can load, mapped to their classes."""
+    _import_kinds()
     return dict(_REGISTRY)
 
 
@@ -139,6 +152,8 @@ class Model:
         target = cls
         if cls is Model or cls.kind != kind:
             if not isinstance(kind, str) or kind not in _REGISTRY:
+                _import_kinds()
+            if not isinstance(kind, str) or kind not in _REGISTRY:
                 raise ModelFileError(
                     f"kind: unknown model kind {kind!r}; known: {sorted(_REGISTRY)}"
                 )
@@ -194,11 +209,3 @@ class Model:
 
 def _rebuild(d: dict[str, Any]) -> Model:
     return Model.from_dict(d)
-
-
-def _check_registry() -> None:
-    """Every kind the core runs has a Python class (called once the classes are
-    registered, by the package's ``__init__``)."""
-    missing = sorted(set(CORE_KINDS) - set(_REGISTRY))
-    if missing:
-        raise ImportError(f"no Python class registered for the core kind(s) {missing}")

@@ -8,8 +8,8 @@ import os
 import tempfile
 from pathlib import Path
 
-from . import _core
-from ._errors import ModelFileError
+from .. import _core
+from .._errors import ModelFileError
 from ._model import Model
 
 MAX_FILE_BYTES: int = _core.MODEL_MAX_BYTES
