@@ -15,8 +15,6 @@
 //! The feedforward and the hysteresis are optional [`Operator`]s; without them
 //! and without noise the loop is linear and its error is `E/R` of Shan & Leang
 //! eq. (4).
-#![cfg(feature = "alloc")]
-
 use alloc::vec::Vec;
 
 use crate::discrete_tf::DiscreteTF;
@@ -250,7 +248,7 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
                 Some(h) => h.step(&mut s.h, uk),
                 None => uk,
             };
-            if !(yk.abs() <= self.bound && uk.is_finite() && hk.is_finite()) {
+            if !(crate::math::abs(yk) <= self.bound && uk.is_finite() && hk.is_finite()) {
                 for v in out.y[k..].iter_mut() {
                     *v = f64::NAN;
                 }
@@ -326,6 +324,7 @@ mod tests {
     use crate::play::Play;
     use crate::repetitive::q_from_cutoff;
     use proptest::prelude::*;
+    use std::vec;
 
     // Polynomials in z^-1, lowest power first.
     fn conv(p: &[f64], q: &[f64]) -> Vec<f64> {

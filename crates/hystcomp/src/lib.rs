@@ -4,11 +4,29 @@
 //! Every operator keeps its parameters (validated once, immutable) apart from its
 //! state (small, `Copy` where possible). `step(&self, &mut state, x)` never
 //! allocates, never panics and never re-validates.
+//!
+//! # Features and `no_std`
+//! The crate is `#![no_std]` unless the `std` feature (on by default) is on.
+//! Without any feature it needs no heap: the play, the P-I operator and its
+//! exact inverse on caller-provided arrays
+//! ([`prandtl_ishlinskii::PrandtlIshlinskiiRef`]), the inverse-play model on
+//! caller arrays ([`inverse_play::InversePlayRef`]), the PID, transfer
+//! functions of bounded order ([`discrete_tf::FixedDiscreteTF`]) and the
+//! repetitive controller on a caller-provided delay line
+//! ([`repetitive::RcStateRef`]). `alloc` adds the types that own heap memory:
+//! [`PrandtlIshlinskii`], [`InversePlay`], [`discrete_tf::DiscreteTF`],
+//! [`repetitive::RcState`], the Preisach model, the closed loop and
+//! [`AnyOperator`]. `std` adds `std::error::Error` for [`Error`].
 #![cfg_attr(not(feature = "std"), no_std)]
 
 #[cfg(feature = "alloc")]
 extern crate alloc;
+#[cfg(all(test, not(feature = "std")))]
+extern crate std;
 
+mod math;
+
+#[cfg(feature = "alloc")]
 pub mod closed_loop;
 pub mod discrete_tf;
 pub mod error;
@@ -23,12 +41,18 @@ pub mod papers;
 pub use operator::Operator;
 pub mod inverse_play;
 pub mod prandtl_ishlinskii;
+#[cfg(feature = "alloc")]
 pub mod preisach;
 
+#[cfg(feature = "alloc")]
 pub use inverse_play::InversePlay;
 pub use play::Play;
+#[cfg(feature = "alloc")]
 pub use prandtl_ishlinskii::PrandtlIshlinskii;
+#[cfg(feature = "alloc")]
 pub use preisach::{Preisach, PreisachInverse};
+#[cfg(feature = "alloc")]
 pub mod any_operator;
 
+#[cfg(feature = "alloc")]
 pub use any_operator::AnyOperator;

@@ -133,8 +133,9 @@ impl Pid {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::discrete_tf::DiscreteTF;
+    use crate::discrete_tf::FixedDiscreteTF;
     use proptest::prelude::*;
+    use std::{vec, vec::Vec};
 
     fn run(p: &Pid, e: &[f64]) -> Vec<f64> {
         let mut s = PidState::default();
@@ -217,7 +218,7 @@ mod tests {
         ) {
             let p = Pid::new(kp, ki, kd).unwrap();
             let (num, den) = p.tf_coefficients();
-            let tf = DiscreteTF::new(&num, &den).unwrap();
+            let tf = FixedDiscreteTF::<3>::new(&num, &den).unwrap();
             let mut want = vec![0.0; e.len()];
             tf.simulate(&e, &mut want).unwrap();
             for (g, w) in run(&p, &e).iter().zip(&want) {

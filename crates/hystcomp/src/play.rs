@@ -75,6 +75,7 @@ impl Operator for Play {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use std::{vec, vec::Vec};
 
     fn run(p: &Play, u: &[f64]) -> Vec<f64> {
         let mut s = [0.0];

@@ -24,6 +24,8 @@
 //! plays' odd symmetry `P_r[-x] = -P_r[x]` (from the virgin state), so the inverse
 //! keeps positive `k'`.
 use crate::error::{check_finite, check_finite1, Error, Result};
+use crate::math;
+#[cfg(feature = "alloc")]
 use crate::operator::Operator;
 use crate::play::play;
 
@@ -33,7 +35,9 @@ use alloc::vec::Vec;
 /// Largest number of plays accepted (a guard against hostile model files).
 pub const MAX_PLAYS: usize = 1 << 16;
 
-/// Parameters of a Prandtl-Ishlinskii operator.
+/// Parameters of a Prandtl-Ishlinskii operator, owning its arrays (needs
+/// `alloc`; [`PrandtlIshlinskiiRef`] is the same operator on borrowed arrays).
+#[cfg(feature = "alloc")]
 #[derive(Debug, Clone, PartialEq)]
 pub struct PrandtlIshlinskii {
     thresholds: Vec<f64>,
@@ -45,6 +49,7 @@ pub struct PrandtlIshlinskii {
     offset: f64,
 }
 
+#[cfg(feature = "alloc")]
 impl PrandtlIshlinskii {
     /// Build from thresholds (finite, >= 0, strictly increasing), weights (same
     /// length, finite), `k`, `g0` (non-zero), `g1` and the output `offset`.
@@ -79,7 +84,7 @@ impl PrandtlIshlinskii {
             g1,
             offset,
         }
-        .validate(&initial)?;
+        .check(Some(&initial))?;
         Ok(PrandtlIshlinskii {
             thresholds,
             weights,
@@ -205,14 +210,43 @@ pub struct PrandtlIshlinskiiRef<'a> {
     pub offset: f64,
 }
 
+impl InverseParts {
+    /// The inverse as a view of the arrays [`PrandtlIshlinskiiRef::inverse_into`]
+    /// wrote (pass those arrays: the view takes their first `n` elements, or
+    /// all of a shorter array, which never happens with them).
+    pub fn view<'a>(&self, thresholds: &'a [f64], weights: &'a [f64]) -> PrandtlIshlinskiiRef<'a> {
+        PrandtlIshlinskiiRef {
+            thresholds: &thresholds[..self.n.min(thresholds.len())],
+            weights: &weights[..self.n.min(weights.len())],
+            k: self.k,
+            g0: self.g0,
+            g1: self.g1,
+            offset: self.offset,
+        }
+    }
+}
+
 impl PrandtlIshlinskiiRef<'_> {
     /// The checks of [`PrandtlIshlinskii::with_initial`], with `initial` the
     /// plays' initial outputs.
     pub fn validate(&self, initial: &[f64]) -> Result<()> {
+        self.check(Some(initial))
+    }
+
+    /// As [`PrandtlIshlinskiiRef::validate`] with every play starting at zero
+    /// (the checks of [`PrandtlIshlinskii::new`]).
+    pub fn validate_virgin(&self) -> Result<()> {
+        self.check(None)
+    }
+
+    /// The checks, in one order for every entry point; `None`: plays at zero.
+    pub(crate) fn check(&self, initial: Option<&[f64]>) -> Result<()> {
         let thresholds = self.thresholds;
         check_finite("thresholds", thresholds)?;
         check_finite("weights", self.weights)?;
-        check_finite("initial", initial)?;
+        if let Some(initial) = initial {
+            check_finite("initial", initial)?;
+        }
         check_finite1("k", self.k)?;
         check_finite1("g0", self.g0)?;
         check_finite1("g1", self.g1)?;
@@ -223,7 +257,7 @@ impl PrandtlIshlinskiiRef<'_> {
         if self.weights.len() != thresholds.len() {
             return Err(Error::LengthMismatch("weights"));
         }
-        if initial.len() != thresholds.len() {
+        if initial.is_some_and(|i| i.len() != thresholds.len()) {
             return Err(Error::LengthMismatch("initial"));
         }
         if thresholds.iter().any(|&r| r < 0.0) {
@@ -240,8 +274,11 @@ impl PrandtlIshlinskiiRef<'_> {
 
     /// The exact inverse (see the module documentation) written into
     /// `thresholds_out` and `weights_out` (each at least `n` long); returns its
-    /// scalars and play count. Fails as [`PrandtlIshlinskii::inverse`] does, and
-    /// with [`Error::TooLarge`] when an output slice is too short.
+    /// scalars and play count ([`InverseParts::view`] turns the three into the
+    /// inverse operator). `initial` holds the plays' initial outputs, which must
+    /// all be zero (an empty slice stands for all zero). Fails as
+    /// [`PrandtlIshlinskii::inverse`] does, and with [`Error::TooLarge`] when an
+    /// output slice is too short.
     pub fn inverse_into(
         &self,
         initial: &[f64],
@@ -269,8 +306,8 @@ impl PrandtlIshlinskiiRef<'_> {
             thresholds_out[0] = 0.0;
             weights_out[0] = 0.0;
         }
-        let s = 1.0 / self.g0.abs();
-        let sign = self.g0.signum();
+        let s = 1.0 / math::abs(self.g0);
+        let sign = math::signum(self.g0);
         let mut slope_prev = k;
         let mut phi = 0.0; // phi(r_{i-1})
         let mut r_prev = 0.0;
@@ -370,12 +407,48 @@ impl PrandtlIshlinskiiRef<'_> {
 
 /// Thresholds and weights of Shan & Leang's exponential density (see
 /// [`PrandtlIshlinskii::exponential`]).
+#[cfg(feature = "alloc")]
 pub fn exponential_density(
     n: usize,
     rho: f64,
     lam: f64,
     delta: f64,
 ) -> Result<(Vec<f64>, Vec<f64>)> {
+    check_density(n, rho, lam, delta)?;
+    let mut thresholds = alloc::vec![0.0; n];
+    let mut weights = alloc::vec![0.0; n];
+    exponential_density_into(n, rho, lam, delta, &mut thresholds, &mut weights)?;
+    Ok((thresholds, weights))
+}
+
+/// [`exponential_density`] into caller arrays: the first `n` elements of
+/// `thresholds_out` and `weights_out` (`TooLarge("n")` when either is shorter).
+/// With them, `PrandtlIshlinskiiRef { thresholds: &thresholds_out[..n], .. }`
+/// is the operator of [`PrandtlIshlinskii::exponential`], without a heap.
+pub fn exponential_density_into(
+    n: usize,
+    rho: f64,
+    lam: f64,
+    delta: f64,
+    thresholds_out: &mut [f64],
+    weights_out: &mut [f64],
+) -> Result<()> {
+    check_density(n, rho, lam, delta)?;
+    if thresholds_out.len() < n || weights_out.len() < n {
+        return Err(Error::TooLarge("n"));
+    }
+    let (thresholds, weights) = (&mut thresholds_out[..n], &mut weights_out[..n]);
+    for ((r, w), j) in thresholds.iter_mut().zip(weights.iter_mut()).zip(1usize..) {
+        *r = rho * j as f64;
+        *w = lam * libm::exp(-delta * *r) * rho;
+    }
+    if !weights.iter().all(|w| w.is_finite()) {
+        return Err(Error::NonFinite("delta"));
+    }
+    Ok(())
+}
+
+fn check_density(n: usize, rho: f64, lam: f64, delta: f64) -> Result<()> {
     check_finite1("rho", rho)?;
     check_finite1("lam", lam)?;
     check_finite1("delta", delta)?;
@@ -388,17 +461,10 @@ pub fn exponential_density(
     if rho <= 0.0 {
         return Err(Error::NotPositive("rho"));
     }
-    let thresholds: Vec<f64> = (1..=n).map(|j| rho * j as f64).collect();
-    let weights: Vec<f64> = thresholds
-        .iter()
-        .map(|&r| lam * libm::exp(-delta * r) * rho)
-        .collect();
-    if !weights.iter().all(|w| w.is_finite()) {
-        return Err(Error::NonFinite("delta"));
-    }
-    Ok((thresholds, weights))
+    Ok(())
 }
 
+#[cfg(feature = "alloc")]
 impl Operator for PrandtlIshlinskii {
     fn state_len(&self) -> usize {
         self.thresholds.len()
@@ -475,10 +541,271 @@ fn block_fixed<const N: usize>(
     *state = p;
 }
 
+/// Tests of the borrowed form: they need no heap in the code under test (the
+/// test code itself uses std), so they run under every feature set.
 #[cfg(test)]
+mod view_tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::{vec, vec::Vec};
+
+    /// Run a view from zero plays.
+    fn run(op: &PrandtlIshlinskiiRef<'_>, u: &[f64]) -> Vec<f64> {
+        let mut s = vec![0.0; op.thresholds.len()];
+        let mut y = vec![0.0; u.len()];
+        op.step_block(&mut s, u, &mut y);
+        y
+    }
+
+    fn view<'a>(thresholds: &'a [f64], weights: &'a [f64], k: f64) -> PrandtlIshlinskiiRef<'a> {
+        PrandtlIshlinskiiRef {
+            thresholds,
+            weights,
+            k,
+            g0: 1.0,
+            g1: 0.0,
+            offset: 0.0,
+        }
+    }
+
+    #[test]
+    fn hand_worked_two_plays_on_arrays() {
+        // v = 0.5 f + 1*P_1[f] + 2*P_2[f], f = u; P_1: 0, 2, 2, 0;  P_2: 0, 1, 1, 1.
+        let op = view(&[1.0, 2.0], &[1.0, 2.0], 0.5);
+        assert_eq!(op.validate_virgin(), Ok(()));
+        let mut s = [0.0; 2];
+        let mut y = [0.0; 4];
+        op.step_block(&mut s, &[0.5, 3.0, 1.5, -1.0], &mut y);
+        assert_eq!(
+            y,
+            [0.25, 1.5 + 2.0 + 2.0, 0.75 + 2.0 + 2.0, -0.5 + 0.0 + 2.0]
+        );
+        assert_eq!(s, [0.0, 1.0]);
+        // The affine maps: f = 2 u + 1, output offset 3: one play r = 1, w = 1.
+        let op = PrandtlIshlinskiiRef {
+            g0: 2.0,
+            g1: 1.0,
+            offset: 3.0,
+            ..view(&[1.0], &[1.0], 0.5)
+        };
+        let mut s = [0.0];
+        // u = 1: f = 3, P = 2, v = 3 + 1.5 + 2; u = 0: f = 1, P = 2, v = 3 + 0.5 + 2.
+        assert_eq!(op.step(&mut s, 1.0), 6.5);
+        assert_eq!(op.step(&mut s, 0.0), 5.5);
+    }
+
+    #[test]
+    fn inverse_into_hand_examples() {
+        // k = 1, one play r = 1 with w = 1: phi has slope 1 on [0,1], 2 beyond.
+        let (mut t, mut w) = ([9.0; 3], [9.0; 3]);
+        let inv = view(&[1.0], &[1.0], 1.0)
+            .inverse_into(&[0.0], &mut t, &mut w)
+            .unwrap();
+        assert_eq!(
+            inv,
+            InverseParts {
+                n: 1,
+                k: 1.0,
+                g0: 1.0,
+                g1: -0.0,
+                offset: -0.0
+            }
+        );
+        assert_eq!((t[0], w[0]), (1.0, -0.5));
+        assert_eq!((t[1], w[1]), (9.0, 9.0), "only n elements are written");
+        let v = inv.view(&t, &w);
+        assert_eq!((v.thresholds, v.weights), (&[1.0][..], &[-0.5][..]));
+        // A play at threshold 0 is folded into k (0.5 + 0.5 = 1) and stays as a
+        // zero-weight play at 0; the next slope is 1 + 1 = 2: w' = 1/2 - 1.
+        let inv = view(&[0.0, 1.0], &[0.5, 1.0], 0.5)
+            .inverse_into(&[], &mut t, &mut w)
+            .unwrap();
+        assert_eq!((inv.n, inv.k), (2, 1.0));
+        assert_eq!((&t[..2], &w[..2]), (&[0.0, 1.0][..], &[0.0, -0.5][..]));
+        // g0 = -2, g1 = 1, offset 3: u = (F[v - 3] - 1) / -2 = F[-(v - 3)] / 2 + 1/2.
+        let op = PrandtlIshlinskiiRef {
+            g0: -2.0,
+            g1: 1.0,
+            offset: 3.0,
+            ..view(&[1.0], &[1.0], 1.0)
+        };
+        let inv = op.inverse_into(&[0.0], &mut t, &mut w).unwrap();
+        assert_eq!((inv.k, inv.g0, inv.g1, inv.offset), (0.5, -1.0, 3.0, 0.5));
+        assert_eq!((t[0], w[0]), (1.0, -0.25));
+    }
+
+    #[test]
+    fn inverse_into_conditions() {
+        let (mut t, mut w) = ([0.0; 2], [0.0; 2]);
+        let falling = view(&[1.0, 2.0], &[-0.6, 0.1], 0.5);
+        assert_eq!(
+            falling.inverse_into(&[], &mut t, &mut w),
+            Err(Error::NoInverse("slopes"))
+        );
+        let flat = view(&[1.0], &[1.0], 0.0);
+        assert_eq!(
+            flat.inverse_into(&[], &mut t, &mut w),
+            Err(Error::NoInverse("slopes"))
+        );
+        let op = view(&[1.0, 2.0], &[1.0, 1.0], 1.0);
+        assert_eq!(
+            op.inverse_into(&[0.0, 0.5], &mut t, &mut w),
+            Err(Error::NoInverse("initial"))
+        );
+        let mut short = [0.0; 1];
+        assert_eq!(
+            op.inverse_into(&[], &mut short, &mut w),
+            Err(Error::TooLarge("thresholds"))
+        );
+        assert_eq!(
+            op.inverse_into(&[], &mut t, &mut short),
+            Err(Error::TooLarge("thresholds"))
+        );
+        assert!(op.inverse_into(&[], &mut t, &mut w).is_ok());
+    }
+
+    #[test]
+    fn validate_rejects_bad_parameters() {
+        let e = |t: &[f64], w: &[f64]| view(t, w, 1.0).validate_virgin().unwrap_err();
+        assert_eq!(
+            e(&[1.0, 1.0], &[1.0, 1.0]),
+            Error::NotIncreasing("thresholds")
+        );
+        assert_eq!(e(&[-1.0], &[1.0]), Error::Negative("thresholds"));
+        assert_eq!(e(&[1.0], &[1.0, 2.0]), Error::LengthMismatch("weights"));
+        assert_eq!(e(&[f64::NAN], &[1.0]), Error::NonFinite("thresholds"));
+        assert_eq!(e(&[1.0], &[f64::INFINITY]), Error::NonFinite("weights"));
+        let op = view(&[1.0, 2.0], &[1.0, 1.0], 1.0);
+        assert_eq!(op.validate(&[0.0]), Err(Error::LengthMismatch("initial")));
+        assert_eq!(
+            op.validate(&[0.0, f64::NAN]),
+            Err(Error::NonFinite("initial"))
+        );
+        assert_eq!(op.validate(&[0.0, 0.5]), Ok(()));
+        assert_eq!(op.validate_virgin(), Ok(()));
+        let zero_gain = PrandtlIshlinskiiRef { g0: 0.0, ..op };
+        assert_eq!(zero_gain.validate_virgin(), Err(Error::Zero("g0")));
+        let nan_offset = PrandtlIshlinskiiRef {
+            offset: f64::NAN,
+            ..op
+        };
+        assert_eq!(
+            nan_offset.validate_virgin(),
+            Err(Error::NonFinite("offset"))
+        );
+    }
+
+    #[test]
+    fn exponential_density_into_hand_worked() {
+        // delta = 0: every weight is lam * rho.
+        let (mut t, mut w) = ([7.0; 3], [7.0; 3]);
+        exponential_density_into(2, 0.5, 2.0, 0.0, &mut t, &mut w).unwrap();
+        assert_eq!((t, w), ([0.5, 1.0, 7.0], [1.0, 1.0, 7.0]));
+        // delta = ln 2 / rho halves each weight: lam exp(-delta r_j) rho.
+        let d = core::f64::consts::LN_2 / 0.5;
+        exponential_density_into(3, 0.5, 2.0, d, &mut t, &mut w).unwrap();
+        for (got, want) in w.iter().zip([0.5, 0.25, 0.125]) {
+            assert!((got - want).abs() < 1e-15, "{got} vs {want}");
+        }
+        assert_eq!(
+            exponential_density_into(4, 0.5, 1.0, 0.0, &mut t, &mut w),
+            Err(Error::TooLarge("n"))
+        );
+        assert_eq!(
+            exponential_density_into(0, 0.5, 1.0, 0.0, &mut t, &mut w),
+            Err(Error::Empty("n"))
+        );
+        assert_eq!(
+            exponential_density_into(2, 0.0, 1.0, 0.0, &mut t, &mut w),
+            Err(Error::NotPositive("rho"))
+        );
+        assert_eq!(
+            exponential_density_into(2, 0.5, 1.0, -1e4, &mut t, &mut w),
+            Err(Error::NonFinite("delta"))
+        );
+        assert_eq!(
+            exponential_density_into(MAX_PLAYS + 1, 0.5, 1.0, 0.0, &mut t, &mut w),
+            Err(Error::TooLarge("n"))
+        );
+    }
+
+    /// Arbitrary valid parameters: thresholds, weights and (k, g0, g1, offset).
+    pub(super) fn arb_params() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, [f64; 4])> {
+        (
+            1usize..10,
+            0.1f64..2.0,
+            -1.0f64..1.0,
+            0.0f64..0.5,
+            0.2f64..3.0,
+            -0.5f64..0.5,
+            -1.0f64..1.0,
+        )
+            .prop_flat_map(|(n, k, g1, r0, g0, off, sgn)| {
+                (
+                    prop::collection::vec(0.01f64..1.0, n),
+                    prop::collection::vec(0.0f64..1.0, n),
+                    Just((k, g1, r0, if sgn < 0.0 { -g0 } else { g0 }, off)),
+                )
+            })
+            .prop_map(|(gaps, w, (k, g1, r0, g0, off))| {
+                let mut r = r0;
+                let thr: Vec<f64> = gaps
+                    .iter()
+                    .map(|g| {
+                        let t = r;
+                        r += g;
+                        t
+                    })
+                    .collect();
+                (thr, w, [k, g0, g1, off])
+            })
+    }
+
+    proptest! {
+        #[test]
+        fn inverse_into_round_trip((thr, w, [k, g0, g1, offset]) in arb_params(),
+                                   u in prop::collection::vec(-3.0f64..3.0, 1..80)) {
+            let op = PrandtlIshlinskiiRef { thresholds: &thr, weights: &w, k, g0, g1, offset };
+            prop_assert_eq!(op.validate_virgin(), Ok(()));
+            let (mut t_inv, mut w_inv) = ([0.0; 16], [0.0; 16]);
+            let parts = op.inverse_into(&[], &mut t_inv, &mut w_inv).unwrap();
+            let inv = parts.view(&t_inv, &w_inv);
+            prop_assert_eq!(inv.validate_virgin(), Ok(()));
+            prop_assert_eq!(inv.thresholds.len(), thr.len());
+            let v = run(&op, &u);
+            let back = run(&inv, &v);
+            let range = v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+            let scale = range.max(1.0);
+            for (a, b) in u.iter().zip(&back) {
+                prop_assert!((a - b).abs() <= 1e-9 * scale, "u {} back {}", a, b);
+            }
+            let fwd = run(&op, &run(&inv, &u));
+            for (a, b) in u.iter().zip(&fwd) {
+                prop_assert!((a - b).abs() <= 1e-9 * scale);
+            }
+        }
+
+        #[test]
+        fn block_equals_steps_bitwise_fixed_n(n in prop::sample::select(vec![8usize, 16, 32]),
+                                              seed in prop::collection::vec(0.01f64..1.0, 64),
+                                              u in prop::collection::vec(-3.0f64..3.0, 1..200)) {
+            let gaps = &seed[..n];
+            let w: Vec<f64> = seed[32..32 + n].iter().map(|x| 1.2 * x - 0.2).collect();
+            let thr: Vec<f64> = gaps.iter().scan(0.0, |r, g| { *r += g; Some(*r) }).collect();
+            let op = PrandtlIshlinskiiRef { thresholds: &thr, weights: &w, k: 0.7, g0: 1.1, g1: 0.05, offset: -0.2 };
+            let mut s = vec![0.0; n];
+            let stepped: Vec<f64> = u.iter().map(|&x| op.step(&mut s, x)).collect();
+            prop_assert_eq!(stepped, run(&op, &u));
+        }
+    }
+}
+
+/// Tests of the owning form.
+#[cfg(all(test, feature = "alloc"))]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+    use std::vec;
 
     fn run(op: &PrandtlIshlinskii, u: &[f64]) -> Vec<f64> {
         let mut s = alloc::vec![0.0; op.state_len()];
@@ -552,34 +879,9 @@ mod tests {
     }
 
     fn arb_op() -> impl Strategy<Value = PrandtlIshlinskii> {
-        (
-            1usize..10,
-            0.1f64..2.0,
-            -1.0f64..1.0,
-            0.0f64..0.5,
-            0.2f64..3.0,
-            -0.5f64..0.5,
-            -1.0f64..1.0,
-        )
-            .prop_flat_map(|(n, k, g1, r0, g0, off, sgn)| {
-                (
-                    prop::collection::vec(0.01f64..1.0, n),
-                    prop::collection::vec(0.0f64..1.0, n),
-                    Just((k, g1, r0, if sgn < 0.0 { -g0 } else { g0 }, off)),
-                )
-            })
-            .prop_map(|(gaps, w, (k, g1, r0, g0, off))| {
-                let mut r = r0;
-                let thr: Vec<f64> = gaps
-                    .iter()
-                    .map(|g| {
-                        let t = r;
-                        r += g;
-                        t
-                    })
-                    .collect();
-                PrandtlIshlinskii::new(thr, w, k, g0, g1, off).unwrap()
-            })
+        super::view_tests::arb_params().prop_map(|(thr, w, [k, g0, g1, off])| {
+            PrandtlIshlinskii::new(thr, w, k, g0, g1, off).unwrap()
+        })
     }
 
     proptest! {
@@ -599,20 +901,6 @@ mod tests {
             for (a, b) in u.iter().zip(&fwd) {
                 prop_assert!((a - b).abs() <= 1e-9 * scale);
             }
-        }
-
-        #[test]
-        fn block_equals_steps_bitwise_fixed_n(n in prop::sample::select(vec![8usize, 16, 32]),
-                                              seed in prop::collection::vec(0.01f64..1.0, 64),
-                                              u in prop::collection::vec(-3.0f64..3.0, 1..200)) {
-            let gaps = &seed[..n];
-            let w: Vec<f64> = seed[32..32 + n].iter().map(|x| 1.2 * x - 0.2).collect();
-            let thr: Vec<f64> = gaps.iter().scan(0.0, |r, g| { *r += g; Some(*r) }).collect();
-            let op = PrandtlIshlinskii::new(thr, w, 0.7, 1.1, 0.05, -0.2).unwrap();
-            let mut s = alloc::vec![0.0; n];
-            let stepped: Vec<f64> = u.iter().map(|&x| op.step(&mut s, x)).collect();
-            let block = run(&op, &u);
-            prop_assert_eq!(stepped, block);
         }
 
         #[test]

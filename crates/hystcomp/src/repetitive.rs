@@ -32,7 +32,13 @@
 //! up to `E_{k-(N-m1-m2)-1}` only, so the RC is strictly causal and adds no
 //! algebraic loop. Validation asks for `N >= m1 + m2 + 2`, which keeps at least
 //! two samples of delay between the error and the RC output besides `Q`'s own.
+//!
+//! # State
+//! [`RcState`] allocates the delay line once on the heap (needs `alloc`);
+//! [`RcStateRef`] runs it in a buffer the caller owns (no heap), through the
+//! `_ref` methods. Both run the same code, bit for bit.
 use crate::error::{check_finite1, Error, Result};
+use crate::math;
 
 #[cfg(feature = "alloc")]
 use alloc::vec::Vec;
@@ -51,15 +57,22 @@ pub struct RepetitiveControl {
     m2: usize,
 }
 
+/// The delay line's head and the two `Q` sections: the part of the state both
+/// state forms share.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Taps {
+    head: usize,
+    a_lag: f64,
+    a_lead: f64,
+}
+
 /// The state of a [`RepetitiveControl`]: the delay line (allocated once by
 /// [`RepetitiveControl::state`]) and the two `Q` sections.
 #[cfg(feature = "alloc")]
 #[derive(Debug, Clone, PartialEq)]
 pub struct RcState {
     ring: Vec<f64>,
-    head: usize,
-    a_lag: f64,
-    a_lead: f64,
+    taps: Taps,
 }
 
 #[cfg(feature = "alloc")]
@@ -71,11 +84,40 @@ impl RcState {
 
     /// The delay line, oldest value first (allocates; for inspection and tests).
     pub fn delay_line(&self) -> Vec<f64> {
+        let (old, new) = split_ring(&self.ring, self.taps.head);
         let mut v = Vec::with_capacity(self.ring.len());
-        v.extend_from_slice(&self.ring[self.head..]);
-        v.extend_from_slice(&self.ring[..self.head]);
+        v.extend_from_slice(old);
+        v.extend_from_slice(new);
         v
     }
+}
+
+/// The state of a [`RepetitiveControl`] in a delay line the caller owns (a
+/// static array, a buffer from C): made by [`RepetitiveControl::state_ref`],
+/// advanced by [`RepetitiveControl::step_ref`]. No heap.
+#[derive(Debug, PartialEq)]
+pub struct RcStateRef<'a> {
+    ring: &'a mut [f64],
+    taps: Taps,
+}
+
+impl RcStateRef<'_> {
+    /// Length of the delay line (`N - m1 + 1` of the RC it was made for).
+    pub fn ring_len(&self) -> usize {
+        self.ring.len()
+    }
+
+    /// The delay line, oldest value first, as two slices (older part first).
+    pub fn delay_line(&self) -> (&[f64], &[f64]) {
+        split_ring(self.ring, self.taps.head)
+    }
+}
+
+/// A ring buffer read from `head`: the part from `head` to the end (the older
+/// values), then the part before it. Never panics (`head` is clamped).
+fn split_ring(ring: &[f64], head: usize) -> (&[f64], &[f64]) {
+    let (new, old) = ring.split_at(head.min(ring.len()));
+    (old, new)
 }
 
 impl RepetitiveControl {
@@ -94,7 +136,7 @@ impl RepetitiveControl {
         }
         check_finite1("q", a)?;
         check_finite1("q", b)?;
-        if a.abs() + b.abs() > 1.0 + 1e-12 || b.abs() >= 1.0 {
+        if math::abs(a) + math::abs(b) > 1.0 + 1e-12 || math::abs(b) >= 1.0 {
             return Err(Error::OutOfRange("q"));
         }
         if period > MAX_PERIOD {
@@ -149,9 +191,7 @@ impl RepetitiveControl {
     pub fn state(&self) -> RcState {
         RcState {
             ring: alloc::vec![0.0; self.ring_len()],
-            head: 0,
-            a_lag: 0.0,
-            a_lead: 0.0,
+            taps: Taps::default(),
         }
     }
 
@@ -160,9 +200,7 @@ impl RepetitiveControl {
     pub fn reset(&self, s: &mut RcState) {
         s.ring.clear();
         s.ring.resize(self.ring_len(), 0.0);
-        s.head = 0;
-        s.a_lag = 0.0;
-        s.a_lead = 0.0;
+        s.taps = Taps::default();
     }
 
     /// One sample: consume the tracking error `e_k`, return the RC output
@@ -171,23 +209,7 @@ impl RepetitiveControl {
     #[cfg(feature = "alloc")]
     #[inline]
     pub fn step(&self, s: &mut RcState, e: f64) -> f64 {
-        let len = s.ring.len();
-        let h = s.head;
-        if len != self.ring_len() || h >= len {
-            return f64::NAN;
-        }
-        // m2 <= len - 3 by construction, so the lead tap is a valid index.
-        let mut j = h + self.m2;
-        if j >= len {
-            j -= len;
-        }
-        let w_old = s.ring[h];
-        let w_lead = s.ring[j];
-        s.a_lag = self.a * w_old - self.b * s.a_lag;
-        s.a_lead = self.a * w_lead - self.b * s.a_lead;
-        s.ring[h] = e + s.a_lag;
-        s.head = if h + 1 == len { 0 } else { h + 1 };
-        self.k_rc * s.a_lead
+        self.advance(&mut s.ring, &mut s.taps, e)
     }
 
     /// Run over a block; `output` must be as long as `input` (extra elements of
@@ -197,6 +219,65 @@ impl RepetitiveControl {
         for (o, &e) in output.iter_mut().zip(input) {
             *o = self.step(s, e);
         }
+    }
+
+    /// A fresh (zero) state whose delay line is the first [`ring_len`] values of
+    /// `ring`, a buffer the caller owns (so one buffer sized for the longest
+    /// period serves any RC). Fails with `LengthMismatch("ring")` when `ring` is
+    /// shorter than [`ring_len`]. No heap.
+    ///
+    /// [`ring_len`]: RepetitiveControl::ring_len
+    pub fn state_ref<'a>(&self, ring: &'a mut [f64]) -> Result<RcStateRef<'a>> {
+        let Some(ring) = ring.get_mut(..self.ring_len()) else {
+            return Err(Error::LengthMismatch("ring"));
+        };
+        ring.iter_mut().for_each(|w| *w = 0.0);
+        Ok(RcStateRef {
+            ring,
+            taps: Taps::default(),
+        })
+    }
+
+    /// Zero a state in its buffer (its length stays; a state of another RC
+    /// keeps giving NaN).
+    pub fn reset_ref(&self, s: &mut RcStateRef<'_>) {
+        s.ring.iter_mut().for_each(|w| *w = 0.0);
+        s.taps = Taps::default();
+    }
+
+    /// [`RepetitiveControl::step`] on a state in the caller's buffer.
+    #[inline]
+    pub fn step_ref(&self, s: &mut RcStateRef<'_>, e: f64) -> f64 {
+        self.advance(s.ring, &mut s.taps, e)
+    }
+
+    /// [`RepetitiveControl::step_block`] on a state in the caller's buffer.
+    pub fn step_block_ref(&self, s: &mut RcStateRef<'_>, input: &[f64], output: &mut [f64]) {
+        for (o, &e) in output.iter_mut().zip(input) {
+            *o = self.step_ref(s, e);
+        }
+    }
+
+    /// The one step of both state forms.
+    #[inline(always)]
+    fn advance(&self, ring: &mut [f64], t: &mut Taps, e: f64) -> f64 {
+        let len = ring.len();
+        let h = t.head;
+        if len != self.ring_len() || h >= len {
+            return f64::NAN;
+        }
+        // m2 <= len - 3 by construction, so the lead tap is a valid index.
+        let mut j = h + self.m2;
+        if j >= len {
+            j -= len;
+        }
+        let w_old = ring[h];
+        let w_lead = ring[j];
+        t.a_lag = self.a * w_old - self.b * t.a_lag;
+        t.a_lead = self.a * w_lead - self.b * t.a_lead;
+        ring[h] = e + t.a_lag;
+        t.head = if h + 1 == len { 0 } else { h + 1 };
+        self.k_rc * t.a_lead
     }
 }
 
@@ -233,15 +314,19 @@ pub fn q_from_cutoff(cutoff_hz: f64, dt: f64) -> Result<(f64, f64)> {
     Ok((1.0 - p, -p))
 }
 
+/// Tests of the state in a caller's buffer: no heap in the code under test (the
+/// test code itself uses std), so they run under every feature set.
 #[cfg(test)]
-mod tests {
+mod ref_tests {
     use super::*;
     use proptest::prelude::*;
+    use std::{vec, vec::Vec};
 
     fn run(rc: &RepetitiveControl, e: &[f64]) -> Vec<f64> {
-        let mut s = rc.state();
+        let mut ring = vec![f64::NAN; rc.ring_len() + 5];
+        let mut s = rc.state_ref(&mut ring).unwrap();
         let mut o = vec![0.0; e.len()];
-        rc.step_block(&mut s, e, &mut o);
+        rc.step_block_ref(&mut s, e, &mut o);
         o
     }
 
@@ -250,7 +335,7 @@ mod tests {
     /// `k z^m2 F / (1 - F)`, `F = Q z^m1 z^-N = a z^-L / (1 + b z^-1)`,
     /// `L = N - m1 + 1`, i.e.
     /// `o_k = -b o_{k-1} + a o_{k-L} + k a x_{k-L+m2}`.
-    fn reference(rc: &RepetitiveControl, x: &[f64]) -> Vec<f64> {
+    pub(super) fn reference(rc: &RepetitiveControl, x: &[f64]) -> Vec<f64> {
         let (a, b) = rc.q();
         let k = rc.k_rc();
         let l = rc.period() - rc.m1() + 1;
@@ -269,6 +354,103 @@ mod tests {
             }
             o[i] = v;
         }
+        o
+    }
+
+    #[test]
+    fn ideal_generator_repeats_every_period_in_a_static_buffer() {
+        // Q = z^-1 (a = 1, b = 0) and m1 = 1 cancel: A/E = z^-N / (1 - z^-N).
+        // An impulse comes back every N samples, m2 early, with gain k_rc.
+        let rc = RepetitiveControl::new(10, 0.5, (1.0, 0.0), 1, 3).unwrap();
+        let mut ring = [f64::NAN; 16];
+        let mut s = rc.state_ref(&mut ring).unwrap();
+        assert_eq!(s.ring_len(), 10);
+        for k in 0..40 {
+            let e = if k == 0 { 1.0 } else { 0.0 };
+            let want = if k >= 7 && (k - 7) % 10 == 0 {
+                0.5
+            } else {
+                0.0
+            };
+            assert_eq!(rc.step_ref(&mut s, e), want, "sample {k}");
+        }
+        // After 40 samples the head is back at 0: the line holds W = E + A,
+        // whose impulse went round four times (A = 1 at samples 10, 20, 30).
+        let (old, new) = s.delay_line();
+        assert_eq!((old.len(), new.len()), (10, 0));
+        assert_eq!(old[0], 1.0, "the impulse re-entered at sample 30");
+        assert!(old[1..].iter().all(|&w| w == 0.0));
+        // Only the first ring_len values of the buffer are used.
+        assert!(ring[10..].iter().all(|w| w.is_nan()));
+    }
+
+    #[test]
+    fn impulse_response_equals_series_expansion() {
+        let (a, b) = q_from_cutoff(250.0, 1e-4).unwrap();
+        let rc = RepetitiveControl::new(400, 1.5, (a, b), 6, 2).unwrap();
+        let mut e = vec![0.0; 2000];
+        e[0] = 1.0;
+        let got = run(&rc, &e);
+        let want = reference(&rc, &e);
+        assert!(got[..393].iter().all(|&v| v == 0.0));
+        assert!((got[393] - 1.5 * a).abs() < 1e-15);
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-12, "{g} vs {w}");
+        }
+    }
+
+    #[test]
+    fn buffer_checks_and_foreign_states() {
+        let a = RepetitiveControl::new(20, 1.0, (0.2, -0.8), 2, 0).unwrap();
+        let b = RepetitiveControl::new(30, 1.0, (0.2, -0.8), 2, 0).unwrap();
+        let mut short = [0.0; 18];
+        assert_eq!(
+            a.state_ref(&mut short).unwrap_err(),
+            Error::LengthMismatch("ring")
+        );
+        let mut ring = [0.0; 29];
+        let mut s = b.state_ref(&mut ring).unwrap();
+        assert!(a.step_ref(&mut s, 1.0).is_nan());
+        a.reset_ref(&mut s);
+        assert!(a.step_ref(&mut s, 1.0).is_nan(), "reset keeps the length");
+        assert!(b.step_ref(&mut s, 1.0).is_finite());
+        b.step_ref(&mut s, 2.0);
+        b.reset_ref(&mut s);
+        let (old, new) = s.delay_line();
+        assert!(old.iter().chain(new).all(|&w| w == 0.0));
+        assert_eq!(new.len(), 0, "head back at 0");
+    }
+
+    proptest! {
+        #[test]
+        fn response_equals_series_expansion(
+            n in 3usize..60, m1 in 0usize..8, m2 in 0usize..8,
+            p in 0.0f64..0.95, k in 0.0f64..2.0,
+            x in prop::collection::vec(-1.0f64..1.0, 1..300),
+        ) {
+            prop_assume!(n >= m1 + m2 + 2);
+            let rc = RepetitiveControl::new(n, k, (1.0 - p, -p), m1, m2).unwrap();
+            let got = run(&rc, &x);
+            let want = reference(&rc, &x);
+            for (g, w) in got.iter().zip(&want) {
+                prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
+            }
+        }
+    }
+}
+
+/// Tests of the heap state form.
+#[cfg(all(test, feature = "alloc"))]
+mod tests {
+    use super::ref_tests::reference;
+    use super::*;
+    use proptest::prelude::*;
+    use std::vec;
+
+    fn run(rc: &RepetitiveControl, e: &[f64]) -> Vec<f64> {
+        let mut s = rc.state();
+        let mut o = vec![0.0; e.len()];
+        rc.step_block(&mut s, e, &mut o);
         o
     }
 
@@ -396,6 +578,25 @@ mod tests {
             for (g, w) in got.iter().zip(&want) {
                 prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
             }
+        }
+
+        #[test]
+        fn buffer_state_equals_heap_state_bitwise(
+            n in 3usize..40, m1 in 0usize..4, m2 in 0usize..4,
+            x in prop::collection::vec(-1.0f64..1.0, 1..120),
+        ) {
+            prop_assume!(n >= m1 + m2 + 2);
+            let rc = RepetitiveControl::new(n, 1.3, (0.3, -0.7), m1, m2).unwrap();
+            let heap = run(&rc, &x);
+            let mut ring = vec![0.0; rc.ring_len()];
+            let mut s = rc.state_ref(&mut ring).unwrap();
+            let buf: Vec<f64> = x.iter().map(|&v| rc.step_ref(&mut s, v)).collect();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&heap), bits(&buf));
+            let mut h = rc.state();
+            rc.step_block(&mut h, &x, &mut vec![0.0; x.len()]);
+            let (old, new) = s.delay_line();
+            prop_assert_eq!(h.delay_line(), [old, new].concat());
         }
 
         #[test]

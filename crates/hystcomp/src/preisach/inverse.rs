@@ -25,6 +25,7 @@
 use super::grid::Density;
 use super::model::{Preisach, HEADER};
 use crate::error::{check_finite, Error, Result};
+use crate::math;
 use crate::operator::Operator;
 
 /// Where an inverse step saturated.
@@ -324,7 +325,7 @@ impl PreisachInverse {
         let x1 = cand(a);
         let x0 = cand(a - 1);
         let (y0, y1) = (f(x0), f(x1));
-        if (y1 - v).abs() < (y0 - v).abs() {
+        if math::abs(y1 - v) < math::abs(y0 - v) {
             x1
         } else {
             x0

@@ -52,6 +52,7 @@ use alloc::vec::Vec;
 
 use super::grid::{Density, Grid};
 use crate::error::{check_finite, check_finite1, Error, Result};
+use crate::math;
 use crate::operator::Operator;
 
 /// Header slots of the state vector.
@@ -404,7 +405,7 @@ impl Preisach {
             };
             let prev = e(st, k - 1);
             let after = b(st, k - 1) + 2.0 * seg(&self.grid, self.density, prev, n);
-            let cost = (after - bn).abs();
+            let cost = math::abs(after - bn);
             if cost < best_cost {
                 best_cost = cost;
                 best_k = k;
@@ -522,7 +523,7 @@ impl Operator for Preisach {
             return bad;
         }
         let m_f = st[M];
-        if !m_f.is_finite() || m_f.fract() != 0.0 || m_f < 1.0 || m_f > self.capacity as f64 {
+        if !m_f.is_finite() || math::fract(m_f) != 0.0 || m_f < 1.0 || m_f > self.capacity as f64 {
             return bad;
         }
         let m = m_f as usize;
@@ -540,9 +541,9 @@ impl Operator for Preisach {
             return bad;
         }
         // sentinel
-        let first_dir = if e(0) == lo && (b(0) + w).abs() <= tol {
+        let first_dir = if e(0) == lo && math::abs(b(0) + w) <= tol {
             1.0
-        } else if e(0) == hi && (b(0) - w).abs() <= tol {
+        } else if e(0) == hi && math::abs(b(0) - w) <= tol {
             -1.0
         } else {
             return bad;
@@ -562,7 +563,7 @@ impl Operator for Preisach {
                 return bad;
             }
             let want = b(k - 1) + 2.0 * seg(&self.grid, self.density, e(k - 1), ek);
-            if (want - b(k)).abs() > tol {
+            if math::abs(want - b(k)) > tol {
                 return bad;
             }
             dir = -dir;
@@ -579,7 +580,7 @@ impl Operator for Preisach {
             return bad;
         }
         let want = b(m - 1) + 2.0 * seg(&self.grid, self.density, e(m - 1), u);
-        if (want - st[V]).abs() > tol {
+        if math::abs(want - st[V]) > tol {
             return bad;
         }
         Ok(())

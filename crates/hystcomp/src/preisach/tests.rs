@@ -3,6 +3,7 @@
 use alloc::vec::Vec;
 
 use proptest::prelude::*;
+use std::vec;
 
 use super::*;
 use crate::error::Error;
