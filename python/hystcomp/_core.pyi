@@ -32,6 +32,16 @@ __all__ = [
     "MODEL_MAX_STRUCTURES",
     "MODEL_MAX_DEPTH",
     "MODEL_KINDS",
+    "MAX_PLAYS",
+    "MAX_LEVELS",
+    "MIN_CAPACITY",
+    "MAX_CAPACITY",
+    "MAX_PERIOD",
+    "DT_MIN",
+    "DT_MAX",
+    "MAX_DELAY",
+    "exponential_density",
+    "check_sample_time",
 ]
 
 __version__: str
@@ -41,10 +51,21 @@ MODEL_MAX_BYTES: int
 MODEL_MAX_STRUCTURES: int
 MODEL_MAX_DEPTH: int
 MODEL_KINDS: list[tuple[str, int]]
+MAX_PLAYS: int
+MAX_LEVELS: int
+MIN_CAPACITY: int
+MAX_CAPACITY: int
+MAX_PERIOD: int
+DT_MIN: float
+DT_MAX: float
+MAX_DELAY: int
 
 def read_model(data: bytes) -> dict[str, object]: ...
 
 _F = npt.NDArray[np.float64]
+
+def exponential_density(n: int, rho: float, lam: float, delta: float) -> tuple[_F, _F]: ...
+def check_sample_time(dt: float) -> float: ...
 
 @final
 class Operator:
@@ -56,6 +77,9 @@ class Operator:
     ) -> Operator: ...
     @staticmethod
     def inverse_play(thresholds: _F, weights: _F, k: float, g0: float, g1: float) -> Operator: ...
+    def pi_parameters(
+        self,
+    ) -> tuple[list[float], list[float], float, float, float, float]: ...
     def pi_inverse_parameters(
         self,
     ) -> tuple[list[float], list[float], float, float, float, float]: ...

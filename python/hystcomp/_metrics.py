@@ -1,4 +1,4 @@
-"""The error metrics of both seeds, in one place:
+"""The error metrics of both papers, in one place:
 ``e_max = max|e| / range * 100`` and ``e_rms = sqrt(mean(e^2)) / range * 100``."""
 
 from __future__ import annotations

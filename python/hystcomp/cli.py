@@ -16,7 +16,9 @@ import numpy as np
 
 from . import __version__
 from ._errors import HystcompError
+from ._metrics import percent_errors
 from .control import PID, Cascade, DiscreteTF, RepetitiveControl, rc_stability, simulate_loop
+from .identify import METHODS
 from .io import atomic_write, load, load_recording, save
 from .learning import IterativeControl
 from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_leang_hysteresis
@@ -123,7 +125,7 @@ def _cmd_compensate(args) -> int:
     pred = model.simulate(u)
     e = pred - r
     span = float(np.ptp(r)) or 1.0
-    e_max, e_rms = 100 * np.abs(e).max() / span, 100 * np.sqrt(np.mean(e**2)) / span
+    e_max, e_rms = percent_errors(e, span)
     if args.output:
         _write_csv(args.output, ["reference", "u", "predicted"], [r, u, pred])
     data = {
@@ -257,17 +259,11 @@ def _cmd_fit(args) -> int:
     rec = identify.load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
     val = args.validation if args.validation and args.validation > 0 else None
     kind = args.model
-    if kind in ("pi", "pi-free"):
-        form = "free" if kind == "pi-free" else "exponential"
-        fit = identify.fit_pi(rec.u, rec.y, n=args.n, form=form, validation=val)
-    elif kind == "inverse-play":
-        fit = identify.fit_inverse_play(rec.u, rec.y, n=args.n, validation=val)
-    elif kind == "preisach":
-        fit = identify.fit_preisach(rec.u, rec.y, levels=args.levels, validation=val)
-    else:
-        if rec.dt is None:
-            raise CliError("--dt: the recording has no time column; give the sample time")
-        fit = identify.fit_dynamics(rec.u, rec.y, rec.dt, order=args.order, validation=val)
+    if METHODS[kind].needs_dt and rec.dt is None:
+        raise CliError("--dt: the recording has no time column; give the sample time")
+    fit = identify.fit(
+        kind, rec.u, rec.y, rec.dt, validation=val, n=args.n, levels=args.levels, order=args.order
+    )
     if args.out:
         save(fit.model, args.out)
     if args.plot:
@@ -393,9 +389,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("recording", help="CSV, text, .mat or .npz recording")
     c.add_argument(
         "--model",
-        choices=["pi", "pi-free", "inverse-play", "preisach", "dynamics"],
+        choices=list(METHODS),
         default="pi",
-        help="model class (pi: Shan & Leang's exponential P-I)",
+        help="fit method: " + "; ".join(f"{m.name}: {m.help}" for m in METHODS.values()),
     )
     c.add_argument(
         "--columns",

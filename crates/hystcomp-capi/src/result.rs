@@ -109,7 +109,7 @@ impl From<hystcomp::Error> for Failure {
         let code = match e {
             E::NoInverse(_) => hystcomp_result::NoInverse,
             E::BadState(_) => hystcomp_result::BadState,
-            E::TooLarge(_) => hystcomp_result::TooLarge,
+            E::TooLarge(_) | E::AtMost(..) => hystcomp_result::TooLarge,
             _ => hystcomp_result::InvalidParameter,
         };
         Failure::new(code, e.parameter(), Message::Core(e))

@@ -27,6 +27,17 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "SHAN_LEANG_PI",
         papers(m.py(), &hystcomp::papers::SHAN_LEANG_PI)?,
     )?;
+    // The core's limits, so that Python states them without copying them.
+    m.add("MAX_PLAYS", hystcomp::prandtl_ishlinskii::MAX_PLAYS)?;
+    m.add("MAX_LEVELS", hystcomp::preisach::MAX_LEVELS)?;
+    m.add("MIN_CAPACITY", hystcomp::preisach::MIN_CAPACITY)?;
+    m.add("MAX_CAPACITY", hystcomp::preisach::MAX_CAPACITY)?;
+    m.add("MAX_PERIOD", hystcomp::repetitive::MAX_PERIOD)?;
+    m.add("DT_MIN", hystcomp::model_file::SampleTime::MIN)?;
+    m.add("DT_MAX", hystcomp::model_file::SampleTime::MAX)?;
+    m.add("MAX_DELAY", hystcomp::model_file::MAX_DELAY)?;
+    m.add_function(wrap_pyfunction!(operators::exponential_density, m)?)?;
+    m.add_function(wrap_pyfunction!(operators::check_sample_time, m)?)?;
     Ok(())
 }
 

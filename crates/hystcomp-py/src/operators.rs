@@ -6,7 +6,7 @@ use hystcomp::{AnyOperator, InversePlay, Operator, Play, PrandtlIshlinskii};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{maybe_detach, slice, to_vec};
+use crate::arrays::{maybe_detach, slice, to_vec, F64Array};
 use crate::errors::{IntoPy, StateError};
 
 /// An operator of the core (immutable, shareable between threads and steppers).
@@ -86,6 +86,23 @@ impl PyOperator {
         Ok(Self::wrap(AnyOperator::InversePlay(op)))
     }
 
+    /// Parameters of a P-I operator, or of the P-I operator an inverse-play
+    /// model is (weights negated, by the play's odd symmetry), as
+    /// (thresholds, weights, k, g0, g1, offset).
+    #[allow(clippy::type_complexity)]
+    fn pi_parameters(&self) -> PyResult<(Vec<f64>, Vec<f64>, f64, f64, f64, f64)> {
+        let p = match &*self.op {
+            AnyOperator::PrandtlIshlinskii(p) => p,
+            AnyOperator::InversePlay(p) => p.as_prandtl_ishlinskii(),
+            _ => {
+                return Err(crate::errors::ParameterError::new_err(
+                    "operator: expected a P-I or inverse-play operator",
+                ))
+            }
+        };
+        Ok(pi_tuple(p))
+    }
+
     /// Parameters of the exact inverse of a P-I or inverse-play operator, as
     /// (thresholds, weights, k, g0, g1, offset).
     #[allow(clippy::type_complexity)]
@@ -104,14 +121,7 @@ impl PyOperator {
                 ))
             }
         };
-        Ok((
-            inv.thresholds().to_vec(),
-            inv.weights().to_vec(),
-            inv.k(),
-            inv.g0(),
-            inv.g1(),
-            inv.offset(),
-        ))
+        Ok(pi_tuple(&inv))
     }
 
     /// The number of values in the state vector.
@@ -148,6 +158,38 @@ impl PyOperator {
             state,
         }
     }
+}
+
+/// The parameters of a P-I operator as a tuple.
+fn pi_tuple(p: &PrandtlIshlinskii) -> (Vec<f64>, Vec<f64>, f64, f64, f64, f64) {
+    (
+        p.thresholds().to_vec(),
+        p.weights().to_vec(),
+        p.k(),
+        p.g0(),
+        p.g1(),
+        p.offset(),
+    )
+}
+
+/// Thresholds and weights of the exponential density (Shan & Leang's form,
+/// with the quadrature factor of docs/conventions.md), checked by the core.
+#[pyfunction]
+pub fn exponential_density<'py>(
+    py: Python<'py>,
+    n: usize,
+    rho: f64,
+    lam: f64,
+    delta: f64,
+) -> PyResult<(F64Array<'py>, F64Array<'py>)> {
+    let (t, w) = hystcomp::prandtl_ishlinskii::exponential_density(n, rho, lam, delta).py()?;
+    Ok((t.into_pyarray(py), w.into_pyarray(py)))
+}
+
+/// Check a sample time (seconds) as model files and every constructor do.
+#[pyfunction]
+pub fn check_sample_time(dt: f64) -> PyResult<f64> {
+    hystcomp::model_file::SampleTime::check("dt", dt).py()
 }
 
 /// A stateful runner of an operator: `step`, `simulate` (continuing), `reset`.

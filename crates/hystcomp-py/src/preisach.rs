@@ -12,27 +12,6 @@ use crate::arrays::slice;
 use crate::errors::{IntoPy, ParameterError};
 use crate::operators::{PyOperator, PyStepper};
 
-fn density(name: &str) -> PyResult<Density> {
-    match name {
-        "cell" => Ok(Density::Cell),
-        "relay" => Ok(Density::Relay),
-        _ => Err(ParameterError::new_err(format!(
-            "density: expected \"cell\" or \"relay\", got {name:?}"
-        ))),
-    }
-}
-
-fn initial(name: &str) -> PyResult<Initial> {
-    match name {
-        "negative" => Ok(Initial::Negative),
-        "positive" => Ok(Initial::Positive),
-        "demagnetized" => Ok(Initial::Demagnetized),
-        _ => Err(ParameterError::new_err(format!(
-            "initial: expected \"negative\", \"positive\", \"demagnetized\" or a state, got {name:?}"
-        ))),
-    }
-}
-
 fn model(op: &PyOperator) -> PyResult<&Preisach> {
     match &*op.op {
         AnyOperator::Preisach(p) => Ok(p),
@@ -61,8 +40,8 @@ fn preisach(
     state: Option<PyReadonlyArray1<'_, f64>>,
 ) -> PyResult<PyOperator> {
     let config = PreisachConfig {
-        density: density(density_name)?,
-        initial: initial(initial_name)?,
+        density: Density::from_name(density_name).py()?,
+        initial: Initial::from_name(initial_name).py()?,
         capacity,
         tolerance,
         strict,
@@ -148,7 +127,7 @@ fn preisach_gaussian_weights<'py>(
     center_spread: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let config = PreisachConfig {
-        density: density(density_name)?,
+        density: Density::from_name(density_name).py()?,
         capacity: Some(8),
         ..PreisachConfig::default()
     };

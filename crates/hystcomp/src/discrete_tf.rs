@@ -32,7 +32,10 @@ fn check_coefficients(num: &[f64], den: &[f64]) -> Result<usize> {
     check_finite("num", num)?;
     check_finite("den", den)?;
     if den[0] == 0.0 {
-        return Err(Error::Zero("den[0]"));
+        return Err(Error::Expected(
+            "den",
+            "den[0] != 0 (the coefficient of z^0)",
+        ));
     }
     Ok(num.len().max(den.len()))
 }
@@ -93,7 +96,7 @@ pub struct DiscreteTF {
 impl DiscreteTF {
     /// Build from numerator and denominator coefficients in powers of `z^-1`.
     ///
-    /// Errors: `Empty("num"|"den")`, `NonFinite("num"|"den")`, `Zero("den[0]")`.
+    /// Errors: `Empty("num"|"den")`, `NonFinite("num"|"den")`, `Expected("den", ..)` for den[0] = 0.
     pub fn new(num: &[f64], den: &[f64]) -> Result<Self> {
         let n = check_coefficients(num, den)?;
         let mut b = alloc::vec![0.0; n];
@@ -451,7 +454,13 @@ mod fixed_tests {
         type Tf = FixedDiscreteTF<2>;
         assert_eq!(Tf::new(&[], &[1.0]), Err(Error::Empty("num")));
         assert_eq!(Tf::new(&[1.0], &[]), Err(Error::Empty("den")));
-        assert_eq!(Tf::new(&[1.0], &[0.0, 1.0]), Err(Error::Zero("den[0]")));
+        assert_eq!(
+            Tf::new(&[1.0], &[0.0, 1.0]),
+            Err(Error::Expected(
+                "den",
+                "den[0] != 0 (the coefficient of z^0)"
+            ))
+        );
         assert_eq!(Tf::new(&[f64::NAN], &[1.0]), Err(Error::NonFinite("num")));
         assert_eq!(
             Tf::new(&[1.0], &[1.0, f64::INFINITY]),
@@ -565,7 +574,10 @@ mod tests {
         assert_eq!(DiscreteTF::new(&[1.0], &[]), Err(Error::Empty("den")));
         assert_eq!(
             DiscreteTF::new(&[1.0], &[0.0, 1.0]),
-            Err(Error::Zero("den[0]"))
+            Err(Error::Expected(
+                "den",
+                "den[0] != 0 (the coefficient of z^0)"
+            ))
         );
         assert_eq!(
             DiscreteTF::new(&[f64::NAN], &[1.0]),

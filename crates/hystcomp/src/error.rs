@@ -40,6 +40,12 @@ pub enum Error {
     /// A name that must be one of a fixed set is not; the second string lists
     /// the set (`"\"cell\" or \"relay\""`).
     NotOneOf(&'static str, &'static str),
+    /// A count is above its limit: the parameter, the limit and what is
+    /// counted (`AtMost("thresholds", MAX_PLAYS, "plays")`).
+    AtMost(&'static str, usize, &'static str),
+    /// A condition on a parameter fails; the second string says what was
+    /// expected (`Expected("q", "|a| + |b| <= 1 and |b| < 1")`).
+    Expected(&'static str, &'static str),
 }
 
 impl Error {
@@ -61,7 +67,9 @@ impl Error {
             | Error::NotStrictlyProper(p)
             | Error::Diverged(p)
             | Error::NotLowerTriangular(p)
-            | Error::NotOneOf(p, _) => p,
+            | Error::NotOneOf(p, _)
+            | Error::AtMost(p, _, _)
+            | Error::Expected(p, _) => p,
         }
     }
 
@@ -88,6 +96,8 @@ impl Error {
                 "expected a square lower-triangular grid (zeros above the diagonal)"
             }
             Error::NotOneOf(_, _) => "expected one of",
+            Error::AtMost(_, _, _) => "larger than allowed",
+            Error::Expected(_, what) => what,
         }
     }
 }
@@ -96,6 +106,16 @@ impl fmt::Display for Error {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Error::NotOneOf(p, set) => write!(f, "{p}: expected one of {set}"),
+            Error::AtMost(p, n, what) => write!(f, "{p}: expected at most {n} {what}"),
+            Error::Expected(p, what) => write!(f, "{p}: expected {what}"),
+            Error::NoInverse("slopes") => f.write_str(
+                "slopes: no exact inverse: the initial loading curve must be strictly \
+                 increasing (k > 0 and k + w_0 + ... + w_i > 0 for every i)",
+            ),
+            Error::NoInverse("initial") => f.write_str(
+                "initial: no exact inverse: it is built for plays starting at zero, \
+                 and this operator's initial state is not zero",
+            ),
             _ => write!(f, "{}: {}", self.parameter(), self.expected()),
         }
     }

@@ -66,7 +66,7 @@ impl Pid {
             return Err(Error::NonFinite("limits"));
         }
         if lo >= hi {
-            return Err(Error::NotIncreasing("limits"));
+            return Err(Error::Expected("limits", "(lo, hi) with lo < hi"));
         }
         Ok(Pid { lo, hi, ..self })
     }
@@ -202,7 +202,10 @@ mod tests {
         );
         assert_eq!(Pid::new(0.0, 0.0, f64::NAN), Err(Error::NonFinite("kd")));
         let p = Pid::new(1.0, 1.0, 1.0).unwrap();
-        assert_eq!(p.with_limits(1.0, 1.0), Err(Error::NotIncreasing("limits")));
+        assert_eq!(
+            p.with_limits(1.0, 1.0),
+            Err(Error::Expected("limits", "(lo, hi) with lo < hi"))
+        );
         assert_eq!(
             p.with_limits(f64::NAN, 1.0),
             Err(Error::NonFinite("limits"))

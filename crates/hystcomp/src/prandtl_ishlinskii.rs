@@ -252,7 +252,7 @@ impl PrandtlIshlinskiiRef<'_> {
         check_finite1("g1", self.g1)?;
         check_finite1("offset", self.offset)?;
         if thresholds.len() > MAX_PLAYS {
-            return Err(Error::TooLarge("thresholds"));
+            return Err(Error::AtMost("thresholds", MAX_PLAYS, "plays"));
         }
         if self.weights.len() != thresholds.len() {
             return Err(Error::LengthMismatch("weights"));
@@ -456,7 +456,7 @@ fn check_density(n: usize, rho: f64, lam: f64, delta: f64) -> Result<()> {
         return Err(Error::Empty("n"));
     }
     if n > MAX_PLAYS {
-        return Err(Error::TooLarge("n"));
+        return Err(Error::AtMost("n", MAX_PLAYS, "plays"));
     }
     if rho <= 0.0 {
         return Err(Error::NotPositive("rho"));
@@ -725,7 +725,7 @@ mod view_tests {
         );
         assert_eq!(
             exponential_density_into(MAX_PLAYS + 1, 0.5, 1.0, 0.0, &mut t, &mut w),
-            Err(Error::TooLarge("n"))
+            Err(Error::AtMost("n", MAX_PLAYS, "plays"))
         );
     }
 

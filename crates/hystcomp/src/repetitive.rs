@@ -124,10 +124,10 @@ impl RepetitiveControl {
     /// Build the RC.
     ///
     /// * `period` (N, samples) must satisfy `N >= m1 + m2 + 2`
-    ///   (`OutOfRange("period")`) and `N <= MAX_PERIOD` (`TooLarge("period")`);
+    ///   (`Expected("period", ..)`) and `N <= MAX_PERIOD` (`AtMost("period", ..)`);
     /// * `k_rc` finite and `>= 0` (`NonFinite`/`Negative("k_rc")`);
     /// * `q = (a, b)` finite with `|a| + |b| <= 1` and `|b| < 1`
-    ///   (`NonFinite("q")`, `OutOfRange("q")`), so `|Q(e^jw)| <= 1` and `Q` is stable.
+    ///   (`NonFinite("q")`, `Expected("q", ..)`), so `|Q(e^jw)| <= 1` and `Q` is stable.
     pub fn new(period: usize, k_rc: f64, q: (f64, f64), m1: usize, m2: usize) -> Result<Self> {
         let (a, b) = q;
         check_finite1("k_rc", k_rc)?;
@@ -137,14 +137,20 @@ impl RepetitiveControl {
         check_finite1("q", a)?;
         check_finite1("q", b)?;
         if math::abs(a) + math::abs(b) > 1.0 + 1e-12 || math::abs(b) >= 1.0 {
-            return Err(Error::OutOfRange("q"));
+            return Err(Error::Expected(
+                "q",
+                "(a, b) with |a| + |b| <= 1 and |b| < 1 (so |Q| <= 1 and Q is stable)",
+            ));
         }
         if period > MAX_PERIOD {
-            return Err(Error::TooLarge("period"));
+            return Err(Error::AtMost("period", MAX_PERIOD, "samples"));
         }
         // m1, m2 <= MAX_PERIOD is implied below; compare without overflow.
         if m1 > period || m2 > period || period - m1 < m2 + 2 {
-            return Err(Error::OutOfRange("period"));
+            return Err(Error::Expected(
+                "period",
+                "N >= m1 + m2 + 2 samples (the leads z^m1, z^m2 must stay causal)",
+            ));
         }
         Ok(RepetitiveControl {
             period,
@@ -511,25 +517,25 @@ mod tests {
     fn rejects_bad_parameters() {
         let q = (0.2, -0.8);
         assert_eq!(
-            RepetitiveControl::new(7, 1.0, q, 6, 0),
-            Err(Error::OutOfRange("period"))
+            RepetitiveControl::new(7, 1.0, q, 6, 0).map_err(|e| e.parameter()),
+            Err("period")
         );
         assert!(RepetitiveControl::new(8, 1.0, q, 6, 0).is_ok());
         assert_eq!(
-            RepetitiveControl::new(10, 1.0, q, 6, 3),
-            Err(Error::OutOfRange("period"))
+            RepetitiveControl::new(10, 1.0, q, 6, 3).map_err(|e| e.parameter()),
+            Err("period")
         );
         assert_eq!(
-            RepetitiveControl::new(10, 1.0, q, 20, 0),
-            Err(Error::OutOfRange("period"))
+            RepetitiveControl::new(10, 1.0, q, 20, 0).map_err(|e| e.parameter()),
+            Err("period")
         );
         assert_eq!(
-            RepetitiveControl::new(10, 1.0, (0.5, 0.6), 0, 0),
-            Err(Error::OutOfRange("q"))
+            RepetitiveControl::new(10, 1.0, (0.5, 0.6), 0, 0).map_err(|e| e.parameter()),
+            Err("q")
         );
         assert_eq!(
-            RepetitiveControl::new(10, 1.0, (0.0, 1.0), 0, 0),
-            Err(Error::OutOfRange("q"))
+            RepetitiveControl::new(10, 1.0, (0.0, 1.0), 0, 0).map_err(|e| e.parameter()),
+            Err("q")
         );
         assert_eq!(
             RepetitiveControl::new(10, 1.0, (f64::NAN, 0.0), 0, 0),
@@ -545,11 +551,11 @@ mod tests {
         );
         assert_eq!(
             RepetitiveControl::new(MAX_PERIOD + 1, 1.0, q, 0, 0),
-            Err(Error::TooLarge("period"))
+            Err(Error::AtMost("period", MAX_PERIOD, "samples"))
         );
         assert_eq!(
             RepetitiveControl::new(usize::MAX, 1.0, q, usize::MAX, usize::MAX),
-            Err(Error::TooLarge("period"))
+            Err(Error::AtMost("period", MAX_PERIOD, "samples"))
         );
     }
 

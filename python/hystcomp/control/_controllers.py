@@ -64,9 +64,7 @@ class PID(Model):
                 lo, hi = limits
             except (TypeError, ValueError):
                 raise ParameterError(f"limits: expected (lo, hi) or None, got {limits!r}") from None
-            lo, hi = _limit(lo, +1), _limit(hi, -1)
-            if lo is not None and hi is not None and not lo < hi:
-                raise ParameterError(f"limits: expected lo < hi, got ({lo}, {hi})")
+            lo, hi = _limit(lo, +1), _limit(hi, -1)  # the core checks lo < hi
             self.limits = None if lo is None and hi is None else (lo, hi)
         lo_, hi_ = self.limits if self.limits is not None else (None, None)
         self._core = _core.Pid(
@@ -137,28 +135,17 @@ class RepetitiveControl(Model):
     kind = "RepetitiveControl"
 
     def __init__(self, period: int, k_rc: float, q, m1: int = 0, m2: int = 0, dt=None):
+        # Conversions only: the core checks N >= m1 + m2 + 2, N <= MAX_PERIOD,
+        # k_rc >= 0 and |a| + |b| <= 1, |b| < 1.
         self.m1 = as_int("m1", m1, minimum=0)
         self.m2 = as_int("m2", m2, minimum=0)
-        need = self.m1 + self.m2 + 2
-        self.period = as_int("period", period, minimum=1, maximum=1 << 26)
-        if self.period < need:
-            raise ParameterError(
-                f"period: expected N >= m1 + m2 + 2 = {need} samples (the leads z^m1, z^m2 "
-                f"must stay causal), got {self.period}"
-            )
+        self.period = as_int("period", period, minimum=0)
         self.k_rc = as_float("k_rc", k_rc)
-        if self.k_rc < 0:
-            raise ParameterError(f"k_rc: expected a gain >= 0, got {self.k_rc}")
         try:
             a, b = q
         except (TypeError, ValueError):
             raise ParameterError(f"q: expected (a, b) of Q(z) = a/(z + b), got {q!r}") from None
         a, b = as_float("q", a), as_float("q", b)
-        if abs(a) + abs(b) > 1 + 1e-12 or abs(b) >= 1:
-            raise ParameterError(
-                f"q: expected |a| + |b| <= 1 and |b| < 1 (so |Q| <= 1 and Q is stable), "
-                f"got a = {a}, b = {b}"
-            )
         self.q = (a, b)
         self.dt = None if dt is None else as_dt("dt", dt)
         self._core = _core.Repetitive(self.period, self.k_rc, a, b, self.m1, self.m2)

@@ -20,21 +20,22 @@ from .._validate import as_1d, as_float, as_int
 from ..io._model import Model, register
 from ..models._operators import RateIndependentOperator
 
-DT_MIN, DT_MAX = 1e-15, 1e9
+DT_MIN: float = _core.DT_MIN
+DT_MAX: float = _core.DT_MAX
 """Sample times accepted (seconds): a femtosecond to 30 years. Outside, the
 frequency grids (pi/dt) overflow or lose every digit: not a sample time."""
 
 
 def as_dt(name: str, dt) -> float:
-    """A sample time: a finite float in [DT_MIN, DT_MAX] seconds."""
+    """A sample time: a finite float in [DT_MIN, DT_MAX] seconds (checked by the
+    core, as model files are)."""
     v = as_float(name, dt)
-    if v <= 0:
-        raise ParameterError(f"{name}: expected a sample time > 0 (seconds), got {v}")
-    if not DT_MIN <= v <= DT_MAX:
+    try:
+        return _core.check_sample_time(v)
+    except ParameterError as exc:
         raise ParameterError(
             f"{name}: expected a sample time between {DT_MIN:g} and {DT_MAX:g} s, got {v:g}"
-        )
-    return v
+        ) from exc
 
 
 def same_dt(name: str, dt: float, ref: float, ref_name: str = "the plant") -> None:
@@ -66,9 +67,7 @@ class DiscreteTF(Model):
 
     def __init__(self, num, den, dt):
         num = as_1d("num", num)
-        den = as_1d("den", den)
-        if den[0] == 0:
-            raise ParameterError("den: expected den[0] != 0 (the coefficient of z^0)")
+        den = as_1d("den", den)  # the core checks den[0] != 0
         self.dt = as_dt("dt", dt)
         self._core = _core.DiscreteTF(num, den)
         self.num = self._core.num

@@ -10,17 +10,52 @@ recordings. Conventions and measured figures: docs/identification.md.
 
 from __future__ import annotations
 
+import importlib
+
 from ..io import Recording, load_recording
-from ._common import Fit, auto_warmup, errors
-from ._dynamics import fit_dynamics
-from ._pi import fit_inverse_play, fit_pi
-from ._preisach import fit_preisach
+from ._methods import METHODS, FitMethod, fit
+
+# The fit functions need scipy.optimize, which is slow to import: they load on
+# first use (PEP 562), so that listing the methods (the command line) stays fast.
+_LAZY = {
+    "Fit": "_common",
+    "auto_warmup": "_common",
+    "errors": "_common",
+    "fit_dynamics": "_dynamics",
+    "fit_inverse_play": "_pi",
+    "fit_pi": "_pi",
+    "fit_preisach": "_preisach",
+}
+
+TYPE_CHECKING = False  # true for type checkers; saves importing typing
+if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
+    from ._common import Fit, auto_warmup, errors
+    from ._dynamics import fit_dynamics
+    from ._pi import fit_inverse_play, fit_pi
+    from ._preisach import fit_preisach
+del TYPE_CHECKING
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        value = getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))
+
 
 __all__ = [
+    "METHODS",
     "Fit",
+    "FitMethod",
     "Recording",
     "auto_warmup",
     "errors",
+    "fit",
     "fit_dynamics",
     "fit_inverse_play",
     "fit_pi",

@@ -116,8 +116,6 @@ class Play(RateIndependentOperator):
     def __init__(self, r: float, initial: float = 0.0):
         self.r = as_float("r", r)
         self.initial = as_float("initial", initial)
-        if self.r < 0:
-            raise ParameterError(f"r: expected a threshold >= 0, got {self.r}")
         self._core = _core.Operator.play(self.r, self.initial)
 
     def params(self) -> dict[str, Any]:
@@ -130,47 +128,26 @@ class Play(RateIndependentOperator):
         )
 
 
-MAX_PLAYS = 1 << 16
+MAX_PLAYS: int = _core.MAX_PLAYS
 """Most plays a P-I or inverse-play operator may have (the core's limit)."""
 
 
 def _pi_arrays(thresholds, weights, initial):
+    """Convert the arrays of a P-I operator; the core checks them (thresholds
+    >= 0 and strictly increasing, one weight and one initial output per play, at
+    most :data:`MAX_PLAYS` plays)."""
     thr = as_1d("thresholds", thresholds)
-    if thr.size > MAX_PLAYS:
-        raise ParameterError(f"thresholds: expected at most {MAX_PLAYS} plays, got {thr.size}")
     w = as_1d("weights", weights)
-    if w.size != thr.size:
-        raise ParameterError(
-            f"weights: expected one weight per threshold ({thr.size}), got {w.size}"
-        )
-    if (thr < 0).any():
-        raise ParameterError(f"thresholds: expected values >= 0, got min {thr.min()}")
-    if (np.diff(thr) <= 0).any():
-        raise ParameterError("thresholds: expected strictly increasing values")
-    if initial is None:
-        init = np.zeros_like(thr)
-    else:
-        init = as_1d("initial", initial)
-        if init.size != thr.size:
-            raise ParameterError(
-                f"initial: expected one play output per threshold ({thr.size}), got {init.size}"
-            )
+    init = np.zeros_like(thr) if initial is None else as_1d("initial", initial)
     return thr, w, init
 
 
 def _exponential(n, rho, lam, delta):
-    n = as_int("n", n, minimum=1, maximum=65536)
-    rho = as_float("rho", rho)
-    lam = as_float("lam", lam)
-    delta = as_float("delta", delta)
-    if rho <= 0:
-        raise ParameterError(f"rho: expected a threshold step > 0, got {rho}")
-    r = rho * np.arange(1, n + 1)
-    with np.errstate(over="ignore"):
-        w = lam * np.exp(-delta * r) * rho
-    if not np.isfinite(w).all():
-        raise ParameterError(f"delta: exp(-delta r) overflows for delta={delta}, rho={rho}, n={n}")
-    return r, w
+    """Thresholds and weights of Shan & Leang's exponential density, from the
+    core (which checks n, rho > 0 and that exp(-delta r) stays finite)."""
+    n = as_int("n", n, minimum=0)
+    rho, lam, delta = as_float("rho", rho), as_float("lam", lam), as_float("delta", delta)
+    return _core.exponential_density(n, rho, lam, delta)
 
 
 @register
@@ -201,8 +178,6 @@ class PrandtlIshlinskii(RateIndependentOperator):
         self.g0 = as_float("g0", g0)
         self.g1 = as_float("g1", g1)
         self.offset = as_float("offset", offset)
-        if self.g0 == 0:
-            raise ParameterError("g0: expected a non-zero input gain")
         for a in (self.thresholds, self.weights, self.initial):
             a.flags.writeable = False
         self._core = _core.Operator.prandtl_ishlinskii(
@@ -257,21 +232,6 @@ class PrandtlIshlinskii(RateIndependentOperator):
         and every partial sum ``k + w_0 + ... + w_i > 0``) and the plays start
         at zero; :class:`~hystcomp.NoInverseError` says which condition fails.
         """
-        if self.initial.any():
-            raise NoInverseError(
-                "PrandtlIshlinskii.inverse: initial: the exact inverse is built for plays "
-                "starting at zero; got a non-zero initial state"
-            )
-        s = self.slopes()
-        if self.thresholds[0] == 0:
-            s = s[1:]  # a zero-threshold play is the identity, folded into k
-        if (s <= 0).any():
-            i = int(np.flatnonzero(s <= 0)[0])
-            raise NoInverseError(
-                "PrandtlIshlinskii.inverse: slopes: the initial loading curve must be "
-                f"strictly increasing (k > 0 and k + w_0 + ... + w_i > 0 for every i); "
-                f"slope {i} is {s[i]:.6g}"
-            )
         return PrandtlIshlinskii(*self._core.pi_inverse_parameters())
 
 
@@ -293,8 +253,6 @@ class InversePlay(RateIndependentOperator):
         self.k = as_float("k", k)
         self.g0 = as_float("g0", g0)
         self.g1 = as_float("g1", g1)
-        if self.g0 == 0:
-            raise ParameterError("g0: expected a non-zero input gain")
         for a in (self.thresholds, self.weights):
             a.flags.writeable = False
         self._core = _core.Operator.inverse_play(
@@ -328,8 +286,8 @@ class InversePlay(RateIndependentOperator):
 
     def as_prandtl_ishlinskii(self) -> PrandtlIshlinskii:
         """The same operator as a P-I operator (weights negated; the play is odd)."""
-        return PrandtlIshlinskii(self.thresholds, -self.weights, self.k, self.g0, self.g1)
+        return PrandtlIshlinskii(*self._core.pi_parameters())
 
     def inverse(self) -> PrandtlIshlinskii:
         """The exact inverse (a :class:`PrandtlIshlinskii`), when it exists."""
-        return self.as_prandtl_ishlinskii().inverse()
+        return PrandtlIshlinskii(*self._core.pi_inverse_parameters())

@@ -17,47 +17,36 @@ from .._validate import as_1d, as_float, as_int, to_float_array
 from ..io._model import register
 from ._operators import RateIndependentOperator, Stepper
 
-DENSITIES = ("cell", "relay")
-INITIAL_STATES = ("negative", "positive", "demagnetized")
-MAX_LEVELS = 4096
+MAX_LEVELS: int = _core.MAX_LEVELS
+"""Most levels ``L`` a Preisach grid may have (the core's limit)."""
 SATURATION = {-1: "lower", 0: "none", 1: "upper"}
 
 
 def _weights(weights) -> np.ndarray:
+    """The weight grid as a read-only square float64 array. The core checks the
+    values (finite, >= 0, lower-triangular, at most MAX_LEVELS levels)."""
     if isinstance(weights, str | bytes):
         raise ParameterError("weights: expected an L x L array of numbers, got a string")
-    # Refuse an oversized grid from its row count before converting it: a model
-    # file can declare many rows cheaply, and the float64 grid is L^2 values.
+    # Refuse an oversized grid from its row count before converting it: a list
+    # can declare many rows cheaply, and the float64 grid is L^2 values.
     rows = len(weights) if isinstance(weights, list | tuple) else None
     if rows is not None and rows > MAX_LEVELS:
         raise ParameterError(f"weights: expected at most {MAX_LEVELS} levels, got {rows} rows")
-    w = to_float_array("weights", weights, "an L x L array of numbers").copy()
+    w = to_float_array("weights", weights, "an L x L array of numbers")
     if w.ndim != 2 or w.shape[0] != w.shape[1]:
         raise ParameterError(f"weights: expected a square L x L array, got shape {w.shape}")
     if w.shape[0] == 0:
         raise ParameterError("weights: expected at least one level (L >= 1), got an empty grid")
-    if w.shape[0] > MAX_LEVELS:
-        raise ParameterError(f"weights: expected at most {MAX_LEVELS} levels, got {w.shape[0]}")
-    if not np.isfinite(w).all():
-        i, j = np.argwhere(~np.isfinite(w))[0]
-        raise ParameterError(f"weights: expected finite numbers, weights[{i}, {j}] is {w[i, j]}")
-    if (w < 0).any():
-        i, j = np.argwhere(w < 0)[0]
-        raise ParameterError(f"weights: expected values >= 0, weights[{i}, {j}] is {w[i, j]}")
-    upper = np.triu(w, 1)
-    if upper.any():
-        i, j = np.argwhere(upper != 0)[0]
-        raise ParameterError(
-            "weights: expected a lower-triangular grid (zeros above the diagonal, "
-            f"row = alpha, column = beta), weights[{i}, {j}] is {w[i, j]}"
-        )
-    w.flags.writeable = False
+    if w.flags.writeable:  # keep a private copy unless it is already read-only
+        w = w.copy()
+        w.flags.writeable = False
     return w
 
 
-def _choice(name: str, value, options) -> str:
-    if not isinstance(value, str) or value not in options:
-        raise ParameterError(f"{name}: expected one of {', '.join(options)}, got {value!r}")
+def _name(name: str, value) -> str:
+    """A density or initial-state name (the core checks that it is one it knows)."""
+    if not isinstance(value, str):
+        raise ParameterError(f"{name}: expected a string, got {type(value).__name__}")
     return value
 
 
@@ -124,23 +113,17 @@ class Preisach(RateIndependentOperator):
         self.weights = _weights(weights)
         self.u_min = as_float("u_min", u_min)
         self.u_max = as_float("u_max", u_max)
-        if not self.u_min < self.u_max:
-            raise ParameterError(
-                f"u_max: expected u_min < u_max, got u_min={self.u_min}, u_max={self.u_max}"
-            )
-        self.density = _choice("density", density, DENSITIES)
+        self.density = _name("density", density)
         if capacity is not None:
-            capacity = as_int("capacity", capacity, minimum=4, maximum=1 << 20)
+            capacity = as_int("capacity", capacity, minimum=0)
         if tolerance is not None:
             tolerance = as_float("tolerance", tolerance)
-            if tolerance < 0:
-                raise ParameterError(f"tolerance: expected a value >= 0, got {tolerance}")
         if not isinstance(strict, bool | np.bool_):
             raise ParameterError(f"strict: expected True or False, got {strict!r}")
         self.strict = bool(strict)
         state = None
         if isinstance(initial, str):
-            self.initial = _choice("initial", initial, INITIAL_STATES)
+            self.initial = _name("initial", initial)
             name = self.initial
         else:
             state = as_1d("initial", initial)
@@ -188,7 +171,7 @@ class Preisach(RateIndependentOperator):
         capacity, tolerance, strict).
         """
         levels = as_int("levels", levels, minimum=1, maximum=MAX_LEVELS)
-        density = _choice("density", options.get("density", "cell"), DENSITIES)
+        density = _name("density", options.get("density", "cell"))
         lo, hi = as_float("u_min", u_min), as_float("u_max", u_max)
         r = as_float("output_range", output_range)
         h = as_float("hysteresis_percent", hysteresis_percent)

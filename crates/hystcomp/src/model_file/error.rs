@@ -61,7 +61,7 @@ impl FileError {
     /// A core value check that failed while building `kind`.
     pub fn from_core(kind: &str, e: Error) -> Self {
         let code = match e {
-            Error::TooLarge(_) => FileErrorCode::TooLarge,
+            Error::TooLarge(_) | Error::AtMost(..) => FileErrorCode::TooLarge,
             Error::NoInverse(_) => FileErrorCode::NoInverse,
             Error::BadState(_) => FileErrorCode::BadState,
             _ => FileErrorCode::Invalid,

@@ -29,7 +29,7 @@ mod schema;
 pub use envelope::{envelope, is_object, json_error, members, Envelope, Members};
 pub use error::{FileError, FileErrorCode};
 pub use kind::Kind;
-pub use meta::{Meta, Provenance};
+pub use meta::{Meta, Provenance, MAX_DELAY};
 pub use scan::{scan, Scan};
 pub use schema::{
     DiscreteTfParams, Field, InversePlayParams, Params, PiParams, PidParams, PlayParams,

@@ -558,9 +558,6 @@ impl Params {
             },
             Params::DiscreteTf(p) => {
                 let dt = SampleTime::check("dt", p.dt).map_err(core)?;
-                if p.den[0] == 0.0 {
-                    return Err(core(Error::Zero("den")));
-                }
                 Model::DiscreteTf(DiscreteTF::new(&p.num, &p.den).map_err(core)?, dt)
             }
             Params::Pid(p) => {

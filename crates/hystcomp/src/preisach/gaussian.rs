@@ -82,7 +82,7 @@ impl Preisach {
         check_finite1("output_range", output_range)?;
         check_finite1("hysteresis_percent", hysteresis_percent)?;
         if u_min >= u_max {
-            return Err(Error::NotIncreasing("u_max"));
+            return Err(Error::Expected("u_max", "u_min < u_max"));
         }
         if levels == 0 {
             return Err(Error::Empty("levels"));

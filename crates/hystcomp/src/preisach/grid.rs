@@ -85,13 +85,13 @@ impl Grid {
         crate::error::check_finite1("u_min", u_min)?;
         crate::error::check_finite1("u_max", u_max)?;
         if u_min >= u_max {
-            return Err(Error::NotIncreasing("u_max"));
+            return Err(Error::Expected("u_max", "u_min < u_max"));
         }
         if levels == 0 || weights.is_empty() {
             return Err(Error::Empty("weights"));
         }
         if levels > MAX_LEVELS {
-            return Err(Error::TooLarge("weights"));
+            return Err(Error::AtMost("weights", MAX_LEVELS, "levels"));
         }
         if weights.len() != levels * levels {
             return Err(Error::LengthMismatch("weights"));
@@ -522,7 +522,7 @@ mod tests {
         );
         assert_eq!(
             Grid::new(&ok, 2, 1.0, 1.0).unwrap_err(),
-            Error::NotIncreasing("u_max")
+            Error::Expected("u_max", "u_min < u_max")
         );
         assert_eq!(
             Grid::new(&ok, 2, f64::NAN, 1.0).unwrap_err(),

@@ -193,7 +193,7 @@ impl Preisach {
             return Err(Error::OutOfRange("capacity"));
         }
         if capacity > MAX_CAPACITY {
-            return Err(Error::TooLarge("capacity"));
+            return Err(Error::AtMost("capacity", MAX_CAPACITY, "extrema"));
         }
         let tolerance = match config.tolerance {
             Some(t) => t,

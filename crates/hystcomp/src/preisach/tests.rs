@@ -856,7 +856,7 @@ fn rejects_bad_parameters() {
     let e = |r: crate::error::Result<Preisach>| r.unwrap_err();
     assert_eq!(
         e(Preisach::new(&w, 2, 1.0, 0.0, c)),
-        Error::NotIncreasing("u_max")
+        Error::Expected("u_max", "u_min < u_max")
     );
     assert_eq!(
         e(Preisach::new(&w, 3, 0.0, 1.0, c)),

@@ -1,0 +1,125 @@
+"""The fit methods, in one table: what ``hystcomp fit --model`` offers and what
+:func:`fit` runs. A method is a fit function with fixed options, not a model
+kind (``pi`` and ``pi-free`` both give a ``PrandtlIshlinskii``).
+
+This module imports nothing heavy, so the command line can list the methods
+without loading scipy; :func:`fit` loads the fit function when it runs.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from .._errors import ParameterError
+
+
+@dataclass(frozen=True)
+class FitMethod:
+    """One fit method.
+
+    Parameters
+    ----------
+    name : str
+        The method's name (``hystcomp fit --model NAME``).
+    help : str
+        One line saying what it fits.
+    function : str
+        The fit function's name in :mod:`hystcomp.identify`.
+    fixed : Mapping[str, Any]
+        Keyword arguments the method always passes (``form="free"``).
+    options : tuple of str
+        The options of :func:`fit` it takes (``n``, ``levels``, ``order``).
+    needs_dt : bool
+        True when the fit needs the sample time (linear dynamics).
+    """
+
+    name: str
+    help: str
+    function: str
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+    options: tuple[str, ...] = ()
+    needs_dt: bool = False
+
+
+METHODS: dict[str, FitMethod] = {
+    m.name: m
+    for m in (
+        FitMethod(
+            "pi",
+            "Shan & Leang's exponential P-I (fit_pi, form='exponential')",
+            "fit_pi",
+            {"form": "exponential"},
+            ("n",),
+        ),
+        FitMethod(
+            "pi-free",
+            "P-I with free weights (fit_pi, form='free')",
+            "fit_pi",
+            {"form": "free"},
+            ("n",),
+        ),
+        FitMethod(
+            "inverse-play",
+            "Shan & Leang's inverse-play model (fit_inverse_play)",
+            "fit_inverse_play",
+            {},
+            ("n",),
+        ),
+        FitMethod(
+            "preisach", "Preisach weight grid (fit_preisach)", "fit_preisach", {}, ("levels",)
+        ),
+        FitMethod(
+            "dynamics",
+            "linear dynamics G(z), ARX (fit_dynamics)",
+            "fit_dynamics",
+            {},
+            ("order",),
+            needs_dt=True,
+        ),
+    )
+}
+"""Every fit method by name, in the order the command line lists them."""
+
+
+def fit(method: str, u, y, dt: float | None = None, *, validation=None, **options):
+    """Run the fit method named ``method`` on a recording.
+
+    Parameters
+    ----------
+    method : str
+        A name in :data:`METHODS` (``"pi"``, ``"pi-free"``, ``"inverse-play"``,
+        ``"preisach"``, ``"dynamics"``).
+    u, y : array_like
+        The recorded input (command units) and output (output units), 1-D.
+    dt : float, optional
+        The sample time in seconds (needed by ``"dynamics"``).
+    validation : float or (u, y), optional
+        A held-out fraction of the record, or a separate validation record.
+    **options
+        ``n`` (plays), ``levels`` (Preisach grid) or ``order`` (dynamics), as
+        the method takes them; the others are ignored.
+
+    Returns
+    -------
+    Fit
+        The fit, with ``.model`` and its errors in percent of output range.
+
+    Raises
+    ------
+    ParameterError
+        An unknown method, or ``dt`` missing where it is needed.
+    """
+    m = METHODS.get(method) if isinstance(method, str) else None
+    if m is None:
+        raise ParameterError(f"method: expected one of {', '.join(METHODS)}, got {method!r}")
+    identify = importlib.import_module("hystcomp.identify")
+    function = getattr(identify, m.function)
+    kwargs = {**m.fixed, **{k: v for k, v in options.items() if k in m.options}}
+    if m.needs_dt:
+        if dt is None:
+            raise ParameterError(f"dt: the {method} fit needs the sample time (seconds)")
+        return function(u, y, dt, validation=validation, **kwargs)
+    return function(u, y, validation=validation, **kwargs)

@@ -1,0 +1,52 @@
+"""The fit methods come from one table (hystcomp.identify.METHODS): the command
+line offers exactly those, and hystcomp.identify.fit runs the same fit as calling
+the function directly."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import hystcomp
+from hystcomp import identify
+from hystcomp.cli import build_parser
+
+
+def _fit_choices() -> list[str]:
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    fit = sub.choices["fit"]
+    return list(next(a for a in fit._actions if a.dest == "model").choices)
+
+
+def test_cli_offers_exactly_the_table():
+    assert _fit_choices() == list(identify.METHODS)
+
+
+def test_fit_runs_the_same_fit_as_the_function():
+    H = hystcomp.stages.shan_leang_hysteresis()
+    t = np.linspace(0, 4, 2000)
+    u = 2 * np.sin(2 * np.pi * t) * np.linspace(1, 0.3, t.size)
+    y = H.simulate(u)
+    direct = identify.fit_pi(u, y, n=6, form="free", validation=0.3)
+    table = identify.fit("pi-free", u, y, validation=0.3, n=6, levels=99, order=7)
+    assert table.model == direct.model
+    assert table.val_e_rms == direct.val_e_rms
+    for name, m in identify.METHODS.items():
+        assert callable(getattr(identify, m.function)), name
+
+
+def test_bad_method_and_missing_dt_name_the_parameter():
+    with pytest.raises(hystcomp.ParameterError, match="^method: expected one of pi, pi-free"):
+        identify.fit("bouc", [0.0, 1.0], [0.0, 1.0])
+    with pytest.raises(hystcomp.ParameterError, match="^dt:"):
+        identify.fit("dynamics", np.zeros(100), np.zeros(100))
+
+
+def test_listing_methods_does_not_import_scipy_optimize():
+    code = "import hystcomp.cli, sys; print('scipy.optimize' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
