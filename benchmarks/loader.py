@@ -54,6 +54,9 @@ CASES = {
     "numbers in a composite": lambda: _pad(
         '{"schema": 1, "kind": "Cascade", "params": {"G": {}, "H": [', "1.5,", "0]}}"
     ),
+    "short strings in a composite": lambda: _pad(
+        '{"schema": 1, "kind": "Cascade", "params": {"G": {}, "H": [', '"ab",', '""]}}'
+    ),
     "numbers in a P-I": lambda: _pad(
         '{"schema": 1, "kind": "PrandtlIshlinskii", "params": {"weights": [], "thresholds": [',
         "1.5,",

@@ -113,10 +113,14 @@ fn value<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
         return Ok(d.into_any());
     }
     let mut de = serde_json::Deserializer::from_str(text);
-    let v = Plain { py }
-        .deserialize(&mut de)
-        .and_then(|v| de.end().map(|()| v))
-        .map_err(|e| file_error(py, json_failure(&e)))?;
+    let strings = Strings::default();
+    let v = Plain {
+        py,
+        strings: &strings,
+    }
+    .deserialize(&mut de)
+    .and_then(|v| de.end().map(|()| v))
+    .map_err(|e| file_error(py, json_failure(&e)))?;
     Ok(v)
 }
 
@@ -127,14 +131,132 @@ fn json_failure(e: &serde_json::Error) -> FileError {
 
 /// A JSON value that is not an object, as a Python value (objects inside
 /// arrays become plain dicts, duplicated keys refused).
-struct Plain<'py> {
+struct Plain<'a, 'py> {
     py: Python<'py>,
+    strings: &'a Strings<'py>,
 }
 
-impl<'de, 'py> DeserializeSeed<'de> for Plain<'py> {
+/// Short strings already made, so that a hostile list of millions of short
+/// strings costs one Python object per distinct string (capped).
+type Strings<'py> = std::cell::RefCell<std::collections::HashMap<Box<str>, Bound<'py, PyAny>>>;
+
+/// Strings up to this many bytes are shared; at most this many are kept.
+const SHARED_LEN: usize = 8;
+const SHARED_MAX: usize = 1 << 20;
+
+impl<'de, 'py> DeserializeSeed<'de> for Plain<'_, 'py> {
     type Value = Bound<'py, PyAny>;
     fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
         d.deserialize_any(self)
+    }
+}
+
+/// An element of a list: a number exactly representable as a float, or any
+/// other value.
+enum Elem<'py> {
+    Number(f64),
+    Other(Bound<'py, PyAny>),
+}
+
+impl<'py> Elem<'py> {
+    fn into_py(self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        match self {
+            Elem::Number(x) => x.into_bound_py_any(py),
+            Elem::Other(o) => Ok(o),
+        }
+    }
+}
+
+/// Reads one element of a list as an [`Elem`].
+struct Item<'a, 'py> {
+    py: Python<'py>,
+    strings: &'a Strings<'py>,
+}
+
+impl<'de, 'py> DeserializeSeed<'de> for Item<'_, 'py> {
+    type Value = Elem<'py>;
+    fn deserialize<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+/// Integers up to 2^53 are exact as floats.
+const EXACT: u64 = 1 << 53;
+
+impl<'de, 'py> Visitor<'de> for Item<'_, 'py> {
+    type Value = Elem<'py>;
+    fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str("a JSON value")
+    }
+    fn visit_bool<E: de::Error>(self, v: bool) -> Result<Self::Value, E> {
+        Plain {
+            py: self.py,
+            strings: self.strings,
+        }
+        .visit_bool(v)
+        .map(Elem::Other)
+    }
+    fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
+        if v.unsigned_abs() <= EXACT {
+            Ok(Elem::Number(v as f64))
+        } else {
+            Plain {
+                py: self.py,
+                strings: self.strings,
+            }
+            .visit_i64(v)
+            .map(Elem::Other)
+        }
+    }
+    fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
+        if v <= EXACT {
+            Ok(Elem::Number(v as f64))
+        } else {
+            Plain {
+                py: self.py,
+                strings: self.strings,
+            }
+            .visit_u64(v)
+            .map(Elem::Other)
+        }
+    }
+    fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
+        if !v.is_finite() {
+            return Err(E::custom("non-finite number"));
+        }
+        Ok(Elem::Number(v))
+    }
+    fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
+        Plain {
+            py: self.py,
+            strings: self.strings,
+        }
+        .visit_str(v)
+        .map(Elem::Other)
+    }
+    fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
+        Plain {
+            py: self.py,
+            strings: self.strings,
+        }
+        .visit_unit()
+        .map(Elem::Other)
+    }
+    fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
+        Plain {
+            py: self.py,
+            strings: self.strings,
+        }
+        .visit_seq(seq)
+        .map(Elem::Other)
+    }
+    fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
+        Plain {
+            py: self.py,
+            strings: self.strings,
+        }
+        .visit_map(map)
+        .map(Elem::Other)
     }
 }
 
@@ -142,7 +264,7 @@ fn py_err<E: de::Error>(e: PyErr) -> E {
     E::custom(e.to_string())
 }
 
-impl<'de, 'py> Visitor<'de> for Plain<'py> {
+impl<'de, 'py> Visitor<'de> for Plain<'_, 'py> {
     type Value = Bound<'py, PyAny>;
     fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str("a JSON value")
@@ -163,19 +285,54 @@ impl<'de, 'py> Visitor<'de> for Plain<'py> {
         v.into_bound_py_any(self.py).map_err(py_err)
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
-        v.into_bound_py_any(self.py).map_err(py_err)
+        if v.len() > SHARED_LEN {
+            return v.into_bound_py_any(self.py).map_err(py_err);
+        }
+        let mut cache = self.strings.borrow_mut();
+        if let Some(o) = cache.get(v) {
+            return Ok(o.clone());
+        }
+        let o = v.into_bound_py_any(self.py).map_err(py_err)?;
+        if cache.len() < SHARED_MAX {
+            cache.insert(v.into(), o.clone());
+        }
+        Ok(o)
     }
     fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
         Ok(self.py.None().into_bound(self.py))
     }
     fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
-        let mut items = Vec::new();
-        while let Some(v) = seq.next_element_seed(Plain { py: self.py })? {
-            items.push(v);
+        // A list of numbers becomes a float64 array (8 bytes a number, where a
+        // list of Python floats takes 32): a hostile 64 MiB file of numbers
+        // then costs what it weighs. Any other element makes it a list.
+        let mut numbers: Vec<f64> = Vec::new();
+        let mut list: Option<Bound<'py, PyList>> = None;
+        while let Some(v) = seq.next_element_seed(Item {
+            py: self.py,
+            strings: self.strings,
+        })? {
+            match (&list, v) {
+                (None, Elem::Number(x)) => numbers.push(x),
+                (None, other) => {
+                    let l = PyList::empty(self.py);
+                    for x in numbers.drain(..) {
+                        l.append(x).map_err(py_err)?;
+                    }
+                    l.append(other.into_py(self.py).map_err(py_err)?)
+                        .map_err(py_err)?;
+                    list = Some(l);
+                }
+                (Some(l), other) => {
+                    l.append(other.into_py(self.py).map_err(py_err)?)
+                        .map_err(py_err)?;
+                }
+            }
         }
-        PyList::new(self.py, items)
-            .map(|l| l.into_any())
-            .map_err(py_err)
+        Ok(match list {
+            Some(l) => l.into_any(),
+            None if numbers.is_empty() => PyList::empty(self.py).into_any(),
+            None => PyArray1::from_vec(self.py, numbers).into_any(),
+        })
     }
     fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
         let d = PyDict::new(self.py);
@@ -183,7 +340,10 @@ impl<'de, 'py> Visitor<'de> for Plain<'py> {
             if d.contains(&k).map_err(py_err)? {
                 return Err(de::Error::custom(format_args!("duplicated key {k:?}")));
             }
-            let v = map.next_value_seed(Plain { py: self.py })?;
+            let v = map.next_value_seed(Plain {
+                py: self.py,
+                strings: self.strings,
+            })?;
             d.set_item(k, v).map_err(py_err)?;
         }
         Ok(d.into_any())
