@@ -250,9 +250,23 @@ def hostile() -> dict[str, str | bytes]:
     return cases
 
 
+def examples() -> dict[str, hystcomp.Model]:
+    """The seeds that model classes bring themselves: a class with a
+    ``_corpus_examples()`` classmethod (name -> instance) adds its valid files
+    here, so a new model kind needs no edit of this file."""
+    from hystcomp.io._model import registry
+
+    out: dict[str, hystcomp.Model] = {}
+    for cls in registry().values():
+        make = getattr(cls, "_corpus_examples", None)
+        if make is not None and "_corpus_examples" in vars(cls):
+            out.update(make())
+    return out
+
+
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
-    for name, model in seeds().items():
+    for name, model in {**seeds(), **examples()}.items():
         hystcomp.save(model, OUT / f"valid_{name}.json")
     for name, text in hostile().items():
         data = text if isinstance(text, bytes) else text.encode("utf-8")

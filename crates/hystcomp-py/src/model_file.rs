@@ -16,7 +16,7 @@ pyo3::import_exception!(hystcomp._errors, ModelFileError);
 
 /// The Python exception for a model file that could not be read, with the
 /// parameter at fault as `.parameter`.
-fn file_error(py: Python<'_>, e: FileError) -> PyErr {
+pub fn file_error(py: Python<'_>, e: FileError) -> PyErr {
     let err = ModelFileError::new_err(e.message);
     let _ = err.value(py).setattr("parameter", e.parameter);
     err

@@ -35,6 +35,27 @@ fn run<'py>(
 
 #[pymethods]
 impl PyOperator {
+    /// Any operator kind from the text of its model file, read and checked by
+    /// the core's model-file reader: the one constructor a new operator kind
+    /// needs (its Python class passes its own `to_dict()`). Value errors raise
+    /// the core's `ParameterError` (with `.parameter`), file errors
+    /// `ModelFileError`.
+    #[staticmethod]
+    fn from_model(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
+        let model = hystcomp::model_file::load(data).map_err(|e| match e.core {
+            Some(core) => crate::errors::to_py(core),
+            None => crate::model_file::file_error(py, e),
+        })?;
+        let kind = model.kind();
+        match model.into_operator() {
+            Some(op) => Ok(Self::wrap(op)),
+            None => Err(crate::errors::ParameterError::new_err(format!(
+                "kind: {:?} is not an operator",
+                kind.name()
+            ))),
+        }
+    }
+
     /// The play operator with threshold `r` and initial output.
     #[staticmethod]
     fn play(r: f64, initial: f64) -> PyResult<Self> {
@@ -107,20 +128,14 @@ impl PyOperator {
     /// (thresholds, weights, k, g0, g1, offset).
     #[allow(clippy::type_complexity)]
     fn pi_inverse_parameters(&self) -> PyResult<(Vec<f64>, Vec<f64>, f64, f64, f64, f64)> {
-        let inv = match &*self.op {
-            AnyOperator::PrandtlIshlinskii(p) => p.inverse().py()?,
-            AnyOperator::InversePlay(p) => p.inverse().py()?,
-            AnyOperator::Play(_) => {
-                return Err(crate::errors::NoInverseError::new_err(
-                    "Play: the play operator is not invertible (its output is constant inside the dead band)",
-                ))
-            }
-            AnyOperator::Preisach(_) | AnyOperator::PreisachInverse(_) => {
-                return Err(crate::errors::NoInverseError::new_err(
-                    "Preisach: no exact P-I inverse; use the numerical inverse",
-                ))
-            }
-        };
+        let inv =
+            match &*self.op {
+                AnyOperator::PrandtlIshlinskii(p) => p.inverse().py()?,
+                AnyOperator::InversePlay(p) => p.inverse().py()?,
+                _ => return Err(crate::errors::NoInverseError::new_err(
+                    "operator: no exact P-I inverse (only P-I and inverse-play operators have one)",
+                )),
+            };
         Ok(pi_tuple(&inv))
     }
 

@@ -56,5 +56,18 @@ pub mod any_operator;
 #[cfg(feature = "serde")]
 pub mod model_file;
 
+// The operator kinds, one line each (a new operator adds its module above and
+// its line here; the model-file schema adds its kind in `model_file`).
 #[cfg(feature = "alloc")]
-pub use any_operator::AnyOperator;
+any_operator! {
+    /// The play operator.
+    Play(Play),
+    /// A Prandtl-Ishlinskii operator (also the exact inverse of one).
+    PrandtlIshlinskii(PrandtlIshlinskii),
+    /// The inverse-play model of Shan & Leang.
+    InversePlay(InversePlay),
+    /// A Preisach model (Leang & Devasia).
+    Preisach(Preisach),
+    /// The numerical inverse of a Preisach model.
+    PreisachInverse(PreisachInverse),
+}

@@ -7,6 +7,7 @@ python-control conventions.
 
 from __future__ import annotations
 
+import json
 from typing import Any
 
 import numpy as np
@@ -69,6 +70,12 @@ class RateIndependentOperator(Model):
     def simulate(self, u) -> np.ndarray:
         """Output for the input sequence ``u`` (1-D), from the initial state."""
         return self._core.simulate(as_1d("u", u))
+
+    def _build_core(self):
+        """The core operator of this model, built from its own model file by the
+        core's reader, which checks every value: the one constructor a new kind
+        needs (no binding code per kind)."""
+        return _core.Operator.from_model(json.dumps(self.to_dict(), allow_nan=False).encode())
 
     def stepper(self) -> Stepper:
         """A stateful stepper at the initial state."""

@@ -21,18 +21,16 @@
 //! nested inside ([`Document`]).
 mod envelope;
 mod error;
-mod kind;
 mod meta;
 mod scan;
 mod schema;
 
 pub use envelope::{envelope, is_object, json_error, members, Envelope, Members};
 pub use error::{FileError, FileErrorCode};
-pub use kind::Kind;
 pub use meta::{Meta, Provenance, MAX_DELAY};
 pub use scan::{scan, Scan};
 pub use schema::{
-    DiscreteTfParams, Field, InversePlayParams, Params, PiParams, PidParams, PlayParams,
+    DiscreteTfParams, Field, InversePlayParams, Kind, Params, PiParams, PidParams, PlayParams,
     PreisachInitial, PreisachInverseParams, PreisachParams, RcParams, SampleTime,
 };
 
