@@ -1,5 +1,6 @@
 """The C ABI from C: build the library, compile examples/c/compensate.c with the
-system C compiler, run it on models saved by Python and compare with Python.
+system C compiler, run it on models saved by Python and compare with Python;
+and every model kind through the shared library (ctypes), against Python.
 
 Needs cargo (the library is built with ``cargo build --release -p hystcomp-capi``
 into ``$CARGO_TARGET_DIR``, default ``<repo>/target``) and a C compiler (``$CC``,
@@ -22,6 +23,7 @@ import hystcomp
 ROOT = Path(__file__).resolve().parents[1]
 INCLUDE = ROOT / "crates" / "hystcomp-capi" / "include"
 EXAMPLE = ROOT / "examples" / "c" / "compensate.c"
+CORPUS = ROOT / "tests" / "corpus" / "model_files"
 
 
 def c_compiler() -> str | None:
@@ -161,9 +163,13 @@ def test_compensate_reports_errors(compensate, tmp_path):
     proc = run(compensate, dup, [0.1], tmp_path)
     assert proc.returncode == 1
     assert "HYSTCOMP_RESULT_PARSE_ERROR" in proc.stderr and "duplicated key" in proc.stderr
-    # A Play model is the wrong kind for a P-I compensator.
+    # A play has no inverse; a PID is not an operator at all.
     play = hystcomp.save(hystcomp.Play(0.2), tmp_path / "play.json")
     proc = run(compensate, play, [0.1], tmp_path)
+    assert proc.returncode == 1
+    assert "inverse of the Play model: HYSTCOMP_RESULT_NO_INVERSE (kind:" in proc.stderr
+    pid = hystcomp.save(hystcomp.PID(1.0, 0.0, 0.0, dt=0.1), tmp_path / "pid.json")
+    proc = run(compensate, pid, [0.1], tmp_path)
     assert proc.returncode == 1 and "HYSTCOMP_RESULT_WRONG_KIND" in proc.stderr
     # Garbage in the trajectory.
     good = hystcomp.save(hystcomp.PrandtlIshlinskii([0.1], [0.5]), tmp_path / "good.json")
@@ -171,6 +177,20 @@ def test_compensate_reports_errors(compensate, tmp_path):
         [str(compensate), str(good)], input="0.5\nabc\n", capture_output=True, text=True
     )
     assert proc.returncode == 1 and "line 2" in proc.stderr
+
+
+def test_compensate_preisach_matches_python(compensate, tmp_path):
+    """Any operator compensates through the generic handle: a Preisach model by
+    its numerical inverse, a Preisach inverse by its forward model."""
+    P = hystcomp.Preisach.gaussian(
+        levels=24, u_min=-1.0, u_max=1.0, output_range=2.0, hysteresis_percent=12.0
+    )
+    v = P.simulate(trajectory(2000) * 0.5) * 0.9
+    for model, want in ((P, P.inverse().simulate(v)), (P.inverse(), P.simulate(v))):
+        proc = run(compensate, hystcomp.save(model, tmp_path / "p.json"), v, tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        got = np.array([float(x) for x in proc.stdout.split()])
+        np.testing.assert_array_equal(got, want)
 
 
 @pytest.mark.parametrize("lang", ["c", "c++"])
@@ -357,23 +377,148 @@ def test_c_controllers_match_python(capi_so, tmp_path):
 
 
 def test_c_loader_reports_kinds(capi_so, tmp_path):
+    """The kind a C query reports is the kind Python saved, by the name the
+    library gives the number (the numbers are the core's, defined once)."""
     import ctypes
 
     lib = capi_so
     lib.hystcomp_model_kind_path.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_int)]
-    models = {
-        1: hystcomp.Play(0.1),
-        2: hystcomp.PrandtlIshlinskii([0.1], [0.5]),
-        3: hystcomp.InversePlay([0.1], [0.5]),
-        6: hystcomp.DiscreteTF([1.0], [1.0, -0.5], dt=0.1),
-        7: hystcomp.PID(1.0, 0.0, 0.0, dt=0.1),
-        8: hystcomp.RepetitiveControl(period=10, k_rc=0.1, q=(0.5, 0.0)),
-    }
-    for code, m in models.items():
+    lib.hystcomp_model_kind_name.restype = ctypes.c_char_p
+    lib.hystcomp_model_kind_name.argtypes = [ctypes.c_uint32]
+    models = [
+        hystcomp.Play(0.1),
+        hystcomp.PrandtlIshlinskii([0.1], [0.5]),
+        hystcomp.InversePlay([0.1], [0.5]),
+        hystcomp.Preisach.gaussian(
+            levels=8, u_min=-1.0, u_max=1.0, output_range=1.0, hysteresis_percent=20.0
+        ),
+        hystcomp.DiscreteTF([1.0], [1.0, -0.5], dt=0.1),
+        hystcomp.PID(1.0, 0.0, 0.0, dt=0.1),
+        hystcomp.RepetitiveControl(period=10, k_rc=0.1, q=(0.5, 0.0)),
+    ]
+    models.append(models[3].inverse())
+    seen = set()
+    for i, m in enumerate(models):
         k = ctypes.c_int(-1)
-        path = hystcomp.save(m, tmp_path / f"{code}.json")
+        path = hystcomp.save(m, tmp_path / f"{i}.json")
         assert lib.hystcomp_model_kind_path(str(path).encode(), ctypes.byref(k)) == 0
-        assert k.value == code, m.kind
+        assert lib.hystcomp_model_kind_name(k.value).decode() == m.kind
+        seen.add(k.value)
+    assert len(seen) == len(models), "each kind has its own number"
+    assert lib.hystcomp_model_kind_name(0) == b"" and lib.hystcomp_model_kind_name(999) == b""
+
+
+class _Operator:
+    """A generic C operator handle (hystcomp_operator_*) through ctypes."""
+
+    def __init__(self, lib, handle):
+        import ctypes
+
+        self.lib, self.h = lib, handle
+        dp = ctypes.POINTER(ctypes.c_double)
+        lib.hystcomp_operator_block.argtypes = [ctypes.c_void_p, dp, dp, ctypes.c_size_t]
+        lib.hystcomp_operator_step.argtypes = [ctypes.c_void_p, ctypes.c_double]
+        lib.hystcomp_operator_step.restype = ctypes.c_double
+        lib.hystcomp_operator_reset.argtypes = [ctypes.c_void_p]
+        lib.hystcomp_operator_free.argtypes = [ctypes.c_void_p]
+        lib.hystcomp_operator_kind.argtypes = [ctypes.c_void_p]
+        lib.hystcomp_operator_inverse.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+        lib.hystcomp_model_kind_name.restype = ctypes.c_char_p
+        lib.hystcomp_model_kind_name.argtypes = [ctypes.c_uint32]
+
+    @classmethod
+    def load(cls, lib, path):
+        return cls(lib, _c_load(lib, "hystcomp_operator_load_path", path))
+
+    def kind(self) -> str:
+        return self.lib.hystcomp_model_kind_name(self.lib.hystcomp_operator_kind(self.h)).decode()
+
+    def block(self, x):
+        assert self.lib.hystcomp_operator_reset(self.h) == 0
+        return _c_block(self.lib, "hystcomp_operator_block", self.h, x)
+
+    def steps(self, x):
+        assert self.lib.hystcomp_operator_reset(self.h) == 0
+        return np.array([self.lib.hystcomp_operator_step(self.h, float(v)) for v in x])
+
+    def inverse(self):
+        import ctypes
+
+        h = ctypes.c_void_p()
+        r = self.lib.hystcomp_operator_inverse(self.h, ctypes.byref(h))
+        return _Operator(self.lib, h) if r == 0 else r
+
+    def free(self):
+        self.lib.hystcomp_operator_free(self.h)
+
+
+def _drive(model, n=3000):
+    """An input that exercises `model` within its range: Preisach models
+    saturate at theirs, and a Preisach inverse takes the forward's outputs."""
+    u = trajectory(n)
+    if model.kind == "PreisachInverse":
+        return model.forward.simulate(_drive(model.forward, n))
+    if model.kind == "Preisach":
+        mid, half = (model.u_min + model.u_max) / 2, (model.u_max - model.u_min) / 2
+        return mid + 0.6 * half * u / np.abs(u).max()
+    return u
+
+
+OPERATOR_FILES = sorted(
+    p
+    for p in CORPUS.glob("valid_*.json")
+    if isinstance(hystcomp.load(p), hystcomp.RateIndependentOperator)
+)
+
+
+def test_every_operator_kind_has_a_corpus_file():
+    kinds = {hystcomp.load(p).kind for p in OPERATOR_FILES}
+    assert kinds == {"Play", "PrandtlIshlinskii", "InversePlay", "Preisach", "PreisachInverse"}
+
+
+@pytest.mark.parametrize("path", OPERATOR_FILES, ids=lambda p: p.name)
+def test_c_operator_matches_python(capi_so, path):
+    """The generic handle runs every operator file as Python runs it, bit for
+    bit, step by step and in blocks; its inverse is Python's inverse."""
+    from hystcomp import NoInverseError
+
+    model = hystcomp.load(path)
+    op = _Operator.load(capi_so, path)
+    try:
+        assert op.kind() == model.kind
+        u = _drive(model)
+        want = model.simulate(u)
+        np.testing.assert_array_equal(op.block(u), want)
+        np.testing.assert_array_equal(op.steps(u[:500]), want[:500])
+        inv = op.inverse()
+        try:
+            py_inv = model.inverse()
+        except NoInverseError:
+            assert inv == 3, "HYSTCOMP_RESULT_NO_INVERSE"
+            return
+        try:
+            assert inv.kind() == py_inv.kind
+            v = _drive(py_inv)
+            np.testing.assert_array_equal(inv.block(v), py_inv.simulate(v))
+        finally:
+            inv.free()
+    finally:
+        op.free()
+
+
+def test_c_operator_refuses_what_is_not_an_operator(capi_so, tmp_path):
+    import ctypes
+
+    lib = capi_so
+    lib.hystcomp_last_error_parameter.restype = ctypes.c_char_p
+    f = lib.hystcomp_operator_load_path
+    f.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_void_p)]
+    for p in sorted(CORPUS.glob("valid_*.json")):
+        if p in OPERATOR_FILES:
+            continue
+        h = ctypes.c_void_p()
+        assert f(str(p).encode(), ctypes.byref(h)) == 7, p.name  # WRONG_KIND
+        assert h.value is None and lib.hystcomp_last_error_parameter() == b"kind"
 
 
 def test_bench_step_builds_and_reports(cc, capi_lib, tmp_path):

@@ -4,7 +4,8 @@
  *   bench_step [BATCHES [BATCH [PREISACH.json]]]
  *
  * (defaults: 20000 batches of 64 steps; with a Preisach model file, its
- * forward and inverse steps are timed too).
+ * forward and inverse steps are timed too, and its forward step through the
+ * generic operator handle).
  *
  * Each step function runs BATCHES batches of BATCH consecutive samples of a
  * decaying sine; each batch is timed with clock_gettime(CLOCK_MONOTONIC), and
@@ -105,94 +106,53 @@ static void report(const char *name, void *ctx, step_fn step, block_fn block, re
     free(per_step);
 }
 
-/* Play. */
-typedef struct {
-    hystcomp_play_params p;
-    hystcomp_play_state s;
-} play_ctx;
-static double play_step(void *c, double u)
-{
-    play_ctx *x = c;
-    return hystcomp_play_step(&x->p, &x->s, u);
-}
-static void play_block(void *c, const double *in, double *out, size_t len)
-{
-    play_ctx *x = c;
-    hystcomp_play_block(&x->p, &x->s, in, out, len);
-}
-static void play_reset(void *c)
-{
-    play_ctx *x = c;
-    hystcomp_play_state_init(&x->p, &x->s);
-}
+/* Caller-allocated models (play, P-I family, PID): parameters and state in
+   one context struct, and the step/block/reset adapters that report() calls.
+   RESET is the call that puts x->s back at the initial state. */
+#define FIXED_MODEL(NAME, RESET)                                                  \
+    typedef struct {                                                              \
+        hystcomp_##NAME##_params p;                                               \
+        hystcomp_##NAME##_state s;                                                \
+    } NAME##_ctx;                                                                 \
+    static double NAME##_step(void *c, double u)                                  \
+    {                                                                             \
+        NAME##_ctx *x = c;                                                        \
+        return hystcomp_##NAME##_step(&x->p, &x->s, u);                           \
+    }                                                                             \
+    static void NAME##_block(void *c, const double *in, double *out, size_t len)  \
+    {                                                                             \
+        NAME##_ctx *x = c;                                                        \
+        hystcomp_##NAME##_block(&x->p, &x->s, in, out, len);                      \
+    }                                                                             \
+    static void NAME##_reset(void *c)                                             \
+    {                                                                             \
+        NAME##_ctx *x = c;                                                        \
+        RESET;                                                                    \
+    }
 
-/* Prandtl-Ishlinskii family (forward, exact inverse, inverse-play). */
-typedef struct {
-    hystcomp_pi_params p;
-    hystcomp_pi_state s;
-} pi_ctx;
-static double pi_step(void *c, double u)
-{
-    pi_ctx *x = c;
-    return hystcomp_pi_step(&x->p, &x->s, u);
-}
-static void pi_block(void *c, const double *in, double *out, size_t len)
-{
-    pi_ctx *x = c;
-    hystcomp_pi_block(&x->p, &x->s, in, out, len);
-}
-static void pi_reset(void *c)
-{
-    pi_ctx *x = c;
-    hystcomp_pi_state_init(&x->p, &x->s);
-}
+FIXED_MODEL(play, hystcomp_play_state_init(&x->p, &x->s))
+FIXED_MODEL(pi, hystcomp_pi_state_init(&x->p, &x->s))
+FIXED_MODEL(pid, hystcomp_pid_state_init(&x->s))
 
-/* PID (caller-allocated). */
-typedef struct {
-    hystcomp_pid_params p;
-    hystcomp_pid_state s;
-} pid_ctx;
-static double pid_step(void *c, double e)
-{
-    pid_ctx *x = c;
-    return hystcomp_pid_step(&x->p, &x->s, e);
-}
-static void pid_block(void *c, const double *in, double *out, size_t len)
-{
-    pid_ctx *x = c;
-    hystcomp_pid_block(&x->p, &x->s, in, out, len);
-}
-static void pid_reset(void *c)
-{
-    pid_ctx *x = c;
-    hystcomp_pid_state_init(&x->s);
-}
+/* Opaque handles (transfer function, repetitive control, Preisach and its
+   inverse, the generic operator): the handle is the context. */
+#define HANDLE_MODEL(NAME)                                                        \
+    static double NAME##_step(void *c, double x) { return hystcomp_##NAME##_step(c, x); } \
+    static void NAME##_block(void *c, const double *in, double *out, size_t len)  \
+    {                                                                             \
+        hystcomp_##NAME##_block(c, in, out, len);                                 \
+    }                                                                             \
+    static void NAME##_reset(void *c) { hystcomp_##NAME##_reset(c); }
 
-/* Handles: transfer function, repetitive control, Preisach and its inverse. */
-static double tf_step(void *c, double x) { return hystcomp_tf_step(c, x); }
-static void tf_block(void *c, const double *in, double *out, size_t len)
-{
-    hystcomp_tf_block(c, in, out, len);
-}
-static void tf_reset(void *c) { hystcomp_tf_reset(c); }
-static double rc_step(void *c, double x) { return hystcomp_rc_step(c, x); }
-static void rc_block(void *c, const double *in, double *out, size_t len)
-{
-    hystcomp_rc_block(c, in, out, len);
-}
-static void rc_reset(void *c) { hystcomp_rc_reset(c); }
-static double pr_step(void *c, double x) { return hystcomp_preisach_step(c, x); }
-static void pr_block(void *c, const double *in, double *out, size_t len)
-{
-    hystcomp_preisach_block(c, in, out, len);
-}
-static void pr_reset(void *c) { hystcomp_preisach_reset(c); }
-static double pri_step(void *c, double x) { return hystcomp_preisach_inverse_step(c, x); }
-static void pri_block(void *c, const double *in, double *out, size_t len)
-{
-    hystcomp_preisach_inverse_block(c, in, out, len);
-}
-static void pri_reset(void *c) { hystcomp_preisach_inverse_reset(c); }
+HANDLE_MODEL(tf)
+HANDLE_MODEL(rc)
+HANDLE_MODEL(preisach)
+HANDLE_MODEL(preisach_inverse)
+HANDLE_MODEL(operator)
+
+/* Time the model NAME's adapters on context CTX over INPUT. */
+#define REPORT(LABEL, CTX, NAME, INPUT)                                           \
+    report(LABEL, CTX, NAME##_step, NAME##_block, NAME##_reset, INPUT, LEN, batches, batch)
 
 static void check(hystcomp_result r, const char *what)
 {
@@ -232,35 +192,52 @@ int main(int argc, char **argv)
 
     play_ctx play;
     check(hystcomp_play_init(&play.p, 0.5, 0.0), "play");
-    report("play", &play, play_step, play_block, play_reset, u, LEN, batches, batch);
+    REPORT("play", &play, play, u);
 
     pi_ctx fwd, inv, ip;
     check(hystcomp_pi_init(&fwd.p, thr, w, NULL, N, 1.0, g0, g1, 0.0), "pi");
-    report("pi_n8", &fwd, pi_step, pi_block, pi_reset, u, LEN, batches, batch);
+    REPORT("pi_n8", &fwd, pi, u);
 
     /* The inverse is driven by the forward model's output, its natural input. */
     pi_reset(&fwd);
     hystcomp_pi_block(&fwd.p, &fwd.s, u, v, LEN);
     check(hystcomp_pi_inverse(&fwd.p, &inv.p), "inverse");
-    report("pi_inverse_n8", &inv, pi_step, pi_block, pi_reset, v, LEN, batches, batch);
+    REPORT("pi_inverse_n8", &inv, pi, v);
 
     check(hystcomp_inverse_play_init(&ip.p, thr, w, N, 1.26, 1.0, 0.0), "inverse-play");
-    report("inverse_play_n8", &ip, pi_step, pi_block, pi_reset, v, LEN, batches, batch);
+    REPORT("inverse_play_n8", &ip, pi, v);
+
+    /* The same forward P-I model through the generic operator handle (one heap
+       allocation at load, then the same step: the cost of the dispatch). */
+    char json[1024];
+    int at = snprintf(json, sizeof json,
+                      "{\"schema\": 1, \"kind\": \"PrandtlIshlinskii\", \"params\": "
+                      "{\"g0\": %.17g, \"g1\": %.17g, \"thresholds\": [", g0, g1);
+    for (int j = 0; j < N; j++)
+        at += snprintf(json + at, sizeof json - (size_t)at, "%s%.17g", j ? ", " : "", thr[j]);
+    at += snprintf(json + at, sizeof json - (size_t)at, "], \"weights\": [");
+    for (int j = 0; j < N; j++)
+        at += snprintf(json + at, sizeof json - (size_t)at, "%s%.17g", j ? ", " : "", w[j]);
+    snprintf(json + at, sizeof json - (size_t)at, "]}}");
+    hystcomp_operator *op;
+    check(hystcomp_operator_load_buffer((const uint8_t *)json, strlen(json), &op), "operator");
+    REPORT("operator_pi_n8", op, operator, u);
+    hystcomp_operator_free(op);
 
     pid_ctx pid;
     check(hystcomp_pid_init(&pid.p, 0.3, 0.05, 0.1, -10.0, 10.0, 1e-4), "pid");
-    report("pid", &pid, pid_step, pid_block, pid_reset, u, LEN, batches, batch);
+    REPORT("pid", &pid, pid, u);
 
     const double num[3] = {0.0, 0.02, 0.01}, den[3] = {1.0, -1.6, 0.64};
     hystcomp_tf *tf;
     check(hystcomp_tf_new(num, 3, den, 3, 1e-4, &tf), "tf");
-    report("discrete_tf_order2", tf, tf_step, tf_block, tf_reset, u, LEN, batches, batch);
+    REPORT("discrete_tf_order2", tf, tf, u);
     hystcomp_tf_free(tf);
 
     /* A 10 Hz scan at 10 kHz: N = 1000, Shan & Leang's m1 = 6. */
     hystcomp_rc *rc;
     check(hystcomp_rc_new(1000, 0.5, 1.0 - 0.85492, -0.85492, 6, 3, &rc), "rc");
-    report("repetitive_n1000", rc, rc_step, rc_block, rc_reset, u, LEN, batches, batch);
+    REPORT("repetitive_n1000", rc, rc, u);
     hystcomp_rc_free(rc);
 
     if (argc > 3) {
@@ -268,13 +245,16 @@ int main(int argc, char **argv)
         hystcomp_preisach_inverse *pri;
         check(hystcomp_preisach_load_path(argv[3], &pr), argv[3]);
         check(hystcomp_preisach_inverse_new(pr, &pri), "preisach inverse");
-        report("preisach", pr, pr_step, pr_block, pr_reset, u, LEN, batches, batch);
+        REPORT("preisach", pr, preisach, u);
         /* The inverse is driven by the forward model's output. */
-        pr_reset(pr);
+        preisach_reset(pr);
         hystcomp_preisach_block(pr, u, v, LEN);
-        report("preisach_inverse", pri, pri_step, pri_block, pri_reset, v, LEN, batches, batch);
+        REPORT("preisach_inverse", pri, preisach_inverse, v);
         hystcomp_preisach_inverse_free(pri);
         hystcomp_preisach_free(pr);
+        check(hystcomp_operator_load_path(argv[3], &op), argv[3]);
+        REPORT("operator_preisach", op, operator, u);
+        hystcomp_operator_free(op);
     }
     return 0;
 }

@@ -10,9 +10,14 @@
  *   (on the stack, statically, anywhere); the library never keeps a pointer to
  *   them past a call. Fill parameters with a *_init or *_load_* function, then
  *   state with *_state_init.
+ * - Opaque handles (hystcomp_operator, which holds any operator, and the
+ *   handles of models that live on the heap) are allocated by their _new,
+ *   _load_* or _inverse function and owned by the caller until the matching
+ *   _free, which accepts NULL. One thread at a time per handle.
  * - Step and block functions never allocate, never block and never fail on
  *   valid arguments. Setup functions (init, inverse, load) may allocate
- *   temporarily and free before they return.
+ *   temporarily and free before they return, except for the handle they
+ *   create.
  * - Functions that can fail return hystcomp_result; on failure
  *   hystcomp_last_error_parameter() and hystcomp_last_error_message() describe
  *   the failure (per thread).
@@ -184,6 +189,14 @@ typedef enum hystcomp_preisach_initial {
    */
   HYSTCOMP_PREISACH_INITIAL_DEMAGNETIZED = 2,
 } hystcomp_preisach_initial;
+
+/**
+ * Any operator of the core and one state vector. Opaque: create with
+ * hystcomp_operator_load_path()/_buffer() or hystcomp_operator_inverse();
+ * the caller owns it and releases it with hystcomp_operator_free(). Not
+ * thread-safe: one thread at a time per handle.
+ */
+typedef struct hystcomp_operator hystcomp_operator;
 
 /**
  * A Preisach model and its state (one channel). Opaque: create with
@@ -559,6 +572,148 @@ enum hystcomp_result hystcomp_rc_load_buffer(const uint8_t *buf,
  * `path` is NULL or NUL-terminated; `out` is NULL or writable.
  */
 enum hystcomp_result hystcomp_rc_load_path(const char *path, struct hystcomp_rc **out);
+
+/**
+ * The name of the model kind numbered `kind` (a hystcomp_model_kind value)
+ * as model files write it ("Play", "PrandtlIshlinskii", "PID", ...), a static
+ * NUL-terminated string: never NULL, not to be freed. "" for
+ * HYSTCOMP_MODEL_KIND_OTHER and for numbers that are no kind (the argument
+ * is a plain number so that any value is safe to pass).
+ */
+const char *hystcomp_model_kind_name(uint32_t kind);
+
+/**
+ * Load any operator (kind "Play", "PrandtlIshlinskii", "InversePlay",
+ * "Preisach" or "PreisachInverse") from a model-file buffer of `len` bytes
+ * into a new handle at the operator's initial state. The file is read as
+ * strictly as by the other loaders; a file of a kind that is not an
+ * operator gives HYSTCOMP_RESULT_WRONG_KIND. There is no limit on the number
+ * of plays. The buffer is only read during the call. On success the caller
+ * owns `*out` and releases it with hystcomp_operator_free(); on failure
+ * `*out` is unchanged.
+ *
+ * # Safety
+ * `buf` is NULL or points to `len` readable bytes; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_operator_load_buffer(const uint8_t *buf,
+                                                   size_t len,
+                                                   struct hystcomp_operator **out);
+
+/**
+ * As hystcomp_operator_load_buffer(), reading the file at `path` (a
+ * NUL-terminated path in the platform's encoding).
+ *
+ * # Safety
+ * `path` is NULL or NUL-terminated; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_operator_load_path(const char *path, struct hystcomp_operator **out);
+
+/**
+ * Create a new handle holding the inverse of `op`'s operator, at the
+ * inverse's initial state (`op`'s state is not used; `op` stays usable and
+ * is freed independently): the exact inverse of a "PrandtlIshlinskii" or an
+ * "InversePlay" (a P-I operator; HYSTCOMP_RESULT_NO_INVERSE naming "slopes"
+ * when its initial loading curve is not strictly increasing, "initial" when
+ * its plays do not start at 0), the numerical inverse of a "Preisach", and
+ * the forward model of a "PreisachInverse". A play has no inverse
+ * (HYSTCOMP_RESULT_NO_INVERSE naming "kind"). On success the caller owns
+ * `*out` and releases it with hystcomp_operator_free(); on failure `*out` is
+ * unchanged.
+ *
+ * # Safety
+ * `op` is NULL or a live handle; `out` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_operator_inverse(const struct hystcomp_operator *op,
+                                               struct hystcomp_operator **out);
+
+/**
+ * The kind of the operator in `op` (HYSTCOMP_MODEL_KIND_OTHER for NULL).
+ *
+ * # Safety
+ * `op` is NULL or a live handle.
+ */
+enum hystcomp_model_kind hystcomp_operator_kind(const struct hystcomp_operator *op);
+
+/**
+ * Advance one sample: consume `x`, update the handle's state, return the
+ * output. Never allocates; NaN for NULL.
+ *
+ * # Safety
+ * `op` is NULL or a live handle.
+ */
+double hystcomp_operator_step(struct hystcomp_operator *op, double x);
+
+/**
+ * Advance over `len` samples: `output[i]` is the output for `input[i]`.
+ * `input == output` (in place) is allowed; partly overlapping arrays are
+ * refused (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"). The arrays
+ * stay the caller's. Never allocates.
+ *
+ * # Safety
+ * `op` is NULL or a live handle; `input` and `output` are NULL (only when
+ * `len` is 0) or point to `len` doubles.
+ */
+enum hystcomp_result hystcomp_operator_block(struct hystcomp_operator *op,
+                                             const double *input,
+                                             double *output,
+                                             size_t len);
+
+/**
+ * Return to the operator's initial state, without allocating.
+ *
+ * # Safety
+ * `op` is NULL or a live handle.
+ */
+enum hystcomp_result hystcomp_operator_reset(struct hystcomp_operator *op);
+
+/**
+ * The number of doubles in the operator's state (0 for NULL): the length
+ * that hystcomp_operator_get_state() and hystcomp_operator_set_state() take.
+ *
+ * # Safety
+ * `op` is NULL or a live handle.
+ */
+size_t hystcomp_operator_state_len(const struct hystcomp_operator *op);
+
+/**
+ * Copy the handle's state into the caller's array `values` of `len`
+ * doubles, which must equal hystcomp_operator_state_len() (else
+ * HYSTCOMP_RESULT_BAD_STATE naming "len", and `values` is unchanged). The
+ * layout is the core's (the same as the Python package's `state`). Never
+ * allocates.
+ *
+ * # Safety
+ * `op` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
+ * points to `len` writable doubles.
+ */
+enum hystcomp_result hystcomp_operator_get_state(const struct hystcomp_operator *op,
+                                                 double *values,
+                                                 size_t len);
+
+/**
+ * Restore a state recorded by hystcomp_operator_get_state() (of this
+ * operator or one with the same parameters) from `len` doubles, copied from
+ * the caller's array. The length must equal hystcomp_operator_state_len()
+ * (else HYSTCOMP_RESULT_BAD_STATE naming "len") and the values must be a
+ * state of this operator, as the core checks it (else
+ * HYSTCOMP_RESULT_BAD_STATE naming "values"); on failure the handle's state
+ * is unchanged. Never allocates.
+ *
+ * # Safety
+ * `op` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
+ * points to `len` doubles.
+ */
+enum hystcomp_result hystcomp_operator_set_state(struct hystcomp_operator *op,
+                                                 const double *values,
+                                                 size_t len);
+
+/**
+ * Release a handle; NULL is ignored.
+ *
+ * # Safety
+ * `op` is NULL or a live handle, not used after this call.
+ */
+void hystcomp_operator_free(struct hystcomp_operator *op);
 
 /**
  * Validate and fill `*params`. `lo`/`hi` are the output limits (`lo < hi`;

@@ -1,28 +1,27 @@
 //! A discrete transfer function in powers of z^-1 (scipy.signal's convention),
 //! run in direct form II transposed, behind an opaque handle (the core keeps
 //! the coefficients on the heap).
-use crate::handle;
-use crate::ptr::{by_mut, by_ref, slice, with_blocks};
-use crate::result::{guard, guard_f64, hystcomp_result, Failure};
+use crate::handle::{self, handle, Channel};
+use crate::ptr::{by_ref, slice};
+use crate::result::hystcomp_result;
 use hystcomp::discrete_tf::DiscreteTF;
 
 /// A transfer function and its state (one channel). Opaque: create with
 /// hystcomp_tf_new() or hystcomp_tf_load_path()/_buffer(), release with
 /// hystcomp_tf_free(). Not thread-safe: one thread at a time per handle.
 pub struct hystcomp_tf {
-    pub(crate) tf: DiscreteTF,
-    pub(crate) state: Vec<f64>,
+    pub(crate) channel: Channel<DiscreteTF>,
     pub(crate) dt: f64,
 }
 
+handle!(hystcomp_tf: DiscreteTF, "tf", with dt);
+
 impl hystcomp_tf {
-    pub(crate) fn build(num: &[f64], den: &[f64], dt: f64) -> Result<Self, Failure> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(hystcomp::Error::NotPositive("dt").into());
+    pub(crate) fn new(tf: DiscreteTF, dt: f64) -> Self {
+        hystcomp_tf {
+            channel: Channel::new(tf),
+            dt,
         }
-        let tf = DiscreteTF::new(num, den)?;
-        let state = vec![0.0; tf.state_len()];
-        Ok(hystcomp_tf { tf, state, dt })
     }
 }
 
@@ -42,10 +41,12 @@ pub unsafe extern "C" fn hystcomp_tf_new(
     dt: f64,
     out: *mut *mut hystcomp_tf,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        let tf = hystcomp_tf::build(slice(num, num_len, "num")?, slice(den, den_len, "den")?, dt)?;
-        handle::publish(out, tf)
+    handle::create(out, || {
+        let (num, den) = (slice(num, num_len, "num")?, slice(den, den_len, "den")?);
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(hystcomp::Error::NotPositive("dt").into());
+        }
+        Ok(hystcomp_tf::new(DiscreteTF::new(num, den)?, dt))
     })
 }
 
@@ -56,10 +57,7 @@ pub unsafe extern "C" fn hystcomp_tf_new(
 /// `tf` is NULL or a live handle, not used after this call.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_tf_free(tf: *mut hystcomp_tf) {
-    let _ = guard(|| {
-        handle::free(tf);
-        Ok(())
-    });
+    handle::release(tf)
 }
 
 /// The order (number of state variables) of the transfer function; 0 for NULL.
@@ -68,7 +66,7 @@ pub unsafe extern "C" fn hystcomp_tf_free(tf: *mut hystcomp_tf) {
 /// `tf` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_tf_order(tf: *const hystcomp_tf) -> usize {
-    tf.as_ref().map_or(0, |t| t.tf.order())
+    tf.as_ref().map_or(0, |t| t.channel.model.order())
 }
 
 /// Return to rest (zero state).
@@ -77,11 +75,7 @@ pub unsafe extern "C" fn hystcomp_tf_order(tf: *const hystcomp_tf) -> usize {
 /// `tf` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_tf_reset(tf: *mut hystcomp_tf) -> hystcomp_result {
-    guard(|| {
-        let t = by_mut(tf, "tf")?;
-        t.tf.init_state(&mut t.state);
-        Ok(())
-    })
+    handle::reset(tf)
 }
 
 /// One sample: consume `x`, return the output. Never allocates; NaN for NULL.
@@ -90,10 +84,7 @@ pub unsafe extern "C" fn hystcomp_tf_reset(tf: *mut hystcomp_tf) -> hystcomp_res
 /// `tf` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_tf_step(tf: *mut hystcomp_tf, x: f64) -> f64 {
-    guard_f64(|| {
-        let t = by_mut(tf, "tf")?;
-        Ok(t.tf.step(&mut t.state, x))
-    })
+    handle::step(tf, x)
 }
 
 /// Run over `len` samples (in place allowed). Never allocates.
@@ -107,11 +98,7 @@ pub unsafe extern "C" fn hystcomp_tf_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
-    guard(|| {
-        let t = by_mut(tf, "tf")?;
-        let (f, s) = (&t.tf, &mut t.state);
-        with_blocks(input, output, len, |i, o| f.step_block(s, i, o))
-    })
+    handle::block(tf, input, output, len)
 }
 
 /// The sample time the transfer function was made for (NaN for NULL).

@@ -11,15 +11,16 @@
 //! beyond the range of a double are refused, so every loaded value is finite.
 //! This file only turns the core's models into the ABI's structs.
 use crate::discrete_tf::hystcomp_tf;
-use crate::handle;
+use crate::handle::into_raw;
 use crate::pid::hystcomp_pid_params;
 use crate::play::hystcomp_play_params;
 use crate::prandtl_ishlinskii::hystcomp_pi_params;
 use crate::preisach::hystcomp_preisach;
-use crate::ptr::by_mut;
+use crate::ptr::fill;
 use crate::repetitive::hystcomp_rc;
-use crate::result::{guard, hystcomp_result, Failure, Message};
+use crate::result::{hystcomp_result, Failure, Message};
 use hystcomp::model_file::{FileError, FileErrorCode, Kind, Model, Params};
+use hystcomp::AnyOperator;
 use std::ffi::{c_char, CStr};
 use std::io::Read;
 
@@ -83,7 +84,13 @@ impl ModelFile {
         self.params.as_ref().map_or(Kind::Other, Params::kind)
     }
 
-    fn wrong_kind(&self, expected: &'static str) -> Failure {
+    /// `WRONG_KIND`: the file holds none of `kinds` (named in the message).
+    fn wrong_kind(&self, kinds: &[Kind]) -> Failure {
+        let mut expected = String::new();
+        for (i, k) in kinds.iter().enumerate() {
+            let sep = if i == 0 { "" } else { " or " };
+            expected.push_str(&format!("{sep}{:?}", k.name()));
+        }
         Failure::new(
             hystcomp_result::WrongKind,
             "kind",
@@ -92,15 +99,15 @@ impl ModelFile {
     }
 
     /// The model, built and checked by the core, if it is one of `kinds`.
-    fn model(self, kinds: &[Kind], expected: &'static str) -> Result<Model, Failure> {
+    fn model(self, kinds: &[Kind]) -> Result<Model, Failure> {
         match &self.params {
             Some(p) if kinds.contains(&p.kind()) => Ok(p.build()?),
-            _ => Err(self.wrong_kind(expected)),
+            _ => Err(self.wrong_kind(kinds)),
         }
     }
 
     pub(crate) fn play(self) -> Result<hystcomp_play_params, Failure> {
-        match self.model(&[Kind::Play], "\"Play\"")? {
+        match self.model(&[Kind::Play])? {
             Model::Play(p) => Ok(hystcomp_play_params {
                 r: p.r(),
                 initial: p.initial(),
@@ -110,8 +117,7 @@ impl ModelFile {
     }
 
     pub(crate) fn pi(self) -> Result<hystcomp_pi_params, Failure> {
-        let kinds = [Kind::PrandtlIshlinskii, Kind::InversePlay];
-        match self.model(&kinds, "\"PrandtlIshlinskii\" or \"InversePlay\"")? {
+        match self.model(&[Kind::PrandtlIshlinskii, Kind::InversePlay])? {
             Model::PrandtlIshlinskii(p) => hystcomp_pi_params::build(
                 p.thresholds(),
                 p.weights(),
@@ -126,39 +132,113 @@ impl ModelFile {
     }
 
     pub(crate) fn preisach(self) -> Result<hystcomp_preisach, Failure> {
-        let kinds = [Kind::Preisach, Kind::PreisachInverse];
-        match self.model(&kinds, "\"Preisach\" or \"PreisachInverse\"")? {
-            Model::Preisach(p) | Model::PreisachInverse(p) => Ok(hystcomp_preisach::from_model(p)),
+        match self.model(&[Kind::Preisach, Kind::PreisachInverse])? {
+            Model::Preisach(p) | Model::PreisachInverse(p) => Ok(p.into()),
             _ => unreachable!("checked kind"),
         }
     }
 
     pub(crate) fn pid(self) -> Result<hystcomp_pid_params, Failure> {
-        match self.model(&[Kind::Pid], "\"PID\"")? {
+        match self.model(&[Kind::Pid])? {
             Model::Pid(p, dt) => {
                 let (lo, hi) = p.limits();
-                hystcomp_pid_params::build(p.kp(), p.ki(), p.kd(), lo, hi, dt)
+                let params = hystcomp_pid_params {
+                    kp: p.kp(),
+                    ki: p.ki(),
+                    kd: p.kd(),
+                    lo,
+                    hi,
+                    dt,
+                };
+                params.validated()
             }
             _ => unreachable!("checked kind"),
         }
     }
 
     pub(crate) fn tf(self) -> Result<hystcomp_tf, Failure> {
-        match self.model(&[Kind::DiscreteTf], "\"DiscreteTF\"")? {
-            Model::DiscreteTf(tf, dt) => hystcomp_tf::build(tf.num(), tf.den(), dt),
+        match self.model(&[Kind::DiscreteTf])? {
+            Model::DiscreteTf(tf, dt) => Ok(hystcomp_tf::new(tf, dt)),
             _ => unreachable!("checked kind"),
         }
     }
 
     pub(crate) fn rc(self) -> Result<hystcomp_rc, Failure> {
-        match self.model(&[Kind::RepetitiveControl], "\"RepetitiveControl\"")? {
-            Model::RepetitiveControl(rc, _) => {
-                let (a, b) = rc.q();
-                hystcomp_rc::build(rc.period(), rc.k_rc(), a, b, rc.m1(), rc.m2())
-            }
+        match self.model(&[Kind::RepetitiveControl])? {
+            Model::RepetitiveControl(rc, _) => Ok(rc.into()),
             _ => unreachable!("checked kind"),
         }
     }
+
+    /// Any operator of the core; a file of another kind gives `WRONG_KIND`
+    /// (after the core has checked its values: which kinds are operators is
+    /// the core's to say, in `Model::into_operator`).
+    pub(crate) fn operator(self) -> Result<AnyOperator, Failure> {
+        let built = match &self.params {
+            Some(p) => p.build()?.into_operator(),
+            None => None,
+        };
+        built.ok_or_else(|| {
+            Failure::new(
+                hystcomp_result::WrongKind,
+                "kind",
+                Message::Owned(format!(
+                    "kind: expected an operator (a kind that hystcomp_operator_kind() can return), got {:?}",
+                    self.name
+                )),
+            )
+        })
+    }
+}
+
+/// Where a model file comes from.
+pub(crate) enum Source {
+    /// A caller's buffer: `len` bytes at the pointer.
+    Buffer(*const u8, usize),
+    /// A NUL-terminated path.
+    Path(*const c_char),
+}
+
+impl Source {
+    /// Read and parse the file (the core's reader; values are checked when
+    /// the model is built).
+    ///
+    /// # Safety
+    /// A buffer pointer is NULL or points to its `len` readable bytes; a path
+    /// is NULL or NUL-terminated.
+    unsafe fn read(self) -> Result<ModelFile, Failure> {
+        match self {
+            Source::Buffer(buf, len) => ModelFile::parse(buffer(buf, len)?),
+            Source::Path(path) => ModelFile::parse(&read_file(path)?),
+        }
+    }
+}
+
+/// The body of every `_load_*` and `_kind_*` function: check `out` (named
+/// `name`), read the model file, convert it with `convert` and write the
+/// result to `*out`; on failure `*out` is left unchanged.
+///
+/// # Safety
+/// `src` as for [`Source::read`]; `out` is NULL or writable.
+pub(crate) unsafe fn load_into<T>(
+    src: Source,
+    out: *mut T,
+    name: &'static str,
+    convert: impl FnOnce(ModelFile) -> Result<T, Failure>,
+) -> hystcomp_result {
+    fill(out, name, || convert(src.read()?))
+}
+
+/// As [`load_into`] for a new handle, which the caller owns from then on.
+///
+/// # Safety
+/// As [`load_into`].
+pub(crate) unsafe fn load_handle<H>(
+    src: Source,
+    out: *mut *mut H,
+    convert: impl FnOnce(ModelFile) -> Result<H, Failure>,
+) -> hystcomp_result {
+    load_into(src, out, "out", |m| convert(m).map(into_raw))
 }
 
 /// The bytes of a model buffer passed from C.
@@ -239,11 +319,7 @@ pub unsafe extern "C" fn hystcomp_model_kind_buffer(
     len: usize,
     kind: *mut Kind,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(kind, "kind")?;
-        *out = ModelFile::parse(buffer(buf, len)?)?.kind();
-        Ok(())
-    })
+    load_into(Source::Buffer(buf, len), kind, "kind", |m| Ok(m.kind()))
 }
 
 /// As hystcomp_model_kind_buffer(), reading the file at `path` (a
@@ -256,11 +332,7 @@ pub unsafe extern "C" fn hystcomp_model_kind_path(
     path: *const c_char,
     kind: *mut Kind,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(kind, "kind")?;
-        *out = ModelFile::parse(&read_file(path)?)?.kind();
-        Ok(())
-    })
+    load_into(Source::Path(path), kind, "kind", |m| Ok(m.kind()))
 }
 
 /// Load a "PrandtlIshlinskii" or "InversePlay" model (the latter as its
@@ -278,11 +350,7 @@ pub unsafe extern "C" fn hystcomp_pi_load_buffer(
     len: usize,
     params: *mut hystcomp_pi_params,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        *out = ModelFile::parse(buffer(buf, len)?)?.pi()?;
-        Ok(())
-    })
+    load_into(Source::Buffer(buf, len), params, "params", ModelFile::pi)
 }
 
 /// As hystcomp_pi_load_buffer(), reading the file at `path`.
@@ -294,11 +362,7 @@ pub unsafe extern "C" fn hystcomp_pi_load_path(
     path: *const c_char,
     params: *mut hystcomp_pi_params,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        *out = ModelFile::parse(&read_file(path)?)?.pi()?;
-        Ok(())
-    })
+    load_into(Source::Path(path), params, "params", ModelFile::pi)
 }
 
 /// Load a "Play" model from a buffer of `len` bytes.
@@ -312,11 +376,7 @@ pub unsafe extern "C" fn hystcomp_play_load_buffer(
     len: usize,
     params: *mut hystcomp_play_params,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        *out = ModelFile::parse(buffer(buf, len)?)?.play()?;
-        Ok(())
-    })
+    load_into(Source::Buffer(buf, len), params, "params", ModelFile::play)
 }
 
 /// As hystcomp_play_load_buffer(), reading the file at `path`.
@@ -328,11 +388,7 @@ pub unsafe extern "C" fn hystcomp_play_load_path(
     path: *const c_char,
     params: *mut hystcomp_play_params,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        *out = ModelFile::parse(&read_file(path)?)?.play()?;
-        Ok(())
-    })
+    load_into(Source::Path(path), params, "params", ModelFile::play)
 }
 
 /// Load a "Preisach" model (or the forward model of a "PreisachInverse") from
@@ -347,10 +403,7 @@ pub unsafe extern "C" fn hystcomp_preisach_load_buffer(
     len: usize,
     out: *mut *mut hystcomp_preisach,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        handle::publish(out, ModelFile::parse(buffer(buf, len)?)?.preisach()?)
-    })
+    load_handle(Source::Buffer(buf, len), out, ModelFile::preisach)
 }
 
 /// As hystcomp_preisach_load_buffer(), reading the file at `path`.
@@ -362,10 +415,7 @@ pub unsafe extern "C" fn hystcomp_preisach_load_path(
     path: *const c_char,
     out: *mut *mut hystcomp_preisach,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        handle::publish(out, ModelFile::parse(&read_file(path)?)?.preisach()?)
-    })
+    load_handle(Source::Path(path), out, ModelFile::preisach)
 }
 
 /// Load a "PID" model (limits given as null are open) from a buffer.
@@ -379,11 +429,7 @@ pub unsafe extern "C" fn hystcomp_pid_load_buffer(
     len: usize,
     params: *mut hystcomp_pid_params,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        *out = ModelFile::parse(buffer(buf, len)?)?.pid()?;
-        Ok(())
-    })
+    load_into(Source::Buffer(buf, len), params, "params", ModelFile::pid)
 }
 
 /// As hystcomp_pid_load_buffer(), reading the file at `path`.
@@ -395,11 +441,7 @@ pub unsafe extern "C" fn hystcomp_pid_load_path(
     path: *const c_char,
     params: *mut hystcomp_pid_params,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        *out = ModelFile::parse(&read_file(path)?)?.pid()?;
-        Ok(())
-    })
+    load_into(Source::Path(path), params, "params", ModelFile::pid)
 }
 
 /// Load a "DiscreteTF" model from a buffer into a new handle at rest. The
@@ -413,10 +455,7 @@ pub unsafe extern "C" fn hystcomp_tf_load_buffer(
     len: usize,
     out: *mut *mut hystcomp_tf,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        handle::publish(out, ModelFile::parse(buffer(buf, len)?)?.tf()?)
-    })
+    load_handle(Source::Buffer(buf, len), out, ModelFile::tf)
 }
 
 /// As hystcomp_tf_load_buffer(), reading the file at `path`.
@@ -428,10 +467,7 @@ pub unsafe extern "C" fn hystcomp_tf_load_path(
     path: *const c_char,
     out: *mut *mut hystcomp_tf,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        handle::publish(out, ModelFile::parse(&read_file(path)?)?.tf()?)
-    })
+    load_handle(Source::Path(path), out, ModelFile::tf)
 }
 
 /// Load a "RepetitiveControl" model from a buffer into a new handle at rest.
@@ -445,10 +481,7 @@ pub unsafe extern "C" fn hystcomp_rc_load_buffer(
     len: usize,
     out: *mut *mut hystcomp_rc,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        handle::publish(out, ModelFile::parse(buffer(buf, len)?)?.rc()?)
-    })
+    load_handle(Source::Buffer(buf, len), out, ModelFile::rc)
 }
 
 /// As hystcomp_rc_load_buffer(), reading the file at `path`.
@@ -460,8 +493,41 @@ pub unsafe extern "C" fn hystcomp_rc_load_path(
     path: *const c_char,
     out: *mut *mut hystcomp_rc,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        handle::publish(out, ModelFile::parse(&read_file(path)?)?.rc()?)
-    })
+    load_handle(Source::Path(path), out, ModelFile::rc)
+}
+
+/// Longest kind name kept for hystcomp_model_kind_name(), NUL included.
+const KIND_NAME_LEN: usize = 32;
+
+/// The core's kind names (`Kind::name`), NUL-terminated, in the order of
+/// `Kind::ALL`: built at compile time, so that C gets static strings and the
+/// names stay written in one place only.
+const KIND_NAMES: [[u8; KIND_NAME_LEN]; Kind::ALL.len()] = {
+    let mut names = [[0u8; KIND_NAME_LEN]; Kind::ALL.len()];
+    let mut i = 0;
+    while i < Kind::ALL.len() {
+        let name = Kind::ALL[i].name().as_bytes();
+        assert!(name.len() < KIND_NAME_LEN, "kind name too long");
+        let mut j = 0;
+        while j < name.len() {
+            names[i][j] = name[j];
+            j += 1;
+        }
+        i += 1;
+    }
+    names
+};
+
+/// The name of the model kind numbered `kind` (a hystcomp_model_kind value)
+/// as model files write it ("Play", "PrandtlIshlinskii", "PID", ...), a static
+/// NUL-terminated string: never NULL, not to be freed. "" for
+/// HYSTCOMP_MODEL_KIND_OTHER and for numbers that are no kind (the argument
+/// is a plain number so that any value is safe to pass).
+#[no_mangle]
+pub extern "C" fn hystcomp_model_kind_name(kind: u32) -> *const c_char {
+    static NAMES: [[u8; KIND_NAME_LEN]; Kind::ALL.len()] = KIND_NAMES;
+    match Kind::ALL.iter().position(|k| k.number() == kind) {
+        Some(i) => NAMES[i].as_ptr().cast(),
+        None => c"".as_ptr(),
+    }
 }

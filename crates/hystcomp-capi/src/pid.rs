@@ -1,8 +1,9 @@
 //! The discrete PID of Shan & Leang section IV-D,
 //! `Gc(z) = Kp + Ki z/(z - 1) + Kd (z - 1)/z`, with optional output limits and
 //! conditional-integration anti-windup (see the core's `pid` module).
-use crate::ptr::{by_mut, by_ref, with_blocks};
-use crate::result::{guard, guard_f64, hystcomp_result, Failure};
+use crate::fixed::{self, Fixed};
+use crate::ptr::{fill, Blocks};
+use crate::result::{hystcomp_result, Failure, Outcome};
 use hystcomp::pid::{Pid, PidState};
 
 /// Parameters of a PID. Caller-allocated; fill with hystcomp_pid_init() or
@@ -44,27 +45,42 @@ impl hystcomp_pid_params {
         Pid::new(self.kp, self.ki, self.kd)?.with_limits(self.lo, self.hi)
     }
 
-    pub(crate) fn build(
-        kp: f64,
-        ki: f64,
-        kd: f64,
-        lo: f64,
-        hi: f64,
-        dt: f64,
-    ) -> Result<Self, Failure> {
-        if !(dt.is_finite() && dt > 0.0) {
+    /// These parameters, if the core accepts them and `dt` is a sample time.
+    pub(crate) fn validated(self) -> Result<Self, Failure> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
             return Err(hystcomp::Error::NotPositive("dt").into());
         }
-        let p = hystcomp_pid_params {
-            kp,
-            ki,
-            kd,
-            lo,
-            hi,
-            dt,
+        self.core()?;
+        Ok(self)
+    }
+}
+
+impl hystcomp_pid_state {
+    /// Run `f` on the core's form of this state and store the result back.
+    #[inline(always)]
+    fn with_core<R>(&mut self, f: impl FnOnce(&mut PidState) -> R) -> R {
+        let mut st = PidState {
+            integral: self.integral,
+            prev_error: self.prev_error,
         };
-        p.core()?;
-        Ok(p)
+        let r = f(&mut st);
+        (self.integral, self.prev_error) = (st.integral, st.prev_error);
+        r
+    }
+}
+
+impl Fixed for hystcomp_pid_params {
+    type State = hystcomp_pid_state;
+
+    #[inline(always)]
+    fn step(&self, s: &mut hystcomp_pid_state, e: f64) -> Result<f64, Failure> {
+        let pid = self.core()?;
+        Ok(s.with_core(|st| pid.step(st, e)))
+    }
+
+    fn block(&self, s: &mut hystcomp_pid_state, blocks: Blocks) -> Outcome {
+        let pid = self.core()?;
+        s.with_core(|st| blocks.run(|i, o| pid.step_block(st, i, o)))
     }
 }
 
@@ -83,11 +99,15 @@ pub unsafe extern "C" fn hystcomp_pid_init(
     hi: f64,
     dt: f64,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        *out = hystcomp_pid_params::build(kp, ki, kd, lo, hi, dt)?;
-        Ok(())
-    })
+    let p = hystcomp_pid_params {
+        kp,
+        ki,
+        kd,
+        lo,
+        hi,
+        dt,
+    };
+    fill(params, "params", || p.validated())
 }
 
 /// Zero `*state` (the controller at rest).
@@ -98,13 +118,11 @@ pub unsafe extern "C" fn hystcomp_pid_init(
 pub unsafe extern "C" fn hystcomp_pid_state_init(
     state: *mut hystcomp_pid_state,
 ) -> hystcomp_result {
-    guard(|| {
-        *by_mut(state, "state")? = hystcomp_pid_state {
-            integral: 0.0,
-            prev_error: 0.0,
-        };
-        Ok(())
-    })
+    let rest = hystcomp_pid_state {
+        integral: 0.0,
+        prev_error: 0.0,
+    };
+    fill(state, "state", || Ok(rest))
 }
 
 /// One sample: consume the error `e`, return the control output. Never
@@ -118,18 +136,7 @@ pub unsafe extern "C" fn hystcomp_pid_step(
     state: *mut hystcomp_pid_state,
     e: f64,
 ) -> f64 {
-    guard_f64(|| {
-        let pid = by_ref(params, "params")?.core()?;
-        let s = by_mut(state, "state")?;
-        let mut st = PidState {
-            integral: s.integral,
-            prev_error: s.prev_error,
-        };
-        let u = pid.step(&mut st, e);
-        s.integral = st.integral;
-        s.prev_error = st.prev_error;
-        Ok(u)
-    })
+    fixed::step(params, state, e)
 }
 
 /// Run over `len` errors (in place allowed, see hystcomp_pi_block()).
@@ -144,16 +151,5 @@ pub unsafe extern "C" fn hystcomp_pid_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
-    guard(|| {
-        let pid = by_ref(params, "params")?.core()?;
-        let s = by_mut(state, "state")?;
-        let mut st = PidState {
-            integral: s.integral,
-            prev_error: s.prev_error,
-        };
-        with_blocks(input, output, len, |i, o| pid.step_block(&mut st, i, o))?;
-        s.integral = st.integral;
-        s.prev_error = st.prev_error;
-        Ok(())
-    })
+    fixed::block(params, state, input, output, len)
 }

@@ -1,7 +1,8 @@
 //! The play (backlash) operator, Shan & Leang eq. (8)-(9):
 //! `y_k = max(u_k - r, min(u_k + r, y_{k-1}))`.
-use crate::ptr::{by_mut, by_ref, with_blocks};
-use crate::result::{guard, guard_f64, hystcomp_result};
+use crate::fixed::{self, Fixed};
+use crate::ptr::{by_mut, by_ref, fill, Blocks};
+use crate::result::{guard, hystcomp_result, Failure, Outcome};
 use hystcomp::{Operator, Play};
 
 /// Parameters of a play operator. Caller-allocated; fill with
@@ -31,6 +32,26 @@ impl hystcomp_play_params {
     }
 }
 
+impl Fixed for hystcomp_play_params {
+    type State = hystcomp_play_state;
+
+    #[inline(always)]
+    fn step(&self, s: &mut hystcomp_play_state, u: f64) -> Result<f64, Failure> {
+        s.y = hystcomp::play::play(self.r, u, s.y);
+        Ok(s.y)
+    }
+
+    fn block(&self, s: &mut hystcomp_play_state, blocks: Blocks) -> Outcome {
+        // Play::new cannot fail on parameters that passed init; a caller that
+        // edited the struct gets the check here (it costs nothing per sample).
+        let op = self.core()?;
+        let mut st = [s.y];
+        blocks.run(|i, o| op.step_block(&mut st, i, o))?;
+        s.y = st[0];
+        Ok(())
+    }
+}
+
 /// Validate `r` (finite, >= 0) and `initial` (finite) and write them to
 /// `*params`. On failure `*params` is left unchanged.
 ///
@@ -42,12 +63,10 @@ pub unsafe extern "C" fn hystcomp_play_init(
     r: f64,
     initial: f64,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
+    fill(params, "params", || {
         let p = hystcomp_play_params { r, initial };
         p.core()?;
-        *out = p;
-        Ok(())
+        Ok(p)
     })
 }
 
@@ -79,12 +98,7 @@ pub unsafe extern "C" fn hystcomp_play_step(
     state: *mut hystcomp_play_state,
     u: f64,
 ) -> f64 {
-    guard_f64(|| {
-        let p = by_ref(params, "params")?;
-        let s = by_mut(state, "state")?;
-        s.y = hystcomp::play::play(p.r, u, s.y);
-        Ok(s.y)
-    })
+    fixed::step(params, state, u)
 }
 
 /// Advance over `len` samples: `output[i]` is the output for `input[i]`.
@@ -102,15 +116,5 @@ pub unsafe extern "C" fn hystcomp_play_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
-    guard(|| {
-        let p = by_ref(params, "params")?;
-        let s = by_mut(state, "state")?;
-        // Play::new cannot fail on parameters that passed init; a caller that
-        // edited the struct gets the check here (it costs nothing per sample).
-        let op = p.core()?;
-        let mut st = [s.y];
-        with_blocks(input, output, len, |i, o| op.step_block(&mut st, i, o))?;
-        s.y = st[0];
-        Ok(())
-    })
+    fixed::block(params, state, input, output, len)
 }

@@ -2,8 +2,9 @@
 //! the inverse-play model (eq. (11)-(12)), in caller-allocated fixed-size
 //! structs: no heap anywhere, so they can live in static memory of a real-time
 //! task.
-use crate::ptr::{by_mut, by_ref, slice, with_blocks};
-use crate::result::{guard, guard_f64, hystcomp_result, Failure};
+use crate::fixed::{self, Fixed};
+use crate::ptr::{by_mut, by_ref, fill, slice, Blocks};
+use crate::result::{guard, hystcomp_result, Failure, Outcome};
 use hystcomp::prandtl_ishlinskii::PrandtlIshlinskiiRef;
 
 /// Most plays a hystcomp_pi_params holds. Fixed so that parameters and state
@@ -21,6 +22,28 @@ fn check_plays(name: &'static str, n: usize) -> Result<(), Failure> {
         ));
     }
     Ok(())
+}
+
+/// The body of the `_init` functions of the P-I family: check `params`, then
+/// the threshold and weight arrays of `n` plays passed from C, and fill
+/// `*params` with what `build` makes of them.
+///
+/// # Safety
+/// `params` is NULL or writable; each array is NULL or holds `n` doubles.
+unsafe fn init_from_arrays(
+    params: *mut hystcomp_pi_params,
+    thresholds: *const f64,
+    weights: *const f64,
+    n: usize,
+    build: impl FnOnce(&[f64], &[f64]) -> Result<hystcomp_pi_params, Failure>,
+) -> hystcomp_result {
+    fill(params, "params", || {
+        check_plays("n", n)?;
+        build(
+            slice(thresholds, n, "thresholds")?,
+            slice(weights, n, "weights")?,
+        )
+    })
 }
 
 /// Parameters of a Prandtl-Ishlinskii operator
@@ -170,6 +193,24 @@ impl hystcomp_pi_params {
     }
 }
 
+impl Fixed for hystcomp_pi_params {
+    type State = hystcomp_pi_state;
+
+    #[inline(always)]
+    fn step(&self, s: &mut hystcomp_pi_state, u: f64) -> Result<f64, Failure> {
+        let mut y = [0.0];
+        self.view()
+            .step_block(&mut s.p[..self.used()], &[u], &mut y);
+        Ok(y[0])
+    }
+
+    fn block(&self, s: &mut hystcomp_pi_state, blocks: Blocks) -> Outcome {
+        let view = self.view();
+        let st = &mut s.p[..self.used()];
+        blocks.run(|i, o| view.step_block(st, i, o))
+    }
+}
+
 /// Validate and fill `*params` from arrays of `n` thresholds (>= 0, strictly
 /// increasing), weights and initial play outputs (`initial` may be NULL: all
 /// plays start at 0), and the scalars. Arrays may be NULL when `n` is 0. The
@@ -191,18 +232,13 @@ pub unsafe extern "C" fn hystcomp_pi_init(
     g1: f64,
     offset: f64,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        check_plays("n", n)?;
-        let t = slice(thresholds, n, "thresholds")?;
-        let w = slice(weights, n, "weights")?;
+    init_from_arrays(params, thresholds, weights, n, |t, w| {
         let i = if initial.is_null() {
             None
         } else {
             Some(slice(initial, n, "initial")?)
         };
-        *out = hystcomp_pi_params::build(t, w, i, [k, g0, g1, offset])?;
-        Ok(())
+        hystcomp_pi_params::build(t, w, i, [k, g0, g1, offset])
     })
 }
 
@@ -224,13 +260,8 @@ pub unsafe extern "C" fn hystcomp_inverse_play_init(
     g0: f64,
     g1: f64,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(params, "params")?;
-        check_plays("n", n)?;
-        let t = slice(thresholds, n, "thresholds")?;
-        let w = slice(weights, n, "weights")?;
-        *out = hystcomp_pi_params::inverse_play(t, w, k, g0, g1)?;
-        Ok(())
+    init_from_arrays(params, thresholds, weights, n, |t, w| {
+        hystcomp_pi_params::inverse_play(t, w, k, g0, g1)
     })
 }
 
@@ -329,13 +360,7 @@ pub unsafe extern "C" fn hystcomp_pi_step(
     state: *mut hystcomp_pi_state,
     u: f64,
 ) -> f64 {
-    guard_f64(|| {
-        let p = by_ref(params, "params")?;
-        let s = by_mut(state, "state")?;
-        let mut y = [0.0];
-        p.view().step_block(&mut s.p[..p.used()], &[u], &mut y);
-        Ok(y[0])
-    })
+    fixed::step(params, state, u)
 }
 
 /// Advance over `len` samples: `output[i]` is the output for `input[i]`.
@@ -353,11 +378,5 @@ pub unsafe extern "C" fn hystcomp_pi_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
-    guard(|| {
-        let p = by_ref(params, "params")?;
-        let s = by_mut(state, "state")?;
-        let view = p.view();
-        let st = &mut s.p[..p.used()];
-        with_blocks(input, output, len, |i, o| view.step_block(st, i, o))
-    })
+    fixed::block(params, state, input, output, len)
 }

@@ -1,11 +1,10 @@
 //! The Preisach model (memory-curve simulation over an L x L weight grid) and
 //! its numerical inverse, behind opaque handles: the grid and its Everett
 //! tables live on the heap, allocated once at creation with the state.
-use crate::handle;
-use crate::ptr::{by_mut, by_ref, slice, with_blocks};
-use crate::result::{guard, guard_f64, hystcomp_result, Failure};
+use crate::handle::{self, handle, Channel};
+use crate::ptr::slice;
+use crate::result::{hystcomp_result, Failure};
 use hystcomp::preisach::{Density, Initial, Preisach, PreisachConfig, PreisachInverse};
-use hystcomp::Operator;
 
 /// How each grid cell's weight is spread (see docs/preisach.md).
 #[repr(C)]
@@ -34,25 +33,19 @@ pub enum hystcomp_preisach_initial {
 /// release with hystcomp_preisach_free(). Not thread-safe: one thread at a
 /// time per handle.
 pub struct hystcomp_preisach {
-    pub(crate) model: Preisach,
-    pub(crate) state: Vec<f64>,
+    pub(crate) channel: Channel<Preisach>,
 }
+
+handle!(hystcomp_preisach: Preisach, "preisach");
 
 /// The numerical inverse of a Preisach model and its state. Opaque: create
 /// with hystcomp_preisach_inverse_new(), release with
 /// hystcomp_preisach_inverse_free().
 pub struct hystcomp_preisach_inverse {
-    pub(crate) inverse: PreisachInverse,
-    pub(crate) state: Vec<f64>,
+    pub(crate) channel: Channel<PreisachInverse>,
 }
 
-impl hystcomp_preisach {
-    pub(crate) fn from_model(model: Preisach) -> Self {
-        let mut state = vec![0.0; model.state_len()];
-        model.init_state(&mut state);
-        hystcomp_preisach { model, state }
-    }
-}
+handle!(hystcomp_preisach_inverse: PreisachInverse, "inverse");
 
 pub(crate) fn config(density: Density, initial: Initial) -> PreisachConfig {
     PreisachConfig {
@@ -80,8 +73,7 @@ pub unsafe extern "C" fn hystcomp_preisach_new(
     initial: hystcomp_preisach_initial,
     out: *mut *mut hystcomp_preisach,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
+    handle::create(out, || {
         let cells = levels
             .checked_mul(levels)
             .ok_or(Failure::too_large("levels", "levels * levels overflows"))?;
@@ -99,7 +91,7 @@ pub unsafe extern "C" fn hystcomp_preisach_new(
             hystcomp_preisach_initial::Demagnetized => Initial::Demagnetized,
         };
         let model = Preisach::new(w, levels, u_min, u_max, config(d, i))?;
-        handle::publish(out, hystcomp_preisach::from_model(model))
+        Ok(model.into())
     })
 }
 
@@ -109,10 +101,7 @@ pub unsafe extern "C" fn hystcomp_preisach_new(
 /// `p` is NULL or a live handle, not used after this call.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_preisach_free(p: *mut hystcomp_preisach) {
-    let _ = guard(|| {
-        handle::free(p);
-        Ok(())
-    });
+    handle::release(p)
 }
 
 /// Return to the model's initial state, without allocating.
@@ -121,11 +110,7 @@ pub unsafe extern "C" fn hystcomp_preisach_free(p: *mut hystcomp_preisach) {
 /// `p` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_preisach_reset(p: *mut hystcomp_preisach) -> hystcomp_result {
-    guard(|| {
-        let h = by_mut(p, "preisach")?;
-        h.model.init_state(&mut h.state);
-        Ok(())
-    })
+    handle::reset(p)
 }
 
 /// One sample: consume input `u` (saturated to [u_min, u_max]), return the
@@ -135,10 +120,7 @@ pub unsafe extern "C" fn hystcomp_preisach_reset(p: *mut hystcomp_preisach) -> h
 /// `p` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_preisach_step(p: *mut hystcomp_preisach, u: f64) -> f64 {
-    guard_f64(|| {
-        let h = by_mut(p, "preisach")?;
-        Ok(h.model.step(&mut h.state, u))
-    })
+    handle::step(p, u)
 }
 
 /// Run over `len` samples (in place allowed). Never allocates.
@@ -152,11 +134,7 @@ pub unsafe extern "C" fn hystcomp_preisach_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
-    guard(|| {
-        let h = by_mut(p, "preisach")?;
-        let (m, s) = (&h.model, &mut h.state);
-        with_blocks(input, output, len, |i, o| m.step_block(s, i, o))
-    })
+    handle::block(p, input, output, len)
 }
 
 /// Create the numerical inverse of a Preisach model (a copy: `forward` stays
@@ -171,14 +149,7 @@ pub unsafe extern "C" fn hystcomp_preisach_inverse_new(
     forward: *const hystcomp_preisach,
     out: *mut *mut hystcomp_preisach_inverse,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        let f = by_ref(forward, "forward")?;
-        let inverse = f.model.inverse();
-        let mut state = vec![0.0; inverse.state_len()];
-        inverse.init_state(&mut state);
-        handle::publish(out, hystcomp_preisach_inverse { inverse, state })
-    })
+    handle::derive(forward, "forward", out, |model| Ok(model.inverse().into()))
 }
 
 /// Release a handle; NULL is ignored.
@@ -187,10 +158,7 @@ pub unsafe extern "C" fn hystcomp_preisach_inverse_new(
 /// `p` is NULL or a live handle, not used after this call.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_preisach_inverse_free(p: *mut hystcomp_preisach_inverse) {
-    let _ = guard(|| {
-        handle::free(p);
-        Ok(())
-    });
+    handle::release(p)
 }
 
 /// Return to the forward model's initial state, without allocating.
@@ -201,11 +169,7 @@ pub unsafe extern "C" fn hystcomp_preisach_inverse_free(p: *mut hystcomp_preisac
 pub unsafe extern "C" fn hystcomp_preisach_inverse_reset(
     p: *mut hystcomp_preisach_inverse,
 ) -> hystcomp_result {
-    guard(|| {
-        let h = by_mut(p, "inverse")?;
-        h.inverse.init_state(&mut h.state);
-        Ok(())
-    })
+    handle::reset(p)
 }
 
 /// One sample: the input that makes the model's output `v` (saturated at the
@@ -219,10 +183,7 @@ pub unsafe extern "C" fn hystcomp_preisach_inverse_step(
     p: *mut hystcomp_preisach_inverse,
     v: f64,
 ) -> f64 {
-    guard_f64(|| {
-        let h = by_mut(p, "inverse")?;
-        Ok(h.inverse.step(&mut h.state, v))
-    })
+    handle::step(p, v)
 }
 
 /// Run over `len` desired outputs (in place allowed). Never allocates.
@@ -236,9 +197,5 @@ pub unsafe extern "C" fn hystcomp_preisach_inverse_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
-    guard(|| {
-        let h = by_mut(p, "inverse")?;
-        let (m, s) = (&h.inverse, &mut h.state);
-        with_blocks(input, output, len, |i, o| m.step_block(s, i, o))
-    })
+    handle::block(p, input, output, len)
 }

@@ -1,6 +1,6 @@
 //! Checked conversions from C pointers: NULL becomes a named failure, a
 //! zero-length array may be NULL.
-use crate::result::Failure;
+use crate::result::{guard, hystcomp_result, Failure};
 
 /// A shared reference from a C pointer.
 ///
@@ -21,6 +21,18 @@ pub(crate) unsafe fn by_mut<'a, T>(p: *mut T, name: &'static str) -> Result<&'a 
     p.as_mut().ok_or(Failure::null(name))
 }
 
+/// Whether a C array of `len` elements at `p` is there to be used: false for
+/// `len` 0 (then `p` may be anything, NULL included), a named NULL failure for
+/// a NULL `p` with `len` > 0.
+#[inline(always)]
+fn present<T>(p: *const T, len: usize, name: &'static str) -> Result<bool, Failure> {
+    match (len, p.is_null()) {
+        (0, _) => Ok(false),
+        (_, true) => Err(Failure::null(name)),
+        _ => Ok(true),
+    }
+}
+
 /// A slice from a C array; NULL is accepted when `len` is 0.
 ///
 /// # Safety
@@ -31,68 +43,120 @@ pub(crate) unsafe fn slice<'a>(
     len: usize,
     name: &'static str,
 ) -> Result<&'a [f64], Failure> {
-    if len == 0 {
-        Ok(&[])
-    } else if p.is_null() {
-        Err(Failure::null(name))
-    } else {
-        Ok(std::slice::from_raw_parts(p, len))
-    }
+    Ok(match present(p, len, name)? {
+        true => std::slice::from_raw_parts(p, len),
+        false => &[],
+    })
 }
 
-/// Run `f(input, output)` over C arrays of `len` samples. `input == output`
-/// (in place) is allowed: the samples then pass through a stack buffer in
-/// chunks; partly overlapping arrays are refused.
+/// A writable slice from a C array; NULL is accepted when `len` is 0.
 ///
 /// # Safety
-/// Each pointer is NULL or points to `len` valid, aligned `f64`; `output` is
-/// writable and not accessed by anything else meanwhile.
+/// `p` is NULL or points to `len` writable, aligned `f64` that outlive `'a`
+/// and that nothing else accesses meanwhile.
 #[inline(always)]
-pub(crate) unsafe fn with_blocks(
+pub(crate) unsafe fn slice_mut<'a>(
+    p: *mut f64,
+    len: usize,
+    name: &'static str,
+) -> Result<&'a mut [f64], Failure> {
+    Ok(match present(p, len, name)? {
+        true => std::slice::from_raw_parts_mut(p, len),
+        false => &mut [],
+    })
+}
+
+/// The body of every function that fills a caller's `*out` (parameters,
+/// a handle pointer, a kind): behind the panic boundary, check `out`, then
+/// write what `make` returns. On failure `*out` is left unchanged.
+///
+/// # Safety
+/// `out` is NULL or points to a writable `T` that nothing else accesses
+/// meanwhile.
+pub(crate) unsafe fn fill<T>(
+    out: *mut T,
+    name: &'static str,
+    make: impl FnOnce() -> Result<T, Failure>,
+) -> hystcomp_result {
+    guard(|| {
+        let out = by_mut(out, name)?;
+        *out = make()?;
+        Ok(())
+    })
+}
+
+/// The arrays of a block call as C passed them: `len` input samples and room
+/// for `len` outputs.
+pub(crate) struct Blocks {
     input: *const f64,
     output: *mut f64,
     len: usize,
-    mut f: impl FnMut(&[f64], &mut [f64]),
-) -> Result<(), Failure> {
-    if len == 0 {
-        return Ok(());
+}
+
+impl Blocks {
+    /// # Safety
+    /// Each pointer is NULL or points to `len` valid, aligned `f64`; `output`
+    /// is writable and not accessed by anything else until [`Blocks::run`]
+    /// returns.
+    #[inline(always)]
+    pub(crate) unsafe fn new(input: *const f64, output: *mut f64, len: usize) -> Self {
+        Blocks { input, output, len }
     }
-    if input.is_null() {
-        return Err(Failure::null("input"));
-    }
-    if output.is_null() {
-        return Err(Failure::null("output"));
-    }
-    if std::ptr::eq(input, output.cast_const()) {
-        const CHUNK: usize = 256;
-        let mut tmp = [0.0f64; CHUNK];
-        let mut done = 0;
-        while done < len {
-            let m = CHUNK.min(len - done);
-            // SAFETY: the caller passes `len` valid samples; the shared and
-            // mutable views of the same chunk never live at the same time.
-            let src = std::slice::from_raw_parts(input.add(done), m);
-            tmp[..m].copy_from_slice(src);
-            let dst = std::slice::from_raw_parts_mut(output.add(done), m);
-            f(&tmp[..m], dst);
-            done += m;
+
+    /// Run `f(input, output)` over the arrays. `input == output` (in place) is
+    /// allowed: the samples then pass through a stack buffer in chunks; partly
+    /// overlapping arrays are refused; NULL is refused unless `len` is 0.
+    #[inline(always)]
+    pub(crate) fn run(self, mut f: impl FnMut(&[f64], &mut [f64])) -> Result<(), Failure> {
+        let Blocks { input, output, len } = self;
+        if len == 0 {
+            return Ok(());
         }
-        return Ok(());
+        if input.is_null() {
+            return Err(Failure::null("input"));
+        }
+        if output.is_null() {
+            return Err(Failure::null("output"));
+        }
+        if std::ptr::eq(input, output.cast_const()) {
+            const CHUNK: usize = 256;
+            let mut tmp = [0.0f64; CHUNK];
+            let mut done = 0;
+            while done < len {
+                let m = CHUNK.min(len - done);
+                // SAFETY: `new`'s caller passed `len` valid samples; the shared
+                // and mutable views of the same chunk never live at the same
+                // time.
+                let dst = unsafe {
+                    let src = std::slice::from_raw_parts(input.add(done), m);
+                    tmp[..m].copy_from_slice(src);
+                    std::slice::from_raw_parts_mut(output.add(done), m)
+                };
+                f(&tmp[..m], dst);
+                done += m;
+            }
+            return Ok(());
+        }
+        let (a, b) = (input as usize, output as usize);
+        let bytes = len.saturating_mul(std::mem::size_of::<f64>());
+        if a < b.saturating_add(bytes) && b < a.saturating_add(bytes) {
+            return Err(Failure::new(
+                crate::result::hystcomp_result::InvalidParameter,
+                "output",
+                crate::result::Message::Static(
+                    "input and output overlap partly; pass the same pointer for in-place or disjoint arrays",
+                ),
+            ));
+        }
+        // SAFETY: `new`'s caller passed `len` valid samples in each array, and
+        // the arrays are disjoint.
+        let (i, o) = unsafe {
+            (
+                std::slice::from_raw_parts(input, len),
+                std::slice::from_raw_parts_mut(output, len),
+            )
+        };
+        f(i, o);
+        Ok(())
     }
-    let (a, b) = (input as usize, output as usize);
-    let bytes = len.saturating_mul(std::mem::size_of::<f64>());
-    if a < b.saturating_add(bytes) && b < a.saturating_add(bytes) {
-        return Err(Failure::new(
-            crate::result::hystcomp_result::InvalidParameter,
-            "output",
-            crate::result::Message::Static(
-                "input and output overlap partly; pass the same pointer for in-place or disjoint arrays",
-            ),
-        ));
-    }
-    f(
-        std::slice::from_raw_parts(input, len),
-        std::slice::from_raw_parts_mut(output, len),
-    );
-    Ok(())
 }

@@ -1,32 +1,17 @@
 //! The plug-in repetitive controller of Shan & Leang Fig. 1(a) behind an opaque
 //! handle: its delay line of N - m1 + 1 samples is allocated once, at creation.
-use crate::handle;
-use crate::ptr::{by_mut, with_blocks};
-use crate::result::{guard, guard_f64, hystcomp_result, Failure};
-use hystcomp::repetitive::{RcState, RepetitiveControl};
+use crate::handle::{self, handle, Channel};
+use crate::result::hystcomp_result;
+use hystcomp::repetitive::RepetitiveControl;
 
 /// A repetitive controller and its state (one channel). Opaque: create with
 /// hystcomp_rc_new() or hystcomp_rc_load_path()/_buffer(), release with
 /// hystcomp_rc_free(). Not thread-safe: one thread at a time per handle.
 pub struct hystcomp_rc {
-    pub(crate) rc: RepetitiveControl,
-    pub(crate) state: RcState,
+    pub(crate) channel: Channel<RepetitiveControl>,
 }
 
-impl hystcomp_rc {
-    pub(crate) fn build(
-        period: usize,
-        k_rc: f64,
-        a: f64,
-        b: f64,
-        m1: usize,
-        m2: usize,
-    ) -> Result<Self, Failure> {
-        let rc = RepetitiveControl::new(period, k_rc, (a, b), m1, m2)?;
-        let state = rc.state();
-        Ok(hystcomp_rc { rc, state })
-    }
-}
+handle!(hystcomp_rc: RepetitiveControl, "rc");
 
 /// Create a repetitive controller: period N (samples, N >= m1 + m2 + 2),
 /// gain `k_rc >= 0`, `Q(z) = a/(z + b)` (|a| + |b| <= 1, |b| < 1), leads
@@ -45,10 +30,8 @@ pub unsafe extern "C" fn hystcomp_rc_new(
     m2: usize,
     out: *mut *mut hystcomp_rc,
 ) -> hystcomp_result {
-    guard(|| {
-        let out = by_mut(out, "out")?;
-        handle::publish(out, hystcomp_rc::build(period, k_rc, a, b, m1, m2)?)
-    })
+    let rc = RepetitiveControl::new(period, k_rc, (a, b), m1, m2);
+    handle::create(out, || Ok(rc?.into()))
 }
 
 /// Release a handle; NULL is ignored.
@@ -57,10 +40,7 @@ pub unsafe extern "C" fn hystcomp_rc_new(
 /// `rc` is NULL or a live handle, not used after this call.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_rc_free(rc: *mut hystcomp_rc) {
-    let _ = guard(|| {
-        handle::free(rc);
-        Ok(())
-    });
+    handle::release(rc)
 }
 
 /// Return to rest (zero delay line), without allocating.
@@ -69,11 +49,7 @@ pub unsafe extern "C" fn hystcomp_rc_free(rc: *mut hystcomp_rc) {
 /// `rc` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_rc_reset(rc: *mut hystcomp_rc) -> hystcomp_result {
-    guard(|| {
-        let h = by_mut(rc, "rc")?;
-        h.rc.reset(&mut h.state);
-        Ok(())
-    })
+    handle::reset(rc)
 }
 
 /// One sample: consume the tracking error `e`, return the RC output to add
@@ -84,10 +60,7 @@ pub unsafe extern "C" fn hystcomp_rc_reset(rc: *mut hystcomp_rc) -> hystcomp_res
 /// `rc` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_rc_step(rc: *mut hystcomp_rc, e: f64) -> f64 {
-    guard_f64(|| {
-        let h = by_mut(rc, "rc")?;
-        Ok(h.rc.step(&mut h.state, e))
-    })
+    handle::step(rc, e)
 }
 
 /// Run over `len` errors (in place allowed). Never allocates.
@@ -101,9 +74,5 @@ pub unsafe extern "C" fn hystcomp_rc_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
-    guard(|| {
-        let h = by_mut(rc, "rc")?;
-        let (r, s) = (&h.rc, &mut h.state);
-        with_blocks(input, output, len, |i, o| r.step_block(s, i, o))
-    })
+    handle::block(rc, input, output, len)
 }

@@ -156,43 +156,35 @@ fn record(f: &Failure) {
     });
 }
 
+/// The panic boundary: runs `f`, records a failure or a caught panic in the
+/// last error, and turns it into the value `failed` gives for its code.
+#[inline(always)]
+fn boundary<T>(
+    f: impl FnOnce() -> Result<T, Failure>,
+    failed: impl FnOnce(hystcomp_result) -> T,
+) -> T {
+    let failure = match catch_unwind(AssertUnwindSafe(f)) {
+        Ok(Ok(v)) => return v,
+        Ok(Err(failure)) => failure,
+        Err(_) => Failure::new(
+            hystcomp_result::Panic,
+            "",
+            Message::Static("internal error: a panic was caught at the C boundary"),
+        ),
+    };
+    record(&failure);
+    failed(failure.code)
+}
+
 /// Runs an entry point behind the panic boundary and records a failure.
 pub(crate) fn guard(f: impl FnOnce() -> Outcome) -> hystcomp_result {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(())) => hystcomp_result::Ok,
-        Ok(Err(failure)) => {
-            record(&failure);
-            failure.code
-        }
-        Err(_) => {
-            record(&Failure::new(
-                hystcomp_result::Panic,
-                "",
-                Message::Static("internal error: a panic was caught at the C boundary"),
-            ));
-            hystcomp_result::Panic
-        }
-    }
+    boundary(|| f().map(|()| hystcomp_result::Ok), |code| code)
 }
 
 /// Runs a step function behind the panic boundary: NaN on failure or panic.
 #[inline(always)]
 pub(crate) fn guard_f64(f: impl FnOnce() -> Result<f64, Failure>) -> f64 {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(y)) => y,
-        Ok(Err(failure)) => {
-            record(&failure);
-            f64::NAN
-        }
-        Err(_) => {
-            record(&Failure::new(
-                hystcomp_result::Panic,
-                "",
-                Message::Static("internal error: a panic was caught at the C boundary"),
-            ));
-            f64::NAN
-        }
-    }
+    boundary(f, |_| f64::NAN)
 }
 
 /// The name of a result code as a static NUL-terminated string, e.g.
@@ -214,6 +206,16 @@ pub extern "C" fn hystcomp_result_name(result: hystcomp_result) -> *const c_char
     s.as_ptr().cast()
 }
 
+/// A string of the last error of this thread ("" while the slot is gone or
+/// busy, which only happens during thread teardown).
+fn last_error(field: fn(&LastError) -> &[u8]) -> *const c_char {
+    LAST.try_with(|last| match last.try_borrow() {
+        Ok(l) => field(&l).as_ptr().cast(),
+        Err(_) => c"".as_ptr(),
+    })
+    .unwrap_or(c"".as_ptr())
+}
+
 /// The parameter named by the last failed call on this thread (for example
 /// "thresholds", "weights", "g0", "params"), as a NUL-terminated string; empty
 /// if no call failed yet. Successful calls leave it unchanged. The string is
@@ -221,11 +223,7 @@ pub extern "C" fn hystcomp_result_name(result: hystcomp_result) -> *const c_char
 /// until the next failing call on the same thread.
 #[no_mangle]
 pub extern "C" fn hystcomp_last_error_parameter() -> *const c_char {
-    LAST.try_with(|last| match last.try_borrow() {
-        Ok(l) => l.param.as_ptr().cast(),
-        Err(_) => c"".as_ptr(),
-    })
-    .unwrap_or(c"".as_ptr())
+    last_error(|l| &l.param)
 }
 
 /// The message of the last failed call on this thread (what was wrong and what
@@ -234,11 +232,7 @@ pub extern "C" fn hystcomp_last_error_parameter() -> *const c_char {
 /// no call failed yet. Messages longer than 511 bytes are cut.
 #[no_mangle]
 pub extern "C" fn hystcomp_last_error_message() -> *const c_char {
-    LAST.try_with(|last| match last.try_borrow() {
-        Ok(l) => l.message.as_ptr().cast(),
-        Err(_) => c"".as_ptr(),
-    })
-    .unwrap_or(c"".as_ptr())
+    last_error(|l| &l.message)
 }
 
 /// The library version ("0.1.0"), a static NUL-terminated string.

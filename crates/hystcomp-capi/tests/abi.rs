@@ -1,61 +1,29 @@
 //! The C ABI called as C calls it: through raw pointers, checking result codes,
 //! last-error parameters and agreement with the core.
+mod common;
+
+use common::{input, last_message, last_param, pi_init, pi_params, pi_state};
 use hystcomp::{Operator, PrandtlIshlinskii};
+use hystcomp_capi::hystcomp_result as R;
 use hystcomp_capi::*;
 use std::ffi::CStr;
 use std::mem::MaybeUninit;
 use std::ptr;
-
-fn last_param() -> String {
-    unsafe { CStr::from_ptr(hystcomp_last_error_parameter()) }
-        .to_str()
-        .unwrap()
-        .to_owned()
-}
-
-fn last_message() -> String {
-    unsafe { CStr::from_ptr(hystcomp_last_error_message()) }
-        .to_str()
-        .unwrap()
-        .to_owned()
-}
 
 fn seed_pi() -> PrandtlIshlinskii {
     hystcomp::papers::SHAN_LEANG_PI.build().unwrap()
 }
 
 fn c_params(op: &PrandtlIshlinskii) -> hystcomp_pi_params {
-    let mut p = MaybeUninit::<hystcomp_pi_params>::uninit();
-    let r = unsafe {
-        hystcomp_pi_init(
-            p.as_mut_ptr(),
-            op.thresholds().as_ptr(),
-            op.weights().as_ptr(),
-            ptr::null(),
-            op.thresholds().len(),
-            op.k(),
-            op.g0(),
-            op.g1(),
-            op.offset(),
-        )
-    };
-    assert_eq!(r, hystcomp_result::Ok);
-    unsafe { p.assume_init() }
-}
-
-fn input(n: usize) -> Vec<f64> {
-    (0..n)
-        .map(|i| {
-            let t = i as f64 / n as f64;
-            2.0 * (1.0 - t) * (40.0 * t).sin()
-        })
-        .collect()
+    let scalars = [op.k(), op.g0(), op.g1(), op.offset()];
+    let n = op.thresholds().len();
+    let (r, p) = pi_init(Some(op.thresholds()), op.weights(), n, scalars);
+    assert_eq!(r, R::Ok);
+    p
 }
 
 fn core_run(op: &PrandtlIshlinskii, u: &[f64]) -> Vec<f64> {
-    let mut s = vec![0.0; op.state_len()];
-    op.init_state(&mut s);
-    u.iter().map(|&x| op.step(&mut s, x)).collect()
+    common::core_run(op, u).0
 }
 
 #[test]
@@ -67,10 +35,7 @@ fn pi_step_and_block_match_the_core() {
         let u = input(3000);
         let want = core_run(&op, &u);
         let mut s = MaybeUninit::<hystcomp_pi_state>::uninit();
-        assert_eq!(
-            unsafe { hystcomp_pi_state_init(&p, s.as_mut_ptr()) },
-            hystcomp_result::Ok
-        );
+        assert_eq!(unsafe { hystcomp_pi_state_init(&p, s.as_mut_ptr()) }, R::Ok);
         let mut s = unsafe { s.assume_init() };
         let stepped: Vec<f64> = u
             .iter()
@@ -79,14 +44,14 @@ fn pi_step_and_block_match_the_core() {
         let mut blocked = vec![0.0; u.len()];
         unsafe { hystcomp_pi_state_init(&p, &mut s) };
         let r = unsafe { hystcomp_pi_block(&p, &mut s, u.as_ptr(), blocked.as_mut_ptr(), u.len()) };
-        assert_eq!(r, hystcomp_result::Ok);
+        assert_eq!(r, R::Ok);
         // In place, through the chunked path (3000 > one chunk).
         let mut inplace = u.clone();
         unsafe { hystcomp_pi_state_init(&p, &mut s) };
         let r = unsafe {
             hystcomp_pi_block(&p, &mut s, inplace.as_ptr(), inplace.as_mut_ptr(), u.len())
         };
-        assert_eq!(r, hystcomp_result::Ok);
+        assert_eq!(r, R::Ok);
         for i in 0..u.len() {
             let tol = 1e-12 * (1.0 + want[i].abs());
             assert!((stepped[i] - want[i]).abs() <= tol, "n={n} step {i}");
@@ -101,10 +66,7 @@ fn pi_inverse_matches_the_core_and_inverts() {
     let op = seed_pi();
     let p = c_params(&op);
     let mut inv = MaybeUninit::<hystcomp_pi_params>::uninit();
-    assert_eq!(
-        unsafe { hystcomp_pi_inverse(&p, inv.as_mut_ptr()) },
-        hystcomp_result::Ok
-    );
+    assert_eq!(unsafe { hystcomp_pi_inverse(&p, inv.as_mut_ptr()) }, R::Ok);
     let inv = unsafe { inv.assume_init() };
     let core_inv = op.inverse().unwrap();
     assert_eq!(inv.n, core_inv.thresholds().len());
@@ -121,16 +83,13 @@ fn pi_inverse_matches_the_core_and_inverts() {
     );
     // In place: forward and inverse the same struct.
     let mut same = p;
-    assert_eq!(
-        unsafe { hystcomp_pi_inverse(&same, &mut same) },
-        hystcomp_result::Ok
-    );
+    assert_eq!(unsafe { hystcomp_pi_inverse(&same, &mut same) }, R::Ok);
     assert_eq!(same, inv);
     // inverse(forward(u)) = u.
     let u = input(2000);
     let mut v = vec![0.0; u.len()];
     let mut back = vec![0.0; u.len()];
-    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let mut s = pi_state();
     unsafe {
         hystcomp_pi_state_init(&p, &mut s);
         hystcomp_pi_block(&p, &mut s, u.as_ptr(), v.as_mut_ptr(), u.len());
@@ -144,117 +103,34 @@ fn pi_inverse_matches_the_core_and_inverts() {
 
 #[test]
 fn errors_name_the_parameter() {
-    let mut p = MaybeUninit::<hystcomp_pi_params>::uninit();
-    let thr = [0.1, 0.1];
-    let w = [1.0, 1.0];
-    let r = unsafe {
-        hystcomp_pi_init(
-            p.as_mut_ptr(),
-            thr.as_ptr(),
-            w.as_ptr(),
-            ptr::null(),
-            2,
-            1.0,
-            1.0,
-            0.0,
-            0.0,
-        )
-    };
-    assert_eq!(r, hystcomp_result::InvalidParameter);
-    assert_eq!(last_param(), "thresholds");
+    let ok = [1.0, 1.0, 0.0, 0.0];
+    let (w, up) = ([1.0, 1.0], Some(&[0.1, 0.2][..]));
+    // thresholds (None: NULL), n, [k, g0, g1, offset], the code and parameter.
+    type Case<'a> = (Option<&'a [f64]>, usize, [f64; 4], R, &'a str);
+    let cases: &[Case] = &[
+        (Some(&[0.1, 0.1]), 2, ok, R::InvalidParameter, "thresholds"),
+        (Some(&[0.1, 0.1]), 33, ok, R::TooLarge, "n"),
+        (None, 2, ok, R::NullPointer, "thresholds"),
+        (up, 2, [1.0, 0.0, 0.0, 0.0], R::InvalidParameter, "g0"),
+        (up, 2, [f64::NAN, 1.0, 0.0, 0.0], R::InvalidParameter, "k"),
+    ];
+    for &(thr, n, scalars, code, param) in cases {
+        let (r, p) = pi_init(thr, &w, n, scalars);
+        assert_eq!((r, last_param().as_str()), (code, param), "{thr:?} {n}");
+        assert_eq!(p, pi_params(), "untouched on failure");
+    }
+    pi_init(Some(&[0.1, 0.1]), &w, 2, ok);
     assert!(
         last_message().contains("strictly increasing"),
         "{}",
         last_message()
     );
 
-    let r = unsafe {
-        hystcomp_pi_init(
-            p.as_mut_ptr(),
-            thr.as_ptr(),
-            w.as_ptr(),
-            ptr::null(),
-            33,
-            1.0,
-            1.0,
-            0.0,
-            0.0,
-        )
-    };
-    assert_eq!(r, hystcomp_result::TooLarge);
-    assert_eq!(last_param(), "n");
-
-    let r = unsafe {
-        hystcomp_pi_init(
-            p.as_mut_ptr(),
-            ptr::null(),
-            w.as_ptr(),
-            ptr::null(),
-            2,
-            1.0,
-            1.0,
-            0.0,
-            0.0,
-        )
-    };
-    assert_eq!(r, hystcomp_result::NullPointer);
-    assert_eq!(last_param(), "thresholds");
-
-    let thr = [0.1, 0.2];
-    let r = unsafe {
-        hystcomp_pi_init(
-            p.as_mut_ptr(),
-            thr.as_ptr(),
-            w.as_ptr(),
-            ptr::null(),
-            2,
-            1.0,
-            0.0,
-            0.0,
-            0.0,
-        )
-    };
-    assert_eq!(r, hystcomp_result::InvalidParameter);
-    assert_eq!(last_param(), "g0");
-
-    let r = unsafe {
-        hystcomp_pi_init(
-            p.as_mut_ptr(),
-            thr.as_ptr(),
-            w.as_ptr(),
-            ptr::null(),
-            2,
-            f64::NAN,
-            1.0,
-            0.0,
-            0.0,
-        )
-    };
-    assert_eq!(r, hystcomp_result::InvalidParameter);
-    assert_eq!(last_param(), "k");
-
     // No inverse: a falling loading curve.
-    let w = [-2.0, 0.5];
-    let r = unsafe {
-        hystcomp_pi_init(
-            p.as_mut_ptr(),
-            thr.as_ptr(),
-            w.as_ptr(),
-            ptr::null(),
-            2,
-            1.0,
-            1.0,
-            0.0,
-            0.0,
-        )
-    };
-    assert_eq!(r, hystcomp_result::Ok);
-    let p = unsafe { p.assume_init() };
+    let (r, p) = pi_init(up, &[-2.0, 0.5], 2, ok);
+    assert_eq!(r, R::Ok);
     let mut inv = p;
-    assert_eq!(
-        unsafe { hystcomp_pi_inverse(&p, &mut inv) },
-        hystcomp_result::NoInverse
-    );
+    assert_eq!(unsafe { hystcomp_pi_inverse(&p, &mut inv) }, R::NoInverse);
     assert_eq!(last_param(), "slopes");
     assert_eq!(inv, p, "output untouched on failure");
 
@@ -263,17 +139,17 @@ fn errors_name_the_parameter() {
     assert_eq!(last_param(), "params");
 
     // Bad state.
-    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let mut s = pi_state();
     let vals = [0.0, f64::INFINITY];
     assert_eq!(
         unsafe { hystcomp_pi_state_set(&p, &mut s, vals.as_ptr(), 2) },
-        hystcomp_result::BadState
+        R::BadState
     );
     assert_eq!(
         unsafe { hystcomp_pi_state_set(&p, &mut s, vals.as_ptr(), 1) },
-        hystcomp_result::BadState
+        R::BadState
     );
-    let name = unsafe { CStr::from_ptr(hystcomp_result_name(hystcomp_result::BadState)) };
+    let name = unsafe { CStr::from_ptr(hystcomp_result_name(R::BadState)) };
     assert_eq!(name.to_str().unwrap(), "HYSTCOMP_RESULT_BAD_STATE");
 }
 
@@ -281,22 +157,19 @@ fn errors_name_the_parameter() {
 fn edited_params_cannot_overflow() {
     let mut p = c_params(&seed_pi());
     p.n = 1000; // a caller scribbling over the struct
-    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let mut s = pi_state();
     let y = unsafe { hystcomp_pi_step(&p, &mut s, 0.5) };
     assert!(y.is_finite());
-    assert_eq!(
-        unsafe { hystcomp_pi_validate(&p) },
-        hystcomp_result::TooLarge
-    );
+    assert_eq!(unsafe { hystcomp_pi_validate(&p) }, R::TooLarge);
 }
 
 #[test]
 fn partly_overlapping_block_is_refused() {
     let p = c_params(&seed_pi());
-    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let mut s = pi_state();
     let mut buf = vec![0.0; 100];
     let r = unsafe { hystcomp_pi_block(&p, &mut s, buf.as_ptr(), buf.as_mut_ptr().add(1), 50) };
-    assert_eq!(r, hystcomp_result::InvalidParameter);
+    assert_eq!(r, R::InvalidParameter);
     assert_eq!(last_param(), "output");
 }
 
@@ -305,7 +178,7 @@ fn play_matches_the_core() {
     let mut p = MaybeUninit::uninit();
     assert_eq!(
         unsafe { hystcomp_play_init(p.as_mut_ptr(), 0.5, 0.25) },
-        hystcomp_result::Ok
+        R::Ok
     );
     let p = unsafe { p.assume_init() };
     let op = hystcomp::Play::new(0.5, 0.25).unwrap();
@@ -329,7 +202,7 @@ fn play_matches_the_core() {
     assert_eq!(out, want);
     assert_eq!(
         unsafe { hystcomp_play_init(&mut cs as *mut _ as *mut hystcomp_play_params, -1.0, 0.0) },
-        hystcomp_result::InvalidParameter
+        R::InvalidParameter
     );
     assert_eq!(last_param(), "r");
 }
@@ -342,11 +215,11 @@ fn inverse_play_is_the_pi_with_negated_weights() {
     let r = unsafe {
         hystcomp_inverse_play_init(p.as_mut_ptr(), thr.as_ptr(), w.as_ptr(), 3, 1.2, 0.8, 0.1)
     };
-    assert_eq!(r, hystcomp_result::Ok);
+    assert_eq!(r, R::Ok);
     let p: hystcomp_pi_params = unsafe { p.assume_init() };
     let core = hystcomp::InversePlay::new(thr.to_vec(), w.to_vec(), 1.2, 0.8, 0.1).unwrap();
     let u = input(400);
-    let mut s = hystcomp_pi_state { p: [0.0; 32] };
+    let mut s = pi_state();
     let mut cs = vec![0.0; 3];
     for &x in &u {
         let a = unsafe { hystcomp_pi_step(&p, &mut s, x) };
@@ -356,16 +229,7 @@ fn inverse_play_is_the_pi_with_negated_weights() {
 }
 
 fn load_pi(text: &str) -> (hystcomp_result, hystcomp_pi_params) {
-    let mut p = hystcomp_pi_params {
-        n: 0,
-        k: 0.0,
-        g0: 0.0,
-        g1: 0.0,
-        offset: 0.0,
-        thresholds: [0.0; 32],
-        weights: [0.0; 32],
-        initial: [0.0; 32],
-    };
+    let mut p = pi_params();
     let r = unsafe { hystcomp_pi_load_buffer(text.as_ptr(), text.len(), &mut p) };
     (r, p)
 }
@@ -379,7 +243,7 @@ fn loader_reads_python_model_files() {
             "k": 1.5, "g0": 0.8, "g1": 0.03, "offset": 0.1}
 }"#;
     let (r, p) = load_pi(text);
-    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!(r, R::Ok, "{}", last_message());
     assert_eq!(p.n, 3);
     assert_eq!(&p.thresholds[..3], &[0.1, 0.2, 0.4]);
     assert_eq!(&p.weights[..3], &[0.5, 0.25, 0.125]);
@@ -388,143 +252,79 @@ fn loader_reads_python_model_files() {
     let (r, p) = load_pi(
         r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0,1],"weights":[1,2]}}"#,
     );
-    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!(r, R::Ok, "{}", last_message());
     assert_eq!((p.k, p.g0, p.g1, p.offset), (1.0, 1.0, 0.0, 0.0));
     // InversePlay loads as its P-I equivalent.
     let (r, p) = load_pi(
         r#"{"schema":1,"kind":"InversePlay","params":{"thresholds":[0.1],"weights":[0.5],"k":2.0}}"#,
     );
-    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!(r, R::Ok, "{}", last_message());
     assert_eq!((p.weights[0], p.k), (-0.5, 2.0));
     // Exact decimal round trip of 17-digit numbers.
     let x = 0.1f64 + 0.2;
     let (r, p) = load_pi(&format!(
         r#"{{"schema":1,"kind":"PrandtlIshlinskii","params":{{"thresholds":[{x:?}],"weights":[1e-300]}}}}"#
     ));
-    assert_eq!(r, hystcomp_result::Ok, "{}", last_message());
+    assert_eq!(r, R::Ok, "{}", last_message());
     assert_eq!((p.thresholds[0], p.weights[0]), (x, 1e-300));
 
     let mut k = hystcomp_model_kind::Other;
     assert_eq!(
         unsafe { hystcomp_model_kind_buffer(text.as_ptr(), text.len(), &mut k) },
-        hystcomp_result::Ok
+        R::Ok
     );
     assert_eq!(k, hystcomp_model_kind::PrandtlIshlinskii);
     let other = r#"{"schema":1,"kind":"Cascade","params":{}}"#;
     assert_eq!(
         unsafe { hystcomp_model_kind_buffer(other.as_ptr(), other.len(), &mut k) },
-        hystcomp_result::Ok
+        R::Ok
     );
     assert_eq!(k, hystcomp_model_kind::Other);
 }
 
+/// A P-I model file, for the loader tables: `$H` stands for the envelope up
+/// to the params, `$ONE` for the params of one play.
+fn pi_text(template: &str) -> String {
+    const H: &str = r#"{"schema":1,"kind":"PrandtlIshlinskii","params":"#;
+    const ONE: &str = r#""thresholds":[0.1],"weights":[1]"#;
+    template.replace("$H", H).replace("$ONE", ONE)
+}
+
 #[test]
 fn loader_is_strict() {
-    let cases: &[(&str, hystcomp_result, &str)] = &[
-        ("not json", hystcomp_result::ParseError, "json"),
-        ("", hystcomp_result::ParseError, "json"),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"k":1,"k":2}}"#,
-            hystcomp_result::ParseError,
-            "json",
-        ),
-        (
-            r#"{"schema":1,"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "json",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"extra":0}}"#,
-            hystcomp_result::ParseError,
-            "params",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]},"x":0}"#,
-            hystcomp_result::ParseError,
-            "model",
-        ),
-        (
-            r#"{"schema":2,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "schema",
-        ),
-        (
-            r#"{"schema":1.0,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "schema",
-        ),
-        (
-            r#"{"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "schema",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "params",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[NaN],"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "json",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[1e400],"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "json",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":["0.1"],"weights":[1]}}"#,
-            hystcomp_result::ParseError,
-            "thresholds",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"k":true}}"#,
-            hystcomp_result::ParseError,
-            "k",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[],"weights":[]}}"#,
-            hystcomp_result::InvalidParameter,
-            "thresholds",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.2,0.1],"weights":[1,1]}}"#,
-            hystcomp_result::InvalidParameter,
-            "thresholds",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1,2]}}"#,
-            hystcomp_result::InvalidParameter,
-            "weights",
-        ),
-        (
-            r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"g0":0}}"#,
-            hystcomp_result::InvalidParameter,
-            "g0",
-        ),
-        (
-            r#"{"schema":1,"kind":"Play","params":{"r":0.1}}"#,
-            hystcomp_result::WrongKind,
-            "kind",
-        ),
-        (
-            r#"{"schema":1,"kind":"Nope","params":{}}"#,
-            hystcomp_result::WrongKind,
-            "kind",
-        ),
-        (r#"[1,2]"#, hystcomp_result::ParseError, "model"),
+    #[rustfmt::skip]
+    let cases: &[(R, &str, &str)] = &[
+        (R::ParseError, "json", "not json"),
+        (R::ParseError, "json", ""),
+        (R::ParseError, "json", r#"$H{$ONE,"k":1,"k":2}}"#),
+        (R::ParseError, "json", r#"{"schema":1,"schema":1,"kind":"PrandtlIshlinskii","params":{$ONE}}"#),
+        (R::ParseError, "params", r#"$H{$ONE,"extra":0}}"#),
+        (R::ParseError, "model", r#"$H{$ONE},"x":0}"#),
+        (R::ParseError, "schema", r#"{"schema":2,"kind":"PrandtlIshlinskii","params":{$ONE}}"#),
+        (R::ParseError, "schema", r#"{"schema":1.0,"kind":"PrandtlIshlinskii","params":{$ONE}}"#),
+        (R::ParseError, "schema", r#"{"kind":"PrandtlIshlinskii","params":{$ONE}}"#),
+        (R::ParseError, "params", r#"$H{"weights":[1]}}"#),
+        (R::ParseError, "json", r#"$H{"thresholds":[NaN],"weights":[1]}}"#),
+        (R::ParseError, "json", r#"$H{"thresholds":[1e400],"weights":[1]}}"#),
+        (R::ParseError, "thresholds", r#"$H{"thresholds":["0.1"],"weights":[1]}}"#),
+        (R::ParseError, "k", r#"$H{$ONE,"k":true}}"#),
+        (R::InvalidParameter, "thresholds", r#"$H{"thresholds":[],"weights":[]}}"#),
+        (R::InvalidParameter, "thresholds", r#"$H{"thresholds":[0.2,0.1],"weights":[1,1]}}"#),
+        (R::InvalidParameter, "weights", r#"$H{"thresholds":[0.1],"weights":[1,2]}}"#),
+        (R::InvalidParameter, "g0", r#"$H{$ONE,"g0":0}}"#),
+        (R::WrongKind, "kind", r#"{"schema":1,"kind":"Play","params":{"r":0.1}}"#),
+        (R::WrongKind, "kind", r#"{"schema":1,"kind":"Nope","params":{}}"#),
+        (R::ParseError, "model", r#"[1,2]"#),
     ];
-    for &(text, code, param) in cases {
-        let (r, p) = load_pi(text);
+    for &(code, param, template) in cases {
+        let text = pi_text(template);
+        let (r, p) = load_pi(&text);
         assert_eq!(r, code, "{text}: {}", last_message());
         assert_eq!(last_param(), param, "{text}: {}", last_message());
         assert_eq!(p.n, 0, "untouched on failure");
     }
     // Duplicates are reported with their name and position.
-    load_pi(
-        r#"{"schema":1,"kind":"PrandtlIshlinskii","params":{"thresholds":[0.1],"weights":[1],"k":1,"k":2}}"#,
-    );
+    load_pi(&pi_text(r#"$H{$ONE,"k":1,"k":2}}"#));
     assert!(
         last_message().contains("duplicated key \"k\""),
         "{}",
@@ -537,16 +337,16 @@ fn loader_is_strict() {
         r#"{{"schema":1,"kind":"PrandtlIshlinskii","params":{{"thresholds":[{0}],"weights":[{0}]}}}}"#,
         thr.join(",")
     );
-    assert_eq!(load_pi(&text).0, hystcomp_result::TooLarge);
+    assert_eq!(load_pi(&text).0, R::TooLarge);
     // Deep nesting.
     let deep = format!("{}{}", "[".repeat(100_000), "]".repeat(100_000));
-    assert_eq!(load_pi(&deep).0, hystcomp_result::ParseError);
+    assert_eq!(load_pi(&deep).0, R::ParseError);
     // Oversized buffers are refused before reading.
     let mut p = load_pi("").1;
     let r = unsafe { hystcomp_pi_load_buffer(ptr::null(), HYSTCOMP_MAX_MODEL_BYTES + 1, &mut p) };
-    assert_eq!(r, hystcomp_result::TooLarge);
+    assert_eq!(r, R::TooLarge);
     let r = unsafe { hystcomp_pi_load_buffer(ptr::null(), 3, &mut p) };
-    assert_eq!(r, hystcomp_result::NullPointer);
+    assert_eq!(r, R::NullPointer);
 }
 
 #[test]
@@ -566,7 +366,7 @@ fn loader_reads_files() {
     };
     assert_eq!(
         unsafe { hystcomp_play_load_path(c.as_ptr(), &mut p) },
-        hystcomp_result::Ok,
+        R::Ok,
         "{}",
         last_message()
     );
@@ -574,13 +374,13 @@ fn loader_reads_files() {
     let mut k = hystcomp_model_kind::Other;
     assert_eq!(
         unsafe { hystcomp_model_kind_path(c.as_ptr(), &mut k) },
-        hystcomp_result::Ok
+        R::Ok
     );
     assert_eq!(k, hystcomp_model_kind::Play);
     let missing = std::ffi::CString::new(dir.join("missing.json").to_str().unwrap()).unwrap();
     assert_eq!(
         unsafe { hystcomp_play_load_path(missing.as_ptr(), &mut p) },
-        hystcomp_result::IoError
+        R::IoError
     );
     assert!(
         last_message().contains("missing.json"),
@@ -604,7 +404,7 @@ fn loaders_of_controllers_and_preisach() {
     };
     assert_eq!(
         unsafe { hystcomp_pid_load_buffer(text.as_ptr(), text.len(), &mut p) },
-        hystcomp_result::Ok,
+        R::Ok,
         "{}",
         last_message()
     );
@@ -612,7 +412,7 @@ fn loaders_of_controllers_and_preisach() {
     let bad = r#"{"schema":1,"kind":"PID","params":{"kp":1.0,"ki":0.5,"kd":0.1,"dt":0.0}}"#;
     assert_eq!(
         unsafe { hystcomp_pid_load_buffer(bad.as_ptr(), bad.len(), &mut p) },
-        hystcomp_result::InvalidParameter
+        R::InvalidParameter
     );
     assert_eq!(last_param(), "dt");
     // A transfer function and a repetitive controller.
@@ -621,7 +421,7 @@ fn loaders_of_controllers_and_preisach() {
     let mut h = ptr::null_mut();
     assert_eq!(
         unsafe { hystcomp_tf_load_buffer(tf.as_ptr(), tf.len(), &mut h) },
-        hystcomp_result::Ok
+        R::Ok
     );
     assert_eq!(unsafe { hystcomp_tf_order(h) }, 1);
     let ys: Vec<f64> = [1.0, 0.0, 0.0]
@@ -634,13 +434,13 @@ fn loaders_of_controllers_and_preisach() {
     let mut r = ptr::null_mut();
     assert_eq!(
         unsafe { hystcomp_rc_load_buffer(rc.as_ptr(), rc.len(), &mut r) },
-        hystcomp_result::Ok
+        R::Ok
     );
     unsafe { hystcomp_rc_free(r) };
     let rc_bad = r#"{"schema":1,"kind":"RepetitiveControl","params":{"period":3,"k_rc":0.5,"q":[0.5,0.0],"m1":1,"m2":1}}"#;
     assert_eq!(
         unsafe { hystcomp_rc_load_buffer(rc_bad.as_ptr(), rc_bad.len(), &mut r) },
-        hystcomp_result::InvalidParameter
+        R::InvalidParameter
     );
     assert_eq!(last_param(), "period");
     // Preisach: a 2 x 2 grid, named and recorded initial states, strictness.
@@ -648,7 +448,7 @@ fn loaders_of_controllers_and_preisach() {
     let mut m = ptr::null_mut();
     assert_eq!(
         unsafe { hystcomp_preisach_load_buffer(pre.as_ptr(), pre.len(), &mut m) },
-        hystcomp_result::Ok,
+        R::Ok,
         "{}",
         last_message()
     );
@@ -671,18 +471,13 @@ fn loaders_of_controllers_and_preisach() {
         ),
     ] {
         let r = unsafe { hystcomp_preisach_load_buffer(text.as_ptr(), text.len(), &mut m) };
-        assert_eq!(
-            r,
-            hystcomp_result::InvalidParameter,
-            "{text}: {}",
-            last_message()
-        );
+        assert_eq!(r, R::InvalidParameter, "{text}: {}", last_message());
         assert_eq!(last_param(), param);
     }
     let inv = r#"{"schema":1,"kind":"PreisachInverse","params":{"forward":{"schema":1,"kind":"Play","params":{"r":1.0}}}}"#;
     assert_eq!(
         unsafe { hystcomp_preisach_load_buffer(inv.as_ptr(), inv.len(), &mut m) },
-        hystcomp_result::ParseError
+        R::ParseError
     );
     assert_eq!(last_param(), "forward");
 }

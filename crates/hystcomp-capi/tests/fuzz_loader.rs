@@ -3,114 +3,178 @@
 //! same files), every prefix of every valid file, and proptest over mutated and
 //! random bytes (bounded cases). Every call returns a result code, never
 //! `HYSTCOMP_RESULT_PANIC` (a panic caught at the boundary) and never crashes;
-//! valid files load with the loader of their kind, hostile ones with none.
-use std::fs;
+//! valid files load with the loader of their kind (and, for operators, with
+//! the generic operator loader), hostile ones with none. Which kinds there
+//! are, and which are operators, is the core's to say (`Kind::ALL`, its
+//! reader): nothing here numbers or lists kinds.
+mod common;
+
 use std::mem::MaybeUninit;
-use std::path::PathBuf;
 use std::ptr;
 
+use common::corpus;
+use hystcomp::model_file::Kind;
+use hystcomp_capi::hystcomp_result as R;
 use hystcomp_capi::*;
 use proptest::prelude::*;
 
-fn corpus() -> Vec<(String, Vec<u8>)> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../tests/corpus/model_files");
-    let mut files: Vec<_> = fs::read_dir(&dir)
-        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|x| x == "json"))
-        .map(|p| {
-            let name = p.file_name().unwrap().to_string_lossy().into_owned();
-            (name, fs::read(&p).unwrap())
-        })
-        .collect();
-    files.sort();
-    assert!(files.len() > 90, "corpus incomplete: {} files", files.len());
-    files
+/// A loader of the C ABI over a buffer (any handle it makes is freed).
+type Loader = Box<dyn Fn(&[u8]) -> R>;
+
+/// Fill a caller-allocated struct from a buffer.
+fn fixed<T>(load: unsafe extern "C" fn(*const u8, usize, *mut T) -> R) -> impl Fn(&[u8]) -> R {
+    move |b| unsafe { load(b.as_ptr(), b.len(), MaybeUninit::<T>::uninit().as_mut_ptr()) }
 }
 
-/// What each loader says about `bytes`, in the order
-/// [kind, play, pi, preisach, pid, tf, rc]; handles are freed.
-fn outcomes(bytes: &[u8]) -> ([hystcomp_result; 7], hystcomp_model_kind) {
-    let (b, n) = (bytes.as_ptr(), bytes.len());
-    let mut kind = hystcomp_model_kind::Other;
-    let mut out = [hystcomp_result::Ok; 7];
-    unsafe {
-        out[0] = hystcomp_model_kind_buffer(b, n, &mut kind);
-        let mut play = MaybeUninit::<hystcomp_play_params>::uninit();
-        out[1] = hystcomp_play_load_buffer(b, n, play.as_mut_ptr());
-        let mut pi = MaybeUninit::<hystcomp_pi_params>::uninit();
-        out[2] = hystcomp_pi_load_buffer(b, n, pi.as_mut_ptr());
-        let mut pre: *mut hystcomp_preisach = ptr::null_mut();
-        out[3] = hystcomp_preisach_load_buffer(b, n, &mut pre);
-        hystcomp_preisach_free(pre);
-        let mut pid = MaybeUninit::<hystcomp_pid_params>::uninit();
-        out[4] = hystcomp_pid_load_buffer(b, n, pid.as_mut_ptr());
-        let mut tf: *mut hystcomp_tf = ptr::null_mut();
-        out[5] = hystcomp_tf_load_buffer(b, n, &mut tf);
-        hystcomp_tf_free(tf);
-        let mut rc: *mut hystcomp_rc = ptr::null_mut();
-        out[6] = hystcomp_rc_load_buffer(b, n, &mut rc);
-        hystcomp_rc_free(rc);
-        // A failed load leaves no handle behind.
-        if out[3] != hystcomp_result::Ok {
-            assert!(pre.is_null());
-        }
+/// Make a handle from a buffer and free it; a failed load leaves no handle.
+fn handle<H>(
+    load: unsafe extern "C" fn(*const u8, usize, *mut *mut H) -> R,
+    free: unsafe extern "C" fn(*mut H),
+) -> impl Fn(&[u8]) -> R {
+    move |b| unsafe {
+        let mut h = ptr::null_mut();
+        let r = load(b.as_ptr(), b.len(), &mut h);
+        assert_eq!(r == R::Ok, !h.is_null(), "{r:?}");
+        free(h);
+        r
     }
-    assert!(
-        !out.contains(&hystcomp_result::Panic),
-        "a panic was caught at the C boundary: {out:?}"
-    );
-    (out, kind)
 }
 
-/// The loader (index into `outcomes`) that must accept a valid file.
-fn loader_of(name: &str) -> Option<usize> {
-    let body = name.trim_start_matches("valid_").trim_end_matches(".json");
-    match body {
-        "play" => Some(1),
-        b if b.starts_with("pi_") || b == "inverse_play" => Some(2),
-        b if b.starts_with("preisach") => Some(3),
-        b if b.starts_with("pid") => Some(4),
-        "discrete_tf" => Some(5),
-        "rc" => Some(6),
-        // kinds the C library does not run
-        b if b.starts_with("cascade") || b.starts_with("stage") || b == "ilc" => None,
-        other => panic!("no loader known for {other}"),
+/// The struct or handle loader of each kind the core runs, by name (an
+/// exhaustive match: a new kind of the core does not compile until it has a
+/// loader here).
+fn loader_of(kind: Kind) -> Option<&'static str> {
+    Some(match kind {
+        Kind::Other => return None,
+        Kind::Play => "play",
+        Kind::PrandtlIshlinskii | Kind::InversePlay => "pi",
+        Kind::Preisach | Kind::PreisachInverse => "preisach",
+        Kind::Pid => "pid",
+        Kind::DiscreteTf => "tf",
+        Kind::RepetitiveControl => "rc",
+    })
+}
+
+/// Every loader, by name: the struct and handle loaders of `loader_of`, and
+/// the generic operator loader.
+fn loaders() -> Vec<(&'static str, Loader)> {
+    vec![
+        ("play", Box::new(fixed(hystcomp_play_load_buffer))),
+        ("pi", Box::new(fixed(hystcomp_pi_load_buffer))),
+        ("pid", Box::new(fixed(hystcomp_pid_load_buffer))),
+        (
+            "preisach",
+            Box::new(handle(
+                hystcomp_preisach_load_buffer,
+                hystcomp_preisach_free,
+            )),
+        ),
+        (
+            "tf",
+            Box::new(handle(hystcomp_tf_load_buffer, hystcomp_tf_free)),
+        ),
+        (
+            "rc",
+            Box::new(handle(hystcomp_rc_load_buffer, hystcomp_rc_free)),
+        ),
+        (
+            OPERATOR,
+            Box::new(handle(
+                hystcomp_operator_load_buffer,
+                hystcomp_operator_free,
+            )),
+        ),
+    ]
+}
+
+const OPERATOR: &str = "operator";
+
+/// What the kind query and each loader say about `bytes`.
+struct Outcome {
+    query: R,
+    kind: Kind,
+    loads: Vec<(&'static str, R)>,
+}
+
+impl Outcome {
+    fn of(bytes: &[u8]) -> Outcome {
+        let mut kind = Kind::Other;
+        let query = unsafe { hystcomp_model_kind_buffer(bytes.as_ptr(), bytes.len(), &mut kind) };
+        let loads: Vec<_> = loaders().iter().map(|(n, f)| (*n, f(bytes))).collect();
+        assert!(
+            query != R::Panic && loads.iter().all(|l| l.1 != R::Panic),
+            "a panic was caught at the C boundary: {query:?} {loads:?}"
+        );
+        Outcome { query, kind, loads }
+    }
+
+    /// The loaders that accepted the bytes.
+    fn accepted(&self) -> Vec<&'static str> {
+        self.loads
+            .iter()
+            .filter(|l| l.1 == R::Ok)
+            .map(|l| l.0)
+            .collect()
+    }
+}
+
+/// The loaders that must accept a file, from the core's own reading of it:
+/// the loader of its kind, and the operator loader if the core builds an
+/// operator from it.
+fn expected(bytes: &[u8]) -> Vec<&'static str> {
+    let model = hystcomp::model_file::load(bytes).ok();
+    let kind = model.as_ref().map_or(Kind::Other, |m| m.kind());
+    let mut want: Vec<_> = loader_of(kind).into_iter().collect();
+    if model.and_then(|m| m.into_operator()).is_some() {
+        want.push(OPERATOR);
+    }
+    want.sort();
+    want
+}
+
+#[test]
+fn every_kind_has_a_loader_and_a_valid_file() {
+    let names: Vec<_> = loaders().iter().map(|l| l.0).collect();
+    let valid: Vec<Kind> = corpus()
+        .iter()
+        .filter(|(n, _)| n.starts_with("valid_"))
+        .filter_map(|(_, b)| hystcomp::model_file::load(b).ok().map(|m| m.kind()))
+        .collect();
+    for &k in Kind::ALL {
+        let l = loader_of(k).unwrap_or_else(|| panic!("{k:?} has no loader"));
+        assert!(names.contains(&l), "{k:?}: {l}");
+        assert!(valid.contains(&k), "no valid corpus file of kind {k:?}");
+    }
+    for name in names.iter().filter(|n| **n != OPERATOR) {
+        assert!(
+            Kind::ALL.iter().any(|&k| loader_of(k) == Some(name)),
+            "{name} loads no kind"
+        );
     }
 }
 
 #[test]
 fn corpus_replays_through_every_loader() {
-    let mut valid = 0;
     let mut accepted_hostile: Vec<String> = Vec::new();
     for (name, bytes) in corpus() {
-        let (out, kind) = outcomes(&bytes);
+        let out = Outcome::of(&bytes);
+        let mut accepted = out.accepted();
+        accepted.sort();
         if name.starts_with("valid_") {
-            valid += 1;
-            assert_eq!(out[0], hystcomp_result::Ok, "{name}: kind query {out:?}");
-            for (i, r) in out.iter().enumerate().skip(1) {
-                let want_ok = Some(i) == loader_of(&name);
-                assert_eq!(
-                    *r == hystcomp_result::Ok,
-                    want_ok,
-                    "{name}: loader {i} gave {r:?}"
-                );
-                if !want_ok {
-                    assert_eq!(*r, hystcomp_result::WrongKind, "{name}: loader {i}");
+            assert_eq!(out.query, R::Ok, "{name}: kind query");
+            let core = hystcomp::model_file::read(&bytes).unwrap();
+            let kind = core.params.map_or(Kind::Other, |p| p.kind());
+            assert_eq!(out.kind, kind, "{name}");
+            assert_eq!(accepted, expected(&bytes), "{name}: {:?}", out.loads);
+            for (loader, r) in &out.loads {
+                if !accepted.contains(loader) {
+                    assert_eq!(*r, R::WrongKind, "{name}: loader {loader}");
                 }
             }
-            if loader_of(&name).is_none() {
-                assert_eq!(kind, hystcomp_model_kind::Other, "{name}");
-            }
-        } else {
-            for (i, r) in out.iter().enumerate().skip(1) {
-                if *r == hystcomp_result::Ok {
-                    accepted_hostile.push(format!("{name} (loader {i})"));
-                }
-            }
+        } else if !accepted.is_empty() {
+            accepted_hostile.push(format!("{name} ({accepted:?})"));
         }
     }
-    assert_eq!(valid, 17);
     assert!(
         accepted_hostile.is_empty(),
         "hostile files accepted: {accepted_hostile:?}"
@@ -125,12 +189,22 @@ fn every_prefix_of_a_valid_file_is_refused() {
     {
         let text = bytes.trim_ascii_end();
         for k in 0..text.len() {
-            let (out, _) = outcomes(&text[..k]);
+            let out = Outcome::of(&text[..k]);
             assert!(
-                out.iter().all(|r| *r != hystcomp_result::Ok),
-                "{name}: the {k}-byte prefix was accepted: {out:?}"
+                out.accepted().is_empty(),
+                "{name}: the {k}-byte prefix was accepted: {:?}",
+                out.loads
             );
         }
+    }
+}
+
+/// Every loader (and the kind query) gives `code` for `bytes`.
+fn all_give(bytes: &[u8], code: R, why: &str) {
+    let out = Outcome::of(bytes);
+    assert_eq!(out.query, code, "{why}");
+    for (loader, r) in out.loads {
+        assert_eq!(r, code, "{loader}: {why}");
     }
 }
 
@@ -141,53 +215,32 @@ fn oversized_and_null_buffers_are_refused_unread() {
     let r = unsafe {
         hystcomp_pi_load_buffer(ptr::null(), HYSTCOMP_MAX_MODEL_BYTES + 1, p.as_mut_ptr())
     };
-    assert_eq!(r, hystcomp_result::TooLarge);
+    assert_eq!(r, R::TooLarge);
     let r = unsafe { hystcomp_pi_load_buffer(ptr::null(), 1, p.as_mut_ptr()) };
-    assert_eq!(r, hystcomp_result::NullPointer);
+    assert_eq!(r, R::NullPointer);
     // Millions of tiny containers are refused before the parser allocates any.
     let many = format!("[{}]", vec!["[]"; HYSTCOMP_MAX_MODEL_STRUCTURES].join(","));
-    let (out, _) = outcomes(many.as_bytes());
-    assert!(
-        out.iter().all(|r| *r == hystcomp_result::TooLarge),
-        "{out:?}"
-    );
+    all_give(many.as_bytes(), R::TooLarge, "structures");
     let keys = format!(
         "{{\"schema\": 1, \"kind\": \"Play\", \"params\": {{\"r\": 0.1}}, \"x\": \"{}\"}}",
         "[{:".repeat(200_000)
     );
-    let (out, _) = outcomes(keys.as_bytes());
-    assert!(
-        out.iter().all(|r| *r == hystcomp_result::ParseError),
-        "brackets inside a string are text, not structure: {out:?}"
-    );
+    let why = "brackets inside a string are text, not structure";
+    all_give(keys.as_bytes(), R::ParseError, why);
     // Deep nesting stops in the parser (serde_json's recursion limit).
-    let deep = "[".repeat(100_000);
-    let (out, _) = outcomes(deep.as_bytes());
-    assert!(
-        out.iter().all(|r| *r == hystcomp_result::ParseError),
-        "{out:?}"
-    );
+    all_give("[".repeat(100_000).as_bytes(), R::ParseError, "depth");
 }
 
 /// Byte-level mutations of a valid seed: flips, deletions, insertions of
 /// JSON-significant tokens, duplications and splices between seeds.
 fn mutate(seeds: &[Vec<u8>], pick: usize, ops: &[(u8, usize, usize, u8)]) -> Vec<u8> {
-    const TOKENS: [&[u8]; 14] = [
-        b"NaN",
-        b"1e999",
-        b"-0",
-        b"[",
-        b"]",
-        b"{",
-        b"}",
-        b",",
-        b":",
-        b"\"",
-        b"null",
-        b"true",
-        b"\xff",
-        b"18446744073709551616",
-    ];
+    // JSON-significant tokens, space-separated, and a byte that is not UTF-8.
+    const TEXT: &str = r#"NaN 1e999 -0 [ ] { } , : " null true 18446744073709551616"#;
+    let tokens: Vec<&[u8]> = TEXT
+        .split(' ')
+        .map(str::as_bytes)
+        .chain([&b"\xff"[..]])
+        .collect();
     let mut d = seeds[pick % seeds.len()].clone();
     for &(op, at, len, byte) in ops {
         let n = d.len();
@@ -199,7 +252,7 @@ fn mutate(seeds: &[Vec<u8>], pick: usize, ops: &[(u8, usize, usize, u8)]) -> Vec
                 d.drain(i..j);
             }
             2 => {
-                let t = TOKENS[byte as usize % TOKENS.len()];
+                let t = tokens[byte as usize % tokens.len()];
                 d.splice(i..i, t.iter().copied());
             }
             3 if n > 0 => {
@@ -240,19 +293,23 @@ proptest! {
     ) {
         let seeds = seeds();
         let bytes = mutate(&seeds, pick, &ops);
-        let (out, kind) = outcomes(&bytes);
-        // Whatever loads is a model of the kind the file declares.
-        let accepted = out[1..].iter().filter(|r| **r == hystcomp_result::Ok).count();
-        prop_assert!(accepted <= 1, "{out:?}");
-        if accepted == 1 {
-            prop_assert_eq!(out[0], hystcomp_result::Ok);
-            prop_assert_ne!(kind, hystcomp_model_kind::Other);
+        let out = Outcome::of(&bytes);
+        // Whatever loads is what the core reads the file as: one struct or
+        // handle loader at most, never more lenient than the core, and the
+        // operator loader exactly when the core builds an operator.
+        let accepted = out.accepted();
+        let want = expected(&bytes);
+        prop_assert!(accepted.iter().all(|l| want.contains(l)), "{:?} {:?}", accepted, want);
+        prop_assert!(accepted.iter().filter(|l| **l != OPERATOR).count() <= 1);
+        prop_assert_eq!(accepted.contains(&OPERATOR), want.contains(&OPERATOR));
+        if !accepted.is_empty() {
+            prop_assert_eq!(out.query, R::Ok);
+            prop_assert_ne!(out.kind, Kind::Other);
         }
     }
 
     #[test]
     fn random_bytes_never_panic(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
-        let (out, _) = outcomes(&bytes);
-        prop_assert!(out[1..].iter().all(|r| *r != hystcomp_result::Ok));
+        prop_assert!(Outcome::of(&bytes).accepted().is_empty());
     }
 }

@@ -1,6 +1,9 @@
 //! No step or block function allocates: a counting global allocator watches
 //! every call of the C ABI's real-time path (on this thread only, so that the
 //! test harness's own threads do not count).
+mod common;
+
+use common::{operator_files, pi_init, pi_params, pi_state, Op};
 use hystcomp_capi::*;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -55,34 +58,9 @@ fn step_and_block_never_allocate() {
     for n in [8usize, 5, 32] {
         let thr: Vec<f64> = (1..=n).map(|j| 0.06 * j as f64).collect();
         let w: Vec<f64> = (0..n).map(|j| 0.3 / (1.0 + j as f64)).collect();
-        let mut p = hystcomp_pi_params {
-            n: 0,
-            k: 0.0,
-            g0: 0.0,
-            g1: 0.0,
-            offset: 0.0,
-            thresholds: [0.0; 32],
-            weights: [0.0; 32],
-            initial: [0.0; 32],
-        };
-        let mut inv = p;
-        let mut s = hystcomp_pi_state { p: [0.0; 32] };
-        unsafe {
-            assert_eq!(
-                hystcomp_pi_init(
-                    &mut p,
-                    thr.as_ptr(),
-                    w.as_ptr(),
-                    ptr::null(),
-                    n,
-                    1.0,
-                    0.8,
-                    0.0,
-                    0.0
-                ),
-                hystcomp_result::Ok
-            );
-        }
+        let (r, p) = pi_init(Some(&thr), &w, n, [1.0, 0.8, 0.0, 0.0]);
+        assert_eq!(r, hystcomp_result::Ok);
+        let (mut inv, mut s) = (pi_params(), pi_state());
         let count = allocations(|| unsafe {
             // Setup without a heap too: inverse and state init.
             assert_eq!(hystcomp_pi_inverse(&p, &mut inv), hystcomp_result::Ok);
@@ -123,22 +101,12 @@ fn controllers_and_preisach_never_allocate_after_creation() {
     let e: Vec<f64> = (0..5000).map(|i| (i as f64 * 0.013).sin() * 0.9).collect();
     let mut out = vec![0.0; e.len()];
     unsafe {
-        let mut pid = hystcomp_pid_params {
-            kp: 0.0,
-            ki: 0.0,
-            kd: 0.0,
-            lo: 0.0,
-            hi: 0.0,
-            dt: 0.0,
-        };
+        // SAFETY: plain C structs of numbers, for which all zeros is valid.
+        let (mut pid, mut ps) = std::mem::zeroed::<(hystcomp_pid_params, hystcomp_pid_state)>();
         assert_eq!(
             hystcomp_pid_init(&mut pid, 0.3, 0.05, 0.1, -1.0, 1.0, 1e-4),
             hystcomp_result::Ok
         );
-        let mut ps = hystcomp_pid_state {
-            integral: 0.0,
-            prev_error: 0.0,
-        };
         let mut tf = ptr::null_mut();
         let (num, den) = ([0.0, 0.02, 0.01], [1.0, -1.6, 0.64]);
         assert_eq!(
@@ -202,5 +170,43 @@ fn controllers_and_preisach_never_allocate_after_creation() {
         hystcomp_preisach_free(pre);
         hystcomp_rc_free(rc);
         hystcomp_tf_free(tf);
+    }
+}
+
+#[test]
+fn the_generic_handle_never_allocates_after_loading() {
+    let u: Vec<f64> = (0..5000).map(|i| (i as f64 * 0.011).sin() * 1.5).collect();
+    let mut out = vec![0.0; u.len()];
+    let mut inplace = u.clone();
+    for (name, bytes, _) in operator_files() {
+        let fwd = Op::load(&bytes).unwrap();
+        // Every operator and, where there is one, its inverse.
+        let inv = fwd.inverse().ok();
+        for op in std::iter::once(&fwd).chain(inv.as_ref()) {
+            let h = op.0;
+            let mut state = vec![0.0; unsafe { hystcomp_operator_state_len(h) }];
+            let nan = vec![f64::NAN; state.len()];
+            let count = allocations(|| unsafe {
+                assert_eq!(hystcomp_operator_reset(h), hystcomp_result::Ok);
+                for &x in &u {
+                    std::hint::black_box(hystcomp_operator_step(h, x));
+                }
+                let (i, o, n) = (u.as_ptr(), out.as_mut_ptr(), u.len());
+                assert_eq!(hystcomp_operator_block(h, i, o, n), hystcomp_result::Ok);
+                let (i, o) = (inplace.as_ptr(), inplace.as_mut_ptr());
+                assert_eq!(hystcomp_operator_block(h, i, o, n), hystcomp_result::Ok);
+                let (s, len) = (state.as_mut_ptr(), state.len());
+                assert_eq!(hystcomp_operator_get_state(h, s, len), hystcomp_result::Ok);
+                assert_eq!(hystcomp_operator_set_state(h, s, len), hystcomp_result::Ok);
+                std::hint::black_box(hystcomp_operator_kind(h));
+                // Failures record their error without allocating.
+                let bad = hystcomp_operator_set_state(h, nan.as_ptr(), len);
+                assert_eq!(bad, hystcomp_result::BadState);
+                assert!(hystcomp_operator_step(std::ptr::null_mut(), 1.0).is_nan());
+            });
+            assert_eq!(count, 0, "{name} ({:?})", unsafe {
+                hystcomp_operator_kind(h)
+            });
+        }
     }
 }
