@@ -31,7 +31,17 @@ class DivergenceError(HystcompError, ArithmeticError):
     """A simulation diverged (its output left the bound or became non-finite).
 
     ``sample`` is the first sample past the bound and ``result`` the partial
-    result (arrays NaN from ``sample`` on)."""
+    result (arrays NaN from ``sample`` on).
+
+    Attributes
+    ----------
+    sample : int
+        The first sample past the bound, counted from rest.
+    result : object
+        The partial result: a :class:`~hystcomp.LoopResult` from
+        :func:`~hystcomp.simulate_loop`, the block's ``(y, u, e)`` from
+        :meth:`~hystcomp.LoopStepper.run`.
+    """
 
     sample: int
     result: object
@@ -52,7 +62,24 @@ class TrialError(HystcompError, ValueError):
     """A learning trial failed (the plant returned the wrong length or non-finite
     values, or raised). ``trial`` is the index of the failed trial and
     ``result`` the :class:`~hystcomp.IterativeResult` of the trials completed
-    before it."""
+    before it.
+
+    Parameters
+    ----------
+    message : str
+        What failed, starting with ``"trial K: "``.
+    trial : int
+        The index of the failed trial, from 0.
+    result : IterativeResult, optional
+        The trials completed before it.
+
+    Attributes
+    ----------
+    trial : int
+        The index of the failed trial.
+    result : IterativeResult or None
+        The trials completed before it.
+    """
 
     def __init__(self, message: str, *, trial: int, result=None):
         super().__init__(message)

@@ -48,6 +48,29 @@ class PID(Model):
     conditional-integration anti-windup: at a sample where the unclamped output
     is beyond a limit and the error would drive it further out, the integral is
     held. Without limits the controller is exactly ``Gc(z)``.
+
+    Parameters
+    ----------
+    kp, ki, kd : float
+        Proportional, integral and derivative gains, per sample (command units per
+        output unit of the error).
+    dt : float
+        Sample time in seconds.
+    limits : tuple of float, optional
+        ``(lo, hi)`` output limits in command units (``None`` on a side for no
+        limit); ``None`` for none.
+
+    Raises
+    ------
+    ParameterError
+        ``lo >= hi``, a sample time out of range, or a value that is not a finite
+        number.
+
+    Attributes
+    ----------
+    limits : tuple of float or None
+        The limits in use, ``None`` for an open side (``None`` when neither side
+        has one). The other parameters are kept as attributes of the same names.
     """
 
     kind = "PID"
@@ -84,12 +107,29 @@ class PID(Model):
         return p
 
     def simulate(self, e) -> np.ndarray:
-        """The controller output for the error sequence ``e``, from rest (Rust)."""
+        """The controller output for the error sequence ``e``, from rest (Rust).
+
+        Parameters
+        ----------
+        e : array_like
+            The error (1-D), output units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One command per error sample, command units (clamped to ``limits``).
+        """
         return self._core.simulate(as_1d("e", e))
 
     def tf(self) -> DiscreteTF:
         """``Gc(z)`` as a :class:`DiscreteTF` (the controller without limits):
-        ``[kp + ki + kd, -kp - 2 kd, kd] / [1, -1, 0]`` in powers of ``z^-1``."""
+        ``[kp + ki + kd, -kp - 2 kd, kd] / [1, -1, 0]`` in powers of ``z^-1``.
+
+        Returns
+        -------
+        DiscreteTF
+            ``Gc(z)`` with the controller's ``dt``.
+        """
         return DiscreteTF(
             [self.kp + self.ki + self.kd, -self.kp - 2 * self.kd, self.kd],
             [1.0, -1.0, 0.0],
@@ -97,7 +137,22 @@ class PID(Model):
         )
 
     def freqresp(self, omega=None, n: int = 512):
-        """``(omega, Gc(e^{j omega dt}))``, ``omega`` in rad/s."""
+        """``(omega, Gc(e^{j omega dt}))``, ``omega`` in rad/s.
+
+        Parameters
+        ----------
+        omega : array_like, optional
+            Frequencies in rad/s.
+        n : int, optional
+            Number of points without ``omega`` (see :meth:`DiscreteTF.freqresp`).
+
+        Returns
+        -------
+        omega : numpy.ndarray
+            The frequencies, rad/s.
+        response : numpy.ndarray
+            ``Gc(e^{j omega dt})``, complex.
+        """
         return self.tf().freqresp(omega, n)
 
 
@@ -108,6 +163,23 @@ def q_from_cutoff(cutoff_hz: float, dt: float) -> tuple[float, float]:
     With ``b = -p``: ``p = (2 - c) - sqrt((2 - c)^2 - 1)``, ``c = cos(2 pi
     cutoff_hz dt)``; needs ``0 < cutoff_hz < 1/(2 dt)``. Shan & Leang's 250 Hz at
     10 kHz gives ``(0.14508, -0.85492)``.
+
+    Parameters
+    ----------
+    cutoff_hz : float
+        The -3 dB frequency, in Hz, below Nyquist.
+    dt : float
+        Sample time in seconds.
+
+    Returns
+    -------
+    tuple of float
+        ``(a, b)``, the ``q`` of :class:`RepetitiveControl`.
+
+    Raises
+    ------
+    ParameterError
+        A cut-off not inside ``(0, 1/(2 dt))``, or an invalid sample time.
     """
     c = as_float("cutoff_hz", cutoff_hz)
     dt = as_dt("dt", dt)
@@ -132,6 +204,32 @@ class RepetitiveControl(Model):
     Causality of the leads needs ``N >= m1 + m2 + 2``. ``dt`` (optional) is the
     sample time the RC was designed for; when given it is checked against the
     plant's.
+
+    Parameters
+    ----------
+    period : int
+        The period ``N`` of the reference, in samples (at most 2^26).
+    k_rc : float
+        The RC gain, ``>= 0`` (dimensionless).
+    q : tuple of float
+        ``(a, b)`` of ``Q(z) = a/(z + b)``, ``|a| + |b| <= 1`` and ``|b| < 1``
+        (see :func:`q_from_cutoff`).
+    m1, m2 : int, optional
+        The leads, in samples, ``>= 0``.
+    dt : float, optional
+        Sample time in seconds, or ``None``.
+
+    Raises
+    ------
+    ParameterError
+        ``N < m1 + m2 + 2``, ``k_rc < 0``, a ``Q`` with ``|Q| > 1`` or unstable, or
+        a value that is not a finite number.
+
+    Attributes
+    ----------
+    q : tuple of float
+        ``(a, b)``. The other parameters are kept as attributes of the same
+        names.
     """
 
     kind = "RepetitiveControl"
@@ -173,7 +271,32 @@ class RepetitiveControl(Model):
         m1: int = 0,
         m2: int = 0,
     ) -> RepetitiveControl:
-        """The RC with ``Q`` from :func:`q_from_cutoff` (and ``dt`` recorded)."""
+        """The RC with ``Q`` from :func:`q_from_cutoff` (and ``dt`` recorded).
+
+        Parameters
+        ----------
+        period : int
+            The period ``N``, in samples.
+        k_rc : float
+            The RC gain, ``>= 0``.
+        cutoff_hz : float
+            The -3 dB frequency of ``Q``, in Hz.
+        dt : float
+            Sample time in seconds.
+        m1, m2 : int, optional
+            The leads, in samples.
+
+        Returns
+        -------
+        RepetitiveControl
+            The controller, with ``dt`` set.
+
+        Raises
+        ------
+        ParameterError
+            An invalid parameter (as for the constructor and
+            :func:`q_from_cutoff`).
+        """
         return cls(period, k_rc, q_from_cutoff(cutoff_hz, dt), m1, m2, dt=dt)
 
     def params(self) -> dict[str, Any]:
@@ -189,18 +312,57 @@ class RepetitiveControl(Model):
         return p
 
     def simulate(self, e) -> np.ndarray:
-        """The RC output ``k_rc z^m2 A`` for the error sequence ``e``, from rest (Rust)."""
+        """The RC output ``k_rc z^m2 A`` for the error sequence ``e``, from rest (Rust).
+
+        Parameters
+        ----------
+        e : array_like
+            The error (1-D), output units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One value per error sample, in the units of ``e`` (it is added to the
+            error entering the feedback controller).
+        """
         return self._core.simulate(as_1d("e", e))
 
     def Q(self, z):
-        """``Q(z) = a/(z + b)`` at complex ``z``."""
+        """``Q(z) = a/(z + b)`` at complex ``z``.
+
+        Parameters
+        ----------
+        z : complex or array_like
+            Points of the complex plane.
+
+        Returns
+        -------
+        complex or numpy.ndarray
+            ``Q(z)``, of the shape of ``z``.
+        """
         a, b = self.q
         return a / (np.asarray(z, dtype=complex) + b)
 
     def tf(self, dt: float | None = None) -> DiscreteTF:
         """The RC from ``e`` to its output as a :class:`DiscreteTF` (order
         ``N - m1 + 1``; for analysis, the simulation uses a ring buffer):
-        ``k_rc a z^-(N-m1-m2+1) / (1 + b z^-1 - a z^-(N-m1+1))``."""
+        ``k_rc a z^-(N-m1-m2+1) / (1 + b z^-1 - a z^-(N-m1+1))``.
+
+        Parameters
+        ----------
+        dt : float, optional
+            Sample time in seconds (``None``: the RC's own).
+
+        Returns
+        -------
+        DiscreteTF
+            The RC from its error input to its output.
+
+        Raises
+        ------
+        ParameterError
+            No ``dt`` given and none recorded in the RC.
+        """
         dt = self.dt if dt is None else as_dt("dt", dt)
         if dt is None:
             raise ParameterError("dt: the RC has no sample time; pass dt")

@@ -60,6 +60,30 @@ class DiscreteTF(Model):
     with sample time ``dt`` (seconds). Coefficients are normalised so that
     ``den[0] = 1`` and padded with zeros to a common length; ``simulate`` equals
     ``scipy.signal.lfilter(num, den, u)``.
+
+    Parameters
+    ----------
+    num : array_like
+        Numerator coefficients, in powers of ``z^-1``.
+    den : array_like
+        Denominator coefficients, in powers of ``z^-1``, ``den[0] != 0``.
+    dt : float
+        Sample time in seconds (1e-15 to 1e9).
+
+    Raises
+    ------
+    ParameterError
+        ``den[0] = 0``, a sample time out of range, or coefficients that are not
+        finite numbers.
+
+    Attributes
+    ----------
+    num : numpy.ndarray
+        The numerator, normalised and padded (read-only).
+    den : numpy.ndarray
+        The denominator, ``den[0] = 1``, padded (read-only).
+    dt : float
+        Sample time in seconds.
     """
 
     kind = "DiscreteTF"
@@ -86,11 +110,22 @@ class DiscreteTF(Model):
 
     @property
     def is_strictly_proper(self) -> bool:
-        """``True`` when ``num[0] == 0``: no direct feedthrough."""
+        """``True`` when ``num[0] == 0`` (no direct feedthrough)."""
         return bool(self.num[0] == 0.0)
 
     def simulate(self, u) -> np.ndarray:
-        """The response to ``u`` from rest (Rust; equals ``lfilter(num, den, u)``)."""
+        """The response to ``u`` from rest (Rust; equals ``lfilter(num, den, u)``).
+
+        Parameters
+        ----------
+        u : array_like
+            Input sequence (1-D), one sample per ``dt``.
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per input sample.
+        """
         return self._core.simulate(as_1d("u", u))
 
     def __call__(self, z):
@@ -104,6 +139,20 @@ class DiscreteTF(Model):
 
         Without ``omega``, ``n`` points over ``[0, pi/dt)`` as
         ``scipy.signal.freqz`` spaces them.
+
+        Parameters
+        ----------
+        omega : array_like, optional
+            Frequencies in rad/s (1-D).
+        n : int, optional
+            Number of points without ``omega``, 1 to 2^24.
+
+        Returns
+        -------
+        omega : numpy.ndarray
+            The frequencies, rad/s.
+        response : numpy.ndarray
+            ``H(e^{j omega dt})``, complex.
         """
         if omega is None:
             n = as_int("n", n, minimum=1, maximum=1 << 24)
@@ -113,28 +162,58 @@ class DiscreteTF(Model):
         return omega, self(np.exp(1j * omega * self.dt))
 
     def poles(self) -> np.ndarray:
-        """Roots of the denominator in ``z``."""
+        """Roots of the denominator in ``z``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The poles, complex.
+        """
         return np.roots(self.den)
 
     def zeros(self) -> np.ndarray:
-        """Finite roots of the numerator in ``z``."""
+        """Finite roots of the numerator in ``z``.
+
+        Returns
+        -------
+        numpy.ndarray
+            The zeros, complex.
+        """
         return np.roots(self.num)
 
     def dcgain(self) -> float:
-        """``H(1) = sum(num) / sum(den)``; ``inf`` (signed) at a pole at ``z = 1``."""
+        """``H(1) = sum(num) / sum(den)``; ``inf`` (signed) at a pole at ``z = 1``.
+
+        Returns
+        -------
+        float
+            The static gain (``nan`` when both sums are zero).
+        """
         sn, sd = float(self.num.sum()), float(self.den.sum())
         if sd == 0.0:
             return math.copysign(math.inf, sn) if sn != 0 else math.nan
         return sn / sd
 
     def to_control(self):
-        """A python-control ``TransferFunction`` with the same ``dt``."""
+        """A python-control ``TransferFunction`` with the same ``dt``.
+
+        Returns
+        -------
+        control.TransferFunction
+            The same system in positive powers of ``z`` (needs python-control).
+        """
         import control  # deferred: python-control is optional
 
         return control.tf(self.num.tolist(), self.den.tolist(), self.dt)
 
     def to_statespace(self):
-        """A python-control ``StateSpace`` realisation (via ``control.tf2ss``)."""
+        """A python-control ``StateSpace`` realisation (via ``control.tf2ss``).
+
+        Returns
+        -------
+        control.StateSpace
+            A realisation with the same ``dt`` (needs python-control).
+        """
         import control  # deferred: python-control is optional
 
         return control.tf2ss(self.to_control())
@@ -142,7 +221,23 @@ class DiscreteTF(Model):
     @classmethod
     def from_control(cls, sys) -> DiscreteTF:
         """From a discrete python-control ``TransferFunction`` or ``StateSpace``
-        (SISO, with a numeric ``dt > 0``)."""
+        (SISO, with a numeric ``dt > 0``).
+
+        Parameters
+        ----------
+        sys : control.TransferFunction or control.StateSpace
+            The discrete system, proper (causal).
+
+        Returns
+        -------
+        DiscreteTF
+            The same system in powers of ``z^-1``, with ``sys.dt``.
+
+        Raises
+        ------
+        ParameterError
+            Not a python-control system, not SISO, not discrete, or improper.
+        """
         import control  # deferred: python-control is optional
 
         if not isinstance(sys, control.TransferFunction | control.StateSpace):
@@ -185,6 +280,26 @@ class DiscreteTF(Model):
         ``scipy.signal`` writes them), a continuous python-control system, or a
         ``scipy.signal.lti``. ``method`` is passed to
         ``scipy.signal.cont2discrete`` ("zoh", "foh", "bilinear", ...).
+
+        Parameters
+        ----------
+        system : tuple or control.TransferFunction or control.StateSpace or scipy.signal.lti
+            The continuous SISO model, proper.
+        dt : float
+            Sample time in seconds.
+        method : str, optional
+            The discretisation method.
+
+        Returns
+        -------
+        DiscreteTF
+            The discrete model (strictly proper stays strictly proper under ZOH).
+
+        Raises
+        ------
+        ParameterError
+            An improper, non-SISO or discrete ``system``, an unknown ``method``,
+            or a discretised model that is not finite.
         """
         from scipy import signal  # deferred: scipy.signal imports scipy.optimize (slow)
 
@@ -269,7 +384,27 @@ def as_discrete(name: str, plant) -> DiscreteTF:
 @register
 class Cascade(Model):
     """The cascade model of Shan & Leang Fig. 2(a): a rate-independent hysteresis
-    operator ``H`` followed by linear dynamics ``G``: ``y = G[H[u]]``."""
+    operator ``H`` followed by linear dynamics ``G``: ``y = G[H[u]]``.
+
+    Parameters
+    ----------
+    H : RateIndependentOperator
+        The hysteresis, from command units to the input units of ``G``.
+    G : DiscreteTF or control.TransferFunction or control.StateSpace
+        The linear dynamics (discrete), to output units.
+
+    Raises
+    ------
+    ParameterError
+        ``H`` is not a hystcomp operator, or ``G`` not a discrete linear system.
+
+    Attributes
+    ----------
+    H : RateIndependentOperator
+        The hysteresis operator.
+    G : DiscreteTF
+        The linear dynamics.
+    """
 
     kind = "Cascade"
     _PARAMS = {"H": True, "G": True}
@@ -284,7 +419,7 @@ class Cascade(Model):
 
     @property
     def dt(self) -> float:
-        """The sample time of ``G``."""
+        """The sample time of ``G``, in seconds."""
         return self.G.dt
 
     def params(self) -> dict[str, Any]:
@@ -295,5 +430,16 @@ class Cascade(Model):
         return cls(Model.from_dict(params["H"]), Model.from_dict(params["G"]))
 
     def simulate(self, u) -> np.ndarray:
-        """``G[H[u]]`` from rest and the operator's initial state."""
+        """``G[H[u]]`` from rest and the operator's initial state.
+
+        Parameters
+        ----------
+        u : array_like
+            The command (1-D), command units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per command sample, output units.
+        """
         return self.G.simulate(self.H.simulate(u))

@@ -28,7 +28,26 @@ SETTLE_FRACTION = 0.05
 
 
 def error_envelope(e, period: int) -> np.ndarray:
-    """``max |e|`` over each complete period of ``period`` samples."""
+    """``max |e|`` over each complete period of ``period`` samples.
+
+    Parameters
+    ----------
+    e : array_like
+        The error (1-D; NaN allowed, as in a diverged loop's partial result).
+    period : int
+        The period, in samples, ``>= 1``.
+
+    Returns
+    -------
+    numpy.ndarray
+        One value per complete period, in the units of ``e`` (empty with less
+        than one period).
+
+    Raises
+    ------
+    ParameterError
+        A period that is not a positive integer, or ``e`` not 1-D.
+    """
     period = as_int("period", period, minimum=1)
     # NaN allowed: partial results of a divergence
     e = to_float_array("e", e, "a 1-D array of numbers", ndim=1)
@@ -48,6 +67,27 @@ def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTIO
     envelope's decay is done. Returns ``p * period * dt`` (0 when the envelope
     never decays — including a decay below 1e-9 of the peak, which is rounding,
     not convergence — and NaN with fewer than two complete periods).
+
+    Parameters
+    ----------
+    e : array_like
+        The error (1-D).
+    period : int
+        The period, in samples.
+    dt : float
+        Sample time in seconds.
+    fraction : float, optional
+        The part of the decay still allowed (0.05: 95 % done).
+
+    Returns
+    -------
+    float
+        The convergence time, in seconds.
+
+    Raises
+    ------
+    ParameterError
+        An invalid ``period``, ``dt`` or ``fraction``.
     """
     period = as_int("period", period, minimum=1)
     dt = as_float("dt", dt)
@@ -76,6 +116,42 @@ class LoopResult:
     ``max |e|`` per period; ``convergence_time``: see :func:`convergence_time`.
     ``stability``: the :func:`~hystcomp.rc_stability` verdict when an RC is in
     the loop (for the linear part of the plant), else ``None``.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Sample times, seconds.
+    r : numpy.ndarray
+        The reference, output units.
+    y : numpy.ndarray
+        The plant output (noise-free), output units.
+    u : numpy.ndarray
+        The actuator command, command units.
+    e : numpy.ndarray
+        The measured error ``r - (y + noise)``, output units.
+    noise : numpy.ndarray
+        The sensor noise added to ``y``, output units.
+    dt : float
+        Sample time, seconds.
+    period : int or None
+        The reference period in samples, or ``None``.
+    stability : RcStability or None
+        The RC's stability verdict, or ``None`` without an RC.
+
+    Attributes
+    ----------
+    e_max : float
+        Max error over ``window``, percent of ``range``.
+    e_rms : float
+        Rms error over ``window``, percent of ``range``.
+    range : float
+        ``max r - min r``, output units.
+    window : tuple of int
+        ``(start, stop)`` samples of the metrics.
+    envelope : numpy.ndarray
+        ``max |e|`` per complete period, output units (empty without a period).
+    convergence_time : float
+        Seconds until the envelope settled (NaN without a period).
     """
 
     def __init__(self, t, r, y, u, e, noise, dt, period, stability):
@@ -99,7 +175,19 @@ class LoopResult:
             self.convergence_time = math.nan
 
     def metrics(self, start: int | None = None, stop: int | None = None) -> tuple[float, float]:
-        """``(e_max, e_rms)`` in percent of the reference's range over ``e[start:stop]``."""
+        """``(e_max, e_rms)`` in percent of the reference's range over ``e[start:stop]``.
+
+        Parameters
+        ----------
+        start, stop : int or None, optional
+            Sample indices, as in ``e[start:stop]`` (the whole record by default).
+
+        Returns
+        -------
+        tuple of float
+            ``(e_max, e_rms)``, percent of ``max r - min r`` (NaN for an empty
+            window or a constant reference).
+        """
         return percent_errors(self.e[start:stop], self.range)
 
     def __repr__(self) -> str:
@@ -110,7 +198,18 @@ class LoopResult:
 
     def plot(self, ax=None):
         """Reference/output and error against time (matplotlib, imported here).
-        Returns the two axes."""
+        Returns the two axes.
+
+        Parameters
+        ----------
+        ax : tuple of matplotlib.axes.Axes, optional
+            Two axes to draw on (a new figure when ``None``).
+
+        Returns
+        -------
+        tuple of matplotlib.axes.Axes
+            The two axes: output, then error in percent of the range.
+        """
         import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         if ax is None:
@@ -181,20 +280,51 @@ def simulate_loop(
 ) -> LoopResult:
     """Simulate the feedback loop of Shan & Leang Fig. 2(b) from rest.
 
-    ``plant``: a strictly proper :class:`DiscreteTF` (or discrete python-control
-    system) or a :class:`Cascade` ``(H, G)``. ``pid``: :class:`PID`; ``rc``:
-    optional :class:`RepetitiveControl`, its output added to the error entering
-    the PID; ``feedforward``: optional operator between controller and plant
-    (e.g. ``H.inverse()``). ``noise``: ``None``, an array added to the measured
-    output, or a standard deviation for white Gaussian noise drawn from
-    ``numpy.random.default_rng(seed)`` (``seed`` is used only then).
-    ``period``: the reference period in samples for the metrics (defaults to
-    ``rc.period``).
-
     An RC that violates the stability conditions is allowed (the result's
     ``stability`` says so); a simulation whose output leaves
     ``divergence_bound`` (default ``1e6 * max |r|``) or stops being finite
     raises :class:`~hystcomp.DivergenceError` carrying the partial result.
+
+    Parameters
+    ----------
+    plant : DiscreteTF or Cascade or control.TransferFunction
+        A strictly proper :class:`DiscreteTF` (or discrete python-control
+        system) or a :class:`Cascade` ``(H, G)``: command units in, output units
+        out.
+    reference : array_like
+        The reference ``r`` (1-D), output units; with an RC, at least two of its
+        periods.
+    pid : PID
+        The feedback controller.
+    rc : RepetitiveControl, optional
+        Its output added to the error entering the PID.
+    feedforward : RateIndependentOperator, optional
+        Operator between controller and plant (e.g. ``H.inverse()``).
+    noise : float or array_like, optional
+        ``None``, an array added to the measured output, or a standard deviation
+        for white Gaussian noise drawn from ``numpy.random.default_rng(seed)``;
+        output units.
+    seed : int, optional
+        Seed of that noise (used only then).
+    period : int, optional
+        The reference period in samples for the metrics (defaults to
+        ``rc.period``).
+    divergence_bound : float, optional
+        Largest ``|y|`` before the loop counts as diverged, output units.
+
+    Returns
+    -------
+    LoopResult
+        The signals and the metrics over the last complete period.
+
+    Raises
+    ------
+    ParameterError
+        A part of the wrong kind, sample times that differ, a ``G`` with direct
+        feedthrough, a reference shorter than two RC periods, or bad noise.
+    DivergenceError
+        The output left ``divergence_bound`` or stopped being finite
+        (``.sample``, and ``.result`` the partial :class:`LoopResult`).
     """
     G, H = _check_parts(plant, pid, rc)
     r = as_1d("reference", reference)
@@ -284,6 +414,30 @@ class LoopStepper:
     :class:`~hystcomp.DivergenceError` (``sample`` counts from rest, ``result``
     is the block's ``(y, u, e)``, NaN from the divergence on); every later block
     raises too, until :meth:`reset`.
+
+    Parameters
+    ----------
+    plant : DiscreteTF or Cascade or control.TransferFunction
+        As in :func:`simulate_loop`.
+    pid : PID
+        The feedback controller.
+    rc : RepetitiveControl, optional
+        The repetitive controller.
+    feedforward : RateIndependentOperator, optional
+        Operator between controller and plant.
+    divergence_bound : float, optional
+        Largest ``|y|``, output units (``None``: no bound).
+
+    Raises
+    ------
+    ParameterError
+        As in :func:`simulate_loop`, or ``divergence_bound <= 0``.
+
+    Attributes
+    ----------
+    dt : float
+        Sample time of the plant, seconds. ``plant``, ``pid``, ``rc`` and
+        ``feedforward`` are kept as attributes too.
     """
 
     def __init__(self, plant, pid, rc=None, feedforward=None, *, divergence_bound=None):
@@ -319,7 +473,13 @@ class LoopStepper:
 
     def states(self) -> dict:
         """Copies of the blocks' states: ``plant``, ``feedforward`` and
-        ``hysteresis`` vectors and the PID's ``(integral, previous error)``."""
+        ``hysteresis`` vectors and the PID's ``(integral, previous error)``.
+
+        Returns
+        -------
+        dict
+            ``{"plant", "feedforward", "hysteresis"}`` arrays and ``"pid"``.
+        """
         g, ff, h, p = self._s.states()
         return {
             "plant": np.array(g),
@@ -334,7 +494,32 @@ class LoopStepper:
 
     def run(self, reference, noise=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The next block: ``(y, u, e)`` for this stretch of the reference
-        (``noise``: ``None`` or an array as long, added to the measurement)."""
+        (``noise``: ``None`` or an array as long, added to the measurement).
+
+        Parameters
+        ----------
+        reference : array_like
+            The next samples of the reference (1-D, may be empty), output units.
+        noise : array_like, optional
+            Sensor noise, one value per reference sample, output units.
+
+        Returns
+        -------
+        y : numpy.ndarray
+            Plant output, output units.
+        u : numpy.ndarray
+            Actuator command, command units.
+        e : numpy.ndarray
+            Measured error, output units.
+
+        Raises
+        ------
+        ParameterError
+            ``noise`` of another length than ``reference``.
+        DivergenceError
+            The loop diverged in this block or before it (``.sample`` counts
+            from rest).
+        """
         r = as_1d("reference", reference, allow_empty=True)
         w = None
         if noise is not None:

@@ -30,15 +30,31 @@ from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
 class RcStability:
     """The verdict of :func:`rc_stability` (fields as docs/feedback.md names them).
 
-    ``k_rc_max``: the largest gain for which eq. (5) holds with ``|Q|`` kept
-    (``inf`` when no frequency binds). ``k_rc_max_theorem1``: eq. (2), ``|Q|``
-    taken as 1 (negative where the phase condition fails). ``phase_ok``:
-    condition (3) on the whole grid. ``binding_frequency``: where ``k_rc_max``
-    binds, in Hz. ``stable_without_rc``: Assumption 2, every root of
-    ``1 + Gc G`` strictly inside the unit circle. ``ok``: ``0 < k_rc < k_rc_max``
-    and ``stable_without_rc``. Also: the configured ``k_rc``, ``small_gain``
-    (``max_w |Q| |1 - k_rc c|``, < 1 iff eq. (5) holds at ``k_rc``) and
-    ``spectral_radius`` (largest ``|root|`` of ``1 + Gc G``).
+    Attributes
+    ----------
+    k_rc_max : float
+        The largest gain for which eq. (5) holds with ``|Q|`` kept (``inf`` when
+        no frequency binds).
+    k_rc_max_theorem1 : float
+        Eq. (2), ``|Q|`` taken as 1 (negative where the phase condition fails).
+    phase_ok : bool
+        Condition (3) on the whole grid.
+    binding_frequency : float
+        Where ``k_rc_max`` binds, in Hz.
+    stable_without_rc : bool
+        Assumption 2, every root of ``1 + Gc G`` strictly inside the unit circle.
+    ok : bool
+        ``0 < k_rc < k_rc_max`` and ``stable_without_rc``.
+    k_rc : float
+        The configured gain.
+    small_gain : float
+        ``max_w |Q| |1 - k_rc c|``, < 1 iff eq. (5) holds at ``k_rc``.
+    spectral_radius : float
+        Largest ``|root|`` of ``1 + Gc G``.
+    frequency_hz : numpy.ndarray
+        The frequency grid, in Hz.
+    k_max_per_frequency : numpy.ndarray
+        ``k_hi(w)`` on that grid (``k_rc_max`` is its minimum).
     """
 
     k_rc_max: float
@@ -92,6 +108,27 @@ def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
     theorem is for the linear loop), ``pid`` a :class:`PID` and ``rc`` a
     :class:`RepetitiveControl`. The frequency grid has ``n`` points evenly
     spaced inside ``(0, pi/Ts)``.
+
+    Parameters
+    ----------
+    plant : DiscreteTF or Cascade or control.TransferFunction
+        The linear model ``G`` (or the cascade whose ``G`` is used).
+    pid : PID
+        The feedback controller, at the plant's sample time.
+    rc : RepetitiveControl
+        The design to check.
+    n : int, optional
+        Points of the frequency grid, 16 to 2^24.
+
+    Returns
+    -------
+    RcStability
+        The verdict and the margins.
+
+    Raises
+    ------
+    ParameterError
+        Parts of the wrong kind, or sample times that differ.
     """
     G = _linear_part(plant)
     if not isinstance(pid, PID):

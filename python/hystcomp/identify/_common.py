@@ -18,7 +18,21 @@ from ..io import atomic_write
 
 def errors(pred: np.ndarray, meas: np.ndarray) -> tuple[float, float]:
     """``(e_max, e_rms)`` of ``pred - meas`` in percent of the range of ``meas``
-    (the definition both seeds use)."""
+    (the definition both papers use).
+
+    Parameters
+    ----------
+    pred : numpy.ndarray
+        Predicted output.
+    meas : numpy.ndarray
+        Measured output, as long, in the same units.
+
+    Returns
+    -------
+    tuple of float
+        ``(e_max, e_rms)``, percent of ``max(meas) - min(meas)`` (NaN when the
+        range is zero).
+    """
     return percent_errors(pred - meas, float(np.max(meas) - np.min(meas)))
 
 
@@ -55,6 +69,18 @@ def auto_warmup(u: np.ndarray, tol: float = 0.05) -> int:
     After that, the state of every play (and every Preisach relay) with a
     threshold inside the visited range is fixed by the input alone (wiping out),
     whatever state the stage was in when the recording started.
+
+    Parameters
+    ----------
+    u : numpy.ndarray
+        The recorded input (1-D), command units.
+    tol : float, optional
+        How close to its extremes the input must come, as a fraction of its range.
+
+    Returns
+    -------
+    int
+        The warm-up, in samples.
     """
     lo, hi = float(np.min(u)), float(np.max(u))
     t = tol * (hi - lo)
@@ -97,27 +123,37 @@ class Fit:
 
     Attributes
     ----------
-    model
+    method : str
+        What was fitted, e.g. ``"P-I exponential (n=8)"``.
+    model : Model
         The fitted model (a hystcomp operator or linear system), in recorded
         units: input as recorded, output with the recording's offset and sign.
-    e_max, e_rms
-        Training errors of :meth:`predict` against the recorded output, in
+    e_max : float
+        Training max error of :meth:`predict` against the recorded output, in
         percent of the recorded output range, over the samples after the
         warm-up.
-    val_e_max, val_e_rms
-        The same on the validation data (``None`` without a split).
-    delay
+    e_rms : float
+        The training rms error, likewise.
+    val_e_max : float or None
+        The max error on the validation data (``None`` without a split).
+    val_e_rms : float or None
+        The rms error on the validation data (``None`` without a split).
+    delay : int
         The sensor delay in samples that was estimated or given.
-    warmup
+    warmup : int
         Samples at the start of the training record that the cost ignored
         (their initial state is unknown).
-    drift
+    drift : float
         Output drift in output units per sample (0 unless ``detrend="linear"``).
-    result
+    result : scipy.optimize.OptimizeResult or None
         The scipy result (``OptimizeResult`` of ``least_squares``/``lsq_linear``).
-    success
+    success : bool
         Whether the optimiser reported convergence; ``message`` says why not.
-    info
+    message : str
+        The optimiser's message.
+    n_train : int
+        Samples of the training part of the record.
+    info : dict
         Further figures the fit reports (e.g. the delay scan).
     """
 
@@ -154,6 +190,17 @@ class Fit:
         ``u`` is taken to start at the same instant (and the same state of the
         stage) as the training record: the delay, offset, sign, drift and
         initial state of the fit are all applied.
+
+        Parameters
+        ----------
+        u : array_like
+            The input (1-D), command units as recorded (for
+            :func:`fit_inverse_play`, the output).
+
+        Returns
+        -------
+        numpy.ndarray
+            One predicted sample per input sample, in recorded output units.
         """
         u = as_1d("u", u)
         out = self._sim.simulate(shift(u, self.delay))
@@ -173,7 +220,13 @@ class Fit:
         return {"e_max": self.val_e_max, "e_rms": self.val_e_rms}
 
     def summary(self) -> str:
-        """A few lines: method, errors, delay, warm-up, convergence."""
+        """A few lines: method, errors, delay, warm-up, convergence.
+
+        Returns
+        -------
+        str
+            The summary (also ``str(fit)``).
+        """
         lines = [f"{self.method} fit: {self.n_train} training samples"]
         lines.append(f"  train      e_max {self.e_max:7.3f} %   e_rms {self.e_rms:7.3f} %")
         if self.val_e_max is not None:
@@ -201,6 +254,25 @@ class Fit:
 
         The samples before the warm-up are drawn faint; the validation tail of
         a split record is marked.
+
+        Parameters
+        ----------
+        u, y : array_like, optional
+            Another record to draw (input and output, same length).
+        dt : float, optional
+            Sample time in seconds, for a time axis (else sample numbers).
+        path : str or pathlib.Path, optional
+            Where to save the figure (written atomically; format from the suffix).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure, two axes.
+
+        Raises
+        ------
+        ParameterError
+            No ``u`` given for a fit that holds no record, or an invalid record.
         """
         import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 

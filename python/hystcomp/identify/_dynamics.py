@@ -65,25 +65,29 @@ def fit_dynamics(
 
     Parameters
     ----------
-    u, y
+    u, y : array_like
         Input and output (1-D, same length).
-    dt
+    dt : float
         Sample time in seconds.
-    order
+    order : int or tuple of int, optional
         ``n`` (``na = nb = n``) or a pair ``(na, nb)``: poles, and numerator
         coefficients after the input delay.
-    method
+    method : {"arx", "oe"}, optional
         ``"arx"``: the equation error ``A y - B u`` is minimised by linear least
         squares (fast; biased when the noise is at the output).
         ``"oe"``: the output error ``y - B/A u`` (simulated from rest) is
         minimised by ``scipy.optimize.least_squares``, started from the ARX fit
         (unbiased for output noise). ``options`` go to ``least_squares``.
-    nk
+    nk : int, optional
         Input delay in samples (``nk >= 1``: strictly proper, no algebraic loop).
-    offset
+    offset : bool, optional
         Fit a constant output offset (``predict`` adds it).
-    validation
+    validation : float or tuple, optional
         As in :func:`fit_pi`.
+    warmup : int, optional
+        Samples at the start left out of the cost.
+    **options
+        Passed to ``scipy.optimize.least_squares`` (``"oe"``).
 
     Returns
     -------
@@ -91,6 +95,12 @@ def fit_dynamics(
         ``.model`` a :class:`hystcomp.DiscreteTF` (``num``/``den`` in powers of
         ``z^-1``, padded to a common length); ``predict`` adds the output offset
         ``info["output_offset"]``; ``info["num"]``/``info["den"]`` unpadded.
+
+    Raises
+    ------
+    ParameterError
+        An unknown ``method``, invalid orders or sample time, or a record too
+        short for the model.
     """
     if not isinstance(method, str) or method not in ("arx", "oe"):
         raise ParameterError(f"method: expected 'arx' or 'oe', got {method!r}")

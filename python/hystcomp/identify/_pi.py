@@ -383,11 +383,12 @@ def fit_pi(
 
     Parameters
     ----------
-    u, y
-        Recorded input and output (1-D, same length, finite).
-    n
-        Number of plays.
-    form
+    u, y : array_like
+        Recorded input (command units) and output (output units); 1-D, same
+        length, finite.
+    n : int, optional
+        Number of plays, 1 to 512.
+    form : {"exponential", "free"}, optional
         ``"exponential"``: Shan & Leang section IV-B, ``r_j = rho j``,
         ``w_j = lam exp(-delta r_j) rho``, fitted by
         ``scipy.optimize.least_squares`` over (g0, g1, lam, delta, rho) with
@@ -400,36 +401,44 @@ def fit_pi(
         the offset found by bounded linear least squares
         (``scipy.optimize.lsq_linear``) with ``w_j >= 0`` and
         ``k >= k_min * range(y)/range(u)``, so the exact inverse exists.
-    offset
+    thresholds : array_like, optional
+        The free form's fixed thresholds, in the units of ``f`` (their number
+        replaces ``n``).
+    offset : bool, optional
         Fit an output offset (a recorded sensor's zero is arbitrary). With an
         offset, ``g1`` is fixed so that ``f = 0`` at the middle of the input
         range (the two are otherwise redundant once the warm-up is dropped);
         without one, ``g1`` is fitted (Shan & Leang's form).
-    delay
+    delay : int or "auto", optional
         Sensor delay in samples, or ``"auto"``: every integer delay in
         ``0..max_delay`` is tried with the free form and the best kept.
-    warmup
+    max_delay : int, optional
+        The largest delay ``"auto"`` tries, in samples.
+    warmup : int or "auto", optional
         Samples at the start to leave out of the cost, or ``"auto"``: until
         the input has reached both its maximum and its minimum, after which the
         plays' state no longer depends on the unknown initial state. The model
         itself starts with every play at zero (``f = 0``).
-    detrend
+    detrend : "linear", optional
         ``"linear"`` adds an output drift ``drift * k`` (sample index ``k``) to
         the fit, for slow sensor drift or creep; ``predict`` includes it.
-    validation
+    validation : float or tuple, optional
         ``None``; a fraction in (0, 1): the end of the record is held out and
         predicted by simulating the model over the whole record; or a pair
         ``(u_val, y_val)`` of a separate record (with its own warm-up).
-    max_rows
+    k_min : float, optional
+        The free form's lower bound on ``k``, in units of
+        ``range(y) / range(u)``.
+    starts : list of array_like, optional
+        Starting points of the exponential form's least squares, in its
+        normalised parameters (``None``: the three above).
+    max_rows : int, optional
         Long records: the exponential form's cost and the delay scan use every
         m-th sample after the warm-up, at most ``max_rows`` of them (the model
         is still simulated over every sample; the final free-form fit and the
         reported errors use every sample).
-    options
+    **options
         Passed to ``scipy.optimize.least_squares`` (exponential form).
-
-    The sign of the output (a sensor that decreases with extension) is found
-    from the data and carried by ``g0 < 0``; the model is in recorded units.
 
     Returns
     -------
@@ -437,6 +446,17 @@ def fit_pi(
         ``.model`` a :class:`~hystcomp.PrandtlIshlinskii`; ``.info["params"]``
         the exponential parameters; ``.e_max``/``.e_rms`` (training) and
         ``.val_e_max``/``.val_e_rms`` in percent of output range.
+
+    Raises
+    ------
+    ParameterError
+        An invalid option, thresholds with another form than ``"free"``, or a
+        record too short for the fit after the warm-up and the validation.
+
+    Notes
+    -----
+    The sign of the output (a sensor that decreases with extension) is found
+    from the data and carried by ``g0 < 0``; the model is in recorded units.
     """
     n = _check_options(n, form, detrend)
     if thresholds is not None:
@@ -535,6 +555,42 @@ def fit_inverse_play(
     ``predict(y)`` takes the aligned output (``y`` shifted back by the delay).
     ``validation`` is a fraction or a pair ``(u_val, y_val)``, as in
     :func:`fit_pi`; both fits are validated on it.
+
+    Parameters
+    ----------
+    u, y : array_like
+        Recorded input (command units) and output (output units); 1-D, same
+        length, finite.
+    n : int, optional
+        Number of plays, 1 to 512.
+    form : {"exponential", "free"}, optional
+        As above.
+    delay : int or "auto", optional
+        As in :func:`fit_pi`: the forward fit estimates the delay (samples).
+    max_delay : int, optional
+        As in :func:`fit_pi`.
+    warmup : int or "auto", optional
+        As in :func:`fit_pi` (samples).
+    validation : float or tuple, optional
+        A fraction or a pair ``(u_val, y_val)``, as in :func:`fit_pi`.
+    k_min : float, optional
+        As in :func:`fit_pi`; for ``"free"``, the bound on the final slope.
+    max_rows : int, optional
+        As in :func:`fit_pi`.
+    **options
+        Passed to ``scipy.optimize.least_squares`` (exponential form).
+
+    Returns
+    -------
+    Fit
+        ``.model`` an :class:`~hystcomp.InversePlay` from output to command units;
+        ``.e_max``/``.e_rms`` in percent of the input range; ``.info["forward"]``
+        the forward :func:`fit_pi` result and ``.info["comparison"]``.
+
+    Raises
+    ------
+    ParameterError
+        As for :func:`fit_pi`.
     """
     n = _check_options(n, form, None)
     fwd = fit_pi(

@@ -69,20 +69,34 @@ def fit_preisach(
 
     Parameters
     ----------
-    levels
-        Grid levels ``L`` (``L (L + 1) / 2`` weights).
-    smooth
+    u, y : array_like
+        Recorded input (command units) and output (output units); 1-D, same
+        length, finite.
+    levels : int, optional
+        Grid levels ``L`` (``L (L + 1) / 2`` weights), 1 to 64.
+    smooth : float, optional
         Smoothness penalty: ``smooth * S * sum (w_a - w_b)^2`` over neighbouring
         cells, ``S`` the mean square of the regression columns times the number
         of fitted samples (so ``smooth`` is dimensionless; 1e-4..1e-2 is mild).
-    density, initial
+    density : {"cell", "relay"}, optional
+        As in :class:`~hystcomp.Preisach`.
+    initial : str or array_like, optional
         As in :class:`~hystcomp.Preisach`. The initial state matters only over
         the warm-up.
-    u_min, u_max
-        The input range of the grid; the training input's range by default.
-    delay, max_delay, warmup, validation
+    u_min, u_max : float, optional
+        The input range of the grid, command units; the training input's range
+        by default.
+    offset : bool, optional
+        Fit an output offset ``c``.
+    delay : int or "auto", optional
         As in :func:`~hystcomp.identify.fit_pi` (the delay scan uses this model).
-    max_rows
+    max_delay : int, optional
+        As in :func:`~hystcomp.identify.fit_pi`.
+    warmup : int or "auto", optional
+        As in :func:`~hystcomp.identify.fit_pi`.
+    validation : float or tuple, optional
+        As in :func:`~hystcomp.identify.fit_pi`.
+    max_rows : int, optional
         The regression uses every m-th sample after the warm-up, at most
         ``max_rows`` of them; errors use every sample.
 
@@ -91,6 +105,12 @@ def fit_preisach(
     Fit
         ``.model`` the Preisach model in its own units; ``predict`` applies
         ``info["output_gain"]`` (``s``) and ``info["output_offset"]`` (``c``).
+
+    Raises
+    ------
+    ParameterError
+        An invalid option, ``u_min >= u_max``, or fewer samples after the
+        warm-up than the weights need.
     """
     cls = _preisach_class()
     levels = as_int("levels", levels, minimum=1, maximum=64)

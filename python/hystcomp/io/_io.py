@@ -50,6 +50,25 @@ def atomic_write(path, data: str | bytes) -> Path:
     the mode an ordinary write would give it (an existing file's mode, else
     0o666 less the umask), and a symbolic link is written through, not replaced.
     Returns ``path``.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The file to write.
+    data : str or bytes
+        The content (a str is written as UTF-8).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``, as given.
+
+    Raises
+    ------
+    FileNotFoundError
+        The folder of ``path`` does not exist.
+    OSError
+        The write or the rename failed (the old content is kept).
     """
     given = Path(path)
     target = Path(os.path.realpath(given))
@@ -89,7 +108,25 @@ def atomic_write(path, data: str | bytes) -> Path:
 
 
 def save(obj: Model, path) -> Path:
-    """Save a hystcomp model to a JSON file (atomically); returns the path."""
+    """Save a hystcomp model to a JSON file (atomically); returns the path.
+
+    Parameters
+    ----------
+    obj : Model
+        Any hystcomp model (an operator, a controller, a stage, ...).
+    path : str or pathlib.Path
+        The file to write (see :func:`atomic_write`).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``, as given.
+
+    Raises
+    ------
+    ModelFileError
+        ``obj`` is not a hystcomp model.
+    """
     if not isinstance(obj, Model):
         raise ModelFileError(f"obj: expected a hystcomp model, got {type(obj).__name__}")
     text = json.dumps(obj.to_dict(), allow_nan=False, indent=1)
@@ -97,7 +134,24 @@ def save(obj: Model, path) -> Path:
 
 
 def loads(text: str | bytes) -> Model:
-    """Rebuild a model from the text of a model file (see :func:`load`)."""
+    """Rebuild a model from the text of a model file (see :func:`load`).
+
+    Parameters
+    ----------
+    text : str or bytes
+        The file's content (UTF-8; a bytearray or memoryview is read as bytes).
+
+    Returns
+    -------
+    Model
+        The model, of the class its ``"kind"`` names.
+
+    Raises
+    ------
+    ModelFileError
+        Text over the size limit, not UTF-8, or not a well-formed hystcomp model
+        of the current schema.
+    """
     if isinstance(text, bytearray | memoryview):
         text = bytes(text)
     if not isinstance(text, str | bytes):
@@ -121,8 +175,27 @@ def load(path) -> Model:
     Files are untrusted input: anything but a well-formed hystcomp model of the
     current schema raises :class:`~hystcomp.ModelFileError` (a ValueError) with
     the reason; a missing file raises FileNotFoundError (an OSError). At most
-    :data:`MAX_FILE_BYTES` + 1 bytes are ever read, so a file that grows while
-    it is read, a pipe or a device (``/dev/zero``) is refused, not slurped.
+    ``MAX_FILE_BYTES`` + 1 bytes (64 MiB, the core's limit) are ever read, so a
+    file that grows while it is read, a pipe or a device (``/dev/zero``) is
+    refused, not slurped.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        The model file.
+
+    Returns
+    -------
+    Model
+        The model, of the class its ``"kind"`` names.
+
+    Raises
+    ------
+    ModelFileError
+        The file is too large or not a well-formed model (the message starts with
+        the path).
+    FileNotFoundError
+        The file does not exist.
     """
     path = Path(path)
     size = path.stat().st_size  # FileNotFoundError for a missing file

@@ -98,7 +98,18 @@ def _jsonable(v: Any) -> Any:
 
 
 class Model:
-    """Base of every savable hystcomp object."""
+    """Base of every savable hystcomp object.
+
+    A subclass takes its parameters in the constructor, keeps them as attributes
+    and lists them in :meth:`params`; :meth:`to_dict`, :meth:`from_dict` and the
+    model files of :func:`~hystcomp.io.save` and :func:`~hystcomp.io.load` carry
+    them, ``==`` compares them, and pickling goes through the dict.
+
+    Attributes
+    ----------
+    kind : str
+        The name the class is registered under: the ``"kind"`` of its model file.
+    """
 
     kind: ClassVar[str] = "Model"
     _PARAMS: ClassVar[dict[str, bool]] = {}
@@ -107,7 +118,14 @@ class Model:
     _meta: dict[str, Any] | None = None
 
     def params(self) -> dict[str, Any]:
-        """The constructor arguments that rebuild this object."""
+        """The constructor arguments that rebuild this object.
+
+        Returns
+        -------
+        dict
+            Parameter name -> value (arrays and nested models as they are;
+            :meth:`~hystcomp.Model.to_dict` makes them JSON-ready).
+        """
         raise NotImplementedError
 
     @property
@@ -122,7 +140,24 @@ class Model:
         of ``source``, ``created``, ``method``, ``software`` (strings), ``samples``
         and the errors ``e_max``, ``e_rms``, ``val_e_max``, ``val_e_rms`` in percent
         of output range). Fields given as None are dropped; the block is checked by
-        the core as when it is loaded."""
+        the core as when it is loaded.
+
+        Parameters
+        ----------
+        **fields
+            The fields above, merged into the current block (``None`` removes a
+            field).
+
+        Returns
+        -------
+        Model
+            A new object of the same class and parameters.
+
+        Raises
+        ------
+        ModelFileError
+            An unknown field, or a value of the wrong type.
+        """
         meta = {**(self._meta or {}), **fields}
         meta = {k: v for k, v in meta.items() if v is not None}
         d = self.to_dict()
@@ -133,7 +168,13 @@ class Model:
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready dict: ``{"schema", "kind", "params"}`` (and ``"meta"`` when
-        the model carries one)."""
+        the model carries one).
+
+        Returns
+        -------
+        dict
+            Plain lists, numbers, strings and dicts (nested models as dicts).
+        """
         d: dict[str, Any] = {
             "schema": SCHEMA,
             "kind": self.kind,
@@ -146,7 +187,26 @@ class Model:
     @classmethod
     def from_dict(cls, d: Any):
         """Rebuild from :meth:`to_dict` output. The dict is read by the core's
-        model-file reader, as strictly as a file (schema, kind, keys, types)."""
+        model-file reader, as strictly as a file (schema, kind, keys, types).
+
+        Parameters
+        ----------
+        d : dict
+            ``{"schema", "kind", "params"[, "meta"]}``, as :meth:`to_dict` makes it.
+
+        Returns
+        -------
+        Model
+            An object of the class registered under ``d["kind"]`` (which must be
+            this class or a subclass of it, unless this is :class:`Model`).
+
+        Raises
+        ------
+        ModelFileError
+            A malformed dict, an unknown or unexpected kind, unknown or missing
+            parameters, or parameters the constructor refuses (the message names
+            the parameter).
+        """
         d = read_dict(d)
         kind = d["kind"]
         target = cls

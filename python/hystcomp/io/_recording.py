@@ -19,7 +19,22 @@ _TEXT_COMMENTS = ("#", "%", "//")
 class Recording:
     """An input/output record: ``u`` (command), ``y`` (measured output), ``dt``
     (sample time in s, or ``None`` when unknown), ``t`` (time stamps, or
-    ``None``) and ``metadata`` (path, format, columns, dropped rows, ...)."""
+    ``None``) and ``metadata`` (path, format, columns, dropped rows, ...).
+    ``len(recording)`` is the number of samples.
+
+    Attributes
+    ----------
+    u : numpy.ndarray
+        The command (1-D), command units.
+    y : numpy.ndarray
+        The measured output, one sample per command sample, output units.
+    dt : float or None
+        Sample time in seconds, or ``None`` when unknown.
+    t : numpy.ndarray or None
+        Time stamps in seconds, or ``None``.
+    metadata : dict
+        Where the samples came from: path, format, columns, dropped rows, ...
+    """
 
     u: np.ndarray
     y: np.ndarray
@@ -31,7 +46,18 @@ class Recording:
         return int(self.u.size)
 
     def slice(self, start: int | None = None, stop: int | None = None) -> Recording:
-        """The samples ``start:stop`` as a new recording (same ``dt``)."""
+        """The samples ``start:stop`` as a new recording (same ``dt``).
+
+        Parameters
+        ----------
+        start, stop : int or None, optional
+            Sample indices, as in ``u[start:stop]``.
+
+        Returns
+        -------
+        Recording
+            Copies of the samples; ``metadata["slice"]`` records the bounds.
+        """
         s = slice(start, stop)
         t = None if self.t is None else self.t[s]
         meta = dict(self.metadata, slice=(start, stop))
@@ -178,11 +204,11 @@ def load_recording(
 
     Parameters
     ----------
-    path
+    path : str or pathlib.Path
         The file. Its format comes from the suffix (``.csv``; ``.mat``;
         ``.npz``; anything else is whitespace-separated text such as
         aye2018's ``.dat``) or from ``format`` ("csv", "text", "mat", "npz").
-    u, y, t
+    u, y, t : int or str, optional
         Columns (text formats) or variables (.mat, .npz). A column is a
         **0-based** index or, when the file has a header line, a name; a
         variable is a name, or a 0-based column of the file's one data matrix
@@ -190,15 +216,25 @@ def load_recording(
         columns 0 and 1; ``t`` by name ``t``/``time`` if present, else none.
         aye2018's ``Model_Vi_Do.dat``: ``u=0, y=4`` (columns 1 and 5 of its
         README, which counts from 1).
-    dt
+    dt : float, optional
         Sample time in seconds. Without it, it is read from the time column
         (median step) or a ``dt``/``Ts`` variable, else left ``None``.
-    delimiter
+    format : {"csv", "text", "mat", "npz"}, optional
+        The format, when the suffix does not say it.
+    delimiter : str, optional
         CSV delimiter; sniffed from the first data line if not given.
-    nan
+    matrix : str, optional
+        The variable of a .mat or .npz file whose columns integer ``u``, ``y``,
+        ``t`` select (needed when the file holds more than one matrix).
+    nan : {"raise", "drop"}, optional
         ``"raise"`` (a ParameterError naming the first bad row and its line)
         or ``"drop"`` (rows with a non-finite ``u``, ``y`` or ``t`` are
         dropped and listed in ``metadata["dropped_rows"]``).
+
+    Returns
+    -------
+    Recording
+        ``u`` and ``y`` as recorded (float64), ``dt`` and ``t`` when known.
 
     Raises
     ------

@@ -29,6 +29,23 @@ class SectionReport:
     first section's first trial included), ``converged`` whether its measured
     e_max reached ``tol``, ``e_max`` its final measured max error (percent of
     the range of the whole ``v_d``).
+
+    Attributes
+    ----------
+    index : int
+        The section's number, from 0.
+    start : int
+        Its first sample.
+    stop : int
+        Its last sample (inclusive).
+    iterations : int
+        Updates of eq. (3) applied to it.
+    trials : int
+        Trials run while learning it.
+    converged : bool
+        Whether its measured e_max reached ``tol``.
+    e_max : float
+        Its final measured max error, percent of the range of ``v_d``.
     """
 
     index: int
@@ -62,6 +79,49 @@ class IterativeResult:
     ``sections`` a :class:`SectionReport` per section, ``section_of_trial`` the
     section each trial was learning. ``u_history`` (trials x samples) when
     ``keep_history=True``.
+
+    Attributes
+    ----------
+    v_d : numpy.ndarray
+        The desired output, output units.
+    u : numpy.ndarray
+        The input of the last trial, command units.
+    v : numpy.ndarray
+        Its measured output, output units.
+    v_true : numpy.ndarray or None
+        Its noise-free output, or ``None``.
+    e_max : numpy.ndarray
+        Per trial, measured max error, percent of the range of ``v_d``.
+    e_rms : numpy.ndarray
+        Per trial, measured rms error, percent of the range of ``v_d``.
+    true_e_max : numpy.ndarray or None
+        Per trial, noise-free max error (percent), or ``None``.
+    true_e_rms : numpy.ndarray or None
+        Per trial, noise-free rms error (percent), or ``None``.
+    iterations : int
+        Updates of eq. (3) applied.
+    trials : int
+        Trials run.
+    converged : bool
+        ``tol`` was given and every section reached it.
+    stopped : str
+        ``"iterations"``, ``"tol"`` or ``"callback"``.
+    rho : float
+        The learning gain, command units per output unit.
+    rho_max : float or None
+        The plant's ``rho_max`` (eq. (6)), or ``None``.
+    rho_admissible : bool or None
+        ``rho <= rho_max``, or ``None`` without ``rho_max``.
+    cuts : numpy.ndarray
+        Section boundaries, sample indices.
+    sections : list of SectionReport
+        One report per section.
+    section_of_trial : numpy.ndarray
+        The section each trial was learning.
+    u_history : numpy.ndarray or None
+        Every trial's input (trials x samples), or ``None``.
+    dt : float or None
+        The plant's sample time in seconds, or ``None``.
     """
 
     v_d: np.ndarray
@@ -87,7 +147,7 @@ class IterativeResult:
 
     @property
     def e(self) -> np.ndarray:
-        """The last trial's measured error ``v_d - v``."""
+        """The last trial's measured error ``v_d - v`` (output units)."""
         return self.v_d - self.v
 
     @property
@@ -98,7 +158,19 @@ class IterativeResult:
     def against_bound(self, bound) -> dict[str, Any]:
         """Compare the iterations used with an :func:`~hystcomp.ilc_bound` result:
         per-section counts against ``K`` (eq. (39)) and the total against
-        ``K*`` (eq. (42))."""
+        ``K*`` (eq. (42)).
+
+        Parameters
+        ----------
+        bound : IlcBound
+            The guarantee to compare with.
+
+        Returns
+        -------
+        dict
+            ``iterations_per_section``, ``iterations_total``, ``K``, ``K_star``
+            and ``within_bound`` (the total within ``bound.iterations_total``).
+        """
         return {
             "iterations_per_section": self.iterations_per_section,
             "iterations_total": self.iterations,
@@ -109,7 +181,18 @@ class IterativeResult:
 
     def plot(self, fig=None):
         """Leang & Devasia Fig. 7: output and input against time, ``e_max`` and ``e_rms``
-        against the trial number (log scale). Returns the matplotlib figure."""
+        against the trial number (log scale). Returns the matplotlib figure.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            The figure to draw in (a new one when ``None``).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure, four axes.
+        """
         import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         if fig is None:
@@ -195,8 +278,8 @@ class IterativeControl(Model):
 
     ``u_{k+1}(t) = u_k(t) + rho_k (v_d(t) - v_k(t))``
 
-    ``rho`` is the learning gain (input units per output unit, e.g. V/um). Seed
-    000 proves convergence for ``0 < rho <= 1/eta_2`` (eq. (6)) on a monotone
+    ``rho`` is the learning gain (input units per output unit, e.g. V/um). Leang &
+    Devasia prove convergence for ``0 < rho <= 1/eta_2`` (eq. (6)) on a monotone
     ``v_d`` and, section by section, on any ``v_d`` (Proposition 2); see
     :func:`~hystcomp.ilc_bound` for the guaranteed rate and iteration count.
 
@@ -213,6 +296,26 @@ class IterativeControl(Model):
     has one, else the input is not clipped.
 
     Settings are a plain value: ``to_dict``/``from_dict``, pickling, equality.
+
+    Parameters
+    ----------
+    rho : float
+        The learning gain, ``> 0``, command units per output unit.
+    decay_from : int, optional
+        The update from which the gain decays, ``>= 1`` (``None``: constant gain).
+    input_range : tuple of float, optional
+        ``(lo, hi)``, command units (``None``: the plant's, if it has one).
+
+    Raises
+    ------
+    ParameterError
+        ``rho <= 0``, ``decay_from < 1``, or ``lo >= hi``.
+
+    Attributes
+    ----------
+    input_range : tuple of float or None
+        The clipping range given. ``rho`` and ``decay_from`` are kept as
+        attributes too.
     """
 
     kind = "IterativeControl"
@@ -244,7 +347,18 @@ class IterativeControl(Model):
         return p
 
     def gain(self, k: int) -> float:
-        """The gain ``rho_k`` of the update after trial ``k`` (``u_k -> u_{k+1}``)."""
+        """The gain ``rho_k`` of the update after trial ``k`` (``u_k -> u_{k+1}``).
+
+        Parameters
+        ----------
+        k : int
+            The update's number, from 0.
+
+        Returns
+        -------
+        float
+            ``rho_k``, command units per output unit.
+        """
         if self.decay_from is None or k < self.decay_from:
             return self.rho
         return self.rho * self.decay_from / k
@@ -275,11 +389,6 @@ class IterativeControl(Model):
         :class:`~hystcomp.stages.HystereticStage` is reset first (its noise
         restarts at trial 0), so the same arguments give the same numbers.
 
-        ``iterations`` is the number of updates of eq. (3): without sections,
-        ``iterations + 1`` trials ``u_0 .. u_iterations`` run (fewer when
-        ``tol`` or ``callback`` stops the run). ``u0`` is the first input (zeros
-        by default: Leang & Devasia starts at ``u_0 = u(t_0) = 0``).
-
         ``sections="auto"`` applies Proposition 2: ``v_d`` is cut at its
         extrema (:func:`~hystcomp.monotone_partition`; or pass the cut indices)
         and the sections are learned one after the other, each for up to
@@ -292,16 +401,44 @@ class IterativeControl(Model):
         (or ``u0`` when given), which is Lemma 3's constant start ``u(t_0)`` of
         the next section.
 
-        ``tol`` (percent of range): a section stops learning once its measured
-        ``e_max`` is at most ``tol``. ``callback(k, u, v)`` is called after
-        every trial ``k`` with its input and measured output; returning
-        ``False`` stops the run. ``progress`` shows a tqdm bar (default: only
-        when stderr is a terminal).
+        Parameters
+        ----------
+        plant : HystereticStage or callable
+            A simulated stage or a callable ``u -> v`` running one trial (above).
+        v_d : array_like
+            The desired output (1-D, not constant), output units.
+        iterations : int
+            The number of updates of eq. (3): without sections,
+            ``iterations + 1`` trials ``u_0 .. u_iterations`` run (fewer when
+            ``tol`` or ``callback`` stops the run).
+        u0 : array_like, optional
+            The first input, command units, as long as ``v_d`` (zeros by default:
+            Leang & Devasia starts at ``u_0 = u(t_0) = 0``).
+        sections : "auto" or array_like, optional
+            ``"auto"`` or the cut indices (above); ``None`` learns ``v_d`` whole.
+        tol : float, optional
+            Percent of range: a section stops learning once its measured
+            ``e_max`` is at most ``tol``.
+        callback : callable, optional
+            ``callback(k, u, v)`` is called after every trial ``k`` with its input
+            and measured output; returning ``False`` stops the run.
+        progress : bool, optional
+            Show a tqdm bar (default: only when stderr is a terminal).
+        keep_history : bool, optional
+            Keep every trial's input in ``u_history``.
 
-        Raises :class:`~hystcomp.ParameterError` for bad arguments and
-        :class:`~hystcomp.TrialError` (with ``.trial`` and ``.result``, the
-        trials done so far) when the plant fails or returns the wrong length or
-        non-finite values.
+        Returns
+        -------
+        IterativeResult
+            The learned input and the errors of every trial.
+
+        Raises
+        ------
+        ParameterError
+            Bad arguments, or a ``v_d`` outside the plant's ``reachable`` range.
+        TrialError
+            The plant failed or returned the wrong length or non-finite values
+            (with ``.trial`` and ``.result``, the trials done so far).
         """
         v_d = as_1d("v_d", v_d)
         n = v_d.size

@@ -14,33 +14,52 @@ from .._validate import as_float, as_int
 class IlcBound:
     """What Leang & Devasia's analysis guarantees for one set of constants.
 
+    The constants it was computed from are kept under the names of
+    :func:`ilc_bound`'s arguments.
+
     Attributes
     ----------
-    eta_1, eta_2:
-        Constants of the incrementally strictly increasing property, eq. (31):
-        ``eta_1 = 2 mu_min eps``, ``eta_2 = 2 mu_max (u_max - u_min)`` (output
-        units per input unit).
-    gamma:
+    mu_min : float
+        Smallest Preisach density, output units per input unit squared.
+    mu_max : float
+        Largest Preisach density, output units per input unit squared.
+    eps : float
+        Assumption 4's distance, input units.
+    u_min : float
+        Lower end of the input range, input units.
+    u_max : float
+        Upper end of the input range, input units.
+    rho : float
+        The learning gain, input units per output unit.
+    delta : float
+        The precision wanted on the input, input units.
+    eta_1 : float
+        Constant of the incrementally strictly increasing property, eq. (31):
+        ``eta_1 = 2 mu_min eps`` (output units per input unit).
+    eta_2 : float
+        Its upper constant, eq. (31): ``eta_2 = 2 mu_max (u_max - u_min)``
+        (output units per input unit).
+    gamma : float
         Contraction factor of Theorem 2, eq. (18): ``1 - rho eta_1``.
-    rho_max:
+    rho_max : float
         Largest admissible gain of eq. (6), ``1 / eta_2``; the range is
         ``(0, rho_max]``.
-    rho_admissible:
+    rho_admissible : bool
         ``0 < rho <= rho_max``. Outside it the theorem gives no guarantee and
         ``K``, ``iterations``, ``K_star``, ``iterations_total`` are ``nan``.
-    K:
+    K : float
         ``ln(K1 delta) / ln(K2)`` of eq. (39) with ``K1 = 1 / (u_max - u_min)``
         and ``K2 = 1 - 2 rho mu_min eps`` (eq. (40), ``= gamma``): every trial
         ``k > K`` has ``||u_d - u_k||_inf < delta``. ``0`` when ``delta >=
         u_max - u_min`` (the bound holds from the start).
-    iterations:
+    iterations : float
         The smallest integer ``k > K``: trials (updates) needed per monotone
         section.
-    sections:
+    sections : int
         ``N*``, the number of monotone sections (Proposition 2).
-    K_star:
+    K_star : float
         ``N* K``, eq. (42).
-    iterations_total:
+    iterations_total : float
         ``N* iterations``: each section needs ``iterations`` updates.
     """
 
@@ -77,29 +96,48 @@ def ilc_bound(
 ) -> IlcBound:
     """Leang & Devasia's convergence constants and iteration count for the ICA, eq. (3).
 
-    Parameters (units: input ``u`` in volts, output ``v`` in, say, um)
+    Units: input ``u`` in volts (command units), output ``v`` in, say, um
+    (output units). ``ilc_bound.from_model(model, eps, rho, delta, sections=1)``
+    is the same with the four constants of a Preisach ``model``.
 
-    - ``mu_min``, ``mu_max``: bounds of the Preisach density ``mu(alpha, beta)``
-      over the Preisach plane (Assumption 2), output units per input unit
-      squared.
-    - ``eps``: Assumption 4 — how far (in input units) the last link of the
-      initial memory curve ``L_0`` lies from the last turn-around point, i.e.
-      ``|u(t_0) - u_turn|`` for the input ``u_turn`` of the last reversal before
-      ``t_0``. It bounds from below the area ``eps^2 / 2`` the first move sweeps
-      and so the slope of the branch, eq. (32).
-    - ``u_min``, ``u_max``: the input range ``[u_min, u_max]`` of Assumption 2.
-    - ``rho``: the learning gain of eq. (3), input per output unit.
-    - ``delta``: the precision wanted on the *input*, eq. (38):
-      ``||u_d - u_k||_inf < delta`` (input units), with the worst-case start
-      ``||u_d - u_0||_inf <= u_max - u_min``.
-    - ``sections``: ``N*``, the number of monotone sections of ``v_d``
-      (``len(monotone_partition(v_d)) - 1``), for ``K*`` of eq. (42).
-    - ``model``: a Preisach model; supplies ``mu_min``, ``mu_max``, ``u_min`` and
-      ``u_max`` (its ``mu_min``/``mu_max``/``u_min``/``u_max`` attributes)
-      where those arguments are ``None``.
+    Parameters
+    ----------
+    mu_min, mu_max : float, optional
+        Bounds of the Preisach density ``mu(alpha, beta)`` over the Preisach
+        plane (Assumption 2), output units per input unit squared (required
+        unless ``model`` supplies them).
+    eps : float
+        Assumption 4 — how far (in input units) the last link of the initial
+        memory curve ``L_0`` lies from the last turn-around point, i.e.
+        ``|u(t_0) - u_turn|`` for the input ``u_turn`` of the last reversal
+        before ``t_0``. It bounds from below the area ``eps^2 / 2`` the first
+        move sweeps and so the slope of the branch, eq. (32).
+    u_min, u_max : float, optional
+        The input range ``[u_min, u_max]`` of Assumption 2, input units (required
+        unless ``model`` supplies them).
+    rho : float
+        The learning gain of eq. (3), input per output unit.
+    delta : float
+        The precision wanted on the *input*, eq. (38):
+        ``||u_d - u_k||_inf < delta`` (input units), with the worst-case start
+        ``||u_d - u_0||_inf <= u_max - u_min``.
+    sections : int, optional
+        ``N*``, the number of monotone sections of ``v_d``
+        (``len(monotone_partition(v_d)) - 1``), for ``K*`` of eq. (42).
+    model : Preisach, optional
+        Supplies ``mu_min``, ``mu_max``, ``u_min`` and ``u_max`` (its
+        ``mu_min``/``mu_max``/``u_min``/``u_max`` attributes) where those
+        arguments are ``None``.
 
-    Returns an :class:`IlcBound`. Raises :class:`~hystcomp.ParameterError`
-    naming a missing or invalid constant.
+    Returns
+    -------
+    IlcBound
+        The constants, the gain range and the iteration counts.
+
+    Raises
+    ------
+    ParameterError
+        Naming a missing or invalid constant.
     """
     if model is not None:
         mu_min = _attr(model, "mu_min") if mu_min is None else mu_min

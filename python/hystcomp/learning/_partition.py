@@ -27,6 +27,24 @@ def monotone_partition(v, tol: float = 0.0) -> np.ndarray:
     more than ``tol`` back from the running extremum; the sections are then
     monotone up to ``tol``. With the default ``tol = 0`` every strict reversal
     cuts.
+
+    Parameters
+    ----------
+    v : array_like
+        The trajectory (1-D), e.g. a desired output in output units.
+    tol : float, optional
+        Reversals ignored, ``>= 0``, in the units of ``v``.
+
+    Returns
+    -------
+    numpy.ndarray
+        The cut indices (integers), first ``0`` and last ``len(v) - 1`` (a single
+        ``0`` for one sample).
+
+    Raises
+    ------
+    ParameterError
+        ``tol < 0``, or ``v`` not a non-empty 1-D array of finite numbers.
     """
     v = as_1d("v", v)
     tol = as_float("tol", tol)

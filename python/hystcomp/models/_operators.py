@@ -24,6 +24,17 @@ class Stepper:
     current state; ``reset()`` returns to the operator's initial state;
     ``state`` is a copy of the state vector, and assigning one restores it
     (checked against the operator).
+
+    Parameters
+    ----------
+    operator : RateIndependentOperator
+        The operator to run; the stepper starts at its initial state (usually
+        made by ``operator.stepper()``).
+
+    Attributes
+    ----------
+    operator : RateIndependentOperator
+        The operator being run.
     """
 
     __slots__ = ("_s", "operator")
@@ -33,11 +44,35 @@ class Stepper:
         self._s = operator._core.stepper()
 
     def step(self, x: float) -> float:
-        """Advance one sample and return the output."""
+        """Advance one sample and return the output.
+
+        Parameters
+        ----------
+        x : float
+            The next input sample: command units for a model of the stage, output
+            units for an inverse (which returns the command).
+
+        Returns
+        -------
+        float
+            The operator's output for it.
+        """
         return self._s.step(as_float("x", x))
 
     def simulate(self, u) -> np.ndarray:
-        """Advance over ``u`` from the current state; returns the outputs."""
+        """Advance over ``u`` from the current state; returns the outputs.
+
+        Parameters
+        ----------
+        u : array_like
+            The next input samples (1-D), in the operator's input units (see
+            :meth:`step`).
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per input sample.
+        """
         return self._s.simulate(as_1d("u", u))
 
     def reset(self) -> None:
@@ -46,7 +81,12 @@ class Stepper:
 
     @property
     def state(self) -> np.ndarray:
-        """A copy of the state vector (JSON-ready with ``.tolist()``)."""
+        """A copy of the state vector (JSON-ready with ``.tolist()``).
+
+        Assigning a vector recorded from a stepper of the same operator restores
+        that state; one that does not belong to the operator raises
+        :class:`~hystcomp.StateError`.
+        """
         return self._s.state
 
     @state.setter
@@ -61,21 +101,62 @@ class RateIndependentOperator(Model):
     ``H``; ``stepper()`` gives a :class:`Stepper`; ``inverse()`` an operator that
     inverts ``H``; ``describing_function(A)`` the first-harmonic gain that
     python-control's describing-function tools use.
+
+    Every operator is a :class:`~hystcomp.Model`: parameters in, saved and loaded
+    as a model file, compared by value; the parameters are kept as attributes of
+    the same names (arrays read-only).
+
+    Attributes
+    ----------
+    exact_inverse : bool
+        Whether :meth:`inverse` is exact (analytic); ``False`` for the Preisach
+        model's numerical inverse.
     """
 
     _core: Any
     exact_inverse: bool = True
 
     def simulate(self, u) -> np.ndarray:
-        """Output for the input sequence ``u`` (1-D), from the initial state."""
+        """Output for the input sequence ``u`` (1-D), from the initial state.
+
+        Parameters
+        ----------
+        u : array_like
+            Input sequence (1-D): command units for a model of the stage, output
+            units for an inverse.
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per input sample (output units for a model, command units
+            for an inverse).
+        """
         return self._core.simulate(as_1d("u", u))
 
     def stepper(self) -> Stepper:
-        """A stateful stepper at the initial state."""
+        """A stateful stepper at the initial state.
+
+        Returns
+        -------
+        Stepper
+            A new stepper; it does not change the operator.
+        """
         return Stepper(self)
 
     def inverse(self) -> RateIndependentOperator:
-        """An operator that inverts this one."""
+        """An operator that inverts this one.
+
+        Returns
+        -------
+        RateIndependentOperator
+            Maps the output units back to the command units.
+
+        Raises
+        ------
+        NoInverseError
+            The operator has no inverse (a :class:`Play`), or not with these
+            parameters (the message says which condition fails).
+        """
         raise NotImplementedError
 
     def describing_function(self, A, num_points: int = 512):
@@ -86,6 +167,25 @@ class RateIndependentOperator(Model):
         The operator is driven from its initial state through one warm-up
         period; the next period is projected onto sin and cos. Works for scalars
         and arrays of amplitudes ``A > 0``.
+
+        Parameters
+        ----------
+        A : float or array_like
+            Amplitudes of the input sinusoid, ``0 < A <= 1e150``, in input units.
+        num_points : int, optional
+            Samples per period, 16 to 2^20.
+
+        Returns
+        -------
+        complex or numpy.ndarray
+            ``N(A)`` (output units per input unit): a complex number for a scalar
+            ``A``, else a complex array of ``A``'s shape.
+
+        Raises
+        ------
+        ParameterError
+            An amplitude that is not finite and > 0, or a response that
+            overflows.
         """
         num_points = as_int("num_points", num_points, minimum=16, maximum=1 << 20)
         amps = np.atleast_1d(to_float_array("A", A, "amplitudes"))
@@ -109,6 +209,19 @@ class Play(RateIndependentOperator):
     ``y_k = max(u_k - r, min(u_k + r, y_{k-1}))`` with ``y_{-1} = initial``.
 
     python-control's ``friction_backlash_nonlinearity(2 r)`` is the same operator.
+
+    Parameters
+    ----------
+    r : float
+        The threshold ``r >= 0`` (half the width of the dead band), in input units.
+    initial : float, optional
+        The output before the first sample, ``y_{-1}``, in input units (the play
+        has unit slope).
+
+    Raises
+    ------
+    ParameterError
+        ``r < 0``, or a parameter that is not a finite number.
     """
 
     kind = "Play"
@@ -182,6 +295,31 @@ class PrandtlIshlinskii(RateIndependentOperator):
     each play starting at ``initial[j]`` (zero by default, as in eq. (8)).
     ``offset`` is an output offset (zero in the paper; the exact inverse of an
     operator with ``g1 != 0`` needs one).
+
+    Parameters
+    ----------
+    thresholds : array_like
+        Play thresholds ``r_j >= 0``, strictly increasing (at most 65536 plays),
+        in the units of ``f``.
+    weights : array_like
+        Play weights ``w_j``, one per threshold (output units per unit of ``f``).
+    k : float, optional
+        Gain of the linear term (output units per unit of ``f``).
+    g0 : float, optional
+        Input gain, non-zero (units of ``f`` per command unit, e.g. per volt).
+    g1 : float, optional
+        Input offset, in the units of ``f``.
+    offset : float, optional
+        Output offset, in output units.
+    initial : array_like, optional
+        The plays' initial outputs, one per threshold, in the units of ``f``
+        (zeros when ``None``).
+
+    Raises
+    ------
+    ParameterError
+        Thresholds negative or not strictly increasing, lengths that differ,
+        ``g0 = 0``, or a value that is not a finite number.
     """
 
     kind = "PrandtlIshlinskii"
@@ -224,6 +362,29 @@ class PrandtlIshlinskii(RateIndependentOperator):
         """Shan & Leang's form: ``r_j = rho j`` (j = 1..n), ``w_j = lam exp(-delta r_j) rho``.
 
         The factor ``rho`` is the quadrature step of the integral in eq. (10).
+
+        Parameters
+        ----------
+        n : int
+            Number of plays, 1 to 65536.
+        rho : float
+            Threshold step ``> 0``, in the units of ``f``.
+        lam : float
+            Weight density scale (output units per unit of ``f`` squared).
+        delta : float
+            Decay rate of the weights, per unit of ``f`` (negative: rising).
+        k, g0, g1, offset : float, optional
+            As in the class.
+
+        Returns
+        -------
+        PrandtlIshlinskii
+            The operator with those thresholds and weights.
+
+        Raises
+        ------
+        ParameterError
+            ``rho <= 0``, weights that overflow, or an invalid parameter.
         """
         r, w = _exponential(n, rho, lam, delta)
         return cls(r, w, k=k, g0=g0, g1=g1, offset=offset)
@@ -247,7 +408,13 @@ class PrandtlIshlinskii(RateIndependentOperator):
         return p
 
     def slopes(self) -> np.ndarray:
-        """Slopes of the initial loading curve in ``f``: ``k``, then ``k + w_0 + ... + w_i``."""
+        """Slopes of the initial loading curve in ``f``: ``k``, then ``k + w_0 + ... + w_i``.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``n + 1`` slopes, output units per unit of ``f``.
+        """
         return self.k + np.concatenate([[0.0], np.cumsum(self.weights)])
 
     def inverse(self) -> PrandtlIshlinskii:
@@ -256,6 +423,17 @@ class PrandtlIshlinskii(RateIndependentOperator):
         Exists when the initial loading curve is strictly increasing (``k > 0``
         and every partial sum ``k + w_0 + ... + w_i > 0``) and the plays start
         at zero; :class:`~hystcomp.NoInverseError` says which condition fails.
+
+        Returns
+        -------
+        PrandtlIshlinskii
+            The inverse, from output units to command units.
+
+        Raises
+        ------
+        NoInverseError
+            The plays do not start at zero, or a slope of the initial loading
+            curve is not positive.
         """
         if self.initial.any():
             raise NoInverseError(
@@ -282,8 +460,28 @@ class InversePlay(RateIndependentOperator):
     ``u = k h + sum_j weights[j] * Pinv_{thresholds[j]}[h]``, ``h = g0 v + g1``,
     with ``Pinv_r`` the play driven by ``-h`` (each starting at zero).
 
-    Fit it directly to data (``hystcomp.identify.fit_inverse_play``); its
+    Fit it directly to data (:func:`hystcomp.identify.fit_inverse_play`); its
     ``inverse()`` is the exact inverse, a :class:`PrandtlIshlinskii`.
+
+    Parameters
+    ----------
+    thresholds : array_like
+        Play thresholds ``r_j >= 0``, strictly increasing (at most 65536 plays),
+        in the units of ``h``.
+    weights : array_like
+        Play weights ``w_j``, one per threshold (command units per unit of ``h``).
+    k : float, optional
+        Gain of the linear term (command units per unit of ``h``).
+    g0 : float, optional
+        Gain on the output, non-zero (units of ``h`` per output unit).
+    g1 : float, optional
+        Offset, in the units of ``h``.
+
+    Raises
+    ------
+    ParameterError
+        Thresholds negative or not strictly increasing, lengths that differ,
+        ``g0 = 0``, or a value that is not a finite number.
     """
 
     kind = "InversePlay"
@@ -313,7 +511,31 @@ class InversePlay(RateIndependentOperator):
         g1: float = 0.0,
     ) -> InversePlay:
         """Shan & Leang section IV-C's form, thresholds and weights as in
-        :meth:`PrandtlIshlinskii.exponential`."""
+        :meth:`PrandtlIshlinskii.exponential`.
+
+        Parameters
+        ----------
+        n : int
+            Number of plays, 1 to 65536.
+        rho : float
+            Threshold step ``> 0``, in the units of ``h``.
+        lam : float
+            Weight density scale (command units per unit of ``h`` squared).
+        delta : float
+            Decay rate of the weights, per unit of ``h``.
+        k, g0, g1 : float, optional
+            As in the class.
+
+        Returns
+        -------
+        InversePlay
+            The model with those thresholds and weights.
+
+        Raises
+        ------
+        ParameterError
+            ``rho <= 0``, weights that overflow, or an invalid parameter.
+        """
         r, w = _exponential(n, rho, lam, delta)
         return cls(r, w, k=k, g0=g0, g1=g1)
 
@@ -327,9 +549,27 @@ class InversePlay(RateIndependentOperator):
         }
 
     def as_prandtl_ishlinskii(self) -> PrandtlIshlinskii:
-        """The same operator as a P-I operator (weights negated; the play is odd)."""
+        """The same operator as a P-I operator (weights negated; the play is odd).
+
+        Returns
+        -------
+        PrandtlIshlinskii
+            From output units to command units, like this model.
+        """
         return PrandtlIshlinskii(self.thresholds, -self.weights, self.k, self.g0, self.g1)
 
     def inverse(self) -> PrandtlIshlinskii:
-        """The exact inverse (a :class:`PrandtlIshlinskii`), when it exists."""
+        """The exact inverse (a :class:`PrandtlIshlinskii`), when it exists.
+
+        Returns
+        -------
+        PrandtlIshlinskii
+            The forward model, from command units to output units.
+
+        Raises
+        ------
+        NoInverseError
+            A slope of the loading curve is not positive (see
+            :meth:`PrandtlIshlinskii.inverse`).
+        """
         return self.as_prandtl_ishlinskii().inverse()

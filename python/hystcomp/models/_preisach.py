@@ -63,7 +63,13 @@ def _choice(name: str, value, options) -> str:
 
 class PreisachStepper(Stepper):
     """A :class:`~hystcomp.Stepper` that honours ``strict``: inputs outside
-    ``[u_min, u_max]`` raise instead of saturating."""
+    ``[u_min, u_max]`` raise instead of saturating.
+
+    Parameters
+    ----------
+    operator : Preisach
+        The model to run (usually through ``model.stepper()``).
+    """
 
     __slots__ = ()
 
@@ -105,6 +111,39 @@ class Preisach(RateIndependentOperator):
     larger than it (default ``1e-6 d`` for "cell", 0 for "relay"). Inputs outside
     ``[u_min, u_max]`` saturate; with ``strict=True`` they raise ParameterError.
     docs/preisach.md gives the error bounds of both limits.
+
+    Parameters
+    ----------
+    weights : array_like
+        The ``L x L`` weight grid (``L <= 4096``), ``>= 0`` and lower-triangular
+        (row ``alpha``, column ``beta``), in output units.
+    u_min, u_max : float
+        The input range, ``u_min < u_max``, in command units.
+    density : {"cell", "relay"}, optional
+        How a cell's weight is spread (see above).
+    initial : str or array_like, optional
+        ``"negative"``, ``"positive"``, ``"demagnetized"`` or a state vector.
+    capacity : int, optional
+        Bound of the stack of extrema, 4 to 2^20 (``None``: the default above).
+    tolerance : float, optional
+        Reversals ignored, ``>= 0``, in command units (``None``: the default
+        above).
+    strict : bool, optional
+        Refuse inputs outside ``[u_min, u_max]`` instead of saturating them.
+
+    Raises
+    ------
+    ParameterError
+        A grid that is not square, finite, ``>= 0`` and lower-triangular,
+        ``u_min >= u_max``, an unknown ``density`` or ``initial``, or a state
+        vector that does not fit the model.
+
+    Attributes
+    ----------
+    capacity : int
+        The bound of the stack in use (the default resolved).
+    tolerance : float
+        The reversal tolerance in use, command units (the default resolved).
     """
 
     kind = "Preisach"
@@ -186,6 +225,36 @@ class Preisach(RateIndependentOperator):
         by bisection; ``center`` defaults to mid-range and ``center_spread`` to
         ``u_max - u_min``. ``options`` go to the constructor (density, initial,
         capacity, tolerance, strict).
+
+        Parameters
+        ----------
+        levels : int
+            Grid levels ``L``, 1 to 4096.
+        u_min, u_max : float
+            The input range, command units.
+        output_range : float
+            Output swing between the saturations, ``2 W``, in output units.
+        hysteresis_percent : float
+            Width of the major loop, in percent of ``output_range``.
+        center : float, optional
+            Centre of the density along ``(alpha + beta) / 2``, command units
+            (``None``: mid-range).
+        center_spread : float, optional
+            Spread of the density along ``(alpha + beta) / 2``, command units
+            (``None``: ``u_max - u_min``).
+        **options
+            Keyword arguments of the constructor.
+
+        Returns
+        -------
+        Preisach
+            The model with those weights.
+
+        Raises
+        ------
+        ParameterError
+            A ``hysteresis_percent`` no Gaussian density on ``levels`` levels
+            reaches, or an invalid parameter.
         """
         levels = as_int("levels", levels, minimum=1, maximum=MAX_LEVELS)
         density = _choice("density", options.get("density", "cell"), DENSITIES)
@@ -214,13 +283,16 @@ class Preisach(RateIndependentOperator):
 
     @property
     def cell(self) -> float:
-        """The cell side ``d = (u_max - u_min) / L``."""
+        """The cell side ``d = (u_max - u_min) / L``, in command units."""
         return (self.u_max - self.u_min) / self.levels
 
     @property
     def mu_min(self) -> float:
-        """Smallest density over the Preisach plane (per unit area: ``w / d^2`` off
-        the diagonal, ``2 w / d^2`` on it): Leang & Devasia Assumption 2."""
+        """Smallest density over the Preisach plane, Leang & Devasia Assumption 2.
+
+        Per unit area (output units per command unit squared), ``w / d^2`` off the
+        diagonal, ``2 w / d^2`` on it.
+        """
         return self._mu_min
 
     @property
@@ -230,7 +302,8 @@ class Preisach(RateIndependentOperator):
 
     @property
     def output_range(self) -> float:
-        """Output swing between negative and positive saturation, ``2 sum(w)``."""
+        """Output swing between negative and positive saturation, ``2 sum(w)``
+        (output units)."""
         return self._range
 
     @property
@@ -246,7 +319,24 @@ class Preisach(RateIndependentOperator):
     def everett(self, alpha, beta):
         """The Everett function ``E(alpha, beta)``: the weight of the triangle
         ``beta <= beta' <= alpha' <= alpha`` of the plane (zero if ``alpha <= beta``;
-        arguments clamped to the input range). Works on scalars and arrays."""
+        arguments clamped to the input range). Works on scalars and arrays.
+
+        Parameters
+        ----------
+        alpha, beta : float or array_like
+            Corners of the triangle, command units (shapes that broadcast).
+
+        Returns
+        -------
+        float or numpy.ndarray
+            The weight, in output units: a float for scalars, else an array of
+            the broadcast shape.
+
+        Raises
+        ------
+        ParameterError
+            Shapes that do not broadcast, or values that are not numbers.
+        """
         a = to_float_array("alpha", alpha, "numbers")
         b = to_float_array("beta", beta, "numbers")
         try:
@@ -261,7 +351,13 @@ class Preisach(RateIndependentOperator):
         return float(out) if out.ndim == 0 else out
 
     def initial_state(self) -> np.ndarray:
-        """The initial state vector."""
+        """The initial state vector.
+
+        Returns
+        -------
+        numpy.ndarray
+            :attr:`state_len` values, as a stepper's ``state`` holds them.
+        """
         return self._core.initial_state()
 
     # -------------------------------------------------------------- running
@@ -275,18 +371,46 @@ class Preisach(RateIndependentOperator):
             )
 
     def simulate(self, u) -> np.ndarray:
-        """Output for the input sequence ``u`` from the initial state."""
+        """Output for the input sequence ``u`` from the initial state.
+
+        Parameters
+        ----------
+        u : array_like
+            Input sequence (1-D), command units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per input sample, output units.
+
+        Raises
+        ------
+        ParameterError
+            With ``strict=True``, an input outside ``[u_min, u_max]``.
+        """
         u = as_1d("u", u)
         if self.strict:
             self._check_range(u, "u")
         return self._core.simulate(u)
 
     def stepper(self) -> PreisachStepper:
-        """A stateful stepper at the initial state."""
+        """A stateful stepper at the initial state.
+
+        Returns
+        -------
+        PreisachStepper
+            A new stepper, honouring ``strict``.
+        """
         return PreisachStepper(self)
 
     def inverse(self) -> PreisachInverse:
-        """The numerical inverse (see :class:`PreisachInverse`)."""
+        """The numerical inverse (see :class:`PreisachInverse`).
+
+        Returns
+        -------
+        PreisachInverse
+            From output units to command units.
+        """
         return PreisachInverse(self)
 
     def params(self) -> dict[str, Any]:
@@ -305,18 +429,25 @@ class Preisach(RateIndependentOperator):
 class PreisachInverseStepper(Stepper):
     """Stepper of a :class:`PreisachInverse`: ``step(v)`` returns the input and
     advances the forward model's state with it; ``saturation`` says whether the
-    last desired output was out of reach (``"none"``, ``"lower"``, ``"upper"``)."""
+    last desired output was out of reach (``"none"``, ``"lower"``, ``"upper"``).
+
+    Parameters
+    ----------
+    operator : PreisachInverse
+        The inverse to run (usually through ``inverse.stepper()``).
+    """
 
     __slots__ = ()
 
     @property
     def saturation(self) -> str:
-        """Where the last step saturated: ``"none"``, ``"lower"`` or ``"upper"``."""
+        """Whether and where the last step saturated, ``"none"``, ``"lower"`` or
+        ``"upper"``."""
         return SATURATION[_core.inverse_saturation(self._s)]
 
     @property
     def output(self) -> float:
-        """The forward model's output after the last step."""
+        """The forward model's output after the last step (output units)."""
         return float(self._s.state[3])
 
 
@@ -333,6 +464,22 @@ class PreisachInverse(RateIndependentOperator):
     error is at most ``mu_max tolerance^2``). For "relay" it returns the input
     whose output is the nearest level. Outputs outside ``[-W, W]`` saturate at
     ``u_min``/``u_max``; :meth:`saturation` and the stepper's ``saturation`` say so.
+
+    Parameters
+    ----------
+    forward : Preisach or dict
+        The model to invert (a dict is read as :meth:`~hystcomp.Model.from_dict`
+        output).
+
+    Raises
+    ------
+    ParameterError
+        ``forward`` is not a Preisach model.
+
+    Attributes
+    ----------
+    forward : Preisach
+        The model inverted.
     """
 
     kind = "PreisachInverse"
@@ -352,19 +499,54 @@ class PreisachInverse(RateIndependentOperator):
         return {"forward": self.forward}
 
     def simulate(self, v) -> np.ndarray:
-        """Inputs that produce the desired outputs ``v`` from the initial state."""
+        """Inputs that produce the desired outputs ``v`` from the initial state.
+
+        Parameters
+        ----------
+        v : array_like
+            Desired outputs (1-D), output units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One input per desired output, command units, within
+            ``[u_min, u_max]``.
+        """
         return self._core.simulate(as_1d("v", v))
 
     def inverse(self) -> Preisach:
-        """The forward model."""
+        """The forward model.
+
+        Returns
+        -------
+        Preisach
+            :attr:`forward`, itself.
+        """
         return self.forward
 
     def stepper(self) -> PreisachInverseStepper:
-        """A stateful stepper at the forward model's initial state."""
+        """A stateful stepper at the forward model's initial state.
+
+        Returns
+        -------
+        PreisachInverseStepper
+            A new stepper.
+        """
         return PreisachInverseStepper(self)
 
     def saturation(self, v) -> np.ndarray:
-        """Per desired output: -1 below the reachable range, +1 above, 0 inside."""
+        """Per desired output: -1 below the reachable range, +1 above, 0 inside.
+
+        Parameters
+        ----------
+        v : array_like
+            Desired outputs (1-D), output units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One integer per desired output.
+        """
         v = as_1d("v", v)
         w = 0.5 * self.forward.output_range
         return np.where(v > w, 1, np.where(v < -w, -1, 0))

@@ -25,8 +25,8 @@ class HystereticStage(Model):
     ``u``: the ``hysteresis`` output, shifted so that the output at the end of
     the initialisation is zero (``v(t_0) = 0``, Leang & Devasia section VI), passed
     through ``dynamics`` when given (any hystcomp linear model with
-    ``simulate``, started at rest; ``None`` = a rate-independent stage, as seed
-    000 assumes at its low frequencies), plus white Gaussian sensor noise of
+    ``simulate``, started at rest; ``None`` = a rate-independent stage, as Leang &
+    Devasia assume at their low frequencies), plus white Gaussian sensor noise of
     standard deviation ``noise_rms``.
 
     Noise is a pure function of ``seed`` and the trial number: trial ``n`` on
@@ -45,6 +45,41 @@ class HystereticStage(Model):
     ``rho_max`` the largest admissible learning gain of Leang & Devasia eq. (6) when
     the hysteresis model reports ``mu_max``. ``dt`` is the sample time (s),
     ``units`` the output's unit (a label).
+
+    Parameters
+    ----------
+    hysteresis : RateIndependentOperator or dict
+        The hysteresis operator, command units to output units (a dict is read
+        as a model).
+    dt : float
+        Sample time in seconds.
+    noise_rms : float, optional
+        Standard deviation of the sensor noise, ``>= 0``, output units.
+    seed : int, optional
+        Seed of the noise, ``>= 0``.
+    input_range : tuple of float, optional
+        ``(lo, hi)``, the amplifier's range, command units.
+    initialization : array_like, optional
+        The input applied before every trial, within ``input_range`` (``None``:
+        the decaying sinusoid above).
+    dynamics : DiscreteTF or dict, optional
+        Linear dynamics after the hysteresis, at the same ``dt`` (``None``:
+        none).
+    units : str, optional
+        The output's unit, a label.
+
+    Raises
+    ------
+    ParameterError
+        A ``hysteresis`` or ``dynamics`` of the wrong kind, sample times that
+        differ, ``noise_rms < 0``, ``lo >= hi``, or an initialisation outside
+        ``input_range``.
+
+    Attributes
+    ----------
+    initialization : numpy.ndarray
+        The initialisation input (read-only). The other parameters are kept as
+        attributes of the same names (``input_range`` as a tuple).
     """
 
     kind = "HystereticStage"
@@ -144,7 +179,13 @@ class HystereticStage(Model):
         return self._count
 
     def reset(self, seed: int | None = None) -> None:
-        """Restart the trial count (and optionally change the noise seed)."""
+        """Restart the trial count (and optionally change the noise seed).
+
+        Parameters
+        ----------
+        seed : int, optional
+            The new noise seed, ``>= 0`` (``None``: keep it).
+        """
         if seed is not None:
             self.seed = as_int("seed", seed, minimum=0)
         self._count = 0
@@ -157,12 +198,19 @@ class HystereticStage(Model):
         return self._init
 
     def initial_state(self) -> np.ndarray:
-        """The hysteresis memory state at ``t_0`` (after the initialisation)."""
+        """The hysteresis memory state at ``t_0`` (after the initialisation).
+
+        Returns
+        -------
+        numpy.ndarray
+            A copy of the state vector.
+        """
         return self._initial()[0].copy()
 
     @property
     def output_offset(self) -> float:
-        """The raw hysteresis output at ``t_0``, subtracted so that ``v(t_0) = 0``."""
+        """The raw hysteresis output at ``t_0``, subtracted so that ``v(t_0) = 0``
+        (output units)."""
         return self._initial()[1]
 
     def _check_u(self, u) -> np.ndarray:
@@ -178,7 +226,25 @@ class HystereticStage(Model):
     def hysteresis_output(self, u, initial_state=None) -> np.ndarray:
         """Noise-free hysteresis output (``v(t_0) = 0`` shift applied, no
         dynamics) for ``u`` from ``initial_state`` (default: the state after the
-        initialisation)."""
+        initialisation).
+
+        Parameters
+        ----------
+        u : array_like
+            The input (1-D), within ``input_range``, command units.
+        initial_state : array_like, optional
+            A state vector of the hysteresis operator.
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per input sample, output units.
+
+        Raises
+        ------
+        ParameterError
+            ``u`` outside ``input_range``.
+        """
         u = self._check_u(u)
         state, v0 = self._initial()
         st = self.hysteresis.stepper()
@@ -192,14 +258,46 @@ class HystereticStage(Model):
         return y
 
     def trial_true(self, u) -> np.ndarray:
-        """The noise-free output of one trial with input ``u`` (no trial counted)."""
+        """The noise-free output of one trial with input ``u`` (no trial counted).
+
+        Parameters
+        ----------
+        u : array_like
+            The trial's input (1-D), within ``input_range``, command units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per input sample, output units.
+
+        Raises
+        ------
+        ParameterError
+            ``u`` outside ``input_range``.
+        """
         u = self._check_u(u)
         if self._memo is not None and np.array_equal(self._memo[0], u):
             return self._memo[1].copy()
         return self._true(u)
 
     def trial(self, u) -> np.ndarray:
-        """One trial: initialise, apply ``u``, return the measured (noisy) output."""
+        """One trial: initialise, apply ``u``, return the measured (noisy) output.
+
+        Parameters
+        ----------
+        u : array_like
+            The trial's input (1-D), within ``input_range``, command units.
+
+        Returns
+        -------
+        numpy.ndarray
+            One measured output per input sample, output units.
+
+        Raises
+        ------
+        ParameterError
+            ``u`` outside ``input_range``.
+        """
         u = self._check_u(u)
         y = self._true(u)
         self._memo = (u.copy(), y.copy())
@@ -214,16 +312,22 @@ class HystereticStage(Model):
 
     @property
     def reachable(self) -> tuple[float, float]:
-        """Outputs reachable from the initial state: moving monotonically to
-        ``u_min`` or ``u_max`` (saturation), shifted as ``trial`` shifts them."""
+        """The outputs reachable from the initial state, ``(low, high)`` in output
+        units.
+
+        Moving monotonically to ``u_min`` or ``u_max`` (saturation), shifted as
+        ``trial`` shifts them.
+        """
         lo, hi = self.input_range
         return (float(self.hysteresis_output([lo])[0]), float(self.hysteresis_output([hi])[0]))
 
     @property
     def eps(self) -> float:
-        """Leang & Devasia Assumption 4's ``eps`` for this stage: how far ``u(t_0)``
-        (the initialisation's last sample) lies from the initialisation's last
-        turn-around point (input units)."""
+        """Leang & Devasia Assumption 4's ``eps`` for this stage, in input units.
+
+        How far ``u(t_0)`` (the initialisation's last sample) lies from the
+        initialisation's last turn-around point.
+        """
         cuts = monotone_partition(self.initialization)
         if cuts.size < 3:
             return float(abs(self.initialization[-1] - self.initialization[0]))
@@ -232,7 +336,8 @@ class HystereticStage(Model):
     @property
     def rho_max(self) -> float | None:
         """``1 / eta_2 = 1 / (2 mu_max (u_max - u_min))`` of Leang & Devasia eqs. (6), (31)
-        when the hysteresis model reports ``mu_max``, else ``None``."""
+        when the hysteresis model reports ``mu_max``, else ``None`` (input units
+        per output unit)."""
         mu_max = getattr(self.hysteresis, "mu_max", None)
         if mu_max is None:
             return None

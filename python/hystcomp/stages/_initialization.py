@@ -34,6 +34,28 @@ def decaying_sinusoid(
     sample rate ``fs`` and a frequency ``f`` use ``samples_per_cycle = fs / f``
     (e.g. 10 kHz and 10 Hz: 1000 samples per cycle, 20 cycles = 2 s), then the
     trial's input, recording the sensor only during the trial.
+
+    Parameters
+    ----------
+    amplitude : float, optional
+        The first cycle's amplitude, ``> 0``, command units.
+    cycles : int, optional
+        Number of cycles, ``>= 2``.
+    samples_per_cycle : int, optional
+        Samples per cycle, a multiple of 4.
+    center : float, optional
+        Where the signal starts and ends, command units.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``cycles * samples_per_cycle + 1`` samples, command units.
+
+    Raises
+    ------
+    ParameterError
+        ``amplitude <= 0``, ``cycles < 2``, or ``samples_per_cycle`` not a
+        multiple of 4.
     """
     amplitude = as_float("amplitude", amplitude)
     center = as_float("center", center)

@@ -56,6 +56,25 @@ def iterative_stage(seed: int = 0, noise_rms: float | None = None, **overrides) 
     and ``v(t_0) = 0``. :data:`ITERATIVE_STAGE` lists the numbers and their
     sources; ``overrides`` replace any of them (e.g. ``levels=50``), and
     ``noise_rms=0`` gives the noise-free stage.
+
+    Parameters
+    ----------
+    seed : int, optional
+        Seed of the sensor noise.
+    noise_rms : float, optional
+        Sensor noise, um rms (``None``: 0.02).
+    **overrides
+        Keys of :data:`ITERATIVE_STAGE` and their new values.
+
+    Returns
+    -------
+    HystereticStage
+        The stage, with a :class:`~hystcomp.Preisach` hysteresis.
+
+    Raises
+    ------
+    ParameterError
+        An unknown setting, or a value the model or the stage refuses.
     """
     cfg = dict(ITERATIVE_STAGE)
     unknown = set(overrides) - set(cfg)

@@ -39,7 +39,14 @@ DT = 1e-4
 
 
 def shan_leang_hysteresis() -> PrandtlIshlinskii:
-    """Shan & Leang's fitted P-I model (section IV-B)."""
+    """Shan & Leang's fitted P-I model (section IV-B).
+
+    Returns
+    -------
+    PrandtlIshlinskii
+        ``PrandtlIshlinskii.exponential(**SHAN_LEANG_PI)``: volts in, the model's
+        own units out.
+    """
     return PrandtlIshlinskii.exponential(**SHAN_LEANG_PI)
 
 
@@ -47,7 +54,31 @@ def flexure(
     f_n: float = 800.0, zeta: float = 0.1, gain: float = 2.5, delay: int = 1, dt: float = DT
 ) -> DiscreteTF:
     """A second-order flexure mode ``gain wn^2/(s^2 + 2 zeta wn s + wn^2)``,
-    zero-order hold at ``dt``, times ``z^-delay`` (computation delay)."""
+    zero-order hold at ``dt``, times ``z^-delay`` (computation delay).
+
+    Parameters
+    ----------
+    f_n : float, optional
+        Natural frequency ``wn / (2 pi)``, in Hz, below Nyquist.
+    zeta : float, optional
+        Damping ratio, ``>= 0``.
+    gain : float, optional
+        Static gain, output units (um) per unit of its input.
+    delay : int, optional
+        Computation delay, in samples.
+    dt : float, optional
+        Sample time in seconds.
+
+    Returns
+    -------
+    DiscreteTF
+        The discrete mode, strictly proper.
+
+    Raises
+    ------
+    ParameterError
+        ``f_n`` not inside ``(0, 1/(2 dt))``, ``zeta < 0``, or an invalid value.
+    """
     f_n, zeta, gain = as_float("f_n", f_n), as_float("zeta", zeta), as_float("gain", gain)
     delay = as_int("delay", delay, minimum=0, maximum=1 << 16)
     dt = as_dt("dt", dt)
@@ -72,8 +103,42 @@ class RepetitiveStage(HystereticStage):
     ``H`` (= ``hysteresis``): V -> model units; ``G`` (= ``dynamics``): model
     units -> um; ``sensor_gain`` (V/um) scales the paper's controller gains
     (:meth:`paper_pid`); ``noise_rms`` (um) is the sensor noise of
-    :meth:`record` and :meth:`trial`. ``input_range`` is the amplifier's input
-    range (+-5 V; the paper's P-I model was identified within +-2 V).
+    :meth:`record` and :meth:`~HystereticStage.trial`. ``input_range`` is the
+    amplifier's input range (+-5 V; the paper's P-I model was identified within
+    +-2 V).
+
+    Parameters
+    ----------
+    hysteresis : RateIndependentOperator, optional
+        ``H`` (``None``: :func:`shan_leang_hysteresis`).
+    dt : float, optional
+        Sample time in seconds (10 kHz).
+    noise_rms : float, optional
+        Sensor noise, um rms.
+    seed : int, optional
+        Seed of the noise of :meth:`~HystereticStage.trial`.
+    input_range : tuple of float, optional
+        ``(lo, hi)`` in volts.
+    initialization : array_like, optional
+        As for :class:`HystereticStage`.
+    dynamics : DiscreteTF, optional
+        ``G`` (``None``: :func:`flexure` at ``dt``).
+    units : str, optional
+        The output's unit, a label.
+    sensor_gain : float, optional
+        Sensor gain, ``> 0``, V/um.
+
+    Raises
+    ------
+    ParameterError
+        ``dynamics`` not a :class:`~hystcomp.DiscreteTF`, ``sensor_gain <= 0``, or
+        a parameter :class:`HystereticStage` refuses.
+
+    Attributes
+    ----------
+    sensor_gain : float
+        Sensor gain, V/um. The other parameters are kept as for
+        :class:`HystereticStage`.
     """
 
     kind = "RepetitiveStage"
@@ -139,18 +204,55 @@ class RepetitiveStage(HystereticStage):
 
     def paper_pid(self, kp: float = 1.0, ki: float = 1.0, kd: float = 4.0):
         """Shan & Leang's PID gains (section IV-E: Kp = 1, Ki = 1, Kd = 4) acting on
-        the sensor signal: each gain times ``sensor_gain``."""
+        the sensor signal: each gain times ``sensor_gain``.
+
+        Parameters
+        ----------
+        kp, ki, kd : float, optional
+            The paper's gains, per sample, on the sensor's volts.
+
+        Returns
+        -------
+        PID
+            The gains times ``sensor_gain`` (V per um of error), at ``dt``.
+        """
         s = self.sensor_gain
         return PID(kp * s, ki * s, kd * s, self.dt)
 
     def simulate(self, u) -> np.ndarray:
         """Open-loop output (um) for a voltage sequence, from rest (H virgin,
-        G at rest) — the state a closed loop starts from."""
+        G at rest) — the state a closed loop starts from.
+
+        Parameters
+        ----------
+        u : array_like
+            The input (1-D), volts.
+
+        Returns
+        -------
+        numpy.ndarray
+            One output per input sample, um.
+        """
         return self.plant.simulate(u)
 
     def record(self, u, seed: int = 0, noise_rms: float | None = None) -> np.ndarray:
         """A simulated measurement: :meth:`simulate` plus white sensor noise
-        drawn from ``numpy.random.default_rng(seed)``."""
+        drawn from ``numpy.random.default_rng(seed)``.
+
+        Parameters
+        ----------
+        u : array_like
+            The input (1-D), volts.
+        seed : int, optional
+            Seed of the noise.
+        noise_rms : float, optional
+            Sensor noise, um rms (``None``: the stage's ``noise_rms``).
+
+        Returns
+        -------
+        numpy.ndarray
+            One measured output per input sample, um.
+        """
         y = self.simulate(u)
         sd = self.noise_rms if noise_rms is None else as_float("noise_rms", noise_rms)
         if sd > 0:
@@ -159,5 +261,21 @@ class RepetitiveStage(HystereticStage):
 
 
 def repetitive_stage(**overrides) -> RepetitiveStage:
-    """The default stage of the repetitive-control study (fields can be overridden)."""
+    """The default stage of the repetitive-control study (fields can be overridden).
+
+    Parameters
+    ----------
+    **overrides
+        Keyword arguments of :class:`RepetitiveStage`.
+
+    Returns
+    -------
+    RepetitiveStage
+        The stage.
+
+    Raises
+    ------
+    ParameterError
+        A value the stage refuses.
+    """
     return RepetitiveStage(**overrides)

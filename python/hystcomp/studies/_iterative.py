@@ -35,6 +35,18 @@ def desired_trajectories(n: int = 10_000, dt: float = 2e-4) -> dict[str, np.ndar
     - ``"sine"``: 25 um amplitude at 0.5 Hz, ``25 sin(2 pi 0.5 t)``, one period
       when ``n dt = 2 s`` (the default: 10,000 samples at 5 kHz); it starts at
       ``v(t_0) = 0`` and spans the paper's 50 um "total displacement range".
+
+    Parameters
+    ----------
+    n : int, optional
+        Samples, ``>= 2``.
+    dt : float, optional
+        Sample time in seconds.
+
+    Returns
+    -------
+    dict
+        ``"ramp"`` and ``"sine"`` -> ``n`` samples, um.
     """
     n = as_int("n", n, minimum=2)
     dt = as_float("dt", dt)
@@ -171,6 +183,21 @@ class IterativeStudy:
     sine's learned input (Leang & Devasia: 12.26 % of 50 um). ``model_fit_e_max``: the
     fitted Preisach model's max error on its (noisy) identification trial,
     percent of its range.
+
+    Attributes
+    ----------
+    runs : list of dict
+        One dict per run (above).
+    stage : HystereticStage
+        The stage the runs were made on.
+    settings : dict
+        The arguments and the gains used (V/um, V/V, V/um of the sensor).
+    hysteresis_percent : float or None
+        Fig. 8(b)'s width, percent of the range of ``v_d``.
+    model_fit_e_max : float or None
+        The identified model's max error, percent.
+    extra : dict
+        ``"fit"``: the model fitted for the model-based start (or ``None``).
     """
 
     runs: list[dict[str, Any]]
@@ -181,14 +208,45 @@ class IterativeStudy:
     extra: dict[str, Any] = field(default_factory=dict)
 
     def run(self, trajectory: str, u0: str = "zero", gain: str = "eq6") -> dict[str, Any]:
-        """The run with these labels."""
+        """The run with these labels.
+
+        Parameters
+        ----------
+        trajectory : str
+            ``"ramp"`` or ``"sine"``.
+        u0 : str, optional
+            ``"zero"`` or ``"model"``.
+        gain : str, optional
+            ``"eq6"``, ``"paper"`` or ``"harmonic"``.
+
+        Returns
+        -------
+        dict
+            The run (see :attr:`runs`).
+
+        Raises
+        ------
+        KeyError
+            No run has these labels.
+        """
         for r in self.runs:
             if (r["trajectory"], r["u0"], r["gain"]) == (trajectory, u0, gain):
                 return r
         raise KeyError((trajectory, u0, gain))
 
     def table(self, at=(0, 10, 70, 100)) -> str:
-        """A markdown table: measured and true e_max / e_rms at the given trials."""
+        """A markdown table: measured and true e_max / e_rms at the given trials.
+
+        Parameters
+        ----------
+        at : tuple of int, optional
+            The trial numbers (those past a run's last trial are left out).
+
+        Returns
+        -------
+        str
+            The table, errors in percent of the range of ``v_d``.
+        """
         head = "| trajectory | u0 | gain | k | e_max % | e_rms % | true e_max % | true e_rms % |"
         lines = [head, "|" + "---|" * 8]
         for r in self.runs:
@@ -203,7 +261,18 @@ class IterativeStudy:
         return "\n".join(lines)
 
     def plot(self, fig=None):
-        """Leang & Devasia Fig. 7(c)-(d) for every run, and Fig. 8(b)."""
+        """Leang & Devasia Fig. 7(c)-(d) for every run, and Fig. 8(b).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            The figure to draw in (a new one when ``None``).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure, three axes.
+        """
         import matplotlib.pyplot as plt  # deferred: matplotlib is optional
 
         if fig is None:
@@ -247,8 +316,10 @@ def iterative(
     Trajectories (10,000 samples each, :func:`desired_trajectories`): ``"ramp"``,
     0 to 25 um; ``"sine"``, 25 um amplitude at 0.5 Hz, one period. Starts:
     ``"zero"``, ``u_0 = 0`` as in the paper; ``"model"``, ``u_0 = H^-1[v_d]``
-    with ``H`` a Preisach model fitted to one recorded (noisy) trial of
-    :func:`identification_input` and inverted numerically (:func:`fit_preisach`).
+    with ``H`` a Preisach model fitted to one recorded (noisy) trial (a triangle
+    from 0 whose reversals shrink linearly, first-order reversal curves at every
+    level of a 25-level grid) by non-negative least squares, and inverted
+    numerically.
 
     Gains (the runs' ``gain`` key):
 
@@ -267,6 +338,37 @@ def iterative(
     each run gets a fresh copy (noise stream restarted at trial 0), the
     identification trial its own noise stream. Pure: the same arguments give
     the same numbers.
+
+    Parameters
+    ----------
+    stage : HystereticStage, optional
+        A stage whose hysteresis reports ``mu_max`` (``None``:
+        :func:`~hystcomp.stages.iterative_stage` with ``seed``).
+    iterations : int, optional
+        Updates of eq. (3) per run.
+    trajectories : tuple of str, optional
+        ``"ramp"`` and/or ``"sine"``.
+    starts : tuple of str, optional
+        ``"zero"`` and/or ``"model"``.
+    paper_gain : bool, optional
+        Add the ``"paper"`` runs.
+    decay_from : int, optional
+        The update from which the ``"harmonic"`` run's gain decays (``None``:
+        no such run).
+    seed : int, optional
+        Seed of the default stage's noise.
+    progress : bool, optional
+        Show a progress bar per run (``None``: when stderr is a terminal).
+
+    Returns
+    -------
+    IterativeStudy
+        The runs and Fig. 8(b)'s width.
+
+    Raises
+    ------
+    ParameterError
+        An unknown trajectory or start, or a stage without ``mu_max``.
     """
     if stage is None:
         stage = iterative_stage(seed=seed)

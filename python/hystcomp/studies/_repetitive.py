@@ -37,7 +37,20 @@ class RepetitiveStudy:
     """Result of :func:`repetitive`: ``rows`` (one dict per controller and
     frequency: controller, frequency_hz, e_max, e_rms, converge_s, and the
     paper's paper_e_max, paper_e_rms), the loop results in ``loops`` keyed by
-    (controller, frequency), and the RC's stability verdict per frequency."""
+    (controller, frequency), and the RC's stability verdict per frequency.
+
+    Attributes
+    ----------
+    rows : list of dict
+        One row per controller and frequency; errors in percent of the scan
+        range, ``converge_s`` in seconds.
+    loops : dict
+        ``(controller, frequency_hz)`` -> :class:`~hystcomp.LoopResult`.
+    stability : dict
+        ``frequency_hz`` -> :class:`~hystcomp.RcStability` of the RC used there.
+    settings : dict
+        The arguments of the run and the PID's parameters.
+    """
 
     rows: list[dict] = field(default_factory=list)
     loops: dict = field(default_factory=dict)
@@ -45,13 +58,38 @@ class RepetitiveStudy:
     settings: dict = field(default_factory=dict)
 
     def row(self, controller: str, frequency_hz: float) -> dict:
+        """The row of one controller at one frequency.
+
+        Parameters
+        ----------
+        controller : str
+            ``"PID"``, ``"PID+H^-1"``, ``"PID+RC"`` or ``"PID+RC+H^-1"``.
+        frequency_hz : float
+            The scan frequency, Hz.
+
+        Returns
+        -------
+        dict
+            The row (see :attr:`rows`).
+
+        Raises
+        ------
+        KeyError
+            No such row.
+        """
         for r in self.rows:
             if r["controller"] == controller and r["frequency_hz"] == frequency_hz:
                 return r
         raise KeyError((controller, frequency_hz))
 
     def table(self) -> str:
-        """The table as text, this run beside the paper."""
+        """The table as text, this run beside the paper.
+
+        Returns
+        -------
+        str
+            One line per row: errors in percent, convergence time in seconds.
+        """
         lines = [
             f"{'controller':<13}{'Hz':>4}  {'e_max':>7} {'paper':>6}  {'e_rms':>7} "
             f"{'paper':>6}  {'conv. s':>7}"
@@ -81,11 +119,37 @@ def repetitive(
 
     Triangles of ``amplitude`` um (8 um peak to peak, inside Shan & Leang's +-4 um
     validation range) at each frequency for ``duration`` seconds; PID = the
-    paper's gains on the stage's sensor (:meth:`RepetitiveStage.paper_pid`); RC
+    paper's gains on the stage's sensor (:meth:`~hystcomp.stages.RepetitiveStage.paper_pid`); RC
     with the paper's settings (k_rc = 1.5, m1 = 6, m2 = 0, Q cut-off 250 Hz);
     H^-1 the exact inverse of the stage's P-I model. Errors are steady state:
     over the last period. ``converge_s`` is the convergence time of the error
     envelope (:func:`hystcomp.convergence_time`).
+
+    Parameters
+    ----------
+    stage : RepetitiveStage, optional
+        The stage (``None``: :func:`~hystcomp.stages.repetitive_stage`).
+    frequencies : tuple of float, optional
+        Scan frequencies, Hz.
+    amplitude : float, optional
+        Triangle amplitude, um.
+    duration : float, optional
+        Length of each scan, seconds.
+    k_rc : float, optional
+        The RC gain.
+    m1, m2 : int, optional
+        The RC's leads, samples.
+    cutoff_hz : float, optional
+        Cut-off of the RC's ``Q``, Hz.
+    noise_rms : float, optional
+        Sensor noise, um rms.
+    seed : int, optional
+        Seed of the noise.
+
+    Returns
+    -------
+    RepetitiveStudy
+        The rows, the loops and the RC's stability per frequency.
     """
     stage = stage or repetitive_stage()
     dt = stage.dt
@@ -176,7 +240,22 @@ class StabilityStudy:
     ``margin_with_hysteresis``; with H^-1 in front the loop is G again, margin
     ``margin``), and for each case ("G", "H+G", "H^-1+H+G") the loop result (or
     the divergence), the peak error in the first and last 0.2 s, and whether it
-    diverged."""
+    diverged.
+
+    Attributes
+    ----------
+    pid : PID
+        The PID used.
+    margin : float
+        Its gain margin on ``G`` alone.
+    amplitudes : numpy.ndarray
+        Oscillation amplitudes at the input of ``H``, volts.
+    df_margins : numpy.ndarray
+        The describing-function margin at each amplitude.
+    cases : dict
+        ``"G"``, ``"H+G"``, ``"H^-1+H+G"`` -> ``result``, ``diverged``, ``first``
+        and ``last`` (peak errors, percent of the scan range).
+    """
 
     pid: PID
     margin: float
@@ -186,6 +265,7 @@ class StabilityStudy:
 
     @property
     def margin_with_hysteresis(self) -> float:
+        """The smallest describing-function margin over :attr:`amplitudes`."""
         return float(self.df_margins.min())
 
 
@@ -201,11 +281,29 @@ def stability(
     The paper's Ziegler-Nichols gains (Kp = 8.5, Ki = 1, Kd = 4) left a small
     margin on its G; on this stage's G the equivalent is the proportional gain
     that leaves a gain margin of ``margin`` (1.08) with Ki = 1, Kd = 4 on the
-    sensor (:meth:`RepetitiveStage.paper_pid`). With H in the loop the
+    sensor (:meth:`~hystcomp.stages.RepetitiveStage.paper_pid`). With H in the loop the
     describing-function margin falls below 1 for large oscillations (H's first
     harmonic lags and, past about 1.5 V, its gain exceeds 1): the margin is lost.
     With H^-1 in front the loop is G again, exactly. The time simulations show
     the tracking cost; docs/repetitive.md discusses why they do not diverge.
+
+    Parameters
+    ----------
+    stage : RepetitiveStage, optional
+        The stage (``None``: :func:`~hystcomp.stages.repetitive_stage`).
+    frequency_hz : float, optional
+        Frequency of the triangle scan, Hz.
+    amplitude : float, optional
+        Its amplitude, um.
+    duration : float, optional
+        Length of the scan, seconds.
+    margin : float, optional
+        The gain margin the PID leaves on ``G`` alone.
+
+    Returns
+    -------
+    StabilityStudy
+        The margins and the three loops.
     """
     stage = stage or repetitive_stage()
     G, dt = stage.G, stage.dt
