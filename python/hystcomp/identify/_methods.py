@@ -28,7 +28,7 @@ class FitMethod:
         One line saying what it fits.
     function : str
         The fit function's name in :mod:`hystcomp.identify`.
-    fixed : Mapping[str, Any]
+    fixed : dict
         Keyword arguments the method always passes (``form="free"``).
     options : tuple of str
         The options of :func:`fit` it takes (``n``, ``levels``, ``order``).
@@ -96,8 +96,9 @@ def fit(method: str, u, y, dt: float | None = None, *, validation=None, **option
         The recorded input (command units) and output (output units), 1-D.
     dt : float, optional
         The sample time in seconds (needed by ``"dynamics"``).
-    validation : float or (u, y), optional
-        A held-out fraction of the record, or a separate validation record.
+    validation : float or tuple, optional
+        A held-out fraction of the record, or a separate validation record
+        ``(u, y)``.
     **options
         ``n`` (plays), ``levels`` (Preisach grid) or ``order`` (dynamics), as
         the method takes them; the others are ignored.
