@@ -50,3 +50,43 @@ def test_listing_methods_does_not_import_scipy_optimize():
     code = "import hystcomp.cli, sys; print('scipy.optimize' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_fit_out_saves_the_delay_and_provenance(tmp_path):
+    """A model written by ``hystcomp fit --out`` carries its meta block: the delay
+    it was fitted with, the sample time and its errors, which load back."""
+    H = hystcomp.stages.shan_leang_hysteresis()
+    dt = 1e-3
+    t = np.arange(0, 6, dt)
+    u = 2 * np.sin(2 * np.pi * t) * np.linspace(1, 0.2, t.size)
+    y = np.concatenate([np.zeros(3), H.simulate(u)[:-3]])  # a 3-sample delay
+    rec = tmp_path / "rec.csv"
+    np.savetxt(rec, np.column_stack([t, u, y]), delimiter=",", header="t,u,y", comments="")
+    out = tmp_path / "m.json"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "hystcomp",
+            "fit",
+            str(rec),
+            "--model",
+            "pi-free",
+            "--validation",
+            "0.3",
+            "--out",
+            str(out),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    m = hystcomp.load(out)
+    meta = m.meta
+    direct = identify.fit_pi(u, y, n=8, form="free", validation=0.3)
+    assert meta["delay"] == direct.delay == 3
+    assert meta["dt"] == pytest.approx(dt)
+    prov = meta["provenance"]
+    assert prov["source"] == "rec.csv" and prov["samples"] == t.size
+    assert prov["val_e_rms"] == pytest.approx(direct.val_e_rms)
+    assert hystcomp.loads(out.read_text()) == m  # the meta block survives save/load

@@ -7,6 +7,7 @@ and a one-line message on stderr. ``--json`` prints machine-readable output.
 from __future__ import annotations
 
 import argparse
+import datetime
 import io
 import json
 import os
@@ -252,6 +253,23 @@ def _cmd_rc(args) -> int:
     return 0 if st.ok else 1
 
 
+def _with_provenance(fit, rec, args):
+    """The fitted model carrying its meta block: the delay it was fitted with, the
+    sample time, and what it came from and how well it fits."""
+    prov = {
+        "source": os.path.basename(str(args.recording)),
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "method": f"hystcomp fit --model {args.model}",
+        "software": f"hystcomp {__version__}",
+        "samples": len(rec),
+    }
+    for key in ("e_max", "e_rms", "val_e_max", "val_e_rms"):
+        value = getattr(fit, key)
+        if value is not None and np.isfinite(value):
+            prov[key] = float(value)
+    return fit.model.with_meta(delay=int(fit.delay), dt=rec.dt, provenance=prov)
+
+
 def _cmd_fit(args) -> int:
     from . import identify  # deferred: identify imports scipy.optimize (slow)
 
@@ -265,7 +283,7 @@ def _cmd_fit(args) -> int:
         kind, rec.u, rec.y, rec.dt, validation=val, n=args.n, levels=args.levels, order=args.order
     )
     if args.out:
-        save(fit.model, args.out)
+        save(_with_provenance(fit, rec, args), args.out)
     if args.plot:
         import matplotlib  # deferred: matplotlib is optional
 
