@@ -22,15 +22,17 @@ from hystcomp.identify import (
     fit_preisach,
     load_recording,
 )
+from hystcomp.models import SHAN_LEANG_PI
 
-SEED002 = {"g0": 0.7938, "g1": 0.0295, "lam": 0.0211, "delta": -6.2904, "rho": 0.0919}
+# the parameters the fit estimates (k is fixed at 1), from the one constant
+PAPER = {k: SHAN_LEANG_PI[k] for k in ("g0", "g1", "lam", "delta", "rho")}
 AYE = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "aye2018"
 if not AYE.is_dir():  # worktrees sit beside main; the data beside them
     AYE = Path("/work/shared/data/aye2018")
 
 
 def paper_pi():
-    return PrandtlIshlinskii.exponential(n=8, k=1.0, **SEED002)
+    return PrandtlIshlinskii.exponential(n=8, k=1.0, **PAPER)
 
 
 def triangle(t, f=1.0):
@@ -73,7 +75,7 @@ def test_exponential_fit_recovers_the_papers_parameters():
     fit = fit_pi(u, y, n=8, offset=False, warmup=0, delay=0)
     assert isinstance(fit, Fit)
     assert fit.success, fit.message
-    for name, true in SEED002.items():
+    for name, true in PAPER.items():
         assert fit.info["params"][name] == pytest.approx(true, rel=1e-5), name
     assert fit.info["params"]["k"] == 1.0
     assert fit.e_max < 1e-6
@@ -89,10 +91,10 @@ def test_exponential_fit_with_offset_and_negative_sign():
     y = 5.0 - 2.0 * H.simulate(u)
     fit = fit_pi(u, y, n=8, delay=0)
     p = fit.info["params"]
-    assert p["g0"] == pytest.approx(-2 * SEED002["g0"], rel=1e-4)
-    assert p["rho"] == pytest.approx(2 * SEED002["rho"], rel=1e-4)
-    assert p["lam"] == pytest.approx(SEED002["lam"] / 2, rel=1e-3)
-    assert p["delta"] == pytest.approx(SEED002["delta"] / 2, rel=1e-4)
+    assert p["g0"] == pytest.approx(-2 * PAPER["g0"], rel=1e-4)
+    assert p["rho"] == pytest.approx(2 * PAPER["rho"], rel=1e-4)
+    assert p["lam"] == pytest.approx(PAPER["lam"] / 2, rel=1e-3)
+    assert p["delta"] == pytest.approx(PAPER["delta"] / 2, rel=1e-4)
     assert fit.e_max < 1e-4
     # after the warm-up the prediction is the recording
     w = fit.warmup
@@ -216,7 +218,7 @@ def test_fit_plot_draws_loops_and_error(tmp_path):
 def test_validation_on_a_separate_record():
     # g1 = 0: with an offset fitted, g1 is fixed at the centre of the input, and
     # the plays a smaller validation swing never moves keep that initial state
-    H = PrandtlIshlinskii.exponential(n=8, k=1.0, **{**SEED002, "g1": 0.0})
+    H = PrandtlIshlinskii.exponential(n=8, k=1.0, **{**PAPER, "g1": 0.0})
     t = np.arange(0, 6, 1e-3)
     u = triangle(t)
     u2 = 0.8 * np.sin(2 * np.pi * 2 * t)

@@ -11,7 +11,12 @@ import hystcomp
 from helpers import pi_ref, span
 from hystcomp import InversePlay, Play, PrandtlIshlinskii
 
-SEED002 = dict(n=8, rho=0.0919, lam=0.0211, delta=-6.2904, k=1.0, g0=0.7938, g1=0.0295)
+# Shan & Leang section IV-B as printed, to check the one constant the package uses
+PRINTED = dict(n=8, rho=0.0919, lam=0.0211, delta=-6.2904, k=1.0, g0=0.7938, g1=0.0295)
+
+
+def test_the_papers_constant_is_the_printed_table():
+    assert hystcomp.models.SHAN_LEANG_PI == PRINTED
 
 
 def test_play_hand_values_inside_and_outside_dead_band():
@@ -33,7 +38,7 @@ def test_pi_hand_values():
 
 
 def test_exponential_form_follows_design_convention():
-    H = PrandtlIshlinskii.exponential(**SEED002)
+    H = PrandtlIshlinskii.exponential(**PRINTED)
     r = 0.0919 * np.arange(1, 9)
     np.testing.assert_allclose(H.thresholds, r)
     np.testing.assert_allclose(H.weights, 0.0211 * np.exp(6.2904 * r) * 0.0919)
@@ -50,7 +55,7 @@ def test_exponential_form_follows_design_convention():
 
 def test_matches_reference_on_random_input():
     rng = np.random.default_rng(1)
-    H = PrandtlIshlinskii.exponential(**SEED002)
+    H = PrandtlIshlinskii.exponential(**PRINTED)
     u = np.cumsum(rng.normal(size=500)) * 0.1
     np.testing.assert_allclose(
         H.simulate(u), pi_ref(H.thresholds, H.weights, 1.0, 0.7938, 0.0295, u), atol=1e-13
@@ -162,7 +167,7 @@ def test_save_load_every_kind(tmp_path):
 
 
 def test_simulate_does_not_change_operator():
-    H = PrandtlIshlinskii.exponential(**SEED002)
+    H = PrandtlIshlinskii.exponential(**PRINTED)
     u = np.linspace(0, 2, 50)
     a = H.simulate(u)
     H.simulate(-u)
@@ -192,7 +197,7 @@ def test_describing_function_matches_python_control():
         theirs = control.friction_backlash_nonlinearity(2 * r).describing_function(A)
         assert abs(ours - theirs) < 2e-3
     # python-control's own tool accepts our operators and uses our method.
-    H = PrandtlIshlinskii.exponential(**SEED002)
+    H = PrandtlIshlinskii.exponential(**PRINTED)
     amps = np.array([0.5, 1.0, 2.0])
     np.testing.assert_allclose(control.describing_function(H, amps), H.describing_function(amps))
     # A P-I operator lags (negative imaginary part): energy is lost around the loop.

@@ -16,7 +16,7 @@ from ._initialization import decaying_sinusoid
 ITERATIVE_STAGE: dict[str, Any] = {
     # Leang & Devasia section VI: inputs within max{|u_max|, |u_min|} = 5.0 V
     "input_range": (-5.0, 5.0),
-    # the benchmark size: L = 100 grid levels (d = 0.1 V)
+    # the benchmark size: L = 100 grid levels (d = 0.1 V)
     "levels": 100,
     # "cell" density: continuous output, as Leang & Devasia's analysis assumes
     "density": "cell",

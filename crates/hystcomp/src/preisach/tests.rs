@@ -534,7 +534,7 @@ fn capacity_holds_under_noise() {
         p.init_state(&mut s);
         let mut g = Lcg(11);
         let mut x = 0.5;
-        // the issue asks for 10^7 samples: the default "cell" model gets them
+        // the target is 10^7 samples: the default "cell" model gets them
         let n = if cap.is_none() { 10_000_000 } else { 1_000_000 };
         let mut max_len = 0;
         for k in 0..n {
