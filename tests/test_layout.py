@@ -85,19 +85,25 @@ def test_shortcuts_and_re_exports_are_the_same_objects():
     assert hystcomp.identify.Recording is hystcomp.io.Recording is hystcomp.Recording
     assert hystcomp.stages.SHAN_LEANG_PI is hystcomp.models.SHAN_LEANG_PI
     # every top-level name but the errors and the two subpackages has a home
-    rest = set(hystcomp.__all__) - set(hystcomp._SHORTCUTS)
-    assert rest == {
-        "DivergenceError",
-        "HystcompError",
-        "ModelFileError",
-        "NoInverseError",
-        "ParameterError",
-        "StateError",
-        "TrialError",
-        "__version__",
-        "stages",
-        "studies",
+    errors = {
+        n
+        for n, v in vars(hystcomp._errors).items()
+        if isinstance(v, type) and issubclass(v, hystcomp.HystcompError)
     }
+    assert set(hystcomp._errors.__all__) == errors and len(errors) == 7
+    rest = set(hystcomp.__all__) - set(hystcomp._SHORTCUTS)
+    assert rest == errors | {"__version__", "stages", "studies"}
+
+
+def test_subpackages_all_come_from_the_shortcut_table():
+    """Each subpackage's ``__all__`` is its entry of the top-level table plus only
+    the names that are not top-level shortcuts."""
+    extra = {"models": {"SHAN_LEANG_PI"}, "io": {"atomic_write"}}
+    assert set(hystcomp._SHORTCUT_NAMES) == {"models", "control", "learning", "io"}
+    for sub, names in hystcomp._SHORTCUT_NAMES.items():
+        mod = importlib.import_module(f"hystcomp.{sub}")
+        assert set(mod.__all__) == set(names) | extra.get(sub, set()), sub
+        assert not extra.get(sub, set()) & set(hystcomp.__all__), sub
 
 
 def test_type_checking_imports_match_the_lazy_table():

@@ -26,15 +26,14 @@ from __future__ import annotations
 
 import importlib
 
-from ._errors import (
-    DivergenceError,
-    HystcompError,
-    ModelFileError,
-    NoInverseError,
-    ParameterError,
-    StateError,
-    TrialError,
-)
+from . import _errors
+from ._errors import DivergenceError as DivergenceError
+from ._errors import HystcompError as HystcompError
+from ._errors import ModelFileError as ModelFileError
+from ._errors import NoInverseError as NoInverseError
+from ._errors import ParameterError as ParameterError
+from ._errors import StateError as StateError
+from ._errors import TrialError as TrialError
 
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
 if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type checkers
@@ -43,41 +42,42 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from . import io as io
     from . import learning as learning
     from . import models as models
-    from . import stages, studies
-    from .control import (
-        PID,
-        Cascade,
-        DiscreteTF,
-        LoopResult,
-        LoopStepper,
-        RcStability,
-        RepetitiveControl,
-        convergence_time,
-        error_envelope,
-        q_from_cutoff,
-        rc_stability,
-        simulate_loop,
-    )
-    from .io import SCHEMA, Model, Recording, load, load_recording, loads, save
-    from .learning import (
-        IlcBound,
-        IterativeControl,
-        IterativeResult,
-        SectionReport,
-        ilc_bound,
-        monotone_partition,
-    )
-    from .models import (
-        InversePlay,
-        Play,
-        PrandtlIshlinskii,
-        Preisach,
-        PreisachInverse,
-        PreisachInverseStepper,
-        PreisachStepper,
-        RateIndependentOperator,
-        Stepper,
-    )
+    from . import stages as stages
+    from . import studies as studies
+    from .control import PID as PID
+    from .control import Cascade as Cascade
+    from .control import DiscreteTF as DiscreteTF
+    from .control import LoopResult as LoopResult
+    from .control import LoopStepper as LoopStepper
+    from .control import RcStability as RcStability
+    from .control import RepetitiveControl as RepetitiveControl
+    from .control import convergence_time as convergence_time
+    from .control import error_envelope as error_envelope
+    from .control import q_from_cutoff as q_from_cutoff
+    from .control import rc_stability as rc_stability
+    from .control import simulate_loop as simulate_loop
+    from .io import SCHEMA as SCHEMA
+    from .io import Model as Model
+    from .io import Recording as Recording
+    from .io import load as load
+    from .io import load_recording as load_recording
+    from .io import loads as loads
+    from .io import save as save
+    from .learning import IlcBound as IlcBound
+    from .learning import IterativeControl as IterativeControl
+    from .learning import IterativeResult as IterativeResult
+    from .learning import SectionReport as SectionReport
+    from .learning import ilc_bound as ilc_bound
+    from .learning import monotone_partition as monotone_partition
+    from .models import InversePlay as InversePlay
+    from .models import Play as Play
+    from .models import PrandtlIshlinskii as PrandtlIshlinskii
+    from .models import Preisach as Preisach
+    from .models import PreisachInverse as PreisachInverse
+    from .models import PreisachInverseStepper as PreisachInverseStepper
+    from .models import PreisachStepper as PreisachStepper
+    from .models import RateIndependentOperator as RateIndependentOperator
+    from .models import Stepper as Stepper
 
     __version__: str
 del TYPE_CHECKING
@@ -85,53 +85,46 @@ del TYPE_CHECKING
 _SUBPACKAGES = ("control", "identify", "io", "learning", "models", "stages", "studies")
 """The public subpackages, each imported on first attribute access."""
 
-_SHORTCUTS = {
-    **dict.fromkeys(
-        [
-            "InversePlay",
-            "Play",
-            "PrandtlIshlinskii",
-            "Preisach",
-            "PreisachInverse",
-            "PreisachInverseStepper",
-            "PreisachStepper",
-            "RateIndependentOperator",
-            "Stepper",
-        ],
-        "models",
+_SHORTCUT_NAMES = {
+    "models": (
+        "InversePlay",
+        "Play",
+        "PrandtlIshlinskii",
+        "Preisach",
+        "PreisachInverse",
+        "PreisachInverseStepper",
+        "PreisachStepper",
+        "RateIndependentOperator",
+        "Stepper",
     ),
-    **dict.fromkeys(
-        [
-            "PID",
-            "Cascade",
-            "DiscreteTF",
-            "LoopResult",
-            "LoopStepper",
-            "RcStability",
-            "RepetitiveControl",
-            "convergence_time",
-            "error_envelope",
-            "q_from_cutoff",
-            "rc_stability",
-            "simulate_loop",
-        ],
-        "control",
+    "control": (
+        "PID",
+        "Cascade",
+        "DiscreteTF",
+        "LoopResult",
+        "LoopStepper",
+        "RcStability",
+        "RepetitiveControl",
+        "convergence_time",
+        "error_envelope",
+        "q_from_cutoff",
+        "rc_stability",
+        "simulate_loop",
     ),
-    **dict.fromkeys(
-        [
-            "IlcBound",
-            "IterativeControl",
-            "IterativeResult",
-            "SectionReport",
-            "ilc_bound",
-            "monotone_partition",
-        ],
-        "learning",
+    "learning": (
+        "IlcBound",
+        "IterativeControl",
+        "IterativeResult",
+        "SectionReport",
+        "ilc_bound",
+        "monotone_partition",
     ),
-    **dict.fromkeys(
-        ["SCHEMA", "Model", "Recording", "load", "load_recording", "loads", "save"], "io"
-    ),
+    "io": ("SCHEMA", "Model", "Recording", "load", "load_recording", "loads", "save"),
 }
+"""Subpackage -> the names of its ``__all__`` that are also top-level names; the
+one list of them (each subpackage builds its ``__all__`` from its entry)."""
+
+_SHORTCUTS = {name: sub for sub, names in _SHORTCUT_NAMES.items() for name in names}
 """Top-level name -> the subpackage that defines it."""
 
 
@@ -166,49 +159,4 @@ def __dir__() -> list[str]:
 # Of the subpackages only stages and studies are in __all__ (as before the others
 # existed): `from hystcomp import *` must not rebind `io`, nor python-control's
 # `control`, in the caller's namespace.
-__all__ = [
-    "Cascade",
-    "DiscreteTF",
-    "DivergenceError",
-    "HystcompError",
-    "IlcBound",
-    "InversePlay",
-    "IterativeControl",
-    "IterativeResult",
-    "LoopResult",
-    "LoopStepper",
-    "Model",
-    "ModelFileError",
-    "NoInverseError",
-    "PID",
-    "ParameterError",
-    "Play",
-    "PrandtlIshlinskii",
-    "Preisach",
-    "PreisachInverse",
-    "PreisachInverseStepper",
-    "PreisachStepper",
-    "RateIndependentOperator",
-    "RcStability",
-    "Recording",
-    "RepetitiveControl",
-    "SCHEMA",
-    "SectionReport",
-    "StateError",
-    "Stepper",
-    "TrialError",
-    "__version__",
-    "convergence_time",
-    "error_envelope",
-    "ilc_bound",
-    "load",
-    "load_recording",
-    "loads",
-    "monotone_partition",
-    "q_from_cutoff",
-    "rc_stability",
-    "save",
-    "simulate_loop",
-    "stages",
-    "studies",
-]
+__all__ = sorted([*_errors.__all__, *_SHORTCUTS, "__version__", "stages", "studies"])

@@ -16,22 +16,18 @@ docs/feedback.md has the conventions and the stability test.
 
 from __future__ import annotations
 
-from ._controllers import PID, RepetitiveControl, q_from_cutoff
-from ._linear import Cascade, DiscreteTF
-from ._loop import LoopResult, LoopStepper, convergence_time, error_envelope, simulate_loop
-from ._stability import RcStability, rc_stability
+from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from ._controllers import PID as PID
+from ._controllers import RepetitiveControl as RepetitiveControl
+from ._controllers import q_from_cutoff as q_from_cutoff
+from ._linear import Cascade as Cascade
+from ._linear import DiscreteTF as DiscreteTF
+from ._loop import LoopResult as LoopResult
+from ._loop import LoopStepper as LoopStepper
+from ._loop import convergence_time as convergence_time
+from ._loop import error_envelope as error_envelope
+from ._loop import simulate_loop as simulate_loop
+from ._stability import RcStability as RcStability
+from ._stability import rc_stability as rc_stability
 
-__all__ = [
-    "PID",
-    "Cascade",
-    "DiscreteTF",
-    "LoopResult",
-    "LoopStepper",
-    "RcStability",
-    "RepetitiveControl",
-    "convergence_time",
-    "error_envelope",
-    "q_from_cutoff",
-    "rc_stability",
-    "simulate_loop",
-]
+__all__ = [*_SHORTCUT_NAMES["control"]]

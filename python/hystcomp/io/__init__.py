@@ -14,17 +14,14 @@ docs/reliability.md lists what the model-file loader refuses.
 
 from __future__ import annotations
 
-from ._io import atomic_write, load, loads, save
-from ._model import SCHEMA, Model
-from ._recording import Recording, load_recording
+from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from ._io import atomic_write as atomic_write
+from ._io import load as load
+from ._io import loads as loads
+from ._io import save as save
+from ._model import SCHEMA as SCHEMA
+from ._model import Model as Model
+from ._recording import Recording as Recording
+from ._recording import load_recording as load_recording
 
-__all__ = [
-    "SCHEMA",
-    "Model",
-    "Recording",
-    "atomic_write",
-    "load",
-    "load_recording",
-    "loads",
-    "save",
-]
+__all__ = ["atomic_write", *_SHORTCUT_NAMES["io"]]

@@ -13,15 +13,12 @@ docs/iterative.md has the equations and the trial contract for hardware.
 
 from __future__ import annotations
 
-from ._ilc import IterativeControl, IterativeResult, SectionReport
-from ._ilc_bound import IlcBound, ilc_bound
-from ._partition import monotone_partition
+from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from ._ilc import IterativeControl as IterativeControl
+from ._ilc import IterativeResult as IterativeResult
+from ._ilc import SectionReport as SectionReport
+from ._ilc_bound import IlcBound as IlcBound
+from ._ilc_bound import ilc_bound as ilc_bound
+from ._partition import monotone_partition as monotone_partition
 
-__all__ = [
-    "IlcBound",
-    "IterativeControl",
-    "IterativeResult",
-    "SectionReport",
-    "ilc_bound",
-    "monotone_partition",
-]
+__all__ = [*_SHORTCUT_NAMES["learning"]]

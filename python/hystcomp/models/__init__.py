@@ -17,19 +17,16 @@ docs/models.md and docs/preisach.md.
 
 from __future__ import annotations
 
-from ._operators import InversePlay, Play, PrandtlIshlinskii, RateIndependentOperator, Stepper
-from ._papers import SHAN_LEANG_PI
-from ._preisach import Preisach, PreisachInverse, PreisachInverseStepper, PreisachStepper
+from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from ._operators import InversePlay as InversePlay
+from ._operators import Play as Play
+from ._operators import PrandtlIshlinskii as PrandtlIshlinskii
+from ._operators import RateIndependentOperator as RateIndependentOperator
+from ._operators import Stepper as Stepper
+from ._papers import SHAN_LEANG_PI as SHAN_LEANG_PI
+from ._preisach import Preisach as Preisach
+from ._preisach import PreisachInverse as PreisachInverse
+from ._preisach import PreisachInverseStepper as PreisachInverseStepper
+from ._preisach import PreisachStepper as PreisachStepper
 
-__all__ = [
-    "SHAN_LEANG_PI",
-    "InversePlay",
-    "Play",
-    "PrandtlIshlinskii",
-    "Preisach",
-    "PreisachInverse",
-    "PreisachInverseStepper",
-    "PreisachStepper",
-    "RateIndependentOperator",
-    "Stepper",
-]
+__all__ = ["SHAN_LEANG_PI", *_SHORTCUT_NAMES["models"]]
