@@ -559,8 +559,7 @@ def fit_inverse_play(
     Parameters
     ----------
     u, y : array_like
-        Recorded input (command units) and output (output units); 1-D, same
-        length, finite.
+        The recording, as in :func:`fit_pi`.
     n : int, optional
         Number of plays, 1 to 512.
     form : {"exponential", "free"}, optional

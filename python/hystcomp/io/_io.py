@@ -187,7 +187,7 @@ def load(path) -> Model:
     Returns
     -------
     Model
-        The model, of the class its ``"kind"`` names.
+        As :func:`loads` returns it.
 
     Raises
     ------

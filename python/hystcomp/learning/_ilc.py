@@ -57,6 +57,16 @@ class SectionReport:
     e_max: float
 
 
+def _figure_axes(fig, figsize: tuple[float, float], rows: int, cols: int):
+    """``fig`` (a new figure of ``figsize`` when None) and a ``rows x cols`` grid of
+    axes in it, for the ``plot`` methods of the results."""
+    import matplotlib.pyplot as plt  # deferred: matplotlib is optional
+
+    if fig is None:
+        fig = plt.figure(figsize=figsize)
+    return fig, fig.subplots(rows, cols)
+
+
 @dataclass
 class IterativeResult:
     """Outcome of :meth:`IterativeControl.run`.
@@ -193,11 +203,7 @@ class IterativeResult:
         matplotlib.figure.Figure
             The figure, four axes.
         """
-        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
-
-        if fig is None:
-            fig = plt.figure(figsize=(9, 6))
-        axs = fig.subplots(2, 2)
+        fig, axs = _figure_axes(fig, (9, 6), 2, 2)
         n = self.v_d.size
         if self.dt is None:
             t, tlabel = np.arange(n), "sample"

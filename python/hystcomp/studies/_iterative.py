@@ -11,7 +11,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_float, as_int
-from ..learning._ilc import IterativeControl
+from ..learning._ilc import IterativeControl, _figure_axes
 from ..learning._partition import monotone_partition
 from ..models._preisach import Preisach
 from ..stages import iterative_stage
@@ -266,18 +266,14 @@ class IterativeStudy:
         Parameters
         ----------
         fig : matplotlib.figure.Figure, optional
-            The figure to draw in (a new one when ``None``).
+            As in :meth:`~hystcomp.learning.IterativeResult.plot`.
 
         Returns
         -------
         matplotlib.figure.Figure
             The figure, three axes.
         """
-        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
-
-        if fig is None:
-            fig = plt.figure(figsize=(12, 4))
-        axs = fig.subplots(1, 3)
+        fig, axs = _figure_axes(fig, (12, 4), 1, 3)
         for r in self.runs:
             label = f"{r['trajectory']}, u0 {r['u0']}, {r['gain']}"
             (line,) = axs[0].semilogy(r["e_max"], label=label)
