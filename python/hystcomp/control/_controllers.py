@@ -299,18 +299,19 @@ class RepetitiveControl(Model):
         return p
 
     def simulate(self, e) -> np.ndarray:
-        """The RC output ``k_rc z^m2 A`` for the error sequence ``e``, from rest (Rust).
+        """The RC output ``k_rc z^m2 A`` for the error sequence ``e`` (as
+        :meth:`PID.simulate`); it is added to the error entering the feedback
+        controller.
 
         Parameters
         ----------
         e : array_like
-            The error (1-D), output units.
+            As for :meth:`PID.simulate`.
 
         Returns
         -------
         numpy.ndarray
-            One value per error sample, in the units of ``e`` (it is added to the
-            error entering the feedback controller).
+            One value per error sample, in the units of ``e``.
         """
         return self._core.simulate(as_1d("e", e))
 

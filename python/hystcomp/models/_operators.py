@@ -131,6 +131,12 @@ class RateIndependentOperator(Model):
         numpy.ndarray
             One output per input sample (output units for a model, command units
             for an inverse).
+
+        Raises
+        ------
+        ParameterError
+            An input the operator refuses: outside ``[u_min, u_max]`` for a
+            :class:`Preisach` model made with ``strict=True``.
         """
         return self._core.simulate(as_1d("u", u))
 
@@ -443,13 +449,9 @@ class InversePlay(RateIndependentOperator):
 
     Parameters
     ----------
-    thresholds : array_like
-        Play thresholds ``r_j >= 0``, strictly increasing (at most 65536 plays),
-        in the units of ``h``.
-    weights : array_like
-        Play weights ``w_j``, one per threshold (command units per unit of ``h``).
-    k : float, optional
-        Gain of the linear term (command units per unit of ``h``).
+    thresholds, weights, k : array_like, array_like, float
+        As for :class:`PrandtlIshlinskii`, in the units of ``h`` (weights and
+        ``k`` in command units per unit of ``h``; ``k`` optional).
     g0 : float, optional
         Gain on the output, non-zero (units of ``h`` per output unit).
     g1 : float, optional
@@ -458,8 +460,7 @@ class InversePlay(RateIndependentOperator):
     Raises
     ------
     ParameterError
-        Thresholds negative or not strictly increasing, lengths that differ,
-        ``g0 = 0``, or a value that is not a finite number.
+        As for :class:`PrandtlIshlinskii`.
     """
 
     kind = "InversePlay"

@@ -354,23 +354,6 @@ class Preisach(RateIndependentOperator):
             )
 
     def simulate(self, u) -> np.ndarray:
-        """Output for the input sequence ``u`` from the initial state.
-
-        Parameters
-        ----------
-        u : array_like
-            Input sequence (1-D), command units.
-
-        Returns
-        -------
-        numpy.ndarray
-            One output per input sample, output units.
-
-        Raises
-        ------
-        ParameterError
-            With ``strict=True``, an input outside ``[u_min, u_max]``.
-        """
         u = as_1d("u", u)
         if self.strict:
             self._check_range(u, "u")
@@ -523,7 +506,7 @@ class PreisachInverse(RateIndependentOperator):
         Parameters
         ----------
         v : array_like
-            Desired outputs (1-D), output units.
+            As for :meth:`simulate`.
 
         Returns
         -------

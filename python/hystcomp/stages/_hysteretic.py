@@ -258,22 +258,23 @@ class HystereticStage(Model):
         return y
 
     def trial_true(self, u) -> np.ndarray:
-        """The noise-free output of one trial with input ``u`` (no trial counted).
+        """The noise-free output of one trial with input ``u`` (no trial counted):
+        :meth:`hysteresis_output` from the initialised state, then the dynamics.
 
         Parameters
         ----------
         u : array_like
-            The trial's input (1-D), within ``input_range``, command units.
+            The trial's input, as for :meth:`hysteresis_output`.
 
         Returns
         -------
         numpy.ndarray
-            One output per input sample, output units.
+            What :meth:`trial` would measure, without the noise.
 
         Raises
         ------
         ParameterError
-            ``u`` outside ``input_range``.
+            As for :meth:`hysteresis_output`.
         """
         u = self._check_u(u)
         if self._memo is not None and np.array_equal(self._memo[0], u):
