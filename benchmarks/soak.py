@@ -162,6 +162,12 @@ class _Meter:
     def chunk_done(self):
         self.trace.append(rss_mb())
 
+    def row(self, case, samples, secs, diff, same, extra, ok, details, rss_end, peak) -> Row:
+        """The case's :class:`Row`: throughput from ``samples`` and ``secs``, memory
+        from this meter and ``rss_end``/``peak`` (MB, taken when the run ended)."""
+        run = (case, samples, secs, samples / secs / 1e6, self.start, rss_end, self.growth())
+        return Row(*run, peak, diff, same, extra, ok, details)
+
     def growth(self) -> float:
         if not self.trace:
             return 0.0
@@ -211,21 +217,9 @@ def soak_operator(name, op, gen, samples, chunk, check, preisach=None) -> Row:
     if preisach is not None:
         extra = f"stack <= {stack_max} of {preisach.capacity}"
         ok_extra = stack_max <= preisach.capacity and len(s.state) == len(op.stepper().state)
-    return Row(
-        name,
-        n_chunks * chunk,
-        secs,
-        n_chunks * chunk / secs / 1e6,
-        meter.start,
-        rss_end,
-        meter.growth(),
-        peak,
-        diff,
-        same,
-        extra,
-        ok_extra and diff == 0.0 and same and _flat(meter, chunk),
-        {"stack_max": stack_max} if preisach is not None else {},
-    )
+    ok = ok_extra and diff == 0.0 and same and _flat(meter, chunk)
+    details = {"stack_max": stack_max} if preisach is not None else {}
+    return meter.row(name, n_chunks * chunk, secs, diff, same, extra, ok, details, rss_end, peak)
 
 
 def soak_round_trip(name, first, second, gen, samples, chunk, span, tol) -> Row:
@@ -242,21 +236,10 @@ def soak_round_trip(name, first, second, gen, samples, chunk, span, tol) -> Row:
         meter.chunk_done()
     secs = time.perf_counter() - t0
     rel = worst / span
-    return Row(
-        name,
-        n_chunks * chunk,
-        secs,
-        n_chunks * chunk / secs / 1e6,
-        meter.start,
-        rss_mb(),
-        meter.growth(),
-        peak_mb(),
-        math.nan,
-        True,
-        f"max error {rel:.1e} of range",
-        rel <= tol and _flat(meter, chunk),
-        {"max_error_of_range": rel},
-    )
+    extra, ok = f"max error {rel:.1e} of range", rel <= tol and _flat(meter, chunk)
+    details = {"max_error_of_range": rel}
+    samples = n_chunks * chunk
+    return meter.row(name, samples, secs, math.nan, True, extra, ok, details, rss_mb(), peak_mb())
 
 
 def soak_loop(samples, chunk, check) -> Row:
@@ -315,21 +298,11 @@ def soak_loop(samples, chunk, check) -> Row:
         and last <= 1.5 * after_first + 0.05
         and _flat(meter, chunk)
     )
-    return Row(
-        "closed loop PID+RC+H^-1+H+G",
-        n_chunks * chunk,
-        secs,
-        n_chunks * chunk / secs / 1e6,
-        meter.start,
-        rss_end,
-        meter.growth(),
-        peak,
-        diff,
-        True,
-        f"e_max {after_first:.3f} % after 1 chunk -> {last:.3f} % at the end",
-        ok,
-        {"e_max_first_period": early, "e_max_after_first_chunk": after_first, "e_max_last": last},
-    )
+    extra = f"e_max {after_first:.3f} % after 1 chunk -> {last:.3f} % at the end"
+    details = {"e_max_first_period": early, "e_max_after_first_chunk": after_first}
+    details["e_max_last"] = last
+    case, samples = "closed loop PID+RC+H^-1+H+G", n_chunks * chunk
+    return meter.row(case, samples, secs, diff, True, extra, ok, details, rss_end, peak)
 
 
 def soak_file_limits() -> Row:

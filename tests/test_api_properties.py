@@ -98,15 +98,22 @@ def finite_out(y, n):
 
 
 # --------------------------------------------------------------- operators
+def built_and_run(make, u):
+    """The operator ``make()`` builds and its output for ``u``, each None where
+    refused with a hystcomp error; an output is finite, one value per sample."""
+    H = run(make)
+    y = None if H is None else run(lambda: H.simulate(u))
+    if y is not None:
+        finite_out(y, len(u))
+    return H, y
+
+
 @PROPS
 @given(maybe(st.floats(0, 3)), maybe(fin), signals, maybe(fin))
 def test_play(r, initial, u, x):
-    H = run(lambda: hc.Play(r, initial))
+    H, y = built_and_run(lambda: hc.Play(r, initial), u)
     if H is None:
         return
-    y = run(lambda: H.simulate(u))
-    if y is not None:
-        finite_out(y, len(u))
     s = H.stepper()
     out = run(lambda: s.step(x))
     assert out is None or math.isfinite(out)
@@ -133,12 +140,10 @@ def pi_args(draw):
 @PROPS
 @given(pi_args(), signals)
 def test_prandtl_ishlinskii_and_inverses(kw, u):
-    H = run(lambda: hc.PrandtlIshlinskii(**kw))
+    H, y = built_and_run(lambda: hc.PrandtlIshlinskii(**kw), u)
     if H is None:
         return
-    y = run(lambda: H.simulate(u))
     if y is not None:
-        finite_out(y, len(u))
         s = H.stepper()
         assert np.array_equal(s.simulate(u), y)
     inv = run(H.inverse)
@@ -186,12 +191,10 @@ def preisach_args(draw):
 @PROPS
 @given(preisach_args(), signals, maybe(fin), maybe(fin))
 def test_preisach_forward_inverse_and_helpers(kw, u, a, b):
-    H = run(lambda: hc.Preisach(**kw))
+    H, y = built_and_run(lambda: hc.Preisach(**kw), u)
     if H is None:
         return
-    y = run(lambda: H.simulate(u))
     if y is not None:
-        finite_out(y, len(u))
         assert np.all(np.abs(y) <= 0.5 * H.output_range * (1 + 1e-12) + 1e-12)
     s = H.stepper()
     run(lambda: s.step(a))

@@ -62,8 +62,13 @@ def _emit(args, data: dict, text: str) -> None:
         print(text)
 
 
-def _load_model(path: str):
-    return load(path)
+def _load_model(path: str, method: str | None = None, cannot: str = ""):
+    """The model in ``path``; with ``method``, one that has it (else the CLI error
+    says the model ``cannot`` do that)."""
+    model = load(path)
+    if method is not None and not hasattr(model, method):
+        raise CliError(f"MODEL: {path} holds a {model.kind}, which {cannot}")
+    return model
 
 
 def _cmd_demo(args) -> int:
@@ -103,9 +108,7 @@ def _cmd_example(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    model = _load_model(args.model)
-    if not hasattr(model, "simulate"):
-        raise CliError(f"MODEL: {args.model} holds a {model.kind}, which cannot simulate")
+    model = _load_model(args.model, "simulate", "cannot simulate")
     u = _read_signal(args.input, args.column)
     y = model.simulate(u)
     if args.json:
@@ -116,9 +119,7 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_compensate(args) -> int:
-    model = _load_model(args.model)
-    if not hasattr(model, "inverse"):
-        raise CliError(f"MODEL: {args.model} holds a {model.kind}, which has no inverse")
+    model = _load_model(args.model, "inverse", "has no inverse")
     r = _read_signal(args.reference, args.column)
     inv = model.inverse()
     u = inv.simulate(r)

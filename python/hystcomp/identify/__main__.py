@@ -42,6 +42,19 @@ def _row(name, fit, extra=""):
     )
 
 
+def _inverse_play_rows(r, validation):
+    """Rows for the direct inverse-play fits of ``r``, each with the exact inverse
+    of its forward P-I fit below it."""
+    for form in ("exponential", "free"):
+        fit = fit_inverse_play(r.u, r.y, n=8, form=form, validation=validation)
+        ex = fit.info["comparison"]["exact_inverse"]
+        _row(f"inverse-play {form} n=8 (direct)", fit)
+        print(
+            f"| {'  exact inverse of the P-I fit':<38} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
+            f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
+        )
+
+
 def _header():
     print(f"| {'model':<38} | train e_max e_rms | valid e_max e_rms | delay | warmup | notes")
     print(f"|{'-' * 40}|{'-' * 19}|{'-' * 19}|{'-' * 7}|{'-' * 8}|------")
@@ -170,14 +183,7 @@ def real(folder: Path) -> None:
             for det in (None, "linear"):
                 fit = fit_pi(r.u, r.y, n=n, form=form, validation=0.5, detrend=det)
                 _row(f"P-I {form} n={n}" + (" detrend" if det else ""), fit)
-    for form in ("exponential", "free"):
-        fit = fit_inverse_play(r.u, r.y, n=8, form=form, validation=0.5)
-        ex = fit.info["comparison"]["exact_inverse"]
-        _row(f"inverse-play {form} n=8 (direct)", fit)
-        print(
-            f"| {'  exact inverse of the P-I fit':<38} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
-            f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
-        )
+    _inverse_play_rows(r, 0.5)
     if hasattr(hystcomp, "Preisach"):
         for levels, smooth in ((8, 0.0), (16, 0.0), (16, 1e-3), (24, 1e-3)):
             fit = fit_preisach(r.u, r.y, levels=levels, validation=0.5, smooth=smooth)
@@ -193,14 +199,7 @@ def real(folder: Path) -> None:
         w = fit.info["validation_warmup"]
         em, er = errors(fit.predict(v.u)[w:] - m, v.y[w:])
         _row(f"P-I {form} n=8", fit, f"mean error {m:+.3f}; without it {em:.3f} / {er:.3f}")
-    for form in ("exponential", "free"):
-        fit = fit_inverse_play(r.u, r.y, n=8, form=form, validation=(v.u, v.y))
-        ex = fit.info["comparison"]["exact_inverse"]
-        _row(f"inverse-play {form} n=8 (direct)", fit)
-        print(
-            f"| {'  exact inverse of the P-I fit':<38} | {ex['e_max']:7.3f} {ex['e_rms']:7.3f} "
-            f"| {ex['val_e_max']:7.3f} {ex['val_e_rms']:7.3f} |       |        |"
-        )
+    _inverse_play_rows(r, (v.u, v.y))
     if hasattr(hystcomp, "Preisach"):
         fit = fit_preisach(r.u, r.y, levels=16, validation=(v.u, v.y))
         m = fit.info["validation_mean_error"]
