@@ -120,7 +120,7 @@ def save(obj: Model, path) -> Path:
     Returns
     -------
     pathlib.Path
-        ``path``, as given.
+        What :func:`atomic_write` returns.
 
     Raises
     ------
