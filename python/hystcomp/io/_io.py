@@ -120,7 +120,7 @@ def save(obj: Model, path) -> Path:
     Returns
     -------
     pathlib.Path
-        ``path``, as given.
+        What :func:`atomic_write` returns.
 
     Raises
     ------
@@ -187,7 +187,7 @@ def load(path) -> Model:
     Returns
     -------
     Model
-        The model, of the class its ``"kind"`` names.
+        As :func:`loads` returns it.
 
     Raises
     ------
