@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import time
 
+import _timing
 import numpy as np
 
 import hystcomp
@@ -23,18 +24,11 @@ TARGET = {"exponential": 3.0, "free": 1.0}
 
 
 def best_of(f, repeat=3):
-    times = []
-    for _ in range(repeat):
-        t0 = time.process_time()
-        f()
-        times.append(time.process_time() - t0)
-    return min(times)
+    return _timing.best_of(f, repeat, clock=time.process_time)
 
 
 def main() -> None:
-    H = hystcomp.PrandtlIshlinskii.exponential(
-        n=8, rho=0.0919, lam=0.0211, delta=-6.2904, k=1.0, g0=0.7938, g1=0.0295
-    )
+    H = hystcomp.PrandtlIshlinskii.exponential(**hystcomp.models.SHAN_LEANG_PI)
     t = np.arange(N) / 10_000  # 10 s at 10 kHz
     u = 2 * np.sin(2 * np.pi * t)
     y = H.simulate(u)

@@ -10,8 +10,7 @@ call per trial, initialisation replayed) so that the ILC's own overhead shows.
 
 from __future__ import annotations
 
-import time
-
+import _timing
 import numpy as np
 
 import hystcomp as hc
@@ -19,12 +18,7 @@ from hystcomp import stages, studies
 
 
 def best_of(f, repeat=5):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    return _timing.best_of(f, repeat)
 
 
 def main() -> None:
