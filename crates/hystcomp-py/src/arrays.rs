@@ -1,6 +1,6 @@
 //! Borrowing numpy arrays as slices. The Python side hands over contiguous
 //! float64 arrays (`np.ascontiguousarray`); anything else is refused here.
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use crate::errors::ParameterError;
@@ -18,6 +18,9 @@ pub fn to_vec(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
     slice(name, a).map(<[f64]>::to_vec)
 }
 
+/// A numpy float64 array handed in by Python.
+pub type F64In<'py> = PyReadonlyArray1<'py, f64>;
+
 /// A numpy float64 array returned to Python.
 pub type F64Array<'py> = Bound<'py, PyArray1<f64>>;
 
@@ -32,4 +35,19 @@ pub fn maybe_detach<T: Send>(py: Python<'_>, n: usize, f: impl FnOnce() -> T + S
     } else {
         f()
     }
+}
+
+/// Borrow `input` (named in the error), let `f` write an output as long as it
+/// (with the GIL released for long inputs) and return that output beside what
+/// `f` returns: the one shape of every `simulate` method.
+pub fn map_block<'py, T: Send>(
+    py: Python<'py>,
+    name: &str,
+    input: &PyReadonlyArray1<'py, f64>,
+    f: impl FnOnce(&[f64], &mut [f64]) -> T + Send,
+) -> PyResult<(T, F64Array<'py>)> {
+    let x = slice(name, input)?;
+    let mut y = vec![0.0; x.len()];
+    let t = maybe_detach(py, x.len(), || f(x, &mut y));
+    Ok((t, y.into_pyarray(py)))
 }

@@ -9,7 +9,7 @@ use hystcomp::{AnyOperator, Error};
 use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{maybe_detach, slice, F64Array};
+use crate::arrays::{map_block, maybe_detach, slice, F64Array, F64In};
 use crate::errors::IntoPy;
 use crate::operators::PyOperator;
 
@@ -40,16 +40,11 @@ impl PyDiscreteTF {
     }
 
     /// Filter `u` from rest (as `lfilter(num, den, u)`).
-    fn simulate<'py>(
-        &self,
-        py: Python<'py>,
-        u: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<F64Array<'py>> {
-        let x = slice("u", &u)?;
-        let mut y = vec![0.0; x.len()];
+    fn simulate<'py>(&self, py: Python<'py>, u: F64In<'py>) -> PyResult<F64Array<'py>> {
         let tf = &self.tf;
-        maybe_detach(py, x.len(), || tf.simulate(x, &mut y)).py()?;
-        Ok(y.into_pyarray(py))
+        let (res, y) = map_block(py, "u", &u, |x, y| tf.simulate(x, y))?;
+        res.py()?;
+        Ok(y)
     }
 }
 
@@ -71,18 +66,12 @@ impl PyPid {
     }
 
     /// The controller output for the error sequence `e`, from rest.
-    fn simulate<'py>(
-        &self,
-        py: Python<'py>,
-        e: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<F64Array<'py>> {
-        let x = slice("e", &e)?;
-        let mut u = vec![0.0; x.len()];
+    fn simulate<'py>(&self, py: Python<'py>, e: F64In<'py>) -> PyResult<F64Array<'py>> {
         let pid = &self.pid;
-        maybe_detach(py, x.len(), || {
-            pid.step_block(&mut PidState::default(), x, &mut u)
-        });
-        Ok(u.into_pyarray(py))
+        let ((), u) = map_block(py, "e", &e, |x, u| {
+            pid.step_block(&mut PidState::default(), x, u)
+        })?;
+        Ok(u)
     }
 }
 
@@ -101,19 +90,10 @@ impl PyRepetitive {
     }
 
     /// The RC output for the error sequence `e`, from rest.
-    fn simulate<'py>(
-        &self,
-        py: Python<'py>,
-        e: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<F64Array<'py>> {
-        let x = slice("e", &e)?;
-        let mut o = vec![0.0; x.len()];
+    fn simulate<'py>(&self, py: Python<'py>, e: F64In<'py>) -> PyResult<F64Array<'py>> {
         let rc = &self.rc;
-        maybe_detach(py, x.len(), || {
-            let mut s = rc.state();
-            rc.step_block(&mut s, x, &mut o);
-        });
-        Ok(o.into_pyarray(py))
+        let ((), o) = map_block(py, "e", &e, |x, o| rc.step_block(&mut rc.state(), x, o))?;
+        Ok(o)
     }
 }
 
@@ -123,47 +103,49 @@ pub fn py_q_from_cutoff(cutoff_hz: f64, dt: f64) -> PyResult<(f64, f64)> {
     q_from_cutoff(cutoff_hz, dt).py()
 }
 
-/// Simulate the loop of Shan & Leang Fig. 2(b). Returns `(y, u, e, diverged_at)`;
-/// `diverged_at` is the first sample past the bound (outputs NaN from there),
-/// or None.
-#[pyfunction(name = "simulate_loop")]
-#[pyo3(signature = (plant, pid, reference, rc=None, feedforward=None, hysteresis=None, noise=None, bound=f64::INFINITY))]
-#[allow(clippy::too_many_arguments, clippy::type_complexity)]
-pub fn py_simulate_loop<'py>(
+/// The loop over its pieces, typed on `AnyOperator`: `simulate_loop` and
+/// `LoopStepper` build it here, so both run the same (inlined) code.
+fn build_loop<'a>(
+    plant: &'a DiscreteTF,
+    pid: &'a Pid,
+    rc: Option<&'a RepetitiveControl>,
+    ff: Option<&'a AnyOperator>,
+    h: Option<&'a AnyOperator>,
+) -> hystcomp::error::Result<ClosedLoop<'a, AnyOperator>> {
+    let mut lp = ClosedLoop::<AnyOperator>::new_typed(plant, pid)?;
+    if let Some(rc) = rc {
+        lp = lp.with_rc(rc);
+    }
+    if let Some(ff) = ff {
+        lp = lp.with_feedforward(ff);
+    }
+    if let Some(h) = h {
+        lp = lp.with_hysteresis(h);
+    }
+    Ok(lp)
+}
+
+/// `(y, u, e, diverged_at)` of one block of the loop.
+type LoopBlock<'py> = (F64Array<'py>, F64Array<'py>, F64Array<'py>, Option<usize>);
+
+/// One block of the loop: borrow `reference` and `noise`, let `run` fill the
+/// signals (with the GIL released for long blocks) and turn a divergence into
+/// `diverged_at`, the first sample whose `y` is NaN; other errors raise.
+fn loop_block<'py>(
     py: Python<'py>,
-    plant: PyRef<'py, PyDiscreteTF>,
-    pid: PyRef<'py, PyPid>,
-    reference: PyReadonlyArray1<'py, f64>,
-    rc: Option<PyRef<'py, PyRepetitive>>,
-    feedforward: Option<PyRef<'py, PyOperator>>,
-    hysteresis: Option<PyRef<'py, PyOperator>>,
-    noise: Option<PyReadonlyArray1<'py, f64>>,
-    bound: f64,
-) -> PyResult<(F64Array<'py>, F64Array<'py>, F64Array<'py>, Option<usize>)> {
-    let r = slice("reference", &reference)?;
-    let w = match &noise {
+    reference: &PyReadonlyArray1<'py, f64>,
+    noise: Option<&PyReadonlyArray1<'py, f64>>,
+    run: impl FnOnce(&[f64], Option<&[f64]>, LoopSignals<'_>) -> hystcomp::error::Result<()> + Send,
+) -> PyResult<LoopBlock<'py>> {
+    let r = slice("reference", reference)?;
+    let w = match noise {
         Some(a) => Some(slice("noise", a)?),
         None => None,
     };
     let n = r.len();
     let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let g: &DiscreteTF = &plant.tf;
-    let c: &Pid = &pid.pid;
-    let rc: Option<&RepetitiveControl> = rc.as_ref().map(|r| &r.rc);
-    let ff: Option<&AnyOperator> = feedforward.as_ref().map(|o| &*o.op);
-    let h: Option<&AnyOperator> = hysteresis.as_ref().map(|o| &*o.op);
     let outcome = maybe_detach(py, n, || {
-        let mut lp = ClosedLoop::<AnyOperator>::new_typed(g, c)?.with_bound(bound)?;
-        if let Some(rc) = rc {
-            lp = lp.with_rc(rc);
-        }
-        if let Some(ff) = ff {
-            lp = lp.with_feedforward(ff);
-        }
-        if let Some(h) = h {
-            lp = lp.with_hysteresis(h);
-        }
-        lp.simulate(
+        run(
             r,
             w,
             LoopSignals {
@@ -186,6 +168,35 @@ pub fn py_simulate_loop<'py>(
     ))
 }
 
+/// Simulate the loop of Shan & Leang Fig. 2(b). Returns `(y, u, e, diverged_at)`;
+/// `diverged_at` is the first sample past the bound (outputs NaN from there),
+/// or None.
+#[pyfunction(name = "simulate_loop")]
+#[pyo3(signature = (plant, pid, reference, rc=None, feedforward=None, hysteresis=None, noise=None, bound=f64::INFINITY))]
+#[allow(clippy::too_many_arguments)]
+pub fn py_simulate_loop<'py>(
+    py: Python<'py>,
+    plant: PyRef<'py, PyDiscreteTF>,
+    pid: PyRef<'py, PyPid>,
+    reference: PyReadonlyArray1<'py, f64>,
+    rc: Option<PyRef<'py, PyRepetitive>>,
+    feedforward: Option<PyRef<'py, PyOperator>>,
+    hysteresis: Option<PyRef<'py, PyOperator>>,
+    noise: Option<PyReadonlyArray1<'py, f64>>,
+    bound: f64,
+) -> PyResult<LoopBlock<'py>> {
+    let g: &DiscreteTF = &plant.tf;
+    let c: &Pid = &pid.pid;
+    let rc: Option<&RepetitiveControl> = rc.as_ref().map(|r| &r.rc);
+    let ff: Option<&AnyOperator> = feedforward.as_ref().map(|o| &*o.op);
+    let h: Option<&AnyOperator> = hysteresis.as_ref().map(|o| &*o.op);
+    loop_block(py, &reference, noise.as_ref(), |r, w, out| {
+        build_loop(g, c, rc, ff, h)?
+            .with_bound(bound)?
+            .simulate(r, w, out)
+    })
+}
+
 /// A closed loop that keeps its state between blocks: `run(r, noise)` continues
 /// where the last block stopped (bit for bit what one `simulate_loop` over the
 /// concatenated reference gives). The pieces are copied in (parameters are
@@ -202,23 +213,19 @@ pub struct PyLoopStepper {
 }
 
 impl PyLoopStepper {
-    /// The loop over the stored pieces, typed on `AnyOperator` as in
-    /// `simulate_loop`, so both run the same (inlined) code.
+    /// The loop over the stored pieces (see `build_loop`).
     fn with_loop<T>(
         &self,
         f: impl FnOnce(&ClosedLoop<'_, AnyOperator>) -> T,
     ) -> hystcomp::error::Result<T> {
-        let mut lp =
-            ClosedLoop::<AnyOperator>::new_typed(&self.plant, &self.pid)?.with_bound(self.bound)?;
-        if let Some(rc) = &self.rc {
-            lp = lp.with_rc(rc);
-        }
-        if let Some(ff) = &self.ff {
-            lp = lp.with_feedforward(&**ff);
-        }
-        if let Some(h) = &self.h {
-            lp = lp.with_hysteresis(&**h);
-        }
+        let lp = build_loop(
+            &self.plant,
+            &self.pid,
+            self.rc.as_ref(),
+            self.ff.as_deref(),
+            self.h.as_deref(),
+        )?
+        .with_bound(self.bound)?;
         Ok(f(&lp))
     }
 }
@@ -251,51 +258,20 @@ impl PyLoopStepper {
     /// The next block: `(y, u, e, diverged_at)` as `simulate_loop` returns them
     /// (`diverged_at` indexes this block).
     #[pyo3(signature = (reference, noise=None))]
-    #[allow(clippy::type_complexity)]
     fn run<'py>(
         &mut self,
         py: Python<'py>,
         reference: PyReadonlyArray1<'py, f64>,
         noise: Option<PyReadonlyArray1<'py, f64>>,
-    ) -> PyResult<(F64Array<'py>, F64Array<'py>, F64Array<'py>, Option<usize>)> {
-        let r = slice("reference", &reference)?;
-        let w = match &noise {
-            Some(a) => Some(slice("noise", a)?),
-            None => None,
-        };
-        let n = r.len();
-        let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    ) -> PyResult<LoopBlock<'py>> {
         let mut state = core::mem::take(&mut self.state);
-        let outcome = {
-            let me = &*self;
-            maybe_detach(py, n, || {
-                me.with_loop(|lp| {
-                    lp.run(
-                        &mut state,
-                        r,
-                        w,
-                        LoopSignals {
-                            y: &mut y,
-                            u: &mut u,
-                            e: &mut e,
-                        },
-                    )
-                })
+        let me = &*self;
+        let block = loop_block(py, &reference, noise.as_ref(), |r, w, out| {
+            me.with_loop(|lp| lp.run(&mut state, r, w, out))
                 .and_then(|x| x)
-            })
-        };
+        });
         self.state = state;
-        let diverged_at = match outcome {
-            Ok(()) => None,
-            Err(Error::Diverged(_)) => Some(y.iter().position(|v| v.is_nan()).unwrap_or(n)),
-            Err(err) => return Err(crate::errors::to_py(err)),
-        };
-        Ok((
-            y.into_pyarray(py),
-            u.into_pyarray(py),
-            e.into_pyarray(py),
-            diverged_at,
-        ))
+        block
     }
 
     /// Back to rest.

@@ -180,6 +180,16 @@ impl<'de, 'py> DeserializeSeed<'de> for Item<'_, 'py> {
     }
 }
 
+impl<'a, 'py> Item<'a, 'py> {
+    /// The plain reader, for the values an [`Elem`] keeps as objects.
+    fn plain(&self) -> Plain<'a, 'py> {
+        Plain {
+            py: self.py,
+            strings: self.strings,
+        }
+    }
+}
+
 /// Integers up to 2^53 are exact as floats.
 const EXACT: u64 = 1 << 53;
 
@@ -189,35 +199,20 @@ impl<'de, 'py> Visitor<'de> for Item<'_, 'py> {
         f.write_str("a JSON value")
     }
     fn visit_bool<E: de::Error>(self, v: bool) -> Result<Self::Value, E> {
-        Plain {
-            py: self.py,
-            strings: self.strings,
-        }
-        .visit_bool(v)
-        .map(Elem::Other)
+        self.plain().visit_bool(v).map(Elem::Other)
     }
     fn visit_i64<E: de::Error>(self, v: i64) -> Result<Self::Value, E> {
         if v.unsigned_abs() <= EXACT {
             Ok(Elem::Number(v as f64))
         } else {
-            Plain {
-                py: self.py,
-                strings: self.strings,
-            }
-            .visit_i64(v)
-            .map(Elem::Other)
+            self.plain().visit_i64(v).map(Elem::Other)
         }
     }
     fn visit_u64<E: de::Error>(self, v: u64) -> Result<Self::Value, E> {
         if v <= EXACT {
             Ok(Elem::Number(v as f64))
         } else {
-            Plain {
-                py: self.py,
-                strings: self.strings,
-            }
-            .visit_u64(v)
-            .map(Elem::Other)
+            self.plain().visit_u64(v).map(Elem::Other)
         }
     }
     fn visit_f64<E: de::Error>(self, v: f64) -> Result<Self::Value, E> {
@@ -227,36 +222,16 @@ impl<'de, 'py> Visitor<'de> for Item<'_, 'py> {
         Ok(Elem::Number(v))
     }
     fn visit_str<E: de::Error>(self, v: &str) -> Result<Self::Value, E> {
-        Plain {
-            py: self.py,
-            strings: self.strings,
-        }
-        .visit_str(v)
-        .map(Elem::Other)
+        self.plain().visit_str(v).map(Elem::Other)
     }
     fn visit_unit<E: de::Error>(self) -> Result<Self::Value, E> {
-        Plain {
-            py: self.py,
-            strings: self.strings,
-        }
-        .visit_unit()
-        .map(Elem::Other)
+        self.plain().visit_unit().map(Elem::Other)
     }
     fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<Self::Value, A::Error> {
-        Plain {
-            py: self.py,
-            strings: self.strings,
-        }
-        .visit_seq(seq)
-        .map(Elem::Other)
+        self.plain().visit_seq(seq).map(Elem::Other)
     }
     fn visit_map<A: MapAccess<'de>>(self, map: A) -> Result<Self::Value, A::Error> {
-        Plain {
-            py: self.py,
-            strings: self.strings,
-        }
-        .visit_map(map)
-        .map(Elem::Other)
+        self.plain().visit_map(map).map(Elem::Other)
     }
 }
 

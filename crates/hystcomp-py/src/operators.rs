@@ -6,7 +6,7 @@ use hystcomp::{AnyOperator, InversePlay, Operator, Play, PrandtlIshlinskii};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{maybe_detach, slice, to_vec, F64Array};
+use crate::arrays::{map_block, slice, to_vec, F64Array};
 use crate::errors::{IntoPy, StateError};
 
 /// An operator of the core (immutable, shareable between threads and steppers).
@@ -21,16 +21,26 @@ impl PyOperator {
     }
 }
 
-/// Run `op` over `input` from `state`, with the GIL released for long inputs.
+/// Run `op` over `u` from `state`, with the GIL released for long inputs.
 fn run<'py>(
     py: Python<'py>,
     op: &AnyOperator,
     state: &mut [f64],
-    input: &[f64],
-) -> Bound<'py, PyArray1<f64>> {
-    let mut out = vec![0.0; input.len()];
-    maybe_detach(py, input.len(), || op.step_block(state, input, &mut out));
-    out.into_pyarray(py)
+    u: &PyReadonlyArray1<'py, f64>,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let ((), y) = map_block(py, "u", u, |x, y| op.step_block(state, x, y))?;
+    Ok(y)
+}
+
+/// The thresholds and weights of a sum of plays, copied for the core.
+fn plays(
+    thresholds: &PyReadonlyArray1<'_, f64>,
+    weights: &PyReadonlyArray1<'_, f64>,
+) -> PyResult<(Vec<f64>, Vec<f64>)> {
+    Ok((
+        to_vec("thresholds", thresholds)?,
+        to_vec("weights", weights)?,
+    ))
 }
 
 #[pymethods]
@@ -74,16 +84,9 @@ impl PyOperator {
         offset: f64,
         initial: PyReadonlyArray1<'_, f64>,
     ) -> PyResult<Self> {
-        let op = PrandtlIshlinskii::with_initial(
-            to_vec("thresholds", &thresholds)?,
-            to_vec("weights", &weights)?,
-            k,
-            g0,
-            g1,
-            offset,
-            to_vec("initial", &initial)?,
-        )
-        .py()?;
+        let (t, w) = plays(&thresholds, &weights)?;
+        let initial = to_vec("initial", &initial)?;
+        let op = PrandtlIshlinskii::with_initial(t, w, k, g0, g1, offset, initial).py()?;
         Ok(Self::wrap(AnyOperator::PrandtlIshlinskii(op)))
     }
 
@@ -96,14 +99,8 @@ impl PyOperator {
         g0: f64,
         g1: f64,
     ) -> PyResult<Self> {
-        let op = InversePlay::new(
-            to_vec("thresholds", &thresholds)?,
-            to_vec("weights", &weights)?,
-            k,
-            g0,
-            g1,
-        )
-        .py()?;
+        let (t, w) = plays(&thresholds, &weights)?;
+        let op = InversePlay::new(t, w, k, g0, g1).py()?;
         Ok(Self::wrap(AnyOperator::InversePlay(op)))
     }
 
@@ -158,10 +155,9 @@ impl PyOperator {
         py: Python<'py>,
         u: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let input = slice("u", &u)?;
         let mut s = vec![0.0; self.op.state_len()];
         self.op.init_state(&mut s);
-        Ok(run(py, &self.op, &mut s, input))
+        run(py, &self.op, &mut s, &u)
     }
 
     /// A new stepper at the initial state.
@@ -227,8 +223,7 @@ impl PyStepper {
         py: Python<'py>,
         u: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let input = slice("u", &u)?;
-        Ok(run(py, &self.op, &mut self.state, input))
+        run(py, &self.op, &mut self.state, &u)
     }
 
     /// Back to the operator's initial state.
