@@ -51,8 +51,8 @@ pub const MAX_PERIOD: usize = 1 << 26;
 pub struct RepetitiveControl {
     period: usize,
     k_rc: f64,
-    a: f64,
-    b: f64,
+    /// `(a, b)` of `Q(z) = a / (z + b)`.
+    q: (f64, f64),
     m1: usize,
     m2: usize,
 }
@@ -155,8 +155,7 @@ impl RepetitiveControl {
         Ok(RepetitiveControl {
             period,
             k_rc,
-            a,
-            b,
+            q,
             m1,
             m2,
         })
@@ -172,7 +171,7 @@ impl RepetitiveControl {
     }
     /// `Q(z) = a / (z + b)` as `(a, b)`.
     pub fn q(&self) -> (f64, f64) {
-        (self.a, self.b)
+        self.q
     }
     /// The lead inside the loop, `P1 = z^m1`.
     pub fn m1(&self) -> usize {
@@ -184,7 +183,7 @@ impl RepetitiveControl {
     }
     /// The same RC with another gain (for gain sweeps).
     pub fn with_k_rc(self, k_rc: f64) -> Result<Self> {
-        Self::new(self.period, k_rc, (self.a, self.b), self.m1, self.m2)
+        Self::new(self.period, k_rc, self.q, self.m1, self.m2)
     }
 
     /// Length of the delay line: `N - m1 + 1`.
@@ -279,8 +278,9 @@ impl RepetitiveControl {
         }
         let w_old = ring[h];
         let w_lead = ring[j];
-        t.a_lag = self.a * w_old - self.b * t.a_lag;
-        t.a_lead = self.a * w_lead - self.b * t.a_lead;
+        let (a, b) = self.q;
+        t.a_lag = a * w_old - b * t.a_lag;
+        t.a_lead = a * w_lead - b * t.a_lead;
         ring[h] = e + t.a_lag;
         t.head = if h + 1 == len { 0 } else { h + 1 };
         self.k_rc * t.a_lead
@@ -363,6 +363,66 @@ mod ref_tests {
         o
     }
 
+    /// A way of running an RC from rest over a block: the buffer state here,
+    /// the heap state in `tests`; both go through the checks below.
+    pub(super) type Run = fn(&RepetitiveControl, &[f64]) -> Vec<f64>;
+
+    /// The ideal generator's output at sample `k` for an impulse at 0
+    /// (`N = 10`, `m2 = 3`, `k_rc = 0.5`): the impulse comes back every N
+    /// samples, m2 early, with gain k_rc.
+    pub(super) fn ideal_output(k: usize) -> f64 {
+        if k >= 7 && (k - 7).is_multiple_of(10) {
+            0.5
+        } else {
+            0.0
+        }
+    }
+
+    /// Shan & Leang's RC (250 Hz Q at 10 kHz, N = 400, m1 = 6, m2 = 2): the
+    /// impulse response of `run` is the series expansion.
+    pub(super) fn check_impulse_response(run: Run) {
+        let (a, b) = q_from_cutoff(250.0, 1e-4).unwrap();
+        let rc = RepetitiveControl::new(400, 1.5, (a, b), 6, 2).unwrap();
+        let mut e = vec![0.0; 2000];
+        e[0] = 1.0;
+        let got = run(&rc, &e);
+        let want = reference(&rc, &e);
+        // The first non-zero sample: N - m1 - m2 + 1 samples after the impulse.
+        assert!(got[..393].iter().all(|&v| v == 0.0));
+        assert!((got[393] - 1.5 * a).abs() < 1e-15);
+        for (g, w) in got.iter().zip(&want) {
+            assert!((g - w).abs() < 1e-12, "{g} vs {w}");
+        }
+    }
+
+    /// `((N, m1, m2), p, k_rc, x)`: an RC with `Q = (1 - p)/(z - p)` and an
+    /// input for [`check_series`].
+    pub(super) type SeriesCase = ((usize, usize, usize), f64, f64, Vec<f64>);
+
+    pub(super) fn series_case() -> impl Strategy<Value = SeriesCase> {
+        (
+            (3usize..60, 0usize..8, 0usize..8),
+            0.0f64..0.95,
+            0.0f64..2.0,
+            prop::collection::vec(-1.0f64..1.0, 1..300),
+        )
+    }
+
+    /// `run` over `x` equals the series expansion.
+    pub(super) fn check_series(
+        run: Run,
+        ((n, m1, m2), p, k, x): SeriesCase,
+    ) -> core::result::Result<(), TestCaseError> {
+        prop_assume!(n >= m1 + m2 + 2);
+        let rc = RepetitiveControl::new(n, k, (1.0 - p, -p), m1, m2).unwrap();
+        let got = run(&rc, &x);
+        let want = reference(&rc, &x);
+        for (g, w) in got.iter().zip(&want) {
+            prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
+        }
+        Ok(())
+    }
+
     #[test]
     fn ideal_generator_repeats_every_period_in_a_static_buffer() {
         // Q = z^-1 (a = 1, b = 0) and m1 = 1 cancel: A/E = z^-N / (1 - z^-N).
@@ -373,12 +433,7 @@ mod ref_tests {
         assert_eq!(s.ring_len(), 10);
         for k in 0..40 {
             let e = if k == 0 { 1.0 } else { 0.0 };
-            let want = if k >= 7 && (k - 7) % 10 == 0 {
-                0.5
-            } else {
-                0.0
-            };
-            assert_eq!(rc.step_ref(&mut s, e), want, "sample {k}");
+            assert_eq!(rc.step_ref(&mut s, e), ideal_output(k), "sample {k}");
         }
         // After 40 samples the head is back at 0: the line holds W = E + A,
         // whose impulse went round four times (A = 1 at samples 10, 20, 30).
@@ -392,17 +447,7 @@ mod ref_tests {
 
     #[test]
     fn impulse_response_equals_series_expansion() {
-        let (a, b) = q_from_cutoff(250.0, 1e-4).unwrap();
-        let rc = RepetitiveControl::new(400, 1.5, (a, b), 6, 2).unwrap();
-        let mut e = vec![0.0; 2000];
-        e[0] = 1.0;
-        let got = run(&rc, &e);
-        let want = reference(&rc, &e);
-        assert!(got[..393].iter().all(|&v| v == 0.0));
-        assert!((got[393] - 1.5 * a).abs() < 1e-15);
-        for (g, w) in got.iter().zip(&want) {
-            assert!((g - w).abs() < 1e-12, "{g} vs {w}");
-        }
+        check_impulse_response(run);
     }
 
     #[test]
@@ -429,18 +474,8 @@ mod ref_tests {
 
     proptest! {
         #[test]
-        fn response_equals_series_expansion(
-            n in 3usize..60, m1 in 0usize..8, m2 in 0usize..8,
-            p in 0.0f64..0.95, k in 0.0f64..2.0,
-            x in prop::collection::vec(-1.0f64..1.0, 1..300),
-        ) {
-            prop_assume!(n >= m1 + m2 + 2);
-            let rc = RepetitiveControl::new(n, k, (1.0 - p, -p), m1, m2).unwrap();
-            let got = run(&rc, &x);
-            let want = reference(&rc, &x);
-            for (g, w) in got.iter().zip(&want) {
-                prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
-            }
+        fn response_equals_series_expansion(case in series_case()) {
+            check_series(run, case)?;
         }
     }
 }
@@ -448,7 +483,7 @@ mod ref_tests {
 /// Tests of the heap state form.
 #[cfg(all(test, feature = "alloc"))]
 mod tests {
-    use super::ref_tests::reference;
+    use super::ref_tests::{check_impulse_response, check_series, ideal_output, series_case};
     use super::*;
     use proptest::prelude::*;
     use std::vec;
@@ -469,29 +504,13 @@ mod tests {
         e[0] = 1.0;
         let o = run(&rc, &e);
         for (k, &v) in o.iter().enumerate() {
-            let want = if k >= 7 && (k - 7) % 10 == 0 {
-                0.5
-            } else {
-                0.0
-            };
-            assert_eq!(v, want, "sample {k}");
+            assert_eq!(v, ideal_output(k), "sample {k}");
         }
     }
 
     #[test]
     fn impulse_response_equals_series_expansion() {
-        let (a, b) = q_from_cutoff(250.0, 1e-4).unwrap();
-        let rc = RepetitiveControl::new(400, 1.5, (a, b), 6, 2).unwrap();
-        let mut e = vec![0.0; 2000];
-        e[0] = 1.0;
-        let got = run(&rc, &e);
-        let want = reference(&rc, &e);
-        // The first non-zero sample: N - m1 - m2 + 1 samples after the impulse.
-        assert!(got[..393].iter().all(|&v| v == 0.0));
-        assert!((got[393] - 1.5 * a).abs() < 1e-15);
-        for (g, w) in got.iter().zip(&want) {
-            assert!((g - w).abs() < 1e-12, "{g} vs {w}");
-        }
+        check_impulse_response(run);
     }
 
     #[test]
@@ -559,6 +578,16 @@ mod tests {
         );
     }
 
+    /// An RC with `N < 40` and leads below 4, and an input.
+    fn small_rc() -> impl Strategy<Value = (RepetitiveControl, Vec<f64>)> {
+        let parts = (0usize..4, 0usize..4, 3usize..40);
+        let x = prop::collection::vec(-1.0f64..1.0, 1..120);
+        (parts, x).prop_filter_map("N >= m1 + m2 + 2", |((m1, m2, n), x)| {
+            let rc = RepetitiveControl::new(n, 1.3, (0.3, -0.7), m1, m2).ok()?;
+            Some((rc, x))
+        })
+    }
+
     #[test]
     fn foreign_state_gives_nan() {
         let a = RepetitiveControl::new(20, 1.0, (0.2, -0.8), 2, 0).unwrap();
@@ -572,27 +601,12 @@ mod tests {
 
     proptest! {
         #[test]
-        fn response_equals_series_expansion(
-            n in 3usize..60, m1 in 0usize..8, m2 in 0usize..8,
-            p in 0.0f64..0.95, k in 0.0f64..2.0,
-            x in prop::collection::vec(-1.0f64..1.0, 1..300),
-        ) {
-            prop_assume!(n >= m1 + m2 + 2);
-            let rc = RepetitiveControl::new(n, k, (1.0 - p, -p), m1, m2).unwrap();
-            let got = run(&rc, &x);
-            let want = reference(&rc, &x);
-            for (g, w) in got.iter().zip(&want) {
-                prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
-            }
+        fn response_equals_series_expansion(case in series_case()) {
+            check_series(run, case)?;
         }
 
         #[test]
-        fn buffer_state_equals_heap_state_bitwise(
-            n in 3usize..40, m1 in 0usize..4, m2 in 0usize..4,
-            x in prop::collection::vec(-1.0f64..1.0, 1..120),
-        ) {
-            prop_assume!(n >= m1 + m2 + 2);
-            let rc = RepetitiveControl::new(n, 1.3, (0.3, -0.7), m1, m2).unwrap();
+        fn buffer_state_equals_heap_state_bitwise((rc, x) in small_rc()) {
             let heap = run(&rc, &x);
             let mut ring = vec![0.0; rc.ring_len()];
             let mut s = rc.state_ref(&mut ring).unwrap();
@@ -606,12 +620,7 @@ mod tests {
         }
 
         #[test]
-        fn block_equals_steps(
-            n in 3usize..40, m1 in 0usize..4, m2 in 0usize..4,
-            x in prop::collection::vec(-1.0f64..1.0, 1..120),
-        ) {
-            prop_assume!(n >= m1 + m2 + 2);
-            let rc = RepetitiveControl::new(n, 1.3, (0.3, -0.7), m1, m2).unwrap();
+        fn block_equals_steps((rc, x) in small_rc()) {
             let mut s = rc.state();
             let stepped: Vec<f64> = x.iter().map(|&v| rc.step(&mut s, v)).collect();
             prop_assert_eq!(stepped, run(&rc, &x));
