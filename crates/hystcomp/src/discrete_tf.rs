@@ -83,6 +83,81 @@ fn dc_gain(b: &[f64], a: &[f64]) -> f64 {
     sb / sa
 }
 
+/// The methods both forms share, written once over their `coefficients()`
+/// (the normalised `b` and `a` in use): accessors, state checks, step and block.
+macro_rules! shared_methods {
+    () => {
+        /// A pure gain `k` (no state).
+        pub fn gain(k: f64) -> Result<Self> {
+            Self::new(&[k], &[1.0])
+        }
+
+        /// The normalised numerator (length `order() + 1`).
+        pub fn num(&self) -> &[f64] {
+            self.coefficients().0
+        }
+
+        /// The normalised denominator, `den[0] = 1` (length `order() + 1`).
+        pub fn den(&self) -> &[f64] {
+            self.coefficients().1
+        }
+
+        /// The order `n`: the number of state variables.
+        pub fn order(&self) -> usize {
+            self.num().len().saturating_sub(1)
+        }
+
+        /// Length of the state vector (= `order()`).
+        pub fn state_len(&self) -> usize {
+            self.order()
+        }
+
+        /// `true` when there is no direct feedthrough (`num[0] = 0`): the output
+        /// at sample `k` depends only on inputs before `k`.
+        pub fn is_strictly_proper(&self) -> bool {
+            self.num().first() == Some(&0.0)
+        }
+
+        /// `H(1)`, the gain at DC: `sum(num) / sum(den)` (infinite or NaN when
+        /// the system has a pole at `z = 1`).
+        pub fn dc_gain(&self) -> f64 {
+            let (b, a) = self.coefficients();
+            dc_gain(b, a)
+        }
+
+        /// Write the zero (rest) state.
+        pub fn init_state(&self, state: &mut [f64]) {
+            state.iter_mut().for_each(|s| *s = 0.0);
+        }
+
+        /// Check that `state` could belong to this system (length, finiteness).
+        pub fn check_state(&self, state: &[f64]) -> Result<()> {
+            if state.len() != self.state_len() {
+                return Err(Error::BadState("state"));
+            }
+            check_finite("state", state)
+        }
+
+        /// One sample of direct form II transposed:
+        /// `y = b0 x + s0`, `s_i = b_{i+1} x - a_{i+1} y + s_{i+1}` (with
+        /// `s_n = 0`). Returns NaN (and leaves `state` alone) when `state` is
+        /// not `state_len()` long.
+        #[inline]
+        pub fn step(&self, state: &mut [f64], x: f64) -> f64 {
+            let (b, a) = self.coefficients();
+            df2t_step(b, a, state, x)
+        }
+
+        /// Run over a block; `output` must be as long as `input` (extra
+        /// elements of the longer slice are left alone).
+        pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+            for (y, &x) in output.iter_mut().zip(input) {
+                *y = self.step(state, x);
+            }
+        }
+    };
+}
+
 /// A discrete transfer function with coefficients normalised so `den[0] = 1`
 /// and both polynomials padded with zeros to a common length `n + 1`.
 #[cfg(feature = "alloc")]
@@ -105,77 +180,19 @@ impl DiscreteTF {
         Ok(DiscreteTF { b, a })
     }
 
-    /// A pure gain `k` (no state).
-    pub fn gain(k: f64) -> Result<Self> {
-        Self::new(&[k], &[1.0])
+    /// The coefficients (see `shared_methods`).
+    #[inline(always)]
+    fn coefficients(&self) -> (&[f64], &[f64]) {
+        (&self.b, &self.a)
     }
 
-    /// The normalised numerator (length `order() + 1`).
-    pub fn num(&self) -> &[f64] {
-        &self.b
-    }
-
-    /// The normalised denominator, `den[0] = 1` (length `order() + 1`).
-    pub fn den(&self) -> &[f64] {
-        &self.a
-    }
-
-    /// The order `n`: the number of state variables.
-    pub fn order(&self) -> usize {
-        self.b.len() - 1
-    }
-
-    /// Length of the state vector (= `order()`).
-    pub fn state_len(&self) -> usize {
-        self.order()
-    }
-
-    /// `true` when there is no direct feedthrough (`num[0] = 0`): the output at
-    /// sample `k` depends only on inputs before `k`.
-    pub fn is_strictly_proper(&self) -> bool {
-        self.b[0] == 0.0
-    }
-
-    /// `H(1)`, the gain at DC: `sum(num) / sum(den)` (infinite or NaN when the
-    /// system has a pole at `z = 1`).
-    pub fn dc_gain(&self) -> f64 {
-        dc_gain(&self.b, &self.a)
-    }
-
-    /// Write the zero (rest) state.
-    pub fn init_state(&self, state: &mut [f64]) {
-        state.iter_mut().for_each(|s| *s = 0.0);
-    }
-
-    /// Check that `state` could belong to this system (length, finiteness).
-    pub fn check_state(&self, state: &[f64]) -> Result<()> {
-        if state.len() != self.state_len() {
-            return Err(Error::BadState("state"));
-        }
-        check_finite("state", state)
-    }
+    shared_methods!();
 
     /// The output the next `step` will return for input `x`, without changing
     /// the state. For a strictly proper system it does not depend on `x`.
     #[inline]
     pub fn peek(&self, state: &[f64], x: f64) -> f64 {
         self.b[0] * x + state.first().copied().unwrap_or(0.0)
-    }
-
-    /// One sample of direct form II transposed:
-    /// `y = b0 x + s0`, `s_i = b_{i+1} x - a_{i+1} y + s_{i+1}` (with `s_n = 0`).
-    /// Returns NaN (and leaves `state` alone) when `state` has the wrong length.
-    #[inline]
-    pub fn step(&self, state: &mut [f64], x: f64) -> f64 {
-        df2t_step(&self.b, &self.a, state, x)
-    }
-
-    /// Run over a block; `output` must be as long as `input` (extra elements of
-    /// the longer slice are left alone).
-    pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
-        for (y, &x) in output.iter_mut().zip(input) {
-            *y = self.step(state, x);
-        }
     }
 
     /// Filter a whole sequence from rest into `output` (as `lfilter(num, den, x)`).
@@ -238,11 +255,6 @@ impl<const L: usize> FixedDiscreteTF<L> {
         Ok(tf)
     }
 
-    /// A pure gain `k` (no state).
-    pub fn gain(k: f64) -> Result<Self> {
-        Self::new(&[k], &[1.0])
-    }
-
     /// The coefficients in use (`len` is at most `L` by construction, so the
     /// fallback, which makes every step return NaN, is never taken).
     #[inline(always)]
@@ -253,71 +265,13 @@ impl<const L: usize> FixedDiscreteTF<L> {
         )
     }
 
-    /// The normalised numerator (length `order() + 1`).
-    pub fn num(&self) -> &[f64] {
-        self.coefficients().0
-    }
-
-    /// The normalised denominator, `den[0] = 1` (length `order() + 1`).
-    pub fn den(&self) -> &[f64] {
-        self.coefficients().1
-    }
-
-    /// The order `n`: the number of state variables.
-    pub fn order(&self) -> usize {
-        self.len - 1
-    }
-
-    /// Length of the state vector (= `order()`).
-    pub fn state_len(&self) -> usize {
-        self.order()
-    }
-
-    /// `true` when there is no direct feedthrough (`num[0] = 0`).
-    pub fn is_strictly_proper(&self) -> bool {
-        self.num().first() == Some(&0.0)
-    }
-
-    /// `H(1)`, as [`DiscreteTF::dc_gain`].
-    pub fn dc_gain(&self) -> f64 {
-        let (b, a) = self.coefficients();
-        dc_gain(b, a)
-    }
-
-    /// Write the zero (rest) state.
-    pub fn init_state(&self, state: &mut [f64]) {
-        state.iter_mut().for_each(|s| *s = 0.0);
-    }
-
-    /// Check that `state` could belong to this system (length, finiteness).
-    pub fn check_state(&self, state: &[f64]) -> Result<()> {
-        if state.len() != self.state_len() {
-            return Err(Error::BadState("state"));
-        }
-        check_finite("state", state)
-    }
+    shared_methods!();
 
     /// The output the next `step` will return for input `x`, without changing
     /// the state (as [`DiscreteTF::peek`]).
     #[inline]
     pub fn peek(&self, state: &[f64], x: f64) -> f64 {
         self.num().first().copied().unwrap_or(f64::NAN) * x + state.first().copied().unwrap_or(0.0)
-    }
-
-    /// One sample, as [`DiscreteTF::step`] (NaN, state untouched, when `state`
-    /// is not `state_len()` long).
-    #[inline]
-    pub fn step(&self, state: &mut [f64], x: f64) -> f64 {
-        let (b, a) = self.coefficients();
-        df2t_step(b, a, state, x)
-    }
-
-    /// Run over a block; `output` must be as long as `input` (extra elements of
-    /// the longer slice are left alone).
-    pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
-        for (y, &x) in output.iter_mut().zip(input) {
-            *y = self.step(state, x);
-        }
     }
 
     /// Filter a whole sequence from rest into `output` (as `lfilter(num, den, x)`);
@@ -331,6 +285,131 @@ impl<const L: usize> FixedDiscreteTF<L> {
         self.step_block(&mut state[..n], input, output);
         Ok(())
     }
+}
+
+/// The tests both forms pass, for a type `$tf` (a `FixedDiscreteTF` of
+/// capacity 12 or more, or `DiscreteTF`) and its `$run`, which filters a
+/// sequence from rest.
+#[cfg(test)]
+macro_rules! shared_tests {
+    ($tf:ty, $run:expr) => {
+        #[test]
+        fn hand_worked_first_order() {
+            // (1 + 0.5 z^-1) / (2 - z^-1):  y_k = 0.5 y_{k-1} + 0.5 x_k + 0.25 x_{k-1}.
+            let tf = <$tf>::new(&[1.0, 0.5], &[2.0, -1.0]).unwrap();
+            assert_eq!(tf.num(), &[0.5, 0.25]);
+            assert_eq!(tf.den(), &[1.0, -0.5]);
+            assert_eq!((tf.order(), tf.state_len()), (1, 1));
+            assert!(!tf.is_strictly_proper());
+            let y = $run(&tf, &[1.0, 0.0, 0.0, 0.0, 2.0]);
+            // impulse: 0.5, 0.25 + 0.25, 0.25, 0.125, then 0.0625 + 2 * 0.5
+            assert_eq!(y, vec![0.5, 0.5, 0.25, 0.125, 1.0625]);
+            assert_eq!(tf.dc_gain(), 1.5);
+        }
+
+        #[test]
+        fn hand_worked_pure_delay_and_second_order() {
+            // z^-2: the input two samples late.
+            let d = <$tf>::new(&[0.0, 0.0, 1.0], &[1.0]).unwrap();
+            assert_eq!(d.state_len(), 2);
+            assert!(d.is_strictly_proper());
+            assert_eq!(d.den(), &[1.0, 0.0, 0.0]);
+            assert_eq!($run(&d, &[1.0, 2.0, 3.0, 4.0]), vec![0.0, 0.0, 1.0, 2.0]);
+            // y_k = x_{k-1} + y_{k-1} - 0.5 y_{k-2}: step response 0, 1, 2, 2.5, 2.5, 2.25
+            let g = <$tf>::new(&[0.0, 1.0], &[1.0, -1.0, 0.5]).unwrap();
+            assert_eq!($run(&g, &[1.0; 6]), vec![0.0, 1.0, 2.0, 2.5, 2.5, 2.25]);
+            assert_eq!(g.dc_gain(), 2.0);
+            let k = <$tf>::gain(-3.0).unwrap();
+            assert_eq!((k.order(), k.step(&mut [], 2.0)), (0, -6.0));
+        }
+
+        #[test]
+        fn peek_matches_step_for_strictly_proper() {
+            let g = <$tf>::new(&[0.0, 0.3, 0.1], &[1.0, -1.2, 0.5]).unwrap();
+            let mut s = [0.0; 2];
+            for k in 0..20 {
+                let x = libm::sin(k as f64 * 0.7);
+                let p = g.peek(&s, 123.0);
+                assert_eq!(p, g.step(&mut s, x));
+            }
+            assert_ne!(s, [0.0; 2]);
+        }
+
+        #[test]
+        fn wrong_state_length_gives_nan() {
+            let g = <$tf>::new(&[0.0, 1.0], &[1.0, -0.5]).unwrap();
+            let mut s = [0.0; 3];
+            assert!(g.step(&mut s, 1.0).is_nan());
+            assert_eq!(s, [0.0; 3]);
+            let mut y = [0.0; 2];
+            g.step_block(&mut s, &[1.0, 2.0], &mut y);
+            assert!(y.iter().all(|v| v.is_nan()));
+            assert_eq!(s, [0.0; 3]);
+            assert_eq!(g.check_state(&s), Err(Error::BadState("state")));
+            assert_eq!(g.check_state(&[f64::NAN]), Err(Error::NonFinite("state")));
+            assert_eq!(g.check_state(&[0.5]), Ok(()));
+        }
+
+        #[test]
+        fn rejects_bad_coefficients() {
+            assert_eq!(<$tf>::new(&[], &[1.0]), Err(Error::Empty("num")));
+            assert_eq!(<$tf>::new(&[1.0], &[]), Err(Error::Empty("den")));
+            let den0 = "den[0] != 0 (the coefficient of z^0)";
+            let bad = [
+                (
+                    [1.0].as_slice(),
+                    [0.0, 1.0].as_slice(),
+                    Error::Expected("den", den0),
+                ),
+                (&[f64::NAN], &[1.0], Error::NonFinite("num")),
+                (&[1.0], &[1.0, f64::INFINITY], Error::NonFinite("den")),
+                (&[1e300], &[1e-300], Error::NonFinite("num")),
+            ];
+            for (num, den, err) in bad {
+                assert_eq!(<$tf>::new(num, den), Err(err), "{num:?} / {den:?}");
+            }
+            let g = <$tf>::gain(2.0).unwrap();
+            let mut y = [0.0; 2];
+            assert_eq!(
+                g.simulate(&[1.0], &mut y),
+                Err(Error::LengthMismatch("output"))
+            );
+        }
+
+        proptest! {
+            #[test]
+            fn df2t_equals_direct_form_1(
+                num in prop::collection::vec(-1.0f64..1.0, 1..12),
+                den_tail in prop::collection::vec(-0.1f64..0.1, 0..11),
+                a0 in 0.5f64..2.0,
+                x in prop::collection::vec(-5.0f64..5.0, 1..80),
+            ) {
+                let mut den = vec![a0];
+                den.extend(den_tail);
+                let tf = <$tf>::new(&num, &den).unwrap();
+                prop_assert_eq!(tf.state_len(), num.len().max(den.len()) - 1);
+                let got = $run(&tf, &x);
+                let want = direct_form_1(&num, &den, &x);
+                for (g, w) in got.iter().zip(&want) {
+                    prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
+                }
+            }
+
+            #[test]
+            fn block_equals_steps(
+                num in prop::collection::vec(-1.0f64..1.0, 1..12),
+                den_tail in prop::collection::vec(-0.1f64..0.1, 0..11),
+                x in prop::collection::vec(-5.0f64..5.0, 1..60),
+            ) {
+                let mut den = vec![1.0];
+                den.extend(den_tail);
+                let tf = <$tf>::new(&num, &den).unwrap();
+                let mut s = vec![0.0; tf.state_len()];
+                let stepped: Vec<f64> = x.iter().map(|&v| tf.step(&mut s, v)).collect();
+                prop_assert_eq!(stepped, $run(&tf, &x));
+            }
+        }
+    };
 }
 
 /// Tests of the fixed-capacity form; they need no heap in the code under test
@@ -368,41 +447,35 @@ mod fixed_tests {
         y
     }
 
-    #[test]
-    fn hand_worked_first_order() {
-        // (1 + 0.5 z^-1) / (2 - z^-1):  y_k = 0.5 y_{k-1} + 0.5 x_k + 0.25 x_{k-1}.
-        let tf = FixedDiscreteTF::<4>::new(&[1.0, 0.5], &[2.0, -1.0]).unwrap();
-        assert_eq!(tf.num(), &[0.5, 0.25]);
-        assert_eq!(tf.den(), &[1.0, -0.5]);
-        assert_eq!((tf.order(), tf.state_len()), (1, 1));
-        assert!(!tf.is_strictly_proper());
-        let y = run_fixed(&tf, &[1.0, 0.0, 0.0, 0.0, 2.0]);
-        // impulse: 0.5, 0.25 + 0.25, 0.25, 0.125, then 0.0625 + 2 * 0.5
-        assert_eq!(y, vec![0.5, 0.5, 0.25, 0.125, 1.0625]);
-        assert_eq!(tf.dc_gain(), 1.5);
-    }
+    shared_tests!(FixedDiscreteTF<12>, run_fixed);
 
     #[test]
-    fn hand_worked_pure_delay_and_second_order_at_capacity() {
-        // z^-2 in a type of exactly three coefficients.
-        let d = FixedDiscreteTF::<3>::new(&[0.0, 0.0, 1.0], &[1.0]).unwrap();
-        assert_eq!(d.state_len(), 2);
+    fn capacity() {
+        // z^-2 and a second order in a type of exactly three coefficients.
         assert_eq!(FixedDiscreteTF::<3>::MAX_ORDER, 2);
-        assert!(d.is_strictly_proper());
+        let d = FixedDiscreteTF::<3>::new(&[0.0, 0.0, 1.0], &[1.0]).unwrap();
         assert_eq!(d.den(), &[1.0, 0.0, 0.0]);
         assert_eq!(
             run_fixed(&d, &[1.0, 2.0, 3.0, 4.0]),
             vec![0.0, 0.0, 1.0, 2.0]
         );
-        // y_k = x_{k-1} + y_{k-1} - 0.5 y_{k-2}: step response 0, 1, 2, 2.5, 2.5, 2.25
         let g = FixedDiscreteTF::<3>::new(&[0.0, 1.0], &[1.0, -1.0, 0.5]).unwrap();
         assert_eq!(
             run_fixed(&g, &[1.0; 6]),
             vec![0.0, 1.0, 2.0, 2.5, 2.5, 2.25]
         );
-        assert_eq!(g.dc_gain(), 2.0);
         let k = FixedDiscreteTF::<1>::gain(-3.0).unwrap();
         assert_eq!((k.order(), k.step(&mut [], 2.0)), (0, -6.0));
+        type Tf = FixedDiscreteTF<2>;
+        assert_eq!(
+            Tf::new(&[0.0, 1.0, 2.0], &[1.0]),
+            Err(Error::TooLarge("num"))
+        );
+        assert_eq!(
+            Tf::new(&[1.0], &[1.0, 0.5, 0.2]),
+            Err(Error::TooLarge("den"))
+        );
+        assert_eq!(FixedDiscreteTF::<0>::gain(1.0), Err(Error::TooLarge("num")));
     }
 
     #[test]
@@ -421,88 +494,6 @@ mod fixed_tests {
         }
         assert_eq!(storage[2..], [0.0, 0.0], "only the prefix is used");
     }
-
-    #[test]
-    fn peek_matches_step_for_strictly_proper() {
-        let g = FixedDiscreteTF::<3>::new(&[0.0, 0.3, 0.1], &[1.0, -1.2, 0.5]).unwrap();
-        let mut s = [0.0; 2];
-        for k in 0..20 {
-            let x = libm::sin(k as f64 * 0.7);
-            let p = g.peek(&s, 123.0);
-            assert_eq!(p, g.step(&mut s, x));
-        }
-        assert_ne!(s, [0.0; 2]);
-    }
-
-    #[test]
-    fn wrong_state_length_gives_nan() {
-        let g = FixedDiscreteTF::<2>::new(&[0.0, 1.0], &[1.0, -0.5]).unwrap();
-        let mut s = [0.0; 3];
-        assert!(g.step(&mut s, 1.0).is_nan());
-        assert_eq!(s, [0.0; 3]);
-        let mut y = [0.0; 2];
-        g.step_block(&mut s, &[1.0, 2.0], &mut y);
-        assert!(y.iter().all(|v| v.is_nan()));
-        assert_eq!(s, [0.0; 3]);
-        assert_eq!(g.check_state(&s), Err(Error::BadState("state")));
-        assert_eq!(g.check_state(&[f64::NAN]), Err(Error::NonFinite("state")));
-        assert_eq!(g.check_state(&[0.5]), Ok(()));
-    }
-
-    #[test]
-    fn rejects_bad_coefficients() {
-        type Tf = FixedDiscreteTF<2>;
-        assert_eq!(Tf::new(&[], &[1.0]), Err(Error::Empty("num")));
-        assert_eq!(Tf::new(&[1.0], &[]), Err(Error::Empty("den")));
-        assert_eq!(
-            Tf::new(&[1.0], &[0.0, 1.0]),
-            Err(Error::Expected(
-                "den",
-                "den[0] != 0 (the coefficient of z^0)"
-            ))
-        );
-        assert_eq!(Tf::new(&[f64::NAN], &[1.0]), Err(Error::NonFinite("num")));
-        assert_eq!(
-            Tf::new(&[1.0], &[1.0, f64::INFINITY]),
-            Err(Error::NonFinite("den"))
-        );
-        assert_eq!(Tf::new(&[1e300], &[1e-300]), Err(Error::NonFinite("num")));
-        assert_eq!(
-            Tf::new(&[0.0, 1.0, 2.0], &[1.0]),
-            Err(Error::TooLarge("num"))
-        );
-        assert_eq!(
-            Tf::new(&[1.0], &[1.0, 0.5, 0.2]),
-            Err(Error::TooLarge("den"))
-        );
-        assert_eq!(FixedDiscreteTF::<0>::gain(1.0), Err(Error::TooLarge("num")));
-        let g = Tf::gain(2.0).unwrap();
-        let mut y = [0.0; 2];
-        assert_eq!(
-            g.simulate(&[1.0], &mut y),
-            Err(Error::LengthMismatch("output"))
-        );
-    }
-
-    proptest! {
-        #[test]
-        fn df2t_equals_direct_form_1(
-            num in prop::collection::vec(-1.0f64..1.0, 1..12),
-            den_tail in prop::collection::vec(-0.1f64..0.1, 0..11),
-            a0 in 0.5f64..2.0,
-            x in prop::collection::vec(-5.0f64..5.0, 1..80),
-        ) {
-            let mut den = vec![a0];
-            den.extend(den_tail);
-            let tf = FixedDiscreteTF::<12>::new(&num, &den).unwrap();
-            prop_assert_eq!(tf.state_len(), num.len().max(den.len()) - 1);
-            let got = run_fixed(&tf, &x);
-            let want = direct_form_1(&num, &den, &x);
-            for (g, w) in got.iter().zip(&want) {
-                prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
-            }
-        }
-    }
 }
 
 /// Tests of the heap form.
@@ -519,109 +510,13 @@ mod tests {
         y
     }
 
-    #[test]
-    fn hand_worked_first_order() {
-        // (1 + 0.5 z^-1) / (2 - z^-1):  y_k = 0.5 y_{k-1} + 0.5 x_k + 0.25 x_{k-1}.
-        let tf = DiscreteTF::new(&[1.0, 0.5], &[2.0, -1.0]).unwrap();
-        assert_eq!(tf.num(), &[0.5, 0.25]);
-        assert_eq!(tf.den(), &[1.0, -0.5]);
-        let y = run(&tf, &[1.0, 0.0, 0.0, 0.0, 2.0]);
-        // impulse: 0.5, 0.25 + 0.25, 0.25, 0.125, then 0.0625 + 2 * 0.5
-        assert_eq!(y, vec![0.5, 0.5, 0.25, 0.125, 1.0625]);
-        assert_eq!(tf.dc_gain(), 1.5);
-    }
-
-    #[test]
-    fn hand_worked_pure_delay_and_second_order() {
-        // z^-2: the input two samples late.
-        let d = DiscreteTF::new(&[0.0, 0.0, 1.0], &[1.0]).unwrap();
-        assert_eq!(d.state_len(), 2);
-        assert!(d.is_strictly_proper());
-        assert_eq!(run(&d, &[1.0, 2.0, 3.0, 4.0]), vec![0.0, 0.0, 1.0, 2.0]);
-        // y_k = x_{k-1} + y_{k-1} - 0.5 y_{k-2}: step response 0, 1, 2, 2.5, 2.5, 2.25
-        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0, -1.0, 0.5]).unwrap();
-        assert_eq!(run(&g, &[1.0; 6]), vec![0.0, 1.0, 2.0, 2.5, 2.5, 2.25]);
-        assert_eq!(g.dc_gain(), 2.0);
-    }
-
-    #[test]
-    fn peek_matches_step_for_strictly_proper() {
-        let g = DiscreteTF::new(&[0.0, 0.3, 0.1], &[1.0, -1.2, 0.5]).unwrap();
-        let mut s = vec![0.0; 2];
-        for k in 0..20 {
-            let x = (k as f64 * 0.7).sin();
-            let p = g.peek(&s, 123.0);
-            assert_eq!(p, g.step(&mut s, x));
-        }
-    }
-
-    #[test]
-    fn wrong_state_length_gives_nan() {
-        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0, -0.5]).unwrap();
-        let mut s = [0.0; 3];
-        assert!(g.step(&mut s, 1.0).is_nan());
-        assert_eq!(s, [0.0; 3]);
-        let mut y = [0.0; 2];
-        g.step_block(&mut s, &[1.0, 2.0], &mut y);
-        assert!(y.iter().all(|v| v.is_nan()));
-        assert_eq!(s, [0.0; 3]);
-        assert_eq!(g.check_state(&s), Err(Error::BadState("state")));
-    }
-
-    #[test]
-    fn rejects_bad_coefficients() {
-        assert_eq!(DiscreteTF::new(&[], &[1.0]), Err(Error::Empty("num")));
-        assert_eq!(DiscreteTF::new(&[1.0], &[]), Err(Error::Empty("den")));
-        assert_eq!(
-            DiscreteTF::new(&[1.0], &[0.0, 1.0]),
-            Err(Error::Expected(
-                "den",
-                "den[0] != 0 (the coefficient of z^0)"
-            ))
-        );
-        assert_eq!(
-            DiscreteTF::new(&[f64::NAN], &[1.0]),
-            Err(Error::NonFinite("num"))
-        );
-        assert_eq!(
-            DiscreteTF::new(&[1.0], &[1.0, f64::INFINITY]),
-            Err(Error::NonFinite("den"))
-        );
-        assert_eq!(
-            DiscreteTF::new(&[1e300], &[1e-300]),
-            Err(Error::NonFinite("num"))
-        );
-        let g = DiscreteTF::gain(2.0).unwrap();
-        let mut y = [0.0; 2];
-        assert_eq!(
-            g.simulate(&[1.0], &mut y),
-            Err(Error::LengthMismatch("output"))
-        );
-    }
+    shared_tests!(DiscreteTF, run);
 
     fn coeffs(max_len: usize) -> impl Strategy<Value = Vec<f64>> {
         prop::collection::vec(-1.0f64..1.0, 1..max_len)
     }
 
     proptest! {
-        #[test]
-        fn df2t_equals_direct_form_1(
-            num in coeffs(12),
-            den_tail in prop::collection::vec(-0.1f64..0.1, 0..11),
-            a0 in 0.5f64..2.0,
-            x in prop::collection::vec(-5.0f64..5.0, 1..80),
-        ) {
-            let mut den = vec![a0];
-            den.extend(den_tail);
-            let tf = DiscreteTF::new(&num, &den).unwrap();
-            prop_assert_eq!(tf.state_len(), num.len().max(den.len()) - 1);
-            let got = run(&tf, &x);
-            let want = direct_form_1(&num, &den, &x);
-            for (g, w) in got.iter().zip(&want) {
-                prop_assert!((g - w).abs() <= 1e-9 * (1.0 + w.abs()), "{} vs {}", g, w);
-            }
-        }
-
         #[test]
         fn fixed_form_equals_heap_form_bitwise(
             num in coeffs(9),
@@ -638,20 +533,6 @@ mod tests {
             prop_assert_eq!(heap.dc_gain().to_bits(), fixed.dc_gain().to_bits());
             let bits = |v: Vec<f64>| v.into_iter().map(f64::to_bits).collect::<Vec<_>>();
             prop_assert_eq!(bits(run(&heap, &x)), bits(super::fixed_tests::run_fixed(&fixed, &x)));
-        }
-
-        #[test]
-        fn block_equals_steps(
-            num in coeffs(12),
-            den_tail in prop::collection::vec(-0.1f64..0.1, 0..11),
-            x in prop::collection::vec(-5.0f64..5.0, 1..60),
-        ) {
-            let mut den = vec![1.0];
-            den.extend(den_tail);
-            let tf = DiscreteTF::new(&num, &den).unwrap();
-            let mut s = vec![0.0; tf.state_len()];
-            let stepped: Vec<f64> = x.iter().map(|&v| tf.step(&mut s, v)).collect();
-            prop_assert_eq!(stepped, run(&tf, &x));
         }
     }
 }
