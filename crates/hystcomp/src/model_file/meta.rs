@@ -13,59 +13,62 @@ use super::schema::SampleTime;
 /// 10 kHz).
 pub const MAX_DELAY: u64 = 1 << 24;
 
-/// Units, delay, sample time and provenance of a model. Every field is
-/// optional.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Meta {
-    /// Units of the model's input (e.g. "V").
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub input_units: Option<String>,
-    /// Units of the model's output (e.g. "um").
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub output_units: Option<String>,
-    /// Delay between input and output, in samples (at most [`MAX_DELAY`]).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub delay: Option<u64>,
-    /// The sample time the model was identified at, in seconds.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub dt: Option<f64>,
-    /// Where the model came from.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub provenance: Option<Provenance>,
+/// Declares a block of optional keys: every field is an `Option`, left out of
+/// the file when `None`; unknown keys are refused.
+macro_rules! optional_keys {
+    ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident: Option<$t:ty>,)* }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $(
+                $(#[$fm])*
+                #[serde(default, skip_serializing_if = "Option::is_none")]
+                pub $f: Option<$t>,
+            )*
+        }
+    };
 }
 
-/// What a model was fitted from, when, how, and how well.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Provenance {
-    /// What the model was fitted from (a recording's file name, a stage).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub source: Option<String>,
-    /// When (ISO 8601).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub created: Option<String>,
-    /// How (the fit method, e.g. "fit_pi(form='free')").
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub method: Option<String>,
-    /// The tool and version that wrote the file.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub software: Option<String>,
-    /// Samples the model was fitted on.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub samples: Option<u64>,
-    /// Fit error on the training data: max |e| in percent of output range.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub e_max: Option<f64>,
-    /// Fit error on the training data: rms in percent of output range.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub e_rms: Option<f64>,
-    /// Validation error (held-out data): max |e| in percent of output range.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub val_e_max: Option<f64>,
-    /// Validation error (held-out data): rms in percent of output range.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub val_e_rms: Option<f64>,
+optional_keys! {
+    /// Units, delay, sample time and provenance of a model. Every field is
+    /// optional.
+    pub struct Meta {
+        /// Units of the model's input (e.g. "V").
+        pub input_units: Option<String>,
+        /// Units of the model's output (e.g. "um").
+        pub output_units: Option<String>,
+        /// Delay between input and output, in samples (at most [`MAX_DELAY`]).
+        pub delay: Option<u64>,
+        /// The sample time the model was identified at, in seconds.
+        pub dt: Option<f64>,
+        /// Where the model came from.
+        pub provenance: Option<Provenance>,
+    }
+}
+
+optional_keys! {
+    /// What a model was fitted from, when, how, and how well.
+    pub struct Provenance {
+        /// What the model was fitted from (a recording's file name, a stage).
+        pub source: Option<String>,
+        /// When (ISO 8601).
+        pub created: Option<String>,
+        /// How (the fit method, e.g. "fit_pi(form='free')").
+        pub method: Option<String>,
+        /// The tool and version that wrote the file.
+        pub software: Option<String>,
+        /// Samples the model was fitted on.
+        pub samples: Option<u64>,
+        /// Fit error on the training data: max |e| in percent of output range.
+        pub e_max: Option<f64>,
+        /// Fit error on the training data: rms in percent of output range.
+        pub e_rms: Option<f64>,
+        /// Validation error (held-out data): max |e| in percent of output range.
+        pub val_e_max: Option<f64>,
+        /// Validation error (held-out data): rms in percent of output range.
+        pub val_e_rms: Option<f64>,
+    }
 }
 
 impl Meta {

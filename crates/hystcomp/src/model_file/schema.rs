@@ -136,48 +136,71 @@ pub struct PlayParams {
     pub initial: Option<f64>,
 }
 
-/// `"PrandtlIshlinskii"`: thresholds, weights and the affine maps.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PiParams {
-    /// Play thresholds (>= 0, strictly increasing), at least one.
-    pub thresholds: Vec<f64>,
-    /// One weight per threshold.
-    pub weights: Vec<f64>,
-    /// Weight of the linear term (default 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub k: Option<f64>,
-    /// Input gain (default 1, non-zero).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub g0: Option<f64>,
-    /// Input offset (default 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub g1: Option<f64>,
-    /// Output offset (default 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub offset: Option<f64>,
-    /// The plays' initial outputs (default all 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub initial: Option<Vec<f64>>,
+/// Declares the params of a sum of plays: the thresholds, the weights and
+/// the affine maps `k`, `g0`, `g1` (optional in the file), then the kind's own
+/// fields. `plays()` gives the first five with their defaults, as the core
+/// constructors take them; `play_fields()` reports them to [`Params::fields`].
+macro_rules! play_sum_params {
+    ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident: $t:ty,)* }) => {
+        $(#[$m])*
+        #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            /// Play thresholds (>= 0, strictly increasing), at least one.
+            pub thresholds: Vec<f64>,
+            /// One weight per threshold.
+            pub weights: Vec<f64>,
+            /// Weight of the linear term (default 1).
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub k: Option<f64>,
+            /// Input gain (default 1, non-zero).
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub g0: Option<f64>,
+            /// Input offset (default 0).
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub g1: Option<f64>,
+            $($(#[$fm])* pub $f: $t,)*
+        }
+
+        impl $name {
+            /// Thresholds, weights, `k`, `g0` and `g1`, defaults filled in.
+            fn plays(&self) -> (Vec<f64>, Vec<f64>, f64, f64, f64) {
+                (
+                    self.thresholds.clone(),
+                    self.weights.clone(),
+                    self.k.unwrap_or(1.0),
+                    self.g0.unwrap_or(1.0),
+                    self.g1.unwrap_or(0.0),
+                )
+            }
+
+            /// The shared fields present in the file, in schema order.
+            fn play_fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+                f("thresholds", Field::Array(&self.thresholds));
+                f("weights", Field::Array(&self.weights));
+                opt(f, "k", self.k);
+                opt(f, "g0", self.g0);
+                opt(f, "g1", self.g1);
+            }
+        }
+    };
 }
 
-/// `"InversePlay"`: as the P-I, without offset and initial state.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct InversePlayParams {
-    /// Play thresholds (>= 0, strictly increasing), at least one.
-    pub thresholds: Vec<f64>,
-    /// One weight per threshold.
-    pub weights: Vec<f64>,
-    /// Weight of the linear term (default 1).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub k: Option<f64>,
-    /// Input gain (default 1, non-zero).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub g0: Option<f64>,
-    /// Input offset (default 0).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub g1: Option<f64>,
+play_sum_params! {
+    /// `"PrandtlIshlinskii"`: thresholds, weights and the affine maps.
+    pub struct PiParams {
+        /// Output offset (default 0).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub offset: Option<f64>,
+        /// The plays' initial outputs (default all 0).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub initial: Option<Vec<f64>>,
+    }
+}
+
+play_sum_params! {
+    /// `"InversePlay"`: as the P-I, without offset and initial state.
+    pub struct InversePlayParams {}
 }
 
 /// The initial state of a Preisach model: a name or a recorded state.
@@ -479,6 +502,13 @@ fn plays(kind: &str, thresholds: &[f64]) -> Result<(), FileError> {
     Ok(())
 }
 
+/// Report an optional number when it is present.
+fn opt(f: &mut dyn FnMut(&'static str, Field<'_>), name: &'static str, v: Option<f64>) {
+    if let Some(v) = v {
+        f(name, Field::Number(v));
+    }
+}
+
 impl Params {
     /// The typed params of a core kind's envelope, or `None` for a kind the
     /// core does not run. Keys and types are checked here, values by
@@ -546,34 +576,19 @@ impl Params {
 
     /// Call `f` with each field present in the file, in schema order.
     pub fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-        fn opt(f: &mut dyn FnMut(&'static str, Field<'_>), name: &'static str, v: Option<f64>) {
-            if let Some(v) = v {
-                f(name, Field::Number(v));
-            }
-        }
         match self {
             Params::Play(p) => {
                 f("r", Field::Number(p.r));
                 opt(f, "initial", p.initial);
             }
             Params::PrandtlIshlinskii(p) => {
-                f("thresholds", Field::Array(&p.thresholds));
-                f("weights", Field::Array(&p.weights));
-                opt(f, "k", p.k);
-                opt(f, "g0", p.g0);
-                opt(f, "g1", p.g1);
+                p.play_fields(f);
                 opt(f, "offset", p.offset);
                 if let Some(s) = &p.initial {
                     f("initial", Field::Array(s));
                 }
             }
-            Params::InversePlay(p) => {
-                f("thresholds", Field::Array(&p.thresholds));
-                f("weights", Field::Array(&p.weights));
-                opt(f, "k", p.k);
-                opt(f, "g0", p.g0);
-                opt(f, "g1", p.g1);
-            }
+            Params::InversePlay(p) => p.play_fields(f),
             Params::Preisach(p) => {
                 f("weights", Field::Grid(&p.weights));
                 f("u_min", Field::Number(p.u_min));
@@ -631,29 +646,19 @@ impl Params {
         Ok(match self {
             Params::Play(p) => Model::Play(Play::new(p.r, p.initial.unwrap_or(0.0)).map_err(core)?),
             Params::PrandtlIshlinskii(p) => {
-                let n = p.thresholds.len();
-                let op = PrandtlIshlinskii::with_initial(
-                    p.thresholds.clone(),
-                    p.weights.clone(),
-                    p.k.unwrap_or(1.0),
-                    p.g0.unwrap_or(1.0),
-                    p.g1.unwrap_or(0.0),
-                    p.offset.unwrap_or(0.0),
-                    p.initial.clone().unwrap_or_else(|| alloc::vec![0.0; n]),
-                )
-                .map_err(core)?;
-                Model::PrandtlIshlinskii(op)
+                let (t, w, k, g0, g1) = p.plays();
+                let offset = p.offset.unwrap_or(0.0);
+                let initial = p
+                    .initial
+                    .clone()
+                    .unwrap_or_else(|| alloc::vec![0.0; t.len()]);
+                let op = PrandtlIshlinskii::with_initial(t, w, k, g0, g1, offset, initial);
+                Model::PrandtlIshlinskii(op.map_err(core)?)
             }
-            Params::InversePlay(p) => Model::InversePlay(
-                InversePlay::new(
-                    p.thresholds.clone(),
-                    p.weights.clone(),
-                    p.k.unwrap_or(1.0),
-                    p.g0.unwrap_or(1.0),
-                    p.g1.unwrap_or(0.0),
-                )
-                .map_err(core)?,
-            ),
+            Params::InversePlay(p) => {
+                let (t, w, k, g0, g1) = p.plays();
+                Model::InversePlay(InversePlay::new(t, w, k, g0, g1).map_err(core)?)
+            }
             Params::Preisach(p) => Model::Preisach(build_preisach(p).map_err(core)?),
             Params::PreisachInverse(p) => match p.forward.build()? {
                 Model::Preisach(forward) => Model::PreisachInverse(forward),

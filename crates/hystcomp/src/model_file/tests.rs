@@ -92,6 +92,18 @@ fn envelope_strictness() {
             "missing field",
         ),
         (
+            r#"{"schema": 1, "kind": "InversePlay", "params": {"thresholds": [0], "weights": [1], "offset": 0}}"#,
+            "unknown key",
+        ),
+        (
+            r#"{"schema": 1, "kind": "PrandtlIshlinskii", "params": {"thresholds": [0], "weights": [1], "k": 1, "r": 0}}"#,
+            "unknown key",
+        ),
+        (
+            r#"{"schema": 1, "kind": "PrandtlIshlinskii", "params": {"thresholds": [0], "k": 1}}"#,
+            "missing field",
+        ),
+        (
             r#"{"schema": 1, "kind": "Play", "params": {"r": true}}"#,
             "r: invalid type",
         ),
