@@ -144,6 +144,14 @@ mod tests {
         u
     }
 
+    /// A PID with its output limited to `[-1, 1]`.
+    fn limited(kp: f64, ki: f64, kd: f64) -> Pid {
+        Pid::new(kp, ki, kd)
+            .unwrap()
+            .with_limits(-1.0, 1.0)
+            .unwrap()
+    }
+
     #[test]
     fn hand_worked_impulse_and_step() {
         let p = Pid::new(2.0, 0.5, 3.0).unwrap();
@@ -156,10 +164,7 @@ mod tests {
     #[test]
     fn anti_windup_leaves_saturation_at_once() {
         // Pure integrator limited to [-1, 1]: 50 samples of e = 1 saturate it.
-        let p = Pid::new(0.0, 1.0, 0.0)
-            .unwrap()
-            .with_limits(-1.0, 1.0)
-            .unwrap();
+        let p = limited(0.0, 1.0, 0.0);
         let mut s = PidState::default();
         for _ in 0..50 {
             assert_eq!(p.step(&mut s, 1.0), 1.0);
@@ -180,10 +185,7 @@ mod tests {
     fn integration_towards_range_is_allowed() {
         // Saturated low by a large proportional kick, but the error is positive:
         // the integral must keep accumulating.
-        let p = Pid::new(10.0, 1.0, 0.0)
-            .unwrap()
-            .with_limits(-1.0, 1.0)
-            .unwrap();
+        let p = limited(10.0, 1.0, 0.0);
         let mut s = PidState {
             integral: -100.0,
             prev_error: 0.0,

@@ -297,14 +297,23 @@ impl Grid {
         }
     }
 
+    /// `P` at the corners of cell `(i, j)`: `[(i, j), (i + 1, j), (i, j + 1),
+    /// (i + 1, j + 1)]`.
+    #[inline(always)]
+    fn corners(&self, i: usize, j: usize) -> [f64; 4] {
+        [
+            self.p(i, j),
+            self.p(i + 1, j),
+            self.p(i, j + 1),
+            self.p(i + 1, j + 1),
+        ]
+    }
+
     /// Coefficients `(a, b, c)` of `G(x, lo) = a + b t + c t^2` for `x` in cell
     /// `ic` at local position `t` (cell density, `lo` fixed, `x >= lo`).
     pub fn quad_in_alpha(&self, ic: usize, lo: f64) -> (f64, f64, f64) {
         let (jq, fq) = self.coord(lo);
-        let p00 = self.p(ic, jq);
-        let p10 = self.p(ic + 1, jq);
-        let p01 = self.p(ic, jq + 1);
-        let p11 = self.p(ic + 1, jq + 1);
+        let [p00, p10, p01, p11] = self.corners(ic, jq);
         let a_off = (1.0 - fq) * p00 + fq * p01;
         let b_off = (1.0 - fq) * (p10 - p00) + fq * (p11 - p01);
         if ic > jq {
@@ -321,10 +330,7 @@ impl Grid {
     /// `ic` at local position `t` (cell density, `hi` fixed, `x <= hi`).
     pub fn quad_in_beta(&self, ic: usize, hi: f64) -> (f64, f64, f64) {
         let (ip, fp) = self.coord(hi);
-        let p00 = self.p(ip, ic);
-        let p10 = self.p(ip + 1, ic);
-        let p01 = self.p(ip, ic + 1);
-        let p11 = self.p(ip + 1, ic + 1);
+        let [p00, p10, p01, p11] = self.corners(ip, ic);
         let a0 = (1.0 - fp) * p00 + fp * p10;
         let a1 = (1.0 - fp) * p01 + fp * p11;
         if ip > ic {
@@ -406,12 +412,19 @@ impl Grid {
 
 impl core::fmt::Debug for Grid {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Grid")
-            .field("levels", &self.levels)
+        let mut d = f.debug_struct("Grid");
+        self.debug_range(&mut d);
+        d.field("total", &self.total).finish_non_exhaustive()
+    }
+}
+
+impl Grid {
+    /// The size and the range, the fields of the grid that `Debug` outputs
+    /// show (its tables are left out).
+    pub(crate) fn debug_range(&self, d: &mut core::fmt::DebugStruct<'_, '_>) {
+        d.field("levels", &self.levels)
             .field("u_min", &self.u_min)
-            .field("u_max", &self.u_max)
-            .field("total", &self.total)
-            .finish_non_exhaustive()
+            .field("u_max", &self.u_max);
     }
 }
 
@@ -460,37 +473,29 @@ mod tests {
     #[test]
     fn quadratic_coefficients_match() {
         let g = grid3();
-        for &lo in &[0.0, 0.3, 1.2, 1.9] {
-            for ic in 0..3 {
-                let (a, b, c) = g.quad_in_alpha(ic, lo);
-                for k in 0..=10 {
-                    let t = k as f64 / 10.0;
-                    let x = ic as f64 + t;
-                    if x < lo {
-                        continue;
+        type Quad = fn(&Grid, usize, f64) -> (f64, f64, f64);
+        // Each quadratic with its fixed ends; `true` when x is alpha (x >= lo).
+        let sides: [(Quad, [f64; 4], bool); 2] = [
+            (Grid::quad_in_alpha, [0.0, 0.3, 1.2, 1.9], true),
+            (Grid::quad_in_beta, [3.0, 2.7, 1.2, 0.9], false),
+        ];
+        for (quad, ends, x_is_alpha) in sides {
+            for end in ends {
+                for ic in 0..3 {
+                    let (a, b, c) = quad(&g, ic, end);
+                    for k in 0..=10 {
+                        let t = k as f64 / 10.0;
+                        let x = ic as f64 + t;
+                        let (hi, lo) = if x_is_alpha { (x, end) } else { (end, x) };
+                        if hi < lo {
+                            continue;
+                        }
+                        let want = g.g_cell(hi, lo);
+                        assert!(
+                            (a + b * t + c * t * t - want).abs() < 1e-12,
+                            "{end} {ic} {t}"
+                        );
                     }
-                    let want = g.g_cell(x, lo);
-                    assert!(
-                        (a + b * t + c * t * t - want).abs() < 1e-12,
-                        "{lo} {ic} {t}"
-                    );
-                }
-            }
-        }
-        for &hi in &[3.0, 2.7, 1.2, 0.9] {
-            for ic in 0..3 {
-                let (a, b, c) = g.quad_in_beta(ic, hi);
-                for k in 0..=10 {
-                    let t = k as f64 / 10.0;
-                    let x = ic as f64 + t;
-                    if x > hi {
-                        continue;
-                    }
-                    let want = g.g_cell(hi, x);
-                    assert!(
-                        (a + b * t + c * t * t - want).abs() < 1e-12,
-                        "{hi} {ic} {t}"
-                    );
                 }
             }
         }

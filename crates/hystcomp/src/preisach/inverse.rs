@@ -22,9 +22,9 @@
 //!
 //! Outputs outside the reachable set `[-W, W]` saturate at `u_min` / `u_max`
 //! and the result says so ([`Saturation`]).
-use super::grid::Density;
-use super::model::{Preisach, HEADER};
-use crate::error::{check_finite, Error, Result};
+use super::grid::{Density, Grid};
+use super::model::{check_run, Preisach, HEADER};
+use crate::error::{Error, Result};
 use crate::math;
 use crate::operator::Operator;
 
@@ -148,16 +148,7 @@ impl PreisachInverse {
             }
         };
         // first j in 0..count with reached(j) (monotone), else count
-        let (mut a, mut z) = (0usize, count);
-        while a < z {
-            let mid = (a + z) / 2;
-            if reached(mid) {
-                z = mid;
-            } else {
-                a = mid + 1;
-            }
-        }
-        let j = a;
+        let j = first_reached(0, count, reached);
         let start_idx = k0 - 2 * j as isize + 1; // stack index of the stretch's start
         let (from, base) = if start_idx as usize >= m {
             (u, vn)
@@ -194,21 +185,9 @@ impl PreisachInverse {
             return xb;
         }
         let need = 0.5 * (v - base);
-        let (ka, _) = g.coord(xa);
-        let (kb, _) = g.coord(xb);
-        // last cell k in [ka, kb] whose lower grid line has G <= need
-        let (mut a, mut z) = (ka, kb);
-        while a < z {
-            let mid = (a + z).div_ceil(2);
-            if g.g_cell(g.line(mid), from) <= need {
-                a = mid;
-            } else {
-                z = mid - 1;
-            }
-        }
-        let ic = a;
+        let ic = last_cell(g, xa, xb, |line| g.g_cell(line, from) <= need);
         let (qa, qb, qc) = g.quad_in_alpha(ic, from);
-        let pos = |x: f64| ((x - g.u_min) * g.inv_d - ic as f64).clamp(0.0, 1.0);
+        let pos = |x: f64| cell_pos(g, ic, x);
         let mut t0 = pos(xa);
         let t1 = pos(xb);
         let (jq, fq) = g.coord(from);
@@ -228,21 +207,9 @@ impl PreisachInverse {
             return xa;
         }
         let need = 0.5 * (base - v);
-        let (ka, _) = g.coord(xa);
-        let (kb, _) = g.coord(xb);
-        // last cell k in [ka, kb] whose lower grid line has G >= need
-        let (mut a, mut z) = (ka, kb);
-        while a < z {
-            let mid = (a + z).div_ceil(2);
-            if g.g_cell(from, g.line(mid)) >= need {
-                a = mid;
-            } else {
-                z = mid - 1;
-            }
-        }
-        let ic = a;
+        let ic = last_cell(g, xa, xb, |line| g.g_cell(from, line) >= need);
         let (qa, qb, qc) = g.quad_in_beta(ic, from);
-        let pos = |x: f64| ((x - g.u_min) * g.inv_d - ic as f64).clamp(0.0, 1.0);
+        let pos = |x: f64| cell_pos(g, ic, x);
         let t0 = pos(xa);
         let mut t1 = pos(xb);
         let (ip, fp) = g.coord(from);
@@ -313,15 +280,7 @@ impl PreisachInverse {
                 y <= v
             }
         };
-        let (mut a, mut z) = (1usize, n_lines + 1);
-        while a < z {
-            let mid = (a + z) / 2;
-            if past(mid) {
-                z = mid;
-            } else {
-                a = mid + 1;
-            }
-        }
+        let a = first_reached(1, n_lines + 1, past);
         let x1 = cand(a);
         let x0 = cand(a - 1);
         let (y0, y1) = (f(x0), f(x1));
@@ -361,16 +320,48 @@ impl PreisachInverse {
 
     /// Invert a block with validation (finite targets, matching lengths).
     pub fn run(&self, state: &mut [f64], targets: &[f64], inputs: &mut [f64]) -> Result<()> {
-        if state.len() != self.state_len() {
-            return Err(Error::BadState("state"));
-        }
-        if inputs.len() != targets.len() {
-            return Err(Error::LengthMismatch("output"));
-        }
-        check_finite("v", targets)?;
+        check_run(state, self.state_len(), ("v", targets), inputs)?;
         self.step_block(state, targets, inputs);
         Ok(())
     }
+}
+
+/// The last cell `k` from the cell of `xa` to the cell of `xb` whose lower
+/// grid line satisfies `ok` (bisection: `ok` holds up to some cell and not
+/// after it; the first cell when it holds nowhere).
+fn last_cell(g: &Grid, xa: f64, xb: f64, ok: impl Fn(f64) -> bool) -> usize {
+    let (ka, _) = g.coord(xa);
+    let (kb, _) = g.coord(xb);
+    let (mut a, mut z) = (ka, kb);
+    while a < z {
+        let mid = (a + z).div_ceil(2);
+        if ok(g.line(mid)) {
+            a = mid;
+        } else {
+            z = mid - 1;
+        }
+    }
+    a
+}
+
+/// The first `k` in `lo..hi` for which `reached` holds (it holds from some
+/// `k` on: bisection), or `hi`.
+fn first_reached(mut lo: usize, mut hi: usize, reached: impl Fn(usize) -> bool) -> usize {
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if reached(mid) {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    lo
+}
+
+/// The position of `x` in cell `ic`, clamped to `[0, 1]`.
+#[inline]
+fn cell_pos(g: &Grid, ic: usize, x: f64) -> f64 {
+    ((x - g.u_min) * g.inv_d - ic as f64).clamp(0.0, 1.0)
 }
 
 /// Smallest `tau` in `[0, t1 - t0]` with `a + b tau + c tau^2 = need` for the

@@ -148,17 +148,34 @@ pub struct Preisach {
 
 impl core::fmt::Debug for Preisach {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("Preisach")
-            .field("levels", &self.grid.levels)
-            .field("u_min", &self.grid.u_min)
-            .field("u_max", &self.grid.u_max)
-            .field("density", &self.density)
+        let mut d = f.debug_struct("Preisach");
+        self.grid.debug_range(&mut d);
+        d.field("density", &self.density)
             .field("capacity", &self.capacity)
             .field("tolerance", &self.tolerance)
             .field("strict", &self.strict)
             .field("initial", &self.initial_kind)
             .finish_non_exhaustive()
     }
+}
+
+/// The checks of a validated block run (`run` of the model and of its
+/// inverse), in this order: a state of `state_len` values (`BadState`), an
+/// output as long as the input (`LengthMismatch("output")`), a finite input
+/// (`NonFinite` naming it).
+pub(super) fn check_run(
+    state: &[f64],
+    state_len: usize,
+    (name, input): (&'static str, &[f64]),
+    output: &[f64],
+) -> Result<()> {
+    if state.len() != state_len {
+        return Err(Error::BadState("state"));
+    }
+    if output.len() != input.len() {
+        return Err(Error::LengthMismatch("output"));
+    }
+    check_finite(name, input)
 }
 
 /// Signed contribution of a monotone stretch from `x` to `y`.
@@ -384,13 +401,7 @@ impl Preisach {
     /// input finite, and in strict mode inside `[u_min, u_max]`. On error the
     /// state is unchanged.
     pub fn run(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> Result<()> {
-        if state.len() != self.state_len() {
-            return Err(Error::BadState("state"));
-        }
-        if output.len() != input.len() {
-            return Err(Error::LengthMismatch("output"));
-        }
-        check_finite("u", input)?;
+        check_run(state, self.state_len(), ("u", input), output)?;
         if self.strict
             && input
                 .iter()

@@ -132,6 +132,14 @@ impl Lcg {
     }
 }
 
+/// The largest `|a_k - b_k|`.
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
 fn lower(l: usize, vals: &[f64]) -> Vec<f64> {
     let mut w = alloc::vec![0.0; l * l];
     let mut it = vals.iter().cycle();
@@ -592,13 +600,8 @@ fn merged_errors_are_transient_and_bounded() {
         })
         .chain([1.0, 0.3, 0.7])
         .collect();
-    let a = run(&exact, &u);
-    let b = run(&small, &u);
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
+    let (a, b) = (run(&exact, &u), run(&small, &u));
+    let worst = max_abs_diff(&a, &b);
     // one merge costs at most 2 mu_max (2 R / (cap - 1))^2; a handful stack up
     let one = 2.0 * small.mu_max() * (2.0 / (cap - 1) as f64).powi(2);
     // the first merge: the first sample where the stacks differ in length
@@ -653,13 +656,7 @@ fn tolerance_band_error_is_quadratic() {
             x + 0.03 * (g.next() - 0.5)
         })
         .collect();
-    let a = run(&exact, &u);
-    let b = run(&banded, &u);
-    let worst = a
-        .iter()
-        .zip(&b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
+    let worst = max_abs_diff(&run(&exact, &u), &run(&banded, &u));
     assert!(
         worst <= banded.mu_max() * tol * tol * (1.0 + 1e-9),
         "{worst}"
