@@ -138,7 +138,7 @@ pub struct PlayParams {
 
 /// Declares the params of a sum of plays: the thresholds, the weights and
 /// the affine maps `k`, `g0`, `g1` (optional in the file), then the kind's own
-/// fields. `plays()` gives the first five with their defaults, as the core
+/// fields. `play_args()` gives the first five with their defaults, as the core
 /// constructors take them; `play_fields()` reports them to [`Params::fields`].
 macro_rules! play_sum_params {
     ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident: $t:ty,)* }) => {
@@ -164,7 +164,7 @@ macro_rules! play_sum_params {
 
         impl $name {
             /// Thresholds, weights, `k`, `g0` and `g1`, defaults filled in.
-            fn plays(&self) -> (Vec<f64>, Vec<f64>, f64, f64, f64) {
+            fn play_args(&self) -> (Vec<f64>, Vec<f64>, f64, f64, f64) {
                 (
                     self.thresholds.clone(),
                     self.weights.clone(),
@@ -646,7 +646,7 @@ impl Params {
         Ok(match self {
             Params::Play(p) => Model::Play(Play::new(p.r, p.initial.unwrap_or(0.0)).map_err(core)?),
             Params::PrandtlIshlinskii(p) => {
-                let (t, w, k, g0, g1) = p.plays();
+                let (t, w, k, g0, g1) = p.play_args();
                 let offset = p.offset.unwrap_or(0.0);
                 let initial = p
                     .initial
@@ -656,7 +656,7 @@ impl Params {
                 Model::PrandtlIshlinskii(op.map_err(core)?)
             }
             Params::InversePlay(p) => {
-                let (t, w, k, g0, g1) = p.plays();
+                let (t, w, k, g0, g1) = p.play_args();
                 Model::InversePlay(InversePlay::new(t, w, k, g0, g1).map_err(core)?)
             }
             Params::Preisach(p) => Model::Preisach(build_preisach(p).map_err(core)?),

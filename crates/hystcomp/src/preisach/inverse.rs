@@ -147,7 +147,6 @@ impl PreisachInverse {
                 b(fwd, k) <= v
             }
         };
-        // first j in 0..count with reached(j) (monotone), else count
         let j = first_reached(0, count, reached);
         let start_idx = k0 - 2 * j as isize + 1; // stack index of the stretch's start
         let (from, base) = if start_idx as usize >= m {
