@@ -308,14 +308,19 @@ def test_every_public_class_documents_its_constructor():
     assert not problems, "\n".join(problems)
 
 
+def _check_documented(path: str, func, doc: str, drop_first: bool) -> list[str]:
+    """Every check of a function's or method's docstring: parameters, returns, raises."""
+    problems = _check_callable(path, func, doc, drop_first=drop_first)
+    if doc.strip():
+        problems += _check_returns(path, func, doc)
+        problems += _check_raises(path, func, doc)
+    return problems
+
+
 def test_every_public_function_is_documented():
     problems = []
     for path, func in FUNCTIONS.items():
-        doc = _own_doc(func)
-        problems += _check_callable(path, func, doc, drop_first=False)
-        if doc.strip():
-            problems += _check_returns(path, func, doc)
-            problems += _check_raises(path, func, doc)
+        problems += _check_documented(path, func, _own_doc(func), drop_first=False)
     assert not problems, "\n".join(problems)
 
 
@@ -339,11 +344,7 @@ def test_every_public_method_and_property_is_documented():
             continue
         func = raw.__func__ if isinstance(raw, classmethod | staticmethod) else raw
         doc = inspect.getdoc(getattr(klass, name)) or ""
-        drop = not isinstance(raw, staticmethod)
-        problems += _check_callable(path, func, doc, drop_first=drop)
-        if doc.strip():
-            problems += _check_returns(path, func, doc)
-            problems += _check_raises(path, func, doc)
+        problems += _check_documented(path, func, doc, drop_first=not isinstance(raw, staticmethod))
     assert not problems, "\n".join(problems)
 
 

@@ -2,7 +2,7 @@
 //! and a stepper that owns a state vector.
 use std::sync::Arc;
 
-use hystcomp::{AnyOperator, InversePlay, Operator, Play, PrandtlIshlinskii};
+use hystcomp::{AnyOperator, Operator, Play, PrandtlIshlinskii};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
@@ -88,20 +88,6 @@ impl PyOperator {
         let initial = to_vec("initial", &initial)?;
         let op = PrandtlIshlinskii::with_initial(t, w, k, g0, g1, offset, initial).py()?;
         Ok(Self::wrap(AnyOperator::PrandtlIshlinskii(op)))
-    }
-
-    /// An inverse-play model (Shan & Leang eq. (11)-(12)).
-    #[staticmethod]
-    fn inverse_play(
-        thresholds: PyReadonlyArray1<'_, f64>,
-        weights: PyReadonlyArray1<'_, f64>,
-        k: f64,
-        g0: f64,
-        g1: f64,
-    ) -> PyResult<Self> {
-        let (t, w) = plays(&thresholds, &weights)?;
-        let op = InversePlay::new(t, w, k, g0, g1).py()?;
-        Ok(Self::wrap(AnyOperator::InversePlay(op)))
     }
 
     /// Parameters of a P-I operator, or of the P-I operator an inverse-play

@@ -230,6 +230,16 @@ class LoopResult:
         return ax0, ax1
 
 
+def _loop_cores(rc, feedforward, H) -> dict:
+    """The compiled parts of a loop beside the plant's G and the PID, by the
+    keyword the core takes them under."""
+    return {
+        "rc": None if rc is None else rc._core,
+        "feedforward": None if feedforward is None else _operator_core("feedforward", feedforward),
+        "hysteresis": None if H is None else _operator_core("plant.H", H),
+    }
+
+
 def _operator_core(name: str, op):
     core = getattr(op, "_core", None)
     if not isinstance(op, RateIndependentOperator) or not isinstance(core, _core.Operator):
@@ -366,18 +376,8 @@ def simulate_loop(
         if bound <= 0:
             raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
 
-    ff_core = None if feedforward is None else _operator_core("feedforward", feedforward)
-    h_core = None if H is None else _operator_core("plant.H", H)
-    y, u, e, diverged_at = _core.simulate_loop(
-        G._core,
-        pid._core,
-        r,
-        rc=None if rc is None else rc._core,
-        feedforward=ff_core,
-        hysteresis=h_core,
-        noise=w,
-        bound=bound,
-    )
+    cores = _loop_cores(rc, feedforward, H)
+    y, u, e, diverged_at = _core.simulate_loop(G._core, pid._core, r, noise=w, bound=bound, **cores)
     stability = None if rc is None else rc_stability(G, pid, rc)
     t = np.arange(n) * G.dt
     noise_arr = np.zeros(n) if w is None else w
@@ -450,16 +450,8 @@ class LoopStepper:
                 raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
         self.plant, self.pid, self.rc, self.feedforward = plant, pid, rc, feedforward
         self.dt = G.dt
-        ff_core = None if feedforward is None else _operator_core("feedforward", feedforward)
-        h_core = None if H is None else _operator_core("plant.H", H)
-        self._s = _core.LoopStepper(
-            G._core,
-            pid._core,
-            rc=None if rc is None else rc._core,
-            feedforward=ff_core,
-            hysteresis=h_core,
-            bound=bound,
-        )
+        cores = _loop_cores(rc, feedforward, H)
+        self._s = _core.LoopStepper(G._core, pid._core, bound=bound, **cores)
 
     @property
     def samples(self) -> int:

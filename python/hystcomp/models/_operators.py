@@ -472,9 +472,7 @@ class InversePlay(RateIndependentOperator):
         self.g1 = as_float("g1", g1)
         for a in (self.thresholds, self.weights):
             a.flags.writeable = False
-        self._core = _core.Operator.inverse_play(
-            self.thresholds, self.weights, self.k, self.g0, self.g1
-        )
+        self._core = self._build_core()  # the core checks the values
 
     @classmethod
     def exponential(

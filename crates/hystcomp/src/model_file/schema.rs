@@ -491,13 +491,8 @@ fn nonempty(name: &'static str, kind: &str, xs: &[f64]) -> Result<(), FileError>
 fn plays(kind: &str, thresholds: &[f64]) -> Result<(), FileError> {
     nonempty("thresholds", kind, thresholds)?;
     if thresholds.len() > MAX_PLAYS {
-        return Err(FileError::too_large(
-            "thresholds",
-            format!(
-                "{kind}: thresholds: expected at most {MAX_PLAYS} plays, got {}",
-                thresholds.len()
-            ),
-        ));
+        let e = Error::AtMost("thresholds", MAX_PLAYS, "plays");
+        return Err(FileError::from_core(kind, e));
     }
     Ok(())
 }
