@@ -19,7 +19,6 @@ __all__ = [
     "LoopStepper",
     "q_from_cutoff",
     "simulate_loop",
-    "preisach",
     "preisach_inverse",
     "preisach_properties",
     "preisach_everett",
@@ -71,6 +70,19 @@ def check_sample_time(dt: float) -> float: ...
 class Operator:
     @staticmethod
     def from_model(data: bytes) -> Operator: ...
+    @staticmethod
+    def preisach(
+        weights: _F,
+        levels: int,
+        u_min: float,
+        u_max: float,
+        density: str,
+        initial: str,
+        capacity: int | None,
+        tolerance: float | None,
+        strict: bool,
+        state: _F | None = None,
+    ) -> Operator: ...
     @staticmethod
     def play(r: float, initial: float) -> Operator: ...
     @staticmethod
@@ -147,20 +159,8 @@ def simulate_loop(
     noise: _F | None = None,
     bound: float = ...,
 ) -> tuple[_F, _F, _F, int | None]: ...
-def preisach(
-    weights: _F,
-    levels: int,
-    u_min: float,
-    u_max: float,
-    density_name: str,
-    initial_name: str,
-    capacity: int | None,
-    tolerance: float | None,
-    strict: bool,
-    state: _F | None = None,
-) -> Operator: ...
 def preisach_inverse(op: Operator) -> Operator: ...
-def preisach_properties(op: Operator) -> tuple[float, float, float, int, float, float, float]: ...
+def preisach_properties(op: Operator) -> dict[str, float]: ...
 def preisach_everett(op: Operator, alpha: _F, beta: _F) -> _F: ...
 def preisach_gaussian_weights(
     levels: int,

@@ -2,12 +2,13 @@
 //! and a stepper that owns a state vector.
 use std::sync::Arc;
 
+use hystcomp::preisach::{Density, Initial, Preisach, PreisachConfig};
 use hystcomp::{AnyOperator, Operator, Play, PrandtlIshlinskii};
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use crate::arrays::{map_block, slice, to_vec, F64Array};
-use crate::errors::{IntoPy, StateError};
+use crate::errors::{IntoPy, ParameterError, StateError};
 
 /// An operator of the core (immutable, shareable between threads and steppers).
 #[pyclass(frozen, module = "hystcomp._core", name = "Operator")]
@@ -64,6 +65,46 @@ impl PyOperator {
                 kind.name()
             ))),
         }
+    }
+
+    /// A Preisach operator from flat row-major `levels x levels` weights, the
+    /// input range, the density and initial-state names, the options, and an
+    /// optional recorded initial state.
+    #[staticmethod]
+    #[pyo3(signature = (weights, levels, u_min, u_max, density, initial, capacity, tolerance, strict, state=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn preisach(
+        weights: PyReadonlyArray1<'_, f64>,
+        levels: usize,
+        u_min: f64,
+        u_max: f64,
+        density: &str,
+        initial: &str,
+        capacity: Option<usize>,
+        tolerance: Option<f64>,
+        strict: bool,
+        state: Option<PyReadonlyArray1<'_, f64>>,
+    ) -> PyResult<Self> {
+        let config = PreisachConfig {
+            density: Density::from_name(density).py()?,
+            initial: Initial::from_name(initial).py()?,
+            capacity,
+            tolerance,
+            strict,
+        };
+        let w = slice("weights", &weights)?;
+        let mut p = Preisach::new(w, levels, u_min, u_max, config).py()?;
+        if let Some(s) = state {
+            let s = slice("initial", &s)?;
+            let n = p.state_len();
+            p = p.with_initial_state(s).map_err(|_| {
+                ParameterError::new_err(format!(
+                    "initial: expected a state vector recorded from this model ({n} values, \
+                     alternating nested extrema), got one that does not fit"
+                ))
+            })?;
+        }
+        Ok(Self::wrap(AnyOperator::Preisach(p)))
     }
 
     /// The play operator with threshold `r` and initial output.

@@ -1,9 +1,7 @@
 //! Preisach bindings: construction, the numerical inverse, the theory helpers
 //! and the Gaussian weights. Simulation goes through the generic `Operator` and
 //! `Stepper` classes (`operators.rs`).
-use hystcomp::preisach::{
-    Density, GaussianShape, Initial, Preisach, PreisachConfig, PreisachInverse,
-};
+use hystcomp::preisach::{Density, GaussianShape, Preisach, PreisachConfig, PreisachInverse};
 use hystcomp::AnyOperator;
 use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
@@ -22,47 +20,6 @@ fn model(op: &PyOperator) -> PyResult<&Preisach> {
     }
 }
 
-/// A Preisach operator from flat row-major `levels x levels` weights. `state`,
-/// when given, is a recorded initial state (it replaces `initial`).
-#[pyfunction]
-#[pyo3(signature = (weights, levels, u_min, u_max, density_name, initial_name, capacity, tolerance, strict, state=None))]
-#[allow(clippy::too_many_arguments)]
-fn preisach(
-    weights: PyReadonlyArray1<'_, f64>,
-    levels: usize,
-    u_min: f64,
-    u_max: f64,
-    density_name: &str,
-    initial_name: &str,
-    capacity: Option<usize>,
-    tolerance: Option<f64>,
-    strict: bool,
-    state: Option<PyReadonlyArray1<'_, f64>>,
-) -> PyResult<PyOperator> {
-    let config = PreisachConfig {
-        density: Density::from_name(density_name).py()?,
-        initial: Initial::from_name(initial_name).py()?,
-        capacity,
-        tolerance,
-        strict,
-    };
-    let w = slice("weights", &weights)?;
-    let mut p = Preisach::new(w, levels, u_min, u_max, config).py()?;
-    if let Some(s) = state {
-        let s = slice("initial", &s)?;
-        p = p.with_initial_state(s).map_err(|_| {
-            ParameterError::new_err(format!(
-                "initial: expected a state vector recorded from this model ({} values, \
-                 alternating nested extrema), got one that does not fit",
-                Preisach::new(w, levels, u_min, u_max, config)
-                    .map(|q| hystcomp::Operator::state_len(&q))
-                    .unwrap_or(0)
-            ))
-        })?;
-    }
-    Ok(PyOperator::wrap(AnyOperator::Preisach(p)))
-}
-
 /// The numerical inverse of a Preisach operator.
 #[pyfunction]
 fn preisach_inverse(op: &PyOperator) -> PyResult<PyOperator> {
@@ -74,21 +31,24 @@ fn preisach_inverse(op: &PyOperator) -> PyResult<PyOperator> {
     }
 }
 
-/// `(mu_min, mu_max, output_range, capacity, tolerance, loop_width, loop_width_u)`.
+/// The derived properties of a Preisach model, by name: `mu_min`, `mu_max`,
+/// `output_range`, `capacity`, `tolerance`, `loop_width`, `loop_width_u`.
 #[pyfunction]
-#[allow(clippy::type_complexity)]
-fn preisach_properties(op: &PyOperator) -> PyResult<(f64, f64, f64, usize, f64, f64, f64)> {
+fn preisach_properties<'py>(
+    py: Python<'py>,
+    op: &PyOperator,
+) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
     let p = model(op)?;
     let (w, u) = p.major_loop_width();
-    Ok((
-        p.mu_min(),
-        p.mu_max(),
-        p.output_range(),
-        p.capacity(),
-        p.tolerance(),
-        w,
-        u,
-    ))
+    let d = pyo3::types::PyDict::new(py);
+    d.set_item("mu_min", p.mu_min())?;
+    d.set_item("mu_max", p.mu_max())?;
+    d.set_item("output_range", p.output_range())?;
+    d.set_item("capacity", p.capacity())?;
+    d.set_item("tolerance", p.tolerance())?;
+    d.set_item("loop_width", w)?;
+    d.set_item("loop_width_u", u)?;
+    Ok(d)
 }
 
 /// The Everett function at each `(alpha[k], beta[k])`.
@@ -165,7 +125,6 @@ fn inverse_saturation(stepper: &PyStepper) -> PyResult<i64> {
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(preisach, m)?)?;
     m.add_function(wrap_pyfunction!(preisach_inverse, m)?)?;
     m.add_function(wrap_pyfunction!(preisach_properties, m)?)?;
     m.add_function(wrap_pyfunction!(preisach_everett, m)?)?;

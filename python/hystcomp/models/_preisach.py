@@ -170,21 +170,18 @@ class Preisach(RateIndependentOperator):
             self.initial = state
             name = "negative"
         flat = np.ascontiguousarray(self.weights.ravel())
-        self._core = _core.preisach(
-            flat,
-            self.levels,
-            self.u_min,
-            self.u_max,
-            self.density,
-            name,
-            capacity,
-            tolerance,
-            self.strict,
-            state,
+        options = (capacity, tolerance, self.strict, state)
+        self._core = _core.Operator.preisach(
+            flat, self.levels, self.u_min, self.u_max, self.density, name, *options
         )
         props = _core.preisach_properties(self._core)
-        (self._mu_min, self._mu_max, self._range, self.capacity, self.tolerance) = props[:5]
-        self._width, self._width_u = props[5:]
+        self._mu_min, self._mu_max = props["mu_min"], props["mu_max"]
+        self._range, self._width, self._width_u = (
+            props["output_range"],
+            props["loop_width"],
+            props["loop_width_u"],
+        )
+        self.capacity, self.tolerance = props["capacity"], props["tolerance"]
 
     @classmethod
     def gaussian(
