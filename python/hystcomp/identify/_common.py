@@ -325,7 +325,18 @@ def finish(
     val,
     val_warmup="auto",
 ) -> Fit:
-    """Fill in the training and validation errors of ``fit`` from its predictions."""
+    """Fill in the training and validation errors of ``fit`` from its predictions.
+
+    A record that does not move after its warm-up identifies nothing: its errors
+    would be NaN (percent of a zero range), so it is refused instead.
+    """
+    for name, x in (("u", u_all), ("y", y_all)):
+        if n_train - start < 2 or np.ptp(x[start:n_train]) == 0:
+            raise ParameterError(
+                f"{name}: constant after the warm-up (samples {start} to {n_train} of the "
+                "training part); nothing can be identified from it: record an excitation "
+                "that keeps moving after it has visited its extremes"
+            )
     pred = fit.predict(u_all)
     fit.e_max, fit.e_rms = errors(pred[start:n_train], y_all[start:n_train])
     fit.n_train = n_train
@@ -334,6 +345,11 @@ def finish(
         return fit
     kind, pair = val
     if kind == "tail":
+        if np.ptp(y_all[n_train:]) == 0:
+            raise ParameterError(
+                f"validation: the held-out output (samples {n_train} to {y_all.size}) is "
+                "constant; its errors would be percent of a zero range"
+            )
         fit.val_e_max, fit.val_e_rms = errors(pred[n_train:], y_all[n_train:])
         fit.info["validation_samples"] = int(u_all.size - n_train)
     else:
