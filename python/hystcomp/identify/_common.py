@@ -114,6 +114,11 @@ def resolve_split(validation, n: int):
     if not 0.0 < frac < 1.0:
         raise ParameterError(f"validation: expected a fraction in (0, 1), got {frac}")
     n_train = int(round(n * (1.0 - frac)))
+    if n_train < 3 or n - n_train < 3:
+        raise ParameterError(
+            f"validation: a fraction of {frac:g} of {n} samples leaves {n_train} for the "
+            f"fit and {n - n_train} for validation; expected at least 3 in each"
+        )
     return n_train, ("tail", None)
 
 

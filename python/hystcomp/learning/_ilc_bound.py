@@ -197,7 +197,9 @@ def ilc_bound(
         else:
             # eq. (39); log1p keeps ln(K2) accurate when rho eta_1 is tiny (a
             # Gaussian Preisach density has mu_min ~ 1e-12 in its corners)
-            K = math.log(k1 * delta) / math.log1p(-step)
+            # ln(K1 delta) taken as ln(delta) - ln(span): K1 delta underflows
+            # to 0 for a tiny delta, whose logarithm is still finite
+            K = (math.log(delta) - math.log(span)) / math.log1p(-step)
         it = float(math.floor(K) + 1) if math.isfinite(K) else math.inf  # smallest k > K
         K_star = sections * K  # eq. (42)
         total = sections * it

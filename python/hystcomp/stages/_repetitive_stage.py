@@ -21,6 +21,7 @@ Every number and where it comes from (docs/repetitive.md says why):
 
 from __future__ import annotations
 
+import inspect
 from typing import Any
 
 import numpy as np
@@ -278,4 +279,11 @@ def repetitive_stage(**overrides) -> RepetitiveStage:
     ParameterError
         A value the stage refuses.
     """
+    known = inspect.signature(RepetitiveStage).parameters
+    for name in overrides:
+        if name not in known:
+            raise ParameterError(
+                f"{name}: not a parameter of the repetitive stage; expected one of "
+                f"{', '.join(known)}"
+            )
     return RepetitiveStage(**overrides)

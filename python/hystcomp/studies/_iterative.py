@@ -10,7 +10,8 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float, as_int
+from .._validate import as_int
+from ..control._linear import as_dt
 from ..learning._ilc import IterativeControl, _figure_axes
 from ..learning._partition import monotone_partition
 from ..models._preisach import Preisach
@@ -49,7 +50,7 @@ def desired_trajectories(n: int = 10_000, dt: float = 2e-4) -> dict[str, np.ndar
         ``"ramp"`` and ``"sine"`` -> ``n`` samples, um.
     """
     n = as_int("n", n, minimum=2)
-    dt = as_float("dt", dt)
+    dt = as_dt("dt", dt)
     t = np.arange(n) * dt
     return {
         "ramp": 25.0 * np.arange(n) / (n - 1),

@@ -7,7 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._errors import DivergenceError
+from .._errors import DivergenceError, ParameterError
+from .._validate import as_float
 from ..control._controllers import PID, RepetitiveControl
 from ..control._loop import simulate_loop
 from ..control._stability import closed_loop_polynomial, rc_stability
@@ -103,6 +104,33 @@ class RepetitiveStudy:
         return "\n".join(lines)
 
 
+MAX_SCAN_SAMPLES = 10**8
+"""Most samples a study's scan may simulate at one frequency (about 800 MB of
+signals); a longer one is refused before anything is allocated."""
+
+
+def _scan(name: str, f, duration, dt: float) -> tuple[float, int, int]:
+    """A scan frequency checked against the sample time, with the period in
+    samples and the whole number of triangle cycles that fill ``duration``."""
+    f = as_float(name, f)
+    duration = as_float("duration", duration)
+    if not 0.0 < f < 0.25 / dt:
+        raise ParameterError(
+            f"{name}: expected a scan frequency in (0, {0.25 / dt:g}) Hz (at least four "
+            f"samples a period at dt = {dt:g} s), got {f:g}"
+        )
+    if not duration > 0.0:
+        raise ParameterError(f"duration: expected a duration > 0 s, got {duration:g}")
+    n_per = int(round(1.0 / (f * dt)))
+    cycles = max(2, int(round(duration * f)))
+    if cycles * n_per > MAX_SCAN_SAMPLES:
+        raise ParameterError(
+            f"duration: {duration:g} s at {f:g} Hz is {cycles * n_per} samples; expected at "
+            f"most {MAX_SCAN_SAMPLES}"
+        )
+    return f, n_per, cycles
+
+
 def repetitive(
     stage: RepetitiveStage | None = None,
     frequencies=(5, 10, 25),
@@ -150,6 +178,12 @@ def repetitive(
     -------
     RepetitiveStudy
         The rows, the loops and the RC's stability per frequency.
+
+    Raises
+    ------
+    ParameterError
+        A frequency outside (0, 1/(4 dt)) Hz, a duration <= 0, or a scan longer
+        than 10^8 samples.
     """
     stage = stage or repetitive_stage()
     dt = stage.dt
@@ -168,8 +202,8 @@ def repetitive(
         )
     )
     for f in frequencies:
-        n_per = int(round(1.0 / (f * dt)))
-        r = triangle(f, amplitude, dt, max(2, int(round(duration * f))))
+        f, n_per, cycles = _scan("frequencies", f, duration, dt)
+        r = triangle(f, amplitude, dt, cycles)
         rc = RepetitiveControl.with_cutoff(n_per, k_rc, cutoff_hz, dt, m1=m1, m2=m2)
         out.stability[f] = rc_stability(stage.plant, pid, rc)
         for name in CONTROLLERS:
@@ -304,6 +338,12 @@ def stability(
     -------
     StabilityStudy
         The margins and the three loops.
+
+    Raises
+    ------
+    ParameterError
+        ``margin`` is not in (0, the paper PID's own margin), or the scan
+        frequency or duration is out of range.
     """
     stage = stage or repetitive_stage()
     G, dt = stage.G, stage.dt
@@ -312,6 +352,13 @@ def stability(
     def margin_of(kp: float) -> float:
         return gain_margin(G, PID(kp, base.ki, base.kd, dt))
 
+    margin = as_float("margin", margin)
+    own = margin_of(base.kp)
+    if not 0.0 < margin < own:
+        raise ParameterError(
+            f"margin: expected a gain margin in (0, {own:.4g}), below the paper PID's own "
+            f"on this stage's G (the search raises kp to lower it), got {margin:g}"
+        )
     lo, hi = base.kp, base.kp
     while margin_of(hi) > margin:
         hi *= 2
@@ -326,8 +373,8 @@ def stability(
         amplitudes=amps,
         df_margins=describing_margins(G, pid, stage.H, amps),
     )
-    r = triangle(frequency_hz, amplitude, dt, max(2, int(round(duration * frequency_hz))))
-    n_per = int(round(1.0 / (frequency_hz * dt)))
+    frequency_hz, n_per, cycles = _scan("frequency_hz", frequency_hz, duration, dt)
+    r = triangle(frequency_hz, amplitude, dt, cycles)
     span = np.ptp(r)
     k02 = int(round(0.2 / dt))
     for name, plant, ff in (

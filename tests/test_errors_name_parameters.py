@@ -1,0 +1,59 @@
+"""Inputs that used to raise raw Python errors, or were silently ignored, now give
+a right answer or a HystcompError that names the parameter and what was expected."""
+
+from __future__ import annotations
+
+import math
+from decimal import Decimal, getcontext
+
+import numpy as np
+import pytest
+
+import hystcomp
+from hystcomp import ParameterError, identify, stages, studies
+
+
+def test_ilc_bound_with_a_tiny_delta_is_finite_and_right():
+    """eq. (39) of Leang & Devasia, K = ln(K1 delta) / ln(K2), in exact decimal
+    arithmetic: K1 delta underflows in floats, its logarithm does not."""
+    b = hystcomp.ilc_bound(1, 1, 0.5, 0, 2, 0.1, delta=5e-324)
+    getcontext().prec = 50
+    k1_delta = Decimal(5e-324) / Decimal(2)
+    k2 = Decimal(1) - Decimal(2) * Decimal(0.1) * Decimal(1) * Decimal(0.5)
+    K = float(k1_delta.ln() / k2.ln())
+    assert b.iterations == math.floor(K) + 1
+
+
+def _moving():
+    u = np.sin(np.linspace(0, 20, 3000))
+    return u, u**3
+
+
+@pytest.mark.parametrize(
+    ("make", "name"),
+    [
+        (lambda: identify.fit_preisach(*_moving(), levels=4, validation=0.9999), "validation"),
+        (lambda: identify.fit_pi(*_moving(), n=4, validation=1e-5), "validation"),
+        (lambda: studies.repetitive(frequencies=(0,)), "frequencies"),
+        (lambda: studies.repetitive(frequencies=(float("nan"),)), "frequencies"),
+        (lambda: studies.repetitive(frequencies=(1e6,)), "frequencies"),
+        (lambda: studies.repetitive(duration=1e9), "duration"),
+        (lambda: studies.repetitive(duration=-1.0), "duration"),
+        (lambda: stages.repetitive_stage(foo=1), "foo"),
+        (lambda: studies.stability(margin=float("nan")), "margin"),
+        (lambda: studies.stability(margin=1e9), "margin"),
+        (lambda: studies.stability(margin=-1.0), "margin"),
+        (lambda: studies.desired_trajectories(dt=0), "dt"),
+        (lambda: studies.desired_trajectories(dt=float("inf")), "dt"),
+    ],
+)
+def test_bad_study_and_fit_arguments_name_themselves(make, name):
+    with pytest.raises(ParameterError) as info:
+        make()
+    assert str(info.value).startswith(name + ":"), str(info.value)
+
+
+def test_a_duration_that_is_too_long_is_refused_before_allocating():
+    # 1e9 s at 5 Hz and 10 kHz would be 10^13 samples (72.8 TiB); refused at once
+    with pytest.raises(ParameterError, match="at most 100000000"):
+        studies.repetitive(frequencies=(5,), duration=1e9)
