@@ -232,6 +232,12 @@ class IterativeResult:
 
 
 def _check_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
+    if np.iscomplexobj(y):  # a cast would drop the imaginary part with only a warning
+        raise TrialError(
+            f"trial {trial}: {name} returned complex values; expected real numbers",
+            trial=trial,
+            result=partial(),
+        )
     try:
         a = np.asarray(y, dtype=np.float64)
     except (TypeError, ValueError) as exc:
@@ -594,6 +600,17 @@ class IterativeControl(Model):
                 bar.update(1)
                 bar.set_postfix(e_max=f"{em:.3g}%", section=sec)
 
+        def call_back():
+            k = len(rec_emax) - 1
+            try:
+                return callback(k, u.copy(), last["v"])
+            except Exception as exc:  # keep the trials done, as a failed trial does
+                raise TrialError(
+                    f"trial {k}: callback raised {type(exc).__name__}: {exc}",
+                    trial=k,
+                    result=partial(),
+                ) from exc
+
         all_converged = True
         try:
             stop_all = False
@@ -606,10 +623,7 @@ class IterativeControl(Model):
                 while True:
                     if last["v"] is None:
                         run_trial(s)
-                        if (
-                            callback is not None
-                            and callback(len(rec_emax) - 1, u.copy(), last["v"]) is False
-                        ):
+                        if callback is not None and call_back() is False:
                             state["stopped"] = "callback"
                             stop_all = True
                     e = v_d - last["v"]
