@@ -60,3 +60,21 @@ def test_cli_saves_nothing_for_a_degenerate_record(tmp_path):
     assert proc.returncode != 0
     assert "constant" in proc.stderr
     assert not out.exists()
+
+
+def test_a_recording_too_large_to_square_is_refused_with_a_clear_error():
+    """Values around 1e300 used to reach scipy's least squares and overflow there."""
+    t = np.linspace(0, 4, 2000)
+    u = 1e300 * np.sin(2 * np.pi * t)
+    for fit in (
+        lambda: identify.fit_pi(u, 0.5 * u, n=4),
+        lambda: identify.fit_preisach(u, 0.5 * u, levels=4),
+        lambda: identify.fit_dynamics(u, 0.5 * u, 1e-3),
+    ):
+        with pytest.raises(hystcomp.ParameterError, match="^u: values up to 1e"):
+            fit()
+    # the same record in sensible units fits, and the errors (percent of range) do not
+    # depend on the units
+    a = identify.fit_dynamics(u * 1e-300, 0.5 * u * 1e-300, 1e-3)
+    b = identify.fit_dynamics(u * 1e-290, 0.5 * u * 1e-290, 1e-3)
+    assert np.isfinite(a.e_max) and a.e_max == pytest.approx(b.e_max, rel=1e-9)

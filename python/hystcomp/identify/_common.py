@@ -36,6 +36,11 @@ def errors(pred: np.ndarray, meas: np.ndarray) -> tuple[float, float]:
     return percent_errors(pred - meas, float(np.max(meas) - np.min(meas)))
 
 
+MAX_MAGNITUDE = 1e150
+"""Largest value a recording may hold: least squares square the data, and the
+square of anything larger overflows a double."""
+
+
 def check_pair(u, y, *, minimum: int, names=("u", "y")) -> tuple[np.ndarray, np.ndarray]:
     """Both arrays 1-D, finite, of equal length >= ``minimum``; ``u`` not constant."""
     u = as_1d(names[0], u)
@@ -48,6 +53,14 @@ def check_pair(u, y, *, minimum: int, names=("u", "y")) -> tuple[np.ndarray, np.
         raise ParameterError(
             f"{names[0]}: expected at least {minimum} samples for this fit, got {u.size}"
         )
+    for name, x in zip(names, (u, y), strict=True):
+        peak = float(np.max(np.abs(x)))
+        if peak > MAX_MAGNITUDE:
+            raise ParameterError(
+                f"{name}: values up to {peak:.3g}; expected magnitudes below "
+                f"{MAX_MAGNITUDE:g} (the fits square the data); rescale the recording "
+                "(to volts and micrometres, say): the fitted model scales with it"
+            )
     if np.ptp(u) == 0:
         raise ParameterError(f"{names[0]}: the input is constant; nothing can be identified")
     if np.ptp(y) == 0:
