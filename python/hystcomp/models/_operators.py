@@ -167,6 +167,11 @@ class RateIndependentOperator(Model):
         """
         return Stepper(self)
 
+    def _describing_closed_form(self, amps: np.ndarray) -> np.ndarray | None:
+        """``N(A)`` in closed form where the operator has one (play, P-I,
+        inverse-play), else None (the numerical projection is used)."""
+        return None
+
     def inverse(self) -> RateIndependentOperator:
         """An operator that inverts this one.
 
@@ -215,6 +220,9 @@ class RateIndependentOperator(Model):
         amps = np.atleast_1d(to_float_array("A", A, "amplitudes"))
         if not np.isfinite(amps).all() or (amps <= 0).any() or (amps > 1e150).any():
             raise ParameterError("A: expected finite amplitudes > 0 (and <= 1e150)")
+        closed = self._describing_closed_form(amps.ravel())
+        if closed is not None:
+            return closed[0] if np.ndim(A) == 0 else closed.reshape(np.shape(A))
         theta = np.linspace(0.0, 2 * np.pi, num_points, endpoint=False)
         s, c = np.sin(theta), np.cos(theta)
         out = np.empty(amps.size, dtype=complex)
@@ -225,6 +233,33 @@ class RateIndependentOperator(Model):
         if not np.isfinite(out).all():
             raise ParameterError("A: the response to this amplitude overflows")
         return out[0] if np.ndim(A) == 0 else out.reshape(np.shape(A))
+
+
+def _backlash_df(a: np.ndarray, b: float) -> np.ndarray:
+    """Describing function of a play (backlash) of total width ``b = 2 r`` at
+    amplitudes ``a > 0``: 0 for ``a <= b / 2`` (the output does not move), else
+    ``(1 + f(1 - b/a)) / 2 - j (2 b/a - (b/a)^2) / pi`` with ``f(x) = 2/pi (asin x +
+    x sqrt(1 - x^2))`` (the closed form python-control's
+    ``friction_backlash_nonlinearity`` uses)."""
+    out = np.zeros(a.shape, dtype=complex)
+    moving = a > b / 2
+    q = b / a[moving]
+    x = 1.0 - q
+    f = 2.0 / np.pi * (np.arcsin(x) + x * np.sqrt(np.maximum(1.0 - x * x, 0.0)))
+    out[moving] = (1.0 + f) / 2.0 - 1j * (2.0 * q - q * q) / np.pi
+    return out
+
+
+def _pi_df(thresholds, weights, k: float, g0: float, amps: np.ndarray) -> np.ndarray:
+    """Describing function of ``v = offset + k f + sum_j w_j P_{r_j}[f]``,
+    ``f = g0 u + g1``: the offset and ``g1`` shift the plays' steady response, not
+    its first harmonic, and each play contributes ``g0 w_j N_{2 r_j}(|g0| A)``."""
+    a = abs(g0) * amps
+    out = np.full(amps.shape, complex(k * g0))
+    for r, w in zip(thresholds, weights, strict=True):
+        if w != 0.0:
+            out += g0 * w * _backlash_df(a, 2.0 * float(r))
+    return out
 
 
 @register
@@ -257,6 +292,9 @@ class Play(RateIndependentOperator):
 
     def params(self) -> dict[str, Any]:
         return {"r": self.r, "initial": self.initial}
+
+    def _describing_closed_form(self, amps: np.ndarray) -> np.ndarray:
+        return _backlash_df(amps, 2.0 * self.r)
 
     def inverse(self):
         raise NoInverseError(
@@ -416,6 +454,9 @@ class PrandtlIshlinskii(RateIndependentOperator):
         """
         return self.k + np.concatenate([[0.0], np.cumsum(self.weights)])
 
+    def _describing_closed_form(self, amps: np.ndarray) -> np.ndarray:
+        return _pi_df(self.thresholds, self.weights, self.k, self.g0, amps)
+
     def inverse(self) -> PrandtlIshlinskii:
         """The exact analytic inverse, itself a P-I operator (docs/models.md).
 
@@ -532,6 +573,10 @@ class InversePlay(RateIndependentOperator):
             From output units to command units, like this model.
         """
         return PrandtlIshlinskii(*self._core.pi_parameters())
+
+    def _describing_closed_form(self, amps: np.ndarray) -> np.ndarray:
+        t, w, k, g0, _, _ = self._core.pi_parameters()
+        return _pi_df(np.asarray(t), np.asarray(w), k, g0, amps)
 
     def inverse(self) -> PrandtlIshlinskii:
         """The exact inverse (a :class:`PrandtlIshlinskii`), when it exists.
