@@ -95,6 +95,18 @@ class Stepper:
         self._s.state = as_1d("state", value, allow_empty=True)
 
 
+def _finite_output(y: np.ndarray) -> np.ndarray:
+    """``y``, unless it overflowed: a silent ``inf`` would be a wrong answer."""
+    if not np.isfinite(y).all():
+        i = int(np.flatnonzero(~np.isfinite(y))[0])
+        raise ParameterError(
+            f"u: the output overflows the range of a double at sample {i} (the "
+            "operator's weights times this input exceed 1.8e308); rescale the model or "
+            "the input"
+        )
+    return y
+
+
 class RateIndependentOperator(Model):
     """Common interface of every hysteresis operator ``H``.
 
@@ -136,9 +148,10 @@ class RateIndependentOperator(Model):
         ------
         ParameterError
             An input the operator refuses: outside ``[u_min, u_max]`` for a
-            :class:`Preisach` model made with ``strict=True``.
+            :class:`Preisach` model made with ``strict=True``; or an output beyond
+            the range of a double (huge weights times a large input).
         """
-        return self._core.simulate(as_1d("u", u))
+        return _finite_output(self._core.simulate(as_1d("u", u)))
 
     def _build_core(self):
         """The core operator of this model, built from its own model file by the
