@@ -926,6 +926,11 @@ enum hystcomp_result hystcomp_pi_block(const struct hystcomp_pi_params *params,
  * state, with the default stack capacity and tolerance. The caller owns
  * `*out` and releases it with hystcomp_preisach_free().
  *
+ * `density` is a hystcomp_preisach_density and `initial` a
+ * hystcomp_preisach_initial value, taken as plain numbers so that any value
+ * is safe to pass: another number gives HYSTCOMP_RESULT_INVALID_PARAMETER
+ * naming "density" or "initial", and `*out` is left unchanged.
+ *
  * # Safety
  * `weights` holds `levels * levels` doubles; `out` is NULL or writable.
  */
@@ -933,8 +938,8 @@ enum hystcomp_result hystcomp_preisach_new(const double *weights,
                                            size_t levels,
                                            double u_min,
                                            double u_max,
-                                           enum hystcomp_preisach_density density,
-                                           enum hystcomp_preisach_initial initial,
+                                           int32_t density,
+                                           int32_t initial,
                                            struct hystcomp_preisach **out);
 
 /**
@@ -1077,10 +1082,14 @@ enum hystcomp_result hystcomp_rc_block(struct hystcomp_rc *rc,
                                        size_t len);
 
 /**
- * The name of a result code as a static NUL-terminated string, e.g.
- * "HYSTCOMP_RESULT_NO_INVERSE". Never NULL; the caller must not free it.
+ * The name of the result code numbered `result` as a static NUL-terminated
+ * string, e.g. "HYSTCOMP_RESULT_NO_INVERSE"; "unknown result" for a number
+ * that is no code of this library (a code appended by a newer header, or
+ * garbage). The argument is a plain number so that any value is safe to
+ * pass; a hystcomp_result converts to it implicitly. Never NULL; the caller
+ * must not free it.
  */
-const char *hystcomp_result_name(enum hystcomp_result result);
+const char *hystcomp_result_name(int32_t result);
 
 /**
  * The parameter named by the last failed call on this thread (for example

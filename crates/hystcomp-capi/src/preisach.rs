@@ -3,7 +3,7 @@
 //! tables live on the heap, allocated once at creation with the state.
 use crate::handle::{self, handle, Channel};
 use crate::ptr::slice;
-use crate::result::{hystcomp_result, Failure};
+use crate::result::{hystcomp_result, Failure, Message};
 use hystcomp::preisach::{Density, Initial, Preisach, PreisachConfig, PreisachInverse};
 
 /// How each grid cell's weight is spread (see docs/preisach.md).
@@ -47,6 +47,49 @@ pub struct hystcomp_preisach_inverse {
 
 handle!(hystcomp_preisach_inverse: PreisachInverse, "inverse");
 
+/// The refusal of a C enum argument that is none of the enum's numbers (C
+/// passes any `int`), naming `param`, the value and the values it takes.
+fn unknown(param: &'static str, value: i32, expected: &str) -> Failure {
+    Failure::new(
+        hystcomp_result::InvalidParameter,
+        param,
+        Message::Owned(format!("{param} is {value}: expected {expected}")),
+    )
+}
+
+/// The `density` argument of C (a hystcomp_preisach_density number).
+fn density(value: i32) -> Result<Density, Failure> {
+    const CELL: i32 = hystcomp_preisach_density::Cell as i32;
+    const RELAY: i32 = hystcomp_preisach_density::Relay as i32;
+    match value {
+        CELL => Ok(Density::Cell),
+        RELAY => Ok(Density::Relay),
+        _ => Err(unknown(
+            "density",
+            value,
+            "HYSTCOMP_PREISACH_DENSITY_CELL (0) or HYSTCOMP_PREISACH_DENSITY_RELAY (1)",
+        )),
+    }
+}
+
+/// The `initial` argument of C (a hystcomp_preisach_initial number).
+fn initial(value: i32) -> Result<Initial, Failure> {
+    const NEGATIVE: i32 = hystcomp_preisach_initial::Negative as i32;
+    const POSITIVE: i32 = hystcomp_preisach_initial::Positive as i32;
+    const DEMAGNETIZED: i32 = hystcomp_preisach_initial::Demagnetized as i32;
+    match value {
+        NEGATIVE => Ok(Initial::Negative),
+        POSITIVE => Ok(Initial::Positive),
+        DEMAGNETIZED => Ok(Initial::Demagnetized),
+        _ => Err(unknown(
+            "initial",
+            value,
+            "HYSTCOMP_PREISACH_INITIAL_NEGATIVE (0), HYSTCOMP_PREISACH_INITIAL_POSITIVE (1) \
+             or HYSTCOMP_PREISACH_INITIAL_DEMAGNETIZED (2)",
+        )),
+    }
+}
+
 pub(crate) fn config(density: Density, initial: Initial) -> PreisachConfig {
     PreisachConfig {
         density,
@@ -61,6 +104,11 @@ pub(crate) fn config(density: Density, initial: Initial) -> PreisachConfig {
 /// state, with the default stack capacity and tolerance. The caller owns
 /// `*out` and releases it with hystcomp_preisach_free().
 ///
+/// `density` is a hystcomp_preisach_density and `initial` a
+/// hystcomp_preisach_initial value, taken as plain numbers so that any value
+/// is safe to pass: another number gives HYSTCOMP_RESULT_INVALID_PARAMETER
+/// naming "density" or "initial", and `*out` is left unchanged.
+///
 /// # Safety
 /// `weights` holds `levels * levels` doubles; `out` is NULL or writable.
 #[no_mangle]
@@ -69,11 +117,12 @@ pub unsafe extern "C" fn hystcomp_preisach_new(
     levels: usize,
     u_min: f64,
     u_max: f64,
-    density: hystcomp_preisach_density,
-    initial: hystcomp_preisach_initial,
+    density: i32,
+    initial: i32,
     out: *mut *mut hystcomp_preisach,
 ) -> hystcomp_result {
     handle::create(out, || {
+        let (d, i) = (self::density(density)?, self::initial(initial)?);
         let cells = levels
             .checked_mul(levels)
             .ok_or(Failure::too_large("levels", "levels * levels overflows"))?;
@@ -81,15 +130,6 @@ pub unsafe extern "C" fn hystcomp_preisach_new(
             return Err(hystcomp::Error::TooLarge("levels").into());
         }
         let w = slice(weights, cells, "weights")?;
-        let d = match density {
-            hystcomp_preisach_density::Cell => Density::Cell,
-            hystcomp_preisach_density::Relay => Density::Relay,
-        };
-        let i = match initial {
-            hystcomp_preisach_initial::Negative => Initial::Negative,
-            hystcomp_preisach_initial::Positive => Initial::Positive,
-            hystcomp_preisach_initial::Demagnetized => Initial::Demagnetized,
-        };
         let model = Preisach::new(w, levels, u_min, u_max, config(d, i))?;
         Ok(model.into())
     })

@@ -1,7 +1,7 @@
 //! Result codes, the per-thread last error, and the panic boundary that every
 //! entry point goes through.
 use std::cell::RefCell;
-use std::ffi::c_char;
+use std::ffi::{c_char, CStr};
 use std::fmt::{self, Write as _};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -187,23 +187,38 @@ pub(crate) fn guard_f64(f: impl FnOnce() -> Result<f64, Failure>) -> f64 {
     boundary(f, |_| f64::NAN)
 }
 
-/// The name of a result code as a static NUL-terminated string, e.g.
-/// "HYSTCOMP_RESULT_NO_INVERSE". Never NULL; the caller must not free it.
+/// The name of the result code numbered `result` as a static NUL-terminated
+/// string, e.g. "HYSTCOMP_RESULT_NO_INVERSE"; "unknown result" for a number
+/// that is no code of this library (a code appended by a newer header, or
+/// garbage). The argument is a plain number so that any value is safe to
+/// pass; a hystcomp_result converts to it implicitly. Never NULL; the caller
+/// must not free it.
 #[no_mangle]
-pub extern "C" fn hystcomp_result_name(result: hystcomp_result) -> *const c_char {
-    let s: &'static [u8] = match result {
-        hystcomp_result::Ok => b"HYSTCOMP_RESULT_OK\0",
-        hystcomp_result::NullPointer => b"HYSTCOMP_RESULT_NULL_POINTER\0",
-        hystcomp_result::InvalidParameter => b"HYSTCOMP_RESULT_INVALID_PARAMETER\0",
-        hystcomp_result::NoInverse => b"HYSTCOMP_RESULT_NO_INVERSE\0",
-        hystcomp_result::BadState => b"HYSTCOMP_RESULT_BAD_STATE\0",
-        hystcomp_result::ParseError => b"HYSTCOMP_RESULT_PARSE_ERROR\0",
-        hystcomp_result::TooLarge => b"HYSTCOMP_RESULT_TOO_LARGE\0",
-        hystcomp_result::WrongKind => b"HYSTCOMP_RESULT_WRONG_KIND\0",
-        hystcomp_result::IoError => b"HYSTCOMP_RESULT_IO_ERROR\0",
-        hystcomp_result::Panic => b"HYSTCOMP_RESULT_PANIC\0",
+pub extern "C" fn hystcomp_result_name(result: i32) -> *const c_char {
+    const OK: i32 = hystcomp_result::Ok as i32;
+    const NULL_POINTER: i32 = hystcomp_result::NullPointer as i32;
+    const INVALID_PARAMETER: i32 = hystcomp_result::InvalidParameter as i32;
+    const NO_INVERSE: i32 = hystcomp_result::NoInverse as i32;
+    const BAD_STATE: i32 = hystcomp_result::BadState as i32;
+    const PARSE_ERROR: i32 = hystcomp_result::ParseError as i32;
+    const TOO_LARGE: i32 = hystcomp_result::TooLarge as i32;
+    const WRONG_KIND: i32 = hystcomp_result::WrongKind as i32;
+    const IO_ERROR: i32 = hystcomp_result::IoError as i32;
+    const PANIC: i32 = hystcomp_result::Panic as i32;
+    let s: &'static CStr = match result {
+        OK => c"HYSTCOMP_RESULT_OK",
+        NULL_POINTER => c"HYSTCOMP_RESULT_NULL_POINTER",
+        INVALID_PARAMETER => c"HYSTCOMP_RESULT_INVALID_PARAMETER",
+        NO_INVERSE => c"HYSTCOMP_RESULT_NO_INVERSE",
+        BAD_STATE => c"HYSTCOMP_RESULT_BAD_STATE",
+        PARSE_ERROR => c"HYSTCOMP_RESULT_PARSE_ERROR",
+        TOO_LARGE => c"HYSTCOMP_RESULT_TOO_LARGE",
+        WRONG_KIND => c"HYSTCOMP_RESULT_WRONG_KIND",
+        IO_ERROR => c"HYSTCOMP_RESULT_IO_ERROR",
+        PANIC => c"HYSTCOMP_RESULT_PANIC",
+        _ => c"unknown result",
     };
-    s.as_ptr().cast()
+    s.as_ptr()
 }
 
 /// A string of the last error of this thread ("" while the slot is gone or

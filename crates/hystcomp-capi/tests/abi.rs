@@ -149,7 +149,7 @@ fn errors_name_the_parameter() {
         unsafe { hystcomp_pi_state_set(&p, &mut s, vals.as_ptr(), 1) },
         R::BadState
     );
-    let name = unsafe { CStr::from_ptr(hystcomp_result_name(R::BadState)) };
+    let name = unsafe { CStr::from_ptr(hystcomp_result_name(R::BadState as i32)) };
     assert_eq!(name.to_str().unwrap(), "HYSTCOMP_RESULT_BAD_STATE");
 }
 

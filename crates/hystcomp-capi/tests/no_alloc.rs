@@ -135,8 +135,8 @@ fn controllers_and_preisach_never_allocate_after_creation() {
                 levels,
                 -1.0,
                 1.0,
-                hystcomp_preisach_density::Cell,
-                hystcomp_preisach_initial::Demagnetized,
+                hystcomp_preisach_density::Cell as i32,
+                hystcomp_preisach_initial::Demagnetized as i32,
                 &mut pre
             ),
             hystcomp_result::Ok
