@@ -199,7 +199,23 @@ def test_header_compiles_cleanly(cc, lang, tmp_path):
     if compiler is None:
         pytest.skip("no C++ compiler found")
     src = tmp_path / ("h.c" if lang == "c" else "h.cpp")
-    src.write_text('#include "hystcomp.h"\nint main(void) { return HYSTCOMP_RESULT_OK; }\n')
+    # Enum-typed values go to the int32_t enum arguments without a cast.
+    src.write_text(
+        '#include "hystcomp.h"\n'
+        "int main(void) {\n"
+        "    hystcomp_result r = HYSTCOMP_RESULT_OK;\n"
+        "    hystcomp_preisach_density d = HYSTCOMP_PREISACH_DENSITY_RELAY;\n"
+        "    hystcomp_preisach_initial i = HYSTCOMP_PREISACH_INITIAL_DEMAGNETIZED;\n"
+        "    hystcomp_preisach *p = NULL;\n"
+        "    const double w[1] = {1.0};\n"
+        "    const char *name = hystcomp_result_name(r);\n"
+        "    r = hystcomp_preisach_new(w, 1, -1.0, 1.0, d, i, &p);\n"
+        "    r = hystcomp_preisach_new(w, 1, -1.0, 1.0, HYSTCOMP_PREISACH_DENSITY_CELL,\n"
+        "                              HYSTCOMP_PREISACH_INITIAL_NEGATIVE, &p);\n"
+        "    hystcomp_preisach_free(p);\n"
+        "    return name[0] == 'H' && r == HYSTCOMP_RESULT_OK ? 0 : 1;\n"
+        "}\n"
+    )
     std = "-std=c99" if lang == "c" else "-std=c++11"
     proc = subprocess.run(
         [
@@ -406,6 +422,65 @@ def test_c_loader_reports_kinds(capi_so, tmp_path):
         seen.add(k.value)
     assert len(seen) == len(models), "each kind has its own number"
     assert lib.hystcomp_model_kind_name(0) == b"" and lib.hystcomp_model_kind_name(999) == b""
+
+
+def test_c_result_name_takes_any_integer(capi_so):
+    """Any number gives a static name, "unknown result" for one that is no
+    code (as a newer header's code reaches an older library). Run in a child
+    process, so that a crash is a failure and not the end of the session."""
+    script = f"""
+import ctypes
+lib = ctypes.CDLL({capi_so._name!r})
+lib.hystcomp_result_name.restype = ctypes.c_char_p
+lib.hystcomp_result_name.argtypes = [ctypes.c_int32]
+for code in (0, 2, 9, 10, 11, 42, -1, -(2**31), 2**31 - 1):
+    print(code, lib.hystcomp_result_name(code).decode())
+"""
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert proc.returncode == 0, f"exit {proc.returncode}: {proc.stderr}"
+    names = dict(line.split(" ", 1) for line in proc.stdout.splitlines())
+    assert names == {
+        "0": "HYSTCOMP_RESULT_OK",
+        "2": "HYSTCOMP_RESULT_INVALID_PARAMETER",
+        "9": "HYSTCOMP_RESULT_PANIC",
+        **{k: "unknown result" for k in ("10", "11", "42", "-1", "-2147483648", "2147483647")},
+    }
+
+
+def test_c_preisach_new_refuses_unknown_enums(capi_so):
+    """density and initial are range-checked: another number is
+    INVALID_PARAMETER naming the argument, and the output is not written."""
+    import ctypes
+
+    lib = capi_so
+    dp = ctypes.POINTER(ctypes.c_double)
+    f = lib.hystcomp_preisach_new
+    f.restype = ctypes.c_int
+    f.argtypes = [dp, ctypes.c_size_t, ctypes.c_double, ctypes.c_double]
+    f.argtypes += [ctypes.c_int32, ctypes.c_int32, ctypes.POINTER(ctypes.c_void_p)]
+    lib.hystcomp_last_error_parameter.restype = ctypes.c_char_p
+    lib.hystcomp_last_error_message.restype = ctypes.c_char_p
+    lib.hystcomp_preisach_free.argtypes = [ctypes.c_void_p]
+    w = np.tril(np.ones((4, 4))).ravel()
+    wp = w.ctypes.data_as(dp)
+    for density, initial, param in [
+        (7, 0, "density"),
+        (-1, 0, "density"),
+        (0, 99, "initial"),
+        (1, -5, "initial"),
+        (7, 99, "density"),
+    ]:
+        out = ctypes.c_void_p(0x5EED)
+        r = f(wp, 4, -1.0, 1.0, density, initial, ctypes.byref(out))
+        assert r == 2, (density, initial, r)  # HYSTCOMP_RESULT_INVALID_PARAMETER
+        assert lib.hystcomp_last_error_parameter().decode() == param
+        bad = density if param == "density" else initial
+        assert str(bad) in lib.hystcomp_last_error_message().decode()
+        assert out.value == 0x5EED, "*out untouched"
+    # The known values still work.
+    out = ctypes.c_void_p()
+    assert f(wp, 4, -1.0, 1.0, 1, 2, ctypes.byref(out)) == 0 and out.value
+    lib.hystcomp_preisach_free(out)
 
 
 class _Operator:
