@@ -26,11 +26,26 @@ pub(crate) unsafe fn by_mut<'a, T>(p: *mut T, name: &'static str) -> Result<&'a 
 /// a NULL `p` with `len` > 0.
 #[inline(always)]
 fn present<T>(p: *const T, len: usize, name: &'static str) -> Result<bool, Failure> {
+    fits::<T>(len, name)?;
     match (len, p.is_null()) {
         (0, _) => Ok(false),
         (_, true) => Err(Failure::null(name)),
         _ => Ok(true),
     }
+}
+
+/// A named TOO_LARGE failure for a length no array of `T` can have (more than
+/// `isize::MAX` bytes): a negative length converted to `size_t`, typically.
+/// Such a length would otherwise make a slice that is undefined behaviour.
+#[inline(always)]
+pub(crate) fn fits<T>(len: usize, name: &'static str) -> Result<(), Failure> {
+    if len > isize::MAX as usize / std::mem::size_of::<T>().max(1) {
+        return Err(Failure::too_large(
+            name,
+            "array length is more than the address space holds (a negative length converted to size_t?)",
+        ));
+    }
+    Ok(())
 }
 
 /// A slice from a C array; NULL is accepted when `len` is 0.
@@ -112,6 +127,7 @@ impl Blocks {
         if len == 0 {
             return Ok(());
         }
+        fits::<f64>(len, "len")?;
         if input.is_null() {
             return Err(Failure::null("input"));
         }
