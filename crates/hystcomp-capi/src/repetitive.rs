@@ -30,8 +30,9 @@ pub unsafe extern "C" fn hystcomp_rc_new(
     m2: usize,
     out: *mut *mut hystcomp_rc,
 ) -> hystcomp_result {
-    let rc = RepetitiveControl::new(period, k_rc, (a, b), m1, m2);
-    handle::create(out, || Ok(rc?.into()))
+    handle::create(out, || {
+        Ok(RepetitiveControl::new(period, k_rc, (a, b), m1, m2)?.into())
+    })
 }
 
 /// Release a handle; NULL is ignored.
