@@ -1,6 +1,6 @@
 //! Checked conversions from C pointers: NULL becomes a named failure, a
 //! zero-length array may be NULL.
-use crate::result::{guard, hystcomp_result, Failure};
+use crate::result::{guard, hystcomp_result, Failure, Message};
 
 /// A shared reference from a C pointer.
 ///
@@ -21,6 +21,29 @@ pub(crate) unsafe fn by_mut<'a, T>(p: *mut T, name: &'static str) -> Result<&'a 
     p.as_mut().ok_or(Failure::null(name))
 }
 
+/// A named INVALID_PARAMETER failure for an array pointer that is not aligned
+/// for its element type (a `double *` into the middle of a byte buffer): a
+/// slice made from it would be undefined behaviour. Checked once per call of
+/// a block or setup function, never per sample.
+#[inline(always)]
+fn aligned<T>(p: *const T, name: &'static str) -> Result<(), Failure> {
+    // Alignments are powers of two.
+    if (p as usize) & (std::mem::align_of::<T>() - 1) != 0 {
+        return Err(misaligned(name));
+    }
+    Ok(())
+}
+
+#[cold]
+#[inline(never)]
+fn misaligned(name: &'static str) -> Failure {
+    Failure::new(
+        hystcomp_result::InvalidParameter,
+        name,
+        Message::Static("array pointer not aligned for its element type"),
+    )
+}
+
 /// Whether a C array of `len` elements at `p` is there to be used: false for
 /// `len` 0 (then `p` may be anything, NULL included), a named NULL failure for
 /// a NULL `p` with `len` > 0.
@@ -30,7 +53,7 @@ fn present<T>(p: *const T, len: usize, name: &'static str) -> Result<bool, Failu
     match (len, p.is_null()) {
         (0, _) => Ok(false),
         (_, true) => Err(Failure::null(name)),
-        _ => Ok(true),
+        _ => aligned(p, name).map(|()| true),
     }
 }
 
@@ -134,6 +157,8 @@ impl Blocks {
         if output.is_null() {
             return Err(Failure::null("output"));
         }
+        aligned(input, "input")?;
+        aligned(output.cast_const(), "output")?;
         if std::ptr::eq(input, output.cast_const()) {
             const CHUNK: usize = 256;
             let mut tmp = [0.0f64; CHUNK];
