@@ -470,13 +470,13 @@ def test_c_preisach_new_refuses_unknown_enums(capi_so):
         (1, -5, "initial"),
         (7, 99, "density"),
     ]:
-        out = ctypes.c_void_p(0x5EED)
+        out = ctypes.c_void_p(0x1234)
         r = f(wp, 4, -1.0, 1.0, density, initial, ctypes.byref(out))
         assert r == 2, (density, initial, r)  # HYSTCOMP_RESULT_INVALID_PARAMETER
         assert lib.hystcomp_last_error_parameter().decode() == param
         bad = density if param == "density" else initial
         assert str(bad) in lib.hystcomp_last_error_message().decode()
-        assert out.value == 0x5EED, "*out untouched"
+        assert out.value == 0x1234, "*out untouched"
     # The known values still work.
     out = ctypes.c_void_p()
     assert f(wp, 4, -1.0, 1.0, 1, 2, ctypes.byref(out)) == 0 and out.value
