@@ -1,6 +1,6 @@
 //! Checked conversions from C pointers: NULL becomes a named failure, a
 //! zero-length array may be NULL.
-use crate::result::{guard, hystcomp_result, Failure};
+use crate::result::{guard, hystcomp_result, Failure, Message};
 
 /// A shared reference from a C pointer.
 ///
@@ -21,16 +21,54 @@ pub(crate) unsafe fn by_mut<'a, T>(p: *mut T, name: &'static str) -> Result<&'a 
     p.as_mut().ok_or(Failure::null(name))
 }
 
+/// A named INVALID_PARAMETER failure for an array pointer that is not aligned
+/// for its element type (a `double *` into the middle of a byte buffer): a
+/// slice made from it would be undefined behaviour. Checked once per call of
+/// a block or setup function, never per sample.
+#[inline(always)]
+fn aligned<T>(p: *const T, name: &'static str) -> Result<(), Failure> {
+    // Alignments are powers of two.
+    if (p as usize) & (std::mem::align_of::<T>() - 1) != 0 {
+        return Err(misaligned(name));
+    }
+    Ok(())
+}
+
+#[cold]
+#[inline(never)]
+fn misaligned(name: &'static str) -> Failure {
+    Failure::new(
+        hystcomp_result::InvalidParameter,
+        name,
+        Message::Static("array pointer not aligned for its element type"),
+    )
+}
+
 /// Whether a C array of `len` elements at `p` is there to be used: false for
 /// `len` 0 (then `p` may be anything, NULL included), a named NULL failure for
 /// a NULL `p` with `len` > 0.
 #[inline(always)]
 fn present<T>(p: *const T, len: usize, name: &'static str) -> Result<bool, Failure> {
+    fits::<T>(len, name)?;
     match (len, p.is_null()) {
         (0, _) => Ok(false),
         (_, true) => Err(Failure::null(name)),
-        _ => Ok(true),
+        _ => aligned(p, name).map(|()| true),
     }
+}
+
+/// A named TOO_LARGE failure for a length no array of `T` can have (more than
+/// `isize::MAX` bytes): a negative length converted to `size_t`, typically.
+/// Such a length would otherwise make a slice that is undefined behaviour.
+#[inline(always)]
+pub(crate) fn fits<T>(len: usize, name: &'static str) -> Result<(), Failure> {
+    if len > isize::MAX as usize / std::mem::size_of::<T>().max(1) {
+        return Err(Failure::too_large(
+            name,
+            "array length is more than the address space holds (a negative length converted to size_t?)",
+        ));
+    }
+    Ok(())
 }
 
 /// A slice from a C array; NULL is accepted when `len` is 0.
@@ -112,12 +150,15 @@ impl Blocks {
         if len == 0 {
             return Ok(());
         }
+        fits::<f64>(len, "len")?;
         if input.is_null() {
             return Err(Failure::null("input"));
         }
         if output.is_null() {
             return Err(Failure::null("output"));
         }
+        aligned(input, "input")?;
+        aligned(output.cast_const(), "output")?;
         if std::ptr::eq(input, output.cast_const()) {
             const CHUNK: usize = 256;
             let mut tmp = [0.0f64; CHUNK];
