@@ -238,12 +238,12 @@ def test_file_at_the_limit_loads(tmp_path):
 
 
 def test_devices_and_pipes_are_not_slurped(tmp_path):
-    """A file whose size stat() does not tell (a device, a FIFO) is read at most
-    MAX_FILE_BYTES + 1 bytes."""
+    """A file whose size stat() does not tell (a device, a FIFO) is refused before
+    it is opened (tests/test_file_safety.py has the FIFO); a folder too."""
     if os.path.exists("/dev/zero"):
-        with pytest.raises(ModelFileError, match="more than"):
+        with pytest.raises(hystcomp.FileTypeError, match="character device"):
             hystcomp.load("/dev/zero")
-    with pytest.raises(OSError):
+    with pytest.raises(OSError, match="is a folder"):
         hystcomp.load(tmp_path)  # a directory
 
 

@@ -28,10 +28,12 @@ import importlib
 
 from . import _errors
 from ._errors import DivergenceError as DivergenceError
+from ._errors import FileTypeError as FileTypeError
 from ._errors import HystcompError as HystcompError
 from ._errors import ModelFileError as ModelFileError
 from ._errors import NoInverseError as NoInverseError
 from ._errors import ParameterError as ParameterError
+from ._errors import ReadOnlyFileError as ReadOnlyFileError
 from ._errors import StateError as StateError
 from ._errors import TrialError as TrialError
 

@@ -372,11 +372,16 @@ def _iterative(report: Report, quick: bool) -> dict:
     return {"study": study}
 
 
-def run_demo(out="hystcomp-demo", quick: bool = False, quiet: bool = False, seed: int = 0):
-    """Run both papers' studies and write the report; returns (path, results)."""
+def run_demo(
+    out="hystcomp-demo", quick: bool = False, quiet: bool = False, seed: int = 0, force=False
+):
+    """Run both papers' studies and write the report; returns (path, results).
+    ``force`` replaces write-protected report files (see atomic_write)."""
     out = Path(out)
     prog = _Progress(4, quiet)
-    report = Report(f"hystcomp {__version__} demo: hysteresis compensation of piezo stages", out)
+    report = Report(
+        f"hystcomp {__version__} demo: hysteresis compensation of piezo stages", out, force=force
+    )
     report.paragraph(
         "Both papers' studies, end to end, on hystcomp's built-in simulated stages: "
         "Shan & Leang, repetitive control with a Prandtl-Ishlinskii inverse (Shan & Leang), and "

@@ -27,6 +27,19 @@ class ModelFileError(HystcompError, ValueError):
     """A model file is malformed, of the wrong schema, or not hystcomp's."""
 
 
+class ReadOnlyFileError(HystcompError, PermissionError):
+    """A file hystcomp was asked to write exists and is write-protected (no write
+    bit in its mode, whoever runs hystcomp, root included); the message names it.
+    Pass ``force=True`` (``--force`` on the command line) to replace it on purpose."""
+
+
+class FileTypeError(HystcompError, OSError):
+    """A path names a FIFO, a device, a socket or a folder where hystcomp needs a
+    regular file: a model file or a recording to read, or an existing file to
+    replace (only a character device, a FIFO or standard output is written into,
+    never replaced). The message names the path and what it is."""
+
+
 class DivergenceError(HystcompError, ArithmeticError):
     """A simulation diverged (its output left the bound or became non-finite).
 
@@ -49,10 +62,12 @@ class DivergenceError(HystcompError, ArithmeticError):
 
 __all__ = [
     "DivergenceError",
+    "FileTypeError",
     "HystcompError",
     "ModelFileError",
     "NoInverseError",
     "ParameterError",
+    "ReadOnlyFileError",
     "StateError",
     "TrialError",
 ]

@@ -50,6 +50,7 @@ class Report:
     out: Path
     blocks: list[tuple[str, object]] = field(default_factory=list)
     figures: list[str] = field(default_factory=list)
+    force: bool = False  # replace write-protected report files (see atomic_write)
 
     def __post_init__(self):
         self.out = Path(self.out)
@@ -75,7 +76,7 @@ class Report:
         fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
         plt.close(fig)
         fname = f"{name}.png"
-        atomic_write(self.out / fname, buf.getvalue())
+        atomic_write(self.out / fname, buf.getvalue(), force=self.force)
         self.figures.append(fname)
         self.blocks.append(("fig", (fname, caption)))
         return fname
@@ -148,5 +149,5 @@ class Report:
 
     def write(self) -> Path:
         """Write report.md and report.html; returns the path of report.html."""
-        atomic_write(self.out / "report.md", self.markdown())
-        return atomic_write(self.out / "report.html", self.html())
+        atomic_write(self.out / "report.md", self.markdown(), force=self.force)
+        return atomic_write(self.out / "report.html", self.html(), force=self.force)

@@ -21,6 +21,7 @@ from ._metrics import percent_errors
 from .control import PID, Cascade, DiscreteTF, RepetitiveControl, rc_stability, simulate_loop
 from .identify import METHODS
 from .io import atomic_write, load, load_recording, save
+from .io._io import check_target
 from .learning import IterativeControl
 from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_leang_hysteresis
 from .studies import desired_trajectories
@@ -46,14 +47,14 @@ def _read_signal(path: str, column) -> np.ndarray:
     return load_recording(path, u=col, y=col).u
 
 
-def _write_csv(path: str | None, header: list[str], cols: list[np.ndarray]) -> None:
+def _write_csv(path: str | None, header: list[str], cols: list[np.ndarray], force=False) -> None:
     lines = [",".join(header)]
     lines += [",".join(repr(float(v)) for v in row) for row in zip(*cols, strict=True)]
     text = "\n".join(lines) + "\n"
     if path in (None, "-"):
         sys.stdout.write(text)
     else:
-        atomic_write(path, text)
+        atomic_write(path, text, force=force)
 
 
 def _emit(args, data: dict, text: str) -> None:
@@ -75,7 +76,7 @@ def _load_model(path: str, method: str | None = None, cannot: str = ""):
 def _cmd_demo(args) -> int:
     from ._demo import run_demo  # deferred: the demo fits models (scipy.optimize)
 
-    path, _ = run_demo(args.out, quick=args.quick, quiet=args.json)
+    path, _ = run_demo(args.out, quick=args.quick, quiet=args.json, force=args.force)
     _emit(
         args,
         {"report": str(path), "markdown": str(path.with_suffix(".md"))},
@@ -115,7 +116,7 @@ def _cmd_simulate(args) -> int:
     if args.json:
         _emit(args, {"kind": model.kind, "u": u.tolist(), "y": y.tolist()}, "")
     else:
-        _write_csv(args.output, ["u", "y"], [u, y])
+        _write_csv(args.output, ["u", "y"], [u, y], args.force)
     return 0
 
 
@@ -129,7 +130,7 @@ def _cmd_compensate(args) -> int:
     span = float(np.ptp(r)) or 1.0
     e_max, e_rms = percent_errors(e, span)
     if args.output:
-        _write_csv(args.output, ["reference", "u", "predicted"], [r, u, pred])
+        _write_csv(args.output, ["reference", "u", "predicted"], [r, u, pred], args.force)
     data = {
         "kind": model.kind,
         "inverse": type(inv).__name__,
@@ -175,7 +176,7 @@ def _cmd_ilc(args) -> int:
         stage, v_d, args.iterations, tol=args.tol, progress=False if args.json else None
     )
     if args.output:
-        _write_csv(args.output, ["v_d", "u", "v"], [v_d, res.u, res.v])
+        _write_csv(args.output, ["v_d", "u", "v"], [v_d, res.u, res.v], args.force)
     data = {
         "rho": rho,
         "iterations": int(res.iterations),
@@ -284,7 +285,7 @@ def _cmd_fit(args) -> int:
         kind, rec.u, rec.y, rec.dt, validation=val, n=args.n, levels=args.levels, order=args.order
     )
     if args.out:
-        save(_with_provenance(fit, rec, args), args.out)
+        save(_with_provenance(fit, rec, args), args.out, force=args.force)
     if args.plot:
         import matplotlib  # deferred: matplotlib is optional
 
@@ -295,7 +296,7 @@ def _cmd_fit(args) -> int:
         buf = io.BytesIO()
         fig.savefig(buf, format="png", dpi=120)
         plt.close(fig)
-        atomic_write(args.plot, buf.getvalue())
+        atomic_write(args.plot, buf.getvalue(), force=args.force)
     data = {
         "model": kind,
         "kind": fit.model.kind,
@@ -340,13 +341,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"hystcomp {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    def cmd(name, func, help):
+    def cmd(name, func, help, outputs=None):
+        """A subcommand; ``outputs``: the options naming files it writes (checked
+        before the work), or () for one that writes a folder's files."""
         c = sub.add_parser(name, help=help, description=help)
         c.add_argument("--json", action="store_true", help="machine-readable output")
-        c.set_defaults(func=func)
+        if outputs is not None:
+            c.add_argument(
+                "--force",
+                action="store_true",
+                help="replace an output file even if it is write-protected",
+            )
+        c.set_defaults(func=func, outputs=outputs or ())
         return c
 
-    c = cmd("demo", _cmd_demo, "both papers' studies end to end; writes report.html/.md")
+    c = cmd("demo", _cmd_demo, "both papers' studies end to end; writes report.html/.md", ())
     c.add_argument(
         "--out", "-o", default="hystcomp-demo", help="report folder (default hystcomp-demo)"
     )
@@ -355,7 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
     c = cmd("example", _cmd_example, "Shan & Leang's P-I model and its exact inverse")
     c.add_argument("--amplitude", type=float, default=2.0, help="triangle amplitude in V")
 
-    c = cmd("simulate", _cmd_simulate, "run a saved model over an input signal; CSV out")
+    c = cmd(
+        "simulate", _cmd_simulate, "run a saved model over an input signal; CSV out", ("output",)
+    )
     c.add_argument("model", help="model file written by hystcomp.save")
     c.add_argument("input", help="input signal: CSV, text, .mat or .npz")
     c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
@@ -365,13 +376,19 @@ def build_parser() -> argparse.ArgumentParser:
         "compensate",
         _cmd_compensate,
         "feedforward input for a desired trajectory (the model's inverse) and the predicted error",
+        ("output",),
     )
     c.add_argument("model", help="model file written by hystcomp.save")
     c.add_argument("reference", help="desired trajectory: CSV, text, .mat or .npz")
     c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
     c.add_argument("--output", "-o", help="CSV file for reference, u, predicted output")
 
-    c = cmd("ilc", _cmd_ilc, "iterative control (Leang & Devasia) on the built-in stage or a model")
+    c = cmd(
+        "ilc",
+        _cmd_ilc,
+        "iterative control (Leang & Devasia) on the built-in stage or a model",
+        ("output",),
+    )
     c.add_argument("--model", help="hysteresis model or stage file (default: built-in stage)")
     c.add_argument("--trajectory", default="ramp", help="ramp, sine, or a CSV/text file")
     c.add_argument("--column", type=_int_or_name, default=0, help="column of the trajectory file")
@@ -404,6 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
         _cmd_fit,
         "fit a model to a recording (hystcomp.identify): prints fit "
         "and validation errors, writes the model",
+        ("out", "plot"),
     )
     c.add_argument("recording", help="CSV, text, .mat or .npz recording")
     c.add_argument(
@@ -441,6 +459,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        for dest in args.outputs:  # refuse a protected output before the work
+            if getattr(args, dest) not in (None, "-"):
+                check_target(getattr(args, dest), args.force)
         return int(args.func(args) or 0)
     except BrokenPipeError:  # e.g. `hystcomp simulate ... | head`: the reader left
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import json
 import os
+import stat
+import sys
 import tempfile
 from pathlib import Path
 
 from .. import _core
-from .._errors import ModelFileError
+from .._errors import FileTypeError, ModelFileError, ReadOnlyFileError
 from ._model import Model
 
 MAX_FILE_BYTES: int = _core.MODEL_MAX_BYTES
@@ -39,7 +41,98 @@ def _new_file_mode() -> int:
     return 0o666 & ~mask
 
 
-def atomic_write(path, data: str | bytes) -> Path:
+def _what(mode: int) -> str:
+    """What a non-regular file is, for messages."""
+    for test, name in (
+        (stat.S_ISDIR, "a folder"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return "not a regular file"
+
+
+def regular_file(path, what: str) -> os.stat_result:
+    """``os.stat(path)`` of a file to read, refused unless it is a regular file (a
+    FIFO would block ``open``, a device would be read without end)."""
+    st = os.stat(path)  # FileNotFoundError for a missing file
+    if not stat.S_ISREG(st.st_mode):
+        raise FileTypeError(
+            f"{path}: is {_what(st.st_mode)}, not a regular file; {what} is read "
+            "from a regular file only"
+        )
+    return st
+
+
+def _std_stream(st: os.stat_result) -> int | None:
+    """The descriptor (1 or 2) of standard output or error when ``st`` is the file
+    it writes to (``/dev/stdout``, ``/proc/self/fd/1``, or its very file)."""
+    for fd in (1, 2):
+        try:
+            own = os.fstat(fd)
+        except OSError:
+            continue
+        if (own.st_dev, own.st_ino) == (st.st_dev, st.st_ino):
+            return fd
+    return None
+
+
+def check_target(path, force: bool = False) -> os.stat_result | None:
+    """Refuse a write :func:`atomic_write` would refuse, before the work that
+    produces the data: returns ``os.stat`` of the existing target (through a
+    symbolic link) or ``None`` for a new file."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None  # a new file (or a dangling link: its target is created)
+    mode = st.st_mode
+    if _std_stream(st) is not None:
+        return st  # standard output (or error), whatever it is: streamed into
+    if stat.S_ISREG(mode):
+        if mode & 0o222 == 0 and not force:
+            raise ReadOnlyFileError(
+                f"{path}: the file is write-protected (mode {stat.filemode(mode)}); "
+                "not replaced (force=True or --force replaces it)"
+            )
+        return st
+    if stat.S_ISCHR(mode) or stat.S_ISFIFO(mode):
+        return st  # streamed into
+    raise FileTypeError(
+        f"{path}: is {_what(mode)}, not a regular file; hystcomp writes into a "
+        "character device, a FIFO or standard output, and never replaces anything else"
+    )
+
+
+def _stream(path: Path, st: os.stat_result, data: bytes) -> None:
+    """Write ``data`` into standard output, a character device or a FIFO (opened
+    without creating or truncating anything; a FIFO waits for its reader)."""
+    fd = _std_stream(st)
+    own = fd is None
+    if own:
+        fd = os.open(path, os.O_WRONLY | getattr(os, "O_NOCTTY", 0))
+    else:
+        for f in (sys.stdout, sys.stderr):
+            try:
+                f.flush()  # what print() buffered goes first
+            except (OSError, ValueError):
+                pass
+    try:
+        if own:
+            now = os.fstat(fd).st_mode
+            if not (stat.S_ISCHR(now) or stat.S_ISFIFO(now)):  # swapped since the check
+                raise FileTypeError(f"{path}: is no longer a character device or a FIFO")
+        view = memoryview(data)
+        while view:
+            view = view[os.write(fd, view) :]
+    finally:
+        if own:
+            os.close(fd)
+
+
+def atomic_write(path, data: str | bytes, force: bool = False) -> Path:
     """Write ``data`` to ``path`` through a temporary file in the same folder and
     an atomic rename, so an interrupted write never leaves a half-written file.
 
@@ -48,8 +141,15 @@ def atomic_write(path, data: str | bytes) -> Path:
     (only a killed process can leave one: ``.NAME.*.tmp`` beside the target).
     The data is fsynced before the rename and the folder after it. The file gets
     the mode an ordinary write would give it (an existing file's mode, else
-    0o666 less the umask), and a symbolic link is written through, not replaced.
-    Returns ``path``.
+    0o666 less the umask), and a symbolic link is written through, not replaced
+    (the rules below then apply to its target).
+
+    An existing file that is not a regular file is never replaced: a character
+    device (``/dev/null``), a FIFO and standard output (``/dev/stdout``, whatever
+    it is) are written into directly (a rename means nothing there); a folder, a
+    block device or a socket is refused. A write-protected file (no write bit in
+    its mode: checked from the mode bits, so root is refused too) is refused
+    unless ``force`` is true.
 
     Parameters
     ----------
@@ -57,6 +157,8 @@ def atomic_write(path, data: str | bytes) -> Path:
         The file to write.
     data : str or bytes
         The content (a str is written as UTF-8).
+    force : bool, optional
+        Replace a write-protected file (default ``False``: refuse it).
 
     Returns
     -------
@@ -65,18 +167,25 @@ def atomic_write(path, data: str | bytes) -> Path:
 
     Raises
     ------
+    ReadOnlyFileError
+        ``path`` exists, is write-protected and ``force`` is false (a
+        PermissionError; the file is untouched).
+    FileTypeError
+        ``path`` is a folder, a block device or a socket (an OSError; untouched).
     FileNotFoundError
         The folder of ``path`` does not exist.
     OSError
         The write or the rename failed (the old content is kept).
     """
     given = Path(path)
+    payload = data if isinstance(data, bytes) else data.encode("utf-8")
+    st = check_target(given, force)
+    if st is not None and (not stat.S_ISREG(st.st_mode) or _std_stream(st) is not None):
+        _stream(given, st, payload)
+        return given
     target = Path(os.path.realpath(given))
     folder = target.parent
-    try:
-        mode = target.stat().st_mode & 0o7777
-    except FileNotFoundError:
-        mode = _new_file_mode()
+    mode = _new_file_mode() if st is None else st.st_mode & 0o7777
     if not folder.is_dir():
         raise FileNotFoundError(f"{given}: the folder {given.parent} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
@@ -84,7 +193,7 @@ def atomic_write(path, data: str | bytes) -> Path:
         with os.fdopen(fd, "wb") as f:
             if hasattr(os, "fchmod"):  # not on Windows
                 os.fchmod(f.fileno(), mode)
-            f.write(data if isinstance(data, bytes) else data.encode("utf-8"))
+            f.write(payload)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, target)
@@ -107,8 +216,12 @@ def atomic_write(path, data: str | bytes) -> Path:
     return given
 
 
-def save(obj: Model, path) -> Path:
+def save(obj: Model, path, force: bool = False) -> Path:
     """Save a hystcomp model to a JSON file (atomically); returns the path.
+
+    The file is written by :func:`atomic_write`, with its rules: a write-protected
+    file is refused unless ``force`` is true, a character device or a FIFO is
+    written into, and a folder, a block device or a socket is refused.
 
     Parameters
     ----------
@@ -116,6 +229,8 @@ def save(obj: Model, path) -> Path:
         Any hystcomp model (an operator, a controller, a stage, ...).
     path : str or pathlib.Path
         The file to write (see :func:`atomic_write`).
+    force : bool, optional
+        Replace a write-protected file (default ``False``: refuse it).
 
     Returns
     -------
@@ -126,11 +241,15 @@ def save(obj: Model, path) -> Path:
     ------
     ModelFileError
         ``obj`` is not a hystcomp model.
+    ReadOnlyFileError
+        ``path`` is write-protected and ``force`` is false.
+    FileTypeError
+        ``path`` is a folder, a block device or a socket.
     """
     if not isinstance(obj, Model):
         raise ModelFileError(f"obj: expected a hystcomp model, got {type(obj).__name__}")
     text = json.dumps(obj.to_dict(), allow_nan=False, indent=1)
-    return atomic_write(path, text + "\n")
+    return atomic_write(path, text + "\n", force=force)
 
 
 def loads(text: str | bytes) -> Model:
@@ -194,11 +313,13 @@ def load(path) -> Model:
     ModelFileError
         The file is too large or not a well-formed model (the message starts with
         the path).
+    FileTypeError
+        ``path`` is not a regular file (a FIFO, a device, a socket, a folder).
     FileNotFoundError
         The file does not exist.
     """
     path = Path(path)
-    size = path.stat().st_size  # FileNotFoundError for a missing file
+    size = regular_file(path, "a model file").st_size  # FileNotFoundError if missing
     if size > MAX_FILE_BYTES:
         raise ModelFileError(
             f"{path}: model file is {size} bytes, more than the {MAX_FILE_BYTES} allowed"

@@ -11,8 +11,22 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_float
+from ._io import regular_file
 
 _TEXT_COMMENTS = ("#", "%", "//")
+
+MAX_RECORDING_BYTES: int = 256 * 2**20
+"""Largest recording :func:`load_recording` reads (256 MiB): a larger file is
+refused unread. A text recording is held in memory about nine times over while
+it is parsed (about 2.3 GB at the limit); a .npz file's arrays may hold no more
+than this uncompressed."""
+
+
+def _too_large(path, size: str) -> ParameterError:
+    return ParameterError(
+        f"path: {path} is {size}; a recording may have at most {MAX_RECORDING_BYTES} "
+        f"bytes ({MAX_RECORDING_BYTES >> 20} MiB)"
+    )
 
 
 @dataclass(eq=False)
@@ -69,11 +83,17 @@ class Recording:
 
 def _read_text(path: Path, delimiter):
     """Rows of floats, the header (or None) and each row's 1-based line number."""
+    with open(path, "rb") as fh:
+        raw_bytes = fh.read(MAX_RECORDING_BYTES + 1)  # a file that grew since stat()
+    if len(raw_bytes) > MAX_RECORDING_BYTES:
+        raise _too_large(path, "over the limit (it grew while it was read)")
     try:
-        with open(path, encoding="utf-8") as fh:
-            lines = fh.read().splitlines()
+        text = raw_bytes.decode("utf-8")
     except UnicodeDecodeError:
         raise ParameterError(f"path: {path} is not a text file (not UTF-8)") from None
+    del raw_bytes
+    lines = text.splitlines()
+    del text
     header, rows, line_no = None, [], []
     for ln, raw in enumerate(lines, start=1):
         s = raw.strip()
@@ -240,12 +260,26 @@ def load_recording(
     ------
     FileNotFoundError
         The file does not exist.
+    FileTypeError
+        ``path`` is not a regular file (a FIFO, a device, a socket, a folder): it
+        is refused unopened (a FIFO would block ``open``).
     ParameterError
-        An unreadable file, a missing column or variable, NaN rows.
+        An unreadable file, a file larger than ``MAX_RECORDING_BYTES`` (256 MiB),
+        a missing column or variable, NaN rows.
+
+    Notes
+    -----
+    A recording is at most ``MAX_RECORDING_BYTES`` (256 MiB) on disk, checked
+    before it is read (and a .npz file's arrays at most as much uncompressed);
+    a text recording of that size needs about 2.3 GB of memory while it is read.
     """
     path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"path: no such recording file: {path}")
+    try:
+        size = regular_file(path, "a recording").st_size
+    except FileNotFoundError:
+        raise FileNotFoundError(f"path: no such recording file: {path}") from None
+    if size > MAX_RECORDING_BYTES:
+        raise _too_large(path, f"{size} bytes")
     if not isinstance(nan, str) or nan not in ("raise", "drop"):
         raise ParameterError(f"nan: expected 'raise' or 'drop', got {nan!r}")
     suffix = path.suffix.lower()
@@ -332,6 +366,11 @@ def _load_binary(path: Path, format: str) -> dict:
         return {k: v for k, v in d.items() if not k.startswith("__")}
     try:
         with np.load(path, allow_pickle=False) as z:
+            size = sum(i.file_size for i in z.zip.infolist())
+            if size > MAX_RECORDING_BYTES:
+                raise _too_large(path, f"{size} bytes uncompressed")
             return {k: z[k] for k in z.files}
+    except ParameterError:
+        raise
     except Exception as exc:
         raise ParameterError(f"path: cannot read {path} as a numpy .npz file ({exc})") from None
