@@ -17,9 +17,9 @@ _TEXT_COMMENTS = ("#", "%", "//")
 
 MAX_RECORDING_BYTES: int = 256 * 2**20
 """Largest recording :func:`load_recording` reads (256 MiB): a larger file is
-refused unread. A text recording is held in memory about nine times over while
-it is parsed (about 2.3 GB at the limit); a .npz file's arrays may hold no more
-than this uncompressed."""
+refused unread. A text recording takes about eight times its size in memory
+while it is parsed (a 38 MiB CSV: 330 MB and 4.5 s; about 2 GB and 30 s at the
+limit); a .npz file's arrays may hold no more than this uncompressed."""
 
 
 def _too_large(path, size: str) -> ParameterError:
@@ -271,7 +271,8 @@ def load_recording(
     -----
     A recording is at most ``MAX_RECORDING_BYTES`` (256 MiB) on disk, checked
     before it is read (and a .npz file's arrays at most as much uncompressed);
-    a text recording of that size needs about 2.3 GB of memory while it is read.
+    a text recording needs about eight times its size in memory while it is
+    read (about 2 GB at the limit).
     """
     path = Path(path)
     try:
