@@ -156,3 +156,31 @@ def test_output_into_a_missing_folder_names_the_folder(files, capsys):
     assert main(["simulate", str(model), str(sig), "-o", str(tmp / "nope" / "y.csv")]) == 2
     err = capsys.readouterr().err
     assert "nope" in err and ".tmp" not in err
+
+
+def test_output_dash_is_stdout(files, capsys):
+    H, model, u, sig, tmp = files
+    assert main(["simulate", str(model), str(sig), "-o", "-"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "u,y" and len(lines) == u.size + 1
+    assert not (tmp / "-").exists()
+
+
+def test_demo_refuses_a_protected_report_before_the_work(tmp_path, capsys, monkeypatch):
+    """A write-protected report.md is refused at once (not after the studies ran),
+    naming the file; --force gets past the check."""
+    import hystcomp._demo
+
+    ran = []
+    monkeypatch.setattr(hystcomp._demo, "run_demo", lambda *a, **k: ran.append(k) or 1 / 0)
+    out = tmp_path / "rep"
+    out.mkdir()
+    (out / "report.md").write_text("old")
+    (out / "report.md").chmod(0o444)
+    assert main(["demo", "--quick", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "report.md: the file is write-protected" in err and not ran
+    assert (out / "report.md").read_text() == "old"
+    with pytest.raises(ZeroDivisionError):  # past the check, into the (stubbed) demo
+        main(["demo", "--quick", "--out", str(out), "--force"])
+    assert ran == [{"quick": True, "quiet": False, "force": True}]

@@ -76,6 +76,8 @@ def _load_model(path: str, method: str | None = None, cannot: str = ""):
 def _cmd_demo(args) -> int:
     from ._demo import run_demo  # deferred: the demo fits models (scipy.optimize)
 
+    for name in ("report.md", "report.html"):  # refuse a protected report before the work
+        check_target(os.path.join(args.out, name), args.force)
     path, _ = run_demo(args.out, quick=args.quick, quiet=args.json, force=args.force)
     _emit(
         args,
