@@ -248,7 +248,11 @@ def _cmd_rc(args) -> int:
         f"{st}\n"
         f"simulation: {args.periods} periods of a {args.frequency:g} Hz triangle: "
         f"e_max {res.e_max:.3f} %, e_rms {res.e_rms:.3f} %, "
-        f"converged after {res.convergence_time:.3f} s"
+        + (
+            "did not converge"
+            if res.convergence_time is None
+            else f"converged after {res.convergence_time:.3f} s"
+        )
     )
     _emit(args, data, text)
     return 0 if st.ok else 1

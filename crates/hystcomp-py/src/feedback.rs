@@ -125,17 +125,27 @@ fn build_loop<'a>(
     Ok(lp)
 }
 
-/// `(y, u, e, diverged_at)` of one block of the loop.
-type LoopBlock<'py> = (F64Array<'py>, F64Array<'py>, F64Array<'py>, Option<usize>);
+/// `(y, u, e, diverged_at, out_of_range_at)` of one block of the loop.
+type LoopBlock<'py> = (
+    F64Array<'py>,
+    F64Array<'py>,
+    F64Array<'py>,
+    Option<usize>,
+    Option<usize>,
+);
 
 /// One block of the loop: borrow `reference` and `noise`, let `run` fill the
-/// signals (with the GIL released for long blocks) and turn a divergence into
-/// `diverged_at`, the first sample whose `y` is NaN; other errors raise.
+/// signals (with the GIL released for long blocks) and return its outcome
+/// with the samples it advanced, and turn a divergence into `diverged_at`
+/// (the first sample whose `y` is NaN) and a command outside a strict
+/// hysteresis model's input range into `out_of_range_at` (the sample whose
+/// `u` is outside); other errors raise.
 fn loop_block<'py>(
     py: Python<'py>,
     reference: &PyReadonlyArray1<'py, f64>,
     noise: Option<&PyReadonlyArray1<'py, f64>>,
-    run: impl FnOnce(&[f64], Option<&[f64]>, LoopSignals<'_>) -> hystcomp::error::Result<()> + Send,
+    run: impl FnOnce(&[f64], Option<&[f64]>, LoopSignals<'_>) -> (hystcomp::error::Result<()>, u64)
+        + Send,
 ) -> PyResult<LoopBlock<'py>> {
     let r = slice("reference", reference)?;
     let w = match noise {
@@ -144,7 +154,7 @@ fn loop_block<'py>(
     };
     let n = r.len();
     let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let outcome = maybe_detach(py, n, || {
+    let (outcome, advanced) = maybe_detach(py, n, || {
         run(
             r,
             w,
@@ -155,9 +165,11 @@ fn loop_block<'py>(
             },
         )
     });
-    let diverged_at = match outcome {
-        Ok(()) => None,
-        Err(Error::Diverged(_)) => Some(y.iter().position(|v| v.is_nan()).unwrap_or(n)),
+    let at = usize::try_from(advanced).unwrap_or(n);
+    let (diverged_at, out_of_range_at) = match outcome {
+        Ok(()) => (None, None),
+        Err(Error::Diverged(_)) => (Some(at), None),
+        Err(Error::OutOfRange("u")) => (None, Some(at.saturating_sub(1))),
         Err(err) => return Err(crate::errors::to_py(err)),
     };
     Ok((
@@ -165,12 +177,15 @@ fn loop_block<'py>(
         u.into_pyarray(py),
         e.into_pyarray(py),
         diverged_at,
+        out_of_range_at,
     ))
 }
 
-/// Simulate the loop of Shan & Leang Fig. 2(b). Returns `(y, u, e, diverged_at)`;
-/// `diverged_at` is the first sample past the bound (outputs NaN from there),
-/// or None.
+/// Simulate the loop of Shan & Leang Fig. 2(b). Returns `(y, u, e,
+/// diverged_at, out_of_range_at)`; `diverged_at` is the first sample past the
+/// bound (outputs NaN from there), or None; `out_of_range_at` the sample whose
+/// command `u` left a strict hysteresis model's input range (outputs NaN
+/// after it), or None.
 #[pyfunction(name = "simulate_loop")]
 #[pyo3(signature = (plant, pid, reference, rc=None, feedforward=None, hysteresis=None, noise=None, bound=f64::INFINITY))]
 #[allow(clippy::too_many_arguments)]
@@ -190,11 +205,18 @@ pub fn py_simulate_loop<'py>(
     let rc: Option<&RepetitiveControl> = rc.as_ref().map(|r| &r.rc);
     let ff: Option<&AnyOperator> = feedforward.as_ref().map(|o| &*o.op);
     let h: Option<&AnyOperator> = hysteresis.as_ref().map(|o| &*o.op);
-    loop_block(py, &reference, noise.as_ref(), |r, w, out| {
-        build_loop(g, c, rc, ff, h)?
-            .with_bound(bound)?
-            .simulate(r, w, out)
-    })
+    loop_block(
+        py,
+        &reference,
+        noise.as_ref(),
+        |r, w, out| match build_loop(g, c, rc, ff, h).and_then(|lp| lp.with_bound(bound)) {
+            Ok(lp) => {
+                let mut s = lp.state();
+                (lp.run(&mut s, r, w, out), s.samples())
+            }
+            Err(err) => (Err(err), 0),
+        },
+    )
 }
 
 /// A closed loop that keeps its state between blocks: `run(r, noise)` continues
@@ -202,6 +224,7 @@ pub fn py_simulate_loop<'py>(
 /// concatenated reference gives). The pieces are copied in (parameters are
 /// immutable); operators are shared.
 #[pyclass(module = "hystcomp._core", name = "LoopStepper")]
+#[derive(Clone)]
 pub struct PyLoopStepper {
     plant: DiscreteTF,
     pid: Pid,
@@ -255,8 +278,8 @@ impl PyLoopStepper {
         Ok(me)
     }
 
-    /// The next block: `(y, u, e, diverged_at)` as `simulate_loop` returns them
-    /// (`diverged_at` indexes this block).
+    /// The next block: `(y, u, e, diverged_at, out_of_range_at)` as
+    /// `simulate_loop` returns them (both index this block).
     #[pyo3(signature = (reference, noise=None))]
     fn run<'py>(
         &mut self,
@@ -266,12 +289,21 @@ impl PyLoopStepper {
     ) -> PyResult<LoopBlock<'py>> {
         let mut state = core::mem::take(&mut self.state);
         let me = &*self;
+        let start = state.samples();
         let block = loop_block(py, &reference, noise.as_ref(), |r, w, out| {
-            me.with_loop(|lp| lp.run(&mut state, r, w, out))
-                .and_then(|x| x)
+            let res = me
+                .with_loop(|lp| lp.run(&mut state, r, w, out))
+                .and_then(|x| x);
+            (res, state.samples() - start)
         });
         self.state = state;
         block
+    }
+
+    /// An independent copy: the same pieces (operators shared, being
+    /// immutable) and a copy of the state.
+    fn copy(&self) -> Self {
+        self.clone()
     }
 
     /// Back to rest.

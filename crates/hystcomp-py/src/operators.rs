@@ -253,6 +253,15 @@ impl PyStepper {
         run(py, &self.op, &mut self.state, &u)
     }
 
+    /// An independent copy: the same (shared, immutable) operator and a copy
+    /// of the state vector.
+    fn copy(&self) -> PyStepper {
+        PyStepper {
+            op: Arc::clone(&self.op),
+            state: self.state.clone(),
+        }
+    }
+
     /// Back to the operator's initial state.
     fn reset(&mut self) {
         self.op.init_state(&mut self.state);

@@ -39,6 +39,9 @@ macro_rules! any_operator {
             fn check_state(&self, state: &[f64]) -> $crate::error::Result<()> {
                 match self { $( AnyOperator::$variant(op) => op.check_state(state), )* }
             }
+            fn input_range(&self) -> Option<(f64, f64)> {
+                match self { $( AnyOperator::$variant(op) => op.input_range(), )* }
+            }
         }
     };
 }

@@ -181,6 +181,13 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
     /// `Err(Diverged("y"))` (until [`ClosedLoop::reset`]). A state of another
     /// loop (other orders or operators) is refused with `BadState("loop state")`.
     ///
+    /// A hysteresis operator with an [`Operator::input_range`] (a strict
+    /// Preisach model) is honoured: the first command `u_k` outside it stops
+    /// the loop with `OutOfRange("u")`, `y`, `u`, `e` written up to and
+    /// including sample `k` (so `u[k]` is the offending command) and NaN
+    /// after it; the state then counts `k + 1` samples and stays stopped, as
+    /// after a divergence, until a reset.
+    ///
     /// [`simulate`]: ClosedLoop::simulate
     pub fn run(
         &self,
@@ -229,6 +236,7 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
             };
         }
 
+        let h_range = self.hysteresis.and_then(|h| h.input_range());
         for k in 0..n {
             // Strictly proper: the output does not depend on this sample's input.
             let yk = self.plant.peek(&s.g, 0.0);
@@ -251,27 +259,34 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
                 None => uk,
             };
             if !(crate::math::abs(yk) <= self.bound && uk.is_finite() && hk.is_finite()) {
-                for v in out.y[k..].iter_mut() {
-                    *v = f64::NAN;
-                }
-                for v in out.u[k..].iter_mut() {
-                    *v = f64::NAN;
-                }
-                for v in out.e[k..].iter_mut() {
-                    *v = f64::NAN;
-                }
-                s.diverged = true;
-                s.samples += k as u64;
-                return Err(Error::Diverged("y"));
+                return stop(s, out, k, Error::Diverged("y"));
             }
-            self.plant.step(&mut s.g, hk);
             out.y[k] = yk;
             out.u[k] = uk;
             out.e[k] = ek;
+            if let Some((lo, hi)) = h_range {
+                if uk < lo || uk > hi {
+                    return stop(s, out, k + 1, Error::OutOfRange("u"));
+                }
+            }
+            self.plant.step(&mut s.g, hk);
         }
         s.samples += n as u64;
         Ok(())
     }
+}
+
+/// Stop a run at sample `k` of the block: the signals NaN from `k` on, the
+/// state stopped after `k` samples, `err` returned.
+fn stop(s: &mut LoopState, out: LoopSignals<'_>, k: usize, err: Error) -> Result<()> {
+    for sig in [out.y, out.u, out.e] {
+        for v in sig[k..].iter_mut() {
+            *v = f64::NAN;
+        }
+    }
+    s.diverged = true;
+    s.samples += k as u64;
+    Err(err)
 }
 
 /// The states of a [`ClosedLoop`]'s blocks (plant, PID, RC, feedforward,
@@ -600,6 +615,44 @@ mod tests {
             },
         );
         assert_eq!(res, Err(Error::BadState("loop state")));
+    }
+
+    #[test]
+    fn a_strict_hysteresis_stops_the_loop_at_its_range() {
+        use crate::preisach::{Preisach, PreisachConfig};
+        // G = z^-1, Kp = 0.5, r = 4: u_0 = 2 is outside the strict model's
+        // [-1, 1] at once; a non-strict model saturates and runs on.
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
+        let pid = Pid::new(0.5, 0.0, 0.0).unwrap();
+        let strict = PreisachConfig {
+            strict: true,
+            ..PreisachConfig::default()
+        };
+        let w = [1.0, 0.0, 0.5, 1.0];
+        let h = Preisach::new(&w, 2, -1.0, 1.0, strict).unwrap();
+        let loose = Preisach::new(&w, 2, -1.0, 1.0, PreisachConfig::default()).unwrap();
+        assert_eq!(h.input_range(), Some((-1.0, 1.0)));
+        assert_eq!(loose.input_range(), None);
+        let r = [0.5, 0.5, 4.0, 4.0];
+        let lp = ClosedLoop::new(&g, &pid).unwrap().with_hysteresis(&h);
+        let mut s = lp.state();
+        let (mut y, mut u, mut e) = ([0.0; 4], [0.0; 4], [0.0; 4]);
+        let res = lp.run(
+            &mut s,
+            &r,
+            None,
+            LoopSignals {
+                y: &mut y,
+                u: &mut u,
+                e: &mut e,
+            },
+        );
+        assert_eq!(res, Err(Error::OutOfRange("u")));
+        assert!(u[2] > 1.0 && u[..2].iter().all(|v| v.abs() <= 1.0));
+        assert!(y[3].is_nan() && u[3].is_nan() && e[3].is_nan() && y[2].is_finite());
+        assert!(s.diverged() && s.samples() == 3);
+        let lp = ClosedLoop::new(&g, &pid).unwrap().with_hysteresis(&loose);
+        assert!(run(&lp, &r, None).1[2] > 1.0);
     }
 
     #[test]

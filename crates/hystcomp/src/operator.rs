@@ -33,4 +33,11 @@ pub trait Operator {
         }
         crate::error::check_finite("state", state)
     }
+
+    /// The inputs `[lo, hi]` the operator accepts when it refuses others (a
+    /// strict Preisach model); `None` when it takes any input. [`Operator::step`]
+    /// never checks it: callers that honour it (the closed loop) do.
+    fn input_range(&self) -> Option<(f64, f64)> {
+        None
+    }
 }

@@ -7,14 +7,19 @@
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
 from .. import _core
-from .._errors import DivergenceError, ParameterError
+from .._errors import DivergenceError, ParameterError, StateError
 from .._metrics import percent_errors
 from .._validate import as_1d, as_float, as_int, to_float_array
-from ..models._operators import RateIndependentOperator
+from ..models._operators import (
+    RateIndependentOperator,
+    _copy_core_stepper,
+    _deepcopy_core_stepper,
+)
 from ._controllers import PID, RepetitiveControl
 from ._linear import Cascade, DiscreteTF, as_discrete, same_dt
 from ._stability import closed_loop_polynomial, rc_stability
@@ -57,21 +62,25 @@ def error_envelope(e, period: int) -> np.ndarray:
     return np.abs(e[: p * period]).reshape(p, period).max(axis=1)
 
 
-def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTION) -> float:
-    """The time the error envelope takes to settle, in seconds.
+def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTION) -> float | None:
+    """The time the error envelope takes to settle, in seconds, or ``None`` when
+    it did not converge.
 
     The envelope ``env[p]`` is ``max |e|`` over period ``p``. With ``final`` the
-    last period's value and ``peak`` the largest, the loop has converged at the
-    start of the first period ``p`` from which every ``env[q] - final <=
-    fraction * (peak - final)`` (``q >= p``): ``(1 - fraction)`` of the
-    envelope's decay is done. Returns ``p * period * dt`` (0 when the envelope
-    never decays — including a decay below 1e-9 of the peak, which is rounding,
-    not convergence — and NaN with fewer than two complete periods).
+    last period's value and ``peak`` the largest, the tolerance band is
+    ``env - final <= fraction * (peak - final)``: ``(1 - fraction)`` of the
+    envelope's decay is done. The loop has converged at the start of the first
+    period from which the envelope stays in the band to the end of the run.
+    It has not converged (``None``) when ``e`` is not finite everywhere, or
+    when the envelope grows over the last fifth of its periods by more than
+    the band's width (or than rounding, 1e-9 of the peak). A flat envelope
+    (a decay below 1e-9 of the peak, which is rounding) converges at 0. With
+    fewer than two complete periods the answer is NaN (not known).
 
     Parameters
     ----------
     e : array_like
-        The error (1-D).
+        The error (1-D; NaN allowed, as in a diverged loop's partial result).
     period : int
         The period, in samples.
     dt : float
@@ -81,8 +90,9 @@ def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTIO
 
     Returns
     -------
-    float
-        The convergence time, in seconds.
+    float or None
+        The convergence time ``p * period * dt``, in seconds; ``None`` when the
+        loop did not converge; NaN with fewer than two complete periods.
 
     Raises
     ------
@@ -95,10 +105,16 @@ def convergence_time(e, period: int, dt: float, fraction: float = SETTLE_FRACTIO
     env = error_envelope(e, period)
     if env.size < 2:
         return math.nan
+    if not np.isfinite(env).all() or not np.isfinite(np.asarray(e, dtype=float)).all():
+        return None
     final, peak = env[-1], env.max()
+    band = fraction * (peak - final)
+    tail = min(int(0.8 * env.size), env.size - 2)  # first period of the last fifth
+    if final - env[tail] > max(band, 1e-9 * abs(peak)):
+        return None
     if peak - final <= 1e-9 * abs(peak):
         return 0.0
-    outside = np.flatnonzero(env - final > fraction * (peak - final))
+    outside = np.flatnonzero(env - final > band)
     p = 0 if outside.size == 0 else int(outside[-1]) + 1
     return p * period * dt
 
@@ -150,8 +166,9 @@ class LoopResult:
         ``(start, stop)`` samples of the metrics.
     envelope : numpy.ndarray
         ``max |e|`` per complete period, output units (empty without a period).
-    convergence_time : float
-        Seconds until the envelope settled (NaN without a period).
+    convergence_time : float or None
+        Seconds until the envelope settled; ``None`` when it did not converge
+        (see :func:`convergence_time`); NaN without a period.
     """
 
     def __init__(self, t, r, y, u, e, noise, dt, period, stability):
@@ -191,9 +208,11 @@ class LoopResult:
         return percent_errors(self.e[start:stop], self.range)
 
     def __repr__(self) -> str:
+        ct = self.convergence_time
+        conv = "did not converge" if ct is None else f"convergence_time={ct:.4g} s"
         return (
             f"LoopResult(n={self.t.size}, dt={self.dt:g}, e_max={self.e_max:.4g} %, "
-            f"e_rms={self.e_rms:.4g} %, convergence_time={self.convergence_time:.4g} s)"
+            f"e_rms={self.e_rms:.4g} %, {conv})"
         )
 
     def plot(self, ax=None):
@@ -248,6 +267,21 @@ def _operator_core(name: str, op):
             f"(e.g. H.inverse()), got {type(op).__name__}"
         )
     return core
+
+
+def _out_of_range(H, where: str, sample: int, value: float, result) -> ParameterError:
+    """The error of a strict ``H`` for the loop's command ``value`` at ``sample``
+    (counted from rest): the one ``H.simulate`` raises for that input, prefixed
+    with ``where`` and carrying ``sample`` and the partial ``result`` as
+    :class:`~hystcomp.DivergenceError` does."""
+    err = H._range_error("u", sample, float(value))
+    err = ParameterError(
+        f"{where}: the loop drove plant.H outside its input range at sample {sample}: {err}"
+    )
+    err.parameter = "u"
+    err.sample = sample
+    err.result = result
+    return err
 
 
 def _check_parts(plant, pid, rc):
@@ -331,7 +365,11 @@ def simulate_loop(
     ------
     ParameterError
         A part of the wrong kind, sample times that differ, a ``G`` with direct
-        feedthrough, a reference shorter than two RC periods, or bad noise.
+        feedthrough, a reference shorter than two RC periods, or bad noise. Or
+        the loop drove a strict ``plant.H`` (``Preisach(..., strict=True)``)
+        outside its input range: the error ``H.simulate`` raises for that
+        command, with ``.sample`` and ``.result`` (the partial
+        :class:`LoopResult`, NaN after ``sample``) as DivergenceError has.
     DivergenceError
         The output left ``divergence_bound`` or stopped being finite
         (``.sample``, and ``.result`` the partial :class:`LoopResult`).
@@ -377,10 +415,15 @@ def simulate_loop(
             raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
 
     cores = _loop_cores(rc, feedforward, H)
-    y, u, e, diverged_at = _core.simulate_loop(G._core, pid._core, r, noise=w, bound=bound, **cores)
+    y, u, e, diverged_at, out_at = _core.simulate_loop(
+        G._core, pid._core, r, noise=w, bound=bound, **cores
+    )
     stability = None if rc is None else rc_stability(G, pid, rc)
     t = np.arange(n) * G.dt
     noise_arr = np.zeros(n) if w is None else w
+    if out_at is not None:
+        partial = LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
+        raise _out_of_range(H, "simulate_loop", out_at, u[out_at], partial)
     if diverged_at is not None:
         partial = LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
         if stability is not None:
@@ -413,7 +456,14 @@ class LoopStepper:
     signal stops being finite). A block that diverges raises
     :class:`~hystcomp.DivergenceError` (``sample`` counts from rest, ``result``
     is the block's ``(y, u, e)``, NaN from the divergence on); every later block
-    raises too, until :meth:`reset`.
+    raises too, until :meth:`reset`. A strict ``plant.H`` is honoured as in
+    :func:`simulate_loop`.
+
+    ``copy.copy`` and ``copy.deepcopy`` give an independent stepper at the same
+    state (the immutable pieces shared) that continues exactly (bit for bit) as
+    the original would. Pickling raises :class:`~hystcomp.StateError` (the RC's
+    delay line has no public setter). A stepper may be shared by threads: a
+    lock runs each call whole, one at a time.
 
     Parameters
     ----------
@@ -440,6 +490,8 @@ class LoopStepper:
         ``feedforward`` are kept as attributes too.
     """
 
+    __slots__ = ("_H", "_lock", "_s", "dt", "feedforward", "pid", "plant", "rc")
+
     def __init__(self, plant, pid, rc=None, feedforward=None, *, divergence_bound=None):
         G, H = _check_parts(plant, pid, rc)
         if divergence_bound is None:
@@ -450,18 +502,32 @@ class LoopStepper:
                 raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
         self.plant, self.pid, self.rc, self.feedforward = plant, pid, rc, feedforward
         self.dt = G.dt
+        self._H = H
         cores = _loop_cores(rc, feedforward, H)
         self._s = _core.LoopStepper(G._core, pid._core, bound=bound, **cores)
+        self._lock = threading.Lock()
+
+    __copy__ = _copy_core_stepper
+    __deepcopy__ = _deepcopy_core_stepper
+
+    def __reduce__(self):
+        raise StateError(
+            "LoopStepper: a loop stepper cannot be pickled (the state of its RC and "
+            "operators is not restorable); pickle its plant, pid, rc and feedforward "
+            "and build a new one, or use copy.copy within the process"
+        )
 
     @property
     def samples(self) -> int:
         """Samples run since rest."""
-        return int(self._s.samples)
+        with self._lock:
+            return int(self._s.samples)
 
     @property
     def diverged(self) -> bool:
-        """Whether the loop has diverged."""
-        return bool(self._s.diverged)
+        """Whether the loop has diverged (or stopped at a strict model's range)."""
+        with self._lock:
+            return bool(self._s.diverged)
 
     def states(self) -> dict:
         """Copies of the blocks' states: ``plant``, ``feedforward`` and
@@ -472,7 +538,8 @@ class LoopStepper:
         dict
             ``{"plant", "feedforward", "hysteresis"}`` arrays and ``"pid"``.
         """
-        g, ff, h, p = self._s.states()
+        with self._lock:
+            g, ff, h, p = self._s.states()
         return {
             "plant": np.array(g),
             "feedforward": np.array(ff),
@@ -482,7 +549,8 @@ class LoopStepper:
 
     def reset(self) -> None:
         """Back to rest (every state initial)."""
-        self._s.reset()
+        with self._lock:
+            self._s.reset()
 
     def run(self, reference, noise=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The next block: ``(y, u, e)`` for this stretch of the reference
@@ -508,6 +576,10 @@ class LoopStepper:
         ------
         ParameterError
             ``noise`` of another length than ``reference``.
+            The loop drove a strict ``plant.H`` outside its input range: the
+            error ``H.simulate`` raises for that command, with ``.sample``
+            (from rest) and ``.result`` the block's ``(y, u, e)`` (NaN after
+            ``sample``); later blocks raise DivergenceError until :meth:`reset`.
         DivergenceError
             The loop diverged in this block or before it (``.sample`` counts
             from rest).
@@ -520,8 +592,11 @@ class LoopStepper:
                 raise ParameterError(
                     f"noise: expected one value per reference sample ({r.size}), got {w.size}"
                 )
-        start = self.samples
-        y, u, e, at = self._s.run(r, w)
+        with self._lock:
+            start = int(self._s.samples)
+            y, u, e, at, out_at = self._s.run(r, w)
+        if out_at is not None:
+            raise _out_of_range(self._H, "LoopStepper.run", start + out_at, u[out_at], (y, u, e))
         if at is not None:
             err = DivergenceError(
                 f"LoopStepper.run: the loop diverged at sample {start + at} "

@@ -8,6 +8,7 @@ python-control conventions.
 from __future__ import annotations
 
 import json
+import threading
 from typing import Any
 
 import numpy as np
@@ -18,6 +19,34 @@ from .._validate import as_1d, as_float, as_int, to_float_array
 from ..io._model import Model, register
 
 
+def _restore_stepper(cls, operator, state):
+    """A stepper of ``cls`` over ``operator`` at ``state`` (what pickle calls)."""
+    out = cls(operator)
+    out.state = state
+    return out
+
+
+def _copy_core_stepper(self):
+    """``__copy__`` of a wrapper of a core stepper ``_s`` guarded by ``_lock``:
+    the other slots shared (immutable pieces), the core state copied under the
+    lock, a lock of its own."""
+    out = object.__new__(type(self))
+    for cls in type(self).__mro__:
+        for name in getattr(cls, "__slots__", ()):
+            if name not in ("_lock", "_s"):
+                setattr(out, name, getattr(self, name))
+    with self._lock:
+        out._s = self._s.copy()
+    out._lock = threading.Lock()
+    return out
+
+
+def _deepcopy_core_stepper(self, memo):
+    """``__deepcopy__``: the same as :func:`_copy_core_stepper` (the pieces are
+    immutable)."""
+    return _copy_core_stepper(self)
+
+
 class Stepper:
     """A stateful runner of an operator, for loops and real time.
 
@@ -25,6 +54,13 @@ class Stepper:
     current state; ``reset()`` returns to the operator's initial state;
     ``state`` is a copy of the state vector, and assigning one restores it
     (checked against the operator).
+
+    ``copy.copy`` and ``copy.deepcopy`` give an independent stepper at the same
+    state (the immutable operator is shared), which then runs exactly (bit for
+    bit) as the original would; a pickled stepper is its operator and its
+    state, and unpickles to the same. A stepper may be shared by threads: a
+    lock makes each call run whole, one at a time (calls from several threads
+    interleave in an order the threads decide).
 
     Parameters
     ----------
@@ -38,11 +74,18 @@ class Stepper:
         The operator being run.
     """
 
-    __slots__ = ("_s", "operator")
+    __slots__ = ("_lock", "_s", "operator")
 
     def __init__(self, operator: RateIndependentOperator):
         self.operator = operator
         self._s = operator._core.stepper()
+        self._lock = threading.Lock()
+
+    __copy__ = _copy_core_stepper
+    __deepcopy__ = _deepcopy_core_stepper
+
+    def __reduce__(self):
+        return _restore_stepper, (type(self), self.operator, self.state)
 
     def step(self, x: float) -> float:
         """Advance one sample and return the output.
@@ -58,7 +101,9 @@ class Stepper:
         float
             The operator's output for it.
         """
-        return self._s.step(as_float("x", x))
+        x = as_float("x", x)
+        with self._lock:
+            return self._s.step(x)
 
     def simulate(self, u) -> np.ndarray:
         """Advance over ``u`` from the current state; returns the outputs.
@@ -74,11 +119,14 @@ class Stepper:
         numpy.ndarray
             One output per input sample.
         """
-        return self._s.simulate(as_1d("u", u))
+        u = as_1d("u", u)
+        with self._lock:
+            return self._s.simulate(u)
 
     def reset(self) -> None:
         """Return to the operator's initial state."""
-        self._s.reset()
+        with self._lock:
+            self._s.reset()
 
     @property
     def state(self) -> np.ndarray:
@@ -88,11 +136,14 @@ class Stepper:
         that state; one that does not belong to the operator raises
         :class:`~hystcomp.StateError`.
         """
-        return self._s.state
+        with self._lock:
+            return self._s.state
 
     @state.setter
     def state(self, value) -> None:
-        self._s.state = as_1d("state", value, allow_empty=True)
+        value = as_1d("state", value, allow_empty=True)
+        with self._lock:
+            self._s.state = value
 
 
 class RateIndependentOperator(Model):

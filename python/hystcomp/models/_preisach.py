@@ -66,13 +66,15 @@ class PreisachStepper(Stepper):
         x = as_float("x", x)
         if self.operator.strict:
             self.operator._check_range(np.array([x]), "x")
-        return self._s.step(x)
+        with self._lock:
+            return self._s.step(x)
 
     def simulate(self, u) -> np.ndarray:
         u = as_1d("u", u)
         if self.operator.strict:
             self.operator._check_range(u, "u")
-        return self._s.simulate(u)
+        with self._lock:
+            return self._s.simulate(u)
 
 
 @register
@@ -345,10 +347,14 @@ class Preisach(RateIndependentOperator):
         bad = (u < self.u_min) | (u > self.u_max)
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise ParameterError(
-                f"{name}: expected inputs in [u_min, u_max] = [{self.u_min}, {self.u_max}] "
-                f"(strict=True), element {k} is {u[k]}"
-            )
+            raise self._range_error(name, k, float(u[k]))
+
+    def _range_error(self, name: str, k: int, value: float) -> ParameterError:
+        """The error of a strict model for input ``value`` at element ``k`` of ``name``."""
+        return ParameterError(
+            f"{name}: expected inputs in [u_min, u_max] = [{self.u_min}, {self.u_max}] "
+            f"(strict=True), element {k} is {value}"
+        )
 
     def simulate(self, u) -> np.ndarray:
         u = as_1d("u", u)
@@ -406,12 +412,13 @@ class PreisachInverseStepper(Stepper):
     def saturation(self) -> str:
         """Whether and where the last step saturated, ``"none"``, ``"lower"`` or
         ``"upper"``."""
-        return SATURATION[_core.inverse_saturation(self._s)]
+        with self._lock:
+            return SATURATION[_core.inverse_saturation(self._s)]
 
     @property
     def output(self) -> float:
         """The forward model's output after the last step (output units)."""
-        return float(self._s.state[3])
+        return float(self.state[3])
 
 
 @register

@@ -470,6 +470,10 @@ impl Operator for Preisach {
         HEADER + 2 * (self.capacity + 1)
     }
 
+    fn input_range(&self) -> Option<(f64, f64)> {
+        self.strict.then_some((self.grid.u_min, self.grid.u_max))
+    }
+
     fn init_state(&self, state: &mut [f64]) {
         if state.len() == self.initial.len() {
             state.copy_from_slice(&self.initial);
