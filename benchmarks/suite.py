@@ -436,7 +436,7 @@ def _loop_cases(n, short, control_ok) -> list[Case]:
     def full(x):
         # The core loop itself; hystcomp.simulate_loop adds rc_stability's
         # frequency-grid analysis (a fixed cost per call) on top.
-        y, _, _, _ = hystcomp._core.simulate_loop(
+        y, *_ = hystcomp._core.simulate_loop(
             cores[0],
             cores[1],
             x,
