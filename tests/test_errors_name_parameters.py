@@ -57,3 +57,19 @@ def test_a_duration_that_is_too_long_is_refused_before_allocating():
     # 1e9 s at 5 Hz and 10 kHz would be 10^13 samples (72.8 TiB); refused at once
     with pytest.raises(ParameterError, match="at most 100000000"):
         studies.repetitive(frequencies=(5,), duration=1e9)
+
+
+def test_a_study_row_that_did_not_converge_prints():
+    from hystcomp.studies._repetitive import RepetitiveStudy
+
+    row = dict(
+        controller="PID+RC",
+        frequency_hz=25.0,
+        e_max=161.2,
+        e_rms=40.0,
+        paper_e_max=1.0,
+        paper_e_rms=0.5,
+        converge_s=None,
+    )
+    text = RepetitiveStudy(rows=[row]).table()
+    assert text.splitlines()[1].endswith("never")

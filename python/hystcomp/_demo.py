@@ -226,6 +226,7 @@ def _repetitive(report: Report, quick: bool) -> dict:
         hdr += [f"{f} Hz e_max", "paper", f"{f} Hz e_rms", "paper"]
     report.table(hdr, rows, caption="Table I: this run beside Shan & Leang")
     conv = [[c, tab.row(c, 25)["converge_s"]] for c in ("PID+RC", "PID+RC+H^-1")]
+    conv = [[c, "did not converge" if t is None else t] for c, t in conv]
     conv[0].append(0.35)
     conv[1].append(0.2)
     report.table(

@@ -44,7 +44,7 @@ class RepetitiveStudy:
     ----------
     rows : list of dict
         One row per controller and frequency; errors in percent of the scan
-        range, ``converge_s`` in seconds.
+        range, ``converge_s`` in seconds (None when the error did not converge).
     loops : dict
         ``(controller, frequency_hz)`` -> :class:`~hystcomp.LoopResult`.
     stability : dict
@@ -99,7 +99,7 @@ class RepetitiveStudy:
             lines.append(
                 f"{r['controller']:<13}{r['frequency_hz']:>4g}  {r['e_max']:7.2f} "
                 f"{r['paper_e_max']:6.2f}  {r['e_rms']:7.2f} {r['paper_e_rms']:6.2f}  "
-                f"{r['converge_s']:7.2f}"
+                + ("  never" if r["converge_s"] is None else f"{r['converge_s']:7.2f}")
             )
         return "\n".join(lines)
 
