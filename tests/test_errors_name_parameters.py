@@ -73,3 +73,25 @@ def test_a_study_row_that_did_not_converge_prints():
     )
     text = RepetitiveStudy(rows=[row]).table()
     assert text.splitlines()[1].endswith("never")
+
+
+@pytest.mark.parametrize(
+    ("argv", "name"),
+    [
+        (["rc", "--frequency", "1e-9"], "--frequency"),
+        (["example", "--amplitude", "0"], "--amplitude"),
+        (["example", "--amplitude", "1e308"], "--amplitude"),
+        (["rc", "--amplitude", "0"], "--amplitude"),
+        (["rc", "--amplitude", "nan"], "--amplitude"),
+    ],
+)
+def test_cli_names_the_option_at_fault(argv, name):
+    import subprocess
+    import sys
+
+    proc = subprocess.run(
+        [sys.executable, "-m", "hystcomp", *argv], capture_output=True, text=True, check=False
+    )
+    assert proc.returncode == 2, proc.stdout
+    assert f"error: {name}:" in proc.stderr, proc.stderr
+    assert "Warning" not in proc.stderr

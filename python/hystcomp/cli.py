@@ -87,9 +87,20 @@ def _cmd_demo(args) -> int:
     return 0
 
 
+MAX_AMPLITUDE = 1e6
+"""Largest drive amplitude the example and the RC command take, in volts (a
+stage's amplifier gives tens to hundreds of volts)."""
+
+
+def _check_amplitude(a: float) -> None:
+    if not (np.isfinite(a) and 0 < a <= MAX_AMPLITUDE):
+        raise CliError(f"--amplitude: expected an amplitude in (0, {MAX_AMPLITUDE:g}] V, got {a:g}")
+
+
 def _cmd_example(args) -> int:
     H = shan_leang_hysteresis()
     a = args.amplitude
+    _check_amplitude(a)
     ramp = np.linspace(0.0, a, 501)
     cycle = np.concatenate([ramp, ramp[::-1][1:], -ramp[1:], -ramp[::-1][1:]])
     u = np.concatenate([cycle, cycle])  # two cycles of a triangle from 0
@@ -225,6 +236,12 @@ def _cmd_rc(args) -> int:
             f"(a period of at least 4 samples), got {f:g}"
         )
     period = int(round(1.0 / (f * dt)))
+    if period > MAX_SAMPLES:
+        raise CliError(
+            f"--frequency: {f:g} Hz is a period of {period} samples at dt = {dt:g} s; "
+            f"expected at least {1.0 / (MAX_SAMPLES * dt):.3g} Hz ({MAX_SAMPLES} samples at most)"
+        )
+    _check_amplitude(args.amplitude)
     if not 1 <= args.periods or args.periods * period > MAX_SAMPLES:
         raise CliError(
             f"--periods: expected 1 to {MAX_SAMPLES // period} periods "
