@@ -268,22 +268,28 @@ def test_every_writing_command_takes_force():
 
 
 # ------------------------------------------------ inputs that are not files
-def test_a_fifo_or_device_model_is_refused_without_opening(tmp_path):
-    fifo = tmp_path / "m.fifo"
+@pytest.mark.parametrize(
+    ("read", "name", "device_match"),
+    [
+        (hystcomp.load, "m.fifo", "is a character device"),
+        (
+            lambda p: hystcomp.load_recording(p, format="csv"),
+            "rec.csv",
+            "a recording is read from a regular",
+        ),
+    ],
+    ids=["model", "recording"],
+)
+def test_a_fifo_or_device_input_is_refused_without_opening(tmp_path, read, name, device_match):
+    fifo = tmp_path / name
     os.mkfifo(fifo)
-    with _unblocked(fifo), pytest.raises(hystcomp.FileTypeError, match=r"m\.fifo: is a FIFO"):
-        hystcomp.load(fifo)
-    with pytest.raises(hystcomp.FileTypeError, match="is a character device"):
-        hystcomp.load("/dev/zero")
+    with _unblocked(fifo), pytest.raises(hystcomp.FileTypeError, match=rf"{name}: is a FIFO"):
+        read(fifo)
+    with pytest.raises(hystcomp.FileTypeError, match=device_match):
+        read("/dev/zero")
 
 
-def test_a_fifo_or_device_recording_is_refused_without_opening(tmp_path):
-    fifo = tmp_path / "rec.csv"
-    os.mkfifo(fifo)
-    with _unblocked(fifo), pytest.raises(hystcomp.FileTypeError, match=r"rec\.csv: is a FIFO"):
-        hystcomp.load_recording(fifo)
-    with pytest.raises(hystcomp.FileTypeError, match="a recording is read from a regular"):
-        hystcomp.load_recording("/dev/zero", format="csv")
+def test_a_missing_recording_is_not_found(tmp_path):
     with pytest.raises(FileNotFoundError, match="no such recording"):
         hystcomp.load_recording(tmp_path / "missing.csv")
 

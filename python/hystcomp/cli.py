@@ -359,6 +359,14 @@ def _int_or_name(s: str):
     return int(s) if s.lstrip("-").isdigit() else s
 
 
+def _model_and_signal(c, signal: str, what: str, output_help: str) -> None:
+    """The arguments of a command that runs a model file over a signal file."""
+    c.add_argument("model", help="model file written by hystcomp.save")
+    c.add_argument(signal, help=f"{what}: CSV, text, .mat or .npz")
+    c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
+    c.add_argument("--output", "-o", help=output_help)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="hystcomp", description="hysteresis compensation for piezo positioners")
     p.add_argument("--version", action="version", version=f"hystcomp {__version__}")
@@ -390,10 +398,7 @@ def build_parser() -> argparse.ArgumentParser:
     c = cmd(
         "simulate", _cmd_simulate, "run a saved model over an input signal; CSV out", ("output",)
     )
-    c.add_argument("model", help="model file written by hystcomp.save")
-    c.add_argument("input", help="input signal: CSV, text, .mat or .npz")
-    c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
-    c.add_argument("--output", "-o", help="CSV file to write (default: stdout)")
+    _model_and_signal(c, "input", "input signal", "CSV file to write (default: stdout)")
 
     c = cmd(
         "compensate",
@@ -401,10 +406,9 @@ def build_parser() -> argparse.ArgumentParser:
         "feedforward input for a desired trajectory (the model's inverse) and the predicted error",
         ("output",),
     )
-    c.add_argument("model", help="model file written by hystcomp.save")
-    c.add_argument("reference", help="desired trajectory: CSV, text, .mat or .npz")
-    c.add_argument("--column", type=_int_or_name, default=0, help="column or variable (0)")
-    c.add_argument("--output", "-o", help="CSV file for reference, u, predicted output")
+    _model_and_signal(
+        c, "reference", "desired trajectory", "CSV file for reference, u, predicted output"
+    )
 
     c = cmd(
         "ilc",

@@ -3,7 +3,7 @@
 //! undefined behaviour.
 mod common;
 
-use common::{input, last_param, operator_files, pi_init, pi_state, Op};
+use common::{input, last_param, operator_files, pi_ready, Op};
 use hystcomp_capi::hystcomp_result as R;
 use hystcomp_capi::*;
 use std::ptr::{self, NonNull};
@@ -20,10 +20,7 @@ fn misaligned<T: Copy>(v: &[T]) -> (Vec<u64>, *mut T) {
 
 #[test]
 fn misaligned_arrays_are_refused_by_name() {
-    let (r, p) = pi_init(Some(&[0.0, 0.2]), &[1.0, 0.5], 2, [1.0, 1.0, 0.0, 0.0]);
-    assert_eq!(r, R::Ok);
-    let mut s = pi_state();
-    assert_eq!(unsafe { hystcomp_pi_state_init(&p, &mut s) }, R::Ok);
+    let (p, mut s) = pi_ready();
     let u = input(16);
     let (_keep, bad_in) = misaligned(&u);
     let mut out = vec![-7.0; u.len()];

@@ -119,32 +119,40 @@ fn preisach_new_takes_exactly_the_known_densities() {
     assert_ne!(first[0], first[1], "{first:?}");
 
     let initial = hystcomp_preisach_initial::Negative as i32;
-    for bad in [2].into_iter().chain(OUT_OF_RANGE) {
-        let (r, out) = preisach_new(bad, initial);
-        assert_eq!(r, R::InvalidParameter, "density {bad}");
-        assert_eq!(last_param(), "density", "density {bad}");
+    refused("density", 2, "HYSTCOMP_PREISACH_DENSITY_RELAY", |bad| {
+        preisach_new(bad, initial)
+    });
+}
+
+/// Every value from `first_unused` on and every value of `OUT_OF_RANGE` is
+/// refused by `make` with INVALID_PARAMETER naming `param`, the message quoting
+/// the value and the last valid name, and `*out` untouched.
+fn refused(
+    param: &str,
+    first_unused: i32,
+    last_valid: &str,
+    make: impl Fn(i32) -> (R, *mut hystcomp_preisach),
+) {
+    for bad in [first_unused].into_iter().chain(OUT_OF_RANGE) {
+        let (r, out) = make(bad);
+        assert_eq!(r, R::InvalidParameter, "{param} {bad}");
+        assert_eq!(last_param(), param, "{param} {bad}");
         let msg = last_message();
         assert!(msg.contains(&bad.to_string()), "{msg}");
-        assert!(msg.contains("HYSTCOMP_PREISACH_DENSITY_RELAY"), "{msg}");
-        assert_eq!(out, sentinel(), "*out untouched for density {bad}");
+        assert!(msg.contains(last_valid), "{msg}");
+        assert_eq!(out, sentinel(), "*out untouched for {param} {bad}");
     }
 }
 
 #[test]
 fn preisach_new_refuses_unknown_initial_states() {
     let density = hystcomp_preisach_density::Relay as i32;
-    for bad in [3].into_iter().chain(OUT_OF_RANGE) {
-        let (r, out) = preisach_new(density, bad);
-        assert_eq!(r, R::InvalidParameter, "initial {bad}");
-        assert_eq!(last_param(), "initial", "initial {bad}");
-        let msg = last_message();
-        assert!(msg.contains(&bad.to_string()), "{msg}");
-        assert!(
-            msg.contains("HYSTCOMP_PREISACH_INITIAL_DEMAGNETIZED"),
-            "{msg}"
-        );
-        assert_eq!(out, sentinel(), "*out untouched for initial {bad}");
-    }
+    refused(
+        "initial",
+        3,
+        "HYSTCOMP_PREISACH_INITIAL_DEMAGNETIZED",
+        |bad| preisach_new(density, bad),
+    );
     // Both unknown: the first is named; a NULL `out` is named before either.
     let (r, out) = preisach_new(7, 99);
     assert_eq!(

@@ -4,7 +4,7 @@
 //! instead of running off the end of the caller's arrays.
 mod common;
 
-use common::{input, last_param, operator_files, pi_init, pi_state, Op};
+use common::{input, last_param, operator_files, pi_init, pi_ready, pi_state, Op};
 use hystcomp_capi::hystcomp_result as R;
 use hystcomp_capi::*;
 use std::ptr::{self, NonNull};
@@ -53,10 +53,7 @@ fn refuses_huge_blocks(what: &str, mut block: impl FnMut(*const f64, *mut f64, u
 
 #[test]
 fn block_functions_refuse_impossible_lengths() {
-    let (r, p) = pi_init(Some(&[0.0, 0.2]), &[1.0, 0.5], 2, [1.0, 1.0, 0.0, 0.0]);
-    assert_eq!(r, R::Ok);
-    let mut s = pi_state();
-    assert_eq!(unsafe { hystcomp_pi_state_init(&p, &mut s) }, R::Ok);
+    let (p, mut s) = pi_ready();
     let before = s;
     refuses_huge_blocks("pi", |i, o, n| unsafe {
         hystcomp_pi_block(&p, &mut s, i, o, n)

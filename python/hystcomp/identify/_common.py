@@ -4,6 +4,7 @@ warm-up, delay and train/validation split."""
 from __future__ import annotations
 
 import io
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -177,8 +178,8 @@ class Fit:
 
     method: str
     model: Any
-    e_max: float
-    e_rms: float
+    e_max: float = math.nan  # filled in from the predictions by finish()
+    e_rms: float = math.nan
     val_e_max: float | None = None
     val_e_rms: float | None = None
     delay: int = 0

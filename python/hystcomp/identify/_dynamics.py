@@ -153,8 +153,6 @@ def fit_dynamics(
     fit = Fit(
         method=f"G(z) {method} (na={na}, nb={nb}, nk={nk})",
         model=model,
-        e_max=np.nan,
-        e_rms=np.nan,
         warmup=warmup,
         result=result,
         success=success,

@@ -496,8 +496,6 @@ def fit_pi(
     fit = Fit(
         method=f"P-I {form} (n={n})",
         model=model,
-        e_max=np.nan,
-        e_rms=np.nan,
         delay=d,
         warmup=p.warmup,
         drift=drift,
@@ -666,8 +664,6 @@ def fit_inverse_play(
     fit = Fit(
         method=f"inverse-play {form} (n={n})",
         model=model,
-        e_max=np.nan,
-        e_rms=np.nan,
         delay=0,
         warmup=w_in,
         result=res,

@@ -194,8 +194,6 @@ def fit_preisach(
     fit = Fit(
         method=f"Preisach {density} (L={levels}, smooth={smooth:g})",
         model=model,
-        e_max=np.nan,
-        e_rms=np.nan,
         delay=d,
         warmup=w0,
         result=res,

@@ -199,3 +199,16 @@ fn scale(u: &[f64], lo: f64, hi: f64) -> Vec<f64> {
     // input() stays within [-2, 2]; overshoot the range a little.
     u.iter().map(|x| mid + 0.55 * half * x).collect()
 }
+
+/// A two-play P-I operator and its initialised state, for the boundary tests.
+#[allow(dead_code)]
+pub fn pi_ready() -> (hystcomp_pi_params, hystcomp_pi_state) {
+    let (r, p) = pi_init(Some(&[0.0, 0.2]), &[1.0, 0.5], 2, [1.0, 1.0, 0.0, 0.0]);
+    assert_eq!(r, hystcomp_result::Ok);
+    let mut s = pi_state();
+    assert_eq!(
+        unsafe { hystcomp_pi_state_init(&p, &mut s) },
+        hystcomp_result::Ok
+    );
+    (p, s)
+}
