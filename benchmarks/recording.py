@@ -9,6 +9,7 @@ temporary folder and removed afterwards.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import os
 import subprocess
@@ -17,13 +18,17 @@ import tempfile
 
 import numpy as np
 
+from hystcomp.io import atomic_write
+
 
 def write_csv(path: str, rows: int) -> None:
     """A ``t,u,y`` recording of ``rows`` samples."""
     t = np.arange(rows) * 1e-4
     u = 2.0 * np.sin(2 * np.pi * t)
     y = 0.8 * u + 0.01 * np.cos(7 * t)
-    np.savetxt(path, np.column_stack([t, u, y]), delimiter=",", header="t,u,y", comments="")
+    text = io.StringIO()
+    np.savetxt(text, np.column_stack([t, u, y]), delimiter=",", header="t,u,y", comments="")
+    atomic_write(path, text.getvalue())
 
 
 def child(reader: str, path: str) -> None:

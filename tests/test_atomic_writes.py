@@ -47,6 +47,8 @@ ALLOWED = {
     ("_report.py", 'fig.savefig(buf, format="png"'),
     ("cli.py", 'fig.savefig(buf, format="png"'),
     ("_common.py", "fig.savefig(buf, format="),
+    # a CSV rendered into memory, then written with atomic_write
+    ("recording.py", "np.savetxt(text, "),
 }
 
 
@@ -66,7 +68,7 @@ def test_every_writer_in_the_package_goes_through_atomic_write():
     # and the writers that exist use it
     for name in ("_report.py", "cli.py", "identify/_common.py"):
         assert "atomic_write" in (PACKAGE / name).read_text()
-    for name in ("suite.py", "soak.py"):
+    for name in ("suite.py", "soak.py", "recording.py"):
         assert "atomic_write" in (SCRIPTS / name).read_text()
 
 
