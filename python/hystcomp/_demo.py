@@ -258,7 +258,7 @@ def _repetitive(report: Report, quick: bool) -> dict:
         "Tracking error at 25 Hz for the four controllers (Shan & Leang Fig. 11)",
     )
     st = studies.stability(duration=0.6 if quick else 1.0)
-    report.heading("3. Hysteresis and the PID's margin (Shan & Leang, Fig. 10)", level=3)
+    report.heading("3. Hysteresis and the PID's margin (Shan & Leang, Fig. 10)")
     rows = [
         [k, "yes" if c["diverged"] else "no", c["first"], c["last"]] for k, c in st.cases.items()
     ]
