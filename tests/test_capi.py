@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 import hystcomp
+from hystcomp.io._model import registry
 
 ROOT = Path(__file__).resolve().parents[1]
 INCLUDE = ROOT / "crates" / "hystcomp-capi" / "include"
@@ -548,7 +549,10 @@ OPERATOR_FILES = sorted(
 
 def test_every_operator_kind_has_a_corpus_file():
     kinds = {hystcomp.load(p).kind for p in OPERATOR_FILES}
-    assert kinds == {"Play", "PrandtlIshlinskii", "InversePlay", "Preisach", "PreisachInverse"}
+    operator = hystcomp.RateIndependentOperator
+    operators = {k for k, c in registry().items() if issubclass(c, operator)}
+    assert "PreisachInverse" in operators  # the registry lists the core's operators
+    assert kinds == operators
 
 
 @pytest.mark.parametrize("path", OPERATOR_FILES, ids=lambda p: p.name)

@@ -25,8 +25,10 @@ import hystcomp
 from test_model_files import CORPUS, byte_mutants, tree_mutants
 
 ROOT = Path(__file__).resolve().parents[1]
+OPERATOR = ("hystcomp_operator_load_buffer", "hystcomp_operator_free")
 # The struct or handle loader of each kind, by its name in model files, with the
-# function that frees the handle (False: a caller-allocated struct).
+# function that frees the handle (False: a caller-allocated struct); a kind with
+# no loader of its own loads through the generic operator handle.
 LOADERS = {
     "Play": ("hystcomp_play_load_buffer", False),
     "PrandtlIshlinskii": ("hystcomp_pi_load_buffer", False),
@@ -36,8 +38,8 @@ LOADERS = {
     "DiscreteTF": ("hystcomp_tf_load_buffer", "hystcomp_tf_free"),
     "PID": ("hystcomp_pid_load_buffer", False),
     "RepetitiveControl": ("hystcomp_rc_load_buffer", "hystcomp_rc_free"),
+    "BoucWen": OPERATOR,
 }
-OPERATOR = ("hystcomp_operator_load_buffer", "hystcomp_operator_free")
 OK, PANIC = 0, 9
 
 

@@ -8,7 +8,7 @@ around it. Every per-sample computation runs in a Rust core.
 The subpackages, each loaded on first use (``import hystcomp`` itself is cheap):
 
 - :mod:`hystcomp.models`: hysteresis operators (play, Prandtl-Ishlinskii,
-  inverse-play, Preisach), their inverses and steppers;
+  inverse-play, Preisach, Bouc-Wen), their inverses and steppers;
 - :mod:`hystcomp.control`: discrete linear systems, PID, repetitive control,
   its stability test and the closed loop;
 - :mod:`hystcomp.learning`: iterative control, its convergence bound and
@@ -71,6 +71,7 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .learning import SectionReport as SectionReport
     from .learning import ilc_bound as ilc_bound
     from .learning import monotone_partition as monotone_partition
+    from .models import BoucWen as BoucWen
     from .models import InversePlay as InversePlay
     from .models import Play as Play
     from .models import PrandtlIshlinskii as PrandtlIshlinskii
@@ -89,6 +90,7 @@ _SUBPACKAGES = ("control", "identify", "io", "learning", "models", "stages", "st
 
 _SHORTCUT_NAMES = {
     "models": (
+        "BoucWen",
         "InversePlay",
         "Play",
         "PrandtlIshlinskii",

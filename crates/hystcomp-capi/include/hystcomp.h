@@ -156,6 +156,10 @@ typedef enum hystcomp_model_kind {
    * `"RepetitiveControl"`: the plug-in repetitive controller.
    */
   HYSTCOMP_MODEL_KIND_REPETITIVE_CONTROL = 8,
+  /**
+   * `"BoucWen"`: the piezo Bouc-Wen model, its exact or approximate inverse.
+   */
+  HYSTCOMP_MODEL_KIND_BOUC_WEN = 9,
 } hystcomp_model_kind;
 
 /**

@@ -29,17 +29,20 @@ fn kind_of(op: &AnyOperator) -> Kind {
         AnyOperator::InversePlay(_) => Kind::InversePlay,
         AnyOperator::Preisach(_) => Kind::Preisach,
         AnyOperator::PreisachInverse(_) => Kind::PreisachInverse,
+        AnyOperator::BoucWen(_) => Kind::BoucWen,
     }
 }
 
 /// The inverse the core offers for an operator: exact for the P-I family,
-/// numerical for a Preisach model, the forward model for a Preisach inverse.
+/// numerical for a Preisach model, the forward model for a Preisach inverse,
+/// exact for a Bouc-Wen model (and the model for either of its inverses).
 fn inverse_of(op: &AnyOperator) -> Result<AnyOperator, Failure> {
     Ok(match op {
         AnyOperator::PrandtlIshlinskii(p) => AnyOperator::PrandtlIshlinskii(p.inverse()?),
         AnyOperator::InversePlay(p) => AnyOperator::PrandtlIshlinskii(p.inverse()?),
         AnyOperator::Preisach(p) => AnyOperator::PreisachInverse(p.inverse()),
         AnyOperator::PreisachInverse(p) => AnyOperator::Preisach(p.forward().clone()),
+        AnyOperator::BoucWen(p) => AnyOperator::BoucWen(p.inverse()?),
         AnyOperator::Play(_) => {
             return Err(Failure::new(
                 hystcomp_result::NoInverse,

@@ -52,6 +52,8 @@ fn loader_of(kind: Kind) -> Option<&'static str> {
         Kind::Pid => "pid",
         Kind::DiscreteTf => "tf",
         Kind::RepetitiveControl => "rc",
+        // kinds with no loader of their own load through the generic handle
+        Kind::BoucWen => OPERATOR,
     })
 }
 
@@ -125,7 +127,7 @@ fn expected(bytes: &[u8]) -> Vec<&'static str> {
     let model = hystcomp::model_file::load(bytes).ok();
     let kind = model.as_ref().map_or(Kind::Other, |m| m.kind());
     let mut want: Vec<_> = loader_of(kind).into_iter().collect();
-    if model.and_then(|m| m.into_operator()).is_some() {
+    if model.and_then(|m| m.into_operator()).is_some() && !want.contains(&OPERATOR) {
         want.push(OPERATOR);
     }
     want.sort();

@@ -132,6 +132,7 @@ fn core_inverse(op: &AnyOperator) -> Result<AnyOperator, hystcomp::Error> {
         AnyOperator::InversePlay(p) => AnyOperator::PrandtlIshlinskii(p.inverse()?),
         AnyOperator::Preisach(p) => AnyOperator::PreisachInverse(p.inverse()),
         AnyOperator::PreisachInverse(p) => AnyOperator::Preisach(p.forward().clone()),
+        AnyOperator::BoucWen(p) => AnyOperator::BoucWen(p.inverse()?),
         AnyOperator::Play(_) => return Err(hystcomp::Error::NoInverse("kind")),
     })
 }
@@ -153,6 +154,7 @@ fn inverses_are_the_cores() {
                     AnyOperator::PrandtlIshlinskii(_) => Kind::PrandtlIshlinskii,
                     AnyOperator::Preisach(_) => Kind::Preisach,
                     AnyOperator::PreisachInverse(_) => Kind::PreisachInverse,
+                    AnyOperator::BoucWen(_) => Kind::BoucWen,
                     _ => unreachable!(),
                 };
                 assert_eq!(kind, inverse_kind, "{name}");
@@ -277,7 +279,7 @@ fn kind_names_are_the_cores() {
         let name = unsafe { CStr::from_ptr(hystcomp_model_kind_name(k.number())) };
         assert_eq!(name.to_str().unwrap(), k.name());
     }
-    for n in [0, 9, 1000, u32::MAX] {
+    for n in [0, Kind::ALL.len() as u32 + 1, 1000, u32::MAX] {
         let name = unsafe { CStr::from_ptr(hystcomp_model_kind_name(n)) };
         assert_eq!(name.to_bytes(), b"", "{n}");
     }

@@ -26,6 +26,7 @@ extern crate std;
 
 mod math;
 
+pub mod bouc_wen;
 #[cfg(feature = "alloc")]
 pub mod closed_loop;
 pub mod discrete_tf;
@@ -44,6 +45,7 @@ pub mod prandtl_ishlinskii;
 #[cfg(feature = "alloc")]
 pub mod preisach;
 
+pub use bouc_wen::BoucWen;
 #[cfg(feature = "alloc")]
 pub use inverse_play::InversePlay;
 pub use play::Play;
@@ -70,4 +72,6 @@ any_operator! {
     Preisach(Preisach),
     /// The numerical inverse of a Preisach model.
     PreisachInverse(PreisachInverse),
+    /// The piezo Bouc-Wen model (or its exact or approximate inverse).
+    BoucWen(BoucWen),
 }

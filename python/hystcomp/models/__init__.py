@@ -9,6 +9,8 @@
 - :class:`RateIndependentOperator`, the interface every operator shares
   (``simulate``, ``inverse``, ``stepper``), and :class:`Stepper`, the stateful
   sample-by-sample runner for loops and real time;
+- :class:`BoucWen`, the piezo Bouc-Wen model with its exact and approximate
+  inverses (closed-form path solution);
 - :data:`SHAN_LEANG_PI`: Shan & Leang's fitted P-I parameters.
 
 Every per-sample computation runs in the Rust core. Equations and conventions:
@@ -18,6 +20,7 @@ docs/models.md and docs/preisach.md.
 from __future__ import annotations
 
 from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from ._bouc_wen import BoucWen as BoucWen
 from ._operators import InversePlay as InversePlay
 from ._operators import Play as Play
 from ._operators import PrandtlIshlinskii as PrandtlIshlinskii

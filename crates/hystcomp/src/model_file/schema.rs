@@ -12,6 +12,7 @@ use serde_json::value::RawValue;
 
 use super::envelope::{envelope, is_object, json_type, Envelope};
 use super::error::FileError;
+use crate::bouc_wen::{BoucWen, Mode};
 use crate::discrete_tf::DiscreteTF;
 use crate::error::Error;
 use crate::inverse_play::InversePlay;
@@ -56,6 +57,8 @@ pub enum Kind {
     Pid = 7,
     /// `"RepetitiveControl"`: the plug-in repetitive controller.
     RepetitiveControl = 8,
+    /// `"BoucWen"`: the piezo Bouc-Wen model, its exact or approximate inverse.
+    BoucWen = 9,
 }
 
 /// cbindgen:ignore
@@ -70,6 +73,7 @@ impl Kind {
         Kind::DiscreteTf,
         Kind::Pid,
         Kind::RepetitiveControl,
+        Kind::BoucWen,
     ];
 
     /// The kind's name in model files (`""` for `Other`).
@@ -84,6 +88,7 @@ impl Kind {
             Kind::DiscreteTf => "DiscreteTF",
             Kind::Pid => "PID",
             Kind::RepetitiveControl => "RepetitiveControl",
+            Kind::BoucWen => "BoucWen",
         }
     }
 
@@ -134,6 +139,28 @@ pub struct PlayParams {
     /// Output before the first sample.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub initial: Option<f64>,
+}
+
+/// `"BoucWen"`: `{"d", "A", "beta", "gamma": number, "initial": number = 0,
+/// "mode": "forward" | "inverse" | "approximate_inverse" = "forward"}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoucWenParams {
+    /// Piezo gain `d` (output units per input unit).
+    pub d: f64,
+    /// `A > 0`, the slope of `h` from `h = 0`.
+    #[serde(rename = "A")]
+    pub a: f64,
+    /// `beta >= 0` (per input unit).
+    pub beta: f64,
+    /// `gamma`, with `beta + gamma > 0` (per input unit).
+    pub gamma: f64,
+    /// `h` before the first sample.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial: Option<f64>,
+    /// What the operator computes (default `"forward"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<String>,
 }
 
 /// Declares the params of a sum of plays: the thresholds, the weights and
@@ -343,6 +370,8 @@ pub enum Params {
     Pid(PidParams),
     /// See [`RcParams`].
     RepetitiveControl(RcParams),
+    /// See [`BoucWenParams`].
+    BoucWen(BoucWenParams),
 }
 
 /// One present field of a model's params, for a binding to convert.
@@ -551,6 +580,7 @@ impl Params {
             }
             Kind::Pid => Params::Pid(typed(kind, raw)?),
             Kind::RepetitiveControl => Params::RepetitiveControl(typed(kind, raw)?),
+            Kind::BoucWen => Params::BoucWen(typed(kind, raw)?),
         };
         Ok(Some(p))
     }
@@ -566,6 +596,7 @@ impl Params {
             Params::DiscreteTf(_) => Kind::DiscreteTf,
             Params::Pid(_) => Kind::Pid,
             Params::RepetitiveControl(_) => Kind::RepetitiveControl,
+            Params::BoucWen(_) => Kind::BoucWen,
         }
     }
 
@@ -631,6 +662,16 @@ impl Params {
                 }
                 opt(f, "dt", p.dt);
             }
+            Params::BoucWen(p) => {
+                f("d", Field::Number(p.d));
+                f("A", Field::Number(p.a));
+                f("beta", Field::Number(p.beta));
+                f("gamma", Field::Number(p.gamma));
+                opt(f, "initial", p.initial);
+                if let Some(m) = &p.mode {
+                    f("mode", Field::Str(m));
+                }
+            }
         }
     }
 
@@ -690,6 +731,12 @@ impl Params {
                 )
                 .map_err(core)?;
                 Model::RepetitiveControl(rc, dt)
+            }
+            Params::BoucWen(p) => {
+                let mode = Mode::from_name(p.mode.as_deref().unwrap_or("forward"));
+                let bw = BoucWen::new(p.d, p.a, p.beta, p.gamma, p.initial.unwrap_or(0.0))
+                    .and_then(|m| m.with_mode(mode?));
+                Model::BoucWen(bw.map_err(core)?)
             }
         })
     }
@@ -775,6 +822,8 @@ pub enum Model {
     Pid(Pid, f64),
     /// A repetitive controller and the sample time it was designed for.
     RepetitiveControl(RepetitiveControl, Option<f64>),
+    /// A Bouc-Wen model (in its mode).
+    BoucWen(BoucWen),
 }
 
 impl Model {
@@ -789,6 +838,7 @@ impl Model {
             Model::DiscreteTf(..) => Kind::DiscreteTf,
             Model::Pid(..) => Kind::Pid,
             Model::RepetitiveControl(..) => Kind::RepetitiveControl,
+            Model::BoucWen(_) => Kind::BoucWen,
         }
     }
 
@@ -801,6 +851,7 @@ impl Model {
             Model::InversePlay(p) => A::InversePlay(p),
             Model::Preisach(p) => A::Preisach(p),
             Model::PreisachInverse(p) => A::PreisachInverse(p.inverse()),
+            Model::BoucWen(p) => A::BoucWen(p),
             _ => return None,
         })
     }
