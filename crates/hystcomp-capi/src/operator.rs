@@ -1,5 +1,6 @@
 //! One opaque handle over every operator of the core (`hystcomp::AnyOperator`:
-//! play, Prandtl-Ishlinskii, inverse-play, Preisach and its numerical inverse),
+//! play, Prandtl-Ishlinskii, inverse-play, Preisach and its numerical inverse,
+//! Bouc-Wen),
 //! so that a new operator kind of the core reaches C without a new C type or
 //! function. The handle is allocated once, when it is loaded or inverted;
 //! after that its step, block, reset and state functions never allocate.
@@ -69,7 +70,7 @@ fn check_len(op: &AnyOperator, len: usize) -> Result<(), Failure> {
 }
 
 /// Load any operator (kind "Play", "PrandtlIshlinskii", "InversePlay",
-/// "Preisach" or "PreisachInverse") from a model-file buffer of `len` bytes
+/// "Preisach", "PreisachInverse" or "BoucWen") from a model-file buffer of `len` bytes
 /// into a new handle at the operator's initial state. The file is read as
 /// strictly as by the other loaders; a file of a kind that is not an
 /// operator gives HYSTCOMP_RESULT_WRONG_KIND. There is no limit on the number
@@ -107,7 +108,10 @@ pub unsafe extern "C" fn hystcomp_operator_load_path(
 /// "InversePlay" (a P-I operator; HYSTCOMP_RESULT_NO_INVERSE naming "slopes"
 /// when its initial loading curve is not strictly increasing, "initial" when
 /// its plays do not start at 0), the numerical inverse of a "Preisach", and
-/// the forward model of a "PreisachInverse". A play has no inverse
+/// the forward model of a "PreisachInverse", the exact inverse of a "BoucWen"
+/// model (HYSTCOMP_RESULT_NO_INVERSE naming "slopes (d > A max(1, 2 beta /
+/// (beta + gamma)))" when it has none; the model for either of its inverses).
+/// A play has no inverse
 /// (HYSTCOMP_RESULT_NO_INVERSE naming "kind"). On success the caller owns
 /// `*out` and releases it with hystcomp_operator_free(); on failure `*out` is
 /// unchanged.
