@@ -26,6 +26,14 @@ from test_model_files import CORPUS, byte_mutants, tree_mutants
 
 ROOT = Path(__file__).resolve().parents[1]
 OPERATOR = ("hystcomp_operator_load_buffer", "hystcomp_operator_free")
+
+
+def loader(name: str):
+    """The kind's own loader, or the generic operator handle for a kind with none
+    (every operator kind added since the handle)."""
+    return LOADERS.get(name, OPERATOR)
+
+
 # The struct or handle loader of each kind, by its name in model files, with the
 # function that frees the handle (False: a caller-allocated struct); a kind with
 # no loader of its own loads through the generic operator handle.
@@ -38,7 +46,6 @@ LOADERS = {
     "DiscreteTF": ("hystcomp_tf_load_buffer", "hystcomp_tf_free"),
     "PID": ("hystcomp_pid_load_buffer", False),
     "RepetitiveControl": ("hystcomp_rc_load_buffer", "hystcomp_rc_free"),
-    "BoucWen": OPERATOR,
 }
 OK, PANIC = 0, 9
 
@@ -65,7 +72,7 @@ def kinds(lib) -> dict[int, str]:
     """The library's kinds: number -> name (0, a kind it does not run, has none)."""
     names = {n: lib.hystcomp_model_kind_name(n).decode() for n in range(1, 256)}
     names = {n: name for n, name in names.items() if name}
-    assert set(names.values()) == set(LOADERS), "a kind without a loader here, or gone"
+    assert set(LOADERS) <= set(names.values()), "a loader here for a kind the library lacks"
     return names
 
 
@@ -94,7 +101,7 @@ def c_outcome(lib, kinds, data: bytes) -> tuple[int, str | None, int | None, int
     name = kinds.get(kind.value) if r == OK else None
     if name is None:
         return r, None, None, op
-    return r, name, c_load(lib, LOADERS[name], buf, len(data)), op
+    return r, name, c_load(lib, loader(name), buf, len(data)), op
 
 
 def py_model(data: bytes):
@@ -121,7 +128,7 @@ def test_corpus_agrees(lib, kinds, path):
     data = path.read_bytes()
     r, name, res, op = c_outcome(lib, kinds, data)
     py = py_model(data)
-    if path.name.startswith("valid_") and py.kind in LOADERS:
+    if path.name.startswith("valid_") and py.kind in kinds.values():
         assert res == OK and name == py.kind, (r, name, res)
         is_op = isinstance(py, hystcomp.RateIndependentOperator)
         assert (op == OK) == is_op, (name, op)

@@ -22,39 +22,14 @@ pub struct hystcomp_operator {
 
 handle!(hystcomp_operator: AnyOperator, "operator");
 
-/// The model-file kind of an operator.
+/// The model-file kind of an operator (the core's registry).
 fn kind_of(op: &AnyOperator) -> Kind {
-    match op {
-        AnyOperator::Play(_) => Kind::Play,
-        AnyOperator::PrandtlIshlinskii(_) => Kind::PrandtlIshlinskii,
-        AnyOperator::InversePlay(_) => Kind::InversePlay,
-        AnyOperator::Preisach(_) => Kind::Preisach,
-        AnyOperator::PreisachInverse(_) => Kind::PreisachInverse,
-        AnyOperator::BoucWen(_) => Kind::BoucWen,
-    }
+    Kind::from_name(op.kind_name())
 }
 
-/// The inverse the core offers for an operator: exact for the P-I family,
-/// numerical for a Preisach model, the forward model for a Preisach inverse,
-/// exact for a Bouc-Wen model (and the model for either of its inverses).
+/// The inverse the core offers for an operator (`AnyOperator::inverse`).
 fn inverse_of(op: &AnyOperator) -> Result<AnyOperator, Failure> {
-    Ok(match op {
-        AnyOperator::PrandtlIshlinskii(p) => AnyOperator::PrandtlIshlinskii(p.inverse()?),
-        AnyOperator::InversePlay(p) => AnyOperator::PrandtlIshlinskii(p.inverse()?),
-        AnyOperator::Preisach(p) => AnyOperator::PreisachInverse(p.inverse()),
-        AnyOperator::PreisachInverse(p) => AnyOperator::Preisach(p.forward().clone()),
-        AnyOperator::BoucWen(p) => AnyOperator::BoucWen(p.inverse()?),
-        AnyOperator::Play(_) => {
-            return Err(Failure::new(
-                hystcomp_result::NoInverse,
-                "kind",
-                Message::Static(
-                    "kind: the play operator has no inverse (its output stays constant while \
-                     the input moves inside its dead band)",
-                ),
-            ))
-        }
-    })
+    Ok(op.inverse()?)
 }
 
 /// `BAD_STATE` naming "len" unless `len` is the operator's state length.

@@ -40,9 +40,9 @@ fn handle<H>(
     }
 }
 
-/// The struct or handle loader of each kind the core runs, by name (an
-/// exhaustive match: a new kind of the core does not compile until it has a
-/// loader here).
+/// The struct or handle loader of each kind the core runs, by name; a kind
+/// with no loader of its own (every operator kind added since the generic
+/// handle) loads through `hystcomp_operator_load_buffer`.
 fn loader_of(kind: Kind) -> Option<&'static str> {
     Some(match kind {
         Kind::Other => return None,
@@ -52,8 +52,7 @@ fn loader_of(kind: Kind) -> Option<&'static str> {
         Kind::Pid => "pid",
         Kind::DiscreteTf => "tf",
         Kind::RepetitiveControl => "rc",
-        // kinds with no loader of their own load through the generic handle
-        Kind::BoucWen => OPERATOR,
+        _ => OPERATOR,
     })
 }
 

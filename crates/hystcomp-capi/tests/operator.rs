@@ -125,16 +125,9 @@ fn bad_states_are_refused_as_the_core_refuses_them() {
 }
 
 /// The inverse the core offers for `op` (what hystcomp_operator_inverse()
-/// promises), from the core's own functions.
+/// promises), from the core itself.
 fn core_inverse(op: &AnyOperator) -> Result<AnyOperator, hystcomp::Error> {
-    Ok(match op {
-        AnyOperator::PrandtlIshlinskii(p) => AnyOperator::PrandtlIshlinskii(p.inverse()?),
-        AnyOperator::InversePlay(p) => AnyOperator::PrandtlIshlinskii(p.inverse()?),
-        AnyOperator::Preisach(p) => AnyOperator::PreisachInverse(p.inverse()),
-        AnyOperator::PreisachInverse(p) => AnyOperator::Preisach(p.forward().clone()),
-        AnyOperator::BoucWen(p) => AnyOperator::BoucWen(p.inverse()?),
-        AnyOperator::Play(_) => return Err(hystcomp::Error::NoInverse("kind")),
-    })
+    op.inverse()
 }
 
 #[test]
@@ -150,13 +143,7 @@ fn inverses_are_the_cores() {
                 let (y, _) = core_run(&want, &v);
                 assert_eq!(bits(&inv.block(&v)), bits(&y), "{name}");
                 let kind = unsafe { hystcomp_operator_kind(inv.0) };
-                let inverse_kind = match want {
-                    AnyOperator::PrandtlIshlinskii(_) => Kind::PrandtlIshlinskii,
-                    AnyOperator::Preisach(_) => Kind::Preisach,
-                    AnyOperator::PreisachInverse(_) => Kind::PreisachInverse,
-                    AnyOperator::BoucWen(_) => Kind::BoucWen,
-                    _ => unreachable!(),
-                };
+                let inverse_kind = Kind::from_name(want.kind_name());
                 assert_eq!(kind, inverse_kind, "{name}");
             }
             (Err(e), Err(r)) => {

@@ -1,10 +1,10 @@
 //! One enum over every rate-independent operator of the core, so that bindings,
 //! loops and loaders can hold "some operator" without generics or boxing.
 //!
-//! The enum is declared in `lib.rs` with [`any_operator!`], one line per
-//! operator kind, next to the kind's module: adding an operator does not touch
-//! this file, and the bindings, which match with a catch-all arm, do not need a
-//! new arm either.
+//! The enum is declared in `lib.rs` with [`any_operator!`], one entry per
+//! operator kind (its type, its name in model files, and its inverse), next to
+//! the kind's module: adding an operator does not touch this file, and the
+//! bindings, which ask the enum for the kind and the inverse, need no new arm.
 
 /// Declare `AnyOperator` over the listed operator types, with its `Operator`
 /// implementation (one `match` per call; the block form dispatches once per
@@ -12,12 +12,26 @@
 #[macro_export]
 #[doc(hidden)]
 macro_rules! any_operator {
-    ($( $(#[$doc:meta])* $variant:ident($ty:ty), )*) => {
+    ($( $(#[$doc:meta])* $variant:ident($ty:ty) = $name:literal, inverse |$p:ident| $inv:expr; )*) => {
         /// Any operator of the core. Dispatch costs one `match` per call; the
         /// block form dispatches once per block.
         #[derive(Debug, Clone, PartialEq)]
         pub enum AnyOperator {
             $( $(#[$doc])* $variant($ty), )*
+        }
+
+        impl AnyOperator {
+            /// The operator's name in model files (its kind in the registry).
+            pub fn kind_name(&self) -> &'static str {
+                match self { $( AnyOperator::$variant(_) => $name, )* }
+            }
+
+            /// The inverse the core offers for this operator (exact, numerical,
+            /// or the forward model of an inverse), or the core's `NoInverse`
+            /// naming the condition that fails.
+            pub fn inverse(&self) -> $crate::error::Result<AnyOperator> {
+                match self { $( AnyOperator::$variant($p) => $inv, )* }
+            }
         }
 
         impl $crate::operator::Operator for AnyOperator {

@@ -108,6 +108,10 @@ impl fmt::Display for Error {
             Error::NotOneOf(p, set) => write!(f, "{p}: expected one of {set}"),
             Error::AtMost(p, n, what) => write!(f, "{p}: expected at most {n} {what}"),
             Error::Expected(p, what) => write!(f, "{p}: expected {what}"),
+            Error::NoInverse("kind") => f.write_str(
+                "kind: this kind of operator has no inverse (a play's output stays constant \
+                 while the input moves inside its dead band)",
+            ),
             Error::NoInverse("slopes") => f.write_str(
                 "slopes: no exact inverse: the initial loading curve must be strictly \
                  increasing (k > 0 and k + w_0 + ... + w_i > 0 for every i)",

@@ -63,15 +63,18 @@ pub mod model_file;
 #[cfg(feature = "alloc")]
 any_operator! {
     /// The play operator.
-    Play(Play),
+    Play(Play) = "Play", inverse |_p| Err(Error::NoInverse("kind"));
     /// A Prandtl-Ishlinskii operator (also the exact inverse of one).
-    PrandtlIshlinskii(PrandtlIshlinskii),
+    PrandtlIshlinskii(PrandtlIshlinskii) = "PrandtlIshlinskii",
+        inverse |p| Ok(AnyOperator::PrandtlIshlinskii(p.inverse()?));
     /// The inverse-play model of Shan & Leang.
-    InversePlay(InversePlay),
+    InversePlay(InversePlay) = "InversePlay",
+        inverse |p| Ok(AnyOperator::PrandtlIshlinskii(p.inverse()?));
     /// A Preisach model (Leang & Devasia).
-    Preisach(Preisach),
+    Preisach(Preisach) = "Preisach", inverse |p| Ok(AnyOperator::PreisachInverse(p.inverse()));
     /// The numerical inverse of a Preisach model.
-    PreisachInverse(PreisachInverse),
+    PreisachInverse(PreisachInverse) = "PreisachInverse",
+        inverse |p| Ok(AnyOperator::Preisach(p.forward().clone()));
     /// The piezo Bouc-Wen model (or its exact or approximate inverse).
-    BoucWen(BoucWen),
+    BoucWen(BoucWen) = "BoucWen", inverse |p| Ok(AnyOperator::BoucWen(p.inverse()?));
 }
