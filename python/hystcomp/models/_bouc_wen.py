@@ -81,15 +81,10 @@ class BoucWen(RateIndependentOperator):
         self.exact_inverse = self.mode != "approximate_inverse"
         self._core = self._build_core()  # the core checks the values
 
+    _FIELDS = ("d", "A", "beta", "gamma", "initial", "mode")
+
     def params(self) -> dict[str, Any]:
-        return {
-            "d": self.d,
-            "A": self.A,
-            "beta": self.beta,
-            "gamma": self.gamma,
-            "initial": self.initial,
-            "mode": self.mode,
-        }
+        return {name: getattr(self, name) for name in self._FIELDS}
 
     def _with_mode(self, mode: str) -> BoucWen:
         return BoucWen(self.d, self.A, self.beta, self.gamma, self.initial, mode=mode)
