@@ -15,7 +15,7 @@
 use crate::error::{check_finite1, Error, Result};
 use crate::math::abs;
 use crate::monotone_root::increasing_root;
-use crate::operator::Operator;
+use crate::operator::path_state_operator;
 
 /// What the operator computes from the model's parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -229,23 +229,10 @@ impl BoucWen {
     }
 }
 
-impl Operator for BoucWen {
-    fn state_len(&self) -> usize {
-        2
-    }
-
-    fn init_state(&self, state: &mut [f64]) {
-        if let [h, u, ..] = state {
-            *h = self.initial;
-            *u = 0.0;
-        }
-    }
-
+impl BoucWen {
+    /// One sample from the state `(h, u)`: the output, the state advanced.
     #[inline]
-    fn step(&self, state: &mut [f64], x: f64) -> f64 {
-        let [h, u, ..] = state else {
-            return f64::NAN;
-        };
+    fn path_step(&self, h: &mut f64, u: &mut f64, x: f64) -> f64 {
         match self.mode {
             Mode::Forward => {
                 *h = self.h_after(*h, x - *u);
@@ -267,32 +254,23 @@ impl Operator for BoucWen {
         }
     }
 
-    /// Length 2, finite, and `|h| <= A / (beta + gamma)` (within rounding).
-    fn check_state(&self, state: &[f64]) -> Result<()> {
-        if state.len() != 2 {
-            return Err(Error::BadState("state"));
-        }
-        crate::error::check_finite("state", state)?;
-        if abs(state[0]) > self.bound() * (1.0 + 1e-12) {
-            return Err(Error::BadState("state"));
-        }
-        Ok(())
+    fn admits_state(&self, h: f64, _u: f64) -> bool {
+        abs(h) <= self.bound() * (1.0 + 1e-12)
     }
 }
+
+path_state_operator!(
+    BoucWen,
+    /// Length 2, finite, and `|h| <= A / (beta + gamma)` (within rounding).
+    {}
+);
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use std::{vec, vec::Vec};
 
-    fn run(p: &BoucWen, u: &[f64]) -> Vec<f64> {
-        let mut s = [0.0; 2];
-        p.init_state(&mut s);
-        let mut y = vec![0.0; u.len()];
-        p.step_block(&mut s, u, &mut y);
-        y
-    }
+    use crate::operator::{run_block as run, Operator};
 
     /// The path ODE integrated by classical RK4 in many small steps.
     fn rk4(p: &BoucWen, h0: f64, du: f64) -> f64 {
@@ -380,11 +358,7 @@ mod tests {
         fn block_equals_steps(u in prop::collection::vec(-10.0f64..10.0, 1..50)) {
             for mode in [Mode::Forward, Mode::Inverse, Mode::ApproximateInverse] {
                 let p = BoucWen::new(3.0, 1.0, 0.4, 0.6, 0.2).unwrap().with_mode(mode).unwrap();
-                let mut s = [0.0; 2];
-                p.init_state(&mut s);
-                let stepped: Vec<f64> = u.iter().map(|&x| p.step(&mut s, x)).collect();
-                let block = run(&p, &u);
-                prop_assert!(stepped.iter().zip(&block).all(|(a, b)| a.to_bits() == b.to_bits()));
+                prop_assert!(crate::operator::block_equals_steps(&p, &u));
             }
         }
 

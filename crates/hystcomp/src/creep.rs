@@ -211,13 +211,9 @@ impl Operator for Creep {
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use std::{vec, vec::Vec};
+    use std::vec;
 
-    fn run(c: &Creep, u: &[f64]) -> Vec<f64> {
-        let mut s = vec![0.0; c.state_len()];
-        c.init_state(&mut s);
-        u.iter().map(|&x| c.step(&mut s, x)).collect()
-    }
+    use crate::operator::run_steps as run;
 
     #[test]
     fn step_response_is_the_sampled_exponentials() {

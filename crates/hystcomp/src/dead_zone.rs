@@ -170,7 +170,7 @@ impl Operator for DeadZone {
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use std::{vec, vec::Vec};
+    use std::vec;
 
     fn example() -> DeadZone {
         DeadZone::new(
@@ -234,11 +234,7 @@ mod tests {
 
         #[test]
         fn block_equals_steps(u in prop::collection::vec(-10.0f64..10.0, 1..50)) {
-            let d = example();
-            let stepped: Vec<f64> = u.iter().map(|&x| d.step(&mut [], x)).collect();
-            let mut block = vec![0.0; u.len()];
-            d.step_block(&mut [], &u, &mut block);
-            prop_assert!(stepped.iter().zip(&block).all(|(a, b)| a.to_bits() == b.to_bits()));
+            prop_assert!(crate::operator::block_equals_steps(&example(), &u));
         }
     }
 }

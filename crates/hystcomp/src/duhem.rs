@@ -24,7 +24,7 @@
 use crate::error::{check_finite, check_finite1, Error, Result};
 use crate::math::abs;
 use crate::monotone_root::increasing_root;
-use crate::operator::Operator;
+use crate::operator::path_state_operator;
 
 /// Most coefficients of `f` and of `g` (degree at most 5).
 pub const MAX_COEFFICIENTS: usize = 6;
@@ -428,23 +428,11 @@ impl Duhem {
     }
 }
 
-impl Operator for Duhem {
-    fn state_len(&self) -> usize {
-        2
-    }
-
-    fn init_state(&self, state: &mut [f64]) {
-        if let [y, u, ..] = state {
-            *y = self.initial;
-            *u = 0.0;
-        }
-    }
-
+impl Duhem {
+    /// One sample from the state `(y, u)`: the output, the state advanced (NaN
+    /// and the state unchanged for an input outside `u_range`).
     #[inline]
-    fn step(&self, state: &mut [f64], x: f64) -> f64 {
-        let [y, u, ..] = state else {
-            return f64::NAN;
-        };
+    fn path_step(&self, y: &mut f64, u: &mut f64, x: f64) -> f64 {
         match self.mode {
             Mode::Forward => {
                 if !self.admits(x) {
@@ -465,39 +453,30 @@ impl Operator for Duhem {
         }
     }
 
-    /// Length 2, finite, and `u` inside `u_range` when there is one.
-    fn check_state(&self, state: &[f64]) -> Result<()> {
-        if state.len() != 2 {
-            return Err(Error::BadState("state"));
-        }
-        check_finite("state", state)?;
-        if !self.admits(state[1]) {
-            return Err(Error::BadState("state"));
-        }
-        Ok(())
-    }
-
-    fn input_range(&self) -> Option<(f64, f64)> {
-        match self.mode {
-            Mode::Forward => self.range,
-            Mode::Inverse => None,
-        }
+    fn admits_state(&self, _y: f64, u: f64) -> bool {
+        self.admits(u)
     }
 }
+
+path_state_operator!(
+    Duhem,
+    /// Length 2, finite, and `u` inside `u_range` when there is one.
+    {
+        fn input_range(&self) -> Option<(f64, f64)> {
+            match self.mode {
+                Mode::Forward => self.range,
+                Mode::Inverse => None,
+            }
+        }
+    }
+);
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use std::{vec, vec::Vec};
 
-    fn run(p: &Duhem, u: &[f64]) -> Vec<f64> {
-        let mut s = [0.0; 2];
-        p.init_state(&mut s);
-        let mut y = vec![0.0; u.len()];
-        p.step_block(&mut s, u, &mut y);
-        y
-    }
+    use crate::operator::{run_block as run, Operator};
 
     /// The path equation integrated by classical RK4 in many small steps.
     fn rk4(p: &Duhem, y0: f64, u0: f64, u1: f64) -> f64 {
@@ -627,11 +606,7 @@ mod tests {
         fn block_equals_steps(u in prop::collection::vec(-3.0f64..3.0, 1..50)) {
             for mode in [Mode::Forward, Mode::Inverse] {
                 let p = general().with_mode(mode).unwrap();
-                let mut s = [0.0; 2];
-                p.init_state(&mut s);
-                let stepped: Vec<f64> = u.iter().map(|&x| p.step(&mut s, x)).collect();
-                let block = run(&p, &u);
-                prop_assert!(stepped.iter().zip(&block).all(|(a, b)| a.to_bits() == b.to_bits()));
+                prop_assert!(crate::operator::block_equals_steps(&p, &u));
             }
         }
 

@@ -43,3 +43,78 @@ pub trait Operator {
         None
     }
 }
+
+/// `impl Operator` for a differential model whose state is its path variable
+/// `v` (Bouc-Wen's `h`, Duhem's `y`) and the last input `u`: two values,
+/// starting at `(self.initial, 0)`. The type supplies the step as an inherent
+/// `fn path_step(&self, v: &mut f64, u: &mut f64, x: f64) -> f64` and the
+/// structure a finite state must have as `fn admits_state(&self, v: f64, u: f64)
+/// -> bool`; the doc comment given is `check_state`'s, and the braces after it
+/// hold further items of the impl (`input_range`).
+macro_rules! path_state_operator {
+    ($ty:ty, $(#[$check_doc:meta])* { $($rest:tt)* }) => {
+        impl $crate::operator::Operator for $ty {
+            fn state_len(&self) -> usize {
+                2
+            }
+
+            fn init_state(&self, state: &mut [f64]) {
+                if let [v, u, ..] = state {
+                    *v = self.initial;
+                    *u = 0.0;
+                }
+            }
+
+            #[inline]
+            fn step(&self, state: &mut [f64], x: f64) -> f64 {
+                let [v, u, ..] = state else {
+                    return f64::NAN;
+                };
+                self.path_step(v, u, x)
+            }
+
+            $(#[$check_doc])*
+            fn check_state(&self, state: &[f64]) -> $crate::error::Result<()> {
+                if state.len() != 2 {
+                    return Err($crate::Error::BadState("state"));
+                }
+                $crate::error::check_finite("state", state)?;
+                if !self.admits_state(state[0], state[1]) {
+                    return Err($crate::Error::BadState("state"));
+                }
+                Ok(())
+            }
+
+            $($rest)*
+        }
+    };
+}
+pub(crate) use path_state_operator;
+
+/// The outputs of `op` over `u` from its initial state, by `step_block`.
+#[cfg(test)]
+pub(crate) fn run_block<O: Operator + ?Sized>(op: &O, u: &[f64]) -> std::vec::Vec<f64> {
+    let mut s = std::vec![0.0; op.state_len()];
+    op.init_state(&mut s);
+    let mut y = std::vec![0.0; u.len()];
+    op.step_block(&mut s, u, &mut y);
+    y
+}
+
+/// The outputs of `op` over `u` from its initial state, one `step` a sample.
+#[cfg(test)]
+pub(crate) fn run_steps<O: Operator + ?Sized>(op: &O, u: &[f64]) -> std::vec::Vec<f64> {
+    let mut s = std::vec![0.0; op.state_len()];
+    op.init_state(&mut s);
+    u.iter().map(|&x| op.step(&mut s, x)).collect()
+}
+
+/// Whether `step_block` gives, bit for bit, what `step` gives sample by sample.
+#[cfg(test)]
+pub(crate) fn block_equals_steps<O: Operator + ?Sized>(op: &O, u: &[f64]) -> bool {
+    let block = run_block(op, u);
+    run_steps(op, u)
+        .iter()
+        .zip(&block)
+        .all(|(a, b)| a.to_bits() == b.to_bits())
+}

@@ -125,15 +125,9 @@ impl Recurrence for Play {
 mod tests {
     use super::*;
     use proptest::prelude::*;
-    use std::{vec, vec::Vec};
+    use std::vec::Vec;
 
-    fn run(p: &Play, u: &[f64]) -> Vec<f64> {
-        let mut s = [0.0];
-        p.init_state(&mut s);
-        let mut y = vec![0.0; u.len()];
-        p.step_block(&mut s, u, &mut y);
-        y
-    }
+    use crate::operator::run_block as run;
 
     #[test]
     fn hand_worked_values() {

@@ -185,13 +185,9 @@ mod tests {
     use super::*;
     use crate::{Creep, DeadZone, PrandtlIshlinskii};
     use proptest::prelude::*;
-    use std::{vec, vec::Vec};
+    use std::vec;
 
-    fn run(s: &Series, u: &[f64]) -> Vec<f64> {
-        let mut st = vec![0.0; s.state_len()];
-        s.init_state(&mut st);
-        u.iter().map(|&x| s.step(&mut st, x)).collect()
-    }
+    use crate::operator::run_steps as run;
 
     fn modified_pi_with_creep() -> Series {
         let pi = PrandtlIshlinskii::new(
