@@ -15,7 +15,7 @@
 use alloc::vec::Vec;
 
 use crate::discrete_tf::DiscreteTF;
-use crate::error::{check_finite, check_finite1, Error, Result};
+use crate::error::{check_count, check_finite, check_finite1, Error, Result};
 use crate::operator::Operator;
 
 /// The condition for a stable inverse (the name [`Error::NoInverse`] carries).
@@ -40,12 +40,7 @@ impl Creep {
     /// Build the block: `taus > 0` (at least one, at most [`MAX_SECTIONS`]),
     /// one weight `>= 0` per time constant, `c0 > 0` and `dt > 0`, all finite.
     pub fn new(taus: Vec<f64>, weights: Vec<f64>, c0: f64, dt: f64) -> Result<Self> {
-        if taus.is_empty() {
-            return Err(Error::Empty("taus"));
-        }
-        if taus.len() > MAX_SECTIONS {
-            return Err(Error::AtMost("taus", MAX_SECTIONS, "sections"));
-        }
+        check_count("taus", taus.len(), MAX_SECTIONS, "sections")?;
         check_finite("taus", &taus)?;
         check_finite("weights", &weights)?;
         check_finite1("c0", c0)?;

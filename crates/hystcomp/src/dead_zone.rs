@@ -15,7 +15,7 @@
 //! `r_i` and `g_{i-1}` the slope just inside it. No state.
 use alloc::vec::Vec;
 
-use crate::error::{check_finite, Error, Result};
+use crate::error::{check_count, check_finite, Error, Result};
 use crate::operator::Operator;
 use crate::prandtl_ishlinskii::MAX_PLAYS;
 
@@ -57,12 +57,7 @@ impl DeadZone {
     /// Build the operator: thresholds finite and strictly increasing (at least
     /// one, at most [`MAX_THRESHOLDS`]), one finite weight per threshold.
     pub fn new(thresholds: Vec<f64>, weights: Vec<f64>) -> Result<Self> {
-        if thresholds.is_empty() {
-            return Err(Error::Empty("thresholds"));
-        }
-        if thresholds.len() > MAX_THRESHOLDS {
-            return Err(Error::AtMost("thresholds", MAX_THRESHOLDS, "thresholds"));
-        }
+        check_count("thresholds", thresholds.len(), MAX_THRESHOLDS, "thresholds")?;
         check_finite("thresholds", &thresholds)?;
         check_finite("weights", &weights)?;
         if weights.len() != thresholds.len() {

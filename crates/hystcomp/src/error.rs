@@ -148,3 +148,21 @@ pub fn check_finite1(name: &'static str, x: f64) -> Result<()> {
         Err(Error::NonFinite(name))
     }
 }
+
+/// Check that a list named `name` has at least one and at most `max` elements
+/// (`what` names them in the error: `AtMost("taus", MAX_SECTIONS, "sections")`).
+#[cfg(feature = "alloc")]
+pub(crate) fn check_count(
+    name: &'static str,
+    len: usize,
+    max: usize,
+    what: &'static str,
+) -> Result<()> {
+    if len == 0 {
+        return Err(Error::Empty(name));
+    }
+    if len > max {
+        return Err(Error::AtMost(name, max, what));
+    }
+    Ok(())
+}

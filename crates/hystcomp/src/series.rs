@@ -11,7 +11,7 @@
 use alloc::vec::Vec;
 
 use crate::discrete_tf::DiscreteTF;
-use crate::error::{Error, Result};
+use crate::error::{check_count, Error, Result};
 use crate::math::abs;
 use crate::operator::Operator;
 use crate::AnyOperator;
@@ -91,12 +91,7 @@ pub struct Series {
 impl Series {
     /// Build the series of `blocks` (at least one, at most [`MAX_BLOCKS`]).
     pub fn new(blocks: Vec<Block>) -> Result<Self> {
-        if blocks.is_empty() {
-            return Err(Error::Empty("blocks"));
-        }
-        if blocks.len() > MAX_BLOCKS {
-            return Err(Error::AtMost("blocks", MAX_BLOCKS, "blocks"));
-        }
+        check_count("blocks", blocks.len(), MAX_BLOCKS, "blocks")?;
         let state_len = blocks.iter().map(Block::state_len).sum();
         Ok(Series { blocks, state_len })
     }
