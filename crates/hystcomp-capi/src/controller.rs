@@ -33,14 +33,8 @@ const NAME: &str = "controller";
 
 /// `BAD_STATE` naming "len" unless `len` is the controller's state length.
 fn check_len(c: &Controller, len: usize) -> Result<(), Failure> {
-    if len == c.state_len() {
-        return Ok(());
-    }
-    Err(Failure::new(
-        hystcomp_result::BadState,
-        "len",
-        Message::Static("len: expected hystcomp_controller_state_len() values"),
-    ))
+    let message = "len: expected hystcomp_controller_state_len() values";
+    Failure::check_state_len(len, c.state_len(), message)
 }
 
 /// `INVALID_PARAMETER` naming "u" when the command array overlaps `other`.

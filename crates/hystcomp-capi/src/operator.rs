@@ -7,7 +7,7 @@
 use crate::handle::{self, handle, Channel};
 use crate::model::{load_handle, Source};
 use crate::ptr::{by_mut, by_ref, slice, slice_mut};
-use crate::result::{guard, hystcomp_result, Failure, Message};
+use crate::result::{guard, hystcomp_result, Failure};
 use hystcomp::model_file::Kind;
 use hystcomp::{AnyOperator, Operator};
 use std::ffi::c_char;
@@ -34,14 +34,8 @@ fn inverse_of(op: &AnyOperator) -> Result<AnyOperator, Failure> {
 
 /// `BAD_STATE` naming "len" unless `len` is the operator's state length.
 fn check_len(op: &AnyOperator, len: usize) -> Result<(), Failure> {
-    if len == op.state_len() {
-        return Ok(());
-    }
-    Err(Failure::new(
-        hystcomp_result::BadState,
-        "len",
-        Message::Static("len: expected hystcomp_operator_state_len() values"),
-    ))
+    let message = "len: expected hystcomp_operator_state_len() values";
+    Failure::check_state_len(len, op.state_len(), message)
 }
 
 /// Load any operator (kind "Play", "PrandtlIshlinskii", "InversePlay",

@@ -101,6 +101,19 @@ impl Failure {
     pub fn too_large(param: &'static str, message: &'static str) -> Self {
         Failure::new(hystcomp_result::TooLarge, param, Message::Static(message))
     }
+
+    /// `BAD_STATE` naming "len" unless `len` is `state_len`, the handle's state
+    /// length (`message` names the function that tells it).
+    pub(crate) fn check_state_len(len: usize, state_len: usize, message: &'static str) -> Outcome {
+        if len == state_len {
+            return Ok(());
+        }
+        Err(Failure::new(
+            hystcomp_result::BadState,
+            "len",
+            Message::Static(message),
+        ))
+    }
 }
 
 impl From<hystcomp::Error> for Failure {
