@@ -335,6 +335,29 @@ class Fit:
         return f"Fit({self.method}, e_max={self.e_max:.3g}, e_rms={self.e_rms:.3g}{val})"
 
 
+def fit_from(method: str, model, result, *, success=None, message=None, **fields) -> Fit:
+    """The :class:`Fit` of ``model`` (what :meth:`Fit.predict` runs) from the
+    optimiser's ``result``, its errors still to fill in (:func:`finish`).
+
+    ``success`` and ``message`` default to the result's own (``least_squares``
+    and ``lsq_linear`` both report success as ``status > 0``); ``fields`` are the
+    other :class:`Fit` fields (``delay``, ``warmup``, ``info``, ``_gain``, ...).
+    """
+    if success is None:
+        success = bool(result.success)
+    if message is None:
+        message = str(result.message)
+    return Fit(
+        method=method,
+        model=model,
+        result=result,
+        success=success,
+        message=message,
+        _sim=model,
+        **fields,
+    )
+
+
 def finish(
     fit: Fit,
     u_all: np.ndarray,

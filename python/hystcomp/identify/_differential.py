@@ -19,7 +19,7 @@ from .._errors import ParameterError
 from .._validate import as_int
 from ..models._bouc_wen import BoucWen
 from ..models._duhem import Duhem
-from ._common import Fit, finish, shift
+from ._common import Fit, finish, fit_from, shift
 from ._pi import _Problem, _sign
 
 # The bounds of the normalised parameters (input and output of size ~1).
@@ -84,19 +84,7 @@ def _finished(method, model, p, d, res, info, delay_costs, gain, bias=0.0) -> Fi
     """The :class:`Fit` of ``model``, its errors filled in."""
     if delay_costs is not None:
         info["delay_costs"] = delay_costs
-    fit = Fit(
-        method=method,
-        model=model,
-        delay=d,
-        warmup=p.warmup,
-        result=res,
-        success=bool(res.success and res.status > 0),
-        message=str(res.message),
-        info=info,
-        _sim=model,
-        _gain=gain,
-        _bias=bias,
-    )
+    fit = fit_from(method, model, res, delay=d, warmup=p.warmup, info=info, _gain=gain, _bias=bias)
     return finish(fit, p.u_all, p.y_all, p.n_train, p.rows(d).start, p.val)
 
 

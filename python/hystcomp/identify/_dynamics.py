@@ -14,7 +14,7 @@ from scipy.optimize import least_squares
 from .._errors import ParameterError
 from .._validate import as_float, as_int
 from ..control._linear import DiscreteTF
-from ._common import Fit, check_pair, finish, resolve_split
+from ._common import Fit, check_pair, finish, fit_from, resolve_split
 
 
 def _orders(order):
@@ -150,15 +150,16 @@ def fit_dynamics(
         success = False
         message = f"{message}; the fitted G(z) is unstable (max |pole| {np.abs(poles).max():.4g})"
     model = DiscreteTF(num, den, dt)
-    fit = Fit(
-        method=f"G(z) {method} (na={na}, nb={nb}, nk={nk})",
-        model=model,
-        warmup=warmup,
-        result=result,
+    info = {"num": num, "den": den, "dt": dt, "output_offset": y_off, "stable": stable}
+    method = f"G(z) {method} (na={na}, nb={nb}, nk={nk})"
+    fit = fit_from(
+        method,
+        model,
+        result,
         success=success,
         message=message,
-        info={"num": num, "den": den, "dt": dt, "output_offset": y_off, "stable": stable},
-        _sim=model,
+        warmup=warmup,
+        info=info,
         _bias=y_off,
     )
     return finish(fit, u_all, y_all, n_train, warmup, val)

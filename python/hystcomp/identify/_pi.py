@@ -22,6 +22,7 @@ from ._common import (
     check_pair,
     errors,
     finish,
+    fit_from,
     resolve_split,
     resolve_warmup,
     shift,
@@ -201,17 +202,7 @@ def _pi_of(x, thr, g, lower) -> PrandtlIshlinskii:
 
 def _finish_extended(p: _Problem, method, model, d, start, res, info) -> Fit:
     """The :class:`Fit` of a fit built on :func:`_pi_columns`, errors filled in."""
-    fit = Fit(
-        method=method,
-        model=model,
-        delay=d,
-        warmup=p.warmup,
-        result=res,
-        success=bool(res.success),
-        message=str(res.message),
-        info=info,
-        _sim=model,
-    )
+    fit = fit_from(method, model, res, delay=d, warmup=p.warmup, info=info)
     return finish(fit, p.u_all, p.y_all, p.n_train, start, p.val)
 
 
@@ -576,7 +567,6 @@ def fit_pi(
         model, drift, res = _fit_free(
             p, n, thresholds, offset=offset, detrend=detrend, k_min=k_min, delay=d
         )
-        success, message = bool(res.success), str(res.message)
     else:
         model, drift, res, params, tried = _fit_exponential(
             p,
@@ -590,18 +580,8 @@ def fit_pi(
         )
         info["params"] = params
         info["start_costs"] = tried
-        success, message = bool(res.success and res.status > 0), str(res.message)
-    fit = Fit(
-        method=f"P-I {form} (n={n})",
-        model=model,
-        delay=d,
-        warmup=p.warmup,
-        drift=drift,
-        result=res,
-        success=success,
-        message=message,
-        info=info,
-        _sim=model,
+    fit = fit_from(
+        f"P-I {form} (n={n})", model, res, delay=d, warmup=p.warmup, drift=drift, info=info
     )
     return finish(fit, p.u_all, p.y_all, p.n_train, p.rows(d).start, p.val)
 
@@ -724,7 +704,6 @@ def fit_inverse_play(
         # the offset c moves into g1: after the warm-up the plays are translation
         # equivariant, so u = c + k h - sum w P[h] = k h' - sum w P[h'], h' = h + c/q0
         model = InversePlay(thr, w, k=k, g0=g0, g1=-g0 * y_c + c / q0)
-        success, message = bool(res.success), str(res.message)
     else:
         a = 0.5 * np.ptp(yt)
         y_c = 0.5 * (yt.max() + yt.min())
@@ -758,18 +737,7 @@ def fit_inverse_play(
             "k": 1.0,
         }
         info["start_costs"] = tried
-        success, message = bool(res.success and res.status > 0), str(res.message)
-    fit = Fit(
-        method=f"inverse-play {form} (n={n})",
-        model=model,
-        delay=0,
-        warmup=w_in,
-        result=res,
-        success=success,
-        message=message,
-        info=info,
-        _sim=model,
-    )
+    fit = fit_from(f"inverse-play {form} (n={n})", model, res, delay=0, warmup=w_in, info=info)
     val_a = val
     if val is not None and val[0] == "pair":
         uv, yv = check_pair(val[1][0], val[1][1], minimum=d + 3, names=("u_val", "y_val"))

@@ -15,7 +15,7 @@ from scipy.optimize import lsq_linear
 from .. import models
 from .._errors import ParameterError
 from .._validate import as_float, as_int
-from ._common import Fit, check_pair, finish, resolve_split, resolve_warmup
+from ._common import Fit, check_pair, finish, fit_from, resolve_split, resolve_warmup
 
 
 def _preisach_class():
@@ -191,17 +191,6 @@ def fit_preisach(
     c = float(x[-1]) if offset else 0.0
     model = cls(W, lo, hi, density=density, initial=initial)
     info.update(output_gain=s, output_offset=c, levels=levels, smooth=smooth)
-    fit = Fit(
-        method=f"Preisach {density} (L={levels}, smooth={smooth:g})",
-        model=model,
-        delay=d,
-        warmup=w0,
-        result=res,
-        success=bool(res.success),
-        message=str(res.message),
-        info=info,
-        _sim=model,
-        _gain=s,
-        _bias=c,
-    )
+    method = f"Preisach {density} (L={levels}, smooth={smooth:g})"
+    fit = fit_from(method, model, res, delay=d, warmup=w0, info=info, _gain=s, _bias=c)
     return finish(fit, u_all, y_all, n_train, start, val)
