@@ -335,6 +335,25 @@ class Fit:
         return f"Fit({self.method}, e_max={self.e_max:.3g}, e_rms={self.e_rms:.3g}{val})"
 
 
+def bounded_lstsq(M: np.ndarray, b: np.ndarray, lb, *, square: bool = False):
+    """``(x, result)``: ``min |M x - b|`` subject to ``x >= lb``, by
+    ``scipy.optimize.lsq_linear``'s BVLS on ``M`` with its columns scaled to unit
+    norm (zero columns left as they are), so the solver sees comparable
+    magnitudes. ``square``: on the triangular factor ``R`` of the scaled ``M``
+    (``M = Q R``) instead, the same minimiser on a square system, for a tall
+    ``M``."""
+    from scipy.optimize import lsq_linear  # deferred: scipy.optimize is slow to import
+
+    norms = np.linalg.norm(M, axis=0)
+    norms[norms == 0] = 1.0
+    Ms = M / norms
+    if square:
+        R = np.linalg.cholesky(Ms.T @ Ms).T
+        Ms, b = R, np.linalg.solve(R.T, Ms.T @ b)
+    res = lsq_linear(Ms, b, bounds=(lb * norms, np.inf), method="bvls")
+    return res.x / norms, res
+
+
 def fit_from(method: str, model, result, *, success=None, message=None, **fields) -> Fit:
     """The :class:`Fit` of ``model`` (what :meth:`Fit.predict` runs) from the
     optimiser's ``result``, its errors still to fill in (:func:`finish`).

@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.optimize import lsq_linear
 from scipy.signal import lfilter
 
 from .._errors import ParameterError
@@ -21,8 +20,8 @@ from .._validate import as_1d, as_float, as_int
 from ..control._creep import Creep
 from ..control._linear import as_dt
 from ..control._series import Series
-from ._common import Fit
-from ._pi import _finish_extended, _pi_columns, _pi_of, _Problem
+from ._common import Fit, bounded_lstsq
+from ._pi import _finish_extended, _pi_columns, _pi_of, _pi_options, _Problem
 
 
 def default_taus(dt: float, duration: float) -> np.ndarray:
@@ -51,17 +50,6 @@ def _lags(v: np.ndarray, a: np.ndarray) -> np.ndarray:
     """Columns ``x_j[v]``: the zero-order-hold first-order sections of the creep
     block (``x[k+1] = a x[k] + (1 - a) v[k]``, from rest)."""
     return np.column_stack([lfilter([0.0, 1.0 - aj], [1.0, -aj], v) for aj in a])
-
-
-def _solve(M, b, lb):
-    """Bounded least squares ``min |M x - b|``, ``x >= lb``, on the triangular
-    factor of the column-scaled ``M`` (the same minimiser, on a square system)."""
-    norms = np.linalg.norm(M, axis=0)
-    norms[norms == 0] = 1.0
-    Ms = M / norms
-    R = np.linalg.cholesky(Ms.T @ Ms).T  # Ms = Q R
-    res = lsq_linear(R, np.linalg.solve(R.T, Ms.T @ b), bounds=(lb * norms, np.inf), method="bvls")
-    return res.x / norms, res
 
 
 def fit_creep(
@@ -144,11 +132,7 @@ def fit_creep(
         An invalid option, or a record too short for the fit.
     """
     dt = as_dt("dt", dt)
-    n = as_int("n", n, minimum=1, maximum=512)
-    if thresholds is not None:
-        thresholds = as_1d("thresholds", thresholds)
-        n = thresholds.size
-    k_min = as_float("k_min", k_min)
+    n, thresholds, k_min = _pi_options(n, thresholds, k_min)
     c_min = as_float("c_min", c_min)
     if not 0 < c_min < 1:
         raise ParameterError(f"c_min: expected a value in (0, 1), got {c_min}")
@@ -178,13 +162,14 @@ def fit_creep(
     for _ in range(iterations):
         # H for the current creep: C[basis] @ h = y
         CB = B + (L.reshape(-1, tau.size) @ cw).reshape(B.shape)
-        h, res = _solve(CB, yr, lb_h)
+        h, res = bounded_lstsq(CB, yr, lb_h, square=True)
         e = CB @ h - yr
         costs.append(float(e @ e))
         # creep for this H: y = c' v + sum_j w_j (x_j[v] + t_j v), c' >= c_min c0
         v = B @ h
         lags = np.tensordot(L, h, axes=([1], [0]))
-        q, _ = _solve(np.column_stack([v, lags + t * v[:, None]]), yr, np.zeros(1 + tau.size))
+        vq = np.column_stack([v, lags + t * v[:, None]])
+        q, _ = bounded_lstsq(vq, yr, np.zeros(1 + tau.size), square=True)
         w = np.maximum(q[1:], 0.0)
         c_prime = max(float(q[0]), c_min * float(w @ t) / (1.0 - c_min))
         if c_prime <= 0.0:  # v explains nothing: keep the creep as it was

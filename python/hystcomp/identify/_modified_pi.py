@@ -12,15 +12,14 @@ bound; the slope around 0 is fixed to 1, which removes the scale that ``H`` and
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from .._errors import ParameterError
 from .._validate import as_1d, as_float, as_int
 from ..control._series import Series
 from ..models._dead_zone import DeadZone
 from ..models._operators import PrandtlIshlinskii
-from ._common import Fit
-from ._pi import _finish_extended, _pi_columns, _pi_of, _Problem
+from ._common import Fit, bounded_lstsq
+from ._pi import _finish_extended, _pi_columns, _pi_of, _pi_options, _Problem
 
 
 def _segments(y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -138,12 +137,8 @@ def fit_modified_pi(
     ParameterError
         An invalid option, or a record too short for the fit.
     """
-    n = as_int("n", n, minimum=1, maximum=512)
+    n, thresholds, k_min = _pi_options(n, thresholds, k_min)
     m = as_int("m", m, minimum=0, maximum=64)
-    if thresholds is not None:
-        thresholds = as_1d("thresholds", thresholds)
-        n = thresholds.size
-    k_min = as_float("k_min", k_min)
     slope_min = as_float("slope_min", slope_min)
     if not slope_min > 0:
         raise ParameterError(f"slope_min: expected a value > 0, got {slope_min}")
@@ -169,11 +164,7 @@ def fit_modified_pi(
     A = np.column_stack([basis, -seg])
     lb = np.concatenate([lower, np.full(seg.shape[1], slope_min)])
     rows = p.rows(d)
-    M = A[rows]
-    norms = np.linalg.norm(M, axis=0)
-    norms[norms == 0] = 1.0
-    res = lsq_linear(M / norms, phi0[rows], bounds=(lb * norms, np.inf), method="bvls")
-    x = res.x / norms
+    x, res = bounded_lstsq(A[rows], phi0[rows], lb)
     H = _pi_of(x, thr, g, lower)
     sigma = np.maximum(x[2 + thr.size :], slope_min)
     S = _dead_zone_inverse(r_dz, sigma).inverse()

@@ -11,7 +11,7 @@ the inverse-play's residual simulates an ``InversePlay`` per call.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import least_squares, lsq_linear
+from scipy.optimize import least_squares
 
 from .. import _core
 from .._errors import ParameterError
@@ -19,6 +19,7 @@ from .._validate import as_1d, as_float, as_int
 from ..models._operators import InversePlay, Play, PrandtlIshlinskii
 from ._common import (
     Fit,
+    bounded_lstsq,
     check_pair,
     errors,
     finish,
@@ -116,12 +117,7 @@ def _free_solve(f, y, thresholds, rows, *, offset, detrend, extra):
         lower.append([-np.inf])
     M = np.hstack(cols)
     lb = np.concatenate([np.asarray(x, float) for x in lower])
-    # scale columns so the solver sees comparable magnitudes
-    norms = np.linalg.norm(M, axis=0)
-    norms[norms == 0] = 1.0
-    res = lsq_linear(M / norms, y[rows], bounds=(lb * norms, np.inf), method="bvls")
-    x = res.x / norms
-    return x, res
+    return bounded_lstsq(M, y[rows], lb)
 
 
 def _forward_columns(k_min):
@@ -170,6 +166,16 @@ def _scan_delay(p: _Problem, n, *, offset, detrend, k_min, max_rows):
         e = (pred - p.y)[rows]
         costs.append(float(e @ e))
     return int(np.argmin(costs)), costs
+
+
+def _pi_options(n, thresholds, k_min):
+    """The checked play options of the fits that extend the free form: ``(n,
+    thresholds, k_min)``, ``n`` the number of fixed thresholds when given."""
+    n = as_int("n", n, minimum=1, maximum=512)
+    if thresholds is not None:
+        thresholds = as_1d("thresholds", thresholds)
+        n = thresholds.size
+    return n, thresholds, as_float("k_min", k_min)
 
 
 def _pi_columns(p: _Problem, n, thresholds, *, k_min, max_rows, info):

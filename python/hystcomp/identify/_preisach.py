@@ -10,12 +10,11 @@ optional smoothness penalty between neighbouring cells.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from .. import models
 from .._errors import ParameterError
 from .._validate import as_float, as_int
-from ._common import Fit, check_pair, finish, fit_from, resolve_split, resolve_warmup
+from ._common import Fit, bounded_lstsq, check_pair, finish, fit_from, resolve_split, resolve_warmup
 
 
 def _preisach_class():
@@ -165,10 +164,7 @@ def fit_preisach(
             P[:, :ncell] = scale * penalty
             A = np.vstack([A, P])
             b = np.concatenate([b, np.zeros(P.shape[0])])
-        norms = np.linalg.norm(A, axis=0)
-        norms[norms == 0] = 1.0
-        res = lsq_linear(A / norms, b, bounds=(lb * norms, np.inf), method="bvls")
-        x = res.x / norms
+        x, res = bounded_lstsq(A, b, lb)
         e = (A @ x - b)[: rows.size]
         return x, res, float(e @ e)
 
