@@ -18,6 +18,16 @@ def _hz(frequency_hz: float) -> str:
     return f"{float(frequency_hz):g}hz"
 
 
+def _run_repetitive(cases, frequency_hz, client, results, progress, workers):
+    """``(table, e_max)``: the ``"repetitive"`` task over ``cases`` and the
+    steady-state e_max column at ``frequency_hz``; any failed case is an error."""
+    t = run("repetitive", cases, client=client, results=results, progress=progress, workers=workers)
+    bad = t[t["status"] != "ok"]
+    if len(bad):
+        raise ParameterError(f"cases: {len(bad)} cases failed; first: {bad['error'].iloc[0]}")
+    return t, t[f"e_max_{_hz(frequency_hz)}"].to_numpy(float)
+
+
 @dataclass
 class RobustRc:
     """Result of :func:`robust_rc`.
@@ -154,11 +164,7 @@ def robust_rc(
         k_rc=k_rc,
         frequency_hz=frequency_hz,
     )
-    t = run("repetitive", cases, client=client, results=results, progress=progress, workers=workers)
-    bad = t[t["status"] != "ok"]
-    if len(bad):
-        raise ParameterError(f"cases: {len(bad)} cases failed; first: {bad['error'].iloc[0]}")
-    e = t[f"e_max_{_hz(frequency_hz)}"].to_numpy(float)
+    t, e = _run_repetitive(cases, frequency_hz, client, results, progress, workers)
     return RobustRc(
         table=t,
         k_rc=float(k_rc),
@@ -278,11 +284,7 @@ def mismatch(
     from ..sweep import repetitive  # deferred: loads the core
 
     cases = sample(n, seed, pi_error=pi_error, frequency_hz=frequency_hz)
-    t = run("repetitive", cases, client=client, results=results, progress=progress, workers=workers)
-    bad = t[t["status"] != "ok"]
-    if len(bad):
-        raise ParameterError(f"cases: {len(bad)} cases failed; first: {bad['error'].iloc[0]}")
-    e = t[f"e_max_{_hz(frequency_hz)}"].to_numpy(float)
+    t, e = _run_repetitive(cases, frequency_hz, client, results, progress, workers)
     exact = repetitive(frequency_hz=frequency_hz)[f"e_max_{_hz(frequency_hz)}"]
     paper = TABLE_I["PID+RC+H^-1"].get(frequency_hz, (np.nan, np.nan))[0]
     return Mismatch(
