@@ -47,6 +47,11 @@ class _Normalised:
         r = np.arange(self.p.n_train)[self.p.rows(delay)]
         return r[:: max(1, -(-r.size // max_rows))]
 
+    def training(self, delay: int, max_rows: int):
+        """``(x, z, rows)``: the input at ``delay``, the training part of the
+        output and the rows of the cost."""
+        return self.x(delay), self.z[: self.p.n_train], self.rows(delay, max_rows)
+
 
 def _multistart(resid, starts, lo, hi, options):
     """``least_squares`` from every start (clipped into the bounds); the best
@@ -151,9 +156,7 @@ def _bw_bounds(invertible):
 
 
 def _bw_fit_at(nz: _Normalised, delay, n_starts, invertible, max_rows, options):
-    x = nz.x(delay)
-    rows = nz.rows(delay, max_rows)
-    z = nz.z[: nz.p.n_train]
+    x, z, rows = nz.training(delay, max_rows)
 
     def resid(q):
         d, A, beta, gamma, C = _bw_unpack(q, invertible)
@@ -293,9 +296,7 @@ def _duhem_unpack(q, nf, ng, invertible):
 
 
 def _duhem_fit_at(nz: _Normalised, delay, nf, ng, n_starts, invertible, max_rows, options):
-    x = nz.x(delay)
-    rows = nz.rows(delay, max_rows)
-    z = nz.z[: nz.p.n_train]
+    x, z, rows = nz.training(delay, max_rows)
     classical = nf == 2 and ng == 1
     lo_x, hi_x = min(0.0, float(x.min())), max(0.0, float(x.max()))
     grid = np.linspace(lo_x, hi_x, 64)
