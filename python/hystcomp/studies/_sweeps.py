@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
+from ..learning._ilc import _figure_axes
 from ..sweep import grid, run, sample
 from ._repetitive import TABLE_I
 
@@ -92,10 +93,7 @@ class RobustRc:
         matplotlib.figure.Figure
             The figure, two axes.
         """
-        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
-
-        fig = fig or plt.figure(figsize=(10, 4))
-        axs = fig.subplots(1, 2)
+        fig, axs = _figure_axes(fig, (10, 4), 1, 2)
         rs, ds, kmax, emax = self.maps()
         for ax, data, title, label in (
             (axs[0], kmax, f"exact bound k_rc_max (k_rc = {self.k_rc:g} dashed)", "k_rc_max"),
@@ -219,10 +217,7 @@ class Mismatch:
         matplotlib.figure.Figure
             The figure, one axis.
         """
-        import matplotlib.pyplot as plt  # deferred: matplotlib is optional
-
-        fig = fig or plt.figure(figsize=(6, 4))
-        ax = fig.subplots()
+        fig, ax = _figure_axes(fig, (6, 4), 1, 1)
         ax.hist(self.e_max, bins=min(40, max(5, self.e_max.size // 5)), color="C0", alpha=0.8)
         ax.axvline(self.exact_e_max, color="k", ls="--", label="exact H^-1")
         if np.isfinite(self.paper_e_max):
