@@ -82,3 +82,42 @@ def test_set_threads(threads):
         with pytest.raises(hc.ParameterError, match="n"):
             hc.set_threads(bad)
     assert hc.get_threads() == 2
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_long_runs_name_the_first_bad_sample(threads):
+    """The finiteness checks ride on the core's run (no pass of their own):
+    a long input with a NaN or an infinity is refused naming its first such
+    element, a stepper keeps its state, and an output that overflows is named
+    by its sample (found here by hand: below sample ``k`` the input is 0 and
+    so is the output; at ``k`` both plays move to 2 and 1.5, and 2e308 +
+    1.5e308 is not a double)."""
+    pi = hc.PrandtlIshlinskii.exponential(**hc.stages.SHAN_LEANG_PI)
+    u = _inputs()["large"]
+    k = N - 777
+    previous = hc.get_threads()
+    hc.set_threads(threads)
+    try:
+        for bad in (np.nan, np.inf, -np.inf):
+            v = u.copy()
+            v[[k, k + 5]] = bad
+            for run in (pi.simulate, pi.inverse().simulate):
+                with pytest.raises(hc.ParameterError, match=rf"u: .*element {k} is"):
+                    run(v)
+            st = pi.stepper()
+            st.simulate(u[:1000])
+            before = st.state
+            with pytest.raises(hc.ParameterError, match=rf"element {k} is"):
+                st.simulate(v)
+            np.testing.assert_array_equal(st.state, before)
+
+        huge = hc.PrandtlIshlinskii([0.0, 0.5], [1e308, 1e308])
+        w = np.zeros(N)
+        w[k:] = 2.0
+        for run in (huge.simulate, huge.stepper().simulate):
+            with pytest.raises(hc.ParameterError, match=rf"overflows .* at sample {k} "):
+                run(w)
+        w[k:] = 1.0  # 1e308 + 0.5e308 is still a double
+        assert np.isfinite(huge.simulate(w)).all()
+    finally:
+        hc.set_threads(previous)

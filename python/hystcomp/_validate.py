@@ -7,6 +7,7 @@ import numbers
 
 import numpy as np
 
+from . import _core
 from ._errors import ParameterError
 
 
@@ -28,32 +29,33 @@ def to_float_array(name: str, x, what: str, ndim: int | None = None) -> np.ndarr
         raise ParameterError(f"{name}: expected {what} ({exc})") from None
 
 
-def all_finite(a: np.ndarray) -> bool:
-    """Whether every element of the float array ``a`` is finite.
+def first_nonfinite(a: np.ndarray) -> int | None:
+    """Index of the first NaN or infinite element of the float array ``a``
+    (in C order), or ``None`` when every element is finite.
 
-    For long arrays one summing pass decides (a sum of doubles is finite only
-    when every term is); the elementwise test runs only when the sum is not
-    finite (a non-finite element, or an overflow of the sum).
+    A contiguous 1-D float64 array (what :func:`as_1d` and every block output
+    are) is read once by the core, without the temporaries of
+    ``np.isfinite(a).all()``.
     """
-    if a.size >= 4096:
-        with np.errstate(over="ignore", invalid="ignore"):
-            if math.isfinite(a.sum()):
-                return True
-    return bool(np.isfinite(a).all())
+    if a.ndim == 1 and a.dtype == np.float64 and a.flags.c_contiguous:
+        return _core.first_nonfinite(a)
+    bad = np.flatnonzero(~np.isfinite(a))
+    return int(bad[0]) if bad.size else None
 
 
-def as_1d(name: str, x, *, allow_empty: bool = False) -> np.ndarray:
+def as_1d(name: str, x, *, allow_empty: bool = False, finite: bool = True) -> np.ndarray:
     """Return ``x`` as a contiguous 1-D float64 array of finite values.
 
-    The array is not copied when it already is one.
+    The array is not copied when it already is one. With ``finite=False`` the
+    values are not checked (for a caller whose core run checks them).
     """
     if isinstance(x, (str, bytes)):
         raise ParameterError(f"{name}: expected a 1-D array of numbers, got a string")
     a = to_float_array(name, x, "a 1-D array of numbers", ndim=1)
     if a.size == 0 and not allow_empty:
         raise ParameterError(f"{name}: expected at least one element, got an empty array")
-    if not all_finite(a):
-        bad = int(np.flatnonzero(~np.isfinite(a))[0])
+    bad = first_nonfinite(a) if finite else None
+    if bad is not None:
         raise ParameterError(f"{name}: expected finite numbers, element {bad} is {a[bad]}")
     return a
 

@@ -1,6 +1,6 @@
 //! Borrowing numpy arrays as slices. The Python side hands over contiguous
 //! float64 arrays (`np.ascontiguousarray`); anything else is refused here.
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
 use crate::errors::ParameterError;
@@ -47,7 +47,41 @@ pub fn map_block<'py, T: Send>(
     f: impl FnOnce(&[f64], &mut [f64]) -> T + Send,
 ) -> PyResult<(T, F64Array<'py>)> {
     let x = slice(name, input)?;
-    let mut y = vec![0.0; x.len()];
-    let t = maybe_detach(py, x.len(), || f(x, &mut y));
-    Ok((t, y.into_pyarray(py)))
+    let out = output_array(py, x.len())?;
+    let t = {
+        let mut rw = out.readwrite();
+        let y = rw
+            .as_slice_mut()
+            .map_err(|e| ParameterError::new_err(format!("{name}: {e}")))?;
+        maybe_detach(py, x.len(), || f(x, y))
+    };
+    Ok((t, out))
+}
+
+/// A new float64 array of `n` elements for a block's output, which writes
+/// every element. Long ones come from `numpy.empty`: zero-filled memory
+/// (`calloc`) would cost a pass as long as a fast operator's own run, and this
+/// crate writes no `unsafe` to skip it.
+pub fn output_array(py: Python<'_>, n: usize) -> PyResult<F64Array<'_>> {
+    if n < DETACH_LEN {
+        return Ok(PyArray1::<f64>::zeros(py, n, false));
+    }
+    let a = py
+        .import("numpy")?
+        .getattr("empty")?
+        .call1((n,))?
+        .cast_into::<PyArray1<f64>>()?;
+    Ok(a)
+}
+
+/// Index of the first element of the contiguous 1-D float64 array `a` that
+/// is NaN or infinite, or None: the finiteness check of every input and
+/// output (`hystcomp._validate`), one read of the array (the GIL released
+/// for long ones).
+#[pyfunction]
+pub fn first_nonfinite(py: Python<'_>, a: PyReadonlyArray1<'_, f64>) -> PyResult<Option<usize>> {
+    let x = slice("a", &a)?;
+    Ok(maybe_detach(py, x.len(), || {
+        hystcomp::error::first_nonfinite(x)
+    }))
 }

@@ -46,6 +46,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(operators::set_threads, m)?)?;
     m.add_function(wrap_pyfunction!(operators::get_threads, m)?)?;
     m.add_function(wrap_pyfunction!(operators::simd, m)?)?;
+    m.add_function(wrap_pyfunction!(arrays::first_nonfinite, m)?)?;
     m.add("MAX_THREADS", hystcomp::time_parallel::MAX_THREADS)?;
     m.add("BLOCKED_MIN", hystcomp::time_parallel::BLOCKED_MIN)?;
     m.add("PARALLEL_MIN", hystcomp::time_parallel::PARALLEL_MIN)?;

@@ -7,7 +7,7 @@ use hystcomp::{AnyOperator, Operator, Play, PrandtlIshlinskii};
 use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{maybe_detach, slice, to_vec, F64Array};
+use crate::arrays::{maybe_detach, output_array, slice, to_vec, F64Array};
 use crate::errors::{IntoPy, ParameterError, StateError};
 
 /// An operator of the core (immutable, shareable between threads and steppers).
@@ -32,14 +32,42 @@ fn run<'py>(
     state: &mut [f64],
     u: &PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    run_with(py, u, |x, y| op.step_block(state, x, y))
+}
+
+/// [`run`] for callers that refuse non-finite numbers: the output, and
+/// whether every input and output sample is finite. On `false` the state is
+/// left as it was (the output is then meaningless).
+fn run_finite<'py>(
+    py: Python<'py>,
+    op: &AnyOperator,
+    state: &mut [f64],
+    u: &PyReadonlyArray1<'py, f64>,
+) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
+    let saved = state.to_vec();
+    let mut ok = false;
+    let out = run_with(py, u, |x, y| ok = op.step_block_finite(state, x, y))?;
+    if !ok {
+        state.copy_from_slice(&saved);
+    }
+    Ok((out, ok))
+}
+
+/// A new output array as long as `u`, written by `f` (with the GIL released
+/// for long inputs).
+fn run_with<'py>(
+    py: Python<'py>,
+    u: &PyReadonlyArray1<'py, f64>,
+    f: impl FnOnce(&[f64], &mut [f64]) + Send,
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let x = slice("u", u)?;
-    let out = PyArray1::<f64>::zeros(py, x.len(), false);
+    let out = output_array(py, x.len())?;
     {
         let mut rw = out.readwrite();
         let y = rw
             .as_slice_mut()
             .map_err(|e| ParameterError::new_err(format!("u: {e}")))?;
-        maybe_detach(py, x.len(), || op.step_block(state, x, y));
+        maybe_detach(py, x.len(), || f(x, y));
     }
     Ok(out)
 }
@@ -195,6 +223,18 @@ impl PyOperator {
         run(py, &self.op, &mut s, &u)
     }
 
+    /// `simulate`, and whether every input and output sample is finite
+    /// (checked within the run where the operator can, else by a scan).
+    fn simulate_finite<'py>(
+        &self,
+        py: Python<'py>,
+        u: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
+        let mut s = vec![0.0; self.op.state_len()];
+        self.op.init_state(&mut s);
+        run_finite(py, &self.op, &mut s, &u)
+    }
+
     /// A new stepper at the initial state.
     fn stepper(&self) -> PyStepper {
         let mut state = vec![0.0; self.op.state_len()];
@@ -259,6 +299,16 @@ impl PyStepper {
         u: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         run(py, &self.op, &mut self.state, &u)
+    }
+
+    /// `simulate`, and whether every input and output sample is finite; on
+    /// `False` the state is left as it was.
+    fn simulate_finite<'py>(
+        &mut self,
+        py: Python<'py>,
+        u: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
+        run_finite(py, &self.op, &mut self.state, &u)
     }
 
     /// An independent copy: the same (shared, immutable) operator and a copy

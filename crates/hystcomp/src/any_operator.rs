@@ -50,6 +50,11 @@ macro_rules! any_operator {
                     $( AnyOperator::$variant(op) => op.step_block(state, input, output), )*
                 }
             }
+            fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+                match self {
+                    $( AnyOperator::$variant(op) => op.step_block_finite(state, input, output), )*
+                }
+            }
             fn check_state(&self, state: &[f64]) -> $crate::error::Result<()> {
                 match self { $( AnyOperator::$variant(op) => op.check_state(state), )* }
             }

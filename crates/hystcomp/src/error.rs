@@ -140,6 +140,23 @@ pub fn check_finite(name: &'static str, xs: &[f64]) -> Result<()> {
     }
 }
 
+/// Index of the first element of `x` that is NaN or infinite, if any.
+///
+/// Chunks are scanned without branches (the loop vectorises), and only the
+/// chunk holding such an element is searched for it.
+pub fn first_nonfinite(x: &[f64]) -> Option<usize> {
+    const CHUNK: usize = 1024;
+    x.chunks(CHUNK).enumerate().find_map(|(c, part)| {
+        if part.iter().fold(false, |bad, v| bad | !v.is_finite()) {
+            part.iter()
+                .position(|v| !v.is_finite())
+                .map(|i| c * CHUNK + i)
+        } else {
+            None
+        }
+    })
+}
+
 /// Check that one value is finite.
 pub fn check_finite1(name: &'static str, x: f64) -> Result<()> {
     if x.is_finite() {

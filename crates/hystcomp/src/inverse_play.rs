@@ -163,6 +163,9 @@ impl Operator for InversePlay {
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
         self.inner.step_block(state, input, output)
     }
+    fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+        self.inner.step_block_finite(state, input, output)
+    }
 }
 
 #[cfg(test)]

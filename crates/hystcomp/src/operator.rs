@@ -25,6 +25,20 @@ pub trait Operator {
         }
     }
 
+    /// [`Operator::step_block`] for callers that refuse what is not a finite
+    /// number: `true` when every input sample and every output sample is
+    /// finite. On `false` the outputs and `state` are unspecified (a caller
+    /// keeps a copy of the state to restore). This default checks the input
+    /// before stepping it, so no operator ever sees a non-finite sample here;
+    /// operators whose block run can tell for free (the P-I) override it.
+    fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+        if crate::error::first_nonfinite(input).is_some() {
+            return false;
+        }
+        self.step_block(state, input, output);
+        crate::error::first_nonfinite(&output[..input.len().min(output.len())]).is_none()
+    }
+
     /// Check that a state vector could belong to this operator (length and
     /// finiteness; operators with more structure check more).
     fn check_state(&self, state: &[f64]) -> crate::error::Result<()> {

@@ -388,7 +388,47 @@ impl PrandtlIshlinskiiRef<'_> {
         self.run_tuned(state, input, output, scratch, &t);
     }
 
-    /// The time-parallel run with a given tuning.
+    /// [`PrandtlIshlinskiiRef::step_block`], and whether every input and
+    /// output sample is finite (as [`Operator::step_block_finite`]) at no cost
+    /// beyond the run: the time-parallel run scans its input anyway, and an
+    /// output can only overflow when `|f|` times the weights approaches the
+    /// largest double ([`Self::output_bound`]); only then is the output
+    /// scanned.
+    pub fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+        let len = input.len().min(output.len());
+        let (input, output) = (&input[..len], &mut output[..len]);
+        let mut seen = None;
+        #[cfg(feature = "std")]
+        if len >= time_parallel::BLOCKED_MIN {
+            let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
+            let t = time_parallel::Tuning::for_len(len);
+            seen = self.run_tuned(state, input, output, &mut scratch, &t);
+        } else {
+            self.serial_block(state, input, output);
+        }
+        #[cfg(not(feature = "std"))]
+        self.serial_block(state, input, output);
+        let seen = seen.unwrap_or_else(|| time_parallel::Seen::scan(self, input));
+        seen.finite
+            && (self.output_bound(seen.f_abs) < f64::MAX / 4.0
+                || crate::error::first_nonfinite(output).is_none())
+    }
+
+    /// A bound on `|output|` (and on every partial sum the output's
+    /// evaluation forms) when every play input has `|f| <= f_abs`: each play
+    /// output is within `r_j` of `f`, so `|v| <= |offset| + |k| F + sum |w_j|
+    /// (F + r_j)`.
+    fn output_bound(&self, f_abs: f64) -> f64 {
+        let plays = self
+            .thresholds
+            .iter()
+            .zip(self.weights)
+            .fold(0.0, |b, (&r, &w)| b + w.abs() * (f_abs + r));
+        self.offset.abs() + self.k.abs() * f_abs + plays
+    }
+
+    /// The time-parallel run with a given tuning (what it saw of the play
+    /// inputs when it ran blocked).
     pub(crate) fn run_tuned(
         &self,
         state: &mut [f64],
@@ -396,7 +436,7 @@ impl PrandtlIshlinskiiRef<'_> {
         output: &mut [f64],
         scratch: &mut [f64],
         t: &time_parallel::Tuning,
-    ) {
+    ) -> Option<time_parallel::Seen> {
         macro_rules! try_n {
             ($n:literal) => {
                 if let (Ok(r), Ok(w)) = (
@@ -541,6 +581,10 @@ impl Operator for PrandtlIshlinskii {
 
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
         self.as_ref().step_block(state, input, output)
+    }
+
+    fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+        self.as_ref().step_block_finite(state, input, output)
     }
 }
 

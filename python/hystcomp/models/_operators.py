@@ -15,7 +15,7 @@ import numpy as np
 
 from .. import _core
 from .._errors import NoInverseError, ParameterError
-from .._validate import all_finite, as_1d, as_float, as_int, to_float_array
+from .._validate import as_1d, as_float, as_int, first_nonfinite, to_float_array
 from ..io._model import Model, register
 
 
@@ -119,9 +119,10 @@ class Stepper:
         numpy.ndarray
             One output per input sample.
         """
-        u = as_1d("u", u)
+        u = as_1d("u", u, finite=False)
         with self._lock:
-            return self._s.simulate(u)
+            out, finite = self._s.simulate_finite(u)
+        return _finite_run(u, out, finite)
 
     def reset(self) -> None:
         """Return to the operator's initial state."""
@@ -146,10 +147,21 @@ class Stepper:
             self._s.state = value
 
 
+def _finite_run(u: np.ndarray, y: np.ndarray, finite: bool) -> np.ndarray:
+    """``y``, the output of a core run on ``u`` that reported whether every
+    input and output sample was finite; when not, the error naming the first
+    sample that is not (the core's run leaves a stepper's state unchanged
+    then)."""
+    if not finite:
+        as_1d("u", u)
+        _finite_output(y)
+    return y
+
+
 def _finite_output(y: np.ndarray) -> np.ndarray:
     """``y``, unless it overflowed: a silent ``inf`` would be a wrong answer."""
-    if not all_finite(y):
-        i = int(np.flatnonzero(~np.isfinite(y))[0])
+    i = first_nonfinite(y)
+    if i is not None:
         raise ParameterError(
             f"u: the output overflows the range of a double at sample {i} (the "
             "operator's weights times this input exceed 1.8e308); rescale the model or "
@@ -210,7 +222,8 @@ class RateIndependentOperator(Model):
             :class:`Preisach` model made with ``strict=True``; or an output beyond
             the range of a double (huge weights times a large input).
         """
-        return _finite_output(self._core.simulate(as_1d("u", u)))
+        u = as_1d("u", u, finite=False)
+        return _finite_run(u, *self._core.simulate_finite(u))
 
     def _build_core(self):
         """The core operator of this model, built from its own model file by the

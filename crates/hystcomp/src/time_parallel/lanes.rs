@@ -60,9 +60,9 @@ pub(super) const TILE: usize = 16;
 /// Length of one group's record in the scratch, for `n` plays and `L` lanes:
 /// the two trajectory ends, the state at the meeting point, the blocks'
 /// initial states (each `n L`), the least and largest `f` of each block
-/// (`L` each) and the meeting time.
+/// (`L` each), the meeting time and whether every `f` of the group is finite.
 pub(super) const fn record_len(n: usize, lanes: usize) -> usize {
-    4 * n * lanes + 2 * lanes + 1
+    4 * n * lanes + 2 * lanes + 2
 }
 
 /// Offsets of the parts of a record.
@@ -93,6 +93,9 @@ impl Layout {
     }
     fn time(&self) -> usize {
         self.f_max() + self.lanes
+    }
+    fn finite(&self) -> usize {
+        self.time() + 1
     }
 }
 
@@ -136,6 +139,20 @@ impl<'a> Record<'a> {
     /// true output (`b` when the trajectories never met).
     pub(super) fn time(&self) -> usize {
         self.data[self.at.time()] as usize
+    }
+
+    /// What pass 1's scan saw of the play inputs `f` of the group whose
+    /// record is `data`.
+    pub(super) fn seen_in(data: &[f64], n: usize, lanes: usize) -> super::Seen {
+        let at = Layout { n, lanes };
+        let f = &data[at.f_min()..at.f_max() + lanes];
+        super::Seen {
+            finite: data[at.finite()] != 0.0,
+            f_abs: f
+                .iter()
+                .filter(|v| v.is_finite())
+                .fold(0.0, |m: f64, v| m.max(v.abs())),
+        }
     }
 
     /// The serial pass over a group's blocks: record each block's initial
@@ -321,6 +338,7 @@ pub(super) fn pass1<K: Recurrence, S: Simd, const N: usize>(
     f_min.store(&mut rec.data[at.f_min()..at.f_min() + S::L]);
     f_max.store(&mut rec.data[at.f_max()..at.f_max() + S::L]);
     rec.data[at.time()] = met as f64;
+    rec.data[at.finite()] = f64::from(u8::from(finite));
 }
 
 /// Each lane's (block's) least and largest play input `f` (NaN skipped), and

@@ -208,9 +208,56 @@ pub fn scratch_len_for(n: usize, len: usize) -> usize {
     scratch_len(n, len, &Tuning::for_len(len))
 }
 
+/// What a blocked run saw of the play inputs `f` of the whole input: whether
+/// every one is finite, and the largest `|f|` (of the finite ones).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Seen {
+    /// Every `f` finite.
+    pub finite: bool,
+    /// The largest finite `|f|`.
+    pub f_abs: f64,
+}
+
+impl Seen {
+    /// Both seen.
+    fn and(self, o: Seen) -> Seen {
+        Seen {
+            finite: self.finite && o.finite,
+            f_abs: self.f_abs.max(o.f_abs),
+        }
+    }
+
+    /// What `k`'s play inputs for `input` are, by a scan (`f` computed as the
+    /// recurrence computes it).
+    pub(crate) fn scan<K: Recurrence>(k: &K, input: &[f64]) -> Seen {
+        input.iter().fold(
+            Seen {
+                finite: true,
+                f_abs: 0.0,
+            },
+            |s, &u| {
+                let f = k.input(Lanes1::splat(u)).0[0];
+                Seen {
+                    finite: s.finite && f.is_finite(),
+                    f_abs: if f.is_finite() {
+                        s.f_abs.max(f.abs())
+                    } else {
+                        s.f_abs
+                    },
+                }
+            },
+        )
+    }
+}
+
+/// One lane of the portable vector (the scalar recurrence's own operations).
+type Lanes1 = lanes::Lanes<1>;
+
 /// Run `k` over `input` from `state` into `output` with `scratch`, bit for
 /// bit as `k.serial`: blocked when the input is long enough and the scratch
-/// holds a plan, otherwise serially.
+/// holds a plan, otherwise serially. The blocked run also returns what it saw
+/// of the play inputs (pass 1 scans them anyway); the serial run returns
+/// `None`.
 pub(crate) fn run_in<K: Recurrence, const N: usize>(
     k: &K,
     state: &mut [f64],
@@ -218,7 +265,7 @@ pub(crate) fn run_in<K: Recurrence, const N: usize>(
     output: &mut [f64],
     scratch: &mut [f64],
     t: &Tuning,
-) {
+) -> Option<Seen> {
     let n = k.n();
     let len = input.len().min(output.len());
     let plan = match scratch.len().checked_sub(n) {
@@ -230,7 +277,8 @@ pub(crate) fn run_in<K: Recurrence, const N: usize>(
         _ => None,
     };
     let Some(plan) = plan else {
-        return k.serial(state, input, output);
+        k.serial(state, input, output);
+        return None;
     };
     let (input, output) = (&input[..len], &mut output[..len]);
     let rl = record_len(n, plan.lanes);
@@ -260,6 +308,11 @@ pub(crate) fn run_in<K: Recurrence, const N: usize>(
         state.copy_from_slice(saved);
         k.serial(state, input, output);
     }
+    let seen = records
+        .chunks(rl)
+        .map(|rec| Record::seen_in(rec, n, plan.lanes))
+        .fold(Seen::scan(k, &input[plan.tail..]), Seen::and);
+    Some(seen)
 }
 
 /// A group's work: its input, its output, its block length, its record.

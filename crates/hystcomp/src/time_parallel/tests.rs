@@ -52,14 +52,30 @@ fn tunings() -> Vec<Tuning> {
     t
 }
 
+/// What a blocked run must report having seen of the play inputs `f`
+/// (computed here one by one): all finite, and the largest finite `|f|`.
+fn seen_by_hand(f: impl Iterator<Item = f64>) -> Seen {
+    let f: Vec<f64> = f.collect();
+    Seen {
+        finite: f.iter().all(|v| v.is_finite()),
+        f_abs: f
+            .iter()
+            .filter(|v| v.is_finite())
+            .map(|v| v.abs())
+            .fold(0.0, f64::max),
+    }
+}
+
 /// Run `blocked` under every tuning and compare outputs and final state with
-/// stepping `op` sample by sample from `init`.
+/// stepping `op` sample by sample from `init`, and what a blocked run saw of
+/// its play inputs with `seen`.
 fn check<O: Operator>(
     op: &O,
     init: &[f64],
     u: &[f64],
-    blocked: impl Fn(&mut [f64], &[f64], &mut [f64], &mut [f64], &Tuning),
+    blocked: impl Fn(&mut [f64], &[f64], &mut [f64], &mut [f64], &Tuning) -> Option<Seen>,
     n: usize,
+    seen: Seen,
 ) {
     let mut s_want = init.to_vec();
     let want: Vec<f64> = u.iter().map(|&x| op.step(&mut s_want, x)).collect();
@@ -67,7 +83,9 @@ fn check<O: Operator>(
         let mut s = init.to_vec();
         let mut y = vec![0.0; u.len()];
         let mut scratch = vec![0.0; scratch_len(n, u.len(), &t)];
-        blocked(&mut s, u, &mut y, &mut scratch, &t);
+        if let Some(got) = blocked(&mut s, u, &mut y, &mut scratch, &t) {
+            assert_eq!(got, seen, "what the run saw, {t:?}");
+        }
         assert_same(&std::format!("output {t:?}"), &y, &want);
         assert_same(&std::format!("state {t:?}"), &s, &s_want);
         assert_eq!(
@@ -82,14 +100,22 @@ fn check_pi(op: &PrandtlIshlinskiiRef<'_>, init: &[f64], u: &[f64]) {
     let run = |s: &mut [f64], u: &[f64], y: &mut [f64], sc: &mut [f64], t: &Tuning| {
         op.run_tuned(s, u, y, sc, t)
     };
-    check(&PiStep(op), init, u, run, op.thresholds.len());
+    let seen = seen_by_hand(u.iter().map(|&x| op.g0 * x + op.g1));
+    check(&PiStep(op), init, u, run, op.thresholds.len(), seen);
 }
 
 fn check_play(p: &Play, u: &[f64]) {
     let run = |s: &mut [f64], u: &[f64], y: &mut [f64], sc: &mut [f64], t: &Tuning| {
         run_in::<_, 1>(p, s, u, y, sc, t)
     };
-    check(p, &[p.initial()], u, run, 1);
+    check(
+        p,
+        &[p.initial()],
+        u,
+        run,
+        1,
+        seen_by_hand(u.iter().copied()),
+    );
 }
 
 /// A borrowed P-I operator seen through [`Operator`] (its `step`).
@@ -177,6 +203,37 @@ proptest! {
         // serial recurrence does.
         let p = Play::new(r, y0).unwrap();
         check_play(&p, &walk(&steps, amp, 0.0, &specials));
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    /// `step_block_finite` is true exactly when every input and every output
+    /// of the serial recurrence is finite, and then its outputs are the
+    /// serial ones: weights of ordinary size (the bound decides), of 1e306
+    /// (the bound fails, the output is scanned, nothing overflows) and of
+    /// 1e308 (outputs overflow); inputs long enough to run blocked.
+    #[test]
+    fn finite_check_matches_a_scan(n in prop::sample::select(vec![3usize, 8]),
+                                   raw in prop::collection::vec(0.0f64..1.0, 8),
+                                   steps in prop::collection::vec(-1.0f64..1.0, 0..9000),
+                                   specials in arb_specials(),
+                                   scale in prop::sample::select(vec![1.0, 1e306, 1e308])) {
+        let (thr, w) = params(n, &raw);
+        let w: Vec<f64> = w.iter().map(|v| v * scale).collect();
+        let op = PrandtlIshlinskiiRef { thresholds: &thr, weights: &w, k: 0.6, g0: 1.0, g1: 0.1, offset: -0.3 };
+        let u = walk(&steps, 0.05, raw[1], &specials);
+        let mut s_want = vec![0.0; n];
+        let want: Vec<f64> = u.iter().map(|&x| op.step(&mut s_want, x)).collect();
+        let expect = u.iter().chain(&want).all(|v| v.is_finite());
+        let mut s = vec![0.0; n];
+        let mut y = vec![0.0; u.len()];
+        prop_assert_eq!(op.step_block_finite(&mut s, &u, &mut y), expect);
+        if expect {
+            assert_same("output", &y, &want);
+            assert_same("state", &s, &s_want);
+        }
     }
 }
 
