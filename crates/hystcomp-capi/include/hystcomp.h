@@ -760,9 +760,9 @@ enum hystcomp_result hystcomp_rc_load_path(const char *path, struct hystcomp_rc 
 const char *hystcomp_model_kind_name(uint32_t kind);
 
 /**
- * Load any operator (kind "Play", "PrandtlIshlinskii", "InversePlay",
- * "Preisach", "PreisachInverse" or "BoucWen") from a model-file buffer of `len` bytes
- * into a new handle at the operator's initial state. The file is read as
+ * Load an operator of any operator kind of the registry (hystcomp_model_kind;
+ * hystcomp_operator_kind() tells which) from a model-file buffer of `len`
+ * bytes into a new handle at the operator's initial state. The file is read as
  * strictly as by the other loaders; a file of a kind that is not an
  * operator gives HYSTCOMP_RESULT_WRONG_KIND. There is no limit on the number
  * of plays. The buffer is only read during the call. On success the caller
@@ -788,15 +788,14 @@ enum hystcomp_result hystcomp_operator_load_path(const char *path, struct hystco
 /**
  * Create a new handle holding the inverse of `op`'s operator, at the
  * inverse's initial state (`op`'s state is not used; `op` stays usable and
- * is freed independently): the exact inverse of a "PrandtlIshlinskii" or an
- * "InversePlay" (a P-I operator; HYSTCOMP_RESULT_NO_INVERSE naming "slopes"
- * when its initial loading curve is not strictly increasing, "initial" when
- * its plays do not start at 0), the numerical inverse of a "Preisach", and
- * the forward model of a "PreisachInverse", the exact inverse of a "BoucWen"
- * model (HYSTCOMP_RESULT_NO_INVERSE naming "slopes (d > A max(1, 2 beta /
- * (beta + gamma)))" when it has none; the model for either of its inverses).
- * A play has no inverse
- * (HYSTCOMP_RESULT_NO_INVERSE naming "kind"). On success the caller owns
+ * is freed independently): the inverse the core's `AnyOperator::inverse`
+ * gives for its kind: exact for a P-I operator or an inverse-play, Bouc-Wen,
+ * Duhem, the dead zone, a creep block (when its inverse is stable) and a
+ * series of invertible blocks; numerical for a Preisach model (the forward
+ * model for a "PreisachInverse"). When there is none, HYSTCOMP_RESULT_NO_INVERSE names
+ * the condition that fails (for example "slopes" for a P-I operator whose
+ * initial loading curve is not strictly increasing, "initial" when its plays
+ * do not start at 0, "kind" for a play). On success the caller owns
  * `*out` and releases it with hystcomp_operator_free(); on failure `*out` is
  * unchanged.
  *
