@@ -397,17 +397,20 @@ impl PrandtlIshlinskiiRef<'_> {
     pub fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
         let len = input.len().min(output.len());
         let (input, output) = (&input[..len], &mut output[..len]);
-        let mut seen = None;
         #[cfg(feature = "std")]
-        if len >= time_parallel::BLOCKED_MIN {
+        let seen = if len >= time_parallel::BLOCKED_MIN {
             let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
             let t = time_parallel::Tuning::for_len(len);
-            seen = self.run_tuned(state, input, output, &mut scratch, &t);
+            self.run_tuned(state, input, output, &mut scratch, &t)
         } else {
             self.serial_block(state, input, output);
-        }
+            None
+        };
         #[cfg(not(feature = "std"))]
-        self.serial_block(state, input, output);
+        let seen = {
+            self.serial_block(state, input, output);
+            None
+        };
         let seen = seen.unwrap_or_else(|| time_parallel::Seen::scan(self, input));
         seen.finite
             && (self.output_bound(seen.f_abs) < f64::MAX / 4.0
