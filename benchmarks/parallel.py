@@ -20,6 +20,12 @@ run, on the same array length:
   the time-parallel threshold (the per-call overhead of those calls, measured
   and printed, slightly lowers this baseline).
 
+Where a C compiler and AVX2 are at hand, ``benchmarks/fp_issue.c`` is built
+and run first: it measures how fast this CPU issues the n = 8 kernel's mix of
+vector operations (52 per four samples), i.e. the most samples per second any
+kernel of that arithmetic reaches on one thread, and each one-thread row is
+also given as a fraction of that bound.
+
 Every time is the best of ``--repeats`` runs. One-thread figures (the
 baselines, the serial recurrence and ``simulate`` on one thread) are CPU time
 of the calling thread, which does all their work, so that other jobs on a
@@ -36,6 +42,10 @@ import json
 import math
 import os
 import platform
+import re
+import shutil
+import subprocess
+import tempfile
 import time
 from collections.abc import Callable
 
@@ -78,6 +88,23 @@ def serial(op, u: np.ndarray, chunk: int) -> None:
         st.simulate(u[i : i + chunk])
 
 
+def arithmetic_bound() -> float | None:
+    """Samples per second of the n = 8 kernel's arithmetic alone on one thread,
+    as ``benchmarks/fp_issue.c`` measures it (``None`` without a C compiler or
+    AVX2)."""
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None or _core.simd() == "portable":
+        return None
+    src = os.path.join(os.path.dirname(os.path.abspath(__file__)), "fp_issue.c")
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = os.path.join(tmp, "fp_issue")
+        subprocess.run([cc, "-O2", "-mavx2", src, "-o", exe], check=True)
+        out = subprocess.run([exe], check=True, capture_output=True, text=True).stdout
+    print(out.strip())
+    m = re.search(r"at most (\d+) M samples/s", out)
+    return float(m.group(1)) * 1e6 if m else None
+
+
 def main(argv: list[str] | None = None) -> dict:
     """Run the benchmark and print its table; returns the numbers.
 
@@ -114,6 +141,7 @@ def main(argv: list[str] | None = None) -> dict:
         f"serial baseline: Stepper.simulate on {chunk}-sample chunks "
         f"({call * 1e6:.2f} us a call)"
     )
+    bound = arithmetic_bound()
     rows = []
     models = {"P-I n=8": pi, "P-I inverse n=8": pi.inverse()}
     for name, op in models.items():
@@ -138,16 +166,22 @@ def main(argv: list[str] | None = None) -> dict:
     hystcomp.set_threads(before)
     print(f"load average {os.getloadavg()[0]:.1f} (1 thread: CPU time; 2 threads: wall time)")
     head = f"{'model':<16} {'input':<6} {'thr':>3} {'M/s':>7} {'/stream':>8} {'/serial':>8}"
-    print(head)
+    print(head + (f" {'/bound':>7}" if bound else ""))
     for r in rows:
+        of_bound = f" {r['rate'] / (bound * r['threads']):>7.2f}" if bound else ""
         print(
             f"{r['model']:<16} {r['input']:<6} {r['threads']:>3} {r['rate'] / 1e6:>7.0f} "
-            f"{r['vs_stream']:>8.2f} {r['vs_serial']:>8.2f}"
+            f"{r['vs_stream']:>8.2f} {r['vs_serial']:>8.2f}{of_bound}"
+        )
+    if bound:
+        print(
+            f"arithmetic bound: {bound / 1e6:.0f} M samples/s a thread "
+            f"({bound / stream:.2f} of streaming; /bound divides by threads x bound)"
         )
     ser_rates = {(r["model"], r["input"]): r["serial"] for r in rows}
     for (m, k), s in ser_rates.items():
         print(f"serial {m}, {k}: {s / 1e6:.0f} M samples/s ({s / stream:.2f} of streaming)")
-    out = dict(stream=stream, call_seconds=call, simd=_core.simd(), rows=rows)
+    out = dict(stream=stream, call_seconds=call, simd=_core.simd(), bound=bound, rows=rows)
     if args.json:
         atomic_write(args.json, json.dumps(out, indent=1) + "\n")
     return out
