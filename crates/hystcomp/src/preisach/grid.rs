@@ -77,6 +77,23 @@ pub(crate) struct Grid {
     pub thresholds: Vec<f64>,
     /// Sum of all weights (the output is `-total` in negative saturation).
     pub total: f64,
+    /// `levels` as a float.
+    pub levels_f: f64,
+}
+
+/// `k as f64` for an index or count (below `2^53` here: the same value) by
+/// way of `i64`, which x86-64 converts in one instruction (`usize` takes
+/// several).
+#[inline(always)]
+pub(crate) fn index_f64(k: usize) -> f64 {
+    k as i64 as f64
+}
+
+/// `x as usize` for a float in `[0, 2^53)` (the same value) by way of `i64`,
+/// as [`index_f64`].
+#[inline(always)]
+pub(crate) fn f64_index(x: f64) -> usize {
+    x as i64 as usize
 }
 
 impl Grid {
@@ -153,6 +170,7 @@ impl Grid {
             prefix,
             thresholds,
             total,
+            levels_f: l as f64,
         })
     }
 
@@ -160,14 +178,14 @@ impl Grid {
     #[inline(always)]
     pub fn coord(&self, x: f64) -> (usize, f64) {
         let p = (x - self.u_min) * self.inv_d;
-        let lf = self.levels as f64;
+        let lf = self.levels_f;
         let p = if p > 0.0 { p } else { 0.0 };
         let p = if p < lf { p } else { lf };
-        let mut i = p as usize;
+        let mut i = f64_index(p);
         if i >= self.levels {
             i = self.levels - 1;
         }
-        (i, p - i as f64)
+        (i, p - index_f64(i))
     }
 
     /// The grid line `g_k`.
@@ -176,7 +194,7 @@ impl Grid {
         if k >= self.levels {
             self.u_max
         } else {
-            self.u_min + k as f64 * self.d
+            self.u_min + index_f64(k) * self.d
         }
     }
 
@@ -243,10 +261,10 @@ impl Grid {
     pub fn count_lt(&self, a: f64) -> usize {
         let l = self.levels;
         let t = (a - self.u_min) * self.inv_d - 0.5;
-        let mut k = if t >= l as f64 {
+        let mut k = if t >= self.levels_f {
             l
         } else if t > 0.0 {
-            (t as usize + 1).min(l)
+            (f64_index(t) + 1).min(l)
         } else {
             0
         };
@@ -264,10 +282,10 @@ impl Grid {
     pub fn count_le(&self, b: f64) -> usize {
         let l = self.levels;
         let t = (b - self.u_min) * self.inv_d + 0.5;
-        let mut k = if t >= l as f64 {
+        let mut k = if t >= self.levels_f {
             l
         } else if t > 0.0 {
-            (t as usize).min(l)
+            f64_index(t).min(l)
         } else {
             0
         };

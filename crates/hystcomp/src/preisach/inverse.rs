@@ -22,7 +22,7 @@
 //!
 //! Outputs outside the reachable set `[-W, W]` saturate at `u_min` / `u_max`
 //! and the result says so ([`Saturation`]).
-use super::grid::{CellEverett, Density, Grid};
+use super::grid::{f64_index, index_f64, CellEverett, Density, Grid};
 use super::model::{check_run, Preisach, HEADER};
 use crate::error::{Error, Result};
 use crate::math;
@@ -116,10 +116,10 @@ impl PreisachInverse {
             return (f64::NAN, Saturation::None);
         }
         let mf = fwd[0];
-        if !(mf >= 1.0 && mf <= p.capacity() as f64) {
+        if !(mf >= 1.0 && mf <= index_f64(p.capacity())) {
             return (f64::NAN, Saturation::None);
         }
-        let m = mf as usize;
+        let m = f64_index(mf);
         let w = p.total_weight();
         let (lo, hi) = (p.u_min(), p.u_max());
         if v > w {
@@ -210,7 +210,7 @@ impl PreisachInverse {
             t0 = fq;
         }
         let t = t0 + rise(qa, qb, qc, t0, t1, need);
-        let x = g.u_min + (ic as f64 + t) * g.d;
+        let x = g.u_min + (index_f64(ic) + t) * g.d;
         x.clamp(xa, xb)
     }
 
@@ -244,7 +244,7 @@ impl PreisachInverse {
         let a2 = qa + qb * t1 + qc * t1 * t1;
         let b2 = -(qb + 2.0 * qc * t1);
         let tau = rise(a2, b2, qc, 0.0, t1 - t0, need);
-        let x = g.u_min + (ic as f64 + t1 - tau) * g.d;
+        let x = g.u_min + (index_f64(ic) + t1 - tau) * g.d;
         x.clamp(xa, xb)
     }
 
@@ -420,8 +420,21 @@ fn last_cell(g: &Grid, xa: f64, xb: f64, from_top: bool, mut ok: impl FnMut(f64)
 }
 
 /// The first `k` in `lo..hi` for which `reached` holds (it holds from some
-/// `k` on: bisection), or `hi`.
+/// `k` on), or `hi`. The answer is usually `lo` or next to it, so the search
+/// gallops up from `lo` and bisects the bracket it finds: the answer of a
+/// bisection of the whole range, in fewer evaluations.
 fn first_reached(mut lo: usize, mut hi: usize, reached: impl Fn(usize) -> bool) -> usize {
+    // every k < lo is not reached; hi is reached (or the end)
+    let mut step = 1;
+    while lo < hi {
+        let p = (lo + step - 1).min(hi - 1);
+        if reached(p) {
+            hi = p;
+            break;
+        }
+        lo = p + 1;
+        step *= 2;
+    }
     while lo < hi {
         let mid = (lo + hi) / 2;
         if reached(mid) {
@@ -436,7 +449,7 @@ fn first_reached(mut lo: usize, mut hi: usize, reached: impl Fn(usize) -> bool) 
 /// The position of `x` in cell `ic`, clamped to `[0, 1]`.
 #[inline]
 fn cell_pos(g: &Grid, ic: usize, x: f64) -> f64 {
-    ((x - g.u_min) * g.inv_d - ic as f64).clamp(0.0, 1.0)
+    ((x - g.u_min) * g.inv_d - index_f64(ic)).clamp(0.0, 1.0)
 }
 
 /// Smallest `tau` in `[0, t1 - t0]` with `a + b tau + c tau^2 = need` for the

@@ -50,7 +50,7 @@
 use alloc::sync::Arc;
 use alloc::vec::Vec;
 
-use super::grid::{Density, Grid};
+use super::grid::{f64_index, index_f64, Density, Grid};
 use crate::error::{check_finite, check_finite1, Error, Result};
 use crate::math;
 use crate::operator::Operator;
@@ -538,10 +538,10 @@ impl Preisach {
             x
         };
         let mf = st[M];
-        if !(mf >= 1.0 && mf <= self.capacity as f64) {
+        if !(mf >= 1.0 && mf <= index_f64(self.capacity)) {
             return f64::NAN;
         }
-        let mut m = mf as usize;
+        let mut m = f64_index(mf);
         let mut s = st[S];
         let u = st[U];
         let dx = x - u;
@@ -585,7 +585,7 @@ impl Preisach {
         let top = st[HEADER + 2 * (m - 1)];
         let base = st[HEADER + 2 * (m - 1) + 1];
         let v = base + 2.0 * seg_with(g, top, x);
-        st[M] = m as f64;
+        st[M] = index_f64(m);
         st[S] = s;
         st[U] = x;
         st[V] = v;
