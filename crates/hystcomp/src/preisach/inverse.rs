@@ -6,13 +6,19 @@
 //! form: it passes the stored extrema at the stored outputs `B_k`, and between
 //! two of them it is `B + 2 G(x, e)` (rising) or `B - 2 G(e, x)` (falling). So
 //!
-//! 1. the stretch that holds `v` is found by bisection over the stack,
-//! 2. the grid cell that holds it by bisection over the grid lines,
+//! 1. the stretch that holds `v` is found by a search over the stack from the
+//!    nearest stored extremum (galloping, then bisection),
+//! 2. the grid cell that holds it by a search over the grid lines from the
+//!    current input's cell (likewise),
 //! 3. the input inside the cell from the quadratic the "cell" density gives
 //!    there (closed form, a numerically stable root in the bracket).
 //!
-//! Cost per sample: `O(log capacity + log L)` plus one forward step; no
-//! iteration limit is needed. The result is accurate to rounding (the round trip
+//! Cost per sample: `O(log capacity + log L)` at most plus one forward step;
+//! no iteration limit is needed. The "cell" block run keeps what depends only
+//! on the current stretch and the current input's cell between samples
+//! ([`CellRun`]), so its common sample (the target moves on along the stretch
+//! and the input stays in its cell) costs a few table reads and one square
+//! root, bit for bit the general sample. The result is accurate to rounding (the round trip
 //! `H[H^-1[v]] = v` holds to ~1e-15 of the range, tested to 1e-9) except inside
 //! the forward model's reversal band (`tolerance`), where the forward model holds
 //! its output, an error of at most `mu_max tolerance^2`.
@@ -22,8 +28,8 @@
 //!
 //! Outputs outside the reachable set `[-W, W]` saturate at `u_min` / `u_max`
 //! and the result says so ([`Saturation`]).
-use super::grid::{f64_index, index_f64, CellEverett, Density, Grid};
-use super::model::{check_run, Preisach, HEADER};
+use super::grid::{f64_index, index_f64, CellEverett, CellMemo, Density, Grid};
+use super::model::{check_run, seg_with, Preisach, HEADER};
 use crate::error::{Error, Result};
 use crate::math;
 use crate::operator::Operator;
@@ -201,17 +207,9 @@ impl PreisachInverse {
         let need = 0.5 * (v - base);
         // the stretch starts at xa: search up from its cell
         let ic = last_cell(g, xa, xb, false, |line| g_cell.g_cell(line, from) <= need);
-        let (qa, qb, qc) = g_cell.quad(true, ic, from);
-        let pos = |x: f64| cell_pos(g, ic, x);
-        let mut t0 = pos(xa);
-        let t1 = pos(xb);
-        let (jq, fq) = g.coord(from);
-        if jq == ic && t0 < fq {
-            t0 = fq;
-        }
-        let t = t0 + rise(qa, qb, qc, t0, t1, need);
-        let x = g.u_min + (index_f64(ic) + t) * g.d;
-        x.clamp(xa, xb)
+        let q = g_cell.quad(true, ic, from);
+        let t = (cell_pos(g, ic, xa), cell_pos(g, ic, xb));
+        root_up(g, ic, q, g.coord(from), t, need, (xa, xb))
     }
 
     /// Falling stretch from maximum `from` with output `base - 2 G(from, x)`;
@@ -232,20 +230,9 @@ impl PreisachInverse {
         let need = 0.5 * (base - v);
         // the stretch starts at xb: search down from its cell
         let ic = last_cell(g, xa, xb, true, |line| g_cell.g_cell(from, line) >= need);
-        let (qa, qb, qc) = g_cell.quad(false, ic, from);
-        let pos = |x: f64| cell_pos(g, ic, x);
-        let t0 = pos(xa);
-        let mut t1 = pos(xb);
-        let (ip, fp) = g.coord(from);
-        if ip == ic && t1 > fp {
-            t1 = fp;
-        }
-        // G(t) decreasing in t: substitute tau = t1 - t
-        let a2 = qa + qb * t1 + qc * t1 * t1;
-        let b2 = -(qb + 2.0 * qc * t1);
-        let tau = rise(a2, b2, qc, 0.0, t1 - t0, need);
-        let x = g.u_min + (index_f64(ic) + t1 - tau) * g.d;
-        x.clamp(xa, xb)
+        let q = g_cell.quad(false, ic, from);
+        let t = (cell_pos(g, ic, xa), cell_pos(g, ic, xb));
+        root_down(g, ic, q, g.coord(from), t, need, (xa, xb))
     }
 
     /// Relay density: among the grid lines strictly inside the bracket and its
@@ -366,6 +353,155 @@ impl PreisachInverse {
     }
 }
 
+/// What the "cell" inverse's block run keeps between samples for its common
+/// sample, [`PreisachInverse::step_along`]: values that depend only on the
+/// current stretch (its start, its end, its direction) and on the cell of the
+/// current input, computed as the general sample computes them.
+struct CellRun {
+    /// The stretch they are for: `from`, `end` (bits) and the direction.
+    key: Option<(u64, u64, bool)>,
+    /// `coord(from)` and the cell of `end`.
+    from_coord: (usize, f64),
+    end_cell: usize,
+    /// The cell of the current input they are for (`usize::MAX`: none).
+    cell: usize,
+    /// The value of `G` that the general search compares `need` with first
+    /// (rising: at the cell's upper line; falling: at its lower line), or
+    /// infinity when the stretch ends in the cell (no comparison).
+    probe: f64,
+    /// `G` in the cell as a quadratic in the position (`quad_in_alpha` rising,
+    /// `quad_in_beta` falling).
+    quad: (f64, f64, f64),
+    /// The position of `end` in the cell.
+    t_end: f64,
+}
+
+impl CellRun {
+    fn new() -> Self {
+        CellRun {
+            key: None,
+            from_coord: (0, 0.0),
+            end_cell: 0,
+            cell: usize::MAX,
+            probe: f64::INFINITY,
+            quad: (0.0, 0.0, 0.0),
+            t_end: 0.0,
+        }
+    }
+}
+
+impl PreisachInverse {
+    /// The common sample of the "cell" block run: the target moves on along
+    /// the current stretch and the input that reaches it lies in the cell of
+    /// the current input. Then the general sample
+    /// ([`PreisachInverse::step_full_with`]) takes the stretch of the top of
+    /// the stack, searches no further than that cell and solves its
+    /// quadratic; this does the same arithmetic on the values `run` keeps, so
+    /// the result and the state are the same bit for bit. `None` (state
+    /// untouched) for any other sample.
+    #[inline(always)]
+    fn step_along(
+        &self,
+        run: &mut CellRun,
+        state: &mut [f64],
+        v: f64,
+        step: &mut CellMemo<'_>,
+    ) -> Option<f64> {
+        let p = &self.forward;
+        let g = &*p.grid;
+        let n = p.state_len();
+        if state.len() != n + 1 {
+            return None;
+        }
+        let fwd = &state[..n];
+        let mf = fwd[0];
+        // at least two extrema (the stretch ends at a stored one); v reachable
+        if !(mf >= 2.0 && mf <= index_f64(p.capacity()) && math::abs(v) <= p.total_weight()) {
+            return None;
+        }
+        let m = f64_index(mf);
+        let (s, u, vn) = (fwd[1], fwd[2], fwd[3]);
+        let up = v > vn;
+        if v == vn || s != if up { 1.0 } else { -1.0 } {
+            return None;
+        }
+        let (from, base, end) = (e(fwd, m - 1), b(fwd, m - 1), e(fwd, m - 2));
+        // the target is on this stretch, which has room
+        let inside = if up {
+            b(fwd, m - 2) >= v && end > u
+        } else {
+            b(fwd, m - 2) <= v && u > end
+        };
+        if !inside {
+            return None;
+        }
+        let key = Some((from.to_bits(), end.to_bits(), up));
+        if run.key != key {
+            run.key = key;
+            run.from_coord = g.coord(from);
+            run.end_cell = g.coord(end).0;
+            run.cell = usize::MAX;
+        }
+        let ic = g.coord(u).0;
+        if run.cell != ic {
+            run.cell = ic;
+            // the general search's first comparison (none when the cells
+            // of the stretch's ends are the same)
+            run.probe = if up && run.end_cell > ic {
+                g.g_cell(g.line(ic + 1), from)
+            } else if !up && run.end_cell < ic {
+                g.g_cell(from, g.line(ic))
+            } else {
+                f64::INFINITY
+            };
+            run.quad = if up {
+                g.quad_in_alpha(ic, from)
+            } else {
+                g.quad_in_beta(ic, from)
+            };
+            run.t_end = cell_pos(g, ic, end);
+        }
+        let x = if up {
+            let need = 0.5 * (v - base);
+            if run.probe <= need {
+                return None;
+            }
+            let t = (cell_pos(g, ic, u), run.t_end);
+            root_up(g, ic, run.quad, run.from_coord, t, need, (u, end))
+        } else {
+            let need = 0.5 * (base - v);
+            if !(run.probe >= need) {
+                return None;
+            }
+            let t = (run.t_end, cell_pos(g, ic, u));
+            root_down(g, ic, run.quad, run.from_coord, t, need, (end, u))
+        };
+        if x.is_nan() {
+            return None;
+        }
+        // The forward step (as `Preisach::step_with`): an input that moves on
+        // along the stretch short of its end pushes and wipes out nothing.
+        let (lo, hi) = (g.u_min, g.u_max);
+        let xc = if x < lo {
+            lo
+        } else if x > hi {
+            hi
+        } else {
+            x
+        };
+        if (xc - u) * s > 0.0 && (xc - end) * s < 0.0 {
+            let y = base + 2.0 * seg_with(&mut |a, b| step.g_cell(a, b), from, xc);
+            state[0] = index_f64(m);
+            state[2] = xc;
+            state[3] = y;
+        } else {
+            p.step_with(&mut state[..n], x, &mut |a, b| step.g_cell(a, b));
+        }
+        state[n] = Saturation::None.code();
+        Some(x)
+    }
+}
+
 /// The last cell `k` from the cell of `xa` to the cell of `xb` whose lower
 /// grid line satisfies `ok` (`ok` holds up to some cell and not after it; the
 /// first cell when it holds nowhere). The answer is usually next to the
@@ -446,6 +582,52 @@ fn first_reached(mut lo: usize, mut hi: usize, reached: impl Fn(usize) -> bool) 
     lo
 }
 
+/// The root in cell `ic` of a rising stretch from `from` (grid coordinate
+/// `(jq, fq)`): the smallest `x` in the bracket `[xa, xb]` (positions `t0`,
+/// `t1` in the cell) with `G(x, from) = need`, `G` the cell's quadratic
+/// `(qa, qb, qc)` in the position.
+#[inline(always)]
+fn root_up(
+    g: &Grid,
+    ic: usize,
+    (qa, qb, qc): (f64, f64, f64),
+    (jq, fq): (usize, f64),
+    (mut t0, t1): (f64, f64),
+    need: f64,
+    (xa, xb): (f64, f64),
+) -> f64 {
+    if jq == ic && t0 < fq {
+        t0 = fq;
+    }
+    let t = t0 + rise(qa, qb, qc, t0, t1, need);
+    let x = g.u_min + (index_f64(ic) + t) * g.d;
+    x.clamp(xa, xb)
+}
+
+/// The root in cell `ic` of a falling stretch from `from` (grid coordinate
+/// `(ip, fp)`): the largest `x` in `[xa, xb]` with `G(from, x) = need`, as
+/// [`root_up`].
+#[inline(always)]
+fn root_down(
+    g: &Grid,
+    ic: usize,
+    (qa, qb, qc): (f64, f64, f64),
+    (ip, fp): (usize, f64),
+    (t0, mut t1): (f64, f64),
+    need: f64,
+    (xa, xb): (f64, f64),
+) -> f64 {
+    if ip == ic && t1 > fp {
+        t1 = fp;
+    }
+    // G(t) decreasing in t: substitute tau = t1 - t
+    let a2 = qa + qb * t1 + qc * t1 * t1;
+    let b2 = -(qb + 2.0 * qc * t1);
+    let tau = rise(a2, b2, qc, 0.0, t1 - t0, need);
+    let x = g.u_min + (index_f64(ic) + t1 - tau) * g.d;
+    x.clamp(xa, xb)
+}
+
 /// The position of `x` in cell `ic`, clamped to `[0, 1]`.
 #[inline]
 fn cell_pos(g: &Grid, ic: usize, x: f64) -> f64 {
@@ -503,10 +685,17 @@ impl Operator for PreisachInverse {
             Density::Cell => {
                 let (mut search, mut step) =
                     (self.forward.grid.cell_memo(), self.forward.grid.cell_memo());
+                let mut run = CellRun::new();
                 for (x, &v) in inputs.iter_mut().zip(targets) {
-                    *x = self
-                        .step_full_with(state, v, &mut search, &mut |a, b| step.g_cell(a, b))
-                        .input;
+                    *x = match self.step_along(&mut run, state, v, &mut step) {
+                        Some(x) => x,
+                        None => {
+                            self.step_full_with(state, v, &mut search, &mut |a, b| {
+                                step.g_cell(a, b)
+                            })
+                            .input
+                        }
+                    };
                 }
             }
             Density::Relay => {

@@ -186,7 +186,7 @@ fn seg(grid: &Grid, density: Density, x: f64, y: f64) -> f64 {
 
 /// [`seg`] with `G` given.
 #[inline(always)]
-fn seg_with(g: &mut impl FnMut(f64, f64) -> f64, x: f64, y: f64) -> f64 {
+pub(super) fn seg_with(g: &mut impl FnMut(f64, f64) -> f64, x: f64, y: f64) -> f64 {
     if y > x {
         g(y, x)
     } else {

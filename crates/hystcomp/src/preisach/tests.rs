@@ -666,6 +666,18 @@ fn tolerance_band_error_is_quadratic() {
 
 // ------------------------------------------------------------------------ inverse
 
+/// Flat stretches: the off-diagonal cells `(i, j)` with `i + j` even lose
+/// their weight (the diagonal keeps it, so the range stays reachable).
+fn zero_some_cells(w: &mut [f64], l: usize) {
+    for i in 0..l {
+        for j in 0..i {
+            if (i + j) % 2 == 0 {
+                w[i * l + j] = 0.0;
+            }
+        }
+    }
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(150))]
 
@@ -678,14 +690,7 @@ proptest! {
     ) {
         let mut w = lower(l, &vals);
         if zeros {
-            // flat stretches: some cells without weight (diagonal kept positive)
-            for i in 0..l {
-                for j in 0..i {
-                    if (i + j) % 2 == 0 {
-                        w[i * l + j] = 0.0;
-                    }
-                }
-            }
+            zero_some_cells(&mut w, l);
         }
         let p = Preisach::new(&w, l, -2.0, 3.0, cfg(Density::Cell, init)).unwrap();
         let inv = p.inverse();
@@ -1048,5 +1053,79 @@ proptest! {
             inv_block.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
         );
         prop_assert_eq!(&si_step, &si_block);
+    }
+}
+
+/// The smallest `x` in `[lo, hi]` with `ok(x)` (`ok` false up to some point
+/// and true after it; `hi` when it holds nowhere), by bisection down to
+/// adjacent floats.
+fn bisect(mut lo: f64, mut hi: f64, ok: impl Fn(f64) -> bool) -> f64 {
+    if ok(lo) {
+        return lo;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if ok(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    hi
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(150))]
+
+    /// The "cell" inverse's block run (which takes a shortcut for targets that
+    /// move on along the current stretch) against bisection on the forward
+    /// model: each input is where the forward step from the state before it
+    /// meets its target, and the inverse's state is the forward model's
+    /// state driven by those inputs, bit for bit.
+    #[test]
+    fn cell_inverse_block_run_matches_bisection_on_the_forward_model(
+        (l, vals) in positive_grid(),
+        init in prop_oneof![Just(Initial::Negative), Just(Initial::Positive), Just(Initial::Demagnetized)],
+        zeros in any::<bool>(),
+        from_forward in any::<bool>(),
+        u in dwelling_input(-2.0, 3.0, 5),
+    ) {
+        let mut w = lower(l, &vals);
+        if zeros {
+            zero_some_cells(&mut w, l);
+        }
+        let p = Preisach::new(&w, l, -2.0, 3.0, cfg(Density::Cell, init)).unwrap();
+        let big = p.total_weight();
+        let targets: Vec<f64> = if from_forward {
+            // reached outputs, scaled: slow ramps along the branches
+            run(&p, &u).iter().map(|v| 0.9 * v).collect()
+        } else {
+            // slow ramps in the output range, across the stored outputs
+            u.iter().map(|x| ((x - 0.5) / 2.5 * big).clamp(-0.95 * big, 0.95 * big)).collect()
+        };
+        let inv = p.inverse();
+        let mut si = vec![0.0; inv.state_len()];
+        inv.init_state(&mut si);
+        let mut inputs = vec![0.0; targets.len()];
+        inv.step_block(&mut si, &targets, &mut inputs);
+        let eps = 1e-9 * p.output_range();
+        let span = p.u_max() - p.u_min();
+        let mut s = p.initial_state().to_vec();
+        for (&x, &v) in inputs.iter().zip(&targets) {
+            // the forward step from the current state, a non-decreasing function of the input
+            let f = |y: f64| p.step(&mut s.clone(), y);
+            prop_assert!((f(x) - v).abs() <= eps, "{} vs {}", f(x), v);
+            if !zeros {
+                // strictly increasing but flat at the turning point: the input
+                // is determined to about the square root of the rounding
+                let want = bisect(p.u_min(), p.u_max(), |y| f(y) >= v);
+                prop_assert!((x - want).abs() <= 1e-6 * span, "{} vs {}", x, want);
+            }
+            p.step(&mut s, x);
+        }
+        prop_assert_eq!(&si[..p.state_len()], &s[..]);
     }
 }
