@@ -460,6 +460,31 @@ pub(crate) struct CellMemo<'g> {
     quad: (bool, usize, f64, (f64, f64, f64)),
 }
 
+/// `G` of a density for the per-sample code: the grid's own ([`DensityG`])
+/// or the "cell" density's memo. A trait with inlined methods (not a
+/// closure) so that the step inlines it.
+pub(crate) trait Everett {
+    /// `G(a, b)`.
+    fn g(&mut self, a: f64, b: f64) -> f64;
+}
+
+/// The grid's `G` for one density ([`Grid::g`]).
+pub(crate) struct DensityG<'g>(pub &'g Grid, pub Density);
+
+impl Everett for DensityG<'_> {
+    #[inline(always)]
+    fn g(&mut self, a: f64, b: f64) -> f64 {
+        self.0.g(self.1, a, b)
+    }
+}
+
+impl Everett for CellMemo<'_> {
+    #[inline(always)]
+    fn g(&mut self, a: f64, b: f64) -> f64 {
+        CellMemo::g_cell(self, a, b)
+    }
+}
+
 /// What the inverse's search needs of `G` ("cell" density): `G` itself and
 /// its quadratic in one argument over a cell, from the grid or a memo.
 pub(crate) trait CellEverett {

@@ -28,7 +28,7 @@
 //!
 //! Outputs outside the reachable set `[-W, W]` saturate at `u_min` / `u_max`
 //! and the result says so ([`Saturation`]).
-use super::grid::{f64_index, index_f64, CellEverett, CellMemo, Density, Grid};
+use super::grid::{f64_index, index_f64, CellEverett, CellMemo, Density, DensityG, Everett, Grid};
 use super::model::{check_run, seg_with, Preisach, HEADER};
 use crate::error::{Error, Result};
 use crate::math;
@@ -306,7 +306,7 @@ impl PreisachInverse {
     pub fn step_full(&self, state: &mut [f64], v: f64) -> InverseStep {
         let g = &self.forward.grid;
         let d = self.forward.density();
-        self.step_full_with(state, v, &mut &**g, &mut |a, b| g.g(d, a, b))
+        self.step_full_with(state, v, &mut &**g, &mut DensityG(g, d))
     }
 
     /// [`PreisachInverse::step_full`] with the density's `G` evaluated by
@@ -318,7 +318,7 @@ impl PreisachInverse {
         state: &mut [f64],
         v: f64,
         search: &mut impl CellEverett,
-        step: &mut impl FnMut(f64, f64) -> f64,
+        step: &mut impl Everett,
     ) -> InverseStep {
         let n = self.forward.state_len();
         if state.len() != n + 1 {
@@ -490,12 +490,12 @@ impl PreisachInverse {
             x
         };
         if (xc - u) * s > 0.0 && (xc - end) * s < 0.0 {
-            let y = base + 2.0 * seg_with(&mut |a, b| step.g_cell(a, b), from, xc);
+            let y = base + 2.0 * seg_with(step, from, xc);
             state[0] = index_f64(m);
             state[2] = xc;
             state[3] = y;
         } else {
-            p.step_with(&mut state[..n], x, &mut |a, b| step.g_cell(a, b));
+            p.step_with(&mut state[..n], x, step);
         }
         state[n] = Saturation::None.code();
         Some(x)
@@ -689,12 +689,7 @@ impl Operator for PreisachInverse {
                 for (x, &v) in inputs.iter_mut().zip(targets) {
                     *x = match self.step_along(&mut run, state, v, &mut step) {
                         Some(x) => x,
-                        None => {
-                            self.step_full_with(state, v, &mut search, &mut |a, b| {
-                                step.g_cell(a, b)
-                            })
-                            .input
-                        }
+                        None => self.step_full_with(state, v, &mut search, &mut step).input,
                     };
                 }
             }

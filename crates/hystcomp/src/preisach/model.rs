@@ -50,7 +50,7 @@
 use alloc::sync::Arc;
 use alloc::vec::Vec;
 
-use super::grid::{f64_index, index_f64, Density, Grid};
+use super::grid::{f64_index, index_f64, Density, DensityG, Everett, Grid};
 use crate::error::{check_finite, check_finite1, Error, Result};
 use crate::math;
 use crate::operator::Operator;
@@ -181,16 +181,19 @@ pub(super) fn check_run(
 /// Signed contribution of a monotone stretch from `x` to `y`.
 #[inline(always)]
 fn seg(grid: &Grid, density: Density, x: f64, y: f64) -> f64 {
-    seg_with(&mut |a, b| grid.g(density, a, b), x, y)
+    seg_with(&mut DensityG(grid, density), x, y)
 }
 
-/// [`seg`] with `G` given.
+/// [`seg`] with `G` given (evaluated at one place, so that it is inlined once).
 #[inline(always)]
-pub(super) fn seg_with(g: &mut impl FnMut(f64, f64) -> f64, x: f64, y: f64) -> f64 {
-    if y > x {
-        g(y, x)
+pub(super) fn seg_with(g: &mut impl Everett, x: f64, y: f64) -> f64 {
+    let rising = y > x;
+    let (a, b) = if rising { (y, x) } else { (x, y) };
+    let r = g.g(a, b);
+    if rising {
+        r
     } else {
-        -g(x, y)
+        -r
     }
 }
 
@@ -488,7 +491,7 @@ impl Operator for Preisach {
 
     #[inline]
     fn step(&self, st: &mut [f64], x: f64) -> f64 {
-        self.step_with(st, x, &mut |a, b| self.grid.g(self.density, a, b))
+        self.step_with(st, x, &mut DensityG(&self.grid, self.density))
     }
 
     /// The samples one after another (as [`Operator::step`], bit for bit),
@@ -500,7 +503,7 @@ impl Operator for Preisach {
             Density::Cell => {
                 let mut memo = self.grid.cell_memo();
                 for (y, &x) in output.iter_mut().zip(input) {
-                    *y = self.step_with(st, x, &mut |a, b| memo.g_cell(a, b));
+                    *y = self.step_with(st, x, &mut memo);
                 }
             }
             Density::Relay => {
@@ -520,12 +523,7 @@ impl Preisach {
     /// One sample of [`Operator::step`] with `G` evaluated by `g` (the
     /// density's `G`, possibly memoised).
     #[inline(always)]
-    pub(super) fn step_with(
-        &self,
-        st: &mut [f64],
-        x: f64,
-        g: &mut impl FnMut(f64, f64) -> f64,
-    ) -> f64 {
+    pub(super) fn step_with(&self, st: &mut [f64], x: f64, g: &mut impl Everett) -> f64 {
         if st.len() != HEADER + 2 * (self.capacity + 1) || x.is_nan() {
             return f64::NAN;
         }
