@@ -209,12 +209,14 @@ pub fn scratch_len_for(n: usize, len: usize) -> usize {
 }
 
 /// What a blocked run saw of the play inputs `f` of the whole input: whether
-/// every one is finite, and the largest `|f|` (of the finite ones).
+/// every one is finite, and then the largest `|f|`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Seen {
     /// Every `f` finite.
     pub finite: bool,
-    /// The largest finite `|f|`.
+    /// The largest `|f|` when every `f` is finite (otherwise unspecified: a
+    /// block's record keeps only its extreme `f`, which may then be
+    /// infinite).
     pub f_abs: f64,
 }
 

@@ -53,7 +53,7 @@ fn tunings() -> Vec<Tuning> {
 }
 
 /// What a blocked run must report having seen of the play inputs `f`
-/// (computed here one by one): all finite, and the largest finite `|f|`.
+/// (computed here one by one): all finite, and the largest `|f|`.
 fn seen_by_hand(f: impl Iterator<Item = f64>) -> Seen {
     let f: Vec<f64> = f.collect();
     Seen {
@@ -84,7 +84,10 @@ fn check<O: Operator>(
         let mut y = vec![0.0; u.len()];
         let mut scratch = vec![0.0; scratch_len(n, u.len(), &t)];
         if let Some(got) = blocked(&mut s, u, &mut y, &mut scratch, &t) {
-            assert_eq!(got, seen, "what the run saw, {t:?}");
+            assert_eq!(got.finite, seen.finite, "finite, {t:?}");
+            if seen.finite {
+                assert_eq!(got.f_abs, seen.f_abs, "largest |f|, {t:?}");
+            }
         }
         assert_same(&std::format!("output {t:?}"), &y, &want);
         assert_same(&std::format!("state {t:?}"), &s, &s_want);
