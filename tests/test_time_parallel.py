@@ -41,6 +41,9 @@ def _operators():
         "pi_inverse": pi.inverse(),
         "pi_n5": generic,
         "inverse_play": hc.InversePlay(thr, rng.uniform(0.0, 0.3, 5), k=1.1),
+        # the other fixed-size paths (their own kernels)
+        "pi_n16": hc.PrandtlIshlinskii.exponential(16, 0.12, 0.3, 0.5),
+        "pi_n32": hc.PrandtlIshlinskii(np.linspace(0.0, 1.9, 32), rng.uniform(0.0, 0.1, 32)),
     }
 
 

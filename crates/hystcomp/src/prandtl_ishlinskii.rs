@@ -687,7 +687,13 @@ impl<const M: usize> Recurrence for Fixed<'_, M> {
     }
     #[inline(always)]
     fn output<S: Simd, const N: usize>(&self, f: S, p: &[S; N]) -> S {
-        let mut acc: [S; M] = core::array::from_fn(|j| S::splat(self.w[j]).mul(p[j]));
+        // A plain loop, not `array::from_fn`: for 16 and 32 plays that call is
+        // not inlined, so it would run once a sample outside the kernel's
+        // instruction set, with its vectors through memory.
+        let mut acc = [S::splat(0.0); M];
+        for (a, (&w, &pj)) in acc.iter_mut().zip(self.w.iter().zip(p)) {
+            *a = S::splat(w).mul(pj);
+        }
         let sum = pairwise(&mut acc, S::add, S::splat(0.0));
         let (k, offset) = (S::splat(self.op.k), S::splat(self.op.offset));
         offset.add(k.mul(f)).add(sum)

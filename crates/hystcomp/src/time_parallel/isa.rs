@@ -149,6 +149,19 @@ mod x86 {
     use super::super::Recurrence;
     use core::arch::x86_64::*;
 
+    /// `[f(0), f(1), ...]`: `core::array::from_fn` as a loop that is always
+    /// inlined (from_fn may stay a call, compiled without the kernel's target
+    /// features, that moves every vector through memory and calls even the
+    /// load intrinsics as functions).
+    #[inline(always)]
+    fn each<T: Copy, const L: usize>(init: T, f: impl Fn(usize) -> T) -> [T; L] {
+        let mut a = [init; L];
+        for (i, v) in a.iter_mut().enumerate() {
+            *v = f(i);
+        }
+        a
+    }
+
     /// Four lanes in an AVX2 register.
     #[derive(Clone, Copy)]
     pub(super) struct V4(__m256d);
@@ -213,7 +226,7 @@ mod x86 {
         fn load_tile(x: &[f64], b: usize, t0: usize, tile: &mut [Self; TILE]) {
             for (q, rows) in tile.chunks_exact_mut(4).enumerate() {
                 let t = t0 + 4 * q;
-                let r: [V4; 4] = core::array::from_fn(|l| V4::load(&x[l * b + t..l * b + t + 4]));
+                let r: [V4; 4] = each(V4::splat(0.0), |l| V4::load(&x[l * b + t..l * b + t + 4]));
                 rows.copy_from_slice(&transpose4(r));
             }
         }
@@ -298,7 +311,7 @@ mod x86 {
         fn load_tile(x: &[f64], b: usize, t0: usize, tile: &mut [Self; TILE]) {
             for (q, rows) in tile.chunks_exact_mut(8).enumerate() {
                 let t = t0 + 8 * q;
-                let r: [V8; 8] = core::array::from_fn(|l| V8::load(&x[l * b + t..l * b + t + 8]));
+                let r: [V8; 8] = each(V8::splat(0.0), |l| V8::load(&x[l * b + t..l * b + t + 8]));
                 rows.copy_from_slice(&transpose8(r));
             }
         }
@@ -306,7 +319,7 @@ mod x86 {
         fn store_tile(y: &mut [f64], b: usize, t0: usize, tile: &[Self; TILE]) {
             for (q, rows) in tile.chunks_exact(8).enumerate() {
                 let t = t0 + 8 * q;
-                let c = transpose8(core::array::from_fn(|i| rows[i]));
+                let c = transpose8(each(V8::splat(0.0), |i| rows[i]));
                 for (l, v) in c.iter().enumerate() {
                     v.store(&mut y[l * b + t..l * b + t + 8]);
                 }
@@ -319,7 +332,8 @@ mod x86 {
     fn transpose8(r: [V8; 8]) -> [V8; 8] {
         unsafe {
             // t[2i], t[2i + 1]: rows 2i and 2i + 1 interleaved (even, odd columns).
-            let t: [__m512d; 8] = core::array::from_fn(|i| {
+            let zero = _mm512_setzero_pd();
+            let t: [__m512d; 8] = each(zero, |i| {
                 let (a, b) = (r[i & !1].0, r[i | 1].0);
                 if i % 2 == 0 {
                     _mm512_unpacklo_pd(a, b)
@@ -329,7 +343,7 @@ mod x86 {
             });
             // u[q] (rows 0-3 for q < 4, rows 4-7 above) holds columns c and
             // c + 4 with c = [0, 2, 1, 3][q % 4].
-            let u: [__m512d; 8] = core::array::from_fn(|q| {
+            let u: [__m512d; 8] = each(zero, |q| {
                 let base = 4 * (q / 4);
                 let (a, b) = match q % 4 {
                     0 | 1 => (t[base], t[base + 2]),
@@ -341,7 +355,7 @@ mod x86 {
                     _mm512_shuffle_f64x2::<0xDD>(a, b)
                 }
             });
-            core::array::from_fn(|c| {
+            each(V8(zero), |c| {
                 let q = [0, 2, 1, 3][c % 4];
                 if c < 4 {
                     V8(_mm512_shuffle_f64x2::<0x88>(u[q], u[q + 4]))
