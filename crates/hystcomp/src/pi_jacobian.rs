@@ -295,6 +295,8 @@ fn run_chunks(
     for (k, &xk) in x.iter().enumerate() {
         let f = g0 * xk + g1;
         for (s, c) in plays.iter_mut().zip(tables) {
+            // Branch-free: which plays clamp depends on the data, so branches
+            // would be mispredicted; the selects below pick bits exactly.
             for l in 0..LANES {
                 let hi = f + s.r[l];
                 let lo = f - s.r[l];
@@ -304,10 +306,10 @@ fn run_chunks(
                 s.p[l] = if above { t } else { lo };
                 let clamped = !(held && above);
                 // the line the play is on: lower (-j) when below, else upper (+j)
-                let side = if above { c.index[l] } else { -c.index[l] };
-                s.dx[l] = if clamped { xk } else { s.dx[l] };
-                s.d1[l] = if clamped { 1.0 } else { s.d1[l] };
-                s.dr[l] = if clamped { side } else { s.dr[l] };
+                let side = f64::from_bits(c.index[l].to_bits() ^ (u64::from(!above) << 63));
+                s.dx[l] = select(clamped, xk, s.dx[l]);
+                s.d1[l] = select(clamped, 1.0, s.d1[l]);
+                s.dr[l] = select(clamped, side, s.dr[l]);
             }
         }
         if k == next {
@@ -334,6 +336,13 @@ fn run_chunks(
             next = next.saturating_add(step);
         }
     }
+}
+
+/// `if c { a } else { b }` by bit masks, without a branch.
+#[inline(always)]
+fn select(c: bool, a: f64, b: f64) -> f64 {
+    let m = u64::from(c).wrapping_neg();
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
 }
 
 /// Plays per chunk.
