@@ -118,6 +118,13 @@ class Stepper:
         -------
         numpy.ndarray
             One output per input sample.
+
+        Raises
+        ------
+        ParameterError
+            A sample that is not a finite number, or an output beyond the range
+            of a double, named by its index; the stepper's state is then left
+            as it was.
         """
         u = as_1d("u", u, finite=False)
         with self._lock:
