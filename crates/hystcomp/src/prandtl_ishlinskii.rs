@@ -365,12 +365,25 @@ impl PrandtlIshlinskiiRef<'_> {
     /// [`time_parallel`]) with a scratch on the stack, bit for bit as the
     /// serial recurrence.
     pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+        self.block_run(state, input, output);
+    }
+
+    /// [`Self::step_block`]'s run, and what a time-parallel run saw of the
+    /// play inputs (`None` for the serial run).
+    fn block_run(
+        &self,
+        state: &mut [f64],
+        input: &[f64],
+        output: &mut [f64],
+    ) -> Option<time_parallel::Seen> {
         #[cfg(feature = "std")]
         if input.len() >= time_parallel::BLOCKED_MIN {
             let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
-            return self.step_block_in(state, input, output, &mut scratch);
+            let t = time_parallel::Tuning::for_len(input.len().min(output.len()));
+            return self.run_tuned(state, input, output, &mut scratch, &t);
         }
         self.serial_block(state, input, output);
+        None
     }
 
     /// [`PrandtlIshlinskiiRef::step_block`] without a heap: time-parallel with
@@ -397,21 +410,9 @@ impl PrandtlIshlinskiiRef<'_> {
     pub fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
         let len = input.len().min(output.len());
         let (input, output) = (&input[..len], &mut output[..len]);
-        #[cfg(feature = "std")]
-        let seen = if len >= time_parallel::BLOCKED_MIN {
-            let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
-            let t = time_parallel::Tuning::for_len(len);
-            self.run_tuned(state, input, output, &mut scratch, &t)
-        } else {
-            self.serial_block(state, input, output);
-            None
-        };
-        #[cfg(not(feature = "std"))]
-        let seen = {
-            self.serial_block(state, input, output);
-            None
-        };
-        let seen = seen.unwrap_or_else(|| time_parallel::Seen::scan(self, input));
+        let seen = self
+            .block_run(state, input, output)
+            .unwrap_or_else(|| time_parallel::Seen::scan(self, input));
         seen.finite
             && (self.output_bound(seen.f_abs) < f64::MAX / 4.0
                 || crate::error::first_nonfinite(output).is_none())

@@ -148,10 +148,7 @@ impl<'a> Record<'a> {
         let f = &data[at.f_min()..at.f_max() + lanes];
         super::Seen {
             finite: data[at.finite()] != 0.0,
-            f_abs: f
-                .iter()
-                .filter(|v| v.is_finite())
-                .fold(0.0, |m: f64, v| m.max(v.abs())),
+            f_abs: f.iter().fold(0.0, |m: f64, v| m.max(v.abs())),
         }
     }
 

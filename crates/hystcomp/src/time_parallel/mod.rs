@@ -241,11 +241,7 @@ impl Seen {
                 let f = k.input(Lanes1::splat(u)).0[0];
                 Seen {
                     finite: s.finite && f.is_finite(),
-                    f_abs: if f.is_finite() {
-                        s.f_abs.max(f.abs())
-                    } else {
-                        s.f_abs
-                    },
+                    f_abs: s.f_abs.max(f.abs()),
                 }
             },
         )
