@@ -7,10 +7,12 @@ none of the others sharing the machine; best of 3) for each fit with the delay
 scan (0..5) and with the delay given, and the ratio against a baseline measured
 in the same run: one simulation of the fitted model over the same record
 (``PrandtlIshlinskii.simulate``), so the fit's cost shows in model evaluations.
-A second table times the exponential form against its finite-difference
-variant in the same run (full cost rows and forward differences through the
-core for the Jacobian, the way the fit ran before its least-squares problem
-came reduced from the core's one-pass Jacobian) and gives the speed-up and the
+A second table times the exponential form in the same run as it is, searching
+over ``lam`` instead of the centre weight (``hystcomp.identify._pi._CENTRED``),
+and as it ran before both of its speed-ups ("before": full cost rows and
+forward differences through the core for the Jacobian, before its
+least-squares problem came reduced from the core's one-pass Jacobian, and the
+search over ``lam``), and gives the speed-up of this over before and the
 largest relative difference of the fitted parameters.
 """
 
@@ -50,22 +52,25 @@ def main() -> None:
             name = f"{form}, {label}"
             print(f"| {name:<28} | {s:7.3f} | {TARGET[form]:8.1f} | {s / base:10.0f} |")
     print()
-    head = ("exponential form", "reduced s", "fin. diff. s", "speed-up", "param. rel. diff.")
-    print(f"| {head[0]:<28} | {head[1]:>9} | {head[2]:>12} | {head[3]:>8} | {head[4]:>17} |")
-    print(f"|{'-' * 30}|{'-' * 11}|{'-' * 14}|{'-' * 10}|{'-' * 19}|")
+    # the fit as it is, with one of its two speed-ups taken out, and as it ran
+    # before both (full rows, finite differences, the search over lam)
+    variants = {"this": (True, True), "over lam": (True, False), "before": (False, False)}
+    head = ("exponential form", "this s", "over lam s", "before s", "speed-up", "param. rel. diff.")
+    print(f"| {head[0]:<28} | " + " | ".join(f"{h:>10}" for h in head[1:5]) + f" | {head[5]:>17} |")
+    print(f"|{'-' * 30}|" + "|".join("-" * 12 for _ in range(4)) + f"|{'-' * 19}|")
     for delay, label in (("auto", "delay scan 0..5"), (0, "delay given")):
         fits = {}
         times = {}
-        for reduced in (True, False):
-            _pi._REDUCED = reduced
-            times[reduced] = best_of(
-                lambda d=delay, r=reduced, out=fits: out.update({r: fit_pi(u, y, delay=d)})
+        for name, (reduced, centred) in variants.items():
+            _pi._REDUCED, _pi._CENTRED = reduced, centred
+            times[name] = best_of(
+                lambda d=delay, k=name, out=fits: out.update({k: fit_pi(u, y, delay=d)})
             )
-        _pi._REDUCED = True
-        a, b = fits[True].info["params"], fits[False].info["params"]
+        _pi._REDUCED, _pi._CENTRED = True, True
+        a, b = fits["this"].info["params"], fits["before"].info["params"]
         diff = max(abs(a[k] - b[k]) / max(abs(b[k]), 1e-300) for k in ("g0", "lam", "delta", "rho"))
-        r, f = times[True], times[False]
-        print(f"| {label:<28} | {r:9.3f} | {f:12.3f} | {f / r:7.2f}x | {diff:17.1e} |")
+        t, m, f = times["this"], times["over lam"], times["before"]
+        print(f"| {label:<28} | {t:10.3f} | {m:10.3f} | {f:10.3f} | {f / t:9.2f}x | {diff:17.1e} |")
 
 
 if __name__ == "__main__":

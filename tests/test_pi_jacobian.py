@@ -99,3 +99,44 @@ def test_fit_is_the_finite_difference_fit(monkeypatch):
         a, b = fast.info["params"][key], slow.info["params"][key]
         assert abs(a - b) <= 1e-5 * abs(b), (key, a, b)
     assert abs(fast.e_rms - slow.e_rms) <= 1e-6 * slow.e_rms
+
+
+@pytest.mark.parametrize("q", [(0.9, 0.05, 0.7, -1.3, 0.13), (1.2, -0.1, 2.0, 3.0, 0.05)])
+def test_centred_jacobian_matches_finite_differences(q):
+    """The fit's search parameters (g0, g1, W, delta, rho), W the weight at the
+    thresholds' centre: the core's Jacobian taken through the chain rule
+    against scipy's differences of the model simulated from W."""
+    x = _x()
+    n, centre = 5, 3.0
+    g0, g1, w, delta, rho = q
+
+    def lam(p):
+        return _pi._lam_of(p[2], p[3], p[4], centre)
+
+    def out_w(p):
+        return _model_out((p[0], p[1], lam(p), p[3], p[4]), x)
+
+    _, J = _core.exponential_pi_jacobian(
+        x, (n, (rho, lam(q), delta, 1.0, g0, g1, 0.3)), START, STEP
+    )
+    J = _pi._centred_jacobian(J, 2, lam(q), delta, rho, centre)
+    ref = approx_derivative(out_w, np.array(q), method="3-point")
+    scale = np.abs(ref).max(axis=0)
+    assert np.all(np.abs(J - ref).max(axis=0) <= 1e-6 * scale), np.abs(J - ref).max(axis=0) / scale
+
+
+def test_fit_does_not_depend_on_the_weight_scale(monkeypatch):
+    """Searching over the centre weight W or over lam itself (as the fit did
+    before) lands on the same model: the parameterisation changes the path,
+    not the minimum."""
+    H = hystcomp.PrandtlIshlinskii.exponential(**hystcomp.models.SHAN_LEANG_PI)
+    t = np.arange(20_000) / 10_000
+    u = 2 * np.sin(2 * np.pi * t) * (1 - 0.3 * t)
+    y = H.simulate(u) + 0.002 * np.random.default_rng(5).standard_normal(t.size)
+    centred = fit_pi(u, y, delay=0)
+    monkeypatch.setattr(_pi, "_CENTRED", False)
+    plain = fit_pi(u, y, delay=0)
+    for key in ("g0", "lam", "delta", "rho"):
+        a, b = centred.info["params"][key], plain.info["params"][key]
+        assert abs(a - b) <= 1e-5 * abs(b), (key, a, b)
+    assert abs(centred.e_rms - plain.e_rms) <= 1e-6 * plain.e_rms

@@ -1,6 +1,6 @@
 //! Borrowing numpy arrays as slices. The Python side hands over contiguous
 //! float64 arrays (`np.ascontiguousarray`); anything else is refused here.
-use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1, PyReadwriteArray1};
 use pyo3::prelude::*;
 
 use crate::errors::ParameterError;
@@ -50,12 +50,17 @@ pub fn map_block<'py, T: Send>(
     let out = output_array(py, x.len())?;
     let t = {
         let mut rw = out.readwrite();
-        let y = rw
-            .as_slice_mut()
-            .map_err(|e| ParameterError::new_err(format!("{name}: {e}")))?;
+        let y = writable(name, &mut rw)?;
         maybe_detach(py, x.len(), || f(x, y))
     };
     Ok((t, out))
+}
+
+/// Borrow an output array made by [`output_array`] as a mutable slice, naming
+/// it in the error.
+pub fn writable<'a>(name: &str, rw: &'a mut PyReadwriteArray1<'_, f64>) -> PyResult<&'a mut [f64]> {
+    rw.as_slice_mut()
+        .map_err(|e| ParameterError::new_err(format!("{name}: {e}")))
 }
 
 /// A new float64 array of `n` elements for a block's output, which writes

@@ -6,10 +6,10 @@ use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::pid::{Pid, PidState};
 use hystcomp::repetitive::{q_from_cutoff, RepetitiveControl};
 use hystcomp::{AnyOperator, Error};
-use numpy::{IntoPyArray, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{map_block, maybe_detach, slice, F64Array, F64In};
+use crate::arrays::{map_block, maybe_detach, output_array, slice, writable, F64Array, F64In};
 use crate::errors::IntoPy;
 use crate::operators::PyOperator;
 
@@ -153,18 +153,20 @@ fn loop_block<'py>(
         None => None,
     };
     let n = r.len();
-    let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let (outcome, advanced) = maybe_detach(py, n, || {
-        run(
-            r,
-            w,
-            LoopSignals {
-                y: &mut y,
-                u: &mut u,
-                e: &mut e,
-            },
-        )
-    });
+    let (y, u, e) = (
+        output_array(py, n)?,
+        output_array(py, n)?,
+        output_array(py, n)?,
+    );
+    let (outcome, advanced) = {
+        let (mut yw, mut uw, mut ew) = (y.readwrite(), u.readwrite(), e.readwrite());
+        let signals = LoopSignals {
+            y: writable("y", &mut yw)?,
+            u: writable("u", &mut uw)?,
+            e: writable("e", &mut ew)?,
+        };
+        maybe_detach(py, n, || run(r, w, signals))
+    };
     let at = usize::try_from(advanced).unwrap_or(n);
     let (diverged_at, out_of_range_at) = match outcome {
         Ok(()) => (None, None),
@@ -172,13 +174,7 @@ fn loop_block<'py>(
         Err(Error::OutOfRange("u")) => (None, Some(at.saturating_sub(1))),
         Err(err) => return Err(crate::errors::to_py(err)),
     };
-    Ok((
-        y.into_pyarray(py),
-        u.into_pyarray(py),
-        e.into_pyarray(py),
-        diverged_at,
-        out_of_range_at,
-    ))
+    Ok((y, u, e, diverged_at, out_of_range_at))
 }
 
 /// Simulate the loop of Shan & Leang Fig. 2(b). Returns `(y, u, e,

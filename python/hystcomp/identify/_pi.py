@@ -37,6 +37,35 @@ _REDUCED = True
 the tests compare the two)."""
 
 
+_CENTRED = True
+"""The exponential fits search over the weight at the thresholds' centre,
+``W = lam exp(-delta rho (n + 1) / 2)``, in place of ``lam`` (``False``: over
+``lam``, as the fit ran before). The weights are then ``w_j = W exp(-delta
+rho (j - (n + 1) / 2)) rho``: a change of ``delta`` tilts them about the centre
+instead of also scaling them all, the long curved valley of the cost along
+``(lam, delta)`` is straightened, and the trust region crosses it in about a
+third of the steps (``benchmarks/identify.py``)."""
+
+
+def _lam_of(w, delta, rho, centre):
+    """``lam`` of the centre weight ``w`` (inf where it overflows, which the
+    model refuses)."""
+    e = delta * rho * centre
+    return w * np.exp(e) if e < 700.0 else (np.inf if w else 0.0)
+
+
+def _centred_jacobian(J, i, lam, delta, rho, centre):
+    """The Jacobian ``J`` (columns ``i, i + 1, i + 2``: ``lam``, ``delta``,
+    ``rho``) with respect to ``(W, delta, rho)`` instead, by the chain rule
+    through ``lam = W exp(delta rho centre)``."""
+    J = np.array(J, dtype=float)
+    d_lam = J[:, i].copy()
+    J[:, i] = d_lam * np.exp(delta * rho * centre)
+    J[:, i + 1] += d_lam * (lam * rho * centre)
+    J[:, i + 2] += d_lam * (lam * delta * centre)
+    return J
+
+
 def _check_options(n, form, detrend):
     n = as_int("n", n, minimum=1, maximum=512)
     if not isinstance(form, str) or form not in _FORMS:
@@ -225,6 +254,9 @@ def _exp_fit(
     P-I (``z = c + f + sum w P[f]``) or inverse-play (``z = h - sum w P[h]``).
     """
     tn = np.arange(x.size) / x.size
+    # the weight scale searched over: lam itself, or the weight at the
+    # thresholds' centre (see _CENTRED)
+    centre = 0.5 * (n + 1)
     # long records: the cost uses every m-th sample after the warm-up (at most
     # max_rows of them); the simulation still runs over every sample
     all_rows = np.arange(x.size)[rows]
@@ -240,6 +272,8 @@ def _exp_fit(
             g1 = q[i]
             i += 1
         lam, delta, rho = q[i : i + 3]
+        if _CENTRED:
+            lam = _lam_of(lam, delta, rho, centre)
         i += 3
         c = c_fixed
         if fit_c:
@@ -299,6 +333,8 @@ def _exp_fit(
             except ParameterError:
                 res = None
             else:
+                if _CENTRED:
+                    R = _centred_jacobian(R, i_lam, lam, delta, rho, centre)
                 res = (np.append(qtr, rest), np.vstack([R, np.zeros((1, q.size))]))
             cache.update(key=key, res=res)
         return cache["res"]
@@ -334,7 +370,7 @@ def _exp_fit(
         base = base.copy()
         g0, g1, lam, _, _, c, dr = unpack(q)
         for i in range(q.size):
-            if i in (i_c, i_dr) or (i == i_lam and lam > 1e-12):
+            if i in (i_c, i_dr) or (i == i_lam and q[i_lam] > 1e-12):
                 continue
             h = 1.49e-8 * max(1.0, abs(q[i]))
             qq = q.copy()
@@ -345,11 +381,12 @@ def _exp_fit(
             o = output(qq)
             if o is not None:
                 J[:, i] = (o[r] - base[r]) / h
-        if lam > 1e-12:
+        if q[i_lam] > 1e-12:
+            # the output is linear in q[i_lam] (lam or W) through the weights
             plays = base - (g0 * x + g1) - dr * tn
             if family == "pi":
                 plays = plays - c
-            J[:, i_lam] = plays[r] / lam
+            J[:, i_lam] = plays[r] / q[i_lam]
         if i_c is not None:
             J[:, i_c] = 1.0
         if i_dr is not None:
@@ -388,7 +425,7 @@ def _exp_fit(
                 q = [g0]
                 if fit_g1:
                     q.append(0.0)
-                q += [lam, delta, rho]
+                q += [lam * np.exp(-delta * rho * centre) if _CENTRED else lam, delta, rho]
                 if fit_c:
                     q.append(0.0)
                 if detrend == "linear":
