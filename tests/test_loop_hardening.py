@@ -53,17 +53,20 @@ def test_simulate_loop_raises_the_models_error_with_the_partial_result():
     P, G, pid, r = _strict_loop()
     k, u_k = _first_out_of_range(P, G, pid, r)
     assert k is not None and k > 10
-    with pytest.raises(hc.ParameterError) as exc:
-        P.simulate(np.r_[0.0, u_k])
-    model_msg = str(exc.value).replace("element 1", f"element {k}")
     with pytest.raises(hc.ParameterError) as info:
         hc.simulate_loop(hc.Cascade(P, G), r, pid)
     err = info.value
-    assert model_msg in str(err)
     assert err.sample == k
     res = err.result
     assert isinstance(res, hc.LoopResult)
+    # the loop's command is the reference loop's up to rounding (the core's
+    # loop may fuse a product and its sum), and the error is the model's own
+    # for that command
     assert res.u[k] == pytest.approx(u_k, rel=1e-12)
+    with pytest.raises(hc.ParameterError) as exc:
+        P.simulate(np.r_[0.0, res.u[k]])
+    model_msg = str(exc.value).replace("element 1", f"element {k}")
+    assert model_msg in str(err)
     assert np.all(np.abs(res.u[:k]) <= 1.0)
     assert np.isfinite(res.y[: k + 1]).all() and np.isnan(res.y[k + 1 :]).all()
     # the same loop with a non-strict model runs through (it saturates)

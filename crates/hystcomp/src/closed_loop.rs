@@ -197,28 +197,36 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
         noise: Option<&[f64]>,
         out: LoopSignals<'_>,
     ) -> Result<()> {
-        self.run_with::<false>(s, r, noise, out, &self.feedforward, &self.hysteresis)
+        let (ff, hyst) = (&self.feedforward, &self.hysteresis);
+        self.run_with::<false, false>(
+            s,
+            Work {
+                r,
+                noise,
+                out,
+                ff,
+                hyst,
+            },
+        )
     }
 
     /// [`ClosedLoop::run`] with the feedforward's and the hysteresis' steps
     /// given; `SHORT` shortens the serial chain by reassociating sums (see
-    /// [`ClosedLoop::run_typed`]).
+    /// [`ClosedLoop::run_typed`]), `FUSED` (with `SHORT`) by rounding the
+    /// products on it and their sums once ([`crate::math::mul_add`]).
     #[inline(always)]
-    fn run_with<const SHORT: bool>(
+    fn run_with<const SHORT: bool, const FUSED: bool>(
         &self,
         s: &mut LoopState,
-        r: &[f64],
-        noise: Option<&[f64]>,
-        out: LoopSignals<'_>,
-        ff: &impl LoopOperator,
-        hyst: &impl LoopOperator,
+        mut w: Work<'_, impl LoopOperator, impl LoopOperator>,
     ) -> Result<()> {
+        let (r, noise, out) = (w.r, w.noise, &mut w.out);
         let n = r.len();
-        if let Some(w) = noise {
-            if w.len() != n {
+        if let Some(v) = noise {
+            if v.len() != n {
                 return Err(Error::LengthMismatch("noise"));
             }
-            crate::error::check_finite("noise", w)?;
+            crate::error::check_finite("noise", v)?;
         }
         crate::error::check_finite("reference", r)?;
         if out.y.len() != n {
@@ -253,15 +261,65 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
             };
         }
 
+        // A plant of low order keeps its state in a local array, which the
+        // compiler holds in registers: its first element, read back each
+        // sample on the serial chain, then costs no store-to-load forwarding
+        // through memory.
+        match s.g.len() {
+            1 if SHORT => self.fixed_plant::<1, FUSED>(s, w),
+            2 if SHORT => self.fixed_plant::<2, FUSED>(s, w),
+            3 if SHORT => self.fixed_plant::<3, FUSED>(s, w),
+            4 if SHORT => self.fixed_plant::<4, FUSED>(s, w),
+            _ => {
+                let mut g = core::mem::take(&mut s.g);
+                let res = self.samples::<SHORT, FUSED>(s, &mut g, w);
+                s.g = g;
+                res
+            }
+        }
+    }
+
+    /// [`ClosedLoop::samples`] with the plant's state (`N` values) in a
+    /// local array.
+    #[inline(always)]
+    fn fixed_plant<const N: usize, const FUSED: bool>(
+        &self,
+        s: &mut LoopState,
+        w: Work<'_, impl LoopOperator, impl LoopOperator>,
+    ) -> Result<()> {
+        let mut g = [0.0; N];
+        g.copy_from_slice(&s.g);
+        let res = self.samples::<true, FUSED>(s, &mut g, w);
+        s.g.copy_from_slice(&g);
+        res
+    }
+
+    /// The samples of [`ClosedLoop::run_with`], its arguments checked, with
+    /// the plant's state in `g` (`s.g` is not used).
+    #[inline(always)]
+    fn samples<const SHORT: bool, const FUSED: bool>(
+        &self,
+        s: &mut LoopState,
+        g: &mut [f64],
+        w: Work<'_, impl LoopOperator, impl LoopOperator>,
+    ) -> Result<()> {
+        let Work {
+            r,
+            noise,
+            out,
+            ff,
+            hyst,
+        } = w;
+        let n = r.len();
         let h_range = self.hysteresis.and_then(|h| h.input_range());
         for k in 0..n {
             // Strictly proper: the output does not depend on this sample's
             // input, and it is the first state (`peek(state, 0.0)` is `0 * 0 +
             // state[0]`, the same number; reading it directly takes an addition
             // off the per-sample dependency chain).
-            let yk = s.g.first().copied().unwrap_or(0.0);
+            let yk = g.first().copied().unwrap_or(0.0);
             let meas = match noise {
-                Some(w) => yk + w[k],
+                Some(v) => yk + v[k],
                 None => yk,
             };
             let ek = r[k] - meas;
@@ -271,12 +329,12 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
             };
             let uc = if SHORT {
                 // the RC output is strictly causal: r + c is known before y
-                self.pid.step_short(&mut s.pid, (r[k] + ck) - meas)
+                self.pid.step_short::<FUSED>(&mut s.pid, (r[k] + ck) - meas)
             } else {
                 self.pid.step(&mut s.pid, ek + ck)
             };
-            let uk = ff.step(&mut s.ff, uc);
-            let hk = hyst.step(&mut s.h, uk);
+            let uk = ff.step::<FUSED>(&mut s.ff, uc);
+            let hk = hyst.step::<FUSED>(&mut s.h, uk);
             // An operator may refuse an input outside its range with NaN (a Duhem
             // model): that is the range error below, not a divergence.
             let refused = matches!(h_range, Some((lo, hi)) if uk < lo || uk > hi);
@@ -295,14 +353,14 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
                 }
             }
             if SHORT {
-                crate::discrete_tf::df2t_update_short(
+                crate::discrete_tf::df2t_update_short::<FUSED>(
                     self.plant.num(),
                     self.plant.den(),
-                    &mut s.g,
+                    g,
                     hk,
                 );
             } else {
-                self.plant.step(&mut s.g, hk);
+                self.plant.step(g, hk);
             }
         }
         s.samples += n as u64;
@@ -319,8 +377,13 @@ impl ClosedLoop<'_, AnyOperator> {
     /// plays to the stack) and forms each play's bounds as `g0 u + (g1 -+ r)`;
     /// the PID's and the plant's sums add the
     /// terms known early first ([`Pid`]'s `step_short`, the RC output added
-    /// to the reference before the measurement is subtracted); and
-    /// the plant's state update adds its input's term last.
+    /// to the reference before the measurement is subtracted); the plant's
+    /// state update adds its input's term last; a plant of order 4 or less
+    /// keeps its state in registers; and on x86-64 CPUs with AVX2 and FMA
+    /// (detected at run time) the products on the chain are fused with
+    /// their sums. The numbers can so differ in the last bits between CPUs;
+    /// on one CPU a run is deterministic, and running in blocks gives one
+    /// run's numbers bit for bit.
     pub fn run_typed(
         &self,
         s: &mut LoopState,
@@ -330,19 +393,75 @@ impl ClosedLoop<'_, AnyOperator> {
     ) -> Result<()> {
         let ff = Typed::of(self.feedforward);
         let h = Typed::of(self.hysteresis);
-        self.run_with::<true>(s, r, noise, out, &ff, &h)
+        let w = Work {
+            r,
+            noise,
+            out,
+            ff: &ff,
+            hyst: &h,
+        };
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if fused::available() {
+            return fused::run(self, s, w);
+        }
+        self.run_with::<true, false>(s, w)
     }
+}
+
+/// The typed run compiled for CPUs with fused multiply-add, which takes
+/// about a tenth off its serial chain (a product and its sum in 4 cycles
+/// instead of 6, at the PID, at each P-I's bounds and at the plant's
+/// update). Calling a `#[target_feature]` function is `unsafe` (the caller
+/// must make sure the CPU has the features): `run` is called only after
+/// `available` has detected them on the running CPU. With
+/// `time_parallel::isa`, the only `unsafe` of the core.
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+mod fused {
+    #![allow(unsafe_code)]
+    use super::{ClosedLoop, LoopState, Typed, Work};
+    use crate::error::Result;
+    use crate::AnyOperator;
+
+    /// Whether the running CPU has AVX2 and FMA (detected once, by `std`).
+    pub(super) fn available() -> bool {
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    }
+
+    /// `run_with::<true, true>`; only after [`available`].
+    pub(super) fn run(lp: &ClosedLoop<'_, AnyOperator>, s: &mut LoopState, w: Slots) -> Result<()> {
+        // SAFETY: `available()` found AVX2 and FMA on this CPU.
+        unsafe { run_fma(lp, s, w) }
+    }
+
+    /// A typed run's work.
+    type Slots<'b, 'o> = Work<'b, Typed<'o>, Typed<'o>>;
+
+    #[target_feature(enable = "avx2,fma")]
+    fn run_fma(lp: &ClosedLoop<'_, AnyOperator>, s: &mut LoopState, w: Slots) -> Result<()> {
+        lp.run_with::<true, true>(s, w)
+    }
+}
+
+/// One call's work: the reference, the noise, the signals to write, and the
+/// slots of the feedforward and the hysteresis.
+struct Work<'b, F, H> {
+    r: &'b [f64],
+    noise: Option<&'b [f64]>,
+    out: LoopSignals<'b>,
+    ff: &'b F,
+    hyst: &'b H,
 }
 
 /// An operator slot of the loop, stepped inline.
 trait LoopOperator {
-    /// One sample (the identity for an empty slot).
-    fn step(&self, state: &mut [f64], u: f64) -> f64;
+    /// One sample (the identity for an empty slot); `FUSED` as in
+    /// [`ClosedLoop::run_with`], for the kernels that take it.
+    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64;
 }
 
 impl<O: Operator + ?Sized> LoopOperator for Option<&O> {
     #[inline(always)]
-    fn step(&self, state: &mut [f64], u: f64) -> f64 {
+    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
         match self {
             Some(o) => o.step(state, u),
             None => u,
@@ -371,9 +490,9 @@ impl<'a> Typed<'a> {
 
 impl LoopOperator for Typed<'_> {
     #[inline(always)]
-    fn step(&self, state: &mut [f64], u: f64) -> f64 {
+    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
         match self {
-            Typed::Pi8(p) => p.step(state, u),
+            Typed::Pi8(p) => p.step::<FUSED>(state, u),
             Typed::Other(o) => o.step(state, u),
             Typed::Identity => u,
         }
@@ -412,9 +531,9 @@ impl Pi8 {
     /// One sample, as `PrandtlIshlinskii::step` for 8 plays (play by `min`
     /// then `max`, the weighted plays summed pairwise) with the bounds
     /// `f -+ r_j` formed as `g0 u + (g1 -+ r_j)`: one addition less after `u`,
-    /// equal up to rounding.
+    /// equal up to rounding. `FUSED`: each bound as one `mul_add` of `u`.
     #[inline(always)]
-    fn step(&self, state: &mut [f64], u: f64) -> f64 {
+    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
         let Ok(p) = <&mut [f64; 8]>::try_from(state) else {
             return f64::NAN;
         };
@@ -422,8 +541,12 @@ impl Pi8 {
         let f = gu + self.g1;
         let mut acc = [0.0; 8];
         for j in 0..8 {
-            let hi = gu + self.hi[j];
-            let lo = gu + self.lo[j];
+            let (hi, lo) = if FUSED {
+                let m = crate::math::mul_add::<true>;
+                (m(self.g0, u, self.hi[j]), m(self.g0, u, self.lo[j]))
+            } else {
+                (gu + self.hi[j], gu + self.lo[j])
+            };
             let t = if p[j] < hi { p[j] } else { hi };
             p[j] = if t > lo { t } else { lo };
             acc[j] = self.w[j] * p[j];
@@ -505,7 +628,7 @@ mod tests {
     use std::vec;
 
     // Polynomials in z^-1, lowest power first.
-    fn conv(p: &[f64], q: &[f64]) -> Vec<f64> {
+    pub(super) fn conv(p: &[f64], q: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; p.len() + q.len() - 1];
         for (i, &a) in p.iter().enumerate() {
             for (j, &b) in q.iter().enumerate() {
@@ -934,11 +1057,21 @@ mod typed_tests {
     use std::vec;
     use std::vec::Vec;
 
+    /// How a test runs the loop.
+    #[derive(Clone, Copy)]
+    enum Run {
+        Generic,
+        /// `run_typed`: fused on CPUs with FMA.
+        Typed,
+        /// The typed run without fused multiply-adds, whatever the CPU.
+        TypedUnfused,
+    }
+
     fn signals(
         lp: &ClosedLoop<'_, AnyOperator>,
         r: &[f64],
         noise: Option<&[f64]>,
-        typed: bool,
+        how: Run,
     ) -> (Vec<f64>, LoopState) {
         let n = r.len();
         let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
@@ -948,10 +1081,24 @@ mod typed_tests {
             u: &mut u,
             e: &mut e,
         };
-        let res = if typed {
-            lp.run_typed(&mut s, r, noise, out)
-        } else {
-            lp.run(&mut s, r, noise, out)
+        let res = match how {
+            Run::Generic => lp.run(&mut s, r, noise, out),
+            Run::Typed => lp.run_typed(&mut s, r, noise, out),
+            Run::TypedUnfused => {
+                let ff = Typed::of(lp.feedforward);
+                let h = Typed::of(lp.hysteresis);
+                let (ff, hyst) = (&ff, &h);
+                lp.run_with::<true, false>(
+                    &mut s,
+                    Work {
+                        r,
+                        noise,
+                        out,
+                        ff,
+                        hyst,
+                    },
+                )
+            }
         };
         let _ = res;
         let all = y.iter().chain(&u).chain(&e).copied().collect();
@@ -962,9 +1109,11 @@ mod typed_tests {
         #![proptest_config(ProptestConfig::with_cases(40))]
 
         /// The typed run (8-play P-I operators stepped in registers, sums
-        /// reassociated) gives the generic run's numbers to 1e-12 of their
-        /// range, with every combination of operators (P-I of 8 plays, of 5,
-        /// none).
+        /// reassociated, products fused where the CPU can, the plant's
+        /// state in a local array up to order 4) gives the generic run's
+        /// numbers to 1e-12 of their range, fused or not, with every
+        /// combination of operators (P-I of 8 plays, of 5, none) and plants
+        /// of order 3, 1 and 6.
         #[test]
         fn typed_run_is_the_generic_run(
             rho in 0.05f64..0.3,
@@ -974,6 +1123,8 @@ mod typed_tests {
             n_ff in prop_oneof![Just(8usize), Just(5), Just(0)],
             n_h in prop_oneof![Just(8usize), Just(5), Just(0)],
             noisy in any::<bool>(),
+            extra_poles in prop_oneof![Just(0usize), Just(3)],
+            first_order in any::<bool>(),
         ) {
             let h_of = |n: usize| {
                 PrandtlIshlinskii::exponential(n, rho, lam, delta, 1.0, 0.9, 0.05, 0.1).unwrap()
@@ -995,7 +1146,19 @@ mod typed_tests {
             let ag2 = [1.0, -2.0 * zr * th.cos(), zr * zr];
             let ag = [ag2[0], ag2[1] - 0.3, ag2[2] - 0.3 * ag2[1], -0.3 * ag2[2]];
             let dc: f64 = ag.iter().sum();
-            let g = DiscreteTF::new(&[0.0, 0.3 * dc, 0.4 * dc, 0.3 * dc], &ag).unwrap();
+            let mut ag = ag.to_vec();
+            let mut bg = vec![0.0, 0.3 * dc, 0.4 * dc, 0.3 * dc];
+            if first_order {
+                // a first-order lag of unit DC gain
+                ag = vec![1.0, -0.6];
+                bg = vec![0.0, 0.4];
+            }
+            for _ in 0..extra_poles {
+                // fast real poles at 0.1, each of unit DC gain: order 6 (or 4)
+                ag = super::tests::conv(&ag, &[1.0, -0.1]);
+                bg = super::tests::conv(&bg, &[0.9, 0.0]);
+            }
+            let g = DiscreteTF::new(&bg, &ag).unwrap();
             let pid = Pid::new(0.3, 0.05, 0.01).unwrap();
             let rc = RepetitiveControl::new(100, 0.5, q_from_cutoff(250.0, 1e-4).unwrap(), 6, 1).unwrap();
             let mut lp = ClosedLoop::<AnyOperator>::new_typed(&g, &pid)
@@ -1012,13 +1175,15 @@ mod typed_tests {
             let r: Vec<f64> = (0..1500).map(|k| amp * libm::sin(k as f64 * 0.0628)).collect();
             let w: Vec<f64> = (0..1500).map(|k| 1e-3 * libm::sin(k as f64 * 1.7)).collect();
             let noise = noisy.then_some(&w[..]);
-            let (a, sa) = signals(&lp, &r, noise, false);
-            let (b, sb) = signals(&lp, &r, noise, true);
+            let (a, sa) = signals(&lp, &r, noise, Run::Generic);
             let scale = a.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-            let worst = a.iter().zip(&b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-            prop_assert!(worst <= 1e-12 * scale, "{} of {}", worst, scale);
-            prop_assert_eq!(sa.samples(), sb.samples());
-            if n_ff == n_h {
+            for how in [Run::Typed, Run::TypedUnfused] {
+                let (b, sb) = signals(&lp, &r, noise, how);
+                let worst = a.iter().zip(&b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                prop_assert!(worst <= 1e-12 * scale, "{} of {}", worst, scale);
+                prop_assert_eq!(sa.samples(), sb.samples());
+            }
+            if n_ff == n_h && !first_order && extra_poles == 0 {
                 // an exact inverse pair (or none): the linear loop, which is stable
                 prop_assert_eq!(sa.samples(), r.len() as u64);
             }

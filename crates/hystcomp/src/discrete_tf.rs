@@ -80,19 +80,25 @@ fn df2t_step(b: &[f64], a: &[f64], state: &mut [f64], x: f64) -> f64 {
 /// output `y = state[0]` is already known, with the terms in `y` added first:
 /// `state[i-1] = (state[i] - a_i y) + b_i x`, one multiplication and one
 /// addition after `x` (a closed loop's serial chain); equal to `df2t_step`'s
-/// update up to rounding.
+/// update up to rounding. `FUSED`: `b_i x` and its sum rounded once
+/// ([`crate::math::mul_add`]).
 #[cfg(feature = "alloc")]
 #[inline(always)]
-pub(crate) fn df2t_update_short(b: &[f64], a: &[f64], state: &mut [f64], x: f64) {
+pub(crate) fn df2t_update_short<const FUSED: bool>(
+    b: &[f64],
+    a: &[f64],
+    state: &mut [f64],
+    x: f64,
+) {
     let n = state.len();
     if n == 0 || b.len() != n + 1 || a.len() != n + 1 {
         return;
     }
     let y = state[0];
     for i in 1..n {
-        state[i - 1] = (state[i] - a[i] * y) + b[i] * x;
+        state[i - 1] = crate::math::mul_add::<FUSED>(b[i], x, state[i] - a[i] * y);
     }
-    state[n - 1] = b[n] * x - a[n] * y;
+    state[n - 1] = crate::math::mul_add::<FUSED>(b[n], x, -(a[n] * y));
 }
 
 /// `H(1) = sum(num) / sum(den)`.

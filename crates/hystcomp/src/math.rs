@@ -8,6 +8,19 @@
 //! Functions whose std and libm versions may differ in the last bit (`exp`,
 //! `cos`, ...) are not here: the core calls `libm` for those in every build.
 
+/// `a * b + c`, rounded once when `FUSED` (with `std`; the caller then runs
+/// with the `fma` target feature, or this is a slow library call), twice
+/// otherwise (every build without `std`).
+#[cfg(feature = "alloc")]
+#[inline(always)]
+pub(crate) fn mul_add<const FUSED: bool>(a: f64, b: f64, c: f64) -> f64 {
+    #[cfg(feature = "std")]
+    if FUSED {
+        return a.mul_add(b, c);
+    }
+    a * b + c
+}
+
 /// `|x|`.
 #[cfg(feature = "std")]
 #[inline(always)]

@@ -155,11 +155,14 @@ impl Pid {
     /// `(Kp + Ki + Kd) e + (Ki I - Kd e_prev)`: one multiplication and one
     /// addition after `e` instead of four operations on a closed loop's serial
     /// chain, and no clamp without limits; equal to `step` up to rounding.
+    /// `FUSED`: the product with `e` and its sum rounded once
+    /// ([`crate::math::mul_add`]).
     #[cfg(feature = "alloc")]
     #[inline(always)]
-    pub(crate) fn step_short(&self, s: &mut PidState, e: f64) -> f64 {
+    pub(crate) fn step_short<const FUSED: bool>(&self, s: &mut PidState, e: f64) -> f64 {
         let gain = self.kp + self.ki + self.kd;
-        let mut v = gain * e + (self.ki * s.integral - self.kd * s.prev_error);
+        let known = self.ki * s.integral - self.kd * s.prev_error;
+        let mut v = crate::math::mul_add::<FUSED>(gain, e, known);
         let mut integral = s.integral + e;
         let push = self.ki * e;
         if (v > self.hi && push > 0.0) || (v < self.lo && push < 0.0) {

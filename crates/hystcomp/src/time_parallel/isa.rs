@@ -5,7 +5,8 @@
 //! AVX-512, and called only after `std::arch` has detected those features on
 //! the running CPU. Calling a `#[target_feature]` function is the one
 //! `unsafe` operation of the core (the caller must make sure the CPU has the
-//! features); this module is the only place that does it.
+//! features); this module and the closed loop's `fused` are the only places
+//! that do it.
 #![allow(unsafe_code)]
 
 use super::lanes::{self, Lanes, Record};
