@@ -378,12 +378,27 @@ impl PrandtlIshlinskiiRef<'_> {
     ) -> Option<time_parallel::Seen> {
         #[cfg(feature = "std")]
         if input.len() >= time_parallel::BLOCKED_MIN {
-            let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
-            let t = time_parallel::Tuning::for_len(input.len().min(output.len()));
-            return self.run_tuned(state, input, output, &mut scratch, &t);
+            return self.blocked_on_stack(state, input, output);
         }
         self.serial_block(state, input, output);
         None
+    }
+
+    /// The time-parallel run with its scratch on the stack. Never inlined:
+    /// the 32 KiB scratch would otherwise sit in the frame of every short
+    /// block and single step that does not use it (its stack probes measured
+    /// 10 ns a call on a C step of 8 plays).
+    #[cfg(feature = "std")]
+    #[inline(never)]
+    fn blocked_on_stack(
+        &self,
+        state: &mut [f64],
+        input: &[f64],
+        output: &mut [f64],
+    ) -> Option<time_parallel::Seen> {
+        let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
+        let t = time_parallel::Tuning::for_len(input.len().min(output.len()));
+        self.run_tuned(state, input, output, &mut scratch, &t)
     }
 
     /// [`PrandtlIshlinskiiRef::step_block`] without a heap: time-parallel with
