@@ -140,3 +140,19 @@ def test_fit_does_not_depend_on_the_weight_scale(monkeypatch):
         a, b = centred.info["params"][key], plain.info["params"][key]
         assert abs(a - b) <= 1e-5 * abs(b), (key, a, b)
     assert abs(centred.e_rms - plain.e_rms) <= 1e-6 * plain.e_rms
+
+
+def test_a_given_start_names_lam(monkeypatch):
+    """A start passed by the user is in the documented parameters (lam, not
+    the centre weight the search runs over): stopped at its first evaluation,
+    the search reports the same cost for it whichever way it runs."""
+    H = hystcomp.PrandtlIshlinskii.exponential(**hystcomp.models.SHAN_LEANG_PI)
+    t = np.arange(20_000) / 10_000
+    u = 2 * np.sin(2 * np.pi * t) * (1 - 0.3 * t)
+    y = H.simulate(u) + 0.002 * np.random.default_rng(5).standard_normal(t.size)
+    # normalised (g0, lam, delta, rho, c): rising weights
+    start = [[0.7, 0.05, -8.0, 0.08, 0.0]]
+    centred = fit_pi(u, y, delay=0, starts=start, max_nfev=1)
+    monkeypatch.setattr(_pi, "_CENTRED", False)
+    plain = fit_pi(u, y, delay=0, starts=start, max_nfev=1)
+    assert centred.info["start_costs"] == pytest.approx(plain.info["start_costs"], rel=1e-9)

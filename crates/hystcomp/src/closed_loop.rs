@@ -408,10 +408,10 @@ impl ClosedLoop<'_, AnyOperator> {
     }
 }
 
-/// The typed run compiled for CPUs with fused multiply-add, which takes
-/// about a tenth off its serial chain (a product and its sum in 4 cycles
-/// instead of 6, at the PID, at each P-I's bounds and at the plant's
-/// update). Calling a `#[target_feature]` function is `unsafe` (the caller
+/// The typed run compiled for CPUs with fused multiply-add, which shortens
+/// its serial chain (a product and its sum in 4 cycles instead of 6, at the
+/// PID, at each P-I's bounds and at the plant's update; 29.3 -> 25.2 ns a
+/// sample on a Zen 3, `docs/performance.md`). Calling a `#[target_feature]` function is `unsafe` (the caller
 /// must make sure the CPU has the features): `run` is called only after
 /// `available` has detected them on the running CPU. With
 /// `time_parallel::isa`, the only `unsafe` of the core.
@@ -428,7 +428,11 @@ mod fused {
     }
 
     /// `run_with::<true, true>`; only after [`available`].
-    pub(super) fn run(lp: &ClosedLoop<'_, AnyOperator>, s: &mut LoopState, w: Slots) -> Result<()> {
+    pub(super) fn run(
+        lp: &ClosedLoop<'_, AnyOperator>,
+        s: &mut LoopState,
+        w: Slots<'_, '_>,
+    ) -> Result<()> {
         // SAFETY: `available()` found AVX2 and FMA on this CPU.
         unsafe { run_fma(lp, s, w) }
     }
@@ -437,7 +441,11 @@ mod fused {
     type Slots<'b, 'o> = Work<'b, Typed<'o>, Typed<'o>>;
 
     #[target_feature(enable = "avx2,fma")]
-    fn run_fma(lp: &ClosedLoop<'_, AnyOperator>, s: &mut LoopState, w: Slots) -> Result<()> {
+    fn run_fma(
+        lp: &ClosedLoop<'_, AnyOperator>,
+        s: &mut LoopState,
+        w: Slots<'_, '_>,
+    ) -> Result<()> {
         lp.run_with::<true, true>(s, w)
     }
 }

@@ -425,7 +425,7 @@ def _exp_fit(
                 q = [g0]
                 if fit_g1:
                     q.append(0.0)
-                q += [lam * np.exp(-delta * rho * centre) if _CENTRED else lam, delta, rho]
+                q += [lam, delta, rho]
                 if fit_c:
                     q.append(0.0)
                 if detrend == "linear":
@@ -435,7 +435,12 @@ def _exp_fit(
     opts.update(options)
     best, tried = None, []
     for q0 in starts:
-        r = least_squares(resid, np.asarray(q0, float), jac=jac, bounds=(lo, hi), **opts)
+        # a start names lam (as the parameters are documented); the search
+        # may run over the centre weight instead
+        q0 = np.array(q0, dtype=float)
+        if _CENTRED:
+            q0[i_lam] *= np.exp(-q0[i_lam + 1] * q0[i_lam + 2] * centre)
+        r = least_squares(resid, q0, jac=jac, bounds=(lo, hi), **opts)
         tried.append(float(2 * r.cost))
         if best is None or r.cost < best.cost:
             best = r
