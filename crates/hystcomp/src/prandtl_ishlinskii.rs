@@ -397,8 +397,7 @@ impl PrandtlIshlinskiiRef<'_> {
         output: &mut [f64],
     ) -> Option<time_parallel::Seen> {
         let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
-        let t = time_parallel::Tuning::for_len(input.len().min(output.len()));
-        self.run_tuned(state, input, output, &mut scratch, &t)
+        self.run_in_scratch(state, input, output, &mut scratch)
     }
 
     /// [`PrandtlIshlinskiiRef::step_block`] without a heap: time-parallel with
@@ -412,8 +411,21 @@ impl PrandtlIshlinskiiRef<'_> {
         output: &mut [f64],
         scratch: &mut [f64],
     ) {
+        self.run_in_scratch(state, input, output, scratch);
+    }
+
+    /// The time-parallel run in `scratch`, tuned for the input's length (what
+    /// it saw of the play inputs when it ran blocked).
+    #[inline(always)]
+    fn run_in_scratch(
+        &self,
+        state: &mut [f64],
+        input: &[f64],
+        output: &mut [f64],
+        scratch: &mut [f64],
+    ) -> Option<time_parallel::Seen> {
         let t = time_parallel::Tuning::for_len(input.len().min(output.len()));
-        self.run_tuned(state, input, output, scratch, &t);
+        self.run_tuned(state, input, output, scratch, &t)
     }
 
     /// [`PrandtlIshlinskiiRef::step_block`], and whether every input and
