@@ -43,7 +43,7 @@ soak: ## long runs: 10^8 samples through every operator and the loop, memory mea
 fuzz: ## the model-file fuzzers and property tests with 10x their test-suite budget
 	HYPOTHESIS_PROFILE=explore HYSTCOMP_FUZZ_EXAMPLES=25000 HYSTCOMP_DIFF_EXAMPLES=6000 \
 	  HYSTCOMP_PROPERTY_EXAMPLES=1500 \
-	  $(PY) -m pytest -q tests/test_model_files.py tests/test_capi_loader_differential.py tests/test_api_properties.py
+	  $(PY) -m pytest -q tests/io/test_model_files.py tests/capi/test_capi_loader_differential.py tests/project/test_api_properties.py
 
 corpus: ## regenerate tests/corpus/model_files (valid seeds and hostile cases)
 	$(PY) tests/corpus/generate.py

@@ -1,7 +1,7 @@
 """hystcomp.sweep: cases, seeds and ids; the local engine; results files that
 resume; the built-in tasks against the studies they wrap; the command line.
 
-The tasks are in tests/test_sweep_tasks.py, a light module that worker
+The tasks are in tests/sweep/test_sweep_tasks.py, a light module that worker
 processes import quickly."""
 
 from __future__ import annotations

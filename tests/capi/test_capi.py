@@ -21,7 +21,7 @@ import pytest
 import hystcomp
 from hystcomp.io._model import CORE_KINDS, registry
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 INCLUDE = ROOT / "crates" / "hystcomp-capi" / "include"
 EXAMPLE = ROOT / "examples" / "c" / "compensate.c"
 CORPUS = ROOT / "tests" / "corpus" / "model_files"

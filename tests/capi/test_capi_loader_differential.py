@@ -1,6 +1,6 @@
 """The C model-file loader against the Python one on the same hostile inputs,
 through the shared library with ctypes: the corpus and the fuzz
-mutants of tests/test_model_files.py. The C loader must never be more lenient:
+mutants of tests/io/test_model_files.py. The C loader must never be more lenient:
 whatever it loads, Python loads as the same kind (the generic operator loader
 included: what it loads, Python loads as an operator); and it never crashes
 the process or reports a caught panic. The kinds' numbers are the library's
@@ -24,7 +24,7 @@ from hypothesis import HealthCheck, given, settings
 import hystcomp
 from test_model_files import CORPUS, byte_mutants, tree_mutants
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OPERATOR = ("hystcomp_operator_load_buffer", "hystcomp_operator_free")
 
 

@@ -24,7 +24,7 @@ import hystcomp
 from hystcomp import HystcompError, Model, ModelFileError
 from hystcomp.io._io import MAX_DEPTH, MAX_FILE_BYTES, MAX_STRUCTURES
 
-CORPUS = Path(__file__).parent / "corpus" / "model_files"
+CORPUS = Path(__file__).parents[1] / "corpus" / "model_files"
 VALID = sorted(CORPUS.glob("valid_*.json"))
 OTHERS = sorted(p for p in CORPUS.glob("*.json") if not p.name.startswith("valid_"))
 SEED_TEXT = {p.name: p.read_bytes() for p in VALID}
@@ -248,7 +248,7 @@ def test_file_at_the_limit_loads(tmp_path):
 
 def test_devices_and_pipes_are_not_slurped(tmp_path):
     """A file whose size stat() does not tell (a device, a FIFO) is refused before
-    it is opened (tests/test_file_safety.py has the FIFO); a folder too."""
+    it is opened (tests/io/test_file_safety.py has the FIFO); a folder too."""
     if os.path.exists("/dev/zero"):
         with pytest.raises(hystcomp.FileTypeError, match="character device"):
             hystcomp.load("/dev/zero")

@@ -15,7 +15,7 @@ def table():
     return studies.repetitive()
 
 
-def test_stage_is_seed_002(table):
+def test_stage_uses_the_fitted_pi_parameters_and_static_gain(table):
     st = repetitive_stage()
     # H is the paper's P-I model: thresholds rho j, weights lam exp(-delta r) rho.
     r = 0.0919 * np.arange(1, 9)

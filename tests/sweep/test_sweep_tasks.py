@@ -1,4 +1,4 @@
-"""Tasks for the sweep tests (tests/test_sweep.py, tests/test_sweep_dask.py),
+"""Tasks for the sweep tests (tests/sweep/test_sweep.py, tests/sweep/test_sweep_dask.py),
 in a module of their own that imports little, so that worker processes start
 fast. It holds no tests."""
 

@@ -26,7 +26,7 @@ from hystcomp.models import SHAN_LEANG_PI
 
 # the parameters the fit estimates (k is fixed at 1), from the one constant
 PAPER = {k: SHAN_LEANG_PI[k] for k in ("g0", "g1", "lam", "delta", "rho")}
-AYE = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "aye2018"
+AYE = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "aye2018"
 if not AYE.is_dir():  # worktrees sit beside main; the data beside them
     AYE = Path("/work/shared/data/aye2018")
 
@@ -686,7 +686,7 @@ def test_aye2018_preisach_does_not_extrapolate_to_minor_loops(aye_model, aye_tes
 def test_docs_example_runs(monkeypatch, capsys):
     import re
 
-    repo = Path(__file__).resolve().parents[1]
+    repo = Path(__file__).resolve().parents[2]
     text = (repo / "docs" / "identification.md").read_text()
     code = re.findall(r"```python\n(.*?)```", text, flags=re.S)[0]
     monkeypatch.chdir(repo)
