@@ -17,9 +17,7 @@ def to_float_array(name: str, x, what: str, ndim: int | None = None) -> np.ndarr
     with ``ndim`` the shape is checked before anything is converted (a scalar
     is not a 1-D array)."""
     try:
-        a = np.asarray(x)
-        if a.dtype.kind == "c":
-            raise ParameterError(f"{name}: expected {what}, got complex values")
+        a = _plain_array(name, x, what)
         if ndim is not None and a.ndim != ndim:
             raise ParameterError(f"{name}: expected {what}, got shape {a.shape}")
         return np.ascontiguousarray(a, dtype=np.float64)
@@ -27,6 +25,35 @@ def to_float_array(name: str, x, what: str, ndim: int | None = None) -> np.ndarr
         if isinstance(exc, ParameterError):
             raise
         raise ParameterError(f"{name}: expected {what} ({exc})") from None
+
+
+_NOT_REAL = {
+    "c": "complex values (take .real or abs() first, whichever you mean)",
+    "b": "booleans (convert them to numbers first, e.g. .astype(float))",
+    "M": "datetime64 values (times are not signal values; pass seconds as floats)",
+    "m": "timedelta64 values (pass seconds as floats, e.g. td / np.timedelta64(1, 's'))",
+}
+"""The array kinds that numpy would turn into floats but are not plain real
+numbers, with what to do instead: refused, never converted silently."""
+
+
+def _plain_array(name: str, x, what: str) -> np.ndarray:
+    """``np.asarray(x)``, refusing what is not an array of plain real numbers:
+    complex, boolean, date and time values, and a masked array with masked
+    elements (its mask would be dropped)."""
+    if isinstance(x, np.ma.MaskedArray):
+        if np.ma.is_masked(x):
+            raise ParameterError(
+                f"{name}: expected {what}, got a masked array with "
+                f"{int(np.ma.count_masked(x))} masked elements (fill them, "
+                "e.g. .filled(value), or drop them, e.g. .compressed(), first)"
+            )
+        x = np.ma.getdata(x)
+    a = np.asarray(x)
+    reason = _NOT_REAL.get(a.dtype.kind)
+    if reason is not None:
+        raise ParameterError(f"{name}: expected {what}, got {reason}")
+    return a
 
 
 def first_nonfinite(a: np.ndarray) -> int | None:
@@ -62,8 +89,10 @@ def as_1d(name: str, x, *, allow_empty: bool = False, finite: bool = True) -> np
 
 def as_float(name: str, x) -> float:
     """Return ``x`` as a finite Python float."""
-    if isinstance(x, bool) or not isinstance(x, numbers.Real | np.ndarray):
+    if isinstance(x, bool | np.bool_) or not isinstance(x, numbers.Real | np.ndarray):
         raise ParameterError(f"{name}: expected a real number, got {type(x).__name__}")
+    if isinstance(x, np.ndarray):
+        x = _plain_array(name, x, "a real number")
     try:
         v = float(x)
     except OverflowError:  # an int too large for a float (e.g. 10**400 in a file)
@@ -83,13 +112,15 @@ and the C ABI as 64-bit values (a 400-digit count is junk, not a setting)."""
 
 
 def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = None) -> int:
-    """Return ``x`` as an int within the given bounds (at most INT64_MAX)."""
+    """Return ``x`` as an int within the given bounds (at most INT64_MAX).
+
+    Python and numpy integers are taken; booleans and floats (even integral
+    ones, such as ``2.0``) are refused."""
     maximum = INT64_MAX if maximum is None else min(maximum, INT64_MAX)
-    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
-        if isinstance(x, numbers.Real) and math.isfinite(x) and float(x).is_integer():
-            x = int(x)
-        else:
-            raise ParameterError(f"{name}: expected an integer, got {x!r}")
+    if isinstance(x, bool | np.bool_) or not isinstance(x, numbers.Integral):
+        # A float, even 2.0, is refused: a count given as a float is most often a
+        # computed value that was meant to be rounded one way or the other.
+        raise ParameterError(f"{name}: expected an integer, got {x!r}")
     v = int(x)
     if minimum is not None and v < minimum:
         raise ParameterError(f"{name}: expected an integer >= {minimum}, got {v}")

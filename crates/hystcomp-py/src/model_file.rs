@@ -349,8 +349,7 @@ impl<'de, 'py> Visitor<'de> for Plain<'_, 'py> {
 #[pyfunction]
 pub fn read_model<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyAny>> {
     model_file::check_limits(data).map_err(|e| file_error(py, e))?;
-    let text = std::str::from_utf8(data)
-        .map_err(|e| ModelFileError::new_err(format!("not UTF-8 text: {e}")))?;
+    let text = model_file::text(data).map_err(|e| file_error(py, e))?;
     model(py, text, "model")
 }
 

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float
+from .._validate import as_1d, as_float
 from ._io import regular_file
 
 _TEXT_COMMENTS = ("#", "%", "//")
@@ -56,6 +56,25 @@ class Recording:
     t: np.ndarray | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        # Built by hand as well as by load_recording: the same checks either way.
+        self.u = as_1d("u", self.u)
+        self.y = as_1d("y", self.y)
+        if self.y.size != self.u.size:
+            raise ParameterError(
+                f"y: expected {self.u.size} samples (as many as u), got {self.y.size}"
+            )
+        if self.dt is not None:
+            self.dt = as_float("dt", self.dt)
+            if self.dt <= 0:
+                raise ParameterError(f"dt: expected a sample time > 0 s, got {self.dt}")
+        if self.t is not None:
+            self.t = as_1d("t", self.t)
+            if self.t.size != self.u.size:
+                raise ParameterError(
+                    f"t: expected {self.u.size} time stamps (as many as u), got {self.t.size}"
+                )
+
     def __len__(self) -> int:
         return int(self.u.size)
 
@@ -88,7 +107,7 @@ def _read_text(path: Path, delimiter):
     if len(raw_bytes) > MAX_RECORDING_BYTES:
         raise _too_large(path, "over the limit (it grew while it was read)")
     try:
-        text = raw_bytes.decode("utf-8")
+        text = raw_bytes.decode("utf-8-sig")  # a spreadsheet's byte-order mark is not data
     except UnicodeDecodeError:
         raise ParameterError(f"path: {path} is not a text file (not UTF-8)") from None
     del raw_bytes
@@ -134,7 +153,7 @@ def _is_number(x: str) -> bool:
 
 
 def _sniff_delimiter(path: Path) -> str:
-    with open(path, encoding="utf-8", errors="replace") as fh:
+    with open(path, encoding="utf-8-sig", errors="replace") as fh:
         for raw in fh:
             s = raw.strip()
             if s and not s.startswith(_TEXT_COMMENTS):
@@ -354,10 +373,26 @@ def load_recording(
     return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
 
 
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _is_hdf5(path: Path) -> bool:
+    """Whether the file is HDF5 (MATLAB v7.3 writes one): its signature sits at
+    byte 0 or, after MATLAB's 512-byte text header, at byte 512."""
+    with open(path, "rb") as fh:
+        head = fh.read(520)
+    return head[:8] == _HDF5_SIGNATURE or head[512:520] == _HDF5_SIGNATURE
+
+
 def _load_binary(path: Path, format: str) -> dict:
     if format == "mat":
         from scipy.io import loadmat  # deferred: only for .mat files (slow import)
 
+        if _is_hdf5(path):
+            raise ParameterError(
+                f"path: {path} is a MATLAB v7.3 file (HDF5), which scipy cannot read: "
+                "save it from MATLAB with save(..., '-v7') or export the columns to CSV"
+            )
         try:
             d = loadmat(str(path))
         except Exception as exc:  # scipy raises ValueError, TypeError, MatReadError...

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from .. import _core
+from .._validate import as_int
 
 
 def set_threads(n: int) -> None:
@@ -22,9 +23,10 @@ def set_threads(n: int) -> None:
     Raises
     ------
     ParameterError
-        When ``n`` is below 1 or above the limit.
+        When ``n`` is not an integer (booleans, floats and strings included),
+        or is below 1 or above the limit.
     """
-    _core.set_threads(n)
+    _core.set_threads(as_int("n", n, minimum=1, maximum=_core.MAX_THREADS))
 
 
 def get_threads() -> int:

@@ -79,6 +79,23 @@ pub fn check_limits(bytes: &[u8]) -> Result<(), FileError> {
     Ok(())
 }
 
+/// The text of a model file: UTF-8 without a byte-order mark. JSON texts carry
+/// none (RFC 8259), and hystcomp writes none; one that an editor added is
+/// refused with what to do rather than reported as a JSON syntax error.
+pub fn text(bytes: &[u8]) -> Result<&str, FileError> {
+    let text = core::str::from_utf8(bytes)
+        .map_err(|e| FileError::parse("file", format!("not UTF-8 text: {e}")))?;
+    if text.starts_with('\u{feff}') {
+        return Err(FileError::parse(
+            "file",
+            "the file starts with a byte-order mark (U+FEFF), which JSON does not \
+             allow: save it as UTF-8 without BOM"
+                .to_string(),
+        ));
+    }
+    Ok(text)
+}
+
 /// A whole model file, read: its envelope, and its params typed when the core
 /// runs its kind.
 #[derive(Debug, Clone)]
@@ -95,8 +112,7 @@ pub struct Document<'a> {
 /// them as the constructors do.
 pub fn read(bytes: &[u8]) -> Result<Document<'_>, FileError> {
     check_limits(bytes)?;
-    let text = core::str::from_utf8(bytes)
-        .map_err(|e| FileError::parse("file", format!("not UTF-8 text: {e}")))?;
+    let text = text(bytes)?;
     let envelope = envelope(text, "model")?;
     let params = Params::decode(&envelope)?;
     Ok(Document { envelope, params })
