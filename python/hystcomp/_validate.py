@@ -127,3 +127,14 @@ def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = No
     if maximum is not None and v > maximum:
         raise ParameterError(f"{name}: expected an integer <= {maximum}, got {v}")
     return v
+
+
+def apart(a: float, b: float) -> tuple[str, str]:
+    """``a`` and ``b`` formatted with the fewest significant digits (at least 6,
+    at most 17) that tell them apart, for messages about two values that differ:
+    ``1e-4`` and ``1.0000001e-4`` must not both print as ``0.0001``."""
+    for digits in range(6, 18):
+        sa, sb = f"{a:.{digits}g}", f"{b:.{digits}g}"
+        if sa != sb:
+            return sa, sb
+    return repr(a), repr(b)

@@ -686,6 +686,9 @@ def main(argv: list[str] | None = None) -> int:
             if getattr(args, dest) not in (None, "-"):
                 check_target(getattr(args, dest), args.force)
         return int(args.func(args) or 0)
+    except KeyboardInterrupt:  # Ctrl-C: a line, not a traceback (each output file is atomic)
+        print(f"hystcomp {args.command}: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:  # e.g. `hystcomp simulate ... | head`: the reader left
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -23,7 +23,7 @@ import pytest
 import hystcomp
 from hystcomp import ParameterError, sweep
 from hystcomp.sweep import _table
-from test_sweep_tasks import die_once, gated, square, thread_environ
+from test_sweep_tasks import die_once, gated, huge, raises, square, thread_environ
 
 VARYING = ["elapsed_s", "worker"]
 
@@ -116,9 +116,68 @@ def test_product_takes_the_sample_seeds_and_grid_seeds_come_from_run_seed():
     assert [x["seed"] for x in p] == [x["seed"] for x in s] * 2
     assert [(x["a"], x["b"]) for x in p] == [(a, y["b"]) for a in (1, 2) for y in s]
     r0, r1 = g.resolved(0), g.resolved(1)
-    assert [s for _, _, s in r0] == [sweep.derive_seed(0, i) for i in range(2)]
+    assert [s for _, _, s in r0] == [sweep.case_seed(0, {"a": a}) for a in (1, 2)]
     assert [s for _, _, s in r0] != [s for _, _, s in r1]
     assert len(g + s) == 5
+
+
+def _case_seed_reference(seed, params):
+    """The documented seed of a case without one, written out: 63 bits of the
+    SHA-256 of ["seed", run seed, [[name, [type, value]], ...] in name order]."""
+    import hashlib
+
+    def exact(v):
+        return ["f", float(v).hex()] if isinstance(v, float) else [type(v).__name__, v]
+
+    key = json.dumps(
+        ["seed", seed, sorted((k, exact(v)) for k, v in params.items())], separators=(",", ":")
+    )
+    return int.from_bytes(hashlib.sha256(key.encode()).digest()[:8], "big") >> 1
+
+
+def test_grid_seeds_depend_on_the_parameters_not_the_position():
+    small, grown = sweep.grid(a=[1, 2]), sweep.grid(a=[0, 2, 1, 3])
+    by_a = {p["a"]: s for _, p, s in grown.resolved(7)}
+    for _, p, s in small.resolved(7):
+        assert s == by_a[p["a"]] == _case_seed_reference(7, p)
+    assert sweep.case_seed(7, {"a": 1}) != sweep.case_seed(7, {"a": 1.0})
+
+
+def test_identical_cases_run_once_and_replicates_are_explicit():
+    g = sweep.grid(a=[1, 2])
+    assert len(g + g) == 4 and len((g + g).resolved(0)) == 2
+    assert [c[0] for c in (g + g).resolved(0)] == [c[0] for c in g.resolved(0)]
+    r = g * sweep.replicates(3)
+    rows = r.resolved(0)
+    assert len(rows) == 6 and len({s for _, _, s in rows}) == 6
+    assert [p["replicate"] for _, p, _ in rows] == [0, 1, 2, 0, 1, 2]
+    df = sweep.run(square, sweep.grid(x=[2]) * sweep.replicates(2), progress=False, workers=1)
+    assert list(df["replicate"]) != [None, None] and set(df["y"]) == {4}  # not passed to the task
+
+
+def test_case_ids_name_the_task():
+    g = sweep.grid(x=[1])
+    (a,), (b,) = g.resolved(0, "repetitive"), g.resolved(0, square)
+    assert a[0] != b[0] and a[2] == b[2]
+    assert sweep.task_name(square) == "test_sweep_tasks:square"
+    assert a[0] == sweep.case_id({"x": 1}, a[2], "repetitive")
+
+
+def test_a_huge_grid_is_made_on_demand():
+    import tracemalloc
+
+    tracemalloc.start()
+    g = sweep.grid(a=range(1000), b=range(1000), c=["u", "v"])
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert len(g) == 2_000_000 and peak < 2_000_000  # bytes: the lists, not the cases
+    assert g[1_234_567] == {"a": 617, "b": 283, "c": "v", "seed": None}
+    assert g[-1] == {"a": 999, "b": 999, "c": "v", "seed": None}
+    p = g * sweep.sample(3, 1, k=sweep.uniform(0, 1))
+    assert len(p) == 6_000_000 and p[5]["a"] == 0 and p[5]["c"] == "v"
+    assert p[5]["seed"] == sweep.sample(3, 1, k=sweep.uniform(0, 1))[2]["seed"]
+    with pytest.raises(IndexError):
+        g[2_000_000]
 
 
 def test_case_ids_hash_parameters_and_seed():
@@ -154,7 +213,8 @@ def test_case_ids_hash_parameters_and_seed():
         (lambda: sweep.choice(), "options"),
         (lambda: sweep.choice(1, 2, p=[1.0]), "p"),
         (lambda: sweep.grid(a=[1]) * sweep.grid(a=[2]), "cases"),
-        (lambda: sweep.Cases([{"a": 1, "seed": 4}, {"a": 1, "seed": 4}]).resolved(), "cases"),
+        (lambda: sweep.grid(a=[2**63]), "a"),
+        (lambda: sweep.replicates(0), "n"),
         (lambda: sweep.files("/nonexistent/*.csv"), "pattern"),
         (lambda: sweep.run("nope", sweep.grid(a=1)), "task"),
         (lambda: sweep.run(lambda a, seed: {}, sweep.grid(a=1)), "task"),
@@ -197,10 +257,12 @@ def local_table():
 
 def test_local_table_matches_the_task_called_here(local_table):
     cases, df = local_table
-    resolved = cases.resolved(0)
+    resolved = cases.resolved(0, square)
     assert list(df["case"]) == sorted(cid for cid, _, _ in resolved)
+    assert set(df["task"]) == {"test_sweep_tasks:square"}
     assert list(df.columns) == [
         "case",
+        "task",
         "x",
         "label",
         "seed",
@@ -344,7 +406,7 @@ def test_fit_task_writes_the_model_idempotently(tmp_path):
     (tmp_path / "models").mkdir()
     got = sweep.fit(str(rec), out_dir=str(tmp_path / "models"))
     model = Path(got["model_file"])
-    assert model == tmp_path / "models" / "stage1.pi.json"
+    assert model.parent == tmp_path / "models" and model.name.startswith("stage1.pi.")
     first = model.read_bytes()
     ref = hystcomp.identify.fit("pi", *_columns(rec), validation=0.25, n=8)
     assert got["e_max"] == ref.e_max and got["val_e_rms"] == ref.val_e_rms
@@ -352,6 +414,35 @@ def test_fit_task_writes_the_model_idempotently(tmp_path):
     assert hystcomp.load(model).to_dict() == ref.model.to_dict()
     assert sweep.fit(str(rec), out_dir=str(tmp_path / "models")) == got
     assert model.read_bytes() == first
+
+
+def test_fit_task_never_gives_two_cases_one_model_file(tmp_path):
+    """Recordings of one name in two folders, a.csv beside a.npz, and one
+    recording fitted with two settings: five cases, five model files, each the
+    model of its own case."""
+    out = tmp_path / "models"
+    out.mkdir()
+    recs = []
+    for folder, scale in (("x", 0.75), ("y", 0.8)):
+        (tmp_path / folder).mkdir()
+        recs.append(tmp_path / folder / "stage.csv")
+        _recording(recs[-1], scale)
+    r = hystcomp.load_recording(recs[0])
+    np.savez(tmp_path / "x" / "stage.npz", u=r.u, y=r.y)
+    cases = [
+        (str(recs[0]), 8),
+        (str(recs[1]), 8),
+        (str(tmp_path / "x" / "stage.npz"), 8),
+        (str(recs[0]), 4),
+        (str(recs[0]), 8),
+    ]
+    got = [sweep.fit(rec, n=n, out_dir=str(out)) for rec, n in cases]
+    assert got[4] == got[0]  # the same case: its own file, rewritten alike
+    files = [g["model_file"] for g in got[:4]]
+    assert len(set(files)) == 4
+    for (rec, n), g in zip(cases, got, strict=True):
+        ref = hystcomp.identify.fit("pi", *_columns(Path(rec)), validation=0.25, n=n)
+        assert hystcomp.load(g["model_file"]).to_dict() == ref.model.to_dict()
 
 
 def _columns(rec: Path):
@@ -374,7 +465,7 @@ def test_cli_sweep_runs_a_spec_and_resumes(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "2 cases: 2 ok, 0 failed" in text and "e_max" in text
     df = pd.read_parquet(out)
-    assert sorted(Path(p).name for p in df["model_file"]) == ["s0.pi.json", "s1.pi.json"]
+    assert sorted(Path(p).name.split(".")[0] for p in df["model_file"]) == ["s0", "s1"]
     assert all(Path(p).exists() for p in df["model_file"])
     assert main(["sweep", str(spec), "-o", str(out), "--json", "--no-progress"]) == 0
     summary = json.loads(capsys.readouterr().out)
@@ -439,3 +530,95 @@ def test_mismatch_is_the_distribution_of_the_perturbed_row():
     exact = hystcomp.studies.repetitive(frequencies=(25,)).row("PID+RC+H^-1", 25)["e_max"]
     assert m.exact_e_max == exact and m.paper_e_max == 1.72
     assert m.quantiles[50] == np.percentile(want, 50)
+
+
+# ------------------------------------------------- what a sweep never loses
+def test_a_task_raising_system_exit_or_keyboard_interrupt_is_an_error_row():
+    cases = sweep.grid(x=[0, 1, 2], kind=["exit", "interrupt"])
+    df = sweep.run(raises, cases, progress=False, workers=2).set_index(["x", "kind"])
+    assert (df.loc[[0, 2], "status"] == "ok").all()
+    assert df.loc[(1, "exit"), "error"] == "SystemExit: 3"
+    assert df.loc[(1, "interrupt"), "error"] == "KeyboardInterrupt: from the task"
+
+
+def test_an_integer_metric_beyond_64_bits_is_an_error_row_and_the_file_is_kept(tmp_path):
+    out = tmp_path / "r.parquet"
+    df = sweep.run(huge, sweep.grid(x=[0, 1, 2]), results=out, progress=False, workers=1)
+    by_x = df.set_index("x")
+    assert list(by_x.loc[[0, 2], "n"]) == [0, 2] and by_x.loc[1, "status"] == "error"
+    assert "64 bits" in by_x.loc[1, "error"]
+    again = sweep.run(huge, sweep.grid(x=[0, 1, 2]), results=out, progress=False, workers=1)
+    pd.testing.assert_frame_equal(again, df)  # resumed from the file, nothing rerun
+
+
+def test_a_results_file_of_an_earlier_version_is_refused_for_resume(tmp_path):
+    out = tmp_path / "old.csv"
+    out.write_text("case,x,seed,y,status,error,elapsed_s,worker\nab12,1,5,1,ok,,0.1,h/1\n")
+    with pytest.raises(ParameterError, match="^results: .*earlier hystcomp.*another results"):
+        sweep.run(square, sweep.grid(x=[1]), results=out, progress=False)
+    assert out.read_text().startswith("case,x,seed")  # left as it was
+
+
+def test_a_results_file_keeps_another_tasks_rows_apart(tmp_path):
+    out = tmp_path / "r.csv"
+    a = sweep.run(square, sweep.grid(x=[2]), results=out, progress=False, workers=1)
+    b = sweep.run(huge, sweep.grid(x=[2]), results=out, progress=False, workers=1)
+    assert a.loc[0, "case"] != b.loc[0, "case"] and "n" in b.columns and "y" not in b.columns
+    assert set(pd.read_csv(out)["task"]) == {"test_sweep_tasks:square", "test_sweep_tasks:huge"}
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "\nState:\tZ" not in state  # a zombie has died; no one may reap it here
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc (Linux)")
+def test_workers_die_with_a_killed_sweep(tmp_path):
+    here = Path(__file__).parent
+    code = (
+        f"import sys; sys.path.insert(0, {str(here)!r})\n"
+        "from hystcomp import sweep\nfrom test_sweep_tasks import sleeper\n"
+        f"sweep.run(sleeper, sweep.grid(k=[0, 1], folder={str(tmp_path)!r}), "
+        "progress=False, workers=2)\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code])
+    pids = []
+    t0 = time.monotonic()
+    while len(pids) < 2 and time.monotonic() - t0 < 60:
+        time.sleep(0.1)
+        pids = [int(p.read_text()) for p in tmp_path.glob("*.pid") if p.read_text()]
+    assert len(pids) == 2, "the workers did not start"
+    proc.kill()
+    proc.wait(10)
+    t0 = time.monotonic()
+    while any(_alive(p) for p in pids) and time.monotonic() - t0 < 10:
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in pids), "a worker outlived its killed sweep"
+
+
+def test_cli_sweep_interrupted_exits_130_saying_what_was_kept(tmp_path, capsys):
+    from hystcomp.cli import main
+
+    gate, out = tmp_path / "gate", tmp_path / "r.parquet"
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        f'task = "test_sweep_tasks:gated"\n[grid]\nx = [2, 3]\ngate = ["{gate}"]\n'
+    )
+    def interrupt():  # as Ctrl-C does, while the worker waits at the gate
+        time.sleep(1.0)
+        _thread.interrupt_main()
+        time.sleep(0.3)
+        gate.touch()
+
+    th = threading.Thread(target=interrupt, daemon=True)
+    th.start()
+    code = main(["sweep", str(spec), "-o", str(out), "--workers", "1", "--no-progress"])
+    th.join()
+    err = capsys.readouterr().err
+    assert code == 130
+    assert f"interrupted; the finished cases are kept in {out}" in err
+    assert "Traceback" not in err
+    assert len(pd.read_parquet(out)) < 2

@@ -61,7 +61,7 @@ def test_builtin_task_gives_the_floats_of_a_call_here(client):
     )
     dist = sweep.run("repetitive", cases, client=client, progress=False).set_index("case")
     assert (dist["status"] == "ok").all()
-    for cid, params, seed in cases.resolved():
+    for cid, params, seed in cases.resolved(0, "repetitive"):
         here = sweep.repetitive(**params, seed=seed)
         row = dist.loc[cid]
         assert {k: row[k] for k in here} == here  # bit for bit
@@ -78,7 +78,7 @@ def test_worker_killed_mid_sweep_loses_and_duplicates_nothing(client, tmp_path):
     df = sweep.run(die_once, cases, client=client, progress=False)
     assert mark.exists()  # a worker process was ended mid-sweep
     assert len(df) == 8 and df["case"].is_unique
-    assert set(df["case"]) == {cid for cid, _, _ in cases.resolved()}
+    assert set(df["case"]) == {cid for cid, _, _ in cases.resolved(0, die_once)}
     assert (df["status"] == "ok").all() and sorted(df["y"]) == [x + 0.5 for x in range(8)]
 
 

@@ -53,3 +53,23 @@ def thread_environ(k, seed):
         "omp": e.get("OMP_NUM_THREADS"),
         "hystcomp": e.get("HYSTCOMP_THREADS"),
     }
+
+
+def raises(x, kind, seed):
+    """Raises SystemExit or KeyboardInterrupt itself when x == 1."""
+    if x == 1:
+        raise SystemExit(3) if kind == "exit" else KeyboardInterrupt("from the task")
+    return {"y": x}
+
+
+def huge(x, seed):
+    """An integer metric beyond 64 bits when x == 1."""
+    return {"n": 2**63 if x == 1 else x}
+
+
+def sleeper(k, folder, seed):
+    """Writes its process id to ``folder/k.pid``, then sleeps (a sweep to kill)."""
+    with open(os.path.join(folder, f"{k}.pid"), "w") as fh:
+        fh.write(str(os.getpid()))
+    time.sleep(120)
+    return {"k": k}

@@ -23,7 +23,7 @@ from .._validate import as_1d, as_float, as_int
 from ..io._model import Model, register
 from ..models._operators import RateIndependentOperator
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
-from ._linear import as_dt
+from ._linear import as_dt, same_dt
 
 _UNIT_KEYS = ("input_units", "output_units")
 
@@ -145,10 +145,9 @@ class Controller(Model):
                 f"or None, got {type(compensator).__name__}"
             )
         self.dt = as_dt("dt", dt)
-        if not math.isclose(pid.dt, self.dt, rel_tol=1e-9):
-            raise ParameterError(f"pid: its dt {pid.dt:g} s differs from dt = {self.dt:g} s")
-        if rc is not None and rc.dt is not None and not math.isclose(rc.dt, self.dt, rel_tol=1e-9):
-            raise ParameterError(f"rc: its dt {rc.dt:g} s differs from dt = {self.dt:g} s")
+        same_dt("pid", pid.dt, self.dt, "the controller")
+        if rc is not None and rc.dt is not None:
+            same_dt("rc", rc.dt, self.dt, "the controller")
         self.pid = pid
         self.rc = rc
         self.compensator = compensator

@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
+from .._validate import apart, as_1d, as_float, as_int
 from ..io._model import Model, register
 
 DT_MIN: float = _core.DT_MIN
@@ -41,8 +41,9 @@ def as_dt(name: str, dt) -> float:
 def same_dt(name: str, dt: float, ref: float, ref_name: str = "the plant") -> None:
     """Raise unless two sample times agree to 1e-9 (relative)."""
     if not math.isclose(dt, ref, rel_tol=1e-9, abs_tol=0.0):
+        a, b = apart(dt, ref)
         raise ParameterError(
-            f"{name}: sample time dt = {dt:g} s differs from {ref_name}'s dt = {ref:g} s; "
+            f"{name}: sample time dt = {a} s differs from {ref_name}'s dt = {b} s; "
             "expected the same sample time"
         )
 

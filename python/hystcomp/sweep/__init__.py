@@ -2,8 +2,9 @@
 
 - :func:`grid` (every combination of parameter lists), :func:`sample` (Monte
   Carlo cases drawn from :func:`normal`, :func:`uniform`, :func:`choice`), and
-  their products and sums, as :class:`Cases`; :func:`files` lists recordings
-  for a grid;
+  their products and sums, as :class:`Cases` (made on demand, so a grid's size
+  costs nothing until it runs); :func:`replicates` repeats cases with seeds of
+  their own; :func:`files` lists recordings for a grid;
 - :func:`run` runs a task on every case and returns a pandas DataFrame, one
   row per case (``case`` id, parameters, ``seed``, metrics, ``status``,
   ``error``), locally in a process pool or on a ``dask.distributed.Client``,
@@ -18,24 +19,29 @@ Neither pandas nor Dask is imported until a sweep runs. docs/sweeps.md is the gu
 from __future__ import annotations
 
 from ._cases import (
+    REPLICATE,
     Cases,
     Choice,
     Distribution,
     Normal,
     Uniform,
     case_id,
+    case_seed,
     choice,
     derive_seed,
     files,
     grid,
     normal,
+    replicates,
     sample,
+    task_name,
     uniform,
 )
 from ._engine import run
 from ._tasks import TASKS, fit, iterative, perturbed_compensator, repetitive
 
 __all__ = [
+    "REPLICATE",
     "TASKS",
     "Cases",
     "Choice",
@@ -43,6 +49,7 @@ __all__ = [
     "Normal",
     "Uniform",
     "case_id",
+    "case_seed",
     "choice",
     "derive_seed",
     "files",
@@ -52,7 +59,9 @@ __all__ = [
     "normal",
     "perturbed_compensator",
     "repetitive",
+    "replicates",
     "run",
     "sample",
+    "task_name",
     "uniform",
 ]

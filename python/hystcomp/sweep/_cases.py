@@ -7,7 +7,7 @@ import hashlib
 import itertools
 import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +16,7 @@ import numpy as np
 
 from .._errors import ParameterError
 
-RESERVED = ("case", "seed", "status", "error", "elapsed_s", "worker")
+RESERVED = ("case", "task", "seed", "status", "error", "elapsed_s", "worker")
 """Column names the table itself uses: no parameter or metric may take them."""
 
 _PARAMETER_STREAM = 0x5EED_CA5E
@@ -53,6 +53,11 @@ def scalar(name: str, value: Any) -> bool | int | float | str | None:
     if isinstance(value, bool):
         return value
     if isinstance(value, int):
+        if not INT64_MIN <= value <= INT64_MAX:
+            raise ParameterError(
+                f"{name}: expected an integer of 64 bits (the table's integers), got "
+                f"{value:.6g}; give it as a float or a string"
+            )
         return int(value)
     if isinstance(value, float):
         return float(value)
@@ -60,6 +65,10 @@ def scalar(name: str, value: Any) -> bool | int | float | str | None:
         f"{name}: expected a scalar (a number, a bool, a string or None), got "
         f"{type(value).__name__} {value!r:.60}"
     )
+
+
+INT64_MIN, INT64_MAX = -(1 << 63), (1 << 63) - 1
+"""The integers a results table holds (Parquet and pandas' ``Int64``)."""
 
 
 def _check_name(name: str) -> str:
@@ -108,9 +117,61 @@ def check_seed(name: str, seed: Any) -> int:
     return seed
 
 
-def case_id(params: Mapping[str, Any], seed: int) -> str:
+def _exact(v):
+    """A parameter value in canonical JSON: floats by their exact bits (0.1 and
+    0.1 + 1e-17 differ), every value tagged with its type (1 and 1.0 differ)."""
+    return ["f", float(v).hex()] if isinstance(v, float) else [type(v).__name__, v]
+
+
+def _params_text(params: Mapping[str, Any]) -> str:
+    """The canonical JSON of a case's parameters: in name order, exact values."""
+    return json.dumps(sorted((k, _exact(v)) for k, v in params.items()), separators=(",", ":"))
+
+
+def _seed_of(seed: int, ptext: str) -> int:
+    text = f'["seed",{int(seed)},{ptext}]'
+    return int.from_bytes(hashlib.sha256(text.encode()).digest()[:8], "big") >> 1
+
+
+def _id_of(ptext: str, seed: int, task: str | None) -> str:
+    # json.dumps([params, seed(, task)]) without building the list again
+    tail = "" if task is None else "," + json.dumps(str(task))
+    text = f"[{ptext},{int(seed)}{tail}]"
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def case_seed(seed: int, params: Mapping[str, Any]) -> int:
+    """The seed of a case that has none (a grid's): 63 bits of the SHA-256 of
+    the run's seed and the case's parameters (names and exact values).
+
+    It depends on nothing else: a case keeps its seed when the grid grows or is
+    reordered, and two cases with the same parameters are the same case.
+
+    Parameters
+    ----------
+    seed : int
+        The run's seed, ``>= 0``.
+    params : dict
+        The case's parameters (plain scalars).
+
+    Returns
+    -------
+    int
+        A seed in ``[0, 2**63)``.
+
+    Raises
+    ------
+    ParameterError
+        ``seed`` is not an integer ``>= 0``.
+    """
+    return _seed_of(check_seed("seed", seed), _params_text(params))
+
+
+def case_id(params: Mapping[str, Any], seed: int, task: str | None = None) -> str:
     """The stable id of a case: 20 hex digits of the SHA-256 of its parameters
-    (names and exact values, in name order) and its seed.
+    (names and exact values, in name order), its seed and, when given, the name
+    of its task (:func:`task_name`; :func:`~hystcomp.sweep.run` always gives it,
+    so a results file never takes one task's rows for another's).
 
     Parameters
     ----------
@@ -118,21 +179,16 @@ def case_id(params: Mapping[str, Any], seed: int) -> str:
         The case's parameters (plain scalars).
     seed : int
         The case's seed.
+    task : str, optional
+        The task's name.
 
     Returns
     -------
     str
-        The id; two cases differing in any parameter or in the seed get
-        different ids.
+        The id; two cases differing in any parameter, in the seed or in the
+        task get different ids.
     """
-
-    def exact(v):  # floats by their exact bits: 0.1 and 0.1 + 1e-17 differ
-        return ["f", float(v).hex()] if isinstance(v, float) else [type(v).__name__, v]
-
-    text = json.dumps(
-        [sorted((k, exact(v)) for k, v in params.items()), int(seed)], separators=(",", ":")
-    )
-    return hashlib.sha256(text.encode()).hexdigest()[:20]
+    return _id_of(_params_text(params), seed, task)
 
 
 class Distribution:
@@ -285,14 +341,146 @@ def choice(*options, p=None) -> Choice:
     return Choice(options, p)
 
 
+class _Rows:
+    """Cases given one by one: parameters and optional seeds."""
+
+    __slots__ = ("params", "seeds", "names")
+
+    def __init__(self, params: list[dict[str, Any]], seeds: list[int | None]):
+        self.params, self.seeds = params, seeds
+        self.names = list(dict.fromkeys(k for p in params for k in p))
+
+    def __len__(self) -> int:
+        return len(self.params)
+
+    def item(self, i: int) -> tuple[dict[str, Any], int | None]:
+        return self.params[i], self.seeds[i]
+
+    def __iter__(self):
+        return zip(self.params, self.seeds, strict=True)
+
+
+class _Grid:
+    """Every combination of value lists (the last name varies fastest), made on
+    demand: a million-case grid costs its lists, not a million dicts."""
+
+    __slots__ = ("names", "values", "size")
+
+    def __init__(self, names: list[str], values: list[list[Any]]):
+        self.names, self.values = names, values
+        self.size = math.prod(len(v) for v in values)
+
+    def __len__(self) -> int:
+        return self.size
+
+    def item(self, i: int) -> tuple[dict[str, Any], int | None]:
+        combo = []
+        for v in reversed(self.values):
+            i, j = divmod(i, len(v))
+            combo.append(v[j])
+        return dict(zip(self.names, reversed(combo), strict=True)), None
+
+    def __iter__(self):
+        for combo in itertools.product(*self.values):
+            yield dict(zip(self.names, combo, strict=True)), None
+
+
+class _Sum:
+    """The cases of the parts, one part after the other."""
+
+    __slots__ = ("parts", "size", "names")
+
+    def __init__(self, parts: list):
+        self.parts = parts
+        self.size = sum(len(p) for p in parts)
+        self.names = list(dict.fromkeys(n for p in parts for n in p.names))
+
+    def __len__(self) -> int:
+        return self.size
+
+    def item(self, i: int) -> tuple[dict[str, Any], int | None]:
+        for p in self.parts:
+            if i < len(p):
+                return p.item(i)
+            i -= len(p)
+        raise IndexError(i)
+
+    def __iter__(self):
+        for p in self.parts:
+            yield from p
+
+
+class _Product:
+    """Every pair of cases of ``a`` (outer) and ``b`` (inner): parameters merged,
+    the seed of ``b``'s case, or of ``a``'s when ``b``'s has none."""
+
+    __slots__ = ("a", "b", "size", "names")
+
+    def __init__(self, a, b):
+        self.a, self.b = a, b
+        self.size = len(a) * len(b)
+        self.names = [*a.names, *b.names]
+
+    def __len__(self) -> int:
+        return self.size
+
+    @staticmethod
+    def _pair(ca, cb) -> tuple[dict[str, Any], int | None]:
+        (pa, sa), (pb, sb) = ca, cb
+        return {**pa, **pb}, (sa if sb is None else sb)
+
+    def item(self, i: int) -> tuple[dict[str, Any], int | None]:
+        i, j = divmod(i, len(self.b))
+        return self._pair(self.a.item(i), self.b.item(j))
+
+    def __iter__(self):
+        for ca in self.a:
+            for cb in self.b:
+                yield self._pair(ca, cb)
+
+
+def task_name(task) -> str:
+    """The name of a task in case ids and the ``task`` column: a built-in
+    task's name, or ``module:qualified.name`` of a function (another object:
+    its type's, which only its own pickled bytes tell apart).
+
+    Parameters
+    ----------
+    task : callable or str
+        The task.
+
+    Returns
+    -------
+    str
+        Its name.
+    """
+    if isinstance(task, str):
+        return task
+    module = getattr(task, "__module__", None)
+    qualname = getattr(task, "__qualname__", None)
+    if module and qualname:
+        return f"{module}:{qualname}"
+    import pickle  # deferred: only for tasks that are not plain functions
+
+    digest = hashlib.sha256(pickle.dumps(task)).hexdigest()[:12]
+    return f"{type(task).__module__}:{type(task).__qualname__}#{digest}"
+
+
+REPLICATE = "replicate"
+"""The parameter :func:`replicates` adds: it sets the case apart (its id and its
+seed) and is not passed to the task."""
+
+
 class Cases(Sequence):
     """The cases of a sweep: a sequence of dicts, each a case's parameters and
     its ``seed`` (``None`` for a grid's cases until :func:`~hystcomp.sweep.run`
-    derives it from the run's seed and the case's index).
+    derives it from the run's seed and the case's parameters).
 
     ``a * b`` is every pair (``a``'s cases outer, ``b``'s inner; parameters
     merged, the seed of ``b``'s case, or of ``a``'s when ``b`` has none);
-    ``a + b`` is ``a``'s cases then ``b``'s.
+    ``a + b`` is ``a``'s cases then ``b``'s. Grids, sums and products are made
+    on demand (indexing and iterating build one case at a time), so their size
+    costs nothing until they run.
 
     Parameters
     ----------
@@ -317,22 +505,33 @@ class Cases(Sequence):
             seed = c.pop("seed", None)
             params.append({_check_name(k): scalar(k, v) for k, v in c.items()})
             seeds.append(None if seed is None else check_seed("seed", seed))
-        self._params: list[dict[str, Any]] = params
-        self._seeds: list[int | None] = seeds
+        self._src = _Rows(params, seeds)
 
     @classmethod
-    def _of(cls, params: list[dict], seeds: list[int | None]) -> Cases:
-        out = cls()
-        out._params, out._seeds = params, seeds
+    def _of(cls, src) -> Cases:
+        out = cls.__new__(cls)
+        out._src = src
         return out
 
     def __len__(self) -> int:
-        return len(self._params)
+        return len(self._src)
 
     def __getitem__(self, i):
+        n = len(self)
         if isinstance(i, slice):
-            return Cases._of(self._params[i], self._seeds[i])
-        return {**self._params[i], "seed": self._seeds[i]}
+            rows = [self._src.item(k) for k in range(*i.indices(n))]
+            return Cases._of(_Rows([p for p, _ in rows], [s for _, s in rows]))
+        if isinstance(i, bool) or not isinstance(i, int | np.integer):
+            raise TypeError(f"case indices must be integers or slices, not {type(i).__name__}")
+        k = int(i) + n if i < 0 else int(i)
+        if not 0 <= k < n:
+            raise IndexError(f"case index {int(i)} out of range for {n} cases")
+        p, s = self._src.item(k)
+        return {**p, "seed": s}
+
+    def __iter__(self):
+        for p, s in self._src:
+            yield {**p, "seed": s}
 
     def __repr__(self) -> str:
         names = self.names
@@ -341,12 +540,12 @@ class Cases(Sequence):
     @property
     def names(self) -> list[str]:
         """The parameter names, in order of first appearance."""
-        return list(dict.fromkeys(k for p in self._params for k in p))
+        return list(self._src.names)
 
     def __add__(self, other: Cases) -> Cases:
         if not isinstance(other, Cases):
             return NotImplemented
-        return Cases._of(self._params + other._params, self._seeds + other._seeds)
+        return Cases._of(_Sum([self._src, other._src]))
 
     def __mul__(self, other: Cases) -> Cases:
         if not isinstance(other, Cases):
@@ -357,47 +556,91 @@ class Cases(Sequence):
                 f"cases: both factors of the product set {', '.join(sorted(both))}; "
                 "expected disjoint parameters"
             )
-        params, seeds = [], []
-        for (pa, sa), (pb, sb) in itertools.product(
-            zip(self._params, self._seeds, strict=True),
-            zip(other._params, other._seeds, strict=True),
-        ):
-            params.append({**pa, **pb})
-            seeds.append(sa if sb is None else sb)
-        return Cases._of(params, seeds)
+        return Cases._of(_Product(self._src, other._src))
 
-    def resolved(self, seed: int = 0) -> list[tuple[str, dict[str, Any], int]]:
-        """Every case with its seed and id: a case without a seed gets
-        ``derive_seed(seed, index)``.
+    def iter_resolved(self, seed: int = 0, task=None) -> Iterator[tuple[str, dict[str, Any], int]]:
+        """Every distinct case with its seed and id, one at a time: a case
+        without a seed gets :func:`case_seed(seed, params) <case_seed>`; a case
+        equal to an earlier one (same parameters and seed) is the same case and
+        comes once.
 
         Parameters
         ----------
         seed : int, optional
             The run's seed.
+        task : callable or str, optional
+            The task the cases are for: part of every id (see :func:`case_id`).
 
-        Returns
-        -------
-        list of tuple
+        Yields
+        ------
+        tuple
             ``(case_id, params, seed)`` in the cases' order.
 
         Raises
         ------
         ParameterError
-            ``seed`` is not an integer ``>= 0``, or two cases are the same
-            (same parameters and seed, so the same id).
+            ``seed`` is not an integer ``>= 0``.
         """
         seed = check_seed("seed", seed)
-        out, seen = [], {}
-        for i, (p, s) in enumerate(zip(self._params, self._seeds, strict=True)):
-            s = derive_seed(seed, i) if s is None else s
-            cid = case_id(p, s)
-            if cid in seen:
-                raise ParameterError(
-                    f"cases: case {i} repeats case {seen[cid]} (same parameters and seed)"
-                )
-            seen[cid] = i
-            out.append((cid, p, s))
-        return out
+        name = None if task is None else task_name(task)
+        seen = set()
+        for p, s in self._src:
+            ptext = _params_text(p)
+            s = _seed_of(seed, ptext) if s is None else s
+            cid = _id_of(ptext, s, name)
+            if cid not in seen:
+                seen.add(cid)
+                yield cid, p, s
+
+    def resolved(self, seed: int = 0, task=None) -> list[tuple[str, dict[str, Any], int]]:
+        """:meth:`iter_resolved` as a list.
+
+        Parameters
+        ----------
+        seed : int, optional
+            The run's seed.
+        task : callable or str, optional
+            The task the cases are for (part of every id).
+
+        Returns
+        -------
+        list of tuple
+            ``(case_id, params, seed)`` of every distinct case, in order.
+
+        Raises
+        ------
+        ParameterError
+            ``seed`` is not an integer ``>= 0``.
+        """
+        return list(self.iter_resolved(seed, task))
+
+
+def replicates(n: int) -> Cases:
+    """``n`` replicates, for a product: ``grid(k=[1, 2]) * replicates(5)`` runs
+    each case five times, each with a seed of its own.
+
+    The replicate index is the parameter ``REPLICATE`` (``"replicate"``, 0 to
+    ``n - 1``): it is in the table and in the case's id and seed, and it is not
+    passed to the task.
+
+    Parameters
+    ----------
+    n : int
+        Number of replicates, ``>= 1``.
+
+    Returns
+    -------
+    Cases
+        ``n`` cases without seeds.
+
+    Raises
+    ------
+    ParameterError
+        ``n`` is not an integer ``>= 1``.
+    """
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ParameterError(f"n: expected a number of replicates >= 1, got {n!r}")
+    return Cases._of(_Grid([REPLICATE], [list(range(int(n)))]))
 
 
 def grid(**lists) -> Cases:
@@ -430,8 +673,7 @@ def grid(**lists) -> Cases:
             raise ParameterError(f"{name}: expected at least one value, got an empty list")
         names.append(name)
         values.append(v)
-    params = [dict(zip(names, combo, strict=True)) for combo in itertools.product(*values)]
-    return Cases._of(params, [None] * len(params))
+    return Cases._of(_Grid(names, values))
 
 
 def sample(n: int, seed: int = 0, **distributions) -> Cases:
@@ -468,7 +710,8 @@ def sample(n: int, seed: int = 0, **distributions) -> Cases:
         _check_name(name)
         if not isinstance(d, Distribution):
             scalar(name, d)
-    params, seeds = [], []
+    params: list[dict[str, Any]] = []
+    seeds: list[int | None] = []
     for i in range(int(n)):
         s = derive_seed(seed, i)
         rng = np.random.default_rng([s, _PARAMETER_STREAM])
@@ -479,7 +722,7 @@ def sample(n: int, seed: int = 0, **distributions) -> Cases:
             }
         )
         seeds.append(s)
-    return Cases._of(params, seeds)
+    return Cases._of(_Rows(params, seeds))
 
 
 def files(pattern: str) -> list[str]:

@@ -16,7 +16,7 @@ from typing import Any
 
 from .._errors import ParameterError
 from . import _table
-from ._cases import RESERVED, Cases, scalar
+from ._cases import REPLICATE, RESERVED, Cases, scalar, task_name
 
 ONE_THREAD = {
     "OPENBLAS_NUM_THREADS": "1",
@@ -87,9 +87,13 @@ def call(task: Callable | str, cid: str, params: dict[str, Any], seed: int) -> d
             from ._tasks import TASKS  # deferred: the tasks import the studies
 
             task = TASKS[task]
-        row = _metrics(task(**params, seed=seed), params)
+        args = {k: v for k, v in params.items() if k != REPLICATE}
+        row = _metrics(task(**args, seed=seed), params)
         row.update(status="ok", error=None)
-    except Exception as exc:  # a failing case is a row, not a crashed sweep
+    except Interrupted:
+        raise
+    except BaseException as exc:  # a failing case is a row, not a crashed sweep,
+        # also when the task raises SystemExit or KeyboardInterrupt itself
         row = {"status": "error", "error": f"{type(exc).__name__}: {exc}"}
     row.update(
         case=cid,
@@ -97,6 +101,43 @@ def call(task: Callable | str, cid: str, params: dict[str, Any], seed: int) -> d
         worker=f"{socket.gethostname()}/{os.getpid()}",
     )
     return row
+
+
+class Interrupted(BaseException):
+    """Raised in a local worker by a real interrupt (SIGINT), so that it stops
+    the sweep, whereas a task that raises ``KeyboardInterrupt`` or
+    ``SystemExit`` by itself gets an error row."""
+
+
+def _on_sigint(signum, frame):
+    raise Interrupted("interrupted")
+
+
+def _worker_init(parent: int) -> None:
+    """Set up a local worker process: it dies with its parent (Linux's
+    ``PR_SET_PDEATHSIG``, and a thread that watches the parent elsewhere and as
+    a backstop), and a real interrupt raises :class:`Interrupted`."""
+    import signal
+    import threading
+
+    signal.signal(signal.SIGINT, _on_sigint)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):  # not Linux: the watcher thread alone
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        os._exit(1)
+
+    def watch() -> None:
+        while True:
+            time.sleep(1.0)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="hystcomp-sweep-parent-watch", daemon=True).start()
 
 
 def _error_row(cid: str, message: str) -> dict[str, Any]:
@@ -133,6 +174,8 @@ def _local(task, todo, workers: int | None) -> Iterator[dict[str, Any]]:
             pool = ProcessPoolExecutor(
                 max_workers=min(workers, len(pending)),
                 mp_context=multiprocessing.get_context("spawn"),
+                initializer=_worker_init,
+                initargs=(os.getpid(),),
             )
             try:
                 futures = {pool.submit(call, task, *case): case for case in pending}
@@ -145,6 +188,8 @@ def _local(task, todo, workers: int | None) -> Iterator[dict[str, Any]]:
                         except BrokenProcessPool:
                             broken.append(case)
                             continue
+                        except Interrupted:  # Ctrl-C reached the worker too
+                            raise KeyboardInterrupt from None
                         except Exception as exc:  # e.g. the task cannot be unpickled there
                             row = _error_row(case[0], f"{type(exc).__name__}: {exc}")
                         yield row
@@ -275,8 +320,9 @@ def run(
     progress : bool, optional
         Show a progress bar (done, failed, rate, remaining) on stderr.
     seed : int, optional
-        Seed of the cases that have none (a grid's): case ``i`` gets
-        :func:`derive_seed(seed, i) <hystcomp.sweep.derive_seed>`.
+        Seed of the cases that have none (a grid's): a case gets
+        :func:`case_seed(seed, params) <hystcomp.sweep.case_seed>`, which
+        depends on its parameters only, not on its position.
     workers : int, optional
         Processes of the local engine (``None``: ``os.cpu_count()``).
     batch_s : float, optional
@@ -285,7 +331,8 @@ def run(
     Returns
     -------
     pandas.DataFrame
-        Columns ``case``, the parameters, ``seed``, the metrics, ``status``
+        Columns ``case``, ``task`` (:func:`~hystcomp.sweep.task_name`), the
+        parameters, ``seed``, the metrics, ``status``
         ("ok" or "error"), ``error`` (the message), ``elapsed_s`` and
         ``worker``; rows in case-id order.
 
@@ -301,11 +348,12 @@ def run(
     from tqdm.auto import tqdm  # deferred: slow to import
 
     task = _check_task(task)
+    name = task_name(task)
     if not isinstance(cases, Cases):
         if isinstance(cases, Mapping):
             raise ParameterError("cases: expected a sequence of cases, got one dict")
         cases = Cases(cases)
-    resolved = cases.resolved(seed)
+    resolved = cases.resolved(seed, name)
     if workers is not None and (
         isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
     ):
@@ -356,7 +404,7 @@ def run(
         for row in engine:
             cid = row["case"]
             p, s = params_of[cid]
-            rows[cid] = {"case": cid, **p, "seed": s, **row}
+            rows[cid] = {"case": cid, "task": name, **p, "seed": s, **row}
             failed += row["status"] != "ok"
             bar.update(1)
             bar.set_postfix(failed=failed, refresh=False)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import sys
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -169,22 +170,31 @@ def command(args) -> int:
     Returns
     -------
     int
-        0 (failed cases are rows of the table, listed in the summary).
+        0 (failed cases are rows of the table, listed in the summary), or 130
+        when interrupted (Ctrl-C), the finished cases kept in the results file.
     """
     from ._engine import run  # deferred: the command line loads lazily
 
     task, cases, seed = load_spec(args.spec)
     if args.scheduler is not None and args.workers is not None:
         raise ParameterError("--workers: the local engine's processes; not with --scheduler")
-    df = run(
-        task,
-        cases,
-        client=args.scheduler,
-        results=args.output,
-        progress=not args.no_progress,
-        seed=seed,
-        workers=args.workers,
-    )
+    try:
+        df = run(
+            task,
+            cases,
+            client=args.scheduler,
+            results=args.output,
+            progress=not args.no_progress,
+            seed=seed,
+            workers=args.workers,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"hystcomp sweep: interrupted; the finished cases are kept in {args.output} "
+            "(run the same command again to resume)",
+            file=sys.stderr,
+        )
+        return 130
     s = summary(df)
     if args.json:
         print(json.dumps({**s, "results": str(args.output)}, indent=1))

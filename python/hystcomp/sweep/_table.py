@@ -14,7 +14,7 @@ from .._errors import ParameterError
 TAIL = ("status", "error", "elapsed_s", "worker")
 """The last columns, in this order."""
 
-STRINGS = ("case", "status", "error", "worker")
+STRINGS = ("case", "task", "status", "error", "worker")
 """The columns that are strings whatever their values look like."""
 
 VARYING = ("elapsed_s", "worker")
@@ -48,7 +48,7 @@ def _convert(values: list[Any], dtype: str) -> list[Any]:
 def frame(rows: list[dict[str, Any]], params: list[str]):
     """The table of ``rows`` (dicts keyed by column), sorted by case id.
 
-    Columns: ``case``, the parameters (``params`` first, then any other row
+    Columns: ``case``, ``task``, the parameters (``params`` first, then any other row
     parameters), ``seed``, the metrics in order of first appearance over the
     sorted rows, then ``status``, ``error``, ``elapsed_s``, ``worker``.
 
@@ -69,7 +69,7 @@ def frame(rows: list[dict[str, Any]], params: list[str]):
     import pandas as pd  # deferred: pandas is slow to import
 
     rows = sorted(rows, key=lambda r: r["case"])
-    head = ["case", *params, "seed"]
+    head = ["case", "task", *params, "seed"]
     metrics = [k for r in rows for k in r if k not in head and k not in TAIL]
     columns = list(dict.fromkeys([*head, *metrics, *TAIL]))
     data = {}
@@ -194,6 +194,13 @@ def read(path: Path, fmt: str) -> list[dict[str, Any]]:
         raise ParameterError(
             f"results: {path} exists and is not a sweep's results table (no "
             f"{', '.join(missing)} column); remove it or choose another name"
+        )
+    if "task" not in df.columns:
+        raise ParameterError(
+            f"results: {path} was written by an earlier hystcomp, whose case ids did not "
+            "name the task and whose grid seeds came from the cases' positions: its rows "
+            "cannot be matched to this sweep's cases; choose another results file (or "
+            "remove this one) to run the sweep again"
         )
     return records(df)
 

@@ -4,7 +4,9 @@ studies' own signatures, the one place they are written)."""
 
 from __future__ import annotations
 
+import hashlib
 import inspect
+import json
 from pathlib import Path
 from typing import Any
 
@@ -271,9 +273,12 @@ def fit(
     (:func:`hystcomp.identify.fit`, the defaults of ``hystcomp fit``) and save
     it as a model file.
 
-    The file is ``STEM.METHOD.json`` in ``out_dir`` (``None``: beside the
-    recording); written atomically, with the same content each time for the
-    same recording and settings, so a recomputed case leaves the same file.
+    The file is ``STEM.METHOD.KEY.json`` in ``out_dir`` (``None``: beside the
+    recording), where ``KEY`` is 10 hex digits of the SHA-256 of the
+    recording's absolute path and the fit's settings: two cases never share a
+    file (recordings of one name in different folders, ``a.csv`` beside
+    ``a.mat``, one recording fitted with other settings), and a recomputed case
+    rewrites its own file (atomically, with the same content).
 
     Parameters
     ----------
@@ -324,7 +329,9 @@ def fit(
         order=order,
     )
     path = Path(recording)
-    target = (Path(out_dir) if out_dir is not None else path.parent) / f"{path.stem}.{method}.json"
+    target = (Path(out_dir) if out_dir is not None else path.parent) / _model_file_name(
+        path, method, dict(n=n, levels=levels, order=order, validation=validation, dt=dt, u=u, y=y)
+    )
     save(f.model, target)
     return dict(
         e_max=f.e_max,
@@ -336,6 +343,13 @@ def fit(
         kind=f.model.kind,
         model_file=str(target),
     )
+
+
+def _model_file_name(recording: Path, method: str, settings: dict[str, Any]) -> str:
+    """The name of the fit task's model file: the recording's stem, the method
+    and a key of the recording's absolute path and the settings."""
+    key = json.dumps([str(recording.resolve()), method, sorted(settings.items())], default=str)
+    return f"{recording.stem}.{method}.{hashlib.sha256(key.encode()).hexdigest()[:10]}.json"
 
 
 TASKS = {"repetitive": repetitive, "iterative": iterative, "fit": fit}
