@@ -604,9 +604,8 @@ def test_cli_sweep_interrupted_exits_130_saying_what_was_kept(tmp_path, capsys):
 
     gate, out = tmp_path / "gate", tmp_path / "r.parquet"
     spec = tmp_path / "s.toml"
-    spec.write_text(
-        f'task = "test_sweep_tasks:gated"\n[grid]\nx = [2, 3]\ngate = ["{gate}"]\n'
-    )
+    spec.write_text(f'task = "test_sweep_tasks:gated"\n[grid]\nx = [2, 3]\ngate = ["{gate}"]\n')
+
     def interrupt():  # as Ctrl-C does, while the worker waits at the gate
         time.sleep(1.0)
         _thread.interrupt_main()
