@@ -10,7 +10,9 @@ import argparse
 import datetime
 import io
 import json
+import math
 import os
+import re
 import sys
 
 import numpy as np
@@ -27,8 +29,32 @@ from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_lea
 from .studies import desired_trajectories
 from .studies._repetitive import triangle
 
+_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+"""A negative number as an argument, exponent forms included (argparse's own
+pattern takes ``-1e-3`` for an option)."""
+
+
+def _finite_float(text: str) -> float:
+    """A number option's value: a finite float (``nan`` and ``inf`` are not
+    settings)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return v
+
 
 class _Parser(argparse.ArgumentParser):
+    """The parser of every command and subcommand: one-line errors, negative
+    numbers in any form taken as values, and every ``type=float`` option finite."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NUMBER
+        self.register("type", float, _finite_float)
+
     def error(self, message: str):  # one line, exit code 2
         self.exit(2, f"{self.prog}: error: {message}\n")
 
@@ -321,7 +347,12 @@ def _cmd_fit(args) -> int:
 
     u_col, y_col = args.columns if args.columns else (None, None)
     rec = identify.load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
-    val = args.validation if args.validation and args.validation > 0 else None
+    if not 0.0 <= args.validation < 1.0:
+        raise CliError(
+            "--validation: expected a fraction in [0, 1) (0: no validation), "
+            f"got {args.validation:g}"
+        )
+    val = args.validation if args.validation > 0 else None
     kind = args.model
     best = None
     if kind == "auto":

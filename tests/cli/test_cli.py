@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import subprocess
 import sys
 
@@ -184,3 +185,49 @@ def test_demo_refuses_a_protected_report_before_the_work(tmp_path, capsys, monke
     with pytest.raises(ZeroDivisionError):  # past the check, into the (stubbed) demo
         main(["demo", "--quick", "--out", str(out), "--force"])
     assert ran == [{"quick": True, "quiet": False, "force": True}]
+
+
+def _exit_code(argv) -> int:
+    try:
+        return main(argv)
+    except SystemExit as exc:  # argparse's errors
+        return int(exc.code)
+
+
+def test_number_options_take_negative_exponents_and_refuse_non_finite(tmp_path, capsys):
+    """Every float option of every command: ``-1e-3`` is a value (not an option),
+    and ``nan`` and ``inf`` are refused naming the option (argparse's own
+    pattern and ``float`` take neither rule)."""
+    from hystcomp import cli
+
+    out = tmp_path / "ex.csv"
+    argv = ["excite", "--dt", "1e-3", "--u-min", "-1e-3", "--u-max", "1e-3", "-o", str(out)]
+    assert main(argv) == 0
+    u = np.loadtxt(out, delimiter=",", skiprows=1)[:, 1]
+    assert -1e-3 <= u.min() < -0.9e-3 and 0.9e-3 < u.max() <= 1e-3
+    commands = cli.build_parser()._subparsers._group_actions[0].choices
+    options = [
+        (name, a.option_strings[0])
+        for name, sub in commands.items()
+        for a in sub._actions
+        if a.type is float and a.option_strings
+    ]
+    assert len(options) > 10
+    for name, sub in commands.items():
+        assert sub._registry_get("type", float, float) is cli._finite_float, name
+    for bad in ("nan", "inf", "-inf", "1e999"):
+        with pytest.raises(argparse.ArgumentTypeError, match="finite"):
+            cli._finite_float(bad)
+    assert cli._finite_float("-2.5e-3") == -2.5e-3
+    assert _exit_code(["excite", "--dt", "nan", "-o", str(tmp_path / "x.csv")]) == 2
+    assert "--dt: expected a finite number" in capsys.readouterr().err
+
+
+def test_fit_validation_outside_a_fraction_is_refused(tmp_path, capsys):
+    rec = tmp_path / "r.csv"
+    u = np.sin(np.linspace(0, 20, 400))
+    np.savetxt(rec, np.column_stack([u, u]), delimiter=",", header="u,y", comments="")
+    for bad in ("-1", "1", "nan", "1.5", "-1e-3"):
+        assert _exit_code(["fit", str(rec), "--validation", bad]) == 2, bad
+        err = capsys.readouterr().err
+        assert "--validation" in err and "Traceback" not in err, err

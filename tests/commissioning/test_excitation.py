@@ -105,3 +105,25 @@ def test_cli_excite_writes_t_u(tmp_path, capsys):
     assert out.read_text().splitlines()[0] == "t,u"
     assert main(["excite", "--dt", "1e-3", "--u-min", "5", "--u-max", "1", "-o", str(out)]) == 2
     assert "u_max" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        (dict(u_min=-1e308, u_max=1e308), "u_max"),
+        (dict(hysteresis_hz=1e-310), "hysteresis_hz"),
+        (dict(hysteresis_s=1e300), "hysteresis_s"),
+        (dict(dynamics_s=1e300), "dynamics_s"),
+        (dict(creep=True, creep_s=1e300), "creep_s"),
+    ],
+)
+def test_ranges_and_durations_that_overflow_are_refused_naming_them(kwargs, name):
+    """Never a NaN excitation, never a raw OverflowError."""
+    args = dict(dt=1e-3, u_min=-1.0, u_max=1.0, seed=0) | kwargs
+    with pytest.raises(hystcomp.ParameterError, match=f"^{name}:"):
+        hystcomp.excitation(**args)
+
+
+def test_a_range_near_float_max_gives_finite_commands_inside_it():
+    e = hystcomp.excitation(1e-3, 1e308, 1.7e308, seed=0)
+    assert np.isfinite(e.u).all() and e.u.min() >= 1e308 and e.u.max() <= 1.7e308

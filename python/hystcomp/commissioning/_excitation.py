@@ -200,6 +200,11 @@ def excitation(
     lo, hi = as_float("u_min", u_min), as_float("u_max", u_max)
     if not lo < hi:
         raise ParameterError(f"u_max: expected u_min < u_max, got {lo:g} and {hi:g}")
+    if not math.isfinite(hi - lo):
+        raise ParameterError(
+            f"u_max: the range u_max - u_min = {hi:g} - {lo:g} overflows; expected a range "
+            "of finite width (in command units)"
+        )
     seed = as_int("seed", seed, minimum=0)
     values = {}
     for name, v in (
@@ -216,8 +221,20 @@ def excitation(
         raise ParameterError(
             f"bandwidth: expected a fraction of Nyquist in (0, 1), got {bandwidth:g}"
         )
-    per_cycle = int(round(1.0 / (values["hysteresis_hz"] * dt)))
-    cycles = int(round(values["hysteresis_s"] * values["hysteresis_hz"]))
+    per_cycle_f = 1.0 / (values["hysteresis_hz"] * dt)  # inf for a vanishing frequency
+    if not per_cycle_f <= MAX_EXCITATION_SAMPLES:
+        raise ParameterError(
+            f"hysteresis_hz: one cycle of {values['hysteresis_hz']:g} Hz at dt = {dt:g} s "
+            f"would be more than {MAX_EXCITATION_SAMPLES} samples; expected a higher frequency"
+        )
+    per_cycle = int(round(per_cycle_f))
+    cycles_f = values["hysteresis_s"] * values["hysteresis_hz"]
+    if not cycles_f * per_cycle <= MAX_EXCITATION_SAMPLES:
+        raise ParameterError(
+            f"hysteresis_s: {values['hysteresis_s']:g} s at dt = {dt:g} s would be more than "
+            f"{MAX_EXCITATION_SAMPLES} samples"
+        )
+    cycles = int(round(cycles_f))
     if cycles < 4:
         raise ParameterError(
             f"hysteresis_s: expected at least 4 cycles of the {values['hysteresis_hz']:g} Hz "
@@ -235,6 +252,12 @@ def excitation(
             f"bandwidth: {bandwidth:g} x Nyquist is below the multisine's first line "
             f"({1 / (ms_period * dt):g} Hz)"
         )
+    for name in ("dynamics_s", "creep_s") if creep else ("dynamics_s",):
+        if not values[name] / dt <= MAX_EXCITATION_SAMPLES:
+            raise ParameterError(
+                f"{name}: {values[name]:g} s at dt = {dt:g} s would be more than "
+                f"{MAX_EXCITATION_SAMPLES} samples"
+            )
     n_dyn = int(round(values["dynamics_s"] / dt))
     if n_dyn < ms_period:
         raise ParameterError(
@@ -248,7 +271,7 @@ def excitation(
             f"dt: the excitation would be {total} samples; expected at most "
             f"{MAX_EXCITATION_SAMPLES} (a longer dt or shorter segments)"
         )
-    mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    mid, half = 0.5 * lo + 0.5 * hi, 0.5 * (hi - lo)
     parts = [mid + half * _decaying_sine(cycles, per_cycle)]
     parts.append(
         mid + 0.5 * half * _multisine(n_dyn, ms_period, n_lines, np.random.default_rng(seed))
