@@ -57,7 +57,8 @@ SEED = 20240509
 
 BURST_SAMPLES = 10**7
 """Length of the nested-burst Preisach case: at its capacity every sample pays
-an O(capacity) merge scan (~2.3 us at capacity 240), so 10^7 samples."""
+an O(capacity) merge scan, the model's slowest sample, so 10^7 samples keep
+the case to minutes."""
 
 
 # ------------------------------------------------------------------- memory

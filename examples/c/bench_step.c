@@ -9,8 +9,8 @@
  *
  * Each step function runs BATCHES batches of BATCH consecutive samples of a
  * decaying sine; each batch is timed with clock_gettime(CLOCK_MONOTONIC), and
- * the per-step time of a batch is its time / BATCH (this amortises the ~20 ns
- * cost of reading the clock). Prints one tab-separated line per operator:
+ * the per-step time of a batch is its time / BATCH (this amortises the cost
+ * of reading the clock, which is of the order of a step). Prints one tab-separated line per operator:
  *
  *   name  median_ns  p99.9_ns  block_samples_per_s
  *

@@ -197,7 +197,6 @@ def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__) | set(_SUBPACKAGES))
 
 
-# Of the subpackages only stages and studies are in __all__ (as before the others
-# existed): `from hystcomp import *` must not rebind `io`, nor python-control's
-# `control`, in the caller's namespace.
+# Of the subpackages only stages and studies are in __all__: `from hystcomp import *`
+# must not rebind `io`, nor python-control's `control`, in the caller's namespace.
 __all__ = sorted([*_errors.__all__, *_SHORTCUTS, "__version__", "stages", "studies"])

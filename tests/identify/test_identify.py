@@ -257,7 +257,7 @@ def stage_record():
 def test_builtin_stage_fit_validation_below_half_percent(stage_record, form, n):
     st, u, y, _ = stage_record
     fit = fit_pi(u, y, n=n, form=form, validation=0.3)
-    # measured: exponential 0.40 %, free n=16 0.43 % (the noise alone ~0.4 %)
+    # the sensor noise alone reaches about 0.4 % of the range: the model adds little
     assert fit.val_e_max < 0.5
     assert fit.val_e_rms < 0.12
     assert fit.delay == 2  # the stage's computation delay plus the flexure's lag
@@ -267,8 +267,8 @@ def test_builtin_stage_inverse_play(stage_record):
     st, u, y, y0 = stage_record
     fit = fit_inverse_play(u, y, n=8, validation=0.3)
     d = fit.info["alignment_delay"]
-    # the sensor noise enters the inverse model's input: measured 0.50 % on the
-    # noisy validation tail, and against the noise-free output:
+    # the sensor noise enters the inverse model's input, so the noisy validation
+    # tail holds it to the noise's level; against the noise-free output it is closer:
     assert fit.val_e_max < 0.6
     n_val = fit.info["validation_samples"]
     u_hat = fit.predict(y0[d:])
@@ -294,7 +294,7 @@ def test_builtin_stage_cascade_identification(stage_record):
     ts = np.arange(0, 0.1, st.dt)
     us = 1.5 * np.sin(2 * np.pi * 100 * ts)
     e_max, _ = errors(hystcomp.Cascade(H, G).simulate(us), st.simulate(us))
-    assert e_max < 1.5  # measured 0.75 %
+    assert e_max < 1.5  # a 100 Hz input the fit never saw, through G's dynamics
 
 
 # ------------------------------------------------------------ inverse-play
@@ -356,7 +356,7 @@ def test_fit_preisach_noise_sign_offset_and_smoothing():
     assert fit.info["output_gain"] == -1.0
     assert fit.info["output_offset"] == pytest.approx(3.0, abs=0.05)  # range ~20
     assert fit.delay == 0
-    # measured: 0.03 % against the noise-free validation record
+    # against the noise-free validation record: far below the training noise
     assert fit.val_e_max < 0.1
     assert fit.e_max < 0.5  # the noise itself
     rough = fit_preisach(u, yn, levels=10, u_min=0.0, u_max=2.0, smooth=1e-2)
@@ -378,8 +378,8 @@ def test_fit_preisach_on_the_iterative_stage():
     t = np.arange(4000) / 2000
     u2 = 3.5 * np.sin(2 * np.pi * 1.3 * t) + 1.0 * np.sin(2 * np.pi * 3.1 * t)
     fit = fit_preisach(u, y, levels=20, u_min=-5, u_max=5, validation=(u2, H.simulate(u2)))
-    # measured: train 0.41 % (the noise), validation 0.29 % / 0.084 % (grid of 20
-    # levels against the stage's 100)
+    # a grid of 20 levels against the stage's 100 still predicts the noise-free
+    # two-tone record below the training noise
     assert fit.val_e_max < 0.4
     assert fit.val_e_rms < 0.12
     assert fit.delay == 0
@@ -613,7 +613,7 @@ def test_aye2018_recording_reads(aye_model):
 
 @needs_aye
 @pytest.mark.parametrize(
-    # measured (docs/identification.md): free 0.884 / 2.00, exponential 0.884 / 1.92
+    # docs/identification.md's validation figures, with a margin
     ("form", "rms_max", "max_max"),
     [("free", 1.0, 2.3), ("exponential", 1.0, 2.3)],
 )
@@ -631,8 +631,7 @@ def test_aye2018_first_half_fit_second_half_validation(aye_model, form, rms_max,
 @needs_aye
 def test_aye2018_validate_on_the_test_runs(aye_model, aye_test):
     fit = fit_pi(aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y))
-    # measured: e_rms 1.58 %, e_max 3.9 %; about 0.56 of it is a sensor offset
-    # between the runs (reported, not removed)
+    # part of the error is a sensor offset between the runs (reported, not removed)
     assert fit.val_e_rms < 1.8
     assert fit.val_e_max < 4.5
     assert 0.3 < fit.info["validation_mean_error"] < 0.8
@@ -642,7 +641,7 @@ def test_aye2018_validate_on_the_test_runs(aye_model, aye_test):
 def test_aye2018_inverse_play(aye_model):
     fit = fit_inverse_play(aye_model.u, aye_model.y, n=8, form="free", validation=0.5)
     cmp = fit.info["comparison"]
-    # measured: direct 0.82 % / 1.88 %, exact inverse of the forward fit 0.86 % / 1.96 %
+    # the direct fit and the exact inverse of the forward fit agree to within the noise
     assert cmp["direct"]["val_e_rms"] < 1.0
     assert cmp["exact_inverse"]["val_e_rms"] < 1.0
     assert fit.val_e_max < 2.3
@@ -655,7 +654,7 @@ def test_aye2018_inverse_play_on_the_test_runs(aye_model, aye_test):
     )
     cmp = fit.info["comparison"]
     assert cmp["direct"]["val_e_rms"] == fit.val_e_rms
-    # measured: direct 1.46 %, exact inverse of the forward fit 1.52 % rms
+    # both ways the test runs' minor loops stay within the forward fit's bound
     assert fit.val_e_rms < 1.8
     assert cmp["exact_inverse"]["val_e_rms"] < 1.8
 
@@ -664,7 +663,7 @@ def test_aye2018_inverse_play_on_the_test_runs(aye_model, aye_test):
 @needs_preisach
 def test_aye2018_preisach(aye_model):
     fit = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=0.5)
-    # measured: train 1.46 / 0.33 %, validation 1.35 / 0.57 %, delay 1
+    # docs/identification.md's figures, with a margin
     assert fit.val_e_rms < 0.7
     assert fit.val_e_max < 1.6
     assert 0 <= fit.delay <= 2
@@ -675,7 +674,7 @@ def test_aye2018_preisach(aye_model):
 def test_aye2018_preisach_does_not_extrapolate_to_minor_loops(aye_model, aye_test):
     """The identification run is one full-range sine: only the major loop's
     boundary of the Preisach plane is identified, so the test runs' smaller
-    swings are predicted worse than by P-I (measured 2.72 % vs 1.74 % rms)."""
+    swings are predicted worse than by P-I."""
     pre = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=(aye_test.u, aye_test.y))
     pi = fit_pi(aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y))
     assert pre.val_e_rms > pi.val_e_rms

@@ -63,7 +63,8 @@ def test_cli_saves_nothing_for_a_degenerate_record(tmp_path):
 
 
 def test_a_recording_too_large_to_square_is_refused_with_a_clear_error():
-    """Values around 1e300 used to reach scipy's least squares and overflow there."""
+    """Values around 1e300 would overflow inside scipy's least squares: they are
+    refused before the fit, with an error that says so."""
     t = np.linspace(0, 4, 2000)
     u = 1e300 * np.sin(2 * np.pi * t)
     for fit in (

@@ -1,7 +1,7 @@
 """The describing functions of the play, the P-I and the inverse-play model are in
 closed form: they agree with python-control's backlash to 1e-10, with a fine
 numerical projection of the simulated response, and stay right at tiny and large
-amplitudes (where the projection used to return nonsense)."""
+amplitudes (where a numerical projection loses its precision)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
-"""Inputs that used to raise raw Python errors, or were silently ignored, now give
-a right answer or a HystcompError that names the parameter and what was expected."""
+"""Inputs of the wrong type, out of range or meaningless give a right answer or a
+HystcompError that names the parameter and what was expected: never a raw Python
+error from deep inside, and never a silent wrong result."""
 
 from __future__ import annotations
 

@@ -23,9 +23,8 @@ impl PyOperator {
 }
 
 /// Run `op` over `u` from `state`, with the GIL released for long inputs.
-/// The output is a numpy array from the start (numpy's zeroed allocation
-/// costs nothing measurable for long arrays, where a zeroed `Vec` pays a page
-/// fault per 4 KiB inside the timed kernel).
+/// The output is a numpy array from the start ([`output_array`]: no copy
+/// and, for long inputs, no zero-filling pass before the run).
 fn run<'py>(
     py: Python<'py>,
     op: &AnyOperator,

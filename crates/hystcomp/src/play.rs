@@ -62,11 +62,10 @@ impl Operator for Play {
     }
 
     /// The serial recurrence. One play is too little work per sample for the
-    /// time-parallel run to pay: measured with `benchmarks/suite.py`, 1M
-    /// samples, it ran at 87 M samples/s on one thread and 137 M on two,
-    /// against 190 M serial, so a lone play stays serial
-    /// ([`Play::step_block_in`] runs it time-parallel; the P-I and the
-    /// inverse-play, n plays a sample, gain from it).
+    /// time-parallel run's second pass and tile transposes to pay, on one
+    /// thread or two, so a lone play stays serial ([`Play::step_block_in`]
+    /// runs it time-parallel; the P-I and the inverse-play, n plays a sample,
+    /// gain from it; `docs/performance.md` gives the figures).
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
         self.serial(state, input, output);
     }

@@ -386,8 +386,8 @@ impl PrandtlIshlinskiiRef<'_> {
 
     /// The time-parallel run with its scratch on the stack. Never inlined:
     /// the 32 KiB scratch would otherwise sit in the frame of every short
-    /// block and single step that does not use it (its stack probes measured
-    /// 10 ns a call on a C step of 8 plays).
+    /// block and single step that does not use it, and every C step (a block
+    /// of one sample) would pay its stack probes.
     #[cfg(feature = "std")]
     #[inline(never)]
     fn blocked_on_stack(

@@ -14,7 +14,7 @@ Every number and where it comes from (docs/repetitive.md says why):
   (section IV-B: "the range of motion was approximately 10 um").
 - Sensor gain 0.015 V/um: the paper's PID gains (Kp = 1, Ki = 1, Kd = 4) act on
   a sensor signal whose scaling it does not state; with this gain they give PID
-  errors within 10 % of Table I's PID row on this G (measured:
+  errors within 10 % of Table I's PID row on this G (the figures:
   docs/repetitive.md), so the study uses ``paper_pid()`` = the paper's gains
   times 0.015.
 """

@@ -298,8 +298,8 @@ fn cell_converges_to_refined_relays() {
                 .fold(0.0, f64::max);
             errs.push(e / p.output_range());
         }
-        // error of a sub-grid of side h = d / s is O(h): it halves as s doubles
-        // (measured: 3.2 %, 1.5 %, 0.64 % of the range for s = 10, 20, 40)
+        // error of a sub-grid of side h = d / s is O(h): it halves as s doubles,
+        // and at s = 40 it is below 1 % of the range
         assert!(errs[2] < 1e-2, "{errs:?}");
         assert!(
             errs[1] < 0.6 * errs[0] && errs[2] < 0.6 * errs[1],
@@ -485,7 +485,8 @@ fn demagnetized_symmetric_grid_is_centred() {
             assert_eq!(Preisach::state_input(s), 0.0);
             let v = Preisach::state_output(s);
             if dens == Density::Cell {
-                // measured: 1.4e-5, 1.1e-4, 3.1e-5 of the range for L = 4, 10, 25
+                // the decaying sinusoid leaves the cell density near zero: what
+                // remains is the last half-cycles' sliver, far under 3e-4 of the range
                 assert!(v.abs() < 3e-4 * p.output_range(), "{l} {v}");
             } else {
                 // relays on the anti-diagonal alpha + beta = 0 are left either way
