@@ -2,11 +2,12 @@
 PY ?= python
 CC ?= cc
 TARGET := $(or $(CARGO_TARGET_DIR),target)
+RUN ?= 1
 
-.PHONY: help build dev test lint fmt docs bench bench-rust header capi examples soak fuzz corpus clean
+.PHONY: help build dev test lint fmt docs bench perf-docs bench-rust header capi examples soak fuzz corpus clean
 
 help: ## list the targets
-	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-8s %s\n", $$1, $$2}'
+	@grep -E '^[a-z-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  %-10s %s\n", $$1, $$2}'
 
 build: ## build and install hystcomp (Rust core + Python package) into the active environment
 	$(PY) -m pip install ".[test]"
@@ -33,6 +34,12 @@ docs: ## build the documentation site (guides and API reference) into docs/_buil
 
 bench: ## benchmark suite: throughput vs streaming/numpy/numba/python-control, C step latency (docs/performance.md)
 	OPENBLAS_NUM_THREADS=1 $(PY) benchmarks/suite.py
+
+perf-docs: ## run the suite into benchmarks/results/latest.json, then write docs/performance.md's tables from it (RUN=0: render only)
+ifneq ($(RUN),0)
+	OPENBLAS_NUM_THREADS=1 $(PY) benchmarks/suite.py --json benchmarks/results/latest.json
+endif
+	$(PY) benchmarks/perf_docs.py
 
 bench-rust: ## criterion benchmarks of the Rust core
 	cargo bench -p hystcomp --bench operators

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import platform
 import re
@@ -49,6 +48,7 @@ import tempfile
 import time
 from collections.abc import Callable
 
+import _timing
 import numpy as np
 
 import hystcomp
@@ -72,13 +72,7 @@ def inputs(n: int) -> dict[str, np.ndarray]:
 def best(fn: Callable[[], object], repeats: int, clock=time.thread_time) -> float:
     """The shortest of ``repeats`` runs of ``fn`` (after one warm-up), in
     seconds of ``clock``."""
-    fn()
-    t = math.inf
-    for _ in range(repeats):
-        t0 = clock()
-        fn()
-        t = min(t, clock() - t0)
-    return t
+    return _timing.best_of(fn, repeats, clock, warmup=True)
 
 
 def serial(op, u: np.ndarray, chunk: int) -> None:

@@ -27,17 +27,19 @@ Every time is the best of several repeats (the least-disturbed run, as
 ``timeit`` advises), in CPU time of the calling thread (``time.thread_time``:
 on a shared machine, time other processes take the core away does not count;
 the C latencies are wall time). Options: ``--quick`` (short inputs, for tests),
-``--no-c`` (skip the C build), ``--json PATH`` (also write the numbers).
-For one-core numbers run ``OPENBLAS_NUM_THREADS=1 python benchmarks/suite.py``.
+``--no-c`` (skip the C build), ``--json PATH`` (also write the numbers, with
+the machine, the date and the versions). For one-core numbers run
+``OPENBLAS_NUM_THREADS=1 python benchmarks/suite.py``. ``make perf-docs`` runs
+it into ``benchmarks/results/latest.json`` and renders docs/performance.md's
+tables from that file (``benchmarks/perf_docs.py``, which also formats what
+this prints).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -46,7 +48,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import _timing
 import numpy as np
+import perf_docs
 
 import hystcomp
 from hystcomp.control._loop import _operator_core
@@ -78,13 +82,8 @@ _CLOCK = _clock()
 
 
 def _best_time(fn: Callable[[], object], repeats: int) -> float:
-    fn()  # warm up (and compile, for numba)
-    best = math.inf
-    for _ in range(repeats):
-        t0 = _CLOCK()
-        fn()
-        best = min(best, _CLOCK() - t0)
-    return best
+    """Best of ``repeats`` after a warm-up (which compiles, for numba)."""
+    return _timing.best_of(fn, repeats, _CLOCK, warmup=True)
 
 
 def _rate(fn: Callable[[], object], samples: int, repeats: int) -> float:
@@ -472,12 +471,6 @@ def _repo_root() -> Path | None:
     return None
 
 
-CONTROLLER_ROW = "controller_pid_rc_ip8"
-"""The bench_step row of the deployable controller (hystcomp_controller_step)."""
-CONTROLLER_TARGET_NS = 40.0
-"""Its target: a controller step under 40 ns (median)."""
-
-
 def c_bench(quick: bool) -> tuple[dict[str, tuple[float, float, float]], str]:
     """Build and run examples/c/bench_step.c: name -> (median ns, p99.9 ns,
     block samples/s), or ({}, reason) when it cannot be built here."""
@@ -532,22 +525,6 @@ def c_bench(quick: bool) -> tuple[dict[str, tuple[float, float, float]], str]:
 # --- the report -------------------------------------------------------------
 
 
-def _fmt_rate(x: float) -> str:
-    return f"{x / 1e6:,.1f} M" if x >= 1e6 else f"{x / 1e3:,.1f} k"
-
-
-def _machine() -> str:
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{model}, {os.cpu_count()} logical CPUs, Python {platform.python_version()}"
-
-
 def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) -> dict:
     """Run the suite; returns the numbers (and prints nothing)."""
     n = 1 << 14 if quick else 1 << 20
@@ -589,7 +566,7 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
         "for one-core numbers"
     )
     return {
-        "machine": _machine(),
+        "machine": _timing.machine(),
         "samples": n,
         "short_samples": short,
         "repeats": repeats,
@@ -602,82 +579,8 @@ def run(quick: bool = False, with_c: bool = True, repeats: int | None = None) ->
     }
 
 
-PEERS = ("numpy", "python", "numba", "python-control")
-
-
-def report(res: dict) -> str:
-    """The tables as Markdown-compatible text."""
-    lines = []
-    n, stream = res["samples"], res["streaming"]
-    lines.append(f"hystcomp {hystcomp.__version__} benchmark — {res['machine']}")
-    lines.append(
-        f"input: {n:,} samples (alternatives marked * on {res['short_samples']:,}); "
-        f"best of {res['repeats']} runs, CPU time of the thread"
-    )
-    lines.append(
-        f"streaming baseline np.multiply(a, 2.0, out=b): {_fmt_rate(stream)}samples/s "
-        f"({stream * 16 / 1e9:.1f} GB/s read+write)"
-    )
-    lines.append("")
-    head = ["operator", "hystcomp (Python)", "of stream", "C block", "of stream"]
-    head += [f"vs {p}" for p in PEERS]
-    lines.append("| " + " | ".join(head) + " |")
-    lines.append("|" + "|".join("---" for _ in head) + "|")
-    for row in res["rows"]:
-        h = row["hystcomp"]
-        cblk = res["c"].get(row["c_name"] or "", (None, None, None))[2]
-        cells = [
-            row["name"],
-            f"{_fmt_rate(h)}/s",
-            f"{h / stream:.2f}",
-            f"{_fmt_rate(cblk)}/s" if cblk else "—",
-            f"{cblk / stream:.2f}" if cblk else "—",
-        ]
-        for p in PEERS:
-            if p in row["peers"]:
-                star = "*" if p != "numba" else ""
-                ratio = h / row["peers"][p]
-                cells.append(f"{ratio:,.0f}x{star}" if ratio >= 10 else f"{ratio:.2f}x{star}")
-            else:
-                cells.append("—")
-        lines.append("| " + " | ".join(cells) + " |")
-    lines.append("")
-    lines.append(
-        "Alternatives' own throughput (samples/s): "
-        + "; ".join(
-            f"{row['name']}: " + ", ".join(f"{p} {_fmt_rate(r)}" for p, r in row["peers"].items())
-            for row in res["rows"]
-            if row["peers"]
-        )
-    )
-    for row in res["rows"]:
-        for p, note in row["notes"].items():
-            lines.append(f"{row['name']}, {p}: {note}")
-    if res["numba_note"]:
-        lines.append(res["numba_note"])
-    if res.get("blas_note"):
-        lines.append(res["blas_note"])
-    lines.append("")
-    if res["c"]:
-        lines.append(
-            "C step latency (examples/c/bench_step.c; batches of 64 steps timed with clock_gettime)"
-        )
-        lines.append("")
-        lines.append("| step function | median | p99.9 |")
-        lines.append("|---|---|---|")
-        for name, (med, p999, _) in res["c"].items():
-            lines.append(f"| {name} | {med:.1f} ns | {p999:.1f} ns |")
-        ctl = res["c"].get(CONTROLLER_ROW)
-        if ctl is not None:
-            verdict = "met" if ctl[0] < CONTROLLER_TARGET_NS else "NOT met"
-            lines.append("")
-            lines.append(
-                f"controller step ({CONTROLLER_ROW}: PID + RC N = 400 + inverse-play n = 8, "
-                f"limits): {ctl[0]:.1f} ns median, target < {CONTROLLER_TARGET_NS:.0f} ns: "
-                f"{verdict}"
-            )
-    lines.append(res["c_note"])
-    return "\n".join(lines)
+report = perf_docs.report
+"""The tables as Markdown (the same text as docs/performance.md's "results" block)."""
 
 
 def main(argv: list[str] | None = None) -> int:

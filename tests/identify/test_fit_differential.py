@@ -4,21 +4,14 @@ Bouc-Wen and Duhem models (and their inverses) in the closed loop."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import hystcomp
+from conftest import AYE, needs_aye
 from hystcomp import ParameterError
 from hystcomp.cli import main
 from hystcomp.identify import fit, fit_bouc_wen, fit_duhem, load_recording
-
-AYE = Path("/work/shared/data/aye2018")
-for _up in Path(__file__).resolve().parents:
-    if (_up.parent / "shared" / "data" / "aye2018" / "Model_Vi_Do.dat").is_file():
-        AYE = _up.parent / "shared" / "data" / "aye2018"
-        break
 
 
 def _excitation(n=3000, dt=1e-3):
@@ -166,13 +159,8 @@ def test_closed_loop_names_a_command_outside_u_range():
     assert info.value.sample > 0
 
 
-needs_aye = pytest.mark.skipif(
-    not (AYE / "Model_Vi_Do.dat").is_file(), reason="aye2018 recordings not present"
-)
-
-
 @needs_aye
-def test_aye2018_duhem_figures():
+def test_duhem_fit_on_recorded_first_half_predicts_second_half():
     """The figures docs/identification.md gives, with a small margin."""
     r = load_recording(AYE / "Model_Vi_Do.dat", u=0, y=4, dt=1 / 200)
     f = fit_duhem(r.u, r.y, validation=0.5)

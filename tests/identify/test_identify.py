@@ -10,6 +10,7 @@ import pytest
 from scipy import signal
 
 import hystcomp
+from conftest import AYE, needs_aye
 from hystcomp import ParameterError, Play, PrandtlIshlinskii
 from hystcomp.identify import (
     Fit,
@@ -26,9 +27,6 @@ from hystcomp.models import SHAN_LEANG_PI
 
 # the parameters the fit estimates (k is fixed at 1), from the one constant
 PAPER = {k: SHAN_LEANG_PI[k] for k in ("g0", "g1", "lam", "delta", "rho")}
-AYE = Path(__file__).resolve().parents[2].parent / "shared" / "data" / "aye2018"
-if not AYE.is_dir():  # worktrees sit beside main; the data beside them
-    AYE = Path("/work/shared/data/aye2018")
 
 
 def paper_pi():
@@ -589,26 +587,22 @@ def test_fit_dynamics_bad_input():
 
 # ------------------------------------------------------------------ real data
 
-needs_aye = pytest.mark.skipif(
-    not (AYE / "Model_Vi_Do.dat").is_file(), reason="aye2018 recordings not present"
-)
-
 
 @pytest.fixture(scope="module")
-def aye_model():
+def recorded():
     return load_recording(AYE / "Model_Vi_Do.dat", u=0, y=4, dt=1 / 200)
 
 
 @pytest.fixture(scope="module")
-def aye_test():
+def recorded_runs():
     return load_recording(AYE / "Test_Vi_Do_Di.dat", u=0, y=4, dt=1 / 200)
 
 
 @needs_aye
-def test_aye2018_recording_reads(aye_model):
-    assert len(aye_model) == 8027
-    assert aye_model.u.min() == pytest.approx(0.0) and aye_model.u.max() == pytest.approx(3.6)
-    assert -124 < aye_model.y.min() < -122 and -74 < aye_model.y.max() < -73
+def test_micromanipulator_recording_reads_its_columns(recorded):
+    assert len(recorded) == 8027
+    assert recorded.u.min() == pytest.approx(0.0) and recorded.u.max() == pytest.approx(3.6)
+    assert -124 < recorded.y.min() < -122 and -74 < recorded.y.max() < -73
 
 
 @needs_aye
@@ -617,8 +611,8 @@ def test_aye2018_recording_reads(aye_model):
     ("form", "rms_max", "max_max"),
     [("free", 1.0, 2.3), ("exponential", 1.0, 2.3)],
 )
-def test_aye2018_first_half_fit_second_half_validation(aye_model, form, rms_max, max_max):
-    fit = fit_pi(aye_model.u, aye_model.y, n=8, form=form, validation=0.5)
+def test_pi_fit_on_recorded_first_half_predicts_second_half(recorded, form, rms_max, max_max):
+    fit = fit_pi(recorded.u, recorded.y, n=8, form=form, validation=0.5)
     assert fit.success, fit.message
     # the free form must reach e_rms <= 1.2 % and e_max <= 3 % on validation
     assert fit.val_e_rms <= rms_max
@@ -629,8 +623,10 @@ def test_aye2018_first_half_fit_second_half_validation(aye_model, form, rms_max,
 
 
 @needs_aye
-def test_aye2018_validate_on_the_test_runs(aye_model, aye_test):
-    fit = fit_pi(aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y))
+def test_pi_fit_predicts_the_recorded_runs_runs(recorded, recorded_runs):
+    fit = fit_pi(
+        recorded.u, recorded.y, n=8, form="free", validation=(recorded_runs.u, recorded_runs.y)
+    )
     # part of the error is a sensor offset between the runs (reported, not removed)
     assert fit.val_e_rms < 1.8
     assert fit.val_e_max < 4.5
@@ -638,8 +634,8 @@ def test_aye2018_validate_on_the_test_runs(aye_model, aye_test):
 
 
 @needs_aye
-def test_aye2018_inverse_play(aye_model):
-    fit = fit_inverse_play(aye_model.u, aye_model.y, n=8, form="free", validation=0.5)
+def test_inverse_play_fit_on_recorded_first_half_matches_exact_inverse(recorded):
+    fit = fit_inverse_play(recorded.u, recorded.y, n=8, form="free", validation=0.5)
     cmp = fit.info["comparison"]
     # the direct fit and the exact inverse of the forward fit agree to within the noise
     assert cmp["direct"]["val_e_rms"] < 1.0
@@ -648,9 +644,9 @@ def test_aye2018_inverse_play(aye_model):
 
 
 @needs_aye
-def test_aye2018_inverse_play_on_the_test_runs(aye_model, aye_test):
+def test_inverse_play_fit_predicts_the_recorded_runs_runs(recorded, recorded_runs):
     fit = fit_inverse_play(
-        aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y)
+        recorded.u, recorded.y, n=8, form="free", validation=(recorded_runs.u, recorded_runs.y)
     )
     cmp = fit.info["comparison"]
     assert cmp["direct"]["val_e_rms"] == fit.val_e_rms
@@ -661,8 +657,8 @@ def test_aye2018_inverse_play_on_the_test_runs(aye_model, aye_test):
 
 @needs_aye
 @needs_preisach
-def test_aye2018_preisach(aye_model):
-    fit = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=0.5)
+def test_preisach_fit_on_recorded_first_half_predicts_second_half(recorded):
+    fit = fit_preisach(recorded.u, recorded.y, levels=16, validation=0.5)
     # docs/identification.md's figures, with a margin
     assert fit.val_e_rms < 0.7
     assert fit.val_e_max < 1.6
@@ -671,12 +667,16 @@ def test_aye2018_preisach(aye_model):
 
 @needs_aye
 @needs_preisach
-def test_aye2018_preisach_does_not_extrapolate_to_minor_loops(aye_model, aye_test):
+def test_preisach_fit_on_a_major_loop_misses_minor_loops_more_than_pi(recorded, recorded_runs):
     """The identification run is one full-range sine: only the major loop's
     boundary of the Preisach plane is identified, so the test runs' smaller
     swings are predicted worse than by P-I."""
-    pre = fit_preisach(aye_model.u, aye_model.y, levels=16, validation=(aye_test.u, aye_test.y))
-    pi = fit_pi(aye_model.u, aye_model.y, n=8, form="free", validation=(aye_test.u, aye_test.y))
+    pre = fit_preisach(
+        recorded.u, recorded.y, levels=16, validation=(recorded_runs.u, recorded_runs.y)
+    )
+    pi = fit_pi(
+        recorded.u, recorded.y, n=8, form="free", validation=(recorded_runs.u, recorded_runs.y)
+    )
     assert pre.val_e_rms > pi.val_e_rms
     assert pre.val_e_rms < 3.0
 
