@@ -25,6 +25,13 @@ def pieces():
     return pid, rc, H
 
 
+def full(**options):
+    """``(controller, (pid, rc, H))``: PID + RC + the exact inverse of ``H`` from
+    :func:`pieces`, at ``DT``, with ``options`` (delay, limits, units)."""
+    pid, rc, H = pieces()
+    return hystcomp.Controller(pid, rc, H.inverse(), dt=DT, **options), (pid, rc, H)
+
+
 def signals(n=1500, seed=0):
     rng = np.random.default_rng(seed)
     t = np.arange(n)
@@ -149,8 +156,7 @@ def test_anti_windup_recovers_where_free_memories_wind_up(with_rc):
 
 
 def test_step_equals_run_and_the_preview_is_the_delay():
-    pid, rc, H = pieces()
-    c = hystcomp.Controller(pid, rc, H.inverse(), dt=DT, delay=3, u_min=-1.0, u_max=1.5)
+    c, (pid, rc, H) = full(delay=3, u_min=-1.0, u_max=1.5)
     r, y = signals(800)
     block = c.run(r, y)
     c.reset()
@@ -169,8 +175,7 @@ def test_step_equals_run_and_the_preview_is_the_delay():
 
 
 def test_state_restores_copies_and_pickles():
-    pid, rc, H = pieces()
-    c = hystcomp.Controller(pid, rc, H.inverse(), dt=DT, delay=1, u_min=-1, u_max=2)
+    c, _ = full(delay=1, u_min=-1, u_max=2)
     r, y = signals(600)
     whole = c.run(r, y)
     c.reset()
@@ -195,8 +200,7 @@ def test_state_restores_copies_and_pickles():
 
 
 def test_bad_samples_raise_and_leave_the_state():
-    pid, rc, H = pieces()
-    c = hystcomp.Controller(pid, rc, H.inverse(), dt=DT)
+    c, _ = full()
     c.step(0.2, 0.1)
     before = c.state
     for args, name in [
@@ -233,17 +237,8 @@ def test_constructor_checks():
 
 
 def test_one_model_file_round_trips(tmp_path):
-    pid, rc, H = pieces()
-    c = hystcomp.Controller(
-        pid,
-        rc,
-        H.inverse(),
-        dt=DT,
-        delay=2,
-        u_min=-1.0,
-        u_max=1.0,
-        units={"input_units": "V", "output_units": "um"},
-    )
+    units = {"input_units": "V", "output_units": "um"}
+    c, (pid, _, _) = full(delay=2, u_min=-1.0, u_max=1.0, units=units)
     path = hystcomp.save(c, tmp_path / "controller.json")
     d = json.loads(path.read_text())
     assert d["kind"] == "Controller"
@@ -263,8 +258,7 @@ def test_one_model_file_round_trips(tmp_path):
 
 
 def _controller_dict():
-    pid, rc, H = pieces()
-    return hystcomp.Controller(pid, rc, H.inverse(), dt=DT, delay=2, u_min=-1.0).to_dict()
+    return full(delay=2, u_min=-1.0)[0].to_dict()
 
 
 def _edit(d, path, value):

@@ -20,17 +20,10 @@ import pytest
 import hystcomp
 
 PACKAGE = Path(hystcomp.__file__).parent
-SUBPACKAGES = (
-    "commissioning",
-    "control",
-    "identify",
-    "io",
-    "learning",
-    "models",
-    "stages",
-    "studies",
-    "sweep",
+SUBPACKAGES = tuple(
+    sorted(p.parent.name for p in PACKAGE.glob("*/__init__.py") if p.parent.name[0] != "_")
 )
+"""The public subpackages, from the package's folders (not from hystcomp's table)."""
 HEAVY = ("scipy.optimize", "matplotlib")
 
 
