@@ -240,6 +240,18 @@ proptest! {
     }
 }
 
+/// A P-I over `thr` and `w` with linear gain `k`, `f = u` and no offset.
+fn plain<'a>(thr: &'a [f64], w: &'a [f64], k: f64) -> PrandtlIshlinskiiRef<'a> {
+    PrandtlIshlinskiiRef {
+        thresholds: thr,
+        weights: w,
+        k,
+        g0: 1.0,
+        g1: 0.0,
+        offset: 0.0,
+    }
+}
+
 /// Every length from 0 to 10^4 in steps that hit each boundary class, for the
 /// fast (n = 8) and generic (n = 5) paths, converging and never-converging.
 #[test]
@@ -250,14 +262,7 @@ fn lengths_up_to_ten_thousand() {
         .collect();
     for n in [5, 8] {
         let (thr, w) = params(n, &raw);
-        let op = PrandtlIshlinskiiRef {
-            thresholds: &thr,
-            weights: &w,
-            k: 0.9,
-            g0: 1.0,
-            g1: 0.0,
-            offset: 0.0,
-        };
+        let op = plain(&thr, &w, 0.9);
         for amp in [1e-4, 3.0] {
             let u = walk(&steps, amp, 0.0, &[]);
             let before = (MET.load(Ordering::Relaxed), UNMET.load(Ordering::Relaxed));
@@ -295,14 +300,7 @@ fn signed_zero_ties() {
         check_play(&Play::new(r, -0.0).unwrap(), &u);
         let thr = [r.abs(), 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5];
         let w = [1.0; 8];
-        let op = PrandtlIshlinskiiRef {
-            thresholds: &thr,
-            weights: &w,
-            k: 0.0,
-            g0: 1.0,
-            g1: 0.0,
-            offset: 0.0,
-        };
+        let op = plain(&thr, &w, 0.0);
         check_pi(&op, &[-0.0; 8], &u);
     }
 }
@@ -321,14 +319,7 @@ fn block_lengths_avoid_4k_multiples() {
 fn short_scratch_still_exact() {
     let raw = [0.3, 0.2, 0.5, 0.1, 0.9, 0.05, 0.7, 0.4];
     let (thr, w) = params(8, &raw);
-    let op = PrandtlIshlinskiiRef {
-        thresholds: &thr,
-        weights: &w,
-        k: 0.9,
-        g0: 1.0,
-        g1: 0.0,
-        offset: 0.0,
-    };
+    let op = plain(&thr, &w, 0.9);
     let steps: Vec<f64> = (0..20_000).map(|i| libm::sin(i as f64 * 0.01)).collect();
     let mut s_want = [0.0; 8];
     let want: Vec<f64> = steps.iter().map(|&x| op.step(&mut s_want, x)).collect();
