@@ -4,10 +4,13 @@ the Dask engine, and :func:`run` that ties them to the results table."""
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import hashlib
 import os
 import pickle
+import signal
 import socket
+import threading
 import time
 from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -117,13 +120,8 @@ def _worker_init(parent: int) -> None:
     """Set up a local worker process: it dies with its parent (Linux's
     ``PR_SET_PDEATHSIG``, and a thread that watches the parent elsewhere and as
     a backstop), and a real interrupt raises :class:`Interrupted`."""
-    import signal
-    import threading
-
     signal.signal(signal.SIGINT, _on_sigint)
     try:
-        import ctypes
-
         libc = ctypes.CDLL(None, use_errno=True)
         libc.prctl(1, signal.SIGKILL, 0, 0, 0)  # PR_SET_PDEATHSIG = 1
     except (OSError, AttributeError):  # not Linux: the watcher thread alone
