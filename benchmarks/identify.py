@@ -8,7 +8,7 @@ scan (0..5) and with the delay given, and the ratio against a baseline measured
 in the same run: one simulation of the fitted model over the same record
 (``PrandtlIshlinskii.simulate``), so the fit's cost shows in model evaluations.
 A second table times the exponential form in the same run as it is, searching
-over ``lam`` instead of the centre weight (``hystcomp.identify._pi._CENTRED``),
+over ``lam`` instead of the centre weight (``search="lam"``),
 and as it ran before both of its speed-ups ("before": full cost rows and
 forward differences through the core for the Jacobian, before its
 least-squares problem came reduced from the core's one-pass Jacobian, and the
@@ -24,7 +24,7 @@ import _timing
 import numpy as np
 
 import hystcomp
-from hystcomp.identify import _pi, fit_pi
+from hystcomp.identify import fit_pi
 
 N = 100_000
 TARGET = {"exponential": 3.0, "free": 1.0}
@@ -54,19 +54,23 @@ def main() -> None:
     print()
     # the fit as it is, with one of its two speed-ups taken out, and as it ran
     # before both (full rows, finite differences, the search over lam)
-    variants = {"this": (True, True), "over lam": (True, False), "before": (False, False)}
+    variants = {
+        "this": {},
+        "over lam": {"search": "lam"},
+        "before": {"jacobian": "differences", "search": "lam"},
+    }
     head = ("exponential form", "this s", "over lam s", "before s", "speed-up", "param. rel. diff.")
     print(f"| {head[0]:<28} | " + " | ".join(f"{h:>10}" for h in head[1:5]) + f" | {head[5]:>17} |")
     print(f"|{'-' * 30}|" + "|".join("-" * 12 for _ in range(4)) + f"|{'-' * 19}|")
     for delay, label in (("auto", "delay scan 0..5"), (0, "delay given")):
         fits = {}
         times = {}
-        for name, (reduced, centred) in variants.items():
-            _pi._REDUCED, _pi._CENTRED = reduced, centred
+        for name, how in variants.items():
             times[name] = best_of(
-                lambda d=delay, k=name, out=fits: out.update({k: fit_pi(u, y, delay=d)})
+                lambda d=delay, k=name, how=how, out=fits: out.update(
+                    {k: fit_pi(u, y, delay=d, **how)}
+                )
             )
-        _pi._REDUCED, _pi._CENTRED = True, True
         a, b = fits["this"].info["params"], fits["before"].info["params"]
         diff = max(abs(a[k] - b[k]) / max(abs(b[k]), 1e-300) for k in ("g0", "lam", "delta", "rho"))
         t, m, f = times["this"], times["over lam"], times["before"]

@@ -21,6 +21,11 @@ PAPER_ILC = {"e_max": 0.22, "e_rms": 0.08, "iterations": 70}
 """Leang & Devasia section VI: after 70 iterations, e_max 0.22 %, e_rms 0.08 % of range."""
 
 
+VALIDATION_AMPLITUDE_V = 1.6
+"""The input amplitude of the cascade's validation scans, volts: about +-4 um, Shan
+& Leang's validation range."""
+
+
 class _Progress:
     """One line per step on stderr, with its time (silent when ``quiet``)."""
 
@@ -67,6 +72,17 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
     the cascade at 1, 10, 25 Hz triangles and a 100 Hz sine (Fig. 7)."""
     plt = _plt()
     stage = repetitive_stage(noise_rms=0.005)
+    fit_h, fit_g, rec = _fit_cascade(stage, quick, seed)
+    _report_hysteresis_fit(report, plt, fit_h, rec, stage.dt)
+    rows = _validate_cascade(report, plt, stage, Cascade(fit_h.model, fit_g.model), seed)
+    lin_err = _compensated_hysteresis(report, plt, stage, fit_h.model)
+    return {"fit_h": fit_h, "fit_g": fit_g, "validation": rows, "compensated": lin_err}
+
+
+def _fit_cascade(stage, quick: bool, seed: int):
+    """The P-I fit of H and the ARX fit of G from the stage's simulated recordings;
+    the hysteresis recording ``(u, y, K, dec)``: input, output, G's static gain and
+    the decimation of the fit."""
     dt = stage.dt
     # Hysteresis: the slow decaying triangle, recorded at 10 kHz and fitted at 1 kHz
     # (G is flat there). The static gain of G is divided out so that the fitted
@@ -87,9 +103,13 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
     u_dyn = u_dyn + 0.3 * rng.standard_normal(n_dyn)
     y_dyn = stage.record(u_dyn, seed=seed + 2)
     fit_g = identify.fit_dynamics(H.simulate(u_dyn), y_dyn, dt, order=(3, 3), method="arx")
-    G = fit_g.model
-    model = Cascade(H, G)
+    return fit_h, fit_g, (u_id, y_id, K, dec)
 
+
+def _report_hysteresis_fit(report: Report, plt, fit_h, rec, dt: float) -> None:
+    """The identification's text, the fitted parameters beside the paper's and
+    Fig. 6 (recorded against modelled loops)."""
+    u_id, y_id, K, dec = rec
     p = fit_h.info.get("params", {})
     paper = {k: SHAN_LEANG_PI[k] for k in ("g0", "g1", "lam", "delta", "rho", "k")}
     report.heading("1. Identification of the P-I model and the cascade (Shan & Leang, IV-B)")
@@ -123,10 +143,14 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
         fig, "fig6_hysteresis_loops", "Recorded vs P-I model hysteresis (Shan & Leang Fig. 6)"
     )
 
-    # Fig. 7: cascade validation.
+
+def _validate_cascade(report: Report, plt, stage, model, seed: int) -> list:
+    """Fig. 7: the cascade model against the stage at 1, 10, 25 Hz triangles and a
+    100 Hz sine; the table's rows."""
+    dt = stage.dt
     rows, curves = [], []
     cases = [("triangle", 1.0), ("triangle", 10.0), ("triangle", 25.0), ("sine", 100.0)]
-    amp_v = 1.6  # about +-4 um, Shan & Leang's validation range
+    amp_v = VALIDATION_AMPLITUDE_V
     for shape, f in cases:
         periods = 2 if f < 5 else 5
         if shape == "triangle":
@@ -168,7 +192,13 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
         "(Shan & Leang Fig. 7)",
     )
 
-    # Fig. 8: the inverse and the compensated loop.
+    return rows
+
+
+def _compensated_hysteresis(report: Report, plt, stage, H) -> float:
+    """Fig. 8: the exact inverse of the fitted H and the hysteresis it leaves; the
+    residual nonlinearity, percent of range."""
+    amp_v = VALIDATION_AMPLITUDE_V
     Hinv = H.inverse()
     u_slow = triangle(1.0, amp_v, 1e-3, 2)
     v_des = H.simulate(u_slow)
@@ -201,10 +231,12 @@ def _identify(report: Report, quick: bool, seed: int) -> dict:
         f"width: {100 * np.abs(stage_h.simulate(u_slow) - u_slow).max() / np.ptp(u_slow):.1f} "
         "% of range)."
     )
-    return {"fit_h": fit_h, "fit_g": fit_g, "validation": rows, "compensated": lin_err}
+    return lin_err
 
 
 def _repetitive(report: Report, quick: bool) -> dict:
+    """Section 2, Shan & Leang's Table I, its convergence and stability, and
+    section 3 (Fig. 10)."""
     plt = _plt()
     tab = studies.repetitive(duration=1.5 if quick else 3.0)
     report.heading("2. Repetitive control with the P-I inverse (Shan & Leang, Table I)")
@@ -257,6 +289,12 @@ def _repetitive(report: Report, quick: bool) -> dict:
         "fig11_tracking_error_25hz",
         "Tracking error at 25 Hz for the four controllers (Shan & Leang Fig. 11)",
     )
+    st = _hysteresis_margin(report, plt, quick)
+    return {"table": tab, "stability": st}
+
+
+def _hysteresis_margin(report: Report, plt, quick: bool):
+    """Section 3: the PID's margin with and without hysteresis (Fig. 10); the study."""
     st = studies.stability(duration=0.6 if quick else 1.0)
     report.heading("3. Hysteresis and the PID's margin (Shan & Leang, Fig. 10)")
     rows = [
@@ -286,10 +324,11 @@ def _repetitive(report: Report, quick: bool) -> dict:
         "fig10_stability",
         "Low-margin PID with and without hysteresis and with H^-1 (Shan & Leang Fig. 10)",
     )
-    return {"table": tab, "stability": st}
+    return st
 
 
 def _iterative(report: Report, quick: bool) -> dict:
+    """Section 4, Leang & Devasia's iterative control on the Preisach stage."""
     plt = _plt()
     iters = 30 if quick else 100
     study = studies.iterative(
@@ -307,6 +346,18 @@ def _iterative(report: Report, quick: bool) -> dict:
         "model fitted to one recorded trial). Measured errors include the sensor noise; "
         "true errors are noise-free."
     )
+    _ilc_table(report, study, iters)
+    _ilc_figures(report, plt, study)
+    if study.hysteresis_percent is not None:
+        report.paragraph(
+            f"Hysteresis in v_d against the learned input: {study.hysteresis_percent:.2f} % of "
+            "range (Leang & Devasia: 12.26 %)."
+        )
+    return {"study": study}
+
+
+def _ilc_table(report: Report, study, iters: int) -> None:
+    """The errors of every run after the paper's iteration count (or the last)."""
     k = min(PAPER_ILC["iterations"], iters - 1)
     rows = []
     for run in study.runs:
@@ -339,6 +390,11 @@ def _iterative(report: Report, quick: bool) -> dict:
         caption=f"Errors after {k} iterations (% of range); Leang & Devasia: 0.22 % and 0.08 % "
         "after 70 iterations",
     )
+
+
+def _ilc_figures(report: Report, plt, study) -> None:
+    """Fig. 7(c)-(d), the errors against iteration, and Fig. 8(b), the desired
+    output against the learned input."""
     fig, axs = plt.subplots(1, 2, figsize=(10, 3.6))
     for run in study.runs:
         lab = f"{run['trajectory']}, u0 {run['u0']}" + (
@@ -365,12 +421,6 @@ def _iterative(report: Report, quick: bool) -> dict:
         "fig8b_learned_input",
         "Desired output against the learned input (Leang & Devasia Fig. 8(b))",
     )
-    if study.hysteresis_percent is not None:
-        report.paragraph(
-            f"Hysteresis in v_d against the learned input: {study.hysteresis_percent:.2f} % of "
-            "range (Leang & Devasia: 12.26 %)."
-        )
-    return {"study": study}
 
 
 def run_demo(

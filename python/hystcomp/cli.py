@@ -503,45 +503,26 @@ def _model_and_signal(c, signal: str, what: str, output_help: str) -> None:
     c.add_argument("--output", "-o", help=output_help)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="hystcomp", description="hysteresis compensation for piezo positioners")
-    p.add_argument("--version", action="version", version=f"hystcomp {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-
-    def cmd(name, func, help, outputs=None):
-        """A subcommand; ``outputs``: the options naming files it writes (checked
-        before the work), or () for one that writes a folder's files."""
-        c = sub.add_parser(name, help=help, description=help)
-        c.add_argument("--json", action="store_true", help="machine-readable output")
-        if outputs is not None:
-            c.add_argument(
-                "--force",
-                action="store_true",
-                help="replace an output file even if it is write-protected",
-            )
-        c.set_defaults(func=func, outputs=outputs or ())
-        return c
-
-    c = cmd("demo", _cmd_demo, "both papers' studies end to end; writes report.html/.md", ())
+def _demo_arguments(c) -> None:
+    """The arguments of ``hystcomp demo``."""
     c.add_argument(
         "--out", "-o", default="hystcomp-demo", help="report folder (default hystcomp-demo)"
     )
     c.add_argument("--quick", action="store_true", help="shorter runs (under 15 s)")
 
-    c = cmd("example", _cmd_example, "Shan & Leang's P-I model and its exact inverse")
+
+def _example_arguments(c) -> None:
+    """The arguments of ``hystcomp example``."""
     c.add_argument("--amplitude", type=float, default=2.0, help="triangle amplitude in V")
 
-    c = cmd(
-        "simulate", _cmd_simulate, "run a saved model over an input signal; CSV out", ("output",)
-    )
+
+def _simulate_arguments(c) -> None:
+    """The arguments of ``hystcomp simulate``."""
     _model_and_signal(c, "input", "input signal", "CSV file to write (default: stdout)")
 
-    c = cmd(
-        "compensate",
-        _cmd_compensate,
-        "feedforward input for a desired trajectory (the model's inverse) and the predicted error",
-        ("output",),
-    )
+
+def _compensate_arguments(c) -> None:
+    """The arguments of ``hystcomp compensate``."""
     _model_and_signal(
         c, "reference", "desired trajectory", "CSV file for reference, u, predicted output"
     )
@@ -552,12 +533,9 @@ def build_parser() -> argparse.ArgumentParser:
         "meta delay, which `hystcomp fit -o` saves; 0 without one)",
     )
 
-    c = cmd(
-        "ilc",
-        _cmd_ilc,
-        "iterative control (Leang & Devasia) on the built-in stage or a model",
-        ("output",),
-    )
+
+def _ilc_arguments(c) -> None:
+    """The arguments of ``hystcomp ilc``."""
     c.add_argument("--model", help="hysteresis model or stage file (default: built-in stage)")
     c.add_argument("--trajectory", default="ramp", help="ramp, sine, or a CSV/text file")
     c.add_argument("--column", type=_int_or_name, default=0, help="column of the trajectory file")
@@ -569,7 +547,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--noise", type=float, default=0.0, help="sensor noise rms for a model")
     c.add_argument("--output", "-o", help="CSV file for v_d, u, v of the last trial")
 
-    c = cmd("rc", _cmd_rc, "repetitive-control stability report and simulation")
+
+def _rc_arguments(c) -> None:
+    """The arguments of ``hystcomp rc``."""
     c.add_argument("--plant", help="DiscreteTF or Cascade model file (default: built-in stage)")
     c.add_argument("--num", type=float, nargs="+", help="G numerator in powers of z^-1")
     c.add_argument("--den", type=float, nargs="+", help="G denominator in powers of z^-1")
@@ -585,12 +565,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--amplitude", type=float, default=4.0)
     c.add_argument("--periods", type=int, default=40)
 
-    c = cmd(
-        "excite",
-        _cmd_excite,
-        "an excitation that identifies a stage for design (CSV t,u)",
-        ("output",),
-    )
+
+def _excite_arguments(c) -> None:
+    """The arguments of ``hystcomp excite``."""
     c.add_argument("--dt", type=float, required=True, help="sample time of the stage's loop (s)")
     c.add_argument("--u-min", type=float, required=True, help="lowest command")
     c.add_argument("--u-max", type=float, required=True, help="highest command")
@@ -601,12 +578,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--creep", action="store_true", help="append 60 s of held steps (creep)")
     c.add_argument("--output", "-o", help="CSV file to write (default: stdout)")
 
-    c = cmd(
-        "design",
-        _cmd_design,
-        "identify a recorded stage and design its controller (PID, RC, H^-1) for triangle scans",
-        ("output",),
-    )
+
+def _design_arguments(c) -> None:
+    """The arguments of ``hystcomp design``."""
     c.add_argument("recording", help="the recorded excitation: CSV with t, u, y (or .mat, .npz)")
     _recording_columns(c)
     c.add_argument("--dt", type=float, help="sample time (s), if the recording has no t")
@@ -624,13 +598,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--output", "-o", help="controller model file to write")
     c.add_argument("--report", help="folder for the design report (report.html, report.md)")
 
-    c = cmd(
-        "fit",
-        _cmd_fit,
-        "fit a model to a recording (hystcomp.identify): prints fit "
-        "and validation errors, writes the model",
-        ("out", "plot"),
-    )
+
+def _fit_arguments(c) -> None:
+    """The arguments of ``hystcomp fit``."""
     c.add_argument("recording", help="CSV, text, .mat or .npz recording")
     c.add_argument(
         "--model",
@@ -661,17 +631,112 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", "-o", help="model file to write")
     c.add_argument("--plot", help="PNG: measured and modelled loops and the error over time")
 
-    c = cmd(
-        "sweep",
-        _cmd_sweep,
-        "run a task over the cases of a TOML spec (hystcomp.sweep), locally or on Dask; "
-        "resumes an existing results file",
-    )
+
+def _sweep_arguments(c) -> None:
+    """The arguments of ``hystcomp sweep``."""
     c.add_argument("spec", help="TOML spec: task, [grid], [files], [sample] (docs/sweeps.md)")
     c.add_argument("--output", "-o", required=True, help="results table (.parquet or .csv)")
     c.add_argument("--scheduler", help="Dask scheduler address (default: local processes)")
     c.add_argument("--workers", type=int, help="local processes (default: one per core)")
     c.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _subcommand(sub, name, func, text, outputs=None):
+    """A subcommand; ``outputs``: the options naming files it writes (checked
+    before the work), or () for one that writes a folder's files."""
+    c = sub.add_parser(name, help=text, description=text)
+    c.add_argument("--json", action="store_true", help="machine-readable output")
+    if outputs is not None:
+        c.add_argument(
+            "--force",
+            action="store_true",
+            help="replace an output file even if it is write-protected",
+        )
+    c.set_defaults(func=func, outputs=outputs or ())
+    return c
+
+
+_SUBCOMMANDS = (
+    (
+        "demo",
+        _cmd_demo,
+        "both papers' studies end to end; writes report.html/.md",
+        (),
+        _demo_arguments,
+    ),
+    (
+        "example",
+        _cmd_example,
+        "Shan & Leang's P-I model and its exact inverse",
+        None,
+        _example_arguments,
+    ),
+    (
+        "simulate",
+        _cmd_simulate,
+        "run a saved model over an input signal; CSV out",
+        ("output",),
+        _simulate_arguments,
+    ),
+    (
+        "compensate",
+        _cmd_compensate,
+        "feedforward input for a desired trajectory (the model's inverse) and the predicted error",
+        ("output",),
+        _compensate_arguments,
+    ),
+    (
+        "ilc",
+        _cmd_ilc,
+        "iterative control (Leang & Devasia) on the built-in stage or a model",
+        ("output",),
+        _ilc_arguments,
+    ),
+    ("rc", _cmd_rc, "repetitive-control stability report and simulation", None, _rc_arguments),
+    (
+        "excite",
+        _cmd_excite,
+        "an excitation that identifies a stage for design (CSV t,u)",
+        ("output",),
+        _excite_arguments,
+    ),
+    (
+        "design",
+        _cmd_design,
+        "identify a recorded stage and design its controller (PID, RC, H^-1) for triangle scans",
+        ("output",),
+        _design_arguments,
+    ),
+    (
+        "fit",
+        _cmd_fit,
+        "fit a model to a recording (hystcomp.identify): prints fit "
+        "and validation errors, writes the model",
+        ("out", "plot"),
+        _fit_arguments,
+    ),
+    (
+        "sweep",
+        _cmd_sweep,
+        "run a task over the cases of a TOML spec (hystcomp.sweep), locally or on Dask; "
+        "resumes an existing results file",
+        None,
+        _sweep_arguments,
+    ),
+)
+"""The subcommands, in the order ``--help`` lists them: name, the function that runs
+it, its help, the options naming files it writes (``None``: none; ``()``: a folder's
+files) and the function that adds its arguments."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``hystcomp`` command line: ``--version`` and one subcommand per row of
+    ``_SUBCOMMANDS``, each with ``--json`` (and ``--force`` when it writes files)."""
+    p = _Parser(prog="hystcomp", description="hysteresis compensation for piezo positioners")
+    p.add_argument("--version", action="version", version=f"hystcomp {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, func, text, outputs, arguments in _SUBCOMMANDS:
+        arguments(_subcommand(sub, name, func, text, outputs))
     return p
 
 

@@ -65,6 +65,14 @@ def test_reduced_problem_is_the_qr_of_the_full_rows():
     assert np.all(np.tril(R, -1) == 0)
 
 
+def test_search_options_are_checked():
+    x = _x()
+    with pytest.raises(hystcomp.ParameterError, match="jacobian"):
+        fit_pi(x, x, jacobian="numeric")
+    with pytest.raises(hystcomp.ParameterError, match="search"):
+        fit_pi(x, x, search="W")
+
+
 def test_core_errors_name_the_parameter():
     x = _x()
     with pytest.raises(hystcomp.ParameterError, match="rho"):
@@ -90,9 +98,8 @@ def test_fit_is_the_finite_difference_fit(monkeypatch):
         calls.append(1)
         raise AssertionError("the reference fit must not use the reduced problem")
 
-    monkeypatch.setattr(_pi, "_REDUCED", False)
     monkeypatch.setattr(_core, "exponential_pi_reduced", refuse)
-    slow = fit_pi(u, y, delay=0)
+    slow = fit_pi(u, y, delay=0, jacobian="differences")
     monkeypatch.setattr(_core, "exponential_pi_reduced", real)
     assert not calls
     for key in ("g0", "lam", "delta", "rho"):
@@ -125,7 +132,7 @@ def test_centred_jacobian_matches_finite_differences(q):
     assert np.all(np.abs(J - ref).max(axis=0) <= 1e-6 * scale), np.abs(J - ref).max(axis=0) / scale
 
 
-def test_fit_does_not_depend_on_the_weight_scale(monkeypatch):
+def test_fit_does_not_depend_on_the_weight_scale():
     """Searching over the centre weight W or over lam itself (as the fit did
     before) lands on the same model: the parameterisation changes the path,
     not the minimum."""
@@ -134,15 +141,14 @@ def test_fit_does_not_depend_on_the_weight_scale(monkeypatch):
     u = 2 * np.sin(2 * np.pi * t) * (1 - 0.3 * t)
     y = H.simulate(u) + 0.002 * np.random.default_rng(5).standard_normal(t.size)
     centred = fit_pi(u, y, delay=0)
-    monkeypatch.setattr(_pi, "_CENTRED", False)
-    plain = fit_pi(u, y, delay=0)
+    plain = fit_pi(u, y, delay=0, search="lam")
     for key in ("g0", "lam", "delta", "rho"):
         a, b = centred.info["params"][key], plain.info["params"][key]
         assert abs(a - b) <= 1e-5 * abs(b), (key, a, b)
     assert abs(centred.e_rms - plain.e_rms) <= 1e-6 * plain.e_rms
 
 
-def test_a_given_start_names_lam(monkeypatch):
+def test_a_given_start_names_lam():
     """A start passed by the user is in the documented parameters (lam, not
     the centre weight the search runs over): stopped at its first evaluation,
     the search reports the same cost for it whichever way it runs."""
@@ -153,6 +159,5 @@ def test_a_given_start_names_lam(monkeypatch):
     # normalised (g0, lam, delta, rho, c): rising weights
     start = [[0.7, 0.05, -8.0, 0.08, 0.0]]
     centred = fit_pi(u, y, delay=0, starts=start, max_nfev=1)
-    monkeypatch.setattr(_pi, "_CENTRED", False)
-    plain = fit_pi(u, y, delay=0, starts=start, max_nfev=1)
+    plain = fit_pi(u, y, delay=0, starts=start, max_nfev=1, search="lam")
     assert centred.info["start_costs"] == pytest.approx(plain.info["start_costs"], rel=1e-9)

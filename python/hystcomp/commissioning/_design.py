@@ -653,6 +653,113 @@ def design(
         Bad arguments, a recording that does not hold the segments, or no model
         or controller meeting the requirements.
     """
+    req = _requirements(
+        u, y, dt, frequency, gain_margin, phase_margin, k_rc_fraction, segments, u_min, u_max
+    )
+    model = _identify(req, fit_options)
+    G, slopes = model.G, model.slopes
+    pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm)
+    margins = _margins(G, pid, slopes)
+    scan = _scan(req)
+    rows = _rc_search(G, pid, slopes, scan.r[: scan.N], compensator, req.kf, CUTOFFS_HZ, M1_RANGE)
+    chosen = _predict(
+        model,
+        req,
+        scan,
+        pid,
+        rows,
+        rc=rc,
+        compensator=compensator,
+        units=units,
+        preview=preview,
+        seed=seed,
+    )
+    nominal = DiscreteTF(np.asarray(G.num) * slopes[1], G.den, req.dt)
+    stability = rc_stability(nominal, pid, chosen.rc)
+    settings = _settings(
+        req,
+        model,
+        scan,
+        chosen,
+        rc=rc,
+        compensator=compensator,
+        units=units,
+        preview=preview,
+        seed=seed,
+    )
+    return Design(
+        controller=chosen.controller,
+        hysteresis=model.best,
+        H=model.H,
+        compensator=model.h_inv,
+        H_method=model.h_method,
+        dynamics=model.g_fit,
+        G=G,
+        delay=model.delay,
+        slopes=slopes,
+        pid=pid,
+        margins=margins,
+        rc=chosen.rc,
+        stability=stability,
+        rc_rows=rows,
+        table=chosen.table,
+        reference=scan.r,
+        loops=chosen.loops,
+        settings=settings,
+        dynamics_rows=model.g_rows,
+    )
+
+
+def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed) -> dict:
+    """The settings a :class:`Design` records: what was asked and what was chosen."""
+    return dict(
+        frequency=req.frequency,
+        rc=bool(rc),
+        compensator=bool(compensator),
+        gain_margin=req.gm,
+        phase_margin=req.pm,
+        k_rc_fraction=req.kf,
+        k_rc_max=chosen.row["k_rc_max"],
+        cutoff_hz=chosen.row["cutoff_hz"],
+        u_min=req.lo,
+        u_max=req.hi,
+        units=units,
+        preview=bool(preview),
+        seed=seed,
+        segments=req.seg,
+        noise_rms=model.noise_rms,
+        output_offset=model.g_offset,
+        hysteresis_stride=model.stride,
+        hysteresis_notes=model.h_notes,
+        scan=(float(scan.p_lo), float(scan.p_hi)),
+        period=scan.N,
+        dt=req.dt,
+        samples=int(req.u.size),
+    )
+
+
+@dataclass(frozen=True)
+class _Requirements:
+    """The checked arguments of :func:`design`: the recording (``u``, ``y``, ``dt``),
+    the scan frequency, the margins (``gm``, ``pm``), the fraction ``kf`` of the RC
+    bound, the segments and the command limits (``lo``, ``hi``)."""
+
+    u: np.ndarray
+    y: np.ndarray
+    dt: float
+    frequency: float
+    gm: float
+    pm: float
+    kf: float
+    seg: dict
+    lo: float
+    hi: float
+
+
+def _requirements(
+    u, y, dt, frequency, gain_margin, phase_margin, k_rc_fraction, segments, u_min, u_max
+) -> _Requirements:
+    """:func:`design`'s arguments checked (each error names its parameter)."""
     dt = as_dt("dt", dt)
     u = as_1d("u", u)
     y = as_1d("y", y)
@@ -675,7 +782,37 @@ def design(
     seg = _segments(u.size, dt, segments)
     lo = float(np.min(u)) if u_min is None else as_float("u_min", u_min)
     hi = float(np.max(u)) if u_max is None else as_float("u_max", u_max)
+    return _Requirements(u, y, dt, frequency, gm, pm, kf, seg, lo, hi)
 
+
+@dataclass(frozen=True)
+class _Identified:
+    """The identified model of :func:`design`: the hysteresis fits (``best``, the
+    kept ``h_method`` and ``h_fit``, its inverse ``h_inv``, the notes and the
+    stride), ``H`` and ``G`` with G's fit, rows, output offset and delay, the
+    measured noise level and the three local slopes of ``H``."""
+
+    best: Any
+    h_method: str
+    h_fit: Any
+    h_inv: Any
+    h_notes: Any
+    stride: int
+    H: Any
+    g_fit: Any
+    g_rows: Any
+    G: Any
+    g_offset: float
+    delay: int
+    noise_rms: float
+    slopes: tuple[float, float, float]
+
+
+def _identify(req: _Requirements, fit_options) -> _Identified:
+    """Steps 1 and 2 of :func:`design`: ``H`` on the hysteresis segment, then ``G``
+    and the delay through it on the dynamics segment, and the noise level of G's
+    validation residual."""
+    u, y, seg, dt = req.u, req.y, req.seg, req.dt
     best, h_method, h_fit, h_inv, h_notes, stride = _identify_hysteresis(
         u, y, seg["hysteresis"], dt, {**FIT_OPTIONS, **(fit_options or {})}
     )
@@ -689,16 +826,76 @@ def design(
     resid = g_fit.predict(x[a:b]) - y[a:b]
     noise_rms = float(np.std(resid[b - a - int(VALIDATION * (b - a)) :]))
     slopes = _slopes(H, u, seg["hysteresis"])
+    return _Identified(
+        best,
+        h_method,
+        h_fit,
+        h_inv,
+        h_notes,
+        stride,
+        H,
+        g_fit,
+        g_rows,
+        G,
+        g_offset,
+        delay,
+        noise_rms,
+        slopes,
+    )
 
-    pid = _tune_pid(G, slopes, frequency, gm, pm)
-    margins = _margins(G, pid, slopes)
 
-    p_lo, p_hi = np.percentile(y, SCAN_PERCENTILES)
+@dataclass(frozen=True)
+class _Scan:
+    """The predictions' reference: a triangle over the ``SCAN_PERCENTILES`` of the
+    recorded output (``p_lo`` to ``p_hi``), ``N`` samples a period."""
+
+    p_lo: float
+    p_hi: float
+    N: int
+    r: np.ndarray
+
+
+def _scan(req: _Requirements) -> _Scan:
+    """The reference of the predictions (:class:`_Scan`), ``DURATION_S`` long."""
+    frequency, dt = req.frequency, req.dt
+    p_lo, p_hi = np.percentile(req.y, SCAN_PERCENTILES)
     N = int(round(1.0 / (frequency * dt)))
     periods = max(2, int(round(DURATION_S * frequency)))
     r = 0.5 * (p_lo + p_hi) + triangle(frequency, 0.5 * (p_hi - p_lo), dt, periods)
-    rows = _rc_search(G, pid, slopes, r[:N], compensator, kf, CUTOFFS_HZ, M1_RANGE)
-    noise = np.random.default_rng(seed).normal(0.0, noise_rms, r.size)
+    return _Scan(p_lo, p_hi, N, r)
+
+
+@dataclass(frozen=True)
+class _Chosen:
+    """Steps 4 and 5 of :func:`design`: the RC candidate ``row`` kept and its ``rc``,
+    the predicted ``table`` and ``loops`` of the four controllers, and the
+    ``controller`` to deploy."""
+
+    row: dict
+    rc: RepetitiveControl
+    table: list
+    loops: dict
+    controller: Controller
+
+
+def _predict(
+    model: _Identified,
+    req: _Requirements,
+    scan: _Scan,
+    pid,
+    rows,
+    *,
+    rc,
+    compensator,
+    units,
+    preview,
+    seed,
+) -> _Chosen:
+    """Simulate the best RC candidates of ``rows`` on the identified model (the least
+    predicted e_max wins), then the four controllers of Table I with it."""
+    H, G, h_inv, delay, g_offset = model.H, model.G, model.h_inv, model.delay, model.g_offset
+    dt, lo, hi, r, N = req.dt, req.lo, req.hi, scan.r, scan.N
+    noise = np.random.default_rng(seed).normal(0.0, model.noise_rms, r.size)
 
     def build(with_rc, with_ff, rc_):
         return _controller(
@@ -720,50 +917,4 @@ def design(
         ctrl = build("RC" in name, "H^-1" in name, best_rc)
         (em, er), loops[name] = predict(ctrl)
         table.append(dict(controller=name, e_max=em, e_rms=er))
-    nominal = DiscreteTF(np.asarray(G.num) * slopes[1], G.den, dt)
-    stability = rc_stability(nominal, pid, best_rc)
-    settings = dict(
-        frequency=frequency,
-        rc=bool(rc),
-        compensator=bool(compensator),
-        gain_margin=gm,
-        phase_margin=pm,
-        k_rc_fraction=kf,
-        k_rc_max=best_row["k_rc_max"],
-        cutoff_hz=best_row["cutoff_hz"],
-        u_min=lo,
-        u_max=hi,
-        units=units,
-        preview=bool(preview),
-        seed=seed,
-        segments=seg,
-        noise_rms=noise_rms,
-        output_offset=g_offset,
-        hysteresis_stride=stride,
-        hysteresis_notes=h_notes,
-        scan=(float(p_lo), float(p_hi)),
-        period=N,
-        dt=dt,
-        samples=int(u.size),
-    )
-    return Design(
-        controller=build(rc, compensator, best_rc),
-        hysteresis=best,
-        H=H,
-        compensator=h_inv,
-        H_method=h_method,
-        dynamics=g_fit,
-        G=G,
-        delay=delay,
-        slopes=slopes,
-        pid=pid,
-        margins=margins,
-        rc=best_rc,
-        stability=stability,
-        rc_rows=rows,
-        table=table,
-        reference=r,
-        loops=loops,
-        settings=settings,
-        dynamics_rows=g_rows,
-    )
+    return _Chosen(best_row, best_rc, table, loops, build(rc, compensator, best_rc))

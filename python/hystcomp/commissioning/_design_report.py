@@ -18,8 +18,11 @@ def _pct(v):
 
 
 def write_report(d, out, *, force: bool = False):
-    s = d.settings
+    """Write the report of the design ``d`` into the folder ``out``: the recording,
+    then one section per design step (H, G and the delay, PID and margins, RC, the
+    predicted table), each with its table and figure; the path of ``report.html``."""
     rep = Report("hystcomp design report", out, force=force)
+    s = d.settings
     a, b = s["segments"]["hysteresis"]
     rep.paragraph(
         f"Recording: {s['samples']} samples at dt = {s['dt']:g} s; hysteresis segment "
@@ -29,6 +32,17 @@ def write_report(d, out, *, force: bool = False):
         f"recorded output). Deployed controller: {d.name}."
     )
 
+    _hysteresis_section(rep, d)
+    w, resp = _dynamics_section(rep, d)
+    _pid_section(rep, d, w, resp)
+    _rc_section(rep, d)
+    _predicted_section(rep, d)
+    return rep.write()
+
+
+def _hysteresis_section(rep, d) -> None:
+    """The candidate hysteresis families and the kept fit's loops."""
+    s = d.settings
     rep.heading("Hysteresis H")
     rep.paragraph(
         f"Every hysteresis family fitted on the hysteresis segment (every "
@@ -56,6 +70,11 @@ def write_report(d, out, *, force: bool = False):
         f"{d.H_method}: measured and modelled loops, and the error",
     )
 
+
+def _dynamics_section(rep, d):
+    """The ARX orders, G's response and its validation; the frequency grid (rad/s)
+    and G's response on it, which the loop's figure reuses."""
+    s = d.settings
     rep.heading("Dynamics G and delay")
     g = d.dynamics
     rep.paragraph(
@@ -90,7 +109,13 @@ def write_report(d, out, *, force: bool = False):
     ax[1].legend()
     fig.tight_layout()
     rep.figure(fig, FIGURES[1], "Identified G, and its validation against the recording")
+    return w, resp
 
+
+def _pid_section(rep, d, w, resp) -> None:
+    """The PID gains, the margins at each slope of H, and the loop's Bode plot
+    (``resp``: G's response on the grid ``w``)."""
+    s = d.settings
     rep.heading("PID and margins")
     p = d.pid
     rep.paragraph(
@@ -135,6 +160,10 @@ def write_report(d, out, *, force: bool = False):
     ax[1].set_xlabel("frequency (Hz)")
     rep.figure(fig, FIGURES[2], "The loop Gc k G at the smallest, nominal and largest slope of H")
 
+
+def _rc_section(rep, d) -> None:
+    """The repetitive controller kept, the candidates and the bound on k_rc."""
+    s = d.settings
     rep.heading("Repetitive control")
     rc = d.rc
     rep.paragraph(
@@ -176,6 +205,10 @@ def write_report(d, out, *, force: bool = False):
     ax.legend()
     rep.figure(fig, FIGURES[3], "The exact small-gain bound on k_rc over frequency (nominal slope)")
 
+
+def _predicted_section(rep, d) -> None:
+    """The predicted Table I and the four controllers' errors over two periods."""
+    s = d.settings
     rep.heading("Predicted tracking (Table I layout)")
     rep.table(
         ["controller", "e_max %", "e_rms %"],
@@ -193,4 +226,3 @@ def write_report(d, out, *, force: bool = False):
     ax.set_ylabel("error (% of range)")
     ax.legend()
     rep.figure(fig, FIGURES[4], "Predicted tracking error of the four controllers")
-    return rep.write()

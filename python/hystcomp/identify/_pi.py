@@ -10,6 +10,8 @@ the inverse-play's residual simulates an ``InversePlay`` per call.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.optimize import least_squares
 
@@ -31,20 +33,35 @@ from ._common import (
 
 _FORMS = ("exponential", "free")
 
-_REDUCED = True
-"""The exponential P-I fit takes its least-squares problem reduced from the core
-(``False``: full rows and finite-difference Jacobians, the inverse-play's path;
-the tests compare the two)."""
+_JACOBIANS = ("core", "differences")
+_SEARCHES = ("centre", "lam")
 
 
-_CENTRED = True
-"""The exponential fits search over the weight at the thresholds' centre,
-``W = lam exp(-delta rho (n + 1) / 2)``, in place of ``lam`` (``False``: over
-``lam``, as the fit ran before). The weights are then ``w_j = W exp(-delta
-rho (j - (n + 1) / 2)) rho``: a change of ``delta`` tilts them about the centre
-instead of also scaling them all, the long curved valley of the cost along
-``(lam, delta)`` is straightened, and the trust region crosses it in about a
-third of the steps (``benchmarks/identify.py``)."""
+@dataclass(frozen=True)
+class _Search:
+    """How the exponential fits search (``fit_pi``'s ``jacobian`` and ``search``).
+
+    ``reduced``: the P-I fit takes its least-squares problem reduced from the
+    core in one pass (``False``: full rows and finite-difference Jacobians, the
+    inverse-play's path). ``centred``: the search runs over the weight at the
+    thresholds' centre, ``W = lam exp(-delta rho (n + 1) / 2)``, in place of
+    ``lam``. The weights are then ``w_j = W exp(-delta rho (j - (n + 1) / 2))
+    rho``: a change of ``delta`` tilts them about the centre instead of also
+    scaling them all, which straightens the long curved valley of the cost
+    along ``(lam, delta)``, so the trust region crosses it in fewer steps.
+    """
+
+    reduced: bool = True
+    centred: bool = True
+
+
+def _search_of(jacobian, search) -> _Search:
+    """The :class:`_Search` of ``fit_pi``'s ``jacobian`` and ``search`` options."""
+    if not isinstance(jacobian, str) or jacobian not in _JACOBIANS:
+        raise ParameterError(f"jacobian: expected one of {_JACOBIANS}, got {jacobian!r}")
+    if not isinstance(search, str) or search not in _SEARCHES:
+        raise ParameterError(f"search: expected one of {_SEARCHES}, got {search!r}")
+    return _Search(reduced=jacobian == "core", centred=search == "centre")
 
 
 def _lam_of(w, delta, rho, centre):
@@ -244,176 +261,80 @@ def _finish_extended(p: _Problem, method, model, d, start, res, info) -> Fit:
 # --------------------------------------------------------- exponential form
 
 
-def _exp_fit(
-    x, z, rows, n, *, family, sign, fit_g1, fit_c, c_fixed, detrend, starts, options, max_rows
-):
-    """Nonlinear least squares of Shan & Leang's exponential form with k = 1, in
-    normalised units (``x`` and ``z`` already scaled to about [-1, 1]).
+class _ExpLayout:
+    """Where each parameter of an exponential fit sits in the search vector ``q``
+    (g0, [g1], lam or W, delta, rho, [c], [drift]), its bounds and its starts.
 
-    Parameters: g0, [g1], lam, delta, rho, [c], [drift]. ``family`` picks
-    P-I (``z = c + f + sum w P[f]``) or inverse-play (``z = h - sum w P[h]``).
-    """
-    tn = np.arange(x.size) / x.size
-    # the weight scale searched over: lam itself, or the weight at the
-    # thresholds' centre (see _CENTRED)
-    centre = 0.5 * (n + 1)
-    # long records: the cost uses every m-th sample after the warm-up (at most
-    # max_rows of them); the simulation still runs over every sample
-    all_rows = np.arange(x.size)[rows]
-    m = max(1, -(-all_rows.size // max_rows))
-    sel = {"rows": all_rows[::m]}
+    ``family`` picks P-I (``z = c + f + sum w P[f]``) or inverse-play
+    (``z = h - sum w P[h]``); with ``search.centred`` the weight scale in ``q``
+    is the centre weight ``W`` (see :class:`_Search`), which :meth:`unpack` takes
+    back to ``lam``."""
 
-    def unpack(q):
+    def __init__(self, n, family, fit_g1, fit_c, c_fixed, detrend, search):
+        self.n, self.family, self.search = n, family, search
+        self.fit_g1, self.fit_c, self.c_fixed = fit_g1, fit_c, c_fixed
+        self.drift = detrend == "linear"
+        self.centre = 0.5 * (n + 1)
+        self.i_lam = 1 + int(fit_g1)
+        self.i_c = self.i_lam + 3 if fit_c else None
+        self.i_dr = self.i_lam + 3 + int(fit_c) if self.drift else None
+        # the columns of q among the core's g0, g1, lam, delta, rho, offset, drift
+        self.columns = [0] + [1] * fit_g1 + [2, 3, 4] + [5] * fit_c + [6] * self.drift
+
+    def unpack(self, q):
+        """``(g0, g1, lam, delta, rho, c, drift)`` of ``q``."""
         i = 0
         g0 = q[i]
         i += 1
         g1 = 0.0
-        if fit_g1:
+        if self.fit_g1:
             g1 = q[i]
             i += 1
         lam, delta, rho = q[i : i + 3]
-        if _CENTRED:
-            lam = _lam_of(lam, delta, rho, centre)
+        if self.search.centred:
+            lam = _lam_of(lam, delta, rho, self.centre)
         i += 3
-        c = c_fixed
-        if fit_c:
+        c = self.c_fixed
+        if self.fit_c:
             c = q[i]
             i += 1
-        dr = q[i] if detrend == "linear" else 0.0
+        dr = q[i] if self.drift else 0.0
         return g0, g1, lam, delta, rho, c, dr
 
-    def build(q):
-        g0, g1, lam, delta, rho, c, dr = unpack(q)
-        if family == "pi":
+    def build(self, q):
+        """The model of ``q`` and its drift."""
+        g0, g1, lam, delta, rho, c, dr = self.unpack(q)
+        n = self.n
+        if self.family == "pi":
             return PrandtlIshlinskii.exponential(n, rho, lam, delta, 1.0, g0, g1, offset=c), dr
         return InversePlay.exponential(n, rho, lam, delta, 1.0, g0, g1), dr
 
-    cache: dict = {}
+    def bounds(self, sign):
+        """The lower and upper bounds of ``q`` (``g0`` takes the output's ``sign``)."""
+        lo, hi = [], []
+        if sign > 0:
+            lo.append(1e-3)
+            hi.append(50.0)
+        else:
+            lo.append(-50.0)
+            hi.append(-1e-3)
+        if self.fit_g1:
+            lo.append(-10.0)
+            hi.append(10.0)
+        lo += [0.0, -500.0, 1e-5]
+        hi += [1e6, 500.0, 4.0 / self.n]
+        if self.fit_c:
+            lo.append(-np.inf)
+            hi.append(np.inf)
+        if self.drift:
+            lo.append(-np.inf)
+            hi.append(np.inf)
+        return np.array(lo), np.array(hi)
 
-    def output(q):
-        """The model output over every sample, or None where it does not exist."""
-        key = q.tobytes()
-        if cache.get("key") != key:
-            try:
-                H, dr = build(q)
-            except ParameterError:
-                out = None
-            else:
-                out = H.simulate(x)
-                if dr:
-                    out = out + dr * tn
-            cache.update(key=key, out=out)
-        return cache["out"]
-
-    start, stop, _ = rows.indices(x.size)
-    xs, zs = x[:stop], z[:stop]
-    # the columns of q among the core's g0, g1, lam, delta, rho, offset, drift
-    columns = [0] + [1] * fit_g1 + [2, 3, 4] + [5] * fit_c + [6] * (detrend == "linear")
-
-    def evaluate(q):
-        """P-I family: the least-squares problem at ``q`` reduced by the core
-        in one pass (``exponential_pi_reduced``: residual and analytic
-        Jacobian rotated into ``R``, ``Q^T res`` and the norm of the rest), as
-        the residual ``[Q^T res, rest]`` and the Jacobian ``[R; 0]``: the same
-        cost, gradient and Gauss-Newton model as the full rows. Cached for the
-        ``jac`` call that follows."""
-        key = q.tobytes()
-        if cache.get("key") != key:
-            g0, g1, lam, delta, rho, c, dr = unpack(q)
-            try:
-                R, qtr, rest = _core.exponential_pi_reduced(
-                    xs,
-                    zs,
-                    (n, (rho, lam, delta, 1.0, g0, g1, c)),
-                    (dr, 1.0 / x.size),
-                    start,
-                    m,
-                    columns,
-                )
-            except ParameterError:
-                res = None
-            else:
-                if _CENTRED:
-                    R = _centred_jacobian(R, i_lam, lam, delta, rho, centre)
-                res = (np.append(qtr, rest), np.vstack([R, np.zeros((1, q.size))]))
-            cache.update(key=key, res=res)
-        return cache["res"]
-
-    def resid(q):
-        if family == "pi" and _REDUCED:
-            res = evaluate(q)
-            # where the model does not exist: a large cost in the same rows
-            return (
-                np.full(q.size + 1, 1e3 * np.sqrt(sel["rows"].size / (q.size + 1)))
-                if res is None
-                else res[0]
-            )
-        out = output(q)
-        r = sel["rows"]
-        return np.full(r.size, 1e3) if out is None else (out - z)[r]
-
-    i_lam = 1 + int(fit_g1)
-    i_c = i_lam + 3 if fit_c else None
-    i_dr = i_lam + 3 + int(fit_c) if detrend == "linear" else None
-
-    def jac(q):
-        if family == "pi" and _REDUCED:
-            res = evaluate(q)
-            return np.zeros((q.size + 1, q.size)) if res is None else res[1]
-        # analytic columns where the output is linear in a parameter (lam, c,
-        # drift); forward differences through the core for g0, g1, delta, rho
-        r = sel["rows"]
-        base = output(q)
-        J = np.zeros((r.size, q.size))
-        if base is None:
-            return J
-        base = base.copy()
-        g0, g1, lam, _, _, c, dr = unpack(q)
-        for i in range(q.size):
-            if i in (i_c, i_dr) or (i == i_lam and q[i_lam] > 1e-12):
-                continue
-            h = 1.49e-8 * max(1.0, abs(q[i]))
-            qq = q.copy()
-            qq[i] += h
-            if qq[i] > hi[i]:
-                h = -h
-                qq[i] = q[i] + h
-            o = output(qq)
-            if o is not None:
-                J[:, i] = (o[r] - base[r]) / h
-        if q[i_lam] > 1e-12:
-            # the output is linear in q[i_lam] (lam or W) through the weights
-            plays = base - (g0 * x + g1) - dr * tn
-            if family == "pi":
-                plays = plays - c
-            J[:, i_lam] = plays[r] / q[i_lam]
-        if i_c is not None:
-            J[:, i_c] = 1.0
-        if i_dr is not None:
-            J[:, i_dr] = tn[r]
-        return J
-
-    lo, hi = [], []
-    if sign > 0:
-        lo.append(1e-3)
-        hi.append(50.0)
-    else:
-        lo.append(-50.0)
-        hi.append(-1e-3)
-    if fit_g1:
-        lo.append(-10.0)
-        hi.append(10.0)
-    lo += [0.0, -500.0, 1e-5]
-    hi += [1e6, 500.0, 4.0 / n]
-    if fit_c:
-        lo.append(-np.inf)
-        hi.append(np.inf)
-    if detrend == "linear":
-        lo.append(-np.inf)
-        hi.append(np.inf)
-    lo, hi = np.array(lo), np.array(hi)
-
-    if starts is None:
+    def default_starts(self, sign, lo, hi):
+        """Three starts, in the documented parameters (``lam``): flat, rising and
+        falling weights, each summing to 0.3."""
+        n = self.n
         starts = []
         for W0 in (0.3,):
             g0 = sign / (1.0 + W0)
@@ -423,32 +344,200 @@ def _exp_fit(
                 delta = spread / (n * rho)
                 lam = W0 / (rho * np.exp(-delta * rho * j).sum())
                 q = [g0]
-                if fit_g1:
+                if self.fit_g1:
                     q.append(0.0)
                 q += [lam, delta, rho]
-                if fit_c:
+                if self.fit_c:
                     q.append(0.0)
-                if detrend == "linear":
+                if self.drift:
                     q.append(0.0)
                 starts.append(np.clip(q, lo + 1e-12, hi - 1e-12))
+        return starts
+
+    def searched(self, q0):
+        """A start that names ``lam`` (as the parameters are documented), in the
+        parameters the search runs over."""
+        q0 = np.array(q0, dtype=float)
+        if self.search.centred:
+            i = self.i_lam
+            q0[i] *= np.exp(-q0[i + 1] * q0[i + 2] * self.centre)
+        return q0
+
+
+class _FullRows:
+    """The least-squares problem over the cost rows ``rows`` (every ``m``-th sample
+    after the warm-up): the residual of the model simulated over every sample, and
+    a Jacobian with analytic columns where the output is linear in a parameter
+    (lam, c, drift) and forward differences through the core for the rest."""
+
+    def __init__(self, layout: _ExpLayout, x, z, rows, hi):
+        self.layout, self.x, self.z, self.rows, self.hi = layout, x, z, rows, hi
+        self.tn = np.arange(x.size) / x.size
+        self.key = None
+        self.out = None
+
+    def output(self, q):
+        """The model output over every sample, or None where it does not exist."""
+        key = q.tobytes()
+        if self.key != key:
+            try:
+                H, dr = self.layout.build(q)
+            except ParameterError:
+                out = None
+            else:
+                out = H.simulate(self.x)
+                if dr:
+                    out = out + dr * self.tn
+            self.key, self.out = key, out
+        return self.out
+
+    def resid(self, q):
+        """The residual at ``q`` over the cost rows (large where there is no model)."""
+        out = self.output(q)
+        r = self.rows
+        return np.full(r.size, 1e3) if out is None else (out - self.z)[r]
+
+    def jac(self, q):
+        """The Jacobian of :meth:`resid` at ``q``."""
+        lay, r, tn = self.layout, self.rows, self.tn
+        i_lam, i_c, i_dr = lay.i_lam, lay.i_c, lay.i_dr
+        base = self.output(q)
+        J = np.zeros((r.size, q.size))
+        if base is None:
+            return J
+        base = base.copy()
+        g0, g1, lam, _, _, c, dr = lay.unpack(q)
+        for i in range(q.size):
+            if i in (i_c, i_dr) or (i == i_lam and q[i_lam] > 1e-12):
+                continue
+            h = 1.49e-8 * max(1.0, abs(q[i]))
+            qq = q.copy()
+            qq[i] += h
+            if qq[i] > self.hi[i]:
+                h = -h
+                qq[i] = q[i] + h
+            o = self.output(qq)
+            if o is not None:
+                J[:, i] = (o[r] - base[r]) / h
+        if q[i_lam] > 1e-12:
+            # the output is linear in q[i_lam] (lam or W) through the weights
+            plays = base - (g0 * self.x + g1) - dr * tn
+            if lay.family == "pi":
+                plays = plays - c
+            J[:, i_lam] = plays[r] / q[i_lam]
+        if i_c is not None:
+            J[:, i_c] = 1.0
+        if i_dr is not None:
+            J[:, i_dr] = tn[r]
+        return J
+
+
+class _ReducedRows:
+    """The P-I family's least-squares problem at ``q`` reduced by the core in one
+    pass (``exponential_pi_reduced``: residual and analytic Jacobian rotated into
+    ``R``, ``Q^T res`` and the norm of the rest), as the residual ``[Q^T res,
+    rest]`` and the Jacobian ``[R; 0]``: the same cost, gradient and Gauss-Newton
+    model as the full rows (those from ``start`` to ``stop``, every ``m``-th)."""
+
+    def __init__(self, layout: _ExpLayout, x, z, rows, start, stop, m):
+        self.layout, self.size, self.n_rows = layout, x.size, rows.size
+        self.xs, self.zs = x[:stop], z[:stop]
+        self.start, self.m = start, m
+        self.key = None
+        self.res = None
+
+    def evaluate(self, q):
+        """``(residual, Jacobian)`` at ``q``, or None where the model does not exist;
+        cached for the ``jac`` call that follows."""
+        key = q.tobytes()
+        if self.key != key:
+            lay = self.layout
+            g0, g1, lam, delta, rho, c, dr = lay.unpack(q)
+            try:
+                R, qtr, rest = _core.exponential_pi_reduced(
+                    self.xs,
+                    self.zs,
+                    (lay.n, (rho, lam, delta, 1.0, g0, g1, c)),
+                    (dr, 1.0 / self.size),
+                    self.start,
+                    self.m,
+                    lay.columns,
+                )
+            except ParameterError:
+                res = None
+            else:
+                if lay.search.centred:
+                    R = _centred_jacobian(R, lay.i_lam, lam, delta, rho, lay.centre)
+                res = (np.append(qtr, rest), np.vstack([R, np.zeros((1, q.size))]))
+            self.key, self.res = key, res
+        return self.res
+
+    def resid(self, q):
+        """The reduced residual at ``q``; where the model does not exist, a large
+        cost in the same rows."""
+        res = self.evaluate(q)
+        if res is None:
+            return np.full(q.size + 1, 1e3 * np.sqrt(self.n_rows / (q.size + 1)))
+        return res[0]
+
+    def jac(self, q):
+        """The reduced Jacobian at ``q``."""
+        res = self.evaluate(q)
+        return np.zeros((q.size + 1, q.size)) if res is None else res[1]
+
+
+def _exp_fit(
+    x,
+    z,
+    rows,
+    n,
+    *,
+    family,
+    sign,
+    fit_g1,
+    fit_c,
+    c_fixed,
+    detrend,
+    starts,
+    options,
+    max_rows,
+    search: _Search,
+):
+    """Nonlinear least squares of Shan & Leang's exponential form with k = 1, in
+    normalised units (``x`` and ``z`` already scaled to about [-1, 1]).
+
+    Parameters: g0, [g1], lam, delta, rho, [c], [drift] (see :class:`_ExpLayout`);
+    ``search`` says how the search runs (:class:`_Search`). Every start is tried,
+    the best kept.
+    """
+    layout = _ExpLayout(n, family, fit_g1, fit_c, c_fixed, detrend, search)
+    # long records: the cost uses every m-th sample after the warm-up (at most
+    # max_rows of them); the simulation still runs over every sample
+    all_rows = np.arange(x.size)[rows]
+    m = max(1, -(-all_rows.size // max_rows))
+    cost_rows = all_rows[::m]
+    lo, hi = layout.bounds(sign)
+    if family == "pi" and search.reduced:
+        start, stop, _ = rows.indices(x.size)
+        problem = _ReducedRows(layout, x, z, cost_rows, start, stop, m)
+    else:
+        problem = _FullRows(layout, x, z, cost_rows, hi)
+    if starts is None:
+        starts = layout.default_starts(sign, lo, hi)
     opts = {"x_scale": "jac", "xtol": 1e-10, "ftol": 1e-10, "max_nfev": 400}
     opts.update(options)
     best, tried = None, []
     for q0 in starts:
-        # a start names lam (as the parameters are documented); the search
-        # may run over the centre weight instead
-        q0 = np.array(q0, dtype=float)
-        if _CENTRED:
-            q0[i_lam] *= np.exp(-q0[i_lam + 1] * q0[i_lam + 2] * centre)
-        r = least_squares(resid, q0, jac=jac, bounds=(lo, hi), **opts)
+        r = least_squares(
+            problem.resid, layout.searched(q0), jac=problem.jac, bounds=(lo, hi), **opts
+        )
         tried.append(float(2 * r.cost))
         if best is None or r.cost < best.cost:
             best = r
-    g0, g1, lam, delta, rho, c, dr = unpack(best.x)
-    return (g0, g1, lam, delta, rho, c, dr), best, tried
+    return layout.unpack(best.x), best, tried
 
 
-def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options, max_rows):
+def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options, max_rows, search):
     u_c = 0.5 * (p.u.max() + p.u.min())
     a = 0.5 * np.ptp(p.u)
     y_c = 0.5 * (p.y.max() + p.y.min())
@@ -471,6 +560,7 @@ def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options,
         starts=starts,
         options=options,
         max_rows=max_rows,
+        search=search,
     )
     # back to recorded units; k stays 1 by scaling f and the thresholds by b
     model = PrandtlIshlinskii.exponential(
@@ -513,6 +603,8 @@ def fit_pi(
     k_min: float = 1e-3,
     starts=None,
     max_rows: int = 20000,
+    jacobian: str = "core",
+    search: str = "centre",
     **options,
 ) -> Fit:
     """Fit a Prandtl-Ishlinskii model ``y = offset + k f + sum_j w_j P_{r_j}[f]``,
@@ -574,6 +666,18 @@ def fit_pi(
         m-th sample after the warm-up, at most ``max_rows`` of them (the model
         is still simulated over every sample; the final free-form fit and the
         reported errors use every sample).
+    jacobian : {"core", "differences"}, optional
+        The exponential form's least-squares problem: ``"core"`` takes it
+        reduced from one pass of the core (residual and analytic Jacobian
+        rotated into a triangle); ``"differences"`` evaluates the residual over
+        every cost row and its Jacobian by forward differences through the core
+        (slower; the same minimum, a cross-check).
+    search : {"centre", "lam"}, optional
+        The weight scale the exponential form's search runs over: ``"centre"``
+        the weight at the thresholds' centre, ``lam exp(-delta rho (n + 1) /
+        2)``, so that a change of ``delta`` tilts the weights about the centre
+        (a straighter valley of the cost, fewer steps); ``"lam"`` over ``lam``
+        itself. Starts and results name ``lam`` either way.
     **options
         Passed to ``scipy.optimize.least_squares`` (exponential form).
 
@@ -604,6 +708,7 @@ def fit_pi(
     n_params = (n + 2) if form == "free" else 6
     k_min = as_float("k_min", k_min)
     max_rows = as_int("max_rows", max_rows, minimum=100)
+    how = _search_of(jacobian, search)
     p = _Problem(u, y, n_params, validation, warmup, delay, max_delay)
     info = {}
     if p.delay is None:
@@ -625,6 +730,7 @@ def fit_pi(
             starts=starts,
             options=options,
             max_rows=max_rows,
+            search=how,
         )
         info["params"] = params
         info["start_costs"] = tried
@@ -742,48 +848,12 @@ def fit_inverse_play(
     yt, ut = yin[:n_train_a], uout[:n_train_a]
     info: dict = {"alignment_delay": d}
     if form == "free":
-        s = _sign(yt, ut)
-        y_c = 0.5 * (yt.max() + yt.min())
-        g0 = s
-        h = g0 * (yt - y_c)
-        thr = _default_thresholds(n, 0.5 * np.ptp(yt))
-        k_lo = k_min * np.ptp(ut) / np.ptp(yt)
-        k, w, c, q0, res = _inverse_free(h, ut, thr, rows, k_min=k_lo)
-        # the offset c moves into g1: after the warm-up the plays are translation
-        # equivariant, so u = c + k h - sum w P[h] = k h' - sum w P[h'], h' = h + c/q0
-        model = InversePlay(thr, w, k=k, g0=g0, g1=-g0 * y_c + c / q0)
+        model, res = _inverse_free_model(yt, ut, rows, n, k_min)
     else:
-        a = 0.5 * np.ptp(yt)
-        y_c = 0.5 * (yt.max() + yt.min())
-        b = float(np.max(np.abs(ut)))
-        x = (yin - y_c) / a
-        z = uout / b
-        (g0n, g1n, lam, delta, rho, _, _), res, tried = _exp_fit(
-            x[:n_train_a],
-            z[:n_train_a],
-            rows,
-            n,
-            family="inverse",
-            sign=_sign(yt, ut),
-            fit_g1=True,
-            fit_c=False,
-            c_fixed=0.0,
-            detrend=None,
-            starts=None,
-            options=options,
-            max_rows=max_rows,
+        model, res, params, tried = _inverse_exponential(
+            yin, uout, rows, n_train_a, n, options=options, max_rows=max_rows
         )
-        g0 = b * g0n / a
-        g1 = b * (g1n - g0n * y_c / a)
-        model = InversePlay.exponential(n, rho * b, lam / b, delta / b, 1.0, g0, g1)
-        info["params"] = {
-            "g0": g0,
-            "g1": g1,
-            "lam": lam / b,
-            "delta": delta / b,
-            "rho": rho * b,
-            "k": 1.0,
-        }
+        info["params"] = params
         info["start_costs"] = tried
     fit = fit_from(f"inverse-play {form} (n={n})", model, res, delay=0, warmup=w_in, info=info)
     val_a = val
@@ -791,7 +861,71 @@ def fit_inverse_play(
         uv, yv = check_pair(val[1][0], val[1][1], minimum=d + 3, names=("u_val", "y_val"))
         val_a = ("pair", (yv[d:] if d else yv, uv[: uv.size - d]))
     finish(fit, yin, uout, n_train_a, w_in, val_a)
-    # the exact inverse of the forward fit, on the same samples
+    info["comparison"] = _comparison(fit, fwd, yin, uout, ut, rows, n_train_a, val_a, info)
+    info["forward"] = fwd
+    return fit
+
+
+def _inverse_free_model(yt, ut, rows, n, k_min):
+    """The free form of :func:`fit_inverse_play` on the aligned training pair
+    (``yt`` in, ``ut`` out): the model and the least-squares result."""
+    s = _sign(yt, ut)
+    y_c = 0.5 * (yt.max() + yt.min())
+    g0 = s
+    h = g0 * (yt - y_c)
+    thr = _default_thresholds(n, 0.5 * np.ptp(yt))
+    k_lo = k_min * np.ptp(ut) / np.ptp(yt)
+    k, w, c, q0, res = _inverse_free(h, ut, thr, rows, k_min=k_lo)
+    # the offset c moves into g1: after the warm-up the plays are translation
+    # equivariant, so u = c + k h - sum w P[h] = k h' - sum w P[h'], h' = h + c/q0
+    return InversePlay(thr, w, k=k, g0=g0, g1=-g0 * y_c + c / q0), res
+
+
+def _inverse_exponential(yin, uout, rows, n_train_a, n, *, options, max_rows):
+    """The exponential form of :func:`fit_inverse_play` on the aligned pair (the
+    first ``n_train_a`` samples train): the model, the least-squares result, its
+    parameters in recorded units and the cost of every start."""
+    yt, ut = yin[:n_train_a], uout[:n_train_a]
+    a = 0.5 * np.ptp(yt)
+    y_c = 0.5 * (yt.max() + yt.min())
+    b = float(np.max(np.abs(ut)))
+    x = (yin - y_c) / a
+    z = uout / b
+    (g0n, g1n, lam, delta, rho, _, _), res, tried = _exp_fit(
+        x[:n_train_a],
+        z[:n_train_a],
+        rows,
+        n,
+        family="inverse",
+        sign=_sign(yt, ut),
+        fit_g1=True,
+        fit_c=False,
+        c_fixed=0.0,
+        detrend=None,
+        starts=None,
+        options=options,
+        max_rows=max_rows,
+        search=_Search(),
+    )
+    g0 = b * g0n / a
+    g1 = b * (g1n - g0n * y_c / a)
+    model = InversePlay.exponential(n, rho * b, lam / b, delta / b, 1.0, g0, g1)
+    params = {
+        "g0": g0,
+        "g1": g1,
+        "lam": lam / b,
+        "delta": delta / b,
+        "rho": rho * b,
+        "k": 1.0,
+    }
+    return model, res, params, tried
+
+
+def _comparison(fit, fwd, yin, uout, ut, rows, n_train_a, val_a, info) -> dict:
+    """The errors of the direct inverse-play ``fit`` beside those of the exact
+    inverse of the forward fit ``fwd``, on the same samples (training, and the
+    validation when there is one); the exact inverse goes into ``info`` too."""
+    d = fwd.delay
     comparison = {"direct": {"e_max": fit.e_max, "e_rms": fit.e_rms}}
     if val_a is not None:
         comparison["direct"].update(val_e_max=fit.val_e_max, val_e_rms=fit.val_e_rms)
@@ -799,19 +933,17 @@ def fit_inverse_play(
         exact = fwd.model.inverse()
     except ValueError as exc:  # NoInverseError: the message says which condition fails
         comparison["exact_inverse"] = {"error": str(exc)}
-    else:
-        pu = exact.simulate(yin - fwd.drift * np.arange(d, d + yin.size))
-        em, er = errors(pu[rows], ut[rows])
-        comparison["exact_inverse"] = {"e_max": em, "e_rms": er}
-        if val_a is not None and val_a[0] == "tail":
-            vem, ver = errors(pu[n_train_a:], uout[n_train_a:])
-            comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
-        elif val_a is not None:
-            yv_in, uv_out = val_a[1]
-            wv = fit.info["validation_warmup"]
-            vem, ver = errors(exact.simulate(yv_in)[wv:], uv_out[wv:])
-            comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
-        info["exact_inverse"] = exact
-    info["comparison"] = comparison
-    info["forward"] = fwd
-    return fit
+        return comparison
+    pu = exact.simulate(yin - fwd.drift * np.arange(d, d + yin.size))
+    em, er = errors(pu[rows], ut[rows])
+    comparison["exact_inverse"] = {"e_max": em, "e_rms": er}
+    if val_a is not None and val_a[0] == "tail":
+        vem, ver = errors(pu[n_train_a:], uout[n_train_a:])
+        comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
+    elif val_a is not None:
+        yv_in, uv_out = val_a[1]
+        wv = fit.info["validation_warmup"]
+        vem, ver = errors(exact.simulate(yv_in)[wv:], uv_out[wv:])
+        comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
+    info["exact_inverse"] = exact
+    return comparison

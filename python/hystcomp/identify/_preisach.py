@@ -42,6 +42,60 @@ def _smooth_rows(levels: int, cells) -> np.ndarray:
     return np.array(rows).reshape(-1, len(cells))
 
 
+def _cell_columns(cls, levels, cells, lo, hi, density, initial, ut) -> np.ndarray:
+    """The output of every cell's relay alone (weight 1) over the input ``ut``, one
+    column per cell of ``cells``."""
+    # H[shift(u, d)] = shift(H[u], d) for a rate-independent H (holding the first
+    # input changes nothing), so the columns are simulated once and shifted
+    C = np.empty((ut.size, len(cells)))
+    for k, (i, j) in enumerate(cells):
+        w = np.zeros((levels, levels))
+        w[i, j] = 1.0
+        C[:, k] = cls(w, lo, hi, density=density, initial=initial).simulate(ut)
+    return C
+
+
+class _CellRegression:
+    """The Preisach fit's linear least squares: the cell columns ``C`` delayed by
+    ``d`` samples at the cost ``rows``, times the output sign ``s``, (and an
+    offset column) against ``yt``, every weight ``>= 0``, with the smoothness
+    penalty rows (``penalty``, weighted by ``smooth``) appended."""
+
+    def __init__(self, C, yt, s, offset, penalty, smooth):
+        self.C, self.yt, self.s, self.offset = C, yt, s, offset
+        self.penalty, self.smooth = penalty, smooth
+        self.ncell = C.shape[1]
+
+    def columns(self, d, rows):
+        """The regression matrix at ``rows`` for the delay ``d``."""
+        ncell = self.ncell
+        out = np.empty((rows.size, ncell + int(self.offset)))
+        out[:, :ncell] = self.C[rows - d]
+        if self.offset:
+            out[:, -1] = 1.0
+        return out
+
+    def solve(self, d, rows):
+        """``(x, result, cost)``: the bounded least-squares solution for the delay
+        ``d`` and the cost of its data rows (the penalty not counted)."""
+        ncell, penalty, smooth = self.ncell, self.penalty, self.smooth
+        A = self.columns(d, rows)
+        A[:, :ncell] *= self.s
+        b = self.yt[rows]
+        lb = np.zeros(A.shape[1])
+        if self.offset:
+            lb[-1] = -np.inf
+        if penalty is not None and penalty.size:
+            scale = np.sqrt(smooth * rows.size * np.mean(A[:, :ncell] ** 2))
+            P = np.zeros((penalty.shape[0], A.shape[1]))
+            P[:, :ncell] = scale * penalty
+            A = np.vstack([A, P])
+            b = np.concatenate([b, np.zeros(P.shape[0])])
+        x, res = bounded_lstsq(A, b, lb)
+        e = (A @ x - b)[: rows.size]
+        return x, res, float(e @ e)
+
+
 def fit_preisach(
     u,
     y,
@@ -134,39 +188,10 @@ def fit_preisach(
     cells = _cells(levels)
     s = 1.0 if float((ut - ut.mean()) @ (yt - yt.mean())) >= 0 else -1.0
 
-    # H[shift(u, d)] = shift(H[u], d) for a rate-independent H (holding the first
-    # input changes nothing), so the columns are simulated once and shifted
-    C = np.empty((n_train, ncell))
-    for k, (i, j) in enumerate(cells):
-        w = np.zeros((levels, levels))
-        w[i, j] = 1.0
-        C[:, k] = cls(w, lo, hi, density=density, initial=initial).simulate(ut)
-
-    def columns(d, rows):
-        out = np.empty((rows.size, ncell + int(offset)))
-        out[:, :ncell] = C[rows - d]
-        if offset:
-            out[:, -1] = 1.0
-        return out
-
+    C = _cell_columns(cls, levels, cells, lo, hi, density, initial, ut)
     penalty = _smooth_rows(levels, cells) if smooth > 0 else None
-
-    def solve(d, rows):
-        A = columns(d, rows)
-        A[:, :ncell] *= s
-        b = yt[rows]
-        lb = np.zeros(A.shape[1])
-        if offset:
-            lb[-1] = -np.inf
-        if penalty is not None and penalty.size:
-            scale = np.sqrt(smooth * rows.size * np.mean(A[:, :ncell] ** 2))
-            P = np.zeros((penalty.shape[0], A.shape[1]))
-            P[:, :ncell] = scale * penalty
-            A = np.vstack([A, P])
-            b = np.concatenate([b, np.zeros(P.shape[0])])
-        x, res = bounded_lstsq(A, b, lb)
-        e = (A @ x - b)[: rows.size]
-        return x, res, float(e @ e)
+    regression = _CellRegression(C, yt, s, offset, penalty, smooth)
+    solve = regression.solve
 
     info: dict = {}
     if delay == "auto":

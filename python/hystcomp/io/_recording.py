@@ -292,27 +292,9 @@ def load_recording(
     line_no = None
     dt_var = None
     if format in ("csv", "text"):
-        delim = None if format == "text" else (delimiter or _sniff_delimiter(path))
-        data, header, line_no = _read_text(path, delim)
-        uspec = _default(u, header, ("u",), 0)
-        yspec = _default(y, header, ("y",), 1)
-        tspec = _default(t, header, ("t", "time"), None)
-        uu = _column("u", uspec, data, header)
-        yy = _column("y", yspec, data, header)
-        tt = None if tspec is None else _column("t", tspec, data, header)
-        meta.update(header=header, columns={"u": uspec, "y": yspec, "t": tspec})
+        uu, yy, tt, line_no = _text_columns(path, format, delimiter, u, y, t, meta)
     else:
-        variables = _load_binary(path, format)
-        uspec = "u" if u is None else u
-        yspec = "y" if y is None else y
-        tspec = t if t is not None else next((k for k in ("t", "time") if k in variables), None)
-        uu = _vector("u", uspec, variables, matrix)
-        yy = _vector("y", yspec, variables, matrix)
-        tt = None if tspec is None else _vector("t", tspec, variables, matrix)
-        for k in ("dt", "Ts"):
-            if k in variables and np.size(variables[k]) == 1:
-                dt_var = float(np.asarray(variables[k]).ravel()[0])
-        meta.update(columns={"u": uspec, "y": yspec, "t": tspec}, variables=sorted(variables))
+        uu, yy, tt, dt_var = _binary_columns(path, format, u, y, t, matrix, meta)
     if uu.size != yy.size or (tt is not None and tt.size != uu.size):
         raise ParameterError(
             f"y: {yy.size} samples, u: {uu.size}"
@@ -336,6 +318,49 @@ def load_recording(
         meta["dropped_rows"] = rows.tolist()
     if uu.size < 2:
         raise ParameterError(f"path: {path} holds {uu.size} usable samples; expected at least 2")
+    dt = _sample_time(dt, tt, dt_var, meta)
+    if tt is None and dt is not None:
+        tt = np.arange(uu.size) * dt
+    return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
+
+
+def _text_columns(path: Path, format: str, delimiter, u, y, t, meta: dict):
+    """``(u, y, t, line numbers)`` of a CSV or text recording (``t`` None without a
+    time column); the header and the columns used go into ``meta``."""
+    delim = None if format == "text" else (delimiter or _sniff_delimiter(path))
+    data, header, line_no = _read_text(path, delim)
+    uspec = _default(u, header, ("u",), 0)
+    yspec = _default(y, header, ("y",), 1)
+    tspec = _default(t, header, ("t", "time"), None)
+    uu = _column("u", uspec, data, header)
+    yy = _column("y", yspec, data, header)
+    tt = None if tspec is None else _column("t", tspec, data, header)
+    meta.update(header=header, columns={"u": uspec, "y": yspec, "t": tspec})
+    return uu, yy, tt, line_no
+
+
+def _binary_columns(path: Path, format: str, u, y, t, matrix, meta: dict):
+    """``(u, y, t, dt)`` of a .mat or .npz recording (``t`` None without a time
+    variable, ``dt`` None without a scalar ``dt`` or ``Ts``); the variables and
+    the ones used go into ``meta``."""
+    variables = _load_binary(path, format)
+    uspec = "u" if u is None else u
+    yspec = "y" if y is None else y
+    tspec = t if t is not None else next((k for k in ("t", "time") if k in variables), None)
+    uu = _vector("u", uspec, variables, matrix)
+    yy = _vector("y", yspec, variables, matrix)
+    tt = None if tspec is None else _vector("t", tspec, variables, matrix)
+    dt_var = None
+    for k in ("dt", "Ts"):
+        if k in variables and np.size(variables[k]) == 1:
+            dt_var = float(np.asarray(variables[k]).ravel()[0])
+    meta.update(columns={"u": uspec, "y": yspec, "t": tspec}, variables=sorted(variables))
+    return uu, yy, tt, dt_var
+
+
+def _sample_time(dt, tt, dt_var, meta: dict) -> float | None:
+    """The recording's sample time: ``dt`` when given, else the median step of the
+    time stamps ``tt`` (their jitter into ``meta``), else the file's ``dt_var``."""
     if dt is not None:
         dt = as_float("dt", dt)
         if dt <= 0:
@@ -349,9 +374,7 @@ def load_recording(
         meta["dt_jitter"] = float(np.max(np.abs(steps - dt)) / dt)
     elif dt_var is not None:
         dt = dt_var
-    if tt is None and dt is not None:
-        tt = np.arange(uu.size) * dt
-    return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
+    return dt
 
 
 def _load_binary(path: Path, format: str) -> dict:

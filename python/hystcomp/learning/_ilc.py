@@ -452,215 +452,324 @@ class IterativeControl(Model):
             The plant failed or returned the wrong length or non-finite values
             (with ``.trial`` and ``.result``, the trials done so far).
         """
-        v_d = as_1d("v_d", v_d)
-        n = v_d.size
-        iterations = as_int("iterations", iterations, minimum=0)
-        span = float(np.max(v_d) - np.min(v_d))
-        if span == 0.0:
-            raise ParameterError(
-                "v_d: expected a trajectory with a non-zero range (errors are reported in "
-                "percent of max(v_d) - min(v_d)); got a constant"
-            )
-        if u0 is None:
-            u = np.zeros(n)
-            u0_given = False
-        else:
-            u = as_1d("u0", u0).copy()
-            if u.size != n:
-                raise ParameterError(f"u0: expected {n} samples (the length of v_d), got {u.size}")
-            u0_given = True
-        if tol is not None:
-            tol = as_float("tol", tol)
-            if tol < 0:
-                raise ParameterError(
-                    f"tol: expected a tolerance >= 0 (percent of range), got {tol}"
-                )
-        if callback is not None and not callable(callback):
-            raise ParameterError(f"callback: expected a callable (k, u, v), got {callback!r}")
-        measure, truth, mname = _resolve_plant(plant)
-        from ..stages import HystereticStage  # deferred: stages import learning (a cycle)
-
-        if isinstance(plant, HystereticStage):
-            plant.reset()  # trial noise from trial 0: a run is a pure function of its inputs
-
-        reach = getattr(plant, "reachable", None)
-        if reach is not None:
-            lo, hi = (float(x) for x in reach)
-            if v_d.min() < lo or v_d.max() > hi:
-                raise ParameterError(
-                    f"v_d: spans [{v_d.min():.6g}, {v_d.max():.6g}], outside what the plant can "
-                    f"reach from its initial state, [{lo:.6g}, {hi:.6g}]"
-                )
+        v_d, iterations, span = _check_target(v_d, iterations)
+        u, u0_given = _first_input(u0, v_d.size)
+        tol = _check_stops(tol, callback)
+        measure, truth, mname = _prepare_plant(plant, v_d)
         limits = self.input_range or getattr(plant, "input_range", None)
         if limits is not None:
             limits = (float(limits[0]), float(limits[1]))
             np.clip(u, limits[0], limits[1], out=u)
         rho_max = getattr(plant, "rho_max", None)
         rho_max = None if rho_max is None else float(rho_max)
-        admissible = None if rho_max is None else bool(self.rho <= rho_max)
         dt = getattr(plant, "dt", None)
+        cuts, sectioned = _section_cuts(sections, v_d)
+        plan = _Plan(
+            v_d=v_d,
+            span=span,
+            iterations=iterations,
+            u0_given=u0_given,
+            tol=tol,
+            callback=callback,
+            measure=measure,
+            truth=truth,
+            mname=mname,
+            limits=limits,
+            rho=self.rho,
+            gain=self.gain,
+            rho_max=rho_max,
+            dt=None if dt is None else float(dt),
+            cuts=cuts,
+            sectioned=sectioned,
+            keep_history=keep_history,
+        )
+        return _Trials(plan, u).learn(progress)
 
-        if sections is None:
-            cuts = np.array([0, n - 1], dtype=np.intp)
-            sectioned = False
-        else:
-            sectioned = True
-            if isinstance(sections, str):
-                if sections != "auto":
-                    raise ParameterError(
-                        f"sections: expected None, 'auto' or cut indices, got {sections!r}"
-                    )
-                cuts = monotone_partition(v_d)
-            else:
-                cuts = np.asarray(sections)
-                if (
-                    cuts.ndim != 1
-                    or cuts.size < 2
-                    or not np.issubdtype(cuts.dtype, np.integer)
-                    or cuts[0] != 0
-                    or cuts[-1] != n - 1
-                    or (np.diff(cuts) <= 0).any()
-                ):
-                    raise ParameterError(
-                        "sections: expected increasing integer cut indices from 0 to "
-                        f"len(v_d) - 1 = {n - 1}"
-                    )
-                cuts = cuts.astype(np.intp)
-            if cuts.size < 2:  # a single sample
-                cuts = np.array([0, n - 1], dtype=np.intp)
 
-        rec_emax: list[float] = []
-        rec_erms: list[float] = []
-        rec_temax: list[float] = []
-        rec_terms: list[float] = []
-        rec_sec: list[int] = []
-        history: list[np.ndarray] = []
-        reports: list[SectionReport] = []
-        last: dict[str, Any] = {"u": u.copy(), "v": None, "vt": None}
-        state = {"updates": 0, "stopped": "iterations"}
+def _check_target(v_d, iterations) -> tuple[np.ndarray, int, float]:
+    """``v_d`` as a float array, ``iterations`` as an int, and the range of ``v_d``
+    (the unit of the percent errors), which must not be zero."""
+    v_d = as_1d("v_d", v_d)
+    iterations = as_int("iterations", iterations, minimum=0)
+    span = float(np.max(v_d) - np.min(v_d))
+    if span == 0.0:
+        raise ParameterError(
+            "v_d: expected a trajectory with a non-zero range (errors are reported in "
+            "percent of max(v_d) - min(v_d)); got a constant"
+        )
+    return v_d, iterations, span
 
-        def partial(converged=False) -> IterativeResult:
-            v_last = last["v"] if last["v"] is not None else np.full(n, np.nan)
-            return IterativeResult(
-                v_d=v_d,
-                u=last["u"],
-                v=v_last,
-                v_true=last["vt"],
-                e_max=np.array(rec_emax),
-                e_rms=np.array(rec_erms),
-                true_e_max=np.array(rec_temax) if truth is not None else None,
-                true_e_rms=np.array(rec_terms) if truth is not None else None,
-                iterations=state["updates"],
-                trials=len(rec_emax),
-                converged=converged,
-                stopped=state["stopped"],
-                rho=self.rho,
-                rho_max=rho_max,
-                rho_admissible=admissible,
-                cuts=cuts,
-                sections=list(reports),
-                section_of_trial=np.array(rec_sec, dtype=np.intp),
-                u_history=np.array(history) if keep_history else None,
-                dt=None if dt is None else float(dt),
+
+def _first_input(u0, n: int) -> tuple[np.ndarray, bool]:
+    """The first input (a copy of ``u0``, or zeros) and whether ``u0`` was given."""
+    if u0 is None:
+        return np.zeros(n), False
+    u = as_1d("u0", u0).copy()
+    if u.size != n:
+        raise ParameterError(f"u0: expected {n} samples (the length of v_d), got {u.size}")
+    return u, True
+
+
+def _check_stops(tol, callback) -> float | None:
+    """``tol`` as a float (or None), after checking it and ``callback``."""
+    if tol is not None:
+        tol = as_float("tol", tol)
+        if tol < 0:
+            raise ParameterError(f"tol: expected a tolerance >= 0 (percent of range), got {tol}")
+    if callback is not None and not callable(callback):
+        raise ParameterError(f"callback: expected a callable (k, u, v), got {callback!r}")
+    return tol
+
+
+def _prepare_plant(plant, v_d: np.ndarray):
+    """The plant's ``(measure, truth, name)`` (see ``_resolve_plant``), after resetting
+    a simulated stage and checking that ``v_d`` is within what the plant can reach."""
+    measure, truth, mname = _resolve_plant(plant)
+    from ..stages import HystereticStage  # deferred: stages import learning (a cycle)
+
+    if isinstance(plant, HystereticStage):
+        plant.reset()  # trial noise from trial 0: a run is a pure function of its inputs
+
+    reach = getattr(plant, "reachable", None)
+    if reach is not None:
+        lo, hi = (float(x) for x in reach)
+        if v_d.min() < lo or v_d.max() > hi:
+            raise ParameterError(
+                f"v_d: spans [{v_d.min():.6g}, {v_d.max():.6g}], outside what the plant can "
+                f"reach from its initial state, [{lo:.6g}, {hi:.6g}]"
             )
+    return measure, truth, mname
 
-        total = (iterations + 1) if not sectioned else (cuts.size - 1) * iterations + 1
-        bar = None
+
+def _section_cuts(sections, v_d: np.ndarray) -> tuple[np.ndarray, bool]:
+    """The section boundaries for ``sections`` (None, "auto" or cut indices) and
+    whether the run is sectioned."""
+    n = v_d.size
+    if sections is None:
+        return np.array([0, n - 1], dtype=np.intp), False
+    if isinstance(sections, str):
+        if sections != "auto":
+            raise ParameterError(
+                f"sections: expected None, 'auto' or cut indices, got {sections!r}"
+            )
+        cuts = monotone_partition(v_d)
+    else:
+        cuts = np.asarray(sections)
+        if (
+            cuts.ndim != 1
+            or cuts.size < 2
+            or not np.issubdtype(cuts.dtype, np.integer)
+            or cuts[0] != 0
+            or cuts[-1] != n - 1
+            or (np.diff(cuts) <= 0).any()
+        ):
+            raise ParameterError(
+                "sections: expected increasing integer cut indices from 0 to "
+                f"len(v_d) - 1 = {n - 1}"
+            )
+        cuts = cuts.astype(np.intp)
+    if cuts.size < 2:  # a single sample
+        cuts = np.array([0, n - 1], dtype=np.intp)
+    return cuts, True
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """The checked settings of one :meth:`IterativeControl.run`: the target and its
+    range, when to stop, the plant's calls (``measure``, ``truth``, ``mname`` as
+    ``_resolve_plant`` gives them), the input limits, the gain schedule
+    (``gain(k)``), the plant's ``rho_max`` and ``dt``, and the section cuts."""
+
+    v_d: np.ndarray
+    span: float
+    iterations: int
+    u0_given: bool
+    tol: float | None
+    callback: Any
+    measure: Any
+    truth: Any
+    mname: str
+    limits: tuple[float, float] | None
+    rho: float
+    gain: Any
+    rho_max: float | None
+    dt: float | None
+    cuts: np.ndarray
+    sectioned: bool
+    keep_history: bool
+
+    @property
+    def total_trials(self) -> int:
+        """The trials the run makes when nothing stops it early (the progress bar's
+        length)."""
+        if not self.sectioned:
+            return self.iterations + 1
+        return (self.cuts.size - 1) * self.iterations + 1
+
+
+class _Trials:
+    """The record of a run while it goes: the working input ``u``, the errors of every
+    trial, the last trial's input and outputs, the section reports, and why the run
+    stopped; :meth:`result` turns it into an :class:`IterativeResult` at any time
+    (a failed trial reports the trials done so far)."""
+
+    def __init__(self, plan: _Plan, u: np.ndarray):
+        self.plan = plan
+        self.u = u
+        self.e_max: list[float] = []
+        self.e_rms: list[float] = []
+        self.true_e_max: list[float] = []
+        self.true_e_rms: list[float] = []
+        self.section_of_trial: list[int] = []
+        self.history: list[np.ndarray] = []
+        self.reports: list[SectionReport] = []
+        self.last_u = u.copy()
+        self.last_v: np.ndarray | None = None
+        self.last_vt: np.ndarray | None = None
+        self.updates = 0
+        self.stopped = "iterations"
+        self.bar = None
+
+    def result(self, converged: bool = False) -> IterativeResult:
+        """The run so far as an :class:`IterativeResult`."""
+        plan = self.plan
+        n = plan.v_d.size
+        has_truth = plan.truth is not None
+        return IterativeResult(
+            v_d=plan.v_d,
+            u=self.last_u,
+            v=self.last_v if self.last_v is not None else np.full(n, np.nan),
+            v_true=self.last_vt,
+            e_max=np.array(self.e_max),
+            e_rms=np.array(self.e_rms),
+            true_e_max=np.array(self.true_e_max) if has_truth else None,
+            true_e_rms=np.array(self.true_e_rms) if has_truth else None,
+            iterations=self.updates,
+            trials=len(self.e_max),
+            converged=converged,
+            stopped=self.stopped,
+            rho=plan.rho,
+            rho_max=plan.rho_max,
+            rho_admissible=None if plan.rho_max is None else bool(plan.rho <= plan.rho_max),
+            cuts=plan.cuts,
+            sections=list(self.reports),
+            section_of_trial=np.array(self.section_of_trial, dtype=np.intp),
+            u_history=np.array(self.history) if plan.keep_history else None,
+            dt=plan.dt,
+        )
+
+    def learn(self, progress) -> IterativeResult:
+        """Learn every section in turn (a progress bar when ``progress`` asks for one);
+        the result."""
+        plan = self.plan
         if _use_progress(progress):
             from tqdm.auto import tqdm  # deferred: only with a progress bar (slow import)
 
-            bar = tqdm(total=total, desc="ILC", unit="trial", file=sys.stderr, leave=False)
-
-        def run_trial(sec: int) -> None:
-            k = len(rec_emax)
-            try:
-                y = measure(u.copy())
-            except Exception as exc:
-                raise TrialError(
-                    f"trial {k}: {mname} raised {type(exc).__name__}: {exc}",
-                    trial=k,
-                    result=partial(),
-                ) from exc
-            v = _check_output(mname, y, n, k, partial)
-            vt = None
-            if truth is not None:
-                vt = _check_output("plant.trial_true", truth(u.copy()), n, k, partial)
-            em, er = percent_errors(v_d - v, span)
-            rec_emax.append(em)
-            rec_erms.append(er)
-            if vt is not None:
-                tm, tr = percent_errors(v_d - vt, span)
-                rec_temax.append(tm)
-                rec_terms.append(tr)
-            rec_sec.append(sec)
-            if keep_history:
-                history.append(u.copy())
-            last["u"], last["v"], last["vt"] = u.copy(), v, vt
-            if bar is not None:
-                bar.update(1)
-                bar.set_postfix(e_max=f"{em:.3g}%", section=sec)
-
-        def call_back():
-            k = len(rec_emax) - 1
-            try:
-                return callback(k, u.copy(), last["v"])
-            except Exception as exc:  # keep the trials done, as a failed trial does
-                raise TrialError(
-                    f"trial {k}: callback raised {type(exc).__name__}: {exc}",
-                    trial=k,
-                    result=partial(),
-                ) from exc
-
+            self.bar = tqdm(
+                total=plan.total_trials, desc="ILC", unit="trial", file=sys.stderr, leave=False
+            )
         all_converged = True
         try:
-            stop_all = False
-            for s in range(cuts.size - 1):
-                a, b = int(cuts[s]), int(cuts[s + 1])
-                lo_i = a if s == 0 else a + 1
-                k = 0
-                trials0 = len(rec_emax)
-                sec_conv = False
-                while True:
-                    if last["v"] is None:
-                        run_trial(s)
-                        if callback is not None and call_back() is False:
-                            state["stopped"] = "callback"
-                            stop_all = True
-                    e = v_d - last["v"]
-                    sec_emax = float(np.max(np.abs(e[a : b + 1])) / span * 100.0)
-                    if tol is not None and sec_emax <= tol:
-                        sec_conv = True
-                        if state["stopped"] != "callback":
-                            state["stopped"] = "tol"
-                        break
-                    if stop_all or k >= iterations:
-                        break
-                    u[lo_i : b + 1] += self.gain(k) * e[lo_i : b + 1]
-                    if sectioned and not u0_given:
-                        u[b + 1 :] = u[b]
-                    if limits is not None:
-                        np.clip(u, limits[0], limits[1], out=u)
-                    last["v"] = last["vt"] = None
-                    k += 1
-                    state["updates"] += 1
-                reports.append(
-                    SectionReport(
-                        index=s,
-                        start=a,
-                        stop=b,
-                        iterations=k,
-                        trials=len(rec_emax) - trials0,
-                        converged=sec_conv,
-                        e_max=sec_emax,
-                    )
-                )
-                all_converged = all_converged and sec_conv
+            for s in range(plan.cuts.size - 1):
+                report, stop_all = self.learn_section(s)
+                self.reports.append(report)
+                all_converged = all_converged and report.converged
                 if stop_all:
                     break
         finally:
-            if bar is not None:
-                bar.close()
-        if state["stopped"] == "tol" and not all_converged:
-            state["stopped"] = "iterations"
-        converged = tol is not None and all_converged and len(reports) == cuts.size - 1
-        return partial(converged)
+            if self.bar is not None:
+                self.bar.close()
+        if self.stopped == "tol" and not all_converged:
+            self.stopped = "iterations"
+        converged = (
+            plan.tol is not None and all_converged and len(self.reports) == plan.cuts.size - 1
+        )
+        return self.result(converged)
+
+    def learn_section(self, s: int) -> tuple[SectionReport, bool]:
+        """Apply eq. (3) to section ``s`` until it reaches ``tol``, its updates run out
+        or the callback stops the run; its report, and whether the run stops."""
+        plan, u = self.plan, self.u
+        a, b = int(plan.cuts[s]), int(plan.cuts[s + 1])
+        lo_i = a if s == 0 else a + 1
+        k = 0
+        trials0 = len(self.e_max)
+        sec_conv = False
+        stop_all = False
+        while True:
+            if self.last_v is None:
+                self.run_trial(s)
+                if plan.callback is not None and self.call_back() is False:
+                    self.stopped = "callback"
+                    stop_all = True
+            e = plan.v_d - self.last_v
+            sec_emax = float(np.max(np.abs(e[a : b + 1])) / plan.span * 100.0)
+            if plan.tol is not None and sec_emax <= plan.tol:
+                sec_conv = True
+                if self.stopped != "callback":
+                    self.stopped = "tol"
+                break
+            if stop_all or k >= plan.iterations:
+                break
+            u[lo_i : b + 1] += plan.gain(k) * e[lo_i : b + 1]
+            if plan.sectioned and not plan.u0_given:
+                u[b + 1 :] = u[b]
+            if plan.limits is not None:
+                np.clip(u, plan.limits[0], plan.limits[1], out=u)
+            self.last_v = self.last_vt = None
+            k += 1
+            self.updates += 1
+        report = SectionReport(
+            index=s,
+            start=a,
+            stop=b,
+            iterations=k,
+            trials=len(self.e_max) - trials0,
+            converged=sec_conv,
+            e_max=sec_emax,
+        )
+        return report, stop_all
+
+    def run_trial(self, sec: int) -> None:
+        """Run one trial on the current input (learning section ``sec``) and record it."""
+        plan, u = self.plan, self.u
+        n = plan.v_d.size
+        k = len(self.e_max)
+        try:
+            y = plan.measure(u.copy())
+        except Exception as exc:
+            raise TrialError(
+                f"trial {k}: {plan.mname} raised {type(exc).__name__}: {exc}",
+                trial=k,
+                result=self.result(),
+            ) from exc
+        v = _check_output(plan.mname, y, n, k, self.result)
+        vt = None
+        if plan.truth is not None:
+            vt = _check_output("plant.trial_true", plan.truth(u.copy()), n, k, self.result)
+        em, er = percent_errors(plan.v_d - v, plan.span)
+        self.e_max.append(em)
+        self.e_rms.append(er)
+        if vt is not None:
+            tm, tr = percent_errors(plan.v_d - vt, plan.span)
+            self.true_e_max.append(tm)
+            self.true_e_rms.append(tr)
+        self.section_of_trial.append(sec)
+        if plan.keep_history:
+            self.history.append(u.copy())
+        self.last_u, self.last_v, self.last_vt = u.copy(), v, vt
+        if self.bar is not None:
+            self.bar.update(1)
+            self.bar.set_postfix(e_max=f"{em:.3g}%", section=sec)
+
+    def call_back(self):
+        """Call the user's callback with the last trial; what it returns."""
+        k = len(self.e_max) - 1
+        try:
+            return self.plan.callback(k, self.u.copy(), self.last_v)
+        except Exception as exc:  # keep the trials done, as a failed trial does
+            raise TrialError(
+                f"trial {k}: callback raised {type(exc).__name__}: {exc}",
+                trial=k,
+                result=self.result(),
+            ) from exc

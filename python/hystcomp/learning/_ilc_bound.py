@@ -161,20 +161,7 @@ def ilc_bound(
     eps, u_min, u_max = vals["eps"], vals["u_min"], vals["u_max"]
     rho, delta = vals["rho"], vals["delta"]
     sections = as_int("sections", sections, minimum=1)
-    if mu_min <= 0:
-        raise ParameterError(f"mu_min: expected a density bound > 0 (Assumption 2), got {mu_min}")
-    if mu_max < mu_min:
-        raise ParameterError(f"mu_max: expected mu_max >= mu_min = {mu_min}, got {mu_max}")
-    if eps <= 0:
-        raise ParameterError(f"eps: expected eps > 0 (Assumption 4), got {eps}")
-    if u_max <= u_min:
-        raise ParameterError(f"u_max: expected u_max > u_min = {u_min}, got {u_max}")
-    if eps > u_max - u_min:
-        raise ParameterError(f"eps: expected eps <= u_max - u_min = {u_max - u_min}, got {eps}")
-    if rho <= 0:
-        raise ParameterError(f"rho: expected a learning gain > 0, got {rho}")
-    if delta <= 0:
-        raise ParameterError(f"delta: expected an input precision > 0, got {delta}")
+    _check_bound(mu_min, mu_max, eps, u_min, u_max, rho, delta)
 
     span = u_max - u_min
     eta_1 = 2.0 * mu_min * eps  # eq. (31)
@@ -186,20 +173,7 @@ def ilc_bound(
     if not admissible:
         K = it = K_star = total = nan
     else:
-        k1 = 1.0 / span  # eq. (40)
-        step = 2.0 * rho * mu_min * eps  # K2 = 1 - step, eq. (40), equal to gamma
-        if k1 * delta >= 1.0:
-            K = 0.0
-        elif step >= 1.0:
-            K = 0.0  # gamma = 0: one update reaches u_d
-        elif step == 0.0:
-            K = math.inf  # rho eta_1 underflows: no finite guarantee
-        else:
-            # eq. (39); log1p keeps ln(K2) accurate when rho eta_1 is tiny (a
-            # Gaussian Preisach density has mu_min ~ 1e-12 in its corners)
-            # ln(K1 delta) taken as ln(delta) - ln(span): K1 delta underflows
-            # to 0 for a tiny delta, whose logarithm is still finite
-            K = (math.log(delta) - math.log(span)) / math.log1p(-step)
+        K = _updates_bound(span, rho, mu_min, eps, delta)
         it = float(math.floor(K) + 1) if math.isfinite(K) else math.inf  # smallest k > K
         K_star = sections * K  # eq. (42)
         total = sections * it
@@ -222,6 +196,45 @@ def ilc_bound(
         K_star=K_star,
         iterations_total=total,
     )
+
+
+def _check_bound(mu_min, mu_max, eps, u_min, u_max, rho, delta) -> None:
+    """The assumptions of Leang & Devasia's bound on the checked floats, each
+    failure naming its parameter."""
+    if mu_min <= 0:
+        raise ParameterError(f"mu_min: expected a density bound > 0 (Assumption 2), got {mu_min}")
+    if mu_max < mu_min:
+        raise ParameterError(f"mu_max: expected mu_max >= mu_min = {mu_min}, got {mu_max}")
+    if eps <= 0:
+        raise ParameterError(f"eps: expected eps > 0 (Assumption 4), got {eps}")
+    if u_max <= u_min:
+        raise ParameterError(f"u_max: expected u_max > u_min = {u_min}, got {u_max}")
+    if eps > u_max - u_min:
+        raise ParameterError(f"eps: expected eps <= u_max - u_min = {u_max - u_min}, got {eps}")
+    if rho <= 0:
+        raise ParameterError(f"rho: expected a learning gain > 0, got {rho}")
+    if delta <= 0:
+        raise ParameterError(f"delta: expected an input precision > 0, got {delta}")
+
+
+def _updates_bound(span, rho, mu_min, eps, delta) -> float:
+    """``K`` of eq. (39), the updates after which the input is within ``delta`` of
+    ``u_d`` (an admissible ``rho``; 0 when one update reaches it, inf when
+    ``rho eta_1`` underflows)."""
+    k1 = 1.0 / span  # eq. (40)
+    step = 2.0 * rho * mu_min * eps  # K2 = 1 - step, eq. (40), equal to gamma
+    if k1 * delta >= 1.0:
+        return 0.0
+    elif step >= 1.0:
+        return 0.0  # gamma = 0: one update reaches u_d
+    elif step == 0.0:
+        return math.inf  # rho eta_1 underflows: no finite guarantee
+    else:
+        # eq. (39); log1p keeps ln(K2) accurate when rho eta_1 is tiny (a
+        # Gaussian Preisach density has mu_min ~ 1e-12 in its corners)
+        # ln(K1 delta) taken as ln(delta) - ln(span): K1 delta underflows
+        # to 0 for a tiny delta, whose logarithm is still finite
+        return (math.log(delta) - math.log(span)) / math.log1p(-step)
 
 
 def _attr(model, name):
