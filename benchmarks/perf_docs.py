@@ -276,7 +276,9 @@ def main(argv: list[str] | None = None) -> int:
             return 1
         return 0
     if new != page:
-        args.page.write_text(new, encoding="utf-8")
+        from hystcomp.io import atomic_write  # deferred: --check needs no package
+
+        atomic_write(args.page, new, force=True)
     print(f"{args.page}: rendered from {args.results}")
     return 0
 

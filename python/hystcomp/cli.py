@@ -46,6 +46,14 @@ def _finite_float(text: str) -> float:
     return v
 
 
+def _fraction(text: str) -> float:
+    """A fraction option's value: a number in [0, 1)."""
+    v = _finite_float(text)
+    if not 0.0 <= v < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a fraction in [0, 1), got {text!r}")
+    return v
+
+
 class _Parser(argparse.ArgumentParser):
     """The parser of every command and subcommand: one-line errors, negative
     numbers in any form taken as values, and every ``type=float`` option finite."""
@@ -347,11 +355,6 @@ def _cmd_fit(args) -> int:
 
     u_col, y_col = args.columns if args.columns else (None, None)
     rec = identify.load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
-    if not 0.0 <= args.validation < 1.0:
-        raise CliError(
-            "--validation: expected a fraction in [0, 1) (0: no validation), "
-            f"got {args.validation:g}"
-        )
     val = args.validation if args.validation > 0 else None
     kind = args.model
     best = None
@@ -648,9 +651,9 @@ def _fit_arguments(c) -> None:
     c.add_argument("--order", type=int, default=2, help="dynamics order")
     c.add_argument(
         "--validation",
-        type=float,
+        type=_fraction,
         default=0.25,
-        help="fraction of the record held out for validation (0: none)",
+        help="fraction of the record held out for validation, in [0, 1) (0: none)",
     )
     c.add_argument(
         "--units",

@@ -139,6 +139,14 @@ def test_demo_bad_output_folder(tmp_path, capsys):
         assert len(err) == 1 and err[0].startswith("hystcomp demo: error:"), err
 
 
+def _exit_code(argv) -> int:
+    """main's return value, or the code argparse exits with for a bad argument."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code)
+
+
 def test_bad_numbers_name_their_flag(capsys):
     for argv, flag in (
         (["rc", "--frequency", "0"], "--frequency"),
@@ -147,7 +155,7 @@ def test_bad_numbers_name_their_flag(capsys):
         (["rc", "--periods", "100000000"], "--periods"),
         (["ilc", "--samples", "100000000000"], "--samples"),
     ):
-        assert main(argv) == 2, argv
+        assert _exit_code(argv) == 2, argv
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and flag in err[0], (argv, err)
 
@@ -185,13 +193,6 @@ def test_demo_refuses_a_protected_report_before_the_work(tmp_path, capsys, monke
     with pytest.raises(ZeroDivisionError):  # past the check, into the (stubbed) demo
         main(["demo", "--quick", "--out", str(out), "--force"])
     assert ran == [{"quick": True, "quiet": False, "force": True}]
-
-
-def _exit_code(argv) -> int:
-    try:
-        return main(argv)
-    except SystemExit as exc:  # argparse's errors
-        return int(exc.code)
 
 
 def test_number_options_take_negative_exponents_and_refuse_non_finite(tmp_path, capsys):

@@ -197,14 +197,7 @@ def excitation(
         (0, 1) or below the first multisine line, or more than 5e7 samples.
     """
     dt = as_dt("dt", dt)
-    lo, hi = as_float("u_min", u_min), as_float("u_max", u_max)
-    if not lo < hi:
-        raise ParameterError(f"u_max: expected u_min < u_max, got {lo:g} and {hi:g}")
-    if not math.isfinite(hi - lo):
-        raise ParameterError(
-            f"u_max: the range u_max - u_min = {hi:g} - {lo:g} overflows; expected a range "
-            "of finite width (in command units)"
-        )
+    lo, hi = _command_range(u_min, u_max)
     seed = as_int("seed", seed, minimum=0)
     values = {}
     for name, v in (
@@ -221,50 +214,9 @@ def excitation(
         raise ParameterError(
             f"bandwidth: expected a fraction of Nyquist in (0, 1), got {bandwidth:g}"
         )
-    per_cycle_f = 1.0 / (values["hysteresis_hz"] * dt)  # inf for a vanishing frequency
-    if not per_cycle_f <= MAX_EXCITATION_SAMPLES:
-        raise ParameterError(
-            f"hysteresis_hz: one cycle of {values['hysteresis_hz']:g} Hz at dt = {dt:g} s "
-            f"would be more than {MAX_EXCITATION_SAMPLES} samples; expected a higher frequency"
-        )
-    per_cycle = int(round(per_cycle_f))
-    cycles_f = values["hysteresis_s"] * values["hysteresis_hz"]
-    if not cycles_f * per_cycle <= MAX_EXCITATION_SAMPLES:
-        raise ParameterError(
-            f"hysteresis_s: {values['hysteresis_s']:g} s at dt = {dt:g} s would be more than "
-            f"{MAX_EXCITATION_SAMPLES} samples"
-        )
-    cycles = int(round(cycles_f))
-    if cycles < 4:
-        raise ParameterError(
-            f"hysteresis_s: expected at least 4 cycles of the {values['hysteresis_hz']:g} Hz "
-            f"sine, got {values['hysteresis_s']:g} s"
-        )
-    if per_cycle < 8:
-        raise ParameterError(
-            f"hysteresis_hz: expected at least 8 samples a cycle at dt = {dt:g} s, got "
-            f"{values['hysteresis_hz']:g} Hz"
-        )
-    ms_period = max(2, int(round(MULTISINE_PERIOD_S / dt)))
-    n_lines = int(math.floor(bandwidth * 0.5 * ms_period))
-    if n_lines < 1:
-        raise ParameterError(
-            f"bandwidth: {bandwidth:g} x Nyquist is below the multisine's first line "
-            f"({1 / (ms_period * dt):g} Hz)"
-        )
-    for name in ("dynamics_s", "creep_s") if creep else ("dynamics_s",):
-        if not values[name] / dt <= MAX_EXCITATION_SAMPLES:
-            raise ParameterError(
-                f"{name}: {values[name]:g} s at dt = {dt:g} s would be more than "
-                f"{MAX_EXCITATION_SAMPLES} samples"
-            )
-    n_dyn = int(round(values["dynamics_s"] / dt))
-    if n_dyn < ms_period:
-        raise ParameterError(
-            f"dynamics_s: expected at least one multisine period ({ms_period * dt:g} s), "
-            f"got {values['dynamics_s']:g}"
-        )
-    n_creep = int(round(values["creep_s"] / dt)) if creep else 0
+    cycles, per_cycle = _hysteresis_size(values, dt)
+    ms_period, n_lines, n_dyn = _dynamics_size(values, bandwidth, dt)
+    n_creep = _samples("creep_s", values["creep_s"] / dt, dt) if creep else 0
     total = cycles * per_cycle + n_dyn + n_creep
     if total > MAX_EXCITATION_SAMPLES:
         raise ParameterError(
@@ -286,6 +238,65 @@ def excitation(
         at += p.size
     u = np.clip(np.concatenate(parts), lo, hi)
     return Excitation(u=u, dt=dt, u_min=lo, u_max=hi, segments=segments, seed=seed)
+
+
+def _command_range(u_min, u_max) -> tuple[float, float]:
+    """``(u_min, u_max)`` checked: finite, ordered, of finite width."""
+    lo, hi = as_float("u_min", u_min), as_float("u_max", u_max)
+    if not lo < hi:
+        raise ParameterError(f"u_max: expected u_min < u_max, got {lo:g} and {hi:g}")
+    if not math.isfinite(hi - lo):
+        raise ParameterError(
+            f"u_max: the range u_max - u_min = {hi:g} - {lo:g} overflows; expected a range "
+            "of finite width (in command units)"
+        )
+    return lo, hi
+
+
+def _samples(name: str, count: float, dt: float) -> int:
+    """``count`` samples (a float: a duration over ``dt``) as an int, refused
+    naming ``name`` beyond :data:`MAX_EXCITATION_SAMPLES` (or when infinite)."""
+    if not count <= MAX_EXCITATION_SAMPLES:
+        raise ParameterError(
+            f"{name}: at dt = {dt:g} s this would be more than {MAX_EXCITATION_SAMPLES} "
+            "samples; expected a shorter duration, a higher frequency or a longer dt"
+        )
+    return int(round(count))
+
+
+def _hysteresis_size(values: dict[str, float], dt: float) -> tuple[int, int]:
+    """The decaying sine's cycles and samples a cycle."""
+    hz, seconds = values["hysteresis_hz"], values["hysteresis_s"]
+    per_cycle = _samples("hysteresis_hz", 1.0 / (hz * dt), dt)
+    cycles = _samples("hysteresis_s", seconds * hz, dt)
+    _samples("hysteresis_s", float(cycles) * per_cycle, dt)
+    if cycles < 4:
+        raise ParameterError(
+            f"hysteresis_s: expected at least 4 cycles of the {hz:g} Hz sine, got {seconds:g} s"
+        )
+    if per_cycle < 8:
+        raise ParameterError(
+            f"hysteresis_hz: expected at least 8 samples a cycle at dt = {dt:g} s, got {hz:g} Hz"
+        )
+    return cycles, per_cycle
+
+
+def _dynamics_size(values: dict[str, float], bandwidth: float, dt: float) -> tuple[int, int, int]:
+    """The multisine's period and lines, and the dynamics segment's samples."""
+    ms_period = max(2, int(round(MULTISINE_PERIOD_S / dt)))
+    n_lines = int(math.floor(bandwidth * 0.5 * ms_period))
+    if n_lines < 1:
+        raise ParameterError(
+            f"bandwidth: {bandwidth:g} x Nyquist is below the multisine's first line "
+            f"({1 / (ms_period * dt):g} Hz)"
+        )
+    n_dyn = _samples("dynamics_s", values["dynamics_s"] / dt, dt)
+    if n_dyn < ms_period:
+        raise ParameterError(
+            f"dynamics_s: expected at least one multisine period ({ms_period * dt:g} s), "
+            f"got {values['dynamics_s']:g}"
+        )
+    return ms_period, n_lines, n_dyn
 
 
 def default_segments(n: int, dt: float) -> dict[str, tuple[int, int]]:
