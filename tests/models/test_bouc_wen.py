@@ -162,3 +162,19 @@ def test_stepper_matches_simulate():
     u = random_path(np.random.default_rng(6))
     s = model.stepper()
     assert np.array_equal([s.step(x) for x in u], model.simulate(u))
+
+
+@pytest.mark.parametrize(("beta", "gamma"), [(0.5, 0.5), (1.5, 0.5), (0.2, 1.0), (1.0, -0.5)])
+def test_exact_inverse_holds_to_the_edge_of_its_stated_margin(beta, gamma):
+    """Just inside the stated margin (smallest slope 2e-9 of the largest) the
+    round trip stays within 1e-12 of the range on random paths; just outside it
+    (1e-10) the inverse is refused naming the slopes, instead of degrading."""
+    slope = max(1.0, 2 * beta / (beta + gamma))  # A = 1
+    rng = np.random.default_rng(7)
+    m = hystcomp.BoucWen(slope / (1 - 2e-9), 1.0, beta, gamma)
+    for _ in range(3):
+        y = np.cumsum(rng.normal(0, 0.2, 3000))
+        back = m.simulate(m.inverse().simulate(y))
+        assert np.abs(back - y).max() <= 1e-12 * np.ptp(y)
+    with pytest.raises(hystcomp.NoInverseError, match="slopes"):
+        hystcomp.BoucWen(slope * (1 + 1e-10), 1.0, beta, gamma).inverse()

@@ -237,3 +237,18 @@ def test_describing_function_closed_form(case):
     assert np.abs(got - want).max() < 1e-5 * np.abs(want).max()
     # b < a1: a counter-clockwise loop (the output lags), b > a1: clockwise
     assert np.all(np.sign(got.imag) == np.sign(g[0] - f[1]))
+
+
+@pytest.mark.parametrize("alpha", [0.5, 2.0])
+def test_exact_inverse_holds_to_the_edge_of_its_stated_margin(alpha):
+    """f = u, g = b: the slopes of y lie in [2 b - 1, 1]. With 2 b - 1 = 2e-9 the
+    round trip stays within 1e-12 of the range; with 1e-10 the inverse is
+    refused naming the slopes."""
+    rng = np.random.default_rng(3)
+    m = hystcomp.Duhem(alpha, [0.0, 1.0], [0.5 * (1 + 2e-9)])
+    for _ in range(3):
+        y = np.cumsum(rng.normal(0, 0.2, 3000))
+        back = m.simulate(m.inverse().simulate(y))
+        assert np.abs(back - y).max() <= 1e-12 * np.ptp(y)
+    with pytest.raises(hystcomp.NoInverseError, match="slopes"):
+        hystcomp.Duhem(alpha, [0.0, 1.0], [0.5 * (1 + 1e-10)]).inverse()

@@ -14,7 +14,7 @@
 //! on each step) and the approximate inverse `u_k = (y_k + h_{k-1}) / d`.
 use crate::error::{check_finite1, Error, Result};
 use crate::math::abs;
-use crate::monotone_root::increasing_root;
+use crate::monotone_root::{increasing_root, SLOPE_RATIO};
 use crate::operator::path_state_operator;
 
 /// What the operator computes from the model's parameters.
@@ -52,8 +52,10 @@ impl Mode {
     }
 }
 
-/// The condition for an exact inverse (the name [`Error::NoInverse`] carries).
-pub const SLOPES: &str = "slopes (d > A max(1, 2 beta / (beta + gamma)))";
+/// The condition for an exact inverse (the name [`Error::NoInverse`] carries):
+/// the smallest slope of `y` along a path, `d - A max(1, 2 beta / (beta +
+/// gamma))`, above [`crate::SLOPE_RATIO`] of the largest, `d`.
+pub const SLOPES: &str = "slopes (d - A max(1, 2 beta / (beta + gamma)) > 1e-9 d)";
 
 /// The piezo Bouc-Wen model, validated; see the module documentation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,8 +113,9 @@ impl BoucWen {
     }
 
     /// The same parameters in another mode. [`Mode::Inverse`] needs `y`
-    /// strictly increasing along every path, `d > A max(1, 2 beta / (beta +
-    /// gamma))` ([`Error::NoInverse`] naming [`SLOPES`] otherwise);
+    /// strictly increasing along every path, with a margin: `d - A max(1, 2
+    /// beta / (beta + gamma)) > 1e-9 d` ([`crate::SLOPE_RATIO`];
+    /// [`Error::NoInverse`] naming [`SLOPES`] otherwise);
     /// [`Mode::ApproximateInverse`] needs `d > 0`.
     pub fn with_mode(self, mode: Mode) -> Result<Self> {
         match mode {
@@ -132,10 +135,11 @@ impl BoucWen {
         }
     }
 
-    /// Whether `y = d u - h` is strictly increasing along every path:
-    /// `d > A max(1, 2 beta / (beta + gamma))`.
+    /// Whether `y = d u - h` is strictly increasing along every path, with its
+    /// smallest slope above [`crate::SLOPE_RATIO`] of its largest:
+    /// `d - A max(1, 2 beta / (beta + gamma)) > 1e-9 d`.
     pub fn invertible(&self) -> bool {
-        self.d > self.max_slope()
+        self.d - self.max_slope() > SLOPE_RATIO * self.d
     }
 
     /// The largest `dh/du` along any path from an admissible state,

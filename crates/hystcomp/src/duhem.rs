@@ -23,7 +23,7 @@
 //! refused: the step returns NaN and leaves the state unchanged.
 use crate::error::{check_finite, check_finite1, Error, Result};
 use crate::math::abs;
-use crate::monotone_root::increasing_root;
+use crate::monotone_root::{increasing_root, SLOPE_RATIO};
 use crate::operator::path_state_operator;
 
 /// Most coefficients of `f` and of `g` (degree at most 5).
@@ -64,8 +64,8 @@ pub const NEEDS_RANGE: &str =
      input range, and none was given)";
 
 /// No inverse: `min g > max |g - f'|` fails over the range.
-pub const SLOPES: &str = "slopes (min g > max |g - f'| over u_range, which for f = a u, g = b \
-     is a > 0 and b > a / 2)";
+pub const SLOPES: &str = "slopes (min g - max |g - f'| > 1e-9 (max g + max |g - f'|) over \
+     u_range, which for f = a u, g = b is a > 0 and b > a / 2 with that margin)";
 
 /// No inverse: the initial state is too far from `f(0)`.
 pub const INITIAL: &str = "initial (alpha |initial - f(0)| < min g over u_range)";
@@ -327,7 +327,9 @@ impl Duhem {
         let w0 = self.alpha * abs(self.initial - f[0]);
         let aw = if w0 > d { w0 } else { d };
         let above = |x: f64| gmin.partial_cmp(&x) == Some(core::cmp::Ordering::Greater);
-        if !above(d) {
+        // the smallest slope above SLOPE_RATIO of the largest (NaN fails)
+        let margin = gmin - d > SLOPE_RATIO * (gmax + d);
+        if !above(d) || !margin {
             Err(SLOPES)
         } else if !above(w0) {
             Err(INITIAL)
@@ -561,6 +563,12 @@ mod tests {
             Err(Error::NoInverse(SLOPES))
         );
         assert!(inv(&[0.0, 1.0], &[0.51], 0.0, None).is_ok());
+        // the margin: slopes 1e-10 and 1 apart refused, 2e-9 taken
+        assert_eq!(
+            inv(&[0.0, 1.0], &[0.5 * (1.0 + 1e-10)], 0.0, None),
+            Err(Error::NoInverse(SLOPES))
+        );
+        assert!(inv(&[0.0, 1.0], &[0.5 * (1.0 + 2e-9)], 0.0, None).is_ok());
         assert_eq!(
             inv(&[0.0, 1.0], &[0.8], 0.9, None),
             Err(Error::NoInverse(INITIAL))

@@ -27,6 +27,8 @@ extern crate std;
 mod math;
 mod monotone_root;
 
+pub use monotone_root::SLOPE_RATIO;
+
 pub mod bouc_wen;
 #[cfg(feature = "alloc")]
 pub mod closed_loop;

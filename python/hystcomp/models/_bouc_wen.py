@@ -28,8 +28,10 @@ class BoucWen(RateIndependentOperator):
     output depends only on the input sequence, not on a sample time.
 
     ``|h|`` stays at most ``A / (beta + gamma)``; ``y`` is strictly increasing
-    along every path iff ``d > A max(1, 2 beta / (beta + gamma))``, and only
-    then does :meth:`inverse` exist.
+    along every path iff ``d > A max(1, 2 beta / (beta + gamma))``, and
+    :meth:`inverse` exists when it is so with a margin, ``d - A max(1, 2 beta /
+    (beta + gamma)) > 1e-9 d`` (closer, the inverse could not keep its round
+    trip within 1e-12 of the range).
 
     Parameters
     ----------

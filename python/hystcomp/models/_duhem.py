@@ -81,7 +81,9 @@ class Duhem(RateIndependentOperator):
     ``y`` is strictly increasing along every path when ``min g > max |g - f'|``
     and ``alpha |initial - f(0)| < min g`` over the input range (for ``f = a u``,
     ``g = b``: ``a > 0`` and ``b > a / 2``, the smallest slope being
-    ``min(a, 2 b - a)``); only then does :meth:`inverse` exist. For other ``f``
+    ``min(a, 2 b - a)``); :meth:`inverse` exists when it is so with a margin,
+    ``min g - max |g - f'| > 1e-9 (max g + max |g - f'|)`` (the smallest slope
+    above a billionth of the largest, as for :class:`BoucWen`). For other ``f``
     and ``g`` this is checked over ``u_range``, which the inverse then needs.
 
     Parameters
