@@ -6,6 +6,7 @@ use crate::fixed::{self, Fixed};
 use crate::ptr::{by_mut, by_ref, fill, slice, Blocks};
 use crate::result::{guard, hystcomp_result, Failure, Outcome};
 use hystcomp::prandtl_ishlinskii::PrandtlIshlinskiiRef;
+use hystcomp::time_parallel::BlockRun;
 
 /// Most plays a hystcomp_pi_params holds. Fixed so that parameters and state
 /// are plain structs the caller allocates (32 plays: 3 x 256 bytes of
@@ -198,16 +199,15 @@ impl Fixed for hystcomp_pi_params {
 
     #[inline(always)]
     fn step(&self, s: &mut hystcomp_pi_state, u: f64) -> Result<f64, Failure> {
-        let mut y = [0.0];
-        self.view()
-            .step_block(&mut s.p[..self.used()], &[u], &mut y);
-        Ok(y[0])
+        Ok(self.view().step(&mut s.p[..self.used()], u))
     }
 
     fn block(&self, s: &mut hystcomp_pi_state, blocks: Blocks) -> Outcome {
         let view = self.view();
         let st = &mut s.p[..self.used()];
-        blocks.run(|i, o| view.step_block(st, i, o))
+        blocks.run(|i, o| {
+            view.run_block(st, i, o, &mut [], BlockRun::Stack);
+        })
     }
 }
 

@@ -2,7 +2,7 @@
 //! `y_k = max(x_k - r, min(x_k + r, y_{k-1}))`.
 use crate::error::{check_finite1, Error, Result};
 use crate::operator::Operator;
-use crate::time_parallel::{self, Recurrence, Simd};
+use crate::time_parallel::{self, BlockRun, Blocked, Recurrence, Simd};
 
 /// One play step: the output that follows input `x` from previous output `y`.
 #[inline(always)]
@@ -65,7 +65,7 @@ impl Operator for Play {
     /// time-parallel run to pay: measured with `benchmarks/suite.py`, 1M
     /// samples, it ran at 87 M samples/s on one thread and 137 M on two,
     /// against 190 M serial, so a lone play stays serial
-    /// ([`Play::step_block_in`] runs it time-parallel; the P-I and the
+    /// ([`Play::run_block`] runs it time-parallel; the P-I and the
     /// inverse-play, n plays a sample, gain from it).
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
         self.serial(state, input, output);
@@ -73,18 +73,37 @@ impl Operator for Play {
 }
 
 impl Play {
-    /// [`Operator::step_block`] without a heap: time-parallel with the
-    /// caller's `scratch` ([`time_parallel::scratch_len_for`]`(1, len)` long
-    /// for the full plan; a shorter one gives longer blocks or the serial run).
-    pub fn step_block_in(
+    /// A block of samples from `state`, run as `how` says: the one block-run
+    /// entry point (see [`BlockRun`]; [`Operator::step_block`] is
+    /// [`BlockRun::Serial`]). Every choice gives the serial recurrence's
+    /// outputs and final state bit for bit; `scratch` is the caller's for
+    /// [`BlockRun::Scratch`] (`time_parallel::scratch_len_for(1, len)` long
+    /// for the full plan) and [`BlockRun::Tuned`], `&mut []` otherwise.
+    /// Returns what a time-parallel run saw of the play inputs (`None` for a
+    /// serial run).
+    pub fn run_block(
         &self,
         state: &mut [f64],
         input: &[f64],
         output: &mut [f64],
         scratch: &mut [f64],
-    ) {
-        let t = time_parallel::Tuning::for_len(input.len().min(output.len()));
-        time_parallel::run_in::<_, 1>(self, state, input, output, scratch, &t);
+        how: BlockRun,
+    ) -> Option<time_parallel::Seen> {
+        time_parallel::run_block(self, state, input, output, scratch, how)
+    }
+}
+
+/// A lone play's time-parallel run: one kernel, one play.
+impl Blocked for Play {
+    fn tuned(
+        &self,
+        state: &mut [f64],
+        input: &[f64],
+        output: &mut [f64],
+        scratch: &mut [f64],
+        t: &time_parallel::Tuning,
+    ) -> Option<time_parallel::Seen> {
+        time_parallel::run_in::<_, 1>(self, state, input, output, scratch, t)
     }
 }
 

@@ -28,7 +28,7 @@ use crate::math;
 #[cfg(feature = "alloc")]
 use crate::operator::Operator;
 use crate::play::play;
-use crate::time_parallel::{self, Recurrence, Simd};
+use crate::time_parallel::{self, BlockRun, Blocked, Recurrence, Simd};
 
 #[cfg(feature = "alloc")]
 use alloc::vec::Vec;
@@ -359,76 +359,26 @@ impl PrandtlIshlinskiiRef<'_> {
         self.offset + self.k * f + acc
     }
 
-    /// A block of samples (as [`Operator::step_block`]), with fixed-size fast
-    /// paths for `n = 8, 16, 32`. With `std`, inputs of
-    /// [`time_parallel::BLOCKED_MIN`] samples or more run time-parallel (see
-    /// [`time_parallel`]) with a scratch on the stack, bit for bit as the
-    /// serial recurrence.
-    pub fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
-        self.block_run(state, input, output);
-    }
-
-    /// [`Self::step_block`]'s run, and what a time-parallel run saw of the
-    /// play inputs (`None` for the serial run).
-    fn block_run(
-        &self,
-        state: &mut [f64],
-        input: &[f64],
-        output: &mut [f64],
-    ) -> Option<time_parallel::Seen> {
-        #[cfg(feature = "std")]
-        if input.len() >= time_parallel::BLOCKED_MIN {
-            return self.blocked_on_stack(state, input, output);
-        }
-        self.serial_block(state, input, output);
-        None
-    }
-
-    /// The time-parallel run with its scratch on the stack. Never inlined:
-    /// the 32 KiB scratch would otherwise sit in the frame of every short
-    /// block and single step that does not use it (its stack probes measured
-    /// 10 ns a call on a C step of 8 plays).
-    #[cfg(feature = "std")]
-    #[inline(never)]
-    fn blocked_on_stack(
-        &self,
-        state: &mut [f64],
-        input: &[f64],
-        output: &mut [f64],
-    ) -> Option<time_parallel::Seen> {
-        let mut scratch = [0.0; time_parallel::STACK_SCRATCH];
-        self.run_in_scratch(state, input, output, &mut scratch)
-    }
-
-    /// [`PrandtlIshlinskiiRef::step_block`] without a heap: time-parallel with
-    /// the caller's `scratch` ([`time_parallel::scratch_len_for`] long for the
-    /// full plan; a shorter one gives longer blocks or the serial run), bit for
-    /// bit as the serial recurrence.
-    pub fn step_block_in(
+    /// A block of samples from `state`, run as `how` says: the one block-run
+    /// entry point. Every choice gives the serial recurrence's outputs and
+    /// final state bit for bit (fixed-size paths for `n = 8, 16, 32`; see
+    /// [`BlockRun`] and [`time_parallel`]). `scratch` is the caller's for
+    /// [`BlockRun::Scratch`] and [`BlockRun::Tuned`] (`&mut []` otherwise).
+    /// Returns what a time-parallel run saw of the play inputs (`None` for a
+    /// serial run).
+    #[inline]
+    pub fn run_block(
         &self,
         state: &mut [f64],
         input: &[f64],
         output: &mut [f64],
         scratch: &mut [f64],
-    ) {
-        self.run_in_scratch(state, input, output, scratch);
-    }
-
-    /// The time-parallel run in `scratch`, tuned for the input's length (what
-    /// it saw of the play inputs when it ran blocked).
-    #[inline(always)]
-    fn run_in_scratch(
-        &self,
-        state: &mut [f64],
-        input: &[f64],
-        output: &mut [f64],
-        scratch: &mut [f64],
+        how: BlockRun,
     ) -> Option<time_parallel::Seen> {
-        let t = time_parallel::Tuning::for_len(input.len().min(output.len()));
-        self.run_tuned(state, input, output, scratch, &t)
+        time_parallel::run_block(self, state, input, output, scratch, how)
     }
 
-    /// [`PrandtlIshlinskiiRef::step_block`], and whether every input and
+    /// [`Self::run_block`] with [`BlockRun::Stack`], and whether every input and
     /// output sample is finite (as [`Operator::step_block_finite`]) at no cost
     /// beyond the run: the time-parallel run scans its input anyway, and an
     /// output can only overflow when `|f|` times the weights approaches the
@@ -438,7 +388,7 @@ impl PrandtlIshlinskiiRef<'_> {
         let len = input.len().min(output.len());
         let (input, output) = (&input[..len], &mut output[..len]);
         let seen = self
-            .block_run(state, input, output)
+            .run_block(state, input, output, &mut [], BlockRun::Stack)
             .unwrap_or_else(|| time_parallel::Seen::scan(self, input));
         seen.finite
             && (self.output_bound(seen.f_abs) < f64::MAX / 4.0
@@ -456,36 +406,6 @@ impl PrandtlIshlinskiiRef<'_> {
             .zip(self.weights)
             .fold(0.0, |b, (&r, &w)| b + w.abs() * (f_abs + r));
         self.offset.abs() + self.k.abs() * f_abs + plays
-    }
-
-    /// The time-parallel run with a given tuning (what it saw of the play
-    /// inputs when it ran blocked).
-    pub(crate) fn run_tuned(
-        &self,
-        state: &mut [f64],
-        input: &[f64],
-        output: &mut [f64],
-        scratch: &mut [f64],
-        t: &time_parallel::Tuning,
-    ) -> Option<time_parallel::Seen> {
-        macro_rules! try_n {
-            ($n:literal) => {
-                if let (Ok(r), Ok(w)) = (
-                    <&[f64; $n]>::try_from(self.thresholds),
-                    <&[f64; $n]>::try_from(self.weights),
-                ) {
-                    let k = Fixed { r, w, op: self };
-                    return time_parallel::run_in::<_, $n>(&k, state, input, output, scratch, t);
-                }
-            };
-        }
-        match state.len() {
-            8 => try_n!(8),
-            16 => try_n!(16),
-            32 => try_n!(32),
-            _ => {}
-        }
-        time_parallel::run_in::<_, GENERIC_PLAYS>(self, state, input, output, scratch, t)
     }
 
     /// The serial recurrence over a block.
@@ -611,7 +531,8 @@ impl Operator for PrandtlIshlinskii {
     }
 
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
-        self.as_ref().step_block(state, input, output)
+        self.as_ref()
+            .run_block(state, input, output, &mut [], BlockRun::Stack);
     }
 
     fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
@@ -731,6 +652,39 @@ impl<const M: usize> Recurrence for Fixed<'_, M> {
     }
 }
 
+/// The P-I's time-parallel run picks its kernel by the number of plays.
+impl Blocked for PrandtlIshlinskiiRef<'_> {
+    /// On the fixed-size path's recurrence for `n = 8, 16, 32`, the generic
+    /// one otherwise.
+    fn tuned(
+        &self,
+        state: &mut [f64],
+        input: &[f64],
+        output: &mut [f64],
+        scratch: &mut [f64],
+        t: &time_parallel::Tuning,
+    ) -> Option<time_parallel::Seen> {
+        macro_rules! try_n {
+            ($n:literal) => {
+                if let (Ok(r), Ok(w)) = (
+                    <&[f64; $n]>::try_from(self.thresholds),
+                    <&[f64; $n]>::try_from(self.weights),
+                ) {
+                    let k = Fixed { r, w, op: self };
+                    return time_parallel::run_in::<_, $n>(&k, state, input, output, scratch, t);
+                }
+            };
+        }
+        match state.len() {
+            8 => try_n!(8),
+            16 => try_n!(16),
+            32 => try_n!(32),
+            _ => {}
+        }
+        time_parallel::run_in::<_, GENERIC_PLAYS>(self, state, input, output, scratch, t)
+    }
+}
+
 /// The generic path (any number of plays) as a time-parallel recurrence.
 impl Recurrence for PrandtlIshlinskiiRef<'_> {
     #[inline(always)]
@@ -774,7 +728,7 @@ mod view_tests {
     fn run(op: &PrandtlIshlinskiiRef<'_>, u: &[f64]) -> Vec<f64> {
         let mut s = vec![0.0; op.thresholds.len()];
         let mut y = vec![0.0; u.len()];
-        op.step_block(&mut s, u, &mut y);
+        op.run_block(&mut s, u, &mut y, &mut [], BlockRun::Stack);
         y
     }
 
@@ -796,7 +750,13 @@ mod view_tests {
         assert_eq!(op.validate_virgin(), Ok(()));
         let mut s = [0.0; 2];
         let mut y = [0.0; 4];
-        op.step_block(&mut s, &[0.5, 3.0, 1.5, -1.0], &mut y);
+        op.run_block(
+            &mut s,
+            &[0.5, 3.0, 1.5, -1.0],
+            &mut y,
+            &mut [],
+            BlockRun::Stack,
+        );
         assert_eq!(
             y,
             [0.25, 1.5 + 2.0 + 2.0, 0.75 + 2.0 + 2.0, -0.5 + 0.0 + 2.0]

@@ -88,22 +88,112 @@ const MIN_BLOCK: usize = 256;
 /// The most groups of blocks (longer inputs get longer blocks).
 const MAX_GROUPS: usize = 256;
 
-/// How an input is cut and run.
+/// How an input is cut and run: block lengths, threads and instruction set.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Tuning {
+pub struct Tuning {
     /// Samples per block aimed at.
-    pub block: usize,
+    pub(crate) block: usize,
     /// The fewest samples per block.
-    pub min_block: usize,
+    pub(crate) min_block: usize,
     /// Threads.
-    pub threads: usize,
+    pub(crate) threads: usize,
     /// Instruction set of the kernels.
-    pub isa: Isa,
+    pub(crate) isa: Isa,
+}
+
+/// How a block of samples runs: the one choice an operator's block-run entry
+/// point (`PrandtlIshlinskiiRef::run_block`, `Play::run_block`) takes beside its
+/// buffers. Every choice gives the serial recurrence's outputs and final state,
+/// bit for bit; they differ in speed and in where the scratch lives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BlockRun {
+    /// The serial recurrence, sample after sample.
+    Serial,
+    /// With `std`, inputs of [`BLOCKED_MIN`] samples or more run time-parallel
+    /// with a scratch of [`STACK_SCRATCH`] values on the stack (the caller's
+    /// scratch is not used); shorter inputs, and every input without `std`,
+    /// run serially. What the P-I's `step_block` does.
+    Stack,
+    /// Time-parallel in the caller's scratch, tuned for the input's length
+    /// ([`scratch_len_for`] values for the full plan; a shorter scratch gives
+    /// longer blocks or the serial run). No heap, with or without `std`.
+    Scratch,
+    /// Time-parallel in the caller's scratch with this tuning.
+    Tuned(Tuning),
+}
+
+impl BlockRun {
+    /// The tuning a time-parallel run of `len` samples takes in the caller's
+    /// scratch (`None`: serial, or on the stack for [`BlockRun::Stack`]).
+    #[inline(always)]
+    fn tuning(self, len: usize) -> Option<Tuning> {
+        match self {
+            BlockRun::Serial | BlockRun::Stack => None,
+            BlockRun::Scratch => Some(Tuning::for_len(len)),
+            BlockRun::Tuned(t) => Some(t),
+        }
+    }
+}
+
+/// An operator whose block runs time-parallel: its [`Recurrence`] and the
+/// run with a given tuning (which picks the kernel, e.g. a fixed-size one for
+/// the number of plays).
+pub(crate) trait Blocked: Recurrence {
+    /// The time-parallel run with tuning `t` in `scratch` (what it saw of the
+    /// play inputs when it ran blocked; serial when it could not).
+    fn tuned(
+        &self,
+        state: &mut [f64],
+        input: &[f64],
+        output: &mut [f64],
+        scratch: &mut [f64],
+        t: &Tuning,
+    ) -> Option<Seen>;
+}
+
+/// Run `k` over a block as `how` says (see [`BlockRun`]): the one place the
+/// choice is read, for every operator's `run_block`.
+#[inline(always)]
+pub(crate) fn run_block<K: Blocked>(
+    k: &K,
+    state: &mut [f64],
+    input: &[f64],
+    output: &mut [f64],
+    scratch: &mut [f64],
+    how: BlockRun,
+) -> Option<Seen> {
+    #[cfg(feature = "std")]
+    if how == BlockRun::Stack && input.len() >= BLOCKED_MIN {
+        return on_stack(k, state, input, output);
+    }
+    match how.tuning(input.len().min(output.len())) {
+        Some(t) => k.tuned(state, input, output, scratch, &t),
+        None => {
+            k.serial(state, input, output);
+            None
+        }
+    }
+}
+
+/// The time-parallel run with its scratch on the stack. Never inlined: the
+/// 32 KiB scratch would otherwise sit in the frame of every short block and
+/// single step that does not use it, each paying its stack probes.
+#[cfg(feature = "std")]
+#[inline(never)]
+fn on_stack<K: Blocked>(
+    k: &K,
+    state: &mut [f64],
+    input: &[f64],
+    output: &mut [f64],
+) -> Option<Seen> {
+    let mut scratch = [0.0; STACK_SCRATCH];
+    let t = Tuning::for_len(input.len().min(output.len()));
+    k.tuned(state, input, output, &mut scratch, &t)
 }
 
 impl Tuning {
     /// What a simulation of `len` samples uses.
-    pub(crate) fn for_len(len: usize) -> Self {
+    pub fn for_len(len: usize) -> Self {
         Tuning {
             block: BLOCK,
             min_block: MIN_BLOCK,
@@ -211,7 +301,7 @@ pub fn scratch_len_for(n: usize, len: usize) -> usize {
 /// What a blocked run saw of the play inputs `f` of the whole input: whether
 /// every one is finite, and then the largest `|f|`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Seen {
+pub struct Seen {
     /// Every `f` finite.
     pub finite: bool,
     /// The largest `|f|` when every `f` is finite (otherwise unspecified: a

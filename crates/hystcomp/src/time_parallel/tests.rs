@@ -101,7 +101,7 @@ fn check<O: Operator>(
 
 fn check_pi(op: &PrandtlIshlinskiiRef<'_>, init: &[f64], u: &[f64]) {
     let run = |s: &mut [f64], u: &[f64], y: &mut [f64], sc: &mut [f64], t: &Tuning| {
-        op.run_tuned(s, u, y, sc, t)
+        op.run_block(s, u, y, sc, BlockRun::Tuned(*t))
     };
     let seen = seen_by_hand(u.iter().map(|&x| op.g0 * x + op.g1));
     check(&PiStep(op), init, u, run, op.thresholds.len(), seen);
@@ -109,7 +109,7 @@ fn check_pi(op: &PrandtlIshlinskiiRef<'_>, init: &[f64], u: &[f64]) {
 
 fn check_play(p: &Play, u: &[f64]) {
     let run = |s: &mut [f64], u: &[f64], y: &mut [f64], sc: &mut [f64], t: &Tuning| {
-        run_in::<_, 1>(p, s, u, y, sc, t)
+        p.run_block(s, u, y, sc, BlockRun::Tuned(*t))
     };
     check(
         p,
@@ -335,7 +335,70 @@ fn short_scratch_still_exact() {
     for room in [0, 8, 9, 200, 2000] {
         let mut s = [0.0; 8];
         let mut y = vec![0.0; steps.len()];
-        op.step_block_in(&mut s, &steps, &mut y, &mut vec![0.0; room]);
+        op.run_block(
+            &mut s,
+            &steps,
+            &mut y,
+            &mut vec![0.0; room],
+            BlockRun::Scratch,
+        );
+        assert_same("output", &y, &want);
+        assert_same("state", &s, &s_want);
+    }
+}
+
+/// Every [`BlockRun`] choice, on inputs long enough for the stack's
+/// time-parallel run, is the serial recurrence bit for bit (outputs and final
+/// state), for the P-I's fixed-size and generic kernels and for a lone play.
+#[test]
+fn every_block_run_choice_is_the_serial_recurrence() {
+    let raw = [
+        0.3, 0.2, 0.5, 0.1, 0.9, 0.05, 0.7, 0.4, 0.6, 0.15, 0.35, 0.8,
+    ];
+    let u: Vec<f64> = (0..BLOCKED_MIN + 777)
+        .map(|i| 2.0 * libm::sin(i as f64 * 0.003) + 0.1 * libm::sin(i as f64 * 0.7))
+        .collect();
+    let tuned = Tuning {
+        block: 300,
+        min_block: 64,
+        threads: 1,
+        isa: Isa::Portable,
+    };
+    let choices = [
+        BlockRun::Serial,
+        BlockRun::Stack,
+        BlockRun::Scratch,
+        BlockRun::Tuned(tuned),
+    ];
+    for n in [3, 8, 12] {
+        let (thr, w) = params(n, &raw);
+        let op = PrandtlIshlinskiiRef {
+            thresholds: &thr,
+            weights: &w,
+            k: 0.9,
+            g0: 1.1,
+            g1: 0.05,
+            offset: -0.2,
+        };
+        let mut s_want = vec![0.0; n];
+        let want: Vec<f64> = u.iter().map(|&x| op.step(&mut s_want, x)).collect();
+        for how in choices {
+            let (mut s, mut y) = (vec![0.0; n], vec![0.0; u.len()]);
+            let mut scratch =
+                vec![0.0; scratch_len_for(n, u.len()).max(scratch_len(n, u.len(), &tuned))];
+            op.run_block(&mut s, &u, &mut y, &mut scratch, how);
+            assert_same("output", &y, &want);
+            assert_same("state", &s, &s_want);
+        }
+    }
+    let p = Play::new(0.4, 0.1).unwrap();
+    let mut s_want = [p.initial()];
+    let want: Vec<f64> = u.iter().map(|&x| p.step(&mut s_want, x)).collect();
+    for how in choices {
+        let (mut s, mut y) = ([p.initial()], vec![0.0; u.len()]);
+        let mut scratch =
+            vec![0.0; scratch_len_for(1, u.len()).max(scratch_len(1, u.len(), &tuned))];
+        p.run_block(&mut s, &u, &mut y, &mut scratch, how);
         assert_same("output", &y, &want);
         assert_same("state", &s, &s_want);
     }
