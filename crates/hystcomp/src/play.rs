@@ -61,12 +61,11 @@ impl Operator for Play {
         }
     }
 
-    /// The serial recurrence. One play is too little work per sample for the
-    /// time-parallel run to pay: measured with `benchmarks/suite.py`, 1M
-    /// samples, it ran at 87 M samples/s on one thread and 137 M on two,
-    /// against 190 M serial, so a lone play stays serial
-    /// ([`Play::run_block`] runs it time-parallel; the P-I and the
-    /// inverse-play, n plays a sample, gain from it).
+    /// The serial recurrence ([`BlockRun::Serial`]). One play is too little
+    /// work per sample for the time-parallel run to pay (docs/performance.md
+    /// has the figures), so a lone play stays serial; [`Play::run_block`]
+    /// runs it time-parallel on request. The P-I and the inverse-play, n
+    /// plays a sample, gain from it.
     fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
         self.serial(state, input, output);
     }
