@@ -171,73 +171,85 @@ mod x86 {
     #[derive(Clone, Copy)]
     pub(super) struct V8(__m512d);
 
+    /// `impl Simd` for a register type `$v` of `$l` lanes, from its
+    /// intrinsics: broadcast, load and store, each binary method `$op` as
+    /// `$intrinsic` (`lt_pick` and `gt_pick` are the min and max instructions,
+    /// which return their second operand on NaN), the tiles through its
+    /// `$l x $l` transpose, and the two methods that differ in shape between
+    /// AVX2 and AVX-512 (`nan_pick`, `same_bits`) as `$extra`.
+    macro_rules! simd_impl {
+        (
+            $v:ident, $l:literal, $transpose:ident,
+            $set1:ident, $loadu:ident, $storeu:ident,
+            [$($op:ident = $intrinsic:ident),*],
+            { $($extra:tt)* }
+        ) => {
+            impl Simd for $v {
+                const L: usize = $l;
+                #[inline(always)]
+                fn splat(v: f64) -> Self {
+                    $v(unsafe { $set1(v) })
+                }
+                #[inline(always)]
+                fn load(s: &[f64]) -> Self {
+                    $v(unsafe { $loadu(s[..$l].as_ptr()) })
+                }
+                #[inline(always)]
+                fn store(self, s: &mut [f64]) {
+                    unsafe { $storeu(s[..$l].as_mut_ptr(), self.0) }
+                }
+                $(
+                    #[inline(always)]
+                    fn $op(self, b: Self) -> Self {
+                        $v(unsafe { $intrinsic(self.0, b.0) })
+                    }
+                )*
+                #[inline(always)]
+                fn load_tile(x: &[f64], b: usize, t0: usize, tile: &mut [Self; TILE]) {
+                    for (q, rows) in tile.chunks_exact_mut($l).enumerate() {
+                        let t = t0 + $l * q;
+                        let r: [$v; $l] =
+                            each($v::splat(0.0), |l| $v::load(&x[l * b + t..l * b + t + $l]));
+                        rows.copy_from_slice(&$transpose(r));
+                    }
+                }
+                #[inline(always)]
+                fn store_tile(y: &mut [f64], b: usize, t0: usize, tile: &[Self; TILE]) {
+                    for (q, rows) in tile.chunks_exact($l).enumerate() {
+                        let t = t0 + $l * q;
+                        let c = $transpose(each($v::splat(0.0), |i| rows[i]));
+                        for (l, v) in c.iter().enumerate() {
+                            v.store(&mut y[l * b + t..l * b + t + $l]);
+                        }
+                    }
+                }
+                $($extra)*
+            }
+        };
+    }
+
     // SAFETY (every `unsafe` block below): these types are only used inside
     // the `#[target_feature]` kernels of this module, which run only on CPUs
     // where `Isa::detect` saw the feature; the loads and stores read and
     // write slices whose length is checked first.
-    impl Simd for V4 {
-        const L: usize = 4;
-        #[inline(always)]
-        fn splat(v: f64) -> Self {
-            V4(unsafe { _mm256_set1_pd(v) })
-        }
-        #[inline(always)]
-        fn load(s: &[f64]) -> Self {
-            V4(unsafe { _mm256_loadu_pd(s[..4].as_ptr()) })
-        }
-        #[inline(always)]
-        fn store(self, s: &mut [f64]) {
-            unsafe { _mm256_storeu_pd(s[..4].as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn add(self, b: Self) -> Self {
-            V4(unsafe { _mm256_add_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn sub(self, b: Self) -> Self {
-            V4(unsafe { _mm256_sub_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn mul(self, b: Self) -> Self {
-            V4(unsafe { _mm256_mul_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn lt_pick(self, b: Self) -> Self {
-            V4(unsafe { _mm256_min_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn gt_pick(self, b: Self) -> Self {
-            V4(unsafe { _mm256_max_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn nan_pick(self, a: Self, b: Self) -> Self {
-            unsafe {
-                let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(self.0, self.0);
-                V4(_mm256_blendv_pd(b.0, a.0, nan))
+    simd_impl! {
+        V4, 4, transpose4, _mm256_set1_pd, _mm256_loadu_pd, _mm256_storeu_pd,
+        [add = _mm256_add_pd, sub = _mm256_sub_pd, mul = _mm256_mul_pd,
+         lt_pick = _mm256_min_pd, gt_pick = _mm256_max_pd],
+        {
+            #[inline(always)]
+            fn nan_pick(self, a: Self, b: Self) -> Self {
+                unsafe {
+                    let nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(self.0, self.0);
+                    V4(_mm256_blendv_pd(b.0, a.0, nan))
+                }
             }
-        }
-        #[inline(always)]
-        fn same_bits(self, b: Self) -> bool {
-            unsafe {
-                let eq = _mm256_cmpeq_epi64(_mm256_castpd_si256(self.0), _mm256_castpd_si256(b.0));
-                _mm256_movemask_pd(_mm256_castsi256_pd(eq)) == 0xF
-            }
-        }
-        #[inline(always)]
-        fn load_tile(x: &[f64], b: usize, t0: usize, tile: &mut [Self; TILE]) {
-            for (q, rows) in tile.chunks_exact_mut(4).enumerate() {
-                let t = t0 + 4 * q;
-                let r: [V4; 4] = each(V4::splat(0.0), |l| V4::load(&x[l * b + t..l * b + t + 4]));
-                rows.copy_from_slice(&transpose4(r));
-            }
-        }
-        #[inline(always)]
-        fn store_tile(y: &mut [f64], b: usize, t0: usize, tile: &[Self; TILE]) {
-            for (q, rows) in tile.chunks_exact(4).enumerate() {
-                let t = t0 + 4 * q;
-                let c = transpose4([rows[0], rows[1], rows[2], rows[3]]);
-                for (l, v) in c.iter().enumerate() {
-                    v.store(&mut y[l * b + t..l * b + t + 4]);
+            #[inline(always)]
+            fn same_bits(self, b: Self) -> bool {
+                unsafe {
+                    let eq =
+                        _mm256_cmpeq_epi64(_mm256_castpd_si256(self.0), _mm256_castpd_si256(b.0));
+                    _mm256_movemask_pd(_mm256_castsi256_pd(eq)) == 0xF
                 }
             }
         }
@@ -260,69 +272,23 @@ mod x86 {
         }
     }
 
-    impl Simd for V8 {
-        const L: usize = 8;
-        #[inline(always)]
-        fn splat(v: f64) -> Self {
-            V8(unsafe { _mm512_set1_pd(v) })
-        }
-        #[inline(always)]
-        fn load(s: &[f64]) -> Self {
-            V8(unsafe { _mm512_loadu_pd(s[..8].as_ptr()) })
-        }
-        #[inline(always)]
-        fn store(self, s: &mut [f64]) {
-            unsafe { _mm512_storeu_pd(s[..8].as_mut_ptr(), self.0) }
-        }
-        #[inline(always)]
-        fn add(self, b: Self) -> Self {
-            V8(unsafe { _mm512_add_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn sub(self, b: Self) -> Self {
-            V8(unsafe { _mm512_sub_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn mul(self, b: Self) -> Self {
-            V8(unsafe { _mm512_mul_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn lt_pick(self, b: Self) -> Self {
-            V8(unsafe { _mm512_min_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn gt_pick(self, b: Self) -> Self {
-            V8(unsafe { _mm512_max_pd(self.0, b.0) })
-        }
-        #[inline(always)]
-        fn nan_pick(self, a: Self, b: Self) -> Self {
-            unsafe {
-                let nan = _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(self.0, self.0);
-                V8(_mm512_mask_blend_pd(nan, b.0, a.0))
+    simd_impl! {
+        V8, 8, transpose8, _mm512_set1_pd, _mm512_loadu_pd, _mm512_storeu_pd,
+        [add = _mm512_add_pd, sub = _mm512_sub_pd, mul = _mm512_mul_pd,
+         lt_pick = _mm512_min_pd, gt_pick = _mm512_max_pd],
+        {
+            #[inline(always)]
+            fn nan_pick(self, a: Self, b: Self) -> Self {
+                unsafe {
+                    let nan = _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(self.0, self.0);
+                    V8(_mm512_mask_blend_pd(nan, b.0, a.0))
+                }
             }
-        }
-        #[inline(always)]
-        fn same_bits(self, b: Self) -> bool {
-            unsafe {
-                _mm512_cmpeq_epi64_mask(_mm512_castpd_si512(self.0), _mm512_castpd_si512(b.0))
-                    == 0xFF
-            }
-        }
-        #[inline(always)]
-        fn load_tile(x: &[f64], b: usize, t0: usize, tile: &mut [Self; TILE]) {
-            for (q, rows) in tile.chunks_exact_mut(8).enumerate() {
-                let t = t0 + 8 * q;
-                let r: [V8; 8] = each(V8::splat(0.0), |l| V8::load(&x[l * b + t..l * b + t + 8]));
-                rows.copy_from_slice(&transpose8(r));
-            }
-        }
-        #[inline(always)]
-        fn store_tile(y: &mut [f64], b: usize, t0: usize, tile: &[Self; TILE]) {
-            for (q, rows) in tile.chunks_exact(8).enumerate() {
-                let t = t0 + 8 * q;
-                let c = transpose8(each(V8::splat(0.0), |i| rows[i]));
-                for (l, v) in c.iter().enumerate() {
-                    v.store(&mut y[l * b + t..l * b + t + 8]);
+            #[inline(always)]
+            fn same_bits(self, b: Self) -> bool {
+                unsafe {
+                    _mm512_cmpeq_epi64_mask(_mm512_castpd_si512(self.0), _mm512_castpd_si512(b.0))
+                        == 0xFF
                 }
             }
         }
@@ -367,47 +333,35 @@ mod x86 {
         }
     }
 
-    #[target_feature(enable = "avx2")]
-    pub(super) fn pass1_avx2<K: Recurrence, const N: usize>(
-        k: &K,
-        x: &[f64],
-        y: &mut [f64],
-        b: usize,
-        rec: &mut Record<'_>,
-    ) {
-        lanes::pass1::<K, V4, N>(k, x, y, b, rec)
+    /// The two passes compiled for one instruction set: `$pass1` and `$pass3`
+    /// run [`lanes::pass1`] and [`lanes::pass3`] on the register type `$v`
+    /// inside `#[target_feature(enable = $feature)]`.
+    macro_rules! kernels {
+        ($feature:literal, $v:ident, $pass1:ident, $pass3:ident) => {
+            #[target_feature(enable = $feature)]
+            pub(super) fn $pass1<K: Recurrence, const N: usize>(
+                k: &K,
+                x: &[f64],
+                y: &mut [f64],
+                b: usize,
+                rec: &mut Record<'_>,
+            ) {
+                lanes::pass1::<K, $v, N>(k, x, y, b, rec)
+            }
+
+            #[target_feature(enable = $feature)]
+            pub(super) fn $pass3<K: Recurrence, const N: usize>(
+                k: &K,
+                x: &[f64],
+                y: &mut [f64],
+                b: usize,
+                rec: &Record<'_>,
+            ) -> bool {
+                lanes::pass3::<K, $v, N>(k, x, y, b, rec)
+            }
+        };
     }
 
-    #[target_feature(enable = "avx2")]
-    pub(super) fn pass3_avx2<K: Recurrence, const N: usize>(
-        k: &K,
-        x: &[f64],
-        y: &mut [f64],
-        b: usize,
-        rec: &Record<'_>,
-    ) -> bool {
-        lanes::pass3::<K, V4, N>(k, x, y, b, rec)
-    }
-
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn pass1_avx512<K: Recurrence, const N: usize>(
-        k: &K,
-        x: &[f64],
-        y: &mut [f64],
-        b: usize,
-        rec: &mut Record<'_>,
-    ) {
-        lanes::pass1::<K, V8, N>(k, x, y, b, rec)
-    }
-
-    #[target_feature(enable = "avx512f")]
-    pub(super) fn pass3_avx512<K: Recurrence, const N: usize>(
-        k: &K,
-        x: &[f64],
-        y: &mut [f64],
-        b: usize,
-        rec: &Record<'_>,
-    ) -> bool {
-        lanes::pass3::<K, V8, N>(k, x, y, b, rec)
-    }
+    kernels!("avx2", V4, pass1_avx2, pass3_avx2);
+    kernels!("avx512f", V8, pass1_avx512, pass3_avx512);
 }
