@@ -9,11 +9,11 @@ in the same run: one simulation of the fitted model over the same record
 (``PrandtlIshlinskii.simulate``), so the fit's cost shows in model evaluations.
 A second table times the exponential form in the same run as it is, searching
 over ``lam`` instead of the centre weight (``hystcomp.identify._pi._CENTRED``),
-and as it ran before both of its speed-ups ("before": full cost rows and
-forward differences through the core for the Jacobian, before its
-least-squares problem came reduced from the core's one-pass Jacobian, and the
-search over ``lam``), and gives the speed-up of this over before and the
-largest relative difference of the fitted parameters.
+and without both of its speed-ups ("before": full cost rows and forward
+differences through the core for the Jacobian instead of the reduced
+least-squares problem from the core's one-pass Jacobian, and the search over
+``lam``), and gives the speed-up of this over "before" and the largest relative
+difference of the fitted parameters.
 """
 
 from __future__ import annotations
@@ -52,8 +52,8 @@ def main() -> None:
             name = f"{form}, {label}"
             print(f"| {name:<28} | {s:7.3f} | {TARGET[form]:8.1f} | {s / base:10.0f} |")
     print()
-    # the fit as it is, with one of its two speed-ups taken out, and as it ran
-    # before both (full rows, finite differences, the search over lam)
+    # the fit as it is, with one of its two speed-ups taken out, and with both
+    # taken out (full rows, finite differences, the search over lam)
     variants = {"this": (True, True), "over lam": (True, False), "before": (False, False)}
     head = ("exponential form", "this s", "over lam s", "before s", "speed-up", "param. rel. diff.")
     print(f"| {head[0]:<28} | " + " | ".join(f"{h:>10}" for h in head[1:5]) + f" | {head[5]:>17} |")
