@@ -63,7 +63,9 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = _NUMBER
         self.register("type", float, _finite_float)
 
-    def error(self, message: str):  # one line, exit code 2
+    def error(self, message: str):  # one line, exit code 2, naming the option first
+        if message.startswith("argument "):  # "argument --dt: ..." -> "--dt: ..."
+            message = message[len("argument ") :]
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 

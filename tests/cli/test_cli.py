@@ -221,7 +221,7 @@ def test_number_options_take_negative_exponents_and_refuse_non_finite(tmp_path, 
             cli._finite_float(bad)
     assert cli._finite_float("-2.5e-3") == -2.5e-3
     assert _exit_code(["excite", "--dt", "nan", "-o", str(tmp_path / "x.csv")]) == 2
-    assert "--dt: expected a finite number" in capsys.readouterr().err
+    assert "error: --dt: expected a finite number" in capsys.readouterr().err
 
 
 def test_fit_validation_outside_a_fraction_is_refused(tmp_path, capsys):
