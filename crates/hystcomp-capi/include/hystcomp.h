@@ -112,11 +112,12 @@ typedef enum hystcomp_result {
 } hystcomp_result;
 
 /**
- * The registry of model kinds: a kind the core runs, by its name in model
- * files and its number (in C, `hystcomp_model_kind`; numbers are part of the
- * C ABI and new kinds are only appended). `Other` stands for a valid model
- * file of a kind the core does not run (a composite that a binding builds
- * from core kinds, such as the Python package's stages).
+ * The registry of model kinds: a kind the core runs, by its number (in C,
+ * `hystcomp_model_kind`; numbers are part of the C ABI and new kinds are only
+ * appended) and its name in model files (`hystcomp_model_kind_name()`).
+ * `Other` stands for a valid model file of a kind the core does not run (a
+ * composite that a binding builds from core kinds, such as the Python
+ * package's stages).
  */
 typedef enum hystcomp_model_kind {
   /**

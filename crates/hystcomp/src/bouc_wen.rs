@@ -265,6 +265,75 @@ path_state_operator!(
     {}
 );
 
+#[cfg(feature = "serde")]
+pub use self::file::BoucWenParams;
+
+#[cfg(feature = "alloc")]
+impl crate::OperatorKind for BoucWen {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::BoucWen(self.inverse()?))
+    }
+}
+
+/// The Bouc-Wen model's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::{BoucWen, Mode};
+    use crate::model_file::kit::*;
+
+    /// `"BoucWen"`: `{"d", "A", "beta", "gamma": number, "initial": number = 0,
+    /// "mode": "forward" | "inverse" | "approximate_inverse" = "forward"}`.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct BoucWenParams {
+        /// Piezo gain `d` (output units per input unit).
+        pub d: f64,
+        /// `A > 0`, the slope of `h` from `h = 0`.
+        #[serde(rename = "A")]
+        pub a: f64,
+        /// `beta >= 0` (per input unit).
+        pub beta: f64,
+        /// `gamma`, with `beta + gamma > 0` (per input unit).
+        pub gamma: f64,
+        /// `h` before the first sample.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub initial: Option<f64>,
+        /// What the operator computes (default `"forward"`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub mode: Option<String>,
+    }
+
+    impl KindParams for BoucWenParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            typed(kind, raw)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("d", Field::Number(self.d));
+            f("A", Field::Number(self.a));
+            f("beta", Field::Number(self.beta));
+            f("gamma", Field::Number(self.gamma));
+            opt(f, "initial", self.initial);
+            if let Some(m) = &self.mode {
+                f("mode", Field::Str(m));
+            }
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let mode = Mode::from_name(self.mode.as_deref().unwrap_or("forward"));
+            let bw = BoucWen::new(
+                self.d,
+                self.a,
+                self.beta,
+                self.gamma,
+                self.initial.unwrap_or(0.0),
+            )
+            .and_then(|m| m.with_mode(mode?));
+            Ok(Model::BoucWen(bw.map_err(core(kind))?))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -202,6 +202,79 @@ impl Operator for Creep {
     }
 }
 
+#[cfg(feature = "serde")]
+pub use self::file::CreepParams;
+
+impl crate::OperatorKind for Creep {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::Creep(self.inverse()?))
+    }
+
+    fn sample_time(&self) -> Option<f64> {
+        Some(self.dt)
+    }
+}
+
+/// The creep block's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::Creep;
+    use crate::model_file::kit::*;
+
+    /// `"Creep"`: `{"taus", "weights": [number], "c0", "dt": number,
+    /// "mode": "forward" | "inverse" = "forward"}`.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct CreepParams {
+        /// Time constants in seconds (> 0).
+        pub taus: Vec<f64>,
+        /// One weight (>= 0) per time constant.
+        pub weights: Vec<f64>,
+        /// The static part, > 0.
+        pub c0: f64,
+        /// Sample time in seconds.
+        pub dt: f64,
+        /// What the block computes (default `"forward"`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub mode: Option<String>,
+    }
+
+    impl KindParams for CreepParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let p: CreepParams = typed(kind, raw)?;
+            nonempty("taus", kind, &p.taus)?;
+            Ok(p)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("taus", Field::Array(&self.taus));
+            f("weights", Field::Array(&self.weights));
+            f("c0", Field::Number(self.c0));
+            f("dt", Field::Number(self.dt));
+            if let Some(m) = &self.mode {
+                f("mode", Field::Str(m));
+            }
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            Ok(Model::Creep(self.block().map_err(core(kind))?))
+        }
+    }
+
+    impl CreepParams {
+        /// The creep block of these params.
+        fn block(&self) -> crate::error::Result<Creep> {
+            let dt = SampleTime::check("dt", self.dt)?;
+            let inverse = match self.mode.as_deref() {
+                None | Some("forward") => false,
+                Some("inverse") => true,
+                Some(_) => return Err(Error::NotOneOf("mode", "\"forward\" or \"inverse\"")),
+            };
+            Creep::new(self.taus.clone(), self.weights.clone(), self.c0, dt)?.with_inverse(inverse)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

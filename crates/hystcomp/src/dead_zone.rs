@@ -161,6 +161,50 @@ impl Operator for DeadZone {
     }
 }
 
+#[cfg(feature = "serde")]
+pub use self::file::DeadZoneParams;
+
+impl crate::OperatorKind for DeadZone {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::DeadZone(self.inverse()?))
+    }
+}
+
+/// The dead zone's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::DeadZone;
+    use crate::model_file::kit::*;
+
+    /// `"DeadZone"`: `{"thresholds": [number], "weights": [number]}`.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct DeadZoneParams {
+        /// Thresholds, strictly increasing, at least one.
+        pub thresholds: Vec<f64>,
+        /// One weight per threshold.
+        pub weights: Vec<f64>,
+    }
+
+    impl KindParams for DeadZoneParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let p: DeadZoneParams = typed(kind, raw)?;
+            nonempty("thresholds", kind, &p.thresholds)?;
+            Ok(p)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("thresholds", Field::Array(&self.thresholds));
+            f("weights", Field::Array(&self.weights));
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let dz = DeadZone::new(self.thresholds.clone(), self.weights.clone());
+            Ok(Model::DeadZone(dz.map_err(core(kind))?))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -439,6 +439,49 @@ macro_rules! shared_tests {
 
 /// Tests of the fixed-capacity form; they need no heap in the code under test
 /// (the test code itself uses std), so they run under every feature set.
+#[cfg(feature = "serde")]
+pub use self::file::DiscreteTfParams;
+
+/// The transfer function's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::DiscreteTF;
+    use crate::model_file::kit::*;
+
+    /// `"DiscreteTF"`: coefficients in powers of `z^-1` and the sample time.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct DiscreteTfParams {
+        /// Numerator coefficients.
+        pub num: Vec<f64>,
+        /// Denominator coefficients (`den[0] != 0`).
+        pub den: Vec<f64>,
+        /// Sample time in seconds.
+        pub dt: f64,
+    }
+
+    impl KindParams for DiscreteTfParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let p: DiscreteTfParams = typed(kind, raw)?;
+            nonempty("num", kind, &p.num)?;
+            nonempty("den", kind, &p.den)?;
+            Ok(p)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("num", Field::Array(&self.num));
+            f("den", Field::Array(&self.den));
+            f("dt", Field::Number(self.dt));
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let dt = SampleTime::check("dt", self.dt).map_err(core(kind))?;
+            let tf = DiscreteTF::new(&self.num, &self.den).map_err(core(kind))?;
+            Ok(Model::DiscreteTf(tf, dt))
+        }
+    }
+}
+
 #[cfg(test)]
 mod fixed_tests {
     use super::*;

@@ -471,6 +471,78 @@ path_state_operator!(
     }
 );
 
+#[cfg(feature = "serde")]
+pub use self::file::DuhemParams;
+
+#[cfg(feature = "alloc")]
+impl crate::OperatorKind for Duhem {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::Duhem(self.inverse()?))
+    }
+}
+
+/// The Duhem model's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::{Duhem, Mode};
+    use crate::model_file::kit::*;
+
+    /// `"Duhem"`: `{"alpha": number, "f", "g": [number], "initial": number = 0,
+    /// "u_range": [lo, hi] = none, "mode": "forward" | "inverse" = "forward"}`.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct DuhemParams {
+        /// `alpha > 0` (per input unit).
+        pub alpha: f64,
+        /// `f`'s coefficients in increasing powers (1 to 6).
+        pub f: Vec<f64>,
+        /// `g`'s coefficients in increasing powers (1 to 6).
+        pub g: Vec<f64>,
+        /// `y` before the first sample (the input is 0 there).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub initial: Option<f64>,
+        /// The inputs the model takes, `[lo, hi]` with `lo <= 0 <= hi`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub u_range: Option<[f64; 2]>,
+        /// What the operator computes (default `"forward"`).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub mode: Option<String>,
+    }
+
+    impl KindParams for DuhemParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            typed(kind, raw)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("alpha", Field::Number(self.alpha));
+            f("f", Field::Array(&self.f));
+            f("g", Field::Array(&self.g));
+            opt(f, "initial", self.initial);
+            if let Some(r) = self.u_range {
+                f("u_range", Field::Pair(r));
+            }
+            if let Some(m) = &self.mode {
+                f("mode", Field::Str(m));
+            }
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let mode = Mode::from_name(self.mode.as_deref().unwrap_or("forward"));
+            let range = self.u_range.map(|[lo, hi]| (lo, hi));
+            let m = Duhem::new(
+                self.alpha,
+                &self.f,
+                &self.g,
+                self.initial.unwrap_or(0.0),
+                range,
+            )
+            .and_then(|m| m.with_mode(mode?));
+            Ok(Model::Duhem(m.map_err(core(kind))?))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -183,3 +183,28 @@ pub(crate) fn check_count(
     }
     Ok(())
 }
+/// Sample times in model files: 1e-15 s to 1e9 s (outside, frequency grids
+/// overflow; it is not a sample time).
+pub struct SampleTime;
+
+/// cbindgen:ignore
+impl SampleTime {
+    /// Smallest sample time accepted, in seconds.
+    pub const MIN: f64 = 1e-15;
+    /// Largest sample time accepted, in seconds.
+    pub const MAX: f64 = 1e9;
+
+    /// Check a sample time named `name`.
+    pub fn check(name: &'static str, dt: f64) -> crate::error::Result<f64> {
+        if !dt.is_finite() {
+            return Err(Error::NonFinite(name));
+        }
+        if dt <= 0.0 {
+            return Err(Error::NotPositive(name));
+        }
+        if !(Self::MIN..=Self::MAX).contains(&dt) {
+            return Err(Error::OutOfRange(name));
+        }
+        Ok(dt)
+    }
+}

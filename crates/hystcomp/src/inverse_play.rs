@@ -168,6 +168,46 @@ impl Operator for InversePlay {
     }
 }
 
+#[cfg(feature = "serde")]
+pub use self::file::InversePlayParams;
+
+#[cfg(feature = "alloc")]
+impl crate::OperatorKind for InversePlay {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::PrandtlIshlinskii(self.inverse()?))
+    }
+}
+
+/// The inverse-play model's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::InversePlay;
+    use crate::model_file::kit::*;
+
+    play_sum_params! {
+        /// `"InversePlay"`: as the P-I, without offset and initial state.
+        pub struct InversePlayParams {}
+    }
+
+    impl KindParams for InversePlayParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let p: InversePlayParams = typed(kind, raw)?;
+            plays(kind, &p.thresholds)?;
+            Ok(p)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            self.play_fields(f);
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let (t, w, k, g0, g1) = self.play_args();
+            let op = InversePlay::new(t, w, k, g0, g1);
+            Ok(Model::InversePlay(op.map_err(core(kind))?))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

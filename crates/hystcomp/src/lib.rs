@@ -79,33 +79,91 @@ pub use series::Series;
 pub mod any_operator;
 #[cfg(feature = "serde")]
 pub mod model_file;
+#[macro_use]
+pub mod registry;
 
-// The operator kinds, one line each (a new operator adds its module above and
-// its line here; the model-file schema adds its kind in `model_file`).
 #[cfg(feature = "alloc")]
-any_operator! {
-    /// The play operator.
-    Play(Play) = "Play", inverse |_p| Err(Error::NoInverse("kind"));
-    /// A Prandtl-Ishlinskii operator (also the exact inverse of one).
-    PrandtlIshlinskii(PrandtlIshlinskii) = "PrandtlIshlinskii",
-        inverse |p| Ok(AnyOperator::PrandtlIshlinskii(p.inverse()?));
-    /// The inverse-play model of Shan & Leang.
-    InversePlay(InversePlay) = "InversePlay",
-        inverse |p| Ok(AnyOperator::PrandtlIshlinskii(p.inverse()?));
+pub use any_operator::OperatorKind;
+
+/// The registry of model kinds: a kind the core runs, by its number (in C,
+/// `hystcomp_model_kind`; numbers are part of the C ABI and new kinds are only
+/// appended) and its name in model files (`hystcomp_model_kind_name()`).
+/// `Other` stands for a valid model file of a kind the core does not run (a
+/// composite that a binding builds from core kinds, such as the Python
+/// package's stages).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Kind {
+    /// A valid hystcomp model file of a kind the core does not run.
+    Other = 0,
+    /// `"Play"`: the play operator.
+    Play = 1,
+    /// `"PrandtlIshlinskii"`: a P-I operator (also the exact inverse of one).
+    PrandtlIshlinskii = 2,
+    /// `"InversePlay"`: Shan & Leang's inverse-play model.
+    InversePlay = 3,
+    /// `"Preisach"`: a Preisach model.
+    Preisach = 4,
+    /// `"PreisachInverse"`: the numerical inverse of a Preisach model (the
+    /// file holds the forward model).
+    PreisachInverse = 5,
+    /// `"DiscreteTF"`: a discrete transfer function.
+    DiscreteTf = 6,
+    /// `"PID"`: the discrete PID.
+    Pid = 7,
+    /// `"RepetitiveControl"`: the plug-in repetitive controller.
+    RepetitiveControl = 8,
+    /// `"BoucWen"`: the piezo Bouc-Wen model, its exact or approximate inverse.
+    BoucWen = 9,
+    /// `"Controller"`: PID, repetitive control and a feedforward compensator,
+    /// deployed as one (not an operator).
+    Controller = 10,
+    /// `"Duhem"`: the generalized Duhem model or its exact inverse.
+    Duhem = 11,
+    /// `"DeadZone"`: Kuhnen's dead-zone (superposition) operator.
+    DeadZone = 12,
+    /// `"Creep"`: a linear creep block (sum of first-order sections) or its inverse.
+    Creep = 13,
+    /// `"Series"`: a series of operators and linear blocks.
+    Series = 14,
+}
+
+// The registry: one line per kind, in number order (see `registry`). A line
+// names the kind's model-file params, what building them gives (the `Model`
+// variant) and, for a kind stepped as an operator, whether it is linear and
+// its `AnyOperator` type.
+kinds! {
+    /// A play operator.
+    Play = "Play", play::PlayParams => (Play), nonlinear operator Play;
+    /// A P-I operator (also the exact inverse of one).
+    PrandtlIshlinskii = "PrandtlIshlinskii", prandtl_ishlinskii::PiParams
+        => (PrandtlIshlinskii), nonlinear operator PrandtlIshlinskii;
+    /// An inverse-play model (Shan & Leang).
+    InversePlay = "InversePlay", inverse_play::InversePlayParams
+        => (InversePlay), nonlinear operator InversePlay;
     /// A Preisach model (Leang & Devasia).
-    Preisach(Preisach) = "Preisach", inverse |p| Ok(AnyOperator::PreisachInverse(p.inverse()));
-    /// The numerical inverse of a Preisach model.
-    PreisachInverse(PreisachInverse) = "PreisachInverse",
-        inverse |p| Ok(AnyOperator::Preisach(p.forward().clone()));
-    /// The piezo Bouc-Wen model (or its exact or approximate inverse).
-    BoucWen(BoucWen) = "BoucWen", inverse |p| Ok(AnyOperator::BoucWen(p.inverse()?));
-    /// The generalized Duhem model (or its exact inverse).
-    Duhem(Duhem) = "Duhem", inverse |p| Ok(AnyOperator::Duhem(p.inverse()?));
+    Preisach = "Preisach", preisach::PreisachParams => (Preisach), nonlinear operator Preisach;
+    /// The numerical inverse of the Preisach model held here (the forward).
+    PreisachInverse = "PreisachInverse", preisach::PreisachInverseParams
+        => (Preisach), nonlinear operator PreisachInverse;
+    /// A transfer function and its sample time.
+    DiscreteTf = "DiscreteTF", discrete_tf::DiscreteTfParams => (discrete_tf::DiscreteTF, f64);
+    /// A PID and its sample time.
+    Pid = "PID", pid::PidParams => (pid::Pid, f64);
+    /// A repetitive controller and the sample time it was designed for.
+    RepetitiveControl = "RepetitiveControl", repetitive::RcParams
+        => (repetitive::RepetitiveControl, Option<f64>);
+    /// A Bouc-Wen model (in its mode).
+    BoucWen = "BoucWen", bouc_wen::BoucWenParams => (BoucWen), nonlinear operator BoucWen;
+    /// A controller (not an operator).
+    Controller = "Controller", model_file::ControllerParams => (Controller);
+    /// A generalized Duhem model (in its mode).
+    Duhem = "Duhem", duhem::DuhemParams => (Duhem), nonlinear operator Duhem;
     /// Kuhnen's dead-zone (superposition) operator, memoryless.
-    DeadZone(DeadZone) = "DeadZone", inverse |p| Ok(AnyOperator::DeadZone(p.inverse()?));
+    DeadZone = "DeadZone", dead_zone::DeadZoneParams => (DeadZone), nonlinear operator DeadZone;
     /// A linear creep block (sum of first-order sections) or its inverse: not
-    /// rate-independent, but stepped like an operator.
-    Creep(Creep) = "Creep", inverse |p| Ok(AnyOperator::Creep(p.inverse()?));
+    /// rate-independent, but stepped like an operator; it carries its sample time.
+    Creep = "Creep", creep::CreepParams => (Creep), linear operator Creep;
     /// A series of operators and linear blocks.
-    Series(Series) = "Series", inverse |p| Ok(AnyOperator::Series(p.inverse()?));
+    Series = "Series", series::SeriesParams => (Series), nonlinear operator Series;
 }

@@ -187,6 +187,60 @@ impl Pid {
     }
 }
 
+#[cfg(feature = "serde")]
+pub use self::file::PidParams;
+
+/// The PID's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::Pid;
+    use crate::model_file::kit::*;
+
+    /// `"PID"`: gains per sample, sample time and optional output limits.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct PidParams {
+        /// Proportional gain.
+        pub kp: f64,
+        /// Integral gain (per sample).
+        pub ki: f64,
+        /// Derivative gain (per sample).
+        pub kd: f64,
+        /// Sample time in seconds.
+        pub dt: f64,
+        /// `[lo, hi]`, either `null` for an open side.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub limits: Option<[Option<f64>; 2]>,
+    }
+
+    impl KindParams for PidParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            typed(kind, raw)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("kp", Field::Number(self.kp));
+            f("ki", Field::Number(self.ki));
+            f("kd", Field::Number(self.kd));
+            f("dt", Field::Number(self.dt));
+            if let Some(l) = self.limits {
+                f("limits", Field::OptionalPair(l));
+            }
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let dt = SampleTime::check("dt", self.dt).map_err(core(kind))?;
+            let [lo, hi] = self.limits.unwrap_or([None, None]);
+            let lo = lo.unwrap_or(f64::NEG_INFINITY);
+            let hi = hi.unwrap_or(f64::INFINITY);
+            let pid = Pid::new(self.kp, self.ki, self.kd)
+                .and_then(|c| c.with_limits(lo, hi))
+                .map_err(core(kind))?;
+            Ok(Model::Pid(pid, dt))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -121,6 +121,50 @@ impl Recurrence for Play {
     }
 }
 
+#[cfg(feature = "serde")]
+pub use self::file::PlayParams;
+
+#[cfg(feature = "alloc")]
+impl crate::OperatorKind for Play {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Err(Error::NoInverse("kind"))
+    }
+}
+
+/// The play's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::Play;
+    use crate::model_file::kit::*;
+
+    /// `"Play"`: `{"r": number, "initial": number = 0}`.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct PlayParams {
+        /// Threshold (half the dead band), >= 0.
+        pub r: f64,
+        /// Output before the first sample.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub initial: Option<f64>,
+    }
+
+    impl KindParams for PlayParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            typed(kind, raw)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("r", Field::Number(self.r));
+            opt(f, "initial", self.initial);
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let p = Play::new(self.r, self.initial.unwrap_or(0.0));
+            Ok(Model::Play(p.map_err(core(kind))?))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -764,6 +764,62 @@ impl Recurrence for PrandtlIshlinskiiRef<'_> {
 
 /// Tests of the borrowed form: they need no heap in the code under test (the
 /// test code itself uses std), so they run under every feature set.
+#[cfg(feature = "serde")]
+pub use self::file::PiParams;
+
+#[cfg(feature = "alloc")]
+impl crate::OperatorKind for PrandtlIshlinskii {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::PrandtlIshlinskii(self.inverse()?))
+    }
+}
+
+/// The P-I operator's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::PrandtlIshlinskii;
+    use crate::model_file::kit::*;
+
+    play_sum_params! {
+        /// `"PrandtlIshlinskii"`: thresholds, weights and the affine maps.
+        pub struct PiParams {
+            /// Output offset (default 0).
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub offset: Option<f64>,
+            /// The plays' initial outputs (default all 0).
+            #[serde(default, skip_serializing_if = "Option::is_none")]
+            pub initial: Option<Vec<f64>>,
+        }
+    }
+
+    impl KindParams for PiParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let p: PiParams = typed(kind, raw)?;
+            plays(kind, &p.thresholds)?;
+            Ok(p)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            self.play_fields(f);
+            opt(f, "offset", self.offset);
+            if let Some(s) = &self.initial {
+                f("initial", Field::Array(s));
+            }
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let (t, w, k, g0, g1) = self.play_args();
+            let offset = self.offset.unwrap_or(0.0);
+            let initial = self
+                .initial
+                .clone()
+                .unwrap_or_else(|| alloc::vec![0.0; t.len()]);
+            let op = PrandtlIshlinskii::with_initial(t, w, k, g0, g1, offset, initial);
+            Ok(Model::PrandtlIshlinskii(op.map_err(core(kind))?))
+        }
+    }
+}
+
 #[cfg(test)]
 mod view_tests {
     use super::*;

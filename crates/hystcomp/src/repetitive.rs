@@ -408,6 +408,76 @@ pub fn q_from_cutoff(cutoff_hz: f64, dt: f64) -> Result<(f64, f64)> {
 
 /// Tests of the state in a caller's buffer: no heap in the code under test (the
 /// test code itself uses std), so they run under every feature set.
+#[cfg(feature = "serde")]
+pub use self::file::RcParams;
+
+/// The repetitive controller's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::RepetitiveControl;
+    use crate::model_file::kit::*;
+
+    /// `"RepetitiveControl"`: period, gain, `Q(z) = a/(z + b)` and leads.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct RcParams {
+        /// Period N in samples.
+        pub period: u64,
+        /// RC gain.
+        pub k_rc: f64,
+        /// `(a, b)` of `Q(z) = a/(z + b)`.
+        pub q: [f64; 2],
+        /// Lead inside the loop, samples (default 0).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub m1: Option<u64>,
+        /// Lead on the output, samples (default 0).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub m2: Option<u64>,
+        /// The sample time the RC was designed for (optional).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub dt: Option<f64>,
+    }
+
+    impl KindParams for RcParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            typed(kind, raw)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("period", Field::Count(self.period));
+            f("k_rc", Field::Number(self.k_rc));
+            f("q", Field::Pair(self.q));
+            if let Some(m) = self.m1 {
+                f("m1", Field::Count(m));
+            }
+            if let Some(m) = self.m2 {
+                f("m2", Field::Count(m));
+            }
+            opt(f, "dt", self.dt);
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let core = core(kind);
+            let dt = match self.dt {
+                Some(dt) => Some(SampleTime::check("dt", dt).map_err(&core)?),
+                None => None,
+            };
+            let count = |name: &'static str, v: u64| {
+                usize::try_from(v).map_err(|_| core(Error::TooLarge(name)))
+            };
+            let rc = RepetitiveControl::new(
+                count("period", self.period)?,
+                self.k_rc,
+                (self.q[0], self.q[1]),
+                count("m1", self.m1.unwrap_or(0))?,
+                count("m2", self.m2.unwrap_or(0))?,
+            )
+            .map_err(&core)?;
+            Ok(Model::RepetitiveControl(rc, dt))
+        }
+    }
+}
+
 #[cfg(test)]
 mod ref_tests {
     use super::*;

@@ -175,6 +175,109 @@ impl Operator for Series {
     }
 }
 
+#[cfg(feature = "serde")]
+pub use self::file::SeriesParams;
+
+impl crate::OperatorKind for Series {
+    fn inverse_any(&self) -> Result<AnyOperator> {
+        Ok(AnyOperator::Series(self.inverse()?))
+    }
+}
+
+/// The series' model-file params: its blocks, each a nested model.
+#[cfg(feature = "serde")]
+mod file {
+    use super::{Block, Series, MAX_BLOCKS};
+    use crate::model_file::kit::*;
+
+    /// `"Series"`: `{"blocks": [model, ...]}`, each block a whole model file of
+    /// an operator kind or `"DiscreteTF"`, first block first.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct SeriesParams {
+        /// The blocks' params, first to last.
+        pub blocks: Vec<Params>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct SeriesRaw<'a> {
+        #[serde(borrow)]
+        blocks: Vec<&'a RawValue>,
+    }
+
+    impl KindParams for SeriesParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let r: SeriesRaw<'_> = typed(kind, raw)?;
+            if r.blocks.is_empty() {
+                return Err(FileError::from_core(kind, Error::Empty("blocks")));
+            }
+            if r.blocks.len() > MAX_BLOCKS {
+                let e = Error::AtMost("blocks", MAX_BLOCKS, "blocks");
+                return Err(FileError::from_core(kind, e));
+            }
+            let mut blocks = Vec::with_capacity(r.blocks.len());
+            for raw in r.blocks {
+                let inner = envelope(raw.get(), "blocks").map_err(|e| e.context(kind))?;
+                match Params::decode(&inner).map_err(|e| e.context(kind))? {
+                    Some(p) => blocks.push(p),
+                    None => {
+                        return Err(FileError::parse(
+                            "blocks",
+                            format!(
+                                "blocks: expected models of core kinds, got kind {:?}",
+                                inner.kind
+                            ),
+                        ))
+                    }
+                }
+            }
+            Ok(SeriesParams { blocks })
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("blocks", Field::Models(&self.blocks));
+        }
+
+        /// Every block an operator or a transfer function, the linear blocks
+        /// at one sample time.
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let core = core(kind);
+            let mut blocks = Vec::with_capacity(self.blocks.len());
+            let mut dt: Option<f64> = None;
+            for b in &self.blocks {
+                let (block, block_dt) = match b.build().map_err(|e| e.context(kind))? {
+                    Model::DiscreteTf(tf, d) => (Block::Linear(tf), Some(d)),
+                    other => match other.into_operator() {
+                        Some(op) => {
+                            let d = op.sample_time();
+                            (Block::Operator(op), d)
+                        }
+                        None => {
+                            return Err(core(Error::Expected(
+                                "blocks",
+                                "operators and linear blocks (DiscreteTF, Creep) only",
+                            )))
+                        }
+                    },
+                };
+                if let Some(d) = block_dt {
+                    match dt {
+                        Some(d0) if (d - d0).abs() > 1e-9 * d0 => {
+                            return Err(core(Error::Expected(
+                                "blocks",
+                                "the same sample time dt in every linear block",
+                            )))
+                        }
+                        _ => dt = Some(d),
+                    }
+                }
+                blocks.push(block);
+            }
+            Ok(Model::Series(Series::new(blocks).map_err(core)?))
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

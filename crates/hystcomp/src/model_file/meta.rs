@@ -7,7 +7,7 @@ use alloc::string::{String, ToString};
 use serde::{Deserialize, Serialize};
 
 use super::error::FileError;
-use super::schema::SampleTime;
+use crate::error::SampleTime;
 
 /// Longest delay a model file may declare, in samples (2^24, about 28 min at
 /// 10 kHz).

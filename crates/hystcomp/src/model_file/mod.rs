@@ -25,15 +25,44 @@ mod meta;
 mod scan;
 mod schema;
 
+pub use crate::bouc_wen::BoucWenParams;
+pub use crate::creep::CreepParams;
+pub use crate::dead_zone::DeadZoneParams;
+pub use crate::discrete_tf::DiscreteTfParams;
+pub use crate::duhem::DuhemParams;
+pub use crate::error::SampleTime;
+pub use crate::inverse_play::InversePlayParams;
+pub use crate::pid::PidParams;
+pub use crate::play::PlayParams;
+pub use crate::prandtl_ishlinskii::PiParams;
+pub use crate::preisach::{PreisachInitial, PreisachInverseParams, PreisachParams};
+pub use crate::registered::{Model, Params};
+pub use crate::repetitive::RcParams;
+pub use crate::series::SeriesParams;
+pub use crate::Kind;
 pub use envelope::{envelope, is_object, json_error, members, Envelope, Members};
 pub use error::{FileError, FileErrorCode};
 pub use meta::{Meta, Provenance, MAX_DELAY};
 pub use scan::{scan, Scan};
-pub use schema::{
-    ControllerParams, DiscreteTfParams, Field, InversePlayParams, Kind, Params, PiParams,
-    PidParams, PlayParams, PreisachInitial, PreisachInverseParams, PreisachParams, RcParams,
-    SampleTime,
-};
+pub use schema::{ControllerParams, Field, KindParams};
+
+/// What a kind's module uses to declare and read its params (one glob import).
+pub(crate) mod kit {
+    pub(crate) use super::envelope::envelope;
+    pub(crate) use super::error::{FileError, FileErrorCode};
+    pub(crate) use super::schema::{
+        core, nonempty, opt, play_sum_params, plays, present, typed, Field, KindParams,
+    };
+    pub(crate) use crate::error::{Error, SampleTime};
+    pub(crate) use crate::registered::{Model, Params};
+    pub(crate) use crate::Kind;
+    pub(crate) use alloc::boxed::Box;
+    pub(crate) use alloc::format;
+    pub(crate) use alloc::string::String;
+    pub(crate) use alloc::vec::Vec;
+    pub(crate) use serde::{Deserialize, Serialize};
+    pub(crate) use serde_json::value::RawValue;
+}
 
 /// The schema version of model files this library writes and reads.
 pub const SCHEMA: u64 = 1;
@@ -103,7 +132,7 @@ pub fn read(bytes: &[u8]) -> Result<Document<'_>, FileError> {
 }
 
 /// Read a model file of a kind the core runs and build it (values checked).
-pub fn load(bytes: &[u8]) -> Result<schema::Model, FileError> {
+pub fn load(bytes: &[u8]) -> Result<Model, FileError> {
     let doc = read(bytes)?;
     match doc.params {
         Some(p) => p.build(),
@@ -117,8 +146,6 @@ pub fn load(bytes: &[u8]) -> Result<schema::Model, FileError> {
         )),
     }
 }
-
-pub use schema::Model;
 
 #[cfg(test)]
 mod tests;

@@ -713,3 +713,72 @@ impl Operator for PreisachInverse {
         self.forward.check_state(&state[..n])
     }
 }
+
+impl From<Preisach> for PreisachInverse {
+    /// The numerical inverse of a forward model ([`Preisach::inverse`]).
+    fn from(forward: Preisach) -> Self {
+        forward.inverse()
+    }
+}
+
+impl crate::OperatorKind for PreisachInverse {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::Preisach(self.forward().clone()))
+    }
+}
+
+#[cfg(feature = "serde")]
+pub use self::file::PreisachInverseParams;
+
+/// The numerical inverse's model-file params: the forward model, nested.
+#[cfg(feature = "serde")]
+mod file {
+    use crate::model_file::kit::*;
+
+    /// `"PreisachInverse"`: the forward model, nested as a whole model.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct PreisachInverseParams {
+        /// The forward model's params (always [`Params::Preisach`]; its envelope
+        /// in the file is `"Preisach"`, schema 1).
+        pub forward: Box<Params>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct PreisachInverseRaw<'a> {
+        #[serde(borrow)]
+        forward: &'a RawValue,
+    }
+
+    impl KindParams for PreisachInverseParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let r: PreisachInverseRaw<'_> = typed(kind, raw)?;
+            let inner =
+                envelope(r.forward.get(), "forward").map_err(|e| e.context("PreisachInverse"))?;
+            if Kind::from_name(&inner.kind) != Kind::Preisach {
+                return Err(FileError::parse(
+                    "forward",
+                    format!(
+                        "forward: expected a Preisach model, got kind {:?}",
+                        inner.kind
+                    ),
+                ));
+            }
+            let forward = KindParams::decode("Preisach", inner.params)?;
+            Ok(PreisachInverseParams {
+                forward: Box::new(Params::Preisach(forward)),
+            })
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("forward", Field::Model(Kind::Preisach, &self.forward));
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            match self.forward.build()? {
+                Model::Preisach(forward) => Ok(Model::PreisachInverse(forward)),
+                _ => Err(core(kind)(Error::Invalid("forward"))),
+            }
+        }
+    }
+}

@@ -16,8 +16,12 @@ mod tests;
 
 pub use gaussian::{gaussian_weights, GaussianShape};
 pub use grid::{Density, MAX_LEVELS};
+#[cfg(feature = "serde")]
+pub use inverse::PreisachInverseParams;
 pub use inverse::{InverseStep, PreisachInverse, Saturation};
 pub use model::{
     Initial, Preisach, PreisachConfig, DEMAG_CYCLES_PER_LEVEL, DEMAG_MIN_CYCLES,
     DEMAG_SAMPLES_PER_CYCLE, HEADER, MAX_CAPACITY, MIN_CAPACITY,
 };
+#[cfg(feature = "serde")]
+pub use model::{PreisachInitial, PreisachParams};

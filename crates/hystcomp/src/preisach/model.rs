@@ -659,3 +659,163 @@ impl Preisach {
         Ok(())
     }
 }
+
+#[cfg(feature = "serde")]
+pub use self::file::{PreisachInitial, PreisachParams};
+
+impl crate::OperatorKind for Preisach {
+    fn inverse_any(&self) -> Result<crate::AnyOperator> {
+        Ok(crate::AnyOperator::PreisachInverse(self.inverse()))
+    }
+}
+
+/// The Preisach model's model-file params.
+#[cfg(feature = "serde")]
+mod file {
+    use super::{Initial, Preisach, PreisachConfig};
+    use crate::model_file::kit::*;
+    use crate::preisach::{Density, MAX_LEVELS};
+
+    /// The initial state of a Preisach model: a name or a recorded state.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(untagged)]
+    pub enum PreisachInitial {
+        /// `"negative"`, `"positive"` or `"demagnetized"`.
+        Named(String),
+        /// A state vector recorded from a stepper of the same model.
+        State(Vec<f64>),
+    }
+
+    /// `"Preisach"`: the weight grid, the input range and the options.
+    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct PreisachParams {
+        /// `L x L` lower-triangular weights, one row per alpha level.
+        pub weights: Vec<Vec<f64>>,
+        /// Lower end of the input range.
+        pub u_min: f64,
+        /// Upper end of the input range.
+        pub u_max: f64,
+        /// `"cell"` (default) or `"relay"`.
+        #[serde(
+            default,
+            deserialize_with = "present",
+            skip_serializing_if = "Option::is_none"
+        )]
+        pub density: Option<String>,
+        /// The initial state (default `"negative"`).
+        #[serde(
+            default,
+            deserialize_with = "present",
+            skip_serializing_if = "Option::is_none"
+        )]
+        pub initial: Option<PreisachInitial>,
+        /// Capacity of the stack of extrema (`null`: the density's default).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub capacity: Option<u64>,
+        /// Reversal tolerance in input units (`null`: the density's default).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub tolerance: Option<f64>,
+        /// Refuse inputs outside the range (default false).
+        #[serde(
+            default,
+            deserialize_with = "present",
+            skip_serializing_if = "Option::is_none"
+        )]
+        pub strict: Option<bool>,
+    }
+
+    impl KindParams for PreisachParams {
+        /// Keys and types, and a square grid of at most [`MAX_LEVELS`] levels.
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let p: PreisachParams = typed(kind, raw)?;
+            let levels = p.weights.len();
+            if levels > MAX_LEVELS {
+                return Err(FileError::new(
+                    FileErrorCode::TooLarge,
+                    "weights",
+                    format!(
+                        "{kind}: weights: expected at most {MAX_LEVELS} levels, got {levels} rows"
+                    ),
+                ));
+            }
+            if levels == 0 {
+                return Err(FileError::from_core(kind, Error::Empty("weights")));
+            }
+            if let Some((i, row)) = p
+                .weights
+                .iter()
+                .enumerate()
+                .find(|(_, r)| r.len() != levels)
+            {
+                return Err(FileError::new(
+                    FileErrorCode::Invalid,
+                    "weights",
+                    format!(
+                        "{kind}: weights: expected a square L x L array, row {i} has {} values for {levels} rows",
+                        row.len()
+                    ),
+                ));
+            }
+            Ok(p)
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("weights", Field::Grid(&self.weights));
+            f("u_min", Field::Number(self.u_min));
+            f("u_max", Field::Number(self.u_max));
+            if let Some(d) = &self.density {
+                f("density", Field::Str(d));
+            }
+            match &self.initial {
+                Some(PreisachInitial::Named(n)) => f("initial", Field::Str(n)),
+                Some(PreisachInitial::State(s)) => f("initial", Field::Array(s)),
+                None => {}
+            }
+            if let Some(c) = self.capacity {
+                f("capacity", Field::Count(c));
+            }
+            opt(f, "tolerance", self.tolerance);
+            if let Some(s) = self.strict {
+                f("strict", Field::Bool(s));
+            }
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            Ok(Model::Preisach(self.model().map_err(core(kind))?))
+        }
+    }
+
+    impl PreisachParams {
+        /// The Preisach model of these (checked-square) params.
+        pub(crate) fn model(&self) -> crate::error::Result<Preisach> {
+            let levels = self.weights.len();
+            let flat: Vec<f64> = self.weights.iter().flatten().copied().collect();
+            let density = match self.density.as_deref() {
+                None => Density::Cell,
+                Some(name) => Density::from_name(name)?,
+            };
+            let (initial, state) = match &self.initial {
+                None => (Initial::Negative, None),
+                Some(PreisachInitial::Named(n)) => (Initial::from_name(n)?, None),
+                Some(PreisachInitial::State(s)) => (Initial::Negative, Some(s)),
+            };
+            let capacity = match self.capacity {
+                Some(c) => Some(usize::try_from(c).map_err(|_| Error::TooLarge("capacity"))?),
+                None => None,
+            };
+            let config = PreisachConfig {
+                density,
+                initial,
+                capacity,
+                tolerance: self.tolerance,
+                strict: self.strict.unwrap_or(false),
+            };
+            let model = Preisach::new(&flat, levels, self.u_min, self.u_max, config)?;
+            match state {
+                Some(s) => model.with_initial_state(s),
+                None => Ok(model),
+            }
+        }
+    }
+}

@@ -1,0 +1,255 @@
+//! The registry of model kinds: how one line per kind, in `lib.rs`, becomes
+//! everything the crate holds per kind.
+//!
+//! A kind is one module (its parameters, validation, state, step, block and
+//! inverse, and its model-file params as a [`KindParams`] type behind the
+//! `serde` feature) plus one line of [`kinds!`] in `lib.rs`:
+//!
+//! ```text
+//! /// Doc of the kind's variants.
+//! Variant = "name in files", ParamsType => (ModelPayload, ...)[, linear|nonlinear operator OperatorType];
+//! ```
+//!
+//! From those lines the macro derives [`Kind`]'s names and order, the schema's
+//! `Params` and `Model` enums with their `decode`, `kind`, `fields`, `build`
+//! and `into_operator` (serde), and [`AnyOperator`] with its `kind_name`,
+//! `inverse`, `is_linear` and [`Operator`] dispatch (alloc). `Kind` itself is
+//! a literal enum in `lib.rs` (cbindgen reads it from source); the generated
+//! `Kind::name` matches on every variant, so a variant without a line (or a
+//! line without a variant) does not compile, and a constant check makes the
+//! lines follow the variants' numbers.
+//!
+//! [`KindParams`]: crate::model_file::KindParams
+//! [`AnyOperator`]: crate::AnyOperator
+//! [`Operator`]: crate::Operator
+//! [`Kind`]: crate::Kind
+//! [`kinds!`]: crate::kinds
+
+/// `true` for `linear`, `false` for `nonlinear` (a registry line's flag).
+#[doc(hidden)]
+#[macro_export]
+macro_rules! __kind_flag {
+    (linear) => {
+        true
+    };
+    (nonlinear) => {
+        false
+    };
+}
+
+/// Declare the registry of model kinds: one line per kind, in the order of
+/// [`Kind`](crate::Kind)'s numbers (see the [`registry`](crate::registry)
+/// module).
+#[doc(hidden)]
+#[macro_export]
+macro_rules! kinds {
+    ($(
+        $(#[$doc:meta])*
+        $kind:ident = $name:literal, $params:ty => ($($payload:ty),+)
+            $(, $lin:ident operator $op:ty)?;
+    )*) => {
+        /// cbindgen:ignore
+        impl Kind {
+            /// Every kind the core runs, in number order (`Other` excluded).
+            pub const ALL: &'static [Kind] = &[$(Kind::$kind),*];
+
+            /// The kind's name in model files (`""` for `Other`).
+            pub const fn name(self) -> &'static str {
+                match self {
+                    Kind::Other => "",
+                    $( Kind::$kind => $name, )*
+                }
+            }
+        }
+
+        // The lines follow the variants' numbers: 1, 2, 3, ... (numbers are
+        // the C ABI's, so a new kind is appended).
+        const _: () = {
+            let mut i = 0;
+            while i < Kind::ALL.len() {
+                assert!(Kind::ALL[i] as usize == i + 1, "registry lines out of number order");
+                i += 1;
+            }
+        };
+
+        /// Any operator of the core (every registered kind that is stepped as
+        /// an operator). Dispatch costs one `match` per call; the block form
+        /// dispatches once per block.
+        #[cfg(feature = "alloc")]
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum AnyOperator {
+            $($(
+                #[doc = concat!("`\"", $name, "\"`: a [`", stringify!($op), "`].")]
+                $kind($op),
+            )?)*
+        }
+
+        #[cfg(feature = "alloc")]
+        impl AnyOperator {
+            /// The operator's name in model files (its kind in the registry).
+            pub fn kind_name(&self) -> &'static str {
+                // (each arm binds the line's operator type: the repetition
+                // over the lines with an operator needs it)
+                match self { $($( AnyOperator::$kind(op) => { let _: &$op = op; $name } )?)* }
+            }
+
+            /// Whether the operator is a linear block (its registry line says
+            /// `linear`): a filter a controller may run on its feedback path.
+            pub fn is_linear(&self) -> bool {
+                match self { $($( AnyOperator::$kind(op) => { let _: &$op = op; $crate::__kind_flag!($lin) } )?)* }
+            }
+
+            /// The sample time of a linear block that carries one (seconds).
+            pub fn sample_time(&self) -> Option<f64> {
+                match self { $($( AnyOperator::$kind(p) => <$op as $crate::any_operator::OperatorKind>::sample_time(p), )?)* }
+            }
+
+            /// The inverse the core offers for this operator (exact, numerical,
+            /// or the forward model of an inverse), or the core's `NoInverse`
+            /// naming the condition that fails.
+            pub fn inverse(&self) -> $crate::error::Result<AnyOperator> {
+                match self { $($( AnyOperator::$kind(p) => <$op as $crate::any_operator::OperatorKind>::inverse_any(p), )?)* }
+            }
+        }
+
+        #[cfg(feature = "alloc")]
+        impl $crate::operator::Operator for AnyOperator {
+            fn state_len(&self) -> usize {
+                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::state_len(op), )?)* }
+            }
+            fn init_state(&self, state: &mut [f64]) {
+                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::init_state(op, state), )?)* }
+            }
+            #[inline]
+            fn step(&self, state: &mut [f64], x: f64) -> f64 {
+                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::step(op, state, x), )?)* }
+            }
+            fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+                match self {
+                    $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::step_block(op, state, input, output), )?)*
+                }
+            }
+            fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+                match self {
+                    $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::step_block_finite(op, state, input, output), )?)*
+                }
+            }
+            fn check_state(&self, state: &[f64]) -> $crate::error::Result<()> {
+                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::check_state(op, state), )?)* }
+            }
+            fn input_range(&self) -> Option<(f64, f64)> {
+                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::input_range(op), )?)* }
+            }
+        }
+
+        /// The model-file side of the registry: `Params` and `Model`, one
+        /// variant per kind.
+        #[cfg(feature = "serde")]
+        pub(crate) mod registered {
+            use super::*;
+            use $crate::model_file::{Field, FileError, Envelope, KindParams};
+
+            /// The typed params of a model of a core kind.
+            #[derive(Debug, Clone, PartialEq)]
+            pub enum Params {
+                $(
+                    #[doc = concat!("`\"", $name, "\"`: see [`", stringify!($params), "`].")]
+                    $kind($params),
+                )*
+            }
+
+            /// A model of a core kind, built and checked.
+            #[derive(Debug, Clone)]
+            pub enum Model {
+                $( $(#[$doc])* $kind($($payload),+), )*
+            }
+
+            impl Params {
+                /// The typed params of a core kind's envelope, or `None` for a
+                /// kind the core does not run. Keys and types are checked here,
+                /// values by [`Params::build`].
+                pub fn decode(env: &Envelope<'_>) -> Result<Option<Params>, FileError> {
+                    let kind = env.kind.as_str();
+                    let raw = env.params;
+                    Ok(Some(match Kind::from_name(kind) {
+                        Kind::Other => return Ok(None),
+                        $( Kind::$kind => Params::$kind(<$params as KindParams>::decode(kind, raw)?), )*
+                    }))
+                }
+
+                /// The kind of these params.
+                pub fn kind(&self) -> Kind {
+                    match self { $( Params::$kind(_) => Kind::$kind, )* }
+                }
+
+                /// Call `f` with each field present in the file, in schema order.
+                pub fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+                    match self { $( Params::$kind(p) => KindParams::fields(p, f), )* }
+                }
+
+                /// Check every value by building the core object.
+                pub fn build(&self) -> Result<Model, FileError> {
+                    match self { $( Params::$kind(p) => KindParams::build(p, $name), )* }
+                }
+            }
+
+            impl Model {
+                /// The model's kind.
+                pub fn kind(&self) -> Kind {
+                    match self { $( Model::$kind(..) => Kind::$kind, )* }
+                }
+
+                /// The model as an operator, for the kinds that are one.
+                pub fn into_operator(self) -> Option<$crate::AnyOperator> {
+                    match self {
+                        $($( Model::$kind(p) => Some($crate::AnyOperator::$kind(<$op>::from(p))), )?)*
+                        #[allow(unreachable_patterns)]
+                        _ => None,
+                    }
+                }
+            }
+        }
+    };
+}
+
+use crate::Kind;
+
+/// cbindgen:ignore
+impl Kind {
+    /// The number of the kind (the C ABI's value).
+    pub const fn number(self) -> u32 {
+        self as u32
+    }
+
+    /// The kind named `name`, or `Other`.
+    pub fn from_name(name: &str) -> Kind {
+        Kind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == name)
+            .unwrap_or(Kind::Other)
+    }
+
+    /// The kind numbered `n`, if any (`0` is `Other`).
+    pub fn from_number(n: u32) -> Option<Kind> {
+        if n == 0 {
+            return Some(Kind::Other);
+        }
+        Kind::ALL.iter().copied().find(|k| k.number() == n)
+    }
+
+    /// The names of every core kind, quoted and comma-separated (for messages).
+    #[cfg(feature = "alloc")]
+    pub fn names() -> alloc::string::String {
+        let mut s = alloc::string::String::new();
+        for (i, k) in Kind::ALL.iter().enumerate() {
+            if i > 0 {
+                s.push_str(", ");
+            }
+            s.push('"');
+            s.push_str(k.name());
+            s.push('"');
+        }
+        s
+    }
+}
