@@ -265,11 +265,7 @@ mod file {
         /// The creep block of these params.
         fn block(&self) -> crate::error::Result<Creep> {
             let dt = SampleTime::check("dt", self.dt)?;
-            let inverse = match self.mode.as_deref() {
-                None | Some("forward") => false,
-                Some("inverse") => true,
-                Some(_) => return Err(Error::NotOneOf("mode", "\"forward\" or \"inverse\"")),
-            };
+            let inverse = inverse_mode(self.mode.as_deref())?;
             Creep::new(self.taus.clone(), self.weights.clone(), self.c0, dt)?.with_inverse(inverse)
         }
     }

@@ -51,7 +51,8 @@ pub(crate) mod kit {
     pub(crate) use super::envelope::envelope;
     pub(crate) use super::error::{FileError, FileErrorCode};
     pub(crate) use super::schema::{
-        core, nonempty, opt, play_sum_params, plays, present, typed, Field, KindParams,
+        core, inverse_mode, nonempty, opt, play_sum_params, plays, present, typed, Field,
+        KindParams,
     };
     pub(crate) use crate::error::{Error, SampleTime};
     pub(crate) use crate::registered::{Model, Params};

@@ -405,3 +405,13 @@ pub(crate) use play_sum_params;
 pub(crate) fn core(kind: &str) -> impl Fn(Error) -> FileError + '_ {
     move |e| FileError::from_core(kind, e)
 }
+
+/// Whether a linear block's optional `"mode"` asks for its inverse
+/// (`"forward"`, the default, or `"inverse"`).
+pub(crate) fn inverse_mode(mode: Option<&str>) -> crate::error::Result<bool> {
+    match mode {
+        None | Some("forward") => Ok(false),
+        Some("inverse") => Ok(true),
+        Some(_) => Err(Error::NotOneOf("mode", "\"forward\" or \"inverse\"")),
+    }
+}
