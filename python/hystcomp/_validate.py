@@ -96,3 +96,13 @@ def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = No
     if maximum is not None and v > maximum:
         raise ParameterError(f"{name}: expected an integer <= {maximum}, got {v}")
     return v
+
+
+def frequencies(omega, n: int, dt: float) -> np.ndarray:
+    """The frequencies (rad/s) of a frequency response at sample time ``dt``:
+    ``omega`` as given (1-D, finite), or without it ``n`` points (1 to 2^24) over
+    ``[0, pi/dt)`` as ``scipy.signal.freqz`` spaces them."""
+    if omega is None:
+        n = as_int("n", n, minimum=1, maximum=1 << 24)
+        return np.arange(n) * (math.pi / dt / n)
+    return as_1d("omega", omega)

@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
+from .._validate import as_1d, as_float, frequencies
 from ..io._model import Model, register
 
 DT_MIN: float = _core.DT_MIN
@@ -153,11 +153,7 @@ class DiscreteTF(Model):
         response : numpy.ndarray
             ``H(e^{j omega dt})``, complex.
         """
-        if omega is None:
-            n = as_int("n", n, minimum=1, maximum=1 << 24)
-            omega = np.arange(n) * (math.pi / self.dt / n)
-        else:
-            omega = as_1d("omega", omega)
+        omega = frequencies(omega, n, self.dt)
         return omega, self(np.exp(1j * omega * self.dt))
 
     def poles(self) -> np.ndarray:
