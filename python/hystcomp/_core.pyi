@@ -42,6 +42,7 @@ __all__ = [
     "MAX_DELAY",
     "exponential_density",
     "check_sample_time",
+    "design",
     "exponential_pi_jacobian",
     "exponential_pi_reduced",
     "set_threads",
@@ -73,6 +74,7 @@ BLOCKED_MIN: int
 PARALLEL_MIN: int
 
 def read_model(data: bytes) -> dict[str, object]: ...
+def design(kind: str, name: str, args: list[float]) -> dict[str, object]: ...
 
 _F = npt.NDArray[np.float64]
 

@@ -354,9 +354,31 @@ pub fn read_model<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyAn
     model(py, text, "model")
 }
 
-/// Register the reader, its limits and the registry of kinds.
+/// The params of a core kind's named design (a biquad's `"notch"`) from its
+/// numeric arguments, as the dict of fields a model file of it holds: the
+/// one binding every design needs (the Python class passes the dict to its
+/// constructor). Value errors raise the core's `ParameterError`.
+#[pyfunction]
+pub fn design<'py>(
+    py: Python<'py>,
+    kind: &str,
+    name: &str,
+    args: Vec<f64>,
+) -> PyResult<Bound<'py, PyAny>> {
+    match Params::design(Kind::from_name(kind), name, &args) {
+        Some(Ok(p)) => params_dict(py, &p),
+        Some(Err(e)) => Err(crate::errors::to_py(e)),
+        None => Err(crate::errors::ParameterError::new_err(format!(
+            "name: the core has no design {name:?} of kind {kind:?} taking {} arguments",
+            args.len()
+        ))),
+    }
+}
+
+/// Register the reader, its limits, the registry of kinds and their designs.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_model, m)?)?;
+    m.add_function(wrap_pyfunction!(design, m)?)?;
     m.add("MODEL_SCHEMA", model_file::SCHEMA)?;
     m.add("MODEL_MAX_BYTES", model_file::MAX_BYTES)?;
     m.add("MODEL_MAX_STRUCTURES", model_file::MAX_STRUCTURES)?;

@@ -187,6 +187,16 @@ macro_rules! kinds {
                     match self { $( Params::$kind(p) => KindParams::fields(p, f), )* }
                 }
 
+                /// The params of kind `kind`'s design `name` from its numeric
+                /// arguments ([`KindParams::design`]); `None` when it has none
+                /// of that name and argument count.
+                pub fn design(kind: Kind, name: &str, args: &[f64]) -> Option<$crate::error::Result<Params>> {
+                    match kind {
+                        Kind::Other => None,
+                        $( Kind::$kind => <$params as KindParams>::design(name, args).map(|r| r.map(Params::$kind)), )*
+                    }
+                }
+
                 /// Check every value by building the core object.
                 pub fn build(&self) -> Result<Model, FileError> {
                     match self { $( Params::$kind(p) => KindParams::build(p, $name), )* }

@@ -32,6 +32,13 @@ pub trait KindParams: Sized {
     /// Check every value by building the core object (`kind` names it in
     /// messages).
     fn build(&self, kind: &str) -> Result<Model, FileError>;
+    /// The params of the kind's design `name` from its numeric arguments
+    /// (a biquad's `"notch"`), for a binding to build from; `None` when the
+    /// kind has no design of that name taking that many arguments.
+    fn design(name: &str, args: &[f64]) -> Option<crate::error::Result<Self>> {
+        let _ = (name, args);
+        None
+    }
 }
 
 /// `"Controller"`: the PID, the optional RC and compensator (each a whole
