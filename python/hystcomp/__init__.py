@@ -8,7 +8,8 @@ around it. Every per-sample computation runs in a Rust core.
 The subpackages, each loaded on first use (``import hystcomp`` itself is cheap):
 
 - :mod:`hystcomp.models`: hysteresis operators (play, Prandtl-Ishlinskii,
-  inverse-play, Preisach, Bouc-Wen, dead zone), their inverses and steppers;
+  inverse-play, Preisach, Bouc-Wen, dead zone), their inverses and steppers,
+  and the biquad (a second-order section such as a notch);
 - :mod:`hystcomp.control`: discrete linear systems, series of blocks, creep,
   PID, repetitive control, its stability test and the closed loop;
 - :mod:`hystcomp.learning`: iterative control, its convergence bound and
@@ -84,6 +85,7 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .learning import SectionReport as SectionReport
     from .learning import ilc_bound as ilc_bound
     from .learning import monotone_partition as monotone_partition
+    from .models import Biquad as Biquad
     from .models import BoucWen as BoucWen
     from .models import DeadZone as DeadZone
     from .models import Duhem as Duhem
@@ -118,6 +120,7 @@ _SUBPACKAGES = (
 
 _SHORTCUT_NAMES = {
     "models": (
+        "Biquad",
         "BoucWen",
         "DeadZone",
         "Duhem",

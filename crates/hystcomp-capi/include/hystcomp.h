@@ -182,6 +182,10 @@ typedef enum hystcomp_model_kind {
    * `"Series"`: a series of operators and linear blocks.
    */
   HYSTCOMP_MODEL_KIND_SERIES = 14,
+  /**
+   * `"Biquad"`: a second-order section (a notch, for one).
+   */
+  HYSTCOMP_MODEL_KIND_BIQUAD = 15,
 } hystcomp_model_kind;
 
 /**

@@ -27,6 +27,7 @@ extern crate std;
 mod math;
 mod monotone_root;
 
+pub mod biquad;
 pub mod bouc_wen;
 #[cfg(feature = "alloc")]
 pub mod closed_loop;
@@ -58,6 +59,7 @@ pub mod preisach;
 #[cfg(feature = "alloc")]
 pub mod series;
 
+pub use biquad::Biquad;
 pub use bouc_wen::BoucWen;
 #[cfg(feature = "alloc")]
 pub use controller::Controller;
@@ -126,6 +128,8 @@ pub enum Kind {
     Creep = 13,
     /// `"Series"`: a series of operators and linear blocks.
     Series = 14,
+    /// `"Biquad"`: a second-order section (a notch, for one).
+    Biquad = 15,
 }
 
 // The registry: one line per kind, in number order (see `registry`). A line
@@ -166,4 +170,6 @@ kinds! {
     Creep = "Creep", creep::CreepParams => (Creep), linear operator Creep;
     /// A series of operators and linear blocks.
     Series = "Series", series::SeriesParams => (Series), nonlinear operator Series;
+    /// A second-order section (biquad), linear; it carries its sample time.
+    Biquad = "Biquad", biquad::BiquadParams => (Biquad), linear operator Biquad;
 }

@@ -9,6 +9,8 @@
 - :class:`RateIndependentOperator`, the interface every operator shares
   (``simulate``, ``inverse``, ``stepper``), and :class:`Stepper`, the stateful
   sample-by-sample runner for loops and real time;
+- :class:`Biquad`, a second-order section (a notch filter, for one), linear,
+  stepped like an operator;
 - :class:`BoucWen`, the piezo Bouc-Wen model with its exact and approximate
   inverses (closed-form path solution);
 - :class:`DeadZone`, Kuhnen's dead-zone (superposition) operator with its exact
@@ -26,6 +28,7 @@ docs/models.md and docs/preisach.md.
 from __future__ import annotations
 
 from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from ._biquad import Biquad as Biquad
 from ._bouc_wen import BoucWen as BoucWen
 from ._dead_zone import DeadZone as DeadZone
 from ._duhem import Duhem as Duhem
