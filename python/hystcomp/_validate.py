@@ -138,3 +138,13 @@ def apart(a: float, b: float) -> tuple[str, str]:
         if sa != sb:
             return sa, sb
     return repr(a), repr(b)
+
+
+def frequencies(omega, n: int, dt: float) -> np.ndarray:
+    """The frequencies (rad/s) of a frequency response at sample time ``dt``:
+    ``omega`` as given (1-D, finite), or without it ``n`` points (1 to 2^24) over
+    ``[0, pi/dt)`` as ``scipy.signal.freqz`` spaces them."""
+    if omega is None:
+        n = as_int("n", n, minimum=1, maximum=1 << 24)
+        return np.arange(n) * (math.pi / dt / n)
+    return as_1d("omega", omega)
