@@ -79,6 +79,9 @@ nitpick_ignore = [
         "numpy.random.Generator",
         "pandas.DataFrame",
         "dask.distributed.Client",
+        "os.PathLike",
+        "os.stat_result",
+        "argparse.Namespace",
     )
 ]
 

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import importlib
 
-from . import _errors
+from . import _errors, _shortcuts
 from ._errors import DivergenceError as DivergenceError
 from ._errors import FileTypeError as FileTypeError
 from ._errors import HystcompError as HystcompError
@@ -57,15 +57,11 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .commissioning import design as design
     from .commissioning import excitation as excitation
     from .control import PID as PID
-    from .control import Cascade as Cascade
     from .control import Controller as Controller
-    from .control import Creep as Creep
-    from .control import DiscreteTF as DiscreteTF
     from .control import LoopResult as LoopResult
     from .control import LoopStepper as LoopStepper
     from .control import RcStability as RcStability
     from .control import RepetitiveControl as RepetitiveControl
-    from .control import Series as Series
     from .control import convergence_time as convergence_time
     from .control import error_envelope as error_envelope
     from .control import q_from_cutoff as q_from_cutoff
@@ -85,17 +81,23 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .learning import ilc_bound as ilc_bound
     from .learning import monotone_partition as monotone_partition
     from .models import BoucWen as BoucWen
+    from .models import Cascade as Cascade
+    from .models import Creep as Creep
     from .models import DeadZone as DeadZone
+    from .models import DiscreteTF as DiscreteTF
     from .models import Duhem as Duhem
     from .models import DuhemStepper as DuhemStepper
     from .models import InversePlay as InversePlay
+    from .models import Operator as Operator
     from .models import Play as Play
     from .models import PrandtlIshlinskii as PrandtlIshlinskii
     from .models import Preisach as Preisach
     from .models import PreisachInverse as PreisachInverse
     from .models import PreisachInverseStepper as PreisachInverseStepper
     from .models import PreisachStepper as PreisachStepper
+    from .models import RateDependentOperator as RateDependentOperator
     from .models import RateIndependentOperator as RateIndependentOperator
+    from .models import Series as Series
     from .models import Stepper as Stepper
     from .models import get_threads as get_threads
     from .models import set_threads as set_threads
@@ -103,67 +105,11 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     __version__: str
 del TYPE_CHECKING
 
-_SUBPACKAGES = (
-    "commissioning",
-    "control",
-    "identify",
-    "io",
-    "learning",
-    "models",
-    "stages",
-    "studies",
-    "sweep",
-)
+_SUBPACKAGES = _shortcuts.SUBPACKAGES
 """The public subpackages, each imported on first attribute access."""
 
-_SHORTCUT_NAMES = {
-    "models": (
-        "BoucWen",
-        "DeadZone",
-        "Duhem",
-        "DuhemStepper",
-        "InversePlay",
-        "Play",
-        "PrandtlIshlinskii",
-        "Preisach",
-        "PreisachInverse",
-        "PreisachInverseStepper",
-        "PreisachStepper",
-        "RateIndependentOperator",
-        "Stepper",
-        "get_threads",
-        "set_threads",
-    ),
-    "control": (
-        "PID",
-        "Cascade",
-        "Controller",
-        "Creep",
-        "DiscreteTF",
-        "LoopResult",
-        "LoopStepper",
-        "RcStability",
-        "RepetitiveControl",
-        "Series",
-        "convergence_time",
-        "error_envelope",
-        "q_from_cutoff",
-        "rc_stability",
-        "simulate_loop",
-    ),
-    "learning": (
-        "IlcBound",
-        "IterativeControl",
-        "IterativeResult",
-        "SectionReport",
-        "ilc_bound",
-        "monotone_partition",
-    ),
-    "io": ("SCHEMA", "Model", "Recording", "load", "load_recording", "loads", "save"),
-    "commissioning": ("Design", "Excitation", "design", "excitation"),
-}
-"""Subpackage -> the names of its ``__all__`` that are also top-level names; the
-one list of them (each subpackage builds its ``__all__`` from its entry)."""
+_SHORTCUT_NAMES = _shortcuts.SHORTCUT_NAMES
+"""Subpackage -> the names of its ``__all__`` that are also top-level names."""
 
 _SHORTCUTS = {name: sub for sub, names in _SHORTCUT_NAMES.items() for name in names}
 """Top-level name -> the subpackage that defines it."""

@@ -12,10 +12,10 @@ import numpy as np
 
 from . import __version__, identify, studies
 from ._report import Report
+from ._signals import triangle
 from .control import Cascade
 from .stages import SHAN_LEANG_PI, repetitive_stage
 from .studies import TABLE_I
-from .studies._repetitive import triangle
 
 PAPER_ILC = {"e_max": 0.22, "e_rms": 0.08, "iterations": 70}
 """Leang & Devasia section VI: after 70 iterations, e_max 0.22 %, e_rms 0.08 % of range."""

@@ -96,3 +96,30 @@ def as_int(name: str, x, *, minimum: int | None = None, maximum: int | None = No
     if maximum is not None and v > maximum:
         raise ParameterError(f"{name}: expected an integer <= {maximum}, got {v}")
     return v
+
+
+DT_MIN: float = _core.DT_MIN
+DT_MAX: float = _core.DT_MAX
+"""Sample times accepted (seconds): a femtosecond to 30 years. Outside, the
+frequency grids (pi/dt) overflow or lose every digit: not a sample time."""
+
+
+def as_dt(name: str, dt) -> float:
+    """A sample time: a finite float in [DT_MIN, DT_MAX] seconds (checked by the
+    core, as model files are)."""
+    v = as_float(name, dt)
+    try:
+        return _core.check_sample_time(v)
+    except ParameterError as exc:
+        raise ParameterError(
+            f"{name}: expected a sample time between {DT_MIN:g} and {DT_MAX:g} s, got {v:g}"
+        ) from exc
+
+
+def same_dt(name: str, dt: float, ref: float, ref_name: str = "the plant") -> None:
+    """Raise unless two sample times agree to 1e-9 (relative)."""
+    if not math.isclose(dt, ref, rel_tol=1e-9, abs_tol=0.0):
+        raise ParameterError(
+            f"{name}: sample time dt = {dt:g} s differs from {ref_name}'s dt = {ref:g} s; "
+            "expected the same sample time"
+        )

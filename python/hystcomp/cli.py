@@ -18,14 +18,13 @@ import numpy as np
 from . import __version__
 from ._errors import HystcompError
 from ._metrics import percent_errors
+from ._signals import triangle
 from .control import PID, Cascade, DiscreteTF, RepetitiveControl, rc_stability, simulate_loop
 from .identify import METHODS
-from .io import atomic_write, load, load_recording, save
-from .io._io import check_target
+from .io import atomic_write, check_target, load, load_recording, save
 from .learning import IterativeControl
 from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_leang_hysteresis
 from .studies import desired_trajectories
-from .studies._repetitive import triangle
 
 
 class _Parser(argparse.ArgumentParser):
@@ -475,7 +474,7 @@ def _cmd_design(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep._spec import command  # deferred: pandas and dask load only for a sweep
+    from .sweep import command  # deferred: pandas and dask load only for a sweep
 
     return command(args)
 

@@ -544,13 +544,13 @@ def _drive(model, n=3000):
 OPERATOR_FILES = sorted(
     p
     for p in CORPUS.glob("valid_*.json")
-    if isinstance(m := hystcomp.load(p), hystcomp.RateIndependentOperator) and m.kind in CORE_KINDS
+    if isinstance(m := hystcomp.load(p), hystcomp.Operator) and m.kind in CORE_KINDS
 )
 
 
 def test_every_operator_kind_has_a_corpus_file():
     kinds = {hystcomp.load(p).kind for p in OPERATOR_FILES}
-    operator = hystcomp.RateIndependentOperator
+    operator = hystcomp.Operator
     operators = {k for k, c in registry().items() if issubclass(c, operator) and k in CORE_KINDS}
     assert "PreisachInverse" in operators  # the registry lists the core's operators
     assert kinds == operators

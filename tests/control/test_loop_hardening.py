@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import hystcomp as hc
+from hystcomp._signals import triangle
 from hystcomp.cli import main
-from hystcomp.studies._repetitive import triangle
 
 DT = 1e-4
 

@@ -59,12 +59,12 @@ def check_model(m: Model, tmp: Path) -> None:
     if isinstance(m, hystcomp.Cascade | hystcomp.DiscreteTF):
         y = m.simulate(np.ones(5))
         assert y.shape == (5,)
-    elif isinstance(m, hystcomp.RateIndependentOperator) and not m.rate_independent:
+    elif isinstance(m, hystcomp.Operator) and not m.rate_independent:
         try:  # linear blocks: an unstable one (junk coefficients) may overflow, and says so
             assert m.simulate(np.ones(5)).shape == (5,)
         except hystcomp.ParameterError as exc:
             assert "overflows" in str(exc)
-    elif isinstance(m, hystcomp.RateIndependentOperator):
+    elif isinstance(m, hystcomp.Operator):
         lo, hi = (m.u_min, m.u_max) if isinstance(m, hystcomp.Preisach) else (-1.0, 1.0)
         u = np.linspace(lo, hi, 7)
         if isinstance(m, hystcomp.PreisachInverse):

@@ -20,17 +20,8 @@ import pytest
 import hystcomp
 
 PACKAGE = Path(hystcomp.__file__).parent
-SUBPACKAGES = (
-    "commissioning",
-    "control",
-    "identify",
-    "io",
-    "learning",
-    "models",
-    "stages",
-    "studies",
-    "sweep",
-)
+# the subpackages on disk, an account independent of the package's own table
+SUBPACKAGES = tuple(sorted(p.parent.name for p in PACKAGE.glob("*/__init__.py")))
 HEAVY = ("scipy.optimize", "matplotlib")
 
 
@@ -108,12 +99,20 @@ def test_shortcuts_and_re_exports_are_the_same_objects():
 def test_subpackages_all_come_from_the_shortcut_table():
     """Each subpackage's ``__all__`` is its entry of the top-level table plus only
     the names that are not top-level shortcuts."""
-    extra = {"models": {"SHAN_LEANG_PI"}, "io": {"atomic_write"}}
+    moved = {"Cascade", "Creep", "DiscreteTF", "Series"}  # models' blocks, kept in control
+    extra = {
+        "models": {"SHAN_LEANG_PI"},
+        "io": {"atomic_write", "check_target", "register"},
+        "control": {"CONTROLLERS", "closed_loop_polynomial"} | moved,
+    }
     assert set(hystcomp._SHORTCUT_NAMES) == {"models", "control", "learning", "io", "commissioning"}
+    assert hystcomp._SHORTCUT_NAMES is hystcomp._shortcuts.SHORTCUT_NAMES
+    for name in moved:
+        assert getattr(hystcomp.control, name) is getattr(hystcomp.models, name), name
     for sub, names in hystcomp._SHORTCUT_NAMES.items():
         mod = importlib.import_module(f"hystcomp.{sub}")
         assert set(mod.__all__) == set(names) | extra.get(sub, set()), sub
-        assert not extra.get(sub, set()) & set(hystcomp.__all__), sub
+        assert not (extra.get(sub, set()) - moved) & set(hystcomp.__all__), sub
 
 
 def test_type_checking_imports_match_the_lazy_table():
@@ -152,13 +151,16 @@ def test_implementation_modules_live_in_their_subpackage():
     where = {
         "PrandtlIshlinskii": "hystcomp.models._operators",
         "Preisach": "hystcomp.models._preisach",
-        "DiscreteTF": "hystcomp.control._linear",
+        "DiscreteTF": "hystcomp.models._linear",
+        "Creep": "hystcomp.models._creep",
+        "Series": "hystcomp.models._series",
+        "Operator": "hystcomp.models._operators",
         "PID": "hystcomp.control._controllers",
         "rc_stability": "hystcomp.control._stability",
         "simulate_loop": "hystcomp.control._loop",
         "IterativeControl": "hystcomp.learning._ilc",
         "ilc_bound": "hystcomp.learning._ilc_bound",
-        "monotone_partition": "hystcomp.learning._partition",
+        "monotone_partition": "hystcomp._signals",
         "save": "hystcomp.io._io",
         "Model": "hystcomp.io._model",
         "load_recording": "hystcomp.io._recording",
@@ -169,11 +171,15 @@ def test_implementation_modules_live_in_their_subpackage():
     assert top == {
         "__init__.py",
         "__main__.py",
+        "_copying.py",
         "_demo.py",
         "_errors.py",
         "_lazy.py",
         "_metrics.py",
+        "_plot.py",
         "_report.py",
+        "_shortcuts.py",
+        "_signals.py",
         "_validate.py",
         "cli.py",
     }
@@ -193,7 +199,10 @@ def test_import_hystcomp_is_light():
     """``import hystcomp`` loads no subpackage, scipy.optimize nor matplotlib."""
     mods = _loaded("import hystcomp")
     assert _heavy(mods) == []
-    assert sorted(m for m in mods if m.startswith("hystcomp.")) == ["hystcomp._errors"]
+    assert sorted(m for m in mods if m.startswith("hystcomp.")) == [
+        "hystcomp._errors",
+        "hystcomp._shortcuts",
+    ]
 
 
 def test_subpackages_other_than_identify_stay_light():

@@ -17,13 +17,18 @@ import numpy as np
 
 from .. import identify
 from .._errors import NoInverseError, ParameterError
-from .._validate import as_1d, as_float
-from ..control._controller import Controller
-from ..control._controllers import PID, RepetitiveControl, q_from_cutoff
-from ..control._linear import DiscreteTF, as_dt
-from ..control._stability import closed_loop_polynomial, rc_stability
-from ..models._operators import RateIndependentOperator
-from ..studies._repetitive import CONTROLLERS, triangle
+from .._signals import triangle
+from .._validate import as_1d, as_dt, as_float
+from ..control import (
+    CONTROLLERS,
+    PID,
+    Controller,
+    RepetitiveControl,
+    closed_loop_polynomial,
+    q_from_cutoff,
+    rc_stability,
+)
+from ..models import DiscreteTF, Operator
 from ._excitation import default_segments
 from ._loop import last_period_errors, run_loop
 
@@ -119,7 +124,7 @@ def _identify_hysteresis(u, y, seg, dt, options):
         except NoInverseError as exc:
             notes[name] = f"no inverse: {exc}"
             continue
-        if not isinstance(inv, RateIndependentOperator):
+        if not isinstance(inv, Operator):
             notes[name] = "its inverse does not run in the core"
             continue
         return best, name, f, inv, notes, stride

@@ -29,8 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float, as_int
-from ..control._linear import as_dt
+from .._validate import as_dt, as_float, as_int
 
 HYSTERESIS_S = 10.0
 """Default duration of the hysteresis segment, seconds."""

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._metrics import percent_errors
-from ..control._linear import DiscreteTF
+from ..models import DiscreteTF
 
 
 class _TFStepper:

@@ -4,14 +4,17 @@
   :class:`Cascade` (hysteresis ``H`` followed by linear dynamics ``G``, Shan &
   Leang Fig. 2(a)), a :class:`Series` of any blocks (operators and linear
   systems; Kuhnen's modified Prandtl-Ishlinskii model is one), and
-  :class:`Creep` (a linear creep block of first-order sections);
+  :class:`Creep` (a linear creep block of first-order sections): defined in
+  :mod:`hystcomp.models`, and exported here too;
 - :class:`PID` and :class:`RepetitiveControl` (the plug-in repetitive
   controller of Shan & Leang Fig. 1(a)), with :func:`q_from_cutoff` for its
   low-pass filter ``Q``;
 - :class:`Controller`: PID, RC and a hysteresis compensator as feedforward
   with preview and command limits, deployed as one model file (also in C);
 - :func:`rc_stability` returning :class:`RcStability`: Shan & Leang's stability
-  conditions for a repetitive-control design;
+  conditions for a repetitive-control design, and :func:`closed_loop_polynomial`,
+  the characteristic polynomial of the PID loop;
+- :data:`CONTROLLERS`: the labels of Table I's controller structures;
 - :func:`simulate_loop` returning :class:`LoopResult`, :class:`LoopStepper` (the
   same loop block by block), :func:`error_envelope` and :func:`convergence_time`.
 
@@ -20,21 +23,33 @@ docs/feedback.md has the conventions and the stability test.
 
 from __future__ import annotations
 
-from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from .._shortcuts import SHORTCUT_NAMES as _SHORTCUT_NAMES  # this subpackage's top-level names
+
+# the linear blocks are defined in hystcomp.models, below control, and exported here too
+from ..models import Cascade as Cascade
+from ..models import Creep as Creep
+from ..models import DiscreteTF as DiscreteTF
+from ..models import Series as Series
 from ._controller import Controller as Controller
 from ._controllers import PID as PID
 from ._controllers import RepetitiveControl as RepetitiveControl
 from ._controllers import q_from_cutoff as q_from_cutoff
-from ._creep import Creep as Creep
-from ._linear import DiscreteTF as DiscreteTF
+from ._labels import CONTROLLERS as CONTROLLERS
 from ._loop import LoopResult as LoopResult
 from ._loop import LoopStepper as LoopStepper
 from ._loop import convergence_time as convergence_time
 from ._loop import error_envelope as error_envelope
 from ._loop import simulate_loop as simulate_loop
-from ._series import Cascade as Cascade
-from ._series import Series as Series
 from ._stability import RcStability as RcStability
+from ._stability import closed_loop_polynomial as closed_loop_polynomial
 from ._stability import rc_stability as rc_stability
 
-__all__ = [*_SHORTCUT_NAMES["control"]]
+__all__ = [
+    "CONTROLLERS",
+    "Cascade",
+    "Creep",
+    "DiscreteTF",
+    "Series",
+    "closed_loop_polynomial",
+    *_SHORTCUT_NAMES["control"],
+]

@@ -19,11 +19,10 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
-from ..io._model import Model, register
-from ..models._operators import RateIndependentOperator
+from .._validate import as_1d, as_dt, as_float, as_int
+from ..io import Model, register
+from ..models import Operator
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
-from ._linear import as_dt
 
 _UNIT_KEYS = ("input_units", "output_units")
 
@@ -97,7 +96,7 @@ class Controller(Model):
         The feedback controller (gains per sample); its ``dt`` must be ``dt``.
     rc : RepetitiveControl, optional
         The plug-in repetitive controller; its ``dt``, when set, must be ``dt``.
-    compensator : RateIndependentOperator, optional
+    compensator : Operator, optional
         The feedforward ``H^-1`` (any operator kind: a P-I inverse, a Preisach
         inverse, ...): input in output units, output in command units.
     dt : float
@@ -125,7 +124,7 @@ class Controller(Model):
         self,
         pid: PID,
         rc: RepetitiveControl | None = None,
-        compensator: RateIndependentOperator | None = None,
+        compensator: Operator | None = None,
         *,
         dt: float,
         delay: int = 0,
@@ -139,7 +138,7 @@ class Controller(Model):
             raise ParameterError(
                 f"rc: expected a hystcomp.RepetitiveControl or None, got {type(rc).__name__}"
             )
-        if compensator is not None and not isinstance(compensator, RateIndependentOperator):
+        if compensator is not None and not isinstance(compensator, Operator):
             raise ParameterError(
                 "compensator: expected a rate-independent operator (e.g. a P-I inverse) "
                 f"or None, got {type(compensator).__name__}"

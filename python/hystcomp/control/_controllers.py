@@ -14,9 +14,9 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
-from ..io._model import Model, register
-from ._linear import DiscreteTF, as_dt
+from .._validate import as_1d, as_dt, as_float, as_int
+from ..io import Model, register
+from ..models import DiscreteTF
 
 
 def _limit(v, side: int) -> float | None:

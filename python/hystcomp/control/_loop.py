@@ -12,17 +12,13 @@ import threading
 import numpy as np
 
 from .. import _core
+from .._copying import copy_core_stepper as _copy_core_stepper
+from .._copying import deepcopy_core_stepper as _deepcopy_core_stepper
 from .._errors import DivergenceError, ParameterError, StateError
 from .._metrics import percent_errors
-from .._validate import as_1d, as_float, as_int, to_float_array
-from ..models._operators import (
-    RateIndependentOperator,
-    _copy_core_stepper,
-    _deepcopy_core_stepper,
-)
+from .._validate import as_1d, as_float, as_int, same_dt, to_float_array
+from ..models import Cascade, DiscreteTF, Operator, Series
 from ._controllers import PID, RepetitiveControl
-from ._linear import DiscreteTF, as_discrete, same_dt
-from ._series import Cascade, Series
 from ._stability import closed_loop_polynomial, rc_stability
 
 DIVERGENCE_FACTOR = 1e6
@@ -262,7 +258,7 @@ def _loop_cores(rc, feedforward, H) -> dict:
 
 def _operator_core(name: str, op):
     core = getattr(op, "_core", None)
-    if not isinstance(op, RateIndependentOperator) or not isinstance(core, _core.Operator):
+    if not isinstance(op, Operator) or not isinstance(core, _core.Operator):
         raise ParameterError(
             f"{name}: expected a hystcomp hysteresis operator that runs in the core loop "
             f"(e.g. H.inverse()), got {type(op).__name__}"
@@ -298,8 +294,8 @@ def _check_parts(plant, pid, rc):
             )
         H = front[0] if len(front) == 1 else Series(*front)
     else:
-        G, H = as_discrete("plant", plant), None
-    if not isinstance(G, DiscreteTF):  # pragma: no cover - as_discrete guarantees it
+        G, H = DiscreteTF.convert(plant, "plant"), None
+    if not isinstance(G, DiscreteTF):  # pragma: no cover - DiscreteTF.convert guarantees it
         raise ParameterError("plant: expected a DiscreteTF")
     if not G.is_strictly_proper:
         raise ParameterError(
@@ -352,7 +348,7 @@ def simulate_loop(
         The feedback controller.
     rc : RepetitiveControl, optional
         Its output added to the error entering the PID.
-    feedforward : RateIndependentOperator, optional
+    feedforward : Operator, optional
         Operator between controller and plant (e.g. ``H.inverse()``).
     noise : float or array_like, optional
         ``None``, an array added to the measured output, or a standard deviation
@@ -483,7 +479,7 @@ class LoopStepper:
         The feedback controller.
     rc : RepetitiveControl, optional
         The repetitive controller.
-    feedforward : RateIndependentOperator, optional
+    feedforward : Operator, optional
         Operator between controller and plant.
     divergence_bound : float, optional
         Largest ``|y|``, output units (``None``: no bound).

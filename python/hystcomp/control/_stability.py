@@ -21,10 +21,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_int
+from .._validate import as_int, same_dt
+from ..models import Cascade, DiscreteTF
 from ._controllers import PID, RepetitiveControl
-from ._linear import DiscreteTF, as_discrete, same_dt
-from ._series import Cascade
 
 
 @dataclass(frozen=True)
@@ -85,12 +84,26 @@ class RcStability:
 def _linear_part(plant) -> DiscreteTF:
     if isinstance(plant, Cascade):
         return plant.G
-    return as_discrete("plant", plant)
+    return DiscreteTF.convert(plant, "plant")
 
 
 def closed_loop_polynomial(G: DiscreteTF, pid) -> np.ndarray:
-    """Coefficients (powers of z^-1) of ``Ac Ag + Bc Bg``, the characteristic
-    polynomial of ``1 + Gc G`` with ``Gc = Bc/Ac`` and ``G = Bg/Ag``."""
+    """The characteristic polynomial of the PID loop: ``Ac Ag + Bc Bg``, the
+    numerator of ``1 + Gc G`` with ``Gc = Bc/Ac`` and ``G = Bg/Ag``.
+
+    Parameters
+    ----------
+    G : DiscreteTF
+        The plant's linear dynamics.
+    pid : PID
+        The feedback controller ``Gc``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Its coefficients, in powers of ``z^-1`` (the loop is stable when every
+        root in ``z`` lies inside the unit circle).
+    """
     gc = pid.tf()
     bc, ac = gc.num, gc.den
     p1 = np.convolve(ac, G.den)

@@ -16,10 +16,8 @@ import numpy as np
 from scipy.signal import lfilter
 
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
-from ..control._creep import Creep
-from ..control._linear import as_dt
-from ..control._series import Series
+from .._validate import as_1d, as_dt, as_float, as_int
+from ..models import Creep, Series
 from ._common import Fit, bounded_lstsq
 from ._pi import _finish_extended, _pi_columns, _pi_of, _pi_options, _Problem
 

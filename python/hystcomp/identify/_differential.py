@@ -17,8 +17,7 @@ from scipy.optimize import least_squares
 
 from .._errors import ParameterError
 from .._validate import as_int
-from ..models._bouc_wen import BoucWen
-from ..models._duhem import Duhem
+from ..models import BoucWen, Duhem
 from ._common import Fit, finish, fit_from, shift
 from ._pi import _Problem, _sign
 

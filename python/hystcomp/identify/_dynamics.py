@@ -13,7 +13,7 @@ from scipy.optimize import least_squares
 
 from .._errors import ParameterError
 from .._validate import as_float, as_int
-from ..control._linear import DiscreteTF
+from ..models import DiscreteTF
 from ._common import Fit, check_pair, finish, fit_from, resolve_split
 
 

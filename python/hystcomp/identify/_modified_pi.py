@@ -15,9 +15,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_1d, as_float, as_int
-from ..control._series import Series
-from ..models._dead_zone import DeadZone
-from ..models._operators import PrandtlIshlinskii
+from ..models import DeadZone, PrandtlIshlinskii, Series
 from ._common import Fit, bounded_lstsq
 from ._pi import _finish_extended, _pi_columns, _pi_of, _pi_options, _Problem
 

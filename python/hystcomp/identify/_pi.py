@@ -16,7 +16,7 @@ from scipy.optimize import least_squares
 from .. import _core
 from .._errors import ParameterError
 from .._validate import as_1d, as_float, as_int
-from ..models._operators import InversePlay, Play, PrandtlIshlinskii
+from ..models import InversePlay, Play, PrandtlIshlinskii
 from ._common import (
     Fit,
     bounded_lstsq,

@@ -82,8 +82,29 @@ def _std_stream(st: os.stat_result) -> int | None:
 
 def check_target(path, force: bool = False) -> os.stat_result | None:
     """Refuse a write :func:`atomic_write` would refuse, before the work that
-    produces the data: returns ``os.stat`` of the existing target (through a
-    symbolic link) or ``None`` for a new file."""
+    produces the data.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to be written.
+    force : bool, optional
+        Whether a write-protected regular file may be replaced.
+
+    Returns
+    -------
+    os.stat_result or None
+        ``os.stat`` of the existing target (through a symbolic link), or
+        ``None`` for a new file.
+
+    Raises
+    ------
+    ReadOnlyFileError
+        A write-protected regular file, without ``force``.
+    FileTypeError
+        A target that is neither a regular file nor a stream (a directory, a
+        socket).
+    """
     try:
         st = os.stat(path)
     except FileNotFoundError:

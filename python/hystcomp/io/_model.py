@@ -63,7 +63,19 @@ def read_dict(d: Any) -> Checked:
 
 
 def register(cls: type[Model]) -> type[Model]:
-    """Class decorator: make ``cls`` loadable under ``cls.kind``."""
+    """Class decorator: make ``cls`` loadable under ``cls.kind`` (by
+    :func:`~hystcomp.io.load` and :meth:`Model.from_dict`).
+
+    Parameters
+    ----------
+    cls : type
+        A :class:`Model` subclass with its own ``kind``.
+
+    Returns
+    -------
+    type
+        ``cls`` itself.
+    """
     _REGISTRY[cls.kind] = cls
     return cls
 

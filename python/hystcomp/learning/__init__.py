@@ -13,12 +13,12 @@ docs/iterative.md has the equations and the trial contract for hardware.
 
 from __future__ import annotations
 
-from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from .._shortcuts import SHORTCUT_NAMES as _SHORTCUT_NAMES  # this subpackage's top-level names
+from .._signals import monotone_partition as monotone_partition
 from ._ilc import IterativeControl as IterativeControl
 from ._ilc import IterativeResult as IterativeResult
 from ._ilc import SectionReport as SectionReport
 from ._ilc_bound import IlcBound as IlcBound
 from ._ilc_bound import ilc_bound as ilc_bound
-from ._partition import monotone_partition as monotone_partition
 
 __all__ = [*_SHORTCUT_NAMES["learning"]]

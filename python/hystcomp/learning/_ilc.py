@@ -14,9 +14,10 @@ import numpy as np
 
 from .._errors import ParameterError, TrialError
 from .._metrics import percent_errors
+from .._plot import figure_axes as _figure_axes
+from .._signals import monotone_partition
 from .._validate import as_1d, as_float, as_int
-from ..io._model import Model, register
-from ._partition import monotone_partition
+from ..io import Model, register
 
 
 @dataclass(frozen=True)
@@ -55,16 +56,6 @@ class SectionReport:
     trials: int
     converged: bool
     e_max: float
-
-
-def _figure_axes(fig, figsize: tuple[float, float], rows: int, cols: int):
-    """``fig`` (a new figure of ``figsize`` when None) and a ``rows x cols`` grid of
-    axes in it, for the ``plot`` methods of the results."""
-    import matplotlib.pyplot as plt  # deferred: matplotlib is optional
-
-    if fig is None:
-        fig = plt.figure(figsize=figsize)
-    return fig, fig.subplots(rows, cols)
 
 
 @dataclass
@@ -478,7 +469,7 @@ class IterativeControl(Model):
         if callback is not None and not callable(callback):
             raise ParameterError(f"callback: expected a callable (k, u, v), got {callback!r}")
         measure, truth, mname = _resolve_plant(plant)
-        from ..stages import HystereticStage  # deferred: stages import learning (a cycle)
+        from ..stages import HystereticStage  # deferred: a run on a stage loads the stages
 
         if isinstance(plant, HystereticStage):
             plant.reset()  # trial noise from trial 0: a run is a pure function of its inputs

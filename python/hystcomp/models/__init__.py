@@ -1,4 +1,4 @@
-"""Hysteresis models: rate-independent operators, their inverses and steppers.
+"""Models: hysteresis operators, linear blocks, their inverses and steppers.
 
 - :class:`Play` (the backlash operator), :class:`PrandtlIshlinskii` (a weighted
   sum of plays, with its exact analytic inverse) and :class:`InversePlay`
@@ -6,15 +6,23 @@
 - :class:`Preisach` (Leang & Devasia eq. (20)-(21)) and its numerical inverse
   :class:`PreisachInverse`, with their steppers :class:`PreisachStepper` and
   :class:`PreisachInverseStepper`;
-- :class:`RateIndependentOperator`, the interface every operator shares
-  (``simulate``, ``inverse``, ``stepper``), and :class:`Stepper`, the stateful
-  sample-by-sample runner for loops and real time;
+- :class:`Operator`, the interface every operator shares (``simulate``,
+  ``inverse``, ``stepper``), with :class:`RateIndependentOperator` (the
+  hysteresis operators, which also have a describing function) and
+  :class:`RateDependentOperator` (blocks whose output depends on time) below
+  it, and :class:`Stepper`, the stateful sample-by-sample runner for loops and
+  real time;
 - :class:`BoucWen`, the piezo Bouc-Wen model with its exact and approximate
   inverses (closed-form path solution);
 - :class:`DeadZone`, Kuhnen's dead-zone (superposition) operator with its exact
   inverse (the modified P-I is ``hystcomp.Series(H, DeadZone(...))``);
 - :class:`Duhem`, the generalized Duhem model (Coleman-Hodgdon class) with its
   exact inverse (exact path solution), and its stepper :class:`DuhemStepper`;
+- :class:`DiscreteTF`, a discrete linear system (SISO transfer function in
+  powers of ``z^-1``); :class:`Creep`, a linear creep block of first-order
+  sections; :class:`Series`, a series of any blocks (operators and linear
+  systems), and :class:`Cascade`, hysteresis then linear dynamics (Shan &
+  Leang Fig. 2(a)); all also exported from :mod:`hystcomp.control`;
 - :data:`SHAN_LEANG_PI`: Shan & Leang's fitted P-I parameters;
 - :func:`set_threads` and :func:`get_threads`: the thread count of long
   (time-parallel) simulations.
@@ -25,14 +33,18 @@ docs/models.md and docs/preisach.md.
 
 from __future__ import annotations
 
-from .. import _SHORTCUT_NAMES  # this subpackage's top-level names
+from .._shortcuts import SHORTCUT_NAMES as _SHORTCUT_NAMES  # this subpackage's top-level names
 from ._bouc_wen import BoucWen as BoucWen
+from ._creep import Creep as Creep
 from ._dead_zone import DeadZone as DeadZone
 from ._duhem import Duhem as Duhem
 from ._duhem import DuhemStepper as DuhemStepper
+from ._linear import DiscreteTF as DiscreteTF
 from ._operators import InversePlay as InversePlay
+from ._operators import Operator as Operator
 from ._operators import Play as Play
 from ._operators import PrandtlIshlinskii as PrandtlIshlinskii
+from ._operators import RateDependentOperator as RateDependentOperator
 from ._operators import RateIndependentOperator as RateIndependentOperator
 from ._operators import Stepper as Stepper
 from ._papers import SHAN_LEANG_PI as SHAN_LEANG_PI
@@ -40,6 +52,8 @@ from ._preisach import Preisach as Preisach
 from ._preisach import PreisachInverse as PreisachInverse
 from ._preisach import PreisachInverseStepper as PreisachInverseStepper
 from ._preisach import PreisachStepper as PreisachStepper
+from ._series import Cascade as Cascade
+from ._series import Series as Series
 from ._threads import get_threads as get_threads
 from ._threads import set_threads as set_threads
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Any
 
 from .._validate import as_float
-from ..io._model import register
+from ..io import register
 from ._operators import RateIndependentOperator
 
 _MODES = ("forward", "inverse", "approximate_inverse")

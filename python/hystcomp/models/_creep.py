@@ -10,14 +10,14 @@ from typing import Any
 import numpy as np
 
 from .._errors import NoInverseError
-from .._validate import as_1d, as_float
-from ..io._model import register
-from ..models._operators import RateIndependentOperator
-from ._linear import DiscreteTF, as_dt
+from .._validate import as_1d, as_dt, as_float
+from ..io import register
+from ._linear import DiscreteTF
+from ._operators import RateDependentOperator
 
 
 @register
-class Creep(RateIndependentOperator):
+class Creep(RateDependentOperator):
     """A linear creep block, ``C(s) = c0 + sum_j weights[j] / (taus[j] s + 1)``,
     sampled by zero-order hold at ``dt`` and run as a sum of first-order
     sections (Croft, Shed & Devasia, "Creep, hysteresis, and vibration
@@ -26,9 +26,10 @@ class Creep(RateIndependentOperator):
     Section ``j`` follows ``x_j[k+1] = a_j x_j[k] + (1 - a_j) u[k]``, ``a_j =
     exp(-dt / taus[j])``, and ``y[k] = c0 u[k] + sum_j weights[j] x_j[k]``; the
     state is ``x`` (zero at rest). The step response rises from ``c0`` to
-    ``c0 + sum(weights)``. It is not rate-independent: it shares the operators'
-    interface (``simulate``, ``stepper``, ``inverse``, files) so that it can
-    sit in a :class:`~hystcomp.Series`, but has no describing function.
+    ``c0 + sum(weights)``. It is a :class:`~hystcomp.RateDependentOperator`:
+    it shares the operators' interface (``simulate``, ``stepper``, ``inverse``,
+    files), so that it can sit in a :class:`~hystcomp.Series`, but has no
+    describing function.
 
     The sampled block has a stable causal inverse iff
     ``c0 > sum_j weights[j] tanh(dt / (2 taus[j]))`` (its leftmost zero lies
@@ -58,7 +59,6 @@ class Creep(RateIndependentOperator):
     """
 
     kind = "Creep"
-    rate_independent = False
 
     def __init__(self, taus, weights, c0, dt, mode: str = "forward"):
         self.taus = as_1d("taus", taus)

@@ -13,7 +13,7 @@ import numpy as np
 
 from .._errors import NoInverseError
 from .._validate import as_1d
-from ..io._model import register
+from ..io import register
 from ._operators import RateIndependentOperator
 
 

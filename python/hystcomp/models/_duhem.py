@@ -14,7 +14,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_1d, as_float
-from ..io._model import register
+from ..io import register
 from ._operators import RateIndependentOperator, Stepper, _finite_output
 
 

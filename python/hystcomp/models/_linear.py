@@ -17,34 +17,8 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
-from ..io._model import Model, register
-
-DT_MIN: float = _core.DT_MIN
-DT_MAX: float = _core.DT_MAX
-"""Sample times accepted (seconds): a femtosecond to 30 years. Outside, the
-frequency grids (pi/dt) overflow or lose every digit: not a sample time."""
-
-
-def as_dt(name: str, dt) -> float:
-    """A sample time: a finite float in [DT_MIN, DT_MAX] seconds (checked by the
-    core, as model files are)."""
-    v = as_float(name, dt)
-    try:
-        return _core.check_sample_time(v)
-    except ParameterError as exc:
-        raise ParameterError(
-            f"{name}: expected a sample time between {DT_MIN:g} and {DT_MAX:g} s, got {v:g}"
-        ) from exc
-
-
-def same_dt(name: str, dt: float, ref: float, ref_name: str = "the plant") -> None:
-    """Raise unless two sample times agree to 1e-9 (relative)."""
-    if not math.isclose(dt, ref, rel_tol=1e-9, abs_tol=0.0):
-        raise ParameterError(
-            f"{name}: sample time dt = {dt:g} s differs from {ref_name}'s dt = {ref:g} s; "
-            "expected the same sample time"
-        )
+from .._validate import as_1d, as_dt, as_int
+from ..io import Model, register
 
 
 def _polyval_zinv(c: np.ndarray, zinv: np.ndarray) -> np.ndarray:
@@ -272,6 +246,44 @@ class DiscreteTF(Model):
         return cls(num, den, float(dt))
 
     @classmethod
+    def convert(cls, system, name: str = "system") -> DiscreteTF:
+        """``system`` as a :class:`DiscreteTF`: itself, or a discrete
+        python-control system converted (what every function that takes a
+        linear system accepts).
+
+        Parameters
+        ----------
+        system : DiscreteTF or control.TransferFunction or control.StateSpace
+            A discrete linear system.
+        name : str, optional
+            The parameter's name, for the error message.
+
+        Returns
+        -------
+        DiscreteTF
+            ``system`` itself when it is one, else the converted system.
+
+        Raises
+        ------
+        ParameterError
+            ``system`` is neither (the message names ``name``).
+        """
+        if isinstance(system, DiscreteTF):
+            return system
+        try:
+            import control  # deferred: python-control is optional and slow to import
+        except ImportError:  # pragma: no cover - control is optional
+            control = None
+        if control is not None and isinstance(
+            system, control.TransferFunction | control.StateSpace
+        ):
+            return cls.from_control(system)
+        raise ParameterError(
+            f"{name}: expected a hystcomp.DiscreteTF, a Cascade or a discrete python-control "
+            f"system, got {type(system).__name__}"
+        )
+
+    @classmethod
     def from_continuous(cls, system, dt, method: str = "zoh") -> DiscreteTF:
         """Discretise a continuous model (zero-order hold by default).
 
@@ -361,20 +373,4 @@ def _continuous_tf(system) -> tuple[np.ndarray, np.ndarray]:
     raise ParameterError(
         f"system: expected (num, den), a python-control system or a scipy.signal.lti, "
         f"got {type(system).__name__}"
-    )
-
-
-def as_discrete(name: str, plant) -> DiscreteTF:
-    """A :class:`DiscreteTF` from itself or a discrete python-control system."""
-    if isinstance(plant, DiscreteTF):
-        return plant
-    try:
-        import control  # deferred: python-control is optional and slow to import
-    except ImportError:  # pragma: no cover - control is optional
-        control = None
-    if control is not None and isinstance(plant, control.TransferFunction | control.StateSpace):
-        return DiscreteTF.from_control(plant)
-    raise ParameterError(
-        f"{name}: expected a hystcomp.DiscreteTF, a Cascade or a discrete python-control "
-        f"system, got {type(plant).__name__}"
     )

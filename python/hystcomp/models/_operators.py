@@ -1,4 +1,5 @@
-"""Rate-independent hysteresis operators: play, Prandtl-Ishlinskii, inverse-play.
+"""The operator base classes and the rate-independent hysteresis operators: play,
+Prandtl-Ishlinskii, inverse-play.
 
 Every per-sample computation runs in the Rust core (``hystcomp._core``); these
 classes validate parameters, convert arrays once and carry the model-file and
@@ -14,9 +15,10 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from .._copying import copy_core_stepper, deepcopy_core_stepper
 from .._errors import NoInverseError, ParameterError
 from .._validate import as_1d, as_float, as_int, first_nonfinite, to_float_array
-from ..io._model import Model, register
+from ..io import Model, register
 
 
 def _restore_stepper(cls, operator, state):
@@ -24,27 +26,6 @@ def _restore_stepper(cls, operator, state):
     out = cls(operator)
     out.state = state
     return out
-
-
-def _copy_core_stepper(self):
-    """``__copy__`` of a wrapper of a core stepper ``_s`` guarded by ``_lock``:
-    the other slots shared (immutable pieces), the core state copied under the
-    lock, a lock of its own."""
-    out = object.__new__(type(self))
-    for cls in type(self).__mro__:
-        for name in getattr(cls, "__slots__", ()):
-            if name not in ("_lock", "_s"):
-                setattr(out, name, getattr(self, name))
-    with self._lock:
-        out._s = self._s.copy()
-    out._lock = threading.Lock()
-    return out
-
-
-def _deepcopy_core_stepper(self, memo):
-    """``__deepcopy__``: the same as :func:`_copy_core_stepper` (the pieces are
-    immutable)."""
-    return _copy_core_stepper(self)
 
 
 class Stepper:
@@ -81,8 +62,8 @@ class Stepper:
         self._s = operator._core.stepper()
         self._lock = threading.Lock()
 
-    __copy__ = _copy_core_stepper
-    __deepcopy__ = _deepcopy_core_stepper
+    __copy__ = copy_core_stepper
+    __deepcopy__ = deepcopy_core_stepper
 
     def __reduce__(self):
         return _restore_stepper, (type(self), self.operator, self.state)
@@ -177,22 +158,20 @@ def _finite_output(y: np.ndarray) -> np.ndarray:
     return y
 
 
-class RateIndependentOperator(Model):
-    """Common interface of every hysteresis operator ``H``.
+class Operator(Model):
+    """Common interface of every operator ``H``, hysteresis or not.
 
     ``simulate(u)`` starts from the operator's initial state and does not change
     ``H``; ``stepper()`` gives a :class:`Stepper`; ``inverse()`` an operator that
-    inverts ``H``; ``describing_function(A)`` the first-harmonic gain that
-    python-control's describing-function tools use.
+    inverts ``H``. Every place that takes an operator (a :class:`~hystcomp.Series`
+    block, the loop's feedforward, a :class:`~hystcomp.Controller`'s compensator)
+    accepts any :class:`Operator`.
 
     Every operator is a :class:`~hystcomp.Model`: parameters in, saved and loaded
     as a model file, compared by value; the parameters are kept as attributes of
-    the same names (arrays read-only).
-
-    :class:`~hystcomp.Creep` and a :class:`~hystcomp.Series` holding a linear
-    block share this interface (so they step in the same loops and files) but
-    are not rate-independent: ``rate_independent`` is false for them, and they
-    have no describing function.
+    the same names (arrays read-only). :class:`RateIndependentOperator` (the
+    hysteresis operators) and :class:`RateDependentOperator` (blocks whose output
+    depends on time, such as :class:`~hystcomp.Creep`) derive from it.
 
     Attributes
     ----------
@@ -259,17 +238,12 @@ class RateIndependentOperator(Model):
         """
         return Stepper(self)
 
-    def _describing_closed_form(self, amps: np.ndarray) -> np.ndarray | None:
-        """``N(A)`` in closed form where the operator has one (play, P-I,
-        inverse-play), else None (the numerical projection is used)."""
-        return None
-
-    def inverse(self) -> RateIndependentOperator:
+    def inverse(self) -> Operator:
         """An operator that inverts this one.
 
         Returns
         -------
-        RateIndependentOperator
+        Operator
             Maps the output units back to the command units.
 
         Raises
@@ -279,6 +253,24 @@ class RateIndependentOperator(Model):
             parameters (the message says which condition fails).
         """
         raise NotImplementedError
+
+
+class RateIndependentOperator(Operator):
+    """A hysteresis operator: its output depends only on the input sequence, not
+    on time (play, P-I, inverse-play, Preisach, Bouc-Wen, Duhem, dead zone and
+    their inverses), so it also has a describing function:
+    ``describing_function(A)`` the first-harmonic gain that python-control's
+    describing-function tools use.
+
+    A :class:`~hystcomp.Series` holding a linear block or creep shares this
+    class but is not rate-independent: ``rate_independent`` is false for it,
+    and it has no describing function.
+    """
+
+    def _describing_closed_form(self, amps: np.ndarray) -> np.ndarray | None:
+        """``N(A)`` in closed form where the operator has one (play, P-I,
+        inverse-play), else None (the numerical projection is used)."""
+        return None
 
     def describing_function(self, A, num_points: int = 512):
         """Describing function ``N(A)``: first harmonic of the steady response to
@@ -330,6 +322,49 @@ class RateIndependentOperator(Model):
         if not np.isfinite(out).all():
             raise ParameterError("A: the response to this amplitude overflows")
         return out[0] if np.ndim(A) == 0 else out.reshape(np.shape(A))
+
+
+class RateDependentOperator(Operator):
+    """An operator whose output depends on time as well as on the input sequence
+    (:class:`~hystcomp.Creep`): it runs at a sample time ``dt`` and shares the
+    operators' interface (``simulate``, ``stepper``, ``inverse``, files), so it
+    steps in a :class:`~hystcomp.Series`, in the loop and in a controller's
+    compensator like any operator, but it has no describing function.
+
+    Attributes
+    ----------
+    dt : float
+        The sample time, seconds.
+    """
+
+    rate_independent = False
+    dt: float
+
+    def describing_function(self, A, num_points: int = 512):
+        """Refused: a rate-dependent block's first-harmonic gain depends on the
+        frequency, not only on the amplitude.
+
+        Parameters
+        ----------
+        A : float or array_like
+            Amplitudes of the input sinusoid (as for a rate-independent operator).
+        num_points : int, optional
+            Samples per period.
+
+        Returns
+        -------
+        complex
+            Never: the call raises.
+
+        Raises
+        ------
+        ParameterError
+            Always.
+        """
+        raise ParameterError(
+            f"{type(self).__name__}: not rate-independent (its output depends on time), "
+            "so it has no describing function"
+        )
 
 
 def _backlash_df(a: np.ndarray, b: float) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 from .. import _core
 from .._errors import ParameterError
 from .._validate import as_1d, as_float, as_int, to_float_array
-from ..io._model import register
+from ..io import register
 from ._operators import RateIndependentOperator, Stepper
 
 MAX_LEVELS: int = _core.MAX_LEVELS

@@ -12,10 +12,11 @@ import numpy as np
 
 from .. import _core
 from .._errors import NoInverseError, ParameterError
-from ..io._model import SCHEMA, Model, _jsonable, register
-from ..models._dead_zone import DeadZone
-from ..models._operators import PrandtlIshlinskii, RateIndependentOperator
-from ._linear import DiscreteTF, as_discrete, same_dt
+from .._validate import same_dt
+from ..io import SCHEMA, Model, register
+from ._dead_zone import DeadZone
+from ._linear import DiscreteTF
+from ._operators import Operator, PrandtlIshlinskii, RateIndependentOperator
 
 
 def linear_inverse(G: DiscreteTF, name: str = "blocks") -> DiscreteTF:
@@ -82,11 +83,11 @@ class Series(RateIndependentOperator):
             raise ParameterError("blocks: expected at least one block")
         out = []
         for i, b in enumerate(blocks):
-            if isinstance(b, RateIndependentOperator):
+            if isinstance(b, Operator):
                 out.append(b)
             else:
                 try:
-                    out.append(as_discrete(f"blocks[{i}]", b))
+                    out.append(DiscreteTF.convert(b, f"blocks[{i}]"))
                 except ParameterError:
                     raise ParameterError(
                         f"blocks[{i}]: expected a hystcomp operator or a discrete linear "
@@ -126,7 +127,11 @@ class Series(RateIndependentOperator):
 
     def _build_core(self):
         """The core series of the blocks (a :class:`Cascade` builds the same)."""
-        d = {"schema": SCHEMA, "kind": "Series", "params": {"blocks": _jsonable(self.blocks)}}
+        d = {
+            "schema": SCHEMA,
+            "kind": "Series",
+            "params": {"blocks": [b.to_dict() for b in self.blocks]},
+        }
         return _core.Operator.from_model(json.dumps(d, allow_nan=False).encode())
 
     def _range_error(self, *args):
@@ -203,13 +208,13 @@ class Cascade(Series):
     _PARAMS = {"H": True, "G": True}
 
     def __init__(self, H, G):
-        if not isinstance(H, RateIndependentOperator) or not H.rate_independent:
+        if not isinstance(H, Operator) or not H.rate_independent:
             raise ParameterError(
                 f"H: expected a rate-independent hystcomp hysteresis operator, got "
                 f"{type(H).__name__} (hysteresis then creep then G is Series(H, creep, G))"
             )
         self.H = H
-        self.G = as_discrete("G", G)
+        self.G = DiscreteTF.convert(G, "G")
         self.blocks = (self.H, self.G)
 
     @property

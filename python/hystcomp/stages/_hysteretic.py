@@ -8,10 +8,9 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
-from ..control._linear import as_dt, same_dt
-from ..io._model import Model, register
-from ..learning._partition import monotone_partition
+from .._signals import monotone_partition
+from .._validate import as_1d, as_dt, as_float, as_int, same_dt
+from ..io import Model, register
 from ._initialization import decaying_sinusoid
 
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from .._errors import ParameterError
-from ..models._preisach import Preisach
+from ..models import Preisach
 from ._hysteretic import HystereticStage
 from ._initialization import decaying_sinusoid
 

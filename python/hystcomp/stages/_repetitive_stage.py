@@ -27,13 +27,10 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float, as_int
-from ..control._controllers import PID
-from ..control._linear import DiscreteTF, as_dt
-from ..control._series import Cascade
-from ..io._model import register
-from ..models._operators import PrandtlIshlinskii
-from ..models._papers import SHAN_LEANG_PI
+from .._validate import as_dt, as_float, as_int
+from ..control import PID
+from ..io import register
+from ..models import SHAN_LEANG_PI, Cascade, DiscreteTF, PrandtlIshlinskii
 from ._hysteretic import HystereticStage
 
 DT = 1e-4

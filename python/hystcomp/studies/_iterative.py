@@ -10,11 +10,11 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_int
-from ..control._linear import as_dt
-from ..learning._ilc import IterativeControl, _figure_axes
-from ..learning._partition import monotone_partition
-from ..models._preisach import Preisach
+from .._plot import figure_axes as _figure_axes
+from .._signals import monotone_partition
+from .._validate import as_dt, as_int
+from ..learning import IterativeControl
+from ..models import Preisach
 from ..stages import iterative_stage
 
 SENSOR_V_PER_UM = 2.70e-3 / 0.055

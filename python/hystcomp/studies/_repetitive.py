@@ -8,11 +8,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._errors import DivergenceError, ParameterError
+from .._signals import triangle
 from .._validate import as_float
-from ..control._controllers import PID, RepetitiveControl
-from ..control._loop import simulate_loop
-from ..control._stability import closed_loop_polynomial, rc_stability
-from ..stages._repetitive_stage import RepetitiveStage, repetitive_stage
+from ..control import (
+    CONTROLLERS,
+    PID,
+    RepetitiveControl,
+    closed_loop_polynomial,
+    rc_stability,
+    simulate_loop,
+)
+from ..stages import RepetitiveStage, repetitive_stage
 
 TABLE_I = {
     # controller: {frequency: (e_max, e_rms)}, percent of range, Shan & Leang Table I
@@ -22,15 +28,6 @@ TABLE_I = {
     "PID+RC+H^-1": {5: (0.42, 0.13), 10: (0.62, 0.22), 25: (1.72, 0.68)},
 }
 """Shan & Leang's Table I."""
-
-CONTROLLERS = ("PID", "PID+H^-1", "PID+RC", "PID+RC+H^-1")
-
-
-def triangle(frequency_hz: float, amplitude: float, dt: float, periods: int) -> np.ndarray:
-    """A triangle scan from 0 (rising first), a whole number of periods long."""
-    n_per = int(round(1.0 / (frequency_hz * dt)))
-    t = np.arange(n_per * periods) * dt
-    return amplitude * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * frequency_hz * t))
 
 
 @dataclass

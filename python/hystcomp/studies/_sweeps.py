@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from ..learning._ilc import _figure_axes
+from .._plot import figure_axes as _figure_axes
 from ..sweep import grid, run, sample
 from ._repetitive import TABLE_I
 

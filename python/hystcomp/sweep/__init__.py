@@ -9,6 +9,7 @@
   ``error``), locally in a process pool or on a ``dask.distributed.Client``,
   with the same table either way, and optionally a results file that a rerun
   resumes;
+- :func:`command`: the ``hystcomp sweep SPEC`` command line;
 - the built-in tasks, by name: ``"repetitive"`` (:func:`repetitive`),
   ``"iterative"`` (:func:`iterative`), ``"fit"`` (:func:`fit`).
 
@@ -17,6 +18,7 @@ Neither pandas nor Dask is imported until a sweep runs. docs/sweeps.md is the gu
 
 from __future__ import annotations
 
+from .._lazy import lazy_attributes as _lazy_attributes
 from ._cases import (
     Cases,
     Choice,
@@ -33,7 +35,21 @@ from ._cases import (
     uniform,
 )
 from ._engine import run
-from ._tasks import TASKS, fit, iterative, perturbed_compensator, repetitive
+from ._spec import command
+
+# The built-in tasks run the studies, which sweep with this engine: they load by
+# name on first use, so that the engine sits below the studies and the tasks above.
+_LAZY = {
+    name: "_tasks" for name in ("TASKS", "fit", "iterative", "perturbed_compensator", "repetitive")
+}
+
+TYPE_CHECKING = False  # true for type checkers; saves importing typing
+if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
+    from ._tasks import TASKS, fit, iterative, perturbed_compensator, repetitive
+del TYPE_CHECKING
+
+
+__getattr__, __dir__ = _lazy_attributes(__name__, _LAZY, globals())
 
 __all__ = [
     "TASKS",
@@ -44,6 +60,7 @@ __all__ = [
     "Uniform",
     "case_id",
     "choice",
+    "command",
     "derive_seed",
     "files",
     "fit",

@@ -84,7 +84,7 @@ def call(task: Callable | str, cid: str, params: dict[str, Any], seed: int) -> d
     t0 = time.perf_counter()
     try:
         if isinstance(task, str):
-            from ._tasks import TASKS  # deferred: the tasks import the studies
+            from . import TASKS  # deferred: the package loads its tasks (they import the studies)
 
             task = TASKS[task]
         row = _metrics(task(**params, seed=seed), params)
@@ -215,7 +215,7 @@ def _dask(task, todo, client) -> Iterator[dict[str, Any]]:
 
 def _check_task(task) -> Callable | str:
     if isinstance(task, str):
-        from ._tasks import TASKS  # deferred: the tasks import the studies
+        from . import TASKS  # deferred: the package loads its tasks (they import the studies)
 
         if task not in TASKS:
             raise ParameterError(
@@ -321,7 +321,7 @@ def run(
     path = fmt = None
     done: dict[str, dict[str, Any]] = {}
     if results is not None:
-        from ..io._io import check_target  # deferred: keeps import hystcomp.sweep light
+        from ..io import check_target  # deferred: keeps import hystcomp.sweep light
 
         path, fmt = _table.results_path(results)
         if not path.parent.is_dir():

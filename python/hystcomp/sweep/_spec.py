@@ -170,6 +170,11 @@ def command(args) -> int:
     -------
     int
         0 (failed cases are rows of the table, listed in the summary).
+
+    Raises
+    ------
+    ParameterError
+        A bad spec file, or ``--workers`` given with ``--scheduler``.
     """
     from ._engine import run  # deferred: the command line loads lazily
 

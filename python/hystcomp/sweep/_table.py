@@ -211,7 +211,7 @@ def write(df, path: Path, fmt: str) -> None:
     fmt : str
         ``"parquet"`` or ``"csv"``.
     """
-    from ..io._io import atomic_write  # deferred: keeps import hystcomp.sweep light
+    from ..io import atomic_write  # deferred: keeps import hystcomp.sweep light
 
     if fmt == "parquet":
         buf = io.BytesIO()

@@ -50,7 +50,7 @@ def perturbed_compensator(H, pi_error: float, seed: int):
     ParameterError
         ``pi_error`` is negative or not finite.
     """
-    from ..models._operators import PrandtlIshlinskii  # deferred: loads the core
+    from ..models import PrandtlIshlinskii  # deferred: loads the core
 
     if not (isinstance(pi_error, int | float) and 0.0 <= pi_error < np.inf):
         raise ParameterError(f"pi_error: expected a relative error >= 0, got {pi_error!r}")
@@ -130,8 +130,8 @@ def repetitive(
     ParameterError
         A setting the stage, the RC or the study refuses.
     """
-    from ..stages._repetitive_stage import DT, flexure, repetitive_stage  # deferred: the core
-    from ..studies._repetitive import repetitive as study  # deferred: loads the core
+    from ..stages import flexure, repetitive_stage  # deferred: the core
+    from ..studies import repetitive as study  # deferred: loads the core
 
     given = dict(
         k_rc=k_rc, cutoff_hz=cutoff_hz, m1=m1, m2=m2, amplitude=amplitude, duration=duration
@@ -145,7 +145,7 @@ def repetitive(
             zeta=mode["zeta"] * damping_scale,
             gain=mode["gain"] * gain_scale,
             delay=mode["delay"],
-            dt=DT,
+            dt=mode["dt"],
         )
     )
     frequencies = _defaults(study)["frequencies"] if frequency_hz is None else (frequency_hz,)
@@ -221,7 +221,7 @@ def iterative(
         does not run.
     """
     from ..stages import iterative_stage  # deferred: loads the core
-    from ..studies._iterative import iterative as study  # deferred: loads the core
+    from ..studies import iterative as study  # deferred: loads the core
 
     defaults = _defaults(study)
     iterations = defaults["iterations"] if iterations is None else iterations

@@ -1,11 +1,15 @@
-"""Monotonicity partition of a sampled trajectory (Leang & Devasia, section V, Fig. 6)."""
+"""Trajectories shared by the layers above: the monotonicity partition of a
+sampled trajectory (Leang & Devasia, section V, Fig. 6) and the triangle scan
+(Shan & Leang's reference). Both the stages and iterative control cut
+trajectories into monotone sections, and both commissioning and the studies
+track triangle scans, so they live below all of them."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from .._errors import ParameterError
-from .._validate import as_1d, as_float
+from ._errors import ParameterError
+from ._validate import as_1d, as_float
 
 
 def monotone_partition(v, tol: float = 0.0) -> np.ndarray:
@@ -94,3 +98,10 @@ def monotone_partition(v, tol: float = 0.0) -> np.ndarray:
     if cuts[-1] != n - 1:
         cuts.append(n - 1)
     return np.array(cuts, dtype=np.intp)
+
+
+def triangle(frequency_hz: float, amplitude: float, dt: float, periods: int) -> np.ndarray:
+    """A triangle scan from 0 (rising first), a whole number of periods long."""
+    n_per = int(round(1.0 / (frequency_hz * dt)))
+    t = np.arange(n_per * periods) * dt
+    return amplitude * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * frequency_hz * t))
