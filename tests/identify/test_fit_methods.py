@@ -26,6 +26,18 @@ def test_cli_offers_exactly_the_table():
     assert _fit_choices() == [*identify.METHODS, "auto"]  # auto: fit_best over them
 
 
+def test_the_package_exports_each_fit_function_from_the_table():
+    """The table names each fit function's module; the package's lazy table and
+    ``__all__`` come from it, so each function resolves to the one defined there."""
+    functions = {m.function: m.module for m in identify.METHODS.values()}
+    assert set(functions) == {n for n in identify.__all__ if n.startswith("fit_")} - {"fit_best"}
+    for name, module in functions.items():
+        fn = getattr(identify, name)
+        assert callable(fn) and fn.__name__ == name
+        assert fn.__module__ == f"hystcomp.identify.{module}", name
+    assert len({m.function for m in identify.METHODS.values()}) == 8
+
+
 def test_fit_runs_the_same_fit_as_the_function():
     H = hystcomp.stages.shan_leang_hysteresis()
     t = np.linspace(0, 4, 2000)

@@ -12,60 +12,37 @@ recordings. Conventions and measured figures: docs/identification.md.
 from __future__ import annotations
 
 from .._lazy import lazy_attributes as _lazy_attributes
-from ..io import Recording, load_recording
-from ._methods import METHODS, FitMethod, fit
+from ..io import Recording as Recording
+from ..io import load_recording as load_recording
+from ._methods import FIT_FUNCTIONS as _FIT_FUNCTIONS
+from ._methods import METHODS as METHODS
+from ._methods import FitMethod as FitMethod
+from ._methods import fit as fit
 
-# The fit functions need scipy.optimize, which is slow to import: they load on
-# first use (PEP 562), so that listing the methods (the command line) stays fast.
+# Everything but the table of methods needs scipy.optimize, which is slow to
+# import: it loads on first use (PEP 562), so that listing the methods (the
+# command line) stays fast. The fit functions come from the table of methods
+# (_methods.py), one entry a method; these are the other names.
 _LAZY = {
     "BestFit": "_best",
     "Fit": "_common",
     "auto_warmup": "_common",
     "errors": "_common",
     "fit_best": "_best",
-    "fit_bouc_wen": "_differential",
-    "fit_duhem": "_differential",
-    "fit_creep": "_creep",
-    "fit_dynamics": "_dynamics",
-    "fit_inverse_play": "_pi",
-    "fit_modified_pi": "_modified_pi",
-    "fit_pi": "_pi",
-    "fit_preisach": "_preisach",
+    **_FIT_FUNCTIONS,
 }
 
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
-if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
-    from ._best import BestFit, fit_best
-    from ._common import Fit, auto_warmup, errors
-    from ._creep import fit_creep
-    from ._differential import fit_bouc_wen, fit_duhem
-    from ._dynamics import fit_dynamics
-    from ._modified_pi import fit_modified_pi
-    from ._pi import fit_inverse_play, fit_pi
-    from ._preisach import fit_preisach
+if TYPE_CHECKING:  # the names of the lazy table but the fit functions, for type checkers
+    from ._best import BestFit as BestFit
+    from ._best import fit_best as fit_best
+    from ._common import Fit as Fit
+    from ._common import auto_warmup as auto_warmup
+    from ._common import errors as errors
 del TYPE_CHECKING
 
 
 __getattr__, __dir__ = _lazy_attributes(__name__, _LAZY, globals())
 
 
-__all__ = [
-    "METHODS",
-    "BestFit",
-    "Fit",
-    "FitMethod",
-    "Recording",
-    "auto_warmup",
-    "errors",
-    "fit",
-    "fit_best",
-    "fit_bouc_wen",
-    "fit_duhem",
-    "fit_creep",
-    "fit_dynamics",
-    "fit_inverse_play",
-    "fit_modified_pi",
-    "fit_pi",
-    "fit_preisach",
-    "load_recording",
-]
+__all__ = sorted(["METHODS", "FitMethod", "Recording", "fit", "load_recording", *_LAZY])

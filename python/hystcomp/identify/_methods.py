@@ -1,6 +1,8 @@
-"""The fit methods, in one table: what ``hystcomp fit --model`` offers and what
-:func:`fit` runs. A method is a fit function with fixed options, not a model
-kind (``pi`` and ``pi-free`` both give a ``PrandtlIshlinskii``).
+"""The fit methods, in one table: what ``hystcomp fit --model`` offers, what
+:func:`fit` runs and where each fit function lives (``hystcomp.identify`` builds
+its lazy table and ``__all__`` from it, so a new family is one entry here). A
+method is a fit function with fixed options, not a model kind (``pi`` and
+``pi-free`` both give a ``PrandtlIshlinskii``).
 
 This module imports nothing heavy, so the command line can list the methods
 without loading scipy; :func:`fit` loads the fit function when it runs.
@@ -28,6 +30,9 @@ class FitMethod:
         One line saying what it fits.
     function : str
         The fit function's name in :mod:`hystcomp.identify`.
+    module : str
+        The private module of :mod:`hystcomp.identify` that defines it
+        (``"_pi"``), loaded when the function is first used.
     fixed : dict
         Keyword arguments the method always passes (``form="free"``).
     options : tuple of str
@@ -48,6 +53,7 @@ class FitMethod:
     name: str
     help: str
     function: str
+    module: str
     fixed: Mapping[str, Any] = field(default_factory=dict)
     options: tuple[str, ...] = ()
     needs_dt: bool = False
@@ -67,6 +73,7 @@ METHODS: dict[str, FitMethod] = {
             "pi",
             "Shan & Leang's exponential P-I (fit_pi, form='exponential')",
             "fit_pi",
+            "_pi",
             {"form": "exponential"},
             ("n",),
         ),
@@ -74,26 +81,45 @@ METHODS: dict[str, FitMethod] = {
             "pi-free",
             "P-I with free weights (fit_pi, form='free')",
             "fit_pi",
+            "_pi",
             {"form": "free"},
             ("n",),
         ),
+        # a compensator (output -> input), not a forward model: fit_best does not try it
         FitMethod(
             "inverse-play",
             "Shan & Leang's inverse-play model (fit_inverse_play)",
             "fit_inverse_play",
+            "_pi",
             {},
             ("n",),
-            candidate=False,  # a compensator (output -> input), not a forward model
+            candidate=False,
         ),
         FitMethod(
-            "preisach", "Preisach weight grid (fit_preisach)", "fit_preisach", {}, ("levels",)
+            "preisach",
+            "Preisach weight grid (fit_preisach)",
+            "fit_preisach",
+            "_preisach",
+            {},
+            ("levels",),
         ),
-        FitMethod("bouc-wen", "piezo Bouc-Wen model, invertible (fit_bouc_wen)", "fit_bouc_wen"),
-        FitMethod("duhem", "classical Duhem (Coleman-Hodgdon) model (fit_duhem)", "fit_duhem"),
+        FitMethod(
+            "bouc-wen",
+            "piezo Bouc-Wen model, invertible (fit_bouc_wen)",
+            "fit_bouc_wen",
+            "_differential",
+        ),
+        FitMethod(
+            "duhem",
+            "classical Duhem (Coleman-Hodgdon) model (fit_duhem)",
+            "fit_duhem",
+            "_differential",
+        ),
         FitMethod(
             "modified-pi",
             "Kuhnen's modified P-I: P-I then dead zone (fit_modified_pi)",
             "fit_modified_pi",
+            "_modified_pi",
             {},
             ("n",),
         ),
@@ -101,6 +127,7 @@ METHODS: dict[str, FitMethod] = {
             "creep",
             "P-I then linear creep, from a recording with holds (fit_creep)",
             "fit_creep",
+            "_creep",
             {},
             ("n",),
             needs_dt=True,
@@ -109,13 +136,19 @@ METHODS: dict[str, FitMethod] = {
             "dynamics",
             "linear dynamics G(z), ARX (fit_dynamics)",
             "fit_dynamics",
+            "_dynamics",
             {},
             ("order",),
             needs_dt=True,
         ),
     )
 }
-"""Every fit method by name, in the order the command line lists them."""
+"""Every fit method by name, in the order the command line lists them: one entry
+a method."""
+
+
+FIT_FUNCTIONS: dict[str, str] = {m.function: m.module for m in METHODS.values()}
+"""Each fit function's name -> the private module that defines it."""
 
 
 def fit(method: str, u, y, dt: float | None = None, *, validation=None, **options):
