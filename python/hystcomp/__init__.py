@@ -8,9 +8,11 @@ around it. Every per-sample computation runs in a Rust core.
 The subpackages, each loaded on first use (``import hystcomp`` itself is cheap):
 
 - :mod:`hystcomp.models`: hysteresis operators (play, Prandtl-Ishlinskii,
-  inverse-play, Preisach, Bouc-Wen, dead zone), their inverses and steppers;
-- :mod:`hystcomp.control`: discrete linear systems, series of blocks, creep,
-  PID, repetitive control, its stability test and the closed loop;
+  inverse-play, Preisach, Bouc-Wen, Duhem, dead zone), their inverses and
+  steppers, and the linear blocks (discrete linear systems, series of blocks,
+  creep);
+- :mod:`hystcomp.control`: PID, repetitive control, its stability test and the
+  closed loop (the linear blocks are exported here too);
 - :mod:`hystcomp.learning`: iterative control, its convergence bound and
   monotone sections;
 - :mod:`hystcomp.identify`: fitting models to recordings (uses scipy.optimize);

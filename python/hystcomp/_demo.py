@@ -13,7 +13,7 @@ import numpy as np
 from . import __version__, identify, studies
 from ._report import Report
 from ._signals import triangle
-from .control import Cascade
+from .control import CONTROLLERS, Cascade
 from .stages import SHAN_LEANG_PI, repetitive_stage
 from .studies import TABLE_I
 
@@ -215,7 +215,7 @@ def _repetitive(report: Report, quick: bool) -> dict:
         "the error envelope."
     )
     rows = []
-    for c in studies._repetitive.CONTROLLERS:
+    for c in CONTROLLERS:
         row = [c]
         for f in (5, 10, 25):
             r = tab.row(c, f)

@@ -54,7 +54,7 @@ class Series(RateIndependentOperator):
 
     Parameters
     ----------
-    *blocks : RateIndependentOperator or DiscreteTF or control.TransferFunction
+    *blocks : Operator or DiscreteTF or control.TransferFunction
         The blocks, first to last (1 to 64); linear systems discrete, at one
         sample time.
 

@@ -179,7 +179,7 @@ def repetitive(
         ``"PID+RC+H^-1"``.
     pid : PID, optional
         The PID (``None``: the paper's, ``stage.paper_pid()``).
-    compensator : RateIndependentOperator, optional
+    compensator : Operator, optional
         The feedforward ``H^-1`` (``None``: the exact inverse of the stage's
         P-I model).
     diverged : str, optional
