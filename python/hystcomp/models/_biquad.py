@@ -14,15 +14,15 @@ import numpy as np
 
 from .. import _core
 from .._validate import as_float, frequencies
-from ..io._model import register
-from ._operators import RateIndependentOperator
+from ..io import register
+from ._operators import RateDependentOperator
 
 _COEFFICIENTS = ("b0", "b1", "b2", "a1", "a2")
 _NOTCH = ("f0", "width", "depth", "dt")
 
 
 @register
-class Biquad(RateIndependentOperator):
+class Biquad(RateDependentOperator):
     """A second-order section at sample time ``dt``,
     ``H(z) = (b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)``, run in
     transposed direct form II (``y = b0 x + s1``, ``s1 <- b1 x - a1 y + s2``,
@@ -57,7 +57,6 @@ class Biquad(RateIndependentOperator):
     """
 
     kind = "Biquad"
-    rate_independent = False
 
     def __init__(self, b0, b1, b2, a1, a2, dt, mode: str = "forward"):
         for name, value in zip(_COEFFICIENTS, (b0, b1, b2, a1, a2), strict=True):

@@ -172,6 +172,11 @@ def command(args) -> int:
     int
         0 (failed cases are rows of the table, listed in the summary), or 130
         when interrupted (Ctrl-C), the finished cases kept in the results file.
+
+    Raises
+    ------
+    ParameterError
+        A bad spec file, or ``--workers`` given with ``--scheduler``.
     """
     from ._engine import run  # deferred: the command line loads lazily
 
