@@ -256,23 +256,7 @@ mod file {
         pub mode: Option<String>,
     }
 
-    impl KindParams for BiquadParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            typed(kind, raw)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("b0", Field::Number(self.b0));
-            f("b1", Field::Number(self.b1));
-            f("b2", Field::Number(self.b2));
-            f("a1", Field::Number(self.a1));
-            f("a2", Field::Number(self.a2));
-            f("dt", Field::Number(self.dt));
-            if let Some(m) = &self.mode {
-                f("mode", Field::Str(m));
-            }
-        }
-
+    impl PlainParams for BiquadParams {
         /// `"notch"`: [`Biquad::notch`] of `[f0, width, depth, dt]`.
         fn design(name: &str, args: &[f64]) -> Option<crate::error::Result<Self>> {
             let ("notch", &[f0, width, depth, dt]) = (name, args) else {

@@ -303,22 +303,7 @@ mod file {
         pub mode: Option<String>,
     }
 
-    impl KindParams for BoucWenParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            typed(kind, raw)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("d", Field::Number(self.d));
-            f("A", Field::Number(self.a));
-            f("beta", Field::Number(self.beta));
-            f("gamma", Field::Number(self.gamma));
-            opt(f, "initial", self.initial);
-            if let Some(m) = &self.mode {
-                f("mode", Field::Str(m));
-            }
-        }
-
+    impl PlainParams for BoucWenParams {
         fn build(&self, kind: &str) -> Result<Model, FileError> {
             let mode = Mode::from_name(self.mode.as_deref().unwrap_or("forward"));
             let bw = BoucWen::new(

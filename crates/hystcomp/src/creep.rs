@@ -239,21 +239,10 @@ mod file {
         pub mode: Option<String>,
     }
 
-    impl KindParams for CreepParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            let p: CreepParams = typed(kind, raw)?;
-            nonempty("taus", kind, &p.taus)?;
-            Ok(p)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("taus", Field::Array(&self.taus));
-            f("weights", Field::Array(&self.weights));
-            f("c0", Field::Number(self.c0));
-            f("dt", Field::Number(self.dt));
-            if let Some(m) = &self.mode {
-                f("mode", Field::Str(m));
-            }
+    impl PlainParams for CreepParams {
+        fn check(&self, kind: &str) -> Result<(), FileError> {
+            nonempty("taus", kind, &self.taus)?;
+            Ok(())
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {

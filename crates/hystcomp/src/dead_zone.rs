@@ -186,16 +186,10 @@ mod file {
         pub weights: Vec<f64>,
     }
 
-    impl KindParams for DeadZoneParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            let p: DeadZoneParams = typed(kind, raw)?;
-            nonempty("thresholds", kind, &p.thresholds)?;
-            Ok(p)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("thresholds", Field::Array(&self.thresholds));
-            f("weights", Field::Array(&self.weights));
+    impl PlainParams for DeadZoneParams {
+        fn check(&self, kind: &str) -> Result<(), FileError> {
+            nonempty("thresholds", kind, &self.thresholds)?;
+            Ok(())
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {

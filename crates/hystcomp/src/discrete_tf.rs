@@ -460,18 +460,11 @@ mod file {
         pub dt: f64,
     }
 
-    impl KindParams for DiscreteTfParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            let p: DiscreteTfParams = typed(kind, raw)?;
-            nonempty("num", kind, &p.num)?;
-            nonempty("den", kind, &p.den)?;
-            Ok(p)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("num", Field::Array(&self.num));
-            f("den", Field::Array(&self.den));
-            f("dt", Field::Number(self.dt));
+    impl PlainParams for DiscreteTfParams {
+        fn check(&self, kind: &str) -> Result<(), FileError> {
+            nonempty("num", kind, &self.num)?;
+            nonempty("den", kind, &self.den)?;
+            Ok(())
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {

@@ -509,24 +509,7 @@ mod file {
         pub mode: Option<String>,
     }
 
-    impl KindParams for DuhemParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            typed(kind, raw)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("alpha", Field::Number(self.alpha));
-            f("f", Field::Array(&self.f));
-            f("g", Field::Array(&self.g));
-            opt(f, "initial", self.initial);
-            if let Some(r) = self.u_range {
-                f("u_range", Field::Pair(r));
-            }
-            if let Some(m) = &self.mode {
-                f("mode", Field::Str(m));
-            }
-        }
-
+    impl PlainParams for DuhemParams {
         fn build(&self, kind: &str) -> Result<Model, FileError> {
             let mode = Mode::from_name(self.mode.as_deref().unwrap_or("forward"));
             let range = self.u_range.map(|[lo, hi]| (lo, hi));

@@ -189,15 +189,10 @@ mod file {
         pub struct InversePlayParams {}
     }
 
-    impl KindParams for InversePlayParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            let p: InversePlayParams = typed(kind, raw)?;
-            plays(kind, &p.thresholds)?;
-            Ok(p)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            self.play_fields(f);
+    impl PlainParams for InversePlayParams {
+        fn check(&self, kind: &str) -> Result<(), FileError> {
+            plays(kind, &self.thresholds)?;
+            Ok(())
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {

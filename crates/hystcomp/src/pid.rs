@@ -213,21 +213,7 @@ mod file {
         pub limits: Option<[Option<f64>; 2]>,
     }
 
-    impl KindParams for PidParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            typed(kind, raw)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("kp", Field::Number(self.kp));
-            f("ki", Field::Number(self.ki));
-            f("kd", Field::Number(self.kd));
-            f("dt", Field::Number(self.dt));
-            if let Some(l) = self.limits {
-                f("limits", Field::OptionalPair(l));
-            }
-        }
-
+    impl PlainParams for PidParams {
         fn build(&self, kind: &str) -> Result<Model, FileError> {
             let dt = SampleTime::check("dt", self.dt).map_err(core(kind))?;
             let [lo, hi] = self.limits.unwrap_or([None, None]);

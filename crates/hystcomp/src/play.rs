@@ -148,16 +148,7 @@ mod file {
         pub initial: Option<f64>,
     }
 
-    impl KindParams for PlayParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            typed(kind, raw)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("r", Field::Number(self.r));
-            opt(f, "initial", self.initial);
-        }
-
+    impl PlainParams for PlayParams {
         fn build(&self, kind: &str) -> Result<Model, FileError> {
             let p = Play::new(self.r, self.initial.unwrap_or(0.0));
             Ok(Model::Play(p.map_err(core(kind))?))

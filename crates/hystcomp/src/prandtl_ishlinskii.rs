@@ -792,19 +792,10 @@ mod file {
         }
     }
 
-    impl KindParams for PiParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            let p: PiParams = typed(kind, raw)?;
-            plays(kind, &p.thresholds)?;
-            Ok(p)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            self.play_fields(f);
-            opt(f, "offset", self.offset);
-            if let Some(s) = &self.initial {
-                f("initial", Field::Array(s));
-            }
+    impl PlainParams for PiParams {
+        fn check(&self, kind: &str) -> Result<(), FileError> {
+            plays(kind, &self.thresholds)?;
+            Ok(())
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {

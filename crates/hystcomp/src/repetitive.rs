@@ -438,24 +438,7 @@ mod file {
         pub dt: Option<f64>,
     }
 
-    impl KindParams for RcParams {
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            typed(kind, raw)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("period", Field::Count(self.period));
-            f("k_rc", Field::Number(self.k_rc));
-            f("q", Field::Pair(self.q));
-            if let Some(m) = self.m1 {
-                f("m1", Field::Count(m));
-            }
-            if let Some(m) = self.m2 {
-                f("m2", Field::Count(m));
-            }
-            opt(f, "dt", self.dt);
-        }
-
+    impl PlainParams for RcParams {
         fn build(&self, kind: &str) -> Result<Model, FileError> {
             let core = core(kind);
             let dt = match self.dt {

@@ -44,15 +44,15 @@ pub use envelope::{envelope, is_object, json_error, members, Envelope, Members};
 pub use error::{FileError, FileErrorCode};
 pub use meta::{Meta, Provenance, MAX_DELAY};
 pub use scan::{scan, Scan};
-pub use schema::{ControllerParams, Field, KindParams};
+pub use schema::{ControllerParams, Field, KindParams, PlainParams};
 
 /// What a kind's module uses to declare and read its params (one glob import).
 pub(crate) mod kit {
     pub(crate) use super::envelope::envelope;
     pub(crate) use super::error::{FileError, FileErrorCode};
     pub(crate) use super::schema::{
-        core, inverse_mode, nonempty, opt, play_sum_params, plays, present, typed, Field,
-        KindParams,
+        core, inverse_mode, nonempty, play_sum_params, plays, present, typed, Field, KindParams,
+        PlainParams,
     };
     pub(crate) use crate::error::{Error, SampleTime};
     pub(crate) use crate::registered::{Model, Params};

@@ -1,6 +1,7 @@
 //! The model-file schema's shared parts: what a kind's params implement
-//! ([`KindParams`]: decode, fields, build), the fields a binding converts
-//! ([`Field`]), the strict typed reader every kind's `decode` uses, and the
+//! ([`KindParams`]: decode, fields, build; for a plain serde struct
+//! [`PlainParams`], from which reading and the fields follow), the fields a
+//! binding converts ([`Field`]), the strict typed reader, and the
 //! Controller's params. Each kind's params (its keys, types and defaults) are
 //! declared in the kind's own module; the `Params` and `Model` enums over
 //! them are generated from the registry lines in `lib.rs`.
@@ -8,7 +9,7 @@ use alloc::format;
 use alloc::string::ToString;
 use alloc::vec::Vec;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
 
 use super::envelope::{envelope, is_object, json_type};
@@ -343,7 +344,7 @@ pub(crate) fn plays(kind: &str, thresholds: &[f64]) -> Result<(), FileError> {
 }
 
 /// Report an optional number when it is present.
-pub(crate) fn opt(f: &mut dyn FnMut(&'static str, Field<'_>), name: &'static str, v: Option<f64>) {
+fn opt(f: &mut dyn FnMut(&'static str, Field<'_>), name: &'static str, v: Option<f64>) {
     if let Some(v) = v {
         f(name, Field::Number(v));
     }
@@ -359,7 +360,7 @@ pub(crate) fn present<'de, D: serde::Deserializer<'de>, T: Deserialize<'de>>(
 /// Declares the params of a sum of plays: the thresholds, the weights and
 /// the affine maps `k`, `g0`, `g1` (optional in the file), then the kind's own
 /// fields. `play_args()` gives the first five with their defaults, as the core
-/// constructors take them; `play_fields()` reports them to [`Params::fields`].
+/// constructors take them.
 macro_rules! play_sum_params {
     ($(#[$m:meta])* pub struct $name:ident { $($(#[$fm:meta])* pub $f:ident: $t:ty,)* }) => {
         $(#[$m])*
@@ -393,15 +394,6 @@ macro_rules! play_sum_params {
                     self.g1.unwrap_or(0.0),
                 )
             }
-
-            /// The shared fields present in the file, in schema order.
-            fn play_fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-                f("thresholds", Field::Array(&self.thresholds));
-                f("weights", Field::Array(&self.weights));
-                opt(f, "k", self.k);
-                opt(f, "g0", self.g0);
-                opt(f, "g1", self.g1);
-            }
         }
     };
 }
@@ -420,5 +412,323 @@ pub(crate) fn inverse_mode(mode: Option<&str>) -> crate::error::Result<bool> {
         None | Some("forward") => Ok(false),
         Some("inverse") => Ok(true),
         Some(_) => Err(Error::NotOneOf("mode", "\"forward\" or \"inverse\"")),
+    }
+}
+
+/// A kind's params that are one plain serde struct (every core kind but the
+/// composites): reading them is [`typed`] plus [`PlainParams::check`], and
+/// their fields are their serde fields, present ones only, in declaration
+/// order (so the declaration is the schema: nothing to list twice).
+pub trait PlainParams: Serialize + serde::de::DeserializeOwned {
+    /// Checks beyond keys and types that bound the work of building (counts,
+    /// shapes); none by default.
+    fn check(&self, kind: &str) -> Result<(), FileError> {
+        let _ = kind;
+        Ok(())
+    }
+    /// As [`KindParams::build`].
+    fn build(&self, kind: &str) -> Result<Model, FileError>;
+    /// As [`KindParams::design`].
+    fn design(name: &str, args: &[f64]) -> Option<crate::error::Result<Self>> {
+        let _ = (name, args);
+        None
+    }
+}
+
+impl<T: PlainParams> KindParams for T {
+    fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+        let p: T = typed(kind, raw)?;
+        p.check(kind)?;
+        Ok(p)
+    }
+
+    fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+        let reported = fields::report(self, f);
+        debug_assert!(
+            reported.is_ok(),
+            "a params struct with a field Field cannot carry"
+        );
+    }
+
+    fn build(&self, kind: &str) -> Result<Model, FileError> {
+        PlainParams::build(self, kind)
+    }
+
+    fn design(name: &str, args: &[f64]) -> Option<crate::error::Result<Self>> {
+        <T as PlainParams>::design(name, args)
+    }
+}
+
+/// A serde serializer that reports a params struct's present fields as
+/// [`Field`]s: numbers, counts, booleans and strings as themselves, sequences
+/// of numbers as arrays and of arrays as grids, pairs (fixed-size `[_; 2]`,
+/// which serialize as tuples) as pairs or optional pairs.
+mod fields {
+    use super::Field;
+    use alloc::string::{String, ToString};
+    use alloc::vec::Vec;
+    use core::fmt;
+    use serde::ser::{self, Impossible, Serialize};
+
+    /// A value the schema's fields cannot be.
+    #[derive(Debug)]
+    pub(super) struct Unsupported;
+
+    impl fmt::Display for Unsupported {
+        fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a value no model-file field holds")
+        }
+    }
+
+    impl std::error::Error for Unsupported {}
+
+    impl ser::Error for Unsupported {
+        fn custom<T: fmt::Display>(_: T) -> Self {
+            Unsupported
+        }
+    }
+
+    /// One field's value, owned for the moment it is reported.
+    pub(super) enum Value {
+        Absent,
+        Number(f64),
+        Count(u64),
+        Bool(bool),
+        Str(String),
+        Array(Vec<f64>),
+        Grid(Vec<Vec<f64>>),
+        Pair([f64; 2]),
+        OptionalPair([Option<f64>; 2]),
+        Struct(Vec<(&'static str, Value)>),
+    }
+
+    impl Value {
+        fn field(&self) -> Option<Field<'_>> {
+            Some(match self {
+                Value::Absent | Value::Struct(_) => return None,
+                Value::Number(x) => Field::Number(*x),
+                Value::Count(n) => Field::Count(*n),
+                Value::Bool(b) => Field::Bool(*b),
+                Value::Str(s) => Field::Str(s),
+                Value::Array(xs) => Field::Array(xs),
+                Value::Grid(rows) => Field::Grid(rows),
+                Value::Pair(p) => Field::Pair(*p),
+                Value::OptionalPair(p) => Field::OptionalPair(*p),
+            })
+        }
+    }
+
+    /// Report the present fields of the params struct `p` to `f`.
+    pub(super) fn report<T: Serialize>(
+        p: &T,
+        f: &mut dyn FnMut(&'static str, Field<'_>),
+    ) -> Result<(), Unsupported> {
+        let Value::Struct(fields) = p.serialize(One)? else {
+            return Err(Unsupported);
+        };
+        for (key, v) in &fields {
+            if let Some(field) = v.field() {
+                f(key, field);
+            }
+        }
+        Ok(())
+    }
+
+    /// The fields of a struct, in declaration order.
+    pub(super) struct Members(Vec<(&'static str, Value)>);
+
+    impl ser::SerializeStruct for Members {
+        type Ok = Value;
+        type Error = Unsupported;
+
+        fn serialize_field<T: Serialize + ?Sized>(
+            &mut self,
+            key: &'static str,
+            value: &T,
+        ) -> Result<(), Unsupported> {
+            self.0.push((key, value.serialize(One)?));
+            Ok(())
+        }
+
+        fn end(self) -> Result<Value, Unsupported> {
+            Ok(Value::Struct(self.0))
+        }
+    }
+
+    /// The serializer of one field's value.
+    pub(super) struct One;
+
+    /// The elements of a sequence (`tuple`: of a fixed-size pair).
+    pub(super) struct Items {
+        tuple: bool,
+        items: Vec<Value>,
+    }
+
+    impl Items {
+        fn finish(self) -> Result<Value, Unsupported> {
+            let numbers = || {
+                self.items.iter().map(|v| match v {
+                    Value::Number(x) => Some(*x),
+                    _ => None,
+                })
+            };
+            if self.tuple {
+                return match (
+                    self.items.as_slice(),
+                    numbers().collect::<Vec<_>>().as_slice(),
+                ) {
+                    (_, &[Some(a), Some(b)]) => Ok(Value::Pair([a, b])),
+                    ([x, y], &[a, b])
+                        if [x, y]
+                            .iter()
+                            .all(|v| matches!(v, Value::Number(_) | Value::Absent)) =>
+                    {
+                        Ok(Value::OptionalPair([a, b]))
+                    }
+                    _ => Err(Unsupported),
+                };
+            }
+            if let Some(xs) = numbers().collect::<Option<Vec<f64>>>() {
+                return Ok(Value::Array(xs));
+            }
+            self.items
+                .into_iter()
+                .map(|v| match v {
+                    Value::Array(row) => Ok(row),
+                    _ => Err(Unsupported),
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map(Value::Grid)
+        }
+    }
+
+    impl ser::SerializeSeq for Items {
+        type Ok = Value;
+        type Error = Unsupported;
+        fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Unsupported> {
+            self.items.push(v.serialize(One)?);
+            Ok(())
+        }
+        fn end(self) -> Result<Value, Unsupported> {
+            self.finish()
+        }
+    }
+
+    impl ser::SerializeTuple for Items {
+        type Ok = Value;
+        type Error = Unsupported;
+        fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), Unsupported> {
+            ser::SerializeSeq::serialize_element(self, v)
+        }
+        fn end(self) -> Result<Value, Unsupported> {
+            self.finish()
+        }
+    }
+
+    /// The serializer methods a kind of value has no use for.
+    macro_rules! unsupported {
+        ($($name:ident($($t:ty),*);)*) => {
+            $(fn $name(self, $(_: $t),*) -> Result<Value, Unsupported> {
+                Err(Unsupported)
+            })*
+        };
+    }
+
+    impl ser::Serializer for One {
+        type Ok = Value;
+        type Error = Unsupported;
+        type SerializeSeq = Items;
+        type SerializeTuple = Items;
+        type SerializeTupleStruct = Impossible<Value, Unsupported>;
+        type SerializeTupleVariant = Impossible<Value, Unsupported>;
+        type SerializeMap = Impossible<Value, Unsupported>;
+        type SerializeStruct = Members;
+        type SerializeStructVariant = Impossible<Value, Unsupported>;
+
+        fn serialize_bool(self, v: bool) -> Result<Value, Unsupported> {
+            Ok(Value::Bool(v))
+        }
+        fn serialize_u64(self, v: u64) -> Result<Value, Unsupported> {
+            Ok(Value::Count(v))
+        }
+        fn serialize_f64(self, v: f64) -> Result<Value, Unsupported> {
+            Ok(Value::Number(v))
+        }
+        fn serialize_str(self, v: &str) -> Result<Value, Unsupported> {
+            Ok(Value::Str(v.to_string()))
+        }
+        fn serialize_none(self) -> Result<Value, Unsupported> {
+            Ok(Value::Absent)
+        }
+        fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> Result<Value, Unsupported> {
+            v.serialize(self)
+        }
+        fn serialize_newtype_struct<T: Serialize + ?Sized>(
+            self,
+            _: &'static str,
+            v: &T,
+        ) -> Result<Value, Unsupported> {
+            v.serialize(self)
+        }
+        fn serialize_seq(self, len: Option<usize>) -> Result<Items, Unsupported> {
+            let items = Vec::with_capacity(len.unwrap_or(0));
+            Ok(Items {
+                tuple: false,
+                items,
+            })
+        }
+        fn serialize_tuple(self, len: usize) -> Result<Items, Unsupported> {
+            let items = Vec::with_capacity(len);
+            Ok(Items { tuple: true, items })
+        }
+
+        unsupported! {
+            serialize_i8(i8); serialize_i16(i16); serialize_i32(i32); serialize_i64(i64);
+            serialize_u8(u8); serialize_u16(u16); serialize_u32(u32); serialize_f32(f32);
+            serialize_char(char); serialize_bytes(&[u8]); serialize_unit();
+            serialize_unit_struct(&'static str);
+            serialize_unit_variant(&'static str, u32, &'static str);
+        }
+
+        fn serialize_newtype_variant<T: Serialize + ?Sized>(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: &T,
+        ) -> Result<Value, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple_struct(
+            self,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeTupleStruct, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_tuple_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeTupleVariant, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_map(self, _: Option<usize>) -> Result<Self::SerializeMap, Unsupported> {
+            Err(Unsupported)
+        }
+        fn serialize_struct(self, _: &'static str, len: usize) -> Result<Members, Unsupported> {
+            Ok(Members(Vec::with_capacity(len)))
+        }
+        fn serialize_struct_variant(
+            self,
+            _: &'static str,
+            _: u32,
+            _: &'static str,
+            _: usize,
+        ) -> Result<Self::SerializeStructVariant, Unsupported> {
+            Err(Unsupported)
+        }
     }
 }

@@ -223,3 +223,56 @@ fn floats_are_read_bit_for_bit() {
         }
     }
 }
+
+/// The fields of a file's params, as a binding receives them (`Debug` of each).
+fn fields_of(text: &str) -> std::vec::Vec<(&'static str, std::string::String)> {
+    let doc = read(text.as_bytes()).unwrap();
+    let mut out = std::vec::Vec::new();
+    doc.params
+        .unwrap()
+        .fields(&mut |name, f| out.push((name, std::format!("{f:?}"))));
+    out
+}
+
+#[test]
+fn fields_are_the_present_serde_fields_in_declaration_order() {
+    let pid = r#"{"schema": 1, "kind": "PID", "params":
+        {"limits": [null, 2.5], "kp": 1.0, "ki": 0.5, "kd": 0.0, "dt": 0.001}}"#;
+    let want = [
+        ("kp", "Number(1.0)"),
+        ("ki", "Number(0.5)"),
+        ("kd", "Number(0.0)"),
+        ("dt", "Number(0.001)"),
+        ("limits", "OptionalPair([None, Some(2.5)])"),
+    ];
+    assert_eq!(fields_of(pid), want.map(|(n, f)| (n, f.into())));
+    let rc = r#"{"schema": 1, "kind": "RepetitiveControl", "params":
+        {"period": 10, "k_rc": 0.5, "q": [0.5, -0.25], "m2": 3}}"#;
+    let want = [
+        ("period", "Count(10)"),
+        ("k_rc", "Number(0.5)"),
+        ("q", "Pair([0.5, -0.25])"),
+        ("m2", "Count(3)"),
+    ];
+    assert_eq!(fields_of(rc), want.map(|(n, f)| (n, f.into())));
+    let preisach = r#"{"schema": 1, "kind": "Preisach", "params": {"weights": [[1.0, 0.0],
+        [0.5, 1.0]], "u_min": -1.0, "u_max": 1.0, "initial": "positive", "strict": true}}"#;
+    let want = [
+        ("weights", "Grid([[1.0, 0.0], [0.5, 1.0]])"),
+        ("u_min", "Number(-1.0)"),
+        ("u_max", "Number(1.0)"),
+        ("initial", "Str(\"positive\")"),
+        ("strict", "Bool(true)"),
+    ];
+    assert_eq!(fields_of(preisach), want.map(|(n, f)| (n, f.into())));
+    let recorded = r#"{"schema": 1, "kind": "Preisach", "params": {"weights": [[1.0]],
+        "u_min": 0.0, "u_max": 1.0, "initial": [0.25, 0.5]}}"#;
+    assert_eq!(
+        fields_of(recorded)[3],
+        ("initial", "Array([0.25, 0.5])".into())
+    );
+    let bw = r#"{"schema": 1, "kind": "BoucWen", "params": {"d": 1.0, "A": 0.5, "beta": 0.1,
+        "gamma": 0.0}}"#;
+    let names: std::vec::Vec<_> = fields_of(bw).into_iter().map(|(n, _)| n).collect();
+    assert_eq!(names, ["d", "A", "beta", "gamma"]);
+}

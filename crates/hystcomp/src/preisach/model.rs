@@ -725,11 +725,10 @@ mod file {
         pub strict: Option<bool>,
     }
 
-    impl KindParams for PreisachParams {
-        /// Keys and types, and a square grid of at most [`MAX_LEVELS`] levels.
-        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
-            let p: PreisachParams = typed(kind, raw)?;
-            let levels = p.weights.len();
+    impl PlainParams for PreisachParams {
+        /// A square grid of at most [`MAX_LEVELS`] levels.
+        fn check(&self, kind: &str) -> Result<(), FileError> {
+            let levels = self.weights.len();
             if levels > MAX_LEVELS {
                 return Err(FileError::new(
                     FileErrorCode::TooLarge,
@@ -742,7 +741,7 @@ mod file {
             if levels == 0 {
                 return Err(FileError::from_core(kind, Error::Empty("weights")));
             }
-            if let Some((i, row)) = p
+            if let Some((i, row)) = self
                 .weights
                 .iter()
                 .enumerate()
@@ -757,28 +756,7 @@ mod file {
                     ),
                 ));
             }
-            Ok(p)
-        }
-
-        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("weights", Field::Grid(&self.weights));
-            f("u_min", Field::Number(self.u_min));
-            f("u_max", Field::Number(self.u_max));
-            if let Some(d) = &self.density {
-                f("density", Field::Str(d));
-            }
-            match &self.initial {
-                Some(PreisachInitial::Named(n)) => f("initial", Field::Str(n)),
-                Some(PreisachInitial::State(s)) => f("initial", Field::Array(s)),
-                None => {}
-            }
-            if let Some(c) = self.capacity {
-                f("capacity", Field::Count(c));
-            }
-            opt(f, "tolerance", self.tolerance);
-            if let Some(s) = self.strict {
-                f("strict", Field::Bool(s));
-            }
+            Ok(())
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {
