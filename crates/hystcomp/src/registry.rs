@@ -2,22 +2,24 @@
 //! everything the crate holds per kind.
 //!
 //! A kind is one module (its parameters, validation, state, step, block and
-//! inverse, and its model-file params as a [`KindParams`] type behind the
-//! `serde` feature) plus one line of [`kinds!`] in `lib.rs`:
+//! inverse, and behind the `serde` feature its model-file params: a
+//! [`KindParams`] type, for most kinds a plain serde struct and its build) plus
+//! one line of [`kinds!`] in `lib.rs`:
 //!
 //! ```text
 //! /// Doc of the kind's variants.
-//! Variant = "name in files", ParamsType => (ModelPayload, ...)[, linear|nonlinear operator OperatorType];
+//! Variant = "name in files", ParamsType => (ModelPayload, ...)
+//!     [, linear|nonlinear operator OperatorType];
 //! ```
 //!
 //! From those lines the macro derives [`Kind`]'s names and order, the schema's
-//! `Params` and `Model` enums with their `decode`, `kind`, `fields`, `build`
-//! and `into_operator` (serde), and [`AnyOperator`] with its `kind_name`,
-//! `inverse`, `is_linear` and [`Operator`] dispatch (alloc). `Kind` itself is
-//! a literal enum in `lib.rs` (cbindgen reads it from source); the generated
-//! `Kind::name` matches on every variant, so a variant without a line (or a
-//! line without a variant) does not compile, and a constant check makes the
-//! lines follow the variants' numbers.
+//! `Params` and `Model` enums with their `decode`, `kind`, `fields`, `design`,
+//! `build` and `into_operator` (serde), and [`AnyOperator`] with its
+//! `kind_name`, `inverse`, `is_linear`, `sample_time` and [`Operator`]
+//! dispatch (alloc). `Kind` itself is a literal enum in `lib.rs` (cbindgen
+//! reads it from source); the generated `Kind::name` matches on every variant,
+//! so a variant without a line (or a line without a variant) does not
+//! compile, and a constant check makes the lines follow the variants' numbers.
 //!
 //! [`KindParams`]: crate::model_file::KindParams
 //! [`AnyOperator`]: crate::AnyOperator
@@ -90,55 +92,102 @@ macro_rules! kinds {
             pub fn kind_name(&self) -> &'static str {
                 // (each arm binds the line's operator type: the repetition
                 // over the lines with an operator needs it)
-                match self { $($( AnyOperator::$kind(op) => { let _: &$op = op; $name } )?)* }
+                match self {
+                    $($( AnyOperator::$kind(op) => {
+                        let _: &$op = op;
+                        $name
+                    } )?)*
+                }
             }
 
             /// Whether the operator is a linear block (its registry line says
             /// `linear`): a filter a controller may run on its feedback path.
             pub fn is_linear(&self) -> bool {
-                match self { $($( AnyOperator::$kind(op) => { let _: &$op = op; $crate::__kind_flag!($lin) } )?)* }
+                match self {
+                    $($( AnyOperator::$kind(op) => {
+                        let _: &$op = op;
+                        $crate::__kind_flag!($lin)
+                    } )?)*
+                }
             }
 
             /// The sample time of a linear block that carries one (seconds).
             pub fn sample_time(&self) -> Option<f64> {
-                match self { $($( AnyOperator::$kind(p) => <$op as $crate::any_operator::OperatorKind>::sample_time(p), )?)* }
+                match self {
+                    $($( AnyOperator::$kind(p) => {
+                        <$op as $crate::OperatorKind>::sample_time(p)
+                    } )?)*
+                }
             }
 
             /// The inverse the core offers for this operator (exact, numerical,
             /// or the forward model of an inverse), or the core's `NoInverse`
             /// naming the condition that fails.
             pub fn inverse(&self) -> $crate::error::Result<AnyOperator> {
-                match self { $($( AnyOperator::$kind(p) => <$op as $crate::any_operator::OperatorKind>::inverse_any(p), )?)* }
+                match self {
+                    $($( AnyOperator::$kind(p) => {
+                        <$op as $crate::OperatorKind>::inverse_any(p)
+                    } )?)*
+                }
             }
         }
 
         #[cfg(feature = "alloc")]
         impl $crate::operator::Operator for AnyOperator {
             fn state_len(&self) -> usize {
-                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::state_len(op), )?)* }
+                match self {
+                    $($( AnyOperator::$kind(op) => {
+                        <$op as $crate::Operator>::state_len(op)
+                    } )?)*
+                }
             }
             fn init_state(&self, state: &mut [f64]) {
-                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::init_state(op, state), )?)* }
+                match self {
+                    $($( AnyOperator::$kind(op) => {
+                        <$op as $crate::Operator>::init_state(op, state)
+                    } )?)*
+                }
             }
             #[inline]
             fn step(&self, state: &mut [f64], x: f64) -> f64 {
-                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::step(op, state, x), )?)* }
+                match self {
+                    $($( AnyOperator::$kind(op) => {
+                        <$op as $crate::Operator>::step(op, state, x)
+                    } )?)*
+                }
             }
             fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
                 match self {
-                    $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::step_block(op, state, input, output), )?)*
+                    $($( AnyOperator::$kind(op) => {
+                        <$op as $crate::Operator>::step_block(op, state, input, output)
+                    } )?)*
                 }
             }
-            fn step_block_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
+            fn step_block_finite(
+                &self,
+                state: &mut [f64],
+                input: &[f64],
+                output: &mut [f64],
+            ) -> bool {
                 match self {
-                    $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::step_block_finite(op, state, input, output), )?)*
+                    $($( AnyOperator::$kind(op) => {
+                        <$op as $crate::Operator>::step_block_finite(op, state, input, output)
+                    } )?)*
                 }
             }
             fn check_state(&self, state: &[f64]) -> $crate::error::Result<()> {
-                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::check_state(op, state), )?)* }
+                match self {
+                    $($( AnyOperator::$kind(op) => {
+                        <$op as $crate::Operator>::check_state(op, state)
+                    } )?)*
+                }
             }
             fn input_range(&self) -> Option<(f64, f64)> {
-                match self { $($( AnyOperator::$kind(op) => <$op as $crate::operator::Operator>::input_range(op), )?)* }
+                match self {
+                    $($( AnyOperator::$kind(op) => {
+                        <$op as $crate::Operator>::input_range(op)
+                    } )?)*
+                }
             }
         }
 
@@ -173,7 +222,9 @@ macro_rules! kinds {
                     let raw = env.params;
                     Ok(Some(match Kind::from_name(kind) {
                         Kind::Other => return Ok(None),
-                        $( Kind::$kind => Params::$kind(<$params as KindParams>::decode(kind, raw)?), )*
+                        $( Kind::$kind => {
+                            Params::$kind(<$params as KindParams>::decode(kind, raw)?)
+                        } )*
                     }))
                 }
 
@@ -190,10 +241,17 @@ macro_rules! kinds {
                 /// The params of kind `kind`'s design `name` from its numeric
                 /// arguments ([`KindParams::design`]); `None` when it has none
                 /// of that name and argument count.
-                pub fn design(kind: Kind, name: &str, args: &[f64]) -> Option<$crate::error::Result<Params>> {
+                pub fn design(
+                    kind: Kind,
+                    name: &str,
+                    args: &[f64],
+                ) -> Option<$crate::error::Result<Params>> {
                     match kind {
                         Kind::Other => None,
-                        $( Kind::$kind => <$params as KindParams>::design(name, args).map(|r| r.map(Params::$kind)), )*
+                        $( Kind::$kind => {
+                            let design = <$params as KindParams>::design(name, args);
+                            design.map(|r| r.map(Params::$kind))
+                        } )*
                     }
                 }
 
@@ -212,7 +270,9 @@ macro_rules! kinds {
                 /// The model as an operator, for the kinds that are one.
                 pub fn into_operator(self) -> Option<$crate::AnyOperator> {
                     match self {
-                        $($( Model::$kind(p) => Some($crate::AnyOperator::$kind(<$op>::from(p))), )?)*
+                        $($( Model::$kind(p) => {
+                            Some($crate::AnyOperator::$kind(<$op>::from(p)))
+                        } )?)*
                         #[allow(unreachable_patterns)]
                         _ => None,
                     }
