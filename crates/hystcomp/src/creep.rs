@@ -241,8 +241,7 @@ mod file {
 
     impl PlainParams for CreepParams {
         fn check(&self, kind: &str) -> Result<(), FileError> {
-            nonempty("taus", kind, &self.taus)?;
-            Ok(())
+            nonempty("taus", kind, &self.taus)
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {

@@ -188,8 +188,7 @@ mod file {
 
     impl PlainParams for DeadZoneParams {
         fn check(&self, kind: &str) -> Result<(), FileError> {
-            nonempty("thresholds", kind, &self.thresholds)?;
-            Ok(())
+            nonempty("thresholds", kind, &self.thresholds)
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {

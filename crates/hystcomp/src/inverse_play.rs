@@ -191,8 +191,7 @@ mod file {
 
     impl PlainParams for InversePlayParams {
         fn check(&self, kind: &str) -> Result<(), FileError> {
-            plays(kind, &self.thresholds)?;
-            Ok(())
+            plays(kind, &self.thresholds)
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {
