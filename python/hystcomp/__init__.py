@@ -82,6 +82,7 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .learning import SectionReport as SectionReport
     from .learning import ilc_bound as ilc_bound
     from .learning import monotone_partition as monotone_partition
+    from .models import Affine as Affine
     from .models import Biquad as Biquad
     from .models import BoucWen as BoucWen
     from .models import Cascade as Cascade

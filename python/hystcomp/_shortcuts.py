@@ -23,6 +23,7 @@ SUBPACKAGES = (
 
 SHORTCUT_NAMES = {
     "models": (
+        "Affine",
         "Biquad",
         "BoucWen",
         "Cascade",

@@ -327,8 +327,10 @@ def _cmd_rc(args) -> int:
 
 
 def _with_provenance(fit, rec, args):
-    """The fitted model carrying its meta block: the delay it was fitted with, the
-    sample time, and what it came from and how well it fits."""
+    """The fitted model as deployed (with the fit's output gain and offset,
+    :attr:`~hystcomp.identify.Fit.deployable`) carrying its meta block: the
+    delay it was fitted with, the sample time, and what it came from and how
+    well it fits."""
     prov = {
         "source": os.path.basename(str(args.recording)),
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
@@ -342,7 +344,7 @@ def _with_provenance(fit, rec, args):
         if value is not None and np.isfinite(value):
             prov[key] = float(value)
     units_in, units_out = args.units if args.units else ("none", "none")
-    return fit.model.with_meta(
+    return fit.deployable.with_meta(
         delay=int(fit.delay),
         dt=rec.dt,
         input_units=units_in,

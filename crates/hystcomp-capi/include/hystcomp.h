@@ -186,6 +186,11 @@ typedef enum hystcomp_model_kind {
    * `"Biquad"`: a second-order section (a notch, for one).
    */
   HYSTCOMP_MODEL_KIND_BIQUAD = 15,
+  /**
+   * `"Affine"`: the memoryless map `gain x + offset` (a fit's output gain
+   * and offset).
+   */
+  HYSTCOMP_MODEL_KIND_AFFINE = 16,
 } hystcomp_model_kind;
 
 /**

@@ -29,6 +29,7 @@ mod monotone_root;
 
 pub use monotone_root::SLOPE_RATIO;
 
+pub mod affine;
 pub mod biquad;
 pub mod bouc_wen;
 #[cfg(feature = "alloc")]
@@ -61,6 +62,7 @@ pub mod preisach;
 #[cfg(feature = "alloc")]
 pub mod series;
 
+pub use affine::Affine;
 pub use biquad::Biquad;
 pub use bouc_wen::BoucWen;
 #[cfg(feature = "alloc")]
@@ -132,6 +134,9 @@ pub enum Kind {
     Series = 14,
     /// `"Biquad"`: a second-order section (a notch, for one).
     Biquad = 15,
+    /// `"Affine"`: the memoryless map `gain x + offset` (a fit's output gain
+    /// and offset).
+    Affine = 16,
 }
 
 // The registry: one line per kind, in number order (see `registry`). A line
@@ -174,4 +179,6 @@ kinds! {
     Series = "Series", series::SeriesParams => (Series), nonlinear operator Series;
     /// A second-order section (biquad), linear; it carries its sample time.
     Biquad = "Biquad", biquad::BiquadParams => (Biquad), linear operator Biquad;
+    /// The affine map `gain x + offset`, memoryless, with its exact inverse.
+    Affine = "Affine", affine::AffineParams => (Affine), nonlinear operator Affine;
 }

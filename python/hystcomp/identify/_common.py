@@ -15,6 +15,7 @@ from .._errors import ParameterError
 from .._metrics import percent_errors
 from .._validate import as_1d, as_int
 from ..io import atomic_write
+from ..models import Affine, Series
 
 
 def errors(pred: np.ndarray, meas: np.ndarray) -> tuple[float, float]:
@@ -145,8 +146,10 @@ class Fit:
     method : str
         What was fitted, e.g. ``"P-I exponential (n=8)"``.
     model : Model
-        The fitted model (a hystcomp operator or linear system), in recorded
-        units: input as recorded, output with the recording's offset and sign.
+        The fitted model (a hystcomp operator or linear system): input as
+        recorded; its output is the recorded output before the fit's output
+        gain and offset (the sensor's scale, sign and zero, which some families
+        fit apart: :attr:`deployable` applies them).
     e_max : float
         Training max error of :meth:`predict` against the recorded output, in
         percent of the recorded output range, over the samples after the
@@ -230,6 +233,27 @@ class Fit:
         if self.drift != 0.0:
             out = out + self.drift * np.arange(u.size)
         return out
+
+    @property
+    def deployable(self):
+        """The model to save and deploy: :attr:`model` followed by the fit's
+        output gain and offset, ``Series(model, Affine(gain, offset))`` (the
+        model alone when they are 1 and 0). It is a plain model file that
+        Python and C run alike, and its output is :meth:`predict`'s for the
+        input delayed by :attr:`delay` samples (a file's ``meta.delay``; a
+        delay is the loop's, not the compensator's) and without :attr:`drift`
+        (a slow change over the record, which is not a property of the stage
+        to deploy).
+
+        Returns
+        -------
+        Model
+            :attr:`model`, or a :class:`~hystcomp.Series` of it and an
+            :class:`~hystcomp.Affine`.
+        """
+        if self._gain == 1.0 and self._bias == 0.0:
+            return self.model
+        return Series(self.model, Affine(self._gain, self._bias))
 
     @property
     def validation(self) -> dict[str, float] | None:

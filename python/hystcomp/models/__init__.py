@@ -12,6 +12,8 @@
   :class:`RateDependentOperator` (blocks whose output depends on time) below
   it, and :class:`Stepper`, the stateful sample-by-sample runner for loops and
   real time;
+- :class:`Affine`, the memoryless map ``gain x + offset`` (a fit's output gain
+  and offset, saved with the fitted model in a :class:`Series`);
 - :class:`Biquad`, a second-order section (a notch filter, for one), linear,
   stepped like an operator;
 - :class:`BoucWen`, the piezo Bouc-Wen model with its exact and approximate
@@ -36,6 +38,7 @@ docs/models.md and docs/preisach.md.
 from __future__ import annotations
 
 from .._shortcuts import SHORTCUT_NAMES as _SHORTCUT_NAMES  # this subpackage's top-level names
+from ._affine import Affine as Affine
 from ._biquad import Biquad as Biquad
 from ._bouc_wen import BoucWen as BoucWen
 from ._creep import Creep as Creep

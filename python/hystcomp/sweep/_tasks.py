@@ -332,7 +332,7 @@ def fit(
     target = (Path(out_dir) if out_dir is not None else path.parent) / _model_file_name(
         path, method, dict(n=n, levels=levels, order=order, validation=validation, dt=dt, u=u, y=y)
     )
-    save(f.model, target)
+    save(f.deployable, target)
     return dict(
         e_max=f.e_max,
         e_rms=f.e_rms,
