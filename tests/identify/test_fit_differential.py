@@ -110,11 +110,19 @@ def test_cli_fit_method(method, tmp_path, capsys):
     text = capsys.readouterr().out
     assert text.startswith(f"{method} fit of") and "validation" in text
     model = hystcomp.load(out)
-    assert model.kind == ("BoucWen" if method == "bouc-wen" else "Duhem")
+    # the fitted model with the fit's output gain and offset (Fit.deployable)
+    family = "BoucWen" if method == "bouc-wen" else "Duhem"
+    assert model.kind == family or model.blocks[0].kind == family
     # the table runs the same fit as the function
-    direct = (fit_bouc_wen if method == "bouc-wen" else fit_duhem)(u, y, validation=0.3)
+    fit_family = fit_bouc_wen if method == "bouc-wen" else fit_duhem
+    direct = fit_family(u, y, validation=0.3)
     table = fit(method, u, y, validation=0.3, n=8, levels=9)
     assert table.model == direct.model
+    # the saved file predicts what the command's fit predicts (default validation 0.25)
+    direct = fit_family(u, y, validation=0.25)
+    pred = direct.predict(u)
+    got = model.simulate(np.r_[np.full(direct.delay, u[0]), u[: u.size - direct.delay]])
+    assert np.abs(got - pred).max() <= 1e-9 * np.ptp(pred)
 
 
 def _loop_parts():

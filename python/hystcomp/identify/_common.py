@@ -236,7 +236,8 @@ class Fit:
 
     @property
     def deployable(self):
-        """The model to save and deploy: :attr:`model` followed by the fit's
+        """The model to save and deploy (a :class:`~hystcomp.Series` or
+        :attr:`model` itself): :attr:`model` followed by the fit's
         output gain and offset, ``Series(model, Affine(gain, offset))`` (the
         model alone when they are 1 and 0). It is a plain model file that
         Python and C run alike, and its output is :meth:`predict`'s for the
@@ -244,12 +245,6 @@ class Fit:
         delay is the loop's, not the compensator's) and without :attr:`drift`
         (a slow change over the record, which is not a property of the stage
         to deploy).
-
-        Returns
-        -------
-        Model
-            :attr:`model`, or a :class:`~hystcomp.Series` of it and an
-            :class:`~hystcomp.Affine`.
         """
         if self._gain == 1.0 and self._bias == 0.0:
             return self.model

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import io
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -110,7 +112,61 @@ def _read_text(path: Path, delimiter):
         text = raw_bytes.decode("utf-8-sig")  # a spreadsheet's byte-order mark is not data
     except UnicodeDecodeError:
         raise ParameterError(f"path: {path} is not a text file (not UTF-8)") from None
+    fast = _read_text_fast(raw_bytes, text, delimiter)
     del raw_bytes
+    if fast is not None:
+        return fast
+    return _read_text_lines(path, text, delimiter)
+
+
+_COMMENT_LINE = re.compile(r"^[ \t]*(#|%|//)", re.MULTILINE)
+_BLANK_LINE = re.compile(r"\n[ \t\r]*\n[ \t\r]*\S")
+
+
+def _read_text_fast(raw: bytes, text: str, delimiter):
+    """What :func:`_read_text_lines` gives, by pandas' C reader, for the common
+    file: no comment and no blank line among the data, a rectangular table of
+    numbers (optionally under one header line), none of them missing. ``None``
+    for any other file, which the line reader then reads, with its messages."""
+    maybe_comments = "#" in text or "%" in text or "//" in text  # numbers hold none
+    if (maybe_comments and _COMMENT_LINE.search(text)) or _BLANK_LINE.search(text.strip()):
+        return None
+    import pandas as pd  # deferred: pandas is slow to import
+
+    # pandas 3 reads every number as Python's float() does; earlier ones do with
+    # "round_trip" (their default is within an ulp)
+    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+    body = text.lstrip("\r\n")
+    skipped = text.count("\n", 0, len(text) - len(body))  # leading empty lines
+    first = body.split("\n", 1)[0].strip()
+    fields = first.split() if delimiter is None else [x.strip() for x in first.split(delimiter)]
+    header = None
+    if not all(_is_number(x) and x for x in fields):
+        header = [x.strip().strip("\"'") for x in fields]
+    try:
+        df = pd.read_csv(
+            io.BytesIO(raw),
+            sep=r"\s+" if delimiter is None else delimiter,
+            header=None,
+            skiprows=skipped + (header is not None),
+            skip_blank_lines=False,
+            encoding="utf-8-sig",
+            dtype=np.float64,
+            engine="c",
+            **exact,
+        )
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
+        return None
+    data = df.to_numpy(dtype=np.float64)
+    if data.size == 0 or np.isnan(data).any() or (header and len(header) != data.shape[1]):
+        return None  # missing values, ragged rows or odd headers: the line reader says which
+    first_line = skipped + 1 + (header is not None)
+    return np.ascontiguousarray(data), header, np.arange(data.shape[0]) + first_line
+
+
+def _read_text_lines(path: Path, text: str, delimiter):
+    """:func:`_read_text` line by line: any text file, with a message naming the
+    line at fault."""
     lines = text.splitlines()
     del text
     header, rows, line_no = None, [], []
