@@ -61,11 +61,18 @@ fn field<'py>(py: Python<'py>, f: Field<'_>) -> PyResult<Bound<'py, PyAny>> {
         }
         Field::Pair(p) => PyList::new(py, p)?.into_any(),
         Field::OptionalPair(p) => PyList::new(py, p)?.into_any(),
-        Field::Model(kind, params) => checked(py, kind.name(), params_dict(py, params)?, None)?,
-        Field::Models(list) => {
+        Field::Model(kind, params, meta) => {
+            checked(py, kind.name(), params_dict(py, params)?, meta)?
+        }
+        Field::Models(list, metas) => {
             let out = PyList::empty(py);
-            for p in list {
-                out.append(checked(py, p.kind().name(), params_dict(py, p)?, None)?)?;
+            for (p, meta) in list.iter().zip(metas) {
+                out.append(checked(
+                    py,
+                    p.kind().name(),
+                    params_dict(py, p)?,
+                    meta.as_ref(),
+                )?)?;
             }
             out.into_any()
         }

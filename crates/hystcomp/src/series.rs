@@ -196,6 +196,8 @@ mod file {
     pub struct SeriesParams {
         /// The blocks' params, first to last.
         pub blocks: Vec<Params>,
+        /// The blocks' `meta` blocks (units, provenance), one per block.
+        pub metas: Vec<Option<Meta>>,
     }
 
     #[derive(Deserialize)]
@@ -216,10 +218,14 @@ mod file {
                 return Err(FileError::from_core(kind, e));
             }
             let mut blocks = Vec::with_capacity(r.blocks.len());
+            let mut metas = Vec::with_capacity(r.blocks.len());
             for raw in r.blocks {
                 let inner = envelope(raw.get(), "blocks").map_err(|e| e.context(kind))?;
                 match Params::decode(&inner).map_err(|e| e.context(kind))? {
-                    Some(p) => blocks.push(p),
+                    Some(p) => {
+                        blocks.push(p);
+                        metas.push(inner.meta);
+                    }
                     None => {
                         return Err(FileError::parse(
                             "blocks",
@@ -231,11 +237,11 @@ mod file {
                     }
                 }
             }
-            Ok(SeriesParams { blocks })
+            Ok(SeriesParams { blocks, metas })
         }
 
         fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("blocks", Field::Models(&self.blocks));
+            f("blocks", Field::Models(&self.blocks, &self.metas));
         }
 
         /// Every block an operator or a transfer function, the linear blocks

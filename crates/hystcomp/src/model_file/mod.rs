@@ -50,6 +50,7 @@ pub use schema::{ControllerParams, Field, KindParams, PlainParams};
 pub(crate) mod kit {
     pub(crate) use super::envelope::envelope;
     pub(crate) use super::error::{FileError, FileErrorCode};
+    pub(crate) use super::meta::Meta;
     pub(crate) use super::schema::{
         core, inverse_mode, nonempty, play_sum_params, plays, present, typed, Field, KindParams,
         PlainParams,

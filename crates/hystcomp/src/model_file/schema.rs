@@ -12,6 +12,8 @@ use alloc::vec::Vec;
 use serde::{Deserialize, Serialize};
 use serde_json::value::RawValue;
 
+use super::meta::Meta;
+
 use super::envelope::{envelope, is_object, json_type};
 use super::error::FileError;
 use crate::controller::Controller;
@@ -138,12 +140,12 @@ impl KindParams for ControllerParams {
 
     fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
         let p = self;
-        f("pid", Field::Model(p.pid.kind(), &p.pid));
+        f("pid", Field::Model(p.pid.kind(), &p.pid, None));
         if let Some(rc) = &p.rc {
-            f("rc", Field::Model(rc.kind(), rc));
+            f("rc", Field::Model(rc.kind(), rc, None));
         }
         if let Some(c) = &p.compensator {
-            f("compensator", Field::Model(c.kind(), c));
+            f("compensator", Field::Model(c.kind(), c, None));
         }
         f("dt", Field::Number(p.dt));
         if let Some(d) = p.delay {
@@ -228,10 +230,11 @@ pub enum Field<'a> {
     Pair([f64; 2]),
     /// A pair of optional numbers (`null` for an open side).
     OptionalPair([Option<f64>; 2]),
-    /// A nested model of a core kind.
-    Model(Kind, &'a Params),
-    /// A list of nested models of core kinds.
-    Models(&'a [Params]),
+    /// A nested model of a core kind, and its `meta` block if it has one.
+    Model(Kind, &'a Params, Option<&'a Meta>),
+    /// A list of nested models of core kinds, and their `meta` blocks (one
+    /// per model).
+    Models(&'a [Params], &'a [Option<Meta>]),
 }
 
 /// Read params of type `T` from raw JSON text, naming the field at fault.

@@ -741,6 +741,8 @@ mod file {
         /// The forward model's params (always [`Params::Preisach`]; its envelope
         /// in the file is `"Preisach"`, schema 1).
         pub forward: Box<Params>,
+        /// The forward model's `meta` block, if it has one.
+        pub forward_meta: Option<Meta>,
     }
 
     #[derive(Deserialize)]
@@ -767,11 +769,15 @@ mod file {
             let forward = KindParams::decode("Preisach", inner.params)?;
             Ok(PreisachInverseParams {
                 forward: Box::new(Params::Preisach(forward)),
+                forward_meta: inner.meta,
             })
         }
 
         fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
-            f("forward", Field::Model(Kind::Preisach, &self.forward));
+            f(
+                "forward",
+                Field::Model(Kind::Preisach, &self.forward, self.forward_meta.as_ref()),
+            );
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {
