@@ -61,6 +61,6 @@ def test_arrays_keep_their_shape():
 
 def test_an_output_beyond_double_range_is_an_error_not_inf():
     H = hystcomp.PrandtlIshlinskii([0.1, 0.2], [1e308, 1e308])
-    with pytest.raises(hystcomp.ParameterError, match="^u: the output overflows"):
+    with pytest.raises(hystcomp.ParameterError, match="^u: the output at sample .* overflows"):
         H.simulate([10.0])
     assert np.isfinite(H.simulate([1e-300, 0.0])).all()  # small inputs are fine

@@ -118,7 +118,9 @@ def test_long_runs_name_the_first_bad_sample(threads):
         w = np.zeros(N)
         w[k:] = 2.0
         for run in (huge.simulate, huge.stepper().simulate):
-            with pytest.raises(hc.ParameterError, match=rf"overflows .* at sample {k} "):
+            with pytest.raises(
+                hc.ParameterError, match=rf"at sample {k} is not a finite number.*overflows "
+            ):
                 run(w)
         w[k:] = 1.0  # 1e308 + 0.5e308 is still a double
         assert np.isfinite(huge.simulate(w)).all()

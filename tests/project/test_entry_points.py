@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 import hystcomp as hc
-from entry_points import CORPUS, COUNT_ENTRY_POINTS, signal_entry_points
+from entry_points import CORPUS, COUNT_ENTRY_POINTS, corpus_models, signal_entry_points
 from hystcomp import ParameterError
 
 SIGNALS = signal_entry_points()
@@ -117,3 +117,44 @@ def test_a_matlab_v73_file_is_refused_saying_so(tmp_path):
     path.write_bytes(b"MATLAB 7.3 MAT-file".ljust(512, b" ") + b"\x89HDF\r\n\x1a\n" + bytes(64))
     with pytest.raises(ParameterError, match=r"v7\.3.*HDF5.*-v7"):
         hc.load_recording(path)
+
+
+HUGE = [np.nan, np.inf, -np.inf, 1e308, -1e308, 1e300]
+STEPPERS = [
+    (name, m) for name, m in corpus_models().items() if callable(getattr(m, "stepper", None))
+]
+
+
+@pytest.mark.parametrize(("name", "model"), STEPPERS, ids=[n for n, _ in STEPPERS])
+def test_a_refused_step_leaves_the_state_as_it_was(name, model):
+    """No step returns NaN or infinity with success: a sample that is not finite,
+    or whose output would not be, raises ParameterError naming ``x``, and the
+    stepper then continues as if it had never come."""
+    s = model.stepper()
+    u = GOOD[:20]
+    s.simulate(u)
+    before = np.array(s.state, copy=True)
+    for bad in HUGE:
+        try:
+            y = s.step(bad)
+        except ParameterError as exc:
+            assert str(exc).startswith("x:"), exc
+            np.testing.assert_array_equal(np.asarray(s.state), before)
+            continue
+        assert np.isfinite(y), (name, bad, y)  # accepted: a finite answer
+        s.state = before
+    fresh = model.stepper()
+    np.testing.assert_array_equal(s.simulate(GOOD[20:40]), fresh.simulate(GOOD[:40])[20:])
+
+
+@pytest.mark.parametrize("entry", SIGNALS, ids=[i for i, _ in SIGNALS])
+def test_no_simulate_returns_nan_or_infinity_with_success(entry):
+    _, call = entry
+    x = GOOD.copy()
+    x[10] = 1e308
+    try:
+        out = call(x)
+    except hc.HystcompError:
+        return
+    if isinstance(out, np.ndarray):
+        assert np.isfinite(out).all()

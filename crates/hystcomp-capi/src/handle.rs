@@ -9,7 +9,7 @@
 //! functions here, so that the boundary (NULL checks, the panic guard, the
 //! in-place rules of block functions) is written once.
 use crate::ptr::{by_mut, by_ref, fill, Blocks};
-use crate::result::{guard, guard_f64, hystcomp_result, Failure};
+use crate::result::{guard, guard_f64, hystcomp_result, Failure, Message};
 use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::preisach::{Preisach, PreisachInverse};
 use hystcomp::repetitive::{RcState, RepetitiveControl};
@@ -26,6 +26,30 @@ pub(crate) trait Model {
     fn restart(&self, state: &mut Self::State);
     /// Consume one sample, return the output.
     fn advance(&self, state: &mut Self::State, x: f64) -> f64;
+    /// The length of the scratch [`Model::advance_finite`] takes.
+    fn spare_len(&self) -> usize {
+        0
+    }
+    /// [`Model::advance`] for a finite `x` whose output is finite: `None`
+    /// otherwise, with the state as it was (`spare`, [`Model::spare_len`]
+    /// long, keeps a copy while the sample runs).
+    fn advance_finite(&self, state: &mut Self::State, spare: &mut [f64], x: f64) -> Option<f64> {
+        let _ = spare;
+        if !x.is_finite() {
+            return None;
+        }
+        let y = self.advance(state, x);
+        y.is_finite().then_some(y)
+    }
+    /// Copy `state` into `spare` (for [`Model::restore`]), where the state is
+    /// a flat vector; nothing otherwise.
+    fn keep(&self, state: &Self::State, spare: &mut [f64]) {
+        let _ = (state, spare);
+    }
+    /// Put back the state [`Model::keep`] copied.
+    fn restore(&self, state: &mut Self::State, spare: &[f64]) {
+        let _ = (state, spare);
+    }
     /// Consume `input`, write the outputs to `output` (same length).
     fn advance_block(&self, state: &mut Self::State, input: &[f64], output: &mut [f64]);
 }
@@ -48,6 +72,20 @@ macro_rules! flat_state_models {
             #[inline(always)]
             fn advance(&self, state: &mut Vec<f64>, x: f64) -> f64 {
                 self.step(state, x)
+            }
+            fn spare_len(&self) -> usize {
+                self.state_len()
+            }
+            #[inline(always)]
+            fn advance_finite(&self, state: &mut Vec<f64>, spare: &mut [f64], x: f64) -> Option<f64> {
+                hystcomp::operator::step_kept(state, spare, x, |s, x| self.step(s, x))
+            }
+            fn keep(&self, state: &Vec<f64>, spare: &mut [f64]) {
+                spare[..state.len()].copy_from_slice(state);
+            }
+            fn restore(&self, state: &mut Vec<f64>, spare: &[f64]) {
+                let n = state.len();
+                state.copy_from_slice(&spare[..n]);
             }
             fn advance_block(&self, state: &mut Vec<f64>, input: &[f64], output: &mut [f64]) {
                 self.step_block(state, input, output)
@@ -79,6 +117,8 @@ impl Model for RepetitiveControl {
 pub(crate) struct Channel<M: Model> {
     pub(crate) model: M,
     pub(crate) state: M::State,
+    /// Scratch for a refused sample's state ([`Model::spare_len`] long).
+    pub(crate) spare: Vec<f64>,
 }
 
 impl<M: Model> Channel<M> {
@@ -86,6 +126,7 @@ impl<M: Model> Channel<M> {
     pub(crate) fn new(model: M) -> Self {
         Channel {
             state: model.initial(),
+            spare: vec![0.0; model.spare_len()],
             model,
         }
     }
@@ -134,6 +175,23 @@ macro_rules! handle {
     };
 }
 pub(crate) use handle;
+
+/// The failure of a refused sample (static messages: the step path never
+/// allocates): `x` not finite, or its output not finite (outside the model's
+/// input range, or beyond the range of a double); the state is as it was.
+fn refused_sample(param: &'static str, x: f64) -> Failure {
+    let message = if x.is_finite() {
+        "expected a sample whose output is finite (inside the model's input range, \
+         and not overflowing); the state is unchanged"
+    } else {
+        "expected a finite sample; the state is unchanged"
+    };
+    Failure::new(
+        hystcomp_result::InvalidParameter,
+        param,
+        Message::Static(message),
+    )
+}
 
 /// Box a value and hand its pointer to C.
 pub(crate) fn into_raw<T>(v: T) -> *mut T {
@@ -199,7 +257,9 @@ pub(crate) unsafe fn reset<H: Handle>(h: *mut H) -> hystcomp_result {
 pub(crate) unsafe fn step<H: Handle>(h: *mut H, x: f64) -> f64 {
     guard_f64(|| {
         let c = by_mut(h, H::NAME)?.channel_mut();
-        Ok(c.model.advance(&mut c.state, x))
+        c.model
+            .advance_finite(&mut c.state, &mut c.spare, x)
+            .ok_or_else(|| refused_sample("x", x))
     })
 }
 
@@ -216,7 +276,28 @@ pub(crate) unsafe fn block<H: Handle>(
     let blocks = Blocks::new(input, output, len);
     guard(|| {
         let c = by_mut(h, H::NAME)?.channel_mut();
-        let (m, s) = (&c.model, &mut c.state);
-        blocks.run(|i, o| m.advance_block(s, i, o))
+        let (m, s, spare) = (&c.model, &mut c.state, &mut c.spare);
+        m.keep(s, spare);
+        let mut refused = None;
+        blocks.run(|i, o| {
+            if refused.is_some() {
+                return;
+            }
+            if let Some(k) = hystcomp::error::first_nonfinite(i) {
+                refused = Some(i[k]);
+                return;
+            }
+            m.advance_block(s, i, o);
+            if let Some(k) = hystcomp::error::first_nonfinite(o) {
+                refused = Some(i[k]);
+            }
+        })?;
+        match refused {
+            None => Ok(()),
+            Some(x) => {
+                m.restore(s, spare);
+                Err(refused_sample("input", x))
+            }
+        }
     })
 }

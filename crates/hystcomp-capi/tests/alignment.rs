@@ -42,11 +42,11 @@ fn misaligned_arrays_are_refused_by_name() {
     assert_eq!((r, last_param().as_str()), (R::InvalidParameter, "num"));
     assert_eq!(tf, NonNull::dangling().as_ptr(), "*out untouched");
 
-    let (_, bytes, _) = operator_files()
+    let op = operator_files()
         .into_iter()
-        .next()
-        .expect("an operator file");
-    let op = Op::load(&bytes).unwrap();
+        .map(|(_, bytes, _)| Op::load(&bytes).unwrap())
+        .find(|op| !op.state().is_empty())
+        .expect("an operator file with a state");
     let state = op.state();
     let (_keep, bad_state) = misaligned(&state);
     let r = unsafe { hystcomp_operator_set_state(op.0, bad_state, state.len()) };

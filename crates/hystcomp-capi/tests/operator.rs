@@ -207,7 +207,11 @@ fn check(r: R, want: R, param: &str) {
 
 #[test]
 fn null_and_bad_arguments_are_named() {
-    let (name, bytes, _) = operator_files().remove(0);
+    // the first operator with a state (its state functions are checked too)
+    let (name, bytes, _) = operator_files()
+        .into_iter()
+        .find(|(_, b, _)| !Op::load(b).unwrap().state().is_empty())
+        .expect("an operator file with a state");
     let op = Op::load(&bytes).unwrap();
     let h = op.0;
     let path = CString::new(corpus_dir().join(&name).to_str().unwrap()).unwrap();
@@ -272,5 +276,59 @@ fn kind_names_are_the_cores() {
     for n in [0, Kind::ALL.len() as u32 + 1, 1000, u32::MAX] {
         let name = unsafe { CStr::from_ptr(hystcomp_model_kind_name(n)) };
         assert_eq!(name.to_bytes(), b"", "{n}");
+    }
+}
+
+/// A refused sample leaves every operator's state as it was: a non-finite
+/// sample, by step or in a block, and a sample whose output overflows or is
+/// outside the model's input range. The next finite samples then give the
+/// outputs of a run that never saw the refused one (before, one NaN poisoned
+/// the Bouc-Wen, creep and Series-with-linear states until a reset).
+#[test]
+fn a_refused_sample_leaves_the_state_as_it_was() {
+    for (name, bytes, core) in operator_files() {
+        let op = Op::load(&bytes).unwrap();
+        let u = input_for(&core, 40);
+        let (head, tail) = u.split_at(20);
+        op.block(head);
+        let before = op.state();
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1e308, -1e308] {
+            let y = unsafe { hystcomp_operator_step(op.0, bad) };
+            if y.is_finite() {
+                // a finite output for a huge input (a saturating model): accepted;
+                // run again from the state before it
+                let r = unsafe { hystcomp_operator_set_state(op.0, before.as_ptr(), before.len()) };
+                assert_eq!(r, R::Ok);
+                continue;
+            }
+            assert_eq!(last_param(), "x", "{name}: step({bad})");
+            assert_eq!(
+                bits(&op.state()),
+                bits(&before),
+                "{name}: step({bad}) kept the state"
+            );
+            let mut block = [0.5 * tail[0], bad, tail[1]];
+            let r = unsafe {
+                hystcomp_operator_block(op.0, block.as_ptr(), block.as_mut_ptr(), block.len())
+            };
+            assert_eq!(
+                (r, last_param().as_str()),
+                (R::InvalidParameter, "input"),
+                "{name}: block with {bad}: {}",
+                common::last_message()
+            );
+            assert_eq!(
+                bits(&op.state()),
+                bits(&before),
+                "{name}: block kept the state"
+            );
+        }
+        // the rest as if the refused samples had never come
+        let (want, _) = core_run(&core, &u);
+        assert_eq!(
+            bits(&op.block(tail)),
+            bits(&want[20..]),
+            "{name}: continues"
+        );
     }
 }

@@ -239,6 +239,7 @@ impl PyOperator {
         let mut state = vec![0.0; self.op.state_len()];
         self.op.init_state(&mut state);
         PyStepper {
+            spare: vec![0.0; state.len()],
             op: Arc::clone(&self.op),
             state,
         }
@@ -282,13 +283,31 @@ pub fn check_sample_time(dt: f64) -> PyResult<f64> {
 pub struct PyStepper {
     pub(crate) op: Arc<AnyOperator>,
     pub(crate) state: Vec<f64>,
+    /// Scratch for a refused step's state (as long as `state`).
+    pub(crate) spare: Vec<f64>,
 }
 
 #[pymethods]
 impl PyStepper {
-    /// One sample.
-    fn step(&mut self, x: f64) -> f64 {
-        self.op.step(&mut self.state, x)
+    /// One sample. A sample that is not finite, or whose output would not be
+    /// (outside the model's input range, or beyond the range of a double), is
+    /// refused with the state as it was.
+    fn step(&mut self, x: f64) -> PyResult<f64> {
+        if let Some(y) = self.op.step_finite(&mut self.state, &mut self.spare, x) {
+            return Ok(y);
+        }
+        let why = match self.op.input_range() {
+            _ if !x.is_finite() => "a finite sample".to_string(),
+            Some((lo, hi)) if !(lo..=hi).contains(&x) => {
+                format!("a sample inside the model's input range [{lo}, {hi}]")
+            }
+            _ => "a sample whose output is a finite number (this one is outside what the \
+                  model takes, the input range of a block, or its output overflows)"
+                .to_string(),
+        };
+        Err(ParameterError::new_err(format!(
+            "x: expected {why}, got {x}; the state is unchanged"
+        )))
     }
 
     /// A block of samples, continuing from the current state.
@@ -316,6 +335,7 @@ impl PyStepper {
         PyStepper {
             op: Arc::clone(&self.op),
             state: self.state.clone(),
+            spare: self.spare.clone(),
         }
     }
 

@@ -39,6 +39,15 @@ pub trait Operator {
         crate::error::first_nonfinite(&output[..input.len().min(output.len())]).is_none()
     }
 
+    /// [`Operator::step`] for callers that refuse what is not a finite number:
+    /// the output when `x` and the output are finite, else `None` with `state`
+    /// as it was. `spare` is the caller's scratch of `state_len()` values (so
+    /// nothing allocates): the state is copied there before the step and back
+    /// after a refused one.
+    fn step_finite(&self, state: &mut [f64], spare: &mut [f64], x: f64) -> Option<f64> {
+        step_kept(state, spare, x, |s, x| self.step(s, x))
+    }
+
     /// Check that a state vector could belong to this operator (length and
     /// finiteness; operators with more structure check more).
     fn check_state(&self, state: &[f64]) -> crate::error::Result<()> {
@@ -56,6 +65,35 @@ pub trait Operator {
     fn input_range(&self) -> Option<(f64, f64)> {
         None
     }
+}
+
+/// One step of any model with a flat state, kept only when it is finite: `None`
+/// for a non-finite `x` (not stepped) or a non-finite output (the state put
+/// back from `spare`, the caller's scratch of at least `state.len()` values).
+/// What [`Operator::step_finite`] runs, and the C handles for the flat-state
+/// models that are not operators (a transfer function).
+#[inline]
+pub fn step_kept(
+    state: &mut [f64],
+    spare: &mut [f64],
+    x: f64,
+    step: impl FnOnce(&mut [f64], f64) -> f64,
+) -> Option<f64> {
+    if !x.is_finite() {
+        return None;
+    }
+    let keep = !state.is_empty() && spare.len() >= state.len();
+    if keep {
+        spare[..state.len()].copy_from_slice(state);
+    }
+    let y = step(state, x);
+    if y.is_finite() {
+        return Some(y);
+    }
+    if keep {
+        state.copy_from_slice(&spare[..state.len()]);
+    }
+    None
 }
 
 /// `impl Operator` for a differential model whose state is its path variable

@@ -154,6 +154,11 @@ class Duhem(RateIndependentOperator):
         """The error for the sample ``k`` (value ``value``) of ``name`` that the
         core refused."""
         where = f"sample {k} ({value})" if name != "x" else f"x = {value}"
+        if self.u_range is None:  # no range to leave: the output overflowed
+            return ParameterError(
+                f"{name}: the output for {where} overflows the range of a double "
+                "(rescale the model or the input)"
+            )
         if self.mode == "forward":
             return ParameterError(
                 f"{name}: {where} is outside u_range = {list(self.u_range or ())}"

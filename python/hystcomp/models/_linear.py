@@ -19,6 +19,7 @@ from .. import _core
 from .._errors import ParameterError
 from .._validate import as_1d, as_dt, frequencies
 from ..io import Model, register
+from ._operators import _finite_output
 
 
 def _polyval_zinv(c: np.ndarray, zinv: np.ndarray) -> np.ndarray:
@@ -99,7 +100,7 @@ class DiscreteTF(Model):
         numpy.ndarray
             One output per input sample.
         """
-        return self._core.simulate(as_1d("u", u))
+        return _finite_output(self._core.simulate(as_1d("u", u)))
 
     def __call__(self, z):
         """``H(z)`` at complex ``z`` (scalar or array)."""

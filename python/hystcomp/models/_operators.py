@@ -147,13 +147,14 @@ def _finite_run(u: np.ndarray, y: np.ndarray, finite: bool) -> np.ndarray:
 
 
 def _finite_output(y: np.ndarray) -> np.ndarray:
-    """``y``, unless it overflowed: a silent ``inf`` would be a wrong answer."""
+    """``y``, unless a sample of it is not finite: a silent ``inf`` or NaN would
+    be a wrong answer."""
     i = first_nonfinite(y)
     if i is not None:
         raise ParameterError(
-            f"u: the output overflows the range of a double at sample {i} (the "
-            "operator's weights times this input exceed 1.8e308); rescale the model or "
-            "the input"
+            f"u: the output at sample {i} is not a finite number: the input there is "
+            "outside what the model takes (the input range of a block), or the output "
+            "overflows the range of a double (rescale the model or the input)"
         )
     return y
 
