@@ -113,7 +113,7 @@ class Model:
     """Base of every savable hystcomp object.
 
     A subclass takes its parameters in the constructor, keeps them as attributes
-    and lists them in :meth:`params`; :meth:`to_dict`, :meth:`from_dict` and the
+    and lists them in :meth:`params` (or only names them in ``_FIELDS``); :meth:`to_dict`, :meth:`from_dict` and the
     model files of :func:`~hystcomp.io.save` and :func:`~hystcomp.io.load` carry
     them, ``==`` compares them, and pickling goes through the dict.
 
@@ -127,6 +127,9 @@ class Model:
     _PARAMS: ClassVar[dict[str, bool]] = {}
     """A composite's parameters (name -> required?); empty for core kinds, whose
     schema is the core's."""
+    _FIELDS: ClassVar[tuple[str, ...]] = ()
+    """The constructor arguments kept as attributes of the same names, in file
+    order: what the default :meth:`params` returns."""
     _meta: dict[str, Any] | None = None
 
     def params(self) -> dict[str, Any]:
@@ -138,7 +141,9 @@ class Model:
             Parameter name -> value (arrays and nested models as they are;
             :meth:`~hystcomp.Model.to_dict` makes them JSON-ready).
         """
-        raise NotImplementedError
+        if not self._FIELDS:
+            raise NotImplementedError
+        return {name: getattr(self, name) for name in self._FIELDS}
 
     @property
     def meta(self) -> dict[str, Any] | None:

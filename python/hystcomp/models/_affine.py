@@ -8,8 +8,6 @@ predictions in Python and C. The map and its checks are in the Rust core
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from .._errors import NoInverseError
@@ -41,14 +39,12 @@ class Affine(RateIndependentOperator):
     """
 
     kind = "Affine"
+    _FIELDS = ("gain", "offset")
 
     def __init__(self, gain, offset=0.0):
         self.gain = as_float("gain", gain)
         self.offset = as_float("offset", offset)
         self._core = self._build_core()  # the core checks the values
-
-    def params(self) -> dict[str, Any]:
-        return {"gain": self.gain, "offset": self.offset}
 
     def inverse(self) -> Affine:
         """The exact inverse, ``x = (y - offset) / gain``.

@@ -7,8 +7,6 @@ and carries the model-file conventions. Equations: docs/models.md.
 
 from __future__ import annotations
 
-from typing import Any
-
 from .._validate import as_float
 from ..io import register
 from ._operators import RateIndependentOperator
@@ -64,6 +62,7 @@ class BoucWen(RateIndependentOperator):
     """
 
     kind = "BoucWen"
+    _FIELDS = ("d", "A", "beta", "gamma", "initial", "mode")
 
     def __init__(
         self,
@@ -82,11 +81,6 @@ class BoucWen(RateIndependentOperator):
         self.mode = str(mode)
         self.exact_inverse = self.mode != "approximate_inverse"
         self._core = self._build_core()  # the core checks the values
-
-    _FIELDS = ("d", "A", "beta", "gamma", "initial", "mode")
-
-    def params(self) -> dict[str, Any]:
-        return {name: getattr(self, name) for name in self._FIELDS}
 
     def _with_mode(self, mode: str) -> BoucWen:
         return BoucWen(self.d, self.A, self.beta, self.gamma, self.initial, mode=mode)

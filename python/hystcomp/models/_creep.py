@@ -5,8 +5,6 @@ zero-order hold, run as a sum of first-order sections in the Rust core
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from .._errors import NoInverseError
@@ -59,6 +57,7 @@ class Creep(RateDependentOperator):
     """
 
     kind = "Creep"
+    _FIELDS = ("taus", "weights", "c0", "dt", "mode")
 
     def __init__(self, taus, weights, c0, dt, mode: str = "forward"):
         self.taus = as_1d("taus", taus)
@@ -69,15 +68,6 @@ class Creep(RateDependentOperator):
         self.dt = as_dt("dt", dt)
         self.mode = str(mode)
         self._core = self._build_core()  # the core checks the values
-
-    def params(self) -> dict[str, Any]:
-        return {
-            "taus": self.taus,
-            "weights": self.weights,
-            "c0": self.c0,
-            "dt": self.dt,
-            "mode": self.mode,
-        }
 
     def to_tf(self) -> DiscreteTF:
         """The same system as one :class:`DiscreteTF` (for analysis; the block

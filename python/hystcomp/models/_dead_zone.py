@@ -7,8 +7,6 @@ carries the model-file conventions. Equations: docs/models.md.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from .._errors import NoInverseError
@@ -55,6 +53,7 @@ class DeadZone(RateIndependentOperator):
     """
 
     kind = "DeadZone"
+    _FIELDS = ("thresholds", "weights")
 
     def __init__(self, thresholds, weights):
         self.thresholds = as_1d("thresholds", thresholds)
@@ -62,9 +61,6 @@ class DeadZone(RateIndependentOperator):
         for a in (self.thresholds, self.weights):
             a.flags.writeable = False
         self._core = self._build_core()  # the core checks the values
-
-    def params(self) -> dict[str, Any]:
-        return {"thresholds": self.thresholds, "weights": self.weights}
 
     def slopes(self) -> tuple[np.ndarray, np.ndarray]:
         """The slopes of ``S`` outward from 0: on each side, the partial sums of

@@ -118,6 +118,7 @@ class Duhem(RateIndependentOperator):
     """
 
     kind = "Duhem"
+    _FIELDS = ("alpha", "f", "g", "initial", "u_range", "mode")
 
     def __init__(
         self,
@@ -142,10 +143,8 @@ class Duhem(RateIndependentOperator):
         self.mode = str(mode)
         self._core = self._build_core()  # the core checks the values
 
-    _FIELDS = ("alpha", "f", "g", "initial", "u_range", "mode")
-
     def params(self) -> dict[str, Any]:
-        p = {name: getattr(self, name) for name in self._FIELDS}
+        p = super().params()
         if p["u_range"] is None:
             del p["u_range"]
         return p

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from typing import Any
 
 import numpy as np
 
@@ -62,6 +61,7 @@ class DiscreteTF(Model):
     """
 
     kind = "DiscreteTF"
+    _FIELDS = ("num", "den", "dt")
 
     def __init__(self, num, den, dt):
         num = as_1d("num", num)
@@ -72,9 +72,6 @@ class DiscreteTF(Model):
         self.den = self._core.den
         self.num.flags.writeable = False
         self.den.flags.writeable = False
-
-    def params(self) -> dict[str, Any]:
-        return {"num": self.num, "den": self.den, "dt": self.dt}
 
     @property
     def order(self) -> int:

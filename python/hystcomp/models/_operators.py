@@ -416,14 +416,12 @@ class Play(RateIndependentOperator):
     """
 
     kind = "Play"
+    _FIELDS = ("r", "initial")
 
     def __init__(self, r: float, initial: float = 0.0):
         self.r = as_float("r", r)
         self.initial = as_float("initial", initial)
         self._core = _core.Operator.play(self.r, self.initial)
-
-    def params(self) -> dict[str, Any]:
-        return {"r": self.r, "initial": self.initial}
 
     def _describing_closed_form(self, amps: np.ndarray) -> np.ndarray:
         return _backlash_df(amps, 2.0 * self.r)
@@ -637,6 +635,7 @@ class InversePlay(RateIndependentOperator):
     """
 
     kind = "InversePlay"
+    _FIELDS = ("thresholds", "weights", "k", "g0", "g1")
 
     def __init__(self, thresholds, weights, k: float = 1.0, g0: float = 1.0, g1: float = 0.0):
         self.thresholds, self.weights, _ = _pi_arrays(thresholds, weights, None)
@@ -686,15 +685,6 @@ class InversePlay(RateIndependentOperator):
         """
         r, w = _exponential(n, rho, lam, delta)
         return cls(r, w, k=k, g0=g0, g1=g1)
-
-    def params(self) -> dict[str, Any]:
-        return {
-            "thresholds": self.thresholds,
-            "weights": self.weights,
-            "k": self.k,
-            "g0": self.g0,
-            "g1": self.g1,
-        }
 
     def as_prandtl_ishlinskii(self) -> PrandtlIshlinskii:
         """The same operator as a P-I operator (weights negated; the play is odd).

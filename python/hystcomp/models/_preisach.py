@@ -138,6 +138,16 @@ class Preisach(RateIndependentOperator):
     """
 
     kind = "Preisach"
+    _FIELDS = (
+        "weights",
+        "u_min",
+        "u_max",
+        "density",
+        "initial",
+        "capacity",
+        "tolerance",
+        "strict",
+    )
     exact_inverse = False
 
     def __init__(
@@ -381,18 +391,6 @@ class Preisach(RateIndependentOperator):
             From output units to command units.
         """
         return PreisachInverse(self)
-
-    def params(self) -> dict[str, Any]:
-        return {
-            "weights": self.weights,
-            "u_min": self.u_min,
-            "u_max": self.u_max,
-            "density": self.density,
-            "initial": self.initial,
-            "capacity": self.capacity,
-            "tolerance": self.tolerance,
-            "strict": self.strict,
-        }
 
 
 class PreisachInverseStepper(Stepper):
