@@ -59,39 +59,16 @@ impl Affine {
     }
 }
 
-impl Operator for Affine {
-    fn state_len(&self) -> usize {
-        0
-    }
+memoryless_operator!(Affine);
 
-    fn init_state(&self, _state: &mut [f64]) {}
+operator_kind!(Affine => Affine);
 
-    #[inline]
-    fn step(&self, _state: &mut [f64], x: f64) -> f64 {
-        self.eval(x)
-    }
-}
-
-#[cfg(feature = "alloc")]
-impl crate::OperatorKind for Affine {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::Affine(self.inverse()?))
-    }
-}
-
-#[cfg(feature = "serde")]
-pub use self::file::AffineParams;
-
-/// The affine map's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The affine map's model-file params.
+model_file_params! {
     use super::Affine;
-    use crate::model_file::kit::*;
 
     /// `"Affine"`: `{"gain": number, "offset": number = 0}`, the map `y = gain
     /// x + offset`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct AffineParams {
         /// The gain, non-zero.
         pub gain: f64,

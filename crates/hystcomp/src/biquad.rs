@@ -213,31 +213,15 @@ impl Operator for Biquad {
     }
 }
 
-#[cfg(feature = "alloc")]
-impl crate::OperatorKind for Biquad {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::Biquad(self.inverse()?))
-    }
+operator_kind!(Biquad => Biquad, dt);
 
-    fn sample_time(&self) -> Option<f64> {
-        Some(self.dt)
-    }
-}
-
-#[cfg(feature = "serde")]
-pub use self::file::BiquadParams;
-
-/// The biquad's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The biquad's model-file params.
+model_file_params! {
     use super::Biquad;
-    use crate::model_file::kit::*;
 
     /// `"Biquad"`: `{"b0", "b1", "b2", "a1", "a2", "dt": number, "mode":
     /// "forward" | "inverse" = "forward"}`, the section `(b0 + b1 z^-1 + b2
     /// z^-2) / (1 + a1 z^-1 + a2 z^-2)` or its inverse.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct BiquadParams {
         /// Numerator coefficient of `z^0`.
         pub b0: f64,

@@ -269,26 +269,14 @@ path_state_operator!(
     {}
 );
 
-#[cfg(feature = "serde")]
-pub use self::file::BoucWenParams;
+operator_kind!(BoucWen => BoucWen);
 
-#[cfg(feature = "alloc")]
-impl crate::OperatorKind for BoucWen {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::BoucWen(self.inverse()?))
-    }
-}
-
-/// The Bouc-Wen model's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The Bouc-Wen model's model-file params.
+model_file_params! {
     use super::{BoucWen, Mode};
-    use crate::model_file::kit::*;
 
     /// `"BoucWen"`: `{"d", "A", "beta", "gamma": number, "initial": number = 0,
     /// "mode": "forward" | "inverse" | "approximate_inverse" = "forward"}`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct BoucWenParams {
         /// Piezo gain `d` (output units per input unit).
         pub d: f64,

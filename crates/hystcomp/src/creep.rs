@@ -202,29 +202,14 @@ impl Operator for Creep {
     }
 }
 
-#[cfg(feature = "serde")]
-pub use self::file::CreepParams;
+operator_kind!(Creep => Creep, dt);
 
-impl crate::OperatorKind for Creep {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::Creep(self.inverse()?))
-    }
-
-    fn sample_time(&self) -> Option<f64> {
-        Some(self.dt)
-    }
-}
-
-/// The creep block's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The creep block's model-file params.
+model_file_params! {
     use super::Creep;
-    use crate::model_file::kit::*;
 
     /// `"Creep"`: `{"taus", "weights": [number], "c0", "dt": number,
     /// "mode": "forward" | "inverse" = "forward"}`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct CreepParams {
         /// Time constants in seconds (> 0).
         pub taus: Vec<f64>,

@@ -148,37 +148,15 @@ impl DeadZone {
     }
 }
 
-impl Operator for DeadZone {
-    fn state_len(&self) -> usize {
-        0
-    }
+memoryless_operator!(DeadZone);
 
-    fn init_state(&self, _state: &mut [f64]) {}
+operator_kind!(DeadZone => DeadZone);
 
-    #[inline]
-    fn step(&self, _state: &mut [f64], x: f64) -> f64 {
-        self.eval(x)
-    }
-}
-
-#[cfg(feature = "serde")]
-pub use self::file::DeadZoneParams;
-
-impl crate::OperatorKind for DeadZone {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::DeadZone(self.inverse()?))
-    }
-}
-
-/// The dead zone's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The dead zone's model-file params.
+model_file_params! {
     use super::DeadZone;
-    use crate::model_file::kit::*;
 
     /// `"DeadZone"`: `{"thresholds": [number], "weights": [number]}`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct DeadZoneParams {
         /// Thresholds, strictly increasing, at least one.
         pub thresholds: Vec<f64>,

@@ -437,20 +437,13 @@ macro_rules! shared_tests {
     };
 }
 
-/// Tests of the fixed-capacity form; they need no heap in the code under test
-/// (the test code itself uses std), so they run under every feature set.
-#[cfg(feature = "serde")]
-pub use self::file::DiscreteTfParams;
-
-/// The transfer function's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// Tests of the fixed-capacity form; they need no heap in the code under test
+// (the test code itself uses std), so they run under every feature set.
+// The transfer function's model-file params.
+model_file_params! {
     use super::DiscreteTF;
-    use crate::model_file::kit::*;
 
     /// `"DiscreteTF"`: coefficients in powers of `z^-1` and the sample time.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct DiscreteTfParams {
         /// Numerator coefficients.
         pub num: Vec<f64>,

@@ -473,26 +473,14 @@ path_state_operator!(
     }
 );
 
-#[cfg(feature = "serde")]
-pub use self::file::DuhemParams;
+operator_kind!(Duhem => Duhem);
 
-#[cfg(feature = "alloc")]
-impl crate::OperatorKind for Duhem {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::Duhem(self.inverse()?))
-    }
-}
-
-/// The Duhem model's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The Duhem model's model-file params.
+model_file_params! {
     use super::{Duhem, Mode};
-    use crate::model_file::kit::*;
 
     /// `"Duhem"`: `{"alpha": number, "f", "g": [number], "initial": number = 0,
     /// "u_range": [lo, hi] = none, "mode": "forward" | "inverse" = "forward"}`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct DuhemParams {
         /// `alpha > 0` (per input unit).
         pub alpha: f64,

@@ -168,21 +168,12 @@ impl Operator for InversePlay {
     }
 }
 
-#[cfg(feature = "serde")]
-pub use self::file::InversePlayParams;
+operator_kind!(InversePlay => PrandtlIshlinskii);
 
-#[cfg(feature = "alloc")]
-impl crate::OperatorKind for InversePlay {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::PrandtlIshlinskii(self.inverse()?))
-    }
-}
-
-/// The inverse-play model's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The inverse-play model's model-file params.
+model_file_params! {
     use super::InversePlay;
-    use crate::model_file::kit::*;
+    params InversePlayParams;
 
     play_sum_params! {
         /// `"InversePlay"`: as the P-I, without offset and initial state.

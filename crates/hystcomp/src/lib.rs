@@ -24,6 +24,8 @@ extern crate alloc;
 #[cfg(all(test, not(feature = "std")))]
 extern crate std;
 
+#[macro_use]
+pub mod registry;
 mod math;
 mod monotone_root;
 
@@ -65,31 +67,24 @@ pub mod series;
 pub use affine::Affine;
 pub use biquad::Biquad;
 pub use bouc_wen::BoucWen;
-#[cfg(feature = "alloc")]
-pub use controller::Controller;
-#[cfg(feature = "alloc")]
-pub use creep::Creep;
-#[cfg(feature = "alloc")]
-pub use dead_zone::DeadZone;
 pub use duhem::Duhem;
-#[cfg(feature = "alloc")]
-pub use inverse_play::InversePlay;
 pub use play::Play;
+// Behind `alloc`: the types that own heap memory.
 #[cfg(feature = "alloc")]
-pub use prandtl_ishlinskii::PrandtlIshlinskii;
-#[cfg(feature = "alloc")]
-pub use preisach::{Preisach, PreisachInverse};
-#[cfg(feature = "alloc")]
-pub use series::Series;
+pub use crate::{
+    any_operator::OperatorKind,
+    controller::Controller,
+    creep::Creep,
+    dead_zone::DeadZone,
+    inverse_play::InversePlay,
+    prandtl_ishlinskii::PrandtlIshlinskii,
+    preisach::{Preisach, PreisachInverse},
+    series::Series,
+};
 #[cfg(feature = "alloc")]
 pub mod any_operator;
 #[cfg(feature = "serde")]
 pub mod model_file;
-#[macro_use]
-pub mod registry;
-
-#[cfg(feature = "alloc")]
-pub use any_operator::OperatorKind;
 
 /// The registry of model kinds: a kind the core runs, by its number (in C,
 /// `hystcomp_model_kind`; numbers are part of the C ABI and new kinds are only

@@ -187,18 +187,11 @@ impl Pid {
     }
 }
 
-#[cfg(feature = "serde")]
-pub use self::file::PidParams;
-
-/// The PID's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The PID's model-file params.
+model_file_params! {
     use super::Pid;
-    use crate::model_file::kit::*;
 
     /// `"PID"`: gains per sample, sample time and optional output limits.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct PidParams {
         /// Proportional gain.
         pub kp: f64,

@@ -139,9 +139,6 @@ impl Recurrence for Play {
     }
 }
 
-#[cfg(feature = "serde")]
-pub use self::file::PlayParams;
-
 #[cfg(feature = "alloc")]
 impl crate::OperatorKind for Play {
     fn inverse_any(&self) -> Result<crate::AnyOperator> {
@@ -149,15 +146,11 @@ impl crate::OperatorKind for Play {
     }
 }
 
-/// The play's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The play's model-file params.
+model_file_params! {
     use super::Play;
-    use crate::model_file::kit::*;
 
     /// `"Play"`: `{"r": number, "initial": number = 0}`.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct PlayParams {
         /// Threshold (half the dead band), >= 0.
         pub r: f64,

@@ -716,23 +716,12 @@ impl Recurrence for PrandtlIshlinskiiRef<'_> {
     }
 }
 
-/// Tests of the borrowed form: they need no heap in the code under test (the
-/// test code itself uses std), so they run under every feature set.
-#[cfg(feature = "serde")]
-pub use self::file::PiParams;
+operator_kind!(PrandtlIshlinskii => PrandtlIshlinskii);
 
-#[cfg(feature = "alloc")]
-impl crate::OperatorKind for PrandtlIshlinskii {
-    fn inverse_any(&self) -> Result<crate::AnyOperator> {
-        Ok(crate::AnyOperator::PrandtlIshlinskii(self.inverse()?))
-    }
-}
-
-/// The P-I operator's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// The P-I operator's model-file params.
+model_file_params! {
     use super::PrandtlIshlinskii;
-    use crate::model_file::kit::*;
+    params PiParams;
 
     play_sum_params! {
         /// `"PrandtlIshlinskii"`: thresholds, weights and the affine maps.
@@ -764,6 +753,8 @@ mod file {
     }
 }
 
+// Tests of the borrowed form: they need no heap in the code under test (the
+// test code itself uses std), so they run under every feature set.
 #[cfg(test)]
 mod view_tests {
     use super::*;

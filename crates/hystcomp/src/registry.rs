@@ -323,3 +323,77 @@ impl Kind {
         s
     }
 }
+
+/// A kind's [`OperatorKind`](crate::OperatorKind) (behind `alloc`) when its
+/// inverse is the core's `inverse()`, returned as the `AnyOperator` variant
+/// named after `=>`; `dt` adds the sample time held in the kind's `dt` field.
+macro_rules! operator_kind {
+    ($kind:ident => $variant:ident $(, $dt:ident)?) => {
+        #[cfg(feature = "alloc")]
+        impl crate::OperatorKind for $kind {
+            fn inverse_any(&self) -> crate::error::Result<crate::AnyOperator> {
+                Ok(crate::AnyOperator::$variant(self.inverse()?))
+            }
+            $(
+                fn sample_time(&self) -> Option<f64> {
+                    Some(self.$dt)
+                }
+            )?
+        }
+    };
+}
+
+/// A kind's model-file params: a module `file` behind the `serde` feature
+/// with the model-file kit in scope, holding the params type and its build,
+/// and the params type re-exported from the kind's module. A plain struct
+/// gets the serde derives and refuses unknown keys; `params Name;` names a
+/// type that its own items declare (as `play_sum_params!` does).
+macro_rules! model_file_params {
+    (use super::$uses:tt; params $name:ident; $($item:item)*) => {
+        #[cfg(feature = "serde")]
+        pub use self::file::$name;
+
+        #[cfg(feature = "serde")]
+        mod file {
+            use super::$uses;
+            use crate::model_file::kit::*;
+
+            $($item)*
+        }
+    };
+    (
+        use super::$uses:tt;
+        $(#[$m:meta])*
+        pub struct $name:ident { $($field:tt)* }
+        $($item:item)*
+    ) => {
+        model_file_params! {
+            use super::$uses;
+            params $name;
+            $(#[$m])*
+            #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+            #[serde(deny_unknown_fields)]
+            pub struct $name { $($field)* }
+            $($item)*
+        }
+    };
+}
+
+/// [`Operator`](crate::Operator) for a memoryless kind: no state, each output
+/// its `eval` of the input.
+macro_rules! memoryless_operator {
+    ($kind:ident) => {
+        impl Operator for $kind {
+            fn state_len(&self) -> usize {
+                0
+            }
+
+            fn init_state(&self, _state: &mut [f64]) {}
+
+            #[inline]
+            fn step(&self, _state: &mut [f64], x: f64) -> f64 {
+                self.eval(x)
+            }
+        }
+    };
+}

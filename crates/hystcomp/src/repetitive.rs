@@ -406,20 +406,13 @@ pub fn q_from_cutoff(cutoff_hz: f64, dt: f64) -> Result<(f64, f64)> {
     Ok((1.0 - p, -p))
 }
 
-/// Tests of the state in a caller's buffer: no heap in the code under test (the
-/// test code itself uses std), so they run under every feature set.
-#[cfg(feature = "serde")]
-pub use self::file::RcParams;
-
-/// The repetitive controller's model-file params.
-#[cfg(feature = "serde")]
-mod file {
+// Tests of the state in a caller's buffer: no heap in the code under test (the
+// test code itself uses std), so they run under every feature set.
+// The repetitive controller's model-file params.
+model_file_params! {
     use super::RepetitiveControl;
-    use crate::model_file::kit::*;
 
     /// `"RepetitiveControl"`: period, gain, `Q(z) = a/(z + b)` and leads.
-    #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-    #[serde(deny_unknown_fields)]
     pub struct RcParams {
         /// Period N in samples.
         pub period: u64,

@@ -175,20 +175,12 @@ impl Operator for Series {
     }
 }
 
-#[cfg(feature = "serde")]
-pub use self::file::SeriesParams;
+operator_kind!(Series => Series);
 
-impl crate::OperatorKind for Series {
-    fn inverse_any(&self) -> Result<AnyOperator> {
-        Ok(AnyOperator::Series(self.inverse()?))
-    }
-}
-
-/// The series' model-file params: its blocks, each a nested model.
-#[cfg(feature = "serde")]
-mod file {
+// The series' model-file params: its blocks, each a nested model.
+model_file_params! {
     use super::{Block, Series, MAX_BLOCKS};
-    use crate::model_file::kit::*;
+    params SeriesParams;
 
     /// `"Series"`: `{"blocks": [model, ...]}`, each block a whole model file of
     /// an operator kind or `"DiscreteTF"`, first block first.

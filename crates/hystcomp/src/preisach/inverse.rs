@@ -180,59 +180,48 @@ impl PreisachInverse {
         } else {
             e(fwd, (k0 - 2 * (j as isize - 1)) as usize)
         };
-        let x = match (p.density(), up) {
-            (Density::Cell, true) => self.solve_cell_up(from, base, v, begin, end, g_cell),
-            (Density::Cell, false) => self.solve_cell_down(from, base, v, end, begin, g_cell),
-            (Density::Relay, true) => self.solve_relay(from, base, v, begin, end, true),
-            (Density::Relay, false) => self.solve_relay(from, base, v, begin, end, false),
+        let x = match p.density() {
+            Density::Cell if up => self.solve_cell(from, base, v, (begin, end), true, g_cell),
+            Density::Cell => self.solve_cell(from, base, v, (end, begin), false, g_cell),
+            Density::Relay => self.solve_relay(from, base, v, begin, end, up),
         };
         (x, Saturation::None)
     }
 
-    /// Rising stretch from minimum `from` with output `base + 2 G(x, from)`;
-    /// root in `[xa, xb]`.
-    fn solve_cell_up(
+    /// A cell density's root in `[xa, xb]`: rising (`up`) from minimum `from`
+    /// with output `base + 2 G(x, from)`, searched up from `xa`'s cell (where
+    /// the stretch starts); falling from maximum `from` with output
+    /// `base - 2 G(from, x)`, searched down from `xb`'s cell.
+    fn solve_cell(
         &self,
         from: f64,
         base: f64,
         v: f64,
-        xa: f64,
-        xb: f64,
+        (xa, xb): (f64, f64),
+        up: bool,
         g_cell: &mut impl CellEverett,
     ) -> f64 {
         let g = &self.forward.grid;
         if !(xb > xa) {
-            return xb;
+            return if up { xb } else { xa };
         }
-        let need = 0.5 * (v - base);
-        // the stretch starts at xa: search up from its cell
-        let ic = last_cell(g, xa, xb, false, |line| g_cell.g_cell(line, from) <= need);
-        let q = g_cell.quad(true, ic, from);
+        let need = if up {
+            0.5 * (v - base)
+        } else {
+            0.5 * (base - v)
+        };
+        let ic = if up {
+            last_cell(g, xa, xb, false, |line| g_cell.g_cell(line, from) <= need)
+        } else {
+            last_cell(g, xa, xb, true, |line| g_cell.g_cell(from, line) >= need)
+        };
+        let q = g_cell.quad(up, ic, from);
         let t = (cell_pos(g, ic, xa), cell_pos(g, ic, xb));
-        root_up(g, ic, q, g.coord(from), t, need, (xa, xb))
-    }
-
-    /// Falling stretch from maximum `from` with output `base - 2 G(from, x)`;
-    /// root in `[xa, xb]`.
-    fn solve_cell_down(
-        &self,
-        from: f64,
-        base: f64,
-        v: f64,
-        xa: f64,
-        xb: f64,
-        g_cell: &mut impl CellEverett,
-    ) -> f64 {
-        let g = &self.forward.grid;
-        if !(xb > xa) {
-            return xa;
+        if up {
+            root_up(g, ic, q, g.coord(from), t, need, (xa, xb))
+        } else {
+            root_down(g, ic, q, g.coord(from), t, need, (xa, xb))
         }
-        let need = 0.5 * (base - v);
-        // the stretch starts at xb: search down from its cell
-        let ic = last_cell(g, xa, xb, true, |line| g_cell.g_cell(from, line) >= need);
-        let q = g_cell.quad(false, ic, from);
-        let t = (cell_pos(g, ic, xa), cell_pos(g, ic, xb));
-        root_down(g, ic, q, g.coord(from), t, need, (xa, xb))
     }
 
     /// Relay density: among the grid lines strictly inside the bracket and its
