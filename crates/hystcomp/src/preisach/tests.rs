@@ -356,6 +356,15 @@ fn density() -> impl Strategy<Value = Density> {
     prop_oneof![Just(Density::Cell), Just(Density::Relay)]
 }
 
+/// Each named initial state.
+fn initial() -> impl Strategy<Value = Initial> {
+    prop_oneof![
+        Just(Initial::Negative),
+        Just(Initial::Positive),
+        Just(Initial::Demagnetized)
+    ]
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(120))]
 
@@ -685,7 +694,7 @@ proptest! {
     #[test]
     fn inverse_round_trip(
         (l, vals) in positive_grid(),
-        init in prop_oneof![Just(Initial::Negative), Just(Initial::Positive), Just(Initial::Demagnetized)],
+        init in initial(),
         targets in prop::collection::vec(-1.0f64..1.0, 1..60),
         zeros in any::<bool>(),
     ) {
@@ -1020,7 +1029,7 @@ proptest! {
     fn block_runs_are_the_steps(
         (l, vals) in positive_grid(),
         dens in density(),
-        init in prop_oneof![Just(Initial::Negative), Just(Initial::Positive), Just(Initial::Demagnetized)],
+        init in initial(),
         small in any::<bool>(),
         u in dwelling_input(-2.0, 3.0, 5),
     ) {
@@ -1089,7 +1098,7 @@ proptest! {
     #[test]
     fn cell_inverse_block_run_matches_bisection_on_the_forward_model(
         (l, vals) in positive_grid(),
-        init in prop_oneof![Just(Initial::Negative), Just(Initial::Positive), Just(Initial::Demagnetized)],
+        init in initial(),
         zeros in any::<bool>(),
         from_forward in any::<bool>(),
         u in dwelling_input(-2.0, 3.0, 5),
