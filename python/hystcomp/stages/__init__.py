@@ -7,6 +7,9 @@
 - :class:`HystereticStage`: a hysteresis operator (optionally followed by linear
   dynamics) with sensor noise and a seed, initialised before every trial, with
   ``trial(u) -> v`` for :class:`~hystcomp.IterativeControl`.
+- :func:`lightly_damped_stage`, :func:`off_axis_stage`: lightly damped
+  :class:`ModalStage` s (Bouc-Wen hysteresis, creep, structural modes, an input
+  delay, sensor noise) that no controller here was tuned for, for commissioning.
 - :func:`decaying_sinusoid`: Leang & Devasia's initialisation input, also for hardware.
 """
 
@@ -15,6 +18,7 @@ from __future__ import annotations
 from ._hysteretic import HystereticStage
 from ._initialization import decaying_sinusoid
 from ._iterative_stage import ITERATIVE_STAGE, iterative_stage
+from ._modal_stage import ModalStage, lightly_damped_stage, off_axis_stage
 from ._repetitive_stage import (
     SHAN_LEANG_PI,
     RepetitiveStage,
@@ -27,10 +31,13 @@ __all__ = [
     "SHAN_LEANG_PI",
     "ITERATIVE_STAGE",
     "HystereticStage",
+    "ModalStage",
     "RepetitiveStage",
     "decaying_sinusoid",
     "flexure",
     "iterative_stage",
+    "lightly_damped_stage",
+    "off_axis_stage",
     "repetitive_stage",
     "shan_leang_hysteresis",
 ]
