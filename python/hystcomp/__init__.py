@@ -39,6 +39,7 @@ from ._errors import ModelFileError as ModelFileError
 from ._errors import NoInverseError as NoInverseError
 from ._errors import ParameterError as ParameterError
 from ._errors import ReadOnlyFileError as ReadOnlyFileError
+from ._errors import RecordingError as RecordingError
 from ._errors import StateError as StateError
 from ._errors import TrialError as TrialError
 

@@ -15,6 +15,13 @@ class ParameterError(HystcompError, ValueError):
     """A parameter or input is invalid; the message names it and what was expected."""
 
 
+class RecordingError(ParameterError):
+    """A recording cannot identify the stage (no coherence between input and
+    output, a clipped sensor, too short, an inverted sensor, a sample time that
+    does not match the excitation); the message says which and what was expected.
+    A :class:`ParameterError`, so ``except ParameterError`` catches it too."""
+
+
 class NoInverseError(HystcompError, ValueError):
     """The operator has no inverse (the message says which condition fails)."""
 
@@ -68,6 +75,7 @@ __all__ = [
     "NoInverseError",
     "ParameterError",
     "ReadOnlyFileError",
+    "RecordingError",
     "StateError",
     "TrialError",
 ]

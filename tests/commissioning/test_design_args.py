@@ -27,9 +27,19 @@ def rec():
         (dict(dt=-1.0), "dt"),
         (dict(segments={"hysteresis": (0, 100)}), "segments"),
         (dict(segments={"hysteresis": (0, 10**7), "dynamics": (0, 10)}), "segments"),
+        (dict(u_min=1.0, u_max=0.5), "u_max"),
+        (dict(units="V"), "units"),
+        (dict(units={"input": "V"}), "units"),
+        (dict(fit_options={"nn": 3}), "fit_options"),
+        (dict(fit_options={"validation": 0.5}), "fit_options"),
+        (dict(fit_options=[("n", 3)]), "fit_options"),
     ],
 )
-def test_bad_arguments_name_the_parameter(rec, kwargs, name):
+def test_bad_arguments_name_the_parameter(rec, kwargs, name, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise AssertionError("a fit ran before the arguments were checked")
+
+    monkeypatch.setattr(hystcomp.identify, "fit_best", refuse)
     u, y = rec
     args = dict(u=u, y=y, dt=DT, frequency=25.0)
     args.update(kwargs)

@@ -93,7 +93,7 @@ def test_shortcuts_and_re_exports_are_the_same_objects():
         for n, v in vars(hystcomp._errors).items()
         if isinstance(v, type) and issubclass(v, hystcomp.HystcompError)
     }
-    assert set(hystcomp._errors.__all__) == errors and len(errors) == 9
+    assert set(hystcomp._errors.__all__) == errors and len(errors) == 10
     rest = set(hystcomp.__all__) - set(hystcomp._SHORTCUTS)
     assert rest == errors | {"__version__", "stages", "studies"}
 

@@ -19,13 +19,16 @@ from .. import identify
 from .._errors import NoInverseError, ParameterError
 from .._validate import as_1d, as_float
 from ..control._controller import Controller
+from ..control._controller import _units as check_units
 from ..control._controllers import PID, RepetitiveControl, q_from_cutoff
 from ..control._linear import DiscreteTF, as_dt
 from ..control._stability import closed_loop_polynomial, rc_stability
 from ..models._operators import RateIndependentOperator
 from ..studies._repetitive import CONTROLLERS, triangle
-from ._excitation import default_segments
+from ._excitation import default_segments, multisine_period
+from ._frf import measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors, run_loop
+from ._recording import check_fit_options, check_recording
 
 MAX_HYSTERESIS_SAMPLES = 4_000
 """The hysteresis segment is fitted on at most this many samples (a stride: the
@@ -38,6 +41,13 @@ G_ORDERS = [(na, nb) for na in (1, 2, 3, 4) for nb in (1, 2, 3) if nb <= na + 1]
 """The ARX orders ``(na, nb)`` tried for G."""
 G_DELAYS = (1, 2, 3, 4, 5)
 """The input delays ``nk`` (samples) tried for G."""
+G_HIGH_ORDERS = ((6, 6), (8, 8))
+"""ARX orders tried at the best delay: room for three lightly damped modes."""
+G_OE_ORDERS = ((2, 2), (4, 4))
+"""Output-error orders tried at the best delay (one and two modes)."""
+OE_TRAIN_S = 2.0
+"""The output-error fits are trained on the dynamics segment's first seconds (its
+multisine repeats: 20 periods identify as much as 75), validated on its tail."""
 KP_RATIOS = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)
 """The PID search: ``kp / ki`` ratios tried."""
 KD_RATIOS = (0.0, 0.3, 1.0, 3.0, 10.0)
@@ -129,28 +139,59 @@ def _identify_hysteresis(u, y, seg, dt, options):
     )
 
 
+def _delay(G) -> int:
+    """The input delay of ``G``: its leading zero numerator coefficients."""
+    return int(np.flatnonzero(np.abs(G.num) > 0)[0]) if np.any(G.num) else 1
+
+
+def _dynamics_row(f, method, na, nb, nk) -> dict:
+    return dict(
+        method=method,
+        na=na,
+        nb=nb,
+        nk=nk,
+        e_rms=f.e_rms,
+        val_e_max=f.val_e_max,
+        val_e_rms=f.val_e_rms,
+        stable=bool(f.info["stable"]),
+    )
+
+
 def _identify_dynamics(x, y, seg, dt):
+    """G by validation among ARX fits (``G_ORDERS`` x ``G_DELAYS``, then the
+    ``G_HIGH_ORDERS`` at the best ARX delay and the one after it) and output-error
+    fits (``G_OE_ORDERS`` at the best delay, each started from its ARX fit): the
+    equation error of ARX biases lightly damped modes with output noise, output
+    error does not."""
     a, b = seg
     xd, yd = x[a:b], y[a:b]
     rows, best = [], None
+
+    n_train = xd.size - int(VALIDATION * xd.size)
+    n_oe = min(n_train, max(int(round(OE_TRAIN_S / dt)), 200))
+
+    def consider(method, na, nb, nk):
+        nonlocal best
+        if method == "arx":
+            f = identify.fit_dynamics(xd, yd, dt, order=(na, nb), nk=nk, validation=VALIDATION)
+        else:  # trained on the segment's start, validated on the same tail as ARX
+            f = identify.fit_dynamics(xd[:n_oe], yd[:n_oe], dt, order=(na, nb), nk=nk, method="oe")
+            f.val_e_max, f.val_e_rms = identify.errors(f.predict(xd)[n_train:], yd[n_train:])
+        rows.append(_dynamics_row(f, method, na, nb, nk))
+        if f.info["stable"] and (best is None or f.val_e_rms < best.val_e_rms):
+            best = f
+
     for nk in G_DELAYS:
         for na, nb in G_ORDERS:
-            f = identify.fit_dynamics(xd, yd, dt, order=(na, nb), nk=nk, validation=VALIDATION)
-            rows.append(
-                dict(
-                    na=na,
-                    nb=nb,
-                    nk=nk,
-                    e_rms=f.e_rms,
-                    val_e_max=f.val_e_max,
-                    val_e_rms=f.val_e_rms,
-                    stable=bool(f.info["stable"]),
-                )
-            )
-            if f.info["stable"] and (best is None or f.val_e_rms < best.val_e_rms):
-                best = f
+            consider("arx", na, nb, nk)
     if best is None:
         raise ParameterError("y: no stable linear model G fits the dynamics segment")
+    for nk in (_delay(best.model), _delay(best.model) + 1):
+        for na, nb in G_HIGH_ORDERS:
+            consider("arx", na, nb, nk)
+    nk = _delay(best.model)
+    for na, nb in G_OE_ORDERS:
+        consider("oe", na, nb, nk)
     return best, rows
 
 
@@ -263,11 +304,16 @@ def _pc_margins(G: DiscreteTF, pid: PID, k: float) -> tuple[float, float, float,
     ``MARGIN_POINTS`` frequencies in (0, Nyquist)), the worst over every crossing:
     ``(gain margin, phase margin in degrees, phase and gain crossover in Hz)``. Its
     polynomial method finds spurious crossings at z = 1 (the integrator) here."""
-    control = _control()
     w = np.linspace(0.0, math.pi, MARGIN_POINTS + 2)[1:-1] / G.dt
     _, g = G.freqresp(w)
     _, c = pid.freqresp(w)
-    gms, pms, _, w180, wc, _ = control.stability_margins(control.frd(k * g * c, w), returnall=True)
+    return _frd_margins(k * g * c, w)
+
+
+def _frd_margins(L: np.ndarray, w: np.ndarray) -> tuple[float, float, float, float]:
+    """:func:`_pc_margins` of a loop's response ``L`` at ``w`` (rad/s)."""
+    control = _control()
+    gms, pms, _, w180, wc, _ = control.stability_margins(control.frd(L, w), returnall=True)
     i = int(np.argmin(gms)) if len(gms) else None
     j = int(np.argmin(pms)) if len(pms) else None
     to_hz = 1.0 / (2 * math.pi)
@@ -279,11 +325,11 @@ def _pc_margins(G: DiscreteTF, pid: PID, k: float) -> tuple[float, float, float,
     )
 
 
-def _margins(G: DiscreteTF, pid: PID, slopes) -> list[dict[str, float]]:
-    """The margins of the tuned loop at each slope of H, from python-control."""
+def _margin_rows(loop, slopes) -> list[dict[str, float]]:
+    """One row of margins per slope of H; ``loop(k)`` -> the margins' 4-tuple."""
     out = []
     for name, k in zip(("smallest", "nominal", "largest"), slopes, strict=True):
-        gm, pm, f180, fc = _pc_margins(G, pid, k)
+        gm, pm, f180, fc = loop(k)
         out.append(
             dict(
                 slope=name,
@@ -295,6 +341,45 @@ def _margins(G: DiscreteTF, pid: PID, slopes) -> list[dict[str, float]]:
             )
         )
     return out
+
+
+def _margins(G: DiscreteTF, pid: PID, slopes) -> list[dict[str, float]]:
+    """The margins of the tuned loop at each slope of H, from python-control."""
+    return _margin_rows(lambda k: _pc_margins(G, pid, k), slopes)
+
+
+def _frf_margins(frf, pid: PID, slopes) -> list[dict[str, float]]:
+    """The same rows on the measured FRF (its excited lines only)."""
+    w = 2 * math.pi * frf.frequency_hz
+    _, c = pid.freqresp(w)
+    return _margin_rows(lambda k: _frd_margins(k * c * frf.response, w), slopes)
+
+
+def _judge(G, frf, pid: PID, slopes, gm_min: float, pm_min: float):
+    """The tuned PID judged on the worse of the model ``G`` and the measured FRF:
+    when the FRF's gain margin is the smaller and short of ``gm_min``, the PID's
+    gains are scaled down to meet it there (a gain margin scales as 1/gain); a
+    phase margin short of ``pm_min`` on either is refused, naming both figures.
+    Returns the PID and the margin rows on G and on the FRF."""
+    margins = _margins(G, pid, slopes)
+    if frf is None:
+        return pid, margins, []
+    rows = _frf_margins(frf, pid, slopes)
+    gm = min(r["gain_margin"] for r in rows)
+    if gm < gm_min:
+        f = gm / (gm_min * (1 + MARGIN_HEADROOM))
+        pid = PID(pid.kp * f, pid.ki * f, pid.kd * f, pid.dt)
+        margins, rows = _margins(G, pid, slopes), _frf_margins(frf, pid, slopes)
+    for key, least, unit in (("gain_margin", gm_min, ""), ("phase_margin", pm_min, " degrees")):
+        on_g = min(r[key] for r in margins)
+        on_frf = min(r[key] for r in rows)
+        if min(on_g, on_frf) < least:
+            raise ParameterError(
+                f"{key}: the tuned PID's {key.replace('_', ' ')} is {on_frf:.3g}{unit} on the "
+                f"measured FRF and {on_g:.3g}{unit} on the identified G; expected at least "
+                f"{least:g}{unit} on both"
+            )
+    return pid, margins, rows
 
 
 # -------------------------------------------------------------------- RC
@@ -313,7 +398,7 @@ def _steady_error(D: np.ndarray, Pz, Cz, rc_terms) -> np.ndarray:
     return np.fft.ifft(E).real
 
 
-def _rc_search(G, pid, slopes, r_period, compensate, k_fraction, cutoffs, m1_range):
+def _rc_search(G, frf, pid, slopes, r_period, compensate, k_fraction, cutoffs, m1_range):
     dt = G.dt
     N = r_period.size
     zk = np.exp(2j * math.pi * np.arange(N) / N)
@@ -337,6 +422,10 @@ def _rc_search(G, pid, slopes, r_period, compensate, k_fraction, cutoffs, m1_ran
                 rc_stability(DiscreteTF(np.asarray(G.num) * k, G.den, dt), pid, rc1).k_rc_max
                 for k in slopes
             )
+            kfrf = math.inf
+            if frf is not None:
+                kfrf = min(rc_bound_on_lines(frf, pid, rc1, k, dt) for k in slopes)
+            kmax = min(kmax, kfrf)
             if not (math.isfinite(kmax) and kmax > 0):
                 continue
             k_rc = k_fraction * kmax
@@ -349,6 +438,7 @@ def _rc_search(G, pid, slopes, r_period, compensate, k_fraction, cutoffs, m1_ran
                     m1=m1,
                     cutoff_hz=fc,
                     k_rc_max=kmax,
+                    k_rc_max_frf=kfrf,
                     k_rc=k_rc,
                     linear_e_max=100 * float(np.abs(e).max()) / span,
                     e_max=None,
@@ -414,6 +504,17 @@ class Design:
         The arguments and the figures the choices used.
     dynamics_rows : list of dict
         Every order of ``G`` tried: ``na``, ``nb``, ``nk``, its errors, ``stable``.
+    noise_rms : float
+        The measured sensor noise, output units rms (also ``settings["noise_rms"]``;
+        ``settings["model_error_rms"]`` is the rms of G's validation residual).
+    frf : object or None
+        The measured frequency response of G at the multisine's excited lines,
+        from the periodic data: arrays ``frequency_hz``, ``response`` (complex)
+        and its ``std``, and ``periods`` averaged; ``None`` when the dynamics
+        segment is not the multisine.
+    frf_margins : list of dict
+        The rows of :attr:`margins` computed on the measured FRF times each slope
+        of H (empty without an FRF). The design meets the stated margins on both.
     """
 
     controller: Any
@@ -435,6 +536,9 @@ class Design:
     loops: dict = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
     dynamics_rows: list = field(default_factory=list)
+    noise_rms: float = math.nan
+    frf: Any = None
+    frf_margins: list = field(default_factory=list)
 
     def row(self, controller: str) -> dict:
         """The predicted row of one controller of the table.
@@ -519,10 +623,15 @@ class Design:
             f"(validation e_rms {self.dynamics.val_e_rms:.3f} %)",
             f"PID: kp {self.pid.kp:.4g}, ki {self.pid.ki:.4g}, kd {self.pid.kd:.4g}",
         ]
-        for m in self.margins:
+        for m, f in zip(self.margins, self.frf_margins or [None] * 3, strict=True):
             lines.append(
                 f"  {m['slope']:>8} slope of H: gain margin {m['gain_margin']:.3g}, "
                 f"phase margin {m['phase_margin']:.1f} deg"
+                + (
+                    ""
+                    if f is None
+                    else f" (measured FRF: {f['gain_margin']:.3g}, {f['phase_margin']:.1f} deg)"
+                )
             )
         lines.append(
             f"RC: N {self.rc.period}, m1 {self.rc.m1}, Q cut-off {s['cutoff_hz']:g} Hz, "
@@ -649,19 +758,27 @@ def design(
 
     Raises
     ------
+    ~hystcomp.RecordingError
+        A recording that cannot identify the stage, before any fit (a clipped
+        sensor, no coherence between command and output, too short, a ``dt``
+        that does not match the excitation, an inverted sensor); a
+        :class:`~hystcomp.ParameterError`.
     ParameterError
-        Bad arguments, a recording that does not hold the segments, or no model
-        or controller meeting the requirements.
+        Bad arguments (checked before any fit, each naming its argument), a
+        recording that does not hold the segments, or no model or controller
+        meeting the requirements.
     """
     req = _requirements(
         u, y, dt, frequency, gain_margin, phase_margin, k_rc_fraction, segments, u_min, u_max
     )
-    model = _identify(req, fit_options)
+    model = _identify(req, _checked(req, fit_options, units, default=segments is None))
     G, slopes = model.G, model.slopes
     pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm)
-    margins = _margins(G, pid, slopes)
+    pid, margins, frf_margins = _judge(G, model.frf, pid, slopes, req.gm, req.pm)
     scan = _scan(req)
-    rows = _rc_search(G, pid, slopes, scan.r[: scan.N], compensator, req.kf, CUTOFFS_HZ, M1_RANGE)
+    rows = _rc_search(
+        G, model.frf, pid, slopes, scan.r[: scan.N], compensator, req.kf, CUTOFFS_HZ, M1_RANGE
+    )
     chosen = _predict(
         model,
         req,
@@ -707,7 +824,20 @@ def design(
         loops=chosen.loops,
         settings=settings,
         dynamics_rows=model.g_rows,
+        noise_rms=model.noise_rms,
+        frf=model.frf,
+        frf_margins=frf_margins,
     )
+
+
+def _checked(req, fit_options, units, *, default: bool) -> dict:
+    """The arguments that :func:`_requirements` leaves (``fit_options``, ``units``)
+    checked, then the recording (:func:`check_recording`), before any fit; returns
+    the fit options."""
+    options = check_fit_options(fit_options)
+    check_units(units)
+    check_recording(req.u, req.y, req.dt, req.seg, default=default)
+    return options
 
 
 def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed) -> dict:
@@ -728,6 +858,7 @@ def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed
         seed=seed,
         segments=req.seg,
         noise_rms=model.noise_rms,
+        model_error_rms=model.model_error_rms,
         output_offset=model.g_offset,
         hysteresis_stride=model.stride,
         hysteresis_notes=model.h_notes,
@@ -782,6 +913,8 @@ def _requirements(
     seg = _segments(u.size, dt, segments)
     lo = float(np.min(u)) if u_min is None else as_float("u_min", u_min)
     hi = float(np.max(u)) if u_max is None else as_float("u_max", u_max)
+    if not lo < hi:
+        raise ParameterError(f"u_max: expected u_min < u_max, got {lo:g} and {hi:g}")
     return _Requirements(u, y, dt, frequency, gm, pm, kf, seg, lo, hi)
 
 
@@ -790,7 +923,7 @@ class _Identified:
     """The identified model of :func:`design`: the hysteresis fits (``best``, the
     kept ``h_method`` and ``h_fit``, its inverse ``h_inv``, the notes and the
     stride), ``H`` and ``G`` with G's fit, rows, output offset and delay, the
-    measured noise level and the three local slopes of ``H``."""
+    measured noise level, G's model error and the three local slopes of ``H``."""
 
     best: Any
     h_method: str
@@ -805,27 +938,31 @@ class _Identified:
     g_offset: float
     delay: int
     noise_rms: float
+    model_error_rms: float
     slopes: tuple[float, float, float]
+    frf: Any = None
 
 
 def _identify(req: _Requirements, fit_options) -> _Identified:
     """Steps 1 and 2 of :func:`design`: ``H`` on the hysteresis segment, then ``G``
-    and the delay through it on the dynamics segment, and the noise level of G's
-    validation residual."""
+    and the delay through it on the dynamics segment; the measured noise
+    (:func:`_noise`) and the rms of G's validation residual (the model error)."""
     u, y, seg, dt = req.u, req.y, req.seg, req.dt
     best, h_method, h_fit, h_inv, h_notes, stride = _identify_hysteresis(
-        u, y, seg["hysteresis"], dt, {**FIT_OPTIONS, **(fit_options or {})}
+        u, y, seg["hysteresis"], dt, {**FIT_OPTIONS, **fit_options}
     )
     H = h_fit.model
     x = H.simulate(u)
     g_fit, g_rows = _identify_dynamics(x, y, seg["dynamics"], dt)
     G = g_fit.model
     g_offset = float(g_fit.info["output_offset"])
-    delay = int(np.flatnonzero(np.abs(G.num) > 0)[0]) if np.any(G.num) else 1
+    delay = _delay(G)
     a, b = seg["dynamics"]
     resid = g_fit.predict(x[a:b]) - y[a:b]
-    noise_rms = float(np.std(resid[b - a - int(VALIDATION * (b - a)) :]))
+    model_error_rms = float(np.std(resid[b - a - int(VALIDATION * (b - a)) :]))
+    noise_rms = _noise(y, seg["dynamics"], dt)
     slopes = _slopes(H, u, seg["hysteresis"])
+    frf = measured_frf(u, x, y, seg["dynamics"], dt)
     return _Identified(
         best,
         h_method,
@@ -840,8 +977,23 @@ def _identify(req: _Requirements, fit_options) -> _Identified:
         g_offset,
         delay,
         noise_rms,
+        model_error_rms,
         slopes,
+        frf,
     )
+
+
+def _noise(y: np.ndarray, seg, dt: float) -> float:
+    """The sensor's noise floor: from the period-to-period differences of the
+    dynamics segment's multisine (its first two periods left out: the fade-in and
+    the transient), or from a smoothing residual there when it holds fewer than
+    four periods."""
+    a, b = seg
+    P = multisine_period(dt)
+    n = (b - a) // P
+    if n >= 4:
+        return identify.noise_floor(y[a + 2 * P : a + n * P], period=P)
+    return identify.noise_floor(y[a:b])
 
 
 @dataclass(frozen=True)

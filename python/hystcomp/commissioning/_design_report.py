@@ -80,8 +80,10 @@ def _dynamics_section(rep, d):
     rep.paragraph(
         f"ARX fits of (H[u], y) on the dynamics segment, the last quarter held out; kept "
         f"{g.method}: validation e_max {g.val_e_max:.3f} %, e_rms {g.val_e_rms:.3f} %; "
-        f"delay {d.delay} samples; DC gain {d.G.dcgain():.4g}; measurement noise "
-        f"estimated {s['noise_rms']:.3g} rms."
+        f"delay {d.delay} samples; DC gain {d.G.dcgain():.4g}; model error "
+        f"{s['model_error_rms']:.3g} rms (G's validation residual); sensor noise "
+        f"measured {s['noise_rms']:.3g} rms (period-to-period differences of the "
+        "multisine)."
     )
     best_rows = sorted(d.dynamics_rows, key=lambda r: r["val_e_rms"])[:6]
     rep.table(

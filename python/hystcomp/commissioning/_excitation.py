@@ -281,9 +281,14 @@ def _hysteresis_size(values: dict[str, float], dt: float) -> tuple[int, int]:
     return cycles, per_cycle
 
 
+def multisine_period(dt: float) -> int:
+    """Samples in one period of the dynamics segment's multisine at ``dt``."""
+    return max(2, int(round(MULTISINE_PERIOD_S / dt)))
+
+
 def _dynamics_size(values: dict[str, float], bandwidth: float, dt: float) -> tuple[int, int, int]:
     """The multisine's period and lines, and the dynamics segment's samples."""
-    ms_period = max(2, int(round(MULTISINE_PERIOD_S / dt)))
+    ms_period = multisine_period(dt)
     n_lines = int(math.floor(bandwidth * 0.5 * ms_period))
     if n_lines < 1:
         raise ParameterError(

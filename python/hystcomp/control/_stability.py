@@ -101,6 +101,20 @@ def closed_loop_polynomial(G: DiscreteTF, pid) -> np.ndarray:
     return out
 
 
+def small_gain_bounds(c: np.ndarray, qmag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """At each frequency, the largest ``k_rc`` of eq. (5) (``|Q|`` kept, module
+    docstring) and of Theorem 1's eq. (2) (``|Q| = 1``), for ``c = e^{j m2 w} T``
+    and ``qmag = |Q|``."""
+    re, c2 = c.real, np.abs(c) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rho2m1 = 1.0 / qmag**2 - 1.0  # >= 0 since |Q| <= 1
+        s = np.sqrt(re**2 + c2 * np.maximum(rho2m1, 0.0))
+        k_hi = np.where(re >= 0, (re + s) / c2, rho2m1 / (s - re))
+        k_hi = np.where(c2 == 0, np.inf, k_hi)
+        k_t1 = np.where(c2 == 0, np.inf, 2.0 * re / c2)
+    return k_hi, k_t1
+
+
 def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
     """Check a plug-in RC design against Shan & Leang's stability conditions.
 
@@ -150,13 +164,8 @@ def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
         T = gc_g / (1.0 + gc_g)
     c = np.exp(1j * rc.m2 * w) * T
     qmag = np.abs(rc.Q(z))
-    re, c2 = c.real, np.abs(c) ** 2
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rho2m1 = 1.0 / qmag**2 - 1.0  # >= 0 since |Q| <= 1
-        s = np.sqrt(re**2 + c2 * np.maximum(rho2m1, 0.0))
-        k_hi = np.where(re >= 0, (re + s) / c2, rho2m1 / (s - re))
-        k_hi = np.where(c2 == 0, np.inf, k_hi)
-        k_t1 = np.where(c2 == 0, np.inf, 2.0 * re / c2)
+    re = c.real
+    k_hi, k_t1 = small_gain_bounds(c, qmag)
     i = int(np.argmin(k_hi))
     k_max = float(k_hi[i])
     roots = np.roots(closed_loop_polynomial(G, pid))

@@ -6,7 +6,9 @@
 with ``.model``, ``.predict(u)``, ``.e_max`` and ``.e_rms`` in percent of output
 range (validation errors separately when a split is used). ``load_recording``
 (from :mod:`hystcomp.io`, also here) reads CSV, whitespace text, MATLAB .mat and .npz
-recordings. Conventions and measured figures: docs/identification.md.
+recordings. ``noise_floor`` measures the sensor's noise from a quiet stretch,
+from the differences of a periodic excitation's periods, or from a smoothing
+residual. Conventions and measured figures: docs/identification.md.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ _LAZY = {
     "fit_modified_pi": "_modified_pi",
     "fit_pi": "_pi",
     "fit_preisach": "_preisach",
+    "noise_floor": "_noise",
 }
 
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
@@ -41,6 +44,7 @@ if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
     from ._differential import fit_bouc_wen, fit_duhem
     from ._dynamics import fit_dynamics
     from ._modified_pi import fit_modified_pi
+    from ._noise import noise_floor
     from ._pi import fit_inverse_play, fit_pi
     from ._preisach import fit_preisach
 del TYPE_CHECKING
@@ -68,4 +72,5 @@ __all__ = [
     "fit_pi",
     "fit_preisach",
     "load_recording",
+    "noise_floor",
 ]

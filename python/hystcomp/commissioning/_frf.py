@@ -1,0 +1,87 @@
+"""The nonparametric frequency response of ``G`` at the multisine's excited lines,
+with its standard deviation, from the periodic data of the dynamics segment (as
+Pintelon & Schoukens estimate it from periodic excitations).
+
+The input of ``G`` is ``x = H[u]`` (the fitted hysteresis's output, noise-free),
+its output the recorded ``y``. After the first two periods (the fade-in and the
+transient) each period ``p`` gives ``X_p(k)``, ``Y_p(k)`` by the FFT; at a line
+``k`` the command excites, ``G(k) = mean_p Y_p(k) / mean_p X_p(k)``, and its
+standard deviation is the spread of ``Y_p(k)`` over the periods over
+``sqrt(periods)``, over ``|X(k)|`` (the noise is on the output).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control._stability import small_gain_bounds
+from ._excitation import multisine_period
+
+MIN_PERIODS = 4
+"""Least steady periods the FRF is measured from."""
+
+
+@dataclass(frozen=True, eq=False)
+class Frf:
+    """A measured frequency response.
+
+    Attributes
+    ----------
+    frequency_hz : numpy.ndarray
+        The excited lines, Hz.
+    response : numpy.ndarray
+        ``G`` at each line, complex.
+    std : numpy.ndarray
+        Its standard deviation (of the complex value), each line.
+    periods : int
+        The periods it was averaged over.
+    """
+
+    frequency_hz: np.ndarray
+    response: np.ndarray
+    std: np.ndarray
+    periods: int
+
+
+def measured_frf(u: np.ndarray, x: np.ndarray, y: np.ndarray, seg, dt: float) -> Frf | None:
+    """The FRF of ``x -> y`` on the dynamics segment ``seg`` (module docstring) at
+    the lines the command ``u`` excites (``x`` also holds the hysteresis's
+    harmonics), ``None`` when the segment is not a multisine of at least
+    ``MIN_PERIODS`` steady periods at ``dt``."""
+    a, b = seg
+    P = multisine_period(dt)
+    n = (b - a) // P - 2
+    if n < MIN_PERIODS:
+        return None
+    xs = x[a + 2 * P : a + (n + 2) * P].reshape(n, P)
+    if np.max(np.abs(np.diff(xs, axis=0))) > 1e-6 * max(float(np.ptp(xs)), 1e-300):
+        return None  # not periodic: not the multisine at this dt
+    X = np.fft.rfft(xs, axis=1).mean(axis=0)
+    Y = np.fft.rfft(y[a + 2 * P : a + (n + 2) * P].reshape(n, P), axis=1)
+    U = np.abs(np.fft.rfft(u[a + 2 * P : a + 3 * P]))
+    lines = np.flatnonzero(U > 1e-3 * U[1:].max())
+    lines = lines[lines > 0]
+    mag = np.abs(X)
+    Ym = Y[:, lines].mean(axis=0)
+    sd = np.sqrt(np.sum(np.abs(Y[:, lines] - Ym) ** 2, axis=0) / (n - 1) / n)
+    return Frf(
+        frequency_hz=lines / (P * dt),
+        response=Ym / X[lines],
+        std=sd / mag[lines],
+        periods=int(n),
+    )
+
+
+def rc_bound_on_lines(frf: Frf, pid, rc, slope: float, dt: float) -> float:
+    """The exact small-gain bound of :func:`~hystcomp.rc_stability` (Shan & Leang
+    eq. (5), ``|Q|`` kept) evaluated on the measured lines: ``min_k k_hi``."""
+    w = 2 * math.pi * frf.frequency_hz * dt
+    z = np.exp(1j * w)
+    _, gc = pid.freqresp(w / dt)
+    gc_g = slope * gc * frf.response
+    T = gc_g / (1.0 + gc_g)
+    k_hi, _ = small_gain_bounds(np.exp(1j * rc.m2 * w) * T, np.abs(rc.Q(z)))
+    return float(np.min(k_hi))
