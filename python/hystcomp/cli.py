@@ -438,7 +438,16 @@ def _cmd_excite(args) -> int:
     from .commissioning import excitation  # deferred: only this command needs it
 
     ex = excitation(
-        args.dt, args.u_min, args.u_max, args.seed, bandwidth=args.bandwidth, creep=args.creep
+        args.dt,
+        args.u_min,
+        args.u_max,
+        args.seed,
+        bandwidth=args.bandwidth,
+        creep=args.creep,
+        layout=args.layout,
+        u_rest=args.u_rest,
+        amplitude=args.amplitude,
+        slew=args.slew,
     )
     _write_csv(args.output, ["t", "u"], [ex.t, ex.u], args.force)
     parts = ", ".join(
@@ -610,6 +619,18 @@ def _excite_arguments(c) -> None:
         "--bandwidth", type=float, default=0.5, help="top multisine line, fraction of Nyquist"
     )
     c.add_argument("--creep", action="store_true", help="append 60 s of held steps (creep)")
+    c.add_argument(
+        "--layout",
+        type=int,
+        default=2,
+        choices=(1, 2),
+        help="2: start at rest with a ramp and a quiet hold; 1: the earlier signal",
+    )
+    c.add_argument("--u-rest", type=float, help="the command at rest (default: --u-min)")
+    c.add_argument(
+        "--amplitude", type=float, default=0.5, help="multisine peak, fraction of the half range"
+    )
+    c.add_argument("--slew", type=float, help="largest slew rate, command units per second")
     c.add_argument("--output", "-o", help="CSV file to write (default: stdout)")
 
 

@@ -53,3 +53,18 @@ def test_length_mismatch(rec):
         hystcomp.design(u, y[:-1], DT, 25.0)
     with pytest.raises(hystcomp.ParameterError, match="^u:"):
         hystcomp.design(np.array([np.nan, 1.0]), np.array([0.0, 1.0]), DT, 25.0)
+
+
+def test_preview_is_deprecated(rec, monkeypatch):
+    """Passing preview warns, before any fit (stopped here)."""
+
+    class Stop(Exception):
+        pass
+
+    def stop(*args, **kwargs):
+        raise Stop
+
+    monkeypatch.setattr(hystcomp.commissioning._design, "_identify", stop)
+    u, y = rec
+    with pytest.warns(DeprecationWarning, match="preview: deprecated"), pytest.raises(Stop):
+        hystcomp.design(u, y, DT, 25.0, preview=False)

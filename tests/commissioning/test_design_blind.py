@@ -1,7 +1,8 @@
 """The blind test: a stage unlike the built-in ones, excited with
 ``hystcomp.excitation``, identified and designed for by ``hystcomp.design``, then
 ``Design.controller`` run step by step against the true stage (``step(reference,
-measurement)``, no preview) on 25 Hz triangles over 80 % of the recorded output.
+measurement, reference_ahead)``, the reference ``delay`` samples ahead, as the
+predictions run it) on 25 Hz triangles over 80 % of the recorded output.
 
 The loop here is written from the controller's public ``step`` and the true
 stage's own parts (a state-space G, the true P-I's stepper), not from the
@@ -35,8 +36,8 @@ def true_stage():
 
 
 def run_true(controller, H, G, r, noise):
-    """``controller.step(r_k, y_k + noise_k)`` against the true stage; the
-    measured error ``r - (y + noise)``."""
+    """``controller.step(r_k, y_k + noise_k, r_{k + delay})`` against the true
+    stage; the measured error ``r - (y + noise)``."""
     ss = G.to_statespace()  # python-control's state space of the true G
     A, b, c = np.asarray(ss.A, float), np.asarray(ss.B, float)[:, 0], np.asarray(ss.C, float)[0]
     x = np.zeros(A.shape[0])
@@ -47,7 +48,7 @@ def run_true(controller, H, G, r, noise):
         y = float(c @ x)
         meas = y + noise[k]
         e[k] = r[k] - meas
-        u = controller.step(r[k], meas)
+        u = controller.step(r[k], meas, r[min(k + controller.delay, r.size - 1)])
         x = A @ x + b * h.step(u)
     return e
 

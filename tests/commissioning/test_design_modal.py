@@ -123,7 +123,8 @@ def test_frf_and_its_standard_deviation(designs):
 
 
 def run_true(stage, controller, r, seed):
-    """``controller.step(r_k, y_k + noise_k)`` against the true stage, from rest:
+    """``controller.step(r_k, y_k + noise_k, r_{k + delay})`` against the true
+    stage, from rest:
     its Bouc-Wen H stepped, then its creep and modes as one state space
     (python-control's realisation of ``stage.linear``); the measured error."""
     ss = stage.linear.to_statespace()
@@ -136,12 +137,14 @@ def run_true(stage, controller, r, seed):
     for k in range(r.size):
         meas = float(c @ x) + noise[k]
         e[k] = r[k] - meas
-        x = A @ x + b * h.step(controller.step(r[k], meas))
+        ahead = r[min(k + controller.delay, r.size - 1)]
+        x = A @ x + b * h.step(controller.step(r[k], meas, ahead))
     return e
 
 
 def test_predicted_e_max_within_a_factor_1_5_of_the_measured(designs):
     for stage, _, _, d in designs:
+        assert d.settings["preview"] is True
         r = d.reference
         N = d.settings["period"]
         e = run_true(stage, d.controller, r, seed=7)

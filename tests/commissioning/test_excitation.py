@@ -18,10 +18,81 @@ def ex():
 
 
 def test_segments_durations_and_range(ex):
-    assert ex.segments == {"hysteresis": (0, 100_000), "dynamics": (100_000, 200_000)}
-    assert len(ex) == 200_000 and ex.t[-1] == pytest.approx(20.0 - DT)
+    assert ex.segments == {
+        "ramp": (0, 5_000),
+        "quiet": (5_000, 10_000),
+        "hysteresis": (10_000, 110_000),
+        "dynamics": (110_000, 210_000),
+    }
+    assert len(ex) == 210_000 and ex.t[-1] == pytest.approx(21.0 - DT)
     assert ex.u.min() >= -2.0 and ex.u.max() <= 6.0
     assert ex.u.max() == pytest.approx(6.0) and ex.u.min() == pytest.approx(-2.0)
+
+
+def test_starts_at_rest_and_ramps_in_without_a_step(ex):
+    """From u_rest (u_min) along a half cosine to the middle, then held there; the
+    largest sample-to-sample change of the ramp is a half cosine's, pi/2 x the
+    step over its samples, and the hysteresis segment starts where the hold ends."""
+    u = ex.u
+    assert u[0] == -2.0
+    ramp = u[ex.segment("ramp")]
+    assert np.all(np.diff(ramp) >= 0) and ramp[-1] == pytest.approx(2.0, abs=1e-12)
+    assert np.abs(np.diff(ramp)).max() <= np.pi / 2 * 4.0 / (ramp.size - 1) * (1 + 1e-9)
+    assert np.all(u[ex.segment("quiet")] == ramp[-1])
+    h = u[ex.segment("hysteresis")]
+    assert h[0] == pytest.approx(2.0, abs=1e-12)
+    rest = hystcomp.excitation(DT, -2.0, 6.0, u_rest=1.0)
+    assert rest.u[0] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "digest", "segments"),
+    [
+        (
+            dict(dt=1e-4, u_min=0.0, u_max=100.0),
+            "67f07de42fd8ce9f9f7a43559c7e47f9bfe1c2f784be1b61ae92cef5d0c74a45",
+            {"hysteresis": (0, 100000), "dynamics": (100000, 200000)},
+        ),
+        (
+            dict(dt=5e-5, u_min=0.0, u_max=150.0, seed=3),
+            "3c08e7256f7ac77a6ff5915b3a0797000baff19a9292405caa54fa08fa562f52",
+            {"hysteresis": (0, 200000), "dynamics": (200000, 400000)},
+        ),
+        (
+            dict(
+                dt=1e-3,
+                u_min=-2.0,
+                u_max=2.0,
+                seed=1,
+                creep=True,
+                bandwidth=0.3,
+                hysteresis_s=8.0,
+                dynamics_s=2.0,
+                creep_s=8.0,
+                hysteresis_hz=0.5,
+            ),
+            "59df70b5bafa21831aa1bcdf5700e35e45ce39a305078c863ebf112fd1e78dcb",
+            {"hysteresis": (0, 8000), "dynamics": (8000, 10000), "creep": (10000, 18000)},
+        ),
+    ],
+)
+def test_layout_1_is_the_earlier_signal_bit_for_bit(kwargs, digest, segments):
+    """The SHA-256 of the command's bytes as the earlier versions built it."""
+    import hashlib
+
+    e = hystcomp.excitation(**kwargs, layout=1)
+    assert hashlib.sha256(e.u.tobytes()).hexdigest() == digest
+    assert e.segments == segments
+
+
+def test_amplitude_and_slew_bound_the_multisine():
+    e = hystcomp.excitation(DT, 0.0, 100.0, amplitude=0.2)
+    assert np.abs(e.u[e.segment("dynamics")] - 50.0).max() <= 0.2 * 50.0 * (1 + 1e-12)
+    slow = hystcomp.excitation(DT, 0.0, 100.0, slew=2000.0, ramp_s=0.01)
+    assert np.abs(np.diff(slow.u)).max() / DT <= 2000.0 * (1 + 1e-9)
+    # the ramp lengthened to keep within it: pi/2 x 50 / 2000 s
+    a, b = slow.segments["ramp"]
+    assert (b - a) * DT == pytest.approx(np.pi / 2 * 50.0 / 2000.0, abs=2 * DT)
 
 
 def test_hysteresis_segment_is_a_decaying_sine(ex):
@@ -86,6 +157,14 @@ def test_creep_steps_are_held_60_s():
         (dict(dynamics_s=0.05), "dynamics_s"),
         (dict(seed=-1), "seed"),
         (dict(dt=1.0), "hysteresis_hz"),
+        (dict(layout=3), "layout"),
+        (dict(u_rest=2.0), "u_rest"),
+        (dict(amplitude=0.0), "amplitude"),
+        (dict(amplitude=1.5), "amplitude"),
+        (dict(slew=0.0), "slew"),
+        (dict(slew=1.0), "hysteresis_hz"),
+        (dict(ramp_s=0.0), "ramp_s"),
+        (dict(quiet_s=-1.0), "quiet_s"),
     ],
 )
 def test_bad_arguments_name_the_parameter(kwargs, name):
@@ -98,13 +177,20 @@ def test_bad_arguments_name_the_parameter(kwargs, name):
 def test_cli_excite_writes_t_u(tmp_path, capsys):
     out = tmp_path / "excitation.csv"
     assert main(["excite", "--dt", "1e-3", "--u-min", "0", "--u-max", "100", "-o", str(out)]) == 0
-    assert "hysteresis 0-10 s, dynamics 10-20 s" in capsys.readouterr().out
+    assert "ramp 0-0.5 s, quiet 0.5-1 s, hysteresis 1-11 s, dynamics 11-21 s" in (
+        capsys.readouterr().out
+    )
     rec = hystcomp.load_recording(out, u="u", y="u")
     assert rec.dt == pytest.approx(1e-3)
     np.testing.assert_allclose(rec.u, hystcomp.excitation(1e-3, 0, 100).u, rtol=0, atol=1e-12)
     assert out.read_text().splitlines()[0] == "t,u"
     assert main(["excite", "--dt", "1e-3", "--u-min", "5", "--u-max", "1", "-o", str(out)]) == 2
     assert "u_max" in capsys.readouterr().err
+    args = ["excite", "--dt", "1e-3", "--u-min", "0", "--u-max", "100", "--layout", "1"]
+    assert main([*args, "--slew", "1e4", "--amplitude", "0.3", "-o", str(out)]) == 0
+    rec = hystcomp.load_recording(out, u="u", y="u")
+    ref = hystcomp.excitation(1e-3, 0, 100, layout=1, slew=1e4, amplitude=0.3)
+    np.testing.assert_allclose(rec.u, ref.u, rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -127,3 +213,15 @@ def test_ranges_and_durations_that_overflow_are_refused_naming_them(kwargs, name
 def test_a_range_near_float_max_gives_finite_commands_inside_it():
     e = hystcomp.excitation(1e-3, 1e308, 1.7e308, seed=0)
     assert np.isfinite(e.u).all() and e.u.min() >= 1e308 and e.u.max() <= 1.7e308
+
+
+@pytest.mark.parametrize("creep", [False, True])
+@pytest.mark.parametrize("layout", [1, 2])
+def test_design_finds_the_layout_from_the_length(layout, creep):
+    """A recording without segments: its length says which default layout it is,
+    and the segments design assumes are the excitation's own."""
+    from hystcomp.commissioning._excitation import default_layout, default_segments
+
+    e = hystcomp.excitation(1e-3, 0.0, 1.0, layout=layout, creep=creep)
+    assert default_layout(len(e), 1e-3) == layout
+    assert default_segments(len(e), 1e-3, layout) == e.segments

@@ -10,6 +10,7 @@ describes each step and its defaults.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,7 +26,7 @@ from ..control._linear import DiscreteTF, as_dt
 from ..control._stability import closed_loop_polynomial, rc_stability
 from ..models._operators import RateIndependentOperator
 from ..studies._repetitive import CONTROLLERS, triangle
-from ._excitation import default_segments, multisine_period
+from ._excitation import default_layout, default_segments, multisine_period
 from ._frf import measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors, run_loop
 from ._recording import check_fit_options, check_recording
@@ -86,9 +87,13 @@ def _control():
 # ------------------------------------------------------------ identification
 
 
-def _segments(n: int, dt: float, segments) -> dict[str, tuple[int, int]]:
+def _segments(n: int, dt: float, segments) -> tuple[dict[str, tuple[int, int]], int | None]:
+    """The segments checked, and the default layout they come from (``None``:
+    given)."""
+    layout = None
     if segments is None:
-        seg = default_segments(n, dt)
+        layout = default_layout(n, dt)
+        seg = default_segments(n, dt, layout)
     else:
         seg = dict(getattr(segments, "segments", segments))
     for name in ("hysteresis", "dynamics"):
@@ -102,7 +107,7 @@ def _segments(n: int, dt: float, segments) -> dict[str, tuple[int, int]]:
                 "default excitation is 20 s long)"
             )
         seg[name] = (a, b)
-    return seg
+    return seg, layout
 
 
 def _complete(fit) -> bool:
@@ -691,7 +696,7 @@ def design(
     u_min: float | None = None,
     u_max: float | None = None,
     units=None,
-    preview: bool = False,
+    preview: bool | None = None,
     seed: int = 0,
     fit_options: dict | None = None,
 ) -> Design:
@@ -743,8 +748,10 @@ def design(
     units : dict, optional
         The units the controller carries (passed to :class:`hystcomp.Controller`).
     preview : bool, optional
-        Whether the predictions give the controller the reference ``delay``
-        samples ahead (as the block form does); ``False``: ``step(r, y)``.
+        Deprecated (warns): the predictions run the controller as it is
+        deployed on a scan, with the reference ``delay`` samples ahead
+        (``step(r, y, r_ahead)``, as the block form does). ``False`` still
+        predicts ``step(r, y)``.
     seed : int, optional
         Seed of the simulated sensor noise of the predictions.
     fit_options : dict, optional
@@ -771,6 +778,7 @@ def design(
     req = _requirements(
         u, y, dt, frequency, gain_margin, phase_margin, k_rc_fraction, segments, u_min, u_max
     )
+    preview = _preview(preview)
     model = _identify(req, _checked(req, fit_options, units, default=segments is None))
     G, slopes = model.G, model.slopes
     pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm)
@@ -840,6 +848,32 @@ def _checked(req, fit_options, units, *, default: bool) -> dict:
     return options
 
 
+def _preview(preview) -> bool:
+    """The deprecated ``preview`` argument: ``None`` (the default) is the deployed
+    controller's preview; a value warns and is kept."""
+    if preview is None:
+        return True
+    warnings.warn(
+        "preview: deprecated; design predicts the controller as deployed on a scan, "
+        "with the reference delay samples ahead (preview=True)",
+        DeprecationWarning,
+        stacklevel=3,
+    )
+    return bool(preview)
+
+
+def _layout_note(layout) -> str:
+    """What the design assumed of the segments' layout."""
+    if layout is None:
+        return "segments given"
+    if layout == 1:
+        return (
+            "no segments given; the recording's length is that of the excitation's "
+            "layout 1 (no ramp nor quiet hold): designed with its segments"
+        )
+    return "no segments given: those of the default excitation (layout 2)"
+
+
 def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed) -> dict:
     """The settings a :class:`Design` records: what was asked and what was chosen."""
     return dict(
@@ -857,6 +891,8 @@ def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed
         preview=bool(preview),
         seed=seed,
         segments=req.seg,
+        layout=req.layout,
+        layout_note=_layout_note(req.layout),
         noise_rms=model.noise_rms,
         model_error_rms=model.model_error_rms,
         output_offset=model.g_offset,
@@ -885,6 +921,7 @@ class _Requirements:
     seg: dict
     lo: float
     hi: float
+    layout: int | None = None
 
 
 def _requirements(
@@ -910,12 +947,12 @@ def _requirements(
     kf = as_float("k_rc_fraction", k_rc_fraction)
     if not 0 < kf < 1:
         raise ParameterError(f"k_rc_fraction: expected a fraction in (0, 1), got {kf:g}")
-    seg = _segments(u.size, dt, segments)
+    seg, layout = _segments(u.size, dt, segments)
     lo = float(np.min(u)) if u_min is None else as_float("u_min", u_min)
     hi = float(np.max(u)) if u_max is None else as_float("u_max", u_max)
     if not lo < hi:
         raise ParameterError(f"u_max: expected u_min < u_max, got {lo:g} and {hi:g}")
-    return _Requirements(u, y, dt, frequency, gm, pm, kf, seg, lo, hi)
+    return _Requirements(u, y, dt, frequency, gm, pm, kf, seg, lo, hi, layout)
 
 
 @dataclass(frozen=True)

@@ -126,8 +126,10 @@ def _pid_section(rep, d, w, resp) -> None:
         f"margin of {s['gain_margin']:g} and a phase margin of {s['phase_margin']:g} deg at "
         "every slope of H (python-control, every crossing)."
     )
+    rows = [("G", m) for m in d.margins] + [("measured FRF", m) for m in d.frf_margins]
     rep.table(
         [
+            "on",
             "slope of H",
             "k",
             "gain margin",
@@ -137,6 +139,7 @@ def _pid_section(rep, d, w, resp) -> None:
         ],
         [
             [
+                on,
                 m["slope"],
                 m["k"],
                 m["gain_margin"],
@@ -144,9 +147,9 @@ def _pid_section(rep, d, w, resp) -> None:
                 m["phase_crossover_hz"],
                 m["gain_crossover_hz"],
             ]
-            for m in d.margins
+            for on, m in rows
         ],
-        "Margins of Gc k G",
+        "Margins of Gc k G, on the identified G and on the measured FRF (its lines)",
     )
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
     _, gc = p.freqresp(w)
@@ -154,6 +157,12 @@ def _pid_section(rep, d, w, resp) -> None:
         L = m["k"] * gc * resp
         ax[0].semilogx(w / (2 * math.pi), 20 * np.log10(np.abs(L)), lw=1, label=m["slope"])
         ax[1].semilogx(w / (2 * math.pi), np.degrees(np.unwrap(np.angle(L))), lw=1)
+    if d.frf is not None:  # the measured FRF's loop at the nominal slope, its lines
+        f = d.frf.frequency_hz
+        _, gcf = p.freqresp(2 * math.pi * f)
+        Lf = d.slopes[1] * gcf * d.frf.response
+        ax[0].semilogx(f, 20 * np.log10(np.abs(Lf)), "k.", ms=2, label="measured FRF, nominal")
+        ax[1].semilogx(f, np.degrees(np.unwrap(np.angle(Lf))), "k.", ms=2)
     ax[0].axhline(0, color="k", lw=0.6)
     ax[0].set_ylabel("|L| (dB)")
     ax[0].legend()

@@ -4,14 +4,21 @@ signal, in the user's command units, made of segments that each identify one par
 =============  ===================  ==========================================
 segment        default duration     what it identifies
 =============  ===================  ==========================================
+ramp           0.5 s (layout 2)     nothing: from rest (``u_rest``, default
+                                    ``u_min``) to the middle of the range along a
+                                    half cosine, no step (lengthened to keep
+                                    within ``slew``)
+quiet          0.5 s (layout 2)     the noise floor: the command held at the
+                                    middle
 hysteresis     10 s (10 cycles)     H with its minor loops: a 1 Hz sine about the
                                     middle of the range whose amplitude decays
                                     twice from the full half-range to a fifth of
                                     it (1, 0.8, 0.6, 0.4, 0.2, then again)
 dynamics       10 s                 G: a random-phase multisine about the middle,
                                     lines every 10 Hz up to ``bandwidth`` x
-                                    Nyquist, peak half the half-range, faded in
-                                    over its first period
+                                    Nyquist, peak ``amplitude`` (half) x the
+                                    half-range, lowered to keep within ``slew``,
+                                    faded in over its first period
 creep          60 s (if asked)      creep: four steps to 80, 20, 60 and 40 % of
                                     the range, each held 15 s
 =============  ===================  ==========================================
@@ -19,6 +26,8 @@ creep          60 s (if asked)      creep: four steps to 80, 20, 60 and 40 % of
 The hysteresis segment is slow against any flexure mode of a positioner (a 1 Hz
 sine), so the recorded output there is the static map, the dynamics' DC gain
 included; the dynamics segment is fitted through that map (Hammerstein).
+``layout=1`` leaves out the ramp and the hold: the signal of earlier versions,
+which starts at the middle of the range (a step from rest).
 """
 
 from __future__ import annotations
@@ -46,6 +55,15 @@ CREEP_S = 60.0
 """Default total hold time of the creep segment's steps, seconds."""
 CREEP_LEVELS = (0.8, 0.2, 0.6, 0.4)
 """The creep segment's step levels, as fractions of the command range."""
+LAYOUT = 2
+"""The default layout: 2 starts at rest with a ramp and a quiet hold; 1 is the
+signal of earlier versions (it starts at the middle of the range)."""
+RAMP_S = 0.5
+"""Default duration of the ramp from rest to the middle of the range, seconds."""
+QUIET_S = 0.5
+"""Default duration of the quiet hold after it, seconds."""
+AMPLITUDE = 0.5
+"""Default peak of the multisine, as a fraction of the half range."""
 MAX_EXCITATION_SAMPLES = 50_000_000
 """Longest excitation built (400 MB per array)."""
 
@@ -152,15 +170,27 @@ def excitation(
     bandwidth: float = BANDWIDTH,
     creep: bool = False,
     creep_s: float = CREEP_S,
+    layout: int = LAYOUT,
+    u_rest: float | None = None,
+    ramp_s: float = RAMP_S,
+    quiet_s: float = QUIET_S,
+    amplitude: float = AMPLITUDE,
+    slew: float | None = None,
 ) -> Excitation:
     """One input signal that identifies what :func:`~hystcomp.design` needs:
     the hysteresis with its minor loops, the dynamics, and (``creep=True``) creep.
 
     The segments, in order (module :mod:`hystcomp.commissioning` lists them with
-    their amplitudes): a decaying 1 Hz sine over the whole range (``hysteresis_s``),
-    a random-phase multisine about the middle up to ``bandwidth`` x Nyquist
-    (``dynamics_s``), and with ``creep`` four held steps (``creep_s`` in all).
-    The default is 20 s without creep. Every value lies in ``[u_min, u_max]``.
+    their amplitudes): with ``layout=2`` (the default) a smooth ramp from rest
+    (``u_rest``, default ``u_min``) to the middle of the range (``ramp_s``, a
+    half cosine: no step) and a quiet hold there (``quiet_s``, the noise floor);
+    then a decaying 1 Hz sine over the whole range (``hysteresis_s``), a
+    random-phase multisine about the middle up to ``bandwidth`` x Nyquist
+    (``dynamics_s``, peak ``amplitude`` x the half range, lowered so that its slew
+    rate stays within ``slew``), and with ``creep`` four held steps (``creep_s`` in
+    all). ``layout=1`` is the signal of earlier versions, bit for bit (no ramp nor
+    hold: it starts at the middle, a step from rest). Every value lies in
+    ``[u_min, u_max]``.
 
     Parameters
     ----------
@@ -183,6 +213,19 @@ def excitation(
         Append the held steps for creep.
     creep_s : float, optional
         Their total duration, seconds (at least 60 s is needed to see creep).
+    layout : {1, 2}, optional
+        2: start at rest with the ramp and the hold; 1: the earlier signal.
+    u_rest : float, optional
+        The command at rest, where the ramp starts (layout 2), in the range.
+    ramp_s : float, optional
+        The ramp's duration, seconds (lengthened to keep within ``slew``).
+    quiet_s : float, optional
+        The hold's duration, seconds.
+    amplitude : float, optional
+        The multisine's peak as a fraction of the half range, in (0, 1].
+    slew : float, optional
+        The largest slew rate of the ramp and the multisine, command units per
+        second (``None``: unbounded); the decaying sine must keep within it.
 
     Returns
     -------
@@ -194,50 +237,113 @@ def excitation(
     ParameterError
         ``u_min >= u_max``, a non-positive duration or frequency, fewer than
         four hysteresis cycles or 8 samples a cycle, a bandwidth outside
-        (0, 1) or below the first multisine line, or more than 5e7 samples.
+        (0, 1) or below the first multisine line, an unknown layout, ``u_rest``
+        outside the range, an amplitude outside (0, 1], a decaying sine faster
+        than ``slew``, or more than 5e7 samples.
     """
     dt = as_dt("dt", dt)
     lo, hi = _command_range(u_min, u_max)
     seed = as_int("seed", seed, minimum=0)
-    values = {}
-    for name, v in (
-        ("hysteresis_s", hysteresis_s),
-        ("hysteresis_hz", hysteresis_hz),
-        ("dynamics_s", dynamics_s),
-        ("creep_s", creep_s),
-    ):
-        values[name] = as_float(name, v)
-        if not values[name] > 0:
-            raise ParameterError(f"{name}: expected a value > 0, got {values[name]:g}")
+    values = _durations(
+        hysteresis_s=hysteresis_s,
+        hysteresis_hz=hysteresis_hz,
+        dynamics_s=dynamics_s,
+        creep_s=creep_s,
+        ramp_s=ramp_s,
+        quiet_s=quiet_s,
+    )
     bandwidth = as_float("bandwidth", bandwidth)
     if not 0 < bandwidth < 1:
         raise ParameterError(
             f"bandwidth: expected a fraction of Nyquist in (0, 1), got {bandwidth:g}"
         )
+    layout = as_int("layout", layout, minimum=1, maximum=2)
+    bounds = _bounds(lo, hi, u_rest, amplitude, slew, values["hysteresis_hz"])
     cycles, per_cycle = _hysteresis_size(values, dt)
     ms_period, n_lines, n_dyn = _dynamics_size(values, bandwidth, dt)
     n_creep = _samples("creep_s", values["creep_s"] / dt, dt) if creep else 0
-    total = cycles * per_cycle + n_dyn + n_creep
+    mid, half = 0.5 * lo + 0.5 * hi, 0.5 * (hi - lo)
+    parts = _lead_in(bounds, mid, values, dt) if layout == 2 else {}
+    total = sum(p.size for p in parts.values()) + cycles * per_cycle + n_dyn + n_creep
     if total > MAX_EXCITATION_SAMPLES:
         raise ParameterError(
             f"dt: the excitation would be {total} samples; expected at most "
             f"{MAX_EXCITATION_SAMPLES} (a longer dt or shorter segments)"
         )
-    mid, half = 0.5 * lo + 0.5 * hi, 0.5 * (hi - lo)
-    parts = [mid + half * _decaying_sine(cycles, per_cycle)]
-    parts.append(
-        mid + 0.5 * half * _multisine(n_dyn, ms_period, n_lines, np.random.default_rng(seed))
-    )
+    parts["hysteresis"] = mid + half * _decaying_sine(cycles, per_cycle)
+    ms = _multisine(n_dyn, ms_period, n_lines, np.random.default_rng(seed))
+    parts["dynamics"] = mid + _peak(bounds, half, ms, dt) * ms
     if creep:
         hold = -(-n_creep // len(CREEP_LEVELS))
-        steps = np.repeat([lo + f * (hi - lo) for f in CREEP_LEVELS], hold)[:n_creep]
-        parts.append(steps)
+        parts["creep"] = np.repeat([lo + f * (hi - lo) for f in CREEP_LEVELS], hold)[:n_creep]
     segments, at = {}, 0
-    for name, p in zip(("hysteresis", "dynamics", "creep"), parts, strict=False):
+    for name, p in parts.items():
         segments[name] = (at, at + p.size)
         at += p.size
-    u = np.clip(np.concatenate(parts), lo, hi)
+    u = np.clip(np.concatenate(list(parts.values())), lo, hi)
     return Excitation(u=u, dt=dt, u_min=lo, u_max=hi, segments=segments, seed=seed)
+
+
+def _durations(**given) -> dict[str, float]:
+    """The durations and the frequency, each a finite value > 0 (``quiet_s`` >= 0)."""
+    values = {}
+    for name, v in given.items():
+        values[name] = as_float(name, v)
+        least_ok = values[name] >= 0 if name == "quiet_s" else values[name] > 0
+        if not least_ok:
+            raise ParameterError(f"{name}: expected a value > 0, got {values[name]:g}")
+    return values
+
+
+def _bounds(lo, hi, u_rest, amplitude, slew, hz) -> dict:
+    """``u_rest``, ``amplitude`` and ``slew`` checked (the decaying sine's slew,
+    ``2 pi f`` x the half range, within ``slew``)."""
+    rest = lo if u_rest is None else as_float("u_rest", u_rest)
+    if not lo <= rest <= hi:
+        raise ParameterError(f"u_rest: expected a command in [{lo:g}, {hi:g}], got {rest:g}")
+    amp = as_float("amplitude", amplitude)
+    if not 0 < amp <= 1:
+        raise ParameterError(
+            f"amplitude: expected a fraction of the half range in (0, 1], got {amp:g}"
+        )
+    rate = None if slew is None else as_float("slew", slew)
+    if rate is not None:
+        need = 2 * math.pi * hz * 0.5 * (hi - lo)
+        if not rate > 0:
+            raise ParameterError(
+                f"slew: expected a rate > 0 (command units per second), got {rate:g}"
+            )
+        if need > rate:
+            raise ParameterError(
+                f"hysteresis_hz: the decaying sine's slew rate {need:g}/s exceeds slew = "
+                f"{rate:g}/s; expected a frequency of at most {rate / (math.pi * (hi - lo)):g} Hz"
+            )
+    return {"rest": rest, "amplitude": amp, "slew": rate}
+
+
+def _lead_in(bounds, mid: float, values, dt: float) -> dict[str, np.ndarray]:
+    """The ramp from rest to ``mid`` (a half cosine, lengthened to keep within the
+    slew rate) and the quiet hold at ``mid``."""
+    rest, rate = bounds["rest"], bounds["slew"]
+    n = max(2, _samples("ramp_s", values["ramp_s"] / dt, dt))
+    if rate is not None:  # a half cosine's steepest step: pi/2 x step / (n - 1)
+        least = _samples("ramp_s", 0.5 * math.pi * abs(mid - rest) / (rate * dt) + 0.5, dt)
+        n = max(n, least + 1)
+    ramp = rest + (mid - rest) * (0.5 - 0.5 * np.cos(np.pi * np.arange(n) / (n - 1)))
+    quiet = np.full(_samples("quiet_s", values["quiet_s"] / dt, dt), mid)
+    return {"ramp": ramp, "quiet": quiet}
+
+
+def _peak(bounds, half: float, ms: np.ndarray, dt: float) -> float:
+    """The multisine's peak: ``amplitude`` x the half range, lowered to keep its
+    steepest sample-to-sample change within the slew rate."""
+    peak = bounds["amplitude"] * half
+    rate = bounds["slew"]
+    if rate is not None and ms.size > 1:
+        steepest = float(np.max(np.abs(np.diff(ms)))) / dt
+        if peak * steepest > rate:
+            peak = rate / steepest
+    return peak
 
 
 def _command_range(u_min, u_max) -> tuple[float, float]:
@@ -304,13 +410,35 @@ def _dynamics_size(values: dict[str, float], bandwidth: float, dt: float) -> tup
     return ms_period, n_lines, n_dyn
 
 
-def default_segments(n: int, dt: float) -> dict[str, tuple[int, int]]:
+def default_segments(n: int, dt: float, layout: int = 1) -> dict[str, tuple[int, int]]:
     """Where the segments of a default :func:`excitation` of ``n`` samples at
-    ``dt`` lie (creep, if any, after the 20 s)."""
+    ``dt`` and ``layout`` lie (creep, if any, after the rest)."""
     per_cycle = int(round(1.0 / (HYSTERESIS_HZ * dt)))
-    n_h = int(round(HYSTERESIS_S * HYSTERESIS_HZ)) * per_cycle
-    n_d = int(round(DYNAMICS_S / dt))
-    out = {"hysteresis": (0, min(n_h, n)), "dynamics": (min(n_h, n), min(n_h + n_d, n))}
-    if n > n_h + n_d:
-        out["creep"] = (n_h + n_d, n)
+    lengths = {}
+    if layout == 2:
+        lengths["ramp"] = max(2, int(round(RAMP_S / dt)))
+        lengths["quiet"] = int(round(QUIET_S / dt))
+    lengths["hysteresis"] = int(round(HYSTERESIS_S * HYSTERESIS_HZ)) * per_cycle
+    lengths["dynamics"] = int(round(DYNAMICS_S / dt))
+    out, at = {}, 0
+    for name, m in lengths.items():
+        out[name] = (min(at, n), min(at + m, n))
+        at += m
+    if n > at:
+        out["creep"] = (at, n)
     return out
+
+
+def default_layout(n: int, dt: float) -> int:
+    """The layout of a default :func:`excitation` whose recording is ``n`` samples
+    long at ``dt``: 1 when ``n`` is layout 1's length (with or without the default
+    creep segment) and not layout 2's, else 2 (the default's, a recording cut short
+    of its segments included)."""
+    lengths = {}
+    for layout in (1, 2):
+        seg = default_segments(10**12, dt, layout)
+        lengths[layout] = seg["dynamics"][1]
+    creep = int(round(CREEP_S / dt))
+    if n in (lengths[1], lengths[1] + creep) and n not in (lengths[2], lengths[2] + creep):
+        return 1
+    return 2
