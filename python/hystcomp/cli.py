@@ -503,6 +503,8 @@ def _cmd_design(args) -> int:
         "delay": d.delay,
         "pid": d.pid.params(),
         "margins": d.margins,
+        "frf_margins": d.frf_margins,
+        "noise_rms": d.noise_rms,
         "rc": d.rc.params(),
         "table": d.table,
         "saved": args.output,
