@@ -450,6 +450,11 @@ def _cmd_excite(args) -> int:
         slew=args.slew,
     )
     _write_csv(args.output, ["t", "u"], [ex.t, ex.u], args.force)
+    seg_path = None
+    if args.output not in (None, "-"):
+        seg_path = _segments_path(args.output)
+        seg = {"dt": ex.dt, "samples": len(ex), "segments": ex.segments, "seed": ex.seed}
+        atomic_write(seg_path, json.dumps(seg, indent=1) + "\n", force=args.force)
     parts = ", ".join(
         f"{name} {a * ex.dt:g}-{b * ex.dt:g} s" for name, (a, b) in ex.segments.items()
     )
@@ -459,10 +464,35 @@ def _cmd_excite(args) -> int:
         return 0
     _emit(
         args,
-        {"samples": len(ex), "dt": ex.dt, "segments": ex.segments, "output": args.output},
-        f"{text}; written to {args.output}",
+        {
+            "samples": len(ex),
+            "dt": ex.dt,
+            "segments": ex.segments,
+            "output": args.output,
+            "segments_file": seg_path,
+        },
+        f"{text}; written to {args.output}, its segments to {seg_path}",
     )
     return 0
+
+
+def _segments_path(output: str) -> str:
+    """``OUT.segments.json`` beside the excitation ``OUT.csv`` (its suffix replaced)."""
+    root, _ = os.path.splitext(output)
+    return root + ".segments.json"
+
+
+def _read_segments(path: str) -> dict:
+    """The segments of ``hystcomp excite``'s ``OUT.segments.json``."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise CliError(f"--segments: cannot read {path}: {exc}") from None
+    seg = data.get("segments") if isinstance(data, dict) else None
+    if not isinstance(seg, dict):
+        raise CliError(f"--segments: {path} holds no 'segments' object (hystcomp excite writes it)")
+    return seg
 
 
 def _cmd_design(args) -> int:
@@ -485,6 +515,7 @@ def _cmd_design(args) -> int:
         gain_margin=args.gain_margin,
         phase_margin=args.phase_margin,
         k_rc_fraction=args.k_rc_fraction,
+        segments=None if args.segments is None else _read_segments(args.segments),
         units=None
         if args.units is None
         else {"input_units": args.units[0], "output_units": args.units[1]},
@@ -653,6 +684,9 @@ def _design_arguments(c) -> None:
         "--units", nargs=2, metavar=("IN", "OUT"), help="command and output units, e.g. V um"
     )
     c.add_argument("--output", "-o", help="controller model file to write")
+    c.add_argument(
+        "--segments", help="the excitation's OUT.segments.json (hystcomp excite writes it)"
+    )
     c.add_argument("--report", help="folder for the design report (report.html, report.md)")
 
 

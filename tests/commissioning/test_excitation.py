@@ -3,6 +3,8 @@ amplitudes, the multisine's band, the creep steps, and bad arguments."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -225,3 +227,27 @@ def test_design_finds_the_layout_from_the_length(layout, creep):
     e = hystcomp.excitation(1e-3, 0.0, 1.0, layout=layout, creep=creep)
     assert default_layout(len(e), 1e-3) == layout
     assert default_segments(len(e), 1e-3, layout) == e.segments
+
+
+def test_cli_excite_writes_its_segments_and_design_reads_them(tmp_path, monkeypatch, capsys):
+    out = tmp_path / "ex.csv"
+    args = ["excite", "--dt", "1e-3", "--u-min", "0", "--u-max", "100", "-o", str(out)]
+    assert main(args) == 0
+    written = json.loads((tmp_path / "ex.segments.json").read_text())
+    e = hystcomp.excitation(1e-3, 0, 100)
+    assert {k: tuple(v) for k, v in written["segments"].items()} == e.segments
+    assert written["dt"] == 1e-3 and written["samples"] == len(e)
+    capsys.readouterr()
+    seen = {}
+
+    def design(u, y, dt, frequency, **kwargs):
+        seen.update(kwargs)
+        raise hystcomp.RecordingError("y: stopped here")
+
+    monkeypatch.setattr(hystcomp.commissioning, "design", design)
+    rec = ["design", str(out), "--columns", "u", "u", "--frequency", "25"]
+    assert main([*rec, "--segments", str(tmp_path / "ex.segments.json")]) == 2
+    assert {k: tuple(v) for k, v in seen["segments"].items()} == e.segments
+    assert main([*rec, "--segments", str(tmp_path / "missing.json")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("hystcomp design: error: --segments: cannot read")
