@@ -1,9 +1,11 @@
 """``design``: from a recording of a user's stage to a controller to deploy.
 
 Identification (H by :func:`~hystcomp.identify.fit_best` on the hysteresis
-segment; G and its delay by ARX through the fitted H, orders by validation),
-PID tuning for stated margins on the identified loop, the repetitive controller
-chosen by its predicted error, and the predicted Table I. The design guide in docs/
+segment; G and its delay by ARX and output-error fits through the fitted H,
+chosen by validation; the measured FRF and the sensor noise from the periodic
+data), PID tuning for stated margins on the worse of G and the measured FRF, the
+repetitive controller bounded on both and chosen by its predicted error, and the
+predicted Table I. A recording that cannot identify is refused first. The design guide in docs/
 describes each step and its defaults.
 """
 
@@ -707,20 +709,26 @@ def design(
        hysteresis segment; the best by validation rms error that is complete and
        invertible is kept.
     2. ``G`` and the delay: ARX fits of ``(H[u], y)`` on the dynamics segment
-       (Hammerstein), for every order in ``G_ORDERS`` and delay in ``G_DELAYS``;
-       the stable one with the least validation rms error is kept.
+       (Hammerstein), for every order in ``G_ORDERS`` and delay in ``G_DELAYS``,
+       then ``G_HIGH_ORDERS`` and output-error fits (``G_OE_ORDERS``) at the best
+       delay; the stable one with the least validation rms error is kept. The
+       FRF of G at the multisine's lines (``Design.frf``) and the sensor noise
+       (``Design.noise_rms``) are measured from the periodic data.
     3. PID: ``kp/ki`` and ``kd/ki`` over a grid, ``ki`` the largest meeting
        ``gain_margin`` and ``phase_margin`` at the smallest, nominal and largest
        local slope of ``H``; the one with the least sensitivity at ``frequency``
-       is kept. The margins reported are python-control's.
+       is kept, then judged on the measured FRF too (``Design.frf_margins``): its
+       gains scaled down when the FRF's gain margin is short, refused when a
+       margin is short on either. The margins reported are python-control's.
     4. RC: period ``N = 1/(frequency dt)``; for each ``m1`` and Q cut-off, ``k_rc =
        k_rc_fraction`` x the exact :func:`~hystcomp.rc_stability` bound (the least
-       over the three slopes); the candidates are ranked by the linear loop's
-       steady-state error, and the best few simulated on the identified model:
-       the least predicted e_max wins.
+       over the three slopes, on G and on the FRF's lines); the candidates are
+       ranked by the linear loop's steady-state error, and the best few
+       simulated on the identified model: the least predicted e_max wins.
     5. The four controllers of Shan & Leang's Table I simulated on the identified
-       model (with its measured noise level), 25 Hz-style triangle scans over the
-       5th to 95th percentile of the recorded output, ``DURATION_S`` long.
+       model with the measured sensor noise, each as deployed on a scan (with
+       preview), triangle scans at ``frequency`` over the 5th to 95th percentile
+       of the recorded output, ``DURATION_S`` long.
 
     Parameters
     ----------
