@@ -176,3 +176,33 @@ def same_dt(name: str, dt: float, ref: float, ref_name: str = "the plant") -> No
             f"{name}: sample time dt = {a} s differs from {ref_name}'s dt = {b} s; "
             "expected the same sample time"
         )
+
+
+UNIT_KEYS = ("input_units", "output_units")
+"""The unit fields of a model file's meta block."""
+
+
+def as_units(units) -> dict[str, str] | None:
+    """The ``units`` argument (a controller's, a design's) as the meta block's
+    unit fields: a dict with ``input_units`` and/or ``output_units``, strings."""
+    if units is None:
+        return None
+    if not isinstance(units, dict):
+        raise ParameterError(
+            f"units: expected a dict with 'input_units' and/or 'output_units', got {units!r}"
+        )
+    unknown = sorted(set(units) - set(UNIT_KEYS))
+    if unknown:
+        raise ParameterError(
+            f"units: unknown key(s) {unknown}; expected 'input_units' (the command's) "
+            "and 'output_units' (the reference's and the measurement's)"
+        )
+    out = {}
+    for k in UNIT_KEYS:
+        v = units.get(k)
+        if v is None:
+            continue
+        if not isinstance(v, str):
+            raise ParameterError(f"units: {k}: expected a string, got {v!r}")
+        out[k] = v
+    return out or None

@@ -441,9 +441,23 @@ def _cmd_excite(args) -> int:
     from .commissioning import excitation  # deferred: only this command needs it
 
     ex = excitation(
-        args.dt, args.u_min, args.u_max, args.seed, bandwidth=args.bandwidth, creep=args.creep
+        args.dt,
+        args.u_min,
+        args.u_max,
+        args.seed,
+        bandwidth=args.bandwidth,
+        creep=args.creep,
+        layout=args.layout,
+        u_rest=args.u_rest,
+        amplitude=args.amplitude,
+        slew=args.slew,
     )
     _write_csv(args.output, ["t", "u"], [ex.t, ex.u], args.force)
+    seg_path = None
+    if args.output not in (None, "-"):
+        seg_path = _segments_path(args.output)
+        seg = {"dt": ex.dt, "samples": len(ex), "segments": ex.segments, "seed": ex.seed}
+        atomic_write(seg_path, json.dumps(seg, indent=1) + "\n", force=args.force)
     parts = ", ".join(
         f"{name} {a * ex.dt:g}-{b * ex.dt:g} s" for name, (a, b) in ex.segments.items()
     )
@@ -453,10 +467,35 @@ def _cmd_excite(args) -> int:
         return 0
     _emit(
         args,
-        {"samples": len(ex), "dt": ex.dt, "segments": ex.segments, "output": args.output},
-        f"{text}; written to {args.output}",
+        {
+            "samples": len(ex),
+            "dt": ex.dt,
+            "segments": ex.segments,
+            "output": args.output,
+            "segments_file": seg_path,
+        },
+        f"{text}; written to {args.output}, its segments to {seg_path}",
     )
     return 0
+
+
+def _segments_path(output: str) -> str:
+    """``OUT.segments.json`` beside the excitation ``OUT.csv`` (its suffix replaced)."""
+    root, _ = os.path.splitext(output)
+    return root + ".segments.json"
+
+
+def _read_segments(path: str) -> dict:
+    """The segments of ``hystcomp excite``'s ``OUT.segments.json``."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise CliError(f"--segments: cannot read {path}: {exc}") from None
+    seg = data.get("segments") if isinstance(data, dict) else None
+    if not isinstance(seg, dict):
+        raise CliError(f"--segments: {path} holds no 'segments' object (hystcomp excite writes it)")
+    return seg
 
 
 def _cmd_design(args) -> int:
@@ -479,6 +518,7 @@ def _cmd_design(args) -> int:
         gain_margin=args.gain_margin,
         phase_margin=args.phase_margin,
         k_rc_fraction=args.k_rc_fraction,
+        segments=None if args.segments is None else _read_segments(args.segments),
         units=None
         if args.units is None
         else {"input_units": args.units[0], "output_units": args.units[1]},
@@ -497,6 +537,8 @@ def _cmd_design(args) -> int:
         "delay": d.delay,
         "pid": d.pid.params(),
         "margins": d.margins,
+        "frf_margins": d.frf_margins,
+        "noise_rms": d.noise_rms,
         "rc": d.rc.params(),
         "table": d.table,
         "saved": args.output,
@@ -613,6 +655,18 @@ def _excite_arguments(c) -> None:
         "--bandwidth", type=float, default=0.5, help="top multisine line, fraction of Nyquist"
     )
     c.add_argument("--creep", action="store_true", help="append 60 s of held steps (creep)")
+    c.add_argument(
+        "--layout",
+        type=int,
+        default=2,
+        choices=(1, 2),
+        help="2: start at rest with a ramp and a quiet hold; 1: the earlier signal",
+    )
+    c.add_argument("--u-rest", type=float, help="the command at rest (default: --u-min)")
+    c.add_argument(
+        "--amplitude", type=float, default=0.5, help="multisine peak, fraction of the half range"
+    )
+    c.add_argument("--slew", type=float, help="largest slew rate, command units per second")
     c.add_argument("--output", "-o", help="CSV file to write (default: stdout)")
 
 
@@ -633,6 +687,9 @@ def _design_arguments(c) -> None:
         "--units", nargs=2, metavar=("IN", "OUT"), help="command and output units, e.g. V um"
     )
     c.add_argument("--output", "-o", help="controller model file to write")
+    c.add_argument(
+        "--segments", help="the excitation's OUT.segments.json (hystcomp excite writes it)"
+    )
     c.add_argument("--report", help="folder for the design report (report.html, report.md)")
 
 

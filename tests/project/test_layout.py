@@ -93,7 +93,7 @@ def test_shortcuts_and_re_exports_are_the_same_objects():
         for n, v in vars(hystcomp._errors).items()
         if isinstance(v, type) and issubclass(v, hystcomp.HystcompError)
     }
-    assert set(hystcomp._errors.__all__) == errors and len(errors) == 9
+    assert set(hystcomp._errors.__all__) == errors and len(errors) == 10
     rest = set(hystcomp.__all__) - set(hystcomp._SHORTCUTS)
     assert rest == errors | {"__version__", "stages", "studies"}
 
@@ -105,7 +105,7 @@ def test_subpackages_all_come_from_the_shortcut_table():
     extra = {
         "models": {"SHAN_LEANG_PI"},
         "io": {"atomic_write", "check_target", "register"},
-        "control": {"CONTROLLERS", "closed_loop_polynomial"} | moved,
+        "control": {"CONTROLLERS", "closed_loop_polynomial", "small_gain_bounds"} | moved,
     }
     assert set(hystcomp._SHORTCUT_NAMES) == {"models", "control", "learning", "io", "commissioning"}
     assert hystcomp._SHORTCUT_NAMES is hystcomp._shortcuts.SHORTCUT_NAMES

@@ -43,6 +43,7 @@ from ._loop import simulate_loop as simulate_loop
 from ._stability import RcStability as RcStability
 from ._stability import closed_loop_polynomial as closed_loop_polynomial
 from ._stability import rc_stability as rc_stability
+from ._stability import small_gain_bounds as small_gain_bounds
 
 __all__ = [
     "CONTROLLERS",
@@ -51,5 +52,6 @@ __all__ = [
     "DiscreteTF",
     "Series",
     "closed_loop_polynomial",
+    "small_gain_bounds",
     *_SHORTCUT_NAMES["control"],
 ]

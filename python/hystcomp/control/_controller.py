@@ -19,37 +19,10 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_dt, as_float, as_int, same_dt
+from .._validate import UNIT_KEYS, as_1d, as_dt, as_float, as_int, as_units, same_dt
 from ..io import Model, register
 from ..models import Operator
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
-
-_UNIT_KEYS = ("input_units", "output_units")
-
-
-def _units(units) -> dict[str, str] | None:
-    """The ``units`` argument as the meta block's unit fields."""
-    if units is None:
-        return None
-    if not isinstance(units, dict):
-        raise ParameterError(
-            f"units: expected a dict with 'input_units' and/or 'output_units', got {units!r}"
-        )
-    unknown = sorted(set(units) - set(_UNIT_KEYS))
-    if unknown:
-        raise ParameterError(
-            f"units: unknown key(s) {unknown}; expected 'input_units' (the command's) "
-            "and 'output_units' (the reference's and the measurement's)"
-        )
-    out = {}
-    for k in _UNIT_KEYS:
-        v = units.get(k)
-        if v is None:
-            continue
-        if not isinstance(v, str):
-            raise ParameterError(f"units: {k}: expected a string, got {v!r}")
-        out[k] = v
-    return out or None
 
 
 def _limit(name: str, v) -> float | None:
@@ -153,7 +126,7 @@ class Controller(Model):
         self.delay = as_int("delay", delay, minimum=0, maximum=_core.MAX_DELAY)
         self.u_min = _limit("u_min", u_min)
         self.u_max = _limit("u_max", u_max)
-        u = _units(units)
+        u = as_units(units)
         self._meta = None if u is None else dict(u)
         self._lock = threading.Lock()
         self._c = self._build_core()  # the core checks the values
@@ -168,7 +141,7 @@ class Controller(Model):
         """The units of the command (``input_units``) and of the reference and
         measurement (``output_units``), or None."""
         m = self._meta or {}
-        u = {k: m[k] for k in _UNIT_KEYS if k in m}
+        u = {k: m[k] for k in UNIT_KEYS if k in m}
         return u or None
 
     def params(self) -> dict[str, Any]:

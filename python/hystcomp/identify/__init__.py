@@ -6,7 +6,9 @@
 with ``.model``, ``.predict(u)``, ``.e_max`` and ``.e_rms`` in percent of output
 range (validation errors separately when a split is used). ``load_recording``
 (from :mod:`hystcomp.io`, also here) reads CSV, whitespace text, MATLAB .mat and .npz
-recordings. Conventions and measured figures: docs/identification.md.
+recordings. ``noise_floor`` measures the sensor's noise from a quiet stretch,
+from the differences of a periodic excitation's periods, or from a smoothing
+residual. Conventions and measured figures: docs/identification.md.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ _LAZY = {
     "auto_warmup": "_common",
     "errors": "_common",
     "fit_best": "_best",
+    "noise_floor": "_noise",
     **_FIT_FUNCTIONS,
 }
 
@@ -39,6 +42,7 @@ if TYPE_CHECKING:  # the names of the lazy table but the fit functions, for type
     from ._common import Fit as Fit
     from ._common import auto_warmup as auto_warmup
     from ._common import errors as errors
+    from ._noise import noise_floor as noise_floor
 del TYPE_CHECKING
 
 

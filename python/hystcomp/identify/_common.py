@@ -396,6 +396,18 @@ def fit_from(method: str, model, result, *, success=None, message=None, **fields
     )
 
 
+def _diverged(fit: Fit, n_train: int, val, exc: Exception) -> Fit:
+    """``fit`` marked as a model whose predictions do not stay finite: errors
+    infinite, ``success`` false, the reason in ``message``."""
+    fit.e_max = fit.e_rms = math.inf
+    if val is not None:
+        fit.val_e_max = fit.val_e_rms = math.inf
+    fit.n_train = n_train
+    fit.success = False
+    fit.message = f"{fit.message}; its predictions diverge ({exc})"
+    return fit
+
+
 def finish(
     fit: Fit,
     u_all: np.ndarray,
@@ -417,7 +429,10 @@ def finish(
                 "training part); nothing can be identified from it: record an excitation "
                 "that keeps moving after it has visited its extremes"
             )
-    pred = fit.predict(u_all)
+    try:
+        pred = fit.predict(u_all)
+    except ParameterError as exc:  # a diverging model (an unstable G): no finite errors
+        return _diverged(fit, n_train, val, exc)
     fit.e_max, fit.e_rms = errors(pred[start:n_train], y_all[start:n_train])
     fit.n_train = n_train
     fit._data = (u_all, y_all, start)

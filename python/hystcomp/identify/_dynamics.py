@@ -128,12 +128,11 @@ def fit_dynamics(
             a, b = q[:na], q[na : na + nb]
             off = q[-1] if offset else 0.0
             tf = DiscreteTF(np.concatenate([np.zeros(nk), b]), np.concatenate([[1.0], a]), dt)
-            with np.errstate(all="ignore"):
+            try:
                 out = tf.simulate(ut)
-            r = (out + off - yt)[warmup:]
-            if not np.isfinite(r).all():
-                return np.full(r.size, 1e6)
-            return r
+            except ParameterError:  # the search visits unstable G: a large residual
+                return np.full(ut.size - warmup, 1e6)
+            return (out + off - yt)[warmup:]
 
         q0 = np.concatenate([den[1:], num[nk:], [y_off] if offset else []])
         opts = {"x_scale": "jac"}

@@ -113,9 +113,10 @@ class Model:
     """Base of every savable hystcomp object.
 
     A subclass takes its parameters in the constructor, keeps them as attributes
-    and lists them in :meth:`params` (or only names them in ``_FIELDS``); :meth:`to_dict`, :meth:`from_dict` and the
-    model files of :func:`~hystcomp.io.save` and :func:`~hystcomp.io.load` carry
-    them, ``==`` compares them, and pickling goes through the dict.
+    and lists them in :meth:`params` (or only names them in ``_FIELDS``);
+    :meth:`to_dict`, :meth:`from_dict` and the model files of
+    :func:`~hystcomp.io.save` and :func:`~hystcomp.io.load` carry them, ``==``
+    compares them, and pickling goes through the dict.
 
     Attributes
     ----------
