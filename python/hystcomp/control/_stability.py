@@ -115,9 +115,26 @@ def closed_loop_polynomial(G: DiscreteTF, pid) -> np.ndarray:
 
 
 def small_gain_bounds(c: np.ndarray, qmag: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """At each frequency, the largest ``k_rc`` of eq. (5) (``|Q|`` kept, module
-    docstring) and of Theorem 1's eq. (2) (``|Q| = 1``), for ``c = e^{j m2 w} T``
-    and ``qmag = |Q|``."""
+    """At each frequency, the largest ``k_rc`` of Shan & Leang's small-gain
+    condition, eq. (5) (``|Q|`` kept, module docstring), and of their Theorem 1,
+    eq. (2) (``|Q| = 1``): the bounds :func:`rc_stability` takes the smallest
+    of, and that a design computes on a measured frequency response too.
+
+    Parameters
+    ----------
+    c : numpy.ndarray
+        ``e^{j m2 w} T(e^{j w})`` at each frequency (complex), ``T`` the loop's
+        complementary sensitivity without RC.
+    qmag : numpy.ndarray
+        ``|Q(e^{j w})|`` at the same frequencies, in (0, 1].
+
+    Returns
+    -------
+    k_hi : numpy.ndarray
+        The largest gain eq. (5) allows at each frequency (inf where ``c = 0``).
+    k_theorem1 : numpy.ndarray
+        The largest gain eq. (2) allows (negative where its phase condition fails).
+    """
     re, c2 = c.real, np.abs(c) ** 2
     with np.errstate(divide="ignore", invalid="ignore"):
         rho2m1 = 1.0 / qmag**2 - 1.0  # >= 0 since |Q| <= 1
