@@ -18,7 +18,7 @@ from helpers import CHROMIUM_MISSING, chromium, rendered_figures
 from hystcomp import studies
 from hystcomp.cli import main
 from hystcomp.commissioning._design_report import FIGURES
-from hystcomp.commissioning._loop import last_period_errors, run_loop
+from hystcomp.commissioning._loop import last_period_errors
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +47,7 @@ def test_reaches_the_hand_tuned_table_i_row(built_in, capsys):
     lo, hi = np.percentile(y, [5, 95])
     t = np.arange(int(2.0 / stage.dt)) * stage.dt
     r = 0.5 * (lo + hi) + 0.5 * (hi - lo) * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * 25 * t))
-    _, _, e = run_loop(controller, stage.H, stage.G, r)
+    e = controller.simulate(hystcomp.Cascade(stage.H, stage.G), r, preview=False).e
     e_max, _ = last_period_errors(e, r, 400)
     hand = studies.repetitive(frequencies=(25,), duration=2.0).row("PID+RC+H^-1", 25)["e_max"]
     print(f"\nbuilt-in stage, 25 Hz: designed {e_max:.3f} %, hand-tuned {hand:.3f} %")

@@ -301,3 +301,69 @@ def test_bad_files_are_refused_naming_the_field(path, value, field):
     d = _edit(_controller_dict(), path, value)
     with pytest.raises(ModelFileError, match=field):
         hystcomp.loads(json.dumps(d))
+
+
+def reference_loop(controller, H, G, r, *, offset=0.0, noise=None, preview=False):
+    """The controller around ``y = G[H[u]] + offset`` sample by sample in Python:
+    ``G`` as its difference equation (direct form I over the normalised
+    coefficients), ``H`` by its stepper, the controller by :meth:`step`.
+    Returns ``(y, u, e)``."""
+    n = r.size
+    w = np.zeros(n) if noise is None else noise
+    b = np.asarray(G.num, float) / G.den[0]
+    a = np.asarray(G.den, float) / G.den[0]
+    controller.reset()
+    h = H.stepper()
+    x_hist, g_hist = [], []  # inputs and outputs of G so far, newest last
+    y, u = np.zeros(n), np.zeros(n)
+    for k in range(n):
+        g = sum(b[j] * x_hist[-j] for j in range(1, b.size) if j <= len(x_hist))
+        g -= sum(a[j] * g_hist[-j] for j in range(1, a.size) if j <= len(g_hist))
+        y[k] = g + offset
+        ra = r[min(k + controller.delay, n - 1)] if preview else None
+        u[k] = controller.step(float(r[k]), float(y[k] + w[k]), ra)
+        x_hist.append(h.step(u[k]))
+        g_hist.append(g)
+    return y, u, r - (y + w)
+
+
+@pytest.mark.parametrize("preview", [False, True])
+def test_simulate_is_the_loop_of_its_steps(preview):
+    """Controller.simulate (the core's loop) equals the controller stepped in
+    Python against the plant, with limits, preview, output offset and noise; the
+    controller's own state is left alone."""
+    pid, rc, H = pieces()
+    G = hystcomp.DiscreteTF([0.0, 0.0, 0.25, 0.1], [1.0, -0.9, 0.25], DT)
+    stage_h = hystcomp.PrandtlIshlinskii([0.0, 0.15, 0.3], [0.7, 0.2, 0.1])
+    c = hystcomp.Controller(pid, rc, H.inverse(), dt=DT, delay=2, u_min=-0.6, u_max=0.4)
+    r, _ = signals(900)
+    noise = 1e-3 * np.cos(np.arange(r.size) * 2.1)
+    c.step(0.5, 0.1)
+    before = c.state
+    res = c.simulate(hystcomp.Cascade(stage_h, G), r, noise, output_offset=0.05, preview=preview)
+    np.testing.assert_array_equal(c.state, before)
+    y, u, e = reference_loop(c, stage_h, G, r, offset=0.05, noise=noise, preview=preview)
+    scale = max(np.abs(y).max(), np.abs(u).max())
+    for got, want in ((res.y, y), (res.u, u), (res.e, e)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * scale)
+    assert np.any(u == 0.4) and np.any(u == -0.6), "both limits are reached"
+    np.testing.assert_array_equal(res.noise, noise)
+    assert res.period == rc.period
+
+
+def test_simulate_refuses_what_the_loop_cannot_run():
+    pid, _, _ = pieces()
+    c = hystcomp.Controller(pid, dt=DT)
+    G = hystcomp.DiscreteTF([0.0, 0.5], [1.0, -0.5], DT)
+    with pytest.raises(ParameterError, match="^controller: .*dt"):
+        c.simulate(hystcomp.DiscreteTF([0.0, 0.5], [1.0, -0.5], 2 * DT), np.ones(10))
+    with pytest.raises(ParameterError, match="^plant: expected a strictly proper"):
+        c.simulate(hystcomp.DiscreteTF([1.0, 0.5], [1.0, -0.5], DT), np.ones(10))
+    with pytest.raises(ParameterError, match="^output_offset: "):
+        c.simulate(G, np.ones(10), output_offset=math.nan)
+    with pytest.raises(ParameterError, match="^noise: "):
+        c.simulate(G, np.ones(10), np.ones(3))
+    fast = hystcomp.Controller(hystcomp.PID(5.0, 0.0, 0.0, DT), dt=DT)
+    with pytest.raises(hystcomp.DivergenceError) as err:
+        fast.simulate(hystcomp.DiscreteTF([0.0, 1.0], [1.0], DT), np.ones(50))
+    assert np.isnan(err.value.result.y[err.value.sample :]).all()

@@ -7,6 +7,8 @@ use pyo3::prelude::*;
 
 use crate::arrays::{maybe_detach, slice, F64Array, F64In};
 use crate::errors::{IntoPy, ParameterError, StateError};
+use crate::feedback::{simulate_from_rest, LoopBlock, PyDiscreteTF};
+use crate::operators::PyOperator;
 
 /// A controller of the core and its state.
 #[pyclass(module = "hystcomp._core", name = "Controller")]
@@ -56,6 +58,37 @@ impl PyController {
         let (c, s) = (&self.c, &mut self.state);
         maybe_detach(py, r.len(), || c.run(s, r, y, &mut u)).py()?;
         Ok(u.into_pyarray(py))
+    }
+
+    /// The controller around `hysteresis` then `plant` (its output plus
+    /// `offset`), from rest, its own state untouched: `(y, u, e,
+    /// diverged_at, out_of_range_at)` as `simulate_loop` returns them.
+    /// `preview`: the compensator acts on the reference `delay` samples ahead.
+    #[pyo3(signature = (plant, reference, hysteresis=None, noise=None, offset=0.0, preview=false, bound=f64::INFINITY))]
+    #[allow(clippy::too_many_arguments)]
+    fn simulate<'py>(
+        &self,
+        py: Python<'py>,
+        plant: PyRef<'py, PyDiscreteTF>,
+        reference: PyReadonlyArray1<'py, f64>,
+        hysteresis: Option<PyRef<'py, PyOperator>>,
+        noise: Option<PyReadonlyArray1<'py, f64>>,
+        offset: f64,
+        preview: bool,
+        bound: f64,
+    ) -> PyResult<LoopBlock<'py>> {
+        let h = hysteresis.as_ref().map(|o| &*o.op);
+        simulate_from_rest(
+            py,
+            &self.c,
+            &plant.tf,
+            h,
+            offset,
+            preview,
+            bound,
+            &reference,
+            noise.as_ref(),
+        )
     }
 
     /// Back to rest.

@@ -2,6 +2,7 @@
 use std::sync::Arc;
 
 use hystcomp::closed_loop::{ClosedLoop, LoopSignals, LoopState};
+use hystcomp::controller::{CompensatorAt, Controller};
 use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::pid::{Pid, PidState};
 use hystcomp::repetitive::{q_from_cutoff, RepetitiveControl};
@@ -16,7 +17,7 @@ use crate::operators::PyOperator;
 /// A discrete transfer function in powers of z^-1 (scipy.signal convention).
 #[pyclass(frozen, module = "hystcomp._core", name = "DiscreteTF")]
 pub struct PyDiscreteTF {
-    tf: DiscreteTF,
+    pub(crate) tf: DiscreteTF,
 }
 
 #[pymethods]
@@ -103,30 +104,29 @@ pub fn py_q_from_cutoff(cutoff_hz: f64, dt: f64) -> PyResult<(f64, f64)> {
     q_from_cutoff(cutoff_hz, dt).py()
 }
 
-/// The loop over its pieces, typed on `AnyOperator`: `simulate_loop` and
-/// `LoopStepper` build it here, so both run the same (inlined) code.
-fn build_loop<'a>(
-    plant: &'a DiscreteTF,
-    pid: &'a Pid,
-    rc: Option<&'a RepetitiveControl>,
-    ff: Option<&'a AnyOperator>,
-    h: Option<&'a AnyOperator>,
-) -> hystcomp::error::Result<ClosedLoop<'a, AnyOperator>> {
-    let mut lp = ClosedLoop::<AnyOperator>::new_typed(plant, pid)?;
-    if let Some(rc) = rc {
-        lp = lp.with_rc(rc);
-    }
-    if let Some(ff) = ff {
-        lp = lp.with_feedforward(ff);
-    }
-    if let Some(h) = h {
-        lp = lp.with_hysteresis(h);
-    }
-    Ok(lp)
+/// Shan & Leang's Fig. 2(b) controller over the loop's pieces: the PID, the
+/// RC and the feedforward between the PID and the plant, no command limits.
+/// `simulate_loop` and `LoopStepper` build it here.
+fn fig2b(
+    pid: &Pid,
+    rc: Option<&RepetitiveControl>,
+    ff: Option<&AnyOperator>,
+    dt: f64,
+) -> hystcomp::error::Result<Controller> {
+    Controller::new(
+        *pid,
+        rc.copied(),
+        ff.cloned(),
+        dt,
+        0,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+    )?
+    .with_compensator_at(CompensatorAt::Command)
 }
 
 /// `(y, u, e, diverged_at, out_of_range_at)` of one block of the loop.
-type LoopBlock<'py> = (
+pub(crate) type LoopBlock<'py> = (
     F64Array<'py>,
     F64Array<'py>,
     F64Array<'py>,
@@ -140,7 +140,7 @@ type LoopBlock<'py> = (
 /// (the first sample whose `y` is NaN) and a command outside a strict
 /// hysteresis model's input range into `out_of_range_at` (the sample whose
 /// `u` is outside); other errors raise.
-fn loop_block<'py>(
+pub(crate) fn loop_block<'py>(
     py: Python<'py>,
     reference: &PyReadonlyArray1<'py, f64>,
     noise: Option<&PyReadonlyArray1<'py, f64>>,
@@ -181,9 +181,10 @@ fn loop_block<'py>(
 /// diverged_at, out_of_range_at)`; `diverged_at` is the first sample past the
 /// bound (outputs NaN from there), or None; `out_of_range_at` the sample whose
 /// command `u` left a strict hysteresis model's input range (outputs NaN
-/// after it), or None.
+/// after it), or None. `dt` is the controller's sample time (the loop's
+/// numbers do not depend on it).
 #[pyfunction(name = "simulate_loop")]
-#[pyo3(signature = (plant, pid, reference, rc=None, feedforward=None, hysteresis=None, noise=None, bound=f64::INFINITY))]
+#[pyo3(signature = (plant, pid, reference, rc=None, feedforward=None, hysteresis=None, noise=None, bound=f64::INFINITY, dt=1.0))]
 #[allow(clippy::too_many_arguments)]
 pub fn py_simulate_loop<'py>(
     py: Python<'py>,
@@ -195,24 +196,52 @@ pub fn py_simulate_loop<'py>(
     hysteresis: Option<PyRef<'py, PyOperator>>,
     noise: Option<PyReadonlyArray1<'py, f64>>,
     bound: f64,
+    dt: f64,
 ) -> PyResult<LoopBlock<'py>> {
-    let g: &DiscreteTF = &plant.tf;
-    let c: &Pid = &pid.pid;
     let rc: Option<&RepetitiveControl> = rc.as_ref().map(|r| &r.rc);
     let ff: Option<&AnyOperator> = feedforward.as_ref().map(|o| &*o.op);
+    let c = fig2b(&pid.pid, rc, ff, dt).py()?;
     let h: Option<&AnyOperator> = hysteresis.as_ref().map(|o| &*o.op);
-    loop_block(
+    simulate_from_rest(
         py,
+        &c,
+        &plant.tf,
+        h,
+        0.0,
+        false,
+        bound,
         &reference,
         noise.as_ref(),
-        |r, w, out| match build_loop(g, c, rc, ff, h).and_then(|lp| lp.with_bound(bound)) {
-            Ok(lp) => {
-                let mut s = lp.state();
-                (lp.run_typed(&mut s, r, w, out), s.samples())
-            }
-            Err(err) => (Err(err), 0),
-        },
     )
+}
+
+/// `controller` around `h` then `g` (output offset `offset`, preview as
+/// `ClosedLoop::with_preview`), from rest, over one block: the outcome as
+/// `loop_block` returns it.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn simulate_from_rest<'py>(
+    py: Python<'py>,
+    controller: &Controller,
+    g: &DiscreteTF,
+    h: Option<&AnyOperator>,
+    offset: f64,
+    preview: bool,
+    bound: f64,
+    reference: &PyReadonlyArray1<'py, f64>,
+    noise: Option<&PyReadonlyArray1<'py, f64>>,
+) -> PyResult<LoopBlock<'py>> {
+    let mut lp = ClosedLoop::new(controller, g)
+        .and_then(|lp| lp.with_bound(bound))
+        .and_then(|lp| lp.with_output_offset(offset))
+        .py()?
+        .with_preview(preview);
+    if let Some(h) = h {
+        lp = lp.with_hysteresis(h);
+    }
+    loop_block(py, reference, noise, |r, w, out| {
+        let mut s = lp.state();
+        (lp.run(&mut s, r, w, out), s.samples())
+    })
 }
 
 /// A closed loop that keeps its state between blocks: `run(r, noise)` continues
@@ -223,28 +252,19 @@ pub fn py_simulate_loop<'py>(
 #[derive(Clone)]
 pub struct PyLoopStepper {
     plant: DiscreteTF,
-    pid: Pid,
-    rc: Option<RepetitiveControl>,
-    ff: Option<Arc<AnyOperator>>,
+    controller: Arc<Controller>,
     h: Option<Arc<AnyOperator>>,
     bound: f64,
     state: LoopState,
 }
 
 impl PyLoopStepper {
-    /// The loop over the stored pieces (see `build_loop`).
-    fn with_loop<T>(
-        &self,
-        f: impl FnOnce(&ClosedLoop<'_, AnyOperator>) -> T,
-    ) -> hystcomp::error::Result<T> {
-        let lp = build_loop(
-            &self.plant,
-            &self.pid,
-            self.rc.as_ref(),
-            self.ff.as_deref(),
-            self.h.as_deref(),
-        )?
-        .with_bound(self.bound)?;
+    /// The loop over the stored pieces.
+    fn with_loop<T>(&self, f: impl FnOnce(&ClosedLoop<'_>) -> T) -> hystcomp::error::Result<T> {
+        let mut lp = ClosedLoop::new(&self.controller, &self.plant)?.with_bound(self.bound)?;
+        if let Some(h) = self.h.as_deref() {
+            lp = lp.with_hysteresis(h);
+        }
         Ok(f(&lp))
     }
 }
@@ -252,7 +272,8 @@ impl PyLoopStepper {
 #[pymethods]
 impl PyLoopStepper {
     #[new]
-    #[pyo3(signature = (plant, pid, rc=None, feedforward=None, hysteresis=None, bound=f64::INFINITY))]
+    #[pyo3(signature = (plant, pid, rc=None, feedforward=None, hysteresis=None, bound=f64::INFINITY, dt=1.0))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         plant: PyRef<'_, PyDiscreteTF>,
         pid: PyRef<'_, PyPid>,
@@ -260,12 +281,13 @@ impl PyLoopStepper {
         feedforward: Option<PyRef<'_, PyOperator>>,
         hysteresis: Option<PyRef<'_, PyOperator>>,
         bound: f64,
+        dt: f64,
     ) -> PyResult<Self> {
+        let rc: Option<&RepetitiveControl> = rc.as_ref().map(|r| &r.rc);
+        let ff: Option<&AnyOperator> = feedforward.as_ref().map(|o| &*o.op);
         let mut me = PyLoopStepper {
             plant: plant.tf.clone(),
-            pid: pid.pid,
-            rc: rc.as_ref().map(|r| r.rc),
-            ff: feedforward.as_ref().map(|o| Arc::clone(&o.op)),
+            controller: Arc::new(fig2b(&pid.pid, rc, ff, dt).py()?),
             h: hysteresis.as_ref().map(|o| Arc::clone(&o.op)),
             bound,
             state: LoopState::default(),
@@ -288,7 +310,7 @@ impl PyLoopStepper {
         let start = state.samples();
         let block = loop_block(py, &reference, noise.as_ref(), |r, w, out| {
             let res = me
-                .with_loop(|lp| lp.run_typed(&mut state, r, w, out))
+                .with_loop(|lp| lp.run(&mut state, r, w, out))
                 .and_then(|x| x);
             (res, state.samples() - start)
         });

@@ -1,10 +1,11 @@
 //! Nanoseconds per sample of Shan & Leang's full loop (PID + RC + H^-1 + H + G of
 //! order 4) in the core: `cargo run --release -p hystcomp --example loop_throughput`.
 use hystcomp::closed_loop::{ClosedLoop, LoopSignals};
+use hystcomp::controller::{CompensatorAt, Controller};
 use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::pid::Pid;
 use hystcomp::repetitive::{q_from_cutoff, RepetitiveControl};
-use hystcomp::PrandtlIshlinskii;
+use hystcomp::AnyOperator;
 use std::time::Instant;
 
 fn main() {
@@ -22,11 +23,19 @@ fn main() {
     let n_per = 400;
     let q = q_from_cutoff(250.0, 1e-4).expect("q");
     let rc = RepetitiveControl::new(n_per, 1.5, q, 6, 0).expect("rc");
-    let lp = ClosedLoop::<PrandtlIshlinskii>::new_typed(&g, &pid)
-        .expect("loop")
-        .with_rc(&rc)
-        .with_feedforward(&hinv)
-        .with_hysteresis(&h);
+    let c = Controller::new(
+        pid,
+        Some(rc),
+        Some(AnyOperator::PrandtlIshlinskii(hinv)),
+        1e-4,
+        0,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+    )
+    .and_then(|c| c.with_compensator_at(CompensatorAt::Command))
+    .expect("controller");
+    let h = AnyOperator::PrandtlIshlinskii(h);
+    let lp = ClosedLoop::new(&c, &g).expect("loop").with_hysteresis(&h);
     let n = 1 << 20;
     let r: Vec<f64> = (0..n)
         .map(|k| 4.0 * ((k % n_per) as f64 / n_per as f64 * 2.0 - 1.0).abs() - 2.0)

@@ -1,113 +1,106 @@
-//! The closed loop of Shan & Leang Fig. 2(b), simulated sample by sample:
+//! The closed loop of Shan & Leang Fig. 2(b), simulated sample by sample: a
+//! [`Controller`] and a plant, stepped together.
 //!
 //! ```text
-//!  r ─►(+)─ e ─►(+)──► PID ─ u_c ─► feedforward ─ u ─► H ─► G ─┬─► y
-//!       ▲-       │ ▲                (e.g. H^-1)        (plant)  │
-//!       │        └─► RC ─┘                                      │
-//!       └──────────────── y + noise ◄───────────────────────────┘
+//!  r ─►(+)─ e ─►(+)──► PID ─ u_c ─► H^-1 ─ u ─► H ─► G ─┬─► y (+ offset)
+//!       ▲-       │ ▲    └──── Controller ───┘   (plant)   │
+//!       │        └─► RC ─┘                                │
+//!       └──────────────── y + noise ◄─────────────────────┘
 //! ```
 //!
 //! At sample `k`: the plant output `y_k` (it depends only on inputs before `k`,
-//! since `G` must be strictly proper), the measured error
-//! `e_k = r_k - (y_k + noise_k)`, the RC output `c_k` (strictly causal in `e`),
-//! the controller output `u_c = PID(e_k + c_k)`, the actuator command
-//! `u_k = feedforward(u_c)` and finally `G` advanced with input `H(u_k)`.
-//! The feedforward and the hysteresis are optional [`Operator`]s; without them
-//! and without noise the loop is linear and its error is `E/R` of Shan & Leang
-//! eq. (4).
+//! since `G` must be strictly proper), the measurement `y_k + noise_k`, the
+//! controller's step ([`Controller::step`]: error, RC, PID, compensator,
+//! limits) giving the command `u_k`, and finally `G` advanced with input
+//! `H(u_k)`. The feedback step is the controller's own: this module only
+//! composes it with the plant. With the compensator on the command
+//! ([`CompensatorAt::Command`]) the loop is Fig. 2(b); with it on the
+//! reference ([`CompensatorAt::Reference`], the deployed controller) the
+//! compensator acts on the reference itself or, [`ClosedLoop::with_preview`],
+//! on the reference `delay` samples ahead within each block. Without a
+//! compensator, hysteresis and noise the loop is linear and its error is
+//! `E/R` of Shan & Leang eq. (4).
+//!
+//! # Several axes
+//! The loop's signals are one value per sample, and every block keeps its
+//! parameters apart from its state. A loop over `A` axes is this loop with
+//! `[f64; A]` samples: a [`Controller`] and a [`ControllerState`] per axis
+//! (one parameter set may serve several), the plant a state per axis, a
+//! coupling matrix applied to the commands before the plant (diagonal: none),
+//! and the signals written as `A` interleaved channels. Only the per-sample
+//! body of [`ClosedLoop::run`] changes; the controller's step does not.
 use alloc::vec::Vec;
 
+use crate::controller::{CompensatorAt, Controller, ControllerState};
 use crate::discrete_tf::DiscreteTF;
 use crate::error::{Error, Result};
 use crate::operator::Operator;
-use crate::pid::{Pid, PidState};
-use crate::repetitive::{RcState, RepetitiveControl};
+use crate::pid::PidState;
 use crate::AnyOperator;
 
-/// The pieces of the loop, borrowed. Build with [`ClosedLoop::new`] and the
-/// `with_*` methods; run with [`ClosedLoop::simulate`].
-///
-/// `O` is the operator type of the feedforward and the hysteresis: `dyn
-/// Operator` by default; a concrete type (e.g. [`crate::AnyOperator`], which the
-/// bindings use) lets the compiler inline both operators' steps into the loop.
+/// A controller around a plant, borrowed. Build with [`ClosedLoop::new`] and
+/// the `with_*` methods; run with [`ClosedLoop::simulate`] or, block by
+/// block, [`ClosedLoop::run`].
 ///
 /// cbindgen:ignore
-pub struct ClosedLoop<'a, O: Operator + ?Sized = dyn Operator> {
+#[derive(Clone, Copy)]
+pub struct ClosedLoop<'a> {
+    controller: &'a Controller,
     plant: &'a DiscreteTF,
-    pid: &'a Pid,
-    rc: Option<&'a RepetitiveControl>,
-    feedforward: Option<&'a O>,
-    hysteresis: Option<&'a O>,
+    hysteresis: Option<&'a AnyOperator>,
+    offset: f64,
+    preview: bool,
     bound: f64,
 }
 
-impl<O: Operator + ?Sized> Clone for ClosedLoop<'_, O> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-
-impl<O: Operator + ?Sized> Copy for ClosedLoop<'_, O> {}
-
 /// The arrays a simulation writes, each as long as the reference.
 pub struct LoopSignals<'b> {
-    /// Plant output `y` (noise-free).
+    /// Plant output `y` (noise-free, its output offset included).
     pub y: &'b mut [f64],
-    /// Actuator command `u` (after the feedforward, before the hysteresis).
+    /// Actuator command `u` (the controller's output, before the hysteresis).
     pub u: &'b mut [f64],
     /// Measured tracking error `e = r - (y + noise)`.
     pub e: &'b mut [f64],
 }
 
 impl<'a> ClosedLoop<'a> {
-    /// A PID loop around the linear plant `G`, which must be strictly proper
-    /// (`NotStrictlyProper("plant")`), so there is no algebraic loop. Its
-    /// operators are `dyn Operator`; see [`ClosedLoop::new_typed`].
-    pub fn new(plant: &'a DiscreteTF, pid: &'a Pid) -> Result<Self> {
-        Self::new_typed(plant, pid)
-    }
-}
-
-impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
-    /// As [`ClosedLoop::new`], for a concrete operator type `O`
-    /// (`ClosedLoop::<AnyOperator>::new_typed`): the compiler then inlines the
-    /// operators' steps into the loop (about 10 % faster than `dyn`).
-    pub fn new_typed(plant: &'a DiscreteTF, pid: &'a Pid) -> Result<Self> {
+    /// `controller` around the linear plant `G`, which must be strictly
+    /// proper (`NotStrictlyProper("plant")`), so there is no algebraic loop.
+    pub fn new(controller: &'a Controller, plant: &'a DiscreteTF) -> Result<Self> {
         if !plant.is_strictly_proper() {
             return Err(Error::NotStrictlyProper("plant"));
         }
         Ok(ClosedLoop {
+            controller,
             plant,
-            pid,
-            rc: None,
-            feedforward: None,
             hysteresis: None,
+            offset: 0.0,
+            preview: false,
             bound: f64::INFINITY,
         })
     }
 
-    /// Plug in a repetitive controller.
-    pub fn with_rc(self, rc: &'a RepetitiveControl) -> Self {
-        ClosedLoop {
-            rc: Some(rc),
-            ..self
-        }
-    }
-
-    /// Put an operator between the controller and the plant (e.g. `H^-1`).
-    pub fn with_feedforward(self, ff: &'a O) -> Self {
-        ClosedLoop {
-            feedforward: Some(ff),
-            ..self
-        }
-    }
-
     /// Put a hysteresis operator `H` in front of `G` (the cascade of Fig. 2(a)).
-    pub fn with_hysteresis(self, h: &'a O) -> Self {
+    pub fn with_hysteresis(self, h: &'a AnyOperator) -> Self {
         ClosedLoop {
             hysteresis: Some(h),
             ..self
         }
+    }
+
+    /// Add a constant `offset` to the plant's output (an identified model's
+    /// output offset): `y = G[H[u]] + offset`. Must be finite
+    /// (`NonFinite("offset")`).
+    pub fn with_output_offset(self, offset: f64) -> Result<Self> {
+        crate::error::check_finite1("offset", offset)?;
+        Ok(ClosedLoop { offset, ..self })
+    }
+
+    /// With the compensator on the reference, feed it the reference the
+    /// controller's `delay` samples ahead, `r[min(k + delay, n - 1)]` within
+    /// each block (as [`Controller::run`] does), instead of `r[k]`.
+    pub fn with_preview(self, preview: bool) -> Self {
+        ClosedLoop { preview, ..self }
     }
 
     /// Stop the simulation as diverged when `|y|` exceeds `bound` (default:
@@ -125,15 +118,18 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
         Ok(ClosedLoop { bound, ..self })
     }
 
-    /// The states of every block at rest, allocated once (the RC's delay line,
-    /// the plant's, the operators' state vectors). Continue a simulation across
-    /// calls with [`ClosedLoop::run`].
+    /// The controller.
+    pub fn controller(&self) -> &Controller {
+        self.controller
+    }
+
+    /// The states of every block at rest, allocated once (the controller's,
+    /// the plant's, the hysteresis'). Continue a simulation across calls with
+    /// [`ClosedLoop::run`].
     pub fn state(&self) -> LoopState {
         let mut s = LoopState {
+            c: self.controller.state(),
             g: alloc::vec![0.0; self.plant.state_len()],
-            pid: PidState::default(),
-            rc: self.rc.map(|rc| rc.state()),
-            ff: alloc::vec![0.0; self.feedforward.map_or(0, |f| f.state_len())],
             h: alloc::vec![0.0; self.hysteresis.map_or(0, |h| h.state_len())],
             samples: 0,
             diverged: false,
@@ -144,14 +140,9 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
 
     /// Return a state to rest (no allocation when it belongs to this loop).
     pub fn reset(&self, s: &mut LoopState) {
+        self.controller.reset(&mut s.c);
         s.g.clear();
         s.g.resize(self.plant.state_len(), 0.0);
-        s.pid = PidState::default();
-        s.rc = self.rc.map(|rc| rc.state());
-        s.ff.resize(self.feedforward.map_or(0, |f| f.state_len()), 0.0);
-        if let Some(ff) = self.feedforward {
-            ff.init_state(&mut s.ff);
-        }
         s.h.resize(self.hysteresis.map_or(0, |h| h.state_len()), 0.0);
         if let Some(h) = self.hysteresis {
             h.init_state(&mut s.h);
@@ -177,7 +168,8 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
 
     /// Continue the loop from `s` over the next block of the reference: running
     /// a reference in blocks gives exactly the outputs of one [`simulate`]
-    /// over the whole of it (bit for bit). Arguments and divergence as in
+    /// over the whole of it (bit for bit; with a preview, the blocks hold
+    /// their own last samples). Arguments and divergence as in
     /// [`simulate`]; once a state has diverged every later block is NaN and
     /// `Err(Diverged("y"))` (until [`ClosedLoop::reset`]). A state of another
     /// loop (other orders or operators) is refused with `BadState("loop state")`.
@@ -189,6 +181,17 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
     /// after it; the state then counts `k + 1` samples and stays stopped, as
     /// after a divergence, until a reset.
     ///
+    /// The serial chain per sample is kept short, equal up to rounding to
+    /// the textbook order of the equations (tested to 1e-12 of the signals'
+    /// range): the controller's step reassociates its sums (see
+    /// [`Controller`]'s `advance_with`); the plant's state update adds its
+    /// input's term last; a plant of order 4 or less keeps its state in
+    /// registers; and on x86-64 CPUs with AVX2 and FMA (detected at run time)
+    /// the products on the chain are fused with their sums. The numbers can
+    /// so differ in the last bits between CPUs; on one CPU a run is
+    /// deterministic, and running in blocks gives one run's numbers bit for
+    /// bit.
+    ///
     /// [`simulate`]: ClosedLoop::simulate
     pub fn run(
         &self,
@@ -197,30 +200,46 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
         noise: Option<&[f64]>,
         out: LoopSignals<'_>,
     ) -> Result<()> {
-        let (ff, hyst) = (&self.feedforward, &self.hysteresis);
-        self.run_with::<false, false>(
-            s,
-            Work {
-                r,
-                noise,
-                out,
-                ff,
-                hyst,
-            },
-        )
+        if self.offset != 0.0 {
+            return self.run_in::<true, false>(s, r, noise, out);
+        }
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if fused::available() {
+            return fused::run(self, s, r, noise, out);
+        }
+        self.run_with::<true, false, false>(s, r, noise, out)
     }
 
-    /// [`ClosedLoop::run`] with the feedforward's and the hysteresis' steps
-    /// given; `SHORT` shortens the serial chain by reassociating sums (see
-    /// [`ClosedLoop::run_typed`]), `FUSED` (with `SHORT`) by rounding the
-    /// products on it and their sums once ([`crate::math::mul_add`]).
-    #[inline(always)]
-    fn run_with<const SHORT: bool, const FUSED: bool>(
+    /// [`ClosedLoop::run_with`] for this loop's offset. An output offset is an
+    /// addition on the serial chain: `run` takes this function of its own
+    /// for it, so that the loops without one are compiled as if it did not
+    /// exist.
+    #[inline(never)]
+    fn run_in<const SHORT: bool, const FUSED: bool>(
         &self,
         s: &mut LoopState,
-        mut w: Work<'_, impl LoopOperator, impl LoopOperator>,
+        r: &[f64],
+        noise: Option<&[f64]>,
+        out: LoopSignals<'_>,
     ) -> Result<()> {
-        let (r, noise, out) = (w.r, w.noise, &mut w.out);
+        if self.offset != 0.0 {
+            self.run_with::<SHORT, FUSED, true>(s, r, noise, out)
+        } else {
+            self.run_with::<SHORT, FUSED, false>(s, r, noise, out)
+        }
+    }
+
+    /// [`ClosedLoop::run`] in the order `SHORT` and `FUSED` pick (see
+    /// [`Controller`]'s `advance_with`; `false, false` is the textbook order
+    /// of the equations); `OFFSET`: the loop has an output offset.
+    #[inline(always)]
+    fn run_with<const SHORT: bool, const FUSED: bool, const OFFSET: bool>(
+        &self,
+        s: &mut LoopState,
+        r: &[f64],
+        noise: Option<&[f64]>,
+        mut out: LoopSignals<'_>,
+    ) -> Result<()> {
         let n = r.len();
         if let Some(v) = noise {
             if v.len() != n {
@@ -238,14 +257,8 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
         if out.e.len() != n {
             return Err(Error::LengthMismatch("e"));
         }
-        let rc_ok = match (self.rc, s.rc.as_ref()) {
-            (Some(rc), Some(st)) => st.ring_len() == rc.ring_len(),
-            (None, None) => true,
-            _ => false,
-        };
-        if !rc_ok
+        if !self.controller.fits(&s.c)
             || s.g.len() != self.plant.state_len()
-            || s.ff.len() != self.feedforward.map_or(0, |f| f.state_len())
             || s.h.len() != self.hysteresis.map_or(0, |h| h.state_len())
         {
             return Err(Error::BadState("loop state"));
@@ -265,76 +278,91 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
         // compiler holds in registers: its first element, read back each
         // sample on the serial chain, then costs no store-to-load forwarding
         // through memory.
+        let w = Work {
+            r,
+            noise,
+            out: &mut out,
+        };
         match s.g.len() {
-            1 if SHORT => self.fixed_plant::<1, FUSED>(s, w),
-            2 if SHORT => self.fixed_plant::<2, FUSED>(s, w),
-            3 if SHORT => self.fixed_plant::<3, FUSED>(s, w),
-            4 if SHORT => self.fixed_plant::<4, FUSED>(s, w),
-            _ => {
-                let mut g = core::mem::take(&mut s.g);
-                let res = self.samples::<SHORT, FUSED>(s, &mut g, w);
-                s.g = g;
-                res
-            }
+            1 if SHORT => self.fixed_plant::<1, FUSED, OFFSET>(s, w),
+            2 if SHORT => self.fixed_plant::<2, FUSED, OFFSET>(s, w),
+            3 if SHORT => self.fixed_plant::<3, FUSED, OFFSET>(s, w),
+            4 if SHORT => self.fixed_plant::<4, FUSED, OFFSET>(s, w),
+            _ => self.heap_plant::<SHORT, FUSED, OFFSET>(s, w),
         }
+    }
+
+    /// [`ClosedLoop::samples`] with the plant's state where it is.
+    #[inline(always)]
+    fn heap_plant<const SHORT: bool, const FUSED: bool, const OFFSET: bool>(
+        &self,
+        s: &mut LoopState,
+        w: Work<'_, '_>,
+    ) -> Result<()> {
+        let mut g = core::mem::take(&mut s.g);
+        let res = self.samples::<SHORT, FUSED, OFFSET>(s, &mut g, w);
+        s.g = g;
+        res
     }
 
     /// [`ClosedLoop::samples`] with the plant's state (`N` values) in a
     /// local array.
     #[inline(always)]
-    fn fixed_plant<const N: usize, const FUSED: bool>(
+    fn fixed_plant<const N: usize, const FUSED: bool, const OFFSET: bool>(
         &self,
         s: &mut LoopState,
-        w: Work<'_, impl LoopOperator, impl LoopOperator>,
+        w: Work<'_, '_>,
     ) -> Result<()> {
         let mut g = [0.0; N];
         g.copy_from_slice(&s.g);
-        let res = self.samples::<true, FUSED>(s, &mut g, w);
+        let res = self.samples::<true, FUSED, OFFSET>(s, &mut g, w);
         s.g.copy_from_slice(&g);
         res
     }
 
     /// The samples of [`ClosedLoop::run_with`], its arguments checked, with
-    /// the plant's state in `g` (`s.g` is not used).
+    /// the plant's state in `g` (`s.g` is not used); `OFFSET`: the output
+    /// offset is added.
     #[inline(always)]
-    fn samples<const SHORT: bool, const FUSED: bool>(
+    fn samples<const SHORT: bool, const FUSED: bool, const OFFSET: bool>(
         &self,
         s: &mut LoopState,
         g: &mut [f64],
-        w: Work<'_, impl LoopOperator, impl LoopOperator>,
+        w: Work<'_, '_>,
     ) -> Result<()> {
-        let Work {
-            r,
-            noise,
-            out,
-            ff,
-            hyst,
-        } = w;
+        let Work { r, noise, out } = w;
         let n = r.len();
         let h_range = self.hysteresis.and_then(|h| h.input_range());
+        let offset = self.offset;
+        let lead = match self.controller.compensator_at() {
+            CompensatorAt::Reference if self.preview => self.controller.delay(),
+            _ => 0,
+        };
         for k in 0..n {
             // Strictly proper: the output does not depend on this sample's
             // input, and it is the first state (`peek(state, 0.0)` is `0 * 0 +
             // state[0]`, the same number; reading it directly takes an addition
             // off the per-sample dependency chain).
-            let yk = g.first().copied().unwrap_or(0.0);
+            let mut yk = g.first().copied().unwrap_or(0.0);
+            if OFFSET {
+                yk += offset;
+            }
             let meas = match noise {
                 Some(v) => yk + v[k],
                 None => yk,
             };
-            let ek = r[k] - meas;
-            let ck = match (self.rc, s.rc.as_mut()) {
-                (Some(rc), Some(st)) => rc.step(st, ek),
-                _ => 0.0,
-            };
-            let uc = if SHORT {
-                // the RC output is strictly causal: r + c is known before y
-                self.pid.step_short::<FUSED>(&mut s.pid, (r[k] + ck) - meas)
+            let ahead = if lead > 0 {
+                r[k.saturating_add(lead).min(n - 1)]
             } else {
-                self.pid.step(&mut s.pid, ek + ck)
+                r[k]
             };
-            let uk = ff.step::<FUSED>(&mut s.ff, uc);
-            let hk = hyst.step::<FUSED>(&mut s.h, uk);
+            let (uk, ek) = self
+                .controller
+                .advance_with::<SHORT, FUSED>(&mut s.c, r[k], meas, ahead);
+            let hk = match self.hysteresis {
+                Some(h) => crate::controller::step_inline(h, &mut s.h, uk),
+                None => uk,
+            };
             // An operator may refuse an input outside its range with NaN (a Duhem
             // model): that is the range error below, not a divergence.
             let refused = matches!(h_range, Some((lo, hi)) if uk < lo || uk > hi);
@@ -368,210 +396,58 @@ impl<'a, O: Operator + ?Sized> ClosedLoop<'a, O> {
     }
 }
 
-impl ClosedLoop<'_, AnyOperator> {
-    /// [`ClosedLoop::run`] with a shorter serial chain per sample, equal up to
-    /// rounding (tested to 1e-12 of the signals' range): a Prandtl-Ishlinskii
-    /// feedforward or hysteresis of 8 plays is stepped by a copy of its block
-    /// kernel that keeps the parameters and the sum in registers (the
-    /// operator's step goes through its state slice and spills the weighted
-    /// plays to the stack) and forms each play's bounds as `g0 u + (g1 -+ r)`;
-    /// the PID's and the plant's sums add the
-    /// terms known early first ([`Pid`]'s `step_short`, the RC output added
-    /// to the reference before the measurement is subtracted); the plant's
-    /// state update adds its input's term last; a plant of order 4 or less
-    /// keeps its state in registers; and on x86-64 CPUs with AVX2 and FMA
-    /// (detected at run time) the products on the chain are fused with
-    /// their sums. The numbers can so differ in the last bits between CPUs;
-    /// on one CPU a run is deterministic, and running in blocks gives one
-    /// run's numbers bit for bit.
-    pub fn run_typed(
-        &self,
-        s: &mut LoopState,
-        r: &[f64],
-        noise: Option<&[f64]>,
-        out: LoopSignals<'_>,
-    ) -> Result<()> {
-        let ff = Typed::of(self.feedforward);
-        let h = Typed::of(self.hysteresis);
-        let w = Work {
-            r,
-            noise,
-            out,
-            ff: &ff,
-            hyst: &h,
-        };
-        #[cfg(all(feature = "std", target_arch = "x86_64"))]
-        if fused::available() {
-            return fused::run(self, s, w);
-        }
-        self.run_with::<true, false>(s, w)
-    }
-}
-
-/// The typed run compiled for CPUs with fused multiply-add, which shortens
-/// its serial chain (a product and its sum in 4 cycles instead of 6, at the
-/// PID, at each P-I's bounds and at the plant's update; 29.3 -> 25.2 ns a
-/// sample on a Zen 3, `docs/performance.md`). Calling a `#[target_feature]` function is `unsafe` (the caller
-/// must make sure the CPU has the features): `run` is called only after
-/// `available` has detected them on the running CPU. With
+/// The loop compiled for CPUs with fused multiply-add, which shortens its
+/// serial chain (a product and its sum rounded once, at the PID and at the
+/// plant's update). Calling a `#[target_feature]` function is `unsafe` (the
+/// caller must make sure the CPU has the features): `run` is called only
+/// after `available` has detected them on the running CPU. With
 /// `time_parallel::isa`, the only `unsafe` of the core.
 #[cfg(all(feature = "std", target_arch = "x86_64"))]
 mod fused {
     #![allow(unsafe_code)]
-    use super::{ClosedLoop, LoopState, Typed, Work};
+    use super::{ClosedLoop, LoopSignals, LoopState};
     use crate::error::Result;
-    use crate::AnyOperator;
 
     /// Whether the running CPU has AVX2 and FMA (detected once, by `std`).
     pub(super) fn available() -> bool {
         std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
 
-    /// `run_with::<true, true>`; only after [`available`].
+    /// `run_with::<true, true, false>`; only after [`available`].
     pub(super) fn run(
-        lp: &ClosedLoop<'_, AnyOperator>,
+        lp: &ClosedLoop<'_>,
         s: &mut LoopState,
-        w: Slots<'_, '_>,
+        r: &[f64],
+        noise: Option<&[f64]>,
+        out: LoopSignals<'_>,
     ) -> Result<()> {
         // SAFETY: `available()` found AVX2 and FMA on this CPU.
-        unsafe { run_fma(lp, s, w) }
+        unsafe { run_fma(lp, s, r, noise, out) }
     }
-
-    /// A typed run's work.
-    type Slots<'b, 'o> = Work<'b, Typed<'o>, Typed<'o>>;
 
     #[target_feature(enable = "avx2,fma")]
     fn run_fma(
-        lp: &ClosedLoop<'_, AnyOperator>,
+        lp: &ClosedLoop<'_>,
         s: &mut LoopState,
-        w: Slots<'_, '_>,
+        r: &[f64],
+        noise: Option<&[f64]>,
+        out: LoopSignals<'_>,
     ) -> Result<()> {
-        lp.run_with::<true, true>(s, w)
+        lp.run_with::<true, true, false>(s, r, noise, out)
     }
 }
 
-/// One call's work: the reference, the noise, the signals to write, and the
-/// slots of the feedforward and the hysteresis.
-struct Work<'b, F, H> {
+/// One call's work: the reference, the noise and the signals to write.
+struct Work<'b, 'o> {
     r: &'b [f64],
     noise: Option<&'b [f64]>,
-    out: LoopSignals<'b>,
-    ff: &'b F,
-    hyst: &'b H,
-}
-
-/// An operator slot of the loop, stepped inline.
-trait LoopOperator {
-    /// One sample (the identity for an empty slot); `FUSED` as in
-    /// [`ClosedLoop::run_with`], for the kernels that take it.
-    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64;
-}
-
-impl<O: Operator + ?Sized> LoopOperator for Option<&O> {
-    #[inline(always)]
-    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
-        match self {
-            Some(o) => o.step(state, u),
-            None => u,
-        }
-    }
-}
-
-/// An operator slot of a typed loop: an 8-play P-I by value (on the stack of
-/// one run, not boxed: its parameters stay in registers), another
-/// operator, or none.
-#[allow(clippy::large_enum_variant)]
-enum Typed<'a> {
-    Pi8(Pi8),
-    Other(&'a AnyOperator),
-    Identity,
-}
-
-impl<'a> Typed<'a> {
-    fn of(op: Option<&'a AnyOperator>) -> Self {
-        match op {
-            None => Typed::Identity,
-            Some(o) => Pi8::of(o).map_or(Typed::Other(o), Typed::Pi8),
-        }
-    }
-}
-
-impl LoopOperator for Typed<'_> {
-    #[inline(always)]
-    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
-        match self {
-            Typed::Pi8(p) => p.step::<FUSED>(state, u),
-            Typed::Other(o) => o.step(state, u),
-            Typed::Identity => u,
-        }
-    }
-}
-
-/// A Prandtl-Ishlinskii operator of 8 plays, its parameters by value.
-struct Pi8 {
-    /// `g1 + r_j` and `g1 - r_j`.
-    hi: [f64; 8],
-    lo: [f64; 8],
-    w: [f64; 8],
-    k: f64,
-    g0: f64,
-    g1: f64,
-    offset: f64,
-}
-
-impl Pi8 {
-    fn of(op: &AnyOperator) -> Option<Pi8> {
-        let AnyOperator::PrandtlIshlinskii(p) = op else {
-            return None;
-        };
-        let r: [f64; 8] = p.thresholds().try_into().ok()?;
-        Some(Pi8 {
-            hi: r.map(|r| p.g1() + r),
-            lo: r.map(|r| p.g1() - r),
-            w: p.weights().try_into().ok()?,
-            k: p.k(),
-            g0: p.g0(),
-            g1: p.g1(),
-            offset: p.offset(),
-        })
-    }
-
-    /// One sample, as `PrandtlIshlinskii::step` for 8 plays (play by `min`
-    /// then `max`, the weighted plays summed pairwise) with the bounds
-    /// `f -+ r_j` formed as `g0 u + (g1 -+ r_j)`: one addition less after `u`,
-    /// equal up to rounding. `FUSED`: each bound as one `mul_add` of `u`.
-    #[inline(always)]
-    fn step<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
-        let Ok(p) = <&mut [f64; 8]>::try_from(state) else {
-            return f64::NAN;
-        };
-        let gu = self.g0 * u;
-        let f = gu + self.g1;
-        let mut acc = [0.0; 8];
-        for j in 0..8 {
-            let (hi, lo) = if FUSED {
-                let m = crate::math::mul_add::<true>;
-                (m(self.g0, u, self.hi[j]), m(self.g0, u, self.lo[j]))
-            } else {
-                (gu + self.hi[j], gu + self.lo[j])
-            };
-            let t = if p[j] < hi { p[j] } else { hi };
-            p[j] = if t > lo { t } else { lo };
-            acc[j] = self.w[j] * p[j];
-        }
-        for half in [4, 2, 1] {
-            for j in 0..half {
-                acc[j] += acc[j + half];
-            }
-        }
-        self.offset + self.k * f + acc[0]
-    }
+    out: &'b mut LoopSignals<'o>,
 }
 
 /// Stop a run at sample `k` of the block: the signals NaN from `k` on, the
 /// state stopped after `k` samples, `err` returned.
-fn stop(s: &mut LoopState, out: LoopSignals<'_>, k: usize, err: Error) -> Result<()> {
-    for sig in [out.y, out.u, out.e] {
+fn stop(s: &mut LoopState, out: &mut LoopSignals<'_>, k: usize, err: Error) -> Result<()> {
+    for sig in [&mut *out.y, &mut *out.u, &mut *out.e] {
         for v in sig[k..].iter_mut() {
             *v = f64::NAN;
         }
@@ -581,15 +457,13 @@ fn stop(s: &mut LoopState, out: LoopSignals<'_>, k: usize, err: Error) -> Result
     Err(err)
 }
 
-/// The states of a [`ClosedLoop`]'s blocks (plant, PID, RC, feedforward,
-/// hysteresis), owned; made by [`ClosedLoop::state`], advanced by
-/// [`ClosedLoop::run`]. The default is an empty state that fits no loop.
+/// The states of a [`ClosedLoop`]'s blocks (controller, plant, hysteresis),
+/// owned; made by [`ClosedLoop::state`], advanced by [`ClosedLoop::run`].
+/// The default is an empty state that fits no loop.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct LoopState {
+    c: ControllerState,
     g: Vec<f64>,
-    pid: PidState,
-    rc: Option<RcState>,
-    ff: Vec<f64>,
     h: Vec<f64>,
     samples: u64,
     diverged: bool,
@@ -611,9 +485,14 @@ impl LoopState {
         &self.g
     }
 
-    /// The feedforward operator's state vector (empty without one).
+    /// The controller's state.
+    pub fn controller(&self) -> &ControllerState {
+        &self.c
+    }
+
+    /// The compensator's state vector (empty without one).
     pub fn feedforward(&self) -> &[f64] {
-        &self.ff
+        self.c.compensator()
     }
 
     /// The hysteresis operator's state vector (empty without one).
@@ -623,15 +502,17 @@ impl LoopState {
 
     /// The PID's state.
     pub fn pid(&self) -> PidState {
-        self.pid
+        self.c.pid()
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pid::Pid;
     use crate::play::Play;
     use crate::repetitive::q_from_cutoff;
+    use crate::repetitive::RepetitiveControl;
     use proptest::prelude::*;
     use std::vec;
 
@@ -733,8 +614,21 @@ mod tests {
             .collect()
     }
 
-    fn run<O: Operator + ?Sized>(
-        lp: &ClosedLoop<'_, O>,
+    /// Shan & Leang's Fig. 2(b) controller: `pid`, `rc` and the feedforward
+    /// `ff` between the PID and the plant, no limits.
+    pub(super) fn fig2b(
+        pid: Pid,
+        rc: Option<RepetitiveControl>,
+        ff: Option<AnyOperator>,
+    ) -> Controller {
+        Controller::new(pid, rc, ff, 1e-4, 0, f64::NEG_INFINITY, f64::INFINITY)
+            .unwrap()
+            .with_compensator_at(CompensatorAt::Command)
+            .unwrap()
+    }
+
+    fn run(
+        lp: &ClosedLoop<'_>,
         r: &[f64],
         noise: Option<&[f64]>,
     ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -758,7 +652,8 @@ mod tests {
         // G = z^-1 (y_k = u_{k-1}), Kp = 0.5: e_k = r - y_k, y_{k+1} = 0.5 e_k.
         let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
         let pid = Pid::new(0.5, 0.0, 0.0).unwrap();
-        let lp = ClosedLoop::new(&g, &pid).unwrap();
+        let c = fig2b(pid, None, None);
+        let lp = ClosedLoop::new(&c, &g).unwrap();
         let (y, u, e) = run(&lp, &[1.0; 4], None);
         assert_eq!(y, vec![0.0, 0.5, 0.25, 0.375]);
         assert_eq!(e, vec![1.0, 0.5, 0.75, 0.625]);
@@ -769,7 +664,8 @@ mod tests {
     fn noise_enters_the_measurement_only() {
         let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
         let pid = Pid::new(0.5, 0.0, 0.0).unwrap();
-        let lp = ClosedLoop::new(&g, &pid).unwrap();
+        let c = fig2b(pid, None, None);
+        let lp = ClosedLoop::new(&c, &g).unwrap();
         let (y, _, e) = run(&lp, &[0.0; 3], Some(&[0.2, 0.0, 0.0]));
         // e_0 = -(0 + 0.2); y_1 = 0.5 e_0 = -0.1; e_1 = 0.1
         assert_eq!(y, vec![0.0, -0.1, 0.05]);
@@ -790,7 +686,8 @@ mod tests {
         let q = q_from_cutoff(250.0, 1e-4).unwrap();
         let rc = RepetitiveControl::new(400, 0.5, q, 6, 1).unwrap();
         let r = triangle(4000, 400);
-        let lp = ClosedLoop::new(&g, &pid).unwrap().with_rc(&rc);
+        let c = fig2b(pid, Some(rc), None);
+        let lp = ClosedLoop::new(&c, &g).unwrap();
         let (_, _, e) = run(&lp, &r, None);
         let (num, den) = error_tf(&bg, &ag, &pid, Some(&rc));
         let want = filter(&num, &den, &r);
@@ -800,7 +697,8 @@ mod tests {
         // The RC learns: after ten periods its error is well below PID alone's
         // and still shrinking.
         let peak = |s: &[f64]| s.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let pid_only = ClosedLoop::new(&g, &pid).unwrap();
+        let c_pid = fig2b(pid, None, None);
+        let pid_only = ClosedLoop::new(&c_pid, &g).unwrap();
         let (_, _, e_pid) = run(&pid_only, &r, None);
         let (with, without) = (peak(&e[3600..]), peak(&e_pid[3600..]));
         assert!(with < 0.35 * without, "{with} vs {without}");
@@ -816,13 +714,15 @@ mod tests {
         // Play(0) is the identity: feedforward + hysteresis change nothing.
         let g = DiscreteTF::new(&[0.0, 0.2], &[1.0, -0.8]).unwrap();
         let pid = Pid::new(1.0, 0.1, 0.2).unwrap();
-        let id = Play::new(0.0, 0.0).unwrap();
-        let plain = ClosedLoop::new(&g, &pid).unwrap();
-        let wrapped = plain.with_feedforward(&id).with_hysteresis(&id);
+        let id = AnyOperator::Play(Play::new(0.0, 0.0).unwrap());
+        let c = fig2b(pid, None, None);
+        let c_id = fig2b(pid, None, Some(id.clone()));
+        let plain = ClosedLoop::new(&c, &g).unwrap();
+        let wrapped = ClosedLoop::new(&c_id, &g).unwrap().with_hysteresis(&id);
         let r = triangle(500, 100);
         assert_eq!(run(&plain, &r, None), run(&wrapped, &r, None));
         // A real play in front of G changes the response.
-        let h = Play::new(0.3, 0.0).unwrap();
+        let h = AnyOperator::Play(Play::new(0.3, 0.0).unwrap());
         let hyst = plain.with_hysteresis(&h);
         assert_ne!(run(&plain, &r, None).2, run(&hyst, &r, None).2);
     }
@@ -832,7 +732,8 @@ mod tests {
         // Kp = 3 around z^-1: y_{k+1} = 3 (1 - y_k) grows without bound.
         let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
         let pid = Pid::new(3.0, 0.0, 0.0).unwrap();
-        let lp = ClosedLoop::new(&g, &pid).unwrap().with_bound(1e3).unwrap();
+        let c = fig2b(pid, None, None);
+        let lp = ClosedLoop::new(&c, &g).unwrap().with_bound(1e3).unwrap();
         let n = 50;
         let (mut y, mut u, mut e) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         let res = lp.simulate(
@@ -858,13 +759,10 @@ mod tests {
         let pid = Pid::new(0.2, 0.05, 0.1).unwrap();
         let q = q_from_cutoff(250.0, 1e-4).unwrap();
         let rc = RepetitiveControl::new(100, 0.5, q, 3, 1).unwrap();
-        let h = Play::new(0.05, 0.0).unwrap();
-        let ff = Play::new(0.02, 0.0).unwrap();
-        let lp = ClosedLoop::new(&g, &pid)
-            .unwrap()
-            .with_rc(&rc)
-            .with_feedforward(&ff)
-            .with_hysteresis(&h);
+        let h = AnyOperator::Play(Play::new(0.05, 0.0).unwrap());
+        let ff = AnyOperator::Play(Play::new(0.02, 0.0).unwrap());
+        let c = fig2b(pid, Some(rc), Some(ff));
+        let lp = ClosedLoop::new(&c, &g).unwrap().with_hysteresis(&h);
         let r = triangle(1000, 100);
         let noise: Vec<f64> = (0..1000).map(|k| 1e-3 * ((k * 7919) % 13) as f64).collect();
         let whole = run(&lp, &r, Some(&noise));
@@ -893,7 +791,8 @@ mod tests {
         lp.reset(&mut s);
         assert_eq!(s, lp.state());
         // A state of another loop is refused, not indexed out of bounds.
-        let other = ClosedLoop::new(&g, &pid).unwrap();
+        let c_other = fig2b(pid, None, None);
+        let other = ClosedLoop::new(&c_other, &g).unwrap();
         let mut foreign = other.state();
         let (mut y1, mut u1, mut e1) = ([0.0; 1], [0.0; 1], [0.0; 1]);
         let res = lp.run(
@@ -921,12 +820,15 @@ mod tests {
             ..PreisachConfig::default()
         };
         let w = [1.0, 0.0, 0.5, 1.0];
-        let h = Preisach::new(&w, 2, -1.0, 1.0, strict).unwrap();
-        let loose = Preisach::new(&w, 2, -1.0, 1.0, PreisachConfig::default()).unwrap();
+        let h = AnyOperator::Preisach(Preisach::new(&w, 2, -1.0, 1.0, strict).unwrap());
+        let loose = AnyOperator::Preisach(
+            Preisach::new(&w, 2, -1.0, 1.0, PreisachConfig::default()).unwrap(),
+        );
         assert_eq!(h.input_range(), Some((-1.0, 1.0)));
         assert_eq!(loose.input_range(), None);
         let r = [0.5, 0.5, 4.0, 4.0];
-        let lp = ClosedLoop::new(&g, &pid).unwrap().with_hysteresis(&h);
+        let c = fig2b(pid, None, None);
+        let lp = ClosedLoop::new(&c, &g).unwrap().with_hysteresis(&h);
         let mut s = lp.state();
         let (mut y, mut u, mut e) = ([0.0; 4], [0.0; 4], [0.0; 4]);
         let res = lp.run(
@@ -943,7 +845,7 @@ mod tests {
         assert!(u[2] > 1.0 && u[..2].iter().all(|v| v.abs() <= 1.0));
         assert!(y[3].is_nan() && u[3].is_nan() && e[3].is_nan() && y[2].is_finite());
         assert!(s.diverged() && s.samples() == 3);
-        let lp = ClosedLoop::new(&g, &pid).unwrap().with_hysteresis(&loose);
+        let lp = ClosedLoop::new(&c, &g).unwrap().with_hysteresis(&loose);
         assert!(run(&lp, &r, None).1[2] > 1.0);
     }
 
@@ -951,7 +853,8 @@ mod tests {
     fn a_diverged_state_stays_diverged() {
         let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
         let pid = Pid::new(3.0, 0.0, 0.0).unwrap();
-        let lp = ClosedLoop::new(&g, &pid).unwrap().with_bound(1e3).unwrap();
+        let c = fig2b(pid, None, None);
+        let lp = ClosedLoop::new(&c, &g).unwrap().with_bound(1e3).unwrap();
         let mut s = lp.state();
         let (mut y, mut u, mut e) = (vec![0.0; 50], vec![0.0; 50], vec![0.0; 50]);
         let mut block = |s: &mut LoopState| {
@@ -978,11 +881,12 @@ mod tests {
         let biproper = DiscreteTF::new(&[1.0, 0.5], &[1.0, -0.5]).unwrap();
         let pid = Pid::new(1.0, 0.0, 0.0).unwrap();
         assert!(matches!(
-            ClosedLoop::new(&biproper, &pid),
+            ClosedLoop::new(&fig2b(pid, None, None), &biproper),
             Err(Error::NotStrictlyProper("plant"))
         ));
         let g = DiscreteTF::new(&[0.0, 1.0], &[1.0, -0.5]).unwrap();
-        let lp = ClosedLoop::new(&g, &pid).unwrap();
+        let c = fig2b(pid, None, None);
+        let lp = ClosedLoop::new(&c, &g).unwrap();
         assert!(matches!(
             lp.with_bound(0.0),
             Err(Error::NotPositive("bound"))
@@ -1040,10 +944,8 @@ mod tests {
             let pid = Pid::new(kp, ki, kd).unwrap();
             let rc = RepetitiveControl::new(n, k_rc, (1.0 - p, -p), m1, m2).unwrap();
             let rc_opt = if with_rc { Some(&rc) } else { None };
-            let mut lp = ClosedLoop::new(&g, &pid).unwrap();
-            if with_rc {
-                lp = lp.with_rc(&rc);
-            }
+            let c = fig2b(pid, with_rc.then_some(rc), None);
+            let lp = ClosedLoop::new(&c, &g).unwrap();
             let r = triangle(n * periods, n);
             let (_, _, e) = run(&lp, &r, None);
             let (num, den) = error_tf(&bg, &ag, &pid, rc_opt);
@@ -1057,10 +959,12 @@ mod tests {
 }
 
 #[cfg(test)]
-mod typed_tests {
+mod fast_tests {
+    use super::tests::fig2b;
     use super::*;
+    use crate::pid::Pid;
     use crate::prandtl_ishlinskii::PrandtlIshlinskii;
-    use crate::repetitive::q_from_cutoff;
+    use crate::repetitive::{q_from_cutoff, RepetitiveControl};
     use proptest::prelude::*;
     use std::vec;
     use std::vec::Vec;
@@ -1068,15 +972,16 @@ mod typed_tests {
     /// How a test runs the loop.
     #[derive(Clone, Copy)]
     enum Run {
-        Generic,
-        /// `run_typed`: fused on CPUs with FMA.
-        Typed,
-        /// The typed run without fused multiply-adds, whatever the CPU.
-        TypedUnfused,
+        /// The textbook order of the equations.
+        Textbook,
+        /// `run`: the short chain, fused on CPUs with FMA.
+        Fast,
+        /// The short chain without fused multiply-adds, whatever the CPU.
+        ShortUnfused,
     }
 
     fn signals(
-        lp: &ClosedLoop<'_, AnyOperator>,
+        lp: &ClosedLoop<'_>,
         r: &[f64],
         noise: Option<&[f64]>,
         how: Run,
@@ -1089,41 +994,69 @@ mod typed_tests {
             u: &mut u,
             e: &mut e,
         };
-        let res = match how {
-            Run::Generic => lp.run(&mut s, r, noise, out),
-            Run::Typed => lp.run_typed(&mut s, r, noise, out),
-            Run::TypedUnfused => {
-                let ff = Typed::of(lp.feedforward);
-                let h = Typed::of(lp.hysteresis);
-                let (ff, hyst) = (&ff, &h);
-                lp.run_with::<true, false>(
-                    &mut s,
-                    Work {
-                        r,
-                        noise,
-                        out,
-                        ff,
-                        hyst,
-                    },
-                )
-            }
+        let _ = match how {
+            Run::Textbook => lp.run_in::<false, false>(&mut s, r, noise, out),
+            Run::Fast => lp.run(&mut s, r, noise, out),
+            Run::ShortUnfused => lp.run_in::<true, false>(&mut s, r, noise, out),
         };
-        let _ = res;
         let all = y.iter().chain(&u).chain(&e).copied().collect();
         (all, s)
+    }
+
+    /// Shan & Leang's Fig. 2(b) written out sample by sample from its
+    /// pieces (no `Controller`): `y` from `G`'s state, `e = r - (y + w)`,
+    /// `u = ff(PID(e + RC(e)))`, `G` advanced with `H(u)`. Stops at the
+    /// first non-finite or out-of-bound sample, as the loop does.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_loop(
+        g: &DiscreteTF,
+        pid: &Pid,
+        rc: &RepetitiveControl,
+        ff: Option<&AnyOperator>,
+        h: Option<&AnyOperator>,
+        r: &[f64],
+        noise: Option<&[f64]>,
+        bound: f64,
+    ) -> Vec<f64> {
+        let n = r.len();
+        let (mut y, mut u, mut e) = (vec![f64::NAN; n], vec![f64::NAN; n], vec![f64::NAN; n]);
+        let mut gs = vec![0.0; g.state_len()];
+        let mut ps = PidState::default();
+        let mut rs = rc.state();
+        let init = |op: Option<&AnyOperator>| {
+            let mut st = vec![0.0; op.map_or(0, |o| o.state_len())];
+            if let Some(o) = op {
+                o.init_state(&mut st);
+            }
+            st
+        };
+        let (mut fs, mut hs) = (init(ff), init(h));
+        for k in 0..n {
+            let yk = g.peek(&gs, 0.0);
+            let ek = r[k] - (yk + noise.map_or(0.0, |w| w[k]));
+            let ck = rc.step(&mut rs, ek);
+            let uc = pid.step(&mut ps, ek + ck);
+            let uk = ff.map_or(uc, |o| o.step(&mut fs, uc));
+            let hk = h.map_or(uk, |o| o.step(&mut hs, uk));
+            if !(yk.abs() <= bound && uk.is_finite() && hk.is_finite()) {
+                break;
+            }
+            (y[k], u[k], e[k]) = (yk, uk, ek);
+            g.step(&mut gs, hk);
+        }
+        y.iter().chain(&u).chain(&e).copied().collect()
     }
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(40))]
 
-        /// The typed run (8-play P-I operators stepped in registers, sums
-        /// reassociated, products fused where the CPU can, the plant's
-        /// state in a local array up to order 4) gives the generic run's
-        /// numbers to 1e-12 of their range, fused or not, with every
-        /// combination of operators (P-I of 8 plays, of 5, none) and plants
-        /// of order 3, 1 and 6.
+        /// The loop (sums reassociated, products fused where the CPU can, the
+        /// plant's state in a local array up to order 4) gives the reference
+        /// loop's numbers to 1e-12 of their range, fused or not, in the
+        /// textbook order to the bit, with every combination of operators
+        /// (P-I of 8 plays, of 5, none) and plants of order 3, 1 and 6.
         #[test]
-        fn typed_run_is_the_generic_run(
+        fn the_loop_is_the_reference_loop(
             rho in 0.05f64..0.3,
             lam in 0.1f64..0.6,
             delta in -2.0f64..2.0,
@@ -1169,25 +1102,24 @@ mod typed_tests {
             let g = DiscreteTF::new(&bg, &ag).unwrap();
             let pid = Pid::new(0.3, 0.05, 0.01).unwrap();
             let rc = RepetitiveControl::new(100, 0.5, q_from_cutoff(250.0, 1e-4).unwrap(), 6, 1).unwrap();
-            let mut lp = ClosedLoop::<AnyOperator>::new_typed(&g, &pid)
-                .unwrap()
-                .with_rc(&rc)
-                .with_bound(1e3)
-                .unwrap();
-            if let Some(ff) = &ops[0] {
-                lp = lp.with_feedforward(ff);
-            }
+            let c = fig2b(pid, Some(rc), ops[0].clone());
+            let mut lp = ClosedLoop::new(&c, &g).unwrap().with_bound(1e3).unwrap();
             if let Some(h) = &ops[1] {
                 lp = lp.with_hysteresis(h);
             }
             let r: Vec<f64> = (0..1500).map(|k| amp * libm::sin(k as f64 * 0.0628)).collect();
             let w: Vec<f64> = (0..1500).map(|k| 1e-3 * libm::sin(k as f64 * 1.7)).collect();
             let noise = noisy.then_some(&w[..]);
-            let (a, sa) = signals(&lp, &r, noise, Run::Generic);
-            let scale = a.iter().fold(1.0f64, |m, v| m.max(v.abs()));
-            for how in [Run::Typed, Run::TypedUnfused] {
+            let want = reference_loop(&g, &pid, &rc, ops[0].as_ref(), ops[1].as_ref(), &r, noise, 1e3);
+            let (a, sa) = signals(&lp, &r, noise, Run::Textbook);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            prop_assert_eq!(bits(&a), bits(&want));
+            let scale = a.iter().filter(|v| v.is_finite()).fold(1.0f64, |m, v| m.max(v.abs()));
+            for how in [Run::Fast, Run::ShortUnfused] {
                 let (b, sb) = signals(&lp, &r, noise, how);
-                let worst = a.iter().zip(&b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                let worst = a.iter().zip(&b).fold(0.0f64, |m, (x, y)| {
+                    if x.is_nan() && y.is_nan() { m } else { m.max((x - y).abs()) }
+                });
                 prop_assert!(worst <= 1e-12 * scale, "{} of {}", worst, scale);
                 prop_assert_eq!(sa.samples(), sb.samples());
             }
@@ -1196,5 +1128,86 @@ mod typed_tests {
                 prop_assert_eq!(sa.samples(), r.len() as u64);
             }
         }
+    }
+
+    /// The deployed controller (compensator on the previewed reference,
+    /// limits) around a plant with an output offset equals the same
+    /// controller stepped by hand against the plant, sample by sample: to
+    /// the bit in the textbook order, to 1e-12 in the loop's short chain.
+    #[test]
+    fn the_deployed_controller_in_the_loop_is_its_steps() {
+        let h = PrandtlIshlinskii::exponential(8, 0.15, 0.4, 0.5, 1.0, 1.0, 0.0, 0.0).unwrap();
+        let hinv = AnyOperator::PrandtlIshlinskii(h.inverse().unwrap());
+        let h = AnyOperator::PrandtlIshlinskii(h);
+        let g = DiscreteTF::new(&[0.0, 0.0, 0.3, 0.1], &[1.0, -0.8, 0.2]).unwrap();
+        let pid = Pid::new(0.2, 0.08, 0.01).unwrap();
+        let rc =
+            RepetitiveControl::new(80, 0.6, q_from_cutoff(500.0, 1e-4).unwrap(), 3, 0).unwrap();
+        let c = Controller::new(pid, Some(rc), Some(hinv), 1e-4, 2, -0.8, 0.8).unwrap();
+        let offset = 0.25;
+        let r: Vec<f64> = (0..800)
+            .map(|k| 1.2 * libm::sin(k as f64 * 0.0785))
+            .collect();
+        let w: Vec<f64> = (0..800).map(|k| 1e-3 * libm::cos(k as f64 * 2.3)).collect();
+        for preview in [false, true] {
+            let lp = ClosedLoop::new(&c, &g)
+                .unwrap()
+                .with_hysteresis(&h)
+                .with_output_offset(offset)
+                .unwrap()
+                .with_preview(preview);
+            let (got, s) = signals(&lp, &r, Some(&w), Run::Textbook);
+            assert_eq!(s.samples(), 800);
+            let (fast, _) = signals(&lp, &r, Some(&w), Run::Fast);
+            let worst = got
+                .iter()
+                .zip(&fast)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+            assert!(worst <= 1e-12 * 3.0, "{worst}");
+            let (mut cs, mut gs, mut hs) = (c.state(), vec![0.0; g.state_len()], vec![0.0; 8]);
+            h.init_state(&mut hs);
+            let n = r.len();
+            let mut want = vec![0.0; 3 * n];
+            for k in 0..n {
+                let yk = gs[0] + offset;
+                let ahead = if preview {
+                    r[(k + 2).min(n - 1)]
+                } else {
+                    f64::NAN
+                };
+                let uk = c.step(&mut cs, r[k], yk + w[k], ahead).unwrap();
+                (want[k], want[n + k], want[2 * n + k]) = (yk, uk, r[k] - (yk + w[k]));
+                g.step(&mut gs, h.step(&mut hs, uk));
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(&want), "preview {preview}");
+            assert!(got[n..2 * n].contains(&0.8), "the limit is reached");
+        }
+    }
+
+    #[test]
+    fn command_placement_takes_no_limits() {
+        let c = Controller::new(
+            Pid::new(1.0, 0.0, 0.0).unwrap(),
+            None,
+            None,
+            1e-4,
+            0,
+            -1.0,
+            1.0,
+        )
+        .unwrap();
+        assert!(matches!(
+            c.with_compensator_at(CompensatorAt::Command),
+            Err(Error::Expected("u_min", _))
+        ));
+        let lp_c = fig2b(Pid::new(1.0, 0.0, 0.0).unwrap(), None, None);
+        let g = DiscreteTF::new(&[0.0, 1.0], &[1.0]).unwrap();
+        assert!(matches!(
+            ClosedLoop::new(&lp_c, &g)
+                .unwrap()
+                .with_output_offset(f64::NAN),
+            Err(Error::NonFinite("offset"))
+        ));
     }
 }

@@ -25,6 +25,23 @@
 //! nothing is clamped and the feedback is exactly the linear `Gc(z)` (with
 //! the RC, Shan & Leang's Fig. 1(a)).
 //!
+//! # Structure
+//! Where the compensator sits is data ([`CompensatorAt`]): on the reference,
+//! as above (the deployed controller), or on the command, between the PID and
+//! the plant as in Shan & Leang's Fig. 2(b), `u_k = H^-1(PID(e_k + c_k))`
+//! (no command limits there; the PID's own limits apply). This step is the
+//! only feedback step of the crate: the simulated loop
+//! ([`crate::closed_loop::ClosedLoop`]) runs it against a plant model.
+//!
+//! # Several axes
+//! The step takes one reference, one measurement and one state and returns
+//! one command; parameters and state are apart. A multi-axis controller is an
+//! array of these, `[Controller; A]` (or one parameter set for identical
+//! axes) with `[ControllerState; A]`, stepped axis by axis on `[f64; A]`
+//! samples, with a decoupling matrix applied to the commands (and, for a
+//! coupled plant, to the measurements) around it: the same step, no second
+//! loop.
+//!
 //! # Preview
 //! The compensator maps a wanted position to a command, and the stage answers
 //! `delay` samples late. Fed with `r_{k+delay}`, the command leads the
@@ -81,11 +98,27 @@ pub struct Controller {
     gain: f64,
     /// The compensator's state length (0 without one), checked per step.
     ff_len: usize,
+    /// Where the compensator acts.
+    at: CompensatorAt,
+}
+
+/// Where a [`Controller`]'s compensator acts: the controller's structure as
+/// data, one controller for the deployed form and for Shan & Leang's loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum CompensatorAt {
+    /// On the (previewed) reference, its output added to the feedback:
+    /// `u = clamp(H^-1(r_ahead) + PID(e + c))`, the deployed controller.
+    #[default]
+    Reference,
+    /// On the feedback's output, between the PID and the plant:
+    /// `u = H^-1(PID(e + c))`, the loop of Shan & Leang Fig. 2(b). Takes no
+    /// command limits (the PID's own limits still apply to its output).
+    Command,
 }
 
 /// The state of a [`Controller`]: made by [`Controller::state`], advanced by
 /// [`Controller::step`] and [`Controller::run`].
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct ControllerState {
     pid: PidState,
     rc: Option<RcState>,
@@ -153,7 +186,26 @@ impl Controller {
                 0.0
             },
             ff_len,
+            at: CompensatorAt::Reference,
         })
+    }
+
+    /// The same controller with its compensator at `at`.
+    /// [`CompensatorAt::Command`] takes no command limits
+    /// (`Expected("u_min", ..)` when either is finite).
+    pub fn with_compensator_at(self, at: CompensatorAt) -> Result<Self> {
+        if at == CompensatorAt::Command && (self.lo.is_finite() || self.hi.is_finite()) {
+            return Err(Error::Expected(
+                "u_min",
+                "no command limits (u_min = -inf, u_max = inf) with the compensator on the command",
+            ));
+        }
+        Ok(Controller { at, ..self })
+    }
+
+    /// Where the compensator acts.
+    pub fn compensator_at(&self) -> CompensatorAt {
+        self.at
     }
 
     /// The PID.
@@ -210,7 +262,7 @@ impl Controller {
 
     /// Whether `s` has the shape of this controller's states.
     #[inline]
-    fn fits(&self, s: &ControllerState) -> bool {
+    pub(crate) fn fits(&self, s: &ControllerState) -> bool {
         let rc_ok = match (&self.rc, &s.rc) {
             (Some(rc), Some(st)) => st.ring_len() == rc.ring_len(),
             (None, None) => true,
@@ -251,24 +303,66 @@ impl Controller {
     /// The step on checked inputs.
     #[inline(always)]
     fn advance(&self, s: &mut ControllerState, r: f64, y: f64, ahead: f64) -> f64 {
+        self.advance_with::<false, false>(s, r, y, ahead).0
+    }
+
+    /// The feedback step, the only one of the crate (the closed loop runs
+    /// it too): the command and the error `r - y` for reference `r`,
+    /// measurement `y` and preview `ahead`, on checked inputs. `SHORT`
+    /// (with the compensator on the command) shortens the serial chain from
+    /// `y` to the command by reassociating sums, equal up to rounding: the
+    /// RC output, known before `y`, is added to the reference before `y` is
+    /// subtracted, and the PID sums the terms it knows first (`step_short`);
+    /// `FUSED` (with `SHORT`) rounds the PID's product with the error and
+    /// its sum once ([`crate::math::mul_add`]).
+    #[inline(always)]
+    pub(crate) fn advance_with<const SHORT: bool, const FUSED: bool>(
+        &self,
+        s: &mut ControllerState,
+        r: f64,
+        y: f64,
+        ahead: f64,
+    ) -> (f64, f64) {
         let e = r - y;
-        let c = match (&self.rc, &mut s.rc) {
-            (Some(rc), Some(st)) => rc.output(st),
-            _ => 0.0,
-        };
-        let ff = match &self.compensator {
-            Some(op) => op.step(&mut s.ff, ahead),
-            None => 0.0,
-        };
-        let (u, side) = self
-            .pid
-            .step_offset(&mut s.pid, e + c, ff, self.lo, self.hi);
-        if let (Some(rc), Some(st)) = (&self.rc, &mut s.rc) {
-            let push = self.gain * e;
-            let hold = (side > 0 && push > 0.0) || (side < 0 && push < 0.0);
-            rc.store(st, if hold { 0.0 } else { e });
+        match self.at {
+            CompensatorAt::Reference => {
+                let c = match (&self.rc, &mut s.rc) {
+                    (Some(rc), Some(st)) => rc.output(st),
+                    _ => 0.0,
+                };
+                let ff = match &self.compensator {
+                    Some(op) => step_inline(op, &mut s.ff, ahead),
+                    None => 0.0,
+                };
+                let (u, side) = self
+                    .pid
+                    .step_offset(&mut s.pid, e + c, ff, self.lo, self.hi);
+                if let (Some(rc), Some(st)) = (&self.rc, &mut s.rc) {
+                    let push = self.gain * e;
+                    let hold = (side > 0 && push > 0.0) || (side < 0 && push < 0.0);
+                    rc.store(st, if hold { 0.0 } else { e });
+                }
+                (u, e)
+            }
+            CompensatorAt::Command => {
+                // Nothing is held back here, so the RC learns `e` at once
+                // (`step` is its `output` then `store(e)`).
+                let c = match (&self.rc, &mut s.rc) {
+                    (Some(rc), Some(st)) => rc.step(st, e),
+                    _ => 0.0,
+                };
+                let uc = if SHORT {
+                    self.pid.step_short::<FUSED>(&mut s.pid, (r + c) - y)
+                } else {
+                    self.pid.step(&mut s.pid, e + c)
+                };
+                let u = match &self.compensator {
+                    Some(op) => step_inline(op, &mut s.ff, uc),
+                    None => uc,
+                };
+                (u, e)
+            }
         }
-        u
     }
 
     /// Run over a block: `u[k]` is the command for `r[k]` and `y[k]`, with the
@@ -354,6 +448,17 @@ impl Controller {
         }
         s.ff.copy_from_slice(ff);
         Ok(())
+    }
+}
+
+/// `op`'s step, with the Prandtl-Ishlinskii kind's step inlined into the
+/// caller (the compensator and the stage model of Shan & Leang's loop): the
+/// dispatch over every kind is otherwise a call per sample.
+#[inline(always)]
+pub(crate) fn step_inline(op: &AnyOperator, state: &mut [f64], x: f64) -> f64 {
+    match op {
+        AnyOperator::PrandtlIshlinskii(p) => p.step(state, x),
+        other => other.step(state, x),
     }
 }
 

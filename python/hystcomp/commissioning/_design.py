@@ -16,16 +16,22 @@ from typing import Any
 import numpy as np
 
 from .. import identify
-from .._errors import NoInverseError, ParameterError
+from .._errors import DivergenceError, NoInverseError, ParameterError
 from .._validate import as_1d, as_float
-from ..control._controller import Controller
+from ..control._controller import (
+    CONTROLLERS,
+    Controller,
+    ControllerStructure,
+    controller_structure,
+)
 from ..control._controllers import PID, RepetitiveControl, q_from_cutoff
 from ..control._linear import DiscreteTF, as_dt
+from ..control._series import Cascade
 from ..control._stability import closed_loop_polynomial, rc_stability
 from ..models._operators import RateIndependentOperator
-from ..studies._repetitive import CONTROLLERS, triangle
+from ..studies._repetitive import triangle
 from ._excitation import default_segments
-from ._loop import last_period_errors, run_loop
+from ._loop import last_period_errors
 
 MAX_HYSTERESIS_SAMPLES = 4_000
 """The hysteresis segment is fitted on at most this many samples (a stride: the
@@ -479,13 +485,12 @@ class Design:
         ParameterError
             No such controller.
         """
-        if name not in CONTROLLERS:
-            raise ParameterError(f"name: expected one of {', '.join(CONTROLLERS)}, got {name!r}")
+        structure = controller_structure(name, "name")
         s = self.settings
         return _controller(
             self.pid,
-            self.rc if "RC" in name else None,
-            self.compensator if "H^-1" in name else None,
+            self.rc if structure.rc else None,
+            self.compensator if structure.compensator else None,
             s["dt"],
             self.delay,
             s["u_min"],
@@ -496,7 +501,7 @@ class Design:
     @property
     def name(self) -> str:
         """The table's name of the deployed controller (``"PID+RC+H^-1"``, ...)."""
-        return _variant(self.settings["rc"], self.settings["compensator"])
+        return ControllerStructure(self.settings["rc"], self.settings["compensator"]).label
 
     @property
     def predicted(self) -> dict:
@@ -561,10 +566,6 @@ class Design:
 
 def _controller(pid, rc, compensator, dt, delay, lo, hi, units) -> Controller:
     return Controller(pid, rc, compensator, dt=dt, delay=delay, u_min=lo, u_max=hi, units=units)
-
-
-def _variant(rc: bool, compensator: bool) -> str:
-    return "PID" + ("+RC" if rc else "") + ("+H^-1" if compensator else "")
 
 
 def design(
@@ -706,8 +707,13 @@ def design(
         )
 
     def predict(ctrl):
-        ys, us, es = run_loop(ctrl, H, G, r, offset=g_offset, noise=noise, preview=preview)
-        return last_period_errors(es, r, N), (ys, us, es)
+        try:
+            res = ctrl.simulate(
+                Cascade(H, G), r, noise, output_offset=g_offset, preview=preview, period=N
+            )
+        except DivergenceError as err:
+            res = err.result
+        return last_period_errors(res.e, r, N), (res.y, res.u, res.e)
 
     best_row, best_rc = None, None
     for row in rows[:SIMULATED_CANDIDATES]:
@@ -717,7 +723,7 @@ def design(
             best_row, best_rc = row, rc_
     table, loops = [], {}
     for name in CONTROLLERS:
-        ctrl = build("RC" in name, "H^-1" in name, best_rc)
+        ctrl = build(*controller_structure(name), best_rc)
         (em, er), loops[name] = predict(ctrl)
         table.append(dict(controller=name, e_max=em, e_rms=er))
     nominal = DiscreteTF(np.asarray(G.num) * slopes[1], G.den, dt)

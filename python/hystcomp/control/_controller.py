@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import math
 import threading
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -24,8 +24,56 @@ from ..io._model import Model, register
 from ..models._operators import RateIndependentOperator
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
 from ._linear import as_dt
+from ._loop import simulate_controller
 
 _UNIT_KEYS = ("input_units", "output_units")
+
+CONTROLLERS = ("PID", "PID+H^-1", "PID+RC", "PID+RC+H^-1")
+"""The controllers of Shan & Leang's Table I, by their labels: a PID, with
+repetitive control (``+RC``), with the hysteresis compensator (``+H^-1``)."""
+
+
+class ControllerStructure(NamedTuple):
+    """Which parts a controller has: the repetitive controller and the
+    hysteresis compensator (a PID always). :func:`controller_structure`
+    reads it from a label."""
+
+    rc: bool
+    compensator: bool
+
+    @property
+    def label(self) -> str:
+        """The label (``"PID+RC+H^-1"``, ...)."""
+        return "PID" + ("+RC" if self.rc else "") + ("+H^-1" if self.compensator else "")
+
+
+def controller_structure(label: str, name: str = "controller") -> ControllerStructure:
+    """The structure a controller label names: the one place labels are read.
+
+    Parameters
+    ----------
+    label : str
+        One of :data:`CONTROLLERS`: ``"PID"``, ``"PID+H^-1"``, ``"PID+RC"`` or
+        ``"PID+RC+H^-1"``.
+    name : str, optional
+        The parameter's name in the error.
+
+    Returns
+    -------
+    ControllerStructure
+        ``rc`` and ``compensator`` flags.
+
+    Raises
+    ------
+    ParameterError
+        Not one of the labels.
+    """
+    for rc in (False, True):
+        for comp in (False, True):
+            s = ControllerStructure(rc, comp)
+            if label == s.label:
+                return s
+    raise ParameterError(f"{name}: expected one of {', '.join(CONTROLLERS)}, got {label!r}")
 
 
 def _units(units) -> dict[str, str] | None:
@@ -262,6 +310,8 @@ class Controller(Model):
             )
         with self._lock:
             return self._c.run(r, y)
+
+    simulate = simulate_controller
 
     def reset(self) -> None:
         """Return to rest: the PID's integral and previous error at zero, the RC's

@@ -285,8 +285,9 @@ def _out_of_range(H, where: str, sample: int, value: float, result) -> Parameter
     return err
 
 
-def _check_parts(plant, pid, rc):
-    """Validate the loop's pieces; returns ``(G, H)`` (``H`` None for a linear plant)."""
+def _plant_parts(plant):
+    """``(G, H)`` of a loop's plant (``H`` None for a linear plant), ``G``
+    strictly proper."""
     if isinstance(plant, Cascade):
         G, H = plant.G, plant.H
     elif isinstance(plant, Series):
@@ -306,6 +307,12 @@ def _check_parts(plant, pid, rc):
             f"plant: expected a strictly proper G (num[0] = 0, no direct feedthrough, so the "
             f"loop has no algebraic loop), got num[0] = {G.num[0]:g}"
         )
+    return G, H
+
+
+def _check_parts(plant, pid, rc):
+    """Validate the loop's pieces; returns ``(G, H)`` (``H`` None for a linear plant)."""
+    G, H = _plant_parts(plant)
     if not isinstance(pid, PID):
         raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
     same_dt("pid", pid.dt, G.dt)
@@ -317,6 +324,65 @@ def _check_parts(plant, pid, rc):
         if rc.dt is not None:
             same_dt("rc", rc.dt, G.dt)
     return G, H
+
+
+def _period(period, rc) -> int | None:
+    """The metrics' period: ``period`` checked, else the RC's, else None."""
+    if period is None:
+        return rc.period if rc is not None else None
+    if isinstance(period, bool) or not isinstance(period, int | np.integer) or period < 1:
+        raise ParameterError(f"period: expected a positive number of samples, got {period!r}")
+    return int(period)
+
+
+def _noise(noise, seed, n: int) -> np.ndarray | None:
+    """The sensor noise of ``n`` samples: None, an array, or white Gaussian
+    noise of the given standard deviation drawn from ``seed``."""
+    if noise is None:
+        return None
+    if np.ndim(noise) == 0:
+        std = as_float("noise", noise)
+        if std < 0:
+            raise ParameterError(f"noise: expected a standard deviation >= 0, got {std}")
+        if seed is not None:
+            seed = as_int("seed", seed, minimum=0)
+        return np.random.default_rng(seed).normal(0.0, std, n) if std > 0 else None
+    w = as_1d("noise", noise)
+    if w.size != n:
+        raise ParameterError(f"noise: expected one value per reference sample ({n}), got {w.size}")
+    return w
+
+
+def _bound(divergence_bound, r: np.ndarray) -> float:
+    """The divergence bound: the given one, else ``DIVERGENCE_FACTOR * max |r|``."""
+    if divergence_bound is None:
+        scale = float(np.abs(r).max())
+        return DIVERGENCE_FACTOR * (scale if scale > 0 else 1.0)
+    bound = as_float("divergence_bound", divergence_bound)
+    if bound <= 0:
+        raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
+    return bound
+
+
+def _loop_result(where, block, r, w, G, H, period, stability, bound, verdict) -> LoopResult:
+    """The :class:`LoopResult` of the core's ``(y, u, e, diverged_at,
+    out_of_range_at)``, or the error of a strict ``H``'s range or of a
+    divergence (``verdict()``: the stability verdict its message ends with)."""
+    y, u, e, diverged_at, out_at = block
+    n = r.size
+    t = np.arange(n) * G.dt
+    result = LoopResult(t, r, y, u, e, np.zeros(n) if w is None else w, G.dt, period, stability)
+    if out_at is not None:
+        raise _out_of_range(H, where, out_at, u[out_at], result)
+    if diverged_at is not None:
+        err = DivergenceError(
+            f"{where}: the loop diverged at t = {diverged_at * G.dt:.6g} s "
+            f"(sample {diverged_at}): |y| left {bound:.3g} or became non-finite{verdict()}"
+        )
+        err.sample = diverged_at
+        err.result = result
+        raise err
+    return result
 
 
 def simulate_loop(
@@ -387,71 +453,105 @@ def simulate_loop(
     G, H = _check_parts(plant, pid, rc)
     r = as_1d("reference", reference)
     n = r.size
-    if rc is not None:
-        if n < 2 * rc.period:
-            raise ParameterError(
-                f"reference: expected at least two RC periods (2 x {rc.period} samples) "
-                f"so the RC can act, got {n} samples"
-            )
-    if period is None:
-        period = rc.period if rc is not None else None
-    elif isinstance(period, bool) or not isinstance(period, int | np.integer) or period < 1:
-        raise ParameterError(f"period: expected a positive number of samples, got {period!r}")
-    else:
-        period = int(period)
-
-    if noise is None:
-        w = None
-    elif np.ndim(noise) == 0:
-        std = as_float("noise", noise)
-        if std < 0:
-            raise ParameterError(f"noise: expected a standard deviation >= 0, got {std}")
-        if seed is not None:
-            seed = as_int("seed", seed, minimum=0)
-        w = np.random.default_rng(seed).normal(0.0, std, n) if std > 0 else None
-    else:
-        w = as_1d("noise", noise)
-        if w.size != n:
-            raise ParameterError(
-                f"noise: expected one value per reference sample ({n}), got {w.size}"
-            )
-
-    if divergence_bound is None:
-        scale = float(np.abs(r).max())
-        bound = DIVERGENCE_FACTOR * (scale if scale > 0 else 1.0)
-    else:
-        bound = as_float("divergence_bound", divergence_bound)
-        if bound <= 0:
-            raise ParameterError(f"divergence_bound: expected a value > 0, got {bound}")
-
-    cores = _loop_cores(rc, feedforward, H)
-    y, u, e, diverged_at, out_at = _core.simulate_loop(
-        G._core, pid._core, r, noise=w, bound=bound, **cores
-    )
-    stability = None if rc is None else rc_stability(G, pid, rc)
-    t = np.arange(n) * G.dt
-    noise_arr = np.zeros(n) if w is None else w
-    if out_at is not None:
-        partial = LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
-        raise _out_of_range(H, "simulate_loop", out_at, u[out_at], partial)
-    if diverged_at is not None:
-        partial = LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
-        if stability is not None:
-            verdict = f"; {stability}"
-        else:
-            radius = float(np.abs(np.roots(closed_loop_polynomial(G, pid))).max())
-            verdict = (
-                f"; the linear loop 1 + Gc G has spectral radius {radius:.6f} "
-                f"({'stable' if radius < 1 else 'UNSTABLE'})"
-            )
-        err = DivergenceError(
-            f"simulate_loop: the loop diverged at t = {diverged_at * G.dt:.6g} s "
-            f"(sample {diverged_at}): |y| left {bound:.3g} or became non-finite{verdict}"
+    if rc is not None and n < 2 * rc.period:
+        raise ParameterError(
+            f"reference: expected at least two RC periods (2 x {rc.period} samples) "
+            f"so the RC can act, got {n} samples"
         )
-        err.sample = diverged_at
-        err.result = partial
-        raise err
-    return LoopResult(t, r, y, u, e, noise_arr, G.dt, period, stability)
+    period = _period(period, rc)
+    w = _noise(noise, seed, n)
+    bound = _bound(divergence_bound, r)
+    cores = _loop_cores(rc, feedforward, H)
+    block = _core.simulate_loop(G._core, pid._core, r, noise=w, bound=bound, dt=G.dt, **cores)
+    stability = None if rc is None else rc_stability(G, pid, rc)
+
+    def verdict() -> str:
+        if stability is not None:
+            return f"; {stability}"
+        radius = float(np.abs(np.roots(closed_loop_polynomial(G, pid))).max())
+        return (
+            f"; the linear loop 1 + Gc G has spectral radius {radius:.6f} "
+            f"({'stable' if radius < 1 else 'UNSTABLE'})"
+        )
+
+    return _loop_result("simulate_loop", block, r, w, G, H, period, stability, bound, verdict)
+
+
+def simulate_controller(
+    controller,
+    plant,
+    reference,
+    noise=None,
+    seed=None,
+    *,
+    output_offset: float = 0.0,
+    preview: bool = True,
+    period: int | None = None,
+    divergence_bound: float | None = None,
+) -> LoopResult:
+    """Simulate the controller around a plant, from rest; its own state is
+    neither used nor changed (``Controller.simulate``, whose ``self`` is
+    ``controller``). At each sample the
+    plant's output ``y`` (plus ``output_offset``) and the noise make the
+    measurement, the controller's step gives the command ``u``, the plant
+    advances: the loop of :func:`simulate_loop` with the controller's
+    structure (compensator on the reference, command limits), run in the core.
+
+    Parameters
+    ----------
+    plant : DiscreteTF or Cascade or Series or control.TransferFunction
+        As in :func:`simulate_loop`; its ``dt`` must be the controller's.
+    reference : array_like
+        The reference ``r`` (1-D), output units.
+    noise : float or array_like, optional
+        As in :func:`simulate_loop`: an array added to the measurement, or a
+        standard deviation for white Gaussian noise.
+    seed : int, optional
+        Seed of that noise.
+    output_offset : float, optional
+        A constant added to the plant's output (an identified model's offset).
+    preview : bool, optional
+        The compensator acts on the reference ``delay`` samples ahead, as in
+        ``Controller.run``; ``False``: on the reference itself, as
+        ``Controller.step`` without ``reference_ahead``.
+    period : int, optional
+        The reference period in samples for the metrics (default: the RC's).
+    divergence_bound : float, optional
+        Largest ``|y|`` before the loop counts as diverged (default
+        ``1e6 * max |r|``).
+
+    Returns
+    -------
+    LoopResult
+        The signals ``t, r, y, u, e`` and the metrics (``stability`` None).
+
+    Raises
+    ------
+    ParameterError
+        A plant that is not strictly proper or runs at another sample time,
+        or bad noise.
+    DivergenceError
+        The output left ``divergence_bound`` or stopped being finite
+        (``.result`` the partial :class:`LoopResult`).
+    """
+    G, H = _plant_parts(plant)
+    same_dt("controller", controller.dt, G.dt)
+    r = as_1d("reference", reference)
+    period = _period(period, controller.rc)
+    w = _noise(noise, seed, r.size)
+    bound = _bound(divergence_bound, r)
+    offset = as_float("output_offset", output_offset)
+    h = None if H is None else _operator_core("plant.H", H)
+    with controller._lock:
+        block = controller._c.simulate(
+            G._core, r, hysteresis=h, noise=w, offset=offset, preview=bool(preview), bound=bound
+        )
+    return _loop_result("Controller.simulate", block, r, w, G, H, period, None, bound, _no_verdict)
+
+
+def _no_verdict() -> str:
+    """No stability verdict: a divergence's message ends with the bound."""
+    return ""
 
 
 class LoopStepper:
@@ -514,7 +614,7 @@ class LoopStepper:
         self.dt = G.dt
         self._H = H
         cores = _loop_cores(rc, feedforward, H)
-        self._s = _core.LoopStepper(G._core, pid._core, bound=bound, **cores)
+        self._s = _core.LoopStepper(G._core, pid._core, bound=bound, dt=G.dt, **cores)
         self._lock = threading.Lock()
 
     __copy__ = _copy_core_stepper

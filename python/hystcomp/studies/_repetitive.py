@@ -9,6 +9,7 @@ import numpy as np
 
 from .._errors import DivergenceError, ParameterError
 from .._validate import as_float
+from ..control._controller import CONTROLLERS, controller_structure
 from ..control._controllers import PID, RepetitiveControl
 from ..control._loop import simulate_loop
 from ..control._stability import closed_loop_polynomial, rc_stability
@@ -22,8 +23,6 @@ TABLE_I = {
     "PID+RC+H^-1": {5: (0.42, 0.13), 10: (0.62, 0.22), 25: (1.72, 0.68)},
 }
 """Shan & Leang's Table I."""
-
-CONTROLLERS = ("PID", "PID+H^-1", "PID+RC", "PID+RC+H^-1")
 
 
 def triangle(frequency_hz: float, amplitude: float, dt: float, periods: int) -> np.ndarray:
@@ -206,11 +205,7 @@ def repetitive(
     dt = stage.dt
     pid = pid or stage.paper_pid()
     Hinv = stage.H.inverse() if compensator is None else compensator
-    for name in controllers:
-        if name not in CONTROLLERS:
-            raise ParameterError(
-                f"controllers: expected names among {', '.join(CONTROLLERS)}, got {name!r}"
-            )
+    structures = {name: controller_structure(name, "controllers") for name in controllers}
     if diverged not in ("raise", "row"):
         raise ParameterError(f"diverged: expected 'raise' or 'row', got {diverged!r}")
     out = RepetitiveStudy(
@@ -232,9 +227,9 @@ def repetitive(
         out.stability[f] = rc_stability(stage.plant, pid, rc)
         for name in controllers:
             kw = {}
-            if "RC" in name:
+            if structures[name].rc:
                 kw["rc"] = rc
-            if "H^-1" in name:
+            if structures[name].compensator:
                 kw["feedforward"] = Hinv
             try:
                 res = simulate_loop(
