@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float
+from .._validate import as_1d, as_float
 from ._io import regular_file
 
 _TEXT_COMMENTS = ("#", "%", "//")
@@ -56,6 +56,25 @@ class Recording:
     t: np.ndarray | None = None
     metadata: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        # Built by hand as well as by load_recording: the same checks either way.
+        self.u = as_1d("u", self.u)
+        self.y = as_1d("y", self.y)
+        if self.y.size != self.u.size:
+            raise ParameterError(
+                f"y: expected {self.u.size} samples (as many as u), got {self.y.size}"
+            )
+        if self.dt is not None:
+            self.dt = as_float("dt", self.dt)
+            if self.dt <= 0:
+                raise ParameterError(f"dt: expected a sample time > 0 s, got {self.dt}")
+        if self.t is not None:
+            self.t = as_1d("t", self.t)
+            if self.t.size != self.u.size:
+                raise ParameterError(
+                    f"t: expected {self.u.size} time stamps (as many as u), got {self.t.size}"
+                )
+
     def __len__(self) -> int:
         return int(self.u.size)
 
@@ -88,7 +107,7 @@ def _read_text(path: Path, delimiter):
     if len(raw_bytes) > MAX_RECORDING_BYTES:
         raise _too_large(path, "over the limit (it grew while it was read)")
     try:
-        text = raw_bytes.decode("utf-8")
+        text = raw_bytes.decode("utf-8-sig")  # a spreadsheet's byte-order mark is not data
     except UnicodeDecodeError:
         raise ParameterError(f"path: {path} is not a text file (not UTF-8)") from None
     del raw_bytes
@@ -134,7 +153,7 @@ def _is_number(x: str) -> bool:
 
 
 def _sniff_delimiter(path: Path) -> str:
-    with open(path, encoding="utf-8", errors="replace") as fh:
+    with open(path, encoding="utf-8-sig", errors="replace") as fh:
         for raw in fh:
             s = raw.strip()
             if s and not s.startswith(_TEXT_COMMENTS):
@@ -292,27 +311,9 @@ def load_recording(
     line_no = None
     dt_var = None
     if format in ("csv", "text"):
-        delim = None if format == "text" else (delimiter or _sniff_delimiter(path))
-        data, header, line_no = _read_text(path, delim)
-        uspec = _default(u, header, ("u",), 0)
-        yspec = _default(y, header, ("y",), 1)
-        tspec = _default(t, header, ("t", "time"), None)
-        uu = _column("u", uspec, data, header)
-        yy = _column("y", yspec, data, header)
-        tt = None if tspec is None else _column("t", tspec, data, header)
-        meta.update(header=header, columns={"u": uspec, "y": yspec, "t": tspec})
+        uu, yy, tt, line_no = _text_columns(path, format, delimiter, u, y, t, meta)
     else:
-        variables = _load_binary(path, format)
-        uspec = "u" if u is None else u
-        yspec = "y" if y is None else y
-        tspec = t if t is not None else next((k for k in ("t", "time") if k in variables), None)
-        uu = _vector("u", uspec, variables, matrix)
-        yy = _vector("y", yspec, variables, matrix)
-        tt = None if tspec is None else _vector("t", tspec, variables, matrix)
-        for k in ("dt", "Ts"):
-            if k in variables and np.size(variables[k]) == 1:
-                dt_var = float(np.asarray(variables[k]).ravel()[0])
-        meta.update(columns={"u": uspec, "y": yspec, "t": tspec}, variables=sorted(variables))
+        uu, yy, tt, dt_var = _binary_columns(path, format, u, y, t, matrix, meta)
     if uu.size != yy.size or (tt is not None and tt.size != uu.size):
         raise ParameterError(
             f"y: {yy.size} samples, u: {uu.size}"
@@ -336,6 +337,49 @@ def load_recording(
         meta["dropped_rows"] = rows.tolist()
     if uu.size < 2:
         raise ParameterError(f"path: {path} holds {uu.size} usable samples; expected at least 2")
+    dt = _sample_time(dt, tt, dt_var, meta)
+    if tt is None and dt is not None:
+        tt = np.arange(uu.size) * dt
+    return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
+
+
+def _text_columns(path: Path, format: str, delimiter, u, y, t, meta: dict):
+    """``(u, y, t, line numbers)`` of a CSV or text recording (``t`` None without a
+    time column); the header and the columns used go into ``meta``."""
+    delim = None if format == "text" else (delimiter or _sniff_delimiter(path))
+    data, header, line_no = _read_text(path, delim)
+    uspec = _default(u, header, ("u",), 0)
+    yspec = _default(y, header, ("y",), 1)
+    tspec = _default(t, header, ("t", "time"), None)
+    uu = _column("u", uspec, data, header)
+    yy = _column("y", yspec, data, header)
+    tt = None if tspec is None else _column("t", tspec, data, header)
+    meta.update(header=header, columns={"u": uspec, "y": yspec, "t": tspec})
+    return uu, yy, tt, line_no
+
+
+def _binary_columns(path: Path, format: str, u, y, t, matrix, meta: dict):
+    """``(u, y, t, dt)`` of a .mat or .npz recording (``t`` None without a time
+    variable, ``dt`` None without a scalar ``dt`` or ``Ts``); the variables and
+    the ones used go into ``meta``."""
+    variables = _load_binary(path, format)
+    uspec = "u" if u is None else u
+    yspec = "y" if y is None else y
+    tspec = t if t is not None else next((k for k in ("t", "time") if k in variables), None)
+    uu = _vector("u", uspec, variables, matrix)
+    yy = _vector("y", yspec, variables, matrix)
+    tt = None if tspec is None else _vector("t", tspec, variables, matrix)
+    dt_var = None
+    for k in ("dt", "Ts"):
+        if k in variables and np.size(variables[k]) == 1:
+            dt_var = float(np.asarray(variables[k]).ravel()[0])
+    meta.update(columns={"u": uspec, "y": yspec, "t": tspec}, variables=sorted(variables))
+    return uu, yy, tt, dt_var
+
+
+def _sample_time(dt, tt, dt_var, meta: dict) -> float | None:
+    """The recording's sample time: ``dt`` when given, else the median step of the
+    time stamps ``tt`` (their jitter into ``meta``), else the file's ``dt_var``."""
     if dt is not None:
         dt = as_float("dt", dt)
         if dt <= 0:
@@ -349,15 +393,29 @@ def load_recording(
         meta["dt_jitter"] = float(np.max(np.abs(steps - dt)) / dt)
     elif dt_var is not None:
         dt = dt_var
-    if tt is None and dt is not None:
-        tt = np.arange(uu.size) * dt
-    return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
+    return dt
+
+
+_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+
+
+def _is_hdf5(path: Path) -> bool:
+    """Whether the file is HDF5 (MATLAB v7.3 writes one): its signature sits at
+    byte 0 or, after MATLAB's 512-byte text header, at byte 512."""
+    with open(path, "rb") as fh:
+        head = fh.read(520)
+    return head[:8] == _HDF5_SIGNATURE or head[512:520] == _HDF5_SIGNATURE
 
 
 def _load_binary(path: Path, format: str) -> dict:
     if format == "mat":
         from scipy.io import loadmat  # deferred: only for .mat files (slow import)
 
+        if _is_hdf5(path):
+            raise ParameterError(
+                f"path: {path} is a MATLAB v7.3 file (HDF5), which scipy cannot read: "
+                "save it from MATLAB with save(..., '-v7') or export the columns to CSV"
+            )
         try:
             d = loadmat(str(path))
         except Exception as exc:  # scipy raises ValueError, TypeError, MatReadError...

@@ -101,7 +101,7 @@ fn check<O: Operator>(
 
 fn check_pi(op: &PrandtlIshlinskiiRef<'_>, init: &[f64], u: &[f64]) {
     let run = |s: &mut [f64], u: &[f64], y: &mut [f64], sc: &mut [f64], t: &Tuning| {
-        op.run_tuned(s, u, y, sc, t)
+        op.run_block(s, u, y, sc, BlockRun::Tuned(*t))
     };
     let seen = seen_by_hand(u.iter().map(|&x| op.g0 * x + op.g1));
     check(&PiStep(op), init, u, run, op.thresholds.len(), seen);
@@ -109,7 +109,7 @@ fn check_pi(op: &PrandtlIshlinskiiRef<'_>, init: &[f64], u: &[f64]) {
 
 fn check_play(p: &Play, u: &[f64]) {
     let run = |s: &mut [f64], u: &[f64], y: &mut [f64], sc: &mut [f64], t: &Tuning| {
-        run_in::<_, 1>(p, s, u, y, sc, t)
+        p.run_block(s, u, y, sc, BlockRun::Tuned(*t))
     };
     check(
         p,
@@ -240,6 +240,18 @@ proptest! {
     }
 }
 
+/// A P-I over `thr` and `w` with linear gain `k`, `f = u` and no offset.
+fn plain<'a>(thr: &'a [f64], w: &'a [f64], k: f64) -> PrandtlIshlinskiiRef<'a> {
+    PrandtlIshlinskiiRef {
+        thresholds: thr,
+        weights: w,
+        k,
+        g0: 1.0,
+        g1: 0.0,
+        offset: 0.0,
+    }
+}
+
 /// Every length from 0 to 10^4 in steps that hit each boundary class, for the
 /// fast (n = 8) and generic (n = 5) paths, converging and never-converging.
 #[test]
@@ -250,14 +262,7 @@ fn lengths_up_to_ten_thousand() {
         .collect();
     for n in [5, 8] {
         let (thr, w) = params(n, &raw);
-        let op = PrandtlIshlinskiiRef {
-            thresholds: &thr,
-            weights: &w,
-            k: 0.9,
-            g0: 1.0,
-            g1: 0.0,
-            offset: 0.0,
-        };
+        let op = plain(&thr, &w, 0.9);
         for amp in [1e-4, 3.0] {
             let u = walk(&steps, amp, 0.0, &[]);
             let before = (MET.load(Ordering::Relaxed), UNMET.load(Ordering::Relaxed));
@@ -295,14 +300,7 @@ fn signed_zero_ties() {
         check_play(&Play::new(r, -0.0).unwrap(), &u);
         let thr = [r.abs(), 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.5];
         let w = [1.0; 8];
-        let op = PrandtlIshlinskiiRef {
-            thresholds: &thr,
-            weights: &w,
-            k: 0.0,
-            g0: 1.0,
-            g1: 0.0,
-            offset: 0.0,
-        };
+        let op = plain(&thr, &w, 0.0);
         check_pi(&op, &[-0.0; 8], &u);
     }
 }
@@ -321,21 +319,77 @@ fn block_lengths_avoid_4k_multiples() {
 fn short_scratch_still_exact() {
     let raw = [0.3, 0.2, 0.5, 0.1, 0.9, 0.05, 0.7, 0.4];
     let (thr, w) = params(8, &raw);
-    let op = PrandtlIshlinskiiRef {
-        thresholds: &thr,
-        weights: &w,
-        k: 0.9,
-        g0: 1.0,
-        g1: 0.0,
-        offset: 0.0,
-    };
+    let op = plain(&thr, &w, 0.9);
     let steps: Vec<f64> = (0..20_000).map(|i| libm::sin(i as f64 * 0.01)).collect();
     let mut s_want = [0.0; 8];
     let want: Vec<f64> = steps.iter().map(|&x| op.step(&mut s_want, x)).collect();
     for room in [0, 8, 9, 200, 2000] {
         let mut s = [0.0; 8];
         let mut y = vec![0.0; steps.len()];
-        op.step_block_in(&mut s, &steps, &mut y, &mut vec![0.0; room]);
+        op.run_block(
+            &mut s,
+            &steps,
+            &mut y,
+            &mut vec![0.0; room],
+            BlockRun::Scratch,
+        );
+        assert_same("output", &y, &want);
+        assert_same("state", &s, &s_want);
+    }
+}
+
+/// Every [`BlockRun`] choice, on inputs long enough for the stack's
+/// time-parallel run, is the serial recurrence bit for bit (outputs and final
+/// state), for the P-I's fixed-size and generic kernels and for a lone play.
+#[test]
+fn every_block_run_choice_is_the_serial_recurrence() {
+    let raw = [
+        0.3, 0.2, 0.5, 0.1, 0.9, 0.05, 0.7, 0.4, 0.6, 0.15, 0.35, 0.8,
+    ];
+    let u: Vec<f64> = (0..BLOCKED_MIN + 777)
+        .map(|i| 2.0 * libm::sin(i as f64 * 0.003) + 0.1 * libm::sin(i as f64 * 0.7))
+        .collect();
+    let tuned = Tuning {
+        block: 300,
+        min_block: 64,
+        threads: 1,
+        isa: Isa::Portable,
+    };
+    let choices = [
+        BlockRun::Serial,
+        BlockRun::Stack,
+        BlockRun::Scratch,
+        BlockRun::Tuned(tuned),
+    ];
+    for n in [3, 8, 12] {
+        let (thr, w) = params(n, &raw);
+        let op = PrandtlIshlinskiiRef {
+            thresholds: &thr,
+            weights: &w,
+            k: 0.9,
+            g0: 1.1,
+            g1: 0.05,
+            offset: -0.2,
+        };
+        let mut s_want = vec![0.0; n];
+        let want: Vec<f64> = u.iter().map(|&x| op.step(&mut s_want, x)).collect();
+        for how in choices {
+            let (mut s, mut y) = (vec![0.0; n], vec![0.0; u.len()]);
+            let mut scratch =
+                vec![0.0; scratch_len_for(n, u.len()).max(scratch_len(n, u.len(), &tuned))];
+            op.run_block(&mut s, &u, &mut y, &mut scratch, how);
+            assert_same("output", &y, &want);
+            assert_same("state", &s, &s_want);
+        }
+    }
+    let p = Play::new(0.4, 0.1).unwrap();
+    let mut s_want = [p.initial()];
+    let want: Vec<f64> = u.iter().map(|&x| p.step(&mut s_want, x)).collect();
+    for how in choices {
+        let (mut s, mut y) = ([p.initial()], vec![0.0; u.len()]);
+        let mut scratch =
+            vec![0.0; scratch_len_for(1, u.len()).max(scratch_len(1, u.len(), &tuned))];
+        p.run_block(&mut s, &u, &mut y, &mut scratch, how);
         assert_same("output", &y, &want);
         assert_same("state", &s, &s_want);
     }
