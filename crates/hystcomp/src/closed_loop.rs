@@ -184,7 +184,9 @@ impl<'a> ClosedLoop<'a> {
     /// The serial chain per sample is kept short, equal up to rounding to
     /// the textbook order of the equations (tested to 1e-12 of the signals'
     /// range): the controller's step reassociates its sums (see
-    /// [`Controller`]'s `advance_with`); the plant's state update adds its
+    /// [`Controller`]'s `advance_with`); a Prandtl-Ishlinskii compensator or
+    /// hysteresis forms each play's bounds as `g0 u + (g1 -+ r_j)`, inlined
+    /// into the loop (its kind's `step_on_chain`); the plant's state update adds its
     /// input's term last; a plant of order 4 or less keeps its state in
     /// registers; and on x86-64 CPUs with AVX2 and FMA (detected at run time)
     /// the products on the chain are fused with their sums. The numbers can
@@ -360,7 +362,7 @@ impl<'a> ClosedLoop<'a> {
                 .controller
                 .advance_with::<SHORT, FUSED>(&mut s.c, r[k], meas, ahead);
             let hk = match self.hysteresis {
-                Some(h) => crate::controller::step_inline(h, &mut s.h, uk),
+                Some(h) => crate::controller::step_inline::<SHORT, FUSED>(h, &mut s.h, uk),
                 None => uk,
             };
             // An operator may refuse an input outside its range with NaN (a Duhem
@@ -1054,15 +1056,15 @@ mod fast_tests {
         /// plant's state in a local array up to order 4) gives the reference
         /// loop's numbers to 1e-12 of their range, fused or not, in the
         /// textbook order to the bit, with every combination of operators
-        /// (P-I of 8 plays, of 5, none) and plants of order 3, 1 and 6.
+        /// (P-I of 8, 16 or 32 plays, of 5, none) and plants of order 3, 1 and 6.
         #[test]
         fn the_loop_is_the_reference_loop(
             rho in 0.05f64..0.3,
             lam in 0.1f64..0.6,
             delta in -2.0f64..2.0,
             amp in 0.5f64..8.0,
-            n_ff in prop_oneof![Just(8usize), Just(5), Just(0)],
-            n_h in prop_oneof![Just(8usize), Just(5), Just(0)],
+            n_ff in prop_oneof![Just(8usize), Just(16), Just(5), Just(0)],
+            n_h in prop_oneof![Just(8usize), Just(32), Just(5), Just(0)],
             noisy in any::<bool>(),
             extra_poles in prop_oneof![Just(0usize), Just(3)],
             first_order in any::<bool>(),

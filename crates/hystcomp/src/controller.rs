@@ -331,7 +331,7 @@ impl Controller {
                     _ => 0.0,
                 };
                 let ff = match &self.compensator {
-                    Some(op) => step_inline(op, &mut s.ff, ahead),
+                    Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, ahead),
                     None => 0.0,
                 };
                 let (u, side) = self
@@ -357,7 +357,7 @@ impl Controller {
                     self.pid.step(&mut s.pid, e + c)
                 };
                 let u = match &self.compensator {
-                    Some(op) => step_inline(op, &mut s.ff, uc),
+                    Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, uc),
                     None => uc,
                 };
                 (u, e)
@@ -451,13 +451,19 @@ impl Controller {
     }
 }
 
-/// `op`'s step, with the Prandtl-Ishlinskii kind's step inlined into the
-/// caller (the compensator and the stage model of Shan & Leang's loop): the
-/// dispatch over every kind is otherwise a call per sample.
+/// `op`'s step inside the feedback step. `SHORT` (a closed loop's short
+/// chain, equal up to rounding) takes the Prandtl-Ishlinskii kind's
+/// chain form, inlined into the caller with `FUSED` as there (the
+/// compensator and the stage model of Shan & Leang's loop); otherwise, and
+/// for other kinds, the kind's step (the dispatch over the kinds is a call).
 #[inline(always)]
-pub(crate) fn step_inline(op: &AnyOperator, state: &mut [f64], x: f64) -> f64 {
+pub(crate) fn step_inline<const SHORT: bool, const FUSED: bool>(
+    op: &AnyOperator,
+    state: &mut [f64],
+    x: f64,
+) -> f64 {
     match op {
-        AnyOperator::PrandtlIshlinskii(p) => p.step(state, x),
+        AnyOperator::PrandtlIshlinskii(p) if SHORT => p.step_on_chain::<FUSED>(state, x),
         other => other.step(state, x),
     }
 }

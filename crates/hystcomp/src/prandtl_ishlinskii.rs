@@ -172,6 +172,61 @@ impl PrandtlIshlinskii {
     }
 }
 
+#[cfg(feature = "alloc")]
+impl PrandtlIshlinskii {
+    /// One sample on a closed loop's serial chain: [`Operator::step`] up to
+    /// rounding. For 8, 16 and 32 plays each play's bounds are formed as
+    /// `g0 u + (g1 -+ r_j)`, one operation after `u` (`FUSED`: one
+    /// multiply-add, [`crate::math::mul_add`]); other sizes take the step.
+    #[inline(always)]
+    pub(crate) fn step_on_chain<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
+        macro_rules! try_n {
+            ($n:literal) => {
+                if let (Ok(p), Ok(r), Ok(w)) = (
+                    <&mut [f64; $n]>::try_from(&mut *state),
+                    <&[f64; $n]>::try_from(&self.thresholds[..]),
+                    <&[f64; $n]>::try_from(&self.weights[..]),
+                ) {
+                    return self.chain_fixed::<$n, FUSED>(p, r, w, u);
+                }
+            };
+        }
+        match state.len() {
+            8 => try_n!(8),
+            16 => try_n!(16),
+            32 => try_n!(32),
+            _ => {}
+        }
+        self.step(state, u)
+    }
+
+    /// [`PrandtlIshlinskii::step_on_chain`] for `N` plays.
+    #[inline(always)]
+    fn chain_fixed<const N: usize, const FUSED: bool>(
+        &self,
+        p: &mut [f64; N],
+        r: &[f64; N],
+        w: &[f64; N],
+        u: f64,
+    ) -> f64 {
+        let (g0, g1) = (self.g0, self.g1);
+        let gu = g0 * u;
+        let mut acc = [0.0; N];
+        for j in 0..N {
+            let (hi, lo) = if FUSED {
+                let m = crate::math::mul_add::<true>;
+                (m(g0, u, g1 + r[j]), m(g0, u, g1 - r[j]))
+            } else {
+                (gu + (g1 + r[j]), gu + (g1 - r[j]))
+            };
+            let t = if p[j] < hi { p[j] } else { hi };
+            p[j] = if t > lo { t } else { lo };
+            acc[j] = w[j] * p[j];
+        }
+        self.offset + self.k * (gu + g1) + pairwise(&mut acc, |a, b| a + b, 0.0)
+    }
+}
+
 /// The scalar parameters of an exact inverse written by
 /// [`PrandtlIshlinskiiRef::inverse_into`]; its thresholds and weights are the first
 /// `n` elements of the output slices.
