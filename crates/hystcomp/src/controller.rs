@@ -309,12 +309,13 @@ impl Controller {
     /// The feedback step, the only one of the crate (the closed loop runs
     /// it too): the command and the error `r - y` for reference `r`,
     /// measurement `y` and preview `ahead`, on checked inputs. `SHORT`
-    /// (with the compensator on the command) shortens the serial chain from
-    /// `y` to the command by reassociating sums, equal up to rounding: the
+    /// shortens the serial chain from `y` to the command by reassociating
+    /// sums, equal up to rounding: with the compensator on the command, the
     /// RC output, known before `y`, is added to the reference before `y` is
     /// subtracted, and the PID sums the terms it knows first (`step_short`);
-    /// `FUSED` (with `SHORT`) rounds the PID's product with the error and
-    /// its sum once ([`crate::math::mul_add`]).
+    /// a Prandtl-Ishlinskii compensator takes its kind's chain form
+    /// ([`step_inline`]). `FUSED` (with `SHORT`) rounds the products on the
+    /// chain and their sums once ([`crate::math::mul_add`]).
     #[inline(always)]
     pub(crate) fn advance_with<const SHORT: bool, const FUSED: bool>(
         &self,
