@@ -138,3 +138,41 @@ def apart(a: float, b: float) -> tuple[str, str]:
         if sa != sb:
             return sa, sb
     return repr(a), repr(b)
+
+
+def frequencies(omega, n: int, dt: float) -> np.ndarray:
+    """The frequencies (rad/s) of a frequency response at sample time ``dt``:
+    ``omega`` as given (1-D, finite), or without it ``n`` points (1 to 2^24) over
+    ``[0, pi/dt)`` as ``scipy.signal.freqz`` spaces them."""
+    if omega is None:
+        n = as_int("n", n, minimum=1, maximum=1 << 24)
+        return np.arange(n) * (math.pi / dt / n)
+    return as_1d("omega", omega)
+
+
+DT_MIN: float = _core.DT_MIN
+DT_MAX: float = _core.DT_MAX
+"""Sample times accepted (seconds): a femtosecond to 30 years. Outside, the
+frequency grids (pi/dt) overflow or lose every digit: not a sample time."""
+
+
+def as_dt(name: str, dt) -> float:
+    """A sample time: a finite float in [DT_MIN, DT_MAX] seconds (checked by the
+    core, as model files are)."""
+    v = as_float(name, dt)
+    try:
+        return _core.check_sample_time(v)
+    except ParameterError as exc:
+        raise ParameterError(
+            f"{name}: expected a sample time between {DT_MIN:g} and {DT_MAX:g} s, got {v:g}"
+        ) from exc
+
+
+def same_dt(name: str, dt: float, ref: float, ref_name: str = "the plant") -> None:
+    """Raise unless two sample times agree to 1e-9 (relative)."""
+    if not math.isclose(dt, ref, rel_tol=1e-9, abs_tol=0.0):
+        a, b = apart(dt, ref)
+        raise ParameterError(
+            f"{name}: sample time dt = {a} s differs from {ref_name}'s dt = {b} s; "
+            "expected the same sample time"
+        )

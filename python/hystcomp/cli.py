@@ -20,14 +20,13 @@ import numpy as np
 from . import __version__
 from ._errors import HystcompError
 from ._metrics import percent_errors
+from ._signals import triangle
 from .control import PID, Cascade, DiscreteTF, RepetitiveControl, rc_stability, simulate_loop
 from .identify import METHODS
-from .io import atomic_write, load, load_recording, save
-from .io._io import check_target
+from .io import atomic_write, check_target, load, load_recording, save
 from .learning import IterativeControl
 from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_leang_hysteresis
 from .studies import desired_trajectories
-from .studies._repetitive import triangle
 
 _NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 """A negative number as an argument, exponent forms included (argparse's own
@@ -63,7 +62,9 @@ class _Parser(argparse.ArgumentParser):
         self._negative_number_matcher = _NUMBER
         self.register("type", float, _finite_float)
 
-    def error(self, message: str):  # one line, exit code 2
+    def error(self, message: str):  # one line, exit code 2, naming the option first
+        if message.startswith("argument "):  # "argument --dt: ..." -> "--dt: ..."
+            message = message[len("argument ") :]
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
@@ -509,7 +510,7 @@ def _cmd_design(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep._spec import command  # deferred: pandas and dask load only for a sweep
+    from .sweep import command  # deferred: pandas and dask load only for a sweep
 
     return command(args)
 

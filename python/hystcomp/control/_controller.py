@@ -13,67 +13,19 @@ from __future__ import annotations
 import json
 import math
 import threading
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
-from ..io._model import Model, register
-from ..models._operators import RateIndependentOperator
+from .._validate import as_1d, as_dt, as_float, as_int, same_dt
+from ..io import Model, register
+from ..models import Operator
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
-from ._linear import as_dt, same_dt
 from ._loop import simulate_controller
 
 _UNIT_KEYS = ("input_units", "output_units")
-
-CONTROLLERS = ("PID", "PID+H^-1", "PID+RC", "PID+RC+H^-1")
-"""The controllers of Shan & Leang's Table I, by their labels: a PID, with
-repetitive control (``+RC``), with the hysteresis compensator (``+H^-1``)."""
-
-
-class ControllerStructure(NamedTuple):
-    """Which parts a controller has: the repetitive controller and the
-    hysteresis compensator (a PID always). :func:`controller_structure`
-    reads it from a label."""
-
-    rc: bool
-    compensator: bool
-
-    @property
-    def label(self) -> str:
-        """The label (``"PID+RC+H^-1"``, ...)."""
-        return "PID" + ("+RC" if self.rc else "") + ("+H^-1" if self.compensator else "")
-
-
-def controller_structure(label: str, name: str = "controller") -> ControllerStructure:
-    """The structure a controller label names: the one place labels are read.
-
-    Parameters
-    ----------
-    label : str
-        One of :data:`CONTROLLERS`: ``"PID"``, ``"PID+H^-1"``, ``"PID+RC"`` or
-        ``"PID+RC+H^-1"``.
-    name : str, optional
-        The parameter's name in the error.
-
-    Returns
-    -------
-    ControllerStructure
-        ``rc`` and ``compensator`` flags.
-
-    Raises
-    ------
-    ParameterError
-        Not one of the labels.
-    """
-    for rc in (False, True):
-        for comp in (False, True):
-            s = ControllerStructure(rc, comp)
-            if label == s.label:
-                return s
-    raise ParameterError(f"{name}: expected one of {', '.join(CONTROLLERS)}, got {label!r}")
 
 
 def _units(units) -> dict[str, str] | None:
@@ -145,7 +97,7 @@ class Controller(Model):
         The feedback controller (gains per sample); its ``dt`` must be ``dt``.
     rc : RepetitiveControl, optional
         The plug-in repetitive controller; its ``dt``, when set, must be ``dt``.
-    compensator : RateIndependentOperator, optional
+    compensator : Operator, optional
         The feedforward ``H^-1`` (any operator kind: a P-I inverse, a Preisach
         inverse, ...): input in output units, output in command units.
     dt : float
@@ -173,7 +125,7 @@ class Controller(Model):
         self,
         pid: PID,
         rc: RepetitiveControl | None = None,
-        compensator: RateIndependentOperator | None = None,
+        compensator: Operator | None = None,
         *,
         dt: float,
         delay: int = 0,
@@ -187,7 +139,7 @@ class Controller(Model):
             raise ParameterError(
                 f"rc: expected a hystcomp.RepetitiveControl or None, got {type(rc).__name__}"
             )
-        if compensator is not None and not isinstance(compensator, RateIndependentOperator):
+        if compensator is not None and not isinstance(compensator, Operator):
             raise ParameterError(
                 "compensator: expected a rate-independent operator (e.g. a P-I inverse) "
                 f"or None, got {type(compensator).__name__}"
