@@ -115,6 +115,35 @@ def test_c_agrees_with_python_over_a_million_samples(capi_so, tmp_path):
         lib.hystcomp_controller_free(h)
 
 
+def test_c_runs_a_controller_with_a_notch_filter(capi_so, tmp_path):
+    """The generic handle loads the model file's feedback filters: its commands
+    and its state are Python's."""
+    lib = _bind(capi_so)
+    c = controller()
+    notch = hystcomp.Biquad.notch(600.0, 120.0, 0.05, DT)
+    c = hystcomp.Controller(c.pid, c.rc, c.compensator, dt=DT, delay=4, filters=[notch])
+    path = hystcomp.save(c, tmp_path / "notched.json")
+    n = 5000
+    r = np.sin(np.arange(n) * 0.01)
+    y = 0.9 * np.roll(r, 3)
+    want = c.run(r, y)
+    h = _load(lib, path)
+    try:
+        got = np.empty(n)
+        res = lib.hystcomp_controller_block(
+            h, r.ctypes.data_as(DP), y.ctypes.data_as(DP), got.ctypes.data_as(DP), n
+        )
+        assert res == 0
+        np.testing.assert_array_equal(got, want)
+        m = lib.hystcomp_controller_state_len(h)
+        assert m == c.state_len == controller().state_len + 2
+        s = np.empty(m)
+        assert lib.hystcomp_controller_get_state(h, s.ctypes.data_as(DP), m) == 0
+        np.testing.assert_array_equal(s, c.state)
+    finally:
+        lib.hystcomp_controller_free(h)
+
+
 def _c_step(lib, h, r, y, ra):
     out = ctypes.c_double()
     assert lib.hystcomp_controller_step(h, r, y, ra, ctypes.byref(out)) == 0

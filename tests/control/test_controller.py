@@ -297,11 +297,14 @@ def test_bad_files_are_refused_naming_the_field(path, value, field):
         hystcomp.loads(json.dumps(d))
 
 
-def reference_loop(controller, H, G, r, *, offset=0.0, noise=None, preview=False):
+def reference_loop(
+    controller, H, G, r, *, offset=0.0, noise=None, preview=False, error_filter=None
+):
     """The controller around ``y = G[H[u]] + offset`` sample by sample in Python:
     ``G`` as its difference equation (direct form I over the normalised
-    coefficients), ``H`` by its stepper, the controller by :meth:`step`.
-    Returns ``(y, u, e)``."""
+    coefficients), ``H`` by its stepper, the controller by :meth:`step`; with
+    ``error_filter`` (``e_k -> x_k``) the controller is given the measurement
+    ``r - x``, so that it sees the filtered error. Returns ``(y, u, e)``."""
     n = r.size
     w = np.zeros(n) if noise is None else noise
     b = np.asarray(G.num, float) / G.den[0]
@@ -315,7 +318,10 @@ def reference_loop(controller, H, G, r, *, offset=0.0, noise=None, preview=False
         g -= sum(a[j] * g_hist[-j] for j in range(1, a.size) if j <= len(g_hist))
         y[k] = g + offset
         ra = r[min(k + controller.delay, n - 1)] if preview else None
-        u[k] = controller.step(float(r[k]), float(y[k] + w[k]), ra)
+        meas = y[k] + w[k]
+        if error_filter is not None:
+            meas = r[k] - error_filter(r[k] - meas)
+        u[k] = controller.step(float(r[k]), float(meas), ra)
         x_hist.append(h.step(u[k]))
         g_hist.append(g)
     return y, u, r - (y + w)
@@ -361,3 +367,44 @@ def test_simulate_refuses_what_the_loop_cannot_run():
     with pytest.raises(hystcomp.DivergenceError) as err:
         fast.simulate(hystcomp.DiscreteTF([0.0, 1.0], [1.0], DT), np.ones(50))
     assert np.isnan(err.value.result.y[err.value.sample :]).all()
+
+
+def biquad_stepper(b, a):
+    """``e_k -> x_k`` of ``(b0 + b1 z^-1 + b2 z^-2) / (1 + a1 z^-1 + a2 z^-2)`` as
+    its difference equation (direct form I)."""
+    xs, ys = [0.0, 0.0], [0.0, 0.0]
+
+    def step(x):
+        y = b[0] * x + b[1] * xs[0] + b[2] * xs[1] - a[0] * ys[0] - a[1] * ys[1]
+        xs[:] = [x, xs[0]]
+        ys[:] = [y, ys[0]]
+        return y
+
+    return step
+
+
+def test_a_notch_filter_is_the_loop_with_the_notch_cascaded():
+    """Controller(..., filters=[notch]) around a plant equals the controller
+    without it stepped against the plant with the notch's difference equation
+    cascaded on its error; the filter round-trips through the model file."""
+    pid, rc, H = pieces()
+    G = hystcomp.DiscreteTF([0.0, 0.0, 0.25, 0.1], [1.0, -0.9, 0.25], DT)
+    notch = hystcomp.Biquad.notch(900.0, 200.0, 0.02, DT)
+    kw = dict(dt=DT, delay=2, u_min=-0.6, u_max=0.4)
+    plain = hystcomp.Controller(pid, rc, H.inverse(), **kw)
+    c = hystcomp.Controller(pid, rc, H.inverse(), filters=[notch], **kw)
+    r, _ = signals(900)
+    res = c.simulate(G, r, preview=True)
+    coef = notch.params()
+    step = biquad_stepper([coef[k] for k in ("b0", "b1", "b2")], [coef["a1"], coef["a2"]])
+    y, u, e = reference_loop(plain, hystcomp.Play(0.0), G, r, preview=True, error_filter=step)
+    for got, want in ((res.y, y), (res.u, u), (res.e, e)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    assert np.abs(res.u - plain.simulate(G, r, preview=True).u).max() > 1e-3
+    back = hystcomp.Controller.from_dict(json.loads(json.dumps(c.to_dict())))
+    assert back == c and back.filters == (notch,)
+    assert c.state_len == plain.state_len + 2
+    with pytest.raises(ParameterError, match="^filters: expected blocks of linear kinds"):
+        hystcomp.Controller(pid, dt=DT, filters=[hystcomp.Play(0.1)])
+    with pytest.raises(ParameterError, match="^filters: "):
+        hystcomp.Controller(pid, dt=DT, filters=[hystcomp.Biquad.notch(900.0, 200.0, 0.02, 2 * DT)])

@@ -3,10 +3,10 @@
 //! with anti-windup, in one object that one model file holds.
 //!
 //! ```text
-//!  r_ahead ─────────────────────► H^-1 ──── u_ff ──┐
-//!                                                   ▼
-//!  r ──►(+)── e ─┬──────►(+)── PID ──── u_fb ──►(+)──► clamp ──► u
-//!   y ──►(-)     └─► RC ──┘                       [u_min, u_max]
+//!  r_ahead ───────────────────────────► H^-1 ──── u_ff ──┐
+//!                                                         ▼
+//!  r ──►(+)── e ─► F ─ x ─┬──────►(+)── PID ── u_fb ──►(+)──► clamp ──► u
+//!   y ──►(-)              └─► RC ──┘                     [u_min, u_max]
 //! ```
 //!
 //! At sample `k`, with the reference `r_k` (where the stage should be now),
@@ -15,11 +15,17 @@
 //!
 //! ```text
 //! e_k   = r_k - y_k
-//! c_k   = RC(e)_k                       (strictly causal: earlier errors only)
+//! x_k   = F(e)_k                        (the feedback filters; x = e without)
+//! c_k   = RC(x)_k                       (strictly causal: earlier errors only)
 //! u_ff  = H^-1(r_ahead_k)               (the compensator's own state advances)
-//! u_fb  = PID(e_k + c_k)                (Shan & Leang's Gc(z))
+//! u_fb  = PID(x_k + c_k)                (Shan & Leang's Gc(z))
 //! u_k   = clamp(u_ff + u_fb, u_min, u_max)
 //! ```
+//!
+//! The feedback filters `F` ([`Controller::with_filters`]) are blocks of any
+//! linear kind in series, on the error before the RC and the PID: where a
+//! notch that keeps the loop off a resonance belongs. The anti-windup below
+//! judges with `x`.
 //!
 //! Without an RC `c_k = 0`; without a compensator `u_ff = 0`; without limits
 //! nothing is clamped and the feedback is exactly the linear `Gc(z)` (with
@@ -82,6 +88,9 @@ use crate::AnyOperator;
 /// at 10 kHz); model files state delays up to the same.
 pub const MAX_DELAY: usize = 1 << 24;
 
+/// Most feedback filters a controller takes.
+pub const MAX_FILTERS: usize = 16;
+
 /// A deployable controller (immutable once built): PID, optional RC, optional
 /// feedforward compensator, sample time, delay and command limits.
 #[derive(Debug, Clone, PartialEq)]
@@ -100,6 +109,10 @@ pub struct Controller {
     ff_len: usize,
     /// Where the compensator acts.
     at: CompensatorAt,
+    /// The feedback filters on the error, first to last (linear kinds).
+    filters: Vec<AnyOperator>,
+    /// Their states' total length.
+    filt_len: usize,
 }
 
 /// Where a [`Controller`]'s compensator acts: the controller's structure as
@@ -123,6 +136,7 @@ pub struct ControllerState {
     pid: PidState,
     rc: Option<RcState>,
     ff: Vec<f64>,
+    filt: Vec<f64>,
 }
 
 impl ControllerState {
@@ -187,7 +201,37 @@ impl Controller {
             },
             ff_len,
             at: CompensatorAt::Reference,
+            filters: Vec::new(),
+            filt_len: 0,
         })
+    }
+
+    /// The same controller with `filters` on its feedback path: blocks of
+    /// linear kinds ([`AnyOperator::is_linear`], e.g. a notch
+    /// [`crate::biquad::Biquad`]), run in order on the tracking error before
+    /// the RC and the PID (`Expected("filters", ..)` for a kind that is not
+    /// linear; at most [`MAX_FILTERS`], `AtMost("filters", ..)`).
+    pub fn with_filters(self, filters: Vec<AnyOperator>) -> Result<Self> {
+        if filters.len() > MAX_FILTERS {
+            return Err(Error::AtMost("filters", MAX_FILTERS, "blocks"));
+        }
+        if !filters.iter().all(AnyOperator::is_linear) {
+            return Err(Error::Expected(
+                "filters",
+                "blocks of linear kinds (e.g. a Biquad)",
+            ));
+        }
+        let filt_len = filters.iter().map(|f| f.state_len()).sum();
+        Ok(Controller {
+            filters,
+            filt_len,
+            ..self
+        })
+    }
+
+    /// The feedback filters, first to last (empty without any).
+    pub fn filters(&self) -> &[AnyOperator] {
+        &self.filters
     }
 
     /// The same controller with its compensator at `at`.
@@ -240,6 +284,7 @@ impl Controller {
             pid: PidState::default(),
             rc: self.rc.as_ref().map(|rc| rc.state()),
             ff: alloc::vec![0.0; self.ff_len],
+            filt: alloc::vec![0.0; self.filt_len],
         };
         self.reset(&mut s);
         s
@@ -258,6 +303,28 @@ impl Controller {
         if let Some(c) = &self.compensator {
             c.init_state(&mut s.ff);
         }
+        s.filt.resize(self.filt_len, 0.0);
+        let mut at = 0;
+        for f in &self.filters {
+            let n = f.state_len();
+            f.init_state(&mut s.filt[at..at + n]);
+            at += n;
+        }
+    }
+
+    /// The feedback filters run on the error `e` (their states in `state`).
+    #[inline(always)]
+    fn filtered(&self, state: &mut [f64], e: f64) -> f64 {
+        let mut x = e;
+        let mut at = 0;
+        for f in &self.filters {
+            let n = f.state_len();
+            if let Some(st) = state.get_mut(at..at + n) {
+                x = f.step(st, x);
+            }
+            at += n;
+        }
+        x
     }
 
     /// Whether `s` has the shape of this controller's states.
@@ -268,7 +335,7 @@ impl Controller {
             (None, None) => true,
             _ => false,
         };
-        rc_ok && s.ff.len() == self.ff_len
+        rc_ok && s.ff.len() == self.ff_len && s.filt.len() == self.filt_len
     }
 
     /// One sample: the command for reference `r` and measurement `y`, with
@@ -325,6 +392,12 @@ impl Controller {
         ahead: f64,
     ) -> (f64, f64) {
         let e = r - y;
+        // The error the RC and the PID see: `e` through the filters.
+        let x = if self.filters.is_empty() {
+            e
+        } else {
+            self.filtered(&mut s.filt, e)
+        };
         match self.at {
             CompensatorAt::Reference => {
                 let c = match (&self.rc, &mut s.rc) {
@@ -337,25 +410,27 @@ impl Controller {
                 };
                 let (u, side) = self
                     .pid
-                    .step_offset(&mut s.pid, e + c, ff, self.lo, self.hi);
+                    .step_offset(&mut s.pid, x + c, ff, self.lo, self.hi);
                 if let (Some(rc), Some(st)) = (&self.rc, &mut s.rc) {
-                    let push = self.gain * e;
+                    let push = self.gain * x;
                     let hold = (side > 0 && push > 0.0) || (side < 0 && push < 0.0);
-                    rc.store(st, if hold { 0.0 } else { e });
+                    rc.store(st, if hold { 0.0 } else { x });
                 }
                 (u, e)
             }
             CompensatorAt::Command => {
-                // Nothing is held back here, so the RC learns `e` at once
-                // (`step` is its `output` then `store(e)`).
+                // Nothing is held back here, so the RC learns `x` at once
+                // (`step` is its `output` then `store(x)`).
                 let c = match (&self.rc, &mut s.rc) {
-                    (Some(rc), Some(st)) => rc.step(st, e),
+                    (Some(rc), Some(st)) => rc.step(st, x),
                     _ => 0.0,
                 };
-                let uc = if SHORT {
+                let uc = if SHORT && self.filters.is_empty() {
                     self.pid.step_short::<FUSED>(&mut s.pid, (r + c) - y)
+                } else if SHORT {
+                    self.pid.step_short::<FUSED>(&mut s.pid, x + c)
                 } else {
-                    self.pid.step(&mut s.pid, e + c)
+                    self.pid.step(&mut s.pid, x + c)
                 };
                 let u = match &self.compensator {
                     Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, uc),
@@ -397,13 +472,13 @@ impl Controller {
     /// [`RepetitiveControl::flat_len`] (none without an RC) and the
     /// compensator's state.
     pub fn state_len(&self) -> usize {
-        2 + self.rc.as_ref().map_or(0, |rc| rc.flat_len()) + self.ff_len
+        2 + self.rc.as_ref().map_or(0, |rc| rc.flat_len()) + self.ff_len + self.filt_len
     }
 
     /// Write a state into `out` (length [`Controller::state_len`], else
     /// `LengthMismatch("state")`): `[integral, previous error, RC state
-    /// (A_lag, A_lead, delay line oldest first), compensator state]`. No
-    /// allocation.
+    /// (A_lag, A_lead, delay line oldest first), compensator state, the
+    /// filters' states in order]`. No allocation.
     pub fn get_state(&self, s: &ControllerState, out: &mut [f64]) -> Result<()> {
         if !self.fits(s) {
             return Err(Error::BadState("state"));
@@ -419,7 +494,8 @@ impl Controller {
             rc.export_state(st, &mut out[at..at + n])?;
             at += n;
         }
-        out[at..].copy_from_slice(&s.ff);
+        out[at..at + self.ff_len].copy_from_slice(&s.ff);
+        out[at + self.ff_len..].copy_from_slice(&s.filt);
         Ok(())
     }
 
@@ -433,9 +509,16 @@ impl Controller {
         }
         check_finite("state", values)?;
         let rc_len = self.rc.as_ref().map_or(0, |rc| rc.flat_len());
-        let ff = &values[2 + rc_len..];
+        let ff = &values[2 + rc_len..2 + rc_len + self.ff_len];
+        let filt = &values[2 + rc_len + self.ff_len..];
         if let Some(c) = &self.compensator {
             c.check_state(ff)?;
+        }
+        let mut at = 0;
+        for f in &self.filters {
+            let n = f.state_len();
+            f.check_state(&filt[at..at + n])?;
+            at += n;
         }
         if !self.fits(s) {
             *s = self.state();
@@ -448,6 +531,7 @@ impl Controller {
             rc.import_state(st, &values[2..2 + rc_len])?;
         }
         s.ff.copy_from_slice(ff);
+        s.filt.copy_from_slice(filt);
         Ok(())
     }
 }
@@ -470,7 +554,7 @@ pub(crate) fn step_inline<const SHORT: bool, const FUSED: bool>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::play::Play;
     use crate::prandtl_ishlinskii::PrandtlIshlinskii;
@@ -730,6 +814,79 @@ mod tests {
         assert!(new(1e-4, MAX_DELAY, -inf, 3.0).is_ok());
     }
 
+    /// `u = e` limited to `[-1, 1]`, nothing else.
+    pub(crate) fn proportional() -> Controller {
+        let p = Pid::new(1.0, 0.0, 0.0).unwrap();
+        Controller::new(p, None, None, 1e-4, 0, -1.0, 1.0).unwrap()
+    }
+
+    fn notch() -> AnyOperator {
+        AnyOperator::Biquad(crate::biquad::Biquad::notch(700.0, 150.0, 0.05, 1e-4).unwrap())
+    }
+
+    #[test]
+    fn a_notch_in_the_feedback_is_the_error_filtered_first() {
+        // The controller with a notch on its error equals the controller
+        // without one fed the error filtered by the notch's difference
+        // equation, written here (measurement r - F(e)), with limits, RC,
+        // compensator and preview.
+        let f = notch();
+        let AnyOperator::Biquad(q) = &f else {
+            unreachable!()
+        };
+        let (b, a) = (q.b(), q.a());
+        let pid = Pid::new(0.3, 0.05, 0.02).unwrap();
+        let plain =
+            Controller::new(pid, Some(rc()), Some(pi_inverse()), 1e-4, 2, -0.7, 0.9).unwrap();
+        let c = plain.clone().with_filters(vec![f.clone(), f]).unwrap();
+        let (r, y) = signals(600);
+        let mut u = vec![0.0; r.len()];
+        c.run(&mut c.state(), &r, &y, &mut u).unwrap();
+        let e: Vec<f64> = r.iter().zip(&y).map(|(a, b)| a - b).collect();
+        let biquad = |x: &[f64]| -> Vec<f64> {
+            let mut out = vec![0.0; x.len()];
+            for k in 0..x.len() {
+                let at = |v: &[f64], d: usize| if k >= d { v[k - d] } else { 0.0 };
+                out[k] = b[0] * x[k] + b[1] * at(x, 1) + b[2] * at(x, 2)
+                    - a[0] * at(&out, 1)
+                    - a[1] * at(&out, 2);
+            }
+            out
+        };
+        let ef = biquad(&biquad(&e));
+        let mut s = plain.state();
+        let n = r.len();
+        let mut clamped = 0;
+        for k in 0..n {
+            let want = plain
+                .step(&mut s, r[k], r[k] - ef[k], r[(k + 2).min(n - 1)])
+                .unwrap();
+            assert!((u[k] - want).abs() <= 1e-9, "{k}: {} vs {want}", u[k]);
+            clamped += usize::from(u[k] == 0.9 || u[k] == -0.7);
+        }
+        assert!(clamped > 0, "the limits act");
+        // The notch changes the commands.
+        let mut u0 = vec![0.0; n];
+        plain.run(&mut plain.state(), &r, &y, &mut u0).unwrap();
+        assert!(u.iter().zip(&u0).any(|(a, b)| (a - b).abs() > 1e-3));
+        // Its state is part of the flat state, after the compensator's.
+        assert_eq!(c.state_len(), plain.state_len() + 4);
+    }
+
+    #[test]
+    fn filters_are_linear_blocks() {
+        let c = proportional();
+        let play = AnyOperator::Play(Play::new(0.1, 0.0).unwrap());
+        assert!(matches!(
+            c.clone().with_filters(vec![notch(), play]),
+            Err(Error::Expected("filters", _))
+        ));
+        assert_eq!(
+            c.with_filters(vec![notch(); MAX_FILTERS + 1]),
+            Err(Error::AtMost("filters", MAX_FILTERS, "blocks"))
+        );
+    }
+
     proptest! {
         #[test]
         fn state_round_trips_and_continues_bit_for_bit(
@@ -737,6 +894,7 @@ mod tests {
             lo in -3.0f64..-0.5, hi in 0.5f64..3.0,
         ) {
             let c = Controller::new(Pid::new(0.8, 0.2, 0.1).unwrap(), Some(rc()), Some(pi_inverse()), 1e-4, delay, lo, hi)
+                .and_then(|c| c.with_filters(vec![notch()]))
                 .unwrap();
             let (r, y) = signals(200);
             let step_all = |s: &mut ControllerState, ks: core::ops::Range<usize>| -> Vec<f64> {

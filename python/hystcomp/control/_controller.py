@@ -72,8 +72,10 @@ class Controller(Model):
     At each sample, with ``r`` the reference (where the stage should be now),
     ``y`` the measurement and ``r_ahead`` the reference ``delay`` samples later:
 
-    - ``e = r - y`` drives the repetitive controller (output ``c``, from earlier
-      errors only) and the PID: ``u_fb = PID(e + c)`` (Shan & Leang Fig. 1(a));
+    - ``e = r - y``, through the feedback ``filters`` when there are any (``x``,
+      else ``x = e``), drives the repetitive controller (output ``c``, from
+      earlier errors only) and the PID: ``u_fb = PID(x + c)`` (Shan & Leang Fig.
+      1(a));
     - the compensator maps ``r_ahead`` (``r`` when it is not known) to
       ``u_ff = H^-1(r_ahead)``: with the delay as preview the command leads the
       reference by the delay;
@@ -111,6 +113,11 @@ class Controller(Model):
         ``{"input_units": ..., "output_units": ...}``: the units of the command
         (the stage's input) and of the reference and the measurement (its
         output), kept in the model file's ``meta`` block.
+    filters : list of Operator, optional
+        Feedback filters on the tracking error, run in order before the RC and
+        the PID: blocks of linear kinds (e.g. a notch,
+        :meth:`Biquad.notch <hystcomp.Biquad.notch>`), each at ``dt`` when it
+        has a sample time (at most 16).
 
     Raises
     ------
@@ -132,6 +139,7 @@ class Controller(Model):
         u_min: float | None = None,
         u_max: float | None = None,
         units: dict[str, str] | None = None,
+        filters=None,
     ):
         if not isinstance(pid, PID):
             raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
@@ -148,6 +156,15 @@ class Controller(Model):
         same_dt("pid", pid.dt, self.dt, "the controller")
         if rc is not None and rc.dt is not None:
             same_dt("rc", rc.dt, self.dt, "the controller")
+        self.filters = tuple(() if filters is None else filters)
+        for i, f in enumerate(self.filters):
+            if not isinstance(f, Operator):
+                raise ParameterError(
+                    f"filters: expected operators of linear kinds (e.g. a Biquad), "
+                    f"got {type(f).__name__} at {i}"
+                )
+            if getattr(f, "dt", None) is not None:
+                same_dt("filters", f.dt, self.dt, "the controller")
         self.pid = pid
         self.rc = rc
         self.compensator = compensator
@@ -184,6 +201,8 @@ class Controller(Model):
             p["u_min"] = self.u_min
         if self.u_max is not None:
             p["u_max"] = self.u_max
+        if self.filters:
+            p["filters"] = list(self.filters)
         return p
 
     @classmethod
@@ -192,7 +211,8 @@ class Controller(Model):
         pid = PID.from_dict(p.pop("pid"))
         rc = RepetitiveControl.from_dict(p.pop("rc")) if "rc" in p else None
         comp = Model.from_dict(p.pop("compensator")) if "compensator" in p else None
-        return cls(pid, rc, comp, **p)
+        filters = [Model.from_dict(f) for f in p.pop("filters", ())]
+        return cls(pid, rc, comp, filters=filters or None, **p)
 
     def step(self, reference: float, measurement: float, reference_ahead=None) -> float:
         """Advance one sample and return the command.
@@ -278,7 +298,8 @@ class Controller(Model):
     @property
     def state(self) -> np.ndarray:
         """A copy of the state vector, ``[integral, previous error, RC (A_lag,
-        A_lead, delay line oldest first), compensator state]`` (the C ABI's
+        A_lead, delay line oldest first), compensator state, the filters' states
+        in order]`` (the C ABI's
         layout). Assigning a vector recorded from a controller with the same
         parameters restores it; one that does not fit raises
         :class:`~hystcomp.StateError`.

@@ -60,6 +60,8 @@ pub struct ControllerParams {
     pub u_min: Option<f64>,
     /// Highest command (default: none).
     pub u_max: Option<f64>,
+    /// The feedback filters (linear kinds), first to last (default: none).
+    pub filters: Vec<Params>,
 }
 
 #[derive(Deserialize)]
@@ -78,6 +80,8 @@ struct ControllerRaw<'a> {
     u_min: Option<f64>,
     #[serde(default)]
     u_max: Option<f64>,
+    #[serde(default, borrow)]
+    filters: Option<Vec<&'a RawValue>>,
 }
 
 /// A model nested in a controller's params under `field`: its envelope
@@ -132,6 +136,17 @@ impl KindParams for ControllerParams {
             delay: r.delay,
             u_min: r.u_min,
             u_max: r.u_max,
+            filters: match r.filters {
+                Some(list) if list.len() > crate::controller::MAX_FILTERS => {
+                    let e = Error::AtMost("filters", crate::controller::MAX_FILTERS, "blocks");
+                    return Err(FileError::from_core("Controller", e));
+                }
+                Some(list) => list
+                    .into_iter()
+                    .map(|raw| nested("filters", raw, &[]).map(|b| *b))
+                    .collect::<Result<Vec<_>, _>>()?,
+                None => Vec::new(),
+            },
         })
     }
 
@@ -150,6 +165,9 @@ impl KindParams for ControllerParams {
         }
         opt(f, "u_min", p.u_min);
         opt(f, "u_max", p.u_max);
+        if !p.filters.is_empty() {
+            f("filters", Field::Models(&p.filters));
+        }
     }
 
     fn build(&self, _kind: &str) -> Result<Model, FileError> {
@@ -173,26 +191,29 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         },
         None => None,
     };
+    let operator = |field: &'static str, c: &Params| {
+        let model = c.build().map_err(|e| inner(field, e))?;
+        let kind = model.kind();
+        model.into_operator().ok_or_else(|| {
+            FileError::new(
+                super::error::FileErrorCode::WrongKind,
+                field,
+                format!(
+                    "Controller: {field}: expected an operator, got kind {:?}",
+                    kind.name()
+                ),
+            )
+        })
+    };
     let compensator = match &p.compensator {
-        Some(c) => {
-            let model = c.build().map_err(|e| inner("compensator", e))?;
-            let kind = model.kind();
-            match model.into_operator() {
-                Some(op) => Some(op),
-                None => {
-                    return Err(FileError::new(
-                        super::error::FileErrorCode::WrongKind,
-                        "compensator",
-                        format!(
-                            "Controller: compensator: expected an operator, got kind {:?}",
-                            kind.name()
-                        ),
-                    ))
-                }
-            }
-        }
+        Some(c) => Some(operator("compensator", c)?),
         None => None,
     };
+    let filters = p
+        .filters
+        .iter()
+        .map(|f| operator("filters", f))
+        .collect::<Result<Vec<_>, _>>()?;
     let dt = SampleTime::check("dt", p.dt).map_err(core)?;
     let delay =
         usize::try_from(p.delay.unwrap_or(0)).map_err(|_| core(Error::TooLarge("delay")))?;
@@ -205,6 +226,7 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         p.u_min.unwrap_or(f64::NEG_INFINITY),
         p.u_max.unwrap_or(f64::INFINITY),
     )
+    .and_then(|c| c.with_filters(filters))
     .map_err(core)
 }
 
