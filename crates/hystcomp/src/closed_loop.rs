@@ -202,7 +202,7 @@ impl<'a> ClosedLoop<'a> {
         noise: Option<&[f64]>,
         out: LoopSignals<'_>,
     ) -> Result<()> {
-        if self.offset != 0.0 {
+        if self.has_extras() {
             return self.run_in::<true, false>(s, r, noise, out);
         }
         #[cfg(all(feature = "std", target_arch = "x86_64"))]
@@ -212,10 +212,15 @@ impl<'a> ClosedLoop<'a> {
         self.run_with::<true, false, false>(s, r, noise, out)
     }
 
-    /// [`ClosedLoop::run_with`] for this loop's offset. An output offset is an
-    /// addition on the serial chain: `run` takes this function of its own
-    /// for it, so that the loops without one are compiled as if it did not
-    /// exist.
+    /// Whether the loop has an output offset or feedback filters.
+    fn has_extras(&self) -> bool {
+        self.offset != 0.0 || !self.controller.filters().is_empty()
+    }
+
+    /// [`ClosedLoop::run_with`] for this loop's extras. An output offset is an
+    /// addition on the serial chain, feedback filters are steps on it: `run`
+    /// takes this function of its own for them, so that the loops without
+    /// either are compiled as if they did not exist.
     #[inline(never)]
     fn run_in<const SHORT: bool, const FUSED: bool>(
         &self,
@@ -224,7 +229,7 @@ impl<'a> ClosedLoop<'a> {
         noise: Option<&[f64]>,
         out: LoopSignals<'_>,
     ) -> Result<()> {
-        if self.offset != 0.0 {
+        if self.has_extras() {
             self.run_with::<SHORT, FUSED, true>(s, r, noise, out)
         } else {
             self.run_with::<SHORT, FUSED, false>(s, r, noise, out)
@@ -233,9 +238,10 @@ impl<'a> ClosedLoop<'a> {
 
     /// [`ClosedLoop::run`] in the order `SHORT` and `FUSED` pick (see
     /// [`Controller`]'s `advance_with`; `false, false` is the textbook order
-    /// of the equations); `OFFSET`: the loop has an output offset.
+    /// of the equations); `EXTRAS`: the loop may have an output offset or
+    /// feedback filters ([`ClosedLoop::run_in`]).
     #[inline(always)]
-    fn run_with<const SHORT: bool, const FUSED: bool, const OFFSET: bool>(
+    fn run_with<const SHORT: bool, const FUSED: bool, const EXTRAS: bool>(
         &self,
         s: &mut LoopState,
         r: &[f64],
@@ -286,23 +292,23 @@ impl<'a> ClosedLoop<'a> {
             out: &mut out,
         };
         match s.g.len() {
-            1 if SHORT => self.fixed_plant::<1, FUSED, OFFSET>(s, w),
-            2 if SHORT => self.fixed_plant::<2, FUSED, OFFSET>(s, w),
-            3 if SHORT => self.fixed_plant::<3, FUSED, OFFSET>(s, w),
-            4 if SHORT => self.fixed_plant::<4, FUSED, OFFSET>(s, w),
-            _ => self.heap_plant::<SHORT, FUSED, OFFSET>(s, w),
+            1 if SHORT => self.fixed_plant::<1, FUSED, EXTRAS>(s, w),
+            2 if SHORT => self.fixed_plant::<2, FUSED, EXTRAS>(s, w),
+            3 if SHORT => self.fixed_plant::<3, FUSED, EXTRAS>(s, w),
+            4 if SHORT => self.fixed_plant::<4, FUSED, EXTRAS>(s, w),
+            _ => self.heap_plant::<SHORT, FUSED, EXTRAS>(s, w),
         }
     }
 
     /// [`ClosedLoop::samples`] with the plant's state where it is.
     #[inline(always)]
-    fn heap_plant<const SHORT: bool, const FUSED: bool, const OFFSET: bool>(
+    fn heap_plant<const SHORT: bool, const FUSED: bool, const EXTRAS: bool>(
         &self,
         s: &mut LoopState,
         w: Work<'_, '_>,
     ) -> Result<()> {
         let mut g = core::mem::take(&mut s.g);
-        let res = self.samples::<SHORT, FUSED, OFFSET>(s, &mut g, w);
+        let res = self.samples::<SHORT, FUSED, EXTRAS>(s, &mut g, w);
         s.g = g;
         res
     }
@@ -310,23 +316,23 @@ impl<'a> ClosedLoop<'a> {
     /// [`ClosedLoop::samples`] with the plant's state (`N` values) in a
     /// local array.
     #[inline(always)]
-    fn fixed_plant<const N: usize, const FUSED: bool, const OFFSET: bool>(
+    fn fixed_plant<const N: usize, const FUSED: bool, const EXTRAS: bool>(
         &self,
         s: &mut LoopState,
         w: Work<'_, '_>,
     ) -> Result<()> {
         let mut g = [0.0; N];
         g.copy_from_slice(&s.g);
-        let res = self.samples::<true, FUSED, OFFSET>(s, &mut g, w);
+        let res = self.samples::<true, FUSED, EXTRAS>(s, &mut g, w);
         s.g.copy_from_slice(&g);
         res
     }
 
     /// The samples of [`ClosedLoop::run_with`], its arguments checked, with
-    /// the plant's state in `g` (`s.g` is not used); `OFFSET`: the output
-    /// offset is added.
+    /// the plant's state in `g` (`s.g` is not used); `EXTRAS`: the output
+    /// offset is added and the controller's filters run.
     #[inline(always)]
-    fn samples<const SHORT: bool, const FUSED: bool, const OFFSET: bool>(
+    fn samples<const SHORT: bool, const FUSED: bool, const EXTRAS: bool>(
         &self,
         s: &mut LoopState,
         g: &mut [f64],
@@ -346,7 +352,7 @@ impl<'a> ClosedLoop<'a> {
             // state[0]`, the same number; reading it directly takes an addition
             // off the per-sample dependency chain).
             let mut yk = g.first().copied().unwrap_or(0.0);
-            if OFFSET {
+            if EXTRAS {
                 yk += offset;
             }
             let meas = match noise {
@@ -360,7 +366,7 @@ impl<'a> ClosedLoop<'a> {
             };
             let (uk, ek) = self
                 .controller
-                .advance_with::<SHORT, FUSED>(&mut s.c, r[k], meas, ahead);
+                .advance_with::<SHORT, FUSED, EXTRAS>(&mut s.c, r[k], meas, ahead);
             let hk = match self.hysteresis {
                 Some(h) => crate::controller::step_inline::<SHORT, FUSED>(h, &mut s.h, uk),
                 None => uk,

@@ -370,7 +370,7 @@ impl Controller {
     /// The step on checked inputs.
     #[inline(always)]
     fn advance(&self, s: &mut ControllerState, r: f64, y: f64, ahead: f64) -> f64 {
-        self.advance_with::<false, false>(s, r, y, ahead).0
+        self.advance_with::<false, false, true>(s, r, y, ahead).0
     }
 
     /// The feedback step, the only one of the crate (the closed loop runs
@@ -382,9 +382,11 @@ impl Controller {
     /// subtracted, and the PID sums the terms it knows first (`step_short`);
     /// a Prandtl-Ishlinskii compensator takes its kind's chain form
     /// ([`step_inline`]). `FUSED` (with `SHORT`) rounds the products on the
-    /// chain and their sums once ([`crate::math::mul_add`]).
+    /// chain and their sums once ([`crate::math::mul_add`]). `FILTERED`:
+    /// run the feedback filters (`false` only for a controller without any,
+    /// so that a loop without them does not carry their branch).
     #[inline(always)]
-    pub(crate) fn advance_with<const SHORT: bool, const FUSED: bool>(
+    pub(crate) fn advance_with<const SHORT: bool, const FUSED: bool, const FILTERED: bool>(
         &self,
         s: &mut ControllerState,
         r: f64,
@@ -393,10 +395,11 @@ impl Controller {
     ) -> (f64, f64) {
         let e = r - y;
         // The error the RC and the PID see: `e` through the filters.
-        let x = if self.filters.is_empty() {
-            e
-        } else {
+        let filtered = FILTERED && !self.filters.is_empty();
+        let x = if filtered {
             self.filtered(&mut s.filt, e)
+        } else {
+            e
         };
         match self.at {
             CompensatorAt::Reference => {
@@ -425,7 +428,7 @@ impl Controller {
                     (Some(rc), Some(st)) => rc.step(st, x),
                     _ => 0.0,
                 };
-                let uc = if SHORT && self.filters.is_empty() {
+                let uc = if SHORT && !filtered {
                     self.pid.step_short::<FUSED>(&mut s.pid, (r + c) - y)
                 } else if SHORT {
                     self.pid.step_short::<FUSED>(&mut s.pid, x + c)
