@@ -48,13 +48,17 @@ def signal_entry_points() -> list[tuple[str, Callable[[object], object]]]:
     """``(id, call)``: ``call(u)`` passes the signal ``u`` to one entry point."""
     rows: list[tuple[str, Callable[[object], object]]] = []
     for name, model in corpus_models().items():
+        if isinstance(model, hc.Controller):  # reference and measurement; its closed loop
+            rows.append((f"{name}:run(r)", lambda r, m=model: _run(m, r, np.zeros(64))))
+            rows.append((f"{name}:run(y)", lambda y, m=model: _run(m, np.zeros(64), y)))
+            rows.append(
+                (f"{name}:simulate(plant, r)", lambda r, m=model: m.simulate(_plant(m.dt), r))
+            )
+            continue
         if callable(getattr(model, "simulate", None)):
             rows.append((f"{name}:simulate", model.simulate))
         if callable(getattr(model, "stepper", None)):
             rows.append((f"{name}:stepper.simulate", lambda u, m=model: m.stepper().simulate(u)))
-        if isinstance(model, hc.Controller):  # reference and measurement
-            rows.append((f"{name}:run(r)", lambda r, m=model: _run(m, r, np.zeros(64))))
-            rows.append((f"{name}:run(y)", lambda y, m=model: _run(m, np.zeros(64), y)))
     x = _signal()
     rows += [
         ("identify.fit_pi(u)", lambda u: identify.fit_pi(u, x, 4)),
@@ -67,8 +71,8 @@ def signal_entry_points() -> list[tuple[str, Callable[[object], object]]]:
     return rows
 
 
-def _plant():
-    return hc.DiscreteTF([0.0, 0.5], [1.0, -0.5], DT)
+def _plant(dt=DT):
+    return hc.DiscreteTF([0.0, 0.5], [1.0, -0.5], dt)
 
 
 def _pid():

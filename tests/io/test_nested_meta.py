@@ -37,12 +37,13 @@ def _with_nested_meta(d, depth=0):
 NESTED = []
 for path in sorted(CORPUS.glob("valid_*.json")):
     doc = json.loads(path.read_text())
-    if doc["kind"] in ("Series", "PreisachInverse") and _with_nested_meta(doc)[1]:
+    if doc["kind"] in ("Series", "PreisachInverse", "Controller") and _with_nested_meta(doc)[1]:
         NESTED.append(path)
 
 
 def test_the_corpus_has_nested_models():
-    assert len(NESTED) >= 3
+    assert len(NESTED) >= 5
+    assert any(json.loads(p.read_text())["kind"] == "Controller" for p in NESTED)
 
 
 @pytest.mark.parametrize("path", NESTED, ids=lambda p: p.name)

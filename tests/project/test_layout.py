@@ -105,7 +105,14 @@ def test_subpackages_all_come_from_the_shortcut_table():
     extra = {
         "models": {"SHAN_LEANG_PI"},
         "io": {"atomic_write", "check_target", "register"},
-        "control": {"CONTROLLERS", "closed_loop_polynomial", "small_gain_bounds"} | moved,
+        "control": {
+            "CONTROLLERS",
+            "ControllerStructure",
+            "closed_loop_polynomial",
+            "controller_structure",
+            "small_gain_bounds",
+        }
+        | moved,
     }
     assert set(hystcomp._SHORTCUT_NAMES) == {"models", "control", "learning", "io", "commissioning"}
     assert hystcomp._SHORTCUT_NAMES is hystcomp._shortcuts.SHORTCUT_NAMES

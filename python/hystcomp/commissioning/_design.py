@@ -19,22 +19,24 @@ from typing import Any
 import numpy as np
 
 from .. import identify
-from .._errors import NoInverseError, ParameterError
+from .._errors import DivergenceError, NoInverseError, ParameterError
 from .._signals import triangle
 from .._validate import as_1d, as_dt, as_float, as_units
 from ..control import (
     CONTROLLERS,
     PID,
     Controller,
+    ControllerStructure,
     RepetitiveControl,
     closed_loop_polynomial,
+    controller_structure,
     q_from_cutoff,
     rc_stability,
 )
-from ..models import DiscreteTF, Operator
+from ..models import Cascade, DiscreteTF, Operator
 from ._excitation import default_layout, default_segments, multisine_period
 from ._frf import measured_frf, rc_bound_on_lines
-from ._loop import last_period_errors, run_loop
+from ._loop import last_period_errors
 from ._recording import check_fit_options, check_recording
 
 MAX_HYSTERESIS_SAMPLES = 4_000
@@ -594,13 +596,12 @@ class Design:
         ParameterError
             No such controller.
         """
-        if name not in CONTROLLERS:
-            raise ParameterError(f"name: expected one of {', '.join(CONTROLLERS)}, got {name!r}")
+        structure = controller_structure(name, "name")
         s = self.settings
         return _controller(
             self.pid,
-            self.rc if "RC" in name else None,
-            self.compensator if "H^-1" in name else None,
+            self.rc if structure.rc else None,
+            self.compensator if structure.compensator else None,
             s["dt"],
             self.delay,
             s["u_min"],
@@ -611,7 +612,7 @@ class Design:
     @property
     def name(self) -> str:
         """The table's name of the deployed controller (``"PID+RC+H^-1"``, ...)."""
-        return _variant(self.settings["rc"], self.settings["compensator"])
+        return ControllerStructure(self.settings["rc"], self.settings["compensator"]).label
 
     @property
     def predicted(self) -> dict:
@@ -681,10 +682,6 @@ class Design:
 
 def _controller(pid, rc, compensator, dt, delay, lo, hi, units) -> Controller:
     return Controller(pid, rc, compensator, dt=dt, delay=delay, u_min=lo, u_max=hi, units=units)
-
-
-def _variant(rc: bool, compensator: bool) -> str:
-    return "PID" + ("+RC" if rc else "") + ("+H^-1" if compensator else "")
 
 
 def design(
@@ -1104,8 +1101,13 @@ def _predict(
         )
 
     def predict(ctrl):
-        ys, us, es = run_loop(ctrl, H, G, r, offset=g_offset, noise=noise, preview=preview)
-        return last_period_errors(es, r, N), (ys, us, es)
+        try:
+            res = ctrl.simulate(
+                Cascade(H, G), r, noise, output_offset=g_offset, preview=preview, period=N
+            )
+        except DivergenceError as err:
+            res = err.result
+        return last_period_errors(res.e, r, N), (res.y, res.u, res.e)
 
     best_row, best_rc = None, None
     for row in rows[:SIMULATED_CANDIDATES]:
@@ -1115,7 +1117,7 @@ def _predict(
             best_row, best_rc = row, rc_
     table, loops = [], {}
     for name in CONTROLLERS:
-        ctrl = build("RC" in name, "H^-1" in name, best_rc)
+        ctrl = build(*controller_structure(name), best_rc)
         (em, er), loops[name] = predict(ctrl)
         table.append(dict(controller=name, e_max=em, e_rms=er))
     return _Chosen(best_row, best_rc, table, loops, build(rc, compensator, best_rc))

@@ -14,7 +14,8 @@
 - :func:`rc_stability` returning :class:`RcStability`: Shan & Leang's stability
   conditions for a repetitive-control design, and :func:`closed_loop_polynomial`,
   the characteristic polynomial of the PID loop;
-- :data:`CONTROLLERS`: the labels of Table I's controller structures;
+- :data:`CONTROLLERS`: the labels of Table I's controller structures, read by
+  :func:`controller_structure` into a :class:`ControllerStructure`;
 - :func:`simulate_loop` returning :class:`LoopResult`, :class:`LoopStepper` (the
   same loop block by block), :func:`error_envelope` and :func:`convergence_time`.
 
@@ -35,6 +36,8 @@ from ._controllers import PID as PID
 from ._controllers import RepetitiveControl as RepetitiveControl
 from ._controllers import q_from_cutoff as q_from_cutoff
 from ._labels import CONTROLLERS as CONTROLLERS
+from ._labels import ControllerStructure as ControllerStructure
+from ._labels import controller_structure as controller_structure
 from ._loop import LoopResult as LoopResult
 from ._loop import LoopStepper as LoopStepper
 from ._loop import convergence_time as convergence_time
@@ -48,10 +51,12 @@ from ._stability import small_gain_bounds as small_gain_bounds
 __all__ = [
     "CONTROLLERS",
     "Cascade",
+    "ControllerStructure",
     "Creep",
     "DiscreteTF",
     "Series",
     "closed_loop_polynomial",
+    "controller_structure",
     "small_gain_bounds",
     *_SHORTCUT_NAMES["control"],
 ]

@@ -23,6 +23,7 @@ from .._validate import UNIT_KEYS, as_1d, as_dt, as_float, as_int, as_units, sam
 from ..io import Model, register
 from ..models import Operator
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
+from ._loop import simulate_controller
 
 
 def _limit(name: str, v) -> float | None:
@@ -44,8 +45,10 @@ class Controller(Model):
     At each sample, with ``r`` the reference (where the stage should be now),
     ``y`` the measurement and ``r_ahead`` the reference ``delay`` samples later:
 
-    - ``e = r - y`` drives the repetitive controller (output ``c``, from earlier
-      errors only) and the PID: ``u_fb = PID(e + c)`` (Shan & Leang Fig. 1(a));
+    - ``e = r - y``, through the feedback ``filters`` when there are any (``x``,
+      else ``x = e``), drives the repetitive controller (output ``c``, from
+      earlier errors only) and the PID: ``u_fb = PID(x + c)`` (Shan & Leang Fig.
+      1(a));
     - the compensator maps ``r_ahead`` (``r`` when it is not known) to
       ``u_ff = H^-1(r_ahead)``: with the delay as preview the command leads the
       reference by the delay;
@@ -83,6 +86,11 @@ class Controller(Model):
         ``{"input_units": ..., "output_units": ...}``: the units of the command
         (the stage's input) and of the reference and the measurement (its
         output), kept in the model file's ``meta`` block.
+    filters : list of Operator, optional
+        Feedback filters on the tracking error, run in order before the RC and
+        the PID: blocks of linear kinds (e.g. a notch,
+        :meth:`Biquad.notch <hystcomp.Biquad.notch>`), each at ``dt`` when it
+        has a sample time (at most 16).
 
     Raises
     ------
@@ -104,6 +112,7 @@ class Controller(Model):
         u_min: float | None = None,
         u_max: float | None = None,
         units: dict[str, str] | None = None,
+        filters=None,
     ):
         if not isinstance(pid, PID):
             raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
@@ -120,6 +129,15 @@ class Controller(Model):
         same_dt("pid", pid.dt, self.dt, "the controller")
         if rc is not None and rc.dt is not None:
             same_dt("rc", rc.dt, self.dt, "the controller")
+        self.filters = tuple(() if filters is None else filters)
+        for i, f in enumerate(self.filters):
+            if not isinstance(f, Operator):
+                raise ParameterError(
+                    f"filters: expected operators of linear kinds (e.g. a Biquad), "
+                    f"got {type(f).__name__} at {i}"
+                )
+            if getattr(f, "dt", None) is not None:
+                same_dt("filters", f.dt, self.dt, "the controller")
         self.pid = pid
         self.rc = rc
         self.compensator = compensator
@@ -156,6 +174,8 @@ class Controller(Model):
             p["u_min"] = self.u_min
         if self.u_max is not None:
             p["u_max"] = self.u_max
+        if self.filters:
+            p["filters"] = list(self.filters)
         return p
 
     @classmethod
@@ -164,7 +184,8 @@ class Controller(Model):
         pid = PID.from_dict(p.pop("pid"))
         rc = RepetitiveControl.from_dict(p.pop("rc")) if "rc" in p else None
         comp = Model.from_dict(p.pop("compensator")) if "compensator" in p else None
-        return cls(pid, rc, comp, **p)
+        filters = [Model.from_dict(f) for f in p.pop("filters", ())]
+        return cls(pid, rc, comp, filters=filters or None, **p)
 
     def step(self, reference: float, measurement: float, reference_ahead=None) -> float:
         """Advance one sample and return the command.
@@ -234,6 +255,8 @@ class Controller(Model):
         with self._lock:
             return self._c.run(r, y)
 
+    simulate = simulate_controller
+
     def reset(self) -> None:
         """Return to rest: the PID's integral and previous error at zero, the RC's
         delay line empty, the compensator at its initial state."""
@@ -248,7 +271,8 @@ class Controller(Model):
     @property
     def state(self) -> np.ndarray:
         """A copy of the state vector, ``[integral, previous error, RC (A_lag,
-        A_lead, delay line oldest first), compensator state]`` (the C ABI's
+        A_lead, delay line oldest first), compensator state, the filters' states
+        in order]`` (the C ABI's
         layout). Assigning a vector recorded from a controller with the same
         parameters restores it; one that does not fit raises
         :class:`~hystcomp.StateError`.
@@ -278,7 +302,7 @@ class Controller(Model):
 
     @classmethod
     def _corpus_examples(cls) -> dict[str, Controller]:
-        from ..models import PrandtlIshlinskii  # deferred: only the corpus needs a model
+        from ..models import Biquad, PrandtlIshlinskii  # deferred: only the corpus needs them
 
         dt = 1e-4
         pid = PID(0.02, 0.01, 0.0, dt)
@@ -295,5 +319,14 @@ class Controller(Model):
                 u_min=-1.0,
                 u_max=6.0,
                 units={"input_units": "V", "output_units": "um"},
+            ),
+            "controller_filters": cls(
+                pid,
+                rc,
+                dt=dt,
+                filters=[
+                    Biquad.notch(800.0, 120.0, 0.05, dt),
+                    Biquad.notch(2300.0, 300.0, 0.1, dt),
+                ],
             ),
         }

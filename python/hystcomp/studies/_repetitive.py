@@ -15,6 +15,7 @@ from ..control import (
     PID,
     RepetitiveControl,
     closed_loop_polynomial,
+    controller_structure,
     rc_stability,
     simulate_loop,
 )
@@ -203,11 +204,7 @@ def repetitive(
     dt = stage.dt
     pid = pid or stage.paper_pid()
     Hinv = stage.H.inverse() if compensator is None else compensator
-    for name in controllers:
-        if name not in CONTROLLERS:
-            raise ParameterError(
-                f"controllers: expected names among {', '.join(CONTROLLERS)}, got {name!r}"
-            )
+    structures = {name: controller_structure(name, "controllers") for name in controllers}
     if diverged not in ("raise", "row"):
         raise ParameterError(f"diverged: expected 'raise' or 'row', got {diverged!r}")
     out = RepetitiveStudy(
@@ -229,9 +226,9 @@ def repetitive(
         out.stability[f] = rc_stability(stage.plant, pid, rc)
         for name in controllers:
             kw = {}
-            if "RC" in name:
+            if structures[name].rc:
                 kw["rc"] = rc
-            if "H^-1" in name:
+            if structures[name].compensator:
                 kw["feedforward"] = Hinv
             try:
                 res = simulate_loop(

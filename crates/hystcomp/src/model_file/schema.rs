@@ -63,6 +63,25 @@ pub struct ControllerParams {
     pub u_min: Option<f64>,
     /// Highest command (default: none).
     pub u_max: Option<f64>,
+    /// The feedback filters (linear kinds), first to last (default: none).
+    pub filters: Vec<Params>,
+    /// The `meta` blocks of the nested models: the PID's, the RC's, the
+    /// compensator's, then one per filter.
+    pub metas: NestedMetas,
+}
+
+/// The `meta` blocks of a controller's nested models (each kept through a
+/// file, as a whole model's is).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NestedMetas {
+    /// The PID's.
+    pub pid: Option<Meta>,
+    /// The repetitive controller's.
+    pub rc: Option<Meta>,
+    /// The compensator's.
+    pub compensator: Option<Meta>,
+    /// The feedback filters', one per filter.
+    pub filters: Vec<Option<Meta>>,
 }
 
 #[derive(Deserialize)]
@@ -81,6 +100,8 @@ struct ControllerRaw<'a> {
     u_min: Option<f64>,
     #[serde(default)]
     u_max: Option<f64>,
+    #[serde(default, borrow)]
+    filters: Option<Vec<&'a RawValue>>,
 }
 
 /// A model nested in a controller's params under `field`: its envelope
@@ -89,7 +110,7 @@ fn nested(
     field: &'static str,
     raw: &RawValue,
     kinds: &[Kind],
-) -> Result<alloc::boxed::Box<Params>, FileError> {
+) -> Result<(alloc::boxed::Box<Params>, Option<Meta>), FileError> {
     let env = envelope(raw.get(), field).map_err(|e| e.context("Controller"))?;
     let found = Kind::from_name(&env.kind);
     let ok = found != Kind::Other && (kinds.is_empty() || kinds.contains(&found));
@@ -99,7 +120,7 @@ fn nested(
         None
     };
     match params {
-        Some(p) => Ok(alloc::boxed::Box::new(p)),
+        Some(p) => Ok((alloc::boxed::Box::new(p), env.meta)),
         None => {
             let expected = if kinds.is_empty() {
                 "an operator".to_string()
@@ -121,31 +142,60 @@ fn nested(
 impl KindParams for ControllerParams {
     fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
         let r: ControllerRaw<'_> = typed(kind, raw)?;
+        let mut metas = NestedMetas::default();
+        let (pid, meta) = nested("pid", r.pid, &[Kind::Pid])?;
+        metas.pid = meta;
+        let mut optional = |field, raw: Option<&RawValue>, kinds, slot: &mut Option<Meta>| {
+            raw.map(|raw| {
+                nested(field, raw, kinds).map(|(p, meta)| {
+                    *slot = meta;
+                    p
+                })
+            })
+            .transpose()
+        };
+        let rc = optional("rc", r.rc, &[Kind::RepetitiveControl], &mut metas.rc)?;
+        let compensator = optional("compensator", r.compensator, &[], &mut metas.compensator)?;
         Ok(ControllerParams {
-            pid: nested("pid", r.pid, &[Kind::Pid])?,
-            rc: match r.rc {
-                Some(raw) => Some(nested("rc", raw, &[Kind::RepetitiveControl])?),
-                None => None,
-            },
-            compensator: match r.compensator {
-                Some(raw) => Some(nested("compensator", raw, &[])?),
-                None => None,
-            },
+            pid,
+            rc,
+            compensator,
             dt: r.dt,
             delay: r.delay,
             u_min: r.u_min,
             u_max: r.u_max,
+            filters: match r.filters {
+                Some(list) if list.len() > crate::controller::MAX_FILTERS => {
+                    let e = Error::AtMost("filters", crate::controller::MAX_FILTERS, "blocks");
+                    return Err(FileError::from_core("Controller", e));
+                }
+                Some(list) => list
+                    .into_iter()
+                    .map(|raw| {
+                        nested("filters", raw, &[]).map(|(b, meta)| {
+                            metas.filters.push(meta);
+                            *b
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?,
+                None => Vec::new(),
+            },
+            metas,
         })
     }
 
     fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
         let p = self;
-        f("pid", Field::Model(p.pid.kind(), &p.pid, None));
+        let m = &p.metas;
+        f("pid", Field::Model(p.pid.kind(), &p.pid, m.pid.as_ref()));
         if let Some(rc) = &p.rc {
-            f("rc", Field::Model(rc.kind(), rc, None));
+            f("rc", Field::Model(rc.kind(), rc, m.rc.as_ref()));
         }
         if let Some(c) = &p.compensator {
-            f("compensator", Field::Model(c.kind(), c, None));
+            f(
+                "compensator",
+                Field::Model(c.kind(), c, m.compensator.as_ref()),
+            );
         }
         f("dt", Field::Number(p.dt));
         if let Some(d) = p.delay {
@@ -153,6 +203,9 @@ impl KindParams for ControllerParams {
         }
         opt(f, "u_min", p.u_min);
         opt(f, "u_max", p.u_max);
+        if !p.filters.is_empty() {
+            f("filters", Field::Models(&p.filters, &m.filters));
+        }
     }
 
     fn build(&self, _kind: &str) -> Result<Model, FileError> {
@@ -176,26 +229,29 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         },
         None => None,
     };
+    let operator = |field: &'static str, c: &Params| {
+        let model = c.build().map_err(|e| inner(field, e))?;
+        let kind = model.kind();
+        model.into_operator().ok_or_else(|| {
+            FileError::new(
+                super::error::FileErrorCode::WrongKind,
+                field,
+                format!(
+                    "Controller: {field}: expected an operator, got kind {:?}",
+                    kind.name()
+                ),
+            )
+        })
+    };
     let compensator = match &p.compensator {
-        Some(c) => {
-            let model = c.build().map_err(|e| inner("compensator", e))?;
-            let kind = model.kind();
-            match model.into_operator() {
-                Some(op) => Some(op),
-                None => {
-                    return Err(FileError::new(
-                        super::error::FileErrorCode::WrongKind,
-                        "compensator",
-                        format!(
-                            "Controller: compensator: expected an operator, got kind {:?}",
-                            kind.name()
-                        ),
-                    ))
-                }
-            }
-        }
+        Some(c) => Some(operator("compensator", c)?),
         None => None,
     };
+    let filters = p
+        .filters
+        .iter()
+        .map(|f| operator("filters", f))
+        .collect::<Result<Vec<_>, _>>()?;
     let dt = SampleTime::check("dt", p.dt).map_err(core)?;
     let delay =
         usize::try_from(p.delay.unwrap_or(0)).map_err(|_| core(Error::TooLarge("delay")))?;
@@ -208,6 +264,7 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         p.u_min.unwrap_or(f64::NEG_INFINITY),
         p.u_max.unwrap_or(f64::INFINITY),
     )
+    .and_then(|c| c.with_filters(filters))
     .map_err(core)
 }
 
