@@ -66,8 +66,8 @@ pub struct ControllerParams {
     /// The feedback filters (linear kinds), first to last (default: none).
     pub filters: Vec<Params>,
     /// The `meta` blocks of the nested models: the PID's, the RC's, the
-    /// compensator's, then one per filter.
-    pub metas: NestedMetas,
+    /// compensator's, then one per filter (boxed: rarely present, and large).
+    pub metas: alloc::boxed::Box<NestedMetas>,
 }
 
 /// The `meta` blocks of a controller's nested models (each kept through a
@@ -142,10 +142,10 @@ fn nested(
 impl KindParams for ControllerParams {
     fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
         let r: ControllerRaw<'_> = typed(kind, raw)?;
-        let mut metas = NestedMetas::default();
+        let mut metas = alloc::boxed::Box::<NestedMetas>::default();
         let (pid, meta) = nested("pid", r.pid, &[Kind::Pid])?;
         metas.pid = meta;
-        let mut optional = |field, raw: Option<&RawValue>, kinds, slot: &mut Option<Meta>| {
+        let optional = |field, raw: Option<&RawValue>, kinds, slot: &mut Option<Meta>| {
             raw.map(|raw| {
                 nested(field, raw, kinds).map(|(p, meta)| {
                     *slot = meta;
