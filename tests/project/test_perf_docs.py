@@ -89,7 +89,11 @@ def test_a_page_without_a_block_or_with_an_unknown_one_is_refused(page, results)
 
 def test_a_stale_page_fails_the_check(tmp_path, results):
     stale = tmp_path / "performance.md"
-    stale.write_text(PAGE.read_text(encoding="utf-8").replace("23.0 ns", "22.0 ns"))
+    page = PAGE.read_text(encoding="utf-8")
+    start = page.index("<!-- perf-docs:results -->")
+    figure = re.search(r"\d+\.\d M/s", page[start:])  # a measured figure of a generated table
+    at = start + figure.start()
+    stale.write_text(page[:at] + "0.5 M/s" + page[at + len(figure.group()) :])
     assert perf_docs.main(["--check", "--page", str(stale)]) == 1
     assert perf_docs.main(["--page", str(stale)]) == 0  # rewrites it
     assert stale.read_text(encoding="utf-8") == PAGE.read_text(encoding="utf-8")
