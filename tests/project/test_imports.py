@@ -13,10 +13,13 @@ from pathlib import Path
 import pytest
 
 import hystcomp
+from conftest import REPO
 
 PACKAGE = Path(hystcomp.__file__).parent
 ROOT = "hystcomp"
-DOC = PACKAGE.parents[1] / "docs" / "development.md"
+DOC = (
+    REPO / "docs" / "development.md"
+)  # the checkout's, whether or not the package is installed from it
 
 
 def layer_order(text: str) -> list[str]:
