@@ -116,7 +116,10 @@ fn checked<'py>(
 fn model<'py>(py: Python<'py>, text: &str, what: &'static str) -> PyResult<Bound<'py, PyAny>> {
     let env = model_file::envelope(text, what).map_err(|e| file_error(py, e))?;
     let params = match Params::decode(&env).map_err(|e| file_error(py, e))? {
-        Some(p) => params_dict(py, &p)?,
+        Some(p) => {
+            model_file::check_meta(env.meta.as_ref(), &p).map_err(|e| file_error(py, e))?;
+            params_dict(py, &p)?
+        }
         None => value(py, env.params.get())?,
     };
     checked(py, &env.kind, params, env.meta.as_ref())

@@ -127,6 +127,46 @@ pub fn text(bytes: &[u8]) -> Result<&str, FileError> {
     Ok(text)
 }
 
+/// A model file's `meta` block against its params: its `dt` must be the
+/// params' own `dt` and its `delay` their own `delay`, where the params have
+/// one (a linear block's, a controller's): a file whose fields contradict each
+/// other is refused, the same way in C and Python. (A hysteresis model has no
+/// `dt`: its `meta.dt` is the sample time it was identified at.)
+pub fn check_meta(meta: Option<&Meta>, params: &Params) -> Result<(), FileError> {
+    let Some(m) = meta else { return Ok(()) };
+    let (mut dt, mut delay) = (None, None);
+    params.fields(&mut |name, f| match (name, f) {
+        ("dt", Field::Number(v)) => dt = Some(v),
+        ("delay", Field::Count(n)) => delay = Some(n),
+        _ => {}
+    });
+    if let (Some(a), Some(b)) = (m.dt, dt) {
+        if (a - b).abs() > 1e-9 * b.abs() {
+            return Err(FileError::new(
+                FileErrorCode::Invalid,
+                "meta",
+                format!(
+                    "meta: dt = {a:?} s contradicts the params' dt = {b:?} s; expected the \
+                     same sample time (or no dt in meta)"
+                ),
+            ));
+        }
+    }
+    if let (Some(a), Some(b)) = (m.delay, delay) {
+        if a != b {
+            return Err(FileError::new(
+                FileErrorCode::Invalid,
+                "meta",
+                format!(
+                    "meta: delay = {a} samples contradicts the params' delay = {b}; expected \
+                     the same delay (or no delay in meta)"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// A whole model file, read: its envelope, and its params typed when the core
 /// runs its kind.
 #[derive(Debug, Clone)]
@@ -146,6 +186,9 @@ pub fn read(bytes: &[u8]) -> Result<Document<'_>, FileError> {
     let text = text(bytes)?;
     let envelope = envelope(text, "model")?;
     let params = Params::decode(&envelope)?;
+    if let Some(p) = &params {
+        check_meta(envelope.meta.as_ref(), p)?;
+    }
     Ok(Document { envelope, params })
 }
 

@@ -218,13 +218,22 @@ impl KindParams for ControllerParams {
 fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
     let core = |e: Error| FileError::from_core("Controller", e);
     let inner = |field: &str, e: FileError| e.context(&format!("Controller: {field}"));
+    let dt = SampleTime::check("dt", p.dt).map_err(core)?;
     let pid = match p.pid.build().map_err(|e| inner("pid", e))? {
-        Model::Pid(pid, _) => pid,
+        Model::Pid(pid, pid_dt) => {
+            same_sample_time("pid", pid_dt, dt)?;
+            pid
+        }
         _ => return Err(core(Error::Invalid("pid"))),
     };
     let rc = match &p.rc {
         Some(rc) => match rc.build().map_err(|e| inner("rc", e))? {
-            Model::RepetitiveControl(rc, _) => Some(rc),
+            Model::RepetitiveControl(rc, rc_dt) => {
+                if let Some(d) = rc_dt {
+                    same_sample_time("rc", d, dt)?;
+                }
+                Some(rc)
+            }
             _ => return Err(core(Error::Invalid("rc"))),
         },
         None => None,
@@ -243,16 +252,20 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
             )
         })
     };
+    // a nested block that runs at a sample time runs at the controller's
+    let timed = |field: &'static str, op: crate::AnyOperator| match op.sample_time() {
+        Some(d) => same_sample_time(field, d, dt).map(|()| op),
+        None => Ok(op),
+    };
     let compensator = match &p.compensator {
-        Some(c) => Some(operator("compensator", c)?),
+        Some(c) => Some(timed("compensator", operator("compensator", c)?)?),
         None => None,
     };
     let filters = p
         .filters
         .iter()
-        .map(|f| operator("filters", f))
+        .map(|f| timed("filters", operator("filters", f)?))
         .collect::<Result<Vec<_>, _>>()?;
-    let dt = SampleTime::check("dt", p.dt).map_err(core)?;
     let delay =
         usize::try_from(p.delay.unwrap_or(0)).map_err(|_| core(Error::TooLarge("delay")))?;
     Controller::new(
@@ -266,6 +279,23 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
     )
     .and_then(|c| c.with_filters(filters))
     .map_err(core)
+}
+
+/// A nested model's sample time `d` against its controller's `dt` (relative
+/// 1e-9, as the Python classes compare them): a file whose fields disagree is
+/// refused, the same way in C and Python.
+fn same_sample_time(field: &'static str, d: f64, dt: f64) -> Result<(), FileError> {
+    if (d - dt).abs() <= 1e-9 * dt {
+        return Ok(());
+    }
+    Err(FileError::new(
+        super::error::FileErrorCode::Invalid,
+        field,
+        format!(
+            "Controller: {field}: its sample time dt = {d:?} s differs from the controller's \
+             dt = {dt:?} s; expected the same sample time"
+        ),
+    ))
 }
 
 /// One present field of a model's params, for a binding to convert.
