@@ -58,7 +58,9 @@ def test_cli_saves_nothing_for_a_degenerate_record(tmp_path):
         check=False,
     )
     assert proc.returncode != 0
-    assert "constant" in proc.stderr
+    # a step holds each extreme for half the record: refused as a clipped sensor
+    # (before the fit would find it constant after its warm-up)
+    assert "constant" in proc.stderr or "clipped sensor" in proc.stderr
     assert not out.exists()
 
 

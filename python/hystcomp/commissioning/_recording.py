@@ -21,11 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from .._errors import ParameterError, RecordingError
-from ..identify import METHODS
+from ..identify import METHODS, check_not_clipped
 from ._excitation import MULTISINE_PERIOD_S, multisine_period
 
-CLIPPED_FRACTION = 0.01
-"""Most of the record whose samples may equal the output's maximum or minimum."""
 COHERENCE_MIN = 0.5
 """Least median coherence between command and output at the excited lines."""
 MIN_PERIODS = 4
@@ -56,7 +54,7 @@ def check_fit_options(fit_options) -> dict:
 def check_recording(u: np.ndarray, y: np.ndarray, dt: float, seg: dict, default: bool) -> None:
     """Refuse (:class:`~hystcomp.RecordingError`) a recording that cannot identify
     the stage; ``default``: the segments are those of the default layout."""
-    _clipped(y)
+    check_not_clipped(y)
     a, b = seg["dynamics"]
     P = multisine_period(dt)
     if default and (b - a) // P - 1 < MIN_PERIODS:
@@ -81,19 +79,6 @@ def check_recording(u: np.ndarray, y: np.ndarray, dt: float, seg: dict, default:
             "wrong column)"
         )
     _inverted(u, y, seg["hysteresis"])
-
-
-def _clipped(y: np.ndarray) -> None:
-    if np.ptp(y) == 0:
-        raise RecordingError("y: the output is constant; expected a sensor that moves")
-    for name, v in (("maximum", y.max()), ("minimum", y.min())):
-        count = int(np.count_nonzero(y == v))
-        if count > CLIPPED_FRACTION * y.size:
-            raise RecordingError(
-                f"y: {count} samples ({100 * count / y.size:.1f} % of the record) equal the "
-                f"output's {name} {v:g}: a saturated or clipped sensor; expected at most "
-                f"{100 * CLIPPED_FRACTION:g} % (record within the sensor's range)"
-            )
 
 
 def _repeats(x: np.ndarray, P: int) -> bool:

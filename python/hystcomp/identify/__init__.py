@@ -16,6 +16,9 @@ from __future__ import annotations
 from .._lazy import lazy_attributes as _lazy_attributes
 from ..io import Recording as Recording
 from ..io import load_recording as load_recording
+from ._checks import CLIPPED_FRACTION as CLIPPED_FRACTION
+from ._checks import EXPLAINED_MIN as EXPLAINED_MIN
+from ._checks import check_not_clipped as check_not_clipped
 from ._methods import FIT_FUNCTIONS as _FIT_FUNCTIONS
 from ._methods import METHODS as METHODS
 from ._methods import FitMethod as FitMethod
@@ -49,4 +52,16 @@ del TYPE_CHECKING
 __getattr__, __dir__ = _lazy_attributes(__name__, _LAZY, globals())
 
 
-__all__ = sorted(["METHODS", "FitMethod", "Recording", "fit", "load_recording", *_LAZY])
+__all__ = sorted(
+    [
+        "CLIPPED_FRACTION",
+        "EXPLAINED_MIN",
+        "METHODS",
+        "FitMethod",
+        "Recording",
+        "check_not_clipped",
+        "fit",
+        "load_recording",
+        *_LAZY,
+    ]
+)

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .._errors import ParameterError
+from .._validate import as_1d
+from ._checks import check_explained, check_not_clipped
 
 
 @dataclass(frozen=True)
@@ -151,7 +153,7 @@ FIT_FUNCTIONS: dict[str, str] = {m.function: m.module for m in METHODS.values()}
 """Each fit function's name -> the private module that defines it."""
 
 
-def fit(method: str, u, y, dt: float | None = None, *, validation=None, **options):
+def fit(method: str, u, y, dt: float | None = None, *, validation=None, check=True, **options):
     """Run the fit method named ``method`` on a recording.
 
     Parameters
@@ -166,6 +168,11 @@ def fit(method: str, u, y, dt: float | None = None, *, validation=None, **option
     validation : float or tuple, optional
         A held-out fraction of the record, or a separate validation record
         ``(u, y)``.
+    check : bool, optional
+        Refuse a recording that cannot identify the stage (a clipped sensor, a
+        fit that explains less than half of the output's variance on its
+        training samples) with a :class:`~hystcomp.RecordingError`; ``False``
+        fits it anyway.
     **options
         ``n`` (plays), ``levels`` (Preisach grid) or ``order`` (dynamics), as
         the method takes them; the others are ignored.
@@ -179,6 +186,9 @@ def fit(method: str, u, y, dt: float | None = None, *, validation=None, **option
     ------
     ParameterError
         An unknown method, or ``dt`` missing where it is needed.
+    RecordingError
+        With ``check``: the recording cannot identify the stage (the message
+        says why).
     """
     m = METHODS.get(method) if isinstance(method, str) else None
     if m is None:
@@ -186,8 +196,14 @@ def fit(method: str, u, y, dt: float | None = None, *, validation=None, **option
     identify = importlib.import_module("hystcomp.identify")
     function = getattr(identify, m.function)
     kwargs = {**m.fixed, **{k: v for k, v in options.items() if k in m.options}}
-    if m.needs_dt:
-        if dt is None:
-            raise ParameterError(f"dt: the {method} fit needs the sample time (seconds)")
-        return function(u, y, dt, validation=validation, **kwargs)
-    return function(u, y, validation=validation, **kwargs)
+    if not isinstance(check, bool):
+        raise ParameterError(f"check: expected True or False, got {check!r}")
+    if m.needs_dt and dt is None:
+        raise ParameterError(f"dt: the {method} fit needs the sample time (seconds)")
+    if check:
+        check_not_clipped(as_1d("y", y))
+    args = (u, y, dt) if m.needs_dt else (u, y)
+    result = function(*args, validation=validation, **kwargs)
+    if check:
+        check_explained(result)
+    return result
