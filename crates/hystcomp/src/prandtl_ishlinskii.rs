@@ -48,6 +48,10 @@ pub struct PrandtlIshlinskii {
     g0: f64,
     g1: f64,
     offset: f64,
+    /// Each play's `(g1 + r_j, g1 - r_j)`, which a closed loop's chain step
+    /// adds to `g0 u` ([`PrandtlIshlinskii::step_on_chain`]): formed once here
+    /// rather than on every sample.
+    chain: Vec<[f64; 2]>,
 }
 
 #[cfg(feature = "alloc")]
@@ -86,6 +90,7 @@ impl PrandtlIshlinskii {
             offset,
         }
         .check(Some(&initial))?;
+        let chain = thresholds.iter().map(|&r| [g1 + r, g1 - r]).collect();
         Ok(PrandtlIshlinskii {
             thresholds,
             weights,
@@ -94,6 +99,7 @@ impl PrandtlIshlinskii {
             g0,
             g1,
             offset,
+            chain,
         })
     }
 
@@ -182,12 +188,12 @@ impl PrandtlIshlinskii {
     pub(crate) fn step_on_chain<const FUSED: bool>(&self, state: &mut [f64], u: f64) -> f64 {
         macro_rules! try_n {
             ($n:literal) => {
-                if let (Ok(p), Ok(r), Ok(w)) = (
+                if let (Ok(p), Ok(c), Ok(w)) = (
                     <&mut [f64; $n]>::try_from(&mut *state),
-                    <&[f64; $n]>::try_from(&self.thresholds[..]),
+                    <&[[f64; 2]; $n]>::try_from(&self.chain[..]),
                     <&[f64; $n]>::try_from(&self.weights[..]),
                 ) {
-                    return self.chain_fixed::<$n, FUSED>(p, r, w, u);
+                    return self.chain_fixed::<$n, FUSED>(p, c, w, u);
                 }
             };
         }
@@ -205,7 +211,7 @@ impl PrandtlIshlinskii {
     fn chain_fixed<const N: usize, const FUSED: bool>(
         &self,
         p: &mut [f64; N],
-        r: &[f64; N],
+        c: &[[f64; 2]; N],
         w: &[f64; N],
         u: f64,
     ) -> f64 {
@@ -213,11 +219,12 @@ impl PrandtlIshlinskii {
         let gu = g0 * u;
         let mut acc = [0.0; N];
         for j in 0..N {
+            let [up, down] = c[j];
             let (hi, lo) = if FUSED {
                 let m = crate::math::mul_add::<true>;
-                (m(g0, u, g1 + r[j]), m(g0, u, g1 - r[j]))
+                (m(g0, u, up), m(g0, u, down))
             } else {
-                (gu + (g1 + r[j]), gu + (g1 - r[j]))
+                (gu + up, gu + down)
             };
             let t = if p[j] < hi { p[j] } else { hi };
             p[j] = if t > lo { t } else { lo };
