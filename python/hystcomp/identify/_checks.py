@@ -52,9 +52,10 @@ def check_not_clipped(y: np.ndarray, name: str = "y") -> None:
 
 
 def check_explained(fit) -> None:
-    """Refuse a fit that explains less than ``EXPLAINED_MIN`` of the
-    variance of the output it was fitted to, over its training samples after
-    the warm-up.
+    """Refuse a fit that explains less than ``EXPLAINED_MIN`` of the variance
+    of the output it was fitted to, over its training samples after the
+    warm-up: ``1 - mse / var(y)``, the mean squared error being the fit's own
+    training ``e_rms`` (so no second simulation).
 
     Parameters
     ----------
@@ -66,14 +67,10 @@ def check_explained(fit) -> None:
     RecordingError
         Naming ``y``, with the fraction explained.
     """
-    u, y, start = fit._data
-    stop = fit.n_train
-    target = y[start:stop]
-    if not np.isfinite(fit.e_rms):
-        explained = -np.inf
-    else:
-        residual = target - fit.predict(u)[start:stop]
-        explained = 1.0 - float(np.var(residual)) / float(np.var(target))
+    _, y, start = fit._data
+    target = y[start : fit.n_train]
+    mse = (fit.e_rms / 100.0 * float(np.ptp(target))) ** 2  # e_rms: percent of that range
+    explained = 1.0 - mse / float(np.var(target)) if np.isfinite(mse) else -np.inf
     if explained < EXPLAINED_MIN:
         raise RecordingError(
             f"y: the {fit.method} fit explains {max(explained, -9.99) * 100:.1f} % of the "
