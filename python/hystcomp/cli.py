@@ -326,23 +326,33 @@ def _cmd_rc(args) -> int:
     return 0 if st.ok else 1
 
 
-def _with_provenance(fit, rec, args):
+def _with_provenance(fit, rec, args, best=None):
     """The fitted model as deployed (with the fit's output gain and offset,
     :attr:`~hystcomp.identify.Fit.deployable`) carrying its meta block: the
     delay it was fitted with, the sample time, and what it came from and how
-    well it fits."""
+    well it fits (with ``best``, :func:`~hystcomp.identify.fit_best`'s table)."""
     prov = {
-        "source": os.path.basename(str(args.recording)),
+        "source": ", ".join(os.path.basename(str(p)) for p in args.recording),
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "method": f"hystcomp fit --model {args.model}"
         + (f" (best: {fit.method})" if args.model == "auto" else ""),
         "software": f"hystcomp {__version__}",
         "samples": len(rec),
     }
-    for key in ("e_max", "e_rms", "val_e_max", "val_e_rms"):
+    for key in ("e_max", "e_rms", "val_e_max", "val_e_rms", "noise_floor"):
         value = getattr(fit, key)
         if value is not None and np.isfinite(value):
             prov[key] = float(value)
+    if best is not None:
+        prov["validation"] = best.scheme
+        prov["candidates"] = [
+            {
+                k: r[k]
+                for k in ("method", "val_e_rms", "cv_se", "params", "status")
+                if r[k] is not None and not (isinstance(r[k], float) and not np.isfinite(r[k]))
+            }
+            for r in best.rows
+        ]
     units_in, units_out = args.units if args.units else ("none", "none")
     return fit.deployable.with_meta(
         delay=int(fit.delay),
@@ -353,45 +363,61 @@ def _with_provenance(fit, rec, args):
     )
 
 
-def _cmd_fit(args) -> int:
+def _fit_recordings(args):
+    """``(recordings, fit, best)`` of ``hystcomp fit``: the method's fit, or
+    :func:`~hystcomp.identify.fit_best`'s (``best``) for ``--model auto``."""
     from . import identify  # deferred: identify imports scipy.optimize (slow)
 
     u_col, y_col = args.columns if args.columns else (None, None)
-    rec = identify.load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
-    val = args.validation if args.validation > 0 else None
     kind = args.model
-    best = None
+    if len(args.recording) > 1 and kind != "auto":
+        raise CliError(f"recording: --model {kind} fits one recording; several need --model auto")
+    recs = [identify.load_recording(p, u=u_col, y=y_col, dt=args.dt) for p in args.recording]
+    rec = recs[0]
     if kind == "auto":
-        if val is None:
+        if args.validation == 0:
             raise CliError("--validation: --model auto compares the families on held-out data")
-        best = identify.fit_best(rec.u, rec.y, rec.dt, validation=val, n=args.n, levels=args.levels)
-        fit = best.fit
-    else:
-        if METHODS[kind].needs_dt and rec.dt is None:
-            raise CliError("--dt: the recording has no time column; give the sample time")
-        fit = identify.fit(
-            kind,
-            rec.u,
-            rec.y,
+        best = identify.fit_best(
+            recs if len(recs) > 1 else rec.u,
+            None if len(recs) > 1 else rec.y,
             rec.dt,
-            validation=val,
+            folds=args.folds,
+            validation=args.validation,
             n=args.n,
             levels=args.levels,
-            order=args.order,
+            progress=False if (args.json or args.no_progress) else None,
         )
+        return recs, best.fit, best
+    if METHODS[kind].needs_dt and rec.dt is None:
+        raise CliError("--dt: the recording has no time column; give the sample time")
+    val = 0.25 if args.validation is None else (args.validation or None)
+    fit = identify.fit(
+        kind, rec.u, rec.y, rec.dt, validation=val, n=args.n, levels=args.levels, order=args.order
+    )
+    return recs, fit, None
+
+
+def _save_fit_plot(fit, rec, path, force) -> None:
+    import matplotlib  # deferred: matplotlib is optional
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt  # deferred: after choosing the backend
+
+    fig = fit.plot(dt=rec.dt)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120)
+    plt.close(fig)
+    atomic_write(path, buf.getvalue(), force=force)
+
+
+def _cmd_fit(args) -> int:
+    recs, fit, best = _fit_recordings(args)
+    rec = recs[0]
+    kind = args.model
     if args.out:
-        save(_with_provenance(fit, rec, args), args.out, force=args.force)
+        save(_with_provenance(fit, rec, args, best), args.out, force=args.force)
     if args.plot:
-        import matplotlib  # deferred: matplotlib is optional
-
-        matplotlib.use("Agg", force=True)
-        import matplotlib.pyplot as plt  # deferred: after choosing the backend
-
-        fig = fit.plot(dt=rec.dt)
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=120)
-        plt.close(fig)
-        atomic_write(args.plot, buf.getvalue(), force=args.force)
+        _save_fit_plot(fit, rec, args.plot, args.force)
     data = {
         "model": kind,
         "kind": fit.model.kind,
@@ -401,6 +427,8 @@ def _cmd_fit(args) -> int:
         "val_e_rms": fit.val_e_rms,
         "delay": fit.delay,
         "warmup": fit.warmup,
+        "noise_floor": fit.noise_floor,
+        "at_floor": fit.at_floor,
         "converged": bool(fit.success),
         "params": fit.model.to_dict(),
         "saved": str(args.out) if args.out else None,
@@ -414,18 +442,21 @@ def _cmd_fit(args) -> int:
     if best is not None:
         data["model"] = best.method
         data["candidates"] = best.rows
+        data["validation"] = best.scheme
+        data["reason"] = best.reason
         lines += [
-            f"hysteresis families on {args.recording} (* the best by validation {best.by}):",
+            f"hysteresis families on {', '.join(args.recording)} (* the best):",
             best.table(),
             "",
         ]
         kind = best.method
     lines += [
-        f"{kind} fit of {args.recording} ({len(rec)} samples, delay {fit.delay}, "
-        f"warm-up {fit.warmup})",
+        f"{kind} fit of {', '.join(args.recording)} ({sum(len(r) for r in recs)} samples, "
+        f"delay {fit.delay}, warm-up {fit.warmup})",
         "            e_max %   e_rms %",
         f"  fit        {pct(fit.e_max)}    {pct(fit.e_rms)}",
         f"  validation {pct(fit.val_e_max)}    {pct(fit.val_e_rms)}",
+        f"  {fit.floor_report()}",
     ]
     if not fit.success:
         lines.append(f"  NOT CONVERGED: {fit.message}")
@@ -695,14 +726,19 @@ def _design_arguments(c) -> None:
 
 def _fit_arguments(c) -> None:
     """The arguments of ``hystcomp fit``."""
-    c.add_argument("recording", help="CSV, text, .mat or .npz recording")
+    c.add_argument(
+        "recording",
+        nargs="+",
+        help="CSV, text, .mat or .npz recording (--model auto: several, each held out in turn)",
+    )
     c.add_argument(
         "--model",
         choices=[*METHODS, "auto"],
         default="pi",
         help="fit method: "
         + "; ".join(f"{m.name}: {m.help}" for m in METHODS.values())
-        + "; auto: every hysteresis family, the best by validation error (fit_best)",
+        + "; auto: every hysteresis family, scored by blocked cross-validation, the "
+        "simplest within one standard error of the best (fit_best)",
     )
     _recording_columns(c)
     c.add_argument("--dt", type=float, help="sample time (s)")
@@ -712,9 +748,17 @@ def _fit_arguments(c) -> None:
     c.add_argument(
         "--validation",
         type=_fraction,
-        default=0.25,
-        help="fraction of the record held out for validation, in [0, 1) (0: none)",
+        default=None,
+        help="fraction of the record held out for validation, in [0, 1) (0: none; default "
+        "0.25, and for --model auto cross-validation instead)",
     )
+    c.add_argument(
+        "--folds",
+        type=int,
+        default=5,
+        help="--model auto: folds of the blocked cross-validation (default 5)",
+    )
+    c.add_argument("--no-progress", action="store_true", help="no progress bar")
     c.add_argument(
         "--units",
         nargs=2,

@@ -88,7 +88,8 @@ def test_the_table_is_generic(record, monkeypatch):
 @pytest.mark.parametrize(
     ("kwargs", "name"),
     [
-        (dict(validation=None), "validation"),
+        (dict(folds=1), "folds"),
+        (dict(folds=2.5), "folds"),
         (dict(by="median"), "by"),
         (dict(methods=["nope"]), "methods"),
     ],
@@ -107,6 +108,7 @@ def test_cli_fit_auto_prints_the_table_and_saves_the_best(record, best, tmp_path
     )
     out = tmp_path / "h.json"
     args = ["fit", str(path), "--model", "auto", "--n", "6", "--levels", "6", "-o", str(out)]
+    args += ["--validation", "0.25"]  # the fixture's split (cross-validation: test_best_cv.py)
     assert main([*args, "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     assert data["model"] == best.method
@@ -123,6 +125,7 @@ def test_cli_fit_auto_prints_the_table_and_saves_the_best(record, best, tmp_path
         "e_max",
         "val",
         "e_rms",
+        "params",
         "s",
         "note",
     ]

@@ -67,8 +67,7 @@ def check_explained(fit) -> None:
     RecordingError
         Naming ``y``, with the fraction explained.
     """
-    _, y, start = fit._data
-    target = y[start : fit.n_train]
+    target = fit._data[1][fit._rows]
     mse = (fit.e_rms / 100.0 * float(np.ptp(target))) ** 2  # e_rms: percent of that range
     explained = 1.0 - mse / float(np.var(target)) if np.isfinite(mse) else -np.inf
     if explained < EXPLAINED_MIN:

@@ -38,6 +38,10 @@ def errors(pred: np.ndarray, meas: np.ndarray) -> tuple[float, float]:
     return percent_errors(pred - meas, float(np.max(meas) - np.min(meas)))
 
 
+AT_FLOOR = 1.5
+"""A model whose e_rms is within this factor of the recording's noise floor is
+at the floor: the rest of its error is the sensor's."""
+
 MAX_MAGNITUDE = 1e150
 """Largest value a recording may hold: least squares square the data, and the
 square of anything larger overflows a double."""
@@ -137,6 +141,88 @@ def resolve_split(validation, n: int):
     return n_train, ("tail", None)
 
 
+def train_mask(train, n: int) -> np.ndarray:
+    """The training samples ``train`` names, as a boolean mask of length ``n``.
+
+    Parameters
+    ----------
+    train : array_like of bool, slice or sequence of slices
+        A mask (one flag per sample, true where the cost counts the sample) or
+        the slices of the record to train on.
+    n : int
+        The record's length.
+
+    Returns
+    -------
+    numpy.ndarray
+        Boolean, ``n`` long.
+
+    Raises
+    ------
+    ParameterError
+        Not a mask of ``n`` flags nor slices, or no training sample.
+    """
+    if isinstance(train, slice):
+        train = [train]
+    if isinstance(train, list | tuple) and train and all(isinstance(s, slice) for s in train):
+        mask = np.zeros(n, bool)
+        for s in train:
+            mask[s] = True
+    else:
+        mask = np.asarray(train)
+        if mask.dtype != bool or mask.shape != (n,):
+            raise ParameterError(
+                f"train: expected {n} booleans (one per sample) or slices of the record, "
+                f"got {'an array of shape ' + str(mask.shape) + ' and dtype ' + str(mask.dtype)}"
+            )
+    if not mask.any():
+        raise ParameterError("train: names no sample of the record; expected some to fit on")
+    return mask
+
+
+def cost_rows(keep: np.ndarray | None, start: int, stop: int, stride: int = 1):
+    """The rows a fit's cost uses: every ``stride``-th sample from ``start`` to
+    ``stop`` that ``keep`` keeps (a slice when every sample is kept, so
+    contiguous rows stay a view)."""
+    if keep is None:
+        return slice(start, stop, stride)
+    return (np.flatnonzero(keep[start:stop]) + start)[::stride]
+
+
+def row_count(rows, n: int) -> int:
+    """How many rows ``rows`` (a slice or an index array) selects of ``n``."""
+    return len(range(*rows.indices(n))) if isinstance(rows, slice) else int(rows.size)
+
+
+def resolve_train(train, validation, n: int):
+    """``(n_train, val, keep)`` of a fit's ``train=`` and ``validation=``.
+
+    Without ``train`` it is :func:`resolve_split`'s split, every training sample
+    kept (``keep`` None). With ``train`` (a mask or slices, :func:`train_mask`),
+    the model is simulated over the record up to the last training sample
+    (``n_train``) and beyond, the cost keeps the samples ``keep`` marks, and the
+    held-out samples are the validation (``("held", mask)``), unless a separate
+    record ``(u, y)`` is given.
+    """
+    if train is None:
+        n_train, val = resolve_split(validation, n)
+        return n_train, val, None
+    mask = train_mask(train, n)
+    if validation is not None and not (
+        isinstance(validation, tuple | list) and len(validation) == 2
+    ):
+        raise ParameterError(
+            "validation: with train= the held-out samples are the validation; give "
+            "validation=None or a separate record (u_val, y_val)"
+        )
+    n_train = int(np.flatnonzero(mask)[-1]) + 1
+    keep = None if mask[:n_train].all() else mask[:n_train]
+    if validation is not None:
+        return n_train, ("pair", validation), keep
+    held = ~mask
+    return n_train, (("held", held) if np.count_nonzero(held) >= 3 else None), keep
+
+
 @dataclass(eq=False)
 class Fit:
     """The result of a fit.
@@ -174,7 +260,13 @@ class Fit:
     message : str
         The optimiser's message.
     n_train : int
-        Samples of the training part of the record.
+        Samples of the training part of the record (up to its last training
+        sample, when ``train=`` names some).
+    n_params : int
+        How many coefficients the fit estimated (the optimiser's unknowns).
+    noise_floor : float or None
+        The recording's noise floor, rms in percent of the output range
+        (:func:`~hystcomp.identify.noise_floor`): the e_rms no model can beat.
     info : dict
         Further figures the fit reports (e.g. the delay scan).
     """
@@ -192,6 +284,8 @@ class Fit:
     success: bool = True
     message: str = ""
     n_train: int = 0
+    n_params: int = 0
+    noise_floor: float | None = None
     info: dict[str, Any] = field(default_factory=dict)
     # what predict() runs: output = gain * sim.simulate(shift(u, delay)) + bias + drift k
     _sim: Any = None
@@ -199,6 +293,8 @@ class Fit:
     _bias: float = 0.0
     # the record the errors were computed on (for plot()); not copied
     _data: tuple | None = None
+    # the rows of the training cost (a slice or indices into _data's arrays)
+    _rows: Any = None
 
     def predict(self, u) -> np.ndarray:
         """The recorded output the fitted model predicts for the input ``u``.
@@ -257,6 +353,45 @@ class Fit:
             return None
         return {"e_max": self.val_e_max, "e_rms": self.val_e_rms}
 
+    @property
+    def at_floor(self) -> bool | None:
+        """Whether the held-out e_rms (the training one without validation) is
+        within ``AT_FLOOR`` (1.5) times the noise floor: the model is done, the
+        rest of its error is the sensor's (None: no floor known)."""
+        if self.noise_floor is None or not self.noise_floor > 0:
+            return None
+        e = self.e_rms if self.val_e_rms is None else self.val_e_rms
+        return bool(e <= AT_FLOOR * self.noise_floor)
+
+    def floor_report(self) -> str:
+        """One line: the noise floor, how far the model's e_rms is above it, and
+        the effect left in its error when it is not at the floor.
+
+        Returns
+        -------
+        str
+            The line (the CLI's fit report and :meth:`summary` show it).
+        """
+        from ._noise import EFFECTS  # deferred: scipy.signal loads with it
+
+        if self.at_floor is None:
+            return "noise floor: unknown (too short a record to estimate it)"
+        which, e = (
+            ("validation", self.val_e_rms)
+            if self.val_e_rms is not None
+            else (
+                "training",
+                self.e_rms,
+            )
+        )
+        head = (
+            f"noise floor {self.noise_floor:.3f} % rms; {which} e_rms {e:.3f} % is "
+            f"{e / self.noise_floor:.1f}x it"
+        )
+        if self.at_floor:
+            return f"{head}: at the floor (within {AT_FLOOR:g}x), the rest is sensor noise"
+        return f"{head}; left: {EFFECTS[self.info.get('left', 'none')]}"
+
     def summary(self) -> str:
         """A few lines: method, errors, delay, warm-up, convergence.
 
@@ -271,6 +406,7 @@ class Fit:
             lines.append(
                 f"  validation e_max {self.val_e_max:7.3f} %   e_rms {self.val_e_rms:7.3f} %"
             )
+        lines.append(f"  {self.floor_report()}")
         lines.append(f"  delay {self.delay} samples, warm-up {self.warmup} samples")
         if self.drift:
             lines.append(f"  drift {self.drift:.4g} per sample")
@@ -354,6 +490,11 @@ class Fit:
         return f"Fit({self.method}, e_max={self.e_max:.3g}, e_rms={self.e_rms:.3g}{val})"
 
 
+GRAM_RIDGE = 1e-10
+"""The ridge, relative to the mean diagonal, that :func:`bounded_lstsq` adds to a
+Gram matrix before factoring it."""
+
+
 def bounded_lstsq(M: np.ndarray, b: np.ndarray, lb, *, square: bool = False):
     """``(x, result)``: ``min |M x - b|`` subject to ``x >= lb``, by
     ``scipy.optimize.lsq_linear``'s BVLS on ``M`` with its columns scaled to unit
@@ -367,7 +508,14 @@ def bounded_lstsq(M: np.ndarray, b: np.ndarray, lb, *, square: bool = False):
     norms[norms == 0] = 1.0
     Ms = M / norms
     if square:
-        R = np.linalg.cholesky(Ms.T @ Ms).T
+        G = Ms.T @ Ms
+        try:
+            R = np.linalg.cholesky(G).T
+        except np.linalg.LinAlgError:
+            # a ridge at rounding level keeps the factor defined when columns repeat
+            # (cells or plays the input never separates); the cost moves by ~1e-10
+            G[np.diag_indices_from(G)] += GRAM_RIDGE * max(float(np.trace(G)), 1.0) / G.shape[0]
+            R = np.linalg.cholesky(G).T
         Ms, b = R, np.linalg.solve(R.T, Ms.T @ b)
     res = lsq_linear(Ms, b, bounds=(lb * norms, np.inf), method="bvls")
     return res.x / norms, res
@@ -385,6 +533,7 @@ def fit_from(method: str, model, result, *, success=None, message=None, **fields
         success = bool(result.success)
     if message is None:
         message = str(result.message)
+    fields.setdefault("n_params", int(np.size(getattr(result, "x", ()))))
     return Fit(
         method=method,
         model=model,
@@ -416,14 +565,19 @@ def finish(
     start: int,
     val,
     val_warmup="auto",
+    keep: np.ndarray | None = None,
 ) -> Fit:
     """Fill in the training and validation errors of ``fit`` from its predictions.
 
+    The training errors are over the cost's rows (:func:`cost_rows` of ``keep``
+    from ``start`` to ``n_train``); the validation's over the held-out tail, the
+    held-out samples after ``start`` (``("held", mask)``) or a separate record.
     A record that does not move after its warm-up identifies nothing: its errors
     would be NaN (percent of a zero range), so it is refused instead.
     """
+    rows = cost_rows(keep, start, n_train)
     for name, x in (("u", u_all), ("y", y_all)):
-        if n_train - start < 2 or np.ptp(x[start:n_train]) == 0:
+        if row_count(rows, u_all.size) < 2 or np.ptp(x[rows]) == 0:
             raise ParameterError(
                 f"{name}: constant after the warm-up (samples {start} to {n_train} of the "
                 "training part); nothing can be identified from it: record an excitation "
@@ -433,20 +587,27 @@ def finish(
         pred = fit.predict(u_all)
     except ParameterError as exc:  # a diverging model (an unstable G): no finite errors
         return _diverged(fit, n_train, val, exc)
-    fit.e_max, fit.e_rms = errors(pred[start:n_train], y_all[start:n_train])
+    fit.e_max, fit.e_rms = errors(pred[rows], y_all[rows])
     fit.n_train = n_train
     fit._data = (u_all, y_all, start)
+    fit._rows = rows
+    _noise_floor(fit, u_all, y_all, pred, rows)
     if val is None:
         return fit
     kind, pair = val
-    if kind == "tail":
-        if np.ptp(y_all[n_train:]) == 0:
+    if kind in ("tail", "held"):
+        held = (
+            slice(n_train, None)
+            if kind == "tail"
+            else np.flatnonzero(pair & (np.arange(u_all.size) >= start))
+        )
+        if row_count(held, u_all.size) < 2 or np.ptp(y_all[held]) == 0:
             raise ParameterError(
-                f"validation: the held-out output (samples {n_train} to {y_all.size}) is "
-                "constant; its errors would be percent of a zero range"
+                "validation: the held-out output is constant or too short; its errors "
+                "would be percent of a zero range"
             )
-        fit.val_e_max, fit.val_e_rms = errors(pred[n_train:], y_all[n_train:])
-        fit.info["validation_samples"] = int(u_all.size - n_train)
+        fit.val_e_max, fit.val_e_rms = errors(pred[held], y_all[held])
+        fit.info["validation_samples"] = row_count(held, u_all.size)
     else:
         uv, yv = check_pair(pair[0], pair[1], minimum=3, names=("u_val", "y_val"))
         w = resolve_warmup(val_warmup, uv)
@@ -458,3 +619,18 @@ def finish(
         fit.info["validation_samples"] = int(uv.size - w)
         fit.info["validation_warmup"] = int(w)
     return fit
+
+
+def _noise_floor(fit: Fit, u, y, pred, rows) -> None:
+    """``fit.noise_floor``, the recorded output's noise floor in percent of the
+    range the training errors are percent of (None when the record is too short
+    to tell), and ``fit.info["left"]``, the effect the training error follows
+    most (:func:`~hystcomp.identify.residual_effect`)."""
+    from ._noise import noise_floor, residual_effect  # deferred: scipy.signal loads with it
+
+    try:
+        floor = noise_floor(y)
+    except ParameterError:
+        return
+    fit.noise_floor = 100.0 * floor / float(np.ptp(y[rows]))
+    fit.info["left"] = residual_effect(u, pred - y, rows, floor)

@@ -62,6 +62,7 @@ def fit_creep(
     max_delay: int = 5,
     warmup="auto",
     validation=None,
+    train=None,
     k_min: float = 1e-3,
     c_min: float = 1e-3,
     iterations: int = 200,
@@ -104,6 +105,8 @@ def fit_creep(
         As in :func:`fit_pi` (samples).
     validation : float or tuple, optional
         As in :func:`fit_pi`.
+    train : array_like of bool, slice or list of slice, optional
+        As in :func:`fit_pi`.
     k_min : float, optional
         As in :func:`fit_pi`.
     c_min : float, optional
@@ -141,16 +144,14 @@ def fit_creep(
     tau = default_taus(dt, u_all.size * dt) if taus is None else as_1d("taus", taus)
     if np.any(tau <= 0):
         raise ParameterError("taus: expected time constants > 0 (seconds)")
-    p = _Problem(u, y, n + 3 + tau.size, validation, warmup, delay, max_delay)
+    p = _Problem(u, y, n + 3 + tau.size, validation, warmup, delay, max_delay, train)
     info: dict = {"taus": tau}
     d, g, thr, basis, lb_h = _pi_columns(
         p, n, thresholds, k_min=k_min, max_rows=max_rows, info=info
     )  # H = basis @ h
     a = np.exp(-dt / tau)
     t = np.tanh(dt / (2.0 * tau))
-    start = p.rows(d).start
-    stride = max(1, -(-(p.n_train - start) // max_rows))
-    rows = slice(start, p.n_train, stride)
+    rows = p.rows(d, p.stride(d, max_rows))
     # C is linear: the sections of every basis column, once (on the cost's rows)
     B = basis[rows]
     L = np.stack([_lags(col, a)[rows] for col in basis.T], axis=1)  # rows x basis x taus
@@ -182,4 +183,4 @@ def fit_creep(
     C = Creep(tau, cw, 1.0, dt)
     info.update(H=H, creep=C, iterations=len(costs), costs=costs)
     method = f"P-I (n={n}) + creep ({tau.size} time constants)"
-    return _finish_extended(p, method, Series(H, C), d, start, res, info)
+    return _finish_extended(p, method, Series(H, C), d, res, info)

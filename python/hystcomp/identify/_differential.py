@@ -18,7 +18,7 @@ from scipy.optimize import least_squares
 from .._errors import ParameterError
 from .._validate import as_int
 from ..models import BoucWen, Duhem
-from ._common import Fit, finish, fit_from, shift
+from ._common import Fit, fit_from, shift
 from ._pi import _Problem, _sign
 
 # The bounds of the normalised parameters (input and output of size ~1).
@@ -75,12 +75,12 @@ def _scan(p: _Problem, fit_at_delay):
     return int(np.argmin(costs)), costs
 
 
-def _prepare(u, y, n_params, invertible, max_rows, validation, warmup, delay, max_delay):
+def _prepare(u, y, n_params, invertible, max_rows, validation, warmup, delay, max_delay, train):
     """The checked options and the normalised training record of a fit."""
     if not isinstance(invertible, bool):
         raise ParameterError(f"invertible: expected True or False, got {invertible!r}")
     max_rows = as_int("max_rows", max_rows, minimum=100)
-    p = _Problem(u, y, n_params, validation, warmup, delay, max_delay)
+    p = _Problem(u, y, n_params, validation, warmup, delay, max_delay, train)
     return p, _Normalised(p), max_rows
 
 
@@ -89,7 +89,7 @@ def _finished(method, model, p, d, res, info, delay_costs, gain, bias=0.0) -> Fi
     if delay_costs is not None:
         info["delay_costs"] = delay_costs
     fit = fit_from(method, model, res, delay=d, warmup=p.warmup, info=info, _gain=gain, _bias=bias)
-    return finish(fit, p.u_all, p.y_all, p.n_train, p.rows(d).start, p.val)
+    return p.finish(fit, d)
 
 
 # ------------------------------------------------------------------ Bouc-Wen
@@ -174,6 +174,7 @@ def fit_bouc_wen(
     max_delay: int = 5,
     warmup="auto",
     validation=None,
+    train=None,
     starts: int = 3,
     max_rows: int = 20000,
     **options,
@@ -210,6 +211,8 @@ def fit_bouc_wen(
     validation : float or tuple, optional
         ``None``, a held-out fraction at the end of the record, or a separate
         record ``(u_val, y_val)``, as in :func:`fit_pi`.
+    train : array_like of bool, slice or list of slice, optional
+        As in :func:`fit_pi`.
     starts : int, optional
         How many regression starts the nonlinear least squares refines (1 to 50).
     max_rows : int, optional
@@ -234,7 +237,9 @@ def fit_bouc_wen(
         and the validation.
     """
     n_starts = as_int("starts", starts, minimum=1, maximum=50)
-    p, nz, max_rows = _prepare(u, y, 5, invertible, max_rows, validation, warmup, delay, max_delay)
+    p, nz, max_rows = _prepare(
+        u, y, 5, invertible, max_rows, validation, warmup, delay, max_delay, train
+    )
     quick_opts = {"max_nfev": 60, **options}
     d, delay_costs = _scan(
         p, lambda k: 2 * _bw_fit_at(nz, k, 1, invertible, max_rows, quick_opts)[0].cost
@@ -344,6 +349,7 @@ def fit_duhem(
     max_delay: int = 5,
     warmup="auto",
     validation=None,
+    train=None,
     starts: int = 3,
     max_rows: int = 20000,
     **options,
@@ -383,6 +389,8 @@ def fit_duhem(
         :func:`fit_pi`).
     validation : float or tuple, optional
         ``None``, a held-out fraction, or a separate record ``(u_val, y_val)``.
+    train : array_like of bool, slice or list of slice, optional
+        As in :func:`fit_pi`.
     starts : int, optional
         How many starts (scalings 1, 0.3, 3, 0.1, 10 of the regression's
         ``alpha``) the nonlinear least squares refines, 1 to 5.
@@ -409,7 +417,7 @@ def fit_duhem(
     ng = as_int("g_degree", g_degree, minimum=0, maximum=5) + 1
     n_starts = as_int("starts", starts, minimum=1, maximum=5)
     p, nz, max_rows = _prepare(
-        u, y, nf + ng + 1, invertible, max_rows, validation, warmup, delay, max_delay
+        u, y, nf + ng + 1, invertible, max_rows, validation, warmup, delay, max_delay, train
     )
 
     quick_opts = {"max_nfev": 60, **options}

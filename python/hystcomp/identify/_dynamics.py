@@ -14,7 +14,7 @@ from scipy.optimize import least_squares
 from .._errors import ParameterError
 from .._validate import as_float, as_int
 from ..models import DiscreteTF
-from ._common import Fit, check_pair, finish, fit_from, resolve_split
+from ._common import Fit, check_pair, cost_rows, finish, fit_from, resolve_train, row_count
 
 
 def _orders(order):
@@ -29,15 +29,23 @@ def _orders(order):
     return na, nb
 
 
-def _arx(u, y, na, nb, nk, start, offset):
-    """Rows k >= start of ``y[k] = -sum a_i y[k-i] + sum b_j u[k-nk-j] (+ c)``."""
+def _arx(u, y, na, nb, nk, start, offset, keep=None):
+    """Rows k >= start of ``y[k] = -sum a_i y[k-i] + sum b_j u[k-nk-j] (+ c)``;
+    with ``keep``, only the rows whose every sample (the row's and its
+    regressors') is kept."""
     n = u.size
     cols = [-y[start - i : n - i] for i in range(1, na + 1)]
     cols += [u[start - nk - j : n - nk - j] for j in range(nb)]
     if offset:
         cols.append(np.ones(n - start))
     A = np.column_stack(cols)
-    x, *_ = np.linalg.lstsq(A, y[start:], rcond=None)
+    b = y[start:]
+    if keep is not None:
+        ok = keep[start:].copy()
+        for i in range(1, start + 1):
+            ok &= keep[start - i : n - i]
+        A, b = A[ok], b[ok]
+    x, *_ = np.linalg.lstsq(A, b, rcond=None)
     a = x[:na]
     b = x[na : na + nb]
     c = float(x[-1]) if offset else 0.0
@@ -58,6 +66,7 @@ def fit_dynamics(
     nk: int = 1,
     offset: bool = True,
     validation=None,
+    train=None,
     warmup: int = 0,
     **options,
 ) -> Fit:
@@ -83,6 +92,8 @@ def fit_dynamics(
     offset : bool, optional
         Fit a constant output offset (``predict`` adds it).
     validation : float or tuple, optional
+        As in :func:`fit_pi`.
+    train : array_like of bool, slice or list of slice, optional
         As in :func:`fit_pi`.
     warmup : int, optional
         Samples at the start left out of the cost.
@@ -111,16 +122,17 @@ def fit_dynamics(
     nk = as_int("nk", nk, minimum=0, maximum=1000)
     n_params = na + nb + int(offset)
     u_all, y_all = check_pair(u, y, minimum=max(n_params + na + nb + nk, 2 * n_params + 3))
-    n_train, val = resolve_split(validation, u_all.size)
+    n_train, val, keep = resolve_train(train, validation, u_all.size)
     ut, yt = u_all[:n_train], y_all[:n_train]
     warmup = as_int("warmup", warmup, minimum=0, maximum=n_train - 1)
     start = max(na, nb + nk - 1, warmup)
-    if n_train - start < n_params + 1:
+    rows = cost_rows(keep, warmup, n_train)
+    left = row_count(cost_rows(keep, start, n_train), n_train)
+    if left < n_params + 1:
         raise ParameterError(
-            f"u: {n_train - start} usable training samples, fewer than the "
-            f"{n_params + 1} this fit needs"
+            f"u: {left} usable training samples, fewer than the {n_params + 1} this fit needs"
         )
-    num, den, y_off = _arx(ut, yt, na, nb, nk, start, offset)
+    num, den, y_off = _arx(ut, yt, na, nb, nk, start, offset, keep)
     result, success, message = None, True, "linear least squares"
     if method == "oe":
 
@@ -131,8 +143,8 @@ def fit_dynamics(
             try:
                 out = tf.simulate(ut)
             except ParameterError:  # the search visits unstable G: a large residual
-                return np.full(ut.size - warmup, 1e6)
-            return (out + off - yt)[warmup:]
+                return np.full(row_count(rows, ut.size), 1e6)
+            return (out + off - yt)[rows]
 
         q0 = np.concatenate([den[1:], num[nk:], [y_off] if offset else []])
         opts = {"x_scale": "jac"}
@@ -161,4 +173,4 @@ def fit_dynamics(
         info=info,
         _bias=y_off,
     )
-    return finish(fit, u_all, y_all, n_train, warmup, val)
+    return finish(fit, u_all, y_all, n_train, warmup, val, keep=keep)

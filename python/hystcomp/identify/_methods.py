@@ -153,7 +153,17 @@ FIT_FUNCTIONS: dict[str, str] = {m.function: m.module for m in METHODS.values()}
 """Each fit function's name -> the private module that defines it."""
 
 
-def fit(method: str, u, y, dt: float | None = None, *, validation=None, check=True, **options):
+def fit(
+    method: str,
+    u,
+    y,
+    dt: float | None = None,
+    *,
+    validation=None,
+    train=None,
+    check=True,
+    **options,
+):
     """Run the fit method named ``method`` on a recording.
 
     Parameters
@@ -168,6 +178,10 @@ def fit(method: str, u, y, dt: float | None = None, *, validation=None, check=Tr
     validation : float or tuple, optional
         A held-out fraction of the record, or a separate validation record
         ``(u, y)``.
+    train : array_like of bool, slice or list of slice, optional
+        The samples the fit's cost uses (a mask, one flag per sample, or
+        slices); the model is still simulated over the whole record, so its
+        memory is warmed up by the held-out samples, which are the validation.
     check : bool, optional
         Refuse a recording that cannot identify the stage (a clipped sensor, a
         fit that explains less than half of the output's variance on its
@@ -203,7 +217,7 @@ def fit(method: str, u, y, dt: float | None = None, *, validation=None, check=Tr
     if check:
         check_not_clipped(as_1d("y", y))
     args = (u, y, dt) if m.needs_dt else (u, y)
-    result = function(*args, validation=validation, **kwargs)
+    result = function(*args, validation=validation, train=train, **kwargs)
     if check:
         check_explained(result)
     return result

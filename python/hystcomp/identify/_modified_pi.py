@@ -73,6 +73,7 @@ def fit_modified_pi(
     max_delay: int = 5,
     warmup="auto",
     validation=None,
+    train=None,
     k_min: float = 1e-3,
     slope_min: float = 1e-2,
     max_rows: int = 20000,
@@ -116,6 +117,8 @@ def fit_modified_pi(
         As in :func:`fit_pi` (samples).
     validation : float or tuple, optional
         As in :func:`fit_pi`.
+    train : array_like of bool, slice or list of slice, optional
+        As in :func:`fit_pi`.
     k_min : float, optional
         Lower bound of ``k``, in units of ``range(y) / range(u)``.
     slope_min : float, optional
@@ -149,7 +152,7 @@ def fit_modified_pi(
                 "dead_zone_thresholds: expected strictly increasing values that include 0"
             )
     n_dz = 2 * m if r_dz is None else r_dz.size - 1
-    p = _Problem(u, y, n + 2 + n_dz, validation, warmup, delay, max_delay)
+    p = _Problem(u, y, n + 2 + n_dz, validation, warmup, delay, max_delay, train)
     info: dict = {}
     d, g, thr, basis, lower = _pi_columns(
         p, n, thresholds, k_min=k_min, max_rows=max_rows, info=info
@@ -169,4 +172,4 @@ def fit_modified_pi(
     model = Series(H, S) if y_c == 0 else Series(H, S, _offset_block(y_c))
     info.update(H=H, S=S, center=y_c)
     method = f"modified P-I (n={n}, dead zone {r_dz.size})"
-    return _finish_extended(p, method, model, d, rows.start, res, info)
+    return _finish_extended(p, method, model, d, res, info)

@@ -140,3 +140,47 @@ def _period_samples(period, dt) -> int:
             f"period: expected a whole number of samples of dt = {dt:g} s, got {period!r} s"
         )
     return int(round(n))
+
+
+EFFECTS = {
+    "rate": "dynamics or rate dependence (the error follows the input's rate: fit_dynamics, "
+    "a Hammerstein model, or a rate-dependent family)",
+    "slow": "creep or drift (a slow trend over the record: the creep fit, or detrend)",
+    "shape": "the loops' shape (more plays or levels, or another family)",
+    "none": "no single effect stands out (a richer model, or a longer recording)",
+}
+"""What :func:`residual_effect` can name, and what to try for it."""
+
+
+def _explained(X: np.ndarray, r: np.ndarray, rest: float) -> float:
+    """The share of ``rest`` (the residual's variance above the noise, summed)
+    that a least-squares fit of ``r`` on the columns ``X`` removes."""
+    beta, *_ = np.linalg.lstsq(X, r, rcond=None)
+    return float(r @ r - np.sum((r - X @ beta) ** 2)) / rest
+
+
+def residual_effect(u: np.ndarray, r: np.ndarray, rows, sigma: float) -> str:
+    """Which effect the model error ``r`` (prediction minus measurement, over the
+    whole record) at ``rows`` follows most: the input's rate (``"rate"``:
+    linear dynamics or rate-dependent loops), a slow trend over the record
+    (``"slow"``: creep or drift), the input's level (``"shape"``: a static
+    shape the family lacks), or ``"none"`` when none removes a quarter of the
+    error above the noise ``sigma``; a key of :data:`EFFECTS`."""
+    n = u.size
+    du = np.diff(u, prepend=u[0])
+    rate = np.column_stack([du, np.roll(du, 1), np.roll(du, 2), np.abs(du)])
+    t = np.linspace(-1.0, 1.0, n)
+    slow = np.polynomial.legendre.legvander(t, 5)
+    span = float(np.ptp(u)) or 1.0
+    level = np.polynomial.legendre.legvander(2.0 * (u - u.min()) / span - 1.0, 5)
+    rr = r[rows] - np.mean(r[rows])
+    total = float(rr @ rr)
+    rest = max(total - rr.size * sigma**2, 0.05 * total)
+    if total == 0.0:
+        return "none"
+    shares = {
+        name: _explained(np.column_stack([X[rows], np.ones(rr.size)]), rr, rest)
+        for name, X in (("rate", rate), ("slow", slow), ("shape", level))
+    }
+    best = max(shares, key=shares.get)
+    return best if shares[best] >= 0.25 else "none"

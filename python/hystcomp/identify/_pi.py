@@ -23,11 +23,13 @@ from ._common import (
     Fit,
     bounded_lstsq,
     check_pair,
+    cost_rows,
     errors,
     finish,
     fit_from,
-    resolve_split,
+    resolve_train,
     resolve_warmup,
+    row_count,
     shift,
 )
 
@@ -113,9 +115,9 @@ def _sign(u, y) -> float:
 class _Problem:
     """The training data of one fit, prepared once."""
 
-    def __init__(self, u, y, n_params, validation, warmup, delay, max_delay):
+    def __init__(self, u, y, n_params, validation, warmup, delay, max_delay, train=None):
         self.u_all, self.y_all = check_pair(u, y, minimum=n_params + 3)
-        self.n_train, self.val = resolve_split(validation, self.u_all.size)
+        self.n_train, self.val, self.keep = resolve_train(train, validation, self.u_all.size)
         if self.n_train < n_params + 3:
             raise ParameterError(
                 f"validation: leaves {self.n_train} training samples, fewer than the "
@@ -131,14 +133,30 @@ class _Problem:
             self.delay = None
         else:
             self.delay = as_int("delay", delay, minimum=0, maximum=self.u.size // 2)
-        if self.n_train - max(self.warmup, self.max_delay) < n_params + 3:
+        left = row_count(self.rows(self.max_delay), self.n_train)
+        if left < n_params + 3:
             raise ParameterError(
-                f"warmup: leaves {self.n_train - self.warmup} samples after the warm-up, "
+                f"warmup: leaves {left} training samples after the warm-up, "
                 f"fewer than the {n_params + 3} this fit needs"
             )
 
-    def rows(self, delay: int) -> slice:
-        return slice(max(self.warmup, delay), self.n_train)
+    def start(self, delay: int) -> int:
+        """The first sample of the cost at ``delay`` (after the warm-up)."""
+        return max(self.warmup, delay)
+
+    def rows(self, delay: int, stride: int = 1):
+        """Every ``stride``-th training row of the cost at ``delay``."""
+        return cost_rows(self.keep, self.start(delay), self.n_train, stride)
+
+    def stride(self, delay: int, max_rows: int) -> int:
+        """The stride that leaves at most ``max_rows`` cost rows at ``delay``."""
+        return max(1, -(-row_count(self.rows(delay), self.n_train) // max_rows))
+
+    def finish(self, fit: Fit, delay: int) -> Fit:
+        """``fit`` with its training and validation errors filled in."""
+        return finish(
+            fit, self.u_all, self.y_all, self.n_train, self.start(delay), self.val, keep=self.keep
+        )
 
 
 # ---------------------------------------------------------------- free form
@@ -185,7 +203,7 @@ def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay, stri
         f,
         p.y,
         thr,
-        slice(p.rows(delay).start, p.n_train, stride),
+        p.rows(delay, stride),
         offset=offset,
         detrend=detrend,
         extra=_forward_columns(k_lo),
@@ -201,8 +219,8 @@ def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay, stri
 
 def _scan_delay(p: _Problem, n, *, offset, detrend, k_min, max_rows):
     """Integer delay with the least free-form cost over 0..max_delay (same rows)."""
-    stride = max(1, -(-(p.n_train - p.warmup) // max_rows))
-    rows = slice(max(p.warmup, p.max_delay), p.n_train, stride)
+    stride = p.stride(p.max_delay, max_rows)
+    rows = p.rows(p.max_delay, stride)
     costs = []
     for d in range(p.max_delay + 1):
         model, drift, _ = _fit_free(
@@ -252,10 +270,10 @@ def _pi_of(x, thr, g, lower) -> PrandtlIshlinskii:
     return PrandtlIshlinskii(thr, w, k=k, g0=g[0], g1=g[1], offset=float(x[1 + thr.size]))
 
 
-def _finish_extended(p: _Problem, method, model, d, start, res, info) -> Fit:
+def _finish_extended(p: _Problem, method, model, d, res, info) -> Fit:
     """The :class:`Fit` of a fit built on :func:`_pi_columns`, errors filled in."""
     fit = fit_from(method, model, res, delay=d, warmup=p.warmup, info=info)
-    return finish(fit, p.u_all, p.y_all, p.n_train, start, p.val)
+    return p.finish(fit, d)
 
 
 # --------------------------------------------------------- exponential form
@@ -517,7 +535,7 @@ def _exp_fit(
     m = max(1, -(-all_rows.size // max_rows))
     cost_rows = all_rows[::m]
     lo, hi = layout.bounds(sign)
-    if family == "pi" and search.reduced:
+    if family == "pi" and search.reduced and isinstance(rows, slice):
         start, stop, _ = rows.indices(x.size)
         problem = _ReducedRows(layout, x, z, cost_rows, start, stop, m)
     else:
@@ -600,6 +618,7 @@ def fit_pi(
     warmup="auto",
     detrend: str | None = None,
     validation=None,
+    train=None,
     k_min: float = 1e-3,
     starts=None,
     max_rows: int = 20000,
@@ -655,6 +674,10 @@ def fit_pi(
         ``None``; a fraction in (0, 1): the end of the record is held out and
         predicted by simulating the model over the whole record; or a pair
         ``(u_val, y_val)`` of a separate record (with its own warm-up).
+    train : array_like of bool, slice or list of slice, optional
+        The samples the cost uses; the model is still simulated over the whole
+        record (so held-out stretches keep its memory warm), and the held-out
+        samples after the warm-up are the validation.
     k_min : float, optional
         The free form's lower bound on ``k``, in units of
         ``range(y) / range(u)``.
@@ -709,7 +732,7 @@ def fit_pi(
     k_min = as_float("k_min", k_min)
     max_rows = as_int("max_rows", max_rows, minimum=100)
     how = _search_of(jacobian, search)
-    p = _Problem(u, y, n_params, validation, warmup, delay, max_delay)
+    p = _Problem(u, y, n_params, validation, warmup, delay, max_delay, train)
     info = {}
     if p.delay is None:
         d, costs = _scan_delay(p, n, offset=offset, detrend=detrend, k_min=k_min, max_rows=max_rows)
@@ -737,7 +760,7 @@ def fit_pi(
     fit = fit_from(
         f"P-I {form} (n={n})", model, res, delay=d, warmup=p.warmup, drift=drift, info=info
     )
-    return finish(fit, p.u_all, p.y_all, p.n_train, p.rows(d).start, p.val)
+    return p.finish(fit, d)
 
 
 def _inverse_free(h, z, thresholds, rows, *, k_min):
@@ -763,6 +786,7 @@ def fit_inverse_play(
     max_delay: int = 5,
     warmup="auto",
     validation=None,
+    train=None,
     k_min: float = 1e-3,
     max_rows: int = 20000,
     **options,
@@ -802,6 +826,8 @@ def fit_inverse_play(
         As in :func:`fit_pi` (samples).
     validation : float or tuple, optional
         A fraction or a pair ``(u_val, y_val)``, as in :func:`fit_pi`.
+    train : array_like of bool, slice or list of slice, optional
+        As in :func:`fit_pi` (the samples of the recorded input and output).
     k_min : float, optional
         As in :func:`fit_pi`; for ``"free"``, the bound on the final slope.
     max_rows : int, optional
@@ -831,20 +857,22 @@ def fit_inverse_play(
         max_delay=max_delay,
         warmup=warmup,
         validation=validation,
+        train=train,
         k_min=k_min,
         max_rows=max_rows,
         **options,
     )
     d = fwd.delay
     u_all, y_all = check_pair(u, y, minimum=8)
-    n_train, val = resolve_split(validation, u_all.size)
+    n_train, val, keep = resolve_train(train, validation, u_all.size)
     # aligned pair: output sample k + d answers input sample k
     yin = y_all[d:] if d else y_all
     uout = u_all[: u_all.size - d]
     n_train_a = n_train - d
     w0 = max(fwd.warmup - d, 0)
     w_in = max(w0, resolve_warmup("auto", yin[:n_train_a]))
-    rows = slice(w_in, n_train_a)
+    keep_a = None if keep is None else keep[d:]
+    rows = cost_rows(keep_a, w_in, n_train_a)
     yt, ut = yin[:n_train_a], uout[:n_train_a]
     info: dict = {"alignment_delay": d}
     if form == "free":
@@ -860,7 +888,9 @@ def fit_inverse_play(
     if val is not None and val[0] == "pair":
         uv, yv = check_pair(val[1][0], val[1][1], minimum=d + 3, names=("u_val", "y_val"))
         val_a = ("pair", (yv[d:] if d else yv, uv[: uv.size - d]))
-    finish(fit, yin, uout, n_train_a, w_in, val_a)
+    elif val is not None and val[0] == "held":
+        val_a = ("held", val[1][d:])
+    finish(fit, yin, uout, n_train_a, w_in, val_a, keep=keep_a)
     info["comparison"] = _comparison(fit, fwd, yin, uout, ut, rows, n_train_a, val_a, info)
     info["forward"] = fwd
     return fit
@@ -937,8 +967,13 @@ def _comparison(fit, fwd, yin, uout, ut, rows, n_train_a, val_a, info) -> dict:
     pu = exact.simulate(yin - fwd.drift * np.arange(d, d + yin.size))
     em, er = errors(pu[rows], ut[rows])
     comparison["exact_inverse"] = {"e_max": em, "e_rms": er}
-    if val_a is not None and val_a[0] == "tail":
-        vem, ver = errors(pu[n_train_a:], uout[n_train_a:])
+    if val_a is not None and val_a[0] in ("tail", "held"):
+        held = (
+            slice(n_train_a, None)
+            if val_a[0] == "tail"
+            else np.flatnonzero(val_a[1] & (np.arange(uout.size) >= fit.warmup))
+        )
+        vem, ver = errors(pu[held], uout[held])
         comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
     elif val_a is not None:
         yv_in, uv_out = val_a[1]

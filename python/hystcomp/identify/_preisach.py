@@ -14,7 +14,17 @@ import numpy as np
 from .. import models
 from .._errors import ParameterError
 from .._validate import as_float, as_int
-from ._common import Fit, bounded_lstsq, check_pair, finish, fit_from, resolve_split, resolve_warmup
+from ._common import (
+    Fit,
+    bounded_lstsq,
+    check_pair,
+    cost_rows,
+    finish,
+    fit_from,
+    resolve_train,
+    resolve_warmup,
+    row_count,
+)
 
 
 def _preisach_class():
@@ -91,7 +101,7 @@ class _CellRegression:
             P[:, :ncell] = scale * penalty
             A = np.vstack([A, P])
             b = np.concatenate([b, np.zeros(P.shape[0])])
-        x, res = bounded_lstsq(A, b, lb)
+        x, res = bounded_lstsq(A, b, lb, square=True)
         e = (A @ x - b)[: rows.size]
         return x, res, float(e @ e)
 
@@ -111,6 +121,7 @@ def fit_preisach(
     max_delay: int = 5,
     warmup="auto",
     validation=None,
+    train=None,
     max_rows: int = 20000,
 ) -> Fit:
     """Fit a :class:`~hystcomp.Preisach` model with ``levels`` x ``levels`` cells.
@@ -149,6 +160,8 @@ def fit_preisach(
         As in :func:`~hystcomp.identify.fit_pi`.
     validation : float or tuple, optional
         As in :func:`~hystcomp.identify.fit_pi`.
+    train : array_like of bool, slice or list of slice, optional
+        As in :func:`~hystcomp.identify.fit_pi`.
     max_rows : int, optional
         The regression uses every m-th sample after the warm-up, at most
         ``max_rows`` of them; errors use every sample.
@@ -172,7 +185,7 @@ def fit_preisach(
         raise ParameterError(f"smooth: expected a penalty >= 0, got {smooth}")
     ncell = levels * (levels + 1) // 2
     u_all, y_all = check_pair(u, y, minimum=ncell + 3)
-    n_train, val = resolve_split(validation, u_all.size)
+    n_train, val, keep = resolve_train(train, validation, u_all.size)
     ut, yt = u_all[:n_train], y_all[:n_train]
     w0 = resolve_warmup(warmup, ut)
     max_delay = as_int("max_delay", max_delay, minimum=0, maximum=1000)
@@ -181,9 +194,18 @@ def fit_preisach(
     hi = float(ut.max()) if u_max is None else as_float("u_max", u_max)
     if not lo < hi:
         raise ParameterError(f"u_max: expected u_min < u_max, got {lo}, {hi}")
-    if n_train - max(w0, max_delay) < ncell + 2:
+
+    def rows_from(start):
+        """Every m-th training row from ``start``, at most ``max_rows`` of them."""
+        r = np.arange(n_train)[cost_rows(keep, start, n_train)]
+        return r[:: max(1, -(-r.size // max_rows))]
+
+    left = rows_from(max(w0, max_delay)).size
+    if left < ncell + 2 and row_count(cost_rows(keep, max(w0, max_delay), n_train), n_train) < (
+        ncell + 2
+    ):
         raise ParameterError(
-            f"levels: {ncell} weights need more than the {n_train - w0} samples after the warm-up"
+            f"levels: {ncell} weights need more than the {left} training samples after the warm-up"
         )
     cells = _cells(levels)
     s = 1.0 if float((ut - ut.mean()) @ (yt - yt.mean())) >= 0 else -1.0
@@ -195,17 +217,14 @@ def fit_preisach(
 
     info: dict = {}
     if delay == "auto":
-        start = max(w0, max_delay)
-        stride = max(1, -(-(n_train - start) // max_rows))
-        rows = np.arange(start, n_train, stride)
+        rows = rows_from(max(w0, max_delay))
         costs = [solve(d, rows)[2] for d in range(max_delay + 1)]
         d = int(np.argmin(costs))
         info["delay_costs"] = costs
     else:
         d = as_int("delay", delay, minimum=0, maximum=n_train // 2)
     start = max(w0, d)
-    stride = max(1, -(-(n_train - start) // max_rows))
-    x, res, _ = solve(d, np.arange(start, n_train, stride))
+    x, res, _ = solve(d, rows_from(start))
     W = np.zeros((levels, levels))
     for k, (i, j) in enumerate(cells):
         W[i, j] = max(x[k], 0.0)  # bvls can return -1e-18 for a bound-active weight
@@ -214,4 +233,4 @@ def fit_preisach(
     info.update(output_gain=s, output_offset=c, levels=levels, smooth=smooth)
     method = f"Preisach {density} (L={levels}, smooth={smooth:g})"
     fit = fit_from(method, model, res, delay=d, warmup=w0, info=info, _gain=s, _bias=c)
-    return finish(fit, u_all, y_all, n_train, start, val)
+    return finish(fit, u_all, y_all, n_train, start, val, keep=keep)

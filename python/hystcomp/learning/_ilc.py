@@ -6,7 +6,6 @@ and real hardware) and the conventions chosen.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,6 +14,7 @@ import numpy as np
 from .._errors import ParameterError, TrialError
 from .._metrics import percent_errors
 from .._plot import figure_axes as _figure_axes
+from .._progress import bar, use_progress
 from .._signals import monotone_partition
 from .._validate import as_1d, as_float, as_int
 from ..io import Model, register
@@ -264,15 +264,6 @@ def _resolve_plant(plant):
         "plant: expected a simulated stage (an object with trial(u) -> v) or a callable "
         f"u -> v that runs one trial, got {type(plant).__name__}"
     )
-
-
-def _use_progress(progress) -> bool:
-    if progress is None:
-        try:
-            return sys.stderr is not None and sys.stderr.isatty()
-        except (AttributeError, ValueError):
-            return False
-    return bool(progress)
 
 
 @register
@@ -653,12 +644,8 @@ class _Trials:
         """Learn every section in turn (a progress bar when ``progress`` asks for one);
         the result."""
         plan = self.plan
-        if _use_progress(progress):
-            from tqdm.auto import tqdm  # deferred: only with a progress bar (slow import)
-
-            self.bar = tqdm(
-                total=plan.total_trials, desc="ILC", unit="trial", file=sys.stderr, leave=False
-            )
+        if use_progress(progress):
+            self.bar = bar(True, total=plan.total_trials, desc="ILC", unit="trial")
         all_converged = True
         try:
             for s in range(plan.cuts.size - 1):

@@ -18,6 +18,7 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from .._errors import ParameterError
+from .._progress import NO_PROGRESS_ENV
 from . import _table
 from ._cases import REPLICATE, RESERVED, Cases, scalar, task_name
 
@@ -26,9 +27,11 @@ ONE_THREAD = {
     "OMP_NUM_THREADS": "1",
     "MKL_NUM_THREADS": "1",
     "HYSTCOMP_THREADS": "1",
+    NO_PROGRESS_ENV: "1",
 }
 """The environment of every worker, for each variable the user has not set:
-cases run side by side, one thread each, instead of threads competing."""
+cases run side by side, one thread each, instead of threads competing, and no
+progress bar of their own."""
 
 POOL_RESTARTS = 3
 """How many times the local engine restarts its pool after a worker process

@@ -3,6 +3,7 @@
 //! and types like the params'.
 use alloc::format;
 use alloc::string::{String, ToString};
+use alloc::vec::Vec;
 
 use serde::{Deserialize, Serialize};
 
@@ -68,6 +69,30 @@ optional_keys! {
         pub val_e_max: Option<f64>,
         /// Validation error (held-out data): rms in percent of output range.
         pub val_e_rms: Option<f64>,
+        /// The recording's noise floor: rms in percent of output range.
+        pub noise_floor: Option<f64>,
+        /// How the validation errors were measured (e.g. "5-fold blocked
+        /// cross-validation").
+        pub validation: Option<String>,
+        /// The families the model was chosen from, when it was chosen.
+        pub candidates: Option<Vec<Candidate>>,
+    }
+}
+
+optional_keys! {
+    /// One family a model was chosen from, and how well it predicted held-out data.
+    pub struct Candidate {
+        /// The fit method's name.
+        pub method: Option<String>,
+        /// Its held-out error: rms in percent of output range (the mean over the
+        /// folds when cross-validated).
+        pub val_e_rms: Option<f64>,
+        /// The standard error of that mean over the folds.
+        pub cv_se: Option<f64>,
+        /// How many coefficients it fitted.
+        pub params: Option<u64>,
+        /// "ok", "skipped" or "failed".
+        pub status: Option<String>,
     }
 }
 
@@ -123,7 +148,12 @@ impl Meta {
                 ("e_rms", p.e_rms),
                 ("val_e_max", p.val_e_max),
                 ("val_e_rms", p.val_e_rms),
-            ] {
+                ("noise_floor", p.noise_floor),
+            ]
+            .into_iter()
+            .chain(p.candidates.iter().flatten().flat_map(|c| {
+                [("candidates.val_e_rms", c.val_e_rms), ("candidates.cv_se", c.cv_se)]
+            })) {
                 if let Some(v) = v {
                     if v < 0.0 {
                         return bad(format!(
