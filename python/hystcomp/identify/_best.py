@@ -397,6 +397,9 @@ def fit_best(
     finally:
         ticker.close()
     final.val_e_max, final.val_e_rms = row["val_e_max"], row["val_e_rms"]
+    if final.noise_floor is not None:  # the floor in the folds' units, as their errors
+        sigma = final.noise_floor * float(np.ptp(y_all[final._rows])) / 100.0
+        final.val_noise_floor = float(np.mean([100.0 * sigma / f.span for f in fold_list]))
     final.info["validation"] = scheme
     final.info["cv_mean"], final.info["cv_se"] = row["cv_mean"], row["cv_se"]
     return BestFit(

@@ -267,6 +267,9 @@ class Fit:
     noise_floor : float or None
         The recording's noise floor, rms in percent of the output range
         (:func:`~hystcomp.identify.noise_floor`): the e_rms no model can beat.
+    val_noise_floor : float or None
+        The same noise in percent of the validation data's range (what
+        ``val_e_rms`` is percent of).
     info : dict
         Further figures the fit reports (e.g. the delay scan).
     """
@@ -286,6 +289,7 @@ class Fit:
     n_train: int = 0
     n_params: int = 0
     noise_floor: float | None = None
+    val_noise_floor: float | None = None
     info: dict[str, Any] = field(default_factory=dict)
     # what predict() runs: output = gain * sim.simulate(shift(u, delay)) + bias + drift k
     _sim: Any = None
@@ -358,10 +362,16 @@ class Fit:
         """Whether the held-out e_rms (the training one without validation) is
         within ``AT_FLOOR`` (1.5) times the noise floor: the model is done, the
         rest of its error is the sensor's (None: no floor known)."""
-        if self.noise_floor is None or not self.noise_floor > 0:
-            return None
-        e = self.e_rms if self.val_e_rms is None else self.val_e_rms
-        return bool(e <= AT_FLOOR * self.noise_floor)
+        floor, e = self._floor_and_error()
+        return None if floor is None else bool(e <= AT_FLOOR * floor)
+
+    def _floor_and_error(self):
+        """``(floor, e_rms)`` in the same units: the validation's when there is one."""
+        if self.val_e_rms is not None:
+            floor, e = self.val_noise_floor, self.val_e_rms
+        else:
+            floor, e = self.noise_floor, self.e_rms
+        return (floor if floor is not None and floor > 0 else None), e
 
     def floor_report(self) -> str:
         """One line: the noise floor, how far the model's e_rms is above it, and
@@ -376,18 +386,9 @@ class Fit:
 
         if self.at_floor is None:
             return "noise floor: unknown (too short a record to estimate it)"
-        which, e = (
-            ("validation", self.val_e_rms)
-            if self.val_e_rms is not None
-            else (
-                "training",
-                self.e_rms,
-            )
-        )
-        head = (
-            f"noise floor {self.noise_floor:.3f} % rms; {which} e_rms {e:.3f} % is "
-            f"{e / self.noise_floor:.1f}x it"
-        )
+        floor, e = self._floor_and_error()
+        which = "training" if self.val_e_rms is None else "validation"
+        head = f"noise floor {floor:.3f} % rms; {which} e_rms {e:.3f} % is {e / floor:.1f}x it"
         if self.at_floor:
             return f"{head}: at the floor (within {AT_FLOOR:g}x), the rest is sensor noise"
         return f"{head}; left: {EFFECTS[self.info.get('left', 'none')]}"
@@ -608,12 +609,15 @@ def finish(
             )
         fit.val_e_max, fit.val_e_rms = errors(pred[held], y_all[held])
         fit.info["validation_samples"] = row_count(held, u_all.size)
+        if fit.noise_floor is not None:
+            fit.val_noise_floor = fit.noise_floor * float(np.ptp(y_all[rows]) / np.ptp(y_all[held]))
     else:
         uv, yv = check_pair(pair[0], pair[1], minimum=3, names=("u_val", "y_val"))
         w = resolve_warmup(val_warmup, uv)
         w = max(w, fit.delay)
         pv = fit.predict(uv)
         fit.val_e_max, fit.val_e_rms = errors(pv[w:], yv[w:])
+        fit.val_noise_floor = _percent_floor(yv, float(np.ptp(yv[w:])))
         # reported, not removed: a re-zeroed sensor shows up here
         fit.info["validation_mean_error"] = float(np.mean(pv[w:] - yv[w:]))
         fit.info["validation_samples"] = int(uv.size - w)
@@ -626,11 +630,20 @@ def _noise_floor(fit: Fit, u, y, pred, rows) -> None:
     range the training errors are percent of (None when the record is too short
     to tell), and ``fit.info["left"]``, the effect the training error follows
     most (:func:`~hystcomp.identify.residual_effect`)."""
-    from ._noise import noise_floor, residual_effect  # deferred: scipy.signal loads with it
+    from ._noise import residual_effect  # deferred: scipy.signal loads with it
+
+    fit.noise_floor = _percent_floor(y, float(np.ptp(y[rows])))
+    if fit.noise_floor is not None:
+        floor = fit.noise_floor * float(np.ptp(y[rows])) / 100.0
+        fit.info["left"] = residual_effect(u, pred - y, rows, floor)
+
+
+def _percent_floor(y, span: float) -> float | None:
+    """The noise floor of ``y`` in percent of ``span`` (None when ``y`` is too
+    short to tell)."""
+    from ._noise import noise_floor  # deferred: scipy.signal loads with it
 
     try:
-        floor = noise_floor(y)
+        return 100.0 * noise_floor(y) / span
     except ParameterError:
-        return
-    fit.noise_floor = 100.0 * floor / float(np.ptp(y[rows]))
-    fit.info["left"] = residual_effect(u, pred - y, rows, floor)
+        return None

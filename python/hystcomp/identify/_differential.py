@@ -99,14 +99,21 @@ def _bw_slope_factor(beta, sigma):
     return np.maximum(1.0, 2.0 * beta / sigma)
 
 
-def _bw_regression(x, z, rows, d):
+def _steps(rows, keep):
+    """The rows ``i`` whose step from ``i - 1`` the start regressions use: both
+    samples in the record and, with ``keep``, both training samples."""
+    i = rows[1:] if rows[0] > 0 else rows[2:]
+    return i if keep is None else i[keep[i - 1]]
+
+
+def _bw_regression(x, z, rows, d, keep=None):
     """``(A, beta, gamma, C, cost)`` given the piezo gain ``d``: ``h = d x - z +
     C`` centred (its loop is symmetric about 0), then ``dh = A dx - beta |dx| h
     - gamma dx |h|`` by linear least squares, ``h`` at the midpoints."""
     h = d * x - z
     C = -0.5 * float(h[rows].max() + h[rows].min())
     h = h + C
-    i = rows[1:] if rows[0] > 0 else rows[2:]
+    i = _steps(rows, keep)
     dx = x[i] - x[i - 1]
     hm = 0.5 * (h[i] + h[i - 1])
     M = np.column_stack([dx, -np.abs(dx) * hm, -dx * np.abs(hm)])
@@ -116,12 +123,12 @@ def _bw_regression(x, z, rows, d):
     return float(coef[0]), float(coef[1]), float(coef[2]), C, float(e @ e)
 
 
-def _bw_starts(x, z, rows, n, invertible):
+def _bw_starts(x, z, rows, n, invertible, keep=None):
     """The ``n`` best starts of the regression over a grid of piezo gains."""
     slope = float(np.ptp(z[rows]) / max(np.ptp(x[rows]), 1e-300))
     cands = []
     for k in (1.05, 1.2, 1.5, 2.0, 3.0, 5.0, 8.0):
-        A, beta, gamma, C, cost = _bw_regression(x, z, rows, k * slope)
+        A, beta, gamma, C, cost = _bw_regression(x, z, rows, k * slope, keep)
         A = max(A, _SMALL)
         beta = max(beta, 0.0)
         sigma = max(beta + gamma, _SMALL)
@@ -162,7 +169,9 @@ def _bw_fit_at(nz: _Normalised, delay, n_starts, invertible, max_rows, options):
         return BoucWen(d, A, beta, gamma).simulate(x)[rows] + C - z[rows]
 
     lo, hi = _bw_bounds(invertible)
-    return _multistart(resid, _bw_starts(x, z, rows, n_starts, invertible), lo, hi, options)
+    return _multistart(
+        resid, _bw_starts(x, z, rows, n_starts, invertible, nz.p.keep), lo, hi, options
+    )
 
 
 def fit_bouc_wen(
@@ -262,10 +271,10 @@ def fit_bouc_wen(
 # --------------------------------------------------------------------- Duhem
 
 
-def _duhem_regression(x, z, rows, nf, ng):
+def _duhem_regression(x, z, rows, nf, ng, keep=None):
     """Starting ``(alpha, F, G)`` from ``dz = alpha |dx| F(x) - alpha |dx| z +
     G(x) dx``: linear in ``alpha``, ``alpha F_k`` and ``G_k`` (midpoints)."""
-    i = rows[1:] if rows[0] > 0 else rows[2:]
+    i = _steps(rows, keep)
     dx = x[i] - x[i - 1]
     xm = 0.5 * (x[i] + x[i - 1])
     zm = 0.5 * (z[i] + z[i - 1])
@@ -321,7 +330,7 @@ def _duhem_fit_at(nz: _Normalised, delay, nf, ng, n_starts, invertible, max_rows
             e = np.append(e, 10.0 * np.sqrt(rows.size) * max(0.0, 0.02 - gap))
         return e
 
-    alpha0, F0, G0 = _duhem_regression(x, z, rows, nf, ng)
+    alpha0, F0, G0 = _duhem_regression(x, z, rows, nf, ng, nz.p.keep)
     starts = []
     for scale in (1.0, 0.3, 3.0, 0.1, 10.0)[:n_starts]:
         if classical:

@@ -168,11 +168,12 @@ def residual_effect(u: np.ndarray, r: np.ndarray, rows, sigma: float) -> str:
     error above the noise ``sigma``; a key of :data:`EFFECTS`."""
     n = u.size
     du = np.diff(u, prepend=u[0])
-    rate = np.column_stack([du, np.roll(du, 1), np.roll(du, 2), np.abs(du)])
     t = np.linspace(-1.0, 1.0, n)
     slow = np.polynomial.legendre.legvander(t, 5)
     span = float(np.ptp(u)) or 1.0
     level = np.polynomial.legendre.legvander(2.0 * (u - u.min()) / span - 1.0, 5)
+    # a lag's error is the rate times the loop's local slope, which varies with the level
+    rate = np.column_stack([du[:, None] * level[:, :4], np.abs(du)[:, None] * level[:, :4]])
     rr = r[rows] - np.mean(r[rows])
     total = float(rr @ rr)
     rest = max(total - rr.size * sigma**2, 0.05 * total)

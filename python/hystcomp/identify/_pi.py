@@ -870,8 +870,10 @@ def fit_inverse_play(
     uout = u_all[: u_all.size - d]
     n_train_a = n_train - d
     w0 = max(fwd.warmup - d, 0)
-    w_in = max(w0, resolve_warmup("auto", yin[:n_train_a]))
     keep_a = None if keep is None else keep[d:]
+    # the output's own warm-up (it drives the inverse), over the training samples
+    seen = np.arange(n_train_a) if keep_a is None else np.flatnonzero(keep_a)
+    w_in = max(w0, int(seen[min(resolve_warmup("auto", yin[seen]), seen.size - 1)]))
     rows = cost_rows(keep_a, w_in, n_train_a)
     yt, ut = yin[:n_train_a], uout[:n_train_a]
     info: dict = {"alignment_delay": d}
