@@ -184,7 +184,7 @@ def test_the_simplest_within_one_standard_error_wins_and_is_refit(record, best):
     row = next(r for r in best.rows if r["method"] == best.method)
     assert best.fit.val_e_rms == row["cv_mean"]
     assert best.method in best.reason and best.scheme in best.table()
-    assert list(best.fits) == [best.method]
+    assert set(best.fits) == {r["method"] for r in ok}  # every family, fitted on all the data
 
 
 def test_a_model_with_more_freedom_loses_when_it_is_no_better(record):

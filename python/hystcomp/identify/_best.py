@@ -205,12 +205,13 @@ def _recording_folds(pairs) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[_F
     return u, y, usable, folds
 
 
-def _score_folds(m, u, y, dt, folds, options, tick):
-    """Fit ``m`` on every fold; each fold's ``(train e_rms, train e_max, held
-    e_max, held e_rms)`` and the coefficients fitted."""
-    out, n_params = [], 0
+def _score_folds(m, u, y, dt, folds, whole, options, tick):
+    """Fit ``m`` on every fold, started from its fit on all the data
+    (``whole``); each fold's ``(train e_rms, train e_max, held e_max, held
+    e_rms)`` and the coefficients fitted."""
+    out, n_params = [], whole.n_params
     for f in folds:
-        fitted = fit(m.name, u, y, dt, train=f.train, check=False, **options)
+        fitted = fit(m.name, u, y, dt, train=f.train, check=False, warm=whole, **options)
         try:
             pred = fitted.predict(u)
         except ParameterError:  # a diverging model: no finite error
@@ -381,21 +382,22 @@ def fit_best(
         fold_list = _blocked_folds(u_all, y_all, k)
         scheme = f"{k}-fold blocked cross-validation"
         refit_train = None
-    ticker = bar(progress, total=len(chosen) * len(fold_list) + 1, desc="fit_best", unit="fit")
+    ticker = bar(progress, total=len(chosen) * (len(fold_list) + 1), desc="fit_best", unit="fit")
+    fits: dict[str, Fit] = {}
     try:
         rows = [
-            _cross_validate(m, u_all, y_all, dt, fold_list, by, options, ticker) for m in chosen
+            _cross_validate(m, u_all, y_all, dt, fold_list, refit_train, by, options, ticker, fits)
+            for m in chosen
         ]
-        if not any(r["status"] == "ok" and math.isfinite(r["cv_mean"]) for r in rows):
-            raise _none_fitted(rows)
-        best, reason = _pick(rows, by)
-        t0 = time.perf_counter()
-        final = fit(best, u_all, y_all, dt, train=refit_train, check=check, **options)
-        row = next(r for r in rows if r["method"] == best)
-        row["seconds"] += time.perf_counter() - t0
-        ticker.update()
     finally:
         ticker.close()
+    if not any(r["status"] == "ok" and math.isfinite(r["cv_mean"]) for r in rows):
+        raise _none_fitted(rows)
+    best, reason = _pick(rows, by)
+    final = fits[best]
+    if check:
+        check_explained(final)
+    row = next(r for r in rows if r["method"] == best)
     final.val_e_max, final.val_e_rms = row["val_e_max"], row["val_e_rms"]
     if final.noise_floor is not None:  # the floor in the folds' units, as their errors
         sigma = final.noise_floor * float(np.ptp(y_all[final._rows])) / 100.0
@@ -403,24 +405,30 @@ def fit_best(
     final.info["validation"] = scheme
     final.info["cv_mean"], final.info["cv_se"] = row["cv_mean"], row["cv_se"]
     return BestFit(
-        method=best, fit=final, rows=rows, fits={best: final}, by=by, scheme=scheme, reason=reason
+        method=best, fit=final, rows=rows, fits=fits, by=by, scheme=scheme, reason=reason
     )
 
 
-def _cross_validate(m, u, y, dt, folds, by, options, ticker) -> dict[str, Any]:
-    """The row of method ``m`` scored over ``folds``."""
+def _cross_validate(m, u, y, dt, folds, train, by, options, ticker, fits) -> dict[str, Any]:
+    """The row of method ``m`` scored over ``folds``; its fit on all the data
+    (the ``train`` samples) goes into ``fits``."""
     row = _row(m)
     reason = _reason(m, u, y, dt)
     if reason is not None:
         row.update(status="skipped", note=f"skipped: {reason}")
-        ticker.update(len(folds))
+        ticker.update(len(folds) + 1)
         return row
     t0 = time.perf_counter()
     try:
-        scores, n_params = _score_folds(m, u, y, dt, folds, options, ticker.update)
+        whole = fit(m.name, u, y, dt, train=train, check=False, **options)
+        ticker.update()
+        scores, n_params = _score_folds(m, u, y, dt, folds, whole, options, ticker.update)
     except (HystcompError, ValueError, ArithmeticError) as exc:
         row.update(status="failed", note=f"failed: {' '.join(str(exc).split())}")
         return row
+    fits[m.name] = whole
+    if not whole.success:
+        row["note"] = f"{m.help}; did not converge"
     mean = scores.mean(axis=0)
     crit = scores[:, 3 if by == "e_rms" else 2]
     se = float(np.std(crit, ddof=1) / math.sqrt(crit.size)) if crit.size > 1 else math.nan

@@ -535,6 +535,9 @@ def fit_from(method: str, model, result, *, success=None, message=None, **fields
     if message is None:
         message = str(result.message)
     fields.setdefault("n_params", int(np.size(getattr(result, "x", ()))))
+    info = fields.setdefault("info", {})
+    if getattr(result, "x", None) is not None:
+        info.setdefault("solution", np.asarray(result.x, float))
     return Fit(
         method=method,
         model=model,

@@ -19,7 +19,7 @@ from .._errors import ParameterError
 from .._validate import as_int
 from ..models import BoucWen, Duhem
 from ._common import Fit, fit_from, shift
-from ._pi import _Problem, _sign
+from ._pi import _Problem, _scan_delay, _sign
 
 # The bounds of the normalised parameters (input and output of size ~1).
 _BIG = 1e3
@@ -66,13 +66,24 @@ def _multistart(resid, starts, lo, hi, options):
     return best, costs
 
 
-def _scan(p: _Problem, fit_at_delay):
-    """``(delay, costs)``: the given delay, or the one of 0..max_delay whose
-    quick fit costs least."""
+def _starts_option(starts, maximum: int):
+    """``starts`` as ``(count, given)``: a count of regression starts (1 to
+    ``maximum``), or a list of parameter vectors to start from (a warm start:
+    ``Fit.result.x`` of an earlier fit of the same family), ``count`` 0."""
+    if isinstance(starts, list | tuple):
+        if not starts:
+            raise ParameterError("starts: expected a count or a non-empty list of start vectors")
+        return 0, [np.asarray(q, float) for q in starts]
+    return as_int("starts", starts, minimum=1, maximum=maximum), None
+
+
+def _scan(p: _Problem, max_rows: int):
+    """``(delay, costs)``: the given delay, or the one of 0..max_delay at which
+    the free P-I (a linear fit, cheap at every delay) costs least: the delay is
+    the sensor's, whatever family describes the loops."""
     if p.delay is not None:
         return p.delay, None
-    costs = [fit_at_delay(d) for d in range(p.max_delay + 1)]
-    return int(np.argmin(costs)), costs
+    return _scan_delay(p, 8, offset=True, detrend=None, k_min=1e-3, max_rows=max_rows)
 
 
 def _prepare(u, y, n_params, invertible, max_rows, validation, warmup, delay, max_delay, train):
@@ -161,17 +172,18 @@ def _bw_bounds(invertible):
     return lo, hi
 
 
-def _bw_fit_at(nz: _Normalised, delay, n_starts, invertible, max_rows, options):
+def _bw_fit_at(nz: _Normalised, delay, starts, invertible, max_rows, options):
     x, z, rows = nz.training(delay, max_rows)
+    n_starts, given = starts
 
     def resid(q):
         d, A, beta, gamma, C = _bw_unpack(q, invertible)
         return BoucWen(d, A, beta, gamma).simulate(x)[rows] + C - z[rows]
 
     lo, hi = _bw_bounds(invertible)
-    return _multistart(
-        resid, _bw_starts(x, z, rows, n_starts, invertible, nz.p.keep), lo, hi, options
-    )
+    if given is None:
+        given = _bw_starts(x, z, rows, n_starts, invertible, nz.p.keep)
+    return _multistart(resid, given, lo, hi, options)
 
 
 def fit_bouc_wen(
@@ -210,8 +222,9 @@ def fit_bouc_wen(
         increasing along every path and the fitted model has an exact
         inverse (the fit parametrises ``d`` as that bound plus a margin > 0).
     delay : int or "auto", optional
-        Sensor delay in samples, or ``"auto"``: every delay in ``0..max_delay``
-        is tried with the best start and the cheapest kept.
+        Sensor delay in samples, or ``"auto"``: the delay in ``0..max_delay``
+        at which the free P-I (a linear fit) costs least (the delay is the
+        sensor's, whatever family describes the loops).
     max_delay : int, optional
         The largest delay ``"auto"`` tries, in samples.
     warmup : int or "auto", optional
@@ -222,8 +235,10 @@ def fit_bouc_wen(
         record ``(u_val, y_val)``, as in :func:`fit_pi`.
     train : array_like of bool, slice or list of slice, optional
         As in :func:`fit_pi`.
-    starts : int, optional
-        How many regression starts the nonlinear least squares refines (1 to 50).
+    starts : int or list of array_like, optional
+        How many regression starts the nonlinear least squares refines (1 to 50),
+        or the parameter vectors to start from (an earlier fit's
+        ``result.x``: a warm start).
     max_rows : int, optional
         The cost uses every m-th sample after the warm-up, at most ``max_rows``
         of them (the model is still simulated over every sample).
@@ -245,15 +260,12 @@ def fit_bouc_wen(
         An invalid option, or a record too short for the fit after the warm-up
         and the validation.
     """
-    n_starts = as_int("starts", starts, minimum=1, maximum=50)
+    starts = _starts_option(starts, 50)
     p, nz, max_rows = _prepare(
         u, y, 5, invertible, max_rows, validation, warmup, delay, max_delay, train
     )
-    quick_opts = {"max_nfev": 60, **options}
-    d, delay_costs = _scan(
-        p, lambda k: 2 * _bw_fit_at(nz, k, 1, invertible, max_rows, quick_opts)[0].cost
-    )
-    res, costs = _bw_fit_at(nz, d, n_starts, invertible, max_rows, options)
+    d, delay_costs = _scan(p, max_rows)
+    res, costs = _bw_fit_at(nz, d, starts, invertible, max_rows, options)
     dn, A, beta, gamma, C = _bw_unpack(res.x, invertible)
     a, b = nz.a, nz.b
     model = BoucWen(b * dn / a, b * A / a, beta / a, gamma / a)
@@ -308,8 +320,9 @@ def _duhem_unpack(q, nf, ng, invertible):
     return alpha, np.asarray(q[1 : 1 + nf], float), np.asarray(q[1 + nf :], float)
 
 
-def _duhem_fit_at(nz: _Normalised, delay, nf, ng, n_starts, invertible, max_rows, options):
+def _duhem_fit_at(nz: _Normalised, delay, nf, ng, starts, invertible, max_rows, options):
     x, z, rows = nz.training(delay, max_rows)
+    n_starts, given = starts
     classical = nf == 2 and ng == 1
     lo_x, hi_x = min(0.0, float(x.min())), max(0.0, float(x.max()))
     grid = np.linspace(lo_x, hi_x, 64)
@@ -330,21 +343,22 @@ def _duhem_fit_at(nz: _Normalised, delay, nf, ng, n_starts, invertible, max_rows
             e = np.append(e, 10.0 * np.sqrt(rows.size) * max(0.0, 0.02 - gap))
         return e
 
-    alpha0, F0, G0 = _duhem_regression(x, z, rows, nf, ng, nz.p.keep)
-    starts = []
-    for scale in (1.0, 0.3, 3.0, 0.1, 10.0)[:n_starts]:
-        if classical:
-            q = _duhem_classical_pack(alpha0 * scale, F0, G0, invertible)
-        else:
-            q = [alpha0 * scale, *F0, *G0]
-        starts.append(q)
-    n = len(starts[0])
+    if given is None:
+        alpha0, F0, G0 = _duhem_regression(x, z, rows, nf, ng, nz.p.keep)
+        given = []
+        for scale in (1.0, 0.3, 3.0, 0.1, 10.0)[:n_starts]:
+            if classical:
+                q = _duhem_classical_pack(alpha0 * scale, F0, G0, invertible)
+            else:
+                q = [alpha0 * scale, *F0, *G0]
+            given.append(q)
+    n = len(given[0])
     lo = np.full(n, -_BIG)
     hi = np.full(n, _BIG)
     lo[0] = _SMALL
     if classical and invertible:
         lo[2] = lo[3] = _SMALL
-    return _multistart(resid, starts, lo, hi, options), build
+    return _multistart(resid, given, lo, hi, options), build
 
 
 def fit_duhem(
@@ -400,9 +414,10 @@ def fit_duhem(
         ``None``, a held-out fraction, or a separate record ``(u_val, y_val)``.
     train : array_like of bool, slice or list of slice, optional
         As in :func:`fit_pi`.
-    starts : int, optional
+    starts : int or list of array_like, optional
         How many starts (scalings 1, 0.3, 3, 0.1, 10 of the regression's
-        ``alpha``) the nonlinear least squares refines, 1 to 5.
+        ``alpha``) the nonlinear least squares refines, 1 to 5, or the vectors
+        to start from (as in :func:`fit_bouc_wen`).
     max_rows : int, optional
         The cost uses at most ``max_rows`` samples after the warm-up.
     **options
@@ -424,18 +439,12 @@ def fit_duhem(
     """
     nf = as_int("f_degree", f_degree, minimum=1, maximum=5) + 1
     ng = as_int("g_degree", g_degree, minimum=0, maximum=5) + 1
-    n_starts = as_int("starts", starts, minimum=1, maximum=5)
+    starts = _starts_option(starts, 5)
     p, nz, max_rows = _prepare(
         u, y, nf + ng + 1, invertible, max_rows, validation, warmup, delay, max_delay, train
     )
-
-    quick_opts = {"max_nfev": 60, **options}
-
-    def quick(k):
-        return 2 * _duhem_fit_at(nz, k, nf, ng, 1, invertible, max_rows, quick_opts)[0][0].cost
-
-    d, delay_costs = _scan(p, quick)
-    (res, costs), _ = _duhem_fit_at(nz, d, nf, ng, n_starts, invertible, max_rows, options)
+    d, delay_costs = _scan(p, max_rows)
+    (res, costs), _ = _duhem_fit_at(nz, d, nf, ng, starts, invertible, max_rows, options)
     alpha, F, G = _duhem_unpack(res.x, nf, ng, invertible)
     # back to recorded units: u = a x, s y = c + b z
     a, b = nz.a, nz.b

@@ -11,9 +11,12 @@ without loading scipy; :func:`fit` loads the fit function when it runs.
 from __future__ import annotations
 
 import importlib
+import inspect
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_1d
@@ -44,6 +47,9 @@ class FitMethod:
     candidate : bool or None
         Whether :func:`~hystcomp.identify.fit_best` tries it as a hysteresis
         family (``None``: yes unless it needs the sample time).
+    warm_starts : bool
+        Whether the fit takes ``starts=[vector]`` (its optimiser's unknowns) to
+        start from an earlier fit's solution (:func:`fit`'s ``warm``).
     suits : str or None
         The name of a function in :mod:`hystcomp.identify`, ``suits(u, y, dt)
         -> str or None``, that says why a recording does not suit the method
@@ -61,6 +67,7 @@ class FitMethod:
     needs_dt: bool = False
     candidate: bool | None = None
     suits: str | None = None
+    warm_starts: bool = False
 
     @property
     def is_candidate(self) -> bool:
@@ -78,6 +85,7 @@ METHODS: dict[str, FitMethod] = {
             "_pi",
             {"form": "exponential"},
             ("n",),
+            warm_starts=True,
         ),
         FitMethod(
             "pi-free",
@@ -110,12 +118,14 @@ METHODS: dict[str, FitMethod] = {
             "piezo Bouc-Wen model, invertible (fit_bouc_wen)",
             "fit_bouc_wen",
             "_differential",
+            warm_starts=True,
         ),
         FitMethod(
             "duhem",
             "classical Duhem (Coleman-Hodgdon) model (fit_duhem)",
             "fit_duhem",
             "_differential",
+            warm_starts=True,
         ),
         FitMethod(
             "modified-pi",
@@ -153,6 +163,22 @@ FIT_FUNCTIONS: dict[str, str] = {m.function: m.module for m in METHODS.values()}
 """Each fit function's name -> the private module that defines it."""
 
 
+def _warm_options(m: FitMethod, function, warm) -> dict[str, Any]:
+    """The options that start method ``m`` (its fit ``function``) from the
+    earlier fit ``warm``: its delay, and its solution as the only start."""
+    from ._common import Fit
+
+    if not isinstance(warm, Fit):
+        raise ParameterError(f"warm: expected an earlier Fit, got {type(warm).__name__}")
+    out: dict[str, Any] = {}
+    if "delay" in inspect.signature(function).parameters:
+        out["delay"] = warm.delay
+    solution = warm.info.get("solution")
+    if m.warm_starts and solution is not None:
+        out["starts"] = [np.asarray(solution, float)]
+    return out
+
+
 def fit(
     method: str,
     u,
@@ -162,6 +188,7 @@ def fit(
     validation=None,
     train=None,
     check=True,
+    warm=None,
     **options,
 ):
     """Run the fit method named ``method`` on a recording.
@@ -182,6 +209,10 @@ def fit(
         The samples the fit's cost uses (a mask, one flag per sample, or
         slices); the model is still simulated over the whole record, so its
         memory is warmed up by the held-out samples, which are the validation.
+    warm : Fit, optional
+        An earlier fit of the same method on (nearly) the same data, such as the
+        whole record's before a cross-validation fold: its delay is kept, and a
+        nonlinear fit starts from its solution alone instead of searching.
     check : bool, optional
         Refuse a recording that cannot identify the stage (a clipped sensor, a
         fit that explains less than half of the output's variance on its
@@ -214,6 +245,8 @@ def fit(
         raise ParameterError(f"check: expected True or False, got {check!r}")
     if m.needs_dt and dt is None:
         raise ParameterError(f"dt: the {method} fit needs the sample time (seconds)")
+    if warm is not None:
+        kwargs.update(_warm_options(m, function, warm))
     if check:
         check_not_clipped(as_1d("y", y))
     args = (u, y, dt) if m.needs_dt else (u, y)

@@ -372,6 +372,14 @@ class _ExpLayout:
                 starts.append(np.clip(q, lo + 1e-12, hi - 1e-12))
         return starts
 
+    def named(self, q):
+        """The parameters ``q`` the search ran over, naming ``lam`` (a start)."""
+        q = np.array(q, dtype=float)
+        if self.search.centred:
+            i = self.i_lam
+            q[i] = _lam_of(q[i], q[i + 1], q[i + 2], self.centre)
+        return q
+
     def searched(self, q0):
         """A start that names ``lam`` (as the parameters are documented), in the
         parameters the search runs over."""
@@ -552,6 +560,7 @@ def _exp_fit(
         tried.append(float(2 * r.cost))
         if best is None or r.cost < best.cost:
             best = r
+    best.solution = layout.named(best.x)  # what starts= takes, to start from it again
     return layout.unpack(best.x), best, tried
 
 
@@ -757,6 +766,7 @@ def fit_pi(
         )
         info["params"] = params
         info["start_costs"] = tried
+        info["solution"] = res.solution
     fit = fit_from(
         f"P-I {form} (n={n})", model, res, delay=d, warmup=p.warmup, drift=drift, info=info
     )
