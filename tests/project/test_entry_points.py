@@ -7,6 +7,9 @@ over the tables of tests/entry_points.py:
   with nothing masked is its data;
 - a count (an integer setting) is an int or a numpy integer: booleans, floats
   (even integral ones) and strings are refused with a ParameterError;
+- a controller (in Python and through the C ABI) never returns NaN or
+  infinity as a command, and a sample or block it refuses leaves its whole
+  state as it was: it then runs as a twin that never saw it, bit for bit;
 - files carry no invisible prefix that changes their meaning: a recording whose
   CSV header starts with a UTF-8 byte-order mark reads like one without, and a
   model file with one is refused with what to do (JSON carries none) in Python
@@ -17,10 +20,20 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import hystcomp as hc
-from entry_points import CORPUS, COUNT_ENTRY_POINTS, corpus_models, signal_entry_points
+from entry_points import (
+    CONTROLLER_ENTRY_POINTS,
+    CORPUS,
+    COUNT_ENTRY_POINTS,
+    corpus_models,
+    hostile_controllers,
+    signal_entry_points,
+)
 from hystcomp import ParameterError
+from test_capi import capi_lib, capi_so  # noqa: F401 (fixtures: the C ABI's library)
 
 SIGNALS = signal_entry_points()
 N = 64
@@ -158,3 +171,84 @@ def test_no_simulate_returns_nan_or_infinity_with_success(entry):
         return
     if isinstance(out, np.ndarray):
         assert np.isfinite(out).all()
+
+
+HOSTILE_CONTROLLERS = hostile_controllers()
+HOSTILE_VALUE = st.one_of(
+    st.floats(-2.0, 2.0),
+    st.floats(-2.0, 2.0),
+    st.floats(-2.0, 2.0),
+    st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308, 1.7e308, -1.7e308, 1e300]),
+)
+# Calls: a run of one block, or the same samples stepped one by one.
+CALLS = st.lists(
+    st.tuples(
+        st.booleans(), st.lists(st.tuples(HOSTILE_VALUE, HOSTILE_VALUE), min_size=1, max_size=40)
+    ),
+    min_size=1,
+    max_size=8,
+)
+REFUSAL_NAMES = {"reference", "measurement", "error", "filters", "rc", "compensator", "pid"}
+
+
+@pytest.fixture(
+    scope="module", params=CONTROLLER_ENTRY_POINTS, ids=[i for i, _ in CONTROLLER_ENTRY_POINTS]
+)
+def make_controller(request):
+    name, make = request.param
+    lib = request.getfixturevalue("capi_so") if name == "c" else None
+    return lambda model: make(model, lib)
+
+
+@pytest.mark.parametrize("name", sorted(HOSTILE_CONTROLLERS))
+@given(calls=CALLS)
+def test_a_controller_refuses_what_it_cannot_answer_and_keeps_its_state(
+    make_controller, name, calls
+):
+    model = HOSTILE_CONTROLLERS[name]
+    a, twin = make_controller(model), make_controller(model)
+    for stepped, pairs in calls:
+        r, y = (np.array(v) for v in zip(*pairs, strict=True))
+        if stepped:
+            got, want = [], []
+            for rk, yk in pairs:
+                try:
+                    got.append(a.step(rk, yk))
+                except ParameterError as exc:
+                    assert str(exc).split(":")[0] in REFUSAL_NAMES, exc
+                    np.testing.assert_array_equal(a.state, twin.state)
+                    continue
+                want.append(twin.step(rk, yk))
+        else:
+            try:
+                got = list(a.run(r, y))
+            except ParameterError as exc:
+                assert str(exc).split(":")[0] in REFUSAL_NAMES, exc
+                got = want = []
+            else:
+                want = list(twin.run(r, y))
+        assert np.isfinite(got).all(), (name, got)
+        np.testing.assert_array_equal(got, want)
+        state = a.state
+        np.testing.assert_array_equal(state, twin.state)
+        assert np.isfinite(state).all()
+        a.state = state  # what get_state returns, set_state takes
+    # Back at rest it answers a plain sample as a fresh one does.
+    a.reset()
+    assert a.step(0.01, 0.0) == make_controller(model).step(0.01, 0.0)
+
+
+@pytest.mark.parametrize("name", sorted(HOSTILE_CONTROLLERS))
+def test_each_refusing_block_names_itself(make_controller, name):
+    """The cases the rule was written for, named: a reference outside the
+    compensator's range names it; r - y that overflows names the error."""
+    c = make_controller(HOSTILE_CONTROLLERS[name])
+    c.step(0.1, 0.0)
+    before = c.state
+    with pytest.raises(ParameterError) as exc:
+        c.step(1e308, -1e308)
+    assert str(exc.value).startswith("error:"), exc.value
+    if name == "duhem_compensator":
+        with pytest.raises(ParameterError, match="^compensator:.*input range"):
+            c.step(5.0, 0.0)
+    np.testing.assert_array_equal(c.state, before)

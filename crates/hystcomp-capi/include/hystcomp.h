@@ -442,8 +442,13 @@ enum hystcomp_result hystcomp_controller_load_path(const char *path,
  * later, for the compensator, or NaN when it is not known (the compensator
  * then acts on `r`). A NaN or infinite `r` or `y`, or an infinite `r_ahead`,
  * gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference",
- * "measurement" or "reference_ahead", with the state and `*u` unchanged.
- * Never allocates.
+ * "measurement" or "reference_ahead", with the state and `*u` unchanged. A
+ * sample whose command or new state would not be finite is refused the same
+ * way (state and `*u` unchanged), naming the first block that gave a
+ * non-finite value: "error" (r - y overflows), "filters", "rc",
+ * "compensator" (a reference outside its input range) or "pid". So the
+ * state hystcomp_controller_get_state() returns is always one that
+ * hystcomp_controller_set_state() takes. Never allocates.
  *
  * # Safety
  * `h` is NULL or a live handle; `u` is NULL or writable.
@@ -461,7 +466,10 @@ enum hystcomp_result hystcomp_controller_step(struct hystcomp_controller *h,
  * `r` or `y` (HYSTCOMP_RESULT_INVALID_PARAMETER naming "u"). Every value of
  * `r` and `y` is checked finite before any sample runs (else
  * HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference" or "measurement",
- * state and `u` unchanged). The arrays stay the caller's. Never allocates.
+ * state and `u` unchanged). A sample refused as by hystcomp_controller_step()
+ * refuses the whole block with its code and name: the state is then as
+ * before the block, `u` unspecified. The arrays stay the caller's. Never
+ * allocates.
  *
  * # Safety
  * `h` is NULL or a live handle; `r`, `y` and `u` are NULL (only when `len`
@@ -1252,7 +1260,8 @@ enum hystcomp_result hystcomp_rc_reset(struct hystcomp_rc *rc);
 /**
  * One sample: consume the tracking error `e`, return the RC output to add
  * to the error entering the feedback controller. Never allocates; NaN for
- * NULL.
+ * NULL, and NaN with the state unchanged (and the last error naming "x")
+ * for a non-finite `e` or one that overflows the output or the delay line.
  *
  * # Safety
  * `rc` is NULL or a live handle.
@@ -1260,7 +1269,10 @@ enum hystcomp_result hystcomp_rc_reset(struct hystcomp_rc *rc);
 double hystcomp_rc_step(struct hystcomp_rc *rc, double e);
 
 /**
- * Run over `len` errors (in place allowed). Never allocates.
+ * Run over `len` errors (in place allowed). A non-finite error, or one that
+ * overflows the output or the delay line, refuses the block with
+ * HYSTCOMP_RESULT_INVALID_PARAMETER naming "input": the state is then as
+ * before the block (the outputs unspecified). Never allocates.
  *
  * # Safety
  * `rc` is NULL or a live handle; `input`/`output` hold `len` doubles.

@@ -94,8 +94,13 @@ pub unsafe extern "C" fn hystcomp_controller_load_path(
 /// later, for the compensator, or NaN when it is not known (the compensator
 /// then acts on `r`). A NaN or infinite `r` or `y`, or an infinite `r_ahead`,
 /// gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference",
-/// "measurement" or "reference_ahead", with the state and `*u` unchanged.
-/// Never allocates.
+/// "measurement" or "reference_ahead", with the state and `*u` unchanged. A
+/// sample whose command or new state would not be finite is refused the same
+/// way (state and `*u` unchanged), naming the first block that gave a
+/// non-finite value: "error" (r - y overflows), "filters", "rc",
+/// "compensator" (a reference outside its input range) or "pid". So the
+/// state hystcomp_controller_get_state() returns is always one that
+/// hystcomp_controller_set_state() takes. Never allocates.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `u` is NULL or writable.
@@ -121,7 +126,10 @@ pub unsafe extern "C" fn hystcomp_controller_step(
 /// `r` or `y` (HYSTCOMP_RESULT_INVALID_PARAMETER naming "u"). Every value of
 /// `r` and `y` is checked finite before any sample runs (else
 /// HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference" or "measurement",
-/// state and `u` unchanged). The arrays stay the caller's. Never allocates.
+/// state and `u` unchanged). A sample refused as by hystcomp_controller_step()
+/// refuses the whole block with its code and name: the state is then as
+/// before the block, `u` unspecified. The arrays stay the caller's. Never
+/// allocates.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `r`, `y` and `u` are NULL (only when `len`

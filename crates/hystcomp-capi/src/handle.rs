@@ -12,7 +12,7 @@ use crate::ptr::{by_mut, by_ref, fill, Blocks};
 use crate::result::{guard, guard_f64, hystcomp_result, Failure, Message};
 use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::preisach::{Preisach, PreisachInverse};
-use hystcomp::repetitive::{RcState, RepetitiveControl};
+use hystcomp::repetitive::{RcMark, RcState, RepetitiveControl};
 use hystcomp::{AnyOperator, Operator};
 
 /// A model that runs sample by sample on a state of its own type. Only
@@ -20,6 +20,8 @@ use hystcomp::{AnyOperator, Operator};
 pub(crate) trait Model {
     /// The state the model runs on.
     type State;
+    /// What [`Model::keep`] saves besides the scratch.
+    type Mark: Copy;
     /// A new state at the model's initial state (allocates: setup only).
     fn initial(&self) -> Self::State;
     /// Return `state` to the initial state.
@@ -41,17 +43,25 @@ pub(crate) trait Model {
         let y = self.advance(state, x);
         y.is_finite().then_some(y)
     }
-    /// Copy `state` into `spare` (for [`Model::restore`]), where the state is
-    /// a flat vector; nothing otherwise.
-    fn keep(&self, state: &Self::State, spare: &mut [f64]) {
-        let _ = (state, spare);
-    }
-    /// Put back the state [`Model::keep`] copied.
-    fn restore(&self, state: &mut Self::State, spare: &[f64]) {
-        let _ = (state, spare);
-    }
+    /// Save into `spare` (and the mark) what the next `n` samples change,
+    /// for [`Model::restore`].
+    fn keep(&self, state: &Self::State, spare: &mut [f64], n: usize) -> Self::Mark;
+    /// Put back the state [`Model::keep`] saved.
+    fn restore(&self, state: &mut Self::State, spare: &[f64], mark: Self::Mark);
     /// Consume `input`, write the outputs to `output` (same length).
     fn advance_block(&self, state: &mut Self::State, input: &[f64], output: &mut [f64]);
+    /// [`Model::advance_block`] on finite inputs, stopping at the first
+    /// sample whose output (or new state) is not finite: its index, the
+    /// state then to be restored.
+    fn advance_block_finite(
+        &self,
+        state: &mut Self::State,
+        input: &[f64],
+        output: &mut [f64],
+    ) -> Option<usize> {
+        self.advance_block(state, input, output);
+        hystcomp::error::first_nonfinite(output)
+    }
 }
 
 /// [`Model`] for models whose state is a flat `Vec<f64>` with the methods of
@@ -61,6 +71,7 @@ macro_rules! flat_state_models {
     ($($model:ty),+) => {$(
         impl Model for $model {
             type State = Vec<f64>;
+            type Mark = ();
             fn initial(&self) -> Vec<f64> {
                 let mut state = vec![0.0; self.state_len()];
                 self.init_state(&mut state);
@@ -80,10 +91,10 @@ macro_rules! flat_state_models {
             fn advance_finite(&self, state: &mut Vec<f64>, spare: &mut [f64], x: f64) -> Option<f64> {
                 hystcomp::operator::step_kept(state, spare, x, |s, x| self.step(s, x))
             }
-            fn keep(&self, state: &Vec<f64>, spare: &mut [f64]) {
+            fn keep(&self, state: &Vec<f64>, spare: &mut [f64], _n: usize) {
                 spare[..state.len()].copy_from_slice(state);
             }
-            fn restore(&self, state: &mut Vec<f64>, spare: &[f64]) {
+            fn restore(&self, state: &mut Vec<f64>, spare: &[f64], _mark: ()) {
                 let n = state.len();
                 state.copy_from_slice(&spare[..n]);
             }
@@ -96,8 +107,11 @@ macro_rules! flat_state_models {
 
 flat_state_models!(Preisach, PreisachInverse, AnyOperator, DiscreteTF);
 
+/// The repetitive controller keeps, to undo samples, the delay-line values
+/// they overwrite (its spare is one delay line long), not a copy of the line.
 impl Model for RepetitiveControl {
     type State = RcState;
+    type Mark = RcMark;
     fn initial(&self) -> RcState {
         self.state()
     }
@@ -108,8 +122,35 @@ impl Model for RepetitiveControl {
     fn advance(&self, state: &mut RcState, e: f64) -> f64 {
         self.step(state, e)
     }
+    fn spare_len(&self) -> usize {
+        self.ring_len()
+    }
+    #[inline(always)]
+    fn advance_finite(&self, state: &mut RcState, _spare: &mut [f64], e: f64) -> Option<f64> {
+        self.step_finite(state, e)
+    }
+    fn keep(&self, state: &RcState, spare: &mut [f64], n: usize) -> RcMark {
+        RepetitiveControl::keep(self, state, n, spare)
+    }
+    fn restore(&self, state: &mut RcState, spare: &[f64], mark: RcMark) {
+        RepetitiveControl::restore(self, state, mark, spare)
+    }
     fn advance_block(&self, state: &mut RcState, input: &[f64], output: &mut [f64]) {
         self.step_block(state, input, output)
+    }
+    fn advance_block_finite(
+        &self,
+        state: &mut RcState,
+        input: &[f64],
+        output: &mut [f64],
+    ) -> Option<usize> {
+        for (k, (o, &e)) in output.iter_mut().zip(input).enumerate() {
+            *o = self.step(state, e);
+            if !(o.is_finite() && self.stepped_finite(state)) {
+                return Some(k);
+            }
+        }
+        None
     }
 }
 
@@ -277,7 +318,7 @@ pub(crate) unsafe fn block<H: Handle>(
     guard(|| {
         let c = by_mut(h, H::NAME)?.channel_mut();
         let (m, s, spare) = (&c.model, &mut c.state, &mut c.spare);
-        m.keep(s, spare);
+        let mark = m.keep(s, spare, len);
         let mut refused = None;
         blocks.run(|i, o| {
             if refused.is_some() {
@@ -287,15 +328,14 @@ pub(crate) unsafe fn block<H: Handle>(
                 refused = Some(i[k]);
                 return;
             }
-            m.advance_block(s, i, o);
-            if let Some(k) = hystcomp::error::first_nonfinite(o) {
+            if let Some(k) = m.advance_block_finite(s, i, o) {
                 refused = Some(i[k]);
             }
         })?;
         match refused {
             None => Ok(()),
             Some(x) => {
-                m.restore(s, spare);
+                m.restore(s, spare, mark);
                 Err(refused_sample("input", x))
             }
         }

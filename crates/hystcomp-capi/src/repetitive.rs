@@ -55,7 +55,8 @@ pub unsafe extern "C" fn hystcomp_rc_reset(rc: *mut hystcomp_rc) -> hystcomp_res
 
 /// One sample: consume the tracking error `e`, return the RC output to add
 /// to the error entering the feedback controller. Never allocates; NaN for
-/// NULL.
+/// NULL, and NaN with the state unchanged (and the last error naming "x")
+/// for a non-finite `e` or one that overflows the output or the delay line.
 ///
 /// # Safety
 /// `rc` is NULL or a live handle.
@@ -64,7 +65,10 @@ pub unsafe extern "C" fn hystcomp_rc_step(rc: *mut hystcomp_rc, e: f64) -> f64 {
     handle::step(rc, e)
 }
 
-/// Run over `len` errors (in place allowed). Never allocates.
+/// Run over `len` errors (in place allowed). A non-finite error, or one that
+/// overflows the output or the delay line, refuses the block with
+/// HYSTCOMP_RESULT_INVALID_PARAMETER naming "input": the state is then as
+/// before the block (the outputs unspecified). Never allocates.
 ///
 /// # Safety
 /// `rc` is NULL or a live handle; `input`/`output` hold `len` doubles.

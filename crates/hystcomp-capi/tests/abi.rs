@@ -481,3 +481,60 @@ fn loaders_of_controllers_and_preisach() {
     );
     assert_eq!(last_param(), "forward");
 }
+
+/// A repetitive controller in C at rest: `Q = 1`, `k_rc = 1`, period 10 (a
+/// delay line of 11 values, far shorter than a block of the in-place path).
+fn rc_handle() -> *mut hystcomp_rc {
+    let mut h = ptr::null_mut();
+    assert_eq!(
+        unsafe { hystcomp_rc_new(10, 1.0, 1.0, 0.0, 0, 0, &mut h) },
+        R::Ok
+    );
+    h
+}
+
+#[test]
+fn a_refused_rc_block_leaves_the_state_as_before_it() {
+    // Blocks of more than one in-place chunk (256 samples), refused partway
+    // by a NaN, or by errors that overflow the delay line: the handle then
+    // continues exactly as a twin that never saw the block, step and block.
+    let warm = input(37);
+    let after = input(300);
+    let mut nan = input(700);
+    nan[600] = f64::NAN;
+    let huge = vec![1.7e308; 700];
+    for bad in [nan, huge] {
+        let (a, b) = (rc_handle(), rc_handle());
+        for &e in &warm {
+            let (x, y) = unsafe { (hystcomp_rc_step(a, e), hystcomp_rc_step(b, e)) };
+            assert_eq!(x.to_bits(), y.to_bits());
+        }
+        let mut block = bad.clone();
+        let p = block.as_mut_ptr();
+        assert_eq!(
+            unsafe { hystcomp_rc_block(a, p, p, block.len()) },
+            R::InvalidParameter
+        );
+        assert_eq!(last_param(), "input");
+        let mut out = vec![0.0; bad.len()];
+        assert_eq!(
+            unsafe { hystcomp_rc_block(a, bad.as_ptr(), out.as_mut_ptr(), bad.len()) },
+            R::InvalidParameter
+        );
+        // A refused sample on its own, too (NaN, the state kept).
+        assert!(unsafe { hystcomp_rc_step(a, f64::INFINITY) }.is_nan());
+        let (ya, yb): (Vec<f64>, Vec<f64>) = after
+            .iter()
+            .map(|&e| unsafe { (hystcomp_rc_step(a, e), hystcomp_rc_step(b, e)) })
+            .unzip();
+        assert!(ya.iter().all(|v| v.is_finite()));
+        assert_eq!(
+            ya.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            yb.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+        unsafe {
+            hystcomp_rc_free(a);
+            hystcomp_rc_free(b);
+        }
+    }
+}

@@ -69,9 +69,10 @@ impl PyPid {
     /// The controller output for the error sequence `e`, from rest.
     fn simulate<'py>(&self, py: Python<'py>, e: F64In<'py>) -> PyResult<F64Array<'py>> {
         let pid = &self.pid;
-        let ((), u) = map_block(py, "e", &e, |x, u| {
-            pid.step_block(&mut PidState::default(), x, u)
+        let (res, u) = map_block(py, "e", &e, |x, u| {
+            pid.step_block_finite(&mut PidState::default(), x, u)
         })?;
+        res.py()?;
         Ok(u)
     }
 }
@@ -93,7 +94,11 @@ impl PyRepetitive {
     /// The RC output for the error sequence `e`, from rest.
     fn simulate<'py>(&self, py: Python<'py>, e: F64In<'py>) -> PyResult<F64Array<'py>> {
         let rc = &self.rc;
-        let ((), o) = map_block(py, "e", &e, |x, o| rc.step_block(&mut rc.state(), x, o))?;
+        let mut spare = vec![0.0; rc.ring_len()];
+        let (res, o) = map_block(py, "e", &e, |x, o| {
+            rc.step_block_finite(&mut rc.state(), &mut spare, x, o)
+        })?;
+        res.py()?;
         Ok(o)
     }
 }

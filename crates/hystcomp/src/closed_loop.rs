@@ -364,7 +364,7 @@ impl<'a> ClosedLoop<'a> {
             } else {
                 r[k]
             };
-            let (uk, ek) = self
+            let (uk, ek, _) = self
                 .controller
                 .advance_with::<SHORT, FUSED, EXTRAS>(&mut s.c, r[k], meas, ahead);
             let hk = match self.hysteresis {

@@ -81,7 +81,7 @@ use alloc::vec::Vec;
 use crate::error::{check_finite, Error, Result};
 use crate::operator::Operator;
 use crate::pid::{Pid, PidState};
-use crate::repetitive::{RcState, RepetitiveControl};
+use crate::repetitive::{RcMark, RcState, RepetitiveControl};
 use crate::AnyOperator;
 
 /// Longest delay (preview) a controller takes, in samples (2^24, about 28 min
@@ -130,14 +130,64 @@ pub enum CompensatorAt {
 }
 
 /// The state of a [`Controller`]: made by [`Controller::state`], advanced by
-/// [`Controller::step`] and [`Controller::run`].
-#[derive(Debug, Clone, PartialEq, Default)]
+/// [`Controller::step`] and [`Controller::run`]. Two states are equal when
+/// the controller's memories are (the scratch that undoes a refused sample
+/// is not compared).
+#[derive(Debug, Clone, Default)]
 pub struct ControllerState {
     pid: PidState,
     rc: Option<RcState>,
     ff: Vec<f64>,
     filt: Vec<f64>,
+    /// What undoes a refused sample or block ([`Controller::keep`]): a copy
+    /// of the compensator's and the filters' states, then the RC's delay-line
+    /// values the samples overwrite.
+    spare: Vec<f64>,
 }
+
+impl PartialEq for ControllerState {
+    fn eq(&self, other: &Self) -> bool {
+        self.pid == other.pid
+            && self.rc == other.rc
+            && self.ff == other.ff
+            && self.filt == other.filt
+    }
+}
+
+/// What [`Controller::keep`] saved besides the scratch of the state.
+#[derive(Debug, Clone, Copy)]
+struct Kept {
+    pid: PidState,
+    rc: Option<RcMark>,
+}
+
+/// The refusals of a sample whose command or state would not be finite,
+/// naming the first block in signal order that produced a non-finite value.
+const REFUSED_ERROR: Error = Error::Expected(
+    "error",
+    "a tracking error reference - measurement within the range of a double; \
+     the sample is refused and the state is unchanged",
+);
+const REFUSED_FILTERS: Error = Error::Expected(
+    "filters",
+    "a finite output of the feedback filters (this sample overflows them); \
+     the sample is refused and the state is unchanged",
+);
+const REFUSED_RC: Error = Error::Expected(
+    "rc",
+    "a finite output and memory of the repetitive controller (this sample overflows them); \
+     the sample is refused and the state is unchanged",
+);
+const REFUSED_COMPENSATOR: Error = Error::Expected(
+    "compensator",
+    "a finite command from the compensator (this reference is outside its input range, \
+     or its command overflows); the sample is refused and the state is unchanged",
+);
+const REFUSED_PID: Error = Error::Expected(
+    "pid",
+    "a finite output and state of the PID (this sample overflows its integral or its \
+     command); the sample is refused and the state is unchanged",
+);
 
 impl ControllerState {
     /// The PID's integral and previous error.
@@ -285,6 +335,7 @@ impl Controller {
             rc: self.rc.as_ref().map(|rc| rc.state()),
             ff: alloc::vec![0.0; self.ff_len],
             filt: alloc::vec![0.0; self.filt_len],
+            spare: alloc::vec![0.0; self.spare_len()],
         };
         self.reset(&mut s);
         s
@@ -304,6 +355,7 @@ impl Controller {
             c.init_state(&mut s.ff);
         }
         s.filt.resize(self.filt_len, 0.0);
+        s.spare.resize(self.spare_len(), 0.0);
         let mut at = 0;
         for f in &self.filters {
             let n = f.state_len();
@@ -335,7 +387,79 @@ impl Controller {
             (None, None) => true,
             _ => false,
         };
-        rc_ok && s.ff.len() == self.ff_len && s.filt.len() == self.filt_len
+        rc_ok
+            && s.ff.len() == self.ff_len
+            && s.filt.len() == self.filt_len
+            && s.spare.len() == self.spare_len()
+    }
+
+    /// The length of a state's scratch: the compensator's and the filters'
+    /// states and the RC's delay line.
+    fn spare_len(&self) -> usize {
+        self.ff_len + self.filt_len + self.rc.as_ref().map_or(0, |rc| rc.ring_len())
+    }
+
+    /// Save what the next `n` samples change, so that [`Controller::restore`]
+    /// undoes them: the PID's and the RC's taps (returned), the compensator's
+    /// and the filters' states and the RC's delay-line values those samples
+    /// overwrite (at most `n`) into the state's scratch. A copy of small
+    /// state, never of the whole delay line; no allocation.
+    #[inline(always)]
+    fn keep(&self, s: &mut ControllerState, n: usize) -> Kept {
+        let at = self.ff_len.min(s.spare.len());
+        let (ff, rest) = s.spare.split_at_mut(at);
+        ff.copy_from_slice(&s.ff[..ff.len()]);
+        let (filt, ring) = rest.split_at_mut(self.filt_len.min(rest.len()));
+        filt.copy_from_slice(&s.filt[..filt.len()]);
+        Kept {
+            pid: s.pid,
+            rc: match (&self.rc, &s.rc) {
+                (Some(rc), Some(st)) => Some(rc.keep(st, n, ring)),
+                _ => None,
+            },
+        }
+    }
+
+    /// Undo every sample since [`Controller::keep`] made `kept`.
+    #[cold]
+    fn restore(&self, s: &mut ControllerState, kept: Kept) {
+        s.pid = kept.pid;
+        let (ff, rest) = s.spare.split_at(self.ff_len.min(s.spare.len()));
+        s.ff[..ff.len()].copy_from_slice(ff);
+        let (filt, ring) = rest.split_at(self.filt_len.min(rest.len()));
+        s.filt[..filt.len()].copy_from_slice(filt);
+        if let (Some(rc), Some(st), Some(mark)) = (&self.rc, &mut s.rc, kept.rc) {
+            rc.restore(st, mark, ring);
+        }
+    }
+
+    /// `None` when a sample that gave command `u` (and `mid`, the
+    /// compensator's output on the reference or the PID's output on the
+    /// command) left everything finite; else the refusal naming the first
+    /// block in signal order that did not.
+    #[inline(always)]
+    fn refused(&self, s: &ControllerState, u: f64, mid: f64) -> Option<Error> {
+        let pid = s.pid.integral.is_finite() & s.pid.prev_error.is_finite();
+        let rc = match (&self.rc, &s.rc) {
+            (Some(rc), Some(st)) => rc.stepped_finite(st),
+            _ => true,
+        };
+        let filt = s.filt.iter().fold(true, |ok, v| ok & v.is_finite());
+        if u.is_finite() & mid.is_finite() & pid & rc & filt {
+            return None;
+        }
+        Some(if !filt {
+            REFUSED_FILTERS
+        } else if !rc {
+            REFUSED_RC
+        } else {
+            match self.at {
+                CompensatorAt::Reference if !mid.is_finite() => REFUSED_COMPENSATOR,
+                CompensatorAt::Reference => REFUSED_PID,
+                CompensatorAt::Command if pid && mid.is_finite() => REFUSED_COMPENSATOR,
+                CompensatorAt::Command => REFUSED_PID,
+            }
+        })
     }
 
     /// One sample: the command for reference `r` and measurement `y`, with
@@ -344,8 +468,12 @@ impl Controller {
     ///
     /// `NonFinite("reference")`, `("measurement")` (NaN or infinite) and
     /// `NonFinite("reference_ahead")` (infinite) leave the state unchanged, as
-    /// does `BadState("state")` for a state of another controller. Never
-    /// allocates.
+    /// does `BadState("state")` for a state of another controller. A sample
+    /// whose command or new state would not be finite is refused the same
+    /// way, with `Expected` naming the first block in signal order that gave
+    /// a non-finite value: `"error"` (`r - y` overflows), `"filters"`,
+    /// `"rc"`, `"compensator"` (a reference outside its input range) or
+    /// `"pid"`. Never allocates: the state is kept in its own scratch.
     #[inline]
     pub fn step(&self, s: &mut ControllerState, r: f64, y: f64, r_ahead: f64) -> Result<f64> {
         if !r.is_finite() {
@@ -364,13 +492,16 @@ impl Controller {
         if !self.fits(s) {
             return Err(Error::BadState("state"));
         }
-        Ok(self.advance(s, r, y, ahead))
-    }
-
-    /// The step on checked inputs.
-    #[inline(always)]
-    fn advance(&self, s: &mut ControllerState, r: f64, y: f64, ahead: f64) -> f64 {
-        self.advance_with::<false, false, true>(s, r, y, ahead).0
+        if !(r - y).is_finite() {
+            return Err(REFUSED_ERROR);
+        }
+        let kept = self.keep(s, 1);
+        let (u, _, mid) = self.advance_with::<false, false, true>(s, r, y, ahead);
+        if let Some(err) = self.refused(s, u, mid) {
+            self.restore(s, kept);
+            return Err(err);
+        }
+        Ok(u)
     }
 
     /// The feedback step, the only one of the crate (the closed loop runs
@@ -384,7 +515,10 @@ impl Controller {
     /// ([`step_inline`]). `FUSED` (with `SHORT`) rounds the products on the
     /// chain and their sums once ([`crate::math::mul_add`]). `FILTERED`:
     /// run the feedback filters (`false` only for a controller without any,
-    /// so that a loop without them does not carry their branch).
+    /// so that a loop without them does not carry their branch). The third
+    /// value is the one between the blocks, for [`Controller::refused`]: the
+    /// compensator's output on the reference, the PID's output on the
+    /// command (a caller that does not check it pays nothing for it).
     #[inline(always)]
     pub(crate) fn advance_with<const SHORT: bool, const FUSED: bool, const FILTERED: bool>(
         &self,
@@ -392,7 +526,7 @@ impl Controller {
         r: f64,
         y: f64,
         ahead: f64,
-    ) -> (f64, f64) {
+    ) -> (f64, f64, f64) {
         let e = r - y;
         // The error the RC and the PID see: `e` through the filters.
         let filtered = FILTERED && !self.filters.is_empty();
@@ -419,7 +553,7 @@ impl Controller {
                     let hold = (side > 0 && push > 0.0) || (side < 0 && push < 0.0);
                     rc.store(st, if hold { 0.0 } else { x });
                 }
-                (u, e)
+                (u, e, ff)
             }
             CompensatorAt::Command => {
                 // Nothing is held back here, so the RC learns `x` at once
@@ -439,7 +573,7 @@ impl Controller {
                     Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, uc),
                     None => uc,
                 };
-                (u, e)
+                (u, e, uc)
             }
         }
     }
@@ -448,9 +582,10 @@ impl Controller {
     /// preview taken from `r` itself (`r[min(k + delay, n - 1)]`). All three
     /// arrays must have the same length (`LengthMismatch("measurement")`,
     /// `("command")`); `r` and `y` are checked finite before any sample runs
-    /// (`NonFinite("reference")`, `("measurement")`), so on any error the
-    /// state is unchanged. Equals [`Controller::step`] with that preview, bit
-    /// for bit. Never allocates.
+    /// (`NonFinite("reference")`, `("measurement")`); a sample refused as by
+    /// [`Controller::step`] undoes the whole block. So on any error the state
+    /// is as before the call (the commands are then unspecified). Equals
+    /// [`Controller::step`] with that preview, bit for bit. Never allocates.
     pub fn run(&self, s: &mut ControllerState, r: &[f64], y: &[f64], u: &mut [f64]) -> Result<()> {
         let n = r.len();
         if y.len() != n {
@@ -464,9 +599,19 @@ impl Controller {
         if !self.fits(s) {
             return Err(Error::BadState("state"));
         }
+        let kept = self.keep(s, n);
         for k in 0..n {
             let ahead = r[(k.saturating_add(self.delay)).min(n - 1)];
-            u[k] = self.advance(s, r[k], y[k], ahead);
+            if !(r[k] - y[k]).is_finite() {
+                self.restore(s, kept);
+                return Err(REFUSED_ERROR);
+            }
+            let (uk, _, mid) = self.advance_with::<false, false, true>(s, r[k], y[k], ahead);
+            if let Some(err) = self.refused(s, uk, mid) {
+                self.restore(s, kept);
+                return Err(err);
+            }
+            u[k] = uk;
         }
         Ok(())
     }
@@ -888,6 +1033,136 @@ pub(crate) mod tests {
             c.with_filters(vec![notch(); MAX_FILTERS + 1]),
             Err(Error::AtMost("filters", MAX_FILTERS, "blocks"))
         );
+    }
+
+    fn flat(c: &Controller, s: &ControllerState) -> Vec<u64> {
+        let mut out = vec![0.0; c.state_len()];
+        c.get_state(s, &mut out).unwrap();
+        out.iter().map(|v| v.to_bits()).collect()
+    }
+
+    #[test]
+    fn a_reference_outside_the_compensator_range_is_refused_naming_it() {
+        // A Duhem model limited to u in [-1, 1]: its inverse has no command
+        // for a reference of 5, so the sample is refused and nothing moves.
+        let duhem = crate::duhem::Duhem::new(2.0, &[0.0, 1.0], &[0.8], 0.0, Some((-1.0, 1.0)))
+            .unwrap()
+            .inverse()
+            .unwrap();
+        let c = Controller::new(
+            Pid::new(1.0, 1.0, 0.0).unwrap(),
+            Some(rc()),
+            Some(AnyOperator::Duhem(duhem)),
+            1e-3,
+            0,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        )
+        .unwrap()
+        .with_filters(vec![notch()])
+        .unwrap();
+        let mut s = c.state();
+        for k in 0..30 {
+            c.step(&mut s, 0.01 * k as f64, 0.0, f64::NAN).unwrap();
+        }
+        let before = flat(&c, &s);
+        let err = c.step(&mut s, 5.0, 0.0, f64::NAN).unwrap_err();
+        assert_eq!(err.parameter(), "compensator");
+        assert_eq!(flat(&c, &s), before);
+        let mut u = [0.0; 3];
+        let err = c
+            .run(&mut s, &[0.1, 5.0, 0.1], &[0.0; 3], &mut u)
+            .unwrap_err();
+        assert_eq!(err.parameter(), "compensator");
+        assert_eq!(flat(&c, &s), before);
+    }
+
+    #[test]
+    fn a_limited_pid_never_takes_an_infinite_state() {
+        let pid = Pid::new(1.0, 1.0, 0.0)
+            .unwrap()
+            .with_limits(-1.0, 1.0)
+            .unwrap();
+        let c =
+            Controller::new(pid, None, None, 1e-3, 0, f64::NEG_INFINITY, f64::INFINITY).unwrap();
+        let mut s = c.state();
+        assert_eq!(c.step(&mut s, 1e308, -1e308, f64::NAN), Err(REFUSED_ERROR));
+        assert_eq!(s, c.state());
+        let hostile = [1e308, -1e307, -1e308, 1e307, 1.7e308, -1.7e308, 0.1, 0.0];
+        for &r in &hostile {
+            for &y in &hostile {
+                if let Ok(u) = c.step(&mut s, r, y, f64::NAN) {
+                    assert!((-1.0..=1.0).contains(&u), "{r} {y}: {u}");
+                }
+                let mut v = vec![0.0; c.state_len()];
+                c.get_state(&s, &mut v).unwrap();
+                assert!(v.iter().all(|x| x.is_finite()), "{v:?}");
+                c.set_state(&mut c.state(), &v).unwrap();
+            }
+        }
+        assert!(c.step(&mut s, 0.1, 0.0, f64::NAN).unwrap().is_finite());
+    }
+
+    /// One sample or block of a hostile run: a block (or a sample when it is
+    /// one long) at a magnitude.
+    fn hostile_block() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
+        let value = prop_oneof![
+            4 => -1.0f64..1.0,
+            1 => prop::sample::select(vec![1e308, -1e308, 1.7e308, -1.7e308, 1e300, f64::NAN, f64::INFINITY]),
+        ];
+        (1usize..90).prop_flat_map(move |n| {
+            (
+                prop::collection::vec(value.clone(), n),
+                prop::collection::vec(value.clone(), n),
+            )
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn a_refused_sample_or_block_is_as_if_it_never_came(
+            blocks in prop::collection::vec(hostile_block(), 1..12),
+            limited in any::<bool>(),
+        ) {
+            // A controller with every block (RC with a delay line shorter than
+            // some blocks, compensator, filter), run on hostile blocks, and
+            // its twin that only ever sees what the first accepted: the same
+            // commands and states, bit for bit, and nothing non-finite.
+            let (lo, hi) = if limited { (-2.0, 2.0) } else { (f64::NEG_INFINITY, f64::INFINITY) };
+            let small = RepetitiveControl::new(40, 0.7, q_from_cutoff(800.0, 1e-4).unwrap(), 3, 1).unwrap();
+            let c = Controller::new(Pid::new(0.8, 0.2, 0.1).unwrap(), Some(small), Some(pi_inverse()), 1e-4, 2, lo, hi)
+                .and_then(|c| c.with_filters(vec![notch()]))
+                .unwrap();
+            let (mut a, mut b) = (c.state(), c.state());
+            for (k, (r, y)) in blocks.iter().enumerate() {
+                if k % 2 == 1 {
+                    // Sample by sample: a refused sample is skipped by the twin.
+                    for (&r, &y) in r.iter().zip(y) {
+                        if let Ok(u) = c.step(&mut a, r, y, f64::NAN) {
+                            prop_assert!(u.is_finite());
+                            let w = c.step(&mut b, r, y, f64::NAN).unwrap();
+                            prop_assert_eq!(u.to_bits(), w.to_bits());
+                        }
+                        prop_assert_eq!(flat(&c, &a), flat(&c, &b));
+                    }
+                    continue;
+                }
+                // A block: refused whole, or taken whole by both.
+                let mut u = vec![0.0; r.len()];
+                if c.run(&mut a, r, y, &mut u).is_ok() {
+                    prop_assert!(u.iter().all(|v| v.is_finite()));
+                    let mut w = vec![0.0; r.len()];
+                    c.run(&mut b, r, y, &mut w).unwrap();
+                    prop_assert_eq!(bits(&u), bits(&w));
+                }
+                prop_assert_eq!(flat(&c, &a), flat(&c, &b));
+            }
+        }
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
     }
 
     proptest! {

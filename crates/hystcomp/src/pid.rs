@@ -178,6 +178,33 @@ impl Pid {
         }
     }
 
+    /// [`Pid::step_block`] for callers that refuse what is not a finite
+    /// number: `Ok` when every input, output and integral on the way is
+    /// finite; else the state as before the block, the outputs unspecified,
+    /// and `NonFinite("e")` for a non-finite input or `Expected("e", ..)` for
+    /// errors that overflow the output or the integral.
+    pub fn step_block_finite(
+        &self,
+        s: &mut PidState,
+        input: &[f64],
+        output: &mut [f64],
+    ) -> Result<()> {
+        crate::error::check_finite("e", input)?;
+        let kept = *s;
+        for (u, &e) in output.iter_mut().zip(input) {
+            *u = self.step(s, e);
+            if !(u.is_finite() & s.integral.is_finite()) {
+                *s = kept;
+                return Err(Error::Expected(
+                    "e",
+                    "errors whose PID output and integral stay finite (this sample overflows \
+                     them); the state is unchanged",
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// Run over a block; `output` must be as long as `input` (extra elements of
     /// the longer slice are left alone).
     pub fn step_block(&self, s: &mut PidState, input: &[f64], output: &mut [f64]) {

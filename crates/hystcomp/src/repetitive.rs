@@ -66,6 +66,23 @@ struct Taps {
     a_lead: f64,
 }
 
+/// What [`RepetitiveControl::keep`] saved to undo samples: the `Q` sections
+/// and the head before them, and how many delay-line values the caller's
+/// spare holds.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RcMark {
+    taps: Taps,
+    saved: usize,
+}
+
+/// The refusal of an error sequence that overflows the RC's memory.
+#[cfg(feature = "alloc")]
+const OVERFLOW: Error = Error::Expected(
+    "e",
+    "errors whose repetitive-control output and memory stay finite (this sample overflows them); \
+     the state is unchanged",
+);
+
 /// The state of a [`RepetitiveControl`]: the delay line (allocated once by
 /// [`RepetitiveControl::state`]) and the two `Q` sections.
 #[cfg(feature = "alloc")]
@@ -283,6 +300,111 @@ impl RepetitiveControl {
     #[inline]
     pub fn store(&self, s: &mut RcState, e: f64) {
         self.write(&mut s.ring, &mut s.taps, e)
+    }
+
+    /// Save what the next `n` samples change, for [`RepetitiveControl::restore`]:
+    /// the two `Q` sections and the head go into the mark, the delay line's
+    /// values that those samples overwrite (the `min(n, ring_len)` from its
+    /// head) into `spare`, the caller's scratch (a spare of
+    /// [`RepetitiveControl::ring_len`] values covers any `n`; a shorter one
+    /// covers as many samples as it holds). A refused sample is undone from
+    /// this, without a copy of the whole delay line. No allocation.
+    #[cfg(feature = "alloc")]
+    #[inline]
+    pub fn keep(&self, s: &RcState, n: usize, spare: &mut [f64]) -> RcMark {
+        let len = s.ring.len();
+        let h = s.taps.head;
+        if h >= len {
+            return RcMark {
+                taps: s.taps,
+                saved: 0,
+            };
+        }
+        let m = n.min(len).min(spare.len());
+        let first = (len - h).min(m);
+        spare[..first].copy_from_slice(&s.ring[h..h + first]);
+        spare[first..m].copy_from_slice(&s.ring[..m - first]);
+        RcMark {
+            taps: s.taps,
+            saved: m,
+        }
+    }
+
+    /// Put back the state [`RepetitiveControl::keep`] saved in `mark` and
+    /// `spare`, undoing every sample since (up to the `n` it was asked for).
+    #[cfg(feature = "alloc")]
+    #[inline]
+    pub fn restore(&self, s: &mut RcState, mark: RcMark, spare: &[f64]) {
+        let len = s.ring.len();
+        let h = mark.taps.head;
+        if h < len {
+            let m = mark.saved.min(len).min(spare.len());
+            let first = (len - h).min(m);
+            s.ring[h..h + first].copy_from_slice(&spare[..first]);
+            s.ring[..m - first].copy_from_slice(&spare[first..m]);
+        }
+        s.taps = mark.taps;
+    }
+
+    /// Whether the last sample left the state finite: the two `Q` sections
+    /// and the value it wrote into the delay line (the rest of a state that
+    /// was finite before it did not change).
+    #[cfg(feature = "alloc")]
+    #[inline(always)]
+    pub fn stepped_finite(&self, s: &RcState) -> bool {
+        let last = s
+            .taps
+            .head
+            .checked_sub(1)
+            .unwrap_or(s.ring.len().wrapping_sub(1));
+        let w = s.ring.get(last).copied().unwrap_or(f64::NAN);
+        s.taps.a_lag.is_finite() & s.taps.a_lead.is_finite() & w.is_finite()
+    }
+
+    /// [`RepetitiveControl::step`] for callers that refuse what is not a
+    /// finite number: the output when `e`, the output and the new state are
+    /// finite, else `None` with the state as it was. No allocation.
+    #[cfg(feature = "alloc")]
+    #[inline]
+    pub fn step_finite(&self, s: &mut RcState, e: f64) -> Option<f64> {
+        if !e.is_finite() {
+            return None;
+        }
+        let mut spare = [0.0];
+        let mark = self.keep(s, 1, &mut spare);
+        let y = self.step(s, e);
+        if y.is_finite() && self.stepped_finite(s) {
+            return Some(y);
+        }
+        self.restore(s, mark, &spare);
+        None
+    }
+
+    /// [`RepetitiveControl::step_block`] for callers that refuse what is not
+    /// a finite number: `Ok` when every input, output and state on the way is
+    /// finite; else the state as before the block (`spare`, the caller's
+    /// scratch of [`RepetitiveControl::ring_len`] values, holds what the
+    /// block overwrites), the outputs unspecified, and `NonFinite("e")` for a
+    /// non-finite input or `Expected("e", ..)` for one that overflows the
+    /// memory. No allocation.
+    #[cfg(feature = "alloc")]
+    pub fn step_block_finite(
+        &self,
+        s: &mut RcState,
+        spare: &mut [f64],
+        input: &[f64],
+        output: &mut [f64],
+    ) -> Result<()> {
+        crate::error::check_finite("e", input)?;
+        let mark = self.keep(s, input.len(), spare);
+        for (o, &e) in output.iter_mut().zip(input) {
+            *o = self.step(s, e);
+            if !(o.is_finite() && self.stepped_finite(s)) {
+                self.restore(s, mark, spare);
+                return Err(OVERFLOW);
+            }
+        }
+        Ok(())
     }
 
     /// Values in the flat form of a state ([`RepetitiveControl::export_state`]):
