@@ -158,7 +158,7 @@ def _cmd_example(args) -> int:
 
 
 def _cmd_simulate(args) -> int:
-    model = _load_model(args.model, "simulate", "cannot simulate")
+    model = _rezeroed(_load_model(args.model, "simulate", "cannot simulate"), args)
     u = _read_signal(args.input, args.column)
     y = model.simulate(u)
     if args.json:
@@ -169,10 +169,11 @@ def _cmd_simulate(args) -> int:
 
 
 def _cmd_compensate(args) -> int:
-    model = _load_model(args.model, "inverse", "has no inverse")
+    loaded = _load_model(args.model, "inverse", "has no inverse")
+    model = _rezeroed(loaded, args)
     r = _read_signal(args.reference, args.column)
     inv = model.inverse()
-    saved = (model.meta or {}).get("delay", 0)
+    saved = (loaded.meta or {}).get("delay", 0)
     delay = saved if args.delay is None else args.delay
     if delay < 0:
         raise CliError(f"--delay: expected an integer >= 0, got {delay}")
@@ -598,6 +599,28 @@ def _example_arguments(c) -> None:
 def _simulate_arguments(c) -> None:
     """The arguments of ``hystcomp simulate``."""
     _model_and_signal(c, "input", "input signal", "CSV file to write (default: stdout)")
+    _rezero_argument(c)
+
+
+def _rezero_argument(c) -> None:
+    c.add_argument(
+        "--rezero",
+        type=float,
+        metavar="Y_REST",
+        help="re-zero the model first: Y_REST is the position measured at rest under a zero "
+        "command (today's sensor zero); the model's output offset moves to predict it",
+    )
+
+
+def _rezeroed(model, args):
+    """The model re-zeroed at ``--rezero`` (itself without the option)."""
+    if args.rezero is None:
+        return model
+    from .models import Operator, rezero  # deferred: only this option needs them
+
+    if not isinstance(model, Operator):
+        raise CliError(f"--rezero: expected a model file of an operator, got a {model.kind}")
+    return rezero(model, args.rezero)
 
 
 def _compensate_arguments(c) -> None:
@@ -611,6 +634,7 @@ def _compensate_arguments(c) -> None:
         help="samples the command leads the reference by (default: the model file's "
         "meta delay, which `hystcomp fit -o` saves; 0 without one)",
     )
+    _rezero_argument(c)
 
 
 def _ilc_arguments(c) -> None:

@@ -103,7 +103,7 @@ def test_subpackages_all_come_from_the_shortcut_table():
     the names that are not top-level shortcuts."""
     moved = {"Cascade", "Creep", "DiscreteTF", "Series"}  # models' blocks, kept in control
     extra = {
-        "models": {"SHAN_LEANG_PI"},
+        "models": {"SHAN_LEANG_PI", "rezero", "rezero_compensator"},
         "io": {"atomic_write", "check_target", "register"},
         "control": {
             "CONTROLLERS",

@@ -534,6 +534,24 @@ enum hystcomp_result hystcomp_controller_set_state(struct hystcomp_controller *h
                                                    size_t len);
 
 /**
+ * Re-zero the controller at start-up: `y_rest` is the position the sensor
+ * reads with the stage at rest under a zero command. The compensator's input
+ * is shifted by the distance between `y_rest` and the rest position its
+ * model (the compensator's inverse) predicts, so that it maps references
+ * measured from the sensor's new zero (a drifted zero, another session) to
+ * the commands that reach them; the feedback takes the measurement as it
+ * is. The state is kept (the shift is memoryless). A non-finite `y_rest`
+ * gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "y_rest"; a controller
+ * without a compensator, or one whose compensator has no inverse, is refused
+ * naming "compensator"; on failure the controller is unchanged. Allocates
+ * (the new compensator): call it before the real-time loop, not in it.
+ *
+ * # Safety
+ * `h` is NULL or a live handle.
+ */
+enum hystcomp_result hystcomp_controller_rezero(struct hystcomp_controller *h, double y_rest);
+
+/**
  * The controller's sample time in seconds (NaN for NULL): the period the
  * real-time loop must run at.
  *

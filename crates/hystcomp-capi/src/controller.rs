@@ -233,6 +233,32 @@ pub unsafe extern "C" fn hystcomp_controller_set_state(
     })
 }
 
+/// Re-zero the controller at start-up: `y_rest` is the position the sensor
+/// reads with the stage at rest under a zero command. The compensator's input
+/// is shifted by the distance between `y_rest` and the rest position its
+/// model (the compensator's inverse) predicts, so that it maps references
+/// measured from the sensor's new zero (a drifted zero, another session) to
+/// the commands that reach them; the feedback takes the measurement as it
+/// is. The state is kept (the shift is memoryless). A non-finite `y_rest`
+/// gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "y_rest"; a controller
+/// without a compensator, or one whose compensator has no inverse, is refused
+/// naming "compensator"; on failure the controller is unchanged. Allocates
+/// (the new compensator): call it before the real-time loop, not in it.
+///
+/// # Safety
+/// `h` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_rezero(
+    h: *mut hystcomp_controller,
+    y_rest: f64,
+) -> hystcomp_result {
+    guard(|| {
+        let c = by_mut(h, NAME)?;
+        c.controller = c.controller.rezeroed(y_rest, 0.0)?;
+        Ok(())
+    })
+}
+
 /// The controller's sample time in seconds (NaN for NULL): the period the
 /// real-time loop must run at.
 ///

@@ -102,6 +102,17 @@ impl PyOperator {
         }
     }
 
+    /// The re-zeroing offset (`series::rest_offset`): `y_rest` minus the
+    /// output at rest under `u_rest`; of the model this operator inverts
+    /// when `inverse` (`series::compensator_rest_offset`).
+    fn rest_offset(&self, y_rest: f64, u_rest: f64, inverse: bool) -> PyResult<f64> {
+        if inverse {
+            hystcomp::series::compensator_rest_offset(&self.op, y_rest, u_rest).py()
+        } else {
+            hystcomp::series::rest_offset(&self.op, y_rest, u_rest).py()
+        }
+    }
+
     /// A Preisach operator from flat row-major `levels x levels` weights, the
     /// input range, the density and initial-state names, the options, and an
     /// optional recorded initial state.

@@ -297,6 +297,35 @@ impl Controller {
         Ok(Controller { at, ..self })
     }
 
+    /// The same controller re-zeroed at start-up: `y_rest` is the position
+    /// measured at rest with the command `u_rest` (0 when the stage is just
+    /// powered), and the compensator's input is shifted by the distance from
+    /// the rest position its model predicts
+    /// ([`crate::series::rezero_compensator`]), so that it maps a reference
+    /// measured from the sensor's new zero to the command that reaches it.
+    /// The feedback takes the measurement as it is (reference and
+    /// measurement share the sensor's zero). The state's layout is unchanged
+    /// (the shift is a memoryless block), so a running state carries over.
+    /// `Expected("compensator", ..)` without a compensator, `NonFinite`
+    /// naming `y_rest` or `u_rest`, and the errors of the re-zeroing.
+    pub fn rezeroed(&self, y_rest: f64, u_rest: f64) -> Result<Controller> {
+        let Some(comp) = &self.compensator else {
+            return Err(Error::Expected(
+                "compensator",
+                "a controller with a compensator to re-zero (without one, the feedback takes \
+                 the measurement as it is and has no zero of its own)",
+            ));
+        };
+        let comp = crate::series::rezero_compensator(comp, y_rest, u_rest)?;
+        if comp.state_len() != self.ff_len {
+            return Err(Error::BadState("compensator"));
+        }
+        Ok(Controller {
+            compensator: Some(comp),
+            ..self.clone()
+        })
+    }
+
     /// Where the compensator acts.
     pub fn compensator_at(&self) -> CompensatorAt {
         self.at

@@ -10,6 +10,7 @@
 //! strictly inside the unit circle, by the Schur-Cohn test).
 use alloc::vec::Vec;
 
+use crate::affine::Affine;
 use crate::discrete_tf::DiscreteTF;
 use crate::error::{check_count, Error, Result};
 use crate::math::abs;
@@ -177,6 +178,121 @@ impl Operator for Series {
 
 operator_kind!(Series => Series);
 
+/// Most samples [`rest_output`] holds a model at rest before it gives up.
+pub const MAX_SETTLE: usize = 1 << 22;
+
+/// The output `op` settles at when held at the input `u_rest` from its initial
+/// state: the first sample for a rate-independent model, the steady state for
+/// one with linear blocks (held until the output changes by no more than a
+/// few roundings per sample). `NonFinite("u_rest")`; `Expected("u_rest", ..)`
+/// for an input the model refuses (outside its range) or one at which it does
+/// not settle within [`MAX_SETTLE`] samples. Allocates the state (start-up,
+/// not the real-time loop).
+pub fn rest_output(op: &AnyOperator, u_rest: f64) -> Result<f64> {
+    crate::error::check_finite1("u_rest", u_rest)?;
+    let mut state = alloc::vec![0.0; op.state_len()];
+    op.init_state(&mut state);
+    let mut spare = alloc::vec![0.0; op.state_len()];
+    let refused = Error::Expected(
+        "u_rest",
+        "a rest command inside the model's input range, whose output is finite",
+    );
+    let mut prev = op
+        .step_finite(&mut state, &mut spare, u_rest)
+        .ok_or(refused)?;
+    for _ in 0..MAX_SETTLE {
+        let y = op
+            .step_finite(&mut state, &mut spare, u_rest)
+            .ok_or(refused)?;
+        if abs(y - prev) <= 4.0 * f64::EPSILON * (1.0 + abs(y)) {
+            return Ok(y);
+        }
+        prev = y;
+    }
+    Err(Error::Expected(
+        "u_rest",
+        "a model that settles when held at rest (its output still moves after MAX_SETTLE samples)",
+    ))
+}
+
+/// The re-zeroing offset of a model: `y_rest - rest_output(op, u_rest)`, the
+/// shift of its output that makes it predict the measured rest position
+/// `y_rest` (`NonFinite("y_rest")`; `Expected("y_rest", ..)` when the
+/// difference overflows).
+pub fn rest_offset(op: &AnyOperator, y_rest: f64, u_rest: f64) -> Result<f64> {
+    crate::error::check_finite1("y_rest", y_rest)?;
+    let d = y_rest - rest_output(op, u_rest)?;
+    if !d.is_finite() {
+        return Err(Error::Expected(
+            "y_rest",
+            "a rest position whose distance from the model's within the range of a double",
+        ));
+    }
+    Ok(d)
+}
+
+/// `op` with its output shifted by `d`, `y = op(x) + d`: the offset of its
+/// last block moved when that is an [`Affine`] (a fit's saved output gain and
+/// offset), else an `Affine(1, d)` appended (to the series' blocks when `op`
+/// is a series).
+pub fn shift_output(op: &AnyOperator, d: f64) -> Result<AnyOperator> {
+    let moved = |a: &Affine| Affine::new(a.gain(), a.offset() + d);
+    edit_end(op, true, moved, Affine::new(1.0, d)?)
+}
+
+/// `op` with its input shifted by `d`, `y = op(x - d)`: the offset of its
+/// first block moved when that is an [`Affine`] `gain x + offset` (to
+/// `offset - gain d`: a compensator that is the inverse of a fit's saved
+/// model starts with one), else an `Affine(1, -d)` put first.
+pub fn shift_input(op: &AnyOperator, d: f64) -> Result<AnyOperator> {
+    let moved = |a: &Affine| Affine::new(a.gain(), a.offset() - a.gain() * d);
+    edit_end(op, false, moved, Affine::new(1.0, -d)?)
+}
+
+/// Re-zero a model: [`shift_output`] by its [`rest_offset`].
+pub fn rezero_model(op: &AnyOperator, y_rest: f64, u_rest: f64) -> Result<AnyOperator> {
+    shift_output(op, rest_offset(op, y_rest, u_rest)?)
+}
+
+/// Re-zero a compensator (the inverse of a model): the model is its inverse
+/// (`NoInverse("compensator")` without one), and the compensator's input is
+/// shifted by the model's [`rest_offset`], so that it maps a wanted position
+/// measured from the new zero to the command that reaches it.
+pub fn rezero_compensator(comp: &AnyOperator, y_rest: f64, u_rest: f64) -> Result<AnyOperator> {
+    shift_input(comp, compensator_rest_offset(comp, y_rest, u_rest)?)
+}
+
+/// The [`rest_offset`] of the model a compensator inverts (its inverse;
+/// `NoInverse("compensator")` without one).
+pub fn compensator_rest_offset(comp: &AnyOperator, y_rest: f64, u_rest: f64) -> Result<f64> {
+    let model = comp
+        .inverse()
+        .map_err(|_| Error::NoInverse("compensator"))?;
+    rest_offset(&model, y_rest, u_rest)
+}
+
+/// `op` with the [`Affine`] at its last (`last`) or first block replaced by
+/// `moved(affine)`, or `extra` added at that end when there is none.
+fn edit_end(
+    op: &AnyOperator,
+    last: bool,
+    moved: impl Fn(&Affine) -> Result<Affine>,
+    extra: Affine,
+) -> Result<AnyOperator> {
+    let mut blocks = match op {
+        AnyOperator::Affine(a) => return Ok(AnyOperator::Affine(moved(a)?)),
+        AnyOperator::Series(s) => s.blocks.clone(),
+        other => alloc::vec![Block::Operator(other.clone())],
+    };
+    let end = if last { blocks.len() - 1 } else { 0 };
+    match blocks.get_mut(end) {
+        Some(Block::Operator(AnyOperator::Affine(a))) => *a = moved(a)?,
+        _ if last => blocks.push(Block::Operator(AnyOperator::Affine(extra))),
+        _ => blocks.insert(0, Block::Operator(AnyOperator::Affine(extra))),
+    }
+    Ok(AnyOperator::Series(Series::new(blocks)?))
+}
+
 // The series' model-file params: its blocks, each a nested model.
 model_file_params! {
     use super::{Block, Series, MAX_BLOCKS};
@@ -284,6 +400,57 @@ mod tests {
     use std::vec;
 
     use crate::operator::run_steps as run;
+
+    #[test]
+    fn rezeroing_moves_the_affine_offset_or_adds_one() {
+        // y = 2 H[u] + 0.3 with H a P-I of plays from zero: H[0] = 0, so the
+        // model rests at 0.3 and a sensor reading 1.0 at rest shifts it by 0.7.
+        let pi =
+            PrandtlIshlinskii::new(vec![0.0, 0.2], vec![0.6, 0.2], 1.0, 1.0, 0.0, 0.0).unwrap();
+        let h = AnyOperator::PrandtlIshlinskii(pi);
+        let a = AnyOperator::Affine(Affine::new(2.0, 0.3).unwrap());
+        let model = AnyOperator::Series(
+            Series::new(vec![Block::Operator(h.clone()), Block::Operator(a)]).unwrap(),
+        );
+        assert!((rest_offset(&model, 1.0, 0.0).unwrap() - 0.7).abs() < 1e-15);
+        let u: Vec<f64> = (0..200).map(|k| (k as f64 * 0.07).sin()).collect();
+        let again = rezero_model(&model, 1.0, 0.0).unwrap();
+        let (y0, y1) = (run(&model, &u), run(&again, &u));
+        assert!(y0.iter().zip(&y1).all(|(a, b)| (b - a - 0.7).abs() < 1e-12));
+        let AnyOperator::Series(s) = &again else {
+            panic!()
+        };
+        assert_eq!(s.blocks().len(), 2, "the offset moved, no block added");
+        // Its compensator, re-zeroed, inverts the re-zeroed model.
+        let comp = rezero_compensator(&model.inverse().unwrap(), 1.0, 0.0).unwrap();
+        let back = run(&comp, &y1);
+        assert!(back.iter().zip(&u).all(|(a, b)| (a - b).abs() < 1e-12));
+        // A bare operator gets an Affine(1, d) at the right end.
+        let bare = shift_output(&h, 0.25).unwrap();
+        assert!(run(&bare, &u)
+            .iter()
+            .zip(run(&h, &u))
+            .all(|(a, b)| (a - b - 0.25).abs() < 1e-15));
+        let first = shift_input(&h, 0.25).unwrap();
+        let shifted: Vec<f64> = u.iter().map(|x| x - 0.25).collect();
+        assert_eq!(run(&first, &u), run(&h, &shifted));
+        assert_eq!(
+            rest_offset(&model, f64::NAN, 0.0),
+            Err(Error::NonFinite("y_rest"))
+        );
+        assert_eq!(
+            rest_offset(&model, 0.0, f64::INFINITY),
+            Err(Error::NonFinite("u_rest"))
+        );
+    }
+
+    #[test]
+    fn the_rest_of_a_linear_block_is_its_steady_state() {
+        // 0.4 z^-1 / (1 - 0.8 z^-1) has DC gain 2.
+        let g = DiscreteTF::new(&[0.0, 0.4], &[1.0, -0.8]).unwrap();
+        let op = AnyOperator::Series(Series::new(vec![Block::Linear(g)]).unwrap());
+        assert!((rest_output(&op, 0.5).unwrap() - 1.0).abs() < 1e-13);
+    }
 
     fn modified_pi_with_creep() -> Series {
         let pi = PrandtlIshlinskii::new(

@@ -208,7 +208,11 @@ class Controller(Model):
         Raises
         ------
         ParameterError
-            A value that is not a finite number (the state is unchanged).
+            A value that is not a finite number, or a sample whose command or
+            state would not be (the message names the block: ``error`` when
+            ``reference - measurement`` overflows, ``filters``, ``rc``,
+            ``compensator`` for a reference outside its input range, ``pid``);
+            the state is unchanged.
         """
         ahead = math.nan if reference_ahead is None else reference_ahead
         if not (type(reference) is float and type(measurement) is float and type(ahead) is float):
@@ -243,7 +247,8 @@ class Controller(Model):
         Raises
         ------
         ParameterError
-            Arrays of different lengths, or values that are not finite (the state
+            Arrays of different lengths, values that are not finite, or a sample
+            refused as by :meth:`step` (the whole block is then undone: the state
             is unchanged).
         """
         r = as_1d("reference", reference)
@@ -254,6 +259,55 @@ class Controller(Model):
             )
         with self._lock:
             return self._c.run(r, y)
+
+    def rezero(self, y_rest, u_rest=None) -> Controller:
+        """The controller re-zeroed at start-up, from the position measured at rest.
+
+        A sensor's zero drifts between sessions: the stage reads ``y_rest`` at
+        rest where the compensator's model predicts another position, and the
+        feedforward is then off by the difference. The compensator's input is
+        shifted by it (:func:`hystcomp.models.rezero_compensator`: the offset of
+        its first :class:`~hystcomp.Affine` block moved, or one put first), so
+        that it maps a reference measured from the new zero to the command that
+        reaches it. The feedback takes the measurement as it is (reference and
+        measurement share the sensor's zero). The C ABI's
+        ``hystcomp_controller_rezero`` does the same (with ``u_rest = 0``).
+
+        Parameters
+        ----------
+        y_rest : float
+            The position measured at rest (output units), e.g. the mean over a
+            quiet stretch or the first period at start-up.
+        u_rest : float, optional
+            The command at rest (command units; 0 when None: the stage just
+            powered).
+
+        Returns
+        -------
+        Controller
+            The re-zeroed controller (this one is not changed), its state
+            carried over (the shift is memoryless).
+
+        Raises
+        ------
+        ParameterError
+            No compensator (nothing to re-zero), or ``y_rest``, ``u_rest`` not
+            finite numbers (named), or a rest command outside the model's range.
+        NoInverseError
+            The compensator has no inverse (no model to predict the rest).
+        """
+        from ..models import rezero_compensator  # deferred: models imports io first
+
+        if self.compensator is None:
+            raise ParameterError(
+                "compensator: expected a controller with a compensator to re-zero (without "
+                "one, the feedback takes the measurement as it is and has no zero of its own)"
+            )
+        d = self.to_dict()
+        d["params"]["compensator"] = rezero_compensator(self.compensator, y_rest, u_rest).to_dict()
+        out = type(self).from_dict(d)
+        out.state = self.state
+        return out
 
     simulate = simulate_controller
 

@@ -27,6 +27,8 @@
   sections; :class:`Series`, a series of any blocks (operators and linear
   systems), and :class:`Cascade`, hysteresis then linear dynamics (Shan &
   Leang Fig. 2(a)); all also exported from :mod:`hystcomp.control`;
+- :func:`rezero` and :func:`rezero_compensator`: a deployed model or
+  compensator re-zeroed from the position measured at rest at start-up;
 - :data:`SHAN_LEANG_PI`: Shan & Leang's fitted P-I parameters;
 - :func:`set_threads` and :func:`get_threads`: the thread count of long
   (time-parallel) simulations.
@@ -60,7 +62,9 @@ from ._preisach import PreisachInverseStepper as PreisachInverseStepper
 from ._preisach import PreisachStepper as PreisachStepper
 from ._series import Cascade as Cascade
 from ._series import Series as Series
+from ._series import rezero as rezero
+from ._series import rezero_compensator as rezero_compensator
 from ._threads import get_threads as get_threads
 from ._threads import set_threads as set_threads
 
-__all__ = ["SHAN_LEANG_PI", *_SHORTCUT_NAMES["models"]]
+__all__ = ["SHAN_LEANG_PI", "rezero", "rezero_compensator", *_SHORTCUT_NAMES["models"]]

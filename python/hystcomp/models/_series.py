@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import _core
 from .._errors import NoInverseError, ParameterError
-from .._validate import same_dt
+from .._validate import as_float, same_dt
 from ..io import SCHEMA, Model, register
 from ._dead_zone import DeadZone
 from ._linear import DiscreteTF
@@ -252,3 +252,113 @@ class Cascade(Series):
             One output per command sample, output units.
         """
         return self.G.simulate(self.H.simulate(u))
+
+
+def _rest(name: str, value, default: float = 0.0) -> float:
+    return default if value is None else as_float(name, value)
+
+
+def _shifted(model: Operator, d: float, output: bool) -> Operator:
+    """``model`` with its output (``output``) or input shifted by ``d``: the
+    offset of the :class:`Affine` at that end moved, else an ``Affine(1, +-d)``
+    added there (the core's ``series::shift_output`` and ``shift_input``, which
+    the C ABI runs, do the same)."""
+    from ._affine import Affine  # deferred: _affine imports the operator base too
+
+    blocks = list(model.blocks) if isinstance(model, Series) else [model]
+    at = -1 if output else 0
+    end = blocks[at]
+    if isinstance(end, Affine):
+        offset = end.offset + d if output else end.offset - end.gain * d
+        blocks[at] = Affine(end.gain, offset)
+        if isinstance(model, Affine):
+            return blocks[0]
+    elif output:
+        blocks.append(Affine(1.0, d))
+    else:
+        blocks.insert(0, Affine(1.0, -d))
+    return Series(*blocks)
+
+
+def rezero(model: Operator, y_rest, u_rest=None) -> Operator:
+    """A model re-zeroed at start-up: its output shifted so that it predicts the
+    measured rest position.
+
+    The shift is ``y_rest`` minus the output the model settles at when held at
+    the rest command ``u_rest`` from its initial state (the first sample of a
+    rate-independent model, the steady state of one with linear blocks). It
+    goes into the offset of the model's last block when that is an
+    :class:`~hystcomp.Affine` (where a fit's output gain and offset live:
+    :attr:`Fit.deployable <hystcomp.identify.Fit.deployable>` is
+    ``Series(model, Affine(gain, offset))``); a model without one gets an
+    ``Affine(1, shift)`` appended, so the result is always a plain model file
+    that C runs too. The computation is the core's (C: the same functions).
+
+    Parameters
+    ----------
+    model : Operator
+        The forward model (command to position).
+    y_rest : float
+        The position measured at rest, output units.
+    u_rest : float, optional
+        The command at rest (0 when None: the stage just powered).
+
+    Returns
+    -------
+    Operator
+        The re-zeroed model (a :class:`Series`, or an :class:`~hystcomp.Affine`
+        when the model is one).
+
+    Raises
+    ------
+    ParameterError
+        ``y_rest`` or ``u_rest`` not a finite number (named), a rest command
+        outside the model's input range, or a model that does not settle.
+    """
+    if not isinstance(model, Operator):
+        raise ParameterError(f"model: expected a hystcomp operator, got {type(model).__name__}")
+    d = model._core.rest_offset(as_float("y_rest", y_rest), _rest("u_rest", u_rest), False)
+    return _shifted(model, d, output=True)
+
+
+def rezero_compensator(compensator: Operator, y_rest, u_rest=None) -> Operator:
+    """A compensator (the inverse of a model) re-zeroed at start-up: its input
+    shifted so that it maps a wanted position measured from the sensor's new
+    zero to the command that reaches it.
+
+    The shift is the one :func:`rezero` gives the model the compensator inverts
+    (its inverse): ``y_rest`` minus that model's rest output under ``u_rest``.
+    It moves the offset of the compensator's first block when that is an
+    :class:`~hystcomp.Affine` (the inverse of ``Series(model, Affine(gain,
+    offset))`` starts with ``Affine(1 / gain, -offset / gain)``), else an
+    ``Affine(1, -shift)`` is put first. So ``rezero_compensator(M.inverse(),
+    ...)`` inverts ``rezero(M, ...)``.
+
+    Parameters
+    ----------
+    compensator : Operator
+        The compensator (position to command), with an inverse.
+    y_rest : float
+        The position measured at rest, output units.
+    u_rest : float, optional
+        The command at rest (0 when None).
+
+    Returns
+    -------
+    Operator
+        The re-zeroed compensator.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`rezero`.
+    NoInverseError
+        The compensator has no inverse (no model to predict the rest position).
+    """
+    if not isinstance(compensator, Operator):
+        raise ParameterError(
+            f"compensator: expected a hystcomp operator, got {type(compensator).__name__}"
+        )
+    y, u = as_float("y_rest", y_rest), _rest("u_rest", u_rest)
+    d = compensator._core.rest_offset(y, u, True)
+    return _shifted(compensator, d, output=False)
