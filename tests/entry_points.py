@@ -72,6 +72,8 @@ def signal_entry_points() -> list[tuple[str, Callable[[object], object]]]:
         ("io.Recording(u)", lambda u: hc.io.Recording(u, x, DT)),
         ("IterativeControl.run(v_d)", lambda v: hc.IterativeControl(0.5).run(lambda u: u, v, 2)),
         ("simulate_loop(reference)", lambda r: hc.simulate_loop(_plant(), r, _pid())),
+        ("PID.simulate(e)", lambda e: hc.PID(1.0, 1.0, 0.0, DT).simulate(e)),
+        ("RepetitiveControl.simulate(e)", lambda e: _rc().simulate(e)),
     ]
     return rows
 
@@ -82,6 +84,10 @@ def _plant(dt=DT):
 
 def _pid():
     return hc.PID(0.1, 0.01, 0.0, DT)
+
+
+def _rc():
+    return hc.RepetitiveControl(12, 1.0, (1.0, 0.0), m1=2)
 
 
 def _controller(delay):
