@@ -91,15 +91,6 @@ impl PyController {
         )
     }
 
-    /// The controller re-zeroed (`Controller::rezeroed`), its state carried
-    /// over.
-    fn rezeroed(&self, y_rest: f64, u_rest: f64) -> PyResult<Self> {
-        Ok(PyController {
-            c: self.c.rezeroed(y_rest, u_rest).py()?,
-            state: self.state.clone(),
-        })
-    }
-
     /// Back to rest.
     fn reset(&mut self) {
         self.c.reset(&mut self.state);

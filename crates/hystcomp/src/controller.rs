@@ -1132,6 +1132,42 @@ pub(crate) mod tests {
         assert!(c.step(&mut s, 0.1, 0.0, f64::NAN).unwrap().is_finite());
     }
 
+    #[test]
+    fn on_the_command_the_refusal_names_the_pid_or_the_compensator() {
+        // The compensator on the PID's output (Shan & Leang Fig. 2(b)): a PID
+        // output beyond the Duhem inverse's range names the compensator, an
+        // integral that would overflow names the PID.
+        let duhem = crate::duhem::Duhem::new(2.0, &[0.0, 1.0], &[0.8], 0.0, Some((-1.0, 1.0)))
+            .unwrap()
+            .inverse()
+            .unwrap();
+        let inf = f64::INFINITY;
+        let c = Controller::new(
+            Pid::new(1.0, 1.0, 0.0).unwrap(),
+            None,
+            Some(AnyOperator::Duhem(duhem)),
+            1e-3,
+            0,
+            -inf,
+            inf,
+        )
+        .and_then(|c| c.with_compensator_at(CompensatorAt::Command))
+        .unwrap();
+        let mut s = c.state();
+        c.step(&mut s, 0.01, 0.0, f64::NAN).unwrap();
+        let before = s.clone();
+        assert_eq!(c.step(&mut s, 5.0, 0.0, f64::NAN), Err(REFUSED_COMPENSATOR));
+        assert_eq!(c.step(&mut s, 1.7e308, 0.0, f64::NAN), Err(REFUSED_PID));
+        assert_eq!(s, before);
+        // Re-zeroing needs a compensator.
+        assert_eq!(
+            proportional().rezeroed(0.1, 0.0).unwrap_err().parameter(),
+            "compensator"
+        );
+        let again = c.rezeroed(0.2, 0.0).unwrap();
+        assert_eq!(again.state_len(), c.state_len());
+    }
+
     /// One sample or block of a hostile run: a block (or a sample when it is
     /// one long) at a magnitude.
     fn hostile_block() -> impl Strategy<Value = (Vec<f64>, Vec<f64>)> {
