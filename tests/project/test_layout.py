@@ -183,6 +183,7 @@ def test_implementation_modules_live_in_their_subpackage():
         "_copying.py",
         "_demo.py",
         "_errors.py",
+        "_progress.py",
         "_lazy.py",
         "_metrics.py",
         "_plot.py",

@@ -166,7 +166,7 @@ FIT_FUNCTIONS: dict[str, str] = {m.function: m.module for m in METHODS.values()}
 def _warm_options(m: FitMethod, function, warm) -> dict[str, Any]:
     """The options that start method ``m`` (its fit ``function``) from the
     earlier fit ``warm``: its delay, and its solution as the only start."""
-    from ._common import Fit
+    from ._common import Fit  # deferred: _common loads the models, which the CLI listing need not
 
     if not isinstance(warm, Fit):
         raise ParameterError(f"warm: expected an earlier Fit, got {type(warm).__name__}")

@@ -152,7 +152,10 @@ impl Meta {
             ]
             .into_iter()
             .chain(p.candidates.iter().flatten().flat_map(|c| {
-                [("candidates.val_e_rms", c.val_e_rms), ("candidates.cv_se", c.cv_se)]
+                [
+                    ("candidates.val_e_rms", c.val_e_rms),
+                    ("candidates.cv_se", c.cv_se),
+                ]
             })) {
                 if let Some(v) = v {
                     if v < 0.0 {
