@@ -326,5 +326,15 @@ def test_aye2018_the_choice_generalizes_to_the_other_session():
         for r in b.rows
         if r["status"] == "ok"
     }
+    e = (b.fit.predict(u2) - y2)[w:]
+    span = np.ptp(y2[w:])
+    first = (b.fit.predict(u2) - y2)[:200].mean()  # re-zeroed from the first period
+    raw, rezeroed = (100 * np.sqrt(np.mean(x**2)) / span for x in (e, e - first))
+    print(b.table())
+    print(f"{b.method} on the other session: raw {raw:.3f} %, re-zeroed {rezeroed:.3f} %")
+    assert rezeroed <= 1.0
+    print("session e_rms, offset removed (% of range):")
+    for name, e in others.items():
+        print(f"  {name:<12} {e:6.3f}{'  <- fit_best' if name == b.method else ''}")
     assert b.method != "preisach"
     assert ours <= 1.1 * min(others.values()), (b.method, ours, others)
