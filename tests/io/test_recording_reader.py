@@ -1,30 +1,56 @@
-"""The text recording reader's fast path (pandas' C reader) against the line
-reader it stands in for: the same numbers bit for bit, the same header and line
-numbers, on random tables; and every file it does not take (comments, blank
-lines, missing values, ragged rows) left to the line reader and its messages."""
+"""The text recording reader's fast path (pandas' reader, its pyarrow engine and
+its C engine) against the line reader it stands in for, and both against
+``numpy.loadtxt``: the same numbers bit for bit, the same header and line
+numbers, on random tables; every file the fast path does not take (comments
+among the data, missing values the C engine cannot tell from short rows,
+ragged rows, text) left to the line reader and its messages; and the fast
+path's contract with the caller: it never reads a file the line reader would
+refuse."""
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import hystcomp
 from hystcomp import ParameterError
-from hystcomp.io import _recording as R
+from hystcomp.io import _recording_text as T
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 cell = st.one_of(finite, st.integers(-(10**6), 10**6))
 
 
-def _text(rows, header, delimiter, newline):
+def _text(rows, header, delimiter, newline, lead=""):
     sep = " " if delimiter is None else delimiter
     lines = [sep.join(header)] if header else []
     lines += [sep.join(repr(float(v)) if isinstance(v, float) else str(v) for v in r) for r in rows]
-    return newline.join(lines) + newline
+    return lead + newline.join(lines) + newline
 
 
+def _every(header, ncol):
+    return {f"c{j}": j for j in range(ncol)}
+
+
+def _slow(path, delimiter):
+    with T._open_text(path) as fh:
+        return T.read_text_lines(path, fh, delimiter)
+
+
+@pytest.fixture(params=["pyarrow", "c"])
+def engine(request, monkeypatch):
+    """Each test runs on pyarrow's engine and on the C engine alone (as without
+    pyarrow installed)."""
+    if request.param == "c":
+        monkeypatch.setattr(T, "_engines", lambda delimiter: ["c"])
+    return request.param
+
+
+# the engine fixture holds for every example: it only chooses the engine
+@settings(suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(
     cols=st.integers(1, 4),
     data=st.data(),
@@ -32,42 +58,148 @@ def _text(rows, header, delimiter, newline):
     delimiter=st.sampled_from([",", ";", "\t", None]),
     newline=st.sampled_from(["\n", "\r\n"]),
     bom=st.booleans(),
+    lead=st.sampled_from(["", "\n", "# a note\n\n", "% units: V, um\r\n  \n"]),
 )
-def test_fast_path_reads_what_the_line_reader_reads(cols, data, header, delimiter, newline, bom):
+def test_fast_path_reads_what_the_line_reader_reads(
+    tmp_path_factory, engine, cols, data, header, delimiter, newline, bom, lead
+):
     rows = data.draw(
         st.lists(st.lists(cell, min_size=cols, max_size=cols), min_size=1, max_size=30)
     )
     names = [f"c{i}" for i in range(cols)] if header else None
-    text = _text(rows, names, delimiter, newline)
-    raw = ("\ufeff" if bom else "").encode() + text.encode()
-    fast = R._read_text_fast(raw, raw.decode("utf-8-sig"), delimiter)
-    slow = R._read_text_lines("x", raw.decode("utf-8-sig"), delimiter)
+    text = _text(rows, names, delimiter, newline, lead)
+    path = tmp_path_factory.mktemp("rec") / "r.txt"
+    path.write_bytes(("\ufeff" if bom else "").encode() + text.encode())
+    fast = T.read_text_fast(path, delimiter, _every)
+    slow, slow_header = _slow(path, delimiter)
     assert fast is not None
-    np.testing.assert_array_equal(fast[0], slow[0])  # bit for bit (signed zeros aside)
-    assert fast[0].tobytes() == slow[0].tobytes()
-    assert fast[1] == slow[1]
-    np.testing.assert_array_equal(fast[2], slow[2])
+    got = np.column_stack([fast[0][j] for j in range(cols)])
+    assert got.tobytes() == slow.tobytes()  # bit for bit, signed zeros included
+    # and both as numpy parses the same numbers (Python's float(), correctly rounded)
+    want = np.array([[float(v) for v in r] for r in rows]).reshape(-1, cols)
+    assert got.tobytes() == want.tobytes()
+    assert fast[1] == slow_header == names
+    lines = text.splitlines()
+    first = len(lines) - len(rows)  # data rows are the last lines
+    for i in (0, len(rows) - 1):
+        assert T._line_of_row(path, i, header) == first + i + 1
+
+
+def test_both_readers_agree_with_numpy_loadtxt(tmp_path, engine):
+    rng = np.random.default_rng(3)
+    data = rng.standard_normal((500, 3)) * 10.0 ** rng.integers(-5, 5, (500, 3))
+    path = tmp_path / "r.csv"
+    text = io.StringIO()
+    np.savetxt(text, data, delimiter=",", header="a,u,y", comments="", fmt="%.17g")
+    path.write_text(text.getvalue())
+    rec = hystcomp.load_recording(path)
+    ref = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert rec.u.tobytes() == ref[:, 1].tobytes() and rec.y.tobytes() == ref[:, 2].tobytes()
+    assert rec.u.flags.writeable and rec.u.flags.owndata
+    sel = hystcomp.load_recording(path, u="y", y=0)
+    np.testing.assert_array_equal(sel.u, ref[:, 2])
+    np.testing.assert_array_equal(sel.y, ref[:, 0])
+
+
+def test_selection_by_name_index_and_from_the_end(tmp_path, engine):
+    path = tmp_path / "r.csv"
+    path.write_text(
+        "a,u,b,y,time\n" + "".join(f"{k},{k + 1},x{k},{k * 2},{k / 10}\n" for k in range(5))
+    )
+    # column "b" is text: refused though no selected column is "b", with either
+    # engine, as the line reader refuses any field that is not a number
+    with pytest.raises(ParameterError, match=r"line 2 of .*'x0'"):
+        hystcomp.load_recording(path)
+    path.write_text(
+        "a,u,b,y,time\n" + "".join(f"{k},{k + 1},{-k},{k * 2},{k / 10}\n" for k in range(5))
+    )
+    rec = hystcomp.load_recording(path)
+    np.testing.assert_array_equal(rec.u, [1, 2, 3, 4, 5])
+    np.testing.assert_array_equal(rec.y, [0, 2, 4, 6, 8])
+    assert rec.dt == pytest.approx(0.1) and rec.metadata["columns"]["t"] == "time"
+    neg = hystcomp.load_recording(path, u=-3, y=-1, t=None)  # "b" and "time"
+    np.testing.assert_array_equal(neg.u, [0, -1, -2, -3, -4])
+    np.testing.assert_array_equal(neg.y, [0, 0.1, 0.2, 0.3, 0.4])
 
 
 @pytest.mark.parametrize(
     ("text", "match"),
     [
-        ("u,y\n1,2\n# a note\n3,4\n", None),  # a comment line
-        ("u,y\n1,2\n\n3,4\n", None),  # a blank line among the data
-        ("u,y\n1,2\n3,\n4,5\n", "nan: .*line 3"),  # a missing value, named by its line
+        ("u,y\n1,2\n# a note\n3,4\n", None),  # a comment line among the data
+        ("u,y\n1,2\n  \n3,4\n", None),  # a line of blanks among the data
+        ("u,y\n1,2\n3,\n4,5\n", "nan: .*data row 1 .*line 3"),  # a missing value
         ("u,y\n1,2\n3\n4,5\n", "line 3 .* has 1 columns"),  # a short row
         ("u,y\n1,2\n3,4,5\n", "line 3 .* has 3 columns"),  # a long row
         ("u,y\n1,2\n3,abc\n", "line 3 .*'abc'"),  # not a number
+        ("u,y\nV,um\n1,2\n", "line 2 .*'V'"),  # a second header line
+        ("u,y\n1,2\r3,4\r5,6\r", None),  # old Mac line breaks
+        ("u,y\n1,NA\n3,4\n", "line 2 .*'NA'"),  # pandas' NA words are not numbers here
+        ("u,y\n1,nan\n3,4\n5,inf\n", "nan: 2 row.*data row 0 .*line 2"),  # Python's float() words
     ],
 )
-def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, text, match):
-    raw = text.encode()
-    assert R._read_text_fast(raw, text, ",") is None
+def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, engine, text, match):
     path = tmp_path / "r.csv"
-    path.write_text(text)
+    path.write_bytes(text.encode())
     if match is None:
         rec = hystcomp.load_recording(path)
-        assert len(rec) >= 2
+        slow, _ = _slow(path, ",")
+        np.testing.assert_array_equal(rec.u, slow[:, 0])
+        np.testing.assert_array_equal(rec.y, slow[:, 1])
     else:
         with pytest.raises(ParameterError, match=match):
             hystcomp.load_recording(path)
+
+
+def test_a_bad_line_is_named_after_many_good_ones(tmp_path, engine):
+    path = tmp_path / "r.csv"
+    good = "".join(f"{k},{k}\n" for k in range(20_000))
+    path.write_text("# exported\nu,y\n" + good + "1,2,3\n" + good)
+    with pytest.raises(ParameterError, match=r"line 20003 of .* has 3 columns"):
+        hystcomp.load_recording(path)
+    path.write_text("u,y\n" + good + "7,\n" + good)
+    with pytest.raises(ParameterError, match=r"data row 20000 \(line 20002 of"):
+        hystcomp.load_recording(path)
+    rec = hystcomp.load_recording(path, nan="drop")
+    assert rec.metadata["dropped_rows"] == [20_000] and len(rec) == 40_000
+
+
+def test_the_fast_path_does_not_run_the_line_reader(tmp_path, engine, monkeypatch):
+    """The common file costs one pandas read: the line reader, and the scan for a
+    line number, run only for the files and messages that need them."""
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the line reader ran")
+
+    monkeypatch.setattr(T, "read_text_lines", refuse)
+    monkeypatch.setattr(T, "_line_of_row", refuse)
+    path = tmp_path / "r.csv"
+    path.write_text("% exported\n\nt,u,y\n" + "".join(f"{k / 100},{k},{-k}\n" for k in range(50)))
+    rec = hystcomp.load_recording(path)
+    assert len(rec) == 50 and rec.dt == pytest.approx(0.01)
+    dat = tmp_path / "r.dat"
+    dat.write_text("".join(f"  {k}\t{k * 3}  {k}\n" for k in range(50)))
+    np.testing.assert_array_equal(hystcomp.load_recording(dat, y=1).y, np.arange(50) * 3)
+    if engine == "pyarrow":  # it tells a missing value from a short row itself
+        path.write_text("u,y\n1,2\n,4\n5,6\n")
+        assert hystcomp.load_recording(path, nan="drop").metadata["dropped_rows"] == [1]
+
+
+def test_the_byte_order_mark_and_sniffed_delimiters(tmp_path, engine):
+    for sep in (",", ";", "\t"):
+        path = tmp_path / "r.csv"
+        path.write_bytes(b"\xef\xbb\xbf" + f"u{sep}y\n1{sep}2\n3{sep}4\n".encode())
+        rec = hystcomp.load_recording(path)
+        assert rec.metadata["header"] == ["u", "y"]
+        np.testing.assert_array_equal(rec.y, [2, 4])
+    path.write_bytes(b"\xef\xbb\xbf1,2\n3,4\n")  # no header: the mark before a number
+    np.testing.assert_array_equal(hystcomp.load_recording(path).u, [1, 3])
+
+
+def test_not_utf8_is_refused_as_not_text(tmp_path, engine):
+    path = tmp_path / "r.csv"
+    path.write_bytes(b"u,y\n1,2\n3,\xff\n")
+    with pytest.raises(ParameterError, match="not a text file"):
+        hystcomp.load_recording(path)
+    path.write_bytes(b"\xffu,y\n1,2\n")
+    with pytest.raises(ParameterError, match="not a text file"):
+        hystcomp.load_recording(path)

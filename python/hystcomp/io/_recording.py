@@ -1,10 +1,11 @@
 """Reading recordings: CSV (header detected), whitespace-separated text, MATLAB
-.mat and numpy .npz, into a :class:`Recording` of input, output and time."""
+.mat (v7.3 too), numpy .npz and Parquet, into a :class:`Recording` of input,
+output and time. The readers of each format live in ``_recording_text`` and
+``_recording_binary``; the column and variable selection, the NaN policy and
+the sample time, common to all, live here."""
 
 from __future__ import annotations
 
-import io
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -12,23 +13,18 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_1d, as_float
+from .._validate import as_1d, as_float, as_int
 from ._io import regular_file
-
-_TEXT_COMMENTS = ("#", "%", "//")
+from ._recording_binary import load_variables, read_parquet, too_large
+from ._recording_text import read_text, sniff_delimiter
 
 MAX_RECORDING_BYTES: int = 256 * 2**20
-"""Largest recording :func:`load_recording` reads (256 MiB): a larger file is
-refused unread. A text recording takes about eight times its size in memory
-while it is parsed (a 38 MiB CSV: 330 MB and 4.5 s; about 2 GB and 30 s at the
-limit); a .npz file's arrays may hold no more than this uncompressed."""
+"""The default of :func:`load_recording`'s ``max_bytes`` (256 MiB): a larger
+file is refused unread unless ``max_bytes`` allows it. A .npz, MATLAB v7.3 or
+Parquet file's arrays may hold no more than the limit once read."""
 
-
-def _too_large(path, size: str) -> ParameterError:
-    return ParameterError(
-        f"path: {path} is {size}; a recording may have at most {MAX_RECORDING_BYTES} "
-        f"bytes ({MAX_RECORDING_BYTES >> 20} MiB)"
-    )
+FORMATS = ("csv", "text", "mat", "npz", "parquet")
+_SUFFIXES = {".csv": "csv", ".mat": "mat", ".npz": "npz", ".parquet": "parquet", ".pq": "parquet"}
 
 
 @dataclass(eq=False)
@@ -102,126 +98,9 @@ class Recording:
         return f"Recording({len(self)} samples, dt={self.dt}, path={self.metadata.get('path')!r})"
 
 
-def _read_text(path: Path, delimiter):
-    """Rows of floats, the header (or None) and each row's 1-based line number."""
-    with open(path, "rb") as fh:
-        raw_bytes = fh.read(MAX_RECORDING_BYTES + 1)  # a file that grew since stat()
-    if len(raw_bytes) > MAX_RECORDING_BYTES:
-        raise _too_large(path, "over the limit (it grew while it was read)")
-    try:
-        text = raw_bytes.decode("utf-8-sig")  # a spreadsheet's byte-order mark is not data
-    except UnicodeDecodeError:
-        raise ParameterError(f"path: {path} is not a text file (not UTF-8)") from None
-    fast = _read_text_fast(raw_bytes, text, delimiter)
-    del raw_bytes
-    if fast is not None:
-        return fast
-    return _read_text_lines(path, text, delimiter)
-
-
-_COMMENT_LINE = re.compile(r"^[ \t]*(#|%|//)", re.MULTILINE)
-_BLANK_LINE = re.compile(r"\n[ \t\r]*\n[ \t\r]*\S")
-
-
-def _read_text_fast(raw: bytes, text: str, delimiter):
-    """What :func:`_read_text_lines` gives, by pandas' C reader, for the common
-    file: no comment and no blank line among the data, a rectangular table of
-    numbers (optionally under one header line), none of them missing. ``None``
-    for any other file, which the line reader then reads, with its messages."""
-    maybe_comments = "#" in text or "%" in text or "//" in text  # numbers hold none
-    if (maybe_comments and _COMMENT_LINE.search(text)) or _BLANK_LINE.search(text.strip()):
-        return None
-    import pandas as pd  # deferred: pandas is slow to import
-
-    # pandas 3 reads every number as Python's float() does; earlier ones do with
-    # "round_trip" (their default is within an ulp)
-    exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
-    body = text.lstrip("\r\n")
-    skipped = text.count("\n", 0, len(text) - len(body))  # leading empty lines
-    first = body.split("\n", 1)[0].strip()
-    fields = first.split() if delimiter is None else [x.strip() for x in first.split(delimiter)]
-    header = None
-    if not all(_is_number(x) and x for x in fields):
-        header = [x.strip().strip("\"'") for x in fields]
-    try:
-        df = pd.read_csv(
-            io.BytesIO(raw),
-            sep=r"\s+" if delimiter is None else delimiter,
-            header=None,
-            skiprows=skipped + (header is not None),
-            skip_blank_lines=False,
-            encoding="utf-8-sig",
-            dtype=np.float64,
-            engine="c",
-            **exact,
-        )
-    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError):
-        return None
-    data = df.to_numpy(dtype=np.float64)
-    if data.size == 0 or np.isnan(data).any() or (header and len(header) != data.shape[1]):
-        return None  # missing values, ragged rows or odd headers: the line reader says which
-    first_line = skipped + 1 + (header is not None)
-    return np.ascontiguousarray(data), header, np.arange(data.shape[0]) + first_line
-
-
-def _read_text_lines(path: Path, text: str, delimiter):
-    """:func:`_read_text` line by line: any text file, with a message naming the
-    line at fault."""
-    lines = text.splitlines()
-    del text
-    header, rows, line_no = None, [], []
-    for ln, raw in enumerate(lines, start=1):
-        s = raw.strip()
-        if not s or s.startswith(_TEXT_COMMENTS):
-            continue
-        if delimiter is None:
-            fields = s.split()
-        else:
-            fields = [x.strip() for x in s.split(delimiter)]
-        try:
-            vals = [float(x) if x else np.nan for x in fields]
-        except ValueError:
-            if header is None and not rows:
-                header = [x.strip().strip("\"'") for x in fields]
-                continue
-            bad = next(x for x in fields if not _is_number(x))
-            raise ParameterError(
-                f"path: line {ln} of {path}: cannot read {bad!r} as a number"
-            ) from None
-        if rows and len(vals) != len(rows[0]):
-            raise ParameterError(
-                f"path: line {ln} of {path} has {len(vals)} columns, "
-                f"expected {len(rows[0])} as in the first data line"
-            )
-        rows.append(vals)
-        line_no.append(ln)
-    if not rows:
-        raise ParameterError(f"path: {path} holds no data rows")
-    return np.array(rows, dtype=float), header, np.array(line_no)
-
-
-def _is_number(x: str) -> bool:
-    try:
-        float(x)
-    except ValueError:
-        return x == ""
-    return True
-
-
-def _sniff_delimiter(path: Path) -> str:
-    with open(path, encoding="utf-8-sig", errors="replace") as fh:
-        for raw in fh:
-            s = raw.strip()
-            if s and not s.startswith(_TEXT_COMMENTS):
-                for d in (",", ";", "\t"):
-                    if d in s:
-                        return d
-                return ","
-    return ","
-
-
-def _column(name: str, spec, data: np.ndarray, header) -> np.ndarray:
-    ncol = data.shape[1]
+def _column_index(name: str, spec, header, ncol: int) -> int:
+    """The 0-based, non-negative index of column ``spec`` (a name in ``header``,
+    or an index, negative from the end) among ``ncol`` columns."""
     if isinstance(spec, str):
         if header is None:
             raise ParameterError(
@@ -230,7 +109,7 @@ def _column(name: str, spec, data: np.ndarray, header) -> np.ndarray:
             )
         if spec not in header:
             raise ParameterError(f"{name}: no column named {spec!r}; the header has {header}")
-        return data[:, header.index(spec)]
+        return header.index(spec)
     if isinstance(spec, bool) or not isinstance(spec, int | np.integer):
         raise ParameterError(f"{name}: expected a column name or 0-based index, got {spec!r}")
     if not -ncol <= spec < ncol:
@@ -238,7 +117,7 @@ def _column(name: str, spec, data: np.ndarray, header) -> np.ndarray:
             f"{name}: column {spec} does not exist; the file has {ncol} columns "
             f"(0-based indices 0..{ncol - 1})"
         )
-    return data[:, spec]
+    return int(spec) % ncol
 
 
 def _default(spec, header, names, fallback):
@@ -279,8 +158,12 @@ def _vector(name: str, spec, variables: dict, matrix_name) -> np.ndarray:
         raise ParameterError(
             f"matrix: no variable {matrix_name!r}; the file holds {sorted(variables)}"
         )
-    m = np.asarray(variables[matrix_name], dtype=float)
-    return _column(name, spec, m, None)
+    m = np.asarray(variables[matrix_name])
+    if m.dtype.kind not in "biuf" or m.ndim != 2:
+        raise ParameterError(
+            f"matrix: variable {matrix_name!r} is not a numeric matrix ({m.dtype}, shape {m.shape})"
+        )
+    return m[:, _column_index(name, spec, None, m.shape[1])].astype(float)
 
 
 def load_recording(
@@ -294,6 +177,7 @@ def load_recording(
     delimiter: str | None = None,
     matrix: str | None = None,
     nan: str = "raise",
+    max_bytes: int | None = None,
 ) -> Recording:
     """Read a recording of input ``u`` and output ``y``.
 
@@ -301,20 +185,21 @@ def load_recording(
     ----------
     path : str or pathlib.Path
         The file. Its format comes from the suffix (``.csv``; ``.mat``;
-        ``.npz``; anything else is whitespace-separated text such as
-        aye2018's ``.dat``) or from ``format`` ("csv", "text", "mat", "npz").
+        ``.npz``; ``.parquet`` or ``.pq``; anything else is
+        whitespace-separated text such as aye2018's ``.dat``) or from
+        ``format``.
     u, y, t : int or str, optional
-        Columns (text formats) or variables (.mat, .npz). A column is a
-        **0-based** index or, when the file has a header line, a name; a
-        variable is a name, or a 0-based column of the file's one data matrix
-        (or of ``matrix``). Defaults: ``u``/``y`` by name if present, else
-        columns 0 and 1; ``t`` by name ``t``/``time`` if present, else none.
-        aye2018's ``Model_Vi_Do.dat``: ``u=0, y=4`` (columns 1 and 5 of its
-        README, which counts from 1).
+        Columns (text formats, Parquet) or variables (.mat, .npz). A column is
+        a **0-based** index or, when the file has a header line (a Parquet
+        file always has one), a name; a variable is a name, or a 0-based
+        column of the file's one data matrix (or of ``matrix``). Defaults:
+        ``u``/``y`` by name if present, else columns 0 and 1; ``t`` by name
+        ``t``/``time`` if present, else none. aye2018's ``Model_Vi_Do.dat``:
+        ``u=0, y=4`` (columns 1 and 5 of its README, which counts from 1).
     dt : float, optional
         Sample time in seconds. Without it, it is read from the time column
         (median step) or a ``dt``/``Ts`` variable, else left ``None``.
-    format : {"csv", "text", "mat", "npz"}, optional
+    format : {"csv", "text", "mat", "npz", "parquet"}, optional
         The format, when the suffix does not say it.
     delimiter : str, optional
         CSV delimiter; sniffed from the first data line if not given.
@@ -325,6 +210,10 @@ def load_recording(
         ``"raise"`` (a ParameterError naming the first bad row and its line)
         or ``"drop"`` (rows with a non-finite ``u``, ``y`` or ``t`` are
         dropped and listed in ``metadata["dropped_rows"]``).
+    max_bytes : int, optional
+        The largest file read, in bytes (default ``MAX_RECORDING_BYTES``,
+        256 MiB); for a .npz, MATLAB v7.3 or Parquet file also the largest its
+        arrays may be once read. A larger file is refused unread.
 
     Returns
     -------
@@ -339,50 +228,58 @@ def load_recording(
         ``path`` is not a regular file (a FIFO, a device, a socket, a folder): it
         is refused unopened (a FIFO would block ``open``).
     ParameterError
-        An unreadable file, a file larger than ``MAX_RECORDING_BYTES`` (256 MiB),
-        a missing column or variable, NaN rows.
+        An unreadable file, a file larger than ``max_bytes``, a missing column
+        or variable, NaN rows, a MATLAB v7.3 file without h5py or a Parquet
+        file without pyarrow (the message says what to install).
 
     Notes
     -----
-    A recording is at most ``MAX_RECORDING_BYTES`` (256 MiB) on disk, checked
-    before it is read (and a .npz file's arrays at most as much uncompressed);
-    a text recording needs about eight times its size in memory while it is
-    read (about 2 GB at the limit).
+    CSV and text files are read by pandas (its pyarrow engine when pyarrow is
+    installed and the delimiter is one character, else its C engine) in about
+    the time ``pandas.read_csv`` takes and at most about the file's size in
+    memory beyond the result; a file that reader cannot take as described
+    (comment lines among the data, ragged rows, missing values without
+    pyarrow, a field that is not a number) is read line by line instead,
+    which is several times slower and names the line at fault. MATLAB v7.3
+    files need h5py (``pip install "hystcomp[mat]"``), Parquet files pyarrow
+    (``pip install "hystcomp[parquet]"``).
     """
     path = Path(path)
     try:
         size = regular_file(path, "a recording").st_size
     except FileNotFoundError:
         raise FileNotFoundError(f"path: no such recording file: {path}") from None
-    if size > MAX_RECORDING_BYTES:
-        raise _too_large(path, f"{size} bytes")
+    limit = MAX_RECORDING_BYTES if max_bytes is None else as_int("max_bytes", max_bytes, minimum=1)
+    if size > limit:
+        raise too_large(path, f"{size} bytes", limit)
     if not isinstance(nan, str) or nan not in ("raise", "drop"):
         raise ParameterError(f"nan: expected 'raise' or 'drop', got {nan!r}")
-    suffix = path.suffix.lower()
     if format is None:
-        format = {".csv": "csv", ".mat": "mat", ".npz": "npz"}.get(suffix, "text")
-    if not isinstance(format, str) or format not in ("csv", "text", "mat", "npz"):
-        raise ParameterError(f"format: expected csv, text, mat or npz, got {format!r}")
+        format = _SUFFIXES.get(path.suffix.lower(), "text")
+    if not isinstance(format, str) or format not in FORMATS:
+        raise ParameterError(f"format: expected one of {', '.join(FORMATS)}, got {format!r}")
     meta: dict[str, Any] = {"path": str(path), "format": format}
-    line_no = None
-    dt_var = None
-    if format in ("csv", "text"):
-        uu, yy, tt, line_no = _text_columns(path, format, delimiter, u, y, t, meta)
+    line_of, dt_var = None, None
+    if format in ("mat", "npz"):
+        uu, yy, tt, dt_var = _binary_columns(path, format, u, y, t, matrix, limit, meta)
     else:
-        uu, yy, tt, dt_var = _binary_columns(path, format, u, y, t, matrix, meta)
+        uu, yy, tt, line_of = _table_columns(path, format, delimiter, u, y, t, limit, meta)
     if uu.size != yy.size or (tt is not None and tt.size != uu.size):
         raise ParameterError(
             f"y: {yy.size} samples, u: {uu.size}"
             + ("" if tt is None else f", t: {tt.size}")
             + "; expected equal lengths"
         )
-    stack = [uu, yy] + ([] if tt is None else [tt])
-    bad = ~np.isfinite(np.vstack(stack)).all(axis=0)
+    bad = ~np.isfinite(uu)
+    for a in (yy, tt):
+        if a is not None:
+            bad |= ~np.isfinite(a)
     if bad.any():
         rows = np.flatnonzero(bad)
         if nan == "raise":
             i = int(rows[0])
-            where = f" (line {line_no[i]} of {path})" if line_no is not None else ""
+            line = None if line_of is None else line_of(i)
+            where = "" if line is None else f" (line {line} of {path})"
             raise ParameterError(
                 f"nan: {rows.size} row(s) with NaN or missing values; the first is data "
                 f"row {i}{where}; pass nan='drop' to drop them"
@@ -391,6 +288,7 @@ def load_recording(
         uu, yy = uu[keep], yy[keep]
         tt = None if tt is None else tt[keep]
         meta["dropped_rows"] = rows.tolist()
+    del bad
     if uu.size < 2:
         raise ParameterError(f"path: {path} holds {uu.size} usable samples; expected at least 2")
     dt = _sample_time(dt, tt, dt_var, meta)
@@ -399,26 +297,41 @@ def load_recording(
     return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
 
 
-def _text_columns(path: Path, format: str, delimiter, u, y, t, meta: dict):
-    """``(u, y, t, line numbers)`` of a CSV or text recording (``t`` None without a
-    time column); the header and the columns used go into ``meta``."""
-    delim = None if format == "text" else (delimiter or _sniff_delimiter(path))
-    data, header, line_no = _read_text(path, delim)
-    uspec = _default(u, header, ("u",), 0)
-    yspec = _default(y, header, ("y",), 1)
-    tspec = _default(t, header, ("t", "time"), None)
-    uu = _column("u", uspec, data, header)
-    yy = _column("y", yspec, data, header)
-    tt = None if tspec is None else _column("t", tspec, data, header)
-    meta.update(header=header, columns={"u": uspec, "y": yspec, "t": tspec})
-    return uu, yy, tt, line_no
+def _table_columns(path: Path, format: str, delimiter, u, y, t, limit: int, meta: dict):
+    """``(u, y, t, line_of)`` of a CSV, text or Parquet recording (``t`` None
+    without a time column; ``line_of(i)`` the file line of data row ``i``, or
+    None for Parquet); the header and the columns used go into ``meta``."""
+    specs: dict[str, Any] = {}
+    chosen: dict[str, int] = {}
+
+    def select(header, ncol: int) -> dict[str, int]:
+        specs.update(
+            u=_default(u, header, ("u",), 0),
+            y=_default(y, header, ("y",), 1),
+            t=_default(t, header, ("t", "time"), None),
+        )
+        chosen.update(
+            {k: _column_index(k, s, header, ncol) for k, s in specs.items() if s is not None}
+        )
+        return dict(chosen)
+
+    if format == "parquet":
+        cols, header = read_parquet(path, select, limit)
+        line_of = None
+    else:
+        delim = None if format == "text" else (delimiter or sniff_delimiter(path))
+        cols, header, line_of = read_text(path, delim, select)
+    meta.update(header=header, columns=dict(specs))
+    uu, yy = cols[chosen["u"]], cols[chosen["y"]]
+    tt = cols[chosen["t"]] if "t" in chosen else None
+    return uu, yy, tt, line_of
 
 
-def _binary_columns(path: Path, format: str, u, y, t, matrix, meta: dict):
+def _binary_columns(path: Path, format: str, u, y, t, matrix, limit: int, meta: dict):
     """``(u, y, t, dt)`` of a .mat or .npz recording (``t`` None without a time
     variable, ``dt`` None without a scalar ``dt`` or ``Ts``); the variables and
     the ones used go into ``meta``."""
-    variables = _load_binary(path, format)
+    variables = load_variables(path, format, limit)
     uspec = "u" if u is None else u
     yspec = "y" if y is None else y
     tspec = t if t is not None else next((k for k in ("t", "time") if k in variables), None)
@@ -427,7 +340,11 @@ def _binary_columns(path: Path, format: str, u, y, t, matrix, meta: dict):
     tt = None if tspec is None else _vector("t", tspec, variables, matrix)
     dt_var = None
     for k in ("dt", "Ts"):
-        if k in variables and np.size(variables[k]) == 1:
+        if (
+            k in variables
+            and np.size(variables[k]) == 1
+            and np.asarray(variables[k]).dtype.kind in "biuf"
+        ):
             dt_var = float(np.asarray(variables[k]).ravel()[0])
     meta.update(columns={"u": uspec, "y": yspec, "t": tspec}, variables=sorted(variables))
     return uu, yy, tt, dt_var
@@ -450,42 +367,3 @@ def _sample_time(dt, tt, dt_var, meta: dict) -> float | None:
     elif dt_var is not None:
         dt = dt_var
     return dt
-
-
-_HDF5_SIGNATURE = b"\x89HDF\r\n\x1a\n"
-
-
-def _is_hdf5(path: Path) -> bool:
-    """Whether the file is HDF5 (MATLAB v7.3 writes one): its signature sits at
-    byte 0 or, after MATLAB's 512-byte text header, at byte 512."""
-    with open(path, "rb") as fh:
-        head = fh.read(520)
-    return head[:8] == _HDF5_SIGNATURE or head[512:520] == _HDF5_SIGNATURE
-
-
-def _load_binary(path: Path, format: str) -> dict:
-    if format == "mat":
-        from scipy.io import loadmat  # deferred: only for .mat files (slow import)
-
-        if _is_hdf5(path):
-            raise ParameterError(
-                f"path: {path} is a MATLAB v7.3 file (HDF5), which scipy cannot read: "
-                "save it from MATLAB with save(..., '-v7') or export the columns to CSV"
-            )
-        try:
-            d = loadmat(str(path))
-        except Exception as exc:  # scipy raises ValueError, TypeError, MatReadError...
-            raise ParameterError(
-                f"path: cannot read {path} as a MATLAB .mat file ({exc})"
-            ) from None
-        return {k: v for k, v in d.items() if not k.startswith("__")}
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            size = sum(i.file_size for i in z.zip.infolist())
-            if size > MAX_RECORDING_BYTES:
-                raise _too_large(path, f"{size} bytes uncompressed")
-            return {k: z[k] for k in z.files}
-    except ParameterError:
-        raise
-    except Exception as exc:
-        raise ParameterError(f"path: cannot read {path} as a numpy .npz file ({exc})") from None
