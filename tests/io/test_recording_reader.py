@@ -1,11 +1,10 @@
-"""The text recording reader's fast path (pandas' reader, its pyarrow engine and
-its C engine) against the line reader it stands in for, and both against
-``numpy.loadtxt``: the same numbers bit for bit, the same header and line
-numbers, on random tables; every file the fast path does not take (comments
-among the data, missing values the C engine cannot tell from short rows,
-ragged rows, text) left to the line reader and its messages; and the fast
-path's contract with the caller: it never reads a file the line reader would
-refuse."""
+"""The text recording reader's fast path (pandas' C reader, in chunks) against
+the line reader it stands in for, and both against ``numpy.loadtxt``: the same
+numbers bit for bit, the same header and line numbers, on random tables; every
+file the fast path does not take (comments among the data, short rows, ragged
+rows, text) left to the line reader and its messages; and the fast path's
+contract with the caller: it never reads a file the line reader would refuse,
+and the common file never runs the line reader."""
 
 from __future__ import annotations
 
@@ -13,7 +12,7 @@ import io
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 import hystcomp
@@ -40,17 +39,6 @@ def _slow(path, delimiter):
         return T.read_text_lines(path, fh, delimiter)
 
 
-@pytest.fixture(params=["pyarrow", "c"])
-def engine(request, monkeypatch):
-    """Each test runs on pyarrow's engine and on the C engine alone (as without
-    pyarrow installed)."""
-    if request.param == "c":
-        monkeypatch.setattr(T, "_engines", lambda delimiter: ["c"])
-    return request.param
-
-
-# the engine fixture holds for every example: it only chooses the engine
-@settings(suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
 @given(
     cols=st.integers(1, 4),
     data=st.data(),
@@ -61,7 +49,7 @@ def engine(request, monkeypatch):
     lead=st.sampled_from(["", "\n", "# a note\n\n", "% units: V, um\r\n  \n"]),
 )
 def test_fast_path_reads_what_the_line_reader_reads(
-    tmp_path_factory, engine, cols, data, header, delimiter, newline, bom, lead
+    tmp_path_factory, cols, data, header, delimiter, newline, bom, lead
 ):
     rows = data.draw(
         st.lists(st.lists(cell, min_size=cols, max_size=cols), min_size=1, max_size=30)
@@ -85,7 +73,7 @@ def test_fast_path_reads_what_the_line_reader_reads(
         assert T._line_of_row(path, i, header) == first + i + 1
 
 
-def test_both_readers_agree_with_numpy_loadtxt(tmp_path, engine):
+def test_both_readers_agree_with_numpy_loadtxt(tmp_path):
     rng = np.random.default_rng(3)
     data = rng.standard_normal((500, 3)) * 10.0 ** rng.integers(-5, 5, (500, 3))
     path = tmp_path / "r.csv"
@@ -101,13 +89,13 @@ def test_both_readers_agree_with_numpy_loadtxt(tmp_path, engine):
     np.testing.assert_array_equal(sel.y, ref[:, 0])
 
 
-def test_selection_by_name_index_and_from_the_end(tmp_path, engine):
+def test_selection_by_name_index_and_from_the_end(tmp_path):
     path = tmp_path / "r.csv"
     path.write_text(
         "a,u,b,y,time\n" + "".join(f"{k},{k + 1},x{k},{k * 2},{k / 10}\n" for k in range(5))
     )
-    # column "b" is text: refused though no selected column is "b", with either
-    # engine, as the line reader refuses any field that is not a number
+    # column "b" is text: refused though no selected column is "b", as the line
+    # reader refuses any field that is not a number
     with pytest.raises(ParameterError, match=r"line 2 of .*'x0'"):
         hystcomp.load_recording(path)
     path.write_text(
@@ -137,7 +125,7 @@ def test_selection_by_name_index_and_from_the_end(tmp_path, engine):
         ("u,y\n1,nan\n3,4\n5,inf\n", "nan: 2 row.*data row 0 .*line 2"),  # Python's float() words
     ],
 )
-def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, engine, text, match):
+def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, text, match):
     path = tmp_path / "r.csv"
     path.write_bytes(text.encode())
     if match is None:
@@ -150,7 +138,7 @@ def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, engine, text, m
             hystcomp.load_recording(path)
 
 
-def test_a_bad_line_is_named_after_many_good_ones(tmp_path, engine):
+def test_a_bad_line_is_named_after_many_good_ones(tmp_path):
     path = tmp_path / "r.csv"
     good = "".join(f"{k},{k}\n" for k in range(20_000))
     path.write_text("# exported\nu,y\n" + good + "1,2,3\n" + good)
@@ -163,7 +151,7 @@ def test_a_bad_line_is_named_after_many_good_ones(tmp_path, engine):
     assert rec.metadata["dropped_rows"] == [20_000] and len(rec) == 40_000
 
 
-def test_the_fast_path_does_not_run_the_line_reader(tmp_path, engine, monkeypatch):
+def test_the_fast_path_does_not_run_the_line_reader(tmp_path, monkeypatch):
     """The common file costs one pandas read: the line reader, and the scan for a
     line number, run only for the files and messages that need them."""
 
@@ -179,12 +167,13 @@ def test_the_fast_path_does_not_run_the_line_reader(tmp_path, engine, monkeypatc
     dat = tmp_path / "r.dat"
     dat.write_text("".join(f"  {k}\t{k * 3}  {k}\n" for k in range(50)))
     np.testing.assert_array_equal(hystcomp.load_recording(dat, y=1).y, np.arange(50) * 3)
-    if engine == "pyarrow":  # it tells a missing value from a short row itself
-        path.write_text("u,y\n1,2\n,4\n5,6\n")
-        assert hystcomp.load_recording(path, nan="drop").metadata["dropped_rows"] == [1]
+    # a missing value: the fast read, then a scan of the rows with a NaN for
+    # their field count (a short row reads as NaN too), not the line reader
+    path.write_text("u,y\n1,2\n,4\n\n5,6\n7,\n")
+    assert hystcomp.load_recording(path, nan="drop").metadata["dropped_rows"] == [1, 3]
 
 
-def test_the_byte_order_mark_and_sniffed_delimiters(tmp_path, engine):
+def test_the_byte_order_mark_and_sniffed_delimiters(tmp_path):
     for sep in (",", ";", "\t"):
         path = tmp_path / "r.csv"
         path.write_bytes(b"\xef\xbb\xbf" + f"u{sep}y\n1{sep}2\n3{sep}4\n".encode())
@@ -195,7 +184,7 @@ def test_the_byte_order_mark_and_sniffed_delimiters(tmp_path, engine):
     np.testing.assert_array_equal(hystcomp.load_recording(path).u, [1, 3])
 
 
-def test_not_utf8_is_refused_as_not_text(tmp_path, engine):
+def test_not_utf8_is_refused_as_not_text(tmp_path):
     path = tmp_path / "r.csv"
     path.write_bytes(b"u,y\n1,2\n3,\xff\n")
     with pytest.raises(ParameterError, match="not a text file"):
@@ -203,3 +192,24 @@ def test_not_utf8_is_refused_as_not_text(tmp_path, engine):
     path.write_bytes(b"\xffu,y\n1,2\n")
     with pytest.raises(ParameterError, match="not a text file"):
         hystcomp.load_recording(path)
+
+
+def test_chunks_and_a_row_estimate_that_falls_short(tmp_path, monkeypatch):
+    """The arrays grow when the file holds more rows than its first lines
+    suggested, and chunk boundaries lose no row."""
+    monkeypatch.setattr(T, "_rows_per_line_estimate", lambda path, offset, size: (10, 7))
+    rng = np.random.default_rng(5)
+    data = rng.standard_normal((1000, 2))
+    path = tmp_path / "r.csv"
+    np.savetxt(path, data, delimiter=",", fmt="%.17g")
+    rec = hystcomp.load_recording(path)
+    assert rec.u.tobytes() == data[:, 0].tobytes() and rec.y.tobytes() == data[:, 1].tobytes()
+    text = path.read_text().splitlines()
+    text[500] = "1,"  # a missing value past the first chunks
+    path.write_text("\n".join(text) + "\n")
+    with pytest.raises(ParameterError, match=r"data row 500 \(line 501 of"):
+        hystcomp.load_recording(path)
+    text[700] = "1"  # and a short row after it: the line reader names it
+    path.write_text("\n".join(text) + "\n")
+    with pytest.raises(ParameterError, match=r"line 701 of .* has 1 columns"):
+        hystcomp.load_recording(path, nan="drop")

@@ -358,12 +358,16 @@ def _sample_time(dt, tt, dt_var, meta: dict) -> float | None:
         if dt <= 0:
             raise ParameterError(f"dt: expected a sample time > 0, got {dt}")
     elif tt is not None:
-        steps = np.diff(tt)
-        if (steps <= 0).any():
-            i = int(np.flatnonzero(steps <= 0)[0])
+        steps = np.subtract(tt[1:], tt[:-1])
+        lo, hi = float(steps.min()), float(steps.max())
+        if not lo > 0:
+            i = int(np.flatnonzero(~(steps > 0))[0])
             raise ParameterError(f"t: time stamps must increase; row {i + 1} does not")
-        dt = float(np.median(steps))
-        meta["dt_jitter"] = float(np.max(np.abs(steps - dt)) / dt)
+        # the median in place (steps is ours): no copy of a long recording's steps
+        k = (steps.size - 1) // 2
+        steps.partition([k, steps.size // 2])
+        dt = float((steps[k] + steps[steps.size // 2]) / 2)
+        meta["dt_jitter"] = max(hi - dt, dt - lo) / dt
     elif dt_var is not None:
         dt = dt_var
     return dt

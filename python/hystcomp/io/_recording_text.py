@@ -14,7 +14,6 @@ reads it or raises the message naming the line.
 
 from __future__ import annotations
 
-import importlib.util
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 
@@ -145,11 +144,11 @@ def _line_of_row(path: Path, i: int, has_header: bool) -> int | None:
 
 
 def _head(path: Path, delimiter: str | None):
-    """``(header, ncol, skip)`` from the lines before the first data row: the
-    header (or None), the first data row's field count and the number of lines
-    before that row; ``None`` when those lines hold what only the line reader
+    """``(header, ncol, skip, offset)`` from the lines before the first data row:
+    the header (or None), the first data row's field count, the number of lines
+    before that row and its byte offset; ``None`` when those lines hold what only the line reader
     takes (a line break other than LF or CRLF, text that is not UTF-8, no data)."""
-    header, skip = None, 0
+    header, skip, offset = None, 0, 0
     with open(path, "rb") as fh:
         for raw in fh:
             try:
@@ -163,33 +162,49 @@ def _head(path: Path, delimiter: str | None):
             if s and not s.startswith(COMMENTS):
                 parts = fields(s, delimiter)
                 if _numbers(parts) is not None:
-                    return header, len(parts), skip
+                    return header, len(parts), skip, offset
                 if header is not None:
                     return None  # a second line of text: the line reader names it
                 header = _header(parts)
             skip += 1
+            offset += len(raw)
     return None
 
 
-def _engines(delimiter: str | None) -> list[str]:
-    """pandas' engines for this delimiter, the fastest first: pyarrow's when it is
-    installed and takes the delimiter (one character), then the C engine."""
-    arrow = delimiter is not None and len(delimiter) == 1
-    return (["pyarrow"] if arrow and importlib.util.find_spec("pyarrow") else []) + ["c"]
+_CHUNK_BYTES = 1 << 24
+"""About how much of the file pandas parses at a time (in rows: this over the
+length of the first data lines): its buffers stay small beside the result."""
+
+
+def _rows_per_line_estimate(path: Path, offset: int, size: int) -> tuple[int, int]:
+    """``(rows, chunk)``: an estimate of the data rows from byte ``offset`` to the
+    end (from the line length of the first MiB, a little over), and the rows
+    pandas reads at a time."""
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        sample = fh.read(1 << 20)
+    per_line = max(len(sample) / max(sample.count(b"\n"), 1), 1.0)
+    rows = int((size - offset) / per_line * 1.02) + 16
+    return rows, max(int(_CHUNK_BYTES / per_line), 1024)
 
 
 def read_text_fast(path: Path, delimiter: str | None, select: Select):
-    """``(columns, header)`` as :func:`read_text`, by pandas' reader, or ``None``
-    for a file it does not read as the line reader does (comment or header lines
-    after the first data row, ragged rows, missing values where the C engine
-    cannot tell them from short rows, fields that are not numbers)."""
+    """``(columns, header)`` as :func:`read_text`, by pandas' C reader, or
+    ``None`` for a file it does not read as the line reader does (comment or
+    header lines after the first data row, ragged rows, fields that are not
+    numbers). pandas reads the file in chunks into arrays of the selected
+    columns sized from the file's size (its pyarrow engine reads a whole file
+    at once, with no chunks, so it would hold the file's table beside the
+    result)."""
     head = _head(path, delimiter)
     if head is None:
         return None
-    header, ncol, skip = head
+    header, ncol, skip, offset = head
     wanted = sorted(set(select(header, ncol).values()))
     import pandas as pd  # deferred: pandas is slow to import
 
+    size = path.stat().st_size
+    rows, chunk = _rows_per_line_estimate(path, offset, size)
     options = dict(
         sep=r"\s+" if delimiter is None else delimiter,
         header=None,
@@ -197,32 +212,58 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
         dtype=np.float64,
         keep_default_na=False,
         na_values=[""],
+        engine="c",
+        chunksize=chunk,
     )
     if int(pd.__version__.split(".")[0]) < 3:
         # pandas 3 reads every number as Python's float() does; the C engine of
         # earlier ones does with "round_trip" (its default is within an ulp)
         options["float_precision"] = "round_trip"
-    for engine in _engines(delimiter):
-        opts = (
-            options
-            if engine == "c"
-            else {k: v for k, v in options.items() if k != "float_precision"}
-        )
-        try:
-            # every column, as the line reader reads every field: a field that is
-            # not a number is refused wherever it is, whatever the engine
-            df = pd.read_csv(path, engine=engine, **opts)
-        except ImportError:  # a pyarrow older than pandas' engine needs
-            continue
-        except (ValueError, TypeError, OverflowError):  # pandas' and pyarrow's parse errors
-            return None
-        break
-    if df.shape[0] == 0 or df.shape[1] != ncol:
+    cols = {j: np.empty(rows) for j in wanted}
+    n, nan_rows = 0, []
+    try:
+        # every column, as the line reader reads every field: a field that is
+        # not a number is refused wherever it is
+        with pd.read_csv(path, **options) as chunks:
+            for df in chunks:
+                if df.shape[1] != ncol:
+                    return None
+                k = df.shape[0]
+                if n + k > rows:  # longer than estimated: grow by half
+                    rows = max(n + k, rows + rows // 2)
+                    for a in cols.values():
+                        a.resize(rows, refcheck=False)
+                for j, a in cols.items():
+                    a[n : n + k] = df.iloc[:, j].to_numpy()
+                missing = np.zeros(k, dtype=bool)
+                for j in range(ncol):
+                    missing |= np.isnan(df.iloc[:, j].to_numpy())
+                nan_rows.extend((np.flatnonzero(missing) + n).tolist())
+                n += k
+    except (ValueError, TypeError, OverflowError):  # pandas' parse errors
         return None
-    # pyarrow checks every row's field count, so a NaN is an empty field (or
-    # "nan"); the C engine fills a short row with NaN, so a NaN anywhere sends
-    # the file to the line reader, which tells a missing value from a short row
-    if engine == "c" and any(np.isnan(df.iloc[:, j].to_numpy()).any() for j in range(ncol)):
+    if n == 0:
         return None
-    got = {j: df.iloc[:, j].to_numpy() for j in wanted}
-    return {j: np.array(a, dtype=np.float64) for j, a in got.items()}, header  # owned, writable
+    # the C engine fills a short row with NaN: a row with a NaN is a missing
+    # value only if it has every field; if not, the line reader names the line
+    if nan_rows and not _all_fields(path, delimiter, ncol, header is not None, nan_rows):
+        return None
+    for a in cols.values():
+        a.resize(n, refcheck=False)
+    return cols, header
+
+
+def _all_fields(path: Path, delimiter, ncol: int, has_header: bool, rows: list[int]) -> bool:
+    """Whether each of the data rows ``rows`` (increasing) has ``ncol`` fields."""
+    todo = iter(rows)
+    want = next(todo) + has_header
+    with _open_text(path) as fh:
+        for k, (_, s) in enumerate(_content(fh)):
+            if k == want:
+                if len(fields(s, delimiter)) != ncol:
+                    return False
+                nxt = next(todo, None)
+                if nxt is None:
+                    return True
+                want = nxt + has_header
+    return False
