@@ -33,16 +33,21 @@ TARGET_MEMORY = 2.0
 
 def write_csv(path: str, megabytes: float) -> None:
     """A ``t,u,y`` recording of about ``megabytes`` MB, written in blocks."""
+    import io
+
     import numpy as np
 
+    from hystcomp.io import atomic_write
+
     rows = max(int(megabytes * 1e6 / 33), 10)  # about 33 bytes a row
-    with open(path, "w") as fh:  # a scratch file in the run's temporary folder
-        fh.write("t,u,y\n")
-        for start in range(0, rows, 1 << 20):
-            t = np.arange(start, min(start + (1 << 20), rows)) * 1e-4
-            u = 2.0 * np.sin(2 * np.pi * t)
-            y = 0.8 * u + 0.01 * np.cos(7 * t)
-            np.savetxt(fh, np.column_stack([t, u, y]), delimiter=",", fmt="%.9g")
+    text = io.StringIO()
+    text.write("t,u,y\n")
+    for start in range(0, rows, 1 << 20):
+        t = np.arange(start, min(start + (1 << 20), rows)) * 1e-4
+        u = 2.0 * np.sin(2 * np.pi * t)
+        y = 0.8 * u + 0.01 * np.cos(7 * t)
+        np.savetxt(text, np.column_stack([t, u, y]), delimiter=",", fmt="%.9g")
+    atomic_write(path, text.getvalue())
 
 
 def child(reader: str, path: str) -> None:

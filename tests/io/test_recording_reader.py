@@ -194,10 +194,12 @@ def test_not_utf8_is_refused_as_not_text(tmp_path):
         hystcomp.load_recording(path)
 
 
-def test_chunks_and_a_row_estimate_that_falls_short(tmp_path, monkeypatch):
+def test_pieces_and_a_row_estimate_that_falls_short(tmp_path, monkeypatch):
     """The arrays grow when the file holds more rows than its first lines
-    suggested, and chunk boundaries lose no row."""
-    monkeypatch.setattr(T, "_rows_per_line_estimate", lambda path, offset, size: (10, 7))
+    suggested, pieces parsed on threads land in file order, and piece
+    boundaries (one inside a run of blank lines) lose no row."""
+    monkeypatch.setattr(T, "_rows_estimate", lambda path, offset, size: 10)
+    monkeypatch.setattr(T, "_PIECE_BYTES", 333)  # pieces of a few lines, on threads
     rng = np.random.default_rng(5)
     data = rng.standard_normal((1000, 2))
     path = tmp_path / "r.csv"
@@ -205,6 +207,10 @@ def test_chunks_and_a_row_estimate_that_falls_short(tmp_path, monkeypatch):
     rec = hystcomp.load_recording(path)
     assert rec.u.tobytes() == data[:, 0].tobytes() and rec.y.tobytes() == data[:, 1].tobytes()
     text = path.read_text().splitlines()
+    blanks = tmp_path / "b.csv"
+    blanks.write_text("\n".join(text[:300] + [""] * 400 + text[300:]) + "\n")
+    rec = hystcomp.load_recording(blanks)
+    assert rec.u.tobytes() == data[:, 0].tobytes()
     text[500] = "1,"  # a missing value past the first chunks
     path.write_text("\n".join(text) + "\n")
     with pytest.raises(ParameterError, match=r"data row 500 \(line 501 of"):

@@ -14,7 +14,11 @@ reads it or raises the message naming the line.
 
 from __future__ import annotations
 
+import io
+import os
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -162,7 +166,8 @@ def _head(path: Path, delimiter: str | None):
             if s and not s.startswith(COMMENTS):
                 parts = fields(s, delimiter)
                 if _numbers(parts) is not None:
-                    return header, len(parts), skip, offset
+                    bom = raw.startswith(b"\xef\xbb\xbf") and offset == 0
+                    return header, len(parts), skip, offset + 3 * bom
                 if header is not None:
                     return None  # a second line of text: the line reader names it
                 header = _header(parts)
@@ -171,76 +176,116 @@ def _head(path: Path, delimiter: str | None):
     return None
 
 
-_CHUNK_BYTES = 1 << 24
-"""About how much of the file pandas parses at a time (in rows: this over the
-length of the first data lines): its buffers stay small beside the result."""
+_PIECE_BYTES = 1 << 22
+"""How much of the file one pandas read takes: pieces are parsed on a few
+threads (pandas' parser releases the GIL) and copied into the result in file
+order, so the memory beyond the result is a few pieces' worth."""
 
 
-def _rows_per_line_estimate(path: Path, offset: int, size: int) -> tuple[int, int]:
-    """``(rows, chunk)``: an estimate of the data rows from byte ``offset`` to the
-    end (from the line length of the first MiB, a little over), and the rows
-    pandas reads at a time."""
+def _workers() -> int:
+    return max(1, min(os.cpu_count() or 1, 4))
+
+
+def _rows_estimate(path: Path, offset: int, size: int) -> int:
+    """The data rows from byte ``offset`` to the end, estimated a little over
+    from the line length of the first MiB."""
     with open(path, "rb") as fh:
         fh.seek(offset)
         sample = fh.read(1 << 20)
     per_line = max(len(sample) / max(sample.count(b"\n"), 1), 1.0)
-    rows = int((size - offset) / per_line * 1.02) + 16
-    return rows, max(int(_CHUNK_BYTES / per_line), 1024)
+    return int((size - offset) / per_line * 1.02) + 16
+
+
+def _pieces(path: Path, offset: int) -> Iterator[bytes]:
+    """The file from byte ``offset`` on, in pieces of about ``_PIECE_BYTES`` that
+    end at a line feed (the last at the end of the file)."""
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        rest = b""
+        while block := fh.read(_PIECE_BYTES):
+            block = rest + block
+            cut = block.rfind(b"\n") + 1
+            rest = block[cut:]
+            if cut:
+                yield block[:cut]
+        if rest:
+            yield rest
+
+
+class _NotFast(Exception):
+    """A piece that pandas reads otherwise than the line reader would."""
 
 
 def read_text_fast(path: Path, delimiter: str | None, select: Select):
     """``(columns, header)`` as :func:`read_text`, by pandas' C reader, or
     ``None`` for a file it does not read as the line reader does (comment or
     header lines after the first data row, ragged rows, fields that are not
-    numbers). pandas reads the file in chunks into arrays of the selected
-    columns sized from the file's size (its pyarrow engine reads a whole file
-    at once, with no chunks, so it would hold the file's table beside the
-    result)."""
+    numbers). The file is read in pieces, parsed on a few threads and copied in
+    order into arrays of the selected columns sized from the file's size, so
+    the memory beyond the result stays a few pieces' worth. (pandas' pyarrow
+    engine reads a whole file at once, holding its table beside the result.)"""
     head = _head(path, delimiter)
     if head is None:
         return None
-    header, ncol, skip, offset = head
+    header, ncol, _, offset = head
     wanted = sorted(set(select(header, ncol).values()))
     import pandas as pd  # deferred: pandas is slow to import
 
-    size = path.stat().st_size
-    rows, chunk = _rows_per_line_estimate(path, offset, size)
     options = dict(
         sep=r"\s+" if delimiter is None else delimiter,
         header=None,
-        skiprows=skip,
         dtype=np.float64,
         keep_default_na=False,
         na_values=[""],
         engine="c",
-        chunksize=chunk,
     )
     if int(pd.__version__.split(".")[0]) < 3:
         # pandas 3 reads every number as Python's float() does; the C engine of
         # earlier ones does with "round_trip" (its default is within an ulp)
         options["float_precision"] = "round_trip"
-    cols = {j: np.empty(rows) for j in wanted}
-    n, nan_rows = 0, []
-    try:
+
+    def parse(piece: bytes):
+        """The selected columns of a piece and its rows with a NaN in any column."""
+        if not piece.strip():
+            return {j: np.empty(0) for j in wanted}, np.empty(0, dtype=np.intp)
         # every column, as the line reader reads every field: a field that is
         # not a number is refused wherever it is
-        with pd.read_csv(path, **options) as chunks:
-            for df in chunks:
-                if df.shape[1] != ncol:
-                    return None
-                k = df.shape[0]
-                if n + k > rows:  # longer than estimated: grow by half
-                    rows = max(n + k, rows + rows // 2)
-                    for a in cols.values():
-                        a.resize(rows, refcheck=False)
-                for j, a in cols.items():
-                    a[n : n + k] = df.iloc[:, j].to_numpy()
-                missing = np.zeros(k, dtype=bool)
-                for j in range(ncol):
-                    missing |= np.isnan(df.iloc[:, j].to_numpy())
-                nan_rows.extend((np.flatnonzero(missing) + n).tolist())
-                n += k
-    except (ValueError, TypeError, OverflowError):  # pandas' parse errors
+        df = pd.read_csv(io.BytesIO(piece), **options)
+        if df.shape[1] != ncol:
+            raise _NotFast
+        missing = np.zeros(df.shape[0], dtype=bool)
+        for j in range(ncol):
+            missing |= np.isnan(df.iloc[:, j].to_numpy())
+        return {j: df.iloc[:, j].to_numpy() for j in wanted}, np.flatnonzero(missing)
+
+    rows = _rows_estimate(path, offset, path.stat().st_size)
+    cols = {j: np.empty(rows) for j in wanted}
+    n, nan_rows = 0, []
+
+    def take(result) -> None:
+        nonlocal n, rows
+        got, missing = result
+        k = got[wanted[0]].size
+        if n + k > rows:  # longer than estimated: grow by half
+            rows = max(n + k, rows + rows // 2)
+            for a in cols.values():
+                a.resize(rows, refcheck=False)
+        for j, a in cols.items():
+            a[n : n + k] = got[j]
+        nan_rows.extend((missing + n).tolist())
+        n += k
+
+    workers = _workers()
+    try:
+        with ThreadPoolExecutor(workers) as pool:
+            pending: deque = deque()
+            for piece in _pieces(path, offset):
+                pending.append(pool.submit(parse, piece))
+                if len(pending) > workers:
+                    take(pending.popleft().result())
+            while pending:
+                take(pending.popleft().result())
+    except (_NotFast, ValueError, TypeError, OverflowError):  # pandas' parse errors
         return None
     if n == 0:
         return None
