@@ -234,15 +234,16 @@ def load_recording(
 
     Notes
     -----
-    CSV and text files are read by pandas (its pyarrow engine when pyarrow is
-    installed and the delimiter is one character, else its C engine) in about
-    the time ``pandas.read_csv`` takes and at most about the file's size in
-    memory beyond the result; a file that reader cannot take as described
-    (comment lines among the data, ragged rows, missing values without
-    pyarrow, a field that is not a number) is read line by line instead,
-    which is several times slower and names the line at fault. MATLAB v7.3
-    files need h5py (``pip install "hystcomp[mat]"``), Parquet files pyarrow
-    (``pip install "hystcomp[parquet]"``).
+    CSV and text files are read by pandas' C reader, on pieces of the file
+    parsed on a few threads, into arrays of the selected columns: with a peak
+    memory of about the result's size (``python benchmarks/recording.py``
+    measures it and the time against ``pandas.read_csv``). A file that reader
+    cannot take as described (comment lines among the data, ragged rows, a
+    field that is not a number) is read line by line instead, which is
+    several times slower and names the line at fault. Every column is read,
+    so a field that is not a number is refused in any column.
+    MATLAB v7.3 files need h5py (``pip install "hystcomp[mat]"``), Parquet
+    files pyarrow (``pip install "hystcomp[parquet]"``).
     """
     path = Path(path)
     try:

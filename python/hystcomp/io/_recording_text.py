@@ -1,7 +1,6 @@
-"""CSV and whitespace-separated text recordings: pandas' reader (its pyarrow
-engine when installed and the delimiter allows it, else its C engine) for the
-common file, and a line reader for every other one and for the messages that
-name the line at fault.
+"""CSV and whitespace-separated text recordings: pandas' C reader, on pieces of
+the file, for the common file, and a line reader for every other one and for
+the messages that name the line at fault.
 
 Both readers take the same files to the same numbers: lines that are blank or
 start with ``#``, ``%`` or ``//`` are skipped, the first other line is the
@@ -148,15 +147,15 @@ def _line_of_row(path: Path, i: int, has_header: bool) -> int | None:
 
 
 def _head(path: Path, delimiter: str | None):
-    """``(header, ncol, skip, offset)`` from the lines before the first data row:
-    the header (or None), the first data row's field count, the number of lines
-    before that row and its byte offset; ``None`` when those lines hold what only the line reader
-    takes (a line break other than LF or CRLF, text that is not UTF-8, no data)."""
-    header, skip, offset = None, 0, 0
+    """``(header, ncol, offset)`` from the lines before the first data row: the
+    header (or None), the first data row's field count and its byte offset;
+    ``None`` when those lines hold what only the line reader takes (a line
+    break other than LF or CRLF, text that is not UTF-8, no data row)."""
+    header, offset = None, 0
     with open(path, "rb") as fh:
         for raw in fh:
             try:
-                line = raw.decode("utf-8-sig" if skip == 0 else "utf-8")
+                line = raw.decode("utf-8-sig" if offset == 0 else "utf-8")
             except UnicodeDecodeError:
                 return None
             line = line.removesuffix("\n").removesuffix("\r")
@@ -167,11 +166,10 @@ def _head(path: Path, delimiter: str | None):
                 parts = fields(s, delimiter)
                 if _numbers(parts) is not None:
                     bom = raw.startswith(b"\xef\xbb\xbf") and offset == 0
-                    return header, len(parts), skip, offset + 3 * bom
+                    return header, len(parts), offset + 3 * bom
                 if header is not None:
                     return None  # a second line of text: the line reader names it
                 header = _header(parts)
-            skip += 1
             offset += len(raw)
     return None
 
@@ -198,18 +196,22 @@ def _rows_estimate(path: Path, offset: int, size: int) -> int:
 
 def _pieces(path: Path, offset: int) -> Iterator[bytes]:
     """The file from byte ``offset`` on, in pieces of about ``_PIECE_BYTES`` that
-    end at a line feed (the last at the end of the file)."""
+    end at a line feed (the last at the end of the file). Each piece is read
+    once into its own buffer, which pandas then reads without a copy."""
     with open(path, "rb") as fh:
-        fh.seek(offset)
-        rest = b""
-        while block := fh.read(_PIECE_BYTES):
-            block = rest + block
-            cut = block.rfind(b"\n") + 1
-            rest = block[cut:]
-            if cut:
-                yield block[:cut]
-        if rest:
-            yield rest
+        fd, size = fh.fileno(), os.fstat(fh.fileno()).st_size
+        start = offset
+        while start < size:
+            end = min(start + _PIECE_BYTES, size)
+            while end < size:  # move the end past the next line feed
+                tail = os.pread(fd, 4096, end - 1)
+                cut = tail.find(b"\n")
+                if cut >= 0:
+                    end += cut
+                    break
+                end += len(tail)
+            yield os.pread(fd, end - start, start)
+            start = end
 
 
 class _NotFast(Exception):
@@ -227,7 +229,7 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
     head = _head(path, delimiter)
     if head is None:
         return None
-    header, ncol, _, offset = head
+    header, ncol, offset = head
     wanted = sorted(set(select(header, ncol).values()))
     import pandas as pd  # deferred: pandas is slow to import
 
