@@ -275,3 +275,22 @@ def test_v73_without_h5py_says_what_to_install(tmp_path, monkeypatch):
         r'install h5py \(pip install "hystcomp\[mat\]"\)',
     ):
         hystcomp.load_recording(path)
+
+
+def test_v73_variables_that_are_not_numbers_say_so(tmp_path):
+    """A struct (an HDF5 group), an empty array and a char array are variables
+    of the file, refused by name as the v7 path refuses them."""
+    path = tmp_path / "r.mat"
+    _write_v73(path, {"u": np.arange(4.0)[:, None], "y": np.ones((4, 1)), "note": "run 1"})
+    with h5py.File(path, "r+") as f:
+        f.create_group("settings").attrs["MATLAB_class"] = np.bytes_("struct")
+        empty = f.create_dataset("none", data=np.array([0, 0], dtype=np.uint64))
+        empty.attrs["MATLAB_class"] = np.bytes_("double")
+        empty.attrs["MATLAB_empty"] = np.uint8(1)
+    rec = hystcomp.load_recording(path)
+    assert rec.metadata["variables"] == ["none", "note", "settings", "u", "y"]
+    for name in ("settings", "note"):
+        with pytest.raises(ParameterError, match=rf"y: variable '{name}' is not numeric"):
+            hystcomp.load_recording(path, y=name)
+    with pytest.raises(ParameterError, match=r"y: variable 'none' has shape \(0, 0\)"):
+        hystcomp.load_recording(path, y="none")

@@ -47,9 +47,10 @@ def _slow(path, delimiter):
     newline=st.sampled_from(["\n", "\r\n"]),
     bom=st.booleans(),
     lead=st.sampled_from(["", "\n", "# a note\n\n", "% units: V, um\r\n  \n"]),
+    piece=st.sampled_from([T._PIECE_BYTES, 40]),
 )
 def test_fast_path_reads_what_the_line_reader_reads(
-    tmp_path_factory, cols, data, header, delimiter, newline, bom, lead
+    tmp_path_factory, cols, data, header, delimiter, newline, bom, lead, piece
 ):
     rows = data.draw(
         st.lists(st.lists(cell, min_size=cols, max_size=cols), min_size=1, max_size=30)
@@ -58,7 +59,11 @@ def test_fast_path_reads_what_the_line_reader_reads(
     text = _text(rows, names, delimiter, newline, lead)
     path = tmp_path_factory.mktemp("rec") / "r.txt"
     path.write_bytes(("\ufeff" if bom else "").encode() + text.encode())
-    fast = T.read_text_fast(path, delimiter, _every)
+    default, T._PIECE_BYTES = T._PIECE_BYTES, piece  # 40 bytes: a piece of a line or two
+    try:
+        fast = T.read_text_fast(path, delimiter, _every)
+    finally:
+        T._PIECE_BYTES = default
     slow, slow_header = _slow(path, delimiter)
     assert fast is not None
     got = np.column_stack([fast[0][j] for j in range(cols)])
@@ -123,10 +128,11 @@ def test_selection_by_name_index_and_from_the_end(tmp_path):
         ("u,y\n1,2\r3,4\r5,6\r", None),  # old Mac line breaks
         ("u,y\n1,NA\n3,4\n", "line 2 .*'NA'"),  # pandas' NA words are not numbers here
         ("u,y\n1,nan\n3,4\n5,inf\n", "nan: 2 row.*data row 0 .*line 2"),  # Python's float() words
+        ("1 2 3\n4 5 6\n7 8\n", "line 3 .* has 2 columns"),  # a short row of a .dat file
     ],
 )
 def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, text, match):
-    path = tmp_path / "r.csv"
+    path = tmp_path / ("r.csv" if "," in text else "r.dat")
     path.write_bytes(text.encode())
     if match is None:
         rec = hystcomp.load_recording(path)
