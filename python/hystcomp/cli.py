@@ -7,6 +7,7 @@ and a one-line message on stderr. ``--json`` prints machine-readable output.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import datetime
 import io
 import json
@@ -469,6 +470,38 @@ def _cmd_fit(args) -> int:
     return 0
 
 
+def _cmd_check(args) -> int:
+    from . import identify  # deferred: identify loads scipy
+
+    model = _load_model(args.model, "simulate", "cannot simulate")
+    u_col, y_col = args.columns if args.columns else (None, None)
+    data, lines = {"model": args.model, "recordings": []}, []
+    for path in args.recording:
+        rec = identify.load_recording(path, u=u_col, y=y_col, dt=args.dt)
+        c = identify.check_model(model, rec.u, rec.y, delay=args.delay, rezero_samples=args.rezero)
+        data["recordings"].append({"recording": path, **dataclasses.asdict(c)})
+        lines += [f"{args.model} on {path} ({c.samples} samples after the warm-up):", c.table()]
+    _emit(args, data, "\n".join(lines))
+    return 0
+
+
+def _check_arguments(c) -> None:
+    """The arguments of ``hystcomp check``."""
+    c.add_argument("model", help="a model file (hystcomp fit -o)")
+    c.add_argument("recording", nargs="+", help="recordings it was not fitted on")
+    _recording_columns(c)
+    c.add_argument("--dt", type=float, help="sample time (s)")
+    c.add_argument(
+        "--delay", type=int, help="samples between command and output (default: the file's)"
+    )
+    c.add_argument(
+        "--rezero",
+        type=int,
+        metavar="SAMPLES",
+        help="samples at the start the offset is re-zeroed over (default: the warm-up)",
+    )
+
+
 def _cmd_excite(args) -> int:
     from .commissioning import excitation  # deferred: only this command needs it
 
@@ -753,7 +786,8 @@ def _fit_arguments(c) -> None:
     c.add_argument(
         "recording",
         nargs="+",
-        help="CSV, text, .mat or .npz recording (--model auto: several, each held out in turn)",
+        help="CSV, text, .mat, .npz or .parquet recording (--model auto: several, each held "
+        "out in turn)",
     )
     c.add_argument(
         "--model",
@@ -876,6 +910,14 @@ _SUBCOMMANDS = (
         "and validation errors, writes the model",
         ("out", "plot"),
         _fit_arguments,
+    ),
+    (
+        "check",
+        _cmd_check,
+        "a saved model on recordings it was not fitted on: errors raw, re-zeroed at "
+        "start-up, and with the session offset removed",
+        None,
+        _check_arguments,
     ),
     (
         "sweep",

@@ -8,7 +8,8 @@ range (validation errors separately when a split is used). ``load_recording``
 (from :mod:`hystcomp.io`, also here) reads CSV, whitespace text, MATLAB .mat and .npz
 recordings. ``noise_floor`` measures the sensor's noise from a quiet stretch,
 from the differences of a periodic excitation's periods, or from a smoothing
-residual. Conventions and measured figures: docs/identification.md.
+residual. ``check_model`` measures a saved model on another session (raw,
+re-zeroed, offset removed). Conventions and measured figures: docs/identification.md.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from ._methods import fit as fit
 # (_methods.py), one entry a method; these are the other names.
 _LAZY = {
     "BestFit": "_best",
+    "ModelCheck": "_check_model",
+    "check_model": "_check_model",
     "Fit": "_common",
     "auto_warmup": "_common",
     "errors": "_common",
@@ -42,6 +45,8 @@ TYPE_CHECKING = False  # true for type checkers; saves importing typing
 if TYPE_CHECKING:  # the names of the lazy table but the fit functions, for type checkers
     from ._best import BestFit as BestFit
     from ._best import fit_best as fit_best
+    from ._check_model import ModelCheck as ModelCheck
+    from ._check_model import check_model as check_model
     from ._common import Fit as Fit
     from ._common import auto_warmup as auto_warmup
     from ._common import errors as errors
