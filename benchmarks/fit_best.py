@@ -44,8 +44,11 @@ def records(aye):
         out["aye2018"] = (m[100:, 0], m[100:, 4])
     n = 50_000
     t = np.arange(n) / n
-    u = 0.5 + 0.5 * np.exp(-1.5 * t) * np.sin(2 * np.pi * 40 * t) * (0.6 + 0.4 * np.sin(2 * np.pi * 3 * t))
-    H = hystcomp.PrandtlIshlinskii([0.0, 0.1, 0.25, 0.4], [0.5, 0.3, 0.15, 0.08], k=1.0, g0=1.0, g1=-0.5, offset=2.0)
+    beat = 0.6 + 0.4 * np.sin(2 * np.pi * 3 * t)
+    u = 0.5 + 0.5 * np.exp(-1.5 * t) * np.sin(2 * np.pi * 40 * t) * beat
+    H = hystcomp.PrandtlIshlinskii(
+        [0.0, 0.1, 0.25, 0.4], [0.5, 0.3, 0.15, 0.08], k=1.0, g0=1.0, g1=-0.5, offset=2.0
+    )
     out["50k"] = (u, H.simulate(u) + np.random.default_rng(0).normal(0.0, 1e-3, n))
     return out
 
