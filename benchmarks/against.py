@@ -44,12 +44,14 @@ print(json.dumps(out))
 """
 
 
-def measure(pythonpath: str | None) -> dict[str, float]:
+def measure(pythonpath: str | None, script: str = MEASURE, arg: str = str(HERE)) -> dict:
+    """Run ``script`` (``arg`` its one argument) in a fresh process with the
+    build in ``pythonpath`` first on the path; the JSON its last line prints."""
     env = dict(os.environ)
     if pythonpath:
         env["PYTHONPATH"] = pythonpath
     res = subprocess.run(
-        [sys.executable, "-c", MEASURE, str(HERE)],
+        [sys.executable, "-c", script, arg],
         env=env,
         capture_output=True,
         text=True,

@@ -22,13 +22,13 @@ before it; the per-family rows fit the whole record (``validation=0.25``) in bot
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
 import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import against as _against  # noqa: E402  (the fresh-process runner, beside this file)
+
 SHARED = HERE.parent.parent / "shared"
 
 MEASURE = r"""
@@ -67,17 +67,7 @@ print(json.dumps(out))
 
 
 def measure(pythonpath: str | None, aye: str) -> dict[str, float]:
-    env = dict(os.environ)
-    if pythonpath:
-        env["PYTHONPATH"] = pythonpath
-    res = subprocess.run(
-        [sys.executable, "-c", MEASURE, aye],
-        env=env,
-        capture_output=True,
-        text=True,
-        check=True,
-    )
-    return json.loads(res.stdout.strip().splitlines()[-1])
+    return _against.measure(pythonpath, MEASURE, aye)
 
 
 def main(argv: list[str] | None = None) -> int:
