@@ -58,7 +58,11 @@ def wall(f):
     return time.perf_counter() - t0
 
 out = {}
-for name, (u, y) in records(sys.argv[1]).items():
+data = records(sys.argv[1])
+u, y = data["50k"]
+for m in ("pi", "preisach", "bouc-wen", "duhem", "modified-pi"):  # imports, caches: untimed
+    identify.fit(m, u[:3000], y[:3000], validation=0.25, check=False)
+for name, (u, y) in data.items():
     for m in ("pi", "pi-free", "preisach", "bouc-wen", "duhem", "modified-pi"):
         out[f"{name} {m}"] = wall(lambda: identify.fit(m, u, y, validation=0.25, check=False))
     out[f"{name} fit_best"] = wall(lambda: identify.fit_best(u, y))
