@@ -102,6 +102,7 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .models import PreisachStepper as PreisachStepper
     from .models import RateDependentOperator as RateDependentOperator
     from .models import RateIndependentOperator as RateIndependentOperator
+    from .models import RatePrandtlIshlinskii as RatePrandtlIshlinskii
     from .models import Series as Series
     from .models import Stepper as Stepper
     from .models import get_threads as get_threads

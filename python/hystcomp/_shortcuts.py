@@ -42,6 +42,7 @@ SHORTCUT_NAMES = {
         "PreisachStepper",
         "RateDependentOperator",
         "RateIndependentOperator",
+        "RatePrandtlIshlinskii",
         "Series",
         "Stepper",
         "get_threads",

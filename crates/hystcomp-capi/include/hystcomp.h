@@ -191,6 +191,11 @@ typedef enum hystcomp_model_kind {
    * and offset).
    */
   HYSTCOMP_MODEL_KIND_AFFINE = 16,
+  /**
+   * `"RatePrandtlIshlinskii"`: a rate-dependent P-I operator (thresholds
+   * that grow with the input's rate) or its exact inverse.
+   */
+  HYSTCOMP_MODEL_KIND_RATE_PRANDTL_ISHLINSKII = 17,
 } hystcomp_model_kind;
 
 /**

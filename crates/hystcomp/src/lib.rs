@@ -62,6 +62,8 @@ pub mod prandtl_ishlinskii;
 #[cfg(feature = "alloc")]
 pub mod preisach;
 #[cfg(feature = "alloc")]
+pub mod rate_prandtl_ishlinskii;
+#[cfg(feature = "alloc")]
 pub mod series;
 
 pub use affine::Affine;
@@ -79,6 +81,7 @@ pub use crate::{
     inverse_play::InversePlay,
     prandtl_ishlinskii::PrandtlIshlinskii,
     preisach::{Preisach, PreisachInverse},
+    rate_prandtl_ishlinskii::RatePrandtlIshlinskii,
     series::Series,
 };
 #[cfg(feature = "alloc")]
@@ -132,6 +135,9 @@ pub enum Kind {
     /// `"Affine"`: the memoryless map `gain x + offset` (a fit's output gain
     /// and offset).
     Affine = 16,
+    /// `"RatePrandtlIshlinskii"`: a rate-dependent P-I operator (thresholds
+    /// that grow with the input's rate) or its exact inverse.
+    RatePrandtlIshlinskii = 17,
 }
 
 // The registry: one line per kind, in number order (see `registry`). A line
@@ -176,4 +182,7 @@ kinds! {
     Biquad = "Biquad", biquad::BiquadParams => (Biquad), linear operator Biquad;
     /// The affine map `gain x + offset`, memoryless, with its exact inverse.
     Affine = "Affine", affine::AffineParams => (Affine), nonlinear operator Affine;
+    /// A rate-dependent P-I operator (in its mode); it carries its sample time.
+    RatePrandtlIshlinskii = "RatePrandtlIshlinskii", rate_prandtl_ishlinskii::RatePiParams
+        => (RatePrandtlIshlinskii), nonlinear operator RatePrandtlIshlinskii;
 }

@@ -2,7 +2,8 @@
 
 - :class:`Play` (the backlash operator), :class:`PrandtlIshlinskii` (a weighted
   sum of plays, with its exact analytic inverse) and :class:`InversePlay`
-  (Shan & Leang eq. (8)-(12));
+  (Shan & Leang eq. (8)-(12)); :class:`RatePrandtlIshlinskii`, plays whose
+  thresholds grow with the input's rate, with its exact inverse;
 - :class:`Preisach` (Leang & Devasia eq. (20)-(21)) and its numerical inverse
   :class:`PreisachInverse`, with their steppers :class:`PreisachStepper` and
   :class:`PreisachInverseStepper`;
@@ -58,6 +59,7 @@ from ._preisach import Preisach as Preisach
 from ._preisach import PreisachInverse as PreisachInverse
 from ._preisach import PreisachInverseStepper as PreisachInverseStepper
 from ._preisach import PreisachStepper as PreisachStepper
+from ._rate_pi import RatePrandtlIshlinskii as RatePrandtlIshlinskii
 from ._series import Cascade as Cascade
 from ._series import Series as Series
 from ._threads import get_threads as get_threads
