@@ -64,6 +64,8 @@ def signal_entry_points() -> list[tuple[str, Callable[[object], object]]]:
         ("identify.fit_pi(u)", lambda u: identify.fit_pi(u, x, 4)),
         ("identify.fit_pi(y)", lambda y: identify.fit_pi(x, y, 4)),
         ("identify.fit_dynamics(u)", lambda u: identify.fit_dynamics(u, x, DT, order=1)),
+        ("identify.fit_rate_pi(u)", lambda u: identify.fit_rate_pi(u, x, DT, 4)),
+        ("identify.fit_rate_pi(y)", lambda y: identify.fit_rate_pi(x, y, DT, 4)),
         ("io.Recording(u)", lambda u: hc.io.Recording(u, x, DT)),
         ("IterativeControl.run(v_d)", lambda v: hc.IterativeControl(0.5).run(lambda u: u, v, 2)),
         ("simulate_loop(reference)", lambda r: hc.simulate_loop(_plant(), r, _pid())),
@@ -93,6 +95,7 @@ COUNT_ENTRY_POINTS: list[tuple[str, Callable[[object], object]]] = [
         lambda n: hc.PrandtlIshlinskii.exponential(n, 0.1, 0.02, 6.0),
     ),
     ("identify.fit_pi(n=)", lambda n: identify.fit_pi(_signal(), _signal(), n)),
+    ("identify.fit_rate_pi(n=)", lambda n: identify.fit_rate_pi(_signal(), _signal(), DT, n)),
     (
         "identify.fit_dynamics(order=)",
         lambda n: identify.fit_dynamics(_signal(), _signal(), DT, order=n),

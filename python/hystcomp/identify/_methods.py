@@ -135,6 +135,16 @@ METHODS: dict[str, FitMethod] = {
             needs_dt=True,
         ),
         FitMethod(
+            "rate-pi",
+            "rate-dependent P-I: thresholds that grow with the input rate (fit_rate_pi)",
+            "fit_rate_pi",
+            "_rate_pi",
+            {},
+            ("n",),
+            needs_dt=True,
+            candidate=True,
+        ),
+        FitMethod(
             "dynamics",
             "linear dynamics G(z), ARX (fit_dynamics)",
             "fit_dynamics",
