@@ -40,12 +40,17 @@ def test_every_candidate_fitted_and_the_best_kept(record, best):
     candidates = [m.name for m in identify.METHODS.values() if m.is_candidate]
     assert [r["method"] for r in best.rows] == candidates
     assert "inverse-play" not in candidates and "dynamics" not in candidates
-    # each row is what the method gives on its own, on the same split
-    for r in best.rows:
+    # each row is what the method gives on its own, on the same split (a
+    # candidate that needs the sample time is skipped without one)
+    fitted = [r for r in best.rows if r["status"] == "ok"]
+    assert {r["method"] for r in best.rows if r["status"] != "ok"} == {
+        m.name for m in identify.METHODS.values() if m.is_candidate and m.needs_dt
+    }
+    for r in fitted:
         alone = identify.fit(r["method"], u, y, validation=0.25, n=6, levels=6)
         assert r["val_e_rms"] == pytest.approx(alone.val_e_rms, rel=1e-9)
         assert r["val_e_max"] == pytest.approx(alone.val_e_max, rel=1e-9)
-    assert best.fit.val_e_rms == min(r["val_e_rms"] for r in best.rows)
+    assert best.fit.val_e_rms == min(r["val_e_rms"] for r in fitted)
     assert best.method.startswith("pi")  # the stage is a P-I model
     assert best.fit.val_e_max < 1.0
     assert "*" in best.table().splitlines()[[r["method"] for r in best.rows].index(best.method) + 1]

@@ -33,7 +33,7 @@ from ..control import (
     q_from_cutoff,
     rc_stability,
 )
-from ..models import Cascade, DiscreteTF, Operator
+from ..models import Cascade, DiscreteTF, Operator, Series
 from ._excitation import default_layout, default_segments, multisine_period
 from ._frf import measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors
@@ -41,7 +41,9 @@ from ._recording import check_fit_options, check_recording
 
 MAX_HYSTERESIS_SAMPLES = 4_000
 """The hysteresis segment is fitted on at most this many samples (a stride: the
-models are rate-independent and the segment is slow)."""
+rate-independent models do not see the sample time and the segment is slow). A
+method that needs the sample time (a rate-dependent model) is fitted on every
+sample."""
 FIT_OPTIONS = {"n": 10, "levels": 10}
 """Default options of the hysteresis fits (plays, Preisach levels)."""
 VALIDATION = 0.25
@@ -124,12 +126,58 @@ def _complete(fit) -> bool:
     return fit._gain == 1.0 and fit._bias == 0.0 and fit.drift == 0.0
 
 
-def _identify_hysteresis(u, y, seg, dt, options):
+def _fit_hysteresis(u, y, seg, dt, options):
+    """``(best, strides)``: :func:`~hystcomp.identify.fit_best` on the segment,
+    the methods that need the sample time on every sample (a rate-dependent
+    model estimates the rate from consecutive samples) and the others on every
+    ``stride``-th, compared on the same held-out stretch; ``strides`` maps each
+    fitted method to its stride.
+
+    By default only the rate-independent candidates: ``H`` is the static part of
+    a Hammerstein model whose ``G`` (and the PID tuned on it) carries the
+    dynamics, and a rate-dependent ``H`` would take part of that lag up before
+    ``G`` is fitted. ``fit_options={"methods": [...]}`` with a rate-dependent
+    method (``"rate-pi"``) tries it."""
     a, b = seg
     stride = max(1, -(-(b - a) // MAX_HYSTERESIS_SAMPLES))
-    best = identify.fit_best(
-        u[a:b:stride], y[a:b:stride], dt * stride, validation=VALIDATION, **options
+    options = dict(options)
+    names = options.pop("methods", None)
+    if names is None:
+        names = [n for n, m in identify.METHODS.items() if m.is_candidate and not m.needs_dt]
+    timed = [n for n in names if n in identify.METHODS and identify.METHODS[n].needs_dt]
+    runs = [(stride, [n for n in names if n not in timed]), (1, timed)]
+    if stride == 1 or not timed:
+        runs = [(stride, list(names))]
+    results, refused = [], None
+    for k, m in runs:
+        if not m:
+            continue
+        try:
+            r = identify.fit_best(
+                u[a:b:k], y[a:b:k], dt * k, validation=VALIDATION, methods=m, **options
+            )
+        except ParameterError as exc:  # none of this run's methods fitted
+            refused = exc
+            continue
+        results.append((k, r))
+    if not results:
+        raise refused
+    if len(results) == 1:
+        k, best = results[0]
+        return best, dict.fromkeys(best.fits, k)
+    kept = min((r for _, r in results), key=lambda r: r.fit.val_e_rms)
+    best = type(kept)(
+        kept.method,
+        kept.fit,
+        [row for _, r in results for row in r.rows],
+        {name: f for _, r in results for name, f in r.fits.items()},
+        kept.by,
     )
+    return best, {name: k for k, r in results for name in r.fits}
+
+
+def _identify_hysteresis(u, y, seg, dt, options):
+    best, strides = _fit_hysteresis(u, y, seg, dt, options)
     ranked = sorted(best.fits, key=lambda m: best.fits[m].val_e_rms)
     notes = {}
     for name in ranked:
@@ -145,7 +193,7 @@ def _identify_hysteresis(u, y, seg, dt, options):
         if not isinstance(inv, Operator):
             notes[name] = "its inverse does not run in the core"
             continue
-        return best, name, f, inv, notes, stride
+        return best, name, f, inv, notes, strides[name]
     raise ParameterError(
         "u: no fitted hysteresis model is complete and invertible: "
         + "; ".join(f"{k}: {v}" for k, v in notes.items())
@@ -1100,11 +1148,12 @@ def _predict(
             pid, rc_ if with_rc else None, h_inv if with_ff else None, dt, delay, lo, hi, units
         )
 
+    # (a rate-dependent H is a series block like any other, not a Cascade's H)
+    plant = Cascade(H, G) if H.rate_independent else Series(H, G)
+
     def predict(ctrl):
         try:
-            res = ctrl.simulate(
-                Cascade(H, G), r, noise, output_offset=g_offset, preview=preview, period=N
-            )
+            res = ctrl.simulate(plant, r, noise, output_offset=g_offset, preview=preview, period=N)
         except DivergenceError as err:
             res = err.result
         return last_period_errors(res.e, r, N), (res.y, res.u, res.e)

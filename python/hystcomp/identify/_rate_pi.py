@@ -239,12 +239,8 @@ def fit_rate_pi(
                     [yy[r] for (_, yy), r in zip(pairs, cols.rows, strict=True)]
                 )
             M = np.column_stack([cols.f, cols.plays(_beta(b, tau, dt), tau), np.ones(cols.f.size)])
-            # the bounded solve on M's triangular factor (QR copes with the
-            # columns that coincide at b = 0): the same minimiser, a square system
-            Q, R = np.linalg.qr(M)
-            x, res = bounded_lstsq(R, Q.T @ target[d], lower)
-            e = M @ x - target[d]
-            searched[key] = (float(e @ e) / e.size, x, res)
+            x, res, cost2 = _bounded_normal(M, target[d], lower)
+            searched[key] = (cost2 / M.shape[0], x, res)
         return searched[key][0]
 
     def best():
@@ -295,6 +291,23 @@ def fit_rate_pi(
     if len(pairs) == 1:
         return finish(fit, u_all, y_all, n_train, max(warmups[0], d), val)
     return _finish_pooled(fit, pairs, [max(w, d) for w in warmups], val)
+
+
+def _bounded_normal(M: np.ndarray, b: np.ndarray, lower: np.ndarray):
+    """``(x, result, cost)``: ``min |M x - b|^2`` subject to ``x >= lower``, on the
+    normal equations of ``M`` with unit-norm columns (a square system of its
+    column count; a ridge of 1e-12 keeps the factor when two columns coincide,
+    as the first play and the linear term do at rest), ``cost`` the squared
+    residual. The products are summed in numpy's own loops (``einsum``), which
+    a tall, narrow matrix does not hand to threaded BLAS."""
+    norms = np.sqrt(np.einsum("ij,ij->j", M, M))
+    norms[norms == 0] = 1.0
+    G = np.einsum("ij,ik->jk", M, M) / np.outer(norms, norms)
+    g = np.einsum("ij,i->j", M, b) / norms
+    R = np.linalg.cholesky(G + 1e-12 * np.eye(G.shape[0])).T
+    xs, res = bounded_lstsq(R, np.linalg.solve(R.T, g), lower * norms)
+    cost = float(xs @ G @ xs - 2.0 * xs @ g + b @ b)
+    return xs / norms, res, max(cost, 0.0)
 
 
 def _golden(f, lo: float, hi: float, steps: int) -> float:
