@@ -84,6 +84,7 @@ ALLOC_TESTS = (
     "closed_loop::",
     "controller::",
     "preisach::",
+    "rate_prandtl_ishlinskii::",
 )
 # Normal (non-dev) dependencies the no_std builds may have: each is no_std
 # itself in the configuration the core uses. A new one must be checked first.
