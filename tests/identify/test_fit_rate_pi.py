@@ -153,7 +153,14 @@ def test_the_fit_finds_the_lag_and_deploys(recordings):
     # its inverse compensates the model: model(inverse(v)) = v
     v = m.simulate(u)
     np.testing.assert_allclose(m.simulate(m.inverse().simulate(v)), v, atol=1e-9)
-    # one concatenated recording is accepted too, with a held-out tail
+    # a separate validation recording (predicted from rest), and Recordings
+    u4, y4 = recordings[TEST_RATE]
+    recs = [hystcomp.io.Recording(a, b, DT) for a, b in train]
+    held = identify.fit_rate_pi(recs, dt=DT, validation=(u4, y4))
+    assert held.model == m
+    floor_pct = 100.0 * identify.noise_floor(y4) / np.ptp(y4)
+    assert held.val_e_rms < 2.0 * floor_pct
+    # one recording is accepted too, with a held-out tail
     u1, y1 = recordings[200.0]
     one = identify.fit_rate_pi(u1, y1, DT, validation=0.25)
     assert one.val_e_rms is not None and np.isfinite(one.val_e_rms)
