@@ -54,9 +54,12 @@ def rms(pred, y, w):
     return float(np.sqrt(np.mean((pred[w:] - y[w:]) ** 2)))
 
 
+ALL_RATES = (1.0, 10.0, 20.0, 50.0, 100.0, 200.0)
+
+
 @pytest.fixture(scope="module")
 def recordings():
-    return {f: stage(f, seed) for seed, f in enumerate((*FIT_RATES, TEST_RATE))}
+    return {f: stage(f, seed) for seed, f in enumerate(ALL_RATES)}
 
 
 def test_the_stage_loop_widens_with_rate():
@@ -135,6 +138,31 @@ def test_table_fitted_at_three_rates_it_predicts_a_fourth(recordings):
     assert rate[1] <= 2.0
     others = [ratio for name, (_, ratio) in rows.items() if not name.startswith("rate")]
     assert all(rate[1] < 0.5 * r for r in others)
+
+
+def test_table_at_every_rate(recordings):
+    """The prediction error over the whole range of rates, against each scan's
+    own noise floor (the smoothing estimate grows above the noise at 200 Hz,
+    where the scan has content near Nyquist)."""
+    train = [recordings[f] for f in FIT_RATES]
+    u_cat = np.concatenate([u for u, _ in train])
+    y_cat = np.concatenate([y for _, y in train])
+    models = {
+        "rate-dependent P-I": identify.fit_rate_pi(train, dt=DT).predict,
+        "P-I free": identify.fit_pi(u_cat, y_cat, 12, form="free").predict,
+    }
+    ratios = {}
+    print("\n| scan rate (Hz) | " + " | ".join(f"{m} / floor" for m in models) + " |")
+    print("| --- |" + " --- |" * len(models))
+    for f, (u, y) in recordings.items():
+        floor = identify.noise_floor(y)
+        ratios[f] = [rms(p(u), y, warmup(u)) / floor for p in models.values()]
+        fitted = " (fitted)" if f in FIT_RATES else ""
+        print(f"| {f:g}{fitted} | " + " | ".join(f"{r:.2f}" for r in ratios[f]) + " |")
+    # within twice the floor from 1 to 50 Hz; from 20 Hz on, where the loop has
+    # widened, better than the rate-independent P-I
+    assert all(ratios[f][0] <= 2.0 for f in ALL_RATES if f <= TEST_RATE)
+    assert all(ratios[f][0] < ratios[f][1] for f in ALL_RATES if f >= 20.0)
 
 
 def test_the_fit_finds_the_lag_and_deploys(recordings):
