@@ -120,9 +120,10 @@ def fit_rate_pi(
     alone. For each rate law the weights are a bounded linear least-squares
     solve (``k >= k_min range(y) / range(u)``, ``w_j >= 0``); the rate law
     (``tau``, and ``beta = b (1 - c / 2) dt / c`` with ``b`` in ``[0, 1]``, so
-    the model always has its stable exact inverse) is searched on a grid of ``taus`` and ``b``
-    in ``{0, 1/3, 2/3, 1}``, then refined by golden section (``refine`` steps
-    in ``log tau``, then in ``b``).
+    the model always has its stable exact inverse) is searched on a grid of
+    ``taus`` and ``b`` in ``{0, 1/3, 2/3, 1}``, then the sensor delay near the
+    grid's best, then refined by golden section (``refine`` steps in ``log
+    tau``, then in ``b``).
 
     Parameters
     ----------
