@@ -63,6 +63,8 @@ METHOD_ARGS = {
     "duhem": {},
     "modified-pi": {},
     "dynamics": {"dt": 1e-3},
+    "rate-pi": {"dt": 1e-3},
+    "creep": {"dt": 1e-3},
 }
 """Every forward method (the inverse-play fit's model is driven by the recorded
 output, so held-out outputs move its memory: its forward fit is ``pi``'s)."""

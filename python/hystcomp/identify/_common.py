@@ -595,7 +595,7 @@ def finish(
     fit.n_train = n_train
     fit._data = (u_all, y_all, start)
     fit._rows = rows
-    _noise_floor(fit, u_all, y_all, pred, rows)
+    note_noise_floor(fit, u_all, y_all, pred, rows)
     if val is None:
         return fit
     kind, pair = val
@@ -628,7 +628,7 @@ def finish(
     return fit
 
 
-def _noise_floor(fit: Fit, u, y, pred, rows) -> None:
+def note_noise_floor(fit: Fit, u, y, pred, rows) -> None:
     """``fit.noise_floor``, the recorded output's noise floor in percent of the
     range the training errors are percent of (None when the record is too short
     to tell), and ``fit.info["left"]``, the effect the training error follows
