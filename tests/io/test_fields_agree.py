@@ -58,6 +58,42 @@ CASES = {
         "meta",
     ),
     "meta delay of a controller": ({**_controller(), "meta": {"delay": 5}}, "meta"),
+    "a timed compensator": (
+        _controller(
+            **{
+                "params.compensator": hystcomp.RatePrandtlIshlinskii(
+                    [0.0, 0.3], [0.5, 0.2], 1.0, 1e-4, 1e-3, dt=1e-3
+                ).to_dict()
+            }
+        ),
+        "compensator",
+    ),
+    "a series compensator with a timed block": (
+        _controller(
+            **{
+                "params.compensator": hystcomp.Series(
+                    hystcomp.Creep([0.1], [0.2], 1.0, 1e-3), hystcomp.Affine(2.0, 0.5)
+                ).to_dict()
+            }
+        ),
+        "compensator",
+    ),
+    "a series compensator with a transfer function": (
+        _controller(
+            **{
+                "params.compensator": hystcomp.Series(
+                    hystcomp.Affine(2.0, 0.5), hystcomp.DiscreteTF([0.5], [1.0, -0.5], 2e-4)
+                ).to_dict()
+            }
+        ),
+        "compensator",
+    ),
+    "a filter": (
+        _controller(
+            **{"params.filters": [hystcomp.Biquad(1.0, 0.0, 0.0, 0.0, 0.0, 1e-3).to_dict()]}
+        ),
+        "filters",
+    ),
 }
 
 
@@ -77,3 +113,22 @@ def test_agreeing_fields_load_in_both(capi_so):  # noqa: F811
     text = json.dumps(doc)
     assert hystcomp.loads(text).delay == 3
     assert _c_loads(capi_so, text)[0] == 0
+    timed = hystcomp.Series(
+        hystcomp.Affine(2.0, 0.5), hystcomp.DiscreteTF([0.5], [1.0, -0.5], 1e-4)
+    )
+    text = json.dumps(_controller(**{"params.compensator": timed.to_dict()}))
+    assert hystcomp.loads(text).compensator.to_dict() == timed.to_dict()
+    assert _c_loads(capi_so, text)[0] == 0
+
+
+def test_the_python_controller_refuses_a_series_at_another_sample_time():
+    series = hystcomp.Series(hystcomp.Creep([0.1], [0.2], 1.0, 1e-3), hystcomp.Affine(2.0, 0.5))
+    pid = hystcomp.PID(0.1, 0.1, 0.0, dt=1e-4)
+    with pytest.raises(hystcomp.ParameterError, match="compensator"):
+        hystcomp.Controller(pid, compensator=series, dt=1e-4)
+    assert (
+        hystcomp.Controller(
+            hystcomp.PID(0.1, 0.1, 0.0, dt=1e-3), compensator=series, dt=1e-3
+        ).compensator
+        is series
+    )

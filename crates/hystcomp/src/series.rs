@@ -87,14 +87,34 @@ fn linear_inverse(t: &DiscreteTF) -> Result<DiscreteTF> {
 pub struct Series {
     blocks: Vec<Block>,
     state_len: usize,
+    dt: Option<f64>,
 }
 
 impl Series {
-    /// Build the series of `blocks` (at least one, at most [`MAX_BLOCKS`]).
+    /// Build the series of `blocks` (at least one, at most [`MAX_BLOCKS`]);
+    /// its sample time is its first timed operator block's (a transfer
+    /// function carries none: [`Series::at_sample_time`] gives it).
     pub fn new(blocks: Vec<Block>) -> Result<Self> {
         check_count("blocks", blocks.len(), MAX_BLOCKS, "blocks")?;
         let state_len = blocks.iter().map(Block::state_len).sum();
-        Ok(Series { blocks, state_len })
+        let dt = blocks.iter().find_map(|b| match b {
+            Block::Operator(o) => o.sample_time(),
+            Block::Linear(_) => None,
+        });
+        Ok(Series {
+            blocks,
+            state_len,
+            dt,
+        })
+    }
+
+    /// The series with the sample time `dt` of its linear blocks (seconds),
+    /// when it has one: what a controller checks against its own.
+    pub fn at_sample_time(mut self, dt: Option<f64>) -> Self {
+        if dt.is_some() {
+            self.dt = dt;
+        }
+        self
     }
 
     /// The blocks, first to last.
@@ -111,7 +131,7 @@ impl Series {
             .rev()
             .map(Block::inverse)
             .collect::<Result<Vec<_>>>()?;
-        Series::new(blocks)
+        Ok(Series::new(blocks)?.at_sample_time(self.dt))
     }
 }
 
@@ -176,7 +196,17 @@ impl Operator for Series {
     }
 }
 
-operator_kind!(Series => Series);
+#[cfg(feature = "alloc")]
+impl crate::OperatorKind for Series {
+    fn inverse_any(&self) -> Result<AnyOperator> {
+        Ok(AnyOperator::Series(self.inverse()?))
+    }
+
+    /// The blocks' common sample time, when one of them is timed.
+    fn sample_time(&self) -> Option<f64> {
+        self.dt
+    }
+}
 
 /// Most samples [`rest_output`] holds a model at rest before it gives up.
 pub const MAX_SETTLE: usize = 1 << 22;
@@ -279,6 +309,7 @@ fn edit_end(
     moved: impl Fn(&Affine) -> Result<Affine>,
     extra: Affine,
 ) -> Result<AnyOperator> {
+    let dt = op.sample_time();
     let mut blocks = match op {
         AnyOperator::Affine(a) => return Ok(AnyOperator::Affine(moved(a)?)),
         AnyOperator::Series(s) => s.blocks.clone(),
@@ -290,7 +321,7 @@ fn edit_end(
         _ if last => blocks.push(Block::Operator(AnyOperator::Affine(extra))),
         _ => blocks.insert(0, Block::Operator(AnyOperator::Affine(extra))),
     }
-    Ok(AnyOperator::Series(Series::new(blocks)?))
+    Ok(AnyOperator::Series(Series::new(blocks)?.at_sample_time(dt)))
 }
 
 // The series' model-file params: its blocks, each a nested model.
@@ -387,7 +418,9 @@ model_file_params! {
                 }
                 blocks.push(block);
             }
-            Ok(Model::Series(Series::new(blocks).map_err(core)?))
+            Ok(Model::Series(
+                Series::new(blocks).map_err(core)?.at_sample_time(dt),
+            ))
         }
     }
 }

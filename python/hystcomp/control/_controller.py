@@ -129,6 +129,8 @@ class Controller(Model):
         same_dt("pid", pid.dt, self.dt, "the controller")
         if rc is not None and rc.dt is not None:
             same_dt("rc", rc.dt, self.dt, "the controller")
+        if getattr(compensator, "dt", None) is not None:  # a timed kind, or a Series with one
+            same_dt("compensator", compensator.dt, self.dt, "the controller")
         self.filters = tuple(() if filters is None else filters)
         for i, f in enumerate(self.filters):
             if not isinstance(f, Operator):
