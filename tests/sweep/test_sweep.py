@@ -473,6 +473,34 @@ def test_cli_sweep_runs_a_spec_and_resumes(tmp_path, capsys):
     pd.testing.assert_frame_equal(pd.read_parquet(out), df)  # nothing ran again
 
 
+def test_a_recording_the_fit_refuses_is_an_error_row_naming_why(tmp_path):
+    """The fit task checks the recording as `hystcomp fit` does: a clipped
+    sensor and an output unrelated to the input are error rows that say so,
+    no model file is written for them, and the good recording is fitted."""
+    recs = tmp_path / "recs"
+    recs.mkdir()
+    _recording(recs / "good.csv", 0.8)
+    u, y = _columns(recs / "good.csv")
+    clipped = np.minimum(y, np.quantile(y, 0.7))
+    noise = np.random.default_rng(4).normal(0.0, 1.0, u.size)
+    for name, out in (("clipped", clipped), ("unrelated", noise)):
+        np.savetxt(
+            recs / f"{name}.csv",
+            np.column_stack([u, out]),
+            delimiter=",",
+            header="u,y",
+            comments="",
+        )
+    cases = sweep.grid(recording=sorted(str(p) for p in recs.glob("*.csv")))
+    df = sweep.run("fit", cases, progress=False, workers=1)
+    by = {Path(r).stem: row for r, row in zip(df["recording"], df.itertuples(), strict=True)}
+    assert by["good"].status == "ok" and Path(by["good"].model_file).exists()
+    assert by["clipped"].status == "error" and "RecordingError: y:" in by["clipped"].error
+    assert "clipped sensor" in by["clipped"].error
+    assert by["unrelated"].status == "error" and "variance" in by["unrelated"].error
+    assert sorted(p.name.split(".")[0] for p in recs.glob("*.json")) == ["good"]
+
+
 def test_cli_sweep_spec_with_sample_and_bad_specs(tmp_path, capsys):
     from hystcomp.cli import main
     from hystcomp.sweep._spec import load_spec
