@@ -22,7 +22,15 @@ from . import __version__
 from ._errors import HystcompError
 from ._metrics import percent_errors
 from ._signals import triangle
-from .control import PID, Cascade, DiscreteTF, RepetitiveControl, rc_stability, simulate_loop
+from .control import (
+    PID,
+    Cascade,
+    Controller,
+    DiscreteTF,
+    RepetitiveControl,
+    rc_stability,
+    simulate_loop,
+)
 from .identify import METHODS
 from .io import atomic_write, check_target, load, load_recording, save
 from .learning import IterativeControl
@@ -470,9 +478,34 @@ def _cmd_fit(args) -> int:
     return 0
 
 
+def _plant_path(controller_path: str) -> str:
+    """Where ``hystcomp design -o c.json`` writes the plant: ``c.plant.json``."""
+    root, ext = os.path.splitext(controller_path)
+    return f"{root}.plant{ext or '.json'}"
+
+
+def _check_loop(args, controller) -> int:
+    """``hystcomp check`` of a controller file: each closed-loop recording
+    (columns r, u, y) against its plant model's prediction."""
+    from .commissioning import check_controller  # deferred: loads identify (scipy)
+
+    plant = _load_model(args.plant or _plant_path(args.model), "simulate", "cannot simulate")
+    data, lines = {"controller": args.model, "recordings": []}, []
+    for path in args.recording:
+        cols = [load_recording(path, u=c, y="y", dt=args.dt) for c in ("r", "u")]
+        c = check_controller(controller, plant, cols[0].u, cols[1].u, cols[0].y)
+        data["recordings"].append({"recording": path, **dataclasses.asdict(c)})
+        lines += [f"{args.model} on {path} ({c.samples} samples, closed loop):", c.table()]
+    _emit(args, data, "\n".join(lines))
+    return 0
+
+
 def _cmd_check(args) -> int:
     from . import identify  # deferred: identify loads scipy
 
+    loaded = load(args.model)
+    if isinstance(loaded, Controller):
+        return _check_loop(args, loaded)
     model = _load_model(args.model, "simulate", "cannot simulate")
     u_col, y_col = args.columns if args.columns else (None, None)
     data, lines = {"model": args.model, "recordings": []}, []
@@ -487,8 +520,15 @@ def _cmd_check(args) -> int:
 
 def _check_arguments(c) -> None:
     """The arguments of ``hystcomp check``."""
-    c.add_argument("model", help="a model file (hystcomp fit -o)")
+    c.add_argument(
+        "model",
+        help="a model file (hystcomp fit -o), or a controller file (hystcomp design -o) "
+        "checked with its plant on closed-loop recordings (columns r, u, y)",
+    )
     c.add_argument("recording", nargs="+", help="recordings it was not fitted on")
+    c.add_argument(
+        "--plant", help="a controller's plant model (default: MODEL's .plant.json beside it)"
+    )
     _recording_columns(c)
     c.add_argument("--dt", type=float, help="sample time (s)")
     c.add_argument(
@@ -573,6 +613,8 @@ def _cmd_design(args) -> int:
     if args.report:
         for name in ("report.md", "report.html"):  # refuse a protected report first
             check_target(os.path.join(args.report, name), args.force)
+    if args.output:  # the plant file beside the controller's, refused before the work too
+        check_target(_plant_path(args.output), args.force)
     d = design(
         rec.u,
         rec.y,
@@ -590,6 +632,7 @@ def _cmd_design(args) -> int:
     )
     if args.output:
         save(d.controller, args.output, force=args.force)
+        save(d.plant, _plant_path(args.output), force=args.force)
     report = None
     if args.report:
         import matplotlib  # deferred: matplotlib is optional

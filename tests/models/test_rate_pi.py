@@ -175,7 +175,7 @@ def test_a_controller_takes_it_at_its_own_sample_time():
     c = hystcomp.Controller(pid, compensator=inv, dt=DT)
     assert c.compensator == inv
     other = hystcomp.RatePrandtlIshlinskii(THR, W, 0.2, 2e-4, 5e-4, dt=2 * DT).inverse()
-    with pytest.raises(hystcomp.ModelFileError, match="compensator: its sample time"):
+    with pytest.raises(hystcomp.ParameterError, match="compensator: sample time"):
         hystcomp.Controller(pid, compensator=other, dt=DT)
 
 

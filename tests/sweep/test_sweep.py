@@ -10,6 +10,7 @@ import _thread
 import itertools
 import json
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -39,6 +40,10 @@ def expected_row(task, case):
 def interrupt_when(path: Path, gate: Path, rows: int) -> threading.Thread:
     """A thread that, once ``path`` holds ``rows`` rows, interrupts the main
     thread (as Ctrl-C does) and then opens ``gate``."""
+
+    # a test run started in the background inherits SIGINT ignored, and then
+    # interrupt_main does nothing: Ctrl-C's handler, as in a terminal
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
     def watch():
         t0 = time.monotonic()
@@ -640,6 +645,7 @@ def test_cli_sweep_interrupted_exits_130_saying_what_was_kept(tmp_path, capsys):
         time.sleep(0.3)
         gate.touch()
 
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # as in interrupt_when
     th = threading.Thread(target=interrupt, daemon=True)
     th.start()
     code = main(["sweep", str(spec), "-o", str(out), "--workers", "1", "--no-progress"])

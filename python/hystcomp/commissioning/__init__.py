@@ -5,7 +5,9 @@ dynamics and (optionally) creep; :func:`design` takes the recording, identifies
 ``H`` (the best hysteresis family by validation error), the delay and ``G``
 (through ``H``), tunes a PID for stated margins, chooses the repetitive
 controller by its predicted error, and returns a :class:`Design` with the
-predicted Table I, a report and the controller to deploy. The design guide in docs/
+predicted Table I, a report and the controller to deploy; :func:`check_controller`
+compares a closed-loop recording of it with what the design's plant predicts.
+The design guide in docs/
 walks through it with the commands.
 """
 
@@ -15,10 +17,16 @@ from .._lazy import lazy_attributes as _lazy_attributes
 from ._excitation import Excitation, excitation
 
 # design() fits models (scipy.optimize, slow to import): it loads on first use.
-_LAZY = {"Design": "_design", "design": "_design"}
+_LAZY = {
+    "Design": "_design",
+    "LoopCheck": "_check",
+    "check_controller": "_check",
+    "design": "_design",
+}
 
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
 if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
+    from ._check import LoopCheck, check_controller
     from ._design import Design, design
 del TYPE_CHECKING
 
@@ -26,4 +34,4 @@ del TYPE_CHECKING
 __getattr__, __dir__ = _lazy_attributes(__name__, _LAZY, globals())
 
 
-__all__ = ["Design", "Excitation", "design", "excitation"]
+__all__ = ["Design", "Excitation", "LoopCheck", "check_controller", "design", "excitation"]

@@ -33,7 +33,7 @@ from ..control import (
     q_from_cutoff,
     rc_stability,
 )
-from ..models import Cascade, DiscreteTF, Operator, Series
+from ..models import Affine, Cascade, DiscreteTF, Operator, Series
 from ._excitation import default_layout, default_segments, multisine_period
 from ._frf import measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors
@@ -600,6 +600,19 @@ class Design:
     noise_rms: float = math.nan
     frf: Any = None
     frf_margins: list = field(default_factory=list)
+
+    @property
+    def plant(self) -> Series:
+        """The identified plant the predictions ran on, as one model file:
+        ``Series(H, G, Affine(1, output_offset))`` (command to measured output),
+        at the recording's sample time; ``hystcomp design -o c.json`` writes it
+        as ``c.plant.json`` for :func:`~hystcomp.commissioning.check_controller`.
+        """
+        offset = float(self.settings.get("output_offset", 0.0))
+        return Series(self.H, self.G, Affine(1.0, offset)).with_meta(
+            dt=float(self.settings["dt"]),
+            provenance={"method": f"hystcomp design (H: {self.H_method})"},
+        )
 
     def row(self, controller: str) -> dict:
         """The predicted row of one controller of the table.

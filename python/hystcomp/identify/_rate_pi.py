@@ -13,6 +13,7 @@ refinement in ``log tau`` and in ``b``, each step one least-squares solve.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -194,91 +195,24 @@ def fit_rate_pi(
     max_delay = as_int("max_delay", max_delay, minimum=0, maximum=100)
     if not (isinstance(delay, str) and delay == "auto"):
         delay = as_int("delay", delay, minimum=0, maximum=100)
-    pairs = [check_pair(a, b, minimum=8) for a, b in _records(u, y)]
-    if len(pairs) > 1 and validation is not None and not isinstance(validation, tuple | list):
-        raise ParameterError(
-            "validation: with several recordings, give a separate recording (u, y)"
-        )
-    if len(pairs) > 1 and train is not None:
-        raise ParameterError(
-            "train: with several recordings, each is a training recording; give train=None"
-        )
-    n_train, val, keep = resolve_train(train, validation, pairs[0][0].size)
-    if len(pairs) == 1:
-        u_all, y_all = pairs[0]
-        pairs = [(u_all[:n_train], y_all[:n_train])]
-    warmups = [resolve_warmup(warmup, a) for a, _ in pairs]
-    u_cat = np.concatenate([a for a, _ in pairs])
-    y_cat = np.concatenate([b for _, b in pairs])
+    t = _training(u, y, validation, train, warmup)
+    u_cat = np.concatenate([a for a, _ in t.pairs])
+    y_cat = np.concatenate([b for _, b in t.pairs])
     if np.ptp(u_cat) == 0:
         raise ParameterError("u: the input is constant over the training recordings")
     uc, yc = u_cat - u_cat.mean(), y_cat - y_cat.mean()
     g0 = 1.0 if float(uc @ yc) >= 0 else -1.0
     g1 = -g0 * 0.5 * (u_cat.max() + u_cat.min())
     half = 0.5 * float(np.ptp(u_cat))
-    if thresholds is None:
-        thr = half * np.arange(n) / n
-    else:
-        thr = as_1d("thresholds", thresholds)
+    thr = half * np.arange(n) / n if thresholds is None else as_1d("thresholds", thresholds)
     tau_grid = np.geomspace(dt, 1000.0 * dt, 10) if taus is None else as_1d("taus", taus)
     if np.any(tau_grid <= 0):
         raise ParameterError("taus: expected time constants > 0 (seconds)")
-    shifted = {}
-
-    def columns(d: int) -> _Columns:
-        if d not in shifted:
-            fs = [g0 * shift(a, d) + g1 for a, _ in pairs]
-            shifted[d] = _Columns(fs, [max(w, d) for w in warmups], thr, dt, max_rows, keep)
-        return shifted[d]
-
-    cols0 = columns(0)
-    target = {}
-    if cols0.f.size < thr.size + 3:
-        raise ParameterError(
-            f"u: {cols0.f.size} samples after the warm-up, fewer than the "
-            f"{thr.size + 3} this fit needs"
-        )
     k_lo = k_min * float(np.ptp(y_cat)) / float(np.ptp(u_cat))
     lower = np.concatenate([[k_lo], np.zeros(thr.size), [-np.inf]])
-    searched: dict[tuple[float, float, int], tuple[float, np.ndarray, object]] = {}
-
-    def cost(tau: float, b: float, d: int) -> float:
-        key = (float(tau), float(b), d)
-        if key not in searched:
-            cols = columns(d)
-            if d not in target:
-                target[d] = np.concatenate(
-                    [yy[r] for (_, yy), r in zip(pairs, cols.rows, strict=True)]
-                )
-            M = np.column_stack([cols.f, cols.plays(_beta(b, tau, dt), tau), np.ones(cols.f.size)])
-            x, res, cost2 = _bounded_normal(M, target[d], lower)
-            searched[key] = (cost2 / M.shape[0], x, res)
-        return searched[key][0]
-
-    def best():
-        return min(searched, key=lambda key: searched[key][0])
-
-    d0 = 0 if delay == "auto" else delay
-    for t in tau_grid:
-        for b in (1.0 / 3.0, 2.0 / 3.0, 1.0):
-            cost(t, b, d0)
-    cost(float(tau_grid[0]), 0.0, d0)  # the rate-independent P-I (tau has no effect)
-    tau, b, d = best()
-    if delay == "auto":  # a sensor delay trades against the rate law's lag: both moved
-        i = int(np.argmin(np.abs(tau_grid - tau)))
-        for dd in range(1, max_delay + 1):
-            for t in tau_grid[max(i - 2, 0) : i + 1]:
-                cost(t, b, dd)
-        tau, b, d = best()
-    if b > 0.0 and refine:
-        i = int(np.argmin(np.abs(np.log(tau_grid / tau))))
-        lo = math.log(tau_grid[max(i - 1, 0)])
-        hi = math.log(tau_grid[min(i + 1, tau_grid.size - 1)])
-        tau = math.exp(_golden(lambda s: cost(math.exp(s), b, d), lo, hi, refine))
-        span = (max(b - 1.0 / 3.0, 0.0), min(b + 1.0 / 3.0, 1.0))
-        _golden(lambda q: cost(tau, q, d), *span, refine)
-    tau, b, d = best()
-    _, x, res = searched[(tau, b, d)]
+    search = _Search(t, (g0, g1), thr, dt, max_rows, lower)
+    tau, b, d = search.run(tau_grid, delay, max_delay, refine)
+    _, x, res = search.searched[(tau, b, d)]
     beta = _beta(b, tau, dt)
     model = RatePrandtlIshlinskii(
         thr,
@@ -295,14 +229,125 @@ def fit_rate_pi(
         "beta": beta,
         "tau": tau,
         "b": b,
-        "searched": [(t, q, dd, c[0]) for (t, q, dd), c in searched.items()],
-        "recordings": len(pairs),
+        "searched": [(tt, q, dd, c[0]) for (tt, q, dd), c in search.searched.items()],
+        "recordings": len(t.pairs),
     }
     method = f"rate-dependent P-I (n={thr.size})"
-    fit = fit_from(method, model, res, delay=d, warmup=max(warmups[0], d), info=info)
+    start = max(t.warmups[0], d)
+    fit = fit_from(method, model, res, delay=d, warmup=start, info=info)
+    if len(t.pairs) == 1:
+        return finish(fit, t.u_all, t.y_all, t.n_train, start, t.val, keep=t.keep)
+    return _finish_pooled(fit, t.pairs, [max(w, d) for w in t.warmups], t.val)
+
+
+@dataclass
+class _Training:
+    """The training recordings of a fit: ``pairs`` (the training part of one
+    recording, or every recording), each one's warm-up, and for one recording
+    the whole record, its split and its ``train=`` mask."""
+
+    pairs: list
+    warmups: list
+    u_all: np.ndarray | None
+    y_all: np.ndarray | None
+    n_train: int
+    val: object
+    keep: np.ndarray | None
+
+
+def _training(u, y, validation, train, warmup) -> _Training:
+    """The checked recordings and split of :func:`fit_rate_pi`."""
+    pairs = [check_pair(a, b, minimum=8) for a, b in _records(u, y)]
+    if len(pairs) > 1 and validation is not None and not isinstance(validation, tuple | list):
+        raise ParameterError(
+            "validation: with several recordings, give a separate recording (u, y)"
+        )
+    if len(pairs) > 1 and train is not None:
+        raise ParameterError(
+            "train: with several recordings, each is a training recording; give train=None"
+        )
+    n_train, val, keep = resolve_train(train, validation, pairs[0][0].size)
+    u_all = y_all = None
     if len(pairs) == 1:
-        return finish(fit, u_all, y_all, n_train, max(warmups[0], d), val, keep=keep)
-    return _finish_pooled(fit, pairs, [max(w, d) for w in warmups], val)
+        u_all, y_all = pairs[0]
+        pairs = [(u_all[:n_train], y_all[:n_train])]
+    warmups = [resolve_warmup(warmup, a) for a, _ in pairs]
+    return _Training(pairs, warmups, u_all, y_all, n_train, val, keep)
+
+
+class _Search:
+    """The search over the rate law (``tau``, ``b``) and the sensor delay: each
+    point one bounded linear least-squares solve of the weights, cached."""
+
+    def __init__(self, t: _Training, g, thr, dt, max_rows, lower):
+        self.t, self.g, self.thr, self.dt, self.max_rows, self.lower = (
+            t,
+            g,
+            thr,
+            dt,
+            max_rows,
+            lower,
+        )
+        self.shifted: dict[int, _Columns] = {}
+        self.target: dict[int, np.ndarray] = {}
+        self.searched: dict[tuple[float, float, int], tuple[float, np.ndarray, object]] = {}
+        if self.columns(0).f.size < thr.size + 3:
+            raise ParameterError(
+                f"u: {self.columns(0).f.size} samples after the warm-up, fewer than the "
+                f"{thr.size + 3} this fit needs"
+            )
+
+    def columns(self, d: int) -> _Columns:
+        """The regression's columns at the delay ``d``."""
+        if d not in self.shifted:
+            g0, g1 = self.g
+            fs = [g0 * shift(a, d) + g1 for a, _ in self.t.pairs]
+            warm = [max(w, d) for w in self.t.warmups]
+            self.shifted[d] = _Columns(fs, warm, self.thr, self.dt, self.max_rows, self.t.keep)
+        return self.shifted[d]
+
+    def cost(self, tau: float, b: float, d: int) -> float:
+        """The mean squared residual at the rate law ``(tau, b)`` and delay ``d``."""
+        key = (float(tau), float(b), d)
+        if key not in self.searched:
+            cols = self.columns(d)
+            if d not in self.target:
+                self.target[d] = np.concatenate(
+                    [yy[r] for (_, yy), r in zip(self.t.pairs, cols.rows, strict=True)]
+                )
+            beta = _beta(b, tau, self.dt)
+            M = np.column_stack([cols.f, cols.plays(beta, tau), np.ones(cols.f.size)])
+            x, res, cost2 = _bounded_normal(M, self.target[d], self.lower)
+            self.searched[key] = (cost2 / M.shape[0], x, res)
+        return self.searched[key][0]
+
+    def best(self) -> tuple[float, float, int]:
+        return min(self.searched, key=lambda key: self.searched[key][0])
+
+    def run(self, tau_grid, delay, max_delay: int, refine: int) -> tuple[float, float, int]:
+        """The grid, then the delay near its best, then golden-section refinement:
+        the best ``(tau, b, delay)``."""
+        cost = self.cost
+        d0 = 0 if delay == "auto" else delay
+        for t in tau_grid:
+            for b in (1.0 / 3.0, 2.0 / 3.0, 1.0):
+                cost(t, b, d0)
+        cost(float(tau_grid[0]), 0.0, d0)  # the rate-independent P-I (tau has no effect)
+        tau, b, d = self.best()
+        if delay == "auto":  # a sensor delay trades against the rate law's lag: both moved
+            i = int(np.argmin(np.abs(tau_grid - tau)))
+            for dd in range(1, max_delay + 1):
+                for t in tau_grid[max(i - 2, 0) : i + 1]:
+                    cost(t, b, dd)
+            tau, b, d = self.best()
+        if b > 0.0 and refine:
+            i = int(np.argmin(np.abs(np.log(tau_grid / tau))))
+            lo = math.log(tau_grid[max(i - 1, 0)])
+            hi = math.log(tau_grid[min(i + 1, tau_grid.size - 1)])
+            tau = math.exp(_golden(lambda s: cost(math.exp(s), b, d), lo, hi, refine))
+            span = (max(b - 1.0 / 3.0, 0.0), min(b + 1.0 / 3.0, 1.0))
+            _golden(lambda q: cost(tau, q, d), *span, refine)
+        return self.best()
 
 
 def _bounded_normal(M: np.ndarray, b: np.ndarray, lower: np.ndarray):
