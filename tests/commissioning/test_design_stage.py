@@ -91,3 +91,46 @@ def test_report_renders_in_headless_chromium(built_in):
     ok, total, dom = rendered_figures(out / "report" / "report.html")
     assert ok == total == len(FIGURES)
     assert 'data-loaded="false"' not in dom
+
+
+def _closed_loop_recording(path, controller, stage, G, r, seed):
+    """A closed-loop recording (t, r, u, y) of the controller on the true stage
+    (its H, the given G, its output offset and sensor noise), simulated apart
+    from the design's plant model."""
+    noise = np.random.default_rng(seed).normal(0.0, stage.noise_rms, r.size)
+    res = controller.simulate(
+        hystcomp.Cascade(stage.H, G), r, noise, output_offset=stage.output_offset, preview=True
+    )
+    y = res.y + res.noise  # res.y holds the output offset
+    t = np.arange(r.size) * stage.dt
+    rows = zip(t.tolist(), r.tolist(), res.u.tolist(), y.tolist(), strict=True)
+    path.write_text("t,r,u,y\n" + "\n".join(",".join(repr(v) for v in row) for row in rows))
+
+
+def test_check_the_controller_on_the_stage_and_on_a_changed_one(built_in, tmp_path, capsys):
+    """`design -o` writes the plant beside the controller; `hystcomp check` of a
+    closed-loop recording on the true stage agrees with the plant's prediction,
+    and flags the same loop once the stage's gain has dropped by 40 %."""
+    stage, y, out, _ = built_in
+    assert isinstance(hystcomp.load(out / "controller.plant.json"), hystcomp.Series)
+    controller = hystcomp.load(out / "controller.json")
+    lo, hi = np.percentile(y, [5, 95])
+    t = np.arange(int(0.4 / stage.dt)) * stage.dt
+    r = 0.5 * (lo + hi) + 0.5 * (hi - lo) * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * 25 * t))
+    G = stage.G
+    weak = hystcomp.DiscreteTF(0.6 * np.asarray(G.num), G.den, G.dt)
+    verdicts = {}
+    for name, g in (("same", G), ("weaker", weak)):
+        rec = tmp_path / f"{name}.csv"
+        _closed_loop_recording(rec, controller, stage, g, r, seed=7)
+        assert main(["check", str(out / "controller.json"), str(rec), "--json"]) == 0
+        verdicts[name] = json.loads(capsys.readouterr().out)["recordings"][0]
+    same, weaker = verdicts["same"], verdicts["weaker"]
+    print(
+        f"\nclosed-loop check: same stage {same['e_rms']:.3f} % measured, "
+        f"{same['predicted_e_rms']:.3f} % predicted; weaker {weaker['e_rms']:.3f} %"
+    )
+    assert not same["parted"] and weaker["parted"]
+    assert same["e_rms"] == pytest.approx(same["predicted_e_rms"], rel=0.3)
+    assert main(["check", str(out / "controller.json"), str(rec)]) == 0
+    assert "PARTED" in capsys.readouterr().out

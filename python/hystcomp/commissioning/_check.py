@@ -14,7 +14,7 @@ from .._metrics import percent_errors
 from .._validate import as_1d
 from ..control import Controller
 from ..identify import noise_floor
-from ..models import Operator
+from ..models import Affine, Operator, Series
 
 PART_RATIO = 0.5
 """The measured and predicted e_rms part when they differ by more than this
@@ -89,6 +89,17 @@ class LoopCheck:
         )
 
 
+def _without_offset(plant):
+    """``(plant, offset)``: a series ending in ``Affine(1, offset)`` (as
+    :attr:`Design.plant <hystcomp.commissioning.Design.plant>` writes it) as the
+    rest of it and that output offset, which the loop adds itself."""
+    blocks = list(getattr(plant, "blocks", ()))
+    last = blocks[-1] if blocks else None
+    if isinstance(last, Affine) and last.gain == 1.0 and len(blocks) >= 3:
+        return Series(*blocks[:-1]), float(last.offset)
+    return plant, 0.0
+
+
 def check_controller(controller, plant, r, u, y) -> LoopCheck:
     """How a closed-loop recording of a deployed controller compares with what
     its plant model predicts.
@@ -133,7 +144,8 @@ def check_controller(controller, plant, r, u, y) -> LoopCheck:
     span = float(np.ptp(r))
     if span == 0:
         raise ParameterError("r: the reference is constant; expected a scan")
-    pred = controller.simulate(plant, r, preview=True)
+    plant, offset = _without_offset(plant)
+    pred = controller.simulate(plant, r, output_offset=offset, preview=True)
     measured = percent_errors(r - y, span)
     predicted = percent_errors(pred.e, span)
     out = percent_errors(y - pred.y, span)[1]

@@ -603,7 +603,8 @@ class Design:
 
     @property
     def plant(self) -> Series:
-        """The identified plant the predictions ran on, as one model file:
+        """The identified plant the predictions ran on, as one model file.
+
         ``Series(H, G, Affine(1, output_offset))`` (command to measured output),
         at the recording's sample time; ``hystcomp design -o c.json`` writes it
         as ``c.plant.json`` for :func:`~hystcomp.commissioning.check_controller`.
