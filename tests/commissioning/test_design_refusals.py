@@ -89,3 +89,20 @@ def test_cli_exits_2_with_one_line(stage_and_excitation, tmp_path):
     assert code == 2
     lines = err.getvalue().strip().splitlines()
     assert len(lines) == 1 and "inverted sensor" in lines[0]
+
+
+def test_a_protected_plant_file_is_refused_before_the_work(stage_and_excitation, tmp_path):
+    """`design -o c.json` writes c.plant.json too: a write-protected one is
+    refused before anything is fitted or written (as c.json would be)."""
+    stage, ex = stage_and_excitation
+    rec = tmp_path / "rec.npz"
+    np.savez(rec, t=ex.t, u=ex.u, y=stage.record(ex.u, seed=0))
+    plant = tmp_path / "c.plant.json"
+    plant.write_text("mine")
+    plant.chmod(0o444)
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        args = ["design", str(rec), "--columns", "u", "y", "--frequency", "25"]
+        code = main([*args, "-o", str(tmp_path / "c.json")])
+    assert code == 2 and "c.plant.json" in err.getvalue()
+    assert plant.read_text() == "mine" and not (tmp_path / "c.json").exists()
