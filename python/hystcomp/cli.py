@@ -603,6 +603,46 @@ def _read_segments(path: str) -> dict:
     return seg
 
 
+def _design_targets(args) -> list[tuple[float, str | None, str | None]]:
+    """``(frequency, controller file, report folder)`` of each asked frequency:
+    ``-o c.json`` and ``--report R`` as given for one, ``c-25Hz.json`` and
+    ``R/25Hz`` for each of several."""
+    freqs = args.frequency
+    if len(set(freqs)) != len(freqs):
+        raise CliError(f"--frequency: expected different frequencies, got {freqs}")
+    out = []
+    for f in freqs:
+        tag = f"{f:g}Hz"
+        path, rep = args.output, args.report
+        if len(freqs) > 1:
+            if path:
+                root, ext = os.path.splitext(path)
+                path = f"{root}-{tag}{ext or '.json'}"
+            if rep:
+                rep = os.path.join(rep, tag)
+        out.append((f, path, rep))
+    return out
+
+
+def _design_row(d, path, report) -> dict:
+    """The ``--json`` summary of one design."""
+    return {
+        "frequency": d.settings["frequency"],
+        "rc_frequency": d.settings["rc_frequency"],
+        "controller": d.name,
+        "hysteresis": d.H_method,
+        "delay": d.delay,
+        "pid": d.pid.params(),
+        "margins": d.margins,
+        "frf_margins": d.frf_margins,
+        "noise_rms": d.noise_rms,
+        "rc": d.rc.params(),
+        "table": d.table,
+        "saved": path,
+        "report": report,
+    }
+
+
 def _cmd_design(args) -> int:
     from .commissioning import design  # deferred: design fits models (scipy.optimize)
 
@@ -610,16 +650,17 @@ def _cmd_design(args) -> int:
     rec = load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
     if rec.dt is None:
         raise CliError("--dt: the recording has no time column; give the sample time")
-    if args.report:
-        for name in ("report.md", "report.html"):  # refuse a protected report first
-            check_target(os.path.join(args.report, name), args.force)
-    if args.output:  # the plant file beside the controller's, refused before the work too
-        check_target(_plant_path(args.output), args.force)
+    targets = _design_targets(args)
+    for _, path, rep in targets:  # refuse a protected file before the work
+        for name in ("report.md", "report.html") if rep else ():
+            check_target(os.path.join(rep, name), args.force)
+        for target in (path, _plant_path(path)) if path else ():
+            check_target(target, args.force)
     d = design(
         rec.u,
         rec.y,
         rec.dt,
-        args.frequency,
+        targets[0][0],
         rc=not args.no_rc,
         compensator=not args.no_compensator,
         gain_margin=args.gain_margin,
@@ -630,33 +671,25 @@ def _cmd_design(args) -> int:
         if args.units is None
         else {"input_units": args.units[0], "output_units": args.units[1]},
     )
-    if args.output:
-        save(d.controller, args.output, force=args.force)
-        save(d.plant, _plant_path(args.output), force=args.force)
-    report = None
-    if args.report:
-        import matplotlib  # deferred: matplotlib is optional
+    rows, lines = [], []
+    for i, (f, path, rep) in enumerate(targets):
+        di = d if i == 0 else d.retarget(f)  # one identification for every frequency
+        if path:
+            save(di.controller, path, force=args.force)
+            save(di.plant, _plant_path(path), force=args.force)
+        report = None
+        if rep:
+            import matplotlib  # deferred: matplotlib is optional
 
-        matplotlib.use("Agg", force=True)
-        report = str(d.report(args.report, force=args.force))
-    data = {
-        "controller": d.name,
-        "hysteresis": d.H_method,
-        "delay": d.delay,
-        "pid": d.pid.params(),
-        "margins": d.margins,
-        "frf_margins": d.frf_margins,
-        "noise_rms": d.noise_rms,
-        "rc": d.rc.params(),
-        "table": d.table,
-        "saved": args.output,
-        "report": report,
-    }
-    lines = [d.summary()]
-    if args.output:
-        lines.append(f"controller saved to {args.output}")
-    if report:
-        lines.append(f"report written to {report}")
+            matplotlib.use("Agg", force=True)
+            report = str(di.report(rep, force=args.force))
+        rows.append(_design_row(di, path, report))
+        lines.append(di.summary())
+        if path:
+            lines.append(f"controller saved to {path} (its plant to {_plant_path(path)})")
+        if report:
+            lines.append(f"report written to {report}")
+    data = rows[0] if len(rows) == 1 else {"designs": rows}
     _emit(args, data, "\n".join(lines))
     return 0
 
@@ -806,7 +839,14 @@ def _design_arguments(c) -> None:
     c.add_argument("recording", help="the recorded excitation: CSV with t, u, y (or .mat, .npz)")
     _recording_columns(c)
     c.add_argument("--dt", type=float, help="sample time (s), if the recording has no t")
-    c.add_argument("--frequency", type=float, required=True, help="triangle scan frequency (Hz)")
+    c.add_argument(
+        "--frequency",
+        type=_finite_float,
+        nargs="+",
+        required=True,
+        help="triangle scan frequency (Hz); several: one identification, a controller "
+        "each (OUT-25Hz.json, ...)",
+    )
     c.add_argument("--no-rc", action="store_true", help="deploy no repetitive controller")
     c.add_argument("--no-compensator", action="store_true", help="deploy no H^-1 feedforward")
     c.add_argument("--gain-margin", type=float, default=2.0, help="least gain margin (factor)")

@@ -134,3 +134,35 @@ def test_check_the_controller_on_the_stage_and_on_a_changed_one(built_in, tmp_pa
     assert same["e_rms"] == pytest.approx(same["predicted_e_rms"], rel=0.3)
     assert main(["check", str(out / "controller.json"), str(rec)]) == 0
     assert "PARTED" in capsys.readouterr().out
+
+
+def test_one_identification_several_frequencies(built_in, tmp_path, capsys):
+    """`--frequency 25 50` writes a controller (and its plant) for each from one
+    identification; the 50 Hz one is what a fresh design at 50 Hz deploys, and
+    a frequency that is not a whole number of samples a period is reported and
+    warned about."""
+    stage, y, out, _ = built_in
+    rec = out / "recording.csv"
+    c = tmp_path / "c.json"
+    args = ["design", str(rec), "--columns", "u", "y", "--frequency", "25", "50"]
+    assert main([*args, "-o", str(c), "--json"]) == 0
+    designs = json.loads(capsys.readouterr().out)["designs"]
+    assert [d["frequency"] for d in designs] == [25.0, 50.0]
+    for tag in ("25Hz", "50Hz"):
+        assert isinstance(hystcomp.load(tmp_path / f"c-{tag}.json"), hystcomp.Controller)
+        assert isinstance(hystcomp.load(tmp_path / f"c-{tag}.plant.json"), hystcomp.Series)
+    at50 = hystcomp.load(tmp_path / "c-50Hz.json")
+    r = hystcomp.load_recording(rec, u="u", y="y")
+    fresh = hystcomp.design(r.u, r.y, r.dt, 50.0)  # the recording's dt, as the CLI's
+    assert at50.rc.period == fresh.rc.period == 200
+    assert at50.pid.params() == fresh.pid.params()
+    assert designs[1]["table"] == fresh.table
+    with pytest.warns(RuntimeWarning, match="not a whole number; the repetitive"):
+        odd = fresh.retarget(30.0)
+    assert odd.rc.period == 333
+    assert odd.settings["rc_frequency"] == pytest.approx(1 / (333 * r.dt), rel=1e-12)
+    assert "tracks 30.03" in odd.summary()
+    with pytest.raises(hystcomp.ParameterError, match="frequency: expected a scan frequency"):
+        fresh.retarget(3000.0)
+    assert main([*args[:-2], "25", "25"]) == 2
+    assert "--frequency: expected different frequencies" in capsys.readouterr().err

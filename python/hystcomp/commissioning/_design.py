@@ -11,6 +11,7 @@ describes each step and its defaults.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -600,6 +601,35 @@ class Design:
     noise_rms: float = math.nan
     frf: Any = None
     frf_margins: list = field(default_factory=list)
+    # the identification and options design() tuned from, for retarget()
+    _retune: Any = field(default=None, repr=False)
+
+    def retarget(self, frequency: float) -> Design:
+        """The design re-tuned for triangle scans at another ``frequency`` from
+        the same identification (``H``, ``G``, the FRF and the noise): a new
+        PID, RC and predicted table, in a fraction of the identification's
+        time.
+
+        Parameters
+        ----------
+        frequency : float
+            Triangle scan frequency, Hz (below a quarter of the sample rate).
+
+        Returns
+        -------
+        Design
+            The design at ``frequency``; this one is unchanged.
+
+        Raises
+        ------
+        ParameterError
+            A bad frequency, or no controller meeting the margins there.
+        """
+        if self._retune is None:
+            raise ParameterError("frequency: this design holds no identification to re-tune")
+        req, model, options = self._retune
+        f = _frequency(frequency, req.dt)
+        return _tune(dataclasses.replace(req, frequency=f), model, options)
 
     @property
     def plant(self) -> Series:
@@ -711,6 +741,12 @@ class Design:
             f"RC: N {self.rc.period}, m1 {self.rc.m1}, Q cut-off {s['cutoff_hz']:g} Hz, "
             f"k_rc {self.rc.k_rc:.4g} = {s['k_rc_fraction']:g} x bound {s['k_rc_max']:.4g}"
         )
+        tracked = s.get("rc_frequency", s["frequency"])
+        if abs(tracked - s["frequency"]) > 1e-9 * s["frequency"]:
+            lines.append(
+                f"the RC's period is {self.rc.period} samples: it tracks {tracked:.9g} Hz, "
+                f"not the {s['frequency']:g} Hz asked (not a whole number of samples)"
+            )
         lines.append(f"predicted at {s['frequency']:g} Hz (last period, % of scan range):")
         for r in self.table:
             mark = "*" if r["controller"] == self.name else " "
@@ -851,12 +887,31 @@ def design(
     )
     preview = _preview(preview)
     model = _identify(req, _checked(req, fit_options, units, default=segments is None))
+    options = _TuneOptions(rc, compensator, units, preview, seed)
+    return _tune(req, model, options)
+
+
+@dataclass(frozen=True)
+class _TuneOptions:
+    """What :func:`design` deploys and how it predicts, kept for
+    :meth:`Design.retarget`."""
+
+    rc: bool
+    compensator: bool
+    units: Any
+    preview: bool
+    seed: int
+
+
+def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
+    """Steps 3 to 5 of :func:`design` on an identification: the PID, the RC and
+    the predictions at ``req.frequency``."""
     G, slopes = model.G, model.slopes
     pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm)
     pid, margins, frf_margins = _judge(G, model.frf, pid, slopes, req.gm, req.pm)
     scan = _scan(req)
     rows = _rc_search(
-        G, model.frf, pid, slopes, scan.r[: scan.N], compensator, req.kf, CUTOFFS_HZ, M1_RANGE
+        G, model.frf, pid, slopes, scan.r[: scan.N], o.compensator, req.kf, CUTOFFS_HZ, M1_RANGE
     )
     chosen = _predict(
         model,
@@ -864,26 +919,25 @@ def design(
         scan,
         pid,
         rows,
-        rc=rc,
-        compensator=compensator,
-        units=units,
-        preview=preview,
-        seed=seed,
+        rc=o.rc,
+        compensator=o.compensator,
+        units=o.units,
+        preview=o.preview,
+        seed=o.seed,
     )
     nominal = DiscreteTF(np.asarray(G.num) * slopes[1], G.den, req.dt)
-    stability = rc_stability(nominal, pid, chosen.rc)
     settings = _settings(
         req,
         model,
         scan,
         chosen,
-        rc=rc,
-        compensator=compensator,
-        units=units,
-        preview=preview,
-        seed=seed,
+        rc=o.rc,
+        compensator=o.compensator,
+        units=o.units,
+        preview=o.preview,
+        seed=o.seed,
     )
-    return Design(
+    d = Design(
         controller=chosen.controller,
         hysteresis=model.best,
         H=model.H,
@@ -896,7 +950,7 @@ def design(
         pid=pid,
         margins=margins,
         rc=chosen.rc,
-        stability=stability,
+        stability=rc_stability(nominal, pid, chosen.rc),
         rc_rows=rows,
         table=chosen.table,
         reference=scan.r,
@@ -907,6 +961,8 @@ def design(
         frf=model.frf,
         frf_margins=frf_margins,
     )
+    d._retune = (req, model, o)
+    return d
 
 
 def _checked(req, fit_options, units, *, default: bool) -> dict:
@@ -949,6 +1005,7 @@ def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed
     """The settings a :class:`Design` records: what was asked and what was chosen."""
     return dict(
         frequency=req.frequency,
+        rc_frequency=1.0 / (scan.N * req.dt),
         rc=bool(rc),
         compensator=bool(compensator),
         gain_margin=req.gm,
@@ -995,6 +1052,17 @@ class _Requirements:
     layout: int | None = None
 
 
+def _frequency(frequency, dt: float) -> float:
+    """The scan frequency checked against the sample time: below a quarter of
+    the sample rate (four samples a period at least)."""
+    f = as_float("frequency", frequency)
+    if not 0 < f < 0.25 / dt:
+        raise ParameterError(
+            f"frequency: expected a scan frequency in (0, {0.25 / dt:g}) Hz, got {f:g}"
+        )
+    return f
+
+
 def _requirements(
     u, y, dt, frequency, gain_margin, phase_margin, k_rc_fraction, segments, u_min, u_max
 ) -> _Requirements:
@@ -1004,11 +1072,7 @@ def _requirements(
     y = as_1d("y", y)
     if u.size != y.size:
         raise ParameterError(f"y: expected as many samples as u ({u.size}), got {y.size}")
-    frequency = as_float("frequency", frequency)
-    if not 0 < frequency < 0.25 / dt:
-        raise ParameterError(
-            f"frequency: expected a scan frequency in (0, {0.25 / dt:g}) Hz, got {frequency:g}"
-        )
+    frequency = _frequency(frequency, dt)
     gm = as_float("gain_margin", gain_margin)
     pm = as_float("phase_margin", phase_margin)
     if not gm > 1:
@@ -1120,6 +1184,15 @@ def _scan(req: _Requirements) -> _Scan:
     frequency, dt = req.frequency, req.dt
     p_lo, p_hi = np.percentile(req.y, SCAN_PERCENTILES)
     N = int(round(1.0 / (frequency * dt)))
+    tracked = 1.0 / (N * dt)
+    if abs(tracked - frequency) > 1e-9 * frequency:
+        warnings.warn(
+            f"frequency: {frequency:g} Hz is {1.0 / (frequency * dt):.6g} samples a period, "
+            f"not a whole number; the repetitive controller's period is {N} samples, so it "
+            f"tracks {tracked:.9g} Hz (the predictions scan at {frequency:g} Hz)",
+            RuntimeWarning,
+            stacklevel=4,
+        )
     periods = max(2, int(round(DURATION_S * frequency)))
     r = 0.5 * (p_lo + p_hi) + triangle(frequency, 0.5 * (p_hi - p_lo), dt, periods)
     return _Scan(p_lo, p_hi, N, r)
