@@ -1,6 +1,8 @@
 """Wall time of every family's fit and of ``identify.fit_best`` on recordings of
-up to 50k samples, for this checkout beside another build of hystcomp, in
-interleaved runs on the same machine.
+up to 50k samples, and of ``hystcomp.design`` on the simulated lightly damped
+stages (the default excitation: 21 s at 20 kHz, 21 s at 10 kHz), for this
+checkout beside another build of hystcomp, in interleaved runs on the same
+machine.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/fit_best.py [OTHER] [--rounds 3]``,
 ``OTHER`` a directory holding another build's ``hystcomp`` package (as for
@@ -66,6 +68,11 @@ for name, (u, y) in data.items():
     for m in ("pi", "pi-free", "preisach", "bouc-wen", "duhem", "modified-pi"):
         out[f"{name} {m}"] = wall(lambda: identify.fit(m, u, y, validation=0.25, check=False))
     out[f"{name} fit_best"] = wall(lambda: identify.fit_best(u, y))
+for name in ("lightly_damped_stage", "off_axis_stage"):
+    stage = getattr(hystcomp.stages, name)()
+    ex = hystcomp.excitation(stage.dt, *stage.input_range)
+    y = stage.record(ex.u, seed=0)
+    out[f"design {name}"] = wall(lambda: hystcomp.design(ex.u, y, stage.dt, 25.0))
 print(json.dumps(out))
 """
 
@@ -87,12 +94,12 @@ def main(argv: list[str] | None = None) -> int:
         for b, path in builds.items():
             for k, v in measure(path, aye_arg).items():
                 best[b][k] = min(v, best[b].get(k, float("inf")))
-    head = f"| {'recording, fit':<26} | this (s) |"
+    head = f"| {'recording, fit':<32} | this (s) |"
     head += " other (s) | this / other |" if args.other else ""
     print(head)
     print("|" + "---|" * (4 if args.other else 2))
     for k, v in best["this"].items():
-        row = f"| {k:<26} | {v:8.2f} |"
+        row = f"| {k:<32} | {v:8.2f} |"
         if args.other:
             o = best["other"].get(k)
             row += f" {o:9.2f} | {v / o:12.2f} |" if o else " - | - |"

@@ -249,10 +249,10 @@ def test_the_noise_floor_and_what_is_left():
     assert f.noise_floor == pytest.approx(100 * SIGMA / np.ptp(y[f.warmup : f.n_train]), rel=0.25)
     assert f.at_floor and "at the floor" in f.floor_report()
     lagged = identify.fit("pi-free", u, stage_output(u, lag=0.9), validation=0.25, n=6)
-    assert lagged.at_floor is False and lagged.info["left"] == "rate"
+    assert lagged.at_floor is False and lagged.left == "rate"
     assert "rate" in lagged.floor_report() and "rate" in lagged.summary()
     drifting = identify.fit("pi-free", u, stage_output(u, drift=0.05), validation=0.25, n=6)
-    assert drifting.at_floor is False and drifting.info["left"] == "slow"
+    assert drifting.at_floor is False and drifting.left == "slow"
 
 
 def test_progress_bar_on_stderr_only_when_asked(record, capsys, monkeypatch):

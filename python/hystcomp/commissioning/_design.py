@@ -36,7 +36,7 @@ from ..control import (
 )
 from ..models import Affine, Cascade, DiscreteTF, Operator, Series
 from ._excitation import default_layout, default_segments, multisine_period
-from ._frf import measured_frf, rc_bound_on_lines
+from ._frf import fit_to_frf, frf_disagreement, measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors
 from ._recording import check_fit_options, check_recording
 
@@ -219,12 +219,43 @@ def _dynamics_row(f, method, na, nb, nk) -> dict:
     )
 
 
-def _identify_dynamics(x, y, seg, dt):
+def _frf_fit(frf, start, xd, yd, dt, nk, n_train):
+    """The frequency-domain candidate of G (:func:`fit_to_frf` from ``start``),
+    as a :class:`~hystcomp.identify.Fit` whose output offset and errors come
+    from the time-domain record (trained on its first ``n_train`` samples, the
+    rest the validation, as the others); ``None`` when the fit fails."""
+    fitted = fit_to_frf(frf, dt, start.info["num"], start.info["den"], nk)
+    if fitted is None:
+        return None
+    num, den = fitted
+    G = DiscreteTF(num, den, dt)
+    raw = G.simulate(xd)
+    warm = min(n_train // 4, 8 * (den.size + num.size))
+    offset = float(np.mean(yd[warm:n_train] - raw[warm:n_train]))
+    pred = raw + offset
+    f = identify.Fit(
+        method=f"G(z) frf (na={den.size - 1}, nb={num.size - nk}, nk={nk})",
+        model=G,
+        warmup=warm,
+        n_train=n_train,
+        info={"num": num, "den": den, "dt": dt, "output_offset": offset, "stable": True},
+        _sim=G,
+        _bias=offset,
+        _data=(xd, yd, warm),
+    )
+    f.e_max, f.e_rms = identify.errors(pred[warm:n_train], yd[warm:n_train])
+    f.val_e_max, f.val_e_rms = identify.errors(pred[n_train:], yd[n_train:])
+    return f
+
+
+def _identify_dynamics(x, y, seg, dt, frf=None):
     """G by validation among ARX fits (``G_ORDERS`` x ``G_DELAYS``, then the
-    ``G_HIGH_ORDERS`` at the best ARX delay and the one after it) and output-error
-    fits (``G_OE_ORDERS`` at the best delay, each started from its ARX fit): the
+    ``G_HIGH_ORDERS`` at the best ARX delay and the one after it), output-error
+    fits (``G_OE_ORDERS`` at the best delay, each started from its ARX fit) and,
+    with a measured ``frf``, fits to it (the output-error fits' orders and the
+    first of ``G_HIGH_ORDERS``, each started from its time-domain fit): the
     equation error of ARX biases lightly damped modes with output noise, output
-    error does not."""
+    error does not, and the FRF weighs every excited line by its own noise."""
     a, b = seg
     xd, yd = x[a:b], y[a:b]
     rows, best = [], None
@@ -239,6 +270,11 @@ def _identify_dynamics(x, y, seg, dt):
         else:  # trained on the segment's start, validated on the same tail as ARX
             f = identify.fit_dynamics(xd[:n_oe], yd[:n_oe], dt, order=(na, nb), nk=nk, method="oe")
             f.val_e_max, f.val_e_rms = identify.errors(f.predict(xd)[n_train:], yd[n_train:])
+        add(f, method, na, nb, nk)
+        return f
+
+    def add(f, method, na, nb, nk):
+        nonlocal best
         rows.append(_dynamics_row(f, method, na, nb, nk))
         if f.info["stable"] and (best is None or f.val_e_rms < best.val_e_rms):
             best = f
@@ -252,8 +288,14 @@ def _identify_dynamics(x, y, seg, dt):
         for na, nb in G_HIGH_ORDERS:
             consider("arx", na, nb, nk)
     nk = _delay(best.model)
-    for na, nb in G_OE_ORDERS:
-        consider("oe", na, nb, nk)
+    starts = [consider("oe", na, nb, nk) for na, nb in G_OE_ORDERS]
+    if frf is not None:
+        na, nb = G_HIGH_ORDERS[0]
+        starts.append(identify.fit_dynamics(xd, yd, dt, order=(na, nb), nk=nk))
+        for start in starts:
+            f = _frf_fit(frf, start, xd, yd, dt, nk, n_train)
+            if f is not None:
+                add(f, "frf", f.info["den"].size - 1, f.info["num"].size - nk, nk)
     return best, rows
 
 
@@ -630,6 +672,16 @@ class Design:
         req, model, options = self._retune
         f = _frequency(frequency, req.dt)
         return _tune(dataclasses.replace(req, frequency=f), model, options)
+
+    @property
+    def frf_disagreement(self) -> dict | None:
+        """Where the kept ``G`` departs from the measured FRF by more than three
+        standard deviations and 10 % of it: ``lines`` (the excited lines),
+        ``outside`` (how many depart), ``bands_hz`` (the consecutive ones, as
+        ``(f_lo, f_hi)``), ``median_relative`` and ``median_sigmas`` (the median
+        error over ``|FRF|`` and in standard deviations); None without a
+        measured FRF."""
+        return None if self.frf is None else frf_disagreement(self.frf, self.G)
 
     @property
     def plant(self) -> Series:
@@ -1125,7 +1177,8 @@ def _identify(req: _Requirements, fit_options) -> _Identified:
     )
     H = h_fit.model
     x = H.simulate(u)
-    g_fit, g_rows = _identify_dynamics(x, y, seg["dynamics"], dt)
+    frf = measured_frf(u, x, y, seg["dynamics"], dt)
+    g_fit, g_rows = _identify_dynamics(x, y, seg["dynamics"], dt, frf)
     G = g_fit.model
     g_offset = float(g_fit.info["output_offset"])
     delay = _delay(G)
@@ -1134,7 +1187,6 @@ def _identify(req: _Requirements, fit_options) -> _Identified:
     model_error_rms = float(np.std(resid[b - a - int(VALIDATION * (b - a)) :]))
     noise_rms = _noise(y, seg["dynamics"], dt)
     slopes = _slopes(H, u, seg["hysteresis"])
-    frf = measured_frf(u, x, y, seg["dynamics"], dt)
     return _Identified(
         best,
         h_method,

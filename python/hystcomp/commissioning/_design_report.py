@@ -94,24 +94,54 @@ def _dynamics_section(rep, d):
         ],
         "The six best orders by validation rms error",
     )
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4))
     w = np.linspace(1.0, math.pi / s["dt"], 4000)
     _, resp = d.G.freqresp(w)
-    ax[0].semilogx(w / (2 * math.pi), 20 * np.log10(np.abs(resp)))
-    ax[0].set_xlabel("frequency (Hz)")
-    ax[0].set_ylabel("|G| (dB)")
-    ax[0].set_title("identified G")
-    da, db = s["segments"]["dynamics"]
+    _frf_overlay(ax[0], ax[1], d, w, resp)
     u_rec, y_rec, _ = g._data
     n_show = min(y_rec.size, int(0.02 / s["dt"]))
     t = np.arange(n_show) * s["dt"]
-    ax[1].plot(t, y_rec[-n_show:], lw=1, label="measured")
-    ax[1].plot(t, g.predict(u_rec)[-n_show:], lw=1, ls="--", label="model")
-    ax[1].set_xlabel("time (s), end of the validation part")
-    ax[1].legend()
+    ax[2].plot(t, y_rec[-n_show:], lw=1, label="measured")
+    ax[2].plot(t, g.predict(u_rec)[-n_show:], lw=1, ls="--", label="model")
+    ax[2].set_xlabel("time (s), end of the validation part")
+    ax[2].legend()
     fig.tight_layout()
+    gap = d.frf_disagreement
+    if gap is not None:
+        bands = ", ".join(f"{a:g}-{b:g} Hz" for a, b in gap["bands_hz"]) or "none"
+        rep.paragraph(
+            f"G against the measured FRF: a median error of {100 * gap['median_relative']:.1f} "
+            f"% of the FRF ({gap['median_sigmas']:.1f} of its standard deviations); it departs "
+            f"by more than 10 % and three standard deviations at {gap['outside']} of the "
+            f"{gap['lines']} excited lines (bands: {bands})."
+        )
     rep.figure(fig, FIGURES[1], "Identified G, and its validation against the recording")
     return w, resp
+
+
+def _frf_overlay(mag, phase, d, w, resp) -> None:
+    """Magnitude and phase of the identified G over frequency, with the measured
+    FRF at its lines and two standard deviations about it."""
+    f = w / (2 * math.pi)
+    mag.semilogx(f, 20 * np.log10(np.abs(resp)), label="identified G")
+    phase.semilogx(f, np.degrees(np.unwrap(np.angle(resp))), label="identified G")
+    if d.frf is not None:
+        fl, r, sd = d.frf.frequency_hz, d.frf.response, d.frf.std
+        lo = 20 * np.log10(np.maximum(np.abs(r) - 2 * sd, 1e-12 * np.abs(r).max()))
+        hi = 20 * np.log10(np.abs(r) + 2 * sd)
+        mag.fill_between(fl, lo, hi, color="0.8", label="measured FRF, 2 sd")
+        mag.semilogx(fl, 20 * np.log10(np.abs(r)), "k.", ms=2, label="measured FRF")
+        _, gl = d.G.freqresp(2 * math.pi * fl)
+        # the FRF's phase unwrapped from the model's at its lowest line
+        ph = np.degrees(np.unwrap(np.angle(r)))
+        ph += 360.0 * np.round((np.degrees(np.unwrap(np.angle(gl)))[0] - ph[0]) / 360.0)
+        phase.semilogx(fl, ph, "k.", ms=2, label="measured FRF")
+    mag.set_xlabel("frequency (Hz)")
+    mag.set_ylabel("|G| (dB)")
+    mag.set_title("identified G and the measured FRF")
+    mag.legend(fontsize=7)
+    phase.set_xlabel("frequency (Hz)")
+    phase.set_ylabel("phase (deg)")
 
 
 def _pid_section(rep, d, w, resp) -> None:

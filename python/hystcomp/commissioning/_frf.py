@@ -85,3 +85,76 @@ def rc_bound_on_lines(frf: Frf, pid, rc, slope: float, dt: float) -> float:
     T = gc_g / (1.0 + gc_g)
     k_hi, _ = small_gain_bounds(np.exp(1j * rc.m2 * w) * T, np.abs(rc.Q(z)))
     return float(np.min(k_hi))
+
+
+def _polyval_zinv(c: np.ndarray, zinv: np.ndarray) -> np.ndarray:
+    """``c[0] + c[1] z^-1 + ...`` at ``zinv``."""
+    return np.polynomial.polynomial.polyval(zinv, c)
+
+
+def fit_to_frf(frf: Frf, dt: float, num, den, nk: int):
+    """``(num, den)`` of ``G(z) = z^-nk B(z^-1) / A(z^-1)``, of the orders of
+    ``num`` and ``den`` (unpadded, ``num`` with its ``nk`` leading zeros),
+    fitted to the measured FRF by nonlinear least squares on the complex error
+    at each line weighted by its standard deviation (the frequency-domain output
+    error, as Pintelon & Schoukens fit periodic data), started from them (e.g.
+    the time-domain fit of the same orders); ``None`` when the fit fails or is
+    not stable."""
+    from scipy.optimize import least_squares  # deferred: slow to import
+
+    num = np.asarray(num, float)
+    den = np.asarray(den, float)
+    b0 = num[nk:]
+    na, nb = den.size - 1, b0.size
+    if nb < 1 or frf.frequency_hz.size < na + nb + 1:
+        return None
+    zinv = np.exp(-2j * math.pi * frf.frequency_hz * dt)
+    delay = zinv**nk
+    # a floor on the weights' spread: a line measured with no scatter counts as
+    # 1 % of the response there, not infinitely
+    w = 1.0 / np.maximum(frf.std, 0.01 * np.abs(frf.response) + 1e-300)
+
+    def resid(q):
+        a = np.concatenate([[1.0], q[:na]])
+        g = delay * _polyval_zinv(q[na:], zinv) / _polyval_zinv(a, zinv)
+        e = (g - frf.response) * w
+        return np.concatenate([e.real, e.imag])
+
+    try:
+        r = least_squares(resid, np.concatenate([den[1:], b0]), x_scale="jac", max_nfev=200)
+    except (ValueError, FloatingPointError):
+        return None
+    den_f = np.concatenate([[1.0], r.x[:na]])
+    if not np.all(np.isfinite(r.x)) or np.any(np.abs(np.roots(den_f)) >= 1.0):
+        return None
+    return np.concatenate([np.zeros(nk), r.x[na:]]), den_f
+
+
+def frf_disagreement(frf: Frf, G, sigmas: float = 3.0, tolerance: float = 0.1) -> dict:
+    """Where ``G`` departs from the measured FRF beyond its uncertainty and by a
+    margin that matters: at the lines where ``|G - FRF|`` exceeds both ``sigmas``
+    standard deviations and ``tolerance`` of ``|FRF|``. ``{"lines": n,
+    "outside": k, "bands_hz": [(f_lo, f_hi), ...], "median_relative": ...,
+    "median_sigmas": ...}``: consecutive lines outside joined into a band, and
+    the median error relative to ``|FRF|`` and in standard deviations."""
+    _, g = G.freqresp(2 * math.pi * frf.frequency_hz)
+    err = np.abs(g - frf.response)
+    rel = err / np.maximum(np.abs(frf.response), 1e-300)
+    in_sd = err / np.maximum(frf.std, 1e-300)
+    out = (in_sd > sigmas) & (rel > tolerance)
+    bands, start = [], None
+    f = frf.frequency_hz
+    for i, o in enumerate(out):
+        if o and start is None:
+            start = i
+        if start is not None and (not o or i == out.size - 1):
+            stop = i if o else i - 1
+            bands.append((float(f[start]), float(f[stop])))
+            start = None
+    return {
+        "lines": int(out.size),
+        "outside": int(out.sum()),
+        "bands_hz": bands,
+        "median_relative": float(np.median(rel)),
+        "median_sigmas": float(np.median(in_sd)),
+    }

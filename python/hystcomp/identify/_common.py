@@ -299,6 +299,23 @@ class Fit:
     _data: tuple | None = None
     # the rows of the training cost (a slice or indices into _data's arrays)
     _rows: Any = None
+    # (input, error, rows, noise) of the training record, until left is asked for
+    _left_from: Any = field(default=None, repr=False)
+
+    @property
+    def left(self) -> str | None:
+        """The effect the training error follows most, found when first asked
+        for and kept in ``info["left"]``.
+
+        ``"rate"``, ``"slow"``, ``"shape"`` or ``"none"`` (the identification
+        guide's "what is left"); None without a noise floor.
+        """
+        if "left" not in self.info and self._left_from is not None:
+            from ._noise import residual_effect  # deferred: scipy.signal loads with it
+
+            self.info["left"] = residual_effect(*self._left_from)
+            self._left_from = None
+        return self.info.get("left")
 
     def predict(self, u) -> np.ndarray:
         """The recorded output the fitted model predicts for the input ``u``.
@@ -391,7 +408,7 @@ class Fit:
         head = f"noise floor {floor:.3f} % rms; {which} e_rms {e:.3f} % is {e / floor:.1f}x it"
         if self.at_floor:
             return f"{head}: at the floor (within {AT_FLOOR:g}x), the rest is sensor noise"
-        return f"{head}; left: {EFFECTS[self.info.get('left', 'none')]}"
+        return f"{head}; left: {EFFECTS[self.left or 'none']}"
 
     def summary(self) -> str:
         """A few lines: method, errors, delay, warm-up, convergence.
@@ -631,14 +648,11 @@ def finish(
 def note_noise_floor(fit: Fit, u, y, pred, rows) -> None:
     """``fit.noise_floor``, the recorded output's noise floor in percent of the
     range the training errors are percent of (None when the record is too short
-    to tell), and ``fit.info["left"]``, the effect the training error follows
-    most (:func:`~hystcomp.identify.residual_effect`)."""
-    from ._noise import residual_effect  # deferred: scipy.signal loads with it
-
+    to tell), and what :attr:`Fit.left` needs to name the effect the training
+    error follows most (found when first asked for)."""
     fit.noise_floor = _percent_floor(y, float(np.ptp(y[rows])))
     if fit.noise_floor is not None:
-        floor = fit.noise_floor * float(np.ptp(y[rows])) / 100.0
-        fit.info["left"] = residual_effect(u, pred - y, rows, floor)
+        fit._left_from = (u, pred - y, rows, fit.noise_floor * float(np.ptp(y[rows])) / 100.0)
 
 
 def _percent_floor(y, span: float) -> float | None:

@@ -142,6 +142,9 @@ def _period_samples(period, dt) -> int:
     return int(round(n))
 
 
+MAX_EFFECT_ROWS = 20000
+"""Rows of the error :func:`residual_effect` regresses at most (every m-th)."""
+
 EFFECTS = {
     "rate": "dynamics or rate dependence (the error follows the input's rate: fit_dynamics, "
     "a Hammerstein model, or a rate-dependent family)",
@@ -167,6 +170,8 @@ def residual_effect(u: np.ndarray, r: np.ndarray, rows, sigma: float) -> str:
     shape the family lacks), or ``"none"`` when none removes a quarter of the
     error above the noise ``sigma``; a key of :data:`EFFECTS`."""
     n = u.size
+    rows = np.arange(n)[rows]
+    rows = rows[:: max(1, -(-rows.size // MAX_EFFECT_ROWS))]
     du = np.diff(u, prepend=u[0])
     t = np.linspace(-1.0, 1.0, n)
     slow = np.polynomial.legendre.legvander(t, 5)
