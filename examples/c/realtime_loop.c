@@ -3,7 +3,7 @@
  * controller file (`hystcomp design ... -o controller.json`, or
  * `hystcomp.save(controller, path)` from Python).
  *
- *   realtime_loop CONTROLLER.json [SAMPLES]
+ *   realtime_loop CONTROLLER.json [SAMPLES [PLANT.json]]
  *
  * The loop runs at the controller's own sample time (hystcomp_controller_dt(),
  * 10 kHz for a 1e-4 s design; default 20000 samples, 2 s), woken by
@@ -16,11 +16,15 @@
  *      known in advance, so the compensator gets its preview),
  *   3. writes the command to the actuator (here: the simulated stage).
  *
- * The reference is a 25 Hz triangle from 0.1 to 0.9 output units. The
- * simulated stage stands in for hardware: one play operator (backlash of
- * half-width 0.05) plus the command, into a first-order lag at 800 Hz, one
- * sample of computation delay. Replace read_sensor() and write_actuator()
- * with the real I/O.
+ * The reference is the triangle scan the controller was designed for
+ * (hystcomp_controller_scan(): the file's meta.scan, which hystcomp design
+ * writes), else a 25 Hz triangle from 0.1 to 0.9 output units. The simulated
+ * stage stands in for hardware: the plant model PLANT.json when given (the
+ * controller.plant.json hystcomp design writes beside controller.json: the
+ * identified H, G and offset, run through the generic operator handle), else
+ * one play operator (backlash of half-width 0.05) plus the command, into a
+ * first-order lag at 800 Hz; one sample of computation delay either way.
+ * Replace read_sensor() and write_actuator() with the real I/O.
  *
  * The time of each hystcomp_controller_step() call is measured with
  * clock_gettime(CLOCK_MONOTONIC); at the end it prints tab-separated lines:
@@ -71,19 +75,24 @@ static int cmp_ll(const void *a, const void *b)
 
 /* ---- the simulated stage (replace with the hardware's I/O) ---- */
 typedef struct {
-    double play;  /* backlash output */
-    double y;     /* lag output: the position */
+    hystcomp_operator *plant; /* a plant model file, or NULL: the backlash below */
+    double play;   /* backlash output */
+    double y;      /* the position */
     double u_late; /* the command applied one sample late */
-    double a;     /* lag pole */
+    double a;      /* lag pole */
 } stage;
 
 static double read_sensor(const stage *s) { return s->y; }
 
 static void write_actuator(stage *s, double u)
 {
-    const double r = 0.05;
     double x = s->u_late;
     s->u_late = u;
+    if (s->plant) {
+        s->y = hystcomp_operator_step(s->plant, x);
+        return;
+    }
+    const double r = 0.05;
     if (s->play < x - r)
         s->play = x - r;
     if (s->play > x + r)
@@ -92,12 +101,16 @@ static void write_actuator(stage *s, double u)
     s->y = s->a * s->y + (1.0 - s->a) * h;
 }
 
-/* ---- the reference: a 25 Hz triangle, 0.1 .. 0.9 ---- */
-static double triangle(long k, double dt)
+/* ---- the reference: the designed triangle scan ---- */
+typedef struct {
+    double frequency_hz, lo, hi;
+} scan;
+
+static double triangle(const scan *sc, long k, double dt)
 {
-    double phase = fmod((double)k * dt * 25.0, 1.0);
+    double phase = fmod((double)k * dt * sc->frequency_hz, 1.0);
     double tri = phase < 0.5 ? 2.0 * phase : 2.0 - 2.0 * phase;
-    return 0.1 + 0.8 * tri;
+    return sc->lo + (sc->hi - sc->lo) * tri;
 }
 
 static void fail(hystcomp_result r, const char *what)
@@ -109,8 +122,8 @@ static void fail(hystcomp_result r, const char *what)
 
 int main(int argc, char **argv)
 {
-    if (argc < 2) {
-        fprintf(stderr, "usage: realtime_loop CONTROLLER.json [SAMPLES]\n");
+    if (argc < 2 || argc > 4) {
+        fprintf(stderr, "usage: realtime_loop CONTROLLER.json [SAMPLES [PLANT.json]]\n");
         return 2;
     }
     long n = argc > 2 ? atol(argv[2]) : 20000;
@@ -124,6 +137,16 @@ int main(int argc, char **argv)
         fail(res, argv[1]);
     const double dt = hystcomp_controller_dt(c);
     const long delay = (long)hystcomp_controller_delay(c);
+    scan sc = {25.0, 0.1, 0.9};
+    if (hystcomp_controller_scan(c, &sc.frequency_hz, &sc.lo, &sc.hi) != HYSTCOMP_RESULT_OK)
+        fprintf(stderr, "realtime_loop: %s holds no scan; a 25 Hz triangle 0.1 .. 0.9\n", argv[1]);
+    stage s = {NULL, 0.0, 0.0, 0.0, exp(-2.0 * 3.14159265358979323846 * 800.0 * dt)};
+    if (argc > 3) {
+        res = hystcomp_operator_load_path(argv[3], &s.plant);
+        if (res != HYSTCOMP_RESULT_OK)
+            fail(res, argv[3]);
+        s.y = hystcomp_operator_step(s.plant, 0.0); /* the plant at rest, command 0 */
+    }
     const long long period = (long long)llround(dt * 1e9);
 
     /* Setup: every buffer allocated before the loop starts. */
@@ -134,7 +157,6 @@ int main(int argc, char **argv)
         fprintf(stderr, "realtime_loop: out of memory\n");
         return 1;
     }
-    stage s = {0.0, 0.0, 0.0, exp(-2.0 * 3.14159265358979323846 * 800.0 * dt)};
     long overruns = 0;
 
     long long deadline = now_ns() + period;
@@ -147,8 +169,8 @@ int main(int argc, char **argv)
         wake_ns[k] = woke - deadline;
 
         double y = read_sensor(&s);
-        double r = triangle(k, dt);
-        double r_ahead = triangle(k + delay, dt);
+        double r = triangle(&sc, k, dt);
+        double r_ahead = triangle(&sc, k + delay, dt);
         double u = 0.0;
         long long t0 = now_ns();
         res = hystcomp_controller_step(c, r, y, r_ahead, &u);
@@ -170,7 +192,7 @@ int main(int argc, char **argv)
     }
 
     /* The error over the last scan period (or the whole run if shorter). */
-    long per = (long)llround(1.0 / (25.0 * dt));
+    long per = (long)llround(1.0 / (sc.frequency_hz * dt));
     long from = n > per ? n - per : 0;
     double e_max = 0.0;
     for (long k = from; k < n; k++)
@@ -188,11 +210,13 @@ int main(int argc, char **argv)
     printf("wake_p99_ns\t%lld\n", wake_ns[p99]);
     printf("wake_max_ns\t%lld\n", wake_ns[n - 1]);
     printf("overruns\t%ld\n", overruns);
-    printf("e_max_percent\t%.3f\n", e_max / 0.8 * 100.0);
+    printf("scan_hz\t%g\n", sc.frequency_hz);
+    printf("e_max_percent\t%.3f\n", e_max / (sc.hi - sc.lo) * 100.0);
 
     free(err);
     free(wake_ns);
     free(step_ns);
+    hystcomp_operator_free(s.plant);
     hystcomp_controller_free(c);
     return 0;
 }

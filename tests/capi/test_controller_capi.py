@@ -226,3 +226,42 @@ def test_realtime_loop_example_runs_and_reports(cc, capi_lib, tmp_path):
         [str(exe), str(tmp_path / "none.json"), "10"], capture_output=True, text=True
     )
     assert bad.returncode != 0 and "none.json" in bad.stderr
+
+
+def test_realtime_loop_reads_the_scan_and_runs_a_plant_file(cc, capi_lib, tmp_path):
+    """With the file's meta.scan and a plant model file, the example scans the
+    designed triangle on that plant: its error equals the same loop written
+    here in Python (the controller's step, the plant's stepper, the command one
+    sample late, as the example applies it)."""
+    exe = build_c(cc, capi_lib, ROOT / "examples" / "c" / "realtime_loop.c", tmp_path / "rt")
+    lo, hi, f = 0.2, 0.8, 50.0
+    c = controller(delay=1).with_meta(scan={"frequency_hz": f, "lo": lo, "hi": hi})
+    H = hystcomp.PrandtlIshlinskii.exponential(8, 0.12, 0.8, 1.2, 1.0, 1.0, 0.1)
+    plant = hystcomp.Series(H, hystcomp.DiscreteTF([0.0, 0.3], [1.0, -0.7], DT))
+    cpath = hystcomp.save(c, tmp_path / "c.json")
+    ppath = hystcomp.save(plant, tmp_path / "c.plant.json")
+    n = 1000
+    proc = subprocess.run(
+        [str(exe), str(cpath), str(n), str(ppath)], capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    rows = dict(line.split("\t") for line in proc.stdout.splitlines() if "\t" in line)
+    assert float(rows["scan_hz"]) == f and "holds no scan" not in proc.stderr
+
+    def tri(k):
+        phase = (k * DT * f) % 1.0
+        return lo + (hi - lo) * (2 * phase if phase < 0.5 else 2 - 2 * phase)
+
+    st, ctl = plant.stepper(), hystcomp.load(cpath)
+    y, late, err = st.step(0.0), 0.0, []
+    for k in range(n):
+        u = ctl.step(tri(k), y, tri(k + 1))
+        err.append(tri(k) - y)
+        y, late = st.step(late), u
+    per = round(1 / (f * DT))
+    want = max(abs(e) for e in err[-per:]) / (hi - lo) * 100
+    assert float(rows["e_max_percent"]) == pytest.approx(want, abs=2e-3)  # printed to 3 places
+    # a controller without a scan falls back to 25 Hz, saying so
+    bare = hystcomp.save(controller(delay=1), tmp_path / "bare.json")
+    proc = subprocess.run([str(exe), str(bare), "100"], capture_output=True, text=True)
+    assert proc.returncode == 0 and "holds no scan" in proc.stderr

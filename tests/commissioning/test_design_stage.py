@@ -115,6 +115,7 @@ def test_check_the_controller_on_the_stage_and_on_a_changed_one(built_in, tmp_pa
     assert isinstance(hystcomp.load(out / "controller.plant.json"), hystcomp.Series)
     controller = hystcomp.load(out / "controller.json")
     lo, hi = np.percentile(y, [5, 95])
+    assert controller.meta["scan"] == pytest.approx({"frequency_hz": 25.0, "lo": lo, "hi": hi})
     t = np.arange(int(0.4 / stage.dt)) * stage.dt
     r = 0.5 * (lo + hi) + 0.5 * (hi - lo) * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * 25 * t))
     G = stage.G

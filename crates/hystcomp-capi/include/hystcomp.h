@@ -575,6 +575,21 @@ double hystcomp_controller_dt(const struct hystcomp_controller *h);
 size_t hystcomp_controller_delay(const struct hystcomp_controller *h);
 
 /**
+ * The triangle scan the controller was designed for, from its file's
+ * `meta.scan` (`hystcomp design` writes it): the frequency in Hz into
+ * `*frequency_hz`, the lowest and highest position (output units) into `*lo`
+ * and `*hi`. A file without one gives HYSTCOMP_RESULT_INVALID_PARAMETER
+ * naming "scan", the outputs unchanged. Never allocates.
+ *
+ * # Safety
+ * `h` is NULL or a live handle; each output is NULL or writable.
+ */
+enum hystcomp_result hystcomp_controller_scan(const struct hystcomp_controller *h,
+                                              double *frequency_hz,
+                                              double *lo,
+                                              double *hi);
+
+/**
  * Release a handle; NULL is ignored.
  *
  * # Safety

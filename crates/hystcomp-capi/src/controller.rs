@@ -18,14 +18,20 @@ use std::ffi::c_char;
 pub struct hystcomp_controller {
     controller: Controller,
     state: ControllerState,
+    /// The file's `meta.scan`: frequency (Hz), lowest and highest position.
+    scan: Option<(f64, f64, f64)>,
 }
 
-impl From<Controller> for hystcomp_controller {
-    fn from(controller: Controller) -> Self {
-        hystcomp_controller {
+impl hystcomp_controller {
+    /// The handle of a loaded controller file, at rest.
+    fn loaded(m: ModelFile) -> Result<Self, Failure> {
+        let scan = m.scan();
+        let controller = m.controller()?;
+        Ok(hystcomp_controller {
             state: controller.state(),
             controller,
-        }
+            scan,
+        })
     }
 }
 
@@ -68,9 +74,7 @@ pub unsafe extern "C" fn hystcomp_controller_load_buffer(
     len: usize,
     out: *mut *mut hystcomp_controller,
 ) -> hystcomp_result {
-    load_handle(Source::Buffer(buf, len), out, |m| {
-        Ok(ModelFile::controller(m)?.into())
-    })
+    load_handle(Source::Buffer(buf, len), out, hystcomp_controller::loaded)
 }
 
 /// As hystcomp_controller_load_buffer(), reading the file at `path` (a
@@ -83,9 +87,7 @@ pub unsafe extern "C" fn hystcomp_controller_load_path(
     path: *const c_char,
     out: *mut *mut hystcomp_controller,
 ) -> hystcomp_result {
-    load_handle(Source::Path(path), out, |m| {
-        Ok(ModelFile::controller(m)?.into())
-    })
+    load_handle(Source::Path(path), out, hystcomp_controller::loaded)
 }
 
 /// One sample: write the command for the reference `r` (where the stage
@@ -277,6 +279,38 @@ pub unsafe extern "C" fn hystcomp_controller_dt(h: *const hystcomp_controller) -
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_controller_delay(h: *const hystcomp_controller) -> usize {
     h.as_ref().map_or(0, |c| c.controller.delay())
+}
+
+/// The triangle scan the controller was designed for, from its file's
+/// `meta.scan` (`hystcomp design` writes it): the frequency in Hz into
+/// `*frequency_hz`, the lowest and highest position (output units) into `*lo`
+/// and `*hi`. A file without one gives HYSTCOMP_RESULT_INVALID_PARAMETER
+/// naming "scan", the outputs unchanged. Never allocates.
+///
+/// # Safety
+/// `h` is NULL or a live handle; each output is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_scan(
+    h: *const hystcomp_controller,
+    frequency_hz: *mut f64,
+    lo: *mut f64,
+    hi: *mut f64,
+) -> hystcomp_result {
+    guard(|| {
+        let c = by_ref(h, NAME)?;
+        let (f, a, b) = c.scan.ok_or(Failure::new(
+            hystcomp_result::InvalidParameter,
+            "scan",
+            Message::Static(
+                "scan: the controller file holds no meta.scan (hystcomp design writes it)",
+            ),
+        ))?;
+        let f_out = by_mut(frequency_hz, "frequency_hz")?;
+        let lo_out = by_mut(lo, "lo")?;
+        let hi_out = by_mut(hi, "hi")?;
+        (*f_out, *lo_out, *hi_out) = (f, a, b);
+        Ok(())
+    })
 }
 
 /// Release a handle; NULL is ignored.

@@ -55,6 +55,7 @@ pub type hystcomp_model_kind = Kind;
 pub(crate) struct ModelFile {
     name: String,
     params: Option<Params>,
+    meta: Option<hystcomp::model_file::Meta>,
 }
 
 impl From<FileError> for Failure {
@@ -77,6 +78,7 @@ impl ModelFile {
         Ok(ModelFile {
             name: doc.envelope.kind,
             params: doc.params,
+            meta: doc.envelope.meta,
         })
     }
 
@@ -170,6 +172,12 @@ impl ModelFile {
             Model::RepetitiveControl(rc, _) => Ok(rc.into()),
             _ => unreachable!("checked kind"),
         }
+    }
+
+    /// The scan of the file's `meta.scan` (checked when it was read).
+    pub(crate) fn scan(&self) -> Option<(f64, f64, f64)> {
+        let scan = self.meta.as_ref()?.scan.as_ref()?;
+        scan.values().ok()
     }
 
     pub(crate) fn controller(self) -> Result<hystcomp::Controller, Failure> {

@@ -989,8 +989,9 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         preview=o.preview,
         seed=o.seed,
     )
+    scanned = {"frequency_hz": req.frequency, "lo": float(scan.p_lo), "hi": float(scan.p_hi)}
     d = Design(
-        controller=chosen.controller,
+        controller=chosen.controller.with_meta(scan=scanned),
         hysteresis=model.best,
         H=model.H,
         compensator=model.h_inv,

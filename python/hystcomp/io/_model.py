@@ -157,8 +157,10 @@ class Model:
         (strings), ``delay`` (samples), ``dt`` (seconds) and ``provenance`` (a dict
         of ``source``, ``created``, ``method``, ``software`` (strings), ``samples``
         and the errors ``e_max``, ``e_rms``, ``val_e_max``, ``val_e_rms`` in percent
-        of output range). Fields given as None are dropped; the block is checked by
-        the core as when it is loaded.
+        of output range, ``noise_floor``, ``validation``, ``candidates``) and
+        ``scan`` (``{"frequency_hz", "lo", "hi"}``: the triangle scan a controller
+        was designed for). Fields given as None are dropped; the block is checked
+        by the core as when it is loaded.
 
         Parameters
         ----------

@@ -1,6 +1,7 @@
 //! The optional `"meta"` block of a model file: what a model is of and where
 //! it came from. Files without it load as before; the reader checks its keys
 //! and types like the params'.
+use alloc::boxed::Box;
 use alloc::format;
 use alloc::string::{String, ToString};
 use alloc::vec::Vec;
@@ -43,8 +44,43 @@ optional_keys! {
         pub delay: Option<u64>,
         /// The sample time the model was identified at, in seconds.
         pub dt: Option<f64>,
-        /// Where the model came from.
-        pub provenance: Option<Provenance>,
+        /// Where the model came from (boxed: a nested model's meta stays small).
+        pub provenance: Option<Box<Provenance>>,
+        /// The scan a controller was designed for.
+        pub scan: Option<Box<Scan>>,
+    }
+}
+
+optional_keys! {
+    /// The triangle scan a controller was designed for: every key given.
+    pub struct Scan {
+        /// Scan frequency, Hz (> 0).
+        pub frequency_hz: Option<f64>,
+        /// Lowest position of the scan, output units.
+        pub lo: Option<f64>,
+        /// Highest position of the scan, output units (> lo).
+        pub hi: Option<f64>,
+    }
+}
+
+impl Scan {
+    /// `(frequency_hz, lo, hi)`, every key given, finite, a frequency > 0 and
+    /// `lo < hi`; else the message naming what is wrong.
+    pub fn values(&self) -> Result<(f64, f64, f64), String> {
+        let (Some(f), Some(lo), Some(hi)) = (self.frequency_hz, self.lo, self.hi) else {
+            return Err("meta: scan: expected frequency_hz, lo and hi".to_string());
+        };
+        if !(f.is_finite() && f > 0.0) {
+            return Err(format!(
+                "meta: scan.frequency_hz: expected a finite frequency > 0 (Hz), got {f}"
+            ));
+        }
+        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            return Err(format!(
+                "meta: scan.hi: expected finite lo < hi, got lo = {lo}, hi = {hi}"
+            ));
+        }
+        Ok((f, lo, hi))
     }
 }
 
@@ -140,6 +176,11 @@ impl Meta {
                     SampleTime::MIN,
                     SampleTime::MAX
                 ));
+            }
+        }
+        if let Some(scan) = &self.scan {
+            if let Err(m) = scan.values() {
+                return bad(m);
             }
         }
         if let Some(p) = &self.provenance {
