@@ -685,6 +685,11 @@ def _cmd_design(args) -> int:
             report = str(di.report(rep, force=args.force))
         rows.append(_design_row(di, path, report))
         lines.append(di.summary())
+        if args.robustness:
+            from .commissioning import robustness_table  # deferred: with the option
+
+            rows[-1]["robustness"] = di.robustness()
+            lines += ["with the modes of G moved:", robustness_table(rows[-1]["robustness"])]
         if path:
             lines.append(f"controller saved to {path} (its plant to {_plant_path(path)})")
         if report:
@@ -846,6 +851,12 @@ def _design_arguments(c) -> None:
         required=True,
         help="triangle scan frequency (Hz); several: one identification, a controller "
         "each (OUT-25Hz.json, ...)",
+    )
+    c.add_argument(
+        "--robustness",
+        action="store_true",
+        help="also predict the deployed controller with the modes of G at x0.8 and x1.2 "
+        "frequency and x0.5 and x2 damping",
     )
     c.add_argument("--no-rc", action="store_true", help="deploy no repetitive controller")
     c.add_argument("--no-compensator", action="store_true", help="deploy no H^-1 feedforward")

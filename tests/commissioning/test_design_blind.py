@@ -105,4 +105,4 @@ def test_pid_only_design_is_the_pid_variant(blind):
     assert c.rc is None and c.compensator is None
     assert c.pid.params() == design.pid.params()
     full = design.controller
-    assert full.rc is design.rc and full.compensator is not None
+    assert full.rc == design.rc and full.compensator is not None

@@ -155,3 +155,50 @@ def test_predicted_e_max_within_a_factor_1_5_of_the_measured(designs):
             f"on the true stage {measured:.3f} %"
         )
         assert measured / 1.5 <= predicted <= 1.5 * measured
+
+
+def test_moved_modes_moves_the_poles_as_the_stage_would():
+    """The modes of G moved by frequency and damping scales have the poles of the
+    same stage built with its modes moved (ZOH of the continuous modes, written
+    in the stage), the static gain kept."""
+    from hystcomp.commissioning._robust import moved_modes
+
+    stage = lightly_damped_stage()
+    G = stage.linear
+    for kf, kd in ((0.8, 0.5), (1.2, 2.0)):
+        moved = lightly_damped_stage(modes=tuple((f * kf, z * kd, g) for f, z, g in stage.modes))
+        got = np.sort_complex(np.roots(moved_modes(G, kf, kd).den))
+        want = np.sort_complex(np.roots(moved.linear.den))
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-7)  # roots of degree 8
+        assert moved_modes(G, kf, kd).dcgain() == pytest.approx(G.dcgain(), rel=1e-6)
+
+
+def test_robustness_predicts_the_stage_with_its_modes_moved(designs):
+    """Design.robustness on the identified model against the true stage rebuilt
+    with its modes moved, the same deployed controller run on it: the predicted
+    e_max within a factor 1.5 (a runaway included), and a loop it calls unstable
+    does worse there than the nominal."""
+    for stage, _, _, d in (designs[0], designs[2]):
+        r, N = d.reference, d.settings["period"]
+        rows = d.robustness((0.8, 1.2), (1.0, 0.5))
+        nominal = rows[0]
+        assert (nominal["frequency_scale"], nominal["damping_scale"]) == (1.0, 1.0)
+        assert nominal["e_max"] == pytest.approx(d.predicted["e_max"], rel=1e-9)
+        for row in rows[1:]:
+            kf, kd = row["frequency_scale"], row["damping_scale"]
+            true = type(stage)(
+                **{
+                    **stage.__dict__,
+                    "modes": tuple((f * kf, z * kd, g) for f, z, g in stage.modes),
+                }
+            )
+            with np.errstate(all="ignore"):
+                e = run_true(true, d.controller, r, seed=7)
+            measured = 100 * float(np.abs(e[-N:]).max()) / float(np.ptp(r))
+            print(
+                f"\n{stage.name}: modes f x{kf:g}, damping x{kd:g}: predicted e_max "
+                f"{row['e_max']:.3f} % (stable: {row['stable']}), true stage {measured:.3f} %"
+            )
+            assert measured / 1.5 <= row["e_max"] <= 1.5 * measured
+            if not row["stable"]:  # a loop it calls unstable is worse there than nominal
+                assert measured > nominal["e_max"]

@@ -22,16 +22,26 @@ _LAZY = {
     "LoopCheck": "_check",
     "check_controller": "_check",
     "design": "_design",
+    "robustness_table": "_robust",
 }
 
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
 if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
     from ._check import LoopCheck, check_controller
     from ._design import Design, design
+    from ._robust import robustness_table
 del TYPE_CHECKING
 
 
 __getattr__, __dir__ = _lazy_attributes(__name__, _LAZY, globals())
 
 
-__all__ = ["Design", "Excitation", "LoopCheck", "check_controller", "design", "excitation"]
+__all__ = [
+    "Design",
+    "Excitation",
+    "LoopCheck",
+    "check_controller",
+    "design",
+    "excitation",
+    "robustness_table",
+]

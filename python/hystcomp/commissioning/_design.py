@@ -673,6 +673,34 @@ class Design:
         f = _frequency(frequency, req.dt)
         return _tune(dataclasses.replace(req, frequency=f), model, options)
 
+    def robustness(self, frequency_scales=(0.8, 1.2), damping_scales=(0.5, 2.0)) -> list[dict]:
+        """The deployed controller when the stage's modes move: its margins and
+        predicted error with every lightly damped mode of ``G`` at each pair of
+        a frequency scale and a damping scale (the zeros and the static gain
+        kept), beside the nominal.
+
+        Each row: ``frequency_scale``, ``damping_scale`` (1, 1 for the nominal,
+        first), the least ``gain_margin`` and ``phase_margin`` over the slopes of
+        H, ``stable`` (at every slope, and the predicted scan bounded), and the
+        predicted ``e_max``, ``e_rms`` (percent of the scan range, last period,
+        the same scan and noise as :attr:`table`; infinite when it diverges).
+
+        Parameters
+        ----------
+        frequency_scales : array_like, optional
+            Scales of every mode's natural frequency (> 0).
+        damping_scales : array_like, optional
+            Scales of every mode's damping ratio (> 0; capped at 0.99).
+
+        Returns
+        -------
+        list of dict
+            The nominal, then every pair of scales.
+        """
+        from ._robust import robustness  # deferred: the analysis is on demand
+
+        return robustness(self, frequency_scales, damping_scales)
+
     @property
     def frf_disagreement(self) -> dict | None:
         """Where the kept ``G`` departs from the measured FRF by more than three

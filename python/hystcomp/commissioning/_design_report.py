@@ -37,7 +37,40 @@ def write_report(d, out, *, force: bool = False):
     _pid_section(rep, d, w, resp)
     _rc_section(rep, d)
     _predicted_section(rep, d)
+    _robustness_section(rep, d)
     return rep.write()
+
+
+def _robustness_section(rep, d) -> None:
+    """The deployed controller with the modes of G moved (Design.robustness), the
+    worst case named beside the nominal."""
+    rows = d.robustness()
+    rep.heading("Robustness: the modes moved")
+    worst = max(rows[1:], key=lambda r: r["e_max"])
+    rep.paragraph(
+        f"The deployed {d.name} on the identified model with every lightly damped mode "
+        f"of G at 0.8 and 1.2 times its frequency and 0.5 and 2 times its damping (a "
+        f"load, a temperature, another stage of the make), the same scan and noise: "
+        f"nominal e_max {rows[0]['e_max']:.3f} %, worst {worst['e_max']:.4g} % with the "
+        f"modes at x{worst['frequency_scale']:g} frequency and x{worst['damping_scale']:g} "
+        "damping" + ("" if worst["stable"] else ", where the loop is unstable") + "."
+    )
+    rep.table(
+        ["frequency x", "damping x", "gain margin", "phase margin", "e_max %", "e_rms %", "stable"],
+        [
+            [
+                r["frequency_scale"],
+                r["damping_scale"],
+                r["gain_margin"],
+                r["phase_margin"],
+                _pct(r["e_max"]),
+                _pct(r["e_rms"]),
+                "yes" if r["stable"] else "NO",
+            ]
+            for r in rows
+        ],
+        "Least margins over the slopes of H, and the predicted errors (last period)",
+    )
 
 
 def _hysteresis_section(rep, d) -> None:

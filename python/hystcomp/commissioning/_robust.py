@@ -1,0 +1,125 @@
+"""How a design holds when the stage's modes move: the identified ``G`` with each
+lightly damped mode's frequency and damping scaled (a load, a temperature, a
+second stage of the same make), and the deployed controller's margins and
+predicted error on each, beside the nominal."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+
+from .._errors import DivergenceError, ParameterError
+from .._validate import as_1d
+from ..models import Cascade, DiscreteTF, Series
+from ._design import _margins, _stable
+from ._loop import last_period_errors
+
+MODE_DAMPING_MAX = 0.5
+"""Complex pole pairs of ``G`` with a damping ratio below this are its modes
+(the ones scaled); better damped pairs and real poles stay."""
+
+FREQUENCY_SCALES = (0.8, 1.2)
+"""The default scales of every mode's frequency (20 % either way)."""
+DAMPING_SCALES = (0.5, 2.0)
+"""The default scales of every mode's damping ratio."""
+
+
+def moved_modes(G: DiscreteTF, frequency_scale: float, damping_scale: float) -> DiscreteTF:
+    """``G`` with every mode (a complex pole pair of damping below
+    ``MODE_DAMPING_MAX``) at ``frequency_scale`` times its natural frequency and
+    ``damping_scale`` times its damping ratio (at most 0.99), the zeros and the
+    static gain kept: each pole ``z = exp(s dt)`` moved in ``s``."""
+    dt = G.dt
+    den = np.asarray(G.den, float)
+    num = np.asarray(G.num, float)
+    poles = np.roots(den)
+    moved = []
+    for p in poles:
+        if abs(p) < 1e-12:  # a pole at the origin (a pure delay) is no mode
+            moved.append(p)
+            continue
+        s = np.log(complex(p)) / dt
+        wn = abs(s)
+        zeta = -s.real / wn if wn > 0 else 1.0
+        if abs(p.imag) > 1e-12 and zeta < MODE_DAMPING_MAX:
+            wn2, z2 = wn * frequency_scale, min(zeta * damping_scale, 0.99)
+            s2 = complex(-z2 * wn2, math.copysign(wn2 * math.sqrt(1.0 - z2 * z2), s.imag))
+            p = np.exp(s2 * dt)
+        moved.append(p)
+    den2 = np.real(np.poly(moved)) * den[0]
+    num2 = num * (den2.sum() / den.sum()) if den.sum() != 0 else num
+    return DiscreteTF(num2, den2, dt)
+
+
+def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCALES) -> list[dict]:
+    """The rows of :meth:`Design.robustness <hystcomp.commissioning.Design.robustness>`:
+    the nominal, then every vertex of the scales."""
+    fs = as_1d("frequency_scales", frequency_scales)
+    ds = as_1d("damping_scales", damping_scales)
+    for name, v in (("frequency_scales", fs), ("damping_scales", ds)):
+        if np.any(v <= 0):
+            raise ParameterError(f"{name}: expected scales > 0, got {v.tolist()}")
+    s = d.settings
+    r, N = d.reference, s["period"]
+    noise = np.random.default_rng(s["seed"]).normal(0.0, d.noise_rms, r.size)
+    rows = []
+    for kf, kd in [(1.0, 1.0), *itertools.product(fs.tolist(), ds.tolist())]:
+        G = d.G if (kf, kd) == (1.0, 1.0) else moved_modes(d.G, kf, kd)
+        margins = _margins(G, d.pid, d.slopes)
+        stable = all(_stable(G, d.pid, k) for k in d.slopes)
+        plant = Cascade(d.H, G) if d.H.rate_independent else Series(d.H, G)
+        try:
+            res = d.controller.simulate(
+                plant, r, noise, output_offset=s["output_offset"], preview=s["preview"], period=N
+            )
+            e_max, e_rms = last_period_errors(res.e, r, N)
+        except DivergenceError:
+            e_max = e_rms = math.inf
+        rows.append(
+            dict(
+                frequency_scale=kf,
+                damping_scale=kd,
+                gain_margin=min(m["gain_margin"] for m in margins),
+                phase_margin=min(m["phase_margin"] for m in margins),
+                stable=bool(stable and math.isfinite(e_max)),
+                e_max=float(e_max),
+                e_rms=float(e_rms),
+            )
+        )
+    return rows
+
+
+def robustness_table(rows) -> str:
+    """:meth:`Design.robustness <hystcomp.commissioning.Design.robustness>`'s
+    rows as text, the worst case marked with ``*``.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The rows.
+
+    Returns
+    -------
+    str
+        One line per row: the scales, the least margins, the predicted errors and
+        whether the loop is stable.
+    """
+    worst = max(range(len(rows)), key=lambda i: rows[i]["e_max"])
+    lines = [
+        f"  {'modes':<24} {'gain margin':>11} {'phase margin':>12} {'e_max %':>8} "
+        f"{'e_rms %':>8}  stable"
+    ]
+    for i, row in enumerate(rows):
+        label = (
+            "nominal"
+            if (row["frequency_scale"], row["damping_scale"]) == (1.0, 1.0)
+            else f"f x{row['frequency_scale']:g}, damping x{row['damping_scale']:g}"
+        )
+        lines.append(
+            f"{'*' if i == worst else ' '} {label:<24} {row['gain_margin']:11.3g} "
+            f"{row['phase_margin']:11.1f}° {row['e_max']:8.3f} {row['e_rms']:8.3f}  "
+            f"{'yes' if row['stable'] else 'NO'}"
+        )
+    return "\n".join(lines)
