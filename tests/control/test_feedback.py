@@ -629,3 +629,23 @@ def test_convergence_time_of_a_flat_envelope_is_zero_despite_rounding():
     assert hc.convergence_time(e, 10, 1.0) == 0.0
     e[3] += 0.5  # a real decay from the first period is
     assert hc.convergence_time(e, 10, 1.0) == 10.0
+
+
+def test_pid_continuous_equivalents_match_its_response_below_the_sample_rate():
+    """Kp + Ki/s + Kd s (PID.continuous) against the discrete PID's own
+    frequency response, written here from Gc(z) = kp + ki z/(z-1) + kd (z-1)/z,
+    at frequencies far below the sample rate; and the standard form."""
+    dt = 1e-4
+    pid = hc.PID(0.2, 0.04, 0.05, dt)
+    c = pid.continuous()
+    assert c["Ti"] == pytest.approx(c["Kp"] / c["Ki"]) and c["Td"] == pytest.approx(
+        c["Kd"] / c["Kp"]
+    )
+    for f in (1.0, 5.0, 20.0):
+        w = 2 * np.pi * f
+        z = np.exp(1j * w * dt)
+        discrete = 0.2 + 0.04 * z / (z - 1) + 0.05 * (z - 1) / z
+        continuous = c["Kp"] + c["Ki"] / (1j * w) + c["Kd"] * 1j * w
+        assert abs(continuous - discrete) <= 0.01 * abs(discrete)
+    zero = hc.PID(0.0, 0.04, 0.05, dt).continuous()
+    assert zero["Ti"] is None and zero["Td"] is None and zero["Ki"] == pytest.approx(400.0)

@@ -183,11 +183,16 @@ def _pid_section(rep, d, w, resp) -> None:
     s = d.settings
     rep.heading("PID and margins")
     p = d.pid
+    c = p.continuous()
+    standard = "".join(
+        f", {name} = {c[name]:.4g} s" for name in ("Ti", "Td") if c[name] is not None
+    )
     rep.paragraph(
         f"kp = {p.kp:.5g}, ki = {p.ki:.5g}, kd = {p.kd:.5g} (per sample, Shan & Leang's "
-        f"discrete PID), the least sensitivity at {s['frequency']:g} Hz meeting a gain "
-        f"margin of {s['gain_margin']:g} and a phase margin of {s['phase_margin']:g} deg at "
-        "every slope of H (python-control, every crossing)."
+        f"discrete PID; continuous equivalents Kp = {c['Kp']:.4g}, Ki = {c['Ki']:.4g} /s, "
+        f"Kd = {c['Kd']:.4g} s{standard}), the least sensitivity at {s['frequency']:g} Hz "
+        f"meeting a gain margin of {s['gain_margin']:g} and a phase margin of "
+        f"{s['phase_margin']:g} deg at every slope of H (python-control, every crossing)."
     )
     rows = [("G", m) for m in d.margins] + [("measured FRF", m) for m in d.frf_margins]
     rep.table(
@@ -214,12 +219,14 @@ def _pid_section(rep, d, w, resp) -> None:
         ],
         "Margins of Gc k G, on the identified G and on the measured FRF (its lines)",
     )
-    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 5.5))
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
     _, gc = p.freqresp(w)
     for m in d.margins:
         L = m["k"] * gc * resp
         ax[0].semilogx(w / (2 * math.pi), 20 * np.log10(np.abs(L)), lw=1, label=m["slope"])
         ax[1].semilogx(w / (2 * math.pi), np.degrees(np.unwrap(np.angle(L))), lw=1)
+        ax[2].semilogx(w / (2 * math.pi), 20 * np.log10(np.abs(1 / (1 + L))), lw=1)
+    _worst_sensitivity(ax[2], d, w, gc)
     if d.frf is not None:  # the measured FRF's loop at the nominal slope, its lines
         f = d.frf.frequency_hz
         _, gcf = p.freqresp(2 * math.pi * f)
@@ -231,8 +238,30 @@ def _pid_section(rep, d, w, resp) -> None:
     ax[0].legend()
     ax[1].axhline(-180, color="k", lw=0.6)
     ax[1].set_ylabel("phase (deg)")
-    ax[1].set_xlabel("frequency (Hz)")
-    rep.figure(fig, FIGURES[2], "The loop Gc k G at the smallest, nominal and largest slope of H")
+    ax[2].axhline(0, color="k", lw=0.6)
+    ax[2].set_ylabel("|S| (dB)")
+    ax[2].set_xlabel("frequency (Hz)")
+    ax[2].legend(fontsize=7)
+    rep.figure(
+        fig,
+        FIGURES[2],
+        "The loop Gc k G at the smallest, nominal and largest slope of H, and the "
+        "sensitivity 1/(1 + L) with its worst case over the moved modes",
+    )
+
+
+def _worst_sensitivity(ax, d, w, gc) -> None:
+    """The largest |S| over the moved modes of :meth:`Design.robustness`'s default
+    scales and the slopes of H, at each frequency, dashed."""
+    from ._robust import DAMPING_SCALES, FREQUENCY_SCALES, moved_modes
+
+    worst = np.zeros(w.size)
+    for kf in FREQUENCY_SCALES:
+        for kd in DAMPING_SCALES:
+            _, g = moved_modes(d.G, kf, kd).freqresp(w)
+            for k in d.slopes:
+                worst = np.maximum(worst, np.abs(1 / (1 + k * gc * g)))
+    ax.semilogx(w / (2 * math.pi), 20 * np.log10(worst), "k--", lw=1, label="worst, modes moved")
 
 
 def _rc_section(rep, d) -> None:

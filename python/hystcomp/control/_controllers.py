@@ -98,6 +98,29 @@ class PID(Model):
             math.inf if hi_ is None else hi_,
         )
 
+    def continuous(self) -> dict[str, float | None]:
+        """The continuous-time equivalents of the per-sample gains, for a reader
+        who tunes in seconds: ``u = Kp e + Ki int e dt + Kd de/dt`` with ``Kp =
+        kp``, ``Ki = ki / dt`` (per second) and ``Kd = kd dt`` (seconds), the
+        discrete PID's limit for frequencies well below the sample rate
+        (``z/(z - 1) -> 1/(s dt)``, ``(z - 1)/z -> s dt``); and the standard form's
+        ``Ti = Kp / Ki``, ``Td = Kd / Kp`` (seconds; None where ``Kp`` or ``Ki`` is
+        zero).
+
+        Returns
+        -------
+        dict
+            ``Kp``, ``Ki``, ``Kd``, ``Ti``, ``Td``.
+        """
+        Ki, Kd = self.ki / self.dt, self.kd * self.dt
+        return {
+            "Kp": self.kp,
+            "Ki": Ki,
+            "Kd": Kd,
+            "Ti": self.kp / Ki if self.kp and Ki else None,
+            "Td": Kd / self.kp if self.kp else None,
+        }
+
     def params(self) -> dict[str, Any]:
         p: dict[str, Any] = {"kp": self.kp, "ki": self.ki, "kd": self.kd, "dt": self.dt}
         if self.limits is not None:
