@@ -666,6 +666,7 @@ def _cmd_design(args) -> int:
         gain_margin=args.gain_margin,
         phase_margin=args.phase_margin,
         k_rc_fraction=args.k_rc_fraction,
+        robust=args.robust,
         segments=None if args.segments is None else _read_segments(args.segments),
         units=None
         if args.units is None
@@ -851,6 +852,12 @@ def _design_arguments(c) -> None:
         required=True,
         help="triangle scan frequency (Hz); several: one identification, a controller "
         "each (OUT-25Hz.json, ...)",
+    )
+    c.add_argument(
+        "--robust",
+        action="store_true",
+        help="tune the PID and the RC gain for the margins with the modes of G moved too "
+        "(frequency x0.8/x1.2, damping x0.5/x2)",
     )
     c.add_argument(
         "--robustness",

@@ -202,3 +202,43 @@ def test_robustness_predicts_the_stage_with_its_modes_moved(designs):
             assert measured / 1.5 <= row["e_max"] <= 1.5 * measured
             if not row["stable"]:  # a loop it calls unstable is worse there than nominal
                 assert measured > nominal["e_max"]
+
+
+@pytest.fixture(scope="module")
+def robust_designs():
+    out = []
+    for make in (lightly_damped_stage, off_axis_stage):
+        stage = make()
+        ex = hystcomp.excitation(stage.dt, *stage.input_range)
+        y = stage.record(ex.u, seed=1)
+        out.append((stage, hystcomp.design(ex.u, y, stage.dt, F, robust=True)))
+    return out
+
+
+def test_a_robust_design_holds_on_the_true_stage_with_its_modes_moved(robust_designs):
+    """design(robust=True): the margins hold at every vertex of the moved modes
+    (the stated 2 and 45 degrees, python-control's figures), and the deployed
+    controller on the true stage rebuilt with its modes 20 % off and half their
+    damping stays within 3x the nominal predicted e_max."""
+    for stage, d in robust_designs:
+        assert d.settings["robust"] is True
+        rows = d.robustness()
+        assert all(r["stable"] for r in rows)
+        assert min(r["gain_margin"] for r in rows) >= 0.98 * d.settings["gain_margin"]
+        assert min(r["phase_margin"] for r in rows) >= d.settings["phase_margin"]
+        nominal = rows[0]["e_max"]
+        r, N = d.reference, d.settings["period"]
+        for kf in (0.8, 1.2):
+            true = type(stage)(
+                **{
+                    **stage.__dict__,
+                    "modes": tuple((f * kf, z * 0.5, g) for f, z, g in stage.modes),
+                }
+            )
+            e = run_true(true, d.controller, r, seed=7)
+            measured = 100 * float(np.abs(e[-N:]).max()) / float(np.ptp(r))
+            print(
+                f"\n{stage.name}, robust design: nominal e_max {nominal:.3f} %; true stage with "
+                f"modes x{kf:g}, damping x0.5: {measured:.3f} %"
+            )
+            assert measured <= 3 * nominal

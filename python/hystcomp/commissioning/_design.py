@@ -352,10 +352,14 @@ def _stable(G: DiscreteTF, pid: PID, k: float) -> bool:
     return bool(np.abs(np.roots(closed_loop_polynomial(Gk, pid))).max() < 1.0)
 
 
-def _tune_pid(G: DiscreteTF, slopes, frequency: float, gm_min: float, pm_min: float):
+def _tune_pid(G: DiscreteTF, slopes, frequency: float, gm_min: float, pm_min: float, variants=()):
+    """The PID of least sensitivity at ``frequency`` on ``G`` (nominal slope) that
+    meets the margins at every slope of H, on ``G`` and on each of ``variants``
+    (the same stage with its modes moved, for a robust design)."""
     dt = G.dt
     _, z = _grid(dt)
     Gz = G(z)
+    Gzs = [Gz] + [v(z) for v in variants]
     zf = np.array([np.exp(1j * 2 * math.pi * frequency * dt)])
     Gf = G(zf)[0]
     # a little headroom, so python-control's interpolated margins meet the targets too
@@ -363,16 +367,18 @@ def _tune_pid(G: DiscreteTF, slopes, frequency: float, gm_min: float, pm_min: fl
     found = []
     for a in KP_RATIOS:
         for b in KD_RATIOS:
-            L1 = _pid_unit(a, b, z) * Gz
+            C1 = _pid_unit(a, b, z)
+            L1s = [C1 * g_z for g_z in Gzs]
 
-            def ok(g, L1=L1):
+            def ok(g, L1s=L1s):
                 return all(
                     (m := _margins_grid(g * k * L1))[0] >= gm_target and m[1] >= pm_target
+                    for L1 in L1s
                     for k in slopes
                 )
 
             # the gain margin bounds g exactly (it scales as 1/g); bisect below it
-            gm1 = min(_margins_grid(k * L1)[0] for k in slopes)
+            gm1 = min(_margins_grid(k * L1)[0] for L1 in L1s for k in slopes)
             top = gm1 / gm_target if math.isfinite(gm1) else 1e6 / max(slopes)
             lo, hi = top * 1e-6, top
             if not ok(lo):
@@ -390,7 +396,7 @@ def _tune_pid(G: DiscreteTF, slopes, frequency: float, gm_min: float, pm_min: fl
     best = None
     for a, b, g in found:
         pid = PID(a * g, g, b * g, dt)
-        if not all(_stable(G, pid, k) for k in slopes):
+        if not all(_stable(v, pid, k) for v in (G, *variants) for k in slopes):
             continue
         s = sensitivity(a, b, g)
         if best is None or s < best[0]:
@@ -502,7 +508,9 @@ def _steady_error(D: np.ndarray, Pz, Cz, rc_terms) -> np.ndarray:
     return np.fft.ifft(E).real
 
 
-def _rc_search(G, frf, pid, slopes, r_period, compensate, k_fraction, cutoffs, m1_range):
+def _rc_search(
+    G, frf, pid, slopes, r_period, compensate, k_fraction, cutoffs, m1_range, variants=()
+):
     dt = G.dt
     N = r_period.size
     zk = np.exp(2j * math.pi * np.arange(N) / N)
@@ -523,7 +531,8 @@ def _rc_search(G, frf, pid, slopes, r_period, compensate, k_fraction, cutoffs, m
                 continue
             rc1 = RepetitiveControl(N, 1.0, (a, b), m1, 0, dt=dt)
             kmax = min(
-                rc_stability(DiscreteTF(np.asarray(G.num) * k, G.den, dt), pid, rc1).k_rc_max
+                rc_stability(DiscreteTF(np.asarray(v.num) * k, v.den, dt), pid, rc1).k_rc_max
+                for v in (G, *variants)
                 for k in slopes
             )
             kfrf = math.inf
@@ -880,6 +889,7 @@ def design(
     preview: bool | None = None,
     seed: int = 0,
     fit_options: dict | None = None,
+    robust: bool = False,
 ) -> Design:
     """Design a controller for triangle scans at ``frequency`` from a recording of
     the stage driven by :func:`~hystcomp.excitation`.
@@ -944,6 +954,12 @@ def design(
     fit_options : dict, optional
         Options of :func:`~hystcomp.identify.fit_best` (``n``, ``levels``; default
         ``FIT_OPTIONS``, 10 plays and 10 Preisach levels).
+    robust : bool, optional
+        Tune the PID for the margins, and the RC gain for its stability bound,
+        on the identified G and on G with every lightly damped mode moved to the
+        vertices of :meth:`Design.robustness`'s default set (frequency x0.8 and
+        x1.2, damping x0.5 and x2), not on the nominal alone; the predictions
+        stay nominal (:meth:`Design.robustness` gives the rest).
 
     Returns
     -------
@@ -966,8 +982,10 @@ def design(
         u, y, dt, frequency, gain_margin, phase_margin, k_rc_fraction, segments, u_min, u_max
     )
     preview = _preview(preview)
+    if not isinstance(robust, bool):
+        raise ParameterError(f"robust: expected True or False, got {robust!r}")
     model = _identify(req, _checked(req, fit_options, units, default=segments is None))
-    options = _TuneOptions(rc, compensator, units, preview, seed)
+    options = _TuneOptions(rc, compensator, units, preview, seed, bool(robust))
     return _tune(req, model, options)
 
 
@@ -981,17 +999,40 @@ class _TuneOptions:
     units: Any
     preview: bool
     seed: int
+    robust: bool = False
+
+
+def _variants(G: DiscreteTF) -> list[DiscreteTF]:
+    """``G`` at every vertex of the default uncertainty set of its modes
+    (:meth:`Design.robustness`'s scales)."""
+    from . import _robust  # deferred: a cycle (_robust imports _design)
+
+    return [
+        _robust.moved_modes(G, kf, kd)
+        for kf in _robust.FREQUENCY_SCALES
+        for kd in _robust.DAMPING_SCALES
+    ]
 
 
 def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
     """Steps 3 to 5 of :func:`design` on an identification: the PID, the RC and
     the predictions at ``req.frequency``."""
     G, slopes = model.G, model.slopes
-    pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm)
+    variants = _variants(G) if o.robust else ()
+    pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm, variants)
     pid, margins, frf_margins = _judge(G, model.frf, pid, slopes, req.gm, req.pm)
     scan = _scan(req)
     rows = _rc_search(
-        G, model.frf, pid, slopes, scan.r[: scan.N], o.compensator, req.kf, CUTOFFS_HZ, M1_RANGE
+        G,
+        model.frf,
+        pid,
+        slopes,
+        scan.r[: scan.N],
+        o.compensator,
+        req.kf,
+        CUTOFFS_HZ,
+        M1_RANGE,
+        variants,
     )
     chosen = _predict(
         model,
@@ -1016,6 +1057,7 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         units=o.units,
         preview=o.preview,
         seed=o.seed,
+        robust=o.robust,
     )
     scanned = {"frequency_hz": req.frequency, "lo": float(scan.p_lo), "hi": float(scan.p_hi)}
     d = Design(
@@ -1082,7 +1124,7 @@ def _layout_note(layout) -> str:
     return "no segments given: those of the default excitation (layout 2)"
 
 
-def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed) -> dict:
+def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed, robust) -> dict:
     """The settings a :class:`Design` records: what was asked and what was chosen."""
     return dict(
         frequency=req.frequency,
@@ -1099,6 +1141,7 @@ def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed
         units=units,
         preview=bool(preview),
         seed=seed,
+        robust=bool(robust),
         segments=req.seg,
         layout=req.layout,
         layout_note=_layout_note(req.layout),

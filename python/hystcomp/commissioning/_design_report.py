@@ -253,12 +253,12 @@ def _pid_section(rep, d, w, resp) -> None:
 def _worst_sensitivity(ax, d, w, gc) -> None:
     """The largest |S| over the moved modes of :meth:`Design.robustness`'s default
     scales and the slopes of H, at each frequency, dashed."""
-    from ._robust import DAMPING_SCALES, FREQUENCY_SCALES, moved_modes
+    from . import _robust  # deferred: a cycle (_robust imports _design)
 
     worst = np.zeros(w.size)
-    for kf in FREQUENCY_SCALES:
-        for kd in DAMPING_SCALES:
-            _, g = moved_modes(d.G, kf, kd).freqresp(w)
+    for kf in _robust.FREQUENCY_SCALES:
+        for kd in _robust.DAMPING_SCALES:
+            _, g = _robust.moved_modes(d.G, kf, kd).freqresp(w)
             for k in d.slopes:
                 worst = np.maximum(worst, np.abs(1 / (1 + k * gc * g)))
     ax.semilogx(w / (2 * math.pi), 20 * np.log10(worst), "k--", lw=1, label="worst, modes moved")
