@@ -435,6 +435,35 @@ mod tests {
     use crate::operator::run_steps as run;
 
     #[test]
+    fn a_series_carries_its_blocks_sample_time_through_inverse_and_rezero() {
+        let creep = Creep::new(vec![0.1], vec![0.2], 1.0, 1e-3).unwrap();
+        let s = Series::new(vec![
+            Block::Operator(AnyOperator::Creep(creep)),
+            Block::Operator(AnyOperator::Affine(Affine::new(2.0, 0.5).unwrap())),
+        ])
+        .unwrap();
+        assert_eq!(crate::OperatorKind::sample_time(&s), Some(1e-3));
+        assert_eq!(
+            crate::OperatorKind::sample_time(&s.inverse().unwrap()),
+            Some(1e-3)
+        );
+        // a transfer function carries no sample time of its own: the file's is given
+        let g = DiscreteTF::new(&[0.0, 0.5], &[1.0, -0.5]).unwrap();
+        let lin = Series::new(vec![Block::Linear(g)]).unwrap();
+        assert_eq!(crate::OperatorKind::sample_time(&lin), None);
+        let timed = lin.at_sample_time(Some(2e-4));
+        assert_eq!(crate::OperatorKind::sample_time(&timed), Some(2e-4));
+        let moved = edit_end(
+            &AnyOperator::Series(timed),
+            true,
+            |a| Ok(*a),
+            Affine::new(1.0, 0.1).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(moved.sample_time(), Some(2e-4));
+    }
+
+    #[test]
     fn rezeroing_moves_the_affine_offset_or_adds_one() {
         // y = 2 H[u] + 0.3 with H a P-I of plays from zero: H[0] = 0, so the
         // model rests at 0.3 and a sensor reading 1.0 at rest shifts it by 0.7.

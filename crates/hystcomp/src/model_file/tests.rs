@@ -193,12 +193,46 @@ fn meta_is_optional_strict_and_checked() {
     let meta = doc.envelope.meta.unwrap();
     assert_eq!(meta.delay, Some(4));
     assert_eq!(meta.provenance.unwrap().val_e_rms, Some(0.9));
+    let scanned = format!(
+        r#"{base}, "meta": {{"scan": {{"frequency_hz": 25, "lo": 1.5, "hi": 9}},
+           "provenance": {{"noise_floor": 0.2, "validation": "5-fold",
+           "candidates": [{{"method": "pi", "val_e_rms": 0.8, "params": 5}}]}}}}}}"#
+    );
+    let meta = read(scanned.as_bytes()).unwrap().envelope.meta.unwrap();
+    assert_eq!(meta.scan.unwrap().values(), Ok((25.0, 1.5, 9.0)));
+    let prov = meta.provenance.unwrap();
+    assert_eq!(prov.noise_floor, Some(0.2));
+    assert_eq!(prov.candidates.unwrap()[0].params, Some(5));
     for (meta, want) in [
         (r#"{"colour": 1}"#, "unknown key"),
         (r#"{"delay": -1}"#, "delay"),
         (r#"{"delay": 99999999999}"#, "at most"),
         (r#"{"dt": 0}"#, "dt"),
         (r#"[]"#, "meta: expected a dict"),
+        (
+            r#"{"scan": {"frequency_hz": 25}}"#,
+            "scan: expected frequency_hz, lo and hi",
+        ),
+        (
+            r#"{"scan": {"frequency_hz": 0, "lo": 0, "hi": 1}}"#,
+            "scan.frequency_hz",
+        ),
+        (
+            r#"{"scan": {"frequency_hz": 25, "lo": 2, "hi": 1}}"#,
+            "scan.hi",
+        ),
+        (
+            r#"{"scan": {"frequency_hz": 25, "lo": 0, "hi": 1, "x": 1}}"#,
+            "unknown key",
+        ),
+        (
+            r#"{"provenance": {"noise_floor": -1}}"#,
+            "provenance.noise_floor",
+        ),
+        (
+            r#"{"provenance": {"candidates": [{"method": "pi", "cv_se": -0.1}]}}"#,
+            "provenance.candidates.cv_se",
+        ),
     ] {
         let text = format!(r#"{base}, "meta": {meta}}}"#);
         let e = read(text.as_bytes()).unwrap_err();
