@@ -7,9 +7,21 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .._errors import ParameterError
 from .._report import Report
 
-FIGURES = ("hysteresis_fit", "dynamics_fit", "loop_margins", "rc_bound", "predicted_errors")
+FIGURES = (
+    "hysteresis_fit",
+    "dynamics_fit",
+    "loop_margins",
+    "rc_bound",
+    "predicted_errors",
+    "command",
+)
+
+RETARGET_HZ = (10.0, 25.0, 50.0, 100.0)
+"""The scan frequencies the report predicts the design at (each re-tuned from the
+same identification, Design.retarget), besides its own."""
 """The figures of the report, by file name (``.png``)."""
 
 
@@ -329,3 +341,52 @@ def _predicted_section(rep, d) -> None:
     ax.set_ylabel("error (% of range)")
     ax.legend()
     rep.figure(fig, FIGURES[4], "Predicted tracking error of the four controllers")
+    _command_section(rep, d)
+    _frequencies_section(rep, d)
+
+
+def _command_section(rep, d) -> None:
+    """The deployed controller's predicted command over the last two periods
+    against the command limits, and its largest slew."""
+    s = d.settings
+    N, dt = s["period"], s["dt"]
+    _, u, _ = d.loops[d.name]
+    u = u[-2 * N :]
+    units = (s.get("units") or {}).get("input_units", "command units")
+    slew = float(np.max(np.abs(np.diff(u)))) / dt
+    rep.paragraph(
+        f"The deployed {d.name}'s predicted command spans {u.min():.4g} to {u.max():.4g} "
+        f"{units} within the limits {s['u_min']:.4g} to {s['u_max']:.4g} {units}; its largest slew "
+        f"is {slew:.4g} {units}/s (check it against the amplifier's)."
+    )
+    fig, ax = plt.subplots(figsize=(8, 3.5))
+    ax.plot(np.arange(u.size) * dt, u, lw=0.9, label="command")
+    for lim in (s["u_min"], s["u_max"]):
+        ax.axhline(lim, color="k", lw=0.7, ls="--")
+    ax.set_xlabel("time (s), last two periods")
+    ax.set_ylabel(f"command ({units})")
+    rep.figure(fig, FIGURES[5], "Predicted command of the deployed controller and its limits")
+
+
+def _frequencies_section(rep, d) -> None:
+    """The design re-tuned at other scan frequencies from the same identification
+    (Design.retarget), its predicted errors at each."""
+    own = d.settings["frequency"]
+    rows = []
+    for f in sorted({*RETARGET_HZ, own}):
+        if not f < 0.25 / d.settings["dt"]:
+            continue
+        try:
+            di = d if f == own else d.retarget(f)
+        except ParameterError as exc:
+            rows.append([f, None, None, str(exc).split(";")[0]])
+            continue
+        r = di.row(di.name)
+        rows.append([f, _pct(r["e_max"]), _pct(r["e_rms"]), di.name])
+    rep.heading("Predicted error at other scan frequencies")
+    rep.table(
+        ["scan Hz", "e_max %", "e_rms %", "controller"],
+        rows,
+        "Each frequency re-tuned from this identification (Design.retarget), predicted as "
+        "the table above",
+    )
