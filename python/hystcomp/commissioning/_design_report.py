@@ -245,6 +245,7 @@ def _pid_section(rep, d, w, resp) -> None:
         Lf = d.slopes[1] * gcf * d.frf.response
         ax[0].semilogx(f, 20 * np.log10(np.abs(Lf)), "k.", ms=2, label="measured FRF, nominal")
         ax[1].semilogx(f, np.degrees(np.unwrap(np.angle(Lf))), "k.", ms=2)
+    _mark_margins(ax, d.margins[1])
     ax[0].axhline(0, color="k", lw=0.6)
     ax[0].set_ylabel("|L| (dB)")
     ax[0].legend()
@@ -260,6 +261,24 @@ def _pid_section(rep, d, w, resp) -> None:
         "The loop Gc k G at the smallest, nominal and largest slope of H, and the "
         "sensitivity 1/(1 + L) with its worst case over the moved modes",
     )
+
+
+def _mark_margins(ax, m) -> None:
+    """The nominal slope's gain margin at its phase crossover (on |L|) and phase
+    margin at its gain crossover (on the phase), marked and labelled."""
+    f180, fc = m["phase_crossover_hz"], m["gain_crossover_hz"]
+    if math.isfinite(f180) and f180 > 0 and math.isfinite(m["gain_margin"]):
+        level = -20 * math.log10(m["gain_margin"])
+        ax[0].vlines(f180, level, 0.0, color="r", lw=1.2)
+        ax[0].annotate(f"GM {m['gain_margin']:.3g}", (f180, level), color="r", fontsize=8)
+    if math.isfinite(fc) and fc > 0 and math.isfinite(m["phase_margin"]):
+        ax[1].vlines(fc, -180.0, -180.0 + m["phase_margin"], color="r", lw=1.2)
+        ax[1].annotate(
+            f"PM {m['phase_margin']:.0f} deg",
+            (fc, -180.0 + m["phase_margin"]),
+            color="r",
+            fontsize=8,
+        )
 
 
 def _worst_sensitivity(ax, d, w, gc) -> None:
