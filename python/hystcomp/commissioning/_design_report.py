@@ -91,7 +91,8 @@ def _hysteresis_section(rep, d) -> None:
     rep.heading("Hysteresis H")
     rep.paragraph(
         f"Every hysteresis family fitted on the hysteresis segment (every "
-        f"{s['hysteresis_stride']}-th sample), the last quarter held out. Kept: {d.H_method}."
+        f"{s['hysteresis_stride']}-th sample), the last quarter held out. Kept: {d.H_method}; "
+        f"its {d.hysteresis.fits[d.H_method].floor_report()}."
     )
     rep.table(
         ["method", "e_max %", "e_rms %", "val e_max %", "val e_rms %", "note"],

@@ -402,7 +402,7 @@ class Fit:
         from ._noise import EFFECTS  # deferred: scipy.signal loads with it
 
         if self.at_floor is None:
-            return "noise floor: unknown (too short a record to estimate it)"
+            return "noise floor: not known in the units of these errors"
         floor, e = self._floor_and_error()
         which = "training" if self.val_e_rms is None else "validation"
         head = f"noise floor {floor:.3f} % rms; {which} e_rms {e:.3f} % is {e / floor:.1f}x it"
