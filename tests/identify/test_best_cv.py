@@ -187,6 +187,9 @@ def test_the_simplest_within_one_standard_error_wins_and_is_refit(record, best):
     assert best.fit.val_e_rms == row["cv_mean"]
     assert best.method in best.reason and best.scheme in best.table()
     assert set(best.fits) == {r["method"] for r in ok}  # every family, fitted on all the data
+    for r in ok:  # each carrying its cross-validation
+        assert best.fits[r["method"]].val_e_rms == r["val_e_rms"]
+        assert best.fits[r["method"]].info["cv_se"] == r["cv_se"]
 
 
 def test_a_model_with_more_freedom_loses_when_it_is_no_better(record):

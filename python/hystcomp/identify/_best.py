@@ -50,8 +50,9 @@ class BestFit:
         the method), ``status`` (``"ok"``, ``"skipped"`` or ``"failed"``) and
         ``note`` (why skipped or failed).
     fits : dict
-        Method name -> its :class:`Fit`: every method that fitted on one split;
-        the refitted best alone when cross-validated.
+        Method name -> its :class:`Fit`: every method that fitted, on one split,
+        or, when cross-validated, on all the data with the cross-validation means
+        as its validation errors.
     by : str
         The criterion: ``"e_rms"`` or ``"e_max"`` on the held-out data.
     scheme : str
@@ -397,16 +398,24 @@ def fit_best(
     final = fits[best]
     if check:
         check_explained(final)
-    row = next(r for r in rows if r["method"] == best)
-    final.val_e_max, final.val_e_rms = row["val_e_max"], row["val_e_rms"]
-    if final.noise_floor is not None:  # the floor in the folds' units, as their errors
-        sigma = final.noise_floor * float(np.ptp(y_all[final._rows])) / 100.0
-        final.val_noise_floor = float(np.mean([100.0 * sigma / f.span for f in fold_list]))
-    final.info["validation"] = scheme
-    final.info["cv_mean"], final.info["cv_se"] = row["cv_mean"], row["cv_se"]
+    for r in rows:  # every whole-record fit carries its family's cross-validation
+        if r["method"] in fits:
+            _with_cv(fits[r["method"]], r, y_all, fold_list, scheme)
     return BestFit(
         method=best, fit=final, rows=rows, fits=fits, by=by, scheme=scheme, reason=reason
     )
+
+
+def _with_cv(f: Fit, row, y, folds, scheme: str) -> None:
+    """``f`` (a family's whole-record fit) given its row's cross-validation: the
+    mean held-out errors as its validation errors, the noise floor in the folds'
+    units, and the scheme and the mean and standard error in ``info``."""
+    f.val_e_max, f.val_e_rms = row["val_e_max"], row["val_e_rms"]
+    if f.noise_floor is not None:  # the floor in the folds' units, as their errors
+        sigma = f.noise_floor * float(np.ptp(y[f._rows])) / 100.0
+        f.val_noise_floor = float(np.mean([100.0 * sigma / fold.span for fold in folds]))
+    f.info["validation"] = scheme
+    f.info["cv_mean"], f.info["cv_se"] = row["cv_mean"], row["cv_se"]
 
 
 def _cross_validate(m, u, y, dt, folds, train, by, options, ticker, fits) -> dict[str, Any]:
