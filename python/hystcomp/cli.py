@@ -503,10 +503,9 @@ def _check_loop(args, controller) -> int:
 def _cmd_check(args) -> int:
     from . import identify  # deferred: identify loads scipy
 
-    loaded = load(args.model)
-    if isinstance(loaded, Controller):
-        return _check_loop(args, loaded)
-    model = _load_model(args.model, "simulate", "cannot simulate")
+    model = load(args.model)
+    if isinstance(model, Controller):
+        return _check_loop(args, model)
     u_col, y_col = args.columns if args.columns else (None, None)
     data, lines = {"model": args.model, "recordings": []}, []
     for path in args.recording:

@@ -1034,31 +1034,9 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         M1_RANGE,
         variants,
     )
-    chosen = _predict(
-        model,
-        req,
-        scan,
-        pid,
-        rows,
-        rc=o.rc,
-        compensator=o.compensator,
-        units=o.units,
-        preview=o.preview,
-        seed=o.seed,
-    )
+    chosen = _predict(model, req, scan, pid, rows, o)
     nominal = DiscreteTF(np.asarray(G.num) * slopes[1], G.den, req.dt)
-    settings = _settings(
-        req,
-        model,
-        scan,
-        chosen,
-        rc=o.rc,
-        compensator=o.compensator,
-        units=o.units,
-        preview=o.preview,
-        seed=o.seed,
-        robust=o.robust,
-    )
+    settings = _settings(req, model, scan, chosen, o)
     scanned = {"frequency_hz": req.frequency, "lo": float(scan.p_lo), "hi": float(scan.p_hi)}
     d = Design(
         controller=chosen.controller.with_meta(scan=scanned),
@@ -1124,13 +1102,14 @@ def _layout_note(layout) -> str:
     return "no segments given: those of the default excitation (layout 2)"
 
 
-def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed, robust) -> dict:
-    """The settings a :class:`Design` records: what was asked and what was chosen."""
+def _settings(req, model, scan, chosen, o) -> dict:
+    """The settings a :class:`Design` records: what was asked (``o``: the
+    :class:`_TuneOptions`) and what was chosen."""
     return dict(
         frequency=req.frequency,
         rc_frequency=1.0 / (scan.N * req.dt),
-        rc=bool(rc),
-        compensator=bool(compensator),
+        rc=bool(o.rc),
+        compensator=bool(o.compensator),
         gain_margin=req.gm,
         phase_margin=req.pm,
         k_rc_fraction=req.kf,
@@ -1138,10 +1117,10 @@ def _settings(req, model, scan, chosen, *, rc, compensator, units, preview, seed
         cutoff_hz=chosen.row["cutoff_hz"],
         u_min=req.lo,
         u_max=req.hi,
-        units=units,
-        preview=bool(preview),
-        seed=seed,
-        robust=bool(robust),
+        units=o.units,
+        preview=bool(o.preview),
+        seed=o.seed,
+        robust=bool(o.robust),
         segments=req.seg,
         layout=req.layout,
         layout_note=_layout_note(req.layout),
@@ -1335,44 +1314,48 @@ class _Chosen:
     controller: Controller
 
 
-def _predict(
-    model: _Identified,
-    req: _Requirements,
-    scan: _Scan,
-    pid,
-    rows,
-    *,
-    rc,
-    compensator,
-    units,
-    preview,
-    seed,
-) -> _Chosen:
+def plant_of(H, G):
+    """The simulated plant ``H`` then ``G`` (a rate-dependent H is a series block
+    like any other, not a Cascade's H)."""
+    return Cascade(H, G) if H.rate_independent else Series(H, G)
+
+
+def predicted_scan(ctrl, plant, r, noise_rms: float, seed: int, offset: float, preview, N: int):
+    """``((e_max, e_rms), result)`` of ``ctrl`` on ``plant`` for the scan ``r`` with
+    the design's simulated sensor noise (``noise_rms``, ``seed``), the errors over
+    the last period of ``N`` samples; a divergence gives its result so far."""
+    noise = np.random.default_rng(seed).normal(0.0, noise_rms, r.size)
+    try:
+        res = ctrl.simulate(plant, r, noise, output_offset=offset, preview=preview, period=N)
+    except DivergenceError as err:
+        res = err.result
+    return last_period_errors(res.e, r, N), res
+
+
+def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o) -> _Chosen:
     """Simulate the best RC candidates of ``rows`` on the identified model (the least
-    predicted e_max wins), then the four controllers of Table I with it."""
-    H, G, h_inv, delay, g_offset = model.H, model.G, model.h_inv, model.delay, model.g_offset
+    predicted e_max wins), then the four controllers of Table I with it
+    (``o``: the :class:`_TuneOptions`)."""
+    h_inv, delay = model.h_inv, model.delay
     dt, lo, hi, r, N = req.dt, req.lo, req.hi, scan.r, scan.N
-    noise = np.random.default_rng(seed).normal(0.0, model.noise_rms, r.size)
 
     def build(with_rc, with_ff, rc_):
         return _controller(
-            pid, rc_ if with_rc else None, h_inv if with_ff else None, dt, delay, lo, hi, units
+            pid, rc_ if with_rc else None, h_inv if with_ff else None, dt, delay, lo, hi, o.units
         )
 
-    # (a rate-dependent H is a series block like any other, not a Cascade's H)
-    plant = Cascade(H, G) if H.rate_independent else Series(H, G)
+    plant = plant_of(model.H, model.G)
 
     def predict(ctrl):
-        try:
-            res = ctrl.simulate(plant, r, noise, output_offset=g_offset, preview=preview, period=N)
-        except DivergenceError as err:
-            res = err.result
-        return last_period_errors(res.e, r, N), (res.y, res.u, res.e)
+        errs, res = predicted_scan(
+            ctrl, plant, r, model.noise_rms, o.seed, model.g_offset, o.preview, N
+        )
+        return errs, (res.y, res.u, res.e)
 
     best_row, best_rc = None, None
     for row in rows[:SIMULATED_CANDIDATES]:
         rc_ = RepetitiveControl.with_cutoff(N, row["k_rc"], row["cutoff_hz"], dt, m1=row["m1"])
-        (row["e_max"], row["e_rms"]), _ = predict(build(True, compensator, rc_))
+        (row["e_max"], row["e_rms"]), _ = predict(build(True, o.compensator, rc_))
         if best_row is None or row["e_max"] < best_row["e_max"]:
             best_row, best_rc = row, rc_
     table, loops = [], {}
@@ -1380,4 +1363,4 @@ def _predict(
         ctrl = build(*controller_structure(name), best_rc)
         (em, er), loops[name] = predict(ctrl)
         table.append(dict(controller=name, e_max=em, e_rms=er))
-    return _Chosen(best_row, best_rc, table, loops, build(rc, compensator, best_rc))
+    return _Chosen(best_row, best_rc, table, loops, build(o.rc, o.compensator, best_rc))

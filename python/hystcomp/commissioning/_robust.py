@@ -10,11 +10,10 @@ import math
 
 import numpy as np
 
-from .._errors import DivergenceError, ParameterError
+from .._errors import ParameterError
 from .._validate import as_1d
-from ..models import Cascade, DiscreteTF, Series
-from ._design import _margins, _stable
-from ._loop import last_period_errors
+from ..models import DiscreteTF
+from ._design import _margins, _stable, plant_of, predicted_scan
 
 MODE_DAMPING_MAX = 0.5
 """Complex pole pairs of ``G`` with a damping ratio below this are its modes
@@ -63,19 +62,22 @@ def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCAL
             raise ParameterError(f"{name}: expected scales > 0, got {v.tolist()}")
     s = d.settings
     r, N = d.reference, s["period"]
-    noise = np.random.default_rng(s["seed"]).normal(0.0, d.noise_rms, r.size)
     rows = []
     for kf, kd in [(1.0, 1.0), *itertools.product(fs.tolist(), ds.tolist())]:
         G = d.G if (kf, kd) == (1.0, 1.0) else moved_modes(d.G, kf, kd)
         margins = _margins(G, d.pid, d.slopes)
         stable = all(_stable(G, d.pid, k) for k in d.slopes)
-        plant = Cascade(d.H, G) if d.H.rate_independent else Series(d.H, G)
-        try:
-            res = d.controller.simulate(
-                plant, r, noise, output_offset=s["output_offset"], preview=s["preview"], period=N
-            )
-            e_max, e_rms = last_period_errors(res.e, r, N)
-        except DivergenceError:
+        (e_max, e_rms), _ = predicted_scan(
+            d.controller,
+            plant_of(d.H, G),
+            r,
+            d.noise_rms,
+            s["seed"],
+            s["output_offset"],
+            s["preview"],
+            N,
+        )
+        if not math.isfinite(e_max):  # a divergence: no error to speak of
             e_max = e_rms = math.inf
         rows.append(
             dict(

@@ -19,7 +19,7 @@ from .._metrics import percent_errors
 from .._progress import bar
 from .._validate import as_int
 from ._checks import check_explained, check_not_clipped
-from ._common import Fit, auto_warmup, check_pair
+from ._common import Fit, auto_warmup, check_pair, recording_pairs
 from ._methods import METHODS, fit
 
 _CRITERIA = ("e_rms", "e_max")
@@ -126,38 +126,6 @@ def _reason(method, u, y, dt) -> str | None:
         return None
     check = getattr(importlib.import_module("hystcomp.identify"), method.suits)
     return check(u, y, dt)
-
-
-def _pairs(u, dt):
-    """The recordings of ``u`` (a list of ``(u, y)`` pairs or recordings) and their
-    common sample time."""
-    if not isinstance(u, list | tuple) or not u:
-        raise ParameterError(
-            "u: with y=None, expected a list of recordings ((u, y) pairs or "
-            f"Recording objects), got {type(u).__name__}"
-        )
-    pairs, dts = [], set()
-    for i, r in enumerate(u):
-        if hasattr(r, "u") and hasattr(r, "y"):
-            ui, yi = r.u, r.y
-            if getattr(r, "dt", None) is not None:
-                dts.add(float(r.dt))
-        elif isinstance(r, list | tuple) and len(r) == 2:
-            ui, yi = r
-        else:
-            raise ParameterError(
-                f"u[{i}]: expected a (u, y) pair or a Recording, got {type(r).__name__}"
-            )
-        pairs.append(check_pair(ui, yi, minimum=8, names=(f"u[{i}]", f"y[{i}]")))
-    if dt is None and len(dts) == 1:
-        dt = dts.pop()
-    elif dt is None and len(dts) > 1:
-        raise ParameterError(
-            f"dt: the recordings have different sample times ({sorted(dts)}); expected one"
-        )
-    elif dt is not None and any(abs(d - float(dt)) > 1e-9 * float(dt) for d in dts):
-        raise ParameterError(f"dt: {dt} disagrees with the recordings' own ({sorted(dts)})")
-    return pairs, dt
 
 
 @dataclass
@@ -360,7 +328,7 @@ def fit_best(
                 "validation: several recordings are scored by leaving each out in turn; "
                 "give validation=None"
             )
-        pairs, dt = _pairs(u, dt)
+        pairs, dt = recording_pairs(u, dt)
     else:
         pairs = [check_pair(u, y, minimum=8)]
     if check:

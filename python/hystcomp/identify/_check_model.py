@@ -135,7 +135,7 @@ def check_model(model, u, y, *, delay=None, rezero_samples=None) -> ModelCheck:
     if not isinstance(model, Operator):
         raise ParameterError(f"model: expected a hystcomp operator, got {type(model).__name__}")
     u, y = check_pair(u, y, minimum=16)
-    saved = (model.meta or {}).get("delay", 0) if hasattr(model, "meta") else 0
+    saved = (model.meta or {}).get("delay", 0)
     d = as_int("delay", saved if delay is None else delay, minimum=0, maximum=u.size // 2)
     w = max(auto_warmup(u), d)
     if u.size - w < 16:

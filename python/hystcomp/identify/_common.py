@@ -74,6 +74,41 @@ def check_pair(u, y, *, minimum: int, names=("u", "y")) -> tuple[np.ndarray, np.
     return u, y
 
 
+def recording_pairs(u, dt=None) -> tuple[list, float | None]:
+    """The recordings of ``u`` (a list of ``(u, y)`` pairs or objects with ``u``,
+    ``y`` and ``dt`` such as :class:`~hystcomp.io.Recording`), each checked
+    (:func:`check_pair`, naming ``u[i]``), and their common sample time: ``dt``
+    when given (refused when a recording says otherwise), else the recordings'
+    own."""
+    if not isinstance(u, list | tuple) or not u:
+        raise ParameterError(
+            "u: with y=None, expected a list of recordings ((u, y) pairs or "
+            f"Recording objects), got {type(u).__name__}"
+        )
+    pairs, dts = [], set()
+    for i, r in enumerate(u):
+        if hasattr(r, "u") and hasattr(r, "y"):
+            ui, yi = r.u, r.y
+            if getattr(r, "dt", None) is not None:
+                dts.add(float(r.dt))
+        elif isinstance(r, list | tuple) and len(r) == 2:
+            ui, yi = r
+        else:
+            raise ParameterError(
+                f"u[{i}]: expected a (u, y) pair or a Recording, got {type(r).__name__}"
+            )
+        pairs.append(check_pair(ui, yi, minimum=8, names=(f"u[{i}]", f"y[{i}]")))
+    if dt is None and len(dts) == 1:
+        dt = dts.pop()
+    elif dt is None and len(dts) > 1:
+        raise ParameterError(
+            f"dt: the recordings have different sample times ({sorted(dts)}); expected one"
+        )
+    elif dt is not None and any(abs(d - float(dt)) > 1e-9 * float(dt) for d in dts):
+        raise ParameterError(f"dt: {dt} disagrees with the recordings' own ({sorted(dts)})")
+    return pairs, dt
+
+
 def shift(u: np.ndarray, delay: int) -> np.ndarray:
     """``u`` delayed by ``delay`` samples, the first value held before the start."""
     if delay == 0:
@@ -192,6 +227,15 @@ def cost_rows(keep: np.ndarray | None, start: int, stop: int, stride: int = 1):
 def row_count(rows, n: int) -> int:
     """How many rows ``rows`` (a slice or an index array) selects of ``n``."""
     return len(range(*rows.indices(n))) if isinstance(rows, slice) else int(rows.size)
+
+
+def held_rows(val, n_train: int, start: int):
+    """The rows of a held-out validation ``val`` (``("tail", None)``: from
+    ``n_train`` on; ``("held", mask)``: the masked samples from ``start`` on)."""
+    kind, mask = val
+    if kind == "tail":
+        return slice(n_train, None)
+    return np.flatnonzero(mask & (np.arange(mask.size) >= start))
 
 
 def resolve_train(train, validation, n: int):
@@ -617,11 +661,7 @@ def finish(
         return fit
     kind, pair = val
     if kind in ("tail", "held"):
-        held = (
-            slice(n_train, None)
-            if kind == "tail"
-            else np.flatnonzero(pair & (np.arange(u_all.size) >= start))
-        )
+        held = held_rows(val, n_train, start)
         if row_count(held, u_all.size) < 2 or np.ptp(y_all[held]) == 0:
             raise ParameterError(
                 "validation: the held-out output is constant or too short; its errors "

@@ -27,6 +27,7 @@ from ._common import (
     errors,
     finish,
     fit_from,
+    held_rows,
     resolve_train,
     resolve_warmup,
     row_count,
@@ -980,11 +981,7 @@ def _comparison(fit, fwd, yin, uout, ut, rows, n_train_a, val_a, info) -> dict:
     em, er = errors(pu[rows], ut[rows])
     comparison["exact_inverse"] = {"e_max": em, "e_rms": er}
     if val_a is not None and val_a[0] in ("tail", "held"):
-        held = (
-            slice(n_train_a, None)
-            if val_a[0] == "tail"
-            else np.flatnonzero(val_a[1] & (np.arange(uout.size) >= fit.warmup))
-        )
+        held = held_rows(val_a, n_train_a, fit.warmup)
         vem, ver = errors(pu[held], uout[held])
         comparison["exact_inverse"].update(val_e_max=vem, val_e_rms=ver)
     elif val_a is not None:

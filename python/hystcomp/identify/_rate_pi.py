@@ -29,6 +29,7 @@ from ._common import (
     finish,
     fit_from,
     note_noise_floor,
+    recording_pairs,
     resolve_train,
     resolve_warmup,
     row_count,
@@ -36,25 +37,6 @@ from ._common import (
 )
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-
-
-def _records(u, y):
-    """The training recordings as ``[(u, y)]``: one pair, or ``u`` a list of
-    pairs (or of objects with ``u`` and ``y``) when ``y`` is None."""
-    if y is not None:
-        return [(u, y)]
-    if isinstance(u, np.ndarray) or not isinstance(u, list | tuple) or not u:
-        raise ParameterError(
-            "u: expected the input with y given, or a non-empty list of (u, y) "
-            "recordings with y=None"
-        )
-    out = []
-    for i, r in enumerate(u):
-        pair = (r.u, r.y) if hasattr(r, "u") and hasattr(r, "y") else r
-        if not isinstance(pair, list | tuple) or len(pair) != 2:
-            raise ParameterError(f"u: recording {i}: expected a (u, y) pair")
-        out.append(pair)
-    return out
 
 
 def _beta(b: float, tau: float, dt: float) -> float:
@@ -195,7 +177,7 @@ def fit_rate_pi(
     max_delay = as_int("max_delay", max_delay, minimum=0, maximum=100)
     if not (isinstance(delay, str) and delay == "auto"):
         delay = as_int("delay", delay, minimum=0, maximum=100)
-    t = _training(u, y, validation, train, warmup)
+    t = _training(u, y, dt, validation, train, warmup)
     u_cat = np.concatenate([a for a, _ in t.pairs])
     y_cat = np.concatenate([b for _, b in t.pairs])
     if np.ptp(u_cat) == 0:
@@ -255,9 +237,9 @@ class _Training:
     keep: np.ndarray | None
 
 
-def _training(u, y, validation, train, warmup) -> _Training:
+def _training(u, y, dt, validation, train, warmup) -> _Training:
     """The checked recordings and split of :func:`fit_rate_pi`."""
-    pairs = [check_pair(a, b, minimum=8) for a, b in _records(u, y)]
+    pairs = [check_pair(u, y, minimum=8)] if y is not None else recording_pairs(u, dt)[0]
     if len(pairs) > 1 and validation is not None and not isinstance(validation, tuple | list):
         raise ParameterError(
             "validation: with several recordings, give a separate recording (u, y)"
