@@ -265,3 +265,37 @@ def test_realtime_loop_reads_the_scan_and_runs_a_plant_file(cc, capi_lib, tmp_pa
     bare = hystcomp.save(controller(delay=1), tmp_path / "bare.json")
     proc = subprocess.run([str(exe), str(bare), "100"], capture_output=True, text=True)
     assert proc.returncode == 0 and "holds no scan" in proc.stderr
+
+
+def test_c_plays_a_controllers_feedforward(capi_so, tmp_path):
+    """A controller with a period of feedforward: the C step plays it by sample
+    count (the preview passed is not used), as Python does, and reports its length."""
+    lib = _bind(capi_so)
+    lib.hystcomp_controller_feedforward_len.restype = ctypes.c_size_t
+    lib.hystcomp_controller_feedforward_len.argtypes = [ctypes.c_void_p]
+    base = controller()
+    ff = 0.2 + 0.3 * np.sin(2 * np.pi * np.arange(123) / 123)
+    c = hystcomp.Controller(base.pid, base.rc, base.compensator, dt=DT, delay=4, feedforward=ff)
+    path = hystcomp.save(c, tmp_path / "ff.json")
+    n = 1000
+    r = 0.5 + 0.3 * np.sin(np.arange(n) * 0.02)
+    y = 0.9 * np.roll(r, 3)
+    want = c.run(r, y)
+    h = _load(lib, path)
+    try:
+        assert lib.hystcomp_controller_feedforward_len(h) == 123
+        assert lib.hystcomp_controller_feedforward_len(None) == 0
+        got = np.array([_c_step(lib, h, r[k], y[k], 99.0) for k in range(n)])
+        np.testing.assert_array_equal(got, want)
+        m = lib.hystcomp_controller_state_len(h)
+        s = np.empty(m)
+        assert lib.hystcomp_controller_get_state(h, s.ctypes.data_as(DP), m) == 0
+        np.testing.assert_array_equal(s, c.state)
+        assert s[-1] == n % 123
+    finally:
+        lib.hystcomp_controller_free(h)
+    plain = _load(lib, hystcomp.save(base, tmp_path / "plain.json"))
+    try:
+        assert lib.hystcomp_controller_feedforward_len(plain) == 0
+    finally:
+        lib.hystcomp_controller_free(plain)

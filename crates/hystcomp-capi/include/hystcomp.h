@@ -445,7 +445,8 @@ enum hystcomp_result hystcomp_controller_load_path(const char *path,
  * should be now) and the measurement `y` to `*u`. `r_ahead` is the
  * reference the controller's delay (hystcomp_controller_delay()) samples
  * later, for the compensator, or NaN when it is not known (the compensator
- * then acts on `r`). A NaN or infinite `r` or `y`, or an infinite `r_ahead`,
+ * then acts on `r`); a controller with a feedforward
+ * (hystcomp_controller_feedforward_len()) plays its next sample instead. A NaN or infinite `r` or `y`, or an infinite `r_ahead`,
  * gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference",
  * "measurement" or "reference_ahead", with the state and `*u` unchanged. A
  * sample whose command or new state would not be finite is refused the same
@@ -511,7 +512,9 @@ size_t hystcomp_controller_state_len(const struct hystcomp_controller *h);
  * HYSTCOMP_RESULT_BAD_STATE naming "len", `values` unchanged). The layout is
  * the core's and the Python package's `Controller.state`: the PID's integral
  * and previous error, the RC's two `Q` sections and delay line (oldest value
- * first), the compensator's state. Never allocates.
+ * first), the compensator's state, the feedback filters' states and, with a
+ * feedforward, its position (the sample of its period the next step plays).
+ * Never allocates.
  *
  * # Safety
  * `h` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
@@ -573,6 +576,21 @@ double hystcomp_controller_dt(const struct hystcomp_controller *h);
  * `h` is NULL or a live handle.
  */
 size_t hystcomp_controller_delay(const struct hystcomp_controller *h);
+
+/**
+ * The length in samples of the controller's period of feedforward (0 for
+ * NULL or a controller without one). With one, hystcomp_controller_step()
+ * and hystcomp_controller_block() play it back by sample count in place of
+ * the previewed reference (`r_ahead` is then checked but not used): its
+ * sample 0 belongs to the first sample after loading or
+ * hystcomp_controller_reset(), so start the scan's period there. A refused
+ * sample does not advance it; its position is the last value of
+ * hystcomp_controller_get_state().
+ *
+ * # Safety
+ * `h` is NULL or a live handle.
+ */
+size_t hystcomp_controller_feedforward_len(const struct hystcomp_controller *h);
 
 /**
  * The triangle scan the controller was designed for, from its file's

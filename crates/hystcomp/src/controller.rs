@@ -31,6 +31,29 @@
 //! nothing is clamped and the feedback is exactly the linear `Gc(z)` (with
 //! the RC, Shan & Leang's Fig. 1(a)).
 //!
+//! # Periodic feedforward
+//! For a periodic scan the controller can hold one period of a feedforward
+//! sequence `ff` of `N` samples ([`Controller::with_feedforward`]), played
+//! back by sample count: a counter `k` in the state, at 0 after a reset,
+//! advanced (modulo `N`) by every accepted sample, so that the compensator
+//! takes `ff[k mod N]` in place of the previewed reference:
+//!
+//! ```text
+//! u_ff = H^-1(ff[k mod N])              (ff[k mod N] without a compensator)
+//! u_k  = clamp(u_ff + PID(x_k + c_k), u_min, u_max)
+//! ```
+//!
+//! `ff` is in the compensator's input units (the reference's: the wanted
+//! output of the hysteresis, which the stage's linear dynamics then turn
+//! into the position), or in command units without a compensator. It
+//! replaces the preview: a design that inverts the stage's dynamics,
+//! delay included, already leads the reference by the delay, so `r_ahead`
+//! is not read. Sample 0 of `ff` belongs to the first sample after a
+//! reset: the caller starts the scan's period there. A refused sample does
+//! not advance the counter; a re-zeroed controller maps `ff` through its
+//! shifted compensator as it maps a reference. Only with the compensator
+//! on the reference.
+//!
 //! # Structure
 //! Where the compensator sits is data ([`CompensatorAt`]): on the reference,
 //! as above (the deployed controller), or on the command, between the PID and
@@ -91,6 +114,10 @@ pub const MAX_DELAY: usize = 1 << 24;
 /// Most feedback filters a controller takes.
 pub const MAX_FILTERS: usize = 16;
 
+/// Longest period of feedforward a controller takes, in samples (2^20, about
+/// 52 s at 20 kHz); model files hold periods up to the same.
+pub const MAX_FEEDFORWARD: usize = 1 << 20;
+
 /// A deployable controller (immutable once built): PID, optional RC, optional
 /// feedforward compensator, sample time, delay and command limits.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,6 +140,9 @@ pub struct Controller {
     filters: Vec<AnyOperator>,
     /// Their states' total length.
     filt_len: usize,
+    /// One period of feedforward, played back by sample count (empty
+    /// without one; a boxed slice keeps the controller small).
+    feedforward: alloc::boxed::Box<[f64]>,
 }
 
 /// Where a [`Controller`]'s compensator acts: the controller's structure as
@@ -139,6 +169,9 @@ pub struct ControllerState {
     rc: Option<RcState>,
     ff: Vec<f64>,
     filt: Vec<f64>,
+    /// The sample of the feedforward's period the next sample plays (0
+    /// without a feedforward).
+    tick: usize,
     /// What undoes a refused sample or block ([`Controller::keep`]): a copy
     /// of the compensator's and the filters' states, then the RC's delay-line
     /// values the samples overwrite.
@@ -151,6 +184,7 @@ impl PartialEq for ControllerState {
             && self.rc == other.rc
             && self.ff == other.ff
             && self.filt == other.filt
+            && self.tick == other.tick
     }
 }
 
@@ -159,6 +193,7 @@ impl PartialEq for ControllerState {
 struct Kept {
     pid: PidState,
     rc: Option<RcMark>,
+    tick: usize,
 }
 
 /// The refusals of a sample whose command or state would not be finite,
@@ -197,6 +232,11 @@ impl ControllerState {
     /// The compensator's state vector (empty without one).
     pub fn compensator(&self) -> &[f64] {
         &self.ff
+    }
+    /// The sample of the feedforward's period that the next sample plays
+    /// (0 without a feedforward).
+    pub fn feedforward_position(&self) -> usize {
+        self.tick
     }
 }
 
@@ -253,6 +293,7 @@ impl Controller {
             at: CompensatorAt::Reference,
             filters: Vec::new(),
             filt_len: 0,
+            feedforward: alloc::boxed::Box::default(),
         })
     }
 
@@ -284,10 +325,47 @@ impl Controller {
         &self.filters
     }
 
+    /// The same controller with one period of feedforward, played back by
+    /// sample count in place of the previewed reference (see the module's
+    /// "Periodic feedforward"). `feedforward` holds 1 to
+    /// [`MAX_FEEDFORWARD`] finite samples (`Empty`, `AtMost`,
+    /// `NonFinite("feedforward")`); the compensator must act on the
+    /// reference (`Expected("feedforward", ..)` otherwise).
+    pub fn with_feedforward(self, feedforward: Vec<f64>) -> Result<Self> {
+        if feedforward.is_empty() {
+            return Err(Error::Empty("feedforward"));
+        }
+        if feedforward.len() > MAX_FEEDFORWARD {
+            return Err(Error::AtMost("feedforward", MAX_FEEDFORWARD, "samples"));
+        }
+        check_finite("feedforward", &feedforward)?;
+        if self.at != CompensatorAt::Reference {
+            return Err(Error::Expected(
+                "feedforward",
+                "the compensator on the reference (a feedforward replaces the reference it takes)",
+            ));
+        }
+        Ok(Controller {
+            feedforward: feedforward.into_boxed_slice(),
+            ..self
+        })
+    }
+
+    /// The period of feedforward (empty without one).
+    pub fn feedforward(&self) -> &[f64] {
+        &self.feedforward
+    }
+
     /// The same controller with its compensator at `at`.
     /// [`CompensatorAt::Command`] takes no command limits
     /// (`Expected("u_min", ..)` when either is finite).
     pub fn with_compensator_at(self, at: CompensatorAt) -> Result<Self> {
+        if at == CompensatorAt::Command && !self.feedforward.is_empty() {
+            return Err(Error::Expected(
+                "feedforward",
+                "the compensator on the reference (a feedforward replaces the reference it takes)",
+            ));
+        }
         if at == CompensatorAt::Command && (self.lo.is_finite() || self.hi.is_finite()) {
             return Err(Error::Expected(
                 "u_min",
@@ -364,6 +442,7 @@ impl Controller {
             rc: self.rc.as_ref().map(|rc| rc.state()),
             ff: alloc::vec![0.0; self.ff_len],
             filt: alloc::vec![0.0; self.filt_len],
+            tick: 0,
             spare: alloc::vec![0.0; self.spare_len()],
         };
         self.reset(&mut s);
@@ -374,6 +453,7 @@ impl Controller {
     /// controller).
     pub fn reset(&self, s: &mut ControllerState) {
         s.pid = PidState::default();
+        s.tick = 0;
         match (&self.rc, &mut s.rc) {
             (Some(rc), Some(st)) => rc.reset(st),
             (Some(rc), none) => *none = Some(rc.state()),
@@ -417,6 +497,7 @@ impl Controller {
             _ => false,
         };
         rc_ok
+            && (s.tick < self.feedforward.len() || s.tick == 0)
             && s.ff.len() == self.ff_len
             && s.filt.len() == self.filt_len
             && s.spare.len() == self.spare_len()
@@ -442,6 +523,7 @@ impl Controller {
         filt.copy_from_slice(&s.filt[..filt.len()]);
         Kept {
             pid: s.pid,
+            tick: s.tick,
             rc: match (&self.rc, &s.rc) {
                 (Some(rc), Some(st)) => Some(rc.keep(st, n, ring)),
                 _ => None,
@@ -453,6 +535,7 @@ impl Controller {
     #[cold]
     fn restore(&self, s: &mut ControllerState, kept: Kept) {
         s.pid = kept.pid;
+        s.tick = kept.tick;
         let (ff, rest) = s.spare.split_at(self.ff_len.min(s.spare.len()));
         s.ff[..ff.len()].copy_from_slice(ff);
         let (filt, ring) = rest.split_at(self.filt_len.min(rest.len()));
@@ -493,7 +576,9 @@ impl Controller {
 
     /// One sample: the command for reference `r` and measurement `y`, with
     /// `r_ahead` the reference `delay` samples ahead, or NaN when the caller
-    /// does not know it (then the compensator acts on `r`).
+    /// does not know it (then the compensator acts on `r`). With a
+    /// feedforward the compensator takes its next sample instead (`r_ahead`
+    /// is checked but not used).
     ///
     /// `NonFinite("reference")`, `("measurement")` (NaN or infinite) and
     /// `NonFinite("reference_ahead")` (infinite) leave the state unchanged, as
@@ -570,9 +655,22 @@ impl Controller {
                     (Some(rc), Some(st)) => rc.output(st),
                     _ => 0.0,
                 };
+                // A feedforward's sample replaces the previewed reference.
+                let (wanted, played) = match self.feedforward.get(s.tick) {
+                    Some(&v) => {
+                        let next = s.tick + 1;
+                        s.tick = if next == self.feedforward.len() {
+                            0
+                        } else {
+                            next
+                        };
+                        (v, v)
+                    }
+                    None => (ahead, 0.0),
+                };
                 let ff = match &self.compensator {
-                    Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, ahead),
-                    None => 0.0,
+                    Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, wanted),
+                    None => played,
                 };
                 let (u, side) = self
                     .pid
@@ -646,16 +744,21 @@ impl Controller {
     }
 
     /// Values in the flat form of a state: the PID's 2, the RC's
-    /// [`RepetitiveControl::flat_len`] (none without an RC) and the
-    /// compensator's state.
+    /// [`RepetitiveControl::flat_len`] (none without an RC), the
+    /// compensator's state, the filters' and, with a feedforward, its
+    /// position (one value).
     pub fn state_len(&self) -> usize {
-        2 + self.rc.as_ref().map_or(0, |rc| rc.flat_len()) + self.ff_len + self.filt_len
+        2 + self.rc.as_ref().map_or(0, |rc| rc.flat_len())
+            + self.ff_len
+            + self.filt_len
+            + usize::from(!self.feedforward.is_empty())
     }
 
     /// Write a state into `out` (length [`Controller::state_len`], else
     /// `LengthMismatch("state")`): `[integral, previous error, RC state
     /// (A_lag, A_lead, delay line oldest first), compensator state, the
-    /// filters' states in order]`. No allocation.
+    /// filters' states in order, the feedforward's position (with one: the
+    /// sample of its period the next sample plays)]`. No allocation.
     pub fn get_state(&self, s: &ControllerState, out: &mut [f64]) -> Result<()> {
         if !self.fits(s) {
             return Err(Error::BadState("state"));
@@ -672,14 +775,20 @@ impl Controller {
             at += n;
         }
         out[at..at + self.ff_len].copy_from_slice(&s.ff);
-        out[at + self.ff_len..].copy_from_slice(&s.filt);
+        at += self.ff_len;
+        out[at..at + self.filt_len].copy_from_slice(&s.filt);
+        if !self.feedforward.is_empty() {
+            out[at + self.filt_len] = s.tick as f64;
+        }
         Ok(())
     }
 
     /// Restore a state written by [`Controller::get_state`]. Checked before
     /// anything changes: the length (`LengthMismatch("state")`), finiteness
-    /// (`NonFinite("state")`) and the compensator's own check of its part
-    /// (`BadState`). No allocation when `s` belongs to this controller.
+    /// (`NonFinite("state")`), the compensator's own check of its part
+    /// (`BadState`) and the feedforward's position (a whole number below its
+    /// period, `BadState("feedforward")`). No allocation when `s` belongs to
+    /// this controller.
     pub fn set_state(&self, s: &mut ControllerState, values: &[f64]) -> Result<()> {
         if values.len() != self.state_len() {
             return Err(Error::LengthMismatch("state"));
@@ -687,7 +796,15 @@ impl Controller {
         check_finite("state", values)?;
         let rc_len = self.rc.as_ref().map_or(0, |rc| rc.flat_len());
         let ff = &values[2 + rc_len..2 + rc_len + self.ff_len];
-        let filt = &values[2 + rc_len + self.ff_len..];
+        let filt_at = 2 + rc_len + self.ff_len;
+        let filt = &values[filt_at..filt_at + self.filt_len];
+        let tick = match values.get(filt_at + self.filt_len) {
+            Some(&t) if t >= 0.0 && t < self.feedforward.len() as f64 && t.fract() == 0.0 => {
+                t as usize
+            }
+            Some(_) => return Err(Error::BadState("feedforward")),
+            None => 0,
+        };
         if let Some(c) = &self.compensator {
             c.check_state(ff)?;
         }
@@ -709,6 +826,7 @@ impl Controller {
         }
         s.ff.copy_from_slice(ff);
         s.filt.copy_from_slice(filt);
+        s.tick = tick;
         Ok(())
     }
 }
@@ -918,18 +1036,15 @@ pub(crate) mod tests {
         assert!(flat[0] > 100.0 && flat[2..].iter().any(|&v| v > 10.0));
     }
 
+    /// PID, RC and compensator, limited to `[-2, 2]`.
+    fn limited(delay: usize) -> Controller {
+        let pid = Pid::new(1.0, 0.1, 0.0).unwrap();
+        Controller::new(pid, Some(rc()), Some(pi_inverse()), 1e-4, delay, -2.0, 2.0).unwrap()
+    }
+
     #[test]
     fn bad_inputs_leave_the_state_alone() {
-        let c = Controller::new(
-            Pid::new(1.0, 0.1, 0.0).unwrap(),
-            Some(rc()),
-            Some(pi_inverse()),
-            1e-4,
-            1,
-            -2.0,
-            2.0,
-        )
-        .unwrap();
+        let c = limited(1);
         let mut s = c.state();
         c.step(&mut s, 0.3, 0.1, f64::NAN).unwrap();
         let before = s.clone();
@@ -1224,6 +1339,165 @@ pub(crate) mod tests {
                 prop_assert_eq!(flat(&c, &a), flat(&c, &b));
             }
         }
+    }
+
+    #[test]
+    fn a_feedforward_is_played_by_sample_count_through_the_compensator() {
+        // u = clamp(H^-1(ff[k mod N]) + PID(e + c)): the PID written as its
+        // difference equation, the compensator stepped on its own, over more
+        // than two periods (the counter wraps) and with the preview ignored.
+        let pid = Pid::new(0.3, 0.05, 0.02).unwrap();
+        let ff: Vec<f64> = (0..37).map(|k| 0.4 * (k as f64 * 0.17).sin()).collect();
+        let inf = f64::INFINITY;
+        for with_comp in [true, false] {
+            let comp = with_comp.then(pi_inverse);
+            let c = Controller::new(pid, None, comp.clone(), 1e-4, 3, -inf, inf)
+                .and_then(|c| c.with_feedforward(ff.clone()))
+                .unwrap();
+            let (r, y) = signals(100);
+            let mut u = vec![0.0; r.len()];
+            c.run(&mut c.state(), &r, &y, &mut u).unwrap();
+            let (num, _) = pid.tf_coefficients();
+            let e: Vec<f64> = r.iter().zip(&y).map(|(a, b)| a - b).collect();
+            let mut st = vec![0.0; comp.as_ref().map_or(0, |o| o.state_len())];
+            if let Some(o) = &comp {
+                o.init_state(&mut st);
+            }
+            let mut prev = 0.0;
+            for k in 0..r.len() {
+                let at = |d: usize| if k >= d { e[k - d] } else { 0.0 };
+                prev += num[0] * at(0) + num[1] * at(1) + num[2] * at(2);
+                let v = ff[k % ff.len()];
+                let uff = comp.as_ref().map_or(v, |o| o.step(&mut st, v));
+                let want = uff + prev;
+                assert!(
+                    (u[k] - want).abs() <= 1e-12,
+                    "{with_comp} {k}: {} vs {want}",
+                    u[k]
+                );
+            }
+            // step() with any preview gives the same commands, bit for bit.
+            let mut s = c.state();
+            for k in 0..r.len() {
+                let got = c.step(&mut s, r[k], y[k], 1e3).unwrap();
+                assert_eq!(got.to_bits(), u[k].to_bits());
+            }
+            assert_eq!(s.feedforward_position(), 100 % 37);
+            c.reset(&mut s);
+            assert_eq!(s.feedforward_position(), 0);
+        }
+    }
+
+    #[test]
+    fn a_refused_sample_does_not_advance_the_feedforward() {
+        let c = limited(0)
+            .with_feedforward(vec![0.1, 0.2, 0.3, 0.4, 0.5])
+            .unwrap();
+        let mut s = c.state();
+        c.step(&mut s, 0.1, 0.0, f64::NAN).unwrap();
+        c.step(&mut s, 0.1, 0.0, f64::NAN).unwrap();
+        assert_eq!(s.feedforward_position(), 2);
+        let before = s.clone();
+        assert_eq!(c.step(&mut s, 1e308, -1e308, f64::NAN), Err(REFUSED_ERROR));
+        assert_eq!(
+            c.step(&mut s, f64::NAN, 0.0, f64::NAN),
+            Err(Error::NonFinite("reference"))
+        );
+        let mut u = [0.0; 3];
+        assert!(c
+            .run(&mut s, &[0.0, 1.7e308, 0.0], &[0.0, -1.7e308, 0.0], &mut u)
+            .is_err());
+        assert_eq!(s, before);
+        assert_eq!(s.feedforward_position(), 2);
+        // The twin that never saw the refusals plays the same next command.
+        let mut t = c.state();
+        c.step(&mut t, 0.1, 0.0, f64::NAN).unwrap();
+        c.step(&mut t, 0.1, 0.0, f64::NAN).unwrap();
+        assert_eq!(
+            c.step(&mut s, 0.2, 0.1, f64::NAN).unwrap().to_bits(),
+            c.step(&mut t, 0.2, 0.1, f64::NAN).unwrap().to_bits()
+        );
+    }
+
+    #[test]
+    fn the_feedforward_position_is_the_last_value_of_the_state() {
+        let plain = limited(2).with_filters(vec![notch()]).unwrap();
+        let c = plain.clone().with_feedforward(vec![0.3; 7]).unwrap();
+        assert_eq!(c.state_len(), plain.state_len() + 1);
+        let (r, y) = signals(60);
+        let mut s = c.state();
+        for k in 0..10 {
+            c.step(&mut s, r[k], y[k], f64::NAN).unwrap();
+        }
+        let mut v = vec![0.0; c.state_len()];
+        c.get_state(&s, &mut v).unwrap();
+        assert_eq!(v[v.len() - 1], 3.0);
+        let mut t = c.state();
+        c.set_state(&mut t, &v).unwrap();
+        assert_eq!(flat(&c, &t), flat(&c, &s));
+        for k in 10..60 {
+            let a = c.step(&mut s, r[k], y[k], f64::NAN).unwrap();
+            let b = c.step(&mut t, r[k], y[k], f64::NAN).unwrap();
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
+        let n = v.len();
+        for bad in [7.0, -1.0, 2.5] {
+            v[n - 1] = bad;
+            assert_eq!(c.set_state(&mut t, &v), Err(Error::BadState("feedforward")));
+        }
+        assert_eq!(
+            flat(&c, &t),
+            flat(&c, &s),
+            "a refused state changes nothing"
+        );
+        // A state partway through the period belongs to no controller
+        // without a feedforward.
+        assert_eq!(
+            plain.step(&mut s, 0.0, 0.0, f64::NAN),
+            Err(Error::BadState("state"))
+        );
+    }
+
+    #[test]
+    fn a_feedforward_is_checked() {
+        let c = proportional();
+        assert_eq!(
+            c.clone().with_feedforward(vec![]),
+            Err(Error::Empty("feedforward"))
+        );
+        assert_eq!(
+            c.clone().with_feedforward(vec![0.0, f64::NAN]),
+            Err(Error::NonFinite("feedforward"))
+        );
+        assert_eq!(
+            c.clone().with_feedforward(vec![0.0; MAX_FEEDFORWARD + 1]),
+            Err(Error::AtMost("feedforward", MAX_FEEDFORWARD, "samples"))
+        );
+        let free = Controller::new(
+            Pid::new(1.0, 0.0, 0.0).unwrap(),
+            None,
+            Some(pi_inverse()),
+            1e-4,
+            0,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+        )
+        .unwrap();
+        let on_command = free
+            .clone()
+            .with_compensator_at(CompensatorAt::Command)
+            .unwrap();
+        assert!(matches!(
+            on_command.with_feedforward(vec![0.1]),
+            Err(Error::Expected("feedforward", _))
+        ));
+        let with_ff = free.with_feedforward(vec![0.1]).unwrap();
+        assert!(matches!(
+            with_ff.clone().with_compensator_at(CompensatorAt::Command),
+            Err(Error::Expected("feedforward", _))
+        ));
+        // Re-zeroing keeps it.
+        assert_eq!(with_ff.rezeroed(0.05, 0.0).unwrap().feedforward(), &[0.1]);
     }
 
     fn bits(v: &[f64]) -> Vec<u64> {

@@ -54,6 +54,15 @@ class Controller(Model):
       reference by the delay;
     - ``u = clamp(u_ff + u_fb, u_min, u_max)``.
 
+    With a ``feedforward`` (one period of ``N`` samples, for a periodic scan) the
+    compensator takes ``feedforward[k mod N]`` in place of ``r_ahead``:
+    ``u_ff = H^-1(feedforward[k mod N])`` (``feedforward[k mod N]`` itself without
+    a compensator), ``k`` counting the accepted samples since the last reset
+    (sample 0 of the period belongs to the first sample after it; a refused
+    sample does not count). A design that inverts the stage's dynamics delay
+    included (:func:`~hystcomp.design` with ``feedforward=True``) already leads
+    the reference by the delay, so the preview is not used.
+
     Anti-windup while the command is clamped: the PID's integral is held at a
     sample where integrating would push the command further out (conditional
     integration), and by the same rule the RC's delay line stores its memory
@@ -91,6 +100,11 @@ class Controller(Model):
         the PID: blocks of linear kinds (e.g. a notch,
         :meth:`Biquad.notch <hystcomp.Biquad.notch>`), each at ``dt`` when it
         has a sample time (at most 16).
+    feedforward : array_like, optional
+        One period of feedforward (1-D, 1 to 2^20 finite samples) played back by
+        sample count: in the compensator's input units (the wanted output of the
+        hysteresis, as a reference), in command units without a compensator.
+        Only with the compensator on the reference.
 
     Raises
     ------
@@ -113,6 +127,7 @@ class Controller(Model):
         u_max: float | None = None,
         units: dict[str, str] | None = None,
         filters=None,
+        feedforward=None,
     ):
         if not isinstance(pid, PID):
             raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
@@ -146,6 +161,12 @@ class Controller(Model):
         self.delay = as_int("delay", delay, minimum=0, maximum=_core.MAX_DELAY)
         self.u_min = _limit("u_min", u_min)
         self.u_max = _limit("u_max", u_max)
+        if feedforward is None:
+            self.feedforward = None
+        else:
+            ff = np.array(as_1d("feedforward", feedforward), dtype=float)
+            ff.flags.writeable = False  # a parameter: immutable, as the rest
+            self.feedforward = ff
         u = as_units(units)
         self._meta = None if u is None else dict(u)
         self._lock = threading.Lock()
@@ -178,6 +199,8 @@ class Controller(Model):
             p["u_max"] = self.u_max
         if self.filters:
             p["filters"] = list(self.filters)
+        if self.feedforward is not None:
+            p["feedforward"] = self.feedforward.tolist()
         return p
 
     @classmethod
@@ -328,8 +351,9 @@ class Controller(Model):
     def state(self) -> np.ndarray:
         """A copy of the state vector, ``[integral, previous error, RC (A_lag,
         A_lead, delay line oldest first), compensator state, the filters' states
-        in order]`` (the C ABI's
-        layout). Assigning a vector recorded from a controller with the same
+        in order, with a feedforward its position]`` (the C ABI's layout; the
+        position is the sample of the feedforward's period the next sample
+        plays). Assigning a vector recorded from a controller with the same
         parameters restores it; one that does not fit raises
         :class:`~hystcomp.StateError`.
         """
@@ -375,6 +399,14 @@ class Controller(Model):
                 u_min=-1.0,
                 u_max=6.0,
                 units={"input_units": "V", "output_units": "um"},
+            ),
+            "controller_feedforward": cls(
+                pid,
+                rc,
+                H.inverse(),
+                dt=dt,
+                delay=2,
+                feedforward=0.5 + 0.4 * np.sin(2 * np.pi * np.arange(100) / 100),
             ),
             "controller_filters": cls(
                 pid,

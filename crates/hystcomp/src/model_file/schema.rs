@@ -46,7 +46,8 @@ pub trait KindParams: Sized {
 
 /// `"Controller"`: the PID, the optional RC and compensator (each a whole
 /// nested model: `{"schema", "kind", "params"}`), the sample time, the
-/// plant's delay (the preview) and the command limits.
+/// plant's delay (the preview), the command limits, the feedback filters and
+/// one period of feedforward.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
     /// The PID ([`Params::Pid`]).
@@ -65,6 +66,9 @@ pub struct ControllerParams {
     pub u_max: Option<f64>,
     /// The feedback filters (linear kinds), first to last (default: none).
     pub filters: Vec<Params>,
+    /// One period of feedforward, played back by sample count (default:
+    /// none; at most [`crate::controller::MAX_FEEDFORWARD`] samples).
+    pub feedforward: Option<Vec<f64>>,
     /// The `meta` blocks of the nested models: the PID's, the RC's, the
     /// compensator's, then one per filter (boxed: rarely present, and large).
     pub metas: alloc::boxed::Box<NestedMetas>,
@@ -102,6 +106,8 @@ struct ControllerRaw<'a> {
     u_max: Option<f64>,
     #[serde(default, borrow)]
     filters: Option<Vec<&'a RawValue>>,
+    #[serde(default)]
+    feedforward: Option<Vec<f64>>,
 }
 
 /// A model nested in a controller's params under `field`: its envelope
@@ -180,6 +186,14 @@ impl KindParams for ControllerParams {
                     .collect::<Result<Vec<_>, _>>()?,
                 None => Vec::new(),
             },
+            feedforward: match r.feedforward {
+                Some(v) if v.len() > crate::controller::MAX_FEEDFORWARD => {
+                    let e =
+                        Error::AtMost("feedforward", crate::controller::MAX_FEEDFORWARD, "samples");
+                    return Err(FileError::from_core("Controller", e));
+                }
+                other => other,
+            },
             metas,
         })
     }
@@ -205,6 +219,9 @@ impl KindParams for ControllerParams {
         opt(f, "u_max", p.u_max);
         if !p.filters.is_empty() {
             f("filters", Field::Models(&p.filters, &m.filters));
+        }
+        if let Some(v) = &p.feedforward {
+            f("feedforward", Field::Array(v));
         }
     }
 
@@ -278,6 +295,10 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         p.u_max.unwrap_or(f64::INFINITY),
     )
     .and_then(|c| c.with_filters(filters))
+    .and_then(|c| match &p.feedforward {
+        Some(v) => c.with_feedforward(v.clone()),
+        None => Ok(c),
+    })
     .map_err(core)
 }
 
