@@ -68,3 +68,23 @@ def rendered_figures(html_path) -> tuple[int, int, str]:
     loaded = re.search(r'data-figures="(\d+)/(\d+)"', proc.stdout)
     assert loaded, "the report's load check did not run"
     return int(loaded.group(1)), int(loaded.group(2)), proc.stdout
+
+
+def run_true(stage, controller, r, seed):
+    """``controller.step(r_k, y_k + noise_k, r_{k + delay})`` against the true
+    simulated stage (a :class:`~hystcomp.stages.ModalStage`), from rest:
+    its Bouc-Wen H stepped, then its creep and modes as one state space
+    (python-control's realisation of ``stage.linear``); the measured error."""
+    ss = stage.linear.to_statespace()
+    A, b, c = np.asarray(ss.A, float), np.asarray(ss.B, float)[:, 0], np.asarray(ss.C, float)[0]
+    x = np.zeros(A.shape[0])
+    h = stage.H.stepper()
+    noise = np.random.default_rng(seed).normal(0.0, stage.noise_rms, r.size)
+    controller.reset()
+    e = np.empty(r.size)
+    for k in range(r.size):
+        meas = float(c @ x) + noise[k]
+        e[k] = r[k] - meas
+        ahead = r[min(k + controller.delay, r.size - 1)]
+        x = A @ x + b * h.step(controller.step(r[k], meas, ahead))
+    return e

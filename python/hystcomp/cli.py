@@ -662,6 +662,7 @@ def _cmd_design(args) -> int:
         targets[0][0],
         rc=not args.no_rc,
         compensator=not args.no_compensator,
+        feedforward=args.feedforward,
         gain_margin=args.gain_margin,
         phase_margin=args.phase_margin,
         k_rc_fraction=args.k_rc_fraction,
@@ -866,6 +867,12 @@ def _design_arguments(c) -> None:
     )
     c.add_argument("--no-rc", action="store_true", help="deploy no repetitive controller")
     c.add_argument("--no-compensator", action="store_true", help="deploy no H^-1 feedforward")
+    c.add_argument(
+        "--feedforward",
+        action="store_true",
+        help="deploy the periodic dynamic feedforward: the scan's period inverted through G "
+        "(the PID+RC+FF row)",
+    )
     c.add_argument("--gain-margin", type=float, default=2.0, help="least gain margin (factor)")
     c.add_argument("--phase-margin", type=float, default=45.0, help="least phase margin (deg)")
     c.add_argument(

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import hystcomp
+from helpers import run_true
 from hystcomp.commissioning._frf import measured_frf
 from hystcomp.stages import lightly_damped_stage, off_axis_stage
 
@@ -120,26 +121,6 @@ def test_frf_and_its_standard_deviation(designs):
         lines = np.rint(f * P * stage.dt).astype(int)
         expected = stage.noise_rms * np.sqrt(P / frf.periods) / np.abs(X[lines])
         assert np.median(frf.std / expected) == pytest.approx(1.0, rel=0.2)
-
-
-def run_true(stage, controller, r, seed):
-    """``controller.step(r_k, y_k + noise_k, r_{k + delay})`` against the true
-    stage, from rest:
-    its Bouc-Wen H stepped, then its creep and modes as one state space
-    (python-control's realisation of ``stage.linear``); the measured error."""
-    ss = stage.linear.to_statespace()
-    A, b, c = np.asarray(ss.A, float), np.asarray(ss.B, float)[:, 0], np.asarray(ss.C, float)[0]
-    x = np.zeros(A.shape[0])
-    h = stage.H.stepper()
-    noise = np.random.default_rng(seed).normal(0.0, stage.noise_rms, r.size)
-    controller.reset()
-    e = np.empty(r.size)
-    for k in range(r.size):
-        meas = float(c @ x) + noise[k]
-        e[k] = r[k] - meas
-        ahead = r[min(k + controller.delay, r.size - 1)]
-        x = A @ x + b * h.step(controller.step(r[k], meas, ahead))
-    return e
 
 
 def test_predicted_e_max_within_a_factor_1_5_of_the_measured(designs):

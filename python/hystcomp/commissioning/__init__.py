@@ -20,15 +20,17 @@ from ._excitation import Excitation, excitation
 _LAZY = {
     "Design": "_design",
     "LoopCheck": "_check",
+    "PeriodicFeedforward": "_design",
     "check_controller": "_check",
     "design": "_design",
+    "periodic_feedforward": "_design",
     "robustness_table": "_robust",
 }
 
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
 if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
     from ._check import LoopCheck, check_controller
-    from ._design import Design, design
+    from ._design import Design, PeriodicFeedforward, design, periodic_feedforward
     from ._robust import robustness_table
 del TYPE_CHECKING
 
@@ -40,8 +42,10 @@ __all__ = [
     "Design",
     "Excitation",
     "LoopCheck",
+    "PeriodicFeedforward",
     "check_controller",
     "design",
     "excitation",
+    "periodic_feedforward",
     "robustness_table",
 ]

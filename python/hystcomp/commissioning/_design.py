@@ -83,6 +83,18 @@ SCAN_PERCENTILES = (5.0, 95.0)
 """The scan covers the recorded output between these percentiles (80 %)."""
 DURATION_S = 2.0
 """Length of the predicted scans, seconds; errors are over the last period."""
+FEEDFORWARD_CONTROLLERS = ("PID+FF", "PID+RC+FF")
+"""The table's rows with the periodic dynamic feedforward (the compensator fed
+the scan's period inverted through G, :func:`periodic_feedforward`), without and
+with the repetitive controller."""
+FF_MIN_GAIN = 0.02
+"""Harmonics where ``|G|`` is below this fraction of its static gain are left out
+of the periodic inversion: there the command would be the model's error and the
+noise amplified."""
+FF_MODE_FRACTION = 0.8
+"""Without a measured FRF the inversion stops at this fraction of the first
+lightly damped mode's frequency (a model not checked against a measurement is
+not trusted at its resonance)."""
 
 
 def _control():
@@ -607,7 +619,8 @@ class Design:
         linear steady-state ``linear_e_max`` and, for the simulated ones, the
         predicted ``e_max``, ``e_rms``.
     table : list of dict
-        The predicted Table I: ``controller``, ``e_max``, ``e_rms`` (percent of the
+        The predicted Table I, then the rows ``"PID+FF"`` and ``"PID+RC+FF"``
+        (``FEEDFORWARD_CONTROLLERS``): ``controller``, ``e_max``, ``e_rms`` (percent of the
         scan range, last period).
     reference : numpy.ndarray
         The predicted scan (output units).
@@ -628,6 +641,11 @@ class Design:
     frf_margins : list of dict
         The rows of :attr:`margins` computed on the measured FRF times each slope
         of H (empty without an FRF). The design meets the stated margins on both.
+    feedforward : PeriodicFeedforward
+        The periodic inversion of ``G`` for the scan (:func:`periodic_feedforward`)
+        that the table's ``"PID+FF"`` and ``"PID+RC+FF"`` rows feed the
+        compensator, and the deployed controller with ``feedforward=True``: its
+        ``v``, band and refused harmonics.
     """
 
     controller: Any
@@ -652,6 +670,7 @@ class Design:
     noise_rms: float = math.nan
     frf: Any = None
     frf_margins: list = field(default_factory=list)
+    feedforward: Any = None
     # the identification and options design() tuned from, for retarget()
     _retune: Any = field(default=None, repr=False)
 
@@ -740,7 +759,8 @@ class Design:
         Parameters
         ----------
         controller : str
-            ``"PID"``, ``"PID+H^-1"``, ``"PID+RC"`` or ``"PID+RC+H^-1"``.
+            ``"PID"``, ``"PID+H^-1"``, ``"PID+RC"``, ``"PID+RC+H^-1"``, ``"PID+FF"``
+            or ``"PID+RC+FF"``.
 
         Returns
         -------
@@ -755,7 +775,10 @@ class Design:
         for r in self.table:
             if r["controller"] == controller:
                 return r
-        raise ParameterError(f"controller: expected one of {', '.join(CONTROLLERS)}")
+        raise ParameterError(
+            f"controller: expected one of {', '.join(r['controller'] for r in self.table)}, "
+            f"got {controller!r}"
+        )
 
     def controller_for(self, name: str) -> Controller:
         """The controller of one row of the table, built from this design's parts
@@ -765,7 +788,8 @@ class Design:
         Parameters
         ----------
         name : str
-            ``"PID"``, ``"PID+H^-1"``, ``"PID+RC"`` or ``"PID+RC+H^-1"``.
+            ``"PID"``, ``"PID+H^-1"``, ``"PID+RC"``, ``"PID+RC+H^-1"``, ``"PID+FF"``
+            or ``"PID+RC+FF"`` (the last two with :attr:`feedforward`'s period).
 
         Returns
         -------
@@ -777,23 +801,25 @@ class Design:
         ParameterError
             No such controller.
         """
-        structure = controller_structure(name, "name")
+        rc, comp, ff = _structure(name, "name")
         s = self.settings
         return _controller(
             self.pid,
-            self.rc if structure.rc else None,
-            self.compensator if structure.compensator else None,
+            self.rc if rc else None,
+            self.compensator if comp else None,
             s["dt"],
             self.delay,
             s["u_min"],
             s["u_max"],
             s["units"],
+            self.feedforward.v if ff else None,
         )
 
     @property
     def name(self) -> str:
         """The table's name of the deployed controller (``"PID+RC+H^-1"``, ...)."""
-        return ControllerStructure(self.settings["rc"], self.settings["compensator"]).label
+        s = self.settings
+        return _label(s["rc"], s["compensator"], s.get("feedforward", False))
 
     @property
     def predicted(self) -> dict:
@@ -836,6 +862,13 @@ class Design:
                 f"the RC's period is {self.rc.period} samples: it tracks {tracked:.9g} Hz, "
                 f"not the {s['frequency']:g} Hz asked (not a whole number of samples)"
             )
+        ff = self.feedforward
+        if ff is not None:
+            lines.append(
+                f"FF: G inverted at {ff.harmonics} harmonics of the scan up to {ff.band_hz:g} Hz "
+                f"({ff.band_reason})"
+                + (f"; {len(ff.refused)} refused (|G| too small)" if ff.refused else "")
+            )
         lines.append(f"predicted at {s['frequency']:g} Hz (last period, % of scan range):")
         for r in self.table:
             mark = "*" if r["controller"] == self.name else " "
@@ -867,8 +900,195 @@ class Design:
         return write_report(self, out, force=force)
 
 
-def _controller(pid, rc, compensator, dt, delay, lo, hi, units) -> Controller:
-    return Controller(pid, rc, compensator, dt=dt, delay=delay, u_min=lo, u_max=hi, units=units)
+def _controller(pid, rc, compensator, dt, delay, lo, hi, units, feedforward=None) -> Controller:
+    return Controller(
+        pid,
+        rc,
+        compensator,
+        dt=dt,
+        delay=delay,
+        u_min=lo,
+        u_max=hi,
+        units=units,
+        feedforward=feedforward,
+    )
+
+
+def _structure(name: str, parameter: str = "controller") -> tuple[bool, bool, bool]:
+    """``(rc, compensator, feedforward)`` of a row's label: one of
+    :data:`~hystcomp.control.CONTROLLERS` or :data:`FEEDFORWARD_CONTROLLERS`."""
+    if name in FEEDFORWARD_CONTROLLERS:
+        return "+RC" in name, True, True
+    try:
+        rc, comp = controller_structure(name, parameter)
+    except ParameterError:
+        raise ParameterError(
+            f"{parameter}: expected one of {', '.join(CONTROLLERS + FEEDFORWARD_CONTROLLERS)}, "
+            f"got {name!r}"
+        ) from None
+    return rc, comp, False
+
+
+def _label(rc: bool, compensator: bool, feedforward: bool) -> str:
+    """The table's label of a structure."""
+    if feedforward:
+        return "PID+RC+FF" if rc else "PID+FF"
+    return ControllerStructure(rc, compensator).label
+
+
+@dataclass(frozen=True)
+class PeriodicFeedforward:
+    """What :func:`periodic_feedforward` returns.
+
+    Attributes
+    ----------
+    v : numpy.ndarray
+        One period of the wanted output of ``H`` (the compensator's input,
+        output units), sample 0 with the reference's sample 0.
+    band_hz : float
+        The highest harmonic inverted may lie at this frequency (Hz).
+    band_reason : str
+        Why the band ends there.
+    harmonics : int
+        How many harmonics (above DC) were inverted.
+    refused : list of dict
+        The harmonics inside the band left out, each ``frequency_hz``, ``gain``
+        (``|G|`` there) and ``reason``.
+    """
+
+    v: np.ndarray
+    band_hz: float
+    band_reason: str
+    harmonics: int
+    refused: list
+
+
+def periodic_feedforward(
+    G: DiscreteTF,
+    r_period,
+    *,
+    output_offset: float = 0.0,
+    band_hz: float,
+    band_reason: str = "",
+    min_gain: float = FF_MIN_GAIN,
+) -> PeriodicFeedforward:
+    """The exact periodic inversion of the linear dynamics ``G`` for one period of
+    a periodic reference: the wanted output ``v`` of the hysteresis such that
+    ``G v + output_offset`` is the reference at every harmonic inverted.
+
+    With ``N = len(r_period)``, ``R_k`` the DFT of ``r_period - output_offset``
+    and ``w_k = 2 pi k / N``: ``V_k = R_k / G(e^{j w_k})`` at the harmonics up to
+    ``band_hz`` where ``|G|`` is at least ``min_gain`` times its static gain, 0
+    elsewhere; ``v = IDFT(V)``. In steady state the periodic ``v`` through ``G``
+    gives exactly the band-limited reference. ``G``'s delay is in its phase, so
+    ``v`` leads the reference by it: fed sample by sample from the period's start
+    (:class:`~hystcomp.Controller` with ``feedforward=v``), it needs no
+    preview.
+
+    Parameters
+    ----------
+    G : DiscreteTF
+        The identified dynamics, at the reference's sample time.
+    r_period : array_like
+        One period of the reference (1-D, at least 4 samples), output units.
+    output_offset : float, optional
+        The constant the plant adds to ``G``'s output.
+    band_hz : float
+        The highest harmonic inverted (Hz, > 0).
+    band_reason : str, optional
+        Why the band ends there (kept in the result).
+    min_gain : float, optional
+        Harmonics where ``|G|`` is below this fraction of ``|G(1)|`` are refused.
+
+    Returns
+    -------
+    PeriodicFeedforward
+        ``v``, the band, the harmonics inverted and those refused with the reason.
+
+    Raises
+    ------
+    ParameterError
+        A reference that is too short or not finite, a band or gain floor that is
+        not a positive number, or a ``G`` without static gain.
+    """
+    r = as_1d("r_period", r_period)
+    if r.size < 4:
+        raise ParameterError(f"r_period: expected at least 4 samples, got {r.size}")
+    band = as_float("band_hz", band_hz)
+    if not band > 0:
+        raise ParameterError(f"band_hz: expected a frequency > 0, got {band:g}")
+    floor = as_float("min_gain", min_gain)
+    if not floor > 0:
+        raise ParameterError(f"min_gain: expected a fraction > 0, got {floor:g}")
+    N, dt = r.size, G.dt
+    g0 = abs(complex(G(np.array([1.0 + 0j]))[0]))
+    if not (math.isfinite(g0) and g0 > 0):
+        raise ParameterError("G: expected a finite, non-zero static gain to invert")
+    R = np.fft.rfft(r - as_float("output_offset", output_offset))
+    k = np.arange(R.size)
+    f = k / (N * dt)
+    Gk = G(np.exp(2j * math.pi * k / N))
+    in_band = f <= band
+    tiny = in_band & (np.abs(Gk) < floor * g0)
+    keep = in_band & ~tiny
+    V = np.zeros_like(R)
+    V[keep] = R[keep] / Gk[keep]
+    present = np.abs(R) > 1e-12 * np.abs(R).max()  # a triangle has no even lines
+    refused = [
+        dict(
+            frequency_hz=float(f[i]),
+            gain=float(abs(Gk[i])),
+            reason=f"|G| = {abs(Gk[i]):.3g} is below {floor:g} x its static gain {g0:.3g}",
+        )
+        for i in np.flatnonzero(tiny & present)
+    ]
+    return PeriodicFeedforward(
+        v=np.fft.irfft(V, n=N),
+        band_hz=band,
+        band_reason=band_reason,
+        harmonics=int(np.count_nonzero(keep & present & (k > 0))),
+        refused=refused,
+    )
+
+
+def _ff_band(G: DiscreteTF, frf) -> tuple[float, str]:
+    """Where the periodic inversion stops, and why: with a measured FRF, below the
+    band of its highest lines where ``G`` departs from it for good (the model is
+    trusted up to there; departures at lower lines are gains the feedback
+    removes), else up to its highest line; without one, below
+    ``FF_MODE_FRACTION`` of the first lightly damped mode, or half of Nyquist."""
+    if frf is not None:
+        f = frf.frequency_hz
+        top = float(f[-1])
+        bands = frf_disagreement(frf, G)["bands_hz"]
+        if bands and bands[-1][1] >= top:
+            lo = bands[-1][0]
+            below = f[f < lo]
+            if below.size:
+                return float(below[-1]), (
+                    f"below {lo:g} Hz, where G departs from the measured FRF up to its last "
+                    f"line ({top:g} Hz)"
+                )
+            return float(f[0]), "G departs from the measured FRF at every line: its first only"
+        return top, "the measured FRF's band, where G agrees with it at the highest lines"
+    from ._robust import MODE_DAMPING_MAX  # deferred: a cycle (_robust imports _design)
+
+    dt = G.dt
+    poles = np.roots(np.asarray(G.den, float)).astype(complex)
+    s = np.log(poles[np.abs(poles) > 1e-12]) / dt
+    wn = np.abs(s)
+    modes = [
+        w / (2 * math.pi)
+        for p, w in zip(s, wn, strict=True)
+        if w > 0 and abs(p.imag) > 1e-9 and -p.real / w < MODE_DAMPING_MAX
+    ]
+    if modes:
+        first = min(modes)
+        return FF_MODE_FRACTION * first, (
+            f"{FF_MODE_FRACTION:g} x the first lightly damped mode of G ({first:.4g} Hz): "
+            "no measured FRF to trust the model at its resonance"
+        )
+    return 0.25 / dt, "half of Nyquist: no measured FRF and no lightly damped mode"
 
 
 def design(
@@ -890,6 +1110,7 @@ def design(
     seed: int = 0,
     fit_options: dict | None = None,
     robust: bool = False,
+    feedforward: bool = False,
 ) -> Design:
     """Design a controller for triangle scans at ``frequency`` from a recording of
     the stage driven by :func:`~hystcomp.excitation`.
@@ -917,7 +1138,11 @@ def design(
     5. The four controllers of Shan & Leang's Table I simulated on the identified
        model with the measured sensor noise, each as deployed on a scan (with
        preview), triangle scans at ``frequency`` over the 5th to 95th percentile
-       of the recorded output, ``DURATION_S`` long.
+       of the recorded output, ``DURATION_S`` long; then ``"PID+FF"`` and
+       ``"PID+RC+FF"``, the compensator fed one period of the scan inverted
+       through ``G`` at its harmonics (:func:`periodic_feedforward`, up to where
+       the measured FRF trusts ``G``: ``Design.feedforward``) in place of the
+       previewed reference, on the same simulation.
 
     Parameters
     ----------
@@ -960,6 +1185,11 @@ def design(
         vertices of :meth:`Design.robustness`'s default set (frequency x0.8 and
         x1.2, damping x0.5 and x2), not on the nominal alone; the predictions
         stay nominal (:meth:`Design.robustness` gives the rest).
+    feedforward : bool, optional
+        Deploy the periodic dynamic feedforward (the ``"PID+RC+FF"`` row, or
+        ``"PID+FF"`` with ``rc=False``): the controller file holds one period of
+        it, played back by sample count from the scan's start. Needs
+        ``compensator=True``.
 
     Returns
     -------
@@ -984,8 +1214,15 @@ def design(
     preview = _preview(preview)
     if not isinstance(robust, bool):
         raise ParameterError(f"robust: expected True or False, got {robust!r}")
+    if not isinstance(feedforward, bool):
+        raise ParameterError(f"feedforward: expected True or False, got {feedforward!r}")
+    if feedforward and not compensator:
+        raise ParameterError(
+            "feedforward: expected compensator=True (the feedforward is the compensator's "
+            "input: the wanted output of H)"
+        )
     model = _identify(req, _checked(req, fit_options, units, default=segments is None))
-    options = _TuneOptions(rc, compensator, units, preview, seed, bool(robust))
+    options = _TuneOptions(rc, compensator, units, preview, seed, bool(robust), feedforward)
     return _tune(req, model, options)
 
 
@@ -1000,6 +1237,7 @@ class _TuneOptions:
     preview: bool
     seed: int
     robust: bool = False
+    feedforward: bool = False
 
 
 def _variants(G: DiscreteTF) -> list[DiscreteTF]:
@@ -1034,7 +1272,11 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         M1_RANGE,
         variants,
     )
-    chosen = _predict(model, req, scan, pid, rows, o)
+    band, why = _ff_band(G, model.frf)
+    ff = periodic_feedforward(
+        G, scan.r[: scan.N], output_offset=model.g_offset, band_hz=band, band_reason=why
+    )
+    chosen = _predict(model, req, scan, pid, rows, o, ff.v)
     nominal = DiscreteTF(np.asarray(G.num) * slopes[1], G.den, req.dt)
     settings = _settings(req, model, scan, chosen, o)
     scanned = {"frequency_hz": req.frequency, "lo": float(scan.p_lo), "hi": float(scan.p_hi)}
@@ -1061,6 +1303,7 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         noise_rms=model.noise_rms,
         frf=model.frf,
         frf_margins=frf_margins,
+        feedforward=ff,
     )
     d._retune = (req, model, o)
     return d
@@ -1121,6 +1364,7 @@ def _settings(req, model, scan, chosen, o) -> dict:
         preview=bool(o.preview),
         seed=o.seed,
         robust=bool(o.robust),
+        feedforward=bool(o.feedforward),
         segments=req.seg,
         layout=req.layout,
         layout_note=_layout_note(req.layout),
@@ -1304,7 +1548,7 @@ def _scan(req: _Requirements) -> _Scan:
 @dataclass(frozen=True)
 class _Chosen:
     """Steps 4 and 5 of :func:`design`: the RC candidate ``row`` kept and its ``rc``,
-    the predicted ``table`` and ``loops`` of the four controllers, and the
+    the predicted ``table`` and ``loops`` of the controllers, and the
     ``controller`` to deploy."""
 
     row: dict
@@ -1332,16 +1576,24 @@ def predicted_scan(ctrl, plant, r, noise_rms: float, seed: int, offset: float, p
     return last_period_errors(res.e, r, N), res
 
 
-def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o) -> _Chosen:
+def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, v) -> _Chosen:
     """Simulate the best RC candidates of ``rows`` on the identified model (the least
-    predicted e_max wins), then the four controllers of Table I with it
-    (``o``: the :class:`_TuneOptions`)."""
+    predicted e_max wins), then the four controllers of Table I with it and the two
+    with the periodic feedforward ``v`` (``o``: the :class:`_TuneOptions`)."""
     h_inv, delay = model.h_inv, model.delay
     dt, lo, hi, r, N = req.dt, req.lo, req.hi, scan.r, scan.N
 
-    def build(with_rc, with_ff, rc_):
+    def build(with_rc, with_comp, rc_, with_ff=False):
         return _controller(
-            pid, rc_ if with_rc else None, h_inv if with_ff else None, dt, delay, lo, hi, o.units
+            pid,
+            rc_ if with_rc else None,
+            h_inv if with_comp else None,
+            dt,
+            delay,
+            lo,
+            hi,
+            o.units,
+            v if with_ff else None,
         )
 
     plant = plant_of(model.H, model.G)
@@ -1359,8 +1611,10 @@ def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o) 
         if best_row is None or row["e_max"] < best_row["e_max"]:
             best_row, best_rc = row, rc_
     table, loops = [], {}
-    for name in CONTROLLERS:
-        ctrl = build(*controller_structure(name), best_rc)
+    for name in CONTROLLERS + FEEDFORWARD_CONTROLLERS:
+        with_rc, with_comp, with_ff = _structure(name)
+        ctrl = build(with_rc, with_comp, best_rc, with_ff)
         (em, er), loops[name] = predict(ctrl)
         table.append(dict(controller=name, e_max=em, e_rms=er))
-    return _Chosen(best_row, best_rc, table, loops, build(o.rc, o.compensator, best_rc))
+    deployed = build(o.rc, o.compensator, best_rc, o.feedforward)
+    return _Chosen(best_row, best_rc, table, loops, deployed)

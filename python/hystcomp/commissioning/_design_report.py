@@ -342,15 +342,29 @@ def _rc_section(rep, d) -> None:
 
 
 def _predicted_section(rep, d) -> None:
-    """The predicted Table I and the four controllers' errors over two periods."""
+    """The predicted Table I with the feedforward rows, each controller's error
+    over two periods, and what the periodic feedforward inverted."""
     s = d.settings
     rep.heading("Predicted tracking (Table I layout)")
     rep.table(
         ["controller", "e_max %", "e_rms %"],
         [[r["controller"], r["e_max"], r["e_rms"]] for r in d.table],
         f"Predicted on the identified model at {s['frequency']:g} Hz, last period, percent of "
-        "the scan range" + (" (with preview)" if s["preview"] else " (step(r, y), no preview)"),
+        "the scan range"
+        + (" (with preview)" if s["preview"] else " (step(r, y), no preview)")
+        + "; the FF rows feed the compensator one period of the scan inverted through G",
     )
+    ff = d.feedforward
+    if ff is not None:
+        refused = ", ".join(f"{r['frequency_hz']:g} Hz ({r['reason']})" for r in ff.refused)
+        rep.paragraph(
+            f"Periodic feedforward (PID+FF, PID+RC+FF): the scan's period divided by G at "
+            f"{ff.harmonics} harmonics up to {ff.band_hz:g} Hz ({ff.band_reason}), zero above; "
+            "the compensator H^-1 maps it to the command, sample by sample from the period's "
+            "start. Its prediction runs on the model it inverts, so it leaves out the model's "
+            "own error: check it on the stage."
+            + (f" Refused harmonics: {refused}." if refused else "")
+        )
     fig, ax = plt.subplots(figsize=(8, 4))
     N = s["period"]
     span = float(np.ptp(d.reference))
@@ -360,7 +374,7 @@ def _predicted_section(rep, d) -> None:
     ax.set_xlabel("time (s), last two periods")
     ax.set_ylabel("error (% of range)")
     ax.legend()
-    rep.figure(fig, FIGURES[4], "Predicted tracking error of the four controllers")
+    rep.figure(fig, FIGURES[4], "Predicted tracking error of each controller of the table")
     _command_section(rep, d)
     _frequencies_section(rep, d)
 

@@ -1,0 +1,131 @@
+"""The periodic dynamic feedforward of ``design``: the inversion of G at the scan's
+harmonics checked against scipy's simulation of G over many periods, harmonics
+where |G| is tiny refused with the reason, and the deployed "PID+RC+FF" row on
+the lightly damped simulated stage: the controller file holds its period, its
+error measured on the true stage (not the identified model) against the
+prediction, and beside the measured error of PID+RC+H^-1."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import hystcomp
+from helpers import run_true
+from hystcomp.commissioning import periodic_feedforward
+from hystcomp.stages import lightly_damped_stage
+
+DT = 5e-5
+
+
+def lightly_damped_g():
+    """800 Hz, damping 0.02, two samples of delay after the hold's one."""
+    wn = 2 * np.pi * 800.0
+    G = hystcomp.DiscreteTF.from_continuous(([wn**2], [1.0, 2 * 0.02 * wn, wn**2]), DT)
+    return hystcomp.DiscreteTF(np.concatenate([[0.0, 0.0], G.num]), G.den, DT)
+
+
+def steady_output(G, v, periods=60):
+    """The last period of ``G`` driven by ``v`` repeated, by scipy's lfilter."""
+    y = signal.lfilter(np.asarray(G.num), np.asarray(G.den), np.tile(v, periods))
+    return y[-v.size :]
+
+
+def test_v_through_g_is_the_band_limited_reference():
+    G = lightly_damped_g()
+    N = 400  # a 50 Hz scan
+    k = np.arange(N)
+    r = 2.0 + np.abs(((k / N) % 1.0) * 2 - 1)  # a triangle, 2..3
+    offset = 0.3
+    whole = periodic_feedforward(G, r, output_offset=offset, band_hz=0.5 / DT, min_gain=1e-9)
+    assert not whole.refused
+    np.testing.assert_allclose(steady_output(G, whole.v) + offset, r, rtol=0, atol=1e-9)
+    # The triangle's lines above the band are left out: the output is the
+    # reference's Fourier series cut there, computed here from its DFT.
+    band = 2000.0
+    cut = periodic_feedforward(G, r, output_offset=offset, band_hz=band)
+    R = np.fft.rfft(r)
+    R[np.arange(R.size) / (N * DT) > band] = 0.0
+    np.testing.assert_allclose(
+        steady_output(G, cut.v) + offset, np.fft.irfft(R, n=N), rtol=0, atol=1e-9
+    )
+    assert cut.harmonics == 20  # the odd lines 50, 150, ..., 1950 Hz
+    assert not cut.refused
+
+
+def test_harmonics_where_g_is_tiny_are_refused_with_the_reason():
+    c = np.cos(2 * np.pi * 1000.0 * DT)  # zeros on the unit circle at 1 kHz
+    notch = hystcomp.DiscreteTF([1.0, -2 * c, 1.0], [1.0, -1.8 * c, 0.81], DT)
+    N = 400
+    r = np.sin(2 * np.pi * np.arange(N) / N) + 0.1 * np.sin(2 * np.pi * 20 * np.arange(N) / N)
+    ff = periodic_feedforward(notch, r, band_hz=5000.0)
+    assert [row["frequency_hz"] for row in ff.refused] == [pytest.approx(1000.0)]
+    assert "below 0.02 x its static gain" in ff.refused[0]["reason"]
+    V = np.fft.rfft(ff.v)
+    assert abs(V[20]) < 1e-9 and abs(V[1]) > 1.0  # the 1 kHz line is not inverted
+    for bad, name in (
+        ({"band_hz": 0.0}, "band_hz"),
+        ({"band_hz": 10.0, "min_gain": -1}, "min_gain"),
+    ):
+        with pytest.raises(hystcomp.ParameterError, match=name):
+            periodic_feedforward(notch, r, **bad)
+    with pytest.raises(hystcomp.ParameterError, match="r_period"):
+        periodic_feedforward(notch, [1.0, 2.0], band_hz=10.0)
+
+
+@pytest.fixture(scope="module")
+def stage_designs():
+    stage = lightly_damped_stage()
+    ex = hystcomp.excitation(stage.dt, *stage.input_range)
+    y = stage.record(ex.u, seed=1)
+    d = hystcomp.design(ex.u, y, stage.dt, 25.0, feedforward=True)
+    return stage, {25.0: d, 100.0: d.retarget(100.0)}
+
+
+@pytest.mark.parametrize("frequency", [25.0, 100.0])
+def test_the_deployed_feedforward_on_the_true_stage(stage_designs, frequency, tmp_path):
+    stage, designs = stage_designs
+    d = designs[frequency]
+    assert d.name == "PID+RC+FF" and d.settings["feedforward"] is True
+    assert [r["controller"] for r in d.table][-2:] == ["PID+FF", "PID+RC+FF"]
+    # The controller file holds the period; it loads back the same controller.
+    N = d.settings["period"]
+    np.testing.assert_array_equal(d.controller.feedforward, d.feedforward.v)
+    assert d.controller.feedforward.size == N
+    back = hystcomp.load(hystcomp.save(d.controller, tmp_path / "c.json"))
+    assert back == d.controller
+    # Measured on the true stage (its Bouc-Wen H, creep and modes), not the model.
+    r = d.reference
+    span = float(np.ptp(r))
+
+    def measured(controller):
+        e = run_true(stage, controller, r, seed=7)
+        return 100 * float(np.abs(e[-N:]).max()) / span
+
+    ff = measured(back)
+    plain = measured(d.controller_for("PID+RC+H^-1"))
+    predicted = d.predicted["e_max"]
+    print(
+        f"\n{frequency:g} Hz: PID+RC+FF predicted e_max {predicted:.3f} %, on the true "
+        f"stage {ff:.3f} %; PID+RC+H^-1 predicted {d.row('PID+RC+H^-1')['e_max']:.3f} %, "
+        f"on the true stage {plain:.3f} %"
+    )
+    # The prediction runs the inversion on the model it inverted: optimistic by
+    # the model's error, which the true stage shows.
+    assert predicted <= ff <= 2.5 * predicted
+    assert ff < plain / 4
+    assert "FF: G inverted at" in d.summary()
+
+
+def test_the_report_shows_the_feedforward_rows_and_their_band(stage_designs, tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    _, designs = stage_designs
+    d = designs[100.0]
+    text = (d.report(tmp_path).parent / "report.md").read_text()
+    for row in ("PID+FF", "PID+RC+FF"):
+        assert f"| {row} |" in text
+    assert f"up to {d.feedforward.band_hz:g} Hz" in text
+    assert "leaves out the model's own error" in text
