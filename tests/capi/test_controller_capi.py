@@ -45,6 +45,12 @@ def _bind(lib):
     lib.hystcomp_controller_dt.argtypes = [ctypes.c_void_p]
     lib.hystcomp_controller_delay.restype = ctypes.c_size_t
     lib.hystcomp_controller_delay.argtypes = [ctypes.c_void_p]
+    for name in ("feedforward_len", "window_len"):
+        f = getattr(lib, f"hystcomp_controller_{name}")
+        f.restype, f.argtypes = ctypes.c_size_t, [ctypes.c_void_p]
+    f = lib.hystcomp_controller_step_window
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.c_void_p, DP, ctypes.c_size_t, ctypes.c_double, DP]
     lib.hystcomp_controller_reset.argtypes = [ctypes.c_void_p]
     lib.hystcomp_controller_free.argtypes = [ctypes.c_void_p]
     lib.hystcomp_last_error_parameter.restype = ctypes.c_char_p
@@ -271,8 +277,6 @@ def test_c_plays_a_controllers_feedforward(capi_so, tmp_path):
     """A controller with a period of feedforward: the C step plays it by sample
     count (the preview passed is not used), as Python does, and reports its length."""
     lib = _bind(capi_so)
-    lib.hystcomp_controller_feedforward_len.restype = ctypes.c_size_t
-    lib.hystcomp_controller_feedforward_len.argtypes = [ctypes.c_void_p]
     base = controller()
     ff = 0.2 + 0.3 * np.sin(2 * np.pi * np.arange(123) / 123)
     c = hystcomp.Controller(base.pid, base.rc, base.compensator, dt=DT, delay=4, feedforward=ff)
@@ -294,8 +298,37 @@ def test_c_plays_a_controllers_feedforward(capi_so, tmp_path):
         assert s[-1] == n % 123
     finally:
         lib.hystcomp_controller_free(h)
-    plain = _load(lib, hystcomp.save(base, tmp_path / "plain.json"))
+
+
+def test_c_steps_a_window_through_the_preview_filter(capi_so, tmp_path):
+    """hystcomp_controller_step_window: the command Python's step_window gives,
+    the window length, and a short window refused naming it."""
+    lib = _bind(capi_so)
+    f = lib.hystcomp_controller_step_window
+    base = controller()
+    taps = np.array([0.1, -0.3, 1.4, 0.3, -0.1, 0.05])
+    c = hystcomp.Controller(
+        base.pid, base.rc, base.compensator, dt=DT, preview_taps=taps, preview_past=2
+    )
+    h = _load(lib, hystcomp.save(c, tmp_path / "pv.json"))
     try:
+        m = lib.hystcomp_controller_window_len(h)
+        assert m == c.window_len == 4
+        n = 500
+        r = 0.5 + 0.3 * np.sin(np.arange(n + m) * 0.02)
+        out = ctypes.c_double()
+        for k in range(n):
+            w = np.ascontiguousarray(r[k : k + m])
+            assert f(h, w.ctypes.data_as(DP), m, 0.9 * r[k], ctypes.byref(out)) == 0
+            assert out.value == c.step_window(w, 0.9 * r[k])
+        short = np.zeros(m - 1)
+        assert f(h, short.ctypes.data_as(DP), m - 1, 0.0, ctypes.byref(out)) != 0
+        assert lib.hystcomp_last_error_parameter() == b"window"
+    finally:
+        lib.hystcomp_controller_free(h)
+    plain = _load(lib, hystcomp.save(base, tmp_path / "plain.json"))
+    try:  # neither replaces the preview in a controller without them
+        assert lib.hystcomp_controller_window_len(plain) == 0
         assert lib.hystcomp_controller_feedforward_len(plain) == 0
     finally:
         lib.hystcomp_controller_free(plain)

@@ -109,6 +109,7 @@ def test_subpackages_all_come_from_the_shortcut_table():
             "PeriodicFeedforward",
             "check_controller",
             "periodic_feedforward",
+            "preview_filter",
             "robustness_table",
         },
         "io": {"atomic_write", "check_target", "register"},

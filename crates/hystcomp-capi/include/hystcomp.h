@@ -578,6 +578,40 @@ double hystcomp_controller_dt(const struct hystcomp_controller *h);
 size_t hystcomp_controller_delay(const struct hystcomp_controller *h);
 
 /**
+ * One sample with a window of references: `window[j]` is the reference `j`
+ * samples from now (`window[0]` where the stage should be now), `len` of
+ * them, at least hystcomp_controller_window_len(). The controller's preview
+ * filter (a stable inversion of the stage's dynamics with preview, which the
+ * design computes) maps the window and the past references it keeps to the
+ * compensator's input in place of `r_ahead`; the command goes to `*u`. A
+ * short window gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "window", a
+ * NaN or infinite value in it "window", a controller without a preview
+ * filter "preview_taps"; the other refusals are hystcomp_controller_step()'s.
+ * On any failure the state and `*u` are unchanged. The window stays the
+ * caller's. Never allocates. hystcomp_controller_step() is unchanged (it
+ * records the reference for the filter too, so the two mix).
+ *
+ * # Safety
+ * `h` is NULL or a live handle; `window` is NULL (only when `len` is 0) or
+ * points to `len` doubles; `u` is NULL or writable.
+ */
+enum hystcomp_result hystcomp_controller_step_window(struct hystcomp_controller *h,
+                                                     const double *window,
+                                                     size_t len,
+                                                     double y,
+                                                     double *u);
+
+/**
+ * The references hystcomp_controller_step_window() takes: the current one
+ * and those its preview filter looks ahead to (0 for NULL or a controller
+ * without a preview filter).
+ *
+ * # Safety
+ * `h` is NULL or a live handle.
+ */
+size_t hystcomp_controller_window_len(const struct hystcomp_controller *h);
+
+/**
  * The length in samples of the controller's period of feedforward (0 for
  * NULL or a controller without one). With one, hystcomp_controller_step()
  * and hystcomp_controller_block() play it back by sample count in place of

@@ -284,6 +284,51 @@ pub unsafe extern "C" fn hystcomp_controller_delay(h: *const hystcomp_controller
     h.as_ref().map_or(0, |c| c.controller.delay())
 }
 
+/// One sample with a window of references: `window[j]` is the reference `j`
+/// samples from now (`window[0]` where the stage should be now), `len` of
+/// them, at least hystcomp_controller_window_len(). The controller's preview
+/// filter (a stable inversion of the stage's dynamics with preview, which the
+/// design computes) maps the window and the past references it keeps to the
+/// compensator's input in place of `r_ahead`; the command goes to `*u`. A
+/// short window gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "window", a
+/// NaN or infinite value in it "window", a controller without a preview
+/// filter "preview_taps"; the other refusals are hystcomp_controller_step()'s.
+/// On any failure the state and `*u` are unchanged. The window stays the
+/// caller's. Never allocates. hystcomp_controller_step() is unchanged (it
+/// records the reference for the filter too, so the two mix).
+///
+/// # Safety
+/// `h` is NULL or a live handle; `window` is NULL (only when `len` is 0) or
+/// points to `len` doubles; `u` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_step_window(
+    h: *mut hystcomp_controller,
+    window: *const f64,
+    len: usize,
+    y: f64,
+    u: *mut f64,
+) -> hystcomp_result {
+    guard(|| {
+        let c = by_mut(h, NAME)?;
+        fits::<f64>(len, "len")?;
+        let w = slice(window, len, "window")?;
+        let out = by_mut(u, "u")?;
+        *out = c.controller.step_window(&mut c.state, w, y)?;
+        Ok(())
+    })
+}
+
+/// The references hystcomp_controller_step_window() takes: the current one
+/// and those its preview filter looks ahead to (0 for NULL or a controller
+/// without a preview filter).
+///
+/// # Safety
+/// `h` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_window_len(h: *const hystcomp_controller) -> usize {
+    h.as_ref().map_or(0, |c| c.controller.window_len())
+}
+
 /// The length in samples of the controller's period of feedforward (0 for
 /// NULL or a controller without one). With one, hystcomp_controller_step()
 /// and hystcomp_controller_block() play it back by sample count in place of

@@ -45,6 +45,17 @@ impl PyController {
             .py()
     }
 
+    /// One sample with a window of references (`window[0]` the reference
+    /// now), through the controller's preview filter.
+    fn step_window(
+        &mut self,
+        window: PyReadonlyArray1<'_, f64>,
+        measurement: f64,
+    ) -> PyResult<f64> {
+        let w = slice("window", &window)?;
+        self.c.step_window(&mut self.state, w, measurement).py()
+    }
+
     /// A block, the preview taken from `reference`; continues the state.
     fn run<'py>(
         &mut self,

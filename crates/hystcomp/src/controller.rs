@@ -54,6 +54,22 @@
 //! shifted compensator as it maps a reference. Only with the compensator
 //! on the reference.
 //!
+//! # Preview filter (general references)
+//! For references known some samples ahead but not periodic, the controller
+//! can hold a preview filter ([`Controller::with_preview_filter`]): FIR taps
+//! `h_m` over the references from `past` samples back to `ahead` samples
+//! ahead, a stable (non-causal) inversion of the stage's dynamics that the
+//! design computes. [`Controller::step_window`] takes the window
+//! `w_j = r_{k+j}`, `j = 0..=ahead`, and feeds the compensator
+//!
+//! ```text
+//! v_k = sum_{m=0}^{past+ahead} h_m r_{k+m-past}
+//! ```
+//!
+//! in place of `r_ahead`, the past references from the state (each accepted
+//! sample, of any step form, records its `r`). A refused sample records
+//! nothing.
+//!
 //! # Structure
 //! Where the compensator sits is data ([`CompensatorAt`]): on the reference,
 //! as above (the deployed controller), or on the command, between the PID and
@@ -118,6 +134,9 @@ pub const MAX_FILTERS: usize = 16;
 /// 52 s at 20 kHz); model files hold periods up to the same.
 pub const MAX_FEEDFORWARD: usize = 1 << 20;
 
+/// Most taps of a preview filter (its past and future references together).
+pub const MAX_PREVIEW_TAPS: usize = 1 << 12;
+
 /// A deployable controller (immutable once built): PID, optional RC, optional
 /// feedforward compensator, sample time, delay and command limits.
 #[derive(Debug, Clone, PartialEq)]
@@ -140,9 +159,19 @@ pub struct Controller {
     filters: Vec<AnyOperator>,
     /// Their states' total length.
     filt_len: usize,
-    /// One period of feedforward, played back by sample count (empty
-    /// without one; a boxed slice keeps the controller small).
-    feedforward: alloc::boxed::Box<[f64]>,
+    /// What replaces the previewed reference as the compensator's input, if
+    /// anything (boxed: rarely present, and it keeps the controller small).
+    input: Option<alloc::boxed::Box<Input>>,
+}
+
+/// The compensator's input in place of the previewed reference.
+#[derive(Debug, Clone, PartialEq)]
+enum Input {
+    /// One period of feedforward, played back by sample count.
+    Feedforward(Vec<f64>),
+    /// A preview filter: its taps, oldest reference first, and how many of
+    /// them weigh past references.
+    Preview(Vec<f64>, usize),
 }
 
 /// Where a [`Controller`]'s compensator acts: the controller's structure as
@@ -172,6 +201,9 @@ pub struct ControllerState {
     /// The sample of the feedforward's period the next sample plays (0
     /// without a feedforward).
     tick: usize,
+    /// The preview filter's past references, newest first (empty without
+    /// one).
+    past: Vec<f64>,
     /// What undoes a refused sample or block ([`Controller::keep`]): a copy
     /// of the compensator's and the filters' states, then the RC's delay-line
     /// values the samples overwrite.
@@ -185,6 +217,7 @@ impl PartialEq for ControllerState {
             && self.ff == other.ff
             && self.filt == other.filt
             && self.tick == other.tick
+            && self.past == other.past
     }
 }
 
@@ -293,7 +326,7 @@ impl Controller {
             at: CompensatorAt::Reference,
             filters: Vec::new(),
             filt_len: 0,
-            feedforward: alloc::boxed::Box::default(),
+            input: None,
         })
     }
 
@@ -345,22 +378,90 @@ impl Controller {
                 "the compensator on the reference (a feedforward replaces the reference it takes)",
             ));
         }
+        if self.preview_filter().is_some() {
+            return Err(Error::Expected(
+                "feedforward",
+                "a controller without a preview filter (each replaces the compensator's input)",
+            ));
+        }
         Ok(Controller {
-            feedforward: feedforward.into_boxed_slice(),
+            input: Some(alloc::boxed::Box::new(Input::Feedforward(feedforward))),
             ..self
         })
     }
 
+    /// The same controller with a preview filter (see the module's "Preview
+    /// filter"): `taps` (1 to [`MAX_PREVIEW_TAPS`] finite values, `Empty`,
+    /// `AtMost`, `NonFinite("preview_taps")`) weigh the references from
+    /// `past` samples back (`taps[0]`) to `taps.len() - 1 - past` ahead
+    /// (`past < taps.len()`, `Expected("preview_past", ..)`). The compensator
+    /// must act on the reference and there is no feedforward
+    /// (`Expected("preview_taps", ..)`).
+    pub fn with_preview_filter(self, taps: Vec<f64>, past: usize) -> Result<Self> {
+        if taps.is_empty() {
+            return Err(Error::Empty("preview_taps"));
+        }
+        if taps.len() > MAX_PREVIEW_TAPS {
+            return Err(Error::AtMost("preview_taps", MAX_PREVIEW_TAPS, "taps"));
+        }
+        check_finite("preview_taps", &taps)?;
+        if past >= taps.len() {
+            return Err(Error::Expected(
+                "preview_past",
+                "fewer past taps than taps (at least the current reference's tap)",
+            ));
+        }
+        if self.at != CompensatorAt::Reference || !self.feedforward().is_empty() {
+            return Err(Error::Expected(
+                "preview_taps",
+                "the compensator on the reference and no feedforward (each replaces its input)",
+            ));
+        }
+        Ok(Controller {
+            input: Some(alloc::boxed::Box::new(Input::Preview(taps, past))),
+            ..self
+        })
+    }
+
+    /// The preview filter's taps (oldest reference first) and how many weigh
+    /// past references, if any.
+    pub fn preview_filter(&self) -> Option<(&[f64], usize)> {
+        match self.input.as_deref() {
+            Some(Input::Preview(t, p)) => Some((t.as_slice(), *p)),
+            _ => None,
+        }
+    }
+
+    /// The references [`Controller::step_window`] takes: the current one and
+    /// those the preview filter looks ahead to (0 without a preview filter).
+    pub fn window_len(&self) -> usize {
+        self.preview_filter().map_or(0, |(t, p)| t.len() - p)
+    }
+
+    /// How many past references the state keeps.
+    fn past_len(&self) -> usize {
+        self.preview_filter().map_or(0, |(_, p)| p)
+    }
+
     /// The period of feedforward (empty without one).
     pub fn feedforward(&self) -> &[f64] {
-        &self.feedforward
+        match self.input.as_deref() {
+            Some(Input::Feedforward(ff)) => ff,
+            _ => &[],
+        }
     }
 
     /// The same controller with its compensator at `at`.
     /// [`CompensatorAt::Command`] takes no command limits
     /// (`Expected("u_min", ..)` when either is finite).
     pub fn with_compensator_at(self, at: CompensatorAt) -> Result<Self> {
-        if at == CompensatorAt::Command && !self.feedforward.is_empty() {
+        if at == CompensatorAt::Command && self.preview_filter().is_some() {
+            return Err(Error::Expected(
+                "preview_taps",
+                "the compensator on the reference (a preview filter replaces the reference it takes)",
+            ));
+        }
+        if at == CompensatorAt::Command && !self.feedforward().is_empty() {
             return Err(Error::Expected(
                 "feedforward",
                 "the compensator on the reference (a feedforward replaces the reference it takes)",
@@ -443,6 +544,7 @@ impl Controller {
             ff: alloc::vec![0.0; self.ff_len],
             filt: alloc::vec![0.0; self.filt_len],
             tick: 0,
+            past: alloc::vec![0.0; self.past_len()],
             spare: alloc::vec![0.0; self.spare_len()],
         };
         self.reset(&mut s);
@@ -454,6 +556,8 @@ impl Controller {
     pub fn reset(&self, s: &mut ControllerState) {
         s.pid = PidState::default();
         s.tick = 0;
+        s.past.clear();
+        s.past.resize(self.past_len(), 0.0);
         match (&self.rc, &mut s.rc) {
             (Some(rc), Some(st)) => rc.reset(st),
             (Some(rc), none) => *none = Some(rc.state()),
@@ -497,16 +601,20 @@ impl Controller {
             _ => false,
         };
         rc_ok
-            && (s.tick < self.feedforward.len() || s.tick == 0)
+            && (s.tick < self.feedforward().len() || s.tick == 0)
+            && s.past.len() == self.past_len()
             && s.ff.len() == self.ff_len
             && s.filt.len() == self.filt_len
             && s.spare.len() == self.spare_len()
     }
 
     /// The length of a state's scratch: the compensator's and the filters'
-    /// states and the RC's delay line.
+    /// states, the past references and the RC's delay line.
     fn spare_len(&self) -> usize {
-        self.ff_len + self.filt_len + self.rc.as_ref().map_or(0, |rc| rc.ring_len())
+        self.ff_len
+            + self.filt_len
+            + self.past_len()
+            + self.rc.as_ref().map_or(0, |rc| rc.ring_len())
     }
 
     /// Save what the next `n` samples change, so that [`Controller::restore`]
@@ -519,8 +627,10 @@ impl Controller {
         let at = self.ff_len.min(s.spare.len());
         let (ff, rest) = s.spare.split_at_mut(at);
         ff.copy_from_slice(&s.ff[..ff.len()]);
-        let (filt, ring) = rest.split_at_mut(self.filt_len.min(rest.len()));
+        let (filt, rest) = rest.split_at_mut(self.filt_len.min(rest.len()));
         filt.copy_from_slice(&s.filt[..filt.len()]);
+        let (past, ring) = rest.split_at_mut(s.past.len().min(rest.len()));
+        past.copy_from_slice(&s.past[..past.len()]);
         Kept {
             pid: s.pid,
             tick: s.tick,
@@ -538,8 +648,10 @@ impl Controller {
         s.tick = kept.tick;
         let (ff, rest) = s.spare.split_at(self.ff_len.min(s.spare.len()));
         s.ff[..ff.len()].copy_from_slice(ff);
-        let (filt, ring) = rest.split_at(self.filt_len.min(rest.len()));
+        let (filt, rest) = rest.split_at(self.filt_len.min(rest.len()));
         s.filt[..filt.len()].copy_from_slice(filt);
+        let (past, ring) = rest.split_at(s.past.len().min(rest.len()));
+        s.past[..past.len()].copy_from_slice(past);
         if let (Some(rc), Some(st), Some(mark)) = (&self.rc, &mut s.rc, kept.rc) {
             rc.restore(st, mark, ring);
         }
@@ -603,6 +715,13 @@ impl Controller {
         } else {
             return Err(Error::NonFinite("reference_ahead"));
         };
+        self.checked_step(s, r, y, ahead)
+    }
+
+    /// One sample on finite inputs: the state's shape and the sample's
+    /// refusals checked, as [`Controller::step`] describes.
+    #[inline(always)]
+    fn checked_step(&self, s: &mut ControllerState, r: f64, y: f64, ahead: f64) -> Result<f64> {
         if !self.fits(s) {
             return Err(Error::BadState("state"));
         }
@@ -616,6 +735,51 @@ impl Controller {
             return Err(err);
         }
         Ok(u)
+    }
+
+    /// One sample with a window of references: `window[j]` is the reference
+    /// `j` samples from now (`window[0]` where the stage should be now), at
+    /// least [`Controller::window_len`] of them (the rest are not read). The
+    /// compensator takes the preview filter's output over the window and the
+    /// past references (module docs, "Preview filter") in place of
+    /// `r_ahead`; otherwise as [`Controller::step`]. `Expected("preview_taps",
+    /// ..)` for a controller without a preview filter, `Expected("window",
+    /// ..)` for a short window, `NonFinite("window")`, and the refusals of
+    /// [`Controller::step`], all leaving the state unchanged. Never
+    /// allocates.
+    pub fn step_window(&self, s: &mut ControllerState, window: &[f64], y: f64) -> Result<f64> {
+        let Some((taps, past)) = self.preview_filter() else {
+            return Err(Error::Expected(
+                "preview_taps",
+                "a controller with a preview filter (step_window feeds its compensator)",
+            ));
+        };
+        let ahead = taps.len() - past;
+        let Some(w) = window.get(..ahead) else {
+            return Err(Error::Expected(
+                "window",
+                "at least window_len() references, the first the reference now",
+            ));
+        };
+        check_finite("window", w)?;
+        if !y.is_finite() {
+            return Err(Error::NonFinite("measurement"));
+        }
+        if s.past.len() != past {
+            return Err(Error::BadState("state"));
+        }
+        let (old, new) = taps.split_at(past);
+        let mut v = 0.0;
+        for (h, x) in new.iter().zip(w) {
+            v += h * x;
+        }
+        for (h, x) in old.iter().rev().zip(&s.past) {
+            v += h * x;
+        }
+        if !v.is_finite() {
+            return Err(REFUSED_COMPENSATOR);
+        }
+        self.checked_step(s, w[0], y, v)
     }
 
     /// The feedback step, the only one of the crate (the closed loop runs
@@ -656,14 +820,11 @@ impl Controller {
                     _ => 0.0,
                 };
                 // A feedforward's sample replaces the previewed reference.
-                let (wanted, played) = match self.feedforward.get(s.tick) {
+                let ff_period = self.feedforward();
+                let (wanted, played) = match ff_period.get(s.tick) {
                     Some(&v) => {
                         let next = s.tick + 1;
-                        s.tick = if next == self.feedforward.len() {
-                            0
-                        } else {
-                            next
-                        };
+                        s.tick = if next == ff_period.len() { 0 } else { next };
                         (v, v)
                     }
                     None => (ahead, 0.0),
@@ -675,6 +836,11 @@ impl Controller {
                 let (u, side) = self
                     .pid
                     .step_offset(&mut s.pid, x + c, ff, self.lo, self.hi);
+                if let Some(last) = s.past.len().checked_sub(1) {
+                    // The preview filter's past references, newest first.
+                    s.past.copy_within(..last, 1);
+                    s.past[0] = r;
+                }
                 if let (Some(rc), Some(st)) = (&self.rc, &mut s.rc) {
                     let push = self.gain * x;
                     let hold = (side > 0 && push > 0.0) || (side < 0 && push < 0.0);
@@ -751,14 +917,16 @@ impl Controller {
         2 + self.rc.as_ref().map_or(0, |rc| rc.flat_len())
             + self.ff_len
             + self.filt_len
-            + usize::from(!self.feedforward.is_empty())
+            + usize::from(!self.feedforward().is_empty())
+            + self.past_len()
     }
 
     /// Write a state into `out` (length [`Controller::state_len`], else
     /// `LengthMismatch("state")`): `[integral, previous error, RC state
     /// (A_lag, A_lead, delay line oldest first), compensator state, the
     /// filters' states in order, the feedforward's position (with one: the
-    /// sample of its period the next sample plays)]`. No allocation.
+    /// sample of its period the next sample plays), the preview filter's past
+    /// references (with one: newest first)]`. No allocation.
     pub fn get_state(&self, s: &ControllerState, out: &mut [f64]) -> Result<()> {
         if !self.fits(s) {
             return Err(Error::BadState("state"));
@@ -777,9 +945,12 @@ impl Controller {
         out[at..at + self.ff_len].copy_from_slice(&s.ff);
         at += self.ff_len;
         out[at..at + self.filt_len].copy_from_slice(&s.filt);
-        if !self.feedforward.is_empty() {
-            out[at + self.filt_len] = s.tick as f64;
+        at += self.filt_len;
+        if !self.feedforward().is_empty() {
+            out[at] = s.tick as f64;
+            at += 1;
         }
+        out[at..].copy_from_slice(&s.past);
         Ok(())
     }
 
@@ -798,13 +969,19 @@ impl Controller {
         let ff = &values[2 + rc_len..2 + rc_len + self.ff_len];
         let filt_at = 2 + rc_len + self.ff_len;
         let filt = &values[filt_at..filt_at + self.filt_len];
-        let tick = match values.get(filt_at + self.filt_len) {
-            Some(&t) if t >= 0.0 && t < self.feedforward.len() as f64 && t.fract() == 0.0 => {
-                t as usize
+        let mut at = filt_at + self.filt_len;
+        let tick = if self.feedforward().is_empty() {
+            0
+        } else {
+            at += 1;
+            match values[at - 1] {
+                t if t >= 0.0 && t < self.feedforward().len() as f64 && t.fract() == 0.0 => {
+                    t as usize
+                }
+                _ => return Err(Error::BadState("feedforward")),
             }
-            Some(_) => return Err(Error::BadState("feedforward")),
-            None => 0,
         };
+        let past = &values[at..];
         if let Some(c) = &self.compensator {
             c.check_state(ff)?;
         }
@@ -827,6 +1004,7 @@ impl Controller {
         s.ff.copy_from_slice(ff);
         s.filt.copy_from_slice(filt);
         s.tick = tick;
+        s.past.copy_from_slice(past);
         Ok(())
     }
 }
@@ -1498,6 +1676,101 @@ pub(crate) mod tests {
         ));
         // Re-zeroing keeps it.
         assert_eq!(with_ff.rezeroed(0.05, 0.0).unwrap().feedforward(), &[0.1]);
+    }
+
+    #[test]
+    fn a_preview_filter_feeds_the_compensator_the_window_and_the_past() {
+        // v_k = sum_m h_m r_{k+m-past}, the references before the first sample
+        // at 0, then u = H^-1(v) + PID(e): the compensator stepped on its own,
+        // the PID as the controller without a compensator.
+        let taps = vec![0.1, -0.3, 1.5, 0.4, -0.2, 0.05];
+        let past = 2;
+        let ahead = taps.len() - past;
+        let pid = Pid::new(0.3, 0.05, 0.02).unwrap();
+        let inf = f64::INFINITY;
+        let c = Controller::new(pid, None, Some(pi_inverse()), 1e-4, 0, -inf, inf)
+            .and_then(|c| c.with_preview_filter(taps.clone(), past))
+            .unwrap();
+        assert_eq!(c.window_len(), ahead);
+        let fb = Controller::new(pid, None, None, 1e-4, 0, -inf, inf).unwrap();
+        let (r, y) = signals(120);
+        let n = r.len() - ahead;
+        let op = pi_inverse();
+        let mut st = vec![0.0; op.state_len()];
+        op.init_state(&mut st);
+        let (mut s, mut t) = (c.state(), fb.state());
+        let at = |i: isize| if i < 0 { 0.0 } else { r[i as usize] };
+        for k in 0..n {
+            let v: f64 = (0..taps.len())
+                .map(|m| taps[m] * at(k as isize + m as isize - past as isize))
+                .sum();
+            let want = op.step(&mut st, v) + fb.step(&mut t, r[k], y[k], f64::NAN).unwrap();
+            let got = c.step_window(&mut s, &r[k..], y[k]).unwrap();
+            assert!((got - want).abs() <= 1e-12, "{k}: {got} vs {want}");
+        }
+        // The past references are the state's last values, newest first.
+        let mut v = vec![0.0; c.state_len()];
+        c.get_state(&s, &mut v).unwrap();
+        assert_eq!(&v[v.len() - past..], &[r[n - 1], r[n - 2]]);
+        let mut back = c.state();
+        c.set_state(&mut back, &v).unwrap();
+        assert_eq!(flat(&c, &back), flat(&c, &s));
+        // A refused sample records nothing; bad windows are named.
+        let before = flat(&c, &s);
+        assert_eq!(
+            c.step_window(&mut s, &[1e308, 0.0, 0.0, 0.0], -1e308),
+            Err(REFUSED_ERROR)
+        );
+        assert!(matches!(
+            c.step_window(&mut s, &r[..ahead - 1], 0.0),
+            Err(Error::Expected("window", _))
+        ));
+        assert_eq!(
+            c.step_window(&mut s, &[0.0, f64::NAN, 0.0, 0.0], 0.0),
+            Err(Error::NonFinite("window"))
+        );
+        assert_eq!(flat(&c, &s), before);
+        // step() records the reference too, so the forms mix.
+        c.step(&mut s, 0.25, 0.2, f64::NAN).unwrap();
+        c.get_state(&s, &mut v).unwrap();
+        assert_eq!(v[v.len() - past], 0.25);
+        // A controller without one refuses the window form.
+        assert!(matches!(
+            fb.step_window(&mut fb.state(), &r, 0.0),
+            Err(Error::Expected("preview_taps", _))
+        ));
+    }
+
+    #[test]
+    fn a_preview_filter_is_checked() {
+        let c = proportional();
+        assert_eq!(
+            c.clone().with_preview_filter(vec![], 0),
+            Err(Error::Empty("preview_taps"))
+        );
+        assert!(matches!(
+            c.clone().with_preview_filter(vec![1.0, 2.0], 2),
+            Err(Error::Expected("preview_past", _))
+        ));
+        assert_eq!(
+            c.clone().with_preview_filter(vec![f64::NAN], 0),
+            Err(Error::NonFinite("preview_taps"))
+        );
+        assert_eq!(
+            c.clone()
+                .with_preview_filter(vec![0.0; MAX_PREVIEW_TAPS + 1], 0),
+            Err(Error::AtMost("preview_taps", MAX_PREVIEW_TAPS, "taps"))
+        );
+        let ff = c.clone().with_feedforward(vec![0.1]).unwrap();
+        assert!(matches!(
+            ff.with_preview_filter(vec![1.0], 0),
+            Err(Error::Expected("preview_taps", _))
+        ));
+        let pf = c.with_preview_filter(vec![1.0], 0).unwrap();
+        assert!(matches!(
+            pf.with_feedforward(vec![0.1]),
+            Err(Error::Expected("feedforward", _))
+        ));
     }
 
     fn bits(v: &[f64]) -> Vec<u64> {

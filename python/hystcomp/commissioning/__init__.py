@@ -24,13 +24,20 @@ _LAZY = {
     "check_controller": "_check",
     "design": "_design",
     "periodic_feedforward": "_design",
+    "preview_filter": "_design",
     "robustness_table": "_robust",
 }
 
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
 if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
     from ._check import LoopCheck, check_controller
-    from ._design import Design, PeriodicFeedforward, design, periodic_feedforward
+    from ._design import (
+        Design,
+        PeriodicFeedforward,
+        design,
+        periodic_feedforward,
+        preview_filter,
+    )
     from ._robust import robustness_table
 del TYPE_CHECKING
 
@@ -47,5 +54,6 @@ __all__ = [
     "design",
     "excitation",
     "periodic_feedforward",
+    "preview_filter",
     "robustness_table",
 ]

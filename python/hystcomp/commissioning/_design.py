@@ -936,6 +936,20 @@ def _label(rc: bool, compensator: bool, feedforward: bool) -> str:
     return ControllerStructure(rc, compensator).label
 
 
+def _inversion_limits(G: DiscreteTF, band_hz, min_gain) -> tuple[float, float, float]:
+    """An inversion's band and gain floor checked (named), and ``|G(1)|``."""
+    band = as_float("band_hz", band_hz)
+    if not band > 0:
+        raise ParameterError(f"band_hz: expected a frequency > 0, got {band:g}")
+    floor = as_float("min_gain", min_gain)
+    if not floor > 0:
+        raise ParameterError(f"min_gain: expected a fraction > 0, got {floor:g}")
+    g0 = abs(complex(G(np.array([1.0 + 0j]))[0]))
+    if not (math.isfinite(g0) and g0 > 0):
+        raise ParameterError("G: expected a finite, non-zero static gain to invert")
+    return band, floor, g0
+
+
 @dataclass(frozen=True)
 class PeriodicFeedforward:
     """What :func:`periodic_feedforward` returns.
@@ -1014,16 +1028,8 @@ def periodic_feedforward(
     r = as_1d("r_period", r_period)
     if r.size < 4:
         raise ParameterError(f"r_period: expected at least 4 samples, got {r.size}")
-    band = as_float("band_hz", band_hz)
-    if not band > 0:
-        raise ParameterError(f"band_hz: expected a frequency > 0, got {band:g}")
-    floor = as_float("min_gain", min_gain)
-    if not floor > 0:
-        raise ParameterError(f"min_gain: expected a fraction > 0, got {floor:g}")
+    band, floor, g0 = _inversion_limits(G, band_hz, min_gain)
     N, dt = r.size, G.dt
-    g0 = abs(complex(G(np.array([1.0 + 0j]))[0]))
-    if not (math.isfinite(g0) and g0 > 0):
-        raise ParameterError("G: expected a finite, non-zero static gain to invert")
     R = np.fft.rfft(r - as_float("output_offset", output_offset))
     k = np.arange(R.size)
     f = k / (N * dt)
@@ -1049,6 +1055,72 @@ def periodic_feedforward(
         harmonics=int(np.count_nonzero(keep & present & (k > 0))),
         refused=refused,
     )
+
+
+PREVIEW_GRID = 8192
+"""Frequencies (over the whole circle) on which :func:`preview_filter` samples
+the inverse of ``G`` before its impulse response is cut to the taps."""
+
+
+def preview_filter(
+    G: DiscreteTF, *, band_hz: float, past: int, ahead: int, min_gain: float = FF_MIN_GAIN
+) -> np.ndarray:
+    """The taps of a stable inversion of ``G`` with preview, for general references:
+    the FIR that a :class:`~hystcomp.Controller`'s ``preview_taps`` holds
+    (``preview_past=past``) and ``step_window`` runs.
+
+    The inverse ``W(w) / G(e^{jw})`` is sampled on ``PREVIEW_GRID`` frequencies,
+    ``W`` 1 up to 0.8 ``band_hz``, a raised-cosine roll-off to 0 at ``band_hz``
+    and 0 where ``|G|`` is below ``min_gain`` of its static gain; its impulse
+    response is the stable, non-causal inverse (a zero outside the unit circle
+    turns into a response before the reference, a delay into a lead), cut to the
+    lags from ``past`` samples back to ``ahead - 1`` ahead. ``v = sum_m h_m
+    r_{k+m-past}`` through ``G`` is then the band-limited reference, up to what
+    the cut leaves out.
+
+    Parameters
+    ----------
+    G : DiscreteTF
+        The identified dynamics.
+    band_hz : float
+        Where the inversion ends (Hz, > 0).
+    past, ahead : int
+        Taps on past references, and on the current and future ones (``ahead >=
+        1``: the window :meth:`~hystcomp.Controller.step_window` takes).
+    min_gain : float, optional
+        Frequencies where ``|G|`` is below this fraction of ``|G(1)|`` are not
+        inverted.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``past + ahead`` taps, oldest reference first.
+
+    Raises
+    ------
+    ParameterError
+        A band, gain floor or tap count out of range (named), or a ``G`` without
+        static gain.
+    """
+    band, floor, g0 = _inversion_limits(G, band_hz, min_gain)
+    for name, n, least in (("past", past, 0), ("ahead", ahead, 1)):
+        if not (isinstance(n, int | np.integer) and least <= n <= PREVIEW_GRID // 4):
+            raise ParameterError(
+                f"{name}: expected a whole number of taps in [{least}, {PREVIEW_GRID // 4}], "
+                f"got {n!r}"
+            )
+    M = PREVIEW_GRID
+    k = np.arange(M // 2 + 1)
+    f = k / (M * G.dt)
+    Gk = G(np.exp(2j * math.pi * k / M))
+    edge = 0.8 * band
+    W = np.where(f <= edge, 1.0, 0.5 * (1.0 + np.cos(math.pi * (f - edge) / (band - edge))))
+    W[(f > band) | (np.abs(Gk) < floor * g0)] = 0.0
+    inverse = np.zeros_like(Gk)
+    inverse[W > 0] = W[W > 0] / Gk[W > 0]
+    g = np.fft.irfft(inverse, n=M)  # g[i]: the response at lag i, negative lags wrapped
+    lags = past - np.arange(past + ahead)
+    return g[lags % M]
 
 
 def _ff_band(G: DiscreteTF, frf) -> tuple[float, str]:

@@ -105,6 +105,16 @@ class Controller(Model):
         sample count: in the compensator's input units (the wanted output of the
         hysteresis, as a reference), in command units without a compensator.
         Only with the compensator on the reference.
+    preview_taps : array_like, optional
+        A preview filter for general references (1 to 4096 finite taps): FIR
+        taps over the references from ``preview_past`` samples back
+        (``preview_taps[0]``) to ``len(preview_taps) - 1 - preview_past`` ahead.
+        :meth:`step_window` feeds the compensator ``v_k = sum_m preview_taps[m]
+        r[k + m - preview_past]`` (a stable inversion of the dynamics with
+        preview: :func:`hystcomp.commissioning.preview_filter`). Not with a
+        ``feedforward``.
+    preview_past : int, optional
+        How many taps weigh past references (the state keeps them; default 0).
 
     Raises
     ------
@@ -128,6 +138,8 @@ class Controller(Model):
         units: dict[str, str] | None = None,
         filters=None,
         feedforward=None,
+        preview_taps=None,
+        preview_past: int = 0,
     ):
         if not isinstance(pid, PID):
             raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
@@ -167,6 +179,13 @@ class Controller(Model):
             ff = np.array(as_1d("feedforward", feedforward), dtype=float)
             ff.flags.writeable = False  # a parameter: immutable, as the rest
             self.feedforward = ff
+        if preview_taps is None:
+            self.preview_taps = None
+        else:
+            taps = np.array(as_1d("preview_taps", preview_taps), dtype=float)
+            taps.flags.writeable = False
+            self.preview_taps = taps
+        self.preview_past = as_int("preview_past", preview_past, minimum=0)
         u = as_units(units)
         self._meta = None if u is None else dict(u)
         self._lock = threading.Lock()
@@ -201,6 +220,11 @@ class Controller(Model):
             p["filters"] = list(self.filters)
         if self.feedforward is not None:
             p["feedforward"] = self.feedforward.tolist()
+        if self.preview_taps is not None:
+            p["preview_taps"] = self.preview_taps.tolist()
+            p["preview_past"] = self.preview_past
+        elif self.preview_past:
+            p["preview_past"] = self.preview_past  # refused by the core, naming it
         return p
 
     @classmethod
@@ -251,6 +275,43 @@ class Controller(Model):
             raise ParameterError("reference_ahead: expected a finite number, got nan")
         with self._lock:
             return self._c.step(reference, measurement, ahead)
+
+    @property
+    def window_len(self) -> int:
+        """The references :meth:`step_window` takes (0 without a preview filter)."""
+        if self.preview_taps is None:
+            return 0
+        return self.preview_taps.size - self.preview_past
+
+    def step_window(self, window, measurement: float) -> float:
+        """Advance one sample with a window of references and return the command.
+
+        Parameters
+        ----------
+        window : array_like
+            ``window[j]`` is the reference ``j`` samples from now (``window[0]``
+            where the stage should be now), at least :attr:`window_len` of them
+            (output units; the rest are not read).
+        measurement : float
+            The measured position at this sample (output units).
+
+        Returns
+        -------
+        float
+            The command: the compensator fed the preview filter's output over
+            the window and the past references (``preview_taps``), plus the
+            feedback, clamped, as :meth:`step`.
+
+        Raises
+        ------
+        ParameterError
+            No preview filter (naming ``preview_taps``), a short or non-finite
+            window (naming ``window``), or a sample refused as by :meth:`step`;
+            the state is unchanged.
+        """
+        w = as_1d("window", window)
+        with self._lock:
+            return self._c.step_window(w, as_float("measurement", measurement))
 
     def run(self, reference, measurement) -> np.ndarray:
         """Advance over a block, continuing from the current state, with the
@@ -351,10 +412,11 @@ class Controller(Model):
     def state(self) -> np.ndarray:
         """A copy of the state vector, ``[integral, previous error, RC (A_lag,
         A_lead, delay line oldest first), compensator state, the filters' states
-        in order, with a feedforward its position]`` (the C ABI's layout; the
-        position is the sample of the feedforward's period the next sample
-        plays). Assigning a vector recorded from a controller with the same
-        parameters restores it; one that does not fit raises
+        in order, with a feedforward its position, with a preview filter its
+        past references newest first]`` (the C ABI's layout; the position is
+        the sample of the feedforward's period the next sample plays).
+        Assigning a vector recorded from a controller with the same parameters
+        restores it; one that does not fit raises
         :class:`~hystcomp.StateError`.
         """
         with self._lock:
@@ -407,6 +469,14 @@ class Controller(Model):
                 dt=dt,
                 delay=2,
                 feedforward=0.5 + 0.4 * np.sin(2 * np.pi * np.arange(100) / 100),
+            ),
+            "controller_preview": cls(
+                pid,
+                rc,
+                H.inverse(),
+                dt=dt,
+                preview_taps=[0.05, -0.2, 1.3, -0.1, 0.02],
+                preview_past=2,
             ),
             "controller_filters": cls(
                 pid,

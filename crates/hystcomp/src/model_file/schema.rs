@@ -46,8 +46,8 @@ pub trait KindParams: Sized {
 
 /// `"Controller"`: the PID, the optional RC and compensator (each a whole
 /// nested model: `{"schema", "kind", "params"}`), the sample time, the
-/// plant's delay (the preview), the command limits, the feedback filters and
-/// one period of feedforward.
+/// plant's delay (the preview), the command limits, the feedback filters,
+/// one period of feedforward and a preview filter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
     /// The PID ([`Params::Pid`]).
@@ -69,6 +69,11 @@ pub struct ControllerParams {
     /// One period of feedforward, played back by sample count (default:
     /// none; at most [`crate::controller::MAX_FEEDFORWARD`] samples).
     pub feedforward: Option<Vec<f64>>,
+    /// The preview filter's taps, oldest reference first (default: none; at
+    /// most [`crate::controller::MAX_PREVIEW_TAPS`]).
+    pub preview_taps: Option<Vec<f64>>,
+    /// How many of them weigh past references (default 0).
+    pub preview_past: Option<u64>,
     /// The `meta` blocks of the nested models: the PID's, the RC's, the
     /// compensator's, then one per filter (boxed: rarely present, and large).
     pub metas: alloc::boxed::Box<NestedMetas>,
@@ -108,6 +113,10 @@ struct ControllerRaw<'a> {
     filters: Option<Vec<&'a RawValue>>,
     #[serde(default)]
     feedforward: Option<Vec<f64>>,
+    #[serde(default)]
+    preview_taps: Option<Vec<f64>>,
+    #[serde(default)]
+    preview_past: Option<u64>,
 }
 
 /// A model nested in a controller's params under `field`: its envelope
@@ -186,14 +195,19 @@ impl KindParams for ControllerParams {
                     .collect::<Result<Vec<_>, _>>()?,
                 None => Vec::new(),
             },
-            feedforward: match r.feedforward {
-                Some(v) if v.len() > crate::controller::MAX_FEEDFORWARD => {
-                    let e =
-                        Error::AtMost("feedforward", crate::controller::MAX_FEEDFORWARD, "samples");
-                    return Err(FileError::from_core("Controller", e));
-                }
-                other => other,
-            },
+            feedforward: at_most(
+                r.feedforward,
+                "feedforward",
+                crate::controller::MAX_FEEDFORWARD,
+                "samples",
+            )?,
+            preview_taps: at_most(
+                r.preview_taps,
+                "preview_taps",
+                crate::controller::MAX_PREVIEW_TAPS,
+                "taps",
+            )?,
+            preview_past: r.preview_past,
             metas,
         })
     }
@@ -222,6 +236,12 @@ impl KindParams for ControllerParams {
         }
         if let Some(v) = &p.feedforward {
             f("feedforward", Field::Array(v));
+        }
+        if let Some(v) = &p.preview_taps {
+            f("preview_taps", Field::Array(v));
+        }
+        if let Some(n) = p.preview_past {
+            f("preview_past", Field::Count(n));
         }
     }
 
@@ -299,7 +319,36 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         Some(v) => c.with_feedforward(v.clone()),
         None => Ok(c),
     })
+    .and_then(|c| match (&p.preview_taps, p.preview_past) {
+        (Some(taps), past) => {
+            let past =
+                usize::try_from(past.unwrap_or(0)).map_err(|_| Error::TooLarge("preview_past"))?;
+            c.with_preview_filter(taps.clone(), past)
+        }
+        (None, Some(_)) => Err(Error::Expected(
+            "preview_past",
+            "preview_taps beside it (the past taps are a preview filter's)",
+        )),
+        (None, None) => Ok(c),
+    })
     .map_err(core)
+}
+
+/// An optional array of a controller's params, refused when longer than
+/// `max` (`AtMost(name, max, unit)`): the bound on a file's work.
+fn at_most(
+    v: Option<Vec<f64>>,
+    name: &'static str,
+    max: usize,
+    unit: &'static str,
+) -> Result<Option<Vec<f64>>, FileError> {
+    match v {
+        Some(v) if v.len() > max => Err(FileError::from_core(
+            "Controller",
+            Error::AtMost(name, max, unit),
+        )),
+        other => Ok(other),
+    }
 }
 
 /// A nested model's sample time `d` against its controller's `dt` (relative
