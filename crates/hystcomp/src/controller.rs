@@ -975,7 +975,10 @@ impl Controller {
         } else {
             at += 1;
             match values[at - 1] {
-                t if t >= 0.0 && t < self.feedforward().len() as f64 && t.fract() == 0.0 => {
+                t if t >= 0.0
+                    && t < self.feedforward().len() as f64
+                    && (t as usize) as f64 == t =>
+                {
                     t as usize
                 }
                 _ => return Err(Error::BadState("feedforward")),
