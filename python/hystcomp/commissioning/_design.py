@@ -1260,7 +1260,8 @@ def design(
     feedforward : bool, optional
         Deploy the periodic dynamic feedforward (the ``"PID+RC+FF"`` row, or
         ``"PID+FF"`` with ``rc=False``): the controller file holds one period of
-        it, played back by sample count from the scan's start. Needs
+        it, played back by sample count from the scan's start (sample 0 is
+        ``Design.reference[0]``, the scan's middle, rising). Needs
         ``compensator=True``.
 
     Returns
