@@ -71,6 +71,10 @@ def _doc(kind: str, **params) -> dict:
     return {"schema": 1, "kind": kind, "params": params}
 
 
+def _pid() -> dict:
+    return _doc("PID", kp=1, ki=0, kd=0, dt=1e-4)
+
+
 def hostile() -> dict[str, str | bytes]:
     play = json.dumps(_doc("Play", r=0.1))
     pi = hystcomp.PrandtlIshlinskii([0.1, 0.2], [0.5, 0.5]).to_dict()
@@ -243,6 +247,18 @@ def hostile() -> dict[str, str | bytes]:
         "ilc_rho_negative": json.dumps(_doc("IterativeControl", rho=-0.1)),
         "ilc_decay_zero": json.dumps(_doc("IterativeControl", rho=0.1, decay_from=0)),
         "ilc_range_reversed": json.dumps(_doc("IterativeControl", rho=0.1, input_range=[1, 0])),
+        "controller_feedforward_empty": json.dumps(
+            _doc("Controller", pid=_pid(), dt=1e-4, feedforward=[])
+        ),
+        "controller_feedforward_string": json.dumps(
+            _doc("Controller", pid=_pid(), dt=1e-4, feedforward="0.1")
+        ),
+        "controller_preview_past_alone": json.dumps(
+            _doc("Controller", pid=_pid(), dt=1e-4, preview_past=2)
+        ),
+        "controller_preview_past_too_many": json.dumps(
+            _doc("Controller", pid=_pid(), dt=1e-4, preview_taps=[1.0, 0.5], preview_past=2)
+        ),
         "cascade_nested": json.dumps(
             _doc("Cascade", H=repetitive_stage().plant.to_dict(), G=repetitive_stage().G.to_dict())
         ),
