@@ -129,3 +129,47 @@ def test_the_report_shows_the_feedforward_rows_and_their_band(stage_designs, tmp
         assert f"| {row} |" in text
     assert f"up to {d.feedforward.band_hz:g} Hz" in text
     assert "leaves out the model's own error" in text
+
+
+def test_the_preview_controller_tracks_a_general_reference_on_the_true_stage(stage_designs):
+    """A smooth random reference (band-limited to 200 Hz over the scan's range),
+    known 128 samples ahead: Design.preview_controller run with step_window on
+    the true stage, against PID+H^-1 with the plain preview."""
+    from scipy import signal
+
+    stage, designs = stage_designs
+    d = designs[25.0]
+    lo, hi = d.settings["scan"]
+    n, ahead = 12_000, 128
+    b, a = signal.butter(4, 200.0 * 2 * stage.dt)
+    w = signal.filtfilt(b, a, np.random.default_rng(3).normal(size=n + 2000))[1000:-1000]
+    r = lo + (hi - lo) * (w - w.min()) / np.ptp(w)
+    ss = stage.linear.to_statespace()
+    A, B, C = (np.asarray(m, float) for m in (ss.A, ss.B, ss.C))
+    B, C = B[:, 0], C[0]
+
+    def measured(c, window):
+        x, h = np.zeros(A.shape[0]), stage.H.stepper()
+        noise = np.random.default_rng(7).normal(0.0, stage.noise_rms, n)
+        c.reset()
+        m = n - ahead
+        e = np.empty(m)
+        for k in range(m):
+            meas = float(C @ x) + noise[k]
+            e[k] = r[k] - meas
+            if window:
+                u = c.step_window(r[k : k + c.window_len], meas)
+            else:
+                u = c.step(r[k], meas, r[k + c.delay])
+            x = A @ x + B * h.step(u)
+        return 100 * float(np.abs(e[2000:]).max()) / float(np.ptp(r))
+
+    pv = d.preview_controller(past=128, ahead=ahead)
+    assert pv.window_len == ahead and pv.rc is None
+    with_filter = measured(pv, True)
+    plain = measured(d.controller_for("PID+H^-1"), False)
+    print(
+        f"\ngeneral reference: preview filter e_max {with_filter:.3f} %, "
+        f"PID+H^-1 with preview {plain:.3f} %"
+    )
+    assert with_filter < plain / 1.3

@@ -815,6 +815,41 @@ class Design:
             self.feedforward.v if ff else None,
         )
 
+    def preview_controller(self, past: int = 128, ahead: int = 128) -> Controller:
+        """A controller for general (not periodic) references known ``ahead``
+        samples in advance: the PID, the compensator ``H^-1`` and a preview
+        filter, the stable inversion of ``G`` with preview
+        (:func:`preview_filter`, band-limited as :attr:`feedforward`), run with
+        :meth:`~hystcomp.Controller.step_window` (in C
+        ``hystcomp_controller_step_window``). No RC (the reference is not
+        periodic); ``G``'s output offset is left to the feedback.
+
+        Parameters
+        ----------
+        past, ahead : int, optional
+            Taps on past references, and on the current and future ones (the
+            window it takes).
+
+        Returns
+        -------
+        Controller
+            A new controller at rest.
+        """
+        s = self.settings
+        taps = preview_filter(self.G, band_hz=self.feedforward.band_hz, past=past, ahead=ahead)
+        return Controller(
+            self.pid,
+            None,
+            self.compensator,
+            dt=s["dt"],
+            delay=self.delay,
+            u_min=s["u_min"],
+            u_max=s["u_max"],
+            units=s["units"],
+            preview_taps=taps,
+            preview_past=past,
+        )
+
     @property
     def name(self) -> str:
         """The table's name of the deployed controller (``"PID+RC+H^-1"``, ...)."""
