@@ -45,6 +45,12 @@ def _bind(lib):
     lib.hystcomp_controller_dt.argtypes = [ctypes.c_void_p]
     lib.hystcomp_controller_delay.restype = ctypes.c_size_t
     lib.hystcomp_controller_delay.argtypes = [ctypes.c_void_p]
+    for name in ("feedforward_len", "window_len"):
+        f = getattr(lib, f"hystcomp_controller_{name}")
+        f.restype, f.argtypes = ctypes.c_size_t, [ctypes.c_void_p]
+    f = lib.hystcomp_controller_step_window
+    f.restype = ctypes.c_int
+    f.argtypes = [ctypes.c_void_p, DP, ctypes.c_size_t, ctypes.c_double, DP]
     lib.hystcomp_controller_reset.argtypes = [ctypes.c_void_p]
     lib.hystcomp_controller_free.argtypes = [ctypes.c_void_p]
     lib.hystcomp_last_error_parameter.restype = ctypes.c_char_p
@@ -265,3 +271,64 @@ def test_realtime_loop_reads_the_scan_and_runs_a_plant_file(cc, capi_lib, tmp_pa
     bare = hystcomp.save(controller(delay=1), tmp_path / "bare.json")
     proc = subprocess.run([str(exe), str(bare), "100"], capture_output=True, text=True)
     assert proc.returncode == 0 and "holds no scan" in proc.stderr
+
+
+def test_c_plays_a_controllers_feedforward(capi_so, tmp_path):
+    """A controller with a period of feedforward: the C step plays it by sample
+    count (the preview passed is not used), as Python does, and reports its length."""
+    lib = _bind(capi_so)
+    base = controller()
+    ff = 0.2 + 0.3 * np.sin(2 * np.pi * np.arange(123) / 123)
+    c = hystcomp.Controller(base.pid, base.rc, base.compensator, dt=DT, delay=4, feedforward=ff)
+    path = hystcomp.save(c, tmp_path / "ff.json")
+    n = 1000
+    r = 0.5 + 0.3 * np.sin(np.arange(n) * 0.02)
+    y = 0.9 * np.roll(r, 3)
+    want = c.run(r, y)
+    h = _load(lib, path)
+    try:
+        assert lib.hystcomp_controller_feedforward_len(h) == 123
+        assert lib.hystcomp_controller_feedforward_len(None) == 0
+        got = np.array([_c_step(lib, h, r[k], y[k], 99.0) for k in range(n)])
+        np.testing.assert_array_equal(got, want)
+        m = lib.hystcomp_controller_state_len(h)
+        s = np.empty(m)
+        assert lib.hystcomp_controller_get_state(h, s.ctypes.data_as(DP), m) == 0
+        np.testing.assert_array_equal(s, c.state)
+        assert s[-1] == n % 123
+    finally:
+        lib.hystcomp_controller_free(h)
+
+
+def test_c_steps_a_window_through_the_preview_filter(capi_so, tmp_path):
+    """hystcomp_controller_step_window: the command Python's step_window gives,
+    the window length, and a short window refused naming it."""
+    lib = _bind(capi_so)
+    f = lib.hystcomp_controller_step_window
+    base = controller()
+    taps = np.array([0.1, -0.3, 1.4, 0.3, -0.1, 0.05])
+    c = hystcomp.Controller(
+        base.pid, base.rc, base.compensator, dt=DT, preview_taps=taps, preview_past=2
+    )
+    h = _load(lib, hystcomp.save(c, tmp_path / "pv.json"))
+    try:
+        m = lib.hystcomp_controller_window_len(h)
+        assert m == c.window_len == 4
+        n = 500
+        r = 0.5 + 0.3 * np.sin(np.arange(n + m) * 0.02)
+        out = ctypes.c_double()
+        for k in range(n):
+            w = np.ascontiguousarray(r[k : k + m])
+            assert f(h, w.ctypes.data_as(DP), m, 0.9 * r[k], ctypes.byref(out)) == 0
+            assert out.value == c.step_window(w, 0.9 * r[k])
+        short = np.zeros(m - 1)
+        assert f(h, short.ctypes.data_as(DP), m - 1, 0.0, ctypes.byref(out)) != 0
+        assert lib.hystcomp_last_error_parameter() == b"window"
+    finally:
+        lib.hystcomp_controller_free(h)
+    plain = _load(lib, hystcomp.save(base, tmp_path / "plain.json"))
+    try:  # neither replaces the preview in a controller without them
+        assert lib.hystcomp_controller_window_len(plain) == 0
+        assert lib.hystcomp_controller_feedforward_len(plain) == 0
+    finally:
+        lib.hystcomp_controller_free(plain)

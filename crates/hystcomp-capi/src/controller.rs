@@ -94,7 +94,8 @@ pub unsafe extern "C" fn hystcomp_controller_load_path(
 /// should be now) and the measurement `y` to `*u`. `r_ahead` is the
 /// reference the controller's delay (hystcomp_controller_delay()) samples
 /// later, for the compensator, or NaN when it is not known (the compensator
-/// then acts on `r`). A NaN or infinite `r` or `y`, or an infinite `r_ahead`,
+/// then acts on `r`); a controller with a feedforward
+/// (hystcomp_controller_feedforward_len()) plays its next sample instead. A NaN or infinite `r` or `y`, or an infinite `r_ahead`,
 /// gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference",
 /// "measurement" or "reference_ahead", with the state and `*u` unchanged. A
 /// sample whose command or new state would not be finite is refused the same
@@ -189,7 +190,9 @@ pub unsafe extern "C" fn hystcomp_controller_state_len(h: *const hystcomp_contro
 /// HYSTCOMP_RESULT_BAD_STATE naming "len", `values` unchanged). The layout is
 /// the core's and the Python package's `Controller.state`: the PID's integral
 /// and previous error, the RC's two `Q` sections and delay line (oldest value
-/// first), the compensator's state. Never allocates.
+/// first), the compensator's state, the feedback filters' states and, with a
+/// feedforward, its position (the sample of its period the next step plays).
+/// Never allocates.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
@@ -279,6 +282,69 @@ pub unsafe extern "C" fn hystcomp_controller_dt(h: *const hystcomp_controller) -
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_controller_delay(h: *const hystcomp_controller) -> usize {
     h.as_ref().map_or(0, |c| c.controller.delay())
+}
+
+/// One sample with a window of references: `window[j]` is the reference `j`
+/// samples from now (`window[0]` where the stage should be now), `len` of
+/// them, at least hystcomp_controller_window_len(). The controller's preview
+/// filter (a stable inversion of the stage's dynamics with preview, which the
+/// design computes) maps the window and the past references it keeps to the
+/// compensator's input in place of `r_ahead`; the command goes to `*u`. A
+/// short window gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "window", a
+/// NaN or infinite value in it "window", a controller without a preview
+/// filter "preview_taps"; the other refusals are hystcomp_controller_step()'s.
+/// On any failure the state and `*u` are unchanged. The window stays the
+/// caller's. Never allocates. hystcomp_controller_step() is unchanged (it
+/// records the reference for the filter too, so the two mix).
+///
+/// # Safety
+/// `h` is NULL or a live handle; `window` is NULL (only when `len` is 0) or
+/// points to `len` doubles; `u` is NULL or writable.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_step_window(
+    h: *mut hystcomp_controller,
+    window: *const f64,
+    len: usize,
+    y: f64,
+    u: *mut f64,
+) -> hystcomp_result {
+    guard(|| {
+        let c = by_mut(h, NAME)?;
+        fits::<f64>(len, "len")?;
+        let w = slice(window, len, "window")?;
+        let out = by_mut(u, "u")?;
+        *out = c.controller.step_window(&mut c.state, w, y)?;
+        Ok(())
+    })
+}
+
+/// The references hystcomp_controller_step_window() takes: the current one
+/// and those its preview filter looks ahead to (0 for NULL or a controller
+/// without a preview filter).
+///
+/// # Safety
+/// `h` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_window_len(h: *const hystcomp_controller) -> usize {
+    h.as_ref().map_or(0, |c| c.controller.window_len())
+}
+
+/// The length in samples of the controller's period of feedforward (0 for
+/// NULL or a controller without one). With one, hystcomp_controller_step()
+/// and hystcomp_controller_block() play it back by sample count in place of
+/// the previewed reference (`r_ahead` is then checked but not used): its
+/// sample 0 belongs to the first sample after loading or
+/// hystcomp_controller_reset(), so start the scan's period there. A refused
+/// sample does not advance it; its position is the last value of
+/// hystcomp_controller_get_state().
+///
+/// # Safety
+/// `h` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_feedforward_len(
+    h: *const hystcomp_controller,
+) -> usize {
+    h.as_ref().map_or(0, |c| c.controller.feedforward().len())
 }
 
 /// The triangle scan the controller was designed for, from its file's

@@ -46,7 +46,8 @@ pub trait KindParams: Sized {
 
 /// `"Controller"`: the PID, the optional RC and compensator (each a whole
 /// nested model: `{"schema", "kind", "params"}`), the sample time, the
-/// plant's delay (the preview) and the command limits.
+/// plant's delay (the preview), the command limits, the feedback filters,
+/// one period of feedforward and a preview filter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
     /// The PID ([`Params::Pid`]).
@@ -65,6 +66,14 @@ pub struct ControllerParams {
     pub u_max: Option<f64>,
     /// The feedback filters (linear kinds), first to last (default: none).
     pub filters: Vec<Params>,
+    /// One period of feedforward, played back by sample count (default:
+    /// none; at most [`crate::controller::MAX_FEEDFORWARD`] samples).
+    pub feedforward: Option<Vec<f64>>,
+    /// The preview filter's taps, oldest reference first (default: none; at
+    /// most [`crate::controller::MAX_PREVIEW_TAPS`]).
+    pub preview_taps: Option<Vec<f64>>,
+    /// How many of them weigh past references (default 0).
+    pub preview_past: Option<u64>,
     /// The `meta` blocks of the nested models: the PID's, the RC's, the
     /// compensator's, then one per filter (boxed: rarely present, and large).
     pub metas: alloc::boxed::Box<NestedMetas>,
@@ -102,6 +111,12 @@ struct ControllerRaw<'a> {
     u_max: Option<f64>,
     #[serde(default, borrow)]
     filters: Option<Vec<&'a RawValue>>,
+    #[serde(default)]
+    feedforward: Option<Vec<f64>>,
+    #[serde(default)]
+    preview_taps: Option<Vec<f64>>,
+    #[serde(default)]
+    preview_past: Option<u64>,
 }
 
 /// A model nested in a controller's params under `field`: its envelope
@@ -180,6 +195,19 @@ impl KindParams for ControllerParams {
                     .collect::<Result<Vec<_>, _>>()?,
                 None => Vec::new(),
             },
+            feedforward: at_most(
+                r.feedforward,
+                "feedforward",
+                crate::controller::MAX_FEEDFORWARD,
+                "samples",
+            )?,
+            preview_taps: at_most(
+                r.preview_taps,
+                "preview_taps",
+                crate::controller::MAX_PREVIEW_TAPS,
+                "taps",
+            )?,
+            preview_past: r.preview_past,
             metas,
         })
     }
@@ -205,6 +233,15 @@ impl KindParams for ControllerParams {
         opt(f, "u_max", p.u_max);
         if !p.filters.is_empty() {
             f("filters", Field::Models(&p.filters, &m.filters));
+        }
+        if let Some(v) = &p.feedforward {
+            f("feedforward", Field::Array(v));
+        }
+        if let Some(v) = &p.preview_taps {
+            f("preview_taps", Field::Array(v));
+        }
+        if let Some(n) = p.preview_past {
+            f("preview_past", Field::Count(n));
         }
     }
 
@@ -278,7 +315,40 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         p.u_max.unwrap_or(f64::INFINITY),
     )
     .and_then(|c| c.with_filters(filters))
+    .and_then(|c| match &p.feedforward {
+        Some(v) => c.with_feedforward(v.clone()),
+        None => Ok(c),
+    })
+    .and_then(|c| match (&p.preview_taps, p.preview_past) {
+        (Some(taps), past) => {
+            let past =
+                usize::try_from(past.unwrap_or(0)).map_err(|_| Error::TooLarge("preview_past"))?;
+            c.with_preview_filter(taps.clone(), past)
+        }
+        (None, Some(_)) => Err(Error::Expected(
+            "preview_past",
+            "preview_taps beside it (the past taps are a preview filter's)",
+        )),
+        (None, None) => Ok(c),
+    })
     .map_err(core)
+}
+
+/// An optional array of a controller's params, refused when longer than
+/// `max` (`AtMost(name, max, unit)`): the bound on a file's work.
+fn at_most(
+    v: Option<Vec<f64>>,
+    name: &'static str,
+    max: usize,
+    unit: &'static str,
+) -> Result<Option<Vec<f64>>, FileError> {
+    match v {
+        Some(v) if v.len() > max => Err(FileError::from_core(
+            "Controller",
+            Error::AtMost(name, max, unit),
+        )),
+        other => Ok(other),
+    }
 }
 
 /// A nested model's sample time `d` against its controller's `dt` (relative
