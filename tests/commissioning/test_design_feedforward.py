@@ -111,9 +111,13 @@ def test_the_deployed_feedforward_on_the_true_stage(stage_designs, frequency, tm
         f"stage {ff:.3f} %; PID+RC+H^-1 predicted {d.row('PID+RC+H^-1')['e_max']:.3f} %, "
         f"on the true stage {plain:.3f} %"
     )
-    # The prediction runs the inversion on the model it inverted: optimistic by
-    # the model's error, which the true stage shows.
-    assert predicted <= ff <= 2.5 * predicted
+    # On the chosen H alone the prediction runs the inversion on the model it
+    # inverted, optimistic by the model's error; the worst over the H models the
+    # recording cannot tell apart is what the true stage shows.
+    nominal = d.row("PID+RC+FF")["e_max_nominal"]
+    print(f"  on the chosen H alone {nominal:.3f} %, over {d.row('PID+RC+FF')['models']}")
+    assert nominal <= ff
+    assert abs(predicted - ff) <= 0.3 * ff
     assert ff < plain / 4
     assert "FF: G inverted at" in d.summary()
 
@@ -128,7 +132,8 @@ def test_the_report_shows_the_feedforward_rows_and_their_band(stage_designs, tmp
     for row in ("PID+FF", "PID+RC+FF"):
         assert f"| {row} |" in text
     assert f"up to {d.feedforward.band_hz:g} Hz" in text
-    assert "leaves out the model's own error" in text
+    models = ", ".join(d.row("PID+RC+FF")["models"])
+    assert "give the worst" in text and f"({models})" in text
 
 
 def test_the_preview_controller_tracks_a_general_reference_on_the_true_stage(stage_designs):

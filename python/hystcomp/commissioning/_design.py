@@ -87,6 +87,10 @@ FEEDFORWARD_CONTROLLERS = ("PID+FF", "PID+RC+FF")
 """The table's rows with the periodic dynamic feedforward (the compensator fed
 the scan's period inverted through G, :func:`periodic_feedforward`), without and
 with the repetitive controller."""
+FF_MODEL_SPREAD = 1.25
+"""The feedforward rows are predicted on the chosen H and on every other complete
+hysteresis model whose validation error is within this factor of the chosen
+one's (families the recording cannot tell apart); the row gives the worst."""
 FF_MIN_GAIN = 0.02
 """Harmonics where ``|G|`` is below this fraction of its static gain are left out
 of the periodic inversion: there the command would be the model's error and the
@@ -765,7 +769,9 @@ class Design:
         Returns
         -------
         dict
-            ``controller``, ``e_max``, ``e_rms``.
+            ``controller``, ``e_max``, ``e_rms``; the feedforward rows also
+            ``e_max_nominal`` (on the chosen H alone) and ``models`` (the
+            hysteresis models their worst case is taken over).
 
         Raises
         ------
@@ -1684,6 +1690,19 @@ def predicted_scan(ctrl, plant, r, noise_rms: float, seed: int, offset: float, p
     return last_period_errors(res.e, r, N), res
 
 
+def _alternative_plants(model: _Identified) -> list:
+    """``(method, plant)`` of every complete hysteresis fit other than the chosen
+    one whose validation error is within :data:`FF_MODEL_SPREAD` of its, each
+    followed by the chosen G: the models the feedforward rows are also
+    predicted on (a feedforward's error is first order in the model's)."""
+    limit = FF_MODEL_SPREAD * model.h_fit.val_e_rms
+    return [
+        (name, plant_of(f.model, model.G))
+        for name, f in model.best.fits.items()
+        if name != model.h_method and _complete(f) and f.val_e_rms <= limit
+    ]
+
+
 def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, v) -> _Chosen:
     """Simulate the best RC candidates of ``rows`` on the identified model (the least
     predicted e_max wins), then the four controllers of Table I with it and the two
@@ -1712,6 +1731,19 @@ def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, 
         )
         return errs, (res.y, res.u, res.e)
 
+    others = _alternative_plants(model)
+
+    def spread(ctrl, nominal):
+        """The worst of ``nominal`` and the errors on the other H models."""
+        worst, names = nominal, []
+        for name, alt in others:
+            errs, _ = predicted_scan(
+                ctrl, alt, r, model.noise_rms, o.seed, model.g_offset, o.preview, N
+            )
+            names.append(name)
+            worst = max(worst, errs, key=lambda e: e[0])
+        return worst, names
+
     best_row, best_rc = None, None
     for row in rows[:SIMULATED_CANDIDATES]:
         rc_ = RepetitiveControl.with_cutoff(N, row["k_rc"], row["cutoff_hz"], dt, m1=row["m1"])
@@ -1723,6 +1755,10 @@ def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, 
         with_rc, with_comp, with_ff = _structure(name)
         ctrl = build(with_rc, with_comp, best_rc, with_ff)
         (em, er), loops[name] = predict(ctrl)
-        table.append(dict(controller=name, e_max=em, e_rms=er))
+        row = dict(controller=name, e_max=em, e_rms=er)
+        if with_ff:
+            (row["e_max"], row["e_rms"]), names = spread(ctrl, (em, er))
+            row.update(e_max_nominal=em, models=[model.h_method, *names])
+        table.append(row)
     deployed = build(o.rc, o.compensator, best_rc, o.feedforward)
     return _Chosen(best_row, best_rc, table, loops, deployed)

@@ -356,13 +356,17 @@ def _predicted_section(rep, d) -> None:
     )
     ff = d.feedforward
     if ff is not None:
+        from ._design import FF_MODEL_SPREAD  # deferred: _design imports this module
+
+        models = ", ".join(d.row("PID+RC+FF").get("models", [d.H_method]))
         refused = ", ".join(f"{r['frequency_hz']:g} Hz ({r['reason']})" for r in ff.refused)
         rep.paragraph(
             f"Periodic feedforward (PID+FF, PID+RC+FF): the scan's period divided by G at "
             f"{ff.harmonics} harmonics up to {ff.band_hz:g} Hz ({ff.band_reason}), zero above; "
             "the compensator H^-1 maps it to the command, sample by sample from the period's "
-            "start. Its prediction runs on the model it inverts, so it leaves out the model's "
-            "own error: check it on the stage."
+            "start. A feedforward's error is first order in the model's, so its rows are "
+            "predicted on the chosen H and on each other hysteresis model that fits within "
+            f"{FF_MODEL_SPREAD:g} x its validation error ({models}), and give the worst."
             + (f" Refused harmonics: {refused}." if refused else "")
         )
     fig, ax = plt.subplots(figsize=(8, 4))
