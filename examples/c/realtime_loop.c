@@ -106,9 +106,12 @@ typedef struct {
     double frequency_hz, lo, hi;
 } scan;
 
+/* Sample k of the triangle from the scan's middle, rising, as hystcomp design
+   scans it (Design.reference): a controller with a periodic feedforward plays
+   its period from there, so the scan must start in that phase. */
 static double triangle(const scan *sc, long k, double dt)
 {
-    double phase = fmod((double)k * dt * sc->frequency_hz, 1.0);
+    double phase = fmod((double)k * dt * sc->frequency_hz + 0.25, 1.0);
     double tri = phase < 0.5 ? 2.0 * phase : 2.0 - 2.0 * phase;
     return sc->lo + (sc->hi - sc->lo) * tri;
 }

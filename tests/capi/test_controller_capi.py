@@ -254,8 +254,8 @@ def test_realtime_loop_reads_the_scan_and_runs_a_plant_file(cc, capi_lib, tmp_pa
     rows = dict(line.split("\t") for line in proc.stdout.splitlines() if "\t" in line)
     assert float(rows["scan_hz"]) == f and "holds no scan" not in proc.stderr
 
-    def tri(k):
-        phase = (k * DT * f) % 1.0
+    def tri(k):  # from the scan's middle, rising, as design scans it
+        phase = (k * DT * f + 0.25) % 1.0
         return lo + (hi - lo) * (2 * phase if phase < 0.5 else 2 - 2 * phase)
 
     st, ctl = plant.stepper(), hystcomp.load(cpath)
