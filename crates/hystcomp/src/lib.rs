@@ -15,8 +15,8 @@
 //! repetitive controller on a caller-provided delay line
 //! ([`repetitive::RcStateRef`]). `alloc` adds the types that own heap memory:
 //! [`PrandtlIshlinskii`], [`InversePlay`], [`discrete_tf::DiscreteTF`],
-//! [`repetitive::RcState`], the Preisach model, the closed loop and
-//! [`AnyOperator`]. `std` adds `std::error::Error` for [`Error`].
+//! [`repetitive::RcState`], the Preisach model, the closed loop,
+//! [`AnyOperator`] and the multi-input models of [`mimo`] ([`AnyMimo`]). `std` adds `std::error::Error` for [`Error`].
 #![cfg_attr(not(feature = "std"), no_std)]
 
 #[cfg(feature = "alloc")]
@@ -57,6 +57,8 @@ pub mod papers;
 pub use operator::Operator;
 pub mod inverse_play;
 #[cfg(feature = "alloc")]
+pub mod mimo;
+#[cfg(feature = "alloc")]
 pub mod pi_jacobian;
 pub mod prandtl_ishlinskii;
 #[cfg(feature = "alloc")]
@@ -79,6 +81,7 @@ pub use crate::{
     creep::Creep,
     dead_zone::DeadZone,
     inverse_play::InversePlay,
+    mimo::MimoOperator,
     prandtl_ishlinskii::PrandtlIshlinskii,
     preisach::{Preisach, PreisachInverse},
     rate_prandtl_ishlinskii::RatePrandtlIshlinskii,
@@ -138,6 +141,14 @@ pub enum Kind {
     /// `"RatePrandtlIshlinskii"`: a rate-dependent P-I operator (thresholds
     /// that grow with the input's rate) or its exact inverse.
     RatePrandtlIshlinskii = 17,
+    /// `"StateSpace"`: a discrete multi-input multi-output state space with
+    /// per-input delays (not an operator: its samples are vectors).
+    StateSpace = 18,
+    /// `"Hammerstein"`: one SISO operator per input, then a state space.
+    Hammerstein = 19,
+    /// `"LFR"`: a state space with SISO operators inside its loop (a linear
+    /// fractional representation).
+    Lfr = 20,
 }
 
 // The registry: one line per kind, in number order (see `registry`). A line
@@ -185,4 +196,12 @@ kinds! {
     /// A rate-dependent P-I operator (in its mode); it carries its sample time.
     RatePrandtlIshlinskii = "RatePrandtlIshlinskii", rate_prandtl_ishlinskii::RatePiParams
         => (RatePrandtlIshlinskii), nonlinear operator RatePrandtlIshlinskii;
+    /// A multi-input multi-output state space with per-input delays.
+    StateSpace = "StateSpace", mimo::StateSpaceParams => (mimo::StateSpace)
+        as mimo mimo::StateSpace;
+    /// One SISO operator per input, then a state space.
+    Hammerstein = "Hammerstein", mimo::HammersteinParams => (mimo::Hammerstein)
+        as mimo mimo::Hammerstein;
+    /// A state space with SISO operators inside its loop.
+    Lfr = "LFR", mimo::LfrParams => (mimo::Lfr) as mimo mimo::Lfr;
 }

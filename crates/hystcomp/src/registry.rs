@@ -9,7 +9,7 @@
 //! ```text
 //! /// Doc of the kind's variants.
 //! Variant = "name in files", ParamsType => (ModelPayload, ...)
-//!     [, linear|nonlinear operator OperatorType];
+//!     [, linear|nonlinear operator OperatorType] [as mimo MimoType];
 //! ```
 //!
 //! From those lines the macro derives [`Kind`]'s names and order, the schema's
@@ -23,6 +23,7 @@
 //!
 //! [`KindParams`]: crate::model_file::KindParams
 //! [`AnyOperator`]: crate::AnyOperator
+//! [`AnyMimo`]: crate::AnyMimo
 //! [`Operator`]: crate::Operator
 //! [`Kind`]: crate::Kind
 //! [`kinds!`]: crate::kinds
@@ -48,7 +49,7 @@ macro_rules! kinds {
     ($(
         $(#[$doc:meta])*
         $kind:ident = $name:literal, $params:ty => ($($payload:ty),+)
-            $(, $lin:ident operator $op:ty)?;
+            $(, $lin:ident operator $op:ty)? $(as mimo $mimo:ty)?;
     )*) => {
         /// cbindgen:ignore
         impl Kind {
@@ -191,6 +192,60 @@ macro_rules! kinds {
             }
         }
 
+        /// Any multi-input multi-output model of the core (every registered
+        /// kind stepped as one: its line says `as mimo`). Not an operator:
+        /// its samples are vectors. Dispatch costs one `match` per call.
+        #[cfg(feature = "alloc")]
+        #[derive(Debug, Clone, PartialEq)]
+        pub enum AnyMimo {
+            $($(
+                #[doc = concat!("`\"", $name, "\"`: a [`", stringify!($mimo), "`].")]
+                $kind($mimo),
+            )?)*
+        }
+
+        #[cfg(feature = "alloc")]
+        impl AnyMimo {
+            /// The model's name in model files (its kind in the registry).
+            pub fn kind_name(&self) -> &'static str {
+                match self {
+                    $($( AnyMimo::$kind(m) => {
+                        let _: &$mimo = m;
+                        $name
+                    } )?)*
+                }
+            }
+        }
+
+        #[cfg(feature = "alloc")]
+        impl $crate::mimo::MimoOperator for AnyMimo {
+            fn inputs(&self) -> usize {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::inputs(m), )?)* }
+            }
+            fn outputs(&self) -> usize {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::outputs(m), )?)* }
+            }
+            fn state_len(&self) -> usize {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::state_len(m), )?)* }
+            }
+            fn sample_time(&self) -> f64 {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::sample_time(m), )?)* }
+            }
+            fn init_state(&self, state: &mut [f64]) {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::init_state(m, state), )?)* }
+            }
+            #[inline]
+            fn step_vec(&self, state: &mut [f64], u: &[f64], y: &mut [f64]) {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::step_vec(m, state, u, y), )?)* }
+            }
+            fn step_block_vec(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::step_block_vec(m, state, input, output), )?)* }
+            }
+            fn check_state(&self, state: &[f64]) -> $crate::error::Result<()> {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::check_state(m, state), )?)* }
+            }
+        }
+
         /// The model-file side of the registry: `Params` and `Model`, one
         /// variant per kind.
         #[cfg(feature = "serde")]
@@ -272,6 +327,18 @@ macro_rules! kinds {
                     match self {
                         $($( Model::$kind(p) => {
                             Some($crate::AnyOperator::$kind(<$op>::from(p)))
+                        } )?)*
+                        #[allow(unreachable_patterns)]
+                        _ => None,
+                    }
+                }
+
+                /// The model as a multi-input multi-output model, for the
+                /// kinds that are one.
+                pub fn into_mimo(self) -> Option<$crate::AnyMimo> {
+                    match self {
+                        $($( Model::$kind(p) => {
+                            Some($crate::AnyMimo::$kind(<$mimo>::from(p)))
                         } )?)*
                         #[allow(unreachable_patterns)]
                         _ => None,

@@ -349,33 +349,7 @@ model_file_params! {
     impl KindParams for SeriesParams {
         fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
             let r: SeriesRaw<'_> = typed(kind, raw)?;
-            if r.blocks.is_empty() {
-                return Err(FileError::from_core(kind, Error::Empty("blocks")));
-            }
-            if r.blocks.len() > MAX_BLOCKS {
-                let e = Error::AtMost("blocks", MAX_BLOCKS, "blocks");
-                return Err(FileError::from_core(kind, e));
-            }
-            let mut blocks = Vec::with_capacity(r.blocks.len());
-            let mut metas = Vec::with_capacity(r.blocks.len());
-            for raw in r.blocks {
-                let inner = envelope(raw.get(), "blocks").map_err(|e| e.context(kind))?;
-                match Params::decode(&inner).map_err(|e| e.context(kind))? {
-                    Some(p) => {
-                        blocks.push(p);
-                        metas.push(inner.meta);
-                    }
-                    None => {
-                        return Err(FileError::parse(
-                            "blocks",
-                            format!(
-                                "blocks: expected models of core kinds, got kind {:?}",
-                                inner.kind
-                            ),
-                        ))
-                    }
-                }
-            }
+            let (blocks, metas) = nested_models(kind, "blocks", &r.blocks, MAX_BLOCKS, "blocks")?;
             Ok(SeriesParams { blocks, metas })
         }
 

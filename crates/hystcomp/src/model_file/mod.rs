@@ -32,6 +32,7 @@ pub use crate::discrete_tf::DiscreteTfParams;
 pub use crate::duhem::DuhemParams;
 pub use crate::error::SampleTime;
 pub use crate::inverse_play::InversePlayParams;
+pub use crate::mimo::{HammersteinParams, LfrParams, StateSpaceParams};
 pub use crate::pid::PidParams;
 pub use crate::play::PlayParams;
 pub use crate::prandtl_ishlinskii::PiParams;
@@ -52,8 +53,8 @@ pub(crate) mod kit {
     pub(crate) use super::error::{FileError, FileErrorCode};
     pub(crate) use super::meta::Meta;
     pub(crate) use super::schema::{
-        core, inverse_mode, nonempty, play_sum_params, plays, present, typed, Field, KindParams,
-        PlainParams,
+        core, inverse_mode, nested_models, nonempty, play_sum_params, plays, present, typed, Field,
+        KindParams, PlainParams,
     };
     pub(crate) use crate::error::{Error, SampleTime};
     pub(crate) use crate::registered::{Model, Params};

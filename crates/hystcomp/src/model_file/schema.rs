@@ -311,7 +311,8 @@ pub enum Field<'a> {
     Str(&'a str),
     /// A 1-D array of numbers.
     Array(&'a [f64]),
-    /// A square grid of numbers, one row per entry (checked square).
+    /// A grid of numbers, one row per entry, every row as long (a square
+    /// Preisach grid, a state space's matrices).
     Grid(&'a [Vec<f64>]),
     /// A fixed pair of numbers.
     Pair([f64; 2]),
@@ -322,6 +323,40 @@ pub enum Field<'a> {
     /// A list of nested models of core kinds, and their `meta` blocks (one
     /// per model).
     Models(&'a [Params], &'a [Option<Meta>]),
+}
+
+/// A list of nested models of core kinds under `field` (at least one, at
+/// most `max`, counted as `what` in the error), each read with its `meta`
+/// block: a series' blocks, a multi-input model's actuators.
+pub(crate) fn nested_models(
+    kind: &str,
+    field: &'static str,
+    raws: &[&RawValue],
+    max: usize,
+    what: &'static str,
+) -> Result<(Vec<Params>, Vec<Option<Meta>>), FileError> {
+    crate::error::check_count(field, raws.len(), max, what).map_err(core(kind))?;
+    let mut out = Vec::with_capacity(raws.len());
+    let mut metas = Vec::with_capacity(raws.len());
+    for raw in raws {
+        let inner = envelope(raw.get(), field).map_err(|e| e.context(kind))?;
+        match Params::decode(&inner).map_err(|e| e.context(kind))? {
+            Some(p) => {
+                out.push(p);
+                metas.push(inner.meta);
+            }
+            None => {
+                return Err(FileError::parse(
+                    field,
+                    format!(
+                        "{field}: expected models of core kinds, got kind {:?}",
+                        inner.kind
+                    ),
+                ))
+            }
+        }
+    }
+    Ok((out, metas))
 }
 
 /// Read params of type `T` from raw JSON text, naming the field at fault.
@@ -679,6 +714,15 @@ mod fields {
                 };
             }
             if let Some(xs) = numbers().collect::<Option<Vec<f64>>>() {
+                return Ok(Value::Array(xs));
+            }
+            // a list of counts (input delays) is an array of whole numbers,
+            // exact as doubles up to 2^53
+            let counts = self.items.iter().map(|v| match v {
+                Value::Count(n) if *n <= 1 << 53 => Some(*n as f64),
+                _ => None,
+            });
+            if let Some(xs) = counts.collect::<Option<Vec<f64>>>() {
                 return Ok(Value::Array(xs));
             }
             self.items

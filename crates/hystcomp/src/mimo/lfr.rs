@@ -1,0 +1,466 @@
+//! A linear fractional representation: a multi-input state space with
+//! nonlinear SISO blocks inside its loop,
+//!
+//! ```text
+//! x[k+1] = A x + B_u u_d + B_w w,    y = C_y x + D_yu u_d + D_yw w,
+//! z = C_z x + D_zu u_d,              w_j = N_j[z_j]
+//! ```
+//!
+//! where `(A, B_u, C_y, D_yu)` and the input delays (`u_d`) are a
+//! [`StateSpace`] (the linear part) and each `N_j` any operator kind of the
+//! registry (static or hysteretic: the actuators' hysteresis, an
+//! amplitude-dependent stiffness). `z` does not depend on `w` (`D_zw = 0`),
+//! so there is no algebraic loop: each sample computes `z`, then `w`, then
+//! `y` and the next state. A [`Hammerstein`](super::Hammerstein) model is
+//! the special case `C_z = 0`, `D_zu = I`, `D_yu = 0`, `B_u = 0`.
+//!
+//! The state vector is the linear part's (`x`, then the delay lines), then
+//! each nonlinearity's state in turn.
+use alloc::vec::Vec;
+
+use super::hammerstein::{check_each, init_each, same_sample_time, step_each};
+use super::linear::{Matrix, MAX_CHANNELS};
+use super::operator::{lengths_fit, MimoOperator};
+use super::state_space::StateSpace;
+use crate::error::check_count as count;
+use crate::error::{Error, Result};
+use crate::{AnyOperator, Operator};
+
+const B_W: &str = "an n x q matrix: one row per state of the linear part, one entry per \
+     nonlinearity";
+const D_YW: &str = "a p x q matrix: one row per output of the linear part, one entry per \
+     nonlinearity";
+const C_Z: &str =
+    "a q x n matrix: one row per nonlinearity, one entry per state of the linear part";
+const D_ZU: &str =
+    "a q x m matrix: one row per nonlinearity, one entry per input of the linear part";
+const SAME_DT: &str = "the linear part's sample time dt in every timed nonlinearity";
+
+/// An LFR model, validated; see the module documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Lfr {
+    linear: StateSpace,
+    b_w: Matrix,
+    d_yw: Matrix,
+    c_z: Matrix,
+    d_zu: Matrix,
+    nonlinearities: Vec<AnyOperator>,
+    nonlinear_len: usize,
+}
+
+/// The loop matrices of an [`Lfr`], row by row.
+#[derive(Debug, Clone, Copy)]
+pub struct LoopMatrices<'a> {
+    /// `B_w` (`n x q`).
+    pub b_w: &'a [Vec<f64>],
+    /// `D_yw` (`p x q`).
+    pub d_yw: &'a [Vec<f64>],
+    /// `C_z` (`q x n`).
+    pub c_z: &'a [Vec<f64>],
+    /// `D_zu` (`q x m`).
+    pub d_zu: &'a [Vec<f64>],
+}
+
+impl Lfr {
+    /// The LFR of `linear`, the loop matrices and the `q` nonlinearities
+    /// (at least one, at most [`MAX_CHANNELS`]); errors name the matrix
+    /// whose shape is wrong (`Expected("c_z", ..)`) or `nonlinearities`.
+    pub fn new(
+        linear: StateSpace,
+        m: LoopMatrices<'_>,
+        nonlinearities: Vec<AnyOperator>,
+    ) -> Result<Lfr> {
+        let q = nonlinearities.len();
+        count("nonlinearities", q, MAX_CHANNELS, "nonlinearities")?;
+        let (n, p, inputs) = (linear.order(), linear.outputs(), linear.inputs());
+        let b_w = Matrix::from_rows("b_w", m.b_w, (n, q), B_W)?;
+        let d_yw = Matrix::from_rows("d_yw", m.d_yw, (p, q), D_YW)?;
+        let c_z = Matrix::from_rows("c_z", m.c_z, (q, n), C_Z)?;
+        let d_zu = Matrix::from_rows("d_zu", m.d_zu, (q, inputs), D_ZU)?;
+        same_sample_time(
+            &nonlinearities,
+            linear.sample_time(),
+            "nonlinearities",
+            SAME_DT,
+        )?;
+        let nonlinear_len = nonlinearities.iter().map(|o| o.state_len()).sum();
+        Ok(Lfr {
+            linear,
+            b_w,
+            d_yw,
+            c_z,
+            d_zu,
+            nonlinearities,
+            nonlinear_len,
+        })
+    }
+
+    /// The linear part `(A, B_u, C_y, D_yu)` with the input delays.
+    pub fn linear(&self) -> &StateSpace {
+        &self.linear
+    }
+
+    /// `B_w`.
+    pub fn b_w(&self) -> &Matrix {
+        &self.b_w
+    }
+
+    /// `D_yw`.
+    pub fn d_yw(&self) -> &Matrix {
+        &self.d_yw
+    }
+
+    /// `C_z`.
+    pub fn c_z(&self) -> &Matrix {
+        &self.c_z
+    }
+
+    /// `D_zu`.
+    pub fn d_zu(&self) -> &Matrix {
+        &self.d_zu
+    }
+
+    /// The nonlinearities `N_j`.
+    pub fn nonlinearities(&self) -> &[AnyOperator] {
+        &self.nonlinearities
+    }
+}
+
+impl MimoOperator for Lfr {
+    fn inputs(&self) -> usize {
+        self.linear.inputs()
+    }
+
+    fn outputs(&self) -> usize {
+        self.linear.outputs()
+    }
+
+    fn state_len(&self) -> usize {
+        self.linear.state_len() + self.nonlinear_len
+    }
+
+    fn sample_time(&self) -> f64 {
+        self.linear.sample_time()
+    }
+
+    fn init_state(&self, state: &mut [f64]) {
+        let n = self.linear.state_len().min(state.len());
+        let (lin, nl) = state.split_at_mut(n);
+        self.linear.init_state(lin);
+        init_each(&self.nonlinearities, nl);
+    }
+
+    #[inline]
+    fn step_vec(&self, state: &mut [f64], u: &[f64], y: &mut [f64]) {
+        if !lengths_fit(self, state, u, y) {
+            return;
+        }
+        let q = self.nonlinearities.len();
+        let mut ud = [0.0; MAX_CHANNELS];
+        let ud = &mut ud[..u.len()];
+        let (x, nl) = self.linear.delayed(state, u, ud);
+        let mut z = [0.0; MAX_CHANNELS];
+        let z = &mut z[..q];
+        self.c_z.mul_add(x, z);
+        self.d_zu.mul_add(ud, z);
+        let mut w = [0.0; MAX_CHANNELS];
+        let w = &mut w[..q];
+        step_each(&self.nonlinearities, nl, z, w);
+        self.linear.output(x, ud, y);
+        self.d_yw.mul_add(w, y);
+        self.linear.advance(x, ud, |next| self.b_w.mul_add(w, next));
+    }
+
+    /// The length, the linear part's check, then each nonlinearity's own
+    /// check of its part.
+    fn check_state(&self, state: &[f64]) -> Result<()> {
+        if state.len() != self.state_len() {
+            return Err(Error::BadState("state"));
+        }
+        let (lin, nl) = state.split_at(self.linear.state_len());
+        self.linear.check_state(lin)?;
+        check_each(&self.nonlinearities, nl)
+    }
+}
+
+// The LFR's params: its linear part (a nested StateSpace), the loop
+// matrices row by row and the nonlinearities (nested models).
+model_file_params! {
+    use super::{LoopMatrices, Lfr};
+    params LfrParams;
+
+    /// `"LFR"`: `{"linear": model, "b_w": [[number]] (n x q), "d_yw": (p x q),
+    /// "c_z": (q x n), "d_zu": (q x m), "nonlinearities": [model, ...]}`: the
+    /// linear part a whole `"StateSpace"` model file (`A`, `B_u`, `C_y`,
+    /// `D_yu`, `dt`, the input delays), each nonlinearity a whole model file
+    /// of an operator kind.
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct LfrParams {
+        /// The linear part's params (a `"StateSpace"`).
+        pub linear: Box<Params>,
+        /// The linear part's `meta` block.
+        pub linear_meta: Option<Meta>,
+        /// `B_w`, row by row.
+        pub b_w: Vec<Vec<f64>>,
+        /// `D_yw`, row by row.
+        pub d_yw: Vec<Vec<f64>>,
+        /// `C_z`, row by row.
+        pub c_z: Vec<Vec<f64>>,
+        /// `D_zu`, row by row.
+        pub d_zu: Vec<Vec<f64>>,
+        /// The nonlinearities' params.
+        pub nonlinearities: Vec<Params>,
+        /// The nonlinearities' `meta` blocks, one per nonlinearity.
+        pub metas: Vec<Option<Meta>>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct LfrRaw<'a> {
+        #[serde(borrow)]
+        linear: &'a RawValue,
+        b_w: Vec<Vec<f64>>,
+        d_yw: Vec<Vec<f64>>,
+        c_z: Vec<Vec<f64>>,
+        d_zu: Vec<Vec<f64>>,
+        #[serde(borrow)]
+        nonlinearities: Vec<&'a RawValue>,
+    }
+
+    impl KindParams for LfrParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            use crate::mimo::hammerstein::{nested_linear, nested_list};
+            let r: LfrRaw<'_> = typed(kind, raw)?;
+            let (linear, linear_meta) = nested_linear(kind, r.linear)?;
+            let (nonlinearities, metas) = nested_list(kind, "nonlinearities", &r.nonlinearities)?;
+            Ok(LfrParams {
+                linear,
+                linear_meta,
+                b_w: r.b_w,
+                d_yw: r.d_yw,
+                c_z: r.c_z,
+                d_zu: r.d_zu,
+                nonlinearities,
+                metas,
+            })
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            let meta = self.linear_meta.as_ref();
+            f("linear", Field::Model(Kind::StateSpace, &self.linear, meta));
+            f("b_w", Field::Grid(&self.b_w));
+            f("d_yw", Field::Grid(&self.d_yw));
+            f("c_z", Field::Grid(&self.c_z));
+            f("d_zu", Field::Grid(&self.d_zu));
+            f("nonlinearities", Field::Models(&self.nonlinearities, &self.metas));
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            use crate::mimo::hammerstein::{build_linear, build_operators};
+            let linear = build_linear(kind, &self.linear)?;
+            let nl = build_operators(kind, "nonlinearities", &self.nonlinearities)?;
+            let m = LoopMatrices {
+                b_w: &self.b_w,
+                d_yw: &self.d_yw,
+                c_z: &self.c_z,
+                d_zu: &self.d_zu,
+            };
+            Ok(Model::Lfr(Lfr::new(linear, m, nl).map_err(core(kind))?))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mimo::operator::run_steps;
+    use crate::{Affine, Play};
+    use std::vec;
+
+    fn linear() -> StateSpace {
+        StateSpace::new(
+            &[vec![0.6, 0.2], vec![-0.1, 0.7]],
+            &[vec![1.0, 0.0], vec![0.0, 1.0]],
+            &[vec![1.0, 0.5]],
+            &[vec![0.0, 0.05]],
+            &[0, 2],
+            1e-3,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn follows_the_equations_sample_by_sample() {
+        // one play inside the loop, fed by the first state and the first input
+        let b_w = vec![vec![0.3], vec![-0.2]];
+        let d_yw = vec![vec![0.4]];
+        let c_z = vec![vec![1.0, -0.5]];
+        let d_zu = vec![vec![0.2, 0.0]];
+        let m = LoopMatrices {
+            b_w: &b_w,
+            d_yw: &d_yw,
+            c_z: &c_z,
+            d_zu: &d_zu,
+        };
+        let play = Play::new(0.1, 0.0).unwrap();
+        let lfr = Lfr::new(linear(), m, vec![AnyOperator::Play(play)]).unwrap();
+        let u: Vec<[f64; 2]> = (0..80)
+            .map(|k| [(k as f64 * 0.2).sin(), 0.5 * (k as f64 * 0.05).cos()])
+            .collect();
+        let flat: Vec<f64> = u.iter().flatten().copied().collect();
+        let got = run_steps(&lfr, &flat);
+        // the equations written out, the play as max(z - r, min(z + r, w))
+        let (a, bu, cy, dyu) = (
+            [[0.6, 0.2], [-0.1, 0.7]],
+            [[1.0, 0.0], [0.0, 1.0]],
+            [1.0, 0.5],
+            [0.0, 0.05],
+        );
+        let mut x = [0.0f64; 2];
+        let mut wp = 0.0f64;
+        for k in 0..u.len() {
+            let ud = [u[k][0], if k >= 2 { u[k - 2][1] } else { 0.0 }];
+            let z = x[0] - 0.5 * x[1] + 0.2 * ud[0];
+            wp = (z - 0.1).max((z + 0.1).min(wp));
+            let y = cy[0] * x[0] + cy[1] * x[1] + dyu[0] * ud[0] + dyu[1] * ud[1] + 0.4 * wp;
+            assert!((got[k] - y).abs() < 1e-12, "{k}: {} vs {y}", got[k]);
+            let bw = [0.3, -0.2];
+            x = core::array::from_fn(|i| {
+                a[i][0] * x[0] + a[i][1] * x[1] + bu[i][0] * ud[0] + bu[i][1] * ud[1] + bw[i] * wp
+            });
+        }
+    }
+
+    #[test]
+    fn a_hammerstein_is_the_special_case() {
+        // B_u = 0, D_yu = 0, C_z = 0, D_zu = I: the nonlinearities act on the
+        // inputs and feed the linear part through B_w and D_yw
+        let b = vec![vec![1.0, 0.0], vec![0.0, 1.0]];
+        let d = vec![vec![0.0, 0.05]];
+        let zero_b = vec![vec![0.0, 0.0], vec![0.0, 0.0]];
+        let lin0 = StateSpace::new(
+            &[vec![0.6, 0.2], vec![-0.1, 0.7]],
+            &zero_b,
+            &[vec![1.0, 0.5]],
+            &[vec![0.0, 0.0]],
+            &[],
+            1e-3,
+        )
+        .unwrap();
+        let eye = vec![vec![1.0, 0.0], vec![0.0, 1.0]];
+        let zc = vec![vec![0.0, 0.0], vec![0.0, 0.0]];
+        let nl = vec![
+            AnyOperator::Play(Play::new(0.2, 0.0).unwrap()),
+            AnyOperator::Affine(Affine::new(2.0, 0.1).unwrap()),
+        ];
+        let m = LoopMatrices {
+            b_w: &b,
+            d_yw: &d,
+            c_z: &zc,
+            d_zu: &eye,
+        };
+        let lfr = Lfr::new(lin0, m, nl.clone()).unwrap();
+        let lin = StateSpace::new(
+            &[vec![0.6, 0.2], vec![-0.1, 0.7]],
+            &b,
+            &[vec![1.0, 0.5]],
+            &d,
+            &[],
+            1e-3,
+        )
+        .unwrap();
+        let h = crate::mimo::Hammerstein::new(nl, lin).unwrap();
+        let u: Vec<f64> = (0..100).map(|k| (k as f64 * 0.13).sin()).collect();
+        let (a, b) = (run_steps(&lfr, &u), run_steps(&h, &u));
+        assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12));
+    }
+
+    #[test]
+    fn shapes_are_checked_by_name() {
+        let b_w = vec![vec![0.3], vec![-0.2]];
+        let d_yw = vec![vec![0.4]];
+        let c_z = vec![vec![1.0, -0.5]];
+        let d_zu = vec![vec![0.2, 0.0]];
+        let nl = || vec![AnyOperator::Play(Play::new(0.1, 0.0).unwrap())];
+        let bad = vec![vec![1.0]];
+        for (name, m) in [
+            (
+                "b_w",
+                LoopMatrices {
+                    b_w: &bad,
+                    d_yw: &d_yw,
+                    c_z: &c_z,
+                    d_zu: &d_zu,
+                },
+            ),
+            (
+                "d_yw",
+                LoopMatrices {
+                    b_w: &b_w,
+                    d_yw: &b_w,
+                    c_z: &c_z,
+                    d_zu: &d_zu,
+                },
+            ),
+            (
+                "c_z",
+                LoopMatrices {
+                    b_w: &b_w,
+                    d_yw: &d_yw,
+                    c_z: &bad,
+                    d_zu: &d_zu,
+                },
+            ),
+            (
+                "d_zu",
+                LoopMatrices {
+                    b_w: &b_w,
+                    d_yw: &d_yw,
+                    c_z: &c_z,
+                    d_zu: &bad,
+                },
+            ),
+        ] {
+            assert_eq!(Lfr::new(linear(), m, nl()).unwrap_err().parameter(), name);
+        }
+        let m = LoopMatrices {
+            b_w: &b_w,
+            d_yw: &d_yw,
+            c_z: &c_z,
+            d_zu: &d_zu,
+        };
+        assert_eq!(
+            Lfr::new(linear(), m, vec![]).unwrap_err(),
+            Error::Empty("nonlinearities")
+        );
+    }
+}
+
+#[cfg(all(test, feature = "serde"))]
+mod file_tests {
+    use crate::model_file::{load, FileErrorCode, Model};
+    use std::format;
+
+    #[test]
+    fn an_lfr_file_builds_the_model_of_its_parts() {
+        let linear = r#"{"schema": 1, "kind": "StateSpace", "params": {"a": [[0.6, 0.2], [-0.1, 0.7]],
+            "b": [[1.0, 0.0], [0.0, 1.0]], "c": [[1.0, 0.5]], "d": [[0.0, 0.05]], "dt": 0.001,
+            "delays": [0, 2]}}"#;
+        let play = r#"{"schema": 1, "kind": "Play", "params": {"r": 0.1}}"#;
+        let text = format!(
+            r#"{{"schema": 1, "kind": "LFR", "params": {{"linear": {linear},
+            "b_w": [[0.3], [-0.2]], "d_yw": [[0.4]], "c_z": [[1.0, -0.5]], "d_zu": [[0.2, 0.0]],
+            "nonlinearities": [{play}]}}}}"#
+        );
+        let Model::Lfr(lfr) = load(text.as_bytes()).unwrap() else {
+            panic!()
+        };
+        assert_eq!(lfr.c_z().to_rows(), std::vec![std::vec![1.0, -0.5]]);
+        assert_eq!(lfr.linear().delays().lens(), &[0, 2]);
+        assert_eq!(lfr.nonlinearities()[0].kind_name(), "Play");
+        let e = load(text.replace("[[0.4]]", "[[0.4, 1.0]]").as_bytes()).unwrap_err();
+        assert_eq!((e.code, e.parameter), (FileErrorCode::Invalid, "d_yw"));
+        let e = load(text.replace(&format!("[{play}]"), "[]").as_bytes()).unwrap_err();
+        assert_eq!(e.parameter, "nonlinearities");
+    }
+}

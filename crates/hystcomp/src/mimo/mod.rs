@@ -1,0 +1,21 @@
+//! Multi-input multi-output models: the interface they share
+//! ([`MimoOperator`]), their linear part ([`StateSpace`]), per-input
+//! hysteresis before it ([`Hammerstein`]) and nonlinearity inside its loop
+//! ([`Lfr`]). Equations: docs/mimo.md.
+mod hammerstein;
+mod lfr;
+mod linear;
+mod operator;
+mod state_space;
+
+pub use hammerstein::Hammerstein;
+#[cfg(feature = "serde")]
+pub use hammerstein::HammersteinParams;
+pub use lfr::Lfr;
+#[cfg(feature = "serde")]
+pub use lfr::LfrParams;
+pub use linear::{Delays, Matrix, MAX_CHANNELS, MAX_INPUT_DELAY, MAX_STATES};
+pub use operator::MimoOperator;
+pub use state_space::StateSpace;
+#[cfg(feature = "serde")]
+pub use state_space::StateSpaceParams;

@@ -1,0 +1,367 @@
+//! A discrete multi-input multi-output state space with per-input delays:
+//!
+//! ```text
+//! x[k+1] = A x[k] + B u_d[k],   y[k] = C x[k] + D u_d[k],
+//! u_d,i[k] = u_i[k - delays[i]]
+//! ```
+//!
+//! `A` is `n x n`, `B` `n x m`, `C` `p x n`, `D` `p x m` (`p` outputs by `m`
+//! inputs, `n` states, possibly none), at sample time `dt`. From rest the
+//! state and the delay lines are zero. The state vector is `x` then each
+//! input's delay line (its last `delays[i]` inputs, oldest first).
+use alloc::vec::Vec;
+
+use super::linear::{Delays, Matrix, MAX_CHANNELS, MAX_STATES};
+use super::operator::{lengths_fit, MimoOperator};
+use crate::error::check_count as count;
+use crate::error::{Error, Result};
+
+/// The shapes the matrices must have, in the words of the errors.
+const A_SHAPE: &str = "a square n x n matrix (n states, one row per state)";
+const B_SHAPE: &str = "an n x m matrix: one row per state (as many as a has), one entry per input";
+const C_SHAPE: &str = "a p x n matrix: one row per output (as many as d has), one entry per state";
+const D_SHAPE: &str = "a p x m matrix: one row per output, one entry per input, every row as long";
+
+/// A discrete state space and its input delays, validated; see the module
+/// documentation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSpace {
+    a: Matrix,
+    b: Matrix,
+    c: Matrix,
+    d: Matrix,
+    delays: Delays,
+    dt: f64,
+}
+
+impl StateSpace {
+    /// The state space of the matrices given row by row. The shape comes
+    /// from `d` (`p` rows of `m`; at least one of each, at most
+    /// [`MAX_CHANNELS`]) and `a` (`n` rows, at most [`MAX_STATES`]; none for
+    /// a static gain); `delays` is empty (none) or one count per input, at
+    /// most [`MAX_INPUT_DELAY`](super::MAX_INPUT_DELAY) each; `dt` a sample
+    /// time. Errors name the matrix at fault (`Expected("b", ..)` for a
+    /// wrong shape, `NonFinite("c")`, ...).
+    pub fn new(
+        a: &[Vec<f64>],
+        b: &[Vec<f64>],
+        c: &[Vec<f64>],
+        d: &[Vec<f64>],
+        delays: &[usize],
+        dt: f64,
+    ) -> Result<StateSpace> {
+        let (p, m, n) = shape(a, d)?;
+        let a = Matrix::from_rows("a", a, (n, n), A_SHAPE)?;
+        let b = Matrix::from_rows("b", b, (n, m), B_SHAPE)?;
+        let c = Matrix::from_rows("c", c, (p, n), C_SHAPE)?;
+        let d = Matrix::from_rows("d", d, (p, m), D_SHAPE)?;
+        let delays = Delays::new(delays, m)?;
+        let dt = crate::error::SampleTime::check("dt", dt)?;
+        Ok(StateSpace {
+            a,
+            b,
+            c,
+            d,
+            delays,
+            dt,
+        })
+    }
+
+    /// Number of states `n`.
+    pub fn order(&self) -> usize {
+        self.a.rows()
+    }
+
+    /// `A`.
+    pub fn a(&self) -> &Matrix {
+        &self.a
+    }
+
+    /// `B`.
+    pub fn b(&self) -> &Matrix {
+        &self.b
+    }
+
+    /// `C`.
+    pub fn c(&self) -> &Matrix {
+        &self.c
+    }
+
+    /// `D`.
+    pub fn d(&self) -> &Matrix {
+        &self.d
+    }
+
+    /// The input delays, in samples.
+    pub fn delays(&self) -> &Delays {
+        &self.delays
+    }
+
+    /// Split a state into `x` and the delay lines, push `u` into the lines
+    /// and write the delayed inputs to `ud`: the first part of every step
+    /// of a model built on this linear part.
+    #[inline]
+    pub(crate) fn delayed<'s>(
+        &self,
+        state: &'s mut [f64],
+        u: &[f64],
+        ud: &mut [f64],
+    ) -> (&'s mut [f64], &'s mut [f64]) {
+        let n = self.order();
+        let (x, rest) = state.split_at_mut(n);
+        let (lines, tail) = rest.split_at_mut(self.delays.state_len());
+        if self.delays.is_none() {
+            ud.copy_from_slice(u);
+        } else {
+            self.delays.apply(lines, u, ud);
+        }
+        (x, tail)
+    }
+
+    /// `y = C x + D ud`.
+    #[inline]
+    pub(crate) fn output(&self, x: &[f64], ud: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        self.c.mul_add(x, y);
+        self.d.mul_add(ud, y);
+    }
+
+    /// `x <- A x + B ud + extra`, where `extra(next)` adds to the next state
+    /// what a model adds to the linear part (the LFR's `B_w w`).
+    #[inline]
+    pub(crate) fn advance(&self, x: &mut [f64], ud: &[f64], extra: impl FnOnce(&mut [f64])) {
+        let mut next = [0.0; MAX_STATES];
+        let next = &mut next[..x.len()];
+        self.a.mul_add(x, next);
+        self.b.mul_add(ud, next);
+        extra(next);
+        x.copy_from_slice(next);
+    }
+}
+
+/// `(p, m, n)` of matrices `a` and `d`, bounded.
+fn shape(a: &[Vec<f64>], d: &[Vec<f64>]) -> Result<(usize, usize, usize)> {
+    count("d", d.len(), MAX_CHANNELS, "outputs (rows)")?;
+    let m = d[0].len();
+    count("d", m, MAX_CHANNELS, "inputs (columns)")?;
+    if a.len() > MAX_STATES {
+        return Err(Error::AtMost("a", MAX_STATES, "states"));
+    }
+    Ok((d.len(), m, a.len()))
+}
+
+impl MimoOperator for StateSpace {
+    fn inputs(&self) -> usize {
+        self.d.cols()
+    }
+
+    fn outputs(&self) -> usize {
+        self.d.rows()
+    }
+
+    fn state_len(&self) -> usize {
+        self.order() + self.delays.state_len()
+    }
+
+    fn sample_time(&self) -> f64 {
+        self.dt
+    }
+
+    fn init_state(&self, state: &mut [f64]) {
+        state.fill(0.0);
+    }
+
+    #[inline]
+    fn step_vec(&self, state: &mut [f64], u: &[f64], y: &mut [f64]) {
+        if !lengths_fit(self, state, u, y) {
+            return;
+        }
+        let mut ud = [0.0; MAX_CHANNELS];
+        let ud = &mut ud[..u.len()];
+        let (x, _) = self.delayed(state, u, ud);
+        self.output(x, ud, y);
+        self.advance(x, ud, |_| {});
+    }
+}
+
+// The state space's model-file params: its matrices row by row, its sample
+// time and its input delays.
+model_file_params! {
+    use super::StateSpace;
+
+    /// `"StateSpace"`: `{"a": [[number]] (n x n), "b": (n x m), "c": (p x n),
+    /// "d": (p x m), "dt": number, "delays": [count] (one per input; default
+    /// none)}`, each matrix a list of rows.
+    pub struct StateSpaceParams {
+        /// `A`, row by row (`[]` for no state).
+        pub a: Vec<Vec<f64>>,
+        /// `B`, row by row.
+        pub b: Vec<Vec<f64>>,
+        /// `C`, row by row.
+        pub c: Vec<Vec<f64>>,
+        /// `D`, row by row: its shape gives the outputs and the inputs.
+        pub d: Vec<Vec<f64>>,
+        /// Sample time in seconds.
+        pub dt: f64,
+        /// Each input's delay in samples (default: none).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub delays: Option<Vec<u64>>,
+    }
+
+    impl PlainParams for StateSpaceParams {
+        /// The counts that bound the work of building: the outputs, inputs,
+        /// states, delays.
+        fn check(&self, kind: &str) -> Result<(), FileError> {
+            super::shape(&self.a, &self.d).map_err(core(kind))?;
+            if let Some(d) = &self.delays {
+                let long = d.iter().any(|&x| x > crate::mimo::MAX_INPUT_DELAY as u64);
+                if d.len() > crate::mimo::MAX_CHANNELS || long {
+                    let e = Error::AtMost("delays", crate::mimo::MAX_INPUT_DELAY, "samples");
+                    return Err(FileError::from_core(kind, e));
+                }
+            }
+            Ok(())
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            Ok(Model::StateSpace(self.linear().map_err(core(kind))?))
+        }
+    }
+
+    impl StateSpaceParams {
+        /// The state space of these params.
+        pub fn linear(&self) -> crate::error::Result<StateSpace> {
+            let delays: Vec<usize> = self
+                .delays
+                .iter()
+                .flatten()
+                .map(|&d| usize::try_from(d).unwrap_or(usize::MAX))
+                .collect();
+            StateSpace::new(&self.a, &self.b, &self.c, &self.d, &delays, self.dt)
+        }
+
+        /// The params of a state space (what a file of it holds).
+        pub fn of(ss: &StateSpace) -> StateSpaceParams {
+            let lens = ss.delays().lens();
+            StateSpaceParams {
+                a: ss.a().to_rows(),
+                b: ss.b().to_rows(),
+                c: ss.c().to_rows(),
+                d: ss.d().to_rows(),
+                dt: ss.dt,
+                delays: (!ss.delays().is_none()).then(|| lens.iter().map(|&d| d as u64).collect()),
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mimo::operator::run_steps;
+    use std::vec;
+
+    /// A 2-state, 2-input, 3-output system.
+    pub(crate) fn example(delays: &[usize]) -> StateSpace {
+        StateSpace::new(
+            &[vec![0.9, 0.1], vec![-0.2, 0.7]],
+            &[vec![1.0, 0.0], vec![0.5, -1.0]],
+            &[vec![1.0, 0.0], vec![0.0, 1.0], vec![0.3, 0.3]],
+            &[vec![0.0, 0.1], vec![0.2, 0.0], vec![0.0, 0.0]],
+            delays,
+            1e-3,
+        )
+        .unwrap()
+    }
+
+    /// The equations of the module documentation, written out with indices.
+    fn reference(u: &[[f64; 2]], delays: [usize; 2]) -> Vec<[f64; 3]> {
+        let a = [[0.9, 0.1], [-0.2, 0.7]];
+        let b = [[1.0, 0.0], [0.5, -1.0]];
+        let c = [[1.0, 0.0], [0.0, 1.0], [0.3, 0.3]];
+        let d = [[0.0, 0.1], [0.2, 0.0], [0.0, 0.0]];
+        let mut x = [0.0; 2];
+        let mut out = vec![];
+        for k in 0..u.len() {
+            let ud: [f64; 2] = core::array::from_fn(|i| {
+                if k >= delays[i] {
+                    u[k - delays[i]][i]
+                } else {
+                    0.0
+                }
+            });
+            let y =
+                core::array::from_fn(|i| (0..2).map(|j| c[i][j] * x[j] + d[i][j] * ud[j]).sum());
+            x = core::array::from_fn(|i| (0..2).map(|j| a[i][j] * x[j] + b[i][j] * ud[j]).sum());
+            out.push(y);
+        }
+        out
+    }
+
+    #[test]
+    fn steps_follow_the_equations_with_delays() {
+        let u: Vec<[f64; 2]> = (0..50)
+            .map(|k| [(k as f64 * 0.3).sin(), (k as f64 * 0.11).cos()])
+            .collect();
+        let flat: Vec<f64> = u.iter().flatten().copied().collect();
+        for delays in [[0, 0], [3, 1]] {
+            let ss = example(&delays);
+            let y = run_steps(&ss, &flat);
+            let want: Vec<f64> = reference(&u, delays).into_iter().flatten().collect();
+            for (a, b) in y.iter().zip(&want) {
+                assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+            }
+            // the block form gives the same, bit for bit
+            let mut s = vec![0.0; ss.state_len()];
+            let mut block = vec![0.0; y.len()];
+            ss.step_block_vec(&mut s, &flat, &mut block);
+            assert!(block
+                .iter()
+                .zip(&y)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    #[test]
+    fn bad_shapes_name_the_matrix() {
+        let ok = || example(&[]);
+        let _ = ok();
+        let a = vec![vec![0.5, 0.0], vec![0.0, 0.5]];
+        let b = vec![vec![1.0], vec![1.0]];
+        let c = vec![vec![1.0, 1.0]];
+        let d = vec![vec![0.0]];
+        let new = |a: &[Vec<f64>], b: &[Vec<f64>], c: &[Vec<f64>], d: &[Vec<f64>]| {
+            StateSpace::new(a, b, c, d, &[], 1e-3)
+                .map(|_| ())
+                .map_err(|e| e.parameter())
+        };
+        assert_eq!(new(&a, &b, &c, &d), Ok(()));
+        assert_eq!(new(&a[..1], &b, &c, &d), Err("a"));
+        assert_eq!(new(&a, &b[..1], &c, &d), Err("b"));
+        assert_eq!(new(&a, &b, &[vec![1.0]], &d), Err("c"));
+        assert_eq!(new(&a, &b, &c, &[]), Err("d"));
+        assert_eq!(new(&a, &b, &c, &[vec![]]), Err("d"));
+        assert_eq!(new(&a, &b, &c, &[vec![f64::NAN]]), Err("d"));
+        let e = StateSpace::new(&a, &b, &c, &d, &[1, 2], 1e-3).unwrap_err();
+        assert_eq!(e.parameter(), "delays");
+        let e = StateSpace::new(&a, &b, &c, &d, &[], 0.0).unwrap_err();
+        assert_eq!(e, Error::NotPositive("dt"));
+        // a static gain has no state
+        let g = StateSpace::new(&[], &[], &[vec![]], &[vec![2.0]], &[1], 1e-3).unwrap();
+        assert_eq!(run_steps(&g, &[1.0, 2.0, 3.0]), vec![0.0, 2.0, 4.0]);
+    }
+
+    #[test]
+    fn wrong_lengths_give_nan_and_leave_the_state() {
+        let ss = example(&[]);
+        let mut s = vec![1.0; ss.state_len()];
+        let mut y = [0.0; 3];
+        ss.step_vec(&mut s, &[1.0], &mut y);
+        assert!(y.iter().all(|v| v.is_nan()));
+        assert_eq!(s, vec![1.0; 2]);
+        let mut spare = vec![0.0; 2];
+        assert!(!ss.step_vec_finite(&mut s, &mut spare, &[f64::NAN, 0.0], &mut y));
+        assert_eq!(s, vec![1.0; 2]);
+        assert!(ss.step_vec_finite(&mut s, &mut spare, &[1.0, 0.0], &mut y));
+    }
+}
