@@ -83,6 +83,7 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .learning import SectionReport as SectionReport
     from .learning import ilc_bound as ilc_bound
     from .learning import monotone_partition as monotone_partition
+    from .models import LFR as LFR
     from .models import Affine as Affine
     from .models import Biquad as Biquad
     from .models import BoucWen as BoucWen
@@ -92,7 +93,10 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .models import DiscreteTF as DiscreteTF
     from .models import Duhem as Duhem
     from .models import DuhemStepper as DuhemStepper
+    from .models import Hammerstein as Hammerstein
     from .models import InversePlay as InversePlay
+    from .models import MimoModel as MimoModel
+    from .models import MimoStepper as MimoStepper
     from .models import Operator as Operator
     from .models import Play as Play
     from .models import PrandtlIshlinskii as PrandtlIshlinskii
@@ -104,6 +108,7 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .models import RateIndependentOperator as RateIndependentOperator
     from .models import RatePrandtlIshlinskii as RatePrandtlIshlinskii
     from .models import Series as Series
+    from .models import StateSpace as StateSpace
     from .models import Stepper as Stepper
     from .models import get_threads as get_threads
     from .models import set_threads as set_threads

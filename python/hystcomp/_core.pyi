@@ -13,6 +13,8 @@ __all__ = [
     "__version__",
     "Operator",
     "Stepper",
+    "MimoOperator",
+    "MimoStepper",
     "DiscreteTF",
     "Pid",
     "Repetitive",
@@ -40,6 +42,9 @@ __all__ = [
     "DT_MIN",
     "DT_MAX",
     "MAX_DELAY",
+    "MAX_CHANNELS",
+    "MAX_STATES",
+    "MAX_INPUT_DELAY",
     "exponential_density",
     "check_sample_time",
     "design",
@@ -69,6 +74,9 @@ MAX_PERIOD: int
 DT_MIN: float
 DT_MAX: float
 MAX_DELAY: int
+MAX_CHANNELS: int
+MAX_STATES: int
+MAX_INPUT_DELAY: int
 MAX_THREADS: int
 BLOCKED_MIN: int
 PARALLEL_MIN: int
@@ -141,6 +149,30 @@ class Stepper:
     def simulate(self, u: _F) -> _F: ...
     def simulate_finite(self, u: _F) -> tuple[_F, bool]: ...
     def copy(self) -> Stepper: ...
+    def reset(self) -> None: ...
+    state: _F
+
+@final
+class MimoOperator:
+    @staticmethod
+    def from_model(data: bytes) -> MimoOperator: ...
+    @property
+    def inputs(self) -> int: ...
+    @property
+    def outputs(self) -> int: ...
+    @property
+    def state_len(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    def initial_state(self) -> _F: ...
+    def simulate_finite(self, u: _F, state: _F | None = None) -> tuple[_F, bool]: ...
+    def stepper(self) -> MimoStepper: ...
+
+@final
+class MimoStepper:
+    def step(self, u: _F) -> _F: ...
+    def simulate_finite(self, u: _F) -> tuple[_F, bool]: ...
+    def copy(self) -> MimoStepper: ...
     def reset(self) -> None: ...
     state: _F
 

@@ -8,6 +8,7 @@ mod controller;
 mod errors;
 mod feedback;
 mod fitting;
+mod mimo;
 mod model_file;
 mod operators;
 mod preisach;
@@ -17,6 +18,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<operators::PyOperator>()?;
     m.add_class::<operators::PyStepper>()?;
+    m.add_class::<mimo::PyMimo>()?;
+    m.add_class::<mimo::PyMimoStepper>()?;
     m.add_class::<feedback::PyDiscreteTF>()?;
     m.add_class::<feedback::PyPid>()?;
     m.add_class::<feedback::PyRepetitive>()?;
@@ -39,6 +42,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DT_MIN", hystcomp::model_file::SampleTime::MIN)?;
     m.add("DT_MAX", hystcomp::model_file::SampleTime::MAX)?;
     m.add("MAX_DELAY", hystcomp::model_file::MAX_DELAY)?;
+    m.add("MAX_CHANNELS", hystcomp::mimo::MAX_CHANNELS)?;
+    m.add("MAX_STATES", hystcomp::mimo::MAX_STATES)?;
+    m.add("MAX_INPUT_DELAY", hystcomp::mimo::MAX_INPUT_DELAY)?;
     m.add_function(wrap_pyfunction!(operators::exponential_density, m)?)?;
     m.add_function(wrap_pyfunction!(operators::check_sample_time, m)?)?;
     m.add_function(wrap_pyfunction!(fitting::exponential_pi_jacobian, m)?)?;

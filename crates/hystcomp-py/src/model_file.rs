@@ -6,6 +6,8 @@
 use hystcomp::model_file::{self, Field, FileError, Kind, Params};
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
 use pyo3::exceptions::PyAttributeError;
+
+use crate::errors::ParameterError;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use pyo3::IntoPyObjectExt;
@@ -47,13 +49,19 @@ fn field<'py>(py: Python<'py>, f: Field<'_>) -> PyResult<Bound<'py, PyAny>> {
         Field::Str(s) => s.into_bound_py_any(py)?,
         Field::Array(xs) => PyArray1::from_slice(py, xs).into_any(),
         Field::Grid(rows) => {
-            let n = rows.len();
-            let a = PyArray2::<f64>::zeros(py, [n, n], false);
+            // the core's reader refuses a grid whose rows differ in length
+            let (n, cols) = (rows.len(), rows.first().map_or(0, Vec::len));
+            if rows.iter().any(|r| r.len() != cols) {
+                return Err(ParameterError::new_err(
+                    "grid: expected rows of one length (a matrix)",
+                ));
+            }
+            let a = PyArray2::<f64>::zeros(py, [n, cols], false);
             {
                 // Freshly made, so nobody else holds it.
                 let mut w = a.readwrite();
                 let flat = w.as_slice_mut().expect("a new array is contiguous");
-                for (dst, row) in flat.chunks_exact_mut(n.max(1)).zip(rows) {
+                for (dst, row) in flat.chunks_exact_mut(cols.max(1)).zip(rows) {
                     dst.copy_from_slice(row);
                 }
             }

@@ -28,6 +28,11 @@
   sections; :class:`Series`, a series of any blocks (operators and linear
   systems), and :class:`Cascade`, hysteresis then linear dynamics (Shan &
   Leang Fig. 2(a)); all also exported from :mod:`hystcomp.control`;
+- :class:`StateSpace` (a discrete multi-input multi-output state space with
+  per-input delays), :class:`Hammerstein` (one SISO operator per input, then a
+  state space) and :class:`LFR` (SISO operators inside a state space's loop):
+  the multi-input models of multi-axis stages, with :class:`MimoModel` (their
+  interface) and :class:`MimoStepper` (docs/mimo.md);
 - :func:`rezero` and :func:`rezero_compensator`: a deployed model or
   compensator re-zeroed from the position measured at rest at start-up;
 - :data:`SHAN_LEANG_PI`: Shan & Leang's fitted P-I parameters;
@@ -49,6 +54,11 @@ from ._dead_zone import DeadZone as DeadZone
 from ._duhem import Duhem as Duhem
 from ._duhem import DuhemStepper as DuhemStepper
 from ._linear import DiscreteTF as DiscreteTF
+from ._mimo import LFR as LFR
+from ._mimo import Hammerstein as Hammerstein
+from ._mimo import MimoModel as MimoModel
+from ._mimo import MimoStepper as MimoStepper
+from ._mimo import StateSpace as StateSpace
 from ._operators import InversePlay as InversePlay
 from ._operators import Operator as Operator
 from ._operators import Play as Play

@@ -231,6 +231,9 @@ model_file_params! {
         fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
             use crate::mimo::hammerstein::{nested_linear, nested_list};
             let r: LfrRaw<'_> = typed(kind, raw)?;
+            for (name, m) in [("b_w", &r.b_w), ("d_yw", &r.d_yw), ("c_z", &r.c_z), ("d_zu", &r.d_zu)] {
+                crate::mimo::linear::rectangular(name, m).map_err(core(kind))?;
+            }
             let (linear, linear_meta) = nested_linear(kind, r.linear)?;
             let (nonlinearities, metas) = nested_list(kind, "nonlinearities", &r.nonlinearities)?;
             Ok(LfrParams {
@@ -460,6 +463,13 @@ mod file_tests {
         assert_eq!(lfr.nonlinearities()[0].kind_name(), "Play");
         let e = load(text.replace("[[0.4]]", "[[0.4, 1.0]]").as_bytes()).unwrap_err();
         assert_eq!((e.code, e.parameter), (FileErrorCode::Invalid, "d_yw"));
+        // a ragged matrix is refused as the file is read, before a binding sees it
+        let e = crate::model_file::read(
+            text.replace("[[1.0, -0.5]]", "[[1.0, -0.5], [1.0]]")
+                .as_bytes(),
+        )
+        .unwrap_err();
+        assert_eq!((e.code, e.parameter), (FileErrorCode::Invalid, "c_z"));
         let e = load(text.replace(&format!("[{play}]"), "[]").as_bytes()).unwrap_err();
         assert_eq!(e.parameter, "nonlinearities");
     }

@@ -93,6 +93,19 @@ impl Matrix {
     }
 }
 
+/// `Expected(name, ..)` unless every row of `rows` is as long as the first:
+/// what a model file's matrix must be before a binding converts it.
+pub fn rectangular(name: &'static str, rows: &[Vec<f64>]) -> Result<()> {
+    let cols = rows.first().map_or(0, Vec::len);
+    if rows.iter().any(|r| r.len() != cols) {
+        return Err(Error::Expected(
+            name,
+            "a matrix: a list of rows of one length",
+        ));
+    }
+    Ok(())
+}
+
 /// The delay lines of a model's inputs: input `i` reaches the model
 /// `delays[i]` samples late (from rest, the line holds zeros). The state of
 /// line `i` is its last `delays[i]` inputs, oldest first.

@@ -213,6 +213,9 @@ model_file_params! {
         /// states, delays.
         fn check(&self, kind: &str) -> Result<(), FileError> {
             super::shape(&self.a, &self.d).map_err(core(kind))?;
+            for (name, m) in [("a", &self.a), ("b", &self.b), ("c", &self.c), ("d", &self.d)] {
+                crate::mimo::linear::rectangular(name, m).map_err(core(kind))?;
+            }
             if let Some(d) = &self.delays {
                 let long = d.iter().any(|&x| x > crate::mimo::MAX_INPUT_DELAY as u64);
                 if d.len() > crate::mimo::MAX_CHANNELS || long {
