@@ -196,6 +196,20 @@ typedef enum hystcomp_model_kind {
    * that grow with the input's rate) or its exact inverse.
    */
   HYSTCOMP_MODEL_KIND_RATE_PRANDTL_ISHLINSKII = 17,
+  /**
+   * `"StateSpace"`: a discrete multi-input multi-output state space with
+   * per-input delays (not an operator: its samples are vectors).
+   */
+  HYSTCOMP_MODEL_KIND_STATE_SPACE = 18,
+  /**
+   * `"Hammerstein"`: one SISO operator per input, then a state space.
+   */
+  HYSTCOMP_MODEL_KIND_HAMMERSTEIN = 19,
+  /**
+   * `"LFR"`: a state space with SISO operators inside its loop (a linear
+   * fractional representation).
+   */
+  HYSTCOMP_MODEL_KIND_LFR = 20,
 } hystcomp_model_kind;
 
 /**
@@ -239,10 +253,11 @@ typedef enum hystcomp_preisach_initial {
 typedef struct hystcomp_controller hystcomp_controller;
 
 /**
- * Any operator of the core and one state vector. Opaque: create with
- * hystcomp_operator_load_path()/_buffer() or hystcomp_operator_inverse();
- * the caller owns it and releases it with hystcomp_operator_free(). Not
- * thread-safe: one thread at a time per handle.
+ * Any operator of the core (or a multi-input model) and one state vector.
+ * Opaque: create with hystcomp_operator_load_path()/_buffer() or
+ * hystcomp_operator_inverse(); the caller owns it and releases it with
+ * hystcomp_operator_free(). Not thread-safe: one thread at a time per
+ * handle.
  */
 typedef struct hystcomp_operator hystcomp_operator;
 
@@ -871,7 +886,9 @@ enum hystcomp_model_kind hystcomp_operator_kind(const struct hystcomp_operator *
 
 /**
  * Advance one sample: consume `x`, update the handle's state, return the
- * output. Never allocates; NaN for NULL.
+ * output. Never allocates; NaN for NULL, and NaN with
+ * HYSTCOMP_RESULT_INVALID_PARAMETER naming "operator" in the last error for
+ * a multi-input model (hystcomp_operator_step_vec() steps it).
  *
  * # Safety
  * `op` is NULL or a live handle.
@@ -881,8 +898,9 @@ double hystcomp_operator_step(struct hystcomp_operator *op, double x);
 /**
  * Advance over `len` samples: `output[i]` is the output for `input[i]`.
  * `input == output` (in place) is allowed; partly overlapping arrays are
- * refused (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"). The arrays
- * stay the caller's. Never allocates.
+ * refused (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"), and so is a
+ * multi-input model (naming "operator": hystcomp_operator_block_vec() runs
+ * it). The arrays stay the caller's. Never allocates.
  *
  * # Safety
  * `op` is NULL or a live handle; `input` and `output` are NULL (only when
@@ -892,6 +910,66 @@ enum hystcomp_result hystcomp_operator_block(struct hystcomp_operator *op,
                                              const double *input,
                                              double *output,
                                              size_t len);
+
+/**
+ * The number of inputs a sample (the length of `u` in
+ * hystcomp_operator_step_vec()): 1 for a SISO operator, `m` for a
+ * multi-input model, 0 for NULL.
+ *
+ * # Safety
+ * `op` is NULL or a live handle.
+ */
+size_t hystcomp_operator_inputs(const struct hystcomp_operator *op);
+
+/**
+ * The number of outputs a sample (the length of `y` in
+ * hystcomp_operator_step_vec()): 1 for a SISO operator, `p` for a
+ * multi-input model, 0 for NULL.
+ *
+ * # Safety
+ * `op` is NULL or a live handle.
+ */
+size_t hystcomp_operator_outputs(const struct hystcomp_operator *op);
+
+/**
+ * Advance one sample of vectors: consume `u` (`u_len` doubles, which must
+ * equal hystcomp_operator_inputs(), else HYSTCOMP_RESULT_INVALID_PARAMETER
+ * naming "u_len"), update the handle's state, write the outputs to `y`
+ * (`y_len` doubles, hystcomp_operator_outputs(), else naming "y_len"). A
+ * SISO operator steps with `u_len = y_len = 1`. An input that is not finite,
+ * or whose output is not, gives HYSTCOMP_RESULT_INVALID_PARAMETER naming
+ * "u" with the state unchanged (`y` is then unspecified). The arrays stay
+ * the caller's and must not overlap. Never allocates.
+ *
+ * # Safety
+ * `op` is NULL or a live handle; `u` points to `u_len` doubles and `y` to
+ * `y_len` writable doubles (either may be NULL only when its length is 0).
+ */
+enum hystcomp_result hystcomp_operator_step_vec(struct hystcomp_operator *op,
+                                                const double *u,
+                                                size_t u_len,
+                                                double *y,
+                                                size_t y_len);
+
+/**
+ * Advance over `len` samples of vectors: `input` holds `len` input vectors
+ * one after another (`len * hystcomp_operator_inputs()` doubles, row-major
+ * `(len, m)`), `output` receives `len` output vectors (`len *
+ * hystcomp_operator_outputs()` doubles). For a multi-input model the arrays
+ * must not overlap (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"); a
+ * SISO operator runs as hystcomp_operator_block() (in place allowed). An
+ * input that is not finite, or whose output is not, gives
+ * HYSTCOMP_RESULT_INVALID_PARAMETER naming "input", with the state as it
+ * was before the call. Never allocates.
+ *
+ * # Safety
+ * `op` is NULL or a live handle; `input` and `output` are NULL (only when
+ * `len` is 0) or point to the doubles above.
+ */
+enum hystcomp_result hystcomp_operator_block_vec(struct hystcomp_operator *op,
+                                                 const double *input,
+                                                 double *output,
+                                                 size_t len);
 
 /**
  * Return to the operator's initial state, without allocating.

@@ -8,12 +8,13 @@
 //! `extern "C"` functions of each handle are one-line calls of the generic
 //! functions here, so that the boundary (NULL checks, the panic guard, the
 //! in-place rules of block functions) is written once.
+use crate::operator::Held;
 use crate::ptr::{by_mut, by_ref, fill, Blocks};
 use crate::result::{guard, guard_f64, hystcomp_result, Failure, Message};
 use hystcomp::discrete_tf::DiscreteTF;
 use hystcomp::preisach::{Preisach, PreisachInverse};
 use hystcomp::repetitive::{RcMark, RcState, RepetitiveControl};
-use hystcomp::{AnyOperator, Operator};
+use hystcomp::Operator;
 
 /// A model that runs sample by sample on a state of its own type. Only
 /// [`Model::initial`] allocates; the other methods never do.
@@ -65,8 +66,8 @@ pub(crate) trait Model {
 }
 
 /// [`Model`] for models whose state is a flat `Vec<f64>` with the methods of
-/// [`Operator`] (the operators, and the transfer function, which has them
-/// without being an operator).
+/// [`Operator`] (the operators, what the generic operator handle holds, and
+/// the transfer function, which has them without being an operator).
 macro_rules! flat_state_models {
     ($($model:ty),+) => {$(
         impl Model for $model {
@@ -105,7 +106,7 @@ macro_rules! flat_state_models {
     )+};
 }
 
-flat_state_models!(Preisach, PreisachInverse, AnyOperator, DiscreteTF);
+flat_state_models!(Preisach, PreisachInverse, Held, DiscreteTF);
 
 /// The repetitive controller keeps, to undo samples, the delay-line values
 /// they overwrite (its spare is one delay line long), not a copy of the line.

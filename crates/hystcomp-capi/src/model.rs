@@ -20,7 +20,6 @@ use crate::ptr::fill;
 use crate::repetitive::hystcomp_rc;
 use crate::result::{hystcomp_result, Failure, Message};
 use hystcomp::model_file::{FileError, FileErrorCode, Kind, Model, Params};
-use hystcomp::AnyOperator;
 use std::ffi::{c_char, CStr};
 use std::io::Read;
 
@@ -187,12 +186,21 @@ impl ModelFile {
         }
     }
 
-    /// Any operator of the core; a file of another kind gives `WRONG_KIND`
+    /// Any operator of the core or any multi-input model (what the generic
+    /// operator handle holds); a file of another kind gives `WRONG_KIND`
     /// (after the core has checked its values: which kinds are operators is
-    /// the core's to say, in `Model::into_operator`).
-    pub(crate) fn operator(self) -> Result<AnyOperator, Failure> {
+    /// the core's to say, in `Model::into_operator` and `Model::into_mimo`).
+    pub(crate) fn operator_or_mimo(self) -> Result<crate::operator::Held, Failure> {
+        use crate::operator::Held;
         let built = match &self.params {
-            Some(p) => p.build()?.into_operator(),
+            Some(p) => {
+                let model = p.build()?;
+                if model.is_mimo() {
+                    model.into_mimo().map(|m| Held::Mimo(Box::new(m)))
+                } else {
+                    model.into_operator().map(Held::Siso)
+                }
+            }
             None => None,
         };
         built.ok_or_else(|| {
@@ -200,7 +208,8 @@ impl ModelFile {
                 hystcomp_result::WrongKind,
                 "kind",
                 Message::Owned(format!(
-                    "kind: expected an operator (a kind that hystcomp_operator_kind() can return), got {:?}",
+                    "kind: expected an operator or a multi-input model (a kind that \
+                     hystcomp_operator_kind() can return), got {:?}",
                     self.name
                 )),
             )

@@ -1,40 +1,189 @@
 //! One opaque handle over every operator of the core (`hystcomp::AnyOperator`,
 //! every operator kind of the model-file registry, `hystcomp_model_kind`), so
 //! that a new operator kind of the core reaches C without a new C type or
-//! function. The handle is allocated once, when it is loaded or inverted;
+//! function; the same handle holds the multi-input multi-output models
+//! (`hystcomp::AnyMimo`: state space, Hammerstein, LFR), stepped a vector at
+//! a time. The handle is allocated once, when it is loaded or inverted;
 //! after that its step, block, reset and state functions never allocate.
 use crate::handle::{self, handle, Channel};
 use crate::model::{load_handle, Source};
 use crate::ptr::{by_mut, by_ref, slice, slice_mut};
-use crate::result::{guard, hystcomp_result, Failure};
+use crate::result::{guard, guard_f64, hystcomp_result, Failure, Message};
+use hystcomp::mimo::MimoOperator;
 use hystcomp::model_file::Kind;
-use hystcomp::{AnyOperator, Operator};
+use hystcomp::{AnyMimo, AnyOperator, Operator};
 use std::ffi::c_char;
 
-/// Any operator of the core and one state vector. Opaque: create with
-/// hystcomp_operator_load_path()/_buffer() or hystcomp_operator_inverse();
-/// the caller owns it and releases it with hystcomp_operator_free(). Not
-/// thread-safe: one thread at a time per handle.
+/// What a generic operator handle holds: a SISO operator of the core, or a
+/// multi-input multi-output model (whose scalar step refuses).
+pub(crate) enum Held {
+    /// A SISO operator: one input, one output.
+    Siso(AnyOperator),
+    /// A model of `m` inputs and `p` outputs (boxed: much larger than most
+    /// operators).
+    Mimo(Box<AnyMimo>),
+}
+
+impl From<AnyOperator> for Held {
+    fn from(op: AnyOperator) -> Self {
+        Held::Siso(op)
+    }
+}
+
+impl Held {
+    pub(crate) fn state_len(&self) -> usize {
+        match self {
+            Held::Siso(op) => op.state_len(),
+            Held::Mimo(m) => m.state_len(),
+        }
+    }
+
+    pub(crate) fn init_state(&self, state: &mut [f64]) {
+        match self {
+            Held::Siso(op) => op.init_state(state),
+            Held::Mimo(m) => m.init_state(state),
+        }
+    }
+
+    fn check_state(&self, state: &[f64]) -> hystcomp::error::Result<()> {
+        match self {
+            Held::Siso(op) => op.check_state(state),
+            Held::Mimo(m) => m.check_state(state),
+        }
+    }
+
+    fn kind_name(&self) -> &'static str {
+        match self {
+            Held::Siso(op) => op.kind_name(),
+            Held::Mimo(m) => m.kind_name(),
+        }
+    }
+
+    /// The scalar step (the handle's `Model`): a SISO operator's, and NaN
+    /// for a multi-input model (its scalar functions refuse it first, see
+    /// [`not_scalar`]).
+    #[inline(always)]
+    pub(crate) fn step(&self, state: &mut [f64], x: f64) -> f64 {
+        match self {
+            Held::Siso(op) => op.step(state, x),
+            Held::Mimo(_) => f64::NAN,
+        }
+    }
+
+    /// The scalar block, as [`Held::step`].
+    pub(crate) fn step_block(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) {
+        match self {
+            Held::Siso(op) => op.step_block(state, input, output),
+            Held::Mimo(_) => output.fill(f64::NAN),
+        }
+    }
+
+    /// `(m, p)`: the inputs and outputs a sample.
+    fn channels(&self) -> (usize, usize) {
+        match self {
+            Held::Siso(_) => (1, 1),
+            Held::Mimo(m) => (m.inputs(), m.outputs()),
+        }
+    }
+}
+
+/// Any operator of the core (or a multi-input model) and one state vector.
+/// Opaque: create with hystcomp_operator_load_path()/_buffer() or
+/// hystcomp_operator_inverse(); the caller owns it and releases it with
+/// hystcomp_operator_free(). Not thread-safe: one thread at a time per
+/// handle.
 pub struct hystcomp_operator {
-    pub(crate) channel: Channel<AnyOperator>,
+    pub(crate) channel: Channel<Held>,
 }
 
-handle!(hystcomp_operator: AnyOperator, "operator");
+handle!(hystcomp_operator: Held, "operator");
 
-/// The model-file kind of an operator (the core's registry).
-fn kind_of(op: &AnyOperator) -> Kind {
-    Kind::from_name(op.kind_name())
+impl From<AnyOperator> for hystcomp_operator {
+    fn from(op: AnyOperator) -> Self {
+        Held::Siso(op).into()
+    }
 }
 
-/// The inverse the core offers for an operator (`AnyOperator::inverse`).
-fn inverse_of(op: &AnyOperator) -> Result<AnyOperator, Failure> {
-    Ok(op.inverse()?)
+/// The model-file kind of what a handle holds (the core's registry).
+fn kind_of(held: &Held) -> Kind {
+    Kind::from_name(held.kind_name())
+}
+
+/// The inverse the core offers for an operator (`AnyOperator::inverse`); a
+/// multi-input model has none.
+fn inverse_of(held: &Held) -> Result<AnyOperator, Failure> {
+    match held {
+        Held::Siso(op) => Ok(op.inverse()?),
+        Held::Mimo(_) => Err(Failure::new(
+            hystcomp_result::NoInverse,
+            "operator",
+            Message::Static(
+                "operator: the core offers no inverse of a multi-input multi-output model",
+            ),
+        )),
+    }
 }
 
 /// `BAD_STATE` naming "len" unless `len` is the operator's state length.
-fn check_len(op: &AnyOperator, len: usize) -> Result<(), Failure> {
+fn check_len(held: &Held, len: usize) -> Result<(), Failure> {
     let message = "len: expected hystcomp_operator_state_len() values";
-    Failure::check_state_len(len, op.state_len(), message)
+    Failure::check_state_len(len, held.state_len(), message)
+}
+
+/// The refusal of a scalar step or block on a multi-input model.
+fn not_scalar() -> Failure {
+    Failure::new(
+        hystcomp_result::InvalidParameter,
+        "operator",
+        Message::Static(
+            "operator: a multi-input multi-output model takes vectors: step it with \
+             hystcomp_operator_step_vec() or hystcomp_operator_block_vec() \
+             (hystcomp_operator_inputs() and _outputs() give the lengths)",
+        ),
+    )
+}
+
+/// `Err(not_scalar())` when `op` holds a multi-input model (NULL passes: the
+/// scalar functions name it themselves).
+///
+/// # Safety
+/// `op` is NULL or a live handle.
+#[inline(always)]
+unsafe fn scalar_only(op: *const hystcomp_operator) -> Result<(), Failure> {
+    match op.as_ref().map(|h| &h.channel.model) {
+        Some(Held::Mimo(_)) => Err(not_scalar()),
+        _ => Ok(()),
+    }
+}
+
+/// `INVALID_PARAMETER` naming `name` unless `len` is `want` (`what` says
+/// which function gives it).
+fn check_count(
+    name: &'static str,
+    len: usize,
+    want: usize,
+    what: &'static str,
+) -> Result<(), Failure> {
+    if len == want {
+        return Ok(());
+    }
+    Err(Failure::new(
+        hystcomp_result::InvalidParameter,
+        name,
+        Message::Static(what),
+    ))
+}
+
+/// The refusal of a vector (or block) whose inputs or outputs are not finite.
+fn refused_vector(param: &'static str) -> Failure {
+    Failure::new(
+        hystcomp_result::InvalidParameter,
+        param,
+        Message::Static(
+            "expected finite inputs whose outputs are finite (inside each block's input \
+             range, and not overflowing); the state is unchanged",
+        ),
+    )
 }
 
 /// Load an operator of any operator kind of the registry (hystcomp_model_kind;
@@ -54,7 +203,9 @@ pub unsafe extern "C" fn hystcomp_operator_load_buffer(
     len: usize,
     out: *mut *mut hystcomp_operator,
 ) -> hystcomp_result {
-    load_handle(Source::Buffer(buf, len), out, |m| Ok(m.operator()?.into()))
+    load_handle(Source::Buffer(buf, len), out, |m| {
+        Ok(m.operator_or_mimo()?.into())
+    })
 }
 
 /// As hystcomp_operator_load_buffer(), reading the file at `path` (a
@@ -67,7 +218,9 @@ pub unsafe extern "C" fn hystcomp_operator_load_path(
     path: *const c_char,
     out: *mut *mut hystcomp_operator,
 ) -> hystcomp_result {
-    load_handle(Source::Path(path), out, |m| Ok(m.operator()?.into()))
+    load_handle(Source::Path(path), out, |m| {
+        Ok(m.operator_or_mimo()?.into())
+    })
 }
 
 /// Create a new handle holding the inverse of `op`'s operator, at the
@@ -104,19 +257,25 @@ pub unsafe extern "C" fn hystcomp_operator_kind(op: *const hystcomp_operator) ->
 }
 
 /// Advance one sample: consume `x`, update the handle's state, return the
-/// output. Never allocates; NaN for NULL.
+/// output. Never allocates; NaN for NULL, and NaN with
+/// HYSTCOMP_RESULT_INVALID_PARAMETER naming "operator" in the last error for
+/// a multi-input model (hystcomp_operator_step_vec() steps it).
 ///
 /// # Safety
 /// `op` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_operator_step(op: *mut hystcomp_operator, x: f64) -> f64 {
+    if let Err(e) = scalar_only(op) {
+        return guard_f64(|| Err(e));
+    }
     handle::step(op, x)
 }
 
 /// Advance over `len` samples: `output[i]` is the output for `input[i]`.
 /// `input == output` (in place) is allowed; partly overlapping arrays are
-/// refused (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"). The arrays
-/// stay the caller's. Never allocates.
+/// refused (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"), and so is a
+/// multi-input model (naming "operator": hystcomp_operator_block_vec() runs
+/// it). The arrays stay the caller's. Never allocates.
 ///
 /// # Safety
 /// `op` is NULL or a live handle; `input` and `output` are NULL (only when
@@ -128,7 +287,151 @@ pub unsafe extern "C" fn hystcomp_operator_block(
     output: *mut f64,
     len: usize,
 ) -> hystcomp_result {
+    if let Err(e) = scalar_only(op) {
+        return guard(|| Err(e));
+    }
     handle::block(op, input, output, len)
+}
+
+/// The number of inputs a sample (the length of `u` in
+/// hystcomp_operator_step_vec()): 1 for a SISO operator, `m` for a
+/// multi-input model, 0 for NULL.
+///
+/// # Safety
+/// `op` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_operator_inputs(op: *const hystcomp_operator) -> usize {
+    op.as_ref().map_or(0, |h| h.channel.model.channels().0)
+}
+
+/// The number of outputs a sample (the length of `y` in
+/// hystcomp_operator_step_vec()): 1 for a SISO operator, `p` for a
+/// multi-input model, 0 for NULL.
+///
+/// # Safety
+/// `op` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_operator_outputs(op: *const hystcomp_operator) -> usize {
+    op.as_ref().map_or(0, |h| h.channel.model.channels().1)
+}
+
+/// Advance one sample of vectors: consume `u` (`u_len` doubles, which must
+/// equal hystcomp_operator_inputs(), else HYSTCOMP_RESULT_INVALID_PARAMETER
+/// naming "u_len"), update the handle's state, write the outputs to `y`
+/// (`y_len` doubles, hystcomp_operator_outputs(), else naming "y_len"). A
+/// SISO operator steps with `u_len = y_len = 1`. An input that is not finite,
+/// or whose output is not, gives HYSTCOMP_RESULT_INVALID_PARAMETER naming
+/// "u" with the state unchanged (`y` is then unspecified). The arrays stay
+/// the caller's and must not overlap. Never allocates.
+///
+/// # Safety
+/// `op` is NULL or a live handle; `u` points to `u_len` doubles and `y` to
+/// `y_len` writable doubles (either may be NULL only when its length is 0).
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_operator_step_vec(
+    op: *mut hystcomp_operator,
+    u: *const f64,
+    u_len: usize,
+    y: *mut f64,
+    y_len: usize,
+) -> hystcomp_result {
+    guard(|| {
+        let c = &mut by_mut(op, "operator")?.channel;
+        let (m, p) = c.model.channels();
+        check_count(
+            "u_len",
+            u_len,
+            m,
+            "u_len: expected hystcomp_operator_inputs() values",
+        )?;
+        check_count(
+            "y_len",
+            y_len,
+            p,
+            "y_len: expected hystcomp_operator_outputs() values",
+        )?;
+        let x = slice(u, u_len, "u")?;
+        disjoint(u, u_len, y.cast_const(), y_len)?;
+        let out = slice_mut(y, y_len, "y")?;
+        let ok = match &c.model {
+            Held::Siso(o) => match o.step_finite(&mut c.state, &mut c.spare, x[0]) {
+                Some(v) => {
+                    out[0] = v;
+                    true
+                }
+                None => false,
+            },
+            Held::Mimo(model) => model.step_vec_finite(&mut c.state, &mut c.spare, x, out),
+        };
+        if ok {
+            Ok(())
+        } else {
+            Err(refused_vector("u"))
+        }
+    })
+}
+
+/// Advance over `len` samples of vectors: `input` holds `len` input vectors
+/// one after another (`len * hystcomp_operator_inputs()` doubles, row-major
+/// `(len, m)`), `output` receives `len` output vectors (`len *
+/// hystcomp_operator_outputs()` doubles). For a multi-input model the arrays
+/// must not overlap (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"); a
+/// SISO operator runs as hystcomp_operator_block() (in place allowed). An
+/// input that is not finite, or whose output is not, gives
+/// HYSTCOMP_RESULT_INVALID_PARAMETER naming "input", with the state as it
+/// was before the call. Never allocates.
+///
+/// # Safety
+/// `op` is NULL or a live handle; `input` and `output` are NULL (only when
+/// `len` is 0) or point to the doubles above.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_operator_block_vec(
+    op: *mut hystcomp_operator,
+    input: *const f64,
+    output: *mut f64,
+    len: usize,
+) -> hystcomp_result {
+    if let Some(Held::Siso(_)) = op.as_ref().map(|h| &h.channel.model) {
+        return handle::block(op, input, output, len);
+    }
+    guard(|| {
+        let c = &mut by_mut(op, "operator")?.channel;
+        let Held::Mimo(model) = &c.model else {
+            return Err(not_scalar());
+        };
+        let too_long =
+            || Failure::too_large("len", "len samples of vectors are more than memory holds");
+        let n_in = len.checked_mul(model.inputs()).ok_or_else(too_long)?;
+        let n_out = len.checked_mul(model.outputs()).ok_or_else(too_long)?;
+        let x = slice(input, n_in, "input")?;
+        disjoint(input, n_in, output.cast_const(), n_out)?;
+        let out = slice_mut(output, n_out, "output")?;
+        c.spare.copy_from_slice(&c.state);
+        if model.step_block_vec_finite(&mut c.state, x, out) {
+            return Ok(());
+        }
+        c.state.copy_from_slice(&c.spare);
+        Err(refused_vector("input"))
+    })
+}
+
+/// `INVALID_PARAMETER` naming "output" when the `a_len` doubles at `a` and
+/// the `b_len` at `b` overlap (nothing to check when either is empty).
+fn disjoint(a: *const f64, a_len: usize, b: *const f64, b_len: usize) -> Result<(), Failure> {
+    let size = std::mem::size_of::<f64>();
+    let (a0, b0) = (a as usize, b as usize);
+    let (a1, b1) = (
+        a0.saturating_add(a_len.saturating_mul(size)),
+        b0.saturating_add(b_len.saturating_mul(size)),
+    );
+    if a_len > 0 && b_len > 0 && a0 < b1 && b0 < a1 {
+        return Err(Failure::new(
+            hystcomp_result::InvalidParameter,
+            "output",
+            Message::Static("the input and output arrays overlap; pass disjoint arrays"),
+        ));
+    }
+    Ok(())
 }
 
 /// Return to the operator's initial state, without allocating.

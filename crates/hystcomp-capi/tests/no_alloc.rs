@@ -215,6 +215,39 @@ fn the_generic_handle_never_allocates_after_loading() {
 }
 
 #[test]
+fn multi_input_models_never_allocate_after_loading() {
+    let mut seen = 0;
+    for (name, bytes) in common::corpus() {
+        let mimo = name.starts_with("valid_")
+            && hystcomp::model_file::load(&bytes).is_ok_and(|m| m.is_mimo());
+        if !mimo {
+            continue;
+        }
+        seen += 1;
+        let op = Op::load(&bytes).unwrap();
+        let h = op.0;
+        let (m, p) = unsafe { (hystcomp_operator_inputs(h), hystcomp_operator_outputs(h)) };
+        let n = 2000;
+        let u: Vec<f64> = (0..n * m).map(|i| (i as f64 * 0.013).sin()).collect();
+        let mut y = vec![0.0; n * p];
+        let bad = vec![f64::NAN; m];
+        let count = allocations(|| unsafe {
+            for (x, o) in u.chunks_exact(m).zip(y.chunks_exact_mut(p)) {
+                let r = hystcomp_operator_step_vec(h, x.as_ptr(), m, o.as_mut_ptr(), p);
+                assert_eq!(r, hystcomp_result::Ok);
+            }
+            let r = hystcomp_operator_block_vec(h, u.as_ptr(), y.as_mut_ptr(), n);
+            assert_eq!(r, hystcomp_result::Ok);
+            let r = hystcomp_operator_step_vec(h, bad.as_ptr(), m, y.as_mut_ptr(), p);
+            assert_eq!(r, hystcomp_result::InvalidParameter);
+            assert!(hystcomp_operator_step(h, 1.0).is_nan());
+        });
+        assert_eq!(count, 0, "{name}");
+    }
+    assert!(seen >= 3, "the corpus has multi-input files ({seen})");
+}
+
+#[test]
 fn the_controller_never_allocates_after_loading() {
     let r: Vec<f64> = (0..5000).map(|i| (i as f64 * 0.011).sin() * 1.5).collect();
     let y: Vec<f64> = r.iter().map(|v| 0.9 * v).collect();

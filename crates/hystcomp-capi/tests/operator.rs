@@ -187,9 +187,13 @@ fn every_other_file_is_refused_with_the_cores_code() {
     let mut wrong_kinds = 0;
     for (name, bytes) in corpus() {
         let got = Op::load(&bytes).err();
-        let (want, param) = match hystcomp::model_file::load(&bytes).map(|m| m.into_operator()) {
-            Ok(Some(_)) => continue,
-            Ok(None) => (R::WrongKind, "kind"),
+        let (want, param) = match hystcomp::model_file::load(&bytes) {
+            // the handle holds the multi-input models too (tests/mimo.rs)
+            Ok(m) if m.is_mimo() => continue,
+            Ok(m) => match m.into_operator() {
+                Some(_) => continue,
+                None => (R::WrongKind, "kind"),
+            },
             Err(e) => (code(e.code), e.parameter),
         };
         wrong_kinds += usize::from(want == R::WrongKind);

@@ -333,6 +333,19 @@ macro_rules! kinds {
                     }
                 }
 
+                /// Whether the model is a multi-input multi-output one
+                /// ([`Model::into_mimo`] gives it).
+                pub fn is_mimo(&self) -> bool {
+                    match self {
+                        $($( Model::$kind(..) => {
+                            let _: Option<&$mimo> = None;
+                            true
+                        } )?)*
+                        #[allow(unreachable_patterns)]
+                        _ => false,
+                    }
+                }
+
                 /// The model as a multi-input multi-output model, for the
                 /// kinds that are one.
                 pub fn into_mimo(self) -> Option<$crate::AnyMimo> {
