@@ -594,8 +594,8 @@ def test_c_operator_refuses_what_is_not_an_operator(capi_so, tmp_path):
     f = lib.hystcomp_operator_load_path
     f.argtypes = [ctypes.c_char_p, ctypes.POINTER(ctypes.c_void_p)]
     for p in sorted(CORPUS.glob("valid_*.json")):
-        if p in OPERATOR_FILES:
-            continue
+        if p in OPERATOR_FILES or isinstance(hystcomp.load(p), hystcomp.MimoModel):
+            continue  # multi-input models load too: tests/capi/test_mimo_capi.py
         h = ctypes.c_void_p()
         assert f(str(p).encode(), ctypes.byref(h)) == 7, p.name  # WRONG_KIND
         assert h.value is None and lib.hystcomp_last_error_parameter() == b"kind"

@@ -117,8 +117,8 @@ def check(lib, kinds, data: bytes) -> None:
     py = py_model(data)
     if res == OK:
         assert py is not None and py.kind == name, "the C loader accepted what Python refuses"
-    if op == OK:
-        assert isinstance(py, hystcomp.Operator), (
+    if op == OK:  # the generic handle holds operators and multi-input models
+        assert isinstance(py, hystcomp.Operator | hystcomp.MimoModel), (
             "the C operator loader accepted what Python does not load as an operator"
         )
         assert py.kind == name
@@ -131,7 +131,7 @@ def test_corpus_agrees(lib, kinds, path):
     py = py_model(data)
     if path.name.startswith("valid_") and py.kind in kinds.values():
         assert res == OK and name == py.kind, (r, name, res)
-        is_op = isinstance(py, hystcomp.Operator)
+        is_op = isinstance(py, hystcomp.Operator | hystcomp.MimoModel)
         assert (op == OK) == is_op, (name, op)
     if not path.name.startswith("valid_"):
         assert res != OK and op != OK
