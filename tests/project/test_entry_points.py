@@ -141,23 +141,27 @@ STEPPERS = [
 @pytest.mark.parametrize(("name", "model"), STEPPERS, ids=[n for n, _ in STEPPERS])
 def test_a_refused_step_leaves_the_state_as_it_was(name, model):
     """No step returns NaN or infinity with success: a sample that is not finite,
-    or whose output would not be, raises ParameterError naming ``x``, and the
+    or whose output would not be, raises ParameterError naming ``x`` (``u`` for
+    a multi-input model's vector), and the
     stepper then continues as if it had never come."""
     s = model.stepper()
-    u = GOOD[:20]
-    s.simulate(u)
+    # a multi-input model steps vectors (named "u"): the same sample on every input
+    mimo = isinstance(model, hc.MimoModel)
+    signal = np.tile(GOOD[:, None], (1, model.inputs)) if mimo else GOOD
+    sample = (lambda v: [v] * model.inputs) if mimo else (lambda v: v)
+    s.simulate(signal[:20])
     before = np.array(s.state, copy=True)
     for bad in HUGE:
         try:
-            y = s.step(bad)
+            y = s.step(sample(bad))
         except ParameterError as exc:
-            assert str(exc).startswith("x:"), exc
+            assert str(exc).startswith("u:" if mimo else "x:"), exc
             np.testing.assert_array_equal(np.asarray(s.state), before)
             continue
-        assert np.isfinite(y), (name, bad, y)  # accepted: a finite answer
+        assert np.all(np.isfinite(y)), (name, bad, y)  # accepted: a finite answer
         s.state = before
     fresh = model.stepper()
-    np.testing.assert_array_equal(s.simulate(GOOD[20:40]), fresh.simulate(GOOD[:40])[20:])
+    np.testing.assert_array_equal(s.simulate(signal[20:40]), fresh.simulate(signal[:40])[20:])
 
 
 @pytest.mark.parametrize("entry", SIGNALS, ids=[i for i, _ in SIGNALS])
