@@ -95,7 +95,8 @@ impl Matrix {
 
 /// `Expected(name, ..)` unless every row of `rows` is as long as the first:
 /// what a model file's matrix must be before a binding converts it.
-pub fn rectangular(name: &'static str, rows: &[Vec<f64>]) -> Result<()> {
+#[cfg(feature = "serde")]
+pub(crate) fn rectangular(name: &'static str, rows: &[Vec<f64>]) -> Result<()> {
     let cols = rows.first().map_or(0, Vec::len);
     if rows.iter().any(|r| r.len() != cols) {
         return Err(Error::Expected(
