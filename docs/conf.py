@@ -73,6 +73,8 @@ nitpick_ignore = [
         "control.TransferFunction",
         "control.StateSpace",
         "scipy.signal.lti",
+        "scipy.signal.dlti",
+        "scipy.signal.StateSpace",
         "scipy.optimize.OptimizeResult",
         "matplotlib.figure.Figure",
         "matplotlib.axes.Axes",

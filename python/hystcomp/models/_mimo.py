@@ -75,15 +75,6 @@ class MimoModel(Model):
     returns ``(n, p)``, from rest or from a recorded ``state``; ``stepper()``
     gives a :class:`MimoStepper` for loops. Models are saved and loaded as model
     files like every :class:`~hystcomp.Model`.
-
-    Attributes
-    ----------
-    inputs : int
-        The number of inputs ``m``.
-    outputs : int
-        The number of outputs ``p``.
-    dt : float
-        The sample time in seconds.
     """
 
     _core: Any
@@ -114,7 +105,14 @@ class MimoModel(Model):
         return self._core.state_len
 
     def initial_state(self) -> np.ndarray:
-        """The state at rest (what :meth:`simulate` starts from without ``state``)."""
+        """The state at rest.
+
+        Returns
+        -------
+        numpy.ndarray
+            What :meth:`simulate` starts from without ``state`` (1-D, ``state_len``
+            values).
+        """
         return self._core.initial_state()
 
     def _input(self, u) -> np.ndarray:
@@ -191,6 +189,11 @@ class MimoStepper:
     ----------
     model : MimoModel
         The model (its stepper() makes one).
+
+    Raises
+    ------
+    ParameterError
+        ``model`` is not a multi-input model.
     """
 
     def __init__(self, model: MimoModel):
@@ -224,8 +227,25 @@ class MimoStepper:
         return self._s.step(np.ascontiguousarray(x))
 
     def simulate(self, u) -> np.ndarray:
-        """A block of samples, continuing from the current state (see
-        :meth:`MimoModel.simulate`); on an error the state is unchanged."""
+        """A block of samples, continuing from the current state.
+
+        Parameters
+        ----------
+        u : array_like
+            ``(n, m)`` inputs (``(n,)`` when ``m = 1``), as
+            :meth:`MimoModel.simulate` takes them.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, p)`` outputs.
+
+        Raises
+        ------
+        ParameterError
+            ``u`` of the wrong shape or not finite, or an output that is not
+            finite; the state is then unchanged.
+        """
         y, ok = self._s.simulate_finite(self.model._input(u))
         if not ok:
             raise ParameterError(
@@ -238,7 +258,13 @@ class MimoStepper:
         self._s.reset()
 
     def copy(self) -> MimoStepper:
-        """An independent copy (same model, copied state)."""
+        """An independent copy.
+
+        Returns
+        -------
+        MimoStepper
+            The same model, a copy of the state.
+        """
         c = MimoStepper.__new__(MimoStepper)
         c.model = self.model
         c._s = self._s.copy()
@@ -269,7 +295,7 @@ class StateSpace(MimoModel):
         ``p`` empty rows).
     dt : float
         Sample time in seconds.
-    delays : sequence of int, optional
+    delays : list of int, optional
         Each input's delay in samples (0 to ``MAX_INPUT_DELAY``); none when None.
 
     Raises
@@ -323,7 +349,7 @@ class StateSpace(MimoModel):
         ----------
         sys : scipy.signal.dlti
             A discrete linear system.
-        delays : sequence of int, optional
+        delays : list of int, optional
             Input delays in samples to add (scipy's systems have none).
 
         Returns
@@ -424,7 +450,7 @@ class Hammerstein(MimoModel):
 
     Parameters
     ----------
-    actuators : sequence of Operator
+    actuators : list of Operator
         One operator per input of ``linear``.
     linear : StateSpace or scipy.signal.dlti
         The linear part (its delays act on the actuators' outputs).
@@ -474,7 +500,7 @@ class LFR(MimoModel):
     b_w, d_yw, c_z, d_zu : array_like
         ``B_w`` (``n x q``), ``D_yw`` (``p x q``), ``C_z`` (``q x n``), ``D_zu``
         (``q x m``) for ``q`` nonlinearities.
-    nonlinearities : sequence of Operator
+    nonlinearities : list of Operator
         ``N_1 ... N_q``, static or hysteretic operators.
 
     Raises
