@@ -85,6 +85,7 @@ ALLOC_TESTS = (
     "controller::",
     "preisach::",
     "rate_prandtl_ishlinskii::",
+    "mimo::",
 )
 # Normal (non-dev) dependencies the no_std builds may have: each is no_std
 # itself in the configuration the core uses. A new one must be checked first.

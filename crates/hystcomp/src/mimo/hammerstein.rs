@@ -338,6 +338,13 @@ mod tests {
         let h = example();
         let e = Hammerstein::new(h.actuators()[..1].to_vec(), h.linear().clone()).unwrap_err();
         assert_eq!(e.parameter(), "actuators");
+        // a timed actuator runs at the linear part's sample time (1e-3 s)
+        let creep =
+            |dt| AnyOperator::Creep(crate::Creep::new(vec![0.1], vec![0.2], 1.0, dt).unwrap());
+        let play = h.actuators()[1].clone();
+        let e = Hammerstein::new(vec![creep(1e-4), play.clone()], h.linear().clone()).unwrap_err();
+        assert_eq!(e, Error::Expected("actuators", SAME_DT));
+        assert!(Hammerstein::new(vec![creep(1e-3), play], h.linear().clone()).is_ok());
         let mut s = vec![0.0; h.state_len()];
         h.init_state(&mut s);
         assert!(h.check_state(&s).is_ok());
