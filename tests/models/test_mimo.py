@@ -66,6 +66,22 @@ def test_scipy_conversions_keep_the_delays():
         StateSpace.from_scipy(signal.StateSpace(a, b, c, d))
 
 
+def test_python_control_systems_convert_both_ways():
+    control = pytest.importorskip("control")
+    a, b, c, d = stable(3, 2, 2, seed=9)
+    ss = StateSpace(a, b, c, d, DT, delays=[0, 2])
+    sys = ss.to_control()
+    assert sys.dt == DT and sys.nstates == 5
+    y = control.forced_response(sys, U=U.T).outputs.T
+    np.testing.assert_allclose(y, ss.simulate(U), atol=1e-10)
+    back = StateSpace.from_control(control.ss(a, b, c, d, DT), delays=[0, 2])
+    assert back == ss
+    h = Hammerstein([hystcomp.Play(0.0)] * 2, control.ss(a, b, c, d, DT))
+    np.testing.assert_allclose(h.simulate(U), dlsim(a, b, c, d, U), atol=1e-10)
+    with pytest.raises(ParameterError, match="sys: expected a discrete system"):
+        StateSpace.from_control(control.ss(a, b, c, d))
+
+
 def test_a_static_gain_has_no_state():
     g = StateSpace([], [], [[], []], [[1.0, 2.0], [0.0, -1.0]], DT, delays=[0, 1])
     assert g.order == 0 and g.state_len == 1

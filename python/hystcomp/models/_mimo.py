@@ -388,6 +388,57 @@ class StateSpace(MimoModel):
         a, b, c, d = self._delay_free()
         return signal.StateSpace(a, b, c, d, dt=self.dt)
 
+    @classmethod
+    def from_control(cls, sys, delays=None) -> StateSpace:
+        """From a discrete python-control ``StateSpace`` or ``TransferFunction``
+        (MIMO allowed, with a numeric ``dt > 0``).
+
+        Parameters
+        ----------
+        sys : control.StateSpace or control.TransferFunction
+            The discrete system (a transfer function is realised by
+            ``control.ss``).
+        delays : list of int, optional
+            Input delays in samples to add.
+
+        Returns
+        -------
+        StateSpace
+
+        Raises
+        ------
+        ParameterError
+            Not a python-control system, or not a discrete one.
+        """
+        import control  # deferred: python-control is optional
+
+        if not isinstance(sys, control.TransferFunction | control.StateSpace):
+            raise ParameterError(
+                f"sys: expected a python-control StateSpace or TransferFunction, "
+                f"got {type(sys).__name__}"
+            )
+        dt = sys.dt
+        if dt is None or isinstance(dt, bool) or dt == 0:
+            raise ParameterError(
+                "sys: expected a discrete system with a numeric sample time dt "
+                "(control.sample_system discretises a continuous one)"
+            )
+        ss = control.ss(sys)
+        return cls(ss.A, ss.B, ss.C, ss.D, dt, delays=delays)
+
+    def to_control(self):
+        """A python-control ``StateSpace`` at this ``dt``, the input delays as
+        states (as :meth:`to_scipy`).
+
+        Returns
+        -------
+        control.StateSpace
+            The same system (needs python-control).
+        """
+        import control  # deferred: python-control is optional
+
+        return control.ss(*self._delay_free(), self.dt)
+
     def _delay_free(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, C, D)`` of this system with its delay lines as states."""
         n, (p, m) = self.order, self.d.shape
@@ -436,9 +487,11 @@ def _linear(linear) -> StateSpace:
 
     if isinstance(linear, signal.dlti):
         return StateSpace.from_scipy(linear)
+    if type(linear).__module__.startswith("control."):
+        return StateSpace.from_control(linear)
     raise ParameterError(
-        f"linear: expected a hystcomp.models.StateSpace (or a discrete scipy.signal "
-        f"system), got {type(linear).__name__}"
+        f"linear: expected a hystcomp.models.StateSpace (or a discrete scipy.signal or "
+        f"python-control system), got {type(linear).__name__}"
     )
 
 
@@ -452,7 +505,7 @@ class Hammerstein(MimoModel):
     ----------
     actuators : list of Operator
         One operator per input of ``linear``.
-    linear : StateSpace or scipy.signal.dlti
+    linear : StateSpace or scipy.signal.dlti or control.StateSpace
         The linear part (its delays act on the actuators' outputs).
 
     Raises
@@ -495,7 +548,7 @@ class LFR(MimoModel):
 
     Parameters
     ----------
-    linear : StateSpace or scipy.signal.dlti
+    linear : StateSpace or scipy.signal.dlti or control.StateSpace
         ``(A, B_u, C_y, D_yu)``, its sample time and input delays.
     b_w, d_yw, c_z, d_zu : array_like
         ``B_w`` (``n x q``), ``D_yw`` (``p x q``), ``C_z`` (``q x n``), ``D_zu``

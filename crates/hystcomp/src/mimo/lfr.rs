@@ -378,6 +378,28 @@ mod tests {
         assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12));
     }
 
+    proptest::proptest! {
+        #[test]
+        fn block_equals_steps_bit_for_bit(u in proptest::collection::vec(-2.0f64..2.0, 2..200)) {
+            let b_w = vec![vec![0.3], vec![-0.2]];
+            let d_yw = vec![vec![0.4]];
+            let c_z = vec![vec![1.0, -0.5]];
+            let d_zu = vec![vec![0.2, 0.0]];
+            let m = LoopMatrices { b_w: &b_w, d_yw: &d_yw, c_z: &c_z, d_zu: &d_zu };
+            let pi = crate::PrandtlIshlinskii::new(vec![0.0, 0.3], vec![0.6, 0.4], 1.0, 1.0, 0.0, 0.0)
+                .unwrap();
+            let lfr = Lfr::new(linear(), m, vec![AnyOperator::PrandtlIshlinskii(pi)]).unwrap();
+            let u = &u[..u.len() / 2 * 2];
+            let steps = run_steps(&lfr, u);
+            let mut s = vec![0.0; lfr.state_len()];
+            lfr.init_state(&mut s);
+            let mut block = vec![0.0; steps.len()];
+            lfr.step_block_vec(&mut s, u, &mut block);
+            proptest::prop_assert!(steps.iter().zip(&block).all(|(a, b)| a.to_bits() == b.to_bits()));
+            proptest::prop_assert!(lfr.check_state(&s).is_ok());
+        }
+    }
+
     #[test]
     fn shapes_are_checked_by_name() {
         let b_w = vec![vec![0.3], vec![-0.2]];
