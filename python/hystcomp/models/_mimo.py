@@ -365,14 +365,9 @@ class StateSpace(MimoModel):
 
         if not isinstance(sys, signal.lti | signal.dlti):
             raise ParameterError(f"sys: expected a scipy.signal system, got {type(sys).__name__}")
-        dt = getattr(sys, "dt", None)
-        if dt is None or isinstance(dt, bool):
-            raise ParameterError(
-                "sys: expected a discrete system with a numeric sample time dt (discretise a "
-                "continuous one first, e.g. sys.to_discrete(dt))"
-            )
         ss = sys.to_ss()
-        return cls(ss.A, ss.B, ss.C, ss.D, dt, delays=delays)
+        how = "discretise a continuous one first, e.g. sys.to_discrete(dt)"
+        return cls._discrete(ss, getattr(sys, "dt", None), delays, how)
 
     def to_scipy(self):
         """The ``scipy.signal.StateSpace`` of this system at its ``dt``. The input
@@ -417,13 +412,18 @@ class StateSpace(MimoModel):
                 f"sys: expected a python-control StateSpace or TransferFunction, "
                 f"got {type(sys).__name__}"
             )
-        dt = sys.dt
+        how = "control.sample_system discretises a continuous one"
+        return cls._discrete(control.ss(sys), sys.dt, delays, how)
+
+    @classmethod
+    def _discrete(cls, ss, dt, delays, how: str) -> StateSpace:
+        """The state space of another package's realisation ``ss`` (with ``A``,
+        ``B``, ``C``, ``D``) at its sample time ``dt``, refused unless discrete
+        (``how`` says how to make it so)."""
         if dt is None or isinstance(dt, bool) or dt == 0:
             raise ParameterError(
-                "sys: expected a discrete system with a numeric sample time dt "
-                "(control.sample_system discretises a continuous one)"
+                f"sys: expected a discrete system with a numeric sample time dt ({how})"
             )
-        ss = control.ss(sys)
         return cls(ss.A, ss.B, ss.C, ss.D, dt, delays=delays)
 
     def to_control(self):
