@@ -6,6 +6,7 @@ files, and the refusals of bad inputs."""
 from __future__ import annotations
 
 import json
+import pickle
 
 import numpy as np
 import pytest
@@ -172,6 +173,8 @@ def test_files_round_trip(tmp_path):
         assert type(back) is type(model) and back == model
         np.testing.assert_array_equal(back.simulate(U), model.simulate(U))
     assert hystcomp.load(tmp_path / "Hammerstein.json").linear.delays == (2, 3)
+    # plain values: they pickle (to worker processes) through their model file
+    assert pickle.loads(pickle.dumps(lfr)) == lfr
 
 
 def test_one_input_takes_a_1d_array():

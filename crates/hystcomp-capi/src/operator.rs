@@ -320,7 +320,8 @@ pub unsafe extern "C" fn hystcomp_operator_outputs(op: *const hystcomp_operator)
 /// naming "u_len"), update the handle's state, write the outputs to `y`
 /// (`y_len` doubles, hystcomp_operator_outputs(), else naming "y_len"). A
 /// SISO operator steps with `u_len = y_len = 1`. An input that is not finite,
-/// or whose output is not, gives HYSTCOMP_RESULT_INVALID_PARAMETER naming
+/// or whose output (or, for a multi-input model, new state) is not, gives
+/// HYSTCOMP_RESULT_INVALID_PARAMETER naming
 /// "u" with the state unchanged (`y` is then unspecified). The arrays stay
 /// the caller's and must not overlap. Never allocates.
 ///
@@ -377,7 +378,7 @@ pub unsafe extern "C" fn hystcomp_operator_step_vec(
 /// hystcomp_operator_outputs()` doubles). For a multi-input model the arrays
 /// must not overlap (HYSTCOMP_RESULT_INVALID_PARAMETER naming "output"); a
 /// SISO operator runs as hystcomp_operator_block() (in place allowed). An
-/// input that is not finite, or whose output is not, gives
+/// input that is not finite, or whose output (or final state) is not, gives
 /// HYSTCOMP_RESULT_INVALID_PARAMETER naming "input", with the state as it
 /// was before the call. Never allocates.
 ///

@@ -44,7 +44,7 @@ pub trait MimoOperator {
 
     /// [`MimoOperator::step_block_vec`] for callers that refuse what is not a
     /// finite number: `true` when every input and every output sample is
-    /// finite. On `false` the outputs and `state` are unspecified (a caller
+    /// finite, and so is the state at the end. On `false` the outputs and `state` are unspecified (a caller
     /// keeps a copy of the state to restore); the input is checked before it
     /// is stepped, so no model ever sees a non-finite sample here.
     fn step_block_vec_finite(&self, state: &mut [f64], input: &[f64], output: &mut [f64]) -> bool {
@@ -58,11 +58,14 @@ pub trait MimoOperator {
         }
         self.step_block_vec(state, input, output);
         crate::error::first_nonfinite(&output[..rows * p]).is_none()
+            && crate::error::first_nonfinite(state).is_none()
     }
 
     /// [`MimoOperator::step_vec`] for callers that refuse what is not a
-    /// finite number: `true` when `u` and the outputs are finite, else
-    /// `false` with `state` as it was. `spare` is the caller's scratch of
+    /// finite number: `true` when `u`, the outputs and the new state are
+    /// finite, else `false` with `state` as it was (a state that overflows
+    /// while the output is still finite is refused at once, not a sample
+    /// later). `spare` is the caller's scratch of
     /// `state_len()` values (so nothing allocates): the state is copied there
     /// before the step and back after a refused one.
     fn step_vec_finite(
@@ -84,7 +87,9 @@ pub trait MimoOperator {
             spare[..state.len()].copy_from_slice(state);
         }
         self.step_vec(state, u, y);
-        if crate::error::first_nonfinite(y).is_none() {
+        if crate::error::first_nonfinite(y).is_none()
+            && crate::error::first_nonfinite(state).is_none()
+        {
             return true;
         }
         if keep {

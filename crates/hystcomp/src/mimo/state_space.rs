@@ -366,5 +366,13 @@ mod tests {
         assert!(!ss.step_vec_finite(&mut s, &mut spare, &[f64::NAN, 0.0], &mut y));
         assert_eq!(s, vec![1.0; 2]);
         assert!(ss.step_vec_finite(&mut s, &mut spare, &[1.0, 0.0], &mut y));
+        // an input that overflows the state, while this sample's output (from
+        // the old state and D) is still finite: refused
+        let before = s.clone();
+        let mut plain = s.clone();
+        ss.step_vec(&mut plain, &[1.7e308, -1.7e308], &mut y);
+        assert!(y.iter().all(|v| v.is_finite()) && plain.iter().any(|v| !v.is_finite()));
+        assert!(!ss.step_vec_finite(&mut s, &mut spare, &[1.7e308, -1.7e308], &mut y));
+        assert_eq!(s, before);
     }
 }
