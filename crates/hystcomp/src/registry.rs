@@ -195,8 +195,11 @@ macro_rules! kinds {
         /// Any multi-input multi-output model of the core (every registered
         /// kind stepped as one: its line says `as mimo`). Not an operator:
         /// its samples are vectors. Dispatch costs one `match` per call.
+        // (the bindings hold it behind a pointer once; boxing its variants
+        // would add an indirection to every step)
         #[cfg(feature = "alloc")]
         #[derive(Debug, Clone, PartialEq)]
+        #[allow(clippy::large_enum_variant)]
         pub enum AnyMimo {
             $($(
                 #[doc = concat!("`\"", $name, "\"`: a [`", stringify!($mimo), "`].")]

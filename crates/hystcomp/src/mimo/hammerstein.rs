@@ -10,7 +10,7 @@
 //! part's.
 use alloc::vec::Vec;
 
-use super::linear::MAX_CHANNELS;
+use super::linear::{with_scratch, MAX_CHANNELS};
 use super::operator::{lengths_fit, MimoOperator};
 use super::state_space::StateSpace;
 use crate::error::check_count as count;
@@ -148,10 +148,10 @@ impl MimoOperator for Hammerstein {
             return;
         }
         let (act, lin) = state.split_at_mut(self.actuators_len);
-        let mut v = [0.0; MAX_CHANNELS];
-        let v = &mut v[..u.len()];
-        step_each(&self.actuators, act, u, v);
-        self.linear.step_vec(lin, v, y);
+        with_scratch(u.len(), |v| {
+            step_each(&self.actuators, act, u, v);
+            self.linear.step_vec(lin, v, y);
+        })
     }
 
     /// The length, each actuator's own check of its part, then the linear

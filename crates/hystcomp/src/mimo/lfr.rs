@@ -19,7 +19,7 @@
 use alloc::vec::Vec;
 
 use super::hammerstein::{check_each, init_each, same_sample_time, step_each};
-use super::linear::{Matrix, MAX_CHANNELS};
+use super::linear::{with_scratch, Matrix, MAX_CHANNELS};
 use super::operator::{lengths_fit, MimoOperator};
 use super::state_space::StateSpace;
 use crate::error::check_count as count;
@@ -44,6 +44,10 @@ pub struct Lfr {
     d_yw: Matrix,
     c_z: Matrix,
     d_zu: Matrix,
+    /// `[C_z D_zu]`: `z = [C_z D_zu] [x; u_d]`.
+    loop_in: Matrix,
+    /// `[B_w; D_yw]`: what `w` adds to `[x_next; y]`.
+    loop_out: Matrix,
     nonlinearities: Vec<AnyOperator>,
     nonlinear_len: usize,
 }
@@ -84,12 +88,28 @@ impl Lfr {
             SAME_DT,
         )?;
         let nonlinear_len = nonlinearities.iter().map(|o| o.state_len()).sum();
+        let loop_in = Matrix::from_fn(q, n + inputs, |i, j| {
+            if j < n {
+                c_z.get(i, j)
+            } else {
+                d_zu.get(i, j - n)
+            }
+        });
+        let loop_out = Matrix::from_fn(n + p, q, |i, j| {
+            if i < n {
+                b_w.get(i, j)
+            } else {
+                d_yw.get(i - n, j)
+            }
+        });
         Ok(Lfr {
             linear,
             b_w,
             d_yw,
             c_z,
             d_zu,
+            loop_in,
+            loop_out,
             nonlinearities,
             nonlinear_len,
         })
@@ -156,19 +176,14 @@ impl MimoOperator for Lfr {
             return;
         }
         let q = self.nonlinearities.len();
-        let mut ud = [0.0; MAX_CHANNELS];
-        let ud = &mut ud[..u.len()];
-        let (x, nl) = self.linear.delayed(state, u, ud);
-        let mut z = [0.0; MAX_CHANNELS];
-        let z = &mut z[..q];
-        self.c_z.mul_add(x, z);
-        self.d_zu.mul_add(ud, z);
-        let mut w = [0.0; MAX_CHANNELS];
-        let w = &mut w[..q];
-        step_each(&self.nonlinearities, nl, z, w);
-        self.linear.output(x, ud, y);
-        self.d_yw.mul_add(w, y);
-        self.linear.advance(x, ud, |next| self.b_w.mul_add(w, next));
+        self.linear.step_with(state, u, y, |xu, out, nl| {
+            with_scratch(2 * q, |zw| {
+                let (z, w) = zw.split_at_mut(q);
+                self.loop_in.mul_add(xu, z);
+                step_each(&self.nonlinearities, nl, z, w);
+                self.loop_out.mul_add(w, out);
+            })
+        });
     }
 
     /// The length, the linear part's check, then each nonlinearity's own

@@ -15,6 +15,25 @@ pub const MAX_STATES: usize = 256;
 /// Longest delay of one input, in samples.
 pub const MAX_INPUT_DELAY: usize = 4096;
 
+/// The longest scratch a step takes: the next state and the outputs, or
+/// the state and the delayed inputs, side by side.
+const SCRATCH: usize = MAX_STATES + MAX_CHANNELS;
+
+/// Run `f` on a zeroed scratch slice of `len` values (at most `SCRATCH`)
+/// on the stack, so that a step never allocates: from the smallest of three
+/// sizes that holds it, since zeroing the largest for a few states would
+/// cost more than the step's arithmetic.
+#[inline(always)]
+pub(crate) fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f64]) -> R) -> R {
+    if len <= 8 {
+        f(&mut [0.0; 8][..len])
+    } else if len <= 32 {
+        f(&mut [0.0; 32][..len])
+    } else {
+        f(&mut [0.0; SCRATCH][..len.min(SCRATCH)])
+    }
+}
+
 /// A dense `rows x cols` matrix of finite numbers, stored column by column
 /// (so that a product is a sum of scaled columns, which vectorises).
 #[derive(Debug, Clone, PartialEq)]
@@ -50,6 +69,18 @@ impl Matrix {
             cols: c,
             data,
         })
+    }
+
+    /// The `rows x cols` matrix of entries `f(i, j)` (the blocks of a
+    /// partitioned matrix, put together once so that a step is one product).
+    pub(crate) fn from_fn(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> Matrix {
+        let mut data = alloc::vec![0.0; rows * cols];
+        for j in 0..cols {
+            for i in 0..rows {
+                data[j * rows + i] = f(i, j);
+            }
+        }
+        Matrix { rows, cols, data }
     }
 
     /// Number of rows.

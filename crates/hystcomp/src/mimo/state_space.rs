@@ -11,7 +11,7 @@
 //! input's delay line (its last `delays[i]` inputs, oldest first).
 use alloc::vec::Vec;
 
-use super::linear::{Delays, Matrix, MAX_CHANNELS, MAX_STATES};
+use super::linear::{with_scratch, Delays, Matrix, MAX_CHANNELS, MAX_STATES};
 use super::operator::{lengths_fit, MimoOperator};
 use crate::error::check_count as count;
 use crate::error::{Error, Result};
@@ -30,6 +30,8 @@ pub struct StateSpace {
     b: Matrix,
     c: Matrix,
     d: Matrix,
+    /// `[A B; C D]`: a step is `[x_next; y] = [A B; C D] [x; u_d]`.
+    abcd: Matrix,
     delays: Delays,
     dt: f64,
 }
@@ -57,11 +59,18 @@ impl StateSpace {
         let d = Matrix::from_rows("d", d, (p, m), D_SHAPE)?;
         let delays = Delays::new(delays, m)?;
         let dt = crate::error::SampleTime::check("dt", dt)?;
+        let abcd = Matrix::from_fn(n + p, n + m, |i, j| match (i < n, j < n) {
+            (true, true) => a.get(i, j),
+            (true, false) => b.get(i, j - n),
+            (false, true) => c.get(i - n, j),
+            (false, false) => d.get(i - n, j - n),
+        });
         Ok(StateSpace {
             a,
             b,
             c,
             d,
+            abcd,
             delays,
             dt,
         })
@@ -97,45 +106,37 @@ impl StateSpace {
         &self.delays
     }
 
-    /// Split a state into `x` and the delay lines, push `u` into the lines
-    /// and write the delayed inputs to `ud`: the first part of every step
-    /// of a model built on this linear part.
+    /// One step with `extra(xu, out, rest)` adding to `out = [x_next; y] =
+    /// [A B; C D] xu` what a model adds to the linear part (the LFR's `B_w w`
+    /// and `D_yw w`), where `xu = [x; u_d]` and `rest` is the state after the
+    /// delay lines (the LFR's nonlinearities'). The state is `x`, the delay
+    /// lines, then `rest`.
     #[inline]
-    pub(crate) fn delayed<'s>(
+    pub(crate) fn step_with(
         &self,
-        state: &'s mut [f64],
+        state: &mut [f64],
         u: &[f64],
-        ud: &mut [f64],
-    ) -> (&'s mut [f64], &'s mut [f64]) {
-        let n = self.order();
+        y: &mut [f64],
+        extra: impl FnOnce(&[f64], &mut [f64], &mut [f64]),
+    ) {
+        let (n, m, p) = (self.order(), self.d.cols(), self.d.rows());
         let (x, rest) = state.split_at_mut(n);
         let (lines, tail) = rest.split_at_mut(self.delays.state_len());
-        if self.delays.is_none() {
-            ud.copy_from_slice(u);
-        } else {
-            self.delays.apply(lines, u, ud);
-        }
-        (x, tail)
-    }
-
-    /// `y = C x + D ud`.
-    #[inline]
-    pub(crate) fn output(&self, x: &[f64], ud: &[f64], y: &mut [f64]) {
-        y.fill(0.0);
-        self.c.mul_add(x, y);
-        self.d.mul_add(ud, y);
-    }
-
-    /// `x <- A x + B ud + extra`, where `extra(next)` adds to the next state
-    /// what a model adds to the linear part (the LFR's `B_w w`).
-    #[inline]
-    pub(crate) fn advance(&self, x: &mut [f64], ud: &[f64], extra: impl FnOnce(&mut [f64])) {
-        let mut next = [0.0; MAX_STATES];
-        let next = &mut next[..x.len()];
-        self.a.mul_add(x, next);
-        self.b.mul_add(ud, next);
-        extra(next);
-        x.copy_from_slice(next);
+        with_scratch(n + m, |xu| {
+            let (xs, ud) = xu.split_at_mut(n);
+            xs.copy_from_slice(x);
+            if self.delays.is_none() {
+                ud.copy_from_slice(u);
+            } else {
+                self.delays.apply(lines, u, ud);
+            }
+            with_scratch(n + p, |out| {
+                self.abcd.mul_add(xu, out);
+                extra(xu, out, tail);
+                x.copy_from_slice(&out[..n]);
+                y.copy_from_slice(&out[n..]);
+            })
+        })
     }
 }
 
@@ -176,11 +177,7 @@ impl MimoOperator for StateSpace {
         if !lengths_fit(self, state, u, y) {
             return;
         }
-        let mut ud = [0.0; MAX_CHANNELS];
-        let ud = &mut ud[..u.len()];
-        let (x, _) = self.delayed(state, u, ud);
-        self.output(x, ud, y);
-        self.advance(x, ud, |_| {});
+        self.step_with(state, u, y, |_, _, _| {});
     }
 }
 
