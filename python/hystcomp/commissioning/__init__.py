@@ -1,7 +1,8 @@
 """Commissioning a user's own stage: excite it, record it, design its controller.
 
 :func:`excitation` builds one input signal that identifies the hysteresis, the
-dynamics and (optionally) creep; :func:`design` takes the recording, identifies
+dynamics and (optionally) creep (:func:`mimo_multisine`: orthogonal multisines
+for a stage with several inputs); :func:`design` takes the recording, identifies
 ``H`` (the best hysteresis family by validation error), the delay and ``G``
 (through ``H``), tunes a PID for stated margins, chooses the repetitive
 controller by its predicted error, and returns a :class:`Design` with the
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 from .._lazy import lazy_attributes as _lazy_attributes
 from ._excitation import Excitation, excitation
+from ._mimo_excitation import MimoExcitation, mimo_multisine
 
 # design() fits models (scipy.optimize, slow to import): it loads on first use.
 _LAZY = {
@@ -40,8 +42,10 @@ __all__ = [
     "Design",
     "Excitation",
     "LoopCheck",
+    "MimoExcitation",
     "check_controller",
     "design",
     "excitation",
+    "mimo_multisine",
     "robustness_table",
 ]

@@ -9,7 +9,10 @@ range (validation errors separately when a split is used). ``load_recording``
 recordings. ``noise_floor`` measures the sensor's noise from a quiet stretch,
 from the differences of a periodic excitation's periods, or from a smoothing
 residual. ``check_model`` measures a saved model on another session (raw,
-re-zeroed, offset removed). Conventions and measured figures: docs/identification.md.
+re-zeroed, offset removed). ``fit_mimo`` fits the linear part of a stage with
+several inputs and outputs (MIMO FRF, McKelvey's subspace fit, refinement, order
+by validation): docs/mimo_identification.md. Conventions and measured figures:
+docs/identification.md.
 """
 
 from __future__ import annotations
@@ -34,9 +37,13 @@ _LAZY = {
     "ModelCheck": "_check_model",
     "check_model": "_check_model",
     "Fit": "_common",
+    "MimoFRF": "_mimo_frf",
+    "MimoFit": "_mimo",
+    "MimoStateSpace": "_mimo_ss",
     "auto_warmup": "_common",
     "errors": "_common",
     "fit_best": "_best",
+    "fit_mimo": "_mimo",
     "noise_floor": "_noise",
     **_FIT_FUNCTIONS,
 }
@@ -50,6 +57,10 @@ if TYPE_CHECKING:  # the names of the lazy table but the fit functions, for type
     from ._common import Fit as Fit
     from ._common import auto_warmup as auto_warmup
     from ._common import errors as errors
+    from ._mimo import MimoFit as MimoFit
+    from ._mimo import fit_mimo as fit_mimo
+    from ._mimo_frf import MimoFRF as MimoFRF
+    from ._mimo_ss import MimoStateSpace as MimoStateSpace
     from ._noise import noise_floor as noise_floor
 del TYPE_CHECKING
 

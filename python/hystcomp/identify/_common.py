@@ -74,6 +74,17 @@ def check_pair(u, y, *, minimum: int, names=("u", "y")) -> tuple[np.ndarray, np.
     return u, y
 
 
+def unpack_recording(r, name: str) -> tuple[Any, Any, float | None]:
+    """``(u, y, dt)`` of one recording ``r``: a ``(u, y)`` pair (``dt`` None) or an
+    object with ``u``, ``y`` and ``dt`` such as :class:`~hystcomp.io.Recording`."""
+    if hasattr(r, "u") and hasattr(r, "y"):
+        dt = getattr(r, "dt", None)
+        return r.u, r.y, None if dt is None else float(dt)
+    if isinstance(r, list | tuple) and len(r) == 2:
+        return r[0], r[1], None
+    raise ParameterError(f"{name}: expected a (u, y) pair or a Recording, got {type(r).__name__}")
+
+
 def recording_pairs(u, dt=None) -> tuple[list, float | None]:
     """The recordings of ``u`` (a list of ``(u, y)`` pairs or objects with ``u``,
     ``y`` and ``dt`` such as :class:`~hystcomp.io.Recording`), each checked
@@ -87,16 +98,9 @@ def recording_pairs(u, dt=None) -> tuple[list, float | None]:
         )
     pairs, dts = [], set()
     for i, r in enumerate(u):
-        if hasattr(r, "u") and hasattr(r, "y"):
-            ui, yi = r.u, r.y
-            if getattr(r, "dt", None) is not None:
-                dts.add(float(r.dt))
-        elif isinstance(r, list | tuple) and len(r) == 2:
-            ui, yi = r
-        else:
-            raise ParameterError(
-                f"u[{i}]: expected a (u, y) pair or a Recording, got {type(r).__name__}"
-            )
+        ui, yi, dti = unpack_recording(r, f"u[{i}]")
+        if dti is not None:
+            dts.add(dti)
         pairs.append(check_pair(ui, yi, minimum=8, names=(f"u[{i}]", f"y[{i}]")))
     if dt is None and len(dts) == 1:
         dt = dts.pop()

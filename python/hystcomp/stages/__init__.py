@@ -10,11 +10,15 @@
 - :func:`lightly_damped_stage`, :func:`off_axis_stage`: lightly damped
   :class:`ModalStage` s (Bouc-Wen hysteresis, creep, structural modes, an input
   delay, sensor noise) that no controller here was tuned for, for commissioning.
+- :class:`CoupledStage`, :func:`coupled_stage`: a three-actuator stage with
+  per-axis hysteresis, coupled lightly damped modes that soften with amplitude
+  and sensors between the actuators, for multi-axis identification.
 - :func:`decaying_sinusoid`: Leang & Devasia's initialisation input, also for hardware.
 """
 
 from __future__ import annotations
 
+from ._coupled_stage import COUPLED_LEVELS, COUPLED_MODES, CoupledStage, coupled_stage
 from ._hysteretic import HystereticStage
 from ._initialization import decaying_sinusoid
 from ._iterative_stage import ITERATIVE_STAGE, iterative_stage
@@ -28,6 +32,10 @@ from ._repetitive_stage import (
 )
 
 __all__ = [
+    "COUPLED_LEVELS",
+    "COUPLED_MODES",
+    "CoupledStage",
+    "coupled_stage",
     "SHAN_LEANG_PI",
     "ITERATIVE_STAGE",
     "HystereticStage",

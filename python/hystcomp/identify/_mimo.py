@@ -1,0 +1,376 @@
+"""Identification of a stage with several inputs and outputs: the linear part.
+
+:func:`fit_mimo` takes experiments (``(u, y)`` pairs of ``(n, m)`` and ``(n, p)``
+arrays, or Recordings), estimates the MIMO FRF at the excited lines with its
+noise variance (``_mimo_frf``: periodic steady state first, H1 otherwise), fits
+a discrete state space to it for each candidate order by McKelvey's subspace
+algorithm (``_mimo_ss``), chooses the order by validation, refines that order by
+weighted nonlinear least squares on the FRF, and reports the time-domain errors
+per output and per experiment beside the noise floor. The identification guide
+for multi-axis stages (docs/mimo_identification.md) gives the equations.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._errors import ParameterError
+from .._validate import as_int
+from ._mimo_frf import MimoFRF, h1_frf, periodic_frf, read_experiments, steady_rows
+from ._mimo_ss import MimoStateSpace, fit_state_space, frequency_response, frf_weights
+from ._noise import noise_floor
+
+ORDERS = tuple(range(2, 31, 2))
+"""The orders :func:`fit_mimo` tries by default (those the lines allow)."""
+REFINE_NFEV = 30
+"""Default budget of the refinement, evaluations of the residual."""
+HELD_LINE_EVERY = 4
+"""With validation on lines, every this-many-th line is held out."""
+
+
+@dataclass(eq=False)
+class MimoFit:
+    """The result of :func:`fit_mimo`.
+
+    Attributes
+    ----------
+    model : MimoStateSpace
+        The fitted linear part, ``simulate(u) -> (n, p)`` from rest, with ``a``,
+        ``b``, ``c``, ``d`` and ``dt``; it maps deviations from the operating
+        point ``u0`` to deviations from ``y0`` (:meth:`predict` adds them).
+    frf : MimoFRF
+        The nonparametric estimate: ``f`` (Hz), ``G`` ``(lines, p, m)`` and its
+        ``variance``.
+    order : int
+        The chosen number of states.
+    orders : list of dict
+        The order table: per candidate ``order``, ``cost`` (the weighted rms FRF
+        error on the fitted lines, 1 at the noise), ``validation`` (the score the
+        choice minimised: the mean NRMSE, percent, on held-out experiments, or the
+        weighted rms FRF error on held-out lines) and ``stable``.
+    validation : str
+        ``"experiments"`` or ``"lines"``: what was held out to choose the order.
+    u0, y0 : numpy.ndarray
+        The operating point: the mean training input, and the output offset.
+    nrmse : numpy.ndarray
+        Per output, RMSE over std of the output, percent, pooled over the
+        experiments' steady samples.
+    e_rms : numpy.ndarray
+        Per output, rms error in percent of the output's range (the papers'
+        definition), pooled likewise.
+    experiment_nrmse, experiment_e_rms : numpy.ndarray
+        The same per experiment, ``(experiments, p)``.
+    noise_floor : numpy.ndarray
+        Per output, the sensor noise's standard deviation, output units (from the
+        period-to-period spread of periodic experiments; else the smoothing
+        estimate, an upper bound).
+    noise_nrmse : numpy.ndarray
+        The noise floor as an NRMSE, percent: what no model can beat.
+    info : dict
+        ``time_s``, ``frf_method``, ``subspace_cost``, ``cost``, ``nfev``, ...
+    """
+
+    model: MimoStateSpace
+    frf: MimoFRF
+    order: int
+    orders: list
+    validation: str
+    u0: np.ndarray
+    y0: np.ndarray
+    nrmse: np.ndarray
+    e_rms: np.ndarray
+    experiment_nrmse: np.ndarray
+    experiment_e_rms: np.ndarray
+    noise_floor: np.ndarray
+    noise_nrmse: np.ndarray
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def nrmse_mean(self) -> float:
+        """The NRMSE averaged over the outputs, percent (the headline figure)."""
+        return float(np.mean(self.nrmse))
+
+    def predict(self, u) -> np.ndarray:
+        """The outputs the fit predicts for the inputs ``u``, from rest.
+
+        Parameters
+        ----------
+        u : array_like
+            ``(n, m)`` inputs, as recorded.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n, p)``, recorded output units.
+        """
+        return self.model.simulate(np.asarray(u, float) - self.u0) + self.y0
+
+    def summary(self) -> str:
+        """The fit as a plain-text report: the order table and the errors per output.
+
+        Returns
+        -------
+        str
+            Several lines.
+        """
+        rows = [
+            f"MIMO linear fit: {self.model.inputs} inputs, {self.model.outputs} outputs, "
+            f"order {self.order} (chosen on held-out {self.validation}), "
+            f"FRF {self.info.get('frf_method')} at {self.frf.f.size} lines, "
+            f"{self.info.get('time_s', float('nan')):.1f} s",
+            "order  cost      validation  stable",
+        ]
+        for r in self.orders:
+            mark = " *" if r["order"] == self.order else ""
+            rows.append(
+                f"{r['order']:5d}  {r['cost']:8.3g}  {r['validation']:10.4g}  "
+                f"{'yes' if r['stable'] else 'no'}{mark}"
+            )
+        rows.append("output  e_rms %  NRMSE %  noise NRMSE %")
+        for i in range(self.model.outputs):
+            rows.append(
+                f"y{i + 1:<5d}  {self.e_rms[i]:7.3f}  {self.nrmse[i]:7.3f}  "
+                f"{self.noise_nrmse[i]:13.3f}"
+            )
+        rows.append(f"mean    {np.mean(self.e_rms):7.3f}  {self.nrmse_mean:7.3f}")
+        return "\n".join(rows)
+
+    def __repr__(self) -> str:
+        return (
+            f"MimoFit(order={self.order}, inputs={self.model.inputs}, "
+            f"outputs={self.model.outputs}, nrmse_mean={self.nrmse_mean:.3g} %)"
+        )
+
+
+def _frf(exps, dt, transient) -> MimoFRF:
+    if all(e.period for e in exps):
+        return periodic_frf(exps, dt, transient)
+    return h1_frf(exps, dt, transient)
+
+
+def _candidates(order, frf: MimoFRF) -> list[int]:
+    M, p, m = frf.G.shape
+    fits = [n for n in ORDERS if 2 * M * m >= (n + 1) * (m + p) and (n + 1) * p > n]
+    if order is None:
+        if not fits:
+            raise ParameterError(f"experiments: {M} excited lines are too few for any order")
+        return fits
+    many = order if isinstance(order, list | tuple) else [order]
+    if not many:
+        raise ParameterError("order: expected an order or a non-empty list of orders")
+    return [as_int("order", n, minimum=1, maximum=200) for n in many]
+
+
+def _errors(predict, exps, transient):
+    """``(nrmse, e_rms)`` per experiment ``(E, p)`` and pooled ``(p,)``, percent,
+    over each experiment's steady samples."""
+    per_n, per_e, err, ref = [], [], [], []
+    for e in exps:
+        rows = steady_rows(e, transient)
+        r = predict(e.u)[rows] - e.y[rows]
+        y = e.y[rows]
+        rms = np.sqrt(np.mean(r**2, axis=0))
+        per_n.append(100 * rms / _nonzero(np.std(y, axis=0)))
+        per_e.append(100 * rms / _nonzero(np.ptp(y, axis=0)))
+        err.append(r)
+        ref.append(y)
+    r, y = np.concatenate(err), np.concatenate(ref)
+    rms = np.sqrt(np.mean(r**2, axis=0))
+    pooled = (100 * rms / _nonzero(np.std(y, axis=0)), 100 * rms / _nonzero(np.ptp(y, axis=0)))
+    return np.array(per_n), np.array(per_e), pooled
+
+
+def _nonzero(x: np.ndarray) -> np.ndarray:
+    return np.where(x > 0, x, np.nan)
+
+
+def _held_nrmse(model: MimoStateSpace, exps, transient) -> float:
+    """The mean NRMSE (percent) of ``model`` on held-out experiments, each
+    prediction's and output's mean removed (the offset is one constant a
+    training set fixes; the dynamics are what is validated)."""
+    scores = []
+    for e in exps:
+        rows = steady_rows(e, transient)
+        pred = model.simulate(e.u - e.u.mean(axis=0))[rows]
+        y = e.y[rows]
+        r = (pred - pred.mean(axis=0)) - (y - y.mean(axis=0))
+        scores.append(100 * np.sqrt(np.mean(r**2, axis=0)) / _nonzero(np.std(y, axis=0)))
+    return float(np.nanmean(scores))
+
+
+def _split(exps, validation, dt, transient):
+    """``(scheme, train FRF, score)``: ``score(model)`` is the validation figure."""
+    m = exps[0].u.shape[1]
+    if validation is None:
+        periodic = all(e.period for e in exps)
+        validation = "experiments" if periodic and len(exps) >= 2 * m else "lines"
+    if isinstance(validation, list | tuple):
+        held, _ = read_experiments(list(validation), dt, None)
+        if (held[0].u.shape[1], held[0].y.shape[1]) != (m, exps[0].y.shape[1]):
+            raise ParameterError(
+                "validation: the held-out experiments have other numbers of inputs or outputs"
+            )
+        return "experiments", _frf(exps, dt, transient), lambda mdl: _held_nrmse(mdl, held, None)
+    if validation == "experiments":
+        if len(exps) < 2 * m:
+            raise ParameterError(
+                f"validation: 'experiments' holds out the last {m} experiments; expected at "
+                f"least {2 * m}, got {len(exps)}"
+            )
+        train, held = exps[:-m], exps[-m:]
+        return (
+            "experiments",
+            _frf(train, dt, transient),
+            lambda mdl: _held_nrmse(mdl, held, transient),
+        )
+    if validation != "lines":
+        raise ParameterError(
+            "validation: expected None, 'experiments', 'lines' or a list of held-out "
+            f"experiments, got {validation!r}"
+        )
+    full = _frf(exps, dt, transient)
+    held = np.zeros(full.f.size, bool)
+    held[HELD_LINE_EVERY - 1 :: HELD_LINE_EVERY] = True
+    test = full.subset(held)
+    w = frf_weights(test.G, test.variance)
+
+    def score(mdl):
+        e = (frequency_response(mdl.a, mdl.b, mdl.c, mdl.d, test.z) - test.G) * w
+        return float(np.sqrt(np.mean(np.abs(e) ** 2)))
+
+    return "lines", full.subset(~held), score
+
+
+def _choose(candidates, train: MimoFRF, score, feedthrough: bool) -> tuple[int, list]:
+    """The order with the lowest validation score among ``candidates`` (each fitted
+    by the subspace step on ``train``) and the order table."""
+    table = []
+    for n in candidates:
+        try:
+            mdl, info = fit_state_space(train, n, feedthrough=feedthrough, refine_fit=False)
+        except (ParameterError, np.linalg.LinAlgError):
+            continue
+        stable = bool((np.abs(mdl.poles) < 1).all())
+        table.append({"order": n, "cost": info["cost"], "validation": score(mdl), "stable": stable})
+    ok = [r for r in table if r["stable"] and np.isfinite(r["validation"])]
+    if not ok:
+        raise ParameterError(
+            f"order: no candidate order ({candidates}) gave a stable model the lines support"
+        )
+    return min(ok, key=lambda r: r["validation"])["order"], table
+
+
+def _noise(exps, transient) -> np.ndarray:
+    """Per output, the noise's standard deviation pooled over the experiments."""
+    p = exps[0].y.shape[1]
+    var = np.zeros(p)
+    for e in exps:
+        rows = steady_rows(e, transient)
+        periodic = e.period and (rows.stop - rows.start) // e.period >= 2
+        for i in range(p):
+            y = e.y[rows, i]
+            s = noise_floor(y, period=e.period) if periodic else noise_floor(e.y[:, i])
+            var[i] += s**2
+    return np.sqrt(var / len(exps))
+
+
+def fit_mimo(
+    experiments,
+    dt: float | None = None,
+    order=None,
+    *,
+    period: int | None = None,
+    transient: int | None = None,
+    validation=None,
+    feedthrough: bool = True,
+    refine: bool = True,
+    **options,
+) -> MimoFit:
+    """Fit the linear part of a stage with ``m`` inputs and ``p`` outputs.
+
+    The steps (docs/mimo_identification.md gives the equations): the MIMO FRF at
+    the excited lines with its variance (periodic experiments: the transient
+    periods dropped, the rest averaged, the variance from the period-to-period
+    spread; arbitrary ones: the H1 estimate from Welch's cross spectra);
+    McKelvey's frequency-domain subspace fit for each candidate order; the order
+    with the lowest validation score; that order refined by weighted nonlinear
+    least squares on the FRF (``scipy.optimize.least_squares``, weights one over
+    the FRF's standard deviation); the time-domain errors per output and per
+    experiment.
+
+    Parameters
+    ----------
+    experiments : list
+        ``(u, y)`` pairs of ``(n, m)`` and ``(n, p)`` arrays, or Recordings with
+        such ``u`` and ``y`` (:func:`~hystcomp.io.load_recording` with lists of
+        columns). Periodic experiments need ``m`` of them per realisation
+        (:func:`~hystcomp.commissioning.mimo_multisine`).
+    dt : float, optional
+        Sample time, seconds (default: the Recordings').
+    order : int or list of int, optional
+        The number of states, or the candidates to choose from by validation
+        (default: :data:`ORDERS` that the lines allow).
+    period : int, optional
+        The excitation's period, samples (default: detected from ``u``; 0 found
+        means arbitrary experiments).
+    transient : int, optional
+        Periods dropped at the start of each periodic experiment (default 1 when
+        it has three or more), or samples for arbitrary ones (default a tenth).
+    validation : {None, "experiments", "lines"} or list, optional
+        What chooses the order: ``"experiments"`` holds out the last ``m``
+        experiments (one realisation; the default when there are at least two),
+        ``"lines"`` every fourth line, or a list of held-out experiments.
+    feedthrough : bool, optional
+        Fit ``d`` (else ``d = 0``).
+    refine : bool, optional
+        Refine the chosen order (else the subspace estimate is kept).
+    **options
+        Passed to ``scipy.optimize.least_squares`` (``max_nfev`` default 30).
+
+    Returns
+    -------
+    MimoFit
+        The model, the FRF, the order table, the errors and the noise floor.
+
+    Raises
+    ------
+    ParameterError
+        Experiments of bad shapes or with different numbers of inputs or
+        outputs, fewer periodic experiments than inputs, inputs that do not span
+        the lines, a bad ``dt``, ``order``, ``period``, ``transient`` or
+        ``validation``, or no stable fit.
+    """
+    start = time.perf_counter()
+    exps, dt = read_experiments(experiments, dt, period)
+    scheme, train, score = _split(exps, validation, dt, transient)
+    candidates = _candidates(order, train)
+    chosen, table = _choose(candidates, train, score, feedthrough)
+    frf = _frf(exps, dt, transient)
+    opts = {"max_nfev": REFINE_NFEV, **options}
+    model, info = fit_state_space(frf, chosen, feedthrough=feedthrough, refine_fit=refine, **opts)
+    u0 = np.mean(np.concatenate([e.u[steady_rows(e, transient)] for e in exps]), axis=0)
+    offsets = [(e.y - model.simulate(e.u - u0))[steady_rows(e, transient)] for e in exps]
+    y0 = np.mean(np.concatenate(offsets), axis=0)
+    per_n, per_e, pooled = _errors(lambda u: model.simulate(u - u0) + y0, exps, transient)
+    sigma = _noise(exps, transient)
+    std = np.std(np.concatenate([e.y[steady_rows(e, transient)] for e in exps]), axis=0)
+    info = dict(info, frf_method=frf.method, time_s=time.perf_counter() - start)
+    return MimoFit(
+        model,
+        frf,
+        chosen,
+        table,
+        scheme,
+        u0,
+        y0,
+        *pooled,
+        per_n,
+        per_e,
+        sigma,
+        100 * sigma / _nonzero(std),
+        info,
+    )
