@@ -73,6 +73,7 @@ nitpick_ignore = [
         "control.TransferFunction",
         "control.StateSpace",
         "scipy.signal.lti",
+        "scipy.signal.StateSpace",
         "scipy.optimize.OptimizeResult",
         "matplotlib.figure.Figure",
         "matplotlib.axes.Axes",

@@ -420,7 +420,65 @@ def _save_fit_plot(fit, rec, path, force) -> None:
     atomic_write(path, buf.getvalue(), force=force)
 
 
+MIMO_MODELS = ("linear",)
+"""The ``--model`` choices of ``hystcomp fit`` with ``--inputs``/``--outputs``."""
+LATER_MODELS = ("hammerstein", "lfr")
+"""MIMO models ``hystcomp fit`` names but does not fit yet."""
+
+
+def _cmd_fit_mimo(args) -> int:
+    """``hystcomp fit --inputs ... --outputs ...``: the linear part of a stage with
+    several inputs and outputs (:func:`~hystcomp.identify.fit_mimo`), one
+    recording a experiment."""
+    from . import identify  # deferred: identify imports scipy.optimize (slow)
+
+    if args.columns:
+        raise CliError("--columns: give --columns U Y for one axis or --inputs/--outputs, not both")
+    if not (args.input_columns and args.output_columns):
+        raise CliError("--inputs: a MIMO fit needs both --inputs and --outputs (lists of columns)")
+    kind = args.model or "linear"
+    if kind not in MIMO_MODELS:
+        raise CliError(
+            f"--model: {kind} is not available for several inputs and outputs yet; "
+            f"expected {' or '.join(MIMO_MODELS)}"
+        )
+    for opt in ("out", "plot"):
+        if getattr(args, opt):
+            raise CliError(f"--{opt}: not available for a MIMO fit yet (the table is printed)")
+    recs = [
+        identify.load_recording(
+            p, u=list(args.input_columns), y=list(args.output_columns), dt=args.dt
+        )
+        for p in args.recording
+    ]
+    fit = identify.fit_mimo(recs, args.dt, order=args.order)
+    data = {
+        "model": kind,
+        "order": fit.order,
+        "orders": fit.orders,
+        "validation": fit.validation,
+        "inputs": list(args.input_columns),
+        "outputs": list(args.output_columns),
+        "nrmse": fit.nrmse.tolist(),
+        "e_rms": fit.e_rms.tolist(),
+        "noise_nrmse": fit.noise_nrmse.tolist(),
+        "experiment_nrmse": fit.experiment_nrmse.tolist(),
+        "time_s": fit.info["time_s"],
+    }
+    _emit(args, data, f"{', '.join(args.recording)}:\n{fit.summary()}")
+    return 0
+
+
 def _cmd_fit(args) -> int:
+    if args.input_columns or args.output_columns:
+        return _cmd_fit_mimo(args)
+    if args.model in (*MIMO_MODELS, *LATER_MODELS):
+        raise CliError(
+            f"--model: {args.model} is a model of several inputs and outputs; give "
+            "--inputs and --outputs (lists of columns)"
+        )
+    args.model = args.model or "pi"
+    args.order = 2 if args.order is None else args.order
     recs, fit, best = _fit_recordings(args)
     rec = recs[0]
     kind = args.model
@@ -541,15 +599,53 @@ def _check_arguments(c) -> None:
     )
 
 
+def _cmd_excite_mimo(args) -> int:
+    """``hystcomp excite --inputs m``: orthogonal multisine experiments, one CSV
+    (t, u1..um) an experiment, ``OUT-1.csv``, ``OUT-2.csv``, ..."""
+    from .commissioning import mimo_multisine  # deferred: only this command needs it
+
+    if args.output in (None, "-"):
+        raise CliError("--output: --inputs writes one CSV an experiment; give a file name")
+    ex = mimo_multisine(
+        args.dt,
+        args.u_min,
+        args.u_max,
+        args.inputs,
+        realisations=args.realisations,
+        periods=args.periods,
+        period=args.period,
+        bandwidth=0.94 if args.bandwidth is None else args.bandwidth,
+        amplitude=args.amplitude,
+        slew=args.slew,
+        seed=args.seed,
+    )
+    root, ext = os.path.splitext(args.output)
+    paths = [f"{root}-{k + 1}{ext or '.csv'}" for k in range(len(ex.experiments))]
+    header = ["t", *(f"u{j + 1}" for j in range(args.inputs))]
+    for path, u in zip(paths, ex.experiments, strict=True):
+        t = np.arange(u.shape[0]) * ex.dt
+        _write_csv(path, header, [t, *u.T], args.force)
+    n = ex.experiments[0].shape[0]
+    _emit(
+        args,
+        {"experiments": paths, "samples": n, "dt": ex.dt, "period": ex.period},
+        f"{len(paths)} experiments of {n} samples ({args.periods} periods of {ex.period}) at "
+        f"dt = {ex.dt:g} s, lines to {ex.f[-1]:g} Hz: {paths[0]} ... {paths[-1]}",
+    )
+    return 0
+
+
 def _cmd_excite(args) -> int:
     from .commissioning import excitation  # deferred: only this command needs it
 
+    if args.inputs is not None:
+        return _cmd_excite_mimo(args)
     ex = excitation(
         args.dt,
         args.u_min,
         args.u_max,
         args.seed,
-        bandwidth=args.bandwidth,
+        bandwidth=0.5 if args.bandwidth is None else args.bandwidth,
         creep=args.creep,
         layout=args.layout,
         u_rest=args.u_rest,
@@ -821,7 +917,10 @@ def _excite_arguments(c) -> None:
     c.add_argument("--u-max", type=float, required=True, help="highest command")
     c.add_argument("--seed", type=int, default=0, help="seed of the multisine's phases")
     c.add_argument(
-        "--bandwidth", type=float, default=0.5, help="top multisine line, fraction of Nyquist"
+        "--bandwidth",
+        type=float,
+        default=None,
+        help="top multisine line, fraction of Nyquist (0.5; with --inputs 0.94)",
     )
     c.add_argument("--creep", action="store_true", help="append 60 s of held steps (creep)")
     c.add_argument(
@@ -837,6 +936,17 @@ def _excite_arguments(c) -> None:
     )
     c.add_argument("--slew", type=float, help="largest slew rate, command units per second")
     c.add_argument("--output", "-o", help="CSV file to write (default: stdout)")
+    c.add_argument(
+        "--inputs",
+        type=int,
+        help="orthogonal multisines for this many inputs instead, OUT-1.csv, OUT-2.csv, ... "
+        "(t, u1..um each)",
+    )
+    c.add_argument(
+        "--realisations", type=int, default=2, help="--inputs: phase realisations (m files each)"
+    )
+    c.add_argument("--periods", type=int, default=3, help="--inputs: periods an experiment")
+    c.add_argument("--period", type=int, default=4096, help="--inputs: samples a period")
 
 
 def _design_arguments(c) -> None:
@@ -891,18 +1001,33 @@ def _fit_arguments(c) -> None:
     )
     c.add_argument(
         "--model",
-        choices=[*METHODS, "auto"],
-        default="pi",
-        help="fit method: "
+        choices=[*METHODS, "auto", *MIMO_MODELS, *LATER_MODELS],
+        default=None,
+        help="fit method (default pi; linear with --inputs): "
         + "; ".join(f"{m.name}: {m.help}" for m in METHODS.values())
         + "; auto: every hysteresis family, scored by blocked cross-validation, the "
-        "simplest within one standard error of the best (fit_best)",
+        "simplest within one standard error of the best (fit_best); linear: the linear "
+        "part of a stage with several inputs and outputs (fit_mimo; hammerstein and lfr "
+        "are not available yet)",
     )
     _recording_columns(c)
+    c.add_argument(
+        "--inputs",
+        nargs="+",
+        type=_int_or_name,
+        dest="input_columns",
+        help="input columns of a stage with several axes (with --outputs; one recording an "
+        "experiment)",
+    )
+    c.add_argument(
+        "--outputs", nargs="+", type=_int_or_name, dest="output_columns", help="its output columns"
+    )
     c.add_argument("--dt", type=float, help="sample time (s)")
     c.add_argument("--n", type=int, default=8, help="plays (pi, pi-free, inverse-play)")
     c.add_argument("--levels", type=int, default=20, help="Preisach grid levels")
-    c.add_argument("--order", type=int, default=2, help="dynamics order")
+    c.add_argument(
+        "--order", type=int, default=None, help="dynamics order (2; MIMO: chosen by validation)"
+    )
     c.add_argument(
         "--validation",
         type=_fraction,

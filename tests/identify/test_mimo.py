@@ -62,6 +62,9 @@ def test_periodic_frf_matches_the_true_response_and_its_variance_the_error():
     err = np.abs(noisy.frf.G - true_frf(*sys, noisy.frf.f)) ** 2
     ratio = float(np.mean(err / noisy.frf.variance))
     assert 0.7 < ratio < 1.4, ratio  # the variance is the error's, from the spread
+    # a linear system: the realisations scatter by the noise alone
+    spread = float(np.mean(noisy.frf.total_variance / noisy.frf.variance))
+    assert 0.8 < spread < 1.25, spread
 
 
 def test_subspace_fit_recovers_the_poles_and_the_response():
@@ -169,6 +172,8 @@ def test_coupled_stage_at_three_levels():
                 (u, stage.record(u, seed=100 * seed + k)) for k, u in enumerate(ex.experiments)
             ]
     one = fit_mimo([x for lv in COUPLED_LEVELS for x in train[lv]], stage.dt)
+    # the realisations scatter by the nonlinear distortions, far above the noise
+    assert np.median(one.frf.total_variance / one.frf.variance) > 10
     for level in COUPLED_LEVELS:
         own = fit_mimo(train[level], stage.dt)
         held = fit_mimo(test[level], stage.dt, order=own.order, refine=False)

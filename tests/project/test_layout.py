@@ -104,7 +104,13 @@ def test_subpackages_all_come_from_the_shortcut_table():
     moved = {"Cascade", "Creep", "DiscreteTF", "Series"}  # models' blocks, kept in control
     extra = {
         "models": {"SHAN_LEANG_PI", "rezero", "rezero_compensator"},
-        "commissioning": {"LoopCheck", "check_controller", "robustness_table"},
+        "commissioning": {
+            "LoopCheck",
+            "MimoExcitation",
+            "check_controller",
+            "mimo_multisine",
+            "robustness_table",
+        },
         "io": {"atomic_write", "check_target", "register"},
         "control": {
             "CONTROLLERS",

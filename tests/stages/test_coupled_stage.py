@@ -22,7 +22,7 @@ def _linear_actuators(stage: CoupledStage) -> CoupledStage:
     to within 1e-6) and its modes not softened: the linear stage."""
     acts = tuple(BoucWen(H.d - H.A + 1e-8, 1e-8, H.beta, H.gamma) for H in stage.actuators)
     modes = tuple(m[:5] + (0.0,) for m in stage.modes)
-    return dataclasses.replace(stage, actuators=acts, modes=modes, _cache={})
+    return dataclasses.replace(stage, actuators=acts, modes=modes)
 
 
 def test_simulation_of_the_linear_stage_is_its_true_linear_state_space():
@@ -63,7 +63,7 @@ def _response(ss, f):
 
 
 def test_modes_soften_with_amplitude():
-    stage = dataclasses.replace(coupled_stage(noise_rms=0.0), _cache={})
+    stage = coupled_stage(noise_rms=0.0)
     peaks = []
     for level in (COUPLED_LEVELS[0], COUPLED_LEVELS[-1]):
         ex = mimo_multisine(stage.dt, -100, 100, 3, realisations=1, periods=3, rms=level)

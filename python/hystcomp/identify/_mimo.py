@@ -54,16 +54,20 @@ class MimoFit:
         weighted rms FRF error on held-out lines) and ``stable``.
     validation : str
         ``"experiments"`` or ``"lines"``: what was held out to choose the order.
-    u0, y0 : numpy.ndarray
-        The operating point: the mean training input, and the output offset.
+    u0 : numpy.ndarray
+        The operating point's input: the mean training input.
+    y0 : numpy.ndarray
+        The output offset at it.
     nrmse : numpy.ndarray
         Per output, RMSE over std of the output, percent, pooled over the
         experiments' steady samples.
     e_rms : numpy.ndarray
         Per output, rms error in percent of the output's range (the papers'
         definition), pooled likewise.
-    experiment_nrmse, experiment_e_rms : numpy.ndarray
-        The same per experiment, ``(experiments, p)``.
+    experiment_nrmse : numpy.ndarray
+        The NRMSE per experiment and output, ``(experiments, p)``.
+    experiment_e_rms : numpy.ndarray
+        The e_rms likewise.
     noise_floor : numpy.ndarray
         Per output, the sensor noise's standard deviation, output units (from the
         period-to-period spread of periodic experiments; else the smoothing
@@ -236,7 +240,7 @@ def _split(exps, validation, dt, transient):
     held = np.zeros(full.f.size, bool)
     held[HELD_LINE_EVERY - 1 :: HELD_LINE_EVERY] = True
     test = full.subset(held)
-    w = frf_weights(test.G, test.variance)
+    w = frf_weights(test.G, test.weight_variance)
 
     def score(mdl):
         e = (frequency_response(mdl.a, mdl.b, mdl.c, mdl.d, test.z) - test.G) * w
@@ -313,7 +317,7 @@ def fit_mimo(
         Sample time, seconds (default: the Recordings').
     order : int or list of int, optional
         The number of states, or the candidates to choose from by validation
-        (default: :data:`ORDERS` that the lines allow).
+        (default: the even orders 2 to 30 that the lines allow).
     period : int, optional
         The excitation's period, samples (default: detected from ``u``; 0 found
         means arbitrary experiments).

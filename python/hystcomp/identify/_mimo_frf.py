@@ -9,7 +9,11 @@ the ``P`` periods, ``U_e(k)``, ``Y_e(k)``, with the variance of that mean from t
 period-to-period spread, ``var Y_e(k) = sum_l |Y_{e,l}(k) - Y_e(k)|^2 / (P (P-1))``.
 At each excited line ``k`` the ``E >= m`` experiments give ``Y = G U`` with ``U``
 ``m x E`` and ``Y`` ``p x E``; its least-squares solution ``G = Y W``, ``W = U^H (U
-U^H)^-1``, has ``var G_ij = sum_e var Y_{e,i} |W_ej|^2``.
+U^H)^-1``, has ``var G_ij = sum_e var Y_{e,i} |W_ej|^2``. When the experiments are
+``R >= 2`` realisations of ``m`` each, ``G`` is solved per realisation and
+averaged (each realisation weighs the same, whatever its amplitude), and the
+spread of the ``R`` estimates gives the total variance, noise and nonlinear
+distortions together (Pintelon & Schoukens' robust method).
 
 Arbitrary experiments: the H1 estimate ``G = S_yu S_uu^-1`` from Welch's cross
 spectra (``scipy.signal.csd``) summed over the experiments, with ``var G_ij =
@@ -63,6 +67,10 @@ class MimoFRF:
         Sample time, seconds.
     method : str
         ``"periodic"`` or ``"H1"``.
+    total_variance : numpy.ndarray or None
+        With several realisations, the variance of ``G`` from their spread: the
+        noise and the nonlinear distortions the phases randomise (Pintelon &
+        Schoukens' robust method); ``None`` otherwise.
     """
 
     f: np.ndarray
@@ -70,6 +78,15 @@ class MimoFRF:
     variance: np.ndarray
     dt: float
     method: str
+    total_variance: np.ndarray | None = None
+
+    @property
+    def weight_variance(self) -> np.ndarray:
+        """The variance the fits weight by, :attr:`total_variance` when known (with
+        the noise's as a floor), else :attr:`variance`."""
+        if self.total_variance is None:
+            return self.variance
+        return np.fmax(self.total_variance, self.variance)
 
     @property
     def z(self) -> np.ndarray:
@@ -89,7 +106,8 @@ class MimoFRF:
         MimoFRF
             The same estimate at those lines.
         """
-        return MimoFRF(self.f[keep], self.G[keep], self.variance[keep], self.dt, self.method)
+        total = None if self.total_variance is None else self.total_variance[keep]
+        return MimoFRF(self.f[keep], self.G[keep], self.variance[keep], self.dt, self.method, total)
 
 
 def _as_2d(name: str, x) -> np.ndarray:
@@ -188,7 +206,9 @@ def steady_rows(exp: Experiment, transient) -> slice:
         t = transient_periods(exp, transient)
         return slice(t * exp.period, (exp.u.shape[0] // exp.period) * exp.period)
     n = exp.u.shape[0]
-    start = n // 10 if transient is None else as_int("transient", transient, 0, n - 8)
+    start = (
+        n // 10 if transient is None else as_int("transient", transient, minimum=0, maximum=n - 8)
+    )
     return slice(start, n)
 
 
@@ -245,12 +265,25 @@ def periodic_frf(exps: list[Experiment], dt: float, transient) -> MimoFRF:
             f"span the {m} inputs; expected orthogonal realisations (each line excited in "
             "m experiments with independent phases)"
         )
+    f = lines / (exps[0].period * dt)
+    R = len(exps) // m
+    if R >= 2 and len(exps) == R * m:  # realisations of m experiments each
+        parts = [_solve(U[..., r * m : (r + 1) * m], Y[..., r * m : (r + 1) * m],
+                        V[..., r * m : (r + 1) * m]) for r in range(R)]  # fmt: skip
+        Gr = np.stack([g for g, _ in parts])
+        noise = np.mean([v for _, v in parts], axis=0) / R
+        total = np.sum(np.abs(Gr - Gr.mean(axis=0)) ** 2, axis=0) / (R * (R - 1))
+        return MimoFRF(f, Gr.mean(axis=0), noise, dt, "periodic", total)
+    G, var = _solve(U, Y, V)
+    return MimoFRF(f, G, var, dt, "periodic")
+
+
+def _solve(U, Y, V):
+    """``(G, var G)`` of ``Y = G U`` at each line in least squares, ``var`` the
+    noise variance ``V`` of ``Y`` carried through."""
     Uh = np.conj(np.swapaxes(U, 1, 2))  # (lines, E, m)
     W = Uh @ np.linalg.inv(U @ Uh)  # (lines, E, m)
-    G = Y @ W
-    var = np.einsum("lie,lej->lij", V, np.abs(W) ** 2)
-    f = lines / (exps[0].period * dt)
-    return MimoFRF(f, G, var, dt, "periodic")
+    return Y @ W, np.einsum("lie,lej->lij", V, np.abs(W) ** 2)
 
 
 def h1_frf(exps: list[Experiment], dt: float, transient) -> MimoFRF:
@@ -273,10 +306,10 @@ def h1_frf(exps: list[Experiment], dt: float, transient) -> MimoFRF:
     f = np.arange(Suu.shape[0]) / (nper * dt)
     s = np.linalg.svd(Suu, compute_uv=False)
     ok = (s[:, -1] > SPANNED * s[:, 0].max()) & (f > 0)
-    if m > 1 and not ok.any():
+    if not ok.any():
         raise ParameterError(
-            f"experiments: the {m} inputs are correlated at every frequency; expected "
-            "independent inputs (or periodic orthogonal realisations)"
+            f"experiments: the {m} input(s) leave every frequency unexcited or correlated; "
+            "expected independent, exciting inputs (or periodic orthogonal realisations)"
         )
     inv = np.linalg.inv(Suu[ok])
     G = Syu[ok] @ inv

@@ -356,7 +356,7 @@ def fit_state_space(frf, n: int, *, feedthrough: bool = True, refine_fit: bool =
     weighted refinement; an unstable result has its poles reflected inside and
     ``b``, ``d`` refitted."""
     z, G = frf.z, frf.G
-    w = frf_weights(G, frf.variance)
+    w = frf_weights(G, frf.weight_variance)
     a, b, c, d = mckelvey(z, G, n, weights=w)
     if not feedthrough:
         b, d = fit_bd(a, c, z, G, w, feedthrough=False)

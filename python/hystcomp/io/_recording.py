@@ -37,9 +37,10 @@ class Recording:
     Attributes
     ----------
     u : numpy.ndarray
-        The command (1-D), command units.
+        The command (1-D), command units; ``(n, m)`` for ``m`` inputs.
     y : numpy.ndarray
-        The measured output, one sample per command sample, output units.
+        The measured output, one sample per command sample, output units;
+        ``(n, p)`` for ``p`` outputs.
     dt : float or None
         Sample time in seconds, or ``None`` when unknown.
     t : numpy.ndarray or None
@@ -56,11 +57,11 @@ class Recording:
 
     def __post_init__(self) -> None:
         # Built by hand as well as by load_recording: the same checks either way.
-        self.u = as_1d("u", self.u)
-        self.y = as_1d("y", self.y)
-        if self.y.size != self.u.size:
+        self.u = _signal("u", self.u)
+        self.y = _signal("y", self.y)
+        if len(self.y) != len(self.u):
             raise ParameterError(
-                f"y: expected {self.u.size} samples (as many as u), got {self.y.size}"
+                f"y: expected {len(self.u)} samples (as many as u), got {len(self.y)}"
             )
         if self.dt is not None:
             self.dt = as_float("dt", self.dt)
@@ -68,13 +69,13 @@ class Recording:
                 raise ParameterError(f"dt: expected a sample time > 0 s, got {self.dt}")
         if self.t is not None:
             self.t = as_1d("t", self.t)
-            if self.t.size != self.u.size:
+            if self.t.size != len(self.u):
                 raise ParameterError(
-                    f"t: expected {self.u.size} time stamps (as many as u), got {self.t.size}"
+                    f"t: expected {len(self.u)} time stamps (as many as u), got {self.t.size}"
                 )
 
     def __len__(self) -> int:
-        return int(self.u.size)
+        return int(self.u.shape[0])
 
     def slice(self, start: int | None = None, stop: int | None = None) -> Recording:
         """The samples ``start:stop`` as a new recording (same ``dt``).
@@ -96,6 +97,36 @@ class Recording:
 
     def __repr__(self) -> str:
         return f"Recording({len(self)} samples, dt={self.dt}, path={self.metadata.get('path')!r})"
+
+
+def _signal(name: str, x) -> np.ndarray:
+    """A 1-D signal (:func:`as_1d`), or a finite 2-D array ``(n, channels)`` of
+    several (a recording with lists of columns)."""
+    if np.ndim(x) != 2:
+        return as_1d(name, x)
+    a = np.ascontiguousarray(x, dtype=float)
+    if a.shape[1] < 1 or not np.isfinite(a).all():
+        raise ParameterError(
+            f"{name}: expected finite samples (n, channels) with a channel, got shape {a.shape}"
+        )
+    return a
+
+
+def _specs(name: str, spec) -> list[tuple[str, Any]]:
+    """``[(label, column)]`` of a column argument: one column, or a list of them
+    labelled ``name[i]``."""
+    if isinstance(spec, list | tuple):
+        if not spec:
+            raise ParameterError(f"{name}: expected a column or a non-empty list of columns")
+        return [(f"{name}[{i}]", s) for i, s in enumerate(spec)]
+    return [(name, spec)]
+
+
+def _gather(name: str, spec, pick) -> np.ndarray:
+    """The column(s) of ``spec``: ``pick(label, column)`` of each, side by side for
+    a list (``(n, k)``), the one array otherwise."""
+    parts = [pick(label, s) for label, s in _specs(name, spec)]
+    return parts[0] if not isinstance(spec, list | tuple) else np.column_stack(parts)
 
 
 def _column_index(name: str, spec, header, ncol: int) -> int:
@@ -189,7 +220,9 @@ def load_recording(
         whitespace-separated text such as aye2018's ``.dat``) or from
         ``format``.
     u, y, t : int or str, optional
-        Columns (text formats, Parquet) or variables (.mat, .npz). A column is
+        Columns (text formats, Parquet) or variables (.mat, .npz); ``u`` and ``y``
+        may be lists of them, for a stage with several inputs or outputs (the
+        recording's ``u`` and ``y`` are then ``(n, m)`` and ``(n, p)``). A column is
         a **0-based** index or, when the file has a header line (a Parquet
         file always has one), a name; a variable is a name, or a 0-based
         column of the file's one data matrix (or of ``matrix``). Defaults:
@@ -265,16 +298,16 @@ def load_recording(
         uu, yy, tt, dt_var = _binary_columns(path, format, u, y, t, matrix, limit, meta)
     else:
         uu, yy, tt, line_of = _table_columns(path, format, delimiter, u, y, t, limit, meta)
-    if uu.size != yy.size or (tt is not None and tt.size != uu.size):
+    if len(uu) != len(yy) or (tt is not None and tt.size != len(uu)):
         raise ParameterError(
-            f"y: {yy.size} samples, u: {uu.size}"
+            f"y: {len(yy)} samples, u: {len(uu)}"
             + ("" if tt is None else f", t: {tt.size}")
             + "; expected equal lengths"
         )
-    bad = ~np.isfinite(uu)
-    for a in (yy, tt):
+    bad = np.zeros(len(uu), bool)
+    for a in (uu, yy, tt):
         if a is not None:
-            bad |= ~np.isfinite(a)
+            bad |= ~np.isfinite(a) if a.ndim == 1 else ~np.isfinite(a).all(axis=1)
     if bad.any():
         rows = np.flatnonzero(bad)
         if nan == "raise":
@@ -290,11 +323,11 @@ def load_recording(
         tt = None if tt is None else tt[keep]
         meta["dropped_rows"] = rows.tolist()
     del bad
-    if uu.size < 2:
-        raise ParameterError(f"path: {path} holds {uu.size} usable samples; expected at least 2")
+    if len(uu) < 2:
+        raise ParameterError(f"path: {path} holds {len(uu)} usable samples; expected at least 2")
     dt = _sample_time(dt, tt, dt_var, meta)
     if tt is None and dt is not None:
-        tt = np.arange(uu.size) * dt
+        tt = np.arange(len(uu)) * dt
     return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
 
 
@@ -311,9 +344,9 @@ def _table_columns(path: Path, format: str, delimiter, u, y, t, limit: int, meta
             y=_default(y, header, ("y",), 1),
             t=_default(t, header, ("t", "time"), None),
         )
-        chosen.update(
-            {k: _column_index(k, s, header, ncol) for k, s in specs.items() if s is not None}
-        )
+        for k, spec in specs.items():
+            if spec is not None:
+                chosen.update({lb: _column_index(lb, s, header, ncol) for lb, s in _specs(k, spec)})
         return dict(chosen)
 
     if format == "parquet":
@@ -323,7 +356,8 @@ def _table_columns(path: Path, format: str, delimiter, u, y, t, limit: int, meta
         delim = None if format == "text" else (delimiter or sniff_delimiter(path))
         cols, header, line_of = read_text(path, delim, select)
     meta.update(header=header, columns=dict(specs))
-    uu, yy = cols[chosen["u"]], cols[chosen["y"]]
+    uu = _gather("u", specs["u"], lambda lb, _: cols[chosen[lb]])
+    yy = _gather("y", specs["y"], lambda lb, _: cols[chosen[lb]])
     tt = cols[chosen["t"]] if "t" in chosen else None
     return uu, yy, tt, line_of
 
@@ -336,8 +370,8 @@ def _binary_columns(path: Path, format: str, u, y, t, matrix, limit: int, meta: 
     uspec = "u" if u is None else u
     yspec = "y" if y is None else y
     tspec = t if t is not None else next((k for k in ("t", "time") if k in variables), None)
-    uu = _vector("u", uspec, variables, matrix)
-    yy = _vector("y", yspec, variables, matrix)
+    uu = _gather("u", uspec, lambda lb, s: _vector(lb, s, variables, matrix))
+    yy = _gather("y", yspec, lambda lb, s: _vector(lb, s, variables, matrix))
     tt = None if tspec is None else _vector("t", tspec, variables, matrix)
     dt_var = None
     for k in ("dt", "Ts"):

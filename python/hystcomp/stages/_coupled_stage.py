@@ -44,7 +44,7 @@ force is evaluated from the state at the start of each sample and held over it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -105,7 +105,6 @@ class CoupledStage:
     noise_rms: float = 0.002
     input_range: tuple = (-100.0, 100.0)
     reference_rms: float = COUPLED_LEVELS[-1]
-    _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def inputs(self) -> int:
@@ -124,20 +123,18 @@ class CoupledStage:
     def _discrete(self):
         """Per mode the ZOH step ``(Ad (K, 2, 2), Bd (K, 2))`` of ``x = (q, q')``
         driven by ``w^2 x force``, and the cubic coefficients ``alpha`` (K,)."""
-        if "discrete" not in self._cache:
-            from scipy.linalg import expm  # deferred: only simulation needs it
+        from scipy.linalg import expm  # deferred: only simulation needs it
 
-            Ad, Bd = [], []
-            for f_n, zeta, *_ in self.modes:
-                w = 2 * math.pi * f_n
-                M = np.zeros((3, 3))
-                M[:2, :2] = [[0.0, 1.0], [-(w**2), -2 * zeta * w]]
-                M[1, 2] = w**2
-                E = expm(M * self.dt)
-                Ad.append(E[:2, :2])
-                Bd.append(E[:2, 2])
-            self._cache["discrete"] = (np.array(Ad), np.array(Bd), self._alphas())
-        return self._cache["discrete"]
+        Ad, Bd = [], []
+        for f_n, zeta, *_ in self.modes:
+            w = 2 * math.pi * f_n
+            M = np.zeros((3, 3))
+            M[:2, :2] = [[0.0, 1.0], [-(w**2), -2 * zeta * w]]
+            M[1, 2] = w**2
+            E = expm(M * self.dt)
+            Ad.append(E[:2, :2])
+            Bd.append(E[:2, 2])
+        return np.array(Ad), np.array(Bd), self._alphas()
 
     def _slopes(self) -> np.ndarray:
         """Each actuator's small-amplitude slope from rest, ``d - A``, um/V."""
@@ -149,7 +146,7 @@ class CoupledStage:
         at large amplitude, under a flat multisine to 3 kHz, ``sigma_k^2 = (s^2 /
         f_top) int_0^f_top sum_j |H_kj(f)|^2 df``."""
         B, _ = self._geometry()
-        f = np.linspace(0.0, _SOFTENING_BAND, 200_001)
+        f = np.linspace(0.0, _SOFTENING_BAND, 30_001)  # 0.1 Hz: ten points a half-width
         out = []
         for k, (f_n, zeta, *_, soft) in enumerate(self.modes):
             w, jw = 2 * math.pi * f_n, 2j * math.pi * f

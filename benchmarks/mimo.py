@@ -1,0 +1,73 @@
+"""The linear part of the MIMO identification on the simulated coupled stage: the
+NRMSE table at its three levels and the wall time of ``identify.fit_mimo``.
+
+Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/mimo.py`` (``--quick`` for one
+realisation per level). It records, per level of ``stages.COUPLED_LEVELS``, two
+realisations of three orthogonal multisine experiments (four periods of 4096
+samples, 16 384 samples at 6.4 kHz) for training and one more for test; fits one
+linear model on the 18 training experiments of all levels and one per level; and
+prints each model's NRMSE (RMSE over the std of each output, averaged over the
+outputs, percent, after the first period) on every level's test realisation,
+with the noise floor and the time each fit took.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from hystcomp.commissioning import mimo_multisine
+from hystcomp.identify import fit_mimo
+from hystcomp.stages import COUPLED_LEVELS, coupled_stage
+
+PERIOD = 4096
+
+
+def record(stage, level: float, realisations: int, seed: int) -> list:
+    """``realisations`` x 3 experiments at ``level`` V rms, measured with noise."""
+    ex = mimo_multisine(
+        stage.dt, -100, 100, stage.inputs, realisations=realisations, periods=4,
+        period=PERIOD, rms=level, seed=seed,
+    )  # fmt: skip
+    return [(u, stage.record(u, seed=1000 * seed + k)) for k, u in enumerate(ex.experiments)]
+
+
+def nrmse(fit, experiments) -> float:
+    """Mean over experiments and outputs of RMSE / std, percent, after one period."""
+    out = []
+    for u, y in experiments:
+        r = (fit.predict(u) - y)[PERIOD:]
+        out.append(np.mean(np.sqrt(np.mean(r**2, axis=0)) / np.std(y[PERIOD:], axis=0)))
+    return 100 * float(np.mean(out))
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="one training realisation a level")
+    args = parser.parse_args(argv)
+    stage = coupled_stage()
+    reps = 1 if args.quick else 2
+    train = {lv: record(stage, lv, reps, 10 + i) for i, lv in enumerate(COUPLED_LEVELS)}
+    test = {lv: record(stage, lv, 1, 50 + i) for i, lv in enumerate(COUPLED_LEVELS)}
+    every = [x for lv in COUPLED_LEVELS for x in train[lv]]
+    start = time.perf_counter()
+    one = fit_mimo(every, stage.dt, validation="lines" if args.quick else None)
+    took = time.perf_counter() - start
+    print(f"one linear model, {len(every)} experiments of {every[0][0].shape[0]} samples: ")
+    print(f"order {one.order}, {took:.1f} s")
+    print("level V rms  one model %  own model %  own order  own fit s  noise floor %")
+    for lv in COUPLED_LEVELS:
+        start = time.perf_counter()
+        own = fit_mimo(train[lv], stage.dt, validation="lines" if args.quick else None)
+        t_own = time.perf_counter() - start
+        floor = float(np.mean(own.noise_nrmse))
+        print(
+            f"{lv:11.1f}  {nrmse(one, test[lv]):11.2f}  {nrmse(own, test[lv]):11.2f}  "
+            f"{own.order:9d}  {t_own:9.1f}  {floor:13.3f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
