@@ -8,7 +8,11 @@ samples, 16 384 samples at 6.4 kHz) for training and one more for test; fits one
 linear model on the 18 training experiments of all levels and one per level; and
 prints each model's NRMSE (RMSE over the std of each output, averaged over the
 outputs, percent, after the first period) on every level's test realisation,
-with the noise floor and the time each fit took.
+with the noise floor and the time each fit took. Then the stage's own
+nonlinearity, from noise-free FRFs at the lowest and the highest level (lines
+0.39 Hz apart): each mode's resonance peak (of the summed magnitudes, smoothed
+over five lines) and how much lower it is at the top level, and the rise of the
+low-frequency gain (lines below 50 Hz).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ import numpy as np
 
 from hystcomp.commissioning import mimo_multisine
 from hystcomp.identify import fit_mimo
-from hystcomp.stages import COUPLED_LEVELS, coupled_stage
+from hystcomp.stages import COUPLED_LEVELS, COUPLED_MODES, coupled_stage
 
 PERIOD = 4096
 
@@ -41,6 +45,29 @@ def nrmse(fit, experiments) -> float:
         r = (fit.predict(u) - y)[PERIOD:]
         out.append(np.mean(np.sqrt(np.mean(r**2, axis=0)) / np.std(y[PERIOD:], axis=0)))
     return 100 * float(np.mean(out))
+
+
+def softening(stage) -> None:
+    """Print each mode's peak at the lowest and highest level and the gain rise."""
+    frfs = []
+    for level in (COUPLED_LEVELS[0], COUPLED_LEVELS[-1]):
+        ex = mimo_multisine(stage.dt, -100, 100, 3, realisations=1, periods=2, period=16384,
+                            rms=level, seed=3)  # fmt: skip
+        exps = [(u, stage.simulate(u)) for u in ex.experiments]
+        frfs.append(fit_mimo(exps, stage.dt, order=2, refine=False, transient=0).frf)
+    f = frfs[0].f
+    low = [np.abs(F.G[f < 50]).mean(axis=0) for F in frfs]
+    rise = 100 * (low[1] / low[0] - 1)
+    print(f"low-frequency gain, top level over lowest: +{rise.min():.1f} to +{rise.max():.1f} %")
+    print("mode Hz  peak at lowest  at top  lower by %")
+    for f_n, *_ in COUPLED_MODES:
+        band = (f > 0.97 * f_n) & (f < 1.03 * f_n)
+        peaks = []
+        for F in frfs:
+            mag = np.convolve(np.abs(F.G[band]).sum(axis=(1, 2)), np.ones(5) / 5, mode="same")
+            peaks.append(f[band][np.argmax(mag)])
+        lower = 100 * (1 - peaks[1] / peaks[0])
+        print(f"{f_n:7.0f}  {peaks[0]:14.2f}  {peaks[1]:6.2f}  {lower:10.2f}")
 
 
 def main(argv=None) -> None:
@@ -67,6 +94,7 @@ def main(argv=None) -> None:
             f"{lv:11.1f}  {nrmse(one, test[lv]):11.2f}  {nrmse(own, test[lv]):11.2f}  "
             f"{own.order:9d}  {t_own:9.1f}  {floor:13.3f}"
         )
+    softening(coupled_stage(noise_rms=0.0))
 
 
 if __name__ == "__main__":

@@ -34,7 +34,9 @@ Every number of :func:`coupled_stage` and where it comes from:
   level of :data:`COUPLED_LEVELS` (20 V rms per actuator, a flat multisine to
   3 kHz) the mode's frequency is 1.2, 0.9, 0.8, 0.6, 0.45 and 0.3 % lower than
   at small amplitude (equivalent linearisation: ``1.5 alpha sigma_q^2`` for a
-  modal rms ``sigma_q``, the actuators at their large-amplitude slope ``d``);
+  modal rms ``sigma_q``, the actuators at their large-amplitude slope ``d``); the
+  resonance peaks a random-phase multisine shows move less (``python
+  benchmarks/mimo.py`` prints them);
 - 2 nm rms white sensor noise (capacitive sensors at this bandwidth).
 
 The linear modal dynamics are sampled exactly by zero-order hold; the cubic
