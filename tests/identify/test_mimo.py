@@ -10,7 +10,7 @@ from scipy.signal import dlsim
 
 from hystcomp import ParameterError
 from hystcomp.commissioning import mimo_multisine
-from hystcomp.identify import MimoStateSpace, fit_mimo
+from hystcomp.identify import MimoStateSpace, Recording, fit_mimo
 from hystcomp.stages import COUPLED_LEVELS, coupled_stage
 
 DT = 1e-3
@@ -109,6 +109,17 @@ def test_order_is_chosen_by_held_out_experiments():
     assert scores[6] < 0.3 * scores[4]
     lines = fit_mimo(experiments_of(sys, noise=0.02), DT, order=[4, 6], validation="lines")
     assert lines.validation == "lines" and lines.order == 6
+
+
+def test_recordings_and_a_held_out_list():
+    sys = random_system(seed=8)
+    exps = experiments_of(sys, noise=0.01)
+    recs = [Recording(u, y, DT) for u, y in exps[:3]]
+    fit = fit_mimo(recs, order=[4, 6], validation=exps[3:])  # dt from the Recordings
+    assert fit.validation == "experiments" and fit.order == 6
+    assert fit.model.dt == DT and fit.experiment_nrmse.shape == (3, 3)
+    with pytest.raises(ParameterError, match="dt: 0.002 disagrees"):
+        fit_mimo(recs, 2 * DT, order=6)
 
 
 def test_arbitrary_experiments_use_the_h1_estimate():
