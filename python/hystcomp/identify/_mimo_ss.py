@@ -343,7 +343,9 @@ def refine(a, b, c, d, z, G, weights, feedthrough: bool = True, **options):
         return stack(np.concatenate(cols, axis=-1).astype(complex))
 
     x0 = np.concatenate([theta_a, b.ravel(), c.ravel(), d.ravel() if feedthrough else []])
-    opts = {"x_scale": "jac", "tr_solver": "lsmr", "max_nfev": 200}
+    # Levenberg-Marquardt (MINPACK): its QR of the Jacobian is the cheapest exact
+    # step for these tall problems (tens of thousands of residuals, ~150 unknowns)
+    opts = {"method": "lm", "x_scale": "jac", "max_nfev": 200}
     opts.update(options)
     result = least_squares(fun, x0, jac=jac, **opts)
     A, B, C, D = unpack(result.x)
