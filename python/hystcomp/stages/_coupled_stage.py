@@ -36,7 +36,7 @@ Every number of :func:`coupled_stage` and where it comes from:
   at small amplitude (equivalent linearisation: ``1.5 alpha sigma_q^2`` for a
   modal rms ``sigma_q``, the actuators at their large-amplitude slope ``d``); the
   resonance peaks a random-phase multisine shows move less (``python
-  benchmarks/mimo.py`` prints them);
+  benchmarks/mimo_identify.py`` prints them);
 - 2 nm rms white sensor noise (capacitive sensors at this bandwidth).
 
 The linear modal dynamics are sampled exactly by zero-order hold; the cubic

@@ -1,7 +1,7 @@
 """The linear part of the MIMO identification on the simulated coupled stage: the
 NRMSE table at its three levels and the wall time of ``identify.fit_mimo``.
 
-Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/mimo.py`` (``--quick`` for one
+Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/mimo_identify.py`` (``--quick`` for one
 realisation per level). It records, per level of ``stages.COUPLED_LEVELS``, two
 realisations of three orthogonal multisine experiments (four periods of 4096
 samples, 16 384 samples at 6.4 kHz) for training and one more for test; fits one
