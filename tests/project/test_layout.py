@@ -106,8 +106,10 @@ def test_subpackages_all_come_from_the_shortcut_table():
         "models": {"SHAN_LEANG_PI", "rezero", "rezero_compensator"},
         "commissioning": {
             "LoopCheck",
+            "MimoExcitation",
             "PeriodicFeedforward",
             "check_controller",
+            "mimo_multisine",
             "periodic_feedforward",
             "preview_filter",
             "robustness_table",
