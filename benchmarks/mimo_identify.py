@@ -1,5 +1,6 @@
-"""The linear part of the MIMO identification on the simulated coupled stage: the
-NRMSE table at its three levels and the wall time of ``identify.fit_mimo``.
+"""The MIMO identification on the simulated coupled stage: the NRMSE table of the
+linear part, the Hammerstein and the LFR models at its three levels and the wall
+time of ``identify.fit_mimo``.
 
 Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/mimo_identify.py`` (``--quick`` for one
 realisation per level). It records, per level of ``stages.COUPLED_LEVELS``, two
@@ -8,7 +9,8 @@ samples, 16 384 samples at 6.4 kHz) for training and one more for test; fits one
 linear model on the 18 training experiments of all levels and one per level; and
 prints each model's NRMSE (RMSE over the std of each output, averaged over the
 outputs, percent, after the first period) on every level's test realisation,
-with the noise floor and the time each fit took. Then the stage's own
+with the noise floor and the time each fit took; then one Hammerstein and one
+LFR model on all the training experiments, scored likewise. Then the stage's own
 nonlinearity, from noise-free FRFs at the lowest and the highest level (lines
 0.39 Hz apart): each mode's resonance peak (of the summed magnitudes, smoothed
 over five lines) and how much lower it is at the top level, and the rise of the
@@ -94,7 +96,29 @@ def main(argv=None) -> None:
             f"{lv:11.1f}  {nrmse(one, test[lv]):11.2f}  {nrmse(own, test[lv]):11.2f}  "
             f"{own.order:9d}  {t_own:9.1f}  {floor:13.3f}"
         )
+    nonlinear(stage, every, test, args.quick)
     softening(coupled_stage(noise_rms=0.0))
+
+
+def nonlinear(stage, every, test, quick: bool) -> None:
+    """Print the Hammerstein and LFR models' NRMSE on every level's test
+    realisation, each one model fitted on all the levels' training experiments,
+    with its time and its rounds' training errors."""
+    validation = "lines" if quick else None
+    rows = {}
+    for form in ("hammerstein", "lfr"):
+        start = time.perf_counter()
+        fit = fit_mimo(every, stage.dt, model=form, validation=validation)
+        took = time.perf_counter() - start
+        rows[form] = [nrmse(fit, test[lv]) for lv in COUPLED_LEVELS]
+        rounds = " ".join(f"{r['nrmse']:.2f}" for r in fit.info["iterations"])
+        print(
+            f"{form}: one model, all levels, {took:.1f} s (nonlinear part "
+            f"{fit.info['nonlinear_time_s']:.1f} s; training NRMSE % by round: {rounds})"
+        )
+    print("level V rms  hammerstein %  lfr %")
+    for i, lv in enumerate(COUPLED_LEVELS):
+        print(f"{lv:11.1f}  {rows['hammerstein'][i]:13.2f}  {rows['lfr'][i]:5.2f}")
 
 
 if __name__ == "__main__":

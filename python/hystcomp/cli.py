@@ -31,7 +31,7 @@ from .control import (
     rc_stability,
     simulate_loop,
 )
-from .identify import METHODS
+from .identify import METHODS, MIMO_MODELS
 from .io import atomic_write, check_target, load, load_recording, save
 from .learning import IterativeControl
 from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_leang_hysteresis
@@ -420,12 +420,6 @@ def _save_fit_plot(fit, rec, path, force) -> None:
     atomic_write(path, buf.getvalue(), force=force)
 
 
-MIMO_MODELS = ("linear",)
-"""The ``--model`` choices of ``hystcomp fit`` with ``--inputs``/``--outputs``."""
-LATER_MODELS = ("hammerstein", "lfr")
-"""MIMO models ``hystcomp fit`` names but does not fit yet."""
-
-
 def _cmd_fit_mimo(args) -> int:
     """``hystcomp fit --inputs ... --outputs ...``: the linear part of a stage with
     several inputs and outputs (:func:`~hystcomp.identify.fit_mimo`), one
@@ -439,8 +433,8 @@ def _cmd_fit_mimo(args) -> int:
     kind = args.model or "linear"
     if kind not in MIMO_MODELS:
         raise CliError(
-            f"--model: {kind} is not available for several inputs and outputs yet; "
-            f"expected {' or '.join(MIMO_MODELS)}"
+            f"--model: {kind} fits one input and one output; with --inputs and --outputs "
+            f"expected {', '.join(MIMO_MODELS)}"
         )
     for opt in ("out", "plot"):
         if getattr(args, opt):
@@ -451,7 +445,7 @@ def _cmd_fit_mimo(args) -> int:
         )
         for p in args.recording
     ]
-    fit = identify.fit_mimo(recs, args.dt, order=args.order)
+    fit = identify.fit_mimo(recs, args.dt, order=args.order, model=kind)
     data = {
         "model": kind,
         "order": fit.order,
@@ -472,7 +466,7 @@ def _cmd_fit_mimo(args) -> int:
 def _cmd_fit(args) -> int:
     if args.input_columns or args.output_columns:
         return _cmd_fit_mimo(args)
-    if args.model in (*MIMO_MODELS, *LATER_MODELS):
+    if args.model in MIMO_MODELS:
         raise CliError(
             f"--model: {args.model} is a model of several inputs and outputs; give "
             "--inputs and --outputs (lists of columns)"
@@ -1008,14 +1002,15 @@ def _fit_arguments(c) -> None:
     )
     c.add_argument(
         "--model",
-        choices=[*METHODS, "auto", *MIMO_MODELS, *LATER_MODELS],
+        choices=[*METHODS, "auto", *MIMO_MODELS],
         default=None,
         help="fit method (default pi; linear with --inputs): "
         + "; ".join(f"{m.name}: {m.help}" for m in METHODS.values())
         + "; auto: every hysteresis family, scored by blocked cross-validation, the "
-        "simplest within one standard error of the best (fit_best); linear: the linear "
-        "part of a stage with several inputs and outputs (fit_mimo; hammerstein and lfr "
-        "are not available yet)",
+        "simplest within one standard error of the best (fit_best); with --inputs and "
+        "--outputs (fit_mimo): linear, the linear part of a stage with several inputs "
+        "and outputs; hammerstein, a P-I operator at each input before it; lfr, those "
+        "and a stiffness on each lightly damped mode that moves it with amplitude",
     )
     _recording_columns(c)
     c.add_argument(

@@ -1,6 +1,6 @@
 """hystcomp excite --inputs and hystcomp fit --inputs/--outputs: the multisine
 files, a MIMO fit of their recordings whose table agrees with fit_mimo's, and the
-refusals (both --columns and --inputs, a model not available for MIMO)."""
+refusals (both --columns and --inputs, a one-axis model with --inputs)."""
 
 from __future__ import annotations
 
@@ -57,11 +57,24 @@ def test_excite_and_fit_a_mimo_stage(recordings, capsys):
     assert "NRMSE %" in capsys.readouterr().out
 
 
+def test_fit_a_nonlinear_mimo_model(recordings, capsys):
+    """--model hammerstein fits fit_mimo's Hammerstein model: the table agrees."""
+    argv = ["fit", *map(str, recordings), "--inputs", "u1", "u2", "--outputs", "y1", "y2"]
+    assert main([*argv, "--model", "hammerstein", "--order", "4", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    recs = [load_recording(p, u=["u1", "u2"], y=["y1", "y2"]) for p in recordings]
+    fit = fit_mimo(recs, order=4, model="hammerstein")
+    assert data["model"] == "hammerstein" and fit.info["method"] == "hammerstein"
+    assert np.allclose(data["nrmse"], fit.nrmse)
+    assert main([*argv, "--model", "hammerstein", "--order", "4"]) == 0
+    assert "MIMO hammerstein fit" in capsys.readouterr().out
+
+
 def test_mimo_refusals(recordings, capsys):
     base = ["fit", str(recordings[0])]
     for extra, says in (
         (["--inputs", "u1", "--outputs", "y1", "--columns", "u1", "y1"], "not both"),
-        (["--inputs", "u1", "u2", "--outputs", "y1", "--model", "lfr"], "lfr is not available"),
+        (["--inputs", "u1", "u2", "--outputs", "y1", "--model", "pi"], "pi fits one input"),
         (["--model", "linear"], "give --inputs and --outputs"),
         (["--inputs", "u1", "u2"], "needs both --inputs and --outputs"),
     ):

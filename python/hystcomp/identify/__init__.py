@@ -25,6 +25,7 @@ from ._checks import EXPLAINED_MIN as EXPLAINED_MIN
 from ._checks import check_not_clipped as check_not_clipped
 from ._methods import FIT_FUNCTIONS as _FIT_FUNCTIONS
 from ._methods import METHODS as METHODS
+from ._methods import MIMO_MODELS as MIMO_MODELS
 from ._methods import FitMethod as FitMethod
 from ._methods import fit as fit
 
@@ -73,6 +74,7 @@ __all__ = sorted(
         "CLIPPED_FRACTION",
         "EXPLAINED_MIN",
         "METHODS",
+        "MIMO_MODELS",
         "FitMethod",
         "Recording",
         "check_not_clipped",

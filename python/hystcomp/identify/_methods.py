@@ -264,3 +264,9 @@ def fit(
     if check:
         check_explained(result)
     return result
+
+
+MIMO_MODELS = ("linear", "hammerstein", "lfr")
+"""The model forms :func:`~hystcomp.identify.fit_mimo` fits (its ``model``): the
+linear part alone, a Prandtl-Ishlinskii operator at each input before it, or
+those plus a stiffness inside its loop."""

@@ -19,13 +19,19 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
+from .._progress import bar
 from .._validate import as_int
-from ._mimo_frf import MimoFRF, h1_frf, periodic_frf, read_experiments, steady_rows
+from ._methods import MIMO_MODELS
+from ._mimo_frf import Experiment, MimoFRF, h1_frf, periodic_frf, read_experiments, steady_rows
+from ._mimo_nonlinear import fit_nonlinear, lowest_level
 from ._mimo_ss import MimoStateSpace, fit_state_space, frequency_response, frf_weights
 from ._noise import noise_floor
 
 ORDERS = tuple(range(2, 31, 2))
 """The orders :func:`fit_mimo` tries by default (those the lines allow)."""
+ROUND_GAIN = 0.01
+"""The Hammerstein fit's rounds stop when one lowers the training error by less
+than this fraction."""
 REFINE_NFEV = 30
 """Default budget of the refinement, evaluations of the residual."""
 HELD_LINE_EVERY = 4
@@ -38,10 +44,13 @@ class MimoFit:
 
     Attributes
     ----------
-    model : MimoStateSpace
-        The fitted linear part, ``simulate(u) -> (n, p)`` from rest, with ``a``,
-        ``b``, ``c``, ``d`` and ``dt``; it maps deviations from the operating
-        point ``u0`` to deviations from ``y0`` (:meth:`predict` adds them).
+    model : MimoStateSpace, hystcomp.models.Hammerstein or hystcomp.models.LFR
+        The fitted model, ``simulate(u) -> (n, p)`` from rest: the linear part
+        (``a``, ``b``, ``c``, ``d`` and ``dt``; ``to_model()`` gives the core's
+        :class:`~hystcomp.models.StateSpace`), or the nonlinear model of
+        ``fit_mimo(..., model=...)`` (a core model); it maps deviations from the
+        operating point ``u0`` to deviations from ``y0`` (:meth:`predict` adds
+        them).
     frf : MimoFRF
         The nonparametric estimate: ``f`` (Hz), ``G`` ``(lines, p, m)`` and its
         ``variance``.
@@ -121,9 +130,10 @@ class MimoFit:
         str
             Several lines.
         """
+        method = self.info.get("method", "linear")
         rows = [
-            f"MIMO linear fit: {self.model.inputs} inputs, {self.model.outputs} outputs, "
-            f"order {self.order} (chosen on held-out {self.validation}), "
+            f"MIMO {method} fit: {self.model.inputs} inputs, {self.model.outputs} outputs, "
+            f"linear part of order {self.order} (chosen on held-out {self.validation}), "
             f"FRF {self.info.get('frf_method')} at {self.frf.f.size} lines, "
             f"{self.info.get('time_s', float('nan')):.1f} s",
             "order  cost      validation  stable",
@@ -134,6 +144,12 @@ class MimoFit:
                 f"{r['order']:5d}  {r['cost']:8.3g}  {r['validation']:10.4g}  "
                 f"{'yes' if r['stable'] else 'no'}{mark}"
             )
+        if method != "linear":
+            rows.append(
+                f"{method}: {self.info['plays']} plays an input, "
+                f"{self.info['modes']} modes with a stiffness; training NRMSE % by round:"
+            )
+            rows.append("  " + "  ".join(f"{r['nrmse']:.3f}" for r in self.info["iterations"]))
         rows.append("output  e_rms %  NRMSE %  noise NRMSE %")
         for i in range(self.model.outputs):
             rows.append(
@@ -292,9 +308,14 @@ def fit_mimo(
     validation=None,
     feedthrough: bool = True,
     refine: bool = True,
+    model: str = "linear",
+    plays: int = 8,
+    iterations: int = 6,
+    progress=None,
     **options,
 ) -> MimoFit:
-    """Fit the linear part of a stage with ``m`` inputs and ``p`` outputs.
+    """Fit a stage with ``m`` inputs and ``p`` outputs: its linear part, or a
+    Hammerstein or LFR model on it.
 
     The steps (docs/mimo_identification.md gives the equations): the MIMO FRF at
     the excited lines with its variance (periodic experiments: the transient
@@ -332,6 +353,26 @@ def fit_mimo(
         Fit ``d`` (else ``d = 0``).
     refine : bool, optional
         Refine the chosen order (else the subspace estimate is kept).
+    model : {"linear", "hammerstein", "lfr"}, optional
+        ``"linear"``: the state space alone. ``"hammerstein"``: a
+        Prandtl-Ishlinskii operator at each input, then the linear part
+        (:class:`~hystcomp.models.Hammerstein`). ``"lfr"``: those operators
+        plus a piecewise-linear stiffness on each lightly damped mode inside
+        the structure's loop (:class:`~hystcomp.models.LFR`), the form whose
+        resonances move with amplitude; its linear part is fitted on the
+        experiments of the lowest level (the structure nearest its
+        small-signal dynamics). Both are fitted by least squares on the
+        linear part's modal form (docs/mimo_identification.md).
+    plays : int, optional
+        Plays per input of the nonlinear models (0: none, for ``"lfr"`` only).
+    iterations : int, optional
+        Rounds of the nonlinear fit: the LFR's (each takes the modes'
+        displacements from the previous model's simulation), or at most as many
+        of the Hammerstein's (actuators, then the linear part again from their
+        outputs; they stop when a round gains less than 1 %).
+    progress : bool, optional
+        Show a progress bar over the rounds (default: when stderr is a
+        terminal).
     **options
         Passed to ``scipy.optimize.least_squares`` (``max_nfev`` default 30).
 
@@ -349,7 +390,73 @@ def fit_mimo(
         ``validation``, or no stable fit.
     """
     start = time.perf_counter()
+    if model not in MIMO_MODELS:
+        raise ParameterError(
+            f"model: expected one of {', '.join(map(repr, MIMO_MODELS))}, got {model!r}"
+        )
     exps, dt = read_experiments(experiments, dt, period)
+    linear = (order, transient, validation, feedthrough, refine, options)
+    if model == "linear":
+        return _fit_linear(exps, dt, *linear, start)
+    if model == "lfr":
+        fit = _fit_linear([exps[j] for j in lowest_level(exps)], dt, *linear, start)
+        nonlinear, y0, extra = fit_nonlinear(
+            exps,
+            fit.model,
+            fit.u0,
+            transient,
+            stiffness=True,
+            plays=plays,
+            iterations=iterations,
+            progress=progress,
+        )
+    else:
+        fit = _fit_linear(exps, dt, *linear, start)
+        nonlinear, y0, extra = _alternate(exps, dt, fit, linear, plays, iterations, progress)
+    info = dict(fit.info, **extra, method=model, time_s=time.perf_counter() - start)
+    return _fitted(
+        nonlinear, fit.frf, fit.order, fit.orders, fit.validation, fit.u0, y0, exps, transient, info
+    )
+
+
+def _alternate(exps, dt, fit, linear, plays, iterations, progress):
+    """The Hammerstein model: the actuators for the linear part, then the linear
+    part (at ``fit``'s order) again from the actuators' outputs, at most
+    ``iterations`` rounds, stopping when a round lowers the training error by
+    less than :data:`ROUND_GAIN` of it; the round of least error is kept."""
+    order, transient, validation, feedthrough, refine, options = linear
+    iterations = as_int("iterations", iterations, minimum=1, maximum=100)
+    lin, best, rounds, t0 = fit.model, None, [], time.perf_counter()
+    pbar = bar(progress, total=iterations, desc="fit_mimo hammerstein", unit="round")
+    try:
+        for it in range(iterations):
+            mdl, y0, extra = fit_nonlinear(
+                exps, lin, fit.u0, transient, stiffness=False, plays=plays, iterations=1
+            )
+            err = extra["iterations"][0]["nrmse"]
+            rounds.append({"iteration": it, "order": lin.order, "nrmse": err})
+            if best is not None and not err < (1 - ROUND_GAIN) * best[0]:
+                pbar.update(iterations - it)
+                break
+            best = (err, mdl, y0, extra)
+            if it + 1 < iterations:
+                z = [Experiment(_actuated(mdl, e.u - fit.u0), e.y, e.period) for e in exps]
+                again = (fit.order, transient, validation, feedthrough, refine, options)
+                lin = _fit_linear(z, dt, *again, time.perf_counter()).model
+            pbar.update(1)
+    finally:
+        pbar.close()
+    _, mdl, y0, extra = best
+    return mdl, y0, dict(extra, iterations=rounds, nonlinear_time_s=time.perf_counter() - t0)
+
+
+def _actuated(model, du: np.ndarray) -> np.ndarray:
+    """The actuators' outputs of a Hammerstein ``model`` for input deviations ``du``."""
+    return np.column_stack([h.simulate(du[:, i]) for i, h in enumerate(model.actuators)])
+
+
+def _fit_linear(exps, dt, order, transient, validation, feedthrough, refine, options, start):
+    """:func:`fit_mimo`'s linear part on read experiments."""
     scheme, train, score = _split(exps, validation, dt, transient)
     candidates = _candidates(order, train)
     chosen, table = _choose(candidates, train, score, feedthrough)
@@ -359,14 +466,20 @@ def fit_mimo(
     u0 = np.mean(np.concatenate([e.u[steady_rows(e, transient)] for e in exps]), axis=0)
     offsets = [(e.y - model.simulate(e.u - u0))[steady_rows(e, transient)] for e in exps]
     y0 = np.mean(np.concatenate(offsets), axis=0)
+    info = dict(info, method="linear", frf_method=frf.method, time_s=time.perf_counter() - start)
+    return _fitted(model, frf, chosen, table, scheme, u0, y0, exps, transient, info)
+
+
+def _fitted(model, frf, order, table, scheme, u0, y0, exps, transient, info) -> MimoFit:
+    """The :class:`MimoFit` of ``model`` (deviations from ``u0`` to deviations
+    from ``y0``), its errors and noise floor on the experiments."""
     per_n, per_e, pooled = _errors(lambda u: model.simulate(u - u0) + y0, exps, transient)
     sigma = _noise(exps, transient)
     std = np.std(np.concatenate([e.y[steady_rows(e, transient)] for e in exps]), axis=0)
-    info = dict(info, frf_method=frf.method, time_s=time.perf_counter() - start)
     return MimoFit(
         model,
         frf,
-        chosen,
+        order,
         table,
         scheme,
         u0,

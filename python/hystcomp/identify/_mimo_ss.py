@@ -30,10 +30,7 @@ from scipy.optimize import least_squares
 
 from .._errors import ParameterError
 from .._validate import as_dt
-
-EIGVEC_COND = 1e8
-"""Largest condition number of the eigenvector matrix for the modal simulation;
-beyond it :meth:`MimoStateSpace.simulate` steps the state space directly."""
+from ..models import StateSpace
 
 
 @dataclass(frozen=True, eq=False)
@@ -115,7 +112,8 @@ class MimoStateSpace:
         return frequency_response(self.a, self.b, self.c, self.d, z)
 
     def simulate(self, u) -> np.ndarray:
-        """The output for the input ``u`` from rest (``x[0] = 0``).
+        """The output for the input ``u`` from rest (``x[0] = 0``), stepped in
+        the core (:meth:`to_model`).
 
         Parameters
         ----------
@@ -141,21 +139,18 @@ class MimoStateSpace:
             )
         if not np.isfinite(u).all():
             raise ParameterError("u: expected finite inputs")
-        lam, T = np.linalg.eig(self.a)
-        if self.order and np.linalg.cond(T) < EIGVEC_COND:
-            from scipy.signal import lfilter  # deferred: scipy.signal is slow to import
+        return self.to_model().simulate(u)
 
-            drive = u @ np.linalg.solve(T, self.b.astype(complex)).T  # (n, order)
-            x = np.empty_like(drive)
-            for i, li in enumerate(lam):  # x_i[k+1] = lam_i x_i[k] + drive_i[k]
-                x[:, i] = lfilter([0.0, 1.0], [1.0, -li], drive[:, i])
-            return np.real(x @ (self.c @ T).T) + u @ self.d.T
-        y = np.empty((u.shape[0], self.outputs))
-        x = np.zeros(self.order)
-        for k in range(u.shape[0]):
-            y[k] = self.c @ x + self.d @ u[k]
-            x = self.a @ x + self.b @ u[k]
-        return y
+    def to_model(self):
+        """The core's :class:`~hystcomp.models.StateSpace` of these matrices (it
+        steps, saves and loads as a model file, and runs in C).
+
+        Returns
+        -------
+        hystcomp.models.StateSpace
+            The same system.
+        """
+        return StateSpace(self.a, self.b, self.c, self.d, self.dt)
 
     def __repr__(self) -> str:
         return (
