@@ -291,3 +291,13 @@ def test_imports_inside_functions_say_why():
                     if "# deferred:" not in lines[node.lineno - 1]:
                         bad.append(f"{src.relative_to(PACKAGE)}:{node.lineno}")
     assert bad == []
+
+
+def test_test_files_have_unique_names():
+    """pytest imports test files by their basename (the rootdir import mode), so
+    two files of one name in different folders stop the whole collection."""
+    tests = Path(__file__).resolve().parents[1]
+    names: dict[str, list[str]] = {}
+    for path in tests.rglob("test_*.py"):
+        names.setdefault(path.name, []).append(str(path.relative_to(tests)))
+    assert {n: p for n, p in names.items() if len(p) > 1} == {}
