@@ -23,14 +23,16 @@ def _fit_choices() -> list[str]:
 
 
 def test_cli_offers_exactly_the_table():
-    assert _fit_choices() == [*identify.METHODS, "auto"]  # auto: fit_best over them
+    # auto: fit_best over them; the MIMO forms: fit_mimo with --inputs/--outputs
+    assert _fit_choices() == [*identify.METHODS, "auto", *identify.MIMO_MODELS]
 
 
 def test_the_package_exports_each_fit_function_from_the_table():
     """The table names each fit function's module; the package's lazy table and
     ``__all__`` come from it, so each function resolves to the one defined there."""
     functions = {m.function: m.module for m in identify.METHODS.values()}
-    assert set(functions) == {n for n in identify.__all__ if n.startswith("fit_")} - {"fit_best"}
+    others = {"fit_best", "fit_mimo"}  # over the table's families; the multi-axis fit
+    assert set(functions) == {n for n in identify.__all__ if n.startswith("fit_")} - others
     for name, module in functions.items():
         fn = getattr(identify, name)
         assert callable(fn) and fn.__name__ == name
