@@ -107,8 +107,10 @@ def test_subpackages_all_come_from_the_shortcut_table():
         "commissioning": {
             "LoopCheck",
             "MimoExcitation",
+            "MimoFeedforward",
             "PeriodicFeedforward",
             "check_controller",
+            "mimo_feedforward",
             "mimo_multisine",
             "periodic_feedforward",
             "preview_filter",

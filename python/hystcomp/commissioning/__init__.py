@@ -7,7 +7,9 @@ for a stage with several inputs); :func:`design` takes the recording, identifies
 (through ``H``), tunes a PID for stated margins, chooses the repetitive
 controller by its predicted error, and returns a :class:`Design` with the
 predicted Table I, a report and the controller to deploy; :func:`check_controller`
-compares a closed-loop recording of it with what the design's plant predicts.
+compares a closed-loop recording of it with what the design's plant predicts;
+:func:`mimo_feedforward` learns the periodic command of a stage with several
+inputs and outputs from its fitted model, on the stage itself or on the model.
 The design guide in docs/
 walks through it with the commands.
 """
@@ -22,9 +24,11 @@ from ._mimo_excitation import MimoExcitation, mimo_multisine
 _LAZY = {
     "Design": "_design",
     "LoopCheck": "_check",
+    "MimoFeedforward": "_mimo_feedforward",
     "PeriodicFeedforward": "_design",
     "check_controller": "_check",
     "design": "_design",
+    "mimo_feedforward": "_mimo_feedforward",
     "periodic_feedforward": "_design",
     "preview_filter": "_design",
     "robustness_table": "_robust",
@@ -40,6 +44,7 @@ if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
         periodic_feedforward,
         preview_filter,
     )
+    from ._mimo_feedforward import MimoFeedforward, mimo_feedforward
     from ._robust import robustness_table
 del TYPE_CHECKING
 
@@ -52,10 +57,12 @@ __all__ = [
     "Excitation",
     "LoopCheck",
     "MimoExcitation",
+    "MimoFeedforward",
     "PeriodicFeedforward",
     "check_controller",
     "design",
     "excitation",
+    "mimo_feedforward",
     "mimo_multisine",
     "periodic_feedforward",
     "preview_filter",
