@@ -9,7 +9,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import datetime
-import io
 import json
 import math
 import os
@@ -21,6 +20,7 @@ import numpy as np
 from . import __version__
 from ._errors import HystcompError
 from ._metrics import percent_errors
+from ._plot import save_figure
 from ._signals import triangle
 from .control import (
     PID,
@@ -407,17 +407,22 @@ def _fit_recordings(args):
     return recs, fit, None
 
 
-def _save_fit_plot(fit, rec, path, force) -> None:
+def _save_figure_of(draw, path, force) -> None:
+    """Draw a figure (``draw()``) off screen and save it to ``path``."""
     import matplotlib  # deferred: matplotlib is optional
 
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt  # deferred: after choosing the backend
 
-    fig = fit.plot(dt=rec.dt)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120)
-    plt.close(fig)
-    atomic_write(path, buf.getvalue(), force=force)
+    fig = draw()
+    try:
+        save_figure(fig, path, force=force)
+    finally:
+        plt.close(fig)
+
+
+def _save_fit_plot(fit, rec, path, force) -> None:
+    _save_figure_of(lambda: fit.plot(dt=rec.dt), path, force)
 
 
 def _cmd_fit_mimo(args) -> int:
@@ -436,9 +441,8 @@ def _cmd_fit_mimo(args) -> int:
             f"--model: {kind} fits one input and one output; with --inputs and --outputs "
             f"expected {', '.join(MIMO_MODELS)}"
         )
-    for opt in ("out", "plot"):
-        if getattr(args, opt):
-            raise CliError(f"--{opt}: not available for a MIMO fit yet (the table is printed)")
+    if args.out:
+        raise CliError("--out: not available for a MIMO fit yet (the table is printed)")
     recs = [
         identify.load_recording(
             p, u=list(args.input_columns), y=list(args.output_columns), dt=args.dt
@@ -459,6 +463,12 @@ def _cmd_fit_mimo(args) -> int:
         "experiment_nrmse": fit.experiment_nrmse.tolist(),
         "time_s": fit.info["time_s"],
     }
+    data["coupling"] = [
+        {"frequency_hz": c["frequency_hz"], "largest": c["largest"], "ratio": c["ratio"].tolist()}
+        for c in fit.coupling()
+    ]
+    if args.plot:
+        _save_figure_of(lambda: fit.plot(), args.plot, args.force)
     _emit(args, data, f"{', '.join(args.recording)}:\n{fit.summary()}")
     return 0
 

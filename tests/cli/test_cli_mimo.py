@@ -57,6 +57,22 @@ def test_excite_and_fit_a_mimo_stage(recordings, capsys):
     assert "NRMSE %" in capsys.readouterr().out
 
 
+def test_fit_plots_the_frf_matrix_and_reports_the_coupling(recordings, capsys, tmp_path):
+    argv = ["fit", *map(str, recordings), "--inputs", "u1", "u2", "--outputs", "y1", "y2"]
+    png = tmp_path / "frf.png"
+    assert main([*argv, "--order", "4", "--plot", str(png), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert png.read_bytes().startswith(b"\x89PNG")
+    recs = [load_recording(p, u=["u1", "u2"], y=["y1", "y2"]) for p in recordings]
+    dc = fit_mimo(recs, order=4).coupling()[0]
+    assert data["coupling"][0]["frequency_hz"] == 0.0
+    assert np.allclose(data["coupling"][0]["ratio"], dc["ratio"])
+    png.chmod(0o444)  # write-protected: refused before the fit, replaced with --force
+    assert main([*argv, "--order", "4", "--plot", str(png)]) != 0
+    assert "frf.png" in capsys.readouterr().err
+    assert main([*argv, "--order", "4", "--plot", str(png), "--force"]) == 0
+
+
 def test_fit_a_nonlinear_mimo_model(recordings, capsys):
     """--model hammerstein fits fit_mimo's Hammerstein model: the table agrees."""
     argv = ["fit", *map(str, recordings), "--inputs", "u1", "u2", "--outputs", "y1", "y2"]

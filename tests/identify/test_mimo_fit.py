@@ -204,3 +204,44 @@ def _nrmse(fit, experiments) -> float:
         r = (fit.predict(u) - y)[rows]
         out.append(np.mean(np.sqrt(np.mean(r**2, axis=0)) / np.std(y[rows], axis=0)))
     return 100 * float(np.mean(out))
+
+
+def test_coupling_is_the_true_response_at_dc_and_at_the_resonances():
+    """A system with one lightly damped pair (damping 0.01) and one heavily damped:
+    the coupling rows are at DC and at the light pair's frequency only, and their
+    ratios those of the true response there (computed in the test)."""
+    light, heavy = (0.99, 0.8), (0.6, 1.9)
+    A = np.zeros((4, 4))
+    for k, (r, th) in enumerate((light, heavy)):
+        A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = r * np.array(
+            [[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]
+        )
+    rng = np.random.default_rng(7)
+    sys = (A, rng.normal(size=(4, 2)), rng.normal(size=(2, 4)), np.zeros((2, 2)))
+    fit = fit_mimo(experiments_of(sys, realisations=3), DT, order=4)
+    rows = fit.coupling()
+    f_light = light[1] / (2 * np.pi * DT)
+    assert [r["frequency_hz"] for r in rows] == [0.0, pytest.approx(f_light, rel=1e-3)]
+    for row in rows:
+        g = np.abs(true_frf(*sys, [row["frequency_hz"]])[0])
+        want = g / np.diag(g)[:, None]
+        np.testing.assert_allclose(row["ratio"], want, rtol=1e-3)
+        assert row["largest"] == pytest.approx(max(want[0, 1], want[1, 0]), rel=1e-3)
+    assert "coupling (largest |G_ij| / |G_ii|): DC" in fit.summary()
+
+
+def test_plot_draws_the_frf_matrix_and_refuses_to_replace_a_file(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    fit = fit_mimo(experiments_of(random_system(4, 2, 3)), DT, order=4)
+    path = tmp_path / "frf.png"
+    fig = fit.plot(path)
+    assert len(fig.axes) == 6 and path.read_bytes().startswith(b"\x89PNG")
+    line = fig.axes[5].lines[1]  # the fit's |G_32|
+    np.testing.assert_allclose(line.get_ydata(), np.abs(fit.response(fit.frf.f)[:, 2, 1]))
+    path.chmod(0o444)  # write-protected: replaced only with force
+    with pytest.raises(PermissionError, match="frf.png"):
+        fit.plot(path)
+    fit.plot(path, force=True)
+    assert path.read_bytes().startswith(b"\x89PNG")

@@ -45,8 +45,7 @@ ALLOWED = {
     ("soak.py", 'open("/proc/self/clear_refs", "w")'),
     # figures rendered into memory, then written with atomic_write
     ("_report.py", 'fig.savefig(buf, format="png"'),
-    ("cli.py", 'fig.savefig(buf, format="png"'),
-    ("_common.py", "fig.savefig(buf, format="),
+    ("_plot.py", "fig.savefig(buf, format="),
     # a CSV rendered into memory, then written with atomic_write
     ("recording.py", "np.savetxt(text, "),
     # a sweep's table rendered into memory, then written with atomic_write
@@ -68,7 +67,7 @@ def test_every_writer_in_the_package_goes_through_atomic_write():
     ]
     assert not unexplained, f"writes that bypass atomic_write: {unexplained}"
     # and the writers that exist use it
-    for name in ("_report.py", "cli.py", "identify/_common.py"):
+    for name in ("_report.py", "cli.py", "_plot.py"):
         assert "atomic_write" in (PACKAGE / name).read_text()
     for name in ("suite.py", "soak.py", "recording.py"):
         assert "atomic_write" in (SCRIPTS / name).read_text()

@@ -3,18 +3,16 @@ warm-up, delay and train/validation split."""
 
 from __future__ import annotations
 
-import io
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .._errors import ParameterError
 from .._metrics import percent_errors
+from .._plot import save_figure
 from .._validate import as_1d, as_int
-from ..io import atomic_write
 from ..models import Affine, Series
 
 
@@ -545,10 +543,8 @@ class Fit:
         ax2.set_ylabel("error (% of range)")
         ax2.set_title(f"train e_max {self.e_max:.2f} %, e_rms {self.e_rms:.2f} %")
         fig.tight_layout()
-        if path is not None:  # rendered in memory, then written atomically
-            buf = io.BytesIO()
-            fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
-            atomic_write(path, buf.getvalue())
+        if path is not None:
+            save_figure(fig, path)
         return fig
 
     def __repr__(self) -> str:

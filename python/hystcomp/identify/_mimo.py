@@ -29,6 +29,9 @@ from ._noise import noise_floor
 
 ORDERS = tuple(range(2, 31, 2))
 """The orders :func:`fit_mimo` tries by default (those the lines allow)."""
+RESONANCE_DAMPING = 0.05
+"""Poles of the linear part lighter than this damping ratio are the resonances
+:meth:`MimoFit.coupling` reports."""
 ROUND_GAIN = 0.01
 """The Hammerstein fit's rounds stop when one lowers the training error by less
 than this fraction."""
@@ -157,7 +160,107 @@ class MimoFit:
                 f"{self.noise_nrmse[i]:13.3f}"
             )
         rows.append(f"mean    {np.mean(self.e_rms):7.3f}  {self.nrmse_mean:7.3f}")
+        at = [
+            ("DC" if c["frequency_hz"] == 0 else f"{c['frequency_hz']:.0f} Hz", c["largest"])
+            for c in self.coupling()
+        ]
+        rows.append(
+            "coupling (largest |G_ij| / |G_ii|): " + ", ".join(f"{w} {v:.2f}" for w, v in at)
+        )
         return "\n".join(rows)
+
+    def _linear(self):
+        """``(a, b, c, d)`` of the fitted linear part."""
+        lin = getattr(self.model, "linear", self.model)
+        return lin.a, lin.b, lin.c, lin.d
+
+    def response(self, f) -> np.ndarray:
+        """The fitted linear part's frequency response.
+
+        Parameters
+        ----------
+        f : array_like
+            Frequencies, Hz.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``G(e^{j 2 pi f dt})``, ``(len(f), p, m)``, complex.
+        """
+        z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(f, float)) * self.model.dt)
+        return frequency_response(*self._linear(), z)
+
+    def coupling(self) -> list[dict]:
+        """How much each output sees the other inputs, from the fitted linear
+        part: at DC and at each lightly damped resonance in the fitted band
+        (damping ratio below the module's ``RESONANCE_DAMPING``).
+
+        Returns
+        -------
+        list of dict
+            Per frequency ``frequency_hz`` (0 for DC), ``ratio`` (``p x m``:
+            ``|G_ij|`` over ``|G_ii|``, each output's own input; over the row's
+            largest term when ``p != m``) and ``largest`` (the largest
+            off-diagonal ratio).
+        """
+        a = self._linear()[0]
+        lam = np.linalg.eigvals(a)
+        lam = lam[(lam.imag > 0) & (np.abs(lam) > 0)]
+        zeta = -np.log(np.abs(lam)) / np.abs(np.angle(lam))
+        fr = np.angle(lam) / (2 * np.pi * self.model.dt)
+        band = float(np.max(self.frf.f))
+        freqs = [0.0, *sorted(float(f) for f, z in zip(fr, zeta, strict=True)
+                              if z < RESONANCE_DAMPING and f <= band)]  # fmt: skip
+        rows = []
+        for f, g in zip(freqs, np.abs(self.response(freqs)), strict=True):
+            p, m = g.shape
+            own = np.diag(g)[:, None] if p == m else g.max(axis=1, keepdims=True)
+            ratio = g / np.where(own > 0, own, np.nan)
+            off = ratio.copy()
+            if p == m:
+                off[np.diag_indices(p)] = np.nan
+            rows.append({"frequency_hz": f, "ratio": ratio, "largest": float(np.nanmax(off))})
+        return rows
+
+    def plot(self, path=None, *, force: bool = False):
+        """The MIMO FRF matrix: each ``|G_ij|`` measured (with its standard
+        deviation) and the fitted linear part's, one panel per output and input.
+        Returns the matplotlib figure; with ``path``, also saves it there.
+
+        Parameters
+        ----------
+        path : str or pathlib.Path, optional
+            Where to save the figure (written atomically; format from the suffix).
+        force : bool, optional
+            Replace a write-protected file at ``path``.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure, ``p x m`` axes.
+        """
+        from .._plot import figure_axes, save_figure  # deferred: matplotlib is optional
+
+        f, G = self.frf.f, self.frf.G
+        _, p, m = G.shape
+        fig, axes = figure_axes(None, (3.2 * m, 2.4 * p), p, m)
+        axes = np.asarray(axes).reshape(p, m)
+        fitted = self.response(f)
+        sd = np.sqrt(np.asarray(self.frf.variance))
+        for i in range(p):
+            for j in range(m):
+                ax = axes[i, j]
+                ax.semilogy(f, np.abs(G[:, i, j]), lw=0.6, label="measured")
+                ax.semilogy(f, np.abs(fitted[:, i, j]), lw=0.9, ls="--", label="fit")
+                ax.semilogy(f, sd[:, i, j], lw=0.5, color="0.6", label="std")
+                ax.set_title(f"y{i + 1} / u{j + 1}", fontsize=9)
+                if i == p - 1:
+                    ax.set_xlabel("Hz")
+        axes[0, 0].legend(fontsize=7)
+        fig.tight_layout()
+        if path is not None:
+            save_figure(fig, path, force=force)
+        return fig
 
     def __repr__(self) -> str:
         return (
