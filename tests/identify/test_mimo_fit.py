@@ -239,7 +239,7 @@ def test_plot_draws_the_frf_matrix_and_refuses_to_replace_a_file(tmp_path):
     fig = fit.plot(path)
     assert len(fig.axes) == 6 and path.read_bytes().startswith(b"\x89PNG")
     line = fig.axes[5].lines[1]  # the fit's |G_32|
-    np.testing.assert_allclose(line.get_ydata(), np.abs(fit.response(fit.frf.f)[:, 2, 1]))
+    np.testing.assert_allclose(line.get_ydata(), np.abs(fit.linear.freqresp(fit.frf.f)[:, 2, 1]))
     path.chmod(0o444)  # write-protected: replaced only with force
     with pytest.raises(PermissionError, match="frf.png"):
         fit.plot(path)

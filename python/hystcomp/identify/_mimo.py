@@ -169,26 +169,14 @@ class MimoFit:
         )
         return "\n".join(rows)
 
-    def _linear(self):
-        """``(a, b, c, d)`` of the fitted linear part."""
+    @property
+    def linear(self) -> MimoStateSpace:
+        """The fitted linear part (the whole model of a linear fit; the part
+        after, or around, the nonlinearities of a Hammerstein or LFR one):
+        its :meth:`MimoStateSpace.freqresp` is the response :meth:`plot` draws
+        and :meth:`coupling` reads."""
         lin = getattr(self.model, "linear", self.model)
-        return lin.a, lin.b, lin.c, lin.d
-
-    def response(self, f) -> np.ndarray:
-        """The fitted linear part's frequency response.
-
-        Parameters
-        ----------
-        f : array_like
-            Frequencies, Hz.
-
-        Returns
-        -------
-        numpy.ndarray
-            ``G(e^{j 2 pi f dt})``, ``(len(f), p, m)``, complex.
-        """
-        z = np.exp(2j * np.pi * np.atleast_1d(np.asarray(f, float)) * self.model.dt)
-        return frequency_response(*self._linear(), z)
+        return MimoStateSpace(lin.a, lin.b, lin.c, lin.d, self.model.dt)
 
     def coupling(self) -> list[dict]:
         """How much each output sees the other inputs, from the fitted linear
@@ -203,7 +191,7 @@ class MimoFit:
             largest term when ``p != m``) and ``largest`` (the largest
             off-diagonal ratio).
         """
-        a = self._linear()[0]
+        a = self.linear.a
         lam = np.linalg.eigvals(a)
         lam = lam[(lam.imag > 0) & (np.abs(lam) > 0)]
         zeta = -np.log(np.abs(lam)) / np.abs(np.angle(lam))
@@ -212,7 +200,7 @@ class MimoFit:
         freqs = [0.0, *sorted(float(f) for f, z in zip(fr, zeta, strict=True)
                               if z < RESONANCE_DAMPING and f <= band)]  # fmt: skip
         rows = []
-        for f, g in zip(freqs, np.abs(self.response(freqs)), strict=True):
+        for f, g in zip(freqs, np.abs(self.linear.freqresp(freqs)), strict=True):
             p, m = g.shape
             own = np.diag(g)[:, None] if p == m else g.max(axis=1, keepdims=True)
             ratio = g / np.where(own > 0, own, np.nan)
@@ -245,7 +233,7 @@ class MimoFit:
         _, p, m = G.shape
         fig, axes = figure_axes(None, (3.2 * m, 2.4 * p), p, m)
         axes = np.asarray(axes).reshape(p, m)
-        fitted = self.response(f)
+        fitted = self.linear.freqresp(f)
         sd = np.sqrt(np.asarray(self.frf.variance))
         for i in range(p):
             for j in range(m):
