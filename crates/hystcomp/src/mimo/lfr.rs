@@ -307,19 +307,41 @@ mod tests {
         .unwrap()
     }
 
+    /// The tests' loop of one nonlinearity around [`linear`]: `z = x_0 - 0.5
+    /// x_1 + 0.2 u_0`, its output `w` entering the state by `(0.3, -0.2)` and
+    /// the output by 0.4.
+    struct OneLoop {
+        b_w: Vec<Vec<f64>>,
+        d_yw: Vec<Vec<f64>>,
+        c_z: Vec<Vec<f64>>,
+        d_zu: Vec<Vec<f64>>,
+    }
+
+    impl OneLoop {
+        fn new() -> Self {
+            OneLoop {
+                b_w: vec![vec![0.3], vec![-0.2]],
+                d_yw: vec![vec![0.4]],
+                c_z: vec![vec![1.0, -0.5]],
+                d_zu: vec![vec![0.2, 0.0]],
+            }
+        }
+
+        fn matrices(&self) -> LoopMatrices<'_> {
+            LoopMatrices {
+                b_w: &self.b_w,
+                d_yw: &self.d_yw,
+                c_z: &self.c_z,
+                d_zu: &self.d_zu,
+            }
+        }
+    }
+
     #[test]
     fn follows_the_equations_sample_by_sample() {
         // one play inside the loop, fed by the first state and the first input
-        let b_w = vec![vec![0.3], vec![-0.2]];
-        let d_yw = vec![vec![0.4]];
-        let c_z = vec![vec![1.0, -0.5]];
-        let d_zu = vec![vec![0.2, 0.0]];
-        let m = LoopMatrices {
-            b_w: &b_w,
-            d_yw: &d_yw,
-            c_z: &c_z,
-            d_zu: &d_zu,
-        };
+        let one = OneLoop::new();
+        let m = one.matrices();
         let play = Play::new(0.1, 0.0).unwrap();
         let lfr = Lfr::new(linear(), m, vec![AnyOperator::Play(play)]).unwrap();
         let u: Vec<[f64; 2]> = (0..80)
@@ -396,11 +418,8 @@ mod tests {
     proptest::proptest! {
         #[test]
         fn block_equals_steps_bit_for_bit(u in proptest::collection::vec(-2.0f64..2.0, 2..200)) {
-            let b_w = vec![vec![0.3], vec![-0.2]];
-            let d_yw = vec![vec![0.4]];
-            let c_z = vec![vec![1.0, -0.5]];
-            let d_zu = vec![vec![0.2, 0.0]];
-            let m = LoopMatrices { b_w: &b_w, d_yw: &d_yw, c_z: &c_z, d_zu: &d_zu };
+            let one = OneLoop::new();
+            let m = one.matrices();
             let pi = crate::PrandtlIshlinskii::new(vec![0.0, 0.3], vec![0.6, 0.4], 1.0, 1.0, 0.0, 0.0)
                 .unwrap();
             let lfr = Lfr::new(linear(), m, vec![AnyOperator::PrandtlIshlinskii(pi)]).unwrap();
@@ -417,60 +436,26 @@ mod tests {
 
     #[test]
     fn shapes_are_checked_by_name() {
-        let b_w = vec![vec![0.3], vec![-0.2]];
-        let d_yw = vec![vec![0.4]];
-        let c_z = vec![vec![1.0, -0.5]];
-        let d_zu = vec![vec![0.2, 0.0]];
+        let one = OneLoop::new();
         let nl = || vec![AnyOperator::Play(Play::new(0.1, 0.0).unwrap())];
         let bad = vec![vec![1.0]];
+        let good = one.matrices();
         for (name, m) in [
-            (
-                "b_w",
-                LoopMatrices {
-                    b_w: &bad,
-                    d_yw: &d_yw,
-                    c_z: &c_z,
-                    d_zu: &d_zu,
-                },
-            ),
+            ("b_w", LoopMatrices { b_w: &bad, ..good }),
             (
                 "d_yw",
                 LoopMatrices {
-                    b_w: &b_w,
-                    d_yw: &b_w,
-                    c_z: &c_z,
-                    d_zu: &d_zu,
+                    d_yw: &one.b_w,
+                    ..good
                 },
             ),
-            (
-                "c_z",
-                LoopMatrices {
-                    b_w: &b_w,
-                    d_yw: &d_yw,
-                    c_z: &bad,
-                    d_zu: &d_zu,
-                },
-            ),
-            (
-                "d_zu",
-                LoopMatrices {
-                    b_w: &b_w,
-                    d_yw: &d_yw,
-                    c_z: &c_z,
-                    d_zu: &bad,
-                },
-            ),
+            ("c_z", LoopMatrices { c_z: &bad, ..good }),
+            ("d_zu", LoopMatrices { d_zu: &bad, ..good }),
         ] {
             assert_eq!(Lfr::new(linear(), m, nl()).unwrap_err().parameter(), name);
         }
-        let m = LoopMatrices {
-            b_w: &b_w,
-            d_yw: &d_yw,
-            c_z: &c_z,
-            d_zu: &d_zu,
-        };
         assert_eq!(
-            Lfr::new(linear(), m, vec![]).unwrap_err(),
+            Lfr::new(linear(), good, vec![]).unwrap_err(),
             Error::Empty("nonlinearities")
         );
     }
