@@ -161,6 +161,23 @@ pub(crate) fn run_steps<O: Operator + ?Sized>(op: &O, u: &[f64]) -> std::vec::Ve
     u.iter().map(|&x| op.step(&mut s, x)).collect()
 }
 
+/// `op` over `u` from its initial state, one `step` a sample and then by
+/// `step_block`: each run's outputs as bits and its final state, to compare.
+#[cfg(test)]
+pub(crate) fn steps_and_block<O: Operator + ?Sized>(
+    op: &O,
+    u: &[f64],
+) -> [(std::vec::Vec<u64>, std::vec::Vec<f64>); 2] {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect();
+    let mut s_step = std::vec![0.0; op.state_len()];
+    op.init_state(&mut s_step);
+    let mut s_block = s_step.clone();
+    let steps: std::vec::Vec<f64> = u.iter().map(|&x| op.step(&mut s_step, x)).collect();
+    let mut block = std::vec![0.0; u.len()];
+    op.step_block(&mut s_block, u, &mut block);
+    [(bits(&steps), s_step), (bits(&block), s_block)]
+}
+
 /// Whether `step_block` gives, bit for bit, what `step` gives sample by sample.
 #[cfg(test)]
 pub(crate) fn block_equals_steps<O: Operator + ?Sized>(op: &O, u: &[f64]) -> bool {

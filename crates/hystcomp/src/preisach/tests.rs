@@ -7,7 +7,7 @@ use std::vec;
 
 use super::*;
 use crate::error::Error;
-use crate::operator::Operator;
+use crate::operator::{run_steps, steps_and_block, Operator};
 
 /// The explicit relay sum of docs/preisach.md: relay (i, j), i >= j, at
 /// alpha_i = u_min + (i + 0.5) d, beta_j = u_min + (j + 0.5) d.
@@ -1039,30 +1039,12 @@ proptest! {
             ..cfg(dens, init)
         };
         let p = Preisach::new(&w, l, -2.0, 3.0, config).unwrap();
-        let mut s_step = p.initial_state().to_vec();
-        let steps: Vec<f64> = u.iter().map(|&x| p.step(&mut s_step, x)).collect();
-        let mut s_block = p.initial_state().to_vec();
-        let mut block = vec![0.0; u.len()];
-        p.step_block(&mut s_block, &u, &mut block);
-        prop_assert_eq!(
-            steps.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-            block.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-        );
-        prop_assert_eq!(&s_step, &s_block);
+        let [steps, block] = steps_and_block(&p, &u);
+        prop_assert_eq!(&steps, &block);
         // the inverse, on targets the forward run reached
-        let inv = p.inverse();
-        let mut si_step = vec![0.0; inv.state_len()];
-        inv.init_state(&mut si_step);
-        let mut si_block = si_step.clone();
-        let inv_steps: Vec<f64> = steps.iter().map(|&v| inv.step(&mut si_step, 0.9 * v)).collect();
-        let targets: Vec<f64> = steps.iter().map(|&v| 0.9 * v).collect();
-        let mut inv_block = vec![0.0; u.len()];
-        inv.step_block(&mut si_block, &targets, &mut inv_block);
-        prop_assert_eq!(
-            inv_steps.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
-            inv_block.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-        );
-        prop_assert_eq!(&si_step, &si_block);
+        let targets: Vec<f64> = run_steps(&p, &u).iter().map(|&v| 0.9 * v).collect();
+        let [steps, block] = steps_and_block(&p.inverse(), &targets);
+        prop_assert_eq!(&steps, &block);
     }
 }
 
