@@ -9,6 +9,7 @@ use crate::handle::{self, handle, Channel};
 use crate::model::{load_handle, Source};
 use crate::ptr::{by_mut, by_ref, slice, slice_mut};
 use crate::result::{guard, guard_f64, hystcomp_result, Failure, Message};
+use crate::ModelFile;
 use hystcomp::mimo::MimoOperator;
 use hystcomp::model_file::Kind;
 use hystcomp::{AnyMimo, AnyOperator, Operator};
@@ -101,6 +102,14 @@ handle!(hystcomp_operator: Held, "operator");
 impl From<AnyOperator> for hystcomp_operator {
     fn from(op: AnyOperator) -> Self {
         Held::Siso(op).into()
+    }
+}
+
+impl hystcomp_operator {
+    /// The handle of a loaded file of any operator kind (single- or
+    /// multi-input), at its initial state.
+    fn loaded(m: ModelFile) -> Result<Self, Failure> {
+        Ok(m.operator_or_mimo()?.into())
     }
 }
 
@@ -203,9 +212,7 @@ pub unsafe extern "C" fn hystcomp_operator_load_buffer(
     len: usize,
     out: *mut *mut hystcomp_operator,
 ) -> hystcomp_result {
-    load_handle(Source::Buffer(buf, len), out, |m| {
-        Ok(m.operator_or_mimo()?.into())
-    })
+    load_handle(Source::Buffer(buf, len), out, hystcomp_operator::loaded)
 }
 
 /// As hystcomp_operator_load_buffer(), reading the file at `path` (a
@@ -218,9 +225,7 @@ pub unsafe extern "C" fn hystcomp_operator_load_path(
     path: *const c_char,
     out: *mut *mut hystcomp_operator,
 ) -> hystcomp_result {
-    load_handle(Source::Path(path), out, |m| {
-        Ok(m.operator_or_mimo()?.into())
-    })
+    load_handle(Source::Path(path), out, hystcomp_operator::loaded)
 }
 
 /// Create a new handle holding the inverse of `op`'s operator, at the
