@@ -6,7 +6,7 @@
 //! never allocate.
 use crate::handle::release;
 use crate::model::{load_handle, ModelFile, Source};
-use crate::ptr::{by_mut, by_ref, fits, slice, slice_mut};
+use crate::ptr::{by_mut, by_ref, fits, overlap, slice, slice_mut};
 use crate::result::{guard, hystcomp_result, Failure, Message};
 use hystcomp::controller::{Controller, ControllerState};
 use std::ffi::c_char;
@@ -45,9 +45,7 @@ fn check_len(c: &Controller, len: usize) -> Result<(), Failure> {
 
 /// `INVALID_PARAMETER` naming "u" when the command array overlaps `other`.
 fn disjoint(u: *mut f64, other: *const f64, len: usize) -> Result<(), Failure> {
-    let bytes = len.saturating_mul(std::mem::size_of::<f64>());
-    let (a, b) = (u as usize, other as usize);
-    if a < b.saturating_add(bytes) && b < a.saturating_add(bytes) {
+    if overlap(u.cast_const(), len, other, len) {
         return Err(Failure::new(
             hystcomp_result::InvalidParameter,
             "u",

@@ -7,7 +7,7 @@
 //! after that its step, block, reset and state functions never allocate.
 use crate::handle::{self, handle, Channel};
 use crate::model::{load_handle, Source};
-use crate::ptr::{by_mut, by_ref, slice, slice_mut};
+use crate::ptr::{by_mut, by_ref, overlap, slice, slice_mut};
 use crate::result::{guard, guard_f64, hystcomp_result, Failure, Message};
 use crate::ModelFile;
 use hystcomp::mimo::MimoOperator;
@@ -424,13 +424,7 @@ pub unsafe extern "C" fn hystcomp_operator_block_vec(
 /// `INVALID_PARAMETER` naming "output" when the `a_len` doubles at `a` and
 /// the `b_len` at `b` overlap (nothing to check when either is empty).
 fn disjoint(a: *const f64, a_len: usize, b: *const f64, b_len: usize) -> Result<(), Failure> {
-    let size = std::mem::size_of::<f64>();
-    let (a0, b0) = (a as usize, b as usize);
-    let (a1, b1) = (
-        a0.saturating_add(a_len.saturating_mul(size)),
-        b0.saturating_add(b_len.saturating_mul(size)),
-    );
-    if a_len > 0 && b_len > 0 && a0 < b1 && b0 < a1 {
+    if overlap(a, a_len, b, b_len) {
         return Err(Failure::new(
             hystcomp_result::InvalidParameter,
             "output",

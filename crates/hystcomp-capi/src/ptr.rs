@@ -21,6 +21,16 @@ pub(crate) unsafe fn by_mut<'a, T>(p: *mut T, name: &'static str) -> Result<&'a 
     p.as_mut().ok_or(Failure::null(name))
 }
 
+/// Whether the `a_len` doubles at `a` and the `b_len` at `b` share memory
+/// (never when either is empty). Compares addresses only: nothing is read.
+pub(crate) fn overlap(a: *const f64, a_len: usize, b: *const f64, b_len: usize) -> bool {
+    let size = std::mem::size_of::<f64>();
+    let (a0, b0) = (a as usize, b as usize);
+    let a1 = a0.saturating_add(a_len.saturating_mul(size));
+    let b1 = b0.saturating_add(b_len.saturating_mul(size));
+    a_len > 0 && b_len > 0 && a0 < b1 && b0 < a1
+}
+
 /// A named INVALID_PARAMETER failure for an array pointer that is not aligned
 /// for its element type (a `double *` into the middle of a byte buffer): a
 /// slice made from it would be undefined behaviour. Checked once per call of
@@ -199,5 +209,29 @@ impl Blocks {
         };
         f(i, o);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::overlap;
+
+    #[test]
+    fn overlap_is_sharing_an_element() {
+        let v = [0.0f64; 8];
+        let at = |i: usize| v[i..].as_ptr();
+        // [i, i + m) and [j, j + n) of one array share an element exactly when
+        // both are non-empty and each starts before the other ends
+        for (i, m, j, n) in [
+            (0, 4, 4, 4),
+            (0, 5, 4, 4),
+            (2, 1, 2, 1),
+            (3, 0, 0, 8),
+            (0, 8, 7, 1),
+        ] {
+            let shared = (i..i + m).any(|k| (j..j + n).contains(&k));
+            assert_eq!(overlap(at(i), m, at(j), n), shared, "{i} {m} {j} {n}");
+            assert_eq!(overlap(at(j), n, at(i), m), shared, "{j} {n} {i} {m}");
+        }
     }
 }
