@@ -49,6 +49,19 @@ fn best_ns(n: usize, repeat: usize, mut f: impl FnMut()) -> f64 {
     best
 }
 
+/// Row `i` of `[p q] [x; v]`, `p` (`N` columns) and `q` (`M` columns) row-major.
+#[inline(always)]
+fn row(p: &[f64], q: &[f64], i: usize, x: &[f64; N], v: &[f64; M]) -> f64 {
+    let mut s = 0.0;
+    for j in 0..N {
+        s += p[i * N + j] * x[j];
+    }
+    for j in 0..M {
+        s += q[i * M + j] * v[j];
+    }
+    s
+}
+
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let (n, repeat) = if quick { (20_000, 1) } else { (1 << 20, 7) };
@@ -94,27 +107,10 @@ fn main() {
             for i in 0..M {
                 v[i] = actuators[i].step(&mut pi_states[i], black_box(uk[i]));
             }
-            for i in 0..M {
-                let mut s = 0.0;
-                for j in 0..N {
-                    s += fc[i * N + j] * x[j];
-                }
-                for j in 0..M {
-                    s += fd[i * M + j] * v[j];
-                }
-                yk[i] = s;
+            for (i, y) in yk.iter_mut().enumerate() {
+                *y = row(&fc, &fd, i, &x, &v);
             }
-            let mut next = [0.0; N];
-            for i in 0..N {
-                let mut s = 0.0;
-                for j in 0..N {
-                    s += fa[i * N + j] * x[j];
-                }
-                for j in 0..M {
-                    s += fb[i * M + j] * v[j];
-                }
-                next[i] = s;
-            }
+            let next: [f64; N] = std::array::from_fn(|i| row(&fa, &fb, i, &x, &v));
             x = next;
         }
     });
