@@ -87,6 +87,16 @@ def as_1d(name: str, x, *, allow_empty: bool = False, finite: bool = True) -> np
     return a
 
 
+def frozen(a: np.ndarray) -> np.ndarray:
+    """``a`` as a model's parameter array: read-only, and a private copy unless
+    it already is read-only (so the caller's own array stays writable and
+    changing it later does not change the model)."""
+    if a.flags.writeable:
+        a = a.copy()
+        a.flags.writeable = False
+    return a
+
+
 def as_float(name: str, x) -> float:
     """Return ``x`` as a finite Python float."""
     if isinstance(x, bool | np.bool_) or not isinstance(x, numbers.Real | np.ndarray):

@@ -202,3 +202,39 @@ def test_describing_function_matches_python_control():
     np.testing.assert_allclose(control.describing_function(H, amps), H.describing_function(amps))
     # A P-I operator lags (negative imaginary part): energy is lost around the loop.
     assert (np.imag(H.describing_function(amps)) < 0).all()
+
+
+def _caller_arrays():
+    """Model constructors fed the caller's own float64 arrays (what ``as_1d``
+    passes through uncopied), each with those arrays."""
+    a = [np.array([0.0, 0.5]), np.array([1.0, 0.2])]
+    yield PrandtlIshlinskii, a, lambda: PrandtlIshlinskii(*a, initial=a[0].copy())
+    b = [np.array([0.0, 0.5]), np.array([1.0, 0.2])]
+    yield InversePlay, b, lambda: InversePlay(*b)
+    c = [np.array([0.0, 0.5]), np.array([1.0, 0.2])]
+    yield hystcomp.RatePrandtlIshlinskii, c, lambda: hystcomp.RatePrandtlIshlinskii(*c, dt=1e-3)
+    d = [np.array([0.0, 0.5]), np.array([1.0, 0.2])]
+    yield hystcomp.DeadZone, d, lambda: hystcomp.DeadZone(*d)
+    e = [np.array([1e-2, 1e-1]), np.array([0.02, 0.03])]
+    yield hystcomp.Creep, e, lambda: hystcomp.Creep(*e, 0.95, 1e-3)
+    f = [np.array([0.0, 1.0]), np.array([0.8])]
+    yield hystcomp.Duhem, f, lambda: hystcomp.Duhem(2.0, *f)
+
+
+_CALLER_ARRAYS = list(_caller_arrays())
+
+
+@pytest.mark.parametrize(
+    ("kind", "arrays", "build"), _CALLER_ARRAYS, ids=[k.__name__ for k, _, _ in _CALLER_ARRAYS]
+)
+def test_a_model_keeps_its_own_read_only_copy_of_the_callers_arrays(kind, arrays, build):
+    model = build()
+    assert isinstance(model, kind)
+    u = np.sin(np.linspace(0.0, 6.0, 40))
+    before = model.simulate(u)
+    for a in arrays:
+        assert a.flags.writeable  # the caller's array is left as it was
+        a *= 3.0  # and changing it does not change the model
+    np.testing.assert_array_equal(model.simulate(u), before)
+    params = [v for v in vars(model).values() if isinstance(v, np.ndarray)]
+    assert params and not any(p.flags.writeable for p in params)

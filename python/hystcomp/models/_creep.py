@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._errors import NoInverseError
-from .._validate import as_1d, as_dt, as_float
+from .._validate import as_1d, as_dt, as_float, frozen
 from ..io import register
 from ._linear import DiscreteTF
 from ._operators import RateDependentOperator
@@ -60,10 +60,8 @@ class Creep(RateDependentOperator):
     _FIELDS = ("taus", "weights", "c0", "dt", "mode")
 
     def __init__(self, taus, weights, c0, dt, mode: str = "forward"):
-        self.taus = as_1d("taus", taus)
-        self.weights = as_1d("weights", weights)
-        for a in (self.taus, self.weights):
-            a.flags.writeable = False
+        self.taus = frozen(as_1d("taus", taus))
+        self.weights = frozen(as_1d("weights", weights))
         self.c0 = as_float("c0", c0)
         self.dt = as_dt("dt", dt)
         self.mode = str(mode)

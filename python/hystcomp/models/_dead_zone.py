@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._errors import NoInverseError
-from .._validate import as_1d
+from .._validate import as_1d, frozen
 from ..io import register
 from ._operators import RateIndependentOperator
 
@@ -56,10 +56,8 @@ class DeadZone(RateIndependentOperator):
     _FIELDS = ("thresholds", "weights")
 
     def __init__(self, thresholds, weights):
-        self.thresholds = as_1d("thresholds", thresholds)
-        self.weights = as_1d("weights", weights)
-        for a in (self.thresholds, self.weights):
-            a.flags.writeable = False
+        self.thresholds = frozen(as_1d("thresholds", thresholds))
+        self.weights = frozen(as_1d("weights", weights))
         self._core = self._build_core()  # the core checks the values
 
     def slopes(self) -> tuple[np.ndarray, np.ndarray]:

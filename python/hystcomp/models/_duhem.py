@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_1d, as_float
+from .._validate import as_1d, as_float, frozen
 from ..io import register
 from ._operators import RateIndependentOperator, Stepper, _finite_output
 
@@ -23,9 +23,7 @@ def _coefficients(name: str, c) -> np.ndarray:
     constant); the core checks their number and values."""
     if np.ndim(c) == 0 and not isinstance(c, str | bytes):
         c = [c]
-    a = np.array(as_1d(name, c), dtype=float)
-    a.flags.writeable = False
-    return a
+    return frozen(as_1d(name, c))
 
 
 class DuhemStepper(Stepper):

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_dt, first_nonfinite, to_float_array
+from .._validate import as_dt, first_nonfinite, frozen, to_float_array
 from ..io import Model, register
 from ._operators import Operator, Play, PrandtlIshlinskii
 
@@ -42,8 +42,7 @@ def _matrix(name: str, x) -> np.ndarray:
     if bad is not None:
         i, j = np.unravel_index(bad, a.shape)
         raise ParameterError(f"{name}: expected finite numbers, element [{i}, {j}] is {a[i, j]}")
-    a.setflags(write=False)
-    return a
+    return frozen(a)
 
 
 def _delays(delays, m: int) -> tuple[int, ...] | None:

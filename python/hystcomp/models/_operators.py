@@ -17,7 +17,7 @@ import numpy as np
 from .. import _core
 from .._copying import copy_core_stepper, deepcopy_core_stepper
 from .._errors import NoInverseError, ParameterError
-from .._validate import as_1d, as_float, as_int, first_nonfinite, to_float_array
+from .._validate import as_1d, as_float, as_int, first_nonfinite, frozen, to_float_array
 from ..io import Model, register
 
 
@@ -442,9 +442,9 @@ def _pi_arrays(thresholds, weights, initial):
     """Convert the arrays of a P-I operator; the core checks them (thresholds
     >= 0 and strictly increasing, one weight and one initial output per play, at
     most :data:`MAX_PLAYS` plays)."""
-    thr = as_1d("thresholds", thresholds)
-    w = as_1d("weights", weights)
-    init = np.zeros_like(thr) if initial is None else as_1d("initial", initial)
+    thr = frozen(as_1d("thresholds", thresholds))
+    w = frozen(as_1d("weights", weights))
+    init = frozen(np.zeros_like(thr) if initial is None else as_1d("initial", initial))
     return thr, w, init
 
 
@@ -509,8 +509,6 @@ class PrandtlIshlinskii(RateIndependentOperator):
         self.g0 = as_float("g0", g0)
         self.g1 = as_float("g1", g1)
         self.offset = as_float("offset", offset)
-        for a in (self.thresholds, self.weights, self.initial):
-            a.flags.writeable = False
         self._core = _core.Operator.prandtl_ishlinskii(
             self.thresholds, self.weights, self.k, self.g0, self.g1, self.offset, self.initial
         )
@@ -643,8 +641,6 @@ class InversePlay(RateIndependentOperator):
         self.k = as_float("k", k)
         self.g0 = as_float("g0", g0)
         self.g1 = as_float("g1", g1)
-        for a in (self.thresholds, self.weights):
-            a.flags.writeable = False
         self._core = self._build_core()  # the core checks the values
 
     @classmethod

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int, to_float_array
+from .._validate import as_1d, as_float, as_int, frozen, to_float_array
 from ..io import register
 from ._operators import RateIndependentOperator, Stepper
 
@@ -37,10 +37,7 @@ def _weights(weights) -> np.ndarray:
         raise ParameterError(f"weights: expected a square L x L array, got shape {w.shape}")
     if w.shape[0] == 0:
         raise ParameterError("weights: expected at least one level (L >= 1), got an empty grid")
-    if w.flags.writeable:  # keep a private copy unless it is already read-only
-        w = w.copy()
-        w.flags.writeable = False
-    return w
+    return frozen(w)
 
 
 def _name(name: str, value) -> str:
@@ -177,8 +174,7 @@ class Preisach(RateIndependentOperator):
             self.initial = _name("initial", initial)
             name = self.initial
         else:
-            state = as_1d("initial", initial)
-            state.flags.writeable = False
+            state = frozen(as_1d("initial", initial))
             self.initial = state
             name = "negative"
         flat = np.ascontiguousarray(self.weights.ravel())

@@ -6,7 +6,7 @@ the input's rate, and its exact inverse, run in the Rust core
 
 from __future__ import annotations
 
-from .._validate import as_1d, as_dt, as_float
+from .._validate import as_1d, as_dt, as_float, frozen
 from ..io import register
 from ._operators import RateDependentOperator
 
@@ -86,10 +86,8 @@ class RatePrandtlIshlinskii(RateDependentOperator):
         offset: float = 0.0,
         mode: str = "forward",
     ):
-        self.thresholds = as_1d("thresholds", thresholds)
-        self.weights = as_1d("weights", weights)
-        for a in (self.thresholds, self.weights):
-            a.flags.writeable = False
+        self.thresholds = frozen(as_1d("thresholds", thresholds))
+        self.weights = frozen(as_1d("weights", weights))
         self.k = as_float("k", k)
         self.beta = as_float("beta", beta)
         self.tau = as_float("tau", tau)

@@ -9,7 +9,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._signals import monotone_partition
-from .._validate import as_1d, as_dt, as_float, as_int, same_dt
+from .._validate import as_1d, as_dt, as_float, as_int, frozen, same_dt
 from ..io import Model, register
 from ._initialization import decaying_sinusoid
 
@@ -135,8 +135,7 @@ class HystereticStage(Model):
             # symmetric range; about the centre of an asymmetric one
             lo, hi = self.input_range
             initialization = decaying_sinusoid((hi - lo) / 2, center=(hi + lo) / 2)
-        self.initialization = as_1d("initialization", initialization)
-        self.initialization.flags.writeable = False
+        self.initialization = frozen(as_1d("initialization", initialization))
         lo, hi = self.input_range
         if self.initialization.min() < lo or self.initialization.max() > hi:
             raise ParameterError("initialization: expected a signal within input_range")
