@@ -1124,7 +1124,7 @@ mod fast_tests {
             let noise = noisy.then_some(&w[..]);
             let want = reference_loop(&g, &pid, &rc, ops[0].as_ref(), ops[1].as_ref(), &r, noise, 1e3);
             let (a, sa) = signals(&lp, &r, noise, Run::Textbook);
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            use crate::operator::bits;
             prop_assert_eq!(bits(&a), bits(&want));
             let scale = a.iter().filter(|v| v.is_finite()).fold(1.0f64, |m, v| m.max(v.abs()));
             for how in [Run::Fast, Run::ShortUnfused] {
@@ -1194,7 +1194,7 @@ mod fast_tests {
                 (want[k], want[n + k], want[2 * n + k]) = (yk, uk, r[k] - (yk + w[k]));
                 g.step(&mut gs, h.step(&mut hs, uk));
             }
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            use crate::operator::bits;
             assert_eq!(bits(&got), bits(&want), "preview {preview}");
             assert!(got[n..2 * n].contains(&0.8), "the limit is reached");
         }

@@ -1363,7 +1363,7 @@ pub(crate) mod tests {
     fn flat(c: &Controller, s: &ControllerState) -> Vec<u64> {
         let mut out = vec![0.0; c.state_len()];
         c.get_state(s, &mut out).unwrap();
-        out.iter().map(|v| v.to_bits()).collect()
+        crate::operator::bits(&out)
     }
 
     #[test]
@@ -1776,9 +1776,7 @@ pub(crate) mod tests {
         ));
     }
 
-    fn bits(v: &[f64]) -> Vec<u64> {
-        v.iter().map(|x| x.to_bits()).collect()
-    }
+    use crate::operator::bits;
 
     proptest! {
         #[test]
@@ -1802,7 +1800,6 @@ pub(crate) mod tests {
             let mut t = c.state();
             c.set_state(&mut t, &flat).unwrap();
             let rest = step_all(&mut t, split..200);
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
             prop_assert_eq!(bits(&rest), bits(&whole[split..]));
             prop_assert!(whole.iter().all(|&u| (lo..=hi).contains(&u)));
             // reset returns to rest

@@ -161,6 +161,12 @@ pub(crate) fn run_steps<O: Operator + ?Sized>(op: &O, u: &[f64]) -> std::vec::Ve
     u.iter().map(|&x| op.step(&mut s, x)).collect()
 }
 
+/// The bit patterns of `v`, to compare runs bit for bit (NaN included).
+#[cfg(test)]
+pub(crate) fn bits(v: &[f64]) -> std::vec::Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
+}
+
 /// `op` over `u` from its initial state, one `step` a sample and then by
 /// `step_block`: each run's outputs as bits and its final state, to compare.
 #[cfg(test)]
@@ -168,7 +174,6 @@ pub(crate) fn steps_and_block<O: Operator + ?Sized>(
     op: &O,
     u: &[f64],
 ) -> [(std::vec::Vec<u64>, std::vec::Vec<f64>); 2] {
-    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect();
     let mut s_step = std::vec![0.0; op.state_len()];
     op.init_state(&mut s_step);
     let mut s_block = s_step.clone();

@@ -105,7 +105,7 @@ mod tests {
         let view = SHAN_LEANG_PI.build_into(&mut t, &mut w).unwrap();
         let owned = SHAN_LEANG_PI.build().unwrap();
         assert_eq!(owned.as_ref(), view);
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<std::vec::Vec<_>>();
+        use crate::operator::bits;
         assert_eq!(bits(owned.weights()), bits(view.weights));
     }
 }

@@ -865,7 +865,7 @@ mod tests {
             let mut ring = vec![0.0; rc.ring_len()];
             let mut s = rc.state_ref(&mut ring).unwrap();
             let buf: Vec<f64> = x.iter().map(|&v| rc.step_ref(&mut s, v)).collect();
-            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            use crate::operator::bits;
             prop_assert_eq!(bits(&heap), bits(&buf));
             let mut h = rc.state();
             rc.step_block(&mut h, &x, &mut vec![0.0; x.len()]);
