@@ -17,12 +17,9 @@ def figure_axes(fig, figsize: tuple[float, float], rows: int, cols: int):
     return fig, fig.subplots(rows, cols)
 
 
-def save_figure(fig, path, *, force: bool = False, dpi: int = 120) -> None:
-    """Render ``fig`` in memory (the format from ``path``'s suffix, PNG without
-    one) and write it to ``path`` atomically (:func:`hystcomp.io.atomic_write`:
-    a write-protected file only with ``force``)."""
-    from .io import atomic_write  # deferred: io imports the core
-
+def rendered(fig, path, dpi: int = 120) -> bytes:
+    """``fig`` rendered in memory in the format of ``path``'s suffix (PNG without
+    one): the bytes a caller writes with :func:`hystcomp.io.atomic_write`."""
     buf = io.BytesIO()
     fig.savefig(buf, format=Path(path).suffix.lstrip(".") or "png", dpi=dpi)
-    atomic_write(path, buf.getvalue(), force=force)
+    return buf.getvalue()

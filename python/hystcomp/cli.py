@@ -20,7 +20,7 @@ import numpy as np
 from . import __version__
 from ._errors import HystcompError
 from ._metrics import percent_errors
-from ._plot import save_figure
+from ._plot import rendered
 from ._signals import triangle
 from .control import (
     PID,
@@ -416,7 +416,7 @@ def _save_figure_of(draw, path, force) -> None:
 
     fig = draw()
     try:
-        save_figure(fig, path, force=force)
+        atomic_write(path, rendered(fig, path), force=force)
     finally:
         plt.close(fig)
 

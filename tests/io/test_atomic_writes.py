@@ -67,7 +67,7 @@ def test_every_writer_in_the_package_goes_through_atomic_write():
     ]
     assert not unexplained, f"writes that bypass atomic_write: {unexplained}"
     # and the writers that exist use it
-    for name in ("_report.py", "cli.py", "_plot.py"):
+    for name in ("_report.py", "cli.py", "identify/_common.py", "identify/_mimo.py"):
         assert "atomic_write" in (PACKAGE / name).read_text()
     for name in ("suite.py", "soak.py", "recording.py"):
         assert "atomic_write" in (SCRIPTS / name).read_text()

@@ -162,14 +162,14 @@ pub(crate) fn run_steps<O: Operator + ?Sized>(op: &O, u: &[f64]) -> std::vec::Ve
 }
 
 /// The bit patterns of `v`, to compare runs bit for bit (NaN included).
-#[cfg(test)]
+#[cfg(all(test, feature = "alloc"))]
 pub(crate) fn bits(v: &[f64]) -> std::vec::Vec<u64> {
     v.iter().map(|x| x.to_bits()).collect()
 }
 
 /// `op` over `u` from its initial state, one `step` a sample and then by
 /// `step_block`: each run's outputs as bits and its final state, to compare.
-#[cfg(test)]
+#[cfg(all(test, feature = "alloc"))]
 pub(crate) fn steps_and_block<O: Operator + ?Sized>(
     op: &O,
     u: &[f64],

@@ -29,7 +29,6 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_float, as_int
-from ..identify._mimo_ss import frequency_response
 
 SETTLE_PERIODS = 3
 """Periods a model runs from rest before its last one counts as steady."""
@@ -72,13 +71,6 @@ class MimoFeedforward:
     refused: list = field(default_factory=list)
     rounds: list = field(default_factory=list)
     measured: bool = False
-
-
-def _linear_part(model):
-    """``(a, b, c, d, delays)`` of a fitted model's linear part."""
-    lin = getattr(model, "linear", model)
-    delays = getattr(lin, "delays", None)
-    return lin.a, lin.b, lin.c, lin.d, delays
 
 
 def steady_period(predict, u_period: np.ndarray) -> np.ndarray:
@@ -149,8 +141,8 @@ def mimo_feedforward(
         A reference of the wrong shape or not finite, or a bad ``band_hz``,
         ``iterations`` or ``gain``.
     """
-    a, b, c, d, delays = _linear_part(fit.model)
-    p, m = np.asarray(d).shape
+    lin = fit.linear
+    p, m = lin.outputs, lin.inputs
     r = np.asarray(r_period, dtype=float)
     if r.ndim == 1 and p == 1:
         r = r[:, None]
@@ -172,9 +164,7 @@ def mimo_feedforward(
     n = r.shape[0]
     k = np.arange(n // 2 + 1)
     f = k / (n * dt)
-    g = frequency_response(a, b, c, d, np.exp(2j * np.pi * k / n))
-    if delays is not None:
-        g = g * np.exp(-2j * np.pi * k[:, None, None] / n * np.asarray(delays)[None, None, :])
+    g = lin.freqresp(f)
     s = np.linalg.svd(g, compute_uv=False)  # (lines, min(p, m))
     keep = (f <= band) & (s[:, -1] >= MIN_SINGULAR * s[0, 0])
     refused = [

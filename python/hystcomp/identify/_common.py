@@ -11,8 +11,9 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._metrics import percent_errors
-from .._plot import save_figure
+from .._plot import rendered
 from .._validate import as_1d, as_int
+from ..io import atomic_write
 from ..models import Affine, Series
 
 
@@ -544,7 +545,7 @@ class Fit:
         ax2.set_title(f"train e_max {self.e_max:.2f} %, e_rms {self.e_rms:.2f} %")
         fig.tight_layout()
         if path is not None:
-            save_figure(fig, path)
+            atomic_write(path, rendered(fig, path))
         return fig
 
     def __repr__(self) -> str:

@@ -19,8 +19,10 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
+from .._plot import rendered
 from .._progress import bar
 from .._validate import as_int
+from ..io import atomic_write
 from ._methods import MIMO_MODELS
 from ._mimo_frf import Experiment, MimoFRF, h1_frf, periodic_frf, read_experiments, steady_rows
 from ._mimo_nonlinear import fit_nonlinear, lowest_level
@@ -176,6 +178,8 @@ class MimoFit:
         its :meth:`MimoStateSpace.freqresp` is the response :meth:`plot` draws
         and :meth:`coupling` reads."""
         lin = getattr(self.model, "linear", self.model)
+        if any(getattr(lin, "delays", None) or ()):  # fit_mimo's linear parts have none
+            raise ParameterError("model: a linear part with input delays has no MimoStateSpace")
         return MimoStateSpace(lin.a, lin.b, lin.c, lin.d, self.model.dt)
 
     def coupling(self) -> list[dict]:
@@ -227,7 +231,7 @@ class MimoFit:
         matplotlib.figure.Figure
             The figure, ``p x m`` axes.
         """
-        from .._plot import figure_axes, save_figure  # deferred: matplotlib is optional
+        from .._plot import figure_axes  # deferred: matplotlib is optional
 
         f, G = self.frf.f, self.frf.G
         _, p, m = G.shape
@@ -247,7 +251,7 @@ class MimoFit:
         axes[0, 0].legend(fontsize=7)
         fig.tight_layout()
         if path is not None:
-            save_figure(fig, path, force=force)
+            atomic_write(path, rendered(fig, path), force=force)
         return fig
 
     def __repr__(self) -> str:
