@@ -178,3 +178,11 @@ def test_the_preview_controller_tracks_a_general_reference_on_the_true_stage(sta
         f"PID+H^-1 with preview {plain:.3f} %"
     )
     assert with_filter < plain / 1.3
+
+
+def test_the_preview_controller_refuses_taps_that_cannot_hold_the_inverse(stage_designs):
+    """Four past and four future taps cannot hold the inverse of a lightly damped
+    G at any band tried: refused, naming the taps, rather than deployed wrong."""
+    _, designs = stage_designs
+    with pytest.raises(hystcomp.ParameterError, match="ahead: 4 past and 4 ahead taps"):
+        designs[25.0].preview_controller(past=4, ahead=4)

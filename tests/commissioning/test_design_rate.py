@@ -29,8 +29,9 @@ def test_a_rate_dependent_candidate_is_not_strided():
     assert strides == {"rate-pi": 1, "pi-free": 3}
     rate, pi = best.fits["rate-pi"], best.fits["pi-free"]
     assert rate.model.dt == DT  # the compensator runs at the controller's dt
-    assert rate.n_train == round(0.75 * n) and pi.n_train == round(0.75 * n / 3)
-    # both are judged on the same held-out stretch; the rows of both runs are kept
+    # each the whole-record fit of its run, every sample or every third
+    assert rate.n_train == n and pi.n_train == n // 3
+    # both scored by cross-validation in percent of range; the rows of both runs kept
     assert [r["method"] for r in best.rows] == ["pi-free", "rate-pi"]
     assert best.method == min(best.fits, key=lambda m: best.fits[m].val_e_rms)
     # a segment short enough for no stride: one comparison, every stride 1

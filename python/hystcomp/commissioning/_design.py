@@ -145,9 +145,10 @@ def _complete(fit) -> bool:
 
 def _fit_hysteresis(u, y, seg, dt, options):
     """``(best, strides)``: :func:`~hystcomp.identify.fit_best` on the segment,
-    the methods that need the sample time on every sample (a rate-dependent
-    model estimates the rate from consecutive samples) and the others on every
-    ``stride``-th, compared on the same held-out stretch; ``strides`` maps each
+    scored by its blocked cross-validation (the simplest family within one
+    standard error of the best), the methods that need the sample time on
+    every sample (a rate-dependent model estimates the rate from consecutive
+    samples) and the others on every ``stride``-th; ``strides`` maps each
     fitted method to its stride.
 
     By default only the rate-independent candidates: ``H`` is the static part of
@@ -170,9 +171,7 @@ def _fit_hysteresis(u, y, seg, dt, options):
         if not m:
             continue
         try:
-            r = identify.fit_best(
-                u[a:b:k], y[a:b:k], dt * k, validation=VALIDATION, methods=m, **options
-            )
+            r = identify.fit_best(u[a:b:k], y[a:b:k], dt * k, methods=m, **options)
         except ParameterError as exc:  # none of this run's methods fitted
             refused = exc
             continue
@@ -195,7 +194,11 @@ def _fit_hysteresis(u, y, seg, dt, options):
 
 def _identify_hysteresis(u, y, seg, dt, options):
     best, strides = _fit_hysteresis(u, y, seg, dt, options)
-    ranked = sorted(best.fits, key=lambda m: best.fits[m].val_e_rms)
+    # fit_best's choice first (the simplest family within one standard error of
+    # the best cross-validated one), then the others by their held-out error
+    ranked = [best.method] + sorted(
+        (m for m in best.fits if m != best.method), key=lambda m: best.fits[m].val_e_rms
+    )
     notes = {}
     for name in ranked:
         f = best.fits[name]
@@ -825,7 +828,10 @@ class Design:
         """A controller for general (not periodic) references known ``ahead``
         samples in advance: the PID, the compensator ``H^-1`` and a preview
         filter, the stable inversion of ``G`` with preview
-        (:func:`preview_filter`, band-limited as :attr:`feedforward`), run with
+        (:func:`preview_filter`; band-limited as :attr:`feedforward`, or lower
+        where the taps cannot hold the inverse: the first of that band times 1,
+        3/4, 1/2, 3/8, 1/4 at which the filter through ``G`` is within 1 % of
+        the band-limited reference, median over the band), run with
         :meth:`~hystcomp.Controller.step_window` (in C
         ``hystcomp_controller_step_window``). No RC (the reference is not
         periodic); ``G``'s output offset is left to the feedback.
@@ -840,9 +846,15 @@ class Design:
         -------
         Controller
             A new controller at rest.
+
+        Raises
+        ------
+        ParameterError
+            No band in which ``past + ahead`` taps hold the inverse (named
+            ``ahead``: give more taps).
         """
         s = self.settings
-        taps = preview_filter(self.G, band_hz=self.feedforward.band_hz, past=past, ahead=ahead)
+        taps = _preview_taps(self.G, self.feedforward.band_hz, past, ahead)
         return Controller(
             self.pid,
             None,
@@ -1162,6 +1174,35 @@ def preview_filter(
     g = np.fft.irfft(inverse, n=M)  # g[i]: the response at lag i, negative lags wrapped
     lags = past - np.arange(past + ahead)
     return g[lags % M]
+
+
+PREVIEW_BANDS = (1.0, 0.75, 0.5, 0.375, 0.25)
+"""The fractions of the feedforward's band :meth:`Design.preview_controller`
+tries, in order."""
+PREVIEW_RESIDUAL = 0.01
+"""The largest median of ``|1 - G T|`` over a preview filter's flat band (``T``
+the taps' response) that :meth:`Design.preview_controller` accepts."""
+
+
+def _preview_taps(G: DiscreteTF, band_hz: float, past: int, ahead: int) -> np.ndarray:
+    """The taps of :meth:`Design.preview_controller`: the widest band of
+    :data:`PREVIEW_BANDS` at which the cut inverse still inverts ``G``."""
+    lags = np.arange(past + ahead) - past
+    worst = math.inf
+    for frac in PREVIEW_BANDS:
+        band = frac * band_hz
+        taps = preview_filter(G, band_hz=band, past=past, ahead=ahead)
+        w = np.linspace(0.0, 0.8 * band, 256)[1:] * 2 * math.pi * G.dt
+        T = np.exp(1j * np.outer(w, lags)) @ taps
+        residual = float(np.median(np.abs(1.0 - G(np.exp(1j * w)) * T)))
+        if residual <= PREVIEW_RESIDUAL:
+            return taps
+        worst = min(worst, residual)
+    raise ParameterError(
+        f"ahead: {past} past and {ahead} ahead taps cannot hold the inverse of G in any "
+        f"band down to {PREVIEW_BANDS[-1] * band_hz:g} Hz (best median |1 - G T| "
+        f"{worst:.3g}); give more taps"
+    )
 
 
 def _ff_band(G: DiscreteTF, frf) -> tuple[float, str]:
