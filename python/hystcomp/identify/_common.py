@@ -101,15 +101,24 @@ def recording_pairs(u, dt=None) -> tuple[list, float | None]:
         if dti is not None:
             dts.add(dti)
         pairs.append(check_pair(ui, yi, minimum=8, names=(f"u[{i}]", f"y[{i}]")))
-    if dt is None and len(dts) == 1:
-        dt = dts.pop()
-    elif dt is None and len(dts) > 1:
-        raise ParameterError(
-            f"dt: the recordings have different sample times ({sorted(dts)}); expected one"
-        )
-    elif dt is not None and any(abs(d - float(dt)) > 1e-9 * float(dt) for d in dts):
-        raise ParameterError(f"dt: {dt} disagrees with the recordings' own ({sorted(dts)})")
-    return pairs, dt
+    return pairs, common_dt(dt, dts, "recordings")
+
+
+def common_dt(dt, dts: set, what: str, *, required: bool = False):
+    """The one sample time of several ``what`` (``"recordings"``): ``dt`` when
+    given (refused when one of their own, ``dts``, says otherwise), else theirs;
+    ``None`` when none is known, refused when ``required``."""
+    if dt is None:
+        if len(dts) > 1:
+            raise ParameterError(
+                f"dt: the {what} have different sample times ({sorted(dts)}); expected one"
+            )
+        if not dts and required:
+            raise ParameterError(f"dt: expected the sample time (the {what} do not carry one)")
+        return dts.pop() if dts else None
+    if any(abs(d - float(dt)) > 1e-9 * float(dt) for d in dts):
+        raise ParameterError(f"dt: {dt} disagrees with the {what}' own ({sorted(dts)})")
+    return dt
 
 
 def shift(u: np.ndarray, delay: int) -> np.ndarray:

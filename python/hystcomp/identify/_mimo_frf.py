@@ -29,7 +29,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_dt, as_int, to_float_array
-from ._common import unpack_recording
+from ._common import common_dt, unpack_recording
 
 EXCITED = 1e-6
 """A line is excited when its input power is above this fraction of the largest."""
@@ -167,22 +167,8 @@ def read_experiments(experiments, dt, period) -> tuple[list[Experiment], float]:
         else:
             P = as_int("period", period, minimum=8, maximum=u.shape[0] // 2)
         out.append(Experiment(u, y, P))
-    return out, _common_dt(dt, dts)
-
-
-def _common_dt(dt, dts: set) -> float:
-    if dt is None:
-        if not dts:
-            raise ParameterError("dt: expected the sample time (the experiments do not carry one)")
-        if len(dts) > 1:
-            raise ParameterError(
-                f"dt: the experiments have different sample times ({sorted(dts)}); expected one"
-            )
-        return as_dt("dt", dts.pop())
-    dt = as_dt("dt", dt)
-    if any(abs(d - dt) > 1e-9 * dt for d in dts):
-        raise ParameterError(f"dt: {dt} disagrees with the experiments' own ({sorted(dts)})")
-    return dt
+    dt = None if dt is None else as_dt("dt", dt)
+    return out, as_dt("dt", common_dt(dt, dts, "experiments", required=True))
 
 
 def transient_periods(exp: Experiment, transient) -> int:
