@@ -98,3 +98,44 @@ def test_bad_arguments_name_the_parameter(coupled):
         mimo_feedforward(fit, r, iterations=-1)
     with pytest.raises(ParameterError, match="band_hz"):
         mimo_feedforward(fit, r, band_hz=-1.0)
+
+
+def test_three_single_axis_loops_fight_the_coupling(coupled):
+    """The same learning with each axis inverted alone (1 / G_ii, the coupling
+    left out, as three single-axis designs would): on the coupled stage it does
+    not converge, where the MIMO inversion does; both measured on the stage."""
+    stage, fit = coupled
+    n = int(round(1 / (25.0 * stage.dt)))
+    r = _reference(n, 3.0, harmonics=(1,))
+    out = {}
+    for per_axis in (False, True):
+        seeds = iter(range(1000))
+        ff = mimo_feedforward(
+            fit,
+            r,
+            stage=lambda u, seeds=seeds: stage.record(u, seed=next(seeds)),
+            u_min=-100,
+            u_max=100,
+            per_axis=per_axis,
+        )
+        out[per_axis] = [x["e_max"] for x in ff.rounds]
+    print(
+        f"\nMIMO {[round(e, 2) for e in out[False]]}\nper axis {[round(e, 2) for e in out[True]]}"
+    )
+    assert min(out[True]) > 10 * min(out[False])
+    assert out[True][-1] > out[True][0]  # the single-axis loops run away
+    with pytest.raises(ParameterError, match="per_axis"):
+        fit2 = fit_mimo(
+            [(u[:, :2], y) for u, y in _two_input_experiments(stage)], stage.dt, order=4
+        )
+        mimo_feedforward(fit2, r, per_axis=True)
+
+
+def _two_input_experiments(stage):
+    """Two of the stage's inputs driven, the third at rest: a 2-input, 3-output fit."""
+    ex = mimo_multisine(stage.dt, -100, 100, 2, realisations=1, periods=3, period=512, seed=2)
+    out = []
+    for k, u in enumerate(ex.experiments):
+        full = np.column_stack([u, np.zeros(len(u))])
+        out.append((full, stage.record(full, seed=k)))
+    return out

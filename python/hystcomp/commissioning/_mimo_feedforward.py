@@ -100,6 +100,7 @@ def mimo_feedforward(
     gain: float = 0.5,
     u_min=None,
     u_max=None,
+    per_axis: bool = False,
 ) -> MimoFeedforward:
     """One period of the command that makes ``fit``'s model track the periodic
     reference ``r_period`` on every output at once (module docstring).
@@ -128,6 +129,10 @@ def mimo_feedforward(
     u_min, u_max : float or array_like, optional
         The command's limits, one for all inputs or one per input: every
         round's command is clipped to them.
+    per_axis : bool, optional
+        Invert each axis alone, ``1 / G_ii`` on the diagonal and the coupling
+        left out (a square stage), as one single-axis design per axis would:
+        the baseline that shows what the coupling costs.
 
     Returns
     -------
@@ -165,15 +170,25 @@ def mimo_feedforward(
     k = np.arange(n // 2 + 1)
     f = k / (n * dt)
     g = lin.freqresp(f)
-    s = np.linalg.svd(g, compute_uv=False)  # (lines, min(p, m))
-    keep = (f <= band) & (s[:, -1] >= MIN_SINGULAR * s[0, 0])
+    if per_axis and m != p:
+        raise ParameterError(f"per_axis: needs as many inputs as outputs, got {m} and {p}")
+    ginv = np.zeros((k.size, m, p), dtype=complex)
+    if per_axis:
+        diag = np.diagonal(g, axis1=1, axis2=2)  # (lines, m)
+        small, reason = np.abs(diag).min(axis=1), "a diagonal term of G is nearly zero there"
+        keep = (f <= band) & (small >= MIN_SINGULAR * np.abs(diag[0]).max())
+        rows, idx = np.flatnonzero(keep), np.arange(m)
+        ginv[rows[:, None], idx, idx] = 1.0 / diag[rows]
+    else:
+        s = np.linalg.svd(g, compute_uv=False)  # (lines, min(p, m))
+        keep = (f <= band) & (s[:, -1] >= MIN_SINGULAR * s[0, 0])
+        reason = "G is nearly singular there"
+        ginv[keep] = np.linalg.pinv(g[keep])
     refused = [
-        {"frequency_hz": float(fk), "reason": "G is nearly singular there"}
+        {"frequency_hz": float(fk), "reason": reason}
         for fk, kk in zip(f, keep, strict=True)
         if fk <= band and not kk
     ]
-    ginv = np.zeros((k.size, m, p), dtype=complex)
-    ginv[keep] = np.linalg.pinv(g[keep])
 
     def step(err: np.ndarray) -> np.ndarray:
         """``G^+ err`` at the kept harmonics, back in time, ``(N, m)``."""
