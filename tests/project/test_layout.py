@@ -198,6 +198,7 @@ def test_implementation_modules_live_in_their_subpackage():
         "_progress.py",
         "_lazy.py",
         "_metrics.py",
+        "_modes.py",
         "_plot.py",
         "_report.py",
         "_shortcuts.py",

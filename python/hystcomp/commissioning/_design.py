@@ -21,6 +21,7 @@ import numpy as np
 
 from .. import identify
 from .._errors import DivergenceError, NoInverseError, ParameterError
+from .._modes import continuous, damping
 from .._signals import triangle
 from .._validate import as_1d, as_dt, as_float, as_units
 from ..control import (
@@ -821,7 +822,7 @@ class Design:
             s["u_min"],
             s["u_max"],
             s["units"],
-            self.feedforward.v if ff else None,
+            feedforward=self.feedforward.v if ff else None,
         )
 
     def preview_controller(self, past: int = 128, ahead: int = 128) -> Controller:
@@ -855,15 +856,15 @@ class Design:
         """
         s = self.settings
         taps = _preview_taps(self.G, self.feedforward.band_hz, past, ahead)
-        return Controller(
+        return _controller(
             self.pid,
             None,
             self.compensator,
-            dt=s["dt"],
-            delay=self.delay,
-            u_min=s["u_min"],
-            u_max=s["u_max"],
-            units=s["units"],
+            s["dt"],
+            self.delay,
+            s["u_min"],
+            s["u_max"],
+            s["units"],
             preview_taps=taps,
             preview_past=past,
         )
@@ -953,17 +954,11 @@ class Design:
         return write_report(self, out, force=force)
 
 
-def _controller(pid, rc, compensator, dt, delay, lo, hi, units, feedforward=None) -> Controller:
+def _controller(pid, rc, compensator, dt, delay, lo, hi, units, **inputs) -> Controller:
+    """The design's controller of these parts (``inputs``: the optional
+    ``feedforward`` or preview filter)."""
     return Controller(
-        pid,
-        rc,
-        compensator,
-        dt=dt,
-        delay=delay,
-        u_min=lo,
-        u_max=hi,
-        units=units,
-        feedforward=feedforward,
+        pid, rc, compensator, dt=dt, delay=delay, u_min=lo, u_max=hi, units=units, **inputs
     )
 
 
@@ -1229,12 +1224,11 @@ def _ff_band(G: DiscreteTF, frf) -> tuple[float, str]:
 
     dt = G.dt
     poles = np.roots(np.asarray(G.den, float)).astype(complex)
-    s = np.log(poles[np.abs(poles) > 1e-12]) / dt
-    wn = np.abs(s)
+    s = continuous(poles[np.abs(poles) > 1e-12], dt)
     modes = [
-        w / (2 * math.pi)
-        for p, w in zip(s, wn, strict=True)
-        if w > 0 and abs(p.imag) > 1e-9 and -p.real / w < MODE_DAMPING_MAX
+        abs(p) / (2 * math.pi)
+        for p, zeta in zip(s, damping(s), strict=True)
+        if abs(p) > 0 and abs(p.imag) > 1e-9 and zeta < MODE_DAMPING_MAX
     ]
     if modes:
         first = min(modes)
@@ -1761,7 +1755,7 @@ def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, 
             lo,
             hi,
             o.units,
-            v if with_ff else None,
+            feedforward=v if with_ff else None,
         )
 
     plant = plant_of(model.H, model.G)

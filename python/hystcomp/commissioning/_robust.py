@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from .._errors import ParameterError
+from .._modes import continuous, damping
 from .._validate import as_1d
 from ..models import DiscreteTF
 from ._design import _margins, _stable, plant_of, predicted_scan
@@ -39,9 +40,8 @@ def moved_modes(G: DiscreteTF, frequency_scale: float, damping_scale: float) -> 
         if abs(p) < 1e-12:  # a pole at the origin (a pure delay) is no mode
             moved.append(p)
             continue
-        s = np.log(complex(p)) / dt
-        wn = abs(s)
-        zeta = -s.real / wn if wn > 0 else 1.0
+        s = complex(continuous(p, dt))
+        wn, zeta = abs(s), float(damping(s))
         if abs(p.imag) > 1e-12 and zeta < MODE_DAMPING_MAX:
             wn2, z2 = wn * frequency_scale, min(zeta * damping_scale, 0.99)
             s2 = complex(-z2 * wn2, math.copysign(wn2 * math.sqrt(1.0 - z2 * z2), s.imag))

@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from .._errors import ParameterError
+from .._modes import continuous, damping
 from .._plot import rendered
 from .._progress import bar
 from .._validate import as_int
@@ -171,7 +173,7 @@ class MimoFit:
         )
         return "\n".join(rows)
 
-    @property
+    @cached_property
     def linear(self) -> MimoStateSpace:
         """The fitted linear part (the whole model of a linear fit; the part
         after, or around, the nonlinearities of a Hammerstein or LFR one):
@@ -198,8 +200,8 @@ class MimoFit:
         a = self.linear.a
         lam = np.linalg.eigvals(a)
         lam = lam[(lam.imag > 0) & (np.abs(lam) > 0)]
-        zeta = -np.log(np.abs(lam)) / np.abs(np.angle(lam))
-        fr = np.angle(lam) / (2 * np.pi * self.model.dt)
+        s = continuous(lam, self.model.dt)
+        zeta, fr = damping(s), s.imag / (2 * np.pi)
         band = float(np.max(self.frf.f))
         freqs = [0.0, *sorted(float(f) for f, z in zip(fr, zeta, strict=True)
                               if z < RESONANCE_DAMPING and f <= band)]  # fmt: skip

@@ -43,6 +43,7 @@ import time
 import numpy as np
 
 from .._errors import ParameterError
+from .._modes import continuous, damping
 from .._progress import bar
 from .._validate import as_int
 from ..models import LFR, DeadZone, Hammerstein, PrandtlIshlinskii, StateSpace
@@ -77,6 +78,9 @@ class _Start:
         self.starts = np.cumsum([0, *blocks[:-1]]).astype(int)
         self.blocks = list(blocks)
         self.linear = StateSpace(self.a, self.b, self.c, self.d, dt)
+        # the same dynamics with the states as outputs (the displacements' source)
+        n, m = self.a.shape[0], self.b.shape[1]
+        self.states = StateSpace(self.a, self.b, np.eye(n), np.zeros((n, m)), dt)
         self.modes = [k for k, size in enumerate(blocks) if size == 2 and self._light(k)]
         self.cz, self.f = {}, {}
         for k in self.modes:
@@ -89,7 +93,7 @@ class _Start:
 
     def _light(self, k: int) -> bool:
         lam = np.linalg.eigvals(self.a[self._slice(k), self._slice(k)])[0]
-        return -np.log(abs(lam)) / abs(np.angle(lam)) < MODE_DAMPING_MAX
+        return float(damping(continuous(lam, self.dt))) < MODE_DAMPING_MAX
 
     @property
     def n(self) -> int:
@@ -124,7 +128,6 @@ class _Basis:
 
     def __init__(self, start: _Start, exps, u0, transient, plays: int, stiffness: bool):
         self.start, self.u0, self.transient = start, u0, transient
-        self.plays, self.stiffness = plays, stiffness
         du = np.concatenate([e.u - u0 for e in exps])
         lo, hi = du.min(axis=0), du.max(axis=0)
         self.centre, half = (lo + hi) / 2, (hi - lo) / 2
@@ -132,12 +135,12 @@ class _Basis:
         self.modes = start.modes if stiffness else []
         self.sigma = {}
         if self.modes:
-            z = np.concatenate([self.displacements(start_states(start, e.u - u0)) for e in exps])
+            z = np.concatenate([self.displacements(start.states.simulate(e.u - u0)) for e in exps])
             self.sigma = {k: float(np.std(z[:, j])) or 1.0 for j, k in enumerate(self.modes)}
 
     def displacements(self, x: np.ndarray) -> np.ndarray:
         """``z_k`` of every kept mode from the states ``x`` ``(n, states)``."""
-        return np.column_stack([x @ self.start.row(k) for k in self.modes] or [np.zeros(len(x))])
+        return np.column_stack([x @ self.start.row(k) for k in self.modes])
 
     def stiffness_signals(self, z: np.ndarray, j: int, k: int) -> list[np.ndarray]:
         out = [z[:, j]]
@@ -146,10 +149,10 @@ class _Basis:
             out.append(np.clip(z[:, j], -t, t))
         return out
 
-    def columns(self, e, z: np.ndarray | None) -> np.ndarray:
-        """The columns of experiment ``e`` at its steady rows, ``(rows * p, K)``:
-        every play of every input, every stiffness term of every kept mode (for
-        the displacements ``z``), then the output offsets."""
+    def fixed(self, e) -> tuple[np.ndarray, np.ndarray]:
+        """The columns of experiment ``e`` that no round changes, at its steady
+        rows: ``(actuators, offsets)``, each ``(rows * p, K)`` (every play of
+        every input through its path; one constant per output)."""
         rows = steady_rows(e, self.transient)
         du = e.u - self.u0
         p = e.y.shape[1]
@@ -159,12 +162,19 @@ class _Basis:
             plays = np.column_stack([f, _plays(f, thr)])
             path = self.start.input_path(i)
             cols += [path.simulate(plays[:, j : j + 1])[rows] for j in range(plays.shape[1])]
+        n_rows = len(range(*rows.indices(len(e.y))))
+        offsets = np.tile(np.eye(p), (n_rows, 1))
+        return _flat(cols, n_rows * p), offsets
+
+    def stiffness_columns(self, e, z: np.ndarray) -> np.ndarray:
+        """Every stiffness term of every kept mode through its block, for the
+        displacements ``z``, at ``e``'s steady rows, ``(rows * p, K)``."""
+        rows = steady_rows(e, self.transient)
+        cols = []
         for j, k in enumerate(self.modes):
             path = self.start.mode_path(k)
             cols += [path.simulate(s[:, None])[rows] for s in self.stiffness_signals(z, j, k)]
-        n_rows = len(range(*rows.indices(len(e.y))))
-        cols += [np.tile(np.eye(p)[q], (n_rows, 1)) for q in range(p)]
-        return np.stack(cols, axis=-1).reshape(-1, len(cols))
+        return _flat(cols, len(range(*rows.indices(len(e.y)))) * e.y.shape[1])
 
     def bounds(self) -> np.ndarray:
         """Each coefficient's bound: none for the actuators and offsets,
@@ -218,26 +228,16 @@ class _Basis:
         return LFR(st.linear, np.array(bw).T, np.array(dyw).T, np.array(cz), np.array(dzu), nl), y0
 
 
-def start_states(start: _Start, du: np.ndarray) -> np.ndarray:
-    """The linear part's states for the input deviations ``du``."""
-    full = StateSpace(
-        start.a, start.b, np.eye(start.n), np.zeros((start.n, start.b.shape[1])), start.dt
-    )
-    return full.simulate(du)
+def _flat(cols: list, n: int) -> np.ndarray:
+    """Columns of ``(rows, p)`` responses as one ``(rows * p, K)`` matrix."""
+    return np.stack(cols, axis=-1).reshape(n, len(cols)) if cols else np.zeros((n, 0))
 
 
 def _model_states(model, start: _Start, du: np.ndarray) -> np.ndarray:
     """The states of ``model`` (an LFR on ``start``'s linear part) for ``du``."""
-    twin = LFR(
-        StateSpace(
-            start.a, start.b, np.eye(start.n), np.zeros((start.n, start.b.shape[1])), start.dt
-        ),
-        model.b_w,
-        np.zeros((start.n, model.b_w.shape[1])),
-        model.c_z,
-        model.d_zu,
-        model.nonlinearities,
-    )
+    n = start.n
+    no_w = np.zeros((n, model.b_w.shape[1]))
+    twin = LFR(start.states, model.b_w, no_w, model.c_z, model.d_zu, model.nonlinearities)
     return twin.simulate(du)
 
 
@@ -287,18 +287,27 @@ def fit_nonlinear(
     start = _Start(linear, linear.dt)
     basis = _Basis(start, exps, u0, transient, plays, stiffness)
     rounds = iterations if basis.modes else 1
-    z = [basis.displacements(start_states(start, e.u - u0)) for e in exps] if basis.modes else None
+    z = (
+        [basis.displacements(start.states.simulate(e.u - u0)) for e in exps]
+        if basis.modes
+        else None
+    )
+    # what no round changes: the actuators' and offsets' columns, and what is
+    # left of each output after the linear part (held for every experiment)
+    fixed = [basis.fixed(e) for e in exps]
+    left = [
+        (e.y - start.linear.simulate(e.u - u0))[steady_rows(e, transient)].reshape(-1) for e in exps
+    ]
     x_prev, best, table = None, None, []
     pbar = bar(progress, total=rounds, desc="fit_mimo nonlinear", unit="round")
     try:
         for it in range(rounds):
-            gram, rhs = None, None
+            gram, rhs = 0.0, 0.0
             for j, e in enumerate(exps):
-                M = basis.columns(e, z[j] if z else None)
-                rows = steady_rows(e, transient)
-                r = (e.y - start.linear.simulate(e.u - u0))[rows].reshape(-1)
-                gram = M.T @ M if gram is None else gram + M.T @ M
-                rhs = M.T @ r if rhs is None else rhs + M.T @ r
+                acts, offsets = fixed[j]
+                stiff = basis.stiffness_columns(e, z[j]) if z else acts[:, :0]
+                M = np.hstack([acts, stiff, offsets])
+                gram, rhs = gram + M.T @ M, rhs + M.T @ left[j]
             x_new = _solve(gram, rhs, basis.bounds())
             tried = []
             for step in STEPS if x_prev is not None else (1.0,):
