@@ -8,7 +8,6 @@ from scipy import signal
 
 from hystcomp import ParameterError
 from hystcomp.commissioning import mimo_feedforward, mimo_multisine
-from hystcomp.commissioning._mimo_feedforward import SETTLE_PERIODS
 from hystcomp.identify import fit_mimo
 from hystcomp.stages import coupled_stage
 
@@ -78,7 +77,7 @@ def test_learning_on_the_coupled_stage_measures_its_own_error(coupled, frequency
     assert ff.measured and len(played) == 11
     assert last < 1.0 and last < first / 10
     # the kept command, played again on the stage: its error is the one reported
-    y = stage.record(np.tile(ff.u, (SETTLE_PERIODS, 1)), seed=999)[-n:]
+    y = stage.record(np.tile(ff.u, (ff.periods, 1)), seed=999)[-n:]
     again = 100 * np.max(np.abs(r - y).max(axis=0) / np.ptp(r, axis=0))
     best = min(ff.rounds, key=lambda x: x["e_rms"])
     assert again == pytest.approx(best["e_max"], rel=0.25)  # another noise draw

@@ -106,10 +106,12 @@ def test_subpackages_all_come_from_the_shortcut_table():
         "models": {"SHAN_LEANG_PI", "rezero", "rezero_compensator"},
         "commissioning": {
             "LoopCheck",
+            "MimoDesign",
             "MimoExcitation",
             "MimoFeedforward",
             "PeriodicFeedforward",
             "check_controller",
+            "design_mimo",
             "mimo_feedforward",
             "mimo_multisine",
             "periodic_feedforward",

@@ -9,7 +9,9 @@ controller by its predicted error, and returns a :class:`Design` with the
 predicted Table I, a report and the controller to deploy; :func:`check_controller`
 compares a closed-loop recording of it with what the design's plant predicts;
 :func:`mimo_feedforward` learns the periodic command of a stage with several
-inputs and outputs from its fitted model, on the stage itself or on the model.
+inputs and outputs from its fitted model, on the stage itself or on the model;
+:func:`design_mimo` designs such a stage's decoupled multi-axis controller
+(a :class:`MimoDesign`), checked as one loop.
 The design guide in docs/
 walks through it with the commands.
 """
@@ -24,10 +26,12 @@ from ._mimo_excitation import MimoExcitation, mimo_multisine
 _LAZY = {
     "Design": "_design",
     "LoopCheck": "_check",
+    "MimoDesign": "_mimo_design",
     "MimoFeedforward": "_mimo_feedforward",
     "PeriodicFeedforward": "_design",
     "check_controller": "_check",
     "design": "_design",
+    "design_mimo": "_mimo_design",
     "mimo_feedforward": "_mimo_feedforward",
     "periodic_feedforward": "_design",
     "preview_filter": "_design",
@@ -44,6 +48,7 @@ if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
         periodic_feedforward,
         preview_filter,
     )
+    from ._mimo_design import MimoDesign, design_mimo
     from ._mimo_feedforward import MimoFeedforward, mimo_feedforward
     from ._robust import robustness_table
 del TYPE_CHECKING
@@ -56,11 +61,13 @@ __all__ = [
     "Design",
     "Excitation",
     "LoopCheck",
+    "MimoDesign",
     "MimoExcitation",
     "MimoFeedforward",
     "PeriodicFeedforward",
     "check_controller",
     "design",
+    "design_mimo",
     "excitation",
     "mimo_feedforward",
     "mimo_multisine",

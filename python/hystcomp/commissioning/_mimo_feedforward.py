@@ -23,6 +23,7 @@ two at every harmonic inverted.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,7 +32,11 @@ from .._errors import ParameterError
 from .._validate import as_float, as_int
 
 SETTLE_PERIODS = 3
-"""Periods a model runs from rest before its last one counts as steady."""
+"""Least periods a model (or the stage) runs from rest before its last one
+counts as steady."""
+SETTLE_DECAYS = 7.0
+"""...and at least this many time constants of the fit's slowest pole (its
+transient from rest then below ``e^-7``, 0.1 %, of where it started)."""
 MIN_SINGULAR = 1e-3
 """Harmonics where ``G``'s smallest singular value is below this fraction of the
 static gain's largest are refused: there a direction of the command would be
@@ -62,6 +67,9 @@ class MimoFeedforward:
     measured : bool
         Whether the rounds ran on the stage (their errors measured) rather than
         on the model (predicted).
+    periods : int
+        The periods each round played from rest (enough for the fit's slowest mode to settle), its
+        errors over the last.
     """
 
     u: np.ndarray
@@ -71,13 +79,38 @@ class MimoFeedforward:
     refused: list = field(default_factory=list)
     rounds: list = field(default_factory=list)
     measured: bool = False
+    periods: int = SETTLE_PERIODS
 
 
-def steady_period(predict, u_period: np.ndarray) -> np.ndarray:
+def settle_periods(a: np.ndarray, period: int) -> int:
+    """Repetitions of a period of ``period`` samples after which a linear part
+    of state matrix ``a`` has settled (:data:`SETTLE_PERIODS`,
+    :data:`SETTLE_DECAYS`): a lightly damped mode takes many short periods.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        The linear part's state matrix (stable).
+    period : int
+        Samples per period.
+
+    Returns
+    -------
+    int
+        At least :data:`SETTLE_PERIODS`.
+    """
+    radius = float(np.abs(np.linalg.eigvals(a)).max()) if a.size else 0.0
+    if not radius < 1.0:
+        return SETTLE_PERIODS
+    tau = -1.0 / math.log(max(radius, 1e-300))  # samples
+    return max(SETTLE_PERIODS, math.ceil(SETTLE_DECAYS * tau / period))
+
+
+def steady_period(predict, u_period: np.ndarray, periods: int = SETTLE_PERIODS) -> np.ndarray:
     """The output of ``predict`` (``(n, m) -> (n, p)``) over the last of
-    :data:`SETTLE_PERIODS` repetitions of ``u_period``."""
+    ``periods`` repetitions of ``u_period``."""
     n = u_period.shape[0]
-    return predict(np.tile(u_period, (SETTLE_PERIODS, 1)))[-n:]
+    return predict(np.tile(u_period, (periods, 1)))[-n:]
 
 
 def _errors(r: np.ndarray, y: np.ndarray) -> dict:
@@ -198,19 +231,20 @@ def mimo_feedforward(
     lo = -np.inf if u_min is None else np.broadcast_to(np.asarray(u_min, float), (m,))
     hi = np.inf if u_max is None else np.broadcast_to(np.asarray(u_max, float), (m,))
     run = fit.predict if stage is None else stage
+    periods = settle_periods(lin.a, n)
     u = np.clip(fit.u0 + step(r - fit.y0), lo, hi)
-    y = steady_period(run, u)
+    y = steady_period(run, u, periods)
     rounds = [dict(iteration=0, **_errors(r, y))]
     best = (rounds[0]["e_rms"], u, y)
     for it in range(1, iterations + 1):
         u = np.clip(u + gain * step(r - y), lo, hi)
         try:
-            y = steady_period(run, u)
+            y = steady_period(run, u, periods)
         except ParameterError:  # the model's simulation diverged: keep the best so far
             break
         rounds.append(dict(iteration=it, **_errors(r, y)))
         if rounds[-1]["e_rms"] < best[0]:
             best = (rounds[-1]["e_rms"], u, y)
     return MimoFeedforward(
-        best[1], best[2], band, int(keep[1:].sum()), refused, rounds, stage is not None
+        best[1], best[2], band, int(keep[1:].sum()), refused, rounds, stage is not None, periods
     )

@@ -18,7 +18,13 @@
 
 from __future__ import annotations
 
-from ._coupled_stage import COUPLED_LEVELS, COUPLED_MODES, CoupledStage, coupled_stage
+from ._coupled_stage import (
+    COUPLED_LEVELS,
+    COUPLED_MODES,
+    CoupledStage,
+    CoupledStageStepper,
+    coupled_stage,
+)
 from ._hysteretic import HystereticStage
 from ._initialization import decaying_sinusoid
 from ._iterative_stage import ITERATIVE_STAGE, iterative_stage
@@ -35,6 +41,7 @@ __all__ = [
     "COUPLED_LEVELS",
     "COUPLED_MODES",
     "CoupledStage",
+    "CoupledStageStepper",
     "coupled_stage",
     "SHAN_LEANG_PI",
     "ITERATIVE_STAGE",

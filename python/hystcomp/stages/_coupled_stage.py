@@ -178,19 +178,26 @@ class CoupledStage:
         """
         u = self._check(u)
         h = np.column_stack([H.simulate(u[:, j]) for j, H in enumerate(self.actuators)])
-        B, C = self._geometry()
-        force = h @ B.T  # (n, K)
-        Ad, Bd, alpha = self._discrete()
-        a11, a12, a21, a22 = Ad[:, 0, 0], Ad[:, 0, 1], Ad[:, 1, 0], Ad[:, 1, 1]
-        b1, b2 = Bd[:, 0], Bd[:, 1]
-        q = np.zeros(len(self.modes))
-        v = np.zeros_like(q)
+        modes = _Modes(self)
+        force = h @ modes.B.T  # (n, K)
         qs = np.empty_like(force)
         for k in range(force.shape[0]):
-            qs[k] = q
-            g = force[k] + alpha * q**3
-            q, v = a11 * q + a12 * v + b1 * g, a21 * q + a22 * v + b2 * g
-        return qs @ C.T
+            qs[k] = modes.q
+            modes.advance(force[k])
+        return qs @ modes.C.T
+
+    def stepper(self) -> CoupledStageStepper:
+        """The stage sample by sample, from rest, for a closed loop around it.
+
+        Returns
+        -------
+        CoupledStageStepper
+            ``output`` is the noise-free measurement now (it depends on the
+            commands before this sample only); ``step(u)`` applies this sample's
+            commands and returns the next sample's measurement. A loop of
+            ``step`` gives :meth:`simulate`'s output.
+        """
+        return CoupledStageStepper(self)
 
     def record(self, u, seed: int = 0) -> np.ndarray:
         """:meth:`simulate` plus white Gaussian sensor noise of :attr:`noise_rms` from
@@ -249,6 +256,75 @@ class CoupledStage:
                 f"u: expected finite commands within the input range [{lo:g}, {hi:g}] V"
             )
         return u
+
+
+class _Modes:
+    """The modal structure's state ``(q, q')`` per mode and its ZOH step with
+    the cubic force held over the sample (the one update of :meth:`simulate` and
+    the stepper)."""
+
+    def __init__(self, stage: CoupledStage):
+        self.B, self.C = stage._geometry()
+        Ad, Bd, self.alpha = stage._discrete()
+        self.a = (Ad[:, 0, 0], Ad[:, 0, 1], Ad[:, 1, 0], Ad[:, 1, 1])
+        self.b = (Bd[:, 0], Bd[:, 1])
+        self.q = np.zeros(len(stage.modes))
+        self.v = np.zeros_like(self.q)
+
+    def advance(self, force: np.ndarray) -> None:
+        """One sample with the modal ``force`` (K,) of the actuators' outputs."""
+        (a11, a12, a21, a22), (b1, b2) = self.a, self.b
+        q, v = self.q, self.v
+        g = force + self.alpha * q**3
+        self.q, self.v = a11 * q + a12 * v + b1 * g, a21 * q + a22 * v + b2 * g
+
+
+class CoupledStageStepper:
+    """:meth:`CoupledStage.stepper`: the stage one sample at a time, from rest.
+
+    Parameters
+    ----------
+    stage : CoupledStage
+        The stage to simulate.
+
+    Attributes
+    ----------
+    stage : CoupledStage
+        The stage simulated.
+    """
+
+    def __init__(self, stage: CoupledStage):
+        self.stage = stage
+        self._h = [H.stepper() for H in stage.actuators]
+        self._modes = _Modes(stage)
+
+    @property
+    def output(self) -> np.ndarray:
+        """The noise-free measurement now, ``(p,)``, um."""
+        return self._modes.C @ self._modes.q
+
+    def step(self, u) -> np.ndarray:
+        """Apply this sample's commands and return the next measurement.
+
+        Parameters
+        ----------
+        u : array_like
+            ``(m,)`` commands, volts, within the input range.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(p,)``: :attr:`output` after the sample, um.
+
+        Raises
+        ------
+        ParameterError
+            ``u`` of the wrong length, not finite or outside the input range.
+        """
+        u = self.stage._check(np.reshape(np.asarray(u, float), (1, -1)))[0]
+        h = np.array([H.step(x) for H, x in zip(self._h, u, strict=True)])
+        self._modes.advance(self._modes.B @ h)
+        return self.output
 
 
 def coupled_stage(
