@@ -115,10 +115,16 @@ def coupled():
     return stage, exps, fit
 
 
+@pytest.fixture(scope="module")
+def lfr(coupled):
+    stage, exps, _ = coupled
+    return fit_mimo(exps, stage.dt, model="lfr", feedthrough=False)
+
+
 def _on_true_stage(design, stage, periods=None):
     """The deployed controllers around the simulated stage, stepped here."""
     N = design.settings["period"]
-    reps = periods or max(8, math.ceil(0.25 / (N * stage.dt)))
+    reps = periods or max(20, math.ceil(0.5 / (N * stage.dt)))
     r = np.tile(design.reference, (reps, 1))
     noise = np.random.default_rng(77).normal(0.0, stage.noise_rms, r.shape)
     M = design.decoupler
@@ -182,13 +188,29 @@ def test_the_decoupled_design_tracks_the_true_stage(coupled, frequency):
     assert mimo.margins["frf"]["phase_margin"] >= 45.0
 
 
+@pytest.mark.slow
+def test_a_prediction_checked_on_a_second_model_holds_on_the_true_stage(coupled, lfr):
+    """Without learning on the stage, the Hammerstein model predicts its own
+    inverse nearly perfect, which the true stage is not; the row's figure is the
+    worse of that and the LFR's prediction of the same controllers, which is
+    within a factor of three of what the true stage measures (the models'
+    error on a scan, not the controller's)."""
+    stage, exps, fit = coupled
+    d = design_mimo(exps, 25.0, fit=fit, check=lfr)
+    row = [r for r in d.table if r["controller"] == "PID+RC+FF"][0]
+    true = _on_true_stage(d, stage, periods=32)
+    print(f"\npredicted {row['models']}, measured on the true stage {true:.2f} %")
+    assert row["models"]["Hammerstein"] < true / 10  # what one model alone would claim
+    assert true / 3 < row["e_max"] < 3 * true
+
+
 def test_a_prediction_on_the_model_is_the_model_simulated(coupled):
     """The table's model rows: the loop's commands, simulated through the fit in
     one block, give the outputs the loop saw (no feedthrough, no drift)."""
     from hystcomp.commissioning._mimo_design import _ModelPlant, run_scan
 
     stage, exps, fit = coupled
-    d = design_mimo(exps, 100.0, fit=fit, feedforward=False)
+    d = design_mimo(exps, 100.0, fit=fit, feedforward=False, rc=False)
     r = np.tile(d.reference, (6, 1))
     y, u = run_scan(d.controllers, d.decoupler, _ModelPlant(fit), r)
     np.testing.assert_allclose(y, fit.predict(u), atol=1e-9 * np.ptp(r))
@@ -210,6 +232,10 @@ def test_bad_arguments_name_the_parameter(coupled):
         design_mimo(exps, 25.0)
     with pytest.raises(ParameterError, match="decouple"):
         design_mimo(exps, 25.0, fit=fit, decouple="yes")
+    with pytest.raises(ParameterError, match="rc"):
+        design_mimo(exps, 25.0, fit=fit, rc=1)
+    with pytest.raises(ParameterError, match="check"):
+        design_mimo(exps, 25.0, fit=fit, check="lfr")
     linear = fit_mimo(exps[:3], stage.dt, order=8, refine=False)
     with pytest.raises(ParameterError, match="fit: expected a Hammerstein"):
         design_mimo(exps, 25.0, fit=linear)

@@ -56,15 +56,29 @@ GRID_POINTS = 4096
 SCAN_FRACTION = 0.8
 """The scan's span on each axis, as a fraction of the recorded 5th-95th
 percentile range of that output."""
-SETTLE_S = 0.25
+SETTLE_S = 0.5
 """Least length of a predicted scan, seconds (at least :data:`SCAN_PERIODS`)."""
-SCAN_PERIODS = 8
+SCAN_PERIODS = 20
 """Least number of periods of a predicted scan; errors are over the last."""
-COMMAND_HEADROOM = 0.9
-"""The scan is made smaller until its open-loop command uses at most this
-fraction of the room between the operating point and each limit."""
+COMMAND_HEADROOM = 0.8
+"""The scan is made smaller until its open-loop command on the model uses at
+most this fraction of the room between the operating point and each limit
+(the rest for the model's error: the stage may need more)."""
+STAGE_SHRINK = 0.85
+"""When the feedforward learnt on the stage reaches a limit, the scan is made
+this much smaller and learnt again (at most :data:`SCAN_ROUNDS` times)."""
 SCAN_ROUNDS = 4
 """Rounds of shrinking the scan to the command's room."""
+RC_CUTOFFS_HZ = (300.0, 600.0, 1000.0, 1500.0, 2200.0)
+"""The cut-offs of the repetitive controllers' ``Q`` tried (below Nyquist)."""
+RC_LEADS = tuple(range(0, 9))
+"""The output leads ``m2`` (samples) tried."""
+RC_GRID_POINTS = 1024
+"""Frequencies in (0, Nyquist) of the repetitive controllers' stability test."""
+RC_BISECTIONS = 16
+"""Halvings of the repetitive controllers' gain bound (from 2: to 3e-5)."""
+RC_FRACTION = 0.5
+"""``k_rc`` as this fraction of the multi-axis stability bound."""
 MIN_SCALE = 1e-3
 """The smallest common factor on the PIDs' gains tried before a margin is refused."""
 
@@ -131,7 +145,8 @@ class MimoDesign:
         better than the model (``settings["model_e_rms"]``, its error on the
         recordings; a scan's can be several times that), and ``"stage"`` for
         the feedforward's error measured on the stage when it was learnt there
-        (then in place of the model's ``"PID+FF"``).
+        (then in place of the model's ``"PID+FF"``); a predicted row is the
+        worse of the fit's and the check fit's, ``models`` each one's e_max.
     settings : dict
         The arguments and figures the choices used.
     """
@@ -179,6 +194,9 @@ class MimoDesign:
                 f"{row['controller']:<18}{row['source']:<6}{row['e_max']:8.3f}"
                 f"{row['e_rms']:10.3f}   {per}"
             )
+            if len(row["models"]) > 1:
+                each = ", ".join(f"{k} {v:.3f} %" for k, v in row["models"].items())
+                lines.append(f"    predicted on each model: {each}")
         err = max(self.settings["model_e_rms"])
         lines.append(
             f"the model's own error on the recordings: e_rms up to {err:.2f} % of range "
@@ -233,27 +251,42 @@ def _loci(L: np.ndarray) -> np.ndarray:
     return lam
 
 
+class _Loci:
+    """The characteristic loci of a loop ``L`` ``(n, m, m)`` on a frequency grid,
+    followed once: a common factor ``scale`` on every PID scales every
+    eigenvalue by it, so each scale's margins come from the same loci.
+    ``nyquist`` is ``L`` at ``z = -1``, the end of the grid: a locus that
+    reaches the negative real axis there (as a derivative-heavy PID's can) has
+    its gain margin there, which no sign change on the grid shows."""
+
+    def __init__(self, L: np.ndarray, nyquist: np.ndarray | None = None):
+        self.L = L
+        self.lam = _loci(L)
+        end = np.zeros(0) if nyquist is None else np.linalg.eigvals(nyquist)
+        self.end = end[(np.abs(end.imag) <= 1e-9 * np.abs(end)) & (end.real < 0)].real
+
+    def margins(self, scale: float = 1.0) -> tuple[float, float]:
+        """``(gain margin, phase margin in degrees)``, the worst locus's."""
+        lam = scale * self.lam
+        gms, pms = zip(*(_margins_grid(lam[:, i]) for i in range(lam.shape[1])), strict=True)
+        gm = min(gms)
+        if self.end.size:
+            gm = min(gm, float(np.min(1.0 / np.abs(scale * self.end))))
+        return float(gm), float(min(pms))
+
+    def figures(self, scale: float = 1.0) -> dict:
+        """The margins and the peak sensitivity ``max sigma((I + L)^-1)``."""
+        gm, pm = self.margins(scale)
+        eye = np.eye(self.L.shape[1])[None]
+        s = np.linalg.svd(np.linalg.inv(eye + scale * self.L), compute_uv=False)
+        return {"gain_margin": gm, "phase_margin": pm, "peak_sensitivity": float(s[:, 0].max())}
+
+
 def _loop_figures(L: np.ndarray, nyquist: np.ndarray | None = None) -> dict:
     """The characteristic loci's worst gain and phase margins and the peak
-    sensitivity of the loop ``L`` ``(n, m, m)`` on a frequency grid. ``nyquist``
-    is ``L`` at ``z = -1``, the end of the grid: a locus that reaches the
-    negative real axis there (as a derivative-heavy PID's can) has its gain
-    margin there, which no sign change on the grid shows."""
-    lam = _loci(L)
-    gms, pms = zip(*(_margins_grid(lam[:, i]) for i in range(lam.shape[1])), strict=True)
-    gm = min(gms)
-    if nyquist is not None:
-        end = np.linalg.eigvals(nyquist)
-        neg = end[(np.abs(end.imag) <= 1e-9 * np.abs(end)) & (end.real < 0)]
-        if neg.size:
-            gm = min(gm, float(np.min(1.0 / np.abs(neg))))
-    eye = np.eye(L.shape[1])
-    s = np.linalg.svd(np.linalg.inv(eye[None] + L), compute_uv=False)
-    return {
-        "gain_margin": float(gm),
-        "phase_margin": float(min(pms)),
-        "peak_sensitivity": float(s[:, 0].max()),
-    }
+    sensitivity of the loop ``L`` ``(n, m, m)`` on a frequency grid
+    (:class:`_Loci`; ``nyquist``: ``L`` at ``z = -1``)."""
+    return _Loci(L, nyquist).figures()
 
 
 def _worst(rows: list[dict]) -> dict:
@@ -323,6 +356,94 @@ def _loops(G: np.ndarray, z: np.ndarray, M, pids, corners) -> list[np.ndarray]:
     return [KMG * s[None, None, :] for s in corners]
 
 
+# ----------------------------------------------------------- repetitive control
+
+
+def _complementary(G: np.ndarray, z: np.ndarray, M, pids, s) -> np.ndarray:
+    """``T = (I + P K)^-1 P K`` at ``z`` (``P = M G S``, ``K`` the PIDs): the
+    response from the repetitive controllers' outputs (added to the decoupled
+    errors before the PIDs) to the decoupled outputs, ``(n, m, m)``."""
+    K = np.stack([_pid_response(p, z) for p in pids], axis=1)  # (n, m)
+    PK = np.einsum("ij,njk->nik", M, G) * (s * K)[:, None, :]
+    eye = np.eye(PK.shape[1])[None]
+    return np.linalg.solve(eye + PK, PK)
+
+
+def _rc_bound(Ts: list[np.ndarray], qmag: np.ndarray, lead: np.ndarray) -> float:
+    """The largest ``k`` with ``|Q| sigma_max(I - k z^m2 T) < 1`` at every
+    frequency and every ``T`` of ``Ts``: Shan & Leang's small-gain condition
+    with the loop's singular value for the modulus of a single loop (0 when
+    not even a small gain meets it)."""
+    eye = np.eye(Ts[0].shape[1])[None]
+    LT = [lead[:, None, None] * T for T in Ts]
+
+    def ok(k):
+        for C in LT:
+            A = eye - k * C
+            # sigma_max^2: the largest eigenvalue of A^H A
+            top = np.linalg.eigvalsh(np.conj(np.swapaxes(A, 1, 2)) @ A)[:, -1]
+            if not np.all(qmag**2 * top < 1):
+                return False
+        return True
+
+    lo, hi = 0.0, 2.0
+    if not ok(1e-6):
+        return 0.0
+    lo = 1e-6
+    if ok(hi):
+        return hi
+    for _ in range(RC_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _choose_rc(plant: _Plant, pids, r_period: np.ndarray) -> tuple[dict, list[dict]]:
+    """Every ``(cut-off, m2)`` candidate's multi-axis stability bound (on the
+    model at the nominal slopes and the box's two extreme corners, and on the
+    measured FRF), and the one whose steady-state error for the scan's
+    spectrum is least at :data:`RC_FRACTION` of its bound: ``(chosen, rows)``."""
+    from ..control import q_from_cutoff  # deferred: design only
+
+    a, b, c, d = plant.abcd
+    M, dt, S = plant.M, plant.dt, plant.slopes
+    z = np.exp(1j * np.linspace(0.0, math.pi, RC_GRID_POINTS + 2)[1:-1])
+    Gz = _response(a, b, c, d, z)
+    Ts = [_complementary(Gz, z, M, pids, S[:, i]) for i in range(3)]
+    frf = plant.fit.frf
+    zf = np.exp(2j * math.pi * np.asarray(frf.f) * dt)
+    Tf = _complementary(frf.G, zf, M, pids, np.ones(plant.m))
+    N = r_period.shape[0]
+    zk = np.exp(2j * math.pi * np.arange(1, N // 2) / N)
+    Tk = _complementary(_response(a, b, c, d, zk), zk, M, pids, S[:, 1])
+    eye = np.eye(plant.m)[None]
+    Sk = eye - Tk  # the sensitivity at the harmonics
+    R = np.fft.fft(r_period @ M.T, axis=0)[1 : N // 2]  # (harmonics, m)
+    rows = []
+    for fc in RC_CUTOFFS_HZ:
+        if not fc < 0.5 / dt:
+            continue
+        qa, qb = q_from_cutoff(fc, dt)
+        for m2 in RC_LEADS:
+            if N < m2 + 2:
+                continue
+            k_model = _rc_bound(Ts, np.abs(qa / (z + qb)), z**m2)
+            k_frf = _rc_bound([Tf], np.abs(qa / (zf + qb)), zf**m2)
+            kmax = min(k_model, k_frf)
+            if not kmax > 0:
+                continue
+            k = RC_FRACTION * kmax
+            W = (qa / (zk + qb)) / (1.0 - qa / (zk + qb))  # z^-N = 1 at a harmonic
+            E = np.linalg.solve(eye + k * (zk**m2 * W)[:, None, None] * Tk, Sk)
+            err = float(np.linalg.norm(np.einsum("nij,nj->ni", E, R)))
+            rows.append(
+                dict(cutoff_hz=fc, m2=m2, k_rc_max=kmax, k_rc_max_frf=k_frf, k_rc=k, score=err)
+            )
+    if not rows:
+        raise ParameterError("frequency: no repetitive controller in the search is stable")
+    return min(rows, key=lambda r: r["score"]), rows
+
+
 # ------------------------------------------------------------------- the design
 
 
@@ -376,8 +497,10 @@ def design_mimo(
     *,
     dt: float | None = None,
     fit=None,
+    check=None,
     decouple: bool = True,
     feedforward: bool = True,
+    rc: bool = True,
     gain_margin: float = 2.0,
     phase_margin: float = 45.0,
     u_min=None,
@@ -416,12 +539,25 @@ def design_mimo(
     fit : MimoFit, optional
         A Hammerstein fit of these experiments (``fit_mimo(experiments, dt,
         model="hammerstein", feedthrough=False)``, made when not given).
+    check : MimoFit or bool, optional
+        An independent fit of the same recordings the predictions are also run
+        on, each row's figure the worse of the two: a figure one model predicts
+        for its own inverse says nothing of the model's error, a second model
+        shows it (default: the LFR fit, ``fit_mimo(..., model="lfr",
+        feedthrough=False)``, when the design fits; none when ``fit`` is given;
+        ``False``: none).
     decouple : bool, optional
         Decouple with ``M = G0^+`` (default), or not: one single-axis design
         per axis on its own diagonal term, the baseline.
     feedforward : bool, optional
         Deploy the coupled periodic feedforward (with ``decouple=False``: each
         axis inverted alone).
+    rc : bool, optional
+        Deploy a plug-in repetitive controller on every decoupled axis (one
+        ``Q`` cut-off, lead and gain for all), its gain half the multi-axis
+        small-gain bound ``|Q| sigma_max(I - k z^m2 T) < 1`` on the model and
+        on the measured FRF: it learns, in the loop, the periodic error the
+        model leaves.
     gain_margin : float, optional
         Least gain margin of every characteristic locus and of each axis.
     phase_margin : float, optional
@@ -449,14 +585,10 @@ def design_mimo(
         feedthrough, or no PIDs meeting the margins on the model and the FRF.
     """
     exps = _experiments(experiments)
-    frequency = _check_arguments(frequency, gain_margin, phase_margin, decouple, feedforward)
-    if fit is None:
-        from ..identify import fit_mimo  # deferred: identify sits beside commissioning
-
-        if dt is None:
-            raise ParameterError("dt: expected the sample time in seconds (or a fit=)")
-        fit = fit_mimo(exps, dt, model="hammerstein", feedthrough=False)
+    frequency = _check_arguments(frequency, gain_margin, phase_margin, decouple, feedforward, rc)
+    fit, check = _fits(exps, dt, fit, check)
     plant = _plant(fit, exps, decouple)
+    _check_fit(check, plant)
     N = round(1.0 / (frequency * plant.dt))
     if not (frequency > 0 and N >= 4 and abs(N * frequency * plant.dt - 1.0) < 1e-6):
         raise ParameterError(
@@ -468,11 +600,14 @@ def design_mimo(
     pids, margins = _judge_loop(plant, pids, gain_margin, phase_margin)
     r_period, ff, scan_scale = _scan(plant, exps, N, feedforward, decouple, lo_u, hi_u)
     if feedforward and stage is not None:
-        # the same feedforward learnt on the stage itself, from the model's
-        ff = mimo_feedforward(
-            fit, r_period, per_axis=not decouple, stage=stage, u_min=lo_u, u_max=hi_u
+        r_period, ff, scan_scale = _learn_on_stage(
+            plant, r_period, scan_scale, stage, decouple, lo_u, hi_u
         )
-    controllers = _axes(plant, pids, lo_u, hi_u, _table(plant, ff, N))
+    rc_rows, rcs = [], None
+    if rc:
+        chosen, rc_rows = _choose_rc(plant, pids, r_period)
+        rcs = _rc_of(chosen, N, plant.dt)
+    controllers = _axes(plant, pids, lo_u, hi_u, _table(plant, ff, N), rcs)
     settings = {
         "frequency_hz": frequency,
         "decouple": decouple,
@@ -485,9 +620,8 @@ def design_mimo(
         "seed": seed,
         "scan_scale": scan_scale,
         "learnt_on_stage": stage is not None and feedforward,
-        "noise_rms": np.asarray(fit.noise_floor, float).tolist(),
         "model_e_rms": np.asarray(fit.e_rms, float).tolist(),
-        "model_nrmse": np.asarray(fit.nrmse, float).tolist(),
+        "rc_rows": rc_rows,
     }
     return MimoDesign(
         controllers=controllers,
@@ -499,19 +633,48 @@ def design_mimo(
         axis_margins=axis_margins,
         feedforward=ff,
         reference=r_period,
-        table=_rows(plant, controllers, _axes(plant, pids, lo_u, hi_u, None), ff, r_period, seed),
+        table=_rows(
+            plant, controllers, _axes(plant, pids, lo_u, hi_u, None, rcs), ff, r_period, seed, check
+        ),
         settings=settings,
     )
 
 
-def _check_arguments(frequency, gain_margin, phase_margin, decouple, feedforward) -> float:
+def _fits(exps, dt, fit, check):
+    """The fit designed on and the check fit: both fitted when ``fit`` is not
+    given (the check unless ``False``), else as given."""
+    if fit is None:
+        from ..identify import fit_mimo  # deferred: identify sits beside commissioning
+
+        if dt is None:
+            raise ParameterError("dt: expected the sample time in seconds (or a fit=)")
+        fit = fit_mimo(exps, dt, model="hammerstein", feedthrough=False)
+        if check is None:
+            check = fit_mimo(exps, dt, model="lfr", feedthrough=False)
+    return fit, (None if check is False else check)
+
+
+def _check_fit(check, plant: _Plant) -> None:
+    if check is not None and not (
+        hasattr(check, "model")
+        and hasattr(check, "noise_floor")
+        and getattr(check.model, "inputs", None) == plant.m
+        and getattr(check.model, "dt", None) == plant.dt
+    ):
+        raise ParameterError(
+            f"check: expected a MimoFit of the same stage ({plant.m} inputs, dt = "
+            f"{plant.dt:g} s) or False, got {type(check).__name__}"
+        )
+
+
+def _check_arguments(frequency, gain_margin, phase_margin, decouple, feedforward, rc) -> float:
     frequency = as_float("frequency", frequency)
     for name, v in (("gain_margin", gain_margin), ("phase_margin", phase_margin)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ParameterError(f"{name}: expected a positive number, got {v!r}")
     if gain_margin <= 1:
         raise ParameterError(f"gain_margin: expected above 1, got {gain_margin!r}")
-    for name, v in (("decouple", decouple), ("feedforward", feedforward)):
+    for name, v in (("decouple", decouple), ("feedforward", feedforward), ("rc", rc)):
         if not isinstance(v, bool):
             raise ParameterError(f"{name}: expected True or False, got {v!r}")
     return frequency
@@ -611,37 +774,42 @@ def _judge_loop(plant: _Plant, pids, gain_margin, phase_margin):
     # the measured FRF is the stage at the multisine's level: its nominal slope
     rel = [s / plant.slopes[:, 1] for s in corners]
 
-    def figures(scale):
-        k = _scaled(pids, scale)
-        loops = zip(_loops(Gz, z, M, k, corners), _loops(Gn, zn, M, k, corners), strict=True)
-        model = [_loop_figures(L, end[0]) for L, end in loops]
-        return {
-            "model": _worst(model),
-            "frf": _worst([_loop_figures(L) for L in _loops(frf.G, zf, M, k, rel)]),
-            "stable": all(_closed_loop_radius(a, b, c, M, pids, s, scale) < 1 for s in corners),
-        }
-
-    def meets(f):
-        return f["stable"] and all(
-            f[src]["gain_margin"] >= gain_margin and f[src]["phase_margin"] >= phase_margin
-            for src in ("model", "frf")
+    model = [
+        _Loci(L, end[0])
+        for L, end in zip(
+            _loops(Gz, z, M, pids, corners), _loops(Gn, zn, M, pids, corners), strict=True
         )
+    ]
+    measured = [_Loci(L) for L in _loops(frf.G, zf, M, pids, rel)]
 
-    scale, fig = 1.0, figures(1.0)
-    if not meets(fig):
+    def meets(scale):
+        return all(
+            gm >= gain_margin and pm >= phase_margin
+            for loci in model + measured
+            for gm, pm in [loci.margins(scale)]
+        ) and all(_closed_loop_radius(a, b, c, M, pids, s, scale) < 1 for s in corners)
+
+    scale = 1.0
+    if not meets(scale):
         lo, hi = MIN_SCALE, 1.0
-        if not meets(figures(lo)):
+        if not meets(lo):
+            both = [loci.margins() for loci in model + measured]
+            gm, pm = min(x[0] for x in both), min(x[1] for x in both)
             raise ParameterError(
                 f"gain_margin: the axes' PIDs together do not meet a gain margin of "
                 f"{gain_margin:g} and a phase margin of {phase_margin:g} degrees on the "
-                f"coupled loop even at {MIN_SCALE:g} x their gains (model: "
-                f"{fig['model']['gain_margin']:.3g}, {fig['model']['phase_margin']:.3g} deg; "
-                f"FRF: {fig['frf']['gain_margin']:.3g}, {fig['frf']['phase_margin']:.3g} deg)"
+                f"coupled loop even at {MIN_SCALE:g} x their gains (at 1 x, on the model "
+                f"and the FRF: {gm:.3g} and {pm:.3g} degrees)"
             )
         for _ in range(30):
             mid = math.sqrt(lo * hi)
-            lo, hi = (mid, hi) if meets(figures(mid)) else (lo, mid)
-        scale, fig = lo, figures(lo)
+            lo, hi = (mid, hi) if meets(mid) else (lo, mid)
+        scale = lo
+    fig = {
+        "model": _worst([loci.figures(scale) for loci in model]),
+        "frf": _worst([loci.figures(scale) for loci in measured]),
+        "stable": all(_closed_loop_radius(a, b, c, M, pids, s, scale) < 1 for s in corners),
+    }
     pids = _scaled(pids, scale)
     sgm = _simultaneous_gain_margin(a, b, c, M, pids, corners)
     return pids, {**fig, "scale": scale, "simultaneous_gain_margin": sgm}
@@ -668,6 +836,27 @@ def _scan(plant: _Plant, exps, N: int, feedforward: bool, decouple: bool, lo_u, 
     )
 
 
+def _learn_on_stage(plant: _Plant, r_period, scale: float, stage, decouple, lo_u, hi_u):
+    """The feedforward learnt on the stage itself (its errors measured); a
+    command that reaches a limit cannot follow the scan, so the scan is made
+    :data:`STAGE_SHRINK` smaller and learnt again, and refused when it still
+    does after :data:`SCAN_ROUNDS` rounds."""
+    mid = 0.5 * (r_period.max(axis=0) + r_period.min(axis=0))
+    for _ in range(SCAN_ROUNDS):
+        ff = mimo_feedforward(
+            plant.fit, r_period, per_axis=not decouple, stage=stage, u_min=lo_u, u_max=hi_u
+        )
+        at_limit = np.any(ff.u <= lo_u[None, :]) or np.any(ff.u >= hi_u[None, :])
+        if not at_limit:
+            return r_period, ff, scale
+        scale *= STAGE_SHRINK
+        r_period = mid + STAGE_SHRINK * (r_period - mid)
+    raise ParameterError(
+        f"u_min, u_max: the feedforward learnt on the stage still reaches the command "
+        f"limits with the scan at {scale / STAGE_SHRINK:.2g} x its range"
+    )
+
+
 def _table(plant: _Plant, ff, N: int):
     """One period of each axis's feedforward in its compensator's input units:
     the actuator's output in the feedforward's periodic steady state, plus the
@@ -684,11 +873,19 @@ def _table(plant: _Plant, ff, N: int):
     return h + plant.shift[None, :]
 
 
-def _axes(plant: _Plant, pids, lo_u, hi_u, table) -> list[Controller]:
+def _rc_of(row: dict, N: int, dt: float):
+    from ..control import RepetitiveControl, q_from_cutoff  # deferred: design only
+
+    q = q_from_cutoff(row["cutoff_hz"], dt)
+    return RepetitiveControl(N, row["k_rc"], q, 0, row["m2"], dt=dt)
+
+
+def _axes(plant: _Plant, pids, lo_u, hi_u, table, rc=None) -> list[Controller]:
     u0, shift = plant.fit.u0, plant.shift
     return [
         Controller(
             pids[j],
+            rc,
             compensator=_compensator(H, float(u0[j]), float(shift[j])),
             dt=plant.dt,
             delay=1,
@@ -700,18 +897,20 @@ def _axes(plant: _Plant, pids, lo_u, hi_u, table) -> list[Controller]:
     ]
 
 
-def _rows(plant: _Plant, controllers, plain, ff, r_period, seed: int) -> list[dict]:
+def _rows(plant: _Plant, controllers, plain, ff, r_period, seed: int, check) -> list[dict]:
     """The table: ``plain`` (the controllers without feedforward) and the
-    deployed ones predicted on the model, or the feedforward's error measured
-    on the stage when it was learnt there (a model cannot predict what
-    corrects its own error)."""
-    fit = plant.fit
-    noise = (len(r_period), plant.dt, np.asarray(fit.noise_floor, float), seed)
-    rows = [_predicted(plain, plant.M, fit, r_period, "PID+H^-1", noise)]
+    deployed ones predicted on the model and on the ``check`` fit (an
+    independent model of the same recordings, e.g. the LFR: the worse of the
+    two is the row's figure), or the feedforward's error measured on the stage
+    when it was learnt there (no model can predict what corrects its own
+    error)."""
+    fits = [plant.fit] + ([] if check is None else [check])
+    rc = "+RC" if controllers[0].rc is not None else ""
+    rows = [_predicted(plain, plant.M, fits, r_period, f"PID{rc}+H^-1", seed)]
     if ff is None:
         return rows
     if not ff.measured:
-        rows.append(_predicted(controllers, plant.M, fit, r_period, "PID+FF", noise))
+        rows.append(_predicted(controllers, plant.M, fits, r_period, f"PID{rc}+FF", seed))
         return rows
     best = min(ff.rounds, key=lambda x: x["e_rms"])
     rows.append(
@@ -721,6 +920,7 @@ def _rows(plant: _Plant, controllers, plain, ff, r_period, seed: int) -> list[di
             "e_rms": best["e_rms"],
             "axis_e_max": [],
             "source": "stage",
+            "models": {},
         }
     )
     return rows
@@ -846,16 +1046,38 @@ def scan_errors(y: np.ndarray, r: np.ndarray, period: int) -> dict:
 
 def scan_length(period: int, dt: float) -> int:
     """Samples of a predicted (or measured) scan: whole periods, at least
-    :data:`SCAN_PERIODS` and :data:`SETTLE_S`."""
+    :data:`SCAN_PERIODS` and :data:`SETTLE_S` (a repetitive controller has
+    learnt by then).
+
+    Parameters
+    ----------
+    period : int
+        Samples per period.
+    dt : float
+        Sample time, seconds.
+
+    Returns
+    -------
+    int
+        A multiple of ``period``.
+    """
     return period * max(SCAN_PERIODS, math.ceil(SETTLE_S / (period * dt)))
 
 
-def _predicted(controllers, M, fit, r_period, name: str, noise) -> dict:
-    """A row of the table: ``controllers`` on the fitted model over the scan,
-    with the fit's noise floor as sensor noise."""
-    N, dt, sd, seed = noise
-    n = scan_length(N, dt)
+def _predicted(controllers, M, fits, r_period, name: str, seed: int) -> dict:
+    """A row of the table: ``controllers`` over the scan on each fitted model
+    of ``fits``, with its noise floor as sensor noise; the row's figures are
+    the worst model's, ``models`` each model's ``e_max``."""
+    N = r_period.shape[0]
+    n = scan_length(N, fits[0].model.dt)
     r = np.tile(r_period, (n // N, 1))
-    w = np.random.default_rng(seed).normal(0.0, 1.0, r.shape) * sd[None, :]
-    y, _ = run_scan(controllers, M, _ModelPlant(fit), r, noise=w)
-    return {"controller": name, **scan_errors(y, r, N), "source": "model"}
+    out, per = None, {}
+    for fit in fits:
+        sd = np.asarray(fit.noise_floor, float)
+        w = np.random.default_rng(seed).normal(0.0, 1.0, r.shape) * sd[None, :]
+        y, _ = run_scan(controllers, M, _ModelPlant(fit), r, noise=w)
+        got = scan_errors(y, r, N)
+        per[type(fit.model).__name__] = got["e_max"]
+        if out is None or got["e_max"] > out["e_max"]:
+            out = got
+    return {"controller": name, **out, "source": "model", "models": per}
