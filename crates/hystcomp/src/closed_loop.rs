@@ -27,9 +27,14 @@
 //! `[f64; A]` samples: a [`Controller`] and a [`ControllerState`] per axis
 //! (one parameter set may serve several), the plant a state per axis, a
 //! coupling matrix applied to the commands before the plant (diagonal: none),
-//! and the signals written as `A` interleaved channels. Only the per-sample
-//! body of [`ClosedLoop::run`] changes; the controller's step does not.
+//! and the signals written as `A` interleaved channels. That loop is
+//! [`MimoLoop`] (in [`crate::mimo`], re-exported here): a
+//! [`MimoController`](crate::mimo::MimoController)'s axes, each this
+//! controller's step, around a multi-input plant, with this loop's sample
+//! timing; the controller's step does not change.
 use alloc::vec::Vec;
+
+pub use crate::mimo::{MimoLoop, MimoLoopState};
 
 use crate::controller::{CompensatorAt, Controller, ControllerState};
 use crate::discrete_tf::DiscreteTF;
@@ -61,6 +66,23 @@ pub struct LoopSignals<'b> {
     pub u: &'b mut [f64],
     /// Measured tracking error `e = r - (y + noise)`.
     pub e: &'b mut [f64],
+}
+
+impl LoopSignals<'_> {
+    /// Set `y` from index `y_at`, `u` from `u_at` and `e` from `e_at` on to
+    /// NaN: what a loop that stops writes after its last sample (a
+    /// multi-axis loop's signals are rows of several values).
+    pub(crate) fn nan_from(&mut self, y_at: usize, u_at: usize, e_at: usize) {
+        for (sig, at) in [
+            (&mut *self.y, y_at),
+            (&mut *self.u, u_at),
+            (&mut *self.e, e_at),
+        ] {
+            if let Some(rest) = sig.get_mut(at..) {
+                rest.fill(f64::NAN);
+            }
+        }
+    }
 }
 
 impl<'a> ClosedLoop<'a> {
@@ -109,12 +131,7 @@ impl<'a> ClosedLoop<'a> {
     /// finiteness: its scale is the plant's inverse gain times the output's,
     /// which the loop cannot know.
     pub fn with_bound(self, bound: f64) -> Result<Self> {
-        if bound.is_nan() {
-            return Err(Error::NonFinite("bound"));
-        }
-        if bound <= 0.0 {
-            return Err(Error::NotPositive("bound"));
-        }
+        let bound = checked_bound(bound)?;
         Ok(ClosedLoop { bound, ..self })
     }
 
@@ -249,22 +266,7 @@ impl<'a> ClosedLoop<'a> {
         mut out: LoopSignals<'_>,
     ) -> Result<()> {
         let n = r.len();
-        if let Some(v) = noise {
-            if v.len() != n {
-                return Err(Error::LengthMismatch("noise"));
-            }
-            crate::error::check_finite("noise", v)?;
-        }
-        crate::error::check_finite("reference", r)?;
-        if out.y.len() != n {
-            return Err(Error::LengthMismatch("y"));
-        }
-        if out.u.len() != n {
-            return Err(Error::LengthMismatch("u"));
-        }
-        if out.e.len() != n {
-            return Err(Error::LengthMismatch("e"));
-        }
+        check_block(r, noise, &out, n, n)?;
         if !self.controller.fits(&s.c)
             || s.g.len() != self.plant.state_len()
             || s.h.len() != self.hysteresis.map_or(0, |h| h.state_len())
@@ -272,14 +274,7 @@ impl<'a> ClosedLoop<'a> {
             return Err(Error::BadState("loop state"));
         }
         if s.diverged {
-            out.y.iter_mut().for_each(|v| *v = f64::NAN);
-            out.u.iter_mut().for_each(|v| *v = f64::NAN);
-            out.e.iter_mut().for_each(|v| *v = f64::NAN);
-            return if n == 0 {
-                Ok(())
-            } else {
-                Err(Error::Diverged("y"))
-            };
+            return diverged_block(&mut out, n);
         }
 
         // A plant of low order keeps its state in a local array, which the
@@ -445,6 +440,58 @@ mod fused {
     }
 }
 
+/// A loop's divergence bound: positive (`NotPositive`), not NaN
+/// (`NonFinite("bound")`).
+pub(crate) fn checked_bound(bound: f64) -> Result<f64> {
+    if bound.is_nan() {
+        return Err(Error::NonFinite("bound"));
+    }
+    if bound <= 0.0 {
+        return Err(Error::NotPositive("bound"));
+    }
+    Ok(bound)
+}
+
+/// A block's arguments: the `noise` as long as the reference `r` and both
+/// finite, `out.y` and `out.e` of `ny` values and `out.u` of `nu`
+/// (`LengthMismatch` naming the array).
+pub(crate) fn check_block(
+    r: &[f64],
+    noise: Option<&[f64]>,
+    out: &LoopSignals<'_>,
+    ny: usize,
+    nu: usize,
+) -> Result<()> {
+    if let Some(v) = noise {
+        if v.len() != r.len() {
+            return Err(Error::LengthMismatch("noise"));
+        }
+        crate::error::check_finite("noise", v)?;
+    }
+    crate::error::check_finite("reference", r)?;
+    if out.y.len() != ny {
+        return Err(Error::LengthMismatch("y"));
+    }
+    if out.u.len() != nu {
+        return Err(Error::LengthMismatch("u"));
+    }
+    if out.e.len() != ny {
+        return Err(Error::LengthMismatch("e"));
+    }
+    Ok(())
+}
+
+/// The block of a loop that has diverged: every signal NaN, and
+/// `Diverged("y")` unless the block is empty (`n` samples).
+pub(crate) fn diverged_block(out: &mut LoopSignals<'_>, n: usize) -> Result<()> {
+    out.nan_from(0, 0, 0);
+    if n == 0 {
+        Ok(())
+    } else {
+        Err(Error::Diverged("y"))
+    }
+}
+
 /// One call's work: the reference, the noise and the signals to write.
 struct Work<'b, 'o> {
     r: &'b [f64],
@@ -455,11 +502,7 @@ struct Work<'b, 'o> {
 /// Stop a run at sample `k` of the block: the signals NaN from `k` on, the
 /// state stopped after `k` samples, `err` returned.
 fn stop(s: &mut LoopState, out: &mut LoopSignals<'_>, k: usize, err: Error) -> Result<()> {
-    for sig in [&mut *out.y, &mut *out.u, &mut *out.e] {
-        for v in sig[k..].iter_mut() {
-            *v = f64::NAN;
-        }
-    }
+    out.nan_from(k, k, k);
     s.diverged = true;
     s.samples += k as u64;
     Err(err)

@@ -81,11 +81,11 @@
 //! # Several axes
 //! The step takes one reference, one measurement and one state and returns
 //! one command; parameters and state are apart. A multi-axis controller is an
-//! array of these, `[Controller; A]` (or one parameter set for identical
-//! axes) with `[ControllerState; A]`, stepped axis by axis on `[f64; A]`
-//! samples, with a decoupling matrix applied to the commands (and, for a
-//! coupled plant, to the measurements) around it: the same step, no second
-//! loop.
+//! array of these, one per actuator, with one state each, stepped axis by
+//! axis on decoupled samples: [`crate::mimo::MimoController`] applies its
+//! decoupling matrix `M` to the reference and the measurement (`M r`, `M y`)
+//! and runs this step on each axis's row, so there is no second feedback
+//! step.
 //!
 //! # Preview
 //! The compensator maps a wanted position to a command, and the stage answers
@@ -223,7 +223,7 @@ impl PartialEq for ControllerState {
 
 /// What [`Controller::keep`] saved besides the scratch of the state.
 #[derive(Debug, Clone, Copy)]
-struct Kept {
+pub(crate) struct Kept {
     pid: PidState,
     rc: Option<RcMark>,
     tick: usize,
@@ -623,7 +623,7 @@ impl Controller {
     /// overwrite (at most `n`) into the state's scratch. A copy of small
     /// state, never of the whole delay line; no allocation.
     #[inline(always)]
-    fn keep(&self, s: &mut ControllerState, n: usize) -> Kept {
+    pub(crate) fn keep(&self, s: &mut ControllerState, n: usize) -> Kept {
         let at = self.ff_len.min(s.spare.len());
         let (ff, rest) = s.spare.split_at_mut(at);
         ff.copy_from_slice(&s.ff[..ff.len()]);
@@ -643,7 +643,7 @@ impl Controller {
 
     /// Undo every sample since [`Controller::keep`] made `kept`.
     #[cold]
-    fn restore(&self, s: &mut ControllerState, kept: Kept) {
+    pub(crate) fn restore(&self, s: &mut ControllerState, kept: Kept) {
         s.pid = kept.pid;
         s.tick = kept.tick;
         let (ff, rest) = s.spare.split_at(self.ff_len.min(s.spare.len()));
@@ -725,16 +725,31 @@ impl Controller {
         if !self.fits(s) {
             return Err(Error::BadState("state"));
         }
+        let kept = self.keep(s, 1);
+        self.advance_checked(s, r, y, ahead)
+            .inspect_err(|_| self.restore(s, kept))
+    }
+
+    /// One sample on finite inputs and a state that fits, refused as
+    /// [`Controller::step`] describes; on a refusal the state is partly
+    /// advanced: the caller undoes it with what [`Controller::keep`] saved
+    /// before (the block forms keep once for all their samples).
+    #[inline(always)]
+    pub(crate) fn advance_checked(
+        &self,
+        s: &mut ControllerState,
+        r: f64,
+        y: f64,
+        ahead: f64,
+    ) -> Result<f64> {
         if !(r - y).is_finite() {
             return Err(REFUSED_ERROR);
         }
-        let kept = self.keep(s, 1);
         let (u, _, mid) = self.advance_with::<false, false, true>(s, r, y, ahead);
-        if let Some(err) = self.refused(s, u, mid) {
-            self.restore(s, kept);
-            return Err(err);
+        match self.refused(s, u, mid) {
+            Some(err) => Err(err),
+            None => Ok(u),
         }
-        Ok(u)
     }
 
     /// One sample with a window of references: `window[j]` is the reference
@@ -895,16 +910,13 @@ impl Controller {
         let kept = self.keep(s, n);
         for k in 0..n {
             let ahead = r[(k.saturating_add(self.delay)).min(n - 1)];
-            if !(r[k] - y[k]).is_finite() {
-                self.restore(s, kept);
-                return Err(REFUSED_ERROR);
+            match self.advance_checked(s, r[k], y[k], ahead) {
+                Ok(uk) => u[k] = uk,
+                Err(err) => {
+                    self.restore(s, kept);
+                    return Err(err);
+                }
             }
-            let (uk, _, mid) = self.advance_with::<false, false, true>(s, r[k], y[k], ahead);
-            if let Some(err) = self.refused(s, uk, mid) {
-                self.restore(s, kept);
-                return Err(err);
-            }
-            u[k] = uk;
         }
         Ok(())
     }

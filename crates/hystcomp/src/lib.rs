@@ -81,7 +81,7 @@ pub use crate::{
     creep::Creep,
     dead_zone::DeadZone,
     inverse_play::InversePlay,
-    mimo::MimoOperator,
+    mimo::{MimoController, MimoOperator},
     prandtl_ishlinskii::PrandtlIshlinskii,
     preisach::{Preisach, PreisachInverse},
     rate_prandtl_ishlinskii::RatePrandtlIshlinskii,

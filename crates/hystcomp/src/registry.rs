@@ -247,6 +247,9 @@ macro_rules! kinds {
             fn check_state(&self, state: &[f64]) -> $crate::error::Result<()> {
                 match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::check_state(m, state), )?)* }
             }
+            fn feeds_through(&self) -> bool {
+                match self { $($( AnyMimo::$kind(m) => <$mimo as $crate::mimo::MimoOperator>::feeds_through(m), )?)* }
+            }
         }
 
         /// The model-file side of the registry: `Params` and `Model`, one

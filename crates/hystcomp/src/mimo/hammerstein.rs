@@ -156,6 +156,12 @@ impl MimoOperator for Hammerstein {
 
     /// The length, each actuator's own check of its part, then the linear
     /// part's.
+    /// The linear part's feedthrough (each actuator passes its input on in
+    /// the same sample).
+    fn feeds_through(&self) -> bool {
+        self.linear.feeds_through()
+    }
+
     fn check_state(&self, state: &[f64]) -> Result<()> {
         if state.len() != self.state_len() {
             return Err(Error::BadState("state"));

@@ -186,6 +186,18 @@ impl MimoOperator for Lfr {
         });
     }
 
+    /// The linear part's `D_yu`, or a path `u -> z -> w -> y` in the same
+    /// sample: an undelayed input with a non-zero `D_zu` entry into a
+    /// nonlinearity whose column of `D_yw` is non-zero.
+    fn feeds_through(&self) -> bool {
+        let (p, q, m) = (self.outputs(), self.nonlinearities.len(), self.inputs());
+        self.linear.feeds_through()
+            || (0..q).any(|i| {
+                (0..p).any(|o| self.d_yw.get(o, i) != 0.0)
+                    && (0..m).any(|j| self.linear.undelayed(j) && self.d_zu.get(i, j) != 0.0)
+            })
+    }
+
     /// The length, the linear part's check, then each nonlinearity's own
     /// check of its part.
     fn check_state(&self, state: &[f64]) -> Result<()> {

@@ -1,13 +1,19 @@
 //! Multi-input multi-output models: the interface they share
 //! ([`MimoOperator`]), their linear part ([`StateSpace`]), per-input
 //! hysteresis before it ([`Hammerstein`]) and nonlinearity inside its loop
-//! ([`Lfr`]). Equations: docs/mimo.md.
+//! ([`Lfr`]), and their control: the multi-axis controller
+//! ([`MimoController`]) and its closed loop ([`MimoLoop`]). Equations:
+//! docs/mimo.md.
+mod closed_loop;
+mod controller;
 mod hammerstein;
 mod lfr;
 mod linear;
 mod operator;
 mod state_space;
 
+pub use closed_loop::{MimoLoop, MimoLoopState};
+pub use controller::{MimoController, MimoControllerState};
 pub use hammerstein::Hammerstein;
 #[cfg(feature = "serde")]
 pub use hammerstein::HammersteinParams;

@@ -98,6 +98,14 @@ pub trait MimoOperator {
         false
     }
 
+    /// Whether an output can depend on the input of the same sample (direct
+    /// feedthrough): a loop around a model that does not can read `y_k`
+    /// before it computes `u_k`. `true` unless the model's structure rules
+    /// it out.
+    fn feeds_through(&self) -> bool {
+        true
+    }
+
     /// Check that a state vector could belong to this model (length and
     /// finiteness; models with more structure check more).
     fn check_state(&self, state: &[f64]) -> crate::error::Result<()> {

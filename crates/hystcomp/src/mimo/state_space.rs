@@ -106,6 +106,18 @@ impl StateSpace {
         &self.delays
     }
 
+    /// Whether input `j` reaches the outputs in the sample it is applied:
+    /// no delay and a non-zero column of `D`.
+    pub(crate) fn input_feeds_through(&self, j: usize) -> bool {
+        self.delays.lens().get(j) == Some(&0)
+            && (0..self.outputs()).any(|i| self.d.get(i, j) != 0.0)
+    }
+
+    /// Whether input `j` enters without delay (its delay is 0).
+    pub(crate) fn undelayed(&self, j: usize) -> bool {
+        self.delays.lens().get(j) == Some(&0)
+    }
+
     /// One step with `extra(xu, out, rest)` adding to `out = [x_next; y] =
     /// [A B; C D] xu` what a model adds to the linear part (the LFR's `B_w w`
     /// and `D_yw w`), where `xu = [x; u_d]` and `rest` is the state after the
@@ -178,6 +190,12 @@ impl MimoOperator for StateSpace {
             return;
         }
         self.step_with(state, u, y, |_, _, _| {});
+    }
+
+    /// `D`'s entries on the inputs without delay (a delayed input reaches
+    /// the output samples later).
+    fn feeds_through(&self) -> bool {
+        (0..self.inputs()).any(|j| self.input_feeds_through(j))
     }
 }
 
@@ -256,7 +274,7 @@ model_file_params! {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::mimo::operator::run_steps;
     use std::vec;
