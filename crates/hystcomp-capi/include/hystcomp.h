@@ -210,6 +210,11 @@ typedef enum hystcomp_model_kind {
    * fractional representation).
    */
   HYSTCOMP_MODEL_KIND_LFR = 20,
+  /**
+   * `"MimoController"`: a decoupling matrix and one `"Controller"` per
+   * axis, deployed as one (not an operator).
+   */
+  HYSTCOMP_MODEL_KIND_MIMO_CONTROLLER = 21,
 } hystcomp_model_kind;
 
 /**

@@ -149,6 +149,9 @@ pub enum Kind {
     /// `"LFR"`: a state space with SISO operators inside its loop (a linear
     /// fractional representation).
     Lfr = 20,
+    /// `"MimoController"`: a decoupling matrix and one `"Controller"` per
+    /// axis, deployed as one (not an operator).
+    MimoController = 21,
 }
 
 // The registry: one line per kind, in number order (see `registry`). A line
@@ -204,4 +207,6 @@ kinds! {
         as mimo mimo::Hammerstein;
     /// A state space with SISO operators inside its loop.
     Lfr = "LFR", mimo::LfrParams => (mimo::Lfr) as mimo mimo::Lfr;
+    /// A multi-axis controller (not an operator).
+    MimoController = "MimoController", mimo::MimoControllerParams => (mimo::MimoController);
 }

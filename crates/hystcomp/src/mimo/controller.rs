@@ -416,6 +416,87 @@ impl MimoController {
     }
 }
 
+// The multi-axis controller's params: its decoupler row by row and its
+// axes, each a whole "Controller" model file.
+model_file_params! {
+    use super::MimoController;
+    params MimoControllerParams;
+
+    /// `"MimoController"`: `{"decoupler": [[number]] (m x p, one row per
+    /// axis), "axes": [model, ...]}`, the axes `m` whole `"Controller"` model
+    /// files (axis `j` drives actuator `j`).
+    #[derive(Debug, Clone, PartialEq)]
+    pub struct MimoControllerParams {
+        /// `M`, row by row.
+        pub decoupler: Vec<Vec<f64>>,
+        /// The axes' params, one `"Controller"` per axis.
+        pub axes: Vec<Params>,
+        /// The axes' `meta` blocks, one per axis.
+        pub metas: Vec<Option<Meta>>,
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct MimoControllerRaw<'a> {
+        decoupler: Vec<Vec<f64>>,
+        #[serde(borrow)]
+        axes: Vec<&'a RawValue>,
+    }
+
+    impl KindParams for MimoControllerParams {
+        fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
+            let r: MimoControllerRaw<'_> = typed(kind, raw)?;
+            let max = crate::mimo::MAX_CHANNELS;
+            let d = &r.decoupler;
+            crate::error::check_count("decoupler", d.len(), max, "rows (axes)")
+                .and_then(|()| {
+                    let cols = d.iter().map(Vec::len).max().unwrap_or(0);
+                    crate::error::check_count("decoupler", cols, max, "columns (outputs)")
+                })
+                .and_then(|()| crate::mimo::linear::rectangular("decoupler", d))
+                .map_err(core(kind))?;
+            let (axes, metas) = nested_models(kind, "axes", &r.axes, max, "axes")?;
+            if let Some(other) = axes.iter().find(|a| a.kind() != Kind::Controller) {
+                return Err(FileError::new(
+                    FileErrorCode::WrongKind,
+                    "axes",
+                    format!(
+                        "{kind}: axes: expected \"Controller\" models, got kind {:?}",
+                        other.kind().name()
+                    ),
+                ));
+            }
+            Ok(MimoControllerParams { decoupler: r.decoupler, axes, metas })
+        }
+
+        fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
+            f("decoupler", Field::Grid(&self.decoupler));
+            f("axes", Field::Models(&self.axes, &self.metas));
+        }
+
+        fn build(&self, kind: &str) -> Result<Model, FileError> {
+            let axes = self
+                .axes
+                .iter()
+                .map(|a| match a.build().map_err(|e| e.context(&format!("{kind}: axes")))? {
+                    Model::Controller(c) => Ok(c),
+                    _ => Err(FileError::from_core(kind, Error::Invalid("axes"))),
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            let p = self.decoupler.first().map_or(0, Vec::len);
+            if self.decoupler.len() != axes.len() {
+                return Err(FileError::from_core(
+                    kind,
+                    Error::Expected("decoupler", "one row per axis (as many rows as axes)"),
+                ));
+            }
+            let flat = self.decoupler.concat();
+            let c = MimoController::new(flat, p, axes).map_err(core(kind))?;
+            Ok(Model::MimoController(c))
+        }
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -730,5 +811,116 @@ pub(crate) mod tests {
         );
         c.reset(&mut t);
         assert_eq!(t, c.state());
+    }
+
+    #[cfg(feature = "serde")]
+    mod file {
+        use crate::model_file::{load, FileErrorCode, Model};
+        use std::format;
+
+        fn axis(kp: f64, dt: f64) -> std::string::String {
+            format!(
+                r#"{{"schema": 1, "kind": "Controller", "params": {{"pid": {{"schema": 1,
+                "kind": "PID", "params": {{"kp": {kp}, "ki": 0.1, "kd": 0, "dt": {dt}}}}},
+                "dt": {dt}, "delay": 2}}}}"#
+            )
+        }
+
+        fn file(decoupler: &str, axes: &str) -> std::string::String {
+            format!(
+                r#"{{"schema": 1, "kind": "MimoController", "params":
+                {{"decoupler": {decoupler}, "axes": [{axes}]}}}}"#
+            )
+        }
+
+        #[test]
+        fn a_file_builds_the_decoupler_and_its_axes() {
+            let text = file(
+                "[[1.0, 0.2, 0.0], [-0.1, 0.9, 0.3]]",
+                &format!("{}, {}", axis(0.5, 1e-3), axis(0.7, 1e-3)),
+            );
+            let Model::MimoController(c) = load(text.as_bytes()).unwrap() else {
+                panic!("not a MimoController")
+            };
+            assert_eq!((c.inputs(), c.outputs()), (3, 2));
+            assert_eq!(c.decoupler(), &[1.0, 0.2, 0.0, -0.1, 0.9, 0.3]);
+            assert_eq!(c.axes()[1].pid().kp(), 0.7);
+            assert_eq!(c.axes()[0].delay(), 2);
+        }
+
+        #[test]
+        fn bad_files_are_refused_naming_the_field() {
+            let two = format!("{}, {}", axis(0.5, 1e-3), axis(0.7, 1e-3));
+            let bad = |text: std::string::String| load(text.as_bytes()).unwrap_err();
+            let pid = r#"{"schema": 1, "kind": "PID", "params": {"kp": 1, "ki": 0, "kd": 0, "dt": 0.001}}"#;
+            let rows = std::vec!["[1.0]"; crate::mimo::MAX_CHANNELS + 1].join(", ");
+            let many = std::vec![axis(0.5, 1e-3); crate::mimo::MAX_CHANNELS + 1].join(", ");
+            let cases = [
+                (
+                    file("[[1.0, 0.0], [0.0]]", &two),
+                    FileErrorCode::Invalid,
+                    "decoupler",
+                ),
+                (
+                    file("[[1.0, 0.0]]", &two),
+                    FileErrorCode::Invalid,
+                    "decoupler",
+                ),
+                (
+                    file("[[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]", &axis(0.5, 1e-3)),
+                    FileErrorCode::Invalid,
+                    "decoupler",
+                ),
+                (file("[]", &two), FileErrorCode::Invalid, "decoupler"),
+                (
+                    file(&format!("[{rows}]"), &two),
+                    FileErrorCode::TooLarge,
+                    "decoupler",
+                ),
+                (
+                    file(
+                        "[[1.0, 0.0], [0.0, 1.0]]",
+                        &format!("{}, {pid}", axis(0.5, 1e-3)),
+                    ),
+                    FileErrorCode::WrongKind,
+                    "axes",
+                ),
+                (
+                    file(
+                        "[[1.0, 0.0], [0.0, 1.0]]",
+                        &format!("{}, {}", axis(0.5, 1e-3), axis(0.5, 2e-3)),
+                    ),
+                    FileErrorCode::Invalid,
+                    "axes",
+                ),
+                (
+                    file("[[1.0, 0.0], [0.0, 1.0]]", &many),
+                    FileErrorCode::TooLarge,
+                    "axes",
+                ),
+                (
+                    file("[[1.0, 0.0], [0.0, 1.0]]", ""),
+                    FileErrorCode::Invalid,
+                    "axes",
+                ),
+            ];
+            for (text, code, name) in cases {
+                let e = bad(text.clone());
+                assert_eq!((e.code, e.parameter), (code, name), "{e:?}\n{text}");
+            }
+            // a bad nested axis names its own field, within the axes
+            let broken =
+                axis(0.5, 1e-3).replace(r#""delay": 2"#, r#""delay": 2, "u_min": 1, "u_max": 0"#);
+            let e = bad(file(
+                "[[1.0, 0.0], [0.0, 1.0]]",
+                &format!("{}, {broken}", axis(0.5, 1e-3)),
+            ));
+            assert_eq!(e.parameter, "u_max");
+            assert!(e.message.contains("MimoController: axes"), "{}", e.message);
+            let extra = file("[[1.0]]", &axis(0.5, 1e-3)).replace(r#""axes""#, r#""x": 1, "axes""#);
+            let e = bad(extra);
+            assert_eq!(e.parameter, "params");
+            assert!(e.message.contains("unknown key `x`"), "{}", e.message);
+        }
     }
 }

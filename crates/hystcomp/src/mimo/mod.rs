@@ -13,6 +13,8 @@ mod operator;
 mod state_space;
 
 pub use closed_loop::{MimoLoop, MimoLoopState};
+#[cfg(feature = "serde")]
+pub use controller::MimoControllerParams;
 pub use controller::{MimoController, MimoControllerState};
 pub use hammerstein::Hammerstein;
 #[cfg(feature = "serde")]

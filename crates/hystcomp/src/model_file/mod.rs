@@ -32,7 +32,7 @@ pub use crate::discrete_tf::DiscreteTfParams;
 pub use crate::duhem::DuhemParams;
 pub use crate::error::SampleTime;
 pub use crate::inverse_play::InversePlayParams;
-pub use crate::mimo::{HammersteinParams, LfrParams, StateSpaceParams};
+pub use crate::mimo::{HammersteinParams, LfrParams, MimoControllerParams, StateSpaceParams};
 pub use crate::pid::PidParams;
 pub use crate::play::PlayParams;
 pub use crate::prandtl_ishlinskii::PiParams;
