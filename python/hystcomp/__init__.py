@@ -63,6 +63,8 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .control import Controller as Controller
     from .control import LoopResult as LoopResult
     from .control import LoopStepper as LoopStepper
+    from .control import MimoController as MimoController
+    from .control import MimoLoopResult as MimoLoopResult
     from .control import RcStability as RcStability
     from .control import RepetitiveControl as RepetitiveControl
     from .control import convergence_time as convergence_time
@@ -70,6 +72,7 @@ if TYPE_CHECKING:  # what the lazy table below resolves, spelled out for type ch
     from .control import q_from_cutoff as q_from_cutoff
     from .control import rc_stability as rc_stability
     from .control import simulate_loop as simulate_loop
+    from .control import simulate_mimo_loop as simulate_mimo_loop
     from .io import SCHEMA as SCHEMA
     from .io import Model as Model
     from .io import Recording as Recording

@@ -58,6 +58,8 @@ SHORTCUT_NAMES = {
         "Controller",
         "LoopResult",
         "LoopStepper",
+        "MimoController",
+        "MimoLoopResult",
         "RcStability",
         "RepetitiveControl",
         "convergence_time",
@@ -65,6 +67,7 @@ SHORTCUT_NAMES = {
         "q_from_cutoff",
         "rc_stability",
         "simulate_loop",
+        "simulate_mimo_loop",
     ),
     "learning": (
         "IlcBound",

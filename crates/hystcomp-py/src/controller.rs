@@ -1,48 +1,120 @@
-//! The deployable controller: built by the core from its model file, run here
-//! with its own state (convert, call the core, raise).
+//! The deployable controllers, single- and multi-axis: built by the core from
+//! their model file, run here with their own state (convert, call the core,
+//! raise). Vector samples cross as flat row-major arrays: the Python classes
+//! reshape them to `(n, p)` and `(n, m)`.
+use hystcomp::any_controller::{AnyController, AnyControllerState};
+use hystcomp::closed_loop::LoopSignals;
 use hystcomp::controller::{Controller, ControllerState};
+use hystcomp::mimo::{MimoController, MimoControllerState, MimoLoop};
 use hystcomp::model_file::Model;
-use numpy::{IntoPyArray, PyReadonlyArray1};
+use hystcomp::Error;
+use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{maybe_detach, slice, F64Array, F64In};
+use crate::arrays::{maybe_detach, output_array, slice, writable, F64Array, F64In};
 use crate::errors::{IntoPy, ParameterError, StateError};
 use crate::feedback::{simulate_from_rest, LoopBlock, PyDiscreteTF};
+use crate::mimo::PyMimo;
 use crate::operators::PyOperator;
 
-/// A controller of the core and its state.
+/// A controller of the core (either kind) and its state.
 #[pyclass(module = "hystcomp._core", name = "Controller")]
 #[derive(Clone)]
 pub struct PyController {
-    c: Controller,
-    state: ControllerState,
+    c: AnyController,
+    state: AnyControllerState,
+}
+
+/// `(y, u, e, diverged_at)` of a multi-axis loop, flat row-major.
+type MimoLoopBlock<'py> = (F64Array<'py>, F64Array<'py>, F64Array<'py>, Option<usize>);
+
+impl PyController {
+    /// The single-axis controller and its state, or the refusal naming the
+    /// controller (a multi-axis one steps on vectors).
+    fn single(&mut self) -> PyResult<(&Controller, &mut ControllerState)> {
+        match (&self.c, &mut self.state) {
+            (AnyController::Single(c), AnyControllerState::Single(s)) => Ok((c, s)),
+            _ => Err(ParameterError::new_err(
+                "controller: expected a single-axis controller (a multi-axis one takes \
+                 vectors: step_vec, run_vec)",
+            )),
+        }
+    }
+
+    /// The multi-axis controller and its state, or the refusal naming the
+    /// controller.
+    fn multi(&mut self) -> PyResult<(&MimoController, &mut MimoControllerState)> {
+        match (&self.c, &mut self.state) {
+            (AnyController::Multi(c), AnyControllerState::Multi(s)) => Ok((c, s)),
+            _ => Err(ParameterError::new_err(
+                "controller: expected a multi-axis controller (a \"MimoController\")",
+            )),
+        }
+    }
 }
 
 #[pymethods]
 impl PyController {
-    /// The controller from the text of its model file, read and checked by
-    /// the core's model-file reader, at rest.
+    /// The controller (a "Controller" or a "MimoController") from the text of
+    /// its model file, read and checked by the core's model-file reader, at
+    /// rest.
     #[staticmethod]
     fn from_model(py: Python<'_>, data: &[u8]) -> PyResult<Self> {
-        let model = crate::model_file::load_model(py, data)?;
-        match model {
-            Model::Controller(c) => Ok(PyController {
-                state: c.state(),
-                c,
-            }),
-            other => Err(ParameterError::new_err(format!(
-                "kind: expected \"Controller\", got {:?}",
-                other.kind().name()
-            ))),
-        }
+        let c = match crate::model_file::load_model(py, data)? {
+            Model::Controller(c) => AnyController::Single(c),
+            Model::MimoController(c) => AnyController::Multi(c),
+            other => {
+                return Err(ParameterError::new_err(format!(
+                    "kind: expected \"Controller\" or \"MimoController\", got {:?}",
+                    other.kind().name()
+                )))
+            }
+        };
+        Ok(PyController {
+            state: c.state(),
+            c,
+        })
+    }
+
+    /// The length `p` of a reference and of a measurement (1 for one axis).
+    #[getter]
+    fn inputs(&self) -> usize {
+        self.c.inputs()
+    }
+
+    /// The length `m` of a command (1 for one axis).
+    #[getter]
+    fn outputs(&self) -> usize {
+        self.c.outputs()
     }
 
     /// One sample: the command for `reference` and `measurement`, with
     /// `reference_ahead` NaN for no preview.
     fn step(&mut self, reference: f64, measurement: f64, reference_ahead: f64) -> PyResult<f64> {
-        self.c
-            .step(&mut self.state, reference, measurement, reference_ahead)
-            .py()
+        let (c, s) = self.single()?;
+        c.step(s, reference, measurement, reference_ahead).py()
+    }
+
+    /// One sample on vectors: the `m` commands for the `p` values of
+    /// `reference` and `measurement`, with `reference_ahead` (`p` values) or
+    /// None.
+    #[pyo3(signature = (reference, measurement, reference_ahead=None))]
+    fn step_vec<'py>(
+        &mut self,
+        py: Python<'py>,
+        reference: F64In<'py>,
+        measurement: F64In<'py>,
+        reference_ahead: Option<F64In<'py>>,
+    ) -> PyResult<F64Array<'py>> {
+        let r = slice("reference", &reference)?;
+        let y = slice("measurement", &measurement)?;
+        let a = match &reference_ahead {
+            Some(a) => Some(slice("reference_ahead", a)?),
+            None => None,
+        };
+        let mut u = vec![0.0; self.c.outputs()];
+        self.c.step_vec(&mut self.state, r, y, a, &mut u).py()?;
+        Ok(u.into_pyarray(py))
     }
 
     /// One sample with a window of references (`window[0]` the reference
@@ -53,10 +125,13 @@ impl PyController {
         measurement: f64,
     ) -> PyResult<f64> {
         let w = slice("window", &window)?;
-        self.c.step_window(&mut self.state, w, measurement).py()
+        let (c, s) = self.single()?;
+        c.step_window(s, w, measurement).py()
     }
 
-    /// A block, the preview taken from `reference`; continues the state.
+    /// A block, the preview taken from `reference` (each axis by its own
+    /// delay); continues the state. A multi-axis controller takes flat
+    /// `(n, p)` rows and gives flat `(n, m)` commands.
     fn run<'py>(
         &mut self,
         py: Python<'py>,
@@ -65,7 +140,7 @@ impl PyController {
     ) -> PyResult<F64Array<'py>> {
         let r = slice("reference", &reference)?;
         let y = slice("measurement", &measurement)?;
-        let mut u = vec![0.0; r.len()];
+        let mut u = vec![0.0; r.len() / self.c.inputs() * self.c.outputs()];
         let (c, s) = (&self.c, &mut self.state);
         maybe_detach(py, r.len(), || c.run(s, r, y, &mut u)).py()?;
         Ok(u.into_pyarray(py))
@@ -78,7 +153,7 @@ impl PyController {
     #[pyo3(signature = (plant, reference, hysteresis=None, noise=None, offset=0.0, preview=false, bound=f64::INFINITY))]
     #[allow(clippy::too_many_arguments)]
     fn simulate<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         plant: PyRef<'py, PyDiscreteTF>,
         reference: PyReadonlyArray1<'py, f64>,
@@ -89,9 +164,10 @@ impl PyController {
         bound: f64,
     ) -> PyResult<LoopBlock<'py>> {
         let h = hysteresis.as_ref().map(|o| &*o.op);
+        let (c, _) = self.single()?;
         simulate_from_rest(
             py,
-            &self.c,
+            c,
             &plant.tf,
             h,
             offset,
@@ -100,6 +176,56 @@ impl PyController {
             &reference,
             noise.as_ref(),
         )
+    }
+
+    /// The controller around `plant` from rest (its own state untouched),
+    /// over the flat `(n, p)` reference: `(y, u, e, diverged_at)`, flat,
+    /// `diverged_at` the first sample of NaN rows or None.
+    #[pyo3(signature = (plant, reference, noise=None, preview=false, bound=f64::INFINITY))]
+    fn simulate_vec<'py>(
+        &mut self,
+        py: Python<'py>,
+        plant: PyRef<'py, PyMimo>,
+        reference: F64In<'py>,
+        noise: Option<F64In<'py>>,
+        preview: bool,
+        bound: f64,
+    ) -> PyResult<MimoLoopBlock<'py>> {
+        let (c, _) = self.multi()?;
+        let lp = MimoLoop::new(c, &plant.model)
+            .and_then(|lp| lp.with_bound(bound))
+            .py()?
+            .with_preview(preview);
+        let r = slice("reference", &reference)?;
+        let w = match &noise {
+            Some(a) => Some(slice("noise", a)?),
+            None => None,
+        };
+        let (m, p) = (c.outputs(), c.inputs());
+        let n = r.len() / p;
+        let (y, u, e) = (
+            output_array(py, n * p)?,
+            output_array(py, n * m)?,
+            output_array(py, n * p)?,
+        );
+        let (res, samples) = {
+            let (mut yw, mut uw, mut ew) = (y.readwrite(), u.readwrite(), e.readwrite());
+            let out = LoopSignals {
+                y: writable("y", &mut yw)?,
+                u: writable("u", &mut uw)?,
+                e: writable("e", &mut ew)?,
+            };
+            maybe_detach(py, r.len(), || {
+                let mut s = lp.state();
+                (lp.run(&mut s, r, w, out), s.samples())
+            })
+        };
+        let diverged_at = match res {
+            Ok(()) => None,
+            Err(Error::Diverged(_)) => Some(usize::try_from(samples).unwrap_or(n)),
+            Err(err) => return Err(crate::errors::to_py(err)),
+        };
+        Ok((y, u, e, diverged_at))
     }
 
     /// Back to rest.
@@ -118,7 +244,8 @@ impl PyController {
         self.c.state_len()
     }
 
-    /// A copy of the flat state.
+    /// A copy of the flat state (a multi-axis one: each axis's, axis 0
+    /// first).
     #[getter]
     fn get_state<'py>(&self, py: Python<'py>) -> PyResult<F64Array<'py>> {
         let mut out = vec![0.0; self.c.state_len()];

@@ -17,7 +17,7 @@ use crate::errors::{ParameterError, StateError};
 /// A multi-input multi-output model of the core (immutable, shareable).
 #[pyclass(frozen, module = "hystcomp._core", name = "MimoOperator")]
 pub struct PyMimo {
-    model: Arc<AnyMimo>,
+    pub(crate) model: Arc<AnyMimo>,
 }
 
 /// The rows of the row-major `(n, m)` input `u`, named in the error when its

@@ -32,6 +32,8 @@ mod monotone_root;
 pub use monotone_root::SLOPE_RATIO;
 
 pub mod affine;
+#[cfg(feature = "alloc")]
+pub mod any_controller;
 pub mod biquad;
 pub mod bouc_wen;
 #[cfg(feature = "alloc")]
@@ -76,6 +78,7 @@ pub use play::Play;
 // Behind `alloc`: the types that own heap memory.
 #[cfg(feature = "alloc")]
 pub use crate::{
+    any_controller::AnyController,
     any_operator::OperatorKind,
     controller::Controller,
     creep::Creep,

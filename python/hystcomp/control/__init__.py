@@ -11,6 +11,10 @@
   low-pass filter ``Q``;
 - :class:`Controller`: PID, RC and a hysteresis compensator as feedforward
   with preview and command limits, deployed as one model file (also in C);
+- :class:`MimoController`: a decoupling matrix around one :class:`Controller`
+  per actuator, for multi-axis stages (also in C), and
+  :func:`simulate_mimo_loop` returning :class:`MimoLoopResult`: its closed
+  loop around a multi-input plant;
 - :func:`rc_stability` returning :class:`RcStability`: Shan & Leang's stability
   conditions for a repetitive-control design, and :func:`closed_loop_polynomial`,
   the characteristic polynomial of the PID loop;
@@ -43,6 +47,9 @@ from ._loop import LoopStepper as LoopStepper
 from ._loop import convergence_time as convergence_time
 from ._loop import error_envelope as error_envelope
 from ._loop import simulate_loop as simulate_loop
+from ._mimo import MimoController as MimoController
+from ._mimo import MimoLoopResult as MimoLoopResult
+from ._mimo import simulate_mimo_loop as simulate_mimo_loop
 from ._stability import RcStability as RcStability
 from ._stability import closed_loop_polynomial as closed_loop_polynomial
 from ._stability import rc_stability as rc_stability

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
+from .._copying import CoreModelCopies
 from .._errors import ParameterError
 from .._validate import UNIT_KEYS, as_1d, as_dt, as_float, as_int, as_units, same_dt
 from ..io import Model, register
@@ -31,14 +32,15 @@ def _limit(name: str, v) -> float | None:
 
 
 def _restore(d: dict[str, Any], state) -> Controller:
-    """A controller from its dict at ``state`` (what pickle calls)."""
+    """A controller from its dict at ``state`` (what pickles made before
+    :class:`CoreModelCopies` call)."""
     c = Controller.from_dict(d)
     c.state = state
     return c
 
 
 @register
-class Controller(Model):
+class Controller(CoreModelCopies, Model):
     """A controller to deploy: feedback on the tracking error plus a hysteresis
     compensator as feedforward, with command limits.
 
@@ -404,11 +406,6 @@ class Controller(Model):
             self._c.reset()
 
     @property
-    def state_len(self) -> int:
-        """The number of values in :attr:`state`."""
-        return self._c.state_len
-
-    @property
     def state(self) -> np.ndarray:
         """A copy of the state vector, ``[integral, previous error, RC (A_lag,
         A_lead, delay line oldest first), compensator state, the filters' states
@@ -427,20 +424,6 @@ class Controller(Model):
         value = as_1d("state", value, allow_empty=True)
         with self._lock:
             self._c.state = value
-
-    def __copy__(self) -> Controller:
-        out = object.__new__(type(self))
-        out.__dict__.update(self.__dict__)
-        with self._lock:
-            out._c = self._c.copy()
-        out._lock = threading.Lock()
-        return out
-
-    def __deepcopy__(self, memo) -> Controller:
-        return self.__copy__()
-
-    def __reduce__(self):
-        return _restore, (self.to_dict(), self.state)
 
     @classmethod
     def _corpus_examples(cls) -> dict[str, Controller]:

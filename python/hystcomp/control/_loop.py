@@ -337,16 +337,23 @@ def _noise(noise, seed, n: int) -> np.ndarray | None:
     if noise is None:
         return None
     if np.ndim(noise) == 0:
-        std = as_float("noise", noise)
-        if std < 0:
-            raise ParameterError(f"noise: expected a standard deviation >= 0, got {std}")
-        if seed is not None:
-            seed = as_int("seed", seed, minimum=0)
-        return np.random.default_rng(seed).normal(0.0, std, n) if std > 0 else None
+        return _white_noise(noise, seed, n)
     w = as_1d("noise", noise)
     if w.size != n:
         raise ParameterError(f"noise: expected one value per reference sample ({n}), got {w.size}")
     return w
+
+
+def _white_noise(std, seed, shape) -> np.ndarray | None:
+    """White Gaussian noise of standard deviation ``std`` (checked, naming
+    ``noise``) and the given shape, drawn from ``numpy.random.default_rng(seed)``;
+    None for a zero deviation."""
+    std = as_float("noise", std)
+    if std < 0:
+        raise ParameterError(f"noise: expected a standard deviation >= 0, got {std}")
+    if seed is not None:
+        seed = as_int("seed", seed, minimum=0)
+    return np.random.default_rng(seed).normal(0.0, std, shape) if std > 0 else None
 
 
 def _bound(divergence_bound, r: np.ndarray) -> float:

@@ -5,7 +5,7 @@
 //! ([`MimoController`]) and its closed loop ([`MimoLoop`]). Equations:
 //! docs/mimo.md.
 mod closed_loop;
-mod controller;
+pub(crate) mod controller;
 mod hammerstein;
 mod lfr;
 mod linear;
