@@ -63,6 +63,7 @@ examples: capi ## build the C examples into $(CARGO_TARGET_DIR)/c (default targe
 	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/compensate.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/compensate
 	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/bench_step.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/bench_step
 	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/realtime_loop.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/realtime_loop
+	$(CC) -std=c99 -O2 -Wall -Wextra -Icrates/hystcomp-capi/include examples/c/realtime_loop_mimo.c $(TARGET)/release/libhystcomp_capi.a -lpthread -ldl -lm -o $(TARGET)/c/realtime_loop_mimo
 
 header: ## regenerate the committed C header with cbindgen
 	cargo test -p hystcomp-capi --test header -- --ignored regenerate

@@ -47,31 +47,8 @@
 #include <time.h>
 
 #include "hystcomp.h"
+#include "rt_clock.h"
 
-#define NS_PER_S 1000000000LL
-
-static long long ts_ns(const struct timespec *t) { return (long long)t->tv_sec * NS_PER_S + t->tv_nsec; }
-
-static struct timespec ns_ts(long long ns)
-{
-    struct timespec t;
-    t.tv_sec = (time_t)(ns / NS_PER_S);
-    t.tv_nsec = (long)(ns % NS_PER_S);
-    return t;
-}
-
-static long long now_ns(void)
-{
-    struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return ts_ns(&t);
-}
-
-static int cmp_ll(const void *a, const void *b)
-{
-    long long x = *(const long long *)a, y = *(const long long *)b;
-    return (x > y) - (x < y);
-}
 
 /* ---- the simulated stage (replace with the hardware's I/O) ---- */
 typedef struct {
@@ -164,10 +141,7 @@ int main(int argc, char **argv)
 
     long long deadline = now_ns() + period;
     for (long k = 0; k < n; k++) {
-        struct timespec at = ns_ts(deadline);
-        while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, NULL) != 0) {
-            /* EINTR: a signal woke us early; sleep again until the deadline. */
-        }
+        sleep_until(deadline);
         long long woke = now_ns();
         wake_ns[k] = woke - deadline;
 
@@ -184,14 +158,7 @@ int main(int argc, char **argv)
 
         step_ns[k] = t1 - t0;
         err[k] = r - y;
-        deadline += period;
-        long long done = now_ns();
-        if (done > deadline) {
-            /* Overrun: the work ended after the next deadline. Skip the missed
-               periods (keeping the phase) instead of running them back to back. */
-            overruns++;
-            deadline += ((done - deadline) / period + 1) * period;
-        }
+        deadline = next_deadline(deadline, period, now_ns(), &overruns);
     }
 
     /* The error over the last scan period (or the whole run if shorter). */

@@ -47,6 +47,7 @@ LOADERS = {
     "PID": ("hystcomp_pid_load_buffer", False),
     "RepetitiveControl": ("hystcomp_rc_load_buffer", "hystcomp_rc_free"),
     "Controller": ("hystcomp_controller_load_buffer", "hystcomp_controller_free"),
+    "MimoController": ("hystcomp_controller_load_buffer", "hystcomp_controller_free"),
 }
 OK, PANIC = 0, 9
 

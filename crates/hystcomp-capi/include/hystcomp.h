@@ -250,7 +250,7 @@ typedef enum hystcomp_preisach_initial {
 } hystcomp_preisach_initial;
 
 /**
- * A controller and its state. Opaque: create with
+ * A controller (single- or multi-axis) and its state. Opaque: create with
  * hystcomp_controller_load_path() or hystcomp_controller_load_buffer(); the
  * caller owns it and releases it with hystcomp_controller_free(). Not
  * thread-safe: one thread at a time per handle.
@@ -434,12 +434,13 @@ extern "C" {
 #endif // __cplusplus
 
 /**
- * Load a "Controller" model from a buffer of `len` bytes into a new handle
- * at rest. The file is read as strictly as by the other loaders, and its
- * nested models (the "pid", the optional "rc" and "compensator") are checked
- * as their own loaders check them, errors naming the field
- * (HYSTCOMP_RESULT_WRONG_KIND naming "compensator" for a compensator that is
- * not an operator). The buffer is only read during the call. On success the
+ * Load a "Controller" or a "MimoController" model from a buffer of `len`
+ * bytes into a new handle at rest. The file is read as strictly as by the
+ * other loaders, and its nested models (the "pid", the optional "rc" and
+ * "compensator"; a multi-axis controller's "axes") are checked as their own
+ * loaders check them, errors naming the field (HYSTCOMP_RESULT_WRONG_KIND
+ * naming "compensator" for a compensator that is not an operator). A
+ * multi-axis controller steps with hystcomp_controller_step_vec() only. The buffer is only read during the call. On success the
  * caller owns `*out` and releases it with hystcomp_controller_free(); on
  * failure `*out` is unchanged.
  *
@@ -474,7 +475,9 @@ enum hystcomp_result hystcomp_controller_load_path(const char *path,
  * non-finite value: "error" (r - y overflows), "filters", "rc",
  * "compensator" (a reference outside its input range) or "pid". So the
  * state hystcomp_controller_get_state() returns is always one that
- * hystcomp_controller_set_state() takes. Never allocates.
+ * hystcomp_controller_set_state() takes. A multi-axis controller is refused
+ * with HYSTCOMP_RESULT_INVALID_PARAMETER naming "controller" (it steps with
+ * hystcomp_controller_step_vec()). Never allocates.
  *
  * # Safety
  * `h` is NULL or a live handle; `u` is NULL or writable.
@@ -494,8 +497,8 @@ enum hystcomp_result hystcomp_controller_step(struct hystcomp_controller *h,
  * HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference" or "measurement",
  * state and `u` unchanged). A sample refused as by hystcomp_controller_step()
  * refuses the whole block with its code and name: the state is then as
- * before the block, `u` unspecified. The arrays stay the caller's. Never
- * allocates.
+ * before the block, `u` unspecified. The arrays stay the caller's. A
+ * multi-axis controller is refused naming "controller". Never allocates.
  *
  * # Safety
  * `h` is NULL or a live handle; `r`, `y` and `u` are NULL (only when `len`
@@ -509,8 +512,8 @@ enum hystcomp_result hystcomp_controller_block(struct hystcomp_controller *h,
 
 /**
  * Return to rest (the PID's integral and previous error at zero, the RC's
- * delay line empty, the compensator at its initial state), without
- * allocating.
+ * delay line empty, the compensator at its initial state; every axis of a
+ * multi-axis controller), without allocating.
  *
  * # Safety
  * `h` is NULL or a live handle.
@@ -534,7 +537,8 @@ size_t hystcomp_controller_state_len(const struct hystcomp_controller *h);
  * and previous error, the RC's two `Q` sections and delay line (oldest value
  * first), the compensator's state, the feedback filters' states and, with a
  * feedforward, its position (the sample of its period the next step plays).
- * Never allocates.
+ * A multi-axis controller's state is each axis's, axis 0 first. Never
+ * allocates.
  *
  * # Safety
  * `h` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
@@ -551,7 +555,9 @@ enum hystcomp_result hystcomp_controller_get_state(const struct hystcomp_control
  * HYSTCOMP_RESULT_BAD_STATE naming "len"); non-finite values give
  * HYSTCOMP_RESULT_INVALID_PARAMETER naming "state", a compensator part that
  * the compensator refuses HYSTCOMP_RESULT_BAD_STATE; on failure the state is
- * unchanged. Never allocates.
+ * unchanged. Never allocates for a single-axis controller (a multi-axis one
+ * checks every axis's part on a copy first: restore it before the real-time
+ * loop).
  *
  * # Safety
  * `h` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
@@ -571,8 +577,9 @@ enum hystcomp_result hystcomp_controller_set_state(struct hystcomp_controller *h
  * is. The state is kept (the shift is memoryless). A non-finite `y_rest`
  * gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "y_rest"; a controller
  * without a compensator, or one whose compensator has no inverse, is refused
- * naming "compensator"; on failure the controller is unchanged. Allocates
- * (the new compensator): call it before the real-time loop, not in it.
+ * naming "compensator", a multi-axis controller naming "controller"; on
+ * failure the controller is unchanged. Allocates (the new compensator): call
+ * it before the real-time loop, not in it.
  *
  * # Safety
  * `h` is NULL or a live handle.
@@ -590,7 +597,9 @@ double hystcomp_controller_dt(const struct hystcomp_controller *h);
 
 /**
  * The plant's delay in samples that the controller previews (0 for NULL):
- * pass the reference this many samples ahead as `r_ahead`.
+ * pass the reference this many samples ahead as `r_ahead`. For a multi-axis
+ * controller, the largest of its axes' delays (hystcomp_controller_step_vec()
+ * takes one `r_ahead` for every axis).
  *
  * # Safety
  * `h` is NULL or a live handle.
@@ -608,7 +617,8 @@ size_t hystcomp_controller_delay(const struct hystcomp_controller *h);
  * NaN or infinite value in it "window", a controller without a preview
  * filter "preview_taps"; the other refusals are hystcomp_controller_step()'s.
  * On any failure the state and `*u` are unchanged. The window stays the
- * caller's. Never allocates. hystcomp_controller_step() is unchanged (it
+ * caller's. A multi-axis controller is refused naming "controller". Never
+ * allocates. hystcomp_controller_step() is unchanged (it
  * records the reference for the filter too, so the two mix).
  *
  * # Safety
@@ -623,8 +633,8 @@ enum hystcomp_result hystcomp_controller_step_window(struct hystcomp_controller 
 
 /**
  * The references hystcomp_controller_step_window() takes: the current one
- * and those its preview filter looks ahead to (0 for NULL or a controller
- * without a preview filter).
+ * and those its preview filter looks ahead to (0 for NULL, a controller
+ * without a preview filter or a multi-axis controller).
  *
  * # Safety
  * `h` is NULL or a live handle.
@@ -633,7 +643,7 @@ size_t hystcomp_controller_window_len(const struct hystcomp_controller *h);
 
 /**
  * The length in samples of the controller's period of feedforward (0 for
- * NULL or a controller without one). With one, hystcomp_controller_step()
+ * NULL, a controller without one or a multi-axis controller). With one, hystcomp_controller_step()
  * and hystcomp_controller_block() play it back by sample count in place of
  * the previewed reference (`r_ahead` is then checked but not used): its
  * sample 0 belongs to the first sample after loading or
@@ -660,6 +670,53 @@ enum hystcomp_result hystcomp_controller_scan(const struct hystcomp_controller *
                                               double *frequency_hz,
                                               double *lo,
                                               double *hi);
+
+/**
+ * The length of a reference and of a measurement vector in
+ * hystcomp_controller_step_vec(): the stage's `p` outputs for a multi-axis
+ * controller, 1 for a single-axis one, 0 for NULL.
+ *
+ * # Safety
+ * `h` is NULL or a live handle.
+ */
+size_t hystcomp_controller_inputs(const struct hystcomp_controller *h);
+
+/**
+ * The length of a command vector in hystcomp_controller_step_vec(): the
+ * `m` axes of a multi-axis controller, 1 for a single-axis one, 0 for NULL.
+ *
+ * # Safety
+ * `h` is NULL or a live handle.
+ */
+size_t hystcomp_controller_outputs(const struct hystcomp_controller *h);
+
+/**
+ * One sample on vectors: write the commands for the references `r` and the
+ * measurements `y` (hystcomp_controller_inputs() doubles each) to `u`
+ * (hystcomp_controller_outputs() doubles). `r_ahead` is NULL or as many
+ * references some samples ahead (the controller's delay,
+ * hystcomp_controller_delay()), for the compensators. A multi-axis
+ * controller decouples the vectors (`M r`, `M y`, `M r_ahead`) and steps
+ * each axis on its row, as hystcomp_controller_step() steps one; a
+ * single-axis controller takes vectors of one value. A NULL `r`, `y` or
+ * `u` gives HYSTCOMP_RESULT_NULL_POINTER naming it; a value that is not
+ * finite HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference",
+ * "measurement" or "reference_ahead"; `M r` or `M y` overflowing names
+ * "decoupler"; a sample an axis refuses is named as
+ * hystcomp_controller_step() names it. On any failure every axis's state
+ * and `u` are unchanged. `u` must not overlap `r`, `y` or `r_ahead`
+ * (naming "u"). The arrays stay the caller's. Never allocates.
+ *
+ * # Safety
+ * `h` is NULL or a live handle; `r` and `y` are NULL or point to
+ * hystcomp_controller_inputs() doubles, `r_ahead` NULL or as many, `u` NULL
+ * or hystcomp_controller_outputs() writable doubles.
+ */
+enum hystcomp_result hystcomp_controller_step_vec(struct hystcomp_controller *h,
+                                                  const double *r,
+                                                  const double *y,
+                                                  const double *r_ahead,
+                                                  double *u);
 
 /**
  * Release a handle; NULL is ignored.

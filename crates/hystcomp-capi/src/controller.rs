@@ -1,23 +1,26 @@
 //! The deployable controller (`hystcomp::Controller`: PID, repetitive control,
 //! a feedforward compensator with preview, command limits with anti-windup)
 //! as one opaque handle, loaded from the model file that the Python package's
-//! `hystcomp.save(controller, path)` writes. The handle is allocated once,
-//! when it is loaded; after that its step, block, reset and state functions
-//! never allocate.
+//! `hystcomp.save(controller, path)` writes; the same handle holds a
+//! multi-axis controller (`hystcomp::mimo::MimoController`: a decoupling
+//! matrix around one such controller per axis), stepped on vectors. The handle
+//! is allocated once, when it is loaded; after that its step, block, reset and
+//! state functions never allocate.
 use crate::handle::release;
 use crate::model::{load_handle, ModelFile, Source};
 use crate::ptr::{by_mut, by_ref, fits, overlap, slice, slice_mut};
 use crate::result::{guard, hystcomp_result, Failure, Message};
+use hystcomp::any_controller::{AnyController, AnyControllerState};
 use hystcomp::controller::{Controller, ControllerState};
 use std::ffi::c_char;
 
-/// A controller and its state. Opaque: create with
+/// A controller (single- or multi-axis) and its state. Opaque: create with
 /// hystcomp_controller_load_path() or hystcomp_controller_load_buffer(); the
 /// caller owns it and releases it with hystcomp_controller_free(). Not
 /// thread-safe: one thread at a time per handle.
 pub struct hystcomp_controller {
-    controller: Controller,
-    state: ControllerState,
+    controller: AnyController,
+    state: AnyControllerState,
     /// The file's `meta.scan`: frequency (Hz), lowest and highest position.
     scan: Option<(f64, f64, f64)>,
 }
@@ -37,8 +40,35 @@ impl hystcomp_controller {
 
 const NAME: &str = "controller";
 
+impl hystcomp_controller {
+    /// The single-axis controller and its state, or the refusal naming
+    /// "controller" (a multi-axis one steps on vectors).
+    fn single(&mut self) -> Result<(&Controller, &mut ControllerState), Failure> {
+        match (&self.controller, &mut self.state) {
+            (AnyController::Single(c), AnyControllerState::Single(s)) => Ok((c, s)),
+            _ => Err(Failure::new(
+                hystcomp_result::InvalidParameter,
+                NAME,
+                Message::Static(
+                    "controller: a multi-axis controller takes vectors: step it with \
+                     hystcomp_controller_step_vec() (hystcomp_controller_inputs() and \
+                     _outputs() give the lengths)",
+                ),
+            )),
+        }
+    }
+}
+
+/// The single-axis controller of a handle, if it holds one (NULL: none).
+///
+/// # Safety
+/// `h` is NULL or a live handle.
+unsafe fn single_of<'a>(h: *const hystcomp_controller) -> Option<&'a Controller> {
+    h.as_ref().and_then(|c| c.controller.single())
+}
+
 /// `BAD_STATE` naming "len" unless `len` is the controller's state length.
-fn check_len(c: &Controller, len: usize) -> Result<(), Failure> {
+fn check_len(c: &AnyController, len: usize) -> Result<(), Failure> {
     let message = "len: expected hystcomp_controller_state_len() values";
     Failure::check_state_len(len, c.state_len(), message)
 }
@@ -55,12 +85,13 @@ fn disjoint(u: *mut f64, other: *const f64, len: usize) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Load a "Controller" model from a buffer of `len` bytes into a new handle
-/// at rest. The file is read as strictly as by the other loaders, and its
-/// nested models (the "pid", the optional "rc" and "compensator") are checked
-/// as their own loaders check them, errors naming the field
-/// (HYSTCOMP_RESULT_WRONG_KIND naming "compensator" for a compensator that is
-/// not an operator). The buffer is only read during the call. On success the
+/// Load a "Controller" or a "MimoController" model from a buffer of `len`
+/// bytes into a new handle at rest. The file is read as strictly as by the
+/// other loaders, and its nested models (the "pid", the optional "rc" and
+/// "compensator"; a multi-axis controller's "axes") are checked as their own
+/// loaders check them, errors naming the field (HYSTCOMP_RESULT_WRONG_KIND
+/// naming "compensator" for a compensator that is not an operator). A
+/// multi-axis controller steps with hystcomp_controller_step_vec() only. The buffer is only read during the call. On success the
 /// caller owns `*out` and releases it with hystcomp_controller_free(); on
 /// failure `*out` is unchanged.
 ///
@@ -101,7 +132,9 @@ pub unsafe extern "C" fn hystcomp_controller_load_path(
 /// non-finite value: "error" (r - y overflows), "filters", "rc",
 /// "compensator" (a reference outside its input range) or "pid". So the
 /// state hystcomp_controller_get_state() returns is always one that
-/// hystcomp_controller_set_state() takes. Never allocates.
+/// hystcomp_controller_set_state() takes. A multi-axis controller is refused
+/// with HYSTCOMP_RESULT_INVALID_PARAMETER naming "controller" (it steps with
+/// hystcomp_controller_step_vec()). Never allocates.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `u` is NULL or writable.
@@ -114,9 +147,9 @@ pub unsafe extern "C" fn hystcomp_controller_step(
     u: *mut f64,
 ) -> hystcomp_result {
     guard(|| {
-        let c = by_mut(h, NAME)?;
+        let (c, s) = by_mut(h, NAME)?.single()?;
         let out = by_mut(u, "u")?;
-        *out = c.controller.step(&mut c.state, r, y, r_ahead)?;
+        *out = c.step(s, r, y, r_ahead)?;
         Ok(())
     })
 }
@@ -129,8 +162,8 @@ pub unsafe extern "C" fn hystcomp_controller_step(
 /// HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference" or "measurement",
 /// state and `u` unchanged). A sample refused as by hystcomp_controller_step()
 /// refuses the whole block with its code and name: the state is then as
-/// before the block, `u` unspecified. The arrays stay the caller's. Never
-/// allocates.
+/// before the block, `u` unspecified. The arrays stay the caller's. A
+/// multi-axis controller is refused naming "controller". Never allocates.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `r`, `y` and `u` are NULL (only when `len`
@@ -144,7 +177,7 @@ pub unsafe extern "C" fn hystcomp_controller_block(
     len: usize,
 ) -> hystcomp_result {
     guard(|| {
-        let c = by_mut(h, NAME)?;
+        let (c, s) = by_mut(h, NAME)?.single()?;
         fits::<f64>(len, "len")?;
         let rs = slice(r, len, "r")?;
         let ys = slice(y, len, "y")?;
@@ -153,14 +186,14 @@ pub unsafe extern "C" fn hystcomp_controller_block(
             disjoint(u, y, len)?;
         }
         let us = slice_mut(u, len, "u")?;
-        c.controller.run(&mut c.state, rs, ys, us)?;
+        c.run(s, rs, ys, us)?;
         Ok(())
     })
 }
 
 /// Return to rest (the PID's integral and previous error at zero, the RC's
-/// delay line empty, the compensator at its initial state), without
-/// allocating.
+/// delay line empty, the compensator at its initial state; every axis of a
+/// multi-axis controller), without allocating.
 ///
 /// # Safety
 /// `h` is NULL or a live handle.
@@ -190,7 +223,8 @@ pub unsafe extern "C" fn hystcomp_controller_state_len(h: *const hystcomp_contro
 /// and previous error, the RC's two `Q` sections and delay line (oldest value
 /// first), the compensator's state, the feedback filters' states and, with a
 /// feedforward, its position (the sample of its period the next step plays).
-/// Never allocates.
+/// A multi-axis controller's state is each axis's, axis 0 first. Never
+/// allocates.
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
@@ -216,7 +250,9 @@ pub unsafe extern "C" fn hystcomp_controller_get_state(
 /// HYSTCOMP_RESULT_BAD_STATE naming "len"); non-finite values give
 /// HYSTCOMP_RESULT_INVALID_PARAMETER naming "state", a compensator part that
 /// the compensator refuses HYSTCOMP_RESULT_BAD_STATE; on failure the state is
-/// unchanged. Never allocates.
+/// unchanged. Never allocates for a single-axis controller (a multi-axis one
+/// checks every axis's part on a copy first: restore it before the real-time
+/// loop).
 ///
 /// # Safety
 /// `h` is NULL or a live handle; `values` is NULL (only when `len` is 0) or
@@ -245,8 +281,9 @@ pub unsafe extern "C" fn hystcomp_controller_set_state(
 /// is. The state is kept (the shift is memoryless). A non-finite `y_rest`
 /// gives HYSTCOMP_RESULT_INVALID_PARAMETER naming "y_rest"; a controller
 /// without a compensator, or one whose compensator has no inverse, is refused
-/// naming "compensator"; on failure the controller is unchanged. Allocates
-/// (the new compensator): call it before the real-time loop, not in it.
+/// naming "compensator", a multi-axis controller naming "controller"; on
+/// failure the controller is unchanged. Allocates (the new compensator): call
+/// it before the real-time loop, not in it.
 ///
 /// # Safety
 /// `h` is NULL or a live handle.
@@ -257,7 +294,8 @@ pub unsafe extern "C" fn hystcomp_controller_rezero(
 ) -> hystcomp_result {
     guard(|| {
         let c = by_mut(h, NAME)?;
-        c.controller = c.controller.rezeroed(y_rest, 0.0)?;
+        let (one, _) = c.single()?;
+        c.controller = AnyController::Single(one.rezeroed(y_rest, 0.0)?);
         Ok(())
     })
 }
@@ -273,13 +311,18 @@ pub unsafe extern "C" fn hystcomp_controller_dt(h: *const hystcomp_controller) -
 }
 
 /// The plant's delay in samples that the controller previews (0 for NULL):
-/// pass the reference this many samples ahead as `r_ahead`.
+/// pass the reference this many samples ahead as `r_ahead`. For a multi-axis
+/// controller, the largest of its axes' delays (hystcomp_controller_step_vec()
+/// takes one `r_ahead` for every axis).
 ///
 /// # Safety
 /// `h` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_controller_delay(h: *const hystcomp_controller) -> usize {
-    h.as_ref().map_or(0, |c| c.controller.delay())
+    h.as_ref().map_or(0, |c| match &c.controller {
+        AnyController::Single(one) => one.delay(),
+        AnyController::Multi(m) => m.axes().iter().map(Controller::delay).max().unwrap_or(0),
+    })
 }
 
 /// One sample with a window of references: `window[j]` is the reference `j`
@@ -292,7 +335,8 @@ pub unsafe extern "C" fn hystcomp_controller_delay(h: *const hystcomp_controller
 /// NaN or infinite value in it "window", a controller without a preview
 /// filter "preview_taps"; the other refusals are hystcomp_controller_step()'s.
 /// On any failure the state and `*u` are unchanged. The window stays the
-/// caller's. Never allocates. hystcomp_controller_step() is unchanged (it
+/// caller's. A multi-axis controller is refused naming "controller". Never
+/// allocates. hystcomp_controller_step() is unchanged (it
 /// records the reference for the filter too, so the two mix).
 ///
 /// # Safety
@@ -307,28 +351,28 @@ pub unsafe extern "C" fn hystcomp_controller_step_window(
     u: *mut f64,
 ) -> hystcomp_result {
     guard(|| {
-        let c = by_mut(h, NAME)?;
+        let (c, s) = by_mut(h, NAME)?.single()?;
         fits::<f64>(len, "len")?;
         let w = slice(window, len, "window")?;
         let out = by_mut(u, "u")?;
-        *out = c.controller.step_window(&mut c.state, w, y)?;
+        *out = c.step_window(s, w, y)?;
         Ok(())
     })
 }
 
 /// The references hystcomp_controller_step_window() takes: the current one
-/// and those its preview filter looks ahead to (0 for NULL or a controller
-/// without a preview filter).
+/// and those its preview filter looks ahead to (0 for NULL, a controller
+/// without a preview filter or a multi-axis controller).
 ///
 /// # Safety
 /// `h` is NULL or a live handle.
 #[no_mangle]
 pub unsafe extern "C" fn hystcomp_controller_window_len(h: *const hystcomp_controller) -> usize {
-    h.as_ref().map_or(0, |c| c.controller.window_len())
+    single_of(h).map_or(0, Controller::window_len)
 }
 
 /// The length in samples of the controller's period of feedforward (0 for
-/// NULL or a controller without one). With one, hystcomp_controller_step()
+/// NULL, a controller without one or a multi-axis controller). With one, hystcomp_controller_step()
 /// and hystcomp_controller_block() play it back by sample count in place of
 /// the previewed reference (`r_ahead` is then checked but not used): its
 /// sample 0 belongs to the first sample after loading or
@@ -342,7 +386,7 @@ pub unsafe extern "C" fn hystcomp_controller_window_len(h: *const hystcomp_contr
 pub unsafe extern "C" fn hystcomp_controller_feedforward_len(
     h: *const hystcomp_controller,
 ) -> usize {
-    h.as_ref().map_or(0, |c| c.controller.feedforward().len())
+    single_of(h).map_or(0, |c| c.feedforward().len())
 }
 
 /// The triangle scan the controller was designed for, from its file's
@@ -373,6 +417,89 @@ pub unsafe extern "C" fn hystcomp_controller_scan(
         let lo_out = by_mut(lo, "lo")?;
         let hi_out = by_mut(hi, "hi")?;
         (*f_out, *lo_out, *hi_out) = (f, a, b);
+        Ok(())
+    })
+}
+
+/// The length of a reference and of a measurement vector in
+/// hystcomp_controller_step_vec(): the stage's `p` outputs for a multi-axis
+/// controller, 1 for a single-axis one, 0 for NULL.
+///
+/// # Safety
+/// `h` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_inputs(h: *const hystcomp_controller) -> usize {
+    h.as_ref().map_or(0, |c| c.controller.inputs())
+}
+
+/// The length of a command vector in hystcomp_controller_step_vec(): the
+/// `m` axes of a multi-axis controller, 1 for a single-axis one, 0 for NULL.
+///
+/// # Safety
+/// `h` is NULL or a live handle.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_outputs(h: *const hystcomp_controller) -> usize {
+    h.as_ref().map_or(0, |c| c.controller.outputs())
+}
+
+/// One sample on vectors: write the commands for the references `r` and the
+/// measurements `y` (hystcomp_controller_inputs() doubles each) to `u`
+/// (hystcomp_controller_outputs() doubles). `r_ahead` is NULL or as many
+/// references some samples ahead (the controller's delay,
+/// hystcomp_controller_delay()), for the compensators. A multi-axis
+/// controller decouples the vectors (`M r`, `M y`, `M r_ahead`) and steps
+/// each axis on its row, as hystcomp_controller_step() steps one; a
+/// single-axis controller takes vectors of one value. A NULL `r`, `y` or
+/// `u` gives HYSTCOMP_RESULT_NULL_POINTER naming it; a value that is not
+/// finite HYSTCOMP_RESULT_INVALID_PARAMETER naming "reference",
+/// "measurement" or "reference_ahead"; `M r` or `M y` overflowing names
+/// "decoupler"; a sample an axis refuses is named as
+/// hystcomp_controller_step() names it. On any failure every axis's state
+/// and `u` are unchanged. `u` must not overlap `r`, `y` or `r_ahead`
+/// (naming "u"). The arrays stay the caller's. Never allocates.
+///
+/// # Safety
+/// `h` is NULL or a live handle; `r` and `y` are NULL or point to
+/// hystcomp_controller_inputs() doubles, `r_ahead` NULL or as many, `u` NULL
+/// or hystcomp_controller_outputs() writable doubles.
+#[no_mangle]
+pub unsafe extern "C" fn hystcomp_controller_step_vec(
+    h: *mut hystcomp_controller,
+    r: *const f64,
+    y: *const f64,
+    r_ahead: *const f64,
+    u: *mut f64,
+) -> hystcomp_result {
+    guard(|| {
+        let c = by_mut(h, NAME)?;
+        let (p, m) = (c.controller.inputs(), c.controller.outputs());
+        if r.is_null() {
+            return Err(Failure::null("r"));
+        }
+        if y.is_null() {
+            return Err(Failure::null("y"));
+        }
+        if u.is_null() {
+            return Err(Failure::null("u"));
+        }
+        let rs = slice(r, p, "r")?;
+        let ys = slice(y, p, "y")?;
+        let ahead = if r_ahead.is_null() {
+            None
+        } else {
+            Some(slice(r_ahead, p, "r_ahead")?)
+        };
+        for other in [r, y, r_ahead] {
+            if !other.is_null() && overlap(u.cast_const(), m, other, p) {
+                return Err(Failure::new(
+                    hystcomp_result::InvalidParameter,
+                    "u",
+                    Message::Static("u: the command array must not overlap r, y or r_ahead"),
+                ));
+            }
+        }
+        let us = slice_mut(u, m, "u")?;
+        c.controller.step_vec(&mut c.state, rs, ys, ahead, us)?;
         Ok(())
     })
 }

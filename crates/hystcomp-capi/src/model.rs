@@ -179,9 +179,12 @@ impl ModelFile {
         scan.values().ok()
     }
 
-    pub(crate) fn controller(self) -> Result<hystcomp::Controller, Failure> {
-        match self.model(&[Kind::Controller])? {
-            Model::Controller(c) => Ok(c),
+    /// A single- or multi-axis controller (what the controller handle holds).
+    pub(crate) fn controller(self) -> Result<hystcomp::AnyController, Failure> {
+        use hystcomp::AnyController;
+        match self.model(&[Kind::Controller, Kind::MimoController])? {
+            Model::Controller(c) => Ok(AnyController::Single(c)),
+            Model::MimoController(c) => Ok(AnyController::Multi(c)),
             _ => unreachable!("checked kind"),
         }
     }

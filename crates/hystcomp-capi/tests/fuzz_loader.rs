@@ -53,7 +53,7 @@ fn loader_of(kind: Kind) -> Option<&'static str> {
         // a creep block loads as the transfer function it is (and as an operator)
         Kind::DiscreteTf | Kind::Creep => "tf",
         Kind::RepetitiveControl => "rc",
-        Kind::Controller => "controller",
+        Kind::Controller | Kind::MimoController => "controller",
         _ => OPERATOR,
     })
 }

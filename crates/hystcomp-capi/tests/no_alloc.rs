@@ -297,3 +297,60 @@ fn the_controller_never_allocates_after_loading() {
         }
     }
 }
+
+#[test]
+fn the_vector_step_never_allocates() {
+    let files: Vec<_> = common::corpus()
+        .into_iter()
+        .filter(|(name, _)| {
+            name.starts_with("valid_mimo_controller") || name == "valid_controller_full.json"
+        })
+        .collect();
+    assert!(
+        files.len() >= 3,
+        "the corpus has multi-axis controller files"
+    );
+    for (name, bytes) in files {
+        let mut h = ptr::null_mut();
+        unsafe {
+            let r0 = hystcomp_controller_load_buffer(bytes.as_ptr(), bytes.len(), &mut h);
+            assert_eq!(r0, hystcomp_result::Ok, "{name}");
+            let (p, m) = (
+                hystcomp_controller_inputs(h),
+                hystcomp_controller_outputs(h),
+            );
+            let (mut r, mut y, mut u) = (vec![0.0; p], vec![0.0; p], vec![0.0; m]);
+            let ahead = vec![0.5; p];
+            let count = allocations(|| {
+                assert_eq!(hystcomp_controller_reset(h), hystcomp_result::Ok);
+                for k in 0..3000 {
+                    for i in 0..p {
+                        r[i] = 0.5 + 0.3 * ((k as f64) * 0.01 * (i + 1) as f64).sin();
+                        y[i] = 0.9 * r[i];
+                    }
+                    let a = if k % 2 == 0 {
+                        ptr::null()
+                    } else {
+                        ahead.as_ptr()
+                    };
+                    let res =
+                        hystcomp_controller_step_vec(h, r.as_ptr(), y.as_ptr(), a, u.as_mut_ptr());
+                    assert_eq!(res, hystcomp_result::Ok, "{name}");
+                    std::hint::black_box(&u);
+                }
+                // A refused sample records its error without allocating.
+                r[0] = f64::NAN;
+                let bad = hystcomp_controller_step_vec(
+                    h,
+                    r.as_ptr(),
+                    y.as_ptr(),
+                    ptr::null(),
+                    u.as_mut_ptr(),
+                );
+                assert_eq!(bad, hystcomp_result::InvalidParameter);
+            });
+            assert_eq!(count, 0, "{name}");
+            hystcomp_controller_free(h);
+        }
+    }
+}
