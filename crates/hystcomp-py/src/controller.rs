@@ -5,7 +5,7 @@
 use hystcomp::any_controller::{AnyController, AnyControllerState};
 use hystcomp::closed_loop::LoopSignals;
 use hystcomp::controller::{Controller, ControllerState};
-use hystcomp::mimo::{MimoController, MimoControllerState, MimoLoop};
+use hystcomp::mimo::MimoLoop;
 use hystcomp::model_file::Model;
 use hystcomp::Error;
 use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1};
@@ -34,23 +34,22 @@ impl PyController {
     fn single(&mut self) -> PyResult<(&Controller, &mut ControllerState)> {
         match (&self.c, &mut self.state) {
             (AnyController::Single(c), AnyControllerState::Single(s)) => Ok((c, s)),
-            _ => Err(ParameterError::new_err(
-                "controller: expected a single-axis controller (a multi-axis one takes \
-                 vectors: step_vec, run_vec)",
-            )),
+            _ => Err(not_single()),
         }
     }
+}
 
-    /// The multi-axis controller and its state, or the refusal naming the
-    /// controller.
-    fn multi(&mut self) -> PyResult<(&MimoController, &mut MimoControllerState)> {
-        match (&self.c, &mut self.state) {
-            (AnyController::Multi(c), AnyControllerState::Multi(s)) => Ok((c, s)),
-            _ => Err(ParameterError::new_err(
-                "controller: expected a multi-axis controller (a \"MimoController\")",
-            )),
-        }
-    }
+/// The refusal of a scalar call on a multi-axis controller.
+fn not_single() -> PyErr {
+    ParameterError::new_err(
+        "controller: expected a single-axis controller (a multi-axis one takes vectors: \
+         step_vec, run, simulate_vec)",
+    )
+}
+
+/// The refusal of a multi-axis loop around a single-axis controller.
+fn not_multi() -> PyErr {
+    ParameterError::new_err("controller: expected a multi-axis controller (a \"MimoController\")")
 }
 
 #[pymethods]
@@ -153,7 +152,7 @@ impl PyController {
     #[pyo3(signature = (plant, reference, hysteresis=None, noise=None, offset=0.0, preview=false, bound=f64::INFINITY))]
     #[allow(clippy::too_many_arguments)]
     fn simulate<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         plant: PyRef<'py, PyDiscreteTF>,
         reference: PyReadonlyArray1<'py, f64>,
@@ -164,7 +163,7 @@ impl PyController {
         bound: f64,
     ) -> PyResult<LoopBlock<'py>> {
         let h = hysteresis.as_ref().map(|o| &*o.op);
-        let (c, _) = self.single()?;
+        let c = self.c.single().ok_or_else(not_single)?;
         simulate_from_rest(
             py,
             c,
@@ -183,7 +182,7 @@ impl PyController {
     /// `diverged_at` the first sample of NaN rows or None.
     #[pyo3(signature = (plant, reference, noise=None, preview=false, bound=f64::INFINITY))]
     fn simulate_vec<'py>(
-        &mut self,
+        &self,
         py: Python<'py>,
         plant: PyRef<'py, PyMimo>,
         reference: F64In<'py>,
@@ -191,7 +190,7 @@ impl PyController {
         preview: bool,
         bound: f64,
     ) -> PyResult<MimoLoopBlock<'py>> {
-        let (c, _) = self.multi()?;
+        let c = self.c.multi().ok_or_else(not_multi)?;
         let lp = MimoLoop::new(c, &plant.model)
             .and_then(|lp| lp.with_bound(bound))
             .py()?
