@@ -446,6 +446,42 @@ mod tests {
         }
     }
 
+    /// Whether the output of one step from a stepped state changes with the
+    /// input of that step (by behaviour, not by structure).
+    fn depends_on_this_input(m: &Lfr) -> bool {
+        let mut s = vec![0.0; m.state_len()];
+        m.init_state(&mut s);
+        let mut y = [0.0];
+        for k in 0..5 {
+            m.step_vec(&mut s, &[0.1 * k as f64, -0.2], &mut y);
+        }
+        let (mut a, mut b) = (s.clone(), s);
+        let (mut ya, mut yb) = ([0.0], [0.0]);
+        m.step_vec(&mut a, &[0.0, 0.0], &mut ya);
+        m.step_vec(&mut b, &[0.7, -0.9], &mut yb);
+        ya != yb
+    }
+
+    #[test]
+    fn feedthrough_is_a_path_from_an_undelayed_input_to_an_output() {
+        let nl = || vec![AnyOperator::Play(Play::new(0.01, 0.0).unwrap())];
+        // D_yu reaches the output only from the delayed input: no path there;
+        // z takes input 0 (undelayed) and w reaches y through D_yw: a path.
+        let mut lp = OneLoop::new();
+        let cases = [
+            (vec![vec![0.2, 0.0]], vec![vec![0.4]], true),
+            (vec![vec![0.2, 0.0]], vec![vec![0.0]], false),
+            (vec![vec![0.0, 0.2]], vec![vec![0.4]], false),
+        ];
+        for (d_zu, d_yw, want) in cases {
+            lp.d_zu = d_zu;
+            lp.d_yw = d_yw;
+            let m = Lfr::new(linear(), lp.matrices(), nl()).unwrap();
+            assert_eq!(m.feeds_through(), want, "{:?} {:?}", lp.d_zu, lp.d_yw);
+            assert_eq!(depends_on_this_input(&m), want);
+        }
+    }
+
     #[test]
     fn shapes_are_checked_by_name() {
         let one = OneLoop::new();
