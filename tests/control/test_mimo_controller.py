@@ -16,7 +16,7 @@ import pytest
 import hystcomp
 from hystcomp import ModelFileError, ParameterError, StateError
 from hystcomp.control import PID, Controller, MimoController, simulate_mimo_loop
-from hystcomp.models import Duhem, Hammerstein, Play, PrandtlIshlinskii, StateSpace
+from hystcomp.models import LFR, Duhem, Hammerstein, Play, PrandtlIshlinskii, StateSpace
 
 DT = 1e-4
 
@@ -112,10 +112,25 @@ def slow_loop(c: MimoController, G: Hammerstein, r: np.ndarray, w: np.ndarray):
     return np.array(ys), np.array(us)
 
 
-def test_the_core_loop_is_the_loop_written_out():
+def lfr() -> LFR:
+    """The coupled linear part with a hysteretic stiffness inside its loop: a
+    play on the first state, fed back into both states."""
+    linear = plant().linear
+    return LFR(linear, [[-0.05], [0.02]], [[0.0], [0.0]], [[1.0, 0.0]], [[0.0, 0.0]], [Play(0.01)])
+
+
+PLANTS = {
+    "hammerstein": plant,
+    "lfr": lfr,
+    "state_space": lambda: plant().linear,
+}
+
+
+@pytest.mark.parametrize("make", PLANTS.values(), ids=PLANTS.keys())
+def test_the_core_loop_is_the_loop_written_out(make):
     M = np.array([[0.95, -0.2], [-0.1, 1.1]])
     c = MimoController(M, axes())
-    G = plant()
+    G = make()
     r, _ = signals(600, 2, seed=4)
     w = 1e-3 * np.random.default_rng(5).standard_normal(r.shape)
     res = simulate_mimo_loop(c, G, r, noise=w, preview=False)
@@ -280,6 +295,13 @@ def test_bad_parameters_and_wrong_kinds_are_refused_by_name():
         kwargs.setdefault("reference", r)
         with pytest.raises(ParameterError, match=name):
             simulate_mimo_loop(**kwargs)
+    # an LFR whose nonlinearity takes input 0 now and reaches output 0 now
+    through = LFR(
+        plant().linear, [[0.0], [0.0]], [[0.3], [0.0]], [[0.0, 0.0]], [[1.0, 0.0]], [Play(0.01)]
+    )
+    with pytest.raises(ParameterError, match="plant") as exc:
+        simulate_mimo_loop(c, through, r)
+    assert exc.value.parameter == "plant"
     wide = StateSpace([[0.5]], [[1.0, 0.0, 0.0]], [[1.0], [0.0]], np.zeros((2, 3)), DT)
     with pytest.raises(ParameterError, match="plant"):
         simulate_mimo_loop(c, wide, r)
