@@ -32,6 +32,8 @@ mod monotone_root;
 pub use monotone_root::SLOPE_RATIO;
 
 pub mod affine;
+#[cfg(feature = "alloc")]
+pub mod any_controller;
 pub mod biquad;
 pub mod bouc_wen;
 #[cfg(feature = "alloc")]
@@ -76,12 +78,13 @@ pub use play::Play;
 // Behind `alloc`: the types that own heap memory.
 #[cfg(feature = "alloc")]
 pub use crate::{
+    any_controller::AnyController,
     any_operator::OperatorKind,
     controller::Controller,
     creep::Creep,
     dead_zone::DeadZone,
     inverse_play::InversePlay,
-    mimo::MimoOperator,
+    mimo::{MimoController, MimoOperator},
     prandtl_ishlinskii::PrandtlIshlinskii,
     preisach::{Preisach, PreisachInverse},
     rate_prandtl_ishlinskii::RatePrandtlIshlinskii,
@@ -149,6 +152,9 @@ pub enum Kind {
     /// `"LFR"`: a state space with SISO operators inside its loop (a linear
     /// fractional representation).
     Lfr = 20,
+    /// `"MimoController"`: a decoupling matrix and one `"Controller"` per
+    /// axis, deployed as one (not an operator).
+    MimoController = 21,
 }
 
 // The registry: one line per kind, in number order (see `registry`). A line
@@ -204,4 +210,6 @@ kinds! {
         as mimo mimo::Hammerstein;
     /// A state space with SISO operators inside its loop.
     Lfr = "LFR", mimo::LfrParams => (mimo::Lfr) as mimo mimo::Lfr;
+    /// A multi-axis controller (not an operator).
+    MimoController = "MimoController", mimo::MimoControllerParams => (mimo::MimoController);
 }

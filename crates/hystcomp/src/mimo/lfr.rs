@@ -186,6 +186,18 @@ impl MimoOperator for Lfr {
         });
     }
 
+    /// The linear part's `D_yu`, or a path `u -> z -> w -> y` in the same
+    /// sample: an undelayed input with a non-zero `D_zu` entry into a
+    /// nonlinearity whose column of `D_yw` is non-zero.
+    fn feeds_through(&self) -> bool {
+        let (p, q, m) = (self.outputs(), self.nonlinearities.len(), self.inputs());
+        self.linear.feeds_through()
+            || (0..q).any(|i| {
+                (0..p).any(|o| self.d_yw.get(o, i) != 0.0)
+                    && (0..m).any(|j| self.linear.undelayed(j) && self.d_zu.get(i, j) != 0.0)
+            })
+    }
+
     /// The length, the linear part's check, then each nonlinearity's own
     /// check of its part.
     fn check_state(&self, state: &[f64]) -> Result<()> {
@@ -431,6 +443,42 @@ mod tests {
             lfr.step_block_vec(&mut s, u, &mut block);
             proptest::prop_assert!(steps.iter().zip(&block).all(|(a, b)| a.to_bits() == b.to_bits()));
             proptest::prop_assert!(lfr.check_state(&s).is_ok());
+        }
+    }
+
+    /// Whether the output of one step from a stepped state changes with the
+    /// input of that step (by behaviour, not by structure).
+    fn depends_on_this_input(m: &Lfr) -> bool {
+        let mut s = vec![0.0; m.state_len()];
+        m.init_state(&mut s);
+        let mut y = [0.0];
+        for k in 0..5 {
+            m.step_vec(&mut s, &[0.1 * k as f64, -0.2], &mut y);
+        }
+        let (mut a, mut b) = (s.clone(), s);
+        let (mut ya, mut yb) = ([0.0], [0.0]);
+        m.step_vec(&mut a, &[0.0, 0.0], &mut ya);
+        m.step_vec(&mut b, &[0.7, -0.9], &mut yb);
+        ya != yb
+    }
+
+    #[test]
+    fn feedthrough_is_a_path_from_an_undelayed_input_to_an_output() {
+        let nl = || vec![AnyOperator::Play(Play::new(0.01, 0.0).unwrap())];
+        // D_yu reaches the output only from the delayed input: no path there;
+        // z takes input 0 (undelayed) and w reaches y through D_yw: a path.
+        let mut lp = OneLoop::new();
+        let cases = [
+            (vec![vec![0.2, 0.0]], vec![vec![0.4]], true),
+            (vec![vec![0.2, 0.0]], vec![vec![0.0]], false),
+            (vec![vec![0.0, 0.2]], vec![vec![0.4]], false),
+        ];
+        for (d_zu, d_yw, want) in cases {
+            lp.d_zu = d_zu;
+            lp.d_yw = d_yw;
+            let m = Lfr::new(linear(), lp.matrices(), nl()).unwrap();
+            assert_eq!(m.feeds_through(), want, "{:?} {:?}", lp.d_zu, lp.d_yw);
+            assert_eq!(depends_on_this_input(&m), want);
         }
     }
 
