@@ -736,6 +736,8 @@ def _design_row(d, path, report) -> dict:
         "frf_margins": d.frf_margins,
         "noise_rms": d.noise_rms,
         "rc": d.rc.params(),
+        "filters": [f.params() for f in d.filters],
+        "damping": [{k: v for k, v in r.items() if k != "controller"} for r in d.damping],
         "table": d.table,
         "saved": path,
         "report": report,
@@ -767,6 +769,7 @@ def _cmd_design(args) -> int:
         phase_margin=args.phase_margin,
         k_rc_fraction=args.k_rc_fraction,
         robust=args.robust,
+        damping=args.damping,
         segments=None if args.segments is None else _read_segments(args.segments),
         units=None
         if args.units is None
@@ -972,6 +975,12 @@ def _design_arguments(c) -> None:
         action="store_true",
         help="tune the PID and the RC gain for the margins with the modes of G moved too "
         "(frequency x0.8/x1.2, damping x0.5/x2)",
+    )
+    c.add_argument(
+        "--damping",
+        action="store_true",
+        help="tune for the modes of G moved (as --robust) and try a notch at the first lightly "
+        "damped mode of G, kept when it lowers the worst predicted error with the modes moved",
     )
     c.add_argument(
         "--robustness",

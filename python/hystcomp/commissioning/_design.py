@@ -36,6 +36,7 @@ from ..control import (
     rc_stability,
 )
 from ..models import Affine, Cascade, DiscreteTF, Operator, Series
+from ._damping import candidates, describe, loop_frf, loop_plant
 from ._excitation import default_layout, default_segments, multisine_period
 from ._frf import fit_to_frf, frf_disagreement, measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors
@@ -100,6 +101,10 @@ FF_MODE_FRACTION = 0.8
 """Without a measured FRF the inversion stops at this fraction of the first
 lightly damped mode's frequency (a model not checked against a measurement is
 not trusted at its resonance)."""
+DAMPING_NOMINAL = 1.25
+"""A damping filter is kept only when the deployed controller's nominal
+predicted e_max with it is within this factor of the loop's without: it buys
+the worst case, not at the nominal's expense."""
 
 
 def _control():
@@ -372,16 +377,19 @@ def _stable(G: DiscreteTF, pid: PID, k: float) -> bool:
     return bool(np.abs(np.roots(closed_loop_polynomial(Gk, pid))).max() < 1.0)
 
 
-def _tune_pid(G: DiscreteTF, slopes, frequency: float, gm_min: float, pm_min: float, variants=()):
+def _tune_pid(
+    G: DiscreteTF, slopes, frequency: float, gm_min: float, pm_min: float, variants=(), filters=()
+):
     """The PID of least sensitivity at ``frequency`` on ``G`` (nominal slope) that
     meets the margins at every slope of H, on ``G`` and on each of ``variants``
-    (the same stage with its modes moved, for a robust design)."""
+    (the same stage with its modes moved, for a robust design), each behind the
+    feedback ``filters`` (the loop ``C N G``)."""
     dt = G.dt
     _, z = _grid(dt)
-    Gz = G(z)
-    Gzs = [Gz] + [v(z) for v in variants]
+    loops = [loop_plant(g, filters) for g in (G, *variants)]
+    Gzs = [g(z) for g in loops]
     zf = np.array([np.exp(1j * 2 * math.pi * frequency * dt)])
-    Gf = G(zf)[0]
+    Gf = loops[0](zf)[0]
     # a little headroom, so python-control's interpolated margins meet the targets too
     gm_target, pm_target = gm_min * (1 + MARGIN_HEADROOM), pm_min + 100 * MARGIN_HEADROOM
     found = []
@@ -416,7 +424,7 @@ def _tune_pid(G: DiscreteTF, slopes, frequency: float, gm_min: float, pm_min: fl
     best = None
     for a, b, g in found:
         pid = PID(a * g, g, b * g, dt)
-        if not all(_stable(v, pid, k) for v in (G, *variants) for k in slopes):
+        if not all(_stable(v, pid, k) for v in loops for k in slopes):
             continue
         s = sensitivity(a, b, g)
         if best is None or s < best[0]:
@@ -485,12 +493,14 @@ def _frf_margins(frf, pid: PID, slopes) -> list[dict[str, float]]:
     return _margin_rows(lambda k: _frd_margins(k * c * frf.response, w), slopes)
 
 
-def _judge(G, frf, pid: PID, slopes, gm_min: float, pm_min: float):
-    """The tuned PID judged on the worse of the model ``G`` and the measured FRF:
+def _judge(G, frf, pid: PID, slopes, gm_min: float, pm_min: float, filters=()):
+    """The tuned PID judged on the worse of the model ``G`` and the measured FRF,
+    each behind the feedback ``filters``:
     when the FRF's gain margin is the smaller and short of ``gm_min``, the PID's
     gains are scaled down to meet it there (a gain margin scales as 1/gain); a
     phase margin short of ``pm_min`` on either is refused, naming both figures.
     Returns the PID and the margin rows on G and on the FRF."""
+    G, frf = loop_plant(G, filters), loop_frf(frf, filters)
     margins = _margins(G, pid, slopes)
     if frf is None:
         return pid, margins, []
@@ -529,12 +539,28 @@ def _steady_error(D: np.ndarray, Pz, Cz, rc_terms) -> np.ndarray:
 
 
 def _rc_search(
-    G, frf, pid, slopes, r_period, compensate, k_fraction, cutoffs, m1_range, variants=()
+    G,
+    frf,
+    pid,
+    slopes,
+    r_period,
+    compensate,
+    k_fraction,
+    cutoffs,
+    m1_range,
+    variants=(),
+    filters=(),
 ):
+    """The RC candidates, each bounded on ``G`` (and each of ``variants``) and on
+    the measured FRF behind the feedback ``filters``, ranked by the linear
+    loop's steady-state error."""
     dt = G.dt
     N = r_period.size
     zk = np.exp(2j * math.pi * np.arange(N) / N)
     Gk = G(zk)
+    loops = [loop_plant(g, filters) for g in (G, *variants)]
+    frf = loop_frf(frf, filters)
+    Lk = loops[0](zk)
     with np.errstate(divide="ignore", invalid="ignore"):  # the integrator at z = 1
         Ck = pid.tf()(zk)
     R = np.fft.fft(r_period)
@@ -552,7 +578,7 @@ def _rc_search(
             rc1 = RepetitiveControl(N, 1.0, (a, b), m1, 0, dt=dt)
             kmax = min(
                 rc_stability(DiscreteTF(np.asarray(v.num) * k, v.den, dt), pid, rc1).k_rc_max
-                for v in (G, *variants)
+                for v in loops
                 for k in slopes
             )
             kfrf = math.inf
@@ -565,7 +591,7 @@ def _rc_search(
             lead = Qk * zk**m1
             with np.errstate(divide="ignore", invalid="ignore"):
                 terms = k_rc * lead / (1.0 - lead)
-            e = _steady_error(D, slopes[1] * Gk, Ck, terms)
+            e = _steady_error(D, slopes[1] * Lk, Ck, terms)
             rows.append(
                 dict(
                     m1=m1,
@@ -654,6 +680,18 @@ class Design:
         that the table's ``"PID+FF"`` and ``"PID+RC+FF"`` rows feed the
         compensator, and the deployed controller with ``feedforward=True``: its
         ``v``, band and refused harmonics.
+    filters : tuple of Biquad
+        The feedback filters the design chose (empty: none), on the tracking
+        error before the RC and the PID of every controller it builds; the PID,
+        the RC, the margins and the predictions are all on the loop ``C N G``.
+    damping : list of dict
+        The damping filters tried (notches at G's first lightly damped mode;
+        empty when it has none or with ``damping=False``),
+        the first row the loop without: ``filters`` (text), ``kept``, the
+        deployed controller's predicted nominal ``e_max`` and ``worst_e_max``
+        over the uncertainty set of :meth:`robustness` (its nominal and
+        vertices), the ``worst_at`` scales, the loop's ``pid`` (its parameters),
+        its deployed ``controller`` and ``note`` (why it was not kept, or ``""``).
     """
 
     controller: Any
@@ -679,6 +717,8 @@ class Design:
     frf: Any = None
     frf_margins: list = field(default_factory=list)
     feedforward: Any = None
+    filters: tuple = ()
+    damping: list = field(default_factory=list)
     # the identification and options design() tuned from, for retarget()
     _retune: Any = field(default=None, repr=False)
 
@@ -822,6 +862,7 @@ class Design:
             s["u_min"],
             s["u_max"],
             s["units"],
+            self.filters,
             feedforward=self.feedforward.v if ff else None,
         )
 
@@ -865,6 +906,7 @@ class Design:
             s["u_min"],
             s["u_max"],
             s["units"],
+            self.filters,
             preview_taps=taps,
             preview_past=past,
         )
@@ -916,6 +958,13 @@ class Design:
                 f"the RC's period is {self.rc.period} samples: it tracks {tracked:.9g} Hz, "
                 f"not the {s['frequency']:g} Hz asked (not a whole number of samples)"
             )
+        if self.damping:
+            kept = next(r for r in self.damping if r["kept"])
+            lines.append(
+                f"damping filters: {kept['filters']} (worst predicted e_max over the moved "
+                f"modes {kept['worst_e_max']:.4g} %; without filters "
+                f"{self.damping[0]['worst_e_max']:.4g} %)"
+            )
         ff = self.feedforward
         if ff is not None:
             lines.append(
@@ -954,11 +1003,20 @@ class Design:
         return write_report(self, out, force=force)
 
 
-def _controller(pid, rc, compensator, dt, delay, lo, hi, units, **inputs) -> Controller:
-    """The design's controller of these parts (``inputs``: the optional
-    ``feedforward`` or preview filter)."""
+def _controller(pid, rc, compensator, dt, delay, lo, hi, units, filters=(), **inputs) -> Controller:
+    """The design's controller of these parts: the feedback ``filters`` and
+    (``inputs``) the optional ``feedforward`` or preview filter."""
     return Controller(
-        pid, rc, compensator, dt=dt, delay=delay, u_min=lo, u_max=hi, units=units, **inputs
+        pid,
+        rc,
+        compensator,
+        dt=dt,
+        delay=delay,
+        u_min=lo,
+        u_max=hi,
+        units=units,
+        filters=list(filters) or None,
+        **inputs,
     )
 
 
@@ -1259,6 +1317,7 @@ def design(
     fit_options: dict | None = None,
     robust: bool = False,
     feedforward: bool = False,
+    damping: bool = False,
 ) -> Design:
     """Design a controller for triangle scans at ``frequency`` from a recording of
     the stage driven by :func:`~hystcomp.excitation`.
@@ -1339,6 +1398,18 @@ def design(
         it, played back by sample count from the scan's start (sample 0 is
         ``Design.reference[0]``, the scan's middle, rising). Needs
         ``compensator=True``.
+    damping : bool, optional
+        Try damping filters on the feedback path: a notch at the first lightly
+        damped mode of ``G`` (damping below 0.1, its peak above the static
+        gain), widened to span the mode's frequency +-20 % (two shapes: a
+        deeper and a wider, shallower one). Every loop tried, the
+        one without filters too, is tuned as ``robust=True`` tunes (the PID and
+        the RC on G at every vertex of the uncertainty set). A filter is kept
+        only when the deployed controller's worst predicted e_max over the
+        set (nominal and vertices, :meth:`Design.robustness`) is below the loop's
+        without, and its nominal within ``DAMPING_NOMINAL`` of that loop's;
+        ``Design.damping`` gives every loop tried and why, ``Design.filters``
+        the filters kept (in the controller file, run in C unchanged).
 
     Returns
     -------
@@ -1365,13 +1436,15 @@ def design(
         raise ParameterError(f"robust: expected True or False, got {robust!r}")
     if not isinstance(feedforward, bool):
         raise ParameterError(f"feedforward: expected True or False, got {feedforward!r}")
+    if not isinstance(damping, bool):
+        raise ParameterError(f"damping: expected True or False, got {damping!r}")
     if feedforward and not compensator:
         raise ParameterError(
             "feedforward: expected compensator=True (the feedforward is the compensator's "
             "input: the wanted output of H)"
         )
     model = _identify(req, _checked(req, fit_options, units, default=segments is None))
-    options = _TuneOptions(rc, compensator, units, preview, seed, bool(robust), feedforward)
+    options = _TuneOptions(rc, compensator, units, preview, seed, robust, feedforward, damping)
     return _tune(req, model, options)
 
 
@@ -1387,6 +1460,7 @@ class _TuneOptions:
     seed: int
     robust: bool = False
     feedforward: bool = False
+    damping: bool = False
 
 
 def _variants(G: DiscreteTF) -> list[DiscreteTF]:
@@ -1394,39 +1468,61 @@ def _variants(G: DiscreteTF) -> list[DiscreteTF]:
     (:meth:`Design.robustness`'s scales)."""
     from . import _robust  # deferred: a cycle (_robust imports _design)
 
-    return [
-        _robust.moved_modes(G, kf, kd)
-        for kf in _robust.FREQUENCY_SCALES
-        for kd in _robust.DAMPING_SCALES
-    ]
+    return [_robust.at(G, v) for v in _robust.vertices()[1:]]
 
 
-def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
-    """Steps 3 to 5 of :func:`design` on an identification: the PID, the RC and
-    the predictions at ``req.frequency``."""
+@dataclass(frozen=True)
+class _Loop:
+    """Steps 3 to 5 of :func:`design` behind one set of feedback ``filters``:
+    the PID and its margin rows, the RC candidates and the predictions."""
+
+    filters: tuple
+    pid: PID
+    margins: list
+    frf_margins: list
+    rows: list
+    chosen: _Chosen
+
+
+def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
+    """The PID, the RC and the predictions of one loop ``C N G`` (``N`` the
+    ``filters``)."""
     G, slopes = model.G, model.slopes
-    variants = _variants(G) if o.robust else ()
-    pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm, variants)
-    pid, margins, frf_margins = _judge(G, model.frf, pid, slopes, req.gm, req.pm)
-    scan = _scan(req)
+    pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm, variants, filters)
+    pid, margins, frf_margins = _judge(G, model.frf, pid, slopes, req.gm, req.pm, filters)
+    r_period = scan.r[: scan.N]
     rows = _rc_search(
         G,
         model.frf,
         pid,
         slopes,
-        scan.r[: scan.N],
+        r_period,
         o.compensator,
         req.kf,
         CUTOFFS_HZ,
         M1_RANGE,
         variants,
+        filters,
     )
+    chosen = _predict(model, req, scan, pid, rows, o, ff.v, filters)
+    return _Loop(tuple(filters), pid, margins, frf_margins, rows, chosen)
+
+
+def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
+    """Steps 3 to 5 of :func:`design` on an identification: the damping filters,
+    the PID, the RC and the predictions at ``req.frequency``."""
+    G, slopes = model.G, model.slopes
+    # damping filters are for the set: every loop tried is tuned on it
+    variants = _variants(G) if o.robust or o.damping else ()
+    scan = _scan(req)
     band, why = _ff_band(G, model.frf)
     ff = periodic_feedforward(
         G, scan.r[: scan.N], output_offset=model.g_offset, band_hz=band, band_reason=why
     )
-    chosen = _predict(model, req, scan, pid, rows, o, ff.v)
-    nominal = DiscreteTF(np.asarray(G.num) * slopes[1], G.den, req.dt)
+    loop, damping_rows = _choose_filters(req, model, o, scan, ff, variants)
+    chosen = loop.chosen
+    lp = loop_plant(G, loop.filters)
+    nominal = DiscreteTF(np.asarray(lp.num) * slopes[1], lp.den, req.dt)
     settings = _settings(req, model, scan, chosen, o)
     scanned = {"frequency_hz": req.frequency, "lo": float(scan.p_lo), "hi": float(scan.p_hi)}
     d = Design(
@@ -1439,11 +1535,11 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         G=G,
         delay=model.delay,
         slopes=slopes,
-        pid=pid,
-        margins=margins,
+        pid=loop.pid,
+        margins=loop.margins,
         rc=chosen.rc,
-        stability=rc_stability(nominal, pid, chosen.rc),
-        rc_rows=rows,
+        stability=rc_stability(nominal, loop.pid, chosen.rc),
+        rc_rows=loop.rows,
         table=chosen.table,
         reference=scan.r,
         loops=chosen.loops,
@@ -1451,11 +1547,96 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         dynamics_rows=model.g_rows,
         noise_rms=model.noise_rms,
         frf=model.frf,
-        frf_margins=frf_margins,
+        frf_margins=loop.frf_margins,
         feedforward=ff,
+        filters=loop.filters,
+        damping=damping_rows,
     )
     d._retune = (req, model, o)
     return d
+
+
+def _choose_filters(req, model, o, scan, ff, variants) -> tuple[_Loop, list]:
+    """The loop without feedback filters and, with ``o.damping``, behind each
+    damping candidate (:func:`~hystcomp.commissioning._damping.candidates` on
+    ``G``), every one tuned on ``variants`` (with ``o.damping`` the vertices of
+    the uncertainty set: a filter is there to hold the loop when the modes move,
+    and it is compared with the loop without tuned the same way), each deployed
+    controller predicted at the set's nominal and vertices. The candidate with
+    the least worst-case e_max is kept when that is below the loop's without
+    and its nominal e_max within :data:`DAMPING_NOMINAL` of that loop's.
+    Returns the loop kept and the rows of :attr:`Design.damping`."""
+    from . import _robust  # deferred: a cycle (_robust imports _design)
+
+    tried = [()] + (candidates(model.G) if o.damping else [])
+    if len(tried) == 1:
+        return _tune_loop(req, model, o, scan, ff, variants, ()), []
+    points = _robust.vertices()
+    pred = (scan.r, model.noise_rms, o.seed, model.g_offset, o.preview, scan.N)
+    rows, loops, refused = [], [], None
+    for filters in tried:
+        row = dict(filters=_filters_text(filters), kept=False, note="")
+        try:
+            loop = _tune_loop(req, model, o, scan, ff, variants, filters)
+        except ParameterError as exc:
+            refused = refused or exc
+            row.update(
+                e_max=math.nan,
+                worst_e_max=math.nan,
+                worst_at=None,
+                pid=None,
+                controller=None,
+                note=str(exc),
+            )
+            rows.append(row)
+            loops.append(None)
+            continue
+        errs = _robust.vertex_errors(loop.chosen.controller, model.H, model.G, pred, points)
+        i = max(range(len(errs)), key=lambda j: errs[j][0])
+        row.update(
+            e_max=errs[0][0],
+            worst_e_max=errs[i][0],
+            worst_at=points[i],
+            pid=loop.pid.params(),
+            controller=loop.chosen.controller,
+        )
+        rows.append(row)
+        loops.append(loop)
+    if all(loop is None for loop in loops):
+        raise refused
+    best = _keep(rows, loops)
+    return loops[best], rows
+
+
+def _keep(rows, loops) -> int:
+    """Which of the loops tried is kept (:func:`_choose_filters`; a loop that
+    could not be tuned is ``None``), each row's ``kept`` and ``note`` set."""
+    tuned = [j for j, loop in enumerate(loops) if loop is not None]
+    base = rows[0] if loops[0] is not None else None
+    best = tuned[0]
+    for j in tuned[1:]:
+        row = rows[j]
+        if base is not None and row["e_max"] > DAMPING_NOMINAL * base["e_max"]:
+            row["note"] = (
+                f"nominal e_max {row['e_max']:.3g} % above {DAMPING_NOMINAL:g} x the "
+                f"{base['e_max']:.3g} % without filters"
+            )
+        elif not row["worst_e_max"] < rows[best]["worst_e_max"]:
+            row["note"] = f"worst case not below the {rows[best]['worst_e_max']:.4g} % of " + (
+                "the loop without filters" if best == 0 else "a candidate before it"
+            )
+        else:
+            best = j
+    rows[best]["kept"] = True
+    for j in tuned:
+        if j != best and not rows[j]["note"]:
+            rows[j]["note"] = "a lower worst case: " + rows[best]["filters"]
+    return best
+
+
+def _filters_text(filters) -> str:
+    """The feedback filters as text (``"none"`` without)."""
+    return "; ".join(describe(f) for f in filters) or "none"
 
 
 def _checked(req, fit_options, units, *, default: bool) -> dict:
@@ -1514,6 +1695,7 @@ def _settings(req, model, scan, chosen, o) -> dict:
         seed=o.seed,
         robust=bool(o.robust),
         feedforward=bool(o.feedforward),
+        damping=bool(o.damping),
         segments=req.seg,
         layout=req.layout,
         layout_note=_layout_note(req.layout),
@@ -1738,10 +1920,13 @@ def _alternative_plants(model: _Identified) -> list:
     ]
 
 
-def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, v) -> _Chosen:
+def _predict(
+    model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, v, filters=()
+) -> _Chosen:
     """Simulate the best RC candidates of ``rows`` on the identified model (the least
     predicted e_max wins), then the four controllers of Table I with it and the two
-    with the periodic feedforward ``v`` (``o``: the :class:`_TuneOptions`)."""
+    with the periodic feedforward ``v`` (``o``: the :class:`_TuneOptions`), each
+    with the feedback ``filters``."""
     h_inv, delay = model.h_inv, model.delay
     dt, lo, hi, r, N = req.dt, req.lo, req.hi, scan.r, scan.N
 
@@ -1755,6 +1940,7 @@ def _predict(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, 
             lo,
             hi,
             o.units,
+            filters,
             feedforward=v if with_ff else None,
         )
 

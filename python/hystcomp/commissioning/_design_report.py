@@ -9,6 +9,8 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._report import Report
+from ..control import PID
+from ._damping import filters_response
 
 FIGURES = (
     "hysteresis_fit",
@@ -18,6 +20,9 @@ FIGURES = (
     "predicted_errors",
     "command",
 )
+
+DAMPING_FIGURE = "damping_filters"
+"""The figure of the damping filters' effect, when the design tried them."""
 
 RETARGET_HZ = (10.0, 25.0, 50.0, 100.0)
 """The scan frequencies the report predicts the design at (each re-tuned from the
@@ -47,6 +52,8 @@ def write_report(d, out, *, force: bool = False):
     _hysteresis_section(rep, d)
     w, resp = _dynamics_section(rep, d)
     _pid_section(rep, d, w, resp)
+    if d.damping:
+        _damping_section(rep, d, w, resp)
     _rc_section(rep, d)
     _predicted_section(rep, d)
     _robustness_section(rep, d)
@@ -230,10 +237,12 @@ def _pid_section(rep, d, w, resp) -> None:
             ]
             for on, m in rows
         ],
-        "Margins of Gc k G, on the identified G and on the measured FRF (its lines)",
+        "Margins of Gc N k G (N the feedback filters, 1 without), on the identified G and on "
+        "the measured FRF (its lines)",
     )
     fig, ax = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
     _, gc = p.freqresp(w)
+    gc = gc * filters_response(d.filters, w, s["dt"])  # the loop is C N G
     for m in d.margins:
         L = m["k"] * gc * resp
         ax[0].semilogx(w / (2 * math.pi), 20 * np.log10(np.abs(L)), lw=1, label=m["slope"])
@@ -243,6 +252,7 @@ def _pid_section(rep, d, w, resp) -> None:
     if d.frf is not None:  # the measured FRF's loop at the nominal slope, its lines
         f = d.frf.frequency_hz
         _, gcf = p.freqresp(2 * math.pi * f)
+        gcf = gcf * filters_response(d.filters, 2 * math.pi * f, s["dt"])
         Lf = d.slopes[1] * gcf * d.frf.response
         ax[0].semilogx(f, 20 * np.log10(np.abs(Lf)), "k.", ms=2, label="measured FRF, nominal")
         ax[1].semilogx(f, np.degrees(np.unwrap(np.angle(Lf))), "k.", ms=2)
@@ -259,8 +269,75 @@ def _pid_section(rep, d, w, resp) -> None:
     rep.figure(
         fig,
         FIGURES[2],
-        "The loop Gc k G at the smallest, nominal and largest slope of H, and the "
+        "The loop Gc N k G at the smallest, nominal and largest slope of H, and the "
         "sensitivity 1/(1 + L) with its worst case over the moved modes",
+    )
+
+
+def _damping_section(rep, d, w, resp) -> None:
+    """The damping filters tried, the one kept and why, and its effect on the
+    loop gain and the sensitivity against the loop without (each with its own
+    PID)."""
+    rep.heading("Damping filters")
+    kept = next(r for r in d.damping if r["kept"])
+    base = d.damping[0]
+    rep.paragraph(
+        f"Kept: {kept['filters']}. Each loop below has its PID and RC tuned behind its "
+        "filters (a filter's loop on G at every vertex of the moved modes) and is judged by "
+        "the deployed controller's worst predicted e_max over the nominal and the vertices "
+        f"(frequency x0.8/x1.2, damping x0.5/x2): {kept['worst_e_max']:.4g} % kept, "
+        f"{base['worst_e_max']:.4g} % without filters (nominal {kept['e_max']:.3f} % and "
+        f"{base['e_max']:.3f} %)."
+    )
+    rep.table(
+        [
+            "filters",
+            "nominal e_max %",
+            "worst e_max %",
+            "worst at (f x, damping x)",
+            "kept",
+            "note",
+        ],
+        [
+            [
+                r["filters"],
+                _pct(r["e_max"]),
+                _pct(r["worst_e_max"]),
+                "" if r["worst_at"] is None else f"{r['worst_at'][0]:g}, {r['worst_at'][1]:g}",
+                "yes" if r["kept"] else "",
+                r["note"],
+            ]
+            for r in d.damping
+        ],
+        "The loops tried (predicted, last period, percent of the scan range)",
+    )
+    f = w / (2 * math.pi)
+    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
+    k = d.slopes[1]
+    for label, filters, pid in (
+        ("without filters", (), base["pid"]),
+        ("with " + ("the kept filters" if d.filters else "none"), d.filters, kept["pid"]),
+    ):
+        if pid is None:
+            continue
+        _, gc = PID(pid["kp"], pid["ki"], pid["kd"], pid["dt"]).freqresp(w)
+        L = k * gc * filters_response(filters, w, d.settings["dt"]) * resp
+        ax[0].semilogx(f, 20 * np.log10(np.abs(L)), lw=1, label=label)
+        ax[1].semilogx(f, 20 * np.log10(np.abs(1 / (1 + L))), lw=1, label=label)
+    if d.filters:
+        n = filters_response(d.filters, w, d.settings["dt"])
+        ax[0].semilogx(f, 20 * np.log10(np.abs(n)), "k:", lw=1, label="|N|, the filters")
+    ax[0].axhline(0, color="k", lw=0.6)
+    ax[0].set_ylabel("|L| (dB)")
+    ax[0].legend(fontsize=7)
+    ax[1].axhline(0, color="k", lw=0.6)
+    ax[1].set_ylabel("|S| (dB)")
+    ax[1].set_xlabel("frequency (Hz)")
+    rep.figure(
+        fig,
+        DAMPING_FIGURE,
+        "The loop gain C N G and the sensitivity 1/(1 + L) at the nominal slope of H, "
+        "with the kept filters and without (each loop with its own PID)",
     )
 
 
@@ -284,15 +361,15 @@ def _mark_margins(ax, m) -> None:
 
 def _worst_sensitivity(ax, d, w, gc) -> None:
     """The largest |S| over the moved modes of :meth:`Design.robustness`'s default
-    scales and the slopes of H, at each frequency, dashed."""
+    scales and the slopes of H, at each frequency, dashed (``gc``: the PID's
+    response times the feedback filters')."""
     from . import _robust  # deferred: a cycle (_robust imports _design)
 
     worst = np.zeros(w.size)
-    for kf in _robust.FREQUENCY_SCALES:
-        for kd in _robust.DAMPING_SCALES:
-            _, g = _robust.moved_modes(d.G, kf, kd).freqresp(w)
-            for k in d.slopes:
-                worst = np.maximum(worst, np.abs(1 / (1 + k * gc * g)))
+    for vertex in _robust.vertices()[1:]:
+        _, g = _robust.at(d.G, vertex).freqresp(w)
+        for k in d.slopes:
+            worst = np.maximum(worst, np.abs(1 / (1 + k * gc * g)))
     ax.semilogx(w / (2 * math.pi), 20 * np.log10(worst), "k--", lw=1, label="worst, modes moved")
 
 

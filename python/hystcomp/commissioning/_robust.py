@@ -14,6 +14,7 @@ from .._errors import ParameterError
 from .._modes import continuous, damping
 from .._validate import as_1d
 from ..models import DiscreteTF
+from ._damping import loop_plant
 from ._design import _margins, _stable, plant_of, predicted_scan
 
 MODE_DAMPING_MAX = 0.5
@@ -52,33 +53,48 @@ def moved_modes(G: DiscreteTF, frequency_scale: float, damping_scale: float) -> 
     return DiscreteTF(num2, den2, dt)
 
 
-def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCALES) -> list[dict]:
-    """The rows of :meth:`Design.robustness <hystcomp.commissioning.Design.robustness>`:
-    the nominal, then every vertex of the scales."""
+def vertices(frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCALES) -> list[tuple]:
+    """``(frequency_scale, damping_scale)`` of the nominal, then every vertex of the
+    scales, checked (named)."""
     fs = as_1d("frequency_scales", frequency_scales)
     ds = as_1d("damping_scales", damping_scales)
     for name, v in (("frequency_scales", fs), ("damping_scales", ds)):
         if np.any(v <= 0):
             raise ParameterError(f"{name}: expected scales > 0, got {v.tolist()}")
-    s = d.settings
-    r, N = d.reference, s["period"]
-    rows = []
-    for kf, kd in [(1.0, 1.0), *itertools.product(fs.tolist(), ds.tolist())]:
-        G = d.G if (kf, kd) == (1.0, 1.0) else moved_modes(d.G, kf, kd)
-        margins = _margins(G, d.pid, d.slopes)
-        stable = all(_stable(G, d.pid, k) for k in d.slopes)
-        (e_max, e_rms), _ = predicted_scan(
-            d.controller,
-            plant_of(d.H, G),
-            r,
-            d.noise_rms,
-            s["seed"],
-            s["output_offset"],
-            s["preview"],
-            N,
-        )
+    return [(1.0, 1.0), *itertools.product(fs.tolist(), ds.tolist())]
+
+
+def at(G: DiscreteTF, scales) -> DiscreteTF:
+    """``G`` at one vertex ``(frequency_scale, damping_scale)`` (itself at the nominal)."""
+    return G if tuple(scales) == (1.0, 1.0) else moved_modes(G, *scales)
+
+
+def vertex_errors(controller, H, G, scan, at_vertices) -> list[tuple[float, float]]:
+    """``(e_max, e_rms)`` of ``controller`` predicted on ``H`` then ``G`` at each of
+    ``at_vertices`` (infinite where the scan diverges); ``scan`` holds the
+    prediction's ``(r, noise_rms, seed, output_offset, preview, period)``."""
+    out = []
+    for scales in at_vertices:
+        (e_max, e_rms), _ = predicted_scan(controller, plant_of(H, at(G, scales)), *scan)
         if not math.isfinite(e_max):  # a divergence: no error to speak of
             e_max = e_rms = math.inf
+        out.append((float(e_max), float(e_rms)))
+    return out
+
+
+def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCALES) -> list[dict]:
+    """The rows of :meth:`Design.robustness <hystcomp.commissioning.Design.robustness>`:
+    the nominal, then every vertex of the scales; the loop is ``C N G`` with the
+    design's feedback filters ``N``."""
+    s = d.settings
+    points = vertices(frequency_scales, damping_scales)
+    scan = (d.reference, d.noise_rms, s["seed"], s["output_offset"], s["preview"], s["period"])
+    errors = vertex_errors(d.controller, d.H, d.G, scan, points)
+    rows = []
+    for (kf, kd), (e_max, e_rms) in zip(points, errors, strict=True):
+        G = loop_plant(at(d.G, (kf, kd)), d.filters)
+        margins = _margins(G, d.pid, d.slopes)
+        stable = all(_stable(G, d.pid, k) for k in d.slopes)
         rows.append(
             dict(
                 frequency_scale=kf,
@@ -86,8 +102,8 @@ def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCAL
                 gain_margin=min(m["gain_margin"] for m in margins),
                 phase_margin=min(m["phase_margin"] for m in margins),
                 stable=bool(stable and math.isfinite(e_max)),
-                e_max=float(e_max),
-                e_rms=float(e_rms),
+                e_max=e_max,
+                e_rms=e_rms,
             )
         )
     return rows

@@ -1,0 +1,185 @@
+"""The damping filters of ``design(..., damping=True)``: the notches against
+scipy's response of their own coefficients, the loop the design tunes on against
+an independent product of responses, and the design on a lightly damped stage
+(a notch kept, the moved-mode loop on the true stage stable) and on a well
+damped one (none tried)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import signal
+
+import hystcomp
+from helpers import CHROMIUM_MISSING, chromium, rendered_figures, run_true
+from hystcomp.commissioning._damping import (
+    NOTCH_SHAPES,
+    NOTCH_SPAN,
+    candidates,
+    filters_response,
+    lightly_damped_modes,
+    loop_frf,
+    loop_plant,
+    notch_for,
+)
+from hystcomp.commissioning._design_report import DAMPING_FIGURE
+from hystcomp.commissioning._frf import Frf
+from hystcomp.stages import lightly_damped_stage, off_axis_stage
+
+DT = 5e-5
+
+
+def test_the_notches_against_freqz_of_their_coefficients():
+    """Each notch tried: its response is scipy's of its own biquad, its gain at
+    the mode is its depth, and the band where it stays below half-way between
+    its depth and 1 spans the mode +-20 % (the uncertainty set)."""
+    f_n = 800.0
+    f = np.linspace(10.0, 0.5 / DT, 5000, endpoint=False)
+    for width_factor, depth in NOTCH_SHAPES:
+        n = notch_for(f_n, width_factor, depth, DT)
+        _, want = signal.freqz(n.num, n.den, worN=2 * np.pi * f * DT)
+        got = filters_response((n,), 2 * np.pi * f, DT)
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+        _, at = signal.freqz(n.num, n.den, worN=2 * np.pi * np.array([f_n]) * DT)
+        assert abs(at[0]) == pytest.approx(depth, abs=1e-9)
+        _, edges = signal.freqz(
+            n.num, n.den, worN=2 * np.pi * f_n * np.array([1 - NOTCH_SPAN, 1 + NOTCH_SPAN]) * DT
+        )
+        assert np.all(np.abs(edges) < 0.5 * (1 + depth))
+        assert abs(filters_response((n,), np.array([0.0]), DT)[0]) == pytest.approx(1.0)
+
+
+def test_the_loop_plant_is_the_product_of_the_responses():
+    """``loop_plant(G, filters)`` (what every margin, bound and steady-state error
+    of the design is taken on) and ``loop_frf`` against scipy's responses of G
+    and of each filter, multiplied here."""
+    G = lightly_damped_stage().G  # the modes and the delay
+    filters = (notch_for(800.0, 2.0, 0.1, DT), notch_for(2300.0, 1.0, 0.3, DT))
+    w = np.linspace(0.001, np.pi, 3001)[:-1]
+    want = signal.freqz(G.num, G.den, worN=w)[1]
+    for n in filters:
+        want = want * signal.freqz(n.num, n.den, worN=w)[1]
+    L = loop_plant(G, filters)
+    np.testing.assert_allclose(L(np.exp(1j * w)), want, rtol=1e-8, atol=1e-14)
+    assert loop_plant(G, ()) is G
+
+    frf = Frf(
+        frequency_hz=np.array([10.0, 790.0, 2310.0]),
+        response=np.array([1.0 + 0.5j, -3.0j, 0.2 + 0.1j]),
+        std=np.array([0.01, 0.2, 0.03]),
+        periods=8,
+    )
+    wl = 2 * np.pi * frf.frequency_hz * DT
+    nl = np.ones(3, complex)
+    for n in filters:
+        nl = nl * signal.freqz(n.num, n.den, worN=wl)[1]
+    seen = loop_frf(frf, filters)
+    np.testing.assert_allclose(seen.response, frf.response * nl, rtol=1e-10)
+    np.testing.assert_allclose(seen.std, frf.std * np.abs(nl), rtol=1e-10)
+
+
+def test_candidates_sit_on_the_first_lightly_damped_mode():
+    """The true G of the lightly damped stage: its two modes read back, and the
+    candidates are one notch per shape at the first, 800 Hz."""
+    G = lightly_damped_stage().linear
+    modes = lightly_damped_modes(G)
+    assert [round(f) for f, _ in modes] == [800, 2300]
+    assert [z for _, z in modes] == pytest.approx([0.02, 0.015], rel=1e-3)
+    tried = candidates(G)
+    assert len(tried) == len(NOTCH_SHAPES)
+    for (n,), (_, depth) in zip(tried, NOTCH_SHAPES, strict=True):
+        _, at = n.freqresp(np.array([2 * np.pi * 800.0]))
+        assert abs(at[0]) == pytest.approx(depth, abs=1e-3)
+    well = lightly_damped_stage(modes=((800.0, 0.3, 1.0), (2300.0, 0.3, 1.0))).linear
+    assert candidates(well) == []
+
+
+def moved(stage, kf, kd):
+    """The true stage rebuilt with its modes at ``kf`` times their frequency and
+    ``kd`` times their damping."""
+    return type(stage)(
+        **{**stage.__dict__, "modes": tuple((f * kf, z * kd, g) for f, z, g in stage.modes)}
+    )
+
+
+def designed(stage, **options):
+    ex = hystcomp.excitation(stage.dt, *stage.input_range)
+    y = stage.record(ex.u, seed=1)
+    return hystcomp.design(ex.u, y, stage.dt, 25.0, damping=True, **options)
+
+
+@pytest.fixture(scope="module")
+def off_axis():
+    stage = off_axis_stage()
+    return stage, designed(stage)
+
+
+def test_a_notch_is_kept_and_holds_the_true_stage_with_its_modes_moved(off_axis, tmp_path):
+    """On the off-axis stage (three modes with damping 0.01-0.02) a notch at the
+    first mode lowers the worst predicted e_max below the loop's without, tuned
+    the same way; the controller (and its file) carries it, and on the true stage
+    rebuilt at every vertex the deployed controller is stable, within 1.5 x the
+    design's prediction there and within 3 x its nominal."""
+    stage, d = off_axis
+    assert d.settings["damping"] is True
+    kept = [r for r in d.damping if r["kept"]]
+    assert len(kept) == 1 and len(d.filters) == 1
+    base = d.damping[0]
+    assert not base["kept"] and base["filters"] == "none"
+    assert kept[0]["worst_e_max"] < base["worst_e_max"]
+    assert kept[0]["e_max"] <= 1.25 * base["e_max"]
+    f0 = lightly_damped_modes(d.G)[0][0]
+    _, at = d.filters[0].freqresp(np.array([2 * np.pi * f0]))
+    assert abs(at[0]) == pytest.approx(min(depth for _, depth in NOTCH_SHAPES), abs=0.25)
+    assert list(d.controller.filters) == list(d.filters)
+    assert kept[0]["pid"] == d.pid.params() and list(kept[0]["controller"].filters) == list(
+        d.filters
+    )
+    hystcomp.save(d.controller, tmp_path / "c.json")
+    assert list(hystcomp.load(tmp_path / "c.json").filters) == list(d.filters)
+    rows = d.robustness()
+    assert all(r["stable"] for r in rows)
+    assert max(r["e_max"] for r in rows) == pytest.approx(kept[0]["worst_e_max"], rel=1e-9)
+    r, N = d.reference, d.settings["period"]
+    measured = []
+    for row in rows:
+        e = run_true(moved(stage, row["frequency_scale"], row["damping_scale"]), d.controller, r, 7)
+        measured.append(100 * float(np.abs(e[-N:]).max()) / float(np.ptp(r)))
+        print(
+            f"\noff-axis, notch kept: modes f x{row['frequency_scale']:g}, damping "
+            f"x{row['damping_scale']:g}: predicted {row['e_max']:.3f} %, true stage "
+            f"{measured[-1]:.3f} %"
+        )
+        assert math.isfinite(measured[-1])
+        assert measured[-1] / 1.5 <= row["e_max"] <= 1.5 * measured[-1]
+    assert max(measured) <= 3 * measured[0]
+
+
+def test_the_report_shows_the_filters(off_axis, tmp_path):
+    """The report's damping section: the loops tried, the one kept, its figure,
+    every figure loaded in headless Chromium."""
+    _, d = off_axis
+    html = d.report(tmp_path / "report")
+    md = (tmp_path / "report" / "report.md").read_text()
+    assert "Damping filters" in md
+    assert d.damping[0]["filters"] in md
+    assert next(r["filters"] for r in d.damping if r["kept"]) in md
+    assert (tmp_path / "report" / f"{DAMPING_FIGURE}.png").is_file()
+    if chromium() is None:
+        pytest.skip(CHROMIUM_MISSING)
+    ok, total, dom = rendered_figures(html)
+    assert ok == total and f"{DAMPING_FIGURE}.png" in dom
+
+
+def test_no_filter_on_a_well_damped_stage():
+    """The lightly damped stage with its modes at damping 0.3: G has no lightly
+    damped mode, no filter is tried, and the design is the robust one."""
+    stage = lightly_damped_stage(modes=((800.0, 0.3, 1.0), (2300.0, 0.3, 1.0)))
+    d = designed(stage)
+    assert lightly_damped_modes(d.G) == []
+    assert d.filters == () and d.damping == [] and d.controller.filters == ()
+    robust = d.robustness()
+    assert all(r["stable"] for r in robust)
+    assert min(r["gain_margin"] for r in robust) >= 0.98 * d.settings["gain_margin"]
