@@ -725,8 +725,9 @@ class Design:
     def retarget(self, frequency: float) -> Design:
         """The design re-tuned for triangle scans at another ``frequency`` from
         the same identification (``H``, ``G``, the FRF and the noise): a new
-        PID, RC and predicted table, in a fraction of the identification's
-        time.
+        PID, RC and predicted table (and, for a design with ``damping=True``,
+        the damping filters chosen again), in a fraction of the
+        identification's time.
 
         Parameters
         ----------
@@ -753,7 +754,8 @@ class Design:
         """The deployed controller when the stage's modes move: its margins and
         predicted error with every lightly damped mode of ``G`` at each pair of
         a frequency scale and a damping scale (the zeros and the static gain
-        kept), beside the nominal.
+        kept), beside the nominal; the loop is ``C N G``, with the design's
+        feedback :attr:`filters` ``N``.
 
         Each row: ``frequency_scale``, ``damping_scale`` (1, 1 for the nominal,
         first), the least ``gain_margin`` and ``phase_margin`` over the slopes of
