@@ -572,20 +572,21 @@ def _rc_search(
             continue
         a, b = q_from_cutoff(fc, dt)
         Qk = a / (zk + b)
+        # the bound depends on Q and the loop, not on the lead m1 (m2 = 0)
+        rc1 = RepetitiveControl(N, 1.0, (a, b), 0, 0, dt=dt)
+        kmax = min(
+            rc_stability(DiscreteTF(np.asarray(v.num) * k, v.den, dt), pid, rc1).k_rc_max
+            for v in loops
+            for k in slopes
+        )
+        kfrf = math.inf
+        if frf is not None:
+            kfrf = min(rc_bound_on_lines(frf, pid, rc1, k, dt) for k in slopes)
+        kmax = min(kmax, kfrf)
+        if not (math.isfinite(kmax) and kmax > 0):
+            continue
         for m1 in m1_range:
             if N < m1 + 2:
-                continue
-            rc1 = RepetitiveControl(N, 1.0, (a, b), m1, 0, dt=dt)
-            kmax = min(
-                rc_stability(DiscreteTF(np.asarray(v.num) * k, v.den, dt), pid, rc1).k_rc_max
-                for v in loops
-                for k in slopes
-            )
-            kfrf = math.inf
-            if frf is not None:
-                kfrf = min(rc_bound_on_lines(frf, pid, rc1, k, dt) for k in slopes)
-            kmax = min(kmax, kfrf)
-            if not (math.isfinite(kmax) and kmax > 0):
                 continue
             k_rc = k_fraction * kmax
             lead = Qk * zk**m1
