@@ -46,6 +46,10 @@ depth)``, the width that factor times the span's ``2 NOTCH_SPAN f_n`` and the
 gain at the mode ``depth``: a deeper one and a wider, shallower one. Only the
 first mode gets one: its peak bounds the PID's gain margin, and each notch
 costs phase below it, at the loop's crossover."""
+DAMPING_NOMINAL = 1.25
+"""A damping filter is kept only when the deployed controller's nominal
+predicted e_max with it is within this factor of the loop's without: it buys
+the worst case, not at the nominal's expense."""
 NOTCH_TOP = 0.45
 """Modes above this fraction of the sample rate get no notch (the bilinear
 design needs the notch and its band below Nyquist)."""

@@ -36,7 +36,7 @@ from ..control import (
     rc_stability,
 )
 from ..models import Affine, Cascade, DiscreteTF, Operator, Series
-from ._damping import candidates, describe, loop_frf, loop_plant
+from ._damping import DAMPING_NOMINAL, candidates, describe, loop_frf, loop_plant
 from ._excitation import default_layout, default_segments, multisine_period
 from ._frf import fit_to_frf, frf_disagreement, measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors
@@ -101,10 +101,6 @@ FF_MODE_FRACTION = 0.8
 """Without a measured FRF the inversion stops at this fraction of the first
 lightly damped mode's frequency (a model not checked against a measurement is
 not trusted at its resonance)."""
-DAMPING_NOMINAL = 1.25
-"""A damping filter is kept only when the deployed controller's nominal
-predicted e_max with it is within this factor of the loop's without: it buys
-the worst case, not at the nominal's expense."""
 
 
 def _control():

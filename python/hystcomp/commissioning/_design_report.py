@@ -10,7 +10,7 @@ import numpy as np
 from .._errors import ParameterError
 from .._report import Report
 from ..control import PID
-from ._damping import filters_response
+from ._damping import DAMPING_NOMINAL, filters_response
 
 FIGURES = (
     "hysteresis_fit",
@@ -282,12 +282,14 @@ def _damping_section(rep, d, w, resp) -> None:
     kept = next(r for r in d.damping if r["kept"])
     base = d.damping[0]
     rep.paragraph(
-        f"Kept: {kept['filters']}. Each loop below has its PID and RC tuned behind its "
-        "filters (a filter's loop on G at every vertex of the moved modes) and is judged by "
-        "the deployed controller's worst predicted e_max over the nominal and the vertices "
-        f"(frequency x0.8/x1.2, damping x0.5/x2): {kept['worst_e_max']:.4g} % kept, "
-        f"{base['worst_e_max']:.4g} % without filters (nominal {kept['e_max']:.3f} % and "
-        f"{base['e_max']:.3f} %)."
+        f"Kept: {kept['filters']}. Every loop below, the one without filters too, has its "
+        "PID and RC tuned behind its filters on G at every vertex of the moved modes "
+        "(frequency x0.8/x1.2, damping x0.5/x2), and is judged by the deployed controller's "
+        "worst predicted e_max over the nominal and the vertices; a filter is kept when its "
+        "worst case is the least and below the loop's without filters, its nominal e_max "
+        f"within {DAMPING_NOMINAL:g} x that loop's. The kept loop's worst case: "
+        f"{kept['worst_e_max']:.4g} %, without filters {base['worst_e_max']:.4g} % (nominal "
+        f"{kept['e_max']:.3f} % and {base['e_max']:.3f} %)."
     )
     rep.table(
         [
@@ -321,9 +323,11 @@ def _damping_section(rep, d, w, resp) -> None:
         if pid is None:
             continue
         _, gc = PID(pid["kp"], pid["ki"], pid["kd"], pid["dt"]).freqresp(w)
-        L = k * gc * filters_response(filters, w, d.settings["dt"]) * resp
-        ax[0].semilogx(f, 20 * np.log10(np.abs(L)), lw=1, label=label)
+        gc = gc * filters_response(filters, w, d.settings["dt"])
+        L = k * gc * resp
+        (line,) = ax[0].semilogx(f, 20 * np.log10(np.abs(L)), lw=1, label=label)
         ax[1].semilogx(f, 20 * np.log10(np.abs(1 / (1 + L))), lw=1, label=label)
+        _worst_sensitivity(ax[1], d, w, gc, f"worst {label}, modes moved", line.get_color())
     if d.filters:
         n = filters_response(d.filters, w, d.settings["dt"])
         ax[0].semilogx(f, 20 * np.log10(np.abs(n)), "k:", lw=1, label="|N|, the filters")
@@ -333,11 +337,13 @@ def _damping_section(rep, d, w, resp) -> None:
     ax[1].axhline(0, color="k", lw=0.6)
     ax[1].set_ylabel("|S| (dB)")
     ax[1].set_xlabel("frequency (Hz)")
+    ax[1].legend(fontsize=7)
     rep.figure(
         fig,
         DAMPING_FIGURE,
         "The loop gain C N G and the sensitivity 1/(1 + L) at the nominal slope of H, "
-        "with the kept filters and without (each loop with its own PID)",
+        "with the kept filters and without (each loop with its own PID), and each loop's "
+        "worst |S| over the moved modes and the slopes of H, dashed",
     )
 
 
@@ -359,7 +365,7 @@ def _mark_margins(ax, m) -> None:
         )
 
 
-def _worst_sensitivity(ax, d, w, gc) -> None:
+def _worst_sensitivity(ax, d, w, gc, label="worst, modes moved", color="k") -> None:
     """The largest |S| over the moved modes of :meth:`Design.robustness`'s default
     scales and the slopes of H, at each frequency, dashed (``gc``: the PID's
     response times the feedback filters')."""
@@ -370,7 +376,7 @@ def _worst_sensitivity(ax, d, w, gc) -> None:
         _, g = _robust.at(d.G, vertex).freqresp(w)
         for k in d.slopes:
             worst = np.maximum(worst, np.abs(1 / (1 + k * gc * g)))
-    ax.semilogx(w / (2 * math.pi), 20 * np.log10(worst), "k--", lw=1, label="worst, modes moved")
+    ax.semilogx(w / (2 * math.pi), 20 * np.log10(worst), "--", color=color, lw=1, label=label)
 
 
 def _rc_section(rep, d) -> None:
