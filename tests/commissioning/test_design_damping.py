@@ -157,6 +157,35 @@ def test_a_notch_is_kept_and_holds_the_true_stage_with_its_modes_moved(off_axis,
     assert max(measured) <= 3 * measured[0]
 
 
+def grid_gain_margin(L):
+    """1 / |L| where ``L`` crosses the negative real axis, the least."""
+    cross = np.flatnonzero((np.diff(np.sign(L.imag)) != 0) & (L.real[:-1] < 0))
+    return float(np.min(1 / np.abs(L[cross]))) if cross.size else np.inf
+
+
+def test_the_margins_are_those_of_the_loop_with_the_filters(off_axis):
+    """The margins the design reports (python-control's) against the gain margin
+    of ``k C N G`` on a dense grid, each factor scipy's response of its own
+    coefficients; without ``N`` the figure would differ."""
+    _, d = off_axis
+    w = np.linspace(1e-4, np.pi, 200_001)[:-1]
+    z = np.exp(1j * w)
+    p = d.pid
+    C = p.kp + p.ki * z / (z - 1) + p.kd * (z - 1) / z
+    G = signal.freqz(d.G.num, d.G.den, worN=w)[1]
+    N = np.ones_like(z)
+    for f in d.filters:
+        N = N * signal.freqz(f.num, f.den, worN=w)[1]
+    for row, k in zip(d.margins, d.slopes, strict=True):
+        with_n, without = grid_gain_margin(k * C * N * G), grid_gain_margin(k * C * G)
+        print(
+            f"\n{row['slope']}: gain margin reported {row['gain_margin']:.4g}, of C N G "
+            f"{with_n:.4g}, of C G {without:.4g}"
+        )
+        assert row["gain_margin"] == pytest.approx(with_n, rel=0.02)
+        assert abs(without - with_n) > 0.1 * with_n
+
+
 def test_the_report_shows_the_filters(off_axis, tmp_path):
     """The report's damping section: the loops tried, the one kept, its figure,
     every figure loaded in headless Chromium."""
