@@ -351,16 +351,25 @@ def _margins_grid(L: np.ndarray) -> tuple[float, float]:
     ``(angle(L) mod 360) - 180`` where ``|L|`` crosses 1 (negative when the crossing
     passes the wrong side of -1). A peak of ``|L|`` within ``NEAR_CROSSING`` below 1
     counts as a crossing: between grid points a lightly damped mode may touch 1."""
+    return _scaled_margins(L)(1.0)
+
+
+def _scaled_margins(L: np.ndarray):
+    """:func:`_margins_grid` of ``g L`` as a function of the gain ``g > 0``: what
+    does not depend on ``g`` (where ``L`` crosses the negative real axis, its
+    magnitude, its phase margins, its peaks) computed once."""
     cross = np.flatnonzero((np.diff(np.sign(L.imag)) != 0) & (L.real[:-1] < 0))
-    gm = float(np.min(1.0 / np.abs(L[cross]))) if cross.size else math.inf
+    gm1 = float(np.min(1.0 / np.abs(L[cross]))) if cross.size else math.inf
     mag = np.abs(L)
-    gc = np.flatnonzero(np.diff(np.sign(mag - 1.0)) != 0)
-    peaks = np.flatnonzero(
-        (mag[1:-1] >= mag[:-2]) & (mag[1:-1] >= mag[2:]) & (mag[1:-1] > NEAR_CROSSING)
-    )
-    at = np.concatenate([gc, peaks + 1])
-    pm = np.remainder(np.degrees(np.angle(L[at])), 360.0) - 180.0
-    return gm, (float(pm.min()) if at.size else math.inf)
+    pm_all = np.remainder(np.degrees(np.angle(L)), 360.0) - 180.0
+    peaks = np.flatnonzero((mag[1:-1] >= mag[:-2]) & (mag[1:-1] >= mag[2:])) + 1
+
+    def margins(g: float) -> tuple[float, float]:
+        gc = np.flatnonzero(np.diff(np.sign(mag - 1.0 / g)) != 0)
+        at = np.concatenate([gc, peaks[mag[peaks] > NEAR_CROSSING / g]])
+        return gm1 / g, (float(pm_all[at].min()) if at.size else math.inf)
+
+    return margins
 
 
 def _pid_unit(a: float, b: float, z: np.ndarray) -> np.ndarray:
@@ -392,17 +401,17 @@ def _tune_pid(
     for a in KP_RATIOS:
         for b in KD_RATIOS:
             C1 = _pid_unit(a, b, z)
-            L1s = [C1 * g_z for g_z in Gzs]
+            units = [_scaled_margins(C1 * g_z) for g_z in Gzs]
 
-            def ok(g, L1s=L1s):
+            def ok(g, units=units):
                 return all(
-                    (m := _margins_grid(g * k * L1))[0] >= gm_target and m[1] >= pm_target
-                    for L1 in L1s
+                    (m := unit(g * k))[0] >= gm_target and m[1] >= pm_target
+                    for unit in units
                     for k in slopes
                 )
 
             # the gain margin bounds g exactly (it scales as 1/g); bisect below it
-            gm1 = min(_margins_grid(k * L1)[0] for L1 in L1s for k in slopes)
+            gm1 = min(unit(k)[0] for unit in units for k in slopes)
             top = gm1 / gm_target if math.isfinite(gm1) else 1e6 / max(slopes)
             lo, hi = top * 1e-6, top
             if not ok(lo):
