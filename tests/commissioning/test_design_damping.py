@@ -6,6 +6,7 @@ damped one (none tried)."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -14,6 +15,7 @@ from scipy import signal
 
 import hystcomp
 from helpers import CHROMIUM_MISSING, chromium, rendered_figures, run_true
+from hystcomp.cli import _design_row, build_parser
 from hystcomp.commissioning._damping import (
     NOTCH_SHAPES,
     NOTCH_SPAN,
@@ -212,3 +214,16 @@ def test_no_filter_on_a_well_damped_stage():
     robust = d.robustness()
     assert all(r["stable"] for r in robust)
     assert min(r["gain_margin"] for r in robust) >= 0.98 * d.settings["gain_margin"]
+
+
+def test_the_command_line_gives_the_filters(off_axis):
+    """``hystcomp design --damping`` asks for it, and its ``--json`` row holds the
+    kept filters' coefficients and every loop tried (without its controller)."""
+    args = build_parser().parse_args(["design", "r.csv", "--frequency", "25", "--damping"])
+    assert args.damping is True
+    _, d = off_axis
+    row = json.loads(json.dumps(_design_row(d, None, None), default=float))
+    assert row["filters"] == [f.params() for f in d.filters]
+    assert [r["filters"] for r in row["damping"]] == [r["filters"] for r in d.damping]
+    assert [r["kept"] for r in row["damping"]] == [r["kept"] for r in d.damping]
+    assert all("controller" not in r for r in row["damping"])
