@@ -1,6 +1,6 @@
-"""Damping filters for :func:`~hystcomp.design`: notches on the lightly damped
-modes of the identified ``G``, on the controller's feedback path, and the one
-open loop every margin, bound and prediction of the design is taken on.
+"""Damping filters for :func:`~hystcomp.design`: notches at the first lightly
+damped mode of the identified ``G``, on the controller's feedback path, and the
+one open loop every margin, bound and prediction of the design is taken on.
 
 The controller runs its feedback ``filters`` ``N`` on the tracking error before
 the repetitive controller and the PID (:class:`~hystcomp.Controller`), so the
@@ -12,10 +12,10 @@ the plant without passing the filters, so it keeps inverting ``G`` itself.
 
 A notch at a lightly damped mode lowers the resonance's peak in the loop gain,
 which bounds the PID's gain through the gain margin; widened to span the
-frequencies the mode may move to (Fleming & Leang, *Design, Modeling and
-Control of Nanopositioning Systems*: a notch tuned to one frequency loses its
-effect, and can destabilise the loop, when the resonance moves), it keeps that
-margin when the mode moves. The design keeps a candidate only when it lowers
+frequencies the mode may move to (a narrow notch tuned to one frequency loses
+its effect when the resonance moves, the weakness Fleming & Leang, *Design,
+Modeling and Control of Nanopositioning Systems*, set damping loops against),
+it keeps that margin when the mode moves. The design keeps a candidate only when it lowers
 the worst predicted error over the uncertainty set of :meth:`Design.robustness
 <hystcomp.commissioning.Design.robustness>`.
 """
