@@ -22,25 +22,18 @@ import time
 
 import numpy as np
 
-from hystcomp.commissioning import design_mimo, mimo_multisine
+from hystcomp.commissioning import design_mimo, mimo_multisine, run_mimo_scan
 from hystcomp.identify import fit_mimo
 from hystcomp.stages import coupled_stage
 
 
 def on_true_stage(design, stage) -> float:
-    """e_max (%) of the last period of ``design``'s controllers around ``stage``."""
+    """e_max (%) of the last period of ``design``'s controller around ``stage``."""
     N = design.settings["period"]
     reps = max(20, math.ceil(0.5 / (N * stage.dt)))
     r = np.tile(design.reference, (reps, 1))
     noise = np.random.default_rng(77).normal(0.0, stage.noise_rms, r.shape)
-    M = design.decoupler
-    for ctrl in design.controllers:
-        ctrl.reset()
-    st, y = stage.stepper(), np.empty_like(r)
-    for k in range(r.shape[0]):
-        y[k] = st.output
-        rt, yt, ra = M @ r[k], M @ (y[k] + noise[k]), M @ r[min(k + 1, len(r) - 1)]
-        st.step([c.step(rt[j], yt[j], ra[j]) for j, c in enumerate(design.controllers)])
+    y, _ = run_mimo_scan(design.controller, stage.stepper(), r, noise=noise)
     e = (r - y)[-N:]
     return float(np.max(100 * np.abs(e).max(axis=0) / np.ptp(r[-N:], axis=0)))
 

@@ -2,13 +2,17 @@
 python-control and a second method, and its deployed controllers run on the
 simulated coupled stage itself, against three single-axis designs."""
 
+import json
 import math
+import types
 
 import numpy as np
 import pytest
 
+import hystcomp
+
 from hystcomp import ParameterError
-from hystcomp.commissioning import design_mimo, mimo_multisine
+from hystcomp.commissioning import design_mimo, mimo_multisine, run_mimo_scan
 from hystcomp.commissioning._mimo_design import (
     _closed_loop_radius,
     _loop_figures,
@@ -17,7 +21,7 @@ from hystcomp.commissioning._mimo_design import (
     _simultaneous_gain_margin,
     triangle_scan,
 )
-from hystcomp.control import PID
+from hystcomp.control import PID, simulate_mimo_loop
 from hystcomp.identify import fit_mimo
 from hystcomp.stages import coupled_stage
 
@@ -207,14 +211,24 @@ def test_a_prediction_checked_on_a_second_model_holds_on_the_true_stage(coupled,
 def test_a_prediction_on_the_model_is_the_model_simulated(coupled):
     """The table's model rows: the loop's commands, simulated through the fit in
     one block, give the outputs the loop saw (no feedthrough, no drift)."""
-    from hystcomp.commissioning._mimo_design import _ModelPlant, run_scan
+    from hystcomp.commissioning._mimo_design import _ModelPlant
 
     stage, exps, fit = coupled
     d = design_mimo(exps, 100.0, fit=fit, feedforward=False, rc=False)
     r = np.tile(d.reference, (6, 1))
-    y, u = run_scan(d.controllers, d.decoupler, _ModelPlant(fit), r)
-    np.testing.assert_allclose(y, fit.predict(u), atol=1e-9 * np.ptp(r))
+    y, u_fit = run_mimo_scan(d.controller, _ModelPlant(fit), r)
+    np.testing.assert_allclose(y, fit.predict(u_fit), atol=1e-9 * np.ptp(r))
+    # the same loop as the core runs it around the model (no operating point)
+    bare = types.SimpleNamespace(model=fit.model, u0=np.zeros(3), y0=np.zeros(3))
+    y, u = run_mimo_scan(d.controller, _ModelPlant(bare), r)
+    res = simulate_mimo_loop(d.controller, fit.model, r)
+    np.testing.assert_allclose(res.y, y, rtol=0, atol=1e-12 * np.ptp(r))
+    np.testing.assert_allclose(res.u, u, rtol=0, atol=1e-12 * np.abs(u).max())
     assert [row["controller"] for row in d.table] == ["PID+H^-1"]
+    # the deployed controller is one model file, read back to the same steps
+    back = hystcomp.loads(json.dumps(d.controller.to_dict()))
+    assert back == d.controller
+    np.testing.assert_array_equal(run_mimo_scan(back, _ModelPlant(fit), r)[1], u_fit)
     assert d.table[0]["source"] == "model"
 
 

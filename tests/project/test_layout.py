@@ -117,6 +117,7 @@ def test_subpackages_all_come_from_the_shortcut_table():
             "periodic_feedforward",
             "preview_filter",
             "robustness_table",
+            "run_mimo_scan",
         },
         "io": {"atomic_write", "check_target", "register"},
         "control": {

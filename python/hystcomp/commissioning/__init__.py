@@ -11,7 +11,8 @@ compares a closed-loop recording of it with what the design's plant predicts;
 :func:`mimo_feedforward` learns the periodic command of a stage with several
 inputs and outputs from its fitted model, on the stage itself or on the model;
 :func:`design_mimo` designs such a stage's decoupled multi-axis controller
-(a :class:`MimoDesign`), checked as one loop.
+(a :class:`MimoDesign`), checked as one loop, and :func:`run_mimo_scan` runs
+such a controller around a stage stepped from Python.
 The design guide in docs/
 walks through it with the commands.
 """
@@ -35,6 +36,7 @@ _LAZY = {
     "mimo_feedforward": "_mimo_feedforward",
     "periodic_feedforward": "_design",
     "preview_filter": "_design",
+    "run_mimo_scan": "_mimo_design",
     "robustness_table": "_robust",
 }
 
@@ -48,7 +50,7 @@ if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
         periodic_feedforward,
         preview_filter,
     )
-    from ._mimo_design import MimoDesign, design_mimo
+    from ._mimo_design import MimoDesign, design_mimo, run_mimo_scan
     from ._mimo_feedforward import MimoFeedforward, mimo_feedforward
     from ._robust import robustness_table
 del TYPE_CHECKING
@@ -74,4 +76,5 @@ __all__ = [
     "periodic_feedforward",
     "preview_filter",
     "robustness_table",
+    "run_mimo_scan",
 ]

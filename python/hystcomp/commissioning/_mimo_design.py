@@ -46,7 +46,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_float
-from ..control import PID, Controller, DiscreteTF
+from ..control import PID, Controller, DiscreteTF, MimoController
 from ..models import Affine, Hammerstein, Series
 from ._design import _margins_grid, _slopes, _tune_pid
 from ._mimo_feedforward import mimo_feedforward
@@ -113,11 +113,11 @@ class MimoDesign:
 
     Attributes
     ----------
-    controllers : list of Controller
-        Axis ``j``'s single-axis controller, on ``((M r)_j, (M y)_j)``, driving
-        actuator ``j``.
-    decoupler : numpy.ndarray
-        ``M``, ``(m, p)``: the identity without decoupling.
+    controller : MimoController
+        The controller to deploy (:class:`hystcomp.MimoController`, one model
+        file, also in C): the decoupler ``M`` (``(m, p)``, the identity
+        without decoupling) and axis ``j``'s single-axis controller on ``((M
+        r)_j, (M y)_j)``, driving actuator ``j``.
     fit : MimoFit
         The Hammerstein fit designed on.
     pids : list of PID
@@ -151,8 +151,7 @@ class MimoDesign:
         The arguments and figures the choices used.
     """
 
-    controllers: list
-    decoupler: np.ndarray
+    controller: MimoController
     fit: object
     pids: list
     slopes: np.ndarray
@@ -162,6 +161,16 @@ class MimoDesign:
     reference: np.ndarray
     table: list = field(default_factory=list)
     settings: dict = field(default_factory=dict)
+
+    @property
+    def controllers(self) -> tuple:
+        """The axes' single-axis controllers (``controller.axes``)."""
+        return self.controller.axes
+
+    @property
+    def decoupler(self) -> np.ndarray:
+        """``M`` (``controller.decoupler``)."""
+        return self.controller.decoupler
 
     def summary(self) -> str:
         """The design as plain text: the loop's margins and the predicted table.
@@ -607,7 +616,8 @@ def design_mimo(
     if rc:
         chosen, rc_rows = _choose_rc(plant, pids, r_period)
         rcs = _rc_of(chosen, N, plant.dt)
-    controllers = _axes(plant, pids, lo_u, hi_u, _table(plant, ff, N), rcs)
+    controller = MimoController(plant.M, _axes(plant, pids, lo_u, hi_u, _table(plant, ff, N), rcs))
+    plain = MimoController(plant.M, _axes(plant, pids, lo_u, hi_u, None, rcs))
     settings = {
         "frequency_hz": frequency,
         "decouple": decouple,
@@ -624,8 +634,7 @@ def design_mimo(
         "rc_rows": rc_rows,
     }
     return MimoDesign(
-        controllers=controllers,
-        decoupler=plant.M,
+        controller=controller,
         fit=fit,
         pids=pids,
         slopes=plant.slopes,
@@ -633,9 +642,7 @@ def design_mimo(
         axis_margins=axis_margins,
         feedforward=ff,
         reference=r_period,
-        table=_rows(
-            plant, controllers, _axes(plant, pids, lo_u, hi_u, None, rcs), ff, r_period, seed, check
-        ),
+        table=_rows(plant, controller, plain, ff, r_period, seed, check),
         settings=settings,
     )
 
@@ -897,20 +904,20 @@ def _axes(plant: _Plant, pids, lo_u, hi_u, table, rc=None) -> list[Controller]:
     ]
 
 
-def _rows(plant: _Plant, controllers, plain, ff, r_period, seed: int, check) -> list[dict]:
-    """The table: ``plain`` (the controllers without feedforward) and the
+def _rows(plant: _Plant, controller, plain, ff, r_period, seed: int, check) -> list[dict]:
+    """The table: ``plain`` (the controller without feedforward) and the
     deployed ones predicted on the model and on the ``check`` fit (an
     independent model of the same recordings, e.g. the LFR: the worse of the
     two is the row's figure), or the feedforward's error measured on the stage
     when it was learnt there (no model can predict what corrects its own
     error)."""
     fits = [plant.fit] + ([] if check is None else [check])
-    rc = "+RC" if controllers[0].rc is not None else ""
-    rows = [_predicted(plain, plant.M, fits, r_period, f"PID{rc}+H^-1", seed)]
+    rc = "+RC" if controller.axes[0].rc is not None else ""
+    rows = [_predicted(plain, fits, r_period, f"PID{rc}+H^-1", seed)]
     if ff is None:
         return rows
     if not ff.measured:
-        rows.append(_predicted(controllers, plant.M, fits, r_period, f"PID{rc}+FF", seed))
+        rows.append(_predicted(controller, fits, r_period, f"PID{rc}+FF", seed))
         return rows
     best = min(ff.rounds, key=lambda x: x["e_rms"])
     rows.append(
@@ -975,21 +982,23 @@ class _ModelPlant:
         return self.output
 
 
-def run_scan(controllers, decoupler, plant, reference, *, noise=None):
-    """The multi-axis loop over a scan: at each sample the measurement ``y_k``
-    (``plant.output``, plus ``noise``), each axis's controller stepped on ``(M
-    r_k, M y_k)`` (the compensator fed its feedforward, or ``M r`` the
-    controllers' delay ahead), and the commands applied (``plant.step(u)``).
+def run_mimo_scan(controller, plant, reference, *, noise=None):
+    """A multi-axis controller around a plant stepped from Python (hardware, or
+    a simulation such as :meth:`hystcomp.stages.CoupledStage.stepper`): at each
+    sample the measurement ``y_k`` (``plant.output``, plus ``noise``), the
+    controller's step on ``(r_k, y_k)`` with the reference its delay ahead
+    (:meth:`hystcomp.MimoController.step`, the core's vector step), and the
+    commands applied (``plant.step(u)``). For a plant the core holds (a
+    ``Hammerstein`` or ``LFR`` model) :func:`hystcomp.control.simulate_mimo_loop`
+    runs the same loop in the core.
 
     Parameters
     ----------
-    controllers : list of Controller
-        One per actuator (each is reset first), of one delay.
-    decoupler : array_like
-        ``M``, ``(m, p)``.
+    controller : MimoController
+        The controller (reset first).
     plant : object
-        ``output`` (``(p,)``, now) and ``step(u)`` (apply ``(m,)``, return the
-        next output): :meth:`hystcomp.stages.CoupledStage.stepper`, hardware.
+        ``output`` (``(p,)``, the measurement now) and ``step(u)`` (apply the
+        ``(m,)`` commands, return the next output).
     reference : array_like
         ``(n, p)``.
     noise : array_like, optional
@@ -999,21 +1008,34 @@ def run_scan(controllers, decoupler, plant, reference, *, noise=None):
     -------
     tuple of numpy.ndarray
         ``(y, u)``: the plant's outputs ``(n, p)`` and the commands ``(n, m)``.
+
+    Raises
+    ------
+    ParameterError
+        A reference or noise of the wrong shape, or what the controller or the
+        plant refuse.
     """
-    M = np.asarray(decoupler, float)
+    if not isinstance(controller, MimoController):
+        raise ParameterError(
+            f"controller: expected a hystcomp.MimoController, got {type(controller).__name__}"
+        )
     r = np.asarray(reference, float)
+    if r.ndim != 2 or r.shape[1] != controller.inputs:  # the controller's inputs: p
+        raise ParameterError(
+            f"reference: expected an (n, {controller.inputs}) array, got shape {r.shape}"
+        )
+    if noise is not None and np.shape(noise) != r.shape:
+        raise ParameterError(f"noise: expected the reference's shape {r.shape}")
     n = r.shape[0]
-    for ctrl in controllers:
-        ctrl.reset()
-    ys, us = np.empty_like(r), np.empty((n, len(controllers)))
-    ahead = controllers[0].delay
-    y = plant.output
+    controller.reset()
+    ys, us = np.empty_like(r), np.empty((n, controller.outputs))
+    ahead = max(a.delay for a in controller.axes)
+    y = np.asarray(plant.output, float)
     for k in range(n):
         ys[k] = y
         meas = y if noise is None else y + noise[k]
-        rt, yt, ra = M @ r[k], M @ meas, M @ r[min(k + ahead, n - 1)]
-        us[k] = [c.step(rt[j], yt[j], ra[j]) for j, c in enumerate(controllers)]
-        y = plant.step(us[k])
+        us[k] = controller.step(r[k], meas, r[min(k + ahead, n - 1)])
+        y = np.asarray(plant.step(us[k]), float)
     return ys, us
 
 
@@ -1064,8 +1086,8 @@ def scan_length(period: int, dt: float) -> int:
     return period * max(SCAN_PERIODS, math.ceil(SETTLE_S / (period * dt)))
 
 
-def _predicted(controllers, M, fits, r_period, name: str, seed: int) -> dict:
-    """A row of the table: ``controllers`` over the scan on each fitted model
+def _predicted(controller, fits, r_period, name: str, seed: int) -> dict:
+    """A row of the table: ``controller`` over the scan on each fitted model
     of ``fits``, with its noise floor as sensor noise; the row's figures are
     the worst model's, ``models`` each model's ``e_max``."""
     N = r_period.shape[0]
@@ -1075,7 +1097,7 @@ def _predicted(controllers, M, fits, r_period, name: str, seed: int) -> dict:
     for fit in fits:
         sd = np.asarray(fit.noise_floor, float)
         w = np.random.default_rng(seed).normal(0.0, 1.0, r.shape) * sd[None, :]
-        y, _ = run_scan(controllers, M, _ModelPlant(fit), r, noise=w)
+        y, _ = run_mimo_scan(controller, _ModelPlant(fit), r, noise=w)
         got = scan_errors(y, r, N)
         per[type(fit.model).__name__] = got["e_max"]
         if out is None or got["e_max"] > out["e_max"]:
