@@ -431,10 +431,6 @@ def _cmd_fit_mimo(args) -> int:
     recording a experiment."""
     from . import identify  # deferred: identify imports scipy.optimize (slow)
 
-    if args.columns:
-        raise CliError("--columns: give --columns U Y for one axis or --inputs/--outputs, not both")
-    if not (args.input_columns and args.output_columns):
-        raise CliError("--inputs: a MIMO fit needs both --inputs and --outputs (lists of columns)")
     kind = args.model or "linear"
     if kind not in MIMO_MODELS:
         raise CliError(
@@ -443,12 +439,7 @@ def _cmd_fit_mimo(args) -> int:
         )
     if args.out:
         raise CliError("--out: not available for a MIMO fit yet (the table is printed)")
-    recs = [
-        identify.load_recording(
-            p, u=list(args.input_columns), y=list(args.output_columns), dt=args.dt
-        )
-        for p in args.recording
-    ]
+    recs = _mimo_recordings(args)
     fit = identify.fit_mimo(recs, args.dt, order=args.order, model=kind)
     data = {
         "model": kind,
@@ -744,11 +735,78 @@ def _design_row(d, path, report) -> dict:
     }
 
 
+def _cmd_design_mimo(args) -> int:
+    """``hystcomp design A B ... --inputs ... --outputs ...``: the multi-axis
+    design (:func:`~hystcomp.commissioning.design_mimo`), one recording an
+    experiment, for each ``--frequency``."""
+    from .commissioning import design_mimo  # deferred: design fits models (scipy.optimize)
+    from .identify import fit_mimo  # deferred: as above
+
+    for name, given in (
+        ("--feedforward", args.feedforward),
+        ("--robust", args.robust),
+        ("--damping", args.damping),
+        ("--robustness", args.robustness),
+        ("--no-compensator", args.no_compensator),
+        ("--segments", args.segments is not None),
+        ("--report", args.report is not None),
+    ):
+        if given:
+            raise CliError(f"{name}: not available for a stage with several axes")
+    recs = _mimo_recordings(args)
+    targets = _design_targets(args)
+    for _, path, _ in targets:  # refuse a protected file before the work
+        if path:
+            check_target(path, args.force)
+    dt = args.dt if args.dt is not None else recs[0].dt
+    if dt is None:
+        raise CliError("--dt: the recordings have no time column; give the sample time")
+    fit = fit_mimo(recs, dt, model="hammerstein", feedthrough=False)
+    check = fit_mimo(recs, dt, model="lfr", feedthrough=False)
+    rows, lines = [], []
+    for f, path, _ in targets:
+        d = design_mimo(
+            recs,
+            f,
+            fit=fit,
+            check=check,
+            rc=not args.no_rc,
+            decouple=not args.per_axis,
+            gain_margin=args.gain_margin,
+            phase_margin=args.phase_margin,
+        )
+        if path:
+            save(d.controller, path, force=args.force)
+        rows.append(
+            {
+                "frequency": f,
+                "margins": d.margins,
+                "pids": [p.params() for p in d.pids],
+                "decoupler": d.decoupler.tolist(),
+                "table": d.table,
+                "saved": path,
+            }
+        )
+        lines.append(f"{f:g} Hz:\n{d.summary()}")
+        if path:
+            lines.append(f"controller saved to {path}")
+    data = rows[0] if len(rows) == 1 else {"designs": rows}
+    _emit(args, data, "\n".join(lines))
+    return 0
+
+
 def _cmd_design(args) -> int:
     from .commissioning import design  # deferred: design fits models (scipy.optimize)
 
+    if args.input_columns or args.output_columns:
+        return _cmd_design_mimo(args)
+    if len(args.recording) != 1:
+        raise CliError(
+            f"recording: a single-axis design takes one recording, got {len(args.recording)} "
+            "(several are the experiments of a stage with several axes: --inputs, --outputs)"
+        )
     u_col, y_col = args.columns if args.columns else (None, None)
-    rec = load_recording(args.recording, u=u_col, y=y_col, dt=args.dt)
+    rec = load_recording(args.recording[0], u=u_col, y=y_col, dt=args.dt)
     if rec.dt is None:
         raise CliError("--dt: the recording has no time column; give the sample time")
     targets = _design_targets(args)
@@ -822,6 +880,37 @@ def _recording_columns(c) -> None:
         metavar=("U", "Y"),
         help="input and output columns (0-based or header names) or variables",
     )
+
+
+def _axes_columns(c) -> None:
+    """The ``--inputs``/``--outputs`` arguments of a command that reads the
+    recordings of a stage with several axes."""
+    c.add_argument(
+        "--inputs",
+        nargs="+",
+        type=_int_or_name,
+        dest="input_columns",
+        help="input columns of a stage with several axes (with --outputs; one recording an "
+        "experiment)",
+    )
+    c.add_argument(
+        "--outputs", nargs="+", type=_int_or_name, dest="output_columns", help="its output columns"
+    )
+
+
+def _mimo_recordings(args) -> list:
+    """The recordings of ``--inputs``/``--outputs``, refused with ``--columns``."""
+    if args.columns:
+        raise CliError("--columns: give --columns U Y for one axis or --inputs/--outputs, not both")
+    if not (args.input_columns and args.output_columns):
+        raise CliError(
+            "--inputs: a stage with several axes needs both --inputs and --outputs (lists of "
+            "columns)"
+        )
+    return [
+        load_recording(p, u=list(args.input_columns), y=list(args.output_columns), dt=args.dt)
+        for p in args.recording
+    ]
 
 
 def _model_and_signal(c, signal: str, what: str, output_help: str) -> None:
@@ -959,8 +1048,19 @@ def _excite_arguments(c) -> None:
 
 def _design_arguments(c) -> None:
     """The arguments of ``hystcomp design``."""
-    c.add_argument("recording", help="the recorded excitation: CSV with t, u, y (or .mat, .npz)")
+    c.add_argument(
+        "recording",
+        nargs="+",
+        help="the recorded excitation: CSV with t, u, y (or .mat, .npz); with --inputs and "
+        "--outputs, one file an experiment (hystcomp excite --inputs writes them)",
+    )
     _recording_columns(c)
+    _axes_columns(c)
+    c.add_argument(
+        "--per-axis",
+        action="store_true",
+        help="with --inputs: one single-axis design per axis, no decoupling (the baseline)",
+    )
     c.add_argument("--dt", type=float, help="sample time (s), if the recording has no t")
     c.add_argument(
         "--frequency",
@@ -1032,17 +1132,7 @@ def _fit_arguments(c) -> None:
         "and a stiffness on each lightly damped mode that moves it with amplitude",
     )
     _recording_columns(c)
-    c.add_argument(
-        "--inputs",
-        nargs="+",
-        type=_int_or_name,
-        dest="input_columns",
-        help="input columns of a stage with several axes (with --outputs; one recording an "
-        "experiment)",
-    )
-    c.add_argument(
-        "--outputs", nargs="+", type=_int_or_name, dest="output_columns", help="its output columns"
-    )
+    _axes_columns(c)
     c.add_argument("--dt", type=float, help="sample time (s)")
     c.add_argument("--n", type=int, default=8, help="plays (pi, pi-free, inverse-play)")
     c.add_argument("--levels", type=int, default=20, help="Preisach grid levels")

@@ -22,8 +22,32 @@ def _system():
     return A, rng.normal(size=(4, 2)), rng.normal(size=(2, 4)), np.zeros((2, 2))
 
 
+def _stage():
+    """A coupled 2 x 2 stage: two modes (40 and 120 Hz, damping 0.05), each
+    pushed by both inputs and seen by both outputs, sampled by zero-order hold."""
+    from scipy.signal import cont2discrete
+
+    A = np.zeros((4, 4))
+    for k, f in enumerate((40.0, 120.0)):
+        w = 2 * np.pi * f
+        A[2 * k : 2 * k + 2, 2 * k : 2 * k + 2] = [[0.0, 1.0], [-(w**2), -0.1 * w]]
+    B = np.array([[0.0, 0.0], [1.0, 0.4], [0.0, 0.0], [0.3, -1.0]]) * (2 * np.pi * 40.0) ** 2
+    C = np.array([[1.0, 0.0, 0.2, 0.0], [0.5, 0.0, -1.0, 0.0]])
+    a, b, c, d, _ = cont2discrete((A, B, C, np.zeros((2, 2))), DT)
+    return a, b, c, d
+
+
 @pytest.fixture
 def recordings(tmp_path, capsys):
+    return _record(tmp_path, capsys, _system())
+
+
+@pytest.fixture
+def stage_recordings(tmp_path, capsys):
+    return _record(tmp_path, capsys, _stage())
+
+
+def _record(tmp_path, capsys, sys):
     out = tmp_path / "ex.csv"
     argv = ["excite", "--dt", str(DT), "--u-min", "-1", "--u-max", "1", "--inputs", "2"]
     argv += ["--period", "256", "--periods", "3", "-o", str(out)]
@@ -31,7 +55,6 @@ def recordings(tmp_path, capsys):
     capsys.readouterr()
     paths = sorted(tmp_path.glob("ex-*.csv"))
     assert len(paths) == 4  # two realisations of two experiments
-    sys = _system()
     recs = []
     for k, p in enumerate(paths):
         r = load_recording(p, u=["u1", "u2"], y=["u1"])  # y read only to get u and t
@@ -98,3 +121,46 @@ def test_mimo_refusals(recordings, capsys):
         assert says in capsys.readouterr().err
     assert main(["excite", "--dt", "1e-3", "--u-min", "0", "--u-max", "1", "--inputs", "2"]) != 0
     assert "one CSV an experiment" in capsys.readouterr().err
+
+
+def test_design_a_mimo_stage(stage_recordings, capsys, tmp_path):
+    """hystcomp design with --inputs/--outputs: the multi-axis design of the
+    recordings, the same as design_mimo's on fits of them, its controller saved
+    as one model file that steps as the design's own."""
+    from hystcomp import load
+    from hystcomp.commissioning import design_mimo
+
+    recordings = stage_recordings
+    out = tmp_path / "c.json"
+    argv = ["design", *map(str, recordings), "--inputs", "u1", "u2", "--outputs", "y1", "y2"]
+    assert main([*argv, "--frequency", "10", "-o", str(out), "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    recs = [load_recording(p, u=["u1", "u2"], y=["y1", "y2"]) for p in recordings]
+    dt = recs[0].dt  # the CLI's: the recordings' time column
+    ham = fit_mimo(recs, dt, model="hammerstein", feedthrough=False)
+    lfr = fit_mimo(recs, dt, model="lfr", feedthrough=False)
+    d = design_mimo(recs, 10.0, fit=ham, check=lfr)
+    # the same design (a multi-threaded BLAS moves the fits' last digits)
+    for got, want in zip(data["pids"], d.pids, strict=True):
+        assert got["ki"] == pytest.approx(want.ki, rel=1e-2)
+        assert got["kd"] == pytest.approx(want.kd, rel=1e-2)
+    np.testing.assert_allclose(data["decoupler"], d.decoupler, rtol=1e-2)
+    assert [r["controller"] for r in data["table"]] == ["PID+RC+H^-1", "PID+RC+FF"]
+    assert data["margins"]["stable"] and data["saved"] == str(out)
+    saved = load(out)  # the file holds the printed design, and runs as d's does
+    assert [a.pid.params() for a in saved.axes] == data["pids"]
+    np.testing.assert_array_equal(saved.decoupler, data["decoupler"])
+    r = np.tile(d.reference, (3, 1))
+    y = r + 0.01 * np.sin(np.arange(len(r)))[:, None]
+    np.testing.assert_allclose(saved.run(r, y), d.controller.run(r, y), rtol=0.05, atol=1e-3)
+
+
+def test_mimo_design_refusals(recordings, capsys):
+    files = list(map(str, recordings))
+    axes = ["--inputs", "u1", "u2", "--outputs", "y1", "y2", "--frequency", "10"]
+    assert main(["design", *files, *axes, "--feedforward"]) != 0
+    assert "--feedforward: not available for a stage with several axes" in capsys.readouterr().err
+    assert main(["design", *files, "--frequency", "10"]) != 0
+    assert "recording: a single-axis design takes one recording" in capsys.readouterr().err
+    assert main(["design", *files, *axes, "--columns", "u1", "y1"]) != 0
+    assert "--columns" in capsys.readouterr().err

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 import hystcomp
-
 from hystcomp import ParameterError
 from hystcomp.commissioning import design_mimo, mimo_multisine, run_mimo_scan
 from hystcomp.commissioning._mimo_design import (

@@ -633,6 +633,8 @@ def design_mimo(
         "model_e_rms": np.asarray(fit.e_rms, float).tolist(),
         "rc_rows": rc_rows,
     }
+    table = _rows(plant, controller, plain, ff, r_period, seed, check)
+    controller.reset()  # the predictions ran it: deployed at rest
     return MimoDesign(
         controller=controller,
         fit=fit,
@@ -642,7 +644,7 @@ def design_mimo(
         axis_margins=axis_margins,
         feedforward=ff,
         reference=r_period,
-        table=_rows(plant, controller, plain, ff, r_period, seed, check),
+        table=table,
         settings=settings,
     )
 
