@@ -249,6 +249,19 @@ def test_bad_arguments_name_the_parameter(coupled):
         design_mimo(exps, 25.0, fit=fit, rc=1)
     with pytest.raises(ParameterError, match="check"):
         design_mimo(exps, 25.0, fit=fit, check="lfr")
+    with pytest.raises(ParameterError, match="u_min: expected one number or one for each"):
+        design_mimo(exps, 25.0, fit=fit, u_min=[-1.0, -2.0])
+    with pytest.raises(ParameterError, match="u_min, u_max: expected u_min < u_max"):
+        design_mimo(exps, 25.0, fit=fit, u_min=10.0, u_max=-10.0)
+    with pytest.raises(ParameterError, match="seed"):
+        design_mimo(exps, 25.0, fit=fit, seed="a")
+    with pytest.raises(ParameterError, match="stage: expected a callable"):
+        design_mimo(exps, 25.0, fit=fit, stage=3)
+    with pytest.raises(ParameterError, match="experiments: expected a list"):
+        design_mimo("recordings.csv", 25.0, fit=fit)
+    bad = [(np.full_like(exps[0][0], np.nan), exps[0][1])]
+    with pytest.raises(ParameterError, match="experiments: expected finite"):
+        design_mimo(bad, 25.0, fit=fit)
     linear = fit_mimo(exps[:3], stage.dt, order=8, refine=False)
     with pytest.raises(ParameterError, match="fit: expected a Hammerstein"):
         design_mimo(exps, 25.0, fit=linear)

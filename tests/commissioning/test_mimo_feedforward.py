@@ -97,6 +97,23 @@ def test_bad_arguments_name_the_parameter(coupled):
         mimo_feedforward(fit, r, iterations=-1)
     with pytest.raises(ParameterError, match="band_hz"):
         mimo_feedforward(fit, r, band_hz=-1.0)
+    with pytest.raises(ParameterError, match="u_min: expected one number or one for each"):
+        mimo_feedforward(fit, r, u_min=[1.0, 2.0])
+    with pytest.raises(ParameterError, match="stage: expected a callable"):
+        mimo_feedforward(fit, r, stage="the stage")
+    with pytest.raises(ParameterError, match=r"stage: expected it to return \(\d+, 3\)"):
+        mimo_feedforward(fit, r, stage=lambda u: u[:, :2])
+    with pytest.raises(ParameterError, match="stage: it returned measurements that are not"):
+        mimo_feedforward(fit, r, stage=lambda u: np.full(u.shape, np.nan))
+    # a stage that turns bad in a later round is reported, not taken for divergence
+    calls = []
+
+    def worsening(u):
+        calls.append(1)
+        return np.zeros(u.shape) if len(calls) < 3 else np.full(u.shape, np.inf)
+
+    with pytest.raises(ParameterError, match="stage: it returned"):
+        mimo_feedforward(fit, r, stage=worsening)
 
 
 def test_three_single_axis_loops_fight_the_coupling(coupled):

@@ -45,11 +45,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float
+from .._validate import as_float, as_int
 from ..control import PID, Controller, DiscreteTF, MimoController
 from ..models import Affine, Hammerstein, Series
 from ._design import _margins_grid, _slopes, _tune_pid
-from ._mimo_feedforward import mimo_feedforward
+from ._mimo_feedforward import command_limit, mimo_feedforward
 
 GRID_POINTS = 4096
 """Frequencies in (0, Nyquist) of the model's loci."""
@@ -485,15 +485,28 @@ def _hammerstein(fit):
 
 
 def _experiments(experiments):
+    if not isinstance(experiments, list | tuple):
+        raise ParameterError(
+            f"experiments: expected a list of (u, y) pairs or Recordings, got "
+            f"{type(experiments).__name__}"
+        )
     out = []
     for i, e in enumerate(experiments):
-        u, y = (e.u, e.y) if hasattr(e, "u") else e
-        u, y = np.asarray(u, float), np.asarray(y, float)
+        try:
+            u, y = (e.u, e.y) if hasattr(e, "u") else e
+            u, y = np.asarray(u, float), np.asarray(y, float)
+        except (TypeError, ValueError):
+            raise ParameterError(
+                f"experiments: expected (u, y) pairs of arrays or Recordings, got "
+                f"{type(e).__name__} at {i}"
+            ) from None
         if u.ndim != 2 or y.ndim != 2 or u.shape[0] != y.shape[0]:
             raise ParameterError(
                 f"experiments: expected (u (n, m), y (n, p)) pairs, got shapes "
                 f"{u.shape} and {y.shape} at {i}"
             )
+        if not (np.isfinite(u).all() and np.isfinite(y).all()):
+            raise ParameterError(f"experiments: expected finite numbers, not so at {i}")
         out.append((u, y))
     if not out:
         raise ParameterError("experiments: expected at least one (u, y) pair")
@@ -595,6 +608,11 @@ def design_mimo(
     """
     exps = _experiments(experiments)
     frequency = _check_arguments(frequency, gain_margin, phase_margin, decouple, feedforward, rc)
+    seed = as_int("seed", seed, minimum=0)
+    if stage is not None and not callable(stage):
+        raise ParameterError(
+            f"stage: expected a callable stage(u) -> y or None, got {type(stage).__name__}"
+        )
     fit, check = _fits(exps, dt, fit, check)
     plant = _plant(fit, exps, decouple)
     _check_fit(check, plant)
@@ -740,10 +758,10 @@ def _plant(fit, exps, decouple: bool) -> _Plant:
 
 def _limits(exps, m: int, u_min, u_max) -> tuple[np.ndarray, np.ndarray]:
     u_all = np.vstack([u for u, _ in exps])
-    lo = np.broadcast_to(u_all.min(axis=0) if u_min is None else u_min, (m,)).astype(float)
-    hi = np.broadcast_to(u_all.max(axis=0) if u_max is None else u_max, (m,)).astype(float)
-    if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (lo < hi).all()):
-        raise ParameterError("u_min, u_max: expected finite limits with u_min < u_max")
+    lo = command_limit("u_min", u_all.min(axis=0) if u_min is None else u_min, m)
+    hi = command_limit("u_max", u_all.max(axis=0) if u_max is None else u_max, m)
+    if not (lo < hi).all():
+        raise ParameterError(f"u_min, u_max: expected u_min < u_max, got {lo} and {hi}")
     return lo, hi
 
 

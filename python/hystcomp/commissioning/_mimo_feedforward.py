@@ -106,6 +106,53 @@ def settle_periods(a: np.ndarray, period: int) -> int:
     return max(SETTLE_PERIODS, math.ceil(SETTLE_DECAYS * tau / period))
 
 
+def command_limit(name: str, value, m: int) -> np.ndarray:
+    """A command limit, one for all ``m`` inputs or one each, as ``(m,)``
+    finite numbers (a :class:`ParameterError` naming ``name`` otherwise).
+
+    Parameters
+    ----------
+    name : str
+        The argument's name, for the error.
+    value : float or array_like
+        The limit.
+    m : int
+        The number of inputs.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(m,)``.
+    """
+    try:
+        v = np.broadcast_to(np.asarray(value, dtype=float), (m,)).copy()
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"{name}: expected one number or one for each of the {m} inputs, got {value!r}"
+        ) from None
+    if not np.isfinite(v).all():
+        raise ParameterError(f"{name}: expected finite numbers, got {value!r}")
+    return v
+
+
+def _measured(stage, p: int):
+    """``stage`` with its answers checked: ``(n, p)`` finite measurements for
+    the ``n`` commands played (a :class:`ParameterError` naming ``stage``)."""
+
+    def run(u: np.ndarray) -> np.ndarray:
+        y = np.asarray(stage(u), dtype=float)
+        if y.shape != (u.shape[0], p):
+            raise ParameterError(
+                f"stage: expected it to return ({u.shape[0]}, {p}) measurements for "
+                f"{u.shape[0]} commands, got shape {y.shape}"
+            )
+        if not np.isfinite(y).all():
+            raise ParameterError("stage: it returned measurements that are not finite")
+        return y
+
+    return run
+
+
 def steady_period(predict, u_period: np.ndarray, periods: int = SETTLE_PERIODS) -> np.ndarray:
     """The output of ``predict`` (``(n, m) -> (n, p)``) over the last of
     ``periods`` repetitions of ``u_period``."""
@@ -228,9 +275,13 @@ def mimo_feedforward(
         spec = np.fft.rfft(err, axis=0)
         return np.fft.irfft(np.einsum("kmp,kp->km", ginv, spec), n=n, axis=0)
 
-    lo = -np.inf if u_min is None else np.broadcast_to(np.asarray(u_min, float), (m,))
-    hi = np.inf if u_max is None else np.broadcast_to(np.asarray(u_max, float), (m,))
-    run = fit.predict if stage is None else stage
+    lo = -np.inf if u_min is None else command_limit("u_min", u_min, m)
+    hi = np.inf if u_max is None else command_limit("u_max", u_max, m)
+    if stage is not None and not callable(stage):
+        raise ParameterError(
+            f"stage: expected a callable stage(u) -> y or None, got {type(stage).__name__}"
+        )
+    run = fit.predict if stage is None else _measured(stage, p)
     periods = settle_periods(lin.a, n)
     u = np.clip(fit.u0 + step(r - fit.y0), lo, hi)
     y = steady_period(run, u, periods)
@@ -241,6 +292,8 @@ def mimo_feedforward(
         try:
             y = steady_period(run, u, periods)
         except ParameterError:  # the model's simulation diverged: keep the best so far
+            if stage is not None:  # a stage's bad answer is the caller's to see
+                raise
             break
         rounds.append(dict(iteration=it, **_errors(r, y)))
         if rounds[-1]["e_rms"] < best[0]:
