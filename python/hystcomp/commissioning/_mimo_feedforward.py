@@ -138,6 +138,10 @@ def command_limit(name: str, value, m: int) -> np.ndarray:
 def _measured(stage, p: int):
     """``stage`` with its answers checked: ``(n, p)`` finite measurements for
     the ``n`` commands played (a :class:`ParameterError` naming ``stage``)."""
+    if not callable(stage):
+        raise ParameterError(
+            f"stage: expected a callable stage(u) -> y or None, got {type(stage).__name__}"
+        )
 
     def run(u: np.ndarray) -> np.ndarray:
         y = np.asarray(stage(u), dtype=float)
@@ -277,10 +281,6 @@ def mimo_feedforward(
 
     lo = -np.inf if u_min is None else command_limit("u_min", u_min, m)
     hi = np.inf if u_max is None else command_limit("u_max", u_max, m)
-    if stage is not None and not callable(stage):
-        raise ParameterError(
-            f"stage: expected a callable stage(u) -> y or None, got {type(stage).__name__}"
-        )
     run = fit.predict if stage is None else _measured(stage, p)
     periods = settle_periods(lin.a, n)
     u = np.clip(fit.u0 + step(r - fit.y0), lo, hi)
