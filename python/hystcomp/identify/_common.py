@@ -90,18 +90,32 @@ def recording_pairs(u, dt=None) -> tuple[list, float | None]:
     (:func:`check_pair`, naming ``u[i]``), and their common sample time: ``dt``
     when given (refused when a recording says otherwise), else the recordings'
     own."""
-    if not isinstance(u, list | tuple) or not u:
-        raise ParameterError(
-            "u: with y=None, expected a list of recordings ((u, y) pairs or "
-            f"Recording objects), got {type(u).__name__}"
-        )
-    pairs, dts = [], set()
-    for i, r in enumerate(u):
-        ui, yi, dti = unpack_recording(r, f"u[{i}]")
+    raw, dts = unpack_recordings(
+        u,
+        "u",
+        "with y=None, expected a list of recordings ((u, y) pairs or Recording objects),",
+    )
+    pairs = [
+        check_pair(ui, yi, minimum=8, names=(f"u[{i}]", f"y[{i}]"))
+        for i, (ui, yi) in enumerate(raw)
+    ]
+    return pairs, common_dt(dt, dts, "recordings")
+
+
+def unpack_recordings(items, name: str, expected: str) -> tuple[list, set]:
+    """The ``(u, y)`` of each recording of ``items`` (a non-empty list or tuple of
+    what :func:`unpack_recording` takes, the i-th named ``name[i]``) and the set of
+    sample times they carry; anything else is refused as ``name: expected got
+    <type>``."""
+    if not isinstance(items, list | tuple) or not items:
+        raise ParameterError(f"{name}: {expected} got {type(items).__name__}")
+    raw, dts = [], set()
+    for i, r in enumerate(items):
+        ui, yi, dti = unpack_recording(r, f"{name}[{i}]")
         if dti is not None:
             dts.add(dti)
-        pairs.append(check_pair(ui, yi, minimum=8, names=(f"u[{i}]", f"y[{i}]")))
-    return pairs, common_dt(dt, dts, "recordings")
+        raw.append((ui, yi))
+    return raw, dts
 
 
 def common_dt(dt, dts: set, what: str, *, required: bool = False):

@@ -29,7 +29,7 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_dt, as_int, to_float_array
-from ._common import common_dt, unpack_recording
+from ._common import common_dt, unpack_recordings
 
 EXCITED = 1e-6
 """A line is excited when its input power is above this fraction of the largest."""
@@ -141,16 +141,13 @@ def read_experiments(experiments, dt, period) -> tuple[list[Experiment], float]:
     given, else detected), and their common sample time."""
     if isinstance(experiments, tuple) and len(experiments) == 2 and np.ndim(experiments[0]) == 2:
         experiments = [experiments]
-    if not isinstance(experiments, list | tuple) or not experiments:
-        raise ParameterError(
-            "experiments: expected a list of (u, y) pairs of (n, m) and (n, p) arrays, or "
-            f"Recordings; got {type(experiments).__name__}"
-        )
-    out, dts = [], set()
-    for i, r in enumerate(experiments):
-        ui, yi, dti = unpack_recording(r, f"experiments[{i}]")
-        if dti is not None:
-            dts.add(dti)
+    raw, dts = unpack_recordings(
+        experiments,
+        "experiments",
+        "expected a list of (u, y) pairs of (n, m) and (n, p) arrays, or Recordings;",
+    )
+    out = []
+    for i, (ui, yi) in enumerate(raw):
         u, y = _as_2d(f"experiments[{i}].u", ui), _as_2d(f"experiments[{i}].y", yi)
         if u.shape[0] != y.shape[0]:
             raise ParameterError(
