@@ -87,6 +87,24 @@ def as_1d(name: str, x, *, allow_empty: bool = False, finite: bool = True) -> np
     return a
 
 
+def as_columns(name: str, a: np.ndarray, m: int, expected: str, column: str | None = None):
+    """The float array ``a`` as ``(n, m)``, one column per channel: a 1-D ``a`` is
+    one column when ``m = 1``; any other shape is refused as ``name: expected
+    <expected>, got shape ...``. With ``column`` (``"input"``), a NaN or infinite
+    value is refused naming its sample and its ``column``."""
+    if a.ndim == 1 and m == 1:
+        a = a.reshape(-1, 1)
+    if a.ndim != 2 or a.shape[1] != m:
+        raise ParameterError(f"{name}: expected {expected}, got shape {a.shape}")
+    bad = None if column is None else first_nonfinite(a)
+    if bad is not None:
+        k, i = np.unravel_index(bad, a.shape)
+        raise ParameterError(
+            f"{name}: expected finite numbers, sample {k} of {column} {i} is {a[k, i]}"
+        )
+    return a
+
+
 def frozen(a: np.ndarray) -> np.ndarray:
     """``a`` as a model's parameter array: read-only, and a private copy unless
     it already is read-only (so the caller's own array stays writable and

@@ -22,6 +22,7 @@ from .._errors import ParameterError
 from .._metrics import percent_errors
 from .._validate import (
     UNIT_KEYS,
+    as_columns,
     as_int,
     as_units,
     first_nonfinite,
@@ -39,20 +40,8 @@ def _rows(name: str, x, p: int) -> np.ndarray:
     """``x`` as a contiguous ``(n, p)`` float64 array of finite numbers (a 1-D
     array when ``p = 1``), naming it in the error."""
     a = to_float_array(name, x, f"an (n, {p}) array (one column per output)")
-    if a.ndim == 1 and p == 1:
-        a = a.reshape(-1, 1)
-    if a.ndim != 2 or a.shape[1] != p:
-        raise ParameterError(
-            f"{name}: expected an (n, {p}) array (one row per sample, one column per "
-            f"output), got shape {a.shape}"
-        )
-    bad = first_nonfinite(a)
-    if bad is not None:
-        k, i = np.unravel_index(bad, a.shape)
-        raise ParameterError(
-            f"{name}: expected finite numbers, sample {k} of output {i} is {a[k, i]}"
-        )
-    return np.ascontiguousarray(a)
+    want = f"an (n, {p}) array (one row per sample, one column per output)"
+    return np.ascontiguousarray(as_columns(name, a, p, want, "output"))
 
 
 def _vector(name: str, x, p: int) -> np.ndarray:

@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .._errors import ParameterError
-from .._validate import as_dt
+from .._validate import as_columns, as_dt
 from ..models import StateSpace
 
 
@@ -130,13 +130,8 @@ class MimoStateSpace:
         ParameterError
             ``u`` not finite or of the wrong number of inputs.
         """
-        u = np.asarray(u, float)
-        if u.ndim == 1 and self.inputs == 1:
-            u = u[:, None]
-        if u.ndim != 2 or u.shape[1] != self.inputs:
-            raise ParameterError(
-                f"u: expected an array (n, {self.inputs}) of inputs, got shape {u.shape}"
-            )
+        m = self.inputs
+        u = as_columns("u", np.asarray(u, float), m, f"an array (n, {m}) of inputs")
         if not np.isfinite(u).all():
             raise ParameterError("u: expected finite inputs")
         return self.to_model().simulate(u)

@@ -13,7 +13,7 @@ import numpy as np
 
 from .. import _core
 from .._errors import ParameterError
-from .._validate import as_dt, first_nonfinite, frozen, to_float_array
+from .._validate import as_columns, as_dt, first_nonfinite, frozen, to_float_array
 from ..io import Model, register
 from ._operators import Operator, Play, PrandtlIshlinskii
 
@@ -117,20 +117,8 @@ class MimoModel(Model):
     def _input(self, u) -> np.ndarray:
         m = self.inputs
         a = to_float_array("u", u, f"an (n, {m}) array of inputs")
-        if a.ndim == 1 and m == 1:
-            a = a.reshape(-1, 1)
-        if a.ndim != 2 or a.shape[1] != m:
-            want = f"(n, {m})" + (" or (n,)" if m == 1 else "")
-            raise ParameterError(
-                f"u: expected an {want} array (one column per input), got shape {a.shape}"
-            )
-        bad = first_nonfinite(a)
-        if bad is not None:
-            k, i = np.unravel_index(bad, a.shape)
-            raise ParameterError(
-                f"u: expected finite numbers, sample {k} of input {i} is {a[k, i]}"
-            )
-        return a
+        want = f"(n, {m})" + (" or (n,)" if m == 1 else "")
+        return as_columns("u", a, m, f"an {want} array (one column per input)", "input")
 
     def simulate(self, u, state=None) -> np.ndarray:
         """The outputs for the inputs ``u``, from rest or from ``state``.

@@ -51,7 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_dt, as_float, as_int
+from .._validate import as_columns, as_dt, as_float, as_int
 from ..models import BoucWen
 
 COUPLED_LEVELS = (5.0, 11.0, 20.0)
@@ -243,13 +243,8 @@ class CoupledStage:
         return StateSpace(A, Bs, Cs, np.zeros((self.outputs, self.inputs)), dt=self.dt)
 
     def _check(self, u) -> np.ndarray:
-        u = np.asarray(u, float)
-        if u.ndim == 1 and self.inputs == 1:
-            u = u[:, None]
-        if u.ndim != 2 or u.shape[1] != self.inputs:
-            raise ParameterError(
-                f"u: expected an array (n, {self.inputs}) of commands, got shape {u.shape}"
-            )
+        m = self.inputs
+        u = as_columns("u", np.asarray(u, float), m, f"an array (n, {m}) of commands")
         lo, hi = self.input_range
         if not np.isfinite(u).all() or u.min() < lo or u.max() > hi:
             raise ParameterError(
