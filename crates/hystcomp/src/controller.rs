@@ -896,14 +896,7 @@ impl Controller {
     /// [`Controller::step`] with that preview, bit for bit. Never allocates.
     pub fn run(&self, s: &mut ControllerState, r: &[f64], y: &[f64], u: &mut [f64]) -> Result<()> {
         let n = r.len();
-        if y.len() != n {
-            return Err(Error::LengthMismatch("measurement"));
-        }
-        if u.len() != n {
-            return Err(Error::LengthMismatch("command"));
-        }
-        check_finite("reference", r)?;
-        check_finite("measurement", y)?;
+        check_signals(r, y, u, n, n)?;
         if !self.fits(s) {
             return Err(Error::BadState("state"));
         }
@@ -1039,6 +1032,28 @@ pub(crate) fn step_inline<const SHORT: bool, const FUSED: bool>(
         AnyOperator::PrandtlIshlinskii(p) if SHORT => p.step_on_chain::<FUSED>(state, x),
         other => other.step(state, x),
     }
+}
+
+/// What every controller's step and block run checks of its signals once the
+/// reference's length is known: `y` of `y_len` values
+/// (`LengthMismatch("measurement")`), `u` of `u_len` (`LengthMismatch
+/// ("command")`), then `r` and `y` finite (`NonFinite("reference")`,
+/// `NonFinite("measurement")`).
+pub(crate) fn check_signals(
+    r: &[f64],
+    y: &[f64],
+    u: &[f64],
+    y_len: usize,
+    u_len: usize,
+) -> Result<()> {
+    if y.len() != y_len {
+        return Err(Error::LengthMismatch("measurement"));
+    }
+    if u.len() != u_len {
+        return Err(Error::LengthMismatch("command"));
+    }
+    check_finite("reference", r)?;
+    check_finite("measurement", y)
 }
 
 #[cfg(test)]

@@ -36,7 +36,7 @@
 //! before the call. The state holds the scratch, so a step never allocates.
 use alloc::vec::Vec;
 
-use crate::controller::{Controller, ControllerState, Kept};
+use crate::controller::{check_signals, Controller, ControllerState, Kept};
 use crate::error::{check_count, check_finite, Error, Result};
 
 use super::linear::MAX_CHANNELS;
@@ -226,14 +226,7 @@ impl MimoController {
         if r.len() != p {
             return Err(Error::LengthMismatch("reference"));
         }
-        if y.len() != p {
-            return Err(Error::LengthMismatch("measurement"));
-        }
-        if u.len() != m {
-            return Err(Error::LengthMismatch("command"));
-        }
-        check_finite("reference", r)?;
-        check_finite("measurement", y)?;
+        check_signals(r, y, u, p, m)?;
         if let Some(a) = r_ahead {
             if a.len() != p {
                 return Err(Error::LengthMismatch("reference_ahead"));
@@ -323,14 +316,7 @@ impl MimoController {
             return Err(Error::LengthMismatch("reference"));
         }
         let n = r.len() / p;
-        if y.len() != r.len() {
-            return Err(Error::LengthMismatch("measurement"));
-        }
-        if u.len() != n * m {
-            return Err(Error::LengthMismatch("command"));
-        }
-        check_finite("reference", r)?;
-        check_finite("measurement", y)?;
+        check_signals(r, y, u, r.len(), n * m)?;
         if !self.fits(s) {
             return Err(Error::BadState("state"));
         }
