@@ -12,10 +12,12 @@ outputs to ``y~`` is ``P(z) = M G(z)``, the identity at DC. Axis ``j``'s
 controller is a single-axis :class:`~hystcomp.Controller` on ``(r~_j, y~_j)``
 driving actuator ``j``: its PID tuned on ``P_jj`` with the actuator's slopes
 (smallest, nominal, largest), its compensator ``H_j^-1`` with the operating
-point, and with ``feedforward`` one period of the coupled inversion
-(:func:`mimo_feedforward`) in its input units. Without decoupling (``M = I``)
-the same steps give three single-axis designs, each on its own diagonal term:
-the baseline.
+point, a plug-in repetitive controller, and with ``feedforward`` one period of
+the coupled inversion (:func:`mimo_feedforward`, learnt on the stage when a
+``stage`` callback is given) in its input units; the axes are one
+:class:`~hystcomp.MimoController`. Without decoupling (``M = I``) the same
+steps give three single-axis designs, each on its own diagonal term: the
+baseline.
 
 A PID per axis tuned alone says nothing about the loop they make together,
 since ``P``'s off-diagonal terms are large at the resonances. The loop ``L(z) =
@@ -34,7 +36,15 @@ actuators) is judged whole:
 
 When a margin is short the PIDs' gains are scaled down together until it is
 met, on the model and on the measured FRF; a phase margin that scaling cannot
-restore is refused.
+restore is refused. The repetitive controllers share one ``Q``, lead and gain,
+the gain half the multi-axis small-gain bound ``|Q| sigma_max(I - k z^m2 T) <
+1`` (Shan & Leang's condition, the loop's largest singular value for the
+modulus).
+
+A model predicts its own inverse nearly perfectly, whatever its error, so every
+predicted row of the table is also run on an independent fit of the same
+recordings (the LFR by default) and the worse figure is reported; a
+feedforward learnt on the stage reports the stage's measured error instead.
 """
 
 from __future__ import annotations
@@ -321,7 +331,7 @@ def _corners(slopes: np.ndarray) -> list[np.ndarray]:
 def _closed_loop_radius(a, b, c, M, pids, s, scale: float) -> float:
     """Spectral radius of the closed loop of the linear part (actuator slopes
     ``s``) under ``scale`` x the PIDs on ``M (r - y)``: below 1 is stable."""
-    m, n = len(pids), a.shape[0]
+    m = len(pids)
     kp = np.array([p.kp for p in pids]) * scale
     ki = np.array([p.ki for p in pids]) * scale
     kd = np.array([p.kd for p in pids]) * scale
@@ -333,8 +343,7 @@ def _closed_loop_radius(a, b, c, M, pids, s, scale: float) -> float:
     Dc = np.diag(kp + ki + kd)
     BS = b * s[None, :]
     MC = M @ c
-    A = np.block([[a - BS @ Dc @ MC, BS @ Cc], [-Bc @ MC, Ac]])
-    assert A.shape == (n + 2 * m, n + 2 * m)
+    A = np.block([[a - BS @ Dc @ MC, BS @ Cc], [-Bc @ MC, Ac]])  # (n + 2m) square
     return float(np.abs(np.linalg.eigvals(A)).max())
 
 
