@@ -8,7 +8,7 @@ at most 2 x the file's size.
 Run: ``python benchmarks/recording.py [--mb 16 128 1024] [--repeats 1]``. The
 files (``t,u,y`` columns of 9 significant digits, as a data logger writes them)
 are written to a temporary folder and removed afterwards. Time is wall time of
-the read alone (pandas, pyarrow and hystcomp imported before it); memory is the
+the read alone (pandas, pyarrow and ``hystcomp.io`` imported before it); memory is the
 process's peak resident size (``ru_maxrss``) above its size before the read,
 in MB and as a multiple of the file's size. Every reader's numbers are checked
 against ``load_recording``'s in the run: a disagreement stops it.
@@ -64,10 +64,11 @@ def child(reader: str, path: str) -> None:
         pass
     import hystcomp
 
+    load_recording = hystcomp.load_recording  # imports hystcomp.io, as pandas' readers are
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     t0 = time.perf_counter()
     if reader == "load_recording":
-        rec = hystcomp.load_recording(path, max_bytes=os.path.getsize(path))
+        rec = load_recording(path, max_bytes=os.path.getsize(path))
         u, y = rec.u, rec.y
     elif reader == "pandas.read_csv":
         df = pd.read_csv(path)

@@ -9,6 +9,7 @@ and the common file never runs the line reader."""
 from __future__ import annotations
 
 import io
+import sys
 
 import numpy as np
 import pytest
@@ -32,6 +33,32 @@ def _text(rows, header, delimiter, newline, lead=""):
 
 def _every(header, ncol):
     return {f"c{j}": j for j in range(ncol)}
+
+
+ENGINES = ("pyarrow", "pandas")
+"""The fast path's parsers: pyarrow's CSV reader (when installed, for a
+one-character delimiter) and pandas' C reader (whitespace-separated files,
+and every file without pyarrow)."""
+
+
+def _engine(monkeypatch, engine):
+    """Make the fast path use ``engine``: without pyarrow, pandas' reader."""
+    if engine == "pandas":
+        monkeypatch.setattr(T, "_arrow_parser", lambda *args: None)
+    else:
+        pytest.importorskip("pyarrow")
+
+
+def _fast(path, delimiter, engine):
+    """``read_text_fast`` by ``engine`` (as :func:`_engine`, without a fixture,
+    for hypothesis)."""
+    real = T._arrow_parser
+    if engine == "pandas":
+        T._arrow_parser = lambda *args: None
+    try:
+        return T.read_text_fast(path, delimiter, _every)
+    finally:
+        T._arrow_parser = real
 
 
 def _slow(path, delimiter):
@@ -59,19 +86,20 @@ def test_fast_path_reads_what_the_line_reader_reads(
     text = _text(rows, names, delimiter, newline, lead)
     path = tmp_path_factory.mktemp("rec") / "r.txt"
     path.write_bytes(("\ufeff" if bom else "").encode() + text.encode())
-    default, T._PIECE_BYTES = T._PIECE_BYTES, piece  # 40 bytes: a piece of a line or two
-    try:
-        fast = T.read_text_fast(path, delimiter, _every)
-    finally:
-        T._PIECE_BYTES = default
     slow, slow_header = _slow(path, delimiter)
-    assert fast is not None
-    got = np.column_stack([fast[0][j] for j in range(cols)])
-    assert got.tobytes() == slow.tobytes()  # bit for bit, signed zeros included
     # and both as numpy parses the same numbers (Python's float(), correctly rounded)
     want = np.array([[float(v) for v in r] for r in rows]).reshape(-1, cols)
-    assert got.tobytes() == want.tobytes()
-    assert fast[1] == slow_header == names
+    assert slow.tobytes() == want.tobytes()
+    default, T._PIECE_BYTES = T._PIECE_BYTES, piece  # 40 bytes: a piece of a line or two
+    try:
+        for engine in ENGINES:
+            fast = _fast(path, delimiter, engine)
+            assert fast is not None, engine
+            got = np.column_stack([np.asarray(fast[0][j]) for j in range(cols)])
+            assert got.tobytes() == want.tobytes(), engine  # bit for bit, signed zeros too
+            assert fast[1] == slow_header == names
+    finally:
+        T._PIECE_BYTES = default
     lines = text.splitlines()
     first = len(lines) - len(rows)  # data rows are the last lines
     for i in (0, len(rows) - 1):
@@ -128,10 +156,16 @@ def test_selection_by_name_index_and_from_the_end(tmp_path):
         ("u,y\n1,2\r3,4\r5,6\r", None),  # old Mac line breaks
         ("u,y\n1,NA\n3,4\n", "line 2 .*'NA'"),  # pandas' NA words are not numbers here
         ("u,y\n1,nan\n3,4\n5,inf\n", "nan: 2 row.*data row 0 .*line 2"),  # Python's float() words
+        ("u,y\n1,2\n3,nan(7)\n", "line 3 .*'nan\\(7\\)'"),  # a NaN word float() refuses
+        ('u,y\n1,2\n3,"4"\n', "line 3 .*'\"4\"'"),  # a quoted number is text here
+        ("u,y\n1,2\n3,1_000\n", None),  # float() takes digits grouped by "_"
+        ("u,y\n1,2\n3, 4 \n5,+6\n", None),  # blanks around a field, a "+" sign
         ("1 2 3\n4 5 6\n7 8\n", "line 3 .* has 2 columns"),  # a short row of a .dat file
     ],
 )
-def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, text, match):
+@pytest.mark.parametrize("engine", ENGINES)
+def test_files_the_fast_path_leaves_to_the_line_reader(tmp_path, monkeypatch, text, match, engine):
+    _engine(monkeypatch, engine)
     path = tmp_path / ("r.csv" if "," in text else "r.dat")
     path.write_bytes(text.encode())
     if match is None:
@@ -225,3 +259,27 @@ def test_pieces_and_a_row_estimate_that_falls_short(tmp_path, monkeypatch):
     path.write_text("\n".join(text) + "\n")
     with pytest.raises(ParameterError, match=r"line 701 of .* has 1 columns"):
         hystcomp.load_recording(path, nan="drop")
+
+
+def test_csv_goes_to_pyarrow_when_installed_and_to_pandas_without(tmp_path, monkeypatch):
+    """pyarrow's reader takes a CSV file when pyarrow is installed (pandas' is
+    not called); without pyarrow, pandas' reader reads the same numbers."""
+    pytest.importorskip("pyarrow")
+    rng = np.random.default_rng(7)
+    data = rng.standard_normal((3000, 3))
+    path = tmp_path / "r.csv"
+    np.savetxt(path, data, delimiter=",", header="a,u,y", comments="", fmt="%.17g")
+    pandas_parser = T._pandas_parser
+
+    def refuse(*args):
+        raise AssertionError("pandas' reader ran")
+
+    monkeypatch.setattr(T, "_pandas_parser", refuse)
+    monkeypatch.setattr(T, "_PIECE_BYTES", 4096)  # several pieces, on threads
+    rec = hystcomp.load_recording(path)
+    assert rec.u.tobytes() == data[:, 1].tobytes() and rec.y.tobytes() == data[:, 2].tobytes()
+    monkeypatch.setattr(T, "_pandas_parser", pandas_parser)
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import fails
+    assert T._arrow_parser(path, ",", 3, [1, 2], 6) is None
+    rec = hystcomp.load_recording(path)
+    assert rec.u.tobytes() == data[:, 1].tobytes() and rec.y.tobytes() == data[:, 2].tobytes()

@@ -13,7 +13,9 @@ reads it or raises the message naming the line.
 
 from __future__ import annotations
 
+import csv
 import io
+import mmap
 import os
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
@@ -175,9 +177,20 @@ def _head(path: Path, delimiter: str | None):
 
 
 _PIECE_BYTES = 1 << 22
-"""How much of the file one pandas read takes: pieces are parsed on a few
-threads (pandas' parser releases the GIL) and copied into the result in file
-order, so the memory beyond the result is a few pieces' worth."""
+"""The most of the file one parse takes: pieces are parsed on a few threads
+(both parsers release the GIL) and copied into the result in file order, so
+the memory beyond the result is a few pieces' worth."""
+
+_PIECES_PER_FILE = 32
+"""A smaller file is cut into about this many pieces (of at least
+``_MIN_PIECE_BYTES``), so that its pieces in flight stay small beside it."""
+
+_MIN_PIECE_BYTES = 1 << 18
+
+
+def _piece_bytes(size: int) -> int:
+    """The length of the pieces of a file of ``size`` bytes."""
+    return min(_PIECE_BYTES, max(size // _PIECES_PER_FILE, _MIN_PIECE_BYTES))
 
 
 def _workers() -> int:
@@ -194,43 +207,46 @@ def _rows_estimate(path: Path, offset: int, size: int) -> int:
     return int((size - offset) / per_line * 1.02) + 16
 
 
+def _ranges(offset: int, size: int, find: Callable[[int], int]) -> Iterator[tuple[int, int]]:
+    """``(start, end)`` of the pieces of a file of ``size`` bytes from byte
+    ``offset`` on: about :func:`_piece_bytes` long, each ending after a line
+    feed (the last at the end of the file); ``find(i)`` is the position of the
+    first line feed at or after byte ``i`` (-1 for none)."""
+    step = _piece_bytes(size)
+    start = offset
+    while start < size:
+        end = min(start + step, size)
+        if end < size:
+            cut = find(end - 1)
+            end = size if cut < 0 else cut + 1
+        yield start, end
+        start = end
+
+
 def _pieces(path: Path, offset: int) -> Iterator[bytes]:
-    """The file from byte ``offset`` on, in pieces of about ``_PIECE_BYTES`` that
-    end at a line feed (the last at the end of the file). Each piece is read
-    once into its own buffer, which pandas then reads without a copy."""
+    """The pieces of :func:`_ranges`, each read once into its own buffer, which
+    pandas then reads without a copy."""
     with open(path, "rb") as fh:
-        fd, size = fh.fileno(), os.fstat(fh.fileno()).st_size
-        start = offset
-        while start < size:
-            end = min(start + _PIECE_BYTES, size)
-            while end < size:  # move the end past the next line feed
-                tail = os.pread(fd, 4096, end - 1)
-                cut = tail.find(b"\n")
-                if cut >= 0:
-                    end += cut
-                    break
-                end += len(tail)
+        fd = fh.fileno()
+
+        def find(i: int) -> int:
+            while tail := os.pread(fd, 4096, i):
+                if (cut := tail.find(b"\n")) >= 0:
+                    return i + cut
+                i += len(tail)
+            return -1
+
+        for start, end in _ranges(offset, os.fstat(fd).st_size, find):
             yield os.pread(fd, end - start, start)
-            start = end
 
 
 class _NotFast(Exception):
     """A piece that pandas reads otherwise than the line reader would."""
 
 
-def read_text_fast(path: Path, delimiter: str | None, select: Select):
-    """``(columns, header)`` as :func:`read_text`, by pandas' C reader, or
-    ``None`` for a file it does not read as the line reader does (comment or
-    header lines after the first data row, ragged rows, fields that are not
-    numbers). The file is read in pieces, parsed on a few threads and copied in
-    order into arrays of the selected columns sized from the file's size, so
-    the memory beyond the result stays a few pieces' worth. (pandas' pyarrow
-    engine reads a whole file at once, holding its table beside the result.)"""
-    head = _head(path, delimiter)
-    if head is None:
-        return None
-    header, ncol, offset = head
-    wanted = sorted(set(select(header, ncol).values()))
+def _pandas_parser(delimiter: str | None, ncol: int, wanted: list[int]):
+    """``parse(piece) -> (columns, rows with a NaN)`` of a piece by pandas' C
+    reader (a short row reads as NaN there: the caller checks those rows)."""
     import pandas as pd  # deferred: pandas is slow to import
 
     options = dict(
@@ -239,6 +255,7 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
         dtype=np.float64,
         keep_default_na=False,
         na_values=[""],
+        quoting=csv.QUOTE_NONE,  # the line reader takes a quoted number for text
         engine="c",
     )
     if int(pd.__version__.split(".")[0]) < 3:
@@ -249,7 +266,7 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
     def parse(piece: bytes):
         """The selected columns of a piece and its rows with a NaN in any column."""
         if not piece.strip():
-            return {j: np.empty(0) for j in wanted}, np.empty(0, dtype=np.intp)
+            return {j: [] for j in wanted}, np.empty(0, dtype=np.intp)
         # every column, as the line reader reads every field: a field that is
         # not a number is refused wherever it is
         df = pd.read_csv(io.BytesIO(piece), **options)
@@ -258,8 +275,94 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
         missing = np.zeros(df.shape[0], dtype=bool)
         for j in range(ncol):
             missing |= np.isnan(df.iloc[:, j].to_numpy())
-        return {j: df.iloc[:, j].to_numpy() for j in wanted}, np.flatnonzero(missing)
+        return {j: [df.iloc[:, j].to_numpy()] for j in wanted}, np.flatnonzero(missing)
 
+    return parse
+
+
+def _arrow_parser(path: Path, delimiter: str | None, ncol: int, wanted: list[int], offset: int):
+    """``(parse, pieces)`` by pyarrow's CSV reader: ``pieces`` the ``(start,
+    end)`` of :func:`_ranges` in the memory-mapped file, ``parse(piece)`` as
+    :func:`_pandas_parser`'s ``parse`` of those bytes; ``None`` without
+    pyarrow or for a delimiter it does not take (whitespace, more than one
+    character). pyarrow reads the mapped bytes without a copy and without the
+    GIL, in one call, so pieces on several threads run in parallel; a piece's
+    pages then leave the process's memory (the page cache keeps them). No
+    quoting (the line reader takes a quoted number for text) and only an
+    empty field is missing; a short or long row is an error here, so no row
+    with a NaN needs a check."""
+    if delimiter is None or len(delimiter) != 1 or not delimiter.isascii():
+        return None
+    try:
+        import pyarrow as pa  # deferred: optional (hystcomp[parquet]), slow to import
+        import pyarrow.csv as pcsv
+    except ImportError:
+        return None
+    with open(path, "rb") as fh:
+        mapped = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
+    whole = pa.py_buffer(mapped)
+    names = [f"c{j}" for j in range(ncol)]
+    parse_options = pcsv.ParseOptions(delimiter=delimiter, quote_char=False)
+    convert_options = pcsv.ConvertOptions(
+        column_types={name: pa.float64() for name in names},
+        null_values=[""],
+        strings_can_be_null=False,
+        quoted_strings_can_be_null=False,
+    )
+    # the system allocator gives a piece's memory back when it is freed (the
+    # default pool keeps it, several times a small file's size)
+    pool = pa.system_memory_pool()
+    none = np.empty(0, dtype=np.intp)
+    page = mmap.PAGESIZE
+
+    def parse(piece: tuple[int, int]):
+        start, end = piece
+        if mapped.find(b"(", start, end) >= 0:
+            raise _NotFast  # pyarrow takes "nan(...)", Python's float() does not
+        read_options = pcsv.ReadOptions(
+            column_names=names, use_threads=False, block_size=end - start + 1
+        )
+        table = pcsv.read_csv(
+            pa.BufferReader(whole.slice(start, end - start)),
+            read_options=read_options,
+            parse_options=parse_options,
+            convert_options=convert_options,
+            memory_pool=pool,
+        )
+        if hasattr(mapped, "madvise"):
+            low = start - start % page
+            mapped.madvise(mmap.MADV_DONTNEED, low, end - low)
+        return {j: _numpy(table.column(j)) for j in wanted}, none
+
+    size = len(mapped)
+    return parse, _ranges(offset, size, lambda i: mapped.find(b"\n", i))
+
+
+def _numpy(column) -> list[np.ndarray]:
+    """A pyarrow column of float64 as numpy arrays, one a chunk, each without a
+    copy when it has no null."""
+    return [c.to_numpy(zero_copy_only=False) for c in column.chunks]
+
+
+def read_text_fast(path: Path, delimiter: str | None, select: Select):
+    """``(columns, header)`` as :func:`read_text`, by pyarrow's CSV reader (when
+    pyarrow is installed and the delimiter is one character) or pandas' C
+    reader, or ``None`` for a file they do not read as the line reader does
+    (comment or header lines after the first data row, ragged rows, fields
+    that are not numbers). The file is read in pieces, parsed on a few threads
+    and copied in order into arrays of the selected columns sized from the
+    file's size, so the memory beyond the result stays a few pieces' worth.
+    (A reader of the whole file at once holds its table beside the result.)"""
+    head = _head(path, delimiter)
+    if head is None:
+        return None
+    header, ncol, offset = head
+    wanted = sorted(set(select(header, ncol).values()))
+    arrow = _arrow_parser(path, delimiter, ncol, wanted, offset)
+    if arrow is None:
+        parse, pieces = _pandas_parser(delimiter, ncol, wanted), _pieces(path, offset)
+    else:
+        parse, pieces = arrow
     rows = _rows_estimate(path, offset, path.stat().st_size)
     cols = {j: np.empty(rows) for j in wanted}
     n, nan_rows = 0, []
@@ -267,13 +370,16 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
     def take(result) -> None:
         nonlocal n, rows
         got, missing = result
-        k = got[wanted[0]].size
+        k = sum(c.size for c in got[wanted[0]])
         if n + k > rows:  # longer than estimated: grow by half
             rows = max(n + k, rows + rows // 2)
             for a in cols.values():
                 a.resize(rows, refcheck=False)
         for j, a in cols.items():
-            a[n : n + k] = got[j]
+            at = n
+            for c in got[j]:
+                a[at : at + c.size] = c
+                at += c.size
         nan_rows.extend((missing + n).tolist())
         n += k
 
@@ -281,7 +387,7 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
     try:
         with ThreadPoolExecutor(workers) as pool:
             pending: deque = deque()
-            for piece in _pieces(path, offset):
+            for piece in pieces:
                 pending.append(pool.submit(parse, piece))
                 if len(pending) > workers:
                     take(pending.popleft().result())
