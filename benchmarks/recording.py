@@ -109,7 +109,14 @@ def run(sizes_mb: list[float], repeats: int = 1, readers=READERS) -> list[dict]:
             # the readers measured below must not inherit this one's
             subprocess.run([sys.executable, __file__, "--write", path, str(mb)], check=True)
             size = os.path.getsize(path) / 1e6
-            got = {reader: _measure(reader, path, repeats) for reader in readers}
+            # the readers take turns, repeat by repeat, so that a shared machine's
+            # load falls on each of them alike
+            got: dict[str, dict] = {}
+            for _ in range(repeats):
+                for reader in readers:
+                    r = _measure(reader, path, 1)
+                    if reader not in got or r["s"] < got[reader]["s"]:
+                        got[reader] = r
             ref = got[readers[0]]
             for reader, r in got.items():
                 same = all(

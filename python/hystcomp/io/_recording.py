@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
+from .._validate import as_1d, as_float, as_int, first_nonfinite
 from ._io import regular_file
 from ._recording_binary import load_variables, read_parquet, too_large
 from ._recording_text import read_text, sniff_delimiter
@@ -304,11 +304,15 @@ def load_recording(
             + ("" if tt is None else f", t: {tt.size}")
             + "; expected equal lengths"
         )
-    bad = np.zeros(len(uu), bool)
-    for a in (uu, yy, tt):
-        if a is not None:
+    signals = [a for a in (uu, yy, tt) if a is not None]
+    # the mask of bad rows only when there is one: a clean recording costs one
+    # read of each column
+    bad = None
+    if any(first_nonfinite(a) is not None for a in signals):
+        bad = np.zeros(len(uu), bool)
+        for a in signals:
             bad |= ~np.isfinite(a) if a.ndim == 1 else ~np.isfinite(a).all(axis=1)
-    if bad.any():
+    if bad is not None:
         rows = np.flatnonzero(bad)
         if nan == "raise":
             i = int(rows[0])
