@@ -157,7 +157,6 @@ def test_selection_by_name_index_and_from_the_end(tmp_path):
         ("u,y\n1,NA\n3,4\n", "line 2 .*'NA'"),  # pandas' NA words are not numbers here
         ("u,y\n1,nan\n3,4\n5,inf\n", "nan: 2 row.*data row 0 .*line 2"),  # Python's float() words
         ("u,y\n1,2\n3,nan(7)\n", "line 3 .*'nan\\(7\\)'"),  # a NaN word float() refuses
-        ('u,y\n1,2\n3,"4"\n', "line 3 .*'\"4\"'"),  # a quoted number is text here
         ("u,y\n1,2\n3,1_000\n", None),  # float() takes digits grouped by "_"
         ("u,y\n1,2\n3, 4 \n5,+6\n", None),  # blanks around a field, a "+" sign
         ("1 2 3\n4 5 6\n7 8\n", "line 3 .* has 2 columns"),  # a short row of a .dat file

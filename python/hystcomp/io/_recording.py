@@ -267,10 +267,12 @@ def load_recording(
 
     Notes
     -----
-    CSV and text files are read by pandas' C reader, on pieces of the file
-    parsed on a few threads, into arrays of the selected columns: with a peak
-    memory of about the result's size (``python benchmarks/recording.py``
-    measures it and the time against ``pandas.read_csv``). A file that reader
+    CSV files are read by pyarrow's CSV reader when pyarrow is installed
+    (``hystcomp[parquet]``), else by pandas' C reader (as whitespace-separated
+    text always is), on pieces of the file parsed on a few threads, into
+    arrays of the selected columns: with a peak memory of about the result's
+    size (``python benchmarks/recording.py`` measures it and the time against
+    ``pandas.read_csv``). A file that reader
     cannot take as described (comment lines among the data, ragged rows, a
     field that is not a number) is read line by line instead, which is
     several times slower and names the line at fault. Every column is read,

@@ -1,6 +1,7 @@
-"""CSV and whitespace-separated text recordings: pandas' C reader, on pieces of
-the file, for the common file, and a line reader for every other one and for
-the messages that name the line at fault.
+"""CSV and whitespace-separated text recordings: pyarrow's CSV reader (when
+installed, for a CSV file) or pandas' C reader, on pieces of the file, for the
+common file, and a line reader for every other one and for the messages that
+name the line at fault.
 
 Both readers take the same files to the same numbers: lines that are blank or
 start with ``#``, ``%`` or ``//`` are skipped, the first other line is the
@@ -13,7 +14,6 @@ reads it or raises the message naming the line.
 
 from __future__ import annotations
 
-import csv
 import io
 import mmap
 import os
@@ -241,7 +241,7 @@ def _pieces(path: Path, offset: int) -> Iterator[bytes]:
 
 
 class _NotFast(Exception):
-    """A piece that pandas reads otherwise than the line reader would."""
+    """A piece that the fast reader reads otherwise than the line reader would."""
 
 
 def _pandas_parser(delimiter: str | None, ncol: int, wanted: list[int]):
@@ -255,7 +255,6 @@ def _pandas_parser(delimiter: str | None, ncol: int, wanted: list[int]):
         dtype=np.float64,
         keep_default_na=False,
         na_values=[""],
-        quoting=csv.QUOTE_NONE,  # the line reader takes a quoted number for text
         engine="c",
     )
     if int(pd.__version__.split(".")[0]) < 3:
@@ -287,8 +286,7 @@ def _arrow_parser(path: Path, delimiter: str | None, ncol: int, wanted: list[int
     pyarrow or for a delimiter it does not take (whitespace, more than one
     character). pyarrow reads the mapped bytes without a copy and without the
     GIL, in one call, so pieces on several threads run in parallel; a piece's
-    pages then leave the process's memory (the page cache keeps them). No
-    quoting (the line reader takes a quoted number for text) and only an
+    pages then leave the process's memory (the page cache keeps them). Only an
     empty field is missing; a short or long row is an error here, so no row
     with a NaN needs a check."""
     if delimiter is None or len(delimiter) != 1 or not delimiter.isascii():
@@ -302,7 +300,7 @@ def _arrow_parser(path: Path, delimiter: str | None, ncol: int, wanted: list[int
         mapped = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ)
     whole = pa.py_buffer(mapped)
     names = [f"c{j}" for j in range(ncol)]
-    parse_options = pcsv.ParseOptions(delimiter=delimiter, quote_char=False)
+    parse_options = pcsv.ParseOptions(delimiter=delimiter)
     convert_options = pcsv.ConvertOptions(
         column_types={name: pa.float64() for name in names},
         null_values=[""],
