@@ -293,7 +293,7 @@ def _arrow_parser(path: Path, delimiter: str | None, ncol: int, wanted: list[int
         return None
     try:
         import pyarrow as pa  # deferred: optional (hystcomp[parquet]), slow to import
-        import pyarrow.csv as pcsv
+        import pyarrow.csv as pcsv  # deferred: as pyarrow
     except ImportError:
         return None
     with open(path, "rb") as fh:
