@@ -187,6 +187,10 @@ _PIECES_PER_FILE = 32
 
 _MIN_PIECE_BYTES = 1 << 18
 
+_SMALL_FILE_BYTES = 1 << 26
+"""Below this size (64 MiB) pyarrow's pieces are parsed into memory that goes
+back to the system when freed (see :func:`_arrow_parser`)."""
+
 
 def _piece_bytes(size: int) -> int:
     """The length of the pieces of a file of ``size`` bytes."""
@@ -307,9 +311,11 @@ def _arrow_parser(path: Path, delimiter: str | None, ncol: int, wanted: list[int
         strings_can_be_null=False,
         quoted_strings_can_be_null=False,
     )
-    # the system allocator gives a piece's memory back when it is freed (the
-    # default pool keeps it, several times a small file's size)
-    pool = pa.system_memory_pool()
+    # pyarrow's default pool keeps freed memory for reuse, which is fast but
+    # tens of MiB, more than a small file itself; the system allocator gives
+    # a piece's memory back, at the price of fresh pages for every piece
+    small = len(mapped) < _SMALL_FILE_BYTES
+    pool = pa.system_memory_pool() if small else pa.default_memory_pool()
     none = np.empty(0, dtype=np.intp)
     page = mmap.PAGESIZE
 
@@ -332,8 +338,7 @@ def _arrow_parser(path: Path, delimiter: str | None, ncol: int, wanted: list[int
             mapped.madvise(mmap.MADV_DONTNEED, low, end - low)
         return {j: _numpy(table.column(j)) for j in wanted}, none
 
-    size = len(mapped)
-    return parse, _ranges(offset, size, lambda i: mapped.find(b"\n", i))
+    return parse, _ranges(offset, len(mapped), lambda i: mapped.find(b"\n", i))
 
 
 def _numpy(column) -> list[np.ndarray]:
