@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_1d, as_float, as_int
+from .._validate import as_1d, as_float, as_int, first_nonfinite
 from ._io import regular_file
 from ._recording_binary import load_variables, read_parquet, too_large
 from ._recording_text import read_text, sniff_delimiter
@@ -267,10 +267,12 @@ def load_recording(
 
     Notes
     -----
-    CSV and text files are read by pandas' C reader, on pieces of the file
-    parsed on a few threads, into arrays of the selected columns: with a peak
-    memory of about the result's size (``python benchmarks/recording.py``
-    measures it and the time against ``pandas.read_csv``). A file that reader
+    CSV files are read by pyarrow's CSV reader when pyarrow is installed
+    (``hystcomp[parquet]``), else by pandas' C reader (as whitespace-separated
+    text always is), on pieces of the file parsed on a few threads, into
+    arrays of the selected columns: with a peak memory of about the result's
+    size (``python benchmarks/recording.py`` measures it and the time against
+    ``pandas.read_csv``). A file that reader
     cannot take as described (comment lines among the data, ragged rows, a
     field that is not a number) is read line by line instead, which is
     several times slower and names the line at fault. Every column is read,
@@ -304,11 +306,15 @@ def load_recording(
             + ("" if tt is None else f", t: {tt.size}")
             + "; expected equal lengths"
         )
-    bad = np.zeros(len(uu), bool)
-    for a in (uu, yy, tt):
-        if a is not None:
+    signals = [a for a in (uu, yy, tt) if a is not None]
+    # the mask of bad rows only when there is one: a clean recording costs one
+    # read of each column
+    bad = None
+    if any(first_nonfinite(a) is not None for a in signals):
+        bad = np.zeros(len(uu), bool)
+        for a in signals:
             bad |= ~np.isfinite(a) if a.ndim == 1 else ~np.isfinite(a).all(axis=1)
-    if bad.any():
+    if bad is not None:
         rows = np.flatnonzero(bad)
         if nan == "raise":
             i = int(rows[0])
