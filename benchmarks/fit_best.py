@@ -1,6 +1,7 @@
 """Wall time of every family's fit and of ``identify.fit_best`` on recordings of
 up to 50k samples, and of ``hystcomp.design`` on the simulated lightly damped
-stages (the default excitation: 21 s at 20 kHz, 21 s at 10 kHz), for this
+stages (the default excitation: 21 s at 20 kHz, 21 s at 10 kHz; nominal and
+``robust=True``), for this
 checkout beside another build of hystcomp, in interleaved runs on the same
 machine.
 
@@ -73,6 +74,9 @@ for name in ("lightly_damped_stage", "off_axis_stage"):
     ex = hystcomp.excitation(stage.dt, *stage.input_range)
     y = stage.record(ex.u, seed=0)
     out[f"design {name}"] = wall(lambda: hystcomp.design(ex.u, y, stage.dt, 25.0))
+    out[f"design {name} robust"] = wall(
+        lambda: hystcomp.design(ex.u, y, stage.dt, 25.0, robust=True)
+    )
 print(json.dumps(out))
 """
 
