@@ -740,7 +740,6 @@ def _cmd_design_mimo(args) -> int:
     design (:func:`~hystcomp.commissioning.design_mimo`), one recording an
     experiment, for each ``--frequency``."""
     from .commissioning import design_mimo  # deferred: design fits models (scipy.optimize)
-    from .identify import fit_mimo  # deferred: as above
 
     for name, given in (
         ("--feedforward", args.feedforward),
@@ -761,15 +760,14 @@ def _cmd_design_mimo(args) -> int:
     dt = args.dt if args.dt is not None else recs[0].dt
     if dt is None:
         raise CliError("--dt: the recordings have no time column; give the sample time")
-    fit = fit_mimo(recs, dt, model="hammerstein", feedthrough=False)
-    check = fit_mimo(recs, dt, model="lfr", feedthrough=False)
-    rows, lines = [], []
-    for f, path, _ in targets:
+    rows, lines, d = [], [], None
+    for f, path, _ in targets:  # one identification (the first design's) for every frequency
         d = design_mimo(
             recs,
             f,
-            fit=fit,
-            check=check,
+            dt=dt,
+            fit=None if d is None else d.fit,
+            check=None if d is None else d.check,
             rc=not args.no_rc,
             decouple=not args.per_axis,
             gain_margin=args.gain_margin,

@@ -59,7 +59,7 @@ from .._validate import as_float, as_int
 from ..control import PID, Controller, DiscreteTF, MimoController
 from ..models import Affine, Hammerstein, Series
 from ._design import _margins_grid, _slopes, _tune_pid
-from ._mimo_feedforward import command_limit, mimo_feedforward
+from ._mimo_feedforward import axis_errors, command_limit, mimo_feedforward
 
 GRID_POINTS = 4096
 """Frequencies in (0, Nyquist) of the model's loci."""
@@ -130,6 +130,8 @@ class MimoDesign:
         r)_j, (M y)_j)``, driving actuator ``j``.
     fit : MimoFit
         The Hammerstein fit designed on.
+    check : MimoFit or None
+        The independent fit the predictions were also run on.
     pids : list of PID
         The PIDs as deployed (after any common scaling).
     slopes : numpy.ndarray
@@ -163,6 +165,7 @@ class MimoDesign:
 
     controller: MimoController
     fit: object
+    check: object
     pids: list
     slopes: np.ndarray
     margins: dict
@@ -228,11 +231,6 @@ class MimoDesign:
 # ------------------------------------------------------------- frequency responses
 
 
-def _delay_free(linear) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(a, b, c, d)`` of a :class:`~hystcomp.models.StateSpace`, its delays as states."""
-    return linear._delay_free()
-
-
 def _response(a, b, c, d, z: np.ndarray) -> np.ndarray:
     """``G(z) = c (z I - a)^-1 b + d`` at every ``z``, ``(len(z), p, m)``, through
     ``a``'s eigen-decomposition (a fitted ``a`` has distinct poles)."""
@@ -240,11 +238,6 @@ def _response(a, b, c, d, z: np.ndarray) -> np.ndarray:
     cv, vb = c @ V, np.linalg.solve(V, b)
     inv = 1.0 / (z[:, None] - lam[None, :])  # (n, states)
     return np.einsum("pi,ni,im->npm", cv, inv, vb) + d[None]
-
-
-def _pid_response(pid: PID, z: np.ndarray) -> np.ndarray:
-    """``Gc(z) = kp + ki z / (z - 1) + kd (z - 1) / z`` (hystcomp's PID)."""
-    return pid.kp + pid.ki * z / (z - 1.0) + pid.kd * (z - 1.0) / z
 
 
 def _axis_tf(a, b, c, d, row: np.ndarray, j: int, dt: float) -> DiscreteTF:
@@ -369,7 +362,7 @@ def _simultaneous_gain_margin(a, b, c, M, pids, corners) -> float:
 
 def _loops(G: np.ndarray, z: np.ndarray, M, pids, corners) -> list[np.ndarray]:
     """``L = K M G S`` at ``z`` for every slope corner, each ``(n, m, m)``."""
-    K = np.stack([_pid_response(p, z) for p in pids], axis=1)  # (n, m)
+    K = np.stack([p.tf()(z) for p in pids], axis=1)  # (n, m)
     KMG = K[:, :, None] * np.einsum("ij,njk->nik", M, G)
     return [KMG * s[None, None, :] for s in corners]
 
@@ -381,7 +374,7 @@ def _complementary(G: np.ndarray, z: np.ndarray, M, pids, s) -> np.ndarray:
     """``T = (I + P K)^-1 P K`` at ``z`` (``P = M G S``, ``K`` the PIDs): the
     response from the repetitive controllers' outputs (added to the decoupled
     errors before the PIDs) to the decoupled outputs, ``(n, m, m)``."""
-    K = np.stack([_pid_response(p, z) for p in pids], axis=1)  # (n, m)
+    K = np.stack([p.tf()(z) for p in pids], axis=1)  # (n, m)
     PK = np.einsum("ij,njk->nik", M, G) * (s * K)[:, None, :]
     eye = np.eye(PK.shape[1])[None]
     return np.linalg.solve(eye + PK, PK)
@@ -479,7 +472,7 @@ def _hammerstein(fit):
             f"model='hammerstein', feedthrough=False), got a model of type {type(model).__name__}"
         )
     linear = model.linear
-    a, b, c, d = _delay_free(linear)
+    a, b, c, d = linear._delay_free()  # its delays as states
     if c.shape[0] != b.shape[1]:
         raise ParameterError(
             f"fit: expected a square stage (as many outputs as inputs), got {c.shape[0]} "
@@ -643,8 +636,7 @@ def design_mimo(
     if rc:
         chosen, rc_rows = _choose_rc(plant, pids, r_period)
         rcs = _rc_of(chosen, N, plant.dt)
-    controller = MimoController(plant.M, _axes(plant, pids, lo_u, hi_u, _table(plant, ff, N), rcs))
-    plain = MimoController(plant.M, _axes(plant, pids, lo_u, hi_u, None, rcs))
+    controller, plain = _controllers(plant, pids, lo_u, hi_u, _table(plant, ff, N), rcs)
     settings = {
         "frequency_hz": frequency,
         "decouple": decouple,
@@ -665,6 +657,7 @@ def design_mimo(
     return MimoDesign(
         controller=controller,
         fit=fit,
+        check=check,
         pids=pids,
         slopes=plant.slopes,
         margins=margins,
@@ -787,7 +780,7 @@ def _tune_axes(plant: _Plant, frequency, gain_margin, phase_margin):
     for j in range(plant.m):
         Pjj = _axis_tf(a, b, c, d, plant.M[j], j, plant.dt)
         pid = _tune_pid(Pjj, tuple(plant.slopes[j]), frequency, gain_margin, phase_margin)
-        gm, pm = _margins_grid(plant.slopes[j, 1] * _pid_response(pid, z) * Pjj(z))
+        gm, pm = _margins_grid(plant.slopes[j, 1] * pid.tf()(z) * Pjj(z))
         rows.append({"axis": j, "gain_margin": gm, "phase_margin": pm})
         pids.append(pid)
     return pids, rows
@@ -907,6 +900,15 @@ def _table(plant: _Plant, ff, N: int):
         ]
     )
     return h + plant.shift[None, :]
+
+
+def _controllers(plant: _Plant, pids, lo_u, hi_u, table, rcs):
+    """The controller to deploy and the same without its feedforward (itself
+    when it has none)."""
+    controller = MimoController(plant.M, _axes(plant, pids, lo_u, hi_u, table, rcs))
+    if table is None:
+        return controller, controller
+    return controller, MimoController(plant.M, _axes(plant, pids, lo_u, hi_u, None, rcs))
 
 
 def _rc_of(row: dict, N: int, dt: float):
@@ -1084,10 +1086,7 @@ def scan_errors(y: np.ndarray, r: np.ndarray, period: int) -> dict:
     dict
         The three figures.
     """
-    span = np.ptp(r[-period:], axis=0)
-    e = (r - y)[-period:]
-    e_max = 100 * np.abs(e).max(axis=0) / span
-    e_rms = 100 * np.sqrt(np.mean(e**2, axis=0)) / span
+    e_max, e_rms = axis_errors(r[-period:], y[-period:])
     return {
         "e_max": float(e_max.max()),
         "e_rms": float(e_rms.max()),

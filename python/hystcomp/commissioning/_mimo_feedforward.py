@@ -164,14 +164,29 @@ def steady_period(predict, u_period: np.ndarray, periods: int = SETTLE_PERIODS) 
     return predict(np.tile(u_period, (periods, 1)))[-n:]
 
 
-def _errors(r: np.ndarray, y: np.ndarray) -> dict:
+def axis_errors(r: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each axis's ``(e_max, e_rms)`` of ``y`` against ``r`` (``(n, p)``), percent
+    of that axis's span of ``r`` (an axis that does not move: of 1).
+
+    Parameters
+    ----------
+    r, y : numpy.ndarray
+        ``(n, p)`` reference and output.
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+        ``(p,)`` each.
+    """
     span = np.ptp(r, axis=0)
     span = np.where(span > 0, span, 1.0)
     e = np.abs(r - y)
-    return {
-        "e_max": float(100 * np.max(e.max(axis=0) / span)),
-        "e_rms": float(100 * np.max(np.sqrt(np.mean(e**2, axis=0)) / span)),
-    }
+    return 100 * e.max(axis=0) / span, 100 * np.sqrt(np.mean(e**2, axis=0)) / span
+
+
+def _errors(r: np.ndarray, y: np.ndarray) -> dict:
+    e_max, e_rms = axis_errors(r, y)
+    return {"e_max": float(e_max.max()), "e_rms": float(e_rms.max())}
 
 
 def mimo_feedforward(
