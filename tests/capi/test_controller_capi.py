@@ -121,13 +121,17 @@ def test_c_agrees_with_python_over_a_million_samples(capi_so, tmp_path):
         lib.hystcomp_controller_free(h)
 
 
-def test_c_runs_a_controller_with_a_notch_filter(capi_so, tmp_path):
-    """The generic handle loads the model file's feedback filters: its commands
-    and its state are Python's."""
+@pytest.mark.parametrize("damped", [False, True])
+def test_c_runs_a_controller_with_a_notch_filter(capi_so, tmp_path, damped):
+    """The generic handle loads the model file's feedback filters and damping
+    loop: its commands and its state are Python's."""
     lib = _bind(capi_so)
     c = controller()
     notch = hystcomp.Biquad.notch(600.0, 120.0, 0.05, DT)
-    c = hystcomp.Controller(c.pid, c.rc, c.compensator, dt=DT, delay=4, filters=[notch])
+    loop = [hystcomp.Biquad.low_pass(500.0, 0.5, -0.4, DT)] if damped else None
+    c = hystcomp.Controller(
+        c.pid, c.rc, c.compensator, dt=DT, delay=4, filters=[notch], damping=loop
+    )
     path = hystcomp.save(c, tmp_path / "notched.json")
     n = 5000
     r = np.sin(np.arange(n) * 0.01)
@@ -142,7 +146,7 @@ def test_c_runs_a_controller_with_a_notch_filter(capi_so, tmp_path):
         assert res == 0
         np.testing.assert_array_equal(got, want)
         m = lib.hystcomp_controller_state_len(h)
-        assert m == c.state_len == controller().state_len + 2
+        assert m == c.state_len == controller().state_len + 2 + 2 * damped
         s = np.empty(m)
         assert lib.hystcomp_controller_get_state(h, s.ctypes.data_as(DP), m) == 0
         np.testing.assert_array_equal(s, c.state)

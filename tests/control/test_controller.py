@@ -298,13 +298,24 @@ def test_bad_files_are_refused_naming_the_field(path, value, field):
 
 
 def reference_loop(
-    controller, H, G, r, *, offset=0.0, noise=None, preview=False, error_filter=None
+    controller,
+    H,
+    G,
+    r,
+    *,
+    offset=0.0,
+    noise=None,
+    preview=False,
+    error_filter=None,
+    damping=None,
 ):
     """The controller around ``y = G[H[u]] + offset`` sample by sample in Python:
     ``G`` as its difference equation (direct form I over the normalised
     coefficients), ``H`` by its stepper, the controller by :meth:`step`; with
     ``error_filter`` (``e_k -> x_k``) the controller is given the measurement
-    ``r - x``, so that it sees the filtered error. Returns ``(y, u, e)``."""
+    ``r - x``, so that it sees the filtered error; with ``damping`` (``e_k ->
+    d_k``) its compensator is given the (previewed) reference plus ``d_k``.
+    Returns ``(y, u, e)``."""
     n = r.size
     w = np.zeros(n) if noise is None else noise
     b = np.asarray(G.num, float) / G.den[0]
@@ -319,6 +330,8 @@ def reference_loop(
         y[k] = g + offset
         ra = r[min(k + controller.delay, n - 1)] if preview else None
         meas = y[k] + w[k]
+        if damping is not None:
+            ra = (r[k] if ra is None else ra) + damping(r[k] - meas)
         if error_filter is not None:
             meas = r[k] - error_filter(r[k] - meas)
         u[k] = controller.step(float(r[k]), float(meas), ra)
@@ -381,6 +394,46 @@ def biquad_stepper(b, a):
         return y
 
     return step
+
+
+def test_a_damping_loop_is_the_loop_with_its_filtered_error_fed_forward():
+    """Controller(..., damping=[low pass]) around a hysteretic plant equals the
+    controller without it stepped with its compensator fed the previewed
+    reference plus the low pass's difference equation on the raw error (a notch
+    on the feedback path beside it); the loop round-trips through the model
+    file and is refused by name when it is not linear."""
+    pid, rc, H = pieces()
+    G = hystcomp.DiscreteTF([0.0, 0.0, 0.25, 0.1], [1.0, -0.9, 0.25], DT)
+    stage_h = hystcomp.PrandtlIshlinskii([0.0, 0.15, 0.3], [0.7, 0.2, 0.1])
+    notch = hystcomp.Biquad.notch(900.0, 200.0, 0.02, DT)
+    ppf = hystcomp.Biquad.low_pass(700.0, 0.4, -0.5, DT)
+    kw = dict(dt=DT, delay=2, u_min=-0.6, u_max=0.4)
+    plain = hystcomp.Controller(pid, rc, H.inverse(), **kw)
+    notched = hystcomp.Controller(pid, rc, H.inverse(), filters=[notch], **kw)
+    c = hystcomp.Controller(pid, rc, H.inverse(), filters=[notch], damping=[ppf], **kw)
+    r, _ = signals(900)
+    res = c.simulate(hystcomp.Cascade(stage_h, G), r, preview=True)
+
+    def filt(q):
+        p = q.params()
+        return biquad_stepper([p[k] for k in ("b0", "b1", "b2")], [p["a1"], p["a2"]])
+
+    y, u, e = reference_loop(
+        plain, stage_h, G, r, preview=True, error_filter=filt(notch), damping=filt(ppf)
+    )
+    for got, want in ((res.y, y), (res.u, u), (res.e, e)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    without = notched.simulate(hystcomp.Cascade(stage_h, G), r, preview=True)
+    assert np.abs(res.u - without.u).max() > 1e-3
+    back = hystcomp.Controller.from_dict(json.loads(json.dumps(c.to_dict())))
+    assert back == c and back.damping == (ppf,) and back.filters == (notch,)
+    assert c.state_len == notched.state_len + 2
+    with pytest.raises(ParameterError, match="^damping: expected blocks of linear kinds"):
+        hystcomp.Controller(pid, dt=DT, damping=[hystcomp.Play(0.1)])
+    with pytest.raises(ParameterError, match="^damping: "):
+        hystcomp.Controller(pid, dt=DT, damping=[hystcomp.Biquad.low_pass(900.0, 0.5, 1.0, 2 * DT)])
+    with pytest.raises(ParameterError, match="^damping: expected operators"):
+        hystcomp.Controller(pid, dt=DT, damping=[1.0])
 
 
 def test_a_notch_filter_is_the_loop_with_the_notch_cascaded():

@@ -259,6 +259,17 @@ def hostile() -> dict[str, str | bytes]:
         "controller_preview_past_too_many": json.dumps(
             _doc("Controller", pid=_pid(), dt=1e-4, preview_taps=[1.0, 0.5], preview_past=2)
         ),
+        "controller_damping_play": json.dumps(
+            _doc("Controller", pid=_pid(), dt=1e-4, damping=[json.loads(play)])
+        ),
+        "controller_damping_dt": json.dumps(
+            _doc(
+                "Controller",
+                pid=_pid(),
+                dt=1e-4,
+                damping=[hystcomp.Biquad.low_pass(500.0, 0.5, -0.3, 2e-4).to_dict()],
+            )
+        ),
         "cascade_nested": json.dumps(
             _doc("Cascade", H=repetitive_stage().plant.to_dict(), G=repetitive_stage().G.to_dict())
         ),

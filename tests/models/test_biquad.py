@@ -57,6 +57,22 @@ def test_notch_is_the_prewarped_bilinear_transform_of_its_prototype(f0, width, d
     assert gain[3] == pytest.approx(1.0, abs=1e-2)
 
 
+@pytest.mark.parametrize(("f0", "zeta", "gain"), [(800.0, 0.5, -0.3), (150.0, 0.05, 2.0)])
+def test_low_pass_is_the_prewarped_bilinear_transform_of_its_prototype(f0, zeta, gain):
+    q = hystcomp.Biquad.low_pass(f0, zeta, gain, DT)
+    w0 = 2.0 / DT * math.tan(math.pi * f0 * DT)  # prewarped
+    b, a = sig.bilinear([gain * w0**2], [1.0, 2.0 * zeta * w0, w0**2], fs=1.0 / DT)
+    b = np.pad(b, (3 - b.size, 0))
+    np.testing.assert_allclose(q.num, b / a[0], rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(q.den, a / a[0], rtol=1e-9, atol=1e-12)
+    h = q.freqresp(2 * np.pi * np.array([0.0, f0]))[1]
+    assert h[0].real == pytest.approx(gain, rel=1e-9)
+    assert abs(h[1]) == pytest.approx(abs(gain) / (2 * zeta), rel=1e-9)
+    for name, args in [("zeta", (f0, 0.0, gain, DT)), ("f0", (0.6 / DT, zeta, gain, DT))]:
+        with pytest.raises(ParameterError, match=name):
+            hystcomp.Biquad.low_pass(*args)
+
+
 def test_inverse_undoes_a_minimum_phase_section():
     q = hystcomp.Biquad(1.0, -0.5, 0.2, -1.2, 0.5, DT)
     u = _input()

@@ -18,7 +18,10 @@
 //! prewarping, from the analog prototype
 //! `(s^2 + 2 depth zeta w0 s + w0^2) / (s^2 + 2 zeta w0 s + w0^2)`, `zeta =
 //! width / (2 f0)`: its gain is `depth` at `f0` exactly, 1 at DC and at
-//! Nyquist.
+//! Nyquist. [`Biquad::low_pass`] designs the second-order low pass
+//! `gain w0^2 / (s^2 + 2 zeta w0 s + w0^2)` the same way (gain `gain` at DC,
+//! `gain / (2 zeta)` at `f0`, 0 at Nyquist): with a negative gain, the
+//! positive-position-feedback filter of a damping loop.
 use crate::error::{check_finite1, Error, Result, SampleTime};
 use crate::operator::Operator;
 
@@ -41,6 +44,22 @@ pub struct Biquad {
     inverse: bool,
     /// What [`Operator::step`] runs: `b` and `a`, or those of the inverse.
     run: ([f64; 3], [f64; 2]),
+}
+
+/// A design's sample time checked, and its frequency `f0` (finite) inside
+/// `(0, 1 / (2 dt))`; returns the sample time.
+fn design_frequency(f0: f64, dt: f64) -> Result<f64> {
+    let dt = SampleTime::check("dt", dt)?;
+    if f0 <= 0.0 {
+        return Err(Error::NotPositive("f0"));
+    }
+    if f0 * dt >= 0.5 {
+        return Err(Error::Expected(
+            "f0",
+            "a frequency below the Nyquist frequency 1 / (2 dt)",
+        ));
+    }
+    Ok(dt)
 }
 
 /// Whether `1 + c1 z^-1 + c2 z^-2` has both roots inside the unit circle.
@@ -86,16 +105,7 @@ impl Biquad {
         check_finite1("f0", f0)?;
         check_finite1("width", width)?;
         check_finite1("depth", depth)?;
-        let dt = SampleTime::check("dt", dt)?;
-        if f0 <= 0.0 {
-            return Err(Error::NotPositive("f0"));
-        }
-        if f0 * dt >= 0.5 {
-            return Err(Error::Expected(
-                "f0",
-                "a frequency below the Nyquist frequency 1 / (2 dt)",
-            ));
-        }
+        let dt = design_frequency(f0, dt)?;
         if width <= 0.0 {
             return Err(Error::NotPositive("width"));
         }
@@ -113,6 +123,28 @@ impl Biquad {
             (1.0 - 2.0 * depth * zeta * k + k2) / d0,
         ];
         Biquad::new(b, [mid, (1.0 - 2.0 * zeta * k + k2) / d0], dt)
+    }
+
+    /// The second-order low pass `gain w0^2 / (s^2 + 2 zeta w0 s + w0^2)`
+    /// (`w0 = 2 pi f0`, `0 < f0 < 1 / (2 dt)`, `zeta > 0`, `gain` finite) by
+    /// the bilinear transform prewarped at `f0`. With `K = tan(pi f0 dt)` and
+    /// `d0 = 1 + 2 zeta K + K^2`: `b = gain K^2 [1, 2, 1] / d0`, `a = [2 (K^2 -
+    /// 1), 1 - 2 zeta K + K^2] / d0`: gain `gain` at DC, `gain / (2 zeta)` at
+    /// `f0` exactly.
+    pub fn low_pass(f0: f64, zeta: f64, gain: f64, dt: f64) -> Result<Self> {
+        check_finite1("f0", f0)?;
+        check_finite1("zeta", zeta)?;
+        check_finite1("gain", gain)?;
+        let dt = design_frequency(f0, dt)?;
+        if zeta <= 0.0 {
+            return Err(Error::NotPositive("zeta"));
+        }
+        let k = libm::tan(core::f64::consts::PI * f0 * dt);
+        let k2 = k * k;
+        let d0 = 1.0 + 2.0 * zeta * k + k2;
+        let g = gain * k2 / d0;
+        let a = [2.0 * (k2 - 1.0) / d0, (1.0 - 2.0 * zeta * k + k2) / d0];
+        Biquad::new([g, 2.0 * g, g], a, dt)
     }
 
     /// The section's numerator `[b0, b1, b2]` (also of its inverse block).
@@ -241,12 +273,15 @@ model_file_params! {
     }
 
     impl PlainParams for BiquadParams {
-        /// `"notch"`: [`Biquad::notch`] of `[f0, width, depth, dt]`.
+        /// `"notch"`: [`Biquad::notch`] of `[f0, width, depth, dt]`;
+        /// `"low_pass"`: [`Biquad::low_pass`] of `[f0, zeta, gain, dt]`.
         fn design(name: &str, args: &[f64]) -> Option<crate::error::Result<Self>> {
-            let ("notch", &[f0, width, depth, dt]) = (name, args) else {
-                return None;
+            let made = match (name, args) {
+                ("notch", &[f0, width, depth, dt]) => Biquad::notch(f0, width, depth, dt),
+                ("low_pass", &[f0, zeta, gain, dt]) => Biquad::low_pass(f0, zeta, gain, dt),
+                _ => return None,
             };
-            Some(Biquad::notch(f0, width, depth, dt).map(|q| {
+            Some(made.map(|q| {
                 let ([b0, b1, b2], [a1, a2]) = (q.b(), q.a());
                 BiquadParams {
                     b0,
@@ -309,6 +344,31 @@ mod tests {
             assert!((gain(&q, 0.5 / dt) - 1.0).abs() < 1e-9);
             assert!((gain(&q, f0 / 20.0) - 1.0).abs() < 1e-2);
         }
+    }
+
+    #[test]
+    fn low_pass_gains_at_dc_f0_and_nyquist() {
+        for (f0, zeta, g, dt) in [
+            (800.0, 0.5, -0.3, 5e-5),
+            (120.0, 0.05, 2.0, 1e-3),
+            (4000.0, 1.2, 1.0, 1e-4),
+        ] {
+            let q = Biquad::low_pass(f0, zeta, g, dt).unwrap();
+            assert!((gain(&q, 0.0) - g.abs()).abs() < 1e-9 * g.abs());
+            let at = gain(&q, f0);
+            assert!(
+                (at - g.abs() / (2.0 * zeta)).abs() < 1e-9 * at,
+                "{f0}: {at}"
+            );
+            assert!(gain(&q, 0.5 / dt) < 1e-9);
+            assert_eq!(q.b()[0].signum(), g.signum());
+        }
+        let n = |f0, zeta, g, dt| Biquad::low_pass(f0, zeta, g, dt).unwrap_err().parameter();
+        assert_eq!(n(0.0, 0.5, 1.0, 1e-3), "f0");
+        assert_eq!(n(500.0, 0.5, 1.0, 1e-3), "f0");
+        assert_eq!(n(100.0, 0.0, 1.0, 1e-3), "zeta");
+        assert_eq!(n(100.0, 0.5, f64::NAN, 1e-3), "gain");
+        assert_eq!(n(100.0, 0.5, 1.0, -1.0), "dt");
     }
 
     #[test]

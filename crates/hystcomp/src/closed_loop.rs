@@ -229,9 +229,10 @@ impl<'a> ClosedLoop<'a> {
         self.run_with::<true, false, false>(s, r, noise, out)
     }
 
-    /// Whether the loop has an output offset or feedback filters.
+    /// Whether the loop has an output offset, feedback filters or a damping
+    /// loop.
     fn has_extras(&self) -> bool {
-        self.offset != 0.0 || !self.controller.filters().is_empty()
+        self.offset != 0.0 || self.controller.has_blocks()
     }
 
     /// [`ClosedLoop::run_with`] for this loop's extras. An output offset is an

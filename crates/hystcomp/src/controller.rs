@@ -27,6 +27,25 @@
 //! notch that keeps the loop off a resonance belongs. The anti-windup below
 //! judges with `x`.
 //!
+//! # Damping loop
+//! A damping loop `D` ([`Controller::with_damping`], linear blocks in
+//! series, e.g. a positive-position-feedback filter) runs on the raw error
+//! and adds to the compensator's input:
+//!
+//! ```text
+//! d_k   = D(e)_k
+//! u_ff  = H^-1(r_ahead_k + d_k)          (H^-1(ff[k mod N] + d_k) with a feedforward)
+//! ```
+//!
+//! through the compensator, so that the hysteresis is compensated on this
+//! path too and, with `H^-1` exact, the stage's linear part `G` sees the
+//! loop `1 + G D` whatever the hysteresis slope: the inner loop that
+//! damps a resonance. The feedforward still inverts `G` alone: with
+//! `v = R / G` at a harmonic, `v + D e` is the inversion of the damped
+//! plant `G / (1 + G D)` rewritten on the error. Without a compensator
+//! `d_k` adds to the command; with the compensator on the command (Shan &
+//! Leang's Fig. 2(b)) to the PID's output before it.
+//!
 //! Without an RC `c_k = 0`; without a compensator `u_ff = 0`; without limits
 //! nothing is clamped and the feedback is exactly the linear `Gc(z)` (with
 //! the RC, Shan & Leang's Fig. 1(a)).
@@ -155,10 +174,17 @@ pub struct Controller {
     ff_len: usize,
     /// Where the compensator acts.
     at: CompensatorAt,
-    /// The feedback filters on the error, first to last (linear kinds).
+    /// The feedback filters on the error, first to last (linear kinds),
+    /// then the damping loop's blocks: one list, so that one state vector
+    /// and one check serve both.
     filters: Vec<AnyOperator>,
+    /// How many of `filters` are feedback filters (the rest: the damping
+    /// loop).
+    series: usize,
     /// Their states' total length.
     filt_len: usize,
+    /// The feedback filters' part of it.
+    series_len: usize,
     /// What replaces the previewed reference as the compensator's input, if
     /// anything (boxed: rarely present, and it keeps the controller small).
     input: Option<alloc::boxed::Box<Input>>,
@@ -239,6 +265,11 @@ const REFUSED_ERROR: Error = Error::Expected(
 const REFUSED_FILTERS: Error = Error::Expected(
     "filters",
     "a finite output of the feedback filters (this sample overflows them); \
+     the sample is refused and the state is unchanged",
+);
+const REFUSED_DAMPING: Error = Error::Expected(
+    "damping",
+    "a finite output of the damping loop (this sample overflows it); \
      the sample is refused and the state is unchanged",
 );
 const REFUSED_RC: Error = Error::Expected(
@@ -325,7 +356,9 @@ impl Controller {
             ff_len,
             at: CompensatorAt::Reference,
             filters: Vec::new(),
+            series: 0,
             filt_len: 0,
+            series_len: 0,
             input: None,
         })
     }
@@ -336,26 +369,57 @@ impl Controller {
     /// the RC and the PID (`Expected("filters", ..)` for a kind that is not
     /// linear; at most [`MAX_FILTERS`], `AtMost("filters", ..)`).
     pub fn with_filters(self, filters: Vec<AnyOperator>) -> Result<Self> {
-        if filters.len() > MAX_FILTERS {
-            return Err(Error::AtMost("filters", MAX_FILTERS, "blocks"));
-        }
-        if !filters.iter().all(AnyOperator::is_linear) {
-            return Err(Error::Expected(
-                "filters",
-                "blocks of linear kinds (e.g. a Biquad)",
-            ));
-        }
-        let filt_len = filters.iter().map(|f| f.state_len()).sum();
-        Ok(Controller {
+        linear_blocks("filters", &filters)?;
+        let series = filters.len();
+        let damping = self.damping().to_vec();
+        Ok(self.with_blocks(filters, series, damping))
+    }
+
+    /// The same controller with the damping loop `damping` (module docs,
+    /// "Damping loop"): blocks of linear kinds run in order on the raw
+    /// error, their output added to the compensator's input; the same
+    /// checks as [`Controller::with_filters`], naming `damping`.
+    pub fn with_damping(self, damping: Vec<AnyOperator>) -> Result<Self> {
+        linear_blocks("damping", &damping)?;
+        let filters = self.filters().to_vec();
+        let series = filters.len();
+        Ok(self.with_blocks(filters, series, damping))
+    }
+
+    /// The controller with `filters` then `damping` as its blocks.
+    fn with_blocks(
+        self,
+        mut filters: Vec<AnyOperator>,
+        series: usize,
+        damping: Vec<AnyOperator>,
+    ) -> Self {
+        filters.extend(damping);
+        let lens = filters.iter().map(|f| f.state_len());
+        let series_len = lens.clone().take(series).sum();
+        let filt_len = lens.sum();
+        Controller {
             filters,
+            series,
             filt_len,
+            series_len,
             ..self
-        })
+        }
     }
 
     /// The feedback filters, first to last (empty without any).
     pub fn filters(&self) -> &[AnyOperator] {
-        &self.filters
+        &self.filters[..self.series]
+    }
+
+    /// The damping loop's blocks, first to last (empty without one).
+    pub fn damping(&self) -> &[AnyOperator] {
+        &self.filters[self.series..]
+    }
+
+    /// Whether the controller has feedback filters or a damping loop (a
+    /// loop without either may skip their branch).
+    pub(crate) fn has_blocks(&self) -> bool {
+        !self.filters.is_empty()
     }
 
     /// The same controller with one period of feedforward, played back by
@@ -580,16 +644,16 @@ impl Controller {
     /// The feedback filters run on the error `e` (their states in `state`).
     #[inline(always)]
     fn filtered(&self, state: &mut [f64], e: f64) -> f64 {
-        let mut x = e;
-        let mut at = 0;
-        for f in &self.filters {
-            let n = f.state_len();
-            if let Some(st) = state.get_mut(at..at + n) {
-                x = f.step(st, x);
-            }
-            at += n;
-        }
-        x
+        let (series, _) = state.split_at_mut(self.series_len.min(state.len()));
+        chain(self.filters(), series, e)
+    }
+
+    /// The damping loop run on the error `e` (its states after the
+    /// filters' in `state`).
+    #[inline(always)]
+    fn damped(&self, state: &mut [f64], e: f64) -> f64 {
+        let (_, damping) = state.split_at_mut(self.series_len.min(state.len()));
+        chain(self.damping(), damping, e)
     }
 
     /// Whether `s` has the shape of this controller's states.
@@ -672,8 +736,12 @@ impl Controller {
         if u.is_finite() & mid.is_finite() & pid & rc & filt {
             return None;
         }
-        Some(if !filt {
+        let (series, _) = s.filt.split_at(self.series_len.min(s.filt.len()));
+        let series_ok = series.iter().all(|v| v.is_finite());
+        Some(if !series_ok {
             REFUSED_FILTERS
+        } else if !filt {
+            REFUSED_DAMPING
         } else if !rc {
             REFUSED_RC
         } else {
@@ -698,7 +766,7 @@ impl Controller {
     /// whose command or new state would not be finite is refused the same
     /// way, with `Expected` naming the first block in signal order that gave
     /// a non-finite value: `"error"` (`r - y` overflows), `"filters"`,
-    /// `"rc"`, `"compensator"` (a reference outside its input range) or
+    /// `"damping"`, `"rc"`, `"compensator"` (a reference outside its input range) or
     /// `"pid"`. Never allocates: the state is kept in its own scratch.
     #[inline]
     pub fn step(&self, s: &mut ControllerState, r: f64, y: f64, r_ahead: f64) -> Result<f64> {
@@ -822,11 +890,17 @@ impl Controller {
     ) -> (f64, f64, f64) {
         let e = r - y;
         // The error the RC and the PID see: `e` through the filters.
-        let filtered = FILTERED && !self.filters.is_empty();
+        let filtered = FILTERED && self.series > 0;
         let x = if filtered {
             self.filtered(&mut s.filt, e)
         } else {
             e
+        };
+        // The damping loop's term of the compensator's input.
+        let d = if FILTERED && self.series < self.filters.len() {
+            self.damped(&mut s.filt, e)
+        } else {
+            0.0
         };
         match self.at {
             CompensatorAt::Reference => {
@@ -840,9 +914,9 @@ impl Controller {
                     Some(&v) => {
                         let next = s.tick + 1;
                         s.tick = if next == ff_period.len() { 0 } else { next };
-                        (v, v)
+                        (v + d, v + d)
                     }
-                    None => (ahead, 0.0),
+                    None => (ahead + d, d),
                 };
                 let ff = match &self.compensator {
                     Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, wanted),
@@ -876,7 +950,7 @@ impl Controller {
                     self.pid.step_short::<FUSED>(&mut s.pid, x + c)
                 } else {
                     self.pid.step(&mut s.pid, x + c)
-                };
+                } + d;
                 let u = match &self.compensator {
                     Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, uc),
                     None => uc,
@@ -916,8 +990,8 @@ impl Controller {
 
     /// Values in the flat form of a state: the PID's 2, the RC's
     /// [`RepetitiveControl::flat_len`] (none without an RC), the
-    /// compensator's state, the filters' and, with a feedforward, its
-    /// position (one value).
+    /// compensator's state, the filters' then the damping loop's and, with a
+    /// feedforward, its position (one value).
     pub fn state_len(&self) -> usize {
         2 + self.rc.as_ref().map_or(0, |rc| rc.flat_len())
             + self.ff_len
@@ -929,7 +1003,7 @@ impl Controller {
     /// Write a state into `out` (length [`Controller::state_len`], else
     /// `LengthMismatch("state")`): `[integral, previous error, RC state
     /// (A_lag, A_lead, delay line oldest first), compensator state, the
-    /// filters' states in order, the feedforward's position (with one: the
+    /// filters' states in order then the damping loop's, the feedforward's position (with one: the
     /// sample of its period the next sample plays), the preview filter's past
     /// references (with one: newest first)]`. No allocation.
     pub fn get_state(&self, s: &ControllerState, out: &mut [f64]) -> Result<()> {
@@ -1015,6 +1089,37 @@ impl Controller {
         s.past.copy_from_slice(past);
         Ok(())
     }
+}
+
+/// Blocks for a controller's `field` (its feedback filters or its damping
+/// loop): at most [`MAX_FILTERS`] (`AtMost`), of linear kinds (`Expected`).
+fn linear_blocks(field: &'static str, blocks: &[AnyOperator]) -> Result<()> {
+    if blocks.len() > MAX_FILTERS {
+        return Err(Error::AtMost(field, MAX_FILTERS, "blocks"));
+    }
+    if !blocks.iter().all(AnyOperator::is_linear) {
+        return Err(Error::Expected(
+            field,
+            "blocks of linear kinds (e.g. a Biquad)",
+        ));
+    }
+    Ok(())
+}
+
+/// `x` through `blocks` in order, their states one after the other in
+/// `state`.
+#[inline(always)]
+fn chain(blocks: &[AnyOperator], state: &mut [f64], x: f64) -> f64 {
+    let mut x = x;
+    let mut at = 0;
+    for f in blocks {
+        let n = f.state_len();
+        if let Some(st) = state.get_mut(at..at + n) {
+            x = f.step(st, x);
+        }
+        at += n;
+    }
+    x
 }
 
 /// `op`'s step inside the feedback step. `SHORT` (a closed loop's short
@@ -1331,29 +1436,18 @@ pub(crate) mod tests {
         // equation, written here (measurement r - F(e)), with limits, RC,
         // compensator and preview.
         let f = notch();
-        let AnyOperator::Biquad(q) = &f else {
-            unreachable!()
-        };
-        let (b, a) = (q.b(), q.a());
         let pid = Pid::new(0.3, 0.05, 0.02).unwrap();
         let plain =
             Controller::new(pid, Some(rc()), Some(pi_inverse()), 1e-4, 2, -0.7, 0.9).unwrap();
-        let c = plain.clone().with_filters(vec![f.clone(), f]).unwrap();
+        let c = plain
+            .clone()
+            .with_filters(vec![f.clone(), f.clone()])
+            .unwrap();
         let (r, y) = signals(600);
         let mut u = vec![0.0; r.len()];
         c.run(&mut c.state(), &r, &y, &mut u).unwrap();
         let e: Vec<f64> = r.iter().zip(&y).map(|(a, b)| a - b).collect();
-        let biquad = |x: &[f64]| -> Vec<f64> {
-            let mut out = vec![0.0; x.len()];
-            for k in 0..x.len() {
-                let at = |v: &[f64], d: usize| if k >= d { v[k - d] } else { 0.0 };
-                out[k] = b[0] * x[k] + b[1] * at(x, 1) + b[2] * at(x, 2)
-                    - a[0] * at(&out, 1)
-                    - a[1] * at(&out, 2);
-            }
-            out
-        };
-        let ef = biquad(&biquad(&e));
+        let ef = biquad_reference(&f, &biquad_reference(&f, &e));
         let mut s = plain.state();
         let n = r.len();
         let mut clamped = 0;
@@ -1371,6 +1465,130 @@ pub(crate) mod tests {
         assert!(u.iter().zip(&u0).any(|(a, b)| (a - b).abs() > 1e-3));
         // Its state is part of the flat state, after the compensator's.
         assert_eq!(c.state_len(), plain.state_len() + 4);
+    }
+
+    fn low_pass(gain: f64) -> AnyOperator {
+        AnyOperator::Biquad(crate::biquad::Biquad::low_pass(800.0, 0.5, gain, 1e-4).unwrap())
+    }
+
+    /// The difference equation of a biquad block on `x`, written here.
+    fn biquad_reference(q: &AnyOperator, x: &[f64]) -> Vec<f64> {
+        let AnyOperator::Biquad(q) = q else {
+            unreachable!()
+        };
+        let (b, a) = (q.b(), q.a());
+        let mut out = vec![0.0; x.len()];
+        for k in 0..x.len() {
+            let at = |v: &[f64], d: usize| if k >= d { v[k - d] } else { 0.0 };
+            out[k] = b[0] * x[k] + b[1] * at(x, 1) + b[2] * at(x, 2)
+                - a[0] * at(&out, 1)
+                - a[1] * at(&out, 2);
+        }
+        out
+    }
+
+    #[test]
+    fn a_damping_loop_adds_its_filtered_error_to_the_compensator_input() {
+        // The controller with a damping loop equals the controller without it
+        // fed the previewed reference plus D(e), D's difference equation
+        // written here on the raw error, with a notch on the feedback path,
+        // limits, RC and compensator; and with a feedforward, its sample plus
+        // D(e).
+        let pid = Pid::new(0.3, 0.05, 0.02).unwrap();
+        let d = low_pass(-0.4);
+        let (r, y) = signals(600);
+        let n = r.len();
+        let e: Vec<f64> = r.iter().zip(&y).map(|(a, b)| a - b).collect();
+        let de = biquad_reference(&d, &e);
+        let base = Controller::new(pid, Some(rc()), Some(pi_inverse()), 1e-4, 2, -0.7, 0.9)
+            .unwrap()
+            .with_filters(vec![notch()])
+            .unwrap();
+        let ff: Vec<f64> = (0..50)
+            .map(|k| 0.4 + 0.3 * (k as f64 / 8.0).sin())
+            .collect();
+        for with_ff in [false, true] {
+            let plain = if with_ff {
+                base.clone().with_feedforward(ff.clone()).unwrap()
+            } else {
+                base.clone()
+            };
+            // built in either order, the same controller
+            let c = plain.clone().with_damping(vec![d.clone()]).unwrap();
+            let c2 = Controller::new(pid, Some(rc()), Some(pi_inverse()), 1e-4, 2, -0.7, 0.9)
+                .unwrap()
+                .with_damping(vec![d.clone()])
+                .and_then(|c| c.with_filters(vec![notch()]))
+                .and_then(|c| {
+                    if with_ff {
+                        c.with_feedforward(ff.clone())
+                    } else {
+                        Ok(c)
+                    }
+                })
+                .unwrap();
+            assert_eq!(c, c2);
+            assert_eq!(c.damping().len(), 1);
+            assert_eq!(c.filters().len(), 1);
+            let mut u = vec![0.0; n];
+            c.run(&mut c.state(), &r, &y, &mut u).unwrap();
+            // the reference: a controller without the loop whose compensator
+            // is fed the same input (without a feedforward, the preview plus
+            // D(e); with one, a controller without it fed ff + D(e))
+            let plain_ref = if with_ff { base.clone() } else { plain.clone() };
+            let mut s = plain_ref.state();
+            let mut clamped = 0;
+            for k in 0..n {
+                let wanted = if with_ff {
+                    ff[k % ff.len()]
+                } else {
+                    r[(k + 2).min(n - 1)]
+                };
+                let want = plain_ref.step(&mut s, r[k], y[k], wanted + de[k]).unwrap();
+                assert!(
+                    (u[k] - want).abs() <= 1e-9,
+                    "{with_ff} {k}: {} vs {want}",
+                    u[k]
+                );
+                clamped += usize::from(u[k] == 0.9 || u[k] == -0.7);
+            }
+            assert!(clamped > 0, "the limits act");
+            // Its state follows the filters' in the flat state.
+            assert_eq!(c.state_len(), plain.state_len() + 2);
+        }
+        // Without a compensator D(e) adds to the command.
+        let plain = Controller::new(pid, None, None, 1e-4, 0, -50.0, 50.0).unwrap();
+        let c = plain.clone().with_damping(vec![d.clone()]).unwrap();
+        let mut u = vec![0.0; n];
+        c.run(&mut c.state(), &r, &y, &mut u).unwrap();
+        let mut u0 = vec![0.0; n];
+        plain.run(&mut plain.state(), &r, &y, &mut u0).unwrap();
+        for k in 0..n {
+            assert!((u[k] - (u0[k] + de[k])).abs() <= 1e-9, "{k}");
+        }
+    }
+
+    #[test]
+    fn a_damping_loop_is_checked_and_refused_by_name() {
+        let c = proportional();
+        let play = AnyOperator::Play(Play::new(0.1, 0.0).unwrap());
+        assert!(matches!(
+            c.clone().with_damping(vec![low_pass(1.0), play]),
+            Err(Error::Expected("damping", _))
+        ));
+        assert_eq!(
+            c.clone().with_damping(vec![low_pass(1.0); MAX_FILTERS + 1]),
+            Err(Error::AtMost("damping", MAX_FILTERS, "blocks"))
+        );
+        // a loop that overflows is refused naming it, the state unchanged
+        let c = c.with_damping(vec![low_pass(1e300)]).unwrap();
+        let mut s = c.state();
+        let before = s.clone();
+        assert!(matches!(
+            c.step(&mut s, 1e10, -1e10, f64::NAN),
+            Err(Error::Expected("damping", _))
+        ));
+        assert_eq!(s, before);
     }
 
     #[test]

@@ -31,6 +31,22 @@ def _limit(name: str, v) -> float | None:
     return None if v is None else as_float(name, v)
 
 
+def _blocks(name: str, blocks, dt: float) -> tuple:
+    """A controller's list of linear blocks (``filters`` or ``damping``) as a
+    tuple, each an operator at ``dt`` when it has a sample time (the core
+    checks that each is of a linear kind, naming ``name``)."""
+    out = tuple(() if blocks is None else blocks)
+    for i, f in enumerate(out):
+        if not isinstance(f, Operator):
+            raise ParameterError(
+                f"{name}: expected operators of linear kinds (e.g. a Biquad), "
+                f"got {type(f).__name__} at {i}"
+            )
+        if getattr(f, "dt", None) is not None:
+            same_dt(name, f.dt, dt, "the controller")
+    return out
+
+
 def _restore(d: dict[str, Any], state) -> Controller:
     """A controller from its dict at ``state`` (what pickles made before
     :class:`CoreModelCopies` call)."""
@@ -55,6 +71,14 @@ class Controller(CoreModelCopies, Model):
       ``u_ff = H^-1(r_ahead)``: with the delay as preview the command leads the
       reference by the delay;
     - ``u = clamp(u_ff + u_fb, u_min, u_max)``.
+
+    A ``damping`` loop ``D`` (linear blocks, e.g. a positive-position-feedback
+    filter, a :meth:`Biquad.low_pass <hystcomp.Biquad.low_pass>` of negative
+    gain) runs on the raw error and adds to the compensator's input,
+    ``u_ff = H^-1(r_ahead + D(e))``: through the
+    compensator, so that the stage's linear part ``G`` sees the inner loop ``1 + G
+    D`` whatever the hysteresis slope, the loop that damps a resonance (without a
+    compensator ``D(e)`` adds to the command).
 
     With a ``feedforward`` (one period of ``N`` samples, for a periodic scan) the
     compensator takes ``feedforward[k mod N]`` in place of ``r_ahead``:
@@ -102,6 +126,10 @@ class Controller(CoreModelCopies, Model):
         the PID: blocks of linear kinds (e.g. a notch,
         :meth:`Biquad.notch <hystcomp.Biquad.notch>`), each at ``dt`` when it
         has a sample time (at most 16).
+    damping : list of Operator, optional
+        The damping loop's blocks, run in order on the tracking error, their
+        output added to the compensator's input (above): linear kinds, each at
+        ``dt`` when it has a sample time (at most 16).
     feedforward : array_like, optional
         One period of feedforward (1-D, 1 to 2^20 finite samples) played back by
         sample count: in the compensator's input units (the wanted output of the
@@ -142,6 +170,7 @@ class Controller(CoreModelCopies, Model):
         feedforward=None,
         preview_taps=None,
         preview_past: int = 0,
+        damping=None,
     ):
         if not isinstance(pid, PID):
             raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
@@ -160,15 +189,8 @@ class Controller(CoreModelCopies, Model):
             same_dt("rc", rc.dt, self.dt, "the controller")
         if getattr(compensator, "dt", None) is not None:  # a timed kind, or a Series with one
             same_dt("compensator", compensator.dt, self.dt, "the controller")
-        self.filters = tuple(() if filters is None else filters)
-        for i, f in enumerate(self.filters):
-            if not isinstance(f, Operator):
-                raise ParameterError(
-                    f"filters: expected operators of linear kinds (e.g. a Biquad), "
-                    f"got {type(f).__name__} at {i}"
-                )
-            if getattr(f, "dt", None) is not None:
-                same_dt("filters", f.dt, self.dt, "the controller")
+        self.filters = _blocks("filters", filters, self.dt)
+        self.damping = _blocks("damping", damping, self.dt)
         self.pid = pid
         self.rc = rc
         self.compensator = compensator
@@ -220,6 +242,8 @@ class Controller(CoreModelCopies, Model):
             p["u_max"] = self.u_max
         if self.filters:
             p["filters"] = list(self.filters)
+        if self.damping:
+            p["damping"] = list(self.damping)
         if self.feedforward is not None:
             p["feedforward"] = self.feedforward.tolist()
         if self.preview_taps is not None:
@@ -236,7 +260,8 @@ class Controller(CoreModelCopies, Model):
         rc = RepetitiveControl.from_dict(p.pop("rc")) if "rc" in p else None
         comp = Model.from_dict(p.pop("compensator")) if "compensator" in p else None
         filters = [Model.from_dict(f) for f in p.pop("filters", ())]
-        return cls(pid, rc, comp, filters=filters or None, **p)
+        damping = [Model.from_dict(f) for f in p.pop("damping", ())]
+        return cls(pid, rc, comp, filters=filters or None, damping=damping or None, **p)
 
     def step(self, reference: float, measurement: float, reference_ahead=None) -> float:
         """Advance one sample and return the command.
@@ -469,5 +494,14 @@ class Controller(CoreModelCopies, Model):
                     Biquad.notch(800.0, 120.0, 0.05, dt),
                     Biquad.notch(2300.0, 300.0, 0.1, dt),
                 ],
+            ),
+            "controller_damping": cls(
+                pid,
+                rc,
+                H.inverse(),
+                dt=dt,
+                delay=1,
+                filters=[Biquad.notch(2300.0, 300.0, 0.1, dt)],
+                damping=[Biquad.low_pass(800.0, 0.5, -0.3, dt)],
             ),
         }

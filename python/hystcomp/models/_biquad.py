@@ -19,6 +19,7 @@ from ._operators import RateDependentOperator
 
 _COEFFICIENTS = ("b0", "b1", "b2", "a1", "a2")
 _NOTCH = ("f0", "width", "depth", "dt")
+_LOW_PASS = ("f0", "zeta", "gain", "dt")
 
 
 @register
@@ -95,6 +96,40 @@ class Biquad(RateDependentOperator):
         """
         args = [as_float(name, v) for name, v in zip(_NOTCH, (f0, width, depth, dt), strict=True)]
         return cls(**_core.design(cls.kind, "notch", args))
+
+    @classmethod
+    def low_pass(cls, f0, zeta, gain, dt) -> Biquad:
+        """The second-order low pass ``gain w0^2 / (s^2 + 2 zeta w0 s + w0^2)``
+        (``w0 = 2 pi f0``) by the bilinear transform prewarped at ``f0`` (the
+        core's design; docs/models.md gives the coefficients). With a negative
+        ``gain``, the positive-position-feedback filter of a controller's
+        damping loop (:class:`~hystcomp.Controller`'s ``damping``).
+
+        Parameters
+        ----------
+        f0 : float
+            The corner frequency in Hz, ``0 < f0 < 1 / (2 dt)``.
+        zeta : float
+            The damping ratio of its poles, ``> 0``.
+        gain : float
+            The gain at DC (any finite number; the gain at ``f0`` is ``gain /
+            (2 zeta)``).
+        dt : float
+            Sample time in seconds.
+
+        Returns
+        -------
+        Biquad
+            Gain ``gain`` at DC, ``gain / (2 zeta)`` at ``f0``, 0 at the Nyquist
+            frequency.
+
+        Raises
+        ------
+        ParameterError
+            A value outside the ranges above, named.
+        """
+        args = [as_float(name, v) for name, v in zip(_LOW_PASS, (f0, zeta, gain, dt), strict=True)]
+        return cls(**_core.design(cls.kind, "low_pass", args))
 
     def params(self) -> dict[str, Any]:
         out: dict[str, Any] = {name: getattr(self, name) for name in _COEFFICIENTS}

@@ -47,7 +47,7 @@ pub trait KindParams: Sized {
 /// `"Controller"`: the PID, the optional RC and compensator (each a whole
 /// nested model: `{"schema", "kind", "params"}`), the sample time, the
 /// plant's delay (the preview), the command limits, the feedback filters,
-/// one period of feedforward and a preview filter.
+/// the damping loop, one period of feedforward and a preview filter.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ControllerParams {
     /// The PID ([`Params::Pid`]).
@@ -66,6 +66,9 @@ pub struct ControllerParams {
     pub u_max: Option<f64>,
     /// The feedback filters (linear kinds), first to last (default: none).
     pub filters: Vec<Params>,
+    /// The damping loop's blocks (linear kinds), first to last (default:
+    /// none).
+    pub damping: Vec<Params>,
     /// One period of feedforward, played back by sample count (default:
     /// none; at most [`crate::controller::MAX_FEEDFORWARD`] samples).
     pub feedforward: Option<Vec<f64>>,
@@ -75,7 +78,8 @@ pub struct ControllerParams {
     /// How many of them weigh past references (default 0).
     pub preview_past: Option<u64>,
     /// The `meta` blocks of the nested models: the PID's, the RC's, the
-    /// compensator's, then one per filter (boxed: rarely present, and large).
+    /// compensator's, then one per filter and one per damping block (boxed:
+    /// rarely present, and large).
     pub metas: alloc::boxed::Box<NestedMetas>,
 }
 
@@ -91,6 +95,8 @@ pub struct NestedMetas {
     pub compensator: Option<Meta>,
     /// The feedback filters', one per filter.
     pub filters: Vec<Option<Meta>>,
+    /// The damping loop's, one per block.
+    pub damping: Vec<Option<Meta>>,
 }
 
 #[derive(Deserialize)]
@@ -111,6 +117,8 @@ struct ControllerRaw<'a> {
     u_max: Option<f64>,
     #[serde(default, borrow)]
     filters: Option<Vec<&'a RawValue>>,
+    #[serde(default, borrow)]
+    damping: Option<Vec<&'a RawValue>>,
     #[serde(default)]
     feedforward: Option<Vec<f64>>,
     #[serde(default)]
@@ -154,6 +162,31 @@ fn nested(
     }
 }
 
+/// A controller's list of nested blocks under `field` (at most
+/// [`crate::controller::MAX_FILTERS`]), their metas pushed on `metas`.
+fn blocks(
+    field: &'static str,
+    list: Option<Vec<&RawValue>>,
+    metas: &mut Vec<Option<Meta>>,
+) -> Result<Vec<Params>, FileError> {
+    match list {
+        Some(list) if list.len() > crate::controller::MAX_FILTERS => {
+            let e = Error::AtMost(field, crate::controller::MAX_FILTERS, "blocks");
+            Err(FileError::from_core("Controller", e))
+        }
+        Some(list) => list
+            .into_iter()
+            .map(|raw| {
+                nested(field, raw, &[]).map(|(b, meta)| {
+                    metas.push(meta);
+                    *b
+                })
+            })
+            .collect(),
+        None => Ok(Vec::new()),
+    }
+}
+
 impl KindParams for ControllerParams {
     fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
         let r: ControllerRaw<'_> = typed(kind, raw)?;
@@ -179,22 +212,8 @@ impl KindParams for ControllerParams {
             delay: r.delay,
             u_min: r.u_min,
             u_max: r.u_max,
-            filters: match r.filters {
-                Some(list) if list.len() > crate::controller::MAX_FILTERS => {
-                    let e = Error::AtMost("filters", crate::controller::MAX_FILTERS, "blocks");
-                    return Err(FileError::from_core("Controller", e));
-                }
-                Some(list) => list
-                    .into_iter()
-                    .map(|raw| {
-                        nested("filters", raw, &[]).map(|(b, meta)| {
-                            metas.filters.push(meta);
-                            *b
-                        })
-                    })
-                    .collect::<Result<Vec<_>, _>>()?,
-                None => Vec::new(),
-            },
+            filters: blocks("filters", r.filters, &mut metas.filters)?,
+            damping: blocks("damping", r.damping, &mut metas.damping)?,
             feedforward: at_most(
                 r.feedforward,
                 "feedforward",
@@ -233,6 +252,9 @@ impl KindParams for ControllerParams {
         opt(f, "u_max", p.u_max);
         if !p.filters.is_empty() {
             f("filters", Field::Models(&p.filters, &m.filters));
+        }
+        if !p.damping.is_empty() {
+            f("damping", Field::Models(&p.damping, &m.damping));
         }
         if let Some(v) = &p.feedforward {
             f("feedforward", Field::Array(v));
@@ -298,11 +320,14 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         Some(c) => Some(timed("compensator", operator("compensator", c)?)?),
         None => None,
     };
-    let filters = p
-        .filters
-        .iter()
-        .map(|f| timed("filters", operator("filters", f)?))
-        .collect::<Result<Vec<_>, _>>()?;
+    let list = |field: &'static str, blocks: &[Params]| {
+        blocks
+            .iter()
+            .map(|f| timed(field, operator(field, f)?))
+            .collect::<Result<Vec<_>, _>>()
+    };
+    let filters = list("filters", &p.filters)?;
+    let damping = list("damping", &p.damping)?;
     let delay =
         usize::try_from(p.delay.unwrap_or(0)).map_err(|_| core(Error::TooLarge("delay")))?;
     Controller::new(
@@ -315,6 +340,7 @@ fn build_controller(p: &ControllerParams) -> Result<Controller, FileError> {
         p.u_max.unwrap_or(f64::INFINITY),
     )
     .and_then(|c| c.with_filters(filters))
+    .and_then(|c| c.with_damping(damping))
     .and_then(|c| match &p.feedforward {
         Some(v) => c.with_feedforward(v.clone()),
         None => Ok(c),
