@@ -728,6 +728,7 @@ def _design_row(d, path, report) -> dict:
         "noise_rms": d.noise_rms,
         "rc": d.rc.params(),
         "filters": [f.params() for f in d.filters],
+        "damping_loop": [f.params() for f in d.damping_loop],
         "damping": [{k: v for k, v in r.items() if k != "controller"} for r in d.damping],
         "table": d.table,
         "saved": path,
@@ -1077,8 +1078,9 @@ def _design_arguments(c) -> None:
     c.add_argument(
         "--damping",
         action="store_true",
-        help="tune for the modes of G moved (as --robust) and try a notch at the first lightly "
-        "damped mode of G, kept when it lowers the worst predicted error with the modes moved",
+        help="tune for the modes of G moved (as --robust) and try notches and a damping loop "
+        "(positive position feedback) at the first lightly damped mode of G, kept when it "
+        "lowers the worst predicted error with the modes moved",
     )
     c.add_argument(
         "--robustness",

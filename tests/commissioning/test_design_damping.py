@@ -1,7 +1,9 @@
-"""The damping filters of ``design(..., damping=True)``: the notches against
-scipy's response of their own coefficients, the loop the design tunes on against
-an independent product of responses, and the design on a lightly damped stage
-(a notch kept, the moved-mode loop on the true stage stable) and on a well
+"""The damping filters and loops of ``design(..., damping=True)``: the notches
+against scipy's response of their own coefficients, the loop the design tunes on
+against independent products of responses, the positive-position-feedback loop
+against python-control's closed loops, the robust feedforward against a
+least-squares solution, and the design on lightly damped stages (a damping
+filter or loop kept, the moved-mode loop on the true stage stable) and on a well
 damped one (none tried)."""
 
 from __future__ import annotations
@@ -9,28 +11,40 @@ from __future__ import annotations
 import json
 import math
 
+import control as ct
 import numpy as np
 import pytest
 from scipy import signal
 
 import hystcomp
 from helpers import CHROMIUM_MISSING, chromium, rendered_figures, run_true
+from hystcomp import ParameterError
 from hystcomp.cli import _design_row, build_parser
+from hystcomp.commissioning import _robust, periodic_feedforward
 from hystcomp.commissioning._damping import (
     NOTCH_SHAPES,
     NOTCH_SPAN,
+    DampingLoop,
     candidates,
     filters_response,
     lightly_damped_modes,
     loop_frf,
     loop_plant,
     notch_for,
+    ppf_for,
 )
 from hystcomp.commissioning._design_report import DAMPING_FIGURE
 from hystcomp.commissioning._frf import Frf
 from hystcomp.stages import lightly_damped_stage, off_axis_stage
 
 DT = 5e-5
+FRF = Frf(
+    frequency_hz=np.array([10.0, 790.0, 2310.0]),
+    response=np.array([1.0 + 0.5j, -3.0j, 0.2 + 0.1j]),
+    std=np.array([0.01, 0.2, 0.03]),
+    periods=8,
+)
+"""A measured FRF of three lines, one near each mode of the lightly damped stage."""
 
 
 def test_the_notches_against_freqz_of_their_coefficients():
@@ -67,12 +81,7 @@ def test_the_loop_plant_is_the_product_of_the_responses():
     np.testing.assert_allclose(L(np.exp(1j * w)), want, rtol=1e-8, atol=1e-14)
     assert loop_plant(G, ()) is G
 
-    frf = Frf(
-        frequency_hz=np.array([10.0, 790.0, 2310.0]),
-        response=np.array([1.0 + 0.5j, -3.0j, 0.2 + 0.1j]),
-        std=np.array([0.01, 0.2, 0.03]),
-        periods=8,
-    )
+    frf = FRF
     wl = 2 * np.pi * frf.frequency_hz * DT
     nl = np.ones(3, complex)
     for n in filters:
@@ -84,14 +93,16 @@ def test_the_loop_plant_is_the_product_of_the_responses():
 
 def test_candidates_sit_on_the_first_lightly_damped_mode():
     """The true G of the lightly damped stage: its two modes read back, and the
-    candidates are one notch per shape at the first, 800 Hz."""
+    candidates are one notch per shape at the first, 800 Hz, then one damping
+    loop."""
     G = lightly_damped_stage().linear
     modes = lightly_damped_modes(G)
     assert [round(f) for f, _ in modes] == [800, 2300]
     assert [z for _, z in modes] == pytest.approx([0.02, 0.015], rel=1e-3)
     tried = candidates(G)
-    assert len(tried) == len(NOTCH_SHAPES)
-    for (n,), (_, depth) in zip(tried, NOTCH_SHAPES, strict=True):
+    assert len(tried) == len(NOTCH_SHAPES) + 1
+    assert [type(c[0]) for c in tried] == [hystcomp.Biquad] * len(NOTCH_SHAPES) + [DampingLoop]
+    for (n,), (_, depth) in zip(tried[:-1], NOTCH_SHAPES, strict=True):
         _, at = n.freqresp(np.array([2 * np.pi * 800.0]))
         assert abs(at[0]) == pytest.approx(depth, abs=1e-3)
     well = lightly_damped_stage(modes=((800.0, 0.3, 1.0), (2300.0, 0.3, 1.0))).linear
@@ -118,45 +129,55 @@ def off_axis():
     return stage, designed(stage)
 
 
-def test_a_notch_is_kept_and_holds_the_true_stage_with_its_modes_moved(off_axis, tmp_path):
-    """On the off-axis stage (three modes with damping 0.01-0.02) a notch at the
-    first mode lowers the worst predicted e_max below the loop's without, tuned
-    the same way; the controller (and its file) carries it, and on the true stage
-    rebuilt at every vertex the deployed controller is stable, within 1.5 x the
-    design's prediction there and within 3 x its nominal."""
+def test_a_damping_block_is_kept_and_holds_the_true_stage_with_its_modes_moved(off_axis, tmp_path):
+    """On the off-axis stage (three modes with damping 0.01-0.02) a filter or
+    loop at the first mode lowers the worst predicted e_max below the loop's
+    without, tuned the same way; the controller (and its file) carries it, and on
+    the true stage rebuilt at every vertex the deployed controller is stable,
+    within 1.5 x the design's prediction there and within 3 x its nominal."""
     stage, d = off_axis
     assert d.settings["damping"] is True
     kept = [r for r in d.damping if r["kept"]]
-    assert len(kept) == 1 and len(d.filters) == 1
+    assert len(kept) == 1 and len(d.filters) + len(d.damping_loop) == 1
     base = d.damping[0]
     assert not base["kept"] and base["filters"] == "none"
     assert kept[0]["worst_e_max"] < base["worst_e_max"]
     assert kept[0]["e_max"] <= 1.25 * base["e_max"]
-    f0 = lightly_damped_modes(d.G)[0][0]
-    _, at = d.filters[0].freqresp(np.array([2 * np.pi * f0]))
-    assert abs(at[0]) == pytest.approx(min(depth for _, depth in NOTCH_SHAPES), abs=0.25)
     assert list(d.controller.filters) == list(d.filters)
-    assert kept[0]["pid"] == d.pid.params() and list(kept[0]["controller"].filters) == list(
-        d.filters
+    assert list(d.controller.damping) == list(d.damping_loop)
+    c = kept[0]["controller"]
+    assert kept[0]["pid"] == d.pid.params() and (c.filters, c.damping) == (
+        d.filters,
+        d.damping_loop,
     )
     hystcomp.save(d.controller, tmp_path / "c.json")
-    assert list(hystcomp.load(tmp_path / "c.json").filters) == list(d.filters)
+    back = hystcomp.load(tmp_path / "c.json")
+    assert (back.filters, back.damping) == (d.filters, d.damping_loop)
     rows = d.robustness()
     assert all(r["stable"] for r in rows)
     assert max(r["e_max"] for r in rows) == pytest.approx(kept[0]["worst_e_max"], rel=1e-9)
+    measured = true_errors(stage, d, rows, "off-axis, PID+RC+H^-1")
+    for row, got in zip(rows, measured, strict=True):
+        assert math.isfinite(got)
+        assert got / 1.5 <= row["e_max"] <= 1.5 * got
+    assert max(measured) <= 3 * measured[0]
+
+
+def true_errors(stage, d, rows, label) -> list[float]:
+    """The deployed controller's e_max (last period, % of the scan range) on the
+    true stage rebuilt at each of ``rows``' scales (:meth:`Design.robustness`),
+    stepped by the test's own loop, each printed beside the prediction."""
     r, N = d.reference, d.settings["period"]
     measured = []
     for row in rows:
         e = run_true(moved(stage, row["frequency_scale"], row["damping_scale"]), d.controller, r, 7)
         measured.append(100 * float(np.abs(e[-N:]).max()) / float(np.ptp(r)))
         print(
-            f"\noff-axis, notch kept: modes f x{row['frequency_scale']:g}, damping "
+            f"\n{label}: modes f x{row['frequency_scale']:g}, damping "
             f"x{row['damping_scale']:g}: predicted {row['e_max']:.3f} %, true stage "
             f"{measured[-1]:.3f} %"
         )
-        assert math.isfinite(measured[-1])
-        assert measured[-1] / 1.5 <= row["e_max"] <= 1.5 * measured[-1]
-    assert max(measured) <= 3 * measured[0]
+    return measured
 
 
 def grid_gain_margin(L):
@@ -167,8 +188,8 @@ def grid_gain_margin(L):
 
 def test_the_margins_are_those_of_the_loop_with_the_filters(off_axis):
     """The margins the design reports (python-control's) against the gain margin
-    of ``k C N G`` on a dense grid, each factor scipy's response of its own
-    coefficients; without ``N`` the figure would differ."""
+    of ``k C N G / (1 + G D)`` on a dense grid, each factor scipy's response of
+    its own coefficients; without ``N`` and ``D`` the figure would differ."""
     _, d = off_axis
     w = np.linspace(1e-4, np.pi, 200_001)[:-1]
     z = np.exp(1j * w)
@@ -178,8 +199,12 @@ def test_the_margins_are_those_of_the_loop_with_the_filters(off_axis):
     N = np.ones_like(z)
     for f in d.filters:
         N = N * signal.freqz(f.num, f.den, worN=w)[1]
+    D = np.zeros_like(z)
+    for q in d.damping_loop:  # one block: the loop's response is its own
+        D = signal.freqz(q.num, q.den, worN=w)[1]
+    seen = N * G / (1 + G * D)
     for row, k in zip(d.margins, d.slopes, strict=True):
-        with_n, without = grid_gain_margin(k * C * N * G), grid_gain_margin(k * C * G)
+        with_n, without = grid_gain_margin(k * C * seen), grid_gain_margin(k * C * G)
         print(
             f"\n{row['slope']}: gain margin reported {row['gain_margin']:.4g}, of C N G "
             f"{with_n:.4g}, of C G {without:.4g}"
@@ -224,6 +249,111 @@ def test_the_command_line_gives_the_filters(off_axis):
     _, d = off_axis
     row = json.loads(json.dumps(_design_row(d, None, None), default=float))
     assert row["filters"] == [f.params() for f in d.filters]
+    assert row["damping_loop"] == [f.params() for f in d.damping_loop]
     assert [r["filters"] for r in row["damping"]] == [r["filters"] for r in d.damping]
     assert [r["kept"] for r in row["damping"]] == [r["kept"] for r in d.damping]
     assert all("controller" not in r for r in row["damping"])
+
+
+def test_the_loop_plant_closes_the_damping_loop():
+    """``loop_plant`` and ``loop_frf`` with a damping loop ``D`` beside a notch
+    ``N``: ``N G / (1 + G D)`` from scipy's responses of G, N and D, and the
+    FRF's standard deviation scaled by ``|N| / |1 + G D|^2``."""
+    G = lightly_damped_stage().G
+    n = notch_for(2300.0, 1.0, 0.3, DT)
+    q = hystcomp.Biquad.low_pass(1200.0, 0.7, -0.5, DT)
+    blocks = (n, DampingLoop(q))
+    w = np.linspace(0.001, np.pi, 3001)[:-1]
+    g = signal.freqz(G.num, G.den, worN=w)[1]
+    nn = signal.freqz(n.num, n.den, worN=w)[1]
+    dd = signal.freqz(q.num, q.den, worN=w)[1]
+    L = loop_plant(G, blocks)
+    np.testing.assert_allclose(L(np.exp(1j * w)), nn * g / (1 + g * dd), rtol=1e-7, atol=1e-13)
+    frf = FRF
+    wl = 2 * np.pi * frf.frequency_hz * DT
+    nl, dl = signal.freqz(n.num, n.den, worN=wl)[1], signal.freqz(q.num, q.den, worN=wl)[1]
+    seen = loop_frf(frf, blocks)
+    np.testing.assert_allclose(seen.response, nl * frf.response / (1 + frf.response * dl))
+    np.testing.assert_allclose(seen.std, frf.std * np.abs(nl) / np.abs(1 + frf.response * dl) ** 2)
+
+
+def _tf(G):
+    """python-control's transfer function of a DiscreteTF (or Biquad): its
+    coefficients in powers of z^-1, padded to one length, are those in z."""
+    m = max(len(G.num), len(G.den))
+    pad = lambda c: np.pad(np.asarray(c, float), (0, m - len(c)))  # noqa: E731
+    return ct.tf(pad(G.num), pad(G.den), G.dt)
+
+
+def test_the_damping_loop_damps_the_mode_wherever_it_moves():
+    """The positive-position-feedback loop chosen for the lightly damped stage's
+    true G: by python-control's closed loops of G and of G at every vertex of
+    the moved modes, the inner loop is stable with its gain and twice it, and the
+    resonance peak of G / (1 + G D) is at most half of G's at each."""
+    G = lightly_damped_stage().linear
+    variants = [_robust.at(G, v) for v in _robust.vertices()[1:]]
+    q = ppf_for(G, 800.0, variants)
+    assert q is not None and q.num[0] < 0  # positive position feedback: D(1) < 0
+    twice = hystcomp.Biquad(*(2 * q.num), *q.den[1:], q.dt)
+    f = np.linspace(1.0, 1.6 * 800.0, 4000)
+    for g in (G, *variants):
+        for d in (q, twice):
+            closed = ct.feedback(_tf(g), _tf(d))
+            assert np.abs(ct.poles(closed)).max() < 1.0
+        closed = ct.feedback(_tf(g), _tf(q))
+        mag = np.abs(closed(np.exp(2j * np.pi * f * DT)))
+        base = np.abs(_tf(g)(np.exp(2j * np.pi * f * DT)))
+        print(f"\nresonance peak {base.max() / base[0]:.3g} -> {mag.max() / mag[0]:.3g}")
+        assert mag.max() / mag[0] <= 0.5 * base.max() / base[0]
+
+
+def test_the_robust_feedforward_is_the_least_squares_inversion():
+    """``periodic_feedforward(..., uncertainty=, damping=)``: each harmonic's
+    line is numpy's least-squares solution of ``sqrt(w_t) G_t V = sqrt(w_t) R``
+    over G and the set (``w_t = 1 / |1 + G_t D|^2``); with the set G itself it is
+    the exact inversion; a set entry of the wrong type is named."""
+    G = lightly_damped_stage().G
+    others = [_robust.at(G, v) for v in ((0.8, 0.5), (1.2, 2.0), (0.9, 1.0))]
+    q = hystcomp.Biquad.low_pass(1200.0, 0.7, -0.5, DT)
+    N = 400
+    r = 1.0 + 0.5 * np.abs((np.arange(N) / N) * 2 - 1)
+    exact = periodic_feedforward(G, r, band_hz=3000.0)
+    same = periodic_feedforward(G, r, band_hz=3000.0, uncertainty=[G, G])
+    np.testing.assert_allclose(same.v, exact.v, rtol=0, atol=1e-12)
+    ff = periodic_feedforward(G, r, band_hz=3000.0, uncertainty=others, damping=[q])
+    assert ff.uncertainty == 3 and exact.uncertainty == 0
+    R, V = np.fft.rfft(r), np.fft.rfft(ff.v)
+    k = np.arange(R.size)
+    z = np.exp(2j * np.pi * k / N)
+    dk = signal.freqz(q.num, q.den, worN=2 * np.pi * k / N)[1]
+    for i in np.flatnonzero(k * 1 / (N * DT) <= 3000.0)[::7]:
+        g = np.array([p(z[i : i + 1])[0] for p in (G, *others)])
+        sw = 1 / np.abs(1 + g * dk[i])
+        want = np.linalg.lstsq((sw * g)[:, None], sw * R[i], rcond=None)[0][0]
+        assert V[i] == pytest.approx(want, rel=1e-9, abs=1e-9 * abs(R).max())
+    with pytest.raises(ParameterError, match="^uncertainty: expected DiscreteTF"):
+        periodic_feedforward(G, r, band_hz=3000.0, uncertainty=[1.0])
+
+
+@pytest.fixture(scope="module")
+def lightly_damped_ff():
+    stage = lightly_damped_stage()
+    return stage, designed(stage, feedforward=True)
+
+
+def test_the_damping_loop_meets_the_scan_goals_on_the_true_stage(lightly_damped_ff):
+    """The lightly damped stage (modes at 800 Hz and 2.3 kHz, damping 0.02 and
+    0.015), ``design(..., damping=True, feedforward=True)`` at 25 Hz: a damping
+    loop is kept and deployed; on the true stage (its Bouc-Wen H, creep and
+    modes) the deployed controller's e_max is at most 0.5 % nominal and within
+    3 x that with the modes moved to every vertex, each within 2 x of the
+    design's own prediction there."""
+    stage, d = lightly_damped_ff
+    assert len(d.damping_loop) == 1 and d.controller.damping == d.damping_loop
+    assert d.feedforward.uncertainty == len(_robust.FF_GRID) - 1
+    rows = d.robustness()
+    measured = true_errors(stage, d, rows, "lightly damped, PID+RC+FF")
+    for row, got in zip(rows, measured, strict=True):
+        assert got / 2 <= row["e_max"] <= 2 * got
+    assert measured[0] <= 0.5
+    assert max(measured) <= 3 * measured[0]

@@ -23,7 +23,7 @@ from .. import identify
 from .._errors import DivergenceError, NoInverseError, ParameterError
 from .._modes import continuous, damping
 from .._signals import triangle
-from .._validate import as_1d, as_dt, as_float, as_units
+from .._validate import as_1d, as_dt, as_float, as_units, same_dt
 from ..control import (
     CONTROLLERS,
     PID,
@@ -36,7 +36,16 @@ from ..control import (
     rc_stability,
 )
 from ..models import Affine, Cascade, DiscreteTF, Operator, Series
-from ._damping import DAMPING_NOMINAL, candidates, describe, loop_frf, loop_plant
+from ._damping import (
+    DAMPING_NOMINAL,
+    DampingLoop,
+    candidates,
+    describe,
+    filters_response,
+    loop_frf,
+    loop_plant,
+    split,
+)
 from ._excitation import default_layout, default_segments, multisine_period
 from ._frf import fit_to_frf, frf_disagreement, measured_frf, rc_bound_on_lines
 from ._loop import last_period_errors
@@ -690,9 +699,15 @@ class Design:
         The feedback filters the design chose (empty: none), on the tracking
         error before the RC and the PID of every controller it builds; the PID,
         the RC, the margins and the predictions are all on the loop ``C N G``.
+    damping_loop : tuple of Biquad
+        The damping loop the design chose (empty: none), the controller's
+        ``damping``: its output added to the compensator's input, so that the
+        feedback sees ``N G / (1 + G D)`` (every margin and prediction is on
+        that loop).
     damping : list of dict
-        The damping filters tried (notches at G's first lightly damped mode;
-        empty when it has none or with ``damping=False``),
+        The damping filters and loops tried (notches and a positive position
+        feedback loop at G's first lightly damped mode; empty when it has none
+        or with ``damping=False``),
         the first row the loop without: ``filters`` (text), ``kept``, the
         deployed controller's predicted nominal ``e_max`` and ``worst_e_max``
         over the uncertainty set of :meth:`robustness` (its nominal and
@@ -725,8 +740,15 @@ class Design:
     feedforward: Any = None
     filters: tuple = ()
     damping: list = field(default_factory=list)
+    damping_loop: tuple = ()
     # the identification and options design() tuned from, for retarget()
     _retune: Any = field(default=None, repr=False)
+
+    @property
+    def _blocks(self) -> tuple:
+        """The feedback filters then the damping loop's blocks, as the design's
+        loop functions take them (:func:`loop_plant`)."""
+        return (*self.filters, *(DampingLoop(b) for b in self.damping_loop))
 
     def retarget(self, frequency: float) -> Design:
         """The design re-tuned for triangle scans at another ``frequency`` from
@@ -870,7 +892,7 @@ class Design:
             s["u_min"],
             s["u_max"],
             s["units"],
-            self.filters,
+            self._blocks,
             feedforward=self.feedforward.v if ff else None,
         )
 
@@ -914,7 +936,7 @@ class Design:
             s["u_min"],
             s["u_max"],
             s["units"],
-            self.filters,
+            self._blocks,
             preview_taps=taps,
             preview_past=past,
         )
@@ -979,6 +1001,12 @@ class Design:
                 f"FF: G inverted at {ff.harmonics} harmonics of the scan up to {ff.band_hz:g} Hz "
                 f"({ff.band_reason})"
                 + (f"; {len(ff.refused)} refused (|G| too small)" if ff.refused else "")
+                + (
+                    f"; the least mean-square inversion over G and {ff.uncertainty} plants "
+                    "with its modes moved"
+                    if ff.uncertainty
+                    else ""
+                )
             )
         lines.append(f"predicted at {s['frequency']:g} Hz (last period, % of scan range):")
         for r in self.table:
@@ -1012,8 +1040,10 @@ class Design:
 
 
 def _controller(pid, rc, compensator, dt, delay, lo, hi, units, filters=(), **inputs) -> Controller:
-    """The design's controller of these parts: the feedback ``filters`` and
-    (``inputs``) the optional ``feedforward`` or preview filter."""
+    """The design's controller of these parts: the blocks ``filters`` (its
+    feedback filters and damping loop) and (``inputs``) the optional
+    ``feedforward`` or preview filter."""
+    filters, damping_blocks = split(filters)
     return Controller(
         pid,
         rc,
@@ -1024,6 +1054,7 @@ def _controller(pid, rc, compensator, dt, delay, lo, hi, units, filters=(), **in
         u_max=hi,
         units=units,
         filters=list(filters) or None,
+        damping=list(damping_blocks) or None,
         **inputs,
     )
 
@@ -1082,6 +1113,9 @@ class PeriodicFeedforward:
     refused : list of dict
         The harmonics inside the band left out, each ``frequency_hz``, ``gain``
         (``|G|`` there) and ``reason``.
+    uncertainty : int
+        How many plants besides ``G`` the inversion is the least mean-square
+        error over (0: the exact inversion of ``G``).
     """
 
     v: np.ndarray
@@ -1089,6 +1123,7 @@ class PeriodicFeedforward:
     band_reason: str
     harmonics: int
     refused: list
+    uncertainty: int = 0
 
 
 def periodic_feedforward(
@@ -1099,6 +1134,8 @@ def periodic_feedforward(
     band_hz: float,
     band_reason: str = "",
     min_gain: float = FF_MIN_GAIN,
+    uncertainty=(),
+    damping=(),
 ) -> PeriodicFeedforward:
     """The exact periodic inversion of the linear dynamics ``G`` for one period of
     a periodic reference: the wanted output ``v`` of the hysteresis such that
@@ -1112,6 +1149,17 @@ def periodic_feedforward(
     ``v`` leads the reference by it: fed sample by sample from the period's start
     (:class:`~hystcomp.Controller` with ``feedforward=v``), it needs no
     preview.
+
+    With an ``uncertainty`` set (other plants ``G_t`` the stage may be, e.g.
+    ``G`` with its modes moved) each harmonic's ``V_k`` is instead the one of
+    least mean-square error over ``G`` and the set: the error the loop leaves
+    at a harmonic is ``(R_k - G_t V_k) / (1 + G_t D_k)`` (``D`` the controller's
+    ``damping`` loop, 0 without), so ``V_k = sum_t w_t conj(G_t) R_k / sum_t w_t
+    |G_t|^2`` with ``w_t = 1 / |1 + G_t D_k|^2``. Where the plants agree it is
+    ``R_k / G``; near a mode whose frequency is uncertain it does not invert a
+    resonance that may not be there, the case Devasia, "Should model-based
+    inverse inputs be used as feedforward under plant uncertainty?", shows an
+    exact inverse to be worse than none.
 
     Parameters
     ----------
@@ -1127,6 +1175,11 @@ def periodic_feedforward(
         Why the band ends there (kept in the result).
     min_gain : float, optional
         Harmonics where ``|G|`` is below this fraction of ``|G(1)|`` are refused.
+    uncertainty : list of DiscreteTF, optional
+        Other plants the stage may be, at ``G``'s sample time (above; empty:
+        the exact inversion of ``G``).
+    damping : list of Biquad, optional
+        The controller's damping loop's blocks, which weigh the set (above).
 
     Returns
     -------
@@ -1152,7 +1205,7 @@ def periodic_feedforward(
     tiny = in_band & (np.abs(Gk) < floor * g0)
     keep = in_band & ~tiny
     V = np.zeros_like(R)
-    V[keep] = R[keep] / Gk[keep]
+    V[keep] = _inverted(R[keep], Gk[keep], k[keep], N, G, uncertainty, damping)
     present = np.abs(R) > 1e-12 * np.abs(R).max()  # a triangle has no even lines
     refused = [
         dict(
@@ -1168,7 +1221,29 @@ def periodic_feedforward(
         band_reason=band_reason,
         harmonics=int(np.count_nonzero(keep & present & (k > 0))),
         refused=refused,
+        uncertainty=len(uncertainty),
     )
+
+
+def _inverted(R, Gk, k, N: int, G: DiscreteTF, uncertainty, loop) -> np.ndarray:
+    """``V_k`` of :func:`periodic_feedforward` at the harmonics ``k``: ``R / G``,
+    or the least mean-square inversion over ``G`` and the ``uncertainty`` set
+    weighed by the damping ``loop``'s blocks."""
+    if not len(uncertainty):
+        return R / Gk
+    for i, g in enumerate(uncertainty):
+        if not isinstance(g, DiscreteTF):
+            raise ParameterError(
+                f"uncertainty: expected DiscreteTF plants, got {type(g).__name__} at {i}"
+            )
+        same_dt("uncertainty", g.dt, G.dt, "G")
+    z = np.exp(2j * math.pi * k / N)
+    gs = np.array([Gk, *(g(z) for g in uncertainty)])
+    weights = np.ones(gs.shape)
+    if len(loop):
+        dk = filters_response(loop, 2 * math.pi * k / (N * G.dt), G.dt)
+        weights = 1.0 / np.abs(1.0 + gs * dk) ** 2
+    return np.sum(weights * np.conj(gs), axis=0) * R / np.sum(weights * np.abs(gs) ** 2, axis=0)
 
 
 PREVIEW_GRID = 8192
@@ -1398,8 +1473,10 @@ def design(
         Tune the PID for the margins, and the RC gain for its stability bound,
         on the identified G and on G with every lightly damped mode moved to the
         vertices of :meth:`Design.robustness`'s default set (frequency x0.8 and
-        x1.2, damping x0.5 and x2), not on the nominal alone; the predictions
-        stay nominal (:meth:`Design.robustness` gives the rest).
+        x1.2, damping x0.5 and x2), not on the nominal alone; the periodic
+        feedforward is the least mean-square inversion over G with its modes on
+        a grid of that set (``uncertainty=`` of :func:`periodic_feedforward`);
+        the predictions stay nominal (:meth:`Design.robustness` gives the rest).
     feedforward : bool, optional
         Deploy the periodic dynamic feedforward (the ``"PID+RC+FF"`` row, or
         ``"PID+FF"`` with ``rc=False``): the controller file holds one period of
@@ -1407,17 +1484,23 @@ def design(
         ``Design.reference[0]``, the scan's middle, rising). Needs
         ``compensator=True``.
     damping : bool, optional
-        Try damping filters on the feedback path: a notch at the first lightly
-        damped mode of ``G`` (damping below 0.1, its peak above the static
-        gain), widened to span the mode's frequency +-20 % (two shapes: a
-        deeper and a wider, shallower one). Every loop tried, the
-        one without filters too, is tuned as ``robust=True`` tunes (the PID and
-        the RC on G at every vertex of the uncertainty set). A filter is kept
-        only when the deployed controller's worst predicted e_max over the
-        set (nominal and vertices, :meth:`Design.robustness`) is below the loop's
-        without, and its nominal within ``DAMPING_NOMINAL`` of that loop's;
-        ``Design.damping`` gives every loop tried and why, ``Design.filters``
-        the filters kept (in the controller file, run in C unchanged).
+        Try damping filters and a damping loop at the first lightly damped mode
+        of ``G`` (damping below 0.1, its peak above the static gain): two
+        notches on the feedback path, widened to span the mode's frequency
+        +-20 % (a deeper and a wider, shallower one), and a positive-position-
+        feedback loop (the controller's ``damping``: a second-order low pass of
+        negative gain on the error, added to the compensator's input), tuned for
+        the least resonance peak of ``G / (1 + G D)`` over the uncertainty set.
+        Every loop tried, the one without too, is tuned as ``robust=True``
+        tunes (the PID and the RC on G at every vertex of the set, the
+        feedforward the least mean-square inversion over it, weighed by the
+        loop). A candidate is kept only when the deployed controller's worst
+        predicted e_max over the set (nominal and vertices,
+        :meth:`Design.robustness`) is below the loop's without, and its nominal
+        within ``DAMPING_NOMINAL`` of that loop's; ``Design.damping`` gives
+        every loop tried and why, ``Design.filters`` and
+        ``Design.damping_loop`` the blocks kept (in the controller file, run in
+        C unchanged).
 
     Returns
     -------
@@ -1479,6 +1562,14 @@ def _variants(G: DiscreteTF) -> list[DiscreteTF]:
     return [_robust.at(G, v) for v in _robust.vertices()[1:]]
 
 
+def _ff_set(G: DiscreteTF) -> list[DiscreteTF]:
+    """``G`` at every point of the feedforward's uncertainty grid but the
+    nominal (:data:`~hystcomp.commissioning._robust.FF_GRID`)."""
+    from . import _robust  # deferred: a cycle (_robust imports _design)
+
+    return [_robust.at(G, v) for v in _robust.FF_GRID if v != (1.0, 1.0)]
+
+
 @dataclass(frozen=True)
 class _Loop:
     """Steps 3 to 5 of :func:`design` behind one set of feedback ``filters``:
@@ -1490,12 +1581,25 @@ class _Loop:
     frf_margins: list
     rows: list
     chosen: _Chosen
+    ff: PeriodicFeedforward
 
 
 def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
-    """The PID, the RC and the predictions of one loop ``C N G`` (``N`` the
-    ``filters``)."""
+    """The PID, the RC and the predictions of one loop ``C N G / (1 + G D)``
+    (``filters``: the feedback filters ``N`` and damping loop ``D``), the
+    periodic feedforward ``ff`` made robust for the loop when the loop is tuned
+    on the uncertainty set (``variants``)."""
     G, slopes = model.G, model.slopes
+    if len(variants):
+        ff = periodic_feedforward(
+            G,
+            scan.r[: scan.N],
+            output_offset=model.g_offset,
+            band_hz=ff.band_hz,
+            band_reason=ff.band_reason,
+            uncertainty=_ff_set(G),
+            damping=split(filters)[1],
+        )
     pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm, variants, filters)
     pid, margins, frf_margins = _judge(G, model.frf, pid, slopes, req.gm, req.pm, filters)
     r_period = scan.r[: scan.N]
@@ -1513,7 +1617,7 @@ def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
         filters,
     )
     chosen = _predict(model, req, scan, pid, rows, o, ff.v, filters)
-    return _Loop(tuple(filters), pid, margins, frf_margins, rows, chosen)
+    return _Loop(tuple(filters), pid, margins, frf_margins, rows, chosen, ff)
 
 
 def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
@@ -1556,9 +1660,10 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         noise_rms=model.noise_rms,
         frf=model.frf,
         frf_margins=loop.frf_margins,
-        feedforward=ff,
-        filters=loop.filters,
+        feedforward=loop.ff,
+        filters=split(loop.filters)[0],
         damping=damping_rows,
+        damping_loop=split(loop.filters)[1],
     )
     d._retune = (req, model, o)
     return d
@@ -1576,7 +1681,7 @@ def _choose_filters(req, model, o, scan, ff, variants) -> tuple[_Loop, list]:
     Returns the loop kept and the rows of :attr:`Design.damping`."""
     from . import _robust  # deferred: a cycle (_robust imports _design)
 
-    tried = [()] + (candidates(model.G) if o.damping else [])
+    tried = [()] + (candidates(model.G, variants, model.frf) if o.damping else [])
     if len(tried) == 1:
         return _tune_loop(req, model, o, scan, ff, variants, ()), []
     points = _robust.vertices()

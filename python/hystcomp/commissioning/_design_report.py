@@ -10,7 +10,7 @@ import numpy as np
 from .._errors import ParameterError
 from .._report import Report
 from ..control import PID
-from ._damping import DAMPING_NOMINAL, filters_response
+from ._damping import DAMPING_NOMINAL, filters_response, loop_response
 
 FIGURES = (
     "hysteresis_fit",
@@ -237,23 +237,22 @@ def _pid_section(rep, d, w, resp) -> None:
             ]
             for on, m in rows
         ],
-        "Margins of Gc N k G (N the feedback filters, 1 without), on the identified G and on "
-        "the measured FRF (its lines)",
+        "Margins of Gc N k G / (1 + G D) (N the feedback filters, D the damping loop; 1 and 0 "
+        "without), on the identified G and on the measured FRF (its lines)",
     )
     fig, ax = plt.subplots(3, 1, sharex=True, figsize=(8, 8))
     _, gc = p.freqresp(w)
-    gc = gc * filters_response(d.filters, w, s["dt"])  # the loop is C N G
+    seen = loop_response(d._blocks, resp, w, s["dt"])  # the loop is C N G / (1 + G D)
     for m in d.margins:
-        L = m["k"] * gc * resp
+        L = m["k"] * gc * seen
         ax[0].semilogx(w / (2 * math.pi), 20 * np.log10(np.abs(L)), lw=1, label=m["slope"])
         ax[1].semilogx(w / (2 * math.pi), np.degrees(np.unwrap(np.angle(L))), lw=1)
         ax[2].semilogx(w / (2 * math.pi), 20 * np.log10(np.abs(1 / (1 + L))), lw=1)
-    _worst_sensitivity(ax[2], d, w, gc)
+    _worst_sensitivity(ax[2], d, w, gc, d._blocks)
     if d.frf is not None:  # the measured FRF's loop at the nominal slope, its lines
         f = d.frf.frequency_hz
         _, gcf = p.freqresp(2 * math.pi * f)
-        gcf = gcf * filters_response(d.filters, 2 * math.pi * f, s["dt"])
-        Lf = d.slopes[1] * gcf * d.frf.response
+        Lf = d.slopes[1] * gcf * loop_response(d._blocks, d.frf.response, 2 * math.pi * f, s["dt"])
         ax[0].semilogx(f, 20 * np.log10(np.abs(Lf)), "k.", ms=2, label="measured FRF, nominal")
         ax[1].semilogx(f, np.degrees(np.unwrap(np.angle(Lf))), "k.", ms=2)
     _mark_margins(ax, d.margins[1])
@@ -269,7 +268,7 @@ def _pid_section(rep, d, w, resp) -> None:
     rep.figure(
         fig,
         FIGURES[2],
-        "The loop Gc N k G at the smallest, nominal and largest slope of H, and the "
+        "The loop Gc N k G / (1 + G D) at the smallest, nominal and largest slope of H, and the "
         "sensitivity 1/(1 + L) with its worst case over the moved modes",
     )
 
@@ -316,18 +315,19 @@ def _damping_section(rep, d, w, resp) -> None:
     f = w / (2 * math.pi)
     fig, ax = plt.subplots(2, 1, sharex=True, figsize=(8, 6))
     k = d.slopes[1]
+    blocks = d._blocks
     for label, filters, pid in (
         ("without filters", (), base["pid"]),
-        ("with " + ("the kept filters" if d.filters else "none"), d.filters, kept["pid"]),
+        ("with " + ("the kept filters" if blocks else "none"), blocks, kept["pid"]),
     ):
         if pid is None:
             continue
         _, gc = PID(pid["kp"], pid["ki"], pid["kd"], pid["dt"]).freqresp(w)
-        gc = gc * filters_response(filters, w, d.settings["dt"])
-        L = k * gc * resp
+        L = k * gc * loop_response(filters, resp, w, d.settings["dt"])
         (line,) = ax[0].semilogx(f, 20 * np.log10(np.abs(L)), lw=1, label=label)
         ax[1].semilogx(f, 20 * np.log10(np.abs(1 / (1 + L))), lw=1, label=label)
-        _worst_sensitivity(ax[1], d, w, gc, f"worst {label}, modes moved", line.get_color())
+        worst = f"worst {label}, modes moved"
+        _worst_sensitivity(ax[1], d, w, gc, filters, worst, line.get_color())
     if d.filters:
         n = filters_response(d.filters, w, d.settings["dt"])
         ax[0].semilogx(f, 20 * np.log10(np.abs(n)), "k:", lw=1, label="|N|, the filters")
@@ -341,7 +341,7 @@ def _damping_section(rep, d, w, resp) -> None:
     rep.figure(
         fig,
         DAMPING_FIGURE,
-        "The loop gain C N G and the sensitivity 1/(1 + L) at the nominal slope of H, "
+        "The loop gain C N G / (1 + G D) and the sensitivity 1/(1 + L) at the nominal slope of H, "
         "with the kept filters and without (each loop with its own PID), and each loop's "
         "worst |S| over the moved modes and the slopes of H, dashed",
     )
@@ -365,17 +365,18 @@ def _mark_margins(ax, m) -> None:
         )
 
 
-def _worst_sensitivity(ax, d, w, gc, label="worst, modes moved", color="k") -> None:
+def _worst_sensitivity(ax, d, w, gc, blocks, label="worst, modes moved", color="k") -> None:
     """The largest |S| over the moved modes of :meth:`Design.robustness`'s default
     scales and the slopes of H, at each frequency, dashed (``gc``: the PID's
-    response times the feedback filters')."""
+    response; ``blocks``: the feedback filters and damping loop of the loop)."""
     from . import _robust  # deferred: a cycle (_robust imports _design)
 
     worst = np.zeros(w.size)
     for vertex in _robust.vertices()[1:]:
         _, g = _robust.at(d.G, vertex).freqresp(w)
+        seen = loop_response(blocks, g, w, d.settings["dt"])
         for k in d.slopes:
-            worst = np.maximum(worst, np.abs(1 / (1 + k * gc * g)))
+            worst = np.maximum(worst, np.abs(1 / (1 + k * gc * seen)))
     ax.semilogx(w / (2 * math.pi), 20 * np.log10(worst), "--", color=color, lw=1, label=label)
 
 

@@ -25,6 +25,15 @@ FREQUENCY_SCALES = (0.8, 1.2)
 """The default scales of every mode's frequency (20 % either way)."""
 DAMPING_SCALES = (0.5, 2.0)
 """The default scales of every mode's damping ratio."""
+FF_GRID = tuple(
+    (kf, kd)
+    for kf in (FREQUENCY_SCALES[0], 0.9, 1.0, 1.1, FREQUENCY_SCALES[1])
+    for kd in (DAMPING_SCALES[0], 1.0, DAMPING_SCALES[1])
+)
+"""``(frequency_scale, damping_scale)`` of the plants a robust design's periodic
+feedforward is the least mean-square inversion over: the uncertainty set's
+frequencies in steps of a tenth, inside as well as at its vertices, since the
+error of an inversion is largest where the true mode sits between them."""
 
 
 def moved_modes(G: DiscreteTF, frequency_scale: float, damping_scale: float) -> DiscreteTF:
@@ -92,7 +101,7 @@ def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCAL
     errors = vertex_errors(d.controller, d.H, d.G, scan, points)
     rows = []
     for (kf, kd), (e_max, e_rms) in zip(points, errors, strict=True):
-        G = loop_plant(at(d.G, (kf, kd)), d.filters)
+        G = loop_plant(at(d.G, (kf, kd)), d._blocks)
         margins = _margins(G, d.pid, d.slopes)
         stable = all(_stable(G, d.pid, k) for k in d.slopes)
         rows.append(
