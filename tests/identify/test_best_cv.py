@@ -19,6 +19,7 @@ from helpers import pi_ref, play_ref
 from hystcomp import ParameterError, identify
 from hystcomp._progress import NO_PROGRESS_ENV, use_progress
 from hystcomp.cli import main
+from hystcomp.identify._best import _blocked_folds
 from hystcomp.identify._common import auto_warmup
 
 THR = [0.0, 0.4, 0.9, 1.5]
@@ -65,6 +66,7 @@ METHOD_ARGS = {
     "dynamics": {"dt": 1e-3},
     "rate-pi": {"dt": 1e-3},
     "creep": {"dt": 1e-3},
+    "modified-pi-creep": {"dt": 1e-3},
 }
 """Every forward method (the inverse-play fit's model is driven by the recorded
 output, so held-out outputs move its memory: its forward fit is ``pi``'s)."""
@@ -309,16 +311,30 @@ def test_cli_fit_auto_several_recordings_keeps_the_table(tmp_path, capsys):
     assert "recording: --model pi fits one recording" in capsys.readouterr().err
 
 
-@pytest.mark.skipif(not AYE.is_dir(), reason="the aye2018 recordings are not beside the checkout")
-def test_aye2018_the_choice_generalizes_to_the_other_session():
-    """Fitted on the identification run, predicting the later session (first
-    100 samples skipped, as the data's own script does): the family fit_best
-    picks predicts it, offset removed, within 10 % of the best family's error,
-    and it is not the Preisach grid that the one tail split rewarded."""
+AYE_DT = 1 / 200
+"""The aye2018 recordings' sample time, seconds (200 Hz)."""
+
+
+def aye_sessions():
+    """``(u1, y1, u2, y2)``: the identification run and the later session,
+    command column 0 and sensor column 4, the first 100 samples skipped."""
     m = np.loadtxt(AYE / "Model_Vi_Do.dat")
     t = np.loadtxt(AYE / "Test_Vi_Do_Di.dat")
-    u1, y1, u2, y2 = m[100:, 0], m[100:, 4], t[100:, 0], t[100:, 4]
-    b = identify.fit_best(u1, y1)
+    return m[100:, 0], m[100:, 4], t[100:, 0], t[100:, 4]
+
+
+@pytest.mark.skipif(not AYE.is_dir(), reason="the aye2018 recordings are not beside the checkout")
+def test_aye2018_the_choice_generalizes_to_the_other_session():
+    """Fitted on the identification run (first 100 samples skipped, as the
+    data's own script does; 200 Hz), predicting the later session: fit_best
+    picks the modified P-I with creep from rest (the stage creeps towards the
+    sine's mean level over the whole run), whose cross-validated e_rms is within
+    2x the recording's noise floor; it predicts the other session, offset
+    removed, best of the families, and it is not the Preisach grid that the one
+    tail split rewarded."""
+    u1, y1, u2, y2 = aye_sessions()
+    dt = AYE_DT
+    b = identify.fit_best(u1, y1, dt)
     w = auto_warmup(u2)
 
     def session_error(model_fit):
@@ -327,7 +343,7 @@ def test_aye2018_the_choice_generalizes_to_the_other_session():
 
     ours = session_error(b.fit)
     others = {
-        r["method"]: session_error(identify.fit(r["method"], u1, y1, check=False))
+        r["method"]: session_error(identify.fit(r["method"], u1, y1, dt, check=False))
         for r in b.rows
         if r["status"] == "ok"
     }
@@ -337,9 +353,79 @@ def test_aye2018_the_choice_generalizes_to_the_other_session():
     raw, rezeroed = (100 * np.sqrt(np.mean(x**2)) / span for x in (e, e - first))
     print(b.table())
     print(f"{b.method} on the other session: raw {raw:.3f} %, re-zeroed {rezeroed:.3f} %")
-    assert rezeroed <= 1.0
     print("session e_rms, offset removed (% of range):")
-    for name, e in others.items():
-        print(f"  {name:<12} {e:6.3f}{'  <- fit_best' if name == b.method else ''}")
-    assert b.method != "preisach"
+    for name, err in others.items():
+        print(f"  {name:<18} {err:6.3f}{'  <- fit_best' if name == b.method else ''}")
+    assert b.method == "modified-pi-creep", b.reason
+    # the floor, three ways: the smoothing residual fit_best reports, the
+    # differences of consecutive periods (the 1 Hz sine repeats every 200
+    # samples) and the quiet stretch of the other session (the input held)
+    floor = b.fit.val_noise_floor
+    periods = identify.noise_floor(y1[w : w + 7600], period=200) / np.ptp(y1[w:]) * 100
+    quiet = identify.noise_floor(y2, quiet=(3950, 4450)) / np.ptp(y1[w:]) * 100
+    assert periods == pytest.approx(floor, rel=0.1) and quiet == pytest.approx(floor, rel=0.1)
+    assert b.fit.val_e_rms <= 2.0 * floor, (b.fit.val_e_rms, floor)
+    assert b.fit.val_e_rms <= 0.30
+    assert rezeroed <= 1.0
+    assert ours <= 0.62
+    assert ours <= 0.93 * others["modified-pi"]
     assert ours <= 1.1 * min(others.values()), (b.method, ours, others)
+
+
+@pytest.mark.skipif(not AYE.is_dir(), reason="the aye2018 recordings are not beside the checkout")
+def test_aye2018_what_the_errors_are_made_of():
+    """The identification run creeps (its period means rise), so the best any
+    model of the input alone can do on the folds, the mean period of the
+    training folds, is above 2x the floor; the other session's error is the
+    loops it extrapolates to and the delay one sine cannot determine."""
+    u1, y1, u2, y2 = aye_sessions()
+    w1, w2 = auto_warmup(u1), auto_warmup(u2)
+    span1, span2 = np.ptp(y1[w1:]), np.ptp(y2[w2:])
+    P = 200  # the 1 Hz sine's period, samples: the input repeats exactly
+    assert np.array_equal(u1[w1 + P :], u1[w1:-P])
+    means = y1[w1 : w1 + 38 * P].reshape(38, P).mean(axis=1)
+    rise = means[-1] - means[0]
+    folds = _blocked_folds(u1, y1, 5)
+    phase = (np.arange(u1.size) - w1) % P
+    periodic = []
+    for f in folds:
+        train = f.train.copy()
+        train[:w1] = False
+        mean = np.array([y1[train & (phase == k)].mean() for k in range(P)])
+        e = mean[phase[f.held]] - y1[f.held]
+        periodic.append(100 * np.sqrt(np.mean(e**2)) / f.span)
+    floor = 100 * identify.noise_floor(y1) / span1
+    print(
+        f"period means rise by {rise:.3f} units; mean period on the folds {np.mean(periodic):.3f} %"
+    )
+    assert 0.45 < rise < 0.65
+    assert 2.0 * floor < np.mean(periodic) < 0.40
+
+    def other(fit):
+        e = (fit.predict(u2) - y2)[w2:]
+        return e - e.mean()
+
+    chosen = identify.fit_modified_pi_creep(u1, y1, AYE_DT)
+    e = other(chosen)
+    slow = np.convolve(e, np.ones(P) / P, mode="same")
+    own = identify.fit_modified_pi_creep(u2, y2, AYE_DT)
+    rows = {}
+    for d in (3, 4):
+        cv = []
+        for f in folds:
+            fd = identify.fit_modified_pi_creep(u1, y1, AYE_DT, delay=d, train=f.train)
+            held = fd.predict(u1)[f.held] - y1[f.held]
+            cv.append(100 * np.sqrt(np.mean(held**2)) / f.span)
+        e_d = other(identify.fit_modified_pi_creep(u1, y1, AYE_DT, delay=d))
+        rows[d] = (np.mean(cv), 100 * np.std(e_d) / span2)
+    print(
+        f"other session {100 * np.std(e) / span2:.3f} %: slow {100 * np.std(slow) / span2:.3f}, "
+        f"the rest {100 * np.std(e - slow) / span2:.3f}; fitted on itself "
+        f"{100 * np.std(other(own)) / span2:.3f} %; delay 3: CV {rows[3][0]:.3f}, other "
+        f"{rows[3][1]:.3f}; delay 4: CV {rows[4][0]:.3f}, other {rows[4][1]:.3f}"
+    )
+    assert chosen.delay == 4
+    assert 100 * np.std(e - slow) / span2 > 0.45  # the loops, well above the floor
+    assert 100 * np.std(other(own)) / span2 < 0.36
+    assert abs(rows[3][0] - rows[4][0]) < 0.01  # the run barely tells the delays apart
+    assert rows[3][1] < 0.52 < 0.57 < rows[4][1]  # the other session does

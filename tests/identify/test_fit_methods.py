@@ -37,7 +37,7 @@ def test_the_package_exports_each_fit_function_from_the_table():
         fn = getattr(identify, name)
         assert callable(fn) and fn.__name__ == name
         assert fn.__module__ == f"hystcomp.identify.{module}", name
-    assert len({m.function for m in identify.METHODS.values()}) == 9
+    assert len({m.function for m in identify.METHODS.values()}) == 10
 
 
 def test_fit_runs_the_same_fit_as_the_function():

@@ -9,7 +9,14 @@ import pytest
 
 import hystcomp
 from hystcomp import ParameterError
-from hystcomp.identify import METHODS, fit, fit_creep, fit_modified_pi, fit_pi
+from hystcomp.identify import (
+    METHODS,
+    fit,
+    fit_creep,
+    fit_modified_pi,
+    fit_modified_pi_creep,
+    fit_pi,
+)
 
 THR = 2.0 * (np.arange(1, 9) - 0.5) / 8
 H = hystcomp.PrandtlIshlinskii(THR, [0.3, 0.2, 0.15, 0.1, 0.08, 0.05, 0.03, 0.02], k=0.6)
@@ -121,3 +128,65 @@ def test_the_methods_table_lists_both():
         fit("creep", u, u)
     with pytest.raises(ParameterError, match="dead_zone_thresholds"):
         fit_modified_pi(u, u, dead_zone_thresholds=[-1.0, 1.0])
+
+
+def creeping_stage(u_train, rest: float, dt: float):
+    """The modified P-I with creep in the fit's form: ``y_c + S[C[H[u] - v_r] +
+    v_r + c]``, ``H``'s input centred on the training input's range (the plays
+    start there), ``v_r`` ``H``'s output at ``rest`` from that start."""
+    u_c = 0.5 * (u_train.max() + u_train.min())
+    H = hystcomp.PrandtlIshlinskii(THR / 2, HC.weights, k=0.6, g0=1.0, g1=-u_c)
+    v_r = float(H.simulate(np.array([rest]))[0])
+    H = hystcomp.PrandtlIshlinskii(THR / 2, HC.weights, k=0.6, g0=1.0, g1=-u_c, offset=-v_r)
+    C = hystcomp.Creep(TAUS, [0.02, 0.01, 0.03], 1.0, dt)
+    return hystcomp.Series(H, C, hystcomp.Affine(1.0, v_r + 0.2), S, hystcomp.Affine(1.0, 5.0))
+
+
+def test_modified_pi_creep_recovers_its_own_family():
+    """Noise-free records of the model itself, the stage resting at -0.5 before
+    a record that starts at 0.3: the fit recovers the play weights, the dead
+    zone and the creep weights, and predicts the held-out half."""
+    dt, rest = 0.01, -0.5
+    u = 0.3 + holds(dt, 20.0)
+    stage = creeping_stage(u[: u.size // 2], rest, dt)
+    y = stage.simulate(u)
+    f = fit_modified_pi_creep(
+        u,
+        y,
+        dt,
+        thresholds=THR / 2,
+        dead_zone_thresholds=S.inverse().thresholds,
+        center=5.0,
+        taus=TAUS,
+        rest=rest,
+        delay=0,
+        validation=0.5,
+    )
+    assert f.val_e_max < 0.05, f.val_e_max
+    fH, fC, _, fS, _ = f.model.blocks
+    np.testing.assert_allclose(fC.weights, stage.blocks[1].weights, atol=1e-6)
+    np.testing.assert_allclose(fS.weights, S.weights, atol=1e-6)
+    np.testing.assert_allclose(fH.weights, HC.weights, atol=1e-6)
+    assert f.n_params == 8 + 2 + 4 + 3
+    # with the rest taken at the record's first input the slow creep is wrong
+    wrong = fit_modified_pi_creep(
+        u, y, dt, thresholds=THR / 2, taus=TAUS, rest=0.3, delay=0, validation=0.5
+    )
+    assert wrong.val_e_rms > 0.3, wrong.val_e_rms
+    # the fitted model comes with its exact inverse
+    inv = f.model.inverse()
+    y_d = y[u.size // 2 :]
+    np.testing.assert_allclose(f.model.simulate(inv.simulate(y_d)), y_d, atol=1e-9)
+
+
+def test_modified_pi_creep_options_are_checked():
+    u = loops()
+    with pytest.raises(ParameterError, match="^rest:"):
+        fit_modified_pi_creep(u, u, 1e-3, rest=float("nan"))
+    with pytest.raises(ParameterError, match="^dt:"):
+        fit("modified-pi-creep", u, u)
+    with pytest.raises(ParameterError, match="^taus:"):
+        fit_modified_pi_creep(u, u, 1e-3, taus=[0.1, -1.0])
+    with pytest.raises(ParameterError, match="^dead_zone_thresholds:"):
+        fit_modified_pi_creep(u, u, 1e-3, dead_zone_thresholds=[-1.0, 1.0])
+    assert METHODS["modified-pi-creep"].needs_dt and METHODS["modified-pi-creep"].is_candidate

@@ -2,7 +2,8 @@
 
 ``fit_pi`` (Shan & Leang section IV-B, exponential or free form), ``fit_inverse_play``
 (section IV-C), ``fit_preisach``, ``fit_modified_pi`` (Kuhnen's modified P-I),
-``fit_creep`` (P-I then linear creep) and ``fit_dynamics`` each return a :class:`Fit`
+``fit_modified_pi_creep`` (with creep from rest), ``fit_creep`` (P-I then linear
+creep) and ``fit_dynamics`` each return a :class:`Fit`
 with ``.model``, ``.predict(u)``, ``.e_max`` and ``.e_rms`` in percent of output
 range (validation errors separately when a split is used). ``load_recording``
 (from :mod:`hystcomp.io`, also here) reads CSV, whitespace text, MATLAB .mat and .npz

@@ -94,8 +94,9 @@ class BestFit:
         def se(v):
             return f"{'':>7}" if v is None or not math.isfinite(v) else f" +-{v:4.2f}"
 
+        wide = max([14, *(len(r["method"]) for r in self.rows)])
         lines = [
-            f"  {'method':<14} {'e_max':>7} {'e_rms':>7}  {'val e_max':>9} {'val e_rms':>9}"
+            f"  {'method':<{wide}} {'e_max':>7} {'e_rms':>7}  {'val e_max':>9} {'val e_rms':>9}"
             f"{'':>7} {'params':>6}  {'s':>6}  note",
         ]
         for r in self.rows:
@@ -103,7 +104,7 @@ class BestFit:
             sec = f"{r['seconds']:6.2f}" if r["seconds"] is not None else f"{'-':>6}"
             k = f"{r['params']:6d}" if r["params"] else f"{'-':>6}"
             lines.append(
-                f"{mark} {r['method']:<14} {pct(r['e_max'])} {pct(r['e_rms'])}  "
+                f"{mark} {r['method']:<{wide}} {pct(r['e_max'])} {pct(r['e_rms'])}  "
                 f"{pct(r['val_e_max']):>9} {pct(r['val_e_rms']):>9}{se(r['cv_se'])} {k}  "
                 f"{sec}  {r['note']}"
             )

@@ -50,6 +50,78 @@ def _lags(v: np.ndarray, a: np.ndarray) -> np.ndarray:
     return np.column_stack([lfilter([0.0, 1.0 - aj], [1.0, -aj], v) for aj in a])
 
 
+def creep_options(u, dt, taus, c_min, iterations, tol):
+    """The checked options of a fit with a creep block: ``(dt, taus, c_min,
+    iterations, tol)``, the time constants by default one per decade from
+    ``10 dt`` to a third of the record ``u``."""
+    dt = as_dt("dt", dt)
+    c_min = as_float("c_min", c_min)
+    if not 0 < c_min < 1:
+        raise ParameterError(f"c_min: expected a value in (0, 1), got {c_min}")
+    iterations = as_int("iterations", iterations, minimum=1, maximum=1000)
+    tol = as_float("tol", tol)
+    tau = default_taus(dt, as_1d("u", u).size * dt) if taus is None else as_1d("taus", taus)
+    if np.any(tau <= 0):
+        raise ParameterError("taus: expected time constants > 0 (seconds)")
+    return dt, tau, c_min, iterations, tol
+
+
+def creep_sections(columns: np.ndarray, dt: float, taus: np.ndarray, rows):
+    """``(L, t)``: the sections of the creep block on every column, at the
+    cost's ``rows`` (rows x columns x time constants, each section from rest),
+    and each section's ``tanh(dt / (2 tau_j))``."""
+    a = np.exp(-dt / taus)
+    L = np.stack([_lags(col, a)[rows] for col in columns.T], axis=1)
+    return L, np.tanh(dt / (2.0 * taus))
+
+
+def alternate(B, L, b, lb_h, t, *, c_min, iterations, tol, X=None, lb_x=()):
+    """The joint fit of ``b = C[B h] + X x`` (``C`` a creep block with ``c0 =
+    1``) by alternating its two bounded linear least-squares problems, each of
+    which lowers the same cost: ``h`` and ``x`` for the current creep, then the
+    creep weights and ``x`` for that ``h``.
+
+    ``B`` holds the cost's rows of the columns the creep acts on, ``L[:, i, j]``
+    the section ``j`` of column ``i`` at those rows (the block is linear, so
+    ``C[B h] = B h + sum_j w_j L[:, :, j] h``), ``X`` the columns it does not
+    act on; ``lb_h`` and ``lb_x`` are their lower bounds and ``t`` the
+    sections' ``tanh(dt / (2 tau_j))``. The creep weights stay ``>= 0`` and
+    ``c0 - sum_j w_j t_j >= c_min c0`` (the sampled inverse's condition).
+    Returns ``(h, cw, x, result, costs)``, ``result`` the last ``h`` step's."""
+    X = np.zeros((B.shape[0], 0)) if X is None else X
+    lb_x = np.asarray(lb_x, float)
+    n_h, n_tau = B.shape[1], t.size
+    lb_hx = np.concatenate([lb_h, lb_x])
+    lb_q = np.concatenate([np.zeros(1 + n_tau), lb_x])
+    cw = np.zeros(n_tau)  # creep weights (c0 = 1)
+    costs, res, x = [], None, np.zeros(X.shape[1])
+    for _ in range(iterations):
+        # H for the current creep: C[B] h + X x = b
+        CB = np.hstack([B + (L.reshape(-1, n_tau) @ cw).reshape(B.shape), X])
+        hx, res = bounded_lstsq(CB, b, lb_hx, square=True)
+        h, x = hx[:n_h], hx[n_h:]
+        e = CB @ hx - b
+        costs.append(float(e @ e))
+        # creep for this H: b = c' v + sum_j w_j (x_j[v] + t_j v) + X x, c' >= c_min c0
+        v = B @ h
+        lags = np.tensordot(L, h, axes=([1], [0]))
+        vq = np.column_stack([v, lags + t * v[:, None], X])
+        q, _ = bounded_lstsq(vq, b, lb_q, square=True)
+        w = np.maximum(q[1 : 1 + n_tau], 0.0)
+        c_prime = max(float(q[0]), c_min * float(w @ t) / (1.0 - c_min))
+        if c_prime <= 0.0:  # v explains nothing: keep the creep as it was
+            c_prime, w = 1.0, cw
+        else:
+            x = q[1 + n_tau :]
+        c0 = c_prime + float(w @ t)
+        h, cw = h * c0, w / c0  # c0 = 1: the scale moves into H
+        if costs[-1] <= 1e-24 * float(b @ b):  # exact to rounding
+            break
+        if len(costs) > 1 and abs(costs[-2] - costs[-1]) <= tol * costs[-2]:
+            break
+    return h, cw, x, res, costs
+
+
 def fit_creep(
     u,
     y,
@@ -132,53 +204,20 @@ def fit_creep(
     ParameterError
         An invalid option, or a record too short for the fit.
     """
-    dt = as_dt("dt", dt)
     n, thresholds, k_min = _pi_options(n, thresholds, k_min)
-    c_min = as_float("c_min", c_min)
-    if not 0 < c_min < 1:
-        raise ParameterError(f"c_min: expected a value in (0, 1), got {c_min}")
-    iterations = as_int("iterations", iterations, minimum=1, maximum=1000)
-    tol = as_float("tol", tol)
+    dt, tau, c_min, iterations, tol = creep_options(u, dt, taus, c_min, iterations, tol)
     max_rows = as_int("max_rows", max_rows, minimum=100)
-    u_all = as_1d("u", u)
-    tau = default_taus(dt, u_all.size * dt) if taus is None else as_1d("taus", taus)
-    if np.any(tau <= 0):
-        raise ParameterError("taus: expected time constants > 0 (seconds)")
     p = _Problem(u, y, n + 3 + tau.size, validation, warmup, delay, max_delay, train)
     info: dict = {"taus": tau}
     d, g, thr, basis, lb_h = _pi_columns(
         p, n, thresholds, k_min=k_min, max_rows=max_rows, info=info
     )  # H = basis @ h
-    a = np.exp(-dt / tau)
-    t = np.tanh(dt / (2.0 * tau))
     rows = p.rows(d, p.stride(d, max_rows))
     # C is linear: the sections of every basis column, once (on the cost's rows)
     B = basis[rows]
-    L = np.stack([_lags(col, a)[rows] for col in basis.T], axis=1)  # rows x basis x taus
+    L, t = creep_sections(basis, dt, tau, rows)
     yr = p.y[rows]
-    cw = np.zeros(tau.size)  # creep weights (c0 = 1)
-    costs, res = [], None
-    for _ in range(iterations):
-        # H for the current creep: C[basis] @ h = y
-        CB = B + (L.reshape(-1, tau.size) @ cw).reshape(B.shape)
-        h, res = bounded_lstsq(CB, yr, lb_h, square=True)
-        e = CB @ h - yr
-        costs.append(float(e @ e))
-        # creep for this H: y = c' v + sum_j w_j (x_j[v] + t_j v), c' >= c_min c0
-        v = B @ h
-        lags = np.tensordot(L, h, axes=([1], [0]))
-        vq = np.column_stack([v, lags + t * v[:, None]])
-        q, _ = bounded_lstsq(vq, yr, np.zeros(1 + tau.size), square=True)
-        w = np.maximum(q[1:], 0.0)
-        c_prime = max(float(q[0]), c_min * float(w @ t) / (1.0 - c_min))
-        if c_prime <= 0.0:  # v explains nothing: keep the creep as it was
-            c_prime, w = 1.0, cw
-        c0 = c_prime + float(w @ t)
-        h, cw = h * c0, w / c0  # c0 = 1: the scale moves into H
-        if costs[-1] <= 1e-24 * float(yr @ yr):  # exact to rounding
-            break
-        if len(costs) > 1 and abs(costs[-2] - costs[-1]) <= tol * costs[-2]:
-            break
+    h, cw, _, res, costs = alternate(B, L, yr, lb_h, t, c_min=c_min, iterations=iterations, tol=tol)
     H = _pi_of(h, thr, g, lb_h)
     C = Creep(tau, cw, 1.0, dt)
     info.update(H=H, creep=C, iterations=len(costs), costs=costs)

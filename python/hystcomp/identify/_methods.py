@@ -136,6 +136,16 @@ METHODS: dict[str, FitMethod] = {
             ("n",),
         ),
         FitMethod(
+            "modified-pi-creep",
+            "Kuhnen's modified P-I with linear creep from rest (fit_modified_pi_creep)",
+            "fit_modified_pi_creep",
+            "_modified_pi",
+            {},
+            ("n",),
+            needs_dt=True,
+            candidate=True,
+        ),
+        FitMethod(
             "creep",
             "P-I then linear creep, from a recording with holds (fit_creep)",
             "fit_creep",
@@ -207,7 +217,8 @@ def fit(
     ----------
     method : str
         A name in :data:`METHODS` (``"pi"``, ``"pi-free"``, ``"inverse-play"``,
-        ``"preisach"``, ``"modified-pi"``, ``"creep"``, ``"dynamics"``).
+        ``"preisach"``, ``"modified-pi"``, ``"modified-pi-creep"``, ``"creep"``,
+        ``"dynamics"``).
     u, y : array_like
         The recorded input (command units) and output (output units), 1-D.
     dt : float, optional

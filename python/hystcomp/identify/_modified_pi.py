@@ -1,4 +1,5 @@
-"""Kuhnen's modified Prandtl-Ishlinskii model, fitted by its error model.
+"""Kuhnen's modified Prandtl-Ishlinskii model, fitted by its error model, alone
+or with linear creep between the P-I and the dead zone.
 
 ``y = y_c + S[H[u]]`` with ``H`` a P-I operator and ``S`` a dead-zone operator.
 Kuhnen's error model ``e = H[u] - S^-1[y - y_c]`` is linear in both weight sets,
@@ -7,6 +8,11 @@ so with fixed thresholds the fit is one bounded linear least-squares problem
 thresholds, so that its monotonicity (every slope at least ``slope_min``) is a
 bound; the slope around 0 is fixed to 1, which removes the scale that ``H`` and
 ``S`` otherwise share. ``S`` is then the closed-form inverse of ``S^-1``.
+
+With creep, ``y = y_c + S[C[H[u]]]``: the error model ``S^-1[y - y_c] =
+C[H[u]]`` is linear in ``H``'s and ``S^-1``'s weights for a fixed creep block
+``C``, and in ``C``'s weights and ``S^-1``'s for a fixed ``H``, so the fit
+alternates the two bounded problems as the P-I creep fit does.
 """
 
 from __future__ import annotations
@@ -15,9 +21,10 @@ import numpy as np
 
 from .._errors import ParameterError
 from .._validate import as_1d, as_float, as_int
-from ..models import DeadZone, PrandtlIshlinskii, Series
-from ._common import Fit, bounded_lstsq
-from ._pi import _finish_extended, _pi_columns, _pi_of, _pi_options, _Problem
+from ..models import Affine, Creep, DeadZone, PrandtlIshlinskii, Series
+from ._common import Fit, bounded_lstsq, fit_from
+from ._creep import alternate, creep_options, creep_sections
+from ._pi import _finish_extended, _pi_columns, _pi_of, _pi_options, _plays, _Problem
 
 
 def _segments(y: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -58,6 +65,34 @@ def _dead_zone_inverse(r: np.ndarray, sigma: np.ndarray) -> DeadZone:
 def _offset_block(c: float) -> PrandtlIshlinskii:
     """``x -> x + c``: the output offset after the dead zone."""
     return PrandtlIshlinskii([0.0], [0.0], k=1.0, offset=c)
+
+
+def _dead_zone_options(m, slope_min, dead_zone_thresholds):
+    """The checked dead-zone options: ``(m, slope_min, thresholds or None,
+    the number of slopes fitted)``."""
+    m = as_int("m", m, minimum=0, maximum=64)
+    slope_min = as_float("slope_min", slope_min)
+    if not slope_min > 0:
+        raise ParameterError(f"slope_min: expected a value > 0, got {slope_min}")
+    r_dz = None
+    if dead_zone_thresholds is not None:
+        r_dz = as_1d("dead_zone_thresholds", dead_zone_thresholds)
+        if not (r_dz == 0).any() or np.any(np.diff(r_dz) <= 0):
+            raise ParameterError(
+                "dead_zone_thresholds: expected strictly increasing values that include 0"
+            )
+    return m, slope_min, r_dz, 2 * m if r_dz is None else r_dz.size - 1
+
+
+def _dead_zone_columns(p: _Problem, m: int, r_dz, center):
+    """``(y_c, thresholds, phi0, columns)``: the centre, the thresholds of
+    ``S^-1`` (default ``2 m + 1`` evenly over the output range) and the
+    columns of ``S^-1[y - y_c]`` in its slopes (:func:`_segments`)."""
+    y_c = 0.5 * (p.y.max() + p.y.min()) if center is None else as_float("center", center)
+    if r_dz is None:
+        r_dz = 0.5 * np.ptp(p.y) * np.arange(-m, m + 1) / (m + 1)
+    phi0, seg = _segments(p.y - y_c, r_dz)
+    return y_c, r_dz, phi0, seg
 
 
 def fit_modified_pi(
@@ -139,28 +174,14 @@ def fit_modified_pi(
         An invalid option, or a record too short for the fit.
     """
     n, thresholds, k_min = _pi_options(n, thresholds, k_min)
-    m = as_int("m", m, minimum=0, maximum=64)
-    slope_min = as_float("slope_min", slope_min)
-    if not slope_min > 0:
-        raise ParameterError(f"slope_min: expected a value > 0, got {slope_min}")
+    m, slope_min, r_dz, n_dz = _dead_zone_options(m, slope_min, dead_zone_thresholds)
     max_rows = as_int("max_rows", max_rows, minimum=100)
-    r_dz = None
-    if dead_zone_thresholds is not None:
-        r_dz = as_1d("dead_zone_thresholds", dead_zone_thresholds)
-        if not (r_dz == 0).any() or np.any(np.diff(r_dz) <= 0):
-            raise ParameterError(
-                "dead_zone_thresholds: expected strictly increasing values that include 0"
-            )
-    n_dz = 2 * m if r_dz is None else r_dz.size - 1
     p = _Problem(u, y, n + 2 + n_dz, validation, warmup, delay, max_delay, train)
     info: dict = {}
     d, g, thr, basis, lower = _pi_columns(
         p, n, thresholds, k_min=k_min, max_rows=max_rows, info=info
     )
-    y_c = 0.5 * (p.y.max() + p.y.min()) if center is None else as_float("center", center)
-    if r_dz is None:
-        r_dz = 0.5 * np.ptp(p.y) * np.arange(-m, m + 1) / (m + 1)
-    phi0, seg = _segments(p.y - y_c, r_dz)
+    y_c, r_dz, phi0, seg = _dead_zone_columns(p, m, r_dz, center)
     # unknowns: k, w_j, c (H) and the slopes of S^-1; H[u] - seg sigma = phi0
     A = np.column_stack([basis, -seg])
     lb = np.concatenate([lower, np.full(seg.shape[1], slope_min)])
@@ -173,3 +194,152 @@ def fit_modified_pi(
     info.update(H=H, S=S, center=y_c)
     method = f"modified P-I (n={n}, dead zone {r_dz.size})"
     return _finish_extended(p, method, model, d, res, info)
+
+
+def fit_modified_pi_creep(
+    u,
+    y,
+    dt: float,
+    n: int = 8,
+    m: int = 3,
+    *,
+    taus=None,
+    rest: float = 0.0,
+    thresholds=None,
+    dead_zone_thresholds=None,
+    center=None,
+    delay="auto",
+    max_delay: int = 5,
+    warmup="auto",
+    validation=None,
+    train=None,
+    k_min: float = 1e-3,
+    slope_min: float = 1e-2,
+    c_min: float = 1e-3,
+    iterations: int = 200,
+    tol: float = 1e-10,
+    max_rows: int = 20000,
+) -> Fit:
+    """Fit Kuhnen's modified P-I model with linear creep between its P-I and
+    its dead zone, ``y = y_c + S[C[H[u]]]``, creep starting from rest.
+
+    ``H`` and ``S`` are :func:`fit_modified_pi`'s, ``C`` a
+    :class:`~hystcomp.Creep` block ``1 + sum_j w_j / (tau_j s + 1)`` at ``dt``
+    (``w_j >= 0``, its sampled inverse stable as in :func:`fit_creep`). The
+    creep acts on ``H``'s departure from ``v_r``, its output at the input
+    ``rest`` (from its initial state): before the recording the stage rested at
+    ``rest`` long enough for its creep to settle, and creeps from there when the
+    excitation starts. A stage driven by a periodic excitation around a level
+    other than its rest creeps towards that level for many periods; a model
+    without creep sees a slow trend it cannot follow. For a fixed ``C`` the
+    error model ``S^-1[y - y_c] = C[H[u]]`` is linear in the weights of ``H``
+    and the slopes of ``S^-1``, for a fixed ``H`` in ``C``'s weights and the
+    slopes; the fit alternates the two bounded linear least-squares problems
+    until the cost changes by less than ``tol`` (relative) or after
+    ``iterations``.
+
+    Parameters
+    ----------
+    u, y : array_like
+        The recording, as in :func:`fit_pi`.
+    dt : float
+        Sample time, seconds.
+    n : int, optional
+        Number of plays of ``H``, 1 to 512.
+    m : int, optional
+        Thresholds of ``S^-1`` on each side of 0, 0 to 64.
+    taus : array_like, optional
+        The creep time constants, seconds (default as :func:`fit_creep`'s:
+        one per decade from ``10 dt`` to a third of the record).
+    rest : float, optional
+        The input at which the stage rested before the recording, command
+        units (default 0: the stage off before the recording began).
+    thresholds : array_like, optional
+        As in :func:`fit_modified_pi`.
+    dead_zone_thresholds : array_like, optional
+        As in :func:`fit_modified_pi`.
+    center : float, optional
+        As in :func:`fit_modified_pi`.
+    delay : int or "auto", optional
+        As in :func:`fit_pi` (samples).
+    max_delay : int, optional
+        As in :func:`fit_pi`.
+    warmup : int or "auto", optional
+        As in :func:`fit_pi` (samples).
+    validation : float or tuple, optional
+        As in :func:`fit_pi`.
+    train : array_like of bool, slice or list of slice, optional
+        As in :func:`fit_pi`.
+    k_min : float, optional
+        As in :func:`fit_modified_pi`.
+    slope_min : float, optional
+        As in :func:`fit_modified_pi`.
+    c_min : float, optional
+        As in :func:`fit_creep`.
+    iterations : int, optional
+        As in :func:`fit_creep`.
+    tol : float, optional
+        As in :func:`fit_creep`.
+    max_rows : int, optional
+        Long records: the least squares use every m-th sample after the
+        warm-up, at most ``max_rows`` of them (the model is simulated over every
+        sample).
+
+    Returns
+    -------
+    Fit
+        ``.model`` a :class:`~hystcomp.Series` ``(H, C, Affine, S, Affine)``:
+        ``H`` with the offset ``-v_r``, the creep, ``v_r`` plus the error
+        model's offset, the dead zone, ``y_c``; its ``inverse()`` is exact
+        (each block's in turn). ``.info["H"]``, ``.info["S"]``,
+        ``.info["creep"]``, ``.info["center"]``, ``.info["rest"]``,
+        ``.info["iterations"]``, ``.info["costs"]``.
+
+    Raises
+    ------
+    ParameterError
+        An invalid option, or a record too short for the fit.
+    """
+    n, thresholds, k_min = _pi_options(n, thresholds, k_min)
+    m, slope_min, r_dz, n_dz = _dead_zone_options(m, slope_min, dead_zone_thresholds)
+    dt, tau, c_min, iterations, tol = creep_options(u, dt, taus, c_min, iterations, tol)
+    rest = as_float("rest", rest)
+    max_rows = as_int("max_rows", max_rows, minimum=100)
+    n_params = n + 2 + n_dz + tau.size
+    p = _Problem(u, y, n_params, validation, warmup, delay, max_delay, train)
+    info: dict = {"taus": tau, "rest": rest}
+    d, g, thr, basis, lower = _pi_columns(
+        p, n, thresholds, k_min=k_min, max_rows=max_rows, info=info
+    )
+    y_c, r_dz, phi0, seg = _dead_zone_columns(p, m, r_dz, center)
+    # the columns [f, P_j[f]] the creep acts on (the offset does not creep), and
+    # their values at the rest input, from the plays' initial state
+    cols = basis[:, :-1]
+    f_rest = g[0] * rest + g[1]
+    at_rest = np.concatenate([[f_rest], _plays(np.array([f_rest]), thr)[0]])
+    rows = p.rows(d, p.stride(d, max_rows))
+    L, t = creep_sections(cols - at_rest, dt, tau, rows)
+    X = np.column_stack([np.ones(cols.shape[0]), -seg])[rows]
+    lb_x = np.concatenate([[-np.inf], np.full(seg.shape[1], slope_min)])
+    h, cw, x, res, costs = alternate(
+        cols[rows],
+        L,
+        phi0[rows],
+        lower[:-1],
+        t,
+        c_min=c_min,
+        iterations=iterations,
+        tol=tol,
+        X=X,
+        lb_x=lb_x,
+    )
+    k, w = max(float(h[0]), lower[0]), np.maximum(h[1:], 0.0)
+    v_r = k * f_rest + float(w @ at_rest[1:])
+    H = PrandtlIshlinskii(thr, w, k=k, g0=g[0], g1=g[1], offset=-v_r)
+    C = Creep(tau, cw, 1.0, dt)
+    S = _dead_zone_inverse(r_dz, np.maximum(x[1:], slope_min)).inverse()
+    model = Series(H, C, Affine(1.0, v_r + float(x[0])), S, Affine(1.0, y_c))
+    info.update(H=H, S=S, creep=C, center=y_c, iterations=len(costs), costs=costs)
+    method = f"modified P-I (n={n}, dead zone {r_dz.size}) + creep ({tau.size} time constants)"
+    fit = fit_from(method, model, res, delay=d, warmup=p.warmup, info=info, n_params=n_params)
+    return p.finish(fit, d)
