@@ -19,6 +19,8 @@ from hystcomp.identify import (
     errors,
     fit_dynamics,
     fit_inverse_play,
+    fit_modified_pi,
+    fit_modified_pi_creep,
     fit_pi,
     fit_preisach,
     load_recording,
@@ -631,6 +633,22 @@ def test_pi_fit_predicts_the_recorded_runs_runs(recorded, recorded_runs):
     assert fit.val_e_rms < 1.8
     assert fit.val_e_max < 4.5
     assert 0.3 < fit.info["validation_mean_error"] < 0.8
+
+
+@needs_aye
+def test_creep_from_rest_predicts_the_second_half_and_the_runs(recorded, recorded_runs):
+    """The run starts from the 0 V rest and creeps towards the sine's mean
+    level: with creep from rest the modified P-I extrapolates that trend over
+    the held-out half (docs/identification.md's figures, with a margin)."""
+    u, y, dt = recorded.u, recorded.y, recorded.dt
+    plain = fit_modified_pi(u, y, validation=0.5)
+    fit = fit_modified_pi_creep(u, y, dt, validation=0.5)
+    assert fit.val_e_rms < 0.35 < 0.55 < plain.val_e_rms
+    assert fit.delay == plain.delay == 4
+    runs = fit_modified_pi_creep(u, y, dt, validation=(recorded_runs.u, recorded_runs.y))
+    w, m = runs.info["validation_warmup"], runs.info["validation_mean_error"]
+    _, rms = errors(runs.predict(recorded_runs.u)[w:] - m, recorded_runs.y[w:])
+    assert rms < 0.63
 
 
 @needs_aye

@@ -27,6 +27,7 @@ from . import (
     fit_dynamics,
     fit_inverse_play,
     fit_modified_pi,
+    fit_modified_pi_creep,
     fit_pi,
     fit_preisach,
     load_recording,
@@ -60,6 +61,9 @@ def _test_row(name, fit, v):
     em, er = errors(fit.predict(v.u)[w:] - m, v.y[w:])
     _row(name, fit, f"mean error {m:+.3f}; without it {em:.3f} / {er:.3f}")
 
+
+CREEP_ROW = "modified P-I n=8 m=3 + creep from rest"
+"""The row of the modified P-I with creep (the stage rests at 0 V before each run)."""
 
 # the differential models' fits, with their default options
 _DIFFERENTIAL = (
@@ -211,6 +215,7 @@ def real(folder: Path) -> None:
                 _row(f"P-I {form} n={n}" + (" detrend" if det else ""), fit)
     for n, m in ((8, 3), (16, 3), (8, 6)):
         _row(f"modified P-I n={n} m={m}", fit_modified_pi(r.u, r.y, n=n, m=m, validation=0.5))
+    _row(CREEP_ROW, fit_modified_pi_creep(r.u, r.y, r.dt, validation=0.5))
     _inverse_play_rows(r, 0.5)
     if hasattr(hystcomp, "Preisach"):
         for levels, smooth in ((8, 0.0), (16, 0.0), (16, 1e-3), (24, 1e-3)):
@@ -227,6 +232,7 @@ def real(folder: Path) -> None:
         _test_row(f"P-I {form} n=8", fit_pi(r.u, r.y, n=8, form=form, validation=(v.u, v.y)), v)
     fit = fit_modified_pi(r.u, r.y, n=8, m=3, validation=(v.u, v.y))
     _test_row("modified P-I n=8 m=3", fit, v)
+    _test_row(CREEP_ROW, fit_modified_pi_creep(r.u, r.y, r.dt, validation=(v.u, v.y)), v)
     _inverse_play_rows(r, (v.u, v.y))
     if hasattr(hystcomp, "Preisach"):
         _test_row("Preisach cell L=16", fit_preisach(r.u, r.y, levels=16, validation=(v.u, v.y)), v)
