@@ -19,7 +19,7 @@ from helpers import pi_ref, play_ref
 from hystcomp import ParameterError, identify
 from hystcomp._progress import NO_PROGRESS_ENV, use_progress
 from hystcomp.cli import main
-from hystcomp.identify._best import _blocked_folds
+from hystcomp.identify._best import _blocked_folds, _pick
 from hystcomp.identify._common import auto_warmup
 
 THR = [0.0, 0.4, 0.9, 1.5]
@@ -357,6 +357,9 @@ def test_aye2018_the_choice_generalizes_to_the_other_session():
     for name, err in others.items():
         print(f"  {name:<18} {err:6.3f}{'  <- fit_best' if name == b.method else ''}")
     assert b.method == "modified-pi-creep", b.reason
+    # without dt the two families that need it are left out: the plain modified P-I
+    untimed = [r for r in b.rows if not identify.METHODS[r["method"]].needs_dt]
+    assert _pick(untimed, "e_rms")[0] == "modified-pi"
     # the floor, three ways: the smoothing residual fit_best reports, the
     # differences of consecutive periods (the 1 Hz sine repeats every 200
     # samples) and the quiet stretch of the other session (the input held)
