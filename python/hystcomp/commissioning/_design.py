@@ -77,6 +77,10 @@ KD_RATIOS = (0.0, 0.3, 1.0, 3.0, 10.0)
 """The PID search: ``kd / ki`` ratios tried."""
 NEAR_CROSSING = 0.9
 """A peak of the loop gain above this counts as a gain crossover in the PID search."""
+PID_BISECTIONS = 14
+"""Bisections of the PID search's gain between 1e-6 and 1 times the gain-margin
+bound: the gain kept meets the margins and is within a factor ``1e6 ** (2 **
+-14)``, 0.09 %, of the largest that does."""
 MARGIN_HEADROOM = 0.005
 """The PID search aims this fraction above the gain margin (and 100 times it, in
 degrees, above the phase margin): the margins reported are python-control's,
@@ -427,7 +431,7 @@ def _tune_pid(
                 continue
             if ok(hi):
                 lo = hi
-            for _ in range(24):
+            for _ in range(PID_BISECTIONS):
                 mid = math.sqrt(lo * hi)
                 lo, hi = (mid, hi) if ok(mid) else (lo, mid)
             found.append((a, b, lo))
