@@ -94,6 +94,10 @@ CUTOFFS_HZ = (100.0, 150.0, 250.0, 400.0, 600.0, 1000.0, 1500.0)
 SIMULATED_CANDIDATES = 4
 """How many of the RC candidates ranked best by the linear steady-state error
 are simulated on the identified model to choose between them."""
+RC_TIE = 0.05
+"""A simulated RC candidate replaces a better-ranked one only when its predicted
+e_max is lower by more than this fraction: closer predictions differ by the
+simulation's own noise, not by what the true stage will show."""
 SCAN_PERCENTILES = (5.0, 95.0)
 """The scan covers the recorded output between these percentiles (80 %)."""
 DURATION_S = 2.0
@@ -571,7 +575,8 @@ def _rc_search(
 ):
     """The RC candidates, each bounded on ``G`` (and each of ``variants``) and on
     the measured FRF behind the feedback ``filters``, ranked by the linear
-    loop's steady-state error."""
+    loop's steady-state error for the periodic error ``R (1 - G)`` when
+    ``compensate`` (what a static ``H^-1`` leaves), else ``R``."""
     dt = G.dt
     N = r_period.size
     zk = np.exp(2j * math.pi * np.arange(N) / N)
@@ -1427,8 +1432,12 @@ def design(
     4. RC: period ``N = 1/(frequency dt)``; for each ``m1`` and Q cut-off, ``k_rc =
        k_rc_fraction`` x the exact :func:`~hystcomp.rc_stability` bound (the least
        over the three slopes, on G and on the FRF's lines); the candidates are
-       ranked by the linear loop's steady-state error, and the best few
-       simulated on the identified model: the least predicted e_max wins.
+       ranked by the linear loop's steady-state error (for the error ``H^-1``
+       leaves, ``R (1 - G)``; with ``feedforward=True``, which leaves none on
+       the model, for an error in proportion to the reference, ``R``: what the
+       RC is then there to reject is the model's error), and the best few
+       simulated on the identified model as deployed: the least predicted
+       e_max wins, by more than ``RC_TIE`` of it (else the better-ranked).
     5. The four controllers of Shan & Leang's Table I simulated on the identified
        model with the measured sensor noise, each as deployed on a scan (with
        preview), triangle scans at ``frequency`` over the 5th to 95th percentile
@@ -1613,7 +1622,7 @@ def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
         pid,
         slopes,
         r_period,
-        o.compensator,
+        o.compensator and not o.feedforward,
         req.kf,
         CUTOFFS_HZ,
         M1_RANGE,
@@ -2085,8 +2094,8 @@ def _predict(
     best_row, best_rc = None, None
     for row in rows[:SIMULATED_CANDIDATES]:
         rc_ = RepetitiveControl.with_cutoff(N, row["k_rc"], row["cutoff_hz"], dt, m1=row["m1"])
-        (row["e_max"], row["e_rms"]), _ = predict(build(True, o.compensator, rc_))
-        if best_row is None or row["e_max"] < best_row["e_max"]:
+        (row["e_max"], row["e_rms"]), _ = predict(build(True, o.compensator, rc_, o.feedforward))
+        if best_row is None or row["e_max"] < (1 - RC_TIE) * best_row["e_max"]:
             best_row, best_rc = row, rc_
     table, loops = [], {}
     for name in CONTROLLERS + FEEDFORWARD_CONTROLLERS:
