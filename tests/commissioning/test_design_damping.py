@@ -357,3 +357,24 @@ def test_the_damping_loop_meets_the_scan_goals_on_the_true_stage(lightly_damped_
         assert got / 2 <= row["e_max"] <= 2 * got
     assert measured[0] <= 0.5
     assert max(measured) <= 3 * measured[0]
+
+
+def test_without_a_compensator_the_damping_loop_goes_through_the_slope(lightly_damped_ff):
+    """Shan & Leang's controllers without ``H^-1`` carry the damping loop divided
+    by H's nominal slope (the compensator's small-signal gain), so the linear
+    part sees the same inner loop: their predictions stay bounded, and so does
+    the PID alone on the true stage."""
+    stage, d = lightly_damped_ff
+    q = d.damping_loop[0]
+    c = d.controller_for("PID")
+    assert c.compensator is None and len(c.damping) == 1
+    np.testing.assert_allclose(c.damping[0].num, np.asarray(q.num) / d.slopes[1], rtol=1e-12)
+    np.testing.assert_array_equal(c.damping[0].den, q.den)
+    assert d.controller_for("PID+RC+H^-1").damping == (q,)
+    for name in ("PID", "PID+RC"):
+        assert d.row(name)["e_max"] < 20.0
+    r, N = d.reference, d.settings["period"]
+    e = run_true(stage, c, r, 7)
+    measured = 100 * float(np.abs(e[-N:]).max()) / float(np.ptp(r))
+    print(f"\nPID with the damping loop through the slope, true stage: {measured:.2f} %")
+    assert measured < 2 * d.row("PID")["e_max"]

@@ -35,7 +35,7 @@ from ..control import (
     q_from_cutoff,
     rc_stability,
 )
-from ..models import Affine, Cascade, DiscreteTF, Operator, Series
+from ..models import Affine, Biquad, Cascade, DiscreteTF, Operator, Series
 from ._damping import (
     DAMPING_NOMINAL,
     DampingLoop,
@@ -902,6 +902,7 @@ class Design:
             s["u_max"],
             s["units"],
             self._blocks,
+            self.slopes[1],
             feedforward=self.feedforward.v if ff else None,
         )
 
@@ -946,6 +947,7 @@ class Design:
             s["u_max"],
             s["units"],
             self._blocks,
+            self.slopes[1],
             preview_taps=taps,
             preview_past=past,
         )
@@ -1048,11 +1050,20 @@ class Design:
         return write_report(self, out, force=force)
 
 
-def _controller(pid, rc, compensator, dt, delay, lo, hi, units, filters=(), **inputs) -> Controller:
+def _controller(
+    pid, rc, compensator, dt, delay, lo, hi, units, filters=(), slope=1.0, **inputs
+) -> Controller:
     """The design's controller of these parts: the blocks ``filters`` (its
     feedback filters and damping loop) and (``inputs``) the optional
-    ``feedforward`` or preview filter."""
+    ``feedforward`` or preview filter. The damping loop is designed through the
+    compensator (its output in the compensator's input units); without one its
+    first block is divided by the nominal ``slope`` of H, the compensator's
+    small-signal gain, so that the loop the linear part sees is the same."""
     filters, damping_blocks = split(filters)
+    if damping_blocks and compensator is None:
+        q = damping_blocks[0]
+        first = Biquad(*(np.asarray(q.num) / slope), *q.den[1:], q.dt)
+        damping_blocks = (first, *damping_blocks[1:])
     return Controller(
         pid,
         rc,
@@ -2067,6 +2078,7 @@ def _predict(
             hi,
             o.units,
             filters,
+            model.slopes[1],
             feedforward=v if with_ff else None,
         )
 

@@ -331,6 +331,11 @@ def _damping_section(rep, d, w, resp) -> None:
     if d.filters:
         n = filters_response(d.filters, w, d.settings["dt"])
         ax[0].semilogx(f, 20 * np.log10(np.abs(n)), "k:", lw=1, label="|N|, the filters")
+    if d.damping_loop:  # what the loop multiplies G by: its attenuation at the mode
+        inner = 1.0 + resp * filters_response(d.damping_loop, w, d.settings["dt"])
+        ax[0].semilogx(
+            f, -20 * np.log10(np.abs(inner)), "k--", lw=1, label="|1 / (1 + G D)|, the damping loop"
+        )
     ax[0].axhline(0, color="k", lw=0.6)
     ax[0].set_ylabel("|L| (dB)")
     ax[0].legend(fontsize=7)
@@ -343,7 +348,8 @@ def _damping_section(rep, d, w, resp) -> None:
         DAMPING_FIGURE,
         "The loop gain C N G / (1 + G D) and the sensitivity 1/(1 + L) at the nominal slope of H, "
         "with the kept filters and without (each loop with its own PID), and each loop's "
-        "worst |S| over the moved modes and the slopes of H, dashed",
+        "worst |S| over the moved modes and the slopes of H, dashed; |N| of the kept "
+        "notch, or |1 / (1 + G D)| of the kept damping loop (its attenuation of G)",
     )
 
 
