@@ -1002,7 +1002,7 @@ class Design:
         if self.damping:
             kept = next(r for r in self.damping if r["kept"])
             lines.append(
-                f"damping filters: {kept['filters']} (worst predicted e_max over the moved "
+                f"damping kept: {kept['filters']} (worst predicted e_max over the moved "
                 f"modes {kept['worst_e_max']:.4g} %; without filters "
                 f"{self.damping[0]['worst_e_max']:.4g} %)"
             )
