@@ -129,7 +129,7 @@ pub unsafe extern "C" fn hystcomp_controller_load_path(
 /// "measurement" or "reference_ahead", with the state and `*u` unchanged. A
 /// sample whose command or new state would not be finite is refused the same
 /// way (state and `*u` unchanged), naming the first block that gave a
-/// non-finite value: "error" (r - y overflows), "filters", "rc",
+/// non-finite value: "error" (r - y overflows), "filters", "damping", "rc",
 /// "compensator" (a reference outside its input range) or "pid". So the
 /// state hystcomp_controller_get_state() returns is always one that
 /// hystcomp_controller_set_state() takes. A multi-axis controller is refused
@@ -221,7 +221,8 @@ pub unsafe extern "C" fn hystcomp_controller_state_len(h: *const hystcomp_contro
 /// HYSTCOMP_RESULT_BAD_STATE naming "len", `values` unchanged). The layout is
 /// the core's and the Python package's `Controller.state`: the PID's integral
 /// and previous error, the RC's two `Q` sections and delay line (oldest value
-/// first), the compensator's state, the feedback filters' states and, with a
+/// first), the compensator's state, the feedback filters' states, the damping
+/// loop's and, with a
 /// feedforward, its position (the sample of its period the next step plays).
 /// A multi-axis controller's state is each axis's, axis 0 first. Never
 /// allocates.
