@@ -286,7 +286,7 @@ class Controller(CoreModelCopies, Model):
         ParameterError
             A value that is not a finite number, or a sample whose command or
             state would not be (the message names the block: ``error`` when
-            ``reference - measurement`` overflows, ``filters``, ``rc``,
+            ``reference - measurement`` overflows, ``filters``, ``damping``, ``rc``,
             ``compensator`` for a reference outside its input range, ``pid``);
             the state is unchanged.
         """
@@ -434,7 +434,7 @@ class Controller(CoreModelCopies, Model):
     def state(self) -> np.ndarray:
         """A copy of the state vector, ``[integral, previous error, RC (A_lag,
         A_lead, delay line oldest first), compensator state, the filters' states
-        in order, with a feedforward its position, with a preview filter its
+        in order then the damping loop's, with a feedforward its position, with a preview filter its
         past references newest first]`` (the C ABI's layout; the position is
         the sample of the feedforward's period the next sample plays).
         Assigning a vector recorded from a controller with the same parameters
