@@ -336,23 +336,33 @@ def _cmd_rc(args) -> int:
     return 0 if st.ok else 1
 
 
+def _fit_meta(args, method: str, samples: int, errors: dict, **fields) -> dict:
+    """The meta block of a model ``hystcomp fit`` writes: the units (``--units``;
+    "none" when not given), the provenance (the recordings, the time, ``method``,
+    the software, the ``samples`` and the finite ``errors``) and ``fields``."""
+    prov = {
+        "source": ", ".join(os.path.basename(str(p)) for p in args.recording),
+        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        "method": method,
+        "software": f"hystcomp {__version__}",
+        "samples": samples,
+    }
+    prov.update({k: float(v) for k, v in errors.items() if v is not None and np.isfinite(v)})
+    units_in, units_out = args.units if args.units else ("none", "none")
+    return dict(fields, input_units=units_in, output_units=units_out, provenance=prov)
+
+
 def _with_provenance(fit, rec, args, best=None):
     """The fitted model as deployed (with the fit's output gain and offset,
     :attr:`~hystcomp.identify.Fit.deployable`) carrying its meta block: the
     delay it was fitted with, the sample time, and what it came from and how
     well it fits (with ``best``, :func:`~hystcomp.identify.fit_best`'s table)."""
-    prov = {
-        "source": ", ".join(os.path.basename(str(p)) for p in args.recording),
-        "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "method": f"hystcomp fit --model {args.model}"
-        + (f" (best: {fit.method})" if args.model == "auto" else ""),
-        "software": f"hystcomp {__version__}",
-        "samples": len(rec),
-    }
-    for key in ("e_max", "e_rms", "val_e_max", "val_e_rms", "noise_floor"):
-        value = getattr(fit, key)
-        if value is not None and np.isfinite(value):
-            prov[key] = float(value)
+    method = f"hystcomp fit --model {args.model}" + (
+        f" (best: {fit.method})" if args.model == "auto" else ""
+    )
+    keys = ("e_max", "e_rms", "val_e_max", "val_e_rms", "noise_floor")
+    meta = _fit_meta(args, method, len(rec), {k: getattr(fit, k) for k in keys})
+    prov = meta["provenance"]
     if best is not None:
         prov["validation"] = best.scheme
         prov["candidates"] = [
@@ -363,14 +373,19 @@ def _with_provenance(fit, rec, args, best=None):
             }
             for r in best.rows
         ]
-    units_in, units_out = args.units if args.units else ("none", "none")
-    return fit.deployable.with_meta(
-        delay=int(fit.delay),
-        dt=rec.dt,
-        input_units=units_in,
-        output_units=units_out,
-        provenance=prov,
-    )
+    return fit.deployable.with_meta(delay=int(fit.delay), dt=rec.dt, **meta)
+
+
+def _mimo_with_provenance(fit, recs, args):
+    """A multi-axis fit's model as deployed (about its operating point,
+    :attr:`~hystcomp.identify.MimoFit.deployable`) carrying its meta block as a
+    single-axis fit's does (no ``delay``: the kinds carry their per-input
+    delays), the errors averaged over the outputs."""
+    method = f"hystcomp fit --model {args.model or 'linear'} (fit_mimo, order {fit.order})"
+    errors = {"e_rms": float(np.mean(fit.e_rms))}
+    meta = _fit_meta(args, method, sum(len(r) for r in recs), errors, dt=fit.model.dt)
+    meta["provenance"]["validation"] = fit.validation
+    return fit.deployable.with_meta(**meta)
 
 
 def _fit_recordings(args):
@@ -426,9 +441,9 @@ def _save_fit_plot(fit, rec, path, force) -> None:
 
 
 def _cmd_fit_mimo(args) -> int:
-    """``hystcomp fit --inputs ... --outputs ...``: the linear part of a stage with
-    several inputs and outputs (:func:`~hystcomp.identify.fit_mimo`), one
-    recording a experiment."""
+    """``hystcomp fit --inputs ... --outputs ...``: a stage with several inputs and
+    outputs (:func:`~hystcomp.identify.fit_mimo`), one recording an experiment;
+    ``--out`` writes the fitted model about its operating point."""
     from . import identify  # deferred: identify imports scipy.optimize (slow)
 
     kind = args.model or "linear"
@@ -437,10 +452,10 @@ def _cmd_fit_mimo(args) -> int:
             f"--model: {kind} fits one input and one output; with --inputs and --outputs "
             f"expected {', '.join(MIMO_MODELS)}"
         )
-    if args.out:
-        raise CliError("--out: not available for a MIMO fit yet (the table is printed)")
     recs = _mimo_recordings(args)
     fit = identify.fit_mimo(recs, args.dt, order=args.order, model=kind)
+    if args.out:
+        save(_mimo_with_provenance(fit, recs, args), args.out, force=args.force)
     data = {
         "model": kind,
         "order": fit.order,
@@ -453,6 +468,7 @@ def _cmd_fit_mimo(args) -> int:
         "noise_nrmse": fit.noise_nrmse.tolist(),
         "experiment_nrmse": fit.experiment_nrmse.tolist(),
         "time_s": fit.info["time_s"],
+        "saved": str(args.out) if args.out else None,
     }
     data["coupling"] = [
         {"frequency_hz": c["frequency_hz"], "largest": c["largest"], "ratio": c["ratio"].tolist()}

@@ -224,3 +224,79 @@ def test_the_scalar_operator_interface_is_not_theirs():
     assert not isinstance(h, hystcomp.Operator)
     with pytest.raises(ParameterError, match="is not an operator"):
         hystcomp._core.Operator.from_model(json.dumps(h.to_dict()).encode())
+
+
+U0 = np.array([0.8, -1.2])
+
+
+def test_offsets_run_each_kind_about_its_operating_point(tmp_path):
+    """``y = F(u - input_offset) + output_offset``: the state space against dlsim
+    of the deviations, the Hammerstein model against its actuators on them then
+    dlsim, the LFR against itself without offsets; each file round trips."""
+    u = U + U0
+    a, b, c, d = stable(3, 2, 2, seed=11)
+    ss = StateSpace(a, b, c, d, DT, input_offset=U0, output_offset=[5.0, -2.0])
+    want = dlsim(a, b, c, d, U) + [5.0, -2.0]
+    np.testing.assert_allclose(ss.simulate(u), want, rtol=1e-12, atol=1e-12)
+    h0, (a, b, c, d) = hammerstein()
+    h = Hammerstein(h0.actuators, h0.linear, input_offset=U0, output_offset=[1.0, 2.0, 3.0])
+    v = np.column_stack([act.simulate(U[:, i]) for i, act in enumerate(h.actuators)])
+    want = dlsim(a, b, c, d, shifted(v, [1, 0])) + [1.0, 2.0, 3.0]
+    np.testing.assert_allclose(h.simulate(u), want, atol=1e-10)
+    loop = (np.ones((3, 1)), 0.5 * np.ones((2, 1)), np.ones((1, 3)), np.ones((1, 2)))
+    lin = StateSpace(*stable(3, 2, 2, seed=6), DT)
+    lfr0 = LFR(lin, *loop, [hystcomp.Play(0.1)])
+    lfr = lfr0.with_offsets(U0, [0.5, 0.25])
+    np.testing.assert_allclose(lfr.simulate(u), lfr0.simulate(U) + [0.5, 0.25], atol=1e-12)
+    assert np.ptp(lfr0.simulate(U)) > 0.1
+    for model in (ss, h, lfr):
+        np.testing.assert_array_equal(model.input_offset, U0)
+        assert model.to_dict()["params"]["input_offset"] == U0.tolist()
+        path = tmp_path / f"{model.kind}.json"
+        hystcomp.save(model, path)
+        back = hystcomp.load(path)
+        assert back == model and pickle.loads(pickle.dumps(model)) == model
+        np.testing.assert_array_equal(back.simulate(u), model.simulate(u))
+        # with_offsets() back to zeros: the file of the model without them
+        assert model.with_offsets() == type(model).from_dict(
+            {**model.to_dict(), "params": {
+                k: v for k, v in model.to_dict()["params"].items() if "offset" not in k}}
+        )  # fmt: skip
+    # a file without offsets has none (it reads as before)
+    assert "input_offset" not in h0.to_dict()["params"] and h0.input_offset is None
+    # with_offsets keeps the meta block
+    tagged = ss.with_meta(input_units="V").with_offsets(output_offset=[0.0, 1.0])
+    assert tagged.meta == {"input_units": "V"} and tagged.input_offset is None
+
+
+def test_bad_offsets_are_refused_by_name():
+    a, b, c, d = stable(2, 2, 3, seed=8)
+    ss = StateSpace(a, b, c, d, DT)
+    for kwargs, name, says in (
+        ({"input_offset": [1.0]}, "input_offset", "one finite value per input"),
+        ({"output_offset": [1.0, 2.0]}, "output_offset", "one finite value per output"),
+        ({"input_offset": [1.0, np.nan]}, "input_offset", "element [1] is nan"),
+        ({"output_offset": [0.0, np.inf, 0.0]}, "output_offset", "finite"),
+        ({"input_offset": [[1.0, 2.0]]}, "input_offset", "1-D"),
+        ({"input_offset": [1.0, 2.0j]}, "input_offset", "complex"),
+    ):
+        for make, args in (
+            (StateSpace, (a, b, c, d, DT)),
+            (Hammerstein, ([hystcomp.Play(0.1)] * 2, ss)),
+            (ss.with_offsets, ()),
+        ):
+            with pytest.raises(ParameterError) as info:
+                make(*args, **kwargs)
+            assert str(info.value).startswith(f"{name}:") and says in str(info.value)
+    # the operating point is the whole model's, not its linear part's
+    inner = ss.with_offsets([1.0, 2.0])
+    with pytest.raises(ParameterError, match="^linear: .*without input_offset"):
+        Hammerstein([hystcomp.Play(0.1)] * 2, inner)
+    with pytest.raises(ParameterError, match="^linear: "):
+        LFR(inner, np.ones((2, 1)), np.ones((3, 1)), np.ones((1, 2)), np.ones((1, 2)),
+            [hystcomp.Play(0.1)])  # fmt: skip
+    # a file's offsets of the wrong length: named by the core's reader
+    bad = ss.to_dict()
+    bad["params"]["output_offset"] = [1.0]
+    with pytest.raises(ModelFileError, match="output_offset"):
+        hystcomp.io.Model.from_dict(bad)

@@ -57,7 +57,7 @@ class MimoFit:
         :class:`~hystcomp.models.StateSpace`), or the nonlinear model of
         ``fit_mimo(..., model=...)`` (a core model); it maps deviations from the
         operating point ``u0`` to deviations from ``y0`` (:meth:`predict` adds
-        them).
+        them; :attr:`deployable` is the model with them folded in, to save).
     frf : MimoFRF
         The nonparametric estimate: ``f`` (Hz), ``G`` ``(lines, p, m)`` and its
         ``variance``.
@@ -128,6 +128,24 @@ class MimoFit:
             ``(n, p)``, recorded output units.
         """
         return self.model.simulate(np.asarray(u, float) - self.u0) + self.y0
+
+    @property
+    def deployable(self):
+        """The model to save and deploy: :attr:`model` as a core model (a linear
+        fit's :meth:`MimoStateSpace.to_model`) about the fit's operating point,
+        ``input_offset = u0`` and ``output_offset = y0``, so that its
+        ``simulate(u)`` is :meth:`predict` ``(u)``. It is a plain model file
+        (``hystcomp.save``) that Python and C run alike, as a single-axis fit's
+        :attr:`~hystcomp.identify.Fit.deployable` is; ``hystcomp fit --inputs ...
+        --outputs ... --out`` writes it with its ``meta`` block.
+
+        Returns
+        -------
+        hystcomp.models.StateSpace, hystcomp.models.Hammerstein or hystcomp.models.LFR
+            The fitted model with the operating point folded in.
+        """
+        model = self.model.to_model() if isinstance(self.model, MimoStateSpace) else self.model
+        return model.with_offsets(self.u0, self.y0)
 
     def summary(self) -> str:
         """The fit as a plain-text report: the order table and the errors per output.

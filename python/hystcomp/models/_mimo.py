@@ -45,6 +45,18 @@ def _matrix(name: str, x) -> np.ndarray:
     return frozen(a)
 
 
+def _offset(name: str, x) -> np.ndarray | None:
+    """An operating point's offset as a 1-D float64 array of finite numbers (None:
+    zeros). Its length is the core's to check."""
+    if x is None:
+        return None
+    a = to_float_array(name, x, "a 1-D array of numbers (one per channel)", ndim=1)
+    bad = first_nonfinite(a)
+    if bad is not None:
+        raise ParameterError(f"{name}: expected finite numbers, element [{bad}] is {a[bad]}")
+    return frozen(a)
+
+
 def _delays(delays, m: int) -> tuple[int, ...] | None:
     """The input delays as whole numbers of samples (None: no delays)."""
     if delays is None:
@@ -74,9 +86,54 @@ class MimoModel(Model):
     returns ``(n, p)``, from rest or from a recorded ``state``; ``stepper()``
     gives a :class:`MimoStepper` for loops. Models are saved and loaded as model
     files like every :class:`~hystcomp.Model`.
+
+    Every kind runs about an operating point: with ``input_offset`` (``m``
+    values) and ``output_offset`` (``p`` values) its output is ``y = F(u -
+    input_offset) + output_offset``, ``F`` the model without them (None: zeros).
     """
 
     _core: Any
+    input_offset: np.ndarray | None = None
+    """The operating point's input (``m`` values), or None for zeros."""
+    output_offset: np.ndarray | None = None
+    """The operating point's output (``p`` values), or None for zeros."""
+
+    def _set_offsets(self, input_offset, output_offset) -> None:
+        self.input_offset = _offset("input_offset", input_offset)
+        self.output_offset = _offset("output_offset", output_offset)
+
+    def _offset_params(self) -> dict[str, Any]:
+        """The offsets given, as :meth:`params` lists them."""
+        pairs = (("input_offset", self.input_offset), ("output_offset", self.output_offset))
+        return {name: v for name, v in pairs if v is not None}
+
+    def with_offsets(self, input_offset=None, output_offset=None) -> MimoModel:
+        """A copy about another operating point: ``y = F(u - input_offset) +
+        output_offset``, ``F`` this model without its offsets (the ``meta`` block
+        is kept).
+
+        Parameters
+        ----------
+        input_offset : array_like, optional
+            ``m`` values (None: zeros).
+        output_offset : array_like, optional
+            ``p`` values (None: zeros).
+
+        Returns
+        -------
+        MimoModel
+            A model of the same class.
+
+        Raises
+        ------
+        ParameterError
+            An offset of the wrong length or not finite (the message names it).
+        """
+        params = self.to_dict()["params"]
+        params.update(input_offset=input_offset, output_offset=output_offset)
+        out = type(self)._from_params(params)
+        out._meta = self.meta
+        return out
 
     def _build_core(self):
         """The core model of this one's file (the core checks every value)."""
@@ -284,17 +341,20 @@ class StateSpace(MimoModel):
         Sample time in seconds.
     delays : list of int, optional
         Each input's delay in samples (0 to ``MAX_INPUT_DELAY``); none when None.
+    input_offset, output_offset : array_like, optional
+        The operating point (``m`` and ``p`` values; None: zeros): the output is
+        ``y = F(u - input_offset) + output_offset`` (:class:`MimoModel`).
 
     Raises
     ------
     ParameterError
         A matrix of the wrong shape or with a non-finite entry (the message names
-        it), a bad sample time or bad delays.
+        it), a bad sample time, bad delays, or a bad offset (named).
     """
 
     kind = "StateSpace"
 
-    def __init__(self, a, b, c, d, dt, delays=None):
+    def __init__(self, a, b, c, d, dt, delays=None, input_offset=None, output_offset=None):
         self.d = _matrix("d", d)
         self.a = _matrix("a", a)
         n, (p, m) = self.a.shape[0], self.d.shape
@@ -306,7 +366,8 @@ class StateSpace(MimoModel):
             self.c = self.c.reshape(p, 0)
         self._dt = as_dt("dt", dt)
         self.delays = _delays(delays, m)
-        self._core = self._build_core()  # the core checks the shapes
+        self._set_offsets(input_offset, output_offset)
+        self._core = self._build_core()  # the core checks the shapes and the offsets' lengths
 
     @property
     def order(self) -> int:
@@ -317,6 +378,7 @@ class StateSpace(MimoModel):
         out: dict[str, Any] = {"a": self.a, "b": self.b, "c": self.c, "d": self.d, "dt": self._dt}
         if self.delays is not None:
             out["delays"] = list(self.delays)
+        out.update(self._offset_params())
         return out
 
     @classmethod
@@ -325,7 +387,8 @@ class StateSpace(MimoModel):
             [[0.9, 0.1], [-0.1, 0.8]], [[1, 0], [0.2, 1]], np.eye(2), np.zeros((2, 2)), 1e-4
         )
         delayed = cls([[0.5]], [[1.0, 0.5]], [[1.0]], [[0.0, 0.1]], 1e-4, delays=[2, 0])
-        return {"state_space": coupled, "state_space_delays": delayed}
+        moved = coupled.with_offsets([1.5, -0.5], [20.0, 3.0])
+        return {"state_space": coupled, "state_space_delays": delayed, "state_space_offsets": moved}
 
     @classmethod
     def from_scipy(cls, sys, delays=None) -> StateSpace:
@@ -456,6 +519,11 @@ class StateSpace(MimoModel):
         return A, B, C, D
 
 
+def _offsets_of(params: dict[str, Any]) -> dict[str, Any]:
+    """The offsets among a file's ``params`` (those absent are None: zeros)."""
+    return {name: params.get(name) for name in ("input_offset", "output_offset")}
+
+
 def _operators(name: str, blocks) -> tuple[Operator, ...]:
     if isinstance(blocks, Operator) or not isinstance(blocks, list | tuple):
         raise ParameterError(f"{name}: expected a list of hystcomp operators (one per channel)")
@@ -493,35 +561,45 @@ class Hammerstein(MimoModel):
     actuators : list of Operator
         One operator per input of ``linear``.
     linear : StateSpace or scipy.signal.dlti or control.StateSpace
-        The linear part (its delays act on the actuators' outputs).
+        The linear part (its delays act on the actuators' outputs; without
+        offsets of its own).
+    input_offset, output_offset : array_like, optional
+        The operating point (``m`` and ``p`` values; None: zeros): ``u -
+        input_offset`` enters the actuators, ``output_offset`` is added to the
+        output (:class:`MimoModel`).
 
     Raises
     ------
     ParameterError
-        Not one operator per input, an actuator that is not an operator, or a
-        timed actuator (creep, biquad) at another sample time.
+        Not one operator per input, an actuator that is not an operator, a
+        timed actuator (creep, biquad) at another sample time, a bad offset
+        (named), or a linear part with offsets.
     """
 
     kind = "Hammerstein"
 
-    def __init__(self, actuators, linear):
+    def __init__(self, actuators, linear, input_offset=None, output_offset=None):
         self.actuators = _operators("actuators", actuators)
         self.linear = _linear(linear)
+        self._set_offsets(input_offset, output_offset)
         self._core = self._build_core()
 
     def params(self) -> dict[str, Any]:
-        return {"actuators": list(self.actuators), "linear": self.linear}
+        out = {"actuators": list(self.actuators), "linear": self.linear}
+        out.update(self._offset_params())
+        return out
 
     @classmethod
     def _corpus_examples(cls) -> dict[str, Hammerstein]:
         linear = StateSpace._corpus_examples()["state_space_delays"]
         pi = PrandtlIshlinskii([0.0, 0.2], [0.5, 0.3])
-        return {"hammerstein": cls([pi, Play(0.1)], linear)}
+        h = cls([pi, Play(0.1)], linear)
+        return {"hammerstein": h, "hammerstein_offsets": h.with_offsets([2.0, 0.5], [10.0])}
 
     @classmethod
     def _from_params(cls, params: dict[str, Any]):
         actuators = [Model.from_dict(a) for a in params["actuators"]]
-        return cls(actuators, StateSpace.from_dict(params["linear"]))
+        return cls(actuators, StateSpace.from_dict(params["linear"]), **_offsets_of(params))
 
 
 @register
@@ -542,18 +620,24 @@ class LFR(MimoModel):
         (``q x m``) for ``q`` nonlinearities.
     nonlinearities : list of Operator
         ``N_1 ... N_q``, static or hysteretic operators.
+    input_offset, output_offset : array_like, optional
+        The operating point (``m`` and ``p`` values; None: zeros): ``u_d`` above
+        is that of ``u - input_offset``, ``output_offset`` is added to ``y``
+        (:class:`MimoModel`); ``linear`` has none of its own.
 
     Raises
     ------
     ParameterError
-        A loop matrix of the wrong shape (named), or a nonlinearity that is not an
-        operator.
+        A loop matrix of the wrong shape (named), a nonlinearity that is not an
+        operator, a bad offset (named), or a linear part with offsets.
     """
 
     kind = "LFR"
     _MATRICES = ("b_w", "d_yw", "c_z", "d_zu")
 
-    def __init__(self, linear, b_w, d_yw, c_z, d_zu, nonlinearities):
+    def __init__(
+        self, linear, b_w, d_yw, c_z, d_zu, nonlinearities, input_offset=None, output_offset=None
+    ):
         self.linear = _linear(linear)
         self.nonlinearities = _operators("nonlinearities", nonlinearities)
         n, q = self.linear.order, len(self.nonlinearities)
@@ -563,22 +647,25 @@ class LFR(MimoModel):
             if a.size == 0 and name in shapes and 0 in shapes[name]:
                 a = a.reshape(shapes[name])
             setattr(self, name, a)
+        self._set_offsets(input_offset, output_offset)
         self._core = self._build_core()
 
     def params(self) -> dict[str, Any]:
         out: dict[str, Any] = {"linear": self.linear}
         out.update({name: getattr(self, name) for name in self._MATRICES})
         out["nonlinearities"] = list(self.nonlinearities)
+        out.update(self._offset_params())
         return out
 
     @classmethod
     def _corpus_examples(cls) -> dict[str, LFR]:
         linear = StateSpace._corpus_examples()["state_space"]
         loop = ([[0.1], [0.0]], [[0.2], [0.0]], [[1.0, 0.0]], [[0.0, 0.0]])
-        return {"lfr": cls(linear, *loop, [Play(0.05)])}
+        lfr = cls(linear, *loop, [Play(0.05)])
+        return {"lfr": lfr, "lfr_offsets": lfr.with_offsets(output_offset=[-1.0, 4.5])}
 
     @classmethod
     def _from_params(cls, params: dict[str, Any]):
         nl = [Model.from_dict(b) for b in params["nonlinearities"]]
         mats = [params[name] for name in cls._MATRICES]
-        return cls(StateSpace.from_dict(params["linear"]), *mats, nl)
+        return cls(StateSpace.from_dict(params["linear"]), *mats, nl, **_offsets_of(params))

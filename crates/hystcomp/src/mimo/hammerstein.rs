@@ -7,7 +7,10 @@
 //! ```
 //!
 //! The state vector is each actuator's state in turn, then the linear
-//! part's.
+//! part's. About an operating point
+//! ([`OperatingPoint`](super::OperatingPoint)), `u` above is the deviation
+//! `u - input_offset` (before the actuators) and `y + output_offset` the
+//! output; the linear part itself has none.
 use alloc::vec::Vec;
 
 use super::linear::{with_scratch, MAX_CHANNELS};
@@ -27,14 +30,18 @@ pub struct Hammerstein {
     actuators: Vec<AnyOperator>,
     linear: StateSpace,
     actuators_len: usize,
+    point: super::OperatingPoint,
 }
 
 impl Hammerstein {
     /// The model of `actuators` (one per input of `linear`) then `linear`:
     /// `Expected("actuators", ..)` when their count is not the linear part's
-    /// inputs or a timed actuator runs at another sample time.
+    /// inputs or a timed actuator runs at another sample time,
+    /// `Expected("linear", ..)` when the linear part has an operating point
+    /// (the model's own is [`Hammerstein::with_offsets`]).
     pub fn new(actuators: Vec<AnyOperator>, linear: StateSpace) -> Result<Hammerstein> {
         count("actuators", actuators.len(), MAX_CHANNELS, "actuators")?;
+        super::operating_point::check_inner(&linear)?;
         if actuators.len() != linear.inputs() {
             return Err(Error::Expected(
                 "actuators",
@@ -47,8 +54,11 @@ impl Hammerstein {
             actuators,
             linear,
             actuators_len,
+            point: super::OperatingPoint::default(),
         })
     }
+
+    super::operating_point::operating_point_methods!();
 
     /// The actuators, one per input.
     pub fn actuators(&self) -> &[AnyOperator] {
@@ -148,9 +158,11 @@ impl MimoOperator for Hammerstein {
             return;
         }
         let (act, lin) = state.split_at_mut(self.actuators_len);
-        with_scratch(u.len(), |v| {
-            step_each(&self.actuators, act, u, v);
-            self.linear.step_vec(lin, v, y);
+        self.point.around(u, y, |u, y| {
+            with_scratch(u.len(), |v| {
+                step_each(&self.actuators, act, u, v);
+                self.linear.step_vec(lin, v, y);
+            })
         })
     }
 
@@ -174,7 +186,9 @@ impl MimoOperator for Hammerstein {
 
 // The nested models' readers and builders, which the LFR's params share.
 #[cfg(feature = "serde")]
-pub(crate) use self::file::{build_linear, build_operators, nested_linear, nested_list};
+pub(crate) use self::file::{
+    build_linear, build_operators, nested_linear, nested_list, offset_fields,
+};
 
 // The Hammerstein model's params: its actuators and its linear part, each a
 // nested model.
@@ -182,9 +196,13 @@ model_file_params! {
     use super::Hammerstein;
     params HammersteinParams;
 
-    /// `"Hammerstein"`: `{"actuators": [model, ...], "linear": model}`, one
+    use crate::mimo::operating_point::check_offsets;
+
+    /// `"Hammerstein"`: `{"actuators": [model, ...], "linear": model,
+    /// "input_offset": [number] (m), "output_offset": [number] (p)}`, one
     /// actuator per input (each a whole model file of an operator kind), the
-    /// linear part a whole `"StateSpace"` model file.
+    /// linear part a whole `"StateSpace"` model file (without offsets), the
+    /// operating point optional (default zeros).
     #[derive(Debug, Clone, PartialEq)]
     pub struct HammersteinParams {
         /// The actuators' params, one per input.
@@ -195,6 +213,10 @@ model_file_params! {
         pub linear: Box<Params>,
         /// The linear part's `meta` block.
         pub linear_meta: Option<Meta>,
+        /// The operating point's input, one value per input (default: zeros).
+        pub input_offset: Option<Vec<f64>>,
+        /// The operating point's output, one value per output (default: zeros).
+        pub output_offset: Option<Vec<f64>>,
     }
 
     #[derive(Deserialize)]
@@ -204,26 +226,56 @@ model_file_params! {
         actuators: Vec<&'a RawValue>,
         #[serde(borrow)]
         linear: &'a RawValue,
+        #[serde(default)]
+        input_offset: Option<Vec<f64>>,
+        #[serde(default)]
+        output_offset: Option<Vec<f64>>,
     }
 
     impl KindParams for HammersteinParams {
         fn decode(kind: &str, raw: &RawValue) -> Result<Self, FileError> {
             let r: HammersteinRaw<'_> = typed(kind, raw)?;
+            let (u0, y0) = (r.input_offset, r.output_offset);
+            check_offsets(u0.as_deref(), y0.as_deref()).map_err(core(kind))?;
             let (actuators, metas) = nested_list(kind, "actuators", &r.actuators)?;
             let (linear, linear_meta) = nested_linear(kind, r.linear)?;
-            Ok(HammersteinParams { actuators, metas, linear, linear_meta })
+            Ok(HammersteinParams {
+                actuators,
+                metas,
+                linear,
+                linear_meta,
+                input_offset: u0,
+                output_offset: y0,
+            })
         }
 
         fn fields(&self, f: &mut dyn FnMut(&'static str, Field<'_>)) {
             f("actuators", Field::Models(&self.actuators, &self.metas));
             let meta = self.linear_meta.as_ref();
             f("linear", Field::Model(Kind::StateSpace, &self.linear, meta));
+            offset_fields(&self.input_offset, &self.output_offset, f);
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {
             let actuators = build_operators(kind, "actuators", &self.actuators)?;
             let linear = build_linear(kind, &self.linear)?;
-            Ok(Model::Hammerstein(Hammerstein::new(actuators, linear).map_err(core(kind))?))
+            let model = Hammerstein::new(actuators, linear)
+                .and_then(|h| h.with_offsets(self.input_offset.as_deref(), self.output_offset.as_deref()))
+                .map_err(core(kind))?;
+            Ok(Model::Hammerstein(model))
+        }
+    }
+
+    /// The offsets' fields, those present (a Hammerstein or LFR model's).
+    pub(crate) fn offset_fields(
+        input: &Option<Vec<f64>>,
+        output: &Option<Vec<f64>>,
+        f: &mut dyn FnMut(&'static str, Field<'_>),
+    ) {
+        for (name, x) in [("input_offset", input), ("output_offset", output)] {
+            if let Some(x) = x {
+                f(name, Field::Array(x));
+            }
         }
     }
 

@@ -15,7 +15,10 @@
 //! the special case `C_z = 0`, `D_zu = I`, `D_yu = 0`, `B_u = 0`.
 //!
 //! The state vector is the linear part's (`x`, then the delay lines), then
-//! each nonlinearity's state in turn.
+//! each nonlinearity's state in turn. About an operating point
+//! ([`OperatingPoint`](super::OperatingPoint)), `u` above is the deviation
+//! `u - input_offset` and `y + output_offset` the output; the linear part
+//! itself has none.
 use alloc::vec::Vec;
 
 use super::hammerstein::{check_each, init_each, same_sample_time, step_each};
@@ -50,6 +53,7 @@ pub struct Lfr {
     loop_out: Matrix,
     nonlinearities: Vec<AnyOperator>,
     nonlinear_len: usize,
+    point: super::OperatingPoint,
 }
 
 /// The loop matrices of an [`Lfr`], row by row.
@@ -68,7 +72,9 @@ pub struct LoopMatrices<'a> {
 impl Lfr {
     /// The LFR of `linear`, the loop matrices and the `q` nonlinearities
     /// (at least one, at most [`MAX_CHANNELS`]); errors name the matrix
-    /// whose shape is wrong (`Expected("c_z", ..)`) or `nonlinearities`.
+    /// whose shape is wrong (`Expected("c_z", ..)`), `nonlinearities`, or
+    /// `linear` when it has an operating point (the model's own is
+    /// [`Lfr::with_offsets`]).
     pub fn new(
         linear: StateSpace,
         m: LoopMatrices<'_>,
@@ -76,6 +82,7 @@ impl Lfr {
     ) -> Result<Lfr> {
         let q = nonlinearities.len();
         count("nonlinearities", q, MAX_CHANNELS, "nonlinearities")?;
+        super::operating_point::check_inner(&linear)?;
         let (n, p, inputs) = (linear.order(), linear.outputs(), linear.inputs());
         let b_w = Matrix::from_rows("b_w", m.b_w, (n, q), B_W)?;
         let d_yw = Matrix::from_rows("d_yw", m.d_yw, (p, q), D_YW)?;
@@ -112,8 +119,11 @@ impl Lfr {
             loop_out,
             nonlinearities,
             nonlinear_len,
+            point: super::OperatingPoint::default(),
         })
     }
+
+    super::operating_point::operating_point_methods!();
 
     /// The linear part `(A, B_u, C_y, D_yu)` with the input delays.
     pub fn linear(&self) -> &StateSpace {
@@ -176,12 +186,14 @@ impl MimoOperator for Lfr {
             return;
         }
         let q = self.nonlinearities.len();
-        self.linear.step_with(state, u, y, |xu, out, nl| {
-            with_scratch(2 * q, |zw| {
-                let (z, w) = zw.split_at_mut(q);
-                self.loop_in.mul_add(xu, z);
-                step_each(&self.nonlinearities, nl, z, w);
-                self.loop_out.mul_add(w, out);
+        self.point.around(u, y, |u, y| {
+            self.linear.step_with(state, u, y, |xu, out, nl| {
+                with_scratch(2 * q, |zw| {
+                    let (z, w) = zw.split_at_mut(q);
+                    self.loop_in.mul_add(xu, z);
+                    step_each(&self.nonlinearities, nl, z, w);
+                    self.loop_out.mul_add(w, out);
+                })
             })
         });
     }
@@ -219,8 +231,10 @@ model_file_params! {
     /// `"LFR"`: `{"linear": model, "b_w": [[number]] (n x q), "d_yw": (p x q),
     /// "c_z": (q x n), "d_zu": (q x m), "nonlinearities": [model, ...]}`: the
     /// linear part a whole `"StateSpace"` model file (`A`, `B_u`, `C_y`,
-    /// `D_yu`, `dt`, the input delays), each nonlinearity a whole model file
-    /// of an operator kind.
+    /// `D_yu`, `dt`, the input delays; no offsets), each nonlinearity a whole
+    /// model file of an operator kind; optional `"input_offset": [number]`
+    /// (m) and `"output_offset": [number]` (p), the operating point (default
+    /// zeros).
     #[derive(Debug, Clone, PartialEq)]
     pub struct LfrParams {
         /// The linear part's params (a `"StateSpace"`).
@@ -239,6 +253,10 @@ model_file_params! {
         pub nonlinearities: Vec<Params>,
         /// The nonlinearities' `meta` blocks, one per nonlinearity.
         pub metas: Vec<Option<Meta>>,
+        /// The operating point's input, one value per input (default: zeros).
+        pub input_offset: Option<Vec<f64>>,
+        /// The operating point's output, one value per output (default: zeros).
+        pub output_offset: Option<Vec<f64>>,
     }
 
     #[derive(Deserialize)]
@@ -252,6 +270,10 @@ model_file_params! {
         d_zu: Vec<Vec<f64>>,
         #[serde(borrow)]
         nonlinearities: Vec<&'a RawValue>,
+        #[serde(default)]
+        input_offset: Option<Vec<f64>>,
+        #[serde(default)]
+        output_offset: Option<Vec<f64>>,
     }
 
     impl KindParams for LfrParams {
@@ -261,6 +283,8 @@ model_file_params! {
             for (name, m) in [("b_w", &r.b_w), ("d_yw", &r.d_yw), ("c_z", &r.c_z), ("d_zu", &r.d_zu)] {
                 crate::mimo::linear::rectangular(name, m).map_err(core(kind))?;
             }
+            let (u0, y0) = (r.input_offset.as_deref(), r.output_offset.as_deref());
+            crate::mimo::operating_point::check_offsets(u0, y0).map_err(core(kind))?;
             let (linear, linear_meta) = nested_linear(kind, r.linear)?;
             let (nonlinearities, metas) = nested_list(kind, "nonlinearities", &r.nonlinearities)?;
             Ok(LfrParams {
@@ -272,6 +296,8 @@ model_file_params! {
                 d_zu: r.d_zu,
                 nonlinearities,
                 metas,
+                input_offset: r.input_offset,
+                output_offset: r.output_offset,
             })
         }
 
@@ -283,6 +309,7 @@ model_file_params! {
             f("c_z", Field::Grid(&self.c_z));
             f("d_zu", Field::Grid(&self.d_zu));
             f("nonlinearities", Field::Models(&self.nonlinearities, &self.metas));
+            crate::mimo::hammerstein::offset_fields(&self.input_offset, &self.output_offset, f);
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {
@@ -295,7 +322,11 @@ model_file_params! {
                 c_z: &self.c_z,
                 d_zu: &self.d_zu,
             };
-            Ok(Model::Lfr(Lfr::new(linear, m, nl).map_err(core(kind))?))
+            let (u0, y0) = (self.input_offset.as_deref(), self.output_offset.as_deref());
+            let model = Lfr::new(linear, m, nl)
+                .and_then(|l| l.with_offsets(u0, y0))
+                .map_err(core(kind))?;
+            Ok(Model::Lfr(model))
         }
     }
 }

@@ -1,7 +1,7 @@
 //! Multi-input multi-output models: the interface they share
 //! ([`MimoOperator`]), their linear part ([`StateSpace`]), per-input
 //! hysteresis before it ([`Hammerstein`]) and nonlinearity inside its loop
-//! ([`Lfr`]), and their control: the multi-axis controller
+//! ([`Lfr`]), each about an operating point ([`OperatingPoint`]), and their control: the multi-axis controller
 //! ([`MimoController`]) and its closed loop ([`MimoLoop`]). Equations:
 //! docs/mimo.md.
 mod closed_loop;
@@ -9,6 +9,7 @@ pub(crate) mod controller;
 mod hammerstein;
 mod lfr;
 mod linear;
+mod operating_point;
 mod operator;
 mod state_space;
 
@@ -23,6 +24,7 @@ pub use lfr::Lfr;
 #[cfg(feature = "serde")]
 pub use lfr::LfrParams;
 pub use linear::{Delays, Matrix, MAX_CHANNELS, MAX_INPUT_DELAY, MAX_STATES};
+pub use operating_point::OperatingPoint;
 pub use operator::MimoOperator;
 pub use state_space::StateSpace;
 #[cfg(feature = "serde")]

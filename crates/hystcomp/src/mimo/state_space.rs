@@ -8,7 +8,9 @@
 //! `A` is `n x n`, `B` `n x m`, `C` `p x n`, `D` `p x m` (`p` outputs by `m`
 //! inputs, `n` states, possibly none), at sample time `dt`. From rest the
 //! state and the delay lines are zero. The state vector is `x` then each
-//! input's delay line (its last `delays[i]` inputs, oldest first).
+//! input's delay line (its last `delays[i]` inputs, oldest first). About an
+//! operating point ([`OperatingPoint`](super::OperatingPoint)), `u` above is
+//! the deviation `u - input_offset` and `y + output_offset` the output.
 use alloc::vec::Vec;
 
 use super::linear::{with_scratch, Delays, Matrix, MAX_CHANNELS, MAX_STATES};
@@ -34,6 +36,7 @@ pub struct StateSpace {
     abcd: Matrix,
     delays: Delays,
     dt: f64,
+    point: super::OperatingPoint,
 }
 
 impl StateSpace {
@@ -73,8 +76,11 @@ impl StateSpace {
             abcd,
             delays,
             dt,
+            point: super::OperatingPoint::default(),
         })
     }
+
+    super::operating_point::operating_point_methods!();
 
     /// Number of states `n`.
     pub fn order(&self) -> usize {
@@ -118,7 +124,7 @@ impl StateSpace {
         self.delays.lens().get(j) == Some(&0)
     }
 
-    /// One step with `extra(xu, out, rest)` adding to `out = [x_next; y] =
+    /// One step of the dynamics (the operating point left to the caller) with `extra(xu, out, rest)` adding to `out = [x_next; y] =
     /// [A B; C D] xu` what a model adds to the linear part (the LFR's `B_w w`
     /// and `D_yw w`), where `xu = [x; u_d]` and `rest` is the state after the
     /// delay lines (the LFR's nonlinearities'). The state is `x`, the delay
@@ -189,7 +195,8 @@ impl MimoOperator for StateSpace {
         if !lengths_fit(self, state, u, y) {
             return;
         }
-        self.step_with(state, u, y, |_, _, _| {});
+        self.point
+            .around(u, y, |v, y| self.step_with(state, v, y, |_, _, _| {}));
     }
 
     /// `D`'s entries on the inputs without delay (a delayed input reaches
@@ -206,7 +213,8 @@ model_file_params! {
 
     /// `"StateSpace"`: `{"a": [[number]] (n x n), "b": (n x m), "c": (p x n),
     /// "d": (p x m), "dt": number, "delays": [count] (one per input; default
-    /// none)}`, each matrix a list of rows.
+    /// none), "input_offset": [number] (m), "output_offset": [number] (p)
+    /// (the operating point; default zeros)}`, each matrix a list of rows.
     pub struct StateSpaceParams {
         /// `A`, row by row (`[]` for no state).
         pub a: Vec<Vec<f64>>,
@@ -221,6 +229,12 @@ model_file_params! {
         /// Each input's delay in samples (default: none).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         pub delays: Option<Vec<u64>>,
+        /// The operating point's input, one value per input (default: zeros).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub input_offset: Option<Vec<f64>>,
+        /// The operating point's output, one value per output (default: zeros).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        pub output_offset: Option<Vec<f64>>,
     }
 
     impl PlainParams for StateSpaceParams {
@@ -238,7 +252,8 @@ model_file_params! {
                     return Err(FileError::from_core(kind, e));
                 }
             }
-            Ok(())
+            let (u0, y0) = (self.input_offset.as_deref(), self.output_offset.as_deref());
+            crate::mimo::operating_point::check_offsets(u0, y0).map_err(core(kind))
         }
 
         fn build(&self, kind: &str) -> Result<Model, FileError> {
@@ -255,7 +270,8 @@ model_file_params! {
                 .flatten()
                 .map(|&d| usize::try_from(d).unwrap_or(usize::MAX))
                 .collect();
-            StateSpace::new(&self.a, &self.b, &self.c, &self.d, &delays, self.dt)
+            StateSpace::new(&self.a, &self.b, &self.c, &self.d, &delays, self.dt)?
+                .with_offsets(self.input_offset.as_deref(), self.output_offset.as_deref())
         }
 
         /// The params of a state space (what a file of it holds).
@@ -268,6 +284,8 @@ model_file_params! {
                 d: ss.d().to_rows(),
                 dt: ss.dt,
                 delays: (!ss.delays().is_none()).then(|| lens.iter().map(|&d| d as u64).collect()),
+                input_offset: ss.point.input().map(<[f64]>::to_vec),
+                output_offset: ss.point.output().map(<[f64]>::to_vec),
             }
         }
     }
