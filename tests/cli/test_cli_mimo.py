@@ -47,9 +47,16 @@ def stage_recordings(tmp_path, capsys):
     return _record(tmp_path, capsys, _stage())
 
 
-def _record(tmp_path, capsys, sys):
+@pytest.fixture
+def offset_recordings(tmp_path, capsys):
+    """The 4-state system's recordings about an operating point away from zero:
+    inputs from 1 to 3, sensors reading 5 and -2 at rest."""
+    return _record(tmp_path, capsys, _system(), lo=1.0, hi=3.0, rest=(5.0, -2.0))
+
+
+def _record(tmp_path, capsys, sys, lo=-1.0, hi=1.0, rest=(0.0, 0.0)):
     out = tmp_path / "ex.csv"
-    argv = ["excite", "--dt", str(DT), "--u-min", "-1", "--u-max", "1", "--inputs", "2"]
+    argv = ["excite", "--dt", str(DT), "--u-min", str(lo), "--u-max", str(hi), "--inputs", "2"]
     argv += ["--period", "256", "--periods", "3", "-o", str(out)]
     assert main(argv) == 0
     capsys.readouterr()
@@ -59,6 +66,7 @@ def _record(tmp_path, capsys, sys):
     for k, p in enumerate(paths):
         r = load_recording(p, u=["u1", "u2"], y=["u1"])  # y read only to get u and t
         y = dlsim((*sys, DT), r.u)[1] + 1e-3 * np.random.default_rng(k).normal(size=(len(r), 2))
+        y += rest
         rows = [",".join(repr(float(v)) for v in [ti, *ui, *yi]) for ti, ui, yi in
                 zip(r.t, r.u, y, strict=True)]  # fmt: skip
         rec = tmp_path / f"rec-{k + 1}.csv"
@@ -107,6 +115,53 @@ def test_fit_a_nonlinear_mimo_model(recordings, capsys):
     assert np.allclose(data["nrmse"], fit.nrmse)
     assert main([*argv, "--model", "hammerstein", "--order", "4"]) == 0
     assert "MIMO hammerstein fit" in capsys.readouterr().out
+
+
+def test_fit_saves_the_mimo_model_about_its_operating_point(offset_recordings, capsys, tmp_path):
+    """--out writes fit_mimo's deployable model with the single-axis meta block;
+    the file predicts the recordings as the fit does; a write-protected file is
+    refused before the fit and replaced with --force."""
+    from hystcomp import load
+
+    recordings = offset_recordings
+    out = tmp_path / "m.json"
+    argv = ["fit", *map(str, recordings), "--inputs", "u1", "u2", "--outputs", "y1", "y2"]
+    argv += ["--order", "4", "--out", str(out)]
+    assert main([*argv, "--units", "V", "um", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["saved"] == str(out)
+    recs = [load_recording(p, u=["u1", "u2"], y=["y1", "y2"]) for p in recordings]
+    fit = fit_mimo(recs, recs[0].dt, order=4)
+    saved = load(out)
+    assert saved.kind == "StateSpace" and saved.order == 4
+    np.testing.assert_allclose(saved.input_offset, fit.u0, rtol=1e-9)
+    np.testing.assert_allclose(saved.output_offset, fit.y0, rtol=1e-9)
+    for r in recs:
+        want = fit.predict(r.u)
+        np.testing.assert_allclose(saved.simulate(r.u), want, rtol=1e-6, atol=1e-9)
+        steady = slice(256, None)  # after the first period (the stage starts at u = 0)
+        assert np.sqrt(np.mean((want - r.y)[steady] ** 2)) < 0.05 * np.std(r.y[steady])
+    meta = saved.meta
+    assert meta["dt"] == pytest.approx(DT) and "delay" not in meta
+    assert (meta["input_units"], meta["output_units"]) == ("V", "um")
+    prov = meta["provenance"]
+    assert prov["method"] == "hystcomp fit --model linear (fit_mimo, order 4)"
+    assert prov["source"] == ", ".join(p.name for p in recordings)
+    assert prov["samples"] == sum(len(r) for r in recs)
+    assert prov["e_rms"] == pytest.approx(np.mean(fit.e_rms), rel=1e-6)
+    assert prov["validation"] == fit.validation
+    # without --units the file says "none", as a single-axis fit's does
+    assert main(argv) == 0
+    assert load(out).meta["input_units"] == "none"
+    capsys.readouterr()
+    out.chmod(0o444)
+    before = out.read_bytes()
+    assert main(argv) != 0
+    err = capsys.readouterr().err
+    assert "m.json" in err and "write-protected" in err
+    assert out.read_bytes() == before
+    assert main([*argv, "--force", "--model", "hammerstein"]) == 0
+    assert load(out).kind == "Hammerstein"
 
 
 def test_mimo_refusals(recordings, capsys):

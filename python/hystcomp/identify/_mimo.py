@@ -131,18 +131,15 @@ class MimoFit:
 
     @property
     def deployable(self):
-        """The model to save and deploy: :attr:`model` as a core model (a linear
-        fit's :meth:`MimoStateSpace.to_model`) about the fit's operating point,
+        """The model to save and deploy (a :class:`~hystcomp.models.StateSpace`,
+        :class:`~hystcomp.models.Hammerstein` or :class:`~hystcomp.models.LFR`):
+        :attr:`model` as a core model (a linear fit's
+        :meth:`MimoStateSpace.to_model`) about the fit's operating point,
         ``input_offset = u0`` and ``output_offset = y0``, so that its
         ``simulate(u)`` is :meth:`predict` ``(u)``. It is a plain model file
         (``hystcomp.save``) that Python and C run alike, as a single-axis fit's
         :attr:`~hystcomp.identify.Fit.deployable` is; ``hystcomp fit --inputs ...
         --outputs ... --out`` writes it with its ``meta`` block.
-
-        Returns
-        -------
-        hystcomp.models.StateSpace, hystcomp.models.Hammerstein or hystcomp.models.LFR
-            The fitted model with the operating point folded in.
         """
         model = self.model.to_model() if isinstance(self.model, MimoStateSpace) else self.model
         return model.with_offsets(self.u0, self.y0)
