@@ -34,6 +34,7 @@ from .control import (
 from .identify import METHODS, MIMO_MODELS
 from .io import atomic_write, check_target, load, load_recording, save
 from .learning import IterativeControl
+from .models import MimoModel
 from .stages import HystereticStage, iterative_stage, repetitive_stage, shan_leang_hysteresis
 from .studies import desired_trajectories
 
@@ -575,6 +576,8 @@ def _cmd_check(args) -> int:
     model = load(args.model)
     if isinstance(model, Controller):
         return _check_loop(args, model)
+    if isinstance(model, MimoModel) or args.input_columns or args.output_columns:
+        return _check_mimo(args, model)
     u_col, y_col = args.columns if args.columns else (None, None)
     data, lines = {"model": args.model, "recordings": []}, []
     for path in args.recording:
@@ -586,18 +589,44 @@ def _cmd_check(args) -> int:
     return 0
 
 
+def _check_mimo(args, model) -> int:
+    """``hystcomp check MODEL REC... --inputs ... --outputs ...``: a multi-axis
+    model on experiments it was not fitted on
+    (:func:`~hystcomp.identify.check_mimo`), pooled over the recordings."""
+    from . import identify  # deferred: identify loads scipy
+
+    if not isinstance(model, MimoModel):
+        raise CliError(
+            f"--inputs: {args.model} is a model of one input and one output; give --columns"
+        )
+    c = identify.check_mimo(model, _mimo_recordings(args))
+    data = {
+        "model": args.model,
+        "recordings": list(args.recording),
+        "nrmse": c.nrmse.tolist(),
+        "e_rms": c.e_rms.tolist(),
+        "experiment_nrmse": c.experiment_nrmse.tolist(),
+        "offset_nrmse": c.offset_nrmse.tolist(),
+        "offset": c.offset.tolist(),
+    }
+    _emit(args, data, f"{args.model} on {', '.join(args.recording)}:\n{c.table()}")
+    return 0
+
+
 def _check_arguments(c) -> None:
     """The arguments of ``hystcomp check``."""
     c.add_argument(
         "model",
-        help="a model file (hystcomp fit -o), or a controller file (hystcomp design -o) "
-        "checked with its plant on closed-loop recordings (columns r, u, y)",
+        help="a model file (hystcomp fit -o; of several axes: with --inputs and --outputs), or "
+        "a controller file (hystcomp design -o) checked with its plant on closed-loop "
+        "recordings (columns r, u, y)",
     )
     c.add_argument("recording", nargs="+", help="recordings it was not fitted on")
     c.add_argument(
         "--plant", help="a controller's plant model (default: MODEL's .plant.json beside it)"
     )
     _recording_columns(c)
+    _axes_columns(c)
     c.add_argument("--dt", type=float, help="sample time (s)")
     c.add_argument(
         "--delay", type=int, help="samples between command and output (default: the file's)"

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy.signal import dlsim
 
+import hystcomp
 from hystcomp.cli import main
 from hystcomp.identify import fit_mimo, load_recording
 
@@ -162,6 +163,38 @@ def test_fit_saves_the_mimo_model_about_its_operating_point(offset_recordings, c
     assert out.read_bytes() == before
     assert main([*argv, "--force", "--model", "hammerstein"]) == 0
     assert load(out).kind == "Hammerstein"
+
+
+def test_check_a_saved_mimo_model_on_other_recordings(offset_recordings, capsys, tmp_path):
+    """hystcomp check MODEL REC... --inputs ... --outputs ...: check_mimo's
+    errors of the saved file on recordings it was not fitted on."""
+    from hystcomp import load
+    from hystcomp.identify import check_mimo
+
+    recordings = offset_recordings
+    out = tmp_path / "m.json"
+    axes = ["--inputs", "u1", "u2", "--outputs", "y1", "y2"]
+    assert main(["fit", *map(str, recordings[:2]), *axes, "--order", "4", "-o", str(out)]) == 0
+    capsys.readouterr()
+    held = list(map(str, recordings[2:]))
+    assert main(["check", str(out), *held, *axes, "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    recs = [load_recording(p, u=["u1", "u2"], y=["y1", "y2"]) for p in held]
+    c = check_mimo(load(out), recs)
+    np.testing.assert_allclose(data["nrmse"], c.nrmse, rtol=1e-12)
+    np.testing.assert_allclose(data["offset"], c.offset, rtol=1e-12)
+    assert max(data["nrmse"]) < 1.0  # the held-out recordings of the same system
+    assert main(["check", str(out), *held, *axes]) == 0
+    assert "offset removed" in capsys.readouterr().out
+    # the wrong axes for the model, and a multi-axis model without them
+    assert main(["check", str(out), *held]) != 0
+    assert "needs both --inputs and --outputs" in capsys.readouterr().err
+    assert main(["check", str(out), *held, "--inputs", "u1", "--outputs", "y1", "y2"]) != 0
+    assert "experiments: 1 inputs and 2 outputs; expected" in capsys.readouterr().err
+    play = tmp_path / "play.json"
+    hystcomp.save(hystcomp.Play(0.1), play)
+    assert main(["check", str(play), *held, *axes]) != 0
+    assert "is a model of one input and one output; give --columns" in capsys.readouterr().err
 
 
 def test_mimo_refusals(recordings, capsys):

@@ -1,6 +1,7 @@
 """MimoFit.deployable: each kind of fit_mimo (linear, Hammerstein, LFR) on a
 stage recorded about an operating point away from zero, folded into one model
-whose simulate(u) is the fit's predict(u); its model file reads back the same."""
+whose simulate(u) is the fit's predict(u); its model file reads back the same;
+check_mimo scores the saved file on held-out experiments."""
 
 import numpy as np
 import pytest
@@ -68,3 +69,38 @@ def test_deployable_is_the_fit_with_its_operating_point(experiments, model, cls,
     # without the operating point the model is far off the recording
     u, y = experiments[0]
     assert np.sqrt(np.mean((dep.with_offsets().simulate(u) - y) ** 2)) > np.std(y)
+
+
+def test_check_mimo_scores_a_saved_model_on_other_experiments(experiments, tmp_path):
+    """check_mimo against the errors written out here: over whole periods after
+    the first, pooled; a new session's sensor zero moves the raw error, not the
+    one with the offset removed."""
+    from hystcomp.identify import check_mimo
+
+    fit = fit_mimo(experiments[:2], DT, order=2, model="hammerstein")
+    path = tmp_path / "m.json"
+    hystcomp.save(fit.deployable, path)
+    model = hystcomp.load(path)
+    held = experiments[2:]
+    c = check_mimo(model, held, transient=1)
+    rows = slice(256, 3 * 256)  # periods 2 and 3 of each experiment
+    r = np.concatenate([(fit.predict(u) - y)[rows] for u, y in held])
+    y = np.concatenate([y[rows] for _, y in held])
+    rms = np.sqrt(np.mean(r**2, axis=0))
+    np.testing.assert_allclose(c.nrmse, 100 * rms / np.std(y, axis=0), rtol=1e-9)
+    np.testing.assert_allclose(c.e_rms, 100 * rms / np.ptp(y, axis=0), rtol=1e-9)
+    assert c.experiment_nrmse.shape == (len(held), 2) and c.nrmse_mean < 20.0
+    # another session: the sensors read 0.5 and -0.3 more
+    moved = [(u, y + [0.5, -0.3]) for u, y in held]
+    d = check_mimo(model, moved, transient=1)
+    np.testing.assert_allclose(d.offset - c.offset, [[-0.5, 0.3]] * len(held), atol=1e-9)
+    np.testing.assert_allclose(d.offset_nrmse, c.offset_nrmse, rtol=1e-9)
+    assert (d.nrmse > c.nrmse).all() and (d.offset_nrmse < d.nrmse).all()
+    assert "offset removed" in d.table()
+    for bad, says in (
+        (lambda: check_mimo(PrandtlIshlinskii([0.1], [1.0]), held), "^model: expected a multi"),
+        (lambda: check_mimo(model, [(u[:, :1], y) for u, y in held]), "^experiments: 1 inputs"),
+        (lambda: check_mimo(model, [(u, y[:, :1]) for u, y in held]), "and 1 outputs; expected"),
+    ):
+        with pytest.raises(hystcomp.ParameterError, match=says):
+            bad()

@@ -12,7 +12,8 @@ from the differences of a periodic excitation's periods, or from a smoothing
 residual. ``check_model`` measures a saved model on another session (raw,
 re-zeroed, offset removed). ``fit_mimo`` fits the linear part of a stage with
 several inputs and outputs (MIMO FRF, McKelvey's subspace fit, refinement, order
-by validation): docs/mimo_identification.md. Conventions and measured figures:
+by validation) and ``check_mimo`` measures a saved one on other experiments:
+docs/mimo_identification.md. Conventions and measured figures:
 docs/identification.md.
 """
 
@@ -40,11 +41,13 @@ _LAZY = {
     "check_model": "_check_model",
     "Fit": "_common",
     "MimoFRF": "_mimo_frf",
+    "MimoCheck": "_mimo_check",
     "MimoFit": "_mimo",
     "MimoStateSpace": "_mimo_ss",
     "auto_warmup": "_common",
     "errors": "_common",
     "fit_best": "_best",
+    "check_mimo": "_mimo_check",
     "fit_mimo": "_mimo",
     "noise_floor": "_noise",
     **_FIT_FUNCTIONS,
@@ -61,6 +64,8 @@ if TYPE_CHECKING:  # the names of the lazy table but the fit functions, for type
     from ._common import errors as errors
     from ._mimo import MimoFit as MimoFit
     from ._mimo import fit_mimo as fit_mimo
+    from ._mimo_check import MimoCheck as MimoCheck
+    from ._mimo_check import check_mimo as check_mimo
     from ._mimo_frf import MimoFRF as MimoFRF
     from ._mimo_ss import MimoStateSpace as MimoStateSpace
     from ._noise import noise_floor as noise_floor
