@@ -124,11 +124,12 @@ impl StateSpace {
         self.delays.lens().get(j) == Some(&0)
     }
 
-    /// One step of the dynamics (the operating point left to the caller) with `extra(xu, out, rest)` adding to `out = [x_next; y] =
-    /// [A B; C D] xu` what a model adds to the linear part (the LFR's `B_w w`
-    /// and `D_yw w`), where `xu = [x; u_d]` and `rest` is the state after the
-    /// delay lines (the LFR's nonlinearities'). The state is `x`, the delay
-    /// lines, then `rest`.
+    /// One step of the dynamics (the operating point left to the caller)
+    /// with `extra(xu, out, rest)` adding to `out = [x_next; y] = [A B; C D]
+    /// xu` what a model adds to the linear part (the LFR's `B_w w` and `D_yw
+    /// w`), where `xu = [x; u_d]` and `rest` is the state after the delay
+    /// lines (the LFR's nonlinearities'). The state is `x`, the delay lines,
+    /// then `rest`.
     #[inline]
     pub(crate) fn step_with(
         &self,
