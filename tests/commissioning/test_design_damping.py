@@ -333,6 +333,19 @@ def test_the_robust_feedforward_is_the_least_squares_inversion():
         assert V[i] == pytest.approx(want, rel=1e-9, abs=1e-9 * abs(R).max())
     with pytest.raises(ParameterError, match="^uncertainty: expected DiscreteTF"):
         periodic_feedforward(G, r, band_hz=3000.0, uncertainty=[1.0])
+    with pytest.raises(ParameterError, match="^damping: expected Biquad or DiscreteTF"):
+        periodic_feedforward(G, r, band_hz=3000.0, uncertainty=others, damping=[0.5])
+    with pytest.raises(ParameterError, match="^damping: expected Biquad or DiscreteTF"):
+        periodic_feedforward(G, r, band_hz=3000.0, damping=["D"])
+    with pytest.raises(ParameterError, match="^damping: expected a list"):
+        periodic_feedforward(G, r, band_hz=3000.0, uncertainty=others, damping=q)
+    with pytest.raises(ParameterError, match="^uncertainty: expected a list"):
+        periodic_feedforward(G, r, band_hz=3000.0, uncertainty=G)
+    other_dt = hystcomp.Biquad.low_pass(1200.0, 0.7, -0.5, 2 * DT)
+    with pytest.raises(ParameterError, match="^damping: "):
+        periodic_feedforward(G, r, band_hz=3000.0, uncertainty=others, damping=[other_dt])
+    with pytest.raises(ParameterError, match="^uncertainty: "):
+        periodic_feedforward(G, r, band_hz=3000.0, uncertainty=[lightly_damped_stage(dt=2 * DT).G])
 
 
 @pytest.fixture(scope="module")

@@ -434,6 +434,12 @@ def test_a_damping_loop_is_the_loop_with_its_filtered_error_fed_forward():
         hystcomp.Controller(pid, dt=DT, damping=[hystcomp.Biquad.low_pass(900.0, 0.5, 1.0, 2 * DT)])
     with pytest.raises(ParameterError, match="^damping: expected operators"):
         hystcomp.Controller(pid, dt=DT, damping=[1.0])
+    for name in ("damping", "filters"):  # a block alone, or a string, is not a list of them
+        for bad in (ppf, "ppf"):
+            with pytest.raises(ParameterError, match=f"^{name}: expected a list"):
+                hystcomp.Controller(pid, dt=DT, **{name: bad})
+    with pytest.raises(ParameterError, match="^damping: expected at most 16 blocks"):
+        hystcomp.Controller(pid, dt=DT, damping=[ppf] * 17)
 
 
 def test_a_notch_filter_is_the_loop_with_the_notch_cascaded():

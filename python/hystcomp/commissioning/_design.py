@@ -1249,14 +1249,25 @@ def _inverted(R, Gk, k, N: int, G: DiscreteTF, uncertainty, loop) -> np.ndarray:
     """``V_k`` of :func:`periodic_feedforward` at the harmonics ``k``: ``R / G``,
     or the least mean-square inversion over ``G`` and the ``uncertainty`` set
     weighed by the damping ``loop``'s blocks."""
+    for name, items, kinds in (
+        ("uncertainty", uncertainty, (DiscreteTF,)),
+        ("loop", loop, (Biquad, DiscreteTF)),
+    ):
+        if not isinstance(items, list | tuple):
+            raise ParameterError(
+                f"{'damping' if name == 'loop' else name}: expected a list of "
+                f"{' or '.join(k.__name__ for k in kinds)} blocks, got {type(items).__name__}"
+            )
+        for i, g in enumerate(items):
+            if not isinstance(g, kinds):
+                expected = " or ".join(k.__name__ for k in kinds)
+                raise ParameterError(
+                    f"{'damping' if name == 'loop' else name}: expected {expected} blocks, "
+                    f"got {type(g).__name__} at {i}"
+                )
+            same_dt("damping" if name == "loop" else name, g.dt, G.dt, "G")
     if not len(uncertainty):
         return R / Gk
-    for i, g in enumerate(uncertainty):
-        if not isinstance(g, DiscreteTF):
-            raise ParameterError(
-                f"uncertainty: expected DiscreteTF plants, got {type(g).__name__} at {i}"
-            )
-        same_dt("uncertainty", g.dt, G.dt, "G")
     z = np.exp(2j * math.pi * k / N)
     gs = np.array([Gk, *(g(z) for g in uncertainty)])
     weights = np.ones(gs.shape)

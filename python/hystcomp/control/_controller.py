@@ -35,6 +35,11 @@ def _blocks(name: str, blocks, dt: float) -> tuple:
     """A controller's list of linear blocks (``filters`` or ``damping``) as a
     tuple, each an operator at ``dt`` when it has a sample time (the core
     checks that each is of a linear kind, naming ``name``)."""
+    if blocks is not None and not isinstance(blocks, list | tuple):
+        raise ParameterError(
+            f"{name}: expected a list of operators of linear kinds (e.g. [Biquad(...)]), "
+            f"got {type(blocks).__name__}"
+        )
     out = tuple(() if blocks is None else blocks)
     for i, f in enumerate(out):
         if not isinstance(f, Operator):
