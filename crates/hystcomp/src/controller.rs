@@ -896,12 +896,15 @@ impl Controller {
         } else {
             e
         };
-        // The damping loop's term of the compensator's input.
-        let d = if FILTERED && self.series < self.filters.len() {
+        // The damping loop's term of the compensator's input (the loops
+        // without one add nothing: not even `+ 0.0` on their chain).
+        let damped = FILTERED && self.series < self.filters.len();
+        let d = if damped {
             self.damped(&mut s.filt, e)
         } else {
             0.0
         };
+        let plus_d = |v: f64| if damped { v + d } else { v };
         match self.at {
             CompensatorAt::Reference => {
                 let c = match (&self.rc, &mut s.rc) {
@@ -914,9 +917,9 @@ impl Controller {
                     Some(&v) => {
                         let next = s.tick + 1;
                         s.tick = if next == ff_period.len() { 0 } else { next };
-                        (v + d, v + d)
+                        (plus_d(v), plus_d(v))
                     }
-                    None => (ahead + d, d),
+                    None => (plus_d(ahead), d),
                 };
                 let ff = match &self.compensator {
                     Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, wanted),
@@ -950,7 +953,8 @@ impl Controller {
                     self.pid.step_short::<FUSED>(&mut s.pid, x + c)
                 } else {
                     self.pid.step(&mut s.pid, x + c)
-                } + d;
+                };
+                let uc = plus_d(uc);
                 let u = match &self.compensator {
                     Some(op) => step_inline::<SHORT, FUSED>(op, &mut s.ff, uc),
                     None => uc,

@@ -271,7 +271,7 @@ def loop_plant(G: DiscreteTF, filters=()) -> DiscreteTF:
     series, damping_blocks = split(filters)
     num, den = np.asarray(G.num, float), np.asarray(G.den, float)
     if damping_blocks:
-        num, den = _closed_inner(DiscreteTF(num, den, G.dt), _product(damping_blocks))
+        num, den = _closed_inner(G, _product(damping_blocks))
     for f in series:
         num, den = np.convolve(num, f.num), np.convolve(den, f.den)
     return DiscreteTF(num, den, G.dt)

@@ -1251,21 +1251,19 @@ def _inverted(R, Gk, k, N: int, G: DiscreteTF, uncertainty, loop) -> np.ndarray:
     weighed by the damping ``loop``'s blocks."""
     for name, items, kinds in (
         ("uncertainty", uncertainty, (DiscreteTF,)),
-        ("loop", loop, (Biquad, DiscreteTF)),
+        ("damping", loop, (Biquad, DiscreteTF)),
     ):
+        expected = " or ".join(k.__name__ for k in kinds)
         if not isinstance(items, list | tuple):
             raise ParameterError(
-                f"{'damping' if name == 'loop' else name}: expected a list of "
-                f"{' or '.join(k.__name__ for k in kinds)} blocks, got {type(items).__name__}"
+                f"{name}: expected a list of {expected} blocks, got {type(items).__name__}"
             )
         for i, g in enumerate(items):
             if not isinstance(g, kinds):
-                expected = " or ".join(k.__name__ for k in kinds)
                 raise ParameterError(
-                    f"{'damping' if name == 'loop' else name}: expected {expected} blocks, "
-                    f"got {type(g).__name__} at {i}"
+                    f"{name}: expected {expected} blocks, got {type(g).__name__} at {i}"
                 )
-            same_dt("damping" if name == "loop" else name, g.dt, G.dt, "G")
+            same_dt(name, g.dt, G.dt, "G")
     if not len(uncertainty):
         return R / Gk
     z = np.exp(2j * math.pi * k / N)
@@ -1621,11 +1619,11 @@ class _Loop:
 
 def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
     """The PID, the RC and the predictions of one loop ``C N G / (1 + G D)``
-    (``filters``: the feedback filters ``N`` and damping loop ``D``), the
-    periodic feedforward ``ff`` made robust for the loop when the loop is tuned
-    on the uncertainty set (``variants``)."""
+    (``filters``: the feedback filters ``N`` and damping loop ``D``), with the
+    periodic feedforward ``ff``; a loop with a damping loop, on the uncertainty
+    set, has its own, weighed by the loop (:func:`periodic_feedforward`)."""
     G, slopes = model.G, model.slopes
-    if len(variants):
+    if len(variants) and split(filters)[1]:
         ff = periodic_feedforward(
             G,
             scan.r[: scan.N],
@@ -1663,8 +1661,14 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
     variants = _variants(G) if o.robust or o.damping else ()
     scan = _scan(req)
     band, why = _ff_band(G, model.frf)
+    # tuned on the uncertainty set, the feedforward is robust over it too
     ff = periodic_feedforward(
-        G, scan.r[: scan.N], output_offset=model.g_offset, band_hz=band, band_reason=why
+        G,
+        scan.r[: scan.N],
+        output_offset=model.g_offset,
+        band_hz=band,
+        band_reason=why,
+        uncertainty=_ff_set(G) if len(variants) else [],
     )
     loop, damping_rows = _choose_filters(req, model, o, scan, ff, variants)
     chosen = loop.chosen
