@@ -382,6 +382,28 @@ def test_k_rc_max_against_independent_eq5(zr, th, cutoff, m1, m2):
     assert st.ok == (0 < rc.k_rc < st.k_rc_max)
 
 
+def test_rc_gain_limits_against_independent_eq5_for_each_rc():
+    G = flexure(0.9, 0.2)
+    pid = hc.PID(0.3, 0.05, 0.0, DT)
+    rcs = [
+        hc.RepetitiveControl.with_cutoff(200, 1.0, fc, DT, m1=m1, m2=m2)
+        for fc, m1, m2 in ((500.0, 2, 3), (1000.0, 0, 0), (2000.0, 1, 0))
+    ]
+    n = 1024
+    w = np.linspace(0, math.pi, n + 2)[1:-1]
+    limits = hc.control.rc_gain_limits(G, pid, rcs, n=n)
+    assert len(limits) == 3
+    for got, rc in zip(limits, rcs, strict=True):
+        assert got == pytest.approx(small_gain_kmax(G, pid, rc, w)[0], rel=1e-9)
+    assert hc.control.rc_gain_limits(G, pid, []) == []
+    with pytest.raises(ParameterError, match="^rcs: expected a list"):
+        hc.control.rc_gain_limits(G, pid, rcs[0])
+    with pytest.raises(ParameterError, match="^rcs: expected a list of hystcomp.Repetitive"):
+        hc.control.rc_gain_limits(G, pid, [pid])
+    with pytest.raises(ParameterError, match="^pid"):
+        hc.control.rc_gain_limits(G, rcs[0], rcs)
+
+
 def test_k_rc_just_below_and_above_the_tight_bound():
     # Here eq. (5) binds at the lowest frequencies (k_rc_max -> 2 as w -> 0,
     # where |Q| -> 1 and T -> 1), where the small-gain bound is also necessary.

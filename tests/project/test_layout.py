@@ -126,6 +126,7 @@ def test_subpackages_all_come_from_the_shortcut_table():
             "closed_loop_polynomial",
             "controller_structure",
             "small_gain_bounds",
+            "rc_gain_limits",
         }
         | moved,
     }

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,9 +34,10 @@ from ..control import (
     closed_loop_polynomial,
     controller_structure,
     q_from_cutoff,
+    rc_gain_limits,
     rc_stability,
 )
-from ..models import Affine, Biquad, Cascade, DiscreteTF, Operator, Series
+from ..models import Affine, Biquad, Cascade, DiscreteTF, Operator, Series, get_threads
 from ._damping import (
     DAMPING_NOMINAL,
     DampingLoop,
@@ -389,6 +391,57 @@ def _scaled_margins(L: np.ndarray):
     return margins
 
 
+def _gain_test(loops: np.ndarray, slopes, gm_target: float, pm_target: float):
+    """Whether ``g k L`` meets both targets by :func:`_margins_grid` for every row
+    ``L`` of ``loops`` and every ``k`` of ``slopes``, as a function of ``g > 0``,
+    with what does not depend on ``g`` reduced once: the crossings whose phase
+    margin misses ``pm_target`` as intervals of ``|L|`` (``|g k L|`` crosses 1 in
+    grid interval ``i`` exactly when ``1/(g k)`` lies between its ends) and the
+    peaks that would count as crossings as their largest magnitude. Returns
+    ``(gm1, ok)``: the least gain margin at ``g = 1`` and the test."""
+    k = np.asarray(slopes, dtype=float)
+    mag = np.abs(loops)
+    with np.errstate(invalid="ignore"):
+        bad = ~(np.remainder(np.degrees(np.angle(loops)), 360.0) - 180.0 >= pm_target)
+    cross = (np.diff(np.sign(loops.imag), axis=1) != 0) & (loops.real[:, :-1] < 0)
+    inv = np.where(cross, 1.0 / np.where(cross, mag[:, :-1], 1.0), math.inf).min(axis=1)
+    gm_rows = inv[:, None] / k[None, :]
+    lo, hi = np.minimum(mag[:, :-1], mag[:, 1:]), np.maximum(mag[:, :-1], mag[:, 1:])
+    keep = bad[:, :-1] & (lo < hi)
+    starts, ends = _union(lo[keep], hi[keep])
+    core = mag[:, 1:-1]
+    peak = (core >= mag[:, :-2]) & (core >= mag[:, 2:]) & bad[:, 1:-1]
+    peak_max = float(core[peak].max()) if peak.any() else -math.inf
+    inv = inv[:, None]
+
+    def ok(g: float) -> bool:
+        if not np.all(inv / (g * k) >= gm_target):
+            return False
+        for gk in g * k:
+            c = 1.0 / gk
+            if peak_max > NEAR_CROSSING / gk:
+                return False
+            i = int(np.searchsorted(starts, c, side="right")) - 1
+            if i >= 0 and c <= ends[i]:
+                return False
+        return True
+
+    return float(gm_rows.min()), ok
+
+
+def _union(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The closed intervals ``[lo_i, hi_i]`` merged into sorted disjoint ones,
+    as their ``(starts, ends)``."""
+    order = np.argsort(lo, kind="stable")
+    lo, hi = lo[order], hi[order]
+    reach = np.maximum.accumulate(hi)
+    new = np.ones(lo.size, dtype=bool)
+    new[1:] = lo[1:] > reach[:-1]
+    starts = lo[new]
+    ends = reach[np.r_[np.flatnonzero(new)[1:] - 1, lo.size - 1]] if lo.size else hi
+    return starts, ends
+
+
 def _pid_unit(a: float, b: float, z: np.ndarray) -> np.ndarray:
     """``Gc / ki`` for ``kp = a ki``, ``kd = b ki``."""
     return a + z / (z - 1.0) + b * (z - 1.0) / z
@@ -409,7 +462,7 @@ def _tune_pid(
     dt = G.dt
     _, z = _grid(dt)
     loops = [loop_plant(g, filters) for g in (G, *variants)]
-    Gzs = [g(z) for g in loops]
+    Gzs = np.array([g(z) for g in loops])
     zf = np.array([np.exp(1j * 2 * math.pi * frequency * dt)])
     Gf = loops[0](zf)[0]
     # a little headroom, so python-control's interpolated margins meet the targets too
@@ -417,18 +470,8 @@ def _tune_pid(
     found = []
     for a in KP_RATIOS:
         for b in KD_RATIOS:
-            C1 = _pid_unit(a, b, z)
-            units = [_scaled_margins(C1 * g_z) for g_z in Gzs]
-
-            def ok(g, units=units):
-                return all(
-                    (m := unit(g * k))[0] >= gm_target and m[1] >= pm_target
-                    for unit in units
-                    for k in slopes
-                )
-
+            gm1, ok = _gain_test(_pid_unit(a, b, z) * Gzs, slopes, gm_target, pm_target)
             # the gain margin bounds g exactly (it scales as 1/g); bisect below it
-            gm1 = min(unit(k)[0] for unit in units for k in slopes)
             top = gm1 / gm_target if math.isfinite(gm1) else 1e6 / max(slopes)
             lo, hi = top * 1e-6, top
             if not ok(lo):
@@ -443,20 +486,15 @@ def _tune_pid(
     def sensitivity(a, b, g):
         return abs(1.0 / (1.0 + g * slopes[1] * _pid_unit(a, b, zf)[0] * Gf))
 
-    best = None
-    for a, b, g in found:
+    # the least sensitivity among the stable ones (the first found of equals)
+    for a, b, g in sorted(found, key=lambda f: sensitivity(*f)):
         pid = PID(a * g, g, b * g, dt)
-        if not all(_stable(v, pid, k) for v in loops for k in slopes):
-            continue
-        s = sensitivity(a, b, g)
-        if best is None or s < best[0]:
-            best = (s, pid)
-    if best is None:
-        raise ParameterError(
-            f"gain_margin: no PID in the search meets a gain margin of {gm_min:g} and a "
-            f"phase margin of {pm_min:g} degrees on the identified loop"
-        )
-    return best[1]
+        if all(_stable(v, pid, k) for v in loops for k in slopes):
+            return pid
+    raise ParameterError(
+        f"gain_margin: no PID in the search meets a gain margin of {gm_min:g} and a "
+        f"phase margin of {pm_min:g} degrees on the identified loop"
+    )
 
 
 def _pc_margins(G: DiscreteTF, pid: PID, k: float) -> tuple[float, float, float, float]:
@@ -522,16 +560,33 @@ def _judge(G, frf, pid: PID, slopes, gm_min: float, pm_min: float, filters=()):
     gains are scaled down to meet it there (a gain margin scales as 1/gain); a
     phase margin short of ``pm_min`` on either is refused, naming both figures.
     Returns the PID and the margin rows on G and on the FRF."""
+    pid = _frf_scaled(frf, pid, slopes, gm_min, filters)
+    return (pid, *_judged(G, frf, pid, slopes, gm_min, pm_min, filters))
+
+
+def _frf_scaled(frf, pid: PID, slopes, gm_min: float, filters=()) -> PID:
+    """The first step of :func:`_judge`: the PID scaled down to meet ``gm_min`` on
+    the measured FRF (at H's largest slope, where the gain margin is least)."""
+    frf = loop_frf(frf, filters)
+    if frf is None:
+        return pid
+    w = 2 * math.pi * frf.frequency_hz
+    _, c = pid.freqresp(w)
+    gm = _frd_margins(max(slopes) * c * frf.response, w)[0]
+    if not gm < gm_min:
+        return pid
+    f = gm / (gm_min * (1 + MARGIN_HEADROOM))
+    return PID(pid.kp * f, pid.ki * f, pid.kd * f, pid.dt)
+
+
+def _judged(G, frf, pid: PID, slopes, gm_min: float, pm_min: float, filters=()):
+    """The second step of :func:`_judge`: the margin rows of ``pid`` on G and on
+    the FRF, a margin short of its least on either refused."""
     G, frf = loop_plant(G, filters), loop_frf(frf, filters)
     margins = _margins(G, pid, slopes)
     if frf is None:
-        return pid, margins, []
+        return margins, []
     rows = _frf_margins(frf, pid, slopes)
-    gm = min(r["gain_margin"] for r in rows)
-    if gm < gm_min:
-        f = gm / (gm_min * (1 + MARGIN_HEADROOM))
-        pid = PID(pid.kp * f, pid.ki * f, pid.kd * f, pid.dt)
-        margins, rows = _margins(G, pid, slopes), _frf_margins(frf, pid, slopes)
     for key, least, unit in (("gain_margin", gm_min, ""), ("phase_margin", pm_min, " degrees")):
         on_g = min(r[key] for r in margins)
         on_frf = min(r[key] for r in rows)
@@ -541,7 +596,7 @@ def _judge(G, frf, pid: PID, slopes, gm_min: float, pm_min: float, filters=()):
                 f"measured FRF and {on_g:.3g}{unit} on the identified G; expected at least "
                 f"{least:g}{unit} on both"
             )
-    return pid, margins, rows
+    return margins, rows
 
 
 # -------------------------------------------------------------------- RC
@@ -589,19 +644,23 @@ def _rc_search(
     R = np.fft.fft(r_period)
     D = R * (1.0 - Gk) if compensate else R
     span = float(np.ptp(r_period))
-    rows = []
-    for fc in cutoffs:
-        if not 0 < fc < 0.5 / dt:
-            continue
-        a, b = q_from_cutoff(fc, dt)
-        Qk = a / (zk + b)
-        # the bound depends on Q and the loop, not on the lead m1 (m2 = 0)
-        rc1 = RepetitiveControl(N, 1.0, (a, b), 0, 0, dt=dt)
-        kmax = min(
-            rc_stability(DiscreteTF(np.asarray(v.num) * k, v.den, dt), pid, rc1).k_rc_max
+    cutoffs = [fc for fc in cutoffs if 0 < fc < 0.5 / dt]
+    # the bound depends on Q and the loop, not on the lead m1 (m2 = 0)
+    rc1s = [RepetitiveControl(N, 1.0, q_from_cutoff(fc, dt), 0, 0, dt=dt) for fc in cutoffs]
+    limits = np.min(
+        [
+            rc_gain_limits(DiscreteTF(np.asarray(v.num) * k, v.den, dt), pid, rc1s)
             for v in loops
             for k in slopes
-        )
+        ],
+        axis=0,
+        initial=math.inf,
+    )
+    rows = []
+    for fc, rc1, kmax in zip(cutoffs, rc1s, limits, strict=True):
+        a, b = rc1.q
+        Qk = a / (zk + b)
+        kmax = float(kmax)
         kfrf = math.inf
         if frf is not None:
             kfrf = min(rc_bound_on_lines(frf, pid, rc1, k, dt) for k in slopes)
@@ -1605,23 +1664,26 @@ def _ff_set(G: DiscreteTF) -> list[DiscreteTF]:
 
 @dataclass(frozen=True)
 class _Loop:
-    """Steps 3 to 5 of :func:`design` behind one set of feedback ``filters``:
-    the PID and its margin rows, the RC candidates and the predictions."""
+    """Steps 3 and 4 of :func:`design` behind one set of feedback ``filters``:
+    the PID (scaled to the measured FRF's gain margin, not yet judged), the RC
+    candidates, the one kept (``row``, ``rc``), the controller to deploy and the
+    periodic feedforward."""
 
     filters: tuple
     pid: PID
-    margins: list
-    frf_margins: list
     rows: list
-    chosen: _Chosen
+    row: dict
+    rc: RepetitiveControl
+    controller: Controller
     ff: PeriodicFeedforward
 
 
 def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
-    """The PID, the RC and the predictions of one loop ``C N G / (1 + G D)``
-    (``filters``: the feedback filters ``N`` and damping loop ``D``), with the
-    periodic feedforward ``ff``; a loop with a damping loop, on the uncertainty
-    set, has its own, weighed by the loop (:func:`periodic_feedforward`)."""
+    """The PID and the RC of one loop ``C N G / (1 + G D)`` (``filters``: the
+    feedback filters ``N`` and damping loop ``D``), with the periodic
+    feedforward ``ff``; a loop with a damping loop, on the uncertainty set, has
+    its own, weighed by the loop (:func:`periodic_feedforward`). Its margins are
+    judged by :func:`_judged` once it is kept."""
     G, slopes = model.G, model.slopes
     if len(variants) and split(filters)[1]:
         ff = periodic_feedforward(
@@ -1634,7 +1696,7 @@ def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
             damping=split(filters)[1],
         )
     pid = _tune_pid(G, slopes, req.frequency, req.gm, req.pm, variants, filters)
-    pid, margins, frf_margins = _judge(G, model.frf, pid, slopes, req.gm, req.pm, filters)
+    pid = _frf_scaled(model.frf, pid, slopes, req.gm, filters)
     r_period = scan.r[: scan.N]
     rows = _rc_search(
         G,
@@ -1649,8 +1711,13 @@ def _tune_loop(req, model, o, scan, ff, variants, filters) -> _Loop:
         variants,
         filters,
     )
-    chosen = _predict(model, req, scan, pid, rows, o, ff.v, filters)
-    return _Loop(tuple(filters), pid, margins, frf_margins, rows, chosen, ff)
+    row, rc_, controller = _choose_rc(model, req, scan, pid, rows, o, ff.v, filters)
+    return _Loop(tuple(filters), pid, rows, row, rc_, controller, ff)
+
+
+def _judge_loop(req, model, loop: _Loop):
+    """:func:`_judged` on a loop: its margin rows on G and on the FRF."""
+    return _judged(model.G, model.frf, loop.pid, model.slopes, req.gm, req.pm, loop.filters)
 
 
 def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
@@ -1670,8 +1737,8 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         band_reason=why,
         uncertainty=_ff_set(G) if len(variants) else [],
     )
-    loop, damping_rows = _choose_filters(req, model, o, scan, ff, variants)
-    chosen = loop.chosen
+    loop, (margins, frf_margins), damping_rows = _choose_filters(req, model, o, scan, ff, variants)
+    chosen = _predict(model, req, scan, loop, o)
     lp = loop_plant(G, loop.filters)
     nominal = DiscreteTF(np.asarray(lp.num) * slopes[1], lp.den, req.dt)
     settings = _settings(req, model, scan, chosen, o)
@@ -1687,7 +1754,7 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         delay=model.delay,
         slopes=slopes,
         pid=loop.pid,
-        margins=loop.margins,
+        margins=margins,
         rc=chosen.rc,
         stability=rc_stability(nominal, loop.pid, chosen.rc),
         rc_rows=loop.rows,
@@ -1698,7 +1765,7 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
         dynamics_rows=model.g_rows,
         noise_rms=model.noise_rms,
         frf=model.frf,
-        frf_margins=loop.frf_margins,
+        frf_margins=frf_margins,
         feedforward=loop.ff,
         filters=split(loop.filters)[0],
         damping=damping_rows,
@@ -1708,7 +1775,7 @@ def _tune(req: _Requirements, model: _Identified, o: _TuneOptions) -> Design:
     return d
 
 
-def _choose_filters(req, model, o, scan, ff, variants) -> tuple[_Loop, list]:
+def _choose_filters(req, model, o, scan, ff, variants) -> tuple[_Loop, tuple, list]:
     """The loop without feedback filters and, with ``o.damping``, behind each
     damping candidate (:func:`~hystcomp.commissioning._damping.candidates` on
     ``G``), every one tuned on ``variants`` (with ``o.damping`` the vertices of
@@ -1717,53 +1784,81 @@ def _choose_filters(req, model, o, scan, ff, variants) -> tuple[_Loop, list]:
     controller predicted at the set's nominal and vertices. The candidate with
     the least worst-case e_max is kept when that is below the loop's without
     and its nominal e_max within :data:`DAMPING_NOMINAL` of that loop's.
-    Returns the loop kept and the rows of :attr:`Design.damping`."""
+    The loop kept is judged (:func:`_judged`; one refused gives way to the next).
+    Returns it, its margin rows on G and on the FRF and the rows of
+    :attr:`Design.damping`."""
     from . import _robust  # deferred: a cycle (_robust imports _design)
 
     tried = [()] + (candidates(model.G, variants, model.frf) if o.damping else [])
     if len(tried) == 1:
-        return _tune_loop(req, model, o, scan, ff, variants, ()), []
+        loop = _tune_loop(req, model, o, scan, ff, variants, ())
+        return loop, _judge_loop(req, model, loop), []
     points = _robust.vertices()
     pred = (scan.r, model.noise_rms, o.seed, model.g_offset, o.preview, scan.N)
     rows, loops, refused = [], [], None
     for filters in tried:
         row = dict(filters=_filters_text(filters), kept=False, note="")
+        rows.append(row)
+        loops.append(None)
         try:
             loop = _tune_loop(req, model, o, scan, ff, variants, filters)
         except ParameterError as exc:
             refused = refused or exc
-            row.update(
-                e_max=math.nan,
-                worst_e_max=math.nan,
-                worst_at=None,
-                pid=None,
-                controller=None,
-                note=str(exc),
-            )
-            rows.append(row)
-            loops.append(None)
+            _refused(row, exc)
             continue
-        errs = _robust.vertex_errors(loop.chosen.controller, model.H, model.G, pred, points)
+        errs = _robust.vertex_errors(loop.controller, model.H, model.G, pred, points)
         i = max(range(len(errs)), key=lambda j: errs[j][0])
         row.update(
             e_max=errs[0][0],
             worst_e_max=errs[i][0],
             worst_at=points[i],
             pid=loop.pid.params(),
-            controller=loop.chosen.controller,
+            controller=loop.controller,
         )
-        rows.append(row)
-        loops.append(loop)
-    if all(loop is None for loop in loops):
-        raise refused
-    best = _keep(rows, loops)
-    return loops[best], rows
+        loops[-1] = loop
+    judged = {}
+    while any(loop is not None for loop in loops):
+        best = _keep(rows, loops)
+        # the loop without filters bounds the others' nominal error: judged when it did
+        base = loops[0] is not None and any(
+            rows[j]["e_max"] > DAMPING_NOMINAL * rows[0]["e_max"]
+            for j in range(1, len(loops))
+            if loops[j] is not None
+        )
+        for j in [best] + ([0] if base else []):
+            if j in judged:
+                continue
+            try:
+                judged[j] = _judge_loop(req, model, loops[j])
+            except ParameterError as exc:
+                refused = refused or exc
+                _refused(rows[j], exc)
+                loops[j] = None
+                break
+        else:
+            return loops[best], judged[best], rows
+    raise refused
+
+
+def _refused(row: dict, exc: ParameterError) -> None:
+    """A row of :attr:`Design.damping` for a loop that could not be tuned."""
+    row.update(
+        kept=False,
+        e_max=math.nan,
+        worst_e_max=math.nan,
+        worst_at=None,
+        pid=None,
+        controller=None,
+        note=str(exc),
+    )
 
 
 def _keep(rows, loops) -> int:
     """Which of the loops tried is kept (:func:`_choose_filters`; a loop that
     could not be tuned is ``None``), each row's ``kept`` and ``note`` set."""
     tuned = [j for j, loop in enumerate(loops) if loop is not None]
+    for j in tuned:
+        rows[j].update(kept=False, note="")
     base = rows[0] if loops[0] is not None else None
     best = tuned[0]
     for j in tuned[1:]:
@@ -2059,6 +2154,18 @@ def predicted_scan(ctrl, plant, r, noise_rms: float, seed: int, offset: float, p
     return last_period_errors(res.e, r, N), res
 
 
+def each_scan(fn, items) -> list:
+    """``[fn(x) for x in items]`` on up to :func:`~hystcomp.models.get_threads`
+    threads: each ``fn`` is a scan simulated in the core, which releases the
+    GIL, so the scans run side by side (in order, the same results)."""
+    items = list(items)
+    n = min(get_threads(), len(items))
+    if n <= 1:
+        return [fn(x) for x in items]
+    with ThreadPoolExecutor(n) as pool:
+        return list(pool.map(fn, items))
+
+
 def _alternative_plants(model: _Identified) -> list:
     """``(method, plant)`` of every complete hysteresis fit other than the chosen
     one whose validation error is within :data:`FF_MODEL_SPREAD` of its, each
@@ -2072,67 +2179,84 @@ def _alternative_plants(model: _Identified) -> list:
     ]
 
 
-def _predict(
-    model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, v, filters=()
-) -> _Chosen:
-    """Simulate the best RC candidates of ``rows`` on the identified model (the least
-    predicted e_max wins), then the four controllers of Table I with it and the two
-    with the periodic feedforward ``v`` (``o``: the :class:`_TuneOptions`), each
-    with the feedback ``filters``."""
-    h_inv, delay = model.h_inv, model.delay
-    dt, lo, hi, r, N = req.dt, req.lo, req.hi, scan.r, scan.N
+def _builder(model: _Identified, req: _Requirements, o, pid, v, filters=()):
+    """``build(with_rc, with_comp, rc, with_ff)``: a controller of the loop with
+    ``pid``, the feedback ``filters`` and the periodic feedforward ``v``."""
 
     def build(with_rc, with_comp, rc_, with_ff=False):
         return _controller(
             pid,
             rc_ if with_rc else None,
-            h_inv if with_comp else None,
-            dt,
-            delay,
-            lo,
-            hi,
+            model.h_inv if with_comp else None,
+            req.dt,
+            model.delay,
+            req.lo,
+            req.hi,
             o.units,
             filters,
             model.slopes[1],
             feedforward=v if with_ff else None,
         )
 
-    plant = plant_of(model.H, model.G)
+    return build
+
+
+def _predicted(model: _Identified, scan: _Scan, o, plant=None):
+    """``predict(controller)``: its scan on the identified model (or ``plant``),
+    ``((e_max, e_rms), (y, u, e))``."""
+    plant = plant_of(model.H, model.G) if plant is None else plant
 
     def predict(ctrl):
         errs, res = predicted_scan(
-            ctrl, plant, r, model.noise_rms, o.seed, model.g_offset, o.preview, N
+            ctrl, plant, scan.r, model.noise_rms, o.seed, model.g_offset, o.preview, scan.N
         )
         return errs, (res.y, res.u, res.e)
 
-    others = _alternative_plants(model)
+    return predict
 
-    def spread(ctrl, nominal):
-        """The worst of ``nominal`` and the errors on the other H models."""
-        worst, names = nominal, []
-        for name, alt in others:
-            errs, _ = predicted_scan(
-                ctrl, alt, r, model.noise_rms, o.seed, model.g_offset, o.preview, N
-            )
-            names.append(name)
-            worst = max(worst, errs, key=lambda e: e[0])
-        return worst, names
 
+def _choose_rc(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o, v, filters=()):
+    """Simulate the best RC candidates of ``rows`` on the identified model (the
+    least predicted e_max wins, :data:`RC_TIE`), each deployed as ``o`` says, with
+    the feedback ``filters`` and the periodic feedforward ``v``. Returns the row
+    kept, its RC and the controller to deploy."""
+    build, predict = _builder(model, req, o, pid, v, filters), _predicted(model, scan, o)
     best_row, best_rc = None, None
-    for row in rows[:SIMULATED_CANDIDATES]:
-        rc_ = RepetitiveControl.with_cutoff(N, row["k_rc"], row["cutoff_hz"], dt, m1=row["m1"])
-        (row["e_max"], row["e_rms"]), _ = predict(build(True, o.compensator, rc_, o.feedforward))
+    tried = rows[:SIMULATED_CANDIDATES]
+    rcs = [
+        RepetitiveControl.with_cutoff(scan.N, row["k_rc"], row["cutoff_hz"], req.dt, m1=row["m1"])
+        for row in tried
+    ]
+    errs = each_scan(lambda rc_: predict(build(True, o.compensator, rc_, o.feedforward))[0], rcs)
+    for row, rc_, (row["e_max"], row["e_rms"]) in zip(tried, rcs, errs, strict=True):
         if best_row is None or row["e_max"] < (1 - RC_TIE) * best_row["e_max"]:
             best_row, best_rc = row, rc_
+    return best_row, best_rc, build(o.rc, o.compensator, best_rc, o.feedforward)
+
+
+def _predict(model: _Identified, req: _Requirements, scan: _Scan, loop: _Loop, o) -> _Chosen:
+    """The four controllers of Table I with the kept ``loop``'s PID, RC and
+    feedback filters, and the two with its periodic feedforward, predicted on the
+    identified model (``o``: the :class:`_TuneOptions`); a feedforward row on
+    every other H model near the chosen one too (:func:`_alternative_plants`)."""
+    build = _builder(model, req, o, loop.pid, loop.ff.v, loop.filters)
+    predict = _predicted(model, scan, o)
+    others = [(name, _predicted(model, scan, o, alt)) for name, alt in _alternative_plants(model)]
+    names = CONTROLLERS + FEEDFORWARD_CONTROLLERS
+    structures = [_structure(name) for name in names]
+    ctrls = [build(with_rc, comp, loop.rc, ff) for with_rc, comp, ff in structures]
+    with_ff = [c for c, st in zip(ctrls, structures, strict=True) if st[2]]
+    # each controller on the model; each with a feedforward on the other H models too
+    runs = [(predict, c) for c in ctrls] + [(p, c) for c in with_ff for _, p in others]
+    results = each_scan(lambda run: run[0](run[1]), runs)
+    spread = iter(errs for errs, _ in results[len(ctrls) :])
     table, loops = [], {}
-    for name in CONTROLLERS + FEEDFORWARD_CONTROLLERS:
-        with_rc, with_comp, with_ff = _structure(name)
-        ctrl = build(with_rc, with_comp, best_rc, with_ff)
-        (em, er), loops[name] = predict(ctrl)
+    for name, st, ((em, er), loops[name]) in zip(names, structures, results, strict=False):
         row = dict(controller=name, e_max=em, e_rms=er)
-        if with_ff:
-            (row["e_max"], row["e_rms"]), names = spread(ctrl, (em, er))
-            row.update(e_max_nominal=em, models=[model.h_method, *names])
+        if st[2]:
+            # the worst of the nominal and the errors on the other H models
+            alts = [next(spread) for _ in others]
+            (row["e_max"], row["e_rms"]) = max([(em, er), *alts], key=lambda e: e[0])
+            row.update(e_max_nominal=em, models=[model.h_method, *(n for n, _ in others)])
         table.append(row)
-    deployed = build(o.rc, o.compensator, best_rc, o.feedforward)
-    return _Chosen(best_row, best_rc, table, loops, deployed)
+    return _Chosen(loop.row, loop.rc, table, loops, loop.controller)

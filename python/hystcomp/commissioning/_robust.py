@@ -15,7 +15,7 @@ from .._modes import continuous, damping
 from .._validate import as_1d
 from ..models import DiscreteTF
 from ._damping import loop_plant
-from ._design import _margins, _stable, plant_of, predicted_scan
+from ._design import _margins, _stable, each_scan, plant_of, predicted_scan
 
 MODE_DAMPING_MAX = 0.5
 """Complex pole pairs of ``G`` with a damping ratio below this are its modes
@@ -82,13 +82,14 @@ def vertex_errors(controller, H, G, scan, at_vertices) -> list[tuple[float, floa
     """``(e_max, e_rms)`` of ``controller`` predicted on ``H`` then ``G`` at each of
     ``at_vertices`` (infinite where the scan diverges); ``scan`` holds the
     prediction's ``(r, noise_rms, seed, output_offset, preview, period)``."""
-    out = []
-    for scales in at_vertices:
+
+    def errors(scales):
         (e_max, e_rms), _ = predicted_scan(controller, plant_of(H, at(G, scales)), *scan)
         if not math.isfinite(e_max):  # a divergence: no error to speak of
-            e_max = e_rms = math.inf
-        out.append((float(e_max), float(e_rms)))
-    return out
+            return math.inf, math.inf
+        return float(e_max), float(e_rms)
+
+    return each_scan(errors, at_vertices)
 
 
 def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCALES) -> list[dict]:

@@ -16,7 +16,8 @@
   :func:`simulate_mimo_loop` returning :class:`MimoLoopResult`: its closed
   loop around a multi-input plant;
 - :func:`rc_stability` returning :class:`RcStability`: Shan & Leang's stability
-  conditions for a repetitive-control design, and :func:`closed_loop_polynomial`,
+  conditions for a repetitive-control design (:func:`rc_gain_limits`: its bound for
+  several RCs on one loop), and :func:`closed_loop_polynomial`,
   the characteristic polynomial of the PID loop;
 - :data:`CONTROLLERS`: the labels of Table I's controller structures, read by
   :func:`controller_structure` into a :class:`ControllerStructure`;
@@ -52,6 +53,7 @@ from ._mimo import MimoLoopResult as MimoLoopResult
 from ._mimo import simulate_mimo_loop as simulate_mimo_loop
 from ._stability import RcStability as RcStability
 from ._stability import closed_loop_polynomial as closed_loop_polynomial
+from ._stability import rc_gain_limits as rc_gain_limits
 from ._stability import rc_stability as rc_stability
 from ._stability import small_gain_bounds as small_gain_bounds
 
@@ -64,6 +66,7 @@ __all__ = [
     "Series",
     "closed_loop_polynomial",
     "controller_structure",
+    "rc_gain_limits",
     "small_gain_bounds",
     *_SHORTCUT_NAMES["control"],
 ]

@@ -145,6 +145,79 @@ def small_gain_bounds(c: np.ndarray, qmag: np.ndarray) -> tuple[np.ndarray, np.n
     return k_hi, k_t1
 
 
+def _checked(plant, pid, rcs, name: str, expected: str, n) -> tuple[DiscreteTF, int]:
+    """The linear part of ``plant`` and the grid size ``n``, the PID and each RC of
+    ``rcs`` (the parameter ``name``) checked: their kinds and sample times."""
+    G = _linear_part(plant)
+    if not isinstance(pid, PID):
+        raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
+    for rc in rcs:
+        if not isinstance(rc, RepetitiveControl):
+            raise ParameterError(f"{name}: expected {expected}, got {type(rc).__name__}")
+    same_dt("pid", pid.dt, G.dt)
+    for rc in rcs:
+        if rc.dt is not None:
+            same_dt(name, rc.dt, G.dt)
+    return G, as_int("n", n, minimum=16, maximum=1 << 24)
+
+
+def _on_grid(G: DiscreteTF, pid: PID, n: int):
+    """The grid ``w`` (rad/sample, ``n`` points inside ``(0, pi)``), ``z`` and the
+    loop without RC ``T = Gc G / (1 + Gc G)`` on it."""
+    w = np.linspace(0.0, math.pi, n + 2)[1:-1]  # rad/sample, open interval
+    z = np.exp(1j * w)
+    gz = G(z)
+    _, gcz = pid.freqresp(w / G.dt)
+    gc_g = gcz * gz
+    with np.errstate(divide="ignore", invalid="ignore"):
+        T = gc_g / (1.0 + gc_g)
+    return w, z, T
+
+
+def _c_and_q(w, z, T, rc: RepetitiveControl):
+    """``c = e^{j m2 w} T`` and ``|Q|`` on the grid of :func:`_on_grid`."""
+    return np.exp(1j * rc.m2 * w) * T, np.abs(rc.Q(z))
+
+
+def rc_gain_limits(plant, pid, rcs, n: int = 16384) -> list[float]:
+    """The largest stable gain ``k_rc_max`` of each RC of ``rcs`` on one loop
+    (:func:`rc_stability`'s, eq. (5) with ``|Q|`` kept), the loop's response
+    computed once: for comparing the filters ``Q`` and leads of a search.
+
+    Parameters
+    ----------
+    plant : DiscreteTF or Cascade or control.TransferFunction
+        The linear model ``G``, as in :func:`rc_stability`.
+    pid : PID
+        The feedback controller, at the plant's sample time.
+    rcs : list of RepetitiveControl
+        The designs (their gains do not matter).
+    n : int, optional
+        Points of the frequency grid, 16 to 2^24.
+
+    Returns
+    -------
+    list of float
+        ``k_rc_max`` of each, in order.
+
+    Raises
+    ------
+    ParameterError
+        Parts of the wrong kind, or sample times that differ.
+    """
+    if not isinstance(rcs, (list, tuple)):
+        raise ParameterError(
+            f"rcs: expected a list of hystcomp.RepetitiveControl, got {type(rcs).__name__}"
+        )
+    G, n = _checked(plant, pid, rcs, "rcs", "a list of hystcomp.RepetitiveControl", n)
+    w, z, T = _on_grid(G, pid, n)
+    out = []
+    for rc in rcs:
+        k_hi, _ = small_gain_bounds(*_c_and_q(w, z, T, rc))
+        out.append(float(k_hi[int(np.argmin(k_hi))]))
+    return out
+
+
 def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
     """Check a plug-in RC design against Shan & Leang's stability conditions.
 
@@ -175,25 +248,10 @@ def rc_stability(plant, pid, rc, n: int = 16384) -> RcStability:
     ParameterError
         Parts of the wrong kind, or sample times that differ.
     """
-    G = _linear_part(plant)
-    if not isinstance(pid, PID):
-        raise ParameterError(f"pid: expected a hystcomp.PID, got {type(pid).__name__}")
-    if not isinstance(rc, RepetitiveControl):
-        raise ParameterError(f"rc: expected a hystcomp.RepetitiveControl, got {type(rc).__name__}")
-    same_dt("pid", pid.dt, G.dt)
-    if rc.dt is not None:
-        same_dt("rc", rc.dt, G.dt)
-    n = as_int("n", n, minimum=16, maximum=1 << 24)
+    G, n = _checked(plant, pid, [rc], "rc", "a hystcomp.RepetitiveControl", n)
     dt = G.dt
-    w = np.linspace(0.0, math.pi, n + 2)[1:-1]  # rad/sample, open interval
-    z = np.exp(1j * w)
-    gz = G(z)
-    _, gcz = pid.freqresp(w / dt)
-    gc_g = gcz * gz
-    with np.errstate(divide="ignore", invalid="ignore"):
-        T = gc_g / (1.0 + gc_g)
-    c = np.exp(1j * rc.m2 * w) * T
-    qmag = np.abs(rc.Q(z))
+    w, z, T = _on_grid(G, pid, n)
+    c, qmag = _c_and_q(w, z, T, rc)
     re = c.real
     k_hi, k_t1 = small_gain_bounds(c, qmag)
     i = int(np.argmin(k_hi))
