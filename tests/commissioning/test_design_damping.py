@@ -186,6 +186,42 @@ def grid_gain_margin(L):
     return float(np.min(1 / np.abs(L[cross]))) if cross.size else np.inf
 
 
+def test_a_kept_loop_refused_on_its_margins_gives_way_to_the_next(off_axis, monkeypatch):
+    """The loops tried are judged on python-control's margins once kept: when the
+    loop kept is refused there, its row says why and the next best is kept, the
+    design then that loop's (the same as the loop's own row); the scans predicted
+    on two threads are those on one."""
+    from hystcomp.commissioning import _design
+
+    stage, d = off_axis
+    first = next(r for r in d.damping if r["kept"])["filters"]
+    judged = _design._judged
+
+    def refuse_first(G, frf, pid, slopes, gm, pm, filters=()):
+        if _design._filters_text(filters) == first:
+            raise hystcomp.ParameterError("phase_margin: refused here")
+        return judged(G, frf, pid, slopes, gm, pm, filters)
+
+    monkeypatch.setattr(_design, "_judged", refuse_first)
+    threads = hystcomp.get_threads()
+    hystcomp.set_threads(1)
+    try:
+        again = designed(stage)
+    finally:
+        hystcomp.set_threads(threads)
+    rows = {r["filters"]: r for r in again.damping}
+    assert not rows[first]["kept"] and rows[first]["note"] == "phase_margin: refused here"
+    assert math.isnan(rows[first]["e_max"]) and rows[first]["controller"] is None
+    kept = [r for r in again.damping if r["kept"]]
+    assert len(kept) == 1 and kept[0]["filters"] != first
+    assert again.pid.params() == kept[0]["pid"]
+    # the other rows, predicted on one thread, are the two-thread design's
+    for r in d.damping:
+        if r["filters"] != first:
+            assert rows[r["filters"]]["e_max"] == r["e_max"]
+            assert rows[r["filters"]]["worst_e_max"] == r["worst_e_max"]
+
+
 def test_the_margins_are_those_of_the_loop_with_the_filters(off_axis):
     """The margins the design reports (python-control's) against the gain margin
     of ``k C N G / (1 + G D)`` on a dense grid, each factor scipy's response of
