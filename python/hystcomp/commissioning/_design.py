@@ -393,19 +393,29 @@ def _scaled_margins(L: np.ndarray):
 
 def _gain_test(loops: np.ndarray, slopes, gm_target: float, pm_target: float):
     """Whether ``g k L`` meets both targets by :func:`_margins_grid` for every row
-    ``L`` of ``loops`` and every ``k`` of ``slopes``, as a function of ``g > 0``,
-    with what does not depend on ``g`` reduced once: the crossings whose phase
-    margin misses ``pm_target`` as intervals of ``|L|`` (``|g k L|`` crosses 1 in
-    grid interval ``i`` exactly when ``1/(g k)`` lies between its ends) and the
-    peaks that would count as crossings as their largest magnitude. Returns
-    ``(gm1, ok)``: the least gain margin at ``g = 1`` and the test."""
+    ``L`` of ``loops`` and every ``k`` of ``slopes``, as a function of ``g`` in
+    ``[1e-6 top, top]``, ``top`` the gain at which the least gain margin is
+    ``gm_target`` (it scales as ``1/g``), with what does not depend on ``g``
+    reduced once: the crossings whose phase margin misses ``pm_target`` as
+    intervals of ``|L|`` (``|g k L|`` crosses 1 in grid interval ``i`` exactly
+    when ``1/(g k)`` lies between its ends) and the peaks that would count as
+    crossings as their largest magnitude; where ``|L|`` is too small to cross
+    at ``top`` the phase is not needed. Returns ``(top, ok)``."""
     k = np.asarray(slopes, dtype=float)
     mag = np.abs(loops)
-    with np.errstate(invalid="ignore"):
-        bad = ~(np.remainder(np.degrees(np.angle(loops)), 360.0) - 180.0 >= pm_target)
     cross = (np.diff(np.sign(loops.imag), axis=1) != 0) & (loops.real[:, :-1] < 0)
     inv = np.where(cross, 1.0 / np.where(cross, mag[:, :-1], 1.0), math.inf).min(axis=1)
-    gm_rows = inv[:, None] / k[None, :]
+    gm1 = float((inv[:, None] / k[None, :]).min())
+    top = gm1 / gm_target if math.isfinite(gm1) else 1e6 / float(k.max())
+    # below half of NEAR_CROSSING / (top k): no crossing, no peak counted, at any g <= top
+    floor = 0.5 * NEAR_CROSSING / (top * float(k.max()))
+    near = mag >= floor
+    need = near.copy()
+    need[:, :-1] |= near[:, 1:]
+    bad = np.zeros(mag.shape, dtype=bool)
+    with np.errstate(invalid="ignore"):
+        pm = np.remainder(np.degrees(np.angle(loops[need])), 360.0) - 180.0
+        bad[need] = ~(pm >= pm_target)
     lo, hi = np.minimum(mag[:, :-1], mag[:, 1:]), np.maximum(mag[:, :-1], mag[:, 1:])
     keep = bad[:, :-1] & (lo < hi)
     starts, ends = _union(lo[keep], hi[keep])
@@ -426,7 +436,7 @@ def _gain_test(loops: np.ndarray, slopes, gm_target: float, pm_target: float):
                 return False
         return True
 
-    return float(gm_rows.min()), ok
+    return top, ok
 
 
 def _union(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -470,9 +480,8 @@ def _tune_pid(
     found = []
     for a in KP_RATIOS:
         for b in KD_RATIOS:
-            gm1, ok = _gain_test(_pid_unit(a, b, z) * Gzs, slopes, gm_target, pm_target)
-            # the gain margin bounds g exactly (it scales as 1/g); bisect below it
-            top = gm1 / gm_target if math.isfinite(gm1) else 1e6 / max(slopes)
+            top, ok = _gain_test(_pid_unit(a, b, z) * Gzs, slopes, gm_target, pm_target)
+            # the gain margin bounds g exactly; bisect below it
             lo, hi = top * 1e-6, top
             if not ok(lo):
                 continue
