@@ -1,7 +1,8 @@
 """Wall time of every family's fit and of ``identify.fit_best`` on recordings of
 up to 50k samples, and of ``hystcomp.design`` on the simulated lightly damped
-stages (the default excitation: 21 s at 20 kHz, 21 s at 10 kHz; nominal and
-``robust=True``), for this
+stages (the default excitation: 21 s at 20 kHz, 21 s at 10 kHz; nominal,
+``robust=True``, and ``feedforward=True, damping=True`` with its retarget to
+100 Hz), for this
 checkout beside another build of hystcomp, in interleaved runs on the same
 machine.
 
@@ -77,6 +78,13 @@ for name in ("lightly_damped_stage", "off_axis_stage"):
     out[f"design {name} robust"] = wall(
         lambda: hystcomp.design(ex.u, y, stage.dt, 25.0, robust=True)
     )
+    box = {}
+    out[f"design {name} damping"] = wall(
+        lambda: box.setdefault(
+            "d", hystcomp.design(ex.u, y, stage.dt, 25.0, feedforward=True, damping=True)
+        )
+    )
+    out[f"retarget {name} damping 100 Hz"] = wall(lambda: box["d"].retarget(100.0))
 print(json.dumps(out))
 """
 
