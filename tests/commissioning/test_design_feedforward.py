@@ -54,6 +54,21 @@ def test_v_through_g_is_the_band_limited_reference():
     assert not cut.refused
 
 
+def test_a_feedforward_pickled_where_it_was_defined_before_loads():
+    """``PeriodicFeedforward`` was defined in ``commissioning._design``: a pickle
+    naming it there still loads (the module keeps the name)."""
+    import pickle
+
+    ff = periodic_feedforward(lightly_damped_g(), 2.0 + np.hanning(400), band_hz=2000.0)
+    text = pickle.dumps(ff, protocol=0)
+    here = f"{type(ff).__module__}\n{type(ff).__name__}".encode()
+    assert here in text
+    old = text.replace(here, b"hystcomp.commissioning._design\nPeriodicFeedforward")
+    back = pickle.loads(old)
+    assert type(back) is type(ff)
+    np.testing.assert_array_equal(back.v, ff.v)
+
+
 def test_harmonics_where_g_is_tiny_are_refused_with_the_reason():
     c = np.cos(2 * np.pi * 1000.0 * DT)  # zeros on the unit circle at 1 kHz
     notch = hystcomp.DiscreteTF([1.0, -2 * c, 1.0], [1.0, -1.8 * c, 0.81], DT)

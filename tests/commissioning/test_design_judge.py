@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from hystcomp import ParameterError
-from hystcomp.commissioning._design import _judge, _tune_pid
 from hystcomp.commissioning._frf import Frf
+from hystcomp.commissioning._tuning import _judge, _tune_pid
 from hystcomp.stages import flexure
 
 DT = 1e-4

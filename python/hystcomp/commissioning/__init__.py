@@ -29,13 +29,13 @@ _LAZY = {
     "LoopCheck": "_check",
     "MimoDesign": "_mimo_design",
     "MimoFeedforward": "_mimo_feedforward",
-    "PeriodicFeedforward": "_design",
+    "PeriodicFeedforward": "_feedforward",
     "check_controller": "_check",
     "design": "_design",
     "design_mimo": "_mimo_design",
     "mimo_feedforward": "_mimo_feedforward",
-    "periodic_feedforward": "_design",
-    "preview_filter": "_design",
+    "periodic_feedforward": "_feedforward",
+    "preview_filter": "_feedforward",
     "run_mimo_scan": "_mimo_design",
     "robustness_table": "_robust",
 }
@@ -43,13 +43,8 @@ _LAZY = {
 TYPE_CHECKING = False  # true for type checkers; saves importing typing
 if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
     from ._check import LoopCheck, check_controller
-    from ._design import (
-        Design,
-        PeriodicFeedforward,
-        design,
-        periodic_feedforward,
-        preview_filter,
-    )
+    from ._design import Design, design
+    from ._feedforward import PeriodicFeedforward, periodic_feedforward, preview_filter
     from ._mimo_design import MimoDesign, design_mimo, run_mimo_scan
     from ._mimo_feedforward import MimoFeedforward, mimo_feedforward
     from ._robust import robustness_table

@@ -10,7 +10,9 @@ import numpy as np
 from .._errors import ParameterError
 from .._report import Report
 from ..control import PID
+from . import _robust
 from ._damping import DAMPING_NOMINAL, filters_response, loop_response
+from ._prediction import FF_MODEL_SPREAD
 
 FIGURES = (
     "hysteresis_fit",
@@ -375,8 +377,6 @@ def _worst_sensitivity(ax, d, w, gc, blocks, label="worst, modes moved", color="
     """The largest |S| over the moved modes of :meth:`Design.robustness`'s default
     scales and the slopes of H, at each frequency, dashed (``gc``: the PID's
     response; ``blocks``: the feedback filters and damping loop of the loop)."""
-    from . import _robust  # deferred: a cycle (_robust imports _design)
-
     worst = np.zeros(w.size)
     for vertex in _robust.vertices()[1:]:
         _, g = _robust.at(d.G, vertex).freqresp(w)
@@ -446,8 +446,6 @@ def _predicted_section(rep, d) -> None:
     )
     ff = d.feedforward
     if ff is not None:
-        from ._design import FF_MODEL_SPREAD  # deferred: _design imports this module
-
         models = ", ".join(d.row("PID+RC+FF").get("models", [d.H_method]))
         refused = ", ".join(f"{r['frequency_hz']:g} Hz ({r['reason']})" for r in ff.refused)
         rep.paragraph(

@@ -58,8 +58,9 @@ from .._errors import ParameterError
 from .._validate import as_float, as_int
 from ..control import PID, Controller, DiscreteTF, MimoController
 from ..models import Affine, Hammerstein, Series
-from ._design import _margins_grid, _slopes, _tune_pid
+from ._identification import _slopes
 from ._mimo_feedforward import axis_errors, command_limit, mimo_feedforward
+from ._tuning import _margins_grid, _tune_pid
 
 GRID_POINTS = 4096
 """Frequencies in (0, Nyquist) of the model's loci."""

@@ -15,7 +15,8 @@ from .._modes import continuous, damping
 from .._validate import as_1d
 from ..models import DiscreteTF
 from ._damping import loop_plant
-from ._design import _margins, _stable, each_scan, plant_of, predicted_scan
+from ._prediction import each_scan, plant_of, predicted_scan
+from ._tuning import _margins, _stable
 
 MODE_DAMPING_MAX = 0.5
 """Complex pole pairs of ``G`` with a damping ratio below this are its modes
