@@ -1,10 +1,31 @@
 """Copies of the wrappers around a core stepper (an operator's stepper, the
 loop's stepper): the immutable pieces shared, the core state copied under the
-wrapper's lock."""
+wrapper's lock; and the wrappers' ``state`` property, read and written under
+that lock."""
 
 from __future__ import annotations
 
 import threading
+
+from ._validate import as_1d
+
+
+def locked_state(core: str, doc: str) -> property:
+    """The ``state`` property of a wrapper whose core object (attribute ``core``)
+    is guarded by ``_lock``: reading returns a copy of the core's state vector,
+    assigning hands the core a 1-D vector of numbers (which the core checks
+    belongs to it), each under the lock."""
+
+    def get(self):
+        with self._lock:
+            return getattr(self, core).state
+
+    def put(self, value) -> None:
+        value = as_1d("state", value, allow_empty=True)
+        with self._lock:
+            getattr(self, core).state = value
+
+    return property(get, put, doc=doc)
 
 
 def copy_core_stepper(self):

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from .._copying import CoreModelCopies
+from .._copying import CoreModelCopies, locked_state
 from .._errors import ParameterError
 from .._validate import UNIT_KEYS, as_1d, as_dt, as_float, as_int, as_units, same_dt
 from ..io import Model, register
@@ -435,8 +435,8 @@ class Controller(CoreModelCopies, Model):
         with self._lock:
             self._c.reset()
 
-    @property
-    def state(self) -> np.ndarray:
+    state = locked_state(
+        "_c",
         """A copy of the state vector, ``[integral, previous error, RC (A_lag,
         A_lead, delay line oldest first), compensator state, the filters' states
         in order then the damping loop's, with a feedforward its position, with a preview filter its
@@ -445,15 +445,8 @@ class Controller(CoreModelCopies, Model):
         Assigning a vector recorded from a controller with the same parameters
         restores it; one that does not fit raises
         :class:`~hystcomp.StateError`.
-        """
-        with self._lock:
-            return self._c.state
-
-    @state.setter
-    def state(self, value) -> None:
-        value = as_1d("state", value, allow_empty=True)
-        with self._lock:
-            self._c.state = value
+        """,
+    )
 
     @classmethod
     def _corpus_examples(cls) -> dict[str, Controller]:

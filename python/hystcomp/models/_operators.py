@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from .. import _core
-from .._copying import copy_core_stepper, deepcopy_core_stepper
+from .._copying import copy_core_stepper, deepcopy_core_stepper, locked_state
 from .._errors import NoInverseError, ParameterError
 from .._validate import as_1d, as_float, as_int, first_nonfinite, frozen, to_float_array
 from ..io import Model, register
@@ -117,22 +117,15 @@ class Stepper:
         with self._lock:
             self._s.reset()
 
-    @property
-    def state(self) -> np.ndarray:
+    state = locked_state(
+        "_s",
         """A copy of the state vector (JSON-ready with ``.tolist()``).
 
         Assigning a vector recorded from a stepper of the same operator restores
         that state; one that does not belong to the operator raises
         :class:`~hystcomp.StateError`.
-        """
-        with self._lock:
-            return self._s.state
-
-    @state.setter
-    def state(self, value) -> None:
-        value = as_1d("state", value, allow_empty=True)
-        with self._lock:
-            self._s.state = value
+        """,
+    )
 
 
 def _finite_run(u: np.ndarray, y: np.ndarray, finite: bool) -> np.ndarray:
