@@ -46,9 +46,14 @@ pub struct Biquad {
     run: ([f64; 3], [f64; 2]),
 }
 
-/// A design's sample time checked, and its frequency `f0` (finite) inside
-/// `(0, 1 / (2 dt))`; returns the sample time.
-fn design_frequency(f0: f64, dt: f64) -> Result<f64> {
+/// A design's arguments checked: `f0` and the two values that shape it
+/// (`shape`, each named) finite, the sample time, and `f0` inside `(0, 1 / (2
+/// dt))`; returns the sample time.
+fn design_frequency(f0: f64, shape: [(&'static str, f64); 2], dt: f64) -> Result<f64> {
+    check_finite1("f0", f0)?;
+    for (name, x) in shape {
+        check_finite1(name, x)?;
+    }
     let dt = SampleTime::check("dt", dt)?;
     if f0 <= 0.0 {
         return Err(Error::NotPositive("f0"));
@@ -60,6 +65,21 @@ fn design_frequency(f0: f64, dt: f64) -> Result<f64> {
         ));
     }
     Ok(dt)
+}
+
+/// The bilinear transform prewarped at `f0` of the poles of damping ratio
+/// `zeta`: with `K = tan(pi f0 dt)`, `(K, K^2, d0, a)`, `d0 = 1 + 2 zeta K +
+/// K^2` and `a = [2 (K^2 - 1), 1 - 2 zeta K + K^2] / d0`.
+fn prewarped_poles(f0: f64, zeta: f64, dt: f64) -> (f64, f64, f64, [f64; 2]) {
+    let k = libm::tan(core::f64::consts::PI * f0 * dt);
+    let k2 = k * k;
+    let d0 = 1.0 + 2.0 * zeta * k + k2;
+    (
+        k,
+        k2,
+        d0,
+        [2.0 * (k2 - 1.0) / d0, (1.0 - 2.0 * zeta * k + k2) / d0],
+    )
 }
 
 /// Whether `1 + c1 z^-1 + c2 z^-2` has both roots inside the unit circle.
@@ -102,27 +122,21 @@ impl Biquad {
     /// / d0`, `a = [2 (K^2 - 1), 1 - 2 zeta K + K^2] / d0`. `depth > 1` gives
     /// a peak instead of a notch.
     pub fn notch(f0: f64, width: f64, depth: f64, dt: f64) -> Result<Self> {
-        check_finite1("f0", f0)?;
-        check_finite1("width", width)?;
-        check_finite1("depth", depth)?;
-        let dt = design_frequency(f0, dt)?;
+        let dt = design_frequency(f0, [("width", width), ("depth", depth)], dt)?;
         if width <= 0.0 {
             return Err(Error::NotPositive("width"));
         }
         if depth < 0.0 {
             return Err(Error::Negative("depth"));
         }
-        let k = libm::tan(core::f64::consts::PI * f0 * dt);
         let zeta = width / (2.0 * f0);
-        let k2 = k * k;
-        let d0 = 1.0 + 2.0 * zeta * k + k2;
-        let mid = 2.0 * (k2 - 1.0) / d0;
+        let (k, k2, d0, a) = prewarped_poles(f0, zeta, dt);
         let b = [
             (1.0 + 2.0 * depth * zeta * k + k2) / d0,
-            mid,
+            a[0],
             (1.0 - 2.0 * depth * zeta * k + k2) / d0,
         ];
-        Biquad::new(b, [mid, (1.0 - 2.0 * zeta * k + k2) / d0], dt)
+        Biquad::new(b, a, dt)
     }
 
     /// The second-order low pass `gain w0^2 / (s^2 + 2 zeta w0 s + w0^2)`
@@ -132,18 +146,12 @@ impl Biquad {
     /// 1), 1 - 2 zeta K + K^2] / d0`: gain `gain` at DC, `gain / (2 zeta)` at
     /// `f0` exactly.
     pub fn low_pass(f0: f64, zeta: f64, gain: f64, dt: f64) -> Result<Self> {
-        check_finite1("f0", f0)?;
-        check_finite1("zeta", zeta)?;
-        check_finite1("gain", gain)?;
-        let dt = design_frequency(f0, dt)?;
+        let dt = design_frequency(f0, [("zeta", zeta), ("gain", gain)], dt)?;
         if zeta <= 0.0 {
             return Err(Error::NotPositive("zeta"));
         }
-        let k = libm::tan(core::f64::consts::PI * f0 * dt);
-        let k2 = k * k;
-        let d0 = 1.0 + 2.0 * zeta * k + k2;
+        let (_, k2, d0, a) = prewarped_poles(f0, zeta, dt);
         let g = gain * k2 / d0;
-        let a = [2.0 * (k2 - 1.0) / d0, (1.0 - 2.0 * zeta * k + k2) / d0];
         Biquad::new([g, 2.0 * g, g], a, dt)
     }
 
