@@ -29,7 +29,7 @@
  * The time of each hystcomp_controller_step() call is measured with
  * clock_gettime(CLOCK_MONOTONIC); at the end it prints tab-separated lines:
  *
- *   samples, step_p50_ns, step_p99_ns, step_max_ns (the step's latency),
+ *   samples, period_ns, step_p50_ns, step_p99_ns, step_max_ns (the step's latency),
  *   wake_p99_ns, wake_max_ns (how late the loop woke after its deadline),
  *   overruns (periods whose work ended after the next deadline; the loop
  *   then skips the missed periods, keeping its phase),
@@ -169,15 +169,9 @@ int main(int argc, char **argv)
         if (fabs(err[k]) > e_max)
             e_max = fabs(err[k]);
 
-    qsort(step_ns, (size_t)n, sizeof(long long), cmp_ll);
+    print_step_latency(step_ns, n, period);
     qsort(wake_ns, (size_t)n, sizeof(long long), cmp_ll);
-    long p50 = n / 2, p99 = (long)((double)(n - 1) * 0.99);
-    printf("samples\t%ld\n", n);
-    printf("period_ns\t%lld\n", period);
-    printf("step_p50_ns\t%lld\n", step_ns[p50]);
-    printf("step_p99_ns\t%lld\n", step_ns[p99]);
-    printf("step_max_ns\t%lld\n", step_ns[n - 1]);
-    printf("wake_p99_ns\t%lld\n", wake_ns[p99]);
+    printf("wake_p99_ns\t%lld\n", wake_ns[p99_index(n)]);
     printf("wake_max_ns\t%lld\n", wake_ns[n - 1]);
     printf("overruns\t%ld\n", overruns);
     printf("scan_hz\t%g\n", sc.frequency_hz);

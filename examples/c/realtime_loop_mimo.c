@@ -144,13 +144,7 @@ int main(int argc, char **argv)
 
     long per = (long)llround(1.0 / (f * dt));
     long from = n > per ? n - per : 0;
-    qsort(step_ns, (size_t)n, sizeof(long long), cmp_ll);
-    long p50 = n / 2, p99 = (long)((double)(n - 1) * 0.99);
-    printf("samples\t%ld\n", n);
-    printf("period_ns\t%lld\n", period);
-    printf("step_p50_ns\t%lld\n", step_ns[p50]);
-    printf("step_p99_ns\t%lld\n", step_ns[p99]);
-    printf("step_max_ns\t%lld\n", step_ns[n - 1]);
+    print_step_latency(step_ns, n, period);
     printf("overruns\t%ld\n", overruns);
     printf("scan_hz\t%g\n", f);
     for (size_t i = 0; i < p; i++) {

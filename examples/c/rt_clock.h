@@ -2,9 +2,10 @@
  * rt_clock.h: the monotonic clock of the real-time loop examples
  * (realtime_loop.c, realtime_loop_mimo.c): nanoseconds from and to a
  * timespec, the time now, a sleep until an absolute deadline, the next
- * deadline after an overrun, and the comparison that sorts the measured
- * latencies. Include it after defining
- * _POSIX_C_SOURCE 200809L and including <time.h>.
+ * deadline after an overrun, the comparison that sorts the measured
+ * latencies, and the report of the step's latency that both print. Include
+ * it after defining _POSIX_C_SOURCE 200809L and including <stdio.h>,
+ * <stdlib.h> and <time.h>.
  */
 #ifndef HYSTCOMP_RT_CLOCK_H
 #define HYSTCOMP_RT_CLOCK_H
@@ -56,6 +57,22 @@ static int cmp_ll(const void *a, const void *b)
 {
     long long x = *(const long long *)a, y = *(const long long *)b;
     return (x > y) - (x < y);
+}
+
+/* The index of the 99th percentile among `n` sorted samples. */
+static long p99_index(long n) { return (long)((double)(n - 1) * 0.99); }
+
+/* Sort the `n` step latencies `step_ns` in place and print the report's first
+   lines, tab-separated: samples, period_ns, step_p50_ns, step_p99_ns,
+   step_max_ns. */
+static void print_step_latency(long long *step_ns, long n, long long period)
+{
+    qsort(step_ns, (size_t)n, sizeof(long long), cmp_ll);
+    printf("samples\t%ld\n", n);
+    printf("period_ns\t%lld\n", period);
+    printf("step_p50_ns\t%lld\n", step_ns[n / 2]);
+    printf("step_p99_ns\t%lld\n", step_ns[p99_index(n)]);
+    printf("step_max_ns\t%lld\n", step_ns[n - 1]);
 }
 
 #endif
