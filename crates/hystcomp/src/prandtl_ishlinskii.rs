@@ -831,6 +831,32 @@ mod view_tests {
         y
     }
 
+    /// `back` (the inverse run on `v`, the forward run on `u`) and `fwd` (the
+    /// forward run on the inverse's run on `u`) both give `u` again, to 1e-9
+    /// of the range of `v` (at least 1).
+    pub(super) fn check_round_trip(
+        u: &[f64],
+        v: &[f64],
+        back: &[f64],
+        fwd: &[f64],
+    ) -> core::result::Result<(), TestCaseError> {
+        let range =
+            v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
+        let scale = range.max(1.0);
+        for (a, b) in u.iter().zip(back) {
+            prop_assert!((a - b).abs() <= 1e-9 * scale, "u {} back {}", a, b);
+        }
+        for (a, b) in u.iter().zip(fwd) {
+            prop_assert!(
+                (a - b).abs() <= 1e-9 * scale,
+                "u {} forward of inverse {}",
+                a,
+                b
+            );
+        }
+        Ok(())
+    }
+
     fn view<'a>(thresholds: &'a [f64], weights: &'a [f64], k: f64) -> PrandtlIshlinskiiRef<'a> {
         PrandtlIshlinskiiRef {
             thresholds,
@@ -1053,16 +1079,7 @@ mod view_tests {
             prop_assert_eq!(inv.validate_virgin(), Ok(()));
             prop_assert_eq!(inv.thresholds.len(), thr.len());
             let v = run(&op, &u);
-            let back = run(&inv, &v);
-            let range = v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
-            let scale = range.max(1.0);
-            for (a, b) in u.iter().zip(&back) {
-                prop_assert!((a - b).abs() <= 1e-9 * scale, "u {} back {}", a, b);
-            }
-            let fwd = run(&op, &run(&inv, &u));
-            for (a, b) in u.iter().zip(&fwd) {
-                prop_assert!((a - b).abs() <= 1e-9 * scale);
-            }
+            check_round_trip(&u, &v, &run(&inv, &v), &run(&op, &run(&inv, &u)))?;
         }
 
         #[test]
@@ -1169,18 +1186,7 @@ mod tests {
         fn inverse_round_trip(op in arb_op(), u in prop::collection::vec(-3.0f64..3.0, 1..80)) {
             let inv = op.inverse().unwrap();
             let v = run(&op, &u);
-            let back = run(&inv, &v);
-            let range = v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min);
-            let scale = range.max(1.0);
-            for (a, b) in u.iter().zip(&back) {
-                prop_assert!((a - b).abs() <= 1e-9 * scale, "u {} back {}", a, b);
-            }
-            // And forward(inverse(x)) = x.
-            let x = run(&inv, &u);
-            let fwd = run(&op, &x);
-            for (a, b) in u.iter().zip(&fwd) {
-                prop_assert!((a - b).abs() <= 1e-9 * scale);
-            }
+            super::view_tests::check_round_trip(&u, &v, &run(&inv, &v), &run(&op, &run(&inv, &u)))?;
         }
 
         #[test]
