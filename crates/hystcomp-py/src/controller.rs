@@ -3,17 +3,16 @@
 //! raise). Vector samples cross as flat row-major arrays: the Python classes
 //! reshape them to `(n, p)` and `(n, m)`.
 use hystcomp::any_controller::{AnyController, AnyControllerState};
-use hystcomp::closed_loop::LoopSignals;
 use hystcomp::controller::{Controller, ControllerState};
 use hystcomp::mimo::MimoLoop;
 use hystcomp::model_file::Model;
 use hystcomp::Error;
-use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{maybe_detach, output_array, slice, writable, F64Array, F64In};
+use crate::arrays::{maybe_detach, slice, F64Array, F64In};
 use crate::errors::{IntoPy, ParameterError, StateError};
-use crate::feedback::{simulate_from_rest, LoopBlock, PyDiscreteTF};
+use crate::feedback::{run_signals, simulate_from_rest, LoopBlock, PyDiscreteTF};
 use crate::mimo::PyMimo;
 use crate::operators::PyOperator;
 
@@ -195,30 +194,12 @@ impl PyController {
             .and_then(|lp| lp.with_bound(bound))
             .py()?
             .with_preview(preview);
-        let r = slice("reference", &reference)?;
-        let w = match &noise {
-            Some(a) => Some(slice("noise", a)?),
-            None => None,
-        };
-        let (m, p) = (c.outputs(), c.inputs());
-        let n = r.len() / p;
-        let (y, u, e) = (
-            output_array(py, n * p)?,
-            output_array(py, n * m)?,
-            output_array(py, n * p)?,
-        );
-        let (res, samples) = {
-            let (mut yw, mut uw, mut ew) = (y.readwrite(), u.readwrite(), e.readwrite());
-            let out = LoopSignals {
-                y: writable("y", &mut yw)?,
-                u: writable("u", &mut uw)?,
-                e: writable("e", &mut ew)?,
-            };
-            maybe_detach(py, r.len(), || {
+        let widths = (c.inputs(), c.outputs());
+        let ((res, samples), n, y, u, e) =
+            run_signals(py, &reference, noise.as_ref(), widths, |r, w, out| {
                 let mut s = lp.state();
                 (lp.run(&mut s, r, w, out), s.samples())
-            })
-        };
+            })?;
         let diverged_at = match res {
             Ok(()) => None,
             Err(Error::Diverged(_)) => Some(usize::try_from(samples).unwrap_or(n)),

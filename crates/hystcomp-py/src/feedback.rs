@@ -139,6 +139,42 @@ pub(crate) type LoopBlock<'py> = (
     Option<usize>,
 );
 
+/// A loop's run over `reference` (and `noise`), each borrowed and named in
+/// an error: new arrays for its signals, `p` values of `y` and `e` and `m` of
+/// `u` for each of the `reference.len() / p` samples, handed to `run` as
+/// [`LoopSignals`] (with the GIL released for long references); returns what
+/// `run` returns, the number of samples and the three arrays `(y, u, e)`.
+/// The single-axis loop is `p = m = 1`.
+pub(crate) fn run_signals<'py, T: Send>(
+    py: Python<'py>,
+    reference: &F64In<'py>,
+    noise: Option<&F64In<'py>>,
+    (p, m): (usize, usize),
+    run: impl FnOnce(&[f64], Option<&[f64]>, LoopSignals<'_>) -> T + Send,
+) -> PyResult<(T, usize, F64Array<'py>, F64Array<'py>, F64Array<'py>)> {
+    let r = slice("reference", reference)?;
+    let w = match noise {
+        Some(a) => Some(slice("noise", a)?),
+        None => None,
+    };
+    let n = r.len() / p;
+    let (y, u, e) = (
+        output_array(py, n * p)?,
+        output_array(py, n * m)?,
+        output_array(py, n * p)?,
+    );
+    let t = {
+        let (mut yw, mut uw, mut ew) = (y.readwrite(), u.readwrite(), e.readwrite());
+        let signals = LoopSignals {
+            y: writable("y", &mut yw)?,
+            u: writable("u", &mut uw)?,
+            e: writable("e", &mut ew)?,
+        };
+        maybe_detach(py, r.len(), || run(r, w, signals))
+    };
+    Ok((t, n, y, u, e))
+}
+
 /// One block of the loop: borrow `reference` and `noise`, let `run` fill the
 /// signals (with the GIL released for long blocks) and return its outcome
 /// with the samples it advanced, and turn a divergence into `diverged_at`
@@ -152,26 +188,7 @@ pub(crate) fn loop_block<'py>(
     run: impl FnOnce(&[f64], Option<&[f64]>, LoopSignals<'_>) -> (hystcomp::error::Result<()>, u64)
         + Send,
 ) -> PyResult<LoopBlock<'py>> {
-    let r = slice("reference", reference)?;
-    let w = match noise {
-        Some(a) => Some(slice("noise", a)?),
-        None => None,
-    };
-    let n = r.len();
-    let (y, u, e) = (
-        output_array(py, n)?,
-        output_array(py, n)?,
-        output_array(py, n)?,
-    );
-    let (outcome, advanced) = {
-        let (mut yw, mut uw, mut ew) = (y.readwrite(), u.readwrite(), e.readwrite());
-        let signals = LoopSignals {
-            y: writable("y", &mut yw)?,
-            u: writable("u", &mut uw)?,
-            e: writable("e", &mut ew)?,
-        };
-        maybe_detach(py, n, || run(r, w, signals))
-    };
+    let ((outcome, advanced), n, y, u, e) = run_signals(py, reference, noise, (1, 1), run)?;
     let at = usize::try_from(advanced).unwrap_or(n);
     let (diverged_at, out_of_range_at) = match outcome {
         Ok(()) => (None, None),

@@ -4,10 +4,10 @@ use std::sync::Arc;
 
 use hystcomp::preisach::{Density, Initial, Preisach, PreisachConfig};
 use hystcomp::{AnyOperator, Operator, Play, PrandtlIshlinskii};
-use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
 use pyo3::prelude::*;
 
-use crate::arrays::{maybe_detach, output_array, slice, to_vec, F64Array};
+use crate::arrays::{map_block, slice, to_vec, F64Array};
 use crate::errors::{IntoPy, ParameterError, StateError};
 
 /// An operator of the core (immutable, shareable between threads and steppers).
@@ -31,7 +31,7 @@ fn run<'py>(
     state: &mut [f64],
     u: &PyReadonlyArray1<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    run_with(py, u, |x, y| op.step_block(state, x, y))
+    map_block(py, "u", u, |x, y| op.step_block(state, x, y)).map(|((), out)| out)
 }
 
 /// [`run`] for callers that refuse non-finite numbers: the output, and
@@ -45,30 +45,11 @@ fn run_finite<'py>(
 ) -> PyResult<(Bound<'py, PyArray1<f64>>, bool)> {
     let saved = state.to_vec();
     let mut ok = false;
-    let out = run_with(py, u, |x, y| ok = op.step_block_finite(state, x, y))?;
+    let ((), out) = map_block(py, "u", u, |x, y| ok = op.step_block_finite(state, x, y))?;
     if !ok {
         state.copy_from_slice(&saved);
     }
     Ok((out, ok))
-}
-
-/// A new output array as long as `u`, written by `f` (with the GIL released
-/// for long inputs).
-fn run_with<'py>(
-    py: Python<'py>,
-    u: &PyReadonlyArray1<'py, f64>,
-    f: impl FnOnce(&[f64], &mut [f64]) + Send,
-) -> PyResult<Bound<'py, PyArray1<f64>>> {
-    let x = slice("u", u)?;
-    let out = output_array(py, x.len())?;
-    {
-        let mut rw = out.readwrite();
-        let y = rw
-            .as_slice_mut()
-            .map_err(|e| ParameterError::new_err(format!("u: {e}")))?;
-        maybe_detach(py, x.len(), || f(x, y));
-    }
-    Ok(out)
 }
 
 /// The thresholds and weights of a sum of plays, copied for the core.
