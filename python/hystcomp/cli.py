@@ -109,6 +109,14 @@ def _emit(args, data: dict, text: str) -> None:
         print(text)
 
 
+def _emit_designs(args, rows: list, lines: list) -> int:
+    """Print the designs of ``hystcomp design``, one per frequency: with
+    ``--json`` the one design's row, or ``{"designs": rows}`` for several;
+    else ``lines``. Returns the exit status 0."""
+    _emit(args, rows[0] if len(rows) == 1 else {"designs": rows}, "\n".join(lines))
+    return 0
+
+
 def _load_model(path: str, method: str | None = None, cannot: str = ""):
     """The model in ``path``; with ``method``, one that has it (else the CLI error
     says the model ``cannot`` do that)."""
@@ -834,9 +842,7 @@ def _cmd_design_mimo(args) -> int:
         lines.append(f"{f:g} Hz:\n{d.summary()}")
         if path:
             lines.append(f"controller saved to {path}")
-    data = rows[0] if len(rows) == 1 else {"designs": rows}
-    _emit(args, data, "\n".join(lines))
-    return 0
+    return _emit_designs(args, rows, lines)
 
 
 def _cmd_design(args) -> int:
@@ -900,9 +906,7 @@ def _cmd_design(args) -> int:
             lines.append(f"controller saved to {path} (its plant to {_plant_path(path)})")
         if report:
             lines.append(f"report written to {report}")
-    data = rows[0] if len(rows) == 1 else {"designs": rows}
-    _emit(args, data, "\n".join(lines))
-    return 0
+    return _emit_designs(args, rows, lines)
 
 
 def _cmd_sweep(args) -> int:
