@@ -94,8 +94,7 @@ class Biquad(RateDependentOperator):
         ParameterError
             A value outside the ranges above, named.
         """
-        args = [as_float(name, v) for name, v in zip(_NOTCH, (f0, width, depth, dt), strict=True)]
-        return cls(**_core.design(cls.kind, "notch", args))
+        return cls._design("notch", _NOTCH, (f0, width, depth, dt))
 
     @classmethod
     def low_pass(cls, f0, zeta, gain, dt) -> Biquad:
@@ -128,8 +127,14 @@ class Biquad(RateDependentOperator):
         ParameterError
             A value outside the ranges above, named.
         """
-        args = [as_float(name, v) for name, v in zip(_LOW_PASS, (f0, zeta, gain, dt), strict=True)]
-        return cls(**_core.design(cls.kind, "low_pass", args))
+        return cls._design("low_pass", _LOW_PASS, (f0, zeta, gain, dt))
+
+    @classmethod
+    def _design(cls, form: str, names: tuple[str, ...], values: tuple) -> Biquad:
+        """The section of the core's design ``form`` for ``values``, each a
+        number (named by ``names`` in an error); the core checks their ranges."""
+        args = [as_float(name, v) for name, v in zip(names, values, strict=True)]
+        return cls(**_core.design(cls.kind, form, args))
 
     def params(self) -> dict[str, Any]:
         out: dict[str, Any] = {name: getattr(self, name) for name in _COEFFICIENTS}
