@@ -7,21 +7,19 @@ from __future__ import annotations
 
 import threading
 
-from ._validate import as_1d
 
-
-def locked_state(core: str, doc: str) -> property:
+def locked_state(core: str, doc: str, check) -> property:
     """The ``state`` property of a wrapper whose core object (attribute ``core``)
     is guarded by ``_lock``: reading returns a copy of the core's state vector,
-    assigning hands the core a 1-D vector of numbers (which the core checks
-    belongs to it), each under the lock."""
+    assigning hands the core ``check(value)`` (a 1-D vector of numbers, which the
+    core checks belongs to it), each under the lock."""
 
     def get(self):
         with self._lock:
             return getattr(self, core).state
 
     def put(self, value) -> None:
-        value = as_1d("state", value, allow_empty=True)
+        value = check(value)
         with self._lock:
             getattr(self, core).state = value
 

@@ -87,6 +87,11 @@ def as_1d(name: str, x, *, allow_empty: bool = False, finite: bool = True) -> np
     return a
 
 
+def as_state(x) -> np.ndarray:
+    """A state vector to assign (``state``): 1-D, numbers, possibly empty."""
+    return as_1d("state", x, allow_empty=True)
+
+
 def as_columns(name: str, a: np.ndarray, m: int, expected: str, column: str | None = None):
     """The float array ``a`` as ``(n, m)``, one column per channel: a 1-D ``a`` is
     one column when ``m = 1``; any other shape is refused as ``name: expected

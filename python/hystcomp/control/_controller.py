@@ -20,7 +20,7 @@ import numpy as np
 from .. import _core
 from .._copying import CoreModelCopies, locked_state
 from .._errors import ParameterError
-from .._validate import UNIT_KEYS, as_1d, as_dt, as_float, as_int, as_units, same_dt
+from .._validate import UNIT_KEYS, as_1d, as_dt, as_float, as_int, as_state, as_units, same_dt
 from ..io import Model, register
 from ..models import Operator
 from ._controllers import PID, RepetitiveControl, q_from_cutoff
@@ -446,6 +446,7 @@ class Controller(CoreModelCopies, Model):
         restores it; one that does not fit raises
         :class:`~hystcomp.StateError`.
         """,
+        as_state,
     )
 
     @classmethod

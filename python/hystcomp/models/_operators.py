@@ -17,7 +17,7 @@ import numpy as np
 from .. import _core
 from .._copying import copy_core_stepper, deepcopy_core_stepper, locked_state
 from .._errors import NoInverseError, ParameterError
-from .._validate import as_1d, as_float, as_int, first_nonfinite, frozen, to_float_array
+from .._validate import as_1d, as_float, as_int, as_state, first_nonfinite, frozen, to_float_array
 from ..io import Model, register
 
 
@@ -125,6 +125,7 @@ class Stepper:
         that state; one that does not belong to the operator raises
         :class:`~hystcomp.StateError`.
         """,
+        as_state,
     )
 
 
