@@ -35,7 +35,7 @@ from ._excitation import default_layout, default_segments
 from ._feedforward import PeriodicFeedforward, _ff_band, _preview_taps, periodic_feedforward
 from ._frf import frf_disagreement
 from ._identification import _Identified, _identify, _Requirements
-from ._prediction import _choose_rc, _controller, _label, _predict, _scan, _structure
+from ._prediction import _choose_rc, _controller, _label, _predict, _scan, _structure, side_by_side
 from ._recording import check_fit_options, check_recording
 from ._tuning import CUTOFFS_HZ, M1_RANGE, _frf_scaled, _judged, _rc_search, _tune_pid
 
@@ -317,11 +317,20 @@ class Design:
             No such controller.
         """
         rc, comp, ff = _structure(name, "name")
+        return self._built(
+            self.rc if rc else None,
+            self.compensator if comp else None,
+            feedforward=self.feedforward.v if ff else None,
+        )
+
+    def _built(self, rc, compensator, **extra) -> Controller:
+        """A controller of this design's PID, feedback filters and limits with
+        ``rc`` and ``compensator`` (each None for none) and ``extra``."""
         s = self.settings
         return _controller(
             self.pid,
-            self.rc if rc else None,
-            self.compensator if comp else None,
+            rc,
+            compensator,
             s["dt"],
             self.delay,
             s["u_min"],
@@ -329,7 +338,7 @@ class Design:
             s["units"],
             self._blocks,
             self.slopes[1],
-            feedforward=self.feedforward.v if ff else None,
+            **extra,
         )
 
     def preview_controller(self, past: int = 128, ahead: int = 128) -> Controller:
@@ -361,22 +370,8 @@ class Design:
             No band in which ``past + ahead`` taps hold the inverse (named
             ``ahead``: give more taps).
         """
-        s = self.settings
         taps = _preview_taps(self.G, self.feedforward.band_hz, past, ahead)
-        return _controller(
-            self.pid,
-            None,
-            self.compensator,
-            s["dt"],
-            self.delay,
-            s["u_min"],
-            s["u_max"],
-            s["units"],
-            self._blocks,
-            self.slopes[1],
-            preview_taps=taps,
-            preview_past=past,
-        )
+        return self._built(None, self.compensator, preview_taps=taps, preview_past=past)
 
     @property
     def name(self) -> str:
@@ -797,18 +792,24 @@ def _choose_filters(req, model, o, scan, ff, variants) -> tuple[_Loop, tuple, li
         return loop, _judge_loop(req, model, loop), []
     points = _robust.vertices()
     pred = (scan.r, model.noise_rms, o.seed, model.g_offset, o.preview, scan.N)
-    rows, loops, refused = [], [], None
-    for filters in tried:
-        row = dict(filters=_filters_text(filters), kept=False, note="")
-        rows.append(row)
-        loops.append(None)
+
+    def tuned(filters):
         try:
             loop = _tune_loop(req, model, o, scan, ff, variants, filters)
         except ParameterError as exc:
-            refused = refused or exc
-            _refused(row, exc)
+            return None, exc
+        return loop, _robust.vertex_errors(loop.controller, model.H, model.G, pred, points)
+
+    rows, loops, refused = [], [], None
+    outcomes = side_by_side(tuned, tried)  # each loop's scans in the core, the GIL released
+    for filters, (loop, errs) in zip(tried, outcomes, strict=True):
+        row = dict(filters=_filters_text(filters), kept=False, note="")
+        rows.append(row)
+        loops.append(None)
+        if loop is None:
+            refused = refused or errs
+            _refused(row, errs)
             continue
-        errs = _robust.vertex_errors(loop.controller, model.H, model.G, pred, points)
         i = max(range(len(errs)), key=lambda j: errs[j][0])
         row.update(
             e_max=errs[0][0],

@@ -166,10 +166,11 @@ def predicted_scan(ctrl, plant, r, noise_rms: float, seed: int, offset: float, p
     return last_period_errors(res.e, r, N), res
 
 
-def each_scan(fn, items) -> list:
+def side_by_side(fn, items) -> list:
     """``[fn(x) for x in items]`` on up to :func:`~hystcomp.models.get_threads`
-    threads: each ``fn`` is a scan simulated in the core, which releases the
-    GIL, so the scans run side by side (in order, the same results)."""
+    threads (in order, the same results): each ``fn`` runs scans in the core,
+    which releases the GIL, and numpy's large array operations, so they run side
+    by side."""
     items = list(items)
     n = min(get_threads(), len(items))
     if n <= 1:
@@ -239,7 +240,7 @@ def _choose_rc(model: _Identified, req: _Requirements, scan: _Scan, pid, rows, o
         RepetitiveControl.with_cutoff(scan.N, row["k_rc"], row["cutoff_hz"], req.dt, m1=row["m1"])
         for row in tried
     ]
-    errs = each_scan(lambda rc_: predict(build(True, o.compensator, rc_, o.feedforward))[0], rcs)
+    errs = side_by_side(lambda rc_: predict(build(True, o.compensator, rc_, o.feedforward))[0], rcs)
     for row, rc_, (row["e_max"], row["e_rms"]) in zip(tried, rcs, errs, strict=True):
         if best_row is None or row["e_max"] < (1 - RC_TIE) * best_row["e_max"]:
             best_row, best_rc = row, rc_
@@ -260,7 +261,7 @@ def _predict(model: _Identified, req: _Requirements, scan: _Scan, loop, o) -> _C
     with_ff = [c for c, st in zip(ctrls, structures, strict=True) if st[2]]
     # each controller on the model; each with a feedforward on the other H models too
     runs = [(predict, c) for c in ctrls] + [(p, c) for c in with_ff for _, p in others]
-    results = each_scan(lambda run: run[0](run[1]), runs)
+    results = side_by_side(lambda run: run[0](run[1]), runs)
     spread = iter(errs for errs, _ in results[len(ctrls) :])
     table, loops = [], {}
     for name, st, ((em, er), loops[name]) in zip(names, structures, results, strict=False):

@@ -15,7 +15,7 @@ from .._modes import continuous, damping
 from .._validate import as_1d
 from ..models import DiscreteTF
 from ._damping import loop_plant
-from ._prediction import each_scan, plant_of, predicted_scan
+from ._prediction import plant_of, predicted_scan, side_by_side
 from ._tuning import _margins, _stable
 
 MODE_DAMPING_MAX = 0.5
@@ -90,7 +90,7 @@ def vertex_errors(controller, H, G, scan, at_vertices) -> list[tuple[float, floa
             return math.inf, math.inf
         return float(e_max), float(e_rms)
 
-    return each_scan(errors, at_vertices)
+    return side_by_side(errors, at_vertices)
 
 
 def robustness(d, frequency_scales=FREQUENCY_SCALES, damping_scales=DAMPING_SCALES) -> list[dict]:
