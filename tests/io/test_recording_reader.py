@@ -282,3 +282,62 @@ def test_csv_goes_to_pyarrow_when_installed_and_to_pandas_without(tmp_path, monk
     assert T._arrow_parser(path, ",", 3, [1, 2], 6) is None
     rec = hystcomp.load_recording(path)
     assert rec.u.tobytes() == data[:, 1].tobytes() and rec.y.tobytes() == data[:, 2].tobytes()
+
+
+def _steps_reference(t):
+    """``(lo, hi, median)`` of the steps by numpy over the whole array."""
+    steps = np.diff(t)
+    return float(steps.min()), float(steps.max()), float(np.median(steps))
+
+
+_rng = np.random.default_rng(7)
+_N = 300_001  # above the length whose steps are computed whole
+STAMPS = {
+    # a logger's "%.9g" stamps: a few dozen distinct steps, one of them most
+    "logger": np.array([float(f"{x:.9g}") for x in np.arange(_N) * 1e-4]),
+    "jitter": np.cumsum(1e-3 + _rng.normal(0, 1e-6, _N)),
+    "two values": np.cumsum(np.where(_rng.random(_N) < 0.5, 1.0, 2.0)),
+    "even count, halves apart": np.cumsum(np.r_[np.ones(_N // 2 + 1), np.full(_N // 2, 2.0)]),
+    "two rates": np.r_[np.arange(_N // 2) * 1.0, _N // 2 + np.arange(_N - _N // 2) * 0.5],
+    "heavy tail": np.cumsum(_rng.pareto(1.5, _N) + 1e-3),
+    "short": np.cumsum(1 + _rng.random(1001)),
+}
+
+
+@pytest.mark.parametrize("name", STAMPS)
+def test_time_steps_in_blocks_match_numpy_over_all_steps(name, monkeypatch):
+    from hystcomp.io import _recording as R
+
+    whole = []
+    real = R._step_stats_whole
+    monkeypatch.setattr(R, "_step_stats_whole", lambda tt: whole.append(1) or real(tt))
+    assert R._step_stats(STAMPS[name]) == _steps_reference(STAMPS[name])
+    # a long recording's steps in blocks, never whole
+    assert whole == ([1] if name == "short" else [])
+
+
+def test_time_steps_whose_sample_misses_the_median(monkeypatch):
+    # the sampled steps are 2, every other one 1: the bracket from the sample
+    # misses the median, which is then taken from all the steps
+    from hystcomp.io import _recording as R
+
+    n = _N - 1
+    steps = np.ones(n)
+    steps[np.linspace(0, n - 1, R._STEP_SAMPLE).astype(np.intp)] = 2.0
+    t = np.r_[0.0, np.cumsum(steps)]
+    whole = []
+    real = R._step_stats_whole
+    monkeypatch.setattr(R, "_step_stats_whole", lambda tt: whole.append(1) or real(tt))
+    assert R._step_stats(t) == (1.0, 2.0, 1.0) == _steps_reference(t)
+    assert whole == [1]
+
+
+@pytest.mark.parametrize("n", [1001, _N])
+def test_time_stamps_that_stop_increasing_name_the_first_row(tmp_path, n):
+    t = np.arange(n) * 0.5
+    t[n - 300] = t[n - 301]  # row n - 300 repeats its predecessor's stamp
+    t[n - 100] = 0.0
+    path = tmp_path / "r.csv"
+    np.savetxt(path, np.column_stack([t, t, t]), delimiter=",", header="t,u,y", comments="")
+    with pytest.raises(ParameterError, match=f"t: time stamps must increase; row {n - 300} does"):
+        hystcomp.load_recording(path)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -333,7 +333,8 @@ def load_recording(
         raise ParameterError(f"path: {path} holds {len(uu)} usable samples; expected at least 2")
     dt = _sample_time(dt, tt, dt_var, meta)
     if tt is None and dt is not None:
-        tt = np.arange(len(uu)) * dt
+        tt = np.arange(len(uu), dtype=float)  # scaled in place: one array, not two
+        tt *= dt
     return Recording(np.ascontiguousarray(uu, float), np.ascontiguousarray(yy, float), dt, tt, meta)
 
 
@@ -399,16 +400,93 @@ def _sample_time(dt, tt, dt_var, meta: dict) -> float | None:
         if dt <= 0:
             raise ParameterError(f"dt: expected a sample time > 0, got {dt}")
     elif tt is not None:
-        steps = np.subtract(tt[1:], tt[:-1])
-        lo, hi = float(steps.min()), float(steps.max())
-        if not lo > 0:
-            i = int(np.flatnonzero(~(steps > 0))[0])
-            raise ParameterError(f"t: time stamps must increase; row {i + 1} does not")
-        # the median in place (steps is ours): no copy of a long recording's steps
-        k = (steps.size - 1) // 2
-        steps.partition([k, steps.size // 2])
-        dt = float((steps[k] + steps[steps.size // 2]) / 2)
+        lo, hi, dt = _step_stats(tt)
         meta["dt_jitter"] = max(hi - dt, dt - lo) / dt
     elif dt_var is not None:
         dt = dt_var
     return dt
+
+
+_STEP_BLOCK = 1 << 16
+"""Steps of the time stamps computed at a time (into one reused buffer): a
+long recording's steps are never held whole, so they cost no fresh memory."""
+
+_STEP_SAMPLE = 1 << 16
+"""Steps sampled to bracket the median before the pass that counts."""
+
+
+def _step_stats(tt: np.ndarray) -> tuple[float, float, float]:
+    """``(lo, hi, median)`` of the steps ``tt[i + 1] - tt[i]`` of time stamps,
+    refusing stamps that do not increase (naming the first such row). A long
+    recording's steps are computed a block at a time: a sample of them
+    brackets the median between two steps ``a <= b``, and one pass counts the
+    steps below ``a``, equal to ``a`` and to ``b``, and keeps those strictly
+    between, from which the exact median follows (the same as
+    ``numpy.median`` of all the steps). When the bracket misses the median, the
+    steps are computed whole."""
+    n = tt.size - 1
+    if n <= 4 * _STEP_BLOCK:
+        return _step_stats_whole(tt)
+    sample = np.linspace(0, n - 1, _STEP_SAMPLE).astype(np.intp)
+    sample = np.sort(tt[sample + 1] - tt[sample])
+    margin = 6 * int(np.sqrt(_STEP_SAMPLE) / 2)  # six standard errors of the sample's median rank
+    a = float(sample[_STEP_SAMPLE // 2 - margin])
+    b = float(sample[_STEP_SAMPLE // 2 + margin])
+    lo, hi = np.inf, -np.inf
+    below = at_a = at_b = kept = 0
+    between: list[np.ndarray] | None = []
+    buf = np.empty(_STEP_BLOCK)
+    for i in range(0, n, _STEP_BLOCK):
+        m = min(_STEP_BLOCK, n - i)
+        s = np.subtract(tt[i + 1 : i + 1 + m], tt[i : i + m], out=buf[:m])
+        smin = float(s.min())
+        if not smin > 0:
+            _not_increasing(i + int(np.flatnonzero(~(s > 0))[0]))
+        lo, hi = min(lo, smin), max(hi, float(s.max()))
+        below += int(np.count_nonzero(s < a))
+        at_a += int(np.count_nonzero(s == a))
+        if b > a:
+            at_b += int(np.count_nonzero(s == b))
+            if between is not None:
+                inside = s[(s > a) & (s < b)]
+                kept += inside.size
+                between.append(inside)
+                if kept > n // 8:
+                    between = None  # more than an eighth of the steps: too wide to keep
+    if between is None:
+        return _step_stats_whole(tt)
+    mid = np.concatenate(between) if between else np.empty(0)
+
+    def rank(r: int) -> float | None:
+        """The step of rank ``r`` (0-based, in increasing order), when bracketed."""
+        r -= below
+        if r < 0:
+            return None
+        if r < at_a:
+            return a
+        r -= at_a
+        if r < mid.size:
+            return float(np.partition(mid, r)[r])
+        r -= mid.size
+        return b if r < at_b else None
+
+    k1, k2 = rank((n - 1) // 2), rank(n // 2)
+    if k1 is None or k2 is None:
+        return _step_stats_whole(tt)
+    return lo, hi, (k1 + k2) / 2
+
+
+def _step_stats_whole(tt: np.ndarray) -> tuple[float, float, float]:
+    """:func:`_step_stats` from all the steps at once."""
+    steps = np.subtract(tt[1:], tt[:-1])
+    lo, hi = float(steps.min()), float(steps.max())
+    if not lo > 0:
+        _not_increasing(int(np.flatnonzero(~(steps > 0))[0]))
+    # the median in place (steps is ours): no copy of a long recording's steps
+    k = (steps.size - 1) // 2
+    steps.partition([k, steps.size // 2])
+    return lo, hi, float((steps[k] + steps[steps.size // 2]) / 2)
+
+
+def _not_increasing(i: int) -> NoReturn:
+    raise ParameterError(f"t: time stamps must increase; row {i + 1} does not")
