@@ -341,3 +341,32 @@ def test_time_stamps_that_stop_increasing_name_the_first_row(tmp_path, n):
     np.savetxt(path, np.column_stack([t, t, t]), delimiter=",", header="t,u,y", comments="")
     with pytest.raises(ParameterError, match=f"t: time stamps must increase; row {n - 300} does"):
         hystcomp.load_recording(path)
+
+
+def _vm_flags(addr: int) -> list[str]:
+    """The flags of the memory mapping that holds address ``addr``."""
+    inside = False
+    with open("/proc/self/smaps") as fh:
+        for line in fh:
+            head = line.split(maxsplit=1)[0]
+            if "-" in head and not head.endswith(":"):
+                lo, hi = (int(x, 16) for x in head.split("-"))
+                inside = lo <= addr < hi
+            elif inside and head == "VmFlags:":
+                return line.split()[1:]
+    raise AssertionError(f"no mapping holds {addr:#x}")
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="Linux's /proc and madvise")
+def test_result_columns_ask_for_small_pages():
+    # numpy asks for huge pages ("hg") for a large array; the result columns
+    # ask for small ones ("nh") on every whole page, and own their memory
+    a = T._result_array(1 << 22)
+    assert a.flags.owndata and a.shape == (1 << 22,)
+    page = 4096
+    for addr in (
+        a.ctypes.data + page,
+        a.ctypes.data + a.nbytes // 2,
+        a.ctypes.data + a.nbytes - 2 * page,
+    ):
+        assert "nh" in _vm_flags(addr) and "hg" not in _vm_flags(addr)

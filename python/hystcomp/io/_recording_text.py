@@ -14,6 +14,8 @@ reads it or raises the message naming the line.
 
 from __future__ import annotations
 
+import ctypes
+import functools
 import io
 import mmap
 import os
@@ -367,7 +369,7 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
     else:
         parse, pieces = arrow
     rows = _rows_estimate(path, offset, path.stat().st_size)
-    cols = {j: np.empty(rows) for j in wanted}
+    cols = {j: _result_array(rows) for j in wanted}
     n, nan_rows = 0, []
 
     def take(result) -> None:
@@ -407,6 +409,33 @@ def read_text_fast(path: Path, delimiter: str | None, select: Select):
     for a in cols.values():
         a.resize(n, refcheck=False)
     return cols, header
+
+
+def _result_array(rows: int) -> np.ndarray:
+    """An empty array of ``rows`` float64 for a result column, on pages of the
+    system's small size: numpy asks for huge pages for a large array, and on a
+    virtual machine that hands free memory back to its host each fresh huge
+    page comes back from the host, at a cost that varies from read to read;
+    small pages fault in at a steady cost as the copy of the pieces reaches
+    them."""
+    a = np.empty(rows)
+    advice = getattr(mmap, "MADV_NOHUGEPAGE", None)  # Linux only
+    page = mmap.PAGESIZE
+    start = -(-a.ctypes.data // page) * page  # the whole pages inside the array
+    end = (a.ctypes.data + a.nbytes) // page * page
+    if advice is not None and end > start:
+        _madvise()(start, end - start, advice)  # no harm if refused: only the page size
+    return a
+
+
+@functools.cache
+def _madvise():
+    """The C library's ``madvise`` (Python's only advises its own mappings)."""
+    libc = ctypes.CDLL(None)
+    fn = libc.madvise
+    fn.argtypes = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int]
+    fn.restype = ctypes.c_int
+    return fn
 
 
 def _all_fields(path: Path, delimiter, ncol: int, has_header: bool, rows: list[int]) -> bool:
