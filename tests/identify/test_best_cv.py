@@ -176,6 +176,26 @@ def test_each_row_is_the_mean_over_five_contiguous_folds(record, best):
     assert best.scheme == "5-fold blocked cross-validation"
 
 
+def test_the_families_side_by_side_are_the_families_one_by_one(record, best):
+    """``fit_best`` fits its families on ``get_threads()`` threads: on one thread
+    (as in a sweep's workers) every row, the winner and the fits' order are the
+    same."""
+    u, y = record
+    threads = hystcomp.get_threads()
+    if threads < 2:
+        pytest.skip("one thread: the fixture's fit ran one by one too")
+    hystcomp.set_threads(1)
+    try:
+        alone = identify.fit_best(u, y, n=6, levels=6)
+    finally:
+        hystcomp.set_threads(threads)
+    assert alone.method == best.method and list(alone.fits) == list(best.fits)
+    untimed = [{k: v for k, v in r.items() if k != "seconds"} for r in best.rows]
+    assert [{k: v for k, v in r.items() if k != "seconds"} for r in alone.rows] == untimed
+    for name, f in best.fits.items():
+        np.testing.assert_array_equal(alone.fits[name].predict(u), f.predict(u))
+
+
 def test_the_simplest_within_one_standard_error_wins_and_is_refit(record, best):
     u, y = record
     ok = [r for r in best.rows if r["status"] == "ok"]

@@ -199,6 +199,7 @@ def test_implementation_modules_live_in_their_subpackage():
         "_copying.py",
         "_demo.py",
         "_errors.py",
+        "_parallel.py",
         "_progress.py",
         "_lazy.py",
         "_metrics.py",

@@ -7,12 +7,12 @@ predicted error and Table I.
 from __future__ import annotations
 
 import warnings
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._errors import DivergenceError, ParameterError
+from .._parallel import side_by_side
 from .._signals import triangle
 from ..control import (
     CONTROLLERS,
@@ -21,7 +21,7 @@ from ..control import (
     RepetitiveControl,
     controller_structure,
 )
-from ..models import Biquad, Cascade, Series, get_threads
+from ..models import Biquad, Cascade, Series
 from ._damping import (
     split,
 )
@@ -164,19 +164,6 @@ def predicted_scan(ctrl, plant, r, noise_rms: float, seed: int, offset: float, p
     except DivergenceError as err:
         res = err.result
     return last_period_errors(res.e, r, N), res
-
-
-def side_by_side(fn, items) -> list:
-    """``[fn(x) for x in items]`` on up to :func:`~hystcomp.models.get_threads`
-    threads (in order, the same results): each ``fn`` runs scans in the core,
-    which releases the GIL, and numpy's large array operations, so they run side
-    by side."""
-    items = list(items)
-    n = min(get_threads(), len(items))
-    if n <= 1:
-        return [fn(x) for x in items]
-    with ThreadPoolExecutor(n) as pool:
-        return list(pool.map(fn, items))
 
 
 def _alternative_plants(model: _Identified) -> list:

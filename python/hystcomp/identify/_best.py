@@ -16,6 +16,7 @@ import numpy as np
 
 from .._errors import HystcompError, ParameterError
 from .._metrics import percent_errors
+from .._parallel import side_by_side
 from .._progress import bar
 from .._validate import as_int
 from ._checks import check_explained, check_not_clipped
@@ -353,14 +354,17 @@ def fit_best(
         scheme = f"{k}-fold blocked cross-validation"
         refit_train = None
     ticker = bar(progress, total=len(chosen) * (len(fold_list) + 1), desc="fit_best", unit="fit")
-    fits: dict[str, Fit] = {}
-    try:
-        rows = [
-            _cross_validate(m, u_all, y_all, dt, fold_list, refit_train, by, options, ticker, fits)
-            for m in chosen
-        ]
+    each: list[dict[str, Fit]] = [{} for _ in chosen]
+    try:  # the families side by side; their fits kept in the families' order
+        rows = side_by_side(
+            lambda j: _cross_validate(
+                chosen[j], u_all, y_all, dt, fold_list, refit_train, by, options, ticker, each[j]
+            ),
+            range(len(chosen)),
+        )
     finally:
         ticker.close()
+    fits = {name: f for one in each for name, f in one.items()}
     if not any(r["status"] == "ok" and math.isfinite(r["cv_mean"]) for r in rows):
         raise _none_fitted(rows)
     best, reason = _pick(rows, by)
