@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import identify
 from .._errors import NoInverseError, ParameterError
+from .._parallel import side_by_side
 from ..models import DiscreteTF, Operator
 from ._excitation import multisine_period
 from ._frf import fit_to_frf, measured_frf
@@ -191,15 +192,20 @@ def _identify_dynamics(x, y, seg, dt, frf=None):
     n_train = xd.size - int(VALIDATION * xd.size)
     n_oe = min(n_train, max(int(round(OE_TRAIN_S / dt)), 200))
 
-    def consider(method, na, nb, nk):
-        nonlocal best
+    def fitted(method, na, nb, nk):
         if method == "arx":
-            f = identify.fit_dynamics(xd, yd, dt, order=(na, nb), nk=nk, validation=VALIDATION)
-        else:  # trained on the segment's start, validated on the same tail as ARX
-            f = identify.fit_dynamics(xd[:n_oe], yd[:n_oe], dt, order=(na, nb), nk=nk, method="oe")
-            f.val_e_max, f.val_e_rms = identify.errors(f.predict(xd)[n_train:], yd[n_train:])
-        add(f, method, na, nb, nk)
+            return identify.fit_dynamics(xd, yd, dt, order=(na, nb), nk=nk, validation=VALIDATION)
+        # trained on the segment's start, validated on the same tail as ARX
+        f = identify.fit_dynamics(xd[:n_oe], yd[:n_oe], dt, order=(na, nb), nk=nk, method="oe")
+        f.val_e_max, f.val_e_rms = identify.errors(f.predict(xd)[n_train:], yd[n_train:])
         return f
+
+    def consider(method, tried):
+        """The fits of ``tried`` (``(na, nb, nk)`` each) side by side, added in order."""
+        fits = side_by_side(lambda t: fitted(method, *t), tried)
+        for f, t in zip(fits, tried, strict=True):
+            add(f, method, *t)
+        return fits
 
     def add(f, method, na, nb, nk):
         nonlocal best
@@ -207,21 +213,18 @@ def _identify_dynamics(x, y, seg, dt, frf=None):
         if f.info["stable"] and (best is None or f.val_e_rms < best.val_e_rms):
             best = f
 
-    for nk in G_DELAYS:
-        for na, nb in G_ORDERS:
-            consider("arx", na, nb, nk)
+    consider("arx", [(na, nb, nk) for nk in G_DELAYS for na, nb in G_ORDERS])
     if best is None:
         raise ParameterError("y: no stable linear model G fits the dynamics segment")
-    for nk in (_delay(best.model), _delay(best.model) + 1):
-        for na, nb in G_HIGH_ORDERS:
-            consider("arx", na, nb, nk)
     nk = _delay(best.model)
-    starts = [consider("oe", na, nb, nk) for na, nb in G_OE_ORDERS]
+    consider("arx", [(na, nb, k) for k in (nk, nk + 1) for na, nb in G_HIGH_ORDERS])
+    nk = _delay(best.model)
+    starts = consider("oe", [(na, nb, nk) for na, nb in G_OE_ORDERS])
     if frf is not None:
         na, nb = G_HIGH_ORDERS[0]
         starts.append(identify.fit_dynamics(xd, yd, dt, order=(na, nb), nk=nk))
-        for start in starts:
-            f = _frf_fit(frf, start, xd, yd, dt, nk, n_train)
+        fits = side_by_side(lambda start: _frf_fit(frf, start, xd, yd, dt, nk, n_train), starts)
+        for f in fits:
             if f is not None:
                 add(f, "frf", f.info["den"].size - 1, f.info["num"].size - nk, nk)
     return best, rows
