@@ -7,12 +7,15 @@ sweep their bands and on inputs that never leave them."""
 from __future__ import annotations
 
 import copy
+import threading
+import time
 
 import numpy as np
 import pytest
 
 import hystcomp as hc
 from hystcomp import _core
+from hystcomp._parallel import side_by_side
 
 N = _core.PARALLEL_MIN + 4321
 """Long enough for threads, not a multiple of any block or tile."""
@@ -126,3 +129,39 @@ def test_long_runs_name_the_first_bad_sample(threads):
         assert np.isfinite(huge.simulate(w)).all()
     finally:
         hc.set_threads(previous)
+
+
+def test_side_by_side_keeps_order_and_stops_at_the_first_error():
+    """The fits and scans that run side by side: results in the items' order,
+    on up to get_threads() threads (the calling one alone with one), and the
+    first error raised without the pieces not yet started."""
+    before = hc.get_threads()
+    try:
+        hc.set_threads(2)
+        seen = set()
+
+        def slow_square(x):
+            seen.add(threading.get_ident())
+            time.sleep(0.02)
+            return x * x
+
+        assert side_by_side(slow_square, range(8)) == [x * x for x in range(8)]
+        assert len(seen) == 2 and threading.get_ident() not in seen
+        started = []
+
+        def fails_first(x):
+            started.append(x)
+            if x == 0:
+                raise ValueError("the first piece")
+            time.sleep(0.05)
+            return x
+
+        with pytest.raises(ValueError, match="the first piece"):
+            side_by_side(fails_first, range(20))
+        assert len(started) < 20
+        hc.set_threads(1)
+        seen.clear()
+        assert side_by_side(slow_square, [3, 1]) == [9, 1]
+        assert seen == {threading.get_ident()}
+    finally:
+        hc.set_threads(before)
