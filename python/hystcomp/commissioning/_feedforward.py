@@ -15,9 +15,7 @@ from .._errors import ParameterError
 from .._modes import continuous, damping
 from .._validate import as_1d, as_float, same_dt
 from ..models import Biquad, DiscreteTF
-from ._damping import (
-    filters_response,
-)
+from ._damping import filters_response
 from ._frf import frf_disagreement
 from ._robust import MODE_DAMPING_MAX
 

@@ -22,9 +22,7 @@ from ..control import (
     controller_structure,
 )
 from ..models import Biquad, Cascade, Series
-from ._damping import (
-    split,
-)
+from ._damping import split
 from ._identification import _complete, _Identified, _Requirements
 from ._loop import last_period_errors
 

@@ -12,18 +12,9 @@ import math
 import numpy as np
 
 from .._errors import ParameterError
-from ..control import (
-    PID,
-    RepetitiveControl,
-    closed_loop_polynomial,
-    q_from_cutoff,
-    rc_gain_limits,
-)
+from ..control import PID, RepetitiveControl, closed_loop_polynomial, q_from_cutoff, rc_gain_limits
 from ..models import DiscreteTF
-from ._damping import (
-    loop_frf,
-    loop_plant,
-)
+from ._damping import loop_frf, loop_plant
 from ._frf import rc_bound_on_lines
 
 KP_RATIOS = (0.0, 0.3, 1.0, 3.0, 10.0, 30.0)
