@@ -10,7 +10,7 @@ import pytest
 
 from hystcomp import ParameterError
 from hystcomp.commissioning._frf import Frf
-from hystcomp.commissioning._tuning import _judge, _tune_pid
+from hystcomp.commissioning._tuning import _frf_scaled, _judged, _tune_pid
 from hystcomp.stages import flexure
 
 DT = 1e-4
@@ -21,6 +21,12 @@ SLOPES = (0.8, 1.0, 1.2)
 def tuned():
     G = flexure(800.0, 0.05, gain=1.0, delay=1, dt=DT)
     return G, _tune_pid(G, SLOPES, 25.0, 2.0, 45.0)
+
+
+def _judge(G, frf, pid, slopes, gm_min, pm_min):
+    """The design's judgement: scaled to the FRF, then both margins checked."""
+    pid = _frf_scaled(frf, pid, slopes, gm_min)
+    return (pid, *_judged(G, frf, pid, slopes, gm_min, pm_min))
 
 
 def measured(G, factor):

@@ -247,9 +247,9 @@ def _predict(model: _Identified, req: _Requirements, scan: _Scan, loop, o) -> _C
     # each controller on the model; each with a feedforward on the other H models too
     runs = [(predict, c) for c in ctrls] + [(p, c) for c in with_ff for _, p in others]
     results = side_by_side(lambda run: run[0](run[1]), runs)
-    spread = iter(errs for errs, _ in results[len(ctrls) :])
+    own, spread = results[: len(ctrls)], iter(errs for errs, _ in results[len(ctrls) :])
     table, loops = [], {}
-    for name, st, ((em, er), loops[name]) in zip(names, structures, results, strict=False):
+    for name, st, ((em, er), loops[name]) in zip(names, structures, own, strict=True):
         row = dict(controller=name, e_max=em, e_rms=er)
         if st[2]:
             # the worst of the nominal and the errors on the other H models

@@ -68,25 +68,14 @@ def _margins_grid(L: np.ndarray) -> tuple[float, float]:
     ``(angle(L) mod 360) - 180`` where ``|L|`` crosses 1 (negative when the crossing
     passes the wrong side of -1). A peak of ``|L|`` within ``NEAR_CROSSING`` below 1
     counts as a crossing: between grid points a lightly damped mode may touch 1."""
-    return _scaled_margins(L)(1.0)
-
-
-def _scaled_margins(L: np.ndarray):
-    """:func:`_margins_grid` of ``g L`` as a function of the gain ``g > 0``: what
-    does not depend on ``g`` (where ``L`` crosses the negative real axis, its
-    magnitude, its phase margins, its peaks) computed once."""
     cross = np.flatnonzero((np.diff(np.sign(L.imag)) != 0) & (L.real[:-1] < 0))
-    gm1 = float(np.min(1.0 / np.abs(L[cross]))) if cross.size else math.inf
+    gm = float(np.min(1.0 / np.abs(L[cross]))) if cross.size else math.inf
     mag = np.abs(L)
-    pm_all = np.remainder(np.degrees(np.angle(L)), 360.0) - 180.0
     peaks = np.flatnonzero((mag[1:-1] >= mag[:-2]) & (mag[1:-1] >= mag[2:])) + 1
-
-    def margins(g: float) -> tuple[float, float]:
-        gc = np.flatnonzero(np.diff(np.sign(mag - 1.0 / g)) != 0)
-        at = np.concatenate([gc, peaks[mag[peaks] > NEAR_CROSSING / g]])
-        return gm1 / g, (float(pm_all[at].min()) if at.size else math.inf)
-
-    return margins
+    gc = np.flatnonzero(np.diff(np.sign(mag - 1.0)) != 0)
+    at = np.concatenate([gc, peaks[mag[peaks] > NEAR_CROSSING]])
+    pm = np.remainder(np.degrees(np.angle(L[at])), 360.0) - 180.0
+    return gm, (float(pm.min()) if at.size else math.inf)
 
 
 def _gain_test(loops: np.ndarray, slopes, gm_target: float, pm_target: float):
@@ -260,20 +249,11 @@ def _frf_margins(frf, pid: PID, slopes) -> list[dict[str, float]]:
     return _margin_rows(lambda k: _frd_margins(k * c * frf.response, w), slopes)
 
 
-def _judge(G, frf, pid: PID, slopes, gm_min: float, pm_min: float, filters=()):
-    """The tuned PID judged on the worse of the model ``G`` and the measured FRF,
-    each behind the feedback ``filters``:
-    when the FRF's gain margin is the smaller and short of ``gm_min``, the PID's
-    gains are scaled down to meet it there (a gain margin scales as 1/gain); a
-    phase margin short of ``pm_min`` on either is refused, naming both figures.
-    Returns the PID and the margin rows on G and on the FRF."""
-    pid = _frf_scaled(frf, pid, slopes, gm_min, filters)
-    return (pid, *_judged(G, frf, pid, slopes, gm_min, pm_min, filters))
-
-
 def _frf_scaled(frf, pid: PID, slopes, gm_min: float, filters=()) -> PID:
-    """The first step of :func:`_judge`: the PID scaled down to meet ``gm_min`` on
-    the measured FRF (at H's largest slope, where the gain margin is least)."""
+    """The tuned PID judged on the measured FRF behind the feedback ``filters``:
+    when the FRF's gain margin (at H's largest slope, where it is least) is
+    short of ``gm_min``, the PID's gains are scaled down to meet it there (a gain
+    margin scales as 1/gain). :func:`_judged` then checks both margins."""
     frf = loop_frf(frf, filters)
     if frf is None:
         return pid
@@ -287,8 +267,9 @@ def _frf_scaled(frf, pid: PID, slopes, gm_min: float, filters=()) -> PID:
 
 
 def _judged(G, frf, pid: PID, slopes, gm_min: float, pm_min: float, filters=()):
-    """The second step of :func:`_judge`: the margin rows of ``pid`` on G and on
-    the FRF, a margin short of its least on either refused."""
+    """The margin rows of ``pid`` on G and on the measured FRF, each behind the
+    feedback ``filters``: a margin short of its least (``gm_min``, ``pm_min``) on
+    either is refused, naming both figures."""
     G, frf = loop_plant(G, filters), loop_frf(frf, filters)
     margins = _margins(G, pid, slopes)
     if frf is None:
