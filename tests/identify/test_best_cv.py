@@ -69,21 +69,23 @@ METHOD_ARGS = {
     "modified-pi-creep": {"dt": 1e-3},
 }
 """Every forward method (the inverse-play fit's model is driven by the recorded
-output, so held-out outputs move its memory: its forward fit is ``pi``'s)."""
+output, so held-out outputs move its memory; its own output is the recorded
+input: :func:`test_the_inverse_fit_learns_nothing_from_held_out_inputs`)."""
 
 
 @pytest.mark.parametrize("method", list(METHOD_ARGS))
 def test_the_cost_uses_only_the_training_rows(record, method):
-    """Shuffling the held-out outputs (the same values, so the same range and
-    centre) leaves every method's fit unchanged; changing a training output
-    changes it."""
+    """Held-out outputs moved to another range and centre (three times as large,
+    beyond every training output) leave every method's fit unchanged: its
+    ranges, centre, sign and thresholds come from the training samples; changing
+    a training output changes it."""
     u, y = record
     kw = dict(METHOD_ARGS[method])
     dt = kw.pop("dt", None)
     train = middle_block(u.size)
     held = np.flatnonzero(~train)
     y2 = y.copy()
-    y2[held] = np.random.default_rng(1).permutation(y[held])
+    y2[held] = 3.0 * y[held] + np.ptp(y)
     a = identify.fit(method, u, y, dt, train=train, check=False, n=6, **kw)
     b = identify.fit(method, u, y2, dt, train=train, check=False, n=6, **kw)
     probe = scan(800, 3.0, 0.3)
@@ -92,6 +94,22 @@ def test_the_cost_uses_only_the_training_rows(record, method):
     y3[np.flatnonzero(train)[-200:]] += 0.3
     c = identify.fit(method, u, y3, dt, train=train, check=False, n=6, **kw)
     assert np.max(np.abs(c.predict(probe) - a.predict(probe))) > 1e-4
+
+
+@pytest.mark.parametrize("form", ["exponential", "free"])
+def test_the_inverse_fit_learns_nothing_from_held_out_inputs(record, form):
+    """The inverse-play model maps the recorded output to the recorded input:
+    held-out inputs scaled and moved leave it unchanged (the delay and warm-up
+    given: found, they are the forward fit's, which reads every input)."""
+    u, y = record
+    train = middle_block(u.size)
+    u2 = u.copy()
+    u2[~train] = 0.5 * u[~train] + np.ptp(u)
+    kw = dict(n=6, form=form, train=train, delay=0, warmup=50)
+    a = identify.fit_inverse_play(u, y, **kw)
+    b = identify.fit_inverse_play(u2, y, **kw)
+    probe = a.model.simulate(scan(800, 3.0, 0.3))
+    np.testing.assert_allclose(probe, b.model.simulate(scan(800, 3.0, 0.3)), rtol=1e-9)
 
 
 def test_a_masked_free_pi_is_the_bounded_least_squares_of_its_rows(record):

@@ -250,6 +250,19 @@ def cost_rows(keep: np.ndarray | None, start: int, stop: int, stride: int = 1):
     return (np.flatnonzero(keep[start:stop]) + start)[::stride]
 
 
+def rise_sign(u: np.ndarray, y: np.ndarray) -> float:
+    """+1 if the output rises with the input (least-squares slope), else -1."""
+    uc = u - u.mean()
+    return 1.0 if float(uc @ (y - y.mean())) >= 0 else -1.0
+
+
+def trained(x: np.ndarray, keep: np.ndarray | None) -> np.ndarray:
+    """``x`` at the samples ``keep`` keeps (all of them when it is ``None``):
+    what a fit takes its output's range, centre and sign from, so that a
+    held-out stretch inside the record tells the fit nothing of its output."""
+    return x if keep is None else x[keep]
+
+
 def row_count(rows, n: int) -> int:
     """How many rows ``rows`` (a slice or an index array) selects of ``n``."""
     return len(range(*rows.indices(n))) if isinstance(rows, slice) else int(rows.size)

@@ -18,8 +18,8 @@ from scipy.optimize import least_squares
 from .._errors import ParameterError
 from .._validate import as_int
 from ..models import BoucWen, Duhem
-from ._common import Fit, fit_from, shift
-from ._pi import _Problem, _scan_delay, _sign
+from ._common import Fit, fit_from, rise_sign, shift
+from ._pi import _Problem, _scan_delay
 
 # The bounds of the normalised parameters (input and output of size ~1).
 _BIG = 1e3
@@ -33,11 +33,11 @@ class _Normalised:
     def __init__(self, p: _Problem):
         self.p = p
         self.a = float(np.max(np.abs(p.u_all)))
-        self.s = _sign(p.u, p.y)
-        ys = self.s * p.y
-        self.c = 0.5 * float(ys.max() + ys.min())
-        self.b = 0.5 * float(np.ptp(ys))
-        self.z = (ys - self.c) / self.b
+        self.s = rise_sign(p.u_fit, p.y_fit)
+        yf = self.s * p.y_fit
+        self.c = 0.5 * float(yf.max() + yf.min())
+        self.b = 0.5 * float(np.ptp(yf))
+        self.z = (self.s * p.y - self.c) / self.b
 
     def x(self, delay: int) -> np.ndarray:
         return shift(self.p.u, delay) / self.a

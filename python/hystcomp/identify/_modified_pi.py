@@ -88,9 +88,10 @@ def _dead_zone_columns(p: _Problem, m: int, r_dz, center):
     """``(y_c, thresholds, phi0, columns)``: the centre, the thresholds of
     ``S^-1`` (default ``2 m + 1`` evenly over the output range) and the
     columns of ``S^-1[y - y_c]`` in its slopes (:func:`_segments`)."""
-    y_c = 0.5 * (p.y.max() + p.y.min()) if center is None else as_float("center", center)
+    y = p.y_fit
+    y_c = 0.5 * (y.max() + y.min()) if center is None else as_float("center", center)
     if r_dz is None:
-        r_dz = 0.5 * np.ptp(p.y) * np.arange(-m, m + 1) / (m + 1)
+        r_dz = 0.5 * np.ptp(y) * np.arange(-m, m + 1) / (m + 1)
     phi0, seg = _segments(p.y - y_c, r_dz)
     return y_c, r_dz, phi0, seg
 

@@ -30,8 +30,10 @@ from ._common import (
     held_rows,
     resolve_train,
     resolve_warmup,
+    rise_sign,
     row_count,
     shift,
+    trained,
 )
 
 _FORMS = ("exponential", "free")
@@ -107,12 +109,6 @@ def _default_thresholds(n: int, half_range: float) -> np.ndarray:
     return half_range * (np.arange(1, n + 1) - 0.5) / n
 
 
-def _sign(u, y) -> float:
-    """+1 if the output rises with the input (least-squares slope), else -1."""
-    uc = u - u.mean()
-    return 1.0 if float(uc @ (y - y.mean())) >= 0 else -1.0
-
-
 class _Problem:
     """The training data of one fit, prepared once."""
 
@@ -128,6 +124,8 @@ class _Problem:
         self.y = self.y_all[: self.n_train]
         if np.ptp(self.u) == 0:
             raise ParameterError("u: the input is constant over the training part")
+        if np.ptp(self.y_fit) == 0:
+            raise ParameterError("y: the output is constant over the training samples")
         self.warmup = resolve_warmup(warmup, self.u)
         self.max_delay = as_int("max_delay", max_delay, minimum=0, maximum=1000)
         if delay == "auto":
@@ -140,6 +138,17 @@ class _Problem:
                 f"warmup: leaves {left} training samples after the warm-up, "
                 f"fewer than the {n_params + 3} this fit needs"
             )
+
+    @property
+    def y_fit(self) -> np.ndarray:
+        """The training part's output at the samples the cost may keep
+        (:func:`~hystcomp.identify._common.trained`)."""
+        return trained(self.y, self.keep)
+
+    @property
+    def u_fit(self) -> np.ndarray:
+        """The training part's input at the same samples as :attr:`y_fit`."""
+        return trained(self.u, self.keep)
 
     def start(self, delay: int) -> int:
         """The first sample of the cost at ``delay`` (after the warm-up)."""
@@ -193,12 +202,12 @@ def _forward_columns(k_min):
 
 
 def _fit_free(p: _Problem, n, thresholds, *, offset, detrend, k_min, delay, stride=1):
-    s = _sign(p.u, p.y)
+    s = rise_sign(p.u_fit, p.y_fit)
     u_c = 0.5 * (p.u.max() + p.u.min()) if offset else 0.0
     g0, g1 = s, -s * u_c
     half = 0.5 * np.ptp(p.u)
     thr = _default_thresholds(n, half) if thresholds is None else thresholds
-    k_lo = k_min * np.ptp(p.y) / np.ptp(p.u)
+    k_lo = k_min * np.ptp(p.y_fit) / np.ptp(p.u)
     f = g0 * shift(p.u, delay) + g1
     x, res = _free_solve(
         f,
@@ -253,13 +262,13 @@ def _pi_columns(p: _Problem, n, thresholds, *, k_min, max_rows, info):
         info["delay_costs"] = costs
     else:
         d = p.delay
-    s = _sign(p.u, p.y)
+    s = rise_sign(p.u_fit, p.y_fit)
     u_c = 0.5 * (p.u.max() + p.u.min())
     g0, g1 = s, -s * u_c
     thr = _default_thresholds(n, 0.5 * np.ptp(p.u)) if thresholds is None else thresholds
     f = g0 * shift(p.u, d) + g1
     columns = np.column_stack([f, _plays(f, thr), np.ones(f.size)])
-    k_lo = k_min * np.ptp(p.y) / np.ptp(p.u)
+    k_lo = k_min * np.ptp(p.y_fit) / np.ptp(p.u)
     lower = np.concatenate([[k_lo], np.zeros(thr.size), [-np.inf]])
     return d, (g0, g1), thr, columns, lower
 
@@ -568,8 +577,8 @@ def _exp_fit(
 def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options, max_rows, search):
     u_c = 0.5 * (p.u.max() + p.u.min())
     a = 0.5 * np.ptp(p.u)
-    y_c = 0.5 * (p.y.max() + p.y.min())
-    b = 0.5 * np.ptp(p.y)
+    y_c = 0.5 * (p.y_fit.max() + p.y_fit.min())
+    b = 0.5 * np.ptp(p.y_fit)
     if not offset:
         u_c = 0.0
     x = (shift(p.u, delay) - u_c) / a
@@ -580,7 +589,7 @@ def _fit_exponential(p: _Problem, n, *, offset, detrend, delay, starts, options,
         p.rows(delay),
         n,
         family="pi",
-        sign=_sign(p.u, p.y),
+        sign=rise_sign(p.u_fit, p.y_fit),
         fit_g1=not offset,
         fit_c=offset,
         c_fixed=-y_c / b,
@@ -889,10 +898,10 @@ def fit_inverse_play(
     yt, ut = yin[:n_train_a], uout[:n_train_a]
     info: dict = {"alignment_delay": d}
     if form == "free":
-        model, res = _inverse_free_model(yt, ut, rows, n, k_min)
+        model, res = _inverse_free_model(yt, ut, rows, n, k_min, keep_a)
     else:
         model, res, params, tried = _inverse_exponential(
-            yin, uout, rows, n_train_a, n, options=options, max_rows=max_rows
+            yin, uout, rows, n_train_a, n, keep_a, options=options, max_rows=max_rows
         )
         info["params"] = params
         info["start_costs"] = tried
@@ -909,29 +918,31 @@ def fit_inverse_play(
     return fit
 
 
-def _inverse_free_model(yt, ut, rows, n, k_min):
+def _inverse_free_model(yt, ut, rows, n, k_min, keep):
     """The free form of :func:`fit_inverse_play` on the aligned training pair
-    (``yt`` in, ``ut`` out): the model and the least-squares result."""
-    s = _sign(yt, ut)
+    (``yt`` in, ``ut`` out; the cost may keep the samples ``keep`` keeps): the
+    model and the least-squares result."""
+    s = rise_sign(trained(yt, keep), trained(ut, keep))
     y_c = 0.5 * (yt.max() + yt.min())
     g0 = s
     h = g0 * (yt - y_c)
     thr = _default_thresholds(n, 0.5 * np.ptp(yt))
-    k_lo = k_min * np.ptp(ut) / np.ptp(yt)
+    k_lo = k_min * np.ptp(trained(ut, keep)) / np.ptp(yt)
     k, w, c, q0, res = _inverse_free(h, ut, thr, rows, k_min=k_lo)
     # the offset c moves into g1: after the warm-up the plays are translation
     # equivariant, so u = c + k h - sum w P[h] = k h' - sum w P[h'], h' = h + c/q0
     return InversePlay(thr, w, k=k, g0=g0, g1=-g0 * y_c + c / q0), res
 
 
-def _inverse_exponential(yin, uout, rows, n_train_a, n, *, options, max_rows):
+def _inverse_exponential(yin, uout, rows, n_train_a, n, keep, *, options, max_rows):
     """The exponential form of :func:`fit_inverse_play` on the aligned pair (the
-    first ``n_train_a`` samples train): the model, the least-squares result, its
-    parameters in recorded units and the cost of every start."""
+    first ``n_train_a`` samples train, the cost keeping those ``keep`` keeps):
+    the model, the least-squares result, its parameters in recorded units and
+    the cost of every start."""
     yt, ut = yin[:n_train_a], uout[:n_train_a]
     a = 0.5 * np.ptp(yt)
     y_c = 0.5 * (yt.max() + yt.min())
-    b = float(np.max(np.abs(ut)))
+    b = float(np.max(np.abs(trained(ut, keep))))
     x = (yin - y_c) / a
     z = uout / b
     (g0n, g1n, lam, delta, rho, _, _), res, tried = _exp_fit(
@@ -940,7 +951,7 @@ def _inverse_exponential(yin, uout, rows, n_train_a, n, *, options, max_rows):
         rows,
         n,
         family="inverse",
-        sign=_sign(yt, ut),
+        sign=rise_sign(trained(yt, keep), trained(ut, keep)),
         fit_g1=True,
         fit_c=False,
         c_fixed=0.0,

@@ -23,7 +23,9 @@ from ._common import (
     fit_from,
     resolve_train,
     resolve_warmup,
+    rise_sign,
     row_count,
+    trained,
 )
 
 
@@ -208,7 +210,7 @@ def fit_preisach(
             f"levels: {ncell} weights need more than the {left} training samples after the warm-up"
         )
     cells = _cells(levels)
-    s = 1.0 if float((ut - ut.mean()) @ (yt - yt.mean())) >= 0 else -1.0
+    s = rise_sign(trained(ut, keep), trained(yt, keep))
 
     C = _cell_columns(cls, levels, cells, lo, hi, density, initial, ut)
     penalty = _smooth_rows(levels, cells) if smooth > 0 else None

@@ -32,8 +32,10 @@ from ._common import (
     recording_pairs,
     resolve_train,
     resolve_warmup,
+    rise_sign,
     row_count,
     shift,
+    trained,
 )
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
@@ -182,15 +184,17 @@ def fit_rate_pi(
     y_cat = np.concatenate([b for _, b in t.pairs])
     if np.ptp(u_cat) == 0:
         raise ParameterError("u: the input is constant over the training recordings")
-    uc, yc = u_cat - u_cat.mean(), y_cat - y_cat.mean()
-    g0 = 1.0 if float(uc @ yc) >= 0 else -1.0
+    u_fit, y_fit = (
+        (u_cat, y_cat) if len(t.pairs) > 1 else (trained(u_cat, t.keep), trained(y_cat, t.keep))
+    )
+    g0 = rise_sign(u_fit, y_fit)
     g1 = -g0 * 0.5 * (u_cat.max() + u_cat.min())
     half = 0.5 * float(np.ptp(u_cat))
     thr = half * np.arange(n) / n if thresholds is None else as_1d("thresholds", thresholds)
     tau_grid = np.geomspace(dt, 1000.0 * dt, 10) if taus is None else as_1d("taus", taus)
     if np.any(tau_grid <= 0):
         raise ParameterError("taus: expected time constants > 0 (seconds)")
-    k_lo = k_min * float(np.ptp(y_cat)) / float(np.ptp(u_cat))
+    k_lo = k_min * float(np.ptp(y_fit)) / float(np.ptp(u_cat))
     lower = np.concatenate([[k_lo], np.zeros(thr.size), [-np.inf]])
     search = _Search(t, (g0, g1), thr, dt, max_rows, lower)
     tau, b, d = search.run(tau_grid, delay, max_delay, refine)
