@@ -4,7 +4,11 @@ tried (without filters and behind each notch, all tuned for the moved modes)
 and the nominal design, deployed as PID+RC+H^-1 and as PID+RC+FF, at 25 Hz and
 retargeted to 100 Hz.
 
-Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/damping.py [--stages NAME ...]``.
+Run: ``OPENBLAS_NUM_THREADS=1 python benchmarks/damping.py [--stages NAME ...]``;
+with ``--seeds 1 2 3 ...``, only the recommended design (``feedforward=True,
+damping=True``, PID+RC+FF) from a recording with each noise seed, its kept loop
+at 25 Hz and retargeted to 100 Hz, one row a seed: what another recording of the
+same stage gives.
 
 Each controller is run on the true stage (its Bouc-Wen H, creep and modes, not
 the design's identified model), rebuilt with every mode at 0.8 and 1.2 times
@@ -116,10 +120,38 @@ def run(names) -> None:
                         )
 
 
+def run_seeds(names, seeds) -> None:
+    head = (
+        "| stage | seed | H | 25 Hz pred % | 25 Hz true % | 25 Hz true worst % | "
+        "100 Hz pred % | 100 Hz true % | 100 Hz true worst % |"
+    )
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+    for name in names:
+        stage = STAGES[name]()
+        ex = hystcomp.excitation(stage.dt, *stage.input_range)
+        for seed in seeds:
+            y = stage.record(ex.u, seed=seed)
+            d = hystcomp.design(ex.u, y, stage.dt, 25.0, feedforward=True, damping=True)
+            row = f"| {name} | {seed} | {d.H_method} |"
+            for di in (d, d.retarget(100.0)):
+                r, N = di.reference, di.settings["period"]
+                c = di.controller
+                worst = max(true_e_max(moved(stage, kf, kd), c, r, N) for kf, kd in VERTICES)
+                row += f" {di.predicted['e_max']:.3f} | {true_e_max(stage, c, r, N):.3f} |"
+                row += f" {worst:.3f} |"
+            print(row, flush=True)
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--stages", nargs="+", choices=sorted(STAGES), default=sorted(STAGES))
-    run(p.parse_args(argv).stages)
+    p.add_argument("--seeds", nargs="+", type=int, help="the recommended design on each seed")
+    args = p.parse_args(argv)
+    if args.seeds:
+        run_seeds(args.stages, args.seeds)
+    else:
+        run(args.stages)
 
 
 if __name__ == "__main__":
