@@ -42,6 +42,21 @@ def moved(stage, kf: float, kd: float):
     return type(stage)(**{**stage.__dict__, "modes": modes})
 
 
+def table_head(head: str) -> None:
+    """Print a markdown table's head row and rule."""
+    print(head)
+    print("|" + "---|" * (head.count("|") - 1))
+
+
+def recommended(name: str, seed: int):
+    """``(stage, design)``: the stage named and the recommended design
+    (``feedforward=True, damping=True``) from its recording with ``seed``."""
+    stage = STAGES[name]()
+    ex = hystcomp.excitation(stage.dt, *stage.input_range)
+    y = stage.record(ex.u, seed=seed)
+    return stage, hystcomp.design(ex.u, y, stage.dt, 25.0, feedforward=True, damping=True)
+
+
 def true_e_max(stage, controller, r, period: int, seed: int = 7) -> float:
     """e_max of ``controller`` on the true ``stage`` (H, then creep and modes as
     one linear block), deployed with preview, with its sensor noise."""
@@ -121,18 +136,13 @@ def run(names) -> None:
 
 
 def run_seeds(names, seeds) -> None:
-    head = (
+    table_head(
         "| stage | seed | H | 25 Hz pred % | 25 Hz true % | 25 Hz true worst % | "
         "100 Hz pred % | 100 Hz true % | 100 Hz true worst % |"
     )
-    print(head)
-    print("|" + "---|" * (head.count("|") - 1))
     for name in names:
-        stage = STAGES[name]()
-        ex = hystcomp.excitation(stage.dt, *stage.input_range)
         for seed in seeds:
-            y = stage.record(ex.u, seed=seed)
-            d = hystcomp.design(ex.u, y, stage.dt, 25.0, feedforward=True, damping=True)
+            stage, d = recommended(name, seed)
             row = f"| {name} | {seed} | {d.H_method} |"
             for di in (d, d.retarget(100.0)):
                 r, N = di.reference, di.settings["period"]

@@ -8,7 +8,7 @@ import numbers
 import numpy as np
 
 from . import _core
-from ._errors import ParameterError
+from ._errors import ParameterError, TrialError
 
 
 def to_float_array(name: str, x, what: str, ndim: int | None = None) -> np.ndarray:
@@ -239,3 +239,38 @@ def as_units(units) -> dict[str, str] | None:
             raise ParameterError(f"units: {k}: expected a string, got {v!r}")
         out[k] = v
     return out or None
+
+
+def trial_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
+    """What a learning trial's callback ``name`` returned, as ``n`` finite real
+    samples; anything else raises :class:`~hystcomp.TrialError` naming the trial,
+    with ``partial()`` (the trials completed before) as its ``result``."""
+    if np.iscomplexobj(y):  # a cast would drop the imaginary part with only a warning
+        raise TrialError(
+            f"trial {trial}: {name} returned complex values; expected real numbers",
+            trial=trial,
+            result=partial(),
+        )
+    try:
+        a = np.asarray(y, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise TrialError(
+            f"trial {trial}: {name} returned something that is not an array of numbers ({exc})",
+            trial=trial,
+            result=partial(),
+        ) from None
+    if a.shape != (n,):
+        raise TrialError(
+            f"trial {trial}: {name} returned shape {a.shape}; expected ({n},), one output "
+            "sample per input sample",
+            trial=trial,
+            result=partial(),
+        )
+    if not np.isfinite(a).all():
+        i = int(np.flatnonzero(~np.isfinite(a))[0])
+        raise TrialError(
+            f"trial {trial}: {name} returned a non-finite value ({a[i]}) at sample {i}",
+            trial=trial,
+            result=partial(),
+        )
+    return a

@@ -105,6 +105,7 @@ def test_subpackages_all_come_from_the_shortcut_table():
     extra = {
         "models": {"SHAN_LEANG_PI", "rezero", "rezero_compensator"},
         "commissioning": {
+            "LearnedFeedforward",
             "LoopCheck",
             "MimoDesign",
             "MimoExcitation",
@@ -112,6 +113,7 @@ def test_subpackages_all_come_from_the_shortcut_table():
             "PeriodicFeedforward",
             "check_controller",
             "design_mimo",
+            "learn_feedforward",
             "mimo_feedforward",
             "mimo_multisine",
             "periodic_feedforward",

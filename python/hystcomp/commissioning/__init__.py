@@ -8,6 +8,8 @@ for a stage with several inputs); :func:`design` takes the recording, identifies
 controller by its predicted error, and returns a :class:`Design` with the
 predicted Table I, a report and the controller to deploy; :func:`check_controller`
 compares a closed-loop recording of it with what the design's plant predicts;
+:meth:`Design.learn` (:func:`learn_feedforward`) corrects a design's periodic
+feedforward from trials on the stage itself, through a callback;
 :func:`mimo_feedforward` learns the periodic command of a stage with several
 inputs and outputs from its fitted model, on the stage itself or on the model;
 :func:`design_mimo` designs such a stage's decoupled multi-axis controller
@@ -26,6 +28,7 @@ from ._mimo_excitation import MimoExcitation, mimo_multisine
 # design() fits models (scipy.optimize, slow to import): it loads on first use.
 _LAZY = {
     "Design": "_design",
+    "LearnedFeedforward": "_learning",
     "LoopCheck": "_check",
     "MimoDesign": "_mimo_design",
     "MimoFeedforward": "_mimo_feedforward",
@@ -33,6 +36,7 @@ _LAZY = {
     "check_controller": "_check",
     "design": "_design",
     "design_mimo": "_mimo_design",
+    "learn_feedforward": "_learning",
     "mimo_feedforward": "_mimo_feedforward",
     "periodic_feedforward": "_feedforward",
     "preview_filter": "_feedforward",
@@ -45,6 +49,7 @@ if TYPE_CHECKING:  # the names the lazy table resolves, for type checkers
     from ._check import LoopCheck, check_controller
     from ._design import Design, design
     from ._feedforward import PeriodicFeedforward, periodic_feedforward, preview_filter
+    from ._learning import LearnedFeedforward, learn_feedforward
     from ._mimo_design import MimoDesign, design_mimo, run_mimo_scan
     from ._mimo_feedforward import MimoFeedforward, mimo_feedforward
     from ._robust import robustness_table
@@ -57,6 +62,7 @@ __getattr__, __dir__ = _lazy_attributes(__name__, _LAZY, globals())
 __all__ = [
     "Design",
     "Excitation",
+    "LearnedFeedforward",
     "LoopCheck",
     "MimoDesign",
     "MimoExcitation",
@@ -66,6 +72,7 @@ __all__ = [
     "design",
     "design_mimo",
     "excitation",
+    "learn_feedforward",
     "mimo_feedforward",
     "mimo_multisine",
     "periodic_feedforward",

@@ -35,6 +35,7 @@ from ._excitation import default_layout, default_segments
 from ._feedforward import PeriodicFeedforward, _ff_band, _preview_taps, periodic_feedforward
 from ._frf import frf_disagreement
 from ._identification import _Identified, _identify, _Requirements
+from ._learning import LearnedFeedforward, learn_feedforward
 from ._prediction import _choose_rc, _controller, _label, _predict, _scan, _structure, side_by_side
 from ._recording import check_fit_options, check_recording
 from ._tuning import CUTOFFS_HZ, M1_RANGE, _frf_scaled, _judged, _rc_search, _tune_pid
@@ -184,6 +185,64 @@ class Design:
         """The feedback filters then the damping loop's blocks, as the design's
         loop functions take them (:func:`loop_plant`)."""
         return (*self.filters, *(DampingLoop(b) for b in self.damping_loop))
+
+    def learn(
+        self,
+        trial,
+        *,
+        trials: int = 6,
+        rho: float = 0.5,
+        amplitude: float = 0.01,
+        band_hz: float | None = None,
+        progress=None,
+    ) -> LearnedFeedforward:
+        """Learn the controller's periodic feedforward on the stage itself: the
+        model's error at the scan's harmonics, which the prediction cannot
+        see, corrected from trials played through ``trial`` (the real stage or
+        a simulation), the stage's response measured by a probe trial
+        (:func:`~hystcomp.commissioning.learn_feedforward`, which has the law).
+
+        Parameters
+        ----------
+        trial : callable
+            ``trial(controller, reference) -> y``: plays ``reference`` (this
+            design's :attr:`reference`) on the stage with ``controller`` in the
+            loop, from rest, and returns the measured output at every sample.
+        trials : int, optional
+            Learning trials after the two that measure the response.
+        rho : float, optional
+            The learning gain, in (0, 1].
+        amplitude : float, optional
+            The probe's peak, a fraction of the scan's range, in (0, 0.1].
+        band_hz : float, optional
+            The highest harmonic learnt, Hz (None: every one below the Nyquist
+            frequency whose response the probe measures).
+        progress : bool or None, optional
+            A progress bar over the trials (None: when stderr is a terminal).
+
+        Returns
+        -------
+        LearnedFeedforward
+            Every trial's measured error and the controller of the best, to
+            deploy.
+
+        Raises
+        ------
+        ParameterError
+            No periodic feedforward in this design's controller
+            (``feedforward=True`` deploys one), or an option out of range.
+        TrialError
+            ``trial`` failed or returned other than one finite value per sample.
+        """
+        return learn_feedforward(
+            self,
+            trial,
+            trials=trials,
+            rho=rho,
+            amplitude=amplitude,
+            band_hz=band_hz,
+            progress=progress,
+        )
 
     def retarget(self, frequency: float) -> Design:
         """The design re-tuned for triangle scans at another ``frequency`` from

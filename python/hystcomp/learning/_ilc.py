@@ -16,7 +16,7 @@ from .._metrics import percent_errors
 from .._plot import figure_axes as _figure_axes
 from .._progress import bar, use_progress
 from .._signals import monotone_partition
-from .._validate import as_1d, as_float, as_int
+from .._validate import as_1d, as_float, as_int, trial_output
 from ..io import Model, register
 
 
@@ -220,38 +220,6 @@ class IterativeResult:
             ax.legend()
         fig.tight_layout()
         return fig
-
-
-def _check_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
-    if np.iscomplexobj(y):  # a cast would drop the imaginary part with only a warning
-        raise TrialError(
-            f"trial {trial}: {name} returned complex values; expected real numbers",
-            trial=trial,
-            result=partial(),
-        )
-    try:
-        a = np.asarray(y, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise TrialError(
-            f"trial {trial}: {name} returned something that is not an array of numbers ({exc})",
-            trial=trial,
-            result=partial(),
-        ) from None
-    if a.shape != (n,):
-        raise TrialError(
-            f"trial {trial}: {name} returned shape {a.shape}; expected ({n},), one output "
-            "sample per input sample",
-            trial=trial,
-            result=partial(),
-        )
-    if not np.isfinite(a).all():
-        i = int(np.flatnonzero(~np.isfinite(a))[0])
-        raise TrialError(
-            f"trial {trial}: {name} returned a non-finite value ({a[i]}) at sample {i}",
-            trial=trial,
-            result=partial(),
-        )
-    return a
 
 
 def _resolve_plant(plant):
@@ -721,10 +689,10 @@ class _Trials:
                 trial=k,
                 result=self.result(),
             ) from exc
-        v = _check_output(plan.mname, y, n, k, self.result)
+        v = trial_output(plan.mname, y, n, k, self.result)
         vt = None
         if plan.truth is not None:
-            vt = _check_output("plant.trial_true", plan.truth(u.copy()), n, k, self.result)
+            vt = trial_output("plant.trial_true", plan.truth(u.copy()), n, k, self.result)
         em, er = percent_errors(plan.v_d - v, plan.span)
         self.e_max.append(em)
         self.e_rms.append(er)
