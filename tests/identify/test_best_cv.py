@@ -96,6 +96,23 @@ def test_the_cost_uses_only_the_training_rows(record, method):
     assert np.max(np.abs(c.predict(probe) - a.predict(probe))) > 1e-4
 
 
+@pytest.mark.parametrize("method", list(METHOD_ARGS))
+@pytest.mark.parametrize("signal", ["u", "y"])
+def test_a_training_part_that_does_not_move_names_the_signal(record, method, signal):
+    """The training samples of a mask held constant (the rest moving): every
+    method refuses, naming the signal, before a range or a sign of nothing
+    divides the fit."""
+    u, y = record
+    kw = dict(METHOD_ARGS[method])
+    dt = kw.pop("dt", None)
+    train = np.zeros(u.size, bool)
+    train[1000:1400] = True
+    u, y = u.copy(), y.copy()
+    (u if signal == "u" else y)[train] = 3.0
+    with pytest.raises(ParameterError, match=rf"^{signal}: constant"):
+        identify.fit(method, u, y, dt, train=train, check=False, n=6, **kw)
+
+
 @pytest.mark.parametrize("form", ["exponential", "free"])
 def test_the_inverse_fit_learns_nothing_from_held_out_inputs(record, form):
     """The inverse-play model maps the recorded output to the recorded input:

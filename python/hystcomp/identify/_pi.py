@@ -122,10 +122,9 @@ class _Problem:
             )
         self.u = self.u_all[: self.n_train]
         self.y = self.y_all[: self.n_train]
-        if np.ptp(self.u) == 0:
-            raise ParameterError("u: the input is constant over the training part")
-        if np.ptp(self.y_fit) == 0:
-            raise ParameterError("y: the output is constant over the training samples")
+        for name, x in (("u", self.u_fit), ("y", self.y_fit)):
+            if np.ptp(x) == 0:
+                raise ParameterError(f"{name}: constant over the training samples")
         self.warmup = resolve_warmup(warmup, self.u)
         self.max_delay = as_int("max_delay", max_delay, minimum=0, maximum=1000)
         if delay == "auto":

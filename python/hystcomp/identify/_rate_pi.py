@@ -182,11 +182,12 @@ def fit_rate_pi(
     t = _training(u, y, dt, validation, train, warmup)
     u_cat = np.concatenate([a for a, _ in t.pairs])
     y_cat = np.concatenate([b for _, b in t.pairs])
-    if np.ptp(u_cat) == 0:
-        raise ParameterError("u: the input is constant over the training recordings")
     u_fit, y_fit = (
         (u_cat, y_cat) if len(t.pairs) > 1 else (trained(u_cat, t.keep), trained(y_cat, t.keep))
     )
+    for name, x in (("u", u_fit), ("y", y_fit)):
+        if np.ptp(x) == 0:
+            raise ParameterError(f"{name}: constant over the training samples")
     g0 = rise_sign(u_fit, y_fit)
     g1 = -g0 * 0.5 * (u_cat.max() + u_cat.min())
     half = 0.5 * float(np.ptp(u_cat))
