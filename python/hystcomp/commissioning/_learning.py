@@ -20,10 +20,11 @@ feedforward ``v`` harmonic by harmonic from what the stage does:
 
 In a linear loop each trial multiplies the error at a harmonic learnt by ``1 -
 rho``. The response is measured, not predicted, so this holds on the stage as
-it is (its modes moved, the model's error), as long as the stage's response
-does not change between the trials by more than a factor ``1/rho`` or 90
-degrees. The trial of least e_max is kept; a trial whose e_max exceeds
-:data:`DIVERGING` times the least so far stops the run. The kept controller is
+it is (its modes moved, the model's error), as long as the stage's response at
+a harmonic stays within 90 degrees of the one measured and below ``2 / rho``
+times it (``|1 - rho m| < 1`` for their ratio ``m``). The trial of least
+e_max is kept; a trial whose e_max exceeds :data:`DIVERGING` times the least
+so far stops the run. The kept controller is
 then played once more: the least of several noisy trials is optimistic, so its
 errors are reported as that replay measured them. This is plug-in
 learning of the feedforward (the loop's PID, RC and filters stay as designed),
@@ -144,7 +145,7 @@ def _spectra(e: np.ndarray, N: int, periods: int) -> tuple[np.ndarray, np.ndarra
     return S.mean(axis=0), S.std(axis=0) / math.sqrt(periods)
 
 
-def _checked(design, trial, trials, rho, amplitude):
+def _checked(design, trial, trials, rho, amplitude, band_hz):
     c = design.controller
     if c.feedforward is None:
         raise ParameterError(
@@ -166,12 +167,17 @@ def _checked(design, trial, trials, rho, amplitude):
             f"amplitude: expected the probe's peak as a fraction of the scan's range, in "
             f"(0, 0.1], got {amplitude}"
         )
-    return trials, rho, amplitude
+    if band_hz is not None:
+        band_hz = as_float("band_hz", band_hz)
+        if not band_hz > 0:
+            raise ParameterError(f"band_hz: expected a frequency > 0 (Hz) or None, got {band_hz}")
+    return trials, rho, amplitude, band_hz
 
 
 def _probe(N: int, dt: float, band_hz: float, peak: float, seed: int):
-    """The harmonics the feedforward inverts and a multisine of random phases on
-    them, ``peak`` at its largest: ``(in_band, P)``, ``P`` its spectrum."""
+    """The harmonics ``k >= 1`` below the Nyquist frequency and up to ``band_hz``,
+    and a multisine of random phases on them, ``peak`` at its largest:
+    ``(in_band, P)``, ``P`` its spectrum."""
     k = np.arange(N // 2 + 1)
     in_band = (k >= 1) & (k < N / 2) & (k / (N * dt) <= band_hz * (1 + 1e-12))
     P = np.zeros(k.size, complex)
@@ -233,11 +239,7 @@ def learn_feedforward(
         ``trial`` raised or returned something other than one finite value per
         sample; its ``result`` holds what the trials before it learnt.
     """
-    trials, rho, amplitude = _checked(design, trial, trials, rho, amplitude)
-    if band_hz is not None:
-        band_hz = as_float("band_hz", band_hz)
-        if not band_hz > 0:
-            raise ParameterError(f"band_hz: expected a frequency > 0 (Hz) or None, got {band_hz}")
+    trials, rho, amplitude, band_hz = _checked(design, trial, trials, rho, amplitude, band_hz)
     c0, r = design.controller, design.reference
     N, dt = int(design.settings["period"]), float(c0.dt)
     span = float(np.ptp(r))
