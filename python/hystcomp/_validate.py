@@ -241,36 +241,33 @@ def as_units(units) -> dict[str, str] | None:
     return out or None
 
 
-def trial_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
-    """What a learning trial's callback ``name`` returned, as ``n`` finite real
-    samples; anything else raises :class:`~hystcomp.TrialError` naming the trial,
-    with ``partial()`` (the trials completed before) as its ``result``."""
+def returned(name: str, y, shape: tuple[int, ...], what: str) -> np.ndarray:
+    """What a user's callback ``name`` returned, as finite real numbers of
+    ``shape`` (``what`` says what each is, for the message); anything else
+    raises :class:`ParameterError` naming the callback."""
     if np.iscomplexobj(y):  # a cast would drop the imaginary part with only a warning
-        raise TrialError(
-            f"trial {trial}: {name} returned complex values; expected real numbers",
-            trial=trial,
-            result=partial(),
-        )
+        raise ParameterError(f"{name} returned complex values; expected real numbers")
     try:
         a = np.asarray(y, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise TrialError(
-            f"trial {trial}: {name} returned something that is not an array of numbers ({exc})",
-            trial=trial,
-            result=partial(),
+        raise ParameterError(
+            f"{name} returned something that is not an array of numbers ({exc})"
         ) from None
-    if a.shape != (n,):
-        raise TrialError(
-            f"trial {trial}: {name} returned shape {a.shape}; expected ({n},), one output "
-            "sample per input sample",
-            trial=trial,
-            result=partial(),
-        )
+    if a.shape != shape:
+        raise ParameterError(f"{name} returned shape {a.shape}; expected {shape}, {what}")
     if not np.isfinite(a).all():
-        i = int(np.flatnonzero(~np.isfinite(a))[0])
-        raise TrialError(
-            f"trial {trial}: {name} returned a non-finite value ({a[i]}) at sample {i}",
-            trial=trial,
-            result=partial(),
-        )
+        i = np.unravel_index(int(np.flatnonzero(~np.isfinite(a))[0]), a.shape)
+        at = i[0] if len(i) == 1 else i
+        raise ParameterError(f"{name} returned a non-finite value ({a[i]}) at sample {at}")
     return a
+
+
+def trial_output(name: str, y, n: int, trial: int, partial) -> np.ndarray:
+    """What a learning trial's callback ``name`` returned, as ``n`` finite real
+    samples (:func:`returned`); anything else raises
+    :class:`~hystcomp.TrialError` naming the trial, with ``partial()`` (the
+    trials completed before) as its ``result``."""
+    try:
+        return returned(name, y, (n,), "one output sample per input sample")
+    except ParameterError as exc:
+        raise TrialError(f"trial {trial}: {exc}", trial=trial, result=partial()) from None

@@ -231,6 +231,35 @@ def test_a_prediction_on_the_model_is_the_model_simulated(coupled):
     assert d.table[0]["source"] == "model"
 
 
+@pytest.mark.parametrize(
+    "bad, match",
+    [
+        (lambda y: y[:2], r"plant.step returned shape \(2,\); expected \(3,\)"),
+        (lambda y: y * np.nan, r"plant.step returned a non-finite value \(nan\) at sample 0"),
+        (lambda y: y + 1j, "plant.step returned complex values"),
+        (lambda y: "um", "plant.step returned something that is not an array"),
+    ],
+)
+def test_a_plant_that_answers_badly_is_named_with_its_step(coupled, bad, match):
+    """What a stage stepped from Python returns is checked at every step (a
+    complex answer would lose its imaginary part with only a warning)."""
+    from hystcomp.commissioning._mimo_design import _ModelPlant
+
+    stage, exps, fit = coupled
+    d = design_mimo(exps, 100.0, fit=fit, feedforward=False, rc=False)
+    plant = _ModelPlant(fit)
+    good, steps = plant.step, []
+
+    def step(u):
+        steps.append(u)
+        return bad(good(u)) if len(steps) == 6 else good(u)
+
+    plant.step = step
+    with pytest.raises(hystcomp.ParameterError, match=match) as err:
+        run_mimo_scan(d.controller, plant, np.tile(d.reference, (2, 1)))
+    assert str(err.value).endswith("(step 5)")
+
+
 def test_bad_arguments_name_the_parameter(coupled):
     stage, exps, fit = coupled
     with pytest.raises(ParameterError, match="frequency"):

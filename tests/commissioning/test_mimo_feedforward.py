@@ -101,10 +101,16 @@ def test_bad_arguments_name_the_parameter(coupled):
         mimo_feedforward(fit, r, u_min=[1.0, 2.0])
     with pytest.raises(ParameterError, match="stage: expected a callable"):
         mimo_feedforward(fit, r, stage="the stage")
-    with pytest.raises(ParameterError, match=r"stage: expected it to return \(\d+, 3\)"):
+    with pytest.raises(
+        ParameterError, match=r"stage returned shape \(\d+, 2\); expected \(\d+, 3\)"
+    ):
         mimo_feedforward(fit, r, stage=lambda u: u[:, :2])
-    with pytest.raises(ParameterError, match="stage: it returned measurements that are not"):
+    with pytest.raises(ParameterError, match=r"stage returned a non-finite value \(nan\)"):
         mimo_feedforward(fit, r, stage=lambda u: np.full(u.shape, np.nan))
+    with pytest.raises(ParameterError, match="stage returned complex values"):
+        mimo_feedforward(fit, r, stage=lambda u: u + 1j)
+    with pytest.raises(ParameterError, match="stage returned something that is not an array"):
+        mimo_feedforward(fit, r, stage=lambda u: "volts")
     # a stage that turns bad in a later round is reported, not taken for divergence
     calls = []
 
@@ -112,7 +118,7 @@ def test_bad_arguments_name_the_parameter(coupled):
         calls.append(1)
         return np.zeros(u.shape) if len(calls) < 3 else np.full(u.shape, np.inf)
 
-    with pytest.raises(ParameterError, match="stage: it returned"):
+    with pytest.raises(ParameterError, match="stage returned a non-finite value"):
         mimo_feedforward(fit, r, stage=worsening)
 
 

@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float, as_int
+from .._validate import as_float, as_int, returned
 from ..control import PID, Controller, DiscreteTF, MimoController
 from ..models import Affine, Hammerstein, Series
 from ._identification import _slopes
@@ -1062,12 +1062,16 @@ def run_mimo_scan(controller, plant, reference, *, noise=None):
     controller.reset()
     ys, us = np.empty_like(r), np.empty((n, controller.outputs))
     ahead = max(a.delay for a in controller.axes)
-    y = np.asarray(plant.output, float)
+    p, each = (controller.inputs,), "one value an output"
+    y = returned("plant.output", plant.output, p, each)
     for k in range(n):
         ys[k] = y
         meas = y if noise is None else y + noise[k]
         us[k] = controller.step(r[k], meas, r[min(k + ahead, n - 1)])
-        y = np.asarray(plant.step(us[k]), float)
+        try:
+            y = returned("plant.step", plant.step(us[k]), p, each)
+        except ParameterError as exc:
+            raise ParameterError(f"{exc} (step {k})") from None
     return ys, us
 
 

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._errors import ParameterError
-from .._validate import as_float, as_int
+from .._validate import as_float, as_int, returned
 
 SETTLE_PERIODS = 3
 """Least periods a model (or the stage) runs from rest before its last one
@@ -144,15 +144,7 @@ def _measured(stage, p: int):
         )
 
     def run(u: np.ndarray) -> np.ndarray:
-        y = np.asarray(stage(u), dtype=float)
-        if y.shape != (u.shape[0], p):
-            raise ParameterError(
-                f"stage: expected it to return ({u.shape[0]}, {p}) measurements for "
-                f"{u.shape[0]} commands, got shape {y.shape}"
-            )
-        if not np.isfinite(y).all():
-            raise ParameterError("stage: it returned measurements that are not finite")
-        return y
+        return returned("stage", stage(u), (u.shape[0], p), f"{p} measurements a command")
 
     return run
 
