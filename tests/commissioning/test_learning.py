@@ -93,7 +93,10 @@ def test_band_hz_bounds_the_harmonics_probed_and_learnt(setup):
     stage, d, _ = setup
     learnt = d.learn(true_stage(stage), trials=1, band_hz=1000.0)
     assert learnt.band_harmonics == 10 and learnt.frequency_hz.max() <= 1000.0
-    every = d.learn(true_stage(stage), trials=1)
+    default = d.learn(true_stage(stage), trials=1)
+    band = d.feedforward.band_hz
+    assert default.band_harmonics == int(band // 100.0) and default.frequency_hz.max() <= band
+    every = d.learn(true_stage(stage), trials=1, band_hz=0.5 / d.controller.dt)
     assert every.band_harmonics == d.settings["period"] // 2 - 1
 
 

@@ -215,8 +215,9 @@ class Design:
         amplitude : float, optional
             The probe's peak, a fraction of the scan's range, in (0, 0.1].
         band_hz : float, optional
-            The highest harmonic learnt, Hz (None: every one below the Nyquist
-            frequency whose response the probe measures).
+            The highest harmonic learnt, Hz (None: the feedforward's band,
+            :attr:`feedforward`; up to the Nyquist frequency learns the
+            harmonics the model cannot invert too).
         progress : bool or None, optional
             A progress bar over the trials (None: when stderr is a terminal).
 

@@ -8,9 +8,9 @@ the scan with a controller: the real stage, or a simulation) and corrects the
 feedforward ``v`` harmonic by harmonic from what the stage does:
 
 1. trial 0 runs the design's controller; trial 1 the same with a small probe
-   added to ``v``, a multisine of random phases on every harmonic below the
-   Nyquist frequency (or ``band_hz``; ``amplitude`` times the scan's range at
-   its peak);
+   added to ``v``, a multisine of random phases on every harmonic the
+   feedforward inverts (or up to ``band_hz``; ``amplitude`` times the scan's
+   range at its peak);
 2. the stage's own response from ``v`` to the error at each harmonic is
    ``M_k = (E1_k - E0_k) / P_k``, the error spectra ``E`` averaged over the
    trials' last periods; a harmonic whose change is below :data:`LEARN_SNR`
@@ -219,9 +219,13 @@ def learn_feedforward(
     amplitude : float, optional
         The probe's peak, a fraction of the scan's range, in (0, 0.1].
     band_hz : float, optional
-        The highest harmonic probed and learnt, Hz (None: every one below the
-        Nyquist frequency; the response is measured, so the band of the
-        design's feedforward, where the model is trusted, does not bound it).
+        The highest harmonic probed and learnt, Hz (None: the design's
+        feedforward band, where the model is trusted). The response is
+        measured, so a wider band (up to the Nyquist frequency) learns the
+        harmonics the model cannot invert too: a lower error on the stage as
+        it is, but a feedforward that inverts the stage's resonances as they
+        are, which costs more when the modes move afterwards (the commissioning
+        guide, section 6, has both).
     progress : bool or None, optional
         A progress bar over the trials on stderr (None: when stderr is a
         terminal).
@@ -244,7 +248,7 @@ def learn_feedforward(
     N, dt = int(design.settings["period"]), float(c0.dt)
     span = float(np.ptp(r))
     periods = max(1, min(AVERAGE_PERIODS, (r.size // N) // 4))
-    band = 0.5 / dt if band_hz is None else band_hz
+    band = design.feedforward.band_hz if band_hz is None else band_hz
     in_band, P = _probe(N, dt, band, amplitude * span, design.settings["seed"])
     run = _Run(trial, r, N, c0, in_band)
     meter = bar(progress, total=trials + 3, desc="learning on the stage", unit="trial")
