@@ -111,6 +111,13 @@ def test_bad_arguments_name_the_parameter(coupled):
         mimo_feedforward(fit, r, stage=lambda u: u + 1j)
     with pytest.raises(ParameterError, match="stage returned something that is not an array"):
         mimo_feedforward(fit, r, stage=lambda u: "volts")
+
+    def tripped(u):
+        raise OSError("amplifier tripped")
+
+    with pytest.raises(ParameterError, match="stage raised OSError: amplifier tripped") as err:
+        mimo_feedforward(fit, r, stage=tripped)
+    assert isinstance(err.value.__cause__, OSError)
     # a stage that turns bad in a later round is reported, not taken for divergence
     calls = []
 

@@ -144,7 +144,11 @@ def _measured(stage, p: int):
         )
 
     def run(u: np.ndarray) -> np.ndarray:
-        return returned("stage", stage(u), (u.shape[0], p), f"{p} measurements a command")
+        try:
+            y = stage(u)
+        except Exception as exc:  # the user's callback: any failure is named as the stage's
+            raise ParameterError(f"stage raised {type(exc).__name__}: {exc}") from exc
+        return returned("stage", y, (u.shape[0], p), f"{p} measurements a command")
 
     return run
 
@@ -234,8 +238,9 @@ def mimo_feedforward(
     Raises
     ------
     ParameterError
-        A reference of the wrong shape or not finite, or a bad ``band_hz``,
-        ``iterations`` or ``gain``.
+        A reference of the wrong shape or not finite, a bad ``band_hz``,
+        ``iterations`` or ``gain``, or a ``stage`` that raised (the error
+        chained) or answered other than ``(n, p)`` finite real measurements.
     """
     lin = fit.linear
     p, m = lin.outputs, lin.inputs
