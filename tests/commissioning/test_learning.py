@@ -63,6 +63,16 @@ def test_learning_reaches_what_the_model_cannot(setup, tmp_path):
     assert not np.array_equal(back.feedforward, d.controller.feedforward)
     assert back.meta == d.controller.meta and back.meta is not None
     assert "kept trial" in learnt.summary()
+    # the periods before and after are the measured errors the figures come from
+    span = float(np.ptp(r))
+    assert 100 * np.abs(learnt.error_before).max() / span == pytest.approx(learnt.e_max[0])
+    assert 100 * np.abs(learnt.error_after).max() / span == pytest.approx(learnt.confirmed_e_max)
+    fig = learnt.plot()
+    bars, period = fig.axes
+    heights = [p.get_height() for p in bars.patches]
+    np.testing.assert_allclose(heights, [*learnt.e_max, learnt.confirmed_e_max])
+    np.testing.assert_array_equal(period.lines[1].get_ydata(), learnt.error_after)
+    fig.clear()
 
 
 def test_each_trial_takes_rho_of_the_error_at_a_harmonic_learnt(setup):

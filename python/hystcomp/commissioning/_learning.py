@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._errors import ParameterError, TrialError
+from .._plot import figure_axes
 from .._progress import bar
 from .._validate import as_float, as_int, trial_output
 from ._loop import last_period_errors
@@ -77,6 +78,13 @@ class LearnedFeedforward:
         own after the others (percent of the scan's range): the figure to quote.
     confirmed_e_rms : float
         Its rms error in that trial, percent.
+    error_before : numpy.ndarray
+        The measured error ``r - y`` over trial 0's last period (the design's
+        controller), output units.
+    error_after : numpy.ndarray
+        The same over the replay's last period (the kept controller).
+    dt : float
+        The sample time, seconds.
     frequency_hz : numpy.ndarray
         The harmonics learnt, Hz.
     response : numpy.ndarray
@@ -98,10 +106,46 @@ class LearnedFeedforward:
     kept: int
     confirmed_e_max: float
     confirmed_e_rms: float
+    error_before: np.ndarray
+    error_after: np.ndarray
+    dt: float
     frequency_hz: np.ndarray
     response: np.ndarray
     band_harmonics: int
     stopped: str
+
+    def plot(self, fig=None):
+        """The learning at a glance: each trial's e_max (the probe's hatched,
+        the kept one marked, the replay's beside them), and the measured error
+        over the last period before learning and after it. Returns the
+        matplotlib figure.
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            The figure to draw in (a new one when ``None``).
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            The figure, two axes.
+        """
+        fig, (a, b) = figure_axes(fig, (10, 3.6), 1, 2)
+        k = np.arange(self.e_max.size)
+        bars = a.bar(k, self.e_max, color="C0")
+        if self.e_max.size > 1:
+            bars[1].set(hatch="//", facecolor="white", edgecolor="C0", label="probe")
+        bars[self.kept].set(color="C2", label=f"kept (trial {self.kept})")
+        a.bar(k.size, self.confirmed_e_max, color="C2", alpha=0.5, label="kept, played again")
+        a.set(xlabel="trial", ylabel="e_max [% of scan range]", title="e_max by trial")
+        a.legend()
+        t = np.arange(self.error_before.size) * self.dt * 1e3
+        b.plot(t, self.error_before, label=f"before ({self.e_max[0]:.3g} %)")
+        b.plot(t, self.error_after, label=f"after ({self.confirmed_e_max:.3g} %)")
+        b.set(xlabel="time in the period [ms]", ylabel="error r - y", title="last period")
+        b.legend()
+        fig.tight_layout()
+        return fig
 
     def summary(self) -> str:
         """A few lines: the errors trial by trial, what was learnt and kept.
@@ -288,6 +332,7 @@ class _Run:
         self.e_rms: list[float] = []
         self.learnt = np.zeros(in_band.size, bool)
         self.confirmation = (math.nan, math.nan)
+        self.before = self.after = np.zeros(0)
         self.M = np.zeros(0, complex)
         self.dt = float(c0.dt)
 
@@ -307,6 +352,11 @@ class _Run:
         partial = (lambda: self.result("trials")) if self.controllers else (lambda: None)
         e = self.r - trial_output("trial", y, self.r.size, k, partial)
         e_max, e_rms = last_period_errors(e, self.r, self.N)
+        stop = (e.size // self.N) * self.N
+        if not self.controllers:
+            self.before = e[stop - self.N : stop].copy()
+        if not keep:
+            self.after = e[stop - self.N : stop].copy()
         if keep:
             self.controllers.append(controller)
             self.e_max.append(float(e_max))
@@ -337,6 +387,9 @@ class _Run:
             kept=kept,
             confirmed_e_max=self.confirmation[0],
             confirmed_e_rms=self.confirmation[1],
+            error_before=self.before,
+            error_after=self.after,
+            dt=self.dt,
             frequency_hz=k / (self.N * self.dt),
             response=self.M.copy(),
             band_harmonics=int(self.in_band.sum()),
