@@ -369,8 +369,7 @@ class _Run:
 
     def confirmed(self, stopped: str, meter) -> LearnedFeedforward:
         """The result, the controller kept played once more."""
-        kept = self.result(stopped).controller
-        self.play(_with_feedforward(kept, kept.feedforward), meter, keep=False)
+        self.play(self.result(stopped).controller, meter, keep=False)
         return self.result(stopped)
 
     def keepable(self) -> list[int]:

@@ -214,7 +214,7 @@ def rc_gain_limits(plant, pid, rcs, n: int = 16384) -> list[float]:
     out = []
     for rc in rcs:
         k_hi, _ = small_gain_bounds(*_c_and_q(w, z, T, rc))
-        out.append(float(k_hi[int(np.argmin(k_hi))]))
+        out.append(float(k_hi.min()))
     return out
 
 
